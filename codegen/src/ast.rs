@@ -1,0 +1,374 @@
+//! The spec language's syntax tree and its `syn` parsers.
+//!
+//! A file is lexed once into a `proc_macro2::TokenStream`, then cut into items at
+//! top-level `;` and at the brace body of `fn`/`model`, and each item is parsed on its
+//! own: an error in one item does not hide errors in the next. Expressions are
+//! `syn::Expr` (Rust precedence); the trailing `[unit]` of a declaration is split off
+//! before the expression is parsed, since `syn` would read it as indexing.
+
+use proc_macro2::{Delimiter, Span, TokenStream, TokenTree};
+use syn::parse::{Parse, ParseStream, Parser};
+use syn::punctuated::Punctuated;
+use syn::{Attribute, Expr, Ident, LitStr, Token};
+
+use crate::units::{parse_unit, Unit};
+
+mod kw {
+    syn::custom_keyword!(model);
+    syn::custom_keyword!(param);
+    syn::custom_keyword!(input);
+    syn::custom_keyword!(state);
+    syn::custom_keyword!(der);
+    syn::custom_keyword!(output);
+}
+
+/// A top-level item.
+#[derive(Debug)]
+pub enum Item {
+    /// `use "path";`
+    Use(LitStr),
+    /// `fn name(args) [-> rets] { body }`
+    Fn(FnItem),
+    /// `model name { decls }`
+    Model(ModelItem),
+    /// `const name = expr [unit];` at file level (exported to importers).
+    Const(Decl),
+}
+
+/// A `fn` item: inlined at every call.
+#[derive(Debug)]
+pub struct FnItem {
+    /// Doc comment.
+    pub doc: String,
+    /// Name.
+    pub name: Ident,
+    /// Parameter names.
+    pub params: Vec<Ident>,
+    /// Names of the tuple results, when the fn returns a tuple.
+    pub rets: Option<Vec<Ident>>,
+    /// The body.
+    pub body: syn::Block,
+}
+
+/// A `model` item.
+#[derive(Debug)]
+pub struct ModelItem {
+    /// Doc comment.
+    pub doc: String,
+    /// Name.
+    pub name: Ident,
+    /// Declarations, in source order.
+    pub decls: Vec<Decl>,
+}
+
+/// The kind of a declaration.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DeclKind {
+    /// `const`: folded at codegen time.
+    Const,
+    /// `param`: runtime parameter with a default.
+    Param,
+    /// `input`: exogenous input.
+    Input,
+    /// `state`: state with an initial value.
+    State,
+    /// `let`: named intermediate.
+    Let,
+    /// `der`: time derivative of a state.
+    Der,
+    /// `output`: named output.
+    Output,
+}
+
+impl DeclKind {
+    /// The keyword.
+    pub fn keyword(self) -> &'static str {
+        match self {
+            DeclKind::Const => "const",
+            DeclKind::Param => "param",
+            DeclKind::Input => "input",
+            DeclKind::State => "state",
+            DeclKind::Let => "let",
+            DeclKind::Der => "der",
+            DeclKind::Output => "output",
+        }
+    }
+}
+
+/// A declaration inside a model (or a file-level `const`).
+#[derive(Debug)]
+pub struct Decl {
+    /// Doc comment.
+    pub doc: String,
+    /// Kind.
+    pub kind: DeclKind,
+    /// Declared names: one, or several for `let (a, b) = ...;`.
+    pub names: Vec<Ident>,
+    /// Whether the names were written as a tuple.
+    pub tuple: bool,
+    /// The expression (absent for `input`, optional for `state`).
+    pub expr: Option<Expr>,
+    /// The unit annotation.
+    pub unit: Option<Unit>,
+    /// Span of the keyword.
+    pub kw_span: Span,
+}
+
+/// A syntax error at a span.
+#[derive(Debug)]
+pub struct SyntaxError {
+    /// Where.
+    pub span: Span,
+    /// What.
+    pub message: String,
+}
+
+impl From<syn::Error> for SyntaxError {
+    fn from(e: syn::Error) -> Self {
+        SyntaxError {
+            span: e.span(),
+            message: e.to_string(),
+        }
+    }
+}
+
+/// Concatenates `#[doc = "..."]` attributes (from `///` comments).
+fn doc_of(attrs: &[Attribute]) -> syn::Result<String> {
+    let mut lines = Vec::new();
+    for a in attrs {
+        if a.path().is_ident("doc") {
+            if let syn::Meta::NameValue(nv) = &a.meta {
+                if let Expr::Lit(syn::ExprLit {
+                    lit: syn::Lit::Str(s),
+                    ..
+                }) = &nv.value
+                {
+                    let v = s.value();
+                    lines.push(v.strip_prefix(' ').unwrap_or(&v).to_string());
+                    continue;
+                }
+            }
+        }
+        return Err(syn::Error::new_spanned(
+            a,
+            "attributes are not part of the spec language (only `///` doc comments)",
+        ));
+    }
+    Ok(lines.join("\n"))
+}
+
+/// Splits a token stream into item chunks. `brace_ends` says whether a brace group
+/// ends the chunk (for `fn` and `model` items).
+fn chunks(ts: TokenStream, top_level: bool) -> Vec<Vec<TokenTree>> {
+    let mut out = Vec::new();
+    let mut cur: Vec<TokenTree> = Vec::new();
+    for tt in ts {
+        let ends = match &tt {
+            TokenTree::Punct(p) => p.as_char() == ';',
+            TokenTree::Group(g) => {
+                top_level && g.delimiter() == Delimiter::Brace && {
+                    // The first keyword after attributes decides.
+                    let kw = cur.iter().find_map(|t| match t {
+                        TokenTree::Ident(i) => Some(i.to_string()),
+                        _ => None,
+                    });
+                    matches!(kw.as_deref(), Some("fn" | "model"))
+                }
+            }
+            _ => false,
+        };
+        cur.push(tt);
+        if ends {
+            out.push(std::mem::take(&mut cur));
+        }
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
+fn last_span(chunk: &[TokenTree]) -> Span {
+    chunk.last().map_or_else(Span::call_site, |t| t.span())
+}
+
+/// Fixes an error located at the end of input (call-site span, line 0) to the chunk's
+/// last token.
+fn locate(mut e: SyntaxError, chunk: &[TokenTree]) -> SyntaxError {
+    if e.span.start().line == 0 {
+        e.span = last_span(chunk);
+    }
+    e
+}
+
+/// Parses a file's tokens into items, collecting every syntax error.
+pub fn parse_file(ts: TokenStream) -> (Vec<Item>, Vec<SyntaxError>) {
+    let mut items = Vec::new();
+    let mut errors = Vec::new();
+    for chunk in chunks(ts, true) {
+        let stream: TokenStream = chunk.iter().cloned().collect();
+        // A model body is split again so each declaration recovers on its own.
+        match (|input: ParseStream| parse_item(input, &mut errors)).parse2(stream) {
+            Ok(item) => items.push(item),
+            Err(e) => errors.push(locate(e.into(), &chunk)),
+        }
+    }
+    (items, errors)
+}
+
+fn parse_item(input: ParseStream, errors: &mut Vec<SyntaxError>) -> syn::Result<Item> {
+    let attrs = input.call(Attribute::parse_outer)?;
+    let doc = doc_of(&attrs)?;
+    if input.peek(Token![use]) {
+        input.parse::<Token![use]>()?;
+        let path: LitStr = input.parse()?;
+        input.parse::<Token![;]>()?;
+        Ok(Item::Use(path))
+    } else if input.peek(Token![fn]) {
+        input.parse::<Token![fn]>()?;
+        let name: Ident = input.parse()?;
+        let args;
+        syn::parenthesized!(args in input);
+        let params: Punctuated<Ident, Token![,]> = args.parse_terminated(Ident::parse, Token![,])?;
+        let rets = if input.peek(Token![->]) {
+            input.parse::<Token![->]>()?;
+            if input.peek(syn::token::Paren) {
+                let r;
+                syn::parenthesized!(r in input);
+                let names: Punctuated<Ident, Token![,]> =
+                    r.parse_terminated(Ident::parse, Token![,])?;
+                Some(names.into_iter().collect())
+            } else {
+                input.parse::<Ident>()?;
+                None
+            }
+        } else {
+            None
+        };
+        let body: syn::Block = input.parse()?;
+        Ok(Item::Fn(FnItem {
+            doc,
+            name,
+            params: params.into_iter().collect(),
+            rets,
+            body,
+        }))
+    } else if input.peek(kw::model) {
+        input.parse::<kw::model>()?;
+        let name: Ident = input.parse()?;
+        let body;
+        syn::braced!(body in input);
+        let inner: TokenStream = body.parse()?;
+        let mut decls = Vec::new();
+        for chunk in chunks(inner, false) {
+            let stream: TokenStream = chunk.iter().cloned().collect();
+            match (|i: ParseStream| parse_decl(i, Vec::new())).parse2(stream) {
+                Ok(d) => decls.push(d),
+                Err(e) => errors.push(locate(e.into(), &chunk)),
+            }
+        }
+        Ok(Item::Model(ModelItem { doc, name, decls }))
+    } else if input.peek(Token![const]) {
+        Ok(Item::Const(parse_decl(input, attrs)?))
+    } else {
+        Err(input.error("expected `use`, `fn`, `model` or `const`"))
+    }
+}
+
+fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
+    let mut attrs = outer;
+    attrs.extend(input.call(Attribute::parse_outer)?);
+    let doc = doc_of(&attrs)?;
+    let kw_span = input.span();
+    let kind = if input.peek(Token![const]) {
+        input.parse::<Token![const]>()?;
+        DeclKind::Const
+    } else if input.peek(kw::param) {
+        input.parse::<kw::param>()?;
+        DeclKind::Param
+    } else if input.peek(kw::input) {
+        input.parse::<kw::input>()?;
+        DeclKind::Input
+    } else if input.peek(kw::state) {
+        input.parse::<kw::state>()?;
+        DeclKind::State
+    } else if input.peek(Token![let]) {
+        input.parse::<Token![let]>()?;
+        DeclKind::Let
+    } else if input.peek(kw::der) {
+        input.parse::<kw::der>()?;
+        DeclKind::Der
+    } else if input.peek(kw::output) {
+        input.parse::<kw::output>()?;
+        DeclKind::Output
+    } else {
+        return Err(input.error(
+            "expected a declaration: `const`, `param`, `input`, `state`, `let`, `der` or `output`",
+        ));
+    };
+    let (names, tuple) = if kind == DeclKind::Let && input.peek(syn::token::Paren) {
+        let r;
+        syn::parenthesized!(r in input);
+        let names: Punctuated<Ident, Token![,]> = r.parse_terminated(Ident::parse, Token![,])?;
+        (names.into_iter().collect(), true)
+    } else {
+        (vec![input.parse::<Ident>()?], false)
+    };
+    let eq_span = input.span();
+    let has_eq = input.peek(Token![=]);
+    if has_eq {
+        input.parse::<Token![=]>()?;
+    }
+    // Everything up to `;`: the expression and an optional trailing `[unit]`.
+    let mut toks: Vec<TokenTree> = Vec::new();
+    while !input.is_empty() && !input.peek(Token![;]) {
+        toks.push(input.parse()?);
+    }
+    if input.is_empty() {
+        let span = toks.last().map_or(eq_span, |t| t.span());
+        return Err(syn::Error::new(span, "expected `;` after this declaration"));
+    }
+    input.parse::<Token![;]>()?;
+    let mut unit = None;
+    if let Some(TokenTree::Group(g)) = toks.last() {
+        if g.delimiter() == Delimiter::Bracket {
+            let g = g.clone();
+            toks.pop();
+            unit = Some(parse_unit(g.stream(), g.span()).map_err(|e| syn::Error::new(e.span, e.message))?);
+        }
+    }
+    let expr = if has_eq {
+        if toks.is_empty() {
+            return Err(syn::Error::new(eq_span, "expected an expression after `=`"));
+        }
+        let ts: TokenStream = toks.into_iter().collect();
+        Some(syn::parse2::<Expr>(ts)?)
+    } else {
+        if let Some(t) = toks.first() {
+            return Err(syn::Error::new(t.span(), format!("expected `=` or `;`, found `{t}`")));
+        }
+        None
+    };
+    let needs_expr = !matches!(kind, DeclKind::Input | DeclKind::State);
+    if needs_expr && expr.is_none() {
+        return Err(syn::Error::new(
+            eq_span,
+            format!("`{}` needs `= expression`", kind.keyword()),
+        ));
+    }
+    if kind == DeclKind::Input && expr.is_some() {
+        return Err(syn::Error::new(
+            eq_span,
+            "an `input` has no value in the spec: it is given at run time",
+        ));
+    }
+    Ok(Decl {
+        doc,
+        kind,
+        names,
+        tuple,
+        expr,
+        unit,
+        kw_span,
+    })
+}

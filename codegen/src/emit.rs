@@ -1,0 +1,595 @@
+//! Emission: the generated-API items as Rust tokens (`quote`), formatted by `prettyplease`.
+//!
+//! Every function body is straight-line code: one `let` per DAG node, in id order (a
+//! topological order), then the stores. A select becomes `if c { .. } else { .. }` whose
+//! blocks compute the nodes needed only by that branch, so the untaken branch costs
+//! nothing and cannot leak a NaN. Array indices are literals into fixed-size arrays:
+//! no bounds check at run time, no allocation, no panic.
+
+use std::collections::{HashMap, HashSet};
+
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::{format_ident, quote};
+
+use crate::ir::{Graph, Id, Node, Op1, Op2};
+use crate::lower::Var;
+use crate::Model;
+
+/// Where transcendental functions come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Math {
+    /// `f64` inherent methods (needs `std`).
+    #[default]
+    Std,
+    /// The `libm` crate (`no_std`).
+    Libm,
+}
+
+/// Emission options.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct EmitOptions {
+    /// Math library.
+    pub math: Math,
+}
+
+/// A float literal token (shortest round-trip form); non-finite values as `f64` consts.
+fn lit(v: f64) -> TokenStream {
+    if v.is_nan() {
+        return quote!(f64::NAN);
+    }
+    if v.is_infinite() {
+        return if v > 0.0 {
+            quote!(f64::INFINITY)
+        } else {
+            quote!((-f64::INFINITY))
+        };
+    }
+    let s = format!("{:?}", v.abs());
+    let l: Literal = s.parse().expect("a finite f64 prints as a float literal");
+    if v.is_sign_negative() {
+        quote!((-#l))
+    } else {
+        quote!(#l)
+    }
+}
+
+struct Fun<'a> {
+    g: &'a Graph,
+    m: &'a Model,
+    math: Math,
+    names: HashMap<Id, Ident>,
+    next: usize,
+}
+
+impl<'a> Fun<'a> {
+    fn new(m: &'a Model, math: Math) -> Self {
+        Fun {
+            g: &m.graph,
+            m,
+            math,
+            names: HashMap::new(),
+            next: 0,
+        }
+    }
+
+    /// The tokens of an operand: a leaf inline, else the temporary's name.
+    fn operand(&self, id: Id) -> TokenStream {
+        match self.g.node(id) {
+            Node::Const(b) => lit(f64::from_bits(b)),
+            Node::Bool(b) => quote!(#b),
+            Node::Time => quote!(t),
+            Node::State(i) => {
+                let i = Literal::usize_unsuffixed(i as usize);
+                quote!(x[#i])
+            }
+            Node::Input(i) => {
+                let i = Literal::usize_unsuffixed(i as usize);
+                quote!(u[#i])
+            }
+            Node::Param(i) => {
+                let f = Ident::new(&self.m.params[i as usize].name, Span::call_site());
+                quote!(p.#f)
+            }
+            Node::Arg(_) => quote!(f64::NAN),
+            _ => {
+                let n = &self.names[&id];
+                quote!(#n)
+            }
+        }
+    }
+
+    fn func1(&self, op: Op1, a: TokenStream) -> TokenStream {
+        let (std, libm) = match op {
+            Op1::Neg => return quote!(-#a),
+            Op1::Not => return quote!(!#a),
+            // In `core`: no libm needed.
+            Op1::Abs => return quote!(f64::abs(#a)),
+            Op1::Signum => return quote!(f64::signum(#a)),
+            Op1::Sin => ("sin", "sin"),
+            Op1::Cos => ("cos", "cos"),
+            Op1::Tan => ("tan", "tan"),
+            Op1::Asin => ("asin", "asin"),
+            Op1::Acos => ("acos", "acos"),
+            Op1::Atan => ("atan", "atan"),
+            Op1::Sinh => ("sinh", "sinh"),
+            Op1::Cosh => ("cosh", "cosh"),
+            Op1::Tanh => ("tanh", "tanh"),
+            Op1::Exp => ("exp", "exp"),
+            Op1::Ln => ("ln", "log"),
+            Op1::Log10 => ("log10", "log10"),
+            Op1::Sqrt => ("sqrt", "sqrt"),
+        };
+        match self.math {
+            Math::Std => {
+                let f = format_ident!("{}", std);
+                quote!(f64::#f(#a))
+            }
+            Math::Libm => {
+                let f = format_ident!("{}", libm);
+                quote!(libm::#f(#a))
+            }
+        }
+    }
+
+    fn expr(&self, id: Id) -> TokenStream {
+        let o = |x: Id| self.operand(x);
+        match self.g.node(id) {
+            Node::Un(op, a) => self.func1(op, o(a)),
+            Node::Bin(op, a, b) => {
+                let (a, b) = (o(a), o(b));
+                let libm = self.math == Math::Libm;
+                match op {
+                    Op2::Add => quote!(#a + #b),
+                    Op2::Sub => quote!(#a - #b),
+                    Op2::Mul => quote!(#a * #b),
+                    Op2::Div => quote!(#a / #b),
+                    Op2::Lt => quote!(#a < #b),
+                    Op2::Le => quote!(#a <= #b),
+                    Op2::Gt => quote!(#a > #b),
+                    Op2::Ge => quote!(#a >= #b),
+                    Op2::Eq => quote!(#a == #b),
+                    Op2::Ne => quote!(#a != #b),
+                    Op2::And => quote!(#a && #b),
+                    Op2::Or => quote!(#a || #b),
+                    Op2::Min => quote!(f64::min(#a, #b)),
+                    Op2::Max => quote!(f64::max(#a, #b)),
+                    Op2::Pow if libm => quote!(libm::pow(#a, #b)),
+                    Op2::Pow => quote!(f64::powf(#a, #b)),
+                    Op2::Atan2 if libm => quote!(libm::atan2(#a, #b)),
+                    Op2::Atan2 => quote!(f64::atan2(#a, #b)),
+                    Op2::Hypot if libm => quote!(libm::hypot(#a, #b)),
+                    Op2::Hypot => quote!(f64::hypot(#a, #b)),
+                }
+            }
+            Node::Powi(a, n) => {
+                let a = o(a);
+                match self.math {
+                    Math::Std => {
+                        let n = Literal::i32_unsuffixed(n);
+                        quote!(f64::powi(#a, #n))
+                    }
+                    Math::Libm => match n {
+                        0 => quote!(1.0),
+                        2 => quote!(#a * #a),
+                        3 => quote!(#a * #a * #a),
+                        -1 => quote!(1.0 / #a),
+                        -2 => quote!(1.0 / (#a * #a)),
+                        _ => {
+                            let n = lit(f64::from(n));
+                            quote!(libm::pow(#a, #n))
+                        }
+                    },
+                }
+            }
+            Node::Select(..) => unreachable!("selects are emitted as blocks"),
+            _ => self.operand(id),
+        }
+    }
+
+    fn fresh(&mut self, id: Id) -> Ident {
+        let n = format_ident!("w{}", self.next);
+        self.next += 1;
+        self.names.insert(id, n.clone());
+        n
+    }
+
+    /// The nodes computed unconditionally for `roots`, given those already `avail`:
+    /// reachable without entering a select's branch, in id (topological) order.
+    fn unconditional(&self, roots: &[Id], avail: &HashSet<Id>) -> Vec<Id> {
+        let mut seen = HashSet::new();
+        let mut stack: Vec<Id> = roots.to_vec();
+        while let Some(id) = stack.pop() {
+            let n = self.g.node(id);
+            if n.is_leaf() || avail.contains(&id) || !seen.insert(id) {
+                continue;
+            }
+            match n {
+                Node::Select(c, _, _) => stack.push(c),
+                _ => stack.extend(n.children()),
+            }
+        }
+        let mut v: Vec<Id> = seen.into_iter().collect();
+        v.sort();
+        v
+    }
+
+    /// Statements computing `roots`; `tail` is left unbound and returned as an
+    /// expression (the value of a branch block).
+    fn block(
+        &mut self,
+        roots: &[Id],
+        avail: &HashSet<Id>,
+        tail: Option<Id>,
+    ) -> (Vec<TokenStream>, Option<TokenStream>) {
+        let nodes = self.unconditional(roots, avail);
+        let mut inner: HashSet<Id> = avail.clone();
+        inner.extend(nodes.iter().copied());
+        let mut stmts = Vec::new();
+        let mut tail_expr = None;
+        for id in nodes {
+            let value = if let Node::Select(c, a, b) = self.g.node(id) {
+                let cond = self.operand(c);
+                let (sa, ta) = self.block(&[a], &inner, Some(a));
+                let (sb, tb) = self.block(&[b], &inner, Some(b));
+                quote!(if #cond { #(#sa)* #ta } else { #(#sb)* #tb })
+            } else {
+                self.expr(id)
+            };
+            if Some(id) == tail {
+                tail_expr = Some(value);
+            } else {
+                let n = self.fresh(id);
+                stmts.push(quote!(let #n = #value;));
+            }
+        }
+        let tail_expr = tail_expr.or_else(|| tail.map(|t| self.operand(t)));
+        (stmts, tail_expr)
+    }
+}
+
+/// Which of `t`, `x`, `u`, `p` the nodes reachable from `roots` read.
+fn reads(g: &Graph, roots: &[Id]) -> [bool; 4] {
+    let mut r = [false; 4];
+    for id in g.reachable(roots) {
+        match g.node(id) {
+            Node::Time => r[0] = true,
+            Node::State(_) => r[1] = true,
+            Node::Input(_) => r[2] = true,
+            Node::Param(_) => r[3] = true,
+            _ => {}
+        }
+    }
+    r
+}
+
+/// A store: an lvalue and the node whose value goes there.
+struct Store {
+    target: TokenStream,
+    value: Id,
+}
+
+/// The body of a function that evaluates `stores` (plus a prologue, e.g. zero-fill).
+fn body(m: &Model, math: Math, prologue: TokenStream, stores: &[Store]) -> TokenStream {
+    let roots: Vec<Id> = stores.iter().map(|s| s.value).collect();
+    let mut f = Fun::new(m, math);
+    let (stmts, _) = f.block(&roots, &HashSet::new(), None);
+    let writes = stores.iter().map(|s| {
+        let t = &s.target;
+        let v = f.operand(s.value);
+        quote!(#t = #v;)
+    });
+    let used = reads(&m.graph, &roots);
+    let unused = ["t", "x", "u", "p"]
+        .iter()
+        .zip(used)
+        .filter(|(_, u)| !u)
+        .map(|(n, _)| {
+            let n = format_ident!("{}", n);
+            quote!(let _ = #n;)
+        });
+    quote! {
+        #(#unused)*
+        #prologue
+        #(#stmts)*
+        #(#writes)*
+    }
+}
+
+fn idx(i: usize) -> Literal {
+    Literal::usize_unsuffixed(i)
+}
+
+fn rhs_stores(m: &Model) -> Vec<Store> {
+    m.rhs
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            let i = idx(i);
+            Store {
+                target: quote!(dx[#i]),
+                value: v,
+            }
+        })
+        .collect()
+}
+
+fn jac_stores(m: &Model, sparse: bool) -> Vec<Store> {
+    m.jac
+        .iter()
+        .enumerate()
+        .map(|(k, &(i, j, v))| {
+            let target = if sparse {
+                let k = idx(k);
+                quote!(vals[#k])
+            } else {
+                let (i, j) = (idx(i), idx(j));
+                quote!(jac[#i][#j])
+            };
+            Store { target, value: v }
+        })
+        .collect()
+}
+
+fn doc_list(title: &str, vars: &[Var], with_value: bool) -> String {
+    if vars.is_empty() {
+        return format!("{title}: none.\n");
+    }
+    let mut s = format!("{title}:\n\n");
+    for (i, v) in vars.iter().enumerate() {
+        let unit = if v.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" [{}]", v.unit)
+        };
+        let value = if with_value {
+            format!(" = {:?}", v.value)
+        } else {
+            String::new()
+        };
+        let doc = if v.doc.is_empty() {
+            String::new()
+        } else {
+            format!(": {}", v.doc.replace('\n', " "))
+        };
+        s.push_str(&format!("{i}. `{}`{unit}{value}{doc}\n", v.name));
+    }
+    s
+}
+
+fn str_array(items: impl Iterator<Item = String>) -> TokenStream {
+    let items: Vec<String> = items.collect();
+    quote!([#(#items),*])
+}
+
+/// The items of the generated API for `m`, as tokens.
+pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
+    let math = opts.math;
+    let (ns, ni, np, no) = (
+        m.states.len(),
+        m.inputs.len(),
+        m.params.len(),
+        m.outputs.len(),
+    );
+    let state_names = str_array(m.states.iter().map(|v| v.name.clone()));
+    let state_units = str_array(m.states.iter().map(|v| v.unit.clone()));
+    let input_names = str_array(m.inputs.iter().map(|v| v.name.clone()));
+    let input_units = str_array(m.inputs.iter().map(|v| v.unit.clone()));
+    let param_names = str_array(m.params.iter().map(|v| v.name.clone()));
+    let param_units = str_array(m.params.iter().map(|v| v.unit.clone()));
+    let output_names = str_array(m.outputs.iter().map(|v| v.name.clone()));
+    let output_units = str_array(m.outputs.iter().map(|v| v.unit.clone()));
+    let x0 = m.states.iter().map(|v| lit(v.value));
+    let p0: Vec<TokenStream> = m.params.iter().map(|v| lit(v.value)).collect();
+    let fields: Vec<Ident> = m
+        .params
+        .iter()
+        .map(|v| Ident::new(&v.name, Span::call_site()))
+        .collect();
+    let field_docs = m.params.iter().map(|v| {
+        let unit = if v.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" [{}]", v.unit)
+        };
+        let doc = if v.doc.is_empty() {
+            v.name.clone()
+        } else {
+            v.doc.replace('\n', " ")
+        };
+        format!(" {doc}{unit}; default {:?}.", v.value)
+    });
+    let idxs: Vec<Literal> = (0..np).map(idx).collect();
+    let nnz = idx(m.jac.len());
+    let (ns, ni, np_lit, no) = (idx(ns), idx(ni), idx(np), idx(no));
+    let pattern = m.jac.iter().map(|&(i, j, _)| {
+        let (i, j) = (idx(i), idx(j));
+        quote!((#i, #j))
+    });
+
+    let zero_jac = quote!(*jac = [[0.0; N_STATES]; N_STATES];);
+    let zero_b = quote!(*b = [[0.0; N_INPUTS]; N_STATES];);
+    let rhs_body = body(m, math, quote!(), &rhs_stores(m));
+    let jac_body = body(m, math, zero_jac.clone(), &jac_stores(m, false));
+    let jac_sparse_body = body(m, math, quote!(), &jac_stores(m, true));
+    let ib_stores: Vec<Store> = m
+        .input_jac
+        .iter()
+        .map(|&(i, j, v)| {
+            let (i, j) = (idx(i), idx(j));
+            Store {
+                target: quote!(b[#i][#j]),
+                value: v,
+            }
+        })
+        .collect();
+    let ib_body = body(m, math, zero_b, &ib_stores);
+    let out_stores: Vec<Store> = m
+        .output_ids
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            let i = idx(i);
+            Store {
+                target: quote!(y[#i]),
+                value: v,
+            }
+        })
+        .collect();
+    let out_body = body(m, math, quote!(), &out_stores);
+    let mut both = rhs_stores(m);
+    both.extend(jac_stores(m, false));
+    let both_body = body(m, math, zero_jac, &both);
+    let mut both_sparse = rhs_stores(m);
+    both_sparse.extend(jac_stores(m, true));
+    let both_sparse_body = body(m, math, quote!(), &both_sparse);
+
+    let args = quote!(t: f64, x: &[f64; N_STATES], u: &[f64; N_INPUTS], p: &Params);
+    quote! {
+        /// Number of states.
+        pub const N_STATES: usize = #ns;
+        /// Number of inputs.
+        pub const N_INPUTS: usize = #ni;
+        /// Number of parameters.
+        pub const N_PARAMS: usize = #np_lit;
+        /// Number of outputs.
+        pub const N_OUTPUTS: usize = #no;
+        /// State names, in the order of `x`.
+        pub const STATE_NAMES: [&str; N_STATES] = #state_names;
+        /// State units (empty when not annotated).
+        pub const STATE_UNITS: [&str; N_STATES] = #state_units;
+        /// Input names, in the order of `u`.
+        pub const INPUT_NAMES: [&str; N_INPUTS] = #input_names;
+        /// Input units.
+        pub const INPUT_UNITS: [&str; N_INPUTS] = #input_units;
+        /// Parameter names, in the order of `Params::to_array`.
+        pub const PARAM_NAMES: [&str; N_PARAMS] = #param_names;
+        /// Parameter units.
+        pub const PARAM_UNITS: [&str; N_PARAMS] = #param_units;
+        /// Output names, in the order of `y`.
+        pub const OUTPUT_NAMES: [&str; N_OUTPUTS] = #output_names;
+        /// Output units.
+        pub const OUTPUT_UNITS: [&str; N_OUTPUTS] = #output_units;
+        /// Initial state from the spec.
+        pub const X0: [f64; N_STATES] = [#(#x0),*];
+        /// Default parameter values from the spec, in the order of `PARAM_NAMES`.
+        pub const PARAM_DEFAULTS: [f64; N_PARAMS] = [#(#p0),*];
+        /// Number of structural non-zeros of the state Jacobian.
+        pub const JAC_NNZ: usize = #nnz;
+        /// `(row, column)` of each structural non-zero, row-major; the order of `vals`.
+        pub const JAC_PATTERN: [(usize, usize); JAC_NNZ] = [#(#pattern),*];
+
+        /// Runtime parameters.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Params {
+            #(#[doc = #field_docs] pub #fields: f64,)*
+        }
+
+        impl Params {
+            /// The spec's default values.
+            pub const DEFAULT: Params = Params { #(#fields: #p0,)* };
+
+            /// The values in the order of `PARAM_NAMES`.
+            pub const fn to_array(&self) -> [f64; N_PARAMS] {
+                [#(self.#fields),*]
+            }
+
+            /// Parameters from values in the order of `PARAM_NAMES`.
+            pub const fn from_array(a: &[f64; N_PARAMS]) -> Self {
+                let _ = a;
+                Params { #(#fields: a[#idxs],)* }
+            }
+        }
+
+        impl Default for Params {
+            fn default() -> Self {
+                Self::DEFAULT
+            }
+        }
+
+        /// Right-hand side: `dx[i]` = time derivative of state `i`.
+        pub fn rhs(#args, dx: &mut [f64; N_STATES]) {
+            #rhs_body
+        }
+
+        /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
+        pub fn jacobian(#args, jac: &mut [[f64; N_STATES]; N_STATES]) {
+            #jac_body
+        }
+
+        /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
+        pub fn jacobian_sparse(#args, vals: &mut [f64; JAC_NNZ]) {
+            #jac_sparse_body
+        }
+
+        /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
+        pub fn input_jacobian(#args, b: &mut [[f64; N_INPUTS]; N_STATES]) {
+            #ib_body
+        }
+
+        /// Outputs: `y[i]` = output `i`.
+        pub fn outputs(#args, y: &mut [f64; N_OUTPUTS]) {
+            #out_body
+        }
+
+        /// `rhs` and `jacobian` in one pass, sharing their common work.
+        pub fn rhs_and_jacobian(#args, dx: &mut [f64; N_STATES], jac: &mut [[f64; N_STATES]; N_STATES]) {
+            #both_body
+        }
+
+        /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
+        pub fn rhs_and_jacobian_sparse(#args, dx: &mut [f64; N_STATES], vals: &mut [f64; JAC_NNZ]) {
+            #both_sparse_body
+        }
+    }
+}
+
+fn module_doc(m: &Model) -> String {
+    let mut s = String::new();
+    if !m.doc.is_empty() {
+        s.push_str(&m.doc);
+        s.push_str("\n\n");
+    }
+    s.push_str(&format!(
+        "Generated by symdyn from `{}`: do not edit; edit the spec and rebuild.\n\n",
+        m.spec_name
+    ));
+    s.push_str(&doc_list("States (`x`)", &m.states, true));
+    s.push('\n');
+    s.push_str(&doc_list("Inputs (`u`)", &m.inputs, false));
+    s.push('\n');
+    s.push_str(&doc_list("Parameters (`Params`)", &m.params, true));
+    s.push('\n');
+    s.push_str(&doc_list("Outputs (`y`)", &m.outputs, false));
+    s
+}
+
+fn inner_attrs(m: &Model) -> TokenStream {
+    let doc = module_doc(m);
+    let lines = doc.lines().map(|l| format!(" {l}"));
+    quote! {
+        #(#![doc = #lines])*
+        // Generated straight-line code: names follow the spec, and lints about style of
+        // machine-written arithmetic do not apply.
+        #![allow(non_snake_case, unused_parens, clippy::all)]
+    }
+}
+
+fn format(ts: TokenStream) -> String {
+    let file: syn::File = syn::parse2(ts).expect("emitted tokens form a valid Rust file");
+    prettyplease::unparse(&file)
+}
+
+/// A standalone file: the items at top level, ready for `#[path = "OUT.rs"] mod NAME;`.
+pub fn standalone(m: &Model, opts: &EmitOptions) -> String {
+    let attrs = inner_attrs(m);
+    let items = items(m, opts);
+    format(quote! { #attrs #items })
+}
+
+/// The items wrapped in `pub mod NAME { ... }`, for the `symdyn-models` crate.
+pub fn module(m: &Model, opts: &EmitOptions) -> String {
+    let attrs = inner_attrs(m);
+    let items = items(m, opts);
+    let name = Ident::new(&m.name, Span::call_site());
+    format(quote! { pub mod #name { #attrs #items } })
+}

@@ -1,0 +1,625 @@
+//! The expression IR: a hash-consed DAG of scalar operations, and its interpreter.
+//!
+//! Every model artifact (rhs, Jacobians, outputs) is a set of roots in one [`Graph`].
+//! Nodes are interned, so an identical sub-expression is one node: common-subexpression
+//! elimination is a property of construction, not a pass. Children always have smaller
+//! ids than their parents, so id order is a topological order.
+//!
+//! The builder methods fold constants and apply only identities that are exact in
+//! IEEE-754 (`x*1`, `x/1`, `--x`, `x-(+0)`, `x+(-0)`, `a+(-b) = a-b`, ...). `x*0` and `x-x`
+//! are *not* folded: they are wrong for infinities and NaN.
+
+use std::collections::HashMap;
+
+/// Index of a node in a [`Graph`].
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
+pub struct Id(pub u32);
+
+impl Id {
+    /// The index as `usize`.
+    pub fn idx(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// Unary operations.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
+pub enum Op1 {
+    /// `-x`
+    Neg,
+    /// `sin x`
+    Sin,
+    /// `cos x`
+    Cos,
+    /// `tan x`
+    Tan,
+    /// `asin x`
+    Asin,
+    /// `acos x`
+    Acos,
+    /// `atan x`
+    Atan,
+    /// `sinh x`
+    Sinh,
+    /// `cosh x`
+    Cosh,
+    /// `tanh x`
+    Tanh,
+    /// `exp x`
+    Exp,
+    /// natural logarithm
+    Ln,
+    /// base-10 logarithm
+    Log10,
+    /// `sqrt x`
+    Sqrt,
+    /// `|x|`
+    Abs,
+    /// Rust's `f64::signum` (±1 by the sign bit, NaN for NaN)
+    Signum,
+    /// boolean not
+    Not,
+}
+
+/// Binary operations.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
+pub enum Op2 {
+    /// `a + b`
+    Add,
+    /// `a - b`
+    Sub,
+    /// `a * b`
+    Mul,
+    /// `a / b`
+    Div,
+    /// `a.powf(b)`
+    Pow,
+    /// `a.atan2(b)` (a = y, b = x)
+    Atan2,
+    /// `a.hypot(b)`
+    Hypot,
+    /// `a.min(b)` (IEEE minNum: a NaN operand yields the other)
+    Min,
+    /// `a.max(b)` (IEEE maxNum)
+    Max,
+    /// `a < b`
+    Lt,
+    /// `a <= b`
+    Le,
+    /// `a > b`
+    Gt,
+    /// `a >= b`
+    Ge,
+    /// `a == b`
+    Eq,
+    /// `a != b`
+    Ne,
+    /// boolean and
+    And,
+    /// boolean or
+    Or,
+}
+
+impl Op2 {
+    /// Whether the operation yields a boolean.
+    pub fn is_bool(self) -> bool {
+        matches!(
+            self,
+            Op2::Lt | Op2::Le | Op2::Gt | Op2::Ge | Op2::Eq | Op2::Ne | Op2::And | Op2::Or
+        )
+    }
+
+    /// Whether swapping the operands is exact (IEEE-754 `+`, `*`, minNum, maxNum are
+    /// commutative), so operands can be put in canonical order for better sharing.
+    fn is_commutative(self) -> bool {
+        matches!(
+            self,
+            Op2::Add | Op2::Mul | Op2::Hypot | Op2::Eq | Op2::Ne | Op2::And | Op2::Or
+        )
+    }
+}
+
+/// One node of the DAG.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
+pub enum Node {
+    /// A numeric constant, stored as its bit pattern so the node can be hashed.
+    Const(u64),
+    /// A boolean constant.
+    Bool(bool),
+    /// Time `t`.
+    Time,
+    /// State `x[i]`.
+    State(u32),
+    /// Input `u[i]`.
+    Input(u32),
+    /// Parameter `i` (a field of `Params`).
+    Param(u32),
+    /// Placeholder for a `fn` argument while a `fn` body is checked on its own.
+    Arg(u32),
+    /// Unary operation.
+    Un(Op1, Id),
+    /// Binary operation.
+    Bin(Op2, Id, Id),
+    /// `x.powi(n)`
+    Powi(Id, i32),
+    /// `if c { a } else { b }`: only the taken branch is evaluated.
+    Select(Id, Id, Id),
+}
+
+impl Node {
+    /// The children of the node, in order.
+    pub fn children(&self) -> impl Iterator<Item = Id> {
+        let (a, b, c) = match *self {
+            Node::Un(_, a) | Node::Powi(a, _) => (Some(a), None, None),
+            Node::Bin(_, a, b) => (Some(a), Some(b), None),
+            Node::Select(c, a, b) => (Some(c), Some(a), Some(b)),
+            _ => (None, None, None),
+        };
+        a.into_iter().chain(b).chain(c)
+    }
+
+    /// Whether the node is a leaf (constant, time, state, input, parameter).
+    pub fn is_leaf(&self) -> bool {
+        matches!(
+            self,
+            Node::Const(_)
+                | Node::Bool(_)
+                | Node::Time
+                | Node::State(_)
+                | Node::Input(_)
+                | Node::Param(_)
+                | Node::Arg(_)
+        )
+    }
+}
+
+/// A hash-consed expression DAG.
+#[derive(Clone, Debug)]
+pub struct Graph {
+    nodes: Vec<Node>,
+    is_bool: Vec<bool>,
+    memo: HashMap<Node, Id>,
+    /// When false, no folding and no hash-consing: the graph keeps the expressions as
+    /// written (used to count operations "as parsed").
+    optimise: bool,
+}
+
+impl Default for Graph {
+    fn default() -> Self {
+        Self::new(true)
+    }
+}
+
+/// The values the interpreter reads leaves from.
+#[derive(Clone, Copy, Debug)]
+pub struct Env<'a> {
+    /// Time.
+    pub t: f64,
+    /// States.
+    pub x: &'a [f64],
+    /// Inputs.
+    pub u: &'a [f64],
+    /// Parameters, in declaration order.
+    pub p: &'a [f64],
+}
+
+impl Graph {
+    /// A new graph; `optimise` turns folding and hash-consing on.
+    pub fn new(optimise: bool) -> Self {
+        Graph {
+            nodes: Vec::new(),
+            is_bool: Vec::new(),
+            memo: HashMap::new(),
+            optimise,
+        }
+    }
+
+    /// Whether folding and hash-consing are on.
+    pub fn optimising(&self) -> bool {
+        self.optimise
+    }
+
+    /// Number of nodes.
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Whether the graph has no nodes.
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// The node with id `id`.
+    pub fn node(&self, id: Id) -> Node {
+        self.nodes[id.idx()]
+    }
+
+    /// Whether `id` yields a boolean.
+    pub fn is_bool(&self, id: Id) -> bool {
+        self.is_bool[id.idx()]
+    }
+
+    /// The numeric constant at `id`, if it is one.
+    pub fn as_const(&self, id: Id) -> Option<f64> {
+        match self.nodes[id.idx()] {
+            Node::Const(b) => Some(f64::from_bits(b)),
+            _ => None,
+        }
+    }
+
+    /// Whether `id` is the constant zero (either sign): an identically zero expression.
+    pub fn is_zero(&self, id: Id) -> bool {
+        self.as_const(id) == Some(0.0)
+    }
+
+    fn intern(&mut self, n: Node) -> Id {
+        if self.optimise {
+            if let Some(&id) = self.memo.get(&n) {
+                return id;
+            }
+        }
+        let b = match n {
+            Node::Bool(_) => true,
+            Node::Un(Op1::Not, _) => true,
+            Node::Bin(op, _, _) => op.is_bool(),
+            Node::Select(_, a, _) => self.is_bool[a.idx()],
+            _ => false,
+        };
+        let id = Id(self.nodes.len() as u32);
+        self.nodes.push(n);
+        self.is_bool.push(b);
+        if self.optimise {
+            self.memo.insert(n, id);
+        }
+        id
+    }
+
+    /// A numeric constant.
+    pub fn constant(&mut self, v: f64) -> Id {
+        self.intern(Node::Const(v.to_bits()))
+    }
+
+    /// A boolean constant.
+    pub fn boolean(&mut self, v: bool) -> Id {
+        self.intern(Node::Bool(v))
+    }
+
+    /// A leaf node (time, state, input, parameter or fn argument).
+    pub fn leaf(&mut self, n: Node) -> Id {
+        debug_assert!(n.is_leaf());
+        self.intern(n)
+    }
+
+    fn cbool(&self, id: Id) -> Option<bool> {
+        match self.nodes[id.idx()] {
+            Node::Bool(b) => Some(b),
+            _ => None,
+        }
+    }
+
+    /// A unary operation, folded where exact.
+    pub fn un(&mut self, op: Op1, a: Id) -> Id {
+        if self.optimise {
+            if op == Op1::Not {
+                if let Some(b) = self.cbool(a) {
+                    return self.boolean(!b);
+                }
+                if let Node::Un(Op1::Not, inner) = self.node(a) {
+                    return inner;
+                }
+            } else if let Some(v) = self.as_const(a) {
+                return self.constant(eval1(op, v));
+            }
+            if op == Op1::Neg {
+                if let Node::Un(Op1::Neg, inner) = self.node(a) {
+                    return inner;
+                }
+            }
+            if op == Op1::Abs {
+                match self.node(a) {
+                    Node::Un(Op1::Abs, _) => return a,
+                    // |-x| = |x| exactly.
+                    Node::Un(Op1::Neg, inner) => return self.un(Op1::Abs, inner),
+                    _ => {}
+                }
+            }
+        }
+        self.intern(Node::Un(op, a))
+    }
+
+    /// A binary operation, folded where exact.
+    pub fn bin(&mut self, op: Op2, a: Id, b: Id) -> Id {
+        if !self.optimise {
+            return self.intern(Node::Bin(op, a, b));
+        }
+        if let (Some(x), Some(y)) = (self.as_const(a), self.as_const(b)) {
+            let v = eval2(op, x, y);
+            return if op.is_bool() {
+                self.boolean(v != 0.0)
+            } else {
+                self.constant(v)
+            };
+        }
+        let ca = self.as_const(a);
+        let cb = self.as_const(b);
+        match op {
+            Op2::Add => {
+                if cb.is_some_and(|v| v == 0.0 && v.is_sign_negative()) {
+                    return a;
+                }
+                if ca.is_some_and(|v| v == 0.0 && v.is_sign_negative()) {
+                    return b;
+                }
+                if let Node::Un(Op1::Neg, nb) = self.node(b) {
+                    return self.bin(Op2::Sub, a, nb);
+                }
+                if let Node::Un(Op1::Neg, na) = self.node(a) {
+                    return self.bin(Op2::Sub, b, na);
+                }
+            }
+            Op2::Sub => {
+                if cb.is_some_and(|v| v == 0.0 && v.is_sign_positive()) {
+                    return a;
+                }
+                if let Node::Un(Op1::Neg, nb) = self.node(b) {
+                    return self.bin(Op2::Add, a, nb);
+                }
+                if let Some(v) = cb {
+                    // a - c = a + (-c) exactly; keeps constants on one side for sharing.
+                    if v != 0.0 {
+                        let nc = self.constant(-v);
+                        return self.bin(Op2::Add, a, nc);
+                    }
+                }
+            }
+            Op2::Mul => {
+                if cb == Some(1.0) {
+                    return a;
+                }
+                if ca == Some(1.0) {
+                    return b;
+                }
+                if cb == Some(-1.0) {
+                    return self.un(Op1::Neg, a);
+                }
+                if ca == Some(-1.0) {
+                    return self.un(Op1::Neg, b);
+                }
+            }
+            Op2::Div => {
+                if cb == Some(1.0) {
+                    return a;
+                }
+                if cb == Some(-1.0) {
+                    return self.un(Op1::Neg, a);
+                }
+            }
+            Op2::Pow => {
+                if cb == Some(1.0) {
+                    return a;
+                }
+            }
+            Op2::And | Op2::Or => {
+                let is_and = op == Op2::And;
+                for (x, y) in [(a, b), (b, a)] {
+                    if let Some(v) = self.cbool(x) {
+                        return if v == is_and { y } else { self.boolean(v) };
+                    }
+                }
+            }
+            _ => {}
+        }
+        let (a, b) = if op.is_commutative() && b < a {
+            (b, a)
+        } else {
+            (a, b)
+        };
+        self.intern(Node::Bin(op, a, b))
+    }
+
+    /// `a.powi(n)`, folded where exact.
+    pub fn powi(&mut self, a: Id, n: i32) -> Id {
+        if self.optimise {
+            if n == 1 {
+                return a;
+            }
+            if let Some(v) = self.as_const(a) {
+                return self.constant(v.powi(n));
+            }
+        }
+        self.intern(Node::Powi(a, n))
+    }
+
+    /// `if c { a } else { b }`.
+    pub fn select(&mut self, c: Id, a: Id, b: Id) -> Id {
+        if self.optimise {
+            if let Some(v) = self.cbool(c) {
+                return if v { a } else { b };
+            }
+            if a == b {
+                return a;
+            }
+        }
+        self.intern(Node::Select(c, a, b))
+    }
+
+    /// Shorthands used by differentiation.
+    pub fn add(&mut self, a: Id, b: Id) -> Id {
+        self.bin(Op2::Add, a, b)
+    }
+    /// `a - b`
+    pub fn sub(&mut self, a: Id, b: Id) -> Id {
+        self.bin(Op2::Sub, a, b)
+    }
+    /// `a * b`
+    pub fn mul(&mut self, a: Id, b: Id) -> Id {
+        self.bin(Op2::Mul, a, b)
+    }
+    /// `a / b`
+    pub fn div(&mut self, a: Id, b: Id) -> Id {
+        self.bin(Op2::Div, a, b)
+    }
+    /// `-a`
+    pub fn neg(&mut self, a: Id) -> Id {
+        self.un(Op1::Neg, a)
+    }
+
+    /// Evaluates `roots` at `env`, evaluating only the taken branch of every select.
+    /// Booleans evaluate to 1.0 / 0.0.
+    pub fn eval(&self, roots: &[Id], env: &Env) -> Vec<f64> {
+        let mut memo: Vec<Option<f64>> = vec![None; self.nodes.len()];
+        roots
+            .iter()
+            .map(|&r| self.eval_node(r, env, &mut memo))
+            .collect()
+    }
+
+    fn eval_node(&self, id: Id, env: &Env, memo: &mut [Option<f64>]) -> f64 {
+        if let Some(v) = memo[id.idx()] {
+            return v;
+        }
+        let v = match self.nodes[id.idx()] {
+            Node::Const(b) => f64::from_bits(b),
+            Node::Bool(b) => f64::from(u8::from(b)),
+            Node::Time => env.t,
+            Node::State(i) => env.x[i as usize],
+            Node::Input(i) => env.u[i as usize],
+            Node::Param(i) => env.p[i as usize],
+            Node::Arg(_) => f64::NAN,
+            Node::Un(op, a) => eval1(op, self.eval_node(a, env, memo)),
+            Node::Bin(op, a, b) => {
+                let x = self.eval_node(a, env, memo);
+                let y = self.eval_node(b, env, memo);
+                eval2(op, x, y)
+            }
+            Node::Powi(a, n) => self.eval_node(a, env, memo).powi(n),
+            Node::Select(c, a, b) => {
+                if self.eval_node(c, env, memo) != 0.0 {
+                    self.eval_node(a, env, memo)
+                } else {
+                    self.eval_node(b, env, memo)
+                }
+            }
+        };
+        memo[id.idx()] = Some(v);
+        v
+    }
+
+    /// All nodes reachable from `roots` (through both branches of selects), in id order.
+    pub fn reachable(&self, roots: &[Id]) -> Vec<Id> {
+        let mut seen = vec![false; self.nodes.len()];
+        let mut stack: Vec<Id> = roots.to_vec();
+        while let Some(id) = stack.pop() {
+            if std::mem::replace(&mut seen[id.idx()], true) {
+                continue;
+            }
+            stack.extend(self.nodes[id.idx()].children());
+        }
+        (0..self.nodes.len())
+            .filter(|&i| seen[i])
+            .map(|i| Id(i as u32))
+            .collect()
+    }
+}
+
+fn b2f(b: bool) -> f64 {
+    f64::from(u8::from(b))
+}
+
+/// The value of a unary operation, with the same semantics as the generated code.
+pub fn eval1(op: Op1, v: f64) -> f64 {
+    match op {
+        Op1::Neg => -v,
+        Op1::Sin => v.sin(),
+        Op1::Cos => v.cos(),
+        Op1::Tan => v.tan(),
+        Op1::Asin => v.asin(),
+        Op1::Acos => v.acos(),
+        Op1::Atan => v.atan(),
+        Op1::Sinh => v.sinh(),
+        Op1::Cosh => v.cosh(),
+        Op1::Tanh => v.tanh(),
+        Op1::Exp => v.exp(),
+        Op1::Ln => v.ln(),
+        Op1::Log10 => v.log10(),
+        Op1::Sqrt => v.sqrt(),
+        Op1::Abs => v.abs(),
+        Op1::Signum => v.signum(),
+        Op1::Not => b2f(v == 0.0),
+    }
+}
+
+/// The value of a binary operation, with the same semantics as the generated code.
+pub fn eval2(op: Op2, x: f64, y: f64) -> f64 {
+    match op {
+        Op2::Add => x + y,
+        Op2::Sub => x - y,
+        Op2::Mul => x * y,
+        Op2::Div => x / y,
+        Op2::Pow => x.powf(y),
+        Op2::Atan2 => x.atan2(y),
+        Op2::Hypot => x.hypot(y),
+        Op2::Min => x.min(y),
+        Op2::Max => x.max(y),
+        Op2::Lt => b2f(x < y),
+        Op2::Le => b2f(x <= y),
+        Op2::Gt => b2f(x > y),
+        Op2::Ge => b2f(x >= y),
+        Op2::Eq => b2f(x == y),
+        Op2::Ne => b2f(x != y),
+        Op2::And => b2f(x != 0.0 && y != 0.0),
+        Op2::Or => b2f(x != 0.0 || y != 0.0),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hash_consing_shares_identical_nodes() {
+        let mut g = Graph::new(true);
+        let x = g.leaf(Node::State(0));
+        let y = g.leaf(Node::State(1));
+        let a = g.add(x, y);
+        let b = g.add(y, x);
+        assert_eq!(a, b);
+        let s1 = g.un(Op1::Sin, a);
+        let s2 = g.un(Op1::Sin, b);
+        assert_eq!(s1, s2);
+    }
+
+    #[test]
+    fn folding_is_exact_only() {
+        let mut g = Graph::new(true);
+        let x = g.leaf(Node::State(0));
+        let one = g.constant(1.0);
+        let zero = g.constant(0.0);
+        assert_eq!(g.mul(x, one), x);
+        assert_eq!(g.div(x, one), x);
+        let n = g.neg(x);
+        assert_eq!(g.neg(n), x);
+        // x*0 and x-x must stay: they are NaN for x = inf.
+        let m = g.mul(x, zero);
+        assert!(!g.is_zero(m));
+        let d = g.sub(x, x);
+        assert!(!g.is_zero(d));
+        let v = g.eval(&[m, d], &Env { t: 0.0, x: &[f64::INFINITY], u: &[], p: &[] });
+        assert!(v[0].is_nan() && v[1].is_nan());
+        // x + 0.0 is not x for x = -0.0
+        let p = g.add(x, zero);
+        assert_ne!(p, x);
+    }
+
+    #[test]
+    fn select_evaluates_only_taken_branch() {
+        let mut g = Graph::new(true);
+        let x = g.leaf(Node::State(0));
+        let zero = g.constant(0.0);
+        let c = g.bin(Op2::Gt, x, zero);
+        let s = g.un(Op1::Sqrt, x);
+        let r = g.select(c, s, zero);
+        let v = g.eval(&[r], &Env { t: 0.0, x: &[-1.0], u: &[], p: &[] });
+        assert_eq!(v[0], 0.0);
+    }
+}

@@ -1,0 +1,229 @@
+//! symdyn-codegen: spec -> IR -> fold + CSE -> differentiate -> Rust.
+//!
+//! Start at [`compile_file`]: it loads a spec and what it `use`s ([`lower::load`]),
+//! checks and lowers it into a hash-consed DAG ([`lower`], [`ir`]), differentiates the
+//! right-hand side ([`diff`]) and returns a [`Model`], which [`emit`] turns into Rust.
+//! Errors come back as [`diag::Diagnostics`], all of them, each with `file:line:col`.
+
+pub mod ast;
+pub mod diag;
+pub mod diff;
+pub mod emit;
+pub mod ir;
+pub mod lower;
+pub mod stats;
+pub mod units;
+
+use std::fmt;
+use std::path::Path;
+use std::sync::Arc;
+
+use diag::{Diagnostic, Diagnostics, Loc, SourceMap};
+use ir::{Env, Graph, Id, Node};
+use lower::{Lowerer, ParsedFile, Var};
+use stats::Counts;
+
+pub use emit::{EmitOptions, Math};
+
+/// A compiled model: variables, the DAG, and the roots of every artifact.
+#[derive(Clone, Debug)]
+pub struct Model {
+    /// Model name (the module name of the generated code).
+    pub name: String,
+    /// Doc comment of the model.
+    pub doc: String,
+    /// The spec file as shown to users.
+    pub spec_name: String,
+    /// States, in declaration order.
+    pub states: Vec<Var>,
+    /// Inputs.
+    pub inputs: Vec<Var>,
+    /// Parameters.
+    pub params: Vec<Var>,
+    /// Outputs.
+    pub outputs: Vec<Var>,
+    /// The DAG holding every artifact, so all of them share sub-expressions.
+    pub graph: Graph,
+    /// `der` of each state.
+    pub rhs: Vec<Id>,
+    /// Each output.
+    pub output_ids: Vec<Id>,
+    /// Structural non-zeros of ∂rhs/∂x: `(row, column, node)`, row-major.
+    pub jac: Vec<(usize, usize, Id)>,
+    /// Structural non-zeros of ∂rhs/∂u: `(row, column, node)`, row-major.
+    pub input_jac: Vec<(usize, usize, Id)>,
+}
+
+impl Model {
+    fn new(l: lower::Lowered, spec_name: String) -> Model {
+        let mut g = l.graph;
+        let jac = jacobian(&mut g, &l.rhs, l.states.len(), Node::State);
+        let input_jac = jacobian(&mut g, &l.rhs, l.inputs.len(), Node::Input);
+        Model {
+            name: l.name,
+            doc: l.doc,
+            spec_name,
+            states: l.states,
+            inputs: l.inputs,
+            params: l.params,
+            outputs: l.outputs,
+            graph: g,
+            rhs: l.rhs,
+            output_ids: l.output_ids,
+            jac,
+            input_jac,
+        }
+    }
+
+    /// The roots of each artifact of the generated API, by function name.
+    pub fn artifacts(&self) -> Vec<(&'static str, Vec<Id>)> {
+        let jac: Vec<Id> = self.jac.iter().map(|e| e.2).collect();
+        let both: Vec<Id> = self.rhs.iter().copied().chain(jac.iter().copied()).collect();
+        vec![
+            ("rhs", self.rhs.clone()),
+            ("jacobian", jac.clone()),
+            ("jacobian_sparse", jac),
+            (
+                "input_jacobian",
+                self.input_jac.iter().map(|e| e.2).collect(),
+            ),
+            ("outputs", self.output_ids.clone()),
+            ("rhs_and_jacobian", both),
+        ]
+    }
+
+    /// Operation counts of every artifact.
+    pub fn counts(&self) -> Vec<(&'static str, Counts)> {
+        self.artifacts()
+            .into_iter()
+            .map(|(n, roots)| (n, Counts::of(&self.graph, &roots)))
+            .collect()
+    }
+
+    /// Interprets `roots` (oracle for tests): `p` in declaration order.
+    pub fn eval(&self, roots: &[Id], t: f64, x: &[f64], u: &[f64], p: &[f64]) -> Vec<f64> {
+        self.graph.eval(roots, &Env { t, x, u, p })
+    }
+}
+
+fn jacobian(
+    g: &mut Graph,
+    rhs: &[Id],
+    n: usize,
+    leaf: fn(u32) -> Node,
+) -> Vec<(usize, usize, Id)> {
+    let mut out = Vec::new();
+    for j in 0..n {
+        let d = diff::derivative(g, rhs, leaf(j as u32));
+        for (i, di) in d.into_iter().enumerate() {
+            if let Some(id) = di {
+                out.push((i, j, id));
+            }
+        }
+    }
+    out.sort_by_key(|&(i, j, _)| (i, j));
+    out
+}
+
+/// The result of compiling one spec file.
+#[derive(Debug)]
+pub struct Compiled {
+    /// The model of the file; `None` for a library (fn/const-only) file.
+    pub model: Option<Model>,
+    /// The same model lowered without folding or hash-consing (for "as parsed" counts),
+    /// when asked for.
+    pub parsed: Option<Model>,
+}
+
+/// Why a compilation failed.
+#[derive(Debug)]
+pub enum CompileError {
+    /// The root file could not be read.
+    Io(String),
+    /// The spec has errors.
+    Spec(Diagnostics),
+}
+
+impl fmt::Display for CompileError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CompileError::Io(m) => write!(f, "error: {m}"),
+            CompileError::Spec(d) => write!(f, "{d}"),
+        }
+    }
+}
+
+impl std::error::Error for CompileError {}
+
+/// Options of a compilation.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CompileOptions {
+    /// Also lower without folding/CSE, for the "parsed" column of `--stats`.
+    pub parsed_counts: bool,
+}
+
+/// Compiles the spec at `path` (and the files it `use`s).
+pub fn compile_file(path: &Path, opts: &CompileOptions) -> Result<Compiled, CompileError> {
+    let mut map = SourceMap::default();
+    let mut errors = Vec::new();
+    let files = lower::load(path, &mut map, &mut errors).map_err(CompileError::Io)?;
+    finish(map, files, errors, opts)
+}
+
+/// Compiles spec text as if it were the file `path` (`use` resolves next to `path`).
+pub fn compile_source(path: &Path, text: &str, opts: &CompileOptions) -> Result<Compiled, CompileError> {
+    let mut map = SourceMap::default();
+    let mut errors = Vec::new();
+    let files = lower::load_source(path, text.to_string(), &mut map, &mut errors);
+    finish(map, files, errors, opts)
+}
+
+fn finish(
+    map: SourceMap,
+    files: Vec<ParsedFile>,
+    errors: Vec<Diagnostic>,
+    opts: &CompileOptions,
+) -> Result<Compiled, CompileError> {
+    let (model, parsed, errors) = {
+        let mut lw = Lowerer::new(&map, &files, errors);
+        lw.check_consts();
+        lw.check_fns(&files);
+        // The root file was read first.
+        let root = files.iter().find(|f| f.id == 0);
+        let models: Vec<&ast::ModelItem> = root
+            .into_iter()
+            .flat_map(|f| f.items.iter())
+            .filter_map(|i| match i {
+                ast::Item::Model(m) => Some(m),
+                _ => None,
+            })
+            .collect();
+        for extra in models.iter().skip(1) {
+            let loc = Loc::of(&map, 0, extra.name.span());
+            lw.errors.push(
+                Diagnostic::new(loc, "a file holds at most one `model`", "second model")
+                    .with_help("move this model into a file of its own"),
+            );
+        }
+        let spec_name = map.file(0).display.clone();
+        let mut model = None;
+        let mut parsed = None;
+        if let Some(m) = models.first() {
+            let mut g = Graph::new(true);
+            if let Some(l) = lw.model(0, m, &mut g) {
+                model = Some(Model::new(l, spec_name.clone()));
+                if opts.parsed_counts {
+                    let mut raw = Graph::new(false);
+                    if let Some(l) = lw.model(0, m, &mut raw) {
+                        parsed = Some(Model::new(l, spec_name));
+                    }
+                }
+            }
+        }
+        (model, parsed, lw.errors)
+    };
+    if !errors.is_empty() {
+        return Err(CompileError::Spec(Diagnostics::new(errors, Arc::new(map))));
+    }
+    Ok(Compiled { model, parsed })
+}

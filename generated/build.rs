@@ -1,0 +1,83 @@
+//! Runs symdyn codegen over every `*.model` in `model-spec/` (recursively) into
+//! `OUT_DIR/models.rs`. A spec error fails the build with the rendered diagnostics.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use symdyn_codegen::{compile_file, emit, CompileOptions, EmitOptions, Math};
+
+fn walk(dir: &Path, files: &mut Vec<PathBuf>, dirs: &mut Vec<PathBuf>) {
+    dirs.push(dir.to_path_buf());
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in rd.flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            walk(&p, files, dirs);
+        } else if p.extension().is_some_and(|x| x == "model") {
+            files.push(p);
+        }
+    }
+}
+
+fn main() {
+    let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets it"));
+    let root = manifest.join("..").canonicalize().expect("workspace root exists");
+    // Diagnostics show paths relative to the workspace root.
+    std::env::set_current_dir(&root).expect("workspace root is a directory");
+    let spec_dir = root.join("model-spec");
+    let (mut files, mut dirs) = (Vec::new(), Vec::new());
+    walk(&spec_dir, &mut files, &mut dirs);
+    files.sort();
+    for d in &dirs {
+        println!("cargo:rerun-if-changed={}", d.display());
+    }
+    let math = if std::env::var_os("CARGO_FEATURE_STD").is_some() {
+        Math::Std
+    } else {
+        Math::Libm
+    };
+    let opts = EmitOptions { math };
+    let mut out = String::new();
+    let mut names: BTreeMap<String, String> = BTreeMap::new();
+    let mut failed = false;
+    for f in &files {
+        println!("cargo:rerun-if-changed={}", f.display());
+        let rel = f
+            .strip_prefix(&spec_dir)
+            .unwrap_or(f)
+            .to_string_lossy()
+            .replace('\\', "/");
+        match compile_file(f, &CompileOptions::default()) {
+            Ok(c) => {
+                let Some(m) = c.model else { continue };
+                if let Some(prev) = names.get(&m.name) {
+                    eprintln!(
+                        "error: model `{}` is defined in both model-spec/{prev} and model-spec/{rel}: model names must be unique",
+                        m.name
+                    );
+                    failed = true;
+                    continue;
+                }
+                out.push_str(&emit::module(&m, &opts));
+                out.push('\n');
+                names.insert(m.name.clone(), rel);
+            }
+            Err(e) => {
+                eprintln!("{e}");
+                failed = true;
+            }
+        }
+    }
+    if failed {
+        std::process::exit(1);
+    }
+    out.push_str("/// Every generated model, in name order.\npub static MODELS: &[ModelInfo] = &[\n");
+    for (name, rel) in &names {
+        out.push_str(&format!("    model_info!({name}, {rel:?}),\n"));
+    }
+    out.push_str("];\n");
+    let dest = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it")).join("models.rs");
+    std::fs::write(&dest, out).expect("OUT_DIR is writable");
+}

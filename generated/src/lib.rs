@@ -1,0 +1,189 @@
+//! symdyn-models: the code generated from `model-spec/` at build time.
+//!
+//! Each model `NAME` is a module `NAME` with the generated API of DESIGN.md (`rhs`,
+//! `jacobian`, `jacobian_sparse`, `input_jacobian`, `outputs`, `rhs_and_jacobian`, ...).
+//! [`MODELS`] lists them all behind slice-based function pointers, for tools that pick a
+//! model by name at run time.
+//!
+//! The crate is `no_std`. With the default `std` feature, transcendental functions are
+//! `f64`'s own (the platform's libm); without it, they come from the `libm` crate.
+
+#![no_std]
+
+#[cfg(feature = "std")]
+extern crate std;
+
+/// A slice had the wrong length for the model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ShapeError {
+    /// Which argument (`"x"`, `"u"`, `"p"`, `"dx"`, ...).
+    pub what: &'static str,
+    /// The length the model needs.
+    pub expected: usize,
+    /// The length given.
+    pub found: usize,
+}
+
+impl core::fmt::Display for ShapeError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "`{}` has length {}, the model needs {}",
+            self.what, self.found, self.expected
+        )
+    }
+}
+
+/// A model's function taking slices: `(t, x, u, p, out)`.
+pub type SliceFn = fn(f64, &[f64], &[f64], &[f64], &mut [f64]) -> Result<(), ShapeError>;
+
+/// A generated model, described at run time.
+#[derive(Clone, Copy, Debug)]
+pub struct ModelInfo {
+    /// Model (and module) name.
+    pub name: &'static str,
+    /// Spec file, relative to `model-spec/`.
+    pub spec: &'static str,
+    /// State names.
+    pub state_names: &'static [&'static str],
+    /// State units.
+    pub state_units: &'static [&'static str],
+    /// Input names.
+    pub input_names: &'static [&'static str],
+    /// Input units.
+    pub input_units: &'static [&'static str],
+    /// Parameter names.
+    pub param_names: &'static [&'static str],
+    /// Parameter units.
+    pub param_units: &'static [&'static str],
+    /// Output names.
+    pub output_names: &'static [&'static str],
+    /// Output units.
+    pub output_units: &'static [&'static str],
+    /// Initial state.
+    pub x0: &'static [f64],
+    /// Default parameters.
+    pub param_defaults: &'static [f64],
+    /// Structural non-zeros of the state Jacobian.
+    pub jac_pattern: &'static [(usize, usize)],
+    /// `rhs`: out = dx (length N_STATES).
+    pub rhs: SliceFn,
+    /// `jacobian`: out = row-major N_STATES x N_STATES.
+    pub jacobian: SliceFn,
+    /// `jacobian_sparse`: out = values in `jac_pattern` order.
+    pub jacobian_sparse: SliceFn,
+    /// `input_jacobian`: out = row-major N_STATES x N_INPUTS.
+    pub input_jacobian: SliceFn,
+    /// `outputs`: out = y (length N_OUTPUTS).
+    pub outputs: SliceFn,
+}
+
+impl ModelInfo {
+    /// Number of states.
+    pub fn n_states(&self) -> usize {
+        self.state_names.len()
+    }
+    /// Number of inputs.
+    pub fn n_inputs(&self) -> usize {
+        self.input_names.len()
+    }
+    /// Number of parameters.
+    pub fn n_params(&self) -> usize {
+        self.param_names.len()
+    }
+    /// Number of outputs.
+    pub fn n_outputs(&self) -> usize {
+        self.output_names.len()
+    }
+}
+
+/// The model named `name`.
+pub fn find(name: &str) -> Option<&'static ModelInfo> {
+    MODELS.iter().find(|m| m.name == name)
+}
+
+#[doc(hidden)]
+pub fn shape<'s, const N: usize>(
+    what: &'static str,
+    s: &'s [f64],
+) -> Result<&'s [f64; N], ShapeError> {
+    s.try_into().map_err(|_| ShapeError {
+        what,
+        expected: N,
+        found: s.len(),
+    })
+}
+
+#[doc(hidden)]
+pub fn shape_mut<'s, const N: usize>(
+    what: &'static str,
+    s: &'s mut [f64],
+) -> Result<&'s mut [f64; N], ShapeError> {
+    let found = s.len();
+    s.try_into().map_err(|_| ShapeError {
+        what,
+        expected: N,
+        found,
+    })
+}
+
+/// Builds the [`ModelInfo`] of a generated module.
+macro_rules! model_info {
+    ($m:ident, $spec:expr) => {
+        ModelInfo {
+            name: stringify!($m),
+            spec: $spec,
+            state_names: &$m::STATE_NAMES,
+            state_units: &$m::STATE_UNITS,
+            input_names: &$m::INPUT_NAMES,
+            input_units: &$m::INPUT_UNITS,
+            param_names: &$m::PARAM_NAMES,
+            param_units: &$m::PARAM_UNITS,
+            output_names: &$m::OUTPUT_NAMES,
+            output_units: &$m::OUTPUT_UNITS,
+            x0: &$m::X0,
+            param_defaults: &$m::PARAM_DEFAULTS,
+            jac_pattern: &$m::JAC_PATTERN,
+            rhs: |t, x, u, p, out| {
+                let p = $m::Params::from_array(shape("p", p)?);
+                $m::rhs(t, shape("x", x)?, shape("u", u)?, &p, shape_mut("dx", out)?);
+                Ok(())
+            },
+            jacobian: |t, x, u, p, out| {
+                const N: usize = $m::N_STATES;
+                let p = $m::Params::from_array(shape("p", p)?);
+                let out = shape_mut::<{ N * N }>("jac", out)?;
+                let mut jac = [[0.0; N]; N];
+                $m::jacobian(t, shape("x", x)?, shape("u", u)?, &p, &mut jac);
+                for (o, v) in out.iter_mut().zip(jac.iter().flatten()) {
+                    *o = *v;
+                }
+                Ok(())
+            },
+            jacobian_sparse: |t, x, u, p, out| {
+                let p = $m::Params::from_array(shape("p", p)?);
+                $m::jacobian_sparse(t, shape("x", x)?, shape("u", u)?, &p, shape_mut("vals", out)?);
+                Ok(())
+            },
+            input_jacobian: |t, x, u, p, out| {
+                const N: usize = $m::N_STATES;
+                const M: usize = $m::N_INPUTS;
+                let p = $m::Params::from_array(shape("p", p)?);
+                let out = shape_mut::<{ N * M }>("b", out)?;
+                let mut b = [[0.0; M]; N];
+                $m::input_jacobian(t, shape("x", x)?, shape("u", u)?, &p, &mut b);
+                for (o, v) in out.iter_mut().zip(b.iter().flatten()) {
+                    *o = *v;
+                }
+                Ok(())
+            },
+            outputs: |t, x, u, p, out| {
+                let p = $m::Params::from_array(shape("p", p)?);
+                $m::outputs(t, shape("x", x)?, shape("u", u)?, &p, shape_mut("y", out)?);
+                Ok(())
+            },
+        }
+    };
+}
+
+include!(concat!(env!("OUT_DIR"), "/models.rs"));
