@@ -1,1 +1,15 @@
+//! Proof that `symdyn codegen --no-std` output builds in a `#![no_std]` crate.
+//!
+//! The modules are committed outputs of `symdyn codegen model-spec/NAME.model --no-std`;
+//! the test `tests/nostd.rs` of the root crate checks that they equal fresh output
+//! (`SYMDYN_BLESS=1 cargo test --test nostd` rewrites them) and that they compute what
+//! the `std` build computes.
 
+#![no_std]
+
+#[path = "damped_oscillator.rs"]
+pub mod damped_oscillator;
+#[path = "quarter_car.rs"]
+pub mod quarter_car;
+#[path = "van_der_pol.rs"]
+pub mod van_der_pol;

@@ -1,0 +1,11 @@
+//! symdyn: the CLI's library half — scenarios, CSV output, and re-exports of the crates.
+//!
+//! The pipeline lives in [`codegen`] (spec -> Rust), the generated models in [`models`],
+//! the integrators in [`runtime`]. This crate wires them to jobs a user runs.
+
+pub use symdyn_codegen as codegen;
+pub use symdyn_models as models;
+pub use symdyn_runtime as runtime;
+
+pub mod bump;
+pub mod output;
