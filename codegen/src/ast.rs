@@ -192,10 +192,15 @@ fn last_span(chunk: &[TokenTree]) -> Span {
     chunk.last().map_or_else(Span::call_site, |t| t.span())
 }
 
+/// Whether a span points nowhere (errors at the end of a parsed stream get one).
+fn is_call_site(span: Span) -> bool {
+    span.source_text().is_none()
+}
+
 /// Fixes an error located at the end of input (call-site span, line 0) to the chunk's
 /// last token.
 fn locate(mut e: SyntaxError, chunk: &[TokenTree]) -> SyntaxError {
-    if e.span.start().line == 0 {
+    if is_call_site(e.span) {
         e.span = last_span(chunk);
     }
     e
@@ -341,8 +346,15 @@ fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
         if toks.is_empty() {
             return Err(syn::Error::new(eq_span, "expected an expression after `=`"));
         }
+        let last = last_span(&toks);
         let ts: TokenStream = toks.into_iter().collect();
-        Some(syn::parse2::<Expr>(ts)?)
+        Some(syn::parse2::<Expr>(ts).map_err(|e| {
+            if is_call_site(e.span()) {
+                syn::Error::new(last, e.to_string())
+            } else {
+                e
+            }
+        })?)
     } else {
         if let Some(t) = toks.first() {
             return Err(syn::Error::new(t.span(), format!("expected `=` or `;`, found `{t}`")));

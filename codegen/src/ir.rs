@@ -247,6 +247,22 @@ impl Graph {
         }
     }
 
+    /// The value of `id` when it depends on constants only (also in a graph that does
+    /// not fold).
+    pub fn const_value(&self, id: Id) -> Option<f64> {
+        let nodes = self.reachable(&[id]);
+        let leafy = nodes.iter().any(|&n| {
+            matches!(
+                self.node(n),
+                Node::Time | Node::State(_) | Node::Input(_) | Node::Param(_) | Node::Arg(_)
+            )
+        });
+        if leafy {
+            return None;
+        }
+        Some(self.eval(&[id], &Env { t: 0.0, x: &[], u: &[], p: &[] })[0])
+    }
+
     /// Whether `id` is the constant zero (either sign): an identically zero expression.
     pub fn is_zero(&self, id: Id) -> bool {
         self.as_const(id) == Some(0.0)

@@ -451,7 +451,7 @@ impl<'a> Lowerer<'a> {
             Value::Num(id) => match self.cg.as_const(id) {
                 Some(c) => Some(c),
                 None => {
-                    let span = if expr.span().start().line == 0 { at } else { expr.span() };
+                    let span = if expr.span().source_text().is_none() { at } else { expr.span() };
                     self.err(
                         file,
                         span,
@@ -1390,7 +1390,7 @@ impl<'a> Lowerer<'a> {
                 "powi" => {
                     let (e, v) = &args[1];
                     let n = match v {
-                        Value::Num(id) => g.as_const(*id),
+                        Value::Num(id) => g.const_value(*id),
                         _ => return Value::Error,
                     };
                     match n {

@@ -37,6 +37,10 @@ impl core::fmt::Display for ShapeError {
 /// A model's function taking slices: `(t, x, u, p, out)`.
 pub type SliceFn = fn(f64, &[f64], &[f64], &[f64], &mut [f64]) -> Result<(), ShapeError>;
 
+/// A model's fused function taking slices: `(t, x, u, p, dx, jac)`.
+pub type SliceFn2 =
+    fn(f64, &[f64], &[f64], &[f64], &mut [f64], &mut [f64]) -> Result<(), ShapeError>;
+
 /// A generated model, described at run time.
 #[derive(Clone, Copy, Debug)]
 pub struct ModelInfo {
@@ -76,6 +80,10 @@ pub struct ModelInfo {
     pub input_jacobian: SliceFn,
     /// `outputs`: out = y (length N_OUTPUTS).
     pub outputs: SliceFn,
+    /// `rhs_and_jacobian`: dx, and the dense Jacobian row-major.
+    pub rhs_and_jacobian: SliceFn2,
+    /// `rhs_and_jacobian_sparse`: dx, and the values in `jac_pattern` order.
+    pub rhs_and_jacobian_sparse: SliceFn2,
 }
 
 impl ModelInfo {
@@ -127,10 +135,12 @@ pub fn shape_mut<'s, const N: usize>(
     })
 }
 
-/// Builds the [`ModelInfo`] of a generated module.
+/// Builds the [`ModelInfo`] of a generated module (also of a standalone file placed with
+/// `#[path = "OUT.rs"] mod NAME;`): `model_info!(NAME, "spec.model")`.
+#[macro_export]
 macro_rules! model_info {
     ($m:ident, $spec:expr) => {
-        ModelInfo {
+        $crate::ModelInfo {
             name: stringify!($m),
             spec: $spec,
             state_names: &$m::STATE_NAMES,
@@ -145,41 +155,57 @@ macro_rules! model_info {
             param_defaults: &$m::PARAM_DEFAULTS,
             jac_pattern: &$m::JAC_PATTERN,
             rhs: |t, x, u, p, out| {
-                let p = $m::Params::from_array(shape("p", p)?);
-                $m::rhs(t, shape("x", x)?, shape("u", u)?, &p, shape_mut("dx", out)?);
+                let p = $m::Params::from_array($crate::shape("p", p)?);
+                $m::rhs(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, $crate::shape_mut("dx", out)?);
                 Ok(())
             },
             jacobian: |t, x, u, p, out| {
                 const N: usize = $m::N_STATES;
-                let p = $m::Params::from_array(shape("p", p)?);
-                let out = shape_mut::<{ N * N }>("jac", out)?;
+                let p = $m::Params::from_array($crate::shape("p", p)?);
+                let out = $crate::shape_mut::<{ N * N }>("jac", out)?;
                 let mut jac = [[0.0; N]; N];
-                $m::jacobian(t, shape("x", x)?, shape("u", u)?, &p, &mut jac);
+                $m::jacobian(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, &mut jac);
                 for (o, v) in out.iter_mut().zip(jac.iter().flatten()) {
                     *o = *v;
                 }
                 Ok(())
             },
             jacobian_sparse: |t, x, u, p, out| {
-                let p = $m::Params::from_array(shape("p", p)?);
-                $m::jacobian_sparse(t, shape("x", x)?, shape("u", u)?, &p, shape_mut("vals", out)?);
+                let p = $m::Params::from_array($crate::shape("p", p)?);
+                $m::jacobian_sparse(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, $crate::shape_mut("vals", out)?);
                 Ok(())
             },
             input_jacobian: |t, x, u, p, out| {
                 const N: usize = $m::N_STATES;
                 const M: usize = $m::N_INPUTS;
-                let p = $m::Params::from_array(shape("p", p)?);
-                let out = shape_mut::<{ N * M }>("b", out)?;
+                let p = $m::Params::from_array($crate::shape("p", p)?);
+                let out = $crate::shape_mut::<{ N * M }>("b", out)?;
                 let mut b = [[0.0; M]; N];
-                $m::input_jacobian(t, shape("x", x)?, shape("u", u)?, &p, &mut b);
+                $m::input_jacobian(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, &mut b);
                 for (o, v) in out.iter_mut().zip(b.iter().flatten()) {
                     *o = *v;
                 }
                 Ok(())
             },
             outputs: |t, x, u, p, out| {
-                let p = $m::Params::from_array(shape("p", p)?);
-                $m::outputs(t, shape("x", x)?, shape("u", u)?, &p, shape_mut("y", out)?);
+                let p = $m::Params::from_array($crate::shape("p", p)?);
+                $m::outputs(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, $crate::shape_mut("y", out)?);
+                Ok(())
+            },
+            rhs_and_jacobian: |t, x, u, p, dx, out| {
+                const N: usize = $m::N_STATES;
+                let p = $m::Params::from_array($crate::shape("p", p)?);
+                let out = $crate::shape_mut::<{ N * N }>("jac", out)?;
+                let mut jac = [[0.0; N]; N];
+                $m::rhs_and_jacobian(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, $crate::shape_mut("dx", dx)?, &mut jac);
+                for (o, v) in out.iter_mut().zip(jac.iter().flatten()) {
+                    *o = *v;
+                }
+                Ok(())
+            },
+            rhs_and_jacobian_sparse: |t, x, u, p, dx, out| {
+                let p = $m::Params::from_array($crate::shape("p", p)?);
+                $m::rhs_and_jacobian_sparse(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, $crate::shape_mut("dx", dx)?, $crate::shape_mut("vals", out)?);
                 Ok(())
             },
         }

@@ -1,6 +1,7 @@
 //! Proof that `symdyn codegen --no-std` output builds in a `#![no_std]` crate.
 //!
-//! The modules are committed outputs of `symdyn codegen model-spec/NAME.model --no-std`;
+//! The modules are committed outputs of `symdyn codegen SPEC --no-std` (the models of
+//! `model-spec/`, and `tests/specs/builtins.model`, which uses every builtin);
 //! the test `tests/nostd.rs` of the root crate checks that they equal fresh output
 //! (`SYMDYN_BLESS=1 cargo test --test nostd` rewrites them) and that they compute what
 //! the `std` build computes.
@@ -13,3 +14,5 @@ pub mod damped_oscillator;
 pub mod quarter_car;
 #[path = "van_der_pol.rs"]
 pub mod van_der_pol;
+#[path = "builtins.rs"]
+pub mod builtins;

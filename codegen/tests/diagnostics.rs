@@ -1,0 +1,222 @@
+//! One bad spec per diagnostic kind: the message, the `line:col`, and (where it helps)
+//! the suggested fix.
+
+use std::path::PathBuf;
+
+use symdyn_codegen::diag::{Diagnostics, Place};
+use symdyn_codegen::{compile_file, compile_source, CompileError, CompileOptions};
+
+fn specs() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/specs")
+}
+
+fn errors(text: &str) -> Diagnostics {
+    match compile_source(&specs().join("inline.model"), text, &CompileOptions::default()) {
+        Err(CompileError::Spec(d)) => d,
+        Err(e) => panic!("expected spec errors, got {e}"),
+        Ok(_) => panic!("expected errors, the spec compiled:\n{text}"),
+    }
+}
+
+/// The (line, col) and help of the one diagnostic whose message contains `needle`.
+fn at(d: &Diagnostics, needle: &str) -> ((usize, usize), Option<String>) {
+    let hits: Vec<usize> = (0..d.len())
+        .filter(|&i| d.items[i].message.contains(needle))
+        .collect();
+    assert_eq!(hits.len(), 1, "expected one `{needle}` in:\n{}", d.render());
+    let Place { line, col, .. } = d.place(hits[0]);
+    ((line, col), d.items[hits[0]].help.clone())
+}
+
+const GOOD_HEAD: &str = "model m {
+    param k_s = 1.0;
+    state x = 0.0;
+    state v = 0.0;
+";
+
+#[test]
+fn unknown_name_suggests_a_close_one() {
+    let d = errors(&format!("{GOOD_HEAD}    der x = v;\n    der v = -k_z * x;\n}}\n"));
+    let (lc, help) = at(&d, "unknown name `k_z`");
+    assert_eq!(lc, (6, 14));
+    assert_eq!(help.as_deref(), Some("did you mean `k_s`?"));
+    let r = d.render();
+    assert!(r.contains("inline.model:6:14"), "{r}");
+    assert!(r.contains("───"), "the offending text is underlined:\n{r}");
+}
+
+#[test]
+fn unknown_function_suggests_a_builtin() {
+    let d = errors(&format!("{GOOD_HEAD}    der x = v;\n    der v = sinn(x);\n}}\n"));
+    let (lc, help) = at(&d, "unknown function `sinn`");
+    assert_eq!(lc, (6, 13));
+    assert_eq!(help.as_deref(), Some("did you mean `sin`?"));
+}
+
+#[test]
+fn duplicate_name() {
+    let d = errors(&format!("{GOOD_HEAD}    param x = 2.0;\n    der x = v;\n    der v = x;\n}}\n"));
+    let (lc, _) = at(&d, "duplicate name `x`");
+    assert_eq!(lc, (5, 11));
+    assert_eq!(d.items[0].secondary[0].text, "first defined here");
+}
+
+#[test]
+fn state_without_der() {
+    let d = errors(&format!("{GOOD_HEAD}    der x = v;\n}}\n"));
+    let (lc, help) = at(&d, "state `v` has no `der`");
+    assert_eq!(lc, (4, 11));
+    assert_eq!(help.as_deref(), Some("add `der v = ...;`"));
+}
+
+#[test]
+fn der_of_a_non_state() {
+    let d = errors(&format!("{GOOD_HEAD}    der x = v;\n    der v = x;\n    der k_s = 1.0;\n}}\n"));
+    let (lc, _) = at(&d, "`der` of `k_s`, which is a param, not a state");
+    assert_eq!(lc, (7, 9));
+    let d = errors(&format!("{GOOD_HEAD}    der x = v;\n    der v = x;\n    der vv = 1.0;\n}}\n"));
+    let (lc, help) = at(&d, "`der` of unknown state `vv`");
+    assert_eq!(lc, (7, 9));
+    assert_eq!(help.as_deref(), Some("did you mean `v`?"));
+}
+
+#[test]
+fn two_ders_for_one_state() {
+    let d = errors(&format!("{GOOD_HEAD}    der x = v;\n    der v = x;\n    der x = 2.0 * v;\n}}\n"));
+    let (lc, _) = at(&d, "second `der` for state `x`");
+    assert_eq!(lc, (7, 9));
+}
+
+#[test]
+fn cyclic_lets() {
+    let d = errors(&format!(
+        "{GOOD_HEAD}    let a = b + 1.0;\n    let b = c * 2.0;\n    let c = a;\n    der x = a;\n    der v = x;\n}}\n"
+    ));
+    let (lc, _) = at(&d, "cyclic `let`s: a -> b -> c -> a");
+    assert_eq!(lc, (5, 9));
+}
+
+#[test]
+fn wrong_arity() {
+    let d = errors(&format!("{GOOD_HEAD}    der x = atan2(v);\n    der v = x.max(1.0, 2.0);\n}}\n"));
+    let (lc, _) = at(&d, "`atan2` takes 2 arguments, but 1 was given");
+    assert_eq!(lc, (5, 13));
+    let (lc, _) = at(&d, "`max` takes 2 arguments, but 3 were given");
+    assert_eq!(lc, (6, 15));
+    let text = "use \"lib.model\";\nmodel m {\n    state x = 0.0;\n    der x = twice(x, 1.0);\n}\n";
+    let d = errors(text);
+    let (lc, help) = at(&d, "`twice` takes 1 argument, but 2 were given");
+    assert_eq!(lc, (4, 13));
+    assert_eq!(help.as_deref(), Some("`twice(x)`"));
+}
+
+#[test]
+fn caret_is_not_a_power() {
+    let d = errors(&format!("{GOOD_HEAD}    der x = v;\n    der v = -k_s * x ^ 2;\n}}\n"));
+    let (lc, help) = at(&d, "`^` is not a power");
+    assert_eq!(lc, (6, 22));
+    assert_eq!(help.as_deref(), Some("write `pow(x, 2)` or `x.powi(2)`"));
+}
+
+#[test]
+fn missing_use_file() {
+    let d = errors("use \"tyres/nope.model\";\nmodel m {\n    state x = 0.0;\n    der x = 0.0;\n}\n");
+    let (lc, help) = at(&d, "cannot find the file `tyres/nope.model`");
+    assert_eq!(lc, (1, 5));
+    assert!(help.unwrap().contains("relative to the using file"));
+}
+
+#[test]
+fn use_cycle() {
+    let e = compile_file(&specs().join("cycle_a.model"), &CompileOptions::default());
+    let Err(CompileError::Spec(d)) = e else {
+        panic!("expected a use cycle error")
+    };
+    let (lc, _) = at(&d, "`use` cycle");
+    assert_eq!(lc, (1, 5));
+    let msg = &d.items[0].message;
+    assert!(msg.contains("cycle_a.model -> ") && msg.contains("cycle_b.model -> "), "{msg}");
+    assert_eq!(d.place(0).file.rsplit('/').next(), Some("cycle_b.model"));
+}
+
+#[test]
+fn fn_from_a_file_not_used_is_unknown_and_used_one_works() {
+    let text = "use \"lib.model\";\nmodel m {\n    state x = 1.0;\n    der x = -twice(x) + lib_k;\n}\n";
+    let c = compile_source(&specs().join("inline.model"), text, &CompileOptions::default());
+    assert!(c.is_ok(), "{}", c.err().map(|e| e.to_string()).unwrap_or_default());
+}
+
+#[test]
+fn every_error_of_a_file_is_reported() {
+    let d = errors(
+        "model m {
+    param k = 1.0;
+    state x = 0.0;
+    state y = 0.0;
+    let a = k ^ 2;
+    der x = foo;
+    der z = 1.0;
+    output o = sqrt(x, y);
+}
+",
+    );
+    assert!(at(&d, "`^` is not a power").0 == (5, 15));
+    assert!(at(&d, "unknown name `foo`").0 == (6, 13));
+    assert!(at(&d, "`der` of unknown state `z`").0 == (7, 9));
+    assert!(at(&d, "state `y` has no `der`").0 == (4, 11));
+    assert!(at(&d, "`sqrt` takes 1 argument").0 == (8, 16));
+    assert_eq!(d.len(), 5, "{}", d.render());
+}
+
+#[test]
+fn a_syntax_error_does_not_hide_the_rest() {
+    let d = errors("model m {
+    state x = 0.0;
+    let a = 1.0 +;
+    der x = undefined_thing;
+}
+");
+    assert_eq!(d.len(), 2, "{}", d.render());
+    assert!(at(&d, "unknown name `undefined_thing`").0 == (4, 13));
+    assert_eq!((d.place(0).line, d.place(0).col), (3, 17));
+}
+
+#[test]
+fn types_and_constants_are_checked() {
+    let d = errors("model m {
+    param k = 1.0;
+    const c = k * 2.0;
+    state x = 0.0;
+    der x = if x { 1.0 } else { 2.0 };
+    output o = x > 1.0;
+    output q = x.powi(k);
+}
+");
+    assert_eq!(at(&d, "expected a constant expression, but `k` is a param").0, (3, 15));
+    assert_eq!(at(&d, "expected a condition, found a number").0, (5, 16));
+    assert_eq!(at(&d, "expected a number, found a condition").0, (6, 16));
+    assert_eq!(at(&d, "`powi` needs an integer constant exponent").0, (7, 23));
+}
+
+#[test]
+fn t_is_reserved_and_fns_cannot_recurse() {
+    let d = errors("fn f(x) { f(x) }
+model m {
+    state t = 0.0;
+    state x = 0.0;
+    der x = f(x);
+}
+");
+    assert_eq!(at(&d, "`t` is reserved for time").0, (3, 11));
+    assert!(at(&d, "recursive call of `f`").0 == (1, 11));
+}
+
+#[test]
+fn bad_units_are_reported() {
+    let d = errors("model m {
+    state x = 0.0 [m/furlong];
+    der x = 0.0;
+}
+");
+    assert_eq!(at(&d, "unknown unit `furlong`").0, (2, 22));
+}

@@ -1,0 +1,42 @@
+//! A spec that uses every builtin and expression form (`tests/specs/builtins.model`),
+//! generated for `std` and for `no_std` + libm, against the IR and finite differences.
+
+mod common;
+
+#[path = "generated/builtins.rs"]
+#[allow(dead_code)]
+mod builtins;
+
+use symdyn::models::model_info;
+
+#[test]
+fn std_output_matches_ir_and_finite_differences() {
+    let model = common::compile("tests/specs/builtins.model");
+    let info = model_info!(builtins, "builtins.model");
+    common::check_model(&info, &model, 300, 3.0, 7);
+}
+
+#[test]
+fn libm_output_matches_ir_and_finite_differences() {
+    use nostd_check::builtins;
+    let model = common::compile("tests/specs/builtins.model");
+    let info = model_info!(builtins, "builtins.model");
+    common::check_model(&info, &model, 300, 3.0, 8);
+}
+
+#[test]
+fn nan_in_the_untaken_branch_does_not_leak() {
+    // `guarded = if x2 > 0 { sqrt(x2) } else { 0 }` at x2 = -1: value 0, derivative 0.
+    let p = builtins::Params::default();
+    let x = [0.1, -0.2, -1.0, 0.4];
+    let u = [0.3, 0.2];
+    let mut y = [0.0; builtins::N_OUTPUTS];
+    builtins::outputs(0.0, &x, &u, &p, &mut y);
+    assert_eq!(y[0], 0.0);
+    let mut jac = [[0.0; 4]; 4];
+    builtins::jacobian(0.0, &x, &u, &p, &mut jac);
+    assert!(jac.iter().flatten().all(|v| v.is_finite()));
+    let mut dx = [0.0; 4];
+    builtins::rhs(0.0, &x, &u, &p, &mut dx);
+    assert!(dx.iter().all(|v| v.is_finite()));
+}

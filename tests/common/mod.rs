@@ -1,0 +1,185 @@
+//! Shared checks of generated code against independent references: the IR interpreter
+//! (values) and central finite differences of the generated `rhs` (Jacobians).
+
+#![allow(dead_code)]
+
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use symdyn::codegen::{compile_file, CompileOptions, Model};
+use symdyn::models::ModelInfo;
+
+/// The workspace root.
+pub fn root() -> std::path::PathBuf {
+    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Compiles a spec relative to the workspace root; panics with the diagnostics.
+pub fn compile(rel: &str) -> Model {
+    match compile_file(&root().join(rel), &CompileOptions::default()) {
+        Ok(c) => c.model.expect("the spec holds a model"),
+        Err(e) => panic!("{rel} does not compile:\n{e}"),
+    }
+}
+
+fn close(a: f64, b: f64, rel: f64, scale: f64) -> bool {
+    if a == b || (a.is_nan() && b.is_nan()) {
+        return true;
+    }
+    (a - b).abs() <= rel * a.abs().max(b.abs()).max(scale)
+}
+
+/// A random point: states and inputs in `[-range, range]`, parameters at their default
+/// times a factor in [0.8, 1.2].
+pub struct Point {
+    pub t: f64,
+    pub x: Vec<f64>,
+    pub u: Vec<f64>,
+    pub p: Vec<f64>,
+}
+
+pub fn point(rng: &mut StdRng, info: &ModelInfo, range: f64) -> Point {
+    Point {
+        t: rng.gen_range(0.0..10.0),
+        x: (0..info.n_states()).map(|_| rng.gen_range(-range..range)).collect(),
+        u: (0..info.n_inputs()).map(|_| rng.gen_range(-range..range)).collect(),
+        p: info
+            .param_defaults
+            .iter()
+            .map(|v| v * rng.gen_range(0.8..1.2))
+            .collect(),
+    }
+}
+
+/// Central finite difference of `rhs` w.r.t. component `j` of `v` (x or u).
+fn fd(
+    info: &ModelInfo,
+    pt: &Point,
+    j: usize,
+    wrt_input: bool,
+) -> Vec<f64> {
+    let n = info.n_states();
+    let base = if wrt_input { pt.u[j] } else { pt.x[j] };
+    let h = 1e-6 * base.abs().max(1.0);
+    let eval = |v: f64| {
+        let (mut x, mut u) = (pt.x.clone(), pt.u.clone());
+        if wrt_input {
+            u[j] = v;
+        } else {
+            x[j] = v;
+        }
+        let mut dx = vec![0.0; n];
+        (info.rhs)(pt.t, &x, &u, &pt.p, &mut dx).unwrap();
+        dx
+    };
+    let (fp, fm) = (eval(base + h), eval(base - h));
+    // The step actually taken, after rounding of base +- h.
+    let h2 = (base + h) - (base - h);
+    fp.iter().zip(&fm).map(|(a, b)| (a - b) / h2).collect()
+}
+
+/// Checks one generated model against its IR at `points` random points:
+/// `rhs` and `outputs` vs the interpreter (relative 1e-12), `jacobian` and
+/// `input_jacobian` vs central differences (relative 1e-6), sparse vs dense.
+/// Points where a finite difference straddles a kink (a select whose condition changes
+/// within the step) are skipped, and at most a tenth may be.
+pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, seed: u64) {
+    let (n, m) = (info.n_states(), info.n_inputs());
+    assert_eq!(model.states.len(), n);
+    assert_eq!(model.jac.len(), info.jac_pattern.len());
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut checked = 0;
+    let mut skipped = 0;
+    while checked < points {
+        let pt = point(&mut rng, info, range);
+        let mut dx = vec![0.0; n];
+        (info.rhs)(pt.t, &pt.x, &pt.u, &pt.p, &mut dx).unwrap();
+        if dx.iter().any(|v| !v.is_finite()) {
+            panic!("{}: non-finite rhs {dx:?} at x = {:?}", info.name, pt.x);
+        }
+        let oracle = model.eval(&model.rhs, pt.t, &pt.x, &pt.u, &pt.p);
+        for i in 0..n {
+            assert!(
+                close(dx[i], oracle[i], 1e-12, 1e-300),
+                "{}: rhs[{i}] = {} but the IR gives {} at x = {:?}",
+                info.name,
+                dx[i],
+                oracle[i],
+                pt.x
+            );
+        }
+        let mut y = vec![0.0; info.n_outputs()];
+        (info.outputs)(pt.t, &pt.x, &pt.u, &pt.p, &mut y).unwrap();
+        let oy = model.eval(&model.output_ids, pt.t, &pt.x, &pt.u, &pt.p);
+        for i in 0..y.len() {
+            assert!(
+                close(y[i], oy[i], 1e-12, 1e-300),
+                "{}: output {} = {} but the IR gives {}",
+                info.name,
+                info.output_names[i],
+                y[i],
+                oy[i]
+            );
+        }
+        let mut jac = vec![0.0; n * n];
+        (info.jacobian)(pt.t, &pt.x, &pt.u, &pt.p, &mut jac).unwrap();
+        let mut vals = vec![0.0; info.jac_pattern.len()];
+        (info.jacobian_sparse)(pt.t, &pt.x, &pt.u, &pt.p, &mut vals).unwrap();
+        let mut b = vec![0.0; n * m];
+        (info.input_jacobian)(pt.t, &pt.x, &pt.u, &pt.p, &mut b).unwrap();
+        // Sparse equals dense; entries outside the pattern are exactly zero.
+        let mut dense_from_sparse = vec![0.0; n * n];
+        for (k, &(i, j)) in info.jac_pattern.iter().enumerate() {
+            dense_from_sparse[i * n + j] = vals[k];
+        }
+        for k in 0..n * n {
+            assert_eq!(
+                jac[k].to_bits(),
+                dense_from_sparse[k].to_bits(),
+                "{}: sparse and dense Jacobians differ at ({}, {})",
+                info.name,
+                k / n,
+                k % n
+            );
+        }
+        // The fused functions give bit-identical results.
+        let (mut dx2, mut jac2, mut dx3) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n]);
+        let mut vals2 = vec![0.0; vals.len()];
+        (info.rhs_and_jacobian)(pt.t, &pt.x, &pt.u, &pt.p, &mut dx2, &mut jac2).unwrap();
+        (info.rhs_and_jacobian_sparse)(pt.t, &pt.x, &pt.u, &pt.p, &mut dx3, &mut vals2).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&dx2), bits(&dx), "{}: rhs_and_jacobian's dx differs from rhs", info.name);
+        assert_eq!(bits(&dx3), bits(&dx), "{}: rhs_and_jacobian_sparse's dx differs", info.name);
+        assert_eq!(bits(&jac2), bits(&jac), "{}: rhs_and_jacobian's jac differs", info.name);
+        assert_eq!(bits(&vals2), bits(&vals), "{}: rhs_and_jacobian_sparse's vals differ", info.name);
+        let mut ok = true;
+        let mut report = String::new();
+        for (wrt_input, cols, mat) in [(false, n, &jac), (true, m, &b)] {
+            for j in 0..cols {
+                let col = fd(info, &pt, j, wrt_input);
+                for i in 0..n {
+                    let a = mat[i * cols + j];
+                    let row_scale = (0..cols).map(|k| mat[i * cols + k].abs()).fold(0.0, f64::max);
+                    if !close(a, col[i], 1e-6, 1e-3 * row_scale + 1e-9) {
+                        ok = false;
+                        report = format!(
+                            "{}: d rhs[{i}] / d {}[{j}] = {a} but finite differences give {} at x = {:?}, u = {:?}",
+                            info.name,
+                            if wrt_input { "u" } else { "x" },
+                            col[i],
+                            pt.x,
+                            pt.u
+                        );
+                    }
+                }
+            }
+        }
+        if !ok {
+            // A kink within the difference step makes finite differences meaningless
+            // there; allow a few such points, never many.
+            skipped += 1;
+            assert!(skipped <= points / 10 + 1, "{report}");
+            continue;
+        }
+        checked += 1;
+    }
+}

@@ -1,0 +1,60 @@
+//! Every model in `model-spec/`: generated code against the IR interpreter and finite
+//! differences, at 100+ random points each.
+
+mod common;
+
+use symdyn::models::MODELS;
+
+#[test]
+fn every_spec_with_a_model_is_generated() {
+    let mut specs = Vec::new();
+    fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p.extension().is_some_and(|x| x == "model") {
+                out.push(p);
+            }
+        }
+    }
+    let dir = common::root().join("model-spec");
+    walk(&dir, &mut specs);
+    for s in specs {
+        let text = std::fs::read_to_string(&s).unwrap();
+        let rel = s.strip_prefix(&dir).unwrap().to_string_lossy().replace('\\', "/");
+        let has_model = text.lines().any(|l| l.trim_start().starts_with("model "));
+        let found = MODELS.iter().any(|m| m.spec == rel);
+        assert_eq!(has_model, found, "{rel}: model present = {has_model}, generated = {found}");
+    }
+    assert!(MODELS.len() >= 3);
+}
+
+#[test]
+fn generated_code_matches_ir_and_finite_differences() {
+    for (k, info) in MODELS.iter().enumerate() {
+        let model = common::compile(&format!("model-spec/{}", info.spec));
+        common::check_model(info, &model, 120, 2.0, 1000 + k as u64);
+    }
+}
+
+#[test]
+fn slice_wrappers_reject_wrong_lengths() {
+    let info = symdyn::models::find("quarter_car").unwrap();
+    let mut dx = [0.0; 4];
+    let e = (info.rhs)(0.0, &[0.0; 3], &[0.0], info.param_defaults, &mut dx).unwrap_err();
+    assert_eq!((e.what, e.expected, e.found), ("x", 4, 3));
+    assert!(symdyn::models::find("no_such_model").is_none());
+}
+
+#[test]
+fn params_round_trip_and_defaults_follow_the_spec() {
+    use symdyn::models::quarter_car as qc;
+    let p = qc::Params::default();
+    assert_eq!(p.m_s, 385.8);
+    assert_eq!(p.k_t, 200000.0);
+    assert_eq!(qc::Params::from_array(&p.to_array()), p);
+    assert_eq!(p.to_array(), qc::PARAM_DEFAULTS);
+    assert_eq!(qc::STATE_NAMES, ["z_s", "dz_s", "z_u", "dz_u"]);
+    assert_eq!(qc::STATE_UNITS, ["m", "m/s", "m", "m/s"]);
+}
