@@ -23,7 +23,10 @@ fn walk(dir: &Path, files: &mut Vec<PathBuf>, dirs: &mut Vec<PathBuf>) {
 
 fn main() {
     let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets it"));
-    let root = manifest.join("..").canonicalize().expect("workspace root exists");
+    let root = manifest
+        .join("..")
+        .canonicalize()
+        .expect("workspace root exists");
     // Diagnostics show paths relative to the workspace root.
     std::env::set_current_dir(&root).expect("workspace root is a directory");
     let spec_dir = root.join("model-spec");
@@ -73,7 +76,9 @@ fn main() {
     if failed {
         std::process::exit(1);
     }
-    out.push_str("/// Every generated model, in name order.\npub static MODELS: &[ModelInfo] = &[\n");
+    out.push_str(
+        "/// Every generated model, in name order.\npub static MODELS: &[ModelInfo] = &[\n",
+    );
     for (name, rel) in &names {
         out.push_str(&format!("    model_info!({name}, {rel:?}),\n"));
     }

@@ -99,13 +99,29 @@ impl BumpJob {
     pub fn run(&self) -> Result<BumpSummary, String> {
         let bump = self.bump;
         let mut columns = vec![header("t", "s")];
-        columns.extend(qc::STATE_NAMES.iter().zip(qc::STATE_UNITS).map(|(n, u)| header(n, u)));
-        columns.extend(qc::INPUT_NAMES.iter().zip(qc::INPUT_UNITS).map(|(n, u)| header(n, u)));
-        columns.extend(qc::OUTPUT_NAMES.iter().zip(qc::OUTPUT_UNITS).map(|(n, u)| header(n, u)));
+        columns.extend(
+            qc::STATE_NAMES
+                .iter()
+                .zip(qc::STATE_UNITS)
+                .map(|(n, u)| header(n, u)),
+        );
+        columns.extend(
+            qc::INPUT_NAMES
+                .iter()
+                .zip(qc::INPUT_UNITS)
+                .map(|(n, u)| header(n, u)),
+        );
+        columns.extend(
+            qc::OUTPUT_NAMES
+                .iter()
+                .zip(qc::OUTPUT_UNITS)
+                .map(|(n, u)| header(n, u)),
+        );
         let mut w = SeriesWriter::create(&self.out, &columns)
             .map_err(|e| format!("cannot write {}: {e}", self.out.display()))?;
-        let mut sys = ModelSystem::new(qc::rhs, self.params, move |t, _x: &[f64; 4]| [bump.road(t)])
-            .with_names(&qc::STATE_NAMES);
+        let mut sys =
+            ModelSystem::new(qc::rhs, self.params, move |t, _x: &[f64; 4]| [bump.road(t)])
+                .with_names(&qc::STATE_NAMES);
         let mut x = qc::X0;
         let mut s = BumpSummary {
             peak_z_s: (0.0, 0.0),
@@ -122,26 +138,34 @@ impl BumpJob {
         let mut io_err = None;
         let mut row = Vec::with_capacity(columns.len());
         let start = Instant::now();
-        let stats = integrate_fixed(&mut Rk4::new(), &mut sys, 0.0, &mut x, self.t_end, self.dt, |t, x| {
-            let u = [bump.road(t)];
-            let mut y = [0.0; qc::N_OUTPUTS];
-            qc::outputs(t, x, &u, &p, &mut y);
-            if x[0].abs() > s.peak_z_s.0.abs() {
-                s.peak_z_s = (x[0], t);
-            }
-            s.peak_a_s = s.peak_a_s.max(y[0].abs());
-            s.min_f_z = s.min_f_z.min(y[1]);
-            s.susp_travel = (s.susp_travel.0.max(y[2]), s.susp_travel.1.min(y[2]));
-            row.clear();
-            row.push(t);
-            row.extend_from_slice(x);
-            row.extend_from_slice(&u);
-            row.extend_from_slice(&y);
-            if io_err.is_none() {
-                io_err = w.row(&row).err();
-            }
-            s.rows += 1;
-        })
+        let stats = integrate_fixed(
+            &mut Rk4::new(),
+            &mut sys,
+            0.0,
+            &mut x,
+            self.t_end,
+            self.dt,
+            |t, x| {
+                let u = [bump.road(t)];
+                let mut y = [0.0; qc::N_OUTPUTS];
+                qc::outputs(t, x, &u, &p, &mut y);
+                if x[0].abs() > s.peak_z_s.0.abs() {
+                    s.peak_z_s = (x[0], t);
+                }
+                s.peak_a_s = s.peak_a_s.max(y[0].abs());
+                s.min_f_z = s.min_f_z.min(y[1]);
+                s.susp_travel = (s.susp_travel.0.max(y[2]), s.susp_travel.1.min(y[2]));
+                row.clear();
+                row.push(t);
+                row.extend_from_slice(x);
+                row.extend_from_slice(&u);
+                row.extend_from_slice(&y);
+                if io_err.is_none() {
+                    io_err = w.row(&row).err();
+                }
+                s.rows += 1;
+            },
+        )
         .map_err(|e| e.to_string())?;
         if let Some(e) = io_err {
             return Err(format!("cannot write {}: {e}", self.out.display()));

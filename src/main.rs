@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand};
-use symdyn::bump::BumpJob;
+use symdyn::bump::{Bump, BumpJob};
 use symdyn::codegen::{self, CompileError, CompileOptions, EmitOptions, Math};
 
 /// symdyn: equations of motion in, fast allocation-free Rust out.
@@ -64,12 +64,17 @@ fn main() -> ExitCode {
             height,
             speed,
         }) => {
-            let mut job = BumpJob::default();
-            job.out = out.join("quarter_car.csv");
-            job.dt = dt;
-            job.bump.height = height;
-            job.bump.speed = speed / 3.6;
-            bump(job)
+            let d = BumpJob::default();
+            bump(BumpJob {
+                out: out.join("quarter_car.csv"),
+                dt,
+                bump: Bump {
+                    height,
+                    speed: speed / 3.6,
+                    ..d.bump
+                },
+                ..d
+            })
         }
         Some(Cmd::Check { file }) => check(&file),
         Some(Cmd::Codegen {
@@ -83,7 +88,10 @@ fn main() -> ExitCode {
 
 fn bump(job: BumpJob) -> ExitCode {
     if !(job.dt.is_finite() && job.dt > 0.0) {
-        eprintln!("error: --dt must be a positive number of seconds, got {}", job.dt);
+        eprintln!(
+            "error: --dt must be a positive number of seconds, got {}",
+            job.dt
+        );
         return ExitCode::FAILURE;
     }
     if !(job.bump.speed.is_finite() && job.bump.speed > 0.0) {
@@ -167,10 +175,10 @@ fn gen(file: &std::path::Path, out: Option<PathBuf>, no_std: bool, stats: bool) 
     }
     if stats {
         let folded = model.counts();
-        let parsed = compiled.parsed.as_ref().map_or_else(
-            || folded.clone(),
-            |p| p.counts(),
-        );
+        let parsed = compiled
+            .parsed
+            .as_ref()
+            .map_or_else(|| folded.clone(), |p| p.counts());
         let rows: Vec<_> = folded
             .into_iter()
             .zip(parsed)

@@ -22,10 +22,17 @@ fn every_spec_with_a_model_is_generated() {
     walk(&dir, &mut specs);
     for s in specs {
         let text = std::fs::read_to_string(&s).unwrap();
-        let rel = s.strip_prefix(&dir).unwrap().to_string_lossy().replace('\\', "/");
+        let rel = s
+            .strip_prefix(&dir)
+            .unwrap()
+            .to_string_lossy()
+            .replace('\\', "/");
         let has_model = text.lines().any(|l| l.trim_start().starts_with("model "));
         let found = MODELS.iter().any(|m| m.spec == rel);
-        assert_eq!(has_model, found, "{rel}: model present = {has_model}, generated = {found}");
+        assert_eq!(
+            has_model, found,
+            "{rel}: model present = {has_model}, generated = {found}"
+        );
     }
     assert!(MODELS.len() >= 3);
 }

@@ -28,11 +28,11 @@ pub enum Item {
     /// `use "path";`
     Use(LitStr),
     /// `fn name(args) [-> rets] { body }`
-    Fn(FnItem),
+    Fn(Box<FnItem>),
     /// `model name { decls }`
-    Model(ModelItem),
+    Model(Box<ModelItem>),
     /// `const name = expr [unit];` at file level (exported to importers).
-    Const(Decl),
+    Const(Box<Decl>),
 }
 
 /// A `fn` item: inlined at every call.
@@ -234,7 +234,8 @@ fn parse_item(input: ParseStream, errors: &mut Vec<SyntaxError>) -> syn::Result<
         let name: Ident = input.parse()?;
         let args;
         syn::parenthesized!(args in input);
-        let params: Punctuated<Ident, Token![,]> = args.parse_terminated(Ident::parse, Token![,])?;
+        let params: Punctuated<Ident, Token![,]> =
+            args.parse_terminated(Ident::parse, Token![,])?;
         let rets = if input.peek(Token![->]) {
             input.parse::<Token![->]>()?;
             if input.peek(syn::token::Paren) {
@@ -251,13 +252,13 @@ fn parse_item(input: ParseStream, errors: &mut Vec<SyntaxError>) -> syn::Result<
             None
         };
         let body: syn::Block = input.parse()?;
-        Ok(Item::Fn(FnItem {
+        Ok(Item::Fn(Box::new(FnItem {
             doc,
             name,
             params: params.into_iter().collect(),
             rets,
             body,
-        }))
+        })))
     } else if input.peek(kw::model) {
         input.parse::<kw::model>()?;
         let name: Ident = input.parse()?;
@@ -272,9 +273,9 @@ fn parse_item(input: ParseStream, errors: &mut Vec<SyntaxError>) -> syn::Result<
                 Err(e) => errors.push(locate(e.into(), &chunk)),
             }
         }
-        Ok(Item::Model(ModelItem { doc, name, decls }))
+        Ok(Item::Model(Box::new(ModelItem { doc, name, decls })))
     } else if input.peek(Token![const]) {
-        Ok(Item::Const(parse_decl(input, attrs)?))
+        Ok(Item::Const(Box::new(parse_decl(input, attrs)?)))
     } else {
         Err(input.error("expected `use`, `fn`, `model` or `const`"))
     }
@@ -339,7 +340,9 @@ fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
         if g.delimiter() == Delimiter::Bracket {
             let g = g.clone();
             toks.pop();
-            unit = Some(parse_unit(g.stream(), g.span()).map_err(|e| syn::Error::new(e.span, e.message))?);
+            unit = Some(
+                parse_unit(g.stream(), g.span()).map_err(|e| syn::Error::new(e.span, e.message))?,
+            );
         }
     }
     let expr = if has_eq {
@@ -357,7 +360,10 @@ fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
         })?)
     } else {
         if let Some(t) = toks.first() {
-            return Err(syn::Error::new(t.span(), format!("expected `=` or `;`, found `{t}`")));
+            return Err(syn::Error::new(
+                t.span(),
+                format!("expected `=` or `;`, found `{t}`"),
+            ));
         }
         None
     };

@@ -53,7 +53,9 @@ impl SourceFile {
     pub fn line_col(&self, offset: usize) -> (usize, usize) {
         let line = self.line_starts.partition_point(|&s| s <= offset);
         let start = self.line_starts[line - 1];
-        let col = self.text[start..offset.min(self.text.len())].chars().count();
+        let col = self.text[start..offset.min(self.text.len())]
+            .chars()
+            .count();
         (line, col + 1)
     }
 }
@@ -226,19 +228,34 @@ impl Diagnostics {
             GraphicalReportHandler, GraphicalTheme, LabeledSpan, MietteDiagnostic, NamedSource,
             Severity,
         };
-        let handler = GraphicalReportHandler::new_themed(GraphicalTheme::unicode_nocolor())
-            .with_width(100);
+        let handler =
+            GraphicalReportHandler::new_themed(GraphicalTheme::unicode_nocolor()).with_width(100);
         let mut out = String::new();
         for (i, d) in self.items.iter().enumerate() {
             let place = self.place(i);
             let file = self.sources.file(d.primary.loc.file);
-            let span = |l: &Loc| (l.start, l.end.saturating_sub(l.start).max(1).min(file.text.len().saturating_sub(l.start)));
+            let span = |l: &Loc| {
+                (
+                    l.start,
+                    l.end
+                        .saturating_sub(l.start)
+                        .max(1)
+                        .min(file.text.len().saturating_sub(l.start)),
+                )
+            };
             let mut labels = vec![LabeledSpan::new_primary_with_span(
                 Some(d.primary.text.clone()),
                 span(&d.primary.loc),
             )];
-            for s in d.secondary.iter().filter(|s| s.loc.file == d.primary.loc.file) {
-                labels.push(LabeledSpan::new_with_span(Some(s.text.clone()), span(&s.loc)));
+            for s in d
+                .secondary
+                .iter()
+                .filter(|s| s.loc.file == d.primary.loc.file)
+            {
+                labels.push(LabeledSpan::new_with_span(
+                    Some(s.text.clone()),
+                    span(&s.loc),
+                ));
             }
             let mut md = MietteDiagnostic::new(format!(
                 "{}:{}:{}: {}",

@@ -149,15 +149,7 @@ fn add_opt(g: &mut Graph, a: Option<Id>, b: Option<Id>) -> Id {
     }
 }
 
-fn bin_rule(
-    g: &mut Graph,
-    f: Id,
-    op: Op2,
-    a: Id,
-    b: Id,
-    da: Option<Id>,
-    db: Option<Id>,
-) -> Id {
+fn bin_rule(g: &mut Graph, f: Id, op: Op2, a: Id, b: Id, da: Option<Id>, db: Option<Id>) -> Id {
     let zero = g.constant(0.0);
     match op {
         Op2::Add => add_opt(g, da, db),
@@ -249,7 +241,15 @@ mod tests {
         let h = g.mul(p, y);
         let d = derivative(&mut g, &[f, h], Node::State(0));
         assert!(d[1].is_none());
-        let v = g.eval(&[d[0].unwrap()], &Env { t: 0.0, x: &[2.0, 3.0], u: &[], p: &[1.0] });
+        let v = g.eval(
+            &[d[0].unwrap()],
+            &Env {
+                t: 0.0,
+                x: &[2.0, 3.0],
+                u: &[],
+                p: &[1.0],
+            },
+        );
         assert_eq!(v[0], 3.0);
     }
 
@@ -262,7 +262,15 @@ mod tests {
         let s = g.un(Op1::Sqrt, x);
         let r = g.select(c, s, zero);
         let d = derivative(&mut g, &[r], Node::State(0))[0].unwrap();
-        let v = g.eval(&[r, d], &Env { t: 0.0, x: &[-1.0], u: &[], p: &[] });
+        let v = g.eval(
+            &[r, d],
+            &Env {
+                t: 0.0,
+                x: &[-1.0],
+                u: &[],
+                p: &[],
+            },
+        );
         assert_eq!(v, vec![0.0, 0.0]);
     }
 }

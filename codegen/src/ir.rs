@@ -260,7 +260,17 @@ impl Graph {
         if leafy {
             return None;
         }
-        Some(self.eval(&[id], &Env { t: 0.0, x: &[], u: &[], p: &[] })[0])
+        Some(
+            self.eval(
+                &[id],
+                &Env {
+                    t: 0.0,
+                    x: &[],
+                    u: &[],
+                    p: &[],
+                },
+            )[0],
+        )
     }
 
     /// Whether `id` is the constant zero (either sign): an identically zero expression.
@@ -410,11 +420,7 @@ impl Graph {
                     return self.un(Op1::Neg, a);
                 }
             }
-            Op2::Pow => {
-                if cb == Some(1.0) {
-                    return a;
-                }
-            }
+            Op2::Pow if cb == Some(1.0) => return a,
             Op2::And | Op2::Or => {
                 let is_and = op == Op2::And;
                 for (x, y) in [(a, b), (b, a)] {
@@ -620,7 +626,15 @@ mod tests {
         assert!(!g.is_zero(m));
         let d = g.sub(x, x);
         assert!(!g.is_zero(d));
-        let v = g.eval(&[m, d], &Env { t: 0.0, x: &[f64::INFINITY], u: &[], p: &[] });
+        let v = g.eval(
+            &[m, d],
+            &Env {
+                t: 0.0,
+                x: &[f64::INFINITY],
+                u: &[],
+                p: &[],
+            },
+        );
         assert!(v[0].is_nan() && v[1].is_nan());
         // x + 0.0 is not x for x = -0.0
         let p = g.add(x, zero);
@@ -635,7 +649,15 @@ mod tests {
         let c = g.bin(Op2::Gt, x, zero);
         let s = g.un(Op1::Sqrt, x);
         let r = g.select(c, s, zero);
-        let v = g.eval(&[r], &Env { t: 0.0, x: &[-1.0], u: &[], p: &[] });
+        let v = g.eval(
+            &[r],
+            &Env {
+                t: 0.0,
+                x: &[-1.0],
+                u: &[],
+                p: &[],
+            },
+        );
         assert_eq!(v[0], 0.0);
     }
 }

@@ -78,7 +78,12 @@ impl Model {
     /// The roots of each artifact of the generated API, by function name.
     pub fn artifacts(&self) -> Vec<(&'static str, Vec<Id>)> {
         let jac: Vec<Id> = self.jac.iter().map(|e| e.2).collect();
-        let both: Vec<Id> = self.rhs.iter().copied().chain(jac.iter().copied()).collect();
+        let both: Vec<Id> = self
+            .rhs
+            .iter()
+            .copied()
+            .chain(jac.iter().copied())
+            .collect();
         vec![
             ("rhs", self.rhs.clone()),
             ("jacobian", jac.clone()),
@@ -106,12 +111,7 @@ impl Model {
     }
 }
 
-fn jacobian(
-    g: &mut Graph,
-    rhs: &[Id],
-    n: usize,
-    leaf: fn(u32) -> Node,
-) -> Vec<(usize, usize, Id)> {
+fn jacobian(g: &mut Graph, rhs: &[Id], n: usize, leaf: fn(u32) -> Node) -> Vec<(usize, usize, Id)> {
     let mut out = Vec::new();
     for j in 0..n {
         let d = diff::derivative(g, rhs, leaf(j as u32));
@@ -171,7 +171,11 @@ pub fn compile_file(path: &Path, opts: &CompileOptions) -> Result<Compiled, Comp
 }
 
 /// Compiles spec text as if it were the file `path` (`use` resolves next to `path`).
-pub fn compile_source(path: &Path, text: &str, opts: &CompileOptions) -> Result<Compiled, CompileError> {
+pub fn compile_source(
+    path: &Path,
+    text: &str,
+    opts: &CompileOptions,
+) -> Result<Compiled, CompileError> {
     let mut map = SourceMap::default();
     let mut errors = Vec::new();
     let files = lower::load_source(path, text.to_string(), &mut map, &mut errors);
@@ -194,7 +198,7 @@ fn finish(
             .into_iter()
             .flat_map(|f| f.items.iter())
             .filter_map(|i| match i {
-                ast::Item::Model(m) => Some(m),
+                ast::Item::Model(m) => Some(&**m),
                 _ => None,
             })
             .collect();

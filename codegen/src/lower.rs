@@ -109,7 +109,11 @@ fn load_text(
         Ok(ts) => parse_file(ts),
         Err(e) => {
             let loc = Loc::of(map, id, e.span());
-            errors.push(Diagnostic::new(loc, format!("cannot lex the file: {e}"), "here"));
+            errors.push(Diagnostic::new(
+                loc,
+                format!("cannot lex the file: {e}"),
+                "here",
+            ));
             (Vec::new(), Vec::new())
         }
     };
@@ -334,10 +338,8 @@ impl<'a> Lowerer<'a> {
                     if prev.file == loc.file {
                         d = d.with_label(*prev, "first defined here");
                     } else {
-                        d = d.with_help(format!(
-                            "first defined in {}",
-                            map.file(prev.file).display
-                        ));
+                        d = d
+                            .with_help(format!("first defined in {}", map.file(prev.file).display));
                     }
                     lw.errors.push(d);
                     continue;
@@ -424,7 +426,8 @@ impl<'a> Lowerer<'a> {
         self.global_consts.insert(name.to_string(), Slot::Busy);
         let v = self.eval_const(f, d.expr.as_ref(), false, d.names[0].span());
         let v = v.map_or(Value::Error, |c| Value::Num(self.cg.constant(c)));
-        self.global_consts.insert(name.to_string(), Slot::Done(v.clone()));
+        self.global_consts
+            .insert(name.to_string(), Slot::Done(v.clone()));
         v
     }
 
@@ -451,7 +454,11 @@ impl<'a> Lowerer<'a> {
             Value::Num(id) => match self.cg.as_const(id) {
                 Some(c) => Some(c),
                 None => {
-                    let span = if expr.span().source_text().is_none() { at } else { expr.span() };
+                    let span = if expr.span().source_text().is_none() {
+                        at
+                    } else {
+                        expr.span()
+                    };
                     self.err(
                         file,
                         span,
@@ -462,7 +469,12 @@ impl<'a> Lowerer<'a> {
                 }
             },
             Value::Tuple(_) => {
-                self.err(file, expr.span(), "expected a number, found a tuple", "tuple");
+                self.err(
+                    file,
+                    expr.span(),
+                    "expected a number, found a tuple",
+                    "tuple",
+                );
                 None
             }
             Value::Error => None,
@@ -489,8 +501,12 @@ impl<'a> Lowerer<'a> {
                         let ploc = self.loc(file, *prev);
                         let loc = self.loc(file, name.span());
                         self.errors.push(
-                            Diagnostic::new(loc, format!("duplicate output `{s}`"), "defined again here")
-                                .with_label(ploc, "first defined here"),
+                            Diagnostic::new(
+                                loc,
+                                format!("duplicate output `{s}`"),
+                                "defined again here",
+                            )
+                            .with_label(ploc, "first defined here"),
                         );
                     } else {
                         output_first.insert(s.clone(), name.span());
@@ -498,7 +514,12 @@ impl<'a> Lowerer<'a> {
                     continue;
                 }
                 if s == "t" {
-                    self.err(file, name.span(), "`t` is reserved for time", "choose another name");
+                    self.err(
+                        file,
+                        name.span(),
+                        "`t` is reserved for time",
+                        "choose another name",
+                    );
                     continue;
                 }
                 if let Some(prev) = first.get(&s) {
@@ -759,7 +780,12 @@ impl<'a> Lowerer<'a> {
             }
             Slot::Busy => {
                 let name = &decls[i].names[0];
-                self.err(file, name.span(), format!("const `{name}` depends on itself"), "cyclic definition");
+                self.err(
+                    file,
+                    name.span(),
+                    format!("const `{name}` depends on itself"),
+                    "cyclic definition",
+                );
                 return Value::Error;
             }
             Slot::Todo => {}
@@ -833,7 +859,12 @@ impl<'a> Lowerer<'a> {
                 Value::Error
             }
             (Value::Num(_), true) => {
-                self.err(file, e.span(), "expected a tuple to destructure", "one value");
+                self.err(
+                    file,
+                    e.span(),
+                    "expected a tuple to destructure",
+                    "one value",
+                );
                 Value::Error
             }
             (Value::Tuple(_), false) => {
@@ -855,7 +886,12 @@ impl<'a> Lowerer<'a> {
     }
 
     fn names_in_scope(&self, frame: &Frame) -> Vec<String> {
-        let mut v: Vec<String> = frame.locals.iter().flatten().map(|(n, _)| n.clone()).collect();
+        let mut v: Vec<String> = frame
+            .locals
+            .iter()
+            .flatten()
+            .map(|(n, _)| n.clone())
+            .collect();
         if frame.in_model {
             if let Some(ms) = &self.model {
                 v.extend(ms.syms.keys().cloned());
@@ -943,7 +979,11 @@ impl<'a> Lowerer<'a> {
         }
         let cands = self.names_in_scope(frame);
         let loc = self.loc(frame.file, ident.span());
-        let mut d = Diagnostic::new(loc, format!("unknown name `{s}`"), "not found in this scope");
+        let mut d = Diagnostic::new(
+            loc,
+            format!("unknown name `{s}`"),
+            "not found in this scope",
+        );
         if let Some(c) = did_you_mean(&s, cands.iter().map(String::as_str)) {
             d = d.with_help(format!("did you mean `{c}`?"));
         }
@@ -1051,7 +1091,12 @@ impl<'a> Lowerer<'a> {
             Expr::If(i) => self.if_expr(g, i, frame),
             Expr::Block(b) => {
                 if b.label.is_some() {
-                    self.err(file, b.span(), "labels are not part of the spec language", "here");
+                    self.err(
+                        file,
+                        b.span(),
+                        "labels are not part of the spec language",
+                        "here",
+                    );
                 }
                 self.block(g, &b.block, frame)
             }
@@ -1086,10 +1131,16 @@ impl<'a> Lowerer<'a> {
             }
             Expr::MethodCall(mc) => {
                 if let Some(tf) = &mc.turbofish {
-                    self.err(file, tf.span(), "type arguments are not part of the spec language", "here");
+                    self.err(
+                        file,
+                        tf.span(),
+                        "type arguments are not part of the spec language",
+                        "here",
+                    );
                     return Value::Error;
                 }
-                let mut args: Vec<(&'a Expr, Value)> = vec![(&*mc.receiver, self.expr(g, &mc.receiver, frame))];
+                let mut args: Vec<(&'a Expr, Value)> =
+                    vec![(&*mc.receiver, self.expr(g, &mc.receiver, frame))];
                 args.extend(mc.args.iter().map(|a| (a, self.expr(g, a, frame))));
                 self.call(g, &mc.method, args, mc.span(), frame)
             }
@@ -1195,12 +1246,9 @@ impl<'a> Lowerer<'a> {
             (Value::Num(x), Value::Num(y)) if g.is_bool(x) == g.is_bool(y) => {
                 Value::Num(g.select(c, x, y))
             }
-            (Value::Tuple(x), Value::Tuple(y)) if x.len() == y.len() => Value::Tuple(
-                x.iter()
-                    .zip(&y)
-                    .map(|(&p, &q)| g.select(c, p, q))
-                    .collect(),
-            ),
+            (Value::Tuple(x), Value::Tuple(y)) if x.len() == y.len() => {
+                Value::Tuple(x.iter().zip(&y).map(|(&p, &q)| g.select(c, p, q)).collect())
+            }
             (Value::Error, _) | (_, Value::Error) => Value::Error,
             _ => {
                 self.err(
@@ -1227,7 +1275,12 @@ impl<'a> Lowerer<'a> {
                         continue;
                     };
                     if let Some((_, d)) = &init.diverge {
-                        self.err(file, d.span(), "`let ... else` is not part of the spec language", "here");
+                        self.err(
+                            file,
+                            d.span(),
+                            "`let ... else` is not part of the spec language",
+                            "here",
+                        );
                     }
                     let v = self.expr(g, &init.expr, frame);
                     self.bind(g, &l.pat, v, init.expr.span(), frame);
@@ -1244,7 +1297,12 @@ impl<'a> Lowerer<'a> {
                     );
                 }
                 other => {
-                    self.err(file, other.span(), "only `let` and a final expression may appear in a block", "here");
+                    self.err(
+                        file,
+                        other.span(),
+                        "only `let` and a final expression may appear in a block",
+                        "here",
+                    );
                 }
             }
         }
@@ -1270,7 +1328,12 @@ impl<'a> Lowerer<'a> {
             Pat::Ident(pi) if pi.by_ref.is_none() && pi.subpat.is_none() => {
                 let v = match v {
                     Value::Tuple(_) => {
-                        self.err(file, span, "this gives a tuple: bind it with `let (a, b) = ...;`", "tuple");
+                        self.err(
+                            file,
+                            span,
+                            "this gives a tuple: bind it with `let (a, b) = ...;`",
+                            "tuple",
+                        );
                         Value::Error
                     }
                     v => v,
@@ -1298,7 +1361,11 @@ impl<'a> Lowerer<'a> {
                         self.err(
                             file,
                             span,
-                            format!("this gives {} values, but {} names are bound", items.len(), names.len()),
+                            format!(
+                                "this gives {} values, but {} names are bound",
+                                items.len(),
+                                names.len()
+                            ),
                             "wrong number of values",
                         );
                         vec![Value::Error; names.len()]
@@ -1314,7 +1381,12 @@ impl<'a> Lowerer<'a> {
                 }
             }
             other => {
-                self.err(file, other.span(), "expected a name or a tuple of names", "here");
+                self.err(
+                    file,
+                    other.span(),
+                    "expected a name or a tuple of names",
+                    "here",
+                );
             }
         }
         let _ = g;
@@ -1436,7 +1508,11 @@ impl<'a> Lowerer<'a> {
                         )
                         .with_help(format!(
                             "`{s}({})`",
-                            fi.params.iter().map(|p| p.to_string()).collect::<Vec<_>>().join(", ")
+                            fi.params
+                                .iter()
+                                .map(|p| p.to_string())
+                                .collect::<Vec<_>>()
+                                .join(", ")
                         )),
                     );
                     return Value::Error;
@@ -1461,7 +1537,12 @@ impl<'a> Lowerer<'a> {
                 self.inline_fn(g, f, fi, vals, name.span(), frame.fn_check)
             }
             Some(Global::Const(..)) => {
-                self.err(file, name.span(), format!("`{s}` is a const, not a fn"), "not callable");
+                self.err(
+                    file,
+                    name.span(),
+                    format!("`{s}` is a const, not a fn"),
+                    "not callable",
+                );
                 Value::Error
             }
             None => {
@@ -1476,7 +1557,11 @@ impl<'a> Lowerer<'a> {
                     )
                     .collect();
                 let loc = self.loc(file, name.span());
-                let mut d = Diagnostic::new(loc, format!("unknown function `{s}`"), "not a builtin or fn");
+                let mut d = Diagnostic::new(
+                    loc,
+                    format!("unknown function `{s}`"),
+                    "not a builtin or fn",
+                );
                 if let Some(c) = did_you_mean(&s, cands.iter().map(String::as_str)) {
                     d = d.with_help(format!("did you mean `{c}`?"));
                 }
@@ -1503,20 +1588,19 @@ impl<'a> Lowerer<'a> {
                 let ploc = self.loc(file, prev);
                 let loc = self.loc(file, p.span());
                 self.errors.push(
-                    Diagnostic::new(loc, format!("duplicate parameter `{p}`"), "defined again here")
-                        .with_label(ploc, "first defined here"),
+                    Diagnostic::new(
+                        loc,
+                        format!("duplicate parameter `{p}`"),
+                        "defined again here",
+                    )
+                    .with_label(ploc, "first defined here"),
                 );
             }
         }
         self.fn_stack.push(name.clone());
         let mut frame = Frame {
             file,
-            locals: vec![fi
-                .params
-                .iter()
-                .map(|p| p.to_string())
-                .zip(args)
-                .collect()],
+            locals: vec![fi.params.iter().map(|p| p.to_string()).zip(args).collect()],
             in_model: false,
             constant: false,
             fn_check,

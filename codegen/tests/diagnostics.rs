@@ -11,7 +11,11 @@ fn specs() -> PathBuf {
 }
 
 fn errors(text: &str) -> Diagnostics {
-    match compile_source(&specs().join("inline.model"), text, &CompileOptions::default()) {
+    match compile_source(
+        &specs().join("inline.model"),
+        text,
+        &CompileOptions::default(),
+    ) {
         Err(CompileError::Spec(d)) => d,
         Err(e) => panic!("expected spec errors, got {e}"),
         Ok(_) => panic!("expected errors, the spec compiled:\n{text}"),
@@ -36,7 +40,9 @@ const GOOD_HEAD: &str = "model m {
 
 #[test]
 fn unknown_name_suggests_a_close_one() {
-    let d = errors(&format!("{GOOD_HEAD}    der x = v;\n    der v = -k_z * x;\n}}\n"));
+    let d = errors(&format!(
+        "{GOOD_HEAD}    der x = v;\n    der v = -k_z * x;\n}}\n"
+    ));
     let (lc, help) = at(&d, "unknown name `k_z`");
     assert_eq!(lc, (6, 14));
     assert_eq!(help.as_deref(), Some("did you mean `k_s`?"));
@@ -47,7 +53,9 @@ fn unknown_name_suggests_a_close_one() {
 
 #[test]
 fn unknown_function_suggests_a_builtin() {
-    let d = errors(&format!("{GOOD_HEAD}    der x = v;\n    der v = sinn(x);\n}}\n"));
+    let d = errors(&format!(
+        "{GOOD_HEAD}    der x = v;\n    der v = sinn(x);\n}}\n"
+    ));
     let (lc, help) = at(&d, "unknown function `sinn`");
     assert_eq!(lc, (6, 13));
     assert_eq!(help.as_deref(), Some("did you mean `sin`?"));
@@ -55,7 +63,9 @@ fn unknown_function_suggests_a_builtin() {
 
 #[test]
 fn duplicate_name() {
-    let d = errors(&format!("{GOOD_HEAD}    param x = 2.0;\n    der x = v;\n    der v = x;\n}}\n"));
+    let d = errors(&format!(
+        "{GOOD_HEAD}    param x = 2.0;\n    der x = v;\n    der v = x;\n}}\n"
+    ));
     let (lc, _) = at(&d, "duplicate name `x`");
     assert_eq!(lc, (5, 11));
     assert_eq!(d.items[0].secondary[0].text, "first defined here");
@@ -71,10 +81,14 @@ fn state_without_der() {
 
 #[test]
 fn der_of_a_non_state() {
-    let d = errors(&format!("{GOOD_HEAD}    der x = v;\n    der v = x;\n    der k_s = 1.0;\n}}\n"));
+    let d = errors(&format!(
+        "{GOOD_HEAD}    der x = v;\n    der v = x;\n    der k_s = 1.0;\n}}\n"
+    ));
     let (lc, _) = at(&d, "`der` of `k_s`, which is a param, not a state");
     assert_eq!(lc, (7, 9));
-    let d = errors(&format!("{GOOD_HEAD}    der x = v;\n    der v = x;\n    der vv = 1.0;\n}}\n"));
+    let d = errors(&format!(
+        "{GOOD_HEAD}    der x = v;\n    der v = x;\n    der vv = 1.0;\n}}\n"
+    ));
     let (lc, help) = at(&d, "`der` of unknown state `vv`");
     assert_eq!(lc, (7, 9));
     assert_eq!(help.as_deref(), Some("did you mean `v`?"));
@@ -82,7 +96,9 @@ fn der_of_a_non_state() {
 
 #[test]
 fn two_ders_for_one_state() {
-    let d = errors(&format!("{GOOD_HEAD}    der x = v;\n    der v = x;\n    der x = 2.0 * v;\n}}\n"));
+    let d = errors(&format!(
+        "{GOOD_HEAD}    der x = v;\n    der v = x;\n    der x = 2.0 * v;\n}}\n"
+    ));
     let (lc, _) = at(&d, "second `der` for state `x`");
     assert_eq!(lc, (7, 9));
 }
@@ -98,7 +114,9 @@ fn cyclic_lets() {
 
 #[test]
 fn wrong_arity() {
-    let d = errors(&format!("{GOOD_HEAD}    der x = atan2(v);\n    der v = x.max(1.0, 2.0);\n}}\n"));
+    let d = errors(&format!(
+        "{GOOD_HEAD}    der x = atan2(v);\n    der v = x.max(1.0, 2.0);\n}}\n"
+    ));
     let (lc, _) = at(&d, "`atan2` takes 2 arguments, but 1 was given");
     assert_eq!(lc, (5, 13));
     let (lc, _) = at(&d, "`max` takes 2 arguments, but 3 were given");
@@ -112,7 +130,9 @@ fn wrong_arity() {
 
 #[test]
 fn caret_is_not_a_power() {
-    let d = errors(&format!("{GOOD_HEAD}    der x = v;\n    der v = -k_s * x ^ 2;\n}}\n"));
+    let d = errors(&format!(
+        "{GOOD_HEAD}    der x = v;\n    der v = -k_s * x ^ 2;\n}}\n"
+    ));
     let (lc, help) = at(&d, "`^` is not a power");
     assert_eq!(lc, (6, 22));
     assert_eq!(help.as_deref(), Some("write `pow(x, 2)` or `x.powi(2)`"));
@@ -120,7 +140,8 @@ fn caret_is_not_a_power() {
 
 #[test]
 fn missing_use_file() {
-    let d = errors("use \"tyres/nope.model\";\nmodel m {\n    state x = 0.0;\n    der x = 0.0;\n}\n");
+    let d =
+        errors("use \"tyres/nope.model\";\nmodel m {\n    state x = 0.0;\n    der x = 0.0;\n}\n");
     let (lc, help) = at(&d, "cannot find the file `tyres/nope.model`");
     assert_eq!(lc, (1, 5));
     assert!(help.unwrap().contains("relative to the using file"));
@@ -135,15 +156,27 @@ fn use_cycle() {
     let (lc, _) = at(&d, "`use` cycle");
     assert_eq!(lc, (1, 5));
     let msg = &d.items[0].message;
-    assert!(msg.contains("cycle_a.model -> ") && msg.contains("cycle_b.model -> "), "{msg}");
+    assert!(
+        msg.contains("cycle_a.model -> ") && msg.contains("cycle_b.model -> "),
+        "{msg}"
+    );
     assert_eq!(d.place(0).file.rsplit('/').next(), Some("cycle_b.model"));
 }
 
 #[test]
 fn fn_from_a_file_not_used_is_unknown_and_used_one_works() {
-    let text = "use \"lib.model\";\nmodel m {\n    state x = 1.0;\n    der x = -twice(x) + lib_k;\n}\n";
-    let c = compile_source(&specs().join("inline.model"), text, &CompileOptions::default());
-    assert!(c.is_ok(), "{}", c.err().map(|e| e.to_string()).unwrap_or_default());
+    let text =
+        "use \"lib.model\";\nmodel m {\n    state x = 1.0;\n    der x = -twice(x) + lib_k;\n}\n";
+    let c = compile_source(
+        &specs().join("inline.model"),
+        text,
+        &CompileOptions::default(),
+    );
+    assert!(
+        c.is_ok(),
+        "{}",
+        c.err().map(|e| e.to_string()).unwrap_or_default()
+    );
 }
 
 #[test]
@@ -170,12 +203,14 @@ fn every_error_of_a_file_is_reported() {
 
 #[test]
 fn a_syntax_error_does_not_hide_the_rest() {
-    let d = errors("model m {
+    let d = errors(
+        "model m {
     state x = 0.0;
     let a = 1.0 +;
     der x = undefined_thing;
 }
-");
+",
+    );
     assert_eq!(d.len(), 2, "{}", d.render());
     assert!(at(&d, "unknown name `undefined_thing`").0 == (4, 13));
     assert_eq!((d.place(0).line, d.place(0).col), (3, 17));
@@ -183,7 +218,8 @@ fn a_syntax_error_does_not_hide_the_rest() {
 
 #[test]
 fn types_and_constants_are_checked() {
-    let d = errors("model m {
+    let d = errors(
+        "model m {
     param k = 1.0;
     const c = k * 2.0;
     state x = 0.0;
@@ -191,32 +227,43 @@ fn types_and_constants_are_checked() {
     output o = x > 1.0;
     output q = x.powi(k);
 }
-");
-    assert_eq!(at(&d, "expected a constant expression, but `k` is a param").0, (3, 15));
+",
+    );
+    assert_eq!(
+        at(&d, "expected a constant expression, but `k` is a param").0,
+        (3, 15)
+    );
     assert_eq!(at(&d, "expected a condition, found a number").0, (5, 16));
     assert_eq!(at(&d, "expected a number, found a condition").0, (6, 16));
-    assert_eq!(at(&d, "`powi` needs an integer constant exponent").0, (7, 23));
+    assert_eq!(
+        at(&d, "`powi` needs an integer constant exponent").0,
+        (7, 23)
+    );
 }
 
 #[test]
 fn t_is_reserved_and_fns_cannot_recurse() {
-    let d = errors("fn f(x) { f(x) }
+    let d = errors(
+        "fn f(x) { f(x) }
 model m {
     state t = 0.0;
     state x = 0.0;
     der x = f(x);
 }
-");
+",
+    );
     assert_eq!(at(&d, "`t` is reserved for time").0, (3, 11));
     assert!(at(&d, "recursive call of `f`").0 == (1, 11));
 }
 
 #[test]
 fn bad_units_are_reported() {
-    let d = errors("model m {
+    let d = errors(
+        "model m {
     state x = 0.0 [m/furlong];
     der x = 0.0;
 }
-");
+",
+    );
     assert_eq!(at(&d, "unknown unit `furlong`").0, (2, 22));
 }

@@ -156,7 +156,13 @@ macro_rules! model_info {
             jac_pattern: &$m::JAC_PATTERN,
             rhs: |t, x, u, p, out| {
                 let p = $m::Params::from_array($crate::shape("p", p)?);
-                $m::rhs(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, $crate::shape_mut("dx", out)?);
+                $m::rhs(
+                    t,
+                    $crate::shape("x", x)?,
+                    $crate::shape("u", u)?,
+                    &p,
+                    $crate::shape_mut("dx", out)?,
+                );
                 Ok(())
             },
             jacobian: |t, x, u, p, out| {
@@ -164,7 +170,13 @@ macro_rules! model_info {
                 let p = $m::Params::from_array($crate::shape("p", p)?);
                 let out = $crate::shape_mut::<{ N * N }>("jac", out)?;
                 let mut jac = [[0.0; N]; N];
-                $m::jacobian(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, &mut jac);
+                $m::jacobian(
+                    t,
+                    $crate::shape("x", x)?,
+                    $crate::shape("u", u)?,
+                    &p,
+                    &mut jac,
+                );
                 for (o, v) in out.iter_mut().zip(jac.iter().flatten()) {
                     *o = *v;
                 }
@@ -172,7 +184,13 @@ macro_rules! model_info {
             },
             jacobian_sparse: |t, x, u, p, out| {
                 let p = $m::Params::from_array($crate::shape("p", p)?);
-                $m::jacobian_sparse(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, $crate::shape_mut("vals", out)?);
+                $m::jacobian_sparse(
+                    t,
+                    $crate::shape("x", x)?,
+                    $crate::shape("u", u)?,
+                    &p,
+                    $crate::shape_mut("vals", out)?,
+                );
                 Ok(())
             },
             input_jacobian: |t, x, u, p, out| {
@@ -181,7 +199,13 @@ macro_rules! model_info {
                 let p = $m::Params::from_array($crate::shape("p", p)?);
                 let out = $crate::shape_mut::<{ N * M }>("b", out)?;
                 let mut b = [[0.0; M]; N];
-                $m::input_jacobian(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, &mut b);
+                $m::input_jacobian(
+                    t,
+                    $crate::shape("x", x)?,
+                    $crate::shape("u", u)?,
+                    &p,
+                    &mut b,
+                );
                 for (o, v) in out.iter_mut().zip(b.iter().flatten()) {
                     *o = *v;
                 }
@@ -189,7 +213,13 @@ macro_rules! model_info {
             },
             outputs: |t, x, u, p, out| {
                 let p = $m::Params::from_array($crate::shape("p", p)?);
-                $m::outputs(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, $crate::shape_mut("y", out)?);
+                $m::outputs(
+                    t,
+                    $crate::shape("x", x)?,
+                    $crate::shape("u", u)?,
+                    &p,
+                    $crate::shape_mut("y", out)?,
+                );
                 Ok(())
             },
             rhs_and_jacobian: |t, x, u, p, dx, out| {
@@ -197,7 +227,14 @@ macro_rules! model_info {
                 let p = $m::Params::from_array($crate::shape("p", p)?);
                 let out = $crate::shape_mut::<{ N * N }>("jac", out)?;
                 let mut jac = [[0.0; N]; N];
-                $m::rhs_and_jacobian(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, $crate::shape_mut("dx", dx)?, &mut jac);
+                $m::rhs_and_jacobian(
+                    t,
+                    $crate::shape("x", x)?,
+                    $crate::shape("u", u)?,
+                    &p,
+                    $crate::shape_mut("dx", dx)?,
+                    &mut jac,
+                );
                 for (o, v) in out.iter_mut().zip(jac.iter().flatten()) {
                     *o = *v;
                 }
@@ -205,7 +242,14 @@ macro_rules! model_info {
             },
             rhs_and_jacobian_sparse: |t, x, u, p, dx, out| {
                 let p = $m::Params::from_array($crate::shape("p", p)?);
-                $m::rhs_and_jacobian_sparse(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, $crate::shape_mut("dx", dx)?, $crate::shape_mut("vals", out)?);
+                $m::rhs_and_jacobian_sparse(
+                    t,
+                    $crate::shape("x", x)?,
+                    $crate::shape("u", u)?,
+                    &p,
+                    $crate::shape_mut("dx", dx)?,
+                    $crate::shape_mut("vals", out)?,
+                );
                 Ok(())
             },
         }

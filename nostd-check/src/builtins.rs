@@ -98,13 +98,7 @@ impl Default for Params {
     }
 }
 /// Right-hand side: `dx[i]` = time derivative of state `i`.
-pub fn rhs(
-    t: f64,
-    x: &[f64; N_STATES],
-    u: &[f64; N_INPUTS],
-    p: &Params,
-    dx: &mut [f64; N_STATES],
-) {
+pub fn rhs(t: f64, x: &[f64; N_STATES], u: &[f64; N_INPUTS], p: &Params, dx: &mut [f64; N_STATES]) {
     let w0 = libm::sin(x[0]);
     let w1 = libm::cos(x[1]);
     let w2 = w0 * w1;
@@ -198,7 +192,11 @@ pub fn rhs(
         w47
     } else {
         let w89 = x[0] == x[1];
-        if w89 { x[0] - x[1] } else { x[2] - x[3] }
+        if w89 {
+            x[0] - x[1]
+        } else {
+            x[2] - x[3]
+        }
     };
     let w91 = x[3] * 4.0;
     let w92 = f64::abs(w91);
@@ -313,7 +311,11 @@ pub fn jacobian(
     let w84 = w21 <= p.a;
     let w86 = if w84 {
         let w85 = x[0] >= p.b;
-        if w85 { 1.0 } else { 0.0 }
+        if w85 {
+            1.0
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
@@ -323,7 +325,11 @@ pub fn jacobian(
         1.0
     } else {
         let w89 = x[0] == x[1];
-        if w89 { 1.0 } else { 0.0 }
+        if w89 {
+            1.0
+        } else {
+            0.0
+        }
     };
     let w91 = 3.0 * w31;
     let w92 = w91 + w91;
@@ -372,7 +378,11 @@ pub fn jacobian(
         1.0
     } else {
         let w130 = x[0] == x[1];
-        if w130 { (-1.0) } else { 0.0 }
+        if w130 {
+            (-1.0)
+        } else {
+            0.0
+        }
     };
     let w132 = w3 * w3;
     let w133 = 1.0 + w132;
@@ -395,7 +405,11 @@ pub fn jacobian(
         0.0
     } else {
         let w145 = x[0] == x[1];
-        if w145 { 0.0 } else { 1.0 }
+        if w145 {
+            0.0
+        } else {
+            1.0
+        }
     };
     let w147 = w4 * w4;
     let w148 = 1.0 - w147;
@@ -413,7 +427,11 @@ pub fn jacobian(
     let w160 = w20 <= 0.5;
     let w162 = if w160 {
         let w161 = x[3] >= (-0.5);
-        if w161 { 1.0 } else { 0.0 }
+        if w161 {
+            1.0
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
@@ -422,7 +440,11 @@ pub fn jacobian(
         0.0
     } else {
         let w164 = x[0] == x[1];
-        if w164 { 0.0 } else { (-1.0) }
+        if w164 {
+            0.0
+        } else {
+            (-1.0)
+        }
     };
     let w166 = if w30 { 4.0 } else { 0.0 };
     let w167 = w165 + w166;
@@ -539,7 +561,11 @@ pub fn jacobian_sparse(
     let w84 = w21 <= p.a;
     let w86 = if w84 {
         let w85 = x[0] >= p.b;
-        if w85 { 1.0 } else { 0.0 }
+        if w85 {
+            1.0
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
@@ -549,7 +575,11 @@ pub fn jacobian_sparse(
         1.0
     } else {
         let w89 = x[0] == x[1];
-        if w89 { 1.0 } else { 0.0 }
+        if w89 {
+            1.0
+        } else {
+            0.0
+        }
     };
     let w91 = 3.0 * w31;
     let w92 = w91 + w91;
@@ -598,7 +628,11 @@ pub fn jacobian_sparse(
         1.0
     } else {
         let w130 = x[0] == x[1];
-        if w130 { (-1.0) } else { 0.0 }
+        if w130 {
+            (-1.0)
+        } else {
+            0.0
+        }
     };
     let w132 = w3 * w3;
     let w133 = 1.0 + w132;
@@ -621,7 +655,11 @@ pub fn jacobian_sparse(
         0.0
     } else {
         let w145 = x[0] == x[1];
-        if w145 { 0.0 } else { 1.0 }
+        if w145 {
+            0.0
+        } else {
+            1.0
+        }
     };
     let w147 = w4 * w4;
     let w148 = 1.0 - w147;
@@ -639,7 +677,11 @@ pub fn jacobian_sparse(
     let w160 = w20 <= 0.5;
     let w162 = if w160 {
         let w161 = x[3] >= (-0.5);
-        if w161 { 1.0 } else { 0.0 }
+        if w161 {
+            1.0
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
@@ -648,7 +690,11 @@ pub fn jacobian_sparse(
         0.0
     } else {
         let w164 = x[0] == x[1];
-        if w164 { 0.0 } else { (-1.0) }
+        if w164 {
+            0.0
+        } else {
+            (-1.0)
+        }
     };
     let w166 = if w30 { 4.0 } else { 0.0 };
     let w167 = w165 + w166;
@@ -814,7 +860,11 @@ pub fn rhs_and_jacobian(
         w47
     } else {
         let w89 = x[0] == x[1];
-        if w89 { x[0] - x[1] } else { x[2] - x[3] }
+        if w89 {
+            x[0] - x[1]
+        } else {
+            x[2] - x[3]
+        }
     };
     let w91 = x[3] * 4.0;
     let w92 = f64::abs(w91);
@@ -882,7 +932,11 @@ pub fn rhs_and_jacobian(
     let w154 = w77 <= p.a;
     let w156 = if w154 {
         let w155 = x[0] >= p.b;
-        if w155 { 1.0 } else { 0.0 }
+        if w155 {
+            1.0
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
@@ -892,7 +946,11 @@ pub fn rhs_and_jacobian(
         1.0
     } else {
         let w159 = x[0] == x[1];
-        if w159 { 1.0 } else { 0.0 }
+        if w159 {
+            1.0
+        } else {
+            0.0
+        }
     };
     let w161 = 3.0 * w96;
     let w162 = w161 + w161;
@@ -941,7 +999,11 @@ pub fn rhs_and_jacobian(
         1.0
     } else {
         let w200 = x[0] == x[1];
-        if w200 { (-1.0) } else { 0.0 }
+        if w200 {
+            (-1.0)
+        } else {
+            0.0
+        }
     };
     let w202 = w4 * w4;
     let w203 = 1.0 + w202;
@@ -964,7 +1026,11 @@ pub fn rhs_and_jacobian(
         0.0
     } else {
         let w215 = x[0] == x[1];
-        if w215 { 0.0 } else { 1.0 }
+        if w215 {
+            0.0
+        } else {
+            1.0
+        }
     };
     let w217 = w6 * w6;
     let w218 = 1.0 - w217;
@@ -982,7 +1048,11 @@ pub fn rhs_and_jacobian(
     let w230 = w74 <= 0.5;
     let w232 = if w230 {
         let w231 = x[3] >= (-0.5);
-        if w231 { 1.0 } else { 0.0 }
+        if w231 {
+            1.0
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
@@ -991,7 +1061,11 @@ pub fn rhs_and_jacobian(
         0.0
     } else {
         let w234 = x[0] == x[1];
-        if w234 { 0.0 } else { (-1.0) }
+        if w234 {
+            0.0
+        } else {
+            (-1.0)
+        }
     };
     let w236 = if w93 { 4.0 } else { 0.0 };
     let w237 = w235 + w236;
@@ -1118,7 +1192,11 @@ pub fn rhs_and_jacobian_sparse(
         w47
     } else {
         let w89 = x[0] == x[1];
-        if w89 { x[0] - x[1] } else { x[2] - x[3] }
+        if w89 {
+            x[0] - x[1]
+        } else {
+            x[2] - x[3]
+        }
     };
     let w91 = x[3] * 4.0;
     let w92 = f64::abs(w91);
@@ -1186,7 +1264,11 @@ pub fn rhs_and_jacobian_sparse(
     let w154 = w77 <= p.a;
     let w156 = if w154 {
         let w155 = x[0] >= p.b;
-        if w155 { 1.0 } else { 0.0 }
+        if w155 {
+            1.0
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
@@ -1196,7 +1278,11 @@ pub fn rhs_and_jacobian_sparse(
         1.0
     } else {
         let w159 = x[0] == x[1];
-        if w159 { 1.0 } else { 0.0 }
+        if w159 {
+            1.0
+        } else {
+            0.0
+        }
     };
     let w161 = 3.0 * w96;
     let w162 = w161 + w161;
@@ -1245,7 +1331,11 @@ pub fn rhs_and_jacobian_sparse(
         1.0
     } else {
         let w200 = x[0] == x[1];
-        if w200 { (-1.0) } else { 0.0 }
+        if w200 {
+            (-1.0)
+        } else {
+            0.0
+        }
     };
     let w202 = w4 * w4;
     let w203 = 1.0 + w202;
@@ -1268,7 +1358,11 @@ pub fn rhs_and_jacobian_sparse(
         0.0
     } else {
         let w215 = x[0] == x[1];
-        if w215 { 0.0 } else { 1.0 }
+        if w215 {
+            0.0
+        } else {
+            1.0
+        }
     };
     let w217 = w6 * w6;
     let w218 = 1.0 - w217;
@@ -1286,7 +1380,11 @@ pub fn rhs_and_jacobian_sparse(
     let w230 = w74 <= 0.5;
     let w232 = if w230 {
         let w231 = x[3] >= (-0.5);
-        if w231 { 1.0 } else { 0.0 }
+        if w231 {
+            1.0
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
@@ -1295,7 +1393,11 @@ pub fn rhs_and_jacobian_sparse(
         0.0
     } else {
         let w234 = x[0] == x[1];
-        if w234 { 0.0 } else { (-1.0) }
+        if w234 {
+            0.0
+        } else {
+            (-1.0)
+        }
     };
     let w236 = if w93 { 4.0 } else { 0.0 };
     let w237 = w235 + w236;

@@ -8,11 +8,11 @@
 
 #![no_std]
 
+#[path = "builtins.rs"]
+pub mod builtins;
 #[path = "damped_oscillator.rs"]
 pub mod damped_oscillator;
 #[path = "quarter_car.rs"]
 pub mod quarter_car;
 #[path = "van_der_pol.rs"]
 pub mod van_der_pol;
-#[path = "builtins.rs"]
-pub mod builtins;

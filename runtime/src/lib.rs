@@ -118,25 +118,31 @@ impl<const N: usize> Rk4<N> {
 impl<const N: usize> FixedStep<N> for Rk4<N> {
     fn step<S: System<N>>(&mut self, sys: &mut S, t: f64, x: &mut [f64; N], h: f64) {
         sys.rhs(t, x, &mut self.k1);
-        for i in 0..N {
-            self.tmp[i] = x[i] + 0.5 * h * self.k1[i];
-        }
+        axpy(&mut self.tmp, x, 0.5 * h, &self.k1);
         sys.rhs(t + 0.5 * h, &self.tmp, &mut self.k2);
-        for i in 0..N {
-            self.tmp[i] = x[i] + 0.5 * h * self.k2[i];
-        }
+        axpy(&mut self.tmp, x, 0.5 * h, &self.k2);
         sys.rhs(t + 0.5 * h, &self.tmp, &mut self.k3);
-        for i in 0..N {
-            self.tmp[i] = x[i] + h * self.k3[i];
-        }
+        axpy(&mut self.tmp, x, h, &self.k3);
         sys.rhs(t + h, &self.tmp, &mut self.k4);
-        for i in 0..N {
-            x[i] += h / 6.0 * (self.k1[i] + 2.0 * (self.k2[i] + self.k3[i]) + self.k4[i]);
+        for (((xi, a), (b, c)), d) in x
+            .iter_mut()
+            .zip(&self.k1)
+            .zip(self.k2.iter().zip(&self.k3))
+            .zip(&self.k4)
+        {
+            *xi += h / 6.0 * (a + 2.0 * (b + c) + d);
         }
     }
 
     fn order(&self) -> u32 {
         4
+    }
+}
+
+/// `out = x + a k`.
+fn axpy<const N: usize>(out: &mut [f64; N], x: &[f64; N], a: f64, k: &[f64; N]) {
+    for ((o, xi), ki) in out.iter_mut().zip(x).zip(k) {
+        *o = xi + a * ki;
     }
 }
 
@@ -206,7 +212,8 @@ where
     M: FixedStep<N>,
     O: FnMut(f64, &[f64; N]),
 {
-    if !(h.is_finite() && h > 0.0) || !(t_end >= t0) {
+    let valid = h.is_finite() && h > 0.0 && t_end.is_finite() && t_end >= t0;
+    if !valid {
         return Err(SimError::BadStep { h });
     }
     let n = ((t_end - t0) / h).ceil().max(0.0) as u64;
@@ -246,7 +253,16 @@ mod tests {
     #[test]
     fn rk4_matches_exponential() {
         let mut x = [1.0];
-        integrate_fixed(&mut Rk4::new(), &mut Decay, 0.0, &mut x, 1.0, 0.01, |_, _| {}).unwrap();
+        integrate_fixed(
+            &mut Rk4::new(),
+            &mut Decay,
+            0.0,
+            &mut x,
+            1.0,
+            0.01,
+            |_, _| {},
+        )
+        .unwrap();
         assert!((x[0] - (-1.0f64).exp()).abs() < 1e-9);
     }
 
@@ -254,9 +270,15 @@ mod tests {
     fn last_step_lands_on_t_end() {
         let mut last = 0.0;
         let mut x = [1.0];
-        let s = integrate_fixed(&mut Rk4::new(), &mut Decay, 0.0, &mut x, 0.35, 0.1, |t, _| {
-            last = t
-        })
+        let s = integrate_fixed(
+            &mut Rk4::new(),
+            &mut Decay,
+            0.0,
+            &mut x,
+            0.35,
+            0.1,
+            |t, _| last = t,
+        )
         .unwrap();
         assert_eq!(s.steps, 4);
         assert_eq!(last, 0.35);
@@ -265,7 +287,15 @@ mod tests {
     #[test]
     fn bad_step_is_an_error() {
         let mut x = [1.0];
-        let r = integrate_fixed(&mut Rk4::new(), &mut Decay, 0.0, &mut x, 1.0, 0.0, |_, _| {});
+        let r = integrate_fixed(
+            &mut Rk4::new(),
+            &mut Decay,
+            0.0,
+            &mut x,
+            1.0,
+            0.0,
+            |_, _| {},
+        );
         assert_eq!(r, Err(SimError::BadStep { h: 0.0 }));
     }
 }

@@ -40,8 +40,12 @@ pub struct Point {
 pub fn point(rng: &mut StdRng, info: &ModelInfo, range: f64) -> Point {
     Point {
         t: rng.gen_range(0.0..10.0),
-        x: (0..info.n_states()).map(|_| rng.gen_range(-range..range)).collect(),
-        u: (0..info.n_inputs()).map(|_| rng.gen_range(-range..range)).collect(),
+        x: (0..info.n_states())
+            .map(|_| rng.gen_range(-range..range))
+            .collect(),
+        u: (0..info.n_inputs())
+            .map(|_| rng.gen_range(-range..range))
+            .collect(),
         p: info
             .param_defaults
             .iter()
@@ -51,12 +55,7 @@ pub fn point(rng: &mut StdRng, info: &ModelInfo, range: f64) -> Point {
 }
 
 /// Central finite difference of `rhs` w.r.t. component `j` of `v` (x or u).
-fn fd(
-    info: &ModelInfo,
-    pt: &Point,
-    j: usize,
-    wrt_input: bool,
-) -> Vec<f64> {
+fn fd(info: &ModelInfo, pt: &Point, j: usize, wrt_input: bool) -> Vec<f64> {
     let n = info.n_states();
     let base = if wrt_input { pt.u[j] } else { pt.x[j] };
     let h = 1e-6 * base.abs().max(1.0);
@@ -147,10 +146,30 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
         (info.rhs_and_jacobian)(pt.t, &pt.x, &pt.u, &pt.p, &mut dx2, &mut jac2).unwrap();
         (info.rhs_and_jacobian_sparse)(pt.t, &pt.x, &pt.u, &pt.p, &mut dx3, &mut vals2).unwrap();
         let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(&dx2), bits(&dx), "{}: rhs_and_jacobian's dx differs from rhs", info.name);
-        assert_eq!(bits(&dx3), bits(&dx), "{}: rhs_and_jacobian_sparse's dx differs", info.name);
-        assert_eq!(bits(&jac2), bits(&jac), "{}: rhs_and_jacobian's jac differs", info.name);
-        assert_eq!(bits(&vals2), bits(&vals), "{}: rhs_and_jacobian_sparse's vals differ", info.name);
+        assert_eq!(
+            bits(&dx2),
+            bits(&dx),
+            "{}: rhs_and_jacobian's dx differs from rhs",
+            info.name
+        );
+        assert_eq!(
+            bits(&dx3),
+            bits(&dx),
+            "{}: rhs_and_jacobian_sparse's dx differs",
+            info.name
+        );
+        assert_eq!(
+            bits(&jac2),
+            bits(&jac),
+            "{}: rhs_and_jacobian's jac differs",
+            info.name
+        );
+        assert_eq!(
+            bits(&vals2),
+            bits(&vals),
+            "{}: rhs_and_jacobian_sparse's vals differ",
+            info.name
+        );
         let mut ok = true;
         let mut report = String::new();
         for (wrt_input, cols, mat) in [(false, n, &jac), (true, m, &b)] {
@@ -158,7 +177,9 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
                 let col = fd(info, &pt, j, wrt_input);
                 for i in 0..n {
                     let a = mat[i * cols + j];
-                    let row_scale = (0..cols).map(|k| mat[i * cols + k].abs()).fold(0.0, f64::max);
+                    let row_scale = (0..cols)
+                        .map(|k| mat[i * cols + k].abs())
+                        .fold(0.0, f64::max);
                     if !close(a, col[i], 1e-6, 1e-3 * row_scale + 1e-9) {
                         ok = false;
                         report = format!(

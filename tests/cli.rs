@@ -1,0 +1,118 @@
+//! The command line: exit codes, messages, the `--stats` format, the default job.
+
+use std::process::Command;
+
+fn symdyn() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_symdyn"))
+}
+
+fn root() -> std::path::PathBuf {
+    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn check_accepts_every_shipped_spec() {
+    for spec in [
+        "model-spec/quarter_car.model",
+        "tests/specs/lib/helpers.model",
+    ] {
+        let o = symdyn()
+            .arg("check")
+            .arg(root().join(spec))
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{spec}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(String::from_utf8_lossy(&o.stdout).contains("ok"));
+    }
+}
+
+#[test]
+fn check_reports_errors_with_place_and_exit_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("bad.model");
+    std::fs::write(&spec, "model m {\n    state x = 0.0;\n    der x = y;\n}\n").unwrap();
+    let o = symdyn()
+        .current_dir(dir.path())
+        .arg("check")
+        .arg("bad.model")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("bad.model:3:13: unknown name `y`"), "{err}");
+    let o = symdyn()
+        .arg("check")
+        .arg(dir.path().join("missing.model"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot read"));
+}
+
+#[test]
+fn codegen_writes_a_file_and_prints_stats_lines() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("qc.rs");
+    let o = symdyn()
+        .args(["codegen", "--stats", "-o"])
+        .arg(&out)
+        .arg(root().join("model-spec/quarter_car.model"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    for art in [
+        "rhs",
+        "jacobian",
+        "jacobian_sparse",
+        "input_jacobian",
+        "outputs",
+        "rhs_and_jacobian",
+    ] {
+        let line = stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("{art} parsed=")))
+            .unwrap_or_else(|| panic!("no line for {art} in\n{stdout}"));
+        let nums: Vec<u64> = line
+            .split_whitespace()
+            .skip(1)
+            .map(|kv| kv.split('=').nth(1).unwrap().parse().unwrap())
+            .collect();
+        assert_eq!(nums.len(), 2, "{line}");
+        assert!(nums[1] <= nums[0], "folding never adds work: {line}");
+    }
+    let code = std::fs::read_to_string(&out).unwrap();
+    assert!(code.contains("pub fn rhs_and_jacobian("));
+    let o = symdyn()
+        .arg("codegen")
+        .arg(root().join("tests/specs/lib/helpers.model"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no `model`"));
+}
+
+#[test]
+fn default_job_writes_the_csv_and_a_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = symdyn().current_dir(dir.path()).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("peak body displacement"), "{stdout}");
+    let mut r = csv::Reader::from_path(dir.path().join("out/quarter_car.csv")).unwrap();
+    let headers = r.headers().unwrap().clone();
+    assert_eq!(&headers[0], "t [s]");
+    assert_eq!(&headers[1], "z_s [m]");
+    assert!(headers.iter().any(|h| h == "F_z [N]"));
+    let rows: Vec<csv::StringRecord> = r.records().map(|r| r.unwrap()).collect();
+    assert_eq!(rows.len(), 3001);
+    assert_eq!(rows[3000][0].parse::<f64>().unwrap(), 3.0);
+    for row in &rows {
+        assert_eq!(row.len(), headers.len());
+        assert!(row.iter().all(|v| v.parse::<f64>().unwrap().is_finite()));
+    }
+}

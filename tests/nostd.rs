@@ -1,0 +1,102 @@
+//! The committed generated files (the `#![no_std]` crate `nostd-check`, and the std
+//! output used by `tests/builtins.rs`) equal fresh `symdyn codegen` output, contain
+//! nothing outside `core`/`libm`, and compute what the `std` build computes.
+//! `SYMDYN_BLESS=1 cargo test --test nostd` rewrites them.
+
+mod common;
+
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use symdyn::codegen::{emit, EmitOptions, Math};
+
+const FILES: &[(&str, &str, Math)] = &[
+    (
+        "model-spec/damped_oscillator.model",
+        "nostd-check/src/damped_oscillator.rs",
+        Math::Libm,
+    ),
+    (
+        "model-spec/quarter_car.model",
+        "nostd-check/src/quarter_car.rs",
+        Math::Libm,
+    ),
+    (
+        "model-spec/van_der_pol.model",
+        "nostd-check/src/van_der_pol.rs",
+        Math::Libm,
+    ),
+    (
+        "tests/specs/builtins.model",
+        "nostd-check/src/builtins.rs",
+        Math::Libm,
+    ),
+    (
+        "tests/specs/builtins.model",
+        "tests/generated/builtins.rs",
+        Math::Std,
+    ),
+];
+
+#[test]
+fn committed_outputs_are_fresh() {
+    let bless = std::env::var_os("SYMDYN_BLESS").is_some();
+    let mut stale = Vec::new();
+    for (spec, file, math) in FILES {
+        let model = common::compile(spec);
+        let code = emit::standalone(&model, &EmitOptions { math: *math });
+        let path = common::root().join(file);
+        let old = std::fs::read_to_string(&path).unwrap_or_default();
+        if old != code {
+            if bless {
+                std::fs::write(&path, &code).unwrap();
+            } else {
+                stale.push(*file);
+            }
+        }
+    }
+    assert!(
+        stale.is_empty(),
+        "stale generated files {stale:?}: run `SYMDYN_BLESS=1 cargo test --test nostd`"
+    );
+}
+
+#[test]
+fn standalone_files_use_nothing_outside_core_and_libm() {
+    for (_, file, math) in FILES {
+        let code = std::fs::read_to_string(common::root().join(file)).unwrap();
+        assert!(!code.contains("std::"), "{file} mentions std::");
+        assert!(
+            !code.contains("\nuse ") && !code.starts_with("use "),
+            "{file} has a `use`"
+        );
+        assert!(
+            !code.contains("pub mod "),
+            "{file} is not wrapped in a module"
+        );
+        if *math == Math::Std {
+            assert!(!code.contains("libm::"), "{file}");
+        }
+    }
+    let lib = std::fs::read_to_string(common::root().join("nostd-check/src/lib.rs")).unwrap();
+    assert!(lib.contains("#![no_std]"));
+}
+
+#[test]
+fn libm_build_agrees_with_std_build() {
+    use nostd_check::quarter_car as a;
+    use symdyn::models::quarter_car as b;
+    let mut rng = StdRng::seed_from_u64(3);
+    for _ in 0..200 {
+        let x: [f64; 4] = std::array::from_fn(|_| rng.gen_range(-0.1..0.1));
+        let u = [rng.gen_range(-0.05..0.05)];
+        let (mut da, mut db) = ([0.0; 4], [0.0; 4]);
+        a::rhs(0.0, &x, &u, &a::Params::default(), &mut da);
+        b::rhs(0.0, &x, &u, &b::Params::default(), &mut db);
+        for i in 0..4 {
+            assert!(
+                (da[i] - db[i]).abs() <= 1e-12 * da[i].abs().max(1e-300),
+                "{da:?} vs {db:?}"
+            );
+        }
+    }
+}
