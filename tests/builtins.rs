@@ -3,6 +3,7 @@
 
 mod common;
 
+#[rustfmt::skip]
 #[path = "generated/builtins.rs"]
 #[allow(dead_code)]
 mod builtins;

@@ -8,11 +8,15 @@
 
 #![no_std]
 
+#[rustfmt::skip]
 #[path = "builtins.rs"]
 pub mod builtins;
+#[rustfmt::skip]
 #[path = "damped_oscillator.rs"]
 pub mod damped_oscillator;
+#[rustfmt::skip]
 #[path = "quarter_car.rs"]
 pub mod quarter_car;
+#[rustfmt::skip]
 #[path = "van_der_pol.rs"]
 pub mod van_der_pol;

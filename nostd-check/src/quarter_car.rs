@@ -120,7 +120,13 @@ impl Default for Params {
     }
 }
 /// Right-hand side: `dx[i]` = time derivative of state `i`.
-pub fn rhs(t: f64, x: &[f64; N_STATES], u: &[f64; N_INPUTS], p: &Params, dx: &mut [f64; N_STATES]) {
+pub fn rhs(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    dx: &mut [f64; N_STATES],
+) {
     let _ = t;
     let w0 = -p.k_s;
     let w1 = x[0] - x[2];

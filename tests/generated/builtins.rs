@@ -98,7 +98,13 @@ impl Default for Params {
     }
 }
 /// Right-hand side: `dx[i]` = time derivative of state `i`.
-pub fn rhs(t: f64, x: &[f64; N_STATES], u: &[f64; N_INPUTS], p: &Params, dx: &mut [f64; N_STATES]) {
+pub fn rhs(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    dx: &mut [f64; N_STATES],
+) {
     let w0 = f64::sin(x[0]);
     let w1 = f64::cos(x[1]);
     let w2 = w0 * w1;
@@ -192,11 +198,7 @@ pub fn rhs(t: f64, x: &[f64; N_STATES], u: &[f64; N_INPUTS], p: &Params, dx: &mu
         w47
     } else {
         let w89 = x[0] == x[1];
-        if w89 {
-            x[0] - x[1]
-        } else {
-            x[2] - x[3]
-        }
+        if w89 { x[0] - x[1] } else { x[2] - x[3] }
     };
     let w91 = x[3] * 4.0;
     let w92 = f64::abs(w91);
@@ -311,11 +313,7 @@ pub fn jacobian(
     let w84 = w21 <= p.a;
     let w86 = if w84 {
         let w85 = x[0] >= p.b;
-        if w85 {
-            1.0
-        } else {
-            0.0
-        }
+        if w85 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
@@ -325,11 +323,7 @@ pub fn jacobian(
         1.0
     } else {
         let w89 = x[0] == x[1];
-        if w89 {
-            1.0
-        } else {
-            0.0
-        }
+        if w89 { 1.0 } else { 0.0 }
     };
     let w91 = 3.0 * w31;
     let w92 = w91 + w91;
@@ -378,11 +372,7 @@ pub fn jacobian(
         1.0
     } else {
         let w130 = x[0] == x[1];
-        if w130 {
-            (-1.0)
-        } else {
-            0.0
-        }
+        if w130 { (-1.0) } else { 0.0 }
     };
     let w132 = f64::powi(w3, 2);
     let w133 = 1.0 + w132;
@@ -405,11 +395,7 @@ pub fn jacobian(
         0.0
     } else {
         let w145 = x[0] == x[1];
-        if w145 {
-            0.0
-        } else {
-            1.0
-        }
+        if w145 { 0.0 } else { 1.0 }
     };
     let w147 = f64::powi(w4, 2);
     let w148 = 1.0 - w147;
@@ -427,11 +413,7 @@ pub fn jacobian(
     let w160 = w20 <= 0.5;
     let w162 = if w160 {
         let w161 = x[3] >= (-0.5);
-        if w161 {
-            1.0
-        } else {
-            0.0
-        }
+        if w161 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
@@ -440,11 +422,7 @@ pub fn jacobian(
         0.0
     } else {
         let w164 = x[0] == x[1];
-        if w164 {
-            0.0
-        } else {
-            (-1.0)
-        }
+        if w164 { 0.0 } else { (-1.0) }
     };
     let w166 = if w30 { 4.0 } else { 0.0 };
     let w167 = w165 + w166;
@@ -561,11 +539,7 @@ pub fn jacobian_sparse(
     let w84 = w21 <= p.a;
     let w86 = if w84 {
         let w85 = x[0] >= p.b;
-        if w85 {
-            1.0
-        } else {
-            0.0
-        }
+        if w85 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
@@ -575,11 +549,7 @@ pub fn jacobian_sparse(
         1.0
     } else {
         let w89 = x[0] == x[1];
-        if w89 {
-            1.0
-        } else {
-            0.0
-        }
+        if w89 { 1.0 } else { 0.0 }
     };
     let w91 = 3.0 * w31;
     let w92 = w91 + w91;
@@ -628,11 +598,7 @@ pub fn jacobian_sparse(
         1.0
     } else {
         let w130 = x[0] == x[1];
-        if w130 {
-            (-1.0)
-        } else {
-            0.0
-        }
+        if w130 { (-1.0) } else { 0.0 }
     };
     let w132 = f64::powi(w3, 2);
     let w133 = 1.0 + w132;
@@ -655,11 +621,7 @@ pub fn jacobian_sparse(
         0.0
     } else {
         let w145 = x[0] == x[1];
-        if w145 {
-            0.0
-        } else {
-            1.0
-        }
+        if w145 { 0.0 } else { 1.0 }
     };
     let w147 = f64::powi(w4, 2);
     let w148 = 1.0 - w147;
@@ -677,11 +639,7 @@ pub fn jacobian_sparse(
     let w160 = w20 <= 0.5;
     let w162 = if w160 {
         let w161 = x[3] >= (-0.5);
-        if w161 {
-            1.0
-        } else {
-            0.0
-        }
+        if w161 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
@@ -690,11 +648,7 @@ pub fn jacobian_sparse(
         0.0
     } else {
         let w164 = x[0] == x[1];
-        if w164 {
-            0.0
-        } else {
-            (-1.0)
-        }
+        if w164 { 0.0 } else { (-1.0) }
     };
     let w166 = if w30 { 4.0 } else { 0.0 };
     let w167 = w165 + w166;
@@ -860,11 +814,7 @@ pub fn rhs_and_jacobian(
         w47
     } else {
         let w89 = x[0] == x[1];
-        if w89 {
-            x[0] - x[1]
-        } else {
-            x[2] - x[3]
-        }
+        if w89 { x[0] - x[1] } else { x[2] - x[3] }
     };
     let w91 = x[3] * 4.0;
     let w92 = f64::abs(w91);
@@ -932,11 +882,7 @@ pub fn rhs_and_jacobian(
     let w154 = w77 <= p.a;
     let w156 = if w154 {
         let w155 = x[0] >= p.b;
-        if w155 {
-            1.0
-        } else {
-            0.0
-        }
+        if w155 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
@@ -946,11 +892,7 @@ pub fn rhs_and_jacobian(
         1.0
     } else {
         let w159 = x[0] == x[1];
-        if w159 {
-            1.0
-        } else {
-            0.0
-        }
+        if w159 { 1.0 } else { 0.0 }
     };
     let w161 = 3.0 * w96;
     let w162 = w161 + w161;
@@ -999,11 +941,7 @@ pub fn rhs_and_jacobian(
         1.0
     } else {
         let w200 = x[0] == x[1];
-        if w200 {
-            (-1.0)
-        } else {
-            0.0
-        }
+        if w200 { (-1.0) } else { 0.0 }
     };
     let w202 = f64::powi(w4, 2);
     let w203 = 1.0 + w202;
@@ -1026,11 +964,7 @@ pub fn rhs_and_jacobian(
         0.0
     } else {
         let w215 = x[0] == x[1];
-        if w215 {
-            0.0
-        } else {
-            1.0
-        }
+        if w215 { 0.0 } else { 1.0 }
     };
     let w217 = f64::powi(w6, 2);
     let w218 = 1.0 - w217;
@@ -1048,11 +982,7 @@ pub fn rhs_and_jacobian(
     let w230 = w74 <= 0.5;
     let w232 = if w230 {
         let w231 = x[3] >= (-0.5);
-        if w231 {
-            1.0
-        } else {
-            0.0
-        }
+        if w231 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
@@ -1061,11 +991,7 @@ pub fn rhs_and_jacobian(
         0.0
     } else {
         let w234 = x[0] == x[1];
-        if w234 {
-            0.0
-        } else {
-            (-1.0)
-        }
+        if w234 { 0.0 } else { (-1.0) }
     };
     let w236 = if w93 { 4.0 } else { 0.0 };
     let w237 = w235 + w236;
@@ -1192,11 +1118,7 @@ pub fn rhs_and_jacobian_sparse(
         w47
     } else {
         let w89 = x[0] == x[1];
-        if w89 {
-            x[0] - x[1]
-        } else {
-            x[2] - x[3]
-        }
+        if w89 { x[0] - x[1] } else { x[2] - x[3] }
     };
     let w91 = x[3] * 4.0;
     let w92 = f64::abs(w91);
@@ -1264,11 +1186,7 @@ pub fn rhs_and_jacobian_sparse(
     let w154 = w77 <= p.a;
     let w156 = if w154 {
         let w155 = x[0] >= p.b;
-        if w155 {
-            1.0
-        } else {
-            0.0
-        }
+        if w155 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
@@ -1278,11 +1196,7 @@ pub fn rhs_and_jacobian_sparse(
         1.0
     } else {
         let w159 = x[0] == x[1];
-        if w159 {
-            1.0
-        } else {
-            0.0
-        }
+        if w159 { 1.0 } else { 0.0 }
     };
     let w161 = 3.0 * w96;
     let w162 = w161 + w161;
@@ -1331,11 +1245,7 @@ pub fn rhs_and_jacobian_sparse(
         1.0
     } else {
         let w200 = x[0] == x[1];
-        if w200 {
-            (-1.0)
-        } else {
-            0.0
-        }
+        if w200 { (-1.0) } else { 0.0 }
     };
     let w202 = f64::powi(w4, 2);
     let w203 = 1.0 + w202;
@@ -1358,11 +1268,7 @@ pub fn rhs_and_jacobian_sparse(
         0.0
     } else {
         let w215 = x[0] == x[1];
-        if w215 {
-            0.0
-        } else {
-            1.0
-        }
+        if w215 { 0.0 } else { 1.0 }
     };
     let w217 = f64::powi(w6, 2);
     let w218 = 1.0 - w217;
@@ -1380,11 +1286,7 @@ pub fn rhs_and_jacobian_sparse(
     let w230 = w74 <= 0.5;
     let w232 = if w230 {
         let w231 = x[3] >= (-0.5);
-        if w231 {
-            1.0
-        } else {
-            0.0
-        }
+        if w231 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
@@ -1393,11 +1295,7 @@ pub fn rhs_and_jacobian_sparse(
         0.0
     } else {
         let w234 = x[0] == x[1];
-        if w234 {
-            0.0
-        } else {
-            (-1.0)
-        }
+        if w234 { 0.0 } else { (-1.0) }
     };
     let w236 = if w93 { 4.0 } else { 0.0 };
     let w237 = w235 + w236;
