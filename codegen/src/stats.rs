@@ -89,10 +89,10 @@ impl Counts {
 
     /// Weighted total.
     pub fn weighted(&self) -> f64 {
+        // Start from +0.0 (an empty f64 sum is -0.0, which prints as "-0").
         self.by_kind
             .iter()
-            .map(|(k, &n)| weight(k) * n as f64)
-            .sum()
+            .fold(0.0, |acc, (k, &n)| acc + weight(k) * n as f64)
     }
 }
 
