@@ -28,9 +28,12 @@ enum Cmd {
         /// Call `libm` for transcendental functions, for `#![no_std]` crates.
         #[arg(long)]
         no_std: bool,
-        /// Print operation counts per artifact (as parsed and after folding + CSE).
+        /// Print operation counts per artifact: as parsed, after folding + CSE, after egg.
         #[arg(long)]
         stats: bool,
+        /// Turn equality saturation off (folding and CSE only).
+        #[arg(long)]
+        no_egg: bool,
     },
     /// Check a spec and print its diagnostics; exit status 1 on error.
     Check {
@@ -82,7 +85,8 @@ fn main() -> ExitCode {
             out,
             no_std,
             stats,
-        }) => gen(&file, out, no_std, stats),
+            no_egg,
+        }) => gen(&file, out, no_std, stats, no_egg),
     }
 }
 
@@ -135,12 +139,20 @@ fn check(file: &std::path::Path) -> ExitCode {
     }
 }
 
-fn gen(file: &std::path::Path, out: Option<PathBuf>, no_std: bool, stats: bool) -> ExitCode {
+fn gen(
+    file: &std::path::Path,
+    out: Option<PathBuf>,
+    no_std: bool,
+    stats: bool,
+    no_egg: bool,
+) -> ExitCode {
     let start = Instant::now();
     let compiled = match codegen::compile_file(
         file,
         &CompileOptions {
             parsed_counts: stats,
+            no_egg,
+            ..Default::default()
         },
     ) {
         Ok(c) => c,
@@ -174,15 +186,35 @@ fn gen(file: &std::path::Path, out: Option<PathBuf>, no_std: bool, stats: bool) 
         None => print!("{code}"),
     }
     if stats {
-        let folded = model.counts();
+        let egg = model.counts();
+        let folded = model.folded_counts();
         let parsed = compiled
             .parsed
             .as_ref()
-            .map_or_else(|| folded.clone(), |p| p.counts());
-        let rows: Vec<_> = folded
+            .map_or_else(|| folded.clone(), |p| p.folded_counts());
+        let rows: Vec<_> = egg
             .into_iter()
+            .zip(folded)
             .zip(parsed)
-            .map(|((name, f), (_, p))| (name, p, f))
+            .map(|(((name, e), (_, f)), (_, p))| (name, p, f, e))
+            .collect();
+        let saturation: Vec<String> = model
+            .simplified
+            .iter()
+            .map(|a| {
+                format!(
+                    "{}: {} iterations, {} e-nodes, stop {}{}",
+                    a.name,
+                    a.report.iters,
+                    a.report.nodes,
+                    a.report.stop,
+                    if a.report.fell_back {
+                        ", kept the input"
+                    } else {
+                        ""
+                    }
+                )
+            })
             .collect();
         let text = format!(
             "model {}: {} states, {} inputs, {} params, {} outputs, {} Jacobian non-zeros; codegen {:.1} ms\n{}",
@@ -194,7 +226,11 @@ fn gen(file: &std::path::Path, out: Option<PathBuf>, no_std: bool, stats: bool) 
             model.jac.len(),
             elapsed.as_secs_f64() * 1e3,
             codegen::stats::table(&rows)
-        );
+        ) + &if saturation.is_empty() {
+            String::new()
+        } else {
+            format!("\nsaturation:\n  {}\n", saturation.join("\n  "))
+        };
         // With the code on standard output, the statistics go to standard error.
         if out.is_some() {
             print!("{text}");

@@ -82,11 +82,25 @@ fn codegen_writes_a_file_and_prints_stats_lines() {
             .skip(1)
             .map(|kv| kv.split('=').nth(1).unwrap().parse().unwrap())
             .collect();
-        assert_eq!(nums.len(), 2, "{line}");
+        assert_eq!(nums.len(), 3, "{line}");
         assert!(nums[1] <= nums[0], "folding never adds work: {line}");
+        assert!(nums[2] <= nums[1], "egg never adds work: {line}");
     }
     let code = std::fs::read_to_string(&out).unwrap();
     assert!(code.contains("pub fn rhs_and_jacobian("));
+    // The same spec gives the same bytes, with egg on and with it off.
+    for extra in [&[][..], &["--no-egg"][..]] {
+        let run = || {
+            symdyn()
+                .arg("codegen")
+                .args(extra)
+                .arg(root().join("model-spec/quarter_car.model"))
+                .output()
+                .unwrap()
+                .stdout
+        };
+        assert_eq!(run(), run());
+    }
     let o = symdyn()
         .arg("codegen")
         .arg(root().join("tests/specs/lib/helpers.model"))

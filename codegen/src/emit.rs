@@ -62,9 +62,9 @@ struct Fun<'a> {
 }
 
 impl<'a> Fun<'a> {
-    fn new(m: &'a Model, math: Math) -> Self {
+    fn new(m: &'a Model, g: &'a Graph, math: Math) -> Self {
         Fun {
-            g: &m.graph,
+            g,
             m,
             math,
             names: HashMap::new(),
@@ -269,16 +269,16 @@ struct Store {
 }
 
 /// The body of a function that evaluates `stores` (plus a prologue, e.g. zero-fill).
-fn body(m: &Model, math: Math, prologue: TokenStream, stores: &[Store]) -> TokenStream {
+fn body(m: &Model, g: &Graph, math: Math, prologue: TokenStream, stores: &[Store]) -> TokenStream {
     let roots: Vec<Id> = stores.iter().map(|s| s.value).collect();
-    let mut f = Fun::new(m, math);
+    let mut f = Fun::new(m, g, math);
     let (stmts, _) = f.block(&roots, &HashSet::new(), None);
     let writes = stores.iter().map(|s| {
         let t = &s.target;
         let v = f.operand(s.value);
         quote!(#t = #v;)
     });
-    let used = reads(&m.graph, &roots);
+    let used = reads(g, &roots);
     let unused = ["t", "x", "u", "p"]
         .iter()
         .zip(used)
@@ -299,8 +299,8 @@ fn idx(i: usize) -> Literal {
     Literal::usize_unsuffixed(i)
 }
 
-fn rhs_stores(m: &Model) -> Vec<Store> {
-    m.rhs
+fn rhs_stores(roots: &[Id]) -> Vec<Store> {
+    roots
         .iter()
         .enumerate()
         .map(|(i, &v)| {
@@ -313,11 +313,12 @@ fn rhs_stores(m: &Model) -> Vec<Store> {
         .collect()
 }
 
-fn jac_stores(m: &Model, sparse: bool) -> Vec<Store> {
+fn jac_stores(m: &Model, roots: &[Id], sparse: bool) -> Vec<Store> {
     m.jac
         .iter()
+        .zip(roots)
         .enumerate()
-        .map(|(k, &(i, j, v))| {
+        .map(|(k, (&(i, j, _), &v))| {
             let target = if sparse {
                 let k = idx(k);
                 quote!(vals[#k])
@@ -408,13 +409,17 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
 
     let zero_jac = quote!(*jac = [[0.0; N_STATES]; N_STATES];);
     let zero_b = quote!(*b = [[0.0; N_INPUTS]; N_STATES];);
-    let rhs_body = body(m, math, quote!(), &rhs_stores(m));
-    let jac_body = body(m, math, zero_jac.clone(), &jac_stores(m, false));
-    let jac_sparse_body = body(m, math, quote!(), &jac_stores(m, true));
+    let (g, roots) = m.artifact("rhs");
+    let rhs_body = body(m, g, math, quote!(), &rhs_stores(&roots));
+    let (g, roots) = m.artifact("jacobian");
+    let jac_body = body(m, g, math, zero_jac.clone(), &jac_stores(m, &roots, false));
+    let jac_sparse_body = body(m, g, math, quote!(), &jac_stores(m, &roots, true));
+    let (g, roots) = m.artifact("input_jacobian");
     let ib_stores: Vec<Store> = m
         .input_jac
         .iter()
-        .map(|&(i, j, v)| {
+        .zip(&roots)
+        .map(|(&(i, j, _), &v)| {
             let (i, j) = (idx(i), idx(j));
             Store {
                 target: quote!(b[#i][#j]),
@@ -422,9 +427,9 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
             }
         })
         .collect();
-    let ib_body = body(m, math, zero_b, &ib_stores);
-    let out_stores: Vec<Store> = m
-        .output_ids
+    let ib_body = body(m, g, math, zero_b, &ib_stores);
+    let (g, roots) = m.artifact("outputs");
+    let out_stores: Vec<Store> = roots
         .iter()
         .enumerate()
         .map(|(i, &v)| {
@@ -435,13 +440,15 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
             }
         })
         .collect();
-    let out_body = body(m, math, quote!(), &out_stores);
-    let mut both = rhs_stores(m);
-    both.extend(jac_stores(m, false));
-    let both_body = body(m, math, zero_jac, &both);
-    let mut both_sparse = rhs_stores(m);
-    both_sparse.extend(jac_stores(m, true));
-    let both_sparse_body = body(m, math, quote!(), &both_sparse);
+    let out_body = body(m, g, math, quote!(), &out_stores);
+    let (g, roots) = m.artifact("rhs_and_jacobian");
+    let (r_dx, r_jac) = roots.split_at(m.rhs.len());
+    let mut both = rhs_stores(r_dx);
+    both.extend(jac_stores(m, r_jac, false));
+    let both_body = body(m, g, math, zero_jac, &both);
+    let mut both_sparse = rhs_stores(r_dx);
+    both_sparse.extend(jac_stores(m, r_jac, true));
+    let both_sparse_body = body(m, g, math, quote!(), &both_sparse);
 
     let args = quote!(t: f64, x: &[f64; N_STATES], u: &[f64; N_INPUTS], p: &Params);
     quote! {

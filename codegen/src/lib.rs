@@ -11,6 +11,7 @@ pub mod diff;
 pub mod emit;
 pub mod ir;
 pub mod lower;
+pub mod simplify;
 pub mod stats;
 pub mod units;
 
@@ -52,6 +53,53 @@ pub struct Model {
     pub jac: Vec<(usize, usize, Id)>,
     /// Structural non-zeros of ∂rhs/∂u: `(row, column, node)`, row-major.
     pub input_jac: Vec<(usize, usize, Id)>,
+    /// The artifacts after equality saturation, each in a graph of its own; empty when
+    /// simplification is off.
+    pub simplified: Vec<Artifact>,
+}
+
+/// One artifact after simplification: its own graph and roots, in the order of the
+/// unsimplified roots.
+#[derive(Clone, Debug)]
+pub struct Artifact {
+    /// `rhs`, `jacobian`, `input_jacobian`, `outputs` or `rhs_and_jacobian`.
+    pub name: &'static str,
+    /// The graph.
+    pub graph: Graph,
+    /// The roots.
+    pub roots: Vec<Id>,
+    /// What saturation did.
+    pub report: simplify::Report,
+}
+
+/// The generated functions that `--stats` reports on.
+pub const FUNCTIONS: [&str; 6] = [
+    "rhs",
+    "jacobian",
+    "jacobian_sparse",
+    "input_jacobian",
+    "outputs",
+    "rhs_and_jacobian",
+];
+
+/// The distinct artifacts (the sparse variants share their dense twin's expressions).
+pub const ARTIFACTS: [&str; 5] = [
+    "rhs",
+    "jacobian",
+    "input_jacobian",
+    "outputs",
+    "rhs_and_jacobian",
+];
+
+/// The artifact whose expressions a generated function evaluates.
+pub fn artifact_of(function: &str) -> &'static str {
+    match function {
+        "jacobian" | "jacobian_sparse" => "jacobian",
+        "rhs_and_jacobian" | "rhs_and_jacobian_sparse" => "rhs_and_jacobian",
+        "input_jacobian" => "input_jacobian",
+        "outputs" => "outputs",
+        _ => "rhs",
+    }
 }
 
 impl Model {
@@ -72,37 +120,80 @@ impl Model {
             output_ids: l.output_ids,
             jac,
             input_jac,
+            simplified: Vec::new(),
         }
     }
 
-    /// The roots of each artifact of the generated API, by function name.
-    pub fn artifacts(&self) -> Vec<(&'static str, Vec<Id>)> {
-        let jac: Vec<Id> = self.jac.iter().map(|e| e.2).collect();
-        let both: Vec<Id> = self
-            .rhs
-            .iter()
-            .copied()
-            .chain(jac.iter().copied())
-            .collect();
-        vec![
-            ("rhs", self.rhs.clone()),
-            ("jacobian", jac.clone()),
-            ("jacobian_sparse", jac),
-            (
-                "input_jacobian",
-                self.input_jac.iter().map(|e| e.2).collect(),
-            ),
-            ("outputs", self.output_ids.clone()),
-            ("rhs_and_jacobian", both),
-        ]
+    /// The unsimplified roots of an artifact (see [`ARTIFACTS`]).
+    pub fn base_roots(&self, artifact: &str) -> Vec<Id> {
+        let jac = || self.jac.iter().map(|e| e.2);
+        match artifact {
+            "rhs" => self.rhs.clone(),
+            "jacobian" => jac().collect(),
+            "input_jacobian" => self.input_jac.iter().map(|e| e.2).collect(),
+            "outputs" => self.output_ids.clone(),
+            "rhs_and_jacobian" => self.rhs.iter().copied().chain(jac()).collect(),
+            other => panic!("unknown artifact `{other}`"),
+        }
     }
 
-    /// Operation counts of every artifact.
+    /// The graph and roots that the code of `artifact` is emitted from: the simplified
+    /// ones when present.
+    pub fn artifact(&self, artifact: &str) -> (&Graph, Vec<Id>) {
+        match self.simplified.iter().find(|a| a.name == artifact) {
+            Some(a) => (&a.graph, a.roots.clone()),
+            None => (&self.graph, self.base_roots(artifact)),
+        }
+    }
+
+    /// Runs equality saturation on every artifact.
+    pub fn simplify(&mut self, limits: &simplify::Limits) {
+        self.simplified = ARTIFACTS
+            .iter()
+            .map(|&name| {
+                let roots = self.base_roots(name);
+                let (graph, roots, report) = simplify::simplify(&self.graph, &roots, limits);
+                Artifact {
+                    name,
+                    graph,
+                    roots,
+                    report,
+                }
+            })
+            .collect();
+    }
+
+    /// Operation counts of every generated function, as emitted (simplified when on).
     pub fn counts(&self) -> Vec<(&'static str, Counts)> {
-        self.artifacts()
-            .into_iter()
-            .map(|(n, roots)| (n, Counts::of(&self.graph, &roots)))
+        FUNCTIONS
+            .iter()
+            .map(|&f| {
+                let (g, roots) = self.artifact(artifact_of(f));
+                (f, Counts::of(g, &roots))
+            })
             .collect()
+    }
+
+    /// Operation counts of every generated function before simplification.
+    pub fn folded_counts(&self) -> Vec<(&'static str, Counts)> {
+        FUNCTIONS
+            .iter()
+            .map(|&f| (f, Counts::of(&self.graph, &self.base_roots(artifact_of(f)))))
+            .collect()
+    }
+
+    /// Interprets the emitted form of `artifact` (simplified when on): the oracle that the
+    /// generated code of that artifact must equal.
+    pub fn eval_artifact(
+        &self,
+        artifact: &str,
+        t: f64,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+    ) -> Vec<f64> {
+        let (g, roots) = self.artifact(artifact);
+        g.eval(&roots, &Env { t, x, u, p })
     }
 
     /// Interprets `roots` (oracle for tests): `p` in declaration order.
@@ -160,6 +251,10 @@ impl std::error::Error for CompileError {}
 pub struct CompileOptions {
     /// Also lower without folding/CSE, for the "parsed" column of `--stats`.
     pub parsed_counts: bool,
+    /// Skip equality saturation (folding and CSE only).
+    pub no_egg: bool,
+    /// Limits of equality saturation.
+    pub limits: simplify::Limits,
 }
 
 /// Compiles the spec at `path` (and the files it `use`s).
@@ -212,13 +307,17 @@ fn finish(
         let spec_name = map.file(0).display.clone();
         let mut model = None;
         let mut parsed = None;
-        if let Some(m) = models.first() {
+        if let Some(item) = models.first() {
             let mut g = Graph::new(true);
-            if let Some(l) = lw.model(0, m, &mut g) {
-                model = Some(Model::new(l, spec_name.clone()));
+            if let Some(l) = lw.model(0, item, &mut g) {
+                let mut m = Model::new(l, spec_name.clone());
+                if !opts.no_egg {
+                    m.simplify(&opts.limits);
+                }
+                model = Some(m);
                 if opts.parsed_counts {
                     let mut raw = Graph::new(false);
-                    if let Some(l) = lw.model(0, m, &mut raw) {
+                    if let Some(l) = lw.model(0, item, &mut raw) {
                         parsed = Some(Model::new(l, spec_name));
                     }
                 }

@@ -1,8 +1,7 @@
 //! Operation counts per artifact, by kind and weighted.
 //!
 //! Counts are static: every node reachable from the artifact's roots once (a select
-//! counts both branches). The weights are provisional relative costs (add = 1) until the
-//! simplification issue measures them on this machine.
+//! counts both branches). The weights are measured latencies relative to an add.
 
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -46,21 +45,43 @@ pub fn kind(n: &Node) -> Option<&'static str> {
     })
 }
 
-/// Provisional relative cost of one operation of a kind.
+/// Relative cost of one operation of a kind (add = 1): latencies measured on this
+/// project's machine by `cargo bench --bench ops` (see `codegen/README.md`).
 pub fn weight(kind: &str) -> f64 {
     match kind {
-        "add/sub" | "mul" | "neg" | "abs/signum" | "min/max" | "cmp/bool" | "bool" | "select" => {
-            1.0
-        }
-        "powi" => 2.0,
-        "div" | "sqrt" => 4.0,
-        "hypot" => 10.0,
-        "exp" | "ln" | "log10" | "sin" | "cos" => 15.0,
-        "tan" | "sinh" | "cosh" | "tanh" | "asin" | "acos" | "atan" => 20.0,
-        "atan2" => 25.0,
-        "pow" => 30.0,
+        "add/sub" | "mul" | "cmp/bool" | "bool" => 1.0,
+        "neg" | "abs/signum" | "min/max" => 0.5,
+        "select" => 1.5,
+        "powi" => 1.0,
+        "div" => 4.5,
+        "sqrt" => 7.0,
+        "exp" => 12.5,
+        "ln" => 15.5,
+        "sin" => 15.5,
+        "asin" | "acos" => 16.5,
+        "cos" => 17.5,
+        "atan" => 18.5,
+        "hypot" => 20.0,
+        "tan" => 20.5,
+        "log10" => 23.0,
+        "sinh" | "cosh" => 26.0,
+        "atan2" => 27.0,
+        "pow" => 31.5,
+        "tanh" => 40.0,
         _ => 1.0,
     }
+}
+
+/// Cost of `x.powi(n)`: the multiplications of repeated squaring, and a division when
+/// `n < 0` (LLVM expands `powi` with a constant exponent this way).
+pub fn powi_cost(n: i32) -> f64 {
+    let k = n.unsigned_abs();
+    let muls = if k <= 1 {
+        0
+    } else {
+        31 - k.leading_zeros() + k.count_ones() - 1
+    };
+    weight("mul") * f64::from(muls) + if n < 0 { weight("div") } else { 0.0 }
 }
 
 /// Counts of one artifact.
@@ -68,18 +89,28 @@ pub fn weight(kind: &str) -> f64 {
 pub struct Counts {
     /// Operations by kind.
     pub by_kind: BTreeMap<&'static str, usize>,
+    /// Summed cost of the `powi` nodes (which depends on their exponents).
+    pub powi_weight: f64,
 }
 
 impl Counts {
     /// The counts of the nodes reachable from `roots`.
     pub fn of(g: &Graph, roots: &[Id]) -> Counts {
         let mut by_kind = BTreeMap::new();
+        let mut powi_weight = 0.0;
         for id in g.reachable(roots) {
-            if let Some(k) = kind(&g.node(id)) {
+            let n = g.node(id);
+            if let Node::Powi(_, k) = n {
+                powi_weight += powi_cost(k);
+            }
+            if let Some(k) = kind(&n) {
                 *by_kind.entry(k).or_insert(0) += 1;
             }
         }
-        Counts { by_kind }
+        Counts {
+            by_kind,
+            powi_weight,
+        }
     }
 
     /// Total number of operations.
@@ -92,45 +123,56 @@ impl Counts {
         // Start from +0.0 (an empty f64 sum is -0.0, which prints as "-0").
         self.by_kind
             .iter()
-            .fold(0.0, |acc, (k, &n)| acc + weight(k) * n as f64)
+            .filter(|(k, _)| **k != "powi")
+            .fold(self.powi_weight, |acc, (k, &n)| acc + weight(k) * n as f64)
     }
 }
 
-/// A table of artifacts: one row per artifact, counts as parsed and after folding+CSE.
-pub fn table(rows: &[(&str, Counts, Counts)]) -> String {
+/// The `--stats` report: one line `ARTIFACT parsed=N folded=N egg=N` per artifact
+/// (weighted counts), then a table per operation kind (`parsed/folded/egg`).
+pub fn table(rows: &[(&str, Counts, Counts, Counts)]) -> String {
     let mut kinds: Vec<&str> = rows
         .iter()
-        .flat_map(|(_, a, b)| a.by_kind.keys().chain(b.by_kind.keys()).copied())
+        .flat_map(|(_, a, b, c)| {
+            a.by_kind
+                .keys()
+                .chain(b.by_kind.keys())
+                .chain(c.by_kind.keys())
+                .copied()
+        })
         .collect();
     kinds.sort_by(|a, b| weight(a).total_cmp(&weight(b)).then(a.cmp(b)));
     kinds.dedup();
+    let w = |c: &Counts| c.weighted().round() as u64;
     let mut s = String::new();
-    for (name, parsed, folded) in rows {
+    for (name, parsed, folded, egg) in rows {
         let _ = writeln!(
             s,
-            "{name} parsed={:.0} folded={:.0}",
-            parsed.weighted(),
-            folded.weighted()
+            "{name} parsed={} folded={} egg={}",
+            w(parsed),
+            w(folded),
+            w(egg)
         );
     }
     let _ = writeln!(s);
-    let _ = write!(s, "{:<24}", "artifact (parsed/folded)");
-    for k in &kinds {
-        let _ = write!(s, " {k:>11}");
+    let _ = writeln!(s, "operations per kind, parsed/folded/egg:");
+    let _ = write!(s, "{:<18}", "kind");
+    for (name, ..) in rows {
+        let _ = write!(s, " {name:>17}");
     }
-    let _ = writeln!(s, " {:>13}", "weighted");
-    for (name, parsed, folded) in rows {
-        let _ = write!(s, "{name:<24}");
-        for k in &kinds {
-            let a = parsed.by_kind.get(k).copied().unwrap_or(0);
-            let b = folded.by_kind.get(k).copied().unwrap_or(0);
-            let _ = write!(s, " {:>11}", format!("{a}/{b}"));
+    let _ = writeln!(s);
+    for k in kinds.iter().chain(std::iter::once(&"weighted")) {
+        let _ = write!(s, "{k:<18}");
+        for (_, a, b, c) in rows {
+            let cell = if *k == "weighted" {
+                format!("{}/{}/{}", w(a), w(b), w(c))
+            } else {
+                let n = |x: &Counts| x.by_kind.get(k).copied().unwrap_or(0);
+                format!("{}/{}/{}", n(a), n(b), n(c))
+            };
+            let _ = write!(s, " {cell:>17}");
         }
-        let _ = writeln!(
-            s,
-            " {:>13}",
-            format!("{:.0}/{:.0}", parsed.weighted(), folded.weighted())
-        );
+        let _ = writeln!(s);
     }
     s
 }

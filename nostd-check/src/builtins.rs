@@ -118,8 +118,8 @@ pub fn rhs(
     let w10 = 0.9 * w9;
     let w11 = libm::acos(w10);
     let w12 = w8 + w11;
-    let w13 = libm::atan(x[1]);
-    let w14 = w12 + w13;
+    let w13 = x[0] * (-0.3141592653589793);
+    let w14 = libm::atan(x[1]);
     let w15 = libm::sinh(w3);
     let w16 = x[3] * 0.3;
     let w17 = libm::cosh(w16);
@@ -128,93 +128,91 @@ pub fn rhs(
     let w20 = w18 + w19;
     let w21 = w20 * u[0];
     let w22 = w14 + w21;
-    let w23 = x[0] * 3.141592653589793;
-    let w24 = w23 / 10.0;
-    let w25 = w22 - w24;
-    let w26 = x[0] * x[0];
-    let w27 = x[1] * x[1];
-    let w28 = w26 + w27;
-    let w29 = w28 + 1.0;
-    let w30 = libm::log(w29);
-    let w31 = libm::log10(w29);
-    let w32 = w30 + w31;
-    let w33 = libm::exp(w29);
-    let w34 = libm::log(w33);
-    let w35 = w32 + w34;
-    let w36 = w35 - w29;
-    let w37 = libm::atan2(x[1], w29);
-    let w38 = x[3] + 4.0;
-    let w39 = libm::atan2(x[0], w38);
-    let w40 = w37 + w39;
-    let w41 = libm::hypot(x[0], 1.0);
-    let w42 = w40 + w41;
-    let w43 = 0.5 + x[3];
-    let w44 = libm::hypot(x[2], w43);
-    let w45 = w42 + w44;
-    let w46 = w36 + w45;
-    let w47 = x[0] + x[1];
-    let w48 = 0.5 * w47;
-    let w49 = w46 - w48;
-    let w50 = x[2] > 0.0;
-    let w51 = if w50 { libm::sqrt(x[2]) } else { 0.0 };
-    let w52 = w49 + w51;
-    let w53 = libm::pow(w29, p.a);
-    let w54 = libm::pow(w29, p.b);
-    let w55 = w53 + w54;
-    let w56 = x[0] * x[0] * x[0];
-    let w57 = w55 + w56;
-    let w58 = 1.0 / (x[1] * x[1]);
-    let w59 = f64::min(w58, 10.0);
-    let w60 = w57 + w59;
-    let w61 = 1.0;
-    let w62 = w60 + w61;
-    let w63 = w62 * 0.01;
-    let w64 = f64::abs(x[0]);
-    let w65 = f64::abs(x[1]);
-    let w66 = w64 + w65;
-    let w67 = f64::signum(x[2]);
-    let w68 = 0.5 * w67;
-    let w69 = w66 + w68;
-    let w70 = f64::min(x[0], x[1]);
-    let w71 = w69 + w70;
-    let w72 = f64::max(x[2], x[3]);
-    let w73 = w71 + w72;
-    let w74 = f64::max(x[3], (-0.5));
-    let w75 = f64::min(w74, 0.5);
-    let w76 = w73 + w75;
-    let w77 = f64::max(x[0], p.b);
-    let w78 = f64::min(w77, p.a);
-    let w79 = w76 + w78;
-    let w80 = w63 + w79;
-    let w81 = u[0] * u[1];
-    let w82 = w80 + w81;
-    let w83 = x[0] > 0.0;
-    let w84 = x[1] < 0.0;
-    let w85 = w83 && w84;
-    let w86 = x[2] >= x[3];
-    let w87 = !w86;
-    let w88 = w85 || w87;
-    let w90 = if w88 {
-        w47
+    let w23 = w13 + w22;
+    let w24 = w12 + w23;
+    let w25 = x[0] * x[0];
+    let w26 = x[1] * x[1];
+    let w27 = w26 + 1.0;
+    let w28 = w25 + w27;
+    let w29 = libm::log(w28);
+    let w30 = libm::log10(w28);
+    let w31 = w29 + w30;
+    let w32 = libm::exp(w28);
+    let w33 = libm::log(w32);
+    let w34 = w31 + w33;
+    let w35 = w34 - w28;
+    let w36 = libm::atan2(x[1], w28);
+    let w37 = x[3] + 4.0;
+    let w38 = libm::atan2(x[0], w37);
+    let w39 = w36 + w38;
+    let w40 = libm::hypot(x[0], 1.0);
+    let w41 = w39 + w40;
+    let w42 = 0.5 + x[3];
+    let w43 = libm::hypot(x[2], w42);
+    let w44 = w41 + w43;
+    let w45 = w35 + w44;
+    let w46 = x[2] > 0.0;
+    let w47 = if w46 { libm::sqrt(x[2]) } else { 0.0 };
+    let w48 = x[0] + x[1];
+    let w49 = w48 * (-0.5);
+    let w50 = w47 + w49;
+    let w51 = w45 + w50;
+    let w52 = libm::pow(w28, p.a);
+    let w53 = libm::pow(w28, p.b);
+    let w54 = w52 + w53;
+    let w55 = x[0] * w25;
+    let w56 = w54 + w55;
+    let w57 = 1.0 / (x[1] * x[1]);
+    let w58 = f64::min(w57, 10.0);
+    let w59 = w56 + w58;
+    let w60 = 1.0;
+    let w61 = w59 + w60;
+    let w62 = w61 * 0.01;
+    let w63 = f64::abs(x[0]);
+    let w64 = f64::abs(x[1]);
+    let w65 = w63 + w64;
+    let w66 = f64::signum(x[2]);
+    let w67 = 0.5 * w66;
+    let w68 = w65 + w67;
+    let w69 = f64::min(x[0], x[1]);
+    let w70 = w68 + w69;
+    let w71 = f64::max(x[2], x[3]);
+    let w72 = w70 + w71;
+    let w73 = f64::max(x[3], (-0.5));
+    let w74 = f64::min(w73, 0.5);
+    let w75 = w72 + w74;
+    let w76 = f64::max(x[0], p.b);
+    let w77 = f64::min(w76, p.a);
+    let w78 = w75 + w77;
+    let w79 = u[0] * u[1];
+    let w80 = w78 + w79;
+    let w81 = w62 + w80;
+    let w82 = x[0] > 0.0;
+    let w83 = x[1] < 0.0;
+    let w84 = w82 && w83;
+    let w85 = x[2] >= x[3];
+    let w86 = !w85;
+    let w87 = w84 || w86;
+    let w89 = if w87 {
+        w48
     } else {
-        let w89 = x[0] == x[1];
-        if w89 { x[0] - x[1] } else { x[2] - x[3] }
+        let w88 = x[0] == x[1];
+        if w88 { x[0] - x[1] } else { x[2] - x[3] }
     };
-    let w91 = x[3] * 4.0;
-    let w92 = f64::abs(w91);
-    let w93 = w92 < 1.0;
-    let w94 = if w93 { w91 } else { f64::signum(w91) };
-    let w95 = w90 + w94;
-    let w96 = x[0] * 3.0;
-    let w97 = w96 * w96;
-    let w98 = w95 + w97;
-    let w99 = t * 0.1;
-    let w100 = w98 - w99;
-    let w101 = w100 + 0.25;
-    dx[0] = w25;
-    dx[1] = w52;
-    dx[2] = w82;
-    dx[3] = w101;
+    let w90 = x[3] * 4.0;
+    let w91 = f64::abs(w90);
+    let w92 = w91 < 1.0;
+    let w93 = if w92 { w90 } else { f64::signum(w90) };
+    let w94 = w89 + w93;
+    let w95 = w25 * 9.0;
+    let w96 = w94 + w95;
+    let w97 = t * 0.1;
+    let w98 = 0.25 - w97;
+    let w99 = w96 + w98;
+    dx[0] = w24;
+    dx[1] = w51;
+    dx[2] = w81;
+    dx[3] = w99;
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
 pub fn jacobian(
@@ -226,222 +224,208 @@ pub fn jacobian(
 ) {
     let _ = t;
     *jac = [[0.0; N_STATES]; N_STATES];
-    let w0 = libm::sin(x[0]);
-    let w1 = libm::cos(x[1]);
-    let w2 = 0.5 * x[2];
-    let w3 = libm::tan(w2);
-    let w4 = libm::tanh(x[3]);
-    let w5 = libm::tanh(x[0]);
-    let w6 = 0.9 * w5;
-    let w7 = x[3] * 0.3;
-    let w8 = libm::tanh(x[1]);
-    let w9 = x[0] * x[0];
-    let w10 = x[1] * x[1];
-    let w11 = w9 + w10;
-    let w12 = w11 + 1.0;
-    let w13 = libm::exp(w12);
-    let w14 = x[3] + 4.0;
-    let w15 = libm::hypot(x[0], 1.0);
-    let w16 = 0.5 + x[3];
-    let w17 = libm::hypot(x[2], w16);
-    let w18 = x[2] > 0.0;
-    let w19 = 1.0 / (x[1] * x[1]);
-    let w20 = f64::max(x[3], (-0.5));
-    let w21 = f64::max(x[0], p.b);
-    let w22 = x[0] > 0.0;
-    let w23 = x[1] < 0.0;
-    let w24 = w22 && w23;
-    let w25 = x[2] >= x[3];
-    let w26 = !w25;
-    let w27 = w24 || w26;
-    let w28 = x[3] * 4.0;
-    let w29 = f64::abs(w28);
-    let w30 = w29 < 1.0;
-    let w31 = x[0] * 3.0;
-    let w32 = libm::cos(x[0]);
-    let w33 = w1 * w32;
-    let w34 = w5 * w5;
+    let w0 = libm::cos(x[1]);
+    let w1 = libm::cos(x[0]);
+    let w2 = w0 * w1;
+    let w3 = libm::tanh(x[0]);
+    let w4 = w3 * 0.9;
+    let w5 = w3 * w4;
+    let w6 = w5 + (-0.9);
+    let w7 = w4 * w4;
+    let w8 = 1.0 - w7;
+    let w9 = libm::sqrt(w8);
+    let w10 = w6 / w9;
+    let w11 = (-0.3141592653589793) + w10;
+    let w12 = w2 + w11;
+    let w13 = x[1] * x[1];
+    let w14 = 1.0 + w13;
+    let w15 = 1.0 / w14;
+    let w16 = libm::tanh(x[1]);
+    let w17 = w16 * w16;
+    let w18 = 1.0 - w17;
+    let w19 = u[0] * w18;
+    let w20 = w15 + w19;
+    let w21 = libm::sin(x[0]);
+    let w22 = libm::sin(x[1]);
+    let w23 = w21 * w22;
+    let w24 = w20 - w23;
+    let w25 = 0.5 * x[2];
+    let w26 = libm::tan(w25);
+    let w27 = w26 * w26;
+    let w28 = 1.0 + w27;
+    let w29 = libm::cosh(w25);
+    let w30 = u[0] * w29;
+    let w31 = w28 + w30;
+    let w32 = 0.5 * w31;
+    let w33 = libm::tanh(x[3]);
+    let w34 = w33 * w33;
     let w35 = 1.0 - w34;
-    let w36 = 0.9 * w35;
-    let w37 = w6 * w6;
-    let w38 = 1.0 - w37;
-    let w39 = libm::sqrt(w38);
-    let w40 = w36 / w39;
-    let w41 = w33 - w40;
-    let w42 = w41 + (-0.3141592653589793);
+    let w36 = libm::sqrt(w35);
+    let w37 = w35 / w36;
+    let w38 = x[3] * 0.3;
+    let w39 = libm::sinh(w38);
+    let w40 = 0.3 * w39;
+    let w41 = u[0] * w40;
+    let w42 = w37 + w41;
     let w43 = x[0] + x[0];
-    let w44 = w43 / w12;
-    let w45 = w12 * 2.302585092994046;
-    let w46 = w43 / w45;
-    let w47 = w44 + w46;
-    let w48 = w13 * w43;
-    let w49 = w48 / w13;
-    let w50 = w47 + w49;
-    let w51 = w50 - w43;
-    let w52 = x[1] * w43;
-    let w53 = -w52;
-    let w54 = w12 * w12;
-    let w55 = x[1] * x[1];
-    let w56 = w54 + w55;
-    let w57 = w53 / w56;
-    let w58 = w14 * w14;
-    let w59 = x[0] * x[0];
-    let w60 = w58 + w59;
-    let w61 = w14 / w60;
-    let w62 = w57 + w61;
-    let w63 = x[0] / w15;
-    let w64 = w62 + w63;
-    let w65 = w51 + w64;
-    let w66 = (-0.5) + w65;
-    let w67 = p.a + (-1.0);
-    let w68 = libm::pow(w12, w67);
-    let w69 = p.a * w68;
-    let w70 = w43 * w69;
-    let w71 = p.b + (-1.0);
-    let w72 = libm::pow(w12, w71);
-    let w73 = p.b * w72;
-    let w74 = w43 * w73;
-    let w75 = w70 + w74;
-    let w76 = 3.0 * w59;
-    let w77 = w75 + w76;
-    let w78 = 0.01 * w77;
-    let w79 = x[0] >= 0.0;
-    let w80 = if w79 { 1.0 } else { (-1.0) };
-    let w81 = x[0] <= x[1];
-    let w82 = if w81 { 1.0 } else { 0.0 };
-    let w83 = w80 + w82;
-    let w84 = w21 <= p.a;
-    let w86 = if w84 {
-        let w85 = x[0] >= p.b;
-        if w85 { 1.0 } else { 0.0 }
+    let w44 = (-0.5) - w43;
+    let w45 = x[0] * x[0];
+    let w46 = w13 + w45;
+    let w47 = 1.0 + w46;
+    let w48 = 1.0 / w47;
+    let w49 = w47 * 2.302585092994046;
+    let w50 = 1.0 / w49;
+    let w51 = w48 + w50;
+    let w52 = libm::exp(w47);
+    let w53 = w52 / w52;
+    let w54 = w51 + w53;
+    let w55 = w47 * w47;
+    let w56 = w13 + w55;
+    let w57 = 1.0 / w56;
+    let w58 = x[1] * w57;
+    let w59 = w54 - w58;
+    let w60 = w43 * w59;
+    let w61 = x[3] + 4.0;
+    let w62 = w61 * w61;
+    let w63 = w45 + w62;
+    let w64 = 1.0 / w63;
+    let w65 = w61 * w64;
+    let w66 = libm::hypot(x[0], 1.0);
+    let w67 = x[0] / w66;
+    let w68 = w65 + w67;
+    let w69 = w60 + w68;
+    let w70 = w44 + w69;
+    let w71 = x[1] + x[1];
+    let w72 = w54 * w71;
+    let w73 = x[1] * w71;
+    let w74 = w47 - w73;
+    let w75 = w57 * w74;
+    let w76 = w72 + w75;
+    let w77 = (-0.5) + w76;
+    let w78 = w77 - w71;
+    let w79 = 0.5 + x[3];
+    let w80 = libm::hypot(x[2], w79);
+    let w81 = 1.0 / w80;
+    let w82 = x[2] * w81;
+    let w83 = x[2] > 0.0;
+    let w86 = if w83 {
+        let w84 = libm::sqrt(x[2]);
+        let w85 = w84 * 2.0;
+        1.0 / w85
     } else {
         0.0
     };
-    let w87 = w83 + w86;
-    let w88 = w78 + w87;
-    let w90 = if w27 {
+    let w87 = w82 + w86;
+    let w88 = w79 * w81;
+    let w89 = x[0] * w64;
+    let w90 = w88 - w89;
+    let w91 = p.a + (-1.0);
+    let w92 = libm::pow(w47, w91);
+    let w93 = p.a * w92;
+    let w94 = (-1.0) + p.b;
+    let w95 = libm::pow(w47, w94);
+    let w96 = p.b * w95;
+    let w97 = w93 + w96;
+    let w98 = w97 + w97;
+    let w99 = x[0] * 3.0;
+    let w100 = w98 + w99;
+    let w101 = x[0] * w100;
+    let w102 = 0.01 * w101;
+    let w103 = x[0] >= 0.0;
+    let w104 = if w103 { 1.0 } else { (-1.0) };
+    let w105 = x[0] <= x[1];
+    let w106 = if w105 { 1.0 } else { 0.0 };
+    let w107 = w104 + w106;
+    let w108 = f64::max(x[0], p.b);
+    let w109 = w108 <= p.a;
+    let w111 = if w109 {
+        let w110 = x[0] >= p.b;
+        if w110 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let w112 = w107 + w111;
+    let w113 = w102 + w112;
+    let w114 = w71 * w97;
+    let w115 = 1.0 / (x[1] * x[1]);
+    let w116 = w115 <= 10.0;
+    let w118 = if w116 {
+        let w117 = libm::pow(x[1], (-3.0));
+        (-2.0) * w117
+    } else {
+        0.0
+    };
+    let w119 = w114 + w118;
+    let w120 = 0.01 * w119;
+    let w121 = x[1] >= 0.0;
+    let w122 = if w121 { 1.0 } else { (-1.0) };
+    let w123 = if w105 { 0.0 } else { 1.0 };
+    let w124 = w122 + w123;
+    let w125 = w120 + w124;
+    let w126 = x[2] >= x[3];
+    let w127 = if w126 { 1.0 } else { 0.0 };
+    let w128 = if w126 { 0.0 } else { 1.0 };
+    let w129 = f64::max(x[3], (-0.5));
+    let w130 = w129 <= 0.5;
+    let w132 = if w130 {
+        let w131 = x[3] >= (-0.5);
+        if w131 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let w133 = w128 + w132;
+    let w134 = x[0] > 0.0;
+    let w135 = x[1] < 0.0;
+    let w136 = w134 && w135;
+    let w137 = !w126;
+    let w138 = w136 || w137;
+    let w140 = if w138 {
         1.0
     } else {
-        let w89 = x[0] == x[1];
-        if w89 { 1.0 } else { 0.0 }
+        let w139 = x[1] == x[0];
+        if w139 { 1.0 } else { 0.0 }
     };
-    let w91 = 3.0 * w31;
-    let w92 = w91 + w91;
-    let w93 = w90 + w92;
-    let w94 = libm::sin(x[1]);
-    let w95 = -w94;
-    let w96 = w0 * w95;
-    let w97 = 1.0 + w55;
-    let w98 = 1.0 / w97;
-    let w99 = w96 + w98;
-    let w100 = w8 * w8;
-    let w101 = 1.0 - w100;
-    let w102 = u[0] * w101;
-    let w103 = w99 + w102;
-    let w104 = x[1] + x[1];
-    let w105 = w104 / w12;
-    let w106 = w104 / w45;
-    let w107 = w105 + w106;
-    let w108 = w13 * w104;
-    let w109 = w108 / w13;
-    let w110 = w107 + w109;
-    let w111 = w110 - w104;
-    let w112 = x[1] * w104;
-    let w113 = w12 - w112;
-    let w114 = w113 / w56;
-    let w115 = w111 + w114;
-    let w116 = (-0.5) + w115;
-    let w117 = w69 * w104;
-    let w118 = w73 * w104;
-    let w119 = w117 + w118;
-    let w120 = w19 <= 10.0;
-    let w122 = if w120 {
-        let w121 = libm::pow(x[1], (-3.0));
-        (-2.0) * w121
-    } else {
-        0.0
-    };
-    let w123 = w119 + w122;
-    let w124 = 0.01 * w123;
-    let w125 = x[1] >= 0.0;
-    let w126 = if w125 { 1.0 } else { (-1.0) };
-    let w127 = if w81 { 0.0 } else { 1.0 };
-    let w128 = w126 + w127;
-    let w129 = w124 + w128;
-    let w131 = if w27 {
+    let w141 = x[0] * 18.0;
+    let w142 = w140 + w141;
+    let w144 = if w138 {
         1.0
     } else {
-        let w130 = x[0] == x[1];
-        if w130 { (-1.0) } else { 0.0 }
+        let w143 = x[1] == x[0];
+        if w143 { (-1.0) } else { 0.0 }
     };
-    let w132 = w3 * w3;
-    let w133 = 1.0 + w132;
-    let w134 = 0.5 * w133;
-    let w135 = libm::cosh(w2);
-    let w136 = 0.5 * w135;
-    let w137 = u[0] * w136;
-    let w138 = w134 + w137;
-    let w139 = x[2] / w17;
-    let w142 = if w18 {
-        let w140 = libm::sqrt(x[2]);
-        let w141 = w140 * 2.0;
-        1.0 / w141
-    } else {
-        0.0
-    };
-    let w143 = w139 + w142;
-    let w144 = if w25 { 1.0 } else { 0.0 };
-    let w146 = if w27 {
+    let w146 = if w138 {
         0.0
     } else {
-        let w145 = x[0] == x[1];
+        let w145 = x[1] == x[0];
         if w145 { 0.0 } else { 1.0 }
     };
-    let w147 = w4 * w4;
-    let w148 = 1.0 - w147;
-    let w149 = libm::sqrt(w148);
-    let w150 = w148 / w149;
-    let w151 = libm::sinh(w7);
-    let w152 = 0.3 * w151;
-    let w153 = u[0] * w152;
-    let w154 = w150 + w153;
-    let w155 = -x[0];
-    let w156 = w155 / w60;
-    let w157 = w16 / w17;
-    let w158 = w156 + w157;
-    let w159 = if w25 { 0.0 } else { 1.0 };
-    let w160 = w20 <= 0.5;
-    let w162 = if w160 {
-        let w161 = x[3] >= (-0.5);
-        if w161 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let w163 = w159 + w162;
-    let w165 = if w27 {
+    let w148 = if w138 {
         0.0
     } else {
-        let w164 = x[0] == x[1];
-        if w164 { 0.0 } else { (-1.0) }
+        let w147 = x[1] == x[0];
+        if w147 { 0.0 } else { (-1.0) }
     };
-    let w166 = if w30 { 4.0 } else { 0.0 };
-    let w167 = w165 + w166;
-    jac[0][0] = w42;
-    jac[0][1] = w103;
-    jac[0][2] = w138;
-    jac[0][3] = w154;
-    jac[1][0] = w66;
-    jac[1][1] = w116;
-    jac[1][2] = w143;
-    jac[1][3] = w158;
-    jac[2][0] = w88;
-    jac[2][1] = w129;
-    jac[2][2] = w144;
-    jac[2][3] = w163;
-    jac[3][0] = w93;
-    jac[3][1] = w131;
+    let w149 = x[3] * 4.0;
+    let w150 = f64::abs(w149);
+    let w151 = w150 < 1.0;
+    let w152 = if w151 { 4.0 } else { 0.0 };
+    let w153 = w148 + w152;
+    jac[0][0] = w12;
+    jac[0][1] = w24;
+    jac[0][2] = w32;
+    jac[0][3] = w42;
+    jac[1][0] = w70;
+    jac[1][1] = w78;
+    jac[1][2] = w87;
+    jac[1][3] = w90;
+    jac[2][0] = w113;
+    jac[2][1] = w125;
+    jac[2][2] = w127;
+    jac[2][3] = w133;
+    jac[3][0] = w142;
+    jac[3][1] = w144;
     jac[3][2] = w146;
-    jac[3][3] = w167;
+    jac[3][3] = w153;
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -452,222 +436,208 @@ pub fn jacobian_sparse(
     vals: &mut [f64; JAC_NNZ],
 ) {
     let _ = t;
-    let w0 = libm::sin(x[0]);
-    let w1 = libm::cos(x[1]);
-    let w2 = 0.5 * x[2];
-    let w3 = libm::tan(w2);
-    let w4 = libm::tanh(x[3]);
-    let w5 = libm::tanh(x[0]);
-    let w6 = 0.9 * w5;
-    let w7 = x[3] * 0.3;
-    let w8 = libm::tanh(x[1]);
-    let w9 = x[0] * x[0];
-    let w10 = x[1] * x[1];
-    let w11 = w9 + w10;
-    let w12 = w11 + 1.0;
-    let w13 = libm::exp(w12);
-    let w14 = x[3] + 4.0;
-    let w15 = libm::hypot(x[0], 1.0);
-    let w16 = 0.5 + x[3];
-    let w17 = libm::hypot(x[2], w16);
-    let w18 = x[2] > 0.0;
-    let w19 = 1.0 / (x[1] * x[1]);
-    let w20 = f64::max(x[3], (-0.5));
-    let w21 = f64::max(x[0], p.b);
-    let w22 = x[0] > 0.0;
-    let w23 = x[1] < 0.0;
-    let w24 = w22 && w23;
-    let w25 = x[2] >= x[3];
-    let w26 = !w25;
-    let w27 = w24 || w26;
-    let w28 = x[3] * 4.0;
-    let w29 = f64::abs(w28);
-    let w30 = w29 < 1.0;
-    let w31 = x[0] * 3.0;
-    let w32 = libm::cos(x[0]);
-    let w33 = w1 * w32;
-    let w34 = w5 * w5;
+    let w0 = libm::cos(x[1]);
+    let w1 = libm::cos(x[0]);
+    let w2 = w0 * w1;
+    let w3 = libm::tanh(x[0]);
+    let w4 = w3 * 0.9;
+    let w5 = w3 * w4;
+    let w6 = w5 + (-0.9);
+    let w7 = w4 * w4;
+    let w8 = 1.0 - w7;
+    let w9 = libm::sqrt(w8);
+    let w10 = w6 / w9;
+    let w11 = (-0.3141592653589793) + w10;
+    let w12 = w2 + w11;
+    let w13 = x[1] * x[1];
+    let w14 = 1.0 + w13;
+    let w15 = 1.0 / w14;
+    let w16 = libm::tanh(x[1]);
+    let w17 = w16 * w16;
+    let w18 = 1.0 - w17;
+    let w19 = u[0] * w18;
+    let w20 = w15 + w19;
+    let w21 = libm::sin(x[0]);
+    let w22 = libm::sin(x[1]);
+    let w23 = w21 * w22;
+    let w24 = w20 - w23;
+    let w25 = 0.5 * x[2];
+    let w26 = libm::tan(w25);
+    let w27 = w26 * w26;
+    let w28 = 1.0 + w27;
+    let w29 = libm::cosh(w25);
+    let w30 = u[0] * w29;
+    let w31 = w28 + w30;
+    let w32 = 0.5 * w31;
+    let w33 = libm::tanh(x[3]);
+    let w34 = w33 * w33;
     let w35 = 1.0 - w34;
-    let w36 = 0.9 * w35;
-    let w37 = w6 * w6;
-    let w38 = 1.0 - w37;
-    let w39 = libm::sqrt(w38);
-    let w40 = w36 / w39;
-    let w41 = w33 - w40;
-    let w42 = w41 + (-0.3141592653589793);
+    let w36 = libm::sqrt(w35);
+    let w37 = w35 / w36;
+    let w38 = x[3] * 0.3;
+    let w39 = libm::sinh(w38);
+    let w40 = 0.3 * w39;
+    let w41 = u[0] * w40;
+    let w42 = w37 + w41;
     let w43 = x[0] + x[0];
-    let w44 = w43 / w12;
-    let w45 = w12 * 2.302585092994046;
-    let w46 = w43 / w45;
-    let w47 = w44 + w46;
-    let w48 = w13 * w43;
-    let w49 = w48 / w13;
-    let w50 = w47 + w49;
-    let w51 = w50 - w43;
-    let w52 = x[1] * w43;
-    let w53 = -w52;
-    let w54 = w12 * w12;
-    let w55 = x[1] * x[1];
-    let w56 = w54 + w55;
-    let w57 = w53 / w56;
-    let w58 = w14 * w14;
-    let w59 = x[0] * x[0];
-    let w60 = w58 + w59;
-    let w61 = w14 / w60;
-    let w62 = w57 + w61;
-    let w63 = x[0] / w15;
-    let w64 = w62 + w63;
-    let w65 = w51 + w64;
-    let w66 = (-0.5) + w65;
-    let w67 = p.a + (-1.0);
-    let w68 = libm::pow(w12, w67);
-    let w69 = p.a * w68;
-    let w70 = w43 * w69;
-    let w71 = p.b + (-1.0);
-    let w72 = libm::pow(w12, w71);
-    let w73 = p.b * w72;
-    let w74 = w43 * w73;
-    let w75 = w70 + w74;
-    let w76 = 3.0 * w59;
-    let w77 = w75 + w76;
-    let w78 = 0.01 * w77;
-    let w79 = x[0] >= 0.0;
-    let w80 = if w79 { 1.0 } else { (-1.0) };
-    let w81 = x[0] <= x[1];
-    let w82 = if w81 { 1.0 } else { 0.0 };
-    let w83 = w80 + w82;
-    let w84 = w21 <= p.a;
-    let w86 = if w84 {
-        let w85 = x[0] >= p.b;
-        if w85 { 1.0 } else { 0.0 }
+    let w44 = (-0.5) - w43;
+    let w45 = x[0] * x[0];
+    let w46 = w13 + w45;
+    let w47 = 1.0 + w46;
+    let w48 = 1.0 / w47;
+    let w49 = w47 * 2.302585092994046;
+    let w50 = 1.0 / w49;
+    let w51 = w48 + w50;
+    let w52 = libm::exp(w47);
+    let w53 = w52 / w52;
+    let w54 = w51 + w53;
+    let w55 = w47 * w47;
+    let w56 = w13 + w55;
+    let w57 = 1.0 / w56;
+    let w58 = x[1] * w57;
+    let w59 = w54 - w58;
+    let w60 = w43 * w59;
+    let w61 = x[3] + 4.0;
+    let w62 = w61 * w61;
+    let w63 = w45 + w62;
+    let w64 = 1.0 / w63;
+    let w65 = w61 * w64;
+    let w66 = libm::hypot(x[0], 1.0);
+    let w67 = x[0] / w66;
+    let w68 = w65 + w67;
+    let w69 = w60 + w68;
+    let w70 = w44 + w69;
+    let w71 = x[1] + x[1];
+    let w72 = w54 * w71;
+    let w73 = x[1] * w71;
+    let w74 = w47 - w73;
+    let w75 = w57 * w74;
+    let w76 = w72 + w75;
+    let w77 = (-0.5) + w76;
+    let w78 = w77 - w71;
+    let w79 = 0.5 + x[3];
+    let w80 = libm::hypot(x[2], w79);
+    let w81 = 1.0 / w80;
+    let w82 = x[2] * w81;
+    let w83 = x[2] > 0.0;
+    let w86 = if w83 {
+        let w84 = libm::sqrt(x[2]);
+        let w85 = w84 * 2.0;
+        1.0 / w85
     } else {
         0.0
     };
-    let w87 = w83 + w86;
-    let w88 = w78 + w87;
-    let w90 = if w27 {
+    let w87 = w82 + w86;
+    let w88 = w79 * w81;
+    let w89 = x[0] * w64;
+    let w90 = w88 - w89;
+    let w91 = p.a + (-1.0);
+    let w92 = libm::pow(w47, w91);
+    let w93 = p.a * w92;
+    let w94 = (-1.0) + p.b;
+    let w95 = libm::pow(w47, w94);
+    let w96 = p.b * w95;
+    let w97 = w93 + w96;
+    let w98 = w97 + w97;
+    let w99 = x[0] * 3.0;
+    let w100 = w98 + w99;
+    let w101 = x[0] * w100;
+    let w102 = 0.01 * w101;
+    let w103 = x[0] >= 0.0;
+    let w104 = if w103 { 1.0 } else { (-1.0) };
+    let w105 = x[0] <= x[1];
+    let w106 = if w105 { 1.0 } else { 0.0 };
+    let w107 = w104 + w106;
+    let w108 = f64::max(x[0], p.b);
+    let w109 = w108 <= p.a;
+    let w111 = if w109 {
+        let w110 = x[0] >= p.b;
+        if w110 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let w112 = w107 + w111;
+    let w113 = w102 + w112;
+    let w114 = w71 * w97;
+    let w115 = 1.0 / (x[1] * x[1]);
+    let w116 = w115 <= 10.0;
+    let w118 = if w116 {
+        let w117 = libm::pow(x[1], (-3.0));
+        (-2.0) * w117
+    } else {
+        0.0
+    };
+    let w119 = w114 + w118;
+    let w120 = 0.01 * w119;
+    let w121 = x[1] >= 0.0;
+    let w122 = if w121 { 1.0 } else { (-1.0) };
+    let w123 = if w105 { 0.0 } else { 1.0 };
+    let w124 = w122 + w123;
+    let w125 = w120 + w124;
+    let w126 = x[2] >= x[3];
+    let w127 = if w126 { 1.0 } else { 0.0 };
+    let w128 = if w126 { 0.0 } else { 1.0 };
+    let w129 = f64::max(x[3], (-0.5));
+    let w130 = w129 <= 0.5;
+    let w132 = if w130 {
+        let w131 = x[3] >= (-0.5);
+        if w131 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let w133 = w128 + w132;
+    let w134 = x[0] > 0.0;
+    let w135 = x[1] < 0.0;
+    let w136 = w134 && w135;
+    let w137 = !w126;
+    let w138 = w136 || w137;
+    let w140 = if w138 {
         1.0
     } else {
-        let w89 = x[0] == x[1];
-        if w89 { 1.0 } else { 0.0 }
+        let w139 = x[1] == x[0];
+        if w139 { 1.0 } else { 0.0 }
     };
-    let w91 = 3.0 * w31;
-    let w92 = w91 + w91;
-    let w93 = w90 + w92;
-    let w94 = libm::sin(x[1]);
-    let w95 = -w94;
-    let w96 = w0 * w95;
-    let w97 = 1.0 + w55;
-    let w98 = 1.0 / w97;
-    let w99 = w96 + w98;
-    let w100 = w8 * w8;
-    let w101 = 1.0 - w100;
-    let w102 = u[0] * w101;
-    let w103 = w99 + w102;
-    let w104 = x[1] + x[1];
-    let w105 = w104 / w12;
-    let w106 = w104 / w45;
-    let w107 = w105 + w106;
-    let w108 = w13 * w104;
-    let w109 = w108 / w13;
-    let w110 = w107 + w109;
-    let w111 = w110 - w104;
-    let w112 = x[1] * w104;
-    let w113 = w12 - w112;
-    let w114 = w113 / w56;
-    let w115 = w111 + w114;
-    let w116 = (-0.5) + w115;
-    let w117 = w69 * w104;
-    let w118 = w73 * w104;
-    let w119 = w117 + w118;
-    let w120 = w19 <= 10.0;
-    let w122 = if w120 {
-        let w121 = libm::pow(x[1], (-3.0));
-        (-2.0) * w121
-    } else {
-        0.0
-    };
-    let w123 = w119 + w122;
-    let w124 = 0.01 * w123;
-    let w125 = x[1] >= 0.0;
-    let w126 = if w125 { 1.0 } else { (-1.0) };
-    let w127 = if w81 { 0.0 } else { 1.0 };
-    let w128 = w126 + w127;
-    let w129 = w124 + w128;
-    let w131 = if w27 {
+    let w141 = x[0] * 18.0;
+    let w142 = w140 + w141;
+    let w144 = if w138 {
         1.0
     } else {
-        let w130 = x[0] == x[1];
-        if w130 { (-1.0) } else { 0.0 }
+        let w143 = x[1] == x[0];
+        if w143 { (-1.0) } else { 0.0 }
     };
-    let w132 = w3 * w3;
-    let w133 = 1.0 + w132;
-    let w134 = 0.5 * w133;
-    let w135 = libm::cosh(w2);
-    let w136 = 0.5 * w135;
-    let w137 = u[0] * w136;
-    let w138 = w134 + w137;
-    let w139 = x[2] / w17;
-    let w142 = if w18 {
-        let w140 = libm::sqrt(x[2]);
-        let w141 = w140 * 2.0;
-        1.0 / w141
-    } else {
-        0.0
-    };
-    let w143 = w139 + w142;
-    let w144 = if w25 { 1.0 } else { 0.0 };
-    let w146 = if w27 {
+    let w146 = if w138 {
         0.0
     } else {
-        let w145 = x[0] == x[1];
+        let w145 = x[1] == x[0];
         if w145 { 0.0 } else { 1.0 }
     };
-    let w147 = w4 * w4;
-    let w148 = 1.0 - w147;
-    let w149 = libm::sqrt(w148);
-    let w150 = w148 / w149;
-    let w151 = libm::sinh(w7);
-    let w152 = 0.3 * w151;
-    let w153 = u[0] * w152;
-    let w154 = w150 + w153;
-    let w155 = -x[0];
-    let w156 = w155 / w60;
-    let w157 = w16 / w17;
-    let w158 = w156 + w157;
-    let w159 = if w25 { 0.0 } else { 1.0 };
-    let w160 = w20 <= 0.5;
-    let w162 = if w160 {
-        let w161 = x[3] >= (-0.5);
-        if w161 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let w163 = w159 + w162;
-    let w165 = if w27 {
+    let w148 = if w138 {
         0.0
     } else {
-        let w164 = x[0] == x[1];
-        if w164 { 0.0 } else { (-1.0) }
+        let w147 = x[1] == x[0];
+        if w147 { 0.0 } else { (-1.0) }
     };
-    let w166 = if w30 { 4.0 } else { 0.0 };
-    let w167 = w165 + w166;
-    vals[0] = w42;
-    vals[1] = w103;
-    vals[2] = w138;
-    vals[3] = w154;
-    vals[4] = w66;
-    vals[5] = w116;
-    vals[6] = w143;
-    vals[7] = w158;
-    vals[8] = w88;
-    vals[9] = w129;
-    vals[10] = w144;
-    vals[11] = w163;
-    vals[12] = w93;
-    vals[13] = w131;
+    let w149 = x[3] * 4.0;
+    let w150 = f64::abs(w149);
+    let w151 = w150 < 1.0;
+    let w152 = if w151 { 4.0 } else { 0.0 };
+    let w153 = w148 + w152;
+    vals[0] = w12;
+    vals[1] = w24;
+    vals[2] = w32;
+    vals[3] = w42;
+    vals[4] = w70;
+    vals[5] = w78;
+    vals[6] = w87;
+    vals[7] = w90;
+    vals[8] = w113;
+    vals[9] = w125;
+    vals[10] = w127;
+    vals[11] = w133;
+    vals[12] = w142;
+    vals[13] = w144;
     vals[14] = w146;
-    vals[15] = w167;
+    vals[15] = w153;
 }
 /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
 pub fn input_jacobian(
@@ -684,9 +654,9 @@ pub fn input_jacobian(
     let w1 = libm::sinh(w0);
     let w2 = x[3] * 0.3;
     let w3 = libm::cosh(w2);
-    let w4 = w1 + w3;
-    let w5 = libm::tanh(x[1]);
-    let w6 = w4 + w5;
+    let w4 = libm::tanh(x[1]);
+    let w5 = w3 + w4;
+    let w6 = w1 + w5;
     b[0][0] = w6;
     b[2][0] = u[1];
     b[2][1] = u[0];
@@ -734,8 +704,8 @@ pub fn rhs_and_jacobian(
     let w10 = 0.9 * w9;
     let w11 = libm::acos(w10);
     let w12 = w8 + w11;
-    let w13 = libm::atan(x[1]);
-    let w14 = w12 + w13;
+    let w13 = x[0] * (-0.3141592653589793);
+    let w14 = libm::atan(x[1]);
     let w15 = libm::sinh(w3);
     let w16 = x[3] * 0.3;
     let w17 = libm::cosh(w16);
@@ -744,277 +714,261 @@ pub fn rhs_and_jacobian(
     let w20 = w18 + w19;
     let w21 = w20 * u[0];
     let w22 = w14 + w21;
-    let w23 = x[0] * 3.141592653589793;
-    let w24 = w23 / 10.0;
-    let w25 = w22 - w24;
-    let w26 = x[0] * x[0];
-    let w27 = x[1] * x[1];
-    let w28 = w26 + w27;
-    let w29 = w28 + 1.0;
-    let w30 = libm::log(w29);
-    let w31 = libm::log10(w29);
-    let w32 = w30 + w31;
-    let w33 = libm::exp(w29);
-    let w34 = libm::log(w33);
-    let w35 = w32 + w34;
-    let w36 = w35 - w29;
-    let w37 = libm::atan2(x[1], w29);
-    let w38 = x[3] + 4.0;
-    let w39 = libm::atan2(x[0], w38);
-    let w40 = w37 + w39;
+    let w23 = w13 + w22;
+    let w24 = w12 + w23;
+    let w25 = x[0] * x[0];
+    let w26 = x[1] * x[1];
+    let w27 = 1.0 + w26;
+    let w28 = w25 + w27;
+    let w29 = libm::log(w28);
+    let w30 = libm::log10(w28);
+    let w31 = w29 + w30;
+    let w32 = libm::exp(w28);
+    let w33 = libm::log(w32);
+    let w34 = w31 + w33;
+    let w35 = w34 - w28;
+    let w36 = libm::atan2(x[1], w28);
+    let w37 = 0.5 + x[3];
+    let w38 = libm::hypot(x[2], w37);
+    let w39 = x[3] + 4.0;
+    let w40 = libm::atan2(x[0], w39);
     let w41 = libm::hypot(x[0], 1.0);
     let w42 = w40 + w41;
-    let w43 = 0.5 + x[3];
-    let w44 = libm::hypot(x[2], w43);
-    let w45 = w42 + w44;
-    let w46 = w36 + w45;
-    let w47 = x[0] + x[1];
-    let w48 = 0.5 * w47;
-    let w49 = w46 - w48;
-    let w50 = x[2] > 0.0;
-    let w51 = if w50 { libm::sqrt(x[2]) } else { 0.0 };
-    let w52 = w49 + w51;
-    let w53 = libm::pow(w29, p.a);
-    let w54 = libm::pow(w29, p.b);
-    let w55 = w53 + w54;
-    let w56 = x[0] * x[0] * x[0];
-    let w57 = w55 + w56;
-    let w58 = 1.0 / (x[1] * x[1]);
-    let w59 = f64::min(w58, 10.0);
-    let w60 = w57 + w59;
-    let w61 = 1.0;
-    let w62 = w60 + w61;
-    let w63 = w62 * 0.01;
-    let w64 = f64::abs(x[0]);
-    let w65 = f64::abs(x[1]);
-    let w66 = w64 + w65;
-    let w67 = f64::signum(x[2]);
-    let w68 = 0.5 * w67;
-    let w69 = w66 + w68;
-    let w70 = f64::min(x[0], x[1]);
-    let w71 = w69 + w70;
-    let w72 = f64::max(x[2], x[3]);
-    let w73 = w71 + w72;
-    let w74 = f64::max(x[3], (-0.5));
-    let w75 = f64::min(w74, 0.5);
-    let w76 = w73 + w75;
-    let w77 = f64::max(x[0], p.b);
-    let w78 = f64::min(w77, p.a);
-    let w79 = w76 + w78;
-    let w80 = w63 + w79;
-    let w81 = u[0] * u[1];
-    let w82 = w80 + w81;
-    let w83 = x[0] > 0.0;
-    let w84 = x[1] < 0.0;
-    let w85 = w83 && w84;
-    let w86 = x[2] >= x[3];
-    let w87 = !w86;
-    let w88 = w85 || w87;
-    let w90 = if w88 {
-        w47
+    let w43 = w38 + w42;
+    let w44 = w36 + w43;
+    let w45 = w35 + w44;
+    let w46 = x[2] > 0.0;
+    let w47 = if w46 { libm::sqrt(x[2]) } else { 0.0 };
+    let w48 = x[0] + x[1];
+    let w49 = w48 * (-0.5);
+    let w50 = w47 + w49;
+    let w51 = w45 + w50;
+    let w52 = libm::pow(w28, p.a);
+    let w53 = libm::pow(w28, p.b);
+    let w54 = w52 + w53;
+    let w55 = x[0] * x[0] * x[0];
+    let w56 = 1.0 / (x[1] * x[1]);
+    let w57 = f64::min(w56, 10.0);
+    let w58 = w55 + w57;
+    let w59 = w54 + w58;
+    let w60 = 1.0;
+    let w61 = w59 + w60;
+    let w62 = w61 * 0.01;
+    let w63 = f64::abs(x[0]);
+    let w64 = f64::abs(x[1]);
+    let w65 = w63 + w64;
+    let w66 = f64::signum(x[2]);
+    let w67 = 0.5 * w66;
+    let w68 = w65 + w67;
+    let w69 = f64::min(x[0], x[1]);
+    let w70 = w68 + w69;
+    let w71 = f64::max(x[2], x[3]);
+    let w72 = w70 + w71;
+    let w73 = f64::max(x[3], (-0.5));
+    let w74 = f64::min(w73, 0.5);
+    let w75 = w72 + w74;
+    let w76 = f64::max(x[0], p.b);
+    let w77 = f64::min(w76, p.a);
+    let w78 = w75 + w77;
+    let w79 = u[0] * u[1];
+    let w80 = w78 + w79;
+    let w81 = w62 + w80;
+    let w82 = x[0] > 0.0;
+    let w83 = x[1] < 0.0;
+    let w84 = w82 && w83;
+    let w85 = x[2] >= x[3];
+    let w86 = !w85;
+    let w87 = w84 || w86;
+    let w89 = if w87 {
+        w48
     } else {
-        let w89 = x[0] == x[1];
-        if w89 { x[0] - x[1] } else { x[2] - x[3] }
+        let w88 = x[0] == x[1];
+        if w88 { x[0] - x[1] } else { x[2] - x[3] }
     };
-    let w91 = x[3] * 4.0;
-    let w92 = f64::abs(w91);
-    let w93 = w92 < 1.0;
-    let w94 = if w93 { w91 } else { f64::signum(w91) };
-    let w95 = w90 + w94;
-    let w96 = x[0] * 3.0;
-    let w97 = w96 * w96;
-    let w98 = w95 + w97;
-    let w99 = t * 0.1;
-    let w100 = w98 - w99;
-    let w101 = w100 + 0.25;
-    let w102 = libm::cos(x[0]);
-    let w103 = w1 * w102;
-    let w104 = w9 * w9;
-    let w105 = 1.0 - w104;
-    let w106 = 0.9 * w105;
-    let w107 = w10 * w10;
-    let w108 = 1.0 - w107;
-    let w109 = libm::sqrt(w108);
-    let w110 = w106 / w109;
-    let w111 = w103 - w110;
-    let w112 = w111 + (-0.3141592653589793);
-    let w113 = x[0] + x[0];
-    let w114 = w113 / w29;
-    let w115 = w29 * 2.302585092994046;
-    let w116 = w113 / w115;
-    let w117 = w114 + w116;
-    let w118 = w33 * w113;
-    let w119 = w118 / w33;
-    let w120 = w117 + w119;
-    let w121 = w120 - w113;
-    let w122 = x[1] * w113;
-    let w123 = -w122;
-    let w124 = w29 * w29;
-    let w125 = x[1] * x[1];
-    let w126 = w124 + w125;
-    let w127 = w123 / w126;
-    let w128 = w38 * w38;
-    let w129 = x[0] * x[0];
-    let w130 = w128 + w129;
-    let w131 = w38 / w130;
-    let w132 = w127 + w131;
-    let w133 = x[0] / w41;
-    let w134 = w132 + w133;
-    let w135 = w121 + w134;
-    let w136 = (-0.5) + w135;
-    let w137 = p.a + (-1.0);
-    let w138 = libm::pow(w29, w137);
-    let w139 = p.a * w138;
-    let w140 = w113 * w139;
-    let w141 = p.b + (-1.0);
-    let w142 = libm::pow(w29, w141);
-    let w143 = p.b * w142;
-    let w144 = w113 * w143;
-    let w145 = w140 + w144;
-    let w146 = 3.0 * w129;
-    let w147 = w145 + w146;
-    let w148 = 0.01 * w147;
-    let w149 = x[0] >= 0.0;
-    let w150 = if w149 { 1.0 } else { (-1.0) };
-    let w151 = x[0] <= x[1];
-    let w152 = if w151 { 1.0 } else { 0.0 };
-    let w153 = w150 + w152;
-    let w154 = w77 <= p.a;
-    let w156 = if w154 {
-        let w155 = x[0] >= p.b;
-        if w155 { 1.0 } else { 0.0 }
+    let w90 = x[3] * 4.0;
+    let w91 = f64::abs(w90);
+    let w92 = w91 < 1.0;
+    let w93 = if w92 { w90 } else { f64::signum(w90) };
+    let w94 = w89 + w93;
+    let w95 = x[0] * 3.0;
+    let w96 = w95 * w95;
+    let w97 = w94 + w96;
+    let w98 = t * 0.1;
+    let w99 = 0.25 - w98;
+    let w100 = w97 + w99;
+    let w101 = libm::cos(x[0]);
+    let w102 = w1 * w101;
+    let w103 = w9 * w10;
+    let w104 = w103 + (-0.9);
+    let w105 = w10 * w10;
+    let w106 = 1.0 - w105;
+    let w107 = libm::sqrt(w106);
+    let w108 = w104 / w107;
+    let w109 = (-0.3141592653589793) + w108;
+    let w110 = w102 + w109;
+    let w111 = 1.0 / w27;
+    let w112 = w19 * w19;
+    let w113 = 1.0 - w112;
+    let w114 = u[0] * w113;
+    let w115 = w111 + w114;
+    let w116 = libm::sin(x[1]);
+    let w117 = w0 * w116;
+    let w118 = w115 - w117;
+    let w119 = w4 * w4;
+    let w120 = 1.0 + w119;
+    let w121 = libm::cosh(w3);
+    let w122 = u[0] * w121;
+    let w123 = w120 + w122;
+    let w124 = 0.5 * w123;
+    let w125 = w6 * w6;
+    let w126 = 1.0 - w125;
+    let w127 = libm::sqrt(w126);
+    let w128 = w126 / w127;
+    let w129 = libm::sinh(w16);
+    let w130 = 0.3 * w129;
+    let w131 = u[0] * w130;
+    let w132 = w128 + w131;
+    let w133 = x[0] + x[0];
+    let w134 = 1.0 / w28;
+    let w135 = w28 * 2.302585092994046;
+    let w136 = 1.0 / w135;
+    let w137 = w134 + w136;
+    let w138 = w32 / w32;
+    let w139 = w137 + w138;
+    let w140 = w133 * w139;
+    let w141 = w39 * w39;
+    let w142 = w25 + w141;
+    let w143 = 1.0 / w142;
+    let w144 = w39 * w143;
+    let w145 = x[0] / w41;
+    let w146 = w28 * w28;
+    let w147 = w26 + w146;
+    let w148 = x[1] / w147;
+    let w149 = w133 * w148;
+    let w150 = w145 - w149;
+    let w151 = w144 + w150;
+    let w152 = w140 + w151;
+    let w153 = (-0.5) + w152;
+    let w154 = w153 - w133;
+    let w155 = x[1] + x[1];
+    let w156 = w139 * w155;
+    let w157 = x[1] * w155;
+    let w158 = w28 - w157;
+    let w159 = w158 / w147;
+    let w160 = w156 + w159;
+    let w161 = (-0.5) + w160;
+    let w162 = w161 - w155;
+    let w163 = 1.0 / w38;
+    let w164 = x[2] * w163;
+    let w167 = if w46 {
+        let w165 = libm::sqrt(x[2]);
+        let w166 = w165 * 2.0;
+        1.0 / w166
     } else {
         0.0
     };
-    let w157 = w153 + w156;
-    let w158 = w148 + w157;
-    let w160 = if w88 {
+    let w168 = w164 + w167;
+    let w169 = w37 * w163;
+    let w170 = x[0] * w143;
+    let w171 = w169 - w170;
+    let w172 = p.a + (-1.0);
+    let w173 = libm::pow(w28, w172);
+    let w174 = p.a * w173;
+    let w175 = p.b + (-1.0);
+    let w176 = libm::pow(w28, w175);
+    let w177 = p.b * w176;
+    let w178 = w174 + w177;
+    let w179 = w178 + w178;
+    let w180 = w95 + w179;
+    let w181 = x[0] * w180;
+    let w182 = 0.01 * w181;
+    let w183 = x[0] >= 0.0;
+    let w184 = if w183 { 1.0 } else { (-1.0) };
+    let w185 = x[0] <= x[1];
+    let w186 = if w185 { 1.0 } else { 0.0 };
+    let w187 = w184 + w186;
+    let w188 = w76 <= p.a;
+    let w190 = if w188 {
+        let w189 = x[0] >= p.b;
+        if w189 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let w191 = w187 + w190;
+    let w192 = w182 + w191;
+    let w193 = w155 * w178;
+    let w194 = w56 <= 10.0;
+    let w196 = if w194 {
+        let w195 = libm::pow(x[1], (-3.0));
+        (-2.0) * w195
+    } else {
+        0.0
+    };
+    let w197 = w193 + w196;
+    let w198 = 0.01 * w197;
+    let w199 = x[1] >= 0.0;
+    let w200 = if w199 { 1.0 } else { (-1.0) };
+    let w201 = if w185 { 0.0 } else { 1.0 };
+    let w202 = w200 + w201;
+    let w203 = w198 + w202;
+    let w204 = if w85 { 1.0 } else { 0.0 };
+    let w205 = if w85 { 0.0 } else { 1.0 };
+    let w206 = w73 <= 0.5;
+    let w208 = if w206 {
+        let w207 = x[3] >= (-0.5);
+        if w207 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let w209 = w205 + w208;
+    let w211 = if w87 {
         1.0
     } else {
-        let w159 = x[0] == x[1];
-        if w159 { 1.0 } else { 0.0 }
+        let w210 = x[0] == x[1];
+        if w210 { 1.0 } else { 0.0 }
     };
-    let w161 = 3.0 * w96;
-    let w162 = w161 + w161;
-    let w163 = w160 + w162;
-    let w164 = libm::sin(x[1]);
-    let w165 = -w164;
-    let w166 = w0 * w165;
-    let w167 = 1.0 + w125;
-    let w168 = 1.0 / w167;
-    let w169 = w166 + w168;
-    let w170 = w19 * w19;
-    let w171 = 1.0 - w170;
-    let w172 = u[0] * w171;
-    let w173 = w169 + w172;
-    let w174 = x[1] + x[1];
-    let w175 = w174 / w29;
-    let w176 = w174 / w115;
-    let w177 = w175 + w176;
-    let w178 = w33 * w174;
-    let w179 = w178 / w33;
-    let w180 = w177 + w179;
-    let w181 = w180 - w174;
-    let w182 = x[1] * w174;
-    let w183 = w29 - w182;
-    let w184 = w183 / w126;
-    let w185 = w181 + w184;
-    let w186 = (-0.5) + w185;
-    let w187 = w139 * w174;
-    let w188 = w143 * w174;
-    let w189 = w187 + w188;
-    let w190 = w58 <= 10.0;
-    let w192 = if w190 {
-        let w191 = libm::pow(x[1], (-3.0));
-        (-2.0) * w191
-    } else {
-        0.0
-    };
-    let w193 = w189 + w192;
-    let w194 = 0.01 * w193;
-    let w195 = x[1] >= 0.0;
-    let w196 = if w195 { 1.0 } else { (-1.0) };
-    let w197 = if w151 { 0.0 } else { 1.0 };
-    let w198 = w196 + w197;
-    let w199 = w194 + w198;
-    let w201 = if w88 {
+    let w212 = w133 * 9.0;
+    let w213 = w211 + w212;
+    let w215 = if w87 {
         1.0
     } else {
-        let w200 = x[0] == x[1];
-        if w200 { (-1.0) } else { 0.0 }
+        let w214 = x[0] == x[1];
+        if w214 { (-1.0) } else { 0.0 }
     };
-    let w202 = w4 * w4;
-    let w203 = 1.0 + w202;
-    let w204 = 0.5 * w203;
-    let w205 = libm::cosh(w3);
-    let w206 = 0.5 * w205;
-    let w207 = u[0] * w206;
-    let w208 = w204 + w207;
-    let w209 = x[2] / w44;
-    let w212 = if w50 {
-        let w210 = libm::sqrt(x[2]);
-        let w211 = w210 * 2.0;
-        1.0 / w211
-    } else {
-        0.0
-    };
-    let w213 = w209 + w212;
-    let w214 = if w86 { 1.0 } else { 0.0 };
-    let w216 = if w88 {
+    let w217 = if w87 {
         0.0
     } else {
-        let w215 = x[0] == x[1];
-        if w215 { 0.0 } else { 1.0 }
+        let w216 = x[0] == x[1];
+        if w216 { 0.0 } else { 1.0 }
     };
-    let w217 = w6 * w6;
-    let w218 = 1.0 - w217;
-    let w219 = libm::sqrt(w218);
-    let w220 = w218 / w219;
-    let w221 = libm::sinh(w16);
-    let w222 = 0.3 * w221;
-    let w223 = u[0] * w222;
-    let w224 = w220 + w223;
-    let w225 = -x[0];
-    let w226 = w225 / w130;
-    let w227 = w43 / w44;
-    let w228 = w226 + w227;
-    let w229 = if w86 { 0.0 } else { 1.0 };
-    let w230 = w74 <= 0.5;
-    let w232 = if w230 {
-        let w231 = x[3] >= (-0.5);
-        if w231 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let w233 = w229 + w232;
-    let w235 = if w88 {
+    let w219 = if w87 {
         0.0
     } else {
-        let w234 = x[0] == x[1];
-        if w234 { 0.0 } else { (-1.0) }
+        let w218 = x[0] == x[1];
+        if w218 { 0.0 } else { (-1.0) }
     };
-    let w236 = if w93 { 4.0 } else { 0.0 };
-    let w237 = w235 + w236;
-    dx[0] = w25;
-    dx[1] = w52;
-    dx[2] = w82;
-    dx[3] = w101;
-    jac[0][0] = w112;
-    jac[0][1] = w173;
-    jac[0][2] = w208;
-    jac[0][3] = w224;
-    jac[1][0] = w136;
-    jac[1][1] = w186;
-    jac[1][2] = w213;
-    jac[1][3] = w228;
-    jac[2][0] = w158;
-    jac[2][1] = w199;
-    jac[2][2] = w214;
-    jac[2][3] = w233;
-    jac[3][0] = w163;
-    jac[3][1] = w201;
-    jac[3][2] = w216;
-    jac[3][3] = w237;
+    let w220 = if w92 { 4.0 } else { 0.0 };
+    let w221 = w219 + w220;
+    dx[0] = w24;
+    dx[1] = w51;
+    dx[2] = w81;
+    dx[3] = w100;
+    jac[0][0] = w110;
+    jac[0][1] = w118;
+    jac[0][2] = w124;
+    jac[0][3] = w132;
+    jac[1][0] = w154;
+    jac[1][1] = w162;
+    jac[1][2] = w168;
+    jac[1][3] = w171;
+    jac[2][0] = w192;
+    jac[2][1] = w203;
+    jac[2][2] = w204;
+    jac[2][3] = w209;
+    jac[3][0] = w213;
+    jac[3][1] = w215;
+    jac[3][2] = w217;
+    jac[3][3] = w221;
 }
 /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
 pub fn rhs_and_jacobian_sparse(
@@ -1038,8 +992,8 @@ pub fn rhs_and_jacobian_sparse(
     let w10 = 0.9 * w9;
     let w11 = libm::acos(w10);
     let w12 = w8 + w11;
-    let w13 = libm::atan(x[1]);
-    let w14 = w12 + w13;
+    let w13 = x[0] * (-0.3141592653589793);
+    let w14 = libm::atan(x[1]);
     let w15 = libm::sinh(w3);
     let w16 = x[3] * 0.3;
     let w17 = libm::cosh(w16);
@@ -1048,275 +1002,259 @@ pub fn rhs_and_jacobian_sparse(
     let w20 = w18 + w19;
     let w21 = w20 * u[0];
     let w22 = w14 + w21;
-    let w23 = x[0] * 3.141592653589793;
-    let w24 = w23 / 10.0;
-    let w25 = w22 - w24;
-    let w26 = x[0] * x[0];
-    let w27 = x[1] * x[1];
-    let w28 = w26 + w27;
-    let w29 = w28 + 1.0;
-    let w30 = libm::log(w29);
-    let w31 = libm::log10(w29);
-    let w32 = w30 + w31;
-    let w33 = libm::exp(w29);
-    let w34 = libm::log(w33);
-    let w35 = w32 + w34;
-    let w36 = w35 - w29;
-    let w37 = libm::atan2(x[1], w29);
-    let w38 = x[3] + 4.0;
-    let w39 = libm::atan2(x[0], w38);
-    let w40 = w37 + w39;
+    let w23 = w13 + w22;
+    let w24 = w12 + w23;
+    let w25 = x[0] * x[0];
+    let w26 = x[1] * x[1];
+    let w27 = 1.0 + w26;
+    let w28 = w25 + w27;
+    let w29 = libm::log(w28);
+    let w30 = libm::log10(w28);
+    let w31 = w29 + w30;
+    let w32 = libm::exp(w28);
+    let w33 = libm::log(w32);
+    let w34 = w31 + w33;
+    let w35 = w34 - w28;
+    let w36 = libm::atan2(x[1], w28);
+    let w37 = 0.5 + x[3];
+    let w38 = libm::hypot(x[2], w37);
+    let w39 = x[3] + 4.0;
+    let w40 = libm::atan2(x[0], w39);
     let w41 = libm::hypot(x[0], 1.0);
     let w42 = w40 + w41;
-    let w43 = 0.5 + x[3];
-    let w44 = libm::hypot(x[2], w43);
-    let w45 = w42 + w44;
-    let w46 = w36 + w45;
-    let w47 = x[0] + x[1];
-    let w48 = 0.5 * w47;
-    let w49 = w46 - w48;
-    let w50 = x[2] > 0.0;
-    let w51 = if w50 { libm::sqrt(x[2]) } else { 0.0 };
-    let w52 = w49 + w51;
-    let w53 = libm::pow(w29, p.a);
-    let w54 = libm::pow(w29, p.b);
-    let w55 = w53 + w54;
-    let w56 = x[0] * x[0] * x[0];
-    let w57 = w55 + w56;
-    let w58 = 1.0 / (x[1] * x[1]);
-    let w59 = f64::min(w58, 10.0);
-    let w60 = w57 + w59;
-    let w61 = 1.0;
-    let w62 = w60 + w61;
-    let w63 = w62 * 0.01;
-    let w64 = f64::abs(x[0]);
-    let w65 = f64::abs(x[1]);
-    let w66 = w64 + w65;
-    let w67 = f64::signum(x[2]);
-    let w68 = 0.5 * w67;
-    let w69 = w66 + w68;
-    let w70 = f64::min(x[0], x[1]);
-    let w71 = w69 + w70;
-    let w72 = f64::max(x[2], x[3]);
-    let w73 = w71 + w72;
-    let w74 = f64::max(x[3], (-0.5));
-    let w75 = f64::min(w74, 0.5);
-    let w76 = w73 + w75;
-    let w77 = f64::max(x[0], p.b);
-    let w78 = f64::min(w77, p.a);
-    let w79 = w76 + w78;
-    let w80 = w63 + w79;
-    let w81 = u[0] * u[1];
-    let w82 = w80 + w81;
-    let w83 = x[0] > 0.0;
-    let w84 = x[1] < 0.0;
-    let w85 = w83 && w84;
-    let w86 = x[2] >= x[3];
-    let w87 = !w86;
-    let w88 = w85 || w87;
-    let w90 = if w88 {
-        w47
+    let w43 = w38 + w42;
+    let w44 = w36 + w43;
+    let w45 = w35 + w44;
+    let w46 = x[2] > 0.0;
+    let w47 = if w46 { libm::sqrt(x[2]) } else { 0.0 };
+    let w48 = x[0] + x[1];
+    let w49 = w48 * (-0.5);
+    let w50 = w47 + w49;
+    let w51 = w45 + w50;
+    let w52 = libm::pow(w28, p.a);
+    let w53 = libm::pow(w28, p.b);
+    let w54 = w52 + w53;
+    let w55 = x[0] * x[0] * x[0];
+    let w56 = 1.0 / (x[1] * x[1]);
+    let w57 = f64::min(w56, 10.0);
+    let w58 = w55 + w57;
+    let w59 = w54 + w58;
+    let w60 = 1.0;
+    let w61 = w59 + w60;
+    let w62 = w61 * 0.01;
+    let w63 = f64::abs(x[0]);
+    let w64 = f64::abs(x[1]);
+    let w65 = w63 + w64;
+    let w66 = f64::signum(x[2]);
+    let w67 = 0.5 * w66;
+    let w68 = w65 + w67;
+    let w69 = f64::min(x[0], x[1]);
+    let w70 = w68 + w69;
+    let w71 = f64::max(x[2], x[3]);
+    let w72 = w70 + w71;
+    let w73 = f64::max(x[3], (-0.5));
+    let w74 = f64::min(w73, 0.5);
+    let w75 = w72 + w74;
+    let w76 = f64::max(x[0], p.b);
+    let w77 = f64::min(w76, p.a);
+    let w78 = w75 + w77;
+    let w79 = u[0] * u[1];
+    let w80 = w78 + w79;
+    let w81 = w62 + w80;
+    let w82 = x[0] > 0.0;
+    let w83 = x[1] < 0.0;
+    let w84 = w82 && w83;
+    let w85 = x[2] >= x[3];
+    let w86 = !w85;
+    let w87 = w84 || w86;
+    let w89 = if w87 {
+        w48
     } else {
-        let w89 = x[0] == x[1];
-        if w89 { x[0] - x[1] } else { x[2] - x[3] }
+        let w88 = x[0] == x[1];
+        if w88 { x[0] - x[1] } else { x[2] - x[3] }
     };
-    let w91 = x[3] * 4.0;
-    let w92 = f64::abs(w91);
-    let w93 = w92 < 1.0;
-    let w94 = if w93 { w91 } else { f64::signum(w91) };
-    let w95 = w90 + w94;
-    let w96 = x[0] * 3.0;
-    let w97 = w96 * w96;
-    let w98 = w95 + w97;
-    let w99 = t * 0.1;
-    let w100 = w98 - w99;
-    let w101 = w100 + 0.25;
-    let w102 = libm::cos(x[0]);
-    let w103 = w1 * w102;
-    let w104 = w9 * w9;
-    let w105 = 1.0 - w104;
-    let w106 = 0.9 * w105;
-    let w107 = w10 * w10;
-    let w108 = 1.0 - w107;
-    let w109 = libm::sqrt(w108);
-    let w110 = w106 / w109;
-    let w111 = w103 - w110;
-    let w112 = w111 + (-0.3141592653589793);
-    let w113 = x[0] + x[0];
-    let w114 = w113 / w29;
-    let w115 = w29 * 2.302585092994046;
-    let w116 = w113 / w115;
-    let w117 = w114 + w116;
-    let w118 = w33 * w113;
-    let w119 = w118 / w33;
-    let w120 = w117 + w119;
-    let w121 = w120 - w113;
-    let w122 = x[1] * w113;
-    let w123 = -w122;
-    let w124 = w29 * w29;
-    let w125 = x[1] * x[1];
-    let w126 = w124 + w125;
-    let w127 = w123 / w126;
-    let w128 = w38 * w38;
-    let w129 = x[0] * x[0];
-    let w130 = w128 + w129;
-    let w131 = w38 / w130;
-    let w132 = w127 + w131;
-    let w133 = x[0] / w41;
-    let w134 = w132 + w133;
-    let w135 = w121 + w134;
-    let w136 = (-0.5) + w135;
-    let w137 = p.a + (-1.0);
-    let w138 = libm::pow(w29, w137);
-    let w139 = p.a * w138;
-    let w140 = w113 * w139;
-    let w141 = p.b + (-1.0);
-    let w142 = libm::pow(w29, w141);
-    let w143 = p.b * w142;
-    let w144 = w113 * w143;
-    let w145 = w140 + w144;
-    let w146 = 3.0 * w129;
-    let w147 = w145 + w146;
-    let w148 = 0.01 * w147;
-    let w149 = x[0] >= 0.0;
-    let w150 = if w149 { 1.0 } else { (-1.0) };
-    let w151 = x[0] <= x[1];
-    let w152 = if w151 { 1.0 } else { 0.0 };
-    let w153 = w150 + w152;
-    let w154 = w77 <= p.a;
-    let w156 = if w154 {
-        let w155 = x[0] >= p.b;
-        if w155 { 1.0 } else { 0.0 }
+    let w90 = x[3] * 4.0;
+    let w91 = f64::abs(w90);
+    let w92 = w91 < 1.0;
+    let w93 = if w92 { w90 } else { f64::signum(w90) };
+    let w94 = w89 + w93;
+    let w95 = x[0] * 3.0;
+    let w96 = w95 * w95;
+    let w97 = w94 + w96;
+    let w98 = t * 0.1;
+    let w99 = 0.25 - w98;
+    let w100 = w97 + w99;
+    let w101 = libm::cos(x[0]);
+    let w102 = w1 * w101;
+    let w103 = w9 * w10;
+    let w104 = w103 + (-0.9);
+    let w105 = w10 * w10;
+    let w106 = 1.0 - w105;
+    let w107 = libm::sqrt(w106);
+    let w108 = w104 / w107;
+    let w109 = (-0.3141592653589793) + w108;
+    let w110 = w102 + w109;
+    let w111 = 1.0 / w27;
+    let w112 = w19 * w19;
+    let w113 = 1.0 - w112;
+    let w114 = u[0] * w113;
+    let w115 = w111 + w114;
+    let w116 = libm::sin(x[1]);
+    let w117 = w0 * w116;
+    let w118 = w115 - w117;
+    let w119 = w4 * w4;
+    let w120 = 1.0 + w119;
+    let w121 = libm::cosh(w3);
+    let w122 = u[0] * w121;
+    let w123 = w120 + w122;
+    let w124 = 0.5 * w123;
+    let w125 = w6 * w6;
+    let w126 = 1.0 - w125;
+    let w127 = libm::sqrt(w126);
+    let w128 = w126 / w127;
+    let w129 = libm::sinh(w16);
+    let w130 = 0.3 * w129;
+    let w131 = u[0] * w130;
+    let w132 = w128 + w131;
+    let w133 = x[0] + x[0];
+    let w134 = 1.0 / w28;
+    let w135 = w28 * 2.302585092994046;
+    let w136 = 1.0 / w135;
+    let w137 = w134 + w136;
+    let w138 = w32 / w32;
+    let w139 = w137 + w138;
+    let w140 = w133 * w139;
+    let w141 = w39 * w39;
+    let w142 = w25 + w141;
+    let w143 = 1.0 / w142;
+    let w144 = w39 * w143;
+    let w145 = x[0] / w41;
+    let w146 = w28 * w28;
+    let w147 = w26 + w146;
+    let w148 = x[1] / w147;
+    let w149 = w133 * w148;
+    let w150 = w145 - w149;
+    let w151 = w144 + w150;
+    let w152 = w140 + w151;
+    let w153 = (-0.5) + w152;
+    let w154 = w153 - w133;
+    let w155 = x[1] + x[1];
+    let w156 = w139 * w155;
+    let w157 = x[1] * w155;
+    let w158 = w28 - w157;
+    let w159 = w158 / w147;
+    let w160 = w156 + w159;
+    let w161 = (-0.5) + w160;
+    let w162 = w161 - w155;
+    let w163 = 1.0 / w38;
+    let w164 = x[2] * w163;
+    let w167 = if w46 {
+        let w165 = libm::sqrt(x[2]);
+        let w166 = w165 * 2.0;
+        1.0 / w166
     } else {
         0.0
     };
-    let w157 = w153 + w156;
-    let w158 = w148 + w157;
-    let w160 = if w88 {
+    let w168 = w164 + w167;
+    let w169 = w37 * w163;
+    let w170 = x[0] * w143;
+    let w171 = w169 - w170;
+    let w172 = p.a + (-1.0);
+    let w173 = libm::pow(w28, w172);
+    let w174 = p.a * w173;
+    let w175 = p.b + (-1.0);
+    let w176 = libm::pow(w28, w175);
+    let w177 = p.b * w176;
+    let w178 = w174 + w177;
+    let w179 = w178 + w178;
+    let w180 = w95 + w179;
+    let w181 = x[0] * w180;
+    let w182 = 0.01 * w181;
+    let w183 = x[0] >= 0.0;
+    let w184 = if w183 { 1.0 } else { (-1.0) };
+    let w185 = x[0] <= x[1];
+    let w186 = if w185 { 1.0 } else { 0.0 };
+    let w187 = w184 + w186;
+    let w188 = w76 <= p.a;
+    let w190 = if w188 {
+        let w189 = x[0] >= p.b;
+        if w189 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let w191 = w187 + w190;
+    let w192 = w182 + w191;
+    let w193 = w155 * w178;
+    let w194 = w56 <= 10.0;
+    let w196 = if w194 {
+        let w195 = libm::pow(x[1], (-3.0));
+        (-2.0) * w195
+    } else {
+        0.0
+    };
+    let w197 = w193 + w196;
+    let w198 = 0.01 * w197;
+    let w199 = x[1] >= 0.0;
+    let w200 = if w199 { 1.0 } else { (-1.0) };
+    let w201 = if w185 { 0.0 } else { 1.0 };
+    let w202 = w200 + w201;
+    let w203 = w198 + w202;
+    let w204 = if w85 { 1.0 } else { 0.0 };
+    let w205 = if w85 { 0.0 } else { 1.0 };
+    let w206 = w73 <= 0.5;
+    let w208 = if w206 {
+        let w207 = x[3] >= (-0.5);
+        if w207 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let w209 = w205 + w208;
+    let w211 = if w87 {
         1.0
     } else {
-        let w159 = x[0] == x[1];
-        if w159 { 1.0 } else { 0.0 }
+        let w210 = x[0] == x[1];
+        if w210 { 1.0 } else { 0.0 }
     };
-    let w161 = 3.0 * w96;
-    let w162 = w161 + w161;
-    let w163 = w160 + w162;
-    let w164 = libm::sin(x[1]);
-    let w165 = -w164;
-    let w166 = w0 * w165;
-    let w167 = 1.0 + w125;
-    let w168 = 1.0 / w167;
-    let w169 = w166 + w168;
-    let w170 = w19 * w19;
-    let w171 = 1.0 - w170;
-    let w172 = u[0] * w171;
-    let w173 = w169 + w172;
-    let w174 = x[1] + x[1];
-    let w175 = w174 / w29;
-    let w176 = w174 / w115;
-    let w177 = w175 + w176;
-    let w178 = w33 * w174;
-    let w179 = w178 / w33;
-    let w180 = w177 + w179;
-    let w181 = w180 - w174;
-    let w182 = x[1] * w174;
-    let w183 = w29 - w182;
-    let w184 = w183 / w126;
-    let w185 = w181 + w184;
-    let w186 = (-0.5) + w185;
-    let w187 = w139 * w174;
-    let w188 = w143 * w174;
-    let w189 = w187 + w188;
-    let w190 = w58 <= 10.0;
-    let w192 = if w190 {
-        let w191 = libm::pow(x[1], (-3.0));
-        (-2.0) * w191
-    } else {
-        0.0
-    };
-    let w193 = w189 + w192;
-    let w194 = 0.01 * w193;
-    let w195 = x[1] >= 0.0;
-    let w196 = if w195 { 1.0 } else { (-1.0) };
-    let w197 = if w151 { 0.0 } else { 1.0 };
-    let w198 = w196 + w197;
-    let w199 = w194 + w198;
-    let w201 = if w88 {
+    let w212 = w133 * 9.0;
+    let w213 = w211 + w212;
+    let w215 = if w87 {
         1.0
     } else {
-        let w200 = x[0] == x[1];
-        if w200 { (-1.0) } else { 0.0 }
+        let w214 = x[0] == x[1];
+        if w214 { (-1.0) } else { 0.0 }
     };
-    let w202 = w4 * w4;
-    let w203 = 1.0 + w202;
-    let w204 = 0.5 * w203;
-    let w205 = libm::cosh(w3);
-    let w206 = 0.5 * w205;
-    let w207 = u[0] * w206;
-    let w208 = w204 + w207;
-    let w209 = x[2] / w44;
-    let w212 = if w50 {
-        let w210 = libm::sqrt(x[2]);
-        let w211 = w210 * 2.0;
-        1.0 / w211
-    } else {
-        0.0
-    };
-    let w213 = w209 + w212;
-    let w214 = if w86 { 1.0 } else { 0.0 };
-    let w216 = if w88 {
+    let w217 = if w87 {
         0.0
     } else {
-        let w215 = x[0] == x[1];
-        if w215 { 0.0 } else { 1.0 }
+        let w216 = x[0] == x[1];
+        if w216 { 0.0 } else { 1.0 }
     };
-    let w217 = w6 * w6;
-    let w218 = 1.0 - w217;
-    let w219 = libm::sqrt(w218);
-    let w220 = w218 / w219;
-    let w221 = libm::sinh(w16);
-    let w222 = 0.3 * w221;
-    let w223 = u[0] * w222;
-    let w224 = w220 + w223;
-    let w225 = -x[0];
-    let w226 = w225 / w130;
-    let w227 = w43 / w44;
-    let w228 = w226 + w227;
-    let w229 = if w86 { 0.0 } else { 1.0 };
-    let w230 = w74 <= 0.5;
-    let w232 = if w230 {
-        let w231 = x[3] >= (-0.5);
-        if w231 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let w233 = w229 + w232;
-    let w235 = if w88 {
+    let w219 = if w87 {
         0.0
     } else {
-        let w234 = x[0] == x[1];
-        if w234 { 0.0 } else { (-1.0) }
+        let w218 = x[0] == x[1];
+        if w218 { 0.0 } else { (-1.0) }
     };
-    let w236 = if w93 { 4.0 } else { 0.0 };
-    let w237 = w235 + w236;
-    dx[0] = w25;
-    dx[1] = w52;
-    dx[2] = w82;
-    dx[3] = w101;
-    vals[0] = w112;
-    vals[1] = w173;
-    vals[2] = w208;
-    vals[3] = w224;
-    vals[4] = w136;
-    vals[5] = w186;
-    vals[6] = w213;
-    vals[7] = w228;
-    vals[8] = w158;
-    vals[9] = w199;
-    vals[10] = w214;
-    vals[11] = w233;
-    vals[12] = w163;
-    vals[13] = w201;
-    vals[14] = w216;
-    vals[15] = w237;
+    let w220 = if w92 { 4.0 } else { 0.0 };
+    let w221 = w219 + w220;
+    dx[0] = w24;
+    dx[1] = w51;
+    dx[2] = w81;
+    dx[3] = w100;
+    vals[0] = w110;
+    vals[1] = w118;
+    vals[2] = w124;
+    vals[3] = w132;
+    vals[4] = w154;
+    vals[5] = w162;
+    vals[6] = w168;
+    vals[7] = w171;
+    vals[8] = w192;
+    vals[9] = w203;
+    vals[10] = w204;
+    vals[11] = w209;
+    vals[12] = w213;
+    vals[13] = w215;
+    vals[14] = w217;
+    vals[15] = w221;
 }

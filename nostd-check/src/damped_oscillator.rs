@@ -102,14 +102,13 @@ pub fn rhs(
     let _ = t;
     let w0 = u[0] / p.m;
     let w1 = 2.0 * p.zeta;
-    let w2 = w1 * p.omega;
-    let w3 = x[1] * w2;
-    let w4 = w0 - w3;
-    let w5 = p.omega * p.omega;
-    let w6 = w5 * x[0];
-    let w7 = w4 - w6;
+    let w2 = x[1] * w1;
+    let w3 = p.omega * x[0];
+    let w4 = w2 + w3;
+    let w5 = p.omega * w4;
+    let w6 = w0 - w5;
     dx[0] = x[1];
-    dx[1] = w7;
+    dx[1] = w6;
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
 pub fn jacobian(
@@ -123,14 +122,13 @@ pub fn jacobian(
     let _ = x;
     let _ = u;
     *jac = [[0.0; N_STATES]; N_STATES];
-    let w0 = 2.0 * p.zeta;
-    let w1 = w0 * p.omega;
-    let w2 = p.omega * p.omega;
-    let w3 = -w2;
-    let w4 = -w1;
+    let w0 = -p.omega;
+    let w1 = p.omega * w0;
+    let w2 = p.omega * (-2.0);
+    let w3 = p.zeta * w2;
     jac[0][1] = 1.0;
-    jac[1][0] = w3;
-    jac[1][1] = w4;
+    jac[1][0] = w1;
+    jac[1][1] = w3;
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -143,14 +141,13 @@ pub fn jacobian_sparse(
     let _ = t;
     let _ = x;
     let _ = u;
-    let w0 = 2.0 * p.zeta;
-    let w1 = w0 * p.omega;
-    let w2 = p.omega * p.omega;
-    let w3 = -w2;
-    let w4 = -w1;
+    let w0 = -p.omega;
+    let w1 = p.omega * w0;
+    let w2 = p.omega * (-2.0);
+    let w3 = p.zeta * w2;
     vals[0] = 1.0;
-    vals[1] = w3;
-    vals[2] = w4;
+    vals[1] = w1;
+    vals[2] = w3;
 }
 /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
 pub fn input_jacobian(
@@ -177,13 +174,12 @@ pub fn outputs(
 ) {
     let _ = t;
     let _ = u;
-    let w0 = p.omega * p.omega;
-    let w1 = x[1] * x[1];
-    let w2 = x[0] * x[0];
-    let w3 = w0 * w2;
-    let w4 = w1 + w3;
-    let w5 = 0.5 * w4;
-    y[0] = w5;
+    let w0 = x[1] * x[1];
+    let w1 = p.omega * x[0];
+    let w2 = w1 * w1;
+    let w3 = w0 + w2;
+    let w4 = 0.5 * w3;
+    y[0] = w4;
 }
 /// `rhs` and `jacobian` in one pass, sharing their common work.
 pub fn rhs_and_jacobian(

@@ -104,17 +104,16 @@ pub fn jacobian(
     let _ = t;
     let _ = u;
     *jac = [[0.0; N_STATES]; N_STATES];
-    let w0 = x[0] * x[0];
-    let w1 = 1.0 - w0;
-    let w2 = p.mu * w1;
-    let w3 = x[0] * 2.0;
-    let w4 = -w3;
-    let w5 = p.mu * w4;
-    let w6 = x[1] * w5;
-    let w7 = w6 + (-1.0);
+    let w0 = x[0] * 2.0;
+    let w1 = p.mu * w0;
+    let w2 = x[1] * w1;
+    let w3 = (-1.0) - w2;
+    let w4 = x[0] * x[0];
+    let w5 = 1.0 - w4;
+    let w6 = p.mu * w5;
     jac[0][1] = 1.0;
-    jac[1][0] = w7;
-    jac[1][1] = w2;
+    jac[1][0] = w3;
+    jac[1][1] = w6;
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -126,17 +125,16 @@ pub fn jacobian_sparse(
 ) {
     let _ = t;
     let _ = u;
-    let w0 = x[0] * x[0];
-    let w1 = 1.0 - w0;
-    let w2 = p.mu * w1;
-    let w3 = x[0] * 2.0;
-    let w4 = -w3;
-    let w5 = p.mu * w4;
-    let w6 = x[1] * w5;
-    let w7 = w6 + (-1.0);
+    let w0 = x[0] * 2.0;
+    let w1 = p.mu * w0;
+    let w2 = x[1] * w1;
+    let w3 = (-1.0) - w2;
+    let w4 = x[0] * x[0];
+    let w5 = 1.0 - w4;
+    let w6 = p.mu * w5;
     vals[0] = 1.0;
-    vals[1] = w7;
-    vals[2] = w2;
+    vals[1] = w3;
+    vals[2] = w6;
 }
 /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
 pub fn input_jacobian(
@@ -187,14 +185,13 @@ pub fn rhs_and_jacobian(
     let w3 = x[1] * w2;
     let w4 = w3 - x[0];
     let w5 = x[0] * 2.0;
-    let w6 = -w5;
-    let w7 = p.mu * w6;
-    let w8 = x[1] * w7;
-    let w9 = w8 + (-1.0);
+    let w6 = p.mu * w5;
+    let w7 = x[1] * w6;
+    let w8 = (-1.0) - w7;
     dx[0] = x[1];
     dx[1] = w4;
     jac[0][1] = 1.0;
-    jac[1][0] = w9;
+    jac[1][0] = w8;
     jac[1][1] = w2;
 }
 /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
@@ -214,13 +211,12 @@ pub fn rhs_and_jacobian_sparse(
     let w3 = x[1] * w2;
     let w4 = w3 - x[0];
     let w5 = x[0] * 2.0;
-    let w6 = -w5;
-    let w7 = p.mu * w6;
-    let w8 = x[1] * w7;
-    let w9 = w8 + (-1.0);
+    let w6 = p.mu * w5;
+    let w7 = x[1] * w6;
+    let w8 = (-1.0) - w7;
     dx[0] = x[1];
     dx[1] = w4;
     vals[0] = 1.0;
-    vals[1] = w9;
+    vals[1] = w8;
     vals[2] = w2;
 }

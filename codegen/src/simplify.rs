@@ -1,0 +1,654 @@
+//! Simplification by equality saturation (`egg`), with sharing-aware extraction.
+//!
+//! One e-graph per artifact holds all of its outputs, so extraction sees the work they
+//! share. The rule set is in [`rules`]; its contract, which every rule obeys over the
+//! reals and which the proptest in `tests/simplify.rs` checks on floats:
+//!
+//! > Where the original expression is finite, the rewritten one is finite and agrees to
+//! > rounding; where the original is NaN or infinite, the rewritten one is NaN or
+//! > infinite too: an error never turns into a number.
+//!
+//! Rules that would change where a function is defined (`x/x -> 1`, `x*0 -> 0`,
+//! `x-x -> 0`) fire only where the constant analysis proves the operand finite (and
+//! non-zero). Rules whose float behaviour differs only at overflow (reassociation,
+//! distribution) are admitted: the contract is stated for values whose intermediate
+//! results stay below the overflow threshold.
+//!
+//! Extraction is greedy over the DAG: the cost of an e-class is the summed cost of the
+//! distinct e-classes its best term uses, so a sub-term used twice is paid once. Costs
+//! are the measured weights of [`crate::stats::weight`]. The result is kept only if it is
+//! no more expensive than the input; saturation is bounded by node, iteration and time
+//! limits, and the `deterministic` feature of egg makes the output reproducible.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fmt;
+use std::str::FromStr;
+use std::time::Duration;
+
+use egg::{rewrite as rw, Analysis, DidMerge, EGraph, Id as EId, Rewrite, Runner, Symbol};
+
+use crate::ir::{eval1, eval2, Graph, Id, Node, Op1, Op2};
+use crate::stats::{self, Counts};
+
+/// A numeric constant of the e-graph language (an `f64`, compared by bits).
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Debug)]
+pub struct Num(pub u64);
+
+impl Num {
+    fn value(self) -> f64 {
+        f64::from_bits(self.0)
+    }
+}
+
+impl FromStr for Num {
+    type Err = std::num::ParseFloatError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        s.parse::<f64>().map(|v| Num(v.to_bits()))
+    }
+}
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{:?}", self.value())
+    }
+}
+
+egg::define_language! {
+    /// The IR's operations as an egg language.
+    pub enum Math {
+        "+" = Add([EId; 2]),
+        "-" = Sub([EId; 2]),
+        "*" = Mul([EId; 2]),
+        "/" = Div([EId; 2]),
+        "neg" = Neg(EId),
+        "sin" = Sin(EId),
+        "cos" = Cos(EId),
+        "tan" = Tan(EId),
+        "asin" = Asin(EId),
+        "acos" = Acos(EId),
+        "atan" = Atan(EId),
+        "sinh" = Sinh(EId),
+        "cosh" = Cosh(EId),
+        "tanh" = Tanh(EId),
+        "exp" = Exp(EId),
+        "ln" = Ln(EId),
+        "log10" = Log10(EId),
+        "sqrt" = Sqrt(EId),
+        "abs" = Abs(EId),
+        "signum" = Signum(EId),
+        "not" = Not(EId),
+        "pow" = Pow([EId; 2]),
+        "atan2" = Atan2([EId; 2]),
+        "hypot" = Hypot([EId; 2]),
+        "min" = Min([EId; 2]),
+        "max" = Max([EId; 2]),
+        "<" = Lt([EId; 2]),
+        "<=" = Le([EId; 2]),
+        ">" = Gt([EId; 2]),
+        ">=" = Ge([EId; 2]),
+        "==" = EqOp([EId; 2]),
+        "!=" = Ne([EId; 2]),
+        "&&" = And([EId; 2]),
+        "||" = Or([EId; 2]),
+        // The exponent child is always a `Num` holding an integer.
+        "powi" = Powi([EId; 2]),
+        "select" = Select([EId; 3]),
+        Num(Num),
+        // x3, u0, p2, t, true, false
+        Leaf(Symbol),
+    }
+}
+
+fn op1_of(m: &Math) -> Option<(Op1, EId)> {
+    Some(match *m {
+        Math::Neg(a) => (Op1::Neg, a),
+        Math::Sin(a) => (Op1::Sin, a),
+        Math::Cos(a) => (Op1::Cos, a),
+        Math::Tan(a) => (Op1::Tan, a),
+        Math::Asin(a) => (Op1::Asin, a),
+        Math::Acos(a) => (Op1::Acos, a),
+        Math::Atan(a) => (Op1::Atan, a),
+        Math::Sinh(a) => (Op1::Sinh, a),
+        Math::Cosh(a) => (Op1::Cosh, a),
+        Math::Tanh(a) => (Op1::Tanh, a),
+        Math::Exp(a) => (Op1::Exp, a),
+        Math::Ln(a) => (Op1::Ln, a),
+        Math::Log10(a) => (Op1::Log10, a),
+        Math::Sqrt(a) => (Op1::Sqrt, a),
+        Math::Abs(a) => (Op1::Abs, a),
+        Math::Signum(a) => (Op1::Signum, a),
+        Math::Not(a) => (Op1::Not, a),
+        _ => return None,
+    })
+}
+
+fn op2_of(m: &Math) -> Option<(Op2, [EId; 2])> {
+    Some(match *m {
+        Math::Add(c) => (Op2::Add, c),
+        Math::Sub(c) => (Op2::Sub, c),
+        Math::Mul(c) => (Op2::Mul, c),
+        Math::Div(c) => (Op2::Div, c),
+        Math::Pow(c) => (Op2::Pow, c),
+        Math::Atan2(c) => (Op2::Atan2, c),
+        Math::Hypot(c) => (Op2::Hypot, c),
+        Math::Min(c) => (Op2::Min, c),
+        Math::Max(c) => (Op2::Max, c),
+        Math::Lt(c) => (Op2::Lt, c),
+        Math::Le(c) => (Op2::Le, c),
+        Math::Gt(c) => (Op2::Gt, c),
+        Math::Ge(c) => (Op2::Ge, c),
+        Math::EqOp(c) => (Op2::Eq, c),
+        Math::Ne(c) => (Op2::Ne, c),
+        Math::And(c) => (Op2::And, c),
+        Math::Or(c) => (Op2::Or, c),
+        _ => return None,
+    })
+}
+
+fn math1(op: Op1, a: EId) -> Math {
+    match op {
+        Op1::Neg => Math::Neg(a),
+        Op1::Sin => Math::Sin(a),
+        Op1::Cos => Math::Cos(a),
+        Op1::Tan => Math::Tan(a),
+        Op1::Asin => Math::Asin(a),
+        Op1::Acos => Math::Acos(a),
+        Op1::Atan => Math::Atan(a),
+        Op1::Sinh => Math::Sinh(a),
+        Op1::Cosh => Math::Cosh(a),
+        Op1::Tanh => Math::Tanh(a),
+        Op1::Exp => Math::Exp(a),
+        Op1::Ln => Math::Ln(a),
+        Op1::Log10 => Math::Log10(a),
+        Op1::Sqrt => Math::Sqrt(a),
+        Op1::Abs => Math::Abs(a),
+        Op1::Signum => Math::Signum(a),
+        Op1::Not => Math::Not(a),
+    }
+}
+
+fn math2(op: Op2, c: [EId; 2]) -> Math {
+    match op {
+        Op2::Add => Math::Add(c),
+        Op2::Sub => Math::Sub(c),
+        Op2::Mul => Math::Mul(c),
+        Op2::Div => Math::Div(c),
+        Op2::Pow => Math::Pow(c),
+        Op2::Atan2 => Math::Atan2(c),
+        Op2::Hypot => Math::Hypot(c),
+        Op2::Min => Math::Min(c),
+        Op2::Max => Math::Max(c),
+        Op2::Lt => Math::Lt(c),
+        Op2::Le => Math::Le(c),
+        Op2::Gt => Math::Gt(c),
+        Op2::Ge => Math::Ge(c),
+        Op2::Eq => Math::EqOp(c),
+        Op2::Ne => Math::Ne(c),
+        Op2::And => Math::And(c),
+        Op2::Or => Math::Or(c),
+    }
+}
+
+/// Constant folding as an egg analysis: the data of an e-class is its value when every
+/// term in it is a numeric constant expression. Folding uses the same `f64` operations
+/// as the generated code, so a folded constant equals what run time would compute.
+#[derive(Default)]
+pub struct ConstFold;
+
+impl Analysis<Math> for ConstFold {
+    type Data = Option<Num>;
+
+    fn make(egraph: &mut EGraph<Math, Self>, enode: &Math, _id: EId) -> Self::Data {
+        let c = |i: &EId| egraph[*i].data.map(Num::value);
+        let v = match enode {
+            Math::Num(n) => return Some(*n),
+            Math::Powi([a, n]) => c(a)?.powi(c(n)? as i32),
+            m => {
+                if let Some((op, a)) = op1_of(m) {
+                    if op == Op1::Not {
+                        return None;
+                    }
+                    eval1(op, c(&a)?)
+                } else if let Some((op, [a, b])) = op2_of(m) {
+                    if op.is_bool() {
+                        return None;
+                    }
+                    eval2(op, c(&a)?, c(&b)?)
+                } else {
+                    return None;
+                }
+            }
+        };
+        Some(Num(v.to_bits()))
+    }
+
+    fn merge(&mut self, a: &mut Self::Data, b: Self::Data) -> DidMerge {
+        // Two constant spellings of one class can differ by rounding (reassociated
+        // constants): keep the first, deterministically.
+        match (a.as_ref(), b) {
+            (None, Some(v)) => {
+                *a = Some(v);
+                DidMerge(true, false)
+            }
+            (Some(x), Some(y)) if *x != y => DidMerge(false, true),
+            (Some(_), None) => DidMerge(false, true),
+            _ => DidMerge(false, false),
+        }
+    }
+
+    fn modify(egraph: &mut EGraph<Math, Self>, id: EId) {
+        if let Some(n) = egraph[id].data {
+            let c = egraph.add(Math::Num(n));
+            egraph.union(id, c);
+        }
+    }
+}
+
+type EG = EGraph<Math, ConstFold>;
+
+fn is_finite_const(var: &str) -> impl Fn(&mut EG, EId, &egg::Subst) -> bool {
+    let var: egg::Var = var.parse().expect("valid pattern variable");
+    move |eg, _, subst| eg[subst[var]].data.is_some_and(|n| n.value().is_finite())
+}
+
+fn is_finite_nonzero_const(var: &str) -> impl Fn(&mut EG, EId, &egg::Subst) -> bool {
+    let var: egg::Var = var.parse().expect("valid pattern variable");
+    move |eg, _, subst| {
+        eg[subst[var]]
+            .data
+            .is_some_and(|n| n.value().is_finite() && n.value() != 0.0)
+    }
+}
+
+/// The rule set. Each rule is exact over the reals; see the module docs for the float
+/// contract and `codegen/README.md` for the table with the reasoning per rule.
+pub fn rules() -> Vec<Rewrite<Math, ConstFold>> {
+    vec![
+        // Commutativity and associativity (bounded by the runner's limits).
+        rw!("comm-add"; "(+ ?a ?b)" => "(+ ?b ?a)"),
+        rw!("comm-mul"; "(* ?a ?b)" => "(* ?b ?a)"),
+        rw!("assoc-add"; "(+ ?a (+ ?b ?c))" => "(+ (+ ?a ?b) ?c)"),
+        rw!("assoc-mul"; "(* ?a (* ?b ?c))" => "(* (* ?a ?b) ?c)"),
+        // Sub/neg normal forms.
+        rw!("sub-canon"; "(- ?a ?b)" => "(+ ?a (neg ?b))"),
+        rw!("add-neg"; "(+ ?a (neg ?b))" => "(- ?a ?b)"),
+        rw!("neg-neg"; "(neg (neg ?a))" => "?a"),
+        rw!("neg-mul"; "(neg (* ?a ?b))" => "(* (neg ?a) ?b)"),
+        rw!("mul-neg"; "(* (neg ?a) ?b)" => "(neg (* ?a ?b))"),
+        rw!("neg-div"; "(neg (/ ?a ?b))" => "(/ (neg ?a) ?b)"),
+        rw!("div-neg"; "(/ (neg ?a) ?b)" => "(neg (/ ?a ?b))"),
+        rw!("div-neg-den"; "(/ ?a (neg ?b))" => "(neg (/ ?a ?b))"),
+        rw!("neg-sub"; "(neg (- ?a ?b))" => "(- ?b ?a)"),
+        rw!("neg-add"; "(neg (+ ?a ?b))" => "(- (neg ?a) ?b)"),
+        rw!("mul-minus-one"; "(* ?a -1.0)" => "(neg ?a)"),
+        // Distribution and factoring.
+        rw!("distribute"; "(* ?a (+ ?b ?c))" => "(+ (* ?a ?b) (* ?a ?c))"),
+        rw!("factor"; "(+ (* ?a ?b) (* ?a ?c))" => "(* ?a (+ ?b ?c))"),
+        rw!("factor-sub"; "(- (* ?a ?b) (* ?a ?c))" => "(* ?a (- ?b ?c))"),
+        // Reciprocal hoisting: many divisions by one denominator become one division.
+        rw!("div-recip"; "(/ ?a ?b)" => "(* ?a (/ 1.0 ?b))"),
+        rw!("recip-div"; "(* ?a (/ 1.0 ?b))" => "(/ ?a ?b)"),
+        rw!("recip-recip"; "(/ 1.0 (/ 1.0 ?a))" => "?a"),
+        rw!("div-div"; "(/ (/ ?a ?b) ?c)" => "(/ ?a (* ?b ?c))"),
+        rw!("mul-div"; "(* ?a (/ ?b ?c))" => "(/ (* ?a ?b) ?c)"),
+        rw!("div-mul"; "(/ (* ?a ?b) ?c)" => "(* ?a (/ ?b ?c))"),
+        // Powers.
+        rw!("square"; "(* ?a ?a)" => "(powi ?a 2.0)"),
+        rw!("unsquare"; "(powi ?a 2.0)" => "(* ?a ?a)"),
+        rw!("cube"; "(* ?a (powi ?a 2.0))" => "(powi ?a 3.0)"),
+        rw!("uncube"; "(powi ?a 3.0)" => "(* ?a (powi ?a 2.0))"),
+        rw!("fourth"; "(* (powi ?a 2.0) (powi ?a 2.0))" => "(powi ?a 4.0)"),
+        rw!("unfourth"; "(powi ?a 4.0)" => "(powi (powi ?a 2.0) 2.0)"),
+        rw!("pow-half"; "(pow ?a 0.5)" => "(sqrt ?a)"),
+        // Trigonometry, parity, abs/min/max.
+        rw!("tan-sin-cos"; "(tan ?a)" => "(/ (sin ?a) (cos ?a))"),
+        rw!("sin-cos-tan"; "(/ (sin ?a) (cos ?a))" => "(tan ?a)"),
+        rw!("sin-odd"; "(sin (neg ?a))" => "(neg (sin ?a))"),
+        rw!("cos-even"; "(cos (neg ?a))" => "(cos ?a)"),
+        rw!("tan-odd"; "(tan (neg ?a))" => "(neg (tan ?a))"),
+        rw!("atan-odd"; "(atan (neg ?a))" => "(neg (atan ?a))"),
+        rw!("sinh-odd"; "(sinh (neg ?a))" => "(neg (sinh ?a))"),
+        rw!("cosh-even"; "(cosh (neg ?a))" => "(cosh ?a)"),
+        rw!("tanh-odd"; "(tanh (neg ?a))" => "(neg (tanh ?a))"),
+        rw!("abs-neg"; "(abs (neg ?a))" => "(abs ?a)"),
+        rw!("abs-abs"; "(abs (abs ?a))" => "(abs ?a)"),
+        rw!("abs-square"; "(abs (powi ?a 2.0))" => "(powi ?a 2.0)"),
+        rw!("abs-mul"; "(* (abs ?a) (abs ?b))" => "(abs (* ?a ?b))"),
+        rw!("min-self"; "(min ?a ?a)" => "?a"),
+        rw!("max-self"; "(max ?a ?a)" => "?a"),
+        // Guarded: only where the operand is a finite (non-zero) constant.
+        rw!("div-self"; "(/ ?a ?a)" => "1.0" if is_finite_nonzero_const("?a")),
+        rw!("mul-zero"; "(* ?a 0.0)" => "0.0" if is_finite_const("?a")),
+        rw!("sub-self"; "(- ?a ?a)" => "0.0" if is_finite_const("?a")),
+    ]
+}
+
+/// Limits of one saturation.
+#[derive(Clone, Copy, Debug)]
+pub struct Limits {
+    /// Maximum e-nodes.
+    pub nodes: usize,
+    /// Maximum iterations.
+    pub iters: usize,
+    /// Wall-time limit; hitting it falls back to the input, so output stays
+    /// deterministic (same spec, same bytes) on any machine that stays within it.
+    pub time: Duration,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            nodes: 20_000,
+            iters: 12,
+            time: Duration::from_secs(10),
+        }
+    }
+}
+
+/// What one simplification did.
+#[derive(Clone, Debug, Default)]
+pub struct Report {
+    /// Weighted cost before and after.
+    pub cost_in: u64,
+    /// Weighted cost of the result.
+    pub cost_out: u64,
+    /// E-nodes at the end.
+    pub nodes: usize,
+    /// Iterations run.
+    pub iters: usize,
+    /// Why saturation stopped.
+    pub stop: String,
+    /// Whether the input was kept (time limit hit, or no improvement).
+    pub fell_back: bool,
+}
+
+/// Integer cost of an e-node (weights in hundredths), so sums are exact and ties are
+/// deterministic.
+fn node_cost(m: &Math, eg: &EG) -> u64 {
+    let kind = match m {
+        Math::Num(_) | Math::Leaf(_) => return 0,
+        Math::Powi([_, n]) => {
+            let n = eg[*n].data.map_or(2.0, Num::value) as i32;
+            return (stats::powi_cost(n) * 100.0).round() as u64;
+        }
+        Math::Select(_) => "select",
+        m => {
+            if let Some((op, _)) = op1_of(m) {
+                stats::kind(&Node::Un(op, Id(0))).unwrap_or("bool")
+            } else if let Some((op, _)) = op2_of(m) {
+                stats::kind(&Node::Bin(op, Id(0), Id(0))).unwrap_or("cmp/bool")
+            } else {
+                "bool"
+            }
+        }
+    };
+    (stats::weight(kind) * 100.0).round() as u64
+}
+
+/// Greedy DAG extraction: for every e-class, the e-node whose term uses the cheapest set
+/// of distinct e-classes (shared sub-terms counted once).
+fn extract(eg: &EG) -> HashMap<EId, Math> {
+    let mut classes: Vec<EId> = eg.classes().map(|c| c.id).collect();
+    classes.sort();
+    let mut best: HashMap<EId, (u64, BTreeMap<EId, u64>, Math)> = HashMap::new();
+    loop {
+        let mut changed = false;
+        for &cid in &classes {
+            for node in &eg[cid].nodes {
+                let children = egg::Language::children(node);
+                if children.iter().any(|c| !best.contains_key(&eg.find(*c))) {
+                    continue;
+                }
+                let mut set: BTreeMap<EId, u64> = BTreeMap::new();
+                let mut cyclic = false;
+                for c in children {
+                    let c = eg.find(*c);
+                    if c == cid {
+                        cyclic = true;
+                        break;
+                    }
+                    let (_, s, _) = &best[&c];
+                    if s.contains_key(&cid) {
+                        cyclic = true;
+                        break;
+                    }
+                    for (k, v) in s {
+                        set.insert(*k, *v);
+                    }
+                }
+                if cyclic {
+                    continue;
+                }
+                set.insert(cid, node_cost(node, eg));
+                let total: u64 = set.values().sum();
+                let better = match best.get(&cid) {
+                    None => true,
+                    Some((t, _, _)) => total < *t,
+                };
+                if better {
+                    best.insert(cid, (total, set, node.clone()));
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    best.into_iter().map(|(k, (_, _, n))| (k, n)).collect()
+}
+
+/// The summed cost of the e-classes reachable from `roots` under `choice`, and those
+/// classes; `None` when the choice is cyclic.
+fn global_cost(eg: &EG, roots: &[EId], choice: &HashMap<EId, Math>) -> Option<(u64, Vec<EId>)> {
+    // 0 = unvisited, 1 = on the stack, 2 = done.
+    let mut state: HashMap<EId, u8> = HashMap::new();
+    let mut order = Vec::new();
+    let mut cost = 0;
+    let mut stack: Vec<(EId, bool)> = roots.iter().rev().map(|r| (eg.find(*r), false)).collect();
+    while let Some((c, expanded)) = stack.pop() {
+        if expanded {
+            state.insert(c, 2);
+            order.push(c);
+            continue;
+        }
+        match state.get(&c) {
+            Some(2) => continue,
+            Some(1) => return None,
+            _ => {}
+        }
+        state.insert(c, 1);
+        let node = choice.get(&c)?;
+        cost += node_cost(node, eg);
+        stack.push((c, true));
+        for k in egg::Language::children(node) {
+            let k = eg.find(*k);
+            match state.get(&k) {
+                Some(2) => {}
+                Some(1) => return None,
+                _ => stack.push((k, false)),
+            }
+        }
+    }
+    Some((cost, order))
+}
+
+/// Local search on top of the greedy choice, judged by the global (shared) cost: for each
+/// e-class `r`, switch every class of the solution that has an alternative using `r` to
+/// that alternative at once, and keep the move if the whole solution got cheaper. This
+/// finds what per-class greedy cannot, e.g. one reciprocal shared by many divisions.
+fn improve(eg: &EG, roots: &[EId], choice: &mut HashMap<EId, Math>) {
+    let Some((mut best, mut reach)) = global_cost(eg, roots, choice) else {
+        return;
+    };
+    for _pass in 0..4 {
+        let mut improved = false;
+        let mut users: BTreeMap<EId, BTreeMap<EId, Math>> = BTreeMap::new();
+        for &u in &reach {
+            let current = &choice[&u];
+            for n in &eg[u].nodes {
+                if n == current {
+                    continue;
+                }
+                for k in egg::Language::children(n) {
+                    let k = eg.find(*k);
+                    let slot = users.entry(k).or_default();
+                    let better = slot
+                        .get(&u)
+                        .is_none_or(|old| node_cost(n, eg) < node_cost(old, eg));
+                    if better {
+                        slot.insert(u, n.clone());
+                    }
+                }
+            }
+        }
+        for switches in users.values() {
+            let saved: Vec<(EId, Math)> = switches
+                .iter()
+                .map(|(u, n)| (*u, choice.insert(*u, n.clone()).expect("chosen")))
+                .collect();
+            match global_cost(eg, roots, choice) {
+                Some((c, r)) if c < best => {
+                    best = c;
+                    reach = r;
+                    improved = true;
+                }
+                _ => {
+                    for (u, n) in saved {
+                        choice.insert(u, n);
+                    }
+                }
+            }
+        }
+        if !improved {
+            break;
+        }
+    }
+}
+
+/// The weighted cost (hundredths) of the nodes of `g` reachable from `roots`.
+pub fn cost_of(g: &Graph, roots: &[Id]) -> u64 {
+    (Counts::of(g, roots).weighted() * 100.0).round() as u64
+}
+
+/// Simplifies the expressions `roots` of `g` together; returns a new graph and roots.
+pub fn simplify(g: &Graph, roots: &[Id], limits: &Limits) -> (Graph, Vec<Id>, Report) {
+    let mut eg: EG = EGraph::new(ConstFold);
+    let mut map: HashMap<Id, EId> = HashMap::new();
+    for id in g.reachable(roots) {
+        let m = match g.node(id) {
+            Node::Const(b) => Math::Num(Num(b)),
+            Node::Bool(b) => Math::Leaf(Symbol::from(if b { "true" } else { "false" })),
+            Node::Time => Math::Leaf(Symbol::from("t")),
+            Node::State(i) => Math::Leaf(Symbol::from(format!("x{i}"))),
+            Node::Input(i) => Math::Leaf(Symbol::from(format!("u{i}"))),
+            Node::Param(i) => Math::Leaf(Symbol::from(format!("p{i}"))),
+            Node::Arg(i) => Math::Leaf(Symbol::from(format!("a{i}"))),
+            Node::Un(op, a) => math1(op, map[&a]),
+            Node::Bin(op, a, b) => math2(op, [map[&a], map[&b]]),
+            Node::Powi(a, n) => {
+                let n = eg.add(Math::Num(Num(f64::from(n).to_bits())));
+                Math::Powi([map[&a], n])
+            }
+            Node::Select(c, a, b) => Math::Select([map[&c], map[&a], map[&b]]),
+        };
+        let e = eg.add(m);
+        map.insert(id, e);
+    }
+    let eroots: Vec<EId> = roots.iter().map(|r| map[r]).collect();
+    let cost_in = cost_of(g, roots);
+    let runner = Runner::default()
+        .with_egraph(eg)
+        .with_node_limit(limits.nodes)
+        .with_iter_limit(limits.iters)
+        .with_time_limit(limits.time)
+        .run(&rules());
+    let mut report = Report {
+        cost_in,
+        cost_out: cost_in,
+        nodes: runner.egraph.total_number_of_nodes(),
+        iters: runner.iterations.len(),
+        stop: format!("{:?}", runner.stop_reason),
+        fell_back: true,
+    };
+    if matches!(runner.stop_reason, Some(egg::StopReason::TimeLimit(_))) {
+        return (g.clone(), roots.to_vec(), report);
+    }
+    let eg = &runner.egraph;
+    let mut choice = extract(eg);
+    improve(eg, &eroots, &mut choice);
+    let mut out = Graph::new(true);
+    let mut memo: HashMap<EId, Id> = HashMap::new();
+    let mut new_roots = Vec::new();
+    for r in &eroots {
+        match rebuild(eg, &choice, eg.find(*r), &mut out, &mut memo) {
+            Some(id) => new_roots.push(id),
+            None => return (g.clone(), roots.to_vec(), report),
+        }
+    }
+    let cost_out = cost_of(&out, &new_roots);
+    if cost_out > cost_in {
+        return (g.clone(), roots.to_vec(), report);
+    }
+    report.cost_out = cost_out;
+    report.fell_back = false;
+    (out, new_roots, report)
+}
+
+fn rebuild(
+    eg: &EG,
+    choice: &HashMap<EId, Math>,
+    c: EId,
+    out: &mut Graph,
+    memo: &mut HashMap<EId, Id>,
+) -> Option<Id> {
+    if let Some(&id) = memo.get(&c) {
+        return Some(id);
+    }
+    let node = choice.get(&c)?;
+    let kid = |k: EId, out: &mut Graph, memo: &mut HashMap<EId, Id>| {
+        rebuild(eg, choice, eg.find(k), out, memo)
+    };
+    let id = match node {
+        Math::Num(n) => out.constant(n.value()),
+        Math::Leaf(s) => {
+            let s = s.as_str();
+            let idx = |p: &str| s[p.len()..].parse::<u32>().ok();
+            match s {
+                "t" => out.leaf(Node::Time),
+                "true" => out.boolean(true),
+                "false" => out.boolean(false),
+                _ if s.starts_with('x') => out.leaf(Node::State(idx("x")?)),
+                _ if s.starts_with('u') => out.leaf(Node::Input(idx("u")?)),
+                _ if s.starts_with('p') => out.leaf(Node::Param(idx("p")?)),
+                _ if s.starts_with('a') => out.leaf(Node::Arg(idx("a")?)),
+                _ => return None,
+            }
+        }
+        Math::Powi([a, n]) => {
+            let a = kid(*a, out, memo)?;
+            let n = eg[eg.find(*n)].data?.value();
+            out.powi(a, n as i32)
+        }
+        Math::Select([c, a, b]) => {
+            let c = kid(*c, out, memo)?;
+            let a = kid(*a, out, memo)?;
+            let b = kid(*b, out, memo)?;
+            out.select(c, a, b)
+        }
+        m => {
+            if let Some((op, a)) = op1_of(m) {
+                let a = kid(a, out, memo)?;
+                out.un(op, a)
+            } else if let Some((op, [a, b])) = op2_of(m) {
+                let a = kid(a, out, memo)?;
+                let b = kid(b, out, memo)?;
+                out.bin(op, a, b)
+            } else {
+                return None;
+            }
+        }
+    };
+    memo.insert(c, id);
+    Some(id)
+}
