@@ -1,0 +1,210 @@
+//! Soundness of equality saturation, by property: random expressions over every builtin,
+//! simplified by egg, against the original at random points and at special values.
+//!
+//! The contract (module docs of `simplify`): where the original is finite the rewritten
+//! expression is finite and agrees to 1e-9 relative to the magnitude of the original's
+//! terms; where the original is NaN or infinite, so is the rewritten one. It is stated
+//! for points whose intermediate values stay within 1e-100..1e100 in magnitude (away
+//! from overflow and underflow, where reassociation may legitimately differ).
+
+use proptest::prelude::*;
+use symdyn_codegen::ir::{Env, Graph, Id, Node, Op1, Op2};
+use symdyn_codegen::simplify::{simplify, Limits};
+
+#[derive(Clone, Debug)]
+enum E {
+    X(u32),
+    C(f64),
+    Un(Op1, Box<E>),
+    Bin(Op2, Box<E>, Box<E>),
+    Powi(Box<E>, i32),
+    /// `if x_k > c { a } else { b }`: the condition compares a leaf with a constant, so
+    /// rounding can never flip it.
+    Select(u32, f64, Box<E>, Box<E>),
+}
+
+const UN: &[Op1] = &[
+    Op1::Neg,
+    Op1::Sin,
+    Op1::Cos,
+    Op1::Tan,
+    Op1::Asin,
+    Op1::Acos,
+    Op1::Atan,
+    Op1::Sinh,
+    Op1::Cosh,
+    Op1::Tanh,
+    Op1::Exp,
+    Op1::Ln,
+    Op1::Log10,
+    Op1::Sqrt,
+    Op1::Abs,
+    Op1::Signum,
+];
+
+const BIN: &[Op2] = &[
+    Op2::Add,
+    Op2::Sub,
+    Op2::Mul,
+    Op2::Div,
+    Op2::Pow,
+    Op2::Atan2,
+    Op2::Hypot,
+    Op2::Min,
+    Op2::Max,
+];
+
+fn leaf() -> impl Strategy<Value = E> {
+    prop_oneof![
+        (0u32..3).prop_map(E::X),
+        prop::sample::select(vec![0.0, -0.0, 1.0, -1.0, 2.0, 0.5, 3.0, -2.5, 10.0, 1e-3])
+            .prop_map(E::C),
+    ]
+}
+
+fn expr() -> impl Strategy<Value = E> {
+    leaf().prop_recursive(5, 40, 3, |inner| {
+        prop_oneof![
+            (prop::sample::select(UN), inner.clone()).prop_map(|(op, a)| E::Un(op, Box::new(a))),
+            (prop::sample::select(BIN), inner.clone(), inner.clone())
+                .prop_map(|(op, a, b)| E::Bin(op, Box::new(a), Box::new(b))),
+            // The same operand twice: where x-x, x/x and sqrt(x)*sqrt(x) live.
+            (prop::sample::select(BIN), inner.clone())
+                .prop_map(|(op, a)| E::Bin(op, Box::new(a.clone()), Box::new(a))),
+            (prop::sample::select(UN), prop::sample::select(BIN), inner.clone()).prop_map(
+                |(u, op, a)| {
+                    let f = E::Un(u, Box::new(a));
+                    E::Bin(op, Box::new(f.clone()), Box::new(f))
+                }
+            ),
+            (inner.clone(), -3i32..=4).prop_map(|(a, n)| E::Powi(Box::new(a), n)),
+            (0u32..3, prop::sample::select(vec![-1.0, 0.0, 0.5]), inner.clone(), inner)
+                .prop_map(|(k, c, a, b)| E::Select(k, c, Box::new(a), Box::new(b))),
+        ]
+    })
+}
+
+fn build(g: &mut Graph, e: &E) -> Id {
+    match e {
+        E::X(i) => g.leaf(Node::State(*i)),
+        E::C(c) => g.constant(*c),
+        E::Un(op, a) => {
+            let a = build(g, a);
+            g.un(*op, a)
+        }
+        E::Bin(op, a, b) => {
+            let a = build(g, a);
+            let b = build(g, b);
+            g.bin(*op, a, b)
+        }
+        E::Powi(a, n) => {
+            let a = build(g, a);
+            g.powi(a, *n)
+        }
+        E::Select(k, c, a, b) => {
+            let x = g.leaf(Node::State(*k));
+            let c = g.constant(*c);
+            let cond = g.bin(Op2::Gt, x, c);
+            let a = build(g, a);
+            let b = build(g, b);
+            g.select(cond, a, b)
+        }
+    }
+}
+
+/// Largest magnitude of the original's intermediate values at `x` (only the taken
+/// branches), and whether all of them are within the contract's range.
+fn magnitude(g: &Graph, root: Id, x: &[f64]) -> (f64, bool) {
+    let nodes = g.reachable(&[root]);
+    let vals = g.eval(&nodes, &Env { t: 0.0, x, u: &[], p: &[] });
+    let mut m: f64 = 0.0;
+    let mut in_range = true;
+    for v in vals {
+        if v.is_finite() {
+            m = m.max(v.abs());
+            if v != 0.0 && !(1e-100..=1e100).contains(&v.abs()) {
+                in_range = false;
+            }
+        }
+    }
+    (m, in_range)
+}
+
+fn check(e: &E, points: &[[f64; 3]]) -> Result<(), TestCaseError> {
+    let mut g = Graph::new(true);
+    let root = build(&mut g, e);
+    let limits = Limits {
+        nodes: 3000,
+        iters: 6,
+        time: std::time::Duration::from_secs(5),
+    };
+    let (s, roots, report) = simplify(&g, &[root], &limits);
+    prop_assert!(report.cost_out <= report.cost_in);
+    for x in points {
+        let env = Env { t: 0.0, x, u: &[], p: &[] };
+        let a = g.eval(&[root], &env)[0];
+        let b = s.eval(&roots, &env)[0];
+        let (mag, in_range) = magnitude(&g, root, x);
+        if !in_range {
+            continue;
+        }
+        if a.is_finite() {
+            prop_assert!(b.is_finite(), "original {a} is finite, simplified {b} at {x:?}");
+            prop_assert!(
+                (a - b).abs() <= 1e-9 * mag.max(1e-300),
+                "original {a}, simplified {b} at {x:?} (terms up to {mag:e})"
+            );
+        } else {
+            prop_assert!(!b.is_finite(), "original {a} is not finite, simplified {b} at {x:?}");
+        }
+    }
+    Ok(())
+}
+
+fn points() -> impl Strategy<Value = Vec<[f64; 3]>> {
+    let special = prop::sample::select(vec![0.0, -0.0, 1.0, -1.0, 1e-90, -1e-90, 1e90, -1e90, 0.5]);
+    let any = prop_oneof![special, -3.0..3.0f64];
+    prop::collection::vec([any.clone(), any.clone(), any], 12)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 2048, ..ProptestConfig::default() })]
+
+    #[test]
+    fn simplification_keeps_values_and_errors(e in expr(), pts in points()) {
+        check(&e, &pts)?;
+    }
+}
+
+#[test]
+fn reciprocal_is_hoisted_and_shared() {
+    // a/m + b/m + c/m: one division, not three.
+    let mut g = Graph::new(true);
+    let m = g.leaf(Node::Param(0));
+    let xs: Vec<Id> = (0..3).map(|i| g.leaf(Node::State(i))).collect();
+    let q: Vec<Id> = xs.iter().map(|&x| g.div(x, m)).collect();
+    let (s, roots, _) = simplify(&g, &q, &Limits::default());
+    let divs = s
+        .reachable(&roots)
+        .into_iter()
+        .filter(|&id| matches!(s.node(id), Node::Bin(Op2::Div, ..)))
+        .count();
+    assert_eq!(divs, 1);
+    let env = Env { t: 0.0, x: &[1.0, 2.0, 3.0], u: &[], p: &[4.0] };
+    let v = s.eval(&roots, &env);
+    assert_eq!(v, vec![0.25, 0.5, 0.75]);
+}
+
+#[test]
+fn guarded_rules_do_not_fire_on_variables() {
+    // x/x, x*0 and x-x stay: they are NaN at x = inf or NaN.
+    let mut g = Graph::new(true);
+    let x = g.leaf(Node::State(0));
+    let zero = g.constant(0.0);
+    let r = [g.div(x, x), g.mul(x, zero), g.sub(x, x)];
+    let (s, roots, _) = simplify(&g, &r, &Limits::default());
+    for x in [f64::INFINITY, f64::NAN] {
+        let v = s.eval(&roots, &Env { t: 0.0, x: &[x], u: &[], p: &[] });
+        assert!(v.iter().all(|v| v.is_nan()), "{v:?}");
+    }
+}
