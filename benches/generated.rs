@@ -1,32 +1,73 @@
-//! Evaluation time of the generated functions of every model in `model-spec/`.
+//! Evaluation time of the generated functions of every model in `model-spec/`, with
+//! equality saturation (`egg`) and without (`no_egg`: folding and CSE only).
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use symdyn::models::MODELS;
+use symdyn::models::{unoptimised, ModelInfo, MODELS};
+
+fn bench_info(c: &mut Criterion, info: &ModelInfo, label: &str) {
+    let n = info.n_states();
+    let x: Vec<f64> = info.x0.iter().map(|v| v + 0.01).collect();
+    let u = vec![0.001; info.n_inputs()];
+    let p = info.param_defaults.to_vec();
+    let mut dx = vec![0.0; n];
+    let mut jac = vec![0.0; n * n];
+    let mut g = c.benchmark_group(format!("{}/{label}", info.name));
+    g.bench_function("rhs", |b| {
+        b.iter(|| (info.rhs)(0.0, black_box(&x), &u, &p, &mut dx).unwrap())
+    });
+    g.bench_function("jacobian", |b| {
+        b.iter(|| (info.jacobian)(0.0, black_box(&x), &u, &p, &mut jac).unwrap())
+    });
+    g.bench_function("rhs_and_jacobian", |b| {
+        b.iter(|| (info.rhs_and_jacobian)(0.0, black_box(&x), &u, &p, &mut dx, &mut jac).unwrap())
+    });
+    g.finish();
+}
 
 fn generated(c: &mut Criterion) {
     for info in MODELS {
-        let n = info.n_states();
-        let x: Vec<f64> = info.x0.iter().map(|v| v + 0.01).collect();
-        let u = vec![0.001; info.n_inputs()];
-        let p = info.param_defaults.to_vec();
-        let mut dx = vec![0.0; n];
-        let mut jac = vec![0.0; n * n];
-        let mut g = c.benchmark_group(info.name);
-        g.bench_function("rhs", |b| {
-            b.iter(|| (info.rhs)(0.0, black_box(&x), &u, &p, &mut dx).unwrap())
+        bench_info(c, info, "egg");
+        if let Some(p) = unoptimised::MODELS.iter().find(|m| m.name == info.name) {
+            bench_info(c, p, "no_egg");
+        }
+    }
+}
+
+/// The typed functions of one module directly (no slice wrapper).
+macro_rules! typed_one {
+    ($c:expr, $label:expr, $name:ident, $($m:ident)::+) => {{
+        use $($m)::+ as m;
+        let x = m::X0.map(|v| v + 0.01);
+        let u = [0.001; m::N_INPUTS];
+        let p = m::Params::default();
+        let mut dx = [0.0; m::N_STATES];
+        let mut jac = [[0.0; m::N_STATES]; m::N_STATES];
+        let mut g = $c.benchmark_group(concat!("typed/", stringify!($name)));
+        g.bench_function(concat!($label, "/rhs"), |b| {
+            b.iter(|| m::rhs(0.0, black_box(&x), &u, &p, &mut dx))
         });
-        g.bench_function("jacobian", |b| {
-            b.iter(|| (info.jacobian)(0.0, black_box(&x), &u, &p, &mut jac).unwrap())
+        g.bench_function(concat!($label, "/jacobian"), |b| {
+            b.iter(|| m::jacobian(0.0, black_box(&x), &u, &p, &mut jac))
         });
-        g.bench_function("rhs_and_jacobian", |b| {
-            b.iter(|| {
-                (info.rhs_and_jacobian)(0.0, black_box(&x), &u, &p, &mut dx, &mut jac).unwrap()
-            })
+        g.bench_function(concat!($label, "/rhs_and_jacobian"), |b| {
+            b.iter(|| m::rhs_and_jacobian(0.0, black_box(&x), &u, &p, &mut dx, &mut jac))
         });
         g.finish();
-    }
+    }};
+}
+
+/// Egg on and off, for each named model.
+macro_rules! typed {
+    ($c:expr, $($name:ident),*) => {$(
+        typed_one!($c, "egg", $name, symdyn::models::$name);
+        typed_one!($c, "no_egg", $name, symdyn::models::unoptimised::$name);
+    )*};
+}
+
+fn typed_fns(c: &mut Criterion) {
+    typed!(c, damped_oscillator, quarter_car, van_der_pol);
 }
 
 fn rk4(c: &mut Criterion) {
@@ -46,5 +87,5 @@ fn rk4(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, generated, rk4);
+criterion_group!(benches, generated, typed_fns, rk4);
 criterion_main!(benches);

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use symdyn_codegen::{compile_file, emit, CompileOptions, EmitOptions, Math};
+use symdyn_codegen::{compile_file, emit, CompileOptions, Compiled, EmitOptions, Math};
 
 fn walk(dir: &Path, files: &mut Vec<PathBuf>, dirs: &mut Vec<PathBuf>) {
     dirs.push(dir.to_path_buf());
@@ -42,7 +42,9 @@ fn main() {
         Math::Libm
     };
     let opts = EmitOptions { math };
+    let unoptimised = std::env::var_os("CARGO_FEATURE_UNOPTIMISED").is_some();
     let mut out = String::new();
+    let mut plain = String::new();
     let mut names: BTreeMap<String, String> = BTreeMap::new();
     let mut failed = false;
     for f in &files {
@@ -65,6 +67,16 @@ fn main() {
                 }
                 out.push_str(&emit::module(&m, &opts));
                 out.push('\n');
+                if unoptimised {
+                    let no_egg = CompileOptions {
+                        no_egg: true,
+                        ..Default::default()
+                    };
+                    if let Ok(Compiled { model: Some(p), .. }) = compile_file(f, &no_egg) {
+                        plain.push_str(&emit::module(&p, &opts));
+                        plain.push('\n');
+                    }
+                }
                 names.insert(m.name.clone(), rel);
             }
             Err(e) => {
@@ -83,6 +95,17 @@ fn main() {
         out.push_str(&format!("    model_info!({name}, {rel:?}),\n"));
     }
     out.push_str("];\n");
+    if unoptimised {
+        out.push_str(
+            "/// The models generated without equality saturation (folding and CSE only).\npub mod unoptimised {\n    use super::*;\n",
+        );
+        out.push_str(&plain);
+        out.push_str("    /// Every unoptimised model, in name order.\n    pub static MODELS: &[ModelInfo] = &[\n");
+        for (name, rel) in &names {
+            out.push_str(&format!("        model_info!({name}, {rel:?}),\n"));
+        }
+        out.push_str("    ];\n}\n");
+    }
     let dest = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it")).join("models.rs");
     std::fs::write(&dest, out).expect("OUT_DIR is writable");
 }

@@ -69,16 +69,27 @@ fn expr() -> impl Strategy<Value = E> {
             (prop::sample::select(BIN), inner.clone(), inner.clone())
                 .prop_map(|(op, a, b)| E::Bin(op, Box::new(a), Box::new(b))),
             // The same operand twice: where x-x, x/x and sqrt(x)*sqrt(x) live.
-            (prop::sample::select(BIN), inner.clone())
-                .prop_map(|(op, a)| E::Bin(op, Box::new(a.clone()), Box::new(a))),
-            (prop::sample::select(UN), prop::sample::select(BIN), inner.clone()).prop_map(
-                |(u, op, a)| {
+            (prop::sample::select(BIN), inner.clone()).prop_map(|(op, a)| E::Bin(
+                op,
+                Box::new(a.clone()),
+                Box::new(a)
+            )),
+            (
+                prop::sample::select(UN),
+                prop::sample::select(BIN),
+                inner.clone()
+            )
+                .prop_map(|(u, op, a)| {
                     let f = E::Un(u, Box::new(a));
                     E::Bin(op, Box::new(f.clone()), Box::new(f))
-                }
-            ),
+                }),
             (inner.clone(), -3i32..=4).prop_map(|(a, n)| E::Powi(Box::new(a), n)),
-            (0u32..3, prop::sample::select(vec![-1.0, 0.0, 0.5]), inner.clone(), inner)
+            (
+                0u32..3,
+                prop::sample::select(vec![-1.0, 0.0, 0.5]),
+                inner.clone(),
+                inner
+            )
                 .prop_map(|(k, c, a, b)| E::Select(k, c, Box::new(a), Box::new(b))),
         ]
     })
@@ -116,7 +127,15 @@ fn build(g: &mut Graph, e: &E) -> Id {
 /// branches), and whether all of them are within the contract's range.
 fn magnitude(g: &Graph, root: Id, x: &[f64]) -> (f64, bool) {
     let nodes = g.reachable(&[root]);
-    let vals = g.eval(&nodes, &Env { t: 0.0, x, u: &[], p: &[] });
+    let vals = g.eval(
+        &nodes,
+        &Env {
+            t: 0.0,
+            x,
+            u: &[],
+            p: &[],
+        },
+    );
     let mut m: f64 = 0.0;
     let mut in_range = true;
     for v in vals {
@@ -141,7 +160,12 @@ fn check(e: &E, points: &[[f64; 3]]) -> Result<(), TestCaseError> {
     let (s, roots, report) = simplify(&g, &[root], &limits);
     prop_assert!(report.cost_out <= report.cost_in);
     for x in points {
-        let env = Env { t: 0.0, x, u: &[], p: &[] };
+        let env = Env {
+            t: 0.0,
+            x,
+            u: &[],
+            p: &[],
+        };
         let a = g.eval(&[root], &env)[0];
         let b = s.eval(&roots, &env)[0];
         let (mag, in_range) = magnitude(&g, root, x);
@@ -149,13 +173,19 @@ fn check(e: &E, points: &[[f64; 3]]) -> Result<(), TestCaseError> {
             continue;
         }
         if a.is_finite() {
-            prop_assert!(b.is_finite(), "original {a} is finite, simplified {b} at {x:?}");
+            prop_assert!(
+                b.is_finite(),
+                "original {a} is finite, simplified {b} at {x:?}"
+            );
             prop_assert!(
                 (a - b).abs() <= 1e-9 * mag.max(1e-300),
                 "original {a}, simplified {b} at {x:?} (terms up to {mag:e})"
             );
         } else {
-            prop_assert!(!b.is_finite(), "original {a} is not finite, simplified {b} at {x:?}");
+            prop_assert!(
+                !b.is_finite(),
+                "original {a} is not finite, simplified {b} at {x:?}"
+            );
         }
     }
     Ok(())
@@ -190,7 +220,12 @@ fn reciprocal_is_hoisted_and_shared() {
         .filter(|&id| matches!(s.node(id), Node::Bin(Op2::Div, ..)))
         .count();
     assert_eq!(divs, 1);
-    let env = Env { t: 0.0, x: &[1.0, 2.0, 3.0], u: &[], p: &[4.0] };
+    let env = Env {
+        t: 0.0,
+        x: &[1.0, 2.0, 3.0],
+        u: &[],
+        p: &[4.0],
+    };
     let v = s.eval(&roots, &env);
     assert_eq!(v, vec![0.25, 0.5, 0.75]);
 }
@@ -204,7 +239,15 @@ fn guarded_rules_do_not_fire_on_variables() {
     let r = [g.div(x, x), g.mul(x, zero), g.sub(x, x)];
     let (s, roots, _) = simplify(&g, &r, &Limits::default());
     for x in [f64::INFINITY, f64::NAN] {
-        let v = s.eval(&roots, &Env { t: 0.0, x: &[x], u: &[], p: &[] });
+        let v = s.eval(
+            &roots,
+            &Env {
+                t: 0.0,
+                x: &[x],
+                u: &[],
+                p: &[],
+            },
+        );
         assert!(v.iter().all(|v| v.is_nan()), "{v:?}");
     }
 }
