@@ -39,20 +39,40 @@ fn generated(c: &mut Criterion) {
 macro_rules! typed_one {
     ($c:expr, $label:expr, $name:ident, $($m:ident)::+) => {{
         use $($m)::+ as m;
-        let x = m::X0.map(|v| v + 0.01);
+        // A batch of 256 states per iteration: sub-nanosecond calls are measured as a
+        // throughput, not as call overhead.
+        let xs: Vec<[f64; m::N_STATES]> = (0..256)
+            .map(|k| m::X0.map(|v| v + 0.001 * f64::from(k)))
+            .collect();
         let u = [0.001; m::N_INPUTS];
         let p = m::Params::default();
         let mut dx = [0.0; m::N_STATES];
         let mut jac = [[0.0; m::N_STATES]; m::N_STATES];
         let mut g = $c.benchmark_group(concat!("typed/", stringify!($name)));
+        g.throughput(criterion::Throughput::Elements(xs.len() as u64));
         g.bench_function(concat!($label, "/rhs"), |b| {
-            b.iter(|| m::rhs(0.0, black_box(&x), &u, &p, &mut dx))
+            b.iter(|| {
+                for x in &xs {
+                    m::rhs(0.0, black_box(x), &u, &p, &mut dx);
+                    black_box(&dx);
+                }
+            })
         });
         g.bench_function(concat!($label, "/jacobian"), |b| {
-            b.iter(|| m::jacobian(0.0, black_box(&x), &u, &p, &mut jac))
+            b.iter(|| {
+                for x in &xs {
+                    m::jacobian(0.0, black_box(x), &u, &p, &mut jac);
+                    black_box(&jac);
+                }
+            })
         });
         g.bench_function(concat!($label, "/rhs_and_jacobian"), |b| {
-            b.iter(|| m::rhs_and_jacobian(0.0, black_box(&x), &u, &p, &mut dx, &mut jac))
+            b.iter(|| {
+                for x in &xs {
+                    m::rhs_and_jacobian(0.0, black_box(x), &u, &p, &mut dx, &mut jac);
+                    black_box((&dx, &jac));
+                }
+            })
         });
         g.finish();
     }};

@@ -413,7 +413,18 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let rhs_body = body(m, g, math, quote!(), &rhs_stores(&roots));
     let (g, roots) = m.artifact("jacobian");
     let jac_body = body(m, g, math, zero_jac.clone(), &jac_stores(m, &roots, false));
-    let jac_sparse_body = body(m, g, math, quote!(), &jac_stores(m, &roots, true));
+    let vals_prologue = if m.jac.is_empty() {
+        quote!(let _ = vals;)
+    } else {
+        quote!()
+    };
+    let jac_sparse_body = body(
+        m,
+        g,
+        math,
+        vals_prologue.clone(),
+        &jac_stores(m, &roots, true),
+    );
     let (g, roots) = m.artifact("input_jacobian");
     let ib_stores: Vec<Store> = m
         .input_jac
@@ -440,7 +451,12 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
             }
         })
         .collect();
-    let out_body = body(m, g, math, quote!(), &out_stores);
+    let out_prologue = if out_stores.is_empty() {
+        quote!(let _ = y;)
+    } else {
+        quote!()
+    };
+    let out_body = body(m, g, math, out_prologue, &out_stores);
     let (g, roots) = m.artifact("rhs_and_jacobian");
     let (r_dx, r_jac) = roots.split_at(m.rhs.len());
     let mut both = rhs_stores(r_dx);
@@ -448,7 +464,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let both_body = body(m, g, math, zero_jac, &both);
     let mut both_sparse = rhs_stores(r_dx);
     both_sparse.extend(jac_stores(m, r_jac, true));
-    let both_sparse_body = body(m, g, math, quote!(), &both_sparse);
+    let both_sparse_body = body(m, g, math, vals_prologue, &both_sparse);
 
     let args = quote!(t: f64, x: &[f64; N_STATES], u: &[f64; N_INPUTS], p: &Params);
     quote! {

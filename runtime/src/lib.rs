@@ -1,20 +1,47 @@
 //! symdyn-runtime: the [`System`] trait and fixed-size, allocation-free integrators.
 //!
-//! The runtime knows nothing of vehicles: a system is `N` states and a right-hand side.
-//! Generated models become systems through [`ModelSystem`], which binds the generated
-//! `rhs` to parameters and an input law `u = input(t, x)`.
+//! The runtime knows nothing of vehicles: a system is `N` states, a right-hand side and
+//! (optionally) a Jacobian. Generated models become systems through [`ModelSystem`]
+//! (or the one-line [`generated_system!`]), which binds the generated `rhs`/`jacobian`
+//! to parameters and an input law `u = input(t, x)`.
 //!
-//! For now the integrator set is RK4 (fixed step); the full set (explicit, implicit,
-//! adaptive) is its own issue.
+//! Integrators ([`Integrator`]): explicit [`Euler`], [`Rk4`], [`Dopri5`]; implicit
+//! [`BackwardEuler`], [`Sdirk2`], [`Rosenbrock`] (ROS3P) and [`Radau5`]. All of them own
+//! fixed-size workspaces: after construction a step allocates nothing. Failures are
+//! values ([`SimError`]) that say what to change.
 
 #![forbid(unsafe_code)]
 
+mod explicit;
+mod implicit;
+mod linalg;
+mod radau;
+mod simulate;
+
 use std::fmt;
+
+pub use explicit::{Dopri5, Euler, Rk4};
+pub use implicit::{BackwardEuler, Rosenbrock, Sdirk2};
+pub use linalg::JacobianSource;
+pub use radau::Radau5;
+pub use simulate::{simulate, Output};
 
 /// An ODE system `dx/dt = f(t, x)` with `N` states.
 pub trait System<const N: usize> {
     /// Writes `f(t, x)` into `dx`.
     fn rhs(&mut self, t: f64, x: &[f64; N], dx: &mut [f64; N]);
+
+    /// Writes the analytic Jacobian `jac[i][j] = ∂f_i/∂x_j`; returns `false` when the
+    /// system has none (integrators then use finite differences).
+    fn jacobian(&mut self, t: f64, x: &[f64; N], jac: &mut [[f64; N]; N]) -> bool {
+        let _ = (t, x, jac);
+        false
+    }
+
+    /// Structural non-zeros of the Jacobian, `(row, column)`; empty when unknown.
+    fn jac_pattern(&self) -> &'static [(usize, usize)] {
+        &[]
+    }
 
     /// The name of state `i`, for error messages.
     fn state_name(&self, i: usize) -> Option<&str> {
@@ -23,31 +50,53 @@ pub trait System<const N: usize> {
     }
 }
 
+/// The generated `rhs` signature: `(t, x, u, p, dx)`.
+pub type RhsFn<P, const N: usize, const M: usize> =
+    fn(f64, &[f64; N], &[f64; M], &P, &mut [f64; N]);
+/// The generated `jacobian` signature: `(t, x, u, p, jac)`.
+pub type JacFn<P, const N: usize, const M: usize> =
+    fn(f64, &[f64; N], &[f64; M], &P, &mut [[f64; N]; N]);
+
 /// A generated model bound to parameters and an input law: a [`System`].
 ///
-/// `rhs` is the generated function (`model::rhs`), `P` its `Params`, `input` gives the
-/// inputs at `(t, x)` (open loop or closed loop).
-pub struct ModelSystem<P, F, I, const N: usize, const M: usize> {
+/// The Jacobian is `∂f/∂x` at the inputs of the moment (inputs that depend on `x`, as in
+/// a closed loop, are held fixed in it; Newton iterations converge regardless).
+pub struct ModelSystem<P, I, const N: usize, const M: usize> {
     /// The model's parameters.
     pub params: P,
-    rhs: F,
+    rhs: RhsFn<P, N, M>,
+    jac: Option<JacFn<P, N, M>>,
     input: I,
     names: Option<&'static [&'static str; N]>,
+    pattern: &'static [(usize, usize)],
 }
 
-impl<P, F, I, const N: usize, const M: usize> ModelSystem<P, F, I, N, M>
+impl<P, I, const N: usize, const M: usize> ModelSystem<P, I, N, M>
 where
-    F: Fn(f64, &[f64; N], &[f64; M], &P, &mut [f64; N]),
     I: FnMut(f64, &[f64; N]) -> [f64; M],
 {
     /// Binds `rhs` to `params` and `input`.
-    pub fn new(rhs: F, params: P, input: I) -> Self {
+    pub fn new(rhs: RhsFn<P, N, M>, params: P, input: I) -> Self {
         ModelSystem {
             params,
             rhs,
+            jac: None,
             input,
             names: None,
+            pattern: &[],
         }
+    }
+
+    /// Adds the generated analytic Jacobian.
+    pub fn with_jacobian(mut self, jac: JacFn<P, N, M>) -> Self {
+        self.jac = Some(jac);
+        self
+    }
+
+    /// Adds the Jacobian's sparsity pattern (the model's `JAC_PATTERN`).
+    pub fn with_pattern(mut self, pattern: &'static [(usize, usize)]) -> Self {
+        self.pattern = pattern;
+        self
     }
 
     /// Names the states (the model's `STATE_NAMES`) for error messages.
@@ -62,9 +111,8 @@ where
     }
 }
 
-impl<P, F, I, const N: usize, const M: usize> System<N> for ModelSystem<P, F, I, N, M>
+impl<P, I, const N: usize, const M: usize> System<N> for ModelSystem<P, I, N, M>
 where
-    F: Fn(f64, &[f64; N], &[f64; M], &P, &mut [f64; N]),
     I: FnMut(f64, &[f64; N]) -> [f64; M],
 {
     fn rhs(&mut self, t: f64, x: &[f64; N], dx: &mut [f64; N]) {
@@ -72,81 +120,51 @@ where
         (self.rhs)(t, x, &u, &self.params, dx);
     }
 
+    fn jacobian(&mut self, t: f64, x: &[f64; N], jac: &mut [[f64; N]; N]) -> bool {
+        match self.jac {
+            Some(j) => {
+                let u = (self.input)(t, x);
+                j(t, x, &u, &self.params, jac);
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn jac_pattern(&self) -> &'static [(usize, usize)] {
+        self.pattern
+    }
+
     fn state_name(&self, i: usize) -> Option<&str> {
         self.names.and_then(|n| n.get(i).copied())
     }
 }
 
-/// A one-step method with a fixed step size.
-pub trait FixedStep<const N: usize> {
-    /// Advances `x` from `t` to `t + h`.
-    fn step<S: System<N>>(&mut self, sys: &mut S, t: f64, x: &mut [f64; N], h: f64);
-
-    /// The method's order of accuracy.
-    fn order(&self) -> u32;
+/// Makes a generated model (a module with the generated API) a [`System`] in one line:
+/// `generated_system!(symdyn_models::quarter_car, params, |t, x| [road(t)])`.
+#[macro_export]
+macro_rules! generated_system {
+    ($($m:ident)::+, $params:expr, $input:expr) => {
+        $crate::ModelSystem::new($($m)::+::rhs, $params, $input)
+            .with_jacobian($($m)::+::jacobian)
+            .with_pattern(&$($m)::+::JAC_PATTERN)
+            .with_names(&$($m)::+::STATE_NAMES)
+    };
 }
 
-/// The classical fourth-order Runge–Kutta method, with its workspace.
-#[derive(Clone, Debug)]
-pub struct Rk4<const N: usize> {
-    k1: [f64; N],
-    k2: [f64; N],
-    k3: [f64; N],
-    k4: [f64; N],
-    tmp: [f64; N],
-}
+/// A closure `f(t, x, dx)` as a [`System`] without a Jacobian.
+pub struct FnSystem<F>(pub F);
 
-impl<const N: usize> Default for Rk4<N> {
-    fn default() -> Self {
-        Self::new()
+impl<F, const N: usize> System<N> for FnSystem<F>
+where
+    F: FnMut(f64, &[f64; N], &mut [f64; N]),
+{
+    fn rhs(&mut self, t: f64, x: &[f64; N], dx: &mut [f64; N]) {
+        (self.0)(t, x, dx)
     }
 }
 
-impl<const N: usize> Rk4<N> {
-    /// A new integrator; stepping allocates nothing.
-    pub fn new() -> Self {
-        Rk4 {
-            k1: [0.0; N],
-            k2: [0.0; N],
-            k3: [0.0; N],
-            k4: [0.0; N],
-            tmp: [0.0; N],
-        }
-    }
-}
-
-impl<const N: usize> FixedStep<N> for Rk4<N> {
-    fn step<S: System<N>>(&mut self, sys: &mut S, t: f64, x: &mut [f64; N], h: f64) {
-        sys.rhs(t, x, &mut self.k1);
-        axpy(&mut self.tmp, x, 0.5 * h, &self.k1);
-        sys.rhs(t + 0.5 * h, &self.tmp, &mut self.k2);
-        axpy(&mut self.tmp, x, 0.5 * h, &self.k2);
-        sys.rhs(t + 0.5 * h, &self.tmp, &mut self.k3);
-        axpy(&mut self.tmp, x, h, &self.k3);
-        sys.rhs(t + h, &self.tmp, &mut self.k4);
-        for (((xi, a), (b, c)), d) in x
-            .iter_mut()
-            .zip(&self.k1)
-            .zip(self.k2.iter().zip(&self.k3))
-            .zip(&self.k4)
-        {
-            *xi += h / 6.0 * (a + 2.0 * (b + c) + d);
-        }
-    }
-
-    fn order(&self) -> u32 {
-        4
-    }
-}
-
-/// `out = x + a k`.
-fn axpy<const N: usize>(out: &mut [f64; N], x: &[f64; N], a: f64, k: &[f64; N]) {
-    for ((o, xi), ki) in out.iter_mut().zip(x).zip(k) {
-        *o = xi + a * ki;
-    }
-}
-
-/// Why an integration stopped early.
+/// Why an integration stopped early. Each message names what to change.
 #[derive(Clone, Debug, PartialEq)]
 pub enum SimError {
     /// A state became NaN or infinite.
@@ -163,6 +181,27 @@ pub enum SimError {
         /// The step size given.
         h: f64,
     },
+    /// The adaptive step size fell below its minimum.
+    StepTooSmall {
+        /// Time reached.
+        t: f64,
+        /// The step size that was needed.
+        h: f64,
+    },
+    /// Newton's method did not converge, even after step reductions.
+    NewtonFailed {
+        /// Time reached.
+        t: f64,
+        /// The last step size tried.
+        h: f64,
+    },
+    /// The step-count limit was reached.
+    MaxSteps {
+        /// Time reached.
+        t: f64,
+        /// The limit.
+        steps: u64,
+    },
 }
 
 impl fmt::Display for SimError {
@@ -174,12 +213,29 @@ impl fmt::Display for SimError {
                     f,
                     "state `{n}` became non-finite at t = {t} s: the step is too large for \
                      this (stiff?) problem, or the model is unstable here; reduce the step \
-                     or use an implicit method"
+                     or use an implicit method (backward-euler, sdirk2, rosenbrock, radau5)"
                 )
             }
             SimError::BadStep { h } => write!(
                 f,
-                "step size {h} is not a positive finite number (or t_end is before t0)"
+                "step size {h} is not a positive finite number (or t_end is before t0): \
+                 give a positive --dt"
+            ),
+            SimError::StepTooSmall { t, h } => write!(
+                f,
+                "step size {h:e} s at t = {t} s is below the minimum: the problem is stiff \
+                 or discontinuous here; use an implicit method, loosen the tolerances, or \
+                 add an event time at the discontinuity"
+            ),
+            SimError::NewtonFailed { t, h } => write!(
+                f,
+                "Newton's method failed at t = {t} s even with step {h:e} s: reduce the step \
+                 (or the tolerances), or check the Jacobian of the model"
+            ),
+            SimError::MaxSteps { t, steps } => write!(
+                f,
+                "stopped at t = {t} s after {steps} steps (the step limit): raise the limit, \
+                 or use an implicit method if the problem is stiff"
             ),
         }
     }
@@ -190,8 +246,109 @@ impl std::error::Error for SimError {}
 /// Counts of one integration.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Stats {
-    /// Steps taken.
+    /// Accepted steps.
     pub steps: u64,
+    /// Rejected steps.
+    pub rejected: u64,
+    /// Right-hand-side evaluations.
+    pub rhs_evals: u64,
+    /// Jacobian evaluations (analytic or by finite differences).
+    pub jac_evals: u64,
+    /// LU factorisations.
+    pub lu_decomps: u64,
+    /// Newton iterations.
+    pub newton_iters: u64,
+}
+
+impl fmt::Display for Stats {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "steps {}, rejected {}, rhs evaluations {}, Jacobians {}, LU factorisations {}, Newton iterations {}",
+            self.steps, self.rejected, self.rhs_evals, self.jac_evals, self.lu_decomps, self.newton_iters
+        )
+    }
+}
+
+/// Error-control settings of the adaptive methods.
+#[derive(Clone, Copy, Debug)]
+pub struct Tolerances<const N: usize> {
+    /// Relative tolerance per state.
+    pub rtol: [f64; N],
+    /// Absolute tolerance per state.
+    pub atol: [f64; N],
+}
+
+impl<const N: usize> Tolerances<N> {
+    /// The same tolerances for every state.
+    pub fn uniform(rtol: f64, atol: f64) -> Self {
+        Tolerances {
+            rtol: [rtol; N],
+            atol: [atol; N],
+        }
+    }
+
+    /// `atol_i + rtol_i * max(|a_i|, |b_i|)`.
+    pub(crate) fn scale(&self, a: &[f64; N], b: &[f64; N], out: &mut [f64; N]) {
+        for i in 0..N {
+            out[i] = self.atol[i] + self.rtol[i] * a[i].abs().max(b[i].abs());
+        }
+    }
+}
+
+/// A one-step method, fixed-step or adaptive.
+pub trait Integrator<const N: usize> {
+    /// The method's name, as the CLI spells it.
+    fn name(&self) -> &'static str;
+
+    /// Advances `(t, x)` by one accepted step, never past `t_stop` (it lands on it
+    /// exactly when it gets there).
+    fn step<S: System<N>>(
+        &mut self,
+        sys: &mut S,
+        t: &mut f64,
+        x: &mut [f64; N],
+        t_stop: f64,
+    ) -> Result<(), SimError>;
+
+    /// Forgets history (last derivative, step-size memory): after a discontinuity.
+    fn reset(&mut self);
+
+    /// The counts so far.
+    fn stats(&self) -> Stats;
+}
+
+/// A method with a fixed step (the classic interface, used by real-time loops).
+pub trait FixedStep<const N: usize> {
+    /// Advances `x` from `t` to `t + h`.
+    fn step<S: System<N>>(&mut self, sys: &mut S, t: f64, x: &mut [f64; N], h: f64);
+
+    /// The method's order of accuracy.
+    fn order(&self) -> u32;
+}
+
+pub(crate) fn check_finite<const N: usize, S: System<N>>(
+    sys: &S,
+    t: f64,
+    x: &[f64; N],
+) -> Result<(), SimError> {
+    match x.iter().position(|v| !v.is_finite()) {
+        Some(i) => Err(SimError::NonFinite {
+            state: i,
+            name: sys.state_name(i).map(str::to_string),
+            t,
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Root-mean-square norm of `e / scale`.
+pub(crate) fn rms<const N: usize>(e: &[f64; N], scale: &[f64; N]) -> f64 {
+    if N == 0 {
+        return 0.0;
+    }
+    let s: f64 = e.iter().zip(scale).map(|(e, s)| (e / s).powi(2)).sum();
+    (s / N as f64).sqrt()
 }
 
 /// Integrates from `(t0, x)` to `t_end` with fixed steps of (at most) `h`, calling
@@ -225,13 +382,7 @@ where
         let mut y = *x;
         method.step(sys, t, &mut y, t_next - t);
         stats.steps += 1;
-        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-            return Err(SimError::NonFinite {
-                state: i,
-                name: sys.state_name(i).map(str::to_string),
-                t: t_next,
-            });
-        }
+        check_finite(sys, t_next, &y)?;
         *x = y;
         t = t_next;
         observe(t, x);
