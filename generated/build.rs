@@ -95,6 +95,13 @@ fn main() {
         out.push_str(&format!("    model_info!({name}, {rel:?}),\n"));
     }
     out.push_str("];\n");
+    out.push_str("/// Runs `v` on the model named `name`; `None` when there is none.\npub fn visit<V: ModelVisitor>(name: &str, v: V) -> Option<V::Output> {\n    match name {\n");
+    for (k, name) in names.keys().enumerate() {
+        out.push_str(&format!(
+            "        {name:?} => Some(v.visit(typed_model!({name}, &MODELS[{k}]))),\n"
+        ));
+    }
+    out.push_str("        _ => None,\n    }\n}\n");
     if unoptimised {
         out.push_str(
             "/// The models generated without equality saturation (folding and CSE only).\npub mod unoptimised {\n    use super::*;\n",

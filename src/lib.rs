@@ -9,3 +9,4 @@ pub use symdyn_runtime as runtime;
 
 pub mod bump;
 pub mod output;
+pub mod run;

@@ -40,6 +40,48 @@ enum Cmd {
         /// The spec (`*.model`).
         file: PathBuf,
     },
+    /// Integrate any model of model-spec/ from its X0 with constant inputs; prints the
+    /// final state (one `name = value` line per state) and the statistics.
+    Run {
+        /// Model name (see `symdyn models`).
+        model: String,
+        /// euler, rk4, dopri5, backward-euler, sdirk2, rosenbrock, radau5.
+        #[arg(long, default_value = "radau5")]
+        integrator: String,
+        /// End time [s].
+        #[arg(long)]
+        t_end: f64,
+        /// Relative tolerance of the adaptive methods.
+        #[arg(long, default_value_t = 1e-6)]
+        rtol: f64,
+        /// Absolute tolerance of the adaptive methods.
+        #[arg(long, default_value_t = 1e-9)]
+        atol: f64,
+        /// Fixed step [s] (required by euler, rk4, backward-euler; makes sdirk2,
+        /// rosenbrock and radau5 fixed-step).
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Parameter override, PARAM=VALUE (repeatable).
+        #[arg(long = "set", value_parser = parse_kv)]
+        set: Vec<(String, f64)>,
+        /// Initial state override, STATE=VALUE (repeatable).
+        #[arg(long = "x0", value_parser = parse_kv)]
+        x0: Vec<(String, f64)>,
+        /// Constant input, INPUT=VALUE (repeatable).
+        #[arg(long = "input", value_parser = parse_kv)]
+        input: Vec<(String, f64)>,
+        /// Jacobians by finite differences instead of the generated ones.
+        #[arg(long)]
+        fd_jacobian: bool,
+        /// CSV of every step.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Step limit.
+        #[arg(long, default_value_t = 10_000_000)]
+        max_steps: u64,
+    },
+    /// List the generated models with their sizes.
+    Models,
     /// Simulate the quarter car over a half-cosine bump with RK4 (the default job).
     Bump {
         /// Output directory.
@@ -80,6 +122,64 @@ fn main() -> ExitCode {
             })
         }
         Some(Cmd::Check { file }) => check(&file),
+        Some(Cmd::Models) => {
+            println!(
+                "{:<24} {:>6} {:>6} {:>6} {:>7} {:>8}  spec",
+                "model", "states", "inputs", "params", "outputs", "jac nnz"
+            );
+            for m in symdyn::models::MODELS {
+                println!(
+                    "{:<24} {:>6} {:>6} {:>6} {:>7} {:>8}  model-spec/{}",
+                    m.name,
+                    m.n_states(),
+                    m.n_inputs(),
+                    m.n_params(),
+                    m.n_outputs(),
+                    m.jac_pattern.len(),
+                    m.spec
+                );
+            }
+            ExitCode::SUCCESS
+        }
+        Some(Cmd::Run {
+            model,
+            integrator,
+            t_end,
+            rtol,
+            atol,
+            dt,
+            set,
+            x0,
+            input,
+            fd_jacobian,
+            out,
+            max_steps,
+        }) => {
+            let args = symdyn::run::RunArgs {
+                model,
+                integrator,
+                t_end,
+                rtol,
+                atol,
+                dt,
+                set,
+                x0,
+                input,
+                fd_jacobian,
+                out,
+                max_steps,
+            };
+            match symdyn::run::run(&args) {
+                Ok(r) => {
+                    print!("{}", r.render());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
         Some(Cmd::Codegen {
             file,
             out,
@@ -88,6 +188,18 @@ fn main() -> ExitCode {
             no_egg,
         }) => gen(&file, out, no_std, stats, no_egg),
     }
+}
+
+/// Parses `NAME=VALUE`.
+fn parse_kv(s: &str) -> Result<(String, f64), String> {
+    let (k, v) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected NAME=VALUE, got `{s}`"))?;
+    let v: f64 = v
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{v}` in `{s}` is not a number"))?;
+    Ok((k.trim().to_string(), v))
 }
 
 fn bump(job: BumpJob) -> ExitCode {

@@ -2,6 +2,9 @@
 //! published reference solutions: F. Mazzia and C. Magherini, "Test Set for IVP Solvers",
 //! release 2.4, University of Bari (reference values by RADAU5 at rtol ~ 1e-18).
 
+// Reference values are quoted digit for digit as the test set publishes them.
+#![allow(clippy::excessive_precision)]
+
 use symdyn::models as testset;
 use symdyn::runtime::{
     generated_system, simulate, Dopri5, Integrator, JacobianSource, Output, Radau5, Rosenbrock,

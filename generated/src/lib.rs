@@ -105,6 +105,54 @@ impl ModelInfo {
     }
 }
 
+/// `rhs` with parameters as an array: `(t, x, u, p, dx)`.
+pub type ArrayRhs<const N: usize, const M: usize, const P: usize> =
+    fn(f64, &[f64; N], &[f64; M], &[f64; P], &mut [f64; N]);
+/// `jacobian` with parameters as an array: `(t, x, u, p, jac)`.
+pub type ArrayJac<const N: usize, const M: usize, const P: usize> =
+    fn(f64, &[f64; N], &[f64; M], &[f64; P], &mut [[f64; N]; N]);
+
+/// A model with its sizes as constants, for code that is generic over them (the
+/// integrators of `symdyn-runtime` are): parameters travel as an array.
+#[derive(Clone, Copy, Debug)]
+pub struct TypedModel<const N: usize, const M: usize, const P: usize> {
+    /// Names, units, and the slice-based functions.
+    pub info: &'static ModelInfo,
+    /// Initial state.
+    pub x0: [f64; N],
+    /// Default parameters.
+    pub p0: [f64; P],
+    /// `rhs` with parameters as an array.
+    pub rhs: ArrayRhs<N, M, P>,
+    /// `jacobian` with parameters as an array.
+    pub jacobian: ArrayJac<N, M, P>,
+}
+
+/// Code run on a model picked by name at run time, monomorphised for its sizes.
+pub trait ModelVisitor {
+    /// What the visit returns.
+    type Output;
+    /// Called with the model.
+    fn visit<const N: usize, const M: usize, const P: usize>(
+        self,
+        model: TypedModel<N, M, P>,
+    ) -> Self::Output;
+}
+
+#[doc(hidden)]
+#[macro_export]
+macro_rules! typed_model {
+    ($m:ident, $info:expr) => {
+        $crate::TypedModel::<{ $m::N_STATES }, { $m::N_INPUTS }, { $m::N_PARAMS }> {
+            info: $info,
+            x0: $m::X0,
+            p0: $m::PARAM_DEFAULTS,
+            rhs: |t, x, u, p, dx| $m::rhs(t, x, u, &$m::Params::from_array(p), dx),
+            jacobian: |t, x, u, p, jac| $m::jacobian(t, x, u, &$m::Params::from_array(p), jac),
+        }
+    };
+}
+
 /// The model named `name`.
 pub fn find(name: &str) -> Option<&'static ModelInfo> {
     MODELS.iter().find(|m| m.name == name)

@@ -209,7 +209,7 @@ impl<const N: usize> Integrator<N> for BackwardEuler<N> {
         if !(self.h.is_finite() && self.h > 0.0) {
             return Err(SimError::BadStep { h: self.h });
         }
-        let land = *t + self.h * (1.0 + 1e-12) >= t_stop;
+        let land = *t + self.h * (1.0 + 1e-6) >= t_stop;
         let h = if land { t_stop - *t } else { self.h };
         let mut y = *x;
         self.step_rec(sys, *t, &mut y, h, 0)?;
@@ -242,7 +242,7 @@ struct Adapt {
 impl Adapt {
     fn next(&self, t: f64, t_stop: f64) -> (f64, bool) {
         let h = self.h.min(self.h_max);
-        if t + h * (1.0 + 1e-12) >= t_stop {
+        if t + h * (1.0 + 1e-6) >= t_stop {
             (t_stop - t, true)
         } else {
             (h, false)

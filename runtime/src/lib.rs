@@ -11,6 +11,8 @@
 //! values ([`SimError`]) that say what to change.
 
 #![forbid(unsafe_code)]
+// Index loops mirror the formulas of the methods (a_ij, k_j): kept on purpose.
+#![allow(clippy::needless_range_loop)]
 
 mod explicit;
 mod implicit;

@@ -24,7 +24,7 @@ const BETA: f64 = 3.050_430_199_247_410_5;
 // T^{-1} A^{-1} T = diag(u1, [[alpha, -beta], [beta, alpha]]) (checked in a test).
 const T: [[f64; 3]; 3] = [
     [
-        9.123_239_487_089_294_3e-2,
+        9.123_239_487_089_294e-2,
         -0.141_255_295_020_954_2,
         -3.002_919_410_514_742_4e-2,
     ],
@@ -33,7 +33,7 @@ const T: [[f64; 3]; 3] = [
         0.204_129_352_293_799_93,
         0.382_942_112_757_261_9,
     ],
-    [0.966_048_182_615_092_9, 1.0, 0.0],
+    [0.966_048_182_615_093, 1.0, 0.0],
 ];
 const TI: [[f64; 3]; 3] = [
     [
@@ -48,7 +48,7 @@ const TI: [[f64; 3]; 3] = [
     ],
     [
         -0.502_872_634_945_786_9,
-        2.571_926_949_855_605_4,
+        2.571_926_949_855_605,
         -0.596_039_204_828_224_9,
     ],
 ];
@@ -195,7 +195,7 @@ impl<const N: usize> Integrator<N> for Radau5<N> {
         let fnewt = self.fnewt();
         loop {
             let remaining = t_stop - *t;
-            let land = self.h.min(self.h_max) * (1.0 + 1e-12) >= remaining;
+            let land = self.h.min(self.h_max) * (1.0 + 1e-6) >= remaining;
             let h = if land {
                 remaining
             } else {

@@ -1,0 +1,289 @@
+//! `symdyn run MODEL`: any generated model, by name, from X0 with constant inputs, with
+//! any integrator of the runtime. No glue per model: the registry of `symdyn-models`
+//! hands over each model with its sizes as constants.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use symdyn_models::{ModelVisitor, TypedModel};
+use symdyn_runtime::{
+    simulate, BackwardEuler, Dopri5, Euler, Integrator, JacobianSource, ModelSystem, Output,
+    Radau5, Rk4, Rosenbrock, Sdirk2, Stats, System, Tolerances,
+};
+
+use crate::output::{header, SeriesWriter};
+
+/// The integrators, as the CLI spells them.
+pub const INTEGRATORS: [&str; 7] = [
+    "euler",
+    "rk4",
+    "dopri5",
+    "backward-euler",
+    "sdirk2",
+    "rosenbrock",
+    "radau5",
+];
+
+/// Whether an integrator takes a fixed step (`--dt`) rather than tolerances.
+pub fn is_fixed(name: &str) -> bool {
+    matches!(name, "euler" | "rk4" | "backward-euler")
+}
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct RunArgs {
+    /// Model name.
+    pub model: String,
+    /// Integrator name.
+    pub integrator: String,
+    /// End time [s].
+    pub t_end: f64,
+    /// Relative tolerance (adaptive methods).
+    pub rtol: f64,
+    /// Absolute tolerance (adaptive methods).
+    pub atol: f64,
+    /// Fixed step (fixed-step methods; adaptive ones then run with this fixed step where
+    /// they can, i.e. sdirk2, rosenbrock, radau5).
+    pub dt: Option<f64>,
+    /// Parameter overrides.
+    pub set: Vec<(String, f64)>,
+    /// Initial-state overrides.
+    pub x0: Vec<(String, f64)>,
+    /// Constant inputs.
+    pub input: Vec<(String, f64)>,
+    /// Jacobians by finite differences instead of the generated ones.
+    pub fd_jacobian: bool,
+    /// CSV of every step.
+    pub out: Option<PathBuf>,
+    /// Step limit.
+    pub max_steps: u64,
+}
+
+/// The result of a run.
+#[derive(Clone, Debug)]
+pub struct RunReport {
+    /// `(name, value)` of every state at the end.
+    pub final_state: Vec<(String, f64)>,
+    /// Counts.
+    pub stats: Stats,
+    /// Wall time [s].
+    pub wall: f64,
+}
+
+impl RunReport {
+    /// One `name = value` line per state (shortest round-trip form), then the counts.
+    pub fn render(&self) -> String {
+        let mut s = String::new();
+        for (n, v) in &self.final_state {
+            s.push_str(&format!("{n} = {v:?}\n"));
+        }
+        s.push_str(&format!(
+            "{}\nwall time {:.3} ms\n",
+            self.stats,
+            self.wall * 1e3
+        ));
+        s
+    }
+}
+
+/// Runs `args`; errors name what is wrong and list the valid choices.
+pub fn run(args: &RunArgs) -> Result<RunReport, String> {
+    if !INTEGRATORS.contains(&args.integrator.as_str()) {
+        return Err(format!(
+            "unknown integrator `{}`; valid: {}",
+            args.integrator,
+            INTEGRATORS.join(", ")
+        ));
+    }
+    if !(args.t_end.is_finite() && args.t_end > 0.0) {
+        return Err(format!(
+            "--t-end must be a positive number of seconds, got {}",
+            args.t_end
+        ));
+    }
+    if is_fixed(&args.integrator) && args.dt.is_none() {
+        return Err(format!(
+            "`{}` takes a fixed step: give --dt",
+            args.integrator
+        ));
+    }
+    if let Some(dt) = args.dt {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(format!(
+                "--dt must be a positive number of seconds, got {dt}"
+            ));
+        }
+    }
+    if !(args.rtol > 0.0 && args.atol > 0.0) {
+        return Err("--rtol and --atol must be positive".into());
+    }
+    symdyn_models::visit(&args.model, Visit { args }).unwrap_or_else(|| {
+        let names: Vec<&str> = symdyn_models::MODELS.iter().map(|m| m.name).collect();
+        Err(format!(
+            "unknown model `{}`; valid: {}",
+            args.model,
+            names.join(", ")
+        ))
+    })
+}
+
+/// Finds `name` among `names` (`what` for the message).
+fn index(names: &[&str], name: &str, what: &str) -> Result<usize, String> {
+    names.iter().position(|n| *n == name).ok_or_else(|| {
+        format!(
+            "unknown {what} `{name}`; valid: {}",
+            if names.is_empty() {
+                "(none)".to_string()
+            } else {
+                names.join(", ")
+            }
+        )
+    })
+}
+
+struct Visit<'a> {
+    args: &'a RunArgs,
+}
+
+impl ModelVisitor for Visit<'_> {
+    type Output = Result<RunReport, String>;
+
+    fn visit<const N: usize, const M: usize, const P: usize>(
+        self,
+        m: TypedModel<N, M, P>,
+    ) -> Self::Output {
+        let a = self.args;
+        let info = m.info;
+        let mut p = m.p0;
+        for (k, v) in &a.set {
+            p[index(info.param_names, k, "parameter")?] = *v;
+        }
+        let mut x = m.x0;
+        for (k, v) in &a.x0 {
+            x[index(info.state_names, k, "state")?] = *v;
+        }
+        let mut u = [0.0; M];
+        for (k, v) in &a.input {
+            u[index(info.input_names, k, "input")?] = *v;
+        }
+        let names: &'static [&'static str; N] = info
+            .state_names
+            .try_into()
+            .map_err(|_| "registry sizes disagree".to_string())?;
+        let mut sys = ModelSystem::new(m.rhs, p, move |_, _: &[f64; N]| u)
+            .with_jacobian(m.jacobian)
+            .with_pattern(info.jac_pattern)
+            .with_names(names);
+        let js = if a.fd_jacobian {
+            JacobianSource::FiniteDifference
+        } else {
+            JacobianSource::Analytic
+        };
+        let tol = Tolerances::uniform(a.rtol, a.atol);
+        let mut writer = match &a.out {
+            Some(path) => {
+                let mut cols = vec![header("t", "s")];
+                cols.extend(
+                    info.state_names
+                        .iter()
+                        .zip(info.state_units)
+                        .map(|(n, u)| header(n, u)),
+                );
+                cols.extend(
+                    info.input_names
+                        .iter()
+                        .zip(info.input_units)
+                        .map(|(n, u)| header(n, u)),
+                );
+                cols.extend(
+                    info.output_names
+                        .iter()
+                        .zip(info.output_units)
+                        .map(|(n, u)| header(n, u)),
+                );
+                Some(
+                    SeriesWriter::create(path, &cols)
+                        .map_err(|e| format!("cannot write {}: {e}", path.display()))?,
+                )
+            }
+            None => None,
+        };
+        let mut row = Vec::new();
+        let mut y = vec![0.0; info.n_outputs()];
+        let mut io_err = None;
+        let mut observe = |t: f64, x: &[f64; N]| {
+            if let Some(w) = writer.as_mut() {
+                let _ = (info.outputs)(t, x, &u, &p, &mut y);
+                row.clear();
+                row.push(t);
+                row.extend_from_slice(x);
+                row.extend_from_slice(&u);
+                row.extend_from_slice(&y);
+                if io_err.is_none() {
+                    io_err = w.row(&row).err();
+                }
+            }
+        };
+        let start = Instant::now();
+        let (t_end, max) = (a.t_end, a.max_steps);
+        macro_rules! go {
+            ($integ:expr) => {
+                drive(&mut $integ, &mut sys, &mut x, t_end, max, &mut observe)
+            };
+        }
+        let dt = a.dt.unwrap_or(0.0);
+        let fixed = a.dt.is_some();
+        let stats = match a.integrator.as_str() {
+            "euler" => go!(Euler::new(dt)),
+            "rk4" => go!(Rk4::with_step(dt)),
+            "backward-euler" => go!(BackwardEuler::new(dt, js)),
+            "dopri5" => go!(Dopri5::new(tol)),
+            "sdirk2" if fixed => go!(Sdirk2::fixed(dt, js)),
+            "sdirk2" => go!(Sdirk2::new(tol, js)),
+            "rosenbrock" if fixed => go!(Rosenbrock::fixed(dt, js)),
+            "rosenbrock" => go!(Rosenbrock::new(tol, js)),
+            "radau5" if fixed => go!(Radau5::fixed(dt, js)),
+            _ => go!(Radau5::new(tol, js)),
+        }?;
+        let wall = start.elapsed().as_secs_f64();
+        if let Some(e) = io_err {
+            return Err(format!("cannot write the CSV: {e}"));
+        }
+        if let Some(w) = writer {
+            w.finish()
+                .map_err(|e| format!("cannot write the CSV: {e}"))?;
+        }
+        Ok(RunReport {
+            final_state: info
+                .state_names
+                .iter()
+                .map(|n| n.to_string())
+                .zip(x)
+                .collect(),
+            stats,
+            wall,
+        })
+    }
+}
+
+fn drive<const N: usize, I: Integrator<N>, S: System<N>>(
+    integ: &mut I,
+    sys: &mut S,
+    x: &mut [f64; N],
+    t_end: f64,
+    max_steps: u64,
+    observe: &mut dyn FnMut(f64, &[f64; N]),
+) -> Result<Stats, String> {
+    simulate(
+        integ,
+        sys,
+        0.0,
+        x,
+        t_end,
+        Output::EveryStep,
+        &[],
+        max_steps,
+        |t, x| observe(t, x),
+    )
+    .map_err(|e| format!("{}: {e}", integ.name()))
+}
