@@ -134,7 +134,16 @@ fn default_job_writes_the_csv_and_a_summary() {
 #[test]
 fn run_prints_the_final_state_and_rejects_unknown_names() {
     let o = symdyn()
-        .args(["run", "robertson", "--integrator", "radau5", "--t-end", "1e11", "--atol", "1e-14"])
+        .args([
+            "run",
+            "robertson",
+            "--integrator",
+            "radau5",
+            "--t-end",
+            "1e11",
+            "--atol",
+            "1e-14",
+        ])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -149,11 +158,26 @@ fn run_prints_the_final_state_and_rejects_unknown_names() {
     assert!((y3 - 0.999_999_979_166_505).abs() < 1e-10, "{out}");
     assert!(out.contains("steps "), "{out}");
     for (args, needle) in [
-        (&["run", "robertson", "--t-end", "1", "--integrator", "rk5"][..], "valid: euler, rk4"),
-        (&["run", "nope", "--t-end", "1"][..], "unknown model `nope`; valid:"),
-        (&["run", "quarter_car", "--t-end", "1", "--set", "m_z=3"][..], "unknown parameter `m_z`; valid: m_s"),
-        (&["run", "quarter_car", "--t-end", "1", "--integrator", "rk4"][..], "give --dt"),
-        (&["run", "quarter_car", "--t-end", "1", "--x0", "z_s"][..], "expected NAME=VALUE"),
+        (
+            &["run", "robertson", "--t-end", "1", "--integrator", "rk5"][..],
+            "valid: euler, rk4",
+        ),
+        (
+            &["run", "nope", "--t-end", "1"][..],
+            "unknown model `nope`; valid:",
+        ),
+        (
+            &["run", "quarter_car", "--t-end", "1", "--set", "m_z=3"][..],
+            "unknown parameter `m_z`; valid: m_s",
+        ),
+        (
+            &["run", "quarter_car", "--t-end", "1", "--integrator", "rk4"][..],
+            "give --dt",
+        ),
+        (
+            &["run", "quarter_car", "--t-end", "1", "--x0", "z_s"][..],
+            "expected NAME=VALUE",
+        ),
     ] {
         let o = symdyn().args(args).output().unwrap();
         assert!(!o.status.success());
@@ -162,5 +186,8 @@ fn run_prints_the_final_state_and_rejects_unknown_names() {
     }
     let o = symdyn().arg("models").output().unwrap();
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains("quarter_car") && out.contains("hires"), "{out}");
+    assert!(
+        out.contains("quarter_car") && out.contains("hires"),
+        "{out}"
+    );
 }

@@ -300,6 +300,10 @@ pub fn rules() -> Vec<Rewrite<Math, ConstFold>> {
         rw!("fourth"; "(* (powi ?a 2.0) (powi ?a 2.0))" => "(powi ?a 4.0)"),
         rw!("unfourth"; "(powi ?a 4.0)" => "(powi (powi ?a 2.0) 2.0)"),
         rw!("pow-half"; "(pow ?a 0.5)" => "(sqrt ?a)"),
+        rw!("pow-three-halves"; "(pow ?a 1.5)" => "(* ?a (sqrt ?a))"),
+        rw!("pow-two"; "(pow ?a 2.0)" => "(powi ?a 2.0)"),
+        rw!("pow-three"; "(pow ?a 3.0)" => "(powi ?a 3.0)"),
+        rw!("pow-minus-one"; "(pow ?a -1.0)" => "(/ 1.0 ?a)"),
         // Trigonometry, parity, abs/min/max.
         rw!("tan-sin-cos"; "(tan ?a)" => "(/ (sin ?a) (cos ?a))"),
         rw!("sin-cos-tan"; "(/ (sin ?a) (cos ?a))" => "(tan ?a)"),
