@@ -1,6 +1,7 @@
 //! Integrators: steps per second on quarter_car and van_der_pol; work-precision (time
-//! for a whole solve against the achieved error) on HIRES and Robertson; and Dopri5
-//! side by side with the peer crate `ode_solvers` on the same generated rhs.
+//! for a whole solve against the achieved error) on HIRES and Robertson, with the peer
+//! `diffsol` (BDF, TR-BDF2) side by side; and Dopri5 against `ode_solvers`' Dopri5, all on
+//! the same generated rhs and Jacobian.
 //!
 //! The achieved errors are printed to stderr when the benches start.
 
@@ -127,6 +128,59 @@ macro_rules! work_precision {
                 g.bench_function(format!("{method}/rtol={rtol:e}"), |b| {
                     b.iter(|| run(&mut sys))
                 });
+            }
+            // The peer, diffsol (BDF and TR-BDF2, nalgebra backend), on the same generated
+            // rhs and Jacobian.
+            let problem = diffsol::OdeBuilder::<diffsol::NalgebraMat<f64>>::new()
+                .rtol(rtol)
+                .atol([rtol * $atol_factor; $m::N_STATES])
+                .rhs_implicit(
+                    |x, _p, t, y| {
+                        let a: [f64; $m::N_STATES] = std::array::from_fn(|i| x[i]);
+                        let mut d = [0.0; $m::N_STATES];
+                        $m::rhs(t, &a, &[], &$m::Params::default(), &mut d);
+                        for i in 0..$m::N_STATES {
+                            y[i] = d[i];
+                        }
+                    },
+                    |x, _p, t, v, y| {
+                        let a: [f64; $m::N_STATES] = std::array::from_fn(|i| x[i]);
+                        let mut j = [[0.0; $m::N_STATES]; $m::N_STATES];
+                        $m::jacobian(t, &a, &[], &$m::Params::default(), &mut j);
+                        for i in 0..$m::N_STATES {
+                            y[i] = (0..$m::N_STATES).map(|k| j[i][k] * v[k]).sum();
+                        }
+                    },
+                )
+                .init(
+                    |_p, _t, y| {
+                        for i in 0..$m::N_STATES {
+                            y[i] = $m::X0[i];
+                        }
+                    },
+                    $m::N_STATES,
+                )
+                .build()
+                .unwrap();
+            for peer in ["diffsol_bdf", "diffsol_tr_bdf2"] {
+                let run = || -> [f64; $m::N_STATES] {
+                    use diffsol::OdeSolverMethod;
+                    type Ls = diffsol::NalgebraLU<f64>;
+                    let (ys, ts, _) = if peer == "diffsol_bdf" {
+                        problem.bdf::<Ls>().unwrap().solve($t_end).unwrap()
+                    } else {
+                        problem.tr_bdf2::<Ls>().unwrap().solve($t_end).unwrap()
+                    };
+                    let n = ts.len() - 1;
+                    std::array::from_fn(|i| ys[(i, n)])
+                };
+                let x = run();
+                eprintln!(
+                    "{} {peer} rtol {rtol:e}: error {:.2e}",
+                    stringify!($m),
+                    max_rel(&x, &reference, $floor)
+                );
+                g.bench_function(format!("{peer}/rtol={rtol:e}"), |b| b.iter(run));
             }
         }
         g.finish();

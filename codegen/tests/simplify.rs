@@ -123,19 +123,16 @@ fn build(g: &mut Graph, e: &E) -> Id {
     }
 }
 
-/// Largest magnitude of the original's intermediate values at `x` (only the taken
-/// branches), and whether all of them are within the contract's range.
+/// Largest magnitude of the original's intermediate values at `x` (evaluated each on its
+/// own, so both branches of selects count), and whether all of them are within the
+/// contract's range. An infinite intermediate at a point with a huge coordinate is an
+/// overflow (out of range); at moderate points it is a genuine error (a division by
+/// zero), which the contract covers.
 fn magnitude(g: &Graph, root: Id, x: &[f64]) -> (f64, bool) {
     let nodes = g.reachable(&[root]);
-    let vals = g.eval(
-        &nodes,
-        &Env {
-            t: 0.0,
-            x,
-            u: &[],
-            p: &[],
-        },
-    );
+    let env = Env { t: 0.0, x, u: &[], p: &[] };
+    let vals = g.eval(&nodes, &env);
+    let huge_input = x.iter().any(|v| v.abs() >= 1e50);
     let mut m: f64 = 0.0;
     let mut in_range = true;
     for v in vals {
@@ -144,6 +141,8 @@ fn magnitude(g: &Graph, root: Id, x: &[f64]) -> (f64, bool) {
             if v != 0.0 && !(1e-100..=1e100).contains(&v.abs()) {
                 in_range = false;
             }
+        } else if v.is_infinite() && huge_input {
+            in_range = false;
         }
     }
     (m, in_range)
@@ -198,12 +197,34 @@ fn points() -> impl Strategy<Value = Vec<[f64; 3]>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 2048, ..ProptestConfig::default() })]
+    // A fixed seed keeps CI reproducible; failures shrink into
+    // `tests/simplify.proptest-regressions` and are replayed first on every run.
+    #![proptest_config(ProptestConfig {
+        cases: 2048,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed_5d1),
+        failure_persistence: Some(Box::new(
+            proptest::test_runner::FileFailurePersistence::WithSource("proptest-regressions"),
+        )),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn simplification_keeps_values_and_errors(e in expr(), pts in points()) {
         check(&e, &pts)?;
     }
+}
+
+/// Shrunk failure kept as a regression case: `x2⁴ / (if x0 > -1 { x0 } else { x2 })` at
+/// x = (-1, 0, 1e90) overflows in the original (1e360) and not after `x⁴/x -> x³`: an
+/// overflow, outside the contract, which the magnitude check must exempt.
+#[test]
+fn regression_overflow_is_exempt() {
+    let e = E::Bin(
+        Op2::Div,
+        Box::new(E::Powi(Box::new(E::X(2)), 4)),
+        Box::new(E::Select(0, -1.0, Box::new(E::X(0)), Box::new(E::X(2)))),
+    );
+    check(&e, &[[-1.0, 0.0, 1e90], [0.5, 0.0, 2.0], [-1.0, 0.0, 0.0]]).unwrap();
 }
 
 #[test]
