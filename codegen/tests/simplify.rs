@@ -130,7 +130,12 @@ fn build(g: &mut Graph, e: &E) -> Id {
 /// zero), which the contract covers.
 fn magnitude(g: &Graph, root: Id, x: &[f64]) -> (f64, bool) {
     let nodes = g.reachable(&[root]);
-    let env = Env { t: 0.0, x, u: &[], p: &[] };
+    let env = Env {
+        t: 0.0,
+        x,
+        u: &[],
+        p: &[],
+    };
     let vals = g.eval(&nodes, &env);
     let huge_input = x.iter().any(|v| v.abs() >= 1e50);
     let mut m: f64 = 0.0;

@@ -1,0 +1,127 @@
+//! Tyre models (`model-spec/tires/`): free rolling, small-slip stiffnesses, friction
+//! limits and peaks against the published formulas, and no NaN or infinity anywhere in
+//! value or derivative over the whole slip and load range.
+
+use symdyn::models::{tyre_dugoff as dug, tyre_linear as lin, tyre_magic_formula as mf};
+
+/// Static load of a front tyre of the default sedan [N] (vehicle14.md).
+const FZ0: f64 = 4569.8;
+
+macro_rules! eval {
+    ($m:ident, $p:expr, $alpha:expr, $kappa:expr, $fz:expr) => {{
+        let u = [$alpha, $kappa, $fz];
+        let mut y = [0.0; 3];
+        $m::outputs(0.0, &[0.0; 3], &u, &$p, &mut y);
+        let mut b = [[0.0; 3]; 3];
+        $m::input_jacobian(0.0, &[0.0; 3], &u, &$p, &mut b);
+        (y, b)
+    }};
+}
+
+#[test]
+fn free_rolling_gives_no_longitudinal_force() {
+    for alpha in [-0.2, -0.01, 0.0, 0.03, 0.3] {
+        for fz in [0.0, 1000.0, FZ0, 9000.0] {
+            assert_eq!(eval!(lin, lin::Params::default(), alpha, 0.0, fz).0[0], 0.0);
+            assert_eq!(eval!(dug, dug::Params::default(), alpha, 0.0, fz).0[0], 0.0);
+            assert_eq!(eval!(mf, mf::Params::default(), alpha, 0.0, fz).0[0], 0.0);
+        }
+    }
+}
+
+#[test]
+fn small_slip_slopes_are_the_stiffnesses() {
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+    // Linear and Dugoff: C_alpha and C_kappa of the parameters.
+    let (_, b) = eval!(lin, lin::Params::default(), 0.0, 0.0, FZ0);
+    assert!(rel(b[1][0], 44000.0) < 1e-3 && rel(b[0][1], 80000.0) < 1e-3);
+    let (_, b) = eval!(dug, dug::Params::default(), 0.0, 0.0, FZ0);
+    assert!(rel(b[1][0], 44000.0) < 1e-3, "dugoff C_alpha {}", b[1][0]);
+    assert!(rel(b[0][1], 80000.0) < 1e-3, "dugoff C_kappa {}", b[0][1]);
+    // Magic Formula: BCD of the Bakker 1987 set, per degree and per percent.
+    let z = FZ0 / 1000.0;
+    let c_alpha = 1078.0 * (1.82 * (0.208 * z).atan()).sin() * 180.0 / std::f64::consts::PI;
+    let c_kappa = (49.6 * z * z + 226.0 * z) * (-0.069 * z).exp() * 100.0;
+    let (_, b) = eval!(mf, mf::Params::default(), 0.0, 0.0, FZ0);
+    assert!(
+        rel(b[1][0], c_alpha) < 1e-3,
+        "MF C_alpha {} vs {c_alpha}",
+        b[1][0]
+    );
+    assert!(
+        rel(b[0][1], c_kappa) < 1e-3,
+        "MF C_kappa {} vs {c_kappa}",
+        b[0][1]
+    );
+}
+
+#[test]
+fn forces_respect_friction_and_the_magic_formula_peaks_at_d() {
+    let p = dug::Params::default();
+    for i in 0..=60 {
+        let alpha = -0.6 + 0.02 * f64::from(i);
+        for kappa in [-0.9, -0.2, 0.0, 0.1, 1.0] {
+            let (y, _) = eval!(dug, p, alpha, kappa, FZ0);
+            let f = y[0].hypot(y[1]);
+            assert!(
+                f <= p.mu * FZ0 * (1.0 + 1e-12),
+                "dugoff |F| = {f} at {alpha}, {kappa}"
+            );
+        }
+    }
+    // Peak lateral force of the Magic Formula at 4 kN: D = a1 Fz^2 + a2 Fz (kN).
+    let d = -22.1 * 16.0 + 1011.0 * 4.0;
+    let peak = (0..=400)
+        .map(|i| eval!(mf, mf::Params::default(), 0.001 * f64::from(i), 0.0, 4000.0).0[1])
+        .fold(0.0, f64::max);
+    assert!((peak - d).abs() / d < 1e-3, "MF peak {peak} vs D {d}");
+    assert!((d / 4000.0 - 0.92).abs() < 0.01);
+}
+
+#[test]
+fn lift_off_gives_no_force() {
+    for alpha in [-0.3, 0.0, 0.2] {
+        for kappa in [-1.0, 0.0, 0.5] {
+            for y in [
+                eval!(lin, lin::Params::default(), alpha, kappa, 0.0).0,
+                eval!(dug, dug::Params::default(), alpha, kappa, 0.0).0,
+                eval!(mf, mf::Params::default(), alpha, kappa, 0.0).0,
+            ] {
+                assert!(y.iter().all(|v| *v == 0.0), "{y:?} at {alpha}, {kappa}");
+            }
+        }
+    }
+}
+
+#[test]
+fn no_nan_or_infinity_over_the_slip_and_load_range() {
+    let half_pi = std::f64::consts::FRAC_PI_2;
+    for i in 0..=40 {
+        let alpha = -half_pi + half_pi * f64::from(i) / 20.0;
+        for j in 0..=40 {
+            let kappa = -1.0 + 4.0 * f64::from(j) / 40.0;
+            for k in 0..=6 {
+                let fz = 3.0 * FZ0 * f64::from(k) / 6.0;
+                for (name, (y, b)) in [
+                    (
+                        "linear",
+                        eval!(lin, lin::Params::default(), alpha, kappa, fz),
+                    ),
+                    (
+                        "dugoff",
+                        eval!(dug, dug::Params::default(), alpha, kappa, fz),
+                    ),
+                    (
+                        "magic_formula",
+                        eval!(mf, mf::Params::default(), alpha, kappa, fz),
+                    ),
+                ] {
+                    assert!(
+                        y.iter().chain(b.iter().flatten()).all(|v| v.is_finite()),
+                        "{name}: {y:?} {b:?} at alpha {alpha}, kappa {kappa}, F_z {fz}"
+                    );
+                }
+            }
+        }
+    }
+}
