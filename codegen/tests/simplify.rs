@@ -206,7 +206,7 @@ proptest! {
     // `tests/simplify.proptest-regressions` and are replayed first on every run.
     #![proptest_config(ProptestConfig {
         cases: 2048,
-        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed_5d1),
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x05ee_d5d1),
         failure_persistence: Some(Box::new(
             proptest::test_runner::FileFailurePersistence::WithSource("proptest-regressions"),
         )),
