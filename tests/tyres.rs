@@ -2,7 +2,9 @@
 //! limits and peaks against the published formulas, and no NaN or infinity anywhere in
 //! value or derivative over the whole slip and load range.
 
-use symdyn::models::{tyre_dugoff as dug, tyre_linear as lin, tyre_magic_formula as mf};
+use symdyn::models::{
+    tyre_calspan as cal, tyre_dugoff as dug, tyre_linear as lin, tyre_magic_formula as mf,
+};
 
 /// Static load of a front tyre of the default sedan [N] (vehicle14.md).
 const FZ0: f64 = 4569.8;
@@ -25,6 +27,7 @@ fn free_rolling_gives_no_longitudinal_force() {
             assert_eq!(eval!(lin, lin::Params::default(), alpha, 0.0, fz).0[0], 0.0);
             assert_eq!(eval!(dug, dug::Params::default(), alpha, 0.0, fz).0[0], 0.0);
             assert_eq!(eval!(mf, mf::Params::default(), alpha, 0.0, fz).0[0], 0.0);
+            assert_eq!(eval!(cal, cal::Params::default(), alpha, 0.0, fz).0[0], 0.0);
         }
     }
 }
@@ -53,6 +56,21 @@ fn small_slip_slopes_are_the_stiffnesses() {
         "MF C_kappa {} vs {c_kappa}",
         b[0][1]
     );
+    // Calspan: C_alpha = A0 + A1 F_z - (A1/A2) F_z^2 (F_z in lb, lb/rad), C_kappa = 17.91 F_z.
+    let n_per_lb = 4.448_221_615_260_5;
+    let z = FZ0 / n_per_lb;
+    let c_alpha = (1068.0 + 11.3 * z - 11.3 / 2442.73 * z * z) * n_per_lb;
+    let (_, b) = eval!(cal, cal::Params::default(), 0.0, 0.0, FZ0);
+    assert!(
+        rel(b[1][0], c_alpha) < 1e-3,
+        "Calspan C_alpha {} vs {c_alpha}",
+        b[1][0]
+    );
+    assert!(
+        rel(b[0][1], 17.91 * FZ0) < 1e-3,
+        "Calspan C_kappa {}",
+        b[0][1]
+    );
 }
 
 #[test]
@@ -66,6 +84,13 @@ fn forces_respect_friction_and_the_magic_formula_peaks_at_d() {
             assert!(
                 f <= p.mu * FZ0 * (1.0 + 1e-12),
                 "dugoff |F| = {f} at {alpha}, {kappa}"
+            );
+            let pc = cal::Params::default();
+            let (y, _) = eval!(cal, pc, alpha, kappa, FZ0);
+            let f = y[0].hypot(y[1]);
+            assert!(
+                f <= pc.mu * FZ0 * (1.0 + 1e-12),
+                "calspan |F| = {f} at {alpha}, {kappa}"
             );
         }
     }
@@ -86,6 +111,7 @@ fn lift_off_gives_no_force() {
                 eval!(lin, lin::Params::default(), alpha, kappa, 0.0).0,
                 eval!(dug, dug::Params::default(), alpha, kappa, 0.0).0,
                 eval!(mf, mf::Params::default(), alpha, kappa, 0.0).0,
+                eval!(cal, cal::Params::default(), alpha, kappa, 0.0).0,
             ] {
                 assert!(y.iter().all(|v| *v == 0.0), "{y:?} at {alpha}, {kappa}");
             }
@@ -114,6 +140,10 @@ fn no_nan_or_infinity_over_the_slip_and_load_range() {
                     (
                         "magic_formula",
                         eval!(mf, mf::Params::default(), alpha, kappa, fz),
+                    ),
+                    (
+                        "calspan",
+                        eval!(cal, cal::Params::default(), alpha, kappa, fz),
                     ),
                 ] {
                     assert!(
