@@ -57,8 +57,11 @@ pub struct ModelItem {
     pub doc: String,
     /// Name.
     pub name: Ident,
-    /// Declarations, in source order.
+    /// Declarations, in source order (empty for a variant).
     pub decls: Vec<Decl>,
+    /// `model NAME = "body";`: a variant whose declarations are those of the model in
+    /// the body file, with the `fn`s of this file (e.g. its tyre) in scope.
+    pub template: Option<LitStr>,
 }
 
 /// The kind of a declaration.
@@ -262,6 +265,17 @@ fn parse_item(input: ParseStream, errors: &mut Vec<SyntaxError>) -> syn::Result<
     } else if input.peek(kw::model) {
         input.parse::<kw::model>()?;
         let name: Ident = input.parse()?;
+        if input.peek(Token![=]) {
+            input.parse::<Token![=]>()?;
+            let path: LitStr = input.parse()?;
+            input.parse::<Token![;]>()?;
+            return Ok(Item::Model(Box::new(ModelItem {
+                doc,
+                name,
+                decls: Vec::new(),
+                template: Some(path),
+            })));
+        }
         let body;
         syn::braced!(body in input);
         let inner: TokenStream = body.parse()?;
@@ -273,7 +287,12 @@ fn parse_item(input: ParseStream, errors: &mut Vec<SyntaxError>) -> syn::Result<
                 Err(e) => errors.push(locate(e.into(), &chunk)),
             }
         }
-        Ok(Item::Model(Box::new(ModelItem { doc, name, decls })))
+        Ok(Item::Model(Box::new(ModelItem {
+            doc,
+            name,
+            decls,
+            template: None,
+        })))
     } else if input.peek(Token![const]) {
         Ok(Item::Const(Box::new(parse_decl(input, attrs)?)))
     } else {

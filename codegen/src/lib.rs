@@ -307,9 +307,54 @@ fn finish(
         let spec_name = map.file(0).display.clone();
         let mut model = None;
         let mut parsed = None;
+        // A variant takes the declarations of the model in its body file.
+        let mut target: Option<(diag::FileId, &ast::ModelItem)> = None;
         if let Some(item) = models.first() {
+            match &item.template {
+                None => target = Some((0, item)),
+                Some(path) => {
+                    let body = std::path::Path::new(&map.file(0).path)
+                        .parent()
+                        .map(|d| d.join(path.value()))
+                        .and_then(|p| p.canonicalize().ok())
+                        .and_then(|p| map.find(&p));
+                    let found = body.and_then(|f| {
+                        files.iter().find(|pf| pf.id == f).and_then(|pf| {
+                            pf.items.iter().find_map(|i| match i {
+                                ast::Item::Model(m) if m.template.is_none() => Some((f, &**m)),
+                                _ => None,
+                            })
+                        })
+                    });
+                    match found {
+                        Some(t) => {
+                            lw.extra_visible = Some(0);
+                            target = Some(t);
+                        }
+                        None if body.is_some() => {
+                            let loc = Loc::of(&map, 0, path.span());
+                            lw.errors.push(Diagnostic::new(
+                                loc,
+                                format!(
+                                    "`{}` holds no `model` to take the declarations from",
+                                    path.value()
+                                ),
+                                "no model there",
+                            ));
+                        }
+                        // A missing file was reported by the loader.
+                        None => {}
+                    }
+                }
+            }
+        }
+        if let (Some(item), Some((tfile, tm))) = (models.first(), target) {
             let mut g = Graph::new(true);
-            if let Some(l) = lw.model(0, item, &mut g) {
+            if let Some(mut l) = lw.model(tfile, tm, &mut g) {
+                l.name = item.name.to_string();
+                if !item.doc.is_empty() {
+                    l.doc = format!("{}\n\n{}", item.doc, l.doc);
+                }
                 let mut m = Model::new(l, spec_name.clone());
                 if !opts.no_egg {
                     m.simplify(&opts.limits);
@@ -317,7 +362,8 @@ fn finish(
                 model = Some(m);
                 if opts.parsed_counts {
                     let mut raw = Graph::new(false);
-                    if let Some(l) = lw.model(0, item, &mut raw) {
+                    if let Some(mut l) = lw.model(tfile, tm, &mut raw) {
+                        l.name = item.name.to_string();
                         parsed = Some(Model::new(l, spec_name));
                     }
                 }

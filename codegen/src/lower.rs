@@ -124,7 +124,11 @@ fn load_text(
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mut uses = Vec::new();
     for item in &items {
-        let Item::Use(lit) = item else { continue };
+        let lit = match item {
+            Item::Use(lit) => lit,
+            Item::Model(m) if m.template.is_some() => m.template.as_ref().expect("checked"),
+            _ => continue,
+        };
         let loc = Loc::of(map, id, lit.span());
         let target = dir.join(lit.value());
         let Ok(canon) = target.canonicalize() else {
@@ -291,6 +295,9 @@ pub struct Lowerer<'a> {
     cg: Graph,
     // Per-model state.
     model: Option<ModelScope<'a>>,
+    /// For a variant (`model NAME = "body";`): the variant's file, whose fns and consts
+    /// the body sees as well.
+    pub extra_visible: Option<FileId>,
 }
 
 struct ModelScope<'a> {
@@ -313,6 +320,7 @@ impl<'a> Lowerer<'a> {
             fn_stack: Vec::new(),
             cg: Graph::new(true),
             model: None,
+            extra_visible: None,
         };
         let mut first: HashMap<String, Loc> = HashMap::new();
         for f in files {
@@ -1015,7 +1023,8 @@ impl<'a> Lowerer<'a> {
     }
 
     fn is_visible(&self, from: FileId, to: FileId) -> bool {
-        self.visible.get(&from).is_some_and(|s| s.contains(&to))
+        let sees = |f: FileId| self.visible.get(&f).is_some_and(|s| s.contains(&to));
+        sees(from) || self.extra_visible.is_some_and(sees)
     }
 
     fn not_visible(&mut self, from: FileId, ident: &Ident, to: FileId) {

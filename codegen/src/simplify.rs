@@ -14,9 +14,10 @@
 //! distribution) are admitted: the contract is stated for values whose intermediate
 //! results stay below the overflow threshold.
 //!
-//! Extraction is greedy over the DAG: the cost of an e-class is the summed cost of the
-//! distinct e-classes its best term uses, so a sub-term used twice is paid once. Costs
-//! are the measured weights of [`crate::stats::weight`]. The result is kept only if it is
+//! Extraction accounts for sharing: a bottom-up tree-cost choice per e-class, then a
+//! local search whose objective is the cost of the distinct e-classes the whole artifact
+//! uses, so a sub-term used twice is paid once. Costs are the measured weights of
+//! [`crate::stats::weight`]. The result is kept only if it is
 //! no more expensive than the input; saturation is bounded by node, iteration and time
 //! limits, and the `deterministic` feature of egg makes the output reproducible.
 
@@ -342,8 +343,8 @@ pub struct Limits {
 impl Default for Limits {
     fn default() -> Self {
         Limits {
-            nodes: 20_000,
-            iters: 12,
+            nodes: 10_000,
+            iters: 8,
             time: Duration::from_secs(10),
         }
     }
@@ -389,107 +390,100 @@ fn node_cost(m: &Math, eg: &EG) -> u64 {
     (stats::weight(kind) * 100.0).round() as u64
 }
 
-/// Greedy DAG extraction: for every e-class, the e-node whose term uses the cheapest set
-/// of distinct e-classes (shared sub-terms counted once).
-fn extract(eg: &EG) -> HashMap<EId, Math> {
-    let mut classes: Vec<EId> = eg.classes().map(|c| c.id).collect();
-    classes.sort();
-    let mut best: HashMap<EId, (u64, BTreeMap<EId, u64>, Math)> = HashMap::new();
-    loop {
-        let mut changed = false;
-        for &cid in &classes {
-            for node in &eg[cid].nodes {
-                let children = egg::Language::children(node);
-                if children.iter().any(|c| !best.contains_key(&eg.find(*c))) {
-                    continue;
-                }
-                let mut set: BTreeMap<EId, u64> = BTreeMap::new();
-                let mut cyclic = false;
-                for c in children {
-                    let c = eg.find(*c);
-                    if c == cid {
-                        cyclic = true;
-                        break;
-                    }
-                    let (_, s, _) = &best[&c];
-                    if s.contains_key(&cid) {
-                        cyclic = true;
-                        break;
-                    }
-                    for (k, v) in s {
-                        set.insert(*k, *v);
-                    }
-                }
-                if cyclic {
-                    continue;
-                }
-                set.insert(cid, node_cost(node, eg));
-                let total: u64 = set.values().sum();
-                let better = match best.get(&cid) {
-                    None => true,
-                    Some((t, _, _)) => total < *t,
-                };
-                if better {
-                    best.insert(cid, (total, set, node.clone()));
-                    changed = true;
-                }
-            }
-        }
-        if !changed {
-            break;
-        }
-    }
-    best.into_iter().map(|(k, (_, _, n))| (k, n)).collect()
+/// Tree-cost extraction (egg's `Extractor`): fast, bottom-up, blind to sharing; the
+/// local search of [`improve`] then optimises the shared cost.
+struct TreeCost<'a> {
+    eg: &'a EG,
 }
 
-/// The summed cost of the e-classes reachable from `roots` under `choice`, and those
-/// classes; `None` when the choice is cyclic.
-fn global_cost(eg: &EG, roots: &[EId], choice: &HashMap<EId, Math>) -> Option<(u64, Vec<EId>)> {
-    // 0 = unvisited, 1 = on the stack, 2 = done.
-    let mut state: HashMap<EId, u8> = HashMap::new();
-    let mut order = Vec::new();
-    let mut cost = 0;
+impl egg::CostFunction<Math> for TreeCost<'_> {
+    type Cost = u64;
+    fn cost<C>(&mut self, enode: &Math, mut costs: C) -> u64
+    where
+        C: FnMut(EId) -> u64,
+    {
+        let own = node_cost(enode, self.eg);
+        egg::Language::fold(enode, own, |sum, id| sum.saturating_add(costs(id)))
+    }
+}
+
+/// The chosen e-node of every e-class.
+fn extract(eg: &EG) -> HashMap<EId, Math> {
+    let ex = egg::Extractor::new(eg, TreeCost { eg });
+    eg.classes()
+        .map(|c| (c.id, ex.find_best_node(c.id).clone()))
+        .collect()
+}
+
+/// The summed cost of the e-classes reachable from `roots` under `choice` (indexed by
+/// e-class id), and those classes; `None` when the choice is cyclic. `state` is scratch
+/// space of the same length (0 = unvisited, 1 = on the stack, 2 = done).
+fn global_cost(
+    eg: &EG,
+    roots: &[EId],
+    choice: &[Option<Math>],
+    state: &mut [u8],
+    order: &mut Vec<EId>,
+) -> Option<u64> {
+    state.fill(0);
+    order.clear();
+    let mut cost = 0u64;
     let mut stack: Vec<(EId, bool)> = roots.iter().rev().map(|r| (eg.find(*r), false)).collect();
     while let Some((c, expanded)) = stack.pop() {
+        let ci = usize::from(c);
         if expanded {
-            state.insert(c, 2);
+            state[ci] = 2;
             order.push(c);
             continue;
         }
-        match state.get(&c) {
-            Some(2) => continue,
-            Some(1) => return None,
+        match state[ci] {
+            2 => continue,
+            1 => return None,
             _ => {}
         }
-        state.insert(c, 1);
-        let node = choice.get(&c)?;
+        state[ci] = 1;
+        let node = choice[ci].as_ref()?;
         cost += node_cost(node, eg);
         stack.push((c, true));
         for k in egg::Language::children(node) {
             let k = eg.find(*k);
-            match state.get(&k) {
-                Some(2) => {}
-                Some(1) => return None,
+            match state[usize::from(k)] {
+                2 => {}
+                1 => return None,
                 _ => stack.push((k, false)),
             }
         }
     }
-    Some((cost, order))
+    Some(cost)
 }
 
-/// Local search on top of the greedy choice, judged by the global (shared) cost: for each
-/// e-class `r`, switch every class of the solution that has an alternative using `r` to
-/// that alternative at once, and keep the move if the whole solution got cheaper. This
-/// finds what per-class greedy cannot, e.g. one reciprocal shared by many divisions.
+/// Local search on top of the per-class choice, judged by the global (shared) cost: for
+/// each e-class `r`, switch every class of the solution that has an alternative using `r`
+/// to that alternative at once, and keep the move if the whole solution got cheaper. This
+/// finds what a per-class choice cannot, e.g. one reciprocal shared by many divisions.
 fn improve(eg: &EG, roots: &[EId], choice: &mut HashMap<EId, Math>) {
-    let Some((mut best, mut reach)) = global_cost(eg, roots, choice) else {
+    let len = eg
+        .classes()
+        .map(|c| usize::from(c.id))
+        .max()
+        .map_or(0, |m| m + 1);
+    let mut dense: Vec<Option<Math>> = vec![None; len];
+    for (k, v) in choice.iter() {
+        dense[usize::from(*k)] = Some(v.clone());
+    }
+    let mut state = vec![0u8; len];
+    let mut reach = Vec::new();
+    let Some(mut best) = global_cost(eg, roots, &dense, &mut state, &mut reach) else {
         return;
     };
-    for _pass in 0..4 {
+    let mut trial_order = Vec::new();
+    for _pass in 0..3 {
         let mut improved = false;
         let mut users: BTreeMap<EId, BTreeMap<EId, Math>> = BTreeMap::new();
         for &u in &reach {
-            let current = &choice[&u];
+            let current = dense[usize::from(u)]
+                .as_ref()
+                .expect("reachable classes are chosen");
             for n in &eg[u].nodes {
                 if n == current {
                     continue;
@@ -507,25 +501,33 @@ fn improve(eg: &EG, roots: &[EId], choice: &mut HashMap<EId, Math>) {
             }
         }
         for switches in users.values() {
-            let saved: Vec<(EId, Math)> = switches
+            let saved: Vec<(usize, Option<Math>)> = switches
                 .iter()
-                .map(|(u, n)| (*u, choice.insert(*u, n.clone()).expect("chosen")))
+                .map(|(u, n)| {
+                    let ui = usize::from(*u);
+                    (ui, dense[ui].replace(n.clone()))
+                })
                 .collect();
-            match global_cost(eg, roots, choice) {
-                Some((c, r)) if c < best => {
+            match global_cost(eg, roots, &dense, &mut state, &mut trial_order) {
+                Some(c) if c < best => {
                     best = c;
-                    reach = r;
+                    std::mem::swap(&mut reach, &mut trial_order);
                     improved = true;
                 }
                 _ => {
-                    for (u, n) in saved {
-                        choice.insert(u, n);
+                    for (ui, n) in saved {
+                        dense[ui] = n;
                     }
                 }
             }
         }
         if !improved {
             break;
+        }
+    }
+    for (i, n) in dense.into_iter().enumerate() {
+        if let Some(n) = n {
+            choice.insert(EId::from(i), n);
         }
     }
 }
@@ -561,6 +563,8 @@ pub fn simplify(g: &Graph, roots: &[Id], limits: &Limits) -> (Graph, Vec<Id>, Re
     }
     let eroots: Vec<EId> = roots.iter().map(|r| map[r]).collect();
     let cost_in = cost_of(g, roots);
+    let trace = std::env::var_os("SYMDYN_TRACE").is_some();
+    let t0 = std::time::Instant::now();
     let runner = Runner::default()
         .with_egraph(eg)
         .with_node_limit(limits.nodes)
@@ -579,8 +583,19 @@ pub fn simplify(g: &Graph, roots: &[Id], limits: &Limits) -> (Graph, Vec<Id>, Re
         return (g.clone(), roots.to_vec(), report);
     }
     let eg = &runner.egraph;
+    let t1 = std::time::Instant::now();
     let mut choice = extract(eg);
+    let t2 = std::time::Instant::now();
     improve(eg, &eroots, &mut choice);
+    if trace {
+        eprintln!(
+            "egg: saturate {:?}, extract {:?}, improve {:?}, {} e-nodes",
+            t1 - t0,
+            t2 - t1,
+            t2.elapsed(),
+            eg.total_number_of_nodes()
+        );
+    }
     let mut out = Graph::new(true);
     let mut memo: HashMap<EId, Id> = HashMap::new();
     let mut new_roots = Vec::new();

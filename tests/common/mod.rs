@@ -54,11 +54,12 @@ pub fn point(rng: &mut StdRng, info: &ModelInfo, range: f64) -> Point {
     }
 }
 
-/// Central finite difference of `rhs` w.r.t. component `j` of `v` (x or u).
-fn fd(info: &ModelInfo, pt: &Point, j: usize, wrt_input: bool) -> Vec<f64> {
+/// Central finite difference of `rhs` w.r.t. component `j` of `v` (x or u), with the
+/// rounding error it carries per component (a few ulps of |f| over the step).
+fn fd(info: &ModelInfo, pt: &Point, j: usize, wrt_input: bool) -> (Vec<f64>, Vec<f64>) {
     let n = info.n_states();
     let base = if wrt_input { pt.u[j] } else { pt.x[j] };
-    let h = 1e-6 * base.abs().max(1.0);
+    let h = 1e-5 * base.abs().max(1.0);
     let eval = |v: f64| {
         let (mut x, mut u) = (pt.x.clone(), pt.u.clone());
         if wrt_input {
@@ -73,7 +74,13 @@ fn fd(info: &ModelInfo, pt: &Point, j: usize, wrt_input: bool) -> Vec<f64> {
     let (fp, fm) = (eval(base + h), eval(base - h));
     // The step actually taken, after rounding of base +- h.
     let h2 = (base + h) - (base - h);
-    fp.iter().zip(&fm).map(|(a, b)| (a - b) / h2).collect()
+    let d = fp.iter().zip(&fm).map(|(a, b)| (a - b) / h2).collect();
+    let noise = fp
+        .iter()
+        .zip(&fm)
+        .map(|(a, b)| 8.0 * f64::EPSILON * a.abs().max(b.abs()) / h2)
+        .collect();
+    (d, noise)
 }
 
 /// Checks one generated model against its IR at `points` random points:
@@ -203,13 +210,15 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
         let mut report = String::new();
         for (wrt_input, cols, mat) in [(false, n, &jac), (true, m, &b)] {
             for j in 0..cols {
-                let col = fd(info, &pt, j, wrt_input);
+                let (col, noise) = fd(info, &pt, j, wrt_input);
                 for i in 0..n {
                     let a = mat[i * cols + j];
                     let row_scale = (0..cols)
                         .map(|k| mat[i * cols + k].abs())
                         .fold(0.0, f64::max);
-                    if !close(a, col[i], 1e-6, 1e-3 * row_scale + 1e-9) {
+                    if !((a - col[i]).abs() <= noise[i]
+                        || close(a, col[i], 1e-6, 1e-3 * row_scale + 1e-9))
+                    {
                         ok = false;
                         report = format!(
                             "{}: d rhs[{i}] / d {}[{j}] = {a} but finite differences give {} at x = {:?}, u = {:?}",

@@ -118,8 +118,8 @@ pub fn rhs(
     let w10 = 0.9 * w9;
     let w11 = f64::acos(w10);
     let w12 = w8 + w11;
-    let w13 = x[0] * (-0.3141592653589793);
-    let w14 = f64::atan(x[1]);
+    let w13 = f64::atan(x[1]);
+    let w14 = w12 + w13;
     let w15 = f64::sinh(w3);
     let w16 = x[3] * 0.3;
     let w17 = f64::cosh(w16);
@@ -128,12 +128,12 @@ pub fn rhs(
     let w20 = w18 + w19;
     let w21 = w20 * u[0];
     let w22 = w14 + w21;
-    let w23 = w13 + w22;
-    let w24 = w12 + w23;
+    let w23 = x[0] * 0.3141592653589793;
+    let w24 = w22 - w23;
     let w25 = x[0] * x[0];
     let w26 = x[1] * x[1];
-    let w27 = w26 + 1.0;
-    let w28 = w25 + w27;
+    let w27 = w25 + w26;
+    let w28 = w27 + 1.0;
     let w29 = f64::ln(w28);
     let w30 = f64::log10(w28);
     let w31 = w29 + w30;
@@ -151,12 +151,12 @@ pub fn rhs(
     let w43 = f64::hypot(x[2], w42);
     let w44 = w41 + w43;
     let w45 = w35 + w44;
-    let w46 = x[2] > 0.0;
-    let w47 = if w46 { f64::sqrt(x[2]) } else { 0.0 };
-    let w48 = x[0] + x[1];
-    let w49 = w48 * (-0.5);
-    let w50 = w47 + w49;
-    let w51 = w45 + w50;
+    let w46 = x[0] + x[1];
+    let w47 = 0.5 * w46;
+    let w48 = w45 - w47;
+    let w49 = x[2] > 0.0;
+    let w50 = if w49 { f64::sqrt(x[2]) } else { 0.0 };
+    let w51 = w48 + w50;
     let w52 = f64::powf(w28, p.a);
     let w53 = f64::powf(w28, p.b);
     let w54 = w52 + w53;
@@ -184,9 +184,9 @@ pub fn rhs(
     let w76 = f64::max(x[0], p.b);
     let w77 = f64::min(w76, p.a);
     let w78 = w75 + w77;
-    let w79 = u[0] * u[1];
-    let w80 = w78 + w79;
-    let w81 = w62 + w80;
+    let w79 = w62 + w78;
+    let w80 = u[0] * u[1];
+    let w81 = w79 + w80;
     let w82 = x[0] > 0.0;
     let w83 = x[1] < 0.0;
     let w84 = w82 && w83;
@@ -194,7 +194,7 @@ pub fn rhs(
     let w86 = !w85;
     let w87 = w84 || w86;
     let w89 = if w87 {
-        w48
+        w46
     } else {
         let w88 = x[0] == x[1];
         if w88 { x[0] - x[1] } else { x[2] - x[3] }
@@ -228,37 +228,37 @@ pub fn jacobian(
     let w1 = f64::cos(x[0]);
     let w2 = w0 * w1;
     let w3 = f64::tanh(x[0]);
-    let w4 = w3 * 0.9;
-    let w5 = w3 * w4;
-    let w6 = w5 + (-0.9);
-    let w7 = w4 * w4;
+    let w4 = f64::powi(w3, 2);
+    let w5 = 0.9 * w4;
+    let w6 = 0.9 - w5;
+    let w7 = 0.9 * w5;
     let w8 = 1.0 - w7;
     let w9 = f64::sqrt(w8);
     let w10 = w6 / w9;
-    let w11 = (-0.3141592653589793) + w10;
-    let w12 = w2 + w11;
-    let w13 = f64::powi(x[1], 2);
+    let w11 = w2 - w10;
+    let w12 = w11 + (-0.3141592653589793);
+    let w13 = x[1] * x[1];
     let w14 = 1.0 + w13;
     let w15 = 1.0 / w14;
-    let w16 = f64::tanh(x[1]);
-    let w17 = w16 * w16;
-    let w18 = 1.0 - w17;
-    let w19 = u[0] * w18;
-    let w20 = w15 + w19;
-    let w21 = f64::sin(x[0]);
-    let w22 = f64::sin(x[1]);
-    let w23 = w21 * w22;
-    let w24 = w20 - w23;
+    let w16 = f64::sin(x[0]);
+    let w17 = f64::sin(x[1]);
+    let w18 = w16 * w17;
+    let w19 = w15 - w18;
+    let w20 = f64::tanh(x[1]);
+    let w21 = f64::powi(w20, 2);
+    let w22 = 1.0 - w21;
+    let w23 = u[0] * w22;
+    let w24 = w19 + w23;
     let w25 = 0.5 * x[2];
     let w26 = f64::tan(w25);
-    let w27 = w26 * w26;
+    let w27 = f64::powi(w26, 2);
     let w28 = 1.0 + w27;
     let w29 = f64::cosh(w25);
     let w30 = u[0] * w29;
     let w31 = w28 + w30;
     let w32 = 0.5 * w31;
     let w33 = f64::tanh(x[3]);
-    let w34 = w33 * w33;
+    let w34 = f64::powi(w33, 2);
     let w35 = 1.0 - w34;
     let w36 = f64::sqrt(w35);
     let w37 = w35 / w36;
@@ -268,164 +268,162 @@ pub fn jacobian(
     let w41 = u[0] * w40;
     let w42 = w37 + w41;
     let w43 = x[0] + x[0];
-    let w44 = (-0.5) - w43;
-    let w45 = x[0] * x[0];
-    let w46 = w13 + w45;
-    let w47 = 1.0 + w46;
-    let w48 = 1.0 / w47;
-    let w49 = w47 * 2.302585092994046;
-    let w50 = 1.0 / w49;
-    let w51 = w48 + w50;
-    let w52 = f64::exp(w47);
-    let w53 = w52 / w52;
-    let w54 = w51 + w53;
-    let w55 = f64::powi(w47, 2);
-    let w56 = w13 + w55;
-    let w57 = 1.0 / w56;
-    let w58 = x[1] * w57;
-    let w59 = w54 - w58;
-    let w60 = w43 * w59;
-    let w61 = x[3] + 4.0;
-    let w62 = w61 * w61;
-    let w63 = w45 + w62;
-    let w64 = 1.0 / w63;
-    let w65 = w61 * w64;
-    let w66 = f64::hypot(x[0], 1.0);
-    let w67 = x[0] / w66;
-    let w68 = w65 + w67;
-    let w69 = w60 + w68;
-    let w70 = w44 + w69;
-    let w71 = x[1] + x[1];
-    let w72 = w54 * w71;
-    let w73 = x[1] * w71;
-    let w74 = w47 - w73;
-    let w75 = w57 * w74;
+    let w44 = x[0] * x[0];
+    let w45 = w13 + w44;
+    let w46 = 1.0 + w45;
+    let w47 = 1.0 / w46;
+    let w48 = w46 * 2.302585092994046;
+    let w49 = 1.0 / w48;
+    let w50 = w47 + w49;
+    let w51 = f64::exp(w46);
+    let w52 = w51 / w51;
+    let w53 = w50 + w52;
+    let w54 = w46 * w46;
+    let w55 = w13 + w54;
+    let w56 = x[1] / w55;
+    let w57 = w53 - w56;
+    let w58 = w43 * w57;
+    let w59 = x[3] + 4.0;
+    let w60 = f64::powi(w59, 2);
+    let w61 = w44 + w60;
+    let w62 = 1.0 / w61;
+    let w63 = w59 * w62;
+    let w64 = f64::hypot(x[0], 1.0);
+    let w65 = x[0] / w64;
+    let w66 = w63 + w65;
+    let w67 = w58 + w66;
+    let w68 = w67 - w43;
+    let w69 = (-0.5) + w68;
+    let w70 = x[1] + x[1];
+    let w71 = w53 * w70;
+    let w72 = w71 - w70;
+    let w73 = x[1] * w70;
+    let w74 = w46 - w73;
+    let w75 = w74 / w55;
     let w76 = w72 + w75;
     let w77 = (-0.5) + w76;
-    let w78 = w77 - w71;
-    let w79 = 0.5 + x[3];
-    let w80 = f64::hypot(x[2], w79);
-    let w81 = 1.0 / w80;
-    let w82 = x[2] * w81;
-    let w83 = x[2] > 0.0;
-    let w86 = if w83 {
-        let w84 = f64::sqrt(x[2]);
-        let w85 = w84 * 2.0;
-        1.0 / w85
+    let w78 = 0.5 + x[3];
+    let w79 = f64::hypot(x[2], w78);
+    let w80 = 1.0 / w79;
+    let w81 = x[2] * w80;
+    let w82 = x[2] > 0.0;
+    let w85 = if w82 {
+        let w83 = f64::sqrt(x[2]);
+        let w84 = w83 * 2.0;
+        1.0 / w84
     } else {
         0.0
     };
-    let w87 = w82 + w86;
-    let w88 = w79 * w81;
-    let w89 = x[0] * w64;
-    let w90 = w88 - w89;
-    let w91 = p.a + (-1.0);
-    let w92 = f64::powf(w47, w91);
-    let w93 = p.a * w92;
-    let w94 = (-1.0) + p.b;
-    let w95 = f64::powf(w47, w94);
-    let w96 = p.b * w95;
-    let w97 = w93 + w96;
-    let w98 = w97 + w97;
-    let w99 = x[0] * 3.0;
+    let w86 = w81 + w85;
+    let w87 = w78 * w80;
+    let w88 = x[0] * w62;
+    let w89 = w87 - w88;
+    let w90 = p.a + (-1.0);
+    let w91 = f64::powf(w46, w90);
+    let w92 = p.a * w91;
+    let w93 = (-1.0) + p.b;
+    let w94 = f64::powf(w46, w93);
+    let w95 = p.b * w94;
+    let w96 = w92 + w95;
+    let w97 = x[0] * 0.02;
+    let w98 = w96 * w97;
+    let w99 = w44 * 0.03;
     let w100 = w98 + w99;
-    let w101 = x[0] * w100;
-    let w102 = 0.01 * w101;
-    let w103 = x[0] >= 0.0;
-    let w104 = if w103 { 1.0 } else { (-1.0) };
-    let w105 = x[0] <= x[1];
-    let w106 = if w105 { 1.0 } else { 0.0 };
-    let w107 = w104 + w106;
-    let w108 = f64::max(x[0], p.b);
-    let w109 = w108 <= p.a;
-    let w111 = if w109 {
-        let w110 = x[0] >= p.b;
-        if w110 { 1.0 } else { 0.0 }
+    let w101 = x[0] >= 0.0;
+    let w102 = if w101 { 1.0 } else { (-1.0) };
+    let w103 = x[0] <= x[1];
+    let w104 = if w103 { 1.0 } else { 0.0 };
+    let w105 = w102 + w104;
+    let w106 = f64::max(x[0], p.b);
+    let w107 = w106 <= p.a;
+    let w109 = if w107 {
+        let w108 = x[0] >= p.b;
+        if w108 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let w112 = w107 + w111;
-    let w113 = w102 + w112;
-    let w114 = w71 * w97;
-    let w115 = f64::powi(x[1], -2);
-    let w116 = w115 <= 10.0;
-    let w118 = if w116 {
-        let w117 = f64::powi(x[1], -3);
-        (-2.0) * w117
+    let w110 = w105 + w109;
+    let w111 = w100 + w110;
+    let w112 = w70 * w96;
+    let w113 = f64::powi(x[1], -2);
+    let w114 = w113 <= 10.0;
+    let w116 = if w114 {
+        let w115 = f64::powi(x[1], -3);
+        (-2.0) * w115
     } else {
         0.0
     };
-    let w119 = w114 + w118;
-    let w120 = 0.01 * w119;
-    let w121 = x[1] >= 0.0;
-    let w122 = if w121 { 1.0 } else { (-1.0) };
-    let w123 = if w105 { 0.0 } else { 1.0 };
-    let w124 = w122 + w123;
-    let w125 = w120 + w124;
-    let w126 = x[2] >= x[3];
-    let w127 = if w126 { 1.0 } else { 0.0 };
-    let w128 = if w126 { 0.0 } else { 1.0 };
-    let w129 = f64::max(x[3], (-0.5));
-    let w130 = w129 <= 0.5;
-    let w132 = if w130 {
-        let w131 = x[3] >= (-0.5);
-        if w131 { 1.0 } else { 0.0 }
+    let w117 = w112 + w116;
+    let w118 = 0.01 * w117;
+    let w119 = x[1] >= 0.0;
+    let w120 = if w119 { 1.0 } else { (-1.0) };
+    let w121 = if w103 { 0.0 } else { 1.0 };
+    let w122 = w120 + w121;
+    let w123 = w118 + w122;
+    let w124 = x[2] >= x[3];
+    let w125 = if w124 { 1.0 } else { 0.0 };
+    let w126 = if w124 { 0.0 } else { 1.0 };
+    let w127 = f64::max(x[3], (-0.5));
+    let w128 = w127 <= 0.5;
+    let w130 = if w128 {
+        let w129 = x[3] >= (-0.5);
+        if w129 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let w133 = w128 + w132;
-    let w134 = x[0] > 0.0;
-    let w135 = x[1] < 0.0;
-    let w136 = w134 && w135;
-    let w137 = !w126;
-    let w138 = w136 || w137;
-    let w140 = if w138 {
+    let w131 = w126 + w130;
+    let w132 = x[0] > 0.0;
+    let w133 = x[1] < 0.0;
+    let w134 = w132 && w133;
+    let w135 = !w124;
+    let w136 = w134 || w135;
+    let w138 = if w136 {
         1.0
     } else {
-        let w139 = x[1] == x[0];
-        if w139 { 1.0 } else { 0.0 }
+        let w137 = x[1] == x[0];
+        if w137 { 1.0 } else { 0.0 }
     };
-    let w141 = x[0] * 18.0;
-    let w142 = w140 + w141;
-    let w144 = if w138 {
+    let w139 = x[0] * 18.0;
+    let w140 = w138 + w139;
+    let w142 = if w136 {
         1.0
+    } else {
+        let w141 = x[1] == x[0];
+        if w141 { (-1.0) } else { 0.0 }
+    };
+    let w144 = if w136 {
+        0.0
     } else {
         let w143 = x[1] == x[0];
-        if w143 { (-1.0) } else { 0.0 }
+        if w143 { 0.0 } else { 1.0 }
     };
-    let w146 = if w138 {
+    let w146 = if w136 {
         0.0
     } else {
         let w145 = x[1] == x[0];
-        if w145 { 0.0 } else { 1.0 }
+        if w145 { 0.0 } else { (-1.0) }
     };
-    let w148 = if w138 {
-        0.0
-    } else {
-        let w147 = x[1] == x[0];
-        if w147 { 0.0 } else { (-1.0) }
-    };
-    let w149 = x[3] * 4.0;
-    let w150 = f64::abs(w149);
-    let w151 = w150 < 1.0;
-    let w152 = if w151 { 4.0 } else { 0.0 };
-    let w153 = w148 + w152;
+    let w147 = x[3] * 4.0;
+    let w148 = f64::abs(w147);
+    let w149 = w148 < 1.0;
+    let w150 = if w149 { 4.0 } else { 0.0 };
+    let w151 = w146 + w150;
     jac[0][0] = w12;
     jac[0][1] = w24;
     jac[0][2] = w32;
     jac[0][3] = w42;
-    jac[1][0] = w70;
-    jac[1][1] = w78;
-    jac[1][2] = w87;
-    jac[1][3] = w90;
-    jac[2][0] = w113;
-    jac[2][1] = w125;
-    jac[2][2] = w127;
-    jac[2][3] = w133;
-    jac[3][0] = w142;
-    jac[3][1] = w144;
-    jac[3][2] = w146;
-    jac[3][3] = w153;
+    jac[1][0] = w69;
+    jac[1][1] = w77;
+    jac[1][2] = w86;
+    jac[1][3] = w89;
+    jac[2][0] = w111;
+    jac[2][1] = w123;
+    jac[2][2] = w125;
+    jac[2][3] = w131;
+    jac[3][0] = w140;
+    jac[3][1] = w142;
+    jac[3][2] = w144;
+    jac[3][3] = w151;
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -440,37 +438,37 @@ pub fn jacobian_sparse(
     let w1 = f64::cos(x[0]);
     let w2 = w0 * w1;
     let w3 = f64::tanh(x[0]);
-    let w4 = w3 * 0.9;
-    let w5 = w3 * w4;
-    let w6 = w5 + (-0.9);
-    let w7 = w4 * w4;
+    let w4 = f64::powi(w3, 2);
+    let w5 = 0.9 * w4;
+    let w6 = 0.9 - w5;
+    let w7 = 0.9 * w5;
     let w8 = 1.0 - w7;
     let w9 = f64::sqrt(w8);
     let w10 = w6 / w9;
-    let w11 = (-0.3141592653589793) + w10;
-    let w12 = w2 + w11;
-    let w13 = f64::powi(x[1], 2);
+    let w11 = w2 - w10;
+    let w12 = w11 + (-0.3141592653589793);
+    let w13 = x[1] * x[1];
     let w14 = 1.0 + w13;
     let w15 = 1.0 / w14;
-    let w16 = f64::tanh(x[1]);
-    let w17 = w16 * w16;
-    let w18 = 1.0 - w17;
-    let w19 = u[0] * w18;
-    let w20 = w15 + w19;
-    let w21 = f64::sin(x[0]);
-    let w22 = f64::sin(x[1]);
-    let w23 = w21 * w22;
-    let w24 = w20 - w23;
+    let w16 = f64::sin(x[0]);
+    let w17 = f64::sin(x[1]);
+    let w18 = w16 * w17;
+    let w19 = w15 - w18;
+    let w20 = f64::tanh(x[1]);
+    let w21 = f64::powi(w20, 2);
+    let w22 = 1.0 - w21;
+    let w23 = u[0] * w22;
+    let w24 = w19 + w23;
     let w25 = 0.5 * x[2];
     let w26 = f64::tan(w25);
-    let w27 = w26 * w26;
+    let w27 = f64::powi(w26, 2);
     let w28 = 1.0 + w27;
     let w29 = f64::cosh(w25);
     let w30 = u[0] * w29;
     let w31 = w28 + w30;
     let w32 = 0.5 * w31;
     let w33 = f64::tanh(x[3]);
-    let w34 = w33 * w33;
+    let w34 = f64::powi(w33, 2);
     let w35 = 1.0 - w34;
     let w36 = f64::sqrt(w35);
     let w37 = w35 / w36;
@@ -480,164 +478,162 @@ pub fn jacobian_sparse(
     let w41 = u[0] * w40;
     let w42 = w37 + w41;
     let w43 = x[0] + x[0];
-    let w44 = (-0.5) - w43;
-    let w45 = x[0] * x[0];
-    let w46 = w13 + w45;
-    let w47 = 1.0 + w46;
-    let w48 = 1.0 / w47;
-    let w49 = w47 * 2.302585092994046;
-    let w50 = 1.0 / w49;
-    let w51 = w48 + w50;
-    let w52 = f64::exp(w47);
-    let w53 = w52 / w52;
-    let w54 = w51 + w53;
-    let w55 = f64::powi(w47, 2);
-    let w56 = w13 + w55;
-    let w57 = 1.0 / w56;
-    let w58 = x[1] * w57;
-    let w59 = w54 - w58;
-    let w60 = w43 * w59;
-    let w61 = x[3] + 4.0;
-    let w62 = w61 * w61;
-    let w63 = w45 + w62;
-    let w64 = 1.0 / w63;
-    let w65 = w61 * w64;
-    let w66 = f64::hypot(x[0], 1.0);
-    let w67 = x[0] / w66;
-    let w68 = w65 + w67;
-    let w69 = w60 + w68;
-    let w70 = w44 + w69;
-    let w71 = x[1] + x[1];
-    let w72 = w54 * w71;
-    let w73 = x[1] * w71;
-    let w74 = w47 - w73;
-    let w75 = w57 * w74;
+    let w44 = x[0] * x[0];
+    let w45 = w13 + w44;
+    let w46 = 1.0 + w45;
+    let w47 = 1.0 / w46;
+    let w48 = w46 * 2.302585092994046;
+    let w49 = 1.0 / w48;
+    let w50 = w47 + w49;
+    let w51 = f64::exp(w46);
+    let w52 = w51 / w51;
+    let w53 = w50 + w52;
+    let w54 = w46 * w46;
+    let w55 = w13 + w54;
+    let w56 = x[1] / w55;
+    let w57 = w53 - w56;
+    let w58 = w43 * w57;
+    let w59 = x[3] + 4.0;
+    let w60 = f64::powi(w59, 2);
+    let w61 = w44 + w60;
+    let w62 = 1.0 / w61;
+    let w63 = w59 * w62;
+    let w64 = f64::hypot(x[0], 1.0);
+    let w65 = x[0] / w64;
+    let w66 = w63 + w65;
+    let w67 = w58 + w66;
+    let w68 = w67 - w43;
+    let w69 = (-0.5) + w68;
+    let w70 = x[1] + x[1];
+    let w71 = w53 * w70;
+    let w72 = w71 - w70;
+    let w73 = x[1] * w70;
+    let w74 = w46 - w73;
+    let w75 = w74 / w55;
     let w76 = w72 + w75;
     let w77 = (-0.5) + w76;
-    let w78 = w77 - w71;
-    let w79 = 0.5 + x[3];
-    let w80 = f64::hypot(x[2], w79);
-    let w81 = 1.0 / w80;
-    let w82 = x[2] * w81;
-    let w83 = x[2] > 0.0;
-    let w86 = if w83 {
-        let w84 = f64::sqrt(x[2]);
-        let w85 = w84 * 2.0;
-        1.0 / w85
+    let w78 = 0.5 + x[3];
+    let w79 = f64::hypot(x[2], w78);
+    let w80 = 1.0 / w79;
+    let w81 = x[2] * w80;
+    let w82 = x[2] > 0.0;
+    let w85 = if w82 {
+        let w83 = f64::sqrt(x[2]);
+        let w84 = w83 * 2.0;
+        1.0 / w84
     } else {
         0.0
     };
-    let w87 = w82 + w86;
-    let w88 = w79 * w81;
-    let w89 = x[0] * w64;
-    let w90 = w88 - w89;
-    let w91 = p.a + (-1.0);
-    let w92 = f64::powf(w47, w91);
-    let w93 = p.a * w92;
-    let w94 = (-1.0) + p.b;
-    let w95 = f64::powf(w47, w94);
-    let w96 = p.b * w95;
-    let w97 = w93 + w96;
-    let w98 = w97 + w97;
-    let w99 = x[0] * 3.0;
+    let w86 = w81 + w85;
+    let w87 = w78 * w80;
+    let w88 = x[0] * w62;
+    let w89 = w87 - w88;
+    let w90 = p.a + (-1.0);
+    let w91 = f64::powf(w46, w90);
+    let w92 = p.a * w91;
+    let w93 = (-1.0) + p.b;
+    let w94 = f64::powf(w46, w93);
+    let w95 = p.b * w94;
+    let w96 = w92 + w95;
+    let w97 = x[0] * 0.02;
+    let w98 = w96 * w97;
+    let w99 = w44 * 0.03;
     let w100 = w98 + w99;
-    let w101 = x[0] * w100;
-    let w102 = 0.01 * w101;
-    let w103 = x[0] >= 0.0;
-    let w104 = if w103 { 1.0 } else { (-1.0) };
-    let w105 = x[0] <= x[1];
-    let w106 = if w105 { 1.0 } else { 0.0 };
-    let w107 = w104 + w106;
-    let w108 = f64::max(x[0], p.b);
-    let w109 = w108 <= p.a;
-    let w111 = if w109 {
-        let w110 = x[0] >= p.b;
-        if w110 { 1.0 } else { 0.0 }
+    let w101 = x[0] >= 0.0;
+    let w102 = if w101 { 1.0 } else { (-1.0) };
+    let w103 = x[0] <= x[1];
+    let w104 = if w103 { 1.0 } else { 0.0 };
+    let w105 = w102 + w104;
+    let w106 = f64::max(x[0], p.b);
+    let w107 = w106 <= p.a;
+    let w109 = if w107 {
+        let w108 = x[0] >= p.b;
+        if w108 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let w112 = w107 + w111;
-    let w113 = w102 + w112;
-    let w114 = w71 * w97;
-    let w115 = f64::powi(x[1], -2);
-    let w116 = w115 <= 10.0;
-    let w118 = if w116 {
-        let w117 = f64::powi(x[1], -3);
-        (-2.0) * w117
+    let w110 = w105 + w109;
+    let w111 = w100 + w110;
+    let w112 = w70 * w96;
+    let w113 = f64::powi(x[1], -2);
+    let w114 = w113 <= 10.0;
+    let w116 = if w114 {
+        let w115 = f64::powi(x[1], -3);
+        (-2.0) * w115
     } else {
         0.0
     };
-    let w119 = w114 + w118;
-    let w120 = 0.01 * w119;
-    let w121 = x[1] >= 0.0;
-    let w122 = if w121 { 1.0 } else { (-1.0) };
-    let w123 = if w105 { 0.0 } else { 1.0 };
-    let w124 = w122 + w123;
-    let w125 = w120 + w124;
-    let w126 = x[2] >= x[3];
-    let w127 = if w126 { 1.0 } else { 0.0 };
-    let w128 = if w126 { 0.0 } else { 1.0 };
-    let w129 = f64::max(x[3], (-0.5));
-    let w130 = w129 <= 0.5;
-    let w132 = if w130 {
-        let w131 = x[3] >= (-0.5);
-        if w131 { 1.0 } else { 0.0 }
+    let w117 = w112 + w116;
+    let w118 = 0.01 * w117;
+    let w119 = x[1] >= 0.0;
+    let w120 = if w119 { 1.0 } else { (-1.0) };
+    let w121 = if w103 { 0.0 } else { 1.0 };
+    let w122 = w120 + w121;
+    let w123 = w118 + w122;
+    let w124 = x[2] >= x[3];
+    let w125 = if w124 { 1.0 } else { 0.0 };
+    let w126 = if w124 { 0.0 } else { 1.0 };
+    let w127 = f64::max(x[3], (-0.5));
+    let w128 = w127 <= 0.5;
+    let w130 = if w128 {
+        let w129 = x[3] >= (-0.5);
+        if w129 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let w133 = w128 + w132;
-    let w134 = x[0] > 0.0;
-    let w135 = x[1] < 0.0;
-    let w136 = w134 && w135;
-    let w137 = !w126;
-    let w138 = w136 || w137;
-    let w140 = if w138 {
+    let w131 = w126 + w130;
+    let w132 = x[0] > 0.0;
+    let w133 = x[1] < 0.0;
+    let w134 = w132 && w133;
+    let w135 = !w124;
+    let w136 = w134 || w135;
+    let w138 = if w136 {
         1.0
     } else {
-        let w139 = x[1] == x[0];
-        if w139 { 1.0 } else { 0.0 }
+        let w137 = x[1] == x[0];
+        if w137 { 1.0 } else { 0.0 }
     };
-    let w141 = x[0] * 18.0;
-    let w142 = w140 + w141;
-    let w144 = if w138 {
+    let w139 = x[0] * 18.0;
+    let w140 = w138 + w139;
+    let w142 = if w136 {
         1.0
+    } else {
+        let w141 = x[1] == x[0];
+        if w141 { (-1.0) } else { 0.0 }
+    };
+    let w144 = if w136 {
+        0.0
     } else {
         let w143 = x[1] == x[0];
-        if w143 { (-1.0) } else { 0.0 }
+        if w143 { 0.0 } else { 1.0 }
     };
-    let w146 = if w138 {
+    let w146 = if w136 {
         0.0
     } else {
         let w145 = x[1] == x[0];
-        if w145 { 0.0 } else { 1.0 }
+        if w145 { 0.0 } else { (-1.0) }
     };
-    let w148 = if w138 {
-        0.0
-    } else {
-        let w147 = x[1] == x[0];
-        if w147 { 0.0 } else { (-1.0) }
-    };
-    let w149 = x[3] * 4.0;
-    let w150 = f64::abs(w149);
-    let w151 = w150 < 1.0;
-    let w152 = if w151 { 4.0 } else { 0.0 };
-    let w153 = w148 + w152;
+    let w147 = x[3] * 4.0;
+    let w148 = f64::abs(w147);
+    let w149 = w148 < 1.0;
+    let w150 = if w149 { 4.0 } else { 0.0 };
+    let w151 = w146 + w150;
     vals[0] = w12;
     vals[1] = w24;
     vals[2] = w32;
     vals[3] = w42;
-    vals[4] = w70;
-    vals[5] = w78;
-    vals[6] = w87;
-    vals[7] = w90;
-    vals[8] = w113;
-    vals[9] = w125;
-    vals[10] = w127;
-    vals[11] = w133;
-    vals[12] = w142;
-    vals[13] = w144;
-    vals[14] = w146;
-    vals[15] = w153;
+    vals[4] = w69;
+    vals[5] = w77;
+    vals[6] = w86;
+    vals[7] = w89;
+    vals[8] = w111;
+    vals[9] = w123;
+    vals[10] = w125;
+    vals[11] = w131;
+    vals[12] = w140;
+    vals[13] = w142;
+    vals[14] = w144;
+    vals[15] = w151;
 }
 /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
 pub fn input_jacobian(
@@ -654,9 +650,9 @@ pub fn input_jacobian(
     let w1 = f64::sinh(w0);
     let w2 = x[3] * 0.3;
     let w3 = f64::cosh(w2);
-    let w4 = f64::tanh(x[1]);
-    let w5 = w3 + w4;
-    let w6 = w1 + w5;
+    let w4 = w1 + w3;
+    let w5 = f64::tanh(x[1]);
+    let w6 = w4 + w5;
     b[0][0] = w6;
     b[2][0] = u[1];
     b[2][1] = u[0];
@@ -704,8 +700,8 @@ pub fn rhs_and_jacobian(
     let w10 = 0.9 * w9;
     let w11 = f64::acos(w10);
     let w12 = w8 + w11;
-    let w13 = x[0] * (-0.3141592653589793);
-    let w14 = f64::atan(x[1]);
+    let w13 = f64::atan(x[1]);
+    let w14 = w12 + w13;
     let w15 = f64::sinh(w3);
     let w16 = x[3] * 0.3;
     let w17 = f64::cosh(w16);
@@ -714,8 +710,8 @@ pub fn rhs_and_jacobian(
     let w20 = w18 + w19;
     let w21 = w20 * u[0];
     let w22 = w14 + w21;
-    let w23 = w13 + w22;
-    let w24 = w12 + w23;
+    let w23 = x[0] * (-0.3141592653589793);
+    let w24 = w22 + w23;
     let w25 = x[0] * x[0];
     let w26 = x[1] * x[1];
     let w27 = 1.0 + w26;
@@ -728,21 +724,21 @@ pub fn rhs_and_jacobian(
     let w34 = w31 + w33;
     let w35 = w34 - w28;
     let w36 = f64::atan2(x[1], w28);
-    let w37 = 0.5 + x[3];
-    let w38 = f64::hypot(x[2], w37);
-    let w39 = x[3] + 4.0;
-    let w40 = f64::atan2(x[0], w39);
-    let w41 = f64::hypot(x[0], 1.0);
-    let w42 = w40 + w41;
-    let w43 = w38 + w42;
-    let w44 = w36 + w43;
+    let w37 = x[3] + 4.0;
+    let w38 = f64::atan2(x[0], w37);
+    let w39 = w36 + w38;
+    let w40 = f64::hypot(x[0], 1.0);
+    let w41 = 0.5 + x[3];
+    let w42 = f64::hypot(x[2], w41);
+    let w43 = w40 + w42;
+    let w44 = w39 + w43;
     let w45 = w35 + w44;
-    let w46 = x[2] > 0.0;
-    let w47 = if w46 { f64::sqrt(x[2]) } else { 0.0 };
-    let w48 = x[0] + x[1];
-    let w49 = w48 * (-0.5);
-    let w50 = w47 + w49;
-    let w51 = w45 + w50;
+    let w46 = x[0] + x[1];
+    let w47 = w46 * (-0.5);
+    let w48 = w45 + w47;
+    let w49 = x[2] > 0.0;
+    let w50 = if w49 { f64::sqrt(x[2]) } else { 0.0 };
+    let w51 = w48 + w50;
     let w52 = f64::powf(w28, p.a);
     let w53 = f64::powf(w28, p.b);
     let w54 = w52 + w53;
@@ -753,7 +749,7 @@ pub fn rhs_and_jacobian(
     let w59 = w54 + w58;
     let w60 = f64::powi(w28, 0);
     let w61 = w59 + w60;
-    let w62 = w61 * 0.01;
+    let w62 = 0.01 * w61;
     let w63 = f64::abs(x[0]);
     let w64 = f64::abs(x[1]);
     let w65 = w63 + w64;
@@ -780,7 +776,7 @@ pub fn rhs_and_jacobian(
     let w86 = !w85;
     let w87 = w84 || w86;
     let w89 = if w87 {
-        w48
+        w46
     } else {
         let w88 = x[0] == x[1];
         if w88 { x[0] - x[1] } else { x[2] - x[3] }
@@ -791,184 +787,185 @@ pub fn rhs_and_jacobian(
     let w93 = if w92 { w90 } else { f64::signum(w90) };
     let w94 = w89 + w93;
     let w95 = x[0] * 3.0;
-    let w96 = w95 * w95;
+    let w96 = f64::powi(w95, 2);
     let w97 = w94 + w96;
     let w98 = t * 0.1;
-    let w99 = 0.25 - w98;
-    let w100 = w97 + w99;
+    let w99 = w97 - w98;
+    let w100 = w99 + 0.25;
     let w101 = f64::cos(x[0]);
     let w102 = w1 * w101;
-    let w103 = w9 * w10;
-    let w104 = w103 + (-0.9);
-    let w105 = w10 * w10;
-    let w106 = 1.0 - w105;
-    let w107 = f64::sqrt(w106);
-    let w108 = w104 / w107;
-    let w109 = (-0.3141592653589793) + w108;
-    let w110 = w102 + w109;
-    let w111 = 1.0 / w27;
-    let w112 = w19 * w19;
-    let w113 = 1.0 - w112;
-    let w114 = u[0] * w113;
-    let w115 = w111 + w114;
-    let w116 = f64::sin(x[1]);
-    let w117 = w0 * w116;
-    let w118 = w115 - w117;
-    let w119 = w4 * w4;
-    let w120 = 1.0 + w119;
-    let w121 = f64::cosh(w3);
-    let w122 = u[0] * w121;
-    let w123 = w120 + w122;
-    let w124 = 0.5 * w123;
-    let w125 = w6 * w6;
-    let w126 = 1.0 - w125;
-    let w127 = f64::sqrt(w126);
-    let w128 = w126 / w127;
-    let w129 = f64::sinh(w16);
-    let w130 = 0.3 * w129;
-    let w131 = u[0] * w130;
-    let w132 = w128 + w131;
-    let w133 = x[0] + x[0];
-    let w134 = 1.0 / w28;
-    let w135 = w28 * 2.302585092994046;
-    let w136 = 1.0 / w135;
-    let w137 = w134 + w136;
-    let w138 = w32 / w32;
-    let w139 = w137 + w138;
-    let w140 = w133 * w139;
-    let w141 = w39 * w39;
-    let w142 = w25 + w141;
-    let w143 = 1.0 / w142;
-    let w144 = w39 * w143;
-    let w145 = x[0] / w41;
-    let w146 = w28 * w28;
-    let w147 = w26 + w146;
-    let w148 = x[1] / w147;
-    let w149 = w133 * w148;
-    let w150 = w145 - w149;
-    let w151 = w144 + w150;
-    let w152 = w140 + w151;
-    let w153 = (-0.5) + w152;
-    let w154 = w153 - w133;
-    let w155 = x[1] + x[1];
-    let w156 = w139 * w155;
-    let w157 = x[1] * w155;
-    let w158 = w28 - w157;
-    let w159 = w158 / w147;
-    let w160 = w156 + w159;
-    let w161 = (-0.5) + w160;
-    let w162 = w161 - w155;
-    let w163 = 1.0 / w38;
-    let w164 = x[2] * w163;
-    let w167 = if w46 {
-        let w165 = f64::sqrt(x[2]);
-        let w166 = w165 * 2.0;
-        1.0 / w166
+    let w103 = f64::powi(w9, 2);
+    let w104 = 1.0 - w103;
+    let w105 = 0.9 * w104;
+    let w106 = f64::powi(w10, 2);
+    let w107 = 1.0 - w106;
+    let w108 = f64::sqrt(w107);
+    let w109 = w105 / w108;
+    let w110 = w102 - w109;
+    let w111 = (-0.3141592653589793) + w110;
+    let w112 = 1.0 / w27;
+    let w113 = f64::sin(x[1]);
+    let w114 = w0 * w113;
+    let w115 = w112 - w114;
+    let w116 = f64::powi(w19, 2);
+    let w117 = 1.0 - w116;
+    let w118 = u[0] * w117;
+    let w119 = w115 + w118;
+    let w120 = f64::powi(w4, 2);
+    let w121 = 1.0 + w120;
+    let w122 = f64::cosh(w3);
+    let w123 = u[0] * w122;
+    let w124 = w121 + w123;
+    let w125 = 0.5 * w124;
+    let w126 = f64::powi(w6, 2);
+    let w127 = 1.0 - w126;
+    let w128 = f64::sqrt(w127);
+    let w129 = w127 / w128;
+    let w130 = f64::sinh(w16);
+    let w131 = 0.3 * w130;
+    let w132 = u[0] * w131;
+    let w133 = w129 + w132;
+    let w134 = x[0] + x[0];
+    let w135 = 1.0 / w28;
+    let w136 = w28 * 2.302585092994046;
+    let w137 = 1.0 / w136;
+    let w138 = w135 + w137;
+    let w139 = w32 / w32;
+    let w140 = w138 + w139;
+    let w141 = w134 * w140;
+    let w142 = w141 - w134;
+    let w143 = f64::powi(w37, 2);
+    let w144 = w25 + w143;
+    let w145 = 1.0 / w144;
+    let w146 = w37 * w145;
+    let w147 = x[0] / w40;
+    let w148 = x[1] * w134;
+    let w149 = f64::powi(w28, 2);
+    let w150 = w26 + w149;
+    let w151 = w148 / w150;
+    let w152 = w147 - w151;
+    let w153 = w146 + w152;
+    let w154 = w142 + w153;
+    let w155 = (-0.5) + w154;
+    let w156 = x[1] + x[1];
+    let w157 = w140 * w156;
+    let w158 = w157 - w156;
+    let w159 = x[1] * w156;
+    let w160 = w28 - w159;
+    let w161 = w160 / w150;
+    let w162 = w158 + w161;
+    let w163 = (-0.5) + w162;
+    let w164 = 1.0 / w42;
+    let w165 = x[2] * w164;
+    let w168 = if w49 {
+        let w166 = f64::sqrt(x[2]);
+        let w167 = w166 * 2.0;
+        1.0 / w167
     } else {
         0.0
     };
-    let w168 = w164 + w167;
-    let w169 = w37 * w163;
-    let w170 = x[0] * w143;
-    let w171 = w169 - w170;
-    let w172 = p.a + (-1.0);
-    let w173 = f64::powf(w28, w172);
-    let w174 = p.a * w173;
-    let w175 = p.b + (-1.0);
-    let w176 = f64::powf(w28, w175);
-    let w177 = p.b * w176;
-    let w178 = w174 + w177;
-    let w179 = w178 + w178;
-    let w180 = w95 + w179;
-    let w181 = x[0] * w180;
-    let w182 = 0.01 * w181;
-    let w183 = x[0] >= 0.0;
-    let w184 = if w183 { 1.0 } else { (-1.0) };
-    let w185 = x[0] <= x[1];
-    let w186 = if w185 { 1.0 } else { 0.0 };
-    let w187 = w184 + w186;
-    let w188 = w76 <= p.a;
-    let w190 = if w188 {
-        let w189 = x[0] >= p.b;
-        if w189 { 1.0 } else { 0.0 }
+    let w169 = w165 + w168;
+    let w170 = w41 * w164;
+    let w171 = x[0] * w145;
+    let w172 = w170 - w171;
+    let w173 = p.a + (-1.0);
+    let w174 = f64::powf(w28, w173);
+    let w175 = p.a * w174;
+    let w176 = p.b + (-1.0);
+    let w177 = f64::powf(w28, w176);
+    let w178 = p.b * w177;
+    let w179 = w175 + w178;
+    let w180 = w134 * w179;
+    let w181 = x[0] * w95;
+    let w182 = w180 + w181;
+    let w183 = 0.01 * w182;
+    let w184 = x[0] >= 0.0;
+    let w185 = if w184 { 1.0 } else { (-1.0) };
+    let w186 = x[0] <= x[1];
+    let w187 = if w186 { 1.0 } else { 0.0 };
+    let w188 = w185 + w187;
+    let w189 = w76 <= p.a;
+    let w191 = if w189 {
+        let w190 = x[0] >= p.b;
+        if w190 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let w191 = w187 + w190;
-    let w192 = w182 + w191;
-    let w193 = w155 * w178;
-    let w194 = w56 <= 10.0;
-    let w196 = if w194 {
-        let w195 = f64::powi(x[1], -3);
-        (-2.0) * w195
+    let w192 = w188 + w191;
+    let w193 = w183 + w192;
+    let w194 = w156 * w179;
+    let w195 = w56 <= 10.0;
+    let w197 = if w195 {
+        let w196 = f64::powi(x[1], -3);
+        (-2.0) * w196
     } else {
         0.0
     };
-    let w197 = w193 + w196;
-    let w198 = 0.01 * w197;
-    let w199 = x[1] >= 0.0;
-    let w200 = if w199 { 1.0 } else { (-1.0) };
-    let w201 = if w185 { 0.0 } else { 1.0 };
-    let w202 = w200 + w201;
-    let w203 = w198 + w202;
-    let w204 = if w85 { 1.0 } else { 0.0 };
-    let w205 = if w85 { 0.0 } else { 1.0 };
-    let w206 = w73 <= 0.5;
-    let w208 = if w206 {
-        let w207 = x[3] >= (-0.5);
-        if w207 { 1.0 } else { 0.0 }
+    let w198 = w194 + w197;
+    let w199 = 0.01 * w198;
+    let w200 = x[1] >= 0.0;
+    let w201 = if w200 { 1.0 } else { (-1.0) };
+    let w202 = if w186 { 0.0 } else { 1.0 };
+    let w203 = w201 + w202;
+    let w204 = w199 + w203;
+    let w205 = if w85 { 1.0 } else { 0.0 };
+    let w206 = if w85 { 0.0 } else { 1.0 };
+    let w207 = w73 <= 0.5;
+    let w209 = if w207 {
+        let w208 = x[3] >= (-0.5);
+        if w208 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let w209 = w205 + w208;
-    let w211 = if w87 {
+    let w210 = w206 + w209;
+    let w212 = if w87 {
         1.0
     } else {
-        let w210 = x[0] == x[1];
-        if w210 { 1.0 } else { 0.0 }
+        let w211 = x[0] == x[1];
+        if w211 { 1.0 } else { 0.0 }
     };
-    let w212 = w133 * 9.0;
-    let w213 = w211 + w212;
-    let w215 = if w87 {
+    let w213 = x[0] * 18.0;
+    let w214 = w212 + w213;
+    let w216 = if w87 {
         1.0
     } else {
-        let w214 = x[0] == x[1];
-        if w214 { (-1.0) } else { 0.0 }
+        let w215 = x[0] == x[1];
+        if w215 { (-1.0) } else { 0.0 }
     };
-    let w217 = if w87 {
+    let w218 = if w87 {
         0.0
     } else {
-        let w216 = x[0] == x[1];
-        if w216 { 0.0 } else { 1.0 }
+        let w217 = x[0] == x[1];
+        if w217 { 0.0 } else { 1.0 }
     };
-    let w219 = if w87 {
+    let w220 = if w87 {
         0.0
     } else {
-        let w218 = x[0] == x[1];
-        if w218 { 0.0 } else { (-1.0) }
+        let w219 = x[0] == x[1];
+        if w219 { 0.0 } else { (-1.0) }
     };
-    let w220 = if w92 { 4.0 } else { 0.0 };
-    let w221 = w219 + w220;
+    let w221 = if w92 { 4.0 } else { 0.0 };
+    let w222 = w220 + w221;
     dx[0] = w24;
     dx[1] = w51;
     dx[2] = w81;
     dx[3] = w100;
-    jac[0][0] = w110;
-    jac[0][1] = w118;
-    jac[0][2] = w124;
-    jac[0][3] = w132;
-    jac[1][0] = w154;
-    jac[1][1] = w162;
-    jac[1][2] = w168;
-    jac[1][3] = w171;
-    jac[2][0] = w192;
-    jac[2][1] = w203;
-    jac[2][2] = w204;
-    jac[2][3] = w209;
-    jac[3][0] = w213;
-    jac[3][1] = w215;
-    jac[3][2] = w217;
-    jac[3][3] = w221;
+    jac[0][0] = w111;
+    jac[0][1] = w119;
+    jac[0][2] = w125;
+    jac[0][3] = w133;
+    jac[1][0] = w155;
+    jac[1][1] = w163;
+    jac[1][2] = w169;
+    jac[1][3] = w172;
+    jac[2][0] = w193;
+    jac[2][1] = w204;
+    jac[2][2] = w205;
+    jac[2][3] = w210;
+    jac[3][0] = w214;
+    jac[3][1] = w216;
+    jac[3][2] = w218;
+    jac[3][3] = w222;
 }
 /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
 pub fn rhs_and_jacobian_sparse(
@@ -992,8 +989,8 @@ pub fn rhs_and_jacobian_sparse(
     let w10 = 0.9 * w9;
     let w11 = f64::acos(w10);
     let w12 = w8 + w11;
-    let w13 = x[0] * (-0.3141592653589793);
-    let w14 = f64::atan(x[1]);
+    let w13 = f64::atan(x[1]);
+    let w14 = w12 + w13;
     let w15 = f64::sinh(w3);
     let w16 = x[3] * 0.3;
     let w17 = f64::cosh(w16);
@@ -1002,8 +999,8 @@ pub fn rhs_and_jacobian_sparse(
     let w20 = w18 + w19;
     let w21 = w20 * u[0];
     let w22 = w14 + w21;
-    let w23 = w13 + w22;
-    let w24 = w12 + w23;
+    let w23 = x[0] * (-0.3141592653589793);
+    let w24 = w22 + w23;
     let w25 = x[0] * x[0];
     let w26 = x[1] * x[1];
     let w27 = 1.0 + w26;
@@ -1016,21 +1013,21 @@ pub fn rhs_and_jacobian_sparse(
     let w34 = w31 + w33;
     let w35 = w34 - w28;
     let w36 = f64::atan2(x[1], w28);
-    let w37 = 0.5 + x[3];
-    let w38 = f64::hypot(x[2], w37);
-    let w39 = x[3] + 4.0;
-    let w40 = f64::atan2(x[0], w39);
-    let w41 = f64::hypot(x[0], 1.0);
-    let w42 = w40 + w41;
-    let w43 = w38 + w42;
-    let w44 = w36 + w43;
+    let w37 = x[3] + 4.0;
+    let w38 = f64::atan2(x[0], w37);
+    let w39 = w36 + w38;
+    let w40 = f64::hypot(x[0], 1.0);
+    let w41 = 0.5 + x[3];
+    let w42 = f64::hypot(x[2], w41);
+    let w43 = w40 + w42;
+    let w44 = w39 + w43;
     let w45 = w35 + w44;
-    let w46 = x[2] > 0.0;
-    let w47 = if w46 { f64::sqrt(x[2]) } else { 0.0 };
-    let w48 = x[0] + x[1];
-    let w49 = w48 * (-0.5);
-    let w50 = w47 + w49;
-    let w51 = w45 + w50;
+    let w46 = x[0] + x[1];
+    let w47 = w46 * (-0.5);
+    let w48 = w45 + w47;
+    let w49 = x[2] > 0.0;
+    let w50 = if w49 { f64::sqrt(x[2]) } else { 0.0 };
+    let w51 = w48 + w50;
     let w52 = f64::powf(w28, p.a);
     let w53 = f64::powf(w28, p.b);
     let w54 = w52 + w53;
@@ -1041,7 +1038,7 @@ pub fn rhs_and_jacobian_sparse(
     let w59 = w54 + w58;
     let w60 = f64::powi(w28, 0);
     let w61 = w59 + w60;
-    let w62 = w61 * 0.01;
+    let w62 = 0.01 * w61;
     let w63 = f64::abs(x[0]);
     let w64 = f64::abs(x[1]);
     let w65 = w63 + w64;
@@ -1068,7 +1065,7 @@ pub fn rhs_and_jacobian_sparse(
     let w86 = !w85;
     let w87 = w84 || w86;
     let w89 = if w87 {
-        w48
+        w46
     } else {
         let w88 = x[0] == x[1];
         if w88 { x[0] - x[1] } else { x[2] - x[3] }
@@ -1079,182 +1076,183 @@ pub fn rhs_and_jacobian_sparse(
     let w93 = if w92 { w90 } else { f64::signum(w90) };
     let w94 = w89 + w93;
     let w95 = x[0] * 3.0;
-    let w96 = w95 * w95;
+    let w96 = f64::powi(w95, 2);
     let w97 = w94 + w96;
     let w98 = t * 0.1;
-    let w99 = 0.25 - w98;
-    let w100 = w97 + w99;
+    let w99 = w97 - w98;
+    let w100 = w99 + 0.25;
     let w101 = f64::cos(x[0]);
     let w102 = w1 * w101;
-    let w103 = w9 * w10;
-    let w104 = w103 + (-0.9);
-    let w105 = w10 * w10;
-    let w106 = 1.0 - w105;
-    let w107 = f64::sqrt(w106);
-    let w108 = w104 / w107;
-    let w109 = (-0.3141592653589793) + w108;
-    let w110 = w102 + w109;
-    let w111 = 1.0 / w27;
-    let w112 = w19 * w19;
-    let w113 = 1.0 - w112;
-    let w114 = u[0] * w113;
-    let w115 = w111 + w114;
-    let w116 = f64::sin(x[1]);
-    let w117 = w0 * w116;
-    let w118 = w115 - w117;
-    let w119 = w4 * w4;
-    let w120 = 1.0 + w119;
-    let w121 = f64::cosh(w3);
-    let w122 = u[0] * w121;
-    let w123 = w120 + w122;
-    let w124 = 0.5 * w123;
-    let w125 = w6 * w6;
-    let w126 = 1.0 - w125;
-    let w127 = f64::sqrt(w126);
-    let w128 = w126 / w127;
-    let w129 = f64::sinh(w16);
-    let w130 = 0.3 * w129;
-    let w131 = u[0] * w130;
-    let w132 = w128 + w131;
-    let w133 = x[0] + x[0];
-    let w134 = 1.0 / w28;
-    let w135 = w28 * 2.302585092994046;
-    let w136 = 1.0 / w135;
-    let w137 = w134 + w136;
-    let w138 = w32 / w32;
-    let w139 = w137 + w138;
-    let w140 = w133 * w139;
-    let w141 = w39 * w39;
-    let w142 = w25 + w141;
-    let w143 = 1.0 / w142;
-    let w144 = w39 * w143;
-    let w145 = x[0] / w41;
-    let w146 = w28 * w28;
-    let w147 = w26 + w146;
-    let w148 = x[1] / w147;
-    let w149 = w133 * w148;
-    let w150 = w145 - w149;
-    let w151 = w144 + w150;
-    let w152 = w140 + w151;
-    let w153 = (-0.5) + w152;
-    let w154 = w153 - w133;
-    let w155 = x[1] + x[1];
-    let w156 = w139 * w155;
-    let w157 = x[1] * w155;
-    let w158 = w28 - w157;
-    let w159 = w158 / w147;
-    let w160 = w156 + w159;
-    let w161 = (-0.5) + w160;
-    let w162 = w161 - w155;
-    let w163 = 1.0 / w38;
-    let w164 = x[2] * w163;
-    let w167 = if w46 {
-        let w165 = f64::sqrt(x[2]);
-        let w166 = w165 * 2.0;
-        1.0 / w166
+    let w103 = f64::powi(w9, 2);
+    let w104 = 1.0 - w103;
+    let w105 = 0.9 * w104;
+    let w106 = f64::powi(w10, 2);
+    let w107 = 1.0 - w106;
+    let w108 = f64::sqrt(w107);
+    let w109 = w105 / w108;
+    let w110 = w102 - w109;
+    let w111 = (-0.3141592653589793) + w110;
+    let w112 = 1.0 / w27;
+    let w113 = f64::sin(x[1]);
+    let w114 = w0 * w113;
+    let w115 = w112 - w114;
+    let w116 = f64::powi(w19, 2);
+    let w117 = 1.0 - w116;
+    let w118 = u[0] * w117;
+    let w119 = w115 + w118;
+    let w120 = f64::powi(w4, 2);
+    let w121 = 1.0 + w120;
+    let w122 = f64::cosh(w3);
+    let w123 = u[0] * w122;
+    let w124 = w121 + w123;
+    let w125 = 0.5 * w124;
+    let w126 = f64::powi(w6, 2);
+    let w127 = 1.0 - w126;
+    let w128 = f64::sqrt(w127);
+    let w129 = w127 / w128;
+    let w130 = f64::sinh(w16);
+    let w131 = 0.3 * w130;
+    let w132 = u[0] * w131;
+    let w133 = w129 + w132;
+    let w134 = x[0] + x[0];
+    let w135 = 1.0 / w28;
+    let w136 = w28 * 2.302585092994046;
+    let w137 = 1.0 / w136;
+    let w138 = w135 + w137;
+    let w139 = w32 / w32;
+    let w140 = w138 + w139;
+    let w141 = w134 * w140;
+    let w142 = w141 - w134;
+    let w143 = f64::powi(w37, 2);
+    let w144 = w25 + w143;
+    let w145 = 1.0 / w144;
+    let w146 = w37 * w145;
+    let w147 = x[0] / w40;
+    let w148 = x[1] * w134;
+    let w149 = f64::powi(w28, 2);
+    let w150 = w26 + w149;
+    let w151 = w148 / w150;
+    let w152 = w147 - w151;
+    let w153 = w146 + w152;
+    let w154 = w142 + w153;
+    let w155 = (-0.5) + w154;
+    let w156 = x[1] + x[1];
+    let w157 = w140 * w156;
+    let w158 = w157 - w156;
+    let w159 = x[1] * w156;
+    let w160 = w28 - w159;
+    let w161 = w160 / w150;
+    let w162 = w158 + w161;
+    let w163 = (-0.5) + w162;
+    let w164 = 1.0 / w42;
+    let w165 = x[2] * w164;
+    let w168 = if w49 {
+        let w166 = f64::sqrt(x[2]);
+        let w167 = w166 * 2.0;
+        1.0 / w167
     } else {
         0.0
     };
-    let w168 = w164 + w167;
-    let w169 = w37 * w163;
-    let w170 = x[0] * w143;
-    let w171 = w169 - w170;
-    let w172 = p.a + (-1.0);
-    let w173 = f64::powf(w28, w172);
-    let w174 = p.a * w173;
-    let w175 = p.b + (-1.0);
-    let w176 = f64::powf(w28, w175);
-    let w177 = p.b * w176;
-    let w178 = w174 + w177;
-    let w179 = w178 + w178;
-    let w180 = w95 + w179;
-    let w181 = x[0] * w180;
-    let w182 = 0.01 * w181;
-    let w183 = x[0] >= 0.0;
-    let w184 = if w183 { 1.0 } else { (-1.0) };
-    let w185 = x[0] <= x[1];
-    let w186 = if w185 { 1.0 } else { 0.0 };
-    let w187 = w184 + w186;
-    let w188 = w76 <= p.a;
-    let w190 = if w188 {
-        let w189 = x[0] >= p.b;
-        if w189 { 1.0 } else { 0.0 }
+    let w169 = w165 + w168;
+    let w170 = w41 * w164;
+    let w171 = x[0] * w145;
+    let w172 = w170 - w171;
+    let w173 = p.a + (-1.0);
+    let w174 = f64::powf(w28, w173);
+    let w175 = p.a * w174;
+    let w176 = p.b + (-1.0);
+    let w177 = f64::powf(w28, w176);
+    let w178 = p.b * w177;
+    let w179 = w175 + w178;
+    let w180 = w134 * w179;
+    let w181 = x[0] * w95;
+    let w182 = w180 + w181;
+    let w183 = 0.01 * w182;
+    let w184 = x[0] >= 0.0;
+    let w185 = if w184 { 1.0 } else { (-1.0) };
+    let w186 = x[0] <= x[1];
+    let w187 = if w186 { 1.0 } else { 0.0 };
+    let w188 = w185 + w187;
+    let w189 = w76 <= p.a;
+    let w191 = if w189 {
+        let w190 = x[0] >= p.b;
+        if w190 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let w191 = w187 + w190;
-    let w192 = w182 + w191;
-    let w193 = w155 * w178;
-    let w194 = w56 <= 10.0;
-    let w196 = if w194 {
-        let w195 = f64::powi(x[1], -3);
-        (-2.0) * w195
+    let w192 = w188 + w191;
+    let w193 = w183 + w192;
+    let w194 = w156 * w179;
+    let w195 = w56 <= 10.0;
+    let w197 = if w195 {
+        let w196 = f64::powi(x[1], -3);
+        (-2.0) * w196
     } else {
         0.0
     };
-    let w197 = w193 + w196;
-    let w198 = 0.01 * w197;
-    let w199 = x[1] >= 0.0;
-    let w200 = if w199 { 1.0 } else { (-1.0) };
-    let w201 = if w185 { 0.0 } else { 1.0 };
-    let w202 = w200 + w201;
-    let w203 = w198 + w202;
-    let w204 = if w85 { 1.0 } else { 0.0 };
-    let w205 = if w85 { 0.0 } else { 1.0 };
-    let w206 = w73 <= 0.5;
-    let w208 = if w206 {
-        let w207 = x[3] >= (-0.5);
-        if w207 { 1.0 } else { 0.0 }
+    let w198 = w194 + w197;
+    let w199 = 0.01 * w198;
+    let w200 = x[1] >= 0.0;
+    let w201 = if w200 { 1.0 } else { (-1.0) };
+    let w202 = if w186 { 0.0 } else { 1.0 };
+    let w203 = w201 + w202;
+    let w204 = w199 + w203;
+    let w205 = if w85 { 1.0 } else { 0.0 };
+    let w206 = if w85 { 0.0 } else { 1.0 };
+    let w207 = w73 <= 0.5;
+    let w209 = if w207 {
+        let w208 = x[3] >= (-0.5);
+        if w208 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let w209 = w205 + w208;
-    let w211 = if w87 {
+    let w210 = w206 + w209;
+    let w212 = if w87 {
         1.0
     } else {
-        let w210 = x[0] == x[1];
-        if w210 { 1.0 } else { 0.0 }
+        let w211 = x[0] == x[1];
+        if w211 { 1.0 } else { 0.0 }
     };
-    let w212 = w133 * 9.0;
-    let w213 = w211 + w212;
-    let w215 = if w87 {
+    let w213 = x[0] * 18.0;
+    let w214 = w212 + w213;
+    let w216 = if w87 {
         1.0
     } else {
-        let w214 = x[0] == x[1];
-        if w214 { (-1.0) } else { 0.0 }
+        let w215 = x[0] == x[1];
+        if w215 { (-1.0) } else { 0.0 }
     };
-    let w217 = if w87 {
+    let w218 = if w87 {
         0.0
     } else {
-        let w216 = x[0] == x[1];
-        if w216 { 0.0 } else { 1.0 }
+        let w217 = x[0] == x[1];
+        if w217 { 0.0 } else { 1.0 }
     };
-    let w219 = if w87 {
+    let w220 = if w87 {
         0.0
     } else {
-        let w218 = x[0] == x[1];
-        if w218 { 0.0 } else { (-1.0) }
+        let w219 = x[0] == x[1];
+        if w219 { 0.0 } else { (-1.0) }
     };
-    let w220 = if w92 { 4.0 } else { 0.0 };
-    let w221 = w219 + w220;
+    let w221 = if w92 { 4.0 } else { 0.0 };
+    let w222 = w220 + w221;
     dx[0] = w24;
     dx[1] = w51;
     dx[2] = w81;
     dx[3] = w100;
-    vals[0] = w110;
-    vals[1] = w118;
-    vals[2] = w124;
-    vals[3] = w132;
-    vals[4] = w154;
-    vals[5] = w162;
-    vals[6] = w168;
-    vals[7] = w171;
-    vals[8] = w192;
-    vals[9] = w203;
-    vals[10] = w204;
-    vals[11] = w209;
-    vals[12] = w213;
-    vals[13] = w215;
-    vals[14] = w217;
-    vals[15] = w221;
+    vals[0] = w111;
+    vals[1] = w119;
+    vals[2] = w125;
+    vals[3] = w133;
+    vals[4] = w155;
+    vals[5] = w163;
+    vals[6] = w169;
+    vals[7] = w172;
+    vals[8] = w193;
+    vals[9] = w204;
+    vals[10] = w205;
+    vals[11] = w210;
+    vals[12] = w214;
+    vals[13] = w216;
+    vals[14] = w218;
+    vals[15] = w222;
 }
