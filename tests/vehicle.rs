@@ -1,0 +1,162 @@
+//! Physics of the 14-DOF models against closed forms (shared/reference/vehicle14.md):
+//! static equilibrium, left/right symmetry, steady yaw-rate gain of the linear and Dugoff
+//! variants against the understeer-gradient formula, and the steady roll angle against
+//! the roll-gradient formula.
+
+use symdyn::models::{vehicle14_dugoff as dug, vehicle14_linear as lin};
+use symdyn::runtime::{
+    generated_system, simulate, JacobianSource, Output, Radau5, System, Tolerances,
+};
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+fn state_index(names: &[&str], n: &str) -> usize {
+    names.iter().position(|s| *s == n).unwrap()
+}
+
+#[test]
+fn at_rest_the_car_stays_in_static_equilibrium() {
+    let p = lin::Params::default();
+    let mut dx = [1.0; lin::N_STATES];
+    lin::rhs(0.0, &lin::X0, &[0.0; lin::N_INPUTS], &p, &mut dx);
+    assert!(dx.iter().all(|v| v.abs() <= 1e-9), "{dx:?}");
+    let mut y = [0.0; lin::N_OUTPUTS];
+    lin::outputs(0.0, &lin::X0, &[0.0; lin::N_INPUTS], &p, &mut y);
+    let fz: f64 = ["F_z_fl", "F_z_fr", "F_z_rl", "F_z_rr"]
+        .iter()
+        .map(|n| y[state_index(&lin::OUTPUT_NAMES, n)])
+        .sum();
+    let m_t = p.m_s + 4.0 * p.m_u;
+    assert!((fz - m_t * p.g).abs() <= 1e-9 * m_t * p.g, "sum F_z = {fz}");
+    // Static loads of the reference: 4569.8 N front, 3866.8 N rear.
+    assert!((y[state_index(&lin::OUTPUT_NAMES, "F_z_fl")] - 4569.8).abs() < 0.1);
+    assert!((y[state_index(&lin::OUTPUT_NAMES, "F_z_rl")] - 3866.8).abs() < 0.1);
+}
+
+/// Runs a variant at speed `v` with road-wheel steer `delta` for `t_end` seconds, with
+/// aerodynamic drag and rolling resistance off (the closed-form checks assume them 0).
+macro_rules! run {
+    ($m:ident, $v:expr, $delta:expr, $t_end:expr) => {{
+        let p = $m::Params {
+            CdA: 0.0,
+            f_r: 0.0,
+            ..Default::default()
+        };
+        let delta_sw = $delta * p.i_s;
+        let mut sys = generated_system!($m, p, move |_, _| {
+            let mut u = [0.0; $m::N_INPUTS];
+            u[0] = delta_sw;
+            u
+        });
+        let mut x = $m::X0;
+        x[state_index(&$m::STATE_NAMES, "v_x")] = $v;
+        for w in ["omega_fl", "omega_fr", "omega_rl", "omega_rr"] {
+            x[state_index(&$m::STATE_NAMES, w)] = $v / p.R_e;
+        }
+        let mut integ = Radau5::new(Tolerances::uniform(1e-8, 1e-10), JacobianSource::Analytic);
+        simulate(
+            &mut integ,
+            &mut sys,
+            0.0,
+            &mut x,
+            $t_end,
+            Output::EveryStep,
+            &[],
+            1_000_000,
+            |_, _| {},
+        )
+        .unwrap();
+        let mut dx = [0.0; $m::N_STATES];
+        sys.rhs($t_end, &x, &mut dx);
+        (x, dx, p)
+    }};
+}
+
+#[test]
+fn zero_steer_keeps_the_lateral_states_at_zero_and_mirrored_steer_mirrors() {
+    let (x, _, _) = run!(dug, 20.0, 0.0, 2.0);
+    for n in ["v_y", "r", "phi", "dphi", "psi", "y"] {
+        assert_eq!(x[state_index(&dug::STATE_NAMES, n)], 0.0, "{n}");
+    }
+    let (a, _, _) = run!(dug, 20.0, 1.0 * DEG, 2.0);
+    let (b, _, _) = run!(dug, 20.0, -1.0 * DEG, 2.0);
+    let i = |n| state_index(&dug::STATE_NAMES, n);
+    for n in ["v_y", "r", "phi", "dphi", "psi", "y"] {
+        let (p, q) = (a[i(n)], b[i(n)]);
+        assert!((p + q).abs() <= 1e-7 * p.abs().max(1e-6), "{n}: {p} vs {q}");
+    }
+    for n in ["v_x", "z_s", "theta"] {
+        let (p, q) = (a[i(n)], b[i(n)]);
+        assert!((p - q).abs() <= 1e-7 * p.abs().max(1e-6), "{n}: {p} vs {q}");
+    }
+    // Left and right wheels swap.
+    let (p, q) = (a[i("z_u_fl")], b[i("z_u_fr")]);
+    assert!((p - q).abs() <= 1e-7 * p.abs().max(1e-9), "z_u: {p} vs {q}");
+}
+
+/// r/δ = V / (L + K' V²), K' = (m_t / L)(b'/C_f − a'/C_r) with a' = a − t_p, b' = b + t_p.
+fn yaw_gain(v: f64, tp: f64) -> f64 {
+    let (a, b, m_t) = (1.14, 1.40, 1720.0);
+    let l = a + b;
+    let k = m_t / l * ((b + tp) / 88000.0 - (a - tp) / 94000.0);
+    v / (l + k * v * v)
+}
+
+#[test]
+fn steady_yaw_rate_gain_matches_the_understeer_gradient() {
+    let delta = 0.5 * DEG;
+    for v in [50.0 / 3.6, 20.0, 80.0 / 3.6] {
+        let (x, dx, _) = run!(lin, v, delta, 8.0);
+        let r = x[state_index(&lin::STATE_NAMES, "r")];
+        let vx = x[state_index(&lin::STATE_NAMES, "v_x")];
+        assert!(
+            dx[state_index(&lin::STATE_NAMES, "r")].abs() < 1e-4,
+            "not steady"
+        );
+        let want = yaw_gain(vx, 0.0);
+        let got = r / delta;
+        println!("linear at {v:.2} m/s: r/δ = {got:.4}, formula {want:.4}");
+        assert!(
+            (got - want).abs() / want < 0.02,
+            "linear at {v}: r/δ = {got}, formula {want}"
+        );
+        let (x, _, _) = run!(dug, v, delta, 8.0);
+        let r = x[state_index(&dug::STATE_NAMES, "r")];
+        let vx = x[state_index(&dug::STATE_NAMES, "v_x")];
+        let want = yaw_gain(vx, 0.04);
+        let got = r / delta;
+        println!("dugoff at {v:.2} m/s: r/δ = {got:.4}, formula {want:.4}");
+        assert!(
+            (got - want).abs() / want < 0.02,
+            "dugoff at {v}: r/δ = {got}, formula {want}"
+        );
+    }
+    // The reference's numbers at exactly the nominal speeds.
+    assert!((yaw_gain(50.0 / 3.6, 0.0) - 4.578).abs() < 5e-3);
+    assert!((yaw_gain(20.0, 0.04) - 5.259).abs() < 5e-3);
+}
+
+#[test]
+fn steady_roll_angle_matches_the_roll_gradient() {
+    let (x, _, p) = run!(lin, 20.0, 0.5 * DEG, 8.0);
+    let phi = x[state_index(&lin::STATE_NAMES, "phi")];
+    let r = x[state_index(&lin::STATE_NAMES, "r")];
+    let vx = x[state_index(&lin::STATE_NAMES, "v_x")];
+    let a_y = r * vx;
+    // Springs and tyres in series; K_phi = (k_R,f + k_R,r) t^2 / 2.
+    let k_r = |k_s: f64| k_s * p.k_t / (k_s + p.k_t);
+    let k_phi = (k_r(p.k_s_f) + k_r(p.k_s_r)) * p.t_f.powi(2) / 2.0;
+    let h_phi = p.h - p.h_rc;
+    let gradient = p.m_s * h_phi / (k_phi - p.m_s * p.g * h_phi);
+    let want = gradient * a_y;
+    println!("roll: phi = {phi:.6} rad, formula {want:.6} rad");
+    assert!(
+        (phi - want).abs() / want.abs() < 0.05,
+        "phi = {phi}, formula {want}"
+    );
+    assert!(
+        (gradient * p.g / DEG - 9.06).abs() < 0.05,
+        "roll gradient {} deg/g",
+        gradient * p.g / DEG
+    );
+}
