@@ -78,8 +78,8 @@ fn zero_steer_keeps_the_lateral_states_at_zero_and_mirrored_steer_mirrors() {
     for n in ["v_y", "r", "phi", "dphi", "psi", "y"] {
         assert_eq!(x[state_index(&dug::STATE_NAMES, n)], 0.0, "{n}");
     }
-    let (a, _, _) = run!(dug, 20.0, 1.0 * DEG, 2.0);
-    let (b, _, _) = run!(dug, 20.0, -1.0 * DEG, 2.0);
+    let (a, _, _) = run!(dug, 20.0, DEG, 2.0);
+    let (b, _, _) = run!(dug, 20.0, -DEG, 2.0);
     let i = |n| state_index(&dug::STATE_NAMES, n);
     for n in ["v_y", "r", "phi", "dphi", "psi", "y"] {
         let (p, q) = (a[i(n)], b[i(n)]);
