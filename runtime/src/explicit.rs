@@ -52,28 +52,6 @@ impl<const N: usize> FixedStep<N> for Euler<N> {
     }
 }
 
-impl<const N: usize> Integrator<N> for Euler<N> {
-    fn name(&self) -> &'static str {
-        "euler"
-    }
-
-    fn step<S: System<N>>(
-        &mut self,
-        sys: &mut S,
-        t: &mut f64,
-        x: &mut [f64; N],
-        t_stop: f64,
-    ) -> Result<(), SimError> {
-        fixed_step(self, sys, t, x, t_stop)
-    }
-
-    fn reset(&mut self) {}
-
-    fn stats(&self) -> Stats {
-        self.stats
-    }
-}
-
 /// One fixed step of a [`FixedStep`] method as an [`Integrator`] step.
 fn fixed_step<const N: usize, M, S>(
     m: &mut M,
@@ -105,15 +83,6 @@ where
 trait HasStep {
     fn h(&self) -> f64;
     fn count_step(&mut self);
-}
-
-impl<const N: usize> HasStep for Euler<N> {
-    fn h(&self) -> f64 {
-        self.h
-    }
-    fn count_step(&mut self) {
-        self.stats.steps += 1;
-    }
 }
 
 /// The classical fourth-order Runge–Kutta method, with its workspace.
@@ -179,36 +148,45 @@ impl<const N: usize> FixedStep<N> for Rk4<N> {
     }
 }
 
-impl<const N: usize> HasStep for Rk4<N> {
-    fn h(&self) -> f64 {
-        self.h
-    }
-    fn count_step(&mut self) {
-        self.stats.steps += 1;
-    }
+/// A fixed-step method as an [`Integrator`]: one step of its `h` (shortened to land on
+/// the stop time).
+macro_rules! fixed_integrator {
+    ($t:ident, $name:expr) => {
+        impl<const N: usize> HasStep for $t<N> {
+            fn h(&self) -> f64 {
+                self.h
+            }
+            fn count_step(&mut self) {
+                self.stats.steps += 1;
+            }
+        }
+
+        impl<const N: usize> Integrator<N> for $t<N> {
+            fn name(&self) -> &'static str {
+                $name
+            }
+
+            fn step<S: System<N>>(
+                &mut self,
+                sys: &mut S,
+                t: &mut f64,
+                x: &mut [f64; N],
+                t_stop: f64,
+            ) -> Result<(), SimError> {
+                fixed_step(self, sys, t, x, t_stop)
+            }
+
+            fn reset(&mut self) {}
+
+            fn stats(&self) -> Stats {
+                self.stats
+            }
+        }
+    };
 }
 
-impl<const N: usize> Integrator<N> for Rk4<N> {
-    fn name(&self) -> &'static str {
-        "rk4"
-    }
-
-    fn step<S: System<N>>(
-        &mut self,
-        sys: &mut S,
-        t: &mut f64,
-        x: &mut [f64; N],
-        t_stop: f64,
-    ) -> Result<(), SimError> {
-        fixed_step(self, sys, t, x, t_stop)
-    }
-
-    fn reset(&mut self) {}
-
-    fn stats(&self) -> Stats {
-        self.stats
-    }
-}
+fixed_integrator!(Euler, "euler");
+fixed_integrator!(Rk4, "rk4");
 
 // Dormand–Prince 5(4) coefficients (Hairer, Nørsett & Wanner, DOPRI5).
 const C2: f64 = 0.2;

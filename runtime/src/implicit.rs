@@ -240,6 +240,65 @@ struct Adapt {
 }
 
 impl Adapt {
+    fn adaptive() -> Self {
+        Adapt {
+            h: 0.0,
+            h_min: 1e-14,
+            h_max: f64::INFINITY,
+            fixed: false,
+        }
+    }
+
+    fn fixed(h: f64) -> Self {
+        Adapt {
+            h,
+            fixed: true,
+            ..Self::adaptive()
+        }
+    }
+
+    /// Picks the first step of an adaptive run; a fixed step must be positive.
+    fn ensure_h<const N: usize, S: System<N>>(
+        &mut self,
+        sys: &mut S,
+        tol: &Tolerances<N>,
+        t: f64,
+        x: &[f64; N],
+        stats: &mut Stats,
+    ) -> Result<(), SimError> {
+        if self.h <= 0.0 {
+            if self.fixed {
+                return Err(SimError::BadStep { h: self.h });
+            }
+            self.h = initial_h(sys, tol, t, x, stats);
+        }
+        Ok(())
+    }
+
+    /// Takes the accepted step to `y1` and sets the next step size `h * fac`.
+    #[allow(clippy::too_many_arguments)]
+    fn accept<const N: usize, S: System<N>>(
+        &mut self,
+        sys: &S,
+        t: &mut f64,
+        x: &mut [f64; N],
+        y1: &[f64; N],
+        h: f64,
+        land: bool,
+        t_stop: f64,
+        fac: f64,
+        stats: &mut Stats,
+    ) -> Result<(), SimError> {
+        check_finite(sys, *t + h, y1)?;
+        *x = *y1;
+        *t = if land { t_stop } else { *t + h };
+        if !self.fixed {
+            self.h = h * fac;
+        }
+        stats.steps += 1;
+        Ok(())
+    }
+
     fn next(&self, t: f64, t_stop: f64) -> (f64, bool) {
         let h = self.h.min(self.h_max);
         if t + h * (1.0 + 1e-6) >= t_stop {
@@ -255,7 +314,6 @@ fn initial_h<const N: usize, S: System<N>>(
     tol: &Tolerances<N>,
     t: f64,
     x: &[f64; N],
-    order: f64,
     stats: &mut Stats,
 ) -> f64 {
     let mut f0 = [0.0; N];
@@ -270,7 +328,6 @@ fn initial_h<const N: usize, S: System<N>>(
     } else {
         0.01 * d0 / d1
     };
-    let _ = order;
     h.max(1e-10)
 }
 
@@ -292,12 +349,7 @@ impl<const N: usize> Sdirk2<N> {
     pub fn new(tol: Tolerances<N>, source: JacobianSource) -> Self {
         Sdirk2 {
             tol,
-            adapt: Adapt {
-                h: 0.0,
-                h_min: 1e-14,
-                h_max: f64::INFINITY,
-                fixed: false,
-            },
+            adapt: Adapt::adaptive(),
             newton: NewtonState::new(source),
             stats: Stats::default(),
         }
@@ -306,8 +358,7 @@ impl<const N: usize> Sdirk2<N> {
     /// SDIRK2 with a fixed step `h` (no error control).
     pub fn fixed(h: f64, source: JacobianSource) -> Self {
         let mut s = Self::new(Tolerances::uniform(1e-6, 1e-9), source);
-        s.adapt.h = h;
-        s.adapt.fixed = true;
+        s.adapt = Adapt::fixed(h);
         s
     }
 }
@@ -324,12 +375,8 @@ impl<const N: usize> Integrator<N> for Sdirk2<N> {
         x: &mut [f64; N],
         t_stop: f64,
     ) -> Result<(), SimError> {
-        if self.adapt.h <= 0.0 {
-            if self.adapt.fixed {
-                return Err(SimError::BadStep { h: self.adapt.h });
-            }
-            self.adapt.h = initial_h(sys, &self.tol, *t, x, 2.0, &mut self.stats);
-        }
+        self.adapt
+            .ensure_h(sys, &self.tol, *t, x, &mut self.stats)?;
         let g = SDIRK_G;
         loop {
             let (h, land) = self.adapt.next(*t, t_stop);
@@ -397,11 +444,9 @@ impl<const N: usize> Integrator<N> for Sdirk2<N> {
                 self.newton.jac_ok = false;
             }
             if self.adapt.fixed {
-                check_finite(sys, *t + h, &y2)?;
-                *x = y2;
-                *t = if land { t_stop } else { *t + h };
-                self.stats.steps += 1;
-                return Ok(());
+                return self
+                    .adapt
+                    .accept(sys, t, x, &y2, h, land, t_stop, 1.0, &mut self.stats);
             }
             // y - ŷ = hγ (k2 - k1), filtered by (I - hγJ)^{-1} = M^{-1} / (hγ).
             let mut e = [0.0; N];
@@ -425,12 +470,9 @@ impl<const N: usize> Integrator<N> for Sdirk2<N> {
                 0.2
             };
             if err <= 1.0 {
-                check_finite(sys, *t + h, &y2)?;
-                *x = y2;
-                *t = if land { t_stop } else { *t + h };
-                self.adapt.h = h * fac;
-                self.stats.steps += 1;
-                return Ok(());
+                return self
+                    .adapt
+                    .accept(sys, t, x, &y2, h, land, t_stop, fac, &mut self.stats);
             }
             self.stats.rejected += 1;
             self.adapt.h = h * fac.min(1.0);
@@ -508,12 +550,7 @@ impl<const N: usize> Rosenbrock<N> {
     pub fn new(tol: Tolerances<N>, source: JacobianSource) -> Self {
         Rosenbrock {
             tol,
-            adapt: Adapt {
-                h: 0.0,
-                h_min: 1e-14,
-                h_max: f64::INFINITY,
-                fixed: false,
-            },
+            adapt: Adapt::adaptive(),
             source,
             jac: [[0.0; N]; N],
             stats: Stats::default(),
@@ -523,8 +560,7 @@ impl<const N: usize> Rosenbrock<N> {
     /// ROS34PW2 with a fixed step `h`.
     pub fn fixed(h: f64, source: JacobianSource) -> Self {
         let mut s = Self::new(Tolerances::uniform(1e-6, 1e-9), source);
-        s.adapt.h = h;
-        s.adapt.fixed = true;
+        s.adapt = Adapt::fixed(h);
         s
     }
 }
@@ -541,12 +577,8 @@ impl<const N: usize> Integrator<N> for Rosenbrock<N> {
         x: &mut [f64; N],
         t_stop: f64,
     ) -> Result<(), SimError> {
-        if self.adapt.h <= 0.0 {
-            if self.adapt.fixed {
-                return Err(SimError::BadStep { h: self.adapt.h });
-            }
-            self.adapt.h = initial_h(sys, &self.tol, *t, x, 3.0, &mut self.stats);
-        }
+        self.adapt
+            .ensure_h(sys, &self.tol, *t, x, &mut self.stats)?;
         let mut f0 = [0.0; N];
         sys.rhs(*t, x, &mut f0);
         self.stats.rhs_evals += 1;
@@ -607,11 +639,9 @@ impl<const N: usize> Integrator<N> for Rosenbrock<N> {
                 }
             }
             if self.adapt.fixed {
-                check_finite(sys, *t + h, &y1)?;
-                *x = y1;
-                *t = if land { t_stop } else { *t + h };
-                self.stats.steps += 1;
-                return Ok(());
+                return self
+                    .adapt
+                    .accept(sys, t, x, &y1, h, land, t_stop, 1.0, &mut self.stats);
             }
             let mut sc = [0.0; N];
             self.tol.scale(x, &y1, &mut sc);
@@ -622,12 +652,9 @@ impl<const N: usize> Integrator<N> for Rosenbrock<N> {
                 0.2
             };
             if err <= 1.0 {
-                check_finite(sys, *t + h, &y1)?;
-                *x = y1;
-                *t = if land { t_stop } else { *t + h };
-                self.adapt.h = h * fac;
-                self.stats.steps += 1;
-                return Ok(());
+                return self
+                    .adapt
+                    .accept(sys, t, x, &y1, h, land, t_stop, fac, &mut self.stats);
             }
             self.stats.rejected += 1;
             self.adapt.h = h * fac.min(1.0);
