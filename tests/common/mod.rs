@@ -164,6 +164,7 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
         (info.rhs_and_jacobian)(pt.t, &pt.x, &pt.u, &pt.p, &mut dx2, &mut jac2).unwrap();
         (info.rhs_and_jacobian_sparse)(pt.t, &pt.x, &pt.u, &pt.p, &mut dx3, &mut vals2).unwrap();
         let fused = model.eval_artifact("rhs_and_jacobian", pt.t, &pt.x, &pt.u, &pt.p);
+        let jac_scale = vals.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
         assert_eq!(
             bits(&dx2),
@@ -180,7 +181,9 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
                 info.name
             );
             assert!(
-                close(vals2[k], vals[k], 1e-9, 1e-6 * vals[k].abs().max(1.0)),
+                // Entries that cancel to ~0 differ by rounding relative to the Jacobian's
+                // scale, not their own.
+                close(vals2[k], vals[k], 1e-9, 1e-6 * jac_scale.max(1.0)),
                 "{}: fused vals[{k}] = {} vs jacobian_sparse {}",
                 info.name,
                 vals2[k],
