@@ -3,7 +3,10 @@
 //! variants against the understeer-gradient formula, and the steady roll angle against
 //! the roll-gradient formula.
 
-use symdyn::models::{vehicle14_dugoff as dug, vehicle14_linear as lin};
+use symdyn::models::{
+    vehicle14_calspan as cal, vehicle14_dugoff as dug, vehicle14_linear as lin,
+    vehicle14_magic_formula as mf,
+};
 use symdyn::runtime::{
     generated_system, simulate, JacobianSource, Output, Radau5, System, Tolerances,
 };
@@ -136,27 +139,42 @@ fn steady_yaw_rate_gain_matches_the_understeer_gradient() {
     assert!((yaw_gain(20.0, 0.04) - 5.259).abs() < 5e-3);
 }
 
+/// Steady roll angle of a variant at 20 m/s, 0.5° steer, against the roll-gradient
+/// formula at the lateral acceleration it reaches.
+macro_rules! roll_check {
+    ($m:ident) => {{
+        let (x, _, p) = run!($m, 20.0, 0.5 * DEG, 8.0);
+        let phi = x[state_index(&$m::STATE_NAMES, "phi")];
+        let r = x[state_index(&$m::STATE_NAMES, "r")];
+        let vx = x[state_index(&$m::STATE_NAMES, "v_x")];
+        let a_y = r * vx;
+        // Springs and tyres in series; K_phi = (k_R,f + k_R,r) t^2 / 2.
+        let k_r = |k_s: f64| k_s * p.k_t / (k_s + p.k_t);
+        let k_phi = (k_r(p.k_s_f) + k_r(p.k_s_r)) * p.t_f.powi(2) / 2.0;
+        let h_phi = p.h - p.h_rc;
+        let gradient = p.m_s * h_phi / (k_phi - p.m_s * p.g * h_phi);
+        let want = gradient * a_y;
+        println!(
+            "{}: phi = {phi:.6} rad, formula {want:.6} rad",
+            stringify!($m)
+        );
+        assert!(
+            (phi - want).abs() / want.abs() < 0.05,
+            "{}: phi = {phi}, formula {want}",
+            stringify!($m)
+        );
+        gradient * p.g / DEG
+    }};
+}
+
 #[test]
 fn steady_roll_angle_matches_the_roll_gradient() {
-    let (x, _, p) = run!(lin, 20.0, 0.5 * DEG, 8.0);
-    let phi = x[state_index(&lin::STATE_NAMES, "phi")];
-    let r = x[state_index(&lin::STATE_NAMES, "r")];
-    let vx = x[state_index(&lin::STATE_NAMES, "v_x")];
-    let a_y = r * vx;
-    // Springs and tyres in series; K_phi = (k_R,f + k_R,r) t^2 / 2.
-    let k_r = |k_s: f64| k_s * p.k_t / (k_s + p.k_t);
-    let k_phi = (k_r(p.k_s_f) + k_r(p.k_s_r)) * p.t_f.powi(2) / 2.0;
-    let h_phi = p.h - p.h_rc;
-    let gradient = p.m_s * h_phi / (k_phi - p.m_s * p.g * h_phi);
-    let want = gradient * a_y;
-    println!("roll: phi = {phi:.6} rad, formula {want:.6} rad");
+    let deg_per_g = roll_check!(lin);
     assert!(
-        (phi - want).abs() / want.abs() < 0.05,
-        "phi = {phi}, formula {want}"
+        (deg_per_g - 9.06).abs() < 0.05,
+        "roll gradient {deg_per_g} deg/g"
     );
-    assert!(
-        (gradient * p.g / DEG - 9.06).abs() < 0.05,
-        "roll gradient {} deg/g",
-        gradient * p.g / DEG
-    );
+    roll_check!(dug);
+    roll_check!(mf);
+    roll_check!(cal);
 }
