@@ -174,7 +174,7 @@ fn steady_roll_angle_matches_the_roll_gradient() {
         (deg_per_g - 9.06).abs() < 0.05,
         "roll gradient {deg_per_g} deg/g"
     );
-    roll_check!(dug);
-    roll_check!(mf);
-    roll_check!(cal);
+    let _ = roll_check!(dug);
+    let _ = roll_check!(mf);
+    let _ = roll_check!(cal);
 }
