@@ -178,3 +178,89 @@ fn steady_roll_angle_matches_the_roll_gradient() {
     let _ = roll_check!(mf);
     let _ = roll_check!(cal);
 }
+
+/// Every vehicle variant's generated Jacobian against central finite differences at
+/// 1000 random physical states (driving forward at 5–40 m/s, small ride motions, wheels
+/// near free rolling, moderate inputs). Points where a difference straddles a kink of
+/// the model (friction saturation, lift-off, the tyre trail's end) may be skipped, at
+/// most 5% of them.
+#[test]
+fn jacobians_match_finite_differences_at_physical_states() {
+    use rand::rngs::StdRng;
+    use rand::{Rng, SeedableRng};
+    for info in symdyn::models::MODELS
+        .iter()
+        .filter(|m| m.name.starts_with("vehicle14_"))
+    {
+        let n = info.n_states();
+        let mut rng = StdRng::seed_from_u64(14);
+        let mut skipped = 0;
+        for _ in 0..1000 {
+            let mut x = vec![0.0; n];
+            let v_x: f64 = rng.gen_range(5.0..40.0);
+            for (i, name) in info.state_names.iter().enumerate() {
+                x[i] = match *name {
+                    "v_x" => v_x,
+                    "v_y" => rng.gen_range(-1.5..1.5),
+                    "r" => rng.gen_range(-0.6..0.6),
+                    "psi" => rng.gen_range(-3.0..3.0),
+                    "x" | "y" => rng.gen_range(-100.0..100.0),
+                    n if n.starts_with("omega") => v_x / 0.285 * rng.gen_range(0.95..1.05),
+                    n if n.starts_with('d') => rng.gen_range(-0.3..0.3),
+                    _ => rng.gen_range(-0.03..0.03),
+                };
+            }
+            let u: Vec<f64> = info
+                .input_names
+                .iter()
+                .map(|n| match n.as_bytes()[0] {
+                    b'd' => rng.gen_range(-1.0..1.0),
+                    b'T' => rng.gen_range(0.0..200.0),
+                    b'z' => rng.gen_range(-0.02..0.02),
+                    _ => rng.gen_range(-500.0..500.0),
+                })
+                .collect();
+            let p = info.param_defaults;
+            let mut jac = vec![0.0; n * n];
+            (info.jacobian)(0.0, &x, &u, p, &mut jac).unwrap();
+            let mut ok = true;
+            for j in 0..n {
+                let h = 1e-6 * x[j].abs().max(1.0);
+                let mut f = |v: f64| {
+                    let mut xx = x.clone();
+                    xx[j] = v;
+                    let mut dx = vec![0.0; n];
+                    (info.rhs)(0.0, &xx, &u, p, &mut dx).unwrap();
+                    dx
+                };
+                let (fp, fm) = (f(x[j] + h), f(x[j] - h));
+                let step = (x[j] + h) - (x[j] - h);
+                for i in 0..n {
+                    let d = (fp[i] - fm[i]) / step;
+                    let noise = 8.0 * f64::EPSILON * fp[i].abs().max(fm[i].abs()) / step;
+                    let scale = (0..n).map(|k| jac[i * n + k].abs()).fold(0.0, f64::max);
+                    let a = jac[i * n + j];
+                    let tol = noise + 1e-6 * a.abs().max(d.abs()).max(1e-3 * scale) + 1e-9;
+                    if (a - d).abs() > tol {
+                        if std::env::var_os("SYMDYN_DEBUG_FD").is_some() {
+                            println!(
+                                "{} d{}/d{}: {a} vs {d}",
+                                info.name, info.state_names[i], info.state_names[j]
+                            );
+                        }
+                        ok = false;
+                    }
+                }
+            }
+            if !ok {
+                skipped += 1;
+            }
+        }
+        println!("{}: {skipped} of 1000 points near a kink", info.name);
+        assert!(
+            skipped <= 50,
+            "{}: {skipped} of 1000 points disagree with finite differences",
+            info.name
+        );
+    }
+}
