@@ -226,7 +226,7 @@ fn jacobians_match_finite_differences_at_physical_states() {
             let mut ok = true;
             for j in 0..n {
                 let h = 1e-6 * x[j].abs().max(1.0);
-                let mut f = |v: f64| {
+                let f = |v: f64| {
                     let mut xx = x.clone();
                     xx[j] = v;
                     let mut dx = vec![0.0; n];
