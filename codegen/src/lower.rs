@@ -391,7 +391,7 @@ impl<'a> Lowerer<'a> {
                         .map(|i| Value::Num(g.leaf(Node::Arg(i as u32))))
                         .collect();
                     let saved = self.model.take();
-                    self.inline_fn(&mut g, f.id, fi, args, fi.name.span(), true);
+                    self.inline_fn(&mut g, f.id, fi, args, true);
                     self.model = saved;
                 }
             }
@@ -1136,7 +1136,7 @@ impl<'a> Lowerer<'a> {
                 };
                 let args: Vec<(&'a Expr, Value)> =
                     c.args.iter().map(|a| (a, self.expr(g, a, frame))).collect();
-                self.call(g, name, args, c.span(), frame)
+                self.call(g, name, args, frame)
             }
             Expr::MethodCall(mc) => {
                 if let Some(tf) = &mc.turbofish {
@@ -1151,7 +1151,7 @@ impl<'a> Lowerer<'a> {
                 let mut args: Vec<(&'a Expr, Value)> =
                     vec![(&*mc.receiver, self.expr(g, &mc.receiver, frame))];
                 args.extend(mc.args.iter().map(|a| (a, self.expr(g, a, frame))));
-                self.call(g, &mc.method, args, mc.span(), frame)
+                self.call(g, &mc.method, args, frame)
             }
             Expr::Index(ix) => {
                 self.err(
@@ -1292,7 +1292,7 @@ impl<'a> Lowerer<'a> {
                         );
                     }
                     let v = self.expr(g, &init.expr, frame);
-                    self.bind(g, &l.pat, v, init.expr.span(), frame);
+                    self.bind(&l.pat, v, init.expr.span(), frame);
                 }
                 Stmt::Expr(e, None) if k + 1 == n => result = Some(self.expr(g, e, frame)),
                 Stmt::Expr(e, semi) => {
@@ -1330,7 +1330,7 @@ impl<'a> Lowerer<'a> {
         }
     }
 
-    fn bind(&mut self, g: &mut Graph, pat: &'a Pat, v: Value, span: Span, frame: &mut Frame) {
+    fn bind(&mut self, pat: &'a Pat, v: Value, span: Span, frame: &mut Frame) {
         let file = frame.file;
         let scope = frame.locals.len() - 1;
         match pat {
@@ -1398,7 +1398,6 @@ impl<'a> Lowerer<'a> {
                 );
             }
         }
-        let _ = g;
     }
 
     fn call(
@@ -1406,7 +1405,6 @@ impl<'a> Lowerer<'a> {
         g: &mut Graph,
         name: &Ident,
         args: Vec<(&'a Expr, Value)>,
-        span: Span,
         frame: &mut Frame,
     ) -> Value {
         let file = frame.file;
@@ -1542,8 +1540,7 @@ impl<'a> Lowerer<'a> {
                     );
                     return Value::Error;
                 }
-                let _ = span;
-                self.inline_fn(g, f, fi, vals, name.span(), frame.fn_check)
+                self.inline_fn(g, f, fi, vals, frame.fn_check)
             }
             Some(Global::Const(..)) => {
                 self.err(
@@ -1586,10 +1583,8 @@ impl<'a> Lowerer<'a> {
         file: FileId,
         fi: &'a FnItem,
         args: Vec<Value>,
-        at: Span,
         fn_check: bool,
     ) -> Value {
-        let _ = at;
         let name = fi.name.to_string();
         let mut seen: HashMap<String, Span> = HashMap::new();
         for p in &fi.params {
