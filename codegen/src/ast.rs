@@ -355,7 +355,16 @@ fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
     }
     input.parse::<Token![;]>()?;
     let mut unit = None;
-    if let Some(TokenTree::Group(g)) = toks.last() {
+    // In `a * 2.0[kg]` (no space) the unit belongs to the number, not to the declaration;
+    // a declaration of just `2.0[kg]` means the same either way.
+    let attached = toks.len() > 2
+        && match toks.len().checked_sub(2).map(|i| (&toks[i], &toks[i + 1])) {
+            Some((TokenTree::Literal(l), TokenTree::Group(g))) => {
+                l.span().end() == g.span().start()
+            }
+            _ => false,
+        };
+    if let (Some(TokenTree::Group(g)), false) = (toks.last(), attached) {
         if g.delimiter() == Delimiter::Bracket {
             let g = g.clone();
             toks.pop();

@@ -15,6 +15,7 @@ use syn::{BinOp, Expr, Ident, Lit, Pat, Stmt, UnOp};
 use crate::ast::{parse_file, Decl, DeclKind, FnItem, Item, ModelItem};
 use crate::diag::{Diagnostic, FileId, Loc, SourceMap};
 use crate::ir::{Graph, Id, Node, Op1, Op2};
+use crate::units::{parse_unit, Dim, Ty, Unit};
 
 /// A declared variable of a model (state, input, parameter or output).
 #[derive(Clone, Debug, PartialEq)]
@@ -185,8 +186,9 @@ fn load_text(
 /// The value of an expression during lowering.
 #[derive(Clone, Debug)]
 enum Value {
-    Num(Id),
-    Tuple(Vec<Id>),
+    /// A number (or condition) and its unit.
+    Num(Id, Ty),
+    Tuple(Vec<(Id, Ty)>),
     /// An error was already reported for this expression.
     Error,
 }
@@ -268,6 +270,8 @@ struct Frame {
     constant: bool,
     /// Whether this is a fn checked on its own (arguments are placeholders).
     fn_check: bool,
+    /// For an inlined fn: its name and the call, named in unit errors found inside.
+    call: Option<(String, Loc)>,
 }
 
 impl Frame {
@@ -304,6 +308,8 @@ struct ModelScope<'a> {
     file: FileId,
     decls: &'a [Decl],
     syms: HashMap<String, Sym>,
+    /// Units of the params, inputs and states (unknown when not annotated).
+    leaf_units: HashMap<String, Ty>,
     slots: Vec<Slot>,
     let_stack: Vec<usize>,
 }
@@ -388,10 +394,10 @@ impl<'a> Lowerer<'a> {
                 if let Item::Fn(fi) = item {
                     let mut g = Graph::new(true);
                     let args: Vec<Value> = (0..fi.params.len())
-                        .map(|i| Value::Num(g.leaf(Node::Arg(i as u32))))
+                        .map(|i| Value::Num(g.leaf(Node::Arg(i as u32)), Ty::Unknown))
                         .collect();
                     let saved = self.model.take();
-                    self.inline_fn(&mut g, f.id, fi, args, true);
+                    self.inline_fn(&mut g, f.id, fi, args, true, None);
                     self.model = saved;
                 }
             }
@@ -432,35 +438,32 @@ impl<'a> Lowerer<'a> {
             return Value::Error;
         };
         self.global_consts.insert(name.to_string(), Slot::Busy);
-        let v = self.eval_const(f, d.expr.as_ref(), false, d.names[0].span());
-        let v = v.map_or(Value::Error, |c| Value::Num(self.cg.constant(c)));
+        let v = self.eval_const(f, d, false);
+        let v = v.map_or(Value::Error, |(c, u)| Value::Num(self.cg.constant(c), u));
         self.global_consts
             .insert(name.to_string(), Slot::Done(v.clone()));
         v
     }
 
-    /// Evaluates a codegen-time constant expression; `None` (after an error) otherwise.
-    fn eval_const(
-        &mut self,
-        file: FileId,
-        expr: Option<&'a Expr>,
-        in_model: bool,
-        at: Span,
-    ) -> Option<f64> {
-        let expr = expr?;
+    /// Evaluates the codegen-time constant expression of `d` and checks it against the
+    /// declared unit; `None` (after an error) otherwise.
+    fn eval_const(&mut self, file: FileId, d: &'a Decl, in_model: bool) -> Option<(f64, Ty)> {
+        let at = d.names[0].span();
+        let expr = d.expr.as_ref()?;
         let mut frame = Frame {
             file,
             locals: vec![Vec::new()],
             in_model,
             constant: true,
             fn_check: false,
+            call: None,
         };
         let mut cg = std::mem::take(&mut self.cg);
         let v = self.expr(&mut cg, expr, &mut frame);
         self.cg = cg;
         match v {
-            Value::Num(id) => match self.cg.as_const(id) {
-                Some(c) => Some(c),
+            Value::Num(id, u) => match self.cg.as_const(id) {
+                Some(c) => Some((c, self.declared(file, d, u, expr.span()))),
                 None => {
                     let span = if expr.span().source_text().is_none() {
                         at
@@ -493,6 +496,7 @@ impl<'a> Lowerer<'a> {
     pub fn model(&mut self, file: FileId, m: &'a ModelItem, g: &mut Graph) -> Option<Lowered> {
         let n_err = self.errors.len();
         let mut syms: HashMap<String, Sym> = HashMap::new();
+        let mut leaf_units: HashMap<String, Ty> = HashMap::new();
         let mut first: HashMap<String, Span> = HashMap::new();
         let (mut states, mut inputs, mut params, mut outputs) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
@@ -563,6 +567,10 @@ impl<'a> Lowerer<'a> {
                     }
                     _ => {}
                 }
+                leaf_units.insert(
+                    s.clone(),
+                    d.unit.as_ref().map_or(Ty::Unknown, |u| Ty::Dim(u.dim)),
+                );
                 syms.insert(s, sym);
             }
             if d.kind == DeclKind::Let && !d.tuple && d.names.len() != 1 {
@@ -573,6 +581,7 @@ impl<'a> Lowerer<'a> {
             file,
             decls: &m.decls,
             syms,
+            leaf_units,
             slots: vec![Slot::Todo; m.decls.len()],
             let_stack: Vec::new(),
         });
@@ -581,9 +590,7 @@ impl<'a> Lowerer<'a> {
             .into_iter()
             .map(|(mut v, i)| {
                 let d = &m.decls[i];
-                v.value = self
-                    .eval_const(file, d.expr.as_ref(), true, d.names[0].span())
-                    .unwrap_or(0.0);
+                v.value = self.eval_const(file, d, true).map_or(0.0, |c| c.0);
                 v
             })
             .collect();
@@ -592,9 +599,7 @@ impl<'a> Lowerer<'a> {
             .map(|(mut v, i)| {
                 let d = &m.decls[i];
                 if d.expr.is_some() {
-                    v.value = self
-                        .eval_const(file, d.expr.as_ref(), true, d.names[0].span())
-                        .unwrap_or(0.0);
+                    v.value = self.eval_const(file, d, true).map_or(0.0, |c| c.0);
                 }
                 v
             })
@@ -668,11 +673,19 @@ impl<'a> Lowerer<'a> {
             }
         }
         let mut rhs = Vec::new();
-        for der in &ders {
+        for (k, der) in ders.iter().enumerate() {
             let id = match der {
                 Some((i, _)) => {
                     let d = &m.decls[*i];
-                    self.numeric(g, file, d.expr.as_ref().expect("der has expr"))
+                    let e = d.expr.as_ref().expect("der has expr");
+                    let v = self.numeric(g, file, e);
+                    if let Some((_, u)) = v {
+                        self.declared(file, d, u, e.span());
+                    }
+                    if let (Some((_, u)), Some(su)) = (v, &m.decls[state_decl[k]].unit) {
+                        self.der_unit(file, d, su, u, e.span());
+                    }
+                    v.map(|(id, _)| id)
                 }
                 None => None,
             };
@@ -680,7 +693,11 @@ impl<'a> Lowerer<'a> {
         }
         let mut output_ids = Vec::new();
         for d in m.decls.iter().filter(|d| d.kind == DeclKind::Output) {
-            let id = self.numeric(g, file, d.expr.as_ref().expect("output has expr"));
+            let e = d.expr.as_ref().expect("output has expr");
+            let id = self.numeric(g, file, e).map(|(id, u)| {
+                self.declared(file, d, u, e.span());
+                id
+            });
             output_ids.push(id.unwrap_or_else(|| g.constant(f64::NAN)));
             outputs.push(Var {
                 name: d.names[0].to_string(),
@@ -719,21 +736,22 @@ impl<'a> Lowerer<'a> {
     }
 
     /// Lowers a top-level model expression, which must be a number.
-    fn numeric(&mut self, g: &mut Graph, file: FileId, e: &'a Expr) -> Option<Id> {
+    fn numeric(&mut self, g: &mut Graph, file: FileId, e: &'a Expr) -> Option<(Id, Ty)> {
         let mut frame = Frame {
             file,
             locals: vec![Vec::new()],
             in_model: true,
             constant: false,
             fn_check: false,
+            call: None,
         };
         let v = self.expr(g, e, &mut frame);
         self.expect_num(g, file, e.span(), v)
     }
 
-    fn expect_num(&mut self, g: &Graph, file: FileId, span: Span, v: Value) -> Option<Id> {
+    fn expect_num(&mut self, g: &Graph, file: FileId, span: Span, v: Value) -> Option<(Id, Ty)> {
         match v {
-            Value::Num(id) if g.is_bool(id) => {
+            Value::Num(id, _) if g.is_bool(id) => {
                 self.err(
                     file,
                     span,
@@ -742,7 +760,7 @@ impl<'a> Lowerer<'a> {
                 );
                 None
             }
-            Value::Num(id) => Some(id),
+            Value::Num(id, u) => Some((id, u)),
             Value::Tuple(_) => {
                 self.err(
                     file,
@@ -758,8 +776,8 @@ impl<'a> Lowerer<'a> {
 
     fn expect_bool(&mut self, g: &Graph, file: FileId, span: Span, v: Value) -> Option<Id> {
         match v {
-            Value::Num(id) if g.is_bool(id) => Some(id),
-            Value::Num(_) => {
+            Value::Num(id, _) if g.is_bool(id) => Some(id),
+            Value::Num(..) => {
                 self.err(
                     file,
                     span,
@@ -799,8 +817,8 @@ impl<'a> Lowerer<'a> {
             Slot::Todo => {}
         }
         let d = &decls[i];
-        let v = self.eval_const(file, d.expr.as_ref(), true, d.names[0].span());
-        let v = v.map_or(Value::Error, |c| Value::Num(self.cg.constant(c)));
+        let v = self.eval_const(file, d, true);
+        let v = v.map_or(Value::Error, |(c, u)| Value::Num(self.cg.constant(c), u));
         if let Some(ms) = self.model.as_mut() {
             ms.slots[i] = Slot::Done(v.clone());
         }
@@ -848,6 +866,7 @@ impl<'a> Lowerer<'a> {
             in_model: true,
             constant: false,
             fn_check: false,
+            call: None,
         };
         let e = d.expr.as_ref().expect("let has expr");
         let v = self.expr(g, e, &mut frame);
@@ -866,7 +885,7 @@ impl<'a> Lowerer<'a> {
                 );
                 Value::Error
             }
-            (Value::Num(_), true) => {
+            (Value::Num(..), true) => {
                 self.err(
                     file,
                     e.span(),
@@ -884,6 +903,7 @@ impl<'a> Lowerer<'a> {
                 );
                 Value::Error
             }
+            (Value::Num(id, u), false) => Value::Num(*id, self.declared(file, d, *u, e.span())),
             _ => v,
         };
         if let Some(ms) = self.model.as_mut() {
@@ -929,7 +949,7 @@ impl<'a> Lowerer<'a> {
                             return Value::Error;
                         }
                         return match self.let_value(g, i) {
-                            Value::Tuple(items) => Value::Num(items[k]),
+                            Value::Tuple(items) => Value::Num(items[k].0, items[k].1),
                             v => v,
                         };
                     }
@@ -941,7 +961,11 @@ impl<'a> Lowerer<'a> {
                     self.not_constant(frame, ident, sym);
                     return Value::Error;
                 }
-                return Value::Num(g.leaf(leaf));
+                let u = self
+                    .model
+                    .as_ref()
+                    .and_then(|ms| ms.leaf_units.get(&s).copied());
+                return Value::Num(g.leaf(leaf), u.unwrap_or(Ty::Unknown));
             }
         }
         if let Some(gl) = self.globals.get(&s).copied() {
@@ -962,7 +986,7 @@ impl<'a> Lowerer<'a> {
             return Value::Error;
         }
         if let Some((_, c)) = BUILTIN_CONSTS.iter().find(|(n, _)| *n == s) {
-            return Value::Num(g.constant(*c));
+            return Value::Num(g.constant(*c), Ty::Dim(Dim::ONE));
         }
         if s == "t" {
             if frame.constant {
@@ -983,7 +1007,7 @@ impl<'a> Lowerer<'a> {
                 );
                 return Value::Error;
             }
-            return Value::Num(g.leaf(Node::Time));
+            return Value::Num(g.leaf(Node::Time), Ty::Dim(Dim::SECOND));
         }
         let cands = self.names_in_scope(frame);
         let loc = self.loc(frame.file, ident.span());
@@ -1002,8 +1026,8 @@ impl<'a> Lowerer<'a> {
     /// Moves a constant of the scratch graph into `g`.
     fn constant_into(&self, g: &mut Graph, v: Value) -> Value {
         match v {
-            Value::Num(id) => match self.cg.as_const(id) {
-                Some(c) => Value::Num(g.constant(c)),
+            Value::Num(id, u) => match self.cg.as_const(id) {
+                Some(c) => Value::Num(g.constant(c), u),
                 None => Value::Error,
             },
             other => other,
@@ -1045,20 +1069,20 @@ impl<'a> Lowerer<'a> {
         match e {
             Expr::Lit(l) => match &l.lit {
                 Lit::Float(f) => match f.base10_parse::<f64>() {
-                    Ok(v) => Value::Num(g.constant(v)),
+                    Ok(v) => Value::Num(g.constant(v), Ty::Lit),
                     Err(err) => {
                         self.err(file, f.span(), format!("bad number: {err}"), "here");
                         Value::Error
                     }
                 },
                 Lit::Int(i) => match i.base10_parse::<f64>() {
-                    Ok(v) => Value::Num(g.constant(v)),
+                    Ok(v) => Value::Num(g.constant(v), Ty::Lit),
                     Err(err) => {
                         self.err(file, i.span(), format!("bad number: {err}"), "here");
                         Value::Error
                     }
                 },
-                Lit::Bool(b) => Value::Num(g.boolean(b.value)),
+                Lit::Bool(b) => Value::Num(g.boolean(b.value), Ty::Lit),
                 other => {
                     self.err(file, other.span(), "expected a number", "not a number");
                     Value::Error
@@ -1083,11 +1107,11 @@ impl<'a> Lowerer<'a> {
                 let v = self.expr(g, &u.expr, frame);
                 match u.op {
                     UnOp::Neg(_) => match self.expect_num(g, file, u.expr.span(), v) {
-                        Some(id) => Value::Num(g.neg(id)),
+                        Some((id, t)) => Value::Num(g.neg(id), t),
                         None => Value::Error,
                     },
                     UnOp::Not(_) => match self.expect_bool(g, file, u.expr.span(), v) {
-                        Some(id) => Value::Num(g.un(Op1::Not, id)),
+                        Some(id) => Value::Num(g.un(Op1::Not, id), Ty::Lit),
                         None => Value::Error,
                     },
                     _ => {
@@ -1115,7 +1139,7 @@ impl<'a> Lowerer<'a> {
                 for el in &t.elems {
                     let v = self.expr(g, el, frame);
                     match self.expect_num(g, file, el.span(), v) {
-                        Some(id) => ids.push(id),
+                        Some(q) => ids.push(q),
                         None => bad = true,
                     }
                 }
@@ -1153,12 +1177,26 @@ impl<'a> Lowerer<'a> {
                 args.extend(mc.args.iter().map(|a| (a, self.expr(g, a, frame))));
                 self.call(g, &mc.method, args, frame)
             }
+            Expr::Index(ix) if literal_number(&ix.expr) => {
+                let v = self.expr(g, &ix.expr, frame);
+                let span = ix.index.span();
+                match parse_unit(quote::ToTokens::to_token_stream(&*ix.index), span) {
+                    Ok(unit) => match v {
+                        Value::Num(id, _) => Value::Num(id, Ty::Dim(unit.dim)),
+                        other => other,
+                    },
+                    Err(e) => {
+                        self.err(file, e.span, e.message, "in this unit");
+                        Value::Error
+                    }
+                }
+            }
             Expr::Index(ix) => {
                 self.err(
                     file,
                     ix.span(),
                     "indexing is not part of the spec language",
-                    "a `[unit]` goes at the end of a declaration, before `;`",
+                    "a `[unit]` goes at the end of a declaration, or right after a number: `1000.0[N]`",
                 );
                 Value::Error
             }
@@ -1218,20 +1256,273 @@ impl<'a> Lowerer<'a> {
         };
         let l = self.expr(g, &b.left, frame);
         let r = self.expr(g, &b.right, frame);
-        let (l, r) = if matches!(op, Op2::And | Op2::Or) {
-            (
-                self.expect_bool(g, file, b.left.span(), l),
-                self.expect_bool(g, file, b.right.span(), r),
-            )
-        } else {
-            (
-                self.expect_num(g, file, b.left.span(), l),
-                self.expect_num(g, file, b.right.span(), r),
-            )
+        if matches!(op, Op2::And | Op2::Or) {
+            let l = self.expect_bool(g, file, b.left.span(), l);
+            let r = self.expect_bool(g, file, b.right.span(), r);
+            return match (l, r) {
+                (Some(l), Some(r)) => Value::Num(g.bin(op, l, r), Ty::Lit),
+                _ => Value::Error,
+            };
+        }
+        let l = self.expect_num(g, file, b.left.span(), l);
+        let r = self.expect_num(g, file, b.right.span(), r);
+        let (Some((l, lu)), Some((r, ru))) = (l, r) else {
+            return Value::Error;
         };
-        match (l, r) {
-            (Some(l), Some(r)) => Value::Num(g.bin(op, l, r)),
-            _ => Value::Error,
+        let u = match op {
+            Op2::Mul => Ty::product(lu, ru, 1),
+            Op2::Div => Ty::product(lu, ru, -1),
+            _ => {
+                let what = match op {
+                    Op2::Add => Agree::Add,
+                    Op2::Sub => Agree::Sub,
+                    _ => Agree::Compare,
+                };
+                let u = self.agree(
+                    frame,
+                    what,
+                    b.op.span(),
+                    &[(lu, b.left.span()), (ru, b.right.span())],
+                );
+                if matches!(op, Op2::Add | Op2::Sub) {
+                    u
+                } else {
+                    Ty::Lit
+                }
+            }
+        };
+        Value::Num(g.bin(op, l, r), u)
+    }
+
+    /// The common unit of values that must agree (operands of `+`, `-`, comparisons,
+    /// `min`, `max`, branches); on a mismatch, an error showing each operand and unit.
+    fn agree(&mut self, frame: &Frame, what: Agree, at: Span, ops: &[(Ty, Span)]) -> Ty {
+        let mut acc = Ty::Lit;
+        let mut first: Option<(Dim, Span)> = None;
+        for &(u, span) in ops {
+            match Ty::unify(acc, u) {
+                Ok(t) => {
+                    acc = t;
+                    if let (None, Ty::Dim(d)) = (first, u) {
+                        first = Some((d, span));
+                    }
+                }
+                Err((had, got)) => {
+                    let (_, fspan) = first.unwrap_or((had, at));
+                    let message = match what {
+                        Agree::Add => format!("adding {got} to {had}"),
+                        Agree::Sub => format!("subtracting {got} from {had}"),
+                        Agree::Compare => format!("comparing {had} with {got}"),
+                        Agree::Call(name) => {
+                            format!(
+                                "the arguments of `{name}` have different units: {had} and {got}"
+                            )
+                        }
+                        Agree::Branches => {
+                            format!(
+                                "the branches of this `if` have different units: {had} and {got}"
+                            )
+                        }
+                    };
+                    let loc = self.loc(frame.file, span);
+                    let floc = self.loc(frame.file, fspan);
+                    let mut d = Diagnostic::new(loc, message, format!("this is {got}"))
+                        .with_label(floc, format!("this is {had}"));
+                    d.help = Some(self.unit_help(frame, "units must agree here"));
+                    self.errors.push(d);
+                    return Ty::Unknown;
+                }
+            }
+        }
+        acc
+    }
+
+    /// Help for a unit error: inside an inlined fn it names the call whose arguments
+    /// gave the units.
+    fn unit_help(&self, frame: &Frame, base: &str) -> String {
+        match &frame.call {
+            Some((name, loc)) => {
+                let f = self.map.file(loc.file);
+                let (line, col) = f.line_col(loc.start);
+                format!(
+                    "{base}; the units come from the call of `{name}` at {}:{line}:{col}",
+                    f.display
+                )
+            }
+            None => format!(
+                "{base}; a bare number takes the unit of its context, or write one: `2.0[m]`"
+            ),
+        }
+    }
+
+    /// Checks that an argument of a builtin is dimensionless.
+    fn pure_arg(&mut self, frame: &Frame, name: &str, u: Ty, span: Span) {
+        if let Some(d) = u.dimensional() {
+            let loc = self.loc(frame.file, span);
+            let mut dg = Diagnostic::new(
+                loc,
+                format!("the argument of `{name}` must be dimensionless, but it is {d}"),
+                format!("this is {d}"),
+            );
+            dg.help = Some(self.unit_help(
+                frame,
+                "divide by a reference quantity to make it a pure number",
+            ));
+            self.errors.push(dg);
+        }
+    }
+
+    /// The unit a declaration's expression must have: its annotation. Returns the unit
+    /// the declared name carries (the annotation when there is one).
+    fn declared(&mut self, file: FileId, d: &Decl, got: Ty, span: Span) -> Ty {
+        let Some(unit) = &d.unit else { return got };
+        if let Ty::Dim(g) = got {
+            if g != unit.dim {
+                let loc = self.loc(file, span);
+                let uloc = self.loc(file, unit.span);
+                let name = &d.names[0];
+                self.errors.push(
+                    Diagnostic::new(
+                        loc,
+                        format!(
+                            "`{name}` is declared [{}], but its expression is {g}",
+                            unit.text
+                        ),
+                        format!("this is {g}"),
+                    )
+                    .with_label(uloc, format!("declared {}", unit.dim)),
+                );
+            }
+        }
+        Ty::Dim(unit.dim)
+    }
+
+    /// The unit of a builtin's result; reports arguments whose units do not fit.
+    #[allow(clippy::too_many_arguments)]
+    fn builtin_unit(
+        &mut self,
+        g: &Graph,
+        name: &str,
+        units: &[(Ty, Span)],
+        ids: &[Option<Id>],
+        args: &[(&'a Expr, Value)],
+        at: Span,
+        frame: &Frame,
+    ) -> Ty {
+        let (u0, s0) = units[0];
+        match name {
+            "sin" | "cos" | "tan" | "asin" | "acos" | "atan" | "sinh" | "cosh" | "tanh" | "exp"
+            | "ln" | "log10" => {
+                self.pure_arg(frame, name, u0, s0);
+                u0.pure()
+            }
+            "abs" => u0,
+            "signum" => u0.pure(),
+            "sqrt" => match u0 {
+                Ty::Dim(d) => match d.root(1, 2) {
+                    Some(r) => Ty::Dim(r),
+                    None => {
+                        let loc = self.loc(frame.file, s0);
+                        let mut dg = Diagnostic::new(
+                            loc,
+                            format!("`sqrt` of {d}: the result would have a fractional unit"),
+                            format!("this is {d}"),
+                        );
+                        dg.help =
+                            Some(self.unit_help(
+                                frame,
+                                "every exponent under a square root must be even",
+                            ));
+                        self.errors.push(dg);
+                        Ty::Unknown
+                    }
+                },
+                other => other,
+            },
+            "atan2" => {
+                self.agree(frame, Agree::Call(name), at, units);
+                Ty::Dim(Dim::ONE)
+            }
+            "min" | "max" | "hypot" | "clamp" => self.agree(frame, Agree::Call(name), at, units),
+            "powi" => {
+                let n = match &args[1].1 {
+                    Value::Num(id, _) => g.const_value(*id),
+                    _ => None,
+                };
+                match (u0, n) {
+                    (Ty::Dim(d), Some(n)) if n.fract() == 0.0 && n.abs() <= 1024.0 => {
+                        Ty::Dim(d.powi(n as i32))
+                    }
+                    (Ty::Dim(_), _) => Ty::Unknown,
+                    (other, _) => other,
+                }
+            }
+            "pow" | "powf" => {
+                let (u1, s1) = units[1];
+                if let Some(d) = u1.dimensional() {
+                    let loc = self.loc(frame.file, s1);
+                    let mut dg = Diagnostic::new(
+                        loc,
+                        format!("the exponent of `{name}` must be dimensionless, but it is {d}"),
+                        format!("this is {d}"),
+                    );
+                    dg.help = Some(self.unit_help(frame, "an exponent is a pure number"));
+                    self.errors.push(dg);
+                    return Ty::Unknown;
+                }
+                let Some(d) = u0.dimensional() else {
+                    return u0;
+                };
+                // A quantity to a constant rational power p/q with small q (x^1.5).
+                let e = ids[1].and_then(|id| g.const_value(id));
+                let r = e.and_then(|e| {
+                    (1..=4).find_map(|q| {
+                        let p = e * q as f64;
+                        (p.fract() == 0.0 && p.abs() <= 1024.0)
+                            .then(|| d.root(p as i32, q))
+                            .flatten()
+                    })
+                });
+                match r {
+                    Some(r) => Ty::Dim(r),
+                    None => {
+                        let loc = self.loc(frame.file, s0);
+                        let mut dg = Diagnostic::new(
+                            loc,
+                            format!(
+                                "`pow` of {d} needs a constant exponent that keeps its unit whole"
+                            ),
+                            format!("this is {d}"),
+                        );
+                        dg.help = Some(
+                            self.unit_help(frame, "raise a pure number instead: pow(x / x_ref, y)"),
+                        );
+                        self.errors.push(dg);
+                        Ty::Unknown
+                    }
+                }
+            }
+            _ => Ty::Unknown,
+        }
+    }
+
+    /// `der x` must have the unit of `x` per second.
+    fn der_unit(&mut self, file: FileId, d: &Decl, state: &Unit, got: Ty, span: Span) {
+        let want = state.dim.times(Dim::SECOND.powi(-1));
+        if let Ty::Dim(g) = got {
+            if g != want {
+                let name = &d.names[0];
+                let loc = self.loc(file, span);
+                let uloc = self.loc(file, state.span);
+                self.errors.push(
+                    Diagnostic::new(
+                        loc,
+                        format!("`der {name}` must be {want} (the unit of `{name}` per second), but it is {g}"),
+                        format!("this is {g}"),
+                    )
+                    .with_label(uloc, format!("`{name}` is {}", state.dim)),
+                );
+            }
         }
     }
 
@@ -1251,12 +1542,30 @@ impl<'a> Lowerer<'a> {
         };
         let b = self.expr(g, else_e, frame);
         let Some(c) = c else { return Value::Error };
+        let then_span = i.then_branch.span();
+        let else_span = else_e.span();
         match (a, b) {
-            (Value::Num(x), Value::Num(y)) if g.is_bool(x) == g.is_bool(y) => {
-                Value::Num(g.select(c, x, y))
+            (Value::Num(x, xu), Value::Num(y, yu)) if g.is_bool(x) == g.is_bool(y) => {
+                let u = self.agree(
+                    frame,
+                    Agree::Branches,
+                    i.span(),
+                    &[(xu, then_span), (yu, else_span)],
+                );
+                Value::Num(g.select(c, x, y), u)
             }
             (Value::Tuple(x), Value::Tuple(y)) if x.len() == y.len() => {
-                Value::Tuple(x.iter().zip(&y).map(|(&p, &q)| g.select(c, p, q)).collect())
+                let mut items = Vec::new();
+                for (&(p, pu), &(q, qu)) in x.iter().zip(&y) {
+                    let u = self.agree(
+                        frame,
+                        Agree::Branches,
+                        i.span(),
+                        &[(pu, then_span), (qu, else_span)],
+                    );
+                    items.push((g.select(c, p, q), u));
+                }
+                Value::Tuple(items)
             }
             (Value::Error, _) | (_, Value::Error) => Value::Error,
             _ => {
@@ -1364,7 +1673,7 @@ impl<'a> Lowerer<'a> {
                 }
                 let vals: Vec<Value> = match v {
                     Value::Tuple(items) if items.len() == names.len() => {
-                        items.into_iter().map(Value::Num).collect()
+                        items.into_iter().map(|(id, u)| Value::Num(id, u)).collect()
                     }
                     Value::Tuple(items) => {
                         self.err(
@@ -1379,7 +1688,7 @@ impl<'a> Lowerer<'a> {
                         );
                         vec![Value::Error; names.len()]
                     }
-                    Value::Num(_) => {
+                    Value::Num(..) => {
                         self.err(file, span, "expected a tuple to destructure", "one value");
                         vec![Value::Error; names.len()]
                     }
@@ -1425,14 +1734,19 @@ impl<'a> Lowerer<'a> {
                 return Value::Error;
             }
             let mut ids = Vec::new();
+            let mut units = Vec::new();
             let mut bad = false;
             for (k, (e, v)) in args.iter().enumerate() {
                 if s == "powi" && k == 1 {
                     ids.push(None);
+                    units.push((Ty::Lit, e.span()));
                     continue;
                 }
                 match self.expect_num(g, file, e.span(), v.clone()) {
-                    Some(id) => ids.push(Some(id)),
+                    Some((id, u)) => {
+                        ids.push(Some(id));
+                        units.push((u, e.span()));
+                    }
                     None => bad = true,
                 }
             }
@@ -1440,6 +1754,7 @@ impl<'a> Lowerer<'a> {
                 return Value::Error;
             }
             let a = |k: usize| ids[k].expect("numeric argument");
+            let unit = self.builtin_unit(g, &s, &units, &ids, &args, name.span(), frame);
             let v = match s.as_str() {
                 "sin" => g.un(Op1::Sin, a(0)),
                 "cos" => g.un(Op1::Cos, a(0)),
@@ -1469,7 +1784,7 @@ impl<'a> Lowerer<'a> {
                 "powi" => {
                     let (e, v) = &args[1];
                     let n = match v {
-                        Value::Num(id) => g.const_value(*id),
+                        Value::Num(id, _) => g.const_value(*id),
                         _ => return Value::Error,
                     };
                     match n {
@@ -1491,7 +1806,7 @@ impl<'a> Lowerer<'a> {
                 }
                 _ => unreachable!("builtin table and match agree"),
             };
-            return Value::Num(v);
+            return Value::Num(v, unit);
         }
         match self.globals.get(&s).copied() {
             Some(Global::Fn(f, fi)) => {
@@ -1527,10 +1842,11 @@ impl<'a> Lowerer<'a> {
                 let mut vals = Vec::new();
                 for (e, v) in args {
                     match self.expect_num(g, file, e.span(), v) {
-                        Some(id) => vals.push(Value::Num(id)),
+                        Some((id, u)) => vals.push(Value::Num(id, u)),
                         None => return Value::Error,
                     }
                 }
+                let call = Some((s.clone(), self.loc(file, name.span())));
                 if self.fn_stack.contains(&s) {
                     self.err(
                         file,
@@ -1540,7 +1856,7 @@ impl<'a> Lowerer<'a> {
                     );
                     return Value::Error;
                 }
-                self.inline_fn(g, f, fi, vals, frame.fn_check)
+                self.inline_fn(g, f, fi, vals, frame.fn_check, call)
             }
             Some(Global::Const(..)) => {
                 self.err(
@@ -1584,6 +1900,7 @@ impl<'a> Lowerer<'a> {
         fi: &'a FnItem,
         args: Vec<Value>,
         fn_check: bool,
+        call: Option<(String, Loc)>,
     ) -> Value {
         let name = fi.name.to_string();
         let mut seen: HashMap<String, Span> = HashMap::new();
@@ -1608,6 +1925,7 @@ impl<'a> Lowerer<'a> {
             in_model: false,
             constant: false,
             fn_check,
+            call,
         };
         let v = self.block(g, &fi.body, &mut frame);
         self.fn_stack.pop();
@@ -1625,7 +1943,7 @@ impl<'a> Lowerer<'a> {
                 );
                 Value::Error
             }
-            (Value::Num(_), Some(_)) => {
+            (Value::Num(..), Some(_)) => {
                 self.err(
                     file,
                     fi.name.span(),
@@ -1645,6 +1963,25 @@ impl<'a> Lowerer<'a> {
             }
             _ => v,
         }
+    }
+}
+
+/// What kind of agreement a unit mismatch broke, for the message.
+#[derive(Clone, Copy)]
+enum Agree<'s> {
+    Add,
+    Sub,
+    Compare,
+    Call(&'s str),
+    Branches,
+}
+
+/// Whether `e` is a number literal, which may carry a unit: `1000.0[N]`.
+fn literal_number(e: &Expr) -> bool {
+    match e {
+        Expr::Lit(l) => matches!(l.lit, Lit::Float(_) | Lit::Int(_)),
+        Expr::Paren(p) => literal_number(&p.expr),
+        _ => false,
     }
 }
 

@@ -185,3 +185,138 @@ impl P<'_> {
         }
     }
 }
+
+impl Dim {
+    /// The dimensionless unit.
+    pub const ONE: Dim = Dim([0; 5]);
+    /// Seconds, the unit of time `t`.
+    pub const SECOND: Dim = Dim::S;
+
+    /// `self · o`.
+    pub fn times(self, o: Dim) -> Dim {
+        self.mul(o)
+    }
+
+    /// `self^k`.
+    pub fn powi(self, k: i32) -> Dim {
+        self.pow(k)
+    }
+
+    /// `self^(num/den)` when every exponent stays an integer.
+    pub fn root(self, num: i32, den: i32) -> Option<Dim> {
+        let mut r = [0; 5];
+        for (o, e) in r.iter_mut().zip(self.0) {
+            let p = e.checked_mul(num)?;
+            if p % den != 0 {
+                return None;
+            }
+            *o = p / den;
+        }
+        Some(Dim(r))
+    }
+
+    fn weight(self) -> i32 {
+        self.0.iter().map(|e| e.abs()).sum()
+    }
+}
+
+impl std::fmt::Display for Dim {
+    /// SI symbols, with newtons factored out where that shortens the unit
+    /// (`kg·m^2/s^2` shows as `N·m`), so that messages read like the annotations.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.is_dimensionless() {
+            return f.write_str("1");
+        }
+        let newton = Dim([1, 1, -2, 0, 0]);
+        let k = self.0[0];
+        let (n_pow, rest) = if k != 0 && self.mul(newton.pow(-k)).weight() + k.abs() < self.weight()
+        {
+            (k, self.mul(newton.pow(-k)))
+        } else {
+            (0, *self)
+        };
+        let mut num = Vec::new();
+        let mut den = Vec::new();
+        let mut put = |sym: &str, e: i32| {
+            let (list, e) = if e > 0 { (&mut num, e) } else { (&mut den, -e) };
+            if e == 1 {
+                list.push(sym.to_string());
+            } else {
+                list.push(format!("{sym}^{e}"));
+            }
+        };
+        if n_pow != 0 {
+            put("N", n_pow);
+        }
+        for (sym, e) in ["kg", "m", "s", "A", "K"].iter().zip(rest.0) {
+            if e != 0 {
+                put(sym, e);
+            }
+        }
+        let num = if num.is_empty() {
+            "1".to_string()
+        } else {
+            num.join("·")
+        };
+        match den.len() {
+            0 => f.write_str(&num),
+            1 => write!(f, "{num}/{}", den[0]),
+            _ => write!(f, "{num}/({})", den.join("·")),
+        }
+    }
+}
+
+/// The unit of a value during checking.
+///
+/// A bare literal adapts to its context: next to a quantity in `+ - min max` and
+/// comparisons it takes that quantity's unit, and as a factor it is a pure number. A value
+/// whose unit is not known (an unannotated declaration, a placeholder fn argument) is
+/// never an error and makes the units of products unknown too.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ty {
+    /// A bare number (or a value computed from bare numbers only).
+    Lit,
+    /// Not known.
+    Unknown,
+    /// Known.
+    Dim(Dim),
+}
+
+impl Ty {
+    /// `a · b^sign` (sign is 1 for a product, -1 for a quotient).
+    pub fn product(a: Ty, b: Ty, sign: i32) -> Ty {
+        match (a, b) {
+            (Ty::Unknown, _) | (_, Ty::Unknown) => Ty::Unknown,
+            (Ty::Lit, Ty::Lit) => Ty::Lit,
+            (Ty::Dim(x), Ty::Lit) => Ty::Dim(x),
+            (Ty::Lit, Ty::Dim(y)) => Ty::Dim(y.pow(sign)),
+            (Ty::Dim(x), Ty::Dim(y)) => Ty::Dim(x.mul(y.pow(sign))),
+        }
+    }
+
+    /// The common unit of two values that must agree, or `Err` with both dimensions.
+    pub fn unify(a: Ty, b: Ty) -> Result<Ty, (Dim, Dim)> {
+        match (a, b) {
+            (Ty::Dim(x), Ty::Dim(y)) if x != y => Err((x, y)),
+            (Ty::Dim(x), _) | (_, Ty::Dim(x)) => Ok(Ty::Dim(x)),
+            (Ty::Unknown, _) | (_, Ty::Unknown) => Ok(Ty::Unknown),
+            (Ty::Lit, Ty::Lit) => Ok(Ty::Lit),
+        }
+    }
+
+    /// The dimension, when known and not dimensionless.
+    pub fn dimensional(self) -> Option<Dim> {
+        match self {
+            Ty::Dim(d) if !d.is_dimensionless() => Some(d),
+            _ => None,
+        }
+    }
+
+    /// The unit of a function result that is a pure number (sin, exp, atan2...).
+    pub fn pure(self) -> Ty {
+        match self {
+            Ty::Lit => Ty::Lit,
+            _ => Ty::Dim(Dim::ONE),
+        }
+    }
+}

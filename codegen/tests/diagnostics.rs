@@ -267,3 +267,234 @@ fn bad_units_are_reported() {
     );
     assert_eq!(at(&d, "unknown unit `furlong`").0, (2, 22));
 }
+
+/// The one diagnostic whose message contains `needle`, with its rendering.
+fn one<'d>(d: &'d Diagnostics, needle: &str) -> &'d symdyn_codegen::diag::Diagnostic {
+    let hits: Vec<_> = d
+        .items
+        .iter()
+        .filter(|x| x.message.contains(needle))
+        .collect();
+    assert_eq!(hits.len(), 1, "expected one `{needle}` in:\n{}", d.render());
+    hits[0]
+}
+
+#[test]
+fn adding_mismatched_units_shows_both_operands() {
+    let d = errors(
+        "model m {
+    param k = 100.0 [N/m];
+    param r = 0.3 [m];
+    state x = 0.0 [m];
+    state v = 0.0 [m/s];
+    let f = k * x;
+    let bad = f + f * r;
+    der x = v;
+    der v = 0.0;
+}
+",
+    );
+    let e = one(&d, "adding N·m to N");
+    let (lc, help) = at(&d, "adding N·m to N");
+    assert_eq!(lc, (7, 19), "the offending operand `f * r`");
+    assert_eq!(e.primary.text, "this is N·m");
+    assert_eq!(e.secondary.len(), 1);
+    assert_eq!(e.secondary[0].text, "this is N");
+    assert!(help.unwrap().contains("units must agree"));
+    let r = d.render();
+    assert!(
+        r.contains("this is N·m") && r.contains("this is N"),
+        "both spans and units are shown:\n{r}"
+    );
+}
+
+#[test]
+fn subtracting_comparing_and_min_max_check_units() {
+    let d = errors(
+        "model m {
+    param a = 1.0 [m];
+    param b = 2.0 [s];
+    state x = 0.0 [m];
+    der x = if a - b > 0.0 { 0.0 } else { 0.0 };
+    output o = if a > b { a } else { a } [m];
+    output p = a.max(b) [m];
+    output q = atan2(a, b) [1];
+}
+",
+    );
+    assert_eq!(at(&d, "subtracting s from m").0, (5, 20));
+    assert_eq!(at(&d, "comparing m with s").0, (6, 23));
+    assert_eq!(
+        at(&d, "the arguments of `max` have different units: m and s").0,
+        (7, 22)
+    );
+    assert_eq!(
+        at(&d, "the arguments of `atan2` have different units: m and s").0,
+        (8, 25)
+    );
+}
+
+#[test]
+fn transcendental_arguments_must_be_dimensionless() {
+    let d = errors(
+        "model m {
+    param l = 1.0 [m];
+    param w = 2.0 [1/s];
+    state x = 0.0 [m];
+    der x = l * w * (l.sin() + (w * t).cos() + (l / 1.0[m]).exp() + l.ln());
+}
+",
+    );
+    let (lc, _) = at(
+        &d,
+        "the argument of `sin` must be dimensionless, but it is m",
+    );
+    assert_eq!(lc, (5, 22));
+    assert_eq!(
+        at(
+            &d,
+            "the argument of `ln` must be dimensionless, but it is m"
+        )
+        .0,
+        (5, 69)
+    );
+    // w t and l / 1 m are pure numbers: no error for cos and exp.
+    assert_eq!(d.len(), 2, "{}", d.render());
+}
+
+#[test]
+fn der_has_the_unit_of_its_state_per_second() {
+    let d = errors(
+        "model m {
+    param k = 100.0 [N/m];
+    param mass = 10.0 [kg];
+    state x = 0.0 [m];
+    state v = 0.0 [m/s];
+    der x = v;
+    der v = k * x;
+}
+",
+    );
+    let e = one(
+        &d,
+        "`der v` must be m/s^2 (the unit of `v` per second), but it is N",
+    );
+    assert_eq!(e.secondary[0].text, "`v` is m/s");
+    assert_eq!(at(&d, "`der v` must be").0, (7, 13));
+    assert_eq!(d.len(), 1, "{}", d.render());
+}
+
+#[test]
+fn declared_units_of_lets_outputs_and_consts_are_checked() {
+    let d = errors(
+        "const g = 9.81 [m/s^2];
+const bad_const = 2.0 * g [m/s];
+model m {
+    param mass = 10.0 [kg];
+    state v = 0.0 [m/s];
+    let w = mass * g [N];
+    let p = w * v [N];
+    der v = -g;
+    output e = mass * v [J];
+}
+",
+    );
+    assert_eq!(
+        at(
+            &d,
+            "`bad_const` is declared [m/s], but its expression is m/s^2"
+        )
+        .0,
+        (2, 19)
+    );
+    assert_eq!(
+        at(&d, "`p` is declared [N], but its expression is N·m/s").0,
+        (7, 13)
+    );
+    assert_eq!(
+        at(&d, "`e` is declared [J], but its expression is N·s").0,
+        (9, 16)
+    );
+    assert_eq!(d.len(), 3, "{}", d.render());
+}
+
+#[test]
+fn units_flow_through_fns_and_name_the_call() {
+    let d = errors(
+        "fn spring(k, x, c, v) { k * x + c * v }
+model m {
+    param k = 100.0 [N/m];
+    param c = 10.0 [N/m];
+    state x = 0.0 [m];
+    state v = 0.0 [m/s];
+    der x = v;
+    der v = spring(k, x, c, v) / 1.0[kg];
+}
+",
+    );
+    let (lc, help) = at(&d, "adding N/s to N");
+    assert_eq!(lc, (1, 33), "inside the fn body");
+    let help = help.unwrap();
+    assert!(
+        help.contains("the call of `spring` at") && help.contains("inline.model:8:13"),
+        "{help}"
+    );
+}
+
+#[test]
+fn sqrt_and_pow_keep_whole_units() {
+    let d = errors(
+        "model m {
+    param a = 4.0 [m^2];
+    param l = 2.0 [m];
+    param y = 1.0 [s];
+    state x = 0.0 [m];
+    der x = (a.sqrt() + l.sqrt() + pow(a, 1.5) / a + pow(l, y) + pow(l, 0.3)) / 1.0[s];
+}
+",
+    );
+    assert_eq!(at(&d, "`sqrt` of m: the result").0, (6, 25));
+    assert_eq!(
+        at(&d, "the exponent of `pow` must be dimensionless").0,
+        (6, 61)
+    );
+    assert_eq!(at(&d, "`pow` of m needs a constant exponent").0, (6, 70));
+    assert_eq!(d.len(), 3, "{}", d.render());
+}
+
+#[test]
+fn units_of_number_literals_parse_and_are_checked() {
+    let d = errors(
+        "model m {
+    state x = 0.0 [m];
+    der x = 1.0[m/s] + 2.0[kg];
+    output o = 3.0[furlong] [1];
+}
+",
+    );
+    assert_eq!(at(&d, "adding kg to m/s").0, (3, 24));
+    assert_eq!(at(&d, "unknown unit `furlong`").0, (4, 20));
+}
+
+#[test]
+fn bare_literals_adapt_and_unannotated_names_are_not_errors() {
+    // 9.81 takes m/s^2 in the sum; 2.0 scales; `free` has no unit, so anything goes.
+    let ok = compile_source(
+        &specs().join("inline.model"),
+        "model m {
+    param free = 1.0;
+    param mass = 2.0 [kg];
+    state v = 0.0 [m/s];
+    der v = 2.0 * (free * v - 9.81) + (mass / mass) * (9.81 - 1.0[m/s^2]) + 0.0;
+    output kin = 0.5 * mass * v.powi(2) [J];
+    output neg = -v.abs().max(1.0) [m/s];
+}
+",
+        &CompileOptions::default(),
+    );
+    assert!(
+        ok.is_ok(),
+        "{}",
+        ok.err().map(|e| e.to_string()).unwrap_or_default()
+    );
+}
