@@ -8,5 +8,11 @@ pub use symdyn_models as models;
 pub use symdyn_runtime as runtime;
 
 pub mod bump;
+pub mod control;
+pub mod jobs;
 pub mod output;
+pub mod plot;
 pub mod run;
+pub mod scenario;
+pub mod sim;
+pub mod vehicle;

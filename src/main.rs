@@ -7,6 +7,15 @@ use std::time::Instant;
 use clap::{Parser, Subcommand};
 use symdyn::bump::{Bump, BumpJob};
 use symdyn::codegen::{self, CompileError, CompileOptions, EmitOptions, Math};
+use symdyn::jobs::Overrides;
+use symdyn::vehicle::Variant;
+
+/// `on` or `off`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum OnOff {
+    On,
+    Off,
+}
 
 /// symdyn: equations of motion in, fast allocation-free Rust out.
 #[derive(Parser)]
@@ -82,7 +91,82 @@ enum Cmd {
     },
     /// List the generated models with their sizes.
     Models,
-    /// Simulate the quarter car over a half-cosine bump with RK4 (the default job).
+    /// Run a scenario on the 14-DOF car: CSV, plots and a summary (no arguments: the
+    /// 80 km/h double lane change with Magic Formula tyres, into out/).
+    Simulate {
+        /// Embedded scenario name (see `symdyn scenarios`) or a TOML file.
+        #[arg(default_value = symdyn::scenario::DEFAULT)]
+        scenario: String,
+        /// Tyre model of the car.
+        #[arg(long, value_enum)]
+        variant: Option<Variant>,
+        /// euler, rk4, dopri5, backward-euler, sdirk2, rosenbrock, radau5.
+        #[arg(long)]
+        integrator: Option<String>,
+        /// Fixed step [s].
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Scenario override KEY=VALUE (dotted for tables: steer.angle_deg=90; a bare
+        /// vehicle parameter name means params.NAME). Repeatable.
+        #[arg(long = "set", value_parser = parse_set)]
+        set: Vec<(String, String)>,
+        /// Active roll control.
+        #[arg(long, value_enum)]
+        arc: Option<OnOff>,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// CSV only.
+        #[arg(long)]
+        no_plots: bool,
+    },
+    /// List the embedded scenarios.
+    Scenarios,
+    /// Dugoff vs Magic Formula vs Calspan: tyre curves at a load, the 30 deg step steer
+    /// and the 50 km/h lane change.
+    CompareTires {
+        /// Normal load of the tyre curves [N] (default: the static front load).
+        #[arg(long, default_value_t = 4569.8)]
+        load: f64,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+    /// Roll axis at h_rc vs at the ground (h_phi = h - h_rc vs h) in the 180 deg step
+    /// steer at 50 km/h.
+    CompareRollCentre {
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+    /// Active roll control off vs on in the 180 deg step steer and the 80 km/h lane
+    /// change.
+    CompareArc {
+        /// Tyre model of the car.
+        #[arg(long, value_enum)]
+        variant: Option<Variant>,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+    /// Run a scenario over a range of one key in parallel; one summary row per case.
+    Sweep {
+        /// Embedded scenario name or TOML file.
+        scenario: String,
+        /// NAME=A:B:N: N values from A to B of a scenario key or vehicle parameter.
+        #[arg(long)]
+        param: symdyn::jobs::Sweep,
+        /// Tyre model of the car.
+        #[arg(long, value_enum)]
+        variant: Option<Variant>,
+        /// Other overrides KEY=VALUE.
+        #[arg(long = "set", value_parser = parse_set)]
+        set: Vec<(String, String)>,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+    /// Simulate the quarter car over a half-cosine bump with RK4.
     Bump {
         /// Output directory.
         #[arg(long, default_value = "out")]
@@ -102,7 +186,73 @@ enum Cmd {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.cmd {
-        None => bump(BumpJob::default()),
+        None => simulate(
+            symdyn::scenario::DEFAULT,
+            Overrides::default(),
+            &PathBuf::from("out"),
+            true,
+        ),
+        Some(Cmd::Simulate {
+            scenario,
+            variant,
+            integrator,
+            dt,
+            set,
+            arc,
+            out,
+            no_plots,
+        }) => simulate(
+            &scenario,
+            Overrides {
+                variant,
+                integrator,
+                dt,
+                set,
+                arc: arc.map(|a| a == OnOff::On),
+            },
+            &out,
+            !no_plots,
+        ),
+        Some(Cmd::Scenarios) => {
+            for (name, _) in symdyn::scenario::EMBEDDED {
+                match symdyn::scenario::load(name, &[]) {
+                    Ok(sc) => println!(
+                        "{:<22} {:>5.0} km/h {:>5.1} s  {:<14} {}",
+                        name, sc.speed_kmh, sc.duration, sc.integrator.method, sc.description
+                    ),
+                    Err(e) => println!("{name:<22} error: {e}"),
+                }
+            }
+            ExitCode::SUCCESS
+        }
+        Some(Cmd::CompareTires { load, out }) => report(symdyn::jobs::compare_tires(&out, load)),
+        Some(Cmd::CompareRollCentre { out }) => report(symdyn::jobs::compare_roll_centre(&out)),
+        Some(Cmd::CompareArc { variant, out }) => {
+            report(symdyn::jobs::compare_arc(&out, variant).map(|r| r.0))
+        }
+        Some(Cmd::Sweep {
+            scenario,
+            param,
+            variant,
+            set,
+            out,
+        }) => {
+            let o = Overrides {
+                variant,
+                set,
+                ..Default::default()
+            };
+            report(
+                symdyn::jobs::sweep(&scenario, &param, &o, &out, true).map(|(path, rows)| {
+                    let failed = rows.iter().filter(|r| r.is_err()).count();
+                    format!(
+                        "{} cases ({failed} failed) -> {}\n",
+                        rows.len(),
+                        path.display()
+                    )
+                }),
+            )
+        }
         Some(Cmd::Bump {
             out,
             dt,
@@ -187,6 +337,50 @@ fn main() -> ExitCode {
             stats,
             no_egg,
         }) => gen(&file, out, no_std, stats, no_egg),
+    }
+}
+
+/// Parses `KEY=VALUE` (the value stays text: scenario keys take strings too).
+fn parse_set(s: &str) -> Result<(String, String), String> {
+    let (k, v) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected KEY=VALUE, got `{s}`"))?;
+    Ok((k.trim().to_string(), v.trim().to_string()))
+}
+
+fn report(r: Result<String, String>) -> ExitCode {
+    match r {
+        Ok(s) => {
+            print!("{s}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn simulate(which: &str, o: Overrides, out: &std::path::Path, plots: bool) -> ExitCode {
+    let sc = match symdyn::jobs::scenario(which, &o) {
+        Ok(sc) => sc,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    match symdyn::jobs::simulate(&sc, out, plots) {
+        Ok((outcome, written)) => {
+            print!("{}", outcome.summary());
+            for f in &written.files {
+                println!("  wrote {}", f.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
     }
 }
 

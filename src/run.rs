@@ -7,27 +7,17 @@ use std::time::Instant;
 
 use symdyn_models::{ModelVisitor, TypedModel};
 use symdyn_runtime::{
-    simulate, BackwardEuler, Dopri5, Euler, Integrator, JacobianSource, ModelSystem, Output,
-    Radau5, Rk4, Rosenbrock, Sdirk2, Stats, System, Tolerances,
+    simulate, AnyIntegrator, Integrator, JacobianSource, MethodSpec, ModelSystem, Output, Stats,
+    System,
 };
 
 use crate::output::{header, SeriesWriter};
 
 /// The integrators, as the CLI spells them.
-pub const INTEGRATORS: [&str; 7] = [
-    "euler",
-    "rk4",
-    "dopri5",
-    "backward-euler",
-    "sdirk2",
-    "rosenbrock",
-    "radau5",
-];
+pub use symdyn_runtime::METHODS as INTEGRATORS;
 
 /// Whether an integrator takes a fixed step (`--dt`) rather than tolerances.
-pub fn is_fixed(name: &str) -> bool {
-    matches!(name, "euler" | "rk4" | "backward-euler")
-}
+pub use symdyn_runtime::any::needs_step as is_fixed;
 
 /// What to run.
 #[derive(Clone, Debug)]
@@ -179,7 +169,6 @@ impl ModelVisitor for Visit<'_> {
         } else {
             JacobianSource::Analytic
         };
-        let tol = Tolerances::uniform(a.rtol, a.atol);
         let mut writer = match &a.out {
             Some(path) => {
                 let mut cols = vec![header("t", "s")];
@@ -224,27 +213,22 @@ impl ModelVisitor for Visit<'_> {
                 }
             }
         };
+        let mut integ = AnyIntegrator::<N>::new(&MethodSpec {
+            name: &a.integrator,
+            dt: a.dt,
+            rtol: a.rtol,
+            atol: a.atol,
+            jacobian: js,
+        })?;
         let start = Instant::now();
-        let (t_end, max) = (a.t_end, a.max_steps);
-        macro_rules! go {
-            ($integ:expr) => {
-                drive(&mut $integ, &mut sys, &mut x, t_end, max, &mut observe)
-            };
-        }
-        let dt = a.dt.unwrap_or(0.0);
-        let fixed = a.dt.is_some();
-        let stats = match a.integrator.as_str() {
-            "euler" => go!(Euler::new(dt)),
-            "rk4" => go!(Rk4::with_step(dt)),
-            "backward-euler" => go!(BackwardEuler::new(dt, js)),
-            "dopri5" => go!(Dopri5::new(tol)),
-            "sdirk2" if fixed => go!(Sdirk2::fixed(dt, js)),
-            "sdirk2" => go!(Sdirk2::new(tol, js)),
-            "rosenbrock" if fixed => go!(Rosenbrock::fixed(dt, js)),
-            "rosenbrock" => go!(Rosenbrock::new(tol, js)),
-            "radau5" if fixed => go!(Radau5::fixed(dt, js)),
-            _ => go!(Radau5::new(tol, js)),
-        }?;
+        let stats = drive(
+            &mut integ,
+            &mut sys,
+            &mut x,
+            a.t_end,
+            a.max_steps,
+            &mut observe,
+        )?;
         let wall = start.elapsed().as_secs_f64();
         if let Some(e) = io_err {
             return Err(format!("cannot write the CSV: {e}"));

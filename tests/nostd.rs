@@ -26,6 +26,11 @@ const FILES: &[(&str, &str, Math)] = &[
         Math::Libm,
     ),
     (
+        "model-spec/vehicle/vehicle14_magic_formula.model",
+        "arc/src/vehicle14_magic_formula.rs",
+        Math::Libm,
+    ),
+    (
         "tests/specs/builtins.model",
         "nostd-check/src/builtins.rs",
         Math::Libm,

@@ -14,6 +14,7 @@
 // Index loops mirror the formulas of the methods (a_ij, k_j): kept on purpose.
 #![allow(clippy::needless_range_loop)]
 
+pub mod any;
 mod explicit;
 mod implicit;
 mod linalg;
@@ -22,6 +23,7 @@ mod simulate;
 
 use std::fmt;
 
+pub use any::{AnyIntegrator, MethodSpec, METHODS};
 pub use explicit::{Dopri5, Euler, Rk4};
 pub use implicit::{BackwardEuler, Rosenbrock, Sdirk2};
 pub use linalg::JacobianSource;

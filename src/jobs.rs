@@ -1,0 +1,686 @@
+//! The jobs behind `symdyn simulate`, `compare-*` and `sweep`: load a scenario, apply the
+//! command line's overrides, run it, and write CSV, plots and a summary.
+
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+
+use crate::plot::{self, Panel, Series};
+use crate::scenario::{self, Scenario};
+use crate::sim::{self, Outcome};
+use crate::vehicle::{Variant, CORNERS};
+
+/// What `symdyn simulate` takes besides the scenario.
+#[derive(Clone, Debug, Default)]
+pub struct Overrides {
+    /// Tyre model.
+    pub variant: Option<Variant>,
+    /// Integrator name.
+    pub integrator: Option<String>,
+    /// Fixed step [s].
+    pub dt: Option<f64>,
+    /// `key=value` scenario overrides.
+    pub set: Vec<(String, String)>,
+    /// ARC on or off.
+    pub arc: Option<bool>,
+}
+
+/// Loads `which` (embedded name or file) with `o` applied.
+pub fn scenario(which: &str, o: &Overrides) -> Result<Scenario, String> {
+    let mut set = o.set.clone();
+    if let Some(v) = o.variant {
+        set.insert(0, ("variant".into(), format!("\"{}\"", v.name())));
+    }
+    if let Some(a) = o.arc {
+        set.push(("arc.enabled".into(), a.to_string()));
+    }
+    let mut sc = scenario::load(which, &set)?;
+    if let Some(m) = &o.integrator {
+        sc.integrator.method = m.clone();
+        // A method named without a step runs adaptively when it can.
+        if o.dt.is_none() && !symdyn_runtime::any::needs_step(m) {
+            sc.integrator.dt = None;
+        }
+    }
+    if let Some(dt) = o.dt {
+        sc.integrator.dt = Some(dt);
+    }
+    sc.validate()
+        .map_err(|e| format!("scenario `{}`: {e}", sc.name))?;
+    Ok(sc)
+}
+
+/// Files written by a job.
+#[derive(Clone, Debug, Default)]
+pub struct Written {
+    /// Paths.
+    pub files: Vec<PathBuf>,
+}
+
+/// Runs `sc`, writes `DIR/<name>.csv` and its plots.
+pub fn simulate(sc: &Scenario, dir: &Path, plots: bool) -> Result<(Outcome, Written), String> {
+    let out = sim::run(sc)?;
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let mut w = Written::default();
+    w.files.push(out.write_csv(dir)?);
+    if plots {
+        w.files.extend(plot_outcome(&out, dir)?);
+    }
+    Ok((out, w))
+}
+
+const DEG: f64 = 180.0 / std::f64::consts::PI;
+
+/// One time series of a run: `f(row)`.
+fn series(o: &Outcome, name: &str, f: impl Fn(usize) -> f64) -> Series {
+    Series {
+        name: name.to_string(),
+        points: (0..o.trace.t.len()).map(|i| (o.trace.t[i], f(i))).collect(),
+    }
+}
+
+fn panel(title: &str, y_label: &str, series: Vec<Series>) -> Panel {
+    Panel {
+        title: title.into(),
+        x_label: "t [s]".into(),
+        y_label: y_label.into(),
+        series,
+    }
+}
+
+/// The standard panels of a run (one series each, or one per corner).
+fn panels(o: &Outcome, label: &str) -> Vec<Panel> {
+    let ix = o.ix;
+    let tr = &o.trace;
+    let corners = |f: &dyn Fn(usize, usize) -> f64| -> Vec<Series> {
+        (0..4)
+            .map(|k| series(o, &format!("{label}{}", CORNERS[k]), |i| f(i, k)))
+            .collect()
+    };
+    vec![
+        panel(
+            "steering-wheel angle",
+            "delta_sw [deg]",
+            vec![series(o, label, |i| tr.u[i][ix.delta_sw] * DEG)],
+        ),
+        panel(
+            "speed",
+            "v_x [km/h]",
+            vec![series(o, label, |i| tr.x[i][ix.v_x] * 3.6)],
+        ),
+        panel(
+            "yaw rate",
+            "r [deg/s]",
+            vec![series(o, label, |i| tr.x[i][ix.r] * DEG)],
+        ),
+        panel(
+            "lateral acceleration",
+            "a_y [m/s^2]",
+            vec![series(o, label, |i| tr.y[i][ix.a_y])],
+        ),
+        panel(
+            "roll angle",
+            "phi [deg]",
+            vec![series(o, label, |i| tr.x[i][ix.phi] * DEG)],
+        ),
+        panel(
+            "slip angles",
+            "alpha [deg]",
+            corners(&|i, k| tr.y[i][ix.alpha[k]] * DEG),
+        ),
+        panel(
+            "lateral tyre forces",
+            "F_y [N]",
+            corners(&|i, k| tr.y[i][ix.f_y[k]]),
+        ),
+        panel(
+            "normal tyre forces",
+            "F_z [N]",
+            corners(&|i, k| tr.y[i][ix.f_z[k]]),
+        ),
+    ]
+}
+
+/// Writes `<name>.png` (time histories) and, for a lane change, `<name>_path.png`.
+pub fn plot_outcome(o: &Outcome, dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let name = &o.scenario.name;
+    let mut files = Vec::new();
+    let png = dir.join(format!("{name}.png"));
+    let title = format!("{name}: {} ({})", o.scenario.description, o.model);
+    plot::grid(&png, &title, 2, &panels(o, ""))?;
+    files.push(png);
+    if let (Some(course), Some(gates)) = (&o.course, &o.gates) {
+        let png = dir.join(format!("{name}_path.png"));
+        files.push(png.clone());
+        track_plot(o, course, gates, &png)?;
+    }
+    Ok(files)
+}
+
+fn track_plot(
+    o: &Outcome,
+    course: &crate::control::Course,
+    gates: &crate::control::GateCheck,
+    png: &Path,
+) -> Result<(), String> {
+    let ix = o.ix;
+    let p = &o.params;
+    let (a, b) = (p[ix.p_a], p[ix.p_b]);
+    let (tf, tr) = (0.5 * p[ix.p_t_f], 0.5 * p[ix.p_t_r]);
+    let offsets = [(a, tf), (a, -tf), (-b, tr), (-b, -tr)];
+    let mut tracks = Vec::new();
+    let mut outside = Vec::new();
+    let path_pts: Vec<(f64, f64)> = (0..=500)
+        .map(|k| {
+            let x = course.end * k as f64 / 500.0;
+            (x, course.path_y(x))
+        })
+        .collect();
+    tracks.push(Series {
+        name: "reference path".into(),
+        points: path_pts,
+    });
+    for (k, &(lx, ly)) in offsets.iter().enumerate() {
+        let pts: Vec<(f64, f64)> = o
+            .trace
+            .x
+            .iter()
+            .map(|x| {
+                let (s, c) = x[ix.psi].sin_cos();
+                (x[ix.x] + lx * c - ly * s, x[ix.y] + lx * s + ly * c)
+            })
+            .collect();
+        for &(px, py) in &pts {
+            for r in &gates.results {
+                let g = &r.gate;
+                if px >= g.x0 && px <= g.x1 && (py < g.y_right || py > g.y_left) {
+                    outside.push((px, py));
+                }
+            }
+        }
+        tracks.push(Series {
+            name: format!("wheel {}", CORNERS[k]),
+            points: pts,
+        });
+    }
+    let verdict = if gates.passed() {
+        "all gates passed"
+    } else {
+        "gate FAILED"
+    };
+    plot::track(
+        png,
+        &format!(
+            "{}: wheel tracks through the ISO 3888-1 course ({verdict})",
+            o.scenario.name
+        ),
+        &tracks,
+        &course.cones(),
+        &outside,
+    )
+}
+
+/// Overlays of several runs (one series per run) into `<stem>.png`.
+fn overlay(runs: &[(String, &Outcome)], path: &Path, title: &str) -> Result<(), String> {
+    let mut merged: Vec<Panel> = Vec::new();
+    for (label, o) in runs {
+        let ps = panels(o, "");
+        if merged.is_empty() {
+            merged = ps
+                .iter()
+                .map(|p| Panel {
+                    series: Vec::new(),
+                    ..p.clone()
+                })
+                .collect();
+        }
+        for (m, p) in merged.iter_mut().zip(ps) {
+            // Per-corner panels keep the front-left corner only, to stay readable.
+            let s = p.series.into_iter().next().expect("panel has a series");
+            m.series.push(Series {
+                name: if m.title.contains("tyre") || m.title.contains("slip") {
+                    format!("{label} (fl)")
+                } else {
+                    label.clone()
+                },
+                ..s
+            });
+        }
+    }
+    plot::grid(path, title, 2, &merged)
+}
+
+/// `symdyn compare-tires`: the tyre curves at a load, and the 30 deg step steer and the
+/// 50 km/h lane change with each tyre.
+pub fn compare_tires(dir: &Path, load: f64) -> Result<String, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let tyres = [
+        ("dugoff", "tyre_dugoff", Variant::Dugoff),
+        ("magic_formula", "tyre_magic_formula", Variant::MagicFormula),
+        ("calspan", "tyre_calspan", Variant::Calspan),
+    ];
+    let mut report = String::new();
+    // Curves from the standalone tyre models.
+    let mut csv = String::from("tyre,alpha [deg],kappa [1],F_z [N],F_x [N],F_y [N],M_z [N*m]\n");
+    let mut fy = Vec::new();
+    let mut mz = Vec::new();
+    let mut fx = Vec::new();
+    for (label, model, _) in tyres {
+        let info = symdyn_models::find(model).ok_or_else(|| format!("no model `{model}`"))?;
+        let idx = |names: &[&str], n: &str| {
+            names
+                .iter()
+                .position(|x| *x == n)
+                .ok_or_else(|| format!("`{model}` has no `{n}`"))
+        };
+        let (ia, ik, iz) = (
+            idx(info.input_names, "alpha")?,
+            idx(info.input_names, "kappa")?,
+            idx(info.input_names, "F_z")?,
+        );
+        let (ox, oy, om) = (
+            idx(info.output_names, "F_x")?,
+            idx(info.output_names, "F_y")?,
+            idx(info.output_names, "M_z")?,
+        );
+        let eval = |alpha: f64, kappa: f64| {
+            let mut u = vec![0.0; info.n_inputs()];
+            u[ia] = alpha;
+            u[ik] = kappa;
+            u[iz] = load;
+            let mut y = vec![0.0; info.n_outputs()];
+            (info.outputs)(0.0, info.x0, &u, info.param_defaults, &mut y).map(|_| y)
+        };
+        let (mut sy, mut sm, mut sx) = (Vec::new(), Vec::new(), Vec::new());
+        for k in 0..=120 {
+            let a_deg = -15.0 + 30.0 * k as f64 / 120.0;
+            let y = eval(a_deg.to_radians(), 0.0).map_err(|e| format!("{e:?}"))?;
+            sy.push((a_deg, y[oy]));
+            sm.push((a_deg, y[om]));
+            csv.push_str(&format!(
+                "{label},{a_deg},0,{load},{},{},{}\n",
+                y[ox], y[oy], y[om]
+            ));
+        }
+        for k in 0..=120 {
+            let kap = -1.0 + 2.0 * k as f64 / 120.0;
+            let y = eval(0.0, kap).map_err(|e| format!("{e:?}"))?;
+            sx.push((kap, y[ox]));
+            csv.push_str(&format!(
+                "{label},0,{kap},{load},{},{},{}\n",
+                y[ox], y[oy], y[om]
+            ));
+        }
+        let peak = |v: &[(f64, f64)]| v.iter().fold(0.0_f64, |m, p| m.max(p.1.abs()));
+        report.push_str(&format!(
+            "{label:<14} at F_z = {load:.0} N: peak F_y {:.0} N, peak F_x {:.0} N, peak |M_z| {:.1} N m\n",
+            peak(&sy),
+            peak(&sx),
+            peak(&sm)
+        ));
+        fy.push(Series {
+            name: label.into(),
+            points: sy,
+        });
+        mz.push(Series {
+            name: label.into(),
+            points: sm,
+        });
+        fx.push(Series {
+            name: label.into(),
+            points: sx,
+        });
+    }
+    let curves_csv = dir.join("compare_tires_curves.csv");
+    std::fs::write(&curves_csv, csv)
+        .map_err(|e| format!("cannot write {}: {e}", curves_csv.display()))?;
+    let curves_png = dir.join("compare_tires_curves.png");
+    let ax = |t: &str, x: &str, y: &str, s: Vec<Series>| Panel {
+        title: t.into(),
+        x_label: x.into(),
+        y_label: y.into(),
+        series: s,
+    };
+    plot::grid(
+        &curves_png,
+        &format!("tyre curves at F_z = {load:.0} N"),
+        3,
+        &[
+            ax("lateral force (kappa = 0)", "alpha [deg]", "F_y [N]", fy),
+            ax("longitudinal force (alpha = 0)", "kappa [1]", "F_x [N]", fx),
+            ax(
+                "aligning moment (kappa = 0)",
+                "alpha [deg]",
+                "M_z [N m]",
+                mz,
+            ),
+        ],
+    )?;
+    // Manoeuvres.
+    let mut rows = String::from("scenario,tyre");
+    let mut header_done = false;
+    for which in ["step_steer_30", "dlc50"] {
+        let runs: Vec<(String, Outcome)> = tyres
+            .par_iter()
+            .map(|(label, _, v)| {
+                let sc = scenario(
+                    which,
+                    &Overrides {
+                        variant: Some(*v),
+                        ..Default::default()
+                    },
+                )?;
+                Ok((label.to_string(), sim::run(&sc)?))
+            })
+            .collect::<Result<_, String>>()?;
+        for (label, o) in &runs {
+            let ms = o.metrics();
+            if !header_done {
+                for m in &ms {
+                    rows.push_str(&format!(",{} [{}]", m.name, m.unit));
+                }
+                rows.push('\n');
+                header_done = true;
+            }
+            rows.push_str(&format!("{which},{label}"));
+            for m in &ms {
+                rows.push_str(&format!(",{}", m.value));
+            }
+            rows.push('\n');
+            report.push_str(&format!(
+                "{which:<14} {label:<14} peak r {:.2} deg/s, peak a_y {:.3} m/s^2, peak roll {:.3} deg{}\n",
+                o.metric("peak_yaw_rate").unwrap_or(f64::NAN),
+                o.metric("peak_a_y").unwrap_or(f64::NAN),
+                o.metric("peak_roll").unwrap_or(f64::NAN),
+                o.metric("gates_passed")
+                    .map(|g| if g == 1.0 { ", gates passed" } else { ", gate FAILED" })
+                    .unwrap_or("")
+            ));
+        }
+        let refs: Vec<(String, &Outcome)> = runs.iter().map(|(l, o)| (l.clone(), o)).collect();
+        overlay(
+            &refs,
+            &dir.join(format!("compare_tires_{which}.png")),
+            &format!("{which}: Dugoff vs Magic Formula vs Calspan"),
+        )?;
+    }
+    let summary = dir.join("compare_tires.csv");
+    std::fs::write(&summary, rows)
+        .map_err(|e| format!("cannot write {}: {e}", summary.display()))?;
+    report.push_str(&format!(
+        "wrote {}, {}, {}, {}/compare_tires_{{step_steer_30,dlc50}}.png\n",
+        curves_csv.display(),
+        curves_png.display(),
+        summary.display(),
+        dir.display()
+    ));
+    Ok(report)
+}
+
+/// Runs two cases of a scenario and writes an overlay plot and a summary CSV; returns
+/// the outcomes.
+fn pair(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    cases: [(&str, Scenario); 2],
+) -> Result<Vec<(String, Outcome)>, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let runs: Vec<(String, Outcome)> = cases
+        .into_par_iter()
+        .map(|(l, sc)| Ok((l.to_string(), sim::run(&sc)?)))
+        .collect::<Result<_, String>>()?;
+    let refs: Vec<(String, &Outcome)> = runs.iter().map(|(l, o)| (l.clone(), o)).collect();
+    overlay(&refs, &dir.join(format!("{stem}.png")), title)?;
+    let mut csv = String::from("case");
+    for m in runs[0].1.metrics() {
+        csv.push_str(&format!(",{} [{}]", m.name, m.unit));
+    }
+    csv.push('\n');
+    for (l, o) in &runs {
+        csv.push_str(l);
+        for m in o.metrics() {
+            csv.push_str(&format!(",{}", m.value));
+        }
+        csv.push('\n');
+    }
+    let path = dir.join(format!("{stem}.csv"));
+    std::fs::write(&path, csv).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    Ok(runs)
+}
+
+/// `symdyn compare-roll-centre`: h_phi = h - h_rc (the model) against h_phi = h
+/// (h_rc = 0) in the 180 deg step steer at 50 km/h.
+pub fn compare_roll_centre(dir: &Path) -> Result<String, String> {
+    let base = Overrides {
+        set: vec![("speed_kmh".into(), "50".into())],
+        ..Default::default()
+    };
+    let with = scenario("step_steer_180", &base)?;
+    let mut without = with.clone();
+    without.params.insert("h_rc".into(), 0.0);
+    let runs = pair(
+        dir,
+        "compare_roll_centre",
+        "180 deg step steer at 50 km/h: roll axis at h_rc = 0.125 m vs at the ground",
+        [("h_phi = h - h_rc", with), ("h_phi = h", without)],
+    )?;
+    let mut s = String::new();
+    for (l, o) in &runs {
+        let ix = o.ix;
+        let last = o.trace.t.len() - 1;
+        let fz: Vec<String> = (0..4)
+            .map(|k| format!("{} {:.0}", CORNERS[k], o.trace.y[last][ix.f_z[k]]))
+            .collect();
+        s.push_str(&format!(
+            "{l:<18} peak roll {:.3} deg, steady roll {:.3} deg, final F_z [N]: {}\n",
+            o.metric("peak_roll").unwrap_or(f64::NAN),
+            o.trace.x[last][ix.phi] * DEG,
+            fz.join(", ")
+        ));
+    }
+    s.push_str(&format!(
+        "wrote {0}/compare_roll_centre.png, {0}/compare_roll_centre.csv\n",
+        dir.display()
+    ));
+    Ok(s)
+}
+
+/// The peak roll angle and rate with ARC off and on, and their reductions, for one
+/// scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ArcComparison {
+    /// Scenario name.
+    pub scenario: String,
+    /// Peak |phi| off, on [deg].
+    pub roll: (f64, f64),
+    /// Peak |dphi| off, on [deg/s].
+    pub roll_rate: (f64, f64),
+}
+
+impl ArcComparison {
+    /// Reduction of the peak roll angle [%].
+    pub fn roll_reduction(&self) -> f64 {
+        100.0 * (1.0 - self.roll.1 / self.roll.0)
+    }
+    /// Reduction of the peak roll rate [%].
+    pub fn rate_reduction(&self) -> f64 {
+        100.0 * (1.0 - self.roll_rate.1 / self.roll_rate.0)
+    }
+}
+
+/// `symdyn compare-arc`: the 180 deg step steer and the 80 km/h lane change, ARC off
+/// and on.
+pub fn compare_arc(
+    dir: &Path,
+    variant: Option<Variant>,
+) -> Result<(String, Vec<ArcComparison>), String> {
+    let mut s = String::new();
+    let mut all = Vec::new();
+    for which in ["step_steer_180", "dlc80"] {
+        let mk = |on: bool| {
+            scenario(
+                which,
+                &Overrides {
+                    variant,
+                    arc: Some(on),
+                    ..Default::default()
+                },
+            )
+        };
+        let runs = pair(
+            dir,
+            &format!("compare_arc_{which}"),
+            &format!("{which}: active roll control off vs on"),
+            [("ARC off", mk(false)?), ("ARC on", mk(true)?)],
+        )?;
+        let m = |k: usize, n: &str| runs[k].1.metric(n).unwrap_or(f64::NAN);
+        let c = ArcComparison {
+            scenario: which.to_string(),
+            roll: (m(0, "peak_roll"), m(1, "peak_roll")),
+            roll_rate: (m(0, "peak_roll_rate"), m(1, "peak_roll_rate")),
+        };
+        s.push_str(&format!(
+            "{which:<15} peak roll {:.3} -> {:.3} deg ({:.1}% less), peak roll rate {:.2} -> {:.2} deg/s ({:.1}% less){}\n",
+            c.roll.0,
+            c.roll.1,
+            c.roll_reduction(),
+            c.roll_rate.0,
+            c.roll_rate.1,
+            c.rate_reduction(),
+            runs[1]
+                .1
+                .metric("gates_passed")
+                .map(|g| if g == 1.0 { "; gates passed with ARC" } else { "; gate FAILED with ARC" })
+                .unwrap_or("")
+        ));
+        all.push(c);
+    }
+    s.push_str(&format!(
+        "wrote {0}/compare_arc_step_steer_180.{{png,csv}}, {0}/compare_arc_dlc80.{{png,csv}}\n",
+        dir.display()
+    ));
+    Ok((s, all))
+}
+
+/// A swept parameter: `NAME=A:B:N`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sweep {
+    /// Scenario key or vehicle parameter.
+    pub key: String,
+    /// Values.
+    pub values: Vec<f64>,
+}
+
+impl std::str::FromStr for Sweep {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = || format!("expected NAME=A:B:N (N values from A to B), got `{s}`");
+        let (k, r) = s.split_once('=').ok_or_else(bad)?;
+        let parts: Vec<&str> = r.split(':').collect();
+        let [a, b, n] = parts.as_slice() else {
+            return Err(bad());
+        };
+        let a: f64 = a.trim().parse().map_err(|_| bad())?;
+        let b: f64 = b.trim().parse().map_err(|_| bad())?;
+        let n: usize = n.trim().parse().map_err(|_| bad())?;
+        if n == 0 || !a.is_finite() || !b.is_finite() {
+            return Err(bad());
+        }
+        let values = (0..n)
+            .map(|i| {
+                if n == 1 {
+                    a
+                } else {
+                    a + (b - a) * i as f64 / (n - 1) as f64
+                }
+            })
+            .collect();
+        Ok(Sweep {
+            key: k.trim().to_string(),
+            values,
+        })
+    }
+}
+
+/// The summary of one sweep case, or why it failed.
+pub type CaseResult = Result<Vec<sim::Metric>, String>;
+
+/// `symdyn sweep`: every value in parallel, one summary row per case into
+/// `DIR/<scenario>_sweep_<key>.csv`. Returns the path and the rows' outcomes (or
+/// errors, which become rows with the message).
+pub fn sweep(
+    which: &str,
+    sw: &Sweep,
+    o: &Overrides,
+    dir: &Path,
+    progress: bool,
+) -> Result<(PathBuf, Vec<CaseResult>), String> {
+    // Check the key once, before spending time on the cases.
+    let mut first = o.clone();
+    first.set.push((sw.key.clone(), sw.values[0].to_string()));
+    let sc0 = scenario(which, &first)?;
+    let bar = if progress {
+        indicatif::ProgressBar::new(sw.values.len() as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} cases, {elapsed} elapsed, ETA {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let results: Vec<CaseResult> = sw
+        .values
+        .par_iter()
+        .map(|v| {
+            let mut ov = o.clone();
+            ov.set.push((sw.key.clone(), v.to_string()));
+            let r = scenario(which, &ov)
+                .and_then(|sc| sim::run(&sc))
+                .map(|out| out.metrics());
+            bar.inc(1);
+            r
+        })
+        .collect();
+    bar.finish_and_clear();
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let path = dir.join(format!(
+        "{}_sweep_{}.csv",
+        sc0.name,
+        sw.key.replace('.', "_")
+    ));
+    let mut w = csv::Writer::from_path(&path)
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    let names: Vec<String> = results
+        .iter()
+        .find_map(|r| r.as_ref().ok())
+        .map(|ms| {
+            ms.iter()
+                .map(|m| crate::output::header(m.name, m.unit))
+                .collect()
+        })
+        .unwrap_or_default();
+    let mut head = vec![sw.key.clone()];
+    head.extend(names.iter().cloned());
+    head.push("error".into());
+    w.write_record(&head).map_err(|e| e.to_string())?;
+    for (v, r) in sw.values.iter().zip(&results) {
+        let mut row = vec![format!("{v:?}")];
+        match r {
+            Ok(ms) => {
+                row.extend(ms.iter().map(|m| format!("{:?}", m.value)));
+                row.push(String::new());
+            }
+            Err(e) => {
+                row.extend(names.iter().map(|_| String::new()));
+                row.push(e.clone());
+            }
+        }
+        w.write_record(&row).map_err(|e| e.to_string())?;
+    }
+    w.flush().map_err(|e| e.to_string())?;
+    Ok((path, results))
+}

@@ -1,0 +1,736 @@
+//! Scenarios: TOML files (serde) describing a manoeuvre on the 14-DOF car. The reference
+//! ones are embedded in the binary (`scenarios/*.toml`); any other file can be given by
+//! path. Unknown keys are errors that name the key and list the accepted ones (serde's
+//! `deny_unknown_fields`), and values are checked after parsing, each error naming its
+//! key.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::vehicle::{Variant, Vehicle};
+
+/// The reference scenarios: (name, TOML text).
+pub const EMBEDDED: &[(&str, &str)] = &[
+    ("dlc80", include_str!("../scenarios/dlc80.toml")),
+    ("dlc50", include_str!("../scenarios/dlc50.toml")),
+    (
+        "step_steer_30",
+        include_str!("../scenarios/step_steer_30.toml"),
+    ),
+    (
+        "step_steer_180",
+        include_str!("../scenarios/step_steer_180.toml"),
+    ),
+    ("pitch_bump", include_str!("../scenarios/pitch_bump.toml")),
+    ("sine_steer", include_str!("../scenarios/sine_steer.toml")),
+    ("j_turn", include_str!("../scenarios/j_turn.toml")),
+    (
+        "braking_in_turn",
+        include_str!("../scenarios/braking_in_turn.toml"),
+    ),
+    (
+        "braking_to_standstill",
+        include_str!("../scenarios/braking_to_standstill.toml"),
+    ),
+];
+
+/// The default job of `cargo run --release`.
+pub const DEFAULT: &str = "dlc80";
+
+/// A manoeuvre on `vehicle14`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name (the CSV and plots are named after it).
+    pub name: String,
+    /// One line on what it shows.
+    #[serde(default)]
+    pub description: String,
+    /// The tyre model.
+    #[serde(default = "default_variant")]
+    pub variant: Variant,
+    /// Simulated time [s].
+    pub duration: f64,
+    /// Initial (and cruise) speed [km/h].
+    pub speed_kmh: f64,
+    /// Controller sample period [s]: the driver, cruise control and ARC run at this
+    /// rate and hold their outputs in between (as on an ECU). Raised to the integrator's
+    /// fixed step when that is longer.
+    #[serde(default = "default_control_dt")]
+    pub control_dt: f64,
+    /// The integrator.
+    #[serde(default)]
+    pub integrator: IntegratorCfg,
+    /// Parameter overrides by name (`k_s_f = 40000.0`).
+    #[serde(default)]
+    pub params: BTreeMap<String, f64>,
+    /// Initial-state overrides by name, applied after the speed.
+    #[serde(default)]
+    pub initial: BTreeMap<String, f64>,
+    /// The steering input.
+    #[serde(default)]
+    pub steer: Steer,
+    /// The path-following driver (used when `steer.kind = "driver"`).
+    #[serde(default)]
+    pub driver: Driver,
+    /// ISO 3888-1 double lane change geometry (required by the driver).
+    pub lane_change: Option<LaneChange>,
+    /// PI speed control on drive torque.
+    #[serde(default)]
+    pub cruise: Cruise,
+    /// Brake application.
+    pub brake: Option<Brake>,
+    /// Road profile.
+    pub road: Option<Road>,
+    /// Active roll control.
+    #[serde(default)]
+    pub arc: ArcCfg,
+    /// Step limit of the whole run.
+    #[serde(default = "default_max_steps")]
+    pub max_steps: u64,
+}
+
+fn default_variant() -> Variant {
+    Variant::MagicFormula
+}
+fn default_control_dt() -> f64 {
+    0.005
+}
+fn default_max_steps() -> u64 {
+    5_000_000
+}
+
+/// Integrator settings.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorCfg {
+    /// One of `symdyn_runtime::METHODS`.
+    #[serde(default = "default_method")]
+    pub method: String,
+    /// Fixed step [s] (euler, rk4, backward-euler; optional for sdirk2, rosenbrock,
+    /// radau5).
+    pub dt: Option<f64>,
+    /// Relative tolerance of the adaptive methods.
+    #[serde(default = "default_rtol")]
+    pub rtol: f64,
+    /// Absolute tolerance of the adaptive methods.
+    #[serde(default = "default_atol")]
+    pub atol: f64,
+}
+
+fn default_method() -> String {
+    "rk4".into()
+}
+fn default_rtol() -> f64 {
+    1e-6
+}
+fn default_atol() -> f64 {
+    1e-8
+}
+
+impl Default for IntegratorCfg {
+    fn default() -> Self {
+        IntegratorCfg {
+            method: default_method(),
+            dt: Some(1e-3),
+            rtol: default_rtol(),
+            atol: default_atol(),
+        }
+    }
+}
+
+/// The steering-wheel input.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Steer {
+    /// Straight ahead.
+    #[default]
+    None,
+    /// Ramp to `angle_deg` over `ramp` seconds from `t_start`, then hold (step steer,
+    /// J-turn).
+    Step {
+        /// Steering-wheel angle [deg], positive left.
+        angle_deg: f64,
+        /// Start [s].
+        #[serde(default = "one")]
+        t_start: f64,
+        /// Ramp duration [s].
+        #[serde(default = "ramp_default")]
+        ramp: f64,
+    },
+    /// `amplitude_deg sin(2 pi f (t - t_start))` for `cycles` periods.
+    Sine {
+        /// Amplitude [deg].
+        amplitude_deg: f64,
+        /// Frequency [Hz].
+        frequency_hz: f64,
+        /// Start [s].
+        #[serde(default = "one")]
+        t_start: f64,
+        /// Number of periods.
+        #[serde(default = "one")]
+        cycles: f64,
+    },
+    /// The path-following driver on the lane-change path.
+    Driver,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn ramp_default() -> f64 {
+    0.2
+}
+
+/// A pure-pursuit driver with preview.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Driver {
+    /// Look-ahead time [s]: the look-ahead distance is this times the speed...
+    #[serde(default = "preview_default")]
+    pub preview_time: f64,
+    /// ...clamped to at least this [m]...
+    #[serde(default = "min_la_default")]
+    pub min_look_ahead: f64,
+    /// ...and at most this [m].
+    #[serde(default = "max_la_default")]
+    pub max_look_ahead: f64,
+    /// Steering-wheel rate limit [deg/s].
+    #[serde(default = "rate_default")]
+    pub max_rate_deg_s: f64,
+    /// Understeer gradient used to add steer in curves [rad/(m/s^2)].
+    #[serde(default = "us_default")]
+    pub understeer_gradient: f64,
+    /// How far ahead of the lanes the driver's reference path makes its transitions
+    /// [m]: a pure-pursuit driver cuts corners and arrives late, so it aims early.
+    #[serde(default = "lead_default")]
+    pub path_lead: f64,
+}
+
+fn lead_default() -> f64 {
+    0.0
+}
+
+fn preview_default() -> f64 {
+    0.65
+}
+fn min_la_default() -> f64 {
+    4.0
+}
+fn max_la_default() -> f64 {
+    25.0
+}
+fn rate_default() -> f64 {
+    900.0
+}
+fn us_default() -> f64 {
+    2.56e-3
+}
+
+impl Default for Driver {
+    fn default() -> Self {
+        Driver {
+            preview_time: preview_default(),
+            min_look_ahead: min_la_default(),
+            max_look_ahead: max_la_default(),
+            max_rate_deg_s: rate_default(),
+            understeer_gradient: us_default(),
+            path_lead: lead_default(),
+        }
+    }
+}
+
+/// ISO 3888-1 double lane change.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LaneChange {
+    /// Where the entry lane starts (the car starts at x = 0) [m].
+    #[serde(default = "lc_start")]
+    pub start: f64,
+    /// Vehicle width w that sizes the lanes [m].
+    #[serde(default = "lc_width")]
+    pub vehicle_width: f64,
+    /// Lateral position of the side lane's right cone line, left of the entry lane's
+    /// centreline [m].
+    #[serde(default = "lc_offset")]
+    pub offset: f64,
+}
+
+fn lc_start() -> f64 {
+    20.0
+}
+fn lc_width() -> f64 {
+    1.75
+}
+fn lc_offset() -> f64 {
+    3.5
+}
+
+/// PI speed control on drive torque (split equally over the four wheels, so that it
+/// does not bias the yaw response).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Cruise {
+    /// On or off.
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    /// Proportional gain [1/s]: requested acceleration per m/s of speed error.
+    #[serde(default = "kp_default")]
+    pub kp: f64,
+    /// Integral gain [1/s^2].
+    #[serde(default = "ki_default")]
+    pub ki: f64,
+}
+
+fn yes() -> bool {
+    true
+}
+fn kp_default() -> f64 {
+    1.5
+}
+fn ki_default() -> f64 {
+    0.5
+}
+
+impl Default for Cruise {
+    fn default() -> Self {
+        Cruise {
+            enabled: true,
+            kp: kp_default(),
+            ki: ki_default(),
+        }
+    }
+}
+
+/// Brake torque ramped in from `t_start`; the cruise control lets go at `t_start`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Brake {
+    /// Start [s].
+    pub t_start: f64,
+    /// Ramp duration [s].
+    #[serde(default = "ramp_default")]
+    pub ramp: f64,
+    /// Torque on each front wheel [N m].
+    pub torque_front: f64,
+    /// Torque on each rear wheel [N m].
+    pub torque_rear: f64,
+}
+
+/// A road profile.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Road {
+    /// Half-cosine bump across the road: each axle meets it at its own time.
+    Bump {
+        /// Height [m].
+        #[serde(default = "bump_h")]
+        height: f64,
+        /// Length [m].
+        #[serde(default = "bump_l")]
+        length: f64,
+        /// Distance from the front axle's start position to the bump [m].
+        #[serde(default = "bump_s")]
+        start: f64,
+    },
+}
+
+fn bump_h() -> f64 {
+    0.05
+}
+fn bump_l() -> f64 {
+    1.0
+}
+fn bump_s() -> f64 {
+    5.0
+}
+
+/// Active roll control (see the `symdyn-arc` crate).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArcCfg {
+    /// On or off.
+    #[serde(default)]
+    pub enabled: bool,
+    /// Gains and split; the defaults are the crate's documented ones.
+    #[serde(default = "symdyn_arc::Gains::default_kp")]
+    pub kp: f64,
+    /// Integral gain [N m/(rad s)].
+    #[serde(default = "symdyn_arc::Gains::default_ki")]
+    pub ki: f64,
+    /// Derivative gain [N m s/rad].
+    #[serde(default = "symdyn_arc::Gains::default_kd")]
+    pub kd: f64,
+    /// Front share of the roll moment.
+    #[serde(default = "symdyn_arc::Gains::default_lambda_f")]
+    pub lambda_f: f64,
+    /// Feed-forward of the lateral-acceleration roll moment.
+    #[serde(default = "yes")]
+    pub feed_forward: bool,
+}
+
+impl Default for ArcCfg {
+    fn default() -> Self {
+        let g = symdyn_arc::Gains::default();
+        ArcCfg {
+            enabled: false,
+            kp: g.kp,
+            ki: g.ki,
+            kd: g.kd,
+            lambda_f: g.lambda_f,
+            feed_forward: true,
+        }
+    }
+}
+
+impl ArcCfg {
+    /// The controller gains.
+    pub fn gains(&self) -> symdyn_arc::Gains {
+        symdyn_arc::Gains {
+            kp: self.kp,
+            ki: self.ki,
+            kd: self.kd,
+            lambda_f: self.lambda_f,
+            feed_forward: self.feed_forward,
+            ..symdyn_arc::Gains::default()
+        }
+    }
+}
+
+/// The names of the embedded scenarios.
+pub fn names() -> Vec<&'static str> {
+    EMBEDDED.iter().map(|(n, _)| *n).collect()
+}
+
+/// Loads an embedded scenario by name, or a TOML file by path, and applies `--set`
+/// overrides (`key=value`, dotted keys for tables: `steer.angle_deg=90`; a bare
+/// vehicle parameter name means `params.NAME`).
+pub fn load(which: &str, set: &[(String, String)]) -> Result<Scenario, String> {
+    let (origin, text) = match EMBEDDED.iter().find(|(n, _)| *n == which) {
+        Some((n, t)) => (format!("scenario `{n}`"), t.to_string()),
+        None if which.ends_with(".toml") || Path::new(which).exists() => (
+            which.to_string(),
+            std::fs::read_to_string(which).map_err(|e| format!("cannot read {which}: {e}"))?,
+        ),
+        None => {
+            let mut msg = format!(
+                "unknown scenario `{which}`; embedded: {}, or give a .toml file",
+                names().join(", ")
+            );
+            if let Some(c) =
+                symdyn_codegen::lower::did_you_mean(which, EMBEDDED.iter().map(|(n, _)| *n))
+            {
+                msg.push_str(&format!(" (did you mean `{c}`?)"));
+            }
+            return Err(msg);
+        }
+    };
+    parse(&origin, &text, set)
+}
+
+/// Parses scenario text (`origin` names it in errors) with overrides.
+pub fn parse(origin: &str, text: &str, set: &[(String, String)]) -> Result<Scenario, String> {
+    // First as written, so that errors in the file carry its line and column.
+    let sc: Scenario = toml::from_str(text).map_err(|e| format!("{origin}: {e}"))?;
+    let sc = if set.is_empty() {
+        sc
+    } else {
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| format!("{origin}: {e}"))?;
+        let params = Vehicle::new(sc.variant).info.param_names;
+        for (k, v) in set {
+            let path: Vec<&str> = if k.contains('.') {
+                k.split('.').collect()
+            } else if params.contains(&k.as_str()) {
+                vec!["params", k.as_str()]
+            } else {
+                vec![k.as_str()]
+            };
+            set_path(&mut table, &path, parse_value(v))
+                .map_err(|e| format!("--set {k}={v}: {e}"))?;
+        }
+        Scenario::deserialize(toml::Value::Table(table))
+            .map_err(|e| format!("{origin} with --set: {}", e.message()))?
+    };
+    sc.validate().map_err(|e| format!("{origin}: {e}"))?;
+    Ok(sc)
+}
+
+/// A `--set` value: a TOML value (`40000`, `true`, `"rk4"`) or else a bare string.
+fn parse_value(v: &str) -> toml::Value {
+    toml::from_str::<toml::Table>(&format!("v = {v}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(v.to_string()))
+}
+
+fn set_path(table: &mut toml::Table, path: &[&str], v: toml::Value) -> Result<(), String> {
+    let (last, head) = path.split_last().ok_or("empty key")?;
+    let mut t = table;
+    for k in head {
+        let entry = t
+            .entry(k.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = entry
+            .as_table_mut()
+            .ok_or_else(|| format!("`{k}` is a value, not a table"))?;
+    }
+    // Integers given for float keys are floats.
+    let v = match v {
+        toml::Value::Integer(i) if !matches!(*last, "max_steps") => toml::Value::Float(i as f64),
+        other => other,
+    };
+    t.insert(last.to_string(), v);
+    Ok(())
+}
+
+fn check(ok: bool, key: &str, what: &str, got: f64) -> Result<(), String> {
+    if ok {
+        Ok(())
+    } else {
+        Err(format!("key `{key}`: {what}, got {got}"))
+    }
+}
+
+impl Scenario {
+    /// Checks every value; the error names the key and what it accepts.
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        let nonneg = |v: f64| v.is_finite() && v >= 0.0;
+        check(
+            pos(self.duration),
+            "duration",
+            "must be a positive time [s]",
+            self.duration,
+        )?;
+        check(
+            nonneg(self.speed_kmh) && self.speed_kmh <= 300.0,
+            "speed_kmh",
+            "must be in [0, 300] km/h",
+            self.speed_kmh,
+        )?;
+        check(
+            pos(self.control_dt),
+            "control_dt",
+            "must be a positive time [s]",
+            self.control_dt,
+        )?;
+        let v = Vehicle::new(self.variant);
+        for (k, val) in &self.params {
+            if !v.info.param_names.contains(&k.as_str()) {
+                return Err(unknown("params", k, v.info.param_names));
+            }
+            check(
+                val.is_finite(),
+                &format!("params.{k}"),
+                "must be finite",
+                *val,
+            )?;
+        }
+        for (k, val) in &self.initial {
+            if !v.info.state_names.contains(&k.as_str()) {
+                return Err(unknown("initial", k, v.info.state_names));
+            }
+            check(
+                val.is_finite(),
+                &format!("initial.{k}"),
+                "must be finite",
+                *val,
+            )?;
+        }
+        let ic = &self.integrator;
+        symdyn_runtime::AnyIntegrator::<1>::new(&symdyn_runtime::MethodSpec {
+            name: &ic.method,
+            dt: ic.dt,
+            rtol: ic.rtol,
+            atol: ic.atol,
+            jacobian: symdyn_runtime::JacobianSource::Analytic,
+        })
+        .map_err(|e| format!("key `integrator`: {e}"))?;
+        match &self.steer {
+            Steer::None => {}
+            Steer::Step {
+                angle_deg,
+                t_start,
+                ramp,
+            } => {
+                check(
+                    angle_deg.is_finite(),
+                    "steer.angle_deg",
+                    "must be finite",
+                    *angle_deg,
+                )?;
+                check(
+                    nonneg(*t_start),
+                    "steer.t_start",
+                    "must be >= 0 s",
+                    *t_start,
+                )?;
+                check(
+                    pos(*ramp),
+                    "steer.ramp",
+                    "must be a positive time [s]",
+                    *ramp,
+                )?;
+            }
+            Steer::Sine {
+                amplitude_deg,
+                frequency_hz,
+                t_start,
+                cycles,
+            } => {
+                check(
+                    amplitude_deg.is_finite(),
+                    "steer.amplitude_deg",
+                    "must be finite",
+                    *amplitude_deg,
+                )?;
+                check(
+                    pos(*frequency_hz),
+                    "steer.frequency_hz",
+                    "must be > 0 Hz",
+                    *frequency_hz,
+                )?;
+                check(
+                    nonneg(*t_start),
+                    "steer.t_start",
+                    "must be >= 0 s",
+                    *t_start,
+                )?;
+                check(pos(*cycles), "steer.cycles", "must be > 0", *cycles)?;
+            }
+            Steer::Driver => {
+                if self.lane_change.is_none() {
+                    return Err(
+                        "key `steer.kind`: \"driver\" follows the lane-change path: add a \
+                         [lane_change] table"
+                            .into(),
+                    );
+                }
+            }
+        }
+        if self.lane_change.is_some() && !matches!(self.steer, Steer::Driver) {
+            return Err(
+                "key `lane_change`: the lane change is driven by the path follower: set \
+                 steer.kind = \"driver\""
+                    .into(),
+            );
+        }
+        let d = &self.driver;
+        check(
+            pos(d.preview_time),
+            "driver.preview_time",
+            "must be > 0 s",
+            d.preview_time,
+        )?;
+        check(
+            pos(d.min_look_ahead),
+            "driver.min_look_ahead",
+            "must be > 0 m",
+            d.min_look_ahead,
+        )?;
+        check(
+            d.max_look_ahead >= d.min_look_ahead,
+            "driver.max_look_ahead",
+            "must be >= driver.min_look_ahead",
+            d.max_look_ahead,
+        )?;
+        check(
+            pos(d.max_rate_deg_s),
+            "driver.max_rate_deg_s",
+            "must be > 0",
+            d.max_rate_deg_s,
+        )?;
+        if let Some(lc) = &self.lane_change {
+            check(
+                nonneg(lc.start),
+                "lane_change.start",
+                "must be >= 0 m",
+                lc.start,
+            )?;
+            check(
+                pos(lc.vehicle_width),
+                "lane_change.vehicle_width",
+                "must be > 0 m",
+                lc.vehicle_width,
+            )?;
+            check(
+                lc.offset.is_finite(),
+                "lane_change.offset",
+                "must be finite",
+                lc.offset,
+            )?;
+        }
+        check(
+            nonneg(self.cruise.kp),
+            "cruise.kp",
+            "must be >= 0",
+            self.cruise.kp,
+        )?;
+        check(
+            nonneg(self.cruise.ki),
+            "cruise.ki",
+            "must be >= 0",
+            self.cruise.ki,
+        )?;
+        if let Some(b) = &self.brake {
+            check(
+                nonneg(b.t_start),
+                "brake.t_start",
+                "must be >= 0 s",
+                b.t_start,
+            )?;
+            check(
+                pos(b.ramp),
+                "brake.ramp",
+                "must be a positive time [s]",
+                b.ramp,
+            )?;
+            check(
+                nonneg(b.torque_front),
+                "brake.torque_front",
+                "must be >= 0 N m",
+                b.torque_front,
+            )?;
+            check(
+                nonneg(b.torque_rear),
+                "brake.torque_rear",
+                "must be >= 0 N m",
+                b.torque_rear,
+            )?;
+        }
+        if let Some(Road::Bump {
+            height,
+            length,
+            start,
+        }) = &self.road
+        {
+            check(height.is_finite(), "road.height", "must be finite", *height)?;
+            check(pos(*length), "road.length", "must be > 0 m", *length)?;
+            check(start.is_finite(), "road.start", "must be finite", *start)?;
+        }
+        let a = &self.arc;
+        for (k, v) in [("arc.kp", a.kp), ("arc.ki", a.ki), ("arc.kd", a.kd)] {
+            check(nonneg(v), k, "must be >= 0", v)?;
+        }
+        check(
+            (0.0..=1.0).contains(&a.lambda_f),
+            "arc.lambda_f",
+            "must be in [0, 1]",
+            a.lambda_f,
+        )?;
+        Ok(())
+    }
+}
+
+fn unknown(table: &str, key: &str, valid: &[&str]) -> String {
+    let mut s = format!(
+        "key `{table}.{key}`: vehicle14 has no such name; valid: {}",
+        valid.join(", ")
+    );
+    if let Some(c) = symdyn_codegen::lower::did_you_mean(key, valid.iter().copied()) {
+        s.push_str(&format!(" (did you mean `{c}`?)"));
+    }
+    s
+}

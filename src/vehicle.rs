@@ -1,0 +1,253 @@
+//! The four `vehicle14` variants behind one type: they share one body spec, so their
+//! states, inputs, parameters and outputs are the same, and a scenario picks the tyre at
+//! run time. Indices of the names the controllers use are resolved once, by name, so a
+//! renamed state in the spec is an error here, not a silent wrong column.
+
+use serde::Deserialize;
+use symdyn_models::{
+    vehicle14_calspan, vehicle14_dugoff, vehicle14_linear, vehicle14_magic_formula, ModelInfo,
+};
+
+/// States of `vehicle14`.
+pub const N: usize = vehicle14_linear::N_STATES;
+/// Inputs.
+pub const M: usize = vehicle14_linear::N_INPUTS;
+/// Parameters.
+pub const P: usize = vehicle14_linear::N_PARAMS;
+/// Outputs.
+pub const NY: usize = vehicle14_linear::N_OUTPUTS;
+
+/// The tyre model of a variant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Variant {
+    /// Linear tyre (checks only: no saturation).
+    Linear,
+    /// Dugoff.
+    Dugoff,
+    /// Magic Formula (Bakker 1987 set).
+    #[value(name = "magic_formula")]
+    MagicFormula,
+    /// Calspan.
+    Calspan,
+}
+
+impl Variant {
+    /// All variants.
+    pub const ALL: [Variant; 4] = [
+        Variant::Linear,
+        Variant::Dugoff,
+        Variant::MagicFormula,
+        Variant::Calspan,
+    ];
+
+    /// As scenario files and the CLI spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::Linear => "linear",
+            Variant::Dugoff => "dugoff",
+            Variant::MagicFormula => "magic_formula",
+            Variant::Calspan => "calspan",
+        }
+    }
+}
+
+/// `rhs` with the parameters as an array.
+pub type Rhs = fn(f64, &[f64; N], &[f64; M], &[f64; P], &mut [f64; N]);
+/// `jacobian` with the parameters as an array.
+pub type Jac = fn(f64, &[f64; N], &[f64; M], &[f64; P], &mut [[f64; N]; N]);
+/// `outputs` with the parameters as an array.
+pub type Outs = fn(f64, &[f64; N], &[f64; M], &[f64; P], &mut [f64; NY]);
+
+/// One variant's generated functions.
+#[derive(Clone, Copy)]
+pub struct Vehicle {
+    /// Which one.
+    pub variant: Variant,
+    /// Names and units.
+    pub info: &'static ModelInfo,
+    /// Initial state (static equilibrium at rest).
+    pub x0: [f64; N],
+    /// Default parameters.
+    pub p0: [f64; P],
+    /// Right-hand side.
+    pub rhs: Rhs,
+    /// State Jacobian.
+    pub jacobian: Jac,
+    /// Outputs.
+    pub outputs: Outs,
+}
+
+macro_rules! vehicle {
+    ($v:expr, $m:ident) => {
+        Vehicle {
+            variant: $v,
+            info: symdyn_models::find(stringify!($m)).expect("variant is registered"),
+            x0: $m::X0,
+            p0: $m::PARAM_DEFAULTS,
+            rhs: |t, x, u, p, dx| $m::rhs(t, x, u, &$m::Params::from_array(p), dx),
+            jacobian: |t, x, u, p, j| $m::jacobian(t, x, u, &$m::Params::from_array(p), j),
+            outputs: |t, x, u, p, y| $m::outputs(t, x, u, &$m::Params::from_array(p), y),
+        }
+    };
+}
+
+impl Vehicle {
+    /// The generated code of `variant`.
+    pub fn new(variant: Variant) -> Vehicle {
+        match variant {
+            Variant::Linear => vehicle!(variant, vehicle14_linear),
+            Variant::Dugoff => vehicle!(variant, vehicle14_dugoff),
+            Variant::MagicFormula => vehicle!(variant, vehicle14_magic_formula),
+            Variant::Calspan => vehicle!(variant, vehicle14_calspan),
+        }
+    }
+
+    /// Names of the states as a fixed-size array (for the runtime's error messages).
+    pub fn state_names(&self) -> &'static [&'static str; N] {
+        self.info
+            .state_names
+            .try_into()
+            .expect("every variant has N states")
+    }
+}
+
+/// The index of `name` in `names`.
+fn find(names: &[&str], name: &str, what: &str) -> Result<usize, String> {
+    names
+        .iter()
+        .position(|n| *n == name)
+        .ok_or_else(|| format!("vehicle14 has no {what} `{name}`"))
+}
+
+/// Corner order of every per-corner array: fl, fr, rl, rr.
+pub const CORNERS: [&str; 4] = ["fl", "fr", "rl", "rr"];
+
+/// Indices of the names the scenarios and controllers use.
+#[derive(Clone, Copy, Debug)]
+pub struct Ix {
+    /// States: v_x, v_y, r, psi, x, y, phi, dphi, theta.
+    pub v_x: usize,
+    /// Lateral speed.
+    pub v_y: usize,
+    /// Yaw rate.
+    pub r: usize,
+    /// Yaw angle.
+    pub psi: usize,
+    /// Position x.
+    pub x: usize,
+    /// Position y.
+    pub y: usize,
+    /// Roll angle.
+    pub phi: usize,
+    /// Roll rate.
+    pub dphi: usize,
+    /// Pitch angle.
+    pub theta: usize,
+    /// Wheel spins.
+    pub omega: [usize; 4],
+    /// Input: steering-wheel angle.
+    pub delta_sw: usize,
+    /// Inputs: drive torques.
+    pub t_d: [usize; 4],
+    /// Inputs: brake torques.
+    pub t_b: [usize; 4],
+    /// Inputs: road heights.
+    pub z_r: [usize; 4],
+    /// Inputs: actuator forces.
+    pub f_a: [usize; 4],
+    /// Outputs: accelerations and sideslip.
+    pub a_x: usize,
+    /// Lateral acceleration.
+    pub a_y: usize,
+    /// Sideslip angle.
+    pub beta: usize,
+    /// Slip angles.
+    pub alpha: [usize; 4],
+    /// Slip ratios.
+    pub kappa: [usize; 4],
+    /// Tyre forces.
+    pub f_x: [usize; 4],
+    /// Lateral tyre forces.
+    pub f_y: [usize; 4],
+    /// Normal forces.
+    pub f_z: [usize; 4],
+    /// Aligning moments.
+    pub m_z: [usize; 4],
+    /// Parameters used by the controllers and the path geometry.
+    pub p_m_s: usize,
+    /// Unsprung mass.
+    pub p_m_u: usize,
+    /// CG to front axle.
+    pub p_a: usize,
+    /// CG to rear axle.
+    pub p_b: usize,
+    /// Track widths.
+    pub p_t_f: usize,
+    /// Rear track.
+    pub p_t_r: usize,
+    /// CG height.
+    pub p_h: usize,
+    /// Roll-centre height.
+    pub p_h_rc: usize,
+    /// Rolling radius.
+    pub p_r_e: usize,
+    /// Steering ratio.
+    pub p_i_s: usize,
+    /// Road friction.
+    pub p_mu: usize,
+}
+
+impl Ix {
+    /// Resolves every index in `info`.
+    pub fn new(info: &ModelInfo) -> Result<Ix, String> {
+        let s = |n: &str| find(info.state_names, n, "state");
+        let i = |n: &str| find(info.input_names, n, "input");
+        let o = |n: &str| find(info.output_names, n, "output");
+        let p = |n: &str| find(info.param_names, n, "parameter");
+        let per = |f: &dyn Fn(&str) -> Result<usize, String>, base: &str| {
+            let mut r = [0; 4];
+            for (k, c) in CORNERS.iter().enumerate() {
+                r[k] = f(&format!("{base}_{c}"))?;
+            }
+            Ok::<_, String>(r)
+        };
+        Ok(Ix {
+            v_x: s("v_x")?,
+            v_y: s("v_y")?,
+            r: s("r")?,
+            psi: s("psi")?,
+            x: s("x")?,
+            y: s("y")?,
+            phi: s("phi")?,
+            dphi: s("dphi")?,
+            theta: s("theta")?,
+            omega: per(&s, "omega")?,
+            delta_sw: i("delta_sw")?,
+            t_d: per(&i, "T_d")?,
+            t_b: per(&i, "T_b")?,
+            z_r: per(&i, "z_r")?,
+            f_a: per(&i, "F_a")?,
+            a_x: o("a_x")?,
+            a_y: o("a_y")?,
+            beta: o("beta")?,
+            alpha: per(&o, "alpha")?,
+            kappa: per(&o, "kappa")?,
+            f_x: per(&o, "F_x")?,
+            f_y: per(&o, "F_y")?,
+            f_z: per(&o, "F_z")?,
+            m_z: per(&o, "M_z")?,
+            p_m_s: p("m_s")?,
+            p_m_u: p("m_u")?,
+            p_a: p("a")?,
+            p_b: p("b")?,
+            p_t_f: p("t_f")?,
+            p_t_r: p("t_r")?,
+            p_h: p("h")?,
+            p_h_rc: p("h_rc")?,
+            p_r_e: p("R_e")?,
+            p_i_s: p("i_s")?,
+            p_mu: p("mu")?,
+        })
+    }
+}
