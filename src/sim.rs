@@ -57,6 +57,8 @@ struct Car<'a> {
     held: [f64; M],
     /// Bump: absolute start x, length, height.
     bump: Option<(f64, f64, f64)>,
+    /// Plausible magnitudes of the states.
+    limits: [f64; N],
 }
 
 impl Car<'_> {
@@ -104,6 +106,10 @@ impl System<N> for Car<'_> {
 
     fn state_name(&self, i: usize) -> Option<&str> {
         self.veh.info.state_names.get(i).copied()
+    }
+
+    fn state_limit(&self, i: usize) -> f64 {
+        self.limits[i]
     }
 }
 
@@ -159,6 +165,7 @@ pub fn run(sc: &Scenario) -> Result<Outcome, String> {
         p,
         held: [0.0; M],
         bump,
+        limits: crate::vehicle::state_limits(veh.info),
     };
     // The controller period: at least one fixed step.
     let ctrl_dt = sc.control_dt.max(ic.dt.unwrap_or(0.0));

@@ -251,3 +251,24 @@ impl Ix {
         })
     }
 }
+
+/// The plausible magnitude of each state of a passenger car: far beyond any manoeuvre
+/// (200 m/s, 1 m of suspension travel, 90 deg of roll or pitch, 1000 rad/s of wheel
+/// spin), so only a numerical blow-up reaches them.
+pub fn state_limits(info: &ModelInfo) -> [f64; N] {
+    let mut l = [f64::INFINITY; N];
+    for (k, n) in info.state_names.iter().enumerate().take(N) {
+        l[k] = match *n {
+            "v_x" | "v_y" => 200.0,
+            "r" | "dtheta" | "dphi" => 50.0,
+            "theta" | "phi" => std::f64::consts::FRAC_PI_2,
+            "z_s" => 1.0,
+            "dz_s" => 50.0,
+            n if n.starts_with("z_u") => 1.0,
+            n if n.starts_with("dz_u") => 100.0,
+            n if n.starts_with("omega") => 1000.0,
+            _ => f64::INFINITY,
+        };
+    }
+    l
+}

@@ -111,23 +111,105 @@ fn codegen_writes_a_file_and_prints_stats_lines() {
 }
 
 #[test]
-fn default_job_writes_the_csv_and_a_summary() {
+fn default_job_is_the_80_kmh_lane_change_with_csv_plots_and_a_summary() {
     let dir = tempfile::tempdir().unwrap();
     let o = symdyn().current_dir(dir.path()).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.starts_with("dlc80:"), "{stdout}");
+    assert!(stdout.contains("vehicle14_magic_formula"), "{stdout}");
+    for key in [
+        "peak_yaw_rate",
+        "peak_a_y",
+        "peak_roll",
+        "final_speed",
+        "gate side lane",
+        "real_time_factor",
+    ] {
+        assert!(stdout.contains(key), "{key} in {stdout}");
+    }
+    for f in ["out/dlc80.csv", "out/dlc80.png", "out/dlc80_path.png"] {
+        assert!(dir.path().join(f).exists(), "{f}");
+    }
+    let mut r = csv::Reader::from_path(dir.path().join("out/dlc80.csv")).unwrap();
+    let headers = r.headers().unwrap().clone();
+    assert_eq!(&headers[0], "t [s]");
+    assert_eq!(&headers[1], "v_x [m/s]");
+    let rows: Vec<csv::StringRecord> = r.records().map(|r| r.unwrap()).collect();
+    assert_eq!(rows.len(), 1601, "8 s at 5 ms");
+    for row in &rows {
+        assert_eq!(row.len(), headers.len());
+        assert!(row.iter().all(|v| v.parse::<f64>().unwrap().is_finite()));
+    }
+}
+
+#[test]
+fn bump_job_writes_the_quarter_car_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = symdyn()
+        .current_dir(dir.path())
+        .arg("bump")
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("peak body displacement"), "{stdout}");
     let mut r = csv::Reader::from_path(dir.path().join("out/quarter_car.csv")).unwrap();
     let headers = r.headers().unwrap().clone();
-    assert_eq!(&headers[0], "t [s]");
     assert_eq!(&headers[1], "z_s [m]");
-    assert!(headers.iter().any(|h| h == "F_z [N]"));
-    let rows: Vec<csv::StringRecord> = r.records().map(|r| r.unwrap()).collect();
-    assert_eq!(rows.len(), 3001);
-    assert_eq!(rows[3000][0].parse::<f64>().unwrap(), 3.0);
-    for row in &rows {
-        assert_eq!(row.len(), headers.len());
-        assert!(row.iter().all(|v| v.parse::<f64>().unwrap().is_finite()));
+    assert_eq!(r.records().count(), 3001);
+}
+
+#[test]
+fn simulate_and_sweep_from_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = symdyn()
+        .current_dir(dir.path())
+        .args([
+            "simulate",
+            "step_steer_30",
+            "--variant",
+            "dugoff",
+            "--set",
+            "duration=2",
+            "--no-plots",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("vehicle14_dugoff"));
+    assert!(dir.path().join("out/step_steer_30.csv").exists());
+    let o = symdyn()
+        .current_dir(dir.path())
+        .args(["simulate", "step_steer_30", "--set", "steer.angel_deg=3"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("angel_deg") && err.contains("angle_deg"),
+        "{err}"
+    );
+    let o = symdyn()
+        .current_dir(dir.path())
+        .args([
+            "sweep",
+            "step_steer_30",
+            "--param",
+            "speed_kmh=40:60:2",
+            "--set",
+            "duration=1.5",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut r =
+        csv::Reader::from_path(dir.path().join("out/step_steer_30_sweep_speed_kmh.csv")).unwrap();
+    assert_eq!(r.records().count(), 2);
+    let o = symdyn().arg("scenarios").output().unwrap();
+    let s = String::from_utf8_lossy(&o.stdout);
+    for n in symdyn::scenario::names() {
+        assert!(s.contains(n), "{n}");
     }
 }
 

@@ -155,3 +155,29 @@ fn no_nan_or_infinity_over_the_slip_and_load_range() {
         }
     }
 }
+
+#[test]
+fn magic_formula_aligning_moment_has_the_published_slope_and_is_odd() {
+    // M_z's D and BCD are negative in the Bakker set; the slope at zero slip is BCD_z
+    // (N m per degree) and M_z is odd in alpha, as in the published formula.
+    let z = FZ0 / 1000.0;
+    let bcd_z = (-1.86 * z * z - 2.73 * z) * (-0.110 * z).exp() * 180.0 / std::f64::consts::PI;
+    let (_, b) = eval!(mf, mf::Params::default(), 0.0, 0.0, FZ0);
+    assert!(
+        ((b[2][0] - bcd_z) / bcd_z).abs() < 1e-3,
+        "dM_z/dalpha {} vs {bcd_z}",
+        b[2][0]
+    );
+    for alpha in [0.001, 0.02, 0.1, 0.3] {
+        let p = eval!(mf, mf::Params::default(), alpha, 0.0, FZ0).0[2];
+        let q = eval!(mf, mf::Params::default(), -alpha, 0.0, FZ0).0[2];
+        assert_eq!(p, -q, "odd at {alpha}");
+        // Restoring in the linear range (MF's M_z reverses at large slip, by design).
+        if alpha <= 0.1 {
+            assert!(p < 0.0, "restoring at {alpha}: {p}");
+        }
+        // Published peak magnitude |D_z| is never exceeded.
+        let d_z = (2.72 * z * z + 2.28 * z) * 0.9 / 0.9;
+        assert!(p.abs() <= d_z + 1e-9, "{p} vs {d_z}");
+    }
+}

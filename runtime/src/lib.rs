@@ -52,6 +52,14 @@ pub trait System<const N: usize> {
         let _ = i;
         None
     }
+
+    /// The largest plausible magnitude of state `i` (infinite: no limit). A state past
+    /// it stops the integration with [`SimError::OutOfRange`], which catches explicit
+    /// methods that go unstable where saturations keep the numbers finite.
+    fn state_limit(&self, i: usize) -> f64 {
+        let _ = i;
+        f64::INFINITY
+    }
 }
 
 /// The generated `rhs` signature: `(t, x, u, p, dx)`.
@@ -199,6 +207,20 @@ pub enum SimError {
         /// The last step size tried.
         h: f64,
     },
+    /// A state left the range the system declares plausible
+    /// ([`System::state_limit`]): a blow-up that saturating terms keep finite.
+    OutOfRange {
+        /// Index of the state.
+        state: usize,
+        /// Its name, when the system knows it.
+        name: Option<String>,
+        /// Time at the end of the failed step.
+        t: f64,
+        /// The value reached.
+        value: f64,
+        /// The limit on its magnitude.
+        limit: f64,
+    },
     /// The step-count limit was reached.
     MaxSteps {
         /// Time reached.
@@ -218,6 +240,19 @@ impl fmt::Display for SimError {
                     "state `{n}` became non-finite at t = {t} s: the step is too large for \
                      this (stiff?) problem, or the model is unstable here; reduce the step \
                      or use an implicit method (backward-euler, sdirk2, rosenbrock, radau5)"
+                )
+            }
+            SimError::OutOfRange {
+                state,
+                name,
+                t,
+                value,
+                limit,
+            } => {
+                let n = name.clone().unwrap_or_else(|| format!("#{state}"));
+                write!(
+                    f,
+                    "state `{n}` = {value:.4e} at t = {t} s is beyond its plausible range (|{n}| <= {limit}): the step is too large for this (stiff?) problem, or the model is unstable here; reduce the step or use an implicit method (backward-euler, sdirk2, rosenbrock, radau5)"
                 )
             }
             SimError::BadStep { h } => write!(
@@ -336,14 +371,26 @@ pub(crate) fn check_finite<const N: usize, S: System<N>>(
     t: f64,
     x: &[f64; N],
 ) -> Result<(), SimError> {
-    match x.iter().position(|v| !v.is_finite()) {
-        Some(i) => Err(SimError::NonFinite {
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        return Err(SimError::NonFinite {
             state: i,
             name: sys.state_name(i).map(str::to_string),
             t,
-        }),
-        None => Ok(()),
+        });
     }
+    for (i, v) in x.iter().enumerate() {
+        let limit = sys.state_limit(i);
+        if v.abs() > limit {
+            return Err(SimError::OutOfRange {
+                state: i,
+                name: sys.state_name(i).map(str::to_string),
+                t,
+                value: *v,
+                limit,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Root-mean-square norm of `e / scale`.
