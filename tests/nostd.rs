@@ -82,8 +82,16 @@ fn standalone_files_use_nothing_outside_core_and_libm() {
             assert!(!code.contains("libm::"), "{file}");
         }
     }
-    let lib = std::fs::read_to_string(common::root().join("nostd-check/src/lib.rs")).unwrap();
-    assert!(lib.contains("#![no_std]"));
+    for lib in ["nostd-check/src/lib.rs", "arc/src/lib.rs"] {
+        let text = std::fs::read_to_string(common::root().join(lib)).unwrap();
+        assert!(text.contains("\n#![no_std]\n"), "{lib} is no_std");
+        // Outside its tests, the controller uses nothing of std.
+        let body = text.split("#[cfg(test)]").next().unwrap();
+        assert!(
+            !body.contains("extern crate std") && !body.contains("std::"),
+            "{lib}"
+        );
+    }
 }
 
 #[test]

@@ -1,0 +1,41 @@
+//! Whole scenarios on the 14-DOF car: wall time of one run per integrator (the summary's
+//! real-time factor is duration / this time), driver, cruise and ARC included.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use symdyn::jobs::{self, Overrides};
+use symdyn::sim;
+
+fn scenarios(c: &mut Criterion) {
+    let mut g = c.benchmark_group("scenario");
+    g.sample_size(10);
+    let cases: [(&str, &str, Option<f64>, bool); 6] = [
+        ("dlc80", "rk4", Some(1e-3), false),
+        ("dlc80", "rk4", Some(1e-3), true),
+        ("dlc80", "rosenbrock", Some(5e-3), false),
+        ("dlc80", "dopri5", None, false),
+        ("step_steer_180", "rk4", Some(1e-3), false),
+        ("braking_to_standstill", "rosenbrock", Some(1e-2), false),
+    ];
+    for (name, method, dt, arc) in cases {
+        let sc = jobs::scenario(
+            name,
+            &Overrides {
+                integrator: Some(method.into()),
+                dt,
+                arc: Some(arc),
+                ..Default::default()
+            },
+        )
+        .expect("embedded scenario");
+        let id = format!(
+            "{name}/{method}{}{}",
+            dt.map(|d| format!("@{d}")).unwrap_or_default(),
+            if arc { "/arc" } else { "" }
+        );
+        g.bench_function(id, |b| b.iter(|| sim::run(&sc).expect("runs")));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, scenarios);
+criterion_main!(benches);
