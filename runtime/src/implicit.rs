@@ -378,6 +378,7 @@ impl<const N: usize> Integrator<N> for Sdirk2<N> {
         self.adapt
             .ensure_h(sys, &self.tol, *t, x, &mut self.stats)?;
         let g = SDIRK_G;
+        let mut retried = false;
         loop {
             let (h, land) = self.adapt.next(*t, t_stop);
             if h < self.adapt.h_min && !land {
@@ -428,16 +429,18 @@ impl<const N: usize> Integrator<N> for Sdirk2<N> {
                 }
             }
             let Some((y2, k1v, base, iters)) = result else {
-                // Newton failed: fresh Jacobian and a smaller step.
+                // Newton failed: once with a fresh Jacobian, then a smaller step. (A
+                // flag, not `jac_ok`: `prepare` sets that again, which looped forever.)
                 self.stats.rejected += 1;
-                if self.newton.jac_ok {
+                if !retried {
+                    retried = true;
                     self.newton.jac_ok = false;
-                } else {
-                    self.adapt.h = h * 0.25;
+                    continue;
                 }
-                if self.adapt.fixed && self.adapt.h < h {
+                if self.adapt.fixed {
                     return Err(SimError::NewtonFailed { t: *t, h });
                 }
+                self.adapt.h = h * 0.25;
                 continue;
             };
             if iters > 3 {
