@@ -153,41 +153,34 @@ fn dopri5_closes_the_arenstorf_orbit() {
     assert!(e <= 1e-4, "{e:e} {x:?}");
 }
 
+/// f is NaN beyond x = 0.5: no step can cross it.
+fn nan_beyond_half(_t: f64, x: &[f64; 1], dx: &mut [f64; 1]) {
+    dx[0] = if x[0] < 0.5 { 1.0 } else { f64::NAN };
+}
+
+/// Steps toward t = 2 until an error (or, wrongly, the end).
+fn until_error<I: Integrator<1>>(integ: &mut I) -> Result<(), symdyn::runtime::SimError> {
+    let mut sys = symdyn::runtime::FnSystem(nan_beyond_half);
+    let (mut t, mut x) = (0.0, [0.0]);
+    while t < 2.0 {
+        integ.step(&mut sys, &mut t, &mut x, 2.0)?;
+    }
+    Ok(())
+}
+
 #[test]
 fn implicit_methods_report_a_newton_failure_instead_of_looping() {
-    use symdyn::runtime::{BackwardEuler, FnSystem, SimError};
-    // f is NaN beyond x = 0.5: no step can cross it, so Newton must fail, and every
-    // method must say so (a fixed step), or shrink to its minimum step (adaptive).
-    let f = |_t: f64, x: &[f64; 1], dx: &mut [f64; 1]| {
-        dx[0] = if x[0] < 0.5 { 1.0 } else { f64::NAN };
-    };
+    use symdyn::runtime::{BackwardEuler, SimError};
+    // Newton must fail at the NaN wall, and every method must say so (a fixed step), or
+    // shrink to its minimum step and say so (adaptive). SDIRK2 used to loop forever.
     let js = JacobianSource::FiniteDifference;
     let tol = Tolerances::uniform(1e-6, 1e-9);
-    let go = |integ: &mut dyn FnMut(
-        &mut FnSystem<_>,
-        &mut f64,
-        &mut [f64; 1],
-    ) -> Result<(), SimError>| {
-        let mut sys = FnSystem(f);
-        let (mut t, mut x) = (0.0, [0.0]);
-        let mut last = Ok(());
-        for _ in 0..100_000 {
-            last = integ(&mut sys, &mut t, &mut x);
-            if last.is_err() || t >= 2.0 {
-                break;
-            }
-        }
-        last
-    };
-    let mut s = Sdirk2::fixed(1.0, js);
     assert!(matches!(
-        go(&mut |sy, t, x| s.step(sy, t, x, 2.0)),
+        until_error(&mut Sdirk2::fixed(1.0, js)),
         Err(SimError::NewtonFailed { .. })
     ));
-    let mut s = Sdirk2::new(tol, js);
-    assert!(go(&mut |sy, t, x| s.step(sy, t, x, 2.0)).is_err());
-    let mut r = Radau5::fixed(1.0, js);
-    assert!(go(&mut |sy, t, x| r.step(sy, t, x, 2.0)).is_err());
-    let mut b = BackwardEuler::new(1.0, js);
-    assert!(go(&mut |sy, t, x| b.step(sy, t, x, 2.0)).is_err());
+    assert!(until_error(&mut Sdirk2::new(tol, js)).is_err());
+    assert!(until_error(&mut Radau5::fixed(1.0, js)).is_err());
+    assert!(until_error(&mut Radau5::new(tol, js)).is_err());
+    assert!(until_error(&mut BackwardEuler::new(1.0, js)).is_err());
 }
