@@ -4,6 +4,7 @@
 use std::path::Path;
 use std::sync::Once;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
 
@@ -66,6 +67,29 @@ fn err<E: std::fmt::Debug>(path: &Path) -> impl Fn(E) -> String + '_ {
     move |e| format!("cannot draw {}: {e:?}", path.display())
 }
 
+type Chart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Draws each series as a labelled line in the palette's colours.
+fn lines(
+    chart: &mut Chart<'_, '_>,
+    series: &[Series],
+) -> Result<(), DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>> {
+    for (k, s) in series.iter().enumerate() {
+        let color = PALETTE[k % PALETTE.len()];
+        chart
+            .draw_series(LineSeries::new(
+                s.points.iter().copied(),
+                color.stroke_width(2),
+            ))?
+            .label(&s.name)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
+    }
+    Ok(())
+}
+
 /// Draws `panels` in a grid of `cols` columns into the PNG `path`.
 pub fn grid(path: &Path, title: &str, cols: usize, panels: &[Panel]) -> Result<(), String> {
     font();
@@ -103,19 +127,7 @@ pub fn grid(path: &Path, title: &str, cols: usize, panels: &[Panel]) -> Result<(
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(&e)?;
-        for (k, s) in panel.series.iter().enumerate() {
-            let color = PALETTE[k % PALETTE.len()];
-            chart
-                .draw_series(LineSeries::new(
-                    s.points.iter().copied(),
-                    color.stroke_width(2),
-                ))
-                .map_err(&e)?
-                .label(&s.name)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-                });
-        }
+        lines(&mut chart, &panel.series).map_err(&e)?;
         if panel.series.len() > 1 {
             chart
                 .configure_series_labels()
@@ -178,19 +190,7 @@ pub fn track(
         .map_err(&e)?
         .label("cones")
         .legend(move |(x, y)| TriangleMarker::new((x + 9, y), 6, orange.filled()));
-    for (k, s) in tracks.iter().enumerate() {
-        let color = PALETTE[k % PALETTE.len()];
-        chart
-            .draw_series(LineSeries::new(
-                s.points.iter().copied(),
-                color.stroke_width(2),
-            ))
-            .map_err(&e)?
-            .label(&s.name)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-            });
-    }
+    lines(&mut chart, tracks).map_err(&e)?;
     if !knocked.is_empty() {
         chart
             .draw_series(

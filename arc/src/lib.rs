@@ -99,16 +99,17 @@ pub struct ArcController {
     pub moment: f64,
 }
 
-/// Index of `name` in the generated `STATE_NAMES` (evaluated at compile time).
-const fn state_index(name: &str) -> usize {
+/// Index of `name` in `names` (evaluated at compile time, so a renamed state or output
+/// in the spec fails the build of the controller).
+const fn index(names: &[&str], name: &str) -> usize {
     let mut i = 0;
-    while i < vehicle::N_STATES {
-        if str_eq(vehicle::STATE_NAMES[i], name) {
+    while i < names.len() {
+        if str_eq(names[i], name) {
             return i;
         }
         i += 1;
     }
-    panic!("no such state in the generated model")
+    panic!("no such name in the generated model")
 }
 
 const fn str_eq(a: &str, b: &str) -> bool {
@@ -126,23 +127,12 @@ const fn str_eq(a: &str, b: &str) -> bool {
     true
 }
 
-const fn output_index(name: &str) -> usize {
-    let mut i = 0;
-    while i < vehicle::N_OUTPUTS {
-        if str_eq(vehicle::OUTPUT_NAMES[i], name) {
-            return i;
-        }
-        i += 1;
-    }
-    panic!("no such output in the generated model")
-}
-
 /// Where roll angle and rate are in the generated state vector.
-pub const PHI: usize = state_index("phi");
+pub const PHI: usize = index(&vehicle::STATE_NAMES, "phi");
 /// Roll rate index.
-pub const DPHI: usize = state_index("dphi");
+pub const DPHI: usize = index(&vehicle::STATE_NAMES, "dphi");
 /// Lateral acceleration index in the generated outputs.
-pub const A_Y: usize = output_index("a_y");
+pub const A_Y: usize = index(&vehicle::OUTPUT_NAMES, "a_y");
 
 impl ArcController {
     /// A controller for the car with parameters `p` (mass and geometry are read from
