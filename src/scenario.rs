@@ -48,6 +48,9 @@ pub struct Scenario {
     /// One line on what it shows.
     #[serde(default)]
     pub description: String,
+    /// The vehicle model family (only `vehicle14`: scenarios drive the 14-DOF car).
+    #[serde(default)]
+    pub model: ModelFamily,
     /// The tyre model.
     #[serde(default = "default_variant")]
     pub variant: Variant,
@@ -90,6 +93,15 @@ pub struct Scenario {
     /// Step limit of the whole run.
     #[serde(default = "default_max_steps")]
     pub max_steps: u64,
+}
+
+/// The model a scenario drives.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelFamily {
+    /// `vehicle14_<variant>`.
+    #[default]
+    Vehicle14,
 }
 
 fn default_variant() -> Variant {
