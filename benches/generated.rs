@@ -107,5 +107,13 @@ fn rk4(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, generated, typed_fns, rk4);
+// The font first: criterion's report plots use the same plotters (with ab_glyph).
+criterion_group! {
+    name = benches;
+    config = {
+        symdyn::plot::register_fonts();
+        Criterion::default()
+    };
+    targets = generated, typed_fns, rk4
+}
 criterion_main!(benches);

@@ -284,5 +284,13 @@ fn peers(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, step_rates, work, peers);
+// The font first: criterion's report plots use the same plotters (with ab_glyph).
+criterion_group! {
+    name = benches;
+    config = {
+        symdyn::plot::register_fonts();
+        Criterion::default()
+    };
+    targets = step_rates, work, peers
+}
 criterion_main!(benches);

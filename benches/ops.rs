@@ -64,5 +64,13 @@ fn ops(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, ops);
+// The font first: criterion's report plots use the same plotters (with ab_glyph).
+criterion_group! {
+    name = benches;
+    config = {
+        symdyn::plot::register_fonts();
+        Criterion::default()
+    };
+    targets = ops
+}
 criterion_main!(benches);

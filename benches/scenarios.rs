@@ -37,5 +37,13 @@ fn scenarios(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, scenarios);
+// The font first: criterion's report plots use the same plotters (with ab_glyph).
+criterion_group! {
+    name = benches;
+    config = {
+        symdyn::plot::register_fonts();
+        Criterion::default()
+    };
+    targets = scenarios
+}
 criterion_main!(benches);

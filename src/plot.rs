@@ -20,6 +20,13 @@ const PALETTE: [RGBColor; 6] = [
     RGBColor(60, 60, 60),
 ];
 
+/// Registers the compiled-in font as plotters' "sans-serif". Plotting with the
+/// `ab_glyph` feature needs it; criterion's reports draw with the same plotters, so the
+/// benches call this first.
+pub fn register_fonts() {
+    font();
+}
+
 fn font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
