@@ -253,6 +253,11 @@ fn overlay(runs: &[(String, &Outcome)], path: &Path, title: &str) -> Result<(), 
 /// `symdyn compare-tires`: the tyre curves at a load, and the 30 deg step steer and the
 /// 50 km/h lane change with each tyre.
 pub fn compare_tires(dir: &Path, load: f64) -> Result<String, String> {
+    if !(load.is_finite() && load >= 0.0) {
+        return Err(format!(
+            "--load must be a normal load of at least 0 N, got {load}"
+        ));
+    }
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let tyres = [
         ("dugoff", "tyre_dugoff", Variant::Dugoff),
@@ -563,6 +568,9 @@ pub fn compare_arc(
     Ok((s, all))
 }
 
+/// The most cases of one sweep.
+pub const MAX_CASES: usize = 10_000;
+
 /// A swept parameter: `NAME=A:B:N`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sweep {
@@ -587,6 +595,9 @@ impl std::str::FromStr for Sweep {
         let n: usize = n.trim().parse().map_err(|_| bad())?;
         if n == 0 || !a.is_finite() || !b.is_finite() {
             return Err(bad());
+        }
+        if n > MAX_CASES {
+            return Err(format!("`{s}`: at most {MAX_CASES} cases per sweep"));
         }
         let values = (0..n)
             .map(|i| {

@@ -36,6 +36,11 @@ pub const EMBEDDED: &[(&str, &str)] = &[
     ),
 ];
 
+/// The longest scenario [s].
+pub const MAX_DURATION: f64 = 3600.0;
+/// The most trace rows (control periods) of one run.
+pub const MAX_ROWS: f64 = 2.0e6;
+
 /// The default job of `cargo run --release`.
 pub const DEFAULT: &str = "dlc80";
 
@@ -511,9 +516,9 @@ impl Scenario {
         let pos = |v: f64| v.is_finite() && v > 0.0;
         let nonneg = |v: f64| v.is_finite() && v >= 0.0;
         check(
-            pos(self.duration),
+            pos(self.duration) && self.duration <= MAX_DURATION,
             "duration",
-            "must be a positive time [s]",
+            &format!("must be a positive time of at most {MAX_DURATION} s"),
             self.duration,
         )?;
         check(
@@ -526,6 +531,16 @@ impl Scenario {
             pos(self.control_dt),
             "control_dt",
             "must be a positive time [s]",
+            self.control_dt,
+        )?;
+        // Every control period is a row of the trace, kept in memory.
+        let rows = self.duration / self.control_dt.max(1e-300);
+        check(
+            self.control_dt >= 1e-5 && rows <= MAX_ROWS,
+            "control_dt",
+            &format!(
+                "must be at least 1e-5 s and give at most {MAX_ROWS:.0} samples over the duration"
+            ),
             self.control_dt,
         )?;
         let v = Vehicle::new(self.variant);

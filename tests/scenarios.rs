@@ -127,6 +127,11 @@ fn a_typo_in_a_key_is_named_with_the_accepted_keys() {
     );
     let e = jobs::scenario("dlc80", &set(&[("integrator.method", "\"rk5\"")])).unwrap_err();
     assert!(e.contains("rk5") && e.contains("radau5"), "{e}");
+    let e = jobs::scenario("dlc80", &set(&[("duration", "1e9")])).unwrap_err();
+    assert!(e.contains("key `duration`"), "{e}");
+    let e = jobs::scenario("dlc80", &set(&[("control_dt", "1e-9")])).unwrap_err();
+    assert!(e.contains("key `control_dt`"), "{e}");
+    assert!("speed_kmh=1:2:100000000".parse::<jobs::Sweep>().is_err());
     let e = scenario::load("dlc08", &[]).unwrap_err();
     assert!(e.contains("dlc80"), "{e}");
 }
