@@ -20,6 +20,20 @@ pub fn header(name: &str, unit: &str) -> String {
     }
 }
 
+/// The columns of a time series of `info`'s model: time, every state, input and
+/// output, each with its unit.
+pub fn columns(info: &symdyn_models::ModelInfo) -> Vec<String> {
+    let mut cols = vec![header("t", "s")];
+    for (names, units) in [
+        (info.state_names, info.state_units),
+        (info.input_names, info.input_units),
+        (info.output_names, info.output_units),
+    ] {
+        cols.extend(names.iter().zip(units).map(|(n, u)| header(n, u)));
+    }
+    cols
+}
+
 impl SeriesWriter {
     /// Creates `path` (and its directory) and writes the header.
     pub fn create(path: &Path, columns: &[String]) -> io::Result<Self> {

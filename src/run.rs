@@ -11,13 +11,7 @@ use symdyn_runtime::{
     System,
 };
 
-use crate::output::{header, SeriesWriter};
-
-/// The integrators, as the CLI spells them.
-pub use symdyn_runtime::METHODS as INTEGRATORS;
-
-/// Whether an integrator takes a fixed step (`--dt`) rather than tolerances.
-pub use symdyn_runtime::any::needs_step as is_fixed;
+use crate::output::{columns, SeriesWriter};
 
 /// What to run.
 #[derive(Clone, Debug)]
@@ -49,6 +43,19 @@ pub struct RunArgs {
     pub max_steps: u64,
 }
 
+impl RunArgs {
+    /// The integrator the arguments ask for.
+    pub fn method(&self, jacobian: JacobianSource) -> MethodSpec<'_> {
+        MethodSpec {
+            name: &self.integrator,
+            dt: self.dt,
+            rtol: self.rtol,
+            atol: self.atol,
+            jacobian,
+        }
+    }
+}
+
 /// The result of a run.
 #[derive(Clone, Debug)]
 pub struct RunReport {
@@ -78,35 +85,20 @@ impl RunReport {
 
 /// Runs `args`; errors name what is wrong and list the valid choices.
 pub fn run(args: &RunArgs) -> Result<RunReport, String> {
-    if !INTEGRATORS.contains(&args.integrator.as_str()) {
-        return Err(format!(
-            "unknown integrator `{}`; valid: {}",
-            args.integrator,
-            INTEGRATORS.join(", ")
-        ));
-    }
     if !(args.t_end.is_finite() && args.t_end > 0.0) {
         return Err(format!(
             "--t-end must be a positive number of seconds, got {}",
             args.t_end
         ));
     }
-    if is_fixed(&args.integrator) && args.dt.is_none() {
+    if symdyn_runtime::any::needs_step(&args.integrator) && args.dt.is_none() {
+        // In the CLI's words: the flag to add.
         return Err(format!(
             "`{}` takes a fixed step: give --dt",
             args.integrator
         ));
     }
-    if let Some(dt) = args.dt {
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(format!(
-                "--dt must be a positive number of seconds, got {dt}"
-            ));
-        }
-    }
-    if !(args.rtol > 0.0 && args.atol > 0.0) {
-        return Err("--rtol and --atol must be positive".into());
-    }
+    args.method(JacobianSource::Analytic).validate()?;
     symdyn_models::visit(&args.model, Visit { args }).unwrap_or_else(|| {
         let names: Vec<&str> = symdyn_models::MODELS.iter().map(|m| m.name).collect();
         Err(format!(
@@ -171,25 +163,7 @@ impl ModelVisitor for Visit<'_> {
         };
         let mut writer = match &a.out {
             Some(path) => {
-                let mut cols = vec![header("t", "s")];
-                cols.extend(
-                    info.state_names
-                        .iter()
-                        .zip(info.state_units)
-                        .map(|(n, u)| header(n, u)),
-                );
-                cols.extend(
-                    info.input_names
-                        .iter()
-                        .zip(info.input_units)
-                        .map(|(n, u)| header(n, u)),
-                );
-                cols.extend(
-                    info.output_names
-                        .iter()
-                        .zip(info.output_units)
-                        .map(|(n, u)| header(n, u)),
-                );
+                let cols = columns(info);
                 Some(
                     SeriesWriter::create(path, &cols)
                         .map_err(|e| format!("cannot write {}: {e}", path.display()))?,
@@ -213,13 +187,7 @@ impl ModelVisitor for Visit<'_> {
                 }
             }
         };
-        let mut integ = AnyIntegrator::<N>::new(&MethodSpec {
-            name: &a.integrator,
-            dt: a.dt,
-            rtol: a.rtol,
-            atol: a.atol,
-            jacobian: js,
-        })?;
+        let mut integ = AnyIntegrator::<N>::new(&a.method(js))?;
         let start = Instant::now();
         let stats = drive(
             &mut integ,

@@ -567,13 +567,14 @@ impl Scenario {
             )?;
         }
         let ic = &self.integrator;
-        symdyn_runtime::AnyIntegrator::<1>::new(&symdyn_runtime::MethodSpec {
+        symdyn_runtime::MethodSpec {
             name: &ic.method,
             dt: ic.dt,
             rtol: ic.rtol,
             atol: ic.atol,
             jacobian: symdyn_runtime::JacobianSource::Analytic,
-        })
+        }
+        .validate()
         .map_err(|e| format!("key `integrator`: {e}"))?;
         match &self.steer {
             Steer::None => {}

@@ -491,21 +491,7 @@ impl Outcome {
 
     /// CSV column headers: time, every state, input and output, with units.
     pub fn columns(&self) -> Vec<String> {
-        let info = Vehicle::new(self.scenario.variant).info;
-        let mut cols = vec![crate::output::header("t", "s")];
-        for (names, units) in [
-            (info.state_names, info.state_units),
-            (info.input_names, info.input_units),
-            (info.output_names, info.output_units),
-        ] {
-            cols.extend(
-                names
-                    .iter()
-                    .zip(units)
-                    .map(|(n, u)| crate::output::header(n, u)),
-            );
-        }
-        cols
+        crate::output::columns(Vehicle::new(self.scenario.variant).info)
     }
 
     /// Writes `DIR/<name>.csv`; returns its path.

@@ -60,33 +60,43 @@ pub fn needs_step(name: &str) -> bool {
     matches!(name, "euler" | "rk4" | "backward-euler")
 }
 
-impl<const N: usize> AnyIntegrator<N> {
-    /// Builds the method `spec` describes; the error names what is wrong and the valid
-    /// choices.
-    pub fn new(spec: &MethodSpec) -> Result<Self, String> {
-        if !METHODS.contains(&spec.name) {
+impl MethodSpec<'_> {
+    /// Checks the spec without building anything; the error names what is wrong and the
+    /// valid choices.
+    pub fn validate(&self) -> Result<(), String> {
+        if !METHODS.contains(&self.name) {
             return Err(format!(
                 "unknown integrator `{}`; valid: {}",
-                spec.name,
+                self.name,
                 METHODS.join(", ")
             ));
         }
-        if let Some(dt) = spec.dt {
+        if let Some(dt) = self.dt {
             if !(dt.is_finite() && dt > 0.0) {
                 return Err(format!(
                     "the step must be a positive number of seconds, got {dt}"
                 ));
             }
+            if self.name == "dopri5" {
+                return Err("`dopri5` is adaptive: give tolerances, not a step".into());
+            }
+        } else if needs_step(self.name) {
+            return Err(format!("`{}` takes a fixed step: give one", self.name));
         }
-        if needs_step(spec.name) && spec.dt.is_none() {
-            return Err(format!("`{}` takes a fixed step: give one", spec.name));
-        }
-        if !(spec.rtol > 0.0 && spec.atol > 0.0) {
+        if !(self.rtol > 0.0 && self.atol > 0.0) {
             return Err(format!(
                 "tolerances must be positive, got rtol {} and atol {}",
-                spec.rtol, spec.atol
+                self.rtol, self.atol
             ));
         }
+        Ok(())
+    }
+}
+
+impl<const N: usize> AnyIntegrator<N> {
+    /// Builds the method `spec` describes (after [`MethodSpec::validate`]).
+    pub fn new(spec: &MethodSpec) -> Result<Self, String> {
+        spec.validate()?;
         let tol = Tolerances::uniform(spec.rtol, spec.atol);
         let js = spec.jacobian;
         let dt = spec.dt.unwrap_or(0.0);
@@ -95,9 +105,6 @@ impl<const N: usize> AnyIntegrator<N> {
             "euler" => AnyIntegrator::Euler(Euler::new(dt)),
             "rk4" => AnyIntegrator::Rk4(Rk4::with_step(dt)),
             "backward-euler" => AnyIntegrator::BackwardEuler(BackwardEuler::new(dt, js)),
-            "dopri5" if fixed => {
-                return Err("`dopri5` is adaptive: give tolerances, not a step".into())
-            }
             "dopri5" => AnyIntegrator::Dopri5(Dopri5::new(tol)),
             "sdirk2" if fixed => AnyIntegrator::Sdirk2(Sdirk2::fixed(dt, js)),
             "sdirk2" => AnyIntegrator::Sdirk2(Sdirk2::new(tol, js)),
