@@ -92,7 +92,7 @@ fn typed_fns(c: &mut Criterion) {
 
 fn rk4(c: &mut Criterion) {
     use symdyn::models::quarter_car as qc;
-    use symdyn::runtime::{FixedStep, ModelSystem, Rk4};
+    use symdyn::runtime::{ModelSystem, Rk4};
     let mut sys = ModelSystem::new(qc::rhs, qc::Params::default(), |t, _: &[f64; 4]| {
         [0.01 * (t * 10.0).sin()]
     });
@@ -101,7 +101,7 @@ fn rk4(c: &mut Criterion) {
     let mut t = 0.0;
     c.bench_function("quarter_car/rk4_step", |b| {
         b.iter(|| {
-            rk.step(&mut sys, t, black_box(&mut x), 1e-3);
+            rk.advance(&mut sys, t, black_box(&mut x), 1e-3);
             t += 1e-3;
         })
     });

@@ -36,6 +36,7 @@ fn ops(c: &mut Criterion) {
     chain!(g, "div", 1.0, |x, c| x / 3.0 + c);
     chain!(g, "neg", 1.0, |x, c| -x + c);
     chain!(g, "sqrt", 2.0, |x, c| f64::sqrt(x) + c);
+    chain!(g, "cbrt", 2.0, |x, c| f64::cbrt(x) + c);
     chain!(g, "powi2", 0.3, |x, c| f64::powi(x, 2) + c);
     chain!(g, "powi3", 0.3, |x, c| f64::powi(x, 3) + c);
     chain!(g, "sin", 1.0, |x, c| f64::sin(x) + c);

@@ -20,7 +20,7 @@ fn scenarios(c: &mut Criterion) {
         let sc = jobs::scenario(
             name,
             &Overrides {
-                integrator: Some(method.into()),
+                integrator: Some(method.parse().expect("a method name")),
                 dt,
                 arc: Some(arc),
                 ..Default::default()

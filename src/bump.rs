@@ -1,10 +1,11 @@
-//! The default job until the vehicle model exists: the quarter car over a bump, with RK4.
+//! `symdyn bump`: the quarter car over a half-cosine bump, with RK4 (the smallest job that
+//! runs generated code end to end).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use symdyn_models::quarter_car as qc;
-use symdyn_runtime::{integrate_fixed, ModelSystem, Rk4};
+use symdyn_runtime::{simulate, ModelSystem, Output, Rk4};
 
 use crate::output::{header, SeriesWriter};
 
@@ -138,13 +139,15 @@ impl BumpJob {
         let mut io_err = None;
         let mut row = Vec::with_capacity(columns.len());
         let start = Instant::now();
-        let stats = integrate_fixed(
-            &mut Rk4::new(),
+        let stats = simulate(
+            &mut Rk4::with_step(self.dt),
             &mut sys,
             0.0,
             &mut x,
             self.t_end,
-            self.dt,
+            Output::EveryStep,
+            &[],
+            u64::MAX,
             |t, x| {
                 let u = [bump.road(t)];
                 let mut y = [0.0; qc::N_OUTPUTS];

@@ -16,7 +16,7 @@ pub struct Overrides {
     /// Tyre model.
     pub variant: Option<Variant>,
     /// Integrator name.
-    pub integrator: Option<String>,
+    pub integrator: Option<symdyn_runtime::Method>,
     /// Fixed step [s].
     pub dt: Option<f64>,
     /// `key=value` scenario overrides.
@@ -36,9 +36,9 @@ pub fn scenario(which: &str, o: &Overrides) -> Result<Scenario, String> {
     }
     let mut sc = scenario::load(which, &set)?;
     if let Some(m) = &o.integrator {
-        sc.integrator.method = m.clone();
+        sc.integrator.method = *m;
         // A method named without a step runs adaptively when it can.
-        if o.dt.is_none() && !symdyn_runtime::any::needs_step(m) {
+        if o.dt.is_none() && !m.needs_step() {
             sc.integrator.dt = None;
         }
     }

@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 use symdyn::bump::{Bump, BumpJob};
 use symdyn::codegen::{self, CompileError, CompileOptions, EmitOptions, Math};
 use symdyn::jobs::Overrides;
+use symdyn::runtime::Method;
 use symdyn::vehicle::Variant;
 
 /// `on` or `off`.
@@ -55,8 +56,8 @@ enum Cmd {
         /// Model name (see `symdyn models`).
         model: String,
         /// euler, rk4, dopri5, backward-euler, sdirk2, rosenbrock, radau5.
-        #[arg(long, default_value = "radau5")]
-        integrator: String,
+        #[arg(long, default_value = "radau5", value_parser = parse_method)]
+        integrator: Method,
         /// End time [s].
         #[arg(long)]
         t_end: f64,
@@ -101,8 +102,8 @@ enum Cmd {
         #[arg(long, value_enum)]
         variant: Option<Variant>,
         /// euler, rk4, dopri5, backward-euler, sdirk2, rosenbrock, radau5.
-        #[arg(long)]
-        integrator: Option<String>,
+        #[arg(long, value_parser = parse_method)]
+        integrator: Option<Method>,
         /// Fixed step [s].
         #[arg(long)]
         dt: Option<f64>,
@@ -341,6 +342,11 @@ fn main() -> ExitCode {
 }
 
 /// Parses `KEY=VALUE` (the value stays text: scenario keys take strings too).
+/// The clap adapter of [`Method`].
+fn parse_method(s: &str) -> Result<Method, String> {
+    s.parse().map_err(|e: symdyn::runtime::UnknownMethod| e.to_string())
+}
+
 fn parse_set(s: &str) -> Result<(String, String), String> {
     let (k, v) = s
         .split_once('=')

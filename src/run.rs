@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use symdyn_models::{ModelVisitor, TypedModel};
 use symdyn_runtime::{
-    simulate, AnyIntegrator, Integrator, JacobianSource, MethodSpec, ModelSystem, Output, Stats,
+    simulate, AnyIntegrator, Integrator, JacobianSource, Method, MethodSpec, ModelSystem, Output, Stats,
     System,
 };
 
@@ -18,8 +18,8 @@ use crate::output::{columns, SeriesWriter};
 pub struct RunArgs {
     /// Model name.
     pub model: String,
-    /// Integrator name.
-    pub integrator: String,
+    /// Integrator.
+    pub integrator: Method,
     /// End time [s].
     pub t_end: f64,
     /// Relative tolerance (adaptive methods).
@@ -45,9 +45,9 @@ pub struct RunArgs {
 
 impl RunArgs {
     /// The integrator the arguments ask for.
-    pub fn method(&self, jacobian: JacobianSource) -> MethodSpec<'_> {
+    pub fn method(&self, jacobian: JacobianSource) -> MethodSpec {
         MethodSpec {
-            name: &self.integrator,
+            method: self.integrator,
             dt: self.dt,
             rtol: self.rtol,
             atol: self.atol,
@@ -91,14 +91,16 @@ pub fn run(args: &RunArgs) -> Result<RunReport, String> {
             args.t_end
         ));
     }
-    if symdyn_runtime::any::needs_step(&args.integrator) && args.dt.is_none() {
+    if args.integrator.needs_step() && args.dt.is_none() {
         // In the CLI's words: the flag to add.
         return Err(format!(
             "`{}` takes a fixed step: give --dt",
             args.integrator
         ));
     }
-    args.method(JacobianSource::Analytic).validate()?;
+    args.method(JacobianSource::Analytic)
+        .validate()
+        .map_err(|e| e.to_string())?;
     symdyn_models::visit(&args.model, Visit { args }).unwrap_or_else(|| {
         let names: Vec<&str> = symdyn_models::MODELS.iter().map(|m| m.name).collect();
         Err(format!(
@@ -154,7 +156,6 @@ impl ModelVisitor for Visit<'_> {
             .map_err(|_| "registry sizes disagree".to_string())?;
         let mut sys = ModelSystem::new(m.rhs, p, move |_, _: &[f64; N]| u)
             .with_jacobian(m.jacobian)
-            .with_pattern(info.jac_pattern)
             .with_names(names);
         let js = if a.fd_jacobian {
             JacobianSource::FiniteDifference
@@ -187,7 +188,7 @@ impl ModelVisitor for Visit<'_> {
                 }
             }
         };
-        let mut integ = AnyIntegrator::<N>::new(&a.method(js))?;
+        let mut integ = AnyIntegrator::<N>::new(&a.method(js)).map_err(|e| e.to_string())?;
         let start = Instant::now();
         let stats = drive(
             &mut integ,

@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use serde::Deserialize;
+use symdyn_runtime::Method;
 
 use crate::vehicle::{Variant, Vehicle};
 
@@ -123,9 +124,9 @@ fn default_max_steps() -> u64 {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IntegratorCfg {
-    /// One of `symdyn_runtime::METHODS`.
-    #[serde(default = "default_method")]
-    pub method: String,
+    /// The method (its name in the file: `rk4`, `radau5`, ...).
+    #[serde(default = "default_method", deserialize_with = "method_by_name")]
+    pub method: Method,
     /// Fixed step [s] (euler, rk4, backward-euler; optional for sdirk2, rosenbrock,
     /// radau5).
     pub dt: Option<f64>,
@@ -137,8 +138,14 @@ pub struct IntegratorCfg {
     pub atol: f64,
 }
 
-fn default_method() -> String {
-    "rk4".into()
+fn default_method() -> Method {
+    Method::Rk4
+}
+
+/// The serde adapter of [`Method`]: its name, with the valid names on a mistake.
+fn method_by_name<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Method, D::Error> {
+    let s = String::deserialize(d)?;
+    s.parse().map_err(serde::de::Error::custom)
 }
 fn default_rtol() -> f64 {
     1e-6
@@ -568,7 +575,7 @@ impl Scenario {
         }
         let ic = &self.integrator;
         symdyn_runtime::MethodSpec {
-            name: &ic.method,
+            method: ic.method,
             dt: ic.dt,
             rtol: ic.rtol,
             atol: ic.atol,

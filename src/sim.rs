@@ -100,9 +100,6 @@ impl System<N> for Car<'_> {
         true
     }
 
-    fn jac_pattern(&self) -> &'static [(usize, usize)] {
-        self.veh.info.jac_pattern
-    }
 
     fn state_name(&self, i: usize) -> Option<&str> {
         self.veh.info.state_names.get(i).copied()
@@ -146,12 +143,13 @@ pub fn run(sc: &Scenario) -> Result<Outcome, String> {
     }
     let ic = &sc.integrator;
     let mut integ = AnyIntegrator::<N>::new(&MethodSpec {
-        name: &ic.method,
+        method: ic.method,
         dt: ic.dt,
         rtol: ic.rtol,
         atol: ic.atol,
         jacobian: JacobianSource::Analytic,
-    })?;
+    })
+    .map_err(|e| e.to_string())?;
     let bump = sc.road.as_ref().map(|r| match r {
         Road::Bump {
             height,

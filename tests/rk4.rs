@@ -1,7 +1,19 @@
 //! RK4 on the generated damped oscillator against its closed-form solution.
 
 use symdyn::models::damped_oscillator as osc;
-use symdyn::runtime::{integrate_fixed, FixedStep, ModelSystem, Rk4};
+use symdyn::runtime::{simulate, ModelSystem, Output, Rk4, SimError, Stats, System};
+
+/// RK4 with fixed steps of `h` from 0 to `t_end`, observing every step.
+fn fixed<S: System<2>>(
+    sys: &mut S,
+    x: &mut [f64; 2],
+    t_end: f64,
+    h: f64,
+    observe: impl FnMut(f64, &[f64; 2]),
+) -> Result<Stats, SimError> {
+    let mut rk = Rk4::with_step(h);
+    simulate(&mut rk, sys, 0.0, x, t_end, Output::EveryStep, &[], u64::MAX, observe)
+}
 
 /// x(t) for x(0) = 1, v(0) = 0, zeta < 1, no force.
 fn exact(p: &osc::Params, t: f64) -> (f64, f64) {
@@ -20,7 +32,7 @@ fn max_error(h: f64, t_end: f64) -> f64 {
         ModelSystem::new(osc::rhs, p, |_, _: &[f64; 2]| [0.0]).with_names(&osc::STATE_NAMES);
     let mut x = osc::X0;
     let mut err: f64 = 0.0;
-    integrate_fixed(&mut Rk4::new(), &mut sys, 0.0, &mut x, t_end, h, |t, x| {
+    fixed(&mut sys, &mut x, t_end, h, |t, x| {
         let (xe, ve) = exact(&p, t);
         err = err.max((x[0] - xe).abs()).max((x[1] - ve).abs());
     })
@@ -41,7 +53,7 @@ fn converges_with_fourth_order() {
     for k in 1..hs.len() {
         let order = (errs[k - 1] / errs[k]).log2();
         assert!(
-            (order - Rk4::<2>::new().order() as f64).abs() <= 0.3,
+            (order - Rk4::<2>::ORDER as f64).abs() <= 0.3,
             "observed order {order:.3} between h = {} and {} (errors {:e}, {:e})",
             hs[k - 1],
             hs[k],
@@ -61,16 +73,7 @@ fn blow_up_names_the_state() {
     let mut sys =
         ModelSystem::new(osc::rhs, p, |_, _: &[f64; 2]| [0.0]).with_names(&osc::STATE_NAMES);
     let mut x = osc::X0;
-    let err = integrate_fixed(
-        &mut Rk4::new(),
-        &mut sys,
-        0.0,
-        &mut x,
-        100.0,
-        0.01,
-        |_, _| {},
-    )
-    .unwrap_err();
+    let err = fixed(&mut sys, &mut x, 100.0, 0.01, |_, _| {}).unwrap_err();
     let msg = err.to_string();
     assert!(
         msg.contains("state `x`") || msg.contains("state `v`"),

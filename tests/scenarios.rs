@@ -139,7 +139,7 @@ fn a_typo_in_a_key_is_named_with_the_accepted_keys() {
 #[test]
 fn an_unstable_explicit_step_fails_naming_the_state_and_an_implicit_method_succeeds() {
     let rk4 = Overrides {
-        integrator: Some("rk4".into()),
+        integrator: Some(symdyn::runtime::Method::Rk4),
         dt: Some(0.1),
         ..Default::default()
     };
@@ -154,7 +154,7 @@ fn an_unstable_explicit_step_fails_naming_the_state_and_an_implicit_method_succe
         "{e}"
     );
     let ros = Overrides {
-        integrator: Some("rosenbrock".into()),
+        integrator: Some(symdyn::runtime::Method::Rosenbrock),
         dt: Some(0.1),
         ..Default::default()
     };

@@ -13,8 +13,10 @@
 //!   at a tie the derivative of the first operand; `clamp(x, lo, hi) = min(max(x, lo), hi)`
 //!   therefore has derivative 1 at both bounds.
 //! - `signum(x)` has derivative 0 everywhere (the Dirac at 0 is dropped).
+//!
+//! The rule of each operation is its row in [`crate::builtins`]; this file walks the DAG.
 
-use crate::ir::{Graph, Id, Node, Op1, Op2};
+use crate::ir::{Graph, Id, Node, Op2};
 
 /// Derivatives of `roots` with respect to the leaf `var` (a `Node::State` or `Node::Input`).
 pub fn derivative(g: &mut Graph, roots: &[Id], var: Node) -> Vec<Option<Id>> {
@@ -36,77 +38,8 @@ fn rule(g: &mut Graph, f: Id, n: Node, var: Node, d: &[Option<Id>]) -> Option<Id
         Node::Const(_) | Node::Bool(_) | Node::Time | Node::Param(_) | Node::Arg(_) => None,
         Node::Un(op, a) => {
             let da = dd(a)?;
-            let v = match op {
-                Op1::Neg => g.neg(da),
-                Op1::Sin => {
-                    let c = g.un(Op1::Cos, a);
-                    g.mul(c, da)
-                }
-                Op1::Cos => {
-                    let s = g.un(Op1::Sin, a);
-                    let m = g.mul(s, da);
-                    g.neg(m)
-                }
-                Op1::Tan => {
-                    // 1 + tan^2 reuses the value node.
-                    let f2 = g.powi(f, 2);
-                    let one = g.constant(1.0);
-                    let s = g.add(one, f2);
-                    g.mul(s, da)
-                }
-                Op1::Asin | Op1::Acos => {
-                    let a2 = g.powi(a, 2);
-                    let one = g.constant(1.0);
-                    let s = g.sub(one, a2);
-                    let r = g.un(Op1::Sqrt, s);
-                    let q = g.div(da, r);
-                    if op == Op1::Acos {
-                        g.neg(q)
-                    } else {
-                        q
-                    }
-                }
-                Op1::Atan => {
-                    let a2 = g.powi(a, 2);
-                    let one = g.constant(1.0);
-                    let s = g.add(one, a2);
-                    g.div(da, s)
-                }
-                Op1::Sinh => {
-                    let c = g.un(Op1::Cosh, a);
-                    g.mul(c, da)
-                }
-                Op1::Cosh => {
-                    let s = g.un(Op1::Sinh, a);
-                    g.mul(s, da)
-                }
-                Op1::Tanh => {
-                    let f2 = g.powi(f, 2);
-                    let one = g.constant(1.0);
-                    let s = g.sub(one, f2);
-                    g.mul(s, da)
-                }
-                Op1::Exp => g.mul(f, da),
-                Op1::Ln => g.div(da, a),
-                Op1::Log10 => {
-                    let k = g.constant(std::f64::consts::LN_10);
-                    let m = g.mul(a, k);
-                    g.div(da, m)
-                }
-                Op1::Sqrt => {
-                    let two = g.constant(2.0);
-                    let m = g.mul(two, f);
-                    g.div(da, m)
-                }
-                Op1::Abs => {
-                    let zero = g.constant(0.0);
-                    let c = g.bin(Op2::Ge, a, zero);
-                    let nd = g.neg(da);
-                    g.select(c, da, nd)
-                }
-                Op1::Signum | Op1::Not => return None,
-            };
-            Some(v)
+            let rule = op.row().deriv?;
+            Some(rule(g, f, a, da))
         }
         Node::Powi(a, k) => {
             let da = dd(a)?;
@@ -139,97 +72,20 @@ fn rule(g: &mut Graph, f: Id, n: Node, var: Node, d: &[Option<Id>]) -> Option<Id
     }
 }
 
-/// Sum of two optional terms; `None` is zero.
-fn add_opt(g: &mut Graph, a: Option<Id>, b: Option<Id>) -> Id {
-    match (a, b) {
-        (Some(a), Some(b)) => g.add(a, b),
-        (Some(a), None) => a,
-        (None, Some(b)) => b,
-        (None, None) => g.constant(0.0),
-    }
-}
-
 fn bin_rule(g: &mut Graph, f: Id, op: Op2, a: Id, b: Id, da: Option<Id>, db: Option<Id>) -> Id {
+    // Made before the rule, whether it needs it or not: node ids (hence the emitted
+    // bytes) depend on creation order.
     let zero = g.constant(0.0);
-    match op {
-        Op2::Add => add_opt(g, da, db),
-        Op2::Sub => match (da, db) {
-            (Some(x), Some(y)) => g.sub(x, y),
-            (Some(x), None) => x,
-            (None, Some(y)) => g.neg(y),
-            (None, None) => zero,
-        },
-        Op2::Mul => {
-            let t1 = da.map(|da| g.mul(da, b));
-            let t2 = db.map(|db| g.mul(a, db));
-            add_opt(g, t1, t2)
-        }
-        Op2::Div => {
-            // d(a/b) = (da - f db) / b, reusing f = a/b.
-            let num = match (da, db) {
-                (Some(x), Some(y)) => {
-                    let m = g.mul(f, y);
-                    g.sub(x, m)
-                }
-                (Some(x), None) => x,
-                (None, Some(y)) => {
-                    let m = g.mul(f, y);
-                    g.neg(m)
-                }
-                (None, None) => zero,
-            };
-            g.div(num, b)
-        }
-        Op2::Pow => {
-            // d(a^b) = b a^(b-1) da + a^b ln(a) db; the ln term only where b varies.
-            let t1 = da.map(|da| {
-                let one = g.constant(1.0);
-                let bm1 = g.sub(b, one);
-                let p = g.bin(Op2::Pow, a, bm1);
-                let m = g.mul(b, p);
-                g.mul(m, da)
-            });
-            let t2 = db.map(|db| {
-                let l = g.un(Op1::Ln, a);
-                let m = g.mul(f, l);
-                g.mul(m, db)
-            });
-            add_opt(g, t1, t2)
-        }
-        Op2::Atan2 => {
-            // atan2(y, x)' = (x dy - y dx) / (x^2 + y^2)
-            let t1 = da.map(|dy| g.mul(b, dy));
-            let t2 = db.map(|dx| g.mul(a, dx));
-            let num = match (t1, t2) {
-                (Some(p), Some(q)) => g.sub(p, q),
-                (Some(p), None) => p,
-                (None, Some(q)) => g.neg(q),
-                (None, None) => zero,
-            };
-            let x2 = g.powi(b, 2);
-            let y2 = g.powi(a, 2);
-            let den = g.add(x2, y2);
-            g.div(num, den)
-        }
-        Op2::Hypot => {
-            let t1 = da.map(|da| g.mul(a, da));
-            let t2 = db.map(|db| g.mul(b, db));
-            let num = add_opt(g, t1, t2);
-            g.div(num, f)
-        }
-        Op2::Min | Op2::Max => {
-            let cmp = if op == Op2::Min { Op2::Le } else { Op2::Ge };
-            let c = g.bin(cmp, a, b);
-            g.select(c, da.unwrap_or(zero), db.unwrap_or(zero))
-        }
-        _ => zero,
+    match op.row().deriv {
+        Some(rule) => rule(g, f, a, b, da, db, zero),
+        None => zero,
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ir::Env;
+    use crate::ir::{Env, Op1};
 
     #[test]
     fn product_rule_and_zero_pattern() {

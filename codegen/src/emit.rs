@@ -11,7 +11,8 @@ use std::collections::{HashMap, HashSet};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
-use crate::ir::{Graph, Id, Node, Op1, Op2};
+use crate::builtins::RustForm;
+use crate::ir::{Graph, Id, Node};
 use crate::lower::Var;
 use crate::Model;
 
@@ -98,35 +99,25 @@ impl<'a> Fun<'a> {
         }
     }
 
-    fn func1(&self, op: Op1, a: TokenStream) -> TokenStream {
-        let (std, libm) = match op {
-            Op1::Neg => return quote!(-#a),
-            Op1::Not => return quote!(!#a),
-            // In `core`: no libm needed.
-            Op1::Abs => return quote!(f64::abs(#a)),
-            Op1::Signum => return quote!(f64::signum(#a)),
-            Op1::Sin => ("sin", "sin"),
-            Op1::Cos => ("cos", "cos"),
-            Op1::Tan => ("tan", "tan"),
-            Op1::Asin => ("asin", "asin"),
-            Op1::Acos => ("acos", "acos"),
-            Op1::Atan => ("atan", "atan"),
-            Op1::Sinh => ("sinh", "sinh"),
-            Op1::Cosh => ("cosh", "cosh"),
-            Op1::Tanh => ("tanh", "tanh"),
-            Op1::Exp => ("exp", "exp"),
-            Op1::Ln => ("ln", "log"),
-            Op1::Log10 => ("log10", "log10"),
-            Op1::Sqrt => ("sqrt", "sqrt"),
-        };
-        match self.math {
-            Math::Std => {
-                let f = format_ident!("{}", std);
-                quote!(f64::#f(#a))
+    /// A call of a maths function or `core` method, by the row's [`RustForm`].
+    fn call(&self, form: RustForm, args: TokenStream) -> TokenStream {
+        match form {
+            RustForm::Core(f) => {
+                let f = format_ident!("{}", f);
+                quote!(f64::#f(#args))
             }
-            Math::Libm => {
-                let f = format_ident!("{}", libm);
-                quote!(libm::#f(#a))
+            RustForm::Math { std, libm } => match self.math {
+                Math::Std => {
+                    let f = format_ident!("{}", std);
+                    quote!(f64::#f(#args))
+                }
+                Math::Libm => {
+                    let f = format_ident!("{}", libm);
+                    quote!(libm::#f(#args))
+                }
+            },
+            RustForm::Prefix(op) | RustForm::Infix(op) => {
+                unreachable!("operator `{op}` is not a call")
             }
         }
     }
@@ -134,31 +125,24 @@ impl<'a> Fun<'a> {
     fn expr(&self, id: Id) -> TokenStream {
         let o = |x: Id| self.operand(x);
         match self.g.node(id) {
-            Node::Un(op, a) => self.func1(op, o(a)),
+            Node::Un(op, a) => {
+                let a = o(a);
+                match op.row().rust {
+                    RustForm::Prefix(p) | RustForm::Infix(p) => {
+                        let p: TokenStream = p.parse().expect("an operator token");
+                        quote!(#p #a)
+                    }
+                    form => self.call(form, a),
+                }
+            }
             Node::Bin(op, a, b) => {
                 let (a, b) = (o(a), o(b));
-                let libm = self.math == Math::Libm;
-                match op {
-                    Op2::Add => quote!(#a + #b),
-                    Op2::Sub => quote!(#a - #b),
-                    Op2::Mul => quote!(#a * #b),
-                    Op2::Div => quote!(#a / #b),
-                    Op2::Lt => quote!(#a < #b),
-                    Op2::Le => quote!(#a <= #b),
-                    Op2::Gt => quote!(#a > #b),
-                    Op2::Ge => quote!(#a >= #b),
-                    Op2::Eq => quote!(#a == #b),
-                    Op2::Ne => quote!(#a != #b),
-                    Op2::And => quote!(#a && #b),
-                    Op2::Or => quote!(#a || #b),
-                    Op2::Min => quote!(f64::min(#a, #b)),
-                    Op2::Max => quote!(f64::max(#a, #b)),
-                    Op2::Pow if libm => quote!(libm::pow(#a, #b)),
-                    Op2::Pow => quote!(f64::powf(#a, #b)),
-                    Op2::Atan2 if libm => quote!(libm::atan2(#a, #b)),
-                    Op2::Atan2 => quote!(f64::atan2(#a, #b)),
-                    Op2::Hypot if libm => quote!(libm::hypot(#a, #b)),
-                    Op2::Hypot => quote!(f64::hypot(#a, #b)),
+                match op.row().rust {
+                    RustForm::Prefix(p) | RustForm::Infix(p) => {
+                        let p: TokenStream = p.parse().expect("an operator token");
+                        quote!(#a #p #b)
+                    }
+                    form => self.call(form, quote!(#a, #b)),
                 }
             }
             Node::Powi(a, n) => {

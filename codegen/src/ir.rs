@@ -22,102 +22,7 @@ impl Id {
     }
 }
 
-/// Unary operations.
-#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
-pub enum Op1 {
-    /// `-x`
-    Neg,
-    /// `sin x`
-    Sin,
-    /// `cos x`
-    Cos,
-    /// `tan x`
-    Tan,
-    /// `asin x`
-    Asin,
-    /// `acos x`
-    Acos,
-    /// `atan x`
-    Atan,
-    /// `sinh x`
-    Sinh,
-    /// `cosh x`
-    Cosh,
-    /// `tanh x`
-    Tanh,
-    /// `exp x`
-    Exp,
-    /// natural logarithm
-    Ln,
-    /// base-10 logarithm
-    Log10,
-    /// `sqrt x`
-    Sqrt,
-    /// `|x|`
-    Abs,
-    /// Rust's `f64::signum` (±1 by the sign bit, NaN for NaN)
-    Signum,
-    /// boolean not
-    Not,
-}
-
-/// Binary operations.
-#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
-pub enum Op2 {
-    /// `a + b`
-    Add,
-    /// `a - b`
-    Sub,
-    /// `a * b`
-    Mul,
-    /// `a / b`
-    Div,
-    /// `a.powf(b)`
-    Pow,
-    /// `a.atan2(b)` (a = y, b = x)
-    Atan2,
-    /// `a.hypot(b)`
-    Hypot,
-    /// `a.min(b)` (IEEE minNum: a NaN operand yields the other)
-    Min,
-    /// `a.max(b)` (IEEE maxNum)
-    Max,
-    /// `a < b`
-    Lt,
-    /// `a <= b`
-    Le,
-    /// `a > b`
-    Gt,
-    /// `a >= b`
-    Ge,
-    /// `a == b`
-    Eq,
-    /// `a != b`
-    Ne,
-    /// boolean and
-    And,
-    /// boolean or
-    Or,
-}
-
-impl Op2 {
-    /// Whether the operation yields a boolean.
-    pub fn is_bool(self) -> bool {
-        matches!(
-            self,
-            Op2::Lt | Op2::Le | Op2::Gt | Op2::Ge | Op2::Eq | Op2::Ne | Op2::And | Op2::Or
-        )
-    }
-
-    /// Whether swapping the operands is exact (IEEE-754 `+`, `*`, minNum, maxNum are
-    /// commutative), so operands can be put in canonical order for better sharing.
-    fn is_commutative(self) -> bool {
-        matches!(
-            self,
-            Op2::Add | Op2::Mul | Op2::Hypot | Op2::Eq | Op2::Ne | Op2::And | Op2::Or
-        )
-    }
-}
+pub use crate::builtins::{Op1, Op2};
 
 /// One node of the DAG.
 #[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
@@ -544,54 +449,14 @@ impl Graph {
     }
 }
 
-fn b2f(b: bool) -> f64 {
-    f64::from(u8::from(b))
-}
-
 /// The value of a unary operation, with the same semantics as the generated code.
 pub fn eval1(op: Op1, v: f64) -> f64 {
-    match op {
-        Op1::Neg => -v,
-        Op1::Sin => v.sin(),
-        Op1::Cos => v.cos(),
-        Op1::Tan => v.tan(),
-        Op1::Asin => v.asin(),
-        Op1::Acos => v.acos(),
-        Op1::Atan => v.atan(),
-        Op1::Sinh => v.sinh(),
-        Op1::Cosh => v.cosh(),
-        Op1::Tanh => v.tanh(),
-        Op1::Exp => v.exp(),
-        Op1::Ln => v.ln(),
-        Op1::Log10 => v.log10(),
-        Op1::Sqrt => v.sqrt(),
-        Op1::Abs => v.abs(),
-        Op1::Signum => v.signum(),
-        Op1::Not => b2f(v == 0.0),
-    }
+    (op.row().eval)(v)
 }
 
 /// The value of a binary operation, with the same semantics as the generated code.
 pub fn eval2(op: Op2, x: f64, y: f64) -> f64 {
-    match op {
-        Op2::Add => x + y,
-        Op2::Sub => x - y,
-        Op2::Mul => x * y,
-        Op2::Div => x / y,
-        Op2::Pow => x.powf(y),
-        Op2::Atan2 => x.atan2(y),
-        Op2::Hypot => x.hypot(y),
-        Op2::Min => x.min(y),
-        Op2::Max => x.max(y),
-        Op2::Lt => b2f(x < y),
-        Op2::Le => b2f(x <= y),
-        Op2::Gt => b2f(x > y),
-        Op2::Ge => b2f(x >= y),
-        Op2::Eq => b2f(x == y),
-        Op2::Ne => b2f(x != y),
-        Op2::And => b2f(x != 0.0 && y != 0.0),
-        Op2::Or => b2f(x != 0.0 || y != 0.0),
-    }
+    (op.row().eval)(x, y)
 }
 
 #[cfg(test)]

@@ -6,6 +6,7 @@
 //! Errors come back as [`diag::Diagnostics`], all of them, each with `file:line:col`.
 
 pub mod ast;
+pub mod builtins;
 pub mod diag;
 pub mod diff;
 pub mod emit;

@@ -13,6 +13,7 @@ use syn::spanned::Spanned;
 use syn::{BinOp, Expr, Ident, Lit, Pat, Stmt, UnOp};
 
 use crate::ast::{parse_file, Decl, DeclKind, FnItem, Item, ModelItem};
+use crate::builtins::{self, Call, UnitRule};
 use crate::diag::{Diagnostic, FileId, Loc, SourceMap};
 use crate::ir::{Graph, Id, Node, Op1, Op2};
 use crate::units::{parse_unit, Dim, Ty, Unit};
@@ -228,36 +229,6 @@ impl Sym {
         }
     }
 }
-
-/// Builtin functions: name, arity.
-pub const BUILTINS: &[(&str, usize)] = &[
-    ("sin", 1),
-    ("cos", 1),
-    ("tan", 1),
-    ("asin", 1),
-    ("acos", 1),
-    ("atan", 1),
-    ("atan2", 2),
-    ("sinh", 1),
-    ("cosh", 1),
-    ("tanh", 1),
-    ("exp", 1),
-    ("ln", 1),
-    ("log10", 1),
-    ("sqrt", 1),
-    ("abs", 1),
-    ("signum", 1),
-    ("min", 2),
-    ("max", 2),
-    ("pow", 2),
-    ("powf", 2),
-    ("powi", 2),
-    ("hypot", 2),
-    ("clamp", 3),
-];
-
-/// Builtin constants.
-const BUILTIN_CONSTS: &[(&str, f64)] = &[("PI", std::f64::consts::PI)];
 
 /// One lexical frame: where names resolve.
 struct Frame {
@@ -926,7 +897,7 @@ impl<'a> Lowerer<'a> {
             }
         }
         v.extend(self.globals.keys().cloned());
-        v.extend(BUILTIN_CONSTS.iter().map(|(n, _)| n.to_string()));
+        v.extend(builtins::CONSTS.iter().map(|(n, _)| n.to_string()));
         v.sort();
         v
     }
@@ -985,7 +956,7 @@ impl<'a> Lowerer<'a> {
             );
             return Value::Error;
         }
-        if let Some((_, c)) = BUILTIN_CONSTS.iter().find(|(n, _)| *n == s) {
+        if let Some((_, c)) = builtins::CONSTS.iter().find(|(n, _)| *n == s) {
             return Value::Num(g.constant(*c), Ty::Dim(Dim::ONE));
         }
         if s == "t" {
@@ -1403,6 +1374,7 @@ impl<'a> Lowerer<'a> {
         &mut self,
         g: &Graph,
         name: &str,
+        call: Call,
         units: &[(Ty, Span)],
         ids: &[Option<Id>],
         args: &[(&'a Expr, Value)],
@@ -1410,28 +1382,33 @@ impl<'a> Lowerer<'a> {
         frame: &Frame,
     ) -> Ty {
         let (u0, s0) = units[0];
-        match name {
-            "sin" | "cos" | "tan" | "asin" | "acos" | "atan" | "sinh" | "cosh" | "tanh" | "exp"
-            | "ln" | "log10" => {
+        let rule = match call {
+            Call::Un(op) => op.row().unit,
+            Call::Bin(op) => op.row().unit,
+            Call::Clamp => UnitRule::Agree,
+            Call::Powi => return self.powi_unit(g, u0, args),
+        };
+        match rule {
+            UnitRule::Pure => {
                 self.pure_arg(frame, name, u0, s0);
                 u0.pure()
             }
-            "abs" => u0,
-            "signum" => u0.pure(),
-            "sqrt" => match u0 {
-                Ty::Dim(d) => match d.root(1, 2) {
+            UnitRule::Same | UnitRule::Operator => u0,
+            UnitRule::PureResult => u0.pure(),
+            UnitRule::Root(n) => match u0 {
+                Ty::Dim(d) => match d.root(1, n) {
                     Some(r) => Ty::Dim(r),
                     None => {
                         let loc = self.loc(frame.file, s0);
                         let mut dg = Diagnostic::new(
                             loc,
-                            format!("`sqrt` of {d}: the result would have a fractional unit"),
+                            format!("`{name}` of {d}: the result would have a fractional unit"),
                             format!("this is {d}"),
                         );
                         dg.help =
                             Some(self.unit_help(
                                 frame,
-                                "every exponent under a square root must be even",
+                                &format!("every exponent under this root must be a multiple of {n}"),
                             ));
                         self.errors.push(dg);
                         Ty::Unknown
@@ -1439,25 +1416,12 @@ impl<'a> Lowerer<'a> {
                 },
                 other => other,
             },
-            "atan2" => {
+            UnitRule::AgreePure => {
                 self.agree(frame, Agree::Call(name), at, units);
                 Ty::Dim(Dim::ONE)
             }
-            "min" | "max" | "hypot" | "clamp" => self.agree(frame, Agree::Call(name), at, units),
-            "powi" => {
-                let n = match &args[1].1 {
-                    Value::Num(id, _) => g.const_value(*id),
-                    _ => None,
-                };
-                match (u0, n) {
-                    (Ty::Dim(d), Some(n)) if n.fract() == 0.0 && n.abs() <= 1024.0 => {
-                        Ty::Dim(d.powi(n as i32))
-                    }
-                    (Ty::Dim(_), _) => Ty::Unknown,
-                    (other, _) => other,
-                }
-            }
-            "pow" | "powf" => {
+            UnitRule::Agree => self.agree(frame, Agree::Call(name), at, units),
+            UnitRule::Pow => {
                 let (u1, s1) = units[1];
                 if let Some(d) = u1.dimensional() {
                     let loc = self.loc(frame.file, s1);
@@ -1502,7 +1466,21 @@ impl<'a> Lowerer<'a> {
                     }
                 }
             }
-            _ => Ty::Unknown,
+        }
+    }
+
+    /// The unit of `x.powi(n)`: the unit of `x` to the `n`.
+    fn powi_unit(&self, g: &Graph, u0: Ty, args: &[(&'a Expr, Value)]) -> Ty {
+        let n = match &args[1].1 {
+            Value::Num(id, _) => g.const_value(*id),
+            _ => None,
+        };
+        match (u0, n) {
+            (Ty::Dim(d), Some(n)) if n.fract() == 0.0 && n.abs() <= 1024.0 => {
+                Ty::Dim(d.powi(n as i32))
+            }
+            (Ty::Dim(_), _) => Ty::Unknown,
+            (other, _) => other,
         }
     }
 
@@ -1718,14 +1696,14 @@ impl<'a> Lowerer<'a> {
     ) -> Value {
         let file = frame.file;
         let s = name.to_string();
-        if let Some((_, arity)) = BUILTINS.iter().find(|(n, _)| *n == s) {
-            if args.len() != *arity {
+        if let Some((builtin, arity)) = builtins::lookup(&s) {
+            if args.len() != arity {
                 self.err(
                     file,
                     name.span(),
                     format!(
                         "`{s}` takes {arity} argument{}, but {} {} given",
-                        if *arity == 1 { "" } else { "s" },
+                        if arity == 1 { "" } else { "s" },
                         args.len(),
                         if args.len() == 1 { "was" } else { "were" }
                     ),
@@ -1737,7 +1715,7 @@ impl<'a> Lowerer<'a> {
             let mut units = Vec::new();
             let mut bad = false;
             for (k, (e, v)) in args.iter().enumerate() {
-                if s == "powi" && k == 1 {
+                if builtin == Call::Powi && k == 1 {
                     ids.push(None);
                     units.push((Ty::Lit, e.span()));
                     continue;
@@ -1754,34 +1732,16 @@ impl<'a> Lowerer<'a> {
                 return Value::Error;
             }
             let a = |k: usize| ids[k].expect("numeric argument");
-            let unit = self.builtin_unit(g, &s, &units, &ids, &args, name.span(), frame);
-            let v = match s.as_str() {
-                "sin" => g.un(Op1::Sin, a(0)),
-                "cos" => g.un(Op1::Cos, a(0)),
-                "tan" => g.un(Op1::Tan, a(0)),
-                "asin" => g.un(Op1::Asin, a(0)),
-                "acos" => g.un(Op1::Acos, a(0)),
-                "atan" => g.un(Op1::Atan, a(0)),
-                "sinh" => g.un(Op1::Sinh, a(0)),
-                "cosh" => g.un(Op1::Cosh, a(0)),
-                "tanh" => g.un(Op1::Tanh, a(0)),
-                "exp" => g.un(Op1::Exp, a(0)),
-                "ln" => g.un(Op1::Ln, a(0)),
-                "log10" => g.un(Op1::Log10, a(0)),
-                "sqrt" => g.un(Op1::Sqrt, a(0)),
-                "abs" => g.un(Op1::Abs, a(0)),
-                "signum" => g.un(Op1::Signum, a(0)),
-                "atan2" => g.bin(Op2::Atan2, a(0), a(1)),
-                "min" => g.bin(Op2::Min, a(0), a(1)),
-                "max" => g.bin(Op2::Max, a(0), a(1)),
-                "pow" | "powf" => g.bin(Op2::Pow, a(0), a(1)),
-                "hypot" => g.bin(Op2::Hypot, a(0), a(1)),
-                "clamp" => {
+            let unit = self.builtin_unit(g, &s, builtin, &units, &ids, &args, name.span(), frame);
+            let v = match builtin {
+                Call::Un(op) => g.un(op, a(0)),
+                Call::Bin(op) => g.bin(op, a(0), a(1)),
+                Call::Clamp => {
                     // min(max(x, lo), hi): never panics, unlike f64::clamp with lo > hi.
                     let m = g.bin(Op2::Max, a(0), a(1));
                     g.bin(Op2::Min, m, a(2))
                 }
-                "powi" => {
+                Call::Powi => {
                     let (e, v) = &args[1];
                     let n = match v {
                         Value::Num(id, _) => g.const_value(*id),
@@ -1804,7 +1764,6 @@ impl<'a> Lowerer<'a> {
                         }
                     }
                 }
-                _ => unreachable!("builtin table and match agree"),
             };
             return Value::Num(v, unit);
         }
@@ -1868,9 +1827,9 @@ impl<'a> Lowerer<'a> {
                 Value::Error
             }
             None => {
-                let cands: Vec<String> = BUILTINS
-                    .iter()
-                    .map(|(n, _)| n.to_string())
+                let cands: Vec<String> = builtins::call_names()
+                    .into_iter()
+                    .map(str::to_string)
                     .chain(
                         self.globals
                             .iter()

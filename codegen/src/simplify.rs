@@ -54,139 +54,130 @@ impl fmt::Display for Num {
     }
 }
 
-egg::define_language! {
-    /// The IR's operations as an egg language.
-    pub enum Math {
-        "+" = Add([EId; 2]),
-        "-" = Sub([EId; 2]),
-        "*" = Mul([EId; 2]),
-        "/" = Div([EId; 2]),
-        "neg" = Neg(EId),
-        "sin" = Sin(EId),
-        "cos" = Cos(EId),
-        "tan" = Tan(EId),
-        "asin" = Asin(EId),
-        "acos" = Acos(EId),
-        "atan" = Atan(EId),
-        "sinh" = Sinh(EId),
-        "cosh" = Cosh(EId),
-        "tanh" = Tanh(EId),
-        "exp" = Exp(EId),
-        "ln" = Ln(EId),
-        "log10" = Log10(EId),
-        "sqrt" = Sqrt(EId),
-        "abs" = Abs(EId),
-        "signum" = Signum(EId),
-        "not" = Not(EId),
-        "pow" = Pow([EId; 2]),
-        "atan2" = Atan2([EId; 2]),
-        "hypot" = Hypot([EId; 2]),
-        "min" = Min([EId; 2]),
-        "max" = Max([EId; 2]),
-        "<" = Lt([EId; 2]),
-        "<=" = Le([EId; 2]),
-        ">" = Gt([EId; 2]),
-        ">=" = Ge([EId; 2]),
-        "==" = EqOp([EId; 2]),
-        "!=" = Ne([EId; 2]),
-        "&&" = And([EId; 2]),
-        "||" = Or([EId; 2]),
-        // The exponent child is always a `Num` holding an integer.
-        "powi" = Powi([EId; 2]),
-        "select" = Select([EId; 3]),
-        Num(Num),
-        // x3, u0, p2, t, true, false
-        Leaf(Symbol),
+/// The IR's operations as an egg language: one variant per IR node kind, the operation
+/// itself (a row of [`crate::builtins`]) as data, so a new builtin needs no new variant.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub enum Math {
+    /// A unary operation.
+    Un(Op1, [EId; 1]),
+    /// A binary operation.
+    Bin(Op2, [EId; 2]),
+    /// `powi`: the exponent child is always a `Num` holding an integer.
+    Powi([EId; 2]),
+    /// `select c a b`.
+    Select([EId; 3]),
+    /// A constant.
+    Num(Num),
+    /// `x3`, `u0`, `p2`, `t`, `true`, `false`.
+    Leaf(Symbol),
+}
+
+/// The four arithmetic operators lead [`Op2`] and rank before the unary operations.
+const N_ARITH: usize = 4;
+
+impl Math {
+    /// A total order of the operations: e-classes keep their nodes sorted by it (and
+    /// egg finds the nodes of one operation by it), so it fixes tie-breaking in
+    /// extraction. Arithmetic, then the unary operations, then the other binary ones,
+    /// then `powi`, `select`, constants and leaves.
+    fn rank(&self) -> usize {
+        let (n1, n2) = (Op1::ALL.len(), Op2::ALL.len());
+        let tail = N_ARITH + n1 + (n2 - N_ARITH);
+        match self {
+            Math::Bin(op, _) if (*op as usize) < N_ARITH => *op as usize,
+            Math::Un(op, _) => N_ARITH + *op as usize,
+            Math::Bin(op, _) => N_ARITH + n1 + (*op as usize - N_ARITH),
+            Math::Powi(_) => tail,
+            Math::Select(_) => tail + 1,
+            Math::Num(_) => tail + 2,
+            Math::Leaf(_) => tail + 3,
+        }
     }
 }
 
-fn op1_of(m: &Math) -> Option<(Op1, EId)> {
-    Some(match *m {
-        Math::Neg(a) => (Op1::Neg, a),
-        Math::Sin(a) => (Op1::Sin, a),
-        Math::Cos(a) => (Op1::Cos, a),
-        Math::Tan(a) => (Op1::Tan, a),
-        Math::Asin(a) => (Op1::Asin, a),
-        Math::Acos(a) => (Op1::Acos, a),
-        Math::Atan(a) => (Op1::Atan, a),
-        Math::Sinh(a) => (Op1::Sinh, a),
-        Math::Cosh(a) => (Op1::Cosh, a),
-        Math::Tanh(a) => (Op1::Tanh, a),
-        Math::Exp(a) => (Op1::Exp, a),
-        Math::Ln(a) => (Op1::Ln, a),
-        Math::Log10(a) => (Op1::Log10, a),
-        Math::Sqrt(a) => (Op1::Sqrt, a),
-        Math::Abs(a) => (Op1::Abs, a),
-        Math::Signum(a) => (Op1::Signum, a),
-        Math::Not(a) => (Op1::Not, a),
-        _ => return None,
-    })
-}
-
-fn op2_of(m: &Math) -> Option<(Op2, [EId; 2])> {
-    Some(match *m {
-        Math::Add(c) => (Op2::Add, c),
-        Math::Sub(c) => (Op2::Sub, c),
-        Math::Mul(c) => (Op2::Mul, c),
-        Math::Div(c) => (Op2::Div, c),
-        Math::Pow(c) => (Op2::Pow, c),
-        Math::Atan2(c) => (Op2::Atan2, c),
-        Math::Hypot(c) => (Op2::Hypot, c),
-        Math::Min(c) => (Op2::Min, c),
-        Math::Max(c) => (Op2::Max, c),
-        Math::Lt(c) => (Op2::Lt, c),
-        Math::Le(c) => (Op2::Le, c),
-        Math::Gt(c) => (Op2::Gt, c),
-        Math::Ge(c) => (Op2::Ge, c),
-        Math::EqOp(c) => (Op2::Eq, c),
-        Math::Ne(c) => (Op2::Ne, c),
-        Math::And(c) => (Op2::And, c),
-        Math::Or(c) => (Op2::Or, c),
-        _ => return None,
-    })
-}
-
-fn math1(op: Op1, a: EId) -> Math {
-    match op {
-        Op1::Neg => Math::Neg(a),
-        Op1::Sin => Math::Sin(a),
-        Op1::Cos => Math::Cos(a),
-        Op1::Tan => Math::Tan(a),
-        Op1::Asin => Math::Asin(a),
-        Op1::Acos => Math::Acos(a),
-        Op1::Atan => Math::Atan(a),
-        Op1::Sinh => Math::Sinh(a),
-        Op1::Cosh => Math::Cosh(a),
-        Op1::Tanh => Math::Tanh(a),
-        Op1::Exp => Math::Exp(a),
-        Op1::Ln => Math::Ln(a),
-        Op1::Log10 => Math::Log10(a),
-        Op1::Sqrt => Math::Sqrt(a),
-        Op1::Abs => Math::Abs(a),
-        Op1::Signum => Math::Signum(a),
-        Op1::Not => Math::Not(a),
+impl PartialOrd for Math {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
     }
 }
 
-fn math2(op: Op2, c: [EId; 2]) -> Math {
-    match op {
-        Op2::Add => Math::Add(c),
-        Op2::Sub => Math::Sub(c),
-        Op2::Mul => Math::Mul(c),
-        Op2::Div => Math::Div(c),
-        Op2::Pow => Math::Pow(c),
-        Op2::Atan2 => Math::Atan2(c),
-        Op2::Hypot => Math::Hypot(c),
-        Op2::Min => Math::Min(c),
-        Op2::Max => Math::Max(c),
-        Op2::Lt => Math::Lt(c),
-        Op2::Le => Math::Le(c),
-        Op2::Gt => Math::Gt(c),
-        Op2::Ge => Math::Ge(c),
-        Op2::Eq => Math::EqOp(c),
-        Op2::Ne => Math::Ne(c),
-        Op2::And => Math::And(c),
-        Op2::Or => Math::Or(c),
+impl Ord for Math {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        use egg::Language;
+        self.rank()
+            .cmp(&other.rank())
+            .then_with(|| match (self, other) {
+                (Math::Num(a), Math::Num(b)) => a.cmp(b),
+                (Math::Leaf(a), Math::Leaf(b)) => a.cmp(b),
+                _ => self.children().cmp(other.children()),
+            })
+    }
+}
+
+impl egg::Language for Math {
+    type Discriminant = usize;
+
+    fn discriminant(&self) -> usize {
+        self.rank()
+    }
+
+    fn matches(&self, other: &Self) -> bool {
+        match (self, other) {
+            (Math::Num(a), Math::Num(b)) => a == b,
+            (Math::Leaf(a), Math::Leaf(b)) => a == b,
+            _ => self.rank() == other.rank(),
+        }
+    }
+
+    fn children(&self) -> &[EId] {
+        match self {
+            Math::Un(_, c) => c,
+            Math::Bin(_, c) | Math::Powi(c) => c,
+            Math::Select(c) => c,
+            Math::Num(_) | Math::Leaf(_) => &[],
+        }
+    }
+
+    fn children_mut(&mut self) -> &mut [EId] {
+        match self {
+            Math::Un(_, c) => c,
+            Math::Bin(_, c) | Math::Powi(c) => c,
+            Math::Select(c) => c,
+            Math::Num(_) | Math::Leaf(_) => &mut [],
+        }
+    }
+}
+
+impl fmt::Display for Math {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Math::Un(op, _) => f.write_str(op.row().name),
+            Math::Bin(op, _) => f.write_str(op.row().name),
+            Math::Powi(_) => f.write_str("powi"),
+            Math::Select(_) => f.write_str("select"),
+            Math::Num(n) => fmt::Display::fmt(n, f),
+            Math::Leaf(s) => fmt::Display::fmt(s, f),
+        }
+    }
+}
+
+impl egg::FromOp for Math {
+    type Error = egg::FromOpError;
+
+    fn from_op(op: &str, children: Vec<EId>) -> Result<Self, Self::Error> {
+        let un = Op1::ALL.iter().find(|o| o.row().name == op);
+        let bin = Op2::ALL.iter().find(|o| o.row().name == op);
+        match (children.as_slice(), un, bin) {
+            (&[a], Some(&o), _) => Ok(Math::Un(o, [a])),
+            (&[a, b], _, Some(&o)) => Ok(Math::Bin(o, [a, b])),
+            (&[a, b], _, _) if op == "powi" => Ok(Math::Powi([a, b])),
+            (&[c, a, b], _, _) if op == "select" => Ok(Math::Select([c, a, b])),
+            ([], _, _) => match op.parse::<Num>() {
+                Ok(n) => Ok(Math::Num(n)),
+                Err(_) => Ok(Math::Leaf(Symbol::from(op))),
+            },
+            _ => Err(egg::FromOpError::new(op, children)),
+        }
     }
 }
 
@@ -204,21 +195,11 @@ impl Analysis<Math> for ConstFold {
         let v = match enode {
             Math::Num(n) => return Some(*n),
             Math::Powi([a, n]) => c(a)?.powi(c(n)? as i32),
-            m => {
-                if let Some((op, a)) = op1_of(m) {
-                    if op == Op1::Not {
-                        return None;
-                    }
-                    eval1(op, c(&a)?)
-                } else if let Some((op, [a, b])) = op2_of(m) {
-                    if op.is_bool() {
-                        return None;
-                    }
-                    eval2(op, c(&a)?, c(&b)?)
-                } else {
-                    return None;
-                }
-            }
+            Math::Un(Op1::Not, _) => return None,
+            Math::Un(op, [a]) => eval1(*op, c(a)?),
+            Math::Bin(op, _) if op.is_bool() => return None,
+            Math::Bin(op, [a, b]) => eval2(*op, c(a)?, c(b)?),
+            Math::Select(_) | Math::Leaf(_) => return None,
         };
         Some(Num(v.to_bits()))
     }
@@ -377,15 +358,8 @@ fn node_cost(m: &Math, eg: &EG) -> u64 {
             return (stats::powi_cost(n) * 100.0).round() as u64;
         }
         Math::Select(_) => "select",
-        m => {
-            if let Some((op, _)) = op1_of(m) {
-                stats::kind(&Node::Un(op, Id(0))).unwrap_or("bool")
-            } else if let Some((op, _)) = op2_of(m) {
-                stats::kind(&Node::Bin(op, Id(0), Id(0))).unwrap_or("cmp/bool")
-            } else {
-                "bool"
-            }
-        }
+        Math::Un(op, _) => op.row().kind,
+        Math::Bin(op, _) => op.row().kind,
     };
     (stats::weight(kind) * 100.0).round() as u64
 }
@@ -550,8 +524,8 @@ pub fn simplify(g: &Graph, roots: &[Id], limits: &Limits) -> (Graph, Vec<Id>, Re
             Node::Input(i) => Math::Leaf(Symbol::from(format!("u{i}"))),
             Node::Param(i) => Math::Leaf(Symbol::from(format!("p{i}"))),
             Node::Arg(i) => Math::Leaf(Symbol::from(format!("a{i}"))),
-            Node::Un(op, a) => math1(op, map[&a]),
-            Node::Bin(op, a, b) => math2(op, [map[&a], map[&b]]),
+            Node::Un(op, a) => Math::Un(op, [map[&a]]),
+            Node::Bin(op, a, b) => Math::Bin(op, [map[&a], map[&b]]),
             Node::Powi(a, n) => {
                 let n = eg.add(Math::Num(Num(f64::from(n).to_bits())));
                 Math::Powi([map[&a], n])
@@ -655,17 +629,14 @@ fn rebuild(
             let b = kid(*b, out, memo)?;
             out.select(c, a, b)
         }
-        m => {
-            if let Some((op, a)) = op1_of(m) {
-                let a = kid(a, out, memo)?;
-                out.un(op, a)
-            } else if let Some((op, [a, b])) = op2_of(m) {
-                let a = kid(a, out, memo)?;
-                let b = kid(b, out, memo)?;
-                out.bin(op, a, b)
-            } else {
-                return None;
-            }
+        Math::Un(op, [a]) => {
+            let a = kid(*a, out, memo)?;
+            out.un(*op, a)
+        }
+        Math::Bin(op, [a, b]) => {
+            let a = kid(*a, out, memo)?;
+            let b = kid(*b, out, memo)?;
+            out.bin(*op, a, b)
         }
     };
     memo.insert(c, id);

@@ -6,39 +6,13 @@
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
-use crate::ir::{Graph, Id, Node, Op1, Op2};
+use crate::ir::{Graph, Id, Node};
 
-/// The kind of an operation, for counting.
+/// The kind of an operation, for counting (its row's kind in [`crate::builtins`]).
 pub fn kind(n: &Node) -> Option<&'static str> {
     Some(match n {
-        Node::Un(op, _) => match op {
-            Op1::Neg => "neg",
-            Op1::Not => "bool",
-            Op1::Abs | Op1::Signum => "abs/signum",
-            Op1::Sin => "sin",
-            Op1::Cos => "cos",
-            Op1::Tan => "tan",
-            Op1::Asin => "asin",
-            Op1::Acos => "acos",
-            Op1::Atan => "atan",
-            Op1::Sinh => "sinh",
-            Op1::Cosh => "cosh",
-            Op1::Tanh => "tanh",
-            Op1::Exp => "exp",
-            Op1::Ln => "ln",
-            Op1::Log10 => "log10",
-            Op1::Sqrt => "sqrt",
-        },
-        Node::Bin(op, _, _) => match op {
-            Op2::Add | Op2::Sub => "add/sub",
-            Op2::Mul => "mul",
-            Op2::Div => "div",
-            Op2::Pow => "pow",
-            Op2::Atan2 => "atan2",
-            Op2::Hypot => "hypot",
-            Op2::Min | Op2::Max => "min/max",
-            _ => "cmp/bool",
-        },
+        Node::Un(op, _) => op.row().kind,
+        Node::Bin(op, _, _) => op.row().kind,
         Node::Powi(..) => "powi",
         Node::Select(..) => "select",
         _ => return None,
@@ -48,28 +22,7 @@ pub fn kind(n: &Node) -> Option<&'static str> {
 /// Relative cost of one operation of a kind (add = 1): latencies measured on this
 /// project's machine by `cargo bench --bench ops` (see `codegen/README.md`).
 pub fn weight(kind: &str) -> f64 {
-    match kind {
-        "add/sub" | "mul" | "cmp/bool" | "bool" => 1.0,
-        "neg" | "abs/signum" | "min/max" => 0.5,
-        "select" => 1.5,
-        "powi" => 1.0,
-        "div" => 4.5,
-        "sqrt" => 7.0,
-        "exp" => 12.5,
-        "ln" => 15.5,
-        "sin" => 15.5,
-        "asin" | "acos" => 16.5,
-        "cos" => 17.5,
-        "atan" => 18.5,
-        "hypot" => 20.0,
-        "tan" => 20.5,
-        "log10" => 23.0,
-        "sinh" | "cosh" => 26.0,
-        "atan2" => 27.0,
-        "pow" => 31.5,
-        "tanh" => 40.0,
-        _ => 1.0,
-    }
+    crate::builtins::weight(kind)
 }
 
 /// Cost of `x.powi(n)`: the multiplications of repeated squaring, and a division when

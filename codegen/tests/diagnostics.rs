@@ -463,6 +463,24 @@ fn sqrt_and_pow_keep_whole_units() {
 }
 
 #[test]
+fn cbrt_takes_a_third_of_each_exponent() {
+    // cbrt(m^3) is m, so this sum checks; cbrt(m^2) has no whole unit.
+    let d = errors(
+        "model m {
+    param v = 8.0 [m^3];
+    param a = 4.0 [m^2];
+    state x = 0.0 [m];
+    der x = (v.cbrt() + cbrt(a)) / 1.0[s];
+}
+",
+    );
+    let ((line, col), help) = at(&d, "`cbrt` of m^2: the result");
+    assert_eq!((line, col), (5, 30));
+    assert!(help.unwrap_or_default().contains("multiple of 3"));
+    assert_eq!(d.len(), 1, "{}", d.render());
+}
+
+#[test]
 fn units_of_number_literals_parse_and_are_checked() {
     let d = errors(
         "model m {

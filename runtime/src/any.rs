@@ -1,29 +1,123 @@
-//! Every integrator behind one type, picked by name at run time (CLI, scenario files),
-//! still monomorphised over the system: `Integrator::step` is generic, so a trait
-//! object cannot hold it; an enum can.
+//! Every integrator behind one type, picked at run time (CLI, scenario files), still
+//! monomorphised over the system: `Integrator::step` is generic, so a trait object
+//! cannot hold it; an enum can. [`Method`] is the one place where methods are named.
+
+use std::fmt;
+use std::str::FromStr;
 
 use crate::{
     BackwardEuler, Dopri5, Euler, Integrator, JacobianSource, Radau5, Rk4, Rosenbrock, Sdirk2,
     SimError, Stats, System, Tolerances,
 };
 
-/// The integrator names, as the CLI and scenario files spell them.
-pub const METHODS: [&str; 7] = [
-    "euler",
-    "rk4",
-    "dopri5",
-    "backward-euler",
-    "sdirk2",
-    "rosenbrock",
-    "radau5",
-];
+/// An integration method of the runtime.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Method {
+    /// Explicit Euler (fixed step).
+    Euler,
+    /// Classic fourth-order Runge–Kutta (fixed step).
+    Rk4,
+    /// Dormand–Prince 5(4) (adaptive).
+    Dopri5,
+    /// Backward Euler with Newton (fixed step).
+    BackwardEuler,
+    /// L-stable SDIRK2 (adaptive or fixed).
+    Sdirk2,
+    /// Rosenbrock ROS34PW2 (adaptive or fixed).
+    Rosenbrock,
+    /// Radau IIA order 5 (adaptive or fixed).
+    Radau5,
+}
 
-/// How to build an integrator: its name, a fixed step or tolerances, and where the
+impl Method {
+    /// Every method, in the order the CLI lists them.
+    pub const ALL: [Method; 7] = [
+        Method::Euler,
+        Method::Rk4,
+        Method::Dopri5,
+        Method::BackwardEuler,
+        Method::Sdirk2,
+        Method::Rosenbrock,
+        Method::Radau5,
+    ];
+
+    /// The method's name as users spell it (`backward-euler`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            Method::Euler => "euler",
+            Method::Rk4 => "rk4",
+            Method::Dopri5 => "dopri5",
+            Method::BackwardEuler => "backward-euler",
+            Method::Sdirk2 => "sdirk2",
+            Method::Rosenbrock => "rosenbrock",
+            Method::Radau5 => "radau5",
+        }
+    }
+
+    /// Whether the method only takes a fixed step (no error control).
+    pub const fn needs_step(self) -> bool {
+        matches!(self, Method::Euler | Method::Rk4 | Method::BackwardEuler)
+    }
+
+    /// Whether the method can run with a fixed step.
+    pub const fn accepts_step(self) -> bool {
+        !matches!(self, Method::Dopri5)
+    }
+
+    /// Whether the method solves with a Jacobian (Newton or a Rosenbrock linear solve).
+    pub const fn is_implicit(self) -> bool {
+        matches!(
+            self,
+            Method::BackwardEuler | Method::Sdirk2 | Method::Rosenbrock | Method::Radau5
+        )
+    }
+
+    /// The names of every method, comma-separated (for messages).
+    pub fn names() -> String {
+        Method::ALL.map(Method::name).join(", ")
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A method name that is not one of [`Method::ALL`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnknownMethod(pub String);
+
+impl fmt::Display for UnknownMethod {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "unknown integrator `{}`; valid: {}",
+            self.0,
+            Method::names()
+        )
+    }
+}
+
+impl std::error::Error for UnknownMethod {}
+
+impl FromStr for Method {
+    type Err = UnknownMethod;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| UnknownMethod(s.to_string()))
+    }
+}
+
+/// How to build an integrator: the method, a fixed step or tolerances, and where the
 /// implicit methods get their Jacobian.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MethodSpec<'a> {
-    /// One of [`METHODS`].
-    pub name: &'a str,
+pub struct MethodSpec {
+    /// The method.
+    pub method: Method,
     /// Fixed step [s]: required by euler, rk4, backward-euler; makes sdirk2, rosenbrock
     /// and radau5 fixed-step; not accepted by dopri5.
     pub dt: Option<f64>,
@@ -34,6 +128,46 @@ pub struct MethodSpec<'a> {
     /// Jacobian source of the implicit methods.
     pub jacobian: JacobianSource,
 }
+
+/// Why a [`MethodSpec`] cannot be built. Messages say what is wrong, not which flag or
+/// key to change: callers add that.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SpecError {
+    /// The step is not a positive finite number.
+    BadStep(f64),
+    /// An adaptive-only method was given a step.
+    AdaptiveOnly(Method),
+    /// A fixed-step method was given no step.
+    NeedsStep(Method),
+    /// A tolerance is not positive.
+    BadTolerance {
+        /// Relative tolerance given.
+        rtol: f64,
+        /// Absolute tolerance given.
+        atol: f64,
+    },
+}
+
+impl fmt::Display for SpecError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SpecError::BadStep(dt) => write!(
+                f,
+                "the step must be a positive number of seconds, got {dt}"
+            ),
+            SpecError::AdaptiveOnly(m) => {
+                write!(f, "`{m}` is adaptive: give tolerances, not a step")
+            }
+            SpecError::NeedsStep(m) => write!(f, "`{m}` takes a fixed step: give one"),
+            SpecError::BadTolerance { rtol, atol } => write!(
+                f,
+                "tolerances must be positive, got rtol {rtol} and atol {atol}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for SpecError {}
 
 /// Any integrator of the runtime.
 #[derive(Clone, Debug)]
@@ -55,39 +189,24 @@ pub enum AnyIntegrator<const N: usize> {
     Radau5(Radau5<N>),
 }
 
-/// Whether the method takes a fixed step (`dt`) rather than tolerances.
-pub fn needs_step(name: &str) -> bool {
-    matches!(name, "euler" | "rk4" | "backward-euler")
-}
-
-impl MethodSpec<'_> {
-    /// Checks the spec without building anything; the error names what is wrong and the
-    /// valid choices.
-    pub fn validate(&self) -> Result<(), String> {
-        if !METHODS.contains(&self.name) {
-            return Err(format!(
-                "unknown integrator `{}`; valid: {}",
-                self.name,
-                METHODS.join(", ")
-            ));
-        }
+impl MethodSpec {
+    /// Checks the spec without building anything.
+    pub fn validate(&self) -> Result<(), SpecError> {
         if let Some(dt) = self.dt {
             if !(dt.is_finite() && dt > 0.0) {
-                return Err(format!(
-                    "the step must be a positive number of seconds, got {dt}"
-                ));
+                return Err(SpecError::BadStep(dt));
             }
-            if self.name == "dopri5" {
-                return Err("`dopri5` is adaptive: give tolerances, not a step".into());
+            if !self.method.accepts_step() {
+                return Err(SpecError::AdaptiveOnly(self.method));
             }
-        } else if needs_step(self.name) {
-            return Err(format!("`{}` takes a fixed step: give one", self.name));
+        } else if self.method.needs_step() {
+            return Err(SpecError::NeedsStep(self.method));
         }
         if !(self.rtol > 0.0 && self.atol > 0.0) {
-            return Err(format!(
-                "tolerances must be positive, got rtol {} and atol {}",
-                self.rtol, self.atol
-            ));
+            return Err(SpecError::BadTolerance {
+                rtol: self.rtol,
+                atol: self.atol,
+            });
         }
         Ok(())
     }
@@ -95,23 +214,28 @@ impl MethodSpec<'_> {
 
 impl<const N: usize> AnyIntegrator<N> {
     /// Builds the method `spec` describes (after [`MethodSpec::validate`]).
-    pub fn new(spec: &MethodSpec) -> Result<Self, String> {
+    pub fn new(spec: &MethodSpec) -> Result<Self, SpecError> {
         spec.validate()?;
         let tol = Tolerances::uniform(spec.rtol, spec.atol);
         let js = spec.jacobian;
-        let dt = spec.dt.unwrap_or(0.0);
-        let fixed = spec.dt.is_some();
-        Ok(match spec.name {
-            "euler" => AnyIntegrator::Euler(Euler::new(dt)),
-            "rk4" => AnyIntegrator::Rk4(Rk4::with_step(dt)),
-            "backward-euler" => AnyIntegrator::BackwardEuler(BackwardEuler::new(dt, js)),
-            "dopri5" => AnyIntegrator::Dopri5(Dopri5::new(tol)),
-            "sdirk2" if fixed => AnyIntegrator::Sdirk2(Sdirk2::fixed(dt, js)),
-            "sdirk2" => AnyIntegrator::Sdirk2(Sdirk2::new(tol, js)),
-            "rosenbrock" if fixed => AnyIntegrator::Rosenbrock(Rosenbrock::fixed(dt, js)),
-            "rosenbrock" => AnyIntegrator::Rosenbrock(Rosenbrock::new(tol, js)),
-            "radau5" if fixed => AnyIntegrator::Radau5(Radau5::fixed(dt, js)),
-            _ => AnyIntegrator::Radau5(Radau5::new(tol, js)),
+        Ok(match (spec.method, spec.dt) {
+            (Method::Euler, Some(dt)) => AnyIntegrator::Euler(Euler::new(dt)),
+            (Method::Rk4, Some(dt)) => AnyIntegrator::Rk4(Rk4::with_step(dt)),
+            (Method::BackwardEuler, Some(dt)) => {
+                AnyIntegrator::BackwardEuler(BackwardEuler::new(dt, js))
+            }
+            (Method::Dopri5, _) => AnyIntegrator::Dopri5(Dopri5::new(tol)),
+            (Method::Sdirk2, Some(dt)) => AnyIntegrator::Sdirk2(Sdirk2::fixed(dt, js)),
+            (Method::Sdirk2, None) => AnyIntegrator::Sdirk2(Sdirk2::new(tol, js)),
+            (Method::Rosenbrock, Some(dt)) => {
+                AnyIntegrator::Rosenbrock(Rosenbrock::fixed(dt, js))
+            }
+            (Method::Rosenbrock, None) => AnyIntegrator::Rosenbrock(Rosenbrock::new(tol, js)),
+            (Method::Radau5, Some(dt)) => AnyIntegrator::Radau5(Radau5::fixed(dt, js)),
+            (Method::Radau5, None) => AnyIntegrator::Radau5(Radau5::new(tol, js)),
+            (m @ (Method::Euler | Method::Rk4 | Method::BackwardEuler), None) => {
+                return Err(SpecError::NeedsStep(m))
+            }
         })
     }
 }
@@ -151,5 +275,18 @@ impl<const N: usize> Integrator<N> for AnyIntegrator<N> {
 
     fn stats(&self) -> Stats {
         each!(self, i => i.stats())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        for m in Method::ALL {
+            assert_eq!(m.name().parse::<Method>(), Ok(m));
+        }
+        assert!("radau".parse::<Method>().is_err());
     }
 }

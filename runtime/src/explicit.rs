@@ -1,7 +1,7 @@
 //! Explicit methods: Euler and RK4 (fixed step), Dormand–Prince 5(4) (adaptive, with
 //! dense output).
 
-use crate::{check_finite, rms, FixedStep, Integrator, SimError, Stats, System, Tolerances};
+use crate::{check_finite, rms, Integrator, SimError, Stats, System, Tolerances};
 
 /// `out = x + a k`.
 fn axpy<const N: usize>(out: &mut [f64; N], x: &[f64; N], a: f64, k: &[f64; N]) {
@@ -38,8 +38,9 @@ impl<const N: usize> Euler<N> {
     }
 }
 
-impl<const N: usize> FixedStep<N> for Euler<N> {
-    fn step<S: System<N>>(&mut self, sys: &mut S, t: f64, x: &mut [f64; N], h: f64) {
+impl<const N: usize> Euler<N> {
+    /// Advances `x` from `t` to `t + h` (no checks: the raw map, for real-time loops).
+    pub fn advance<S: System<N>>(&mut self, sys: &mut S, t: f64, x: &mut [f64; N], h: f64) {
         sys.rhs(t, x, &mut self.k);
         self.stats.rhs_evals += 1;
         for (xi, ki) in x.iter_mut().zip(&self.k) {
@@ -47,42 +48,8 @@ impl<const N: usize> FixedStep<N> for Euler<N> {
         }
     }
 
-    fn order(&self) -> u32 {
-        1
-    }
-}
-
-/// One fixed step of a [`FixedStep`] method as an [`Integrator`] step.
-fn fixed_step<const N: usize, M, S>(
-    m: &mut M,
-    sys: &mut S,
-    t: &mut f64,
-    x: &mut [f64; N],
-    t_stop: f64,
-) -> Result<(), SimError>
-where
-    M: FixedStep<N> + HasStep,
-    S: System<N>,
-{
-    let h0 = m.h();
-    if !(h0.is_finite() && h0 > 0.0) {
-        return Err(SimError::BadStep { h: h0 });
-    }
-    let h = clip(*t, h0, t_stop);
-    let mut y = *x;
-    FixedStep::step(m, sys, *t, &mut y, h);
-    let t1 = if h == t_stop - *t { t_stop } else { *t + h };
-    check_finite(sys, t1, &y)?;
-    m.count_step();
-    *x = y;
-    *t = t1;
-    Ok(())
-}
-
-/// Access to the step size and counters of a fixed-step method.
-trait HasStep {
-    fn h(&self) -> f64;
-    fn count_step(&mut self);
+    /// The method's order of accuracy.
+    pub const ORDER: u32 = 1;
 }
 
 /// The classical fourth-order Runge–Kutta method, with its workspace.
@@ -123,8 +90,9 @@ impl<const N: usize> Rk4<N> {
     }
 }
 
-impl<const N: usize> FixedStep<N> for Rk4<N> {
-    fn step<S: System<N>>(&mut self, sys: &mut S, t: f64, x: &mut [f64; N], h: f64) {
+impl<const N: usize> Rk4<N> {
+    /// Advances `x` from `t` to `t + h` (no checks: the raw map, for real-time loops).
+    pub fn advance<S: System<N>>(&mut self, sys: &mut S, t: f64, x: &mut [f64; N], h: f64) {
         sys.rhs(t, x, &mut self.k1);
         axpy(&mut self.tmp, x, 0.5 * h, &self.k1);
         sys.rhs(t + 0.5 * h, &self.tmp, &mut self.k2);
@@ -143,24 +111,14 @@ impl<const N: usize> FixedStep<N> for Rk4<N> {
         }
     }
 
-    fn order(&self) -> u32 {
-        4
-    }
+    /// The method's order of accuracy.
+    pub const ORDER: u32 = 4;
 }
 
 /// A fixed-step method as an [`Integrator`]: one step of its `h` (shortened to land on
-/// the stop time).
+/// the stop time), checked for finite, plausible states.
 macro_rules! fixed_integrator {
     ($t:ident, $name:expr) => {
-        impl<const N: usize> HasStep for $t<N> {
-            fn h(&self) -> f64 {
-                self.h
-            }
-            fn count_step(&mut self) {
-                self.stats.steps += 1;
-            }
-        }
-
         impl<const N: usize> Integrator<N> for $t<N> {
             fn name(&self) -> &'static str {
                 $name
@@ -173,7 +131,19 @@ macro_rules! fixed_integrator {
                 x: &mut [f64; N],
                 t_stop: f64,
             ) -> Result<(), SimError> {
-                fixed_step(self, sys, t, x, t_stop)
+                let h0 = self.h;
+                if !(h0.is_finite() && h0 > 0.0) {
+                    return Err(SimError::BadStep { h: h0 });
+                }
+                let h = clip(*t, h0, t_stop);
+                let mut y = *x;
+                self.advance(sys, *t, &mut y, h);
+                let t1 = if h == t_stop - *t { t_stop } else { *t + h };
+                check_finite(sys, t1, &y)?;
+                self.stats.steps += 1;
+                *x = y;
+                *t = t1;
+                Ok(())
             }
 
             fn reset(&mut self) {}

@@ -5,10 +5,14 @@
 //! (or the one-line [`generated_system!`]), which binds the generated `rhs`/`jacobian`
 //! to parameters and an input law `u = input(t, x)`.
 //!
-//! Integrators ([`Integrator`]): explicit [`Euler`], [`Rk4`], [`Dopri5`]; implicit
-//! [`BackwardEuler`], [`Sdirk2`], [`Rosenbrock`] (ROS3P) and [`Radau5`]. All of them own
-//! fixed-size workspaces: after construction a step allocates nothing. Failures are
-//! values ([`SimError`]) that say what to change.
+//! Integrators ([`Integrator`], the one stepping trait): explicit [`Euler`], [`Rk4`],
+//! [`Dopri5`]; implicit [`BackwardEuler`], [`Sdirk2`], [`Rosenbrock`] (ROS34PW2) and
+//! [`Radau5`]. [`Method`] names them and [`AnyIntegrator`] holds any of them; [`simulate`]
+//! is the one driver.
+//!
+//! Invariants: every workspace is a fixed-size array, so after construction a step
+//! allocates nothing; a failure is a value ([`SimError`]), never a panic; messages say
+//! what went wrong in the runtime's terms (no CLI flags: callers add those).
 
 #![forbid(unsafe_code)]
 // Index loops mirror the formulas of the methods (a_ij, k_j): kept on purpose.
@@ -23,7 +27,7 @@ mod simulate;
 
 use std::fmt;
 
-pub use any::{AnyIntegrator, MethodSpec, METHODS};
+pub use any::{AnyIntegrator, Method, MethodSpec, SpecError, UnknownMethod};
 pub use explicit::{Dopri5, Euler, Rk4};
 pub use implicit::{BackwardEuler, Rosenbrock, Sdirk2};
 pub use linalg::JacobianSource;
@@ -40,11 +44,6 @@ pub trait System<const N: usize> {
     fn jacobian(&mut self, t: f64, x: &[f64; N], jac: &mut [[f64; N]; N]) -> bool {
         let _ = (t, x, jac);
         false
-    }
-
-    /// Structural non-zeros of the Jacobian, `(row, column)`; empty when unknown.
-    fn jac_pattern(&self) -> &'static [(usize, usize)] {
-        &[]
     }
 
     /// The name of state `i`, for error messages.
@@ -80,7 +79,6 @@ pub struct ModelSystem<P, I, const N: usize, const M: usize> {
     jac: Option<JacFn<P, N, M>>,
     input: I,
     names: Option<&'static [&'static str; N]>,
-    pattern: &'static [(usize, usize)],
 }
 
 impl<P, I, const N: usize, const M: usize> ModelSystem<P, I, N, M>
@@ -95,19 +93,12 @@ where
             jac: None,
             input,
             names: None,
-            pattern: &[],
         }
     }
 
     /// Adds the generated analytic Jacobian.
     pub fn with_jacobian(mut self, jac: JacFn<P, N, M>) -> Self {
         self.jac = Some(jac);
-        self
-    }
-
-    /// Adds the Jacobian's sparsity pattern (the model's `JAC_PATTERN`).
-    pub fn with_pattern(mut self, pattern: &'static [(usize, usize)]) -> Self {
-        self.pattern = pattern;
         self
     }
 
@@ -143,10 +134,6 @@ where
         }
     }
 
-    fn jac_pattern(&self) -> &'static [(usize, usize)] {
-        self.pattern
-    }
-
     fn state_name(&self, i: usize) -> Option<&str> {
         self.names.and_then(|n| n.get(i).copied())
     }
@@ -159,7 +146,6 @@ macro_rules! generated_system {
     ($($m:ident)::+, $params:expr, $input:expr) => {
         $crate::ModelSystem::new($($m)::+::rhs, $params, $input)
             .with_jacobian($($m)::+::jacobian)
-            .with_pattern(&$($m)::+::JAC_PATTERN)
             .with_names(&$($m)::+::STATE_NAMES)
     };
 }
@@ -257,8 +243,8 @@ impl fmt::Display for SimError {
             }
             SimError::BadStep { h } => write!(
                 f,
-                "step size {h} is not a positive finite number (or t_end is before t0): \
-                 give a positive --dt"
+                "step size {h} is not a positive finite number (or the end time is before \
+                 the start)"
             ),
             SimError::StepTooSmall { t, h } => write!(
                 f,
@@ -357,15 +343,6 @@ pub trait Integrator<const N: usize> {
     fn stats(&self) -> Stats;
 }
 
-/// A method with a fixed step (the classic interface, used by real-time loops).
-pub trait FixedStep<const N: usize> {
-    /// Advances `x` from `t` to `t + h`.
-    fn step<S: System<N>>(&mut self, sys: &mut S, t: f64, x: &mut [f64; N], h: f64);
-
-    /// The method's order of accuracy.
-    fn order(&self) -> u32;
-}
-
 pub(crate) fn check_finite<const N: usize, S: System<N>>(
     sys: &S,
     t: f64,
@@ -402,45 +379,6 @@ pub(crate) fn rms<const N: usize>(e: &[f64; N], scale: &[f64; N]) -> f64 {
     (s / N as f64).sqrt()
 }
 
-/// Integrates from `(t0, x)` to `t_end` with fixed steps of (at most) `h`, calling
-/// `observe(t, x)` at `t0` and after every step. The last step is shortened to land
-/// exactly on `t_end`. On a non-finite state it stops with [`SimError::NonFinite`],
-/// leaving `x` at the last finite state.
-pub fn integrate_fixed<const N: usize, S, M, O>(
-    method: &mut M,
-    sys: &mut S,
-    t0: f64,
-    x: &mut [f64; N],
-    t_end: f64,
-    h: f64,
-    mut observe: O,
-) -> Result<Stats, SimError>
-where
-    S: System<N>,
-    M: FixedStep<N>,
-    O: FnMut(f64, &[f64; N]),
-{
-    let valid = h.is_finite() && h > 0.0 && t_end.is_finite() && t_end >= t0;
-    if !valid {
-        return Err(SimError::BadStep { h });
-    }
-    let n = ((t_end - t0) / h).ceil().max(0.0) as u64;
-    let mut stats = Stats::default();
-    observe(t0, x);
-    let mut t = t0;
-    for k in 1..=n {
-        let t_next = if k == n { t_end } else { t0 + k as f64 * h };
-        let mut y = *x;
-        method.step(sys, t, &mut y, t_next - t);
-        stats.steps += 1;
-        check_finite(sys, t_next, &y)?;
-        *x = y;
-        t = t_next;
-        observe(t, x);
-    }
-    Ok(stats)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -452,52 +390,39 @@ mod tests {
         }
     }
 
-    #[test]
-    fn rk4_matches_exponential() {
+    fn fixed(h: f64, t_end: f64, last: &mut f64) -> Result<(f64, Stats), SimError> {
         let mut x = [1.0];
-        integrate_fixed(
-            &mut Rk4::new(),
+        let s = simulate(
+            &mut Rk4::with_step(h),
             &mut Decay,
             0.0,
             &mut x,
-            1.0,
-            0.01,
-            |_, _| {},
-        )
-        .unwrap();
-        assert!((x[0] - (-1.0f64).exp()).abs() < 1e-9);
+            t_end,
+            Output::EveryStep,
+            &[],
+            u64::MAX,
+            |t, _| *last = t,
+        )?;
+        Ok((x[0], s))
+    }
+
+    #[test]
+    fn rk4_matches_exponential() {
+        let (x, _) = fixed(0.01, 1.0, &mut 0.0).unwrap();
+        assert!((x - (-1.0f64).exp()).abs() < 1e-9);
     }
 
     #[test]
     fn last_step_lands_on_t_end() {
         let mut last = 0.0;
-        let mut x = [1.0];
-        let s = integrate_fixed(
-            &mut Rk4::new(),
-            &mut Decay,
-            0.0,
-            &mut x,
-            0.35,
-            0.1,
-            |t, _| last = t,
-        )
-        .unwrap();
+        let (_, s) = fixed(0.1, 0.35, &mut last).unwrap();
         assert_eq!(s.steps, 4);
         assert_eq!(last, 0.35);
     }
 
     #[test]
     fn bad_step_is_an_error() {
-        let mut x = [1.0];
-        let r = integrate_fixed(
-            &mut Rk4::new(),
-            &mut Decay,
-            0.0,
-            &mut x,
-            1.0,
-            0.0,
-            |_, _| {},
-        );
+        let r = fixed(0.0, 1.0, &mut 0.0);
         assert_eq!(r, Err(SimError::BadStep { h: 0.0 }));
     }
 }

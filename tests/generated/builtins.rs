@@ -187,32 +187,38 @@ pub fn rhs(
     let w79 = w62 + w78;
     let w80 = u[0] * u[1];
     let w81 = w79 + w80;
-    let w82 = x[0] > 0.0;
-    let w83 = x[1] < 0.0;
-    let w84 = w82 && w83;
-    let w85 = x[2] >= x[3];
-    let w86 = !w85;
-    let w87 = w84 || w86;
-    let w89 = if w87 {
+    let w82 = x[2] + 4.0;
+    let w83 = f64::cbrt(w82);
+    let w84 = x[3] + (-4.0);
+    let w85 = f64::cbrt(w84);
+    let w86 = w83 + w85;
+    let w87 = w81 + w86;
+    let w88 = x[0] > 0.0;
+    let w89 = x[1] < 0.0;
+    let w90 = w88 && w89;
+    let w91 = x[2] >= x[3];
+    let w92 = !w91;
+    let w93 = w90 || w92;
+    let w95 = if w93 {
         w46
     } else {
-        let w88 = x[0] == x[1];
-        if w88 { x[0] - x[1] } else { x[2] - x[3] }
+        let w94 = x[0] == x[1];
+        if w94 { x[0] - x[1] } else { x[2] - x[3] }
     };
-    let w90 = x[3] * 4.0;
-    let w91 = f64::abs(w90);
-    let w92 = w91 < 1.0;
-    let w93 = if w92 { w90 } else { f64::signum(w90) };
-    let w94 = w89 + w93;
-    let w95 = w25 * 9.0;
-    let w96 = w94 + w95;
-    let w97 = t * 0.1;
-    let w98 = 0.25 - w97;
-    let w99 = w96 + w98;
+    let w96 = x[3] * 4.0;
+    let w97 = f64::abs(w96);
+    let w98 = w97 < 1.0;
+    let w99 = if w98 { w96 } else { f64::signum(w96) };
+    let w100 = w95 + w99;
+    let w101 = w25 * 9.0;
+    let w102 = w100 + w101;
+    let w103 = t * 0.1;
+    let w104 = 0.25 - w103;
+    let w105 = w102 + w104;
     dx[0] = w24;
     dx[1] = w51;
-    dx[2] = w81;
-    dx[3] = w99;
+    dx[2] = w87;
+    dx[3] = w105;
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
 pub fn jacobian(
@@ -362,52 +368,64 @@ pub fn jacobian(
     let w123 = w118 + w122;
     let w124 = x[2] >= x[3];
     let w125 = if w124 { 1.0 } else { 0.0 };
-    let w126 = if w124 { 0.0 } else { 1.0 };
-    let w127 = f64::max(x[3], (-0.5));
-    let w128 = w127 <= 0.5;
-    let w130 = if w128 {
-        let w129 = x[3] >= (-0.5);
-        if w129 { 1.0 } else { 0.0 }
+    let w126 = x[2] + 4.0;
+    let w127 = f64::cbrt(w126);
+    let w128 = f64::powi(w127, 2);
+    let w129 = 3.0 * w128;
+    let w130 = 1.0 / w129;
+    let w131 = w125 + w130;
+    let w132 = if w124 { 0.0 } else { 1.0 };
+    let w133 = f64::max(x[3], (-0.5));
+    let w134 = w133 <= 0.5;
+    let w136 = if w134 {
+        let w135 = x[3] >= (-0.5);
+        if w135 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let w131 = w126 + w130;
-    let w132 = x[0] > 0.0;
-    let w133 = x[1] < 0.0;
-    let w134 = w132 && w133;
-    let w135 = !w124;
-    let w136 = w134 || w135;
-    let w138 = if w136 {
+    let w137 = w132 + w136;
+    let w138 = x[3] + (-4.0);
+    let w139 = f64::cbrt(w138);
+    let w140 = f64::powi(w139, 2);
+    let w141 = 3.0 * w140;
+    let w142 = 1.0 / w141;
+    let w143 = w137 + w142;
+    let w144 = x[0] > 0.0;
+    let w145 = x[1] < 0.0;
+    let w146 = w144 && w145;
+    let w147 = !w124;
+    let w148 = w146 || w147;
+    let w150 = if w148 {
         1.0
     } else {
-        let w137 = x[1] == x[0];
-        if w137 { 1.0 } else { 0.0 }
+        let w149 = x[1] == x[0];
+        if w149 { 1.0 } else { 0.0 }
     };
-    let w139 = x[0] * 18.0;
-    let w140 = w138 + w139;
-    let w142 = if w136 {
+    let w151 = x[0] * 18.0;
+    let w152 = w150 + w151;
+    let w154 = if w148 {
         1.0
     } else {
-        let w141 = x[1] == x[0];
-        if w141 { (-1.0) } else { 0.0 }
+        let w153 = x[1] == x[0];
+        if w153 { (-1.0) } else { 0.0 }
     };
-    let w144 = if w136 {
+    let w156 = if w148 {
         0.0
     } else {
-        let w143 = x[1] == x[0];
-        if w143 { 0.0 } else { 1.0 }
+        let w155 = x[1] == x[0];
+        if w155 { 0.0 } else { 1.0 }
     };
-    let w146 = if w136 {
+    let w158 = if w148 {
         0.0
     } else {
-        let w145 = x[1] == x[0];
-        if w145 { 0.0 } else { (-1.0) }
+        let w157 = x[1] == x[0];
+        if w157 { 0.0 } else { (-1.0) }
     };
-    let w147 = x[3] * 4.0;
-    let w148 = f64::abs(w147);
-    let w149 = w148 < 1.0;
-    let w150 = if w149 { 4.0 } else { 0.0 };
-    let w151 = w146 + w150;
+    let w159 = x[3] * 4.0;
+    let w160 = f64::abs(w159);
+    let w161 = w160 < 1.0;
+    let w162 = if w161 { 4.0 } else { 0.0 };
+    let w163 = w158 + w162;
     jac[0][0] = w12;
     jac[0][1] = w24;
     jac[0][2] = w32;
@@ -418,12 +436,12 @@ pub fn jacobian(
     jac[1][3] = w89;
     jac[2][0] = w111;
     jac[2][1] = w123;
-    jac[2][2] = w125;
-    jac[2][3] = w131;
-    jac[3][0] = w140;
-    jac[3][1] = w142;
-    jac[3][2] = w144;
-    jac[3][3] = w151;
+    jac[2][2] = w131;
+    jac[2][3] = w143;
+    jac[3][0] = w152;
+    jac[3][1] = w154;
+    jac[3][2] = w156;
+    jac[3][3] = w163;
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -572,52 +590,64 @@ pub fn jacobian_sparse(
     let w123 = w118 + w122;
     let w124 = x[2] >= x[3];
     let w125 = if w124 { 1.0 } else { 0.0 };
-    let w126 = if w124 { 0.0 } else { 1.0 };
-    let w127 = f64::max(x[3], (-0.5));
-    let w128 = w127 <= 0.5;
-    let w130 = if w128 {
-        let w129 = x[3] >= (-0.5);
-        if w129 { 1.0 } else { 0.0 }
+    let w126 = x[2] + 4.0;
+    let w127 = f64::cbrt(w126);
+    let w128 = f64::powi(w127, 2);
+    let w129 = 3.0 * w128;
+    let w130 = 1.0 / w129;
+    let w131 = w125 + w130;
+    let w132 = if w124 { 0.0 } else { 1.0 };
+    let w133 = f64::max(x[3], (-0.5));
+    let w134 = w133 <= 0.5;
+    let w136 = if w134 {
+        let w135 = x[3] >= (-0.5);
+        if w135 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let w131 = w126 + w130;
-    let w132 = x[0] > 0.0;
-    let w133 = x[1] < 0.0;
-    let w134 = w132 && w133;
-    let w135 = !w124;
-    let w136 = w134 || w135;
-    let w138 = if w136 {
+    let w137 = w132 + w136;
+    let w138 = x[3] + (-4.0);
+    let w139 = f64::cbrt(w138);
+    let w140 = f64::powi(w139, 2);
+    let w141 = 3.0 * w140;
+    let w142 = 1.0 / w141;
+    let w143 = w137 + w142;
+    let w144 = x[0] > 0.0;
+    let w145 = x[1] < 0.0;
+    let w146 = w144 && w145;
+    let w147 = !w124;
+    let w148 = w146 || w147;
+    let w150 = if w148 {
         1.0
     } else {
-        let w137 = x[1] == x[0];
-        if w137 { 1.0 } else { 0.0 }
+        let w149 = x[1] == x[0];
+        if w149 { 1.0 } else { 0.0 }
     };
-    let w139 = x[0] * 18.0;
-    let w140 = w138 + w139;
-    let w142 = if w136 {
+    let w151 = x[0] * 18.0;
+    let w152 = w150 + w151;
+    let w154 = if w148 {
         1.0
     } else {
-        let w141 = x[1] == x[0];
-        if w141 { (-1.0) } else { 0.0 }
+        let w153 = x[1] == x[0];
+        if w153 { (-1.0) } else { 0.0 }
     };
-    let w144 = if w136 {
+    let w156 = if w148 {
         0.0
     } else {
-        let w143 = x[1] == x[0];
-        if w143 { 0.0 } else { 1.0 }
+        let w155 = x[1] == x[0];
+        if w155 { 0.0 } else { 1.0 }
     };
-    let w146 = if w136 {
+    let w158 = if w148 {
         0.0
     } else {
-        let w145 = x[1] == x[0];
-        if w145 { 0.0 } else { (-1.0) }
+        let w157 = x[1] == x[0];
+        if w157 { 0.0 } else { (-1.0) }
     };
-    let w147 = x[3] * 4.0;
-    let w148 = f64::abs(w147);
-    let w149 = w148 < 1.0;
-    let w150 = if w149 { 4.0 } else { 0.0 };
-    let w151 = w146 + w150;
+    let w159 = x[3] * 4.0;
+    let w160 = f64::abs(w159);
+    let w161 = w160 < 1.0;
+    let w162 = if w161 { 4.0 } else { 0.0 };
+    let w163 = w158 + w162;
     vals[0] = w12;
     vals[1] = w24;
     vals[2] = w32;
@@ -628,12 +658,12 @@ pub fn jacobian_sparse(
     vals[7] = w89;
     vals[8] = w111;
     vals[9] = w123;
-    vals[10] = w125;
-    vals[11] = w131;
-    vals[12] = w140;
-    vals[13] = w142;
-    vals[14] = w144;
-    vals[15] = w151;
+    vals[10] = w131;
+    vals[11] = w143;
+    vals[12] = w152;
+    vals[13] = w154;
+    vals[14] = w156;
+    vals[15] = w163;
 }
 /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
 pub fn input_jacobian(
@@ -766,206 +796,220 @@ pub fn rhs_and_jacobian(
     let w76 = f64::max(x[0], p.b);
     let w77 = f64::min(w76, p.a);
     let w78 = w75 + w77;
-    let w79 = u[0] * u[1];
-    let w80 = w78 + w79;
-    let w81 = w62 + w80;
-    let w82 = x[0] > 0.0;
-    let w83 = x[1] < 0.0;
-    let w84 = w82 && w83;
-    let w85 = x[2] >= x[3];
-    let w86 = !w85;
-    let w87 = w84 || w86;
-    let w89 = if w87 {
+    let w79 = w62 + w78;
+    let w80 = u[0] * u[1];
+    let w81 = x[2] + 4.0;
+    let w82 = f64::cbrt(w81);
+    let w83 = x[3] + (-4.0);
+    let w84 = f64::cbrt(w83);
+    let w85 = w82 + w84;
+    let w86 = w80 + w85;
+    let w87 = w79 + w86;
+    let w88 = x[0] > 0.0;
+    let w89 = x[1] < 0.0;
+    let w90 = w88 && w89;
+    let w91 = x[2] >= x[3];
+    let w92 = !w91;
+    let w93 = w90 || w92;
+    let w95 = if w93 {
         w46
     } else {
-        let w88 = x[0] == x[1];
-        if w88 { x[0] - x[1] } else { x[2] - x[3] }
+        let w94 = x[0] == x[1];
+        if w94 { x[0] - x[1] } else { x[2] - x[3] }
     };
-    let w90 = x[3] * 4.0;
-    let w91 = f64::abs(w90);
-    let w92 = w91 < 1.0;
-    let w93 = if w92 { w90 } else { f64::signum(w90) };
-    let w94 = w89 + w93;
-    let w95 = x[0] * 3.0;
-    let w96 = f64::powi(w95, 2);
-    let w97 = w94 + w96;
-    let w98 = t * 0.1;
-    let w99 = w97 - w98;
-    let w100 = w99 + 0.25;
-    let w101 = f64::cos(x[0]);
-    let w102 = w1 * w101;
-    let w103 = f64::powi(w9, 2);
-    let w104 = 1.0 - w103;
-    let w105 = 0.9 * w104;
-    let w106 = f64::powi(w10, 2);
-    let w107 = 1.0 - w106;
-    let w108 = f64::sqrt(w107);
-    let w109 = w105 / w108;
-    let w110 = w102 - w109;
-    let w111 = (-0.3141592653589793) + w110;
-    let w112 = 1.0 / w27;
-    let w113 = f64::sin(x[1]);
-    let w114 = w0 * w113;
-    let w115 = w112 - w114;
-    let w116 = f64::powi(w19, 2);
-    let w117 = 1.0 - w116;
-    let w118 = u[0] * w117;
-    let w119 = w115 + w118;
-    let w120 = f64::powi(w4, 2);
-    let w121 = 1.0 + w120;
-    let w122 = f64::cosh(w3);
-    let w123 = u[0] * w122;
-    let w124 = w121 + w123;
-    let w125 = 0.5 * w124;
-    let w126 = f64::powi(w6, 2);
-    let w127 = 1.0 - w126;
-    let w128 = f64::sqrt(w127);
-    let w129 = w127 / w128;
-    let w130 = f64::sinh(w16);
-    let w131 = 0.3 * w130;
-    let w132 = u[0] * w131;
-    let w133 = w129 + w132;
-    let w134 = x[0] + x[0];
-    let w135 = 1.0 / w28;
-    let w136 = w28 * 2.302585092994046;
-    let w137 = 1.0 / w136;
-    let w138 = w135 + w137;
-    let w139 = w32 / w32;
-    let w140 = w138 + w139;
-    let w141 = w134 * w140;
-    let w142 = w141 - w134;
-    let w143 = f64::powi(w37, 2);
-    let w144 = w25 + w143;
-    let w145 = 1.0 / w144;
-    let w146 = w37 * w145;
-    let w147 = x[0] / w40;
-    let w148 = x[1] * w134;
-    let w149 = f64::powi(w28, 2);
-    let w150 = w26 + w149;
-    let w151 = w148 / w150;
-    let w152 = w147 - w151;
-    let w153 = w146 + w152;
-    let w154 = w142 + w153;
-    let w155 = (-0.5) + w154;
-    let w156 = x[1] + x[1];
-    let w157 = w140 * w156;
-    let w158 = w157 - w156;
-    let w159 = x[1] * w156;
-    let w160 = w28 - w159;
-    let w161 = w160 / w150;
-    let w162 = w158 + w161;
-    let w163 = (-0.5) + w162;
-    let w164 = 1.0 / w42;
-    let w165 = x[2] * w164;
-    let w168 = if w49 {
-        let w166 = f64::sqrt(x[2]);
-        let w167 = w166 * 2.0;
-        1.0 / w167
+    let w96 = x[3] * 4.0;
+    let w97 = f64::abs(w96);
+    let w98 = w97 < 1.0;
+    let w99 = if w98 { w96 } else { f64::signum(w96) };
+    let w100 = w95 + w99;
+    let w101 = x[0] * 3.0;
+    let w102 = f64::powi(w101, 2);
+    let w103 = w100 + w102;
+    let w104 = t * 0.1;
+    let w105 = w103 - w104;
+    let w106 = w105 + 0.25;
+    let w107 = f64::cos(x[0]);
+    let w108 = w1 * w107;
+    let w109 = f64::powi(w9, 2);
+    let w110 = 1.0 - w109;
+    let w111 = 0.9 * w110;
+    let w112 = f64::powi(w10, 2);
+    let w113 = 1.0 - w112;
+    let w114 = f64::sqrt(w113);
+    let w115 = w111 / w114;
+    let w116 = w108 - w115;
+    let w117 = (-0.3141592653589793) + w116;
+    let w118 = 1.0 / w27;
+    let w119 = f64::sin(x[1]);
+    let w120 = w0 * w119;
+    let w121 = w118 - w120;
+    let w122 = f64::powi(w19, 2);
+    let w123 = 1.0 - w122;
+    let w124 = u[0] * w123;
+    let w125 = w121 + w124;
+    let w126 = f64::powi(w4, 2);
+    let w127 = 1.0 + w126;
+    let w128 = f64::cosh(w3);
+    let w129 = u[0] * w128;
+    let w130 = w127 + w129;
+    let w131 = 0.5 * w130;
+    let w132 = f64::powi(w6, 2);
+    let w133 = 1.0 - w132;
+    let w134 = f64::sqrt(w133);
+    let w135 = w133 / w134;
+    let w136 = f64::sinh(w16);
+    let w137 = 0.3 * w136;
+    let w138 = u[0] * w137;
+    let w139 = w135 + w138;
+    let w140 = x[0] + x[0];
+    let w141 = 1.0 / w28;
+    let w142 = w28 * 2.302585092994046;
+    let w143 = 1.0 / w142;
+    let w144 = w141 + w143;
+    let w145 = w32 / w32;
+    let w146 = w144 + w145;
+    let w147 = w140 * w146;
+    let w148 = w147 - w140;
+    let w149 = f64::powi(w37, 2);
+    let w150 = w25 + w149;
+    let w151 = 1.0 / w150;
+    let w152 = w37 * w151;
+    let w153 = x[0] / w40;
+    let w154 = x[1] * w140;
+    let w155 = f64::powi(w28, 2);
+    let w156 = w26 + w155;
+    let w157 = w154 / w156;
+    let w158 = w153 - w157;
+    let w159 = w152 + w158;
+    let w160 = w148 + w159;
+    let w161 = (-0.5) + w160;
+    let w162 = x[1] + x[1];
+    let w163 = w146 * w162;
+    let w164 = w163 - w162;
+    let w165 = x[1] * w162;
+    let w166 = w28 - w165;
+    let w167 = w166 / w156;
+    let w168 = w164 + w167;
+    let w169 = (-0.5) + w168;
+    let w170 = 1.0 / w42;
+    let w171 = x[2] * w170;
+    let w174 = if w49 {
+        let w172 = f64::sqrt(x[2]);
+        let w173 = w172 * 2.0;
+        1.0 / w173
     } else {
         0.0
     };
-    let w169 = w165 + w168;
-    let w170 = w41 * w164;
-    let w171 = x[0] * w145;
-    let w172 = w170 - w171;
-    let w173 = p.a + (-1.0);
-    let w174 = f64::powf(w28, w173);
-    let w175 = p.a * w174;
-    let w176 = p.b + (-1.0);
-    let w177 = f64::powf(w28, w176);
-    let w178 = p.b * w177;
-    let w179 = w175 + w178;
-    let w180 = w134 * w179;
-    let w181 = x[0] * w95;
-    let w182 = w180 + w181;
-    let w183 = 0.01 * w182;
-    let w184 = x[0] >= 0.0;
-    let w185 = if w184 { 1.0 } else { (-1.0) };
-    let w186 = x[0] <= x[1];
-    let w187 = if w186 { 1.0 } else { 0.0 };
-    let w188 = w185 + w187;
-    let w189 = w76 <= p.a;
-    let w191 = if w189 {
-        let w190 = x[0] >= p.b;
-        if w190 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let w192 = w188 + w191;
-    let w193 = w183 + w192;
-    let w194 = w156 * w179;
-    let w195 = w56 <= 10.0;
+    let w175 = w171 + w174;
+    let w176 = w41 * w170;
+    let w177 = x[0] * w151;
+    let w178 = w176 - w177;
+    let w179 = p.a + (-1.0);
+    let w180 = f64::powf(w28, w179);
+    let w181 = p.a * w180;
+    let w182 = p.b + (-1.0);
+    let w183 = f64::powf(w28, w182);
+    let w184 = p.b * w183;
+    let w185 = w181 + w184;
+    let w186 = w140 * w185;
+    let w187 = x[0] * w101;
+    let w188 = w186 + w187;
+    let w189 = 0.01 * w188;
+    let w190 = x[0] >= 0.0;
+    let w191 = if w190 { 1.0 } else { (-1.0) };
+    let w192 = x[0] <= x[1];
+    let w193 = if w192 { 1.0 } else { 0.0 };
+    let w194 = w191 + w193;
+    let w195 = w76 <= p.a;
     let w197 = if w195 {
-        let w196 = f64::powi(x[1], -3);
-        (-2.0) * w196
+        let w196 = x[0] >= p.b;
+        if w196 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
     let w198 = w194 + w197;
-    let w199 = 0.01 * w198;
-    let w200 = x[1] >= 0.0;
-    let w201 = if w200 { 1.0 } else { (-1.0) };
-    let w202 = if w186 { 0.0 } else { 1.0 };
-    let w203 = w201 + w202;
-    let w204 = w199 + w203;
-    let w205 = if w85 { 1.0 } else { 0.0 };
-    let w206 = if w85 { 0.0 } else { 1.0 };
-    let w207 = w73 <= 0.5;
-    let w209 = if w207 {
-        let w208 = x[3] >= (-0.5);
-        if w208 { 1.0 } else { 0.0 }
+    let w199 = w189 + w198;
+    let w200 = w162 * w185;
+    let w201 = w56 <= 10.0;
+    let w203 = if w201 {
+        let w202 = f64::powi(x[1], -3);
+        (-2.0) * w202
     } else {
         0.0
     };
-    let w210 = w206 + w209;
-    let w212 = if w87 {
+    let w204 = w200 + w203;
+    let w205 = 0.01 * w204;
+    let w206 = x[1] >= 0.0;
+    let w207 = if w206 { 1.0 } else { (-1.0) };
+    let w208 = if w192 { 0.0 } else { 1.0 };
+    let w209 = w207 + w208;
+    let w210 = w205 + w209;
+    let w211 = if w91 { 1.0 } else { 0.0 };
+    let w212 = f64::powi(w82, 2);
+    let w213 = 3.0 * w212;
+    let w214 = 1.0 / w213;
+    let w215 = w211 + w214;
+    let w216 = if w91 { 0.0 } else { 1.0 };
+    let w217 = w73 <= 0.5;
+    let w219 = if w217 {
+        let w218 = x[3] >= (-0.5);
+        if w218 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let w220 = w216 + w219;
+    let w221 = f64::powi(w84, 2);
+    let w222 = 3.0 * w221;
+    let w223 = 1.0 / w222;
+    let w224 = w220 + w223;
+    let w226 = if w93 {
         1.0
     } else {
-        let w211 = x[0] == x[1];
-        if w211 { 1.0 } else { 0.0 }
+        let w225 = x[0] == x[1];
+        if w225 { 1.0 } else { 0.0 }
     };
-    let w213 = x[0] * 18.0;
-    let w214 = w212 + w213;
-    let w216 = if w87 {
+    let w227 = x[0] * 18.0;
+    let w228 = w226 + w227;
+    let w230 = if w93 {
         1.0
     } else {
-        let w215 = x[0] == x[1];
-        if w215 { (-1.0) } else { 0.0 }
+        let w229 = x[0] == x[1];
+        if w229 { (-1.0) } else { 0.0 }
     };
-    let w218 = if w87 {
+    let w232 = if w93 {
         0.0
     } else {
-        let w217 = x[0] == x[1];
-        if w217 { 0.0 } else { 1.0 }
+        let w231 = x[0] == x[1];
+        if w231 { 0.0 } else { 1.0 }
     };
-    let w220 = if w87 {
+    let w234 = if w93 {
         0.0
     } else {
-        let w219 = x[0] == x[1];
-        if w219 { 0.0 } else { (-1.0) }
+        let w233 = x[0] == x[1];
+        if w233 { 0.0 } else { (-1.0) }
     };
-    let w221 = if w92 { 4.0 } else { 0.0 };
-    let w222 = w220 + w221;
+    let w235 = if w98 { 4.0 } else { 0.0 };
+    let w236 = w234 + w235;
     dx[0] = w24;
     dx[1] = w51;
-    dx[2] = w81;
-    dx[3] = w100;
-    jac[0][0] = w111;
-    jac[0][1] = w119;
-    jac[0][2] = w125;
-    jac[0][3] = w133;
-    jac[1][0] = w155;
-    jac[1][1] = w163;
-    jac[1][2] = w169;
-    jac[1][3] = w172;
-    jac[2][0] = w193;
-    jac[2][1] = w204;
-    jac[2][2] = w205;
-    jac[2][3] = w210;
-    jac[3][0] = w214;
-    jac[3][1] = w216;
-    jac[3][2] = w218;
-    jac[3][3] = w222;
+    dx[2] = w87;
+    dx[3] = w106;
+    jac[0][0] = w117;
+    jac[0][1] = w125;
+    jac[0][2] = w131;
+    jac[0][3] = w139;
+    jac[1][0] = w161;
+    jac[1][1] = w169;
+    jac[1][2] = w175;
+    jac[1][3] = w178;
+    jac[2][0] = w199;
+    jac[2][1] = w210;
+    jac[2][2] = w215;
+    jac[2][3] = w224;
+    jac[3][0] = w228;
+    jac[3][1] = w230;
+    jac[3][2] = w232;
+    jac[3][3] = w236;
 }
 /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
 pub fn rhs_and_jacobian_sparse(
@@ -1055,204 +1099,218 @@ pub fn rhs_and_jacobian_sparse(
     let w76 = f64::max(x[0], p.b);
     let w77 = f64::min(w76, p.a);
     let w78 = w75 + w77;
-    let w79 = u[0] * u[1];
-    let w80 = w78 + w79;
-    let w81 = w62 + w80;
-    let w82 = x[0] > 0.0;
-    let w83 = x[1] < 0.0;
-    let w84 = w82 && w83;
-    let w85 = x[2] >= x[3];
-    let w86 = !w85;
-    let w87 = w84 || w86;
-    let w89 = if w87 {
+    let w79 = w62 + w78;
+    let w80 = u[0] * u[1];
+    let w81 = x[2] + 4.0;
+    let w82 = f64::cbrt(w81);
+    let w83 = x[3] + (-4.0);
+    let w84 = f64::cbrt(w83);
+    let w85 = w82 + w84;
+    let w86 = w80 + w85;
+    let w87 = w79 + w86;
+    let w88 = x[0] > 0.0;
+    let w89 = x[1] < 0.0;
+    let w90 = w88 && w89;
+    let w91 = x[2] >= x[3];
+    let w92 = !w91;
+    let w93 = w90 || w92;
+    let w95 = if w93 {
         w46
     } else {
-        let w88 = x[0] == x[1];
-        if w88 { x[0] - x[1] } else { x[2] - x[3] }
+        let w94 = x[0] == x[1];
+        if w94 { x[0] - x[1] } else { x[2] - x[3] }
     };
-    let w90 = x[3] * 4.0;
-    let w91 = f64::abs(w90);
-    let w92 = w91 < 1.0;
-    let w93 = if w92 { w90 } else { f64::signum(w90) };
-    let w94 = w89 + w93;
-    let w95 = x[0] * 3.0;
-    let w96 = f64::powi(w95, 2);
-    let w97 = w94 + w96;
-    let w98 = t * 0.1;
-    let w99 = w97 - w98;
-    let w100 = w99 + 0.25;
-    let w101 = f64::cos(x[0]);
-    let w102 = w1 * w101;
-    let w103 = f64::powi(w9, 2);
-    let w104 = 1.0 - w103;
-    let w105 = 0.9 * w104;
-    let w106 = f64::powi(w10, 2);
-    let w107 = 1.0 - w106;
-    let w108 = f64::sqrt(w107);
-    let w109 = w105 / w108;
-    let w110 = w102 - w109;
-    let w111 = (-0.3141592653589793) + w110;
-    let w112 = 1.0 / w27;
-    let w113 = f64::sin(x[1]);
-    let w114 = w0 * w113;
-    let w115 = w112 - w114;
-    let w116 = f64::powi(w19, 2);
-    let w117 = 1.0 - w116;
-    let w118 = u[0] * w117;
-    let w119 = w115 + w118;
-    let w120 = f64::powi(w4, 2);
-    let w121 = 1.0 + w120;
-    let w122 = f64::cosh(w3);
-    let w123 = u[0] * w122;
-    let w124 = w121 + w123;
-    let w125 = 0.5 * w124;
-    let w126 = f64::powi(w6, 2);
-    let w127 = 1.0 - w126;
-    let w128 = f64::sqrt(w127);
-    let w129 = w127 / w128;
-    let w130 = f64::sinh(w16);
-    let w131 = 0.3 * w130;
-    let w132 = u[0] * w131;
-    let w133 = w129 + w132;
-    let w134 = x[0] + x[0];
-    let w135 = 1.0 / w28;
-    let w136 = w28 * 2.302585092994046;
-    let w137 = 1.0 / w136;
-    let w138 = w135 + w137;
-    let w139 = w32 / w32;
-    let w140 = w138 + w139;
-    let w141 = w134 * w140;
-    let w142 = w141 - w134;
-    let w143 = f64::powi(w37, 2);
-    let w144 = w25 + w143;
-    let w145 = 1.0 / w144;
-    let w146 = w37 * w145;
-    let w147 = x[0] / w40;
-    let w148 = x[1] * w134;
-    let w149 = f64::powi(w28, 2);
-    let w150 = w26 + w149;
-    let w151 = w148 / w150;
-    let w152 = w147 - w151;
-    let w153 = w146 + w152;
-    let w154 = w142 + w153;
-    let w155 = (-0.5) + w154;
-    let w156 = x[1] + x[1];
-    let w157 = w140 * w156;
-    let w158 = w157 - w156;
-    let w159 = x[1] * w156;
-    let w160 = w28 - w159;
-    let w161 = w160 / w150;
-    let w162 = w158 + w161;
-    let w163 = (-0.5) + w162;
-    let w164 = 1.0 / w42;
-    let w165 = x[2] * w164;
-    let w168 = if w49 {
-        let w166 = f64::sqrt(x[2]);
-        let w167 = w166 * 2.0;
-        1.0 / w167
+    let w96 = x[3] * 4.0;
+    let w97 = f64::abs(w96);
+    let w98 = w97 < 1.0;
+    let w99 = if w98 { w96 } else { f64::signum(w96) };
+    let w100 = w95 + w99;
+    let w101 = x[0] * 3.0;
+    let w102 = f64::powi(w101, 2);
+    let w103 = w100 + w102;
+    let w104 = t * 0.1;
+    let w105 = w103 - w104;
+    let w106 = w105 + 0.25;
+    let w107 = f64::cos(x[0]);
+    let w108 = w1 * w107;
+    let w109 = f64::powi(w9, 2);
+    let w110 = 1.0 - w109;
+    let w111 = 0.9 * w110;
+    let w112 = f64::powi(w10, 2);
+    let w113 = 1.0 - w112;
+    let w114 = f64::sqrt(w113);
+    let w115 = w111 / w114;
+    let w116 = w108 - w115;
+    let w117 = (-0.3141592653589793) + w116;
+    let w118 = 1.0 / w27;
+    let w119 = f64::sin(x[1]);
+    let w120 = w0 * w119;
+    let w121 = w118 - w120;
+    let w122 = f64::powi(w19, 2);
+    let w123 = 1.0 - w122;
+    let w124 = u[0] * w123;
+    let w125 = w121 + w124;
+    let w126 = f64::powi(w4, 2);
+    let w127 = 1.0 + w126;
+    let w128 = f64::cosh(w3);
+    let w129 = u[0] * w128;
+    let w130 = w127 + w129;
+    let w131 = 0.5 * w130;
+    let w132 = f64::powi(w6, 2);
+    let w133 = 1.0 - w132;
+    let w134 = f64::sqrt(w133);
+    let w135 = w133 / w134;
+    let w136 = f64::sinh(w16);
+    let w137 = 0.3 * w136;
+    let w138 = u[0] * w137;
+    let w139 = w135 + w138;
+    let w140 = x[0] + x[0];
+    let w141 = 1.0 / w28;
+    let w142 = w28 * 2.302585092994046;
+    let w143 = 1.0 / w142;
+    let w144 = w141 + w143;
+    let w145 = w32 / w32;
+    let w146 = w144 + w145;
+    let w147 = w140 * w146;
+    let w148 = w147 - w140;
+    let w149 = f64::powi(w37, 2);
+    let w150 = w25 + w149;
+    let w151 = 1.0 / w150;
+    let w152 = w37 * w151;
+    let w153 = x[0] / w40;
+    let w154 = x[1] * w140;
+    let w155 = f64::powi(w28, 2);
+    let w156 = w26 + w155;
+    let w157 = w154 / w156;
+    let w158 = w153 - w157;
+    let w159 = w152 + w158;
+    let w160 = w148 + w159;
+    let w161 = (-0.5) + w160;
+    let w162 = x[1] + x[1];
+    let w163 = w146 * w162;
+    let w164 = w163 - w162;
+    let w165 = x[1] * w162;
+    let w166 = w28 - w165;
+    let w167 = w166 / w156;
+    let w168 = w164 + w167;
+    let w169 = (-0.5) + w168;
+    let w170 = 1.0 / w42;
+    let w171 = x[2] * w170;
+    let w174 = if w49 {
+        let w172 = f64::sqrt(x[2]);
+        let w173 = w172 * 2.0;
+        1.0 / w173
     } else {
         0.0
     };
-    let w169 = w165 + w168;
-    let w170 = w41 * w164;
-    let w171 = x[0] * w145;
-    let w172 = w170 - w171;
-    let w173 = p.a + (-1.0);
-    let w174 = f64::powf(w28, w173);
-    let w175 = p.a * w174;
-    let w176 = p.b + (-1.0);
-    let w177 = f64::powf(w28, w176);
-    let w178 = p.b * w177;
-    let w179 = w175 + w178;
-    let w180 = w134 * w179;
-    let w181 = x[0] * w95;
-    let w182 = w180 + w181;
-    let w183 = 0.01 * w182;
-    let w184 = x[0] >= 0.0;
-    let w185 = if w184 { 1.0 } else { (-1.0) };
-    let w186 = x[0] <= x[1];
-    let w187 = if w186 { 1.0 } else { 0.0 };
-    let w188 = w185 + w187;
-    let w189 = w76 <= p.a;
-    let w191 = if w189 {
-        let w190 = x[0] >= p.b;
-        if w190 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let w192 = w188 + w191;
-    let w193 = w183 + w192;
-    let w194 = w156 * w179;
-    let w195 = w56 <= 10.0;
+    let w175 = w171 + w174;
+    let w176 = w41 * w170;
+    let w177 = x[0] * w151;
+    let w178 = w176 - w177;
+    let w179 = p.a + (-1.0);
+    let w180 = f64::powf(w28, w179);
+    let w181 = p.a * w180;
+    let w182 = p.b + (-1.0);
+    let w183 = f64::powf(w28, w182);
+    let w184 = p.b * w183;
+    let w185 = w181 + w184;
+    let w186 = w140 * w185;
+    let w187 = x[0] * w101;
+    let w188 = w186 + w187;
+    let w189 = 0.01 * w188;
+    let w190 = x[0] >= 0.0;
+    let w191 = if w190 { 1.0 } else { (-1.0) };
+    let w192 = x[0] <= x[1];
+    let w193 = if w192 { 1.0 } else { 0.0 };
+    let w194 = w191 + w193;
+    let w195 = w76 <= p.a;
     let w197 = if w195 {
-        let w196 = f64::powi(x[1], -3);
-        (-2.0) * w196
+        let w196 = x[0] >= p.b;
+        if w196 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
     let w198 = w194 + w197;
-    let w199 = 0.01 * w198;
-    let w200 = x[1] >= 0.0;
-    let w201 = if w200 { 1.0 } else { (-1.0) };
-    let w202 = if w186 { 0.0 } else { 1.0 };
-    let w203 = w201 + w202;
-    let w204 = w199 + w203;
-    let w205 = if w85 { 1.0 } else { 0.0 };
-    let w206 = if w85 { 0.0 } else { 1.0 };
-    let w207 = w73 <= 0.5;
-    let w209 = if w207 {
-        let w208 = x[3] >= (-0.5);
-        if w208 { 1.0 } else { 0.0 }
+    let w199 = w189 + w198;
+    let w200 = w162 * w185;
+    let w201 = w56 <= 10.0;
+    let w203 = if w201 {
+        let w202 = f64::powi(x[1], -3);
+        (-2.0) * w202
     } else {
         0.0
     };
-    let w210 = w206 + w209;
-    let w212 = if w87 {
+    let w204 = w200 + w203;
+    let w205 = 0.01 * w204;
+    let w206 = x[1] >= 0.0;
+    let w207 = if w206 { 1.0 } else { (-1.0) };
+    let w208 = if w192 { 0.0 } else { 1.0 };
+    let w209 = w207 + w208;
+    let w210 = w205 + w209;
+    let w211 = if w91 { 1.0 } else { 0.0 };
+    let w212 = f64::powi(w82, 2);
+    let w213 = 3.0 * w212;
+    let w214 = 1.0 / w213;
+    let w215 = w211 + w214;
+    let w216 = if w91 { 0.0 } else { 1.0 };
+    let w217 = w73 <= 0.5;
+    let w219 = if w217 {
+        let w218 = x[3] >= (-0.5);
+        if w218 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let w220 = w216 + w219;
+    let w221 = f64::powi(w84, 2);
+    let w222 = 3.0 * w221;
+    let w223 = 1.0 / w222;
+    let w224 = w220 + w223;
+    let w226 = if w93 {
         1.0
     } else {
-        let w211 = x[0] == x[1];
-        if w211 { 1.0 } else { 0.0 }
+        let w225 = x[0] == x[1];
+        if w225 { 1.0 } else { 0.0 }
     };
-    let w213 = x[0] * 18.0;
-    let w214 = w212 + w213;
-    let w216 = if w87 {
+    let w227 = x[0] * 18.0;
+    let w228 = w226 + w227;
+    let w230 = if w93 {
         1.0
     } else {
-        let w215 = x[0] == x[1];
-        if w215 { (-1.0) } else { 0.0 }
+        let w229 = x[0] == x[1];
+        if w229 { (-1.0) } else { 0.0 }
     };
-    let w218 = if w87 {
+    let w232 = if w93 {
         0.0
     } else {
-        let w217 = x[0] == x[1];
-        if w217 { 0.0 } else { 1.0 }
+        let w231 = x[0] == x[1];
+        if w231 { 0.0 } else { 1.0 }
     };
-    let w220 = if w87 {
+    let w234 = if w93 {
         0.0
     } else {
-        let w219 = x[0] == x[1];
-        if w219 { 0.0 } else { (-1.0) }
+        let w233 = x[0] == x[1];
+        if w233 { 0.0 } else { (-1.0) }
     };
-    let w221 = if w92 { 4.0 } else { 0.0 };
-    let w222 = w220 + w221;
+    let w235 = if w98 { 4.0 } else { 0.0 };
+    let w236 = w234 + w235;
     dx[0] = w24;
     dx[1] = w51;
-    dx[2] = w81;
-    dx[3] = w100;
-    vals[0] = w111;
-    vals[1] = w119;
-    vals[2] = w125;
-    vals[3] = w133;
-    vals[4] = w155;
-    vals[5] = w163;
-    vals[6] = w169;
-    vals[7] = w172;
-    vals[8] = w193;
-    vals[9] = w204;
-    vals[10] = w205;
-    vals[11] = w210;
-    vals[12] = w214;
-    vals[13] = w216;
-    vals[14] = w218;
-    vals[15] = w222;
+    dx[2] = w87;
+    dx[3] = w106;
+    vals[0] = w117;
+    vals[1] = w125;
+    vals[2] = w131;
+    vals[3] = w139;
+    vals[4] = w161;
+    vals[5] = w169;
+    vals[6] = w175;
+    vals[7] = w178;
+    vals[8] = w199;
+    vals[9] = w210;
+    vals[10] = w215;
+    vals[11] = w224;
+    vals[12] = w228;
+    vals[13] = w230;
+    vals[14] = w232;
+    vals[15] = w236;
 }
