@@ -99,7 +99,7 @@ enum Cmd {
         #[arg(default_value = symdyn::scenario::DEFAULT)]
         scenario: String,
         /// Tyre model of the car.
-        #[arg(long, value_enum)]
+        #[arg(long, value_parser = parse_variant)]
         variant: Option<Variant>,
         /// euler, rk4, dopri5, backward-euler, sdirk2, rosenbrock, radau5.
         #[arg(long, value_parser = parse_method)]
@@ -144,7 +144,7 @@ enum Cmd {
     /// change.
     CompareArc {
         /// Tyre model of the car.
-        #[arg(long, value_enum)]
+        #[arg(long, value_parser = parse_variant)]
         variant: Option<Variant>,
         /// Output directory.
         #[arg(long, default_value = "out")]
@@ -158,7 +158,7 @@ enum Cmd {
         #[arg(long)]
         param: symdyn::jobs::Sweep,
         /// Tyre model of the car.
-        #[arg(long, value_enum)]
+        #[arg(long, value_parser = parse_variant)]
         variant: Option<Variant>,
         /// Other overrides KEY=VALUE.
         #[arg(long = "set", value_parser = parse_set)]
@@ -342,9 +342,15 @@ fn main() -> ExitCode {
 }
 
 /// Parses `KEY=VALUE` (the value stays text: scenario keys take strings too).
+/// The clap adapter of [`Variant`].
+fn parse_variant(s: &str) -> Result<Variant, String> {
+    s.parse()
+}
+
 /// The clap adapter of [`Method`].
 fn parse_method(s: &str) -> Result<Method, String> {
-    s.parse().map_err(|e: symdyn::runtime::UnknownMethod| e.to_string())
+    s.parse()
+        .map_err(|e: symdyn::runtime::UnknownMethod| e.to_string())
 }
 
 fn parse_set(s: &str) -> Result<(String, String), String> {
@@ -508,7 +514,7 @@ fn gen(
             .into_iter()
             .zip(folded)
             .zip(parsed)
-            .map(|(((name, e), (_, f)), (_, p))| (name, p, f, e))
+            .map(|(((func, e), (_, f)), (_, p))| (func.name(), p, f, e))
             .collect();
         let saturation: Vec<String> = model
             .simplified
@@ -516,7 +522,7 @@ fn gen(
             .map(|a| {
                 format!(
                     "{}: {} iterations, {} e-nodes, stop {}{}",
-                    a.name,
+                    a.artifact.name(),
                     a.report.iters,
                     a.report.nodes,
                     a.report.stop,

@@ -7,8 +7,8 @@ use std::time::Instant;
 
 use symdyn_models::{ModelVisitor, TypedModel};
 use symdyn_runtime::{
-    simulate, AnyIntegrator, Integrator, JacobianSource, Method, MethodSpec, ModelSystem, Output, Stats,
-    System,
+    simulate, AnyIntegrator, Integrator, JacobianSource, Method, MethodSpec, ModelSystem, Output,
+    Stats, System,
 };
 
 use crate::output::{columns, SeriesWriter};

@@ -10,6 +10,7 @@ use std::path::Path;
 use serde::Deserialize;
 use symdyn_runtime::Method;
 
+use crate::error::{KeyError, ScenarioError};
 use crate::vehicle::{Variant, Vehicle};
 
 /// The reference scenarios: (name, TOML text).
@@ -201,6 +202,35 @@ pub enum Steer {
     Driver,
 }
 
+impl Steer {
+    /// The open-loop steering-wheel angle at `t` [rad]; `None` for the driver, whose
+    /// angle depends on the state (closed loop).
+    pub fn open_loop(&self, t: f64) -> Option<f64> {
+        Some(match *self {
+            Steer::None => 0.0,
+            Steer::Step {
+                angle_deg,
+                t_start,
+                ramp,
+            } => angle_deg.to_radians() * ((t - t_start) / ramp).clamp(0.0, 1.0),
+            Steer::Sine {
+                amplitude_deg,
+                frequency_hz,
+                t_start,
+                cycles,
+            } => {
+                let s = (t - t_start) * frequency_hz;
+                if (0.0..=cycles).contains(&s) {
+                    amplitude_deg.to_radians() * (2.0 * std::f64::consts::PI * s).sin()
+                } else {
+                    0.0
+                }
+            }
+            Steer::Driver => return None,
+        })
+    }
+}
+
 fn one() -> f64 {
     1.0
 }
@@ -343,6 +373,19 @@ pub struct Brake {
     pub torque_rear: f64,
 }
 
+impl Brake {
+    /// The brake torques (fl, fr, rl, rr) [N m] at `t`; `None` before the brake applies
+    /// (the cruise control drives until then).
+    pub fn torques(&self, t: f64) -> Option<[f64; 4]> {
+        if t < self.t_start {
+            return None;
+        }
+        let s = ((t - self.t_start) / self.ramp).clamp(0.0, 1.0);
+        let (f, r) = (s * self.torque_front, s * self.torque_rear);
+        Some([f, f, r, r])
+    }
+}
+
 /// A road profile.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
@@ -359,6 +402,27 @@ pub enum Road {
         #[serde(default = "bump_s")]
         start: f64,
     },
+}
+
+impl Road {
+    /// The road height [m] at ground position `x` [m], for a car whose front axle starts
+    /// at `front_axle_x0`.
+    pub fn height(&self, x: f64, front_axle_x0: f64) -> f64 {
+        match *self {
+            Road::Bump {
+                height,
+                length,
+                start,
+            } => {
+                let s = (x - (front_axle_x0 + start)) / length;
+                if (0.0..=1.0).contains(&s) {
+                    0.5 * height * (1.0 - (2.0 * std::f64::consts::PI * s).cos())
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
 }
 
 fn bump_h() -> f64 {
@@ -431,37 +495,43 @@ pub fn names() -> Vec<&'static str> {
 /// Loads an embedded scenario by name, or a TOML file by path, and applies `--set`
 /// overrides (`key=value`, dotted keys for tables: `steer.angle_deg=90`; a bare
 /// vehicle parameter name means `params.NAME`).
-pub fn load(which: &str, set: &[(String, String)]) -> Result<Scenario, String> {
+pub fn load(which: &str, set: &[(String, String)]) -> Result<Scenario, ScenarioError> {
     let (origin, text) = match EMBEDDED.iter().find(|(n, _)| *n == which) {
         Some((n, t)) => (format!("scenario `{n}`"), t.to_string()),
         None if which.ends_with(".toml") || Path::new(which).exists() => (
             which.to_string(),
-            std::fs::read_to_string(which).map_err(|e| format!("cannot read {which}: {e}"))?,
+            std::fs::read_to_string(which).map_err(|e| ScenarioError::Read {
+                path: which.to_string(),
+                message: e.to_string(),
+            })?,
         ),
         None => {
-            let mut msg = format!(
-                "unknown scenario `{which}`; embedded: {}, or give a .toml file",
-                names().join(", ")
-            );
-            if let Some(c) =
-                symdyn_codegen::lower::did_you_mean(which, EMBEDDED.iter().map(|(n, _)| *n))
-            {
-                msg.push_str(&format!(" (did you mean `{c}`?)"));
-            }
-            return Err(msg);
+            return Err(ScenarioError::Unknown {
+                name: which.to_string(),
+                suggestion: did_you_mean(which, EMBEDDED.iter().map(|(n, _)| *n))
+                    .map(str::to_string),
+            })
         }
     };
     parse(&origin, &text, set)
 }
 
 /// Parses scenario text (`origin` names it in errors) with overrides.
-pub fn parse(origin: &str, text: &str, set: &[(String, String)]) -> Result<Scenario, String> {
+pub fn parse(
+    origin: &str,
+    text: &str,
+    set: &[(String, String)],
+) -> Result<Scenario, ScenarioError> {
+    let syntax = |message: String| ScenarioError::Syntax {
+        origin: origin.to_string(),
+        message,
+    };
     // First as written, so that errors in the file carry its line and column.
-    let sc: Scenario = toml::from_str(text).map_err(|e| format!("{origin}: {e}"))?;
+    let sc: Scenario = toml::from_str(text).map_err(|e| syntax(e.to_string()))?;
     let sc = if set.is_empty() {
         sc
     } else {
-        let mut table: toml::Table = toml::from_str(text).map_err(|e| format!("{origin}: {e}"))?;
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| syntax(e.to_string()))?;
         let params = Vehicle::new(sc.variant).info.param_names;
         for (k, v) in set {
             let path: Vec<&str> = if k.contains('.') {
@@ -471,13 +541,21 @@ pub fn parse(origin: &str, text: &str, set: &[(String, String)]) -> Result<Scena
             } else {
                 vec![k.as_str()]
             };
-            set_path(&mut table, &path, parse_value(v))
-                .map_err(|e| format!("--set {k}={v}: {e}"))?;
+            set_path(&mut table, &path, parse_value(v)).map_err(|message| ScenarioError::Set {
+                key: k.clone(),
+                value: v.clone(),
+                message,
+            })?;
         }
-        Scenario::deserialize(toml::Value::Table(table))
-            .map_err(|e| format!("{origin} with --set: {}", e.message()))?
+        Scenario::deserialize(toml::Value::Table(table)).map_err(|e| ScenarioError::Syntax {
+            origin: format!("{origin} with --set"),
+            message: e.message().to_string(),
+        })?
     };
-    sc.validate().map_err(|e| format!("{origin}: {e}"))?;
+    sc.validate().map_err(|error| ScenarioError::Key {
+        origin: origin.to_string(),
+        error,
+    })?;
     Ok(sc)
 }
 
@@ -509,17 +587,17 @@ fn set_path(table: &mut toml::Table, path: &[&str], v: toml::Value) -> Result<()
     Ok(())
 }
 
-fn check(ok: bool, key: &str, what: &str, got: f64) -> Result<(), String> {
+fn check(ok: bool, key: &str, what: &str, got: f64) -> Result<(), KeyError> {
     if ok {
         Ok(())
     } else {
-        Err(format!("key `{key}`: {what}, got {got}"))
+        Err(KeyError::new(key, format!("{what}, got {got}")))
     }
 }
 
 impl Scenario {
     /// Checks every value; the error names the key and what it accepts.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), KeyError> {
         let pos = |v: f64| v.is_finite() && v > 0.0;
         let nonneg = |v: f64| v.is_finite() && v >= 0.0;
         check(
@@ -582,7 +660,7 @@ impl Scenario {
             jacobian: symdyn_runtime::JacobianSource::Analytic,
         }
         .validate()
-        .map_err(|e| format!("key `integrator`: {e}"))?;
+        .map_err(|e| KeyError::new("integrator", e.to_string()))?;
         match &self.steer {
             Steer::None => {}
             Steer::Step {
@@ -637,20 +715,18 @@ impl Scenario {
             }
             Steer::Driver => {
                 if self.lane_change.is_none() {
-                    return Err(
-                        "key `steer.kind`: \"driver\" follows the lane-change path: add a \
-                         [lane_change] table"
-                            .into(),
-                    );
+                    return Err(KeyError::new(
+                        "steer.kind",
+                        "\"driver\" follows the lane-change path: add a [lane_change] table",
+                    ));
                 }
             }
         }
         if self.lane_change.is_some() && !matches!(self.steer, Steer::Driver) {
-            return Err(
-                "key `lane_change`: the lane change is driven by the path follower: set \
-                 steer.kind = \"driver\""
-                    .into(),
-            );
+            return Err(KeyError::new(
+                "lane_change",
+                "the lane change is driven by the path follower: set steer.kind = \"driver\"",
+            ));
         }
         let d = &self.driver;
         check(
@@ -759,13 +835,32 @@ impl Scenario {
     }
 }
 
-fn unknown(table: &str, key: &str, valid: &[&str]) -> String {
-    let mut s = format!(
-        "key `{table}.{key}`: vehicle14 has no such name; valid: {}",
-        valid.join(", ")
-    );
-    if let Some(c) = symdyn_codegen::lower::did_you_mean(key, valid.iter().copied()) {
+fn unknown(table: &str, key: &str, valid: &[&str]) -> KeyError {
+    let mut s = format!("vehicle14 has no such name; valid: {}", valid.join(", "));
+    if let Some(c) = did_you_mean(key, valid.iter().copied()) {
         s.push_str(&format!(" (did you mean `{c}`?)"));
     }
-    s
+    KeyError::new(format!("{table}.{key}"), s)
+}
+
+/// The closest of `cands` to `name` when one is close enough to be a likely typo (edit
+/// distance at most a third of the length; ties go to the longer shared prefix).
+pub fn did_you_mean<'c>(name: &str, cands: impl Iterator<Item = &'c str>) -> Option<&'c str> {
+    let mut best: Option<(usize, f64, &str)> = None;
+    for c in cands {
+        if c == name {
+            continue;
+        }
+        let d = strsim::damerau_levenshtein(name, c);
+        if d > (name.chars().count().max(c.chars().count()) / 3).max(1) {
+            continue;
+        }
+        let jw = strsim::jaro_winkler(name, c);
+        let better = best
+            .is_none_or(|(bd, bj, bc)| d < bd || (d == bd && (jw > bj || (jw == bj && c < bc))));
+        if better {
+            best = Some((d, jw, c));
+        }
+    }
+    best.map(|(_, _, c)| c)
 }

@@ -8,8 +8,9 @@ use std::time::Instant;
 use symdyn_runtime::{AnyIntegrator, Integrator, JacobianSource, MethodSpec, Stats, System};
 
 use crate::control::{Course, CruiseControl, GateCheck, PathFollower, Pose};
-use crate::scenario::{Road, Scenario, Steer};
-use crate::vehicle::{Ix, Vehicle, M, N, NY, P};
+use crate::error::{KeyError, RunError, ScenarioError};
+use crate::scenario::{Road, Scenario};
+use crate::vehicle::{Ix, Vehicle, N_INPUTS, N_OUTPUTS, N_PARAMS, N_STATES};
 
 /// The recorded history, one row per control period.
 #[derive(Clone, Debug, Default)]
@@ -17,11 +18,11 @@ pub struct Trace {
     /// Time [s].
     pub t: Vec<f64>,
     /// States.
-    pub x: Vec<[f64; N]>,
+    pub x: Vec<[f64; N_STATES]>,
     /// Inputs.
-    pub u: Vec<[f64; M]>,
+    pub u: Vec<[f64; N_INPUTS]>,
     /// Outputs.
-    pub y: Vec<[f64; NY]>,
+    pub y: Vec<[f64; N_OUTPUTS]>,
 }
 
 /// A finished run.
@@ -32,7 +33,7 @@ pub struct Outcome {
     /// The vehicle's name.
     pub model: &'static str,
     /// Parameters as run.
-    pub params: [f64; P],
+    pub params: [f64; N_PARAMS],
     /// History.
     pub trace: Trace,
     /// Integrator counts.
@@ -53,17 +54,17 @@ pub struct Outcome {
 struct Car<'a> {
     veh: &'a Vehicle,
     ix: Ix,
-    p: [f64; P],
-    held: [f64; M],
-    /// Bump: absolute start x, length, height.
-    bump: Option<(f64, f64, f64)>,
+    p: [f64; N_PARAMS],
+    held: [f64; N_INPUTS],
+    /// The road profile and the front axle's start position.
+    road: Option<(&'a Road, f64)>,
     /// Plausible magnitudes of the states.
-    limits: [f64; N],
+    limits: [f64; N_STATES],
 }
 
 impl Car<'_> {
     /// Wheel-centre positions `(x, y)` in the ground frame, fl fr rl rr.
-    fn wheels(&self, x: &[f64; N]) -> [(f64, f64); 4] {
+    fn wheels(&self, x: &[f64; N_STATES]) -> [(f64, f64); 4] {
         let ix = &self.ix;
         let (a, b) = (self.p[ix.p_a], self.p[ix.p_b]);
         let (tf, tr) = (0.5 * self.p[ix.p_t_f], 0.5 * self.p[ix.p_t_r]);
@@ -72,34 +73,34 @@ impl Car<'_> {
         [at(a, tf), at(a, -tf), at(-b, tr), at(-b, -tr)]
     }
 
-    fn inputs(&self, x: &[f64; N]) -> [f64; M] {
+    /// The held inputs with the road heights under the wheels at `x`.
+    fn inputs(&self, x: &[f64; N_STATES]) -> [f64; N_INPUTS] {
         let mut u = self.held;
-        if let Some((x0, len, h)) = self.bump {
+        if let Some((road, x0)) = self.road {
             for (k, (xw, _)) in self.wheels(x).iter().enumerate() {
-                let s = (xw - x0) / len;
-                u[self.ix.z_r[k]] = if (0.0..=1.0).contains(&s) {
-                    0.5 * h * (1.0 - (2.0 * std::f64::consts::PI * s).cos())
-                } else {
-                    0.0
-                };
+                u[self.ix.z_r[k]] = road.height(*xw, x0);
             }
         }
         u
     }
 }
 
-impl System<N> for Car<'_> {
-    fn rhs(&mut self, t: f64, x: &[f64; N], dx: &mut [f64; N]) {
+impl System<N_STATES> for Car<'_> {
+    fn rhs(&mut self, t: f64, x: &[f64; N_STATES], dx: &mut [f64; N_STATES]) {
         let u = self.inputs(x);
         (self.veh.rhs)(t, x, &u, &self.p, dx);
     }
 
-    fn jacobian(&mut self, t: f64, x: &[f64; N], jac: &mut [[f64; N]; N]) -> bool {
+    fn jacobian(
+        &mut self,
+        t: f64,
+        x: &[f64; N_STATES],
+        jac: &mut [[f64; N_STATES]; N_STATES],
+    ) -> bool {
         let u = self.inputs(x);
         (self.veh.jacobian)(t, x, &u, &self.p, jac);
         true
     }
-
 
     fn state_name(&self, i: usize) -> Option<&str> {
         self.veh.info.state_names.get(i).copied()
@@ -110,12 +111,97 @@ impl System<N> for Car<'_> {
     }
 }
 
-/// Runs `sc`. An integration failure is an error naming the scenario, the method and
-/// (from the runtime) the state and time.
-pub fn run(sc: &Scenario) -> Result<Outcome, String> {
-    sc.validate()?;
-    let veh = Vehicle::new(sc.variant);
-    let ix = Ix::new(veh.info)?;
+/// The controllers of a scenario, sampled every control period: steering (open loop or
+/// the path follower), cruise control or brake, and active roll control.
+struct Controllers<'a> {
+    sc: &'a Scenario,
+    ix: Ix,
+    dt: f64,
+    cruise: CruiseControl,
+    driver: PathFollower,
+    course: Option<&'a Course>,
+    arc: Option<symdyn_arc::ArcController>,
+    m_t: f64,
+    wheelbase: f64,
+    i_s: f64,
+    r_e: f64,
+}
+
+impl<'a> Controllers<'a> {
+    fn new(
+        sc: &'a Scenario,
+        ix: Ix,
+        p: &[f64; N_PARAMS],
+        dt: f64,
+        course: Option<&'a Course>,
+    ) -> Self {
+        Controllers {
+            sc,
+            ix,
+            dt,
+            cruise: CruiseControl::new(&sc.cruise, sc.speed_kmh / 3.6),
+            driver: PathFollower::new(&sc.driver),
+            course,
+            arc: sc.arc.enabled.then(|| {
+                let ap = symdyn_arc::vehicle::Params::from_array(p);
+                symdyn_arc::ArcController::new(sc.arc.gains(), &ap)
+            }),
+            m_t: p[ix.p_m_s] + 4.0 * p[ix.p_m_u],
+            wheelbase: p[ix.p_a] + p[ix.p_b],
+            i_s: p[ix.p_i_s],
+            r_e: p[ix.p_r_e],
+        }
+    }
+
+    /// The inputs to hold from `t` on, from the state `x` and the sensed outputs `y`.
+    fn sample(
+        &mut self,
+        t: f64,
+        x: &[f64; N_STATES],
+        y: &[f64; N_OUTPUTS],
+        held: &mut [f64; N_INPUTS],
+    ) {
+        let ix = &self.ix;
+        held[ix.delta_sw] = match (self.sc.steer.open_loop(t), self.course) {
+            (Some(angle), _) => angle,
+            (None, Some(c)) => {
+                let pose = Pose {
+                    x: x[ix.x],
+                    y: x[ix.y],
+                    psi: x[ix.psi],
+                    v_x: x[ix.v_x],
+                };
+                self.driver
+                    .update(self.dt, pose, self.wheelbase, self.i_s, |xx| c.path_y(xx))
+            }
+            // Validation requires a course for the driver.
+            (None, None) => 0.0,
+        };
+        let brake = self.sc.brake.as_ref().and_then(|b| b.torques(t));
+        let drive = match brake {
+            Some(_) => 0.0,
+            None => self.cruise.update(self.dt, x[ix.v_x], self.m_t, self.r_e),
+        };
+        for k in 0..4 {
+            held[ix.t_d[k]] = drive;
+            held[ix.t_b[k]] = brake.map_or(0.0, |b| b[k]);
+        }
+        if let Some(c) = self.arc.as_mut() {
+            let sensors = symdyn_arc::Sensors {
+                a_y: y[ix.a_y],
+                phi: x[ix.phi],
+                dphi: x[ix.dphi],
+            };
+            let f = c.update(self.dt, sensors);
+            for k in 0..4 {
+                held[ix.f_a[k]] = f[k];
+            }
+        }
+    }
+}
+
+/// The parameters of `sc`: the variant's defaults with the scenario's overrides.
+fn params(sc: &Scenario, veh: &Vehicle) -> Result<[f64; N_PARAMS], RunError> {
     let mut p = veh.p0;
     for (k, v) in &sc.params {
         let i = veh
@@ -123,9 +209,19 @@ pub fn run(sc: &Scenario) -> Result<Outcome, String> {
             .param_names
             .iter()
             .position(|n| n == k)
-            .ok_or_else(|| format!("unknown parameter `{k}`"))?;
+            .ok_or_else(|| RunError::Model(format!("unknown parameter `{k}`")))?;
         p[i] = *v;
     }
+    Ok(p)
+}
+
+/// The initial state: X0 rolling at the scenario's speed, then its `initial` overrides.
+fn initial_state(
+    sc: &Scenario,
+    veh: &Vehicle,
+    ix: &Ix,
+    p: &[f64; N_PARAMS],
+) -> Result<[f64; N_STATES], RunError> {
     let v0 = sc.speed_kmh / 3.6;
     let mut x = veh.x0;
     x[ix.v_x] = v0;
@@ -138,49 +234,51 @@ pub fn run(sc: &Scenario) -> Result<Outcome, String> {
             .state_names
             .iter()
             .position(|n| n == k)
-            .ok_or_else(|| format!("unknown state `{k}`"))?;
+            .ok_or_else(|| RunError::Model(format!("unknown state `{k}`")))?;
         x[i] = *v;
     }
+    Ok(x)
+}
+
+/// Runs `sc`. An integration failure is an error naming the scenario, the method and
+/// (from the runtime) the state and time.
+pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
+    sc.validate().map_err(|error| ScenarioError::Key {
+        origin: format!("scenario `{}`", sc.name),
+        error,
+    })?;
+    let veh = Vehicle::new(sc.variant);
+    let ix = Ix::new(veh.info).map_err(RunError::Model)?;
+    let p = params(sc, &veh)?;
+    let mut x = initial_state(sc, &veh, &ix, &p)?;
     let ic = &sc.integrator;
-    let mut integ = AnyIntegrator::<N>::new(&MethodSpec {
+    let mut integ = AnyIntegrator::<N_STATES>::new(&MethodSpec {
         method: ic.method,
         dt: ic.dt,
         rtol: ic.rtol,
         atol: ic.atol,
         jacobian: JacobianSource::Analytic,
     })
-    .map_err(|e| e.to_string())?;
-    let bump = sc.road.as_ref().map(|r| match r {
-        Road::Bump {
-            height,
-            length,
-            start,
-        } => (p[ix.p_a] + start, *length, *height),
-    });
+    .map_err(|e| ScenarioError::Key {
+        origin: format!("scenario `{}`", sc.name),
+        error: KeyError::new("integrator", e.to_string()),
+    })?;
     let mut car = Car {
         veh: &veh,
         ix,
         p,
-        held: [0.0; M],
-        bump,
+        held: [0.0; N_INPUTS],
+        road: sc.road.as_ref().map(|r| (r, p[ix.p_a])),
         limits: crate::vehicle::state_limits(veh.info),
     };
     // The controller period: at least one fixed step.
     let ctrl_dt = sc.control_dt.max(ic.dt.unwrap_or(0.0));
     let n_periods = (sc.duration / ctrl_dt).ceil() as usize;
-    let m_t = p[ix.p_m_s] + 4.0 * p[ix.p_m_u];
-    let wheelbase = p[ix.p_a] + p[ix.p_b];
-    let mut cruise = CruiseControl::new(&sc.cruise, v0);
-    let mut driver = PathFollower::new(&sc.driver);
     let course = sc.lane_change.as_ref().map(Course::new);
     let mut gates = course.as_ref().map(GateCheck::new);
-    let mut arc = sc.arc.enabled.then(|| {
-        let ap = symdyn_arc::vehicle::Params::from_array(&p);
-        symdyn_arc::ArcController::new(sc.arc.gains(), &ap)
-    });
+    let mut controllers = Controllers::new(sc, ix, &p, ctrl_dt, course.as_ref());
     let mut trace = Trace::default();
-    let mut y = [0.0; NY];
-    let fail = |e: String| format!("scenario `{}`: {e}", sc.name);
+    let mut y = [0.0; N_OUTPUTS];
     let start = Instant::now();
     let mut t = 0.0;
     for k in 0..=n_periods {
@@ -188,63 +286,7 @@ pub fn run(sc: &Scenario) -> Result<Outcome, String> {
         // Sensors see the state with the inputs held so far.
         (veh.outputs)(tk, &x, &car.inputs(&x), &p, &mut y);
         let mut held = car.held;
-        held[ix.delta_sw] = match &sc.steer {
-            Steer::None => 0.0,
-            Steer::Step {
-                angle_deg,
-                t_start,
-                ramp,
-            } => angle_deg.to_radians() * ((tk - t_start) / ramp).clamp(0.0, 1.0),
-            Steer::Sine {
-                amplitude_deg,
-                frequency_hz,
-                t_start,
-                cycles,
-            } => {
-                let s = (tk - t_start) * frequency_hz;
-                if (0.0..=*cycles).contains(&s) {
-                    amplitude_deg.to_radians() * (2.0 * std::f64::consts::PI * s).sin()
-                } else {
-                    0.0
-                }
-            }
-            Steer::Driver => {
-                let c = course.as_ref().expect("validated: a driver has a course");
-                let pose = Pose {
-                    x: x[ix.x],
-                    y: x[ix.y],
-                    psi: x[ix.psi],
-                    v_x: x[ix.v_x],
-                };
-                driver.update(ctrl_dt, pose, wheelbase, p[ix.p_i_s], |xx| c.path_y(xx))
-            }
-        };
-        let braking = sc.brake.as_ref().filter(|b| tk >= b.t_start);
-        let drive = if braking.is_some() {
-            0.0
-        } else {
-            cruise.update(ctrl_dt, x[ix.v_x], m_t, p[ix.p_r_e])
-        };
-        for k in 0..4 {
-            held[ix.t_d[k]] = drive;
-            held[ix.t_b[k]] = braking.map_or(0.0, |b| {
-                let s = ((tk - b.t_start) / b.ramp).clamp(0.0, 1.0);
-                s * if k < 2 { b.torque_front } else { b.torque_rear }
-            });
-        }
-        if let Some(c) = arc.as_mut() {
-            let f = c.update(
-                ctrl_dt,
-                symdyn_arc::Sensors {
-                    a_y: y[ix.a_y],
-                    phi: x[ix.phi],
-                    dphi: x[ix.dphi],
-                },
-            );
-            for k in 0..4 {
-                held[ix.f_a[k]] = f[k];
-            }
-        }
+        controllers.sample(tk, &x, &y, &mut held);
         car.held = held;
         let u = car.inputs(&x);
         (veh.outputs)(tk, &x, &u, &p, &mut y);
@@ -264,13 +306,18 @@ pub fn run(sc: &Scenario) -> Result<Outcome, String> {
         while t < t_next {
             integ
                 .step(&mut car, &mut t, &mut x, t_next)
-                .map_err(|e| fail(format!("{}: {e}", integ.name())))?;
+                .map_err(|source| RunError::Integration {
+                    scenario: sc.name.clone(),
+                    method: ic.method,
+                    source,
+                })?;
             if integ.stats().steps > sc.max_steps {
-                return Err(fail(format!(
-                    "{}: more than {} steps (key `max_steps`) by t = {t:.4} s",
-                    integ.name(),
-                    sc.max_steps
-                )));
+                return Err(RunError::StepLimit {
+                    scenario: sc.name.clone(),
+                    method: ic.method,
+                    max_steps: sc.max_steps,
+                    t,
+                });
             }
         }
     }
@@ -493,11 +540,14 @@ impl Outcome {
     }
 
     /// Writes `DIR/<name>.csv`; returns its path.
-    pub fn write_csv(&self, dir: &std::path::Path) -> Result<std::path::PathBuf, String> {
+    pub fn write_csv(&self, dir: &std::path::Path) -> Result<std::path::PathBuf, RunError> {
         let path = dir.join(format!("{}.csv", self.scenario.name));
-        let err = |e: std::io::Error| format!("cannot write {}: {e}", path.display());
+        let err = |source: std::io::Error| RunError::Io {
+            path: path.clone(),
+            source,
+        };
         let mut w = crate::output::SeriesWriter::create(&path, &self.columns()).map_err(err)?;
-        let mut row = Vec::with_capacity(1 + N + M + NY);
+        let mut row = Vec::with_capacity(1 + N_STATES + N_INPUTS + N_OUTPUTS);
         for i in 0..self.trace.t.len() {
             row.clear();
             row.push(self.trace.t[i]);

@@ -9,16 +9,16 @@ use symdyn_models::{
 };
 
 /// States of `vehicle14`.
-pub const N: usize = vehicle14_linear::N_STATES;
+pub const N_STATES: usize = vehicle14_linear::N_STATES;
 /// Inputs.
-pub const M: usize = vehicle14_linear::N_INPUTS;
+pub const N_INPUTS: usize = vehicle14_linear::N_INPUTS;
 /// Parameters.
-pub const P: usize = vehicle14_linear::N_PARAMS;
+pub const N_PARAMS: usize = vehicle14_linear::N_PARAMS;
 /// Outputs.
-pub const NY: usize = vehicle14_linear::N_OUTPUTS;
+pub const N_OUTPUTS: usize = vehicle14_linear::N_OUTPUTS;
 
 /// The tyre model of a variant.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Variant {
     /// Linear tyre (checks only: no saturation).
@@ -26,7 +26,6 @@ pub enum Variant {
     /// Dugoff.
     Dugoff,
     /// Magic Formula (Bakker 1987 set).
-    #[value(name = "magic_formula")]
     MagicFormula,
     /// Calspan.
     Calspan,
@@ -52,12 +51,35 @@ impl Variant {
     }
 }
 
+impl std::fmt::Display for Variant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Variant {
+    type Err = String;
+
+    /// By [`Variant::name`]; the error lists the valid names.
+    fn from_str(s: &str) -> Result<Self, String> {
+        Variant::ALL
+            .into_iter()
+            .find(|v| v.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Variant::ALL.iter().map(|v| v.name()).collect();
+                format!("unknown variant `{s}`; valid: {}", names.join(", "))
+            })
+    }
+}
+
 /// `rhs` with the parameters as an array.
-pub type Rhs = fn(f64, &[f64; N], &[f64; M], &[f64; P], &mut [f64; N]);
+pub type Rhs = fn(f64, &[f64; N_STATES], &[f64; N_INPUTS], &[f64; N_PARAMS], &mut [f64; N_STATES]);
 /// `jacobian` with the parameters as an array.
-pub type Jac = fn(f64, &[f64; N], &[f64; M], &[f64; P], &mut [[f64; N]; N]);
+pub type Jac =
+    fn(f64, &[f64; N_STATES], &[f64; N_INPUTS], &[f64; N_PARAMS], &mut [[f64; N_STATES]; N_STATES]);
 /// `outputs` with the parameters as an array.
-pub type Outs = fn(f64, &[f64; N], &[f64; M], &[f64; P], &mut [f64; NY]);
+pub type Outs =
+    fn(f64, &[f64; N_STATES], &[f64; N_INPUTS], &[f64; N_PARAMS], &mut [f64; N_OUTPUTS]);
 
 /// One variant's generated functions.
 #[derive(Clone, Copy)]
@@ -67,9 +89,9 @@ pub struct Vehicle {
     /// Names and units.
     pub info: &'static ModelInfo,
     /// Initial state (static equilibrium at rest).
-    pub x0: [f64; N],
+    pub x0: [f64; N_STATES],
     /// Default parameters.
-    pub p0: [f64; P],
+    pub p0: [f64; N_PARAMS],
     /// Right-hand side.
     pub rhs: Rhs,
     /// State Jacobian.
@@ -104,7 +126,7 @@ impl Vehicle {
     }
 
     /// Names of the states as a fixed-size array (for the runtime's error messages).
-    pub fn state_names(&self) -> &'static [&'static str; N] {
+    pub fn state_names(&self) -> &'static [&'static str; N_STATES] {
         self.info
             .state_names
             .try_into()
@@ -255,9 +277,9 @@ impl Ix {
 /// The plausible magnitude of each state of a passenger car: far beyond any manoeuvre
 /// (200 m/s, 1 m of suspension travel, 90 deg of roll or pitch, 1000 rad/s of wheel
 /// spin), so only a numerical blow-up reaches them.
-pub fn state_limits(info: &ModelInfo) -> [f64; N] {
-    let mut l = [f64::INFINITY; N];
-    for (k, n) in info.state_names.iter().enumerate().take(N) {
+pub fn state_limits(info: &ModelInfo) -> [f64; N_STATES] {
+    let mut l = [f64::INFINITY; N_STATES];
+    for (k, n) in info.state_names.iter().enumerate().take(N_STATES) {
         l[k] = match *n {
             "v_x" | "v_y" => 200.0,
             "r" | "dtheta" | "dphi" => 50.0,

@@ -12,7 +12,17 @@ fn fixed<S: System<2>>(
     observe: impl FnMut(f64, &[f64; 2]),
 ) -> Result<Stats, SimError> {
     let mut rk = Rk4::with_step(h);
-    simulate(&mut rk, sys, 0.0, x, t_end, Output::EveryStep, &[], u64::MAX, observe)
+    simulate(
+        &mut rk,
+        sys,
+        0.0,
+        x,
+        t_end,
+        Output::EveryStep,
+        &[],
+        u64::MAX,
+        observe,
+    )
 }
 
 /// x(t) for x(0) = 1, v(0) = 0, zeta < 1, no force.

@@ -3,6 +3,7 @@
 //! explicit/implicit contrast of braking to standstill holds.
 
 use rayon::prelude::*;
+use symdyn::error::{RunError, ScenarioError};
 use symdyn::jobs::{self, Overrides};
 use symdyn::scenario;
 use symdyn::sim;
@@ -106,6 +107,8 @@ fn csv_round_trips_columns_rows_and_values() {
 fn a_typo_in_a_key_is_named_with_the_accepted_keys() {
     let text = scenario::EMBEDDED[0].1.replace("duration", "duraton");
     let e = scenario::parse("typo.toml", &text, &[]).unwrap_err();
+    assert!(matches!(e, ScenarioError::Syntax { .. }), "{e:?}");
+    let e = e.to_string();
     assert!(e.contains("unknown field `duraton`"), "{e}");
     assert!(
         e.contains("expected one of") && e.contains("`duration`"),
@@ -133,6 +136,14 @@ fn a_typo_in_a_key_is_named_with_the_accepted_keys() {
     assert!(e.contains("key `control_dt`"), "{e}");
     assert!("speed_kmh=1:2:100000000".parse::<jobs::Sweep>().is_err());
     let e = scenario::load("dlc08", &[]).unwrap_err();
+    assert_eq!(
+        e,
+        ScenarioError::Unknown {
+            name: "dlc08".into(),
+            suggestion: Some("dlc80".into())
+        }
+    );
+    let e = e.to_string();
     assert!(e.contains("dlc80"), "{e}");
 }
 
@@ -145,6 +156,17 @@ fn an_unstable_explicit_step_fails_naming_the_state_and_an_implicit_method_succe
     };
     let sc = jobs::scenario("braking_to_standstill", &rk4).unwrap();
     let e = sim::run(&sc).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            RunError::Integration {
+                source: symdyn::runtime::SimError::OutOfRange { .. },
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    let e = e.to_string();
     assert!(
         e.contains("braking_to_standstill") && e.contains("rk4"),
         "{e}"

@@ -1,3 +1,5 @@
+//! The 14-DOF car with the magic formula tyre.
+//!
 //! The 14-DOF passenger car: 7-DOF ride (heave, pitch, roll, four unsprung masses),
 //! handling (longitudinal, lateral, yaw, with position), four wheel spins.
 //!

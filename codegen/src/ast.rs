@@ -213,10 +213,13 @@ fn locate(mut e: SyntaxError, chunk: &[TokenTree]) -> SyntaxError {
 pub fn parse_file(ts: TokenStream) -> (Vec<Item>, Vec<SyntaxError>) {
     let mut items = Vec::new();
     let mut errors = Vec::new();
+    // A doc comment above a `use` belongs to the item after the `use`s (specs open with
+    // their doc, then their imports).
+    let mut pending = String::new();
     for chunk in chunks(ts, true) {
         let stream: TokenStream = chunk.iter().cloned().collect();
         // A model body is split again so each declaration recovers on its own.
-        match (|input: ParseStream| parse_item(input, &mut errors)).parse2(stream) {
+        match (|input: ParseStream| parse_item(input, &mut errors, &mut pending)).parse2(stream) {
             Ok(item) => items.push(item),
             Err(e) => errors.push(locate(e.into(), &chunk)),
         }
@@ -224,15 +227,31 @@ pub fn parse_file(ts: TokenStream) -> (Vec<Item>, Vec<SyntaxError>) {
     (items, errors)
 }
 
-fn parse_item(input: ParseStream, errors: &mut Vec<SyntaxError>) -> syn::Result<Item> {
+fn parse_item(
+    input: ParseStream,
+    errors: &mut Vec<SyntaxError>,
+    pending: &mut String,
+) -> syn::Result<Item> {
     let attrs = input.call(Attribute::parse_outer)?;
-    let doc = doc_of(&attrs)?;
+    let own = doc_of(&attrs)?;
     if input.peek(Token![use]) {
         input.parse::<Token![use]>()?;
         let path: LitStr = input.parse()?;
         input.parse::<Token![;]>()?;
-        Ok(Item::Use(path))
-    } else if input.peek(Token![fn]) {
+        if !own.is_empty() {
+            if !pending.is_empty() {
+                pending.push_str("\n\n");
+            }
+            pending.push_str(&own);
+        }
+        return Ok(Item::Use(path));
+    }
+    let doc = match (std::mem::take(pending), own) {
+        (p, o) if p.is_empty() => o,
+        (p, o) if o.is_empty() => p,
+        (p, o) => format!("{p}\n\n{o}"),
+    };
+    if input.peek(Token![fn]) {
         input.parse::<Token![fn]>()?;
         let name: Ident = input.parse()?;
         let args;

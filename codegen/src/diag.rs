@@ -287,3 +287,29 @@ impl fmt::Display for Diagnostics {
 }
 
 impl std::error::Error for Diagnostics {}
+
+/// The closest candidate to `name`, when one is close enough to be a likely typo.
+pub fn did_you_mean<'c>(name: &str, cands: impl Iterator<Item = &'c str>) -> Option<&'c str> {
+    // Edit distance first; among equals, the one sharing the longest prefix (Jaro-Winkler),
+    // then alphabetical for determinism.
+    let mut best: Option<(usize, f64, &str)> = None;
+    for c in cands {
+        if c == name {
+            continue;
+        }
+        let d = strsim::damerau_levenshtein(name, c);
+        let limit = (name.chars().count().max(c.chars().count()) / 3).max(1);
+        if d > limit {
+            continue;
+        }
+        let jw = strsim::jaro_winkler(name, c);
+        let better = match best {
+            None => true,
+            Some((bd, bj, bc)) => d < bd || (d == bd && (jw > bj || (jw == bj && c < bc))),
+        };
+        if better {
+            best = Some((d, jw, c));
+        }
+    }
+    best.map(|(_, _, c)| c)
+}

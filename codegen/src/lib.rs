@@ -7,11 +7,15 @@
 
 pub mod ast;
 pub mod builtins;
+mod check;
+mod consts;
 pub mod diag;
 pub mod diff;
 pub mod emit;
 pub mod ir;
+pub mod load;
 pub mod lower;
+mod scope;
 pub mod simplify;
 pub mod stats;
 pub mod units;
@@ -20,9 +24,10 @@ use std::fmt;
 use std::path::Path;
 use std::sync::Arc;
 
-use diag::{Diagnostic, Diagnostics, Loc, SourceMap};
+use diag::{Diagnostic, Diagnostics, SourceMap};
 use ir::{Env, Graph, Id, Node};
-use lower::{Lowerer, ParsedFile, Var};
+use load::ParsedFile;
+use lower::{Lowerer, Var};
 use stats::Counts;
 
 pub use emit::{EmitOptions, Math};
@@ -56,51 +61,111 @@ pub struct Model {
     pub input_jac: Vec<(usize, usize, Id)>,
     /// The artifacts after equality saturation, each in a graph of its own; empty when
     /// simplification is off.
-    pub simplified: Vec<Artifact>,
+    pub simplified: Vec<Simplified>,
+}
+
+/// The distinct expression sets that code is generated from (the sparse functions share
+/// their dense twin's expressions).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Artifact {
+    /// `der` of every state.
+    Rhs,
+    /// The structural non-zeros of ∂rhs/∂x.
+    Jacobian,
+    /// The structural non-zeros of ∂rhs/∂u.
+    InputJacobian,
+    /// Every output.
+    Outputs,
+    /// The rhs, then the Jacobian's non-zeros, simplified together so they share work.
+    RhsAndJacobian,
+}
+
+impl Artifact {
+    /// Every artifact, in emission order.
+    pub const ALL: [Artifact; 5] = [
+        Artifact::Rhs,
+        Artifact::Jacobian,
+        Artifact::InputJacobian,
+        Artifact::Outputs,
+        Artifact::RhsAndJacobian,
+    ];
+
+    /// Its name (`rhs_and_jacobian`), as `--stats` prints it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Artifact::Rhs => "rhs",
+            Artifact::Jacobian => "jacobian",
+            Artifact::InputJacobian => "input_jacobian",
+            Artifact::Outputs => "outputs",
+            Artifact::RhsAndJacobian => "rhs_and_jacobian",
+        }
+    }
+}
+
+/// The generated functions that `--stats` reports on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Function {
+    /// `rhs`
+    Rhs,
+    /// `jacobian` (dense)
+    Jacobian,
+    /// `jacobian_sparse`
+    JacobianSparse,
+    /// `input_jacobian`
+    InputJacobian,
+    /// `outputs`
+    Outputs,
+    /// `rhs_and_jacobian`
+    RhsAndJacobian,
+}
+
+impl Function {
+    /// Every reported function.
+    pub const ALL: [Function; 6] = [
+        Function::Rhs,
+        Function::Jacobian,
+        Function::JacobianSparse,
+        Function::InputJacobian,
+        Function::Outputs,
+        Function::RhsAndJacobian,
+    ];
+
+    /// Its name in the generated code.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Function::Rhs => "rhs",
+            Function::Jacobian => "jacobian",
+            Function::JacobianSparse => "jacobian_sparse",
+            Function::InputJacobian => "input_jacobian",
+            Function::Outputs => "outputs",
+            Function::RhsAndJacobian => "rhs_and_jacobian",
+        }
+    }
+
+    /// The artifact whose expressions it evaluates.
+    pub const fn artifact(self) -> Artifact {
+        match self {
+            Function::Rhs => Artifact::Rhs,
+            Function::Jacobian | Function::JacobianSparse => Artifact::Jacobian,
+            Function::InputJacobian => Artifact::InputJacobian,
+            Function::Outputs => Artifact::Outputs,
+            Function::RhsAndJacobian => Artifact::RhsAndJacobian,
+        }
+    }
 }
 
 /// One artifact after simplification: its own graph and roots, in the order of the
 /// unsimplified roots.
 #[derive(Clone, Debug)]
-pub struct Artifact {
-    /// `rhs`, `jacobian`, `input_jacobian`, `outputs` or `rhs_and_jacobian`.
-    pub name: &'static str,
+pub struct Simplified {
+    /// Which artifact.
+    pub artifact: Artifact,
     /// The graph.
     pub graph: Graph,
     /// The roots.
     pub roots: Vec<Id>,
     /// What saturation did.
     pub report: simplify::Report,
-}
-
-/// The generated functions that `--stats` reports on.
-pub const FUNCTIONS: [&str; 6] = [
-    "rhs",
-    "jacobian",
-    "jacobian_sparse",
-    "input_jacobian",
-    "outputs",
-    "rhs_and_jacobian",
-];
-
-/// The distinct artifacts (the sparse variants share their dense twin's expressions).
-pub const ARTIFACTS: [&str; 5] = [
-    "rhs",
-    "jacobian",
-    "input_jacobian",
-    "outputs",
-    "rhs_and_jacobian",
-];
-
-/// The artifact whose expressions a generated function evaluates.
-pub fn artifact_of(function: &str) -> &'static str {
-    match function {
-        "jacobian" | "jacobian_sparse" => "jacobian",
-        "rhs_and_jacobian" | "rhs_and_jacobian_sparse" => "rhs_and_jacobian",
-        "input_jacobian" => "input_jacobian",
-        "outputs" => "outputs",
-        _ => "rhs",
-    }
 }
 
 impl Model {
@@ -125,23 +190,22 @@ impl Model {
         }
     }
 
-    /// The unsimplified roots of an artifact (see [`ARTIFACTS`]).
-    pub fn base_roots(&self, artifact: &str) -> Vec<Id> {
+    /// The unsimplified roots of an artifact.
+    pub fn base_roots(&self, artifact: Artifact) -> Vec<Id> {
         let jac = || self.jac.iter().map(|e| e.2);
         match artifact {
-            "rhs" => self.rhs.clone(),
-            "jacobian" => jac().collect(),
-            "input_jacobian" => self.input_jac.iter().map(|e| e.2).collect(),
-            "outputs" => self.output_ids.clone(),
-            "rhs_and_jacobian" => self.rhs.iter().copied().chain(jac()).collect(),
-            other => panic!("unknown artifact `{other}`"),
+            Artifact::Rhs => self.rhs.clone(),
+            Artifact::Jacobian => jac().collect(),
+            Artifact::InputJacobian => self.input_jac.iter().map(|e| e.2).collect(),
+            Artifact::Outputs => self.output_ids.clone(),
+            Artifact::RhsAndJacobian => self.rhs.iter().copied().chain(jac()).collect(),
         }
     }
 
     /// The graph and roots that the code of `artifact` is emitted from: the simplified
     /// ones when present.
-    pub fn artifact(&self, artifact: &str) -> (&Graph, Vec<Id>) {
-        match self.simplified.iter().find(|a| a.name == artifact) {
+    pub fn artifact(&self, artifact: Artifact) -> (&Graph, Vec<Id>) {
+        match self.simplified.iter().find(|a| a.artifact == artifact) {
             Some(a) => (&a.graph, a.roots.clone()),
             None => (&self.graph, self.base_roots(artifact)),
         }
@@ -149,13 +213,13 @@ impl Model {
 
     /// Runs equality saturation on every artifact.
     pub fn simplify(&mut self, limits: &simplify::Limits) {
-        self.simplified = ARTIFACTS
+        self.simplified = Artifact::ALL
             .iter()
-            .map(|&name| {
-                let roots = self.base_roots(name);
+            .map(|&artifact| {
+                let roots = self.base_roots(artifact);
                 let (graph, roots, report) = simplify::simplify(&self.graph, &roots, limits);
-                Artifact {
-                    name,
+                Simplified {
+                    artifact,
                     graph,
                     roots,
                     report,
@@ -165,21 +229,21 @@ impl Model {
     }
 
     /// Operation counts of every generated function, as emitted (simplified when on).
-    pub fn counts(&self) -> Vec<(&'static str, Counts)> {
-        FUNCTIONS
+    pub fn counts(&self) -> Vec<(Function, Counts)> {
+        Function::ALL
             .iter()
             .map(|&f| {
-                let (g, roots) = self.artifact(artifact_of(f));
+                let (g, roots) = self.artifact(f.artifact());
                 (f, Counts::of(g, &roots))
             })
             .collect()
     }
 
     /// Operation counts of every generated function before simplification.
-    pub fn folded_counts(&self) -> Vec<(&'static str, Counts)> {
-        FUNCTIONS
+    pub fn folded_counts(&self) -> Vec<(Function, Counts)> {
+        Function::ALL
             .iter()
-            .map(|&f| (f, Counts::of(&self.graph, &self.base_roots(artifact_of(f)))))
+            .map(|&f| (f, Counts::of(&self.graph, &self.base_roots(f.artifact()))))
             .collect()
     }
 
@@ -187,7 +251,7 @@ impl Model {
     /// generated code of that artifact must equal.
     pub fn eval_artifact(
         &self,
-        artifact: &str,
+        artifact: Artifact,
         t: f64,
         x: &[f64],
         u: &[f64],
@@ -262,7 +326,7 @@ pub struct CompileOptions {
 pub fn compile_file(path: &Path, opts: &CompileOptions) -> Result<Compiled, CompileError> {
     let mut map = SourceMap::default();
     let mut errors = Vec::new();
-    let files = lower::load(path, &mut map, &mut errors).map_err(CompileError::Io)?;
+    let files = load::load(path, &mut map, &mut errors).map_err(CompileError::Io)?;
     finish(map, files, errors, opts)
 }
 
@@ -274,7 +338,7 @@ pub fn compile_source(
 ) -> Result<Compiled, CompileError> {
     let mut map = SourceMap::default();
     let mut errors = Vec::new();
-    let files = lower::load_source(path, text.to_string(), &mut map, &mut errors);
+    let files = load::load_source(path, text.to_string(), &mut map, &mut errors);
     finish(map, files, errors, opts)
 }
 
@@ -288,73 +352,30 @@ fn finish(
         let mut lw = Lowerer::new(&map, &files, errors);
         lw.check_consts();
         lw.check_fns(&files);
-        // The root file was read first.
-        let root = files.iter().find(|f| f.id == 0);
-        let models: Vec<&ast::ModelItem> = root
-            .into_iter()
-            .flat_map(|f| f.items.iter())
-            .filter_map(|i| match i {
-                ast::Item::Model(m) => Some(&**m),
-                _ => None,
-            })
-            .collect();
-        for extra in models.iter().skip(1) {
-            let loc = Loc::of(&map, 0, extra.name.span());
-            lw.errors.push(
-                Diagnostic::new(loc, "a file holds at most one `model`", "second model")
-                    .with_help("move this model into a file of its own"),
-            );
-        }
         let spec_name = map.file(0).display.clone();
         let mut model = None;
         let mut parsed = None;
-        // A variant takes the declarations of the model in its body file.
-        let mut target: Option<(diag::FileId, &ast::ModelItem)> = None;
-        if let Some(item) = models.first() {
-            match &item.template {
-                None => target = Some((0, item)),
-                Some(path) => {
-                    let body = std::path::Path::new(&map.file(0).path)
-                        .parent()
-                        .map(|d| d.join(path.value()))
-                        .and_then(|p| p.canonicalize().ok())
-                        .and_then(|p| map.find(&p));
-                    let found = body.and_then(|f| {
-                        files.iter().find(|pf| pf.id == f).and_then(|pf| {
-                            pf.items.iter().find_map(|i| match i {
-                                ast::Item::Model(m) if m.template.is_none() => Some((f, &**m)),
-                                _ => None,
-                            })
-                        })
-                    });
-                    match found {
-                        Some(t) => {
-                            lw.extra_visible = Some(0);
-                            target = Some(t);
-                        }
-                        None if body.is_some() => {
-                            let loc = Loc::of(&map, 0, path.span());
-                            lw.errors.push(Diagnostic::new(
-                                loc,
-                                format!(
-                                    "`{}` holds no `model` to take the declarations from",
-                                    path.value()
-                                ),
-                                "no model there",
-                            ));
-                        }
-                        // A missing file was reported by the loader.
-                        None => {}
-                    }
-                }
-            }
+        let target = load::target(&map, &files, &mut lw.errors);
+        if let Some(t) = &target {
+            lw.extra_visible = t.extra_visible;
         }
-        if let (Some(item), Some((tfile, tm))) = (models.first(), target) {
+        if let Some(load::Target {
+            item,
+            body: (tfile, tm),
+            ..
+        }) = target
+        {
             let mut g = Graph::new(true);
             if let Some(mut l) = lw.model(tfile, tm, &mut g) {
                 l.name = item.name.to_string();
-                if !item.doc.is_empty() {
-                    l.doc = format!("{}\n\n{}", item.doc, l.doc);
+                // A variant's own doc comes first; a model that is its own body has
+                // one doc, not two.
+                if !std::ptr::eq(item, tm) && !item.doc.is_empty() {
+                    l.doc = if l.doc.is_empty() {
+                        item.doc.clone()
+                    } else {
+                        format!("{}\n\n{}", item.doc, l.doc)
+                    };
                 }
                 let mut m = Model::new(l, spec_name.clone());
                 if !opts.no_egg {

@@ -351,17 +351,14 @@ pub struct Report {
 /// Integer cost of an e-node (weights in hundredths), so sums are exact and ties are
 /// deterministic.
 fn node_cost(m: &Math, eg: &EG) -> u64 {
-    let kind = match m {
+    let w = match m {
         Math::Num(_) | Math::Leaf(_) => return 0,
-        Math::Powi([_, n]) => {
-            let n = eg[*n].data.map_or(2.0, Num::value) as i32;
-            return (stats::powi_cost(n) * 100.0).round() as u64;
-        }
-        Math::Select(_) => "select",
-        Math::Un(op, _) => op.row().kind,
-        Math::Bin(op, _) => op.row().kind,
+        Math::Powi([_, n]) => stats::powi_cost(eg[*n].data.map_or(2.0, Num::value) as i32),
+        Math::Select(_) => crate::builtins::SELECT_WEIGHT,
+        Math::Un(op, _) => op.row().weight,
+        Math::Bin(op, _) => op.row().weight,
     };
-    (stats::weight(kind) * 100.0).round() as u64
+    (w * 100.0).round() as u64
 }
 
 /// Tree-cost extraction (egg's `Extractor`): fast, bottom-up, blind to sharing; the

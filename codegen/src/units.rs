@@ -4,6 +4,14 @@
 //! `atom := symbol | 1 | '(' unit ')'`. Inside unit brackets `^` is a power.
 
 use proc_macro2::{Delimiter, Span, TokenStream, TokenTree};
+use syn::Expr;
+
+use crate::ast::Decl;
+use crate::builtins::{Call, UnitRule};
+use crate::diag::{Diagnostic, FileId};
+use crate::ir::{Graph, Id};
+use crate::lower::Lowerer;
+use crate::scope::{Frame, Value};
 
 /// Exponents of the SI base dimensions kg, m, s, A, K (radians are dimensionless).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
@@ -317,6 +325,261 @@ impl Ty {
         match self {
             Ty::Lit => Ty::Lit,
             _ => Ty::Dim(Dim::ONE),
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The unit rules of expressions: which operands must agree, which arguments must be
+// dimensionless, what a builtin's result is (its row's [`UnitRule`]), and the messages
+// that show both operands with their units.
+
+/// What kind of agreement a unit mismatch broke, for the message.
+#[derive(Clone, Copy)]
+pub(crate) enum Agree<'s> {
+    Add,
+    Sub,
+    Compare,
+    Call(&'s str),
+    Branches,
+}
+
+impl<'a> Lowerer<'a> {
+    /// The common unit of values that must agree (operands of `+`, `-`, comparisons,
+    /// `min`, `max`, branches); on a mismatch, an error showing each operand and unit.
+    pub(crate) fn agree(&mut self, frame: &Frame, what: Agree, at: Span, ops: &[(Ty, Span)]) -> Ty {
+        let mut acc = Ty::Lit;
+        let mut first: Option<(Dim, Span)> = None;
+        for &(u, span) in ops {
+            match Ty::unify(acc, u) {
+                Ok(t) => {
+                    acc = t;
+                    if let (None, Ty::Dim(d)) = (first, u) {
+                        first = Some((d, span));
+                    }
+                }
+                Err((had, got)) => {
+                    let (_, fspan) = first.unwrap_or((had, at));
+                    let message = match what {
+                        Agree::Add => format!("adding {got} to {had}"),
+                        Agree::Sub => format!("subtracting {got} from {had}"),
+                        Agree::Compare => format!("comparing {had} with {got}"),
+                        Agree::Call(name) => {
+                            format!(
+                                "the arguments of `{name}` have different units: {had} and {got}"
+                            )
+                        }
+                        Agree::Branches => {
+                            format!(
+                                "the branches of this `if` have different units: {had} and {got}"
+                            )
+                        }
+                    };
+                    let loc = self.loc(frame.file, span);
+                    let floc = self.loc(frame.file, fspan);
+                    let mut d = Diagnostic::new(loc, message, format!("this is {got}"))
+                        .with_label(floc, format!("this is {had}"));
+                    d.help = Some(self.unit_help(frame, "units must agree here"));
+                    self.errors.push(d);
+                    return Ty::Unknown;
+                }
+            }
+        }
+        acc
+    }
+
+    /// Help for a unit error: inside an inlined fn it names the call whose arguments
+    /// gave the units.
+    pub(crate) fn unit_help(&self, frame: &Frame, base: &str) -> String {
+        match &frame.call {
+            Some((name, loc)) => {
+                let f = self.map.file(loc.file);
+                let (line, col) = f.line_col(loc.start);
+                format!(
+                    "{base}; the units come from the call of `{name}` at {}:{line}:{col}",
+                    f.display
+                )
+            }
+            None => format!(
+                "{base}; a bare number takes the unit of its context, or write one: `2.0[m]`"
+            ),
+        }
+    }
+
+    /// Checks that an argument of a builtin is dimensionless.
+    pub(crate) fn pure_arg(&mut self, frame: &Frame, name: &str, u: Ty, span: Span) {
+        if let Some(d) = u.dimensional() {
+            let loc = self.loc(frame.file, span);
+            let mut dg = Diagnostic::new(
+                loc,
+                format!("the argument of `{name}` must be dimensionless, but it is {d}"),
+                format!("this is {d}"),
+            );
+            dg.help = Some(self.unit_help(
+                frame,
+                "divide by a reference quantity to make it a pure number",
+            ));
+            self.errors.push(dg);
+        }
+    }
+
+    /// The unit a declaration's expression must have: its annotation. Returns the unit
+    /// the declared name carries (the annotation when there is one).
+    pub(crate) fn declared(&mut self, file: FileId, d: &Decl, got: Ty, span: Span) -> Ty {
+        let Some(unit) = &d.unit else { return got };
+        if let Ty::Dim(g) = got {
+            if g != unit.dim {
+                let loc = self.loc(file, span);
+                let uloc = self.loc(file, unit.span);
+                let name = &d.names[0];
+                self.errors.push(
+                    Diagnostic::new(
+                        loc,
+                        format!(
+                            "`{name}` is declared [{}], but its expression is {g}",
+                            unit.text
+                        ),
+                        format!("this is {g}"),
+                    )
+                    .with_label(uloc, format!("declared {}", unit.dim)),
+                );
+            }
+        }
+        Ty::Dim(unit.dim)
+    }
+
+    /// The unit of a builtin's result; reports arguments whose units do not fit.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn builtin_unit(
+        &mut self,
+        g: &Graph,
+        name: &str,
+        call: Call,
+        units: &[(Ty, Span)],
+        ids: &[Option<Id>],
+        args: &[(&'a Expr, Value)],
+        at: Span,
+        frame: &Frame,
+    ) -> Ty {
+        let (u0, s0) = units[0];
+        let rule = match call {
+            Call::Un(op) => op.row().unit,
+            Call::Bin(op) => op.row().unit,
+            Call::Clamp => UnitRule::Agree,
+            Call::Powi => return self.powi_unit(g, u0, args),
+        };
+        match rule {
+            UnitRule::Pure => {
+                self.pure_arg(frame, name, u0, s0);
+                u0.pure()
+            }
+            UnitRule::Same | UnitRule::Operator => u0,
+            UnitRule::PureResult => u0.pure(),
+            UnitRule::Root(n) => match u0 {
+                Ty::Dim(d) => match d.root(1, n) {
+                    Some(r) => Ty::Dim(r),
+                    None => {
+                        let loc = self.loc(frame.file, s0);
+                        let mut dg = Diagnostic::new(
+                            loc,
+                            format!("`{name}` of {d}: the result would have a fractional unit"),
+                            format!("this is {d}"),
+                        );
+                        dg.help = Some(self.unit_help(
+                            frame,
+                            &format!("every exponent under this root must be a multiple of {n}"),
+                        ));
+                        self.errors.push(dg);
+                        Ty::Unknown
+                    }
+                },
+                other => other,
+            },
+            UnitRule::AgreePure => {
+                self.agree(frame, Agree::Call(name), at, units);
+                Ty::Dim(Dim::ONE)
+            }
+            UnitRule::Agree => self.agree(frame, Agree::Call(name), at, units),
+            UnitRule::Pow => {
+                let (u1, s1) = units[1];
+                if let Some(d) = u1.dimensional() {
+                    let loc = self.loc(frame.file, s1);
+                    let mut dg = Diagnostic::new(
+                        loc,
+                        format!("the exponent of `{name}` must be dimensionless, but it is {d}"),
+                        format!("this is {d}"),
+                    );
+                    dg.help = Some(self.unit_help(frame, "an exponent is a pure number"));
+                    self.errors.push(dg);
+                    return Ty::Unknown;
+                }
+                let Some(d) = u0.dimensional() else {
+                    return u0;
+                };
+                // A quantity to a constant rational power p/q with small q (x^1.5).
+                let e = ids[1].and_then(|id| g.const_value(id));
+                let r = e.and_then(|e| {
+                    (1..=4).find_map(|q| {
+                        let p = e * q as f64;
+                        (p.fract() == 0.0 && p.abs() <= 1024.0)
+                            .then(|| d.root(p as i32, q))
+                            .flatten()
+                    })
+                });
+                match r {
+                    Some(r) => Ty::Dim(r),
+                    None => {
+                        let loc = self.loc(frame.file, s0);
+                        let mut dg = Diagnostic::new(
+                            loc,
+                            format!(
+                                "`pow` of {d} needs a constant exponent that keeps its unit whole"
+                            ),
+                            format!("this is {d}"),
+                        );
+                        dg.help = Some(
+                            self.unit_help(frame, "raise a pure number instead: pow(x / x_ref, y)"),
+                        );
+                        self.errors.push(dg);
+                        Ty::Unknown
+                    }
+                }
+            }
+        }
+    }
+
+    /// The unit of `x.powi(n)`: the unit of `x` to the `n`.
+    pub(crate) fn powi_unit(&self, g: &Graph, u0: Ty, args: &[(&'a Expr, Value)]) -> Ty {
+        let n = match &args[1].1 {
+            Value::Num(id, _) => g.const_value(*id),
+            _ => None,
+        };
+        match (u0, n) {
+            (Ty::Dim(d), Some(n)) if n.fract() == 0.0 && n.abs() <= 1024.0 => {
+                Ty::Dim(d.powi(n as i32))
+            }
+            (Ty::Dim(_), _) => Ty::Unknown,
+            (other, _) => other,
+        }
+    }
+
+    /// `der x` must have the unit of `x` per second.
+    pub(crate) fn der_unit(&mut self, file: FileId, d: &Decl, state: &Unit, got: Ty, span: Span) {
+        let want = state.dim.times(Dim::SECOND.powi(-1));
+        if let Ty::Dim(g) = got {
+            if g != want {
+                let name = &d.names[0];
+                let loc = self.loc(file, span);
+                let uloc = self.loc(file, state.span);
+                self.errors.push(
+                    Diagnostic::new(
+                        loc,
+                        format!("`der {name}` must be {want} (the unit of `{name}` per second), but it is {g}"),
+                        format!("this is {g}"),
+                    )
+                    .with_label(uloc, format!("`{name}` is {}", state.dim)),
+                );
+            }
         }
     }
 }

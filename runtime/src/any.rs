@@ -151,10 +151,9 @@ pub enum SpecError {
 impl fmt::Display for SpecError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            SpecError::BadStep(dt) => write!(
-                f,
-                "the step must be a positive number of seconds, got {dt}"
-            ),
+            SpecError::BadStep(dt) => {
+                write!(f, "the step must be a positive number of seconds, got {dt}")
+            }
             SpecError::AdaptiveOnly(m) => {
                 write!(f, "`{m}` is adaptive: give tolerances, not a step")
             }
@@ -227,9 +226,7 @@ impl<const N: usize> AnyIntegrator<N> {
             (Method::Dopri5, _) => AnyIntegrator::Dopri5(Dopri5::new(tol)),
             (Method::Sdirk2, Some(dt)) => AnyIntegrator::Sdirk2(Sdirk2::fixed(dt, js)),
             (Method::Sdirk2, None) => AnyIntegrator::Sdirk2(Sdirk2::new(tol, js)),
-            (Method::Rosenbrock, Some(dt)) => {
-                AnyIntegrator::Rosenbrock(Rosenbrock::fixed(dt, js))
-            }
+            (Method::Rosenbrock, Some(dt)) => AnyIntegrator::Rosenbrock(Rosenbrock::fixed(dt, js)),
             (Method::Rosenbrock, None) => AnyIntegrator::Rosenbrock(Rosenbrock::new(tol, js)),
             (Method::Radau5, Some(dt)) => AnyIntegrator::Radau5(Radau5::fixed(dt, js)),
             (Method::Radau5, None) => AnyIntegrator::Radau5(Radau5::new(tol, js)),

@@ -103,7 +103,7 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
             panic!("{}: non-finite rhs {dx:?} at x = {:?}", info.name, pt.x);
         }
         // Generated code equals the interpretation of the IR it was emitted from...
-        let oracle = model.eval_artifact("rhs", pt.t, &pt.x, &pt.u, &pt.p);
+        let oracle = model.eval_artifact(symdyn::codegen::Artifact::Rhs, pt.t, &pt.x, &pt.u, &pt.p);
         let unsimplified = model.eval(&model.rhs, pt.t, &pt.x, &pt.u, &pt.p);
         for i in 0..n {
             assert!(
@@ -126,7 +126,13 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
         }
         let mut y = vec![0.0; info.n_outputs()];
         (info.outputs)(pt.t, &pt.x, &pt.u, &pt.p, &mut y).unwrap();
-        let oy = model.eval_artifact("outputs", pt.t, &pt.x, &pt.u, &pt.p);
+        let oy = model.eval_artifact(
+            symdyn::codegen::Artifact::Outputs,
+            pt.t,
+            &pt.x,
+            &pt.u,
+            &pt.p,
+        );
         for i in 0..y.len() {
             assert!(
                 close(y[i], oy[i], 1e-12, 1e-300),
@@ -163,7 +169,13 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
         let mut vals2 = vec![0.0; vals.len()];
         (info.rhs_and_jacobian)(pt.t, &pt.x, &pt.u, &pt.p, &mut dx2, &mut jac2).unwrap();
         (info.rhs_and_jacobian_sparse)(pt.t, &pt.x, &pt.u, &pt.p, &mut dx3, &mut vals2).unwrap();
-        let fused = model.eval_artifact("rhs_and_jacobian", pt.t, &pt.x, &pt.u, &pt.p);
+        let fused = model.eval_artifact(
+            symdyn::codegen::Artifact::RhsAndJacobian,
+            pt.t,
+            &pt.x,
+            &pt.u,
+            &pt.p,
+        );
         let jac_scale = vals.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
         assert_eq!(

@@ -1,4 +1,5 @@
-//! Emission: the generated-API items as Rust tokens (`quote`), formatted by `prettyplease`.
+//! The Rust target: the generated-API items as Rust tokens (`quote`), formatted by
+//! `prettyplease`.
 //!
 //! Every function body is straight-line code: one `let` per DAG node, in id order (a
 //! topological order), then the stores. A select becomes `if c { .. } else { .. }` whose
@@ -11,27 +12,12 @@ use std::collections::{HashMap, HashSet};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
+use super::{EmitOptions, Math};
 use crate::builtins::RustForm;
 use crate::ir::{Graph, Id, Node};
 use crate::lower::Var;
+use crate::Artifact;
 use crate::Model;
-
-/// Where transcendental functions come from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum Math {
-    /// `f64` inherent methods (needs `std`).
-    #[default]
-    Std,
-    /// The `libm` crate (`no_std`).
-    Libm,
-}
-
-/// Emission options.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct EmitOptions {
-    /// Math library.
-    pub math: Math,
-}
 
 /// A float literal token (shortest round-trip form); non-finite values as `f64` consts.
 fn lit(v: f64) -> TokenStream {
@@ -393,9 +379,9 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
 
     let zero_jac = quote!(*jac = [[0.0; N_STATES]; N_STATES];);
     let zero_b = quote!(*b = [[0.0; N_INPUTS]; N_STATES];);
-    let (g, roots) = m.artifact("rhs");
+    let (g, roots) = m.artifact(Artifact::Rhs);
     let rhs_body = body(m, g, math, quote!(), &rhs_stores(&roots));
-    let (g, roots) = m.artifact("jacobian");
+    let (g, roots) = m.artifact(Artifact::Jacobian);
     let jac_body = body(m, g, math, zero_jac.clone(), &jac_stores(m, &roots, false));
     let vals_prologue = if m.jac.is_empty() {
         quote!(let _ = vals;)
@@ -409,7 +395,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         vals_prologue.clone(),
         &jac_stores(m, &roots, true),
     );
-    let (g, roots) = m.artifact("input_jacobian");
+    let (g, roots) = m.artifact(Artifact::InputJacobian);
     let ib_stores: Vec<Store> = m
         .input_jac
         .iter()
@@ -423,7 +409,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         })
         .collect();
     let ib_body = body(m, g, math, zero_b, &ib_stores);
-    let (g, roots) = m.artifact("outputs");
+    let (g, roots) = m.artifact(Artifact::Outputs);
     let out_stores: Vec<Store> = roots
         .iter()
         .enumerate()
@@ -441,7 +427,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         quote!()
     };
     let out_body = body(m, g, math, out_prologue, &out_stores);
-    let (g, roots) = m.artifact("rhs_and_jacobian");
+    let (g, roots) = m.artifact(Artifact::RhsAndJacobian);
     let (r_dx, r_jac) = roots.split_at(m.rhs.len());
     let mut both = rhs_stores(r_dx);
     both.extend(jac_stores(m, r_jac, false));

@@ -34,7 +34,7 @@ pub fn scenario(which: &str, o: &Overrides) -> Result<Scenario, String> {
     if let Some(a) = o.arc {
         set.push(("arc.enabled".into(), a.to_string()));
     }
-    let mut sc = scenario::load(which, &set)?;
+    let mut sc = scenario::load(which, &set).map_err(|e| e.to_string())?;
     if let Some(m) = &o.integrator {
         sc.integrator.method = *m;
         // A method named without a step runs adaptively when it can.
@@ -59,10 +59,10 @@ pub struct Written {
 
 /// Runs `sc`, writes `DIR/<name>.csv` and its plots.
 pub fn simulate(sc: &Scenario, dir: &Path, plots: bool) -> Result<(Outcome, Written), String> {
-    let out = sim::run(sc)?;
+    let out = sim::run(sc).map_err(|e| e.to_string())?;
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let mut w = Written::default();
-    w.files.push(out.write_csv(dir)?);
+    w.files.push(out.write_csv(dir).map_err(|e| e.to_string())?);
     if plots {
         w.files.extend(plot_outcome(&out, dir)?);
     }
@@ -375,7 +375,7 @@ pub fn compare_tires(dir: &Path, load: f64) -> Result<String, String> {
                         ..Default::default()
                     },
                 )?;
-                Ok((label.to_string(), sim::run(&sc)?))
+                Ok((label.to_string(), sim::run(&sc).map_err(|e| e.to_string())?))
             })
             .collect::<Result<_, String>>()?;
         for (label, o) in &runs {
@@ -433,7 +433,7 @@ fn pair(
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let runs: Vec<(String, Outcome)> = cases
         .into_par_iter()
-        .map(|(l, sc)| Ok((l.to_string(), sim::run(&sc)?)))
+        .map(|(l, sc)| Ok((l.to_string(), sim::run(&sc).map_err(|e| e.to_string())?)))
         .collect::<Result<_, String>>()?;
     let refs: Vec<(String, &Outcome)> = runs.iter().map(|(l, o)| (l.clone(), o)).collect();
     overlay(&refs, &dir.join(format!("{stem}.png")), title)?;
@@ -650,7 +650,7 @@ pub fn sweep(
             let mut ov = o.clone();
             ov.set.push((sw.key.clone(), v.to_string()));
             let r = scenario(which, &ov)
-                .and_then(|sc| sim::run(&sc))
+                .and_then(|sc| sim::run(&sc).map_err(|e| e.to_string()))
                 .map(|out| out.metrics());
             bar.inc(1);
             r

@@ -1,0 +1,60 @@
+//! Emission: a compiled [`Model`] as source code of a target language.
+//!
+//! Each target is a module of its own behind the same entry points: the items of the
+//! generated API at the top level of one standalone file ([`standalone`]) or wrapped in
+//! `pub mod NAME` for the `symdyn-models` crate ([`module`]). [`rust`] is the Rust
+//! target; every target reads the operations' spellings from their rows in
+//! [`crate::builtins`], so a new builtin needs no change here.
+//!
+//! What every target guarantees: straight-line code (one temporary per DAG node in id
+//! order, then the stores), a select emitted as a branch whose blocks compute only what
+//! that branch needs (the untaken branch is never evaluated, in values and
+//! derivatives), literal indices into fixed-size arrays, no allocation, no panic, and the
+//! same bytes for the same spec.
+
+pub mod rust;
+
+use crate::Model;
+
+/// Where transcendental functions come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Math {
+    /// `f64` inherent methods (needs `std`).
+    #[default]
+    Std,
+    /// The `libm` crate (`no_std`).
+    Libm,
+}
+
+/// Emission options.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct EmitOptions {
+    /// Math library.
+    pub math: Math,
+}
+
+/// The target languages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Lang {
+    /// Rust (`core` only; `libm` with [`Math::Libm`]).
+    #[default]
+    Rust,
+}
+
+/// The standalone file of `m` in `lang`: the generated API at the top level.
+pub fn standalone_in(lang: Lang, m: &Model, opts: &EmitOptions) -> String {
+    match lang {
+        Lang::Rust => rust::standalone(m, opts),
+    }
+}
+
+/// The standalone Rust file: the items at the top level, no wrapping module, no `use`
+/// outside `core`/`libm`, so `#[path = "OUT.rs"] mod NAME;` places them.
+pub fn standalone(m: &Model, opts: &EmitOptions) -> String {
+    rust::standalone(m, opts)
+}
+
+/// The items wrapped in `pub mod NAME { ... }`, for the `symdyn-models` crate.
+pub fn module(m: &Model, opts: &EmitOptions) -> String {
+    rust::module(m, opts)
+}
