@@ -1,9 +1,21 @@
-//! symdyn-codegen: spec -> IR -> fold + CSE -> differentiate -> Rust.
+//! symdyn-codegen: spec -> IR -> simplify -> differentiate -> code.
 //!
-//! Start at [`compile_file`]: it loads a spec and what it `use`s ([`lower::load`]),
-//! checks and lowers it into a hash-consed DAG ([`lower`], [`ir`]), differentiates the
-//! right-hand side ([`diff`]) and returns a [`Model`], which [`emit`] turns into Rust.
-//! Errors come back as [`diag::Diagnostics`], all of them, each with `file:line:col`.
+//! Start at [`compile_file`]; the pipeline reads in this order:
+//! [`load`] (files, `use`, variants, cycles) -> [`ast`] (syn) -> `scope` (symbol tables,
+//! visibility, one resolution enum) -> `check` (declarations: one `der` per state, cycles,
+//! arity, fn bodies once) -> `consts` (codegen-time constants) -> [`lower`] (expressions
+//! into the hash-consed DAG of [`ir`], units checked by the rules of [`units`]) -> [`diff`]
+//! (Jacobians with their sparsity) -> [`simplify`] (egg) -> [`emit`] (one module per
+//! target). Every operation is one row of [`builtins`], which all of those read.
+//!
+//! Invariants:
+//! - Every error is collected, none stops the pipeline early; each names `file:line:col`
+//!   ([`diag::Diagnostics`]); no input makes this crate panic.
+//! - Same spec, same bytes: iteration is in id order or sorted order, egg is
+//!   deterministic, and its time limit falls back to the folded form.
+//! - Folding and simplification never change a finite value beyond rounding and never
+//!   turn a NaN or infinity into a number (the contract in `codegen/README.md`).
+//! - Generated code depends on `core` only (and `libm` for `no_std`).
 
 pub mod ast;
 pub mod builtins;

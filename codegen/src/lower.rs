@@ -1,10 +1,10 @@
 //! Lowering: a checked spec's expressions into the hash-consed DAG ([`crate::ir`]).
-//! `fn` calls are inlined here; names resolve through [`crate::scope`], constants
-//! through [`crate::consts`], units through the rules in [`crate::units`], and the
-//! declaration checks are in [`crate::check`].
+//! `fn` calls are inlined here; names resolve through `scope`, constants
+//! through `consts`, units through the rules in [`crate::units`], and the
+//! declaration checks are in `check`.
 //!
 //! Lowering never stops at the first error: an erroneous sub-expression becomes
-//! [`Value::Error`], which propagates silently, so one mistake gives one message and
+//! `Value::Error`, which propagates silently, so one mistake gives one message and
 //! every independent mistake in the file is still reported.
 
 use std::collections::{HashMap, HashSet};

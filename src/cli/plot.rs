@@ -1,12 +1,16 @@
 //! PNG plots (plotters, bitmap backend). The font is compiled in (`assets/DejaVuSans.ttf`,
 //! drawn with ab_glyph), so plots need no system fonts and look the same everywhere.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Once;
 
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
+
+use crate::control::{Course, GateCheck};
+use crate::sim::Outcome;
+use crate::vehicle::CORNERS;
 
 const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
@@ -219,4 +223,184 @@ pub fn track(
         .map_err(&e)?;
     root.present().map_err(&e)?;
     Ok(())
+}
+
+// ---------------------------------------------------------------------------------------
+// The layout of a run's figures: which panels, which series, in which units.
+
+/// Degrees per radian.
+pub const DEG: f64 = 180.0 / std::f64::consts::PI;
+
+/// One time series of a run: `f(row)`.
+pub fn series(o: &Outcome, name: &str, f: impl Fn(usize) -> f64) -> Series {
+    Series {
+        name: name.to_string(),
+        points: (0..o.trace.t.len()).map(|i| (o.trace.t[i], f(i))).collect(),
+    }
+}
+
+fn panel(title: &str, y_label: &str, series: Vec<Series>) -> Panel {
+    Panel {
+        title: title.into(),
+        x_label: "t [s]".into(),
+        y_label: y_label.into(),
+        series,
+    }
+}
+
+/// The standard panels of a run (one series each, or one per corner).
+fn panels(o: &Outcome, label: &str) -> Vec<Panel> {
+    let ix = o.ix;
+    let tr = &o.trace;
+    let corners = |f: &dyn Fn(usize, usize) -> f64| -> Vec<Series> {
+        (0..4)
+            .map(|k| series(o, &format!("{label}{}", CORNERS[k]), |i| f(i, k)))
+            .collect()
+    };
+    vec![
+        panel(
+            "steering-wheel angle",
+            "delta_sw [deg]",
+            vec![series(o, label, |i| tr.u[i][ix.delta_sw] * DEG)],
+        ),
+        panel(
+            "speed",
+            "v_x [km/h]",
+            vec![series(o, label, |i| tr.x[i][ix.v_x] * 3.6)],
+        ),
+        panel(
+            "yaw rate",
+            "r [deg/s]",
+            vec![series(o, label, |i| tr.x[i][ix.r] * DEG)],
+        ),
+        panel(
+            "lateral acceleration",
+            "a_y [m/s^2]",
+            vec![series(o, label, |i| tr.y[i][ix.a_y])],
+        ),
+        panel(
+            "roll angle",
+            "phi [deg]",
+            vec![series(o, label, |i| tr.x[i][ix.phi] * DEG)],
+        ),
+        panel(
+            "slip angles",
+            "alpha [deg]",
+            corners(&|i, k| tr.y[i][ix.alpha[k]] * DEG),
+        ),
+        panel(
+            "lateral tyre forces",
+            "F_y [N]",
+            corners(&|i, k| tr.y[i][ix.f_y[k]]),
+        ),
+        panel(
+            "normal tyre forces",
+            "F_z [N]",
+            corners(&|i, k| tr.y[i][ix.f_z[k]]),
+        ),
+    ]
+}
+
+/// Writes `<name>.png` (time histories) and, for a lane change, `<name>_path.png`.
+pub fn outcome(o: &Outcome, dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let name = &o.scenario.name;
+    let mut files = Vec::new();
+    let png = dir.join(format!("{name}.png"));
+    let title = format!("{name}: {} ({})", o.scenario.description, o.model);
+    grid(&png, &title, 2, &panels(o, ""))?;
+    files.push(png);
+    if let (Some(course), Some(gates)) = (&o.course, &o.gates) {
+        let png = dir.join(format!("{name}_path.png"));
+        files.push(png.clone());
+        track_plot(o, course, gates, &png)?;
+    }
+    Ok(files)
+}
+
+fn track_plot(o: &Outcome, course: &Course, gates: &GateCheck, png: &Path) -> Result<(), String> {
+    let ix = o.ix;
+    let p = &o.params;
+    let (a, b) = (p[ix.p_a], p[ix.p_b]);
+    let (tf, tr) = (0.5 * p[ix.p_t_f], 0.5 * p[ix.p_t_r]);
+    let offsets = [(a, tf), (a, -tf), (-b, tr), (-b, -tr)];
+    let mut tracks = Vec::new();
+    let mut outside = Vec::new();
+    let path_pts: Vec<(f64, f64)> = (0..=500)
+        .map(|k| {
+            let x = course.end * k as f64 / 500.0;
+            (x, course.path_y(x))
+        })
+        .collect();
+    tracks.push(Series {
+        name: "reference path".into(),
+        points: path_pts,
+    });
+    for (k, &(lx, ly)) in offsets.iter().enumerate() {
+        let pts: Vec<(f64, f64)> = o
+            .trace
+            .x
+            .iter()
+            .map(|x| {
+                let (s, c) = x[ix.psi].sin_cos();
+                (x[ix.x] + lx * c - ly * s, x[ix.y] + lx * s + ly * c)
+            })
+            .collect();
+        for &(px, py) in &pts {
+            for r in &gates.results {
+                let g = &r.gate;
+                if px >= g.x0 && px <= g.x1 && (py < g.y_right || py > g.y_left) {
+                    outside.push((px, py));
+                }
+            }
+        }
+        tracks.push(Series {
+            name: format!("wheel {}", CORNERS[k]),
+            points: pts,
+        });
+    }
+    let verdict = if gates.passed() {
+        "all gates passed"
+    } else {
+        "gate FAILED"
+    };
+    track(
+        png,
+        &format!(
+            "{}: wheel tracks through the ISO 3888-1 course ({verdict})",
+            o.scenario.name
+        ),
+        &tracks,
+        &course.cones(),
+        &outside,
+    )
+}
+
+/// Overlays of several runs (one series per run) into `<stem>.png`.
+pub fn overlay(runs: &[(String, &Outcome)], path: &Path, title: &str) -> Result<(), String> {
+    let mut merged: Vec<Panel> = Vec::new();
+    for (label, o) in runs {
+        let ps = panels(o, "");
+        if merged.is_empty() {
+            merged = ps
+                .iter()
+                .map(|p| Panel {
+                    series: Vec::new(),
+                    ..p.clone()
+                })
+                .collect();
+        }
+        for (m, p) in merged.iter_mut().zip(ps) {
+            // Per-corner panels keep the front-left corner only, to stay readable.
+            let s = p.series.into_iter().next().expect("panel has a series");
+            m.series.push(Series {
+                name: if m.title.contains("tyre") || m.title.contains("slip") {
+                    format!("{label} (fl)")
+                } else {
+                    label.clone()
+                },
+                ..s
+            });
+        }
+    }
+    grid(path, title, 2, &merged)
 }
