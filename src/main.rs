@@ -320,13 +320,21 @@ fn main() -> ExitCode {
                 out,
                 max_steps,
             };
+            // The library says what is wrong; the command line adds which flag fixes it.
+            let hint = if args.integrator.needs_step() && args.dt.is_none() {
+                " (give --dt)"
+            } else if !(args.t_end.is_finite() && args.t_end > 0.0) {
+                " (--t-end)"
+            } else {
+                ""
+            };
             match symdyn::run::run(&args) {
                 Ok(r) => {
                     print!("{}", r.render());
                     ExitCode::SUCCESS
                 }
                 Err(e) => {
-                    eprintln!("error: {e}");
+                    eprintln!("error: {e}{hint}");
                     ExitCode::FAILURE
                 }
             }

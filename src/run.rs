@@ -11,6 +11,7 @@ use symdyn_runtime::{
     Stats, System,
 };
 
+use crate::error::RunError;
 use crate::output::{columns, SeriesWriter};
 
 /// What to run.
@@ -84,18 +85,15 @@ impl RunReport {
 }
 
 /// Runs `args`; errors name what is wrong and list the valid choices.
-pub fn run(args: &RunArgs) -> Result<RunReport, String> {
+pub fn run(args: &RunArgs) -> Result<RunReport, RunError> {
+    run_model(args).map_err(RunError::Model)
+}
+
+fn run_model(args: &RunArgs) -> Result<RunReport, String> {
     if !(args.t_end.is_finite() && args.t_end > 0.0) {
         return Err(format!(
-            "--t-end must be a positive number of seconds, got {}",
+            "the end time must be a positive number of seconds, got {}",
             args.t_end
-        ));
-    }
-    if args.integrator.needs_step() && args.dt.is_none() {
-        // In the CLI's words: the flag to add.
-        return Err(format!(
-            "`{}` takes a fixed step: give --dt",
-            args.integrator
         ));
     }
     args.method(JacobianSource::Analytic)

@@ -598,8 +598,6 @@ fn check(ok: bool, key: &str, what: &str, got: f64) -> Result<(), KeyError> {
 impl Scenario {
     /// Checks every value; the error names the key and what it accepts.
     pub fn validate(&self) -> Result<(), KeyError> {
-        let pos = |v: f64| v.is_finite() && v > 0.0;
-        let nonneg = |v: f64| v.is_finite() && v >= 0.0;
         check(
             pos(self.duration) && self.duration <= MAX_DURATION,
             "duration",
@@ -651,17 +649,58 @@ impl Scenario {
                 *val,
             )?;
         }
-        let ic = &self.integrator;
+        self.integrator.validate()?;
+        self.steer.validate(self.lane_change.is_some())?;
+        if self.lane_change.is_some() && !matches!(self.steer, Steer::Driver) {
+            return Err(KeyError::new(
+                "lane_change",
+                "the lane change is driven by the path follower: set steer.kind = \"driver\"",
+            ));
+        }
+        self.driver.validate()?;
+        if let Some(lc) = &self.lane_change {
+            lc.validate()?;
+        }
+        self.cruise.validate()?;
+        if let Some(b) = &self.brake {
+            b.validate()?;
+        }
+        if let Some(r) = &self.road {
+            r.validate()?;
+        }
+        self.arc.validate()
+    }
+}
+
+/// `v` is a positive finite number.
+fn pos(v: f64) -> bool {
+    v.is_finite() && v > 0.0
+}
+
+/// `v` is a finite number >= 0.
+fn nonneg(v: f64) -> bool {
+    v.is_finite() && v >= 0.0
+}
+
+impl IntegratorCfg {
+    /// The method and its step or tolerances (key `integrator`).
+    pub fn validate(&self) -> Result<(), KeyError> {
         symdyn_runtime::MethodSpec {
-            method: ic.method,
-            dt: ic.dt,
-            rtol: ic.rtol,
-            atol: ic.atol,
+            method: self.method,
+            dt: self.dt,
+            rtol: self.rtol,
+            atol: self.atol,
             jacobian: symdyn_runtime::JacobianSource::Analytic,
         }
         .validate()
-        .map_err(|e| KeyError::new("integrator", e.to_string()))?;
-        match &self.steer {
+        .map_err(|e| KeyError::new("integrator", e.to_string()))
+    }
+}
+
+impl Steer {
+    /// Its keys (`steer.*`); the driver needs a course (`has_course`).
+    pub fn validate(&self, has_course: bool) -> Result<(), KeyError> {
+        match self {
             Steer::None => {}
             Steer::Step {
                 angle_deg,
@@ -714,7 +753,7 @@ impl Scenario {
                 check(pos(*cycles), "steer.cycles", "must be > 0", *cycles)?;
             }
             Steer::Driver => {
-                if self.lane_change.is_none() {
+                if !has_course {
                     return Err(KeyError::new(
                         "steer.kind",
                         "\"driver\" follows the lane-change path: add a [lane_change] table",
@@ -722,114 +761,136 @@ impl Scenario {
                 }
             }
         }
-        if self.lane_change.is_some() && !matches!(self.steer, Steer::Driver) {
-            return Err(KeyError::new(
-                "lane_change",
-                "the lane change is driven by the path follower: set steer.kind = \"driver\"",
-            ));
-        }
-        let d = &self.driver;
+        Ok(())
+    }
+}
+
+impl Driver {
+    /// Its keys (`driver.*`).
+    pub fn validate(&self) -> Result<(), KeyError> {
         check(
-            pos(d.preview_time),
+            pos(self.preview_time),
             "driver.preview_time",
             "must be > 0 s",
-            d.preview_time,
+            self.preview_time,
         )?;
         check(
-            pos(d.min_look_ahead),
+            pos(self.min_look_ahead),
             "driver.min_look_ahead",
             "must be > 0 m",
-            d.min_look_ahead,
+            self.min_look_ahead,
         )?;
         check(
-            d.max_look_ahead >= d.min_look_ahead,
+            self.max_look_ahead >= self.min_look_ahead,
             "driver.max_look_ahead",
             "must be >= driver.min_look_ahead",
-            d.max_look_ahead,
+            self.max_look_ahead,
         )?;
         check(
-            pos(d.max_rate_deg_s),
+            pos(self.max_rate_deg_s),
             "driver.max_rate_deg_s",
             "must be > 0",
-            d.max_rate_deg_s,
+            self.max_rate_deg_s,
         )?;
-        if let Some(lc) = &self.lane_change {
-            check(
-                nonneg(lc.start),
-                "lane_change.start",
-                "must be >= 0 m",
-                lc.start,
-            )?;
-            check(
-                pos(lc.vehicle_width),
-                "lane_change.vehicle_width",
-                "must be > 0 m",
-                lc.vehicle_width,
-            )?;
-            check(
-                lc.offset.is_finite(),
-                "lane_change.offset",
-                "must be finite",
-                lc.offset,
-            )?;
-        }
+        Ok(())
+    }
+}
+
+impl LaneChange {
+    /// Its keys (`lane_change.*`).
+    pub fn validate(&self) -> Result<(), KeyError> {
         check(
-            nonneg(self.cruise.kp),
-            "cruise.kp",
-            "must be >= 0",
-            self.cruise.kp,
+            nonneg(self.start),
+            "lane_change.start",
+            "must be >= 0 m",
+            self.start,
         )?;
         check(
-            nonneg(self.cruise.ki),
-            "cruise.ki",
-            "must be >= 0",
-            self.cruise.ki,
+            pos(self.vehicle_width),
+            "lane_change.vehicle_width",
+            "must be > 0 m",
+            self.vehicle_width,
         )?;
-        if let Some(b) = &self.brake {
-            check(
-                nonneg(b.t_start),
-                "brake.t_start",
-                "must be >= 0 s",
-                b.t_start,
-            )?;
-            check(
-                pos(b.ramp),
-                "brake.ramp",
-                "must be a positive time [s]",
-                b.ramp,
-            )?;
-            check(
-                nonneg(b.torque_front),
-                "brake.torque_front",
-                "must be >= 0 N m",
-                b.torque_front,
-            )?;
-            check(
-                nonneg(b.torque_rear),
-                "brake.torque_rear",
-                "must be >= 0 N m",
-                b.torque_rear,
-            )?;
-        }
-        if let Some(Road::Bump {
+        check(
+            self.offset.is_finite(),
+            "lane_change.offset",
+            "must be finite",
+            self.offset,
+        )?;
+        Ok(())
+    }
+}
+
+impl Cruise {
+    /// Its keys (`cruise.*`).
+    pub fn validate(&self) -> Result<(), KeyError> {
+        check(nonneg(self.kp), "cruise.kp", "must be >= 0", self.kp)?;
+        check(nonneg(self.ki), "cruise.ki", "must be >= 0", self.ki)?;
+        Ok(())
+    }
+}
+
+impl Brake {
+    /// Its keys (`brake.*`).
+    pub fn validate(&self) -> Result<(), KeyError> {
+        check(
+            nonneg(self.t_start),
+            "brake.t_start",
+            "must be >= 0 s",
+            self.t_start,
+        )?;
+        check(
+            pos(self.ramp),
+            "brake.ramp",
+            "must be a positive time [s]",
+            self.ramp,
+        )?;
+        check(
+            nonneg(self.torque_front),
+            "brake.torque_front",
+            "must be >= 0 N m",
+            self.torque_front,
+        )?;
+        check(
+            nonneg(self.torque_rear),
+            "brake.torque_rear",
+            "must be >= 0 N m",
+            self.torque_rear,
+        )?;
+        Ok(())
+    }
+}
+
+impl Road {
+    /// Its keys (`road.*`).
+    pub fn validate(&self) -> Result<(), KeyError> {
+        let Road::Bump {
             height,
             length,
             start,
-        }) = &self.road
-        {
-            check(height.is_finite(), "road.height", "must be finite", *height)?;
-            check(pos(*length), "road.length", "must be > 0 m", *length)?;
-            check(start.is_finite(), "road.start", "must be finite", *start)?;
-        }
-        let a = &self.arc;
-        for (k, v) in [("arc.kp", a.kp), ("arc.ki", a.ki), ("arc.kd", a.kd)] {
+        } = self;
+        check(height.is_finite(), "road.height", "must be finite", *height)?;
+        check(pos(*length), "road.length", "must be > 0 m", *length)?;
+        check(start.is_finite(), "road.start", "must be finite", *start)?;
+        Ok(())
+    }
+}
+
+impl ArcCfg {
+    /// Its keys (`arc.*`).
+    pub fn validate(&self) -> Result<(), KeyError> {
+        for (k, v) in [
+            ("arc.kp", self.kp),
+            ("arc.ki", self.ki),
+            ("arc.kd", self.kd),
+        ] {
             check(nonneg(v), k, "must be >= 0", v)?;
         }
         check(
-            (0.0..=1.0).contains(&a.lambda_f),
+            (0.0..=1.0).contains(&self.lambda_f),
             "arc.lambda_f",
             "must be in [0, 1]",
-            a.lambda_f,
+            self.lambda_f,
         )?;
         Ok(())
     }

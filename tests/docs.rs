@@ -34,7 +34,7 @@ fn check_doc(doc: &Path) -> usize {
     let mut checked = 0;
     for (info, line, text) in blocks(&md) {
         let place = format!("{}:{line}", doc.display());
-        // As a file of model-spec/, so `use "tires/x.model"` resolves as in the examples.
+        // As a file of model-spec/, so `use "tyres/x.model"` resolves as in the examples.
         let path = root().join("model-spec").join("docs_example.model");
         let opts = CompileOptions {
             no_egg: true,

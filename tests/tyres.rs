@@ -1,4 +1,4 @@
-//! Tyre models (`model-spec/tires/`): free rolling, small-slip stiffnesses, friction
+//! Tyre models (`model-spec/tyres/`): free rolling, small-slip stiffnesses, friction
 //! limits and peaks against the published formulas, and no NaN or infinity anywhere in
 //! value or derivative over the whole slip and load range.
 

@@ -8,7 +8,7 @@ fn every_vehicle_and_tyre_declaration_has_a_unit() {
     let mut checked = 0;
     for m in MODELS
         .iter()
-        .filter(|m| m.spec.starts_with("vehicle/") || m.spec.starts_with("tires/"))
+        .filter(|m| m.spec.starts_with("vehicle/") || m.spec.starts_with("tyres/"))
     {
         let groups = [
             ("state", m.state_names, m.state_units),

@@ -7,6 +7,10 @@
 //!
 //! The crate is `no_std`. With the default `std` feature, transcendental functions are
 //! `f64`'s own (the platform's libm); without it, they come from the `libm` crate.
+//!
+//! Invariants: nothing here is written by hand but the registry glue; a spec error fails
+//! the build with its `file:line:col`; the generated functions allocate nothing, never
+//! panic and have no loops.
 
 #![no_std]
 
