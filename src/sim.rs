@@ -10,7 +10,7 @@ use symdyn_runtime::{AnyIntegrator, Integrator, JacobianSource, MethodSpec, Stat
 use crate::control::{Course, CruiseControl, GateCheck, PathFollower, Pose};
 use crate::error::{KeyError, RunError, ScenarioError};
 use crate::scenario::{Road, Scenario};
-use crate::vehicle::{Ix, Vehicle, N_INPUTS, N_OUTPUTS, N_PARAMS, N_STATES};
+use crate::vehicle::{Ix, Vehicle, IX, N_INPUTS, N_OUTPUTS, N_PARAMS, N_STATES};
 
 /// The recorded history, one row per control period.
 #[derive(Clone, Debug, Default)]
@@ -248,7 +248,7 @@ pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
         error,
     })?;
     let veh = Vehicle::new(sc.variant);
-    let ix = Ix::new(veh.info).map_err(RunError::Model)?;
+    let ix = IX;
     let p = params(sc, &veh)?;
     let mut x = initial_state(sc, &veh, &ix, &p)?;
     let ic = &sc.integrator;

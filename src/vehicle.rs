@@ -134,14 +134,6 @@ impl Vehicle {
     }
 }
 
-/// The index of `name` in `names`.
-fn find(names: &[&str], name: &str, what: &str) -> Result<usize, String> {
-    names
-        .iter()
-        .position(|n| *n == name)
-        .ok_or_else(|| format!("vehicle14 has no {what} `{name}`"))
-}
-
 /// Corner order of every per-corner array: fl, fr, rl, rr.
 pub const CORNERS: [&str; 4] = ["fl", "fr", "rl", "rr"];
 
@@ -220,59 +212,83 @@ pub struct Ix {
     pub p_mu: usize,
 }
 
-impl Ix {
-    /// Resolves every index in `info`.
-    pub fn new(info: &ModelInfo) -> Result<Ix, String> {
-        let s = |n: &str| find(info.state_names, n, "state");
-        let i = |n: &str| find(info.input_names, n, "input");
-        let o = |n: &str| find(info.output_names, n, "output");
-        let p = |n: &str| find(info.param_names, n, "parameter");
-        let per = |f: &dyn Fn(&str) -> Result<usize, String>, base: &str| {
-            let mut r = [0; 4];
-            for (k, c) in CORNERS.iter().enumerate() {
-                r[k] = f(&format!("{base}_{c}"))?;
-            }
-            Ok::<_, String>(r)
-        };
-        Ok(Ix {
-            v_x: s("v_x")?,
-            v_y: s("v_y")?,
-            r: s("r")?,
-            psi: s("psi")?,
-            x: s("x")?,
-            y: s("y")?,
-            phi: s("phi")?,
-            dphi: s("dphi")?,
-            theta: s("theta")?,
-            omega: per(&s, "omega")?,
-            delta_sw: i("delta_sw")?,
-            t_d: per(&i, "T_d")?,
-            t_b: per(&i, "T_b")?,
-            z_r: per(&i, "z_r")?,
-            f_a: per(&i, "F_a")?,
-            a_x: o("a_x")?,
-            a_y: o("a_y")?,
-            beta: o("beta")?,
-            alpha: per(&o, "alpha")?,
-            kappa: per(&o, "kappa")?,
-            f_x: per(&o, "F_x")?,
-            f_y: per(&o, "F_y")?,
-            f_z: per(&o, "F_z")?,
-            m_z: per(&o, "M_z")?,
-            p_m_s: p("m_s")?,
-            p_m_u: p("m_u")?,
-            p_a: p("a")?,
-            p_b: p("b")?,
-            p_t_f: p("t_f")?,
-            p_t_r: p("t_r")?,
-            p_h: p("h")?,
-            p_h_rc: p("h_rc")?,
-            p_r_e: p("R_e")?,
-            p_i_s: p("i_s")?,
-            p_mu: p("mu")?,
-        })
+/// The indices of the car: the generated index modules of the body that every variant
+/// shares (so a name removed from the spec fails this build, not a run).
+pub const IX: Ix = {
+    use symdyn_models::vehicle14_linear::{input, output, param, state};
+    Ix {
+        v_x: state::v_x,
+        v_y: state::v_y,
+        r: state::r,
+        psi: state::psi,
+        x: state::x,
+        y: state::y,
+        phi: state::phi,
+        dphi: state::dphi,
+        theta: state::theta,
+        omega: [
+            state::omega_fl,
+            state::omega_fr,
+            state::omega_rl,
+            state::omega_rr,
+        ],
+        delta_sw: input::delta_sw,
+        t_d: [input::T_d_fl, input::T_d_fr, input::T_d_rl, input::T_d_rr],
+        t_b: [input::T_b_fl, input::T_b_fr, input::T_b_rl, input::T_b_rr],
+        z_r: [input::z_r_fl, input::z_r_fr, input::z_r_rl, input::z_r_rr],
+        f_a: [input::F_a_fl, input::F_a_fr, input::F_a_rl, input::F_a_rr],
+        a_x: output::a_x,
+        a_y: output::a_y,
+        beta: output::beta,
+        alpha: [
+            output::alpha_fl,
+            output::alpha_fr,
+            output::alpha_rl,
+            output::alpha_rr,
+        ],
+        kappa: [
+            output::kappa_fl,
+            output::kappa_fr,
+            output::kappa_rl,
+            output::kappa_rr,
+        ],
+        f_x: [
+            output::F_x_fl,
+            output::F_x_fr,
+            output::F_x_rl,
+            output::F_x_rr,
+        ],
+        f_y: [
+            output::F_y_fl,
+            output::F_y_fr,
+            output::F_y_rl,
+            output::F_y_rr,
+        ],
+        f_z: [
+            output::F_z_fl,
+            output::F_z_fr,
+            output::F_z_rl,
+            output::F_z_rr,
+        ],
+        m_z: [
+            output::M_z_fl,
+            output::M_z_fr,
+            output::M_z_rl,
+            output::M_z_rr,
+        ],
+        p_m_s: param::m_s,
+        p_m_u: param::m_u,
+        p_a: param::a,
+        p_b: param::b,
+        p_t_f: param::t_f,
+        p_t_r: param::t_r,
+        p_h: param::h,
+        p_h_rc: param::h_rc,
+        p_r_e: param::R_e,
+        p_i_s: param::i_s,
+        p_mu: param::mu,
     }
-}
+};
 
 /// The plausible magnitude of each state of a passenger car: far beyond any manoeuvre
 /// (200 m/s, 1 m of suspension travel, 90 deg of roll or pitch, 1000 rad/s of wheel

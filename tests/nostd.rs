@@ -74,10 +74,21 @@ fn standalone_files_use_nothing_outside_core_and_libm() {
             !code.contains("\nuse ") && !code.starts_with("use "),
             "{file} has a `use`"
         );
-        assert!(
-            !code.contains("pub mod "),
-            "{file} is not wrapped in a module"
-        );
+        // The only modules are the index modules (`state::v_x`, ...), not a wrapper.
+        for line in code
+            .lines()
+            .filter(|l| l.trim_start().starts_with("pub mod "))
+        {
+            let rest = &line.trim_start()["pub mod ".len()..];
+            let name: String = rest
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect();
+            assert!(
+                ["state", "input", "param", "output"].contains(&name.as_str()),
+                "{file} has a module `{name}`: it must not be wrapped in one"
+            );
+        }
         if *math == Math::Std {
             assert!(!code.contains("libm::"), "{file}");
         }

@@ -5,10 +5,6 @@
 use symdyn::models::{handling7 as h7, ride7 as r7, vehicle14_dugoff as v14};
 use symdyn::runtime::{generated_system, simulate, JacobianSource, Output, Radau5, Tolerances};
 
-fn idx(names: &[&str], n: &str) -> usize {
-    names.iter().position(|s| *s == n).unwrap()
-}
-
 /// Half-cosine bump, 5 cm high, 1 m long.
 fn bump(s: f64) -> f64 {
     if (0.0..=1.0).contains(&s) {
@@ -40,14 +36,16 @@ fn ride7_matches_vehicle14_over_a_pitch_mode_bump() {
         u
     });
     let mut x = v14::X0;
-    x[idx(&v14::STATE_NAMES, "v_x")] = v;
-    for w in ["omega_fl", "omega_fr", "omega_rl", "omega_rr"] {
-        x[idx(&v14::STATE_NAMES, w)] = v / p.R_e;
+    x[v14::state::v_x] = v;
+    for w in [
+        v14::state::omega_fl,
+        v14::state::omega_fr,
+        v14::state::omega_rl,
+        v14::state::omega_rr,
+    ] {
+        x[w] = v / p.R_e;
     }
-    let (zs, th) = (
-        idx(&v14::STATE_NAMES, "z_s"),
-        idx(&v14::STATE_NAMES, "theta"),
-    );
+    let (zs, th) = (v14::state::z_s, v14::state::theta);
     let mut full = Vec::new();
     let mut integ = Radau5::new(tol, JacobianSource::Analytic);
     simulate(
@@ -133,9 +131,14 @@ fn handling7_and_vehicle14_agree_on_the_steady_yaw_rate() {
         u
     });
     let mut x = v14::X0;
-    x[idx(&v14::STATE_NAMES, "v_x")] = v;
-    for w in ["omega_fl", "omega_fr", "omega_rl", "omega_rr"] {
-        x[idx(&v14::STATE_NAMES, w)] = v / p.R_e;
+    x[v14::state::v_x] = v;
+    for w in [
+        v14::state::omega_fl,
+        v14::state::omega_fr,
+        v14::state::omega_rl,
+        v14::state::omega_rr,
+    ] {
+        x[w] = v / p.R_e;
     }
     simulate(
         &mut Radau5::new(tol, JacobianSource::Analytic),
@@ -149,7 +152,7 @@ fn handling7_and_vehicle14_agree_on_the_steady_yaw_rate() {
         |_, _| {},
     )
     .unwrap();
-    let r_full = x[idx(&v14::STATE_NAMES, "r")];
+    let r_full = x[v14::state::r];
     let hp = h7::Params {
         CdA: 0.0,
         f_r: 0.0,
@@ -161,9 +164,14 @@ fn handling7_and_vehicle14_agree_on_the_steady_yaw_rate() {
         u
     });
     let mut xh = h7::X0;
-    xh[idx(&h7::STATE_NAMES, "v_x")] = v;
-    for w in ["omega_fl", "omega_fr", "omega_rl", "omega_rr"] {
-        xh[idx(&h7::STATE_NAMES, w)] = v / hp.R_e;
+    xh[h7::state::v_x] = v;
+    for w in [
+        h7::state::omega_fl,
+        h7::state::omega_fr,
+        h7::state::omega_rl,
+        h7::state::omega_rr,
+    ] {
+        xh[w] = v / hp.R_e;
     }
     let tol_h = Tolerances::uniform(1e-8, 1e-10);
     simulate(
@@ -178,7 +186,7 @@ fn handling7_and_vehicle14_agree_on_the_steady_yaw_rate() {
         |_, _| {},
     )
     .unwrap();
-    let r_h = xh[idx(&h7::STATE_NAMES, "r")];
+    let r_h = xh[h7::state::r];
     println!("steady yaw rate: vehicle14 {r_full:.6}, handling7 {r_h:.6} rad/s");
     assert!((r_full - r_h).abs() / r_full < 0.03);
 }

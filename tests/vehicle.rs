@@ -13,10 +13,6 @@ use symdyn::runtime::{
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
-fn state_index(names: &[&str], n: &str) -> usize {
-    names.iter().position(|s| *s == n).unwrap()
-}
-
 #[test]
 fn at_rest_the_car_stays_in_static_equilibrium() {
     let p = lin::Params::default();
@@ -25,15 +21,13 @@ fn at_rest_the_car_stays_in_static_equilibrium() {
     assert!(dx.iter().all(|v| v.abs() <= 1e-9), "{dx:?}");
     let mut y = [0.0; lin::N_OUTPUTS];
     lin::outputs(0.0, &lin::X0, &[0.0; lin::N_INPUTS], &p, &mut y);
-    let fz: f64 = ["F_z_fl", "F_z_fr", "F_z_rl", "F_z_rr"]
-        .iter()
-        .map(|n| y[state_index(&lin::OUTPUT_NAMES, n)])
-        .sum();
+    use lin::output::{F_z_fl, F_z_fr, F_z_rl, F_z_rr};
+    let fz: f64 = [F_z_fl, F_z_fr, F_z_rl, F_z_rr].iter().map(|&k| y[k]).sum();
     let m_t = p.m_s + 4.0 * p.m_u;
     assert!((fz - m_t * p.g).abs() <= 1e-9 * m_t * p.g, "sum F_z = {fz}");
     // Static loads of the reference: 4569.8 N front, 3866.8 N rear.
-    assert!((y[state_index(&lin::OUTPUT_NAMES, "F_z_fl")] - 4569.8).abs() < 0.1);
-    assert!((y[state_index(&lin::OUTPUT_NAMES, "F_z_rl")] - 3866.8).abs() < 0.1);
+    assert!((y[lin::output::F_z_fl] - 4569.8).abs() < 0.1);
+    assert!((y[lin::output::F_z_rl] - 3866.8).abs() < 0.1);
 }
 
 /// Runs a variant at speed `v` with road-wheel steer `delta` for `t_end` seconds, with
@@ -52,9 +46,14 @@ macro_rules! run {
             u
         });
         let mut x = $m::X0;
-        x[state_index(&$m::STATE_NAMES, "v_x")] = $v;
-        for w in ["omega_fl", "omega_fr", "omega_rl", "omega_rr"] {
-            x[state_index(&$m::STATE_NAMES, w)] = $v / p.R_e;
+        x[$m::state::v_x] = $v;
+        for w in [
+            $m::state::omega_fl,
+            $m::state::omega_fr,
+            $m::state::omega_rl,
+            $m::state::omega_rr,
+        ] {
+            x[w] = $v / p.R_e;
         }
         let mut integ = Radau5::new(Tolerances::uniform(1e-8, 1e-10), JacobianSource::Analytic);
         simulate(
@@ -78,12 +77,22 @@ macro_rules! run {
 #[test]
 fn zero_steer_keeps_the_lateral_states_at_zero_and_mirrored_steer_mirrors() {
     let (x, _, _) = run!(dug, 20.0, 0.0, 2.0);
-    for n in ["v_y", "r", "phi", "dphi", "psi", "y"] {
-        assert_eq!(x[state_index(&dug::STATE_NAMES, n)], 0.0, "{n}");
+    use dug::state as s;
+    for (n, k) in [
+        ("v_y", s::v_y),
+        ("r", s::r),
+        ("phi", s::phi),
+        ("dphi", s::dphi),
+        ("psi", s::psi),
+        ("y", s::y),
+    ] {
+        assert_eq!(x[k], 0.0, "{n}");
     }
     let (a, _, _) = run!(dug, 20.0, DEG, 2.0);
     let (b, _, _) = run!(dug, 20.0, -DEG, 2.0);
-    let i = |n| state_index(&dug::STATE_NAMES, n);
+    // The name table is the generated one; the index modules must agree with it.
+    let i = |n: &str| dug::STATE_NAMES.iter().position(|s| *s == n).unwrap();
+    assert_eq!(i("phi"), s::phi);
     for n in ["v_y", "r", "phi", "dphi", "psi", "y"] {
         let (p, q) = (a[i(n)], b[i(n)]);
         assert!((p + q).abs() <= 1e-7 * p.abs().max(1e-6), "{n}: {p} vs {q}");
@@ -110,12 +119,9 @@ fn steady_yaw_rate_gain_matches_the_understeer_gradient() {
     let delta = 0.5 * DEG;
     for v in [50.0 / 3.6, 20.0, 80.0 / 3.6] {
         let (x, dx, _) = run!(lin, v, delta, 8.0);
-        let r = x[state_index(&lin::STATE_NAMES, "r")];
-        let vx = x[state_index(&lin::STATE_NAMES, "v_x")];
-        assert!(
-            dx[state_index(&lin::STATE_NAMES, "r")].abs() < 1e-4,
-            "not steady"
-        );
+        let r = x[lin::state::r];
+        let vx = x[lin::state::v_x];
+        assert!(dx[lin::state::r].abs() < 1e-4, "not steady");
         let want = yaw_gain(vx, 0.0);
         let got = r / delta;
         println!("linear at {v:.2} m/s: r/δ = {got:.4}, formula {want:.4}");
@@ -124,8 +130,8 @@ fn steady_yaw_rate_gain_matches_the_understeer_gradient() {
             "linear at {v}: r/δ = {got}, formula {want}"
         );
         let (x, _, _) = run!(dug, v, delta, 8.0);
-        let r = x[state_index(&dug::STATE_NAMES, "r")];
-        let vx = x[state_index(&dug::STATE_NAMES, "v_x")];
+        let r = x[dug::state::r];
+        let vx = x[dug::state::v_x];
         let want = yaw_gain(vx, 0.04);
         let got = r / delta;
         println!("dugoff at {v:.2} m/s: r/δ = {got:.4}, formula {want:.4}");
@@ -144,9 +150,9 @@ fn steady_yaw_rate_gain_matches_the_understeer_gradient() {
 macro_rules! roll_check {
     ($m:ident) => {{
         let (x, _, p) = run!($m, 20.0, 0.5 * DEG, 8.0);
-        let phi = x[state_index(&$m::STATE_NAMES, "phi")];
-        let r = x[state_index(&$m::STATE_NAMES, "r")];
-        let vx = x[state_index(&$m::STATE_NAMES, "v_x")];
+        let phi = x[$m::state::phi];
+        let r = x[$m::state::r];
+        let vx = x[$m::state::v_x];
         let a_y = r * vx;
         // Springs and tyres in series; K_phi = (k_R,f + k_R,r) t^2 / 2.
         let k_r = |k_s: f64| k_s * p.k_t / (k_s + p.k_t);
@@ -262,5 +268,34 @@ fn jacobians_match_finite_differences_at_physical_states() {
             "{}: {skipped} of 1000 points disagree with finite differences",
             info.name
         );
+    }
+}
+
+#[test]
+fn the_car_indices_name_the_same_variables_in_every_variant() {
+    use symdyn::vehicle::{Variant, Vehicle, CORNERS, IX};
+    for v in Variant::ALL {
+        let info = Vehicle::new(v).info;
+        let s = |k: usize| info.state_names[k];
+        let o = |k: usize| info.output_names[k];
+        let p = |k: usize| info.param_names[k];
+        assert_eq!(
+            [s(IX.v_x), s(IX.v_y), s(IX.r), s(IX.psi), s(IX.x), s(IX.y)],
+            ["v_x", "v_y", "r", "psi", "x", "y"]
+        );
+        assert_eq!(
+            [s(IX.phi), s(IX.dphi), s(IX.theta)],
+            ["phi", "dphi", "theta"]
+        );
+        assert_eq!(info.input_names[IX.delta_sw], "delta_sw");
+        assert_eq!([o(IX.a_x), o(IX.a_y), o(IX.beta)], ["a_x", "a_y", "beta"]);
+        assert_eq!([p(IX.p_a), p(IX.p_b), p(IX.p_r_e)], ["a", "b", "R_e"]);
+        for (k, c) in CORNERS.iter().enumerate() {
+            assert_eq!(s(IX.omega[k]), format!("omega_{c}"));
+            assert_eq!(info.input_names[IX.t_d[k]], format!("T_d_{c}"));
+            assert_eq!(info.input_names[IX.z_r[k]], format!("z_r_{c}"));
+            assert_eq!(o(IX.f_z[k]), format!("F_z_{c}"));
+            assert_eq!(o(IX.alpha[k]), format!("alpha_{c}"));
+        }
     }
 }

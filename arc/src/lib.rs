@@ -99,40 +99,12 @@ pub struct ArcController {
     pub moment: f64,
 }
 
-/// Index of `name` in `names` (evaluated at compile time, so a renamed state or output
-/// in the spec fails the build of the controller).
-const fn index(names: &[&str], name: &str) -> usize {
-    let mut i = 0;
-    while i < names.len() {
-        if str_eq(names[i], name) {
-            return i;
-        }
-        i += 1;
-    }
-    panic!("no such name in the generated model")
-}
-
-const fn str_eq(a: &str, b: &str) -> bool {
-    let (a, b) = (a.as_bytes(), b.as_bytes());
-    if a.len() != b.len() {
-        return false;
-    }
-    let mut i = 0;
-    while i < a.len() {
-        if a[i] != b[i] {
-            return false;
-        }
-        i += 1;
-    }
-    true
-}
-
 /// Where roll angle and rate are in the generated state vector.
-pub const PHI: usize = index(&vehicle::STATE_NAMES, "phi");
+pub const PHI: usize = vehicle::state::phi;
 /// Roll rate index.
-pub const DPHI: usize = index(&vehicle::STATE_NAMES, "dphi");
+pub const DPHI: usize = vehicle::state::dphi;
 /// Lateral acceleration index in the generated outputs.
-pub const A_Y: usize = index(&vehicle::OUTPUT_NAMES, "a_y");
+pub const A_Y: usize = vehicle::output::a_y;
 
 impl ArcController {
     /// A controller for the car with parameters `p` (mass and geometry are read from

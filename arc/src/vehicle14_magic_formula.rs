@@ -13439,3 +13439,3793 @@ pub fn rhs_and_jacobian_sparse(
     vals[147] = w2246;
     vals[148] = w2254;
 }
+/// The index of each state in `x`, by the spec's name.
+#[allow(non_upper_case_globals)]
+pub mod state {
+    /// Longitudinal speed (body frame). [m/s]
+    pub const v_x: usize = 0;
+    /// Lateral speed (body frame). [m/s]
+    pub const v_y: usize = 1;
+    /// Yaw rate. [rad/s]
+    pub const r: usize = 2;
+    /// Yaw angle. [rad]
+    pub const psi: usize = 3;
+    /// Position, earth frame. [m]
+    pub const x: usize = 4;
+    /// `y` [m]
+    pub const y: usize = 5;
+    /// Body heave. [m]
+    pub const z_s: usize = 6;
+    /// `dz_s` [m/s]
+    pub const dz_s: usize = 7;
+    /// Pitch (nose down positive). [rad]
+    pub const theta: usize = 8;
+    /// `dtheta` [rad/s]
+    pub const dtheta: usize = 9;
+    /// Roll (right side down positive). [rad]
+    pub const phi: usize = 10;
+    /// `dphi` [rad/s]
+    pub const dphi: usize = 11;
+    /// `z_u_fl` [m]
+    pub const z_u_fl: usize = 12;
+    /// `dz_u_fl` [m/s]
+    pub const dz_u_fl: usize = 13;
+    /// `z_u_fr` [m]
+    pub const z_u_fr: usize = 14;
+    /// `dz_u_fr` [m/s]
+    pub const dz_u_fr: usize = 15;
+    /// `z_u_rl` [m]
+    pub const z_u_rl: usize = 16;
+    /// `dz_u_rl` [m/s]
+    pub const dz_u_rl: usize = 17;
+    /// `z_u_rr` [m]
+    pub const z_u_rr: usize = 18;
+    /// `dz_u_rr` [m/s]
+    pub const dz_u_rr: usize = 19;
+    /// Wheel spin rates. [rad/s]
+    pub const omega_fl: usize = 20;
+    /// `omega_fr` [rad/s]
+    pub const omega_fr: usize = 21;
+    /// `omega_rl` [rad/s]
+    pub const omega_rl: usize = 22;
+    /// `omega_rr` [rad/s]
+    pub const omega_rr: usize = 23;
+}
+/// The index of each input in `u`, by the spec's name.
+#[allow(non_upper_case_globals)]
+pub mod input {
+    /// Steering-wheel angle. [rad]
+    pub const delta_sw: usize = 0;
+    /// `T_d_fl` [N*m]
+    pub const T_d_fl: usize = 1;
+    /// `T_d_fr` [N*m]
+    pub const T_d_fr: usize = 2;
+    /// `T_d_rl` [N*m]
+    pub const T_d_rl: usize = 3;
+    /// `T_d_rr` [N*m]
+    pub const T_d_rr: usize = 4;
+    /// `T_b_fl` [N*m]
+    pub const T_b_fl: usize = 5;
+    /// `T_b_fr` [N*m]
+    pub const T_b_fr: usize = 6;
+    /// `T_b_rl` [N*m]
+    pub const T_b_rl: usize = 7;
+    /// `T_b_rr` [N*m]
+    pub const T_b_rr: usize = 8;
+    /// `z_r_fl` [m]
+    pub const z_r_fl: usize = 9;
+    /// `z_r_fr` [m]
+    pub const z_r_fr: usize = 10;
+    /// `z_r_rl` [m]
+    pub const z_r_rl: usize = 11;
+    /// `z_r_rr` [m]
+    pub const z_r_rr: usize = 12;
+    /// `F_a_fl` [N]
+    pub const F_a_fl: usize = 13;
+    /// `F_a_fr` [N]
+    pub const F_a_fr: usize = 14;
+    /// `F_a_rl` [N]
+    pub const F_a_rl: usize = 15;
+    /// `F_a_rr` [N]
+    pub const F_a_rr: usize = 16;
+}
+/// The index of each parameter in `Params::to_array`, by the spec's name.
+#[allow(non_upper_case_globals)]
+pub mod param {
+    /// Sprung mass. [kg]
+    pub const m_s: usize = 0;
+    /// Unsprung mass per corner. [kg]
+    pub const m_u: usize = 1;
+    /// Roll inertia of the sprung mass. [kg*m^2]
+    pub const I_xx: usize = 2;
+    /// Pitch inertia of the sprung mass. [kg*m^2]
+    pub const I_yy: usize = 3;
+    /// Yaw inertia. [kg*m^2]
+    pub const I_zz: usize = 4;
+    /// Wheel spin inertia. [kg*m^2]
+    pub const I_w: usize = 5;
+    /// CG to front axle. [m]
+    pub const a: usize = 6;
+    /// CG to rear axle. [m]
+    pub const b: usize = 7;
+    /// Front track. [m]
+    pub const t_f: usize = 8;
+    /// Rear track. [m]
+    pub const t_r: usize = 9;
+    /// CG height. [m]
+    pub const h: usize = 10;
+    /// Roll-axis height. [m]
+    pub const h_rc: usize = 11;
+    /// Front spring rate. [N/m]
+    pub const k_s_f: usize = 12;
+    /// Rear spring rate. [N/m]
+    pub const k_s_r: usize = 13;
+    /// Front damping. [N*s/m]
+    pub const c_s_f: usize = 14;
+    /// Rear damping. [N*s/m]
+    pub const c_s_r: usize = 15;
+    /// Tyre vertical stiffness. [N/m]
+    pub const k_t: usize = 16;
+    /// Effective rolling radius. [m]
+    pub const R_e: usize = 17;
+    /// Front cornering stiffness per tyre. [N/rad]
+    pub const C_alpha_f: usize = 18;
+    /// Rear cornering stiffness per tyre. [N/rad]
+    pub const C_alpha_r: usize = 19;
+    /// Longitudinal slip stiffness. [N]
+    pub const C_kappa: usize = 20;
+    /// Road friction coefficient. [1]
+    pub const mu: usize = 21;
+    /// Steering ratio. [1]
+    pub const i_s: usize = 22;
+    /// Air density. [kg/m^3]
+    pub const rho: usize = 23;
+    /// Drag area. [m^2]
+    pub const CdA: usize = 24;
+    /// Rolling-resistance coefficient. [1]
+    pub const f_r: usize = 25;
+    /// Gravity. [m/s^2]
+    pub const g: usize = 26;
+}
+/// The index of each output in `y`, by the spec's name.
+#[allow(non_upper_case_globals)]
+pub mod output {
+    /// Longitudinal acceleration (body frame). [m/s^2]
+    pub const a_x: usize = 0;
+    /// Lateral acceleration (body frame). [m/s^2]
+    pub const a_y: usize = 1;
+    /// Sideslip angle. [rad]
+    pub const beta: usize = 2;
+    /// `alpha_fl` [rad]
+    pub const alpha_fl: usize = 3;
+    /// `alpha_fr` [rad]
+    pub const alpha_fr: usize = 4;
+    /// `alpha_rl` [rad]
+    pub const alpha_rl: usize = 5;
+    /// `alpha_rr` [rad]
+    pub const alpha_rr: usize = 6;
+    /// `kappa_fl` [1]
+    pub const kappa_fl: usize = 7;
+    /// `kappa_fr` [1]
+    pub const kappa_fr: usize = 8;
+    /// `kappa_rl` [1]
+    pub const kappa_rl: usize = 9;
+    /// `kappa_rr` [1]
+    pub const kappa_rr: usize = 10;
+    /// `F_x_fl` [N]
+    pub const F_x_fl: usize = 11;
+    /// `F_x_fr` [N]
+    pub const F_x_fr: usize = 12;
+    /// `F_x_rl` [N]
+    pub const F_x_rl: usize = 13;
+    /// `F_x_rr` [N]
+    pub const F_x_rr: usize = 14;
+    /// `F_y_fl` [N]
+    pub const F_y_fl: usize = 15;
+    /// `F_y_fr` [N]
+    pub const F_y_fr: usize = 16;
+    /// `F_y_rl` [N]
+    pub const F_y_rl: usize = 17;
+    /// `F_y_rr` [N]
+    pub const F_y_rr: usize = 18;
+    /// `F_z_fl` [N]
+    pub const F_z_fl: usize = 19;
+    /// `F_z_fr` [N]
+    pub const F_z_fr: usize = 20;
+    /// `F_z_rl` [N]
+    pub const F_z_rl: usize = 21;
+    /// `F_z_rr` [N]
+    pub const F_z_rr: usize = 22;
+    /// `M_z_fl` [N*m]
+    pub const M_z_fl: usize = 23;
+    /// `M_z_fr` [N*m]
+    pub const M_z_fr: usize = 24;
+    /// `M_z_rl` [N*m]
+    pub const M_z_rl: usize = 25;
+    /// `M_z_rr` [N*m]
+    pub const M_z_rr: usize = 26;
+    /// Suspension deflections (compression positive). [m]
+    pub const defl_fl: usize = 27;
+    /// `defl_fr` [m]
+    pub const defl_fr: usize = 28;
+    /// `defl_rl` [m]
+    pub const defl_rl: usize = 29;
+    /// `defl_rr` [m]
+    pub const defl_rr: usize = 30;
+    /// Roll angle in degrees. [1]
+    pub const phi_deg: usize = 31;
+    /// Pitch angle in degrees. [1]
+    pub const theta_deg: usize = 32;
+}
+/// Number of structural non-zeros of the input Jacobian.
+pub const INPUT_JAC_NNZ: usize = 59;
+/// `(row, column)` of each structural non-zero of ∂dx/∂u, row-major.
+pub const INPUT_JAC_PATTERN: [(usize, usize); INPUT_JAC_NNZ] = [
+    (0, 0),
+    (0, 9),
+    (0, 10),
+    (0, 11),
+    (0, 12),
+    (1, 0),
+    (1, 9),
+    (1, 10),
+    (1, 11),
+    (1, 12),
+    (2, 0),
+    (2, 9),
+    (2, 10),
+    (2, 11),
+    (2, 12),
+    (7, 13),
+    (7, 14),
+    (7, 15),
+    (7, 16),
+    (9, 0),
+    (9, 9),
+    (9, 10),
+    (9, 11),
+    (9, 12),
+    (9, 13),
+    (9, 14),
+    (9, 15),
+    (9, 16),
+    (11, 0),
+    (11, 9),
+    (11, 10),
+    (11, 11),
+    (11, 12),
+    (11, 13),
+    (11, 14),
+    (11, 15),
+    (11, 16),
+    (13, 9),
+    (13, 13),
+    (15, 10),
+    (15, 14),
+    (17, 11),
+    (17, 15),
+    (19, 12),
+    (19, 16),
+    (20, 0),
+    (20, 1),
+    (20, 5),
+    (20, 9),
+    (21, 0),
+    (21, 2),
+    (21, 6),
+    (21, 10),
+    (22, 3),
+    (22, 7),
+    (22, 11),
+    (23, 4),
+    (23, 8),
+    (23, 12),
+];
+/// Number of structural non-zeros of the output Jacobian ∂y/∂x.
+pub const OUTPUT_JAC_NNZ: usize = 120;
+/// `(output, state)` of each structural non-zero of ∂y/∂x, row-major.
+pub const OUTPUT_JAC_PATTERN: [(usize, usize); OUTPUT_JAC_NNZ] = [
+    (0, 0),
+    (0, 1),
+    (0, 2),
+    (0, 12),
+    (0, 14),
+    (0, 16),
+    (0, 18),
+    (0, 20),
+    (0, 21),
+    (0, 22),
+    (0, 23),
+    (1, 0),
+    (1, 1),
+    (1, 2),
+    (1, 12),
+    (1, 14),
+    (1, 16),
+    (1, 18),
+    (1, 20),
+    (1, 21),
+    (2, 0),
+    (2, 1),
+    (3, 0),
+    (3, 1),
+    (3, 2),
+    (4, 0),
+    (4, 1),
+    (4, 2),
+    (5, 0),
+    (5, 1),
+    (5, 2),
+    (6, 0),
+    (6, 1),
+    (6, 2),
+    (7, 0),
+    (7, 1),
+    (7, 2),
+    (7, 20),
+    (8, 0),
+    (8, 1),
+    (8, 2),
+    (8, 21),
+    (9, 0),
+    (9, 2),
+    (9, 22),
+    (10, 0),
+    (10, 2),
+    (10, 23),
+    (11, 0),
+    (11, 1),
+    (11, 2),
+    (11, 12),
+    (11, 20),
+    (12, 0),
+    (12, 1),
+    (12, 2),
+    (12, 14),
+    (12, 21),
+    (13, 0),
+    (13, 2),
+    (13, 16),
+    (13, 22),
+    (14, 0),
+    (14, 2),
+    (14, 18),
+    (14, 23),
+    (15, 0),
+    (15, 1),
+    (15, 2),
+    (15, 12),
+    (16, 0),
+    (16, 1),
+    (16, 2),
+    (16, 14),
+    (17, 0),
+    (17, 1),
+    (17, 2),
+    (17, 16),
+    (18, 0),
+    (18, 1),
+    (18, 2),
+    (18, 18),
+    (19, 12),
+    (20, 14),
+    (21, 16),
+    (22, 18),
+    (23, 0),
+    (23, 1),
+    (23, 2),
+    (23, 12),
+    (24, 0),
+    (24, 1),
+    (24, 2),
+    (24, 14),
+    (25, 0),
+    (25, 1),
+    (25, 2),
+    (25, 16),
+    (26, 0),
+    (26, 1),
+    (26, 2),
+    (26, 18),
+    (27, 6),
+    (27, 8),
+    (27, 10),
+    (27, 12),
+    (28, 6),
+    (28, 8),
+    (28, 10),
+    (28, 14),
+    (29, 6),
+    (29, 8),
+    (29, 10),
+    (29, 16),
+    (30, 6),
+    (30, 8),
+    (30, 10),
+    (30, 18),
+    (31, 10),
+    (32, 8),
+];
+/// Number of structural non-zeros of ∂y/∂u.
+pub const OUTPUT_INPUT_JAC_NNZ: usize = 36;
+/// `(output, input)` of each structural non-zero of ∂y/∂u, row-major.
+pub const OUTPUT_INPUT_JAC_PATTERN: [(usize, usize); OUTPUT_INPUT_JAC_NNZ] = [
+    (0, 0),
+    (0, 9),
+    (0, 10),
+    (0, 11),
+    (0, 12),
+    (1, 0),
+    (1, 9),
+    (1, 10),
+    (1, 11),
+    (1, 12),
+    (3, 0),
+    (4, 0),
+    (7, 0),
+    (8, 0),
+    (11, 0),
+    (11, 9),
+    (12, 0),
+    (12, 10),
+    (13, 11),
+    (14, 12),
+    (15, 0),
+    (15, 9),
+    (16, 0),
+    (16, 10),
+    (17, 11),
+    (18, 12),
+    (19, 9),
+    (20, 10),
+    (21, 11),
+    (22, 12),
+    (23, 0),
+    (23, 9),
+    (24, 0),
+    (24, 10),
+    (25, 11),
+    (26, 12),
+];
+/// Output Jacobian: `c[i][j]` = ∂y_i/∂x_j (the `C` of a linearisation).
+pub fn output_jacobian(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    c: &mut [[f64; N_STATES]; N_OUTPUTS],
+) {
+    let _ = t;
+    *c = [[0.0; N_STATES]; N_OUTPUTS];
+    let w0 = u[0] / p.i_s;
+    let w1 = libm::cos(w0);
+    let w2 = p.mu * 1.1111111111111112;
+    let w3 = p.m_s * p.g;
+    let w4 = p.b + p.a;
+    let w5 = 2.0 * w4;
+    let w6 = w3 / w5;
+    let w7 = p.b * w6;
+    let w8 = p.g * p.m_u;
+    let w9 = w7 + w8;
+    let w10 = u[9] - x[12];
+    let w11 = p.k_t * w10;
+    let w12 = w9 + w11;
+    let w13 = f64::max(0.0, w12);
+    let w14 = f64::max(w13, 0.0);
+    let w15 = w14 * 0.001;
+    let w16 = w15 * w15;
+    let w17 = w16 * (-21.3);
+    let w18 = w15 * 1144.0;
+    let w19 = w17 + w18;
+    let w20 = w2 * w19;
+    let w21 = -w1;
+    let w22 = p.R_e * x[20];
+    let w23 = 0.5 * p.t_f;
+    let w24 = w23 * x[2];
+    let w25 = x[0] - w24;
+    let w26 = w1 * w25;
+    let w27 = p.a * x[2];
+    let w28 = x[1] + w27;
+    let w29 = libm::sin(w0);
+    let w30 = w28 * w29;
+    let w31 = w26 + w30;
+    let w32 = w22 - w31;
+    let w33 = f64::abs(w31);
+    let w34 = f64::max(w33, 0.5);
+    let w35 = 1.0 / w34;
+    let w36 = w32 * w35;
+    let w37 = w33 >= 0.5;
+    let w39 = if w37 {
+        let w38 = w31 >= 0.0;
+        if w38 { w1 } else { w21 }
+    } else {
+        0.0
+    };
+    let w40 = w36 * w39;
+    let w41 = w21 - w40;
+    let w42 = w35 * w41;
+    let w43 = 100.0 * w42;
+    let w44 = w16 * (-0.006);
+    let w45 = w15 * 0.056;
+    let w46 = w44 + w45;
+    let w47 = w46 + 0.486;
+    let w48 = 1.0 - w47;
+    let w49 = w43 * w48;
+    let w50 = w16 * 49.6;
+    let w51 = w15 * 226.0;
+    let w52 = w50 + w51;
+    let w53 = w15 * (-0.069);
+    let w54 = libm::exp(w53);
+    let w55 = w52 * w54;
+    let w56 = w20 * 1.65;
+    let w57 = f64::abs(w56);
+    let w58 = w57 > 1e-9;
+    let w59 = if w58 { w56 } else { 1e-9 };
+    let w60 = w55 / w59;
+    let w61 = f64::abs(w60);
+    let w62 = w61 > 1e-9;
+    let w64 = if w62 {
+        let w63 = 1.0 / w60;
+        w47 * w63
+    } else {
+        0.0
+    };
+    let w65 = w43 * w60;
+    let w66 = w64 * w65;
+    let w67 = 100.0 * w36;
+    let w68 = w60 * w67;
+    let w69 = w68 * w68;
+    let w70 = 1.0 + w69;
+    let w71 = 1.0 / w70;
+    let w72 = w66 * w71;
+    let w73 = w49 + w72;
+    let w74 = w48 * w67;
+    let w75 = libm::atan(w68);
+    let w76 = w64 * w75;
+    let w77 = w74 + w76;
+    let w78 = w60 * w77;
+    let w79 = w78 * w78;
+    let w80 = 1.0 + w79;
+    let w81 = w60 / w80;
+    let w82 = w73 * w81;
+    let w83 = 1.65 * w82;
+    let w84 = libm::atan(w78);
+    let w85 = 1.65 * w84;
+    let w86 = libm::cos(w85);
+    let w87 = w83 * w86;
+    let w88 = w20 * w87;
+    let w89 = w1 * w88;
+    let w90 = w16 * (-22.1);
+    let w91 = w15 * 1011.0;
+    let w92 = w90 + w91;
+    let w93 = w2 * w92;
+    let w94 = w25 >= 0.5;
+    let w95 = if w94 { 1.0 } else { 0.0 };
+    let w96 = w28 * w95;
+    let w97 = f64::max(w25, 0.5);
+    let w98 = w97 * w97;
+    let w99 = w28 * w28;
+    let w100 = w98 + w99;
+    let w101 = 1.0 / w100;
+    let w102 = w96 * w101;
+    let w103 = 57.29577951308232 * w102;
+    let w104 = 0.0 * w16;
+    let w105 = w15 * 0.354;
+    let w106 = w104 - w105;
+    let w107 = w106 + 0.707;
+    let w108 = 1.0 - w107;
+    let w109 = w103 * w108;
+    let w110 = w15 * 0.208;
+    let w111 = libm::atan(w110);
+    let w112 = 1.82 * w111;
+    let w113 = libm::sin(w112);
+    let w114 = 1078.0 * w113;
+    let w115 = w93 * 1.3;
+    let w116 = f64::abs(w115);
+    let w117 = w116 > 1e-9;
+    let w118 = if w117 { w115 } else { 1e-9 };
+    let w119 = w114 / w118;
+    let w120 = f64::abs(w119);
+    let w121 = w120 > 1e-9;
+    let w123 = if w121 {
+        let w122 = 1.0 / w119;
+        w107 * w122
+    } else {
+        0.0
+    };
+    let w124 = w103 * w119;
+    let w125 = w123 * w124;
+    let w126 = libm::atan2(w28, w97);
+    let w127 = w0 - w126;
+    let w128 = 57.29577951308232 * w127;
+    let w129 = w119 * w128;
+    let w130 = w129 * w129;
+    let w131 = 1.0 + w130;
+    let w132 = 1.0 / w131;
+    let w133 = w125 * w132;
+    let w134 = w109 + w133;
+    let w135 = w119 * w134;
+    let w136 = 1.3 * w135;
+    let w137 = w108 * w128;
+    let w138 = libm::atan(w129);
+    let w139 = w123 * w138;
+    let w140 = w137 + w139;
+    let w141 = w119 * w140;
+    let w142 = w141 * w141;
+    let w143 = 1.0 + w142;
+    let w144 = 1.0 / w143;
+    let w145 = w136 * w144;
+    let w146 = libm::atan(w141);
+    let w147 = 1.3 * w146;
+    let w148 = libm::cos(w147);
+    let w149 = w145 * w148;
+    let w150 = w93 * w149;
+    let w151 = w29 * w150;
+    let w152 = w89 - w151;
+    let w153 = u[10] - x[14];
+    let w154 = p.k_t * w153;
+    let w155 = w9 + w154;
+    let w156 = f64::max(0.0, w155);
+    let w157 = f64::max(w156, 0.0);
+    let w158 = 0.001 * w157;
+    let w159 = w158 * w158;
+    let w160 = (-21.3) * w159;
+    let w161 = 1144.0 * w158;
+    let w162 = w160 + w161;
+    let w163 = w2 * w162;
+    let w164 = p.R_e * x[21];
+    let w165 = x[0] + w24;
+    let w166 = w1 * w165;
+    let w167 = w30 + w166;
+    let w168 = w164 - w167;
+    let w169 = f64::abs(w167);
+    let w170 = f64::max(w169, 0.5);
+    let w171 = 1.0 / w170;
+    let w172 = w168 * w171;
+    let w173 = w169 >= 0.5;
+    let w175 = if w173 {
+        let w174 = w167 >= 0.0;
+        if w174 { w1 } else { w21 }
+    } else {
+        0.0
+    };
+    let w176 = w172 * w175;
+    let w177 = w21 - w176;
+    let w178 = w171 * w177;
+    let w179 = 100.0 * w178;
+    let w180 = (-0.006) * w159;
+    let w181 = 0.056 * w158;
+    let w182 = w180 + w181;
+    let w183 = 0.486 + w182;
+    let w184 = 1.0 - w183;
+    let w185 = w179 * w184;
+    let w186 = 49.6 * w159;
+    let w187 = 226.0 * w158;
+    let w188 = w186 + w187;
+    let w189 = (-0.069) * w158;
+    let w190 = libm::exp(w189);
+    let w191 = w188 * w190;
+    let w192 = 1.65 * w163;
+    let w193 = f64::abs(w192);
+    let w194 = w193 > 1e-9;
+    let w195 = if w194 { w192 } else { 1e-9 };
+    let w196 = w191 / w195;
+    let w197 = f64::abs(w196);
+    let w198 = w197 > 1e-9;
+    let w200 = if w198 {
+        let w199 = 1.0 / w196;
+        w183 * w199
+    } else {
+        0.0
+    };
+    let w201 = w179 * w196;
+    let w202 = w200 * w201;
+    let w203 = 100.0 * w172;
+    let w204 = w196 * w203;
+    let w205 = w204 * w204;
+    let w206 = 1.0 + w205;
+    let w207 = 1.0 / w206;
+    let w208 = w202 * w207;
+    let w209 = w185 + w208;
+    let w210 = w184 * w203;
+    let w211 = libm::atan(w204);
+    let w212 = w200 * w211;
+    let w213 = w210 + w212;
+    let w214 = w196 * w213;
+    let w215 = w214 * w214;
+    let w216 = 1.0 + w215;
+    let w217 = w196 / w216;
+    let w218 = w209 * w217;
+    let w219 = 1.65 * w218;
+    let w220 = libm::atan(w214);
+    let w221 = 1.65 * w220;
+    let w222 = libm::cos(w221);
+    let w223 = w219 * w222;
+    let w224 = w163 * w223;
+    let w225 = w1 * w224;
+    let w226 = (-22.1) * w159;
+    let w227 = 1011.0 * w158;
+    let w228 = w226 + w227;
+    let w229 = w2 * w228;
+    let w230 = 0.208 * w158;
+    let w231 = libm::atan(w230);
+    let w232 = 1.82 * w231;
+    let w233 = libm::sin(w232);
+    let w234 = 1078.0 * w233;
+    let w235 = 1.3 * w229;
+    let w236 = f64::abs(w235);
+    let w237 = w236 > 1e-9;
+    let w238 = if w237 { w235 } else { 1e-9 };
+    let w239 = w234 / w238;
+    let w240 = 0.0 * w159;
+    let w241 = 0.354 * w158;
+    let w242 = w240 - w241;
+    let w243 = 0.707 + w242;
+    let w244 = 1.0 - w243;
+    let w245 = w165 >= 0.5;
+    let w246 = if w245 { 1.0 } else { 0.0 };
+    let w247 = w28 * w246;
+    let w248 = f64::max(w165, 0.5);
+    let w249 = w248 * w248;
+    let w250 = w99 + w249;
+    let w251 = 1.0 / w250;
+    let w252 = w247 * w251;
+    let w253 = 57.29577951308232 * w252;
+    let w254 = w244 * w253;
+    let w255 = f64::abs(w239);
+    let w256 = w255 > 1e-9;
+    let w258 = if w256 {
+        let w257 = 1.0 / w239;
+        w243 * w257
+    } else {
+        0.0
+    };
+    let w259 = w239 * w253;
+    let w260 = w258 * w259;
+    let w261 = libm::atan2(w28, w248);
+    let w262 = w0 - w261;
+    let w263 = 57.29577951308232 * w262;
+    let w264 = w239 * w263;
+    let w265 = w264 * w264;
+    let w266 = 1.0 + w265;
+    let w267 = 1.0 / w266;
+    let w268 = w260 * w267;
+    let w269 = w254 + w268;
+    let w270 = w239 * w269;
+    let w271 = 1.3 * w270;
+    let w272 = w244 * w263;
+    let w273 = libm::atan(w264);
+    let w274 = w258 * w273;
+    let w275 = w272 + w274;
+    let w276 = w239 * w275;
+    let w277 = w276 * w276;
+    let w278 = 1.0 + w277;
+    let w279 = 1.0 / w278;
+    let w280 = w271 * w279;
+    let w281 = libm::atan(w276);
+    let w282 = 1.3 * w281;
+    let w283 = libm::cos(w282);
+    let w284 = w280 * w283;
+    let w285 = w229 * w284;
+    let w286 = w29 * w285;
+    let w287 = w225 - w286;
+    let w288 = w152 + w287;
+    let w289 = p.a * w6;
+    let w290 = w8 + w289;
+    let w291 = u[11] - x[16];
+    let w292 = p.k_t * w291;
+    let w293 = w290 + w292;
+    let w294 = f64::max(0.0, w293);
+    let w295 = f64::max(w294, 0.0);
+    let w296 = 0.001 * w295;
+    let w297 = w296 * w296;
+    let w298 = (-21.3) * w297;
+    let w299 = 1144.0 * w296;
+    let w300 = w298 + w299;
+    let w301 = w2 * w300;
+    let w302 = 49.6 * w297;
+    let w303 = 226.0 * w296;
+    let w304 = w302 + w303;
+    let w305 = (-0.069) * w296;
+    let w306 = libm::exp(w305);
+    let w307 = w304 * w306;
+    let w308 = 1.65 * w301;
+    let w309 = f64::abs(w308);
+    let w310 = w309 > 1e-9;
+    let w311 = if w310 { w308 } else { 1e-9 };
+    let w312 = w307 / w311;
+    let w313 = p.R_e * x[22];
+    let w314 = 0.5 * p.t_r;
+    let w315 = x[2] * w314;
+    let w316 = x[0] - w315;
+    let w317 = w313 - w316;
+    let w318 = f64::abs(w316);
+    let w319 = f64::max(w318, 0.5);
+    let w320 = 1.0 / w319;
+    let w321 = w317 * w320;
+    let w322 = w318 >= 0.5;
+    let w324 = if w322 {
+        let w323 = w316 >= 0.0;
+        if w323 { 1.0 } else { (-1.0) }
+    } else {
+        0.0
+    };
+    let w325 = w321 * w324;
+    let w326 = (-1.0) - w325;
+    let w327 = w320 * w326;
+    let w328 = 100.0 * w327;
+    let w329 = (-0.006) * w297;
+    let w330 = 0.056 * w296;
+    let w331 = w329 + w330;
+    let w332 = 0.486 + w331;
+    let w333 = 1.0 - w332;
+    let w334 = w328 * w333;
+    let w335 = f64::abs(w312);
+    let w336 = w335 > 1e-9;
+    let w338 = if w336 {
+        let w337 = 1.0 / w312;
+        w332 * w337
+    } else {
+        0.0
+    };
+    let w339 = w312 * w328;
+    let w340 = w338 * w339;
+    let w341 = 100.0 * w321;
+    let w342 = w312 * w341;
+    let w343 = w342 * w342;
+    let w344 = 1.0 + w343;
+    let w345 = 1.0 / w344;
+    let w346 = w340 * w345;
+    let w347 = w334 + w346;
+    let w348 = w312 * w347;
+    let w349 = 1.65 * w348;
+    let w350 = w333 * w341;
+    let w351 = libm::atan(w342);
+    let w352 = w338 * w351;
+    let w353 = w350 + w352;
+    let w354 = w312 * w353;
+    let w355 = w354 * w354;
+    let w356 = 1.0 + w355;
+    let w357 = 1.0 / w356;
+    let w358 = w349 * w357;
+    let w359 = libm::atan(w354);
+    let w360 = 1.65 * w359;
+    let w361 = libm::cos(w360);
+    let w362 = w358 * w361;
+    let w363 = w301 * w362;
+    let w364 = w288 + w363;
+    let w365 = u[12] - x[18];
+    let w366 = p.k_t * w365;
+    let w367 = w290 + w366;
+    let w368 = f64::max(0.0, w367);
+    let w369 = f64::max(w368, 0.0);
+    let w370 = 0.001 * w369;
+    let w371 = w370 * w370;
+    let w372 = (-21.3) * w371;
+    let w373 = 1144.0 * w370;
+    let w374 = w372 + w373;
+    let w375 = w2 * w374;
+    let w376 = 49.6 * w371;
+    let w377 = 226.0 * w370;
+    let w378 = w376 + w377;
+    let w379 = (-0.069) * w370;
+    let w380 = libm::exp(w379);
+    let w381 = w378 * w380;
+    let w382 = 1.65 * w375;
+    let w383 = f64::abs(w382);
+    let w384 = w383 > 1e-9;
+    let w385 = if w384 { w382 } else { 1e-9 };
+    let w386 = w381 / w385;
+    let w387 = p.R_e * x[23];
+    let w388 = x[0] + w315;
+    let w389 = w387 - w388;
+    let w390 = f64::abs(w388);
+    let w391 = f64::max(w390, 0.5);
+    let w392 = 1.0 / w391;
+    let w393 = w389 * w392;
+    let w394 = w390 >= 0.5;
+    let w396 = if w394 {
+        let w395 = w388 >= 0.0;
+        if w395 { 1.0 } else { (-1.0) }
+    } else {
+        0.0
+    };
+    let w397 = w393 * w396;
+    let w398 = (-1.0) - w397;
+    let w399 = w392 * w398;
+    let w400 = 100.0 * w399;
+    let w401 = (-0.006) * w371;
+    let w402 = 0.056 * w370;
+    let w403 = w401 + w402;
+    let w404 = 0.486 + w403;
+    let w405 = 1.0 - w404;
+    let w406 = w400 * w405;
+    let w407 = f64::abs(w386);
+    let w408 = w407 > 1e-9;
+    let w410 = if w408 {
+        let w409 = 1.0 / w386;
+        w404 * w409
+    } else {
+        0.0
+    };
+    let w411 = w386 * w400;
+    let w412 = w410 * w411;
+    let w413 = 100.0 * w393;
+    let w414 = w386 * w413;
+    let w415 = w414 * w414;
+    let w416 = 1.0 + w415;
+    let w417 = 1.0 / w416;
+    let w418 = w412 * w417;
+    let w419 = w406 + w418;
+    let w420 = w386 * w419;
+    let w421 = 1.65 * w420;
+    let w422 = w405 * w413;
+    let w423 = libm::atan(w414);
+    let w424 = w410 * w423;
+    let w425 = w422 + w424;
+    let w426 = w386 * w425;
+    let w427 = w426 * w426;
+    let w428 = 1.0 + w427;
+    let w429 = 1.0 / w428;
+    let w430 = w421 * w429;
+    let w431 = libm::atan(w426);
+    let w432 = 1.65 * w431;
+    let w433 = libm::cos(w432);
+    let w434 = w430 * w433;
+    let w435 = w375 * w434;
+    let w436 = w364 + w435;
+    let w437 = 0.5 * p.rho;
+    let w438 = w437 * p.CdA;
+    let w439 = f64::abs(x[0]);
+    let w440 = w438 * w439;
+    let w441 = x[0] * w438;
+    let w442 = x[0] >= 0.0;
+    let w443 = if w442 { 1.0 } else { (-1.0) };
+    let w444 = w441 * w443;
+    let w445 = w440 + w444;
+    let w446 = w436 - w445;
+    let w447 = 2.0 * x[0];
+    let w448 = libm::tanh(w447);
+    let w449 = w448 * w448;
+    let w450 = 1.0 - w449;
+    let w451 = (-2.0) * w450;
+    let w452 = w13 + w156;
+    let w453 = w294 + w452;
+    let w454 = w368 + w453;
+    let w455 = p.f_r * w454;
+    let w456 = w451 * w455;
+    let w457 = w446 + w456;
+    let w458 = p.m_u * 4.0;
+    let w459 = p.m_s + w458;
+    let w460 = 1.0 / w459;
+    let w461 = w457 * w460;
+    let w462 = 1.65 * w86;
+    let w463 = -w29;
+    let w465 = if w37 {
+        let w464 = w31 >= 0.0;
+        if w464 { w29 } else { w463 }
+    } else {
+        0.0
+    };
+    let w466 = w36 * w465;
+    let w467 = w463 - w466;
+    let w468 = w35 * w467;
+    let w469 = 100.0 * w468;
+    let w470 = w48 * w469;
+    let w471 = w60 * w469;
+    let w472 = w64 * w471;
+    let w473 = w71 * w472;
+    let w474 = w470 + w473;
+    let w475 = w81 * w474;
+    let w476 = w462 * w475;
+    let w477 = w20 * w476;
+    let w478 = w1 * w477;
+    let w479 = 1.3 * w148;
+    let w480 = -w97;
+    let w481 = w101 * w480;
+    let w482 = 57.29577951308232 * w481;
+    let w483 = w108 * w482;
+    let w484 = w119 * w482;
+    let w485 = w123 * w484;
+    let w486 = w132 * w485;
+    let w487 = w483 + w486;
+    let w488 = w119 * w487;
+    let w489 = w144 * w488;
+    let w490 = w479 * w489;
+    let w491 = w93 * w490;
+    let w492 = w29 * w491;
+    let w493 = w478 - w492;
+    let w494 = 1.65 * w222;
+    let w496 = if w173 {
+        let w495 = w167 >= 0.0;
+        if w495 { w29 } else { w463 }
+    } else {
+        0.0
+    };
+    let w497 = w172 * w496;
+    let w498 = w463 - w497;
+    let w499 = w171 * w498;
+    let w500 = 100.0 * w499;
+    let w501 = w184 * w500;
+    let w502 = w196 * w500;
+    let w503 = w200 * w502;
+    let w504 = w207 * w503;
+    let w505 = w501 + w504;
+    let w506 = w217 * w505;
+    let w507 = w494 * w506;
+    let w508 = w163 * w507;
+    let w509 = w1 * w508;
+    let w510 = 1.3 * w283;
+    let w511 = -w248;
+    let w512 = w251 * w511;
+    let w513 = 57.29577951308232 * w512;
+    let w514 = w244 * w513;
+    let w515 = w239 * w513;
+    let w516 = w258 * w515;
+    let w517 = w267 * w516;
+    let w518 = w514 + w517;
+    let w519 = w239 * w518;
+    let w520 = w279 * w519;
+    let w521 = w510 * w520;
+    let w522 = w229 * w521;
+    let w523 = w29 * w522;
+    let w524 = w509 - w523;
+    let w525 = w493 + w524;
+    let w526 = w460 * w525;
+    let w527 = w1 * w23;
+    let w528 = p.a * w29;
+    let w529 = w527 - w528;
+    let w530 = w21 * w23;
+    let w532 = if w37 {
+        let w531 = w31 >= 0.0;
+        if w531 { w528 + w530 } else { w529 }
+    } else {
+        0.0
+    };
+    let w533 = w36 * w532;
+    let w534 = w529 - w533;
+    let w535 = w35 * w534;
+    let w536 = 100.0 * w535;
+    let w537 = w48 * w536;
+    let w538 = w60 * w536;
+    let w539 = w64 * w538;
+    let w540 = w71 * w539;
+    let w541 = w537 + w540;
+    let w542 = w81 * w541;
+    let w543 = w462 * w542;
+    let w544 = w20 * w543;
+    let w545 = w1 * w544;
+    let w546 = -w23;
+    let w547 = if w94 { w546 } else { 0.0 };
+    let w548 = w28 * w547;
+    let w549 = p.a * w97;
+    let w550 = w548 - w549;
+    let w551 = w101 * w550;
+    let w552 = 57.29577951308232 * w551;
+    let w553 = w108 * w552;
+    let w554 = w119 * w552;
+    let w555 = w123 * w554;
+    let w556 = w132 * w555;
+    let w557 = w553 + w556;
+    let w558 = w119 * w557;
+    let w559 = w144 * w558;
+    let w560 = w479 * w559;
+    let w561 = w93 * w560;
+    let w562 = w29 * w561;
+    let w563 = w545 - w562;
+    let w564 = w530 - w528;
+    let w566 = if w173 {
+        let w565 = w167 >= 0.0;
+        if w565 { w527 + w528 } else { w564 }
+    } else {
+        0.0
+    };
+    let w567 = w172 * w566;
+    let w568 = w564 - w567;
+    let w569 = w171 * w568;
+    let w570 = 100.0 * w569;
+    let w571 = w184 * w570;
+    let w572 = w196 * w570;
+    let w573 = w200 * w572;
+    let w574 = w207 * w573;
+    let w575 = w571 + w574;
+    let w576 = w217 * w575;
+    let w577 = w494 * w576;
+    let w578 = w163 * w577;
+    let w579 = w1 * w578;
+    let w580 = if w245 { w23 } else { 0.0 };
+    let w581 = w28 * w580;
+    let w582 = p.a * w248;
+    let w583 = w581 - w582;
+    let w584 = w251 * w583;
+    let w585 = 57.29577951308232 * w584;
+    let w586 = w244 * w585;
+    let w587 = w239 * w585;
+    let w588 = w258 * w587;
+    let w589 = w267 * w588;
+    let w590 = w586 + w589;
+    let w591 = w239 * w590;
+    let w592 = w279 * w591;
+    let w593 = w510 * w592;
+    let w594 = w229 * w593;
+    let w595 = w29 * w594;
+    let w596 = w579 - w595;
+    let w597 = w563 + w596;
+    let w598 = 1.65 * w361;
+    let w599 = p.t_r * (-0.5);
+    let w601 = if w322 {
+        let w600 = w316 >= 0.0;
+        if w600 { w599 } else { w314 }
+    } else {
+        0.0
+    };
+    let w602 = w321 * w601;
+    let w603 = w314 - w602;
+    let w604 = w320 * w603;
+    let w605 = 100.0 * w604;
+    let w606 = w333 * w605;
+    let w607 = w312 * w605;
+    let w608 = w338 * w607;
+    let w609 = w345 * w608;
+    let w610 = w606 + w609;
+    let w611 = w312 * w610;
+    let w612 = w357 * w611;
+    let w613 = w598 * w612;
+    let w614 = w301 * w613;
+    let w615 = w597 + w614;
+    let w616 = 1.65 * w433;
+    let w618 = if w394 {
+        let w617 = w388 >= 0.0;
+        if w617 { w314 } else { w599 }
+    } else {
+        0.0
+    };
+    let w619 = w393 * w618;
+    let w620 = w599 - w619;
+    let w621 = w392 * w620;
+    let w622 = 100.0 * w621;
+    let w623 = w405 * w622;
+    let w624 = w386 * w622;
+    let w625 = w410 * w624;
+    let w626 = w417 * w625;
+    let w627 = w623 + w626;
+    let w628 = w386 * w627;
+    let w629 = w429 * w628;
+    let w630 = w616 * w629;
+    let w631 = w375 * w630;
+    let w632 = w615 + w631;
+    let w633 = w460 * w632;
+    let w634 = libm::sin(w85);
+    let w635 = w13 >= 0.0;
+    let w636 = 0.0 >= w12;
+    let w637 = if w636 { 0.0 } else { -p.k_t };
+    let w638 = if w635 { w637 } else { 0.0 };
+    let w639 = 0.001 * w638;
+    let w640 = 2.0 * w15;
+    let w641 = w639 * w640;
+    let w642 = (-21.3) * w641;
+    let w643 = 1144.0 * w639;
+    let w644 = w642 + w643;
+    let w645 = w2 * w644;
+    let w646 = w634 * w645;
+    let w647 = 49.6 * w641;
+    let w648 = 226.0 * w639;
+    let w649 = w647 + w648;
+    let w650 = w54 * w649;
+    let w651 = (-0.069) * w639;
+    let w652 = w55 * w651;
+    let w653 = w650 + w652;
+    let w654 = if w58 { 1.65 * w645 } else { 0.0 };
+    let w655 = w60 * w654;
+    let w656 = w653 - w655;
+    let w657 = w656 / w59;
+    let w658 = w77 * w657;
+    let w659 = 0.056 * w639;
+    let w660 = (-0.006) * w641;
+    let w661 = w659 + w660;
+    let w666 = if w62 {
+        let w662 = 1.0 / w60;
+        let w663 = w47 * w662;
+        let w664 = w663 * w657;
+        let w665 = w661 - w664;
+        w662 * w665
+    } else {
+        0.0
+    };
+    let w667 = w75 * w666;
+    let w668 = w67 * w657;
+    let w669 = w64 * w668;
+    let w670 = w71 * w669;
+    let w671 = w667 + w670;
+    let w672 = w67 * w661;
+    let w673 = w671 - w672;
+    let w674 = w60 * w673;
+    let w675 = w658 + w674;
+    let w676 = w675 / w80;
+    let w677 = w462 * w676;
+    let w678 = w20 * w677;
+    let w679 = w646 + w678;
+    let w680 = w1 * w679;
+    let w681 = libm::sin(w147);
+    let w682 = (-22.1) * w641;
+    let w683 = 1011.0 * w639;
+    let w684 = w682 + w683;
+    let w685 = w2 * w684;
+    let w686 = w681 * w685;
+    let w687 = 0.208 * w639;
+    let w688 = w110 * w110;
+    let w689 = 1.0 + w688;
+    let w690 = w687 / w689;
+    let w691 = 1.82 * w690;
+    let w692 = libm::cos(w112);
+    let w693 = w691 * w692;
+    let w694 = 1078.0 * w693;
+    let w695 = if w117 { 1.3 * w685 } else { 0.0 };
+    let w696 = w119 * w695;
+    let w697 = w694 - w696;
+    let w698 = w697 / w118;
+    let w699 = w140 * w698;
+    let w700 = 0.0 * w641;
+    let w701 = 0.354 * w639;
+    let w702 = w700 - w701;
+    let w707 = if w121 {
+        let w703 = 1.0 / w119;
+        let w704 = w107 * w703;
+        let w705 = w704 * w698;
+        let w706 = w702 - w705;
+        w703 * w706
+    } else {
+        0.0
+    };
+    let w708 = w138 * w707;
+    let w709 = w128 * w698;
+    let w710 = w123 * w709;
+    let w711 = w132 * w710;
+    let w712 = w708 + w711;
+    let w713 = w128 * w702;
+    let w714 = w712 - w713;
+    let w715 = w119 * w714;
+    let w716 = w699 + w715;
+    let w717 = w144 * w716;
+    let w718 = w479 * w717;
+    let w719 = w93 * w718;
+    let w720 = w686 + w719;
+    let w721 = w29 * w720;
+    let w722 = w680 - w721;
+    let w723 = w448 * p.f_r;
+    let w724 = w637 * w723;
+    let w725 = w722 - w724;
+    let w726 = w460 * w725;
+    let w727 = libm::sin(w221);
+    let w728 = w156 >= 0.0;
+    let w729 = 0.0 >= w155;
+    let w730 = if w729 { 0.0 } else { -p.k_t };
+    let w731 = if w728 { w730 } else { 0.0 };
+    let w732 = 0.001 * w731;
+    let w733 = 2.0 * w158;
+    let w734 = w732 * w733;
+    let w735 = (-21.3) * w734;
+    let w736 = 1144.0 * w732;
+    let w737 = w735 + w736;
+    let w738 = w2 * w737;
+    let w739 = w727 * w738;
+    let w740 = 49.6 * w734;
+    let w741 = 226.0 * w732;
+    let w742 = w740 + w741;
+    let w743 = w190 * w742;
+    let w744 = (-0.069) * w732;
+    let w745 = w191 * w744;
+    let w746 = w743 + w745;
+    let w747 = if w194 { 1.65 * w738 } else { 0.0 };
+    let w748 = w196 * w747;
+    let w749 = w746 - w748;
+    let w750 = w749 / w195;
+    let w751 = w213 * w750;
+    let w752 = 0.056 * w732;
+    let w753 = (-0.006) * w734;
+    let w754 = w752 + w753;
+    let w759 = if w198 {
+        let w755 = 1.0 / w196;
+        let w756 = w183 * w755;
+        let w757 = w756 * w750;
+        let w758 = w754 - w757;
+        w755 * w758
+    } else {
+        0.0
+    };
+    let w760 = w211 * w759;
+    let w761 = w203 * w750;
+    let w762 = w200 * w761;
+    let w763 = w207 * w762;
+    let w764 = w760 + w763;
+    let w765 = w203 * w754;
+    let w766 = w764 - w765;
+    let w767 = w196 * w766;
+    let w768 = w751 + w767;
+    let w769 = w768 / w216;
+    let w770 = w494 * w769;
+    let w771 = w163 * w770;
+    let w772 = w739 + w771;
+    let w773 = w1 * w772;
+    let w774 = libm::sin(w282);
+    let w775 = (-22.1) * w734;
+    let w776 = 1011.0 * w732;
+    let w777 = w775 + w776;
+    let w778 = w2 * w777;
+    let w779 = w774 * w778;
+    let w780 = 0.208 * w732;
+    let w781 = w230 * w230;
+    let w782 = 1.0 + w781;
+    let w783 = w780 / w782;
+    let w784 = 1.82 * w783;
+    let w785 = libm::cos(w232);
+    let w786 = w784 * w785;
+    let w787 = 1078.0 * w786;
+    let w788 = if w237 { 1.3 * w778 } else { 0.0 };
+    let w789 = w239 * w788;
+    let w790 = w787 - w789;
+    let w791 = w790 / w238;
+    let w792 = w275 * w791;
+    let w793 = 0.0 * w734;
+    let w794 = 0.354 * w732;
+    let w795 = w793 - w794;
+    let w800 = if w256 {
+        let w796 = 1.0 / w239;
+        let w797 = w243 * w796;
+        let w798 = w797 * w791;
+        let w799 = w795 - w798;
+        w796 * w799
+    } else {
+        0.0
+    };
+    let w801 = w273 * w800;
+    let w802 = w263 * w791;
+    let w803 = w258 * w802;
+    let w804 = w267 * w803;
+    let w805 = w801 + w804;
+    let w806 = w263 * w795;
+    let w807 = w805 - w806;
+    let w808 = w239 * w807;
+    let w809 = w792 + w808;
+    let w810 = w279 * w809;
+    let w811 = w510 * w810;
+    let w812 = w229 * w811;
+    let w813 = w779 + w812;
+    let w814 = w29 * w813;
+    let w815 = w773 - w814;
+    let w816 = w723 * w730;
+    let w817 = w815 - w816;
+    let w818 = w460 * w817;
+    let w819 = libm::sin(w360);
+    let w820 = w294 >= 0.0;
+    let w821 = 0.0 >= w293;
+    let w822 = if w821 { 0.0 } else { -p.k_t };
+    let w823 = if w820 { w822 } else { 0.0 };
+    let w824 = 0.001 * w823;
+    let w825 = 2.0 * w296;
+    let w826 = w824 * w825;
+    let w827 = (-21.3) * w826;
+    let w828 = 1144.0 * w824;
+    let w829 = w827 + w828;
+    let w830 = w2 * w829;
+    let w831 = w819 * w830;
+    let w832 = 49.6 * w826;
+    let w833 = 226.0 * w824;
+    let w834 = w832 + w833;
+    let w835 = w306 * w834;
+    let w836 = (-0.069) * w824;
+    let w837 = w307 * w836;
+    let w838 = w835 + w837;
+    let w839 = if w310 { 1.65 * w830 } else { 0.0 };
+    let w840 = w312 * w839;
+    let w841 = w838 - w840;
+    let w842 = w841 / w311;
+    let w843 = w353 * w842;
+    let w844 = 0.056 * w824;
+    let w845 = (-0.006) * w826;
+    let w846 = w844 + w845;
+    let w851 = if w336 {
+        let w847 = 1.0 / w312;
+        let w848 = w332 * w847;
+        let w849 = w848 * w842;
+        let w850 = w846 - w849;
+        w847 * w850
+    } else {
+        0.0
+    };
+    let w852 = w351 * w851;
+    let w853 = w341 * w842;
+    let w854 = w338 * w853;
+    let w855 = w345 * w854;
+    let w856 = w852 + w855;
+    let w857 = w341 * w846;
+    let w858 = w856 - w857;
+    let w859 = w312 * w858;
+    let w860 = w843 + w859;
+    let w861 = w357 * w860;
+    let w862 = w598 * w861;
+    let w863 = w301 * w862;
+    let w864 = w831 + w863;
+    let w865 = w723 * w822;
+    let w866 = w864 - w865;
+    let w867 = w460 * w866;
+    let w868 = libm::sin(w432);
+    let w869 = w368 >= 0.0;
+    let w870 = 0.0 >= w367;
+    let w871 = if w870 { 0.0 } else { -p.k_t };
+    let w872 = if w869 { w871 } else { 0.0 };
+    let w873 = 0.001 * w872;
+    let w874 = 2.0 * w370;
+    let w875 = w873 * w874;
+    let w876 = (-21.3) * w875;
+    let w877 = 1144.0 * w873;
+    let w878 = w876 + w877;
+    let w879 = w2 * w878;
+    let w880 = w868 * w879;
+    let w881 = 49.6 * w875;
+    let w882 = 226.0 * w873;
+    let w883 = w881 + w882;
+    let w884 = w380 * w883;
+    let w885 = (-0.069) * w873;
+    let w886 = w381 * w885;
+    let w887 = w884 + w886;
+    let w888 = if w384 { 1.65 * w879 } else { 0.0 };
+    let w889 = w386 * w888;
+    let w890 = w887 - w889;
+    let w891 = w890 / w385;
+    let w892 = w425 * w891;
+    let w893 = 0.056 * w873;
+    let w894 = (-0.006) * w875;
+    let w895 = w893 + w894;
+    let w900 = if w408 {
+        let w896 = 1.0 / w386;
+        let w897 = w404 * w896;
+        let w898 = w897 * w891;
+        let w899 = w895 - w898;
+        w896 * w899
+    } else {
+        0.0
+    };
+    let w901 = w423 * w900;
+    let w902 = w413 * w891;
+    let w903 = w410 * w902;
+    let w904 = w417 * w903;
+    let w905 = w901 + w904;
+    let w906 = w413 * w895;
+    let w907 = w905 - w906;
+    let w908 = w386 * w907;
+    let w909 = w892 + w908;
+    let w910 = w429 * w909;
+    let w911 = w616 * w910;
+    let w912 = w375 * w911;
+    let w913 = w880 + w912;
+    let w914 = w723 * w871;
+    let w915 = w913 - w914;
+    let w916 = w460 * w915;
+    let w917 = p.R_e * w35;
+    let w918 = 100.0 * w917;
+    let w919 = w48 * w918;
+    let w920 = w60 * w918;
+    let w921 = w64 * w920;
+    let w922 = w71 * w921;
+    let w923 = w919 + w922;
+    let w924 = w81 * w923;
+    let w925 = w462 * w924;
+    let w926 = w20 * w925;
+    let w927 = w1 * w926;
+    let w928 = w460 * w927;
+    let w929 = p.R_e * w171;
+    let w930 = 100.0 * w929;
+    let w931 = w184 * w930;
+    let w932 = w196 * w930;
+    let w933 = w200 * w932;
+    let w934 = w207 * w933;
+    let w935 = w931 + w934;
+    let w936 = w217 * w935;
+    let w937 = w494 * w936;
+    let w938 = w163 * w937;
+    let w939 = w1 * w938;
+    let w940 = w460 * w939;
+    let w941 = p.R_e * w320;
+    let w942 = 100.0 * w941;
+    let w943 = w333 * w942;
+    let w944 = w312 * w942;
+    let w945 = w338 * w944;
+    let w946 = w345 * w945;
+    let w947 = w943 + w946;
+    let w948 = w312 * w947;
+    let w949 = w357 * w948;
+    let w950 = w598 * w949;
+    let w951 = w301 * w950;
+    let w952 = w460 * w951;
+    let w953 = p.R_e * w392;
+    let w954 = 100.0 * w953;
+    let w955 = w405 * w954;
+    let w956 = w386 * w954;
+    let w957 = w410 * w956;
+    let w958 = w417 * w957;
+    let w959 = w955 + w958;
+    let w960 = w386 * w959;
+    let w961 = w429 * w960;
+    let w962 = w616 * w961;
+    let w963 = w375 * w962;
+    let w964 = w460 * w963;
+    let w965 = (-22.1) * w371;
+    let w966 = 1011.0 * w370;
+    let w967 = w965 + w966;
+    let w968 = w2 * w967;
+    let w969 = p.b * x[2];
+    let w970 = x[1] - w969;
+    let w971 = w388 >= 0.5;
+    let w972 = if w971 { 1.0 } else { 0.0 };
+    let w973 = w970 * w972;
+    let w974 = w970 * w970;
+    let w975 = f64::max(w388, 0.5);
+    let w976 = w975 * w975;
+    let w977 = w974 + w976;
+    let w978 = 1.0 / w977;
+    let w979 = w973 * w978;
+    let w980 = 57.29577951308232 * w979;
+    let w981 = 0.0 * w371;
+    let w982 = 0.354 * w370;
+    let w983 = w981 - w982;
+    let w984 = 0.707 + w983;
+    let w985 = 1.0 - w984;
+    let w986 = w980 * w985;
+    let w987 = 0.208 * w370;
+    let w988 = libm::atan(w987);
+    let w989 = 1.82 * w988;
+    let w990 = libm::sin(w989);
+    let w991 = 1078.0 * w990;
+    let w992 = 1.3 * w968;
+    let w993 = f64::abs(w992);
+    let w994 = w993 > 1e-9;
+    let w995 = if w994 { w992 } else { 1e-9 };
+    let w996 = w991 / w995;
+    let w997 = f64::abs(w996);
+    let w998 = w997 > 1e-9;
+    let w1000 = if w998 {
+        let w999 = 1.0 / w996;
+        w984 * w999
+    } else {
+        0.0
+    };
+    let w1001 = w980 * w996;
+    let w1002 = w1000 * w1001;
+    let w1003 = libm::atan2(w970, w975);
+    let w1004 = -w1003;
+    let w1005 = 57.29577951308232 * w1004;
+    let w1006 = w996 * w1005;
+    let w1007 = w1006 * w1006;
+    let w1008 = 1.0 + w1007;
+    let w1009 = 1.0 / w1008;
+    let w1010 = w1002 * w1009;
+    let w1011 = w986 + w1010;
+    let w1012 = w996 * w1011;
+    let w1013 = 1.3 * w1012;
+    let w1014 = w985 * w1005;
+    let w1015 = libm::atan(w1006);
+    let w1016 = w1000 * w1015;
+    let w1017 = w1014 + w1016;
+    let w1018 = w996 * w1017;
+    let w1019 = w1018 * w1018;
+    let w1020 = 1.0 + w1019;
+    let w1021 = 1.0 / w1020;
+    let w1022 = w1013 * w1021;
+    let w1023 = libm::atan(w1018);
+    let w1024 = 1.3 * w1023;
+    let w1025 = libm::cos(w1024);
+    let w1026 = w1022 * w1025;
+    let w1027 = w968 * w1026;
+    let w1028 = (-22.1) * w297;
+    let w1029 = 1011.0 * w296;
+    let w1030 = w1028 + w1029;
+    let w1031 = w2 * w1030;
+    let w1032 = w316 >= 0.5;
+    let w1033 = if w1032 { 1.0 } else { 0.0 };
+    let w1034 = w970 * w1033;
+    let w1035 = f64::max(w316, 0.5);
+    let w1036 = w1035 * w1035;
+    let w1037 = w974 + w1036;
+    let w1038 = 1.0 / w1037;
+    let w1039 = w1034 * w1038;
+    let w1040 = 57.29577951308232 * w1039;
+    let w1041 = 0.0 * w297;
+    let w1042 = 0.354 * w296;
+    let w1043 = w1041 - w1042;
+    let w1044 = 0.707 + w1043;
+    let w1045 = 1.0 - w1044;
+    let w1046 = w1040 * w1045;
+    let w1047 = 0.208 * w296;
+    let w1048 = libm::atan(w1047);
+    let w1049 = 1.82 * w1048;
+    let w1050 = libm::sin(w1049);
+    let w1051 = 1078.0 * w1050;
+    let w1052 = 1.3 * w1031;
+    let w1053 = f64::abs(w1052);
+    let w1054 = w1053 > 1e-9;
+    let w1055 = if w1054 { w1052 } else { 1e-9 };
+    let w1056 = w1051 / w1055;
+    let w1057 = f64::abs(w1056);
+    let w1058 = w1057 > 1e-9;
+    let w1060 = if w1058 {
+        let w1059 = 1.0 / w1056;
+        w1044 * w1059
+    } else {
+        0.0
+    };
+    let w1061 = w1040 * w1056;
+    let w1062 = w1060 * w1061;
+    let w1063 = libm::atan2(w970, w1035);
+    let w1064 = -w1063;
+    let w1065 = 57.29577951308232 * w1064;
+    let w1066 = w1056 * w1065;
+    let w1067 = w1066 * w1066;
+    let w1068 = 1.0 + w1067;
+    let w1069 = 1.0 / w1068;
+    let w1070 = w1062 * w1069;
+    let w1071 = w1046 + w1070;
+    let w1072 = w1056 * w1071;
+    let w1073 = 1.3 * w1072;
+    let w1074 = w1045 * w1065;
+    let w1075 = libm::atan(w1066);
+    let w1076 = w1060 * w1075;
+    let w1077 = w1074 + w1076;
+    let w1078 = w1056 * w1077;
+    let w1079 = w1078 * w1078;
+    let w1080 = 1.0 + w1079;
+    let w1081 = 1.0 / w1080;
+    let w1082 = w1073 * w1081;
+    let w1083 = libm::atan(w1078);
+    let w1084 = 1.3 * w1083;
+    let w1085 = libm::cos(w1084);
+    let w1086 = w1082 * w1085;
+    let w1087 = w1031 * w1086;
+    let w1088 = w29 * w88;
+    let w1089 = w1 * w150;
+    let w1090 = w1088 + w1089;
+    let w1091 = w29 * w224;
+    let w1092 = w1 * w285;
+    let w1093 = w1091 + w1092;
+    let w1094 = w1090 + w1093;
+    let w1095 = w1087 + w1094;
+    let w1096 = w1027 + w1095;
+    let w1097 = w460 * w1096;
+    let w1098 = 1.3 * w1025;
+    let w1099 = -w975;
+    let w1100 = w978 * w1099;
+    let w1101 = 57.29577951308232 * w1100;
+    let w1102 = w985 * w1101;
+    let w1103 = w996 * w1101;
+    let w1104 = w1000 * w1103;
+    let w1105 = w1009 * w1104;
+    let w1106 = w1102 + w1105;
+    let w1107 = w996 * w1106;
+    let w1108 = w1021 * w1107;
+    let w1109 = w1098 * w1108;
+    let w1110 = w968 * w1109;
+    let w1111 = 1.3 * w1085;
+    let w1112 = -w1035;
+    let w1113 = w1038 * w1112;
+    let w1114 = 57.29577951308232 * w1113;
+    let w1115 = w1045 * w1114;
+    let w1116 = w1056 * w1114;
+    let w1117 = w1060 * w1116;
+    let w1118 = w1069 * w1117;
+    let w1119 = w1115 + w1118;
+    let w1120 = w1056 * w1119;
+    let w1121 = w1081 * w1120;
+    let w1122 = w1111 * w1121;
+    let w1123 = w1031 * w1122;
+    let w1124 = w29 * w477;
+    let w1125 = w1 * w491;
+    let w1126 = w1124 + w1125;
+    let w1127 = w29 * w508;
+    let w1128 = w1 * w522;
+    let w1129 = w1127 + w1128;
+    let w1130 = w1126 + w1129;
+    let w1131 = w1123 + w1130;
+    let w1132 = w1110 + w1131;
+    let w1133 = w460 * w1132;
+    let w1134 = if w971 { w314 } else { 0.0 };
+    let w1135 = w970 * w1134;
+    let w1136 = p.b * w975;
+    let w1137 = w1135 + w1136;
+    let w1138 = w978 * w1137;
+    let w1139 = 57.29577951308232 * w1138;
+    let w1140 = w985 * w1139;
+    let w1141 = w996 * w1139;
+    let w1142 = w1000 * w1141;
+    let w1143 = w1009 * w1142;
+    let w1144 = w1140 + w1143;
+    let w1145 = w996 * w1144;
+    let w1146 = w1021 * w1145;
+    let w1147 = w1098 * w1146;
+    let w1148 = w968 * w1147;
+    let w1149 = if w1032 { w599 } else { 0.0 };
+    let w1150 = w970 * w1149;
+    let w1151 = p.b * w1035;
+    let w1152 = w1150 + w1151;
+    let w1153 = w1038 * w1152;
+    let w1154 = 57.29577951308232 * w1153;
+    let w1155 = w1045 * w1154;
+    let w1156 = w1056 * w1154;
+    let w1157 = w1060 * w1156;
+    let w1158 = w1069 * w1157;
+    let w1159 = w1155 + w1158;
+    let w1160 = w1056 * w1159;
+    let w1161 = w1081 * w1160;
+    let w1162 = w1111 * w1161;
+    let w1163 = w1031 * w1162;
+    let w1164 = w29 * w544;
+    let w1165 = w1 * w561;
+    let w1166 = w1164 + w1165;
+    let w1167 = w29 * w578;
+    let w1168 = w1 * w594;
+    let w1169 = w1167 + w1168;
+    let w1170 = w1166 + w1169;
+    let w1171 = w1163 + w1170;
+    let w1172 = w1148 + w1171;
+    let w1173 = w460 * w1172;
+    let w1174 = w29 * w679;
+    let w1175 = w1 * w720;
+    let w1176 = w1174 + w1175;
+    let w1177 = w460 * w1176;
+    let w1178 = w29 * w772;
+    let w1179 = w1 * w813;
+    let w1180 = w1178 + w1179;
+    let w1181 = w460 * w1180;
+    let w1182 = libm::sin(w1084);
+    let w1183 = (-22.1) * w826;
+    let w1184 = 1011.0 * w824;
+    let w1185 = w1183 + w1184;
+    let w1186 = w2 * w1185;
+    let w1187 = w1182 * w1186;
+    let w1188 = 0.208 * w824;
+    let w1189 = w1047 * w1047;
+    let w1190 = 1.0 + w1189;
+    let w1191 = w1188 / w1190;
+    let w1192 = 1.82 * w1191;
+    let w1193 = libm::cos(w1049);
+    let w1194 = w1192 * w1193;
+    let w1195 = 1078.0 * w1194;
+    let w1196 = if w1054 { 1.3 * w1186 } else { 0.0 };
+    let w1197 = w1056 * w1196;
+    let w1198 = w1195 - w1197;
+    let w1199 = w1198 / w1055;
+    let w1200 = w1077 * w1199;
+    let w1201 = 0.0 * w826;
+    let w1202 = 0.354 * w824;
+    let w1203 = w1201 - w1202;
+    let w1208 = if w1058 {
+        let w1204 = 1.0 / w1056;
+        let w1205 = w1044 * w1204;
+        let w1206 = w1205 * w1199;
+        let w1207 = w1203 - w1206;
+        w1204 * w1207
+    } else {
+        0.0
+    };
+    let w1209 = w1075 * w1208;
+    let w1210 = w1065 * w1199;
+    let w1211 = w1060 * w1210;
+    let w1212 = w1069 * w1211;
+    let w1213 = w1209 + w1212;
+    let w1214 = w1065 * w1203;
+    let w1215 = w1213 - w1214;
+    let w1216 = w1056 * w1215;
+    let w1217 = w1200 + w1216;
+    let w1218 = w1081 * w1217;
+    let w1219 = w1111 * w1218;
+    let w1220 = w1031 * w1219;
+    let w1221 = w1187 + w1220;
+    let w1222 = w460 * w1221;
+    let w1223 = libm::sin(w1024);
+    let w1224 = (-22.1) * w875;
+    let w1225 = 1011.0 * w873;
+    let w1226 = w1224 + w1225;
+    let w1227 = w2 * w1226;
+    let w1228 = w1223 * w1227;
+    let w1229 = 0.208 * w873;
+    let w1230 = w987 * w987;
+    let w1231 = 1.0 + w1230;
+    let w1232 = w1229 / w1231;
+    let w1233 = 1.82 * w1232;
+    let w1234 = libm::cos(w989);
+    let w1235 = w1233 * w1234;
+    let w1236 = 1078.0 * w1235;
+    let w1237 = if w994 { 1.3 * w1227 } else { 0.0 };
+    let w1238 = w996 * w1237;
+    let w1239 = w1236 - w1238;
+    let w1240 = w1239 / w995;
+    let w1241 = w1017 * w1240;
+    let w1242 = 0.0 * w875;
+    let w1243 = 0.354 * w873;
+    let w1244 = w1242 - w1243;
+    let w1249 = if w998 {
+        let w1245 = 1.0 / w996;
+        let w1246 = w984 * w1245;
+        let w1247 = w1246 * w1240;
+        let w1248 = w1244 - w1247;
+        w1245 * w1248
+    } else {
+        0.0
+    };
+    let w1250 = w1015 * w1249;
+    let w1251 = w1005 * w1240;
+    let w1252 = w1000 * w1251;
+    let w1253 = w1009 * w1252;
+    let w1254 = w1250 + w1253;
+    let w1255 = w1005 * w1244;
+    let w1256 = w1254 - w1255;
+    let w1257 = w996 * w1256;
+    let w1258 = w1241 + w1257;
+    let w1259 = w1021 * w1258;
+    let w1260 = w1098 * w1259;
+    let w1261 = w968 * w1260;
+    let w1262 = w1228 + w1261;
+    let w1263 = w460 * w1262;
+    let w1264 = w29 * w926;
+    let w1265 = w460 * w1264;
+    let w1266 = w29 * w938;
+    let w1267 = w460 * w1266;
+    let w1268 = x[0] >= 0.5;
+    let w1269 = if w1268 { 1.0 } else { 0.0 };
+    let w1270 = x[1] * w1269;
+    let w1271 = -w1270;
+    let w1272 = f64::max(x[0], 0.5);
+    let w1273 = w1272 * w1272;
+    let w1274 = x[1] * x[1];
+    let w1275 = w1273 + w1274;
+    let w1276 = 1.0 / w1275;
+    let w1277 = w1271 * w1276;
+    let w1278 = w1272 * w1276;
+    let w1279 = w16 * (-2.72);
+    let w1280 = w15 * 2.28;
+    let w1281 = w1279 - w1280;
+    let w1282 = w2 * w1281;
+    let w1283 = w16 * (-0.07);
+    let w1284 = w15 * 0.643;
+    let w1285 = w1283 + w1284;
+    let w1286 = w1285 + (-4.04);
+    let w1287 = 1.0 - w1286;
+    let w1288 = w103 * w1287;
+    let w1289 = w16 * (-1.86);
+    let w1290 = w15 * 2.73;
+    let w1291 = w1289 - w1290;
+    let w1292 = w15 * (-0.11);
+    let w1293 = libm::exp(w1292);
+    let w1294 = w1291 * w1293;
+    let w1295 = w1282 * 2.4;
+    let w1296 = f64::abs(w1295);
+    let w1297 = w1296 > 1e-9;
+    let w1298 = if w1297 { w1295 } else { 1e-9 };
+    let w1299 = w1294 / w1298;
+    let w1300 = f64::abs(w1299);
+    let w1301 = w1300 > 1e-9;
+    let w1303 = if w1301 {
+        let w1302 = 1.0 / w1299;
+        w1286 * w1302
+    } else {
+        0.0
+    };
+    let w1304 = w103 * w1299;
+    let w1305 = w1303 * w1304;
+    let w1306 = w128 * w1299;
+    let w1307 = w1306 * w1306;
+    let w1308 = 1.0 + w1307;
+    let w1309 = 1.0 / w1308;
+    let w1310 = w1305 * w1309;
+    let w1311 = w1288 + w1310;
+    let w1312 = w1299 * w1311;
+    let w1313 = 2.4 * w1312;
+    let w1314 = w128 * w1287;
+    let w1315 = libm::atan(w1306);
+    let w1316 = w1303 * w1315;
+    let w1317 = w1314 + w1316;
+    let w1318 = w1299 * w1317;
+    let w1319 = w1318 * w1318;
+    let w1320 = 1.0 + w1319;
+    let w1321 = 1.0 / w1320;
+    let w1322 = w1313 * w1321;
+    let w1323 = libm::atan(w1318);
+    let w1324 = 2.4 * w1323;
+    let w1325 = libm::cos(w1324);
+    let w1326 = w1322 * w1325;
+    let w1327 = w1282 * w1326;
+    let w1328 = 2.4 * w1325;
+    let w1329 = w482 * w1287;
+    let w1330 = w482 * w1299;
+    let w1331 = w1303 * w1330;
+    let w1332 = w1309 * w1331;
+    let w1333 = w1329 + w1332;
+    let w1334 = w1299 * w1333;
+    let w1335 = w1321 * w1334;
+    let w1336 = w1328 * w1335;
+    let w1337 = w1282 * w1336;
+    let w1338 = w552 * w1287;
+    let w1339 = w552 * w1299;
+    let w1340 = w1303 * w1339;
+    let w1341 = w1309 * w1340;
+    let w1342 = w1338 + w1341;
+    let w1343 = w1299 * w1342;
+    let w1344 = w1321 * w1343;
+    let w1345 = w1328 * w1344;
+    let w1346 = w1282 * w1345;
+    let w1347 = libm::sin(w1324);
+    let w1348 = w641 * (-2.72);
+    let w1349 = w639 * 2.28;
+    let w1350 = w1348 - w1349;
+    let w1351 = w2 * w1350;
+    let w1352 = w1347 * w1351;
+    let w1353 = w641 * (-1.86);
+    let w1354 = w639 * 2.73;
+    let w1355 = w1353 - w1354;
+    let w1356 = w1293 * w1355;
+    let w1357 = w639 * (-0.11);
+    let w1358 = w1294 * w1357;
+    let w1359 = w1356 + w1358;
+    let w1360 = if w1297 { 2.4 * w1351 } else { 0.0 };
+    let w1361 = w1299 * w1360;
+    let w1362 = w1359 - w1361;
+    let w1363 = w1362 / w1298;
+    let w1364 = w1317 * w1363;
+    let w1365 = w639 * 0.643;
+    let w1366 = w641 * (-0.07);
+    let w1367 = w1365 + w1366;
+    let w1372 = if w1301 {
+        let w1368 = 1.0 / w1299;
+        let w1369 = w1286 * w1368;
+        let w1370 = w1369 * w1363;
+        let w1371 = w1367 - w1370;
+        w1368 * w1371
+    } else {
+        0.0
+    };
+    let w1373 = w1315 * w1372;
+    let w1374 = w128 * w1363;
+    let w1375 = w1303 * w1374;
+    let w1376 = w1309 * w1375;
+    let w1377 = w1373 + w1376;
+    let w1378 = w128 * w1367;
+    let w1379 = w1377 - w1378;
+    let w1380 = w1299 * w1379;
+    let w1381 = w1364 + w1380;
+    let w1382 = w1321 * w1381;
+    let w1383 = w1328 * w1382;
+    let w1384 = w1282 * w1383;
+    let w1385 = w1352 + w1384;
+    let w1386 = w159 * (-2.72);
+    let w1387 = w158 * 2.28;
+    let w1388 = w1386 - w1387;
+    let w1389 = w2 * w1388;
+    let w1390 = w159 * (-1.86);
+    let w1391 = w158 * 2.73;
+    let w1392 = w1390 - w1391;
+    let w1393 = w158 * (-0.11);
+    let w1394 = libm::exp(w1393);
+    let w1395 = w1392 * w1394;
+    let w1396 = 2.4 * w1389;
+    let w1397 = f64::abs(w1396);
+    let w1398 = w1397 > 1e-9;
+    let w1399 = if w1398 { w1396 } else { 1e-9 };
+    let w1400 = w1395 / w1399;
+    let w1401 = w159 * (-0.07);
+    let w1402 = w158 * 0.643;
+    let w1403 = w1401 + w1402;
+    let w1404 = (-4.04) + w1403;
+    let w1405 = 1.0 - w1404;
+    let w1406 = w253 * w1405;
+    let w1407 = f64::abs(w1400);
+    let w1408 = w1407 > 1e-9;
+    let w1410 = if w1408 {
+        let w1409 = 1.0 / w1400;
+        w1404 * w1409
+    } else {
+        0.0
+    };
+    let w1411 = w253 * w1400;
+    let w1412 = w1410 * w1411;
+    let w1413 = w263 * w1400;
+    let w1414 = w1413 * w1413;
+    let w1415 = 1.0 + w1414;
+    let w1416 = 1.0 / w1415;
+    let w1417 = w1412 * w1416;
+    let w1418 = w1406 + w1417;
+    let w1419 = w1400 * w1418;
+    let w1420 = 2.4 * w1419;
+    let w1421 = w263 * w1405;
+    let w1422 = libm::atan(w1413);
+    let w1423 = w1410 * w1422;
+    let w1424 = w1421 + w1423;
+    let w1425 = w1400 * w1424;
+    let w1426 = w1425 * w1425;
+    let w1427 = 1.0 + w1426;
+    let w1428 = 1.0 / w1427;
+    let w1429 = w1420 * w1428;
+    let w1430 = libm::atan(w1425);
+    let w1431 = 2.4 * w1430;
+    let w1432 = libm::cos(w1431);
+    let w1433 = w1429 * w1432;
+    let w1434 = w1389 * w1433;
+    let w1435 = 2.4 * w1432;
+    let w1436 = w513 * w1405;
+    let w1437 = w513 * w1400;
+    let w1438 = w1410 * w1437;
+    let w1439 = w1416 * w1438;
+    let w1440 = w1436 + w1439;
+    let w1441 = w1400 * w1440;
+    let w1442 = w1428 * w1441;
+    let w1443 = w1435 * w1442;
+    let w1444 = w1389 * w1443;
+    let w1445 = w585 * w1405;
+    let w1446 = w585 * w1400;
+    let w1447 = w1410 * w1446;
+    let w1448 = w1416 * w1447;
+    let w1449 = w1445 + w1448;
+    let w1450 = w1400 * w1449;
+    let w1451 = w1428 * w1450;
+    let w1452 = w1435 * w1451;
+    let w1453 = w1389 * w1452;
+    let w1454 = libm::sin(w1431);
+    let w1455 = w734 * (-2.72);
+    let w1456 = w732 * 2.28;
+    let w1457 = w1455 - w1456;
+    let w1458 = w2 * w1457;
+    let w1459 = w1454 * w1458;
+    let w1460 = w734 * (-1.86);
+    let w1461 = w732 * 2.73;
+    let w1462 = w1460 - w1461;
+    let w1463 = w1394 * w1462;
+    let w1464 = w732 * (-0.11);
+    let w1465 = w1395 * w1464;
+    let w1466 = w1463 + w1465;
+    let w1467 = if w1398 { 2.4 * w1458 } else { 0.0 };
+    let w1468 = w1400 * w1467;
+    let w1469 = w1466 - w1468;
+    let w1470 = w1469 / w1399;
+    let w1471 = w1424 * w1470;
+    let w1472 = w732 * 0.643;
+    let w1473 = w734 * (-0.07);
+    let w1474 = w1472 + w1473;
+    let w1479 = if w1408 {
+        let w1475 = 1.0 / w1400;
+        let w1476 = w1404 * w1475;
+        let w1477 = w1476 * w1470;
+        let w1478 = w1474 - w1477;
+        w1475 * w1478
+    } else {
+        0.0
+    };
+    let w1480 = w1422 * w1479;
+    let w1481 = w263 * w1470;
+    let w1482 = w1410 * w1481;
+    let w1483 = w1416 * w1482;
+    let w1484 = w1480 + w1483;
+    let w1485 = w263 * w1474;
+    let w1486 = w1484 - w1485;
+    let w1487 = w1400 * w1486;
+    let w1488 = w1471 + w1487;
+    let w1489 = w1428 * w1488;
+    let w1490 = w1435 * w1489;
+    let w1491 = w1389 * w1490;
+    let w1492 = w1459 + w1491;
+    let w1493 = w297 * (-2.72);
+    let w1494 = w296 * 2.28;
+    let w1495 = w1493 - w1494;
+    let w1496 = w2 * w1495;
+    let w1497 = w297 * (-0.07);
+    let w1498 = w296 * 0.643;
+    let w1499 = w1497 + w1498;
+    let w1500 = (-4.04) + w1499;
+    let w1501 = 1.0 - w1500;
+    let w1502 = w1040 * w1501;
+    let w1503 = w297 * (-1.86);
+    let w1504 = w296 * 2.73;
+    let w1505 = w1503 - w1504;
+    let w1506 = w296 * (-0.11);
+    let w1507 = libm::exp(w1506);
+    let w1508 = w1505 * w1507;
+    let w1509 = 2.4 * w1496;
+    let w1510 = f64::abs(w1509);
+    let w1511 = w1510 > 1e-9;
+    let w1512 = if w1511 { w1509 } else { 1e-9 };
+    let w1513 = w1508 / w1512;
+    let w1514 = f64::abs(w1513);
+    let w1515 = w1514 > 1e-9;
+    let w1517 = if w1515 {
+        let w1516 = 1.0 / w1513;
+        w1500 * w1516
+    } else {
+        0.0
+    };
+    let w1518 = w1040 * w1513;
+    let w1519 = w1517 * w1518;
+    let w1520 = w1065 * w1513;
+    let w1521 = w1520 * w1520;
+    let w1522 = 1.0 + w1521;
+    let w1523 = 1.0 / w1522;
+    let w1524 = w1519 * w1523;
+    let w1525 = w1502 + w1524;
+    let w1526 = w1513 * w1525;
+    let w1527 = 2.4 * w1526;
+    let w1528 = w1065 * w1501;
+    let w1529 = libm::atan(w1520);
+    let w1530 = w1517 * w1529;
+    let w1531 = w1528 + w1530;
+    let w1532 = w1513 * w1531;
+    let w1533 = w1532 * w1532;
+    let w1534 = 1.0 + w1533;
+    let w1535 = 1.0 / w1534;
+    let w1536 = w1527 * w1535;
+    let w1537 = libm::atan(w1532);
+    let w1538 = 2.4 * w1537;
+    let w1539 = libm::cos(w1538);
+    let w1540 = w1536 * w1539;
+    let w1541 = w1496 * w1540;
+    let w1542 = 2.4 * w1539;
+    let w1543 = w1114 * w1501;
+    let w1544 = w1114 * w1513;
+    let w1545 = w1517 * w1544;
+    let w1546 = w1523 * w1545;
+    let w1547 = w1543 + w1546;
+    let w1548 = w1513 * w1547;
+    let w1549 = w1535 * w1548;
+    let w1550 = w1542 * w1549;
+    let w1551 = w1496 * w1550;
+    let w1552 = w1154 * w1501;
+    let w1553 = w1154 * w1513;
+    let w1554 = w1517 * w1553;
+    let w1555 = w1523 * w1554;
+    let w1556 = w1552 + w1555;
+    let w1557 = w1513 * w1556;
+    let w1558 = w1535 * w1557;
+    let w1559 = w1542 * w1558;
+    let w1560 = w1496 * w1559;
+    let w1561 = libm::sin(w1538);
+    let w1562 = w826 * (-2.72);
+    let w1563 = w824 * 2.28;
+    let w1564 = w1562 - w1563;
+    let w1565 = w2 * w1564;
+    let w1566 = w1561 * w1565;
+    let w1567 = w826 * (-1.86);
+    let w1568 = w824 * 2.73;
+    let w1569 = w1567 - w1568;
+    let w1570 = w1507 * w1569;
+    let w1571 = w824 * (-0.11);
+    let w1572 = w1508 * w1571;
+    let w1573 = w1570 + w1572;
+    let w1574 = if w1511 { 2.4 * w1565 } else { 0.0 };
+    let w1575 = w1513 * w1574;
+    let w1576 = w1573 - w1575;
+    let w1577 = w1576 / w1512;
+    let w1578 = w1531 * w1577;
+    let w1579 = w824 * 0.643;
+    let w1580 = w826 * (-0.07);
+    let w1581 = w1579 + w1580;
+    let w1586 = if w1515 {
+        let w1582 = 1.0 / w1513;
+        let w1583 = w1500 * w1582;
+        let w1584 = w1583 * w1577;
+        let w1585 = w1581 - w1584;
+        w1582 * w1585
+    } else {
+        0.0
+    };
+    let w1587 = w1529 * w1586;
+    let w1588 = w1065 * w1577;
+    let w1589 = w1517 * w1588;
+    let w1590 = w1523 * w1589;
+    let w1591 = w1587 + w1590;
+    let w1592 = w1065 * w1581;
+    let w1593 = w1591 - w1592;
+    let w1594 = w1513 * w1593;
+    let w1595 = w1578 + w1594;
+    let w1596 = w1535 * w1595;
+    let w1597 = w1542 * w1596;
+    let w1598 = w1496 * w1597;
+    let w1599 = w1566 + w1598;
+    let w1600 = w371 * (-2.72);
+    let w1601 = w370 * 2.28;
+    let w1602 = w1600 - w1601;
+    let w1603 = w2 * w1602;
+    let w1604 = w371 * (-0.07);
+    let w1605 = w370 * 0.643;
+    let w1606 = w1604 + w1605;
+    let w1607 = (-4.04) + w1606;
+    let w1608 = 1.0 - w1607;
+    let w1609 = w980 * w1608;
+    let w1610 = w371 * (-1.86);
+    let w1611 = w370 * 2.73;
+    let w1612 = w1610 - w1611;
+    let w1613 = w370 * (-0.11);
+    let w1614 = libm::exp(w1613);
+    let w1615 = w1612 * w1614;
+    let w1616 = 2.4 * w1603;
+    let w1617 = f64::abs(w1616);
+    let w1618 = w1617 > 1e-9;
+    let w1619 = if w1618 { w1616 } else { 1e-9 };
+    let w1620 = w1615 / w1619;
+    let w1621 = f64::abs(w1620);
+    let w1622 = w1621 > 1e-9;
+    let w1624 = if w1622 {
+        let w1623 = 1.0 / w1620;
+        w1607 * w1623
+    } else {
+        0.0
+    };
+    let w1625 = w980 * w1620;
+    let w1626 = w1624 * w1625;
+    let w1627 = w1005 * w1620;
+    let w1628 = w1627 * w1627;
+    let w1629 = 1.0 + w1628;
+    let w1630 = 1.0 / w1629;
+    let w1631 = w1626 * w1630;
+    let w1632 = w1609 + w1631;
+    let w1633 = w1620 * w1632;
+    let w1634 = 2.4 * w1633;
+    let w1635 = w1005 * w1608;
+    let w1636 = libm::atan(w1627);
+    let w1637 = w1624 * w1636;
+    let w1638 = w1635 + w1637;
+    let w1639 = w1620 * w1638;
+    let w1640 = w1639 * w1639;
+    let w1641 = 1.0 + w1640;
+    let w1642 = 1.0 / w1641;
+    let w1643 = w1634 * w1642;
+    let w1644 = libm::atan(w1639);
+    let w1645 = 2.4 * w1644;
+    let w1646 = libm::cos(w1645);
+    let w1647 = w1643 * w1646;
+    let w1648 = w1603 * w1647;
+    let w1649 = 2.4 * w1646;
+    let w1650 = w1101 * w1608;
+    let w1651 = w1101 * w1620;
+    let w1652 = w1624 * w1651;
+    let w1653 = w1630 * w1652;
+    let w1654 = w1650 + w1653;
+    let w1655 = w1620 * w1654;
+    let w1656 = w1642 * w1655;
+    let w1657 = w1649 * w1656;
+    let w1658 = w1603 * w1657;
+    let w1659 = w1139 * w1608;
+    let w1660 = w1139 * w1620;
+    let w1661 = w1624 * w1660;
+    let w1662 = w1630 * w1661;
+    let w1663 = w1659 + w1662;
+    let w1664 = w1620 * w1663;
+    let w1665 = w1642 * w1664;
+    let w1666 = w1649 * w1665;
+    let w1667 = w1603 * w1666;
+    let w1668 = libm::sin(w1645);
+    let w1669 = w875 * (-2.72);
+    let w1670 = w873 * 2.28;
+    let w1671 = w1669 - w1670;
+    let w1672 = w2 * w1671;
+    let w1673 = w1668 * w1672;
+    let w1674 = w875 * (-1.86);
+    let w1675 = w873 * 2.73;
+    let w1676 = w1674 - w1675;
+    let w1677 = w1614 * w1676;
+    let w1678 = w873 * (-0.11);
+    let w1679 = w1615 * w1678;
+    let w1680 = w1677 + w1679;
+    let w1681 = if w1618 { 2.4 * w1672 } else { 0.0 };
+    let w1682 = w1620 * w1681;
+    let w1683 = w1680 - w1682;
+    let w1684 = w1683 / w1619;
+    let w1685 = w1638 * w1684;
+    let w1686 = w873 * 0.643;
+    let w1687 = w875 * (-0.07);
+    let w1688 = w1686 + w1687;
+    let w1693 = if w1622 {
+        let w1689 = 1.0 / w1620;
+        let w1690 = w1607 * w1689;
+        let w1691 = w1690 * w1684;
+        let w1692 = w1688 - w1691;
+        w1689 * w1692
+    } else {
+        0.0
+    };
+    let w1694 = w1636 * w1693;
+    let w1695 = w1005 * w1684;
+    let w1696 = w1624 * w1695;
+    let w1697 = w1630 * w1696;
+    let w1698 = w1694 + w1697;
+    let w1699 = w1005 * w1688;
+    let w1700 = w1698 - w1699;
+    let w1701 = w1620 * w1700;
+    let w1702 = w1685 + w1701;
+    let w1703 = w1642 * w1702;
+    let w1704 = w1649 * w1703;
+    let w1705 = w1603 * w1704;
+    let w1706 = w1673 + w1705;
+    let w1707 = -p.b;
+    c[0][0] = w461;
+    c[0][1] = w526;
+    c[0][2] = w633;
+    c[0][12] = w726;
+    c[0][14] = w818;
+    c[0][16] = w867;
+    c[0][18] = w916;
+    c[0][20] = w928;
+    c[0][21] = w940;
+    c[0][22] = w952;
+    c[0][23] = w964;
+    c[1][0] = w1097;
+    c[1][1] = w1133;
+    c[1][2] = w1173;
+    c[1][12] = w1177;
+    c[1][14] = w1181;
+    c[1][16] = w1222;
+    c[1][18] = w1263;
+    c[1][20] = w1265;
+    c[1][21] = w1267;
+    c[2][0] = w1277;
+    c[2][1] = w1278;
+    c[3][0] = w102;
+    c[3][1] = w481;
+    c[3][2] = w551;
+    c[4][0] = w252;
+    c[4][1] = w512;
+    c[4][2] = w584;
+    c[5][0] = w1039;
+    c[5][1] = w1113;
+    c[5][2] = w1153;
+    c[6][0] = w979;
+    c[6][1] = w1100;
+    c[6][2] = w1138;
+    c[7][0] = w42;
+    c[7][1] = w468;
+    c[7][2] = w535;
+    c[7][20] = w917;
+    c[8][0] = w178;
+    c[8][1] = w499;
+    c[8][2] = w569;
+    c[8][21] = w929;
+    c[9][0] = w327;
+    c[9][2] = w604;
+    c[9][22] = w941;
+    c[10][0] = w399;
+    c[10][2] = w621;
+    c[10][23] = w953;
+    c[11][0] = w88;
+    c[11][1] = w477;
+    c[11][2] = w544;
+    c[11][12] = w679;
+    c[11][20] = w926;
+    c[12][0] = w224;
+    c[12][1] = w508;
+    c[12][2] = w578;
+    c[12][14] = w772;
+    c[12][21] = w938;
+    c[13][0] = w363;
+    c[13][2] = w614;
+    c[13][16] = w864;
+    c[13][22] = w951;
+    c[14][0] = w435;
+    c[14][2] = w631;
+    c[14][18] = w913;
+    c[14][23] = w963;
+    c[15][0] = w150;
+    c[15][1] = w491;
+    c[15][2] = w561;
+    c[15][12] = w720;
+    c[16][0] = w285;
+    c[16][1] = w522;
+    c[16][2] = w594;
+    c[16][14] = w813;
+    c[17][0] = w1087;
+    c[17][1] = w1123;
+    c[17][2] = w1163;
+    c[17][16] = w1221;
+    c[18][0] = w1027;
+    c[18][1] = w1110;
+    c[18][2] = w1148;
+    c[18][18] = w1262;
+    c[19][12] = w637;
+    c[20][14] = w730;
+    c[21][16] = w822;
+    c[22][18] = w871;
+    c[23][0] = w1327;
+    c[23][1] = w1337;
+    c[23][2] = w1346;
+    c[23][12] = w1385;
+    c[24][0] = w1434;
+    c[24][1] = w1444;
+    c[24][2] = w1453;
+    c[24][14] = w1492;
+    c[25][0] = w1541;
+    c[25][1] = w1551;
+    c[25][2] = w1560;
+    c[25][16] = w1599;
+    c[26][0] = w1648;
+    c[26][1] = w1658;
+    c[26][2] = w1667;
+    c[26][18] = w1706;
+    c[27][6] = (-1.0);
+    c[27][8] = p.a;
+    c[27][10] = w546;
+    c[27][12] = 1.0;
+    c[28][6] = (-1.0);
+    c[28][8] = p.a;
+    c[28][10] = w23;
+    c[28][14] = 1.0;
+    c[29][6] = (-1.0);
+    c[29][8] = w1707;
+    c[29][10] = w599;
+    c[29][16] = 1.0;
+    c[30][6] = (-1.0);
+    c[30][8] = w1707;
+    c[30][10] = w314;
+    c[30][18] = 1.0;
+    c[31][10] = 57.29577951308232;
+    c[32][8] = 57.29577951308232;
+}
+/// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
+pub fn output_input_jacobian(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    d: &mut [[f64; N_INPUTS]; N_OUTPUTS],
+) {
+    let _ = t;
+    *d = [[0.0; N_INPUTS]; N_OUTPUTS];
+    let w0 = p.mu * 1.1111111111111112;
+    let w1 = p.m_s * p.g;
+    let w2 = p.b + p.a;
+    let w3 = 2.0 * w2;
+    let w4 = w1 / w3;
+    let w5 = p.b * w4;
+    let w6 = p.g * p.m_u;
+    let w7 = w5 + w6;
+    let w8 = u[9] - x[12];
+    let w9 = p.k_t * w8;
+    let w10 = w7 + w9;
+    let w11 = f64::max(0.0, w10);
+    let w12 = f64::max(w11, 0.0);
+    let w13 = w12 * 0.001;
+    let w14 = w13 * w13;
+    let w15 = w14 * (-21.3);
+    let w16 = w13 * 1144.0;
+    let w17 = w15 + w16;
+    let w18 = w0 * w17;
+    let w19 = w14 * 49.6;
+    let w20 = w13 * 226.0;
+    let w21 = w19 + w20;
+    let w22 = w13 * (-0.069);
+    let w23 = libm::exp(w22);
+    let w24 = w21 * w23;
+    let w25 = w18 * 1.65;
+    let w26 = f64::abs(w25);
+    let w27 = w26 > 1e-9;
+    let w28 = if w27 { w25 } else { 1e-9 };
+    let w29 = w24 / w28;
+    let w30 = w13 * 0.056;
+    let w31 = w14 * (-0.006);
+    let w32 = w30 + w31;
+    let w33 = 0.514 - w32;
+    let w34 = p.R_e * x[20];
+    let w35 = 1.0 / p.i_s;
+    let w36 = u[0] * w35;
+    let w37 = libm::cos(w36);
+    let w38 = x[2] * 0.5;
+    let w39 = w38 * p.t_f;
+    let w40 = x[0] - w39;
+    let w41 = w37 * w40;
+    let w42 = libm::sin(w36);
+    let w43 = p.a * x[2];
+    let w44 = x[1] + w43;
+    let w45 = w42 * w44;
+    let w46 = w41 + w45;
+    let w47 = w34 - w46;
+    let w48 = f64::abs(w46);
+    let w49 = f64::max(w48, 0.5);
+    let w50 = 1.0 / w49;
+    let w51 = w47 * w50;
+    let w52 = 100.0 * w51;
+    let w53 = w33 * w52;
+    let w54 = f64::abs(w29);
+    let w55 = w54 > 1e-9;
+    let w58 = if w55 {
+        let w56 = w32 + 0.486;
+        let w57 = 1.0 / w29;
+        w56 * w57
+    } else {
+        0.0
+    };
+    let w59 = w29 * w52;
+    let w60 = libm::atan(w59);
+    let w61 = w58 * w60;
+    let w62 = w53 + w61;
+    let w63 = w29 * w62;
+    let w64 = libm::atan(w63);
+    let w65 = 1.65 * w64;
+    let w66 = libm::cos(w65);
+    let w67 = w18 * w66;
+    let w68 = w35 * w42;
+    let w69 = w40 * w68;
+    let w70 = w35 * w37;
+    let w71 = w44 * w70;
+    let w72 = w69 - w71;
+    let w73 = w48 >= 0.5;
+    let w75 = if w73 {
+        let w74 = w46 >= 0.0;
+        if w74 { w71 - w69 } else { w72 }
+    } else {
+        0.0
+    };
+    let w76 = w51 * w75;
+    let w77 = w72 - w76;
+    let w78 = w50 * w77;
+    let w79 = 100.0 * w78;
+    let w80 = w33 * w79;
+    let w81 = w29 * w79;
+    let w82 = w58 * w81;
+    let w83 = w59 * w59;
+    let w84 = 1.0 + w83;
+    let w85 = 1.0 / w84;
+    let w86 = w82 * w85;
+    let w87 = w80 + w86;
+    let w88 = w29 * w87;
+    let w89 = 1.65 * w88;
+    let w90 = w67 * w89;
+    let w91 = w63 * w63;
+    let w92 = 1.0 + w91;
+    let w93 = w90 / w92;
+    let w94 = w37 * w93;
+    let w95 = libm::sin(w65);
+    let w96 = w18 * w95;
+    let w97 = w68 * w96;
+    let w98 = w94 - w97;
+    let w99 = w14 * (-22.1);
+    let w100 = w13 * 1011.0;
+    let w101 = w99 + w100;
+    let w102 = w0 * w101;
+    let w103 = w13 * 0.208;
+    let w104 = libm::atan(w103);
+    let w105 = 1.82 * w104;
+    let w106 = libm::sin(w105);
+    let w107 = 1078.0 * w106;
+    let w108 = w102 * 1.3;
+    let w109 = f64::abs(w108);
+    let w110 = w109 > 1e-9;
+    let w111 = if w110 { w108 } else { 1e-9 };
+    let w112 = w107 / w111;
+    let w113 = f64::max(w40, 0.5);
+    let w114 = libm::atan2(w44, w113);
+    let w115 = w36 - w114;
+    let w116 = w115 * 57.29577951308232;
+    let w117 = 0.0 * w14;
+    let w118 = w13 * 0.354;
+    let w119 = w117 - w118;
+    let w120 = 0.29300000000000004 - w119;
+    let w121 = w116 * w120;
+    let w122 = f64::abs(w112);
+    let w123 = w122 > 1e-9;
+    let w126 = if w123 {
+        let w124 = w119 + 0.707;
+        let w125 = 1.0 / w112;
+        w124 * w125
+    } else {
+        0.0
+    };
+    let w127 = w112 * w116;
+    let w128 = libm::atan(w127);
+    let w129 = w126 * w128;
+    let w130 = w121 + w129;
+    let w131 = w112 * w130;
+    let w132 = libm::atan(w131);
+    let w133 = 1.3 * w132;
+    let w134 = libm::sin(w133);
+    let w135 = w102 * w134;
+    let w136 = w70 * w135;
+    let w137 = libm::cos(w133);
+    let w138 = w102 * w137;
+    let w139 = 57.29577951308232 / p.i_s;
+    let w140 = w120 * w139;
+    let w141 = w112 * w139;
+    let w142 = w126 * w141;
+    let w143 = w127 * w127;
+    let w144 = 1.0 + w143;
+    let w145 = 1.0 / w144;
+    let w146 = w142 * w145;
+    let w147 = w140 + w146;
+    let w148 = w112 * w147;
+    let w149 = 1.3 * w148;
+    let w150 = w138 * w149;
+    let w151 = w131 * w131;
+    let w152 = 1.0 + w151;
+    let w153 = w150 / w152;
+    let w154 = w42 * w153;
+    let w155 = w136 + w154;
+    let w156 = w98 - w155;
+    let w157 = u[10] - x[14];
+    let w158 = p.k_t * w157;
+    let w159 = w7 + w158;
+    let w160 = f64::max(0.0, w159);
+    let w161 = f64::max(w160, 0.0);
+    let w162 = 0.001 * w161;
+    let w163 = w162 * w162;
+    let w164 = (-21.3) * w163;
+    let w165 = 1144.0 * w162;
+    let w166 = w164 + w165;
+    let w167 = w0 * w166;
+    let w168 = 49.6 * w163;
+    let w169 = 226.0 * w162;
+    let w170 = w168 + w169;
+    let w171 = (-0.069) * w162;
+    let w172 = libm::exp(w171);
+    let w173 = w170 * w172;
+    let w174 = 1.65 * w167;
+    let w175 = f64::abs(w174);
+    let w176 = w175 > 1e-9;
+    let w177 = if w176 { w174 } else { 1e-9 };
+    let w178 = w173 / w177;
+    let w179 = 0.056 * w162;
+    let w180 = (-0.006) * w163;
+    let w181 = w179 + w180;
+    let w182 = 0.514 - w181;
+    let w183 = p.R_e * x[21];
+    let w184 = x[0] + w39;
+    let w185 = w37 * w184;
+    let w186 = w45 + w185;
+    let w187 = w183 - w186;
+    let w188 = f64::abs(w186);
+    let w189 = f64::max(w188, 0.5);
+    let w190 = 1.0 / w189;
+    let w191 = w187 * w190;
+    let w192 = 100.0 * w191;
+    let w193 = w182 * w192;
+    let w194 = f64::abs(w178);
+    let w195 = w194 > 1e-9;
+    let w198 = if w195 {
+        let w196 = 0.486 + w181;
+        let w197 = 1.0 / w178;
+        w196 * w197
+    } else {
+        0.0
+    };
+    let w199 = w178 * w192;
+    let w200 = libm::atan(w199);
+    let w201 = w198 * w200;
+    let w202 = w193 + w201;
+    let w203 = w178 * w202;
+    let w204 = libm::atan(w203);
+    let w205 = 1.65 * w204;
+    let w206 = libm::cos(w205);
+    let w207 = w167 * w206;
+    let w208 = w68 * w184;
+    let w209 = w208 - w71;
+    let w210 = w188 >= 0.5;
+    let w212 = if w210 {
+        let w211 = w186 >= 0.0;
+        if w211 { w71 - w208 } else { w209 }
+    } else {
+        0.0
+    };
+    let w213 = w191 * w212;
+    let w214 = w209 - w213;
+    let w215 = w190 * w214;
+    let w216 = 100.0 * w215;
+    let w217 = w182 * w216;
+    let w218 = w178 * w216;
+    let w219 = w198 * w218;
+    let w220 = w199 * w199;
+    let w221 = 1.0 + w220;
+    let w222 = 1.0 / w221;
+    let w223 = w219 * w222;
+    let w224 = w217 + w223;
+    let w225 = w178 * w224;
+    let w226 = 1.65 * w225;
+    let w227 = w207 * w226;
+    let w228 = w203 * w203;
+    let w229 = 1.0 + w228;
+    let w230 = w227 / w229;
+    let w231 = w37 * w230;
+    let w232 = libm::sin(w205);
+    let w233 = w167 * w232;
+    let w234 = w68 * w233;
+    let w235 = w231 - w234;
+    let w236 = (-22.1) * w163;
+    let w237 = 1011.0 * w162;
+    let w238 = w236 + w237;
+    let w239 = w0 * w238;
+    let w240 = 0.208 * w162;
+    let w241 = libm::atan(w240);
+    let w242 = 1.82 * w241;
+    let w243 = libm::sin(w242);
+    let w244 = 1078.0 * w243;
+    let w245 = 1.3 * w239;
+    let w246 = f64::abs(w245);
+    let w247 = w246 > 1e-9;
+    let w248 = if w247 { w245 } else { 1e-9 };
+    let w249 = w244 / w248;
+    let w250 = f64::max(w184, 0.5);
+    let w251 = libm::atan2(w44, w250);
+    let w252 = w36 - w251;
+    let w253 = 57.29577951308232 * w252;
+    let w254 = 0.0 * w163;
+    let w255 = 0.354 * w162;
+    let w256 = w254 - w255;
+    let w257 = 0.29300000000000004 - w256;
+    let w258 = w253 * w257;
+    let w259 = f64::abs(w249);
+    let w260 = w259 > 1e-9;
+    let w263 = if w260 {
+        let w261 = 0.707 + w256;
+        let w262 = 1.0 / w249;
+        w261 * w262
+    } else {
+        0.0
+    };
+    let w264 = w249 * w253;
+    let w265 = libm::atan(w264);
+    let w266 = w263 * w265;
+    let w267 = w258 + w266;
+    let w268 = w249 * w267;
+    let w269 = libm::atan(w268);
+    let w270 = 1.3 * w269;
+    let w271 = libm::sin(w270);
+    let w272 = w239 * w271;
+    let w273 = w70 * w272;
+    let w274 = libm::cos(w270);
+    let w275 = w239 * w274;
+    let w276 = w139 * w257;
+    let w277 = w139 * w249;
+    let w278 = w263 * w277;
+    let w279 = w264 * w264;
+    let w280 = 1.0 + w279;
+    let w281 = 1.0 / w280;
+    let w282 = w278 * w281;
+    let w283 = w276 + w282;
+    let w284 = w249 * w283;
+    let w285 = 1.3 * w284;
+    let w286 = w275 * w285;
+    let w287 = w268 * w268;
+    let w288 = 1.0 + w287;
+    let w289 = w286 / w288;
+    let w290 = w42 * w289;
+    let w291 = w273 + w290;
+    let w292 = w235 - w291;
+    let w293 = w156 + w292;
+    let w294 = p.m_u * 4.0;
+    let w295 = p.m_s + w294;
+    let w296 = 1.0 / w295;
+    let w297 = w293 * w296;
+    let w298 = 2.0 * w13;
+    let w299 = w11 >= 0.0;
+    let w300 = 0.0 >= w10;
+    let w301 = if w300 { 0.0 } else { p.k_t };
+    let w302 = if w299 { w301 } else { 0.0 };
+    let w303 = 0.001 * w302;
+    let w304 = w298 * w303;
+    let w305 = (-21.3) * w304;
+    let w306 = 1144.0 * w303;
+    let w307 = w305 + w306;
+    let w308 = w0 * w307;
+    let w309 = w95 * w308;
+    let w310 = 49.6 * w304;
+    let w311 = 226.0 * w303;
+    let w312 = w310 + w311;
+    let w313 = w23 * w312;
+    let w314 = (-0.069) * w303;
+    let w315 = w24 * w314;
+    let w316 = w313 + w315;
+    let w317 = if w27 { 1.65 * w308 } else { 0.0 };
+    let w318 = w29 * w317;
+    let w319 = w316 - w318;
+    let w320 = w319 / w28;
+    let w321 = w62 * w320;
+    let w322 = (-0.006) * w304;
+    let w323 = 0.056 * w303;
+    let w324 = w322 + w323;
+    let w330 = if w55 {
+        let w325 = w32 + 0.486;
+        let w326 = 1.0 / w29;
+        let w327 = w325 * w326;
+        let w328 = w327 * w320;
+        let w329 = w324 - w328;
+        w326 * w329
+    } else {
+        0.0
+    };
+    let w331 = w60 * w330;
+    let w332 = w52 * w320;
+    let w333 = w58 * w332;
+    let w334 = w85 * w333;
+    let w335 = w331 + w334;
+    let w336 = w52 * w324;
+    let w337 = w335 - w336;
+    let w338 = w29 * w337;
+    let w339 = w321 + w338;
+    let w340 = 1.65 * w339;
+    let w341 = w67 * w340;
+    let w342 = w341 / w92;
+    let w343 = w309 + w342;
+    let w344 = w37 * w343;
+    let w345 = (-22.1) * w304;
+    let w346 = 1011.0 * w303;
+    let w347 = w345 + w346;
+    let w348 = w0 * w347;
+    let w349 = w134 * w348;
+    let w350 = libm::cos(w105);
+    let w351 = 0.208 * w303;
+    let w352 = w103 * w103;
+    let w353 = 1.0 + w352;
+    let w354 = w351 / w353;
+    let w355 = 1.82 * w354;
+    let w356 = w350 * w355;
+    let w357 = 1078.0 * w356;
+    let w358 = if w110 { 1.3 * w348 } else { 0.0 };
+    let w359 = w112 * w358;
+    let w360 = w357 - w359;
+    let w361 = w360 / w111;
+    let w362 = w130 * w361;
+    let w363 = 0.0 * w304;
+    let w364 = 0.354 * w303;
+    let w365 = w363 - w364;
+    let w371 = if w123 {
+        let w366 = w119 + 0.707;
+        let w367 = 1.0 / w112;
+        let w368 = w366 * w367;
+        let w369 = w368 * w361;
+        let w370 = w365 - w369;
+        w367 * w370
+    } else {
+        0.0
+    };
+    let w372 = w128 * w371;
+    let w373 = w116 * w361;
+    let w374 = w126 * w373;
+    let w375 = w145 * w374;
+    let w376 = w372 + w375;
+    let w377 = w116 * w365;
+    let w378 = w376 - w377;
+    let w379 = w112 * w378;
+    let w380 = w362 + w379;
+    let w381 = 1.3 * w380;
+    let w382 = w138 * w381;
+    let w383 = w382 / w152;
+    let w384 = w349 + w383;
+    let w385 = w42 * w384;
+    let w386 = w344 - w385;
+    let w387 = 2.0 * x[0];
+    let w388 = libm::tanh(w387);
+    let w389 = w388 * p.f_r;
+    let w390 = w301 * w389;
+    let w391 = w386 - w390;
+    let w392 = w296 * w391;
+    let w393 = 2.0 * w162;
+    let w394 = w160 >= 0.0;
+    let w395 = 0.0 >= w159;
+    let w396 = if w395 { 0.0 } else { p.k_t };
+    let w397 = if w394 { w396 } else { 0.0 };
+    let w398 = 0.001 * w397;
+    let w399 = w393 * w398;
+    let w400 = (-21.3) * w399;
+    let w401 = 1144.0 * w398;
+    let w402 = w400 + w401;
+    let w403 = w0 * w402;
+    let w404 = w232 * w403;
+    let w405 = 49.6 * w399;
+    let w406 = 226.0 * w398;
+    let w407 = w405 + w406;
+    let w408 = w172 * w407;
+    let w409 = (-0.069) * w398;
+    let w410 = w173 * w409;
+    let w411 = w408 + w410;
+    let w412 = if w176 { 1.65 * w403 } else { 0.0 };
+    let w413 = w178 * w412;
+    let w414 = w411 - w413;
+    let w415 = w414 / w177;
+    let w416 = w202 * w415;
+    let w417 = (-0.006) * w399;
+    let w418 = 0.056 * w398;
+    let w419 = w417 + w418;
+    let w425 = if w195 {
+        let w420 = 0.486 + w181;
+        let w421 = 1.0 / w178;
+        let w422 = w420 * w421;
+        let w423 = w422 * w415;
+        let w424 = w419 - w423;
+        w421 * w424
+    } else {
+        0.0
+    };
+    let w426 = w200 * w425;
+    let w427 = w192 * w415;
+    let w428 = w198 * w427;
+    let w429 = w222 * w428;
+    let w430 = w426 + w429;
+    let w431 = w192 * w419;
+    let w432 = w430 - w431;
+    let w433 = w178 * w432;
+    let w434 = w416 + w433;
+    let w435 = 1.65 * w434;
+    let w436 = w207 * w435;
+    let w437 = w436 / w229;
+    let w438 = w404 + w437;
+    let w439 = w37 * w438;
+    let w440 = (-22.1) * w399;
+    let w441 = 1011.0 * w398;
+    let w442 = w440 + w441;
+    let w443 = w0 * w442;
+    let w444 = w271 * w443;
+    let w445 = libm::cos(w242);
+    let w446 = 0.208 * w398;
+    let w447 = w240 * w240;
+    let w448 = 1.0 + w447;
+    let w449 = w446 / w448;
+    let w450 = 1.82 * w449;
+    let w451 = w445 * w450;
+    let w452 = 1078.0 * w451;
+    let w453 = if w247 { 1.3 * w443 } else { 0.0 };
+    let w454 = w249 * w453;
+    let w455 = w452 - w454;
+    let w456 = w455 / w248;
+    let w457 = w267 * w456;
+    let w458 = 0.0 * w399;
+    let w459 = 0.354 * w398;
+    let w460 = w458 - w459;
+    let w466 = if w260 {
+        let w461 = 0.707 + w256;
+        let w462 = 1.0 / w249;
+        let w463 = w461 * w462;
+        let w464 = w463 * w456;
+        let w465 = w460 - w464;
+        w462 * w465
+    } else {
+        0.0
+    };
+    let w467 = w265 * w466;
+    let w468 = w253 * w456;
+    let w469 = w263 * w468;
+    let w470 = w281 * w469;
+    let w471 = w467 + w470;
+    let w472 = w253 * w460;
+    let w473 = w471 - w472;
+    let w474 = w249 * w473;
+    let w475 = w457 + w474;
+    let w476 = 1.3 * w475;
+    let w477 = w275 * w476;
+    let w478 = w477 / w288;
+    let w479 = w444 + w478;
+    let w480 = w42 * w479;
+    let w481 = w439 - w480;
+    let w482 = w389 * w396;
+    let w483 = w481 - w482;
+    let w484 = w296 * w483;
+    let w485 = p.a * w4;
+    let w486 = w6 + w485;
+    let w487 = u[11] - x[16];
+    let w488 = p.k_t * w487;
+    let w489 = w486 + w488;
+    let w490 = f64::max(0.0, w489);
+    let w491 = f64::max(w490, 0.0);
+    let w492 = 0.001 * w491;
+    let w493 = w492 * w492;
+    let w494 = 49.6 * w493;
+    let w495 = 226.0 * w492;
+    let w496 = w494 + w495;
+    let w497 = (-0.069) * w492;
+    let w498 = libm::exp(w497);
+    let w499 = w496 * w498;
+    let w500 = (-21.3) * w493;
+    let w501 = 1144.0 * w492;
+    let w502 = w500 + w501;
+    let w503 = w0 * w502;
+    let w504 = 1.65 * w503;
+    let w505 = f64::abs(w504);
+    let w506 = w505 > 1e-9;
+    let w507 = if w506 { w504 } else { 1e-9 };
+    let w508 = w499 / w507;
+    let w509 = p.R_e * x[22];
+    let w510 = w38 * p.t_r;
+    let w511 = x[0] - w510;
+    let w512 = w509 - w511;
+    let w513 = f64::abs(w511);
+    let w514 = f64::max(w513, 0.5);
+    let w515 = w512 / w514;
+    let w516 = 100.0 * w515;
+    let w517 = 0.056 * w492;
+    let w518 = (-0.006) * w493;
+    let w519 = w517 + w518;
+    let w520 = 0.514 - w519;
+    let w521 = w516 * w520;
+    let w522 = f64::abs(w508);
+    let w523 = w522 > 1e-9;
+    let w526 = if w523 {
+        let w524 = 0.486 + w519;
+        let w525 = 1.0 / w508;
+        w524 * w525
+    } else {
+        0.0
+    };
+    let w527 = w508 * w516;
+    let w528 = libm::atan(w527);
+    let w529 = w526 * w528;
+    let w530 = w521 + w529;
+    let w531 = w508 * w530;
+    let w532 = libm::atan(w531);
+    let w533 = 1.65 * w532;
+    let w534 = libm::sin(w533);
+    let w535 = 2.0 * w492;
+    let w536 = w490 >= 0.0;
+    let w537 = 0.0 >= w489;
+    let w538 = if w537 { 0.0 } else { p.k_t };
+    let w539 = if w536 { w538 } else { 0.0 };
+    let w540 = 0.001 * w539;
+    let w541 = w535 * w540;
+    let w542 = (-21.3) * w541;
+    let w543 = 1144.0 * w540;
+    let w544 = w542 + w543;
+    let w545 = w0 * w544;
+    let w546 = w534 * w545;
+    let w547 = libm::cos(w533);
+    let w548 = 49.6 * w541;
+    let w549 = 226.0 * w540;
+    let w550 = w548 + w549;
+    let w551 = w498 * w550;
+    let w552 = (-0.069) * w540;
+    let w553 = w499 * w552;
+    let w554 = w551 + w553;
+    let w555 = if w506 { 1.65 * w545 } else { 0.0 };
+    let w556 = w508 * w555;
+    let w557 = w554 - w556;
+    let w558 = w557 / w507;
+    let w559 = w530 * w558;
+    let w560 = (-0.006) * w541;
+    let w561 = 0.056 * w540;
+    let w562 = w560 + w561;
+    let w568 = if w523 {
+        let w563 = 0.486 + w519;
+        let w564 = 1.0 / w508;
+        let w565 = w563 * w564;
+        let w566 = w565 * w558;
+        let w567 = w562 - w566;
+        w564 * w567
+    } else {
+        0.0
+    };
+    let w569 = w528 * w568;
+    let w570 = w516 * w558;
+    let w571 = w526 * w570;
+    let w572 = w527 * w527;
+    let w573 = 1.0 + w572;
+    let w574 = w571 / w573;
+    let w575 = w569 + w574;
+    let w576 = w516 * w562;
+    let w577 = w575 - w576;
+    let w578 = w508 * w577;
+    let w579 = w559 + w578;
+    let w580 = w531 * w531;
+    let w581 = 1.0 + w580;
+    let w582 = w579 / w581;
+    let w583 = 1.65 * w582;
+    let w584 = w547 * w583;
+    let w585 = w503 * w584;
+    let w586 = w546 + w585;
+    let w587 = w389 * w538;
+    let w588 = w586 - w587;
+    let w589 = w296 * w588;
+    let w590 = u[12] - x[18];
+    let w591 = p.k_t * w590;
+    let w592 = w486 + w591;
+    let w593 = f64::max(0.0, w592);
+    let w594 = f64::max(w593, 0.0);
+    let w595 = 0.001 * w594;
+    let w596 = w595 * w595;
+    let w597 = 49.6 * w596;
+    let w598 = 226.0 * w595;
+    let w599 = w597 + w598;
+    let w600 = (-0.069) * w595;
+    let w601 = libm::exp(w600);
+    let w602 = w599 * w601;
+    let w603 = (-21.3) * w596;
+    let w604 = 1144.0 * w595;
+    let w605 = w603 + w604;
+    let w606 = w0 * w605;
+    let w607 = 1.65 * w606;
+    let w608 = f64::abs(w607);
+    let w609 = w608 > 1e-9;
+    let w610 = if w609 { w607 } else { 1e-9 };
+    let w611 = w602 / w610;
+    let w612 = p.R_e * x[23];
+    let w613 = x[0] + w510;
+    let w614 = w612 - w613;
+    let w615 = f64::abs(w613);
+    let w616 = f64::max(w615, 0.5);
+    let w617 = w614 / w616;
+    let w618 = 100.0 * w617;
+    let w619 = 0.056 * w595;
+    let w620 = (-0.006) * w596;
+    let w621 = w619 + w620;
+    let w622 = 0.514 - w621;
+    let w623 = w618 * w622;
+    let w624 = f64::abs(w611);
+    let w625 = w624 > 1e-9;
+    let w628 = if w625 {
+        let w626 = 0.486 + w621;
+        let w627 = 1.0 / w611;
+        w626 * w627
+    } else {
+        0.0
+    };
+    let w629 = w611 * w618;
+    let w630 = libm::atan(w629);
+    let w631 = w628 * w630;
+    let w632 = w623 + w631;
+    let w633 = w611 * w632;
+    let w634 = libm::atan(w633);
+    let w635 = 1.65 * w634;
+    let w636 = libm::sin(w635);
+    let w637 = 2.0 * w595;
+    let w638 = w593 >= 0.0;
+    let w639 = 0.0 >= w592;
+    let w640 = if w639 { 0.0 } else { p.k_t };
+    let w641 = if w638 { w640 } else { 0.0 };
+    let w642 = 0.001 * w641;
+    let w643 = w637 * w642;
+    let w644 = (-21.3) * w643;
+    let w645 = 1144.0 * w642;
+    let w646 = w644 + w645;
+    let w647 = w0 * w646;
+    let w648 = w636 * w647;
+    let w649 = libm::cos(w635);
+    let w650 = 49.6 * w643;
+    let w651 = 226.0 * w642;
+    let w652 = w650 + w651;
+    let w653 = w601 * w652;
+    let w654 = (-0.069) * w642;
+    let w655 = w602 * w654;
+    let w656 = w653 + w655;
+    let w657 = if w609 { 1.65 * w647 } else { 0.0 };
+    let w658 = w611 * w657;
+    let w659 = w656 - w658;
+    let w660 = w659 / w610;
+    let w661 = w632 * w660;
+    let w662 = (-0.006) * w643;
+    let w663 = 0.056 * w642;
+    let w664 = w662 + w663;
+    let w670 = if w625 {
+        let w665 = 0.486 + w621;
+        let w666 = 1.0 / w611;
+        let w667 = w665 * w666;
+        let w668 = w667 * w660;
+        let w669 = w664 - w668;
+        w666 * w669
+    } else {
+        0.0
+    };
+    let w671 = w630 * w670;
+    let w672 = w618 * w660;
+    let w673 = w628 * w672;
+    let w674 = w629 * w629;
+    let w675 = 1.0 + w674;
+    let w676 = w673 / w675;
+    let w677 = w671 + w676;
+    let w678 = w618 * w664;
+    let w679 = w677 - w678;
+    let w680 = w611 * w679;
+    let w681 = w661 + w680;
+    let w682 = w633 * w633;
+    let w683 = 1.0 + w682;
+    let w684 = w681 / w683;
+    let w685 = 1.65 * w684;
+    let w686 = w649 * w685;
+    let w687 = w606 * w686;
+    let w688 = w648 + w687;
+    let w689 = w389 * w640;
+    let w690 = w688 - w689;
+    let w691 = w296 * w690;
+    let w692 = w70 * w96;
+    let w693 = w42 * w93;
+    let w694 = w692 + w693;
+    let w695 = w37 * w153;
+    let w696 = w68 * w135;
+    let w697 = w695 - w696;
+    let w698 = w694 + w697;
+    let w699 = w70 * w233;
+    let w700 = w42 * w230;
+    let w701 = w699 + w700;
+    let w702 = w37 * w289;
+    let w703 = w68 * w272;
+    let w704 = w702 - w703;
+    let w705 = w701 + w704;
+    let w706 = w698 + w705;
+    let w707 = w296 * w706;
+    let w708 = w42 * w343;
+    let w709 = w37 * w384;
+    let w710 = w708 + w709;
+    let w711 = w296 * w710;
+    let w712 = w42 * w438;
+    let w713 = w37 * w479;
+    let w714 = w712 + w713;
+    let w715 = w296 * w714;
+    let w716 = 0.208 * w492;
+    let w717 = libm::atan(w716);
+    let w718 = 1.82 * w717;
+    let w719 = libm::sin(w718);
+    let w720 = 1078.0 * w719;
+    let w721 = (-22.1) * w493;
+    let w722 = 1011.0 * w492;
+    let w723 = w721 + w722;
+    let w724 = w0 * w723;
+    let w725 = 1.3 * w724;
+    let w726 = f64::abs(w725);
+    let w727 = w726 > 1e-9;
+    let w728 = if w727 { w725 } else { 1e-9 };
+    let w729 = w720 / w728;
+    let w730 = f64::abs(w729);
+    let w731 = w730 > 1e-9;
+    let w732 = 0.0 * w493;
+    let w733 = 0.354 * w492;
+    let w734 = w732 - w733;
+    let w737 = if w731 {
+        let w735 = 0.707 + w734;
+        let w736 = 1.0 / w729;
+        w735 * w736
+    } else {
+        0.0
+    };
+    let w738 = p.b * x[2];
+    let w739 = x[1] - w738;
+    let w740 = f64::max(w511, 0.5);
+    let w741 = libm::atan2(w739, w740);
+    let w742 = 57.29577951308232 * w741;
+    let w743 = -w742;
+    let w744 = w729 * w743;
+    let w745 = libm::atan(w744);
+    let w746 = w737 * w745;
+    let w747 = 0.29300000000000004 - w734;
+    let w748 = w742 * w747;
+    let w749 = w746 - w748;
+    let w750 = w729 * w749;
+    let w751 = libm::atan(w750);
+    let w752 = 1.3 * w751;
+    let w753 = libm::sin(w752);
+    let w754 = (-22.1) * w541;
+    let w755 = 1011.0 * w540;
+    let w756 = w754 + w755;
+    let w757 = w0 * w756;
+    let w758 = w753 * w757;
+    let w759 = libm::cos(w752);
+    let w760 = libm::cos(w718);
+    let w761 = 0.208 * w540;
+    let w762 = w716 * w716;
+    let w763 = 1.0 + w762;
+    let w764 = w761 / w763;
+    let w765 = 1.82 * w764;
+    let w766 = w760 * w765;
+    let w767 = 1078.0 * w766;
+    let w768 = if w727 { 1.3 * w757 } else { 0.0 };
+    let w769 = w729 * w768;
+    let w770 = w767 - w769;
+    let w771 = w770 / w728;
+    let w772 = w749 * w771;
+    let w773 = 0.0 * w541;
+    let w774 = 0.354 * w540;
+    let w775 = w773 - w774;
+    let w781 = if w731 {
+        let w776 = 0.707 + w734;
+        let w777 = 1.0 / w729;
+        let w778 = w776 * w777;
+        let w779 = w778 * w771;
+        let w780 = w775 - w779;
+        w777 * w780
+    } else {
+        0.0
+    };
+    let w782 = w745 * w781;
+    let w783 = w743 * w771;
+    let w784 = w737 * w783;
+    let w785 = w744 * w744;
+    let w786 = 1.0 + w785;
+    let w787 = w784 / w786;
+    let w788 = w782 + w787;
+    let w789 = w743 * w775;
+    let w790 = w788 - w789;
+    let w791 = w729 * w790;
+    let w792 = w772 + w791;
+    let w793 = w750 * w750;
+    let w794 = 1.0 + w793;
+    let w795 = w792 / w794;
+    let w796 = 1.3 * w795;
+    let w797 = w759 * w796;
+    let w798 = w724 * w797;
+    let w799 = w758 + w798;
+    let w800 = w296 * w799;
+    let w801 = 0.208 * w595;
+    let w802 = libm::atan(w801);
+    let w803 = 1.82 * w802;
+    let w804 = libm::sin(w803);
+    let w805 = 1078.0 * w804;
+    let w806 = (-22.1) * w596;
+    let w807 = 1011.0 * w595;
+    let w808 = w806 + w807;
+    let w809 = w0 * w808;
+    let w810 = 1.3 * w809;
+    let w811 = f64::abs(w810);
+    let w812 = w811 > 1e-9;
+    let w813 = if w812 { w810 } else { 1e-9 };
+    let w814 = w805 / w813;
+    let w815 = f64::abs(w814);
+    let w816 = w815 > 1e-9;
+    let w817 = 0.0 * w596;
+    let w818 = 0.354 * w595;
+    let w819 = w817 - w818;
+    let w822 = if w816 {
+        let w820 = 0.707 + w819;
+        let w821 = 1.0 / w814;
+        w820 * w821
+    } else {
+        0.0
+    };
+    let w823 = f64::max(w613, 0.5);
+    let w824 = libm::atan2(w739, w823);
+    let w825 = 57.29577951308232 * w824;
+    let w826 = -w825;
+    let w827 = w814 * w826;
+    let w828 = libm::atan(w827);
+    let w829 = w822 * w828;
+    let w830 = 0.29300000000000004 - w819;
+    let w831 = w825 * w830;
+    let w832 = w829 - w831;
+    let w833 = w814 * w832;
+    let w834 = libm::atan(w833);
+    let w835 = 1.3 * w834;
+    let w836 = libm::sin(w835);
+    let w837 = (-22.1) * w643;
+    let w838 = 1011.0 * w642;
+    let w839 = w837 + w838;
+    let w840 = w0 * w839;
+    let w841 = w836 * w840;
+    let w842 = libm::cos(w835);
+    let w843 = libm::cos(w803);
+    let w844 = 0.208 * w642;
+    let w845 = w801 * w801;
+    let w846 = 1.0 + w845;
+    let w847 = w844 / w846;
+    let w848 = 1.82 * w847;
+    let w849 = w843 * w848;
+    let w850 = 1078.0 * w849;
+    let w851 = if w812 { 1.3 * w840 } else { 0.0 };
+    let w852 = w814 * w851;
+    let w853 = w850 - w852;
+    let w854 = w853 / w813;
+    let w855 = w832 * w854;
+    let w856 = 0.0 * w643;
+    let w857 = 0.354 * w642;
+    let w858 = w856 - w857;
+    let w864 = if w816 {
+        let w859 = 0.707 + w819;
+        let w860 = 1.0 / w814;
+        let w861 = w859 * w860;
+        let w862 = w861 * w854;
+        let w863 = w858 - w862;
+        w860 * w863
+    } else {
+        0.0
+    };
+    let w865 = w828 * w864;
+    let w866 = w826 * w854;
+    let w867 = w822 * w866;
+    let w868 = w827 * w827;
+    let w869 = 1.0 + w868;
+    let w870 = w867 / w869;
+    let w871 = w865 + w870;
+    let w872 = w826 * w858;
+    let w873 = w871 - w872;
+    let w874 = w814 * w873;
+    let w875 = w855 + w874;
+    let w876 = w833 * w833;
+    let w877 = 1.0 + w876;
+    let w878 = w875 / w877;
+    let w879 = 1.3 * w878;
+    let w880 = w842 * w879;
+    let w881 = w809 * w880;
+    let w882 = w841 + w881;
+    let w883 = w296 * w882;
+    let w884 = w14 * (-2.72);
+    let w885 = w13 * 2.28;
+    let w886 = w884 - w885;
+    let w887 = w0 * w886;
+    let w888 = w14 * (-1.86);
+    let w889 = w13 * 2.73;
+    let w890 = w888 - w889;
+    let w891 = w13 * (-0.11);
+    let w892 = libm::exp(w891);
+    let w893 = w890 * w892;
+    let w894 = w887 * 2.4;
+    let w895 = f64::abs(w894);
+    let w896 = w895 > 1e-9;
+    let w897 = if w896 { w894 } else { 1e-9 };
+    let w898 = w893 / w897;
+    let w899 = w13 * 0.643;
+    let w900 = w14 * (-0.07);
+    let w901 = w899 + w900;
+    let w902 = 5.04 - w901;
+    let w903 = w116 * w902;
+    let w904 = f64::abs(w898);
+    let w905 = w904 > 1e-9;
+    let w908 = if w905 {
+        let w906 = w901 + (-4.04);
+        let w907 = 1.0 / w898;
+        w906 * w907
+    } else {
+        0.0
+    };
+    let w909 = w116 * w898;
+    let w910 = libm::atan(w909);
+    let w911 = w908 * w910;
+    let w912 = w903 + w911;
+    let w913 = w898 * w912;
+    let w914 = libm::atan(w913);
+    let w915 = 2.4 * w914;
+    let w916 = libm::cos(w915);
+    let w917 = w887 * w916;
+    let w918 = w139 * w902;
+    let w919 = w139 * w898;
+    let w920 = w908 * w919;
+    let w921 = w909 * w909;
+    let w922 = 1.0 + w921;
+    let w923 = 1.0 / w922;
+    let w924 = w920 * w923;
+    let w925 = w918 + w924;
+    let w926 = w898 * w925;
+    let w927 = 2.4 * w926;
+    let w928 = w917 * w927;
+    let w929 = w913 * w913;
+    let w930 = 1.0 + w929;
+    let w931 = w928 / w930;
+    let w932 = libm::sin(w915);
+    let w933 = w304 * (-2.72);
+    let w934 = w303 * 2.28;
+    let w935 = w933 - w934;
+    let w936 = w0 * w935;
+    let w937 = w932 * w936;
+    let w938 = w304 * (-1.86);
+    let w939 = w303 * 2.73;
+    let w940 = w938 - w939;
+    let w941 = w892 * w940;
+    let w942 = w303 * (-0.11);
+    let w943 = w893 * w942;
+    let w944 = w941 + w943;
+    let w945 = if w896 { 2.4 * w936 } else { 0.0 };
+    let w946 = w898 * w945;
+    let w947 = w944 - w946;
+    let w948 = w947 / w897;
+    let w949 = w912 * w948;
+    let w950 = w304 * (-0.07);
+    let w951 = w303 * 0.643;
+    let w952 = w950 + w951;
+    let w958 = if w905 {
+        let w953 = w901 + (-4.04);
+        let w954 = 1.0 / w898;
+        let w955 = w953 * w954;
+        let w956 = w955 * w948;
+        let w957 = w952 - w956;
+        w954 * w957
+    } else {
+        0.0
+    };
+    let w959 = w910 * w958;
+    let w960 = w116 * w948;
+    let w961 = w908 * w960;
+    let w962 = w923 * w961;
+    let w963 = w959 + w962;
+    let w964 = w116 * w952;
+    let w965 = w963 - w964;
+    let w966 = w898 * w965;
+    let w967 = w949 + w966;
+    let w968 = 2.4 * w967;
+    let w969 = w917 * w968;
+    let w970 = w969 / w930;
+    let w971 = w937 + w970;
+    let w972 = w163 * (-2.72);
+    let w973 = w162 * 2.28;
+    let w974 = w972 - w973;
+    let w975 = w0 * w974;
+    let w976 = w163 * (-1.86);
+    let w977 = w162 * 2.73;
+    let w978 = w976 - w977;
+    let w979 = w162 * (-0.11);
+    let w980 = libm::exp(w979);
+    let w981 = w978 * w980;
+    let w982 = 2.4 * w975;
+    let w983 = f64::abs(w982);
+    let w984 = w983 > 1e-9;
+    let w985 = if w984 { w982 } else { 1e-9 };
+    let w986 = w981 / w985;
+    let w987 = w162 * 0.643;
+    let w988 = w163 * (-0.07);
+    let w989 = w987 + w988;
+    let w990 = 5.04 - w989;
+    let w991 = w253 * w990;
+    let w992 = f64::abs(w986);
+    let w993 = w992 > 1e-9;
+    let w996 = if w993 {
+        let w994 = (-4.04) + w989;
+        let w995 = 1.0 / w986;
+        w994 * w995
+    } else {
+        0.0
+    };
+    let w997 = w253 * w986;
+    let w998 = libm::atan(w997);
+    let w999 = w996 * w998;
+    let w1000 = w991 + w999;
+    let w1001 = w986 * w1000;
+    let w1002 = libm::atan(w1001);
+    let w1003 = 2.4 * w1002;
+    let w1004 = libm::cos(w1003);
+    let w1005 = w975 * w1004;
+    let w1006 = w139 * w990;
+    let w1007 = w139 * w986;
+    let w1008 = w996 * w1007;
+    let w1009 = w997 * w997;
+    let w1010 = 1.0 + w1009;
+    let w1011 = 1.0 / w1010;
+    let w1012 = w1008 * w1011;
+    let w1013 = w1006 + w1012;
+    let w1014 = w986 * w1013;
+    let w1015 = 2.4 * w1014;
+    let w1016 = w1005 * w1015;
+    let w1017 = w1001 * w1001;
+    let w1018 = 1.0 + w1017;
+    let w1019 = w1016 / w1018;
+    let w1020 = libm::sin(w1003);
+    let w1021 = w399 * (-2.72);
+    let w1022 = w398 * 2.28;
+    let w1023 = w1021 - w1022;
+    let w1024 = w0 * w1023;
+    let w1025 = w1020 * w1024;
+    let w1026 = w399 * (-1.86);
+    let w1027 = w398 * 2.73;
+    let w1028 = w1026 - w1027;
+    let w1029 = w980 * w1028;
+    let w1030 = w398 * (-0.11);
+    let w1031 = w981 * w1030;
+    let w1032 = w1029 + w1031;
+    let w1033 = if w984 { 2.4 * w1024 } else { 0.0 };
+    let w1034 = w986 * w1033;
+    let w1035 = w1032 - w1034;
+    let w1036 = w1035 / w985;
+    let w1037 = w1000 * w1036;
+    let w1038 = w399 * (-0.07);
+    let w1039 = w398 * 0.643;
+    let w1040 = w1038 + w1039;
+    let w1046 = if w993 {
+        let w1041 = (-4.04) + w989;
+        let w1042 = 1.0 / w986;
+        let w1043 = w1041 * w1042;
+        let w1044 = w1043 * w1036;
+        let w1045 = w1040 - w1044;
+        w1042 * w1045
+    } else {
+        0.0
+    };
+    let w1047 = w998 * w1046;
+    let w1048 = w253 * w1036;
+    let w1049 = w996 * w1048;
+    let w1050 = w1011 * w1049;
+    let w1051 = w1047 + w1050;
+    let w1052 = w253 * w1040;
+    let w1053 = w1051 - w1052;
+    let w1054 = w986 * w1053;
+    let w1055 = w1037 + w1054;
+    let w1056 = 2.4 * w1055;
+    let w1057 = w1005 * w1056;
+    let w1058 = w1057 / w1018;
+    let w1059 = w1025 + w1058;
+    let w1060 = w493 * (-1.86);
+    let w1061 = w492 * 2.73;
+    let w1062 = w1060 - w1061;
+    let w1063 = w492 * (-0.11);
+    let w1064 = libm::exp(w1063);
+    let w1065 = w1062 * w1064;
+    let w1066 = w493 * (-2.72);
+    let w1067 = w492 * 2.28;
+    let w1068 = w1066 - w1067;
+    let w1069 = w0 * w1068;
+    let w1070 = 2.4 * w1069;
+    let w1071 = f64::abs(w1070);
+    let w1072 = w1071 > 1e-9;
+    let w1073 = if w1072 { w1070 } else { 1e-9 };
+    let w1074 = w1065 / w1073;
+    let w1075 = f64::abs(w1074);
+    let w1076 = w1075 > 1e-9;
+    let w1077 = w492 * 0.643;
+    let w1078 = w493 * (-0.07);
+    let w1079 = w1077 + w1078;
+    let w1082 = if w1076 {
+        let w1080 = (-4.04) + w1079;
+        let w1081 = 1.0 / w1074;
+        w1080 * w1081
+    } else {
+        0.0
+    };
+    let w1083 = w743 * w1074;
+    let w1084 = libm::atan(w1083);
+    let w1085 = w1082 * w1084;
+    let w1086 = 5.04 - w1079;
+    let w1087 = w742 * w1086;
+    let w1088 = w1085 - w1087;
+    let w1089 = w1074 * w1088;
+    let w1090 = libm::atan(w1089);
+    let w1091 = 2.4 * w1090;
+    let w1092 = libm::sin(w1091);
+    let w1093 = w541 * (-2.72);
+    let w1094 = w540 * 2.28;
+    let w1095 = w1093 - w1094;
+    let w1096 = w0 * w1095;
+    let w1097 = w1092 * w1096;
+    let w1098 = libm::cos(w1091);
+    let w1099 = w541 * (-1.86);
+    let w1100 = w540 * 2.73;
+    let w1101 = w1099 - w1100;
+    let w1102 = w1064 * w1101;
+    let w1103 = w540 * (-0.11);
+    let w1104 = w1065 * w1103;
+    let w1105 = w1102 + w1104;
+    let w1106 = if w1072 { 2.4 * w1096 } else { 0.0 };
+    let w1107 = w1074 * w1106;
+    let w1108 = w1105 - w1107;
+    let w1109 = w1108 / w1073;
+    let w1110 = w1088 * w1109;
+    let w1111 = w541 * (-0.07);
+    let w1112 = w540 * 0.643;
+    let w1113 = w1111 + w1112;
+    let w1119 = if w1076 {
+        let w1114 = (-4.04) + w1079;
+        let w1115 = 1.0 / w1074;
+        let w1116 = w1114 * w1115;
+        let w1117 = w1116 * w1109;
+        let w1118 = w1113 - w1117;
+        w1115 * w1118
+    } else {
+        0.0
+    };
+    let w1120 = w1084 * w1119;
+    let w1121 = w743 * w1109;
+    let w1122 = w1082 * w1121;
+    let w1123 = w1083 * w1083;
+    let w1124 = 1.0 + w1123;
+    let w1125 = w1122 / w1124;
+    let w1126 = w1120 + w1125;
+    let w1127 = w743 * w1113;
+    let w1128 = w1126 - w1127;
+    let w1129 = w1074 * w1128;
+    let w1130 = w1110 + w1129;
+    let w1131 = w1089 * w1089;
+    let w1132 = 1.0 + w1131;
+    let w1133 = w1130 / w1132;
+    let w1134 = 2.4 * w1133;
+    let w1135 = w1098 * w1134;
+    let w1136 = w1069 * w1135;
+    let w1137 = w1097 + w1136;
+    let w1138 = w596 * (-1.86);
+    let w1139 = w595 * 2.73;
+    let w1140 = w1138 - w1139;
+    let w1141 = w595 * (-0.11);
+    let w1142 = libm::exp(w1141);
+    let w1143 = w1140 * w1142;
+    let w1144 = w596 * (-2.72);
+    let w1145 = w595 * 2.28;
+    let w1146 = w1144 - w1145;
+    let w1147 = w0 * w1146;
+    let w1148 = 2.4 * w1147;
+    let w1149 = f64::abs(w1148);
+    let w1150 = w1149 > 1e-9;
+    let w1151 = if w1150 { w1148 } else { 1e-9 };
+    let w1152 = w1143 / w1151;
+    let w1153 = f64::abs(w1152);
+    let w1154 = w1153 > 1e-9;
+    let w1155 = w596 * (-0.07);
+    let w1156 = w595 * 0.643;
+    let w1157 = w1155 + w1156;
+    let w1160 = if w1154 {
+        let w1158 = (-4.04) + w1157;
+        let w1159 = 1.0 / w1152;
+        w1158 * w1159
+    } else {
+        0.0
+    };
+    let w1161 = w826 * w1152;
+    let w1162 = libm::atan(w1161);
+    let w1163 = w1160 * w1162;
+    let w1164 = 5.04 - w1157;
+    let w1165 = w825 * w1164;
+    let w1166 = w1163 - w1165;
+    let w1167 = w1152 * w1166;
+    let w1168 = libm::atan(w1167);
+    let w1169 = 2.4 * w1168;
+    let w1170 = libm::sin(w1169);
+    let w1171 = w643 * (-2.72);
+    let w1172 = w642 * 2.28;
+    let w1173 = w1171 - w1172;
+    let w1174 = w0 * w1173;
+    let w1175 = w1170 * w1174;
+    let w1176 = libm::cos(w1169);
+    let w1177 = w643 * (-1.86);
+    let w1178 = w642 * 2.73;
+    let w1179 = w1177 - w1178;
+    let w1180 = w1142 * w1179;
+    let w1181 = w642 * (-0.11);
+    let w1182 = w1143 * w1181;
+    let w1183 = w1180 + w1182;
+    let w1184 = if w1150 { 2.4 * w1174 } else { 0.0 };
+    let w1185 = w1152 * w1184;
+    let w1186 = w1183 - w1185;
+    let w1187 = w1186 / w1151;
+    let w1188 = w1166 * w1187;
+    let w1189 = w643 * (-0.07);
+    let w1190 = w642 * 0.643;
+    let w1191 = w1189 + w1190;
+    let w1197 = if w1154 {
+        let w1192 = (-4.04) + w1157;
+        let w1193 = 1.0 / w1152;
+        let w1194 = w1192 * w1193;
+        let w1195 = w1194 * w1187;
+        let w1196 = w1191 - w1195;
+        w1193 * w1196
+    } else {
+        0.0
+    };
+    let w1198 = w1162 * w1197;
+    let w1199 = w826 * w1187;
+    let w1200 = w1160 * w1199;
+    let w1201 = w1161 * w1161;
+    let w1202 = 1.0 + w1201;
+    let w1203 = w1200 / w1202;
+    let w1204 = w1198 + w1203;
+    let w1205 = w826 * w1191;
+    let w1206 = w1204 - w1205;
+    let w1207 = w1152 * w1206;
+    let w1208 = w1188 + w1207;
+    let w1209 = w1167 * w1167;
+    let w1210 = 1.0 + w1209;
+    let w1211 = w1208 / w1210;
+    let w1212 = 2.4 * w1211;
+    let w1213 = w1176 * w1212;
+    let w1214 = w1147 * w1213;
+    let w1215 = w1175 + w1214;
+    d[0][0] = w297;
+    d[0][9] = w392;
+    d[0][10] = w484;
+    d[0][11] = w589;
+    d[0][12] = w691;
+    d[1][0] = w707;
+    d[1][9] = w711;
+    d[1][10] = w715;
+    d[1][11] = w800;
+    d[1][12] = w883;
+    d[3][0] = w35;
+    d[4][0] = w35;
+    d[7][0] = w78;
+    d[8][0] = w215;
+    d[11][0] = w93;
+    d[11][9] = w343;
+    d[12][0] = w230;
+    d[12][10] = w438;
+    d[13][11] = w586;
+    d[14][12] = w688;
+    d[15][0] = w153;
+    d[15][9] = w384;
+    d[16][0] = w289;
+    d[16][10] = w479;
+    d[17][11] = w799;
+    d[18][12] = w882;
+    d[19][9] = w301;
+    d[20][10] = w396;
+    d[21][11] = w538;
+    d[22][12] = w640;
+    d[23][0] = w931;
+    d[23][9] = w971;
+    d[24][0] = w1019;
+    d[24][10] = w1059;
+    d[25][11] = w1137;
+    d[26][12] = w1215;
+}

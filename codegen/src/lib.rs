@@ -71,6 +71,10 @@ pub struct Model {
     pub jac: Vec<(usize, usize, Id)>,
     /// Structural non-zeros of ∂rhs/∂u: `(row, column, node)`, row-major.
     pub input_jac: Vec<(usize, usize, Id)>,
+    /// Structural non-zeros of ∂y/∂x: `(output, state, node)`, row-major.
+    pub output_jac: Vec<(usize, usize, Id)>,
+    /// Structural non-zeros of ∂y/∂u: `(output, input, node)`, row-major.
+    pub output_input_jac: Vec<(usize, usize, Id)>,
     /// The artifacts after equality saturation, each in a graph of its own; empty when
     /// simplification is off.
     pub simplified: Vec<Simplified>,
@@ -90,16 +94,22 @@ pub enum Artifact {
     Outputs,
     /// The rhs, then the Jacobian's non-zeros, simplified together so they share work.
     RhsAndJacobian,
+    /// The structural non-zeros of ∂y/∂x.
+    OutputJacobian,
+    /// The structural non-zeros of ∂y/∂u.
+    OutputInputJacobian,
 }
 
 impl Artifact {
     /// Every artifact, in emission order.
-    pub const ALL: [Artifact; 5] = [
+    pub const ALL: [Artifact; 7] = [
         Artifact::Rhs,
         Artifact::Jacobian,
         Artifact::InputJacobian,
         Artifact::Outputs,
         Artifact::RhsAndJacobian,
+        Artifact::OutputJacobian,
+        Artifact::OutputInputJacobian,
     ];
 
     /// Its name (`rhs_and_jacobian`), as `--stats` prints it.
@@ -110,6 +120,8 @@ impl Artifact {
             Artifact::InputJacobian => "input_jacobian",
             Artifact::Outputs => "outputs",
             Artifact::RhsAndJacobian => "rhs_and_jacobian",
+            Artifact::OutputJacobian => "output_jacobian",
+            Artifact::OutputInputJacobian => "output_input_jacobian",
         }
     }
 }
@@ -129,17 +141,23 @@ pub enum Function {
     Outputs,
     /// `rhs_and_jacobian`
     RhsAndJacobian,
+    /// `output_jacobian`
+    OutputJacobian,
+    /// `output_input_jacobian`
+    OutputInputJacobian,
 }
 
 impl Function {
     /// Every reported function.
-    pub const ALL: [Function; 6] = [
+    pub const ALL: [Function; 8] = [
         Function::Rhs,
         Function::Jacobian,
         Function::JacobianSparse,
         Function::InputJacobian,
         Function::Outputs,
         Function::RhsAndJacobian,
+        Function::OutputJacobian,
+        Function::OutputInputJacobian,
     ];
 
     /// Its name in the generated code.
@@ -151,6 +169,8 @@ impl Function {
             Function::InputJacobian => "input_jacobian",
             Function::Outputs => "outputs",
             Function::RhsAndJacobian => "rhs_and_jacobian",
+            Function::OutputJacobian => "output_jacobian",
+            Function::OutputInputJacobian => "output_input_jacobian",
         }
     }
 
@@ -162,6 +182,8 @@ impl Function {
             Function::InputJacobian => Artifact::InputJacobian,
             Function::Outputs => Artifact::Outputs,
             Function::RhsAndJacobian => Artifact::RhsAndJacobian,
+            Function::OutputJacobian => Artifact::OutputJacobian,
+            Function::OutputInputJacobian => Artifact::OutputInputJacobian,
         }
     }
 }
@@ -185,6 +207,8 @@ impl Model {
         let mut g = l.graph;
         let jac = jacobian(&mut g, &l.rhs, l.states.len(), Node::State);
         let input_jac = jacobian(&mut g, &l.rhs, l.inputs.len(), Node::Input);
+        let output_jac = jacobian(&mut g, &l.output_ids, l.states.len(), Node::State);
+        let output_input_jac = jacobian(&mut g, &l.output_ids, l.inputs.len(), Node::Input);
         Model {
             name: l.name,
             doc: l.doc,
@@ -198,6 +222,8 @@ impl Model {
             output_ids: l.output_ids,
             jac,
             input_jac,
+            output_jac,
+            output_input_jac,
             simplified: Vec::new(),
         }
     }
@@ -211,6 +237,8 @@ impl Model {
             Artifact::InputJacobian => self.input_jac.iter().map(|e| e.2).collect(),
             Artifact::Outputs => self.output_ids.clone(),
             Artifact::RhsAndJacobian => self.rhs.iter().copied().chain(jac()).collect(),
+            Artifact::OutputJacobian => self.output_jac.iter().map(|e| e.2).collect(),
+            Artifact::OutputInputJacobian => self.output_input_jac.iter().map(|e| e.2).collect(),
         }
     }
 

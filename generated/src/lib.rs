@@ -88,6 +88,16 @@ pub struct ModelInfo {
     pub rhs_and_jacobian: SliceFn2,
     /// `rhs_and_jacobian_sparse`: dx, and the values in `jac_pattern` order.
     pub rhs_and_jacobian_sparse: SliceFn2,
+    /// Structural non-zeros of the input Jacobian.
+    pub input_jac_pattern: &'static [(usize, usize)],
+    /// Structural non-zeros of the output Jacobian ∂y/∂x.
+    pub output_jac_pattern: &'static [(usize, usize)],
+    /// Structural non-zeros of ∂y/∂u.
+    pub output_input_jac_pattern: &'static [(usize, usize)],
+    /// `output_jacobian`: out = row-major N_OUTPUTS x N_STATES.
+    pub output_jacobian: SliceFn,
+    /// `output_input_jacobian`: out = row-major N_OUTPUTS x N_INPUTS.
+    pub output_input_jacobian: SliceFn,
 }
 
 impl ModelInfo {
@@ -288,6 +298,45 @@ macro_rules! model_info {
                     &mut jac,
                 );
                 for (o, v) in out.iter_mut().zip(jac.iter().flatten()) {
+                    *o = *v;
+                }
+                Ok(())
+            },
+            input_jac_pattern: &$m::INPUT_JAC_PATTERN,
+            output_jac_pattern: &$m::OUTPUT_JAC_PATTERN,
+            output_input_jac_pattern: &$m::OUTPUT_INPUT_JAC_PATTERN,
+            output_jacobian: |t, x, u, p, out| {
+                const N: usize = $m::N_STATES;
+                const NY: usize = $m::N_OUTPUTS;
+                let p = $m::Params::from_array($crate::shape("p", p)?);
+                let out = $crate::shape_mut::<{ NY * N }>("c", out)?;
+                let mut c = [[0.0; N]; NY];
+                $m::output_jacobian(
+                    t,
+                    $crate::shape("x", x)?,
+                    $crate::shape("u", u)?,
+                    &p,
+                    &mut c,
+                );
+                for (o, v) in out.iter_mut().zip(c.iter().flatten()) {
+                    *o = *v;
+                }
+                Ok(())
+            },
+            output_input_jacobian: |t, x, u, p, out| {
+                const M: usize = $m::N_INPUTS;
+                const NY: usize = $m::N_OUTPUTS;
+                let p = $m::Params::from_array($crate::shape("p", p)?);
+                let out = $crate::shape_mut::<{ NY * M }>("d", out)?;
+                let mut d = [[0.0; M]; NY];
+                $m::output_input_jacobian(
+                    t,
+                    $crate::shape("x", x)?,
+                    $crate::shape("u", u)?,
+                    &p,
+                    &mut d,
+                );
+                for (o, v) in out.iter_mut().zip(d.iter().flatten()) {
                     *o = *v;
                 }
                 Ok(())

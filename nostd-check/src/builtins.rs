@@ -1318,3 +1318,92 @@ pub fn rhs_and_jacobian_sparse(
     vals[14] = w232;
     vals[15] = w236;
 }
+/// The index of each state in `x`, by the spec's name.
+#[allow(non_upper_case_globals)]
+pub mod state {
+    /// `x0`
+    pub const x0: usize = 0;
+    /// `x1`
+    pub const x1: usize = 1;
+    /// `x2`
+    pub const x2: usize = 2;
+    /// `x3`
+    pub const x3: usize = 3;
+}
+/// The index of each input in `u`, by the spec's name.
+#[allow(non_upper_case_globals)]
+pub mod input {
+    /// `u0`
+    pub const u0: usize = 0;
+    /// `u1`
+    pub const u1: usize = 1;
+}
+/// The index of each parameter in `Params::to_array`, by the spec's name.
+#[allow(non_upper_case_globals)]
+pub mod param {
+    /// `a`
+    pub const a: usize = 0;
+    /// `b`
+    pub const b: usize = 1;
+}
+/// The index of each output in `y`, by the spec's name.
+#[allow(non_upper_case_globals)]
+pub mod output {
+    /// `o_guarded`
+    pub const o_guarded: usize = 0;
+    /// `o_sat`
+    pub const o_sat: usize = 1;
+}
+/// Number of structural non-zeros of the input Jacobian.
+pub const INPUT_JAC_NNZ: usize = 3;
+/// `(row, column)` of each structural non-zero of ∂dx/∂u, row-major.
+pub const INPUT_JAC_PATTERN: [(usize, usize); INPUT_JAC_NNZ] = [(0, 0), (2, 0), (2, 1)];
+/// Number of structural non-zeros of the output Jacobian ∂y/∂x.
+pub const OUTPUT_JAC_NNZ: usize = 2;
+/// `(output, state)` of each structural non-zero of ∂y/∂x, row-major.
+pub const OUTPUT_JAC_PATTERN: [(usize, usize); OUTPUT_JAC_NNZ] = [(0, 2), (1, 3)];
+/// Number of structural non-zeros of ∂y/∂u.
+pub const OUTPUT_INPUT_JAC_NNZ: usize = 0;
+/// `(output, input)` of each structural non-zero of ∂y/∂u, row-major.
+pub const OUTPUT_INPUT_JAC_PATTERN: [(usize, usize); OUTPUT_INPUT_JAC_NNZ] = [];
+/// Output Jacobian: `c[i][j]` = ∂y_i/∂x_j (the `C` of a linearisation).
+pub fn output_jacobian(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    c: &mut [[f64; N_STATES]; N_OUTPUTS],
+) {
+    let _ = t;
+    let _ = u;
+    let _ = p;
+    *c = [[0.0; N_STATES]; N_OUTPUTS];
+    let w0 = x[2] > 0.0;
+    let w3 = if w0 {
+        let w1 = libm::sqrt(x[2]);
+        let w2 = w1 * 2.0;
+        1.0 / w2
+    } else {
+        0.0
+    };
+    let w4 = x[3] * 4.0;
+    let w5 = f64::abs(w4);
+    let w6 = w5 < 1.0;
+    let w7 = if w6 { 4.0 } else { 0.0 };
+    c[0][2] = w3;
+    c[1][3] = w7;
+}
+/// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
+pub fn output_input_jacobian(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    d: &mut [[f64; N_INPUTS]; N_OUTPUTS],
+) {
+    let _ = t;
+    let _ = x;
+    let _ = u;
+    let _ = p;
+    *d = [[0.0; N_INPUTS]; N_OUTPUTS];
+}

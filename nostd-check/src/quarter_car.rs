@@ -383,3 +383,124 @@ pub fn rhs_and_jacobian_sparse(
     vals[8] = w28;
     vals[9] = w29;
 }
+/// The index of each state in `x`, by the spec's name.
+#[allow(non_upper_case_globals)]
+pub mod state {
+    /// Body displacement. [m]
+    pub const z_s: usize = 0;
+    /// Body velocity. [m/s]
+    pub const dz_s: usize = 1;
+    /// Wheel displacement. [m]
+    pub const z_u: usize = 2;
+    /// Wheel velocity. [m/s]
+    pub const dz_u: usize = 3;
+}
+/// The index of each input in `u`, by the spec's name.
+#[allow(non_upper_case_globals)]
+pub mod input {
+    /// Road height under the tyre. [m]
+    pub const z_r: usize = 0;
+}
+/// The index of each parameter in `Params::to_array`, by the spec's name.
+#[allow(non_upper_case_globals)]
+pub mod param {
+    /// Sprung mass of one front corner (1400 kg * b / (2 L)). [kg]
+    pub const m_s: usize = 0;
+    /// Unsprung mass. [kg]
+    pub const m_u: usize = 1;
+    /// Suspension spring rate. [N/m]
+    pub const k_s: usize = 2;
+    /// Suspension damping. [N*s/m]
+    pub const c_s: usize = 3;
+    /// Tyre vertical stiffness. [N/m]
+    pub const k_t: usize = 4;
+}
+/// The index of each output in `y`, by the spec's name.
+#[allow(non_upper_case_globals)]
+pub mod output {
+    /// Body acceleration. [m/s^2]
+    pub const a_s: usize = 0;
+    /// Tyre normal force. [N]
+    pub const F_z: usize = 1;
+    /// Suspension deflection (compression positive). [m]
+    pub const susp_defl: usize = 2;
+    /// Tyre deflection (compression positive). [m]
+    pub const tyre_defl: usize = 3;
+}
+/// Number of structural non-zeros of the input Jacobian.
+pub const INPUT_JAC_NNZ: usize = 1;
+/// `(row, column)` of each structural non-zero of ∂dx/∂u, row-major.
+pub const INPUT_JAC_PATTERN: [(usize, usize); INPUT_JAC_NNZ] = [(3, 0)];
+/// Number of structural non-zeros of the output Jacobian ∂y/∂x.
+pub const OUTPUT_JAC_NNZ: usize = 8;
+/// `(output, state)` of each structural non-zero of ∂y/∂x, row-major.
+pub const OUTPUT_JAC_PATTERN: [(usize, usize); OUTPUT_JAC_NNZ] = [
+    (0, 0),
+    (0, 1),
+    (0, 2),
+    (0, 3),
+    (1, 2),
+    (2, 0),
+    (2, 2),
+    (3, 2),
+];
+/// Number of structural non-zeros of ∂y/∂u.
+pub const OUTPUT_INPUT_JAC_NNZ: usize = 2;
+/// `(output, input)` of each structural non-zero of ∂y/∂u, row-major.
+pub const OUTPUT_INPUT_JAC_PATTERN: [(usize, usize); OUTPUT_INPUT_JAC_NNZ] = [
+    (1, 0),
+    (3, 0),
+];
+/// Output Jacobian: `c[i][j]` = ∂y_i/∂x_j (the `C` of a linearisation).
+pub fn output_jacobian(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    c: &mut [[f64; N_STATES]; N_OUTPUTS],
+) {
+    let _ = t;
+    *c = [[0.0; N_STATES]; N_OUTPUTS];
+    let w0 = 1.0 / p.m_s;
+    let w1 = -p.k_s;
+    let w2 = w0 * w1;
+    let w3 = -p.c_s;
+    let w4 = w0 * w3;
+    let w5 = w0 * p.k_s;
+    let w6 = w0 * p.c_s;
+    let w7 = p.m_s + p.m_u;
+    let w8 = w7 * 9.81;
+    let w9 = u[0] - x[2];
+    let w10 = p.k_t * w9;
+    let w11 = w8 + w10;
+    let w12 = 0.0 >= w11;
+    let w13 = if w12 { 0.0 } else { -p.k_t };
+    c[0][0] = w2;
+    c[0][1] = w4;
+    c[0][2] = w5;
+    c[0][3] = w6;
+    c[1][2] = w13;
+    c[2][0] = (-1.0);
+    c[2][2] = 1.0;
+    c[3][2] = (-1.0);
+}
+/// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
+pub fn output_input_jacobian(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    d: &mut [[f64; N_INPUTS]; N_OUTPUTS],
+) {
+    let _ = t;
+    *d = [[0.0; N_INPUTS]; N_OUTPUTS];
+    let w0 = p.m_s + p.m_u;
+    let w1 = w0 * 9.81;
+    let w2 = u[0] - x[2];
+    let w3 = p.k_t * w2;
+    let w4 = w1 + w3;
+    let w5 = 0.0 >= w4;
+    let w6 = if w5 { 0.0 } else { p.k_t };
+    d[1][0] = w6;
+    d[3][0] = 1.0;
+}

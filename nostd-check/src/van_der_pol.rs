@@ -222,3 +222,67 @@ pub fn rhs_and_jacobian_sparse(
     vals[1] = w8;
     vals[2] = w2;
 }
+/// The index of each state in `x`, by the spec's name.
+#[allow(non_upper_case_globals)]
+pub mod state {
+    /// `y`
+    pub const y: usize = 0;
+    /// `v`
+    pub const v: usize = 1;
+}
+/// The index of each input in `u`, by the spec's name.
+#[allow(non_upper_case_globals)]
+pub mod input {}
+/// The index of each parameter in `Params::to_array`, by the spec's name.
+#[allow(non_upper_case_globals)]
+pub mod param {
+    /// Nonlinear damping strength.
+    pub const mu: usize = 0;
+}
+/// The index of each output in `y`, by the spec's name.
+#[allow(non_upper_case_globals)]
+pub mod output {
+    /// Energy-like quantity (y^2 + v^2) / 2.
+    pub const energy: usize = 0;
+}
+/// Number of structural non-zeros of the input Jacobian.
+pub const INPUT_JAC_NNZ: usize = 0;
+/// `(row, column)` of each structural non-zero of ∂dx/∂u, row-major.
+pub const INPUT_JAC_PATTERN: [(usize, usize); INPUT_JAC_NNZ] = [];
+/// Number of structural non-zeros of the output Jacobian ∂y/∂x.
+pub const OUTPUT_JAC_NNZ: usize = 2;
+/// `(output, state)` of each structural non-zero of ∂y/∂x, row-major.
+pub const OUTPUT_JAC_PATTERN: [(usize, usize); OUTPUT_JAC_NNZ] = [(0, 0), (0, 1)];
+/// Number of structural non-zeros of ∂y/∂u.
+pub const OUTPUT_INPUT_JAC_NNZ: usize = 0;
+/// `(output, input)` of each structural non-zero of ∂y/∂u, row-major.
+pub const OUTPUT_INPUT_JAC_PATTERN: [(usize, usize); OUTPUT_INPUT_JAC_NNZ] = [];
+/// Output Jacobian: `c[i][j]` = ∂y_i/∂x_j (the `C` of a linearisation).
+pub fn output_jacobian(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    c: &mut [[f64; N_STATES]; N_OUTPUTS],
+) {
+    let _ = t;
+    let _ = u;
+    let _ = p;
+    *c = [[0.0; N_STATES]; N_OUTPUTS];
+    c[0][0] = x[0];
+    c[0][1] = x[1];
+}
+/// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
+pub fn output_input_jacobian(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    d: &mut [[f64; N_INPUTS]; N_OUTPUTS],
+) {
+    let _ = t;
+    let _ = x;
+    let _ = u;
+    let _ = p;
+    *d = [[0.0; N_INPUTS]; N_OUTPUTS];
+}

@@ -54,10 +54,21 @@ pub fn point(rng: &mut StdRng, info: &ModelInfo, range: f64) -> Point {
     }
 }
 
-/// Central finite difference of `rhs` w.r.t. component `j` of `v` (x or u), with the
-/// rounding error it carries per component (a few ulps of |f| over the step).
-fn fd(info: &ModelInfo, pt: &Point, j: usize, wrt_input: bool) -> (Vec<f64>, Vec<f64>) {
-    let n = info.n_states();
+/// Central finite difference of `rhs` (then the outputs, when `outputs`) w.r.t. component
+/// `j` of `v` (x or u), with the rounding error it carries per component (a few ulps of
+/// |f| over the step).
+fn fd(
+    info: &ModelInfo,
+    pt: &Point,
+    j: usize,
+    wrt_input: bool,
+    outputs: bool,
+) -> (Vec<f64>, Vec<f64>) {
+    let n = if outputs {
+        info.n_outputs()
+    } else {
+        info.n_states()
+    };
     let base = if wrt_input { pt.u[j] } else { pt.x[j] };
     let h = 1e-5 * base.abs().max(1.0);
     let eval = |v: f64| {
@@ -67,9 +78,13 @@ fn fd(info: &ModelInfo, pt: &Point, j: usize, wrt_input: bool) -> (Vec<f64>, Vec
         } else {
             x[j] = v;
         }
-        let mut dx = vec![0.0; n];
-        (info.rhs)(pt.t, &x, &u, &pt.p, &mut dx).unwrap();
-        dx
+        let mut f = vec![0.0; n];
+        if outputs {
+            (info.outputs)(pt.t, &x, &u, &pt.p, &mut f).unwrap();
+        } else {
+            (info.rhs)(pt.t, &x, &u, &pt.p, &mut f).unwrap();
+        }
+        f
     };
     let (fp, fm) = (eval(base + h), eval(base - h));
     // The step actually taken, after rounding of base +- h.
@@ -221,12 +236,45 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
                 info.name
             );
         }
+        let ny = info.n_outputs();
+        let mut c = vec![0.0; ny * n];
+        (info.output_jacobian)(pt.t, &pt.x, &pt.u, &pt.p, &mut c).unwrap();
+        let mut d = vec![0.0; ny * m];
+        (info.output_input_jacobian)(pt.t, &pt.x, &pt.u, &pt.p, &mut d).unwrap();
+        // Entries outside the patterns are exactly zero.
+        for (pattern, mat, cols, what) in [
+            (info.input_jac_pattern, &b, m, "input_jacobian"),
+            (info.output_jac_pattern, &c, n, "output_jacobian"),
+            (
+                info.output_input_jac_pattern,
+                &d,
+                m,
+                "output_input_jacobian",
+            ),
+        ] {
+            for (k, v) in mat.iter().enumerate() {
+                if *v != 0.0 {
+                    assert!(
+                        pattern.contains(&(k / cols, k % cols)),
+                        "{}: {what} ({}, {}) = {v} is outside its pattern",
+                        info.name,
+                        k / cols,
+                        k % cols
+                    );
+                }
+            }
+        }
         let mut ok = true;
         let mut report = String::new();
-        for (wrt_input, cols, mat) in [(false, n, &jac), (true, m, &b)] {
+        for (wrt_input, outputs, cols, rows, mat) in [
+            (false, false, n, n, &jac),
+            (true, false, m, n, &b),
+            (false, true, n, ny, &c),
+            (true, true, m, ny, &d),
+        ] {
             for j in 0..cols {
-                let (col, noise) = fd(info, &pt, j, wrt_input);
-                for i in 0..n {
+                let (col, noise) = fd(info, &pt, j, wrt_input, outputs);
+                for i in 0..rows {
                     let a = mat[i * cols + j];
                     let row_scale = (0..cols)
                         .map(|k| mat[i * cols + k].abs())
@@ -236,8 +284,9 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
                     {
                         ok = false;
                         report = format!(
-                            "{}: d rhs[{i}] / d {}[{j}] = {a} but finite differences give {} at x = {:?}, u = {:?}",
+                            "{}: d {}[{i}] / d {}[{j}] = {a} but finite differences give {} at x = {:?}, u = {:?}",
                             info.name,
+                            if outputs { "y" } else { "rhs" },
                             if wrt_input { "u" } else { "x" },
                             col[i],
                             pt.x,

@@ -301,6 +301,61 @@ fn jac_stores(m: &Model, roots: &[Id], sparse: bool) -> Vec<Store> {
         .collect()
 }
 
+/// Stores of a matrix's structural non-zeros into `name[i][j]`.
+fn matrix_stores(name: &str, entries: &[(usize, usize, Id)], roots: &[Id]) -> Vec<Store> {
+    let name = format_ident!("{}", name);
+    entries
+        .iter()
+        .zip(roots)
+        .map(|(&(i, j, _), &v)| {
+            let (i, j) = (idx(i), idx(j));
+            Store {
+                target: quote!(#name[#i][#j]),
+                value: v,
+            }
+        })
+        .collect()
+}
+
+/// `(row, column)` literals of a pattern.
+fn pattern_of(entries: &[(usize, usize, Id)]) -> Vec<TokenStream> {
+    entries
+        .iter()
+        .map(|&(i, j, _)| {
+            let (i, j) = (idx(i), idx(j));
+            quote!((#i, #j))
+        })
+        .collect()
+}
+
+/// `pub mod NAME { pub const var: usize = i; ... }`: indices by the spec's names.
+fn index_module(module: &str, what: &str, array: &str, vars: &[Var]) -> TokenStream {
+    let module = format_ident!("{}", module);
+    let doc = format!(" The index of each {what} in `{array}`, by the spec's name.");
+    let consts = vars.iter().enumerate().map(|(i, v)| {
+        let name = Ident::new(&v.name, Span::call_site());
+        let i = idx(i);
+        let unit = if v.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" [{}]", v.unit)
+        };
+        let d = if v.doc.is_empty() {
+            format!(" `{}`{unit}", v.name)
+        } else {
+            format!(" {}{unit}", v.doc.replace('\n', " "))
+        };
+        quote!(#[doc = #d] pub const #name: usize = #i;)
+    });
+    quote! {
+        #[doc = #doc]
+        #[allow(non_upper_case_globals)]
+        pub mod #module {
+            #(#consts)*
+        }
+    }
+}
+
 fn doc_list(title: &str, vars: &[Var], with_value: bool) -> String {
     if vars.is_empty() {
         return format!("{title}: none.\n");
@@ -436,6 +491,35 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     both_sparse.extend(jac_stores(m, r_jac, true));
     let both_sparse_body = body(m, g, math, vals_prologue, &both_sparse);
 
+    let state_mod = index_module("state", "state", "x", &m.states);
+    let input_mod = index_module("input", "input", "u", &m.inputs);
+    let param_mod = index_module("param", "parameter", "Params::to_array", &m.params);
+    let output_mod = index_module("output", "output", "y", &m.outputs);
+    let input_nnz = idx(m.input_jac.len());
+    let input_pattern = pattern_of(&m.input_jac);
+    let output_nnz = idx(m.output_jac.len());
+    let output_pattern = pattern_of(&m.output_jac);
+    let output_input_nnz = idx(m.output_input_jac.len());
+    let output_input_pattern = pattern_of(&m.output_input_jac);
+    let (g, roots) = m.artifact(Artifact::OutputJacobian);
+    let zero_c = quote!(*c = [[0.0; N_STATES]; N_OUTPUTS];);
+    let c_body = body(
+        m,
+        g,
+        math,
+        zero_c,
+        &matrix_stores("c", &m.output_jac, &roots),
+    );
+    let (g, roots) = m.artifact(Artifact::OutputInputJacobian);
+    let zero_d = quote!(*d = [[0.0; N_INPUTS]; N_OUTPUTS];);
+    let d_body = body(
+        m,
+        g,
+        math,
+        zero_d,
+        &matrix_stores("d", &m.output_input_jac, &roots),
+    );
+
     let args = quote!(t: f64, x: &[f64; N_STATES], u: &[f64; N_INPUTS], p: &Params);
     quote! {
         /// Number of states.
@@ -532,6 +616,35 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
         pub fn rhs_and_jacobian_sparse(#args, dx: &mut [f64; N_STATES], vals: &mut [f64; JAC_NNZ]) {
             #both_sparse_body
+        }
+
+        #state_mod
+        #input_mod
+        #param_mod
+        #output_mod
+
+        /// Number of structural non-zeros of the input Jacobian.
+        pub const INPUT_JAC_NNZ: usize = #input_nnz;
+        /// `(row, column)` of each structural non-zero of ∂dx/∂u, row-major.
+        pub const INPUT_JAC_PATTERN: [(usize, usize); INPUT_JAC_NNZ] = [#(#input_pattern),*];
+        /// Number of structural non-zeros of the output Jacobian ∂y/∂x.
+        pub const OUTPUT_JAC_NNZ: usize = #output_nnz;
+        /// `(output, state)` of each structural non-zero of ∂y/∂x, row-major.
+        pub const OUTPUT_JAC_PATTERN: [(usize, usize); OUTPUT_JAC_NNZ] = [#(#output_pattern),*];
+        /// Number of structural non-zeros of ∂y/∂u.
+        pub const OUTPUT_INPUT_JAC_NNZ: usize = #output_input_nnz;
+        /// `(output, input)` of each structural non-zero of ∂y/∂u, row-major.
+        pub const OUTPUT_INPUT_JAC_PATTERN: [(usize, usize); OUTPUT_INPUT_JAC_NNZ] =
+            [#(#output_input_pattern),*];
+
+        /// Output Jacobian: `c[i][j]` = ∂y_i/∂x_j (the `C` of a linearisation).
+        pub fn output_jacobian(#args, c: &mut [[f64; N_STATES]; N_OUTPUTS]) {
+            #c_body
+        }
+
+        /// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
+        pub fn output_input_jacobian(#args, d: &mut [[f64; N_INPUTS]; N_OUTPUTS]) {
+            #d_body
         }
     }
 }
