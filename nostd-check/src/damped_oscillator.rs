@@ -118,17 +118,12 @@ pub fn jacobian(
     p: &Params,
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    let _ = t;
-    let _ = x;
-    let _ = u;
+    let mut vals = [0.0; JAC_NNZ];
+    jacobian_sparse(t, x, u, p, &mut vals);
     *jac = [[0.0; N_STATES]; N_STATES];
-    let w0 = p.omega * p.omega;
-    let w1 = -w0;
-    let w2 = p.omega * (-2.0);
-    let w3 = p.zeta * w2;
-    jac[0][1] = 1.0;
-    jac[1][0] = w1;
-    jac[1][1] = w3;
+    jac[0][1] = vals[0];
+    jac[1][0] = vals[1];
+    jac[1][1] = vals[2];
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -190,22 +185,12 @@ pub fn rhs_and_jacobian(
     dx: &mut [f64; N_STATES],
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    let _ = t;
+    let mut vals = [0.0; JAC_NNZ];
+    rhs_and_jacobian_sparse(t, x, u, p, dx, &mut vals);
     *jac = [[0.0; N_STATES]; N_STATES];
-    let w0 = p.zeta * (-2.0);
-    let w1 = p.omega * w0;
-    let w2 = x[1] * w1;
-    let w3 = u[0] / p.m;
-    let w4 = p.omega * p.omega;
-    let w5 = w4 * x[0];
-    let w6 = w3 - w5;
-    let w7 = w2 + w6;
-    let w8 = -w4;
-    dx[0] = x[1];
-    dx[1] = w7;
-    jac[0][1] = 1.0;
-    jac[1][0] = w8;
-    jac[1][1] = w1;
+    jac[0][1] = vals[0];
+    jac[1][0] = vals[1];
+    jac[1][1] = vals[2];
 }
 /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
 pub fn rhs_and_jacobian_sparse(

@@ -157,36 +157,19 @@ pub fn jacobian(
     p: &Params,
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    let _ = t;
+    let mut vals = [0.0; JAC_NNZ];
+    jacobian_sparse(t, x, u, p, &mut vals);
     *jac = [[0.0; N_STATES]; N_STATES];
-    let w0 = 1.0 / p.m_s;
-    let w1 = p.k_s * w0;
-    let w2 = -w1;
-    let w3 = w0 * p.c_s;
-    let w4 = -w3;
-    let w5 = 1.0 / p.m_u;
-    let w6 = p.k_s * w5;
-    let w7 = p.c_s * w5;
-    let w8 = p.m_s + p.m_u;
-    let w9 = w8 * 9.81;
-    let w10 = u[0] - x[2];
-    let w11 = p.k_t * w10;
-    let w12 = w9 + w11;
-    let w13 = 0.0 >= w12;
-    let w14 = if w13 { 0.0 } else { -p.k_t };
-    let w15 = w14 - p.k_s;
-    let w16 = w5 * w15;
-    let w17 = -w7;
-    jac[0][1] = 1.0;
-    jac[1][0] = w2;
-    jac[1][1] = w4;
-    jac[1][2] = w1;
-    jac[1][3] = w3;
-    jac[2][3] = 1.0;
-    jac[3][0] = w6;
-    jac[3][1] = w7;
-    jac[3][2] = w16;
-    jac[3][3] = w17;
+    jac[0][1] = vals[0];
+    jac[1][0] = vals[1];
+    jac[1][1] = vals[2];
+    jac[1][2] = vals[3];
+    jac[1][3] = vals[4];
+    jac[2][3] = vals[5];
+    jac[3][0] = vals[6];
+    jac[3][1] = vals[7];
+    jac[3][2] = vals[8];
+    jac[3][3] = vals[9];
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -281,52 +264,19 @@ pub fn rhs_and_jacobian(
     dx: &mut [f64; N_STATES],
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    let _ = t;
+    let mut vals = [0.0; JAC_NNZ];
+    rhs_and_jacobian_sparse(t, x, u, p, dx, &mut vals);
     *jac = [[0.0; N_STATES]; N_STATES];
-    let w0 = (-1.0) / p.m_s;
-    let w1 = x[1] - x[3];
-    let w2 = p.c_s * w1;
-    let w3 = x[0] - x[2];
-    let w4 = p.k_s * w3;
-    let w5 = w2 + w4;
-    let w6 = w0 * w5;
-    let w7 = p.m_s + p.m_u;
-    let w8 = w7 * 9.81;
-    let w9 = u[0] - x[2];
-    let w10 = p.k_t * w9;
-    let w11 = w8 + w10;
-    let w12 = f64::max(0.0, w11);
-    let w13 = w12 - w8;
-    let w14 = w5 + w13;
-    let w15 = 1.0 / p.m_u;
-    let w16 = w14 * w15;
-    let w17 = w0 * p.k_s;
-    let w18 = w0 * p.c_s;
-    let w19 = -p.k_s;
-    let w20 = w0 * w19;
-    let w21 = -p.c_s;
-    let w22 = w0 * w21;
-    let w23 = p.k_s * w15;
-    let w24 = p.c_s * w15;
-    let w25 = 0.0 >= w11;
-    let w26 = if w25 { 0.0 } else { -p.k_t };
-    let w27 = w26 - p.k_s;
-    let w28 = w15 * w27;
-    let w29 = w15 * w21;
-    dx[0] = x[1];
-    dx[1] = w6;
-    dx[2] = x[3];
-    dx[3] = w16;
-    jac[0][1] = 1.0;
-    jac[1][0] = w17;
-    jac[1][1] = w18;
-    jac[1][2] = w20;
-    jac[1][3] = w22;
-    jac[2][3] = 1.0;
-    jac[3][0] = w23;
-    jac[3][1] = w24;
-    jac[3][2] = w28;
-    jac[3][3] = w29;
+    jac[0][1] = vals[0];
+    jac[1][0] = vals[1];
+    jac[1][1] = vals[2];
+    jac[1][2] = vals[3];
+    jac[1][3] = vals[4];
+    jac[2][3] = vals[5];
+    jac[3][0] = vals[6];
+    jac[3][1] = vals[7];
+    jac[3][2] = vals[8];
+    jac[3][3] = vals[9];
 }
 /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
 pub fn rhs_and_jacobian_sparse(

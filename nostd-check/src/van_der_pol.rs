@@ -103,19 +103,12 @@ pub fn jacobian(
     p: &Params,
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    let _ = t;
-    let _ = u;
+    let mut vals = [0.0; JAC_NNZ];
+    jacobian_sparse(t, x, u, p, &mut vals);
     *jac = [[0.0; N_STATES]; N_STATES];
-    let w0 = x[0] * (-2.0);
-    let w1 = p.mu * w0;
-    let w2 = x[1] * w1;
-    let w3 = w2 + (-1.0);
-    let w4 = x[0] * x[0];
-    let w5 = 1.0 - w4;
-    let w6 = p.mu * w5;
-    jac[0][1] = 1.0;
-    jac[1][0] = w3;
-    jac[1][1] = w6;
+    jac[0][1] = vals[0];
+    jac[1][0] = vals[1];
+    jac[1][1] = vals[2];
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -178,23 +171,12 @@ pub fn rhs_and_jacobian(
     dx: &mut [f64; N_STATES],
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    let _ = t;
-    let _ = u;
+    let mut vals = [0.0; JAC_NNZ];
+    rhs_and_jacobian_sparse(t, x, u, p, dx, &mut vals);
     *jac = [[0.0; N_STATES]; N_STATES];
-    let w0 = x[0] * x[0];
-    let w1 = 1.0 - w0;
-    let w2 = p.mu * w1;
-    let w3 = x[1] * w2;
-    let w4 = w3 - x[0];
-    let w5 = x[0] * (-2.0);
-    let w6 = p.mu * w5;
-    let w7 = x[1] * w6;
-    let w8 = w7 + (-1.0);
-    dx[0] = x[1];
-    dx[1] = w4;
-    jac[0][1] = 1.0;
-    jac[1][0] = w8;
-    jac[1][1] = w2;
+    jac[0][1] = vals[0];
+    jac[1][0] = vals[1];
+    jac[1][1] = vals[2];
 }
 /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
 pub fn rhs_and_jacobian_sparse(

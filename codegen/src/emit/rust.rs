@@ -283,20 +283,16 @@ fn rhs_stores(roots: &[Id]) -> Vec<Store> {
         .collect()
 }
 
-fn jac_stores(m: &Model, roots: &[Id], sparse: bool) -> Vec<Store> {
-    m.jac
+fn jac_stores(roots: &[Id]) -> Vec<Store> {
+    roots
         .iter()
-        .zip(roots)
         .enumerate()
-        .map(|(k, (&(i, j, _), &v))| {
-            let target = if sparse {
-                let k = idx(k);
-                quote!(vals[#k])
-            } else {
-                let (i, j) = (idx(i), idx(j));
-                quote!(jac[#i][#j])
-            };
-            Store { target, value: v }
+        .map(|(k, &v)| {
+            let k = idx(k);
+            Store {
+                target: quote!(vals[#k]),
+                value: v,
+            }
         })
         .collect()
 }
@@ -437,19 +433,29 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let (g, roots) = m.artifact(Artifact::Rhs);
     let rhs_body = body(m, g, math, quote!(), &rhs_stores(&roots));
     let (g, roots) = m.artifact(Artifact::Jacobian);
-    let jac_body = body(m, g, math, zero_jac.clone(), &jac_stores(m, &roots, false));
+    // The dense functions are a zero fill and a scatter of the sparse values: one
+    // computation, emitted once.
+    let scatter: Vec<TokenStream> = m
+        .jac
+        .iter()
+        .enumerate()
+        .map(|(k, &(i, j, _))| {
+            let (i, j, k) = (idx(i), idx(j), idx(k));
+            quote!(jac[#i][#j] = vals[#k];)
+        })
+        .collect();
+    let jac_body = quote! {
+        let mut vals = [0.0; JAC_NNZ];
+        jacobian_sparse(t, x, u, p, &mut vals);
+        #zero_jac
+        #(#scatter)*
+    };
     let vals_prologue = if m.jac.is_empty() {
         quote!(let _ = vals;)
     } else {
         quote!()
     };
-    let jac_sparse_body = body(
-        m,
-        g,
-        math,
-        vals_prologue.clone(),
-        &jac_stores(m, &roots, true),
-    );
+    let jac_sparse_body = body(m, g, math, vals_prologue.clone(), &jac_stores(&roots));
     let (g, roots) = m.artifact(Artifact::InputJacobian);
     let ib_stores: Vec<Store> = m
         .input_jac
@@ -484,11 +490,14 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let out_body = body(m, g, math, out_prologue, &out_stores);
     let (g, roots) = m.artifact(Artifact::RhsAndJacobian);
     let (r_dx, r_jac) = roots.split_at(m.rhs.len());
-    let mut both = rhs_stores(r_dx);
-    both.extend(jac_stores(m, r_jac, false));
-    let both_body = body(m, g, math, zero_jac, &both);
+    let both_body = quote! {
+        let mut vals = [0.0; JAC_NNZ];
+        rhs_and_jacobian_sparse(t, x, u, p, dx, &mut vals);
+        #zero_jac
+        #(#scatter)*
+    };
     let mut both_sparse = rhs_stores(r_dx);
-    both_sparse.extend(jac_stores(m, r_jac, true));
+    both_sparse.extend(jac_stores(r_jac));
     let both_sparse_body = body(m, g, math, vals_prologue, &both_sparse);
 
     let state_mod = index_module("state", "state", "x", &m.states);
