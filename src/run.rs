@@ -140,6 +140,10 @@ impl ModelVisitor for Visit<'_> {
         for (k, v) in &a.set {
             p[index(info.param_names, k, "parameter")?] = *v;
         }
+        // Bounds from the spec: a nonsense value is an error here, not a NaN later.
+        if let Some(e) = (info.validate_params)(&p).map_err(|e| e.to_string())? {
+            return Err(e.to_string());
+        }
         let mut x = m.x0;
         for (k, v) in &a.x0 {
             x[index(info.state_names, k, "state")?] = *v;

@@ -627,16 +627,22 @@ impl Scenario {
             self.control_dt,
         )?;
         let v = Vehicle::new(self.variant);
+        let mut p = v.p0;
         for (k, val) in &self.params {
-            if !v.info.param_names.contains(&k.as_str()) {
+            let Some(i) = v.info.param_names.iter().position(|n| n == k) else {
                 return Err(unknown("params", k, v.info.param_names));
-            }
+            };
             check(
                 val.is_finite(),
                 &format!("params.{k}"),
                 "must be finite",
                 *val,
             )?;
+            p[i] = *val;
+        }
+        // The bounds the spec declares (`param m_s = ... in (0, inf)`).
+        if let Ok(Some(e)) = (v.info.validate_params)(&p) {
+            return Err(KeyError::new(format!("params.{}", e.name), e.to_string()));
         }
         for (k, val) in &self.initial {
             if !v.info.state_names.contains(&k.as_str()) {

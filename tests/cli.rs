@@ -260,6 +260,14 @@ fn run_prints_the_final_state_and_rejects_unknown_names() {
             &["run", "quarter_car", "--t-end", "1", "--x0", "z_s"][..],
             "expected NAME=VALUE",
         ),
+        (
+            &["run", "quarter_car", "--t-end", "1", "--set", "m_s=0"][..],
+            "parameter `m_s` = 0 is outside its bounds (0, inf)",
+        ),
+        (
+            &["simulate", "dlc80", "--set", "mu=2.5", "--no-plots"][..],
+            "key `params.mu`: parameter `mu` = 2.5 is outside its bounds (0, 2]",
+        ),
     ] {
         let o = symdyn().args(args).output().unwrap();
         assert!(!o.status.success());

@@ -65,3 +65,38 @@ fn params_round_trip_and_defaults_follow_the_spec() {
     assert_eq!(qc::STATE_NAMES, ["z_s", "dz_s", "z_u", "dz_u"]);
     assert_eq!(qc::STATE_UNITS, ["m", "m/s", "m", "m/s"]);
 }
+
+#[test]
+fn params_validate_against_the_spec_bounds() {
+    use symdyn::models::quarter_car as qc;
+    assert_eq!(qc::Params::default().validate(), Ok(()));
+    let bad = qc::Params {
+        m_s: 0.0,
+        ..Default::default()
+    };
+    let e = bad.validate().unwrap_err();
+    assert_eq!((e.index, e.name, e.value), (qc::param::m_s, "m_s", 0.0));
+    assert_eq!((e.lo, e.hi, e.lo_closed), (0.0, f64::INFINITY, false));
+    assert_eq!(
+        e.to_string(),
+        "parameter `m_s` = 0 is outside its bounds (0, inf)"
+    );
+    // NaN is outside every bound; a closed end admits its value: c_s in [0, inf).
+    let nan = qc::Params {
+        k_t: f64::NAN,
+        ..Default::default()
+    };
+    assert_eq!(nan.validate().unwrap_err().name, "k_t");
+    let undamped = qc::Params {
+        c_s: 0.0,
+        ..Default::default()
+    };
+    assert_eq!(undamped.validate(), Ok(()));
+    // Mixed brackets (tests/specs/builtins.model): a in (0, 3], b in [-1, 0).
+    use nostd_check::builtins as b;
+    let p = |a: f64, bb: f64| b::Params { a, b: bb }.validate();
+    assert_eq!(p(3.0, -1.0), Ok(()));
+    assert_eq!(p(3.0 + 1e-12, -0.5).unwrap_err().name, "a");
+    assert_eq!(p(1.0, 0.0).unwrap_err().name, "b");
+    assert_eq!(p(0.0, -0.5).unwrap_err().name, "a");
+}

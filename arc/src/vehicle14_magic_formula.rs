@@ -735,6 +735,337 @@ impl Default for Params {
         Self::DEFAULT
     }
 }
+/// A parameter outside the bounds its spec declares (`param k = 1.0 in (0, inf);`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParamError {
+    /// Its index in `PARAM_NAMES`.
+    pub index: usize,
+    /// Its name.
+    pub name: &'static str,
+    /// The value given.
+    pub value: f64,
+    /// The lower bound.
+    pub lo: f64,
+    /// The upper bound.
+    pub hi: f64,
+    /// Whether the lower bound itself is allowed.
+    pub lo_closed: bool,
+    /// Whether the upper bound itself is allowed.
+    pub hi_closed: bool,
+}
+impl core::fmt::Display for ParamError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f, "parameter `{}` = {} is outside its bounds {}{}, {}{}", self.name, self
+            .value, if self.lo_closed { "[" } else { "(" }, self.lo, self.hi, if self
+            .hi_closed { "]" } else { ")" }
+        )
+    }
+}
+impl Params {
+    /// Checks every bounded parameter; the first one outside is the error (NaN is
+    /// outside every bound).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if !(self.m_s > 0.0 && self.m_s < f64::INFINITY) {
+            return Err(ParamError {
+                index: 0,
+                name: "m_s",
+                value: self.m_s,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.m_u > 0.0 && self.m_u < f64::INFINITY) {
+            return Err(ParamError {
+                index: 1,
+                name: "m_u",
+                value: self.m_u,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.I_xx > 0.0 && self.I_xx < f64::INFINITY) {
+            return Err(ParamError {
+                index: 2,
+                name: "I_xx",
+                value: self.I_xx,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.I_yy > 0.0 && self.I_yy < f64::INFINITY) {
+            return Err(ParamError {
+                index: 3,
+                name: "I_yy",
+                value: self.I_yy,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.I_zz > 0.0 && self.I_zz < f64::INFINITY) {
+            return Err(ParamError {
+                index: 4,
+                name: "I_zz",
+                value: self.I_zz,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.I_w > 0.0 && self.I_w < f64::INFINITY) {
+            return Err(ParamError {
+                index: 5,
+                name: "I_w",
+                value: self.I_w,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.a > 0.0 && self.a < f64::INFINITY) {
+            return Err(ParamError {
+                index: 6,
+                name: "a",
+                value: self.a,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.b > 0.0 && self.b < f64::INFINITY) {
+            return Err(ParamError {
+                index: 7,
+                name: "b",
+                value: self.b,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.t_f > 0.0 && self.t_f < f64::INFINITY) {
+            return Err(ParamError {
+                index: 8,
+                name: "t_f",
+                value: self.t_f,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.t_r > 0.0 && self.t_r < f64::INFINITY) {
+            return Err(ParamError {
+                index: 9,
+                name: "t_r",
+                value: self.t_r,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.h > 0.0 && self.h < f64::INFINITY) {
+            return Err(ParamError {
+                index: 10,
+                name: "h",
+                value: self.h,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.h_rc > (-f64::INFINITY) && self.h_rc < f64::INFINITY) {
+            return Err(ParamError {
+                index: 11,
+                name: "h_rc",
+                value: self.h_rc,
+                lo: (-f64::INFINITY),
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.k_s_f > 0.0 && self.k_s_f < f64::INFINITY) {
+            return Err(ParamError {
+                index: 12,
+                name: "k_s_f",
+                value: self.k_s_f,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.k_s_r > 0.0 && self.k_s_r < f64::INFINITY) {
+            return Err(ParamError {
+                index: 13,
+                name: "k_s_r",
+                value: self.k_s_r,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.c_s_f >= 0.0 && self.c_s_f < f64::INFINITY) {
+            return Err(ParamError {
+                index: 14,
+                name: "c_s_f",
+                value: self.c_s_f,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: true,
+                hi_closed: false,
+            });
+        }
+        if !(self.c_s_r >= 0.0 && self.c_s_r < f64::INFINITY) {
+            return Err(ParamError {
+                index: 15,
+                name: "c_s_r",
+                value: self.c_s_r,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: true,
+                hi_closed: false,
+            });
+        }
+        if !(self.k_t > 0.0 && self.k_t < f64::INFINITY) {
+            return Err(ParamError {
+                index: 16,
+                name: "k_t",
+                value: self.k_t,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.R_e > 0.0 && self.R_e < f64::INFINITY) {
+            return Err(ParamError {
+                index: 17,
+                name: "R_e",
+                value: self.R_e,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.C_alpha_f > 0.0 && self.C_alpha_f < f64::INFINITY) {
+            return Err(ParamError {
+                index: 18,
+                name: "C_alpha_f",
+                value: self.C_alpha_f,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.C_alpha_r > 0.0 && self.C_alpha_r < f64::INFINITY) {
+            return Err(ParamError {
+                index: 19,
+                name: "C_alpha_r",
+                value: self.C_alpha_r,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.C_kappa > 0.0 && self.C_kappa < f64::INFINITY) {
+            return Err(ParamError {
+                index: 20,
+                name: "C_kappa",
+                value: self.C_kappa,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.mu > 0.0 && self.mu <= 2.0) {
+            return Err(ParamError {
+                index: 21,
+                name: "mu",
+                value: self.mu,
+                lo: 0.0,
+                hi: 2.0,
+                lo_closed: false,
+                hi_closed: true,
+            });
+        }
+        if !(self.i_s > 0.0 && self.i_s < f64::INFINITY) {
+            return Err(ParamError {
+                index: 22,
+                name: "i_s",
+                value: self.i_s,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.rho >= 0.0 && self.rho < f64::INFINITY) {
+            return Err(ParamError {
+                index: 23,
+                name: "rho",
+                value: self.rho,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: true,
+                hi_closed: false,
+            });
+        }
+        if !(self.CdA >= 0.0 && self.CdA < f64::INFINITY) {
+            return Err(ParamError {
+                index: 24,
+                name: "CdA",
+                value: self.CdA,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: true,
+                hi_closed: false,
+            });
+        }
+        if !(self.f_r >= 0.0 && self.f_r < 1.0) {
+            return Err(ParamError {
+                index: 25,
+                name: "f_r",
+                value: self.f_r,
+                lo: 0.0,
+                hi: 1.0,
+                lo_closed: true,
+                hi_closed: false,
+            });
+        }
+        if !(self.g >= 0.0 && self.g < f64::INFINITY) {
+            return Err(ParamError {
+                index: 26,
+                name: "g",
+                value: self.g,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: true,
+                hi_closed: false,
+            });
+        }
+        Ok(())
+    }
+}
 /// Right-hand side: `dx[i]` = time derivative of state `i`.
 pub fn rhs(
     t: f64,

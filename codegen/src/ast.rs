@@ -113,8 +113,145 @@ pub struct Decl {
     pub expr: Option<Expr>,
     /// The unit annotation.
     pub unit: Option<Unit>,
+    /// `in (lo, hi)`: the bounds of a parameter.
+    pub bound: Option<Bound>,
     /// Span of the keyword.
     pub kw_span: Span,
+}
+
+/// The bounds of a parameter, `in (lo, hi]`: `(`/`)` open, `[`/`]` closed, `inf`/`-inf`
+/// allowed.
+#[derive(Clone, Copy, Debug)]
+pub struct Bound {
+    /// Lower bound.
+    pub lo: f64,
+    /// Upper bound.
+    pub hi: f64,
+    /// Whether `lo` itself is allowed (`[`).
+    pub lo_closed: bool,
+    /// Whether `hi` itself is allowed (`]`).
+    pub hi_closed: bool,
+    /// The whole `(lo, hi)`.
+    pub span: Span,
+    /// The opening and closing delimiters (the loader reads which they were).
+    pub delims: (Span, Span),
+}
+
+/// The interval of a bound, without its place in the source.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interval {
+    /// Lower bound.
+    pub lo: f64,
+    /// Upper bound.
+    pub hi: f64,
+    /// Whether `lo` itself is allowed.
+    pub lo_closed: bool,
+    /// Whether `hi` itself is allowed.
+    pub hi_closed: bool,
+}
+
+impl Bound {
+    /// The interval.
+    pub fn interval(&self) -> Interval {
+        Interval {
+            lo: self.lo,
+            hi: self.hi,
+            lo_closed: self.lo_closed,
+            hi_closed: self.hi_closed,
+        }
+    }
+}
+
+impl Interval {
+    /// Whether `v` lies inside (NaN never does).
+    pub fn contains(&self, v: f64) -> bool {
+        let above = if self.lo_closed {
+            v >= self.lo
+        } else {
+            v > self.lo
+        };
+        let below = if self.hi_closed {
+            v <= self.hi
+        } else {
+            v < self.hi
+        };
+        above && below
+    }
+}
+
+impl std::fmt::Display for Interval {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let num = |v: f64| {
+            if v.is_infinite() {
+                if v > 0.0 {
+                    "inf".to_string()
+                } else {
+                    "-inf".to_string()
+                }
+            } else {
+                format!("{v}")
+            }
+        };
+        write!(
+            f,
+            "{}{}, {}{}",
+            if self.lo_closed { '[' } else { '(' },
+            num(self.lo),
+            num(self.hi),
+            if self.hi_closed { ']' } else { ')' }
+        )
+    }
+}
+
+/// A bound's end: a number, `inf`, or either negated.
+fn bound_value(e: &Expr) -> syn::Result<f64> {
+    match e {
+        Expr::Lit(syn::ExprLit {
+            lit: syn::Lit::Float(f),
+            ..
+        }) => f.base10_parse(),
+        Expr::Lit(syn::ExprLit {
+            lit: syn::Lit::Int(i),
+            ..
+        }) => i.base10_parse::<f64>(),
+        Expr::Path(p) if p.path.is_ident("inf") => Ok(f64::INFINITY),
+        Expr::Unary(syn::ExprUnary {
+            op: syn::UnOp::Neg(_),
+            expr,
+            ..
+        }) => Ok(-bound_value(expr)?),
+        Expr::Paren(p) => bound_value(&p.expr),
+        other => Err(syn::Error::new_spanned(
+            other,
+            "a bound is a number, `inf` or `-inf`",
+        )),
+    }
+}
+
+/// Parses the group of `in (lo, hi)` (delimiters fixed up by the loader).
+fn parse_bound(g: &proc_macro2::Group) -> syn::Result<Bound> {
+    let ends = Punctuated::<Expr, Token![,]>::parse_terminated.parse2(g.stream())?;
+    if ends.len() != 2 {
+        return Err(syn::Error::new(
+            g.span(),
+            "a bound is `(lo, hi)`, with `[`/`]` for a closed end: `in (0, inf)`, `in (0, 2]`",
+        ));
+    }
+    let (lo, hi) = (bound_value(&ends[0])?, bound_value(&ends[1])?);
+    if lo.is_nan() || hi.is_nan() || lo > hi {
+        return Err(syn::Error::new(
+            g.span(),
+            "the lower bound must not exceed the upper bound",
+        ));
+    }
+    Ok(Bound {
+        lo,
+        hi,
+        lo_closed: false,
+        hi_closed: false,
+        span: g.span(),
+        delims: (g.span_open(), g.span_close()),
+    })
 }
 
 /// A syntax error at a span.
@@ -373,6 +510,32 @@ fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
         return Err(syn::Error::new(span, "expected `;` after this declaration"));
     }
     input.parse::<Token![;]>()?;
+    // `... in (lo, hi)`: `in` never occurs in an expression of the language.
+    let mut bound = None;
+    if let Some(k) = toks
+        .iter()
+        .position(|t| matches!(t, TokenTree::Ident(i) if i == "in"))
+    {
+        let rest: Vec<TokenTree> = toks.split_off(k);
+        let kw = rest[0].span();
+        match (&rest[1..], kind) {
+            ([TokenTree::Group(g)], DeclKind::Param) if g.delimiter() == Delimiter::Parenthesis => {
+                bound = Some(parse_bound(g)?);
+            }
+            (_, DeclKind::Param) => {
+                return Err(syn::Error::new(
+                    kw,
+                    "expected bounds after `in`: `in (lo, hi)`, `[`/`]` for a closed end",
+                ))
+            }
+            _ => {
+                return Err(syn::Error::new(
+                    kw,
+                    "only a `param` has bounds (`param k = 1.0 [N/m] in (0, inf);`)",
+                ))
+            }
+        }
+    }
     let mut unit = None;
     // In `a * 2.0[kg]` (no space) the unit belongs to the number, not to the declaration;
     // a declaration of just `2.0[kg]` means the same either way.
@@ -434,6 +597,7 @@ fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
         tuple,
         expr,
         unit,
+        bound,
         kw_span,
     })
 }

@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use proc_macro2::Span;
 use syn::spanned::Spanned;
 
-use crate::ast::{Decl, DeclKind, FnItem, Item, ModelItem};
+use crate::ast::{Bound, Decl, DeclKind, FnItem, Item, ModelItem};
 use crate::diag::{did_you_mean, Diagnostic, FileId};
 use crate::ir::{Graph, Node};
 use crate::load::ParsedFile;
@@ -116,6 +116,7 @@ impl<'a> Lowerer<'a> {
                     DeclKind::Der | DeclKind::Output => unreachable!(),
                 };
                 let var = Var {
+                    bound: None,
                     name: s.clone(),
                     unit: d.unit.as_ref().map(|u| u.text.clone()).unwrap_or_default(),
                     doc: d.doc.clone(),
@@ -336,5 +337,28 @@ impl<'a> Lowerer<'a> {
             }
             _ => v,
         }
+    }
+
+    /// A parameter's default must lie inside its bounds.
+    pub(crate) fn check_default(&mut self, file: FileId, d: &Decl, b: &Bound, value: f64) {
+        let interval = b.interval();
+        if interval.contains(value) {
+            return;
+        }
+        let at = d.expr.as_ref().map_or(d.names[0].span(), |e| e.span());
+        let loc = self.loc(file, at);
+        let bloc = self.loc(file, b.span);
+        self.errors.push(
+            Diagnostic::new(
+                loc,
+                format!(
+                    "the default {value} of `{}` is outside its bounds {interval}",
+                    d.names[0]
+                ),
+                "outside the bounds",
+            )
+            .with_label(bloc, "the bounds")
+            .with_help("move the default inside, or widen the bounds"),
+        );
     }
 }

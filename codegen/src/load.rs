@@ -62,8 +62,15 @@ fn load_text(
     let id = map.add(path.clone(), text);
     stack.push((path.clone(), id));
     let text = map.file(id).text.clone();
-    let (items, syntax) = match text.parse::<TokenStream>() {
-        Ok(ts) => parse_file(ts),
+    // Bounds may mix brackets (`in (0, 2]`), which Rust's lexer cannot balance: they are
+    // lexed as `(0, 2)` (same bytes, same spans), and each end's kind is read back from
+    // the text after parsing.
+    let (items, syntax) = match mask_bounds(&text).parse::<TokenStream>() {
+        Ok(ts) => {
+            let (mut items, syntax) = parse_file(ts);
+            restore_bounds(&text, &mut items);
+            (items, syntax)
+        }
         Err(e) => {
             let loc = Loc::of(map, id, e.span());
             errors.push(Diagnostic::new(
@@ -137,6 +144,72 @@ fn load_text(
     stack.pop();
     files.push(ParsedFile { id, items, uses });
     id
+}
+
+/// `text` with the delimiters of every `in (lo, hi]`-style bound made parentheses; byte
+/// for byte the same length, so spans still point into `text`.
+fn mask_bounds(text: &str) -> String {
+    let mut out: Vec<u8> = text.as_bytes().to_vec();
+    let b = text.as_bytes();
+    let mut i = 0;
+    while i + 2 < b.len() {
+        // Skip `//` comments.
+        if b[i] == b'/' && b[i + 1] == b'/' {
+            while i < b.len() && b[i] != b'\n' {
+                i += 1;
+            }
+            continue;
+        }
+        let word_start = i == 0 || !(b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_');
+        let word_end = b
+            .get(i + 2)
+            .is_some_and(|c| !(c.is_ascii_alphanumeric() || *c == b'_'));
+        if word_start && word_end && &b[i..i + 2] == b"in" {
+            let mut j = i + 2;
+            while j < b.len() && (b[j] == b' ' || b[j] == b'\t') {
+                j += 1;
+            }
+            if j < b.len() && (b[j] == b'(' || b[j] == b'[') {
+                // The matching end: the first `)` or `]` before `;` or a newline.
+                let end = (j + 1..b.len())
+                    .take_while(|&k| b[k] != b';' && b[k] != b'\n' && b[k] != b'(' && b[k] != b'[')
+                    .find(|&k| b[k] == b')' || b[k] == b']');
+                if let Some(k) = end {
+                    out[j] = b'(';
+                    out[k] = b')';
+                    i = k + 1;
+                    continue;
+                }
+            }
+        }
+        i += 1;
+    }
+    String::from_utf8(out).expect("only ASCII bytes were replaced")
+}
+
+/// The character at a span's start (line 1-based, column in characters).
+fn char_at(text: &str, pos: proc_macro2::LineColumn) -> Option<char> {
+    text.lines()
+        .nth(pos.line.checked_sub(1)?)?
+        .chars()
+        .nth(pos.column)
+}
+
+/// Reads back from `text` which ends of each parsed bound are closed (`[`, `]`).
+fn restore_bounds(text: &str, items: &mut [Item]) {
+    let fix = |d: &mut crate::ast::Decl| {
+        if let Some(b) = d.bound.as_mut() {
+            b.lo_closed = char_at(text, b.delims.0.start()) == Some('[');
+            b.hi_closed = char_at(text, b.delims.1.start()) == Some(']');
+        }
+    };
+    for item in items {
+        match item {
+            Item::Model(m) => m.decls.iter_mut().for_each(fix),
+            Item::Const(d) => fix(d),
+            _ => {}
+        }
+    }
 }
 
 /// The model a compilation lowers.

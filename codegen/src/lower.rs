@@ -32,6 +32,8 @@ pub struct Var {
     pub doc: String,
     /// Initial value (states) or default (parameters); 0 otherwise.
     pub value: f64,
+    /// The bounds of a parameter.
+    pub bound: Option<crate::ast::Interval>,
 }
 
 /// One model, lowered: its variables and the DAG of its right-hand side and outputs.
@@ -121,7 +123,12 @@ impl<'a> Lowerer<'a> {
             .into_iter()
             .map(|(mut v, i)| {
                 let d = &m.decls[i];
-                v.value = self.eval_const(file, d, true).map_or(0.0, |c| c.0);
+                let value = self.eval_const(file, d, true);
+                v.value = value.map_or(0.0, |c| c.0);
+                if let (Some(b), Some(_)) = (&d.bound, value) {
+                    self.check_default(file, d, b, v.value);
+                }
+                v.bound = d.bound.as_ref().map(|b| b.interval());
                 v
             })
             .collect();
@@ -164,6 +171,7 @@ impl<'a> Lowerer<'a> {
             });
             output_ids.push(id.unwrap_or_else(|| g.constant(f64::NAN)));
             outputs.push(Var {
+                bound: None,
                 name: d.names[0].to_string(),
                 unit: d.unit.as_ref().map(|u| u.text.clone()).unwrap_or_default(),
                 doc: d.doc.clone(),

@@ -463,6 +463,31 @@ fn sqrt_and_pow_keep_whole_units() {
 }
 
 #[test]
+fn parameter_bounds_are_parsed_and_the_default_must_lie_inside() {
+    let d = errors(
+        "model m {
+    param k = 0.0 [N/m] in (0, inf);
+    param mu = 2.0 in (0, 2];
+    param c = 1.0 in [1, 0];
+    param e = 1.0 in (0, x);
+    state v = 0.0 in (0, 1);
+    der v = -k * v * mu;
+}
+",
+    );
+    let ((line, col), help) = at(&d, "the default 0 of `k` is outside its bounds (0, inf)");
+    assert_eq!((line, col), (2, 15));
+    assert!(help.unwrap_or_default().contains("widen the bounds"));
+    assert_eq!(at(&d, "must not exceed the upper bound").0, (4, 22));
+    assert_eq!(at(&d, "a bound is a number").0, (5, 26));
+    assert_eq!(at(&d, "only a `param` has bounds").0, (6, 19));
+    // `mu = 2.0 in (0, 2]`: the closed end admits the default; the rejected `state v`
+    // leaves its `der` without a state.
+    at(&d, "`der` of unknown state `v`");
+    assert_eq!(d.len(), 5, "{}", d.render());
+}
+
+#[test]
 fn cbrt_takes_a_third_of_each_exponent() {
     // cbrt(m^3) is m, so this sum checks; cbrt(m^2) has no whole unit.
     let d = errors(

@@ -38,6 +38,44 @@ impl core::fmt::Display for ShapeError {
     }
 }
 
+/// A parameter outside its spec's bounds (the registry's copy of each model's
+/// `ParamError`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParamBoundError {
+    /// Its index in `param_names`.
+    pub index: usize,
+    /// Its name.
+    pub name: &'static str,
+    /// The value given.
+    pub value: f64,
+    /// The lower bound.
+    pub lo: f64,
+    /// The upper bound.
+    pub hi: f64,
+    /// Whether the lower bound itself is allowed.
+    pub lo_closed: bool,
+    /// Whether the upper bound itself is allowed.
+    pub hi_closed: bool,
+}
+
+impl core::fmt::Display for ParamBoundError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "parameter `{}` = {} is outside its bounds {}{}, {}{}",
+            self.name,
+            self.value,
+            if self.lo_closed { "[" } else { "(" },
+            self.lo,
+            self.hi,
+            if self.hi_closed { "]" } else { ")" }
+        )
+    }
+}
+
+/// `Params::validate` of a model, on parameters as a slice.
+pub type ValidateFn = fn(&[f64]) -> Result<Option<ParamBoundError>, ShapeError>;
+
 /// A model's function taking slices: `(t, x, u, p, out)`.
 pub type SliceFn = fn(f64, &[f64], &[f64], &[f64], &mut [f64]) -> Result<(), ShapeError>;
 
@@ -98,6 +136,8 @@ pub struct ModelInfo {
     pub output_jacobian: SliceFn,
     /// `output_input_jacobian`: out = row-major N_OUTPUTS x N_INPUTS.
     pub output_input_jacobian: SliceFn,
+    /// `Params::validate`: `Ok(None)` when every parameter is inside its bounds.
+    pub validate_params: ValidateFn,
 }
 
 impl ModelInfo {
@@ -301,6 +341,18 @@ macro_rules! model_info {
                     *o = *v;
                 }
                 Ok(())
+            },
+            validate_params: |p| {
+                let p = $m::Params::from_array($crate::shape("p", p)?);
+                Ok(p.validate().err().map(|e| $crate::ParamBoundError {
+                    index: e.index,
+                    name: e.name,
+                    value: e.value,
+                    lo: e.lo,
+                    hi: e.hi,
+                    lo_closed: e.lo_closed,
+                    hi_closed: e.hi_closed,
+                }))
             },
             input_jac_pattern: &$m::INPUT_JAC_PATTERN,
             output_jac_pattern: &$m::OUTPUT_JAC_PATTERN,

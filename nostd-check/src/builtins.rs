@@ -101,6 +101,62 @@ impl Default for Params {
         Self::DEFAULT
     }
 }
+/// A parameter outside the bounds its spec declares (`param k = 1.0 in (0, inf);`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParamError {
+    /// Its index in `PARAM_NAMES`.
+    pub index: usize,
+    /// Its name.
+    pub name: &'static str,
+    /// The value given.
+    pub value: f64,
+    /// The lower bound.
+    pub lo: f64,
+    /// The upper bound.
+    pub hi: f64,
+    /// Whether the lower bound itself is allowed.
+    pub lo_closed: bool,
+    /// Whether the upper bound itself is allowed.
+    pub hi_closed: bool,
+}
+impl core::fmt::Display for ParamError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f, "parameter `{}` = {} is outside its bounds {}{}, {}{}", self.name, self
+            .value, if self.lo_closed { "[" } else { "(" }, self.lo, self.hi, if self
+            .hi_closed { "]" } else { ")" }
+        )
+    }
+}
+impl Params {
+    /// Checks every bounded parameter; the first one outside is the error (NaN is
+    /// outside every bound).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if !(self.a > 0.0 && self.a <= 3.0) {
+            return Err(ParamError {
+                index: 0,
+                name: "a",
+                value: self.a,
+                lo: 0.0,
+                hi: 3.0,
+                lo_closed: false,
+                hi_closed: true,
+            });
+        }
+        if !(self.b >= (-1.0) && self.b < 0.0) {
+            return Err(ParamError {
+                index: 1,
+                name: "b",
+                value: self.b,
+                lo: (-1.0),
+                hi: 0.0,
+                lo_closed: true,
+                hi_closed: false,
+            });
+        }
+        Ok(())
+    }
+}
 /// Right-hand side: `dx[i]` = time derivative of state `i`.
 pub fn rhs(
     t: f64,

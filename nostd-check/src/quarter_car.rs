@@ -119,6 +119,95 @@ impl Default for Params {
         Self::DEFAULT
     }
 }
+/// A parameter outside the bounds its spec declares (`param k = 1.0 in (0, inf);`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParamError {
+    /// Its index in `PARAM_NAMES`.
+    pub index: usize,
+    /// Its name.
+    pub name: &'static str,
+    /// The value given.
+    pub value: f64,
+    /// The lower bound.
+    pub lo: f64,
+    /// The upper bound.
+    pub hi: f64,
+    /// Whether the lower bound itself is allowed.
+    pub lo_closed: bool,
+    /// Whether the upper bound itself is allowed.
+    pub hi_closed: bool,
+}
+impl core::fmt::Display for ParamError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f, "parameter `{}` = {} is outside its bounds {}{}, {}{}", self.name, self
+            .value, if self.lo_closed { "[" } else { "(" }, self.lo, self.hi, if self
+            .hi_closed { "]" } else { ")" }
+        )
+    }
+}
+impl Params {
+    /// Checks every bounded parameter; the first one outside is the error (NaN is
+    /// outside every bound).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if !(self.m_s > 0.0 && self.m_s < f64::INFINITY) {
+            return Err(ParamError {
+                index: 0,
+                name: "m_s",
+                value: self.m_s,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.m_u > 0.0 && self.m_u < f64::INFINITY) {
+            return Err(ParamError {
+                index: 1,
+                name: "m_u",
+                value: self.m_u,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.k_s > 0.0 && self.k_s < f64::INFINITY) {
+            return Err(ParamError {
+                index: 2,
+                name: "k_s",
+                value: self.k_s,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        if !(self.c_s >= 0.0 && self.c_s < f64::INFINITY) {
+            return Err(ParamError {
+                index: 3,
+                name: "c_s",
+                value: self.c_s,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: true,
+                hi_closed: false,
+            });
+        }
+        if !(self.k_t > 0.0 && self.k_t < f64::INFINITY) {
+            return Err(ParamError {
+                index: 4,
+                name: "k_t",
+                value: self.k_t,
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_closed: false,
+                hi_closed: false,
+            });
+        }
+        Ok(())
+    }
+}
 /// Right-hand side: `dx[i]` = time derivative of state `i`.
 pub fn rhs(
     t: f64,

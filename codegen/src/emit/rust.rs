@@ -500,6 +500,36 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     both_sparse.extend(jac_stores(r_jac));
     let both_sparse_body = body(m, g, math, vals_prologue, &both_sparse);
 
+    let checks = m.params.iter().enumerate().filter_map(|(k, v)| {
+        let b = v.bound?;
+        let f = Ident::new(&v.name, Span::call_site());
+        let (lo, hi) = (lit(b.lo), lit(b.hi));
+        let above = if b.lo_closed {
+            quote!(self.#f >= #lo)
+        } else {
+            quote!(self.#f > #lo)
+        };
+        let below = if b.hi_closed {
+            quote!(self.#f <= #hi)
+        } else {
+            quote!(self.#f < #hi)
+        };
+        let (name, index) = (v.name.clone(), idx(k));
+        let (lo_closed, hi_closed) = (b.lo_closed, b.hi_closed);
+        Some(quote! {
+            if !(#above && #below) {
+                return Err(ParamError {
+                    index: #index,
+                    name: #name,
+                    value: self.#f,
+                    lo: #lo,
+                    hi: #hi,
+                    lo_closed: #lo_closed,
+                    hi_closed: #hi_closed,
+                });
+            }
+        })
+    });
     let state_mod = index_module("state", "state", "x", &m.states);
     let input_mod = index_module("input", "input", "u", &m.inputs);
     let param_mod = index_module("param", "parameter", "Params::to_array", &m.params);
@@ -589,6 +619,49 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         impl Default for Params {
             fn default() -> Self {
                 Self::DEFAULT
+            }
+        }
+
+        /// A parameter outside the bounds its spec declares (`param k = 1.0 in (0, inf);`).
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct ParamError {
+            /// Its index in `PARAM_NAMES`.
+            pub index: usize,
+            /// Its name.
+            pub name: &'static str,
+            /// The value given.
+            pub value: f64,
+            /// The lower bound.
+            pub lo: f64,
+            /// The upper bound.
+            pub hi: f64,
+            /// Whether the lower bound itself is allowed.
+            pub lo_closed: bool,
+            /// Whether the upper bound itself is allowed.
+            pub hi_closed: bool,
+        }
+
+        impl core::fmt::Display for ParamError {
+            fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+                write!(
+                    f,
+                    "parameter `{}` = {} is outside its bounds {}{}, {}{}",
+                    self.name,
+                    self.value,
+                    if self.lo_closed { "[" } else { "(" },
+                    self.lo,
+                    self.hi,
+                    if self.hi_closed { "]" } else { ")" }
+                )
+            }
+        }
+
+        impl Params {
+            /// Checks every bounded parameter; the first one outside is the error (NaN is
+            /// outside every bound).
+            pub fn validate(&self) -> Result<(), ParamError> {
+                #(#checks)*
+                Ok(())
             }
         }
 
