@@ -41,7 +41,10 @@ fn main() {
     } else {
         Math::Libm
     };
-    let opts = EmitOptions { math };
+    let opts = EmitOptions {
+        math,
+        ..Default::default()
+    };
     let unoptimised = std::env::var_os("CARGO_FEATURE_UNOPTIMISED").is_some();
     let mut out = String::new();
     let mut plain = String::new();

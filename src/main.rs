@@ -44,6 +44,10 @@ enum Cmd {
         /// Turn equality saturation off (folding and CSE only).
         #[arg(long)]
         no_egg: bool,
+        /// Emit only these functions, comma-separated (`rhs,jacobian_sparse,outputs`);
+        /// the constants, name tables, index modules and `Params` are always there.
+        #[arg(long, value_delimiter = ',', value_parser = parse_function)]
+        only: Option<Vec<codegen::Function>>,
     },
     /// Check a spec and print its diagnostics; exit status 1 on error.
     Check {
@@ -345,11 +349,39 @@ fn main() -> ExitCode {
             no_std,
             stats,
             no_egg,
-        }) => gen(&file, out, no_std, stats, no_egg),
+            only,
+        }) => gen(&file, out, no_std, stats, no_egg, only),
     }
 }
 
 /// Parses `KEY=VALUE` (the value stays text: scenario keys take strings too).
+/// Lines of each generated `pub fn` (from its signature to its closing brace).
+fn function_lines(code: &str) -> Vec<(String, usize)> {
+    let mut out = Vec::new();
+    let mut current: Option<(String, usize)> = None;
+    for line in code.lines() {
+        if let Some(rest) = line.strip_prefix("pub fn ") {
+            let name: String = rest
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect();
+            current = Some((name, 0));
+        }
+        if let Some((_, n)) = current.as_mut() {
+            *n += 1;
+        }
+        if line == "}" {
+            out.extend(current.take());
+        }
+    }
+    out
+}
+
+/// The clap adapter of [`codegen::Function`].
+fn parse_function(s: &str) -> Result<codegen::Function, String> {
+    s.parse()
+}
+
 /// The clap adapter of [`Variant`].
 fn parse_variant(s: &str) -> Result<Variant, String> {
     s.parse()
@@ -471,6 +503,7 @@ fn gen(
     no_std: bool,
     stats: bool,
     no_egg: bool,
+    only: Option<Vec<codegen::Function>>,
 ) -> ExitCode {
     let start = Instant::now();
     let compiled = match codegen::compile_file(
@@ -499,6 +532,7 @@ fn gen(
     };
     let opts = EmitOptions {
         math: if no_std { Math::Libm } else { Math::Std },
+        only,
     };
     let code = codegen::emit::standalone(&model, &opts);
     let elapsed = start.elapsed();
@@ -542,6 +576,7 @@ fn gen(
                 )
             })
             .collect();
+        let lines = function_lines(&code);
         let text = format!(
             "model {}: {} states, {} inputs, {} params, {} outputs, {} Jacobian non-zeros; codegen {:.1} ms\n{}",
             model.name,
@@ -556,7 +591,15 @@ fn gen(
             String::new()
         } else {
             format!("\nsaturation:\n  {}\n", saturation.join("\n  "))
-        };
+        } + &format!(
+            "\ngenerated lines: {} in all; {}\n",
+            code.lines().count(),
+            lines
+                .iter()
+                .map(|(f, n)| format!("{f} {n}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
         // With the code on standard output, the statistics go to standard error.
         if out.is_some() {
             print!("{text}");

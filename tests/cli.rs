@@ -88,6 +88,37 @@ fn codegen_writes_a_file_and_prints_stats_lines() {
     }
     let code = std::fs::read_to_string(&out).unwrap();
     assert!(code.contains("pub fn rhs_and_jacobian("));
+    // The line count of every function, and in all.
+    let lines = stdout
+        .lines()
+        .find(|l| l.starts_with("generated lines: "))
+        .unwrap_or_else(|| panic!("no line count in\n{stdout}"));
+    assert!(
+        lines.contains(&format!("{} in all", code.lines().count())) && lines.contains("rhs "),
+        "{lines}"
+    );
+    // A subset: the dense Jacobian brings the sparse one it scatters, nothing else.
+    let o = symdyn()
+        .args(["codegen", "--only", "jacobian,outputs"])
+        .arg(root().join("model-spec/quarter_car.model"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sub = String::from_utf8_lossy(&o.stdout);
+    let fns: Vec<&str> = sub
+        .lines()
+        .filter_map(|l| l.strip_prefix("pub fn "))
+        .map(|l| l.split('(').next().unwrap())
+        .collect();
+    assert_eq!(fns, ["jacobian", "jacobian_sparse", "outputs"]);
+    assert!(sub.contains("pub mod state") && sub.contains("pub struct Params"));
+    let o = symdyn()
+        .args(["codegen", "--only", "rhs,jacobain"])
+        .arg(root().join("model-spec/quarter_car.model"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown function `jacobain`"));
     // The same spec gives the same bytes, with egg on and with it off.
     for extra in [&[][..], &["--no-egg"][..]] {
         let run = || {

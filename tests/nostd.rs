@@ -7,38 +7,48 @@ mod common;
 
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use symdyn::codegen::{emit, EmitOptions, Math};
+use symdyn::codegen::{emit, EmitOptions, Function, Math};
 
-const FILES: &[(&str, &str, Math)] = &[
+/// The ARC controller calls only `outputs` (and `Params`, the index modules), so its crate
+/// commits only that.
+const ARC_ONLY: &[Function] = &[Function::Outputs];
+
+const FILES: &[(&str, &str, Math, Option<&[Function]>)] = &[
     (
         "model-spec/damped_oscillator.model",
         "nostd-check/src/damped_oscillator.rs",
         Math::Libm,
+        None,
     ),
     (
         "model-spec/quarter_car.model",
         "nostd-check/src/quarter_car.rs",
         Math::Libm,
+        None,
     ),
     (
         "model-spec/van_der_pol.model",
         "nostd-check/src/van_der_pol.rs",
         Math::Libm,
+        None,
     ),
     (
         "model-spec/vehicle/vehicle14_magic_formula.model",
         "arc/src/vehicle14_magic_formula.rs",
         Math::Libm,
+        Some(ARC_ONLY),
     ),
     (
         "tests/specs/builtins.model",
         "nostd-check/src/builtins.rs",
         Math::Libm,
+        None,
     ),
     (
         "tests/specs/builtins.model",
         "tests/generated/builtins.rs",
         Math::Std,
+        None,
     ),
 ];
 
@@ -46,9 +56,13 @@ const FILES: &[(&str, &str, Math)] = &[
 fn committed_outputs_are_fresh() {
     let bless = std::env::var_os("SYMDYN_BLESS").is_some();
     let mut stale = Vec::new();
-    for (spec, file, math) in FILES {
+    for (spec, file, math, only) in FILES {
         let model = common::compile(spec);
-        let code = emit::standalone(&model, &EmitOptions { math: *math });
+        let opts = EmitOptions {
+            math: *math,
+            only: only.map(<[Function]>::to_vec),
+        };
+        let code = emit::standalone(&model, &opts);
         let path = common::root().join(file);
         let old = std::fs::read_to_string(&path).unwrap_or_default();
         if old != code {
@@ -67,7 +81,7 @@ fn committed_outputs_are_fresh() {
 
 #[test]
 fn standalone_files_use_nothing_outside_core_and_libm() {
-    for (_, file, math) in FILES {
+    for (_, file, math, _) in FILES {
         let code = std::fs::read_to_string(common::root().join(file)).unwrap();
         assert!(!code.contains("std::"), "{file} mentions std::");
         assert!(

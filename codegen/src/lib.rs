@@ -141,6 +141,8 @@ pub enum Function {
     Outputs,
     /// `rhs_and_jacobian`
     RhsAndJacobian,
+    /// `rhs_and_jacobian_sparse`
+    RhsAndJacobianSparse,
     /// `output_jacobian`
     OutputJacobian,
     /// `output_input_jacobian`
@@ -149,13 +151,14 @@ pub enum Function {
 
 impl Function {
     /// Every reported function.
-    pub const ALL: [Function; 8] = [
+    pub const ALL: [Function; 9] = [
         Function::Rhs,
         Function::Jacobian,
         Function::JacobianSparse,
         Function::InputJacobian,
         Function::Outputs,
         Function::RhsAndJacobian,
+        Function::RhsAndJacobianSparse,
         Function::OutputJacobian,
         Function::OutputInputJacobian,
     ];
@@ -169,6 +172,7 @@ impl Function {
             Function::InputJacobian => "input_jacobian",
             Function::Outputs => "outputs",
             Function::RhsAndJacobian => "rhs_and_jacobian",
+            Function::RhsAndJacobianSparse => "rhs_and_jacobian_sparse",
             Function::OutputJacobian => "output_jacobian",
             Function::OutputInputJacobian => "output_input_jacobian",
         }
@@ -181,10 +185,37 @@ impl Function {
             Function::Jacobian | Function::JacobianSparse => Artifact::Jacobian,
             Function::InputJacobian => Artifact::InputJacobian,
             Function::Outputs => Artifact::Outputs,
-            Function::RhsAndJacobian => Artifact::RhsAndJacobian,
+            Function::RhsAndJacobian | Function::RhsAndJacobianSparse => Artifact::RhsAndJacobian,
             Function::OutputJacobian => Artifact::OutputJacobian,
             Function::OutputInputJacobian => Artifact::OutputInputJacobian,
         }
+    }
+}
+
+impl Function {
+    /// The function whose values this one scatters (the dense Jacobians call their sparse
+    /// twins), which must be emitted with it.
+    pub const fn needs(self) -> Option<Function> {
+        match self {
+            Function::Jacobian => Some(Function::JacobianSparse),
+            Function::RhsAndJacobian => Some(Function::RhsAndJacobianSparse),
+            _ => None,
+        }
+    }
+}
+
+impl std::str::FromStr for Function {
+    type Err = String;
+
+    /// By its name in the generated code; the error lists the valid names.
+    fn from_str(s: &str) -> Result<Self, String> {
+        Function::ALL
+            .into_iter()
+            .find(|f| f.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Function::ALL.iter().map(|f| f.name()).collect();
+                format!("unknown function `{s}`; valid: {}", names.join(", "))
+            })
     }
 }
 

@@ -14,7 +14,7 @@
 
 pub mod rust;
 
-use crate::Model;
+use crate::{Function, Model};
 
 /// Where transcendental functions come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -27,10 +27,23 @@ pub enum Math {
 }
 
 /// Emission options.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct EmitOptions {
     /// Math library.
     pub math: Math,
+    /// Emit only these functions (and the ones they call); `None`: all. The constants,
+    /// name tables, index modules and `Params` are always there.
+    pub only: Option<Vec<Function>>,
+}
+
+impl EmitOptions {
+    /// Whether `f` is emitted.
+    pub fn emits(&self, f: Function) -> bool {
+        match &self.only {
+            None => true,
+            Some(list) => list.iter().any(|&g| g == f || g.needs() == Some(f)),
+        }
+    }
 }
 
 /// The target languages.

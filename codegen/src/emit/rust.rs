@@ -16,8 +16,8 @@ use super::{EmitOptions, Math};
 use crate::builtins::RustForm;
 use crate::ir::{Graph, Id, Node};
 use crate::lower::Var;
-use crate::Artifact;
 use crate::Model;
+use crate::{Artifact, Function};
 
 /// A float literal token (shortest round-trip form); non-finite values as `f64` consts.
 fn lit(v: f64) -> TokenStream {
@@ -560,6 +560,78 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     );
 
     let args = quote!(t: f64, x: &[f64; N_STATES], u: &[f64; N_INPUTS], p: &Params);
+    let f_rhs = opts.emits(Function::Rhs).then(|| {
+        quote! {
+        /// Right-hand side: `dx[i]` = time derivative of state `i`.
+        pub fn rhs(#args, dx: &mut [f64; N_STATES]) {
+            #rhs_body
+        }
+            }
+    });
+    let f_jacobian = opts.emits(Function::Jacobian).then(|| {
+        quote! {
+        /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
+        pub fn jacobian(#args, jac: &mut [[f64; N_STATES]; N_STATES]) {
+            #jac_body
+        }
+            }
+    });
+    let f_jacobian_sparse = opts.emits(Function::JacobianSparse).then(|| {
+        quote! {
+        /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
+        pub fn jacobian_sparse(#args, vals: &mut [f64; JAC_NNZ]) {
+            #jac_sparse_body
+        }
+            }
+    });
+    let f_input_jacobian = opts.emits(Function::InputJacobian).then(|| {
+        quote! {
+        /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
+        pub fn input_jacobian(#args, b: &mut [[f64; N_INPUTS]; N_STATES]) {
+            #ib_body
+        }
+            }
+    });
+    let f_outputs = opts.emits(Function::Outputs).then(|| {
+        quote! {
+        /// Outputs: `y[i]` = output `i`.
+        pub fn outputs(#args, y: &mut [f64; N_OUTPUTS]) {
+            #out_body
+        }
+            }
+    });
+    let f_rhs_and_jacobian = opts.emits(Function::RhsAndJacobian).then(|| {
+        quote! {
+    /// `rhs` and `jacobian` in one pass, sharing their common work.
+    pub fn rhs_and_jacobian(#args, dx: &mut [f64; N_STATES], jac: &mut [[f64; N_STATES]; N_STATES]) {
+        #both_body
+    }
+        }
+    });
+    let f_rhs_and_jacobian_sparse = opts.emits(Function::RhsAndJacobianSparse).then(|| {
+        quote! {
+        /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
+        pub fn rhs_and_jacobian_sparse(#args, dx: &mut [f64; N_STATES], vals: &mut [f64; JAC_NNZ]) {
+            #both_sparse_body
+        }
+            }
+    });
+    let f_output_jacobian = opts.emits(Function::OutputJacobian).then(|| {
+        quote! {
+        /// Output Jacobian: `c[i][j]` = ∂y_i/∂x_j (the `C` of a linearisation).
+        pub fn output_jacobian(#args, c: &mut [[f64; N_STATES]; N_OUTPUTS]) {
+            #c_body
+        }
+            }
+    });
+    let f_output_input_jacobian = opts.emits(Function::OutputInputJacobian).then(|| {
+        quote! {
+        /// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
+        pub fn output_input_jacobian(#args, d: &mut [[f64; N_INPUTS]; N_OUTPUTS]) {
+            #d_body
+        }
+            }
+    });
     quote! {
         /// Number of states.
         pub const N_STATES: usize = #ns;
@@ -665,40 +737,19 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
             }
         }
 
-        /// Right-hand side: `dx[i]` = time derivative of state `i`.
-        pub fn rhs(#args, dx: &mut [f64; N_STATES]) {
-            #rhs_body
-        }
+        #f_rhs
 
-        /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
-        pub fn jacobian(#args, jac: &mut [[f64; N_STATES]; N_STATES]) {
-            #jac_body
-        }
+        #f_jacobian
 
-        /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
-        pub fn jacobian_sparse(#args, vals: &mut [f64; JAC_NNZ]) {
-            #jac_sparse_body
-        }
+        #f_jacobian_sparse
 
-        /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
-        pub fn input_jacobian(#args, b: &mut [[f64; N_INPUTS]; N_STATES]) {
-            #ib_body
-        }
+        #f_input_jacobian
 
-        /// Outputs: `y[i]` = output `i`.
-        pub fn outputs(#args, y: &mut [f64; N_OUTPUTS]) {
-            #out_body
-        }
+        #f_outputs
 
-        /// `rhs` and `jacobian` in one pass, sharing their common work.
-        pub fn rhs_and_jacobian(#args, dx: &mut [f64; N_STATES], jac: &mut [[f64; N_STATES]; N_STATES]) {
-            #both_body
-        }
+        #f_rhs_and_jacobian
 
-        /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
-        pub fn rhs_and_jacobian_sparse(#args, dx: &mut [f64; N_STATES], vals: &mut [f64; JAC_NNZ]) {
-            #both_sparse_body
-        }
+        #f_rhs_and_jacobian_sparse
 
         #state_mod
         #input_mod
@@ -719,15 +770,9 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         pub const OUTPUT_INPUT_JAC_PATTERN: [(usize, usize); OUTPUT_INPUT_JAC_NNZ] =
             [#(#output_input_pattern),*];
 
-        /// Output Jacobian: `c[i][j]` = ∂y_i/∂x_j (the `C` of a linearisation).
-        pub fn output_jacobian(#args, c: &mut [[f64; N_STATES]; N_OUTPUTS]) {
-            #c_body
-        }
+        #f_output_jacobian
 
-        /// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
-        pub fn output_input_jacobian(#args, d: &mut [[f64; N_INPUTS]; N_OUTPUTS]) {
-            #d_body
-        }
+        #f_output_input_jacobian
     }
 }
 
