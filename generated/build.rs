@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use symdyn_codegen::{compile_file, emit, CompileOptions, Compiled, EmitOptions, Math};
+use symdyn_codegen::{compile_file, emit, CompileOptions, Compiled, EmitOptions, Float, Math};
 
 fn walk(dir: &Path, files: &mut Vec<PathBuf>, dirs: &mut Vec<PathBuf>) {
     dirs.push(dir.to_path_buf());
@@ -46,6 +46,13 @@ fn main() {
         ..Default::default()
     };
     let unoptimised = std::env::var_os("CARGO_FEATURE_UNOPTIMISED").is_some();
+    let single = std::env::var_os("CARGO_FEATURE_F32").is_some();
+    let opts32 = EmitOptions {
+        math,
+        float: Float::F32,
+        ..Default::default()
+    };
+    let mut twins = String::new();
     let mut out = String::new();
     let mut plain = String::new();
     let mut names: BTreeMap<String, String> = BTreeMap::new();
@@ -70,6 +77,10 @@ fn main() {
                 }
                 out.push_str(&emit::module(&m, &opts));
                 out.push('\n');
+                if single {
+                    twins.push_str(&emit::module(&m, &opts32));
+                    twins.push('\n');
+                }
                 if unoptimised {
                     let no_egg = CompileOptions {
                         no_egg: true,
@@ -105,6 +116,13 @@ fn main() {
         ));
     }
     out.push_str("        _ => None,\n    }\n}\n");
+    if single {
+        out.push_str(
+            "/// Every model again in single precision (`--float f32`): the same API in `f32`.\npub mod f32 {\n",
+        );
+        out.push_str(&twins);
+        out.push_str("}\n");
+    }
     if unoptimised {
         out.push_str(
             "/// The models generated without equality saturation (folding and CSE only).\npub mod unoptimised {\n    use super::*;\n",

@@ -48,6 +48,9 @@ enum Cmd {
         /// the constants, name tables, index modules and `Params` are always there.
         #[arg(long, value_delimiter = ',', value_parser = parse_function)]
         only: Option<Vec<codegen::Function>>,
+        /// The float type: f64 or f32 (`t`, arrays, `Params`, literals and maths).
+        #[arg(long, default_value = "f64", value_parser = parse_float)]
+        float: codegen::Float,
     },
     /// Check a spec and print its diagnostics; exit status 1 on error.
     Check {
@@ -350,7 +353,8 @@ fn main() -> ExitCode {
             stats,
             no_egg,
             only,
-        }) => gen(&file, out, no_std, stats, no_egg, only),
+            float,
+        }) => gen(&file, out, no_std, stats, no_egg, only, float),
     }
 }
 
@@ -375,6 +379,15 @@ fn function_lines(code: &str) -> Vec<(String, usize)> {
         }
     }
     out
+}
+
+/// The clap adapter of [`codegen::Float`].
+fn parse_float(s: &str) -> Result<codegen::Float, String> {
+    match s {
+        "f64" => Ok(codegen::Float::F64),
+        "f32" => Ok(codegen::Float::F32),
+        _ => Err(format!("unknown float type `{s}`; valid: f64, f32")),
+    }
 }
 
 /// The clap adapter of [`codegen::Function`].
@@ -504,6 +517,7 @@ fn gen(
     stats: bool,
     no_egg: bool,
     only: Option<Vec<codegen::Function>>,
+    float: codegen::Float,
 ) -> ExitCode {
     let start = Instant::now();
     let compiled = match codegen::compile_file(
@@ -533,6 +547,7 @@ fn gen(
     let opts = EmitOptions {
         math: if no_std { Math::Libm } else { Math::Std },
         only,
+        float,
     };
     let code = codegen::emit::standalone(&model, &opts);
     let elapsed = start.elapsed();

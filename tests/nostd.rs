@@ -7,48 +7,71 @@ mod common;
 
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use symdyn::codegen::{emit, EmitOptions, Function, Math};
+use symdyn::codegen::{emit, EmitOptions, Float, Function, Math};
 
 /// The ARC controller calls only `outputs` (and `Params`, the index modules), so its crate
 /// commits only that.
 const ARC_ONLY: &[Function] = &[Function::Outputs];
 
-const FILES: &[(&str, &str, Math, Option<&[Function]>)] = &[
+/// (spec, committed file, maths, `--only`, float type)
+type Committed = (&'static str, &'static str, Math, Option<&'static [Function]>, Float);
+
+const FILES: &[Committed] = &[
     (
         "model-spec/damped_oscillator.model",
         "nostd-check/src/damped_oscillator.rs",
         Math::Libm,
         None,
+        Float::F64,
     ),
     (
         "model-spec/quarter_car.model",
         "nostd-check/src/quarter_car.rs",
         Math::Libm,
         None,
+        Float::F64,
     ),
     (
         "model-spec/van_der_pol.model",
         "nostd-check/src/van_der_pol.rs",
         Math::Libm,
         None,
+        Float::F64,
     ),
     (
         "model-spec/vehicle/vehicle14_magic_formula.model",
         "arc/src/vehicle14_magic_formula.rs",
         Math::Libm,
         Some(ARC_ONLY),
+        Float::F64,
     ),
     (
         "tests/specs/builtins.model",
         "nostd-check/src/builtins.rs",
         Math::Libm,
         None,
+        Float::F64,
+    ),
+    (
+        "model-spec/quarter_car.model",
+        "nostd-check/src/quarter_car_f32.rs",
+        Math::Libm,
+        None,
+        Float::F32,
+    ),
+    (
+        "tests/specs/builtins.model",
+        "nostd-check/src/builtins_f32.rs",
+        Math::Libm,
+        None,
+        Float::F32,
     ),
     (
         "tests/specs/builtins.model",
         "tests/generated/builtins.rs",
         Math::Std,
         None,
+        Float::F64,
     ),
 ];
 
@@ -56,11 +79,12 @@ const FILES: &[(&str, &str, Math, Option<&[Function]>)] = &[
 fn committed_outputs_are_fresh() {
     let bless = std::env::var_os("SYMDYN_BLESS").is_some();
     let mut stale = Vec::new();
-    for (spec, file, math, only) in FILES {
+    for (spec, file, math, only, float) in FILES {
         let model = common::compile(spec);
         let opts = EmitOptions {
             math: *math,
             only: only.map(<[Function]>::to_vec),
+            float: *float,
         };
         let code = emit::standalone(&model, &opts);
         let path = common::root().join(file);
@@ -81,7 +105,7 @@ fn committed_outputs_are_fresh() {
 
 #[test]
 fn standalone_files_use_nothing_outside_core_and_libm() {
-    for (_, file, math, _) in FILES {
+    for (_, file, math, _, _) in FILES {
         let code = std::fs::read_to_string(common::root().join(file)).unwrap();
         assert!(!code.contains("std::"), "{file} mentions std::");
         assert!(

@@ -190,10 +190,92 @@ fn steady_roll_angle_matches_the_roll_gradient() {
 /// near free rolling, moderate inputs). Points where a difference straddles a kink of
 /// the model (friction saturation, lift-off, the tyre trail's end) may be skipped, at
 /// most 5% of them.
+/// A random state of a car in motion (5–40 m/s, small ride motions, wheels near free
+/// rolling) and random inputs of plausible size.
+fn physical_point(
+    info: &symdyn::models::ModelInfo,
+    rng: &mut rand::rngs::StdRng,
+) -> (Vec<f64>, Vec<f64>) {
+    use rand::Rng;
+    let n = info.n_states();
+    let mut x = vec![0.0; n];
+    let v_x: f64 = rng.gen_range(5.0..40.0);
+    for (i, name) in info.state_names.iter().enumerate() {
+        x[i] = match *name {
+            "v_x" => v_x,
+            "v_y" => rng.gen_range(-1.5..1.5),
+            "r" => rng.gen_range(-0.6..0.6),
+            "psi" => rng.gen_range(-3.0..3.0),
+            "x" | "y" => rng.gen_range(-100.0..100.0),
+            n if n.starts_with("omega") => v_x / 0.285 * rng.gen_range(0.95..1.05),
+            n if n.starts_with('d') => rng.gen_range(-0.3..0.3),
+            _ => rng.gen_range(-0.03..0.03),
+        };
+    }
+    let u: Vec<f64> = info
+        .input_names
+        .iter()
+        .map(|n| match n.as_bytes()[0] {
+            b'd' => rng.gen_range(-1.0..1.0),
+            b'T' => rng.gen_range(0.0..200.0),
+            b'z' => rng.gen_range(-0.02..0.02),
+            _ => rng.gen_range(-500.0..500.0),
+        })
+        .collect();
+    (x, u)
+}
+
+#[test]
+fn the_f32_twins_agree_with_f64_to_1e_4_of_each_rows_scale() {
+    use rand::SeedableRng;
+    macro_rules! check {
+        ($($m:ident),*) => {$({
+            use symdyn::models::f32::$m as single;
+            use symdyn::models::$m as double;
+            let info = symdyn::models::find(stringify!($m)).unwrap();
+            let mut rng = rand::rngs::StdRng::seed_from_u64(32);
+            let n = double::N_STATES;
+            let (p64, p32) = (double::Params::default(), single::Params::default());
+            let mut rows: Vec<([f64; double::N_STATES], [f32; double::N_STATES])> = Vec::new();
+            for _ in 0..1000 {
+                let (x, u) = physical_point(info, &mut rng);
+                let x64: [f64; double::N_STATES] = x.clone().try_into().unwrap();
+                let u64: [f64; double::N_INPUTS] = u.clone().try_into().unwrap();
+                let x32 = x64.map(|v| v as f32);
+                let u32 = u64.map(|v| v as f32);
+                let (mut d64, mut d32) = ([0.0; double::N_STATES], [0.0f32; double::N_STATES]);
+                double::rhs(0.0, &x64, &u64, &p64, &mut d64);
+                single::rhs(0.0, &x32, &u32, &p32, &mut d32);
+                rows.push((d64, d32));
+            }
+            // The scale of a row: its largest magnitude over the points.
+            let scale: Vec<f64> = (0..n)
+                .map(|i| rows.iter().map(|r| r.0[i].abs()).fold(0.0, f64::max))
+                .collect();
+            for (d64, d32) in &rows {
+                for i in 0..n {
+                    let err = (d64[i] - f64::from(d32[i])).abs();
+                    assert!(
+                        err <= 1e-4 * scale[i].max(1e-12),
+                        "{}: rhs[{}] f32 {} vs f64 {} (row scale {})",
+                        stringify!($m), double::STATE_NAMES[i], d32[i], d64[i], scale[i]
+                    );
+                }
+            }
+        })*};
+    }
+    check!(
+        vehicle14_linear,
+        vehicle14_dugoff,
+        vehicle14_magic_formula,
+        vehicle14_calspan
+    );
+}
+
 #[test]
 fn jacobians_match_finite_differences_at_physical_states() {
     use rand::rngs::StdRng;
-    use rand::{Rng, SeedableRng};
+    use rand::SeedableRng;
     for info in symdyn::models::MODELS
         .iter()
         .filter(|m| m.name.starts_with("vehicle14_"))
@@ -202,30 +284,7 @@ fn jacobians_match_finite_differences_at_physical_states() {
         let mut rng = StdRng::seed_from_u64(14);
         let mut skipped = 0;
         for _ in 0..1000 {
-            let mut x = vec![0.0; n];
-            let v_x: f64 = rng.gen_range(5.0..40.0);
-            for (i, name) in info.state_names.iter().enumerate() {
-                x[i] = match *name {
-                    "v_x" => v_x,
-                    "v_y" => rng.gen_range(-1.5..1.5),
-                    "r" => rng.gen_range(-0.6..0.6),
-                    "psi" => rng.gen_range(-3.0..3.0),
-                    "x" | "y" => rng.gen_range(-100.0..100.0),
-                    n if n.starts_with("omega") => v_x / 0.285 * rng.gen_range(0.95..1.05),
-                    n if n.starts_with('d') => rng.gen_range(-0.3..0.3),
-                    _ => rng.gen_range(-0.03..0.03),
-                };
-            }
-            let u: Vec<f64> = info
-                .input_names
-                .iter()
-                .map(|n| match n.as_bytes()[0] {
-                    b'd' => rng.gen_range(-1.0..1.0),
-                    b'T' => rng.gen_range(0.0..200.0),
-                    b'z' => rng.gen_range(-0.02..0.02),
-                    _ => rng.gen_range(-500.0..500.0),
-                })
-                .collect();
+            let (x, u) = physical_point(info, &mut rng);
             let p = info.param_defaults;
             let mut jac = vec![0.0; n * n];
             (info.jacobian)(0.0, &x, &u, p, &mut jac).unwrap();

@@ -42,7 +42,7 @@ use load::ParsedFile;
 use lower::{Lowerer, Var};
 use stats::Counts;
 
-pub use emit::{EmitOptions, Math};
+pub use emit::{EmitOptions, Float, Math};
 
 /// A compiled model: variables, the DAG, and the roots of every artifact.
 #[derive(Clone, Debug)]

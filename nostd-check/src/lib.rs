@@ -4,7 +4,7 @@
 //! `model-spec/`, and `tests/specs/builtins.model`, which uses every builtin);
 //! the test `tests/nostd.rs` of the root crate checks that they equal fresh output
 //! (`SYMDYN_BLESS=1 cargo test --test nostd` rewrites them) and that they compute what
-//! the `std` build computes.
+//! the `std` build computes. `*_f32.rs` are `--float f32 --no-std` outputs.
 
 #![no_std]
 
@@ -12,11 +12,17 @@
 #[path = "builtins.rs"]
 pub mod builtins;
 #[rustfmt::skip]
+#[path = "builtins_f32.rs"]
+pub mod builtins_f32;
+#[rustfmt::skip]
 #[path = "damped_oscillator.rs"]
 pub mod damped_oscillator;
 #[rustfmt::skip]
 #[path = "quarter_car.rs"]
 pub mod quarter_car;
+#[rustfmt::skip]
+#[path = "quarter_car_f32.rs"]
+pub mod quarter_car_f32;
 #[rustfmt::skip]
 #[path = "van_der_pol.rs"]
 pub mod van_der_pol;

@@ -26,11 +26,34 @@ pub enum Math {
     Libm,
 }
 
+/// The float type of the generated code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Float {
+    /// `f64` everywhere.
+    #[default]
+    F64,
+    /// `f32` everywhere (`t`, arrays, `Params`, literals, maths): for single-precision
+    /// FPUs. Constants are the `f64` values rounded once.
+    F32,
+}
+
+impl Float {
+    /// `f64` or `f32`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Float::F64 => "f64",
+            Float::F32 => "f32",
+        }
+    }
+}
+
 /// Emission options.
 #[derive(Clone, Debug, Default)]
 pub struct EmitOptions {
     /// Math library.
     pub math: Math,
+    /// Float type.
+    pub float: Float,
     /// Emit only these functions (and the ones they call); `None`: all. The constants,
     /// name tables, index modules and `Params` are always there.
     pub only: Option<Vec<Function>>,

@@ -12,26 +12,57 @@ use std::collections::{HashMap, HashSet};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
-use super::{EmitOptions, Math};
+use super::{EmitOptions, Float, Math};
 use crate::builtins::RustForm;
 use crate::ir::{Graph, Id, Node};
 use crate::lower::Var;
 use crate::Model;
 use crate::{Artifact, Function};
 
-/// A float literal token (shortest round-trip form); non-finite values as `f64` consts.
-fn lit(v: f64) -> TokenStream {
+/// How the numbers of one emission look: the maths library and the float type.
+#[derive(Clone, Copy, Debug)]
+struct Style {
+    math: Math,
+    float: Float,
+}
+
+impl Style {
+    /// `f64` or `f32`.
+    fn ty(self) -> Ident {
+        format_ident!("{}", self.float.name())
+    }
+
+    /// A `libm` function for this float type (`sin`, or `sinf` for `f32`).
+    fn libm(self, f: &str) -> Ident {
+        match self.float {
+            Float::F64 => format_ident!("{}", f),
+            Float::F32 => format_ident!("{}f", f),
+        }
+    }
+}
+
+/// A float literal token (shortest round-trip form in the target type, so an `f32`
+/// constant is the `f64` value rounded once); non-finite values as `f64::NAN` etc.
+fn lit(v: f64, style: Style) -> TokenStream {
+    let ty = style.ty();
+    let v = match style.float {
+        Float::F64 => v,
+        Float::F32 => f64::from(v as f32),
+    };
     if v.is_nan() {
-        return quote!(f64::NAN);
+        return quote!(#ty::NAN);
     }
     if v.is_infinite() {
         return if v > 0.0 {
-            quote!(f64::INFINITY)
+            quote!(#ty::INFINITY)
         } else {
-            quote!((-f64::INFINITY))
+            quote!((-#ty::INFINITY))
         };
     }
-    let s = format!("{:?}", v.abs());
+    let s = match style.float {
+        Float::F64 => format!("{:?}", v.abs()),
+        Float::F32 => format!("{:?}", (v as f32).abs()),
+    };
     let l: Literal = s.parse().expect("a finite f64 prints as a float literal");
     if v.is_sign_negative() {
         quote!((-#l))
@@ -43,13 +74,13 @@ fn lit(v: f64) -> TokenStream {
 struct Fun<'a> {
     g: &'a Graph,
     m: &'a Model,
-    math: Math,
+    math: Style,
     names: HashMap<Id, Ident>,
     next: usize,
 }
 
 impl<'a> Fun<'a> {
-    fn new(m: &'a Model, g: &'a Graph, math: Math) -> Self {
+    fn new(m: &'a Model, g: &'a Graph, math: Style) -> Self {
         Fun {
             g,
             m,
@@ -62,7 +93,7 @@ impl<'a> Fun<'a> {
     /// The tokens of an operand: a leaf inline, else the temporary's name.
     fn operand(&self, id: Id) -> TokenStream {
         match self.g.node(id) {
-            Node::Const(b) => lit(f64::from_bits(b)),
+            Node::Const(b) => lit(f64::from_bits(b), self.math),
             Node::Bool(b) => quote!(#b),
             Node::Time => quote!(t),
             Node::State(i) => {
@@ -77,7 +108,7 @@ impl<'a> Fun<'a> {
                 let f = Ident::new(&self.m.params[i as usize].name, Span::call_site());
                 quote!(p.#f)
             }
-            Node::Arg(_) => quote!(f64::NAN),
+            Node::Arg(_) => lit(f64::NAN, self.math),
             _ => {
                 let n = &self.names[&id];
                 quote!(#n)
@@ -87,18 +118,19 @@ impl<'a> Fun<'a> {
 
     /// A call of a maths function or `core` method, by the row's [`RustForm`].
     fn call(&self, form: RustForm, args: TokenStream) -> TokenStream {
+        let ty = self.math.ty();
         match form {
             RustForm::Core(f) => {
                 let f = format_ident!("{}", f);
-                quote!(f64::#f(#args))
+                quote!(#ty::#f(#args))
             }
-            RustForm::Math { std, libm } => match self.math {
+            RustForm::Math { std, libm } => match self.math.math {
                 Math::Std => {
                     let f = format_ident!("{}", std);
-                    quote!(f64::#f(#args))
+                    quote!(#ty::#f(#args))
                 }
                 Math::Libm => {
-                    let f = format_ident!("{}", libm);
+                    let f = self.math.libm(libm);
                     quote!(libm::#f(#args))
                 }
             },
@@ -133,10 +165,11 @@ impl<'a> Fun<'a> {
             }
             Node::Powi(a, n) => {
                 let a = o(a);
-                match self.math {
+                let ty = self.math.ty();
+                match self.math.math {
                     Math::Std => {
                         let n = Literal::i32_unsuffixed(n);
-                        quote!(f64::powi(#a, #n))
+                        quote!(#ty::powi(#a, #n))
                     }
                     Math::Libm => match n {
                         0 => quote!(1.0),
@@ -145,8 +178,9 @@ impl<'a> Fun<'a> {
                         -1 => quote!(1.0 / #a),
                         -2 => quote!(1.0 / (#a * #a)),
                         _ => {
-                            let n = lit(f64::from(n));
-                            quote!(libm::pow(#a, #n))
+                            let n = lit(f64::from(n), self.math);
+                            let pow = self.math.libm("pow");
+                            quote!(libm::#pow(#a, #n))
                         }
                     },
                 }
@@ -239,7 +273,7 @@ struct Store {
 }
 
 /// The body of a function that evaluates `stores` (plus a prologue, e.g. zero-fill).
-fn body(m: &Model, g: &Graph, math: Math, prologue: TokenStream, stores: &[Store]) -> TokenStream {
+fn body(m: &Model, g: &Graph, math: Style, prologue: TokenStream, stores: &[Store]) -> TokenStream {
     let roots: Vec<Id> = stores.iter().map(|s| s.value).collect();
     let mut f = Fun::new(m, g, math);
     let (stmts, _) = f.block(&roots, &HashSet::new(), None);
@@ -385,7 +419,11 @@ fn str_array(items: impl Iterator<Item = String>) -> TokenStream {
 
 /// The items of the generated API for `m`, as tokens.
 pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
-    let math = opts.math;
+    let math = Style {
+        math: opts.math,
+        float: opts.float,
+    };
+    let fty = math.ty();
     let (ns, ni, np, no) = (
         m.states.len(),
         m.inputs.len(),
@@ -400,8 +438,8 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let param_units = str_array(m.params.iter().map(|v| v.unit.clone()));
     let output_names = str_array(m.outputs.iter().map(|v| v.name.clone()));
     let output_units = str_array(m.outputs.iter().map(|v| v.unit.clone()));
-    let x0 = m.states.iter().map(|v| lit(v.value));
-    let p0: Vec<TokenStream> = m.params.iter().map(|v| lit(v.value)).collect();
+    let x0 = m.states.iter().map(|v| lit(v.value, math));
+    let p0: Vec<TokenStream> = m.params.iter().map(|v| lit(v.value, math)).collect();
     let fields: Vec<Ident> = m
         .params
         .iter()
@@ -503,7 +541,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let checks = m.params.iter().enumerate().filter_map(|(k, v)| {
         let b = v.bound?;
         let f = Ident::new(&v.name, Span::call_site());
-        let (lo, hi) = (lit(b.lo), lit(b.hi));
+        let (lo, hi) = (lit(b.lo, math), lit(b.hi, math));
         let above = if b.lo_closed {
             quote!(self.#f >= #lo)
         } else {
@@ -559,11 +597,11 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         &matrix_stores("d", &m.output_input_jac, &roots),
     );
 
-    let args = quote!(t: f64, x: &[f64; N_STATES], u: &[f64; N_INPUTS], p: &Params);
+    let args = quote!(t: #fty, x: &[#fty; N_STATES], u: &[#fty; N_INPUTS], p: &Params);
     let f_rhs = opts.emits(Function::Rhs).then(|| {
         quote! {
         /// Right-hand side: `dx[i]` = time derivative of state `i`.
-        pub fn rhs(#args, dx: &mut [f64; N_STATES]) {
+        pub fn rhs(#args, dx: &mut [#fty; N_STATES]) {
             #rhs_body
         }
             }
@@ -571,7 +609,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let f_jacobian = opts.emits(Function::Jacobian).then(|| {
         quote! {
         /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
-        pub fn jacobian(#args, jac: &mut [[f64; N_STATES]; N_STATES]) {
+        pub fn jacobian(#args, jac: &mut [[#fty; N_STATES]; N_STATES]) {
             #jac_body
         }
             }
@@ -579,7 +617,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let f_jacobian_sparse = opts.emits(Function::JacobianSparse).then(|| {
         quote! {
         /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
-        pub fn jacobian_sparse(#args, vals: &mut [f64; JAC_NNZ]) {
+        pub fn jacobian_sparse(#args, vals: &mut [#fty; JAC_NNZ]) {
             #jac_sparse_body
         }
             }
@@ -587,7 +625,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let f_input_jacobian = opts.emits(Function::InputJacobian).then(|| {
         quote! {
         /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
-        pub fn input_jacobian(#args, b: &mut [[f64; N_INPUTS]; N_STATES]) {
+        pub fn input_jacobian(#args, b: &mut [[#fty; N_INPUTS]; N_STATES]) {
             #ib_body
         }
             }
@@ -595,7 +633,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let f_outputs = opts.emits(Function::Outputs).then(|| {
         quote! {
         /// Outputs: `y[i]` = output `i`.
-        pub fn outputs(#args, y: &mut [f64; N_OUTPUTS]) {
+        pub fn outputs(#args, y: &mut [#fty; N_OUTPUTS]) {
             #out_body
         }
             }
@@ -603,7 +641,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let f_rhs_and_jacobian = opts.emits(Function::RhsAndJacobian).then(|| {
         quote! {
     /// `rhs` and `jacobian` in one pass, sharing their common work.
-    pub fn rhs_and_jacobian(#args, dx: &mut [f64; N_STATES], jac: &mut [[f64; N_STATES]; N_STATES]) {
+    pub fn rhs_and_jacobian(#args, dx: &mut [#fty; N_STATES], jac: &mut [[#fty; N_STATES]; N_STATES]) {
         #both_body
     }
         }
@@ -611,7 +649,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let f_rhs_and_jacobian_sparse = opts.emits(Function::RhsAndJacobianSparse).then(|| {
         quote! {
         /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
-        pub fn rhs_and_jacobian_sparse(#args, dx: &mut [f64; N_STATES], vals: &mut [f64; JAC_NNZ]) {
+        pub fn rhs_and_jacobian_sparse(#args, dx: &mut [#fty; N_STATES], vals: &mut [#fty; JAC_NNZ]) {
             #both_sparse_body
         }
             }
@@ -619,7 +657,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let f_output_jacobian = opts.emits(Function::OutputJacobian).then(|| {
         quote! {
         /// Output Jacobian: `c[i][j]` = ∂y_i/∂x_j (the `C` of a linearisation).
-        pub fn output_jacobian(#args, c: &mut [[f64; N_STATES]; N_OUTPUTS]) {
+        pub fn output_jacobian(#args, c: &mut [[#fty; N_STATES]; N_OUTPUTS]) {
             #c_body
         }
             }
@@ -627,7 +665,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let f_output_input_jacobian = opts.emits(Function::OutputInputJacobian).then(|| {
         quote! {
         /// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
-        pub fn output_input_jacobian(#args, d: &mut [[f64; N_INPUTS]; N_OUTPUTS]) {
+        pub fn output_input_jacobian(#args, d: &mut [[#fty; N_INPUTS]; N_OUTPUTS]) {
             #d_body
         }
             }
@@ -658,9 +696,9 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         /// Output units.
         pub const OUTPUT_UNITS: [&str; N_OUTPUTS] = #output_units;
         /// Initial state from the spec.
-        pub const X0: [f64; N_STATES] = [#(#x0),*];
+        pub const X0: [#fty; N_STATES] = [#(#x0),*];
         /// Default parameter values from the spec, in the order of `PARAM_NAMES`.
-        pub const PARAM_DEFAULTS: [f64; N_PARAMS] = [#(#p0),*];
+        pub const PARAM_DEFAULTS: [#fty; N_PARAMS] = [#(#p0),*];
         /// Number of structural non-zeros of the state Jacobian.
         pub const JAC_NNZ: usize = #nnz;
         /// `(row, column)` of each structural non-zero, row-major; the order of `vals`.
@@ -669,7 +707,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         /// Runtime parameters.
         #[derive(Clone, Copy, Debug, PartialEq)]
         pub struct Params {
-            #(#[doc = #field_docs] pub #fields: f64,)*
+            #(#[doc = #field_docs] pub #fields: #fty,)*
         }
 
         impl Params {
@@ -677,12 +715,12 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
             pub const DEFAULT: Params = Params { #(#fields: #p0,)* };
 
             /// The values in the order of `PARAM_NAMES`.
-            pub const fn to_array(&self) -> [f64; N_PARAMS] {
+            pub const fn to_array(&self) -> [#fty; N_PARAMS] {
                 [#(self.#fields),*]
             }
 
             /// Parameters from values in the order of `PARAM_NAMES`.
-            pub const fn from_array(a: &[f64; N_PARAMS]) -> Self {
+            pub const fn from_array(a: &[#fty; N_PARAMS]) -> Self {
                 let _ = a;
                 Params { #(#fields: a[#idxs],)* }
             }
@@ -702,11 +740,11 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
             /// Its name.
             pub name: &'static str,
             /// The value given.
-            pub value: f64,
+            pub value: #fty,
             /// The lower bound.
-            pub lo: f64,
+            pub lo: #fty,
             /// The upper bound.
-            pub hi: f64,
+            pub hi: #fty,
             /// Whether the lower bound itself is allowed.
             pub lo_closed: bool,
             /// Whether the upper bound itself is allowed.
