@@ -107,6 +107,75 @@ fn rk4(c: &mut Criterion) {
     });
 }
 
+/// The 14-DOF Magic Formula car in f64 and f32, and its dense fused function (a scatter of
+/// the sparse one) beside the sparse one, over 256 rolling states.
+fn vehicle_precision(c: &mut Criterion) {
+    use symdyn::models::f32::vehicle14_magic_formula as s;
+    use symdyn::models::vehicle14_magic_formula as m;
+    let xs: Vec<[f64; m::N_STATES]> = (0..256)
+        .map(|k| {
+            let mut x = m::X0;
+            let v = 15.0 + 0.05 * f64::from(k);
+            x[m::state::v_x] = v;
+            x[m::state::v_y] = 0.002 * f64::from(k % 7);
+            x[m::state::r] = 0.001 * f64::from(k % 11);
+            for w in [
+                m::state::omega_fl,
+                m::state::omega_fr,
+                m::state::omega_rl,
+                m::state::omega_rr,
+            ] {
+                x[w] = v / 0.285;
+            }
+            x
+        })
+        .collect();
+    let xs32: Vec<[f32; m::N_STATES]> = xs.iter().map(|x| x.map(|v| v as f32)).collect();
+    let mut u = [0.0; m::N_INPUTS];
+    u[m::input::delta_sw] = 0.5;
+    let u32 = u.map(|v| v as f32);
+    let (p, p32) = (m::Params::default(), s::Params::default());
+    let mut g = c.benchmark_group("typed/vehicle14_magic_formula");
+    g.throughput(criterion::Throughput::Elements(xs.len() as u64));
+    g.bench_function("rhs_f64", |b| {
+        let mut dx = [0.0; m::N_STATES];
+        b.iter(|| {
+            for x in &xs {
+                m::rhs(0.0, black_box(x), &u, &p, &mut dx);
+                black_box(&dx);
+            }
+        })
+    });
+    g.bench_function("rhs_f32", |b| {
+        let mut dx = [0.0f32; m::N_STATES];
+        b.iter(|| {
+            for x in &xs32 {
+                s::rhs(0.0, black_box(x), &u32, &p32, &mut dx);
+                black_box(&dx);
+            }
+        })
+    });
+    g.bench_function("rhs_and_jacobian", |b| {
+        let (mut dx, mut jac) = ([0.0; m::N_STATES], [[0.0; m::N_STATES]; m::N_STATES]);
+        b.iter(|| {
+            for x in &xs {
+                m::rhs_and_jacobian(0.0, black_box(x), &u, &p, &mut dx, &mut jac);
+                black_box(&jac);
+            }
+        })
+    });
+    g.bench_function("rhs_and_jacobian_sparse", |b| {
+        let (mut dx, mut vals) = ([0.0; m::N_STATES], [0.0; m::JAC_NNZ]);
+        b.iter(|| {
+            for x in &xs {
+                m::rhs_and_jacobian_sparse(0.0, black_box(x), &u, &p, &mut dx, &mut vals);
+                black_box(&vals);
+            }
+        })
+    });
+    g.finish();
+}
+
 // The font first: criterion's report plots use the same plotters (with ab_glyph).
 criterion_group! {
     name = benches;
@@ -114,6 +183,6 @@ criterion_group! {
         symdyn::plot::register_fonts();
         Criterion::default()
     };
-    targets = generated, typed_fns, rk4
+    targets = generated, typed_fns, rk4, vehicle_precision
 }
 criterion_main!(benches);

@@ -14,7 +14,13 @@ use symdyn::codegen::{emit, EmitOptions, Float, Function, Math};
 const ARC_ONLY: &[Function] = &[Function::Outputs];
 
 /// (spec, committed file, maths, `--only`, float type)
-type Committed = (&'static str, &'static str, Math, Option<&'static [Function]>, Float);
+type Committed = (
+    &'static str,
+    &'static str,
+    Math,
+    Option<&'static [Function]>,
+    Float,
+);
 
 const FILES: &[Committed] = &[
     (
