@@ -9,7 +9,7 @@ use proc_macro2::Span;
 use syn::spanned::Spanned;
 
 use crate::ast::{Bound, Decl, DeclKind, FnItem, Item, ModelItem};
-use crate::diag::{did_you_mean, Diagnostic, FileId};
+use crate::diag::{Diagnostic, FileId};
 use crate::ir::{Graph, Node};
 use crate::load::ParsedFile;
 use crate::lower::{Lowerer, Var};
@@ -201,15 +201,14 @@ impl<'a> Lowerer<'a> {
                 None => {
                     let cands = states.iter().map(|v| v.name.clone()).collect::<Vec<_>>();
                     let loc = self.loc(file, name.span());
-                    let mut dg = Diagnostic::new(
-                        loc,
-                        format!("`der` of unknown state `{s}`"),
-                        "not declared",
+                    self.errors.push(
+                        Diagnostic::new(
+                            loc,
+                            format!("`der` of unknown state `{s}`"),
+                            "not declared",
+                        )
+                        .suggest(&s, cands.iter().map(String::as_str)),
                     );
-                    if let Some(c) = did_you_mean(&s, cands.iter().map(String::as_str)) {
-                        dg = dg.with_help(format!("did you mean `{c}`?"));
-                    }
-                    self.errors.push(dg);
                 }
             }
         }

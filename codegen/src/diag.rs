@@ -163,6 +163,14 @@ impl Diagnostic {
         self
     }
 
+    /// Adds "did you mean `c`?" when one of `cands` is a likely typo of `name`.
+    pub fn suggest<'c>(self, name: &str, cands: impl Iterator<Item = &'c str>) -> Self {
+        match did_you_mean(name, cands) {
+            Some(c) => self.with_help(format!("did you mean `{c}`?")),
+            None => self,
+        }
+    }
+
     /// Adds a secondary label.
     pub fn with_label(mut self, loc: Loc, text: impl Into<String>) -> Self {
         self.secondary.push(Label {

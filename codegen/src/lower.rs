@@ -16,7 +16,7 @@ use syn::{BinOp, Expr, Ident, Lit, Pat, Stmt, UnOp};
 use crate::ast::{DeclKind, FnItem, ModelItem};
 use crate::builtins::{self, Call};
 use crate::check::Declared;
-use crate::diag::{did_you_mean, Diagnostic, FileId, Loc, SourceMap};
+use crate::diag::{Diagnostic, FileId, Loc, SourceMap};
 use crate::ir::{Graph, Id, Op1, Op2};
 use crate::scope::{Frame, Global, ModelScope, Slot, Value};
 use crate::units::{parse_unit, Agree, Ty};
@@ -895,15 +895,14 @@ impl<'a> Lowerer<'a> {
                     )
                     .collect();
                 let loc = self.loc(file, name.span());
-                let mut d = Diagnostic::new(
-                    loc,
-                    format!("unknown function `{s}`"),
-                    "not a builtin or fn",
+                self.errors.push(
+                    Diagnostic::new(
+                        loc,
+                        format!("unknown function `{s}`"),
+                        "not a builtin or fn",
+                    )
+                    .suggest(&s, cands.iter().map(String::as_str)),
                 );
-                if let Some(c) = did_you_mean(&s, cands.iter().map(String::as_str)) {
-                    d = d.with_help(format!("did you mean `{c}`?"));
-                }
-                self.errors.push(d);
                 Value::Error
             }
         }

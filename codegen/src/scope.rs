@@ -12,7 +12,7 @@ use syn::Ident;
 
 use crate::ast::{Decl, FnItem, Item};
 use crate::builtins;
-use crate::diag::{did_you_mean, Diagnostic, FileId, Loc, SourceMap};
+use crate::diag::{Diagnostic, FileId, Loc, SourceMap};
 use crate::ir::{Graph, Id, Node};
 use crate::load::ParsedFile;
 use crate::lower::Lowerer;
@@ -313,15 +313,14 @@ impl<'a> Lowerer<'a> {
         let s = ident.to_string();
         let cands = self.names_in_scope(frame);
         let loc = self.loc(frame.file, ident.span());
-        let mut d = Diagnostic::new(
-            loc,
-            format!("unknown name `{s}`"),
-            "not found in this scope",
+        self.errors.push(
+            Diagnostic::new(
+                loc,
+                format!("unknown name `{s}`"),
+                "not found in this scope",
+            )
+            .suggest(&s, cands.iter().map(String::as_str)),
         );
-        if let Some(c) = did_you_mean(&s, cands.iter().map(String::as_str)) {
-            d = d.with_help(format!("did you mean `{c}`?"));
-        }
-        self.errors.push(d);
         Value::Error
     }
 
