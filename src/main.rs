@@ -51,6 +51,9 @@ enum Cmd {
         /// The float type: f64 or f32 (`t`, arrays, `Params`, literals and maths).
         #[arg(long, default_value = "f64", value_parser = parse_float)]
         float: codegen::Float,
+        /// The target language: rust, or c (one C99 header, only `<math.h>`).
+        #[arg(long, default_value = "rust", value_parser = parse_lang)]
+        lang: codegen::emit::Lang,
     },
     /// Check a spec and print its diagnostics; exit status 1 on error.
     Check {
@@ -354,7 +357,19 @@ fn main() -> ExitCode {
             no_egg,
             only,
             float,
-        }) => gen(&file, out, no_std, stats, no_egg, only, float),
+            lang,
+        }) => gen(
+            &file,
+            out,
+            stats,
+            no_egg,
+            lang,
+            EmitOptions {
+                math: if no_std { Math::Libm } else { Math::Std },
+                only,
+                float,
+            },
+        ),
     }
 }
 
@@ -379,6 +394,15 @@ fn function_lines(code: &str) -> Vec<(String, usize)> {
         }
     }
     out
+}
+
+/// The clap adapter of [`codegen::emit::Lang`].
+fn parse_lang(s: &str) -> Result<codegen::emit::Lang, String> {
+    match s {
+        "rust" => Ok(codegen::emit::Lang::Rust),
+        "c" => Ok(codegen::emit::Lang::C),
+        _ => Err(format!("unknown language `{s}`; valid: rust, c")),
+    }
 }
 
 /// The clap adapter of [`codegen::Float`].
@@ -513,11 +537,10 @@ fn check(file: &std::path::Path) -> ExitCode {
 fn gen(
     file: &std::path::Path,
     out: Option<PathBuf>,
-    no_std: bool,
     stats: bool,
     no_egg: bool,
-    only: Option<Vec<codegen::Function>>,
-    float: codegen::Float,
+    lang: codegen::emit::Lang,
+    opts: EmitOptions,
 ) -> ExitCode {
     let start = Instant::now();
     let compiled = match codegen::compile_file(
@@ -544,12 +567,7 @@ fn gen(
         );
         return ExitCode::FAILURE;
     };
-    let opts = EmitOptions {
-        math: if no_std { Math::Libm } else { Math::Std },
-        only,
-        float,
-    };
-    let code = codegen::emit::standalone(&model, &opts);
+    let code = codegen::emit::standalone_in(lang, &model, &opts);
     let elapsed = start.elapsed();
     match &out {
         Some(path) => {

@@ -312,3 +312,64 @@ fn run_prints_the_final_state_and_rejects_unknown_names() {
         "{out}"
     );
 }
+
+#[test]
+fn the_readme_c_example_compiles_strictly_and_matches_rust() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = symdyn()
+        .args(["codegen", "--lang", "c", "-o"])
+        .arg(dir.path().join("quarter_car.h"))
+        .arg(root().join("model-spec/quarter_car.model"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let header = std::fs::read_to_string(dir.path().join("quarter_car.h")).unwrap();
+    let includes: Vec<&str> = header
+        .lines()
+        .filter(|l| l.starts_with("#include"))
+        .collect();
+    assert_eq!(includes, ["#include <math.h>"]);
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let example = readme
+        .split("```c\n")
+        .nth(1)
+        .and_then(|s| s.split("```").next())
+        .expect("a C example in the README");
+    std::fs::write(dir.path().join("main.c"), example).unwrap();
+    let exe = dir.path().join("main");
+    let cc = Command::new("gcc")
+        .args([
+            "-std=c99",
+            "-O2",
+            "-Wall",
+            "-Wextra",
+            "-Wpedantic",
+            "-Werror",
+            "-o",
+        ])
+        .arg(&exe)
+        .arg(dir.path().join("main.c"))
+        .arg("-lm")
+        .output()
+        .unwrap();
+    assert!(
+        cc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+    let run = Command::new(&exe).output().unwrap();
+    assert!(run.status.success());
+    let c: f64 = String::from_utf8_lossy(&run.stdout).trim().parse().unwrap();
+    use symdyn::models::quarter_car as qc;
+    let mut dx = [0.0; qc::N_STATES];
+    qc::rhs(
+        0.0,
+        &[0.0; qc::N_STATES],
+        &[0.01],
+        &qc::Params::default(),
+        &mut dx,
+    );
+    let r = dx[qc::state::dz_u];
+    assert!((c - r).abs() <= 1e-13 * r.abs(), "C {c} vs Rust {r}");
+    assert!(r > 0.0, "a road step pushes the wheel up: {r}");
+}

@@ -12,7 +12,12 @@
 //! derivatives), literal indices into fixed-size arrays, no allocation, no panic, and the
 //! same bytes for the same spec.
 
+pub mod c;
 pub mod rust;
+
+use std::collections::HashSet;
+
+use crate::ir::{Graph, Id, Node};
 
 use crate::{Function, Model};
 
@@ -75,13 +80,37 @@ pub enum Lang {
     /// Rust (`core` only; `libm` with [`Math::Libm`]).
     #[default]
     Rust,
+    /// One C99 header of `static inline` functions (only `<math.h>`).
+    C,
 }
 
 /// The standalone file of `m` in `lang`: the generated API at the top level.
 pub fn standalone_in(lang: Lang, m: &Model, opts: &EmitOptions) -> String {
     match lang {
         Lang::Rust => rust::standalone(m, opts),
+        Lang::C => c::header(m, opts),
     }
+}
+
+/// The nodes computed unconditionally for `roots`, given those already `avail`:
+/// reachable without entering a select's branch, in id (topological) order. Every target
+/// schedules its blocks with it, so the untaken branch of an `if` is never evaluated.
+pub(crate) fn unconditional(g: &Graph, roots: &[Id], avail: &HashSet<Id>) -> Vec<Id> {
+    let mut seen = HashSet::new();
+    let mut stack: Vec<Id> = roots.to_vec();
+    while let Some(id) = stack.pop() {
+        let n = g.node(id);
+        if n.is_leaf() || avail.contains(&id) || !seen.insert(id) {
+            continue;
+        }
+        match n {
+            Node::Select(c, _, _) => stack.push(c),
+            _ => stack.extend(n.children()),
+        }
+    }
+    let mut v: Vec<Id> = seen.into_iter().collect();
+    v.sort();
+    v
 }
 
 /// The standalone Rust file: the items at the top level, no wrapping module, no `use`

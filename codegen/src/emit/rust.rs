@@ -12,7 +12,7 @@ use std::collections::{HashMap, HashSet};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
-use super::{EmitOptions, Float, Math};
+use super::{unconditional, EmitOptions, Float, Math};
 use crate::builtins::RustForm;
 use crate::ir::{Graph, Id, Node};
 use crate::lower::Var;
@@ -197,26 +197,6 @@ impl<'a> Fun<'a> {
         n
     }
 
-    /// The nodes computed unconditionally for `roots`, given those already `avail`:
-    /// reachable without entering a select's branch, in id (topological) order.
-    fn unconditional(&self, roots: &[Id], avail: &HashSet<Id>) -> Vec<Id> {
-        let mut seen = HashSet::new();
-        let mut stack: Vec<Id> = roots.to_vec();
-        while let Some(id) = stack.pop() {
-            let n = self.g.node(id);
-            if n.is_leaf() || avail.contains(&id) || !seen.insert(id) {
-                continue;
-            }
-            match n {
-                Node::Select(c, _, _) => stack.push(c),
-                _ => stack.extend(n.children()),
-            }
-        }
-        let mut v: Vec<Id> = seen.into_iter().collect();
-        v.sort();
-        v
-    }
-
     /// Statements computing `roots`; `tail` is left unbound and returned as an
     /// expression (the value of a branch block).
     fn block(
@@ -225,7 +205,7 @@ impl<'a> Fun<'a> {
         avail: &HashSet<Id>,
         tail: Option<Id>,
     ) -> (Vec<TokenStream>, Option<TokenStream>) {
-        let nodes = self.unconditional(roots, avail);
+        let nodes = unconditional(self.g, roots, avail);
         let mut inner: HashSet<Id> = avail.clone();
         inner.extend(nodes.iter().copied());
         let mut stmts = Vec::new();

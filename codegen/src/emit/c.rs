@@ -1,0 +1,474 @@
+//! The C99 target: one header of `static inline` functions that includes nothing but
+//! `<math.h>`, every name prefixed with the model's (`quarter_car_rhs`), sizes as upper-case
+//! macros (`QUARTER_CAR_N_STATES`). Matrices are row-major arrays. Same guarantees as the
+//! Rust target: straight-line code, a select as `if`/`else` whose blocks compute only
+//! what their branch needs, no allocation.
+
+use std::collections::{HashMap, HashSet};
+use std::fmt::Write;
+
+use super::{unconditional, EmitOptions, Float};
+use crate::ir::{Graph, Id, Node};
+use crate::lower::Var;
+use crate::{Artifact, Function, Model};
+
+/// How the numbers look: `double` or `float` (with the `f` maths functions).
+#[derive(Clone, Copy)]
+struct Style {
+    float: Float,
+}
+
+impl Style {
+    fn ty(self) -> &'static str {
+        match self.float {
+            Float::F64 => "double",
+            Float::F32 => "float",
+        }
+    }
+
+    /// A `<math.h>` function of this type (`sin`, or `sinf`).
+    fn f(self, name: &str) -> String {
+        match self.float {
+            Float::F64 => name.to_string(),
+            Float::F32 => format!("{name}f"),
+        }
+    }
+
+    /// A literal: the shortest round-trip form in the type; non-finite as macros.
+    fn lit(self, v: f64) -> String {
+        let v = match self.float {
+            Float::F64 => v,
+            Float::F32 => f64::from(v as f32),
+        };
+        if v.is_nan() {
+            return "NAN".into();
+        }
+        if v.is_infinite() {
+            return if v > 0.0 { "INFINITY" } else { "(-INFINITY)" }.into();
+        }
+        let mut s = match self.float {
+            Float::F64 => format!("{:?}", v.abs()),
+            Float::F32 => format!("{:?}", (v as f32).abs()),
+        };
+        if !s.contains(['.', 'e']) {
+            s.push_str(".0");
+        }
+        if self.float == Float::F32 {
+            s.push('f');
+        }
+        if v.is_sign_negative() {
+            format!("(-{s})")
+        } else {
+            s
+        }
+    }
+}
+
+struct Fun<'a> {
+    g: &'a Graph,
+    m: &'a Model,
+    style: Style,
+    names: HashMap<Id, String>,
+    next: usize,
+}
+
+impl Fun<'_> {
+    fn operand(&self, id: Id) -> String {
+        match self.g.node(id) {
+            Node::Const(b) => self.style.lit(f64::from_bits(b)),
+            Node::Bool(b) => if b { "1" } else { "0" }.into(),
+            Node::Time => "t".into(),
+            Node::State(i) => format!("x[{i}]"),
+            Node::Input(i) => format!("u[{i}]"),
+            Node::Param(i) => format!("p->{}", self.m.params[i as usize].name),
+            Node::Arg(_) => "NAN".into(),
+            _ => self.names[&id].clone(),
+        }
+    }
+
+    fn expr(&self, id: Id) -> String {
+        let o = |x: Id| self.operand(x);
+        let s = self.style;
+        match self.g.node(id) {
+            Node::Un(op, a) => {
+                let a = o(a);
+                match (op.row().name, op.row().c) {
+                    ("neg", _) => format!("-{a}"),
+                    ("not", _) => format!("!{a}"),
+                    // Rust's signum: NaN stays NaN, else ±1 by the sign bit.
+                    ("signum", _) => format!(
+                        "(isnan({a}) ? {a} : {}({}, {a}))",
+                        s.f("copysign"),
+                        s.lit(1.0)
+                    ),
+                    (_, Some(f)) => format!("{}({a})", s.f(f)),
+                    (name, None) => unreachable!("`{name}` has no C spelling"),
+                }
+            }
+            Node::Bin(op, a, b) => {
+                let (a, b) = (o(a), o(b));
+                let c = op.row().c;
+                if c.chars().all(|ch| ch.is_ascii_alphanumeric()) {
+                    format!("{}({a}, {b})", s.f(c))
+                } else {
+                    format!("{a} {c} {b}")
+                }
+            }
+            Node::Powi(a, n) => {
+                let a = o(a);
+                match n {
+                    0 => s.lit(1.0),
+                    1 => a,
+                    2 => format!("{a} * {a}"),
+                    3 => format!("{a} * {a} * {a}"),
+                    -1 => format!("{} / {a}", s.lit(1.0)),
+                    -2 => format!("{} / ({a} * {a})", s.lit(1.0)),
+                    _ => format!("{}({a}, {})", s.f("pow"), s.lit(f64::from(n))),
+                }
+            }
+            Node::Select(..) => unreachable!("selects are emitted as blocks"),
+            _ => self.operand(id),
+        }
+    }
+
+    fn fresh(&mut self, id: Id) -> String {
+        let n = format!("w{}", self.next);
+        self.next += 1;
+        self.names.insert(id, n.clone());
+        n
+    }
+
+    /// Statements computing `roots` at indentation `ind`; `tail`, when given, is left
+    /// unbound and returned as an expression.
+    fn block(
+        &mut self,
+        roots: &[Id],
+        avail: &HashSet<Id>,
+        tail: Option<Id>,
+        ind: usize,
+        out: &mut String,
+    ) -> Option<String> {
+        let nodes = unconditional(self.g, roots, avail);
+        let mut inner: HashSet<Id> = avail.clone();
+        inner.extend(nodes.iter().copied());
+        let pad = " ".repeat(ind);
+        let mut tail_expr = None;
+        for id in nodes {
+            let ty = if self.g.is_bool(id) {
+                "int"
+            } else {
+                self.style.ty()
+            };
+            if let Node::Select(c, a, b) = self.g.node(id) {
+                let cond = self.operand(c);
+                let n = self.fresh(id);
+                let _ = writeln!(out, "{pad}{ty} {n};");
+                let _ = writeln!(out, "{pad}if ({cond}) {{");
+                let ta = self.block(&[a], &inner, Some(a), ind + 4, out);
+                let _ = writeln!(out, "{pad}    {n} = {};", ta.unwrap_or_default());
+                let _ = writeln!(out, "{pad}}} else {{");
+                let tb = self.block(&[b], &inner, Some(b), ind + 4, out);
+                let _ = writeln!(out, "{pad}    {n} = {};", tb.unwrap_or_default());
+                let _ = writeln!(out, "{pad}}}");
+                continue;
+            }
+            let value = self.expr(id);
+            if Some(id) == tail {
+                tail_expr = Some(value);
+            } else {
+                let n = self.fresh(id);
+                let _ = writeln!(out, "{pad}const {ty} {n} = {value};");
+            }
+        }
+        tail_expr.or_else(|| tail.map(|t| self.operand(t)))
+    }
+}
+
+/// The body of a function writing `stores` (`(lvalue, node)`), after `prologue`.
+fn body(m: &Model, g: &Graph, style: Style, prologue: &str, stores: &[(String, Id)]) -> String {
+    let roots: Vec<Id> = stores.iter().map(|s| s.1).collect();
+    let mut f = Fun {
+        g,
+        m,
+        style,
+        names: HashMap::new(),
+        next: 0,
+    };
+    let mut out = String::new();
+    let mut used = [false; 4];
+    for id in g.reachable(&roots) {
+        match g.node(id) {
+            Node::Time => used[0] = true,
+            Node::State(_) => used[1] = true,
+            Node::Input(_) => used[2] = true,
+            Node::Param(_) => used[3] = true,
+            _ => {}
+        }
+    }
+    for (name, u) in ["t", "x", "u", "p"].iter().zip(used) {
+        if !u {
+            let _ = writeln!(out, "    (void){name};");
+        }
+    }
+    out.push_str(prologue);
+    f.block(&roots, &HashSet::new(), None, 4, &mut out);
+    for (target, v) in stores {
+        let _ = writeln!(out, "    {target} = {};", f.operand(*v));
+    }
+    out
+}
+
+fn vector_stores(name: &str, roots: &[Id]) -> Vec<(String, Id)> {
+    roots
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| (format!("{name}[{i}]"), v))
+        .collect()
+}
+
+fn matrix_stores(
+    name: &str,
+    cols: usize,
+    entries: &[(usize, usize, Id)],
+    roots: &[Id],
+) -> Vec<(String, Id)> {
+    entries
+        .iter()
+        .zip(roots)
+        .map(|(&(i, j, _), &v)| (format!("{name}[{}]", i * cols + j), v))
+        .collect()
+}
+
+/// Zero stores for every entry of a `rows x cols` matrix outside `entries`.
+fn zeros(
+    name: &str,
+    rows: usize,
+    cols: usize,
+    entries: &[(usize, usize, Id)],
+    style: Style,
+) -> String {
+    let nz: HashSet<(usize, usize)> = entries.iter().map(|&(i, j, _)| (i, j)).collect();
+    let mut s = String::new();
+    for i in 0..rows {
+        for j in 0..cols {
+            if !nz.contains(&(i, j)) {
+                let _ = writeln!(s, "    {name}[{}] = {};", i * cols + j, style.lit(0.0));
+            }
+        }
+    }
+    s
+}
+
+fn list(vars: &[Var]) -> String {
+    vars.iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let unit = if v.unit.is_empty() {
+                String::new()
+            } else {
+                format!(" [{}]", v.unit)
+            };
+            format!(" *   {i}. {}{unit}\n", v.name)
+        })
+        .collect()
+}
+
+/// The header of `m`.
+pub fn header(m: &Model, opts: &EmitOptions) -> String {
+    let style = Style { float: opts.float };
+    let ty = style.ty();
+    let name = &m.name;
+    let up = name.to_uppercase();
+    let (ns, ni, np, no) = (
+        m.states.len(),
+        m.inputs.len(),
+        m.params.len(),
+        m.outputs.len(),
+    );
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "/* {name}: generated by symdyn from `{}`: do not edit; edit the spec and rebuild.\n *\n * States (x):\n{} * Inputs (u):\n{} * Parameters ({name}_params):\n{} * Outputs (y):\n{} */\n",
+        m.spec_name,
+        list(&m.states),
+        list(&m.inputs),
+        list(&m.params),
+        list(&m.outputs)
+    );
+    let _ = writeln!(h, "#ifndef {up}_H\n#define {up}_H\n\n#include <math.h>\n");
+    for (k, v) in [
+        ("N_STATES", ns),
+        ("N_INPUTS", ni),
+        ("N_PARAMS", np),
+        ("N_OUTPUTS", no),
+        ("JAC_NNZ", m.jac.len()),
+        ("INPUT_JAC_NNZ", m.input_jac.len()),
+        ("OUTPUT_JAC_NNZ", m.output_jac.len()),
+    ] {
+        let _ = writeln!(h, "#define {up}_{k} {v}");
+    }
+    for (i, v) in m.states.iter().enumerate() {
+        let _ = writeln!(h, "#define {up}_STATE_{} {i}", v.name.to_uppercase());
+    }
+    for (i, v) in m.inputs.iter().enumerate() {
+        let _ = writeln!(h, "#define {up}_INPUT_{} {i}", v.name.to_uppercase());
+    }
+    for (i, v) in m.outputs.iter().enumerate() {
+        let _ = writeln!(h, "#define {up}_OUTPUT_{} {i}", v.name.to_uppercase());
+    }
+    // The parameters.
+    let _ = writeln!(
+        h,
+        "\n/* Runtime parameters, the spec's names as fields. */\ntypedef struct {{"
+    );
+    if m.params.is_empty() {
+        let _ = writeln!(h, "    {ty} unused_;");
+    }
+    for v in &m.params {
+        let _ = writeln!(h, "    {ty} {};", v.name);
+    }
+    let _ = writeln!(h, "}} {name}_params;\n");
+    let _ = writeln!(
+        h,
+        "/* The spec's default values. */\nstatic inline void {name}_params_default({name}_params *p) {{"
+    );
+    if m.params.is_empty() {
+        let _ = writeln!(h, "    p->unused_ = {};", style.lit(0.0));
+    }
+    for v in &m.params {
+        let _ = writeln!(h, "    p->{} = {};", v.name, style.lit(v.value));
+    }
+    let _ = writeln!(h, "}}\n");
+    let _ = writeln!(
+        h,
+        "/* -1 when every parameter lies inside the spec's bounds, else the index of the first\n * one outside (NaN is outside every bound). */\nstatic inline int {name}_params_validate(const {name}_params *p) {{\n    (void)p;"
+    );
+    for (k, v) in m.params.iter().enumerate() {
+        let Some(b) = v.bound else { continue };
+        let lo = if b.lo_closed { ">=" } else { ">" };
+        let hi = if b.hi_closed { "<=" } else { "<" };
+        let f = &v.name;
+        let _ = writeln!(
+            h,
+            "    if (!(p->{f} {lo} {} && p->{f} {hi} {})) return {k};",
+            style.lit(b.lo),
+            style.lit(b.hi)
+        );
+    }
+    let _ = writeln!(h, "    return -1;\n}}\n");
+    let args = format!("{ty} t, const {ty} *x, const {ty} *u, const {name}_params *p");
+    let mut func = |f: Function, doc: &str, out_args: &str, mut text: String| {
+        // An output with no entries (a model without inputs has an empty `b`).
+        for arg in out_args.split(", ") {
+            let n = arg.rsplit(['*', ' ']).next().unwrap_or_default();
+            if !text.contains(&format!("{n}[")) && !text.contains(&format!(" {n})")) {
+                text = format!("    (void){n};\n{text}");
+            }
+        }
+        if opts.emits(f) {
+            let _ = writeln!(
+                h,
+                "/* {doc} */\nstatic inline void {name}_{}({args}, {out_args}) {{\n{text}}}\n",
+                f.name()
+            );
+        }
+    };
+    let (g, roots) = m.artifact(Artifact::Rhs);
+    func(
+        Function::Rhs,
+        "dx[i] = time derivative of state i.",
+        &format!("{ty} *dx"),
+        body(m, g, style, "", &vector_stores("dx", &roots)),
+    );
+    let (g, roots) = m.artifact(Artifact::Jacobian);
+    func(
+        Function::JacobianSparse,
+        "vals[k] = d dx_i / d x_j at the k-th structural non-zero (row-major).",
+        &format!("{ty} *vals"),
+        body(m, g, style, "", &vector_stores("vals", &roots)),
+    );
+    let nnz_decl = m.jac.len().max(1);
+    let scatter = |target: &str| -> String {
+        let mut s = zeros(target, ns, ns, &m.jac, style);
+        for (k, &(i, j, _)) in m.jac.iter().enumerate() {
+            let _ = writeln!(s, "    {target}[{}] = vals[{k}];", i * ns + j);
+        }
+        s
+    };
+    func(
+        Function::Jacobian,
+        "jac[i*N_STATES + j] = d dx_i / d x_j (row-major; a scatter of the sparse values).",
+        &format!("{ty} *jac"),
+        format!(
+            "    {ty} vals[{nnz_decl}];\n    {name}_jacobian_sparse(t, x, u, p, vals);\n{}",
+            scatter("jac")
+        ),
+    );
+    let (g, roots) = m.artifact(Artifact::InputJacobian);
+    func(
+        Function::InputJacobian,
+        "b[i*N_INPUTS + j] = d dx_i / d u_j (row-major).",
+        &format!("{ty} *b"),
+        body(
+            m,
+            g,
+            style,
+            &zeros("b", ns, ni, &m.input_jac, style),
+            &matrix_stores("b", ni, &m.input_jac, &roots),
+        ),
+    );
+    let (g, roots) = m.artifact(Artifact::Outputs);
+    func(
+        Function::Outputs,
+        "y[i] = output i.",
+        &format!("{ty} *y"),
+        body(m, g, style, "", &vector_stores("y", &roots)),
+    );
+    let (g, roots) = m.artifact(Artifact::RhsAndJacobian);
+    let (r_dx, r_jac) = roots.split_at(m.rhs.len());
+    let mut both = vector_stores("dx", r_dx);
+    both.extend(vector_stores("vals", r_jac));
+    func(
+        Function::RhsAndJacobianSparse,
+        "rhs and jacobian_sparse in one pass, sharing their common work.",
+        &format!("{ty} *dx, {ty} *vals"),
+        body(m, g, style, "", &both),
+    );
+    func(
+        Function::RhsAndJacobian,
+        "rhs and jacobian (row-major) in one pass, sharing their common work.",
+        &format!("{ty} *dx, {ty} *jac"),
+        format!(
+            "    {ty} vals[{nnz_decl}];\n    {name}_rhs_and_jacobian_sparse(t, x, u, p, dx, vals);\n{}",
+            scatter("jac")
+        ),
+    );
+    let (g, roots) = m.artifact(Artifact::OutputJacobian);
+    func(
+        Function::OutputJacobian,
+        "c[i*N_STATES + j] = d y_i / d x_j (row-major).",
+        &format!("{ty} *c"),
+        body(
+            m,
+            g,
+            style,
+            &zeros("c", no, ns, &m.output_jac, style),
+            &matrix_stores("c", ns, &m.output_jac, &roots),
+        ),
+    );
+    let (g, roots) = m.artifact(Artifact::OutputInputJacobian);
+    func(
+        Function::OutputInputJacobian,
+        "d[i*N_INPUTS + j] = d y_i / d u_j (row-major).",
+        &format!("{ty} *d"),
+        body(
+            m,
+            g,
+            style,
+            &zeros("d", no, ni, &m.output_input_jac, style),
+            &matrix_stores("d", ni, &m.output_input_jac, &roots),
+        ),
+    );
+    let _ = writeln!(h, "#endif /* {up}_H */");
+    h
+}
