@@ -155,6 +155,30 @@ fn vehicle_precision(c: &mut Criterion) {
             }
         })
     });
+    // The C99 header of the same model, compiled by gcc -O3 (the c-check crate).
+    let c = c_check::C_MODELS
+        .iter()
+        .find(|c| c.name == "vehicle14_magic_formula")
+        .expect("every model has a C header");
+    let pa = p.to_array();
+    g.bench_function("rhs_c_f64", |b| {
+        let mut dx = [0.0; m::N_STATES];
+        b.iter(|| {
+            for x in &xs {
+                // SAFETY: the wrapper reads and writes this model's sizes.
+                unsafe {
+                    (c.rhs)(
+                        0.0,
+                        black_box(x).as_ptr(),
+                        u.as_ptr(),
+                        pa.as_ptr(),
+                        dx.as_mut_ptr(),
+                    )
+                };
+                black_box(&dx);
+            }
+        })
+    });
     g.bench_function("rhs_and_jacobian", |b| {
         let (mut dx, mut jac) = ([0.0; m::N_STATES], [[0.0; m::N_STATES]; m::N_STATES]);
         b.iter(|| {

@@ -151,7 +151,7 @@ fn main() {
             .flag("-Wextra")
             .flag("-Wpedantic")
             .warnings_into_errors(true)
-            .opt_level(2)
+            .opt_level(3)
             .compile(&format!("symdyn_c_{dir}"));
     }
 }
