@@ -50,24 +50,22 @@ fn every_c_function_of_every_model_equals_the_rust_one() {
         let (n, m, ny) = (info.n_states(), info.n_inputs(), info.n_outputs());
         for _ in 0..50 {
             let pt = common::point(&mut rng, info, 1.0);
-            let run_c =
-                |f: unsafe extern "C" fn(f64, *const f64, *const f64, *const f64, *mut f64),
-                 len: usize| {
-                    let mut o = vec![0.0; len.max(1)];
-                    // SAFETY: the wrappers read N_STATES, N_INPUTS and N_PARAMS values and
-                    // write `len` (the sizes of the model they were generated for).
-                    unsafe {
-                        f(
-                            pt.t,
-                            pt.x.as_ptr(),
-                            pt.u.as_ptr(),
-                            pt.p.as_ptr(),
-                            o.as_mut_ptr(),
-                        )
-                    };
-                    o.truncate(len);
-                    o
+            let run_c = |f: c_check::CFn, len: usize| {
+                let mut o = vec![0.0; len.max(1)];
+                // SAFETY: the wrappers read N_STATES, N_INPUTS and N_PARAMS values and
+                // write `len` (the sizes of the model they were generated for).
+                unsafe {
+                    f(
+                        pt.t,
+                        pt.x.as_ptr(),
+                        pt.u.as_ptr(),
+                        pt.p.as_ptr(),
+                        o.as_mut_ptr(),
+                    )
                 };
+                o.truncate(len);
+                o
+            };
             let run_r = |f: symdyn::models::SliceFn, len: usize| {
                 let mut o = vec![0.0; len];
                 f(pt.t, &pt.x, &pt.u, &pt.p, &mut o).unwrap();

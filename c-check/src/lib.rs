@@ -6,26 +6,28 @@
 
 #![allow(clippy::missing_safety_doc)]
 
+/// A wrapper `(t, x, u, p, out)`, parameters as an array in `PARAM_NAMES` order.
+pub type CFn = unsafe extern "C" fn(f64, *const f64, *const f64, *const f64, *mut f64);
+
 /// The wrappers of one model in `double`.
 #[derive(Clone, Copy)]
 pub struct CModel {
     /// The model's name.
     pub name: &'static str,
     /// `(t, x, u, p, dx)`
-    pub rhs: unsafe extern "C" fn(f64, *const f64, *const f64, *const f64, *mut f64),
+    pub rhs: CFn,
     /// `(t, x, u, p, jac)` row-major
-    pub jacobian: unsafe extern "C" fn(f64, *const f64, *const f64, *const f64, *mut f64),
+    pub jacobian: CFn,
     /// `(t, x, u, p, vals)`
-    pub jacobian_sparse: unsafe extern "C" fn(f64, *const f64, *const f64, *const f64, *mut f64),
+    pub jacobian_sparse: CFn,
     /// `(t, x, u, p, b)` row-major
-    pub input_jacobian: unsafe extern "C" fn(f64, *const f64, *const f64, *const f64, *mut f64),
+    pub input_jacobian: CFn,
     /// `(t, x, u, p, y)`
-    pub outputs: unsafe extern "C" fn(f64, *const f64, *const f64, *const f64, *mut f64),
+    pub outputs: CFn,
     /// `(t, x, u, p, c)` row-major
-    pub output_jacobian: unsafe extern "C" fn(f64, *const f64, *const f64, *const f64, *mut f64),
+    pub output_jacobian: CFn,
     /// `(t, x, u, p, d)` row-major
-    pub output_input_jacobian:
-        unsafe extern "C" fn(f64, *const f64, *const f64, *const f64, *mut f64),
+    pub output_input_jacobian: CFn,
     /// `(t, x, u, p, dx, jac)`
     pub rhs_and_jacobian:
         unsafe extern "C" fn(f64, *const f64, *const f64, *const f64, *mut f64, *mut f64),

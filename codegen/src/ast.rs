@@ -123,14 +123,8 @@ pub struct Decl {
 /// allowed.
 #[derive(Clone, Copy, Debug)]
 pub struct Bound {
-    /// Lower bound.
-    pub lo: f64,
-    /// Upper bound.
-    pub hi: f64,
-    /// Whether `lo` itself is allowed (`[`).
-    pub lo_closed: bool,
-    /// Whether `hi` itself is allowed (`]`).
-    pub hi_closed: bool,
+    /// The interval.
+    pub interval: Interval,
     /// The whole `(lo, hi)`.
     pub span: Span,
     /// The opening and closing delimiters (the loader reads which they were).
@@ -148,18 +142,6 @@ pub struct Interval {
     pub lo_closed: bool,
     /// Whether `hi` itself is allowed.
     pub hi_closed: bool,
-}
-
-impl Bound {
-    /// The interval.
-    pub fn interval(&self) -> Interval {
-        Interval {
-            lo: self.lo,
-            hi: self.hi,
-            lo_closed: self.lo_closed,
-            hi_closed: self.hi_closed,
-        }
-    }
 }
 
 impl Interval {
@@ -245,10 +227,12 @@ fn parse_bound(g: &proc_macro2::Group) -> syn::Result<Bound> {
         ));
     }
     Ok(Bound {
-        lo,
-        hi,
-        lo_closed: false,
-        hi_closed: false,
+        interval: Interval {
+            lo,
+            hi,
+            lo_closed: false,
+            hi_closed: false,
+        },
         span: g.span(),
         delims: (g.span_open(), g.span_close()),
     })

@@ -340,7 +340,7 @@ impl<'a> Lowerer<'a> {
 
     /// A parameter's default must lie inside its bounds.
     pub(crate) fn check_default(&mut self, file: FileId, d: &Decl, b: &Bound, value: f64) {
-        let interval = b.interval();
+        let interval = b.interval;
         if interval.contains(value) {
             return;
         }

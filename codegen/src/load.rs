@@ -199,8 +199,8 @@ fn char_at(text: &str, pos: proc_macro2::LineColumn) -> Option<char> {
 fn restore_bounds(text: &str, items: &mut [Item]) {
     let fix = |d: &mut crate::ast::Decl| {
         if let Some(b) = d.bound.as_mut() {
-            b.lo_closed = char_at(text, b.delims.0.start()) == Some('[');
-            b.hi_closed = char_at(text, b.delims.1.start()) == Some(']');
+            b.interval.lo_closed = char_at(text, b.delims.0.start()) == Some('[');
+            b.interval.hi_closed = char_at(text, b.delims.1.start()) == Some(']');
         }
     };
     for item in items {

@@ -128,7 +128,7 @@ impl<'a> Lowerer<'a> {
                 if let (Some(b), Some(_)) = (&d.bound, value) {
                     self.check_default(file, d, b, v.value);
                 }
-                v.bound = d.bound.as_ref().map(|b| b.interval());
+                v.bound = d.bound.as_ref().map(|b| b.interval);
                 v
             })
             .collect();
