@@ -512,6 +512,15 @@ pub fn call_names() -> Vec<&'static str> {
     v
 }
 
+/// The C spellings that are `<math.h>` functions (`sin`, `atan2`, `fmin`, ...).
+pub fn c_names() -> impl Iterator<Item = &'static str> {
+    Op1::ALL
+        .iter()
+        .filter_map(|o| o.row().c)
+        .chain(Op2::ALL.iter().map(|o| o.row().c))
+        .filter(|c| c.bytes().all(|b| b.is_ascii_alphanumeric()))
+}
+
 /// Builtin constants.
 pub const CONSTS: &[(&str, f64)] = &[("PI", std::f64::consts::PI)];
 

@@ -84,6 +84,9 @@ pub struct Graph {
     nodes: Vec<Node>,
     is_bool: Vec<bool>,
     memo: HashMap<Node, Id>,
+    /// Spec `let` names of nodes, so emitted temporaries can carry them; the first name
+    /// bound to a node wins.
+    labels: HashMap<Id, String>,
     /// When false, no folding and no hash-consing: the graph keeps the expressions as
     /// written (used to count operations "as parsed").
     optimise: bool,
@@ -115,8 +118,28 @@ impl Graph {
             nodes: Vec::new(),
             is_bool: Vec::new(),
             memo: HashMap::new(),
+            labels: HashMap::new(),
             optimise,
         }
+    }
+
+    /// Names `id` after a spec `let` unless it is a leaf or already named.
+    pub fn label(&mut self, id: Id, name: &str) {
+        if !self.nodes[id.idx()].is_leaf() {
+            self.labels.entry(id).or_insert_with(|| name.to_string());
+        }
+    }
+
+    /// Every named node with its name, in id order.
+    pub fn labels(&self) -> Vec<(Id, &str)> {
+        let mut v: Vec<(Id, &str)> = self.labels.iter().map(|(&i, n)| (i, n.as_str())).collect();
+        v.sort();
+        v
+    }
+
+    /// The spec `let` name of `id`, if it has one.
+    pub fn label_of(&self, id: Id) -> Option<&str> {
+        self.labels.get(&id).map(String::as_str)
     }
 
     /// Whether folding and hash-consing are on.

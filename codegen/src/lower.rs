@@ -341,6 +341,15 @@ impl<'a> Lowerer<'a> {
             (Value::Num(id, u), false) => Value::Num(*id, self.declared(file, d, *u, e.span())),
             _ => v,
         };
+        match &v {
+            Value::Num(id, _) => g.label(*id, &d.names[0].to_string()),
+            Value::Tuple(items) => {
+                for ((id, _), n) in items.iter().zip(&d.names) {
+                    g.label(*id, &n.to_string());
+                }
+            }
+            Value::Error => {}
+        }
         if let Some(ms) = self.model.as_mut() {
             ms.let_stack.pop();
             ms.slots[i] = Slot::Done(v.clone());
@@ -663,7 +672,7 @@ impl<'a> Lowerer<'a> {
                         );
                     }
                     let v = self.expr(g, &init.expr, frame);
-                    self.bind(&l.pat, v, init.expr.span(), frame);
+                    self.bind(g, &l.pat, v, init.expr.span(), frame);
                 }
                 Stmt::Expr(e, None) if k + 1 == n => result = Some(self.expr(g, e, frame)),
                 Stmt::Expr(e, semi) => {
@@ -701,7 +710,14 @@ impl<'a> Lowerer<'a> {
         }
     }
 
-    pub(crate) fn bind(&mut self, pat: &'a Pat, v: Value, span: Span, frame: &mut Frame) {
+    pub(crate) fn bind(
+        &mut self,
+        g: &mut Graph,
+        pat: &'a Pat,
+        v: Value,
+        span: Span,
+        frame: &mut Frame,
+    ) {
         let file = frame.file;
         let scope = frame.locals.len() - 1;
         match pat {
@@ -718,6 +734,9 @@ impl<'a> Lowerer<'a> {
                     }
                     v => v,
                 };
+                if let Value::Num(id, _) = v {
+                    g.label(id, &pi.ident.to_string());
+                }
                 frame.locals[scope].push((pi.ident.to_string(), v));
             }
             Pat::Tuple(pt) => {
@@ -757,6 +776,9 @@ impl<'a> Lowerer<'a> {
                     Value::Error => vec![Value::Error; names.len()],
                 };
                 for (n, v) in names.into_iter().zip(vals) {
+                    if let Value::Num(id, _) = v {
+                        g.label(id, &n.to_string());
+                    }
                     frame.locals[scope].push((n.to_string(), v));
                 }
             }

@@ -576,6 +576,12 @@ pub fn simplify(g: &Graph, roots: &[Id], limits: &Limits) -> (Graph, Vec<Id>, Re
             None => return (g.clone(), roots.to_vec(), report),
         }
     }
+    // A let that survived keeps its name on whatever node now computes its class.
+    for (id, name) in g.labels() {
+        if let Some(new) = map.get(&id).and_then(|e| memo.get(&eg.find(*e))) {
+            out.label(*new, name);
+        }
+    }
     let cost_out = cost_of(&out, &new_roots);
     if cost_out > cost_in {
         return (g.clone(), roots.to_vec(), report);

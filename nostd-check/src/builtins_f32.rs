@@ -165,120 +165,143 @@ pub fn rhs(
     p: &Params,
     dx: &mut [f32; N_STATES],
 ) {
-    let w0 = libm::sinf(x[0]);
-    let w1 = libm::cosf(x[1]);
+    let w0 = libm::sinf(x[state::x0]);
+    let w1 = libm::cosf(x[state::x1]);
     let w2 = w0 * w1;
-    let w3 = 0.5 * x[2];
+    let w3 = 0.5 * x[state::x2];
     let w4 = libm::tanf(w3);
     let w5 = w2 + w4;
-    let w6 = libm::tanhf(x[3]);
+    let w6 = libm::tanhf(x[state::x3]);
     let w7 = libm::asinf(w6);
     let w8 = w5 + w7;
-    let w9 = libm::tanhf(x[0]);
+    let w9 = libm::tanhf(x[state::x0]);
     let w10 = 0.9 * w9;
     let w11 = libm::acosf(w10);
     let w12 = w8 + w11;
-    let w13 = libm::atanf(x[1]);
-    let w14 = w12 + w13;
-    let w15 = libm::sinhf(w3);
-    let w16 = x[3] * 0.3;
-    let w17 = libm::coshf(w16);
-    let w18 = w15 + w17;
-    let w19 = libm::tanhf(x[1]);
-    let w20 = w18 + w19;
-    let w21 = w20 * u[0];
-    let w22 = w14 + w21;
-    let w23 = x[0] * 0.31415927;
-    let w24 = w22 - w23;
-    let w25 = x[0] * x[0];
-    let w26 = x[1] * x[1];
-    let w27 = w25 + w26;
-    let w28 = w27 + 1.0;
-    let w29 = libm::logf(w28);
-    let w30 = libm::log10f(w28);
-    let w31 = w29 + w30;
-    let w32 = libm::expf(w28);
-    let w33 = libm::logf(w32);
-    let w34 = w31 + w33;
-    let w35 = w34 - w28;
-    let w36 = libm::atan2f(x[1], w28);
-    let w37 = x[3] + 4.0;
-    let w38 = libm::atan2f(x[0], w37);
-    let w39 = w36 + w38;
-    let w40 = libm::hypotf(x[0], 1.0);
-    let w41 = w39 + w40;
-    let w42 = 0.5 + x[3];
-    let w43 = libm::hypotf(x[2], w42);
-    let w44 = w41 + w43;
-    let w45 = w35 + w44;
-    let w46 = x[0] + x[1];
-    let w47 = 0.5 * w46;
-    let w48 = w45 - w47;
-    let w49 = x[2] > 0.0;
-    let w50 = if w49 { libm::sqrtf(x[2]) } else { 0.0 };
-    let w51 = w48 + w50;
-    let w52 = libm::powf(w28, p.a);
-    let w53 = libm::powf(w28, p.b);
-    let w54 = w52 + w53;
-    let w55 = x[0] * w25;
-    let w56 = w54 + w55;
-    let w57 = 1.0 / (x[1] * x[1]);
-    let w58 = f32::min(w57, 10.0);
-    let w59 = w56 + w58;
-    let w60 = 1.0;
-    let w61 = w59 + w60;
-    let w62 = w61 * 0.01;
-    let w63 = f32::abs(x[0]);
-    let w64 = f32::abs(x[1]);
-    let w65 = w63 + w64;
-    let w66 = f32::signum(x[2]);
-    let w67 = 0.5 * w66;
-    let w68 = w65 + w67;
-    let w69 = f32::min(x[0], x[1]);
-    let w70 = w68 + w69;
-    let w71 = f32::max(x[2], x[3]);
+    let w13 = libm::atanf(x[state::x1]);
+    let trig = w12 + w13;
+    let w14 = libm::sinhf(w3);
+    let w15 = x[state::x3] * 0.3;
+    let w16 = libm::coshf(w15);
+    let w17 = w14 + w16;
+    let w18 = libm::tanhf(x[state::x1]);
+    let hyp = w17 + w18;
+    let w19 = hyp * u[input::u0];
+    let w20 = trig + w19;
+    let w21 = x[state::x0] * 0.31415927;
+    let w22 = w20 - w21;
+    let w23 = x[state::x0] * x[state::x0];
+    let w24 = x[state::x1] * x[state::x1];
+    let w25 = w24 + 1.0;
+    let s = w23 + w25;
+    let w26 = libm::logf(s);
+    let w27 = libm::log10f(s);
+    let w28 = w26 + w27;
+    let w29 = libm::expf(s);
+    let w30 = libm::logf(w29);
+    let w31 = w28 + w30;
+    let logs = w31 - s;
+    let w32 = libm::atan2f(x[state::x1], s);
+    let w33 = x[state::x3] + 4.0;
+    let w34 = libm::atan2f(x[state::x0], w33);
+    let w35 = w32 + w34;
+    let w36 = libm::hypotf(x[state::x0], 1.0);
+    let w37 = w35 + w36;
+    let w38 = 0.5 + x[state::x3];
+    let w39 = libm::hypotf(x[state::x2], w38);
+    let angles = w37 + w39;
+    let w40 = logs + angles;
+    let sum = x[state::x0] + x[state::x1];
+    let w41 = 0.5 * sum;
+    let w42 = w40 - w41;
+    let w43 = x[state::x2] > 0.0;
+    let guarded = if w43 { libm::sqrtf(x[state::x2]) } else { 0.0 };
+    let w44 = w42 + guarded;
+    let w45 = libm::powf(s, p.a);
+    let w46 = libm::powf(s, p.b);
+    let w47 = w45 + w46;
+    let w48 = x[state::x0] * w23;
+    let w49 = w47 + w48;
+    let w50 = 1.0 / (x[state::x1] * x[state::x1]);
+    let w51 = f32::min(w50, 10.0);
+    let w52 = w49 + w51;
+    let w53 = 1.0;
+    let powers = w52 + w53;
+    let w54 = powers * 0.01;
+    let w55 = f32::abs(x[state::x0]);
+    let w56 = f32::abs(x[state::x1]);
+    let w57 = w55 + w56;
+    let w58 = f32::signum(x[state::x2]);
+    let w59 = 0.5 * w58;
+    let w60 = w57 + w59;
+    let w61 = f32::min(x[state::x0], x[state::x1]);
+    let w62 = w60 + w61;
+    let w63 = f32::max(x[state::x2], x[state::x3]);
+    let w64 = w62 + w63;
+    let w65 = f32::max(x[state::x3], (-0.5));
+    let w66 = f32::min(w65, 0.5);
+    let w67 = w64 + w66;
+    let w68 = f32::max(x[state::x0], p.b);
+    let w69 = f32::min(w68, p.a);
+    let kinks = w67 + w69;
+    let w70 = w54 + kinks;
+    let w71 = u[input::u0] * u[input::u1];
     let w72 = w70 + w71;
-    let w73 = f32::max(x[3], (-0.5));
-    let w74 = f32::min(w73, 0.5);
-    let w75 = w72 + w74;
-    let w76 = f32::max(x[0], p.b);
-    let w77 = f32::min(w76, p.a);
-    let w78 = w75 + w77;
-    let w79 = w62 + w78;
-    let w80 = u[0] * u[1];
-    let w81 = w79 + w80;
-    let w82 = x[2] + 4.0;
-    let w83 = libm::cbrtf(w82);
-    let w84 = x[3] + (-4.0);
-    let w85 = libm::cbrtf(w84);
-    let w86 = w83 + w85;
-    let w87 = w81 + w86;
-    let w88 = x[0] > 0.0;
-    let w89 = x[1] < 0.0;
-    let w90 = w88 && w89;
-    let w91 = x[2] >= x[3];
-    let w92 = !w91;
-    let w93 = w90 || w92;
-    let w95 = if w93 {
-        w46
+    let w73 = x[state::x2] + 4.0;
+    let w74 = libm::cbrtf(w73);
+    let w75 = x[state::x3] + (-4.0);
+    let w76 = libm::cbrtf(w75);
+    let roots = w74 + w76;
+    let w77 = w72 + roots;
+    let w78 = x[state::x0] > 0.0;
+    let w79 = x[state::x1] < 0.0;
+    let w80 = w78 && w79;
+    let w81 = x[state::x2] >= x[state::x3];
+    let w82 = !w81;
+    let w83 = w80 || w82;
+    let logic = if w83 {
+        sum
     } else {
-        let w94 = x[0] == x[1];
-        if w94 { x[0] - x[1] } else { x[2] - x[3] }
+        let w84 = x[state::x0] == x[state::x1];
+        if w84 { x[state::x0] - x[state::x1] } else { x[state::x2] - x[state::x3] }
     };
-    let w96 = x[3] * 4.0;
-    let w97 = f32::abs(w96);
-    let w98 = w97 < 1.0;
-    let w99 = if w98 { w96 } else { f32::signum(w96) };
-    let w100 = w95 + w99;
-    let w101 = w25 * 9.0;
-    let w102 = w100 + w101;
-    let w103 = t * 0.1;
-    let w104 = 0.25 - w103;
-    let w105 = w102 + w104;
-    dx[0] = w24;
-    dx[1] = w51;
-    dx[2] = w87;
-    dx[3] = w105;
+    let w85 = x[state::x3] * 4.0;
+    let w86 = f32::abs(w85);
+    let w87 = w86 < 1.0;
+    let sat = if w87 { w85 } else { f32::signum(w85) };
+    let w88 = logic + sat;
+    let blk = w23 * 9.0;
+    let w89 = w88 + blk;
+    let w90 = t * 0.1;
+    let w91 = w89 - w90;
+    let w92 = w91 + 0.25;
+    let w93 = x[state::x0] * x[state::x1];
+    let double = 2.0 + w93;
+    let w94 = x[state::x1] * x[state::x2];
+    let exp = 0.5 + w94;
+    let w95 = double * exp;
+    let w96 = x[state::x2] * x[state::x3];
+    let w97 = (-0.5) + w96;
+    let w98 = x[state::x0] * x[state::x3];
+    let w99 = w98 + 1.5;
+    let w100 = w97 * w99;
+    let w101 = w95 + w100;
+    let w102 = x[state::x1] * 3.0;
+    let q = x[state::x3] + w102;
+    let w103 = q * q;
+    let blk2 = q + w103;
+    let w104 = x[state::x0] * x[state::x2];
+    let q_2 = x[state::x1] + w104;
+    let w105 = q_2 * q_2;
+    let blk3 = w105 - q_2;
+    let w106 = blk2 * blk3;
+    let names = w101 + w106;
+    let w107 = 0.01 * names;
+    let w108 = w92 + w107;
+    dx[state::x0] = w22;
+    dx[state::x1] = w44;
+    dx[state::x2] = w77;
+    dx[state::x3] = w108;
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
 pub fn jacobian(
@@ -317,218 +340,276 @@ pub fn jacobian_sparse(
     vals: &mut [f32; JAC_NNZ],
 ) {
     let _ = t;
-    let w0 = libm::cosf(x[1]);
-    let w1 = libm::cosf(x[0]);
+    let w0 = libm::cosf(x[state::x1]);
+    let w1 = libm::cosf(x[state::x0]);
     let w2 = w0 * w1;
-    let w3 = libm::tanhf(x[0]);
+    let w3 = libm::tanhf(x[state::x0]);
     let w4 = w3 * w3;
-    let w5 = 0.9 * w4;
-    let w6 = 0.9 - w5;
-    let w7 = 0.9 * w5;
-    let w8 = 1.0 - w7;
-    let w9 = libm::sqrtf(w8);
-    let w10 = w6 / w9;
-    let w11 = w2 - w10;
-    let w12 = w11 + (-0.31415927);
-    let w13 = x[1] * x[1];
-    let w14 = 1.0 + w13;
-    let w15 = 1.0 / w14;
-    let w16 = libm::sinf(x[0]);
-    let w17 = libm::sinf(x[1]);
-    let w18 = w16 * w17;
-    let w19 = w15 - w18;
-    let w20 = libm::tanhf(x[1]);
-    let w21 = w20 * w20;
-    let w22 = 1.0 - w21;
-    let w23 = u[0] * w22;
-    let w24 = w19 + w23;
-    let w25 = 0.5 * x[2];
-    let w26 = libm::tanf(w25);
-    let w27 = w26 * w26;
-    let w28 = 1.0 + w27;
-    let w29 = libm::coshf(w25);
-    let w30 = u[0] * w29;
-    let w31 = w28 + w30;
-    let w32 = 0.5 * w31;
-    let w33 = libm::tanhf(x[3]);
-    let w34 = w33 * w33;
-    let w35 = 1.0 - w34;
-    let w36 = libm::sqrtf(w35);
-    let w37 = w35 / w36;
-    let w38 = x[3] * 0.3;
-    let w39 = libm::sinhf(w38);
-    let w40 = 0.3 * w39;
-    let w41 = u[0] * w40;
-    let w42 = w37 + w41;
-    let w43 = x[0] + x[0];
-    let w44 = x[0] * x[0];
-    let w45 = w13 + w44;
-    let w46 = 1.0 + w45;
-    let w47 = 1.0 / w46;
-    let w48 = w46 * 2.3025851;
-    let w49 = 1.0 / w48;
-    let w50 = w47 + w49;
-    let w51 = libm::expf(w46);
-    let w52 = w51 / w51;
-    let w53 = w50 + w52;
-    let w54 = w46 * w46;
-    let w55 = w13 + w54;
-    let w56 = x[1] / w55;
-    let w57 = w53 - w56;
-    let w58 = w43 * w57;
-    let w59 = x[3] + 4.0;
-    let w60 = w59 * w59;
-    let w61 = w44 + w60;
-    let w62 = 1.0 / w61;
-    let w63 = w59 * w62;
-    let w64 = libm::hypotf(x[0], 1.0);
-    let w65 = x[0] / w64;
-    let w66 = w63 + w65;
-    let w67 = w58 + w66;
-    let w68 = w67 - w43;
-    let w69 = (-0.5) + w68;
-    let w70 = x[1] + x[1];
-    let w71 = w53 * w70;
-    let w72 = w71 - w70;
-    let w73 = x[1] * w70;
-    let w74 = w46 - w73;
-    let w75 = w74 / w55;
-    let w76 = w72 + w75;
-    let w77 = (-0.5) + w76;
-    let w78 = 0.5 + x[3];
-    let w79 = libm::hypotf(x[2], w78);
-    let w80 = 1.0 / w79;
-    let w81 = x[2] * w80;
-    let w82 = x[2] > 0.0;
-    let w85 = if w82 {
-        let w83 = libm::sqrtf(x[2]);
-        let w84 = w83 * 2.0;
-        1.0 / w84
+    let w5 = 1.0 - w4;
+    let w6 = 0.9 * w5;
+    let w7 = 0.9 * w3;
+    let w8 = w7 * w7;
+    let w9 = 1.0 - w8;
+    let w10 = libm::sqrtf(w9);
+    let w11 = w6 / w10;
+    let w12 = w2 - w11;
+    let w13 = w12 + (-0.31415927);
+    let w14 = x[state::x1] * x[state::x1];
+    let w15 = 1.0 + w14;
+    let w16 = 1.0 / w15;
+    let w17 = libm::sinf(x[state::x0]);
+    let w18 = libm::sinf(x[state::x1]);
+    let w19 = w17 * w18;
+    let w20 = w16 - w19;
+    let w21 = libm::tanhf(x[state::x1]);
+    let w22 = w21 * w21;
+    let w23 = 1.0 - w22;
+    let w24 = u[input::u0] * w23;
+    let w25 = w20 + w24;
+    let w26 = 0.5 * x[state::x2];
+    let w27 = libm::tanf(w26);
+    let w28 = w27 * w27;
+    let w29 = 1.0 + w28;
+    let w30 = libm::coshf(w26);
+    let w31 = u[input::u0] * w30;
+    let w32 = w29 + w31;
+    let w33 = 0.5 * w32;
+    let w34 = libm::tanhf(x[state::x3]);
+    let w35 = w34 * w34;
+    let w36 = 1.0 - w35;
+    let w37 = libm::sqrtf(w36);
+    let w38 = w36 / w37;
+    let w39 = x[state::x3] * 0.3;
+    let w40 = libm::sinhf(w39);
+    let w41 = 0.3 * w40;
+    let w42 = u[input::u0] * w41;
+    let w43 = w38 + w42;
+    let w44 = x[state::x0] + x[state::x0];
+    let w45 = x[state::x0] * x[state::x0];
+    let s = w15 + w45;
+    let w46 = 1.0 / s;
+    let w47 = s * 2.3025851;
+    let w48 = 1.0 / w47;
+    let w49 = w46 + w48;
+    let w50 = libm::expf(s);
+    let w51 = w50 / w50;
+    let w52 = w49 + w51;
+    let w53 = w44 * w52;
+    let w54 = w53 - w44;
+    let w55 = x[state::x3] + 4.0;
+    let w56 = w55 * w55;
+    let w57 = w45 + w56;
+    let w58 = 1.0 / w57;
+    let w59 = w55 * w58;
+    let w60 = libm::hypotf(x[state::x0], 1.0);
+    let w61 = x[state::x0] / w60;
+    let w62 = x[state::x1] * w44;
+    let w63 = s * s;
+    let w64 = w14 + w63;
+    let w65 = 1.0 / w64;
+    let w66 = w62 * w65;
+    let w67 = w61 - w66;
+    let w68 = w59 + w67;
+    let w69 = w54 + w68;
+    let w70 = (-0.5) + w69;
+    let w71 = x[state::x1] + x[state::x1];
+    let w72 = w52 * w71;
+    let w73 = w72 - w71;
+    let w74 = x[state::x1] * w71;
+    let w75 = s - w74;
+    let w76 = w65 * w75;
+    let w77 = w73 + w76;
+    let w78 = (-0.5) + w77;
+    let w79 = 0.5 + x[state::x3];
+    let w80 = libm::hypotf(x[state::x2], w79);
+    let w81 = 1.0 / w80;
+    let w82 = x[state::x2] * w81;
+    let w83 = x[state::x2] > 0.0;
+    let w86 = if w83 {
+        let w84 = libm::sqrtf(x[state::x2]);
+        let w85 = w84 * 2.0;
+        1.0 / w85
     } else {
         0.0
     };
-    let w86 = w81 + w85;
-    let w87 = w78 * w80;
-    let w88 = x[0] * w62;
-    let w89 = w87 - w88;
-    let w90 = p.a + (-1.0);
-    let w91 = libm::powf(w46, w90);
-    let w92 = p.a * w91;
-    let w93 = (-1.0) + p.b;
-    let w94 = libm::powf(w46, w93);
-    let w95 = p.b * w94;
-    let w96 = w92 + w95;
-    let w97 = x[0] * 0.02;
-    let w98 = w96 * w97;
-    let w99 = w44 * 0.03;
+    let w87 = w82 + w86;
+    let w88 = w79 * w81;
+    let w89 = x[state::x0] * w58;
+    let w90 = w88 - w89;
+    let w91 = p.a + (-1.0);
+    let w92 = libm::powf(s, w91);
+    let w93 = p.a * w92;
+    let w94 = (-1.0) + p.b;
+    let w95 = libm::powf(s, w94);
+    let w96 = p.b * w95;
+    let w97 = w93 + w96;
+    let w98 = w44 * w97;
+    let w99 = w45 * 3.0;
     let w100 = w98 + w99;
-    let w101 = x[0] >= 0.0;
-    let w102 = if w101 { 1.0 } else { (-1.0) };
-    let w103 = x[0] <= x[1];
-    let w104 = if w103 { 1.0 } else { 0.0 };
-    let w105 = w102 + w104;
-    let w106 = f32::max(x[0], p.b);
-    let w107 = w106 <= p.a;
-    let w109 = if w107 {
-        let w108 = x[0] >= p.b;
-        if w108 { 1.0 } else { 0.0 }
+    let w101 = 0.01 * w100;
+    let w102 = x[state::x0] >= 0.0;
+    let w103 = if w102 { 1.0 } else { (-1.0) };
+    let w104 = x[state::x0] <= x[state::x1];
+    let w105 = if w104 { 1.0 } else { 0.0 };
+    let w106 = w103 + w105;
+    let w107 = f32::max(x[state::x0], p.b);
+    let w108 = w107 <= p.a;
+    let w110 = if w108 {
+        let w109 = x[state::x0] >= p.b;
+        if w109 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let w110 = w105 + w109;
-    let w111 = w100 + w110;
-    let w112 = w70 * w96;
-    let w113 = 1.0 / (x[1] * x[1]);
-    let w114 = w113 <= 10.0;
-    let w116 = if w114 {
-        let w115 = libm::powf(x[1], (-3.0));
-        (-2.0) * w115
+    let w111 = w106 + w110;
+    let w112 = w101 + w111;
+    let w113 = w71 * w97;
+    let w114 = 1.0 / (x[state::x1] * x[state::x1]);
+    let w115 = w114 <= 10.0;
+    let w117 = if w115 {
+        let w116 = libm::powf(x[state::x1], (-3.0));
+        (-2.0) * w116
     } else {
         0.0
     };
-    let w117 = w112 + w116;
-    let w118 = 0.01 * w117;
-    let w119 = x[1] >= 0.0;
-    let w120 = if w119 { 1.0 } else { (-1.0) };
-    let w121 = if w103 { 0.0 } else { 1.0 };
-    let w122 = w120 + w121;
-    let w123 = w118 + w122;
-    let w124 = x[2] >= x[3];
-    let w125 = if w124 { 1.0 } else { 0.0 };
-    let w126 = x[2] + 4.0;
-    let w127 = libm::cbrtf(w126);
-    let w128 = w127 * w127;
-    let w129 = 3.0 * w128;
-    let w130 = 1.0 / w129;
-    let w131 = w125 + w130;
-    let w132 = if w124 { 0.0 } else { 1.0 };
-    let w133 = f32::max(x[3], (-0.5));
-    let w134 = w133 <= 0.5;
-    let w136 = if w134 {
-        let w135 = x[3] >= (-0.5);
-        if w135 { 1.0 } else { 0.0 }
+    let w118 = w113 + w117;
+    let w119 = 0.01 * w118;
+    let w120 = x[state::x1] >= 0.0;
+    let w121 = if w120 { 1.0 } else { (-1.0) };
+    let w122 = if w104 { 0.0 } else { 1.0 };
+    let w123 = w121 + w122;
+    let w124 = w119 + w123;
+    let w125 = x[state::x2] >= x[state::x3];
+    let w126 = if w125 { 1.0 } else { 0.0 };
+    let w127 = x[state::x2] + 4.0;
+    let w128 = libm::cbrtf(w127);
+    let w129 = w128 * w128;
+    let w130 = 3.0 * w129;
+    let w131 = 1.0 / w130;
+    let w132 = w126 + w131;
+    let w133 = if w125 { 0.0 } else { 1.0 };
+    let w134 = f32::max(x[state::x3], (-0.5));
+    let w135 = w134 <= 0.5;
+    let w137 = if w135 {
+        let w136 = x[state::x3] >= (-0.5);
+        if w136 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let w137 = w132 + w136;
-    let w138 = x[3] + (-4.0);
-    let w139 = libm::cbrtf(w138);
-    let w140 = w139 * w139;
-    let w141 = 3.0 * w140;
-    let w142 = 1.0 / w141;
-    let w143 = w137 + w142;
-    let w144 = x[0] > 0.0;
-    let w145 = x[1] < 0.0;
-    let w146 = w144 && w145;
-    let w147 = !w124;
-    let w148 = w146 || w147;
-    let w150 = if w148 {
+    let w138 = w133 + w137;
+    let w139 = x[state::x3] + (-4.0);
+    let w140 = libm::cbrtf(w139);
+    let w141 = w140 * w140;
+    let w142 = 3.0 * w141;
+    let w143 = 1.0 / w142;
+    let w144 = w138 + w143;
+    let w145 = x[state::x0] > 0.0;
+    let w146 = x[state::x1] < 0.0;
+    let w147 = w145 && w146;
+    let w148 = !w125;
+    let w149 = w147 || w148;
+    let w151 = if w149 {
         1.0
     } else {
-        let w149 = x[1] == x[0];
-        if w149 { 1.0 } else { 0.0 }
+        let w150 = x[state::x1] == x[state::x0];
+        if w150 { 1.0 } else { 0.0 }
     };
-    let w151 = x[0] * 18.0;
-    let w152 = w150 + w151;
-    let w154 = if w148 {
+    let w152 = x[state::x0] * 18.0;
+    let w153 = w151 + w152;
+    let w154 = x[state::x1] * x[state::x2];
+    let exp = 0.5 + w154;
+    let w155 = x[state::x1] * exp;
+    let w156 = x[state::x2] * x[state::x3];
+    let w157 = (-0.5) + w156;
+    let w158 = x[state::x3] * w157;
+    let w159 = w155 + w158;
+    let w160 = x[state::x1] * 3.0;
+    let q = x[state::x3] + w160;
+    let w161 = q * q;
+    let blk2 = q + w161;
+    let w162 = x[state::x0] * x[state::x2];
+    let q_2 = x[state::x1] + w162;
+    let w163 = q_2 + q_2;
+    let w164 = x[state::x2] * w163;
+    let w165 = w164 - x[state::x2];
+    let w166 = blk2 * w165;
+    let w167 = w159 + w166;
+    let w168 = 0.01 * w167;
+    let w169 = w153 + w168;
+    let w171 = if w149 {
         1.0
     } else {
-        let w153 = x[1] == x[0];
-        if w153 { (-1.0) } else { 0.0 }
+        let w170 = x[state::x1] == x[state::x0];
+        if w170 { (-1.0) } else { 0.0 }
     };
-    let w156 = if w148 {
+    let w172 = x[state::x0] * exp;
+    let w173 = x[state::x1] * x[state::x0];
+    let double = 2.0 + w173;
+    let w174 = x[state::x2] * double;
+    let w175 = w172 + w174;
+    let w176 = q_2 * q_2;
+    let blk3 = w176 - q_2;
+    let w177 = q * 6.0;
+    let w178 = 3.0 + w177;
+    let w179 = blk3 * w178;
+    let w180 = (-1.0) + w163;
+    let w181 = blk2 * w180;
+    let w182 = w179 + w181;
+    let w183 = w175 + w182;
+    let w184 = 0.01 * w183;
+    let w185 = w171 + w184;
+    let w187 = if w149 {
         0.0
     } else {
-        let w155 = x[1] == x[0];
-        if w155 { 0.0 } else { 1.0 }
+        let w186 = x[state::x1] == x[state::x0];
+        if w186 { 0.0 } else { 1.0 }
     };
-    let w158 = if w148 {
+    let w188 = x[state::x1] * double;
+    let w189 = x[state::x0] * x[state::x3];
+    let w190 = w189 + 1.5;
+    let w191 = x[state::x3] * w190;
+    let w192 = w188 + w191;
+    let w193 = x[state::x0] * w163;
+    let w194 = w193 - x[state::x0];
+    let w195 = blk2 * w194;
+    let w196 = w192 + w195;
+    let w197 = 0.01 * w196;
+    let w198 = w187 + w197;
+    let w200 = if w149 {
         0.0
     } else {
-        let w157 = x[1] == x[0];
-        if w157 { 0.0 } else { (-1.0) }
+        let w199 = x[state::x1] == x[state::x0];
+        if w199 { 0.0 } else { (-1.0) }
     };
-    let w159 = x[3] * 4.0;
-    let w160 = f32::abs(w159);
-    let w161 = w160 < 1.0;
-    let w162 = if w161 { 4.0 } else { 0.0 };
-    let w163 = w158 + w162;
-    vals[0] = w12;
-    vals[1] = w24;
-    vals[2] = w32;
-    vals[3] = w42;
-    vals[4] = w69;
-    vals[5] = w77;
-    vals[6] = w86;
-    vals[7] = w89;
-    vals[8] = w111;
-    vals[9] = w123;
-    vals[10] = w131;
-    vals[11] = w143;
-    vals[12] = w152;
-    vals[13] = w154;
-    vals[14] = w156;
-    vals[15] = w163;
+    let w201 = x[state::x3] * 4.0;
+    let w202 = f32::abs(w201);
+    let w203 = w202 < 1.0;
+    let w204 = if w203 { 4.0 } else { 0.0 };
+    let w205 = w200 + w204;
+    let w206 = x[state::x2] * w190;
+    let w207 = x[state::x0] * w157;
+    let w208 = w206 + w207;
+    let w209 = q + q;
+    let w210 = 1.0 + w209;
+    let w211 = blk3 * w210;
+    let w212 = w208 + w211;
+    let w213 = 0.01 * w212;
+    let w214 = w205 + w213;
+    vals[0] = w13;
+    vals[1] = w25;
+    vals[2] = w33;
+    vals[3] = w43;
+    vals[4] = w70;
+    vals[5] = w78;
+    vals[6] = w87;
+    vals[7] = w90;
+    vals[8] = w112;
+    vals[9] = w124;
+    vals[10] = w132;
+    vals[11] = w144;
+    vals[12] = w169;
+    vals[13] = w185;
+    vals[14] = w198;
+    vals[15] = w214;
 }
 /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
 pub fn input_jacobian(
@@ -541,16 +622,16 @@ pub fn input_jacobian(
     let _ = t;
     let _ = p;
     *b = [[0.0; N_INPUTS]; N_STATES];
-    let w0 = 0.5 * x[2];
+    let w0 = 0.5 * x[state::x2];
     let w1 = libm::sinhf(w0);
-    let w2 = x[3] * 0.3;
+    let w2 = x[state::x3] * 0.3;
     let w3 = libm::coshf(w2);
     let w4 = w1 + w3;
-    let w5 = libm::tanhf(x[1]);
-    let w6 = w4 + w5;
-    b[0][0] = w6;
-    b[2][0] = u[1];
-    b[2][1] = u[0];
+    let w5 = libm::tanhf(x[state::x1]);
+    let hyp = w4 + w5;
+    b[0][0] = hyp;
+    b[2][0] = u[input::u1];
+    b[2][1] = u[input::u0];
 }
 /// Outputs: `y[i]` = output `i`.
 pub fn outputs(
@@ -563,14 +644,14 @@ pub fn outputs(
     let _ = t;
     let _ = u;
     let _ = p;
-    let w0 = x[2] > 0.0;
-    let w1 = if w0 { libm::sqrtf(x[2]) } else { 0.0 };
-    let w2 = x[3] * 4.0;
-    let w3 = f32::abs(w2);
-    let w4 = w3 < 1.0;
-    let w5 = if w4 { w2 } else { f32::signum(w2) };
-    y[0] = w1;
-    y[1] = w5;
+    let w0 = x[state::x2] > 0.0;
+    let guarded = if w0 { libm::sqrtf(x[state::x2]) } else { 0.0 };
+    let w1 = x[state::x3] * 4.0;
+    let w2 = f32::abs(w1);
+    let w3 = w2 < 1.0;
+    let sat = if w3 { w1 } else { f32::signum(w1) };
+    y[0] = guarded;
+    y[1] = sat;
 }
 /// `rhs` and `jacobian` in one pass, sharing their common work.
 pub fn rhs_and_jacobian(
@@ -610,299 +691,362 @@ pub fn rhs_and_jacobian_sparse(
     dx: &mut [f32; N_STATES],
     vals: &mut [f32; JAC_NNZ],
 ) {
-    let w0 = libm::sinf(x[0]);
-    let w1 = libm::cosf(x[1]);
+    let w0 = libm::sinf(x[state::x0]);
+    let w1 = libm::cosf(x[state::x1]);
     let w2 = w0 * w1;
-    let w3 = 0.5 * x[2];
+    let w3 = 0.5 * x[state::x2];
     let w4 = libm::tanf(w3);
     let w5 = w2 + w4;
-    let w6 = libm::tanhf(x[3]);
+    let w6 = libm::tanhf(x[state::x3]);
     let w7 = libm::asinf(w6);
     let w8 = w5 + w7;
-    let w9 = libm::tanhf(x[0]);
+    let w9 = libm::tanhf(x[state::x0]);
     let w10 = 0.9 * w9;
     let w11 = libm::acosf(w10);
     let w12 = w8 + w11;
-    let w13 = libm::atanf(x[1]);
-    let w14 = w12 + w13;
-    let w15 = libm::sinhf(w3);
-    let w16 = x[3] * 0.3;
-    let w17 = libm::coshf(w16);
-    let w18 = w15 + w17;
-    let w19 = libm::tanhf(x[1]);
-    let w20 = w18 + w19;
-    let w21 = w20 * u[0];
-    let w22 = w14 + w21;
-    let w23 = x[0] * (-0.31415927);
-    let w24 = w22 + w23;
-    let w25 = x[0] * x[0];
-    let w26 = x[1] * x[1];
-    let w27 = 1.0 + w26;
-    let w28 = w25 + w27;
-    let w29 = libm::logf(w28);
-    let w30 = libm::log10f(w28);
-    let w31 = w29 + w30;
-    let w32 = libm::expf(w28);
-    let w33 = libm::logf(w32);
-    let w34 = w31 + w33;
-    let w35 = w34 - w28;
-    let w36 = libm::atan2f(x[1], w28);
-    let w37 = x[3] + 4.0;
-    let w38 = libm::atan2f(x[0], w37);
+    let w13 = libm::atanf(x[state::x1]);
+    let trig = w12 + w13;
+    let w14 = libm::sinhf(w3);
+    let w15 = x[state::x3] * 0.3;
+    let w16 = libm::coshf(w15);
+    let w17 = w14 + w16;
+    let w18 = libm::tanhf(x[state::x1]);
+    let hyp = w17 + w18;
+    let w19 = hyp * u[input::u0];
+    let w20 = trig + w19;
+    let w21 = x[state::x0] * (-0.31415927);
+    let w22 = w20 + w21;
+    let w23 = x[state::x0] * x[state::x0];
+    let w24 = x[state::x1] * x[state::x1];
+    let w25 = 1.0 + w24;
+    let s = w23 + w25;
+    let w26 = libm::logf(s);
+    let w27 = libm::log10f(s);
+    let w28 = w26 + w27;
+    let w29 = libm::expf(s);
+    let w30 = libm::logf(w29);
+    let w31 = w28 + w30;
+    let logs = w31 - s;
+    let w32 = libm::atan2f(x[state::x1], s);
+    let w33 = x[state::x3] + 4.0;
+    let w34 = libm::atan2f(x[state::x0], w33);
+    let w35 = w32 + w34;
+    let w36 = libm::hypotf(x[state::x0], 1.0);
+    let w37 = 0.5 + x[state::x3];
+    let w38 = libm::hypotf(x[state::x2], w37);
     let w39 = w36 + w38;
-    let w40 = libm::hypotf(x[0], 1.0);
-    let w41 = 0.5 + x[3];
-    let w42 = libm::hypotf(x[2], w41);
-    let w43 = w40 + w42;
-    let w44 = w39 + w43;
-    let w45 = w35 + w44;
-    let w46 = x[0] + x[1];
-    let w47 = w46 * (-0.5);
-    let w48 = w45 + w47;
-    let w49 = x[2] > 0.0;
-    let w50 = if w49 { libm::sqrtf(x[2]) } else { 0.0 };
+    let angles = w35 + w39;
+    let w40 = logs + angles;
+    let sum = x[state::x0] + x[state::x1];
+    let w41 = sum * (-0.5);
+    let w42 = w40 + w41;
+    let w43 = x[state::x2] > 0.0;
+    let guarded = if w43 { libm::sqrtf(x[state::x2]) } else { 0.0 };
+    let w44 = w42 + guarded;
+    let w45 = libm::powf(s, p.a);
+    let w46 = libm::powf(s, p.b);
+    let w47 = w45 + w46;
+    let w48 = x[state::x0] * w23;
+    let w49 = 1.0 / (x[state::x1] * x[state::x1]);
+    let w50 = f32::min(w49, 10.0);
     let w51 = w48 + w50;
-    let w52 = libm::powf(w28, p.a);
-    let w53 = libm::powf(w28, p.b);
-    let w54 = w52 + w53;
-    let w55 = x[0] * x[0] * x[0];
-    let w56 = 1.0 / (x[1] * x[1]);
-    let w57 = f32::min(w56, 10.0);
-    let w58 = w55 + w57;
-    let w59 = w54 + w58;
-    let w60 = 1.0;
-    let w61 = w59 + w60;
-    let w62 = 0.01 * w61;
-    let w63 = f32::abs(x[0]);
-    let w64 = f32::abs(x[1]);
-    let w65 = w63 + w64;
-    let w66 = f32::signum(x[2]);
-    let w67 = 0.5 * w66;
-    let w68 = w65 + w67;
-    let w69 = f32::min(x[0], x[1]);
-    let w70 = w68 + w69;
-    let w71 = f32::max(x[2], x[3]);
-    let w72 = w70 + w71;
-    let w73 = f32::max(x[3], (-0.5));
-    let w74 = f32::min(w73, 0.5);
-    let w75 = w72 + w74;
-    let w76 = f32::max(x[0], p.b);
-    let w77 = f32::min(w76, p.a);
-    let w78 = w75 + w77;
-    let w79 = w62 + w78;
-    let w80 = u[0] * u[1];
-    let w81 = x[2] + 4.0;
-    let w82 = libm::cbrtf(w81);
-    let w83 = x[3] + (-4.0);
-    let w84 = libm::cbrtf(w83);
-    let w85 = w82 + w84;
-    let w86 = w80 + w85;
-    let w87 = w79 + w86;
-    let w88 = x[0] > 0.0;
-    let w89 = x[1] < 0.0;
-    let w90 = w88 && w89;
-    let w91 = x[2] >= x[3];
-    let w92 = !w91;
-    let w93 = w90 || w92;
-    let w95 = if w93 {
-        w46
+    let w52 = w47 + w51;
+    let w53 = 1.0;
+    let powers = w52 + w53;
+    let w54 = powers * 0.01;
+    let w55 = f32::abs(x[state::x0]);
+    let w56 = f32::abs(x[state::x1]);
+    let w57 = w55 + w56;
+    let w58 = f32::signum(x[state::x2]);
+    let w59 = 0.5 * w58;
+    let w60 = w57 + w59;
+    let w61 = f32::min(x[state::x0], x[state::x1]);
+    let w62 = w60 + w61;
+    let w63 = f32::max(x[state::x2], x[state::x3]);
+    let w64 = w62 + w63;
+    let w65 = f32::max(x[state::x3], (-0.5));
+    let w66 = f32::min(w65, 0.5);
+    let w67 = w64 + w66;
+    let w68 = f32::max(x[state::x0], p.b);
+    let w69 = f32::min(w68, p.a);
+    let kinks = w67 + w69;
+    let w70 = w54 + kinks;
+    let w71 = u[input::u0] * u[input::u1];
+    let w72 = x[state::x2] + 4.0;
+    let w73 = libm::cbrtf(w72);
+    let w74 = x[state::x3] + (-4.0);
+    let w75 = libm::cbrtf(w74);
+    let roots = w73 + w75;
+    let w76 = w71 + roots;
+    let w77 = w70 + w76;
+    let w78 = x[state::x0] > 0.0;
+    let w79 = x[state::x1] < 0.0;
+    let w80 = w78 && w79;
+    let w81 = x[state::x2] >= x[state::x3];
+    let w82 = !w81;
+    let w83 = w80 || w82;
+    let logic = if w83 {
+        sum
     } else {
-        let w94 = x[0] == x[1];
-        if w94 { x[0] - x[1] } else { x[2] - x[3] }
+        let w84 = x[state::x0] == x[state::x1];
+        if w84 { x[state::x0] - x[state::x1] } else { x[state::x2] - x[state::x3] }
     };
-    let w96 = x[3] * 4.0;
-    let w97 = f32::abs(w96);
-    let w98 = w97 < 1.0;
-    let w99 = if w98 { w96 } else { f32::signum(w96) };
-    let w100 = w95 + w99;
-    let w101 = x[0] * 3.0;
-    let w102 = w101 * w101;
-    let w103 = w100 + w102;
-    let w104 = t * 0.1;
-    let w105 = w103 - w104;
-    let w106 = w105 + 0.25;
-    let w107 = libm::cosf(x[0]);
-    let w108 = w1 * w107;
-    let w109 = w9 * w9;
-    let w110 = 1.0 - w109;
-    let w111 = 0.9 * w110;
-    let w112 = w10 * w10;
-    let w113 = 1.0 - w112;
-    let w114 = libm::sqrtf(w113);
-    let w115 = w111 / w114;
-    let w116 = w108 - w115;
-    let w117 = (-0.31415927) + w116;
-    let w118 = 1.0 / w27;
-    let w119 = libm::sinf(x[1]);
-    let w120 = w0 * w119;
-    let w121 = w118 - w120;
-    let w122 = w19 * w19;
-    let w123 = 1.0 - w122;
-    let w124 = u[0] * w123;
-    let w125 = w121 + w124;
-    let w126 = w4 * w4;
-    let w127 = 1.0 + w126;
-    let w128 = libm::coshf(w3);
-    let w129 = u[0] * w128;
-    let w130 = w127 + w129;
-    let w131 = 0.5 * w130;
-    let w132 = w6 * w6;
-    let w133 = 1.0 - w132;
-    let w134 = libm::sqrtf(w133);
-    let w135 = w133 / w134;
-    let w136 = libm::sinhf(w16);
-    let w137 = 0.3 * w136;
-    let w138 = u[0] * w137;
-    let w139 = w135 + w138;
-    let w140 = x[0] + x[0];
-    let w141 = 1.0 / w28;
-    let w142 = w28 * 2.3025851;
-    let w143 = 1.0 / w142;
-    let w144 = w141 + w143;
-    let w145 = w32 / w32;
-    let w146 = w144 + w145;
-    let w147 = w140 * w146;
-    let w148 = w147 - w140;
-    let w149 = w37 * w37;
-    let w150 = w25 + w149;
-    let w151 = 1.0 / w150;
-    let w152 = w37 * w151;
-    let w153 = x[0] / w40;
-    let w154 = x[1] * w140;
-    let w155 = w28 * w28;
-    let w156 = w26 + w155;
-    let w157 = w154 / w156;
-    let w158 = w153 - w157;
-    let w159 = w152 + w158;
-    let w160 = w148 + w159;
-    let w161 = (-0.5) + w160;
-    let w162 = x[1] + x[1];
-    let w163 = w146 * w162;
-    let w164 = w163 - w162;
-    let w165 = x[1] * w162;
-    let w166 = w28 - w165;
-    let w167 = w166 / w156;
-    let w168 = w164 + w167;
-    let w169 = (-0.5) + w168;
-    let w170 = 1.0 / w42;
-    let w171 = x[2] * w170;
-    let w174 = if w49 {
-        let w172 = libm::sqrtf(x[2]);
-        let w173 = w172 * 2.0;
-        1.0 / w173
-    } else {
-        0.0
-    };
-    let w175 = w171 + w174;
-    let w176 = w41 * w170;
-    let w177 = x[0] * w151;
-    let w178 = w176 - w177;
-    let w179 = p.a + (-1.0);
-    let w180 = libm::powf(w28, w179);
-    let w181 = p.a * w180;
-    let w182 = p.b + (-1.0);
-    let w183 = libm::powf(w28, w182);
-    let w184 = p.b * w183;
-    let w185 = w181 + w184;
-    let w186 = w140 * w185;
-    let w187 = x[0] * w101;
-    let w188 = w186 + w187;
-    let w189 = 0.01 * w188;
-    let w190 = x[0] >= 0.0;
-    let w191 = if w190 { 1.0 } else { (-1.0) };
-    let w192 = x[0] <= x[1];
-    let w193 = if w192 { 1.0 } else { 0.0 };
-    let w194 = w191 + w193;
-    let w195 = w76 <= p.a;
-    let w197 = if w195 {
-        let w196 = x[0] >= p.b;
-        if w196 { 1.0 } else { 0.0 }
+    let w85 = x[state::x3] * 4.0;
+    let w86 = f32::abs(w85);
+    let w87 = w86 < 1.0;
+    let sat = if w87 { w85 } else { f32::signum(w85) };
+    let w88 = logic + sat;
+    let blk = w23 * 9.0;
+    let w89 = w88 + blk;
+    let w90 = t * 0.1;
+    let w91 = w89 - w90;
+    let w92 = w91 + 0.25;
+    let w93 = x[state::x0] * x[state::x1];
+    let double = 2.0 + w93;
+    let w94 = x[state::x1] * x[state::x2];
+    let exp = 0.5 + w94;
+    let w95 = double * exp;
+    let w96 = x[state::x2] * x[state::x3];
+    let w97 = (-0.5) + w96;
+    let w98 = x[state::x0] * x[state::x3];
+    let w99 = w98 + 1.5;
+    let w100 = w97 * w99;
+    let w101 = w95 + w100;
+    let w102 = x[state::x1] * 3.0;
+    let q = x[state::x3] + w102;
+    let w103 = q * q;
+    let blk2 = q + w103;
+    let w104 = x[state::x0] * x[state::x2];
+    let q_2 = x[state::x1] + w104;
+    let w105 = q_2 * q_2;
+    let blk3 = w105 - q_2;
+    let w106 = blk2 * blk3;
+    let names = w101 + w106;
+    let w107 = 0.01 * names;
+    let w108 = w92 + w107;
+    let w109 = libm::cosf(x[state::x0]);
+    let w110 = w1 * w109;
+    let w111 = w9 * w9;
+    let w112 = 1.0 - w111;
+    let w113 = 0.9 * w112;
+    let w114 = w10 * w10;
+    let w115 = 1.0 - w114;
+    let w116 = libm::sqrtf(w115);
+    let w117 = w113 / w116;
+    let w118 = w110 - w117;
+    let w119 = (-0.31415927) + w118;
+    let w120 = 1.0 / w25;
+    let w121 = libm::sinf(x[state::x1]);
+    let w122 = w0 * w121;
+    let w123 = w120 - w122;
+    let w124 = w18 * w18;
+    let w125 = 1.0 - w124;
+    let w126 = u[input::u0] * w125;
+    let w127 = w123 + w126;
+    let w128 = w4 * w4;
+    let w129 = 1.0 + w128;
+    let w130 = libm::coshf(w3);
+    let w131 = u[input::u0] * w130;
+    let w132 = w129 + w131;
+    let w133 = 0.5 * w132;
+    let w134 = w6 * w6;
+    let w135 = 1.0 - w134;
+    let w136 = libm::sqrtf(w135);
+    let w137 = w135 / w136;
+    let w138 = libm::sinhf(w15);
+    let w139 = 0.3 * w138;
+    let w140 = u[input::u0] * w139;
+    let w141 = w137 + w140;
+    let w142 = x[state::x0] + x[state::x0];
+    let w143 = 1.0 / s;
+    let w144 = s * 2.3025851;
+    let w145 = 1.0 / w144;
+    let w146 = w143 + w145;
+    let w147 = w29 / w29;
+    let w148 = w146 + w147;
+    let w149 = w142 * w148;
+    let w150 = w149 - w142;
+    let w151 = w33 * w33;
+    let w152 = w23 + w151;
+    let w153 = 1.0 / w152;
+    let w154 = w33 * w153;
+    let w155 = x[state::x0] / w36;
+    let w156 = x[state::x1] * w142;
+    let w157 = s * s;
+    let w158 = w24 + w157;
+    let w159 = 1.0 / w158;
+    let w160 = w156 * w159;
+    let w161 = w155 - w160;
+    let w162 = w154 + w161;
+    let w163 = w150 + w162;
+    let w164 = (-0.5) + w163;
+    let w165 = x[state::x1] + x[state::x1];
+    let w166 = w148 * w165;
+    let w167 = w166 - w165;
+    let w168 = x[state::x1] * w165;
+    let w169 = s - w168;
+    let w170 = w159 * w169;
+    let w171 = w167 + w170;
+    let w172 = (-0.5) + w171;
+    let w173 = 1.0 / w38;
+    let w174 = x[state::x2] * w173;
+    let w177 = if w43 {
+        let w175 = libm::sqrtf(x[state::x2]);
+        let w176 = w175 * 2.0;
+        1.0 / w176
     } else {
         0.0
     };
-    let w198 = w194 + w197;
-    let w199 = w189 + w198;
-    let w200 = w162 * w185;
-    let w201 = w56 <= 10.0;
-    let w203 = if w201 {
-        let w202 = libm::powf(x[1], (-3.0));
-        (-2.0) * w202
+    let w178 = w174 + w177;
+    let w179 = w37 * w173;
+    let w180 = x[state::x0] * w153;
+    let w181 = w179 - w180;
+    let w182 = p.a + (-1.0);
+    let w183 = libm::powf(s, w182);
+    let w184 = p.a * w183;
+    let w185 = p.b + (-1.0);
+    let w186 = libm::powf(s, w185);
+    let w187 = p.b * w186;
+    let w188 = w184 + w187;
+    let w189 = w142 * w188;
+    let w190 = w23 * 3.0;
+    let w191 = w189 + w190;
+    let w192 = 0.01 * w191;
+    let w193 = x[state::x0] >= 0.0;
+    let w194 = if w193 { 1.0 } else { (-1.0) };
+    let w195 = x[state::x0] <= x[state::x1];
+    let w196 = if w195 { 1.0 } else { 0.0 };
+    let w197 = w194 + w196;
+    let w198 = w68 <= p.a;
+    let w200 = if w198 {
+        let w199 = x[state::x0] >= p.b;
+        if w199 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let w204 = w200 + w203;
-    let w205 = 0.01 * w204;
-    let w206 = x[1] >= 0.0;
-    let w207 = if w206 { 1.0 } else { (-1.0) };
-    let w208 = if w192 { 0.0 } else { 1.0 };
-    let w209 = w207 + w208;
-    let w210 = w205 + w209;
-    let w211 = if w91 { 1.0 } else { 0.0 };
-    let w212 = w82 * w82;
-    let w213 = 3.0 * w212;
-    let w214 = 1.0 / w213;
-    let w215 = w211 + w214;
-    let w216 = if w91 { 0.0 } else { 1.0 };
-    let w217 = w73 <= 0.5;
-    let w219 = if w217 {
-        let w218 = x[3] >= (-0.5);
-        if w218 { 1.0 } else { 0.0 }
+    let w201 = w197 + w200;
+    let w202 = w192 + w201;
+    let w203 = w165 * w188;
+    let w204 = w49 <= 10.0;
+    let w206 = if w204 {
+        let w205 = libm::powf(x[state::x1], (-3.0));
+        (-2.0) * w205
     } else {
         0.0
     };
-    let w220 = w216 + w219;
-    let w221 = w84 * w84;
-    let w222 = 3.0 * w221;
-    let w223 = 1.0 / w222;
-    let w224 = w220 + w223;
-    let w226 = if w93 {
+    let w207 = w203 + w206;
+    let w208 = 0.01 * w207;
+    let w209 = x[state::x1] >= 0.0;
+    let w210 = if w209 { 1.0 } else { (-1.0) };
+    let w211 = if w195 { 0.0 } else { 1.0 };
+    let w212 = w210 + w211;
+    let w213 = w208 + w212;
+    let w214 = if w81 { 1.0 } else { 0.0 };
+    let w215 = w73 * w73;
+    let w216 = 3.0 * w215;
+    let w217 = 1.0 / w216;
+    let w218 = w214 + w217;
+    let w219 = if w81 { 0.0 } else { 1.0 };
+    let w220 = w65 <= 0.5;
+    let w222 = if w220 {
+        let w221 = x[state::x3] >= (-0.5);
+        if w221 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let w223 = w219 + w222;
+    let w224 = w75 * w75;
+    let w225 = 3.0 * w224;
+    let w226 = 1.0 / w225;
+    let w227 = w223 + w226;
+    let w229 = if w83 {
         1.0
     } else {
-        let w225 = x[0] == x[1];
-        if w225 { 1.0 } else { 0.0 }
+        let w228 = x[state::x0] == x[state::x1];
+        if w228 { 1.0 } else { 0.0 }
     };
-    let w227 = x[0] * 18.0;
-    let w228 = w226 + w227;
-    let w230 = if w93 {
+    let w230 = x[state::x0] * 18.0;
+    let w231 = w229 + w230;
+    let w232 = x[state::x1] * exp;
+    let w233 = x[state::x3] * w97;
+    let w234 = w232 + w233;
+    let w235 = q_2 + q_2;
+    let w236 = x[state::x2] * w235;
+    let w237 = w236 - x[state::x2];
+    let w238 = blk2 * w237;
+    let w239 = w234 + w238;
+    let w240 = 0.01 * w239;
+    let w241 = w231 + w240;
+    let w243 = if w83 {
         1.0
     } else {
-        let w229 = x[0] == x[1];
-        if w229 { (-1.0) } else { 0.0 }
+        let w242 = x[state::x0] == x[state::x1];
+        if w242 { (-1.0) } else { 0.0 }
     };
-    let w232 = if w93 {
+    let w244 = x[state::x0] * exp;
+    let w245 = x[state::x2] * double;
+    let w246 = w244 + w245;
+    let w247 = q * 6.0;
+    let w248 = 3.0 + w247;
+    let w249 = blk3 * w248;
+    let w250 = (-1.0) + w235;
+    let w251 = blk2 * w250;
+    let w252 = w249 + w251;
+    let w253 = w246 + w252;
+    let w254 = 0.01 * w253;
+    let w255 = w243 + w254;
+    let w257 = if w83 {
         0.0
     } else {
-        let w231 = x[0] == x[1];
-        if w231 { 0.0 } else { 1.0 }
+        let w256 = x[state::x0] == x[state::x1];
+        if w256 { 0.0 } else { 1.0 }
     };
-    let w234 = if w93 {
+    let w258 = x[state::x1] * double;
+    let w259 = x[state::x3] * w99;
+    let w260 = w258 + w259;
+    let w261 = x[state::x0] * w235;
+    let w262 = w261 - x[state::x0];
+    let w263 = blk2 * w262;
+    let w264 = w260 + w263;
+    let w265 = 0.01 * w264;
+    let w266 = w257 + w265;
+    let w268 = if w83 {
         0.0
     } else {
-        let w233 = x[0] == x[1];
-        if w233 { 0.0 } else { (-1.0) }
+        let w267 = x[state::x0] == x[state::x1];
+        if w267 { 0.0 } else { (-1.0) }
     };
-    let w235 = if w98 { 4.0 } else { 0.0 };
-    let w236 = w234 + w235;
-    dx[0] = w24;
-    dx[1] = w51;
-    dx[2] = w87;
-    dx[3] = w106;
-    vals[0] = w117;
-    vals[1] = w125;
-    vals[2] = w131;
-    vals[3] = w139;
-    vals[4] = w161;
-    vals[5] = w169;
-    vals[6] = w175;
-    vals[7] = w178;
-    vals[8] = w199;
-    vals[9] = w210;
-    vals[10] = w215;
-    vals[11] = w224;
-    vals[12] = w228;
-    vals[13] = w230;
-    vals[14] = w232;
-    vals[15] = w236;
+    let w269 = if w87 { 4.0 } else { 0.0 };
+    let w270 = w268 + w269;
+    let w271 = x[state::x2] * w99;
+    let w272 = x[state::x0] * w97;
+    let w273 = w271 + w272;
+    let w274 = q + q;
+    let w275 = 1.0 + w274;
+    let w276 = blk3 * w275;
+    let w277 = w273 + w276;
+    let w278 = 0.01 * w277;
+    let w279 = w270 + w278;
+    dx[state::x0] = w22;
+    dx[state::x1] = w44;
+    dx[state::x2] = w77;
+    dx[state::x3] = w108;
+    vals[0] = w119;
+    vals[1] = w127;
+    vals[2] = w133;
+    vals[3] = w141;
+    vals[4] = w164;
+    vals[5] = w172;
+    vals[6] = w178;
+    vals[7] = w181;
+    vals[8] = w202;
+    vals[9] = w213;
+    vals[10] = w218;
+    vals[11] = w227;
+    vals[12] = w241;
+    vals[13] = w255;
+    vals[14] = w266;
+    vals[15] = w279;
 }
 /// The index of each state in `x`, by the spec's name.
 #[allow(non_upper_case_globals)]
@@ -964,15 +1108,15 @@ pub fn output_jacobian(
     let _ = u;
     let _ = p;
     *c = [[0.0; N_STATES]; N_OUTPUTS];
-    let w0 = x[2] > 0.0;
+    let w0 = x[state::x2] > 0.0;
     let w3 = if w0 {
-        let w1 = libm::sqrtf(x[2]);
+        let w1 = libm::sqrtf(x[state::x2]);
         let w2 = w1 * 2.0;
         1.0 / w2
     } else {
         0.0
     };
-    let w4 = x[3] * 4.0;
+    let w4 = x[state::x3] * 4.0;
     let w5 = f32::abs(w4);
     let w6 = w5 < 1.0;
     let w7 = if w6 { 4.0 } else { 0.0 };

@@ -167,15 +167,15 @@ pub fn rhs(
     dx: &mut [f64; N_STATES],
 ) {
     let _ = t;
-    let w0 = u[0] / p.m;
+    let w0 = u[input::f] / p.m;
     let w1 = 2.0 * p.zeta;
-    let w2 = x[1] * w1;
-    let w3 = p.omega * x[0];
+    let w2 = x[state::v] * w1;
+    let w3 = p.omega * x[state::x];
     let w4 = w2 + w3;
     let w5 = p.omega * w4;
     let w6 = w0 - w5;
-    dx[0] = x[1];
-    dx[1] = w6;
+    dx[state::x] = x[state::v];
+    dx[state::v] = w6;
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
 pub fn jacobian(
@@ -236,8 +236,8 @@ pub fn outputs(
 ) {
     let _ = t;
     let _ = u;
-    let w0 = x[1] * x[1];
-    let w1 = p.omega * x[0];
+    let w0 = x[state::v] * x[state::v];
+    let w1 = p.omega * x[state::x];
     let w2 = w1 * w1;
     let w3 = w0 + w2;
     let w4 = 0.5 * w3;
@@ -271,15 +271,15 @@ pub fn rhs_and_jacobian_sparse(
     let _ = t;
     let w0 = p.zeta * (-2.0);
     let w1 = p.omega * w0;
-    let w2 = x[1] * w1;
-    let w3 = u[0] / p.m;
+    let w2 = x[state::v] * w1;
+    let w3 = u[input::f] / p.m;
     let w4 = p.omega * p.omega;
-    let w5 = w4 * x[0];
+    let w5 = w4 * x[state::x];
     let w6 = w3 - w5;
     let w7 = w2 + w6;
     let w8 = -w4;
-    dx[0] = x[1];
-    dx[1] = w7;
+    dx[state::x] = x[state::v];
+    dx[state::v] = w7;
     vals[0] = 1.0;
     vals[1] = w8;
     vals[2] = w1;
@@ -338,9 +338,9 @@ pub fn output_jacobian(
     let _ = u;
     *c = [[0.0; N_STATES]; N_OUTPUTS];
     let w0 = p.omega * p.omega;
-    let w1 = w0 * x[0];
+    let w1 = w0 * x[state::x];
     c[0][0] = w1;
-    c[0][1] = x[1];
+    c[0][1] = x[state::v];
 }
 /// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
 pub fn output_input_jacobian(

@@ -218,25 +218,25 @@ pub fn rhs(
 ) {
     let _ = t;
     let w0 = -p.k_s;
-    let w1 = x[0] - x[2];
+    let w1 = x[state::z_s] - x[state::z_u];
     let w2 = w0 * w1;
-    let w3 = x[1] - x[3];
+    let w3 = x[state::dz_s] - x[state::dz_u];
     let w4 = p.c_s * w3;
-    let w5 = w2 - w4;
-    let w6 = w5 / p.m_s;
-    let w7 = p.m_s + p.m_u;
-    let w8 = w7 * 9.81;
-    let w9 = u[0] - x[2];
-    let w10 = p.k_t * w9;
-    let w11 = w8 + w10;
-    let w12 = f32::max(0.0, w11);
-    let w13 = w12 - w8;
-    let w14 = w13 - w5;
-    let w15 = w14 / p.m_u;
-    dx[0] = x[1];
-    dx[1] = w6;
-    dx[2] = x[3];
-    dx[3] = w15;
+    let f_s = w2 - w4;
+    let w5 = f_s / p.m_s;
+    let w6 = p.m_s + p.m_u;
+    let f_z0 = w6 * 9.81;
+    let w7 = u[input::z_r] - x[state::z_u];
+    let w8 = p.k_t * w7;
+    let w9 = f_z0 + w8;
+    let f_z = f32::max(0.0, w9);
+    let w10 = f_z - f_z0;
+    let w11 = w10 - f_s;
+    let w12 = w11 / p.m_u;
+    dx[state::z_s] = x[state::dz_s];
+    dx[state::dz_s] = w5;
+    dx[state::z_u] = x[state::dz_u];
+    dx[state::dz_u] = w12;
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
 pub fn jacobian(
@@ -278,15 +278,15 @@ pub fn jacobian_sparse(
     let w6 = p.k_s * w5;
     let w7 = p.c_s * w5;
     let w8 = p.m_s + p.m_u;
-    let w9 = w8 * 9.81;
-    let w10 = u[0] - x[2];
-    let w11 = p.k_t * w10;
-    let w12 = w9 + w11;
-    let w13 = 0.0 >= w12;
-    let w14 = if w13 { 0.0 } else { -p.k_t };
-    let w15 = w14 - p.k_s;
-    let w16 = w5 * w15;
-    let w17 = -w7;
+    let f_z0 = w8 * 9.81;
+    let w9 = u[input::z_r] - x[state::z_u];
+    let w10 = p.k_t * w9;
+    let w11 = f_z0 + w10;
+    let w12 = 0.0 >= w11;
+    let w13 = if w12 { 0.0 } else { -p.k_t };
+    let w14 = w13 - p.k_s;
+    let w15 = w5 * w14;
+    let w16 = -w7;
     vals[0] = 1.0;
     vals[1] = w2;
     vals[2] = w4;
@@ -295,8 +295,8 @@ pub fn jacobian_sparse(
     vals[5] = 1.0;
     vals[6] = w6;
     vals[7] = w7;
-    vals[8] = w16;
-    vals[9] = w17;
+    vals[8] = w15;
+    vals[9] = w16;
 }
 /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
 pub fn input_jacobian(
@@ -309,14 +309,14 @@ pub fn input_jacobian(
     let _ = t;
     *b = [[0.0; N_INPUTS]; N_STATES];
     let w0 = p.m_s + p.m_u;
-    let w1 = w0 * 9.81;
-    let w2 = u[0] - x[2];
-    let w3 = p.k_t * w2;
-    let w4 = w1 + w3;
-    let w5 = 0.0 >= w4;
-    let w6 = if w5 { 0.0 } else { p.k_t };
-    let w7 = w6 / p.m_u;
-    b[3][0] = w7;
+    let f_z0 = w0 * 9.81;
+    let w1 = u[input::z_r] - x[state::z_u];
+    let w2 = p.k_t * w1;
+    let w3 = f_z0 + w2;
+    let w4 = 0.0 >= w3;
+    let w5 = if w4 { 0.0 } else { p.k_t };
+    let w6 = w5 / p.m_u;
+    b[3][0] = w6;
 }
 /// Outputs: `y[i]` = output `i`.
 pub fn outputs(
@@ -327,22 +327,22 @@ pub fn outputs(
     y: &mut [f32; N_OUTPUTS],
 ) {
     let _ = t;
-    let w0 = x[2] - x[0];
+    let w0 = x[state::z_u] - x[state::z_s];
     let w1 = p.k_s * w0;
-    let w2 = x[1] - x[3];
+    let w2 = x[state::dz_s] - x[state::dz_u];
     let w3 = p.c_s * w2;
-    let w4 = w1 - w3;
-    let w5 = w4 / p.m_s;
-    let w6 = p.m_s + p.m_u;
-    let w7 = w6 * 9.81;
-    let w8 = u[0] - x[2];
-    let w9 = p.k_t * w8;
-    let w10 = w7 + w9;
-    let w11 = f32::max(0.0, w10);
-    y[0] = w5;
-    y[1] = w11;
+    let f_s = w1 - w3;
+    let w4 = f_s / p.m_s;
+    let w5 = p.m_s + p.m_u;
+    let f_z0 = w5 * 9.81;
+    let w6 = u[input::z_r] - x[state::z_u];
+    let w7 = p.k_t * w6;
+    let w8 = f_z0 + w7;
+    let f_z = f32::max(0.0, w8);
+    y[0] = w4;
+    y[1] = f_z;
     y[2] = w0;
-    y[3] = w8;
+    y[3] = w6;
 }
 /// `rhs` and `jacobian` in one pass, sharing their common work.
 pub fn rhs_and_jacobian(
@@ -378,49 +378,49 @@ pub fn rhs_and_jacobian_sparse(
 ) {
     let _ = t;
     let w0 = (-1.0) / p.m_s;
-    let w1 = x[1] - x[3];
+    let w1 = x[state::dz_s] - x[state::dz_u];
     let w2 = p.c_s * w1;
-    let w3 = x[0] - x[2];
+    let w3 = x[state::z_s] - x[state::z_u];
     let w4 = p.k_s * w3;
     let w5 = w2 + w4;
     let w6 = w0 * w5;
     let w7 = p.m_s + p.m_u;
-    let w8 = w7 * 9.81;
-    let w9 = u[0] - x[2];
-    let w10 = p.k_t * w9;
-    let w11 = w8 + w10;
-    let w12 = f32::max(0.0, w11);
-    let w13 = w12 - w8;
-    let w14 = w5 + w13;
-    let w15 = 1.0 / p.m_u;
-    let w16 = w14 * w15;
-    let w17 = w0 * p.k_s;
-    let w18 = w0 * p.c_s;
-    let w19 = -p.k_s;
+    let f_z0 = w7 * 9.81;
+    let w8 = u[input::z_r] - x[state::z_u];
+    let w9 = p.k_t * w8;
+    let w10 = f_z0 + w9;
+    let f_z = f32::max(0.0, w10);
+    let w11 = f_z - f_z0;
+    let w12 = w5 + w11;
+    let w13 = 1.0 / p.m_u;
+    let w14 = w12 * w13;
+    let w15 = w0 * p.k_s;
+    let w16 = w0 * p.c_s;
+    let w17 = -p.k_s;
+    let w18 = w0 * w17;
+    let w19 = -p.c_s;
     let w20 = w0 * w19;
-    let w21 = -p.c_s;
-    let w22 = w0 * w21;
-    let w23 = p.k_s * w15;
-    let w24 = p.c_s * w15;
-    let w25 = 0.0 >= w11;
-    let w26 = if w25 { 0.0 } else { -p.k_t };
-    let w27 = w26 - p.k_s;
-    let w28 = w15 * w27;
-    let w29 = w15 * w21;
-    dx[0] = x[1];
-    dx[1] = w6;
-    dx[2] = x[3];
-    dx[3] = w16;
+    let w21 = p.k_s * w13;
+    let w22 = p.c_s * w13;
+    let w23 = 0.0 >= w10;
+    let w24 = if w23 { 0.0 } else { -p.k_t };
+    let w25 = w24 - p.k_s;
+    let w26 = w13 * w25;
+    let w27 = w13 * w19;
+    dx[state::z_s] = x[state::dz_s];
+    dx[state::dz_s] = w6;
+    dx[state::z_u] = x[state::dz_u];
+    dx[state::dz_u] = w14;
     vals[0] = 1.0;
-    vals[1] = w17;
-    vals[2] = w18;
-    vals[3] = w20;
-    vals[4] = w22;
+    vals[1] = w15;
+    vals[2] = w16;
+    vals[3] = w18;
+    vals[4] = w20;
     vals[5] = 1.0;
-    vals[6] = w23;
-    vals[7] = w24;
-    vals[8] = w28;
-    vals[9] = w29;
+    vals[6] = w21;
+    vals[7] = w22;
+    vals[8] = w26;
+    vals[9] = w27;
 }
 /// The index of each state in `x`, by the spec's name.
 #[allow(non_upper_case_globals)]
@@ -508,17 +508,17 @@ pub fn output_jacobian(
     let w5 = w0 * p.k_s;
     let w6 = w0 * p.c_s;
     let w7 = p.m_s + p.m_u;
-    let w8 = w7 * 9.81;
-    let w9 = u[0] - x[2];
-    let w10 = p.k_t * w9;
-    let w11 = w8 + w10;
-    let w12 = 0.0 >= w11;
-    let w13 = if w12 { 0.0 } else { -p.k_t };
+    let f_z0 = w7 * 9.81;
+    let w8 = u[input::z_r] - x[state::z_u];
+    let w9 = p.k_t * w8;
+    let w10 = f_z0 + w9;
+    let w11 = 0.0 >= w10;
+    let w12 = if w11 { 0.0 } else { -p.k_t };
     c[0][0] = w2;
     c[0][1] = w4;
     c[0][2] = w5;
     c[0][3] = w6;
-    c[1][2] = w13;
+    c[1][2] = w12;
     c[2][0] = (-1.0);
     c[2][2] = 1.0;
     c[3][2] = (-1.0);
@@ -534,12 +534,12 @@ pub fn output_input_jacobian(
     let _ = t;
     *d = [[0.0; N_INPUTS]; N_OUTPUTS];
     let w0 = p.m_s + p.m_u;
-    let w1 = w0 * 9.81;
-    let w2 = u[0] - x[2];
-    let w3 = p.k_t * w2;
-    let w4 = w1 + w3;
-    let w5 = 0.0 >= w4;
-    let w6 = if w5 { 0.0 } else { p.k_t };
-    d[1][0] = w6;
+    let f_z0 = w0 * 9.81;
+    let w1 = u[input::z_r] - x[state::z_u];
+    let w2 = p.k_t * w1;
+    let w3 = f_z0 + w2;
+    let w4 = 0.0 >= w3;
+    let w5 = if w4 { 0.0 } else { p.k_t };
+    d[1][0] = w5;
     d[3][0] = 1.0;
 }

@@ -132,13 +132,13 @@ pub fn rhs(
 ) {
     let _ = t;
     let _ = u;
-    let w0 = x[0] * x[0];
+    let w0 = x[state::y] * x[state::y];
     let w1 = 1.0 - w0;
     let w2 = p.mu * w1;
-    let w3 = x[1] * w2;
-    let w4 = w3 - x[0];
-    dx[0] = x[1];
-    dx[1] = w4;
+    let w3 = x[state::v] * w2;
+    let w4 = w3 - x[state::y];
+    dx[state::y] = x[state::v];
+    dx[state::v] = w4;
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
 pub fn jacobian(
@@ -165,11 +165,11 @@ pub fn jacobian_sparse(
 ) {
     let _ = t;
     let _ = u;
-    let w0 = x[0] * (-2.0);
+    let w0 = x[state::y] * (-2.0);
     let w1 = p.mu * w0;
-    let w2 = x[1] * w1;
+    let w2 = x[state::v] * w1;
     let w3 = w2 + (-1.0);
-    let w4 = x[0] * x[0];
+    let w4 = x[state::y] * x[state::y];
     let w5 = 1.0 - w4;
     let w6 = p.mu * w5;
     vals[0] = 1.0;
@@ -201,8 +201,8 @@ pub fn outputs(
     let _ = t;
     let _ = u;
     let _ = p;
-    let w0 = x[0] * x[0];
-    let w1 = x[1] * x[1];
+    let w0 = x[state::y] * x[state::y];
+    let w1 = x[state::v] * x[state::v];
     let w2 = w0 + w1;
     let w3 = 0.5 * w2;
     y[0] = w3;
@@ -234,17 +234,17 @@ pub fn rhs_and_jacobian_sparse(
 ) {
     let _ = t;
     let _ = u;
-    let w0 = x[0] * x[0];
+    let w0 = x[state::y] * x[state::y];
     let w1 = 1.0 - w0;
     let w2 = p.mu * w1;
-    let w3 = x[1] * w2;
-    let w4 = w3 - x[0];
-    let w5 = x[0] * (-2.0);
+    let w3 = x[state::v] * w2;
+    let w4 = w3 - x[state::y];
+    let w5 = x[state::y] * (-2.0);
     let w6 = p.mu * w5;
-    let w7 = x[1] * w6;
+    let w7 = x[state::v] * w6;
     let w8 = w7 + (-1.0);
-    dx[0] = x[1];
-    dx[1] = w4;
+    dx[state::y] = x[state::v];
+    dx[state::v] = w4;
     vals[0] = 1.0;
     vals[1] = w8;
     vals[2] = w2;
@@ -296,8 +296,8 @@ pub fn output_jacobian(
     let _ = u;
     let _ = p;
     *c = [[0.0; N_STATES]; N_OUTPUTS];
-    c[0][0] = x[0];
-    c[0][1] = x[1];
+    c[0][0] = x[state::y];
+    c[0][1] = x[state::v];
 }
 /// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
 pub fn output_input_jacobian(

@@ -7,7 +7,7 @@
 use std::collections::{HashMap, HashSet};
 use std::fmt::Write;
 
-use super::{unconditional, EmitOptions, Float};
+use super::{unconditional, EmitOptions, Float, Namer};
 use crate::ir::{Graph, Id, Node};
 use crate::lower::Var;
 use crate::{Artifact, Function, Model};
@@ -69,7 +69,75 @@ struct Fun<'a> {
     m: &'a Model,
     style: Style,
     names: HashMap<Id, String>,
-    next: usize,
+    namer: Namer,
+}
+
+/// Names a temporary may not take in a generated C function: the parameters, C
+/// keywords, `<math.h>` functions and macros, and the header's own upper-case macros.
+fn c_reserved(name: &str) -> bool {
+    const TAKEN: &[&str] = &[
+        "t",
+        "x",
+        "u",
+        "p",
+        "dx",
+        "jac",
+        "vals",
+        "y",
+        "b",
+        "c",
+        "d",
+        "auto",
+        "break",
+        "case",
+        "char",
+        "const",
+        "continue",
+        "default",
+        "do",
+        "double",
+        "else",
+        "enum",
+        "extern",
+        "float",
+        "for",
+        "goto",
+        "if",
+        "inline",
+        "int",
+        "long",
+        "register",
+        "restrict",
+        "return",
+        "short",
+        "signed",
+        "sizeof",
+        "static",
+        "struct",
+        "switch",
+        "typedef",
+        "union",
+        "unsigned",
+        "void",
+        "volatile",
+        "while",
+        "pow",
+        "powf",
+        "copysign",
+        "copysignf",
+        "isnan",
+        "isinf",
+        "isfinite",
+        "signbit",
+        "math_errhandling",
+    ];
+    let math = crate::builtins::c_names().any(|f| name == f || name.strip_suffix('f') == Some(f));
+    // Upper case: the header's macros and `<math.h>`'s (NAN, INFINITY, HUGE_VAL, ...);
+    // a leading underscore is the implementation's.
+    TAKEN.contains(&name)
+        || math
+        || name.starts_with('_')
+        || !name.bytes().any(|b| b.is_ascii_lowercase())
 }
 
 impl Fun<'_> {
@@ -132,8 +200,7 @@ impl Fun<'_> {
     }
 
     fn fresh(&mut self, id: Id) -> String {
-        let n = format!("w{}", self.next);
-        self.next += 1;
+        let n = self.namer.fresh(self.g, id);
         self.names.insert(id, n.clone());
         n
     }
@@ -192,7 +259,7 @@ fn body(m: &Model, g: &Graph, style: Style, prologue: &str, stores: &[(String, I
         m,
         style,
         names: HashMap::new(),
-        next: 0,
+        namer: Namer::new(c_reserved),
     };
     let mut out = String::new();
     let mut used = [false; 4];

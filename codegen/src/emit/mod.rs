@@ -113,6 +113,52 @@ pub(crate) fn unconditional(g: &Graph, roots: &[Id], avail: &HashSet<Id>) -> Vec
     v
 }
 
+/// Names of temporaries within one function: a node that holds a spec `let` is named
+/// after it (`f_s`, then `f_s_2`, ...), every other one `wN`. A name a target cannot use
+/// (a parameter, a generated item, a keyword, a maths function) falls back to `wN`.
+pub(crate) struct Namer {
+    used: HashSet<String>,
+    next: usize,
+    reserved: fn(&str) -> bool,
+}
+
+impl Namer {
+    pub(crate) fn new(reserved: fn(&str) -> bool) -> Self {
+        Namer {
+            used: HashSet::new(),
+            next: 0,
+            reserved,
+        }
+    }
+
+    /// A fresh name for the temporary of `id`.
+    pub(crate) fn fresh(&mut self, g: &Graph, id: Id) -> String {
+        if let Some(label) = g.label_of(id) {
+            // `wN` belongs to the unnamed temporaries.
+            let generic = label.len() > 1
+                && label.starts_with('w')
+                && label[1..].bytes().all(|b| b.is_ascii_digit());
+            if !generic && !(self.reserved)(label) {
+                let mut name = label.to_string();
+                let mut k = 2;
+                while self.used.contains(&name) {
+                    name = format!("{label}_{k}");
+                    k += 1;
+                }
+                self.used.insert(name.clone());
+                return name;
+            }
+        }
+        loop {
+            let name = format!("w{}", self.next);
+            self.next += 1;
+            if self.used.insert(name.clone()) {
+                return name;
+            }
+        }
+    }
+}
+
 /// The standalone Rust file: the items at the top level, no wrapping module, no `use`
 /// outside `core`/`libm`, so `#[path = "OUT.rs"] mod NAME;` places them.
 pub fn standalone(m: &Model, opts: &EmitOptions) -> String {

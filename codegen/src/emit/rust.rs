@@ -12,7 +12,7 @@ use std::collections::{HashMap, HashSet};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
-use super::{unconditional, EmitOptions, Float, Math};
+use super::{unconditional, EmitOptions, Float, Math, Namer};
 use crate::builtins::RustForm;
 use crate::ir::{Graph, Id, Node};
 use crate::lower::Var;
@@ -76,7 +76,41 @@ struct Fun<'a> {
     m: &'a Model,
     math: Style,
     names: HashMap<Id, Ident>,
-    next: usize,
+    namer: Namer,
+}
+
+/// Names a temporary may not take in a generated Rust function: the parameters, the
+/// items of the generated file, and prelude values a `let` pattern would match.
+fn rust_reserved(name: &str) -> bool {
+    const TAKEN: &[&str] = &[
+        "t",
+        "x",
+        "u",
+        "p",
+        "dx",
+        "jac",
+        "vals",
+        "y",
+        "b",
+        "c",
+        "d",
+        "core",
+        "libm",
+        "f32",
+        "f64",
+        "None",
+        "Some",
+        "Ok",
+        "Err",
+        "state",
+        "input",
+        "param",
+        "output",
+        "Params",
+        "ParamError",
+    ];
+    // Every generated constant is upper case: keep clear of all of them.
+    TAKEN.contains(&name) || !name.bytes().any(|b| b.is_ascii_lowercase())
 }
 
 impl<'a> Fun<'a> {
@@ -86,7 +120,7 @@ impl<'a> Fun<'a> {
             m,
             math,
             names: HashMap::new(),
-            next: 0,
+            namer: Namer::new(rust_reserved),
         }
     }
 
@@ -96,13 +130,14 @@ impl<'a> Fun<'a> {
             Node::Const(b) => lit(f64::from_bits(b), self.math),
             Node::Bool(b) => quote!(#b),
             Node::Time => quote!(t),
+            // By the index modules, so the body reads like its spec; same code.
             Node::State(i) => {
-                let i = Literal::usize_unsuffixed(i as usize);
-                quote!(x[#i])
+                let n = Ident::new(&self.m.states[i as usize].name, Span::call_site());
+                quote!(x[state::#n])
             }
             Node::Input(i) => {
-                let i = Literal::usize_unsuffixed(i as usize);
-                quote!(u[#i])
+                let n = Ident::new(&self.m.inputs[i as usize].name, Span::call_site());
+                quote!(u[input::#n])
             }
             Node::Param(i) => {
                 let f = Ident::new(&self.m.params[i as usize].name, Span::call_site());
@@ -191,8 +226,7 @@ impl<'a> Fun<'a> {
     }
 
     fn fresh(&mut self, id: Id) -> Ident {
-        let n = format_ident!("w{}", self.next);
-        self.next += 1;
+        let n = format_ident!("{}", self.namer.fresh(self.g, id));
         self.names.insert(id, n.clone());
         n
     }
@@ -283,14 +317,14 @@ fn idx(i: usize) -> Literal {
     Literal::usize_unsuffixed(i)
 }
 
-fn rhs_stores(roots: &[Id]) -> Vec<Store> {
+fn rhs_stores(m: &Model, roots: &[Id]) -> Vec<Store> {
     roots
         .iter()
-        .enumerate()
-        .map(|(i, &v)| {
-            let i = idx(i);
+        .zip(&m.states)
+        .map(|(&v, s)| {
+            let n = Ident::new(&s.name, Span::call_site());
             Store {
-                target: quote!(dx[#i]),
+                target: quote!(dx[state::#n]),
                 value: v,
             }
         })
@@ -449,7 +483,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let zero_jac = quote!(*jac = [[0.0; N_STATES]; N_STATES];);
     let zero_b = quote!(*b = [[0.0; N_INPUTS]; N_STATES];);
     let (g, roots) = m.artifact(Artifact::Rhs);
-    let rhs_body = body(m, g, math, quote!(), &rhs_stores(&roots));
+    let rhs_body = body(m, g, math, quote!(), &rhs_stores(m, &roots));
     let (g, roots) = m.artifact(Artifact::Jacobian);
     // The dense functions are a zero fill and a scatter of the sparse values: one
     // computation, emitted once.
@@ -514,7 +548,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         #zero_jac
         #(#scatter)*
     };
-    let mut both_sparse = rhs_stores(r_dx);
+    let mut both_sparse = rhs_stores(m, r_dx);
     both_sparse.extend(jac_stores(r_jac));
     let both_sparse_body = body(m, g, math, vals_prologue, &both_sparse);
 
