@@ -107,8 +107,9 @@ fn rk4(c: &mut Criterion) {
     });
 }
 
-/// The 14-DOF Magic Formula car in f64 and f32, and its dense fused function (a scatter of
-/// the sparse one) beside the sparse one, over 256 rolling states.
+/// The 14-DOF Magic Formula car in f64 and f32, and its dense fused function beside the
+/// sparse one and the Jacobian-only one (all three inline one shared body), over 256
+/// rolling states.
 fn vehicle_precision(c: &mut Criterion) {
     use symdyn::models::f32::vehicle14_magic_formula as s;
     use symdyn::models::vehicle14_magic_formula as m;
@@ -185,6 +186,15 @@ fn vehicle_precision(c: &mut Criterion) {
             for x in &xs {
                 m::rhs_and_jacobian(0.0, black_box(x), &u, &p, &mut dx, &mut jac);
                 black_box(&jac);
+            }
+        })
+    });
+    g.bench_function("jacobian_sparse", |b| {
+        let mut vals = [0.0; m::JAC_NNZ];
+        b.iter(|| {
+            for x in &xs {
+                m::jacobian_sparse(0.0, black_box(x), &u, &p, &mut vals);
+                black_box(&vals);
             }
         })
     });

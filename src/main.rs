@@ -379,7 +379,11 @@ fn function_lines(code: &str) -> Vec<(String, usize)> {
     let mut out = Vec::new();
     let mut current: Option<(String, usize)> = None;
     for line in code.lines() {
-        if let Some(rest) = line.strip_prefix("pub fn ") {
+        // The shared body of the state-Jacobian functions is private.
+        if let Some(rest) = line.strip_prefix("pub fn ").or_else(|| {
+            line.strip_prefix("fn rhs_and_jacobian_with")
+                .map(|_| "rhs_and_jacobian_with")
+        }) {
             let name: String = rest
                 .chars()
                 .take_while(|c| c.is_alphanumeric() || *c == '_')

@@ -86,13 +86,13 @@ pub struct Model {
 pub enum Artifact {
     /// `der` of every state.
     Rhs,
-    /// The structural non-zeros of ∂rhs/∂x.
-    Jacobian,
     /// The structural non-zeros of ∂rhs/∂u.
     InputJacobian,
     /// Every output.
     Outputs,
     /// The rhs, then the Jacobian's non-zeros, simplified together so they share work.
+    /// All four state-Jacobian functions are emitted from it (the Jacobian-only ones from
+    /// its Jacobian roots), so they agree to the last bit.
     RhsAndJacobian,
     /// The structural non-zeros of ∂y/∂x.
     OutputJacobian,
@@ -102,9 +102,8 @@ pub enum Artifact {
 
 impl Artifact {
     /// Every artifact, in emission order.
-    pub const ALL: [Artifact; 7] = [
+    pub const ALL: [Artifact; 6] = [
         Artifact::Rhs,
-        Artifact::Jacobian,
         Artifact::InputJacobian,
         Artifact::Outputs,
         Artifact::RhsAndJacobian,
@@ -116,7 +115,6 @@ impl Artifact {
     pub const fn name(self) -> &'static str {
         match self {
             Artifact::Rhs => "rhs",
-            Artifact::Jacobian => "jacobian",
             Artifact::InputJacobian => "input_jacobian",
             Artifact::Outputs => "outputs",
             Artifact::RhsAndJacobian => "rhs_and_jacobian",
@@ -182,10 +180,12 @@ impl Function {
     pub const fn artifact(self) -> Artifact {
         match self {
             Function::Rhs => Artifact::Rhs,
-            Function::Jacobian | Function::JacobianSparse => Artifact::Jacobian,
             Function::InputJacobian => Artifact::InputJacobian,
             Function::Outputs => Artifact::Outputs,
-            Function::RhsAndJacobian | Function::RhsAndJacobianSparse => Artifact::RhsAndJacobian,
+            Function::Jacobian
+            | Function::JacobianSparse
+            | Function::RhsAndJacobian
+            | Function::RhsAndJacobianSparse => Artifact::RhsAndJacobian,
             Function::OutputJacobian => Artifact::OutputJacobian,
             Function::OutputInputJacobian => Artifact::OutputInputJacobian,
         }
@@ -193,8 +193,8 @@ impl Function {
 }
 
 impl Function {
-    /// The function whose values this one scatters (the dense Jacobians call their sparse
-    /// twins), which must be emitted with it.
+    /// The function whose values this one scatters (in C the dense Jacobians call their
+    /// sparse twins), which must be emitted with it.
     pub const fn needs(self) -> Option<Function> {
         match self {
             Function::Jacobian => Some(Function::JacobianSparse),
@@ -264,7 +264,6 @@ impl Model {
         let jac = || self.jac.iter().map(|e| e.2);
         match artifact {
             Artifact::Rhs => self.rhs.clone(),
-            Artifact::Jacobian => jac().collect(),
             Artifact::InputJacobian => self.input_jac.iter().map(|e| e.2).collect(),
             Artifact::Outputs => self.output_ids.clone(),
             Artifact::RhsAndJacobian => self.rhs.iter().copied().chain(jac()).collect(),
@@ -299,13 +298,22 @@ impl Model {
             .collect();
     }
 
+    /// The roots of its artifact that `f` computes: the Jacobian-only functions use the
+    /// Jacobian part of the fused artifact.
+    fn function_roots<'r>(&self, f: Function, roots: &'r [Id]) -> &'r [Id] {
+        match f {
+            Function::Jacobian | Function::JacobianSparse => &roots[self.rhs.len()..],
+            _ => roots,
+        }
+    }
+
     /// Operation counts of every generated function, as emitted (simplified when on).
     pub fn counts(&self) -> Vec<(Function, Counts)> {
         Function::ALL
             .iter()
             .map(|&f| {
                 let (g, roots) = self.artifact(f.artifact());
-                (f, Counts::of(g, &roots))
+                (f, Counts::of(g, self.function_roots(f, &roots)))
             })
             .collect()
     }
@@ -314,7 +322,10 @@ impl Model {
     pub fn folded_counts(&self) -> Vec<(Function, Counts)> {
         Function::ALL
             .iter()
-            .map(|&f| (f, Counts::of(&self.graph, &self.base_roots(f.artifact()))))
+            .map(|&f| {
+                let roots = self.base_roots(f.artifact());
+                (f, Counts::of(&self.graph, self.function_roots(f, &roots)))
+            })
             .collect()
     }
 

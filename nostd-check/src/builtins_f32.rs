@@ -303,393 +303,16 @@ pub fn rhs(
     dx[state::x2] = w77;
     dx[state::x3] = w108;
 }
-/// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
-pub fn jacobian(
-    t: f32,
-    x: &[f32; N_STATES],
-    u: &[f32; N_INPUTS],
-    p: &Params,
-    jac: &mut [[f32; N_STATES]; N_STATES],
-) {
-    let mut vals = [0.0; JAC_NNZ];
-    jacobian_sparse(t, x, u, p, &mut vals);
-    *jac = [[0.0; N_STATES]; N_STATES];
-    jac[0][0] = vals[0];
-    jac[0][1] = vals[1];
-    jac[0][2] = vals[2];
-    jac[0][3] = vals[3];
-    jac[1][0] = vals[4];
-    jac[1][1] = vals[5];
-    jac[1][2] = vals[6];
-    jac[1][3] = vals[7];
-    jac[2][0] = vals[8];
-    jac[2][1] = vals[9];
-    jac[2][2] = vals[10];
-    jac[2][3] = vals[11];
-    jac[3][0] = vals[12];
-    jac[3][1] = vals[13];
-    jac[3][2] = vals[14];
-    jac[3][3] = vals[15];
-}
-/// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
-pub fn jacobian_sparse(
-    t: f32,
-    x: &[f32; N_STATES],
-    u: &[f32; N_INPUTS],
-    p: &Params,
-    vals: &mut [f32; JAC_NNZ],
-) {
-    let _ = t;
-    let w0 = libm::cosf(x[state::x1]);
-    let w1 = libm::cosf(x[state::x0]);
-    let w2 = w0 * w1;
-    let w3 = libm::tanhf(x[state::x0]);
-    let w4 = w3 * w3;
-    let w5 = 1.0 - w4;
-    let w6 = 0.9 * w5;
-    let w7 = 0.9 * w3;
-    let w8 = w7 * w7;
-    let w9 = 1.0 - w8;
-    let w10 = libm::sqrtf(w9);
-    let w11 = w6 / w10;
-    let w12 = w2 - w11;
-    let w13 = w12 + (-0.31415927);
-    let w14 = x[state::x1] * x[state::x1];
-    let w15 = 1.0 + w14;
-    let w16 = 1.0 / w15;
-    let w17 = libm::sinf(x[state::x0]);
-    let w18 = libm::sinf(x[state::x1]);
-    let w19 = w17 * w18;
-    let w20 = w16 - w19;
-    let w21 = libm::tanhf(x[state::x1]);
-    let w22 = w21 * w21;
-    let w23 = 1.0 - w22;
-    let w24 = u[input::u0] * w23;
-    let w25 = w20 + w24;
-    let w26 = 0.5 * x[state::x2];
-    let w27 = libm::tanf(w26);
-    let w28 = w27 * w27;
-    let w29 = 1.0 + w28;
-    let w30 = libm::coshf(w26);
-    let w31 = u[input::u0] * w30;
-    let w32 = w29 + w31;
-    let w33 = 0.5 * w32;
-    let w34 = libm::tanhf(x[state::x3]);
-    let w35 = w34 * w34;
-    let w36 = 1.0 - w35;
-    let w37 = libm::sqrtf(w36);
-    let w38 = w36 / w37;
-    let w39 = x[state::x3] * 0.3;
-    let w40 = libm::sinhf(w39);
-    let w41 = 0.3 * w40;
-    let w42 = u[input::u0] * w41;
-    let w43 = w38 + w42;
-    let w44 = x[state::x0] + x[state::x0];
-    let w45 = x[state::x0] * x[state::x0];
-    let s = w15 + w45;
-    let w46 = 1.0 / s;
-    let w47 = s * 2.3025851;
-    let w48 = 1.0 / w47;
-    let w49 = w46 + w48;
-    let w50 = libm::expf(s);
-    let w51 = w50 / w50;
-    let w52 = w49 + w51;
-    let w53 = w44 * w52;
-    let w54 = w53 - w44;
-    let w55 = x[state::x3] + 4.0;
-    let w56 = w55 * w55;
-    let w57 = w45 + w56;
-    let w58 = 1.0 / w57;
-    let w59 = w55 * w58;
-    let w60 = libm::hypotf(x[state::x0], 1.0);
-    let w61 = x[state::x0] / w60;
-    let w62 = x[state::x1] * w44;
-    let w63 = s * s;
-    let w64 = w14 + w63;
-    let w65 = 1.0 / w64;
-    let w66 = w62 * w65;
-    let w67 = w61 - w66;
-    let w68 = w59 + w67;
-    let w69 = w54 + w68;
-    let w70 = (-0.5) + w69;
-    let w71 = x[state::x1] + x[state::x1];
-    let w72 = w52 * w71;
-    let w73 = w72 - w71;
-    let w74 = x[state::x1] * w71;
-    let w75 = s - w74;
-    let w76 = w65 * w75;
-    let w77 = w73 + w76;
-    let w78 = (-0.5) + w77;
-    let w79 = 0.5 + x[state::x3];
-    let w80 = libm::hypotf(x[state::x2], w79);
-    let w81 = 1.0 / w80;
-    let w82 = x[state::x2] * w81;
-    let w83 = x[state::x2] > 0.0;
-    let w86 = if w83 {
-        let w84 = libm::sqrtf(x[state::x2]);
-        let w85 = w84 * 2.0;
-        1.0 / w85
-    } else {
-        0.0
-    };
-    let w87 = w82 + w86;
-    let w88 = w79 * w81;
-    let w89 = x[state::x0] * w58;
-    let w90 = w88 - w89;
-    let w91 = p.a + (-1.0);
-    let w92 = libm::powf(s, w91);
-    let w93 = p.a * w92;
-    let w94 = (-1.0) + p.b;
-    let w95 = libm::powf(s, w94);
-    let w96 = p.b * w95;
-    let w97 = w93 + w96;
-    let w98 = w44 * w97;
-    let w99 = w45 * 3.0;
-    let w100 = w98 + w99;
-    let w101 = 0.01 * w100;
-    let w102 = x[state::x0] >= 0.0;
-    let w103 = if w102 { 1.0 } else { (-1.0) };
-    let w104 = x[state::x0] <= x[state::x1];
-    let w105 = if w104 { 1.0 } else { 0.0 };
-    let w106 = w103 + w105;
-    let w107 = f32::max(x[state::x0], p.b);
-    let w108 = w107 <= p.a;
-    let w110 = if w108 {
-        let w109 = x[state::x0] >= p.b;
-        if w109 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let w111 = w106 + w110;
-    let w112 = w101 + w111;
-    let w113 = w71 * w97;
-    let w114 = 1.0 / (x[state::x1] * x[state::x1]);
-    let w115 = w114 <= 10.0;
-    let w117 = if w115 {
-        let w116 = libm::powf(x[state::x1], (-3.0));
-        (-2.0) * w116
-    } else {
-        0.0
-    };
-    let w118 = w113 + w117;
-    let w119 = 0.01 * w118;
-    let w120 = x[state::x1] >= 0.0;
-    let w121 = if w120 { 1.0 } else { (-1.0) };
-    let w122 = if w104 { 0.0 } else { 1.0 };
-    let w123 = w121 + w122;
-    let w124 = w119 + w123;
-    let w125 = x[state::x2] >= x[state::x3];
-    let w126 = if w125 { 1.0 } else { 0.0 };
-    let w127 = x[state::x2] + 4.0;
-    let w128 = libm::cbrtf(w127);
-    let w129 = w128 * w128;
-    let w130 = 3.0 * w129;
-    let w131 = 1.0 / w130;
-    let w132 = w126 + w131;
-    let w133 = if w125 { 0.0 } else { 1.0 };
-    let w134 = f32::max(x[state::x3], (-0.5));
-    let w135 = w134 <= 0.5;
-    let w137 = if w135 {
-        let w136 = x[state::x3] >= (-0.5);
-        if w136 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let w138 = w133 + w137;
-    let w139 = x[state::x3] + (-4.0);
-    let w140 = libm::cbrtf(w139);
-    let w141 = w140 * w140;
-    let w142 = 3.0 * w141;
-    let w143 = 1.0 / w142;
-    let w144 = w138 + w143;
-    let w145 = x[state::x0] > 0.0;
-    let w146 = x[state::x1] < 0.0;
-    let w147 = w145 && w146;
-    let w148 = !w125;
-    let w149 = w147 || w148;
-    let w151 = if w149 {
-        1.0
-    } else {
-        let w150 = x[state::x1] == x[state::x0];
-        if w150 { 1.0 } else { 0.0 }
-    };
-    let w152 = x[state::x0] * 18.0;
-    let w153 = w151 + w152;
-    let w154 = x[state::x1] * x[state::x2];
-    let exp = 0.5 + w154;
-    let w155 = x[state::x1] * exp;
-    let w156 = x[state::x2] * x[state::x3];
-    let w157 = (-0.5) + w156;
-    let w158 = x[state::x3] * w157;
-    let w159 = w155 + w158;
-    let w160 = x[state::x1] * 3.0;
-    let q = x[state::x3] + w160;
-    let w161 = q * q;
-    let blk2 = q + w161;
-    let w162 = x[state::x0] * x[state::x2];
-    let q_2 = x[state::x1] + w162;
-    let w163 = q_2 + q_2;
-    let w164 = x[state::x2] * w163;
-    let w165 = w164 - x[state::x2];
-    let w166 = blk2 * w165;
-    let w167 = w159 + w166;
-    let w168 = 0.01 * w167;
-    let w169 = w153 + w168;
-    let w171 = if w149 {
-        1.0
-    } else {
-        let w170 = x[state::x1] == x[state::x0];
-        if w170 { (-1.0) } else { 0.0 }
-    };
-    let w172 = x[state::x0] * exp;
-    let w173 = x[state::x1] * x[state::x0];
-    let double = 2.0 + w173;
-    let w174 = x[state::x2] * double;
-    let w175 = w172 + w174;
-    let w176 = q_2 * q_2;
-    let blk3 = w176 - q_2;
-    let w177 = q * 6.0;
-    let w178 = 3.0 + w177;
-    let w179 = blk3 * w178;
-    let w180 = (-1.0) + w163;
-    let w181 = blk2 * w180;
-    let w182 = w179 + w181;
-    let w183 = w175 + w182;
-    let w184 = 0.01 * w183;
-    let w185 = w171 + w184;
-    let w187 = if w149 {
-        0.0
-    } else {
-        let w186 = x[state::x1] == x[state::x0];
-        if w186 { 0.0 } else { 1.0 }
-    };
-    let w188 = x[state::x1] * double;
-    let w189 = x[state::x0] * x[state::x3];
-    let w190 = w189 + 1.5;
-    let w191 = x[state::x3] * w190;
-    let w192 = w188 + w191;
-    let w193 = x[state::x0] * w163;
-    let w194 = w193 - x[state::x0];
-    let w195 = blk2 * w194;
-    let w196 = w192 + w195;
-    let w197 = 0.01 * w196;
-    let w198 = w187 + w197;
-    let w200 = if w149 {
-        0.0
-    } else {
-        let w199 = x[state::x1] == x[state::x0];
-        if w199 { 0.0 } else { (-1.0) }
-    };
-    let w201 = x[state::x3] * 4.0;
-    let w202 = f32::abs(w201);
-    let w203 = w202 < 1.0;
-    let w204 = if w203 { 4.0 } else { 0.0 };
-    let w205 = w200 + w204;
-    let w206 = x[state::x2] * w190;
-    let w207 = x[state::x0] * w157;
-    let w208 = w206 + w207;
-    let w209 = q + q;
-    let w210 = 1.0 + w209;
-    let w211 = blk3 * w210;
-    let w212 = w208 + w211;
-    let w213 = 0.01 * w212;
-    let w214 = w205 + w213;
-    vals[0] = w13;
-    vals[1] = w25;
-    vals[2] = w33;
-    vals[3] = w43;
-    vals[4] = w70;
-    vals[5] = w78;
-    vals[6] = w87;
-    vals[7] = w90;
-    vals[8] = w112;
-    vals[9] = w124;
-    vals[10] = w132;
-    vals[11] = w144;
-    vals[12] = w169;
-    vals[13] = w185;
-    vals[14] = w198;
-    vals[15] = w214;
-}
-/// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
-pub fn input_jacobian(
-    t: f32,
-    x: &[f32; N_STATES],
-    u: &[f32; N_INPUTS],
-    p: &Params,
-    b: &mut [[f32; N_INPUTS]; N_STATES],
-) {
-    let _ = t;
-    let _ = p;
-    *b = [[0.0; N_INPUTS]; N_STATES];
-    let w0 = 0.5 * x[state::x2];
-    let w1 = libm::sinhf(w0);
-    let w2 = x[state::x3] * 0.3;
-    let w3 = libm::coshf(w2);
-    let w4 = w1 + w3;
-    let w5 = libm::tanhf(x[state::x1]);
-    let hyp = w4 + w5;
-    b[0][0] = hyp;
-    b[2][0] = u[input::u1];
-    b[2][1] = u[input::u0];
-}
-/// Outputs: `y[i]` = output `i`.
-pub fn outputs(
-    t: f32,
-    x: &[f32; N_STATES],
-    u: &[f32; N_INPUTS],
-    p: &Params,
-    y: &mut [f32; N_OUTPUTS],
-) {
-    let _ = t;
-    let _ = u;
-    let _ = p;
-    let w0 = x[state::x2] > 0.0;
-    let guarded = if w0 { libm::sqrtf(x[state::x2]) } else { 0.0 };
-    let w1 = x[state::x3] * 4.0;
-    let w2 = f32::abs(w1);
-    let w3 = w2 < 1.0;
-    let sat = if w3 { w1 } else { f32::signum(w1) };
-    y[0] = guarded;
-    y[1] = sat;
-}
-/// `rhs` and `jacobian` in one pass, sharing their common work.
-pub fn rhs_and_jacobian(
+/// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
+/// `k`-th structural non-zero.
+#[inline(always)]
+fn rhs_and_jacobian_with(
     t: f32,
     x: &[f32; N_STATES],
     u: &[f32; N_INPUTS],
     p: &Params,
     dx: &mut [f32; N_STATES],
-    jac: &mut [[f32; N_STATES]; N_STATES],
-) {
-    let mut vals = [0.0; JAC_NNZ];
-    rhs_and_jacobian_sparse(t, x, u, p, dx, &mut vals);
-    *jac = [[0.0; N_STATES]; N_STATES];
-    jac[0][0] = vals[0];
-    jac[0][1] = vals[1];
-    jac[0][2] = vals[2];
-    jac[0][3] = vals[3];
-    jac[1][0] = vals[4];
-    jac[1][1] = vals[5];
-    jac[1][2] = vals[6];
-    jac[1][3] = vals[7];
-    jac[2][0] = vals[8];
-    jac[2][1] = vals[9];
-    jac[2][2] = vals[10];
-    jac[2][3] = vals[11];
-    jac[3][0] = vals[12];
-    jac[3][1] = vals[13];
-    jac[3][2] = vals[14];
-    jac[3][3] = vals[15];
-}
-/// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
-pub fn rhs_and_jacobian_sparse(
-    t: f32,
-    x: &[f32; N_STATES],
-    u: &[f32; N_INPUTS],
-    p: &Params,
-    dx: &mut [f32; N_STATES],
-    vals: &mut [f32; JAC_NNZ],
+    mut put: impl FnMut(usize, f32),
 ) {
     let w0 = libm::sinf(x[state::x0]);
     let w1 = libm::cosf(x[state::x1]);
@@ -1031,22 +654,130 @@ pub fn rhs_and_jacobian_sparse(
     dx[state::x1] = w44;
     dx[state::x2] = w77;
     dx[state::x3] = w108;
-    vals[0] = w119;
-    vals[1] = w127;
-    vals[2] = w133;
-    vals[3] = w141;
-    vals[4] = w164;
-    vals[5] = w172;
-    vals[6] = w178;
-    vals[7] = w181;
-    vals[8] = w202;
-    vals[9] = w213;
-    vals[10] = w218;
-    vals[11] = w227;
-    vals[12] = w241;
-    vals[13] = w255;
-    vals[14] = w266;
-    vals[15] = w279;
+    put(0, w119);
+    put(1, w127);
+    put(2, w133);
+    put(3, w141);
+    put(4, w164);
+    put(5, w172);
+    put(6, w178);
+    put(7, w181);
+    put(8, w202);
+    put(9, w213);
+    put(10, w218);
+    put(11, w227);
+    put(12, w241);
+    put(13, w255);
+    put(14, w266);
+    put(15, w279);
+}
+/// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
+pub fn jacobian(
+    t: f32,
+    x: &[f32; N_STATES],
+    u: &[f32; N_INPUTS],
+    p: &Params,
+    jac: &mut [[f32; N_STATES]; N_STATES],
+) {
+    *jac = [[0.0; N_STATES]; N_STATES];
+    let mut dx = [0.0; N_STATES];
+    rhs_and_jacobian_with(
+        t,
+        x,
+        u,
+        p,
+        &mut dx,
+        |k, v| {
+            let (i, j) = JAC_PATTERN[k];
+            jac[i][j] = v;
+        },
+    );
+}
+/// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
+pub fn jacobian_sparse(
+    t: f32,
+    x: &[f32; N_STATES],
+    u: &[f32; N_INPUTS],
+    p: &Params,
+    vals: &mut [f32; JAC_NNZ],
+) {
+    let mut dx = [0.0; N_STATES];
+    rhs_and_jacobian_with(t, x, u, p, &mut dx, |k, v| vals[k] = v);
+}
+/// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
+pub fn input_jacobian(
+    t: f32,
+    x: &[f32; N_STATES],
+    u: &[f32; N_INPUTS],
+    p: &Params,
+    b: &mut [[f32; N_INPUTS]; N_STATES],
+) {
+    let _ = t;
+    let _ = p;
+    *b = [[0.0; N_INPUTS]; N_STATES];
+    let w0 = 0.5 * x[state::x2];
+    let w1 = libm::sinhf(w0);
+    let w2 = x[state::x3] * 0.3;
+    let w3 = libm::coshf(w2);
+    let w4 = w1 + w3;
+    let w5 = libm::tanhf(x[state::x1]);
+    let hyp = w4 + w5;
+    b[0][0] = hyp;
+    b[2][0] = u[input::u1];
+    b[2][1] = u[input::u0];
+}
+/// Outputs: `y[i]` = output `i`.
+pub fn outputs(
+    t: f32,
+    x: &[f32; N_STATES],
+    u: &[f32; N_INPUTS],
+    p: &Params,
+    y: &mut [f32; N_OUTPUTS],
+) {
+    let _ = t;
+    let _ = u;
+    let _ = p;
+    let w0 = x[state::x2] > 0.0;
+    let guarded = if w0 { libm::sqrtf(x[state::x2]) } else { 0.0 };
+    let w1 = x[state::x3] * 4.0;
+    let w2 = f32::abs(w1);
+    let w3 = w2 < 1.0;
+    let sat = if w3 { w1 } else { f32::signum(w1) };
+    y[0] = guarded;
+    y[1] = sat;
+}
+/// `rhs` and `jacobian` in one pass, sharing their common work.
+pub fn rhs_and_jacobian(
+    t: f32,
+    x: &[f32; N_STATES],
+    u: &[f32; N_INPUTS],
+    p: &Params,
+    dx: &mut [f32; N_STATES],
+    jac: &mut [[f32; N_STATES]; N_STATES],
+) {
+    *jac = [[0.0; N_STATES]; N_STATES];
+    rhs_and_jacobian_with(
+        t,
+        x,
+        u,
+        p,
+        dx,
+        |k, v| {
+            let (i, j) = JAC_PATTERN[k];
+            jac[i][j] = v;
+        },
+    );
+}
+/// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
+pub fn rhs_and_jacobian_sparse(
+    t: f32,
+    x: &[f32; N_STATES],
+    u: &[f32; N_INPUTS],
+    p: &Params,
+    dx: &mut [f32; N_STATES],
+    vals: &mut [f32; JAC_NNZ],
+) {
+    rhs_and_jacobian_with(t, x, u, p, dx, |k, v| vals[k] = v);
 }
 /// The index of each state in `x`, by the spec's name.
 #[allow(non_upper_case_globals)]

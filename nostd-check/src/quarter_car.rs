@@ -238,6 +238,63 @@ pub fn rhs(
     dx[state::z_u] = x[state::dz_u];
     dx[state::dz_u] = w12;
 }
+/// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
+/// `k`-th structural non-zero.
+#[inline(always)]
+fn rhs_and_jacobian_with(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    dx: &mut [f64; N_STATES],
+    mut put: impl FnMut(usize, f64),
+) {
+    let _ = t;
+    let w0 = (-1.0) / p.m_s;
+    let w1 = x[state::dz_s] - x[state::dz_u];
+    let w2 = p.c_s * w1;
+    let w3 = x[state::z_s] - x[state::z_u];
+    let w4 = p.k_s * w3;
+    let w5 = w2 + w4;
+    let w6 = w0 * w5;
+    let w7 = p.m_s + p.m_u;
+    let f_z0 = w7 * 9.81;
+    let w8 = u[input::z_r] - x[state::z_u];
+    let w9 = p.k_t * w8;
+    let w10 = f_z0 + w9;
+    let f_z = f64::max(0.0, w10);
+    let w11 = f_z - f_z0;
+    let w12 = w5 + w11;
+    let w13 = 1.0 / p.m_u;
+    let w14 = w12 * w13;
+    let w15 = w0 * p.k_s;
+    let w16 = w0 * p.c_s;
+    let w17 = -p.k_s;
+    let w18 = w0 * w17;
+    let w19 = -p.c_s;
+    let w20 = w0 * w19;
+    let w21 = p.k_s * w13;
+    let w22 = p.c_s * w13;
+    let w23 = 0.0 >= w10;
+    let w24 = if w23 { 0.0 } else { -p.k_t };
+    let w25 = w24 - p.k_s;
+    let w26 = w13 * w25;
+    let w27 = w13 * w19;
+    dx[state::z_s] = x[state::dz_s];
+    dx[state::dz_s] = w6;
+    dx[state::z_u] = x[state::dz_u];
+    dx[state::dz_u] = w14;
+    put(0, 1.0);
+    put(1, w15);
+    put(2, w16);
+    put(3, w18);
+    put(4, w20);
+    put(5, 1.0);
+    put(6, w21);
+    put(7, w22);
+    put(8, w26);
+    put(9, w27);
+}
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
 pub fn jacobian(
     t: f64,
@@ -246,19 +303,19 @@ pub fn jacobian(
     p: &Params,
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    let mut vals = [0.0; JAC_NNZ];
-    jacobian_sparse(t, x, u, p, &mut vals);
     *jac = [[0.0; N_STATES]; N_STATES];
-    jac[0][1] = vals[0];
-    jac[1][0] = vals[1];
-    jac[1][1] = vals[2];
-    jac[1][2] = vals[3];
-    jac[1][3] = vals[4];
-    jac[2][3] = vals[5];
-    jac[3][0] = vals[6];
-    jac[3][1] = vals[7];
-    jac[3][2] = vals[8];
-    jac[3][3] = vals[9];
+    let mut dx = [0.0; N_STATES];
+    rhs_and_jacobian_with(
+        t,
+        x,
+        u,
+        p,
+        &mut dx,
+        |k, v| {
+            let (i, j) = JAC_PATTERN[k];
+            jac[i][j] = v;
+        },
+    );
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -268,35 +325,8 @@ pub fn jacobian_sparse(
     p: &Params,
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let _ = t;
-    let w0 = 1.0 / p.m_s;
-    let w1 = p.k_s * w0;
-    let w2 = -w1;
-    let w3 = w0 * p.c_s;
-    let w4 = -w3;
-    let w5 = 1.0 / p.m_u;
-    let w6 = p.k_s * w5;
-    let w7 = p.c_s * w5;
-    let w8 = p.m_s + p.m_u;
-    let f_z0 = w8 * 9.81;
-    let w9 = u[input::z_r] - x[state::z_u];
-    let w10 = p.k_t * w9;
-    let w11 = f_z0 + w10;
-    let w12 = 0.0 >= w11;
-    let w13 = if w12 { 0.0 } else { -p.k_t };
-    let w14 = w13 - p.k_s;
-    let w15 = w5 * w14;
-    let w16 = -w7;
-    vals[0] = 1.0;
-    vals[1] = w2;
-    vals[2] = w4;
-    vals[3] = w1;
-    vals[4] = w3;
-    vals[5] = 1.0;
-    vals[6] = w6;
-    vals[7] = w7;
-    vals[8] = w15;
-    vals[9] = w16;
+    let mut dx = [0.0; N_STATES];
+    rhs_and_jacobian_with(t, x, u, p, &mut dx, |k, v| vals[k] = v);
 }
 /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
 pub fn input_jacobian(
@@ -353,19 +383,18 @@ pub fn rhs_and_jacobian(
     dx: &mut [f64; N_STATES],
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    let mut vals = [0.0; JAC_NNZ];
-    rhs_and_jacobian_sparse(t, x, u, p, dx, &mut vals);
     *jac = [[0.0; N_STATES]; N_STATES];
-    jac[0][1] = vals[0];
-    jac[1][0] = vals[1];
-    jac[1][1] = vals[2];
-    jac[1][2] = vals[3];
-    jac[1][3] = vals[4];
-    jac[2][3] = vals[5];
-    jac[3][0] = vals[6];
-    jac[3][1] = vals[7];
-    jac[3][2] = vals[8];
-    jac[3][3] = vals[9];
+    rhs_and_jacobian_with(
+        t,
+        x,
+        u,
+        p,
+        dx,
+        |k, v| {
+            let (i, j) = JAC_PATTERN[k];
+            jac[i][j] = v;
+        },
+    );
 }
 /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
 pub fn rhs_and_jacobian_sparse(
@@ -376,51 +405,7 @@ pub fn rhs_and_jacobian_sparse(
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let _ = t;
-    let w0 = (-1.0) / p.m_s;
-    let w1 = x[state::dz_s] - x[state::dz_u];
-    let w2 = p.c_s * w1;
-    let w3 = x[state::z_s] - x[state::z_u];
-    let w4 = p.k_s * w3;
-    let w5 = w2 + w4;
-    let w6 = w0 * w5;
-    let w7 = p.m_s + p.m_u;
-    let f_z0 = w7 * 9.81;
-    let w8 = u[input::z_r] - x[state::z_u];
-    let w9 = p.k_t * w8;
-    let w10 = f_z0 + w9;
-    let f_z = f64::max(0.0, w10);
-    let w11 = f_z - f_z0;
-    let w12 = w5 + w11;
-    let w13 = 1.0 / p.m_u;
-    let w14 = w12 * w13;
-    let w15 = w0 * p.k_s;
-    let w16 = w0 * p.c_s;
-    let w17 = -p.k_s;
-    let w18 = w0 * w17;
-    let w19 = -p.c_s;
-    let w20 = w0 * w19;
-    let w21 = p.k_s * w13;
-    let w22 = p.c_s * w13;
-    let w23 = 0.0 >= w10;
-    let w24 = if w23 { 0.0 } else { -p.k_t };
-    let w25 = w24 - p.k_s;
-    let w26 = w13 * w25;
-    let w27 = w13 * w19;
-    dx[state::z_s] = x[state::dz_s];
-    dx[state::dz_s] = w6;
-    dx[state::z_u] = x[state::dz_u];
-    dx[state::dz_u] = w14;
-    vals[0] = 1.0;
-    vals[1] = w15;
-    vals[2] = w16;
-    vals[3] = w18;
-    vals[4] = w20;
-    vals[5] = 1.0;
-    vals[6] = w21;
-    vals[7] = w22;
-    vals[8] = w26;
-    vals[9] = w27;
+    rhs_and_jacobian_with(t, x, u, p, dx, |k, v| vals[k] = v);
 }
 /// The index of each state in `x`, by the spec's name.
 #[allow(non_upper_case_globals)]

@@ -140,6 +140,34 @@ pub fn rhs(
     dx[state::y] = x[state::v];
     dx[state::v] = w4;
 }
+/// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
+/// `k`-th structural non-zero.
+#[inline(always)]
+fn rhs_and_jacobian_with(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    dx: &mut [f64; N_STATES],
+    mut put: impl FnMut(usize, f64),
+) {
+    let _ = t;
+    let _ = u;
+    let w0 = x[state::y] * x[state::y];
+    let w1 = 1.0 - w0;
+    let w2 = p.mu * w1;
+    let w3 = x[state::v] * w2;
+    let w4 = w3 - x[state::y];
+    let w5 = x[state::y] * (-2.0);
+    let w6 = p.mu * w5;
+    let w7 = x[state::v] * w6;
+    let w8 = w7 + (-1.0);
+    dx[state::y] = x[state::v];
+    dx[state::v] = w4;
+    put(0, 1.0);
+    put(1, w8);
+    put(2, w2);
+}
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
 pub fn jacobian(
     t: f64,
@@ -148,12 +176,19 @@ pub fn jacobian(
     p: &Params,
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    let mut vals = [0.0; JAC_NNZ];
-    jacobian_sparse(t, x, u, p, &mut vals);
     *jac = [[0.0; N_STATES]; N_STATES];
-    jac[0][1] = vals[0];
-    jac[1][0] = vals[1];
-    jac[1][1] = vals[2];
+    let mut dx = [0.0; N_STATES];
+    rhs_and_jacobian_with(
+        t,
+        x,
+        u,
+        p,
+        &mut dx,
+        |k, v| {
+            let (i, j) = JAC_PATTERN[k];
+            jac[i][j] = v;
+        },
+    );
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -163,18 +198,8 @@ pub fn jacobian_sparse(
     p: &Params,
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let _ = t;
-    let _ = u;
-    let w0 = x[state::y] * (-2.0);
-    let w1 = p.mu * w0;
-    let w2 = x[state::v] * w1;
-    let w3 = w2 + (-1.0);
-    let w4 = x[state::y] * x[state::y];
-    let w5 = 1.0 - w4;
-    let w6 = p.mu * w5;
-    vals[0] = 1.0;
-    vals[1] = w3;
-    vals[2] = w6;
+    let mut dx = [0.0; N_STATES];
+    rhs_and_jacobian_with(t, x, u, p, &mut dx, |k, v| vals[k] = v);
 }
 /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
 pub fn input_jacobian(
@@ -216,12 +241,18 @@ pub fn rhs_and_jacobian(
     dx: &mut [f64; N_STATES],
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    let mut vals = [0.0; JAC_NNZ];
-    rhs_and_jacobian_sparse(t, x, u, p, dx, &mut vals);
     *jac = [[0.0; N_STATES]; N_STATES];
-    jac[0][1] = vals[0];
-    jac[1][0] = vals[1];
-    jac[1][1] = vals[2];
+    rhs_and_jacobian_with(
+        t,
+        x,
+        u,
+        p,
+        dx,
+        |k, v| {
+            let (i, j) = JAC_PATTERN[k];
+            jac[i][j] = v;
+        },
+    );
 }
 /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
 pub fn rhs_and_jacobian_sparse(
@@ -232,22 +263,7 @@ pub fn rhs_and_jacobian_sparse(
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let _ = t;
-    let _ = u;
-    let w0 = x[state::y] * x[state::y];
-    let w1 = 1.0 - w0;
-    let w2 = p.mu * w1;
-    let w3 = x[state::v] * w2;
-    let w4 = w3 - x[state::y];
-    let w5 = x[state::y] * (-2.0);
-    let w6 = p.mu * w5;
-    let w7 = x[state::v] * w6;
-    let w8 = w7 + (-1.0);
-    dx[state::y] = x[state::v];
-    dx[state::v] = w4;
-    vals[0] = 1.0;
-    vals[1] = w8;
-    vals[2] = w2;
+    rhs_and_jacobian_with(t, x, u, p, dx, |k, v| vals[k] = v);
 }
 /// The index of each state in `x`, by the spec's name.
 #[allow(non_upper_case_globals)]

@@ -447,12 +447,20 @@ pub fn header(m: &Model, opts: &EmitOptions) -> String {
         &format!("{ty} *dx"),
         body(m, g, style, "", &vector_stores("dx", &roots)),
     );
-    let (g, roots) = m.artifact(Artifact::Jacobian);
+    // The Jacobian part of the fused graph, as in Rust: the same operations, so the
+    // same values to the last bit; its rhs-only nodes are never reached.
+    let (g, roots) = m.artifact(Artifact::RhsAndJacobian);
     func(
         Function::JacobianSparse,
         "vals[k] = d dx_i / d x_j at the k-th structural non-zero (row-major).",
         &format!("{ty} *vals"),
-        body(m, g, style, "", &vector_stores("vals", &roots)),
+        body(
+            m,
+            g,
+            style,
+            "",
+            &vector_stores("vals", &roots[m.rhs.len()..]),
+        ),
     );
     let nnz_decl = m.jac.len().max(1);
     let scatter = |target: &str| -> String {

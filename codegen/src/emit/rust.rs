@@ -282,7 +282,8 @@ fn reads(g: &Graph, roots: &[Id]) -> [bool; 4] {
 
 /// A store: an lvalue and the node whose value goes there.
 struct Store {
-    target: TokenStream,
+    /// An lvalue, or (`None`) `put(k, value)` for the `k`-th store of a Jacobian body.
+    target: Option<TokenStream>,
     value: Id,
 }
 
@@ -291,11 +292,21 @@ fn body(m: &Model, g: &Graph, math: Style, prologue: TokenStream, stores: &[Stor
     let roots: Vec<Id> = stores.iter().map(|s| s.value).collect();
     let mut f = Fun::new(m, g, math);
     let (stmts, _) = f.block(&roots, &HashSet::new(), None);
-    let writes = stores.iter().map(|s| {
-        let t = &s.target;
-        let v = f.operand(s.value);
-        quote!(#t = #v;)
-    });
+    let mut k = 0;
+    let writes: Vec<TokenStream> = stores
+        .iter()
+        .map(|s| {
+            let v = f.operand(s.value);
+            match &s.target {
+                Some(t) => quote!(#t = #v;),
+                None => {
+                    let i = idx(k);
+                    k += 1;
+                    quote!(put(#i, #v);)
+                }
+            }
+        })
+        .collect();
     let used = reads(g, &roots);
     let unused = ["t", "x", "u", "p"]
         .iter()
@@ -324,23 +335,20 @@ fn rhs_stores(m: &Model, roots: &[Id]) -> Vec<Store> {
         .map(|(&v, s)| {
             let n = Ident::new(&s.name, Span::call_site());
             Store {
-                target: quote!(dx[state::#n]),
+                target: Some(quote!(dx[state::#n])),
                 value: v,
             }
         })
         .collect()
 }
 
+/// `put(k, v)` of the `k`-th structural non-zero (see `rhs_and_jacobian_with`).
 fn jac_stores(roots: &[Id]) -> Vec<Store> {
     roots
         .iter()
-        .enumerate()
-        .map(|(k, &v)| {
-            let k = idx(k);
-            Store {
-                target: quote!(vals[#k]),
-                value: v,
-            }
+        .map(|&v| Store {
+            target: None,
+            value: v,
         })
         .collect()
 }
@@ -354,7 +362,7 @@ fn matrix_stores(name: &str, entries: &[(usize, usize, Id)], roots: &[Id]) -> Ve
         .map(|(&(i, j, _), &v)| {
             let (i, j) = (idx(i), idx(j));
             Store {
-                target: quote!(#name[#i][#j]),
+                target: Some(quote!(#name[#i][#j])),
                 value: v,
             }
         })
@@ -484,30 +492,6 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let zero_b = quote!(*b = [[0.0; N_INPUTS]; N_STATES];);
     let (g, roots) = m.artifact(Artifact::Rhs);
     let rhs_body = body(m, g, math, quote!(), &rhs_stores(m, &roots));
-    let (g, roots) = m.artifact(Artifact::Jacobian);
-    // The dense functions are a zero fill and a scatter of the sparse values: one
-    // computation, emitted once.
-    let scatter: Vec<TokenStream> = m
-        .jac
-        .iter()
-        .enumerate()
-        .map(|(k, &(i, j, _))| {
-            let (i, j, k) = (idx(i), idx(j), idx(k));
-            quote!(jac[#i][#j] = vals[#k];)
-        })
-        .collect();
-    let jac_body = quote! {
-        let mut vals = [0.0; JAC_NNZ];
-        jacobian_sparse(t, x, u, p, &mut vals);
-        #zero_jac
-        #(#scatter)*
-    };
-    let vals_prologue = if m.jac.is_empty() {
-        quote!(let _ = vals;)
-    } else {
-        quote!()
-    };
-    let jac_sparse_body = body(m, g, math, vals_prologue.clone(), &jac_stores(&roots));
     let (g, roots) = m.artifact(Artifact::InputJacobian);
     let ib_stores: Vec<Store> = m
         .input_jac
@@ -516,7 +500,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         .map(|(&(i, j, _), &v)| {
             let (i, j) = (idx(i), idx(j));
             Store {
-                target: quote!(b[#i][#j]),
+                target: Some(quote!(b[#i][#j])),
                 value: v,
             }
         })
@@ -529,7 +513,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         .map(|(i, &v)| {
             let i = idx(i);
             Store {
-                target: quote!(y[#i]),
+                target: Some(quote!(y[#i])),
                 value: v,
             }
         })
@@ -540,17 +524,42 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         quote!()
     };
     let out_body = body(m, g, math, out_prologue, &out_stores);
+    // The four state-Jacobian functions share one body, generic over where a value goes
+    // (`put(k, v)`: into `vals[k]`, or straight into the dense matrix): one computation,
+    // emitted once, and inlined into each so the dense ones write in place and the
+    // rhs-only work of the Jacobian-only ones is dead code.
     let (g, roots) = m.artifact(Artifact::RhsAndJacobian);
     let (r_dx, r_jac) = roots.split_at(m.rhs.len());
-    let both_body = quote! {
-        let mut vals = [0.0; JAC_NNZ];
-        rhs_and_jacobian_sparse(t, x, u, p, dx, &mut vals);
-        #zero_jac
-        #(#scatter)*
+    let mut both = rhs_stores(m, r_dx);
+    both.extend(jac_stores(r_jac));
+    let put_prologue = if m.jac.is_empty() {
+        quote!(let _ = &mut put;)
+    } else {
+        quote!()
     };
-    let mut both_sparse = rhs_stores(m, r_dx);
-    both_sparse.extend(jac_stores(r_jac));
-    let both_sparse_body = body(m, g, math, vals_prologue, &both_sparse);
+    let with_body = body(m, g, math, put_prologue, &both);
+    let to_vals = quote!(|k, v| vals[k] = v);
+    let to_jac = quote! {
+        |k, v| {
+            let (i, j) = JAC_PATTERN[k];
+            jac[i][j] = v;
+        }
+    };
+    let scratch = quote!(let mut dx = [0.0; N_STATES];);
+    let jac_sparse_body = quote! {
+        #scratch
+        rhs_and_jacobian_with(t, x, u, p, &mut dx, #to_vals);
+    };
+    let jac_body = quote! {
+        #zero_jac
+        #scratch
+        rhs_and_jacobian_with(t, x, u, p, &mut dx, #to_jac);
+    };
+    let both_sparse_body = quote!(rhs_and_jacobian_with(t, x, u, p, dx, #to_vals););
+    let both_body = quote! {
+        #zero_jac
+        rhs_and_jacobian_with(t, x, u, p, dx, #to_jac);
+    };
 
     let checks = m.params.iter().enumerate().filter_map(|(k, v)| {
         let b = v.bound?;
@@ -649,6 +658,22 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         /// Outputs: `y[i]` = output `i`.
         pub fn outputs(#args, y: &mut [#fty; N_OUTPUTS]) {
             #out_body
+        }
+            }
+    });
+    let with = [
+        Function::Jacobian,
+        Function::JacobianSparse,
+        Function::RhsAndJacobian,
+        Function::RhsAndJacobianSparse,
+    ];
+    let f_with = with.iter().any(|&f| opts.emits(f)).then(|| {
+        quote! {
+        /// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
+        /// `k`-th structural non-zero.
+        #[inline(always)]
+        fn rhs_and_jacobian_with(#args, dx: &mut [#fty; N_STATES], mut put: impl FnMut(usize, #fty)) {
+            #with_body
         }
             }
     });
@@ -791,6 +816,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
 
         #f_rhs
 
+        #f_with
         #f_jacobian
 
         #f_jacobian_sparse
