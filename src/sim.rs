@@ -102,7 +102,7 @@ impl System<N_STATES> for Car<'_> {
         true
     }
 
-    fn state_name(&self, i: usize) -> Option<&str> {
+    fn state_name(&self, i: usize) -> Option<&'static str> {
         self.veh.info.state_names.get(i).copied()
     }
 

@@ -168,3 +168,36 @@ fn libm_build_agrees_with_std_build() {
         }
     }
 }
+
+/// The runtime built into the `#![no_std]` crate steps the model as the std build does.
+#[test]
+fn nostd_runtime_steps_like_std() {
+    use symdyn::models::quarter_car as m;
+    use symdyn::runtime::discrete::{Discrete, DiscreteMethod};
+    use symdyn::runtime::generated_model;
+    let (x, u) = ([0.01, -0.05, 0.002, 0.1], [0.01]);
+    let (x1, ad, bd) = nostd_check::rk4_step_with_sensitivities(&x, &u, 1e-3).unwrap();
+    let d = Discrete::new(
+        generated_model!(m, m::Params::default()),
+        DiscreteMethod::Rk4,
+        1e-3,
+    )
+    .unwrap();
+    let (mut y1, mut ad2, mut bd2) = ([0.0; 4], [[0.0; 4]; 4], [[0.0; 1]; 4]);
+    d.step_with_sensitivities(0.0, &x, &u, &mut y1, &mut ad2, &mut bd2)
+        .unwrap();
+    for i in 0..4 {
+        assert!((x1[i] - y1[i]).abs() <= 1e-15 * y1[i].abs().max(1.0));
+        for j in 0..4 {
+            assert!((ad[i][j] - ad2[i][j]).abs() <= 1e-14 * ad2[i][j].abs().max(1.0));
+        }
+        assert!((bd[i][0] - bd2[i][0]).abs() <= 1e-14 * bd2[i][0].abs().max(1.0));
+    }
+    // On a constant road the quarter car settles where the tyre carries the step: the
+    // wheel rises by the road height, the body by the same (springs in series).
+    let x = nostd_check::rk4_simulate(0.02, 1e-3, 20_000).unwrap();
+    assert!(
+        (x[0] - 0.02).abs() < 1e-6 && (x[2] - 0.02).abs() < 1e-6,
+        "{x:?}"
+    );
+}

@@ -2,8 +2,12 @@
 //! monomorphised over the system: `Integrator::step` is generic, so a trait object
 //! cannot hold it; an enum can. [`Method`] is the one place where methods are named.
 
-use std::fmt;
-use std::str::FromStr;
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::float::Float as _;
+use core::fmt;
+#[cfg(feature = "std")]
+use core::str::FromStr;
 
 use crate::{
     BackwardEuler, Dopri5, Euler, Integrator, JacobianSource, Radau5, Rk4, Rosenbrock, Sdirk2,
@@ -73,6 +77,7 @@ impl Method {
     }
 
     /// The names of every method, comma-separated (for messages).
+    #[cfg(feature = "std")]
     pub fn names() -> String {
         Method::ALL.map(Method::name).join(", ")
     }
@@ -85,9 +90,11 @@ impl fmt::Display for Method {
 }
 
 /// A method name that is not one of [`Method::ALL`].
+#[cfg(feature = "std")]
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct UnknownMethod(pub String);
 
+#[cfg(feature = "std")]
 impl fmt::Display for UnknownMethod {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
@@ -99,8 +106,10 @@ impl fmt::Display for UnknownMethod {
     }
 }
 
-impl std::error::Error for UnknownMethod {}
+#[cfg(feature = "std")]
+impl core::error::Error for UnknownMethod {}
 
+#[cfg(feature = "std")]
 impl FromStr for Method {
     type Err = UnknownMethod;
 
@@ -166,7 +175,7 @@ impl fmt::Display for SpecError {
     }
 }
 
-impl std::error::Error for SpecError {}
+impl core::error::Error for SpecError {}
 
 /// Any integrator of the runtime.
 #[derive(Clone, Debug)]

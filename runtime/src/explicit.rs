@@ -1,6 +1,9 @@
 //! Explicit methods: Euler and RK4 (fixed step), Dormand–Prince 5(4) (adaptive, with
 //! dense output).
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::float::Float as _;
 use crate::{check_finite, rms, Integrator, SimError, Stats, System, Tolerances};
 
 /// `out = x + a k`.

@@ -2,6 +2,9 @@
 //! Newton, optional fixed iteration count), SDIRK2 (L-stable, adaptive) and the
 //! Rosenbrock method ROS34PW2 (one LU per step, no Newton loop; fixed or adaptive).
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::float::Float as _;
 use crate::linalg::{jacobian, lu_real, solve, JacobianSource};
 use crate::{check_finite, rms, Integrator, SimError, Stats, System, Tolerances};
 
@@ -342,7 +345,7 @@ pub struct Sdirk2<const N: usize> {
     stats: Stats,
 }
 
-const SDIRK_G: f64 = 1.0 - std::f64::consts::FRAC_1_SQRT_2;
+const SDIRK_G: f64 = 1.0 - core::f64::consts::FRAC_1_SQRT_2;
 
 impl<const N: usize> Sdirk2<N> {
     /// Adaptive SDIRK2 with tolerances `tol`.

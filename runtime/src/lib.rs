@@ -14,20 +14,28 @@
 //! allocates nothing; a failure is a value ([`SimError`]), never a panic; messages say
 //! what went wrong in the runtime's terms (no CLI flags: callers add those).
 
+#![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 // Index loops mirror the formulas of the methods (a_ij, k_j): kept on purpose.
 #![allow(clippy::needless_range_loop)]
 
 pub mod any;
+pub mod discrete;
 mod explicit;
+mod float;
 mod implicit;
 mod linalg;
 mod radau;
 mod simulate;
 
-use std::fmt;
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::float::Float as _;
+use core::fmt;
 
-pub use any::{AnyIntegrator, Method, MethodSpec, SpecError, UnknownMethod};
+#[cfg(feature = "std")]
+pub use any::UnknownMethod;
+pub use any::{AnyIntegrator, Method, MethodSpec, SpecError};
 pub use explicit::{Dopri5, Euler, Rk4};
 pub use implicit::{BackwardEuler, Rosenbrock, Sdirk2};
 pub use linalg::JacobianSource;
@@ -47,7 +55,7 @@ pub trait System<const N: usize> {
     }
 
     /// The name of state `i`, for error messages.
-    fn state_name(&self, i: usize) -> Option<&str> {
+    fn state_name(&self, i: usize) -> Option<&'static str> {
         let _ = i;
         None
     }
@@ -134,7 +142,7 @@ where
         }
     }
 
-    fn state_name(&self, i: usize) -> Option<&str> {
+    fn state_name(&self, i: usize) -> Option<&'static str> {
         self.names.and_then(|n| n.get(i).copied())
     }
 }
@@ -170,7 +178,7 @@ pub enum SimError {
         /// Index of the state.
         state: usize,
         /// Its name, when the system knows it.
-        name: Option<String>,
+        name: Option<&'static str>,
         /// Time at the end of the failed step.
         t: f64,
     },
@@ -199,7 +207,7 @@ pub enum SimError {
         /// Index of the state.
         state: usize,
         /// Its name, when the system knows it.
-        name: Option<String>,
+        name: Option<&'static str>,
         /// Time at the end of the failed step.
         t: f64,
         /// The value reached.
@@ -220,7 +228,7 @@ impl fmt::Display for SimError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             SimError::NonFinite { state, name, t } => {
-                let n = name.clone().unwrap_or_else(|| format!("#{state}"));
+                let n = StateName(*state, *name);
                 write!(
                     f,
                     "state `{n}` became non-finite at t = {t} s: the step is too large for \
@@ -235,7 +243,7 @@ impl fmt::Display for SimError {
                 value,
                 limit,
             } => {
-                let n = name.clone().unwrap_or_else(|| format!("#{state}"));
+                let n = StateName(*state, *name);
                 write!(
                     f,
                     "state `{n}` = {value:.4e} at t = {t} s is beyond its plausible range (|{n}| <= {limit}): the step is too large for this (stiff?) problem, or the model is unstable here; reduce the step or use an implicit method (backward-euler, sdirk2, rosenbrock, radau5)"
@@ -266,7 +274,19 @@ impl fmt::Display for SimError {
     }
 }
 
-impl std::error::Error for SimError {}
+impl core::error::Error for SimError {}
+
+/// A state by name, or `#i` when the system has no names (no allocation).
+struct StateName(usize, Option<&'static str>);
+
+impl fmt::Display for StateName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.1 {
+            Some(n) => f.write_str(n),
+            None => write!(f, "#{}", self.0),
+        }
+    }
+}
 
 /// Counts of one integration.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -351,7 +371,7 @@ pub(crate) fn check_finite<const N: usize, S: System<N>>(
     if let Some(i) = x.iter().position(|v| !v.is_finite()) {
         return Err(SimError::NonFinite {
             state: i,
-            name: sys.state_name(i).map(str::to_string),
+            name: sys.state_name(i),
             t,
         });
     }
@@ -360,7 +380,7 @@ pub(crate) fn check_finite<const N: usize, S: System<N>>(
         if v.abs() > limit {
             return Err(SimError::OutOfRange {
                 state: i,
-                name: sys.state_name(i).map(str::to_string),
+                name: sys.state_name(i),
                 t,
                 value: *v,
                 limit,

@@ -5,7 +5,10 @@
 //! once for a generic `const N`, so the factorisation is written here over `[[T; N]; N]`,
 //! for `f64` and for nalgebra's `Complex<f64>`.
 
-use std::ops::{Add, Div, Mul, Sub};
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::float::Float as _;
+use core::ops::{Add, Div, Mul, Sub};
 
 use nalgebra::Complex;
 

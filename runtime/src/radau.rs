@@ -3,6 +3,9 @@
 //! system per iteration), the filtered error estimate, predictive (Gustafsson) step-size
 //! control, and reuse of the Jacobian and of the factorisations between steps.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::float::Float as _;
 use nalgebra::Complex;
 
 use crate::linalg::{jacobian, lu_complex, lu_real, solve, solve_complex, JacobianSource};

@@ -1,6 +1,9 @@
 //! The `simulate` driver: output every step, on a fixed grid or at given times; stops and
 //! restarts at event times (discontinuities of the inputs); a step-count limit.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::float::Float as _;
 use crate::{Integrator, SimError, Stats, System};
 
 /// When `observe` is called.
