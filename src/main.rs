@@ -102,6 +102,30 @@ enum Cmd {
     },
     /// List the generated models with their sizes.
     Models,
+    /// The linearisation of a model at a point: A, B, C, D from the generated Jacobians,
+    /// with --dt the discrete A_d, B_d of a step, and the modes of A.
+    Linearize {
+        /// Model name (see `symdyn models`).
+        model: String,
+        /// State of the point, STATE=VALUE (repeatable; others from X0).
+        #[arg(long = "x0", value_parser = parse_kv)]
+        x0: Vec<(String, f64)>,
+        /// Input at the point, INPUT=VALUE (repeatable; others zero).
+        #[arg(long = "input", value_parser = parse_kv)]
+        input: Vec<(String, f64)>,
+        /// Parameter override, PARAM=VALUE (repeatable).
+        #[arg(long = "set", value_parser = parse_kv)]
+        set: Vec<(String, f64)>,
+        /// Step of the discrete map [s]: adds A_d and B_d.
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Method of the discrete map: euler, rk4, backward-euler.
+        #[arg(long, default_value = "rk4", value_parser = parse_method)]
+        method: Method,
+        /// text (tables) or json (matrices as row-major nested arrays).
+        #[arg(long, default_value = "text", value_parser = ["text", "json"])]
+        format: String,
+    },
     /// Run a scenario on the 14-DOF car: CSV, plots and a summary (no arguments: the
     /// 80 km/h double lane change with Magic Formula tyres, into out/).
     Simulate {
@@ -283,6 +307,38 @@ fn main() -> ExitCode {
             })
         }
         Some(Cmd::Check { file }) => check(&file),
+        Some(Cmd::Linearize {
+            model,
+            x0,
+            input,
+            set,
+            dt,
+            method,
+            format,
+        }) => {
+            let args = symdyn::linearize::LinearizeArgs {
+                model,
+                x0,
+                input,
+                set,
+                dt,
+                method,
+            };
+            match symdyn::linearize::linearize(&args) {
+                Ok(l) if format == "json" => {
+                    println!("{}", l.to_json());
+                    ExitCode::SUCCESS
+                }
+                Ok(l) => {
+                    print!("{}", l.render_text());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
         Some(Cmd::Models) => {
             println!(
                 "{:<24} {:>6} {:>6} {:>6} {:>7} {:>8}  spec",

@@ -110,7 +110,7 @@ fn run_model(args: &RunArgs) -> Result<RunReport, String> {
 }
 
 /// Finds `name` among `names` (`what` for the message).
-fn index(names: &[&str], name: &str, what: &str) -> Result<usize, String> {
+pub(crate) fn index(names: &[&str], name: &str, what: &str) -> Result<usize, String> {
     names.iter().position(|n| *n == name).ok_or_else(|| {
         format!(
             "unknown {what} `{name}`; valid: {}",

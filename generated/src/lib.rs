@@ -166,6 +166,10 @@ pub type ArrayRhs<const N: usize, const M: usize, const P: usize> =
 pub type ArrayJac<const N: usize, const M: usize, const P: usize> =
     fn(f64, &[f64; N], &[f64; M], &[f64; P], &mut [[f64; N]; N]);
 
+/// `input_jacobian` with parameters as an array: `(t, x, u, p, b)`.
+pub type ArrayInputJac<const N: usize, const M: usize, const P: usize> =
+    fn(f64, &[f64; N], &[f64; M], &[f64; P], &mut [[f64; M]; N]);
+
 /// A model with its sizes as constants, for code that is generic over them (the
 /// integrators of `symdyn-runtime` are): parameters travel as an array.
 #[derive(Clone, Copy, Debug)]
@@ -180,6 +184,8 @@ pub struct TypedModel<const N: usize, const M: usize, const P: usize> {
     pub rhs: ArrayRhs<N, M, P>,
     /// `jacobian` with parameters as an array.
     pub jacobian: ArrayJac<N, M, P>,
+    /// `input_jacobian` with parameters as an array.
+    pub input_jacobian: ArrayInputJac<N, M, P>,
 }
 
 /// Code run on a model picked by name at run time, monomorphised for its sizes.
@@ -203,6 +209,9 @@ macro_rules! typed_model {
             p0: $m::PARAM_DEFAULTS,
             rhs: |t, x, u, p, dx| $m::rhs(t, x, u, &$m::Params::from_array(p), dx),
             jacobian: |t, x, u, p, jac| $m::jacobian(t, x, u, &$m::Params::from_array(p), jac),
+            input_jacobian: |t, x, u, p, b| {
+                $m::input_jacobian(t, x, u, &$m::Params::from_array(p), b)
+            },
         }
     };
 }

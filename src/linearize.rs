@@ -1,0 +1,458 @@
+//! `symdyn linearize MODEL`: the continuous linearisation `A, B, C, D` of any generated
+//! model at a point, from its generated Jacobians; with a step, the discrete `A_d, B_d`
+//! of a runtime method (exact sensitivities, see `symdyn_runtime::discrete`); and the
+//! modes of `A` (eigenvalue, natural frequency, damping ratio, the states that carry
+//! each).
+
+use nalgebra::{Complex, DMatrix, DVector};
+use serde::Serialize;
+use symdyn_models::{ModelVisitor, TypedModel};
+use symdyn_runtime::discrete::{Discrete, DiscreteMethod, InputModel};
+use symdyn_runtime::Method;
+
+use crate::error::RunError;
+use crate::run::index;
+
+/// Where and how to linearise.
+#[derive(Clone, Debug)]
+pub struct LinearizeArgs {
+    /// Model name.
+    pub model: String,
+    /// State overrides of X0.
+    pub x0: Vec<(String, f64)>,
+    /// Inputs (zero when not given).
+    pub input: Vec<(String, f64)>,
+    /// Parameter overrides.
+    pub set: Vec<(String, f64)>,
+    /// Step of the discrete map, if wanted.
+    pub dt: Option<f64>,
+    /// The method of the discrete map: euler, rk4 or backward-euler.
+    pub method: Method,
+}
+
+/// One mode of `A`: an eigenvalue (a complex pair listed once, `im > 0`).
+#[derive(Clone, Debug, Serialize)]
+pub struct Mode {
+    /// Real part [1/s].
+    pub re: f64,
+    /// Imaginary part [rad/s].
+    pub im: f64,
+    /// Natural frequency |λ|/2π [Hz].
+    pub freq_hz: f64,
+    /// Damping ratio −re/|λ| (`null` in JSON for λ = 0).
+    pub zeta: Option<f64>,
+    /// The states with the largest shares of the eigenvector (|v_i| / Σ|v_j|).
+    pub states: Vec<(String, f64)>,
+}
+
+/// A linearisation at a point.
+#[derive(Clone, Debug, Serialize)]
+#[allow(non_snake_case)]
+pub struct Linearization {
+    /// The model.
+    pub model: String,
+    /// State names (rows and columns of `A`).
+    pub states: Vec<String>,
+    /// Input names (columns of `B`, `D`).
+    pub inputs: Vec<String>,
+    /// Output names (rows of `C`, `D`).
+    pub outputs: Vec<String>,
+    /// The point.
+    pub x: Vec<f64>,
+    /// The inputs at the point.
+    pub u: Vec<f64>,
+    /// ∂f/∂x.
+    pub A: Vec<Vec<f64>>,
+    /// ∂f/∂u.
+    pub B: Vec<Vec<f64>>,
+    /// ∂y/∂x.
+    pub C: Vec<Vec<f64>>,
+    /// ∂y/∂u.
+    pub D: Vec<Vec<f64>>,
+    /// The discrete step and method, with `--dt`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
+    /// The discrete method's name.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub method: Option<&'static str>,
+    /// ∂Φ/∂x of the step map.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub Ad: Option<Vec<Vec<f64>>>,
+    /// ∂Φ/∂u of the step map.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub Bd: Option<Vec<Vec<f64>>>,
+    /// The modes of `A`, by natural frequency.
+    pub modes: Vec<Mode>,
+}
+
+/// How many states a mode lists.
+const SHARES: usize = 3;
+
+/// Linearises `args.model` at its point.
+pub fn linearize(args: &LinearizeArgs) -> Result<Linearization, RunError> {
+    lin(args).map_err(RunError::Model)
+}
+
+fn lin(args: &LinearizeArgs) -> Result<Linearization, String> {
+    if let Some(h) = args.dt {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(format!(
+                "the step must be a positive number of seconds, got {h}"
+            ));
+        }
+        if DiscreteMethod::of(args.method).is_none() {
+            return Err(format!(
+                "`{}` has no discrete map here; valid: euler, rk4, backward-euler",
+                args.method
+            ));
+        }
+    }
+    symdyn_models::visit(&args.model, Visit { args }).unwrap_or_else(|| {
+        let names: Vec<&str> = symdyn_models::MODELS.iter().map(|m| m.name).collect();
+        Err(format!(
+            "unknown model `{}`; valid: {}",
+            args.model,
+            names.join(", ")
+        ))
+    })
+}
+
+struct Visit<'a> {
+    args: &'a LinearizeArgs,
+}
+
+/// A typed model with its parameters: the runtime's [`InputModel`].
+#[derive(Clone, Copy)]
+struct Bound<const N: usize, const M: usize, const P: usize> {
+    m: TypedModel<N, M, P>,
+    p: [f64; P],
+}
+
+impl<const N: usize, const M: usize, const P: usize> InputModel<N, M> for Bound<N, M, P> {
+    fn rhs(&self, t: f64, x: &[f64; N], u: &[f64; M], dx: &mut [f64; N]) {
+        (self.m.rhs)(t, x, u, &self.p, dx)
+    }
+    fn jacobian(&self, t: f64, x: &[f64; N], u: &[f64; M], jac: &mut [[f64; N]; N]) {
+        (self.m.jacobian)(t, x, u, &self.p, jac)
+    }
+    fn input_jacobian(&self, t: f64, x: &[f64; N], u: &[f64; M], b: &mut [[f64; M]; N]) {
+        (self.m.input_jacobian)(t, x, u, &self.p, b)
+    }
+}
+
+fn rows<const C: usize>(m: &[[f64; C]]) -> Vec<Vec<f64>> {
+    m.iter().map(|r| r.to_vec()).collect()
+}
+
+/// A row-major `r × c` slice as rows.
+fn split(v: &[f64], c: usize) -> Vec<Vec<f64>> {
+    if c == 0 {
+        return v.iter().map(|_| Vec::new()).collect();
+    }
+    v.chunks(c).map(<[f64]>::to_vec).collect()
+}
+
+impl ModelVisitor for Visit<'_> {
+    type Output = Result<Linearization, String>;
+
+    fn visit<const N: usize, const M: usize, const P: usize>(
+        self,
+        m: TypedModel<N, M, P>,
+    ) -> Self::Output {
+        let a = self.args;
+        let info = m.info;
+        let mut p = m.p0;
+        for (k, v) in &a.set {
+            p[index(info.param_names, k, "parameter")?] = *v;
+        }
+        if let Some(e) = (info.validate_params)(&p).map_err(|e| e.to_string())? {
+            return Err(e.to_string());
+        }
+        let mut x = m.x0;
+        for (k, v) in &a.x0 {
+            x[index(info.state_names, k, "state")?] = *v;
+        }
+        let mut u = [0.0; M];
+        for (k, v) in &a.input {
+            u[index(info.input_names, k, "input")?] = *v;
+        }
+        let model = Bound { m, p };
+        let mut am = [[0.0; N]; N];
+        let mut bm = [[0.0; M]; N];
+        model.jacobian(0.0, &x, &u, &mut am);
+        model.input_jacobian(0.0, &x, &u, &mut bm);
+        let no = info.n_outputs();
+        let mut c = vec![0.0; no * N];
+        let mut d = vec![0.0; no * M];
+        (info.output_jacobian)(0.0, &x, &u, &p, &mut c).map_err(|e| e.to_string())?;
+        (info.output_input_jacobian)(0.0, &x, &u, &p, &mut d).map_err(|e| e.to_string())?;
+        if let Some(i) = am.iter().flatten().position(|v| !v.is_finite()) {
+            return Err(format!(
+                "∂f/∂x is not finite at this point (d {}/dt by {}): check the state and inputs",
+                info.state_names[i / N],
+                info.state_names[i % N]
+            ));
+        }
+        let (mut ad, mut bd, mut method) = (None, None, None);
+        if let Some(h) = a.dt {
+            let dm = DiscreteMethod::of(a.method).expect("checked above");
+            let disc = Discrete::new(model, dm, h).map_err(|e| e.to_string())?;
+            let (mut x1, mut adm, mut bdm) = ([0.0; N], [[0.0; N]; N], [[0.0; M]; N]);
+            disc.step_with_sensitivities(0.0, &x, &u, &mut x1, &mut adm, &mut bdm)
+                .map_err(|e| e.to_string())?;
+            ad = Some(rows(&adm));
+            bd = Some(rows(&bdm));
+            method = Some(a.method.name());
+        }
+        let names: Vec<String> = info.state_names.iter().map(|s| s.to_string()).collect();
+        Ok(Linearization {
+            model: info.name.to_string(),
+            modes: modes(&am, &names)?,
+            states: names,
+            inputs: info.input_names.iter().map(|s| s.to_string()).collect(),
+            outputs: info.output_names.iter().map(|s| s.to_string()).collect(),
+            x: x.to_vec(),
+            u: u.to_vec(),
+            A: rows(&am),
+            B: rows(&bm),
+            C: split(&c, N),
+            D: split(&d, M),
+            dt: a.dt,
+            method,
+            Ad: ad,
+            Bd: bd,
+        })
+    }
+}
+
+/// The eigenvalues of `a` with their eigenvectors' largest shares.
+fn modes<const N: usize>(a: &[[f64; N]; N], names: &[String]) -> Result<Vec<Mode>, String> {
+    if N == 0 {
+        return Ok(Vec::new());
+    }
+    let m = DMatrix::from_fn(N, N, |i, j| a[i][j]);
+    let schur = nalgebra::linalg::Schur::try_new(m.clone(), 1e-14, 100_000)
+        .ok_or("the eigenvalue iteration of A did not converge")?;
+    let eig = schur.complex_eigenvalues();
+    let scale = m.amax().max(1.0);
+    let tol = 1e-9 * scale;
+    // Zero eigenvalues are the integrators (positions, heading): their eigenvectors are
+    // the states nothing depends on, then (a Jordan chain) the states that feed only
+    // those; inverse iteration would give the same vector for all of them.
+    let mut integrators: Vec<usize> = Vec::new();
+    loop {
+        let next = (0..N).find(|&j| {
+            !integrators.contains(&j) && (0..N).all(|i| a[i][j] == 0.0 || integrators.contains(&i))
+        });
+        match next {
+            Some(j) => integrators.push(j),
+            None => break,
+        }
+    }
+    let mut integrators = integrators.into_iter();
+    let mut out = Vec::new();
+    for lambda in eig.iter() {
+        let real = lambda.im.abs() <= tol;
+        // A complex pair is listed once, by its upper member.
+        if !real && lambda.im < 0.0 {
+            continue;
+        }
+        let (re, im) = (lambda.re, if real { 0.0 } else { lambda.im });
+        let mag = (re * re + im * im).sqrt();
+        let zero = mag <= tol;
+        let shares: Vec<(String, f64)> = match (zero, zero.then(|| integrators.next()).flatten()) {
+            (true, Some(j)) => vec![(names[j].clone(), 1.0)],
+            _ => {
+                let v = eigenvector(&m, Complex::new(re, im), scale);
+                let total: f64 = v.iter().map(|c| c.norm()).sum();
+                let mut shares: Vec<(String, f64)> = v
+                    .iter()
+                    .zip(names)
+                    .map(|(c, n)| (n.clone(), if total > 0.0 { c.norm() / total } else { 0.0 }))
+                    .collect();
+                shares.sort_by(|x, y| y.1.total_cmp(&x.1));
+                shares.truncate(SHARES);
+                shares
+            }
+        };
+        out.push(Mode {
+            re: if zero { 0.0 } else { re },
+            im,
+            freq_hz: if zero { 0.0 } else { mag / std::f64::consts::TAU },
+            zeta: (!zero).then(|| -re / mag),
+            states: shares,
+        });
+    }
+    out.sort_by(|x, y| x.freq_hz.total_cmp(&y.freq_hz).then(x.re.total_cmp(&y.re)));
+    Ok(out)
+}
+
+/// The eigenvector of `λ` by inverse iteration with a slightly shifted `λ` (the shift
+/// keeps `A − μI` invertible; a few iterations converge since `λ` is already exact).
+fn eigenvector(m: &DMatrix<f64>, lambda: Complex<f64>, scale: f64) -> DVector<Complex<f64>> {
+    let n = m.nrows();
+    let mu = lambda + Complex::new(1e-9 * scale, 1e-9 * scale);
+    let shifted = DMatrix::from_fn(n, n, |i, j| {
+        Complex::new(m[(i, j)], 0.0) - if i == j { mu } else { Complex::new(0.0, 0.0) }
+    });
+    let lu = shifted.lu();
+    let mut v = DVector::from_element(n, Complex::new(1.0, 0.0));
+    for _ in 0..3 {
+        match lu.solve(&v) {
+            Some(w) => {
+                let norm = w.iter().map(|c| c.norm_sqr()).sum::<f64>().sqrt();
+                if !(norm.is_finite() && norm > 0.0) {
+                    break;
+                }
+                v = w / Complex::new(norm, 0.0);
+            }
+            None => break,
+        }
+    }
+    v
+}
+
+impl Linearization {
+    /// The matrices as non-zero entries by name, then the modes table.
+    pub fn render_text(&self) -> String {
+        let mut s = format!(
+            "linearisation of {} ({} states, {} inputs, {} outputs)\n",
+            self.model,
+            self.states.len(),
+            self.inputs.len(),
+            self.outputs.len()
+        );
+        let point: Vec<String> = self
+            .states
+            .iter()
+            .zip(&self.x)
+            .filter(|(_, v)| **v != 0.0)
+            .map(|(n, v)| format!("{n} = {v}"))
+            .chain(
+                self.inputs
+                    .iter()
+                    .zip(&self.u)
+                    .filter(|(_, v)| **v != 0.0)
+                    .map(|(n, v)| format!("{n} = {v}")),
+            )
+            .collect();
+        s.push_str(&format!(
+            "at: {}\n",
+            if point.is_empty() {
+                "X0, zero inputs".to_string()
+            } else {
+                format!("X0 with {}", point.join(", "))
+            }
+        ));
+        let mat = |s: &mut String,
+                   title: &str,
+                   m: &[Vec<f64>],
+                   rows: &[String],
+                   cols: &[String],
+                   row: &dyn Fn(&str) -> String| {
+            s.push_str(&format!("\n{title} (non-zero entries)\n"));
+            for (r, vals) in rows.iter().zip(m) {
+                let entries: Vec<String> = cols
+                    .iter()
+                    .zip(vals)
+                    .filter(|(_, v)| **v != 0.0)
+                    .map(|(c, v)| format!("{c} {v:.6e}"))
+                    .collect();
+                if !entries.is_empty() {
+                    s.push_str(&format!("  {:<16} {}\n", row(r), entries.join(", ")));
+                }
+            }
+        };
+        let der = |r: &str| format!("d/dt {r}:");
+        let out = |r: &str| format!("{r}:");
+        mat(
+            &mut s,
+            "A = ∂f/∂x",
+            &self.A,
+            &self.states,
+            &self.states,
+            &der,
+        );
+        mat(
+            &mut s,
+            "B = ∂f/∂u",
+            &self.B,
+            &self.states,
+            &self.inputs,
+            &der,
+        );
+        mat(
+            &mut s,
+            "C = ∂y/∂x",
+            &self.C,
+            &self.outputs,
+            &self.states,
+            &out,
+        );
+        mat(
+            &mut s,
+            "D = ∂y/∂u",
+            &self.D,
+            &self.outputs,
+            &self.inputs,
+            &out,
+        );
+        if let (Some(ad), Some(bd), Some(h), Some(method)) =
+            (&self.Ad, &self.Bd, self.dt, self.method)
+        {
+            let next = |r: &str| format!("{r}⁺:");
+            mat(
+                &mut s,
+                &format!("A_d = ∂Φ/∂x ({method}, h = {h} s)"),
+                ad,
+                &self.states,
+                &self.states,
+                &next,
+            );
+            mat(
+                &mut s,
+                &format!("B_d = ∂Φ/∂u ({method}, h = {h} s)"),
+                bd,
+                &self.states,
+                &self.inputs,
+                &next,
+            );
+        }
+        s.push_str("\nmodes of A\n");
+        s.push_str(&format!(
+            "  {:>3}  {:>26}  {:>10}  {:>8}  {}\n",
+            "#", "eigenvalue [1/s]", "freq [Hz]", "zeta", "largest shares"
+        ));
+        for (k, m) in self.modes.iter().enumerate() {
+            let ev = if m.im > 0.0 {
+                format!("{:.4} ± {:.4}i", m.re, m.im)
+            } else {
+                format!("{:.4}", m.re)
+            };
+            // −0.0000 for an undamped mode reads as a sign error.
+            let zeta = m.zeta.map_or("-".to_string(), |z| {
+                format!("{:.4}", if z.abs() < 5e-5 { 0.0 } else { z })
+            });
+            let shares: Vec<String> = m
+                .states
+                .iter()
+                .map(|(n, v)| format!("{n} {:.0}%", v * 100.0))
+                .collect();
+            s.push_str(&format!(
+                "  {:>3}  {:>26}  {:>10.4}  {:>8}  {}\n",
+                k + 1,
+                ev,
+                m.freq_hz,
+                zeta,
+                shares.join(", ")
+            ));
+        }
+        s
+    }
+
+    /// JSON with the keys `states`, `inputs`, `outputs`, `A`, `B`, `C`, `D`, `Ad`, `Bd`
+    /// (with a step), `modes`.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("plain data serialises")
+    }
+}
