@@ -278,7 +278,11 @@ fn modes<const N: usize>(a: &[[f64; N]; N], names: &[String]) -> Result<Vec<Mode
         out.push(Mode {
             re: if zero { 0.0 } else { re },
             im,
-            freq_hz: if zero { 0.0 } else { mag / std::f64::consts::TAU },
+            freq_hz: if zero {
+                0.0
+            } else {
+                mag / std::f64::consts::TAU
+            },
             zeta: (!zero).then(|| -re / mag),
             states: shares,
         });

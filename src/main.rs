@@ -148,6 +148,10 @@ enum Cmd {
         /// Active roll control.
         #[arg(long, value_enum)]
         arc: Option<OnOff>,
+        /// The sideslip EKF on simulated sensors: beta_est/beta_true columns, a plot
+        /// panel, beta_rms_error and beta_peak_error in the summary.
+        #[arg(long, value_enum)]
+        estimator: Option<OnOff>,
         /// Output directory.
         #[arg(long, default_value = "out")]
         out: PathBuf,
@@ -234,6 +238,7 @@ fn main() -> ExitCode {
             dt,
             set,
             arc,
+            estimator,
             out,
             no_plots,
         }) => simulate(
@@ -244,6 +249,7 @@ fn main() -> ExitCode {
                 dt,
                 set,
                 arc: arc.map(|a| a == OnOff::On),
+                estimator: estimator.map(|a| a == OnOff::On),
             },
             &out,
             !no_plots,

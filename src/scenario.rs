@@ -97,6 +97,9 @@ pub struct Scenario {
     /// Active roll control.
     #[serde(default)]
     pub arc: ArcCfg,
+    /// The sideslip estimator (EKF) riding along on simulated sensors.
+    #[serde(default)]
+    pub estimator: EstimatorCfg,
     /// Step limit of the whole run.
     #[serde(default = "default_max_steps")]
     pub max_steps: u64,
@@ -487,6 +490,44 @@ impl ArcCfg {
     }
 }
 
+/// The sideslip EKF of the `symdyn-estimator` crate, fed by sensors simulated from the
+/// car with seeded Gaussian noise (the defaults of estimation.md, scaled).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimatorCfg {
+    /// On or off.
+    #[serde(default)]
+    pub enabled: bool,
+    /// Multiplies every sensor's default noise σ.
+    #[serde(default = "one")]
+    pub noise_scale: f64,
+    /// Seed of the sensor noise.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Relative error of the estimator's cornering stiffnesses (0.2: 20% above the car's).
+    #[serde(default)]
+    pub stiffness_error: f64,
+    /// Measurement updates; `false` runs the estimator's model open loop.
+    #[serde(default = "yes")]
+    pub updates: bool,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+impl Default for EstimatorCfg {
+    fn default() -> Self {
+        EstimatorCfg {
+            enabled: false,
+            noise_scale: 1.0,
+            seed: default_seed(),
+            stiffness_error: 0.0,
+            updates: true,
+        }
+    }
+}
+
 /// The names of the embedded scenarios.
 pub fn names() -> Vec<&'static str> {
     EMBEDDED.iter().map(|(n, _)| *n).collect()
@@ -578,9 +619,11 @@ fn set_path(table: &mut toml::Table, path: &[&str], v: toml::Value) -> Result<()
             .as_table_mut()
             .ok_or_else(|| format!("`{k}` is a value, not a table"))?;
     }
-    // Integers given for float keys are floats.
+    // Integers given for float keys are floats (the integer keys: max_steps, estimator.seed).
     let v = match v {
-        toml::Value::Integer(i) if !matches!(*last, "max_steps") => toml::Value::Float(i as f64),
+        toml::Value::Integer(i) if !matches!(*last, "max_steps" | "seed") => {
+            toml::Value::Float(i as f64)
+        }
         other => other,
     };
     t.insert(last.to_string(), v);
@@ -674,7 +717,8 @@ impl Scenario {
         if let Some(r) = &self.road {
             r.validate()?;
         }
-        self.arc.validate()
+        self.arc.validate()?;
+        self.estimator.validate()
     }
 }
 
@@ -897,6 +941,25 @@ impl ArcCfg {
             "arc.lambda_f",
             "must be in [0, 1]",
             self.lambda_f,
+        )?;
+        Ok(())
+    }
+}
+
+impl EstimatorCfg {
+    /// Its keys (`estimator.*`).
+    pub fn validate(&self) -> Result<(), KeyError> {
+        check(
+            nonneg(self.noise_scale),
+            "estimator.noise_scale",
+            "must be >= 0",
+            self.noise_scale,
+        )?;
+        check(
+            self.stiffness_error.is_finite() && self.stiffness_error > -0.9,
+            "estimator.stiffness_error",
+            "must be a fraction above -0.9",
+            self.stiffness_error,
         )?;
         Ok(())
     }

@@ -9,7 +9,7 @@ use symdyn_runtime::{AnyIntegrator, Integrator, JacobianSource, MethodSpec, Stat
 
 use crate::control::{Course, CruiseControl, GateCheck, PathFollower, Pose};
 use crate::error::{KeyError, RunError, ScenarioError};
-use crate::scenario::{Road, Scenario};
+use crate::scenario::{EstimatorCfg, Road, Scenario};
 use crate::vehicle::{Ix, Vehicle, IX, N_INPUTS, N_OUTPUTS, N_PARAMS, N_STATES};
 
 /// The recorded history, one row per control period.
@@ -23,6 +23,8 @@ pub struct Trace {
     pub u: Vec<[f64; N_INPUTS]>,
     /// Outputs.
     pub y: Vec<[f64; N_OUTPUTS]>,
+    /// The estimator's sideslip [rad], when it runs.
+    pub beta_est: Vec<f64>,
 }
 
 /// A finished run.
@@ -200,6 +202,77 @@ impl<'a> Controllers<'a> {
     }
 }
 
+/// The sensors of estimation.md read off the car, with seeded Gaussian noise.
+struct Sensors {
+    rng: rand::rngs::StdRng,
+    noise: symdyn_estimator::Noise,
+}
+
+impl Sensors {
+    fn new(cfg: &EstimatorCfg) -> Self {
+        use rand::SeedableRng;
+        Sensors {
+            rng: rand::rngs::StdRng::seed_from_u64(cfg.seed),
+            noise: symdyn_estimator::Noise::default().scaled(cfg.noise_scale),
+        }
+    }
+
+    fn gauss(&mut self, sigma: f64) -> f64 {
+        use rand_distr::Distribution;
+        let z: f64 = rand_distr::StandardNormal.sample(&mut self.rng);
+        sigma * z
+    }
+
+    /// The sample at `x, u, y`: the accelerometer reads the gravity component of roll.
+    fn read(
+        &mut self,
+        ix: &Ix,
+        p: &[f64; N_PARAMS],
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        y: &[f64; N_OUTPUTS],
+    ) -> symdyn_estimator::Measurement {
+        let n = self.noise;
+        let mut omega = [0.0; 4];
+        for (k, w) in omega.iter_mut().enumerate() {
+            *w = x[ix.omega[k]] + self.gauss(n.omega);
+        }
+        symdyn_estimator::Measurement {
+            a_y: y[ix.a_y] + p[ix.p_g] * x[ix.phi].sin() + self.gauss(n.a_y),
+            a_x: y[ix.a_x] + self.gauss(n.a_x),
+            r: x[ix.r] + self.gauss(n.r),
+            omega,
+            delta_sw: u[ix.delta_sw] + self.gauss(n.delta_sw),
+        }
+    }
+}
+
+/// The estimator's model parameters from the car's (its cornering stiffnesses off by
+/// `stiffness_error`).
+fn estimator_params(
+    ix: &Ix,
+    p: &[f64; N_PARAMS],
+    cfg: &EstimatorCfg,
+) -> symdyn_estimator::planar3::Params {
+    let k = 1.0 + cfg.stiffness_error;
+    symdyn_estimator::planar3::Params {
+        m_t: p[ix.p_m_s] + 4.0 * p[ix.p_m_u],
+        I_zz: p[ix.p_i_zz],
+        a: p[ix.p_a],
+        b: p[ix.p_b],
+        t_f: p[ix.p_t_f],
+        t_r: p[ix.p_t_r],
+        R_e: p[ix.p_r_e],
+        C_alpha_f: p[ix.p_c_alpha_f] * k,
+        C_alpha_r: p[ix.p_c_alpha_r] * k,
+        C_kappa: p[ix.p_c_kappa],
+        mu: p[ix.p_mu],
+        i_s: p[ix.p_i_s],
+        g: p[ix.p_g],
+        ..symdyn_estimator::planar3::Params::DEFAULT
+    }
+}
+
 /// The parameters of `sc`: the variant's defaults with the scenario's overrides.
 fn params(sc: &Scenario, veh: &Vehicle) -> Result<[f64; N_PARAMS], RunError> {
     let mut p = veh.p0;
@@ -279,6 +352,25 @@ pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
     let mut controllers = Controllers::new(sc, ix, &p, ctrl_dt, course.as_ref());
     let mut trace = Trace::default();
     let mut y = [0.0; N_OUTPUTS];
+    let est_cfg = &sc.estimator;
+    let mut estimator = match est_cfg.enabled {
+        true => Some((
+            symdyn_estimator::SideslipEkf::new(
+                estimator_params(&ix, &p, est_cfg),
+                ctrl_dt,
+                x[ix.v_x],
+                symdyn_estimator::Noise::default().scaled(est_cfg.noise_scale),
+                symdyn_estimator::Tuning::default(),
+                est_cfg.updates,
+            )
+            .map_err(|e| ScenarioError::Key {
+                origin: format!("scenario `{}`", sc.name),
+                error: KeyError::new("estimator", e.to_string()),
+            })?,
+            Sensors::new(est_cfg),
+        )),
+        false => None,
+    };
     let start = Instant::now();
     let mut t = 0.0;
     for k in 0..=n_periods {
@@ -290,6 +382,12 @@ pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
         car.held = held;
         let u = car.inputs(&x);
         (veh.outputs)(tk, &x, &u, &p, &mut y);
+        if let Some((ekf, sensors)) = estimator.as_mut() {
+            let z = sensors.read(&ix, &p, &x, &u, &y);
+            // A failed step keeps the previous estimate; the error shows as its β error.
+            let _ = ekf.step(&z);
+            trace.beta_est.push(ekf.beta());
+        }
         trace.t.push(tk);
         trace.x.push(x);
         trace.u.push(u);
@@ -445,6 +543,21 @@ impl Outcome {
                 unit: "m",
             });
         }
+        if !tr.beta_est.is_empty() {
+            let err = |i: usize| tr.beta_est[i] - tr.y[i][ix.beta];
+            let n = tr.beta_est.len();
+            let ms = (0..n).map(|i| err(i).powi(2)).sum::<f64>() / n as f64;
+            v.push(Metric {
+                name: "beta_rms_error",
+                value: ms.sqrt() * deg,
+                unit: "deg",
+            });
+            v.push(Metric {
+                name: "beta_peak_error",
+                value: (0..n).map(|i| err(i).abs()).fold(0.0, f64::max) * deg,
+                unit: "deg",
+            });
+        }
         v.push(Metric {
             name: "steps",
             value: self.stats.steps as f64,
@@ -490,7 +603,14 @@ impl Outcome {
                 .dt
                 .map(|d| format!(" dt = {d} s"))
                 .unwrap_or_default(),
-            if sc.arc.enabled { ", ARC on" } else { "" },
+            match (sc.arc.enabled, sc.estimator.enabled, sc.estimator.updates) {
+                (true, true, true) => ", ARC on, estimator on",
+                (true, true, false) => ", ARC on, estimator open loop",
+                (true, false, _) => ", ARC on",
+                (false, true, true) => ", estimator on",
+                (false, true, false) => ", estimator open loop",
+                (false, false, _) => "",
+            },
         );
         for m in self.metrics() {
             let shown = match m.name {
@@ -536,7 +656,12 @@ impl Outcome {
 
     /// CSV column headers: time, every state, input and output, with units.
     pub fn columns(&self) -> Vec<String> {
-        crate::output::columns(Vehicle::new(self.scenario.variant).info)
+        let mut cols = crate::output::columns(Vehicle::new(self.scenario.variant).info);
+        if !self.trace.beta_est.is_empty() {
+            cols.push(crate::output::header("beta_est", "rad"));
+            cols.push(crate::output::header("beta_true", "rad"));
+        }
+        cols
     }
 
     /// Writes `DIR/<name>.csv`; returns its path.
@@ -554,6 +679,10 @@ impl Outcome {
             row.extend_from_slice(&self.trace.x[i]);
             row.extend_from_slice(&self.trace.u[i]);
             row.extend_from_slice(&self.trace.y[i]);
+            if let Some(b) = self.trace.beta_est.get(i) {
+                row.push(*b);
+                row.push(self.trace.y[i][self.ix.beta]);
+            }
             w.row(&row).map_err(err)?;
         }
         w.finish().map_err(err)?;

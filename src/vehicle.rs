@@ -210,6 +210,16 @@ pub struct Ix {
     pub p_i_s: usize,
     /// Road friction.
     pub p_mu: usize,
+    /// Yaw inertia.
+    pub p_i_zz: usize,
+    /// Cornering stiffness of one front tyre.
+    pub p_c_alpha_f: usize,
+    /// Cornering stiffness of one rear tyre.
+    pub p_c_alpha_r: usize,
+    /// Longitudinal slip stiffness.
+    pub p_c_kappa: usize,
+    /// Gravity.
+    pub p_g: usize,
 }
 
 /// The indices of the car: the generated index modules of the body that every variant
@@ -287,6 +297,11 @@ pub const IX: Ix = {
         p_r_e: param::R_e,
         p_i_s: param::i_s,
         p_mu: param::mu,
+        p_i_zz: param::I_zz,
+        p_c_alpha_f: param::C_alpha_f,
+        p_c_alpha_r: param::C_alpha_r,
+        p_c_kappa: param::C_kappa,
+        p_g: param::g,
     }
 };
 

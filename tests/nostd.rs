@@ -13,6 +13,16 @@ use symdyn::codegen::{emit, EmitOptions, Float, Function, Math};
 /// commits only that.
 const ARC_ONLY: &[Function] = &[Function::Outputs];
 
+/// The sideslip EKF steps its model with the runtime's discrete map (rhs and both
+/// Jacobians) and corrects with `outputs` and `output_jacobian`.
+const ESTIMATOR_ONLY: &[Function] = &[
+    Function::Rhs,
+    Function::Jacobian,
+    Function::InputJacobian,
+    Function::Outputs,
+    Function::OutputJacobian,
+];
+
 /// (spec, committed file, maths, `--only`, float type)
 type Committed = (
     &'static str,
@@ -49,6 +59,13 @@ const FILES: &[Committed] = &[
         "arc/src/vehicle14_magic_formula.rs",
         Math::Libm,
         Some(ARC_ONLY),
+        Float::F64,
+    ),
+    (
+        "model-spec/estimator/planar3.model",
+        "estimator/src/planar3.rs",
+        Math::Libm,
+        Some(ESTIMATOR_ONLY),
         Float::F64,
     ),
     (

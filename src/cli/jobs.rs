@@ -23,6 +23,8 @@ pub struct Overrides {
     pub set: Vec<(String, String)>,
     /// ARC on or off.
     pub arc: Option<bool>,
+    /// The sideslip estimator on or off.
+    pub estimator: Option<bool>,
 }
 
 /// Loads `which` (embedded name or file) with `o` applied.
@@ -33,6 +35,9 @@ pub fn scenario(which: &str, o: &Overrides) -> Result<Scenario, String> {
     }
     if let Some(a) = o.arc {
         set.push(("arc.enabled".into(), a.to_string()));
+    }
+    if let Some(e) = o.estimator {
+        set.push(("estimator.enabled".into(), e.to_string()));
     }
     let mut sc = scenario::load(which, &set).map_err(|e| e.to_string())?;
     if let Some(m) = &o.integrator {

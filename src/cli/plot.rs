@@ -257,7 +257,7 @@ fn panels(o: &Outcome, label: &str) -> Vec<Panel> {
             .map(|k| series(o, &format!("{label}{}", CORNERS[k]), |i| f(i, k)))
             .collect()
     };
-    vec![
+    let mut v = vec![
         panel(
             "steering-wheel angle",
             "delta_sw [deg]",
@@ -298,7 +298,18 @@ fn panels(o: &Outcome, label: &str) -> Vec<Panel> {
             "F_z [N]",
             corners(&|i, k| tr.y[i][ix.f_z[k]]),
         ),
-    ]
+    ];
+    if !tr.beta_est.is_empty() {
+        v.push(panel(
+            "sideslip: estimate and truth",
+            "beta [deg]",
+            vec![
+                series(o, &format!("{label}true"), |i| tr.y[i][ix.beta] * DEG),
+                series(o, &format!("{label}estimated"), |i| tr.beta_est[i] * DEG),
+            ],
+        ));
+    }
+    v
 }
 
 /// Writes `<name>.png` (time histories) and, for a lane change, `<name>_path.png`.
