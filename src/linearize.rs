@@ -11,7 +11,7 @@ use symdyn_runtime::discrete::{Discrete, DiscreteMethod, InputModel};
 use symdyn_runtime::Method;
 
 use crate::error::RunError;
-use crate::run::index;
+use crate::run::point;
 
 /// Where and how to linearise.
 #[derive(Clone, Debug)]
@@ -161,21 +161,7 @@ impl ModelVisitor for Visit<'_> {
     ) -> Self::Output {
         let a = self.args;
         let info = m.info;
-        let mut p = m.p0;
-        for (k, v) in &a.set {
-            p[index(info.param_names, k, "parameter")?] = *v;
-        }
-        if let Some(e) = (info.validate_params)(&p).map_err(|e| e.to_string())? {
-            return Err(e.to_string());
-        }
-        let mut x = m.x0;
-        for (k, v) in &a.x0 {
-            x[index(info.state_names, k, "state")?] = *v;
-        }
-        let mut u = [0.0; M];
-        for (k, v) in &a.input {
-            u[index(info.input_names, k, "input")?] = *v;
-        }
+        let (p, x, u) = point(&m, &a.set, &a.x0, &a.input)?;
         let model = Bound { m, p };
         let mut am = [[0.0; N]; N];
         let mut bm = [[0.0; M]; N];

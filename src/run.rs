@@ -110,7 +110,7 @@ fn run_model(args: &RunArgs) -> Result<RunReport, String> {
 }
 
 /// Finds `name` among `names` (`what` for the message).
-pub(crate) fn index(names: &[&str], name: &str, what: &str) -> Result<usize, String> {
+fn index(names: &[&str], name: &str, what: &str) -> Result<usize, String> {
     names.iter().position(|n| *n == name).ok_or_else(|| {
         format!(
             "unknown {what} `{name}`; valid: {}",
@@ -121,6 +121,35 @@ pub(crate) fn index(names: &[&str], name: &str, what: &str) -> Result<usize, Str
             }
         )
     })
+}
+
+/// The parameters (checked against the spec's bounds), state and inputs of `m` with the
+/// `name=value` overrides applied; an unknown name lists the valid ones.
+#[allow(clippy::type_complexity)]
+pub(crate) fn point<const N: usize, const M: usize, const P: usize>(
+    m: &TypedModel<N, M, P>,
+    set: &[(String, f64)],
+    x0: &[(String, f64)],
+    input: &[(String, f64)],
+) -> Result<([f64; P], [f64; N], [f64; M]), String> {
+    let info = m.info;
+    let mut p = m.p0;
+    for (k, v) in set {
+        p[index(info.param_names, k, "parameter")?] = *v;
+    }
+    // Bounds from the spec: a nonsense value is an error here, not a NaN later.
+    if let Some(e) = (info.validate_params)(&p).map_err(|e| e.to_string())? {
+        return Err(e.to_string());
+    }
+    let mut x = m.x0;
+    for (k, v) in x0 {
+        x[index(info.state_names, k, "state")?] = *v;
+    }
+    let mut u = [0.0; M];
+    for (k, v) in input {
+        u[index(info.input_names, k, "input")?] = *v;
+    }
+    Ok((p, x, u))
 }
 
 struct Visit<'a> {
@@ -136,22 +165,7 @@ impl ModelVisitor for Visit<'_> {
     ) -> Self::Output {
         let a = self.args;
         let info = m.info;
-        let mut p = m.p0;
-        for (k, v) in &a.set {
-            p[index(info.param_names, k, "parameter")?] = *v;
-        }
-        // Bounds from the spec: a nonsense value is an error here, not a NaN later.
-        if let Some(e) = (info.validate_params)(&p).map_err(|e| e.to_string())? {
-            return Err(e.to_string());
-        }
-        let mut x = m.x0;
-        for (k, v) in &a.x0 {
-            x[index(info.state_names, k, "state")?] = *v;
-        }
-        let mut u = [0.0; M];
-        for (k, v) in &a.input {
-            u[index(info.input_names, k, "input")?] = *v;
-        }
+        let (p, mut x, u) = point(&m, &a.set, &a.x0, &a.input)?;
         let names: &'static [&'static str; N] = info
             .state_names
             .try_into()
