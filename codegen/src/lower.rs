@@ -117,6 +117,7 @@ impl<'a> Lowerer<'a> {
             leaf_units,
             slots: vec![Slot::Todo; m.decls.len()],
             let_stack: Vec::new(),
+            units: self.annotates(m),
         });
         // Constant values: param defaults, state initial values.
         let params: Vec<Var> = params
@@ -957,6 +958,66 @@ impl<'a> Lowerer<'a> {
 }
 
 /// Whether `e` is a number literal, which may carry a unit: `1000.0[N]`.
+/// The unit literals (`2.0[kg]`) and the names an expression reads.
+#[derive(Default)]
+struct Reach {
+    unit_literal: bool,
+    names: Vec<String>,
+}
+
+impl<'ast> syn::visit::Visit<'ast> for Reach {
+    fn visit_expr(&mut self, e: &'ast Expr) {
+        match e {
+            Expr::Index(ix) if literal_number(&ix.expr) => self.unit_literal = true,
+            Expr::Path(p) => {
+                if let Some(id) = p.path.get_ident() {
+                    self.names.push(id.to_string());
+                }
+            }
+            _ => {}
+        }
+        syn::visit::visit_expr(self, e);
+    }
+}
+
+impl<'a> Lowerer<'a> {
+    /// Whether `m`, or a file-level const or fn it reaches, annotates a unit.
+    fn annotates(&self, m: &'a ModelItem) -> bool {
+        use syn::visit::Visit;
+        if m.decls.iter().any(|d| d.unit.is_some()) {
+            return true;
+        }
+        let mut seen: HashSet<String> = HashSet::new();
+        let mut reach = Reach::default();
+        for d in &m.decls {
+            if let Some(e) = &d.expr {
+                reach.visit_expr(e);
+            }
+        }
+        while let Some(name) = reach.names.pop() {
+            if reach.unit_literal {
+                return true;
+            }
+            if !seen.insert(name.clone()) {
+                continue;
+            }
+            match self.globals.get(&name) {
+                Some(Global::Const(_, d)) => {
+                    if d.unit.is_some() {
+                        return true;
+                    }
+                    if let Some(e) = &d.expr {
+                        reach.visit_expr(e);
+                    }
+                }
+                Some(Global::Fn(_, f)) => reach.visit_block(&f.body),
+                None => {}
+            }
+        }
+        reach.unit_literal
+    }
+}
+
 fn literal_number(e: &Expr) -> bool {
     match e {
         Expr::Lit(l) => matches!(l.lit, Lit::Float(_) | Lit::Int(_)),

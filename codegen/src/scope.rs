@@ -101,6 +101,9 @@ pub(crate) struct ModelScope<'a> {
     pub(crate) leaf_units: HashMap<String, Ty>,
     pub(crate) slots: Vec<Slot>,
     pub(crate) let_stack: Vec<usize>,
+    /// Whether the model (its items and the consts and fns it reaches) annotates any
+    /// unit: units are opt-in, and without one `t` is unitless too.
+    pub(crate) units: bool,
 }
 
 /// What a name means where it is used.
@@ -304,7 +307,11 @@ impl<'a> Lowerer<'a> {
                 );
                 Value::Error
             }
-            Resolution::Time => Value::Num(g.leaf(Node::Time), Ty::Dim(Dim::SECOND)),
+            Resolution::Time => {
+                let units = self.model.as_ref().is_some_and(|m| m.units);
+                let ty = if units { Ty::Dim(Dim::SECOND) } else { Ty::Unknown };
+                Value::Num(g.leaf(Node::Time), ty)
+            }
             Resolution::Unknown => self.unknown_name(ident, frame),
         }
     }

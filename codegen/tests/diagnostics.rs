@@ -541,3 +541,64 @@ fn bare_literals_adapt_and_unannotated_names_are_not_errors() {
         ok.err().map(|e| e.to_string()).unwrap_or_default()
     );
 }
+
+/// Units are opt-in per model: without any annotation (its items, and the consts and fns
+/// it reaches) `t` is unitless and nothing is checked.
+#[test]
+fn a_model_without_units_checks_none_and_t_is_unitless() {
+    let prothero_robinson = "model pr {
+    param lambda = -1000.0;
+    state y = 0.0;
+    der y = lambda * (y - t.sin()) + t.cos();
+}";
+    let c = compile_source(
+        &specs().join("inline.model"),
+        prothero_robinson,
+        &CompileOptions::default(),
+    )
+    .expect("an unannotated model compiles");
+    let m = c.model.expect("a model");
+    // The IR interpreter: y' at y = sin t is cos t.
+    let t = 0.7f64;
+    let dy = m.eval_artifact(symdyn_codegen::Artifact::Rhs, t, &[t.sin()], &[], &[-1000.0]);
+    assert!((dy[0] - t.cos()).abs() < 1e-12);
+}
+
+/// One annotation anywhere turns checking on, and `t` is seconds again.
+#[test]
+fn one_annotation_turns_units_on_with_t_in_seconds() {
+    for (what, spec) in [
+        (
+            "a param unit",
+            "model pr {
+    param lambda = -1000.0 [1/s];
+    state y = 0.0;
+    der y = lambda * (y - t.sin()) + t.cos();
+}",
+        ),
+        (
+            "a unit literal",
+            "model pr {
+    param lambda = -1000.0;
+    state y = 0.0;
+    der y = lambda * (y - t.sin()) + t.cos() + 0.0[1/s];
+}",
+        ),
+        (
+            "a const with a unit, reached through a fn",
+            "const w = 2.0 [1/s];
+fn rate(x) { x * w }
+model pr {
+    state y = 0.0;
+    der y = rate(y) + t.sin();
+}",
+        ),
+    ] {
+        let d = errors(spec);
+        assert!(
+            d.items.iter().any(|i| i.message.contains("dimensionless") && i.message.contains("s")),
+            "{what}: expected `t.sin()` to be checked:\n{}",
+            d.render()
+        );
+    }
+}
