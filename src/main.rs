@@ -637,7 +637,7 @@ fn gen(
     let elapsed = start.elapsed();
     match &out {
         Some(path) => {
-            if let Err(e) = std::fs::write(path, &code) {
+            if let Err(e) = symdyn::output::write_atomic(path, code.as_bytes()) {
                 eprintln!("error: cannot write {}: {e}", path.display());
                 return ExitCode::FAILURE;
             }

@@ -1,13 +1,75 @@
-//! Time-series CSV output: one column per time, state, input and output, with units in
-//! the header (`z_s [m]`).
+//! Output files: time-series CSV (one column per time, state, input and output, with
+//! units in the header, `z_s [m]`), and the atomic write every output file goes through.
+//!
+//! Invariant: an output file appears complete or not at all. Each is written to a
+//! temporary file beside it and renamed into place when finished, so an interrupted or
+//! failed run never leaves a truncated file that looks complete, and keeps the previous
+//! one.
 
-use std::fs::File;
-use std::io;
-use std::path::Path;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
 
-/// A CSV writer of rows of named, unit-annotated columns.
+use tempfile::NamedTempFile;
+
+/// A temporary file beside `path` with the same extension (writers that choose a format
+/// by extension, like plotters, see the right one).
+fn temp_beside(path: &Path) -> io::Result<NamedTempFile> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&dir)?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    let prefix = format!(".{name}.");
+    let mut b = tempfile::Builder::new();
+    b.prefix(&prefix).suffix(&ext);
+    // A temporary file is private (0600) by default; the output is an ordinary file
+    // (0666 less the umask, as `File::create` makes it).
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    b.tempfile_in(dir)
+}
+
+/// Writes `contents` to `path` atomically (see the module docs).
+pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
+    let mut tmp = temp_beside(path)?;
+    tmp.write_all(contents)?;
+    tmp.as_file().sync_all()?;
+    tmp.persist(path).map_err(|e| e.error)?;
+    Ok(())
+}
+
+/// Lets `draw` write the file at a temporary path beside `path`, then renames it into
+/// place; on an error the temporary file is removed and `path` is untouched. Messages
+/// name `path`, not the temporary file.
+pub fn draw_atomic(
+    path: &Path,
+    draw: impl FnOnce(&Path) -> Result<(), String>,
+) -> Result<(), String> {
+    let shown = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
+    let tmp = temp_beside(path).map_err(|e| shown(&e))?;
+    let tmp_path = tmp.path().to_path_buf();
+    draw(&tmp_path)
+        .map_err(|e| e.replace(&tmp_path.display().to_string(), &path.display().to_string()))?;
+    tmp.persist(path).map_err(|e| shown(&e.error))?;
+    Ok(())
+}
+
+/// A CSV writer of rows of named, unit-annotated columns, renamed into place by
+/// [`SeriesWriter::finish`] (dropped unfinished, it leaves nothing).
 pub struct SeriesWriter {
-    w: csv::Writer<File>,
+    w: csv::Writer<NamedTempFile>,
+    path: PathBuf,
     width: usize,
 }
 
@@ -35,17 +97,14 @@ pub fn columns(info: &symdyn_models::ModelInfo) -> Vec<String> {
 }
 
 impl SeriesWriter {
-    /// Creates `path` (and its directory) and writes the header.
+    /// Starts `path` (creating its directory) and writes the header; the file appears
+    /// at [`SeriesWriter::finish`].
     pub fn create(path: &Path, columns: &[String]) -> io::Result<Self> {
-        if let Some(dir) = path.parent() {
-            if !dir.as_os_str().is_empty() {
-                std::fs::create_dir_all(dir)?;
-            }
-        }
-        let mut w = csv::Writer::from_path(path).map_err(io::Error::other)?;
+        let mut w = csv::Writer::from_writer(temp_beside(path)?);
         w.write_record(columns).map_err(io::Error::other)?;
         Ok(SeriesWriter {
             w,
+            path: path.to_path_buf(),
             width: columns.len(),
         })
     }
@@ -65,8 +124,14 @@ impl SeriesWriter {
             .map_err(io::Error::other)
     }
 
-    /// Flushes the file.
-    pub fn finish(mut self) -> io::Result<()> {
-        self.w.flush()
+    /// Flushes the file and moves it into place.
+    pub fn finish(self) -> io::Result<()> {
+        let tmp = self
+            .w
+            .into_inner()
+            .map_err(|e| io::Error::other(e.to_string()))?;
+        tmp.as_file().sync_all()?;
+        tmp.persist(&self.path).map_err(|e| e.error)?;
+        Ok(())
     }
 }

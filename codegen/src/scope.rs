@@ -309,7 +309,11 @@ impl<'a> Lowerer<'a> {
             }
             Resolution::Time => {
                 let units = self.model.as_ref().is_some_and(|m| m.units);
-                let ty = if units { Ty::Dim(Dim::SECOND) } else { Ty::Unknown };
+                let ty = if units {
+                    Ty::Dim(Dim::SECOND)
+                } else {
+                    Ty::Unknown
+                };
                 Value::Num(g.leaf(Node::Time), ty)
             }
             Resolution::Unknown => self.unknown_name(ident, frame),

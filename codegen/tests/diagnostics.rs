@@ -560,7 +560,13 @@ fn a_model_without_units_checks_none_and_t_is_unitless() {
     let m = c.model.expect("a model");
     // The IR interpreter: y' at y = sin t is cos t.
     let t = 0.7f64;
-    let dy = m.eval_artifact(symdyn_codegen::Artifact::Rhs, t, &[t.sin()], &[], &[-1000.0]);
+    let dy = m.eval_artifact(
+        symdyn_codegen::Artifact::Rhs,
+        t,
+        &[t.sin()],
+        &[],
+        &[-1000.0],
+    );
     assert!((dy[0] - t.cos()).abs() < 1e-12);
 }
 
@@ -596,7 +602,9 @@ model pr {
     ] {
         let d = errors(spec);
         assert!(
-            d.items.iter().any(|i| i.message.contains("dimensionless") && i.message.contains("s")),
+            d.items
+                .iter()
+                .any(|i| i.message.contains("dimensionless") && i.message.contains("s")),
             "{what}: expected `t.sin()` to be checked:\n{}",
             d.render()
         );

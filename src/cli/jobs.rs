@@ -161,7 +161,7 @@ pub fn compare_tires(dir: &Path, load: f64) -> Result<String, String> {
         });
     }
     let curves_csv = dir.join("compare_tires_curves.csv");
-    std::fs::write(&curves_csv, csv)
+    crate::output::write_atomic(&curves_csv, csv.as_bytes())
         .map_err(|e| format!("cannot write {}: {e}", curves_csv.display()))?;
     let curves_png = dir.join("compare_tires_curves.png");
     let ax = |t: &str, x: &str, y: &str, s: Vec<Series>| Panel {
@@ -234,7 +234,7 @@ pub fn compare_tires(dir: &Path, load: f64) -> Result<String, String> {
         )?;
     }
     let summary = dir.join("compare_tires.csv");
-    std::fs::write(&summary, rows)
+    crate::output::write_atomic(&summary, rows.as_bytes())
         .map_err(|e| format!("cannot write {}: {e}", summary.display()))?;
     report.push_str(&format!(
         "wrote {}, {}, {}, {}/compare_tires_{{step_steer_30,dlc50}}.png\n",
@@ -274,7 +274,8 @@ fn pair(
         csv.push('\n');
     }
     let path = dir.join(format!("{stem}.csv"));
-    std::fs::write(&path, csv).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    crate::output::write_atomic(&path, csv.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     Ok(runs)
 }
 
@@ -487,8 +488,8 @@ pub fn sweep(
         sc0.name,
         sw.key.replace('.', "_")
     ));
-    let mut w = csv::Writer::from_path(&path)
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    // Built in memory, written atomically.
+    let mut w = csv::Writer::from_writer(Vec::new());
     let names: Vec<String> = results
         .iter()
         .find_map(|r| r.as_ref().ok())
@@ -516,6 +517,8 @@ pub fn sweep(
         }
         w.write_record(&row).map_err(|e| e.to_string())?;
     }
-    w.flush().map_err(|e| e.to_string())?;
+    let bytes = w.into_inner().map_err(|e| e.to_string())?;
+    crate::output::write_atomic(&path, &bytes)
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     Ok((path, results))
 }

@@ -101,8 +101,12 @@ fn lines(
     Ok(())
 }
 
-/// Draws `panels` in a grid of `cols` columns into the PNG `path`.
+/// Draws `panels` in a grid of `cols` columns into the PNG `path` (atomically).
 pub fn grid(path: &Path, title: &str, cols: usize, panels: &[Panel]) -> Result<(), String> {
+    crate::output::draw_atomic(path, |p| grid_at(p, title, cols, panels))
+}
+
+fn grid_at(path: &Path, title: &str, cols: usize, panels: &[Panel]) -> Result<(), String> {
     font();
     let rows = panels.len().div_ceil(cols.max(1));
     let size = (620 * cols as u32, 360 * rows as u32 + 50);
@@ -153,8 +157,19 @@ pub fn grid(path: &Path, title: &str, cols: usize, panels: &[Panel]) -> Result<(
     Ok(())
 }
 
-/// The ground track of the wheels with the cones (lane change), into `path`.
+/// The ground track of the wheels with the cones (lane change), into `path`
+/// (atomically).
 pub fn track(
+    path: &Path,
+    title: &str,
+    tracks: &[Series],
+    cones: &[(f64, f64)],
+    knocked: &[(f64, f64)],
+) -> Result<(), String> {
+    crate::output::draw_atomic(path, |p| track_at(p, title, tracks, cones, knocked))
+}
+
+fn track_at(
     path: &Path,
     title: &str,
     tracks: &[Series],
