@@ -12,21 +12,44 @@ fn root() -> std::path::PathBuf {
 
 #[test]
 fn check_accepts_every_shipped_spec() {
-    for spec in [
-        "model-spec/quarter_car.model",
-        "tests/specs/lib/helpers.model",
-    ] {
-        let o = symdyn()
-            .arg("check")
-            .arg(root().join(spec))
-            .output()
-            .unwrap();
+    // Every `*.model` of model-spec/ (libraries too), and the test library.
+    fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p.extension().is_some_and(|x| x == "model") {
+                out.push(p);
+            }
+        }
+    }
+    let mut specs = Vec::new();
+    walk(&root().join("model-spec"), &mut specs);
+    specs.sort();
+    assert!(specs.len() >= 20, "{specs:?}");
+    specs.push(root().join("tests/specs/lib/helpers.model"));
+    // One `symdyn check` per spec, all started at once (the machine's cores share them).
+    let children: Vec<(String, std::process::Child)> = specs
+        .iter()
+        .map(|spec| {
+            let child = symdyn()
+                .arg("check")
+                .arg(spec)
+                .stdout(std::process::Stdio::piped())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .unwrap();
+            (spec.display().to_string(), child)
+        })
+        .collect();
+    for (spec, child) in children {
+        let o = child.wait_with_output().unwrap();
         assert!(
             o.status.success(),
             "{spec}: {}",
             String::from_utf8_lossy(&o.stderr)
         );
-        assert!(String::from_utf8_lossy(&o.stdout).contains("ok"));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("ok"), "{spec}");
     }
 }
 

@@ -158,14 +158,25 @@ fn nan_beyond_half(_t: f64, x: &[f64; 1], dx: &mut [f64; 1]) {
     dx[0] = if x[0] < 0.5 { 1.0 } else { f64::NAN };
 }
 
-/// Steps toward t = 2 until an error (or, wrongly, the end).
-fn until_error<I: Integrator<1>>(integ: &mut I) -> Result<(), symdyn::runtime::SimError> {
-    let mut sys = symdyn::runtime::FnSystem(nan_beyond_half);
-    let (mut t, mut x) = (0.0, [0.0]);
-    while t < 2.0 {
-        integ.step(&mut sys, &mut t, &mut x, 2.0)?;
-    }
-    Ok(())
+/// Steps toward t = 2 until an error (or, wrongly, the end), on a thread that must
+/// return within a minute: a method that loops fails the test instead of hanging it.
+fn until_error<I: Integrator<1> + Send + 'static>(
+    mut integ: I,
+) -> Result<(), symdyn::runtime::SimError> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let mut sys = symdyn::runtime::FnSystem(nan_beyond_half);
+        let (mut t, mut x) = (0.0, [0.0]);
+        let r = (|| {
+            while t < 2.0 {
+                integ.step(&mut sys, &mut t, &mut x, 2.0)?;
+            }
+            Ok(())
+        })();
+        let _ = tx.send(r);
+    });
+    rx.recv_timeout(std::time::Duration::from_secs(60))
+        .expect("the integrator neither failed nor finished within 60 s: it loops")
 }
 
 #[test]
@@ -176,11 +187,11 @@ fn implicit_methods_report_a_newton_failure_instead_of_looping() {
     let js = JacobianSource::FiniteDifference;
     let tol = Tolerances::uniform(1e-6, 1e-9);
     assert!(matches!(
-        until_error(&mut Sdirk2::fixed(1.0, js)),
+        until_error(Sdirk2::fixed(1.0, js)),
         Err(SimError::NewtonFailed { .. })
     ));
-    assert!(until_error(&mut Sdirk2::new(tol, js)).is_err());
-    assert!(until_error(&mut Radau5::fixed(1.0, js)).is_err());
-    assert!(until_error(&mut Radau5::new(tol, js)).is_err());
-    assert!(until_error(&mut BackwardEuler::new(1.0, js)).is_err());
+    assert!(until_error(Sdirk2::new(tol, js)).is_err());
+    assert!(until_error(Radau5::fixed(1.0, js)).is_err());
+    assert!(until_error(Radau5::new(tol, js)).is_err());
+    assert!(until_error(BackwardEuler::new(1.0, js)).is_err());
 }

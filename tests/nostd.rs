@@ -5,6 +5,11 @@
 
 mod common;
 
+/// The std build of the builtins spec (also used by tests/builtins.rs).
+#[allow(dead_code, clippy::all)]
+#[path = "generated/builtins.rs"]
+mod builtins_std;
+
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use symdyn::codegen::{emit, EmitOptions, Float, Function, Math};
@@ -166,21 +171,67 @@ fn standalone_files_use_nothing_outside_core_and_libm() {
     }
 }
 
+/// The builtins spec calls every maths function: its `libm` build (nostd-check) agrees with
+/// its std build (tests/generated) to a few ulps, in values and Jacobians.
 #[test]
 fn libm_build_agrees_with_std_build() {
-    use nostd_check::quarter_car as a;
-    use symdyn::models::quarter_car as b;
+    use nostd_check::builtins as a;
     let mut rng = StdRng::seed_from_u64(3);
-    for _ in 0..200 {
-        let x: [f64; 4] = std::array::from_fn(|_| rng.gen_range(-0.1..0.1));
-        let u = [rng.gen_range(-0.05..0.05)];
+    let close =
+        |x: f64, y: f64, scale: f64| (x - y).abs() <= 1e-12 * x.abs().max(y.abs()).max(scale);
+    for _ in 0..500 {
+        let x: [f64; 4] = std::array::from_fn(|_| rng.gen_range(-3.0..3.0));
+        let u: [f64; 2] = std::array::from_fn(|_| rng.gen_range(-1.0..1.0));
+        let t = rng.gen_range(0.0..5.0);
         let (mut da, mut db) = ([0.0; 4], [0.0; 4]);
-        a::rhs(0.0, &x, &u, &a::Params::default(), &mut da);
-        b::rhs(0.0, &x, &u, &b::Params::default(), &mut db);
+        a::rhs(t, &x, &u, &a::Params::default(), &mut da);
+        builtins_std::rhs(t, &x, &u, &builtins_std::Params::default(), &mut db);
+        let (mut ja, mut jb) = ([[0.0; 4]; 4], [[0.0; 4]; 4]);
+        a::jacobian(t, &x, &u, &a::Params::default(), &mut ja);
+        builtins_std::jacobian(t, &x, &u, &builtins_std::Params::default(), &mut jb);
+        let scale = db.iter().fold(1e-300f64, |m, v| m.max(v.abs()));
         for i in 0..4 {
+            assert!(close(da[i], db[i], scale), "rhs {da:?} vs {db:?} at {x:?}");
+            let row = jb[i].iter().fold(1e-300f64, |m, v| m.max(v.abs()));
+            for j in 0..4 {
+                assert!(close(ja[i][j], jb[i][j], row), "jac[{i}][{j}] at {x:?}");
+            }
+        }
+    }
+    // A vehicle: the ARC crate's libm MF outputs (atan, sin, exp, ...) against std's.
+    use symdyn::models::vehicle14_magic_formula as m;
+    for k in 0..200 {
+        let mut x = m::X0;
+        let v = 5.0 + 0.15 * f64::from(k);
+        x[m::state::v_x] = v;
+        x[m::state::v_y] = rng.gen_range(-1.0..1.0);
+        x[m::state::r] = rng.gen_range(-0.5..0.5);
+        for w in [
+            m::state::omega_fl,
+            m::state::omega_fr,
+            m::state::omega_rl,
+            m::state::omega_rr,
+        ] {
+            x[w] = v / 0.285 * rng.gen_range(0.9..1.1);
+        }
+        let mut u = [0.0; m::N_INPUTS];
+        u[m::input::delta_sw] = rng.gen_range(-2.0..2.0);
+        let (mut ya, mut yb) = ([0.0; m::N_OUTPUTS], [0.0; m::N_OUTPUTS]);
+        symdyn_arc::vehicle::outputs(
+            0.0,
+            &x,
+            &u,
+            &symdyn_arc::vehicle::Params::default(),
+            &mut ya,
+        );
+        m::outputs(0.0, &x, &u, &m::Params::default(), &mut yb);
+        for i in 0..m::N_OUTPUTS {
             assert!(
-                (da[i] - db[i]).abs() <= 1e-12 * da[i].abs().max(1e-300),
-                "{da:?} vs {db:?}"
+                close(ya[i], yb[i], 1e-9),
+                "{}: {} vs {}",
+                m::OUTPUT_NAMES[i],
+                ya[i],
+                yb[i]
             );
         }
     }

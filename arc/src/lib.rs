@@ -209,8 +209,22 @@ mod tests {
     #[test]
     fn senses_through_the_generated_outputs() {
         let p = vehicle::Params::default();
-        let s = ArcController::sense(0.0, &vehicle::X0, &[0.0; vehicle::N_INPUTS], &p);
-        assert_eq!(s.phi, 0.0);
-        assert!(s.a_y.abs() < 1e-9, "at rest: {}", s.a_y);
+        // Every state distinct, so a wrong index cannot read the right value.
+        let mut x = vehicle::X0;
+        for (k, v) in x.iter_mut().enumerate() {
+            *v += 0.001 * (k as f64 + 1.0);
+        }
+        x[vehicle::state::v_x] = 20.0;
+        x[vehicle::state::phi] = 0.05;
+        x[vehicle::state::dphi] = -0.2;
+        let mut u = [0.0; vehicle::N_INPUTS];
+        u[vehicle::input::delta_sw] = 0.5;
+        let s = ArcController::sense(0.0, &x, &u, &p);
+        assert_eq!(s.phi, 0.05);
+        assert_eq!(s.dphi, -0.2);
+        let mut y = [0.0; vehicle::N_OUTPUTS];
+        vehicle::outputs(0.0, &x, &u, &p, &mut y);
+        assert_eq!(s.a_y, y[vehicle::output::a_y]);
+        assert!(s.a_y.abs() > 0.1, "cornering: {}", s.a_y);
     }
 }
