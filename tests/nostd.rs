@@ -6,6 +6,7 @@
 mod common;
 
 /// The std build of the builtins spec (also used by tests/builtins.rs).
+#[rustfmt::skip]
 #[allow(dead_code, clippy::all)]
 #[path = "generated/builtins.rs"]
 mod builtins_std;

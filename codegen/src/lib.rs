@@ -404,12 +404,38 @@ pub struct CompileOptions {
     pub limits: simplify::Limits,
 }
 
+/// The stack the compilation runs on. Parsing, lowering and the syn tree's drop recurse
+/// once per level of an expression, and a flat sum of n terms is n levels deep: 100,000
+/// terms take a few hundred MB. Only what is touched is committed, so a small spec costs
+/// what it always did.
+const COMPILE_STACK: usize = 4 << 30;
+
+/// Runs `f` on a thread with [`COMPILE_STACK`] of stack (on the caller's, if no thread
+/// can be made).
+fn on_big_stack<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    let cell = std::sync::Mutex::new(Some(f));
+    let take = || cell.lock().ok().and_then(|mut g| g.take());
+    std::thread::scope(|s| {
+        let spawned = std::thread::Builder::new()
+            .name("symdyn-compile".into())
+            .stack_size(COMPILE_STACK)
+            .spawn_scoped(s, || take().map(|f| f()));
+        let done = match spawned {
+            Ok(h) => h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)),
+            Err(_) => None,
+        };
+        done.unwrap_or_else(|| (take().expect("run once"))())
+    })
+}
+
 /// Compiles the spec at `path` (and the files it `use`s).
 pub fn compile_file(path: &Path, opts: &CompileOptions) -> Result<Compiled, CompileError> {
-    let mut map = SourceMap::default();
-    let mut errors = Vec::new();
-    let files = load::load(path, &mut map, &mut errors).map_err(CompileError::Io)?;
-    finish(map, files, errors, opts)
+    on_big_stack(|| {
+        let mut map = SourceMap::default();
+        let mut errors = Vec::new();
+        let files = load::load(path, &mut map, &mut errors).map_err(CompileError::Io)?;
+        finish(map, files, errors, opts)
+    })
 }
 
 /// Compiles spec text as if it were the file `path` (`use` resolves next to `path`).
@@ -418,10 +444,12 @@ pub fn compile_source(
     text: &str,
     opts: &CompileOptions,
 ) -> Result<Compiled, CompileError> {
-    let mut map = SourceMap::default();
-    let mut errors = Vec::new();
-    let files = load::load_source(path, text.to_string(), &mut map, &mut errors);
-    finish(map, files, errors, opts)
+    on_big_stack(|| {
+        let mut map = SourceMap::default();
+        let mut errors = Vec::new();
+        let files = load::load_source(path, text.to_string(), &mut map, &mut errors);
+        finish(map, files, errors, opts)
+    })
 }
 
 fn finish(

@@ -51,6 +51,49 @@ pub fn load_source(
     files
 }
 
+/// How deep `(`, `[` and `{` may nest in a spec: far beyond any written expression, and
+/// well within what parsing and lowering take on their stack (see `compile_file`).
+pub const MAX_NESTING: usize = 1000;
+
+/// The byte offset of the first bracket that opens level `limit + 1`, outside comments
+/// and string literals.
+fn too_deep(text: &str, limit: usize) -> Option<usize> {
+    let b = text.as_bytes();
+    let (mut i, mut depth) = (0, 0usize);
+    while i < b.len() {
+        match b[i] {
+            b'/' if b.get(i + 1) == Some(&b'/') => {
+                while i < b.len() && b[i] != b'\n' {
+                    i += 1;
+                }
+            }
+            b'/' if b.get(i + 1) == Some(&b'*') => {
+                i += 2;
+                while i + 1 < b.len() && !(b[i] == b'*' && b[i + 1] == b'/') {
+                    i += 1;
+                }
+                i += 1;
+            }
+            b'"' => {
+                i += 1;
+                while i < b.len() && b[i] != b'"' {
+                    i += if b[i] == b'\\' { 2 } else { 1 };
+                }
+            }
+            b'(' | b'[' | b'{' => {
+                depth += 1;
+                if depth > limit {
+                    return Some(i);
+                }
+            }
+            b')' | b']' | b'}' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+        i += 1;
+    }
+    None
+}
+
 fn load_text(
     path: PathBuf,
     text: String,
@@ -65,7 +108,23 @@ fn load_text(
     // Bounds may mix brackets (`in (0, 2]`), which Rust's lexer cannot balance: they are
     // lexed as `(0, 2)` (same bytes, same spans), and each end's kind is read back from
     // the text after parsing.
+    let deep = too_deep(&text, MAX_NESTING);
+    if let Some(start) = deep {
+        errors.push(
+            Diagnostic::new(
+                Loc {
+                    file: id,
+                    start,
+                    end: start + 1,
+                },
+                format!("brackets nest deeper than {MAX_NESTING} levels"),
+                format!("this one opens level {}", MAX_NESTING + 1),
+            )
+            .with_help("split the expression with `let`s"),
+        );
+    }
     let (items, syntax) = match mask_bounds(&text).parse::<TokenStream>() {
+        _ if deep.is_some() => (Vec::new(), Vec::new()),
         Ok(ts) => {
             let (mut items, syntax) = parse_file(ts);
             restore_bounds(&text, &mut items);

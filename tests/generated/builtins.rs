@@ -122,14 +122,9 @@ pub struct ParamError {
 impl core::fmt::Display for ParamError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         write!(
-            f,
-            "parameter `{}` = {} is outside its bounds {}{}, {}{}",
-            self.name,
-            self.value,
-            if self.lo_closed { "[" } else { "(" },
-            self.lo,
-            self.hi,
-            if self.hi_closed { "]" } else { ")" }
+            f, "parameter `{}` = {} is outside its bounds {}{}, {}{}", self.name, self
+            .value, if self.lo_closed { "[" } else { "(" }, self.lo, self.hi, if self
+            .hi_closed { "]" } else { ")" }
         )
     }
 }
@@ -163,7 +158,13 @@ impl Params {
     }
 }
 /// Right-hand side: `dx[i]` = time derivative of state `i`.
-pub fn rhs(t: f64, x: &[f64; N_STATES], u: &[f64; N_INPUTS], p: &Params, dx: &mut [f64; N_STATES]) {
+pub fn rhs(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    dx: &mut [f64; N_STATES],
+) {
     let w0 = f64::sin(x[state::x0]);
     let w1 = f64::cos(x[state::x1]);
     let w2 = w0 * w1;
@@ -262,11 +263,7 @@ pub fn rhs(t: f64, x: &[f64; N_STATES], u: &[f64; N_INPUTS], p: &Params, dx: &mu
         sum
     } else {
         let w84 = x[state::x0] == x[state::x1];
-        if w84 {
-            x[state::x0] - x[state::x1]
-        } else {
-            x[state::x2] - x[state::x3]
-        }
+        if w84 { x[state::x0] - x[state::x1] } else { x[state::x2] - x[state::x3] }
     };
     let w85 = x[state::x3] * 4.0;
     let w86 = f64::abs(w85);
@@ -415,11 +412,7 @@ fn rhs_and_jacobian_with(
         sum
     } else {
         let w84 = x[state::x0] == x[state::x1];
-        if w84 {
-            x[state::x0] - x[state::x1]
-        } else {
-            x[state::x2] - x[state::x3]
-        }
+        if w84 { x[state::x0] - x[state::x1] } else { x[state::x2] - x[state::x3] }
     };
     let w85 = x[state::x3] * 4.0;
     let w86 = f64::abs(w85);
@@ -550,11 +543,7 @@ fn rhs_and_jacobian_with(
     let w198 = w68 <= p.a;
     let w200 = if w198 {
         let w199 = x[state::x0] >= p.b;
-        if w199 {
-            1.0
-        } else {
-            0.0
-        }
+        if w199 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
@@ -584,11 +573,7 @@ fn rhs_and_jacobian_with(
     let w220 = w65 <= 0.5;
     let w222 = if w220 {
         let w221 = x[state::x3] >= (-0.5);
-        if w221 {
-            1.0
-        } else {
-            0.0
-        }
+        if w221 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
@@ -601,11 +586,7 @@ fn rhs_and_jacobian_with(
         1.0
     } else {
         let w228 = x[state::x0] == x[state::x1];
-        if w228 {
-            1.0
-        } else {
-            0.0
-        }
+        if w228 { 1.0 } else { 0.0 }
     };
     let w230 = x[state::x0] * 18.0;
     let w231 = w229 + w230;
@@ -623,11 +604,7 @@ fn rhs_and_jacobian_with(
         1.0
     } else {
         let w242 = x[state::x0] == x[state::x1];
-        if w242 {
-            (-1.0)
-        } else {
-            0.0
-        }
+        if w242 { (-1.0) } else { 0.0 }
     };
     let w244 = x[state::x0] * exp;
     let w245 = x[state::x2] * double;
@@ -645,11 +622,7 @@ fn rhs_and_jacobian_with(
         0.0
     } else {
         let w256 = x[state::x0] == x[state::x1];
-        if w256 {
-            0.0
-        } else {
-            1.0
-        }
+        if w256 { 0.0 } else { 1.0 }
     };
     let w258 = x[state::x1] * double;
     let w259 = x[state::x3] * w99;
@@ -664,11 +637,7 @@ fn rhs_and_jacobian_with(
         0.0
     } else {
         let w267 = x[state::x0] == x[state::x1];
-        if w267 {
-            0.0
-        } else {
-            (-1.0)
-        }
+        if w267 { 0.0 } else { (-1.0) }
     };
     let w269 = if w87 { 4.0 } else { 0.0 };
     let w270 = w268 + w269;
@@ -712,10 +681,17 @@ pub fn jacobian(
 ) {
     *jac = [[0.0; N_STATES]; N_STATES];
     let mut dx = [0.0; N_STATES];
-    rhs_and_jacobian_with(t, x, u, p, &mut dx, |k, v| {
-        let (i, j) = JAC_PATTERN[k];
-        jac[i][j] = v;
-    });
+    rhs_and_jacobian_with(
+        t,
+        x,
+        u,
+        p,
+        &mut dx,
+        |k, v| {
+            let (i, j) = JAC_PATTERN[k];
+            jac[i][j] = v;
+        },
+    );
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -780,10 +756,17 @@ pub fn rhs_and_jacobian(
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
     *jac = [[0.0; N_STATES]; N_STATES];
-    rhs_and_jacobian_with(t, x, u, p, dx, |k, v| {
-        let (i, j) = JAC_PATTERN[k];
-        jac[i][j] = v;
-    });
+    rhs_and_jacobian_with(
+        t,
+        x,
+        u,
+        p,
+        dx,
+        |k, v| {
+            let (i, j) = JAC_PATTERN[k];
+            jac[i][j] = v;
+        },
+    );
 }
 /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
 pub fn rhs_and_jacobian_sparse(
