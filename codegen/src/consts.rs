@@ -77,7 +77,7 @@ impl<'a> Lowerer<'a> {
         self.cg = cg;
         match v {
             Value::Num(id, u) => match self.cg.as_const(id) {
-                Some(c) => Some((c, self.declared(file, d, u, expr.span()))),
+                Some(c) => Some((c, self.declared(file, d, u, expr.into()))),
                 None => {
                     let span = if expr.span().source_text().is_none() {
                         at

@@ -111,6 +111,39 @@ pub struct Loc {
     pub end: usize,
 }
 
+/// Where a message points: a span, or a syntax node whose span is worked out only
+/// when a message is made. syn finds a node's span by printing the node, so asking
+/// every node of a long sum for its span up front is quadratic.
+#[derive(Clone, Copy)]
+pub(crate) enum At<'x> {
+    /// A span already known.
+    Span(Span),
+    /// A node, spanned on demand.
+    Node(&'x dyn quote::ToTokens),
+}
+
+impl At<'_> {
+    /// The span (prints the node, once).
+    pub(crate) fn span(self) -> Span {
+        match self {
+            At::Span(s) => s,
+            At::Node(n) => syn::spanned::Spanned::span(n),
+        }
+    }
+}
+
+impl From<Span> for At<'_> {
+    fn from(s: Span) -> Self {
+        At::Span(s)
+    }
+}
+
+impl<'x, T: quote::ToTokens> From<&'x T> for At<'x> {
+    fn from(n: &'x T) -> Self {
+        At::Node(n)
+    }
+}
+
 impl Loc {
     /// The location of a span of file `file`.
     pub fn of(map: &SourceMap, file: FileId, span: Span) -> Loc {

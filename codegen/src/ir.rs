@@ -414,45 +414,36 @@ impl Graph {
         self.un(Op1::Neg, a)
     }
 
-    /// Evaluates `roots` at `env`, evaluating only the taken branch of every select.
-    /// Booleans evaluate to 1.0 / 0.0.
+    /// Evaluates `roots` at `env`. Booleans evaluate to 1.0 / 0.0. A select's value is
+    /// its taken branch (the other one is computed too, but never leaks: no operation
+    /// traps). One pass in id order, no recursion: a 10⁵-term sum is 10⁵ nodes deep.
     pub fn eval(&self, roots: &[Id], env: &Env) -> Vec<f64> {
-        let mut memo: Vec<Option<f64>> = vec![None; self.nodes.len()];
-        roots
-            .iter()
-            .map(|&r| self.eval_node(r, env, &mut memo))
-            .collect()
-    }
-
-    fn eval_node(&self, id: Id, env: &Env, memo: &mut [Option<f64>]) -> f64 {
-        if let Some(v) = memo[id.idx()] {
-            return v;
-        }
-        let v = match self.nodes[id.idx()] {
-            Node::Const(b) => f64::from_bits(b),
-            Node::Bool(b) => f64::from(u8::from(b)),
-            Node::Time => env.t,
-            Node::State(i) => env.x[i as usize],
-            Node::Input(i) => env.u[i as usize],
-            Node::Param(i) => env.p[i as usize],
-            Node::Arg(_) => f64::NAN,
-            Node::Un(op, a) => eval1(op, self.eval_node(a, env, memo)),
-            Node::Bin(op, a, b) => {
-                let x = self.eval_node(a, env, memo);
-                let y = self.eval_node(b, env, memo);
-                eval2(op, x, y)
-            }
-            Node::Powi(a, n) => self.eval_node(a, env, memo).powi(n),
-            Node::Select(c, a, b) => {
-                if self.eval_node(c, env, memo) != 0.0 {
-                    self.eval_node(a, env, memo)
-                } else {
-                    self.eval_node(b, env, memo)
+        let mut val = vec![0.0; self.nodes.len()];
+        // Children precede their parents in the arena (a node is pushed after its
+        // operands exist), so every operand is ready when its user is reached.
+        for id in self.reachable(roots) {
+            let v = |k: Id| val[k.idx()];
+            val[id.idx()] = match self.nodes[id.idx()] {
+                Node::Const(b) => f64::from_bits(b),
+                Node::Bool(b) => f64::from(u8::from(b)),
+                Node::Time => env.t,
+                Node::State(i) => env.x[i as usize],
+                Node::Input(i) => env.u[i as usize],
+                Node::Param(i) => env.p[i as usize],
+                Node::Arg(_) => f64::NAN,
+                Node::Un(op, a) => eval1(op, v(a)),
+                Node::Bin(op, a, b) => eval2(op, v(a), v(b)),
+                Node::Powi(a, n) => v(a).powi(n),
+                Node::Select(c, a, b) => {
+                    if v(c) != 0.0 {
+                        v(a)
+                    } else {
+                        v(b)
+                    }
                 }
-            }
-        };
-        memo[id.idx()] = Some(v);
-        v
+            };
+        }
+        roots.iter().map(|r| val[r.idx()]).collect()
     }
 
     /// All nodes reachable from `roots` (through both branches of selects), in id order.

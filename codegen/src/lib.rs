@@ -412,7 +412,7 @@ const COMPILE_STACK: usize = 4 << 30;
 
 /// Runs `f` on a thread with [`COMPILE_STACK`] of stack (on the caller's, if no thread
 /// can be made).
-fn on_big_stack<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+pub(crate) fn on_big_stack<T: Send>(f: impl FnOnce() -> T + Send) -> T {
     let cell = std::sync::Mutex::new(Some(f));
     let take = || cell.lock().ok().and_then(|mut g| g.take());
     std::thread::scope(|s| {

@@ -9,14 +9,13 @@
 
 use std::collections::{HashMap, HashSet};
 
-use proc_macro2::Span;
 use syn::spanned::Spanned;
 use syn::{BinOp, Expr, Ident, Lit, Pat, Stmt, UnOp};
 
 use crate::ast::{DeclKind, FnItem, ModelItem};
 use crate::builtins::{self, Call};
 use crate::check::Declared;
-use crate::diag::{Diagnostic, FileId, Loc, SourceMap};
+use crate::diag::{At, Diagnostic, FileId, Loc, SourceMap};
 use crate::ir::{Graph, Id, Op1, Op2};
 use crate::scope::{Frame, Global, ModelScope, Slot, Value};
 use crate::units::{parse_unit, Agree, Ty};
@@ -83,14 +82,14 @@ pub struct Lowerer<'a> {
 }
 
 impl<'a> Lowerer<'a> {
-    pub(crate) fn loc(&self, file: FileId, span: Span) -> Loc {
-        Loc::of(self.map, file, span)
+    pub(crate) fn loc<'x>(&self, file: FileId, at: impl Into<At<'x>>) -> Loc {
+        Loc::of(self.map, file, at.into().span())
     }
 
-    pub(crate) fn err(
+    pub(crate) fn err<'x>(
         &mut self,
         file: FileId,
-        span: Span,
+        span: impl Into<At<'x>>,
         msg: impl Into<String>,
         label: impl Into<String>,
     ) {
@@ -152,10 +151,10 @@ impl<'a> Lowerer<'a> {
                     let e = d.expr.as_ref().expect("der has expr");
                     let v = self.numeric(g, file, e);
                     if let Some((_, u)) = v {
-                        self.declared(file, d, u, e.span());
+                        self.declared(file, d, u, e.into());
                     }
                     if let (Some((_, u)), Some(su)) = (v, &m.decls[state_decl[k]].unit) {
-                        self.der_unit(file, d, su, u, e.span());
+                        self.der_unit(file, d, su, u, e.into());
                     }
                     v.map(|(id, _)| id)
                 }
@@ -167,7 +166,7 @@ impl<'a> Lowerer<'a> {
         for d in m.decls.iter().filter(|d| d.kind == DeclKind::Output) {
             let e = d.expr.as_ref().expect("output has expr");
             let id = self.numeric(g, file, e).map(|(id, u)| {
-                self.declared(file, d, u, e.span());
+                self.declared(file, d, u, e.into());
                 id
             });
             output_ids.push(id.unwrap_or_else(|| g.constant(f64::NAN)));
@@ -219,16 +218,17 @@ impl<'a> Lowerer<'a> {
             call: None,
         };
         let v = self.expr(g, e, &mut frame);
-        self.expect_num(g, file, e.span(), v)
+        self.expect_num(g, file, e, v)
     }
 
-    pub(crate) fn expect_num(
+    pub(crate) fn expect_num<'x>(
         &mut self,
         g: &Graph,
         file: FileId,
-        span: Span,
+        span: impl Into<At<'x>>,
         v: Value,
     ) -> Option<(Id, Ty)> {
+        let span = span.into();
         match v {
             Value::Num(id, _) if g.is_bool(id) => {
                 self.err(
@@ -253,13 +253,14 @@ impl<'a> Lowerer<'a> {
         }
     }
 
-    pub(crate) fn expect_bool(
+    pub(crate) fn expect_bool<'x>(
         &mut self,
         g: &Graph,
         file: FileId,
-        span: Span,
+        span: impl Into<At<'x>>,
         v: Value,
     ) -> Option<Id> {
+        let span = span.into();
         match v {
             Value::Num(id, _) if g.is_bool(id) => Some(id),
             Value::Num(..) => {
@@ -339,7 +340,7 @@ impl<'a> Lowerer<'a> {
                 );
                 Value::Error
             }
-            (Value::Num(id, u), false) => Value::Num(*id, self.declared(file, d, *u, e.span())),
+            (Value::Num(id, u), false) => Value::Num(*id, self.declared(file, d, *u, e.into())),
             _ => v,
         };
         match &v {
@@ -400,11 +401,11 @@ impl<'a> Lowerer<'a> {
             Expr::Unary(u) => {
                 let v = self.expr(g, &u.expr, frame);
                 match u.op {
-                    UnOp::Neg(_) => match self.expect_num(g, file, u.expr.span(), v) {
+                    UnOp::Neg(_) => match self.expect_num(g, file, &u.expr, v) {
                         Some((id, t)) => Value::Num(g.neg(id), t),
                         None => Value::Error,
                     },
-                    UnOp::Not(_) => match self.expect_bool(g, file, u.expr.span(), v) {
+                    UnOp::Not(_) => match self.expect_bool(g, file, &u.expr, v) {
                         Some(id) => Value::Num(g.un(Op1::Not, id), Ty::Lit),
                         None => Value::Error,
                     },
@@ -432,7 +433,7 @@ impl<'a> Lowerer<'a> {
                 let mut bad = false;
                 for el in &t.elems {
                     let v = self.expr(g, el, frame);
-                    match self.expect_num(g, file, el.span(), v) {
+                    match self.expect_num(g, file, el, v) {
                         Some(q) => ids.push(q),
                         None => bad = true,
                     }
@@ -556,15 +557,15 @@ impl<'a> Lowerer<'a> {
         let l = self.expr(g, &b.left, frame);
         let r = self.expr(g, &b.right, frame);
         if matches!(op, Op2::And | Op2::Or) {
-            let l = self.expect_bool(g, file, b.left.span(), l);
-            let r = self.expect_bool(g, file, b.right.span(), r);
+            let l = self.expect_bool(g, file, &b.left, l);
+            let r = self.expect_bool(g, file, &b.right, r);
             return match (l, r) {
                 (Some(l), Some(r)) => Value::Num(g.bin(op, l, r), Ty::Lit),
                 _ => Value::Error,
             };
         }
-        let l = self.expect_num(g, file, b.left.span(), l);
-        let r = self.expect_num(g, file, b.right.span(), r);
+        let l = self.expect_num(g, file, &b.left, l);
+        let r = self.expect_num(g, file, &b.right, r);
         let (Some((l, lu)), Some((r, ru))) = (l, r) else {
             return Value::Error;
         };
@@ -581,7 +582,7 @@ impl<'a> Lowerer<'a> {
                     frame,
                     what,
                     b.op.span(),
-                    &[(lu, b.left.span()), (ru, b.right.span())],
+                    &[(lu, (&b.left).into()), (ru, (&b.right).into())],
                 );
                 if matches!(op, Op2::Add | Op2::Sub) {
                     u
@@ -601,7 +602,7 @@ impl<'a> Lowerer<'a> {
     ) -> Value {
         let file = frame.file;
         let c = self.expr(g, &i.cond, frame);
-        let c = self.expect_bool(g, file, i.cond.span(), c);
+        let c = self.expect_bool(g, file, &i.cond, c);
         let a = self.block(g, &i.then_branch, frame);
         let Some((_, else_e)) = &i.else_branch else {
             self.err(
@@ -614,8 +615,8 @@ impl<'a> Lowerer<'a> {
         };
         let b = self.expr(g, else_e, frame);
         let Some(c) = c else { return Value::Error };
-        let then_span = i.then_branch.span();
-        let else_span = else_e.span();
+        let then_span = At::from(&i.then_branch);
+        let else_span = At::from(else_e);
         match (a, b) {
             (Value::Num(x, xu), Value::Num(y, yu)) if g.is_bool(x) == g.is_bool(y) => {
                 let u = self.agree(
@@ -673,7 +674,7 @@ impl<'a> Lowerer<'a> {
                         );
                     }
                     let v = self.expr(g, &init.expr, frame);
-                    self.bind(g, &l.pat, v, init.expr.span(), frame);
+                    self.bind(g, &l.pat, v, At::from(&init.expr), frame);
                 }
                 Stmt::Expr(e, None) if k + 1 == n => result = Some(self.expr(g, e, frame)),
                 Stmt::Expr(e, semi) => {
@@ -716,7 +717,7 @@ impl<'a> Lowerer<'a> {
         g: &mut Graph,
         pat: &'a Pat,
         v: Value,
-        span: Span,
+        span: At<'a>,
         frame: &mut Frame,
     ) {
         let file = frame.file;
@@ -814,13 +815,13 @@ impl<'a> Lowerer<'a> {
             for (k, (e, v)) in args.iter().enumerate() {
                 if builtin == Call::Powi && k == 1 {
                     ids.push(None);
-                    units.push((Ty::Lit, e.span()));
+                    units.push((Ty::Lit, At::from(*e)));
                     continue;
                 }
-                match self.expect_num(g, file, e.span(), v.clone()) {
+                match self.expect_num(g, file, *e, v.clone()) {
                     Some((id, u)) => {
                         ids.push(Some(id));
-                        units.push((u, e.span()));
+                        units.push((u, At::from(*e)));
                     }
                     None => bad = true,
                 }
@@ -876,7 +877,7 @@ impl<'a> Lowerer<'a> {
                 }
                 let mut vals = Vec::new();
                 for (e, v) in args {
-                    match self.expect_num(g, file, e.span(), v) {
+                    match self.expect_num(g, file, e, v) {
                         Some((id, u)) => vals.push(Value::Num(id, u)),
                         None => return Value::Error,
                     }

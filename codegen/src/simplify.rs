@@ -21,7 +21,7 @@
 //! no more expensive than the input; saturation is bounded by node, iteration and time
 //! limits, and the `deterministic` feature of egg makes the output reproducible.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::fmt;
 use std::str::FromStr;
 use std::time::Duration;
@@ -591,57 +591,80 @@ pub fn simplify(g: &Graph, roots: &[Id], limits: &Limits) -> (Graph, Vec<Id>, Re
     (out, new_roots, report)
 }
 
+/// Rebuilds the chosen term of e-class `root` into `out`; `None` when a class has no
+/// choice, a leaf is malformed or the choice is cyclic. Post-order on an explicit stack:
+/// an extracted term can be as deep as the spec's longest sum.
 fn rebuild(
     eg: &EG,
     choice: &HashMap<EId, Math>,
-    c: EId,
+    root: EId,
     out: &mut Graph,
     memo: &mut HashMap<EId, Id>,
 ) -> Option<Id> {
-    if let Some(&id) = memo.get(&c) {
-        return Some(id);
-    }
-    let node = choice.get(&c)?;
-    let kid = |k: EId, out: &mut Graph, memo: &mut HashMap<EId, Id>| {
-        rebuild(eg, choice, eg.find(k), out, memo)
-    };
-    let id = match node {
-        Math::Num(n) => out.constant(n.value()),
-        Math::Leaf(s) => {
-            let s = s.as_str();
-            let idx = |p: &str| s[p.len()..].parse::<u32>().ok();
-            match s {
-                "t" => out.leaf(Node::Time),
-                "true" => out.boolean(true),
-                "false" => out.boolean(false),
-                _ if s.starts_with('x') => out.leaf(Node::State(idx("x")?)),
-                _ if s.starts_with('u') => out.leaf(Node::Input(idx("u")?)),
-                _ if s.starts_with('p') => out.leaf(Node::Param(idx("p")?)),
-                _ if s.starts_with('a') => out.leaf(Node::Arg(idx("a")?)),
-                _ => return None,
+    let mut open: HashSet<EId> = HashSet::new();
+    let mut stack = vec![(root, false)];
+    while let Some((c, ready)) = stack.pop() {
+        if memo.contains_key(&c) {
+            continue;
+        }
+        let node = choice.get(&c)?;
+        if !ready {
+            if !open.insert(c) {
+                return None;
             }
+            stack.push((c, true));
+            // A `powi` exponent is read from its class's constant, not rebuilt.
+            let kids = match node {
+                Math::Powi([a, _]) => std::slice::from_ref(a),
+                n => egg::Language::children(n),
+            };
+            // Reversed, so the first operand is built first, as it always was (ids,
+            // hence temporaries' names, stay as they were).
+            for k in kids.iter().rev() {
+                let k = eg.find(*k);
+                if !memo.contains_key(&k) {
+                    stack.push((k, false));
+                }
+            }
+            continue;
         }
-        Math::Powi([a, n]) => {
-            let a = kid(*a, out, memo)?;
-            let n = eg[eg.find(*n)].data?.value();
-            out.powi(a, n as i32)
-        }
-        Math::Select([c, a, b]) => {
-            let c = kid(*c, out, memo)?;
-            let a = kid(*a, out, memo)?;
-            let b = kid(*b, out, memo)?;
-            out.select(c, a, b)
-        }
-        Math::Un(op, [a]) => {
-            let a = kid(*a, out, memo)?;
-            out.un(*op, a)
-        }
-        Math::Bin(op, [a, b]) => {
-            let a = kid(*a, out, memo)?;
-            let b = kid(*b, out, memo)?;
-            out.bin(*op, a, b)
-        }
-    };
-    memo.insert(c, id);
-    Some(id)
+        open.remove(&c);
+        let kid = |k: &EId| memo.get(&eg.find(*k)).copied();
+        let id = match node {
+            Math::Num(n) => out.constant(n.value()),
+            Math::Leaf(s) => {
+                let s = s.as_str();
+                let idx = |p: &str| s[p.len()..].parse::<u32>().ok();
+                match s {
+                    "t" => out.leaf(Node::Time),
+                    "true" => out.boolean(true),
+                    "false" => out.boolean(false),
+                    _ if s.starts_with('x') => out.leaf(Node::State(idx("x")?)),
+                    _ if s.starts_with('u') => out.leaf(Node::Input(idx("u")?)),
+                    _ if s.starts_with('p') => out.leaf(Node::Param(idx("p")?)),
+                    _ if s.starts_with('a') => out.leaf(Node::Arg(idx("a")?)),
+                    _ => return None,
+                }
+            }
+            Math::Powi([a, n]) => {
+                let a = kid(a)?;
+                let n = eg[eg.find(*n)].data?.value();
+                out.powi(a, n as i32)
+            }
+            Math::Select([c, a, b]) => {
+                let (c, a, b) = (kid(c)?, kid(a)?, kid(b)?);
+                out.select(c, a, b)
+            }
+            Math::Un(op, [a]) => {
+                let a = kid(a)?;
+                out.un(*op, a)
+            }
+            Math::Bin(op, [a, b]) => {
+                let (a, b) = (kid(a)?, kid(b)?);
+                out.bin(*op, a, b)
+            }
+        };
+        memo.insert(c, id);
+    }
+    memo.get(&root).copied()
 }

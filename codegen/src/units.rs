@@ -8,7 +8,7 @@ use syn::Expr;
 
 use crate::ast::Decl;
 use crate::builtins::{Call, UnitRule};
-use crate::diag::{Diagnostic, FileId};
+use crate::diag::{At, Diagnostic, FileId};
 use crate::ir::{Graph, Id};
 use crate::lower::Lowerer;
 use crate::scope::{Frame, Value};
@@ -347,9 +347,9 @@ pub(crate) enum Agree<'s> {
 impl<'a> Lowerer<'a> {
     /// The common unit of values that must agree (operands of `+`, `-`, comparisons,
     /// `min`, `max`, branches); on a mismatch, an error showing each operand and unit.
-    pub(crate) fn agree(&mut self, frame: &Frame, what: Agree, at: Span, ops: &[(Ty, Span)]) -> Ty {
+    pub(crate) fn agree(&mut self, frame: &Frame, what: Agree, at: Span, ops: &[(Ty, At)]) -> Ty {
         let mut acc = Ty::Lit;
-        let mut first: Option<(Dim, Span)> = None;
+        let mut first: Option<(Dim, At)> = None;
         for &(u, span) in ops {
             match Ty::unify(acc, u) {
                 Ok(t) => {
@@ -359,7 +359,7 @@ impl<'a> Lowerer<'a> {
                     }
                 }
                 Err((had, got)) => {
-                    let (_, fspan) = first.unwrap_or((had, at));
+                    let (_, fspan) = first.unwrap_or((had, At::Span(at)));
                     let message = match what {
                         Agree::Add => format!("adding {got} to {had}"),
                         Agree::Sub => format!("subtracting {got} from {had}"),
@@ -407,7 +407,7 @@ impl<'a> Lowerer<'a> {
     }
 
     /// Checks that an argument of a builtin is dimensionless.
-    pub(crate) fn pure_arg(&mut self, frame: &Frame, name: &str, u: Ty, span: Span) {
+    pub(crate) fn pure_arg(&mut self, frame: &Frame, name: &str, u: Ty, span: At) {
         if let Some(d) = u.dimensional() {
             let loc = self.loc(frame.file, span);
             let mut dg = Diagnostic::new(
@@ -425,7 +425,7 @@ impl<'a> Lowerer<'a> {
 
     /// The unit a declaration's expression must have: its annotation. Returns the unit
     /// the declared name carries (the annotation when there is one).
-    pub(crate) fn declared(&mut self, file: FileId, d: &Decl, got: Ty, span: Span) -> Ty {
+    pub(crate) fn declared(&mut self, file: FileId, d: &Decl, got: Ty, span: At) -> Ty {
         let Some(unit) = &d.unit else { return got };
         if let Ty::Dim(g) = got {
             if g != unit.dim {
@@ -455,7 +455,7 @@ impl<'a> Lowerer<'a> {
         g: &Graph,
         name: &str,
         call: Call,
-        units: &[(Ty, Span)],
+        units: &[(Ty, At)],
         ids: &[Option<Id>],
         args: &[(&'a Expr, Value)],
         at: Span,
@@ -564,7 +564,7 @@ impl<'a> Lowerer<'a> {
     }
 
     /// `der x` must have the unit of `x` per second.
-    pub(crate) fn der_unit(&mut self, file: FileId, d: &Decl, state: &Unit, got: Ty, span: Span) {
+    pub(crate) fn der_unit(&mut self, file: FileId, d: &Decl, state: &Unit, got: Ty, span: At) {
         let want = state.dim.times(Dim::SECOND.powi(-1));
         if let Ty::Dim(g) = got {
             if g != want {

@@ -48,16 +48,16 @@ fn nesting_at_the_limit_compiles() {
     );
 }
 
-/// A flat sum is as deep as it is long (syn nests binary operators): 3,000 terms overflow
-/// a test thread's 2 MB stack unless compilation has its own. (Long sums are still slow:
-/// time grows with the square of the length, so 10⁵ terms are out of reach for now.)
+/// A flat sum is as deep as it is long (syn nests binary operators): 10⁵ terms overflow
+/// a test thread's 2 MB stack unless compilation has its own, and took minutes while
+/// every node's span was computed up front (syn prints a node to find its span).
 #[test]
-fn a_flat_sum_and_product_of_3000_terms_compile() {
-    let n = 3_000u32;
+fn a_flat_sum_and_product_of_100000_terms_compile() {
+    let n = 100_000u32;
     let sum: Vec<String> = (1..=n).map(|k| format!("{k}.0 * x")).collect();
-    let product = vec!["1.00001"; n as usize].join(" * ");
+    let product = vec!["(1.0 + 1.0e-5 * y)"; n as usize].join(" * ");
     let text = format!(
-        "model flat {{\n    state x = 1.0;\n    state y = 1.0;\n    der x = {};\n    der y = y * {product};\n}}\n",
+        "model flat {{\n    state x = 1.0;\n    state y = 1.0;\n    der x = {};\n    der y = {product};\n}}\n",
         sum.join(" + ")
     );
     let opts = CompileOptions {
@@ -66,15 +66,57 @@ fn a_flat_sum_and_product_of_3000_terms_compile() {
     };
     let c = compile_source(Path::new("flat.model"), &text, &opts).expect("a flat sum compiles");
     let m = c.model.expect("a model");
-    let dx = m.eval_artifact(Artifact::Rhs, 0.0, &[0.5, 2.0], &[], &[]);
-    let expect = 0.5 * f64::from(n) * f64::from(n + 1) / 2.0;
+    let (x, y) = (0.5, 2.0);
+    let dx = m.eval_artifact(Artifact::Rhs, 0.0, &[x, y], &[], &[]);
+    let nf = f64::from(n);
+    let expect = x * nf * (nf + 1.0) / 2.0;
     assert!(
         (dx[0] - expect).abs() <= 1e-9 * expect,
         "{} vs {expect}",
         dx[0]
     );
-    let pe = 2.0 * 1.00001f64.powi(n as i32);
+    // d/dy (1 + a y)^n = n a (1 + a y)^(n-1), in closed form.
+    let a = 1.0e-5;
+    let pe = (1.0 + a * y).powf(nf);
     assert!((dx[1] - pe).abs() <= 1e-9 * pe, "{} vs {pe}", dx[1]);
+    let rj = m.eval_artifact(Artifact::RhsAndJacobian, 0.0, &[x, y], &[], &[]);
+    let dj = nf * a * (1.0 + a * y).powf(nf - 1.0);
+    assert_eq!(rj.len(), 4, "rhs, then the non-zeros d/dx and d/dy");
+    let sx = nf * (nf + 1.0) / 2.0;
+    assert!((rj[2] - sx).abs() <= 1e-9 * sx, "{} vs {sx}", rj[2]);
+    assert!((rj[3] - dj).abs() <= 1e-9 * dj, "{} vs {dj}", rj[3]);
     let code = standalone_in(Lang::Rust, &m, &EmitOptions::default());
     assert!(code.contains("pub fn rhs("));
+}
+
+/// Each `if` takes the previous one in its branch, so the emitted branch blocks nest
+/// 3,000 deep: emission (and its formatting) has the compile stack too.
+#[test]
+fn a_chain_of_3000_ifs_emits() {
+    let n = 3_000;
+    let mut text = String::from("model chain {\n    state x = 1.0;\n    let a0 = x;\n");
+    for k in 1..=n {
+        text.push_str(&format!(
+            "    let a{k} = if x > -{k}.0 {{ a{} * 1.0001 }} else {{ 0.0 }};\n",
+            k - 1
+        ));
+    }
+    text.push_str(&format!("    der x = -a{n};\n}}\n"));
+    let c = compile_source(Path::new("chain.model"), &text, &CompileOptions::default())
+        .expect("a chain of ifs compiles");
+    let m = c.model.expect("a model");
+    let dx = m.eval_artifact(Artifact::Rhs, 0.0, &[0.5], &[], &[]);
+    let expect = -0.5 * 1.0001f64.powi(n);
+    assert!(
+        (dx[0] - expect).abs() <= 1e-9 * expect.abs(),
+        "{} vs {expect}",
+        dx[0]
+    );
+    for lang in [Lang::Rust, Lang::C] {
+        let code = standalone_in(lang, &m, &EmitOptions::default());
+        assert!(
+            code.matches("if ").count() >= n as usize,
+            "{lang:?}: every if is emitted"
+        );
+    }
 }

@@ -86,10 +86,11 @@ pub enum Lang {
 
 /// The standalone file of `m` in `lang`: the generated API at the top level.
 pub fn standalone_in(lang: Lang, m: &Model, opts: &EmitOptions) -> String {
-    match lang {
+    // Branch blocks nest as deep as the spec's chains of `if`s: on the compile stack.
+    crate::on_big_stack(|| match lang {
         Lang::Rust => rust::standalone(m, opts),
         Lang::C => c::header(m, opts),
-    }
+    })
 }
 
 /// The nodes computed unconditionally for `roots`, given those already `avail`:
@@ -162,10 +163,10 @@ impl Namer {
 /// The standalone Rust file: the items at the top level, no wrapping module, no `use`
 /// outside `core`/`libm`, so `#[path = "OUT.rs"] mod NAME;` places them.
 pub fn standalone(m: &Model, opts: &EmitOptions) -> String {
-    rust::standalone(m, opts)
+    crate::on_big_stack(|| rust::standalone(m, opts))
 }
 
 /// The items wrapped in `pub mod NAME { ... }`, for the `symdyn-models` crate.
 pub fn module(m: &Model, opts: &EmitOptions) -> String {
-    rust::module(m, opts)
+    crate::on_big_stack(|| rust::module(m, opts))
 }
