@@ -100,3 +100,40 @@ fn params_validate_against_the_spec_bounds() {
     assert_eq!(p(1.0, 0.0).unwrap_err().name, "b");
     assert_eq!(p(0.0, -0.5).unwrap_err().name, "a");
 }
+
+/// The kink list that lets the finite-difference check skip a column finds each kind
+/// of kink, and only when the stencil crosses it.
+#[test]
+fn kinks_are_found_where_the_stencil_crosses_them() {
+    let text = "model kinks {\n    state x = 1.0;\n    state y = 1.0;\n    \
+        der x = x.abs() + y.max(0.5) + if y > 2.0 { 1.0 } else { 0.0 };\n    \
+        der y = atan2(y, x);\n}\n";
+    let c = symdyn::codegen::compile_source(
+        std::path::Path::new("kinks.model"),
+        text,
+        &symdyn::codegen::CompileOptions::default(),
+    )
+    .expect("compiles");
+    let model = c.model.expect("a model");
+    let kinks = common::Kinks::of(&model, &model.rhs);
+    let crossed = |x: f64, y: f64, j: usize, h: f64| {
+        let pt = common::Point {
+            t: 0.0,
+            x: vec![x, y],
+            u: vec![],
+            p: vec![],
+        };
+        let base = pt.x[j];
+        kinks.crossed(&model, &pt, j, false, base - h, base + h)
+    };
+    // Smooth here in both directions.
+    assert!(!crossed(0.3, 1.0, 0, 1e-4));
+    assert!(!crossed(0.3, 1.0, 1, 1e-4));
+    // abs at x = 0, max at y = 0.5, the select at y = 2.
+    assert!(crossed(5e-5, 1.0, 0, 1e-4));
+    assert!(crossed(0.3, 0.5 + 5e-5, 1, 1e-4));
+    assert!(crossed(0.3, 2.0 - 5e-5, 1, 1e-4));
+    // atan2's branch cut: y through 0 with x < 0 (and not with x > 0, beyond abs's kink).
+    assert!(crossed(-0.3, 5e-5, 1, 1e-4));
+    assert!(!crossed(-0.3, 1.0, 1, 1e-4));
+}

@@ -5,6 +5,7 @@
 
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+use symdyn::codegen::ir::{Id, Node, Op1, Op2};
 use symdyn::codegen::{compile_file, CompileOptions, Model};
 use symdyn::models::ModelInfo;
 
@@ -54,63 +55,203 @@ pub fn point(rng: &mut StdRng, info: &ModelInfo, range: f64) -> Point {
     }
 }
 
-/// Central finite difference of `rhs` (then the outputs, when `outputs`) w.r.t. component
-/// `j` of `v` (x or u), with the rounding error it carries per component (a few ulps of
-/// |f| over the step).
-fn fd(
+/// Evaluates `rhs` (or the outputs) with component `j` of x (or u) set to `v`.
+fn eval_at(
     info: &ModelInfo,
     pt: &Point,
     j: usize,
     wrt_input: bool,
     outputs: bool,
-) -> (Vec<f64>, Vec<f64>) {
-    let n = if outputs {
-        info.n_outputs()
+    v: f64,
+) -> Vec<f64> {
+    let (mut x, mut u) = (pt.x.clone(), pt.u.clone());
+    if wrt_input {
+        u[j] = v;
     } else {
-        info.n_states()
-    };
-    let base = if wrt_input { pt.u[j] } else { pt.x[j] };
-    let h = 1e-5 * base.abs().max(1.0);
-    let eval = |v: f64| {
-        let (mut x, mut u) = (pt.x.clone(), pt.u.clone());
-        if wrt_input {
-            u[j] = v;
-        } else {
-            x[j] = v;
-        }
-        let mut f = vec![0.0; n];
+        x[j] = v;
+    }
+    let mut f = vec![
+        0.0;
         if outputs {
-            (info.outputs)(pt.t, &x, &u, &pt.p, &mut f).unwrap();
+            info.n_outputs()
         } else {
-            (info.rhs)(pt.t, &x, &u, &pt.p, &mut f).unwrap();
+            info.n_states()
         }
-        f
+    ];
+    if outputs {
+        (info.outputs)(pt.t, &x, &u, &pt.p, &mut f).unwrap();
+    } else {
+        (info.rhs)(pt.t, &x, &u, &pt.p, &mut f).unwrap();
+    }
+    f
+}
+
+/// One column of finite differences of the generated `rhs` (the outputs, when
+/// `outputs`) w.r.t. component `j` of x (u, when `wrt_input`): Richardson-extrapolated
+/// central differences of steps `h` and `h/2` (error O(h⁴)), and per entry the size of
+/// their own error, estimated from the data: the two differences' disagreement (their
+/// truncation and rounding, which cancellation inside `f` can make much larger than the
+/// ulps of |f|) plus a few ulps of |f| over the step.
+pub struct FdColumn {
+    /// The extrapolated derivative.
+    pub d: Vec<f64>,
+    /// How far from the true derivative `d` may be.
+    pub err: Vec<f64>,
+    /// The step `h` (the stencil spans base ± h).
+    pub h: f64,
+}
+
+pub fn fd(info: &ModelInfo, pt: &Point, j: usize, wrt_input: bool, outputs: bool) -> FdColumn {
+    let base = if wrt_input { pt.u[j] } else { pt.x[j] };
+    let h = 1e-4 * base.abs().max(1.0);
+    let central = |h: f64| {
+        let (fp, fm) = (
+            eval_at(info, pt, j, wrt_input, outputs, base + h),
+            eval_at(info, pt, j, wrt_input, outputs, base - h),
+        );
+        // The step actually taken, after rounding of base ± h.
+        let h2 = (base + h) - (base - h);
+        let d: Vec<f64> = fp.iter().zip(&fm).map(|(a, b)| (a - b) / h2).collect();
+        let ulps: Vec<f64> = fp
+            .iter()
+            .zip(&fm)
+            .map(|(a, b)| 8.0 * f64::EPSILON * a.abs().max(b.abs()) / h2)
+            .collect();
+        (d, ulps)
     };
-    let (fp, fm) = (eval(base + h), eval(base - h));
-    // The step actually taken, after rounding of base +- h.
-    let h2 = (base + h) - (base - h);
-    let d = fp.iter().zip(&fm).map(|(a, b)| (a - b) / h2).collect();
-    let noise = fp
+    let (d1, _) = central(h);
+    let (d2, ulps) = central(0.5 * h);
+    let d: Vec<f64> = d1
         .iter()
-        .zip(&fm)
-        .map(|(a, b)| 8.0 * f64::EPSILON * a.abs().max(b.abs()) / h2)
+        .zip(&d2)
+        .map(|(a, b)| (4.0 * b - a) / 3.0)
         .collect();
-    (d, noise)
+    let err = d1
+        .iter()
+        .zip(&d2)
+        .zip(&ulps)
+        .map(|((a, b), u)| 2.0 * (a - b).abs() + 3.0 * u)
+        .collect();
+    FdColumn { d, err, h }
+}
+
+/// The places where the function of `roots` is not smooth, as listed by its IR: the
+/// conditions of selects, the arguments of `abs` and `signum`, both sides of `min` and
+/// `max`, and `atan2` (its branch cut: y = 0 with x < 0). A difference stencil across
+/// one of them does not measure the derivative.
+pub struct Kinks {
+    ids: Vec<Id>,
+    tests: Vec<Kink>,
+}
+
+enum Kink {
+    /// The sign of node `k` (a condition: 0 or 1).
+    Sign(usize),
+    /// The sign of node `a` minus node `b`.
+    Diff(usize, usize),
+    /// atan2(y = node `y`, x = node `x`): the sign of y, where x < 0.
+    Cut(usize, usize),
+}
+
+impl Kinks {
+    pub fn of(model: &Model, roots: &[Id]) -> Kinks {
+        let g = &model.graph;
+        let (mut ids, mut tests) = (Vec::new(), Vec::new());
+        let slot = |id: Id, ids: &mut Vec<Id>| {
+            ids.push(id);
+            ids.len() - 1
+        };
+        for id in g.reachable(roots) {
+            match g.node(id) {
+                Node::Select(c, _, _) => {
+                    let k = slot(c, &mut ids);
+                    tests.push(Kink::Sign(k));
+                }
+                Node::Un(Op1::Abs | Op1::Signum, a) => {
+                    let k = slot(a, &mut ids);
+                    tests.push(Kink::Sign(k));
+                }
+                Node::Bin(Op2::Min | Op2::Max, a, b) => {
+                    let (a, b) = (slot(a, &mut ids), slot(b, &mut ids));
+                    tests.push(Kink::Diff(a, b));
+                }
+                Node::Bin(Op2::Atan2, y, x) => {
+                    let (y, x) = (slot(y, &mut ids), slot(x, &mut ids));
+                    tests.push(Kink::Cut(y, x));
+                }
+                _ => {}
+            }
+        }
+        Kinks { ids, tests }
+    }
+
+    /// Whether moving component `j` of x (u, when `wrt_input`) from `lo` through the
+    /// point to `hi` crosses a kink.
+    pub fn crossed(
+        &self,
+        model: &Model,
+        pt: &Point,
+        j: usize,
+        wrt_input: bool,
+        lo: f64,
+        hi: f64,
+    ) -> bool {
+        let at = |v: f64| {
+            let (mut x, mut u) = (pt.x.clone(), pt.u.clone());
+            if wrt_input {
+                u[j] = v;
+            } else {
+                x[j] = v;
+            }
+            model.eval(&self.ids, pt.t, &x, &u, &pt.p)
+        };
+        let base = if wrt_input { pt.u[j] } else { pt.x[j] };
+        let ends = [at(lo), at(base), at(hi)];
+        let sign = |v: f64| {
+            if v > 0.0 {
+                1
+            } else if v < 0.0 {
+                -1
+            } else {
+                0
+            }
+        };
+        self.tests.iter().any(|t| {
+            let s: Vec<i32> = ends
+                .iter()
+                .map(|e| match *t {
+                    Kink::Sign(k) => sign(e[k]),
+                    Kink::Diff(a, b) => sign(e[a] - e[b]),
+                    Kink::Cut(y, x) => {
+                        if e[x] < 0.0 {
+                            sign(e[y])
+                        } else {
+                            2
+                        }
+                    }
+                })
+                .collect();
+            s.windows(2).any(|w| w[0] != w[1])
+        })
+    }
 }
 
 /// Checks one generated model against its IR at `points` random points:
 /// `rhs` and `outputs` vs the interpreter (relative 1e-12), `jacobian` and
-/// `input_jacobian` vs central differences (relative 1e-6), sparse vs dense.
-/// Points where a finite difference straddles a kink (a select whose condition changes
-/// within the step) are skipped, and at most a tenth may be.
+/// every Jacobian vs finite differences, entry by entry (relative 1e-6 plus the
+/// differences' own error estimate), sparse vs dense. A column is skipped only where
+/// its stencil crosses a kink the IR lists ([`Kinks`]), and at most one in five may be.
 pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, seed: u64) {
     let (n, m) = (info.n_states(), info.n_inputs());
     assert_eq!(model.states.len(), n);
     assert_eq!(model.jac.len(), info.jac_pattern.len());
     let mut rng = StdRng::seed_from_u64(seed);
-    let mut checked = 0;
-    let mut skipped = 0;
-    while checked < points {
+    let kinks = [
+        Kinks::of(model, &model.rhs),
+        Kinks::of(model, &model.output_ids),
+    ];
+    let (mut columns_checked, mut columns_skipped) = (0usize, 0usize);
+    for _ in 0..points {
         let pt = point(&mut rng, info, range);
         let mut dx = vec![0.0; n];
         (info.rhs)(pt.t, &pt.x, &pt.u, &pt.p, &mut dx).unwrap();
@@ -264,8 +405,8 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
                 }
             }
         }
-        let mut ok = true;
-        let mut report = String::new();
+        let kinks_rhs = &kinks[0];
+        let kinks_out = &kinks[1];
         for (wrt_input, outputs, cols, rows, mat) in [
             (false, false, n, n, &jac),
             (true, false, m, n, &b),
@@ -273,36 +414,38 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
             (true, true, m, ny, &d),
         ] {
             for j in 0..cols {
-                let (col, noise) = fd(info, &pt, j, wrt_input, outputs);
+                let col = fd(info, &pt, j, wrt_input, outputs);
+                let base = if wrt_input { pt.u[j] } else { pt.x[j] };
+                let k = if outputs { kinks_out } else { kinks_rhs };
+                if k.crossed(model, &pt, j, wrt_input, base - col.h, base + col.h) {
+                    columns_skipped += 1;
+                    continue;
+                }
+                columns_checked += 1;
                 for i in 0..rows {
                     let a = mat[i * cols + j];
-                    let row_scale = (0..cols)
-                        .map(|k| mat[i * cols + k].abs())
-                        .fold(0.0, f64::max);
-                    if !((a - col[i]).abs() <= noise[i]
-                        || close(a, col[i], 1e-6, 1e-3 * row_scale + 1e-9))
-                    {
-                        ok = false;
-                        report = format!(
-                            "{}: d {}[{i}] / d {}[{j}] = {a} but finite differences give {} at x = {:?}, u = {:?}",
-                            info.name,
-                            if outputs { "y" } else { "rhs" },
-                            if wrt_input { "u" } else { "x" },
-                            col[i],
-                            pt.x,
-                            pt.u
-                        );
-                    }
+                    let bound = 1e-6 * a.abs().max(col.d[i].abs()) + col.err[i] + 1e-12;
+                    assert!(
+                        (a - col.d[i]).abs() <= bound,
+                        "{}: d {}[{i}] / d {}[{j}] = {a:e} but finite differences give {:e} (within {:e}) at t = {}, x = {:?}, u = {:?}",
+                        info.name,
+                        if outputs { "y" } else { "rhs" },
+                        if wrt_input { "u" } else { "x" },
+                        col.d[i],
+                        bound,
+                        pt.t,
+                        pt.x,
+                        pt.u
+                    );
                 }
             }
         }
-        if !ok {
-            // A kink within the difference step makes finite differences meaningless
-            // there; allow a few such points, never many.
-            skipped += 1;
-            assert!(skipped <= points / 10 + 1, "{report}");
-            continue;
-        }
-        checked += 1;
     }
+    // Only columns whose stencil crosses a listed kink are skipped; they must stay rare,
+    // or the check would say little.
+    assert!(
+        columns_skipped * 4 <= columns_checked,
+        "{}: {columns_skipped} columns crossed a kink, {columns_checked} were checked",
+        info.name
+    );
 }
