@@ -71,12 +71,13 @@ enum Cmd {
         /// End time [s].
         #[arg(long)]
         t_end: f64,
-        /// Relative tolerance of the adaptive methods.
-        #[arg(long, default_value_t = 1e-6)]
-        rtol: f64,
-        /// Absolute tolerance of the adaptive methods.
-        #[arg(long, default_value_t = 1e-9)]
-        atol: f64,
+        /// Relative tolerance of the adaptive methods [default: 1e-6]; for euler and rk4,
+        /// the threshold of the local-error warning [default: 1e-2].
+        #[arg(long)]
+        rtol: Option<f64>,
+        /// Absolute tolerance, likewise [default: 1e-9; euler and rk4: 1e-3].
+        #[arg(long)]
+        atol: Option<f64>,
         /// Fixed step [s] (required by euler, rk4, backward-euler; makes sdirk2,
         /// rosenbrock and radau5 fixed-step).
         #[arg(long)]
@@ -403,6 +404,9 @@ fn main() -> ExitCode {
             match symdyn::run::run(&args) {
                 Ok(r) => {
                     print!("{}", r.render());
+                    if let Some(w) = r.accuracy_warning() {
+                        eprintln!("warning: {w}");
+                    }
                     ExitCode::SUCCESS
                 }
                 Err(e) => {
@@ -527,6 +531,9 @@ fn simulate(which: &str, o: Overrides, out: &std::path::Path, plots: bool) -> Ex
     match symdyn::jobs::simulate(&sc, out, plots) {
         Ok((outcome, written)) => {
             print!("{}", outcome.summary());
+            if let Some(w) = outcome.accuracy_warning() {
+                eprintln!("warning: {w}");
+            }
             for f in &written.files {
                 println!("  wrote {}", f.display());
             }

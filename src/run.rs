@@ -7,8 +7,8 @@ use std::time::Instant;
 
 use symdyn_models::{ModelVisitor, TypedModel};
 use symdyn_runtime::{
-    simulate, AnyIntegrator, Integrator, JacobianSource, Method, MethodSpec, ModelSystem, Output,
-    Stats, System,
+    simulate, AnyIntegrator, Integrator, JacobianSource, LocalError, Method, MethodSpec,
+    ModelSystem, Output, Stats, System,
 };
 
 use crate::error::RunError;
@@ -23,10 +23,11 @@ pub struct RunArgs {
     pub integrator: Method,
     /// End time [s].
     pub t_end: f64,
-    /// Relative tolerance (adaptive methods).
-    pub rtol: f64,
-    /// Absolute tolerance (adaptive methods).
-    pub atol: f64,
+    /// Relative tolerance (adaptive methods; the error monitor of euler and rk4);
+    /// `None`: the method's default.
+    pub rtol: Option<f64>,
+    /// Absolute tolerance, likewise.
+    pub atol: Option<f64>,
     /// Fixed step (fixed-step methods; adaptive ones then run with this fixed step where
     /// they can, i.e. sdirk2, rosenbrock, radau5).
     pub dt: Option<f64>,
@@ -50,8 +51,13 @@ impl RunArgs {
         MethodSpec {
             method: self.integrator,
             dt: self.dt,
-            rtol: self.rtol,
-            atol: self.atol,
+            rtol: self.rtol.unwrap_or(self.integrator.default_tolerances().0),
+            // Stiff test problems have components of 1e-5 and below (Robertson).
+            atol: self.atol.unwrap_or(if self.integrator.is_monitored() {
+                self.integrator.default_tolerances().1
+            } else {
+                1e-9
+            }),
             jacobian,
         }
     }
@@ -64,6 +70,8 @@ pub struct RunReport {
     pub final_state: Vec<(String, f64)>,
     /// Counts.
     pub stats: Stats,
+    /// The largest estimated local error (euler, rk4).
+    pub local_error: Option<LocalError>,
     /// Wall time [s].
     pub wall: f64,
 }
@@ -80,7 +88,19 @@ impl RunReport {
             self.stats,
             self.wall * 1e3
         ));
+        if let Some(e) = &self.local_error {
+            s.push_str(&format!("largest {e}\n"));
+        }
         s
+    }
+
+    /// When the fixed step was too large for the tolerance: the warning to print.
+    pub fn accuracy_warning(&self) -> Option<String> {
+        let e = self.local_error.filter(|e| e.ratio > 1.0)?;
+        Some(format!(
+            "{e}: the step is too large for the tolerance (--rtol/--atol); the result \
+             may be wrong. Use a smaller --dt or an implicit method"
+        ))
     }
 }
 
@@ -230,6 +250,7 @@ impl ModelVisitor for Visit<'_> {
                 .zip(x)
                 .collect(),
             stats,
+            local_error: integ.worst_local_error(),
             wall,
         })
     }

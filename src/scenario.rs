@@ -134,12 +134,22 @@ pub struct IntegratorCfg {
     /// Fixed step [s] (euler, rk4, backward-euler; optional for sdirk2, rosenbrock,
     /// radau5).
     pub dt: Option<f64>,
-    /// Relative tolerance of the adaptive methods.
-    #[serde(default = "default_rtol")]
-    pub rtol: f64,
-    /// Absolute tolerance of the adaptive methods.
-    #[serde(default = "default_atol")]
-    pub atol: f64,
+    /// Relative tolerance: the error an adaptive method keeps to, or the threshold of a
+    /// fixed-step explicit method's error monitor (default per method,
+    /// [`Method::default_tolerances`]).
+    #[serde(default)]
+    pub rtol: Option<f64>,
+    /// Absolute tolerance, likewise.
+    #[serde(default)]
+    pub atol: Option<f64>,
+}
+
+impl IntegratorCfg {
+    /// `(rtol, atol)`: as given, else the method's defaults.
+    pub fn tolerances(&self) -> (f64, f64) {
+        let (r, a) = self.method.default_tolerances();
+        (self.rtol.unwrap_or(r), self.atol.unwrap_or(a))
+    }
 }
 
 fn default_method() -> Method {
@@ -151,20 +161,14 @@ fn method_by_name<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Method, D::E
     let s = String::deserialize(d)?;
     s.parse().map_err(serde::de::Error::custom)
 }
-fn default_rtol() -> f64 {
-    1e-6
-}
-fn default_atol() -> f64 {
-    1e-8
-}
 
 impl Default for IntegratorCfg {
     fn default() -> Self {
         IntegratorCfg {
             method: default_method(),
             dt: Some(1e-3),
-            rtol: default_rtol(),
-            atol: default_atol(),
+            rtol: None,
+            atol: None,
         }
     }
 }
@@ -735,11 +739,12 @@ fn nonneg(v: f64) -> bool {
 impl IntegratorCfg {
     /// The method and its step or tolerances (key `integrator`).
     pub fn validate(&self) -> Result<(), KeyError> {
+        let (rtol, atol) = self.tolerances();
         symdyn_runtime::MethodSpec {
             method: self.method,
             dt: self.dt,
-            rtol: self.rtol,
-            atol: self.atol,
+            rtol,
+            atol,
             jacobian: symdyn_runtime::JacobianSource::Analytic,
         }
         .validate()

@@ -5,7 +5,9 @@
 
 use std::time::Instant;
 
-use symdyn_runtime::{AnyIntegrator, Integrator, JacobianSource, MethodSpec, Stats, System};
+use symdyn_runtime::{
+    AnyIntegrator, Integrator, JacobianSource, LocalError, MethodSpec, Stats, System,
+};
 
 use crate::control::{Course, CruiseControl, GateCheck, PathFollower, Pose};
 use crate::error::{KeyError, RunError, ScenarioError};
@@ -40,6 +42,9 @@ pub struct Outcome {
     pub trace: Trace,
     /// Integrator counts.
     pub stats: Stats,
+    /// The largest estimated local error of a fixed-step explicit method (none for the
+    /// others).
+    pub local_error: Option<LocalError>,
     /// Integrator name.
     pub method: &'static str,
     /// Wall time of the integration loop (controllers included) [s].
@@ -328,8 +333,8 @@ pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
     let mut integ = AnyIntegrator::<N_STATES>::new(&MethodSpec {
         method: ic.method,
         dt: ic.dt,
-        rtol: ic.rtol,
-        atol: ic.atol,
+        rtol: ic.tolerances().0,
+        atol: ic.tolerances().1,
         jacobian: JacobianSource::Analytic,
     })
     .map_err(|e| ScenarioError::Key {
@@ -426,6 +431,7 @@ pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
         params: p,
         trace,
         stats: integ.stats(),
+        local_error: integ.worst_local_error(),
         method: integ.name(),
         wall,
         course,
@@ -558,6 +564,13 @@ impl Outcome {
                 unit: "deg",
             });
         }
+        if let Some(e) = &self.local_error {
+            v.push(Metric {
+                name: "local_error",
+                value: e.ratio,
+                unit: "of tolerance",
+            });
+        }
         v.push(Metric {
             name: "steps",
             value: self.stats.steps as f64,
@@ -618,6 +631,15 @@ impl Outcome {
                 "steps" => format!("{:.0}", m.value),
                 "gates_passed" => (if m.value == 1.0 { "yes" } else { "NO" }).to_string(),
                 "real_time_factor" => format!("{:.1}x", m.value),
+                "local_error" => match &self.local_error {
+                    Some(e) => format!(
+                        "{:.2e} of tolerance ({} at {:.3} s)",
+                        e.ratio,
+                        e.name.unwrap_or("?"),
+                        e.t
+                    ),
+                    None => String::new(),
+                },
                 _ => format!("{:.4} {}", m.value, m.unit),
             };
             s.push_str(&format!("  {:<18} {shown}\n", m.name));
@@ -643,6 +665,9 @@ impl Outcome {
                 ));
             }
         }
+        if let Some(w) = self.accuracy_warning() {
+            s.push_str(&format!("  WARNING: {w}\n"));
+        }
         s.push_str(&format!(
             "  {} steps ({} rejected), {} rhs, {} Jacobians, {} LU\n",
             self.stats.steps,
@@ -652,6 +677,19 @@ impl Outcome {
             self.stats.lu_decomps
         ));
         s
+    }
+
+    /// When a fixed step was too large for the tolerance: what, where, when, and what to
+    /// do about it.
+    pub fn accuracy_warning(&self) -> Option<String> {
+        let e = self.local_error.filter(|e| e.ratio > 1.0)?;
+        let (rtol, atol) = self.scenario.integrator.tolerances();
+        Some(format!(
+            "{e} (rtol {rtol:e}, atol {atol:e}): the step {} s is too large for this \
+             manoeuvre; the results may be wrong. Use a smaller `integrator.dt` or an \
+             implicit method (`integrator.method = \"rosenbrock\"`)",
+            self.scenario.integrator.dt.unwrap_or(f64::NAN)
+        ))
     }
 
     /// CSV column headers: time, every state, input and output, with units.

@@ -267,6 +267,47 @@ fn simulate_and_sweep_from_the_command_line() {
     }
 }
 
+/// Van der Pol (mu = 1) has a smooth limit cycle: RK4 at 0.01 s resolves it (quiet), at
+/// 0.5 s its estimated local error passes the monitor's threshold: a warning that names
+/// the state and the time, and the run still succeeds.
+#[test]
+fn run_warns_when_a_fixed_step_is_too_large() {
+    let run = |dt: &str| {
+        symdyn()
+            .args([
+                "run",
+                "van_der_pol",
+                "--integrator",
+                "rk4",
+                "--dt",
+                dt,
+                "--t-end",
+                "20",
+            ])
+            .output()
+            .unwrap()
+    };
+    let fine = run("0.01");
+    assert!(fine.status.success());
+    let out = String::from_utf8_lossy(&fine.stdout);
+    assert!(out.contains("largest estimated local error"), "{out}");
+    assert!(
+        fine.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&fine.stderr)
+    );
+    let coarse = run("0.5");
+    assert!(coarse.status.success());
+    let err = String::from_utf8_lossy(&coarse.stderr);
+    assert!(
+        err.starts_with("warning: estimated local error")
+            && err.contains("in state `")
+            && err.contains("at t = ")
+            && err.contains("--dt"),
+        "{err}"
+    );
+}
+
 #[test]
 fn run_prints_the_final_state_and_rejects_unknown_names() {
     let o = symdyn()

@@ -39,7 +39,40 @@ fn every_embedded_scenario_runs_to_its_end_with_finite_states() {
             assert!(x.iter().all(|v| v.is_finite()), "{n}: row {i}");
         }
         assert!(o.trace.y.iter().flatten().all(|v| v.is_finite()), "{n}");
+        // The shipped steps resolve their manoeuvres: no accuracy warning.
+        assert_eq!(o.accuracy_warning(), None, "{n}");
+        assert_eq!(
+            o.local_error.is_some(),
+            o.scenario.integrator.method.is_monitored(),
+            "{n}"
+        );
     }
+}
+
+/// RK4 at 0.05 s through the stiff wheel spin at standstill: stable-looking, bounded by
+/// tyre saturation, and wrong (it ends at 14.5 km/h). The error monitor says so, naming
+/// a wheel speed and a time.
+#[test]
+fn the_rk4_limit_cycle_while_braking_is_flagged() {
+    let rk4 = |dt: f64| Overrides {
+        integrator: Some(symdyn::runtime::Method::Rk4),
+        dt: Some(dt),
+        ..Default::default()
+    };
+    let sc = jobs::scenario("braking_to_standstill", &rk4(0.05)).unwrap();
+    let o = sim::run(&sc).unwrap();
+    let v = o.metric("final_speed").unwrap();
+    assert!(v > 5.0, "the limit cycle keeps it rolling: {v} km/h");
+    let e = o.local_error.expect("rk4 is monitored");
+    assert!(e.ratio > 100.0, "{e}");
+    assert!(e.name.is_some_and(|n| n.starts_with("omega_")), "{e}");
+    let w = o.accuracy_warning().expect("a warning");
+    assert!(
+        w.contains("omega_") && w.contains(" at t = ") && w.contains("integrator.dt"),
+        "{w}"
+    );
+    assert!(o.summary().contains("WARNING"), "{}", o.summary());
+    assert!(o.metric("local_error").unwrap() > 100.0);
 }
 
 #[test]

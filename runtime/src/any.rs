@@ -10,8 +10,8 @@ use core::fmt;
 use core::str::FromStr;
 
 use crate::{
-    BackwardEuler, Dopri5, Euler, Integrator, JacobianSource, Radau5, Rk4, Rosenbrock, Sdirk2,
-    SimError, Stats, System, Tolerances,
+    BackwardEuler, Dopri5, Euler, Integrator, JacobianSource, LocalError, Radau5, Rk4, Rosenbrock,
+    Sdirk2, SimError, Stats, System, Tolerances,
 };
 
 /// An integration method of the runtime.
@@ -61,6 +61,26 @@ impl Method {
     /// Whether the method only takes a fixed step (no error control).
     pub const fn needs_step(self) -> bool {
         matches!(self, Method::Euler | Method::Rk4 | Method::BackwardEuler)
+    }
+
+    /// Whether the method estimates its local error without controlling it (the
+    /// fixed-step explicit ones: [`Integrator::worst_local_error`]).
+    pub const fn is_monitored(self) -> bool {
+        matches!(self, Method::Euler | Method::Rk4)
+    }
+
+    /// `(rtol, atol)` when none are given: for the adaptive methods the error to keep
+    /// to; for the monitored ones a coarse threshold (a step's estimated error above 1%
+    /// of the state plus 1e-3 in its unit). It is meant to catch a step far too large
+    /// (an instability that a saturation keeps bounded, an unresolved stiff mode:
+    /// estimates of 10³–10⁶ times this), not a small inaccuracy: the single step across
+    /// a kink of the road or a torque step of an accurate run stays below it.
+    pub const fn default_tolerances(self) -> (f64, f64) {
+        if self.is_monitored() {
+            (1e-2, 1e-3)
+        } else {
+            (1e-6, 1e-8)
+        }
     }
 
     /// Whether the method can run with a fixed step.
@@ -130,9 +150,10 @@ pub struct MethodSpec {
     /// Fixed step [s]: required by euler, rk4, backward-euler; makes sdirk2, rosenbrock
     /// and radau5 fixed-step; not accepted by dopri5.
     pub dt: Option<f64>,
-    /// Relative tolerance of the adaptive methods.
+    /// Relative tolerance of the adaptive methods, and of the local-error monitor of
+    /// the fixed-step explicit ones ([`Integrator::worst_local_error`]).
     pub rtol: f64,
-    /// Absolute tolerance of the adaptive methods.
+    /// Absolute tolerance, likewise.
     pub atol: f64,
     /// Jacobian source of the implicit methods.
     pub jacobian: JacobianSource,
@@ -227,8 +248,8 @@ impl<const N: usize> AnyIntegrator<N> {
         let tol = Tolerances::uniform(spec.rtol, spec.atol);
         let js = spec.jacobian;
         Ok(match (spec.method, spec.dt) {
-            (Method::Euler, Some(dt)) => AnyIntegrator::Euler(Euler::new(dt)),
-            (Method::Rk4, Some(dt)) => AnyIntegrator::Rk4(Rk4::with_step(dt)),
+            (Method::Euler, Some(dt)) => AnyIntegrator::Euler(Euler::new(dt).monitored(tol)),
+            (Method::Rk4, Some(dt)) => AnyIntegrator::Rk4(Rk4::with_step(dt).monitored(tol)),
             (Method::BackwardEuler, Some(dt)) => {
                 AnyIntegrator::BackwardEuler(BackwardEuler::new(dt, js))
             }
@@ -281,6 +302,10 @@ impl<const N: usize> Integrator<N> for AnyIntegrator<N> {
 
     fn stats(&self) -> Stats {
         each!(self, i => i.stats())
+    }
+
+    fn worst_local_error(&self) -> Option<LocalError> {
+        each!(self, i => i.worst_local_error())
     }
 }
 

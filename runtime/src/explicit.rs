@@ -4,7 +4,7 @@
 #[cfg(not(feature = "std"))]
 #[allow(unused_imports)]
 use crate::float::Float as _;
-use crate::{check_finite, rms, Integrator, SimError, Stats, System, Tolerances};
+use crate::{check_finite, rms, Integrator, LocalError, SimError, Stats, System, Tolerances};
 
 /// `out = x + a k`.
 fn axpy<const N: usize>(out: &mut [f64; N], x: &[f64; N], a: f64, k: &[f64; N]) {
@@ -22,22 +22,110 @@ fn clip(t: f64, h: f64, t_stop: f64) -> f64 {
     }
 }
 
-/// Explicit Euler with a fixed step.
+/// The embedded error estimate shared by the fixed-step methods: the derivative at the
+/// end of the last step (first same as last: it is the next step's first stage, so the
+/// estimate costs one evaluation per reset, not per step), and the worst error so far.
+#[derive(Clone, Debug)]
+struct Monitor<const N: usize> {
+    tol: Tolerances<N>,
+    /// `f(t_end, y_end)`, valid while `fresh`.
+    k_end: [f64; N],
+    y_end: [f64; N],
+    t_end: f64,
+    fresh: bool,
+    worst: Option<LocalError>,
+}
+
+impl<const N: usize> Monitor<N> {
+    fn new() -> Self {
+        let (rtol, atol) = crate::Method::Rk4.default_tolerances();
+        Monitor {
+            tol: Tolerances::uniform(rtol, atol),
+            k_end: [0.0; N],
+            y_end: [0.0; N],
+            t_end: f64::NAN,
+            fresh: false,
+            worst: None,
+        }
+    }
+
+    /// Writes `f(t, x)` into `k1`: the stored end derivative when `(t, x)` is where the
+    /// last step ended (the system is a function of t and x between resets).
+    fn first_stage<S: System<N>>(
+        &self,
+        sys: &mut S,
+        t: f64,
+        x: &[f64; N],
+        k1: &mut [f64; N],
+        stats: &mut Stats,
+    ) {
+        if self.fresh && t == self.t_end && *x == self.y_end {
+            *k1 = self.k_end;
+        } else {
+            sys.rhs(t, x, k1);
+            stats.rhs_evals += 1;
+        }
+    }
+
+    /// After a step `x -> y` ending at `t1`: evaluates `f(t1, y)`, and records the
+    /// error estimate `err(k_end)` (per state) relative to the tolerance.
+    fn record<S: System<N>>(
+        &mut self,
+        sys: &mut S,
+        t1: f64,
+        x: &[f64; N],
+        y: &[f64; N],
+        stats: &mut Stats,
+        err: impl Fn(usize, &[f64; N]) -> f64,
+    ) {
+        sys.rhs(t1, y, &mut self.k_end);
+        stats.rhs_evals += 1;
+        let mut scale = [0.0; N];
+        self.tol.scale(x, y, &mut scale);
+        for i in 0..N {
+            let e = err(i, &self.k_end).abs();
+            let ratio = e / scale[i];
+            if self.worst.is_none_or(|w| ratio > w.ratio) {
+                self.worst = Some(LocalError {
+                    ratio,
+                    error: e,
+                    state: i,
+                    name: sys.state_name(i),
+                    t: t1,
+                });
+            }
+        }
+        self.y_end = *y;
+        self.t_end = t1;
+        self.fresh = true;
+    }
+}
+
+/// Explicit Euler with a fixed step. As an [`Integrator`] it estimates each step's local
+/// error by the difference to Heun's method, `h/2 (f(t+h, y) - f(t, x))`.
 #[derive(Clone, Debug)]
 pub struct Euler<const N: usize> {
     h: f64,
     k: [f64; N],
+    monitor: Monitor<N>,
     stats: Stats,
 }
 
 impl<const N: usize> Euler<N> {
-    /// Euler with step `h`.
+    /// Euler with step `h`; the error monitor's tolerance is [`crate::Method::default_tolerances`].
     pub fn new(h: f64) -> Self {
         Euler {
             h,
             k: [0.0; N],
+            monitor: Monitor::new(),
             stats: Stats::default(),
         }
+    }
+
+    /// The tolerance the error monitor compares its estimates with.
+    pub fn monitored(mut self, tol: Tolerances<N>) -> Self {
+        self.monitor.tol = tol;
+        self
     }
 }
 
@@ -46,16 +134,47 @@ impl<const N: usize> Euler<N> {
     pub fn advance<S: System<N>>(&mut self, sys: &mut S, t: f64, x: &mut [f64; N], h: f64) {
         sys.rhs(t, x, &mut self.k);
         self.stats.rhs_evals += 1;
+        self.update(x, h);
+    }
+
+    fn update(&self, x: &mut [f64; N], h: f64) {
         for (xi, ki) in x.iter_mut().zip(&self.k) {
             *xi += h * ki;
         }
+    }
+
+    /// One monitored step of size `h` from `(t, x)` into `y`.
+    fn monitored_step<S: System<N>>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        x: &[f64; N],
+        y: &mut [f64; N],
+        h: f64,
+        t1: f64,
+    ) -> Result<(), SimError> {
+        self.monitor
+            .first_stage(sys, t, x, &mut self.k, &mut self.stats);
+        *y = *x;
+        self.update(y, h);
+        check_finite(sys, t1, y)?;
+        let k = self.k;
+        self.monitor
+            .record(sys, t1, x, y, &mut self.stats, |i, k_end| {
+                0.5 * h * (k_end[i] - k[i])
+            });
+        Ok(())
     }
 
     /// The method's order of accuracy.
     pub const ORDER: u32 = 1;
 }
 
-/// The classical fourth-order Runge–Kutta method, with its workspace.
+/// The classical fourth-order Runge–Kutta method, with its workspace. As an
+/// [`Integrator`] it estimates each step's local error with the embedded third-order
+/// method of the same stages plus `k5 = f(t+h, y)` (weights 1/6, 1/3, 1/3, 0, 1/6; it
+/// meets the four order-3 conditions): `y - ŷ = h/6 (k4 - k5)`. `k5` is the next step's
+/// `k1`, so monitoring costs one evaluation per reset, and the solution is unchanged.
 #[derive(Clone, Debug)]
 pub struct Rk4<const N: usize> {
     h: f64,
@@ -64,6 +183,7 @@ pub struct Rk4<const N: usize> {
     k3: [f64; N],
     k4: [f64; N],
     tmp: [f64; N],
+    monitor: Monitor<N>,
     stats: Stats,
 }
 
@@ -79,7 +199,8 @@ impl<const N: usize> Rk4<N> {
         Self::with_step(1e-3)
     }
 
-    /// A new integrator with step `h`.
+    /// A new integrator with step `h`; the error monitor's tolerance is
+    /// [`crate::Method::default_tolerances`].
     pub fn with_step(h: f64) -> Self {
         Rk4 {
             h,
@@ -88,8 +209,15 @@ impl<const N: usize> Rk4<N> {
             k3: [0.0; N],
             k4: [0.0; N],
             tmp: [0.0; N],
+            monitor: Monitor::new(),
             stats: Stats::default(),
         }
+    }
+
+    /// The tolerance the error monitor compares its estimates with.
+    pub fn monitored(mut self, tol: Tolerances<N>) -> Self {
+        self.monitor.tol = tol;
+        self
     }
 }
 
@@ -97,13 +225,19 @@ impl<const N: usize> Rk4<N> {
     /// Advances `x` from `t` to `t + h` (no checks: the raw map, for real-time loops).
     pub fn advance<S: System<N>>(&mut self, sys: &mut S, t: f64, x: &mut [f64; N], h: f64) {
         sys.rhs(t, x, &mut self.k1);
+        self.stats.rhs_evals += 1;
+        self.stages(sys, t, x, h);
+    }
+
+    /// Stages 2 to 4 (with `k1` already set) and the update of `x`.
+    fn stages<S: System<N>>(&mut self, sys: &mut S, t: f64, x: &mut [f64; N], h: f64) {
         axpy(&mut self.tmp, x, 0.5 * h, &self.k1);
         sys.rhs(t + 0.5 * h, &self.tmp, &mut self.k2);
         axpy(&mut self.tmp, x, 0.5 * h, &self.k2);
         sys.rhs(t + 0.5 * h, &self.tmp, &mut self.k3);
         axpy(&mut self.tmp, x, h, &self.k3);
         sys.rhs(t + h, &self.tmp, &mut self.k4);
-        self.stats.rhs_evals += 4;
+        self.stats.rhs_evals += 3;
         for (((xi, a), (b, c)), d) in x
             .iter_mut()
             .zip(&self.k1)
@@ -114,12 +248,35 @@ impl<const N: usize> Rk4<N> {
         }
     }
 
+    /// One monitored step of size `h` from `(t, x)` into `y`.
+    fn monitored_step<S: System<N>>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        x: &[f64; N],
+        y: &mut [f64; N],
+        h: f64,
+        t1: f64,
+    ) -> Result<(), SimError> {
+        self.monitor
+            .first_stage(sys, t, x, &mut self.k1, &mut self.stats);
+        *y = *x;
+        self.stages(sys, t, y, h);
+        check_finite(sys, t1, y)?;
+        let k4 = self.k4;
+        self.monitor
+            .record(sys, t1, x, y, &mut self.stats, |i, k5| {
+                h / 6.0 * (k4[i] - k5[i])
+            });
+        Ok(())
+    }
+
     /// The method's order of accuracy.
     pub const ORDER: u32 = 4;
 }
 
 /// A fixed-step method as an [`Integrator`]: one step of its `h` (shortened to land on
-/// the stop time), checked for finite, plausible states.
+/// the stop time), checked for finite, plausible states, with its error estimated.
 macro_rules! fixed_integrator {
     ($t:ident, $name:expr) => {
         impl<const N: usize> Integrator<N> for $t<N> {
@@ -139,20 +296,25 @@ macro_rules! fixed_integrator {
                     return Err(SimError::BadStep { h: h0 });
                 }
                 let h = clip(*t, h0, t_stop);
-                let mut y = *x;
-                self.advance(sys, *t, &mut y, h);
                 let t1 = if h == t_stop - *t { t_stop } else { *t + h };
-                check_finite(sys, t1, &y)?;
+                let mut y = [0.0; N];
+                self.monitored_step(sys, *t, x, &mut y, h, t1)?;
                 self.stats.steps += 1;
                 *x = y;
                 *t = t1;
                 Ok(())
             }
 
-            fn reset(&mut self) {}
+            fn reset(&mut self) {
+                self.monitor.fresh = false;
+            }
 
             fn stats(&self) -> Stats {
                 self.stats
+            }
+
+            fn worst_local_error(&self) -> Option<LocalError> {
+                self.monitor.worst
             }
         }
     };

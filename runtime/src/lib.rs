@@ -341,6 +341,38 @@ impl<const N: usize> Tolerances<N> {
     }
 }
 
+/// The largest local error a fixed-step explicit method estimated over its steps so
+/// far (its embedded lower-order companion; see [`Rk4`]), relative to its tolerance.
+/// A fixed step has no error control: this is how a run finds out that its step was
+/// too large, where a saturation keeps a wrong solution bounded and plausible.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LocalError {
+    /// The estimate over `atol + rtol * |x|`: above 1, the step is too large for the
+    /// tolerance.
+    pub ratio: f64,
+    /// The estimate itself, in the state's unit.
+    pub error: f64,
+    /// Index of the state.
+    pub state: usize,
+    /// Its name, when the system knows it.
+    pub name: Option<&'static str>,
+    /// Time at the end of the step.
+    pub t: f64,
+}
+
+impl fmt::Display for LocalError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "estimated local error {:.3e} in state `{}` at t = {:.4} s ({:.3e} times the tolerance)",
+            self.error,
+            StateName(self.state, self.name),
+            self.t,
+            self.ratio
+        )
+    }
+}
+
 /// A one-step method, fixed-step or adaptive.
 pub trait Integrator<const N: usize> {
     /// The method's name, as the CLI spells it.
@@ -361,6 +393,12 @@ pub trait Integrator<const N: usize> {
 
     /// The counts so far.
     fn stats(&self) -> Stats;
+
+    /// The largest estimated local error so far, for fixed-step explicit methods (the
+    /// adaptive ones keep theirs within tolerance by construction); `None` otherwise.
+    fn worst_local_error(&self) -> Option<LocalError> {
+        None
+    }
 }
 
 pub(crate) fn check_finite<const N: usize, S: System<N>>(
@@ -444,5 +482,67 @@ mod tests {
     fn bad_step_is_an_error() {
         let r = fixed(0.0, 1.0, &mut 0.0);
         assert_eq!(r, Err(SimError::BadStep { h: 0.0 }));
+    }
+
+    /// Steps `integ` over [0, t_end] from x = 1 (resetting at `reset_at`), returning x.
+    fn run<I: Integrator<1>>(integ: &mut I, t_end: f64, reset_at: f64) -> f64 {
+        let (mut t, mut x) = (0.0, [1.0]);
+        while t < reset_at {
+            integ.step(&mut Decay, &mut t, &mut x, reset_at).unwrap();
+        }
+        integ.reset();
+        while t < t_end {
+            integ.step(&mut Decay, &mut t, &mut x, t_end).unwrap();
+        }
+        x[0]
+    }
+
+    #[test]
+    fn rk4_error_estimate_is_the_embedded_third_order_difference() {
+        // For x' = -x one step gives y - ŷ = h/6 (k4 - k5) = x (h⁴/72 + h⁵/144) exactly;
+        // over x (rtol 1, atol 0) it is the same at every step, so the first one is kept.
+        for h in [0.1, 0.05, 0.01] {
+            let mut rk = Rk4::with_step(h).monitored(Tolerances::uniform(1.0, 0.0));
+            run(&mut rk, 1.0, 0.5);
+            let w = rk.worst_local_error().expect("monitored");
+            let expect = h.powi(4) / 72.0 + h.powi(5) / 144.0;
+            // k4 - k5 cancels to h³/12 of |k| ~ 1: its rounding is ~ h ε absolute.
+            let tol = 1e-9 * expect + h * f64::EPSILON;
+            assert!(
+                (w.ratio - expect).abs() <= tol,
+                "h {h}: {} vs {expect}",
+                w.ratio
+            );
+            // The error itself is the ratio times |x| there (1 >= x > e⁻¹).
+            assert!(w.error <= expect * (1.0 + 1e-9) && w.error >= 0.36 * expect);
+            assert_eq!(w.state, 0);
+        }
+    }
+
+    #[test]
+    fn euler_error_estimate_is_the_heun_difference() {
+        // h/2 (f(t+h, y) - f(t, x)) = h² x / 2 for x' = -x.
+        let h = 0.01;
+        let mut eu = Euler::new(h).monitored(Tolerances::uniform(1.0, 0.0));
+        run(&mut eu, 1.0, 0.5);
+        let w = eu.worst_local_error().expect("monitored");
+        assert!((w.ratio - 0.5 * h * h).abs() <= 1e-9 * h * h, "{}", w.ratio);
+    }
+
+    #[test]
+    fn monitoring_changes_nothing_and_costs_one_evaluation_per_reset() {
+        // A binary step, so every step is whole and the times are exact.
+        let h = 0.0625;
+        let mut rk = Rk4::with_step(h);
+        let x = run(&mut rk, 1.0, 0.5);
+        // The raw map, unmonitored, gives the same bits.
+        let (mut raw, mut y) = (Rk4::with_step(h), [1.0]);
+        for k in 0..16 {
+            raw.advance(&mut Decay, f64::from(k) * h, &mut y, h);
+        }
+        assert_eq!(x.to_bits(), y[0].to_bits());
+        // 16 steps of 4 evaluations, 1 at the end of each, one first stage per reset
+        // (the start and t = 0.5) instead of per step.
+        assert_eq!(rk.stats().rhs_evals, 16 * 4 + 2);
     }
 }
