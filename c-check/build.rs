@@ -1,9 +1,14 @@
-//! Writes the C99 header of every model (double and float), a wrapper file per precision,
-//! and the Rust bindings; compiles the wrappers with the strictest warnings as errors.
+//! Writes the C99 header of every model (double and float), a wrapper file per model and
+//! precision, and the Rust bindings; compiles the wrappers with the strictest warnings
+//! as errors. Specs are compiled in parallel and both headers and objects are cached by
+//! content in OUT_DIR, so an edit of one spec recompiles only its own files.
 
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
+use std::hash::{Hash, Hasher};
+
+use symdyn_codegen::build::{par_map, Cache};
 use symdyn_codegen::emit::{self, Lang};
 use symdyn_codegen::{compile_file, CompileOptions, EmitOptions, Float, Model};
 
@@ -79,32 +84,21 @@ fn main() {
     for f in &files {
         println!("cargo:rerun-if-changed={}", f.display());
     }
-    let (mut c64, mut c32, mut rs) = (String::new(), String::new(), String::new());
-    let (mut table, mut table32, mut externs) = (String::new(), String::new(), String::new());
-    for f in &files {
-        let model = match compile_file(f, &CompileOptions::default()) {
-            Ok(c) => c.model,
-            Err(e) => panic!("{e}"),
-        };
-        let Some(m) = model else { continue };
-        let name = m.name.clone();
-        for (float, dir, c, ty, suffix) in [
-            (Float::F64, "f64", &mut c64, "double", ""),
-            (Float::F32, "f32", &mut c32, "float", "_f32"),
-        ] {
-            let opts = EmitOptions {
-                float,
-                ..Default::default()
-            };
+    // Every spec on every core, unchanged ones from the cache in OUT_DIR.
+    let cache = Cache::new(&out.join("cache")).expect("OUT_DIR is writable");
+    let models = par_map(&files, |f| headers(f, &cache));
+    let (mut rs, mut externs) = (String::new(), String::new());
+    let (mut table, mut table32) = (String::new(), String::new());
+    let mut units = Vec::new();
+    for m in models.into_iter().flatten() {
+        let name = &m.name;
+        for (dir, header, wrapper) in [("f64", &m.h64, &m.w64), ("f32", &m.h32, &m.w32)] {
             let d = out.join(dir);
             std::fs::create_dir_all(&d).expect("OUT_DIR is writable");
-            std::fs::write(
-                d.join(format!("{name}.h")),
-                emit::standalone_in(Lang::C, &m, &opts),
-            )
-            .expect("OUT_DIR is writable");
-            let _ = writeln!(c, "#include \"{name}.h\"");
-            wrappers(&m, ty, suffix, c);
+            write_if_changed(&d.join(format!("{name}.h")), header);
+            let c = d.join(format!("{name}_wrappers.c"));
+            write_if_changed(&c, &format!("#include \"{name}.h\"\n{wrapper}"));
+            units.push((dir, c, format!("{header}{wrapper}")));
         }
         for f in FUNS {
             let extra = if f == "rhs_and_jacobian" {
@@ -140,18 +134,131 @@ fn main() {
         "extern \"C\" {{\n{externs}}}\n\n/// Every model's `double` header.\npub static C_MODELS: &[CModel] = &[\n{table}];\n\n/// Every model's `float` header.\npub static C_MODELS_F32: &[CModelF32] = &[\n{table32}];\n"
     );
     std::fs::write(out.join("bindings.rs"), rs).expect("OUT_DIR is writable");
-    for (dir, text) in [("f64", &c64), ("f32", &c32)] {
-        let file = out.join(format!("wrappers_{dir}.c"));
-        std::fs::write(&file, text).expect("OUT_DIR is writable");
-        cc::Build::new()
-            .file(&file)
-            .include(out.join(dir))
-            .flag("-std=c99")
-            .flag("-Wall")
-            .flag("-Wextra")
-            .flag("-Wpedantic")
-            .warnings_into_errors(true)
-            .opt_level(3)
-            .compile(&format!("symdyn_c_{dir}"));
+    // One translation unit per model and precision, each object cached by its text: an
+    // edit of one spec recompiles its two files, not every model's.
+    let objects = par_map(&units, |(dir, c, text)| object(&cache, &out, dir, c, text));
+    for dir in ["f64", "f32"] {
+        let objs: Vec<&PathBuf> = units
+            .iter()
+            .zip(&objects)
+            .filter(|((d, _, _), _)| *d == dir)
+            .map(|(_, o)| o)
+            .collect();
+        let mut b = cc::Build::new();
+        b.objects(objs);
+        b.compile(&format!("symdyn_c_{dir}"));
     }
+}
+
+/// A model's C headers and wrappers, double and float.
+struct Headers {
+    name: String,
+    h64: String,
+    h32: String,
+    w64: String,
+    w32: String,
+}
+
+/// Compiles one spec into its headers and wrappers (or takes them from the cache);
+/// `None` for a library file.
+fn headers(f: &Path, cache: &Cache) -> Option<Headers> {
+    let key = cache.key(f, "c");
+    if let Some(k) = &key {
+        let part = |what: &str| cache.get(k, what);
+        if let (Some(name), Some(h64), Some(h32), Some(w64), Some(w32)) = (
+            part("name"),
+            part("f64.h"),
+            part("f32.h"),
+            part("f64.c"),
+            part("f32.c"),
+        ) {
+            return (!name.is_empty()).then_some(Headers {
+                name,
+                h64,
+                h32,
+                w64,
+                w32,
+            });
+        }
+    }
+    let m = match compile_file(f, &CompileOptions::default()) {
+        Ok(c) => c.model,
+        Err(e) => panic!("{e}"),
+    };
+    let h = m.map(|m| {
+        let emit = |float| {
+            let opts = EmitOptions {
+                float,
+                ..Default::default()
+            };
+            emit::standalone_in(Lang::C, &m, &opts)
+        };
+        let (mut w64, mut w32) = (String::new(), String::new());
+        wrappers(&m, "double", "", &mut w64);
+        wrappers(&m, "float", "_f32", &mut w32);
+        Headers {
+            name: m.name.clone(),
+            h64: emit(Float::F64),
+            h32: emit(Float::F32),
+            w64,
+            w32,
+        }
+    });
+    if let Some(k) = &key {
+        let none = Headers {
+            name: String::new(),
+            h64: String::new(),
+            h32: String::new(),
+            w64: String::new(),
+            w32: String::new(),
+        };
+        let e = h.as_ref().unwrap_or(&none);
+        // Best effort; the name goes last, so an entry is complete once it exists.
+        let _ = cache
+            .put(k, "f64.h", e.h64.as_bytes())
+            .and_then(|()| cache.put(k, "f32.h", e.h32.as_bytes()))
+            .and_then(|()| cache.put(k, "f64.c", e.w64.as_bytes()))
+            .and_then(|()| cache.put(k, "f32.c", e.w32.as_bytes()))
+            .and_then(|()| cache.put(k, "name", e.name.as_bytes()));
+    }
+    h
+}
+
+/// Rewrites `path` only when its text changes (its time stamp then tells the truth).
+fn write_if_changed(path: &Path, text: &str) {
+    if std::fs::read_to_string(path).ok().as_deref() != Some(text) {
+        std::fs::write(path, text).expect("OUT_DIR is writable");
+    }
+}
+
+/// The strict-warnings build of the C files.
+fn strict() -> cc::Build {
+    let mut b = cc::Build::new();
+    b.flag("-std=c99")
+        .flag("-Wall")
+        .flag("-Wextra")
+        .flag("-Wpedantic")
+        .warnings_into_errors(true)
+        .opt_level(3);
+    b
+}
+
+/// The object of `c` (whose header and wrappers are `text`): from the cache, or compiled
+/// and cached.
+fn object(cache: &Cache, out: &Path, dir: &str, c: &Path, text: &str) -> PathBuf {
+    let mut b = strict();
+    b.file(c).include(out.join(dir)).cargo_metadata(false);
+    let compiler = b.get_compiler();
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    text.hash(&mut h);
+    format!("{:?} {:?}", compiler.path(), compiler.args()).hash(&mut h);
+    let key = format!("{:016x}", h.finish());
+    if let Some(o) = cache.get_file(&key, "o") {
+        return o;
+    }
+    let built = b.compile_intermediates();
+    let o = built.first().expect("one object per file");
+    let bytes = std::fs::read(o).expect("the object was written");
+    cache.put(&key, "o", &bytes).expect("OUT_DIR is writable");
+    cache.get_file(&key, "o").expect("just stored")
 }

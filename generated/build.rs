@@ -1,9 +1,11 @@
 //! Runs symdyn codegen over every `*.model` in `model-spec/` (recursively) into
-//! `OUT_DIR/models.rs`. A spec error fails the build with the rendered diagnostics.
+//! `OUT_DIR/models.rs`, in parallel, taking unchanged specs from a content-hash cache
+//! (`OUT_DIR/cache`). A spec error fails the build with the rendered diagnostics.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use symdyn_codegen::build::{par_map, Cache};
 use symdyn_codegen::{compile_file, emit, CompileOptions, Compiled, EmitOptions, Float, Math};
 
 fn walk(dir: &Path, files: &mut Vec<PathBuf>, dirs: &mut Vec<PathBuf>) {
@@ -52,46 +54,44 @@ fn main() {
         float: Float::F32,
         ..Default::default()
     };
+    // One job per spec, on every core; an unchanged spec (and the files it uses) comes
+    // from the cache in OUT_DIR instead of being compiled again.
+    let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it"));
+    let cache = Cache::new(&out_dir.join("cache")).expect("OUT_DIR is writable");
+    let extra = format!("{math:?} f32={single} unoptimised={unoptimised}");
+    for f in &files {
+        println!("cargo:rerun-if-changed={}", f.display());
+    }
+    let results = par_map(&files, |f| {
+        generate(f, &cache, &extra, &opts, &opts32, single, unoptimised)
+    });
     let mut twins = String::new();
     let mut out = String::new();
     let mut plain = String::new();
     let mut names: BTreeMap<String, String> = BTreeMap::new();
     let mut failed = false;
-    for f in &files {
-        println!("cargo:rerun-if-changed={}", f.display());
+    for (f, r) in files.iter().zip(results) {
         let rel = f
             .strip_prefix(&spec_dir)
             .unwrap_or(f)
             .to_string_lossy()
             .replace('\\', "/");
-        match compile_file(f, &CompileOptions::default()) {
-            Ok(c) => {
-                let Some(m) = c.model else { continue };
-                if let Some(prev) = names.get(&m.name) {
+        match r {
+            Ok(None) => {}
+            Ok(Some(g)) => {
+                if let Some(prev) = names.get(&g.name) {
                     eprintln!(
                         "error: model `{}` is defined in both model-spec/{prev} and model-spec/{rel}: model names must be unique",
-                        m.name
+                        g.name
                     );
                     failed = true;
                     continue;
                 }
-                out.push_str(&emit::module(&m, &opts));
+                out.push_str(&g.module);
                 out.push('\n');
-                if single {
-                    twins.push_str(&emit::module(&m, &opts32));
-                    twins.push('\n');
-                }
-                if unoptimised {
-                    let no_egg = CompileOptions {
-                        no_egg: true,
-                        ..Default::default()
-                    };
-                    if let Ok(Compiled { model: Some(p), .. }) = compile_file(f, &no_egg) {
-                        plain.push_str(&emit::module(&p, &opts));
-                        plain.push('\n');
-                    }
-                }
-                names.insert(m.name.clone(), rel);
+                twins.push_str(&g.twin);
+                plain.push_str(&g.plain);
+                names.insert(g.name, rel);
             }
             Err(e) => {
                 eprintln!("{e}");
@@ -134,6 +134,84 @@ fn main() {
         }
         out.push_str("    ];\n}\n");
     }
-    let dest = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it")).join("models.rs");
+    let dest = out_dir.join("models.rs");
     std::fs::write(&dest, out).expect("OUT_DIR is writable");
+}
+
+/// What one spec contributes: its model's name and modules (empty when not asked for).
+struct Generated {
+    name: String,
+    module: String,
+    twin: String,
+    plain: String,
+}
+
+/// Compiles one spec, or takes its output from the cache; `Ok(None)` for a library.
+fn generate(
+    f: &Path,
+    cache: &Cache,
+    extra: &str,
+    opts: &EmitOptions,
+    opts32: &EmitOptions,
+    single: bool,
+    unoptimised: bool,
+) -> Result<Option<Generated>, String> {
+    let key = cache.key(f, extra);
+    if let Some(k) = &key {
+        let part = |what: &str| cache.get(k, what);
+        if let (Some(name), Some(module), Some(twin), Some(plain)) =
+            (part("name"), part("rs"), part("f32.rs"), part("plain.rs"))
+        {
+            return Ok((!name.is_empty()).then_some(Generated {
+                name,
+                module,
+                twin,
+                plain,
+            }));
+        }
+    }
+    let c = compile_file(f, &CompileOptions::default()).map_err(|e| e.to_string())?;
+    let g = c.model.map(|m| {
+        let mut module = emit::module(&m, opts);
+        module.push('\n');
+        let mut twin = String::new();
+        if single {
+            twin = emit::module(&m, opts32);
+            twin.push('\n');
+        }
+        let mut plain = String::new();
+        if unoptimised {
+            let no_egg = CompileOptions {
+                no_egg: true,
+                ..Default::default()
+            };
+            if let Ok(Compiled { model: Some(p), .. }) = compile_file(f, &no_egg) {
+                plain = emit::module(&p, opts);
+                plain.push('\n');
+            }
+        }
+        Generated {
+            name: m.name.clone(),
+            module,
+            twin,
+            plain,
+        }
+    });
+    if let Some(k) = &key {
+        let empty = Generated {
+            name: String::new(),
+            module: String::new(),
+            twin: String::new(),
+            plain: String::new(),
+        };
+        let e = g.as_ref().unwrap_or(&empty);
+        // Best effort: a cache that cannot be written only costs the next build time.
+        // The name goes last: an entry is complete once it exists.
+        let _ = cache
+            .put(k, "rs", e.module.as_bytes())
+            .and_then(|()| cache.put(k, "f32.rs", e.twin.as_bytes()))
+            .and_then(|()| cache.put(k, "plain.rs", e.plain.as_bytes()))
+            .and_then(|()| cache.put(k, "name", e.name.as_bytes()));
+    }
+    Ok(g)
 }

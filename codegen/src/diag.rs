@@ -79,6 +79,11 @@ impl SourceMap {
         &self.files[id]
     }
 
+    /// Every file, in the order read.
+    pub fn files(&self) -> &[SourceFile] {
+        &self.files
+    }
+
     /// The id of an already-read file, by canonical path.
     pub fn find(&self, path: &Path) -> Option<FileId> {
         self.files.iter().position(|f| f.path == path)

@@ -18,6 +18,7 @@
 //! - Generated code depends on `core` only (and `libm` for `no_std`).
 
 pub mod ast;
+pub mod build;
 pub mod builtins;
 mod check;
 mod consts;
