@@ -283,8 +283,13 @@ fn case(path: PathBuf, text: String) -> Result<bool, String> {
 }
 
 /// The simplified rhs, fused rhs and outputs equal the lowered ones at a few points,
-/// wherever the lowered value is finite and moderate (simplification may reassociate,
-/// which only rounding and overflow can tell apart).
+/// under the contract of `simplify` and then some: at points where every intermediate
+/// value of the lowered spec is finite and below 1e8 in magnitude (the contract says
+/// 1e100, but `cos` of 1e55 has no correct digits left to compare: a reassociation moves
+/// the argument by an ulp, i.e. by 1e39). (Outside the contract they may differ,
+/// and do: `0 * x -> 0` drops the sign of a zero, so `1 / (0 * -x)` is +inf lowered
+/// and -inf simplified, which a comparison then turns into different branches. The
+/// fuzzer found that one.)
 fn agree(m: &Model) -> Result<(), String> {
     let p: Vec<f64> = m.params.iter().map(|v| v.value).collect();
     let u = vec![0.3; m.inputs.len()];
@@ -293,6 +298,16 @@ fn agree(m: &Model) -> Result<(), String> {
             .map(|i| 0.37 * (k as f64 + 1.0) - 0.61 * i as f64)
             .collect();
         let t = 0.25 * k as f64;
+        let mut roots = m.rhs.clone();
+        roots.extend_from_slice(&m.output_ids);
+        let all = m.graph.reachable(&roots);
+        let tame = m
+            .eval(&all, t, &x, &u, &p)
+            .iter()
+            .all(|v| v.is_finite() && v.abs() < 1e8);
+        if !tame {
+            continue;
+        }
         let lowered = m.eval(&m.rhs, t, &x, &u, &p);
         let lowered_y = m.eval(&m.output_ids, t, &x, &u, &p);
         let rhs = m.eval_artifact(Artifact::Rhs, t, &x, &u, &p);
@@ -317,7 +332,7 @@ fn agree(m: &Model) -> Result<(), String> {
 
 /// Draws cases from `strategy` until the budget (or [`CASES`]) is spent; fails with the
 /// first case that breaks a property. Returns (cases, accepted, seconds).
-fn fuzz<S: Strategy>(
+fn fuzz<S: Strategy<Value: std::fmt::Debug + Clone>>(
     name: &str,
     strategy: S,
     mut run: impl FnMut(S::Value) -> Result<bool, String>,
@@ -333,9 +348,9 @@ fn fuzz<S: Strategy>(
             _ => {}
         }
         let v = strategy.new_tree(&mut runner).expect("a case").current();
-        match run(v) {
+        match run(v.clone()) {
             Ok(a) => accepted += usize::from(a),
-            Err(e) => panic!("{name}, case {n}: {e}"),
+            Err(e) => panic!("{name}, case {n}: {e}\n{v:?}"),
         }
         n += 1;
     }

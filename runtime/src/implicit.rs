@@ -5,7 +5,7 @@
 #[cfg(not(feature = "std"))]
 #[allow(unused_imports)]
 use crate::float::Float as _;
-use crate::linalg::{jacobian, lu_real, solve, JacobianSource};
+use crate::linalg::{jacobian, lu_real, solve, JacobianSource, Mat};
 use crate::{check_finite, rms, Integrator, SimError, Stats, System, Tolerances};
 
 type Lu<const N: usize> = crate::linalg::Lu<f64, N>;
@@ -14,9 +14,9 @@ type Lu<const N: usize> = crate::linalg::Lu<f64, N>;
 #[derive(Clone, Debug)]
 struct NewtonState<const N: usize> {
     source: JacobianSource,
-    jac: [[f64; N]; N],
+    jac: Mat<f64, N>,
     jac_ok: bool,
-    lu: Option<Lu<N>>,
+    lu: Lu<N>,
     lu_shift: f64,
 }
 
@@ -24,9 +24,9 @@ impl<const N: usize> NewtonState<N> {
     fn new(source: JacobianSource) -> Self {
         NewtonState {
             source,
-            jac: [[0.0; N]; N],
+            jac: Mat::filled(0.0),
             jac_ok: false,
-            lu: None,
+            lu: Lu::empty(),
             lu_shift: f64::NAN,
         }
     }
@@ -46,13 +46,13 @@ impl<const N: usize> NewtonState<N> {
             stats.rhs_evals += 1;
             jacobian(sys, self.source, t, x, &f0, &mut self.jac, stats);
             self.jac_ok = true;
-            self.lu = None;
+            self.lu.invalidate();
         }
-        if self.lu.is_none() || self.lu_shift != shift {
-            self.lu = lu_real(&self.jac, shift, stats);
+        if self.lu.get().is_none() || self.lu_shift != shift {
+            lu_real(&self.jac, shift, stats, &mut self.lu);
             self.lu_shift = shift;
         }
-        self.lu.is_some()
+        self.lu.get().is_some()
     }
 
     /// Solves `y - gh f(t, y) = base` by simplified Newton from the guess in `y`;
@@ -69,7 +69,7 @@ impl<const N: usize> NewtonState<N> {
         fixed: Option<u32>,
         stats: &mut Stats,
     ) -> Option<u32> {
-        let lu = self.lu.as_ref()?;
+        let lu = self.lu.get()?;
         let mut f = [0.0; N];
         let mut d = [0.0; N];
         let mut prev = f64::INFINITY;
@@ -460,7 +460,7 @@ impl<const N: usize> Integrator<N> for Sdirk2<N> {
                 let k2 = (y2[i] - base[i]) / gh;
                 e[i] = h * g * (k2 - k1v[i]) / gh;
             }
-            if let Some(lu) = self.newton.lu.as_ref() {
+            if let Some(lu) = self.newton.lu.get() {
                 solve(lu, &mut e);
             }
             let mut sc2 = [0.0; N];
@@ -547,7 +547,8 @@ pub struct Rosenbrock<const N: usize> {
     tol: Tolerances<N>,
     adapt: Adapt,
     source: JacobianSource,
-    jac: [[f64; N]; N],
+    jac: Mat<f64, N>,
+    lu: Lu<N>,
     stats: Stats,
 }
 
@@ -558,7 +559,8 @@ impl<const N: usize> Rosenbrock<N> {
             tol,
             adapt: Adapt::adaptive(),
             source,
-            jac: [[0.0; N]; N],
+            jac: Mat::filled(0.0),
+            lu: Lu::empty(),
             stats: Stats::default(),
         }
     }
@@ -602,7 +604,9 @@ impl<const N: usize> Integrator<N> for Rosenbrock<N> {
             if h < self.adapt.h_min && !land {
                 return Err(SimError::StepTooSmall { t: *t, h });
             }
-            let Some(lu) = lu_real(&self.jac, 1.0 / (h * R_G), &mut self.stats) else {
+            let Some(lu) = lu_real(&self.jac, 1.0 / (h * R_G), &mut self.stats, &mut self.lu)
+                .then_some(&self.lu)
+            else {
                 self.stats.rejected += 1;
                 self.adapt.h = h * 0.5;
                 continue;
@@ -632,7 +636,7 @@ impl<const N: usize> Integrator<N> for Rosenbrock<N> {
                     let jgk: f64 = (0..N).map(|j| self.jac[i][j] * gk[j]).sum();
                     r[i] = (h * fs[i] + h * jgk + h * h * gamma_s * ft[i]) / gh;
                 }
-                solve(&lu, &mut r);
+                solve(lu, &mut r);
                 k[s] = r;
             }
             let mut y1 = [0.0; N];

@@ -10,8 +10,9 @@
 //! [`Radau5`]. [`Method`] names them and [`AnyIntegrator`] holds any of them; [`simulate`]
 //! is the one driver.
 //!
-//! Invariants: every workspace is a fixed-size array, so after construction a step
-//! allocates nothing; a failure is a value ([`SimError`]), never a panic; messages say
+//! Invariants: every workspace is fixed-size and made with its integrator (the N×N ones
+//! on the heap with `std`, so a 400-state system fits the stack; by value without), so
+//! a step allocates nothing; a failure is a value ([`SimError`]), never a panic; messages say
 //! what went wrong in the runtime's terms (no CLI flags: callers add those).
 
 #![cfg_attr(not(feature = "std"), no_std)]

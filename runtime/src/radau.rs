@@ -8,7 +8,7 @@
 use crate::float::Float as _;
 use nalgebra::Complex;
 
-use crate::linalg::{jacobian, lu_complex, lu_real, solve, solve_complex, JacobianSource};
+use crate::linalg::{jacobian, lu_complex, lu_real, solve, solve_complex, JacobianSource, Mat};
 use crate::{check_finite, Integrator, SimError, Stats, System, Tolerances};
 
 const SQ6: f64 = 2.449_489_742_783_178;
@@ -68,11 +68,11 @@ pub struct Radau5<const N: usize> {
     h: f64,
     /// Largest step allowed.
     pub h_max: f64,
-    jac: [[f64; N]; N],
+    jac: Mat<f64, N>,
     jac_fresh: bool,
     jac_valid: bool,
-    e1: Option<RealLu<N>>,
-    e2: Option<ComplexLu<N>>,
+    e1: RealLu<N>,
+    e2: ComplexLu<N>,
     lu_h: f64,
     f0: [f64; N],
     have_f0: bool,
@@ -109,11 +109,11 @@ impl<const N: usize> Radau5<N> {
             source,
             h: 0.0,
             h_max: f64::INFINITY,
-            jac: [[0.0; N]; N],
+            jac: Mat::filled(0.0),
             jac_fresh: false,
             jac_valid: false,
-            e1: None,
-            e2: None,
+            e1: RealLu::empty(),
+            e2: ComplexLu::empty(),
             lu_h: f64::NAN,
             f0: [0.0; N],
             have_f0: false,
@@ -220,19 +220,22 @@ impl<const N: usize> Integrator<N> for Radau5<N> {
                 );
                 self.jac_valid = true;
                 self.jac_fresh = true;
-                self.e1 = None;
+                self.e1.invalidate();
             }
-            if self.e1.is_none() || self.lu_h != h {
+            if self.e1.get().is_none() || self.lu_h != h {
                 let fac1 = U1 / h;
-                self.e1 = lu_real(&self.jac, fac1, &mut self.stats);
-                self.e2 = lu_complex(&self.jac, ALPH / h, BETA / h, &mut self.stats);
+                if lu_real(&self.jac, fac1, &mut self.stats, &mut self.e1) {
+                    lu_complex(&self.jac, ALPH / h, BETA / h, &mut self.stats, &mut self.e2);
+                } else {
+                    self.e2.invalidate();
+                }
                 self.lu_h = h;
                 self.stats.lu_decomps -= 1; // the pair counts as one decomposition step
             }
-            let (Some(e1), Some(e2)) = (self.e1.as_ref(), self.e2.as_ref()) else {
+            let (Some(e1), Some(e2)) = (self.e1.get(), self.e2.get()) else {
                 self.stats.rejected += 1;
                 self.h = h * 0.5;
-                self.e1 = None;
+                self.e1.invalidate();
                 continue;
             };
             let scal = self.scal(x);
@@ -345,7 +348,7 @@ impl<const N: usize> Integrator<N> for Radau5<N> {
             }
             if !converged && self.fixed {
                 self.jac_valid = false;
-                self.e1 = None;
+                self.e1.invalidate();
                 continue;
             }
             if !converged {
@@ -354,7 +357,7 @@ impl<const N: usize> Integrator<N> for Radau5<N> {
                 let _ = diverged;
                 self.h = h * shrink;
                 self.reject = true;
-                self.e1 = None;
+                self.e1.invalidate();
                 if !self.jac_fresh {
                     self.jac_valid = false;
                 }
@@ -463,7 +466,7 @@ impl<const N: usize> Integrator<N> for Radau5<N> {
             if !self.jac_fresh {
                 self.jac_valid = false;
             }
-            self.e1 = None;
+            self.e1.invalidate();
         }
     }
 
