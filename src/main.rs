@@ -434,6 +434,7 @@ fn main() -> ExitCode {
                 math: if no_std { Math::Libm } else { Math::Std },
                 only,
                 float,
+                chunk: None,
             },
         ),
     }

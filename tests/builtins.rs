@@ -8,6 +8,11 @@ mod common;
 #[allow(dead_code)]
 mod builtins;
 
+#[rustfmt::skip]
+#[path = "generated/builtins_chunked.rs"]
+#[allow(dead_code)]
+mod builtins_chunked;
+
 use symdyn::models::model_info;
 
 #[test]
@@ -15,6 +20,15 @@ fn std_output_matches_ir_and_finite_differences() {
     let model = common::compile("tests/specs/builtins.model");
     let info = model_info!(builtins, "builtins.model");
     common::check_model(&info, &model, 300, 3.0, 7);
+}
+
+/// The same spec emitted in chunks of four statements (values across chunks go through
+/// the work array, booleans as 1.0/0.0), under the same checks.
+#[test]
+fn chunked_output_matches_ir_and_finite_differences() {
+    let model = common::compile("tests/specs/builtins.model");
+    let info = model_info!(builtins_chunked, "builtins.model");
+    common::check_model(&info, &model, 300, 3.0, 9);
 }
 
 #[test]

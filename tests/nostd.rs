@@ -36,6 +36,7 @@ type Committed = (
     Math,
     Option<&'static [Function]>,
     Float,
+    Option<usize>,
 );
 
 const FILES: &[Committed] = &[
@@ -45,6 +46,7 @@ const FILES: &[Committed] = &[
         Math::Libm,
         None,
         Float::F64,
+        None,
     ),
     (
         "model-spec/quarter_car.model",
@@ -52,6 +54,7 @@ const FILES: &[Committed] = &[
         Math::Libm,
         None,
         Float::F64,
+        None,
     ),
     (
         "model-spec/van_der_pol.model",
@@ -59,6 +62,7 @@ const FILES: &[Committed] = &[
         Math::Libm,
         None,
         Float::F64,
+        None,
     ),
     (
         "model-spec/vehicle/vehicle14_magic_formula.model",
@@ -66,6 +70,7 @@ const FILES: &[Committed] = &[
         Math::Libm,
         Some(ARC_ONLY),
         Float::F64,
+        None,
     ),
     (
         "model-spec/estimator/planar3.model",
@@ -73,6 +78,7 @@ const FILES: &[Committed] = &[
         Math::Libm,
         Some(ESTIMATOR_ONLY),
         Float::F64,
+        None,
     ),
     (
         "tests/specs/builtins.model",
@@ -80,6 +86,7 @@ const FILES: &[Committed] = &[
         Math::Libm,
         None,
         Float::F64,
+        None,
     ),
     (
         "model-spec/quarter_car.model",
@@ -87,6 +94,7 @@ const FILES: &[Committed] = &[
         Math::Libm,
         None,
         Float::F32,
+        None,
     ),
     (
         "tests/specs/builtins.model",
@@ -94,6 +102,7 @@ const FILES: &[Committed] = &[
         Math::Libm,
         None,
         Float::F32,
+        None,
     ),
     (
         "tests/specs/builtins.model",
@@ -101,6 +110,17 @@ const FILES: &[Committed] = &[
         Math::Std,
         None,
         Float::F64,
+        None,
+    ),
+    // Chunked into functions of 4 statements: the chunking machinery on every builtin
+    // and expression form (selects, booleans across chunks).
+    (
+        "tests/specs/builtins.model",
+        "tests/generated/builtins_chunked.rs",
+        Math::Std,
+        None,
+        Float::F64,
+        Some(4),
     ),
 ];
 
@@ -108,12 +128,13 @@ const FILES: &[Committed] = &[
 fn committed_outputs_are_fresh() {
     let bless = std::env::var_os("SYMDYN_BLESS").is_some();
     let mut stale = Vec::new();
-    for (spec, file, math, only, float) in FILES {
+    for (spec, file, math, only, float, chunk) in FILES {
         let model = common::compile(spec);
         let opts = EmitOptions {
             math: *math,
             only: only.map(<[Function]>::to_vec),
             float: *float,
+            chunk: *chunk,
         };
         let code = emit::standalone(&model, &opts);
         let path = common::root().join(file);
@@ -134,7 +155,7 @@ fn committed_outputs_are_fresh() {
 
 #[test]
 fn standalone_files_use_nothing_outside_core_and_libm() {
-    for (_, file, math, _, _) in FILES {
+    for (_, file, math, _, _, _) in FILES {
         let code = std::fs::read_to_string(common::root().join(file)).unwrap();
         assert!(!code.contains("std::"), "{file} mentions std::");
         assert!(

@@ -62,6 +62,11 @@ pub struct EmitOptions {
     /// Emit only these functions (and the ones they call); `None`: all. The constants,
     /// name tables, index modules and `Params` are always there.
     pub only: Option<Vec<Function>>,
+    /// Statements per chunk of a long function body (see `rust::body`): `None` splits
+    /// bodies of more than 4,000 statements into chunks of 1,500 (what keeps rustc
+    /// linear in the model); `Some(n)` splits every body longer than `n` into chunks of
+    /// `n`. Rust only.
+    pub chunk: Option<usize>,
 }
 
 impl EmitOptions {

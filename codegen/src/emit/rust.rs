@@ -287,41 +287,150 @@ struct Store {
     value: Id,
 }
 
-/// The body of a function that evaluates `stores` (plus a prologue, e.g. zero-fill).
-fn body(m: &Model, g: &Graph, math: Style, prologue: TokenStream, stores: &[Store]) -> TokenStream {
+/// Above this many top-level statements a body is split into chunks.
+const CHUNK_ABOVE: usize = 4000;
+/// Statements per chunk: one function of this size is what rustc and LLVM handle in
+/// time linear in the model (one straight-line function of 10⁵ statements is not).
+const CHUNK: usize = 1500;
+
+/// The body of a function that evaluates `stores` (plus a prologue, e.g. zero-fill),
+/// and the private helpers it calls. A body of more than [`CHUNK_ABOVE`] statements is
+/// emitted as `#[inline(never)]` functions `{part}_chunk_K` of [`CHUNK`] statements each,
+/// which pass the values later chunks and the stores need through a work array `w` on
+/// the caller's stack (still no allocation); smaller bodies are one block, as always.
+#[allow(clippy::too_many_arguments)]
+fn body(
+    m: &Model,
+    g: &Graph,
+    math: Style,
+    chunk: Option<usize>,
+    part: &str,
+    prologue: TokenStream,
+    stores: &[Store],
+) -> (TokenStream, TokenStream) {
     let roots: Vec<Id> = stores.iter().map(|s| s.value).collect();
     let mut f = Fun::new(m, g, math);
     let (stmts, _) = f.block(&roots, &HashSet::new(), None);
     let mut k = 0;
-    let writes: Vec<TokenStream> = stores
-        .iter()
-        .map(|s| {
-            let v = f.operand(s.value);
-            match &s.target {
-                Some(t) => quote!(#t = #v;),
-                None => {
-                    let i = idx(k);
-                    k += 1;
-                    quote!(put(#i, #v);)
-                }
+    let mut write = |f: &Fun, s: &Store| {
+        let v = f.operand(s.value);
+        match &s.target {
+            Some(t) => quote!(#t = #v;),
+            None => {
+                let i = idx(k);
+                k += 1;
+                quote!(put(#i, #v);)
             }
-        })
-        .collect();
+        }
+    };
     let used = reads(g, &roots);
-    let unused = ["t", "x", "u", "p"]
+    let unused: Vec<TokenStream> = ["t", "x", "u", "p"]
         .iter()
         .zip(used)
         .filter(|(_, u)| !u)
         .map(|(n, _)| {
             let n = format_ident!("{}", n);
             quote!(let _ = #n;)
-        });
-    quote! {
-        #(#unused)*
-        #prologue
-        #(#stmts)*
-        #(#writes)*
+        })
+        .collect();
+    let (above, size) = chunk.map_or((CHUNK_ABOVE, CHUNK), |n| (n.max(1), n.max(1)));
+    if stmts.len() <= above {
+        let writes: Vec<TokenStream> = stores.iter().map(|s| write(&f, s)).collect();
+        let body = quote! {
+            #(#unused)*
+            #prologue
+            #(#stmts)*
+            #(#writes)*
+        };
+        return (body, quote!());
     }
+    // The top-level nodes, one per statement, in the order `block` emitted them.
+    let nodes = unconditional(g, &roots, &HashSet::new());
+    debug_assert_eq!(nodes.len(), stmts.len());
+    let chunk_of: HashMap<Id, usize> = nodes
+        .iter()
+        .enumerate()
+        .map(|(k, &id)| (id, k / size))
+        .collect();
+    let n_chunks = nodes.len().div_ceil(size);
+    // Which top-level values each chunk reads (through branch blocks too).
+    let mut reads_of: Vec<Vec<Id>> = vec![Vec::new(); n_chunks];
+    for (c, ids) in nodes.chunks(size).enumerate() {
+        let mut seen = HashSet::new();
+        let mut stack: Vec<Id> = ids.iter().flat_map(|&id| g.node(id).children()).collect();
+        while let Some(id) = stack.pop() {
+            if g.node(id).is_leaf() || !seen.insert(id) {
+                continue;
+            }
+            match chunk_of.get(&id) {
+                Some(&d) if d < c => reads_of[c].push(id),
+                Some(_) => {}
+                None => stack.extend(g.node(id).children()),
+            }
+        }
+        reads_of[c].sort();
+    }
+    let mut stored: Vec<Id> = roots
+        .iter()
+        .copied()
+        .filter(|id| chunk_of.contains_key(id))
+        .collect();
+    stored.sort();
+    stored.dedup();
+    // One slot of `w` per value that leaves its chunk.
+    let mut slot: HashMap<Id, usize> = HashMap::new();
+    for &id in reads_of.iter().flatten().chain(&stored) {
+        let n = slot.len();
+        slot.entry(id).or_insert(n);
+    }
+    let ty = math.ty();
+    let width = idx(slot.len().max(1));
+    let import = |f: &Fun, id: Id| {
+        let n = &f.names[&id];
+        let s = idx(slot[&id]);
+        if g.is_bool(id) {
+            quote!(let #n = w[#s] != 0.0;)
+        } else {
+            quote!(let #n = w[#s];)
+        }
+    };
+    let mut helpers = Vec::new();
+    let mut calls = Vec::new();
+    let mut stmts = stmts.into_iter();
+    for (c, ids) in nodes.chunks(size).enumerate() {
+        let name = format_ident!("{part}_chunk_{c}");
+        let imports: Vec<TokenStream> = reads_of[c].iter().map(|&id| import(&f, id)).collect();
+        let body: Vec<TokenStream> = stmts.by_ref().take(ids.len()).collect();
+        let exports = ids.iter().filter(|id| slot.contains_key(id)).map(|&id| {
+            let n = &f.names[&id];
+            let s = idx(slot[&id]);
+            if g.is_bool(id) {
+                quote!(w[#s] = if #n { 1.0 } else { 0.0 };)
+            } else {
+                quote!(w[#s] = #n;)
+            }
+        });
+        helpers.push(quote! {
+            #[inline(never)]
+            #[allow(unused_variables)]
+            fn #name(t: #ty, x: &[#ty; N_STATES], u: &[#ty; N_INPUTS], p: &Params, w: &mut [#ty; #width]) {
+                #(#imports)*
+                #(#body)*
+                #(#exports)*
+            }
+        });
+        calls.push(quote!(#name(t, x, u, p, &mut w);));
+    }
+    let imports: Vec<TokenStream> = stored.iter().map(|&id| import(&f, id)).collect();
+    let writes: Vec<TokenStream> = stores.iter().map(|s| write(&f, s)).collect();
+    let body = quote! {
+        #prologue
+        let mut w: [#ty; #width] = [0.0; #width];
+        #(#calls)*
+        #(#imports)*
+        #(#writes)*
+    };
+    (body, quote!(#(#helpers)*))
 }
 
 fn idx(i: usize) -> Literal {
@@ -491,7 +600,15 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let zero_jac = quote!(*jac = [[0.0; N_STATES]; N_STATES];);
     let zero_b = quote!(*b = [[0.0; N_INPUTS]; N_STATES];);
     let (g, roots) = m.artifact(Artifact::Rhs);
-    let rhs_body = body(m, g, math, quote!(), &rhs_stores(m, &roots));
+    let (rhs_body, rhs_chunks) = body(
+        m,
+        g,
+        math,
+        opts.chunk,
+        "rhs",
+        quote!(),
+        &rhs_stores(m, &roots),
+    );
     let (g, roots) = m.artifact(Artifact::InputJacobian);
     let ib_stores: Vec<Store> = m
         .input_jac
@@ -505,7 +622,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
             }
         })
         .collect();
-    let ib_body = body(m, g, math, zero_b, &ib_stores);
+    let (ib_body, ib_chunks) = body(m, g, math, opts.chunk, "input_jacobian", zero_b, &ib_stores);
     let (g, roots) = m.artifact(Artifact::Outputs);
     let out_stores: Vec<Store> = roots
         .iter()
@@ -523,7 +640,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     } else {
         quote!()
     };
-    let out_body = body(m, g, math, out_prologue, &out_stores);
+    let (out_body, out_chunks) = body(m, g, math, opts.chunk, "outputs", out_prologue, &out_stores);
     // The four state-Jacobian functions share one body, generic over where a value goes
     // (`put(k, v)`: into `vals[k]`, or straight into the dense matrix): one computation,
     // emitted once, and inlined into each so the dense ones write in place and the
@@ -537,7 +654,15 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     } else {
         quote!()
     };
-    let with_body = body(m, g, math, put_prologue, &both);
+    let (with_body, with_chunks) = body(
+        m,
+        g,
+        math,
+        opts.chunk,
+        "rhs_and_jacobian",
+        put_prologue,
+        &both,
+    );
     let to_vals = quote!(|k, v| vals[k] = v);
     let to_jac = quote! {
         |k, v| {
@@ -603,19 +728,23 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let output_input_pattern = pattern_of(&m.output_input_jac);
     let (g, roots) = m.artifact(Artifact::OutputJacobian);
     let zero_c = quote!(*c = [[0.0; N_STATES]; N_OUTPUTS];);
-    let c_body = body(
+    let (c_body, c_chunks) = body(
         m,
         g,
         math,
+        opts.chunk,
+        "output_jacobian",
         zero_c,
         &matrix_stores("c", &m.output_jac, &roots),
     );
     let (g, roots) = m.artifact(Artifact::OutputInputJacobian);
     let zero_d = quote!(*d = [[0.0; N_INPUTS]; N_OUTPUTS];);
-    let d_body = body(
+    let (d_body, d_chunks) = body(
         m,
         g,
         math,
+        opts.chunk,
+        "output_input_jacobian",
         zero_d,
         &matrix_stores("d", &m.output_input_jac, &roots),
     );
@@ -623,6 +752,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let args = quote!(t: #fty, x: &[#fty; N_STATES], u: &[#fty; N_INPUTS], p: &Params);
     let f_rhs = opts.emits(Function::Rhs).then(|| {
         quote! {
+        #rhs_chunks
         /// Right-hand side: `dx[i]` = time derivative of state `i`.
         pub fn rhs(#args, dx: &mut [#fty; N_STATES]) {
             #rhs_body
@@ -647,6 +777,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     });
     let f_input_jacobian = opts.emits(Function::InputJacobian).then(|| {
         quote! {
+        #ib_chunks
         /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
         pub fn input_jacobian(#args, b: &mut [[#fty; N_INPUTS]; N_STATES]) {
             #ib_body
@@ -655,6 +786,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     });
     let f_outputs = opts.emits(Function::Outputs).then(|| {
         quote! {
+        #out_chunks
         /// Outputs: `y[i]` = output `i`.
         pub fn outputs(#args, y: &mut [#fty; N_OUTPUTS]) {
             #out_body
@@ -669,6 +801,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     ];
     let f_with = with.iter().any(|&f| opts.emits(f)).then(|| {
         quote! {
+        #with_chunks
         /// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
         /// `k`-th structural non-zero.
         #[inline(always)]
@@ -695,6 +828,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     });
     let f_output_jacobian = opts.emits(Function::OutputJacobian).then(|| {
         quote! {
+        #c_chunks
         /// Output Jacobian: `c[i][j]` = ∂y_i/∂x_j (the `C` of a linearisation).
         pub fn output_jacobian(#args, c: &mut [[#fty; N_STATES]; N_OUTPUTS]) {
             #c_body
@@ -703,6 +837,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     });
     let f_output_input_jacobian = opts.emits(Function::OutputInputJacobian).then(|| {
         quote! {
+        #d_chunks
         /// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
         pub fn output_input_jacobian(#args, d: &mut [[#fty; N_INPUTS]; N_OUTPUTS]) {
             #d_body
