@@ -151,6 +151,7 @@ fn main() {
 }
 
 /// A model's C headers and wrappers, double and float.
+#[derive(Default)]
 struct Headers {
     name: String,
     h64: String,
@@ -164,14 +165,10 @@ struct Headers {
 fn headers(f: &Path, cache: &Cache) -> Option<Headers> {
     let key = cache.key(f, "c");
     if let Some(k) = &key {
-        let part = |what: &str| cache.get(k, what);
-        if let (Some(name), Some(h64), Some(h32), Some(w64), Some(w32)) = (
-            part("name"),
-            part("f64.h"),
-            part("f32.h"),
-            part("f64.c"),
-            part("f32.c"),
-        ) {
+        if let Some([h64, h32, w64, w32, name]) = cache
+            .get_all(k, &["f64.h", "f32.h", "f64.c", "f32.c", "name"])
+            .and_then(|v| <[String; 5]>::try_from(v).ok())
+        {
             return (!name.is_empty()).then_some(Headers {
                 name,
                 h64,
@@ -205,21 +202,19 @@ fn headers(f: &Path, cache: &Cache) -> Option<Headers> {
         }
     });
     if let Some(k) = &key {
-        let none = Headers {
-            name: String::new(),
-            h64: String::new(),
-            h32: String::new(),
-            w64: String::new(),
-            w32: String::new(),
-        };
+        let none = Headers::default();
         let e = h.as_ref().unwrap_or(&none);
         // Best effort; the name goes last, so an entry is complete once it exists.
-        let _ = cache
-            .put(k, "f64.h", e.h64.as_bytes())
-            .and_then(|()| cache.put(k, "f32.h", e.h32.as_bytes()))
-            .and_then(|()| cache.put(k, "f64.c", e.w64.as_bytes()))
-            .and_then(|()| cache.put(k, "f32.c", e.w32.as_bytes()))
-            .and_then(|()| cache.put(k, "name", e.name.as_bytes()));
+        let _ = cache.put_all(
+            k,
+            &[
+                ("f64.h", &e.h64),
+                ("f32.h", &e.h32),
+                ("f64.c", &e.w64),
+                ("f32.c", &e.w32),
+                ("name", &e.name),
+            ],
+        );
     }
     h
 }

@@ -139,6 +139,7 @@ fn main() {
 }
 
 /// What one spec contributes: its model's name and modules (empty when not asked for).
+#[derive(Default)]
 struct Generated {
     name: String,
     module: String,
@@ -158,9 +159,9 @@ fn generate(
 ) -> Result<Option<Generated>, String> {
     let key = cache.key(f, extra);
     if let Some(k) = &key {
-        let part = |what: &str| cache.get(k, what);
-        if let (Some(name), Some(module), Some(twin), Some(plain)) =
-            (part("name"), part("rs"), part("f32.rs"), part("plain.rs"))
+        if let Some([module, twin, plain, name]) = cache
+            .get_all(k, &["rs", "f32.rs", "plain.rs", "name"])
+            .and_then(|v| <[String; 4]>::try_from(v).ok())
         {
             return Ok((!name.is_empty()).then_some(Generated {
                 name,
@@ -198,20 +199,19 @@ fn generate(
         }
     });
     if let Some(k) = &key {
-        let empty = Generated {
-            name: String::new(),
-            module: String::new(),
-            twin: String::new(),
-            plain: String::new(),
-        };
+        let empty = Generated::default();
         let e = g.as_ref().unwrap_or(&empty);
         // Best effort: a cache that cannot be written only costs the next build time.
         // The name goes last: an entry is complete once it exists.
-        let _ = cache
-            .put(k, "rs", e.module.as_bytes())
-            .and_then(|()| cache.put(k, "f32.rs", e.twin.as_bytes()))
-            .and_then(|()| cache.put(k, "plain.rs", e.plain.as_bytes()))
-            .and_then(|()| cache.put(k, "name", e.name.as_bytes()));
+        let _ = cache.put_all(
+            k,
+            &[
+                ("rs", &e.module),
+                ("f32.rs", &e.twin),
+                ("plain.rs", &e.plain),
+                ("name", &e.name),
+            ],
+        );
     }
     Ok(g)
 }

@@ -330,11 +330,12 @@ pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
     let p = params(sc, &veh)?;
     let mut x = initial_state(sc, &veh, &ix, &p)?;
     let ic = &sc.integrator;
+    let (rtol, atol) = ic.tolerances();
     let mut integ = AnyIntegrator::<N_STATES>::new(&MethodSpec {
         method: ic.method,
         dt: ic.dt,
-        rtol: ic.tolerances().0,
-        atol: ic.tolerances().1,
+        rtol,
+        atol,
         jacobian: JacobianSource::Analytic,
     })
     .map_err(|e| ScenarioError::Key {

@@ -1,33 +1,19 @@
 //! The command line: exit codes, messages, the `--stats` format, the default job.
 
+mod common;
+
 use std::process::Command;
 
 fn symdyn() -> Command {
     Command::new(env!("CARGO_BIN_EXE_symdyn"))
 }
 
-fn root() -> std::path::PathBuf {
-    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
 #[test]
 fn check_accepts_every_shipped_spec() {
     // Every `*.model` of model-spec/ (libraries too), and the test library.
-    fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
-        for e in std::fs::read_dir(dir).unwrap().flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                walk(&p, out);
-            } else if p.extension().is_some_and(|x| x == "model") {
-                out.push(p);
-            }
-        }
-    }
-    let mut specs = Vec::new();
-    walk(&root().join("model-spec"), &mut specs);
-    specs.sort();
+    let mut specs = common::specs(&common::root().join("model-spec"));
     assert!(specs.len() >= 20, "{specs:?}");
-    specs.push(root().join("tests/specs/lib/helpers.model"));
+    specs.push(common::root().join("tests/specs/lib/helpers.model"));
     // One `symdyn check` per spec, all started at once (the machine's cores share them).
     let children: Vec<(String, std::process::Child)> = specs
         .iter()
@@ -83,7 +69,7 @@ fn codegen_writes_a_file_and_prints_stats_lines() {
     let o = symdyn()
         .args(["codegen", "--stats", "-o"])
         .arg(&out)
-        .arg(root().join("model-spec/quarter_car.model"))
+        .arg(common::root().join("model-spec/quarter_car.model"))
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -123,7 +109,7 @@ fn codegen_writes_a_file_and_prints_stats_lines() {
     // A subset: the dense Jacobian brings the sparse one it scatters, nothing else.
     let o = symdyn()
         .args(["codegen", "--only", "jacobian,outputs"])
-        .arg(root().join("model-spec/quarter_car.model"))
+        .arg(common::root().join("model-spec/quarter_car.model"))
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -137,7 +123,7 @@ fn codegen_writes_a_file_and_prints_stats_lines() {
     assert!(sub.contains("pub mod state") && sub.contains("pub struct Params"));
     let o = symdyn()
         .args(["codegen", "--only", "rhs,jacobain"])
-        .arg(root().join("model-spec/quarter_car.model"))
+        .arg(common::root().join("model-spec/quarter_car.model"))
         .output()
         .unwrap();
     assert!(!o.status.success());
@@ -148,7 +134,7 @@ fn codegen_writes_a_file_and_prints_stats_lines() {
             symdyn()
                 .arg("codegen")
                 .args(extra)
-                .arg(root().join("model-spec/quarter_car.model"))
+                .arg(common::root().join("model-spec/quarter_car.model"))
                 .output()
                 .unwrap()
                 .stdout
@@ -157,7 +143,7 @@ fn codegen_writes_a_file_and_prints_stats_lines() {
     }
     let o = symdyn()
         .arg("codegen")
-        .arg(root().join("tests/specs/lib/helpers.model"))
+        .arg(common::root().join("tests/specs/lib/helpers.model"))
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
@@ -383,7 +369,7 @@ fn the_readme_c_example_compiles_strictly_and_matches_rust() {
     let o = symdyn()
         .args(["codegen", "--lang", "c", "-o"])
         .arg(dir.path().join("quarter_car.h"))
-        .arg(root().join("model-spec/quarter_car.model"))
+        .arg(common::root().join("model-spec/quarter_car.model"))
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -393,7 +379,7 @@ fn the_readme_c_example_compiles_strictly_and_matches_rust() {
         .filter(|l| l.starts_with("#include"))
         .collect();
     assert_eq!(includes, ["#include <math.h>"]);
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let readme = std::fs::read_to_string(common::root().join("README.md")).unwrap();
     let example = readme
         .split("```c\n")
         .nth(1)

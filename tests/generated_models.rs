@@ -7,20 +7,8 @@ use symdyn::models::MODELS;
 
 #[test]
 fn every_spec_with_a_model_is_generated() {
-    let mut specs = Vec::new();
-    fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
-        for e in std::fs::read_dir(dir).unwrap().flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                walk(&p, out);
-            } else if p.extension().is_some_and(|x| x == "model") {
-                out.push(p);
-            }
-        }
-    }
     let dir = common::root().join("model-spec");
-    walk(&dir, &mut specs);
-    for s in specs {
+    for s in common::specs(&dir) {
         let text = std::fs::read_to_string(&s).unwrap();
         let rel = s
             .strip_prefix(&dir)

@@ -60,6 +60,20 @@ impl Cache {
         std::fs::read_to_string(self.path(key, what)).ok()
     }
 
+    /// Every part `whats` stored under `key`, in that order; `None` unless all are there.
+    pub fn get_all(&self, key: &str, whats: &[&str]) -> Option<Vec<String>> {
+        whats.iter().map(|w| self.get(key, w)).collect()
+    }
+
+    /// Stores `parts` (`(what, text)`) under `key`, in order: a reader that checks the
+    /// last part first (as [`Cache::get_all`] callers do by listing it last) sees an
+    /// entry only once it is complete.
+    pub fn put_all(&self, key: &str, parts: &[(&str, &str)]) -> io::Result<()> {
+        parts
+            .iter()
+            .try_for_each(|(what, text)| self.put(key, what, text.as_bytes()))
+    }
+
     /// The path of the file stored as `what` under `key`, if there is one.
     pub fn get_file(&self, key: &str, what: &str) -> Option<PathBuf> {
         let p = self.path(key, what);

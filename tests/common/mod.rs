@@ -14,6 +14,24 @@ pub fn root() -> std::path::PathBuf {
     std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// Every `*.model` under `dir` (recursively), sorted.
+pub fn specs(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p.extension().is_some_and(|x| x == "model") {
+                out.push(p);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(dir, &mut out);
+    out.sort();
+    out
+}
+
 /// Compiles a spec relative to the workspace root; panics with the diagnostics.
 pub fn compile(rel: &str) -> Model {
     match compile_file(&root().join(rel), &CompileOptions::default()) {
@@ -36,6 +54,19 @@ pub struct Point {
     pub x: Vec<f64>,
     pub u: Vec<f64>,
     pub p: Vec<f64>,
+}
+
+impl Point {
+    /// `(x, u)` with component `j` of x (of u, when `wrt_input`) set to `v`.
+    pub fn moved(&self, j: usize, wrt_input: bool, v: f64) -> (Vec<f64>, Vec<f64>) {
+        let (mut x, mut u) = (self.x.clone(), self.u.clone());
+        if wrt_input {
+            u[j] = v;
+        } else {
+            x[j] = v;
+        }
+        (x, u)
+    }
 }
 
 pub fn point(rng: &mut StdRng, info: &ModelInfo, range: f64) -> Point {
@@ -64,12 +95,7 @@ fn eval_at(
     outputs: bool,
     v: f64,
 ) -> Vec<f64> {
-    let (mut x, mut u) = (pt.x.clone(), pt.u.clone());
-    if wrt_input {
-        u[j] = v;
-    } else {
-        x[j] = v;
-    }
+    let (x, u) = pt.moved(j, wrt_input, v);
     let mut f = vec![
         0.0;
         if outputs {
@@ -197,12 +223,7 @@ impl Kinks {
         hi: f64,
     ) -> bool {
         let at = |v: f64| {
-            let (mut x, mut u) = (pt.x.clone(), pt.u.clone());
-            if wrt_input {
-                u[j] = v;
-            } else {
-                x[j] = v;
-            }
+            let (x, u) = pt.moved(j, wrt_input, v);
             model.eval(&self.ids, pt.t, &x, &u, &pt.p)
         };
         let base = if wrt_input { pt.u[j] } else { pt.x[j] };
