@@ -54,6 +54,10 @@ enum Cmd {
         /// The target language: rust, or c (one C99 header, only `<math.h>`).
         #[arg(long, default_value = "rust", value_parser = parse_lang)]
         lang: codegen::emit::Lang,
+        /// Split every Rust function body of more than N statements into `#[inline(never)]`
+        /// chunks of N (default: bodies of more than 4000 into chunks of 1500).
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+        chunk: Option<u64>,
     },
     /// Check a spec and print its diagnostics; exit status 1 on error.
     Check {
@@ -424,6 +428,7 @@ fn main() -> ExitCode {
             only,
             float,
             lang,
+            chunk,
         }) => gen(
             &file,
             out,
@@ -434,7 +439,7 @@ fn main() -> ExitCode {
                 math: if no_std { Math::Libm } else { Math::Std },
                 only,
                 float,
-                chunk: None,
+                chunk: chunk.map(|n| n as usize),
             },
         ),
     }

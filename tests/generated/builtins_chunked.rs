@@ -164,7 +164,8 @@ fn rhs_chunk_0(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w0 = f64::sin(x[state::x0]);
     let w1 = f64::cos(x[state::x1]);
@@ -180,7 +181,8 @@ fn rhs_chunk_1(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w2 = w[0];
     let w3 = w[1];
@@ -198,7 +200,8 @@ fn rhs_chunk_2(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w5 = w[2];
     let w7 = w[3];
@@ -216,7 +219,8 @@ fn rhs_chunk_3(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w3 = w[1];
     let w8 = w[4];
@@ -235,7 +239,8 @@ fn rhs_chunk_4(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w14 = w[6];
     let w15 = x[state::x3] * 0.3;
@@ -252,7 +257,8 @@ fn rhs_chunk_5(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let trig = w[7];
     let w17 = w[8];
@@ -271,7 +277,8 @@ fn rhs_chunk_6(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w20 = w[10];
     let w21 = w[11];
@@ -279,9 +286,9 @@ fn rhs_chunk_6(
     let w23 = x[state::x0] * x[state::x0];
     let w24 = x[state::x1] * x[state::x1];
     let w25 = w24 + 1.0;
-    w[50] = w22;
     w[12] = w23;
     w[13] = w25;
+    dx[state::x0] = w22;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -290,7 +297,8 @@ fn rhs_chunk_7(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w23 = w[12];
     let w25 = w[13];
@@ -308,7 +316,8 @@ fn rhs_chunk_8(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let s = w[14];
     let w28 = w[15];
@@ -325,7 +334,8 @@ fn rhs_chunk_9(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let s = w[14];
     let w32 = f64::atan2(x[state::x1], s);
@@ -341,7 +351,8 @@ fn rhs_chunk_10(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w35 = w[16];
     let w36 = f64::hypot(x[state::x0], 1.0);
@@ -358,7 +369,8 @@ fn rhs_chunk_11(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let logs = w[17];
     let w37 = w[18];
@@ -378,7 +390,8 @@ fn rhs_chunk_12(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w40 = w[20];
     let w41 = w[21];
@@ -386,7 +399,7 @@ fn rhs_chunk_12(
     let w43 = x[state::x2] > 0.0;
     let guarded = if w43 { f64::sqrt(x[state::x2]) } else { 0.0 };
     let w44 = w42 + guarded;
-    w[51] = w44;
+    dx[state::x1] = w44;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -395,7 +408,8 @@ fn rhs_chunk_13(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w23 = w[12];
     let s = w[14];
@@ -413,7 +427,8 @@ fn rhs_chunk_14(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w47 = w[22];
     let w48 = w[23];
@@ -430,7 +445,8 @@ fn rhs_chunk_15(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let s = w[14];
     let w52 = w[24];
@@ -448,7 +464,8 @@ fn rhs_chunk_16(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w55 = w[25];
     let w56 = f64::abs(x[state::x1]);
@@ -465,7 +482,8 @@ fn rhs_chunk_17(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w57 = w[26];
     let w59 = w[27];
@@ -483,7 +501,8 @@ fn rhs_chunk_18(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w62 = w[28];
     let w63 = w[29];
@@ -500,7 +519,8 @@ fn rhs_chunk_19(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w54 = w[30];
     let w67 = w[31];
@@ -517,7 +537,8 @@ fn rhs_chunk_20(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w70 = w[32];
     let w71 = u[input::u0] * u[input::u1];
@@ -534,7 +555,8 @@ fn rhs_chunk_21(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w72 = w[33];
     let w74 = w[34];
@@ -542,7 +564,7 @@ fn rhs_chunk_21(
     let w76 = f64::cbrt(w75);
     let roots = w74 + w76;
     let w77 = w72 + roots;
-    w[52] = w77;
+    dx[state::x2] = w77;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -551,7 +573,8 @@ fn rhs_chunk_22(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w78 = x[state::x0] > 0.0;
     let w79 = x[state::x1] < 0.0;
@@ -567,7 +590,8 @@ fn rhs_chunk_23(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let sum = w[35];
     let w80 = w[36] != 0.0;
@@ -591,7 +615,8 @@ fn rhs_chunk_24(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let logic = w[38];
     let w85 = w[39];
@@ -608,7 +633,8 @@ fn rhs_chunk_25(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w23 = w[12];
     let w88 = w[40];
@@ -625,7 +651,8 @@ fn rhs_chunk_26(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w91 = w[41];
     let w92 = w91 + 0.25;
@@ -643,7 +670,8 @@ fn rhs_chunk_27(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let double = w[42];
     let w94 = w[43];
@@ -661,7 +689,8 @@ fn rhs_chunk_28(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w95 = w[44];
     let w97 = w[45];
@@ -678,7 +707,8 @@ fn rhs_chunk_29(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w102 = x[state::x1] * 3.0;
     let q = x[state::x3] + w102;
@@ -693,7 +723,8 @@ fn rhs_chunk_30(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w104 = x[state::x0] * x[state::x2];
     let q_2 = x[state::x1] + w104;
@@ -708,7 +739,8 @@ fn rhs_chunk_31(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 54],
+    w: &mut [f64; 50],
+    dx: &mut [f64; N_STATES],
 ) {
     let w92 = w[46];
     let w101 = w[47];
@@ -718,7 +750,7 @@ fn rhs_chunk_31(
     let names = w101 + w106;
     let w107 = 0.01 * names;
     let w108 = w92 + w107;
-    w[53] = w108;
+    dx[state::x3] = w108;
 }
 /// Right-hand side: `dx[i]` = time derivative of state `i`.
 pub fn rhs(
@@ -728,47 +760,39 @@ pub fn rhs(
     p: &Params,
     dx: &mut [f64; N_STATES],
 ) {
-    let mut w: [f64; 54] = [0.0; 54];
-    rhs_chunk_0(t, x, u, p, &mut w);
-    rhs_chunk_1(t, x, u, p, &mut w);
-    rhs_chunk_2(t, x, u, p, &mut w);
-    rhs_chunk_3(t, x, u, p, &mut w);
-    rhs_chunk_4(t, x, u, p, &mut w);
-    rhs_chunk_5(t, x, u, p, &mut w);
-    rhs_chunk_6(t, x, u, p, &mut w);
-    rhs_chunk_7(t, x, u, p, &mut w);
-    rhs_chunk_8(t, x, u, p, &mut w);
-    rhs_chunk_9(t, x, u, p, &mut w);
-    rhs_chunk_10(t, x, u, p, &mut w);
-    rhs_chunk_11(t, x, u, p, &mut w);
-    rhs_chunk_12(t, x, u, p, &mut w);
-    rhs_chunk_13(t, x, u, p, &mut w);
-    rhs_chunk_14(t, x, u, p, &mut w);
-    rhs_chunk_15(t, x, u, p, &mut w);
-    rhs_chunk_16(t, x, u, p, &mut w);
-    rhs_chunk_17(t, x, u, p, &mut w);
-    rhs_chunk_18(t, x, u, p, &mut w);
-    rhs_chunk_19(t, x, u, p, &mut w);
-    rhs_chunk_20(t, x, u, p, &mut w);
-    rhs_chunk_21(t, x, u, p, &mut w);
-    rhs_chunk_22(t, x, u, p, &mut w);
-    rhs_chunk_23(t, x, u, p, &mut w);
-    rhs_chunk_24(t, x, u, p, &mut w);
-    rhs_chunk_25(t, x, u, p, &mut w);
-    rhs_chunk_26(t, x, u, p, &mut w);
-    rhs_chunk_27(t, x, u, p, &mut w);
-    rhs_chunk_28(t, x, u, p, &mut w);
-    rhs_chunk_29(t, x, u, p, &mut w);
-    rhs_chunk_30(t, x, u, p, &mut w);
-    rhs_chunk_31(t, x, u, p, &mut w);
-    let w22 = w[50];
-    let w44 = w[51];
-    let w77 = w[52];
-    let w108 = w[53];
-    dx[state::x0] = w22;
-    dx[state::x1] = w44;
-    dx[state::x2] = w77;
-    dx[state::x3] = w108;
+    let mut w: [f64; 50] = [0.0; 50];
+    rhs_chunk_0(t, x, u, p, &mut w, dx);
+    rhs_chunk_1(t, x, u, p, &mut w, dx);
+    rhs_chunk_2(t, x, u, p, &mut w, dx);
+    rhs_chunk_3(t, x, u, p, &mut w, dx);
+    rhs_chunk_4(t, x, u, p, &mut w, dx);
+    rhs_chunk_5(t, x, u, p, &mut w, dx);
+    rhs_chunk_6(t, x, u, p, &mut w, dx);
+    rhs_chunk_7(t, x, u, p, &mut w, dx);
+    rhs_chunk_8(t, x, u, p, &mut w, dx);
+    rhs_chunk_9(t, x, u, p, &mut w, dx);
+    rhs_chunk_10(t, x, u, p, &mut w, dx);
+    rhs_chunk_11(t, x, u, p, &mut w, dx);
+    rhs_chunk_12(t, x, u, p, &mut w, dx);
+    rhs_chunk_13(t, x, u, p, &mut w, dx);
+    rhs_chunk_14(t, x, u, p, &mut w, dx);
+    rhs_chunk_15(t, x, u, p, &mut w, dx);
+    rhs_chunk_16(t, x, u, p, &mut w, dx);
+    rhs_chunk_17(t, x, u, p, &mut w, dx);
+    rhs_chunk_18(t, x, u, p, &mut w, dx);
+    rhs_chunk_19(t, x, u, p, &mut w, dx);
+    rhs_chunk_20(t, x, u, p, &mut w, dx);
+    rhs_chunk_21(t, x, u, p, &mut w, dx);
+    rhs_chunk_22(t, x, u, p, &mut w, dx);
+    rhs_chunk_23(t, x, u, p, &mut w, dx);
+    rhs_chunk_24(t, x, u, p, &mut w, dx);
+    rhs_chunk_25(t, x, u, p, &mut w, dx);
+    rhs_chunk_26(t, x, u, p, &mut w, dx);
+    rhs_chunk_27(t, x, u, p, &mut w, dx);
+    rhs_chunk_28(t, x, u, p, &mut w, dx);
+    rhs_chunk_29(t, x, u, p, &mut w, dx);
+    rhs_chunk_30(t, x, u, p, &mut w, dx);
+    rhs_chunk_31(t, x, u, p, &mut w, dx);
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -777,7 +801,9 @@ fn rhs_and_jacobian_chunk_0(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w0 = f64::sin(x[state::x0]);
     let w1 = f64::cos(x[state::x1]);
@@ -795,7 +821,9 @@ fn rhs_and_jacobian_chunk_1(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w2 = w[0];
     let w3 = w[1];
@@ -815,7 +843,9 @@ fn rhs_and_jacobian_chunk_2(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w5 = w[2];
     let w7 = w[3];
@@ -835,7 +865,9 @@ fn rhs_and_jacobian_chunk_3(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w3 = w[1];
     let w8 = w[4];
@@ -854,7 +886,9 @@ fn rhs_and_jacobian_chunk_4(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w14 = w[6];
     let w15 = x[state::x3] * 0.3;
@@ -872,7 +906,9 @@ fn rhs_and_jacobian_chunk_5(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let trig = w[7];
     let w17 = w[8];
@@ -891,7 +927,9 @@ fn rhs_and_jacobian_chunk_6(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w20 = w[10];
     let w21 = w[11];
@@ -899,10 +937,10 @@ fn rhs_and_jacobian_chunk_6(
     let w23 = x[state::x0] * x[state::x0];
     let w24 = x[state::x1] * x[state::x1];
     let w25 = 1.0 + w24;
-    w[142] = w22;
     w[12] = w23;
     w[78] = w24;
     w[13] = w25;
+    dx[state::x0] = w22;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -911,7 +949,9 @@ fn rhs_and_jacobian_chunk_7(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w23 = w[12];
     let w25 = w[13];
@@ -929,7 +969,9 @@ fn rhs_and_jacobian_chunk_8(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let s = w[14];
     let w28 = w[15];
@@ -947,7 +989,9 @@ fn rhs_and_jacobian_chunk_9(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let s = w[14];
     let w32 = f64::atan2(x[state::x1], s);
@@ -964,7 +1008,9 @@ fn rhs_and_jacobian_chunk_10(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w36 = f64::hypot(x[state::x0], 1.0);
     let w37 = 0.5 + x[state::x3];
@@ -982,7 +1028,9 @@ fn rhs_and_jacobian_chunk_11(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let logs = w[16];
     let w35 = w[17];
@@ -1002,7 +1050,9 @@ fn rhs_and_jacobian_chunk_12(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w40 = w[19];
     let w41 = w[20];
@@ -1011,7 +1061,7 @@ fn rhs_and_jacobian_chunk_12(
     let guarded = if w43 { f64::sqrt(x[state::x2]) } else { 0.0 };
     let w44 = w42 + guarded;
     w[88] = if w43 { 1.0 } else { 0.0 };
-    w[143] = w44;
+    dx[state::x1] = w44;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1020,7 +1070,9 @@ fn rhs_and_jacobian_chunk_13(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w23 = w[12];
     let s = w[14];
@@ -1038,7 +1090,9 @@ fn rhs_and_jacobian_chunk_14(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w47 = w[21];
     let w48 = w[22];
@@ -1056,7 +1110,9 @@ fn rhs_and_jacobian_chunk_15(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let s = w[14];
     let w52 = w[23];
@@ -1074,7 +1130,9 @@ fn rhs_and_jacobian_chunk_16(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w55 = w[24];
     let w56 = f64::abs(x[state::x1]);
@@ -1091,7 +1149,9 @@ fn rhs_and_jacobian_chunk_17(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w57 = w[25];
     let w59 = w[26];
@@ -1109,7 +1169,9 @@ fn rhs_and_jacobian_chunk_18(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w62 = w[27];
     let w63 = w[28];
@@ -1127,7 +1189,9 @@ fn rhs_and_jacobian_chunk_19(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w54 = w[29];
     let w67 = w[30];
@@ -1145,7 +1209,9 @@ fn rhs_and_jacobian_chunk_20(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w71 = u[input::u0] * u[input::u1];
     let w72 = x[state::x2] + 4.0;
@@ -1162,7 +1228,9 @@ fn rhs_and_jacobian_chunk_21(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w70 = w[31];
     let w71 = w[32];
@@ -1173,7 +1241,7 @@ fn rhs_and_jacobian_chunk_21(
     let w76 = w71 + roots;
     let w77 = w70 + w76;
     w[112] = w75;
-    w[144] = w77;
+    dx[state::x2] = w77;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1182,7 +1250,9 @@ fn rhs_and_jacobian_chunk_22(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w78 = x[state::x0] > 0.0;
     let w79 = x[state::x1] < 0.0;
@@ -1198,7 +1268,9 @@ fn rhs_and_jacobian_chunk_23(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let sum = w[35];
     let w80 = w[36] != 0.0;
@@ -1223,7 +1295,9 @@ fn rhs_and_jacobian_chunk_24(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let logic = w[38];
     let w85 = w[39];
@@ -1241,7 +1315,9 @@ fn rhs_and_jacobian_chunk_25(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w23 = w[12];
     let w88 = w[40];
@@ -1258,7 +1334,9 @@ fn rhs_and_jacobian_chunk_26(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w91 = w[41];
     let w92 = w91 + 0.25;
@@ -1276,7 +1354,9 @@ fn rhs_and_jacobian_chunk_27(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let double = w[42];
     let w94 = w[43];
@@ -1295,7 +1375,9 @@ fn rhs_and_jacobian_chunk_28(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w95 = w[44];
     let w97 = w[45];
@@ -1313,7 +1395,9 @@ fn rhs_and_jacobian_chunk_29(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w102 = x[state::x1] * 3.0;
     let q = x[state::x3] + w102;
@@ -1329,7 +1413,9 @@ fn rhs_and_jacobian_chunk_30(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w104 = x[state::x0] * x[state::x2];
     let q_2 = x[state::x1] + w104;
@@ -1345,7 +1431,9 @@ fn rhs_and_jacobian_chunk_31(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w92 = w[46];
     let w101 = w[47];
@@ -1355,7 +1443,7 @@ fn rhs_and_jacobian_chunk_31(
     let names = w101 + w106;
     let w107 = 0.01 * names;
     let w108 = w92 + w107;
-    w[145] = w108;
+    dx[state::x3] = w108;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1364,7 +1452,9 @@ fn rhs_and_jacobian_chunk_32(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w1 = w[50];
     let w9 = w[51];
@@ -1382,7 +1472,9 @@ fn rhs_and_jacobian_chunk_33(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w10 = w[52];
     let w112 = w[53];
@@ -1400,7 +1492,9 @@ fn rhs_and_jacobian_chunk_34(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w25 = w[13];
     let w110 = w[54];
@@ -1410,8 +1504,8 @@ fn rhs_and_jacobian_chunk_34(
     let w118 = w110 - w117;
     let w119 = (-0.3141592653589793) + w118;
     let w120 = 1.0 / w25;
-    w[146] = w119;
     w[58] = w120;
+    vals[0] = w119;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1420,7 +1514,9 @@ fn rhs_and_jacobian_chunk_35(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w0 = w[57];
     let w18 = w[9];
@@ -1439,7 +1535,9 @@ fn rhs_and_jacobian_chunk_36(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w4 = w[59];
     let w123 = w[60];
@@ -1448,8 +1546,8 @@ fn rhs_and_jacobian_chunk_36(
     let w126 = u[input::u0] * w125;
     let w127 = w123 + w126;
     let w128 = f64::powi(w4, 2);
-    w[147] = w127;
     w[62] = w128;
+    vals[1] = w127;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1458,7 +1556,9 @@ fn rhs_and_jacobian_chunk_37(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w3 = w[1];
     let w128 = w[62];
@@ -1475,7 +1575,9 @@ fn rhs_and_jacobian_chunk_38(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w6 = w[63];
     let w132 = w[64];
@@ -1483,9 +1585,9 @@ fn rhs_and_jacobian_chunk_38(
     let w134 = f64::powi(w6, 2);
     let w135 = 1.0 - w134;
     let w136 = f64::sqrt(w135);
-    w[148] = w133;
     w[66] = w135;
     w[67] = w136;
+    vals[2] = w133;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1494,7 +1596,9 @@ fn rhs_and_jacobian_chunk_39(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w15 = w[65];
     let w135 = w[66];
@@ -1513,7 +1617,9 @@ fn rhs_and_jacobian_chunk_40(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let s = w[14];
     let w137 = w[68];
@@ -1522,10 +1628,10 @@ fn rhs_and_jacobian_chunk_40(
     let w142 = x[state::x0] + x[state::x0];
     let w143 = 1.0 / s;
     let w144 = s * 2.302585092994046;
-    w[149] = w141;
     w[74] = w142;
     w[71] = w143;
     w[72] = w144;
+    vals[3] = w141;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1534,7 +1640,9 @@ fn rhs_and_jacobian_chunk_41(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w29 = w[70];
     let w143 = w[71];
@@ -1552,7 +1660,9 @@ fn rhs_and_jacobian_chunk_42(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w23 = w[12];
     let w33 = w[73];
@@ -1572,7 +1682,9 @@ fn rhs_and_jacobian_chunk_43(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w33 = w[73];
     let w36 = w[76];
@@ -1594,7 +1706,9 @@ fn rhs_and_jacobian_chunk_44(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w24 = w[78];
     let s = w[14];
@@ -1613,7 +1727,9 @@ fn rhs_and_jacobian_chunk_45(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w150 = w[80];
     let w154 = w[81];
@@ -1623,7 +1739,7 @@ fn rhs_and_jacobian_chunk_45(
     let w162 = w154 + w161;
     let w163 = w150 + w162;
     let w164 = (-0.5) + w163;
-    w[150] = w164;
+    vals[4] = w164;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1632,7 +1748,9 @@ fn rhs_and_jacobian_chunk_46(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w148 = w[75];
     let w165 = x[state::x1] + x[state::x1];
@@ -1650,7 +1768,9 @@ fn rhs_and_jacobian_chunk_47(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let s = w[14];
     let w159 = w[84];
@@ -1660,7 +1780,7 @@ fn rhs_and_jacobian_chunk_47(
     let w170 = w159 * w169;
     let w171 = w167 + w170;
     let w172 = (-0.5) + w171;
-    w[151] = w172;
+    vals[5] = w172;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1669,7 +1789,9 @@ fn rhs_and_jacobian_chunk_48(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w38 = w[87];
     let w43 = w[88] != 0.0;
@@ -1684,7 +1806,7 @@ fn rhs_and_jacobian_chunk_48(
     };
     let w178 = w174 + w177;
     w[91] = w173;
-    w[152] = w178;
+    vals[6] = w178;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1693,7 +1815,9 @@ fn rhs_and_jacobian_chunk_49(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w37 = w[89];
     let w153 = w[90];
@@ -1702,8 +1826,8 @@ fn rhs_and_jacobian_chunk_49(
     let w180 = x[state::x0] * w153;
     let w181 = w179 - w180;
     let w182 = p.a + (-1.0);
-    w[153] = w181;
     w[92] = w182;
+    vals[7] = w181;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1712,7 +1836,9 @@ fn rhs_and_jacobian_chunk_50(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let s = w[14];
     let w182 = w[92];
@@ -1730,7 +1856,9 @@ fn rhs_and_jacobian_chunk_51(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w23 = w[12];
     let w142 = w[74];
@@ -1751,7 +1879,9 @@ fn rhs_and_jacobian_chunk_52(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w189 = w[95];
     let w190 = w[96];
@@ -1769,7 +1899,9 @@ fn rhs_and_jacobian_chunk_53(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w68 = w[97];
     let w194 = w[98];
@@ -1788,7 +1920,9 @@ fn rhs_and_jacobian_chunk_54(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w165 = w[99];
     let w188 = w[100];
@@ -1804,8 +1938,8 @@ fn rhs_and_jacobian_chunk_54(
     let w201 = w197 + w200;
     let w202 = w192 + w201;
     let w203 = w165 * w188;
-    w[154] = w202;
     w[105] = w203;
+    vals[8] = w202;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1814,7 +1948,9 @@ fn rhs_and_jacobian_chunk_55(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w49 = w[104];
     let w203 = w[105];
@@ -1836,7 +1972,9 @@ fn rhs_and_jacobian_chunk_56(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w195 = w[106] != 0.0;
     let w209 = x[state::x1] >= 0.0;
@@ -1852,7 +1990,9 @@ fn rhs_and_jacobian_chunk_57(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w73 = w[33];
     let w81 = w[37] != 0.0;
@@ -1862,9 +2002,9 @@ fn rhs_and_jacobian_chunk_57(
     let w214 = if w81 { 1.0 } else { 0.0 };
     let w215 = f64::powi(w73, 2);
     let w216 = 3.0 * w215;
-    w[155] = w213;
     w[110] = w214;
     w[111] = w216;
+    vals[9] = w213;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1873,7 +2013,9 @@ fn rhs_and_jacobian_chunk_58(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w65 = w[109];
     let w81 = w[37] != 0.0;
@@ -1883,9 +2025,9 @@ fn rhs_and_jacobian_chunk_58(
     let w218 = w214 + w217;
     let w219 = if w81 { 0.0 } else { 1.0 };
     let w220 = w65 <= 0.5;
-    w[156] = w218;
     w[113] = w219;
     w[114] = if w220 { 1.0 } else { 0.0 };
+    vals[10] = w218;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1894,7 +2036,9 @@ fn rhs_and_jacobian_chunk_59(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w75 = w[112];
     let w219 = w[113];
@@ -1918,7 +2062,9 @@ fn rhs_and_jacobian_chunk_60(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w83 = w[115] != 0.0;
     let w223 = w[116];
@@ -1932,9 +2078,9 @@ fn rhs_and_jacobian_chunk_60(
         if w228 { 1.0 } else { 0.0 }
     };
     let w230 = x[state::x0] * 18.0;
-    w[157] = w227;
     w[119] = w229;
     w[120] = w230;
+    vals[11] = w227;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1943,7 +2089,9 @@ fn rhs_and_jacobian_chunk_61(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let exp = w[118];
     let w97 = w[45];
@@ -1963,7 +2111,9 @@ fn rhs_and_jacobian_chunk_62(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let blk2 = w[48];
     let q_2 = w[121];
@@ -1981,7 +2131,9 @@ fn rhs_and_jacobian_chunk_63(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w83 = w[115] != 0.0;
     let w231 = w[122];
@@ -1996,8 +2148,8 @@ fn rhs_and_jacobian_chunk_63(
         let w242 = x[state::x0] == x[state::x1];
         if w242 { (-1.0) } else { 0.0 }
     };
-    w[158] = w241;
     w[128] = w243;
+    vals[12] = w241;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2006,7 +2158,9 @@ fn rhs_and_jacobian_chunk_64(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let double = w[42];
     let exp = w[118];
@@ -2025,7 +2179,9 @@ fn rhs_and_jacobian_chunk_65(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let blk2 = w[48];
     let blk3 = w[49];
@@ -2045,7 +2201,9 @@ fn rhs_and_jacobian_chunk_66(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w243 = w[128];
     let w246 = w[129];
@@ -2055,7 +2213,7 @@ fn rhs_and_jacobian_chunk_66(
     let w253 = w246 + w252;
     let w254 = 0.01 * w253;
     let w255 = w243 + w254;
-    w[159] = w255;
+    vals[13] = w255;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2064,7 +2222,9 @@ fn rhs_and_jacobian_chunk_67(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w83 = w[115] != 0.0;
     let double = w[42];
@@ -2088,7 +2248,9 @@ fn rhs_and_jacobian_chunk_68(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let blk2 = w[48];
     let w235 = w[126];
@@ -2106,7 +2268,9 @@ fn rhs_and_jacobian_chunk_69(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w83 = w[115] != 0.0;
     let w87 = w[134] != 0.0;
@@ -2121,9 +2285,9 @@ fn rhs_and_jacobian_chunk_69(
         if w267 { 0.0 } else { (-1.0) }
     };
     let w269 = if w87 { 4.0 } else { 0.0 };
-    w[160] = w266;
     w[137] = w268;
     w[138] = w269;
+    vals[14] = w266;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2132,7 +2296,9 @@ fn rhs_and_jacobian_chunk_70(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w97 = w[45];
     let w99 = w[132];
@@ -2152,7 +2318,9 @@ fn rhs_and_jacobian_chunk_71(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let q = w[125];
     let blk3 = w[49];
@@ -2170,139 +2338,99 @@ fn rhs_and_jacobian_chunk_72(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 162],
+    w: &mut [f64; 142],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
 ) {
     let w270 = w[140];
     let w277 = w[141];
     let w278 = 0.01 * w277;
     let w279 = w270 + w278;
-    w[161] = w279;
+    vals[15] = w279;
 }
-/// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
-/// `k`-th structural non-zero.
-#[inline(always)]
-fn rhs_and_jacobian_with(
+/// The body of the four state-Jacobian functions: `dx` and `vals`.
+fn rhs_and_jacobian_chunks(
     t: f64,
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
     dx: &mut [f64; N_STATES],
-    mut put: impl FnMut(usize, f64),
+    vals: &mut [f64; JAC_NNZ],
 ) {
-    let mut w: [f64; 162] = [0.0; 162];
-    rhs_and_jacobian_chunk_0(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_1(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_2(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_3(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_4(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_5(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_6(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_7(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_8(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_9(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_10(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_11(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_12(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_13(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_14(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_15(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_16(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_17(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_18(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_19(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_20(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_21(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_22(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_23(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_24(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_25(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_26(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_27(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_28(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_29(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_30(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_31(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_32(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_33(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_34(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_35(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_36(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_37(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_38(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_39(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_40(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_41(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_42(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_43(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_44(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_45(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_46(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_47(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_48(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_49(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_50(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_51(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_52(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_53(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_54(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_55(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_56(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_57(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_58(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_59(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_60(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_61(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_62(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_63(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_64(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_65(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_66(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_67(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_68(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_69(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_70(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_71(t, x, u, p, &mut w);
-    rhs_and_jacobian_chunk_72(t, x, u, p, &mut w);
-    let w22 = w[142];
-    let w44 = w[143];
-    let w77 = w[144];
-    let w108 = w[145];
-    let w119 = w[146];
-    let w127 = w[147];
-    let w133 = w[148];
-    let w141 = w[149];
-    let w164 = w[150];
-    let w172 = w[151];
-    let w178 = w[152];
-    let w181 = w[153];
-    let w202 = w[154];
-    let w213 = w[155];
-    let w218 = w[156];
-    let w227 = w[157];
-    let w241 = w[158];
-    let w255 = w[159];
-    let w266 = w[160];
-    let w279 = w[161];
-    dx[state::x0] = w22;
-    dx[state::x1] = w44;
-    dx[state::x2] = w77;
-    dx[state::x3] = w108;
-    put(0, w119);
-    put(1, w127);
-    put(2, w133);
-    put(3, w141);
-    put(4, w164);
-    put(5, w172);
-    put(6, w178);
-    put(7, w181);
-    put(8, w202);
-    put(9, w213);
-    put(10, w218);
-    put(11, w227);
-    put(12, w241);
-    put(13, w255);
-    put(14, w266);
-    put(15, w279);
+    let mut w: [f64; 142] = [0.0; 142];
+    rhs_and_jacobian_chunk_0(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_1(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_2(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_3(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_4(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_5(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_6(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_7(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_8(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_9(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_10(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_11(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_12(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_13(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_14(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_15(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_16(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_17(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_18(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_19(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_20(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_21(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_22(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_23(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_24(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_25(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_26(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_27(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_28(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_29(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_30(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_31(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_32(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_33(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_34(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_35(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_36(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_37(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_38(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_39(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_40(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_41(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_42(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_43(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_44(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_45(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_46(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_47(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_48(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_49(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_50(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_51(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_52(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_53(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_54(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_55(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_56(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_57(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_58(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_59(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_60(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_61(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_62(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_63(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_64(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_65(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_66(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_67(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_68(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_69(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_70(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_71(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_72(t, x, u, p, &mut w, dx, vals);
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
 pub fn jacobian(
@@ -2312,19 +2440,15 @@ pub fn jacobian(
     p: &Params,
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    *jac = [[0.0; N_STATES]; N_STATES];
+    for row in jac.iter_mut() {
+        row.fill(0.0);
+    }
     let mut dx = [0.0; N_STATES];
-    rhs_and_jacobian_with(
-        t,
-        x,
-        u,
-        p,
-        &mut dx,
-        |k, v| {
-            let (i, j) = JAC_PATTERN[k];
-            jac[i][j] = v;
-        },
-    );
+    let mut vals = [0.0; JAC_NNZ];
+    rhs_and_jacobian_chunks(t, x, u, p, &mut dx, &mut vals);
+    for (k, &(i, j)) in JAC_PATTERN.iter().enumerate() {
+        jac[i][j] = vals[k];
+    }
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -2335,7 +2459,7 @@ pub fn jacobian_sparse(
     vals: &mut [f64; JAC_NNZ],
 ) {
     let mut dx = [0.0; N_STATES];
-    rhs_and_jacobian_with(t, x, u, p, &mut dx, |k, v| vals[k] = v);
+    rhs_and_jacobian_chunks(t, x, u, p, &mut dx, vals);
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2344,7 +2468,8 @@ fn input_jacobian_chunk_0(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 3],
+    w: &mut [f64; 2],
+    b: &mut [[f64; N_INPUTS]; N_STATES],
 ) {
     let w0 = 0.5 * x[state::x2];
     let w1 = f64::sinh(w0);
@@ -2360,14 +2485,17 @@ fn input_jacobian_chunk_1(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 3],
+    w: &mut [f64; 2],
+    b: &mut [[f64; N_INPUTS]; N_STATES],
 ) {
     let w1 = w[0];
     let w3 = w[1];
     let w4 = w1 + w3;
     let w5 = f64::tanh(x[state::x1]);
     let hyp = w4 + w5;
-    w[2] = hyp;
+    b[0][0] = hyp;
+    b[2][0] = u[input::u1];
+    b[2][1] = u[input::u0];
 }
 /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
 pub fn input_jacobian(
@@ -2378,13 +2506,9 @@ pub fn input_jacobian(
     b: &mut [[f64; N_INPUTS]; N_STATES],
 ) {
     *b = [[0.0; N_INPUTS]; N_STATES];
-    let mut w: [f64; 3] = [0.0; 3];
-    input_jacobian_chunk_0(t, x, u, p, &mut w);
-    input_jacobian_chunk_1(t, x, u, p, &mut w);
-    let hyp = w[2];
-    b[0][0] = hyp;
-    b[2][0] = u[input::u1];
-    b[2][1] = u[input::u0];
+    let mut w: [f64; 2] = [0.0; 2];
+    input_jacobian_chunk_0(t, x, u, p, &mut w, b);
+    input_jacobian_chunk_1(t, x, u, p, &mut w, b);
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2393,15 +2517,16 @@ fn outputs_chunk_0(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 4],
+    w: &mut [f64; 2],
+    y: &mut [f64; N_OUTPUTS],
 ) {
     let w0 = x[state::x2] > 0.0;
     let guarded = if w0 { f64::sqrt(x[state::x2]) } else { 0.0 };
     let w1 = x[state::x3] * 4.0;
     let w2 = f64::abs(w1);
-    w[2] = guarded;
     w[0] = w1;
     w[1] = w2;
+    y[0] = guarded;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2410,13 +2535,14 @@ fn outputs_chunk_1(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 4],
+    w: &mut [f64; 2],
+    y: &mut [f64; N_OUTPUTS],
 ) {
     let w1 = w[0];
     let w2 = w[1];
     let w3 = w2 < 1.0;
     let sat = if w3 { w1 } else { f64::signum(w1) };
-    w[3] = sat;
+    y[1] = sat;
 }
 /// Outputs: `y[i]` = output `i`.
 pub fn outputs(
@@ -2426,13 +2552,9 @@ pub fn outputs(
     p: &Params,
     y: &mut [f64; N_OUTPUTS],
 ) {
-    let mut w: [f64; 4] = [0.0; 4];
-    outputs_chunk_0(t, x, u, p, &mut w);
-    outputs_chunk_1(t, x, u, p, &mut w);
-    let guarded = w[2];
-    let sat = w[3];
-    y[0] = guarded;
-    y[1] = sat;
+    let mut w: [f64; 2] = [0.0; 2];
+    outputs_chunk_0(t, x, u, p, &mut w, y);
+    outputs_chunk_1(t, x, u, p, &mut w, y);
 }
 /// `rhs` and `jacobian` in one pass, sharing their common work.
 pub fn rhs_and_jacobian(
@@ -2443,18 +2565,14 @@ pub fn rhs_and_jacobian(
     dx: &mut [f64; N_STATES],
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    *jac = [[0.0; N_STATES]; N_STATES];
-    rhs_and_jacobian_with(
-        t,
-        x,
-        u,
-        p,
-        dx,
-        |k, v| {
-            let (i, j) = JAC_PATTERN[k];
-            jac[i][j] = v;
-        },
-    );
+    for row in jac.iter_mut() {
+        row.fill(0.0);
+    }
+    let mut vals = [0.0; JAC_NNZ];
+    rhs_and_jacobian_chunks(t, x, u, p, dx, &mut vals);
+    for (k, &(i, j)) in JAC_PATTERN.iter().enumerate() {
+        jac[i][j] = vals[k];
+    }
 }
 /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
 pub fn rhs_and_jacobian_sparse(
@@ -2465,7 +2583,7 @@ pub fn rhs_and_jacobian_sparse(
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    rhs_and_jacobian_with(t, x, u, p, dx, |k, v| vals[k] = v);
+    rhs_and_jacobian_chunks(t, x, u, p, dx, vals);
 }
 /// The index of each state in `x`, by the spec's name.
 #[allow(non_upper_case_globals)]
@@ -2522,7 +2640,8 @@ fn output_jacobian_chunk_0(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 3],
+    w: &mut [f64; 1],
+    c: &mut [[f64; N_STATES]; N_OUTPUTS],
 ) {
     let w0 = x[state::x2] > 0.0;
     let w3 = if w0 {
@@ -2534,8 +2653,8 @@ fn output_jacobian_chunk_0(
     };
     let w4 = x[state::x3] * 4.0;
     let w5 = f64::abs(w4);
-    w[1] = w3;
     w[0] = w5;
+    c[0][2] = w3;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2544,12 +2663,13 @@ fn output_jacobian_chunk_1(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 3],
+    w: &mut [f64; 1],
+    c: &mut [[f64; N_STATES]; N_OUTPUTS],
 ) {
     let w5 = w[0];
     let w6 = w5 < 1.0;
     let w7 = if w6 { 4.0 } else { 0.0 };
-    w[2] = w7;
+    c[1][3] = w7;
 }
 /// Output Jacobian: `c[i][j]` = ∂y_i/∂x_j (the `C` of a linearisation).
 pub fn output_jacobian(
@@ -2560,13 +2680,9 @@ pub fn output_jacobian(
     c: &mut [[f64; N_STATES]; N_OUTPUTS],
 ) {
     *c = [[0.0; N_STATES]; N_OUTPUTS];
-    let mut w: [f64; 3] = [0.0; 3];
-    output_jacobian_chunk_0(t, x, u, p, &mut w);
-    output_jacobian_chunk_1(t, x, u, p, &mut w);
-    let w3 = w[1];
-    let w7 = w[2];
-    c[0][2] = w3;
-    c[1][3] = w7;
+    let mut w: [f64; 1] = [0.0; 1];
+    output_jacobian_chunk_0(t, x, u, p, &mut w, c);
+    output_jacobian_chunk_1(t, x, u, p, &mut w, c);
 }
 /// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
 pub fn output_input_jacobian(

@@ -287,17 +287,29 @@ struct Store {
     value: Id,
 }
 
-/// Above this many top-level statements a body is split into chunks.
+/// Above this many statements (top-level `let`s and stores) a body is split into chunks.
 const CHUNK_ABOVE: usize = 4000;
 /// Statements per chunk: one function of this size is what rustc and LLVM handle in
 /// time linear in the model (one straight-line function of 10⁵ statements is not).
 const CHUNK: usize = 1500;
 
+/// A function body from [`body`].
+struct Body {
+    /// The statements of the public function.
+    body: TokenStream,
+    /// The chunk functions it calls (empty unless chunked).
+    helpers: TokenStream,
+    /// Whether the body was split into chunks.
+    chunked: bool,
+}
+
 /// The body of a function that evaluates `stores` (plus a prologue, e.g. zero-fill),
 /// and the private helpers it calls. A body of more than [`CHUNK_ABOVE`] statements is
 /// emitted as `#[inline(never)]` functions `{part}_chunk_K` of [`CHUNK`] statements each,
-/// which pass the values later chunks and the stores need through a work array `w` on
-/// the caller's stack (still no allocation); smaller bodies are one block, as always.
+/// which pass the values later chunks need through a work array `w` on the caller's
+/// stack (still no allocation) and write their stores themselves into the output
+/// arrays `outs` (declared as `out_params`; a `put` store becomes `vals[k] = v`), so the
+/// public function is a list of calls; smaller bodies are one block, as always.
 #[allow(clippy::too_many_arguments)]
 fn body(
     m: &Model,
@@ -307,22 +319,23 @@ fn body(
     part: &str,
     prologue: TokenStream,
     stores: &[Store],
-) -> (TokenStream, TokenStream) {
+    (out_params, outs): (TokenStream, TokenStream),
+) -> Body {
     let roots: Vec<Id> = stores.iter().map(|s| s.value).collect();
     let mut f = Fun::new(m, g, math);
     let (stmts, _) = f.block(&roots, &HashSet::new(), None);
+    // `put(k, v)` stores are numbered in order.
     let mut k = 0;
-    let mut write = |f: &Fun, s: &Store| {
-        let v = f.operand(s.value);
-        match &s.target {
-            Some(t) => quote!(#t = #v;),
+    let targets: Vec<Result<TokenStream, Literal>> = stores
+        .iter()
+        .map(|s| match &s.target {
+            Some(t) => Ok(t.clone()),
             None => {
-                let i = idx(k);
                 k += 1;
-                quote!(put(#i, #v);)
+                Err(idx(k - 1))
             }
-        }
-    };
+        })
+        .collect();
     let used = reads(g, &roots);
     let unused: Vec<TokenStream> = ["t", "x", "u", "p"]
         .iter()
@@ -334,15 +347,26 @@ fn body(
         })
         .collect();
     let (above, size) = chunk.map_or((CHUNK_ABOVE, CHUNK), |n| (n.max(1), n.max(1)));
-    if stmts.len() <= above {
-        let writes: Vec<TokenStream> = stores.iter().map(|s| write(&f, s)).collect();
+    // The stores count: each is a statement too, and a Jacobian has many.
+    if stmts.len() + stores.len() <= above {
+        let writes = stores.iter().zip(&targets).map(|(s, t)| {
+            let v = f.operand(s.value);
+            match t {
+                Ok(t) => quote!(#t = #v;),
+                Err(i) => quote!(put(#i, #v);),
+            }
+        });
         let body = quote! {
             #(#unused)*
             #prologue
             #(#stmts)*
             #(#writes)*
         };
-        return (body, quote!());
+        return Body {
+            body,
+            helpers: quote!(),
+            chunked: false,
+        };
     }
     // The top-level nodes, one per statement, in the order `block` emitted them.
     let nodes = unconditional(g, &roots, &HashSet::new());
@@ -370,36 +394,39 @@ fn body(
         }
         reads_of[c].sort();
     }
-    let mut stored: Vec<Id> = roots
-        .iter()
-        .copied()
-        .filter(|id| chunk_of.contains_key(id))
-        .collect();
-    stored.sort();
-    stored.dedup();
+    // Each store is written by the chunk that computes its value (a leaf value by the
+    // last chunk).
+    let mut writes_of: Vec<Vec<TokenStream>> = vec![Vec::new(); n_chunks];
+    for (s, t) in stores.iter().zip(&targets) {
+        let c = chunk_of.get(&s.value).copied().unwrap_or(n_chunks - 1);
+        let v = f.operand(s.value);
+        writes_of[c].push(match t {
+            Ok(t) => quote!(#t = #v;),
+            Err(i) => quote!(vals[#i] = #v;),
+        });
+    }
     // One slot of `w` per value that leaves its chunk.
     let mut slot: HashMap<Id, usize> = HashMap::new();
-    for &id in reads_of.iter().flatten().chain(&stored) {
+    for &id in reads_of.iter().flatten() {
         let n = slot.len();
         slot.entry(id).or_insert(n);
     }
     let ty = math.ty();
     let width = idx(slot.len().max(1));
-    let import = |f: &Fun, id: Id| {
-        let n = &f.names[&id];
-        let s = idx(slot[&id]);
-        if g.is_bool(id) {
-            quote!(let #n = w[#s] != 0.0;)
-        } else {
-            quote!(let #n = w[#s];)
-        }
-    };
     let mut helpers = Vec::new();
     let mut calls = Vec::new();
     let mut stmts = stmts.into_iter();
     for (c, ids) in nodes.chunks(size).enumerate() {
         let name = format_ident!("{part}_chunk_{c}");
-        let imports: Vec<TokenStream> = reads_of[c].iter().map(|&id| import(&f, id)).collect();
+        let imports = reads_of[c].iter().map(|&id| {
+            let n = &f.names[&id];
+            let s = idx(slot[&id]);
+            if g.is_bool(id) {
+                quote!(let #n = w[#s] != 0.0;)
+            } else {
+                quote!(let #n = w[#s];)
+            }
+        });
         let body: Vec<TokenStream> = stmts.by_ref().take(ids.len()).collect();
         let exports = ids.iter().filter(|id| slot.contains_key(id)).map(|&id| {
             let n = &f.names[&id];
@@ -410,27 +437,29 @@ fn body(
                 quote!(w[#s] = #n;)
             }
         });
+        let writes = &writes_of[c];
         helpers.push(quote! {
             #[inline(never)]
             #[allow(unused_variables)]
-            fn #name(t: #ty, x: &[#ty; N_STATES], u: &[#ty; N_INPUTS], p: &Params, w: &mut [#ty; #width]) {
+            fn #name(t: #ty, x: &[#ty; N_STATES], u: &[#ty; N_INPUTS], p: &Params, w: &mut [#ty; #width], #out_params) {
                 #(#imports)*
                 #(#body)*
                 #(#exports)*
+                #(#writes)*
             }
         });
-        calls.push(quote!(#name(t, x, u, p, &mut w);));
+        calls.push(quote!(#name(t, x, u, p, &mut w, #outs);));
     }
-    let imports: Vec<TokenStream> = stored.iter().map(|&id| import(&f, id)).collect();
-    let writes: Vec<TokenStream> = stores.iter().map(|s| write(&f, s)).collect();
     let body = quote! {
         #prologue
         let mut w: [#ty; #width] = [0.0; #width];
         #(#calls)*
-        #(#imports)*
-        #(#writes)*
     };
-    (body, quote!(#(#helpers)*))
+    Body {
+        body,
+        helpers: quote!(#(#helpers)*),
+        chunked: true,
+    }
 }
 
 fn idx(i: usize) -> Literal {
@@ -600,7 +629,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let zero_jac = quote!(*jac = [[0.0; N_STATES]; N_STATES];);
     let zero_b = quote!(*b = [[0.0; N_INPUTS]; N_STATES];);
     let (g, roots) = m.artifact(Artifact::Rhs);
-    let (rhs_body, rhs_chunks) = body(
+    let rhs = body(
         m,
         g,
         math,
@@ -608,6 +637,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         "rhs",
         quote!(),
         &rhs_stores(m, &roots),
+        (quote!(dx: &mut [#fty; N_STATES]), quote!(dx)),
     );
     let (g, roots) = m.artifact(Artifact::InputJacobian);
     let ib_stores: Vec<Store> = m
@@ -622,7 +652,16 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
             }
         })
         .collect();
-    let (ib_body, ib_chunks) = body(m, g, math, opts.chunk, "input_jacobian", zero_b, &ib_stores);
+    let ib = body(
+        m,
+        g,
+        math,
+        opts.chunk,
+        "input_jacobian",
+        zero_b,
+        &ib_stores,
+        (quote!(b: &mut [[#fty; N_INPUTS]; N_STATES]), quote!(b)),
+    );
     let (g, roots) = m.artifact(Artifact::Outputs);
     let out_stores: Vec<Store> = roots
         .iter()
@@ -640,7 +679,16 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     } else {
         quote!()
     };
-    let (out_body, out_chunks) = body(m, g, math, opts.chunk, "outputs", out_prologue, &out_stores);
+    let out = body(
+        m,
+        g,
+        math,
+        opts.chunk,
+        "outputs",
+        out_prologue,
+        &out_stores,
+        (quote!(y: &mut [#fty; N_OUTPUTS]), quote!(y)),
+    );
     // The four state-Jacobian functions share one body, generic over where a value goes
     // (`put(k, v)`: into `vals[k]`, or straight into the dense matrix): one computation,
     // emitted once, and inlined into each so the dense ones write in place and the
@@ -654,14 +702,18 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     } else {
         quote!()
     };
-    let (with_body, with_chunks) = body(
+    let with = body(
         m,
         g,
         math,
         opts.chunk,
         "rhs_and_jacobian",
-        put_prologue,
+        quote!(),
         &both,
+        (
+            quote!(dx: &mut [#fty; N_STATES], vals: &mut [#fty; JAC_NNZ]),
+            quote!(dx, vals),
+        ),
     );
     let to_vals = quote!(|k, v| vals[k] = v);
     let to_jac = quote! {
@@ -671,19 +723,57 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         }
     };
     let scratch = quote!(let mut dx = [0.0; N_STATES];);
-    let jac_sparse_body = quote! {
-        #scratch
-        rhs_and_jacobian_with(t, x, u, p, &mut dx, #to_vals);
-    };
-    let jac_body = quote! {
-        #zero_jac
-        #scratch
-        rhs_and_jacobian_with(t, x, u, p, &mut dx, #to_jac);
-    };
-    let both_sparse_body = quote!(rhs_and_jacobian_with(t, x, u, p, dx, #to_vals););
-    let both_body = quote! {
-        #zero_jac
-        rhs_and_jacobian_with(t, x, u, p, dx, #to_jac);
+    let (jac_sparse_body, jac_body, both_sparse_body, both_body) = if with.chunked {
+        // A chunked body is not generic: the chunks write `vals`, which the dense
+        // functions scatter (row by row zero fill: no matrix-sized temporary).
+        let zero_jac = quote! {
+            for row in jac.iter_mut() {
+                row.fill(0.0);
+            }
+        };
+        let scatter = quote! {
+            for (k, &(i, j)) in JAC_PATTERN.iter().enumerate() {
+                jac[i][j] = vals[k];
+            }
+        };
+        let vals = quote!(let mut vals = [0.0; JAC_NNZ];);
+        (
+            quote! {
+                #scratch
+                rhs_and_jacobian_chunks(t, x, u, p, &mut dx, vals);
+            },
+            quote! {
+                #zero_jac
+                #scratch
+                #vals
+                rhs_and_jacobian_chunks(t, x, u, p, &mut dx, &mut vals);
+                #scatter
+            },
+            quote!(rhs_and_jacobian_chunks(t, x, u, p, dx, vals);),
+            quote! {
+                #zero_jac
+                #vals
+                rhs_and_jacobian_chunks(t, x, u, p, dx, &mut vals);
+                #scatter
+            },
+        )
+    } else {
+        (
+            quote! {
+                #scratch
+                rhs_and_jacobian_with(t, x, u, p, &mut dx, #to_vals);
+            },
+            quote! {
+                #zero_jac
+                #scratch
+                rhs_and_jacobian_with(t, x, u, p, &mut dx, #to_jac);
+            },
+            quote!(rhs_and_jacobian_with(t, x, u, p, dx, #to_vals);),
+            quote! {
+                #zero_jac
+                rhs_and_jacobian_with(t, x, u, p, dx, #to_jac);
+            },
+        )
     };
 
     let checks = m.params.iter().enumerate().filter_map(|(k, v)| {
@@ -728,7 +818,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let output_input_pattern = pattern_of(&m.output_input_jac);
     let (g, roots) = m.artifact(Artifact::OutputJacobian);
     let zero_c = quote!(*c = [[0.0; N_STATES]; N_OUTPUTS];);
-    let (c_body, c_chunks) = body(
+    let c = body(
         m,
         g,
         math,
@@ -736,10 +826,11 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         "output_jacobian",
         zero_c,
         &matrix_stores("c", &m.output_jac, &roots),
+        (quote!(c: &mut [[#fty; N_STATES]; N_OUTPUTS]), quote!(c)),
     );
     let (g, roots) = m.artifact(Artifact::OutputInputJacobian);
     let zero_d = quote!(*d = [[0.0; N_INPUTS]; N_OUTPUTS];);
-    let (d_body, d_chunks) = body(
+    let d = body(
         m,
         g,
         math,
@@ -747,15 +838,21 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         "output_input_jacobian",
         zero_d,
         &matrix_stores("d", &m.output_input_jac, &roots),
+        (quote!(d: &mut [[#fty; N_INPUTS]; N_OUTPUTS]), quote!(d)),
     );
 
+    let (rhs_helpers, rhs_code) = (&rhs.helpers, &rhs.body);
+    let (ib_helpers, ib_code) = (&ib.helpers, &ib.body);
+    let (out_helpers, out_code) = (&out.helpers, &out.body);
+    let (c_helpers, c_code) = (&c.helpers, &c.body);
+    let (d_helpers, d_code) = (&d.helpers, &d.body);
     let args = quote!(t: #fty, x: &[#fty; N_STATES], u: &[#fty; N_INPUTS], p: &Params);
     let f_rhs = opts.emits(Function::Rhs).then(|| {
         quote! {
-        #rhs_chunks
+        #rhs_helpers
         /// Right-hand side: `dx[i]` = time derivative of state `i`.
         pub fn rhs(#args, dx: &mut [#fty; N_STATES]) {
-            #rhs_body
+            #rhs_code
         }
             }
     });
@@ -777,38 +874,49 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     });
     let f_input_jacobian = opts.emits(Function::InputJacobian).then(|| {
         quote! {
-        #ib_chunks
+        #ib_helpers
         /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
         pub fn input_jacobian(#args, b: &mut [[#fty; N_INPUTS]; N_STATES]) {
-            #ib_body
+            #ib_code
         }
             }
     });
     let f_outputs = opts.emits(Function::Outputs).then(|| {
         quote! {
-        #out_chunks
+        #out_helpers
         /// Outputs: `y[i]` = output `i`.
         pub fn outputs(#args, y: &mut [#fty; N_OUTPUTS]) {
-            #out_body
+            #out_code
         }
             }
     });
-    let with = [
+    let jac_fns = [
         Function::Jacobian,
         Function::JacobianSparse,
         Function::RhsAndJacobian,
         Function::RhsAndJacobianSparse,
     ];
-    let f_with = with.iter().any(|&f| opts.emits(f)).then(|| {
-        quote! {
-        #with_chunks
-        /// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
-        /// `k`-th structural non-zero.
-        #[inline(always)]
-        fn rhs_and_jacobian_with(#args, dx: &mut [#fty; N_STATES], mut put: impl FnMut(usize, #fty)) {
-            #with_body
-        }
+    let f_with = jac_fns.iter().any(|&f| opts.emits(f)).then(|| {
+        let (helpers, code) = (&with.helpers, &with.body);
+        if with.chunked {
+            quote! {
+            #helpers
+            /// The body of the four state-Jacobian functions: `dx` and `vals`.
+            fn rhs_and_jacobian_chunks(#args, dx: &mut [#fty; N_STATES], vals: &mut [#fty; JAC_NNZ]) {
+                #code
             }
+                }
+        } else {
+            quote! {
+            /// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
+            /// `k`-th structural non-zero.
+            #[inline(always)]
+            fn rhs_and_jacobian_with(#args, dx: &mut [#fty; N_STATES], mut put: impl FnMut(usize, #fty)) {
+                #put_prologue
+                #code
+            }
+                }
+        }
     });
     let f_rhs_and_jacobian = opts.emits(Function::RhsAndJacobian).then(|| {
         quote! {
@@ -828,19 +936,19 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     });
     let f_output_jacobian = opts.emits(Function::OutputJacobian).then(|| {
         quote! {
-        #c_chunks
+        #c_helpers
         /// Output Jacobian: `c[i][j]` = ∂y_i/∂x_j (the `C` of a linearisation).
         pub fn output_jacobian(#args, c: &mut [[#fty; N_STATES]; N_OUTPUTS]) {
-            #c_body
+            #c_code
         }
             }
     });
     let f_output_input_jacobian = opts.emits(Function::OutputInputJacobian).then(|| {
         quote! {
-        #d_chunks
+        #d_helpers
         /// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
         pub fn output_input_jacobian(#args, d: &mut [[#fty; N_INPUTS]; N_OUTPUTS]) {
-            #d_body
+            #d_code
         }
             }
     });
