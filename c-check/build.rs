@@ -86,7 +86,11 @@ fn main() {
     }
     // Every spec on every core, unchanged ones from the cache in OUT_DIR.
     let cache = Cache::new(&out.join("cache")).expect("OUT_DIR is writable");
-    let models = par_map(&files, |f| headers(f, &cache));
+    // The builtins spec once more, emitted in chunks of four statements (the layout of
+    // big models), as `builtins_chunked`.
+    let mut jobs: Vec<(PathBuf, Option<usize>)> = files.iter().map(|f| (f.clone(), None)).collect();
+    jobs.push((root.join("tests/specs/builtins.model"), Some(4)));
+    let models = par_map(&jobs, |(f, chunk)| headers(f, *chunk, &cache));
     let (mut rs, mut externs) = (String::new(), String::new());
     let (mut table, mut table32) = (String::new(), String::new());
     let mut units = Vec::new();
@@ -162,8 +166,8 @@ struct Headers {
 
 /// Compiles one spec into its headers and wrappers (or takes them from the cache);
 /// `None` for a library file.
-fn headers(f: &Path, cache: &Cache) -> Option<Headers> {
-    let key = cache.key(f, "c");
+fn headers(f: &Path, chunk: Option<usize>, cache: &Cache) -> Option<Headers> {
+    let key = cache.key(f, &format!("c{chunk:?}"));
     if let Some(k) = &key {
         if let Some([h64, h32, w64, w32, name]) = cache
             .get_all(k, &["f64.h", "f32.h", "f64.c", "f32.c", "name"])
@@ -182,10 +186,14 @@ fn headers(f: &Path, cache: &Cache) -> Option<Headers> {
         Ok(c) => c.model,
         Err(e) => panic!("{e}"),
     };
-    let h = m.map(|m| {
+    let h = m.map(|mut m| {
+        if chunk.is_some() {
+            m.name.push_str("_chunked");
+        }
         let emit = |float| {
             let opts = EmitOptions {
                 float,
+                chunk,
                 ..Default::default()
             };
             emit::standalone_in(Lang::C, &m, &opts)

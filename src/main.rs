@@ -55,7 +55,8 @@ enum Cmd {
         #[arg(long, default_value = "rust", value_parser = parse_lang)]
         lang: codegen::emit::Lang,
         /// Split every Rust function body of more than N statements into `#[inline(never)]`
-        /// chunks of N (default: bodies of more than 4000 into chunks of 1500).
+        /// chunks of N (default: bodies of more than 4000 into chunks of 1500; in C, N also
+        /// bounds the zero fills and scatters written out statement by statement).
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
         chunk: Option<u64>,
     },

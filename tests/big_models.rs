@@ -151,12 +151,8 @@ fn a_400_state_chain_is_solved_by_radau5_and_rosenbrock_alike() {
 }
 
 /// And both settle at the closed-form equilibrium (12 s, ~1,700 factorisations of
-/// 400×400 matrices: run in release, `cargo test --release --test big_models`, as CI does).
+/// 400×400 matrices: cheap because the LU works within the chain's band).
 #[test]
-#[cfg_attr(
-    debug_assertions,
-    ignore = "minutes unoptimised; CI runs it in release"
-)]
 fn a_400_state_chain_settles_with_radau5_and_rosenbrock() {
     let m = compile(100);
     let tol = Tolerances::uniform(1e-6, 1e-9);
@@ -167,4 +163,111 @@ fn a_400_state_chain_settles_with_radau5_and_rosenbrock() {
     let e = off_equilibrium(&solve::<400, _>(&m, &mut ros, 12.0));
     assert!(e < 1e-5, "Rosenbrock: {e}");
     eprintln!("radau5 {}\nrosenbrock {}", radau.stats(), ros.stats());
+}
+
+/// The C header of a 120-state chain in chunks of 200 statements (the layout of big
+/// models: chunk functions, work array, a cleared-by-loop dense Jacobian and its
+/// table-driven scatter), compiled by gcc with every warning an error, computes what the
+/// IR interpreter computes: rhs, the dense Jacobian (zeros included) and rhs_and_jacobian.
+#[test]
+fn a_chunked_c_header_of_a_chain_equals_the_interpreter() {
+    const N: usize = 120;
+    let m = compile(N / 4);
+    let opts = EmitOptions {
+        chunk: Some(200),
+        ..Default::default()
+    };
+    let header = standalone_in(Lang::C, &m, &opts);
+    assert!(header.contains("_chunk_3("), "chunked");
+    assert!(
+        header.contains("static const long at["),
+        "a table-driven scatter"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("chain.h"), &header).unwrap();
+    let x: Vec<f64> = (0..N).map(|i| 0.01 * ((i * 7 % 11) as f64 - 5.0)).collect();
+    let xs: Vec<String> = x.iter().map(|v| format!("{v:e}")).collect();
+    let main = format!(
+        "#include <stdio.h>\n#include \"chain.h\"\n\
+         static double jac[{N} * {N}], jac2[{N} * {N}];\n\
+         int main(void) {{\n\
+         const double x[{N}] = {{{}}};\n\
+         const double u[1] = {{{H:e}}};\n\
+         double dx[{N}], dx2[{N}];\n\
+         int i;\n\
+         chain{n}_params p;\n\
+         chain{n}_params_default(&p);\n\
+         for (i = 0; i < {N} * {N}; ++i) jac[i] = jac2[i] = 7.0;\n\
+         chain{n}_rhs(0.0, x, u, &p, dx);\n\
+         chain{n}_jacobian(0.0, x, u, &p, jac);\n\
+         chain{n}_rhs_and_jacobian(0.0, x, u, &p, dx2, jac2);\n\
+         for (i = 0; i < {N}; ++i) printf(\"%.17g %.17g\\n\", dx[i], dx2[i]);\n\
+         for (i = 0; i < {N} * {N}; ++i) printf(\"%.17g %.17g\\n\", jac[i], jac2[i]);\n\
+         return 0;\n}}\n",
+        xs.join(", "),
+        n = N / 4,
+    );
+    std::fs::write(dir.path().join("main.c"), main).unwrap();
+    let exe = dir.path().join("main");
+    let cc = std::process::Command::new("gcc")
+        .args([
+            "-std=c99",
+            "-O1",
+            "-Wall",
+            "-Wextra",
+            "-Wpedantic",
+            "-Werror",
+            "-o",
+        ])
+        .arg(&exe)
+        .arg(dir.path().join("main.c"))
+        .arg("-lm")
+        .output()
+        .expect("gcc runs");
+    assert!(
+        cc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+    let run = std::process::Command::new(&exe).output().unwrap();
+    assert!(run.status.success());
+    let out = String::from_utf8(run.stdout).unwrap();
+    let c: Vec<(f64, f64)> = out
+        .lines()
+        .map(|l| {
+            let mut w = l.split(' ').map(|v| v.parse::<f64>().unwrap());
+            (w.next().unwrap(), w.next().unwrap())
+        })
+        .collect();
+    assert_eq!(c.len(), N + N * N);
+    let mut sys = Interp {
+        m: &m,
+        u: [H],
+        p: m.params.iter().map(|v| v.value).collect(),
+    };
+    let xa: [f64; N] = x.try_into().unwrap();
+    let mut dx = [0.0; N];
+    sys.rhs(0.0, &xa, &mut dx);
+    let mut jac = vec![[0.0; N]; N];
+    let jac: &mut [[f64; N]; N] = (&mut jac[..]).try_into().unwrap();
+    assert!(sys.jacobian(0.0, &xa, jac));
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1.0);
+    for i in 0..N {
+        assert!(
+            close(c[i].0, dx[i]) && c[i].1 == c[i].0,
+            "dx[{i}]: C {:?} vs {}",
+            c[i],
+            dx[i]
+        );
+    }
+    for i in 0..N {
+        for j in 0..N {
+            let (a, b) = c[N + i * N + j];
+            assert!(
+                close(a, jac[i][j]) && a == b,
+                "jac[{i}][{j}]: C {a}, {b} vs {}",
+                jac[i][j]
+            );
+        }
+    }
 }

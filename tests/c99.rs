@@ -44,7 +44,7 @@ fn every_c_function_of_every_model_equals_the_rust_one() {
     for cm in C_MODELS {
         let info = match MODELS.iter().find(|m| m.name == cm.name) {
             Some(i) => i,
-            None if cm.name == "builtins" => &builtins_info,
+            None if cm.name == "builtins" || cm.name == "builtins_chunked" => &builtins_info,
             None => panic!("no Rust model `{}`", cm.name),
         };
         let (n, m, ny) = (info.n_states(), info.n_inputs(), info.n_outputs());

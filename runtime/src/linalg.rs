@@ -1,6 +1,11 @@
 //! Jacobians (analytic or finite differences) and LU factorisations with partial
 //! pivoting on fixed-size arrays: no allocation per step, any `N`.
 //!
+//! The factorisation works within the matrix's band (found from its non-zeros when it
+//! is filled): a chain of coupled bodies has a Jacobian of small bandwidth, and partial
+//! pivoting keeps L within the lower band and U within the sum of both, so a 400-state
+//! chain factors in O(N·kl·(kl+ku)) instead of O(N³). A dense matrix is one band.
+//!
 //! nalgebra's `LU` needs typenum bounds (`Const<N>: DimMin<..>`) that cannot be stated
 //! once for a generic `const N`, so the factorisation is written here over `[[T; N]; N]`,
 //! for `f64` and for nalgebra's `Complex<f64>`.
@@ -130,7 +135,32 @@ impl Scalar for Complex<f64> {
 pub(crate) struct Lu<T, const N: usize> {
     a: Mat<T, N>,
     piv: [usize; N],
+    band: Band,
     valid: bool,
+}
+
+/// Lower and upper bandwidth: `a[i][j] = 0` for `i > j + lo` and for `j > i + up`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) struct Band {
+    lo: usize,
+    up: usize,
+}
+
+impl Band {
+    /// The band of the non-zeros of `a`.
+    fn of<T: Scalar, const N: usize>(a: &[[T; N]; N]) -> Band {
+        let mut b = Band::default();
+        for (i, row) in a.iter().enumerate() {
+            // The outermost non-zeros of the row are all that can widen the band.
+            if let Some(j) = row.iter().position(|v| v.mag() != 0.0) {
+                b.lo = b.lo.max(i.saturating_sub(j));
+            }
+            if let Some(j) = row.iter().rposition(|v| v.mag() != 0.0) {
+                b.up = b.up.max(j.saturating_sub(i));
+            }
+        }
+        b
+    }
 }
 
 impl<T: Scalar, const N: usize> Lu<T, N> {
@@ -139,6 +169,7 @@ impl<T: Scalar, const N: usize> Lu<T, N> {
         Lu {
             a: Mat::filled(T::zero()),
             piv: [0; N],
+            band: Band::default(),
             valid: false,
         }
     }
@@ -161,13 +192,14 @@ impl<T: Scalar, const N: usize> Lu<T, N> {
                 *v = m(i, j);
             }
         }
-        self.valid = factor_in_place(&mut self.a, &mut self.piv);
+        self.band = Band::of(&self.a);
+        self.valid = factor_in_place(&mut self.a, &mut self.piv, self.band);
         self.valid
     }
 
     /// Solves `A x = b` in place.
     pub(crate) fn solve(&self, b: &mut [T; N]) {
-        solve_in(&self.a, &self.piv, b);
+        solve_in(&self.a, &self.piv, self.band, b);
     }
 }
 
@@ -177,27 +209,41 @@ impl<T: Scalar, const N: usize> Lu<T, N> {
 pub(crate) struct DenseLu<T, const N: usize> {
     a: [[T; N]; N],
     piv: [usize; N],
+    band: Band,
 }
 
 impl<T: Scalar, const N: usize> DenseLu<T, N> {
     /// Factorises `a`; `None` when it is singular (or not finite).
     pub(crate) fn new(mut a: [[T; N]; N]) -> Option<Self> {
         let mut piv = [0; N];
-        factor_in_place(&mut a, &mut piv).then_some(DenseLu { a, piv })
+        let band = Band::of(&a);
+        factor_in_place(&mut a, &mut piv, band).then_some(DenseLu { a, piv, band })
     }
 
     /// Solves `A x = b` in place.
     pub(crate) fn solve(&self, b: &mut [T; N]) {
-        solve_in(&self.a, &self.piv, b);
+        solve_in(&self.a, &self.piv, self.band, b);
     }
 }
 
-/// `P A = L U` in place (L below the diagonal, U on and above); `false` when singular.
-fn factor_in_place<T: Scalar, const N: usize>(a: &mut [[T; N]; N], piv: &mut [usize; N]) -> bool {
+/// LU with partial pivoting in place for a matrix within `band` (U on and above the
+/// diagonal; below it, step k's multipliers in column k, not permuted by later swaps,
+/// as LAPACK's banded `gbtrf` keeps them: with later swaps applied, L would not stay in
+/// the band); `false` when singular. Entries outside the band are zero and stay zero,
+/// so they are neither searched nor updated: a row swap brings in a row at most `lo`
+/// below, whose non-zeros reach at most `lo + up` right of the diagonal.
+fn factor_in_place<T: Scalar, const N: usize>(
+    a: &mut [[T; N]; N],
+    piv: &mut [usize; N],
+    band: Band,
+) -> bool {
+    let width = band.lo + band.up;
     for k in 0..N {
+        let rows = (k + band.lo + 1).min(N);
+        let cols = (k + width + 1).min(N);
         let mut p = k;
         let mut best = a[k][k].mag();
-        for (i, row) in a.iter().enumerate().skip(k + 1) {
+        for (i, row) in a.iter().enumerate().take(rows).skip(k + 1) {
             let m = row[k].mag();
             if m > best {
                 best = m;
@@ -208,12 +254,15 @@ fn factor_in_place<T: Scalar, const N: usize>(a: &mut [[T; N]; N], piv: &mut [us
             return false;
         }
         piv[k] = p;
-        a.swap(k, p);
+        if p != k {
+            let (top, bottom) = a.split_at_mut(p);
+            top[k][k..cols].swap_with_slice(&mut bottom[0][k..cols]);
+        }
         let pivot = a[k][k];
-        for i in k + 1..N {
+        for i in k + 1..rows {
             let l = a[i][k] / pivot;
             a[i][k] = l;
-            for j in k + 1..N {
+            for j in k + 1..cols {
                 let u = a[k][j];
                 a[i][j] = a[i][j] - l * u;
             }
@@ -223,20 +272,29 @@ fn factor_in_place<T: Scalar, const N: usize>(a: &mut [[T; N]; N], piv: &mut [us
 }
 
 /// Solves `A x = b` in place with the factors of [`factor_in_place`].
-fn solve_in<T: Scalar, const N: usize>(a: &[[T; N]; N], piv: &[usize; N], b: &mut [T; N]) {
+fn solve_in<T: Scalar, const N: usize>(
+    a: &[[T; N]; N],
+    piv: &[usize; N],
+    band: Band,
+    b: &mut [T; N],
+) {
+    let width = band.lo + band.up;
+    // Each step's swap, then its multipliers (rows k+1..=k+lo of column k).
     for k in 0..N {
         b.swap(k, piv[k]);
-    }
-    for i in 0..N {
-        let mut s = b[i];
-        for j in 0..i {
-            s = s - a[i][j] * b[j];
+        let bk = b[k];
+        for (i, row) in a
+            .iter()
+            .enumerate()
+            .take((k + band.lo + 1).min(N))
+            .skip(k + 1)
+        {
+            b[i] = b[i] - row[k] * bk;
         }
-        b[i] = s;
     }
     for i in (0..N).rev() {
         let mut s = b[i];
-        for j in i + 1..N {
+        for j in i + 1..(i + width + 1).min(N) {
             s = s - a[i][j] * b[j];
         }
         b[i] = s / a[i][i];
@@ -318,5 +376,73 @@ mod tests {
         let mut singular = Lu::<f64, 2>::empty();
         assert!(!singular.factor(|i, j| [[1.0, 2.0], [2.0, 4.0]][i][j]));
         assert!(singular.get().is_none());
+    }
+
+    /// Banded matrices whose small diagonal forces a row swap at most steps (so L's
+    /// multipliers would leave the band if they were permuted), against nalgebra's
+    /// dense LU; the band is found, and the real and complex solves agree.
+    #[test]
+    fn banded_lu_with_pivoting_solves_against_nalgebra() {
+        const N: usize = 24;
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut rand = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for (lo, up) in [
+            (0, 0),
+            (1, 0),
+            (0, 2),
+            (1, 1),
+            (2, 3),
+            (3, 1),
+            (5, 5),
+            (N - 1, N - 1),
+        ] {
+            let mut a = [[0.0; N]; N];
+            for (i, row) in a.iter_mut().enumerate() {
+                for (j, v) in row.iter_mut().enumerate() {
+                    if i <= j + lo && j <= i + up {
+                        *v = if i == j { 1e-3 * rand() } else { rand() + 1.0 };
+                    }
+                }
+            }
+            let mut lu = Lu::empty();
+            assert!(lu.factor(|i, j| a[i][j]), "{lo} {up}");
+            assert_eq!(lu.band, Band { lo, up });
+            let b: [f64; N] = core::array::from_fn(|_| rand());
+            let mut x = b;
+            lu.get().unwrap().solve(&mut x);
+            let m = nalgebra::SMatrix::<f64, N, N>::from_fn(|i, j| a[i][j]);
+            let want = m.lu().solve(&nalgebra::SVector::<f64, N>::from(b)).unwrap();
+            for i in 0..N {
+                assert!(
+                    (x[i] - want[i]).abs() < 1e-9 * want.amax(),
+                    "{lo} {up} x[{i}]"
+                );
+            }
+            // The same matrix as complex (shifted by i): solves (A + iI) z = b.
+            let mut c = Lu::<Complex<f64>, N>::empty();
+            assert!(c.factor(|i, j| Complex::new(a[i][j], if i == j { 1.0 } else { 0.0 })));
+            let mut z: [Complex<f64>; N] = core::array::from_fn(|i| Complex::from_real(b[i]));
+            c.solve(&mut z);
+            let mc = nalgebra::SMatrix::<Complex<f64>, N, N>::from_fn(|i, j| {
+                Complex::new(a[i][j], if i == j { 1.0 } else { 0.0 })
+            });
+            let bz = nalgebra::SVector::<Complex<f64>, N>::from_fn(|i, _| Complex::from_real(b[i]));
+            let want = mc.lu().solve(&bz).unwrap();
+            for i in 0..N {
+                assert!(
+                    (z[i] - want[i]).norm() < 1e-9 * want.camax().max(1.0),
+                    "{lo} {up} z[{i}]"
+                );
+            }
+            let d = DenseLu::new(a).unwrap();
+            let mut y = b;
+            d.solve(&mut y);
+            assert_eq!(x, y);
+        }
     }
 }

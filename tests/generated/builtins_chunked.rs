@@ -164,7 +164,7 @@ fn rhs_chunk_0(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
     let w0 = f64::sin(x[state::x0]);
@@ -181,7 +181,7 @@ fn rhs_chunk_1(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
     let w2 = w[0];
@@ -200,7 +200,7 @@ fn rhs_chunk_2(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
     let w5 = w[2];
@@ -219,7 +219,7 @@ fn rhs_chunk_3(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
     let w3 = w[1];
@@ -239,7 +239,7 @@ fn rhs_chunk_4(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
     let w14 = w[6];
@@ -257,7 +257,7 @@ fn rhs_chunk_5(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
     let trig = w[7];
@@ -277,7 +277,7 @@ fn rhs_chunk_6(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
     let w20 = w[10];
@@ -285,9 +285,8 @@ fn rhs_chunk_6(
     let w22 = w20 - w21;
     let w23 = x[state::x0] * x[state::x0];
     let w24 = x[state::x1] * x[state::x1];
-    let w25 = w24 + 1.0;
     w[12] = w23;
-    w[13] = w25;
+    w[13] = w24;
     dx[state::x0] = w22;
 }
 #[inline(never)]
@@ -297,17 +296,18 @@ fn rhs_chunk_7(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
     let w23 = w[12];
-    let w25 = w[13];
+    let w24 = w[13];
+    let w25 = w24 + 1.0;
     let s = w23 + w25;
     let w26 = f64::ln(s);
     let w27 = f64::log10(s);
-    let w28 = w26 + w27;
     w[14] = s;
-    w[15] = w28;
+    w[15] = w26;
+    w[16] = w27;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -316,16 +316,17 @@ fn rhs_chunk_8(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
     let s = w[14];
-    let w28 = w[15];
+    let w26 = w[15];
+    let w27 = w[16];
+    let w28 = w26 + w27;
     let w29 = f64::exp(s);
     let w30 = f64::ln(w29);
     let w31 = w28 + w30;
-    let logs = w31 - s;
-    w[17] = logs;
+    w[17] = w31;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -334,15 +335,18 @@ fn rhs_chunk_9(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
     let s = w[14];
+    let w31 = w[17];
+    let logs = w31 - s;
     let w32 = f64::atan2(x[state::x1], s);
     let w33 = x[state::x3] + 4.0;
     let w34 = f64::atan2(x[state::x0], w33);
-    let w35 = w32 + w34;
-    w[16] = w35;
+    w[20] = logs;
+    w[18] = w32;
+    w[19] = w34;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -351,16 +355,17 @@ fn rhs_chunk_10(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let w35 = w[16];
+    let w32 = w[18];
+    let w34 = w[19];
+    let w35 = w32 + w34;
     let w36 = f64::hypot(x[state::x0], 1.0);
     let w37 = w35 + w36;
     let w38 = 0.5 + x[state::x3];
-    let w39 = f64::hypot(x[state::x2], w38);
-    w[18] = w37;
-    w[19] = w39;
+    w[21] = w37;
+    w[22] = w38;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -369,19 +374,18 @@ fn rhs_chunk_11(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let logs = w[17];
-    let w37 = w[18];
-    let w39 = w[19];
+    let logs = w[20];
+    let w37 = w[21];
+    let w38 = w[22];
+    let w39 = f64::hypot(x[state::x2], w38);
     let angles = w37 + w39;
     let w40 = logs + angles;
     let sum = x[state::x0] + x[state::x1];
-    let w41 = 0.5 * sum;
-    w[20] = w40;
-    w[35] = sum;
-    w[21] = w41;
+    w[23] = w40;
+    w[24] = sum;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -390,16 +394,17 @@ fn rhs_chunk_12(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let w40 = w[20];
-    let w41 = w[21];
+    let w40 = w[23];
+    let sum = w[24];
+    let w41 = 0.5 * sum;
     let w42 = w40 - w41;
     let w43 = x[state::x2] > 0.0;
     let guarded = if w43 { f64::sqrt(x[state::x2]) } else { 0.0 };
-    let w44 = w42 + guarded;
-    dx[state::x1] = w44;
+    w[25] = w42;
+    w[26] = guarded;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -408,17 +413,18 @@ fn rhs_chunk_13(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let w23 = w[12];
     let s = w[14];
+    let w42 = w[25];
+    let guarded = w[26];
+    let w44 = w42 + guarded;
     let w45 = f64::powf(s, p.a);
     let w46 = f64::powf(s, p.b);
-    let w47 = w45 + w46;
-    let w48 = x[state::x0] * w23;
-    w[22] = w47;
-    w[23] = w48;
+    w[27] = w45;
+    w[28] = w46;
+    dx[state::x1] = w44;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -427,16 +433,18 @@ fn rhs_chunk_14(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let w47 = w[22];
-    let w48 = w[23];
+    let w23 = w[12];
+    let w45 = w[27];
+    let w46 = w[28];
+    let w47 = w45 + w46;
+    let w48 = x[state::x0] * w23;
     let w49 = w47 + w48;
     let w50 = f64::powi(x[state::x1], -2);
-    let w51 = f64::min(w50, 10.0);
-    let w52 = w49 + w51;
-    w[24] = w52;
+    w[29] = w49;
+    w[30] = w50;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -445,17 +453,17 @@ fn rhs_chunk_15(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
     let s = w[14];
-    let w52 = w[24];
+    let w49 = w[29];
+    let w50 = w[30];
+    let w51 = f64::min(w50, 10.0);
+    let w52 = w49 + w51;
     let w53 = f64::powi(s, 0);
     let powers = w52 + w53;
-    let w54 = powers * 0.01;
-    let w55 = f64::abs(x[state::x0]);
-    w[30] = w54;
-    w[25] = w55;
+    w[31] = powers;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -464,16 +472,16 @@ fn rhs_chunk_16(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let w55 = w[25];
+    let powers = w[31];
+    let w54 = powers * 0.01;
+    let w55 = f64::abs(x[state::x0]);
     let w56 = f64::abs(x[state::x1]);
     let w57 = w55 + w56;
-    let w58 = f64::signum(x[state::x2]);
-    let w59 = 0.5 * w58;
-    w[26] = w57;
-    w[27] = w59;
+    w[37] = w54;
+    w[32] = w57;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -482,17 +490,16 @@ fn rhs_chunk_17(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let w57 = w[26];
-    let w59 = w[27];
+    let w57 = w[32];
+    let w58 = f64::signum(x[state::x2]);
+    let w59 = 0.5 * w58;
     let w60 = w57 + w59;
     let w61 = f64::min(x[state::x0], x[state::x1]);
-    let w62 = w60 + w61;
-    let w63 = f64::max(x[state::x2], x[state::x3]);
-    w[28] = w62;
-    w[29] = w63;
+    w[33] = w60;
+    w[34] = w61;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -501,16 +508,17 @@ fn rhs_chunk_18(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let w62 = w[28];
-    let w63 = w[29];
+    let w60 = w[33];
+    let w61 = w[34];
+    let w62 = w60 + w61;
+    let w63 = f64::max(x[state::x2], x[state::x3]);
     let w64 = w62 + w63;
     let w65 = f64::max(x[state::x3], (-0.5));
-    let w66 = f64::min(w65, 0.5);
-    let w67 = w64 + w66;
-    w[31] = w67;
+    w[35] = w64;
+    w[36] = w65;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -519,16 +527,17 @@ fn rhs_chunk_19(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let w54 = w[30];
-    let w67 = w[31];
+    let w64 = w[35];
+    let w65 = w[36];
+    let w66 = f64::min(w65, 0.5);
+    let w67 = w64 + w66;
     let w68 = f64::max(x[state::x0], p.b);
     let w69 = f64::min(w68, p.a);
-    let kinks = w67 + w69;
-    let w70 = w54 + kinks;
-    w[32] = w70;
+    w[38] = w67;
+    w[39] = w69;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -537,16 +546,17 @@ fn rhs_chunk_20(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let w70 = w[32];
+    let w54 = w[37];
+    let w67 = w[38];
+    let w69 = w[39];
+    let kinks = w67 + w69;
+    let w70 = w54 + kinks;
     let w71 = u[input::u0] * u[input::u1];
     let w72 = w70 + w71;
-    let w73 = x[state::x2] + 4.0;
-    let w74 = f64::cbrt(w73);
-    w[33] = w72;
-    w[34] = w74;
+    w[40] = w72;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -555,16 +565,15 @@ fn rhs_chunk_21(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let w72 = w[33];
-    let w74 = w[34];
+    let w73 = x[state::x2] + 4.0;
+    let w74 = f64::cbrt(w73);
     let w75 = x[state::x3] + (-4.0);
     let w76 = f64::cbrt(w75);
-    let roots = w74 + w76;
-    let w77 = w72 + roots;
-    dx[state::x2] = w77;
+    w[41] = w74;
+    w[42] = w76;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -573,15 +582,17 @@ fn rhs_chunk_22(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
+    let w72 = w[40];
+    let w74 = w[41];
+    let w76 = w[42];
+    let roots = w74 + w76;
+    let w77 = w72 + roots;
     let w78 = x[state::x0] > 0.0;
-    let w79 = x[state::x1] < 0.0;
-    let w80 = w78 && w79;
-    let w81 = x[state::x2] >= x[state::x3];
-    w[36] = if w80 { 1.0 } else { 0.0 };
-    w[37] = if w81 { 1.0 } else { 0.0 };
+    w[43] = if w78 { 1.0 } else { 0.0 };
+    dx[state::x2] = w77;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -590,23 +601,16 @@ fn rhs_chunk_23(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let sum = w[35];
-    let w80 = w[36] != 0.0;
-    let w81 = w[37] != 0.0;
+    let w78 = w[43] != 0.0;
+    let w79 = x[state::x1] < 0.0;
+    let w80 = w78 && w79;
+    let w81 = x[state::x2] >= x[state::x3];
     let w82 = !w81;
-    let w83 = w80 || w82;
-    let logic = if w83 {
-        sum
-    } else {
-        let w84 = x[state::x0] == x[state::x1];
-        if w84 { x[state::x0] - x[state::x1] } else { x[state::x2] - x[state::x3] }
-    };
-    let w85 = x[state::x3] * 4.0;
-    w[38] = logic;
-    w[39] = w85;
+    w[44] = if w80 { 1.0 } else { 0.0 };
+    w[45] = if w82 { 1.0 } else { 0.0 };
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -615,16 +619,24 @@ fn rhs_chunk_24(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let logic = w[38];
-    let w85 = w[39];
+    let sum = w[24];
+    let w80 = w[44] != 0.0;
+    let w82 = w[45] != 0.0;
+    let w83 = w80 || w82;
+    let logic = if w83 {
+        sum
+    } else {
+        let w84 = x[state::x0] == x[state::x1];
+        if w84 { x[state::x0] - x[state::x1] } else { x[state::x2] - x[state::x3] }
+    };
+    let w85 = x[state::x3] * 4.0;
     let w86 = f64::abs(w85);
-    let w87 = w86 < 1.0;
-    let sat = if w87 { w85 } else { f64::signum(w85) };
-    let w88 = logic + sat;
-    w[40] = w88;
+    w[46] = logic;
+    w[47] = w85;
+    w[48] = w86;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -633,16 +645,19 @@ fn rhs_chunk_25(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
     let w23 = w[12];
-    let w88 = w[40];
+    let logic = w[46];
+    let w85 = w[47];
+    let w86 = w[48];
+    let w87 = w86 < 1.0;
+    let sat = if w87 { w85 } else { f64::signum(w85) };
+    let w88 = logic + sat;
     let blk = w23 * 9.0;
-    let w89 = w88 + blk;
-    let w90 = t * 0.1;
-    let w91 = w89 - w90;
-    w[41] = w91;
+    w[49] = w88;
+    w[50] = blk;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -651,17 +666,16 @@ fn rhs_chunk_26(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let w91 = w[41];
+    let w88 = w[49];
+    let blk = w[50];
+    let w89 = w88 + blk;
+    let w90 = t * 0.1;
+    let w91 = w89 - w90;
     let w92 = w91 + 0.25;
-    let w93 = x[state::x0] * x[state::x1];
-    let double = 2.0 + w93;
-    let w94 = x[state::x1] * x[state::x2];
-    w[46] = w92;
-    w[42] = double;
-    w[43] = w94;
+    w[59] = w92;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -670,17 +684,15 @@ fn rhs_chunk_27(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let double = w[42];
-    let w94 = w[43];
+    let w93 = x[state::x0] * x[state::x1];
+    let double = 2.0 + w93;
+    let w94 = x[state::x1] * x[state::x2];
     let exp = 0.5 + w94;
-    let w95 = double * exp;
-    let w96 = x[state::x2] * x[state::x3];
-    let w97 = (-0.5) + w96;
-    w[44] = w95;
-    w[45] = w97;
+    w[51] = double;
+    w[52] = exp;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -689,16 +701,18 @@ fn rhs_chunk_28(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let w95 = w[44];
-    let w97 = w[45];
+    let double = w[51];
+    let exp = w[52];
+    let w95 = double * exp;
+    let w96 = x[state::x2] * x[state::x3];
+    let w97 = (-0.5) + w96;
     let w98 = x[state::x0] * x[state::x3];
-    let w99 = w98 + 1.5;
-    let w100 = w97 * w99;
-    let w101 = w95 + w100;
-    w[47] = w101;
+    w[53] = w95;
+    w[54] = w97;
+    w[55] = w98;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -707,14 +721,18 @@ fn rhs_chunk_29(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
+    let w95 = w[53];
+    let w97 = w[54];
+    let w98 = w[55];
+    let w99 = w98 + 1.5;
+    let w100 = w97 * w99;
+    let w101 = w95 + w100;
     let w102 = x[state::x1] * 3.0;
-    let q = x[state::x3] + w102;
-    let w103 = f64::powi(q, 2);
-    let blk2 = q + w103;
-    w[48] = blk2;
+    w[60] = w101;
+    w[56] = w102;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -723,14 +741,16 @@ fn rhs_chunk_30(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
+    let w102 = w[56];
+    let q = x[state::x3] + w102;
+    let w103 = f64::powi(q, 2);
+    let blk2 = q + w103;
     let w104 = x[state::x0] * x[state::x2];
-    let q_2 = x[state::x1] + w104;
-    let w105 = f64::powi(q_2, 2);
-    let blk3 = w105 - q_2;
-    w[49] = blk3;
+    w[57] = blk2;
+    w[58] = w104;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -739,14 +759,30 @@ fn rhs_chunk_31(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 50],
+    w: &mut [f64; 62],
     dx: &mut [f64; N_STATES],
 ) {
-    let w92 = w[46];
-    let w101 = w[47];
-    let blk2 = w[48];
-    let blk3 = w[49];
+    let blk2 = w[57];
+    let w104 = w[58];
+    let q_2 = x[state::x1] + w104;
+    let w105 = f64::powi(q_2, 2);
+    let blk3 = w105 - q_2;
     let w106 = blk2 * blk3;
+    w[61] = w106;
+}
+#[inline(never)]
+#[allow(unused_variables)]
+fn rhs_chunk_32(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    w: &mut [f64; 62],
+    dx: &mut [f64; N_STATES],
+) {
+    let w92 = w[59];
+    let w101 = w[60];
+    let w106 = w[61];
     let names = w101 + w106;
     let w107 = 0.01 * names;
     let w108 = w92 + w107;
@@ -760,7 +796,7 @@ pub fn rhs(
     p: &Params,
     dx: &mut [f64; N_STATES],
 ) {
-    let mut w: [f64; 50] = [0.0; 50];
+    let mut w: [f64; 62] = [0.0; 62];
     rhs_chunk_0(t, x, u, p, &mut w, dx);
     rhs_chunk_1(t, x, u, p, &mut w, dx);
     rhs_chunk_2(t, x, u, p, &mut w, dx);
@@ -793,6 +829,7 @@ pub fn rhs(
     rhs_chunk_29(t, x, u, p, &mut w, dx);
     rhs_chunk_30(t, x, u, p, &mut w, dx);
     rhs_chunk_31(t, x, u, p, &mut w, dx);
+    rhs_chunk_32(t, x, u, p, &mut w, dx);
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -801,7 +838,7 @@ fn rhs_and_jacobian_chunk_0(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
@@ -809,8 +846,8 @@ fn rhs_and_jacobian_chunk_0(
     let w1 = f64::cos(x[state::x1]);
     let w2 = w0 * w1;
     let w3 = 0.5 * x[state::x2];
-    w[57] = w0;
-    w[50] = w1;
+    w[72] = w0;
+    w[65] = w1;
     w[0] = w2;
     w[1] = w3;
 }
@@ -821,7 +858,7 @@ fn rhs_and_jacobian_chunk_1(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
@@ -831,9 +868,9 @@ fn rhs_and_jacobian_chunk_1(
     let w5 = w2 + w4;
     let w6 = f64::tanh(x[state::x3]);
     let w7 = f64::asin(w6);
-    w[59] = w4;
+    w[75] = w4;
     w[2] = w5;
-    w[63] = w6;
+    w[76] = w6;
     w[3] = w7;
 }
 #[inline(never)]
@@ -843,7 +880,7 @@ fn rhs_and_jacobian_chunk_2(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
@@ -854,8 +891,8 @@ fn rhs_and_jacobian_chunk_2(
     let w10 = 0.9 * w9;
     let w11 = f64::acos(w10);
     w[4] = w8;
-    w[51] = w9;
-    w[52] = w10;
+    w[66] = w9;
+    w[67] = w10;
     w[5] = w11;
 }
 #[inline(never)]
@@ -865,7 +902,7 @@ fn rhs_and_jacobian_chunk_3(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
@@ -886,7 +923,7 @@ fn rhs_and_jacobian_chunk_4(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
@@ -895,7 +932,7 @@ fn rhs_and_jacobian_chunk_4(
     let w16 = f64::cosh(w15);
     let w17 = w14 + w16;
     let w18 = f64::tanh(x[state::x1]);
-    w[65] = w15;
+    w[79] = w15;
     w[8] = w17;
     w[9] = w18;
 }
@@ -906,7 +943,7 @@ fn rhs_and_jacobian_chunk_5(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
@@ -927,7 +964,7 @@ fn rhs_and_jacobian_chunk_6(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
@@ -936,10 +973,8 @@ fn rhs_and_jacobian_chunk_6(
     let w22 = w20 + w21;
     let w23 = x[state::x0] * x[state::x0];
     let w24 = x[state::x1] * x[state::x1];
-    let w25 = 1.0 + w24;
     w[12] = w23;
-    w[78] = w24;
-    w[13] = w25;
+    w[13] = w24;
     dx[state::x0] = w22;
 }
 #[inline(never)]
@@ -949,18 +984,20 @@ fn rhs_and_jacobian_chunk_7(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
     let w23 = w[12];
-    let w25 = w[13];
+    let w24 = w[13];
+    let w25 = 1.0 + w24;
     let s = w23 + w25;
     let w26 = f64::ln(s);
     let w27 = f64::log10(s);
-    let w28 = w26 + w27;
+    w[73] = w25;
     w[14] = s;
-    w[15] = w28;
+    w[15] = w26;
+    w[16] = w27;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -969,18 +1006,19 @@ fn rhs_and_jacobian_chunk_8(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
     let s = w[14];
-    let w28 = w[15];
+    let w26 = w[15];
+    let w27 = w[16];
+    let w28 = w26 + w27;
     let w29 = f64::exp(s);
     let w30 = f64::ln(w29);
     let w31 = w28 + w30;
-    let logs = w31 - s;
-    w[70] = w29;
-    w[16] = logs;
+    w[83] = w29;
+    w[17] = w31;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -989,17 +1027,20 @@ fn rhs_and_jacobian_chunk_9(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
     let s = w[14];
+    let w31 = w[17];
+    let logs = w31 - s;
     let w32 = f64::atan2(x[state::x1], s);
     let w33 = x[state::x3] + 4.0;
     let w34 = f64::atan2(x[state::x0], w33);
-    let w35 = w32 + w34;
-    w[73] = w33;
-    w[17] = w35;
+    w[20] = logs;
+    w[18] = w32;
+    w[87] = w33;
+    w[19] = w34;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1008,18 +1049,20 @@ fn rhs_and_jacobian_chunk_10(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
+    let w32 = w[18];
+    let w34 = w[19];
+    let w35 = w32 + w34;
     let w36 = f64::hypot(x[state::x0], 1.0);
     let w37 = 0.5 + x[state::x3];
     let w38 = f64::hypot(x[state::x2], w37);
-    let w39 = w36 + w38;
-    w[76] = w36;
-    w[89] = w37;
-    w[87] = w38;
-    w[18] = w39;
+    w[21] = w35;
+    w[22] = w36;
+    w[101] = w37;
+    w[23] = w38;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1028,20 +1071,20 @@ fn rhs_and_jacobian_chunk_11(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let logs = w[16];
-    let w35 = w[17];
-    let w39 = w[18];
+    let logs = w[20];
+    let w35 = w[21];
+    let w36 = w[22];
+    let w38 = w[23];
+    let w39 = w36 + w38;
     let angles = w35 + w39;
     let w40 = logs + angles;
     let sum = x[state::x0] + x[state::x1];
-    let w41 = sum * (-0.5);
-    w[19] = w40;
-    w[35] = sum;
-    w[20] = w41;
+    w[24] = w40;
+    w[25] = sum;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1050,18 +1093,19 @@ fn rhs_and_jacobian_chunk_12(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w40 = w[19];
-    let w41 = w[20];
+    let w40 = w[24];
+    let sum = w[25];
+    let w41 = sum * (-0.5);
     let w42 = w40 + w41;
     let w43 = x[state::x2] > 0.0;
     let guarded = if w43 { f64::sqrt(x[state::x2]) } else { 0.0 };
-    let w44 = w42 + guarded;
-    w[88] = if w43 { 1.0 } else { 0.0 };
-    dx[state::x1] = w44;
+    w[26] = w42;
+    w[100] = if w43 { 1.0 } else { 0.0 };
+    w[27] = guarded;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1070,18 +1114,19 @@ fn rhs_and_jacobian_chunk_13(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w23 = w[12];
     let s = w[14];
+    let w42 = w[26];
+    let guarded = w[27];
+    let w44 = w42 + guarded;
     let w45 = f64::powf(s, p.a);
     let w46 = f64::powf(s, p.b);
-    let w47 = w45 + w46;
-    let w48 = x[state::x0] * w23;
-    w[21] = w47;
-    w[22] = w48;
+    w[28] = w45;
+    w[29] = w46;
+    dx[state::x1] = w44;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1090,18 +1135,21 @@ fn rhs_and_jacobian_chunk_14(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w47 = w[21];
-    let w48 = w[22];
+    let w23 = w[12];
+    let w45 = w[28];
+    let w46 = w[29];
+    let w47 = w45 + w46;
+    let w48 = x[state::x0] * w23;
     let w49 = f64::powi(x[state::x1], -2);
     let w50 = f64::min(w49, 10.0);
-    let w51 = w48 + w50;
-    let w52 = w47 + w51;
-    w[104] = w49;
-    w[23] = w52;
+    w[30] = w47;
+    w[31] = w48;
+    w[110] = w49;
+    w[32] = w50;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1110,18 +1158,19 @@ fn rhs_and_jacobian_chunk_15(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
     let s = w[14];
-    let w52 = w[23];
+    let w47 = w[30];
+    let w48 = w[31];
+    let w50 = w[32];
+    let w51 = w48 + w50;
+    let w52 = w47 + w51;
     let w53 = f64::powi(s, 0);
     let powers = w52 + w53;
-    let w54 = powers * 0.01;
-    let w55 = f64::abs(x[state::x0]);
-    w[29] = w54;
-    w[24] = w55;
+    w[33] = powers;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1130,17 +1179,17 @@ fn rhs_and_jacobian_chunk_16(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w55 = w[24];
+    let powers = w[33];
+    let w54 = powers * 0.01;
+    let w55 = f64::abs(x[state::x0]);
     let w56 = f64::abs(x[state::x1]);
     let w57 = w55 + w56;
-    let w58 = f64::signum(x[state::x2]);
-    let w59 = 0.5 * w58;
-    w[25] = w57;
-    w[26] = w59;
+    w[39] = w54;
+    w[34] = w57;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1149,18 +1198,17 @@ fn rhs_and_jacobian_chunk_17(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w57 = w[25];
-    let w59 = w[26];
+    let w57 = w[34];
+    let w58 = f64::signum(x[state::x2]);
+    let w59 = 0.5 * w58;
     let w60 = w57 + w59;
     let w61 = f64::min(x[state::x0], x[state::x1]);
-    let w62 = w60 + w61;
-    let w63 = f64::max(x[state::x2], x[state::x3]);
-    w[27] = w62;
-    w[28] = w63;
+    w[35] = w60;
+    w[36] = w61;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1169,18 +1217,18 @@ fn rhs_and_jacobian_chunk_18(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w62 = w[27];
-    let w63 = w[28];
+    let w60 = w[35];
+    let w61 = w[36];
+    let w62 = w60 + w61;
+    let w63 = f64::max(x[state::x2], x[state::x3]);
     let w64 = w62 + w63;
     let w65 = f64::max(x[state::x3], (-0.5));
-    let w66 = f64::min(w65, 0.5);
-    let w67 = w64 + w66;
-    w[109] = w65;
-    w[30] = w67;
+    w[37] = w64;
+    w[38] = w65;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1189,18 +1237,19 @@ fn rhs_and_jacobian_chunk_19(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w54 = w[29];
-    let w67 = w[30];
+    let w64 = w[37];
+    let w65 = w[38];
+    let w66 = f64::min(w65, 0.5);
+    let w67 = w64 + w66;
     let w68 = f64::max(x[state::x0], p.b);
     let w69 = f64::min(w68, p.a);
-    let kinks = w67 + w69;
-    let w70 = w54 + kinks;
-    w[97] = w68;
-    w[31] = w70;
+    w[40] = w67;
+    w[107] = w68;
+    w[41] = w69;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1209,17 +1258,20 @@ fn rhs_and_jacobian_chunk_20(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
+    let w54 = w[39];
+    let w67 = w[40];
+    let w69 = w[41];
+    let kinks = w67 + w69;
+    let w70 = w54 + kinks;
     let w71 = u[input::u0] * u[input::u1];
     let w72 = x[state::x2] + 4.0;
-    let w73 = f64::cbrt(w72);
-    let w74 = x[state::x3] + (-4.0);
-    w[32] = w71;
-    w[33] = w73;
-    w[34] = w74;
+    w[43] = w70;
+    w[44] = w71;
+    w[42] = w72;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1228,20 +1280,18 @@ fn rhs_and_jacobian_chunk_21(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w70 = w[31];
-    let w71 = w[32];
-    let w73 = w[33];
-    let w74 = w[34];
+    let w72 = w[42];
+    let w73 = f64::cbrt(w72);
+    let w74 = x[state::x3] + (-4.0);
     let w75 = f64::cbrt(w74);
     let roots = w73 + w75;
-    let w76 = w71 + roots;
-    let w77 = w70 + w76;
-    w[112] = w75;
-    dx[state::x2] = w77;
+    w[119] = w73;
+    w[121] = w75;
+    w[45] = roots;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1250,16 +1300,18 @@ fn rhs_and_jacobian_chunk_22(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
+    let w70 = w[43];
+    let w71 = w[44];
+    let roots = w[45];
+    let w76 = w71 + roots;
+    let w77 = w70 + w76;
     let w78 = x[state::x0] > 0.0;
-    let w79 = x[state::x1] < 0.0;
-    let w80 = w78 && w79;
-    let w81 = x[state::x2] >= x[state::x3];
-    w[36] = if w80 { 1.0 } else { 0.0 };
-    w[37] = if w81 { 1.0 } else { 0.0 };
+    w[46] = if w78 { 1.0 } else { 0.0 };
+    dx[state::x2] = w77;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1268,25 +1320,18 @@ fn rhs_and_jacobian_chunk_23(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let sum = w[35];
-    let w80 = w[36] != 0.0;
-    let w81 = w[37] != 0.0;
+    let w78 = w[46] != 0.0;
+    let w79 = x[state::x1] < 0.0;
+    let w80 = w78 && w79;
+    let w81 = x[state::x2] >= x[state::x3];
     let w82 = !w81;
-    let w83 = w80 || w82;
-    let logic = if w83 {
-        sum
-    } else {
-        let w84 = x[state::x0] == x[state::x1];
-        if w84 { x[state::x0] - x[state::x1] } else { x[state::x2] - x[state::x3] }
-    };
-    let w85 = x[state::x3] * 4.0;
-    w[115] = if w83 { 1.0 } else { 0.0 };
-    w[38] = logic;
-    w[39] = w85;
+    w[47] = if w80 { 1.0 } else { 0.0 };
+    w[115] = if w81 { 1.0 } else { 0.0 };
+    w[48] = if w82 { 1.0 } else { 0.0 };
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1295,18 +1340,26 @@ fn rhs_and_jacobian_chunk_24(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let logic = w[38];
-    let w85 = w[39];
+    let sum = w[25];
+    let w80 = w[47] != 0.0;
+    let w82 = w[48] != 0.0;
+    let w83 = w80 || w82;
+    let logic = if w83 {
+        sum
+    } else {
+        let w84 = x[state::x0] == x[state::x1];
+        if w84 { x[state::x0] - x[state::x1] } else { x[state::x2] - x[state::x3] }
+    };
+    let w85 = x[state::x3] * 4.0;
     let w86 = f64::abs(w85);
-    let w87 = w86 < 1.0;
-    let sat = if w87 { w85 } else { f64::signum(w85) };
-    let w88 = logic + sat;
-    w[134] = if w87 { 1.0 } else { 0.0 };
-    w[40] = w88;
+    w[123] = if w83 { 1.0 } else { 0.0 };
+    w[49] = logic;
+    w[50] = w85;
+    w[51] = w86;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1315,17 +1368,21 @@ fn rhs_and_jacobian_chunk_25(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
     let w23 = w[12];
-    let w88 = w[40];
+    let logic = w[49];
+    let w85 = w[50];
+    let w86 = w[51];
+    let w87 = w86 < 1.0;
+    let sat = if w87 { w85 } else { f64::signum(w85) };
+    let w88 = logic + sat;
     let blk = w23 * 9.0;
-    let w89 = w88 + blk;
-    let w90 = t * 0.1;
-    let w91 = w89 - w90;
-    w[41] = w91;
+    w[142] = if w87 { 1.0 } else { 0.0 };
+    w[52] = w88;
+    w[53] = blk;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1334,18 +1391,17 @@ fn rhs_and_jacobian_chunk_26(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w91 = w[41];
+    let w88 = w[52];
+    let blk = w[53];
+    let w89 = w88 + blk;
+    let w90 = t * 0.1;
+    let w91 = w89 - w90;
     let w92 = w91 + 0.25;
-    let w93 = x[state::x0] * x[state::x1];
-    let double = 2.0 + w93;
-    let w94 = x[state::x1] * x[state::x2];
-    w[46] = w92;
-    w[42] = double;
-    w[43] = w94;
+    w[62] = w92;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1354,19 +1410,16 @@ fn rhs_and_jacobian_chunk_27(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let double = w[42];
-    let w94 = w[43];
+    let w93 = x[state::x0] * x[state::x1];
+    let double = 2.0 + w93;
+    let w94 = x[state::x1] * x[state::x2];
     let exp = 0.5 + w94;
-    let w95 = double * exp;
-    let w96 = x[state::x2] * x[state::x3];
-    let w97 = (-0.5) + w96;
-    w[118] = exp;
-    w[44] = w95;
-    w[45] = w97;
+    w[54] = double;
+    w[55] = exp;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1375,18 +1428,19 @@ fn rhs_and_jacobian_chunk_28(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w95 = w[44];
-    let w97 = w[45];
+    let double = w[54];
+    let exp = w[55];
+    let w95 = double * exp;
+    let w96 = x[state::x2] * x[state::x3];
+    let w97 = (-0.5) + w96;
     let w98 = x[state::x0] * x[state::x3];
-    let w99 = w98 + 1.5;
-    let w100 = w97 * w99;
-    let w101 = w95 + w100;
-    w[132] = w99;
-    w[47] = w101;
+    w[56] = w95;
+    w[57] = w97;
+    w[58] = w98;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1395,16 +1449,20 @@ fn rhs_and_jacobian_chunk_29(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
+    let w95 = w[56];
+    let w97 = w[57];
+    let w98 = w[58];
+    let w99 = w98 + 1.5;
+    let w100 = w97 * w99;
+    let w101 = w95 + w100;
     let w102 = x[state::x1] * 3.0;
-    let q = x[state::x3] + w102;
-    let w103 = f64::powi(q, 2);
-    let blk2 = q + w103;
-    w[125] = q;
-    w[48] = blk2;
+    w[138] = w99;
+    w[63] = w101;
+    w[59] = w102;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1413,16 +1471,18 @@ fn rhs_and_jacobian_chunk_30(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
+    let w102 = w[59];
+    let q = x[state::x3] + w102;
+    let w103 = f64::powi(q, 2);
+    let blk2 = q + w103;
     let w104 = x[state::x0] * x[state::x2];
-    let q_2 = x[state::x1] + w104;
-    let w105 = f64::powi(q_2, 2);
-    let blk3 = w105 - q_2;
-    w[121] = q_2;
-    w[49] = blk3;
+    w[130] = q;
+    w[60] = blk2;
+    w[61] = w104;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1431,19 +1491,19 @@ fn rhs_and_jacobian_chunk_31(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w92 = w[46];
-    let w101 = w[47];
-    let blk2 = w[48];
-    let blk3 = w[49];
+    let blk2 = w[60];
+    let w104 = w[61];
+    let q_2 = x[state::x1] + w104;
+    let w105 = f64::powi(q_2, 2);
+    let blk3 = w105 - q_2;
     let w106 = blk2 * blk3;
-    let names = w101 + w106;
-    let w107 = 0.01 * names;
-    let w108 = w92 + w107;
-    dx[state::x3] = w108;
+    w[124] = q_2;
+    w[132] = blk3;
+    w[64] = w106;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1452,18 +1512,17 @@ fn rhs_and_jacobian_chunk_32(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w1 = w[50];
-    let w9 = w[51];
-    let w109 = f64::cos(x[state::x0]);
-    let w110 = w1 * w109;
-    let w111 = f64::powi(w9, 2);
-    let w112 = 1.0 - w111;
-    w[54] = w110;
-    w[53] = w112;
+    let w92 = w[62];
+    let w101 = w[63];
+    let w106 = w[64];
+    let names = w101 + w106;
+    let w107 = 0.01 * names;
+    let w108 = w92 + w107;
+    dx[state::x3] = w108;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1472,18 +1531,18 @@ fn rhs_and_jacobian_chunk_33(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w10 = w[52];
-    let w112 = w[53];
-    let w113 = 0.9 * w112;
-    let w114 = f64::powi(w10, 2);
-    let w115 = 1.0 - w114;
-    let w116 = f64::sqrt(w115);
-    w[55] = w113;
-    w[56] = w116;
+    let w1 = w[65];
+    let w9 = w[66];
+    let w109 = f64::cos(x[state::x0]);
+    let w110 = w1 * w109;
+    let w111 = f64::powi(w9, 2);
+    let w112 = 1.0 - w111;
+    w[69] = w110;
+    w[68] = w112;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1492,20 +1551,18 @@ fn rhs_and_jacobian_chunk_34(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w25 = w[13];
-    let w110 = w[54];
-    let w113 = w[55];
-    let w116 = w[56];
-    let w117 = w113 / w116;
-    let w118 = w110 - w117;
-    let w119 = (-0.3141592653589793) + w118;
-    let w120 = 1.0 / w25;
-    w[58] = w120;
-    vals[0] = w119;
+    let w10 = w[67];
+    let w112 = w[68];
+    let w113 = 0.9 * w112;
+    let w114 = f64::powi(w10, 2);
+    let w115 = 1.0 - w114;
+    let w116 = f64::sqrt(w115);
+    w[70] = w113;
+    w[71] = w116;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1514,19 +1571,17 @@ fn rhs_and_jacobian_chunk_35(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w0 = w[57];
-    let w18 = w[9];
-    let w120 = w[58];
-    let w121 = f64::sin(x[state::x1]);
-    let w122 = w0 * w121;
-    let w123 = w120 - w122;
-    let w124 = f64::powi(w18, 2);
-    w[60] = w123;
-    w[61] = w124;
+    let w110 = w[69];
+    let w113 = w[70];
+    let w116 = w[71];
+    let w117 = w113 / w116;
+    let w118 = w110 - w117;
+    let w119 = (-0.3141592653589793) + w118;
+    vals[0] = w119;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1535,19 +1590,17 @@ fn rhs_and_jacobian_chunk_36(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w4 = w[59];
-    let w123 = w[60];
-    let w124 = w[61];
-    let w125 = 1.0 - w124;
-    let w126 = u[input::u0] * w125;
-    let w127 = w123 + w126;
-    let w128 = f64::powi(w4, 2);
-    w[62] = w128;
-    vals[1] = w127;
+    let w0 = w[72];
+    let w25 = w[73];
+    let w120 = 1.0 / w25;
+    let w121 = f64::sin(x[state::x1]);
+    let w122 = w0 * w121;
+    let w123 = w120 - w122;
+    w[74] = w123;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1556,17 +1609,17 @@ fn rhs_and_jacobian_chunk_37(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w3 = w[1];
-    let w128 = w[62];
-    let w129 = 1.0 + w128;
-    let w130 = f64::cosh(w3);
-    let w131 = u[input::u0] * w130;
-    let w132 = w129 + w131;
-    w[64] = w132;
+    let w18 = w[9];
+    let w123 = w[74];
+    let w124 = f64::powi(w18, 2);
+    let w125 = 1.0 - w124;
+    let w126 = u[input::u0] * w125;
+    let w127 = w123 + w126;
+    vals[1] = w127;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1575,19 +1628,18 @@ fn rhs_and_jacobian_chunk_38(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w6 = w[63];
-    let w132 = w[64];
-    let w133 = 0.5 * w132;
-    let w134 = f64::powi(w6, 2);
-    let w135 = 1.0 - w134;
-    let w136 = f64::sqrt(w135);
-    w[66] = w135;
-    w[67] = w136;
-    vals[2] = w133;
+    let w3 = w[1];
+    let w4 = w[75];
+    let w128 = f64::powi(w4, 2);
+    let w129 = 1.0 + w128;
+    let w130 = f64::cosh(w3);
+    let w131 = u[input::u0] * w130;
+    w[77] = w129;
+    w[78] = w131;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1596,19 +1648,18 @@ fn rhs_and_jacobian_chunk_39(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w15 = w[65];
-    let w135 = w[66];
-    let w136 = w[67];
-    let w137 = w135 / w136;
-    let w138 = f64::sinh(w15);
-    let w139 = 0.3 * w138;
-    let w140 = u[input::u0] * w139;
-    w[68] = w137;
-    w[69] = w140;
+    let w6 = w[76];
+    let w129 = w[77];
+    let w131 = w[78];
+    let w132 = w129 + w131;
+    let w133 = 0.5 * w132;
+    let w134 = f64::powi(w6, 2);
+    w[80] = w134;
+    vals[2] = w133;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1617,21 +1668,18 @@ fn rhs_and_jacobian_chunk_40(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let s = w[14];
-    let w137 = w[68];
-    let w140 = w[69];
-    let w141 = w137 + w140;
-    let w142 = x[state::x0] + x[state::x0];
-    let w143 = 1.0 / s;
-    let w144 = s * 2.302585092994046;
-    w[74] = w142;
-    w[71] = w143;
-    w[72] = w144;
-    vals[3] = w141;
+    let w15 = w[79];
+    let w134 = w[80];
+    let w135 = 1.0 - w134;
+    let w136 = f64::sqrt(w135);
+    let w137 = w135 / w136;
+    let w138 = f64::sinh(w15);
+    w[81] = w137;
+    w[82] = w138;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1640,18 +1688,16 @@ fn rhs_and_jacobian_chunk_41(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w29 = w[70];
-    let w143 = w[71];
-    let w144 = w[72];
-    let w145 = 1.0 / w144;
-    let w146 = w143 + w145;
-    let w147 = w29 / w29;
-    let w148 = w146 + w147;
-    w[75] = w148;
+    let w137 = w[81];
+    let w138 = w[82];
+    let w139 = 0.3 * w138;
+    let w140 = u[input::u0] * w139;
+    let w141 = w137 + w140;
+    vals[3] = w141;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1660,20 +1706,18 @@ fn rhs_and_jacobian_chunk_42(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w23 = w[12];
-    let w33 = w[73];
-    let w142 = w[74];
-    let w148 = w[75];
-    let w149 = w142 * w148;
-    let w150 = w149 - w142;
-    let w151 = f64::powi(w33, 2);
-    let w152 = w23 + w151;
-    w[80] = w150;
-    w[77] = w152;
+    let s = w[14];
+    let w142 = x[state::x0] + x[state::x0];
+    let w143 = 1.0 / s;
+    let w144 = s * 2.302585092994046;
+    let w145 = 1.0 / w144;
+    w[84] = w142;
+    w[85] = w143;
+    w[86] = w145;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1682,22 +1726,20 @@ fn rhs_and_jacobian_chunk_43(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w33 = w[73];
-    let w36 = w[76];
-    let w142 = w[74];
-    let w152 = w[77];
-    let w153 = 1.0 / w152;
-    let w154 = w33 * w153;
-    let w155 = x[state::x0] / w36;
-    let w156 = x[state::x1] * w142;
-    w[90] = w153;
-    w[81] = w154;
-    w[82] = w155;
-    w[79] = w156;
+    let w29 = w[83];
+    let w142 = w[84];
+    let w143 = w[85];
+    let w145 = w[86];
+    let w146 = w143 + w145;
+    let w147 = w29 / w29;
+    let w148 = w146 + w147;
+    let w149 = w142 * w148;
+    w[96] = w148;
+    w[88] = w149;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1706,19 +1748,20 @@ fn rhs_and_jacobian_chunk_44(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w24 = w[78];
-    let s = w[14];
-    let w156 = w[79];
-    let w157 = f64::powi(s, 2);
-    let w158 = w24 + w157;
-    let w159 = 1.0 / w158;
-    let w160 = w156 * w159;
-    w[84] = w159;
-    w[83] = w160;
+    let w23 = w[12];
+    let w33 = w[87];
+    let w142 = w[84];
+    let w149 = w[88];
+    let w150 = w149 - w142;
+    let w151 = f64::powi(w33, 2);
+    let w152 = w23 + w151;
+    let w153 = 1.0 / w152;
+    w[93] = w150;
+    w[89] = w153;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1727,19 +1770,23 @@ fn rhs_and_jacobian_chunk_45(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w150 = w[80];
-    let w154 = w[81];
-    let w155 = w[82];
-    let w160 = w[83];
-    let w161 = w155 - w160;
-    let w162 = w154 + w161;
-    let w163 = w150 + w162;
-    let w164 = (-0.5) + w163;
-    vals[4] = w164;
+    let s = w[14];
+    let w33 = w[87];
+    let w36 = w[22];
+    let w142 = w[84];
+    let w153 = w[89];
+    let w154 = w33 * w153;
+    let w155 = x[state::x0] / w36;
+    let w156 = x[state::x1] * w142;
+    let w157 = f64::powi(s, 2);
+    w[94] = w154;
+    w[90] = w155;
+    w[91] = w156;
+    w[92] = w157;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1748,18 +1795,20 @@ fn rhs_and_jacobian_chunk_46(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w148 = w[75];
-    let w165 = x[state::x1] + x[state::x1];
-    let w166 = w148 * w165;
-    let w167 = w166 - w165;
-    let w168 = x[state::x1] * w165;
-    w[99] = w165;
-    w[85] = w167;
-    w[86] = w168;
+    let w24 = w[13];
+    let w155 = w[90];
+    let w156 = w[91];
+    let w157 = w[92];
+    let w158 = w24 + w157;
+    let w159 = 1.0 / w158;
+    let w160 = w156 * w159;
+    let w161 = w155 - w160;
+    w[97] = w159;
+    w[95] = w161;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1768,19 +1817,17 @@ fn rhs_and_jacobian_chunk_47(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let s = w[14];
-    let w159 = w[84];
-    let w167 = w[85];
-    let w168 = w[86];
-    let w169 = s - w168;
-    let w170 = w159 * w169;
-    let w171 = w167 + w170;
-    let w172 = (-0.5) + w171;
-    vals[5] = w172;
+    let w150 = w[93];
+    let w154 = w[94];
+    let w161 = w[95];
+    let w162 = w154 + w161;
+    let w163 = w150 + w162;
+    let w164 = (-0.5) + w163;
+    vals[4] = w164;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1789,12 +1836,53 @@ fn rhs_and_jacobian_chunk_48(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w38 = w[87];
-    let w43 = w[88] != 0.0;
+    let w148 = w[96];
+    let w165 = x[state::x1] + x[state::x1];
+    let w166 = w148 * w165;
+    let w167 = w166 - w165;
+    let w168 = x[state::x1] * w165;
+    w[111] = w165;
+    w[98] = w167;
+    w[99] = w168;
+}
+#[inline(never)]
+#[allow(unused_variables)]
+fn rhs_and_jacobian_chunk_49(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    w: &mut [f64; 149],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
+) {
+    let s = w[14];
+    let w159 = w[97];
+    let w167 = w[98];
+    let w168 = w[99];
+    let w169 = s - w168;
+    let w170 = w159 * w169;
+    let w171 = w167 + w170;
+    let w172 = (-0.5) + w171;
+    vals[5] = w172;
+}
+#[inline(never)]
+#[allow(unused_variables)]
+fn rhs_and_jacobian_chunk_50(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    w: &mut [f64; 149],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
+) {
+    let w38 = w[23];
+    let w43 = w[100] != 0.0;
     let w173 = 1.0 / w38;
     let w174 = x[state::x2] * w173;
     let w177 = if w43 {
@@ -1805,49 +1893,8 @@ fn rhs_and_jacobian_chunk_48(
         0.0
     };
     let w178 = w174 + w177;
-    w[91] = w173;
+    w[102] = w173;
     vals[6] = w178;
-}
-#[inline(never)]
-#[allow(unused_variables)]
-fn rhs_and_jacobian_chunk_49(
-    t: f64,
-    x: &[f64; N_STATES],
-    u: &[f64; N_INPUTS],
-    p: &Params,
-    w: &mut [f64; 142],
-    dx: &mut [f64; N_STATES],
-    vals: &mut [f64; JAC_NNZ],
-) {
-    let w37 = w[89];
-    let w153 = w[90];
-    let w173 = w[91];
-    let w179 = w37 * w173;
-    let w180 = x[state::x0] * w153;
-    let w181 = w179 - w180;
-    let w182 = p.a + (-1.0);
-    w[92] = w182;
-    vals[7] = w181;
-}
-#[inline(never)]
-#[allow(unused_variables)]
-fn rhs_and_jacobian_chunk_50(
-    t: f64,
-    x: &[f64; N_STATES],
-    u: &[f64; N_INPUTS],
-    p: &Params,
-    w: &mut [f64; 142],
-    dx: &mut [f64; N_STATES],
-    vals: &mut [f64; JAC_NNZ],
-) {
-    let s = w[14];
-    let w182 = w[92];
-    let w183 = f64::powf(s, w182);
-    let w184 = p.a * w183;
-    let w185 = p.b + (-1.0);
-    let w186 = f64::powf(s, w185);
-    w[93] = w184;
-    w[94] = w186;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1856,21 +1903,17 @@ fn rhs_and_jacobian_chunk_51(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w23 = w[12];
-    let w142 = w[74];
-    let w184 = w[93];
-    let w186 = w[94];
-    let w187 = p.b * w186;
-    let w188 = w184 + w187;
-    let w189 = w142 * w188;
-    let w190 = w23 * 3.0;
-    w[100] = w188;
-    w[95] = w189;
-    w[96] = w190;
+    let w37 = w[101];
+    let w153 = w[89];
+    let w173 = w[102];
+    let w179 = w37 * w173;
+    let w180 = x[state::x0] * w153;
+    let w181 = w179 - w180;
+    vals[7] = w181;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1879,18 +1922,17 @@ fn rhs_and_jacobian_chunk_52(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w189 = w[95];
-    let w190 = w[96];
-    let w191 = w189 + w190;
-    let w192 = 0.01 * w191;
-    let w193 = x[state::x0] >= 0.0;
-    let w194 = if w193 { 1.0 } else { (-1.0) };
-    w[101] = w192;
-    w[98] = w194;
+    let s = w[14];
+    let w182 = p.a + (-1.0);
+    let w183 = f64::powf(s, w182);
+    let w184 = p.a * w183;
+    let w185 = p.b + (-1.0);
+    w[103] = w184;
+    w[104] = w185;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1899,19 +1941,20 @@ fn rhs_and_jacobian_chunk_53(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w68 = w[97];
-    let w194 = w[98];
-    let w195 = x[state::x0] <= x[state::x1];
-    let w196 = if w195 { 1.0 } else { 0.0 };
-    let w197 = w194 + w196;
-    let w198 = w68 <= p.a;
-    w[106] = if w195 { 1.0 } else { 0.0 };
-    w[102] = w197;
-    w[103] = if w198 { 1.0 } else { 0.0 };
+    let s = w[14];
+    let w142 = w[84];
+    let w184 = w[103];
+    let w185 = w[104];
+    let w186 = f64::powf(s, w185);
+    let w187 = p.b * w186;
+    let w188 = w184 + w187;
+    let w189 = w142 * w188;
+    w[112] = w188;
+    w[105] = w189;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1920,26 +1963,18 @@ fn rhs_and_jacobian_chunk_54(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w165 = w[99];
-    let w188 = w[100];
-    let w192 = w[101];
-    let w197 = w[102];
-    let w198 = w[103] != 0.0;
-    let w200 = if w198 {
-        let w199 = x[state::x0] >= p.b;
-        if w199 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let w201 = w197 + w200;
-    let w202 = w192 + w201;
-    let w203 = w165 * w188;
-    w[105] = w203;
-    vals[8] = w202;
+    let w23 = w[12];
+    let w189 = w[105];
+    let w190 = w23 * 3.0;
+    let w191 = w189 + w190;
+    let w192 = 0.01 * w191;
+    let w193 = x[state::x0] >= 0.0;
+    w[108] = w192;
+    w[106] = if w193 { 1.0 } else { 0.0 };
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1948,22 +1983,17 @@ fn rhs_and_jacobian_chunk_55(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w49 = w[104];
-    let w203 = w[105];
-    let w204 = w49 <= 10.0;
-    let w206 = if w204 {
-        let w205 = f64::powi(x[state::x1], -3);
-        (-2.0) * w205
-    } else {
-        0.0
-    };
-    let w207 = w203 + w206;
-    let w208 = 0.01 * w207;
-    w[107] = w208;
+    let w193 = w[106] != 0.0;
+    let w194 = if w193 { 1.0 } else { (-1.0) };
+    let w195 = x[state::x0] <= x[state::x1];
+    let w196 = if w195 { 1.0 } else { 0.0 };
+    let w197 = w194 + w196;
+    w[113] = if w195 { 1.0 } else { 0.0 };
+    w[109] = w197;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1972,16 +2002,23 @@ fn rhs_and_jacobian_chunk_56(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w195 = w[106] != 0.0;
-    let w209 = x[state::x1] >= 0.0;
-    let w210 = if w209 { 1.0 } else { (-1.0) };
-    let w211 = if w195 { 0.0 } else { 1.0 };
-    let w212 = w210 + w211;
-    w[108] = w212;
+    let w68 = w[107];
+    let w192 = w[108];
+    let w197 = w[109];
+    let w198 = w68 <= p.a;
+    let w200 = if w198 {
+        let w199 = x[state::x0] >= p.b;
+        if w199 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let w201 = w197 + w200;
+    let w202 = w192 + w201;
+    vals[8] = w202;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1990,21 +2027,23 @@ fn rhs_and_jacobian_chunk_57(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w73 = w[33];
-    let w81 = w[37] != 0.0;
-    let w208 = w[107];
-    let w212 = w[108];
-    let w213 = w208 + w212;
-    let w214 = if w81 { 1.0 } else { 0.0 };
-    let w215 = f64::powi(w73, 2);
-    let w216 = 3.0 * w215;
-    w[110] = w214;
-    w[111] = w216;
-    vals[9] = w213;
+    let w49 = w[110];
+    let w165 = w[111];
+    let w188 = w[112];
+    let w203 = w165 * w188;
+    let w204 = w49 <= 10.0;
+    let w206 = if w204 {
+        let w205 = f64::powi(x[state::x1], -3);
+        (-2.0) * w205
+    } else {
+        0.0
+    };
+    let w207 = w203 + w206;
+    w[114] = w207;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2013,21 +2052,19 @@ fn rhs_and_jacobian_chunk_58(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w65 = w[109];
-    let w81 = w[37] != 0.0;
-    let w214 = w[110];
-    let w216 = w[111];
-    let w217 = 1.0 / w216;
-    let w218 = w214 + w217;
-    let w219 = if w81 { 0.0 } else { 1.0 };
-    let w220 = w65 <= 0.5;
-    w[113] = w219;
-    w[114] = if w220 { 1.0 } else { 0.0 };
-    vals[10] = w218;
+    let w195 = w[113] != 0.0;
+    let w207 = w[114];
+    let w208 = 0.01 * w207;
+    let w209 = x[state::x1] >= 0.0;
+    let w210 = if w209 { 1.0 } else { (-1.0) };
+    let w211 = if w195 { 0.0 } else { 1.0 };
+    w[116] = w208;
+    w[117] = w210;
+    w[118] = w211;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2036,24 +2073,19 @@ fn rhs_and_jacobian_chunk_59(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w75 = w[112];
-    let w219 = w[113];
-    let w220 = w[114] != 0.0;
-    let w222 = if w220 {
-        let w221 = x[state::x3] >= (-0.5);
-        if w221 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let w223 = w219 + w222;
-    let w224 = f64::powi(w75, 2);
-    let w225 = 3.0 * w224;
-    w[116] = w223;
-    w[117] = w225;
+    let w81 = w[115] != 0.0;
+    let w208 = w[116];
+    let w210 = w[117];
+    let w211 = w[118];
+    let w212 = w210 + w211;
+    let w213 = w208 + w212;
+    let w214 = if w81 { 1.0 } else { 0.0 };
+    w[120] = w214;
+    vals[9] = w213;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2062,25 +2094,17 @@ fn rhs_and_jacobian_chunk_60(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w83 = w[115] != 0.0;
-    let w223 = w[116];
-    let w225 = w[117];
-    let w226 = 1.0 / w225;
-    let w227 = w223 + w226;
-    let w229 = if w83 {
-        1.0
-    } else {
-        let w228 = x[state::x0] == x[state::x1];
-        if w228 { 1.0 } else { 0.0 }
-    };
-    let w230 = x[state::x0] * 18.0;
-    w[119] = w229;
-    w[120] = w230;
-    vals[11] = w227;
+    let w73 = w[119];
+    let w214 = w[120];
+    let w215 = f64::powi(w73, 2);
+    let w216 = 3.0 * w215;
+    let w217 = 1.0 / w216;
+    let w218 = w214 + w217;
+    vals[10] = w218;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2089,20 +2113,22 @@ fn rhs_and_jacobian_chunk_61(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let exp = w[118];
-    let w97 = w[45];
-    let w229 = w[119];
-    let w230 = w[120];
-    let w231 = w229 + w230;
-    let w232 = x[state::x1] * exp;
-    let w233 = x[state::x3] * w97;
-    let w234 = w232 + w233;
-    w[122] = w231;
-    w[123] = w234;
+    let w65 = w[38];
+    let w81 = w[115] != 0.0;
+    let w219 = if w81 { 0.0 } else { 1.0 };
+    let w220 = w65 <= 0.5;
+    let w222 = if w220 {
+        let w221 = x[state::x3] >= (-0.5);
+        if w221 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let w223 = w219 + w222;
+    w[122] = w223;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2111,18 +2137,17 @@ fn rhs_and_jacobian_chunk_62(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let blk2 = w[48];
-    let q_2 = w[121];
-    let w235 = q_2 + q_2;
-    let w236 = x[state::x2] * w235;
-    let w237 = w236 - x[state::x2];
-    let w238 = blk2 * w237;
-    w[126] = w235;
-    w[124] = w238;
+    let w75 = w[121];
+    let w223 = w[122];
+    let w224 = f64::powi(w75, 2);
+    let w225 = 3.0 * w224;
+    let w226 = 1.0 / w225;
+    let w227 = w223 + w226;
+    vals[11] = w227;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2131,25 +2156,23 @@ fn rhs_and_jacobian_chunk_63(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w83 = w[115] != 0.0;
-    let w231 = w[122];
-    let w234 = w[123];
-    let w238 = w[124];
-    let w239 = w234 + w238;
-    let w240 = 0.01 * w239;
-    let w241 = w231 + w240;
-    let w243 = if w83 {
+    let w83 = w[123] != 0.0;
+    let exp = w[55];
+    let w229 = if w83 {
         1.0
     } else {
-        let w242 = x[state::x0] == x[state::x1];
-        if w242 { (-1.0) } else { 0.0 }
+        let w228 = x[state::x0] == x[state::x1];
+        if w228 { 1.0 } else { 0.0 }
     };
-    w[128] = w243;
-    vals[12] = w241;
+    let w230 = x[state::x0] * 18.0;
+    let w231 = w229 + w230;
+    let w232 = x[state::x1] * exp;
+    w[128] = w231;
+    w[125] = w232;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2158,19 +2181,20 @@ fn rhs_and_jacobian_chunk_64(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let double = w[42];
-    let exp = w[118];
-    let q = w[125];
-    let w244 = x[state::x0] * exp;
-    let w245 = x[state::x2] * double;
-    let w246 = w244 + w245;
-    let w247 = q * 6.0;
-    w[129] = w246;
-    w[127] = w247;
+    let w97 = w[57];
+    let q_2 = w[124];
+    let w232 = w[125];
+    let w233 = x[state::x3] * w97;
+    let w234 = w232 + w233;
+    let w235 = q_2 + q_2;
+    let w236 = x[state::x2] * w235;
+    w[126] = w234;
+    w[133] = w235;
+    w[127] = w236;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2179,20 +2203,18 @@ fn rhs_and_jacobian_chunk_65(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let blk2 = w[48];
-    let blk3 = w[49];
-    let w235 = w[126];
-    let w247 = w[127];
-    let w248 = 3.0 + w247;
-    let w249 = blk3 * w248;
-    let w250 = (-1.0) + w235;
-    let w251 = blk2 * w250;
-    w[130] = w249;
-    w[131] = w251;
+    let blk2 = w[60];
+    let w234 = w[126];
+    let w236 = w[127];
+    let w237 = w236 - x[state::x2];
+    let w238 = blk2 * w237;
+    let w239 = w234 + w238;
+    let w240 = 0.01 * w239;
+    w[129] = w240;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2201,19 +2223,25 @@ fn rhs_and_jacobian_chunk_66(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w243 = w[128];
-    let w246 = w[129];
-    let w249 = w[130];
-    let w251 = w[131];
-    let w252 = w249 + w251;
-    let w253 = w246 + w252;
-    let w254 = 0.01 * w253;
-    let w255 = w243 + w254;
-    vals[13] = w255;
+    let w83 = w[123] != 0.0;
+    let exp = w[55];
+    let w231 = w[128];
+    let w240 = w[129];
+    let w241 = w231 + w240;
+    let w243 = if w83 {
+        1.0
+    } else {
+        let w242 = x[state::x0] == x[state::x1];
+        if w242 { (-1.0) } else { 0.0 }
+    };
+    let w244 = x[state::x0] * exp;
+    w[135] = w243;
+    w[131] = w244;
+    vals[12] = w241;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2222,13 +2250,74 @@ fn rhs_and_jacobian_chunk_67(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w83 = w[115] != 0.0;
-    let double = w[42];
-    let w99 = w[132];
+    let double = w[54];
+    let q = w[130];
+    let w244 = w[131];
+    let w245 = x[state::x2] * double;
+    let w246 = w244 + w245;
+    let w247 = q * 6.0;
+    let w248 = 3.0 + w247;
+    w[136] = w246;
+    w[134] = w248;
+}
+#[inline(never)]
+#[allow(unused_variables)]
+fn rhs_and_jacobian_chunk_68(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    w: &mut [f64; 149],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
+) {
+    let blk2 = w[60];
+    let blk3 = w[132];
+    let w235 = w[133];
+    let w248 = w[134];
+    let w249 = blk3 * w248;
+    let w250 = (-1.0) + w235;
+    let w251 = blk2 * w250;
+    let w252 = w249 + w251;
+    w[137] = w252;
+}
+#[inline(never)]
+#[allow(unused_variables)]
+fn rhs_and_jacobian_chunk_69(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    w: &mut [f64; 149],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
+) {
+    let w243 = w[135];
+    let w246 = w[136];
+    let w252 = w[137];
+    let w253 = w246 + w252;
+    let w254 = 0.01 * w253;
+    let w255 = w243 + w254;
+    vals[13] = w255;
+}
+#[inline(never)]
+#[allow(unused_variables)]
+fn rhs_and_jacobian_chunk_70(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    w: &mut [f64; 149],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
+) {
+    let w83 = w[123] != 0.0;
+    let double = w[54];
+    let w99 = w[138];
     let w257 = if w83 {
         0.0
     } else {
@@ -2238,78 +2327,8 @@ fn rhs_and_jacobian_chunk_67(
     let w258 = x[state::x1] * double;
     let w259 = x[state::x3] * w99;
     let w260 = w258 + w259;
-    w[135] = w257;
-    w[133] = w260;
-}
-#[inline(never)]
-#[allow(unused_variables)]
-fn rhs_and_jacobian_chunk_68(
-    t: f64,
-    x: &[f64; N_STATES],
-    u: &[f64; N_INPUTS],
-    p: &Params,
-    w: &mut [f64; 142],
-    dx: &mut [f64; N_STATES],
-    vals: &mut [f64; JAC_NNZ],
-) {
-    let blk2 = w[48];
-    let w235 = w[126];
-    let w260 = w[133];
-    let w261 = x[state::x0] * w235;
-    let w262 = w261 - x[state::x0];
-    let w263 = blk2 * w262;
-    let w264 = w260 + w263;
-    w[136] = w264;
-}
-#[inline(never)]
-#[allow(unused_variables)]
-fn rhs_and_jacobian_chunk_69(
-    t: f64,
-    x: &[f64; N_STATES],
-    u: &[f64; N_INPUTS],
-    p: &Params,
-    w: &mut [f64; 142],
-    dx: &mut [f64; N_STATES],
-    vals: &mut [f64; JAC_NNZ],
-) {
-    let w83 = w[115] != 0.0;
-    let w87 = w[134] != 0.0;
-    let w257 = w[135];
-    let w264 = w[136];
-    let w265 = 0.01 * w264;
-    let w266 = w257 + w265;
-    let w268 = if w83 {
-        0.0
-    } else {
-        let w267 = x[state::x0] == x[state::x1];
-        if w267 { 0.0 } else { (-1.0) }
-    };
-    let w269 = if w87 { 4.0 } else { 0.0 };
-    w[137] = w268;
-    w[138] = w269;
-    vals[14] = w266;
-}
-#[inline(never)]
-#[allow(unused_variables)]
-fn rhs_and_jacobian_chunk_70(
-    t: f64,
-    x: &[f64; N_STATES],
-    u: &[f64; N_INPUTS],
-    p: &Params,
-    w: &mut [f64; 142],
-    dx: &mut [f64; N_STATES],
-    vals: &mut [f64; JAC_NNZ],
-) {
-    let w97 = w[45];
-    let w99 = w[132];
-    let w268 = w[137];
-    let w269 = w[138];
-    let w270 = w268 + w269;
-    let w271 = x[state::x2] * w99;
-    let w272 = x[state::x0] * w97;
-    let w273 = w271 + w272;
-    w[140] = w270;
-    w[139] = w273;
+    w[140] = w257;
+    w[139] = w260;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2318,18 +2337,18 @@ fn rhs_and_jacobian_chunk_71(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let q = w[125];
-    let blk3 = w[49];
-    let w273 = w[139];
-    let w274 = q + q;
-    let w275 = 1.0 + w274;
-    let w276 = blk3 * w275;
-    let w277 = w273 + w276;
-    w[141] = w277;
+    let blk2 = w[60];
+    let w235 = w[133];
+    let w260 = w[139];
+    let w261 = x[state::x0] * w235;
+    let w262 = w261 - x[state::x0];
+    let w263 = blk2 * w262;
+    let w264 = w260 + w263;
+    w[141] = w264;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2338,12 +2357,84 @@ fn rhs_and_jacobian_chunk_72(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 142],
+    w: &mut [f64; 149],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w270 = w[140];
-    let w277 = w[141];
+    let w83 = w[123] != 0.0;
+    let w257 = w[140];
+    let w264 = w[141];
+    let w265 = 0.01 * w264;
+    let w266 = w257 + w265;
+    let w268 = if w83 {
+        0.0
+    } else {
+        let w267 = x[state::x0] == x[state::x1];
+        if w267 { 0.0 } else { (-1.0) }
+    };
+    w[143] = w268;
+    vals[14] = w266;
+}
+#[inline(never)]
+#[allow(unused_variables)]
+fn rhs_and_jacobian_chunk_73(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    w: &mut [f64; 149],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
+) {
+    let w87 = w[142] != 0.0;
+    let w97 = w[57];
+    let w99 = w[138];
+    let w268 = w[143];
+    let w269 = if w87 { 4.0 } else { 0.0 };
+    let w270 = w268 + w269;
+    let w271 = x[state::x2] * w99;
+    let w272 = x[state::x0] * w97;
+    w[146] = w270;
+    w[144] = w271;
+    w[145] = w272;
+}
+#[inline(never)]
+#[allow(unused_variables)]
+fn rhs_and_jacobian_chunk_74(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    w: &mut [f64; 149],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
+) {
+    let q = w[130];
+    let blk3 = w[132];
+    let w271 = w[144];
+    let w272 = w[145];
+    let w273 = w271 + w272;
+    let w274 = q + q;
+    let w275 = 1.0 + w274;
+    let w276 = blk3 * w275;
+    w[147] = w273;
+    w[148] = w276;
+}
+#[inline(never)]
+#[allow(unused_variables)]
+fn rhs_and_jacobian_chunk_75(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    w: &mut [f64; 149],
+    dx: &mut [f64; N_STATES],
+    vals: &mut [f64; JAC_NNZ],
+) {
+    let w270 = w[146];
+    let w273 = w[147];
+    let w276 = w[148];
+    let w277 = w273 + w276;
     let w278 = 0.01 * w277;
     let w279 = w270 + w278;
     vals[15] = w279;
@@ -2357,7 +2448,7 @@ fn rhs_and_jacobian_chunks(
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let mut w: [f64; 142] = [0.0; 142];
+    let mut w: [f64; 149] = [0.0; 149];
     rhs_and_jacobian_chunk_0(t, x, u, p, &mut w, dx, vals);
     rhs_and_jacobian_chunk_1(t, x, u, p, &mut w, dx, vals);
     rhs_and_jacobian_chunk_2(t, x, u, p, &mut w, dx, vals);
@@ -2431,6 +2522,9 @@ fn rhs_and_jacobian_chunks(
     rhs_and_jacobian_chunk_70(t, x, u, p, &mut w, dx, vals);
     rhs_and_jacobian_chunk_71(t, x, u, p, &mut w, dx, vals);
     rhs_and_jacobian_chunk_72(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_73(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_74(t, x, u, p, &mut w, dx, vals);
+    rhs_and_jacobian_chunk_75(t, x, u, p, &mut w, dx, vals);
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
 pub fn jacobian(
@@ -2494,6 +2588,17 @@ fn input_jacobian_chunk_1(
     let w5 = f64::tanh(x[state::x1]);
     let hyp = w4 + w5;
     b[0][0] = hyp;
+}
+#[inline(never)]
+#[allow(unused_variables)]
+fn input_jacobian_chunk_2(
+    t: f64,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+    p: &Params,
+    w: &mut [f64; 2],
+    b: &mut [[f64; N_INPUTS]; N_STATES],
+) {
     b[2][0] = u[input::u1];
     b[2][1] = u[input::u0];
 }
@@ -2509,6 +2614,7 @@ pub fn input_jacobian(
     let mut w: [f64; 2] = [0.0; 2];
     input_jacobian_chunk_0(t, x, u, p, &mut w, b);
     input_jacobian_chunk_1(t, x, u, p, &mut w, b);
+    input_jacobian_chunk_2(t, x, u, p, &mut w, b);
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2517,15 +2623,13 @@ fn outputs_chunk_0(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 2],
+    w: &mut [f64; 1],
     y: &mut [f64; N_OUTPUTS],
 ) {
     let w0 = x[state::x2] > 0.0;
     let guarded = if w0 { f64::sqrt(x[state::x2]) } else { 0.0 };
     let w1 = x[state::x3] * 4.0;
-    let w2 = f64::abs(w1);
     w[0] = w1;
-    w[1] = w2;
     y[0] = guarded;
 }
 #[inline(never)]
@@ -2535,11 +2639,11 @@ fn outputs_chunk_1(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 2],
+    w: &mut [f64; 1],
     y: &mut [f64; N_OUTPUTS],
 ) {
     let w1 = w[0];
-    let w2 = w[1];
+    let w2 = f64::abs(w1);
     let w3 = w2 < 1.0;
     let sat = if w3 { w1 } else { f64::signum(w1) };
     y[1] = sat;
@@ -2552,7 +2656,7 @@ pub fn outputs(
     p: &Params,
     y: &mut [f64; N_OUTPUTS],
 ) {
-    let mut w: [f64; 2] = [0.0; 2];
+    let mut w: [f64; 1] = [0.0; 1];
     outputs_chunk_0(t, x, u, p, &mut w, y);
     outputs_chunk_1(t, x, u, p, &mut w, y);
 }
@@ -2652,8 +2756,7 @@ fn output_jacobian_chunk_0(
         0.0
     };
     let w4 = x[state::x3] * 4.0;
-    let w5 = f64::abs(w4);
-    w[0] = w5;
+    w[0] = w4;
     c[0][2] = w3;
 }
 #[inline(never)]
@@ -2666,7 +2769,8 @@ fn output_jacobian_chunk_1(
     w: &mut [f64; 1],
     c: &mut [[f64; N_STATES]; N_OUTPUTS],
 ) {
-    let w5 = w[0];
+    let w4 = w[0];
+    let w5 = f64::abs(w4);
     let w6 = w5 < 1.0;
     let w7 = if w6 { 4.0 } else { 0.0 };
     c[1][3] = w7;

@@ -7,7 +7,7 @@
 use std::collections::{HashMap, HashSet};
 use std::fmt::Write;
 
-use super::{unconditional, EmitOptions, Float, Namer};
+use super::{unconditional, Chunks, EmitOptions, Float, Namer};
 use crate::ir::{Graph, Id, Node};
 use crate::lower::Var;
 use crate::{Artifact, Function, Model};
@@ -218,41 +218,86 @@ impl Fun<'_> {
         let nodes = unconditional(self.g, roots, avail);
         let mut inner: HashSet<Id> = avail.clone();
         inner.extend(nodes.iter().copied());
-        let pad = " ".repeat(ind);
         let mut tail_expr = None;
         for id in nodes {
-            let ty = if self.g.is_bool(id) {
-                "int"
-            } else {
-                self.style.ty()
-            };
-            if let Node::Select(c, a, b) = self.g.node(id) {
-                let cond = self.operand(c);
-                let n = self.fresh(id);
-                let _ = writeln!(out, "{pad}{ty} {n};");
-                let _ = writeln!(out, "{pad}if ({cond}) {{");
-                let ta = self.block(&[a], &inner, Some(a), ind + 4, out);
-                let _ = writeln!(out, "{pad}    {n} = {};", ta.unwrap_or_default());
-                let _ = writeln!(out, "{pad}}} else {{");
-                let tb = self.block(&[b], &inner, Some(b), ind + 4, out);
-                let _ = writeln!(out, "{pad}    {n} = {};", tb.unwrap_or_default());
-                let _ = writeln!(out, "{pad}}}");
-                continue;
-            }
-            let value = self.expr(id);
-            if Some(id) == tail {
-                tail_expr = Some(value);
-            } else {
-                let n = self.fresh(id);
-                let _ = writeln!(out, "{pad}const {ty} {n} = {value};");
+            if let Some(v) = self.stmt(id, &inner, tail, ind, out) {
+                tail_expr = Some(v);
             }
         }
         tail_expr.or_else(|| tail.map(|t| self.operand(t)))
     }
+
+    /// The statement binding node `id` (its branch blocks see `inner`); when `id` is
+    /// `tail`, its expression instead.
+    fn stmt(
+        &mut self,
+        id: Id,
+        inner: &HashSet<Id>,
+        tail: Option<Id>,
+        ind: usize,
+        out: &mut String,
+    ) -> Option<String> {
+        let pad = " ".repeat(ind);
+        let ty = if self.g.is_bool(id) {
+            "int"
+        } else {
+            self.style.ty()
+        };
+        if let Node::Select(c, a, b) = self.g.node(id) {
+            let cond = self.operand(c);
+            let n = self.fresh(id);
+            let _ = writeln!(out, "{pad}{ty} {n};");
+            let _ = writeln!(out, "{pad}if ({cond}) {{");
+            let ta = self.block(&[a], inner, Some(a), ind + 4, out);
+            let _ = writeln!(out, "{pad}    {n} = {};", ta.unwrap_or_default());
+            let _ = writeln!(out, "{pad}}} else {{");
+            let tb = self.block(&[b], inner, Some(b), ind + 4, out);
+            let _ = writeln!(out, "{pad}    {n} = {};", tb.unwrap_or_default());
+            let _ = writeln!(out, "{pad}}}");
+            return None;
+        }
+        let value = self.expr(id);
+        if Some(id) == tail {
+            return Some(value);
+        }
+        let n = self.fresh(id);
+        let _ = writeln!(out, "{pad}const {ty} {n} = {value};");
+        None
+    }
 }
 
-/// The body of a function writing `stores` (`(lvalue, node)`), after `prologue`.
-fn body(m: &Model, g: &Graph, style: Style, prologue: &str, stores: &[(String, Id)]) -> String {
+/// Chunks must stay functions of their own (C99 has no portable spelling).
+const NOINLINE: &str = "#ifndef SYMDYN_NOINLINE
+#if defined(__GNUC__) || defined(__clang__)
+#define SYMDYN_NOINLINE __attribute__((noinline))
+#elif defined(_MSC_VER)
+#define SYMDYN_NOINLINE __declspec(noinline)
+#else
+#define SYMDYN_NOINLINE
+#endif
+#endif
+";
+
+/// How a long body is split: `size` as `EmitOptions::chunk`, the chunk functions named
+/// `{part}_chunk_K` and taking `args` (`t, x, u, p`) and the work array.
+struct Split<'a> {
+    size: Option<usize>,
+    part: String,
+    args: &'a str,
+}
+
+/// The body of a function writing `stores` (`(lvalue, node)`), after `prologue`, and
+/// the static chunk functions it calls when it is long (see [`Chunks`]): each
+/// computes its share, passes the values later chunks read through the work array `w`
+/// and writes the stores it computed into the output arrays.
+fn body(
+    m: &Model,
+    g: &Graph,
+    style: Style,
+    prologue: &str,
+    stores: &[(String, Id)],
+    split: &Split,
+) -> (String, String) {
     let roots: Vec<Id> = stores.iter().map(|s| s.1).collect();
     let mut f = Fun {
         g,
@@ -272,17 +317,72 @@ fn body(m: &Model, g: &Graph, style: Style, prologue: &str, stores: &[(String, I
             _ => {}
         }
     }
-    for (name, u) in ["t", "x", "u", "p"].iter().zip(used) {
-        if !u {
-            let _ = writeln!(out, "    (void){name};");
+    let nodes = unconditional(g, &roots, &HashSet::new());
+    let Some(chunks) = Chunks::split(g, &nodes, &roots, split.size) else {
+        for (name, u) in ["t", "x", "u", "p"].iter().zip(used) {
+            if !u {
+                let _ = writeln!(out, "    (void){name};");
+            }
+        }
+        out.push_str(prologue);
+        f.block(&roots, &HashSet::new(), None, 4, &mut out);
+        for (target, v) in stores {
+            let _ = writeln!(out, "    {target} = {};", f.operand(*v));
+        }
+        return (String::new(), out);
+    };
+    let inner: HashSet<Id> = nodes.iter().copied().collect();
+    let slot = &chunks.slot;
+    // The output arrays, by the names the stores write.
+    let mut outs: Vec<&str> = Vec::new();
+    for (target, _) in stores {
+        let n = target.split('[').next().unwrap_or_default();
+        if !outs.contains(&n) {
+            outs.push(n);
         }
     }
-    out.push_str(prologue);
-    f.block(&roots, &HashSet::new(), None, 4, &mut out);
-    for (target, v) in stores {
-        let _ = writeln!(out, "    {target} = {};", f.operand(*v));
+    let ty = style.ty();
+    let out_params: String = outs.iter().map(|n| format!(", {ty} *{n}")).collect();
+    let out_args: String = outs.iter().map(|n| format!(", {n}")).collect();
+    let voids: String = ["t", "x", "u", "p", "w"]
+        .iter()
+        .chain(&outs)
+        .map(|n| format!("    (void){n};\n"))
+        .collect();
+    // gcc inlines a static function called once, which would undo the split.
+    let mut helpers = String::from(NOINLINE);
+    let _ = writeln!(out, "{prologue}    {ty} w[{}];", slot.len().max(1));
+    for (c, ids) in chunks.nodes.iter().enumerate() {
+        let name = format!("{}_chunk_{c}", split.part);
+        let _ = writeln!(
+            helpers,
+            "static SYMDYN_NOINLINE void {name}({}, {ty} *w{out_params}) {{\n{voids}",
+            split.args
+        );
+        for &id in &chunks.reads[c] {
+            let n = &f.names[&id];
+            let t = if g.is_bool(id) { "int" } else { ty };
+            // A value read may vanish in the text (`powi(v, 0)` is written 1.0).
+            let _ = writeln!(
+                helpers,
+                "    const {t} {n} = ({t})w[{}];\n    (void){n};",
+                slot[&id]
+            );
+        }
+        for &id in ids {
+            f.stmt(id, &inner, None, 4, &mut helpers);
+        }
+        for &id in ids.iter().filter(|id| slot.contains_key(id)) {
+            let _ = writeln!(helpers, "    w[{}] = {};", slot[&id], f.names[&id]);
+        }
+        for &k in &chunks.stores[c] {
+            let (target, v) = &stores[k];
+            let _ = writeln!(helpers, "    {target} = {};", f.operand(*v));
+        }
+        let _ = writeln!(helpers, "}}\n");
+        let _ = writeln!(out, "    {name}(t, x, u, p, w{out_args});");
     }
-    out
+    (helpers, out)
 }
 
 fn vector_stores(name: &str, roots: &[Id]) -> Vec<(String, Id)> {
@@ -306,16 +406,33 @@ fn matrix_stores(
         .collect()
 }
 
-/// Zero stores for every entry of a `rows x cols` matrix outside `entries`.
+/// Above this many zeros a matrix is cleared by a loop, and above this many entries a
+/// scatter is a loop over a table (`EmitOptions::chunk`, when given, instead).
+const LOOP_ABOVE: usize = 4096;
+
+/// Zero stores for every entry of a `rows x cols` matrix outside `entries` (or a loop
+/// clearing all of it).
 fn zeros(
+    loop_above: usize,
     name: &str,
     rows: usize,
     cols: usize,
     entries: &[(usize, usize, Id)],
     style: Style,
 ) -> String {
-    let nz: HashSet<(usize, usize)> = entries.iter().map(|&(i, j, _)| (i, j)).collect();
     let mut s = String::new();
+    // A big matrix is cleared by a loop (then its non-zeros are stored): one statement
+    // per zero would be 16 million lines for 4,000 states, more than a compiler takes.
+    if rows * cols - entries.len() > loop_above {
+        let _ = writeln!(
+            s,
+            "    for (long k = 0; k < {}L; ++k) {name}[k] = {};",
+            rows * cols,
+            style.lit(0.0)
+        );
+        return s;
+    }
+    let nz: HashSet<(usize, usize)> = entries.iter().map(|&(i, j, _)| (i, j)).collect();
     for i in 0..rows {
         for j in 0..cols {
             if !nz.contains(&(i, j)) {
@@ -424,28 +541,36 @@ pub fn header(m: &Model, opts: &EmitOptions) -> String {
     }
     let _ = writeln!(h, "    return -1;\n}}\n");
     let args = format!("{ty} t, const {ty} *x, const {ty} *u, const {name}_params *p");
-    let mut func = |f: Function, doc: &str, out_args: &str, mut text: String| {
-        // An output with no entries (a model without inputs has an empty `b`).
-        for arg in out_args.split(", ") {
-            let n = arg.rsplit(['*', ' ']).next().unwrap_or_default();
-            if !text.contains(&format!("{n}[")) && !text.contains(&format!(" {n})")) {
-                text = format!("    (void){n};\n{text}");
-            }
-        }
-        if opts.emits(f) {
-            let _ = writeln!(
-                h,
-                "/* {doc} */\nstatic inline void {name}_{}({args}, {out_args}) {{\n{text}}}\n",
-                f.name()
-            );
-        }
+    let loop_above = opts.chunk.unwrap_or(LOOP_ABOVE);
+    let split = |part: &str| Split {
+        size: opts.chunk,
+        part: format!("{name}_{part}"),
+        args: &args,
     };
+    let mut func =
+        |f: Function, doc: &str, out_args: &str, (helpers, mut text): (String, String)| {
+            // An output with no entries (a model without inputs has an empty `b`).
+            for arg in out_args.split(", ") {
+                let n = arg.rsplit(['*', ' ']).next().unwrap_or_default();
+                if !text.contains(&format!("{n}[")) && !text.contains(&format!(" {n})")) {
+                    text = format!("    (void){n};\n{text}");
+                }
+            }
+            if opts.emits(f) {
+                h.push_str(&helpers);
+                let _ = writeln!(
+                    h,
+                    "/* {doc} */\nstatic inline void {name}_{}({args}, {out_args}) {{\n{text}}}\n",
+                    f.name()
+                );
+            }
+        };
     let (g, roots) = m.artifact(Artifact::Rhs);
     func(
         Function::Rhs,
         "dx[i] = time derivative of state i.",
         &format!("{ty} *dx"),
-        body(m, g, style, "", &vector_stores("dx", &roots)),
+        body(m, g, style, "", &vector_stores("dx", &roots), &split("rhs")),
     );
     // The Jacobian part of the fused graph, as in Rust: the same operations, so the
     // same values to the last bit; its rhs-only nodes are never reached.
@@ -460,11 +585,29 @@ pub fn header(m: &Model, opts: &EmitOptions) -> String {
             style,
             "",
             &vector_stores("vals", &roots[m.rhs.len()..]),
+            &split("jacobian_sparse"),
         ),
     );
     let nnz_decl = m.jac.len().max(1);
     let scatter = |target: &str| -> String {
-        let mut s = zeros(target, ns, ns, &m.jac, style);
+        let mut s = zeros(loop_above, target, ns, ns, &m.jac, style);
+        // A big scatter is a loop over a table: thousands of stores in one block are
+        // what gcc's alias walking is quadratic in.
+        if m.jac.len() > loop_above {
+            let at: Vec<String> = m
+                .jac
+                .iter()
+                .map(|&(i, j, _)| (i * ns + j).to_string())
+                .collect();
+            let _ = writeln!(
+                s,
+                "    static const long at[{}] = {{{}}};\n    for (long k = 0; k < {}L; ++k) {target}[at[k]] = vals[k];",
+                at.len(),
+                at.join(", "),
+                at.len()
+            );
+            return s;
+        }
         for (k, &(i, j, _)) in m.jac.iter().enumerate() {
             let _ = writeln!(s, "    {target}[{}] = vals[{k}];", i * ns + j);
         }
@@ -474,9 +617,12 @@ pub fn header(m: &Model, opts: &EmitOptions) -> String {
         Function::Jacobian,
         "jac[i*N_STATES + j] = d dx_i / d x_j (row-major; a scatter of the sparse values).",
         &format!("{ty} *jac"),
-        format!(
-            "    {ty} vals[{nnz_decl}];\n    {name}_jacobian_sparse(t, x, u, p, vals);\n{}",
-            scatter("jac")
+        (
+            String::new(),
+            format!(
+                "    {ty} vals[{nnz_decl}];\n    {name}_jacobian_sparse(t, x, u, p, vals);\n{}",
+                scatter("jac")
+            ),
         ),
     );
     let (g, roots) = m.artifact(Artifact::InputJacobian);
@@ -488,8 +634,9 @@ pub fn header(m: &Model, opts: &EmitOptions) -> String {
             m,
             g,
             style,
-            &zeros("b", ns, ni, &m.input_jac, style),
+            &zeros(loop_above, "b", ns, ni, &m.input_jac, style),
             &matrix_stores("b", ni, &m.input_jac, &roots),
+            &split("input_jacobian"),
         ),
     );
     let (g, roots) = m.artifact(Artifact::Outputs);
@@ -497,7 +644,14 @@ pub fn header(m: &Model, opts: &EmitOptions) -> String {
         Function::Outputs,
         "y[i] = output i.",
         &format!("{ty} *y"),
-        body(m, g, style, "", &vector_stores("y", &roots)),
+        body(
+            m,
+            g,
+            style,
+            "",
+            &vector_stores("y", &roots),
+            &split("outputs"),
+        ),
     );
     let (g, roots) = m.artifact(Artifact::RhsAndJacobian);
     let (r_dx, r_jac) = roots.split_at(m.rhs.len());
@@ -507,15 +661,18 @@ pub fn header(m: &Model, opts: &EmitOptions) -> String {
         Function::RhsAndJacobianSparse,
         "rhs and jacobian_sparse in one pass, sharing their common work.",
         &format!("{ty} *dx, {ty} *vals"),
-        body(m, g, style, "", &both),
+        body(m, g, style, "", &both, &split("rhs_and_jacobian_sparse")),
     );
     func(
         Function::RhsAndJacobian,
         "rhs and jacobian (row-major) in one pass, sharing their common work.",
         &format!("{ty} *dx, {ty} *jac"),
-        format!(
-            "    {ty} vals[{nnz_decl}];\n    {name}_rhs_and_jacobian_sparse(t, x, u, p, dx, vals);\n{}",
-            scatter("jac")
+        (
+            String::new(),
+            format!(
+                "    {ty} vals[{nnz_decl}];\n    {name}_rhs_and_jacobian_sparse(t, x, u, p, dx, vals);\n{}",
+                scatter("jac")
+            ),
         ),
     );
     let (g, roots) = m.artifact(Artifact::OutputJacobian);
@@ -527,8 +684,9 @@ pub fn header(m: &Model, opts: &EmitOptions) -> String {
             m,
             g,
             style,
-            &zeros("c", no, ns, &m.output_jac, style),
+            &zeros(loop_above, "c", no, ns, &m.output_jac, style),
             &matrix_stores("c", ns, &m.output_jac, &roots),
+            &split("output_jacobian"),
         ),
     );
     let (g, roots) = m.artifact(Artifact::OutputInputJacobian);
@@ -540,8 +698,9 @@ pub fn header(m: &Model, opts: &EmitOptions) -> String {
             m,
             g,
             style,
-            &zeros("d", no, ni, &m.output_input_jac, style),
+            &zeros(loop_above, "d", no, ni, &m.output_input_jac, style),
             &matrix_stores("d", ni, &m.output_input_jac, &roots),
+            &split("output_input_jacobian"),
         ),
     );
     let _ = writeln!(h, "#endif /* {up}_H */");

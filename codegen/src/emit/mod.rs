@@ -65,7 +65,7 @@ pub struct EmitOptions {
     /// Statements per chunk of a long function body (see `rust::body`): `None` splits
     /// bodies of more than 4,000 statements into chunks of 1,500 (what keeps rustc
     /// linear in the model); `Some(n)` splits every body longer than `n` into chunks of
-    /// `n`. Rust only.
+    /// `n` (in C also the size above which zero fills and scatters become loops).
     pub chunk: Option<usize>,
 }
 
@@ -174,4 +174,107 @@ pub fn standalone(m: &Model, opts: &EmitOptions) -> String {
 /// The items wrapped in `pub mod NAME { ... }`, for the `symdyn-models` crate.
 pub fn module(m: &Model, opts: &EmitOptions) -> String {
     crate::on_big_stack(|| rust::module(m, opts))
+}
+
+/// Above this many statements (top-level bindings and stores) a body is split into
+/// chunks: neither rustc nor gcc is linear in the size of one function.
+pub(crate) const CHUNK_ABOVE: usize = 4000;
+/// Statements per chunk.
+pub(crate) const CHUNK: usize = 1500;
+
+/// A long body split into chunks of about `size` statements, in order: the top-level
+/// nodes (consecutive runs of the body's order), the stores each writes (a store right
+/// after its value; stores of leaves, e.g. a constant Jacobian entry, in chunks of their
+/// own at the end), and what crosses chunks.
+pub(crate) struct Chunks {
+    /// Each chunk's top-level nodes.
+    pub nodes: Vec<Vec<Id>>,
+    /// Each chunk's stores, by index into the body's stores.
+    pub stores: Vec<Vec<usize>>,
+    /// Each chunk's reads of values made by earlier chunks, sorted.
+    pub reads: Vec<Vec<Id>>,
+    /// The work-array slot of every value that crosses chunks.
+    pub slot: std::collections::HashMap<Id, usize>,
+}
+
+impl Chunks {
+    /// Splits `nodes` (the top-level nodes in emission order) and the stores of
+    /// `values`, or `None` when the body is short enough to stay whole (`chunk` as
+    /// [`EmitOptions::chunk`]).
+    pub(crate) fn split(
+        g: &Graph,
+        nodes: &[Id],
+        values: &[Id],
+        chunk: Option<usize>,
+    ) -> Option<Chunks> {
+        use std::collections::HashMap;
+        let (above, size) = chunk.map_or((CHUNK_ABOVE, CHUNK), |n| (n.max(1), n.max(1)));
+        if nodes.len() + values.len() <= above {
+            return None;
+        }
+        let mut by_value: HashMap<Id, Vec<usize>> = HashMap::new();
+        let mut leaves = Vec::new();
+        let top: HashSet<Id> = nodes.iter().copied().collect();
+        for (k, v) in values.iter().enumerate() {
+            if top.contains(v) {
+                by_value.entry(*v).or_default().push(k);
+            } else {
+                leaves.push(k);
+            }
+        }
+        let mut c = Chunks {
+            nodes: vec![Vec::new()],
+            stores: vec![Vec::new()],
+            reads: Vec::new(),
+            slot: HashMap::new(),
+        };
+        let mut count = 0;
+        let mut chunk_of: HashMap<Id, usize> = HashMap::new();
+        for &id in nodes {
+            if count >= size {
+                c.nodes.push(Vec::new());
+                c.stores.push(Vec::new());
+                count = 0;
+            }
+            let last = c.nodes.len() - 1;
+            c.nodes[last].push(id);
+            chunk_of.insert(id, last);
+            let stores = by_value.remove(&id).unwrap_or_default();
+            count += 1 + stores.len();
+            c.stores[last].extend(stores);
+        }
+        for k in leaves {
+            if count >= size {
+                c.nodes.push(Vec::new());
+                c.stores.push(Vec::new());
+                count = 0;
+            }
+            let last = c.stores.len() - 1;
+            c.stores[last].push(k);
+            count += 1;
+        }
+        // Which top-level values each chunk reads (through branch blocks too).
+        for (n, ids) in c.nodes.iter().enumerate() {
+            let mut seen = HashSet::new();
+            let mut reads = Vec::new();
+            let mut stack: Vec<Id> = ids.iter().flat_map(|&id| g.node(id).children()).collect();
+            while let Some(id) = stack.pop() {
+                if g.node(id).is_leaf() || !seen.insert(id) {
+                    continue;
+                }
+                match chunk_of.get(&id) {
+                    Some(&d) if d < n => reads.push(id),
+                    Some(_) => {}
+                    None => stack.extend(g.node(id).children()),
+                }
+            }
+            reads.sort();
+            c.reads.push(reads);
+        }
+        for &id in c.reads.iter().flatten() {
+            let n = c.slot.len();
+            c.slot.entry(id).or_insert(n);
+        }
+        Some(c)
+    }
 }

@@ -12,7 +12,7 @@ use std::collections::{HashMap, HashSet};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
-use super::{unconditional, EmitOptions, Float, Math, Namer};
+use super::{unconditional, Chunks, EmitOptions, Float, Math, Namer};
 use crate::builtins::RustForm;
 use crate::ir::{Graph, Id, Node};
 use crate::lower::Var;
@@ -287,12 +287,6 @@ struct Store {
     value: Id,
 }
 
-/// Above this many statements (top-level `let`s and stores) a body is split into chunks.
-const CHUNK_ABOVE: usize = 4000;
-/// Statements per chunk: one function of this size is what rustc and LLVM handle in
-/// time linear in the model (one straight-line function of 10⁵ statements is not).
-const CHUNK: usize = 1500;
-
 /// A function body from [`body`].
 struct Body {
     /// The statements of the public function.
@@ -304,8 +298,8 @@ struct Body {
 }
 
 /// The body of a function that evaluates `stores` (plus a prologue, e.g. zero-fill),
-/// and the private helpers it calls. A body of more than [`CHUNK_ABOVE`] statements is
-/// emitted as `#[inline(never)]` functions `{part}_chunk_K` of [`CHUNK`] statements each,
+/// and the private helpers it calls. A body of more than [`super::CHUNK_ABOVE`] statements is
+/// emitted as `#[inline(never)]` functions `{part}_chunk_K` of [`super::CHUNK`] statements each,
 /// which pass the values later chunks need through a work array `w` on the caller's
 /// stack (still no allocation) and write their stores themselves into the output
 /// arrays `outs` (declared as `out_params`; a `put` store becomes `vals[k] = v`), so the
@@ -346,9 +340,10 @@ fn body(
             quote!(let _ = #n;)
         })
         .collect();
-    let (above, size) = chunk.map_or((CHUNK_ABOVE, CHUNK), |n| (n.max(1), n.max(1)));
-    // The stores count: each is a statement too, and a Jacobian has many.
-    if stmts.len() + stores.len() <= above {
+    // The top-level nodes, one per statement, in the order `block` emitted them.
+    let nodes = unconditional(g, &roots, &HashSet::new());
+    debug_assert_eq!(nodes.len(), stmts.len());
+    let Some(split) = Chunks::split(g, &nodes, &roots, chunk) else {
         let writes = stores.iter().zip(&targets).map(|(s, t)| {
             let v = f.operand(s.value);
             match t {
@@ -367,58 +362,16 @@ fn body(
             helpers: quote!(),
             chunked: false,
         };
-    }
-    // The top-level nodes, one per statement, in the order `block` emitted them.
-    let nodes = unconditional(g, &roots, &HashSet::new());
-    debug_assert_eq!(nodes.len(), stmts.len());
-    let chunk_of: HashMap<Id, usize> = nodes
-        .iter()
-        .enumerate()
-        .map(|(k, &id)| (id, k / size))
-        .collect();
-    let n_chunks = nodes.len().div_ceil(size);
-    // Which top-level values each chunk reads (through branch blocks too).
-    let mut reads_of: Vec<Vec<Id>> = vec![Vec::new(); n_chunks];
-    for (c, ids) in nodes.chunks(size).enumerate() {
-        let mut seen = HashSet::new();
-        let mut stack: Vec<Id> = ids.iter().flat_map(|&id| g.node(id).children()).collect();
-        while let Some(id) = stack.pop() {
-            if g.node(id).is_leaf() || !seen.insert(id) {
-                continue;
-            }
-            match chunk_of.get(&id) {
-                Some(&d) if d < c => reads_of[c].push(id),
-                Some(_) => {}
-                None => stack.extend(g.node(id).children()),
-            }
-        }
-        reads_of[c].sort();
-    }
-    // Each store is written by the chunk that computes its value (a leaf value by the
-    // last chunk).
-    let mut writes_of: Vec<Vec<TokenStream>> = vec![Vec::new(); n_chunks];
-    for (s, t) in stores.iter().zip(&targets) {
-        let c = chunk_of.get(&s.value).copied().unwrap_or(n_chunks - 1);
-        let v = f.operand(s.value);
-        writes_of[c].push(match t {
-            Ok(t) => quote!(#t = #v;),
-            Err(i) => quote!(vals[#i] = #v;),
-        });
-    }
-    // One slot of `w` per value that leaves its chunk.
-    let mut slot: HashMap<Id, usize> = HashMap::new();
-    for &id in reads_of.iter().flatten() {
-        let n = slot.len();
-        slot.entry(id).or_insert(n);
-    }
+    };
+    let slot = &split.slot;
     let ty = math.ty();
     let width = idx(slot.len().max(1));
     let mut helpers = Vec::new();
     let mut calls = Vec::new();
     let mut stmts = stmts.into_iter();
-    for (c, ids) in nodes.chunks(size).enumerate() {
+    for (c, ids) in split.nodes.iter().enumerate() {
         let name = format_ident!("{part}_chunk_{c}");
-        let imports = reads_of[c].iter().map(|&id| {
+        let imports = split.reads[c].iter().map(|&id| {
             let n = &f.names[&id];
             let s = idx(slot[&id]);
             if g.is_bool(id) {
@@ -437,7 +390,13 @@ fn body(
                 quote!(w[#s] = #n;)
             }
         });
-        let writes = &writes_of[c];
+        let writes = split.stores[c].iter().map(|&k| {
+            let v = f.operand(stores[k].value);
+            match &targets[k] {
+                Ok(t) => quote!(#t = #v;),
+                Err(i) => quote!(vals[#i] = #v;),
+            }
+        });
         helpers.push(quote! {
             #[inline(never)]
             #[allow(unused_variables)]
