@@ -51,7 +51,8 @@ enum Cmd {
         /// The float type: f64 or f32 (`t`, arrays, `Params`, literals and maths).
         #[arg(long, default_value = "f64", value_parser = parse_float)]
         float: codegen::Float,
-        /// The target language: rust, or c (one C99 header, only `<math.h>`).
+        /// The target language: rust, c (one C99 header, only `<math.h>`), or casadi (a
+        /// Python module building the equations as CasADi SX, for peer benchmarks).
         #[arg(long, default_value = "rust", value_parser = parse_lang)]
         lang: codegen::emit::Lang,
         /// Split every Rust function body of more than N statements into `#[inline(never)]`
@@ -478,7 +479,8 @@ fn parse_lang(s: &str) -> Result<codegen::emit::Lang, String> {
     match s {
         "rust" => Ok(codegen::emit::Lang::Rust),
         "c" => Ok(codegen::emit::Lang::C),
-        _ => Err(format!("unknown language `{s}`; valid: rust, c")),
+        "casadi" => Ok(codegen::emit::Lang::Casadi),
+        _ => Err(format!("unknown language `{s}`; valid: rust, c, casadi")),
     }
 }
 

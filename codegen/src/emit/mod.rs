@@ -13,6 +13,7 @@
 //! same bytes for the same spec.
 
 pub mod c;
+pub mod casadi;
 pub mod rust;
 
 use std::collections::HashSet;
@@ -87,6 +88,8 @@ pub enum Lang {
     Rust,
     /// One C99 header of `static inline` functions (only `<math.h>`).
     C,
+    /// A Python module building the equations as CasADi `SX` (for peer benchmarks).
+    Casadi,
 }
 
 /// The standalone file of `m` in `lang`: the generated API at the top level.
@@ -95,6 +98,7 @@ pub fn standalone_in(lang: Lang, m: &Model, opts: &EmitOptions) -> String {
     crate::on_big_stack(|| match lang {
         Lang::Rust => rust::standalone(m, opts),
         Lang::C => c::header(m, opts),
+        Lang::Casadi => casadi::module(m),
     })
 }
 

@@ -1,0 +1,91 @@
+//! symdyn beside CasADi on vehicle14_magic_formula: rhs, Jacobian and rhs + Jacobian of
+//! both, over the same 256 random physical states, after both are checked to agree at
+//! 1,000 others (1e-10 relative). `cargo bench -p symdyn-peers`; without Python or casadi
+//! (see build.rs) it says so and times nothing.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+
+#[cfg(casadi)]
+fn peers(c: &mut Criterion) {
+    use symdyn_peers::{disagreement, mf, params, points, Casadi};
+    let mut cas = Casadi::new();
+    let d = disagreement(&mut cas, &points(1000, 7));
+    assert!(
+        d.worst <= 1e-10,
+        "symdyn and CasADi disagree by {:e} at {:?}: nothing to compare",
+        d.worst,
+        d.at
+    );
+    eprintln!(
+        "symdyn and CasADi agree at 1,000 states: worst relative difference {:e}",
+        d.worst
+    );
+    let pts = points(256, 1);
+    let ps: Vec<mf::Params> = pts.iter().map(params).collect();
+    let mut dx = [0.0; mf::N_STATES];
+    let mut vals = [0.0; mf::JAC_NNZ];
+    let mut cvals = vec![0.0; cas.pattern.len()];
+    let mut g = c.benchmark_group("peers/vehicle14_magic_formula");
+    g.throughput(Throughput::Elements(pts.len() as u64));
+    g.bench_function("symdyn/rhs", |b| {
+        b.iter(|| {
+            for (pt, p) in pts.iter().zip(&ps) {
+                mf::rhs(pt.t, black_box(&pt.x), &pt.u, p, &mut dx);
+                black_box(&dx);
+            }
+        })
+    });
+    g.bench_function("casadi/rhs", |b| {
+        b.iter(|| {
+            for pt in &pts {
+                cas.rhs(black_box(pt), &mut dx);
+                black_box(&dx);
+            }
+        })
+    });
+    g.bench_function("symdyn/jacobian", |b| {
+        b.iter(|| {
+            for (pt, p) in pts.iter().zip(&ps) {
+                mf::jacobian_sparse(pt.t, black_box(&pt.x), &pt.u, p, &mut vals);
+                black_box(&vals);
+            }
+        })
+    });
+    g.bench_function("casadi/jacobian", |b| {
+        b.iter(|| {
+            for pt in &pts {
+                cas.jacobian(black_box(pt), &mut cvals);
+                black_box(&cvals);
+            }
+        })
+    });
+    g.bench_function("symdyn/rhs_and_jacobian", |b| {
+        b.iter(|| {
+            for (pt, p) in pts.iter().zip(&ps) {
+                mf::rhs_and_jacobian_sparse(pt.t, black_box(&pt.x), &pt.u, p, &mut dx, &mut vals);
+                black_box((&dx, &vals));
+            }
+        })
+    });
+    g.bench_function("casadi/rhs_and_jacobian", |b| {
+        b.iter(|| {
+            for pt in &pts {
+                cas.rhs_and_jacobian(black_box(pt), &mut dx, &mut cvals);
+                black_box((&dx, &cvals));
+            }
+        })
+    });
+    g.finish();
+}
+
+#[cfg(not(casadi))]
+fn peers(_: &mut Criterion) {
+    let why = symdyn_peers::missing().unwrap_or("not built");
+    eprintln!("peers: skipped, no CasADi peer: {why}");
+    let _ = black_box(Throughput::Elements(0));
+}
+
+criterion_group!(benches, peers);
+criterion_main!(benches);

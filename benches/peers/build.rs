@@ -1,0 +1,70 @@
+//! Writes vehicle14_magic_formula as CasADi SX (`symdyn codegen --lang casadi`), runs
+//! `casadi_peer.py` to generate CasADi's C of it, and compiles that with -O3. Without
+//! Python or casadi the crate builds without the peer (`cfg(casadi)` off) and says so.
+//!
+//! The interpreter is `$SYMDYN_PYTHON` if set, else `python3`; with
+//! `SYMDYN_REQUIRE_CASADI` set (CI), a missing peer fails the build.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use symdyn_codegen::emit::{standalone_in, Lang};
+use symdyn_codegen::{compile_file, CompileOptions, EmitOptions};
+
+fn main() {
+    let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets it"));
+    let root = manifest.join("../..");
+    let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it"));
+    let spec = root.join("model-spec/vehicle/vehicle14_magic_formula.model");
+    let script = manifest.join("casadi_peer.py");
+    println!(
+        "cargo:rerun-if-changed={}",
+        root.join("model-spec").display()
+    );
+    println!("cargo:rerun-if-changed={}", script.display());
+    println!("cargo:rerun-if-env-changed=SYMDYN_PYTHON");
+    println!("cargo:rerun-if-env-changed=SYMDYN_REQUIRE_CASADI");
+    let model = compile_file(&spec, &CompileOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"))
+        .model
+        .expect("a model");
+    let sx = out.join("model_sx.py");
+    std::fs::write(
+        &sx,
+        standalone_in(Lang::Casadi, &model, &EmitOptions::default()),
+    )
+    .expect("OUT_DIR is writable");
+    let python = std::env::var("SYMDYN_PYTHON").unwrap_or_else(|_| "python3".into());
+    let run = Command::new(&python)
+        .arg(&script)
+        .arg(&sx)
+        .arg(&out)
+        .output();
+    let why = match &run {
+        Err(e) => Some(format!("`{python}` does not run ({e})")),
+        Ok(o) if !o.status.success() => Some(format!(
+            "`{python} casadi_peer.py` failed (is casadi installed? `pip install casadi`): {}",
+            String::from_utf8_lossy(&o.stderr)
+                .lines()
+                .last()
+                .unwrap_or_default()
+        )),
+        Ok(_) => None,
+    };
+    if let Some(why) = why {
+        if std::env::var_os("SYMDYN_REQUIRE_CASADI").is_some() {
+            panic!("SYMDYN_REQUIRE_CASADI is set, but there is no CasADi peer: {why}");
+        }
+        println!("cargo:warning=symdyn-peers: no CasADi peer: {why}");
+        std::fs::write(out.join("skip.txt"), why).expect("OUT_DIR is writable");
+        return;
+    }
+    std::fs::write(out.join("skip.txt"), "").expect("OUT_DIR is writable");
+    cc::Build::new()
+        .file(out.join("casadi_model.c"))
+        .opt_level(3)
+        .flag_if_supported("-Wno-unused-parameter")
+        .warnings(false)
+        .compile("casadi_model");
+    println!("cargo:rustc-cfg=casadi");
+}
