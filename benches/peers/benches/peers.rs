@@ -87,5 +87,10 @@ fn peers(_: &mut Criterion) {
     let _ = black_box(Throughput::Elements(0));
 }
 
-criterion_group!(benches, peers);
+// No plots: they would need a font registered with plotters (the root crate's job).
+criterion_group! {
+    name = benches;
+    config = Criterion::default().without_plots();
+    targets = peers
+}
 criterion_main!(benches);
