@@ -277,6 +277,7 @@ pub struct Disagreement {
     pub at: Option<(usize, String, f64, f64)>,
 }
 
+#[cfg(casadi)]
 impl Disagreement {
     fn note(&mut self, k: usize, what: String, a: f64, b: f64) {
         let r = if a == b {
