@@ -63,7 +63,7 @@ macro_rules! variant {
         }
         let input = |t: f64, _: &[f64; m::N_STATES]| {
             let mut u = [0.0; m::N_INPUTS];
-            u[m::input::delta_sw] = 1.5708 * (std::f64::consts::PI * t).sin();
+            u[m::input::delta_sw] = std::f64::consts::FRAC_PI_2 * (std::f64::consts::PI * t).sin();
             u
         };
         let mut g = $c.benchmark_group(concat!("steps/", $name));
