@@ -8,11 +8,13 @@ use symdyn::sim;
 fn scenarios(c: &mut Criterion) {
     let mut g = c.benchmark_group("scenario");
     g.sample_size(10);
-    let cases: [(&str, &str, Option<f64>, bool); 6] = [
+    let cases: [(&str, &str, Option<f64>, bool); 8] = [
         ("dlc80", "rk4", Some(1e-3), false),
         ("dlc80", "rk4", Some(1e-3), true),
         ("dlc80", "rosenbrock", Some(5e-3), false),
         ("dlc80", "dopri5", None, false),
+        ("dlc80", "rosenbrock", None, false),
+        ("dlc80", "radau5", None, false),
         ("step_steer_180", "rk4", Some(1e-3), false),
         ("braking_to_standstill", "rosenbrock", Some(1e-2), false),
     ];

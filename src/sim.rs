@@ -405,8 +405,9 @@ pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
             break;
         }
         let t_next = ((k + 1) as f64 * ctrl_dt).min(sc.duration);
-        // The held inputs jump here: no history across it.
-        integ.reset();
+        // The held inputs jump here: stages computed from f at this time are stale, but
+        // the step size, error history and Jacobian carry over.
+        integ.input_changed();
         while t < t_next {
             integ
                 .step(&mut car, &mut t, &mut x, t_next)

@@ -300,6 +300,10 @@ impl<const N: usize> Integrator<N> for AnyIntegrator<N> {
         each!(self, i => i.reset())
     }
 
+    fn input_changed(&mut self) {
+        each!(self, i => i.input_changed())
+    }
+
     fn stats(&self) -> Stats {
         each!(self, i => i.stats())
     }

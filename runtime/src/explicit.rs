@@ -476,7 +476,8 @@ impl<const N: usize> Integrator<N> for Dopri5<N> {
         }
         let mut reject = false;
         loop {
-            let h = clip(*t, self.h.min(self.h_max), t_stop);
+            let natural = self.h.min(self.h_max);
+            let h = clip(*t, natural, t_stop);
             if h < self.h_min && h < t_stop - *t {
                 return Err(SimError::StepTooSmall { t: *t, h });
             }
@@ -561,6 +562,11 @@ impl<const N: usize> Integrator<N> for Dopri5<N> {
                 *x = *y1;
                 *t = t1;
                 self.h = if reject { hnew.min(h) } else { hnew };
+                // A step cut short to land on t_stop says little about the stride: keep
+                // the step chosen before the cut when this one's error allows it.
+                if h < natural && !reject && h * 0.9 / fac11.max(1e-10) >= natural {
+                    self.h = self.h.max(natural);
+                }
                 self.stats.steps += 1;
                 return Ok(());
             }
@@ -573,6 +579,10 @@ impl<const N: usize> Integrator<N> for Dopri5<N> {
     fn reset(&mut self) {
         self.have_k1 = false;
         self.facold = 1e-4;
+    }
+
+    fn input_changed(&mut self) {
+        self.have_k1 = false;
     }
 
     fn stats(&self) -> Stats {

@@ -228,6 +228,8 @@ impl<const N: usize> Integrator<N> for BackwardEuler<N> {
         self.newton.jac_ok = false;
     }
 
+    fn input_changed(&mut self) {}
+
     fn stats(&self) -> Stats {
         self.stats
     }
@@ -237,6 +239,8 @@ impl<const N: usize> Integrator<N> for BackwardEuler<N> {
 #[derive(Clone, Debug)]
 struct Adapt {
     h: f64,
+    /// The step chosen before the last one was cut to land on `t_stop`.
+    natural: f64,
     h_min: f64,
     h_max: f64,
     fixed: bool,
@@ -246,6 +250,7 @@ impl Adapt {
     fn adaptive() -> Self {
         Adapt {
             h: 0.0,
+            natural: 0.0,
             h_min: 1e-14,
             h_max: f64::INFINITY,
             fixed: false,
@@ -278,7 +283,10 @@ impl Adapt {
         Ok(())
     }
 
-    /// Takes the accepted step to `y1` and sets the next step size `h * fac`.
+    /// Takes the accepted step to `y1` and sets the next step size `h * fac`; `free` is the
+    /// factor the error asks for before clamping. A step cut short to land on `t_stop`
+    /// says little about the stride: the step chosen before the cut is kept when the
+    /// error allows it.
     #[allow(clippy::too_many_arguments)]
     fn accept<const N: usize, S: System<N>>(
         &mut self,
@@ -289,7 +297,7 @@ impl Adapt {
         h: f64,
         land: bool,
         t_stop: f64,
-        fac: f64,
+        (fac, free): (f64, f64),
         stats: &mut Stats,
     ) -> Result<(), SimError> {
         check_finite(sys, *t + h, y1)?;
@@ -297,13 +305,17 @@ impl Adapt {
         *t = if land { t_stop } else { *t + h };
         if !self.fixed {
             self.h = h * fac;
+            if land && h < self.natural && h * free >= self.natural {
+                self.h = self.h.max(self.natural);
+            }
         }
         stats.steps += 1;
         Ok(())
     }
 
-    fn next(&self, t: f64, t_stop: f64) -> (f64, bool) {
+    fn next(&mut self, t: f64, t_stop: f64) -> (f64, bool) {
         let h = self.h.min(self.h_max);
+        self.natural = h;
         if t + h * (1.0 + 1e-6) >= t_stop {
             (t_stop - t, true)
         } else {
@@ -450,9 +462,17 @@ impl<const N: usize> Integrator<N> for Sdirk2<N> {
                 self.newton.jac_ok = false;
             }
             if self.adapt.fixed {
-                return self
-                    .adapt
-                    .accept(sys, t, x, &y2, h, land, t_stop, 1.0, &mut self.stats);
+                return self.adapt.accept(
+                    sys,
+                    t,
+                    x,
+                    &y2,
+                    h,
+                    land,
+                    t_stop,
+                    (1.0, 1.0),
+                    &mut self.stats,
+                );
             }
             // y - ŷ = hγ (k2 - k1), filtered by (I - hγJ)^{-1} = M^{-1} / (hγ).
             let mut e = [0.0; N];
@@ -470,15 +490,24 @@ impl<const N: usize> Integrator<N> for Sdirk2<N> {
             // local error is held at a fifth of the tolerance (checked against the
             // IVP test set in tests/integrators.rs).
             let err = 5.0 * rms(&e, &sc2);
+            let free = 0.9 * err.max(1e-10).powf(-0.5);
             let fac = if err.is_finite() {
-                (0.9 * err.max(1e-10).powf(-0.5)).clamp(0.2, 5.0)
+                free.clamp(0.2, 5.0)
             } else {
                 0.2
             };
             if err <= 1.0 {
-                return self
-                    .adapt
-                    .accept(sys, t, x, &y2, h, land, t_stop, fac, &mut self.stats);
+                return self.adapt.accept(
+                    sys,
+                    t,
+                    x,
+                    &y2,
+                    h,
+                    land,
+                    t_stop,
+                    (fac, free),
+                    &mut self.stats,
+                );
             }
             self.stats.rejected += 1;
             self.adapt.h = h * fac.min(1.0);
@@ -488,6 +517,8 @@ impl<const N: usize> Integrator<N> for Sdirk2<N> {
     fn reset(&mut self) {
         self.newton.jac_ok = false;
     }
+
+    fn input_changed(&mut self) {}
 
     fn stats(&self) -> Stats {
         self.stats
@@ -649,22 +680,39 @@ impl<const N: usize> Integrator<N> for Rosenbrock<N> {
                 }
             }
             if self.adapt.fixed {
-                return self
-                    .adapt
-                    .accept(sys, t, x, &y1, h, land, t_stop, 1.0, &mut self.stats);
+                return self.adapt.accept(
+                    sys,
+                    t,
+                    x,
+                    &y1,
+                    h,
+                    land,
+                    t_stop,
+                    (1.0, 1.0),
+                    &mut self.stats,
+                );
             }
             let mut sc = [0.0; N];
             self.tol.scale(x, &y1, &mut sc);
             let err = rms(&e, &sc);
+            let free = 0.9 * err.max(1e-10).powf(-1.0 / 3.0);
             let fac = if err.is_finite() {
-                (0.9 * err.max(1e-10).powf(-1.0 / 3.0)).clamp(0.2, 5.0)
+                free.clamp(0.2, 5.0)
             } else {
                 0.2
             };
             if err <= 1.0 {
-                return self
-                    .adapt
-                    .accept(sys, t, x, &y1, h, land, t_stop, fac, &mut self.stats);
+                return self.adapt.accept(
+                    sys,
+                    t,
+                    x,
+                    &y1,
+                    h,
+                    land,
+                    t_stop,
+                    (fac, free),
+                    &mut self.stats,
+                );
             }
             self.stats.rejected += 1;
             self.adapt.h = h * fac.min(1.0);
@@ -672,6 +720,8 @@ impl<const N: usize> Integrator<N> for Rosenbrock<N> {
     }
 
     fn reset(&mut self) {}
+
+    fn input_changed(&mut self) {}
 
     fn stats(&self) -> Stats {
         self.stats

@@ -392,6 +392,15 @@ pub trait Integrator<const N: usize> {
     /// Forgets history (last derivative, step-size memory): after a discontinuity.
     fn reset(&mut self);
 
+    /// The inputs, held constant over steps, change at the current time (a sample of a
+    /// zero-order hold): drops what was computed from `f` at this time (first-same-as-last
+    /// stages, the dense output that predicts Newton's start) but keeps the step size,
+    /// the error history and the Jacobian, so an adaptive method keeps its stride across
+    /// control samples. Defaults to [`Integrator::reset`].
+    fn input_changed(&mut self) {
+        self.reset();
+    }
+
     /// The counts so far.
     fn stats(&self) -> Stats;
 
@@ -545,5 +554,71 @@ mod tests {
         // 16 steps of 4 evaluations, 1 at the end of each, one first stage per reset
         // (the start and t = 0.5) instead of per step.
         assert_eq!(rk.stats().rhs_evals, 16 * 4 + 2);
+    }
+
+    /// A damped oscillator driven by an input held over 5 ms samples (a zero-order hold):
+    /// smooth on the scale of the samples, so a stride longer than a sample is right.
+    struct Held {
+        u: f64,
+    }
+
+    impl System<2> for Held {
+        fn rhs(&mut self, _t: f64, x: &[f64; 2], dx: &mut [f64; 2]) {
+            *dx = [x[1], -4.0 * x[0] - 0.4 * x[1] + self.u];
+        }
+
+        fn jacobian(&mut self, _t: f64, _x: &[f64; 2], jac: &mut [[f64; 2]; 2]) -> bool {
+            *jac = [[0.0, 1.0], [-4.0, -0.4]];
+            true
+        }
+    }
+
+    /// 400 samples of 5 ms; the input changes at each, told by `input_changed` or by
+    /// `reset`. The final state and the counts.
+    fn held_run<I: Integrator<2>>(mut integ: I, keep: bool) -> ([f64; 2], Stats) {
+        let mut sys = Held { u: 0.0 };
+        let (mut t, mut x) = (0.0, [1.0, 0.0]);
+        for k in 0..400 {
+            sys.u = (0.005 * k as f64).sin();
+            if keep {
+                integ.input_changed();
+            } else {
+                integ.reset();
+            }
+            let t_next = 0.005 * (k + 1) as f64;
+            while t < t_next {
+                integ.step(&mut sys, &mut t, &mut x, t_next).unwrap();
+            }
+        }
+        (x, integ.stats())
+    }
+
+    #[test]
+    fn input_changes_keep_the_stride_and_the_jacobian() {
+        let tol = Tolerances::uniform(1e-6, 1e-9);
+        let js = JacobianSource::Analytic;
+        let (a, keep) = held_run(Radau5::new(tol, js), true);
+        let (b, reset) = held_run(Radau5::new(tol, js), false);
+        // About one step per sample (the first ones are shorter), and the Jacobian
+        // (constant here) is kept.
+        assert!(keep.steps <= 410, "{keep}");
+        assert!(
+            keep.jac_evals <= 2 && reset.jac_evals >= 400,
+            "{keep} / {reset}"
+        );
+        assert!(keep.lu_decomps < reset.lu_decomps, "{keep} / {reset}");
+        assert!((a[0] - b[0]).abs() < 1e-6 && (a[1] - b[1]).abs() < 1e-6);
+        // Dopri5 keeps its error history: no more steps than with a reset.
+        let (c, keep) = held_run(Dopri5::new(tol), true);
+        let (_, reset) = held_run(Dopri5::new(tol), false);
+        assert!(
+            keep.steps + keep.rejected <= reset.steps + reset.rejected,
+            "{keep} / {reset}"
+        );
+        assert!((a[0] - c[0]).abs() < 1e-5, "{a:?} vs {c:?}");
+        // Rosenbrock lands on every sample and keeps the step chosen before the cut (a
+        // step cut to land is not the next step's size): about one step per sample.
+        let keep = held_run(Rosenbrock::new(tol, js), true).1;
+        assert!(keep.rejected <= 5 && keep.steps <= 440, "{keep}");
     }
 }

@@ -478,6 +478,11 @@ impl<const N: usize> Integrator<N> for Radau5<N> {
         self.jac_valid = false;
     }
 
+    fn input_changed(&mut self) {
+        self.have_f0 = false;
+        self.have_cont = false;
+    }
+
     fn stats(&self) -> Stats {
         self.stats
     }
