@@ -68,8 +68,8 @@ macro_rules! variant {
         };
         let mut g = $c.benchmark_group(concat!("steps/", $name));
         g.sample_size(10)
-            .warm_up_time(Duration::from_millis(300))
-            .measurement_time(Duration::from_secs(1));
+            .warm_up_time(Duration::from_millis(200))
+            .measurement_time(Duration::from_millis(800));
         for method in Method::ALL {
             let spec = spec(method);
             let mut sys = generated_system!(m, m::Params::default(), input);
