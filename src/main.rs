@@ -60,6 +60,10 @@ enum Cmd {
         /// bounds the zero fills and scatters written out statement by statement).
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
         chunk: Option<u64>,
+        /// Maths: `call` (std, or libm with --no-std) or `inline` (symdyn's own kernels
+        /// where it has them, so far atan in f64; see docs/generated-api.md).
+        #[arg(long, default_value = "call", value_parser = ["call", "inline"])]
+        math: String,
     },
     /// Check a spec and print its diagnostics; exit status 1 on error.
     Check {
@@ -431,6 +435,7 @@ fn main() -> ExitCode {
             float,
             lang,
             chunk,
+            math: maths,
         }) => gen(
             &file,
             out,
@@ -442,6 +447,7 @@ fn main() -> ExitCode {
                 only,
                 float,
                 chunk: chunk.map(|n| n as usize),
+                inline: maths == "inline",
             },
         ),
     }

@@ -13,6 +13,11 @@ mod builtins;
 #[allow(dead_code)]
 mod builtins_chunked;
 
+#[rustfmt::skip]
+#[path = "generated/builtins_inline.rs"]
+#[allow(dead_code)]
+mod builtins_inline;
+
 use symdyn::models::model_info;
 
 #[test]
@@ -29,6 +34,14 @@ fn chunked_output_matches_ir_and_finite_differences() {
     let model = common::compile("tests/specs/builtins.model");
     let info = model_info!(builtins_chunked, "builtins.model");
     common::check_model(&info, &model, 300, 3.0, 9);
+}
+
+/// With symdyn's own maths kernels (atan so far), under the same checks.
+#[test]
+fn inline_maths_output_matches_ir_and_finite_differences() {
+    let model = common::compile("tests/specs/builtins.model");
+    let info = model_info!(builtins_inline, "builtins.model");
+    common::check_model(&info, &model, 300, 3.0, 10);
 }
 
 #[test]

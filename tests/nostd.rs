@@ -29,7 +29,7 @@ const ESTIMATOR_ONLY: &[Function] = &[
     Function::OutputJacobian,
 ];
 
-/// (spec, committed file, maths, `--only`, float type)
+/// (spec, committed file, maths, `--only`, float type, chunk size, inline maths)
 type Committed = (
     &'static str,
     &'static str,
@@ -37,6 +37,7 @@ type Committed = (
     Option<&'static [Function]>,
     Float,
     Option<usize>,
+    bool,
 );
 
 const FILES: &[Committed] = &[
@@ -47,6 +48,7 @@ const FILES: &[Committed] = &[
         None,
         Float::F64,
         None,
+        false,
     ),
     (
         "model-spec/quarter_car.model",
@@ -55,6 +57,7 @@ const FILES: &[Committed] = &[
         None,
         Float::F64,
         None,
+        false,
     ),
     (
         "model-spec/van_der_pol.model",
@@ -63,6 +66,7 @@ const FILES: &[Committed] = &[
         None,
         Float::F64,
         None,
+        false,
     ),
     (
         "model-spec/vehicle/vehicle14_magic_formula.model",
@@ -71,6 +75,7 @@ const FILES: &[Committed] = &[
         Some(ARC_ONLY),
         Float::F64,
         None,
+        false,
     ),
     (
         "model-spec/estimator/planar3.model",
@@ -79,6 +84,7 @@ const FILES: &[Committed] = &[
         Some(ESTIMATOR_ONLY),
         Float::F64,
         None,
+        false,
     ),
     (
         "tests/specs/builtins.model",
@@ -87,6 +93,7 @@ const FILES: &[Committed] = &[
         None,
         Float::F64,
         None,
+        false,
     ),
     (
         "model-spec/quarter_car.model",
@@ -95,6 +102,7 @@ const FILES: &[Committed] = &[
         None,
         Float::F32,
         None,
+        false,
     ),
     (
         "tests/specs/builtins.model",
@@ -103,6 +111,7 @@ const FILES: &[Committed] = &[
         None,
         Float::F32,
         None,
+        false,
     ),
     (
         "tests/specs/builtins.model",
@@ -111,6 +120,7 @@ const FILES: &[Committed] = &[
         None,
         Float::F64,
         None,
+        false,
     ),
     // Chunked into functions of 4 statements: the chunking machinery on every builtin
     // and expression form (selects, booleans across chunks).
@@ -121,6 +131,18 @@ const FILES: &[Committed] = &[
         None,
         Float::F64,
         Some(4),
+        false,
+    ),
+    // With symdyn's own maths kernels (`EmitOptions::inline`): every builtin under the
+    // IR and finite-difference checks, atan from `emit/kernels.rs`.
+    (
+        "tests/specs/builtins.model",
+        "tests/generated/builtins_inline.rs",
+        Math::Std,
+        None,
+        Float::F64,
+        None,
+        true,
     ),
 ];
 
@@ -128,13 +150,14 @@ const FILES: &[Committed] = &[
 fn committed_outputs_are_fresh() {
     let bless = std::env::var_os("SYMDYN_BLESS").is_some();
     let mut stale = Vec::new();
-    for (spec, file, math, only, float, chunk) in FILES {
+    for (spec, file, math, only, float, chunk, inline) in FILES {
         let model = common::compile(spec);
         let opts = EmitOptions {
             math: *math,
             only: only.map(<[Function]>::to_vec),
             float: *float,
             chunk: *chunk,
+            inline: *inline,
         };
         let code = emit::standalone(&model, &opts);
         let path = common::root().join(file);
@@ -155,7 +178,7 @@ fn committed_outputs_are_fresh() {
 
 #[test]
 fn standalone_files_use_nothing_outside_core_and_libm() {
-    for (_, file, math, _, _, _) in FILES {
+    for (_, file, math, _, _, _, _) in FILES {
         let code = std::fs::read_to_string(common::root().join(file)).unwrap();
         assert!(!code.contains("std::"), "{file} mentions std::");
         assert!(

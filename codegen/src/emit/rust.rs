@@ -24,9 +24,16 @@ use crate::{Artifact, Function};
 struct Style {
     math: Math,
     float: Float,
+    /// Own kernels (see `EmitOptions::inline`).
+    inline: bool,
 }
 
 impl Style {
+    /// Whether the f64 kernels of `emit/kernels.rs` are used.
+    fn inline_f64(self) -> bool {
+        self.inline && self.float == Float::F64
+    }
+
     /// `f64` or `f32`.
     fn ty(self) -> Ident {
         format_ident!("{}", self.float.name())
@@ -158,6 +165,9 @@ impl<'a> Fun<'a> {
             RustForm::Core(f) => {
                 let f = format_ident!("{}", f);
                 quote!(#ty::#f(#args))
+            }
+            RustForm::Math { std: "atan", .. } if self.math.inline_f64() => {
+                quote!(symdyn_atan(#args))
             }
             RustForm::Math { std, libm } => match self.math.math {
                 Math::Std => {
@@ -541,6 +551,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let math = Style {
         math: opts.math,
         float: opts.float,
+        inline: opts.inline,
     };
     let fty = math.ty();
     let (ns, ni, np, no) = (
@@ -911,7 +922,15 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         }
             }
     });
+    let kernels = math.inline_f64().then(|| {
+        let file: syn::File =
+            syn::parse_str(include_str!("kernels.rs")).expect("the kernels are valid Rust");
+        let items = file.items;
+        quote!(#(#[allow(dead_code)] #items)*)
+    });
     quote! {
+        #kernels
+
         /// Number of states.
         pub const N_STATES: usize = #ns;
         /// Number of inputs.
