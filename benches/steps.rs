@@ -32,10 +32,8 @@ struct Row {
 }
 
 fn spec(method: Method) -> MethodSpec {
-    let adaptive = matches!(
-        method,
-        Method::Dopri5 | Method::Sdirk2 | Method::Rosenbrock | Method::Radau5
-    );
+    // The methods that can adapt do, at real-time settings; the others take 1 ms.
+    let adaptive = !method.needs_step();
     let (rtol, atol) = method.default_tolerances();
     MethodSpec {
         method,
