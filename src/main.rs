@@ -60,8 +60,9 @@ enum Cmd {
         /// bounds the zero fills and scatters written out statement by statement).
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
         chunk: Option<u64>,
-        /// Maths: `call` (std, or libm with --no-std) or `inline` (symdyn's own kernels
-        /// where it has them, so far atan in f64; see docs/generated-api.md).
+        /// Maths: `call` (std, or libm with --no-std) or `inline` (symdyn's own f64
+        /// kernels for atan, atan2, sin, cos, exp, tanh, ln, within 2 ulp; see
+        /// docs/generated-api.md).
         #[arg(long, default_value = "call", value_parser = ["call", "inline"])]
         math: String,
     },

@@ -36,12 +36,16 @@ fn chunked_output_matches_ir_and_finite_differences() {
     common::check_model(&info, &model, 300, 3.0, 9);
 }
 
-/// With symdyn's own maths kernels (atan so far), under the same checks.
+/// With symdyn's own maths kernels (atan, atan2, sin, cos, exp, tanh, ln), under the
+/// same checks; std for the rest, and libm for the rest in no_std.
 #[test]
 fn inline_maths_output_matches_ir_and_finite_differences() {
     let model = common::compile("tests/specs/builtins.model");
     let info = model_info!(builtins_inline, "builtins.model");
     common::check_model(&info, &model, 300, 3.0, 10);
+    use nostd_check::builtins_inline as nostd_inline;
+    let info = model_info!(nostd_inline, "builtins.model");
+    common::check_model(&info, &model, 300, 3.0, 11);
 }
 
 #[test]

@@ -134,7 +134,17 @@ const FILES: &[Committed] = &[
         false,
     ),
     // With symdyn's own maths kernels (`EmitOptions::inline`): every builtin under the
-    // IR and finite-difference checks, atan from `emit/kernels.rs`.
+    // IR and finite-difference checks, atan, atan2, sin, cos, exp, tanh and ln from
+    // `emit/kernels.rs`; in std and, with libm for the rest, in no_std.
+    (
+        "tests/specs/builtins.model",
+        "nostd-check/src/builtins_inline.rs",
+        Math::Libm,
+        None,
+        Float::F64,
+        None,
+        true,
+    ),
     (
         "tests/specs/builtins.model",
         "tests/generated/builtins_inline.rs",

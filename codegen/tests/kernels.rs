@@ -4,8 +4,18 @@
 //! random bit patterns) and the special values.
 
 #![allow(dead_code)]
+// The edge values are written out as digits on purpose: the neighbours of the consts too.
+#![allow(clippy::approx_constant)]
 
 include!("../src/emit/kernels.rs");
+
+// What a generated file with std maths defines beside the kernels.
+fn symdyn_sin_far(x: f64) -> f64 {
+    x.sin()
+}
+fn symdyn_cos_far(x: f64) -> f64 {
+    x.cos()
+}
 
 /// Distance in units in the last place, on the ordered integer line of the floats.
 fn ulps(a: f64, b: f64) -> u64 {
@@ -39,9 +49,14 @@ impl Rng {
     }
 }
 
-/// The worst ulp error of `f` against `reference` over 10⁷ arguments from `draw`'s
-/// mixture, with the argument where it happens.
-fn worst(f: fn(f64) -> f64, reference: fn(f64) -> f64, special: &[f64]) -> (u64, f64) {
+/// The worst ulp error of `f` against `reference` over the special values and 10⁷
+/// arguments from `draw`, with the argument where it happens.
+fn worst(
+    f: impl Fn(f64) -> f64,
+    reference: impl Fn(f64) -> f64,
+    special: &[f64],
+    mut draw: impl FnMut(&mut Rng, u32) -> f64,
+) -> (u64, f64) {
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
     let mut w = (0, 0.0);
     let mut check = |x: f64| {
@@ -54,27 +69,52 @@ fn worst(f: fn(f64) -> f64, reference: fn(f64) -> f64, special: &[f64]) -> (u64,
         check(x);
     }
     for k in 0..10_000_000u32 {
-        let x = match k % 5 {
-            0 => rng.uniform(-1.0, 1.0),
-            1 => rng.uniform(-3.0, 3.0),
-            2 => rng.uniform(0.38, 0.45),
-            3 => {
-                let m = rng.uniform(-300.0, 300.0);
-                let s = if rng.next() & 1 == 0 { 1.0 } else { -1.0 };
-                s * 10f64.powf(m)
-            }
-            _ => {
-                let v = f64::from_bits(rng.next());
-                if v.is_finite() {
-                    v
-                } else {
-                    rng.uniform(2.3, 2.5)
-                }
-            }
-        };
+        let x = draw(&mut rng, k);
         check(x);
     }
     w
+}
+
+/// ±10^m with m uniform in [lo, hi): every binade of a range.
+fn log_uniform(rng: &mut Rng, lo: f64, hi: f64) -> f64 {
+    let m = rng.uniform(lo, hi);
+    let s = if rng.next() & 1 == 0 { 1.0 } else { -1.0 };
+    s * 10f64.powf(m)
+}
+
+/// A random bit pattern, finite (the non-finite ones are in the special values).
+fn any_finite(rng: &mut Rng) -> f64 {
+    loop {
+        let v = f64::from_bits(rng.next());
+        if v.is_finite() {
+            return v;
+        }
+    }
+}
+
+/// Checks the special values for the same bits as std (NaN: any NaN), then the ulp
+/// bound over the random arguments.
+fn contract(
+    name: &str,
+    f: impl Fn(f64) -> f64 + Copy,
+    reference: impl Fn(f64) -> f64 + Copy,
+    extra: &[f64],
+    bound: u64,
+    draw: impl FnMut(&mut Rng, u32) -> f64,
+) {
+    let special: Vec<f64> = SPECIAL.iter().chain(extra).copied().collect();
+    for &x in &special {
+        let (a, b) = (f(x), reference(x));
+        assert!(
+            a.to_bits() == b.to_bits()
+                || (a.is_nan() && b.is_nan())
+                || (ulps(a, b) <= bound && a.is_sign_negative() == b.is_sign_negative()),
+            "{name}({x:e}) = {a:e}, std {b:e}"
+        );
+    }
+    let (e, x) = worst(f, reference, &special, draw);
+    eprintln!("{name}: worst {e} ulp at {x:e}");
+    assert!(e <= bound, "{name}: {e} ulp at {x:e}");
 }
 
 const SPECIAL: [f64; 16] = [
@@ -98,18 +138,171 @@ const SPECIAL: [f64; 16] = [
 
 #[test]
 fn atan_is_within_2_ulp_of_std() {
-    let (e, x) = worst(symdyn_atan, f64::atan, &SPECIAL);
-    eprintln!("atan: worst {e} ulp at {x:e}");
-    assert!(e <= 2, "atan: {e} ulp at {x:e}");
-    // The special values exactly, signs included.
-    for x in SPECIAL {
-        let (a, b) = (symdyn_atan(x), x.atan());
-        assert!(
-            a.to_bits() == b.to_bits()
-                || ulps(a, b) <= 1 && a.is_sign_negative() == b.is_sign_negative(),
-            "atan({x:e}) = {a:e}, std {b:e}"
-        );
-    }
-    assert!(symdyn_atan(f64::NAN).is_nan());
+    contract(
+        "atan",
+        symdyn_atan,
+        f64::atan,
+        &[0.41421356237309503, 2.414213562373095],
+        2,
+        |rng, k| match k % 5 {
+            0 => rng.uniform(-1.0, 1.0),
+            1 => rng.uniform(-3.0, 3.0),
+            2 => rng.uniform(0.38, 0.45),
+            3 => log_uniform(rng, -300.0, 300.0),
+            _ => any_finite(rng),
+        },
+    );
     assert!(symdyn_atan(-0.0).is_sign_negative());
+}
+
+/// Near multiples of π/4 (the quadrant and kernel switches) and of π/2 (cancellation).
+fn trig_arguments(rng: &mut Rng, k: u32) -> f64 {
+    match k % 6 {
+        0 => rng.uniform(-7.0, 7.0),
+        1 => rng.uniform(-SYMDYN_TRIG_LIMIT, SYMDYN_TRIG_LIMIT),
+        2 => {
+            let m = (rng.next() % 2_000_000) as f64 - 1_000_000.0;
+            m * core::f64::consts::FRAC_PI_2 + rng.uniform(-1e-6, 1e-6)
+        }
+        3 => {
+            let m = (rng.next() % 2000) as f64 - 1000.0;
+            m * core::f64::consts::FRAC_PI_4 + rng.uniform(-1e-3, 1e-3)
+        }
+        4 => log_uniform(rng, -300.0, 7.0),
+        _ => any_finite(rng),
+    }
+}
+
+/// Doubles nearest to multiples of π/2 (r down to ~1e-16), where an unpaired
+/// reduction loses every digit.
+const NEAR_PIO2: [f64; 5] = [
+    1.5707963267948966,
+    3.141592653589793,
+    4.71238898038469,
+    6.283185307179586,
+    1000000.0 * core::f64::consts::FRAC_PI_2,
+];
+
+#[test]
+fn sin_is_within_2_ulp_of_std() {
+    contract("sin", symdyn_sin, f64::sin, &NEAR_PIO2, 2, trig_arguments);
+    assert!(symdyn_sin(-0.0).is_sign_negative());
+}
+
+#[test]
+fn cos_is_within_2_ulp_of_std() {
+    contract("cos", symdyn_cos, f64::cos, &NEAR_PIO2, 2, trig_arguments);
+}
+
+#[test]
+fn exp_is_within_2_ulp_of_std() {
+    // The ends of the range: overflow, the last normal, the subnormals, underflow.
+    let ends = [
+        709.782712893384,
+        709.79,
+        -708.39,
+        -708.4,
+        -745.13,
+        -745.14,
+        -744.5,
+        0.34657359027997264,
+    ];
+    contract("exp", symdyn_exp, f64::exp, &ends, 2, |rng, k| {
+        match k % 5 {
+            0 => rng.uniform(-1.0, 1.0),
+            1 => rng.uniform(-746.0, 710.0),
+            2 => rng.uniform(-745.2, -700.0),
+            3 => log_uniform(rng, -300.0, 3.0),
+            _ => any_finite(rng),
+        }
+    });
+}
+
+#[test]
+fn ln_is_within_2_ulp_of_std() {
+    let edges = [
+        1.4142135623730951,
+        1.414213562373095,
+        0.7071067811865476,
+        2.0,
+        0.5,
+        1.0 + 1e-15,
+        1.0 - 1e-16,
+    ];
+    contract("ln", symdyn_ln, f64::ln, &edges, 2, |rng, k| match k % 5 {
+        0 => rng.uniform(0.5, 2.0),
+        1 => rng.uniform(1.0 - 1e-6, 1.0 + 1e-6),
+        2 => log_uniform(rng, -307.0, 308.0).abs(),
+        3 => f64::from_bits(rng.next() % (1u64 << 52)),
+        _ => any_finite(rng),
+    });
+}
+
+#[test]
+fn tanh_is_within_2_ulp_of_std() {
+    contract(
+        "tanh",
+        symdyn_tanh,
+        f64::tanh,
+        &[0.875, 0.8750000000000001, 19.0, 20.0, 0.55],
+        2,
+        |rng, k| match k % 5 {
+            0 => rng.uniform(-1.5, 1.5),
+            1 => rng.uniform(0.85, 0.9),
+            2 => rng.uniform(-20.0, 20.0),
+            3 => log_uniform(rng, -300.0, 3.0),
+            _ => any_finite(rng),
+        },
+    );
+    assert!(symdyn_tanh(-0.0).is_sign_negative());
+}
+
+#[test]
+fn atan2_is_within_2_ulp_of_std() {
+    // The special cases, every pair of these, bit for bit as std (NaN: any NaN).
+    let v = [
+        0.0,
+        -0.0,
+        1.0,
+        -1.0,
+        3.5,
+        -3.5,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NAN,
+        5e-324,
+        f64::MAX,
+    ];
+    for &y in &v {
+        for &x in &v {
+            let (a, b) = (symdyn_atan2(y, x), y.atan2(x));
+            assert!(
+                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()) || ulps(a, b) <= 1,
+                "atan2({y:e}, {x:e}) = {a:e}, std {b:e}"
+            );
+        }
+    }
+    let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+    let mut w = (0, 0.0, 0.0);
+    for k in 0..10_000_000u32 {
+        let (y, x) = match k % 4 {
+            0 => (rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0)),
+            1 => {
+                // |y| ≈ |x|: the swap.
+                let x = rng.uniform(-10.0, 10.0);
+                (x * rng.uniform(0.99, 1.01), x)
+            }
+            2 => (
+                log_uniform(&mut rng, -300.0, 300.0),
+                log_uniform(&mut rng, -300.0, 300.0),
+            ),
+            _ => (any_finite(&mut rng), any_finite(&mut rng)),
+        };
+        let e = ulps(symdyn_atan2(y, x), y.atan2(x));
+        if e > w.0 {
+            w = (e, y, x);
+        }
+    }
+    eprintln!("atan2: worst {} ulp at ({:e}, {:e})", w.0, w.1, w.2);
+    assert!(w.0 <= 2, "atan2: {} ulp at ({:e}, {:e})", w.0, w.1, w.2);
 }

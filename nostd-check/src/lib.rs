@@ -4,7 +4,8 @@
 //! `model-spec/`, and `tests/specs/builtins.model`, which uses every builtin);
 //! the test `tests/nostd.rs` of the root crate checks that they equal fresh output
 //! (`SYMDYN_BLESS=1 cargo test --test nostd` rewrites them) and that they compute what
-//! the `std` build computes. `*_f32.rs` are `--float f32 --no-std` outputs.
+//! the `std` build computes. `*_f32.rs` are `--float f32 --no-std` outputs,
+//! `builtins_inline.rs` is `--math inline --no-std`.
 //!
 //! [`rk4_step_with_sensitivities`] and [`rk4_simulate`] step a model with
 //! `symdyn-runtime` built without its `std` feature, which is what a controller does.
@@ -14,6 +15,9 @@
 #[rustfmt::skip]
 #[path = "builtins.rs"]
 pub mod builtins;
+#[rustfmt::skip]
+#[path = "builtins_inline.rs"]
+pub mod builtins_inline;
 #[rustfmt::skip]
 #[path = "builtins_f32.rs"]
 pub mod builtins_f32;

@@ -69,6 +69,275 @@ fn symdyn_atan(x: f64) -> f64 {
     let y = hi + (r + (r * s * p + lo));
     f64::from_bits(y.to_bits() | (x.to_bits() & (1u64 << 63)))
 }
+#[allow(dead_code)]
+/// `x + y` as an unevaluated pair (Knuth's TwoSum: `s + e` equals `x + y` exactly).
+#[inline(always)]
+fn symdyn_two_sum(x: f64, y: f64) -> (f64, f64) {
+    let s = x + y;
+    let yy = s - x;
+    let e = (x - (s - yy)) + (y - yy);
+    (s, e)
+}
+#[allow(dead_code)]
+/// `x` with the sign bit of `sign` (ORed onto |x|; `core` has no `copysign` before 1.85's
+/// float methods, and bits work on every toolchain).
+#[inline(always)]
+fn symdyn_with_sign(x: f64, sign: f64) -> f64 {
+    let a = x.to_bits() & !(1u64 << 63);
+    f64::from_bits(a | (sign.to_bits() & (1u64 << 63)))
+}
+#[allow(dead_code)]
+/// Round to the nearest integer (ties to even) for |v| < 2⁵¹: adding and removing
+/// 1.5·2⁵² leaves no fraction bits.
+#[inline(always)]
+fn symdyn_round(v: f64) -> f64 {
+    const MAGIC: f64 = 6755399441055744.0;
+    (v + MAGIC) - MAGIC
+}
+#[allow(dead_code)]
+/// Above this |x| the sine and cosine call the platform's functions (`symdyn_sin_far`,
+/// `symdyn_cos_far`, defined beside these kernels by the emitter): a reduction by π/2 in
+/// three 33-bit parts is exact only while the quotient has at most 20 bits.
+const SYMDYN_TRIG_LIMIT: f64 = 1647099.3291652855;
+#[allow(dead_code)]
+/// x − k·π/2 as a pair `(r, tail)` with |r| ≤ π/4, and the quadrant k mod 4.
+///
+/// π/2 is split into three 33-bit parts (each k·Pᵢ exact for k < 2²⁰) and a fourth,
+/// and the differences are summed with TwoSum, so the pair is right to ~2⁻¹⁰⁰ of x even
+/// where x nearly is a multiple of π/2 (the closest double below the limit leaves
+/// r ≈ 1e-16, whose ulp is 1e-32).
+#[inline(always)]
+fn symdyn_reduce_pio2(x: f64) -> (f64, f64, i64) {
+    const P1: f64 = 1.5707963267341256;
+    const P2: f64 = 6.077100506303966e-11;
+    const P3: f64 = 2.0222662487111665e-21;
+    const P4: f64 = 8.4784276603689e-32;
+    let k = symdyn_round(x * core::f64::consts::FRAC_2_PI);
+    let t1 = x - k * P1;
+    let (r, e1) = symdyn_two_sum(t1, -(k * P2));
+    let (r, e2) = symdyn_two_sum(r, -(k * P3));
+    let e = (e1 + e2) - k * P4;
+    let s = r + e;
+    let tail = e - (s - r);
+    (s, tail, k as i64)
+}
+#[allow(dead_code)]
+/// sin(r + tail) for |r| ≤ π/4: r + r³S(r²), S of degree 6 fitted to 7e-20 relative;
+/// the tail enters through its first-order term tail·cos r ≈ tail·(1 − r²/2).
+#[inline(always)]
+#[allow(clippy::excessive_precision)]
+fn symdyn_sin_kernel(r: f64, tail: f64) -> f64 {
+    let z = r * r;
+    let z2 = z * z;
+    let s01 = -0.16666666666666666 + z * 0.008333333333333331;
+    let s23 = -0.00019841269841265065 + z * 2.7557319219339167e-06;
+    let s45 = -2.5052106232447578e-08 + z * 1.6058531618986147e-10;
+    let s = (s01 + z2 * s23) + (z2 * z2) * (s45 + z2 * -7.586697117706918e-13);
+    r + (r * z * s + tail * (1.0 - 0.5 * z))
+}
+#[allow(dead_code)]
+/// cos(r + tail) for |r| ≤ π/4: 1 − r²/2 + r⁴C(r²), C of degree 6 fitted to 2e-20
+/// relative; 1 − r²/2 is rounded once and its error carried (as fdlibm's
+/// `__kernel_cos` does), so the result is within one rounding of the sum.
+#[inline(always)]
+#[allow(clippy::excessive_precision)]
+fn symdyn_cos_kernel(r: f64, tail: f64) -> f64 {
+    let z = r * r;
+    let z2 = z * z;
+    let c01 = 0.041666666666666664 + z * -0.0013888888888888887;
+    let c23 = 2.4801587301584645e-05 + z * -2.7557319221402824e-07;
+    let c45 = 2.087675579108042e-09 + z * -1.1470460887609959e-11;
+    let c = (c01 + z2 * c23) + (z2 * z2) * (c45 + z2 * 4.7458719020432915e-14);
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    w + (((1.0 - w) - hz) + (z2 * c - r * tail))
+}
+#[allow(dead_code)]
+/// `sin(x)` within 2 ulp of the correctly rounded value for |x| ≤ 2²⁰·π/2 (tested
+/// against std over 10⁷ arguments); beyond that and for ±inf, `symdyn_sin_far(x)`.
+/// NaN stays NaN and ±0 keeps its sign.
+#[inline(always)]
+fn symdyn_sin(x: f64) -> f64 {
+    let a = f64::from_bits(x.to_bits() & !(1u64 << 63));
+    if a <= core::f64::consts::FRAC_PI_4 {
+        return symdyn_with_sign(symdyn_sin_kernel(a, 0.0), x);
+    }
+    if a > SYMDYN_TRIG_LIMIT {
+        return symdyn_sin_far(x);
+    }
+    let (r, tail, q) = symdyn_reduce_pio2(x);
+    let v = if q & 1 == 0 {
+        symdyn_sin_kernel(r, tail)
+    } else {
+        symdyn_cos_kernel(r, tail)
+    };
+    if q & 2 == 0 { v } else { -v }
+}
+#[allow(dead_code)]
+/// `cos(x)` within 2 ulp of the correctly rounded value for |x| ≤ 2²⁰·π/2 (tested
+/// against std over 10⁷ arguments); beyond that and for ±inf, `symdyn_cos_far(x)`.
+/// NaN stays NaN.
+#[inline(always)]
+fn symdyn_cos(x: f64) -> f64 {
+    let a = f64::from_bits(x.to_bits() & !(1u64 << 63));
+    if a <= core::f64::consts::FRAC_PI_4 {
+        return symdyn_cos_kernel(x, 0.0);
+    }
+    if a > SYMDYN_TRIG_LIMIT {
+        return symdyn_cos_far(x);
+    }
+    let (r, tail, q) = symdyn_reduce_pio2(x);
+    let v = if q & 1 == 0 {
+        symdyn_cos_kernel(r, tail)
+    } else {
+        symdyn_sin_kernel(r, tail)
+    };
+    if (q + 1) & 2 == 0 { v } else { -v }
+}
+#[allow(dead_code)]
+/// `exp(x)` within 2 ulp of the correctly rounded value (tested against std over 10⁷
+/// arguments), subnormal results included; overflow gives +inf, x < −745.2 gives 0,
+/// NaN stays NaN. Branch-free.
+///
+/// x = k·ln 2 + r with |r| ≤ ln 2/2 (ln 2 in a 32-bit and a second part, so k·L1 is
+/// exact); eʳ = 1 + r + r²E(r), E of degree 11 fitted to 4e-20 relative; 2ᵏ is applied
+/// as 2^⌊k/2⌋·2^(k−⌊k/2⌋) so that both factors are normal for every k from −1076 to 1024
+/// and only the last product rounds.
+#[inline(always)]
+#[allow(clippy::excessive_precision)]
+fn symdyn_exp(x: f64) -> f64 {
+    const L1: f64 = 0.6931471803691238;
+    const L2: f64 = 1.9082149292705877e-10;
+    let xc = x.clamp(-746.0, 710.0);
+    let kf = symdyn_round(xc * core::f64::consts::LOG2_E);
+    let r = (xc - kf * L1) - kf * L2;
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let e01 = 0.5 + r * 0.16666666666666666;
+    let e23 = 0.04166666666666668 + r * 0.008333333333333333;
+    let e45 = 0.0013888888888879004 + r * 0.00019841269841263252;
+    let e67 = 2.480158733663095e-05 + r * 2.7557319247344507e-06;
+    let e89 = 2.755726307730941e-07 + r * 2.5052070959803662e-08;
+    let e1011 = 2.091821231913398e-09 + r * 1.6086677666787362e-10;
+    let e = (e01 + r2 * e23) + r4 * ((e45 + r2 * e67) + r4 * (e89 + r2 * e1011));
+    let y = 1.0 + (r + r2 * e);
+    let k = kf as i64;
+    let k1 = k >> 1;
+    let k2 = k - k1;
+    let s1 = f64::from_bits(((k1 + 1023) as u64) << 52);
+    let s2 = f64::from_bits(((k2 + 1023) as u64) << 52);
+    y * s1 * s2
+}
+#[allow(dead_code)]
+/// `ln(x)` within 2 ulp of the correctly rounded value (tested against std over 10⁷
+/// arguments), subnormal arguments included; ln 0 = −inf, ln of a negative number or
+/// NaN is NaN, ln inf = inf.
+///
+/// x = 2ᵉ·m with m ∈ [√½, √2), f = m − 1 (exact), s = f/(2 + f):
+/// ln(1 + f) = f − (f²/2 − s(f²/2 + R)) with R = 2s²/3 + 2s⁴/5 + … fitted (degree 7 in s²
+/// on [0, 0.0295], 3e-18 relative), fdlibm's arrangement; e·ln 2 in two parts.
+#[inline(always)]
+#[allow(clippy::excessive_precision)]
+fn symdyn_ln(x: f64) -> f64 {
+    const LN2_HI: f64 = 0.6931471803691238;
+    const LN2_LO: f64 = 1.9082149292705877e-10;
+    const TWO54: f64 = 18014398509481984.0;
+    let sub = x < f64::MIN_POSITIVE;
+    let xs = if sub { x * TWO54 } else { x };
+    let bits = xs.to_bits();
+    let e = ((bits >> 52) & 0x7ff) as i64 - 1023 - if sub { 54 } else { 0 };
+    let m = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
+    let big = m > core::f64::consts::SQRT_2;
+    let m = if big { m * 0.5 } else { m };
+    let e = e + big as i64;
+    let f = m - 1.0;
+    let s = f / (2.0 + f);
+    let z = s * s;
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let r01 = 0.6666666666666666 + z * 0.40000000000000885;
+    let r23 = 0.28571428570799784 + z * 0.22222222392581045;
+    let r45 = 0.18181795547521137 + z * 0.15386244737621665;
+    let r67 = 0.13268638369266825 + z * 0.13088034850927555;
+    let rr = z * ((r01 + z2 * r23) + z4 * (r45 + z2 * r67));
+    let hfsq = 0.5 * f * f;
+    let ef = e as f64;
+    let y = ef * LN2_HI - ((hfsq - (s * (hfsq + rr) + ef * LN2_LO)) - f);
+    if x > 0.0 {
+        if x == f64::INFINITY { x } else { y }
+    } else if x == 0.0 {
+        f64::NEG_INFINITY
+    } else {
+        f64::NAN
+    }
+}
+#[allow(dead_code)]
+/// `tanh(x)` within 2 ulp of the correctly rounded value (tested against std over 10⁷
+/// arguments); ±inf gives ±1, NaN stays NaN, ±0 keeps its sign.
+///
+/// |x| ≤ 0.875: x + x³T(x²), T of degree 14 fitted to 5e-18 relative; above,
+/// 1 − 2/(e^{2|x|} + 1), where the quotient is at most 0.3 of the result, so the
+/// rounding of the exponential counts at most a third.
+#[inline(always)]
+#[allow(clippy::excessive_precision)]
+fn symdyn_tanh(x: f64) -> f64 {
+    let a = f64::from_bits(x.to_bits() & !(1u64 << 63));
+    let z = a * a;
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let z8 = z4 * z4;
+    let t01 = -0.3333333333333333 + z * 0.13333333333333228;
+    let t23 = -0.053968253968150824 + z * 0.021869488532160076;
+    let t45 = -0.00886323544861719 + z * 0.003592127037088968;
+    let t67 = -0.0014558263309485413 + z * 0.0005899826658036132;
+    let t89 = -0.0002389519301249939 + z * 9.640640221692903e-05;
+    let t1011 = -3.820653633317692e-05 + z * 1.4261086694241563e-05;
+    let t1213 = -4.5755399255996345e-06 + z * 1.070360309846551e-06;
+    let t = ((t01 + z2 * t23) + z4 * (t45 + z2 * t67))
+        + z8 * ((t89 + z2 * t1011) + z4 * (t1213 + z2 * -1.3037928719242213e-07));
+    let small = a + a * (z * t);
+    let big = 1.0 - 2.0 / (symdyn_exp(a + a) + 1.0);
+    symdyn_with_sign(if a <= 0.875 { small } else { big }, x)
+}
+#[allow(dead_code)]
+/// `atan2(y, x)` within 2 ulp of the correctly rounded value (tested against std over
+/// 10⁷ argument pairs) with std's special cases: signed zeros (atan2(±0, −0) = ±π),
+/// infinities (atan2(±inf, ±inf) = ±π/4 or ±3π/4), NaN in either gives NaN.
+///
+/// atan of the smaller magnitude over the larger (so q ∈ [0, 1]), then C + ±atan q with
+/// C ∈ {0, π/2, π} added in two parts.
+#[inline(always)]
+#[allow(clippy::excessive_precision, clippy::approx_constant)]
+fn symdyn_atan2(y: f64, x: f64) -> f64 {
+    const PIO2_HI: f64 = 1.5707963267948966;
+    const PIO2_LO: f64 = 6.123233995736766e-17;
+    const PI_HI: f64 = 3.141592653589793;
+    const PI_LO: f64 = 1.2246467991473532e-16;
+    let ay = f64::from_bits(y.to_bits() & !(1u64 << 63));
+    let ax = f64::from_bits(x.to_bits() & !(1u64 << 63));
+    let swap = ay > ax;
+    let (num, den) = if swap { (ax, ay) } else { (ay, ax) };
+    let q = if num == den { if den == 0.0 { 0.0 } else { 1.0 } } else { num / den };
+    let t = symdyn_atan(q);
+    let west = x.to_bits() >> 63 == 1;
+    let (hi, lo, t) = match (swap, west) {
+        (false, false) => (0.0, 0.0, t),
+        (true, false) => (PIO2_HI, PIO2_LO, -t),
+        (false, true) => (PI_HI, PI_LO, -t),
+        (true, true) => (PIO2_HI, PIO2_LO, t),
+    };
+    symdyn_with_sign(hi + (lo + t), y)
+}
+#[allow(dead_code)]
+#[cold]
+fn symdyn_sin_far(x: f64) -> f64 {
+    f64::sin(x)
+}
+#[allow(dead_code)]
+#[cold]
+fn symdyn_cos_far(x: f64) -> f64 {
+    f64::cos(x)
+}
 /// Number of states.
 pub const N_STATES: usize = 4;
 /// Number of inputs.
@@ -208,16 +477,16 @@ pub fn rhs(
     p: &Params,
     dx: &mut [f64; N_STATES],
 ) {
-    let w0 = f64::sin(x[state::x0]);
-    let w1 = f64::cos(x[state::x1]);
+    let w0 = symdyn_sin(x[state::x0]);
+    let w1 = symdyn_cos(x[state::x1]);
     let w2 = w0 * w1;
     let w3 = 0.5 * x[state::x2];
     let w4 = f64::tan(w3);
     let w5 = w2 + w4;
-    let w6 = f64::tanh(x[state::x3]);
+    let w6 = symdyn_tanh(x[state::x3]);
     let w7 = f64::asin(w6);
     let w8 = w5 + w7;
-    let w9 = f64::tanh(x[state::x0]);
+    let w9 = symdyn_tanh(x[state::x0]);
     let w10 = 0.9 * w9;
     let w11 = f64::acos(w10);
     let w12 = w8 + w11;
@@ -227,7 +496,7 @@ pub fn rhs(
     let w15 = x[state::x3] * 0.3;
     let w16 = f64::cosh(w15);
     let w17 = w14 + w16;
-    let w18 = f64::tanh(x[state::x1]);
+    let w18 = symdyn_tanh(x[state::x1]);
     let hyp = w17 + w18;
     let w19 = hyp * u[input::u0];
     let w20 = trig + w19;
@@ -237,16 +506,16 @@ pub fn rhs(
     let w24 = x[state::x1] * x[state::x1];
     let w25 = w24 + 1.0;
     let s = w23 + w25;
-    let w26 = f64::ln(s);
+    let w26 = symdyn_ln(s);
     let w27 = f64::log10(s);
     let w28 = w26 + w27;
-    let w29 = f64::exp(s);
-    let w30 = f64::ln(w29);
+    let w29 = symdyn_exp(s);
+    let w30 = symdyn_ln(w29);
     let w31 = w28 + w30;
     let logs = w31 - s;
-    let w32 = f64::atan2(x[state::x1], s);
+    let w32 = symdyn_atan2(x[state::x1], s);
     let w33 = x[state::x3] + 4.0;
-    let w34 = f64::atan2(x[state::x0], w33);
+    let w34 = symdyn_atan2(x[state::x0], w33);
     let w35 = w32 + w34;
     let w36 = f64::hypot(x[state::x0], 1.0);
     let w37 = w35 + w36;
@@ -357,16 +626,16 @@ fn rhs_and_jacobian_with(
     dx: &mut [f64; N_STATES],
     mut put: impl FnMut(usize, f64),
 ) {
-    let w0 = f64::sin(x[state::x0]);
-    let w1 = f64::cos(x[state::x1]);
+    let w0 = symdyn_sin(x[state::x0]);
+    let w1 = symdyn_cos(x[state::x1]);
     let w2 = w0 * w1;
     let w3 = 0.5 * x[state::x2];
     let w4 = f64::tan(w3);
     let w5 = w2 + w4;
-    let w6 = f64::tanh(x[state::x3]);
+    let w6 = symdyn_tanh(x[state::x3]);
     let w7 = f64::asin(w6);
     let w8 = w5 + w7;
-    let w9 = f64::tanh(x[state::x0]);
+    let w9 = symdyn_tanh(x[state::x0]);
     let w10 = 0.9 * w9;
     let w11 = f64::acos(w10);
     let w12 = w8 + w11;
@@ -376,7 +645,7 @@ fn rhs_and_jacobian_with(
     let w15 = x[state::x3] * 0.3;
     let w16 = f64::cosh(w15);
     let w17 = w14 + w16;
-    let w18 = f64::tanh(x[state::x1]);
+    let w18 = symdyn_tanh(x[state::x1]);
     let hyp = w17 + w18;
     let w19 = hyp * u[input::u0];
     let w20 = trig + w19;
@@ -386,16 +655,16 @@ fn rhs_and_jacobian_with(
     let w24 = x[state::x1] * x[state::x1];
     let w25 = 1.0 + w24;
     let s = w23 + w25;
-    let w26 = f64::ln(s);
+    let w26 = symdyn_ln(s);
     let w27 = f64::log10(s);
     let w28 = w26 + w27;
-    let w29 = f64::exp(s);
-    let w30 = f64::ln(w29);
+    let w29 = symdyn_exp(s);
+    let w30 = symdyn_ln(w29);
     let w31 = w28 + w30;
     let logs = w31 - s;
-    let w32 = f64::atan2(x[state::x1], s);
+    let w32 = symdyn_atan2(x[state::x1], s);
     let w33 = x[state::x3] + 4.0;
-    let w34 = f64::atan2(x[state::x0], w33);
+    let w34 = symdyn_atan2(x[state::x0], w33);
     let w35 = w32 + w34;
     let w36 = f64::hypot(x[state::x0], 1.0);
     let w37 = 0.5 + x[state::x3];
@@ -490,7 +759,7 @@ fn rhs_and_jacobian_with(
     let names = w101 + w106;
     let w107 = 0.01 * names;
     let w108 = w92 + w107;
-    let w109 = f64::cos(x[state::x0]);
+    let w109 = symdyn_cos(x[state::x0]);
     let w110 = w1 * w109;
     let w111 = f64::powi(w9, 2);
     let w112 = 1.0 - w111;
@@ -502,7 +771,7 @@ fn rhs_and_jacobian_with(
     let w118 = w110 - w117;
     let w119 = (-0.3141592653589793) + w118;
     let w120 = 1.0 / w25;
-    let w121 = f64::sin(x[state::x1]);
+    let w121 = symdyn_sin(x[state::x1]);
     let w122 = w0 * w121;
     let w123 = w120 - w122;
     let w124 = f64::powi(w18, 2);
@@ -763,7 +1032,7 @@ pub fn input_jacobian(
     let w2 = x[state::x3] * 0.3;
     let w3 = f64::cosh(w2);
     let w4 = w1 + w3;
-    let w5 = f64::tanh(x[state::x1]);
+    let w5 = symdyn_tanh(x[state::x1]);
     let hyp = w4 + w5;
     b[0][0] = hyp;
     b[2][0] = u[input::u1];

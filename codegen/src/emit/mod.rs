@@ -68,9 +68,10 @@ pub struct EmitOptions {
     /// linear in the model); `Some(n)` splits every body longer than `n` into chunks of
     /// `n` (in C also the size above which zero fills and scatters become loops).
     pub chunk: Option<usize>,
-    /// Inline maths: compute the functions symdyn has its own kernel for (so far `atan`,
-    /// f64) in plain arithmetic inside the generated file, the others as `math` says.
-    /// The kernels and their accuracy are in `emit/kernels.rs`. Rust only.
+    /// Inline maths: compute the functions symdyn has its own kernel for (atan, atan2,
+    /// sin, cos, exp, tanh, ln; f64) in plain arithmetic inside the generated file, the
+    /// others as `math` says. The kernels and their accuracy are in `emit/kernels.rs`.
+    /// Rust only.
     pub inline: bool,
 }
 

@@ -19,6 +19,10 @@ use crate::lower::Var;
 use crate::Model;
 use crate::{Artifact, Function};
 
+/// The std names of the functions `--math inline` computes with the kernels of
+/// `emit/kernels.rs` (`symdyn_{name}`); the rest stay calls.
+const INLINE: [&str; 7] = ["atan", "atan2", "sin", "cos", "exp", "tanh", "ln"];
+
 /// How the numbers of one emission look: the maths library and the float type.
 #[derive(Clone, Copy, Debug)]
 struct Style {
@@ -166,8 +170,9 @@ impl<'a> Fun<'a> {
                 let f = format_ident!("{}", f);
                 quote!(#ty::#f(#args))
             }
-            RustForm::Math { std: "atan", .. } if self.math.inline_f64() => {
-                quote!(symdyn_atan(#args))
+            RustForm::Math { std, .. } if self.math.inline_f64() && INLINE.contains(&std) => {
+                let f = format_ident!("symdyn_{}", std);
+                quote!(#f(#args))
             }
             RustForm::Math { std, libm } => match self.math.math {
                 Math::Std => {
@@ -926,7 +931,20 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         let file: syn::File =
             syn::parse_str(include_str!("kernels.rs")).expect("the kernels are valid Rust");
         let items = file.items;
-        quote!(#(#[allow(dead_code)] #items)*)
+        // The far range of sin and cos: the platform's functions, as in call maths.
+        let (sin, cos) = match math.math {
+            Math::Std => (quote!(f64::sin(x)), quote!(f64::cos(x))),
+            Math::Libm => (quote!(libm::sin(x)), quote!(libm::cos(x))),
+        };
+        quote! {
+            #(#[allow(dead_code)] #items)*
+            #[allow(dead_code)]
+            #[cold]
+            fn symdyn_sin_far(x: f64) -> f64 { #sin }
+            #[allow(dead_code)]
+            #[cold]
+            fn symdyn_cos_far(x: f64) -> f64 { #cos }
+        }
     });
     quote! {
         #kernels
