@@ -23,6 +23,7 @@ pub mod bump;
 pub mod cli;
 pub mod control;
 pub mod error;
+pub mod fmu;
 pub mod linearize;
 pub mod output;
 pub mod run;

@@ -28,6 +28,26 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
+    /// Export a model as an FMI 2.0 FMU (Model Exchange and Co-Simulation): DIR/NAME.fmu
+    /// with modelDescription.xml and the shared library for this platform, built with
+    /// cargo from symdyn's source tree.
+    Fmu {
+        /// A model of model-spec/ by name (see `symdyn models`), or a spec file.
+        model: String,
+        /// Interfaces: me, cs or both.
+        #[arg(long, default_value = "both")]
+        kind: symdyn::fmu::Kind,
+        /// The integrator of fmi2DoStep (inputs held over the communication step).
+        #[arg(long, default_value = "rosenbrock", value_parser = ["rk4", "rosenbrock", "radau5"])]
+        cs_method: String,
+        /// Fixed integration step of fmi2DoStep [s] (required by rk4; makes rosenbrock
+        /// and radau5 fixed-step).
+        #[arg(long, value_name = "H")]
+        cs_step: Option<f64>,
+        /// Output directory.
+        #[arg(short, long, default_value = "out")]
+        out: PathBuf,
+    },
     /// Generate the standalone Rust file of a model spec.
     Codegen {
         /// The spec (`*.model`).
@@ -357,6 +377,13 @@ fn main() -> ExitCode {
                 }
             }
         }
+        Some(Cmd::Fmu {
+            model,
+            kind,
+            cs_method,
+            cs_step,
+            out,
+        }) => fmu(&model, kind, &cs_method, cs_step, out),
         Some(Cmd::Models) => {
             println!(
                 "{:<24} {:>6} {:>6} {:>6} {:>7} {:>8}  spec",
@@ -618,6 +645,58 @@ fn check(file: &std::path::Path) -> ExitCode {
         }
         Err(e) => {
             eprint!("{e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// `symdyn fmu`: resolves a model name to its spec in model-spec/, exports, reports.
+fn fmu(
+    model: &str,
+    kind: symdyn::fmu::Kind,
+    cs_method: &str,
+    cs_step: Option<f64>,
+    out: PathBuf,
+) -> ExitCode {
+    let mut opts = symdyn::fmu::Options::new(out);
+    opts.kind = kind;
+    opts.cs_step = cs_step;
+    opts.cs_method = match cs_method.parse() {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("error: --cs-method: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let file = std::path::Path::new(model);
+    let spec = if file.is_file() {
+        file.to_path_buf()
+    } else if let Some(info) = symdyn::models::find(model) {
+        opts.source_dir.join("model-spec").join(info.spec)
+    } else {
+        let names: Vec<&str> = symdyn::models::MODELS.iter().map(|m| m.name).collect();
+        let hint = symdyn::scenario::did_you_mean(model, names.iter().copied())
+            .map(|c| format!(" (did you mean `{c}`?)"))
+            .unwrap_or_default();
+        eprintln!(
+            "error: `{model}` is neither a spec file nor a model of model-spec/{hint}; models: {}",
+            names.join(", ")
+        );
+        return ExitCode::FAILURE;
+    };
+    match symdyn::fmu::export(&spec, &opts) {
+        Ok(e) => {
+            println!(
+                "wrote {} ({:.0} kB; {:.1} s, of which cargo {:.1} s)",
+                e.path.display(),
+                e.bytes as f64 / 1e3,
+                e.total_seconds,
+                e.build_seconds
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
             ExitCode::FAILURE
         }
     }

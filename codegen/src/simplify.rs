@@ -242,6 +242,31 @@ fn is_finite_nonzero_const(var: &str) -> impl Fn(&mut EG, EId, &egg::Subst) -> b
     }
 }
 
+/// Whether the class of `var` is proven positive (> 0, not NaN): a positive constant, a
+/// `max` with a positive operand (Rust's `max` also returns it when the other is NaN),
+/// or a sum or product of positive classes. A few levels deep, which is where the
+/// specs' guards (`u.max(v_eps)`) are.
+fn is_positive(var: &str) -> impl Fn(&mut EG, EId, &egg::Subst) -> bool {
+    fn positive(eg: &EG, id: EId, depth: u32) -> bool {
+        let class = &eg[id];
+        if let Some(n) = class.data {
+            return n.value() > 0.0;
+        }
+        depth > 0
+            && class.nodes.iter().any(|node| match node {
+                Math::Bin(Op2::Max, [a, b]) => {
+                    positive(eg, *a, depth - 1) || positive(eg, *b, depth - 1)
+                }
+                Math::Bin(Op2::Add | Op2::Mul, [a, b]) => {
+                    positive(eg, *a, depth - 1) && positive(eg, *b, depth - 1)
+                }
+                _ => false,
+            })
+    }
+    let var: egg::Var = var.parse().expect("valid pattern variable");
+    move |eg, _, subst| positive(eg, subst[var], 3)
+}
+
 /// The rule set. Each rule is exact over the reals; see the module docs for the float
 /// contract and `codegen/README.md` for the table with the reasoning per rule.
 pub fn rules() -> Vec<Rewrite<Math, ConstFold>> {
@@ -306,6 +331,9 @@ pub fn rules() -> Vec<Rewrite<Math, ConstFold>> {
         rw!("div-self"; "(/ ?a ?a)" => "1.0" if is_finite_nonzero_const("?a")),
         rw!("mul-zero"; "(* ?a 0.0)" => "0.0" if is_finite_const("?a")),
         rw!("sub-self"; "(- ?a ?a)" => "0.0" if is_finite_const("?a")),
+        // Calls removed where the operands allow (atan2 costs ~3 atans here).
+        rw!("atan2-positive-x"; "(atan2 ?y ?x)" => "(atan (/ ?y ?x))" if is_positive("?x")),
+        rw!("tan-atan"; "(tan (atan ?a))" => "?a"),
     ]
 }
 

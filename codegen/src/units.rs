@@ -583,3 +583,10 @@ impl<'a> Lowerer<'a> {
         }
     }
 }
+
+/// The SI base-unit exponents (kg, m, s, A, K) of a unit written as in a spec (`m/s^2`,
+/// `N*m`); `None` when it does not parse.
+pub fn base_exponents(text: &str) -> Option<[i32; 5]> {
+    let tokens: TokenStream = text.parse().ok()?;
+    parse_unit(tokens, Span::call_site()).ok().map(|u| u.dim.0)
+}

@@ -277,3 +277,53 @@ fn guarded_rules_do_not_fire_on_variables() {
         assert!(v.iter().all(|v| v.is_nan()), "{v:?}");
     }
 }
+
+#[test]
+fn atan2_becomes_atan_only_where_x_is_proven_positive() {
+    // atan2(y, max(u, 0.5)) (the vehicles' slip angles) loses its atan2; atan2(y, u)
+    // and atan2(y, max(u, -0.5)) keep theirs, since u may be negative.
+    let mut g = Graph::new(true);
+    let y = g.leaf(Node::State(0));
+    let u = g.leaf(Node::State(1));
+    let (half, neg_half) = (g.constant(0.5), g.constant(-0.5));
+    let guarded = g.bin(Op2::Max, u, half);
+    let unguarded = g.bin(Op2::Max, u, neg_half);
+    let r = [
+        g.bin(Op2::Atan2, y, guarded),
+        g.bin(Op2::Atan2, y, u),
+        g.bin(Op2::Atan2, y, unguarded),
+    ];
+    let (s, roots, _) = simplify(&g, &r, &Limits::default());
+    let atan2_under = |root: Id| {
+        s.reachable(&[root])
+            .into_iter()
+            .filter(|&id| matches!(s.node(id), Node::Bin(Op2::Atan2, ..)))
+            .count()
+    };
+    assert_eq!(atan2_under(roots[0]), 0);
+    assert_eq!(atan2_under(roots[1]), 1);
+    assert_eq!(atan2_under(roots[2]), 1);
+    // Same values, in every quadrant of (y, u), at 0, ±inf and NaN in u. Not at
+    // y = u = inf: inf/inf is NaN where atan2 gives π/4, the overflow exception the
+    // contract admits (as for reassociation).
+    for yv in [-3.0, -1e-5, 0.0, 2.0, 1e300, f64::INFINITY] {
+        for uv in [-4.0, 0.0, 0.25, 3.0, 1e300, f64::INFINITY, f64::NAN] {
+            if yv == f64::INFINITY && uv == f64::INFINITY {
+                continue;
+            }
+            let env = Env {
+                t: 0.0,
+                x: &[yv, uv],
+                u: &[],
+                p: &[],
+            };
+            let (a, b) = (g.eval(&r, &env), s.eval(&roots, &env));
+            for (a, b) in a.iter().zip(&b) {
+                assert!(
+                    (a - b).abs() <= 1e-15 * a.abs() || (a.is_nan() && b.is_nan()),
+                    "atan2({yv}, {uv}): {a} vs {b}"
+                );
+            }
+        }
+    }
+}

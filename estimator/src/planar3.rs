@@ -453,78 +453,80 @@ pub fn rhs(
     let w3 = f64::min(w2, 5.0);
     let w4 = w3 * p.C_alpha_f;
     let delta = u[input::delta_sw] / p.i_s;
-    let w5 = x[state::r] * p.a;
-    let w6 = x[state::v_y] + w5;
-    let w7 = f64::max(x[state::v_x], 1.0);
-    let w8 = libm::atan2(w6, w7);
-    let alpha_f = delta - w8;
-    let w9 = libm::tan(alpha_f);
-    let sy = w4 * w9;
-    let w10 = p.a + p.b;
-    let w11 = 0.5 / w10;
-    let w12 = p.m_t * p.g;
-    let w13 = w11 * w12;
-    let w14 = p.b * w13;
-    let load = f64::max(w14, 0.0);
-    let w15 = sy * sy;
+    let w5 = f64::max(x[state::v_x], 1.0);
+    let w6 = 1.0 / w5;
+    let w7 = x[state::v_y] * w6;
+    let w8 = x[state::r] * p.a;
+    let w9 = w6 * w8;
+    let w10 = w7 + w9;
+    let w11 = libm::atan(w10);
+    let alpha_f = delta - w11;
+    let w12 = libm::tan(alpha_f);
+    let sy = w4 * w12;
+    let w13 = p.a + p.b;
+    let w14 = 0.5 / w13;
+    let w15 = p.m_t * p.g;
+    let w16 = w14 * w15;
+    let w17 = p.b * w16;
+    let load = f64::max(w17, 0.0);
+    let w18 = p.mu * load;
+    let w19 = sy * sy;
     let sx = 0.0 * p.C_kappa;
-    let w16 = sx * sx;
-    let w17 = w16 + 1e-18;
-    let w18 = w15 + w17;
-    let s = libm::sqrt(w18);
-    let w19 = 2.0 * s;
-    let w20 = p.mu / w19;
-    let lambda = load * w20;
-    let w21 = lambda < 1.0;
-    let g = if w21 {
-        let w22 = 2.0 - lambda;
-        lambda * w22
+    let w20 = sx * sx;
+    let w21 = w20 + 1e-18;
+    let w22 = w19 + w21;
+    let s = libm::sqrt(w22);
+    let w23 = 2.0 * s;
+    let lambda = w18 / w23;
+    let w24 = lambda < 1.0;
+    let g = if w24 {
+        let w25 = 2.0 - lambda;
+        lambda * w25
     } else {
         1.0
     };
     let fy = sy * g;
-    let w23 = 1.0 / p.m_t;
-    let w24 = libm::sin(delta);
-    let w25 = 2.0 * w24;
-    let w26 = w23 * w25;
-    let w27 = fy * w26;
-    let w28 = w1 - w27;
-    let w29 = libm::cos(delta);
-    let w30 = fy * w29;
-    let w31 = p.a * w13;
-    let load_2 = f64::max(w31, 0.0);
-    let w32 = p.mu * load_2;
-    let w33 = w3 * p.C_alpha_r;
-    let w34 = x[state::r] * p.b;
-    let w35 = x[state::v_y] - w34;
-    let w36 = libm::atan2(w35, w7);
-    let w37 = libm::tan(w36);
-    let w38 = w33 * w37;
-    let w39 = w38 * w38;
-    let w40 = w17 + w39;
-    let s_2 = libm::sqrt(w40);
-    let w41 = 2.0 * s_2;
-    let lambda_2 = w32 / w41;
-    let w42 = lambda_2 < 1.0;
-    let g_2 = if w42 {
-        let w43 = 2.0 - lambda_2;
-        lambda_2 * w43
+    let w26 = libm::sin(delta);
+    let w27 = 2.0 * w26;
+    let w28 = fy * w27;
+    let w29 = 1.0 / p.m_t;
+    let w30 = w28 * w29;
+    let w31 = w1 - w30;
+    let w32 = w3 * p.C_alpha_r;
+    let w33 = x[state::r] * p.b;
+    let w34 = w33 - x[state::v_y];
+    let w35 = w32 * w34;
+    let sy_2 = w6 * w35;
+    let w36 = p.a * w16;
+    let load_2 = f64::max(w36, 0.0);
+    let w37 = p.mu * load_2;
+    let w38 = sy_2 * sy_2;
+    let w39 = w21 + w38;
+    let s_2 = libm::sqrt(w39);
+    let w40 = 2.0 * s_2;
+    let lambda_2 = w37 / w40;
+    let w41 = lambda_2 < 1.0;
+    let g_2 = if w41 {
+        let w42 = 2.0 - lambda_2;
+        lambda_2 * w42
     } else {
         1.0
     };
-    let w44 = w38 * g_2;
-    let w45 = w30 - w44;
+    let fy_2 = sy_2 * g_2;
+    let w43 = libm::cos(delta);
+    let w44 = fy * w43;
+    let w45 = fy_2 + w44;
     let w46 = 2.0 * w45;
-    let ay = w23 * w46;
+    let ay = w29 * w46;
     let w47 = x[state::r] * x[state::v_x];
     let w48 = ay - w47;
-    let w49 = p.a * fy;
-    let w50 = w29 * w49;
-    let w51 = p.b * w44;
-    let w52 = w50 + w51;
-    let w53 = 2.0 * w52;
-    let w54 = w53 / p.I_zz;
-    dx[state::v_x] = w28;
+    let w49 = p.a * w43;
+    let w50 = fy * w49;
+    let w51 = p.b * fy_2;
+    let w52 = w50 - w51;
+    let w53 = w52 / p.I_zz;
+    let w54 = 2.0 * w53;
+    dx[state::v_x] = w31;
     dx[state::v_y] = w48;
     dx[state::r] = w54;
     dx[state::c_scale] = 0.0;
@@ -557,143 +559,144 @@ fn rhs_and_jacobian_with(
     let w11 = x[state::r] * p.a;
     let w12 = x[state::v_y] + w11;
     let w13 = f64::max(x[state::v_x], 1.0);
-    let w14 = libm::atan2(w12, w13);
-    let alpha_f = delta - w14;
-    let w15 = libm::tan(alpha_f);
-    let sy = w10 * w15;
-    let w16 = sy * sy;
+    let w14 = 1.0 / w13;
+    let w15 = w12 * w14;
+    let w16 = libm::atan(w15);
+    let alpha_f = delta - w16;
+    let w17 = libm::tan(alpha_f);
+    let sy = w10 * w17;
+    let w18 = sy * sy;
     let sx = 0.0 * p.C_kappa;
-    let w17 = sx * sx;
-    let w18 = w17 + 1e-18;
-    let w19 = w16 + w18;
-    let s = libm::sqrt(w19);
-    let w20 = 2.0 * s;
-    let w21 = 1.0 / w20;
-    let lambda = w7 * w21;
-    let w22 = lambda < 1.0;
-    let g = if w22 {
-        let w23 = 2.0 - lambda;
-        lambda * w23
+    let w19 = sx * sx;
+    let w20 = w19 + 1e-18;
+    let w21 = w18 + w20;
+    let s = libm::sqrt(w21);
+    let w22 = 2.0 * s;
+    let w23 = 1.0 / w22;
+    let lambda = w7 * w23;
+    let w24 = lambda < 1.0;
+    let g = if w24 {
+        let w25 = 2.0 - lambda;
+        lambda * w25
     } else {
         1.0
     };
+    let w26 = 2.0 * sy;
+    let F_yf = g * w26;
+    let w27 = libm::sin(delta);
+    let w28 = 1.0 / p.m_t;
+    let w29 = w27 * w28;
+    let w30 = F_yf * w29;
+    let w31 = w1 - w30;
+    let w32 = w9 * p.C_alpha_r;
+    let w33 = x[state::r] * p.b;
+    let w34 = w33 - x[state::v_y];
+    let w35 = w14 * w34;
+    let sy_2 = w32 * w35;
+    let w36 = 2.0 * sy_2;
+    let w37 = p.a * w5;
+    let load_2 = f64::max(w37, 0.0);
+    let w38 = p.mu * load_2;
+    let w39 = sy_2 * sy_2;
+    let w40 = w20 + w39;
+    let s_2 = libm::sqrt(w40);
+    let w41 = 2.0 * s_2;
+    let w42 = 1.0 / w41;
+    let lambda_2 = w38 * w42;
+    let w43 = lambda_2 < 1.0;
+    let g_2 = if w43 {
+        let w44 = 2.0 - lambda_2;
+        lambda_2 * w44
+    } else {
+        1.0
+    };
+    let F_yr = w36 * g_2;
+    let w45 = libm::cos(delta);
+    let w46 = 2.0 * w45;
     let fy = sy * g;
-    let w24 = (-2.0) * fy;
-    let w25 = libm::sin(delta);
-    let w26 = 1.0 / p.m_t;
-    let w27 = w25 * w26;
-    let w28 = w24 * w27;
-    let w29 = w1 + w28;
-    let w30 = p.a * w5;
-    let load_2 = f64::max(w30, 0.0);
-    let w31 = x[state::r] * p.b;
-    let w32 = x[state::v_y] - w31;
-    let w33 = libm::atan2(w32, w13);
-    let w34 = libm::tan(w33);
-    let w35 = w9 * p.C_alpha_r;
-    let w36 = w34 * w35;
-    let sy_2 = -w36;
-    let w37 = sy_2 * sy_2;
-    let w38 = w18 + w37;
-    let s_2 = libm::sqrt(w38);
-    let w39 = 2.0 * s_2;
-    let w40 = p.mu / w39;
-    let lambda_2 = load_2 * w40;
-    let w41 = lambda_2 < 1.0;
-    let g_2 = if w41 {
-        let w42 = 2.0 - lambda_2;
-        lambda_2 * w42
-    } else {
-        1.0
-    };
-    let w43 = 2.0 * sy_2;
-    let F_yr = g_2 * w43;
-    let w44 = libm::cos(delta);
-    let w45 = 2.0 * w44;
-    let w46 = fy * w45;
-    let w47 = F_yr + w46;
-    let ay = w26 * w47;
-    let w48 = x[state::r] * x[state::v_x];
-    let w49 = ay - w48;
-    let w50 = p.a * w46;
-    let w51 = p.b * F_yr;
-    let w52 = w50 - w51;
-    let w53 = 1.0 / p.I_zz;
-    let w54 = w52 * w53;
-    let w55 = w15 * w15;
-    let w56 = 1.0 + w55;
-    let w57 = x[state::v_x] >= 1.0;
-    let w58 = if w57 { 1.0 } else { 0.0 };
-    let w59 = w12 * w58;
-    let w60 = w56 * w59;
-    let w61 = w13 * w13;
-    let w62 = w12 * w12;
-    let w63 = w61 + w62;
-    let w64 = 1.0 / w63;
-    let w65 = w60 * w64;
-    let w66 = w10 * g;
-    let w67 = w65 * w66;
-    let w77 = if w22 {
-        let w68 = 2.0 - lambda;
-        let w69 = (-2.0) * lambda;
-        let w70 = 2.0 * sy;
-        let w71 = w10 * w70;
-        let w72 = w65 * w71;
-        let w73 = w21 * w72;
-        let w74 = w69 * w73;
-        let w75 = w21 * w74;
-        let w76 = w68 - lambda;
+    let w47 = w46 * fy;
+    let w48 = F_yr + w47;
+    let ay = w28 * w48;
+    let w49 = x[state::r] * x[state::v_x];
+    let w50 = ay - w49;
+    let w51 = p.a * w47;
+    let w52 = p.b * F_yr;
+    let w53 = w51 - w52;
+    let w54 = 1.0 / p.I_zz;
+    let w55 = w53 * w54;
+    let w56 = w17 * w17;
+    let w57 = 1.0 + w56;
+    let w58 = x[state::v_x] >= 1.0;
+    let w59 = if w58 { 1.0 } else { 0.0 };
+    let w60 = w12 * w59;
+    let w61 = w57 * w60;
+    let w62 = w13 * w13;
+    let w63 = w12 * w12;
+    let w64 = w62 + w63;
+    let w65 = 1.0 / w64;
+    let w66 = w61 * w65;
+    let w67 = w10 * g;
+    let w68 = w66 * w67;
+    let w77 = if w24 {
+        let w69 = 2.0 - lambda;
+        let w70 = w10 * w26;
+        let w71 = w66 * w70;
+        let w72 = w23 * w71;
+        let w73 = 2.0 * w72;
+        let w74 = lambda * w73;
+        let w75 = w23 * w74;
+        let w76 = lambda - w69;
         w75 * w76
     } else {
         0.0
     };
     let w78 = sy * w77;
-    let w79 = w67 + w78;
+    let w79 = w68 + w78;
     let w80 = (-2.0) * w79;
-    let w81 = w27 * w80;
-    let w82 = w13 * w64;
-    let w83 = -w82;
-    let w84 = w10 * w56;
-    let w85 = w83 * w84;
-    let w86 = g * w85;
-    let w95 = if w22 {
-        let w87 = 2.0 - lambda;
-        let w88 = (-2.0) * lambda;
-        let w89 = 2.0 * sy;
-        let w90 = w87 - lambda;
-        let w91 = w89 * w85;
-        let w92 = w21 * w91;
-        let w93 = w88 * w92;
-        let w94 = w21 * w93;
-        w90 * w94
+    let w81 = w29 * w80;
+    let w82 = w13 * w65;
+    let w83 = w57 * w82;
+    let w93 = if w24 {
+        let w84 = 2.0 - lambda;
+        let w85 = w10 * w26;
+        let w86 = lambda - w84;
+        let w87 = 2.0 * w85;
+        let w88 = -w83;
+        let w89 = w23 * w88;
+        let w90 = w87 * w89;
+        let w91 = lambda * w90;
+        let w92 = w23 * w91;
+        w86 * w92
     } else {
         0.0
     };
-    let w96 = sy * w95;
-    let w97 = w86 + w96;
-    let w98 = 2.0 * w97;
-    let w99 = w27 * w98;
-    let w100 = x[state::r] - w99;
-    let w101 = p.a * w83;
-    let w102 = w84 * w101;
-    let w103 = g * w102;
-    let w112 = if w22 {
-        let w104 = 2.0 - lambda;
-        let w105 = (-2.0) * lambda;
-        let w106 = 2.0 * sy;
-        let w107 = w104 - lambda;
-        let w108 = w106 * w102;
-        let w109 = w21 * w108;
-        let w110 = w105 * w109;
-        let w111 = w21 * w110;
-        w107 * w111
+    let w94 = sy * w93;
+    let w95 = w67 * w83;
+    let w96 = w94 - w95;
+    let w97 = 2.0 * w96;
+    let w98 = w29 * w97;
+    let w99 = x[state::r] - w98;
+    let w100 = p.a * w82;
+    let w101 = w57 * w100;
+    let w111 = if w24 {
+        let w102 = 2.0 - lambda;
+        let w103 = w10 * w26;
+        let w104 = lambda - w102;
+        let w105 = 2.0 * w103;
+        let w106 = -w101;
+        let w107 = w23 * w106;
+        let w108 = w105 * w107;
+        let w109 = lambda * w108;
+        let w110 = w23 * w109;
+        w104 * w110
     } else {
         0.0
     };
-    let w113 = sy * w112;
-    let w114 = w103 + w113;
+    let w112 = sy * w111;
+    let w113 = w67 * w101;
+    let w114 = w112 - w113;
     let w115 = 2.0 * w114;
-    let w116 = w27 * w115;
+    let w116 = w29 * w115;
     let w117 = x[state::v_y] - w116;
     let w118 = w8 <= 5.0;
     let w120 = if w118 {
@@ -703,156 +706,164 @@ fn rhs_and_jacobian_with(
         0.0
     };
     let w121 = p.C_alpha_f * w120;
-    let w122 = w15 * w121;
+    let w122 = w17 * w121;
     let w123 = g * w122;
-    let w132 = if w22 {
+    let w131 = if w24 {
         let w124 = 2.0 - lambda;
-        let w125 = (-2.0) * lambda;
-        let w126 = 2.0 * sy;
-        let w127 = w124 - lambda;
-        let w128 = w126 * w122;
-        let w129 = w21 * w128;
-        let w130 = w125 * w129;
-        let w131 = w21 * w130;
-        w127 * w131
+        let w125 = lambda * (-2.0);
+        let w126 = w26 * w122;
+        let w127 = w23 * w126;
+        let w128 = w125 * w127;
+        let w129 = w23 * w128;
+        let w130 = w124 - lambda;
+        w129 * w130
     } else {
         0.0
     };
-    let w133 = sy * w132;
-    let w134 = w123 + w133;
-    let w135 = (-2.0) * w134;
-    let w136 = w27 * w135;
-    let w137 = w45 * w79;
-    let w138 = -w34;
-    let w139 = w138 * w138;
-    let w140 = 1.0 + w139;
-    let w141 = w35 * w140;
-    let w142 = w32 * w58;
-    let w143 = w32 * w32;
-    let w144 = w61 + w143;
-    let w145 = 1.0 / w144;
-    let w146 = w142 * w145;
-    let w147 = w141 * w146;
-    let w148 = g_2 * w147;
-    let w157 = if w41 {
-        let w149 = 2.0 - lambda_2;
-        let w150 = w43 / w39;
-        let w151 = w147 * w150;
-        let w152 = (-2.0) * w151;
-        let w153 = 1.0 / w39;
-        let w154 = lambda_2 * w153;
-        let w155 = w152 * w154;
-        let w156 = w149 - lambda_2;
-        w155 * w156
+    let w132 = sy * w131;
+    let w133 = w123 + w132;
+    let w134 = (-2.0) * w133;
+    let w135 = w29 * w134;
+    let w136 = w46 * w79;
+    let w137 = w35 * w35;
+    let w138 = 1.0 + w137;
+    let w139 = w32 * w138;
+    let w140 = x[state::v_y] - w33;
+    let w141 = w59 * w140;
+    let w142 = w140 * w140;
+    let w143 = w62 + w142;
+    let w144 = 1.0 / w143;
+    let w145 = w141 * w144;
+    let w146 = w139 * w145;
+    let w147 = g_2 * w146;
+    let w158 = if w43 {
+        let w148 = 2.0 - lambda_2;
+        let w149 = 2.0 * w32;
+        let w150 = w35 * w42;
+        let w151 = w149 * w150;
+        let w152 = w146 * w151;
+        let w153 = lambda_2 * (-2.0);
+        let w154 = w153 / w41;
+        let w155 = -w154;
+        let w156 = w152 * w155;
+        let w157 = lambda_2 - w148;
+        w156 * w157
     } else {
         0.0
     };
-    let w158 = w36 * w157;
-    let w159 = w148 - w158;
-    let w160 = 2.0 * w159;
-    let w161 = w137 + w160;
-    let w162 = w26 * w161;
-    let w163 = w162 - x[state::r];
-    let w164 = w13 * w145;
-    let w165 = -w164;
-    let w166 = w141 * w165;
-    let w167 = g_2 * w166;
-    let w176 = if w41 {
-        let w168 = 2.0 - lambda_2;
-        let w169 = w43 / w39;
-        let w170 = 1.0 / w39;
-        let w171 = lambda_2 * w170;
-        let w172 = w168 - lambda_2;
-        let w173 = w169 * w166;
-        let w174 = (-2.0) * w173;
-        let w175 = w171 * w174;
-        w172 * w175
+    let w159 = sy_2 * w158;
+    let w160 = w147 + w159;
+    let w161 = 2.0 * w160;
+    let w162 = w136 + w161;
+    let w163 = w28 * w162;
+    let w164 = w163 - x[state::r];
+    let w165 = w46 * w96;
+    let w166 = w13 * w144;
+    let w167 = -w166;
+    let w168 = w139 * w167;
+    let w169 = g_2 * w168;
+    let w180 = if w43 {
+        let w170 = 2.0 - lambda_2;
+        let w171 = 2.0 * w32;
+        let w172 = w35 * w42;
+        let w173 = w171 * w172;
+        let w174 = lambda_2 * (-2.0);
+        let w175 = w174 / w41;
+        let w176 = -w175;
+        let w177 = lambda_2 - w170;
+        let w178 = w173 * w168;
+        let w179 = w176 * w178;
+        w177 * w179
     } else {
         0.0
     };
-    let w177 = sy_2 * w176;
-    let w178 = w167 + w177;
-    let w179 = 2.0 * w178;
-    let w180 = w45 * w97;
-    let w181 = w179 + w180;
-    let w182 = w26 * w181;
-    let w183 = w45 * w114;
-    let w184 = p.b * w164;
-    let w185 = w141 * w184;
-    let w186 = g_2 * w185;
-    let w195 = if w41 {
-        let w187 = 2.0 - lambda_2;
-        let w188 = w43 / w39;
-        let w189 = 1.0 / w39;
-        let w190 = lambda_2 * w189;
-        let w191 = w187 - lambda_2;
-        let w192 = w188 * w185;
-        let w193 = (-2.0) * w192;
-        let w194 = w190 * w193;
-        w191 * w194
+    let w181 = sy_2 * w180;
+    let w182 = w169 + w181;
+    let w183 = 2.0 * w182;
+    let w184 = w165 + w183;
+    let w185 = w28 * w184;
+    let w186 = w46 * w114;
+    let w187 = p.b * w13;
+    let w188 = w139 * w187;
+    let w189 = w144 * w188;
+    let w190 = g_2 * w189;
+    let w201 = if w43 {
+        let w191 = 2.0 - lambda_2;
+        let w192 = 2.0 * w32;
+        let w193 = w35 * w42;
+        let w194 = w192 * w193;
+        let w195 = lambda_2 * (-2.0);
+        let w196 = w195 / w41;
+        let w197 = -w196;
+        let w198 = lambda_2 - w191;
+        let w199 = w194 * w189;
+        let w200 = w197 * w199;
+        w198 * w200
     } else {
         0.0
     };
-    let w196 = w36 * w195;
-    let w197 = w186 - w196;
-    let w198 = 2.0 * w197;
-    let w199 = w183 + w198;
-    let w200 = w26 * w199;
-    let w201 = w200 - x[state::v_x];
-    let w202 = p.C_alpha_r * w120;
-    let w203 = w34 * w202;
-    let w212 = if w41 {
-        let w204 = 2.0 - lambda_2;
-        let w205 = w43 / w39;
-        let w206 = 1.0 / w39;
-        let w207 = lambda_2 * w206;
-        let w208 = w204 - lambda_2;
-        let w209 = w205 * w203;
-        let w210 = 2.0 * w209;
-        let w211 = w207 * w210;
-        w208 * w211
+    let w202 = sy_2 * w201;
+    let w203 = w190 + w202;
+    let w204 = 2.0 * w203;
+    let w205 = w186 + w204;
+    let w206 = w28 * w205;
+    let w207 = w206 - x[state::v_x];
+    let w208 = w46 * w133;
+    let w209 = p.C_alpha_r * w120;
+    let w210 = w35 * w209;
+    let w211 = g_2 * w210;
+    let w222 = if w43 {
+        let w212 = 2.0 - lambda_2;
+        let w213 = 2.0 * w32;
+        let w214 = w35 * w42;
+        let w215 = w213 * w214;
+        let w216 = lambda_2 * (-2.0);
+        let w217 = w216 / w41;
+        let w218 = -w217;
+        let w219 = lambda_2 - w212;
+        let w220 = w215 * w210;
+        let w221 = w218 * w220;
+        w219 * w221
     } else {
         0.0
     };
-    let w213 = sy_2 * w212;
-    let w214 = g_2 * w203;
-    let w215 = w213 - w214;
-    let w216 = 2.0 * w215;
-    let w217 = w45 * w134;
-    let w218 = w216 + w217;
-    let w219 = w26 * w218;
-    let w220 = p.a * w137;
-    let w221 = p.b * w160;
-    let w222 = w220 - w221;
-    let w223 = w53 * w222;
-    let w224 = p.a * w180;
-    let w225 = p.b * w179;
-    let w226 = w224 - w225;
-    let w227 = w53 * w226;
-    let w228 = p.a * w183;
-    let w229 = p.b * w198;
+    let w223 = sy_2 * w222;
+    let w224 = w211 + w223;
+    let w225 = 2.0 * w224;
+    let w226 = w208 + w225;
+    let w227 = w28 * w226;
+    let w228 = p.a * w136;
+    let w229 = p.b * w161;
     let w230 = w228 - w229;
-    let w231 = w53 * w230;
-    let w232 = p.a * w217;
-    let w233 = p.b * w216;
+    let w231 = w54 * w230;
+    let w232 = p.a * w165;
+    let w233 = p.b * w183;
     let w234 = w232 - w233;
-    let w235 = w53 * w234;
-    dx[state::v_x] = w29;
-    dx[state::v_y] = w49;
-    dx[state::r] = w54;
+    let w235 = w54 * w234;
+    let w236 = p.a * w186;
+    let w237 = p.b * w204;
+    let w238 = w236 - w237;
+    let w239 = w54 * w238;
+    let w240 = p.a * w208;
+    let w241 = p.b * w225;
+    let w242 = w240 - w241;
+    let w243 = w54 * w242;
+    dx[state::v_x] = w31;
+    dx[state::v_y] = w50;
+    dx[state::r] = w55;
     dx[state::c_scale] = 0.0;
     put(0, w81);
-    put(1, w100);
+    put(1, w99);
     put(2, w117);
-    put(3, w136);
-    put(4, w163);
-    put(5, w182);
-    put(6, w201);
-    put(7, w219);
-    put(8, w223);
-    put(9, w227);
-    put(10, w231);
-    put(11, w235);
+    put(3, w135);
+    put(4, w164);
+    put(5, w185);
+    put(6, w207);
+    put(7, w227);
+    put(8, w231);
+    put(9, w235);
+    put(10, w239);
+    put(11, w243);
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
 pub fn jacobian(
@@ -903,79 +914,78 @@ pub fn input_jacobian(
     let w2 = f64::max(x[state::c_scale], 0.2);
     let w3 = f64::min(w2, 5.0);
     let w4 = w3 * p.C_alpha_f;
-    let w5 = -p.mu;
+    let w5 = p.g * p.b;
+    let w6 = p.b + p.a;
+    let w7 = 0.5 / w6;
+    let w8 = w5 * w7;
+    let w9 = p.m_t * w8;
+    let load = f64::max(w9, 0.0);
+    let w10 = p.a * x[state::r];
+    let w11 = x[state::v_y] + w10;
+    let w12 = f64::max(x[state::v_x], 1.0);
+    let w13 = w11 / w12;
+    let w14 = libm::atan(w13);
+    let alpha_f = delta - w14;
+    let w15 = libm::tan(alpha_f);
+    let sy = w4 * w15;
+    let w16 = sy * sy;
     let sx = 0.0 * p.C_kappa;
-    let w6 = sx * sx;
-    let w7 = x[state::r] * p.a;
-    let w8 = x[state::v_y] + w7;
-    let w9 = f64::max(x[state::v_x], 1.0);
-    let w10 = libm::atan2(w8, w9);
-    let alpha_f = delta - w10;
-    let w11 = libm::tan(alpha_f);
-    let sy = w4 * w11;
-    let w12 = sy * sy;
-    let w13 = w6 + w12;
-    let w14 = w13 + 1e-18;
-    let s = libm::sqrt(w14);
-    let w15 = 2.0 * s;
-    let w16 = w5 / w15;
-    let w17 = p.g * p.b;
-    let w18 = p.a + p.b;
-    let w19 = 0.5 / w18;
-    let w20 = w17 * w19;
-    let w21 = p.m_t * w20;
-    let load = f64::max(w21, 0.0);
-    let w22 = w16 * load;
-    let lambda = -w22;
-    let w23 = lambda < 1.0;
-    let g = if w23 {
-        let w24 = (-2.0) - w22;
-        w22 * w24
+    let w17 = sx * sx;
+    let w18 = w17 + 1e-18;
+    let w19 = w16 + w18;
+    let s = libm::sqrt(w19);
+    let w20 = 2.0 * s;
+    let w21 = p.mu / w20;
+    let lambda = load * w21;
+    let w22 = lambda < 1.0;
+    let g = if w22 {
+        let w23 = 2.0 - lambda;
+        lambda * w23
     } else {
         1.0
     };
-    let w25 = w11 * w11;
-    let w26 = 1.0 + w25;
-    let w27 = g * w26;
-    let w28 = w0 * w27;
-    let w38 = if w23 {
-        let w29 = (-2.0) - w22;
-        let w30 = sy * 4.0;
-        let w31 = w4 * w26;
-        let w32 = w15 * w15;
+    let w24 = w15 * w15;
+    let w25 = 1.0 + w24;
+    let w26 = g * w25;
+    let w27 = w0 * w26;
+    let w37 = if w22 {
+        let w28 = 2.0 - lambda;
+        let w29 = sy * 4.0;
+        let w30 = w4 * w25;
+        let w31 = w29 * w30;
+        let w32 = w20 * w20;
         let w33 = p.i_s * w32;
         let w34 = w31 / w33;
-        let w35 = w30 * w34;
-        let w36 = lambda * w35;
-        let w37 = w29 - w22;
-        w36 * w37
+        let w35 = lambda * w34;
+        let w36 = lambda - w28;
+        w35 * w36
     } else {
         0.0
     };
-    let w39 = w11 * w38;
-    let w40 = w28 + w39;
-    let w41 = w4 * w40;
-    let w42 = w1 * w41;
+    let w38 = w15 * w37;
+    let w39 = w27 + w38;
+    let w40 = w4 * w39;
+    let w41 = w1 * w40;
     let fy = sy * g;
-    let w43 = libm::cos(delta);
-    let w44 = w0 * w43;
-    let w45 = fy * w44;
-    let w46 = w42 + w45;
-    let w47 = (-2.0) * w46;
-    let w48 = 1.0 / p.m_t;
-    let w49 = w47 * w48;
-    let w50 = w41 * w43;
-    let w51 = w0 * w1;
-    let w52 = fy * w51;
-    let w53 = w50 - w52;
-    let w54 = 2.0 * w53;
-    let w55 = w48 * w54;
-    let w56 = p.a * w54;
-    let w57 = w56 / p.I_zz;
-    b[0][0] = w49;
+    let w42 = libm::cos(delta);
+    let w43 = w0 * w42;
+    let w44 = fy * w43;
+    let w45 = w41 + w44;
+    let w46 = (-2.0) * w45;
+    let w47 = 1.0 / p.m_t;
+    let w48 = w46 * w47;
+    let w49 = w40 * w42;
+    let w50 = w0 * w1;
+    let w51 = fy * w50;
+    let w52 = w49 - w51;
+    let w53 = 2.0 * w52;
+    let w54 = w47 * w53;
+    let w55 = p.a * w53;
+    let w56 = w55 / p.I_zz;
+    b[0][0] = w48;
     b[0][1] = 1.0;
-    b[1][0] = w55;
-    b[2][0] = w57;
+    b[1][0] = w54;
+    b[2][0] = w56;
 }
 /// Outputs: `y[i]` = output `i`.
 pub fn outputs(
@@ -986,32 +996,30 @@ pub fn outputs(
     y: &mut [f64; N_OUTPUTS],
 ) {
     let _ = t;
-    let w0 = p.b + p.a;
-    let w1 = 0.5 / w0;
-    let w2 = p.g * p.m_t;
-    let w3 = w1 * w2;
-    let w4 = p.b * w3;
-    let load = f64::max(w4, 0.0);
-    let w5 = f64::max(x[state::c_scale], 0.2);
-    let w6 = f64::min(w5, 5.0);
-    let w7 = w6 * p.C_alpha_f;
-    let delta = u[input::delta_sw] / p.i_s;
-    let w8 = p.a * x[state::r];
-    let w9 = x[state::v_y] + w8;
-    let w10 = f64::max(x[state::v_x], 1.0);
-    let w11 = libm::atan2(w9, w10);
-    let alpha_f = delta - w11;
-    let w12 = libm::tan(alpha_f);
-    let sy = w7 * w12;
-    let w13 = sy * sy;
+    let w0 = f64::max(x[state::c_scale], 0.2);
+    let w1 = f64::min(w0, 5.0);
+    let w2 = f64::max(x[state::v_x], 1.0);
+    let w3 = 1.0 / w2;
+    let w4 = x[state::r] * p.b;
+    let w5 = w4 - x[state::v_y];
+    let w6 = w3 * w5;
+    let w7 = w1 * w6;
+    let sy = p.C_alpha_r * w7;
+    let w8 = p.b + p.a;
+    let w9 = 0.5 / w8;
+    let w10 = p.g * p.m_t;
+    let w11 = w9 * w10;
+    let w12 = p.a * w11;
+    let load = f64::max(w12, 0.0);
+    let w13 = p.mu * load;
+    let w14 = sy * sy;
     let sx = 0.0 * p.C_kappa;
-    let w14 = sx * sx;
-    let w15 = w14 + 1e-18;
-    let w16 = w13 + w15;
-    let s = libm::sqrt(w16);
-    let w17 = 2.0 * s;
-    let w18 = p.mu / w17;
-    let lambda = load * w18;
+    let w15 = sx * sx;
+    let w16 = w15 + 1e-18;
+    let w17 = w14 + w16;
+    let s = libm::sqrt(w17);
+    let w18 = 2.0 * s;
+    let lambda = w13 / w18;
     let w19 = lambda < 1.0;
     let g = if w19 {
         let w20 = 2.0 - lambda;
@@ -1019,63 +1027,67 @@ pub fn outputs(
     } else {
         1.0
     };
-    let w21 = libm::cos(delta);
-    let w22 = sy * w21;
-    let w23 = g * w22;
-    let w24 = p.a * w3;
-    let load_2 = f64::max(w24, 0.0);
-    let w25 = p.mu * load_2;
-    let w26 = w6 * p.C_alpha_r;
-    let w27 = p.b * x[state::r];
-    let w28 = x[state::v_y] - w27;
-    let w29 = libm::atan2(w28, w10);
-    let w30 = libm::tan(w29);
-    let w31 = w26 * w30;
-    let w32 = w31 * w31;
-    let w33 = w15 + w32;
-    let s_2 = libm::sqrt(w33);
-    let w34 = 2.0 * s_2;
-    let lambda_2 = w25 / w34;
-    let w35 = lambda_2 < 1.0;
-    let g_2 = if w35 {
-        let w36 = 2.0 - lambda_2;
-        lambda_2 * w36
+    let fy = sy * g;
+    let w21 = w1 * p.C_alpha_f;
+    let delta = u[input::delta_sw] / p.i_s;
+    let w22 = x[state::r] * p.a;
+    let w23 = x[state::v_y] + w22;
+    let w24 = w3 * w23;
+    let w25 = libm::atan(w24);
+    let alpha_f = delta - w25;
+    let w26 = libm::tan(alpha_f);
+    let sy_2 = w21 * w26;
+    let w27 = p.b * w11;
+    let load_2 = f64::max(w27, 0.0);
+    let w28 = p.mu * load_2;
+    let w29 = sy_2 * sy_2;
+    let w30 = w16 + w29;
+    let s_2 = libm::sqrt(w30);
+    let w31 = 2.0 * s_2;
+    let lambda_2 = w28 / w31;
+    let w32 = lambda_2 < 1.0;
+    let g_2 = if w32 {
+        let w33 = 2.0 - lambda_2;
+        lambda_2 * w33
     } else {
         1.0
     };
-    let w37 = w31 * g_2;
-    let w38 = w23 - w37;
-    let w39 = 2.0 * w38;
-    let ay = w39 / p.m_t;
-    let w40 = ay * p.k_phi;
-    let w41 = libm::sin(w40);
-    let w42 = p.g * w41;
-    let w43 = ay + w42;
-    let w44 = libm::sin(delta);
-    let w45 = w9 * w44;
-    let w46 = x[state::v_x] * w21;
-    let w47 = w45 + w46;
-    let w48 = 0.5 * x[state::r];
-    let w49 = w21 * p.t_f;
-    let w50 = w48 * w49;
-    let w51 = w47 - w50;
-    let w52 = 1.0 / p.R_e;
-    let w53 = w51 * w52;
-    let w54 = w47 + w50;
-    let w55 = w52 * w54;
-    let w56 = w48 * p.t_r;
-    let w57 = x[state::v_x] - w56;
-    let w58 = w52 * w57;
-    let w59 = x[state::v_x] + w56;
-    let w60 = w52 * w59;
-    let w61 = libm::atan2(x[state::v_y], w10);
-    y[0] = w43;
+    let fy_2 = sy_2 * g_2;
+    let w34 = libm::cos(delta);
+    let w35 = fy_2 * w34;
+    let w36 = fy + w35;
+    let w37 = 2.0 * w36;
+    let ay = w37 / p.m_t;
+    let w38 = ay * p.k_phi;
+    let w39 = libm::sin(w38);
+    let w40 = p.g * w39;
+    let w41 = ay + w40;
+    let w42 = libm::sin(delta);
+    let w43 = w23 * w42;
+    let w44 = x[state::v_x] * w34;
+    let w45 = w43 + w44;
+    let w46 = x[state::r] * 0.5;
+    let w47 = w34 * p.t_f;
+    let w48 = w46 * w47;
+    let w49 = w45 - w48;
+    let w50 = 1.0 / p.R_e;
+    let w51 = w49 * w50;
+    let w52 = w45 + w48;
+    let w53 = w50 * w52;
+    let w54 = w46 * p.t_r;
+    let w55 = x[state::v_x] - w54;
+    let w56 = w50 * w55;
+    let w57 = x[state::v_x] + w54;
+    let w58 = w50 * w57;
+    let w59 = w3 * x[state::v_y];
+    let w60 = libm::atan(w59);
+    y[0] = w41;
     y[1] = x[state::r];
-    y[2] = w53;
-    y[3] = w55;
-    y[4] = w58;
-    y[5] = w60;
-    y[6] = w61;
+    y[2] = w51;
+    y[3] = w53;
+    y[4] = w56;
+    y[5] = w58;
+    y[6] = w60;
 }
 /// The index of each state in `x`, by the spec's name.
 #[allow(non_upper_case_globals)]
@@ -1196,86 +1208,86 @@ pub fn output_jacobian(
 ) {
     let _ = t;
     *c = [[0.0; N_STATES]; N_OUTPUTS];
-    let w0 = p.m_t * p.g;
-    let w1 = p.b + p.a;
-    let w2 = w0 / w1;
-    let w3 = w2 * 0.5;
-    let w4 = p.b * w3;
-    let load = f64::max(w4, 0.0);
-    let w5 = f64::max(x[state::c_scale], 0.2);
-    let w6 = f64::min(w5, 5.0);
-    let w7 = w6 * p.C_alpha_f;
     let delta = u[input::delta_sw] / p.i_s;
-    let w8 = p.a * x[state::r];
-    let w9 = x[state::v_y] + w8;
-    let w10 = f64::max(x[state::v_x], 1.0);
-    let w11 = libm::atan2(w9, w10);
-    let alpha_f = delta - w11;
-    let w12 = libm::tan(alpha_f);
-    let sy = w7 * w12;
-    let w13 = sy * sy;
+    let w0 = x[state::r] * p.a;
+    let w1 = x[state::v_y] + w0;
+    let w2 = f64::max(x[state::v_x], 1.0);
+    let w3 = 1.0 / w2;
+    let w4 = w1 * w3;
+    let w5 = libm::atan(w4);
+    let alpha_f = delta - w5;
+    let w6 = libm::tan(alpha_f);
+    let w7 = w6 * w6;
+    let w8 = 1.0 + w7;
+    let w9 = x[state::v_x] >= 1.0;
+    let w10 = if w9 { 1.0 } else { 0.0 };
+    let w11 = w1 * w10;
+    let w12 = w8 * w11;
+    let w13 = w2 * w2;
+    let w14 = w1 * w1;
+    let w15 = w13 + w14;
+    let w16 = 1.0 / w15;
+    let w17 = w12 * w16;
+    let w18 = p.m_t * p.g;
+    let w19 = p.a + p.b;
+    let w20 = w18 / w19;
+    let w21 = w20 * 0.5;
+    let w22 = p.b * w21;
+    let load = f64::max(w22, 0.0);
+    let w23 = f64::max(x[state::c_scale], 0.2);
+    let w24 = f64::min(w23, 5.0);
+    let w25 = w24 * p.C_alpha_f;
+    let sy = w6 * w25;
+    let w26 = sy * sy;
     let sx = 0.0 * p.C_kappa;
-    let w14 = sx * sx;
-    let w15 = w14 + 1e-18;
-    let w16 = w13 + w15;
-    let s = libm::sqrt(w16);
-    let w17 = 2.0 * s;
-    let w18 = load / w17;
-    let lambda = p.mu * w18;
-    let w19 = lambda < 1.0;
-    let g = if w19 {
-        let w20 = 2.0 - lambda;
-        lambda * w20
+    let w27 = sx * sx;
+    let w28 = w27 + 1e-18;
+    let w29 = w26 + w28;
+    let s = libm::sqrt(w29);
+    let w30 = 2.0 * s;
+    let w31 = p.mu / w30;
+    let lambda = load * w31;
+    let w32 = lambda < 1.0;
+    let g = if w32 {
+        let w33 = 2.0 - lambda;
+        lambda * w33
     } else {
         1.0
     };
-    let w21 = w12 * w12;
-    let w22 = 1.0 + w21;
-    let w23 = w7 * w22;
-    let w24 = x[state::v_x] >= 1.0;
-    let w25 = if w24 { 1.0 } else { 0.0 };
-    let w26 = w9 * w25;
-    let w27 = w10 * w10;
-    let w28 = w9 * w9;
-    let w29 = w27 + w28;
-    let w30 = 1.0 / w29;
-    let w31 = w26 * w30;
-    let w32 = w23 * w31;
-    let w33 = g * w32;
-    let w34 = 2.0 * sy;
-    let w42 = if w19 {
-        let w35 = 2.0 - lambda;
-        let w36 = 2.0 * lambda;
-        let w37 = w32 * w36;
-        let w38 = w17 * w17;
-        let w39 = w34 / w38;
-        let w40 = w37 * w39;
-        let w41 = lambda - w35;
-        w40 * w41
+    let w34 = w25 * g;
+    let w35 = w17 * w34;
+    let w44 = if w32 {
+        let w36 = 2.0 - lambda;
+        let w37 = w17 * w25;
+        let w38 = sy * w37;
+        let w39 = 2.0 / w30;
+        let w40 = w38 * w39;
+        let w41 = lambda * w40;
+        let w42 = w39 * w41;
+        let w43 = lambda - w36;
+        w42 * w43
     } else {
         0.0
     };
-    let w43 = sy * w42;
-    let w44 = w33 + w43;
-    let w45 = libm::cos(delta);
-    let w46 = 2.0 * w45;
-    let w47 = w44 * w46;
-    let w48 = p.a * w3;
-    let load_2 = f64::max(w48, 0.0);
-    let w49 = p.mu * load_2;
-    let w50 = p.b * x[state::r];
-    let w51 = x[state::v_y] - w50;
-    let w52 = libm::atan2(w51, w10);
-    let w53 = libm::tan(w52);
-    let w54 = w6 * p.C_alpha_r;
-    let w55 = w53 * w54;
-    let sy_2 = -w55;
+    let w45 = sy * w44;
+    let w46 = w35 + w45;
+    let w47 = libm::cos(delta);
+    let w48 = 2.0 * w47;
+    let w49 = w46 * w48;
+    let w50 = p.a * w21;
+    let load_2 = f64::max(w50, 0.0);
+    let w51 = p.mu * load_2;
+    let w52 = w24 * p.C_alpha_r;
+    let w53 = x[state::r] * p.b;
+    let w54 = w53 - x[state::v_y];
+    let w55 = w3 * w54;
+    let sy_2 = w52 * w55;
     let w56 = sy_2 * sy_2;
-    let w57 = w15 + w56;
+    let w57 = w28 + w56;
     let s_2 = libm::sqrt(w57);
     let w58 = 2.0 * s_2;
     let w59 = 1.0 / w58;
-    let lambda_2 = w49 * w59;
+    let lambda_2 = w51 * w59;
     let w60 = lambda_2 < 1.0;
     let g_2 = if w60 {
         let w61 = 2.0 - lambda_2;
@@ -1283,218 +1295,224 @@ pub fn output_jacobian(
     } else {
         1.0
     };
-    let w62 = -w53;
-    let w63 = w62 * w62;
-    let w64 = 1.0 + w63;
-    let w65 = w54 * w64;
-    let w66 = w25 * w51;
-    let w67 = w51 * w51;
-    let w68 = w27 + w67;
+    let w62 = w55 * w55;
+    let w63 = 1.0 + w62;
+    let w64 = w52 * w63;
+    let w65 = x[state::v_y] - w53;
+    let w66 = w10 * w65;
+    let w67 = w65 * w65;
+    let w68 = w13 + w67;
     let w69 = 1.0 / w68;
     let w70 = w66 * w69;
-    let w71 = w65 * w70;
+    let w71 = w64 * w70;
     let w72 = g_2 * w71;
-    let w73 = 2.0 * sy_2;
-    let w81 = if w60 {
-        let w74 = 2.0 - lambda_2;
-        let w75 = w73 / w58;
-        let w76 = w71 * w75;
-        let w77 = 2.0 * lambda_2;
-        let w78 = w77 / w58;
-        let w79 = w76 * w78;
-        let w80 = lambda_2 - w74;
-        w79 * w80
+    let w82 = if w60 {
+        let w73 = 2.0 - lambda_2;
+        let w74 = 2.0 * w52;
+        let w75 = w55 * w59;
+        let w76 = w74 * w75;
+        let w77 = w71 * w76;
+        let w78 = 2.0 * lambda_2;
+        let w79 = w78 / w58;
+        let w80 = w77 * w79;
+        let w81 = lambda_2 - w73;
+        w80 * w81
     } else {
         0.0
     };
-    let w82 = w55 * w81;
-    let w83 = w72 - w82;
-    let w84 = 2.0 * w83;
-    let w85 = w47 + w84;
-    let w86 = 1.0 / p.m_t;
-    let w87 = w85 * w86;
-    let w88 = w34 * w45;
-    let w89 = g * w88;
-    let F_yr = g_2 * w73;
-    let w90 = w89 + F_yr;
-    let w91 = p.k_phi * w90;
-    let w92 = w86 * w91;
-    let w93 = libm::cos(w92);
-    let w94 = p.k_phi * w93;
-    let w95 = w87 * w94;
-    let w96 = p.g * w95;
-    let w97 = w87 + w96;
-    let w98 = w10 * w30;
-    let w108 = if w19 {
-        let w99 = 2.0 - lambda;
-        let w100 = 2.0 * lambda;
-        let w101 = w17 * w17;
-        let w102 = lambda - w99;
-        let w103 = w100 * w34;
-        let w104 = w23 * w98;
-        let w105 = w104 / w101;
-        let w106 = -w105;
-        let w107 = w103 * w106;
-        w102 * w107
+    let w83 = sy_2 * w82;
+    let w84 = w72 + w83;
+    let w85 = 2.0 * w84;
+    let w86 = w49 + w85;
+    let w87 = 1.0 / p.m_t;
+    let w88 = w86 * w87;
+    let fy = sy * g;
+    let w89 = w48 * fy;
+    let w90 = 2.0 * sy_2;
+    let F_yr = g_2 * w90;
+    let w91 = w89 + F_yr;
+    let w92 = p.k_phi * w91;
+    let w93 = w87 * w92;
+    let w94 = libm::cos(w93);
+    let w95 = p.k_phi * w94;
+    let w96 = w88 * w95;
+    let w97 = p.g * w96;
+    let w98 = w88 + w97;
+    let w99 = w2 * w16;
+    let w100 = -w99;
+    let w101 = w8 * w25;
+    let w102 = w100 * w101;
+    let w103 = g * w102;
+    let w111 = if w32 {
+        let w104 = 2.0 - lambda;
+        let w105 = 2.0 / w30;
+        let w106 = lambda - w104;
+        let w107 = sy * w102;
+        let w108 = w105 * w107;
+        let w109 = lambda * w108;
+        let w110 = w105 * w109;
+        w106 * w110
     } else {
         0.0
     };
-    let w109 = sy * w108;
-    let w110 = w22 * w98;
-    let w111 = w7 * g;
-    let w112 = w110 * w111;
-    let w113 = w109 - w112;
-    let w114 = w46 * w113;
-    let w115 = -w10;
-    let w116 = w65 * w115;
-    let w117 = w69 * w116;
+    let w112 = sy * w111;
+    let w113 = w103 + w112;
+    let w114 = w48 * w113;
+    let w115 = w2 * w69;
+    let w116 = -w115;
+    let w117 = w64 * w116;
     let w118 = g_2 * w117;
-    let w126 = if w60 {
+    let w128 = if w60 {
         let w119 = 2.0 - lambda_2;
-        let w120 = w73 / w58;
-        let w121 = 2.0 * lambda_2;
-        let w122 = w121 / w58;
-        let w123 = lambda_2 - w119;
-        let w124 = w120 * w117;
-        let w125 = w122 * w124;
-        w123 * w125
+        let w120 = 2.0 * w52;
+        let w121 = w55 * w59;
+        let w122 = w120 * w121;
+        let w123 = 2.0 * lambda_2;
+        let w124 = w123 / w58;
+        let w125 = lambda_2 - w119;
+        let w126 = w122 * w117;
+        let w127 = w124 * w126;
+        w125 * w127
     } else {
         0.0
     };
-    let w127 = sy_2 * w126;
-    let w128 = w118 + w127;
-    let w129 = 2.0 * w128;
-    let w130 = w114 + w129;
-    let w131 = w86 * w130;
-    let w132 = p.g * w94;
-    let w133 = w131 * w132;
-    let w134 = w131 + w133;
-    let w135 = p.a * w98;
-    let w145 = if w19 {
-        let w136 = 2.0 - lambda;
-        let w137 = 2.0 * lambda;
-        let w138 = w17 * w17;
-        let w139 = lambda - w136;
-        let w140 = w137 * w34;
-        let w141 = w23 * w135;
-        let w142 = w141 / w138;
-        let w143 = -w142;
-        let w144 = w140 * w143;
-        w139 * w144
+    let w129 = sy_2 * w128;
+    let w130 = w118 + w129;
+    let w131 = 2.0 * w130;
+    let w132 = w114 + w131;
+    let w133 = w87 * w132;
+    let w134 = p.g * w95;
+    let w135 = w133 * w134;
+    let w136 = w133 + w135;
+    let w137 = p.a * w100;
+    let w138 = w101 * w137;
+    let w139 = g * w138;
+    let w140 = w48 * w139;
+    let w141 = w2 * p.b;
+    let w142 = w64 * w141;
+    let w143 = w69 * w142;
+    let w144 = g_2 * w143;
+    let w154 = if w60 {
+        let w145 = 2.0 - lambda_2;
+        let w146 = 2.0 * w52;
+        let w147 = w55 * w59;
+        let w148 = w146 * w147;
+        let w149 = 2.0 * lambda_2;
+        let w150 = w149 / w58;
+        let w151 = lambda_2 - w145;
+        let w152 = w148 * w143;
+        let w153 = w150 * w152;
+        w151 * w153
     } else {
         0.0
     };
-    let w146 = sy * w145;
-    let w147 = w22 * w135;
-    let w148 = w111 * w147;
-    let w149 = w146 - w148;
-    let w150 = w46 * w149;
-    let w151 = p.b * w10;
-    let w152 = w65 * w151;
-    let w153 = w69 * w152;
-    let w154 = g_2 * w153;
-    let w162 = if w60 {
-        let w155 = 2.0 - lambda_2;
-        let w156 = w73 / w58;
-        let w157 = 2.0 * lambda_2;
-        let w158 = w157 / w58;
-        let w159 = lambda_2 - w155;
-        let w160 = w156 * w153;
-        let w161 = w158 * w160;
-        w159 * w161
+    let w155 = sy_2 * w154;
+    let w156 = w144 + w155;
+    let w157 = 2.0 * w156;
+    let w165 = if w32 {
+        let w158 = 2.0 - lambda;
+        let w159 = 2.0 / w30;
+        let w160 = lambda - w158;
+        let w161 = sy * w138;
+        let w162 = w159 * w161;
+        let w163 = lambda * w162;
+        let w164 = w159 * w163;
+        w160 * w164
     } else {
         0.0
     };
-    let w163 = w55 * w162;
-    let w164 = w154 - w163;
-    let w165 = 2.0 * w164;
-    let w166 = w150 + w165;
-    let w167 = w86 * w166;
-    let w168 = w132 * w167;
-    let w169 = w167 + w168;
-    let w170 = w5 <= 5.0;
-    let w172 = if w170 {
-        let w171 = x[state::c_scale] >= 0.2;
-        if w171 { 1.0 } else { 0.0 }
+    let w166 = sy * w165;
+    let w167 = w48 * w166;
+    let w168 = w157 + w167;
+    let w169 = w140 + w168;
+    let w170 = w87 * w169;
+    let w171 = w134 * w170;
+    let w172 = w170 + w171;
+    let w173 = w23 <= 5.0;
+    let w175 = if w173 {
+        let w174 = x[state::c_scale] >= 0.2;
+        if w174 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let w173 = p.C_alpha_f * w172;
-    let w174 = w12 * w173;
-    let w175 = g * w174;
-    let w183 = if w19 {
-        let w176 = 2.0 - lambda;
-        let w177 = 2.0 * lambda;
-        let w178 = w17 * w17;
-        let w179 = lambda - w176;
-        let w180 = w177 * w34;
-        let w181 = w174 / w178;
-        let w182 = w180 * w181;
-        w179 * w182
+    let w176 = p.C_alpha_f * w175;
+    let w177 = w6 * w176;
+    let w178 = g * w177;
+    let w186 = if w32 {
+        let w179 = 2.0 - lambda;
+        let w180 = 2.0 / w30;
+        let w181 = lambda - w179;
+        let w182 = sy * w177;
+        let w183 = w180 * w182;
+        let w184 = lambda * w183;
+        let w185 = w180 * w184;
+        w181 * w185
     } else {
         0.0
     };
-    let w184 = sy * w183;
-    let w185 = w175 + w184;
-    let w186 = w46 * w185;
-    let w187 = p.C_alpha_r * w172;
-    let w188 = w62 * w187;
-    let w189 = g_2 * w188;
-    let w197 = if w60 {
-        let w190 = 2.0 - lambda_2;
-        let w191 = w73 / w58;
-        let w192 = 2.0 * lambda_2;
-        let w193 = w192 / w58;
-        let w194 = lambda_2 - w190;
-        let w195 = w191 * w188;
-        let w196 = w193 * w195;
-        w194 * w196
+    let w187 = sy * w186;
+    let w188 = w178 + w187;
+    let w189 = w48 * w188;
+    let w190 = p.C_alpha_r * w175;
+    let w191 = w55 * w190;
+    let w192 = g_2 * w191;
+    let w202 = if w60 {
+        let w193 = 2.0 - lambda_2;
+        let w194 = 2.0 * w52;
+        let w195 = w55 * w59;
+        let w196 = w194 * w195;
+        let w197 = 2.0 * lambda_2;
+        let w198 = w197 / w58;
+        let w199 = lambda_2 - w193;
+        let w200 = w196 * w191;
+        let w201 = w198 * w200;
+        w199 * w201
     } else {
         0.0
     };
-    let w198 = sy_2 * w197;
-    let w199 = w189 + w198;
-    let w200 = 2.0 * w199;
-    let w201 = w186 + w200;
-    let w202 = w86 * w201;
-    let w203 = w132 * w202;
-    let w204 = w202 + w203;
-    let w205 = 1.0 / p.R_e;
-    let w206 = w45 * w205;
-    let w207 = libm::sin(delta);
-    let w208 = w205 * w207;
-    let w209 = p.a * w207;
-    let w210 = 0.5 * p.t_f;
-    let w211 = w45 * w210;
-    let w212 = w209 - w211;
-    let w213 = w205 * w212;
-    let w214 = w209 + w211;
-    let w215 = w205 * w214;
-    let w216 = 0.5 * p.t_r;
-    let w217 = w205 * w216;
-    let w218 = -w217;
-    let w219 = x[state::v_y] * w25;
-    let w220 = -w219;
-    let w221 = x[state::v_y] * x[state::v_y];
-    let w222 = w27 + w221;
-    let w223 = 1.0 / w222;
-    let w224 = w220 * w223;
-    let w225 = w10 * w223;
-    c[0][0] = w97;
-    c[0][1] = w134;
-    c[0][2] = w169;
-    c[0][3] = w204;
+    let w203 = sy_2 * w202;
+    let w204 = w192 + w203;
+    let w205 = 2.0 * w204;
+    let w206 = w189 + w205;
+    let w207 = w87 * w206;
+    let w208 = w134 * w207;
+    let w209 = w207 + w208;
+    let w210 = 1.0 / p.R_e;
+    let w211 = w47 * w210;
+    let w212 = libm::sin(delta);
+    let w213 = w210 * w212;
+    let w214 = p.a * w212;
+    let w215 = 0.5 * p.t_f;
+    let w216 = w47 * w215;
+    let w217 = w214 - w216;
+    let w218 = w210 * w217;
+    let w219 = w214 + w216;
+    let w220 = w210 * w219;
+    let w221 = 0.5 * p.t_r;
+    let w222 = w210 * w221;
+    let w223 = -w222;
+    let w224 = x[state::v_y] * w10;
+    let w225 = -w224;
+    let w226 = x[state::v_y] * x[state::v_y];
+    let w227 = w13 + w226;
+    let w228 = 1.0 / w227;
+    let w229 = w225 * w228;
+    let w230 = w2 * w228;
+    c[0][0] = w98;
+    c[0][1] = w136;
+    c[0][2] = w172;
+    c[0][3] = w209;
     c[1][2] = 1.0;
-    c[2][0] = w206;
-    c[2][1] = w208;
-    c[2][2] = w213;
-    c[3][0] = w206;
-    c[3][1] = w208;
-    c[3][2] = w215;
-    c[4][0] = w205;
-    c[4][2] = w218;
-    c[5][0] = w205;
-    c[5][2] = w217;
-    c[6][0] = w224;
-    c[6][1] = w225;
+    c[2][0] = w211;
+    c[2][1] = w213;
+    c[2][2] = w218;
+    c[3][0] = w211;
+    c[3][1] = w213;
+    c[3][2] = w220;
+    c[4][0] = w210;
+    c[4][2] = w223;
+    c[5][0] = w210;
+    c[5][2] = w222;
+    c[6][0] = w229;
+    c[6][1] = w230;
 }
