@@ -166,7 +166,9 @@ pub fn export(spec: &Path, opts: &Options) -> Result<Exported, String> {
         if std::fs::read_to_string(&p).ok().as_deref() == Some(text) {
             return Ok(());
         }
-        std::fs::write(&p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))
+        // Renamed into place: two exports of one model may build at the same time.
+        crate::output::write_atomic(&p, text.as_bytes())
+            .map_err(|e| format!("cannot write {}: {e}", p.display()))
     };
     write("model.rs", &code)?;
     write("lib.rs", &lib_rs(&guid, opts, &fmi2))?;
