@@ -29,6 +29,7 @@ pub mod output;
 pub mod run;
 pub mod scenario;
 pub mod sim;
+pub mod sweep;
 pub mod vehicle;
 
 #[cfg(feature = "cli")]

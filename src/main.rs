@@ -220,13 +220,19 @@ enum Cmd {
         #[arg(long, default_value = "out")]
         out: PathBuf,
     },
-    /// Run a scenario over a range of one key in parallel; one summary row per case.
+    /// Run a scenario over a grid of keys in parallel; one summary row per case. With
+    /// --shard K/N only the K-th of N blocks of the case list (a job array's task).
     Sweep {
         /// Embedded scenario name or TOML file.
         scenario: String,
-        /// NAME=A:B:N: N values from A to B of a scenario key or vehicle parameter.
-        #[arg(long)]
-        param: symdyn::jobs::Sweep,
+        /// NAME=A:B:N: N values from A to B of a scenario key or vehicle parameter;
+        /// repeat for a grid (the cartesian product, the first key slowest).
+        #[arg(long, required = true)]
+        param: Vec<symdyn::sweep::Axis>,
+        /// Run shard K of N (0 <= K < N) into DIR/shard-K-of-N.csv (+ .json manifest);
+        /// `symdyn sweep-merge DIR` joins them.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<symdyn::sweep::Shard>,
         /// Tyre model of the car.
         #[arg(long, value_parser = parse_variant)]
         variant: Option<Variant>,
@@ -236,6 +242,12 @@ enum Cmd {
         /// Output directory.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+    },
+    /// Check that every shard of a sharded sweep is in DIR and complete, and merge them
+    /// into the CSV a one-machine sweep writes.
+    SweepMerge {
+        /// The directory the shards wrote to.
+        dir: PathBuf,
     },
     /// Simulate the quarter car over a half-cosine bump with RK4.
     Bump {
@@ -306,6 +318,7 @@ fn main() -> ExitCode {
         Some(Cmd::Sweep {
             scenario,
             param,
+            shard,
             variant,
             set,
             out,
@@ -315,17 +328,15 @@ fn main() -> ExitCode {
                 set,
                 ..Default::default()
             };
-            report(
-                symdyn::jobs::sweep(&scenario, &param, &o, &out, true).map(|(path, rows)| {
-                    let failed = rows.iter().filter(|r| r.is_err()).count();
-                    format!(
-                        "{} cases ({failed} failed) -> {}\n",
-                        rows.len(),
-                        path.display()
-                    )
-                }),
-            )
+            report(symdyn::sweep::Grid::new(param).and_then(|grid| {
+                symdyn::jobs::sweep(&scenario, &grid, shard, &o, &out, true)
+                    .map(|(path, rows)| symdyn::sweep::report(&path, &rows))
+            }))
         }
+        Some(Cmd::SweepMerge { dir }) => report(
+            symdyn::sweep::merge(&dir)
+                .map(|(path, n)| format!("{n} cases -> {}\n", path.display())),
+        ),
         Some(Cmd::Bump {
             out,
             dt,

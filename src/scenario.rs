@@ -999,3 +999,49 @@ pub fn did_you_mean<'c>(name: &str, cands: impl Iterator<Item = &'c str>) -> Opt
     }
     best.map(|(_, _, c)| c)
 }
+
+/// What `symdyn simulate` takes besides the scenario.
+#[derive(Clone, Debug, Default)]
+pub struct Overrides {
+    /// Tyre model.
+    pub variant: Option<Variant>,
+    /// Integrator name.
+    pub integrator: Option<Method>,
+    /// Fixed step [s].
+    pub dt: Option<f64>,
+    /// `key=value` scenario overrides.
+    pub set: Vec<(String, String)>,
+    /// ARC on or off.
+    pub arc: Option<bool>,
+    /// The sideslip estimator on or off.
+    pub estimator: Option<bool>,
+}
+
+/// Loads `which` (embedded name or file) with `o` applied and validates it; the error is
+/// the message the CLI prints.
+pub fn load_with(which: &str, o: &Overrides) -> Result<Scenario, String> {
+    let mut set = o.set.clone();
+    if let Some(v) = o.variant {
+        set.insert(0, ("variant".into(), format!("\"{}\"", v.name())));
+    }
+    if let Some(a) = o.arc {
+        set.push(("arc.enabled".into(), a.to_string()));
+    }
+    if let Some(e) = o.estimator {
+        set.push(("estimator.enabled".into(), e.to_string()));
+    }
+    let mut sc = load(which, &set).map_err(|e| e.to_string())?;
+    if let Some(m) = &o.integrator {
+        sc.integrator.method = *m;
+        // A method named without a step runs adaptively when it can.
+        if o.dt.is_none() && !m.needs_step() {
+            sc.integrator.dt = None;
+        }
+    }
+    if let Some(dt) = o.dt {
+        sc.integrator.dt = Some(dt);
+    }
+    sc.validate()
+        .map_err(|e| format!("scenario `{}`: {e}", sc.name))?;
+    Ok(sc)
+}

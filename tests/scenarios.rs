@@ -292,9 +292,11 @@ fn a_sweep_writes_one_row_per_case() {
     let dir = tempfile::tempdir().unwrap();
     let sw: jobs::Sweep = "speed_kmh=30:60:3".parse().unwrap();
     assert_eq!(sw.values, vec![30.0, 45.0, 60.0]);
+    let grid = symdyn::sweep::Grid::new(vec![sw.clone()]).unwrap();
     let (path, rows) = jobs::sweep(
         "step_steer_30",
-        &sw,
+        &grid,
+        None,
         &set(&[("duration", "2")]),
         dir.path(),
         false,
@@ -304,7 +306,7 @@ fn a_sweep_writes_one_row_per_case() {
     let mut r = csv::Reader::from_path(&path).unwrap();
     let recs: Vec<_> = r.records().map(|x| x.unwrap()).collect();
     assert_eq!(recs.len(), 3);
-    let speeds: Vec<f64> = recs.iter().map(|r| r[0].parse().unwrap()).collect();
+    let speeds: Vec<f64> = recs.iter().map(|r| r[1].parse().unwrap()).collect();
     assert_eq!(speeds, sw.values);
     // Yaw-rate gain grows with speed below the characteristic speed.
     let yaw: Vec<f64> = rows

@@ -10,49 +10,11 @@ use crate::scenario::{self, Scenario};
 use crate::sim::{self, Outcome};
 use crate::vehicle::{Variant, CORNERS};
 
-/// What `symdyn simulate` takes besides the scenario.
-#[derive(Clone, Debug, Default)]
-pub struct Overrides {
-    /// Tyre model.
-    pub variant: Option<Variant>,
-    /// Integrator name.
-    pub integrator: Option<symdyn_runtime::Method>,
-    /// Fixed step [s].
-    pub dt: Option<f64>,
-    /// `key=value` scenario overrides.
-    pub set: Vec<(String, String)>,
-    /// ARC on or off.
-    pub arc: Option<bool>,
-    /// The sideslip estimator on or off.
-    pub estimator: Option<bool>,
-}
+pub use crate::scenario::Overrides;
 
 /// Loads `which` (embedded name or file) with `o` applied.
 pub fn scenario(which: &str, o: &Overrides) -> Result<Scenario, String> {
-    let mut set = o.set.clone();
-    if let Some(v) = o.variant {
-        set.insert(0, ("variant".into(), format!("\"{}\"", v.name())));
-    }
-    if let Some(a) = o.arc {
-        set.push(("arc.enabled".into(), a.to_string()));
-    }
-    if let Some(e) = o.estimator {
-        set.push(("estimator.enabled".into(), e.to_string()));
-    }
-    let mut sc = scenario::load(which, &set).map_err(|e| e.to_string())?;
-    if let Some(m) = &o.integrator {
-        sc.integrator.method = *m;
-        // A method named without a step runs adaptively when it can.
-        if o.dt.is_none() && !m.needs_step() {
-            sc.integrator.dt = None;
-        }
-    }
-    if let Some(dt) = o.dt {
-        sc.integrator.dt = Some(dt);
-    }
-    sc.validate()
-        .map_err(|e| format!("scenario `{}`: {e}", sc.name))?;
-    Ok(sc)
+    scenario::load_with(which, o)
 }
 
 /// Files written by a job.
@@ -393,72 +355,26 @@ pub fn compare_arc(
     Ok((s, all))
 }
 
-/// The most cases of one sweep.
-pub const MAX_CASES: usize = 10_000;
+pub use crate::sweep::{Axis as Sweep, CaseResult, MAX_CASES};
 
-/// A swept parameter: `NAME=A:B:N`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Sweep {
-    /// Scenario key or vehicle parameter.
-    pub key: String,
-    /// Values.
-    pub values: Vec<f64>,
-}
-
-impl std::str::FromStr for Sweep {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<Self, String> {
-        let bad = || format!("expected NAME=A:B:N (N values from A to B), got `{s}`");
-        let (k, r) = s.split_once('=').ok_or_else(bad)?;
-        let parts: Vec<&str> = r.split(':').collect();
-        let [a, b, n] = parts.as_slice() else {
-            return Err(bad());
-        };
-        let a: f64 = a.trim().parse().map_err(|_| bad())?;
-        let b: f64 = b.trim().parse().map_err(|_| bad())?;
-        let n: usize = n.trim().parse().map_err(|_| bad())?;
-        if n == 0 || !a.is_finite() || !b.is_finite() {
-            return Err(bad());
-        }
-        if n > MAX_CASES {
-            return Err(format!("`{s}`: at most {MAX_CASES} cases per sweep"));
-        }
-        let values = (0..n)
-            .map(|i| {
-                if n == 1 {
-                    a
-                } else {
-                    a + (b - a) * i as f64 / (n - 1) as f64
-                }
-            })
-            .collect();
-        Ok(Sweep {
-            key: k.trim().to_string(),
-            values,
-        })
-    }
-}
-
-/// The summary of one sweep case, or why it failed.
-pub type CaseResult = Result<Vec<sim::Metric>, String>;
-
-/// `symdyn sweep`: every value in parallel, one summary row per case into
-/// `DIR/<scenario>_sweep_<key>.csv`. Returns the path and the rows' outcomes (or
-/// errors, which become rows with the message).
+/// `symdyn sweep`: every case of `grid` in parallel (or those of `shard`), one summary
+/// row per case into `DIR/<scenario>_sweep_<keys>.csv` (a shard: `DIR/shard-K-of-N.csv`
+/// and its manifest). Returns the path and the cases' outcomes (errors become rows with
+/// the message).
 pub fn sweep(
     which: &str,
-    sw: &Sweep,
+    grid: &crate::sweep::Grid,
+    shard: Option<crate::sweep::Shard>,
     o: &Overrides,
     dir: &Path,
     progress: bool,
 ) -> Result<(PathBuf, Vec<CaseResult>), String> {
-    // Check the key once, before spending time on the cases.
-    let mut first = o.clone();
-    first.set.push((sw.key.clone(), sw.values[0].to_string()));
-    let sc0 = scenario(which, &first)?;
+    use crate::sweep;
+    // Check the keys once, before spending time on the cases.
+    let name = sweep::check(which, o, grid)?;
+    let range = shard.map_or(0..grid.len(), |s| s.range(grid.len()));
     let bar = if progress {
-        indicatif::ProgressBar::new(sw.values.len() as u64)
+        indicatif::ProgressBar::new(range.len() as u64)
     } else {
         indicatif::ProgressBar::hidden()
     };
@@ -468,57 +384,41 @@ pub fn sweep(
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let results: Vec<CaseResult> = sw
-        .values
-        .par_iter()
-        .map(|v| {
-            let mut ov = o.clone();
-            ov.set.push((sw.key.clone(), v.to_string()));
-            let r = scenario(which, &ov)
-                .and_then(|sc| sim::run(&sc).map_err(|e| e.to_string()))
-                .map(|out| out.metrics());
+    let first = range.start;
+    let results: Vec<CaseResult> = range
+        .clone()
+        .into_par_iter()
+        .map(|i| {
+            let r = sweep::run_case(which, o, grid, i);
             bar.inc(1);
             r
         })
         .collect();
     bar.finish_and_clear();
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let path = dir.join(format!(
-        "{}_sweep_{}.csv",
-        sc0.name,
-        sw.key.replace('.', "_")
-    ));
-    // Built in memory, written atomically.
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let names: Vec<String> = results
-        .iter()
-        .find_map(|r| r.as_ref().ok())
-        .map(|ms| {
-            ms.iter()
-                .map(|m| crate::output::header(m.name, m.unit))
-                .collect()
-        })
-        .unwrap_or_default();
-    let mut head = vec![sw.key.clone()];
-    head.extend(names.iter().cloned());
-    head.push("error".into());
-    w.write_record(&head).map_err(|e| e.to_string())?;
-    for (v, r) in sw.values.iter().zip(&results) {
-        let mut row = vec![format!("{v:?}")];
-        match r {
-            Ok(ms) => {
-                row.extend(ms.iter().map(|m| format!("{:?}", m.value)));
-                row.push(String::new());
-            }
-            Err(e) => {
-                row.extend(names.iter().map(|_| String::new()));
-                row.push(e.clone());
-            }
+    let path = match shard {
+        Some(s) => {
+            let manifest = sweep::Manifest {
+                scenario: name,
+                source: which.to_string(),
+                set: o.set.clone(),
+                grid: grid.clone(),
+                shard: s,
+                cases: grid.len(),
+                first,
+                end: range.end,
+                failed: results.iter().filter(|r| r.is_err()).count(),
+            };
+            sweep::write_shard(dir, &manifest, &results)?
         }
-        w.write_record(&row).map_err(|e| e.to_string())?;
-    }
-    let bytes = w.into_inner().map_err(|e| e.to_string())?;
-    crate::output::write_atomic(&path, &bytes)
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        None => {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+            let path = dir.join(grid.file_name(&name));
+            let bytes = sweep::csv(grid, first, &results)?;
+            crate::output::write_atomic(&path, &bytes)
+                .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            path
+        }
+    };
     Ok((path, results))
 }
