@@ -61,6 +61,10 @@ pub struct Linearization {
     pub x: Vec<f64>,
     /// The inputs at the point.
     pub u: Vec<f64>,
+    /// f at the point (the affine term of the linearisation).
+    pub f: Vec<f64>,
+    /// The outputs at the point.
+    pub y: Vec<f64>,
     /// ∂f/∂x.
     pub A: Vec<Vec<f64>>,
     /// ∂f/∂u.
@@ -172,6 +176,10 @@ impl ModelVisitor for Visit<'_> {
         let mut d = vec![0.0; no * M];
         (info.output_jacobian)(0.0, &x, &u, &p, &mut c).map_err(|e| e.to_string())?;
         (info.output_input_jacobian)(0.0, &x, &u, &p, &mut d).map_err(|e| e.to_string())?;
+        let mut f = [0.0; N];
+        (m.rhs)(0.0, &x, &u, &p, &mut f);
+        let mut y = vec![0.0; no];
+        (info.outputs)(0.0, &x, &u, &p, &mut y).map_err(|e| e.to_string())?;
         if let Some(i) = am.iter().flatten().position(|v| !v.is_finite()) {
             return Err(format!(
                 "∂f/∂x is not finite at this point (d {}/dt by {}): check the state and inputs",
@@ -199,6 +207,8 @@ impl ModelVisitor for Visit<'_> {
             outputs: info.output_names.iter().map(|s| s.to_string()).collect(),
             x: x.to_vec(),
             u: u.to_vec(),
+            f: f.to_vec(),
+            y,
             A: rows(&am),
             B: rows(&bm),
             C: split(&c, N),

@@ -704,6 +704,24 @@ impl Outcome {
         cols
     }
 
+    /// The rows of the CSV, in the order of [`Outcome::columns`]: one per output time.
+    pub fn rows(&self) -> Vec<Vec<f64>> {
+        (0..self.trace.t.len())
+            .map(|i| {
+                let mut row = Vec::with_capacity(3 + N_STATES + N_INPUTS + N_OUTPUTS);
+                row.push(self.trace.t[i]);
+                row.extend_from_slice(&self.trace.x[i]);
+                row.extend_from_slice(&self.trace.u[i]);
+                row.extend_from_slice(&self.trace.y[i]);
+                if let Some(b) = self.trace.beta_est.get(i) {
+                    row.push(*b);
+                    row.push(self.trace.y[i][self.ix.beta]);
+                }
+                row
+            })
+            .collect()
+    }
+
     /// Writes `DIR/<name>.csv`; returns its path.
     pub fn write_csv(&self, dir: &std::path::Path) -> Result<std::path::PathBuf, RunError> {
         let path = dir.join(format!("{}.csv", self.scenario.name));
@@ -712,17 +730,7 @@ impl Outcome {
             source,
         };
         let mut w = crate::output::SeriesWriter::create(&path, &self.columns()).map_err(err)?;
-        let mut row = Vec::with_capacity(1 + N_STATES + N_INPUTS + N_OUTPUTS);
-        for i in 0..self.trace.t.len() {
-            row.clear();
-            row.push(self.trace.t[i]);
-            row.extend_from_slice(&self.trace.x[i]);
-            row.extend_from_slice(&self.trace.u[i]);
-            row.extend_from_slice(&self.trace.y[i]);
-            if let Some(b) = self.trace.beta_est.get(i) {
-                row.push(*b);
-                row.push(self.trace.y[i][self.ix.beta]);
-            }
+        for row in self.rows() {
             w.row(&row).map_err(err)?;
         }
         w.finish().map_err(err)?;

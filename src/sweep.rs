@@ -319,10 +319,7 @@ pub fn merge(dir: &Path) -> Result<(PathBuf, usize), String> {
     if have.windows(2).any(|w| w[0] == w[1]) {
         return Err(format!("{} holds a shard twice", dir.display()));
     }
-    // The header of a shard with a successful case; a shard whose cases all failed has
-    // no metric columns, so its rows are padded.
-    let mut header: Option<csv::StringRecord> = None;
-    let mut rows: Vec<csv::StringRecord> = Vec::with_capacity(first.cases);
+    let mut parts = Vec::with_capacity(manifests.len());
     for (_, m) in &manifests {
         let want = Shard::range(&m.shard, m.cases);
         if (m.first, m.end) != (want.start, want.end) {
@@ -336,39 +333,80 @@ pub fn merge(dir: &Path) -> Result<(PathBuf, usize), String> {
             ));
         }
         let path = dir.join(format!("{}.csv", m.shard.stem()));
-        let mut r = csv::Reader::from_path(&path)
-            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        let h = r
-            .headers()
-            .map_err(|e| format!("{}: {e}", path.display()))?
-            .clone();
+        let text =
+            std::fs::read(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        parts.push(Part {
+            name: path.display().to_string(),
+            first: m.first,
+            end: m.end,
+            csv: text,
+        });
+    }
+    let bytes = join(first.grid.axes.len(), &parts)?;
+    let out = dir.join(first.grid.file_name(&first.scenario));
+    crate::output::write_atomic(&out, &bytes)
+        .map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+    Ok((out, first.cases))
+}
+
+/// The CSV of a block of consecutive cases, as [`csv`] writes it.
+#[derive(Clone, Debug)]
+pub struct Part {
+    /// Where it comes from, for messages (a file, a task).
+    pub name: String,
+    /// Its first case.
+    pub first: usize,
+    /// One past its last case.
+    pub end: usize,
+    /// The CSV.
+    pub csv: Vec<u8>,
+}
+
+/// Joins blocks of consecutive cases (in order, from case 0, without gaps) into one
+/// CSV: the rows a single [`csv`] of all the cases has. A block whose cases all failed
+/// has no metric columns; its rows are padded to the header of the others. `keys` is
+/// the number of grid axes.
+pub fn join(keys: usize, parts: &[Part]) -> Result<Vec<u8>, String> {
+    let mut header: Option<csv::StringRecord> = None;
+    let mut rows: Vec<csv::StringRecord> = Vec::new();
+    let mut next = 0;
+    for p in parts {
+        if p.first != next {
+            return Err(format!(
+                "{}: starts at case {}, expected {next}",
+                p.name, p.first
+            ));
+        }
+        let mut r = csv::Reader::from_reader(p.csv.as_slice());
+        let h = r.headers().map_err(|e| format!("{}: {e}", p.name))?.clone();
         if header.as_ref().is_none_or(|old| h.len() > old.len()) {
-            header = Some(h.clone());
+            header = Some(h);
         }
         let mut count = 0;
         for (k, rec) in r.records().enumerate() {
-            let rec = rec.map_err(|e| format!("{}: {e}", path.display()))?;
-            if rec.get(0) != Some((m.first + k).to_string().as_str()) {
+            let rec = rec.map_err(|e| format!("{}: {e}", p.name))?;
+            if rec.get(0) != Some((p.first + k).to_string().as_str()) {
                 return Err(format!(
                     "{}: row {} is case {:?}, expected {}",
-                    path.display(),
+                    p.name,
                     k + 1,
                     rec.get(0).unwrap_or(""),
-                    m.first + k
+                    p.first + k
                 ));
             }
             rows.push(rec);
             count += 1;
         }
-        if count != m.end - m.first {
+        if count != p.end - p.first {
             return Err(format!(
-                "{}: {count} rows, its manifest says {} (cases {}..{}): the shard did not finish",
-                path.display(),
-                m.end - m.first,
-                m.first,
-                m.end
+                "{}: {count} rows, expected {} (cases {}..{}): the shard did not finish",
+                p.name,
+                p.end - p.first,
+                p.first,
+                p.end
             ));
         }
+        next = p.end;
     }
     let header = header.unwrap_or_default();
     let width = header.len();
@@ -379,18 +417,13 @@ pub fn merge(dir: &Path) -> Result<(PathBuf, usize), String> {
             w.write_record(&rec).map_err(|e| e.to_string())?;
         } else {
             // case, keys, (no metrics), error -> padded to the full header.
-            let keys = 1 + first.grid.axes.len();
-            let mut padded: Vec<&str> = rec.iter().take(keys).collect();
-            padded.resize(width - 1, "");
+            let mut padded: Vec<&str> = rec.iter().take(1 + keys).collect();
+            padded.resize(width.saturating_sub(1), "");
             padded.push(rec.get(rec.len() - 1).unwrap_or(""));
             w.write_record(&padded).map_err(|e| e.to_string())?;
         }
     }
-    let bytes = w.into_inner().map_err(|e| e.to_string())?;
-    let out = dir.join(first.grid.file_name(&first.scenario));
-    crate::output::write_atomic(&out, &bytes)
-        .map_err(|e| format!("cannot write {}: {e}", out.display()))?;
-    Ok((out, first.cases))
+    w.into_inner().map_err(|e| e.to_string())
 }
 
 /// A one-line account of a sweep's outcome.

@@ -1,0 +1,759 @@
+//! `symdyn._native`: the compiled half of the Python package.
+//!
+//! Thin: every number comes from the symdyn library (the generated models through
+//! `symdyn_models::ModelInfo`, the runtime integrators, scenarios and sweeps), so Python
+//! gets what the CLI computes, to the bit. Arrays come in as numpy views (no copy when
+//! C-contiguous) and go out as numpy arrays that own the Rust buffers; the GIL is
+//! released around native work, except while a Python input callable is integrated.
+
+use std::cell::RefCell;
+
+use numpy::ndarray::{ArrayD, IxDyn};
+use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use rayon::prelude::*;
+use symdyn::models::{ModelInfo, ModelVisitor, SliceFn, TypedModel, MODELS};
+use symdyn::runtime::{
+    simulate as integrate, AnyIntegrator, JacobianSource, Method, MethodSpec, ModelSystem, Output,
+};
+use symdyn::scenario::Overrides;
+use symdyn::sweep::{Axis, Grid};
+
+fn value_error(msg: impl Into<String>) -> PyErr {
+    PyValueError::new_err(msg.into())
+}
+
+/// The names of the generated models.
+#[pyfunction]
+fn models() -> Vec<&'static str> {
+    MODELS.iter().map(|m| m.name).collect()
+}
+
+/// A generated model of model-spec/, by name.
+#[pyclass(frozen, module = "symdyn._native")]
+struct Model {
+    info: &'static ModelInfo,
+}
+
+/// A batch argument: `rows` rows of `width`, or one row for every case (`rows` = 1).
+struct Batch {
+    data: Vec<f64>,
+    rows: usize,
+}
+
+/// `x`, `u` or `p` as one row (shape `(width,)`) or `k` rows (shape `(k, width)`).
+fn batch(a: &PyReadonlyArrayDyn<'_, f64>, width: usize, what: &str) -> PyResult<Batch> {
+    let shape = a.shape().to_vec();
+    let rows = match shape.as_slice() {
+        [w] if *w == width => 1,
+        [k, w] if *w == width => *k,
+        _ => {
+            return Err(value_error(format!(
+                "{what} has shape {shape:?}, expected ({width},) or (k, {width})"
+            )))
+        }
+    };
+    // Zero-copy when C-contiguous; a strided view is copied once.
+    let data = match a.as_slice() {
+        Ok(s) => s.to_vec(),
+        Err(_) => a.as_array().iter().copied().collect(),
+    };
+    Ok(Batch { data, rows })
+}
+
+/// An optional batch argument; `None` is one row of `default`.
+fn batch_or(
+    a: Option<PyReadonlyArrayDyn<'_, f64>>,
+    width: usize,
+    default: &[f64],
+    what: &str,
+) -> PyResult<Batch> {
+    match a {
+        Some(a) => batch(&a, width, what),
+        None => Ok(Batch {
+            data: default.to_vec(),
+            rows: 1,
+        }),
+    }
+}
+
+impl Model {
+    /// Evaluates `f` on every row of the batch in parallel (GIL released). `out` is the
+    /// shape of one result; the result has a leading `k` axis when any argument had one.
+    #[allow(clippy::too_many_arguments)]
+    fn eval<'py>(
+        &self,
+        py: Python<'py>,
+        f: SliceFn,
+        out: &[usize],
+        x: PyReadonlyArrayDyn<'py, f64>,
+        u: Option<PyReadonlyArrayDyn<'py, f64>>,
+        p: Option<PyReadonlyArrayDyn<'py, f64>>,
+        t: f64,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let i = self.info;
+        let (n, m, np) = (i.n_states(), i.n_inputs(), i.n_params());
+        let batched = x.ndim() == 2
+            || u.as_ref().is_some_and(|u| u.ndim() == 2)
+            || p.as_ref().is_some_and(|p| p.ndim() == 2);
+        let x = batch(&x, n, "x")?;
+        let u = batch_or(u, m, &vec![0.0; m], "u")?;
+        let p = batch_or(p, np, i.param_defaults, "p")?;
+        let k = [x.rows, u.rows, p.rows].into_iter().max().unwrap_or(1);
+        for (b, what) in [(&x, "x"), (&u, "u"), (&p, "p")] {
+            if b.rows != 1 && b.rows != k {
+                return Err(value_error(format!(
+                    "{what} has {} rows, the batch has {k}",
+                    b.rows
+                )));
+            }
+        }
+        let size: usize = out.iter().product();
+        let mut result = vec![0.0; k * size];
+        let row = |b: &Batch, w: usize, r: usize| -> std::ops::Range<usize> {
+            let r = if b.rows == 1 { 0 } else { r };
+            r * w..(r + 1) * w
+        };
+        let failed = py.detach(|| {
+            let work = |(r, dst): (usize, &mut [f64])| {
+                f(
+                    t,
+                    &x.data[row(&x, n, r)],
+                    &u.data[row(&u, m, r)],
+                    &p.data[row(&p, np, r)],
+                    dst,
+                )
+                .err()
+            };
+            // Rows in parallel above a size where threads pay; each row is computed by
+            // the same generated function either way.
+            if k >= 256 && size > 0 {
+                result
+                    .par_chunks_mut(size)
+                    .enumerate()
+                    .map(work)
+                    .find_any(Option::is_some)
+                    .flatten()
+            } else if size > 0 {
+                result.chunks_mut(size).enumerate().find_map(work)
+            } else {
+                None
+            }
+        });
+        if let Some(e) = failed {
+            return Err(PyRuntimeError::new_err(e.to_string()));
+        }
+        let mut shape = Vec::with_capacity(out.len() + 1);
+        if batched {
+            shape.push(k);
+        }
+        shape.extend_from_slice(out);
+        let a = ArrayD::from_shape_vec(IxDyn(&shape), result)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok(a.into_pyarray(py))
+    }
+}
+
+#[pymethods]
+impl Model {
+    #[new]
+    fn new(name: &str) -> PyResult<Self> {
+        symdyn::models::find(name)
+            .map(|info| Model { info })
+            .ok_or_else(|| {
+                let names: Vec<&str> = MODELS.iter().map(|m| m.name).collect();
+                value_error(format!(
+                    "unknown model `{name}`; valid: {}",
+                    names.join(", ")
+                ))
+            })
+    }
+
+    /// The model's name.
+    #[getter]
+    fn name(&self) -> &'static str {
+        self.info.name
+    }
+    /// The spec file, relative to model-spec/.
+    #[getter]
+    fn spec(&self) -> &'static str {
+        self.info.spec
+    }
+    /// State names, in the order of `x`.
+    #[getter]
+    fn state_names(&self) -> Vec<&'static str> {
+        self.info.state_names.to_vec()
+    }
+    /// Input names, in the order of `u`.
+    #[getter]
+    fn input_names(&self) -> Vec<&'static str> {
+        self.info.input_names.to_vec()
+    }
+    /// Parameter names, in the order of `p`.
+    #[getter]
+    fn param_names(&self) -> Vec<&'static str> {
+        self.info.param_names.to_vec()
+    }
+    /// Output names, in the order of `y`.
+    #[getter]
+    fn output_names(&self) -> Vec<&'static str> {
+        self.info.output_names.to_vec()
+    }
+    /// State units.
+    #[getter]
+    fn state_units(&self) -> Vec<&'static str> {
+        self.info.state_units.to_vec()
+    }
+    /// Input units.
+    #[getter]
+    fn input_units(&self) -> Vec<&'static str> {
+        self.info.input_units.to_vec()
+    }
+    /// Parameter units.
+    #[getter]
+    fn param_units(&self) -> Vec<&'static str> {
+        self.info.param_units.to_vec()
+    }
+    /// Output units.
+    #[getter]
+    fn output_units(&self) -> Vec<&'static str> {
+        self.info.output_units.to_vec()
+    }
+    /// The spec's initial state.
+    #[getter]
+    fn x0<'py>(&self, py: Python<'py>) -> Bound<'py, PyArrayDyn<f64>> {
+        ArrayD::from_shape_vec(IxDyn(&[self.info.n_states()]), self.info.x0.to_vec())
+            .expect("one axis")
+            .into_pyarray(py)
+    }
+    /// Structural non-zeros `(row, column)` of the state Jacobian.
+    #[getter]
+    fn jac_pattern(&self) -> Vec<(usize, usize)> {
+        self.info.jac_pattern.to_vec()
+    }
+
+    /// The spec's default parameters, in the order of `param_names`.
+    fn default_params<'py>(&self, py: Python<'py>) -> Bound<'py, PyArrayDyn<f64>> {
+        ArrayD::from_shape_vec(
+            IxDyn(&[self.info.n_params()]),
+            self.info.param_defaults.to_vec(),
+        )
+        .expect("one axis")
+        .into_pyarray(py)
+    }
+
+    /// Raises ValueError naming the first parameter outside its spec bounds.
+    fn validate_params(&self, p: PyReadonlyArrayDyn<'_, f64>) -> PyResult<()> {
+        let b = batch(&p, self.info.n_params(), "p")?;
+        for r in 0..b.rows {
+            let row = &b.data[r * self.info.n_params()..(r + 1) * self.info.n_params()];
+            match (self.info.validate_params)(row) {
+                Ok(None) => {}
+                Ok(Some(e)) => return Err(value_error(e.to_string())),
+                Err(e) => return Err(value_error(e.to_string())),
+            }
+        }
+        Ok(())
+    }
+
+    /// dx/dt: shape (n,) for one state, (k, n) for k.
+    #[pyo3(signature = (x, u=None, p=None, t=0.0))]
+    fn rhs<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArrayDyn<'py, f64>,
+        u: Option<PyReadonlyArrayDyn<'py, f64>>,
+        p: Option<PyReadonlyArrayDyn<'py, f64>>,
+        t: f64,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let n = self.info.n_states();
+        self.eval(py, self.info.rhs, &[n], x, u, p, t)
+    }
+
+    /// ∂f/∂x: shape (n, n), or (k, n, n).
+    #[pyo3(signature = (x, u=None, p=None, t=0.0))]
+    fn jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArrayDyn<'py, f64>,
+        u: Option<PyReadonlyArrayDyn<'py, f64>>,
+        p: Option<PyReadonlyArrayDyn<'py, f64>>,
+        t: f64,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let n = self.info.n_states();
+        self.eval(py, self.info.jacobian, &[n, n], x, u, p, t)
+    }
+
+    /// ∂f/∂u: shape (n, m), or (k, n, m).
+    #[pyo3(signature = (x, u=None, p=None, t=0.0))]
+    fn input_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArrayDyn<'py, f64>,
+        u: Option<PyReadonlyArrayDyn<'py, f64>>,
+        p: Option<PyReadonlyArrayDyn<'py, f64>>,
+        t: f64,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let (n, m) = (self.info.n_states(), self.info.n_inputs());
+        self.eval(py, self.info.input_jacobian, &[n, m], x, u, p, t)
+    }
+
+    /// y: shape (n_outputs,), or (k, n_outputs).
+    #[pyo3(signature = (x, u=None, p=None, t=0.0))]
+    fn outputs<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArrayDyn<'py, f64>,
+        u: Option<PyReadonlyArrayDyn<'py, f64>>,
+        p: Option<PyReadonlyArrayDyn<'py, f64>>,
+        t: f64,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let ny = self.info.n_outputs();
+        self.eval(py, self.info.outputs, &[ny], x, u, p, t)
+    }
+
+    /// ∂y/∂x: shape (n_outputs, n), or (k, n_outputs, n).
+    #[pyo3(signature = (x, u=None, p=None, t=0.0))]
+    fn output_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArrayDyn<'py, f64>,
+        u: Option<PyReadonlyArrayDyn<'py, f64>>,
+        p: Option<PyReadonlyArrayDyn<'py, f64>>,
+        t: f64,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let (n, ny) = (self.info.n_states(), self.info.n_outputs());
+        self.eval(py, self.info.output_jacobian, &[ny, n], x, u, p, t)
+    }
+
+    /// Integrates from `x0` to `t_end`. `inputs`: None (zeros), a sequence of
+    /// n_inputs values held constant, or a callable `f(t, x) -> inputs`. Returns
+    /// `(t, x, u, y, stats)` arrays of every accepted step (or of the `output_dt` grid).
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (t_end, x0=None, inputs=None, params=None, integrator="rosenbrock", dt=None, rtol=None, atol=None, output_dt=None, max_steps=10_000_000))]
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        t_end: f64,
+        x0: Option<PyReadonlyArrayDyn<'py, f64>>,
+        inputs: Option<Bound<'py, PyAny>>,
+        params: Option<PyReadonlyArrayDyn<'py, f64>>,
+        integrator: &str,
+        dt: Option<f64>,
+        rtol: Option<f64>,
+        atol: Option<f64>,
+        output_dt: Option<f64>,
+        max_steps: u64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let info = self.info;
+        let (n, m, np) = (info.n_states(), info.n_inputs(), info.n_params());
+        if !(t_end.is_finite() && t_end > 0.0) {
+            return Err(value_error(format!(
+                "t_end must be a positive number of seconds, got {t_end}"
+            )));
+        }
+        let x0 = batch_or(x0, n, info.x0, "x0")?;
+        let p = batch_or(params, np, info.param_defaults, "params")?;
+        if x0.rows != 1 || p.rows != 1 {
+            return Err(value_error(
+                "simulate takes one x0 and one parameter vector",
+            ));
+        }
+        if let Some(e) = (info.validate_params)(&p.data).map_err(|e| value_error(e.to_string()))? {
+            return Err(value_error(e.to_string()));
+        }
+        let method: Method = integrator
+            .parse()
+            .map_err(|e: symdyn::runtime::UnknownMethod| value_error(e.to_string()))?;
+        let (rt, at) = method.default_tolerances();
+        let spec = MethodSpec {
+            method,
+            dt,
+            rtol: rtol.unwrap_or(rt),
+            atol: atol.unwrap_or(if method.is_monitored() { at } else { 1e-9 }),
+            jacobian: JacobianSource::Analytic,
+        };
+        spec.validate().map_err(|e| value_error(e.to_string()))?;
+        if let Some(h) = output_dt {
+            if !(h.is_finite() && h > 0.0) {
+                return Err(value_error(format!("output_dt must be positive, got {h}")));
+            }
+        }
+        let law = match &inputs {
+            None => Law::Constant(vec![0.0; m]),
+            Some(f) if f.is_callable() => Law::Callable(f.clone().unbind()),
+            Some(v) => {
+                let u: Vec<f64> = v.extract().map_err(|_| {
+                    value_error(format!(
+                        "inputs must be None, {m} numbers, or a callable f(t, x) -> {m} numbers"
+                    ))
+                })?;
+                if u.len() != m {
+                    return Err(value_error(format!(
+                        "inputs has {} values, the model has {m} inputs ({})",
+                        u.len(),
+                        info.input_names.join(", ")
+                    )));
+                }
+                Law::Constant(u)
+            }
+        };
+        let run = Run {
+            x0: x0.data,
+            p: p.data,
+            law,
+            spec,
+            t_end,
+            output_dt,
+            max_steps,
+        };
+        let trace = match &run.law {
+            // Python is called from the integration: keep the GIL.
+            Law::Callable(_) => symdyn::models::visit(info.name, &run),
+            Law::Constant(_) => py.detach(|| symdyn::models::visit(info.name, &run)),
+        }
+        .ok_or_else(|| PyRuntimeError::new_err("the model registry lost a model"))??;
+        let d = PyDict::new(py);
+        let arr = |v: Vec<f64>, shape: &[usize]| {
+            ArrayD::from_shape_vec(IxDyn(shape), v)
+                .map(|a| a.into_pyarray(py))
+                .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+        };
+        let k = trace.t.len();
+        d.set_item("t", arr(trace.t, &[k])?)?;
+        d.set_item("x", arr(trace.x, &[k, n])?)?;
+        d.set_item("u", arr(trace.u, &[k, m])?)?;
+        d.set_item("y", arr(trace.y, &[k, info.n_outputs()])?)?;
+        let stats = PyDict::new(py);
+        stats.set_item("steps", trace.stats.steps)?;
+        stats.set_item("rejected", trace.stats.rejected)?;
+        stats.set_item("rhs_evaluations", trace.stats.rhs_evals)?;
+        stats.set_item("jacobians", trace.stats.jac_evals)?;
+        stats.set_item("lu_factorisations", trace.stats.lu_decomps)?;
+        stats.set_item("newton_iterations", trace.stats.newton_iters)?;
+        d.set_item("stats", stats)?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Model('{}': {} states, {} inputs, {} params, {} outputs)",
+            self.info.name,
+            self.info.n_states(),
+            self.info.n_inputs(),
+            self.info.n_params(),
+            self.info.n_outputs()
+        )
+    }
+}
+
+/// The input law of a simulation.
+enum Law {
+    Constant(Vec<f64>),
+    Callable(Py<PyAny>),
+}
+
+/// A simulation request, run on the model with its sizes as constants.
+struct Run {
+    x0: Vec<f64>,
+    p: Vec<f64>,
+    law: Law,
+    spec: MethodSpec,
+    t_end: f64,
+    output_dt: Option<f64>,
+    max_steps: u64,
+}
+
+/// The recorded trajectory, flat row-major.
+struct Trace {
+    t: Vec<f64>,
+    x: Vec<f64>,
+    u: Vec<f64>,
+    y: Vec<f64>,
+    stats: symdyn::runtime::Stats,
+}
+
+impl ModelVisitor for &Run {
+    type Output = PyResult<Trace>;
+
+    fn visit<const N: usize, const M: usize, const P: usize>(
+        self,
+        model: TypedModel<N, M, P>,
+    ) -> PyResult<Trace> {
+        let info = model.info;
+        let mut x: [f64; N] = self
+            .x0
+            .as_slice()
+            .try_into()
+            .map_err(|_| value_error("x0 length"))?;
+        let p: [f64; P] = self
+            .p
+            .as_slice()
+            .try_into()
+            .map_err(|_| value_error("params length"))?;
+        let failure: RefCell<Option<PyErr>> = RefCell::new(None);
+        let law = |t: f64, x: &[f64; N]| -> [f64; M] {
+            match &self.law {
+                Law::Constant(u) => u.as_slice().try_into().unwrap_or([0.0; M]),
+                Law::Callable(f) => Python::attach(|py| {
+                    let call = || -> PyResult<[f64; M]> {
+                        let v: Vec<f64> = f.call1(py, (t, x.to_vec()))?.extract(py)?;
+                        v.as_slice().try_into().map_err(|_| {
+                            value_error(format!(
+                                "the inputs callable returned {} values at t = {t}, the model has {M} inputs",
+                                v.len()
+                            ))
+                        })
+                    };
+                    call().unwrap_or_else(|e| {
+                        failure.borrow_mut().get_or_insert(e);
+                        // NaN inputs stop the integration at this step.
+                        [f64::NAN; M]
+                    })
+                }),
+            }
+        };
+        let names: &'static [&'static str; N] = info
+            .state_names
+            .try_into()
+            .map_err(|_| PyRuntimeError::new_err("registry sizes disagree"))?;
+        let mut sys = ModelSystem::new(model.rhs, p, law)
+            .with_jacobian(model.jacobian)
+            .with_names(names);
+        let mut integ =
+            AnyIntegrator::<N>::new(&self.spec).map_err(|e| value_error(e.to_string()))?;
+        let mut tr = Trace {
+            t: Vec::new(),
+            x: Vec::new(),
+            u: Vec::new(),
+            y: Vec::new(),
+            stats: Default::default(),
+        };
+        let mut rows: Vec<(f64, [f64; N])> = Vec::new();
+        let output = match self.output_dt {
+            Some(h) => Output::Grid(h),
+            None => Output::EveryStep,
+        };
+        let result = integrate(
+            &mut integ,
+            &mut sys,
+            0.0,
+            &mut x,
+            self.t_end,
+            output,
+            &[],
+            self.max_steps,
+            |t, x| rows.push((t, *x)),
+        );
+        if let Some(e) = failure.borrow_mut().take() {
+            return Err(e);
+        }
+        tr.stats = result.map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        // Inputs and outputs at the recorded points, as the CSV of `symdyn run` has them.
+        let mut y = vec![0.0; info.n_outputs()];
+        for (t, x) in rows {
+            let u = sys.input(t, &x);
+            if let Some(e) = failure.borrow_mut().take() {
+                return Err(e);
+            }
+            (info.outputs)(t, &x, &u, &p, &mut y)
+                .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+            tr.t.push(t);
+            tr.x.extend_from_slice(&x);
+            tr.u.extend_from_slice(&u);
+            tr.y.extend_from_slice(&y);
+        }
+        Ok(tr)
+    }
+}
+
+/// `key=value` overrides from a Python dict: numbers and booleans as TOML literals,
+/// strings as written (the text `--set` takes).
+fn overrides(d: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<(String, String)>> {
+    let mut set = Vec::new();
+    if let Some(d) = d {
+        for (k, v) in d.iter() {
+            let k: String = k.extract()?;
+            let v = if let Ok(b) = v.extract::<bool>() {
+                b.to_string()
+            } else if let Ok(i) = v.extract::<i64>() {
+                i.to_string()
+            } else if let Ok(f) = v.extract::<f64>() {
+                format!("{f:?}")
+            } else if let Ok(s) = v.extract::<String>() {
+                s
+            } else {
+                return Err(value_error(format!(
+                    "override `{k}`: a number, a boolean or a string, got {}",
+                    v.get_type().name()?
+                )));
+            };
+            set.push((k, v));
+        }
+    }
+    Ok(set)
+}
+
+fn scenario_overrides(
+    overrides_: Option<&Bound<'_, PyDict>>,
+    variant: Option<&str>,
+    arc: Option<bool>,
+    integrator: Option<&str>,
+    dt: Option<f64>,
+) -> PyResult<Overrides> {
+    Ok(Overrides {
+        variant: variant
+            .map(|v| v.parse().map_err(|e: String| value_error(e)))
+            .transpose()?,
+        integrator: integrator
+            .map(|m| m.parse::<Method>().map_err(|e| value_error(e.to_string())))
+            .transpose()?,
+        dt,
+        set: overrides(overrides_)?,
+        arc,
+        estimator: None,
+    })
+}
+
+/// Runs a scenario (embedded name or TOML file) as `symdyn simulate` does. Returns
+/// `(columns, rows, metrics, summary)`: the CSV's header and rows, the summary metrics
+/// as `{name: (value, unit)}`, and the printed summary.
+#[pyfunction]
+#[pyo3(signature = (scenario, variant=None, overrides=None, arc=None, integrator=None, dt=None))]
+#[allow(clippy::type_complexity)]
+fn simulate_scenario<'py>(
+    py: Python<'py>,
+    scenario: &str,
+    variant: Option<&str>,
+    overrides: Option<&Bound<'py, PyDict>>,
+    arc: Option<bool>,
+    integrator: Option<&str>,
+    dt: Option<f64>,
+) -> PyResult<(
+    Vec<String>,
+    Bound<'py, PyArrayDyn<f64>>,
+    Bound<'py, PyDict>,
+    String,
+)> {
+    let o = scenario_overrides(overrides, variant, arc, integrator, dt)?;
+    let sc = symdyn::scenario::load_with(scenario, &o).map_err(value_error)?;
+    let out = py
+        .detach(|| symdyn::sim::run(&sc))
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let columns = out.columns();
+    let rows = out.rows();
+    let width = columns.len();
+    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+    let data = ArrayD::from_shape_vec(IxDyn(&[rows.len(), width]), flat)
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
+        .into_pyarray(py);
+    let metrics = PyDict::new(py);
+    for m in out.metrics() {
+        metrics.set_item(m.name, (m.value, m.unit))?;
+    }
+    Ok((columns, data, metrics, out.summary()))
+}
+
+/// The grid of `axes` (`[(key, [values])]`), checked.
+fn grid(axes: Vec<(String, Vec<f64>)>) -> PyResult<Grid> {
+    Grid::new(
+        axes.into_iter()
+            .map(|(key, values)| Axis { key, values })
+            .collect(),
+    )
+    .map_err(value_error)
+}
+
+/// The cases of a grid `[(key, [values])]`: `[[(key, value), ...], ...]`, the same list
+/// `symdyn sweep` runs (the first key slowest).
+#[pyfunction]
+fn sweep_cases(axes: Vec<(String, Vec<f64>)>) -> PyResult<Vec<Vec<(String, f64)>>> {
+    let g = grid(axes)?;
+    Ok((0..g.len()).map(|i| g.case(i)).collect())
+}
+
+/// Checks a sweep before it runs (scenario, overrides, every key, by loading case 0);
+/// returns the scenario's name. Raises ValueError with the CLI's message.
+#[pyfunction]
+#[pyo3(signature = (scenario, axes, variant=None, overrides=None))]
+fn sweep_check(
+    scenario: &str,
+    axes: Vec<(String, Vec<f64>)>,
+    variant: Option<&str>,
+    overrides: Option<&Bound<'_, PyDict>>,
+) -> PyResult<String> {
+    let g = grid(axes)?;
+    let o = scenario_overrides(overrides, variant, None, None, None)?;
+    symdyn::sweep::check(scenario, &o, &g).map_err(value_error)
+}
+
+/// Runs cases `first..end` of a sweep (in parallel, GIL released) and returns their CSV
+/// text, the rows `symdyn sweep` writes for them.
+#[pyfunction]
+#[pyo3(signature = (scenario, axes, first, end, variant=None, overrides=None))]
+fn sweep_run(
+    py: Python<'_>,
+    scenario: &str,
+    axes: Vec<(String, Vec<f64>)>,
+    first: usize,
+    end: usize,
+    variant: Option<&str>,
+    overrides: Option<&Bound<'_, PyDict>>,
+) -> PyResult<String> {
+    let g = grid(axes)?;
+    if first > end || end > g.len() {
+        return Err(value_error(format!(
+            "cases {first}..{end} are not within the grid's {} cases",
+            g.len()
+        )));
+    }
+    let o = scenario_overrides(overrides, variant, None, None, None)?;
+    let bytes = py.detach(|| {
+        let results: Vec<_> = (first..end)
+            .into_par_iter()
+            .map(|i| symdyn::sweep::run_case(scenario, &o, &g, i))
+            .collect();
+        symdyn::sweep::csv(&g, first, &results)
+    });
+    let bytes = bytes.map_err(PyRuntimeError::new_err)?;
+    String::from_utf8(bytes).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+/// Joins the CSV texts of consecutive blocks `[(first, end, text)]` into the CSV of the
+/// whole sweep (as `symdyn sweep-merge` does with shards).
+#[pyfunction]
+fn sweep_join(n_axes: usize, parts: &Bound<'_, PyList>) -> PyResult<String> {
+    let mut ps = Vec::with_capacity(parts.len());
+    for (k, item) in parts.iter().enumerate() {
+        let (first, end, text): (usize, usize, String) = item.extract()?;
+        ps.push(symdyn::sweep::Part {
+            name: format!("block {k}"),
+            first,
+            end,
+            csv: text.into_bytes(),
+        });
+    }
+    let bytes = symdyn::sweep::join(n_axes, &ps).map_err(PyRuntimeError::new_err)?;
+    String::from_utf8(bytes).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+/// The names of the embedded scenarios.
+#[pyfunction]
+fn scenarios() -> Vec<&'static str> {
+    symdyn::scenario::names()
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Model>()?;
+    m.add_function(wrap_pyfunction!(models, m)?)?;
+    m.add_function(wrap_pyfunction!(scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_cases, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_check, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_run, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_join, m)?)?;
+    Ok(())
+}
