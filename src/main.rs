@@ -190,6 +190,31 @@ enum Cmd {
         /// CSV only.
         #[arg(long)]
         no_plots: bool,
+        /// Also write DIR/<name>.gif: top view following the car, rear view, course map.
+        #[arg(long)]
+        animate: bool,
+        /// Frames per simulated second of --animate.
+        #[arg(long, default_value_t = symdyn::cli::animate::DEFAULT_FPS)]
+        fps: f64,
+    },
+    /// One self-contained HTML page of a run (summary, gates, time histories as SVG, the
+    /// animation on a canvas with play/pause and a time slider): DIR/<name>.html.
+    Report {
+        /// Embedded scenario name or TOML file.
+        #[arg(default_value = symdyn::scenario::DEFAULT)]
+        scenario: String,
+        /// Tyre model of the car.
+        #[arg(long, value_parser = parse_variant)]
+        variant: Option<Variant>,
+        /// Active roll control.
+        #[arg(long, value_enum)]
+        arc: Option<OnOff>,
+        /// Scenario override KEY=VALUE (repeatable).
+        #[arg(long = "set", value_parser = parse_set)]
+        set: Vec<(String, String)>,
+        /// Output directory.
+        #[arg(short, long, default_value = "out")]
+        out: PathBuf,
     },
     /// List the embedded scenarios.
     Scenarios,
@@ -274,6 +299,7 @@ fn main() -> ExitCode {
             Overrides::default(),
             &PathBuf::from("out"),
             true,
+            None,
         ),
         Some(Cmd::Simulate {
             scenario,
@@ -285,6 +311,8 @@ fn main() -> ExitCode {
             estimator,
             out,
             no_plots,
+            animate,
+            fps,
         }) => simulate(
             &scenario,
             Overrides {
@@ -297,6 +325,31 @@ fn main() -> ExitCode {
             },
             &out,
             !no_plots,
+            animate.then_some(fps),
+        ),
+        Some(Cmd::Report {
+            scenario,
+            variant,
+            arc,
+            set,
+            out,
+        }) => report(
+            symdyn::jobs::scenario(
+                &scenario,
+                &Overrides {
+                    variant,
+                    set,
+                    arc: arc.map(|a| a == OnOff::On),
+                    ..Default::default()
+                },
+            )
+            .and_then(|sc| symdyn::sim::run(&sc).map_err(|e| e.to_string()))
+            .and_then(|o| {
+                let title = format!("{}: {}", o.scenario.name, o.scenario.description);
+                let name = o.scenario.name.clone();
+                symdyn::cli::report::write(&out, &name, &title, &[(o.scenario.name.clone(), &o)])
+            })
+            .map(|p| format!("wrote {}\n", p.display())),
         ),
         Some(Cmd::Scenarios) => {
             for (name, _) in symdyn::scenario::EMBEDDED {
@@ -574,7 +627,20 @@ fn report(r: Result<String, String>) -> ExitCode {
     }
 }
 
-fn simulate(which: &str, o: Overrides, out: &std::path::Path, plots: bool) -> ExitCode {
+fn simulate(
+    which: &str,
+    o: Overrides,
+    out: &std::path::Path,
+    plots: bool,
+    animate: Option<f64>,
+) -> ExitCode {
+    // Checked before the run, so a bad flag writes nothing.
+    if let Some(fps) = animate {
+        if !(fps.is_finite() && fps > 0.0 && fps <= 100.0) {
+            eprintln!("error: --fps {fps}: frames per second must be in (0, 100]");
+            return ExitCode::FAILURE;
+        }
+    }
     let sc = match symdyn::jobs::scenario(which, &o) {
         Ok(sc) => sc,
         Err(e) => {
@@ -582,7 +648,15 @@ fn simulate(which: &str, o: Overrides, out: &std::path::Path, plots: bool) -> Ex
             return ExitCode::FAILURE;
         }
     };
-    match symdyn::jobs::simulate(&sc, out, plots) {
+    let done = symdyn::jobs::simulate(&sc, out, plots).and_then(|(outcome, mut written)| {
+        if let Some(fps) = animate {
+            written
+                .files
+                .push(symdyn::cli::animate::animate(&outcome, out, fps)?);
+        }
+        Ok((outcome, written))
+    });
+    match done {
         Ok((outcome, written)) => {
             print!("{}", outcome.summary());
             if let Some(w) = outcome.accuracy_warning() {

@@ -189,17 +189,19 @@ pub fn compare_tires(dir: &Path, load: f64) -> Result<String, String> {
             ));
         }
         let refs: Vec<(String, &Outcome)> = runs.iter().map(|(l, o)| (l.clone(), o)).collect();
+        let title = format!("{which}: Dugoff vs Magic Formula vs Calspan");
         overlay(
             &refs,
             &dir.join(format!("compare_tires_{which}.png")),
-            &format!("{which}: Dugoff vs Magic Formula vs Calspan"),
+            &title,
         )?;
+        super::report::write(dir, &format!("compare_tires_{which}"), &title, &refs)?;
     }
     let summary = dir.join("compare_tires.csv");
     crate::output::write_atomic(&summary, rows.as_bytes())
         .map_err(|e| format!("cannot write {}: {e}", summary.display()))?;
     report.push_str(&format!(
-        "wrote {}, {}, {}, {}/compare_tires_{{step_steer_30,dlc50}}.png\n",
+        "wrote {}, {}, {}, {}/compare_tires_{{step_steer_30,dlc50}}.{{png,html}}\n",
         curves_csv.display(),
         curves_png.display(),
         summary.display(),
@@ -208,8 +210,8 @@ pub fn compare_tires(dir: &Path, load: f64) -> Result<String, String> {
     Ok(report)
 }
 
-/// Runs two cases of a scenario and writes an overlay plot and a summary CSV; returns
-/// the outcomes.
+/// Runs two cases of a scenario and writes an overlay plot, an HTML report of both and a
+/// summary CSV; returns the outcomes.
 fn pair(
     dir: &Path,
     stem: &str,
@@ -223,6 +225,7 @@ fn pair(
         .collect::<Result<_, String>>()?;
     let refs: Vec<(String, &Outcome)> = runs.iter().map(|(l, o)| (l.clone(), o)).collect();
     overlay(&refs, &dir.join(format!("{stem}.png")), title)?;
+    super::report::write(dir, stem, title, &refs)?;
     let mut csv = String::from("case");
     for m in runs[0].1.metrics() {
         csv.push_str(&format!(",{} [{}]", m.name, m.unit));
@@ -272,7 +275,7 @@ pub fn compare_roll_centre(dir: &Path) -> Result<String, String> {
         ));
     }
     s.push_str(&format!(
-        "wrote {0}/compare_roll_centre.png, {0}/compare_roll_centre.csv\n",
+        "wrote {0}/compare_roll_centre.{{png,csv,html}}\n",
         dir.display()
     ));
     Ok(s)
@@ -349,7 +352,7 @@ pub fn compare_arc(
         all.push(c);
     }
     s.push_str(&format!(
-        "wrote {0}/compare_arc_step_steer_180.{{png,csv}}, {0}/compare_arc_dlc80.{{png,csv}}\n",
+        "wrote {0}/compare_arc_step_steer_180.{{png,csv,html}}, {0}/compare_arc_dlc80.{{png,csv,html}}\n",
         dir.display()
     ));
     Ok((s, all))

@@ -3,5 +3,7 @@
 //! font compiled in). The binary `symdyn` (`src/main.rs`) parses arguments (clap) and
 //! calls these; the simulation library above knows none of them.
 
+pub mod animate;
 pub mod jobs;
 pub mod plot;
+pub mod report;

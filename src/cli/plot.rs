@@ -78,21 +78,18 @@ fn err<E: std::fmt::Debug>(path: &Path) -> impl Fn(E) -> String + '_ {
     move |e| format!("cannot draw {}: {e:?}", path.display())
 }
 
-type Chart<'a, 'b> =
-    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// Draws each series as a labelled line in the palette's colours.
-fn lines(
-    chart: &mut Chart<'_, '_>,
-    series: &[Series],
-) -> Result<(), DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>> {
+fn lines<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, series: &[Series]) -> Result<(), String> {
     for (k, s) in series.iter().enumerate() {
         let color = PALETTE[k % PALETTE.len()];
         chart
             .draw_series(LineSeries::new(
                 s.points.iter().copied(),
                 color.stroke_width(2),
-            ))?
+            ))
+            .map_err(|e| format!("{e:?}"))?
             .label(&s.name)
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
@@ -103,17 +100,41 @@ fn lines(
 
 /// Draws `panels` in a grid of `cols` columns into the PNG `path` (atomically).
 pub fn grid(path: &Path, title: &str, cols: usize, panels: &[Panel]) -> Result<(), String> {
-    crate::output::draw_atomic(path, |p| grid_at(p, title, cols, panels))
+    crate::output::draw_atomic(path, |p| {
+        font();
+        let root = BitMapBackend::new(p, grid_size(cols, panels.len())).into_drawing_area();
+        draw_grid(root, title, cols, panels)
+            .map_err(|e| format!("cannot draw {}: {e}", p.display()))
+    })
 }
 
-fn grid_at(path: &Path, title: &str, cols: usize, panels: &[Panel]) -> Result<(), String> {
+/// The same grid as SVG text (for the HTML report).
+pub fn grid_svg(title: &str, cols: usize, panels: &[Panel]) -> Result<String, String> {
     font();
+    let mut svg = String::new();
+    {
+        let root =
+            SVGBackend::with_string(&mut svg, grid_size(cols, panels.len())).into_drawing_area();
+        draw_grid(root, title, cols, panels)?;
+    }
+    Ok(svg)
+}
+
+fn grid_size(cols: usize, n: usize) -> (u32, u32) {
+    let rows = n.div_ceil(cols.max(1));
+    (620 * cols as u32, 360 * rows as u32 + 50)
+}
+
+fn draw_grid<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    cols: usize,
+    panels: &[Panel],
+) -> Result<(), String> {
+    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| format!("{err:?}");
     let rows = panels.len().div_ceil(cols.max(1));
-    let size = (620 * cols as u32, 360 * rows as u32 + 50);
-    let root = BitMapBackend::new(path, size).into_drawing_area();
-    let e = err(path);
-    root.fill(&WHITE).map_err(&e)?;
-    let root = root.titled(title, ("sans-serif", 26)).map_err(&e)?;
+    root.fill(&WHITE).map_err(e)?;
+    let root = root.titled(title, ("sans-serif", 26)).map_err(e)?;
     let areas = root.split_evenly((rows, cols));
     for (area, panel) in areas.iter().zip(panels) {
         let (x0, x1) = range(
@@ -134,15 +155,15 @@ fn grid_at(path: &Path, title: &str, cols: usize, panels: &[Panel]) -> Result<()
             .x_label_area_size(40)
             .y_label_area_size(70)
             .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(&e)?;
+            .map_err(e)?;
         chart
             .configure_mesh()
             .x_desc(&panel.x_label)
             .y_desc(&panel.y_label)
             .label_style(("sans-serif", 14))
             .draw()
-            .map_err(&e)?;
-        lines(&mut chart, &panel.series).map_err(&e)?;
+            .map_err(e)?;
+        lines(&mut chart, &panel.series)?;
         if panel.series.len() > 1 {
             chart
                 .configure_series_labels()
@@ -150,10 +171,10 @@ fn grid_at(path: &Path, title: &str, cols: usize, panels: &[Panel]) -> Result<()
                 .border_style(BLACK)
                 .label_font(("sans-serif", 13))
                 .draw()
-                .map_err(&e)?;
+                .map_err(e)?;
         }
     }
-    root.present().map_err(&e)?;
+    root.present().map_err(e)?;
     Ok(())
 }
 
@@ -216,7 +237,7 @@ fn track_at(
         .map_err(&e)?
         .label("cones")
         .legend(move |(x, y)| TriangleMarker::new((x + 9, y), 6, orange.filled()));
-    lines(&mut chart, tracks).map_err(&e)?;
+    lines(&mut chart, tracks).map_err(|m| format!("cannot draw {}: {m}", path.display()))?;
     if !knocked.is_empty() {
         chart
             .draw_series(
@@ -264,7 +285,7 @@ fn panel(title: &str, y_label: &str, series: Vec<Series>) -> Panel {
 }
 
 /// The standard panels of a run (one series each, or one per corner).
-fn panels(o: &Outcome, label: &str) -> Vec<Panel> {
+pub fn panels(o: &Outcome, label: &str) -> Vec<Panel> {
     let ix = o.ix;
     let tr = &o.trace;
     let corners = |f: &dyn Fn(usize, usize) -> f64| -> Vec<Series> {
@@ -401,8 +422,8 @@ fn track_plot(o: &Outcome, course: &Course, gates: &GateCheck, png: &Path) -> Re
     )
 }
 
-/// Overlays of several runs (one series per run) into `<stem>.png`.
-pub fn overlay(runs: &[(String, &Outcome)], path: &Path, title: &str) -> Result<(), String> {
+/// The panels of several runs overlaid (one series per run).
+pub fn overlay_panels(runs: &[(String, &Outcome)]) -> Vec<Panel> {
     let mut merged: Vec<Panel> = Vec::new();
     for (label, o) in runs {
         let ps = panels(o, "");
@@ -417,7 +438,9 @@ pub fn overlay(runs: &[(String, &Outcome)], path: &Path, title: &str) -> Result<
         }
         for (m, p) in merged.iter_mut().zip(ps) {
             // Per-corner panels keep the front-left corner only, to stay readable.
-            let s = p.series.into_iter().next().expect("panel has a series");
+            let Some(s) = p.series.into_iter().next() else {
+                continue;
+            };
             m.series.push(Series {
                 name: if m.title.contains("tyre") || m.title.contains("slip") {
                     format!("{label} (fl)")
@@ -428,5 +451,10 @@ pub fn overlay(runs: &[(String, &Outcome)], path: &Path, title: &str) -> Result<
             });
         }
     }
-    grid(path, title, 2, &merged)
+    merged
+}
+
+/// Overlays of several runs (one series per run) into `<stem>.png`.
+pub fn overlay(runs: &[(String, &Outcome)], path: &Path, title: &str) -> Result<(), String> {
+    grid(path, title, 2, &overlay_panels(runs))
 }
