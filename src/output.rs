@@ -4,7 +4,9 @@
 //! Invariant: an output file appears complete or not at all. Each is written to a
 //! temporary file beside it and renamed into place when finished, so an interrupted or
 //! failed run never leaves a truncated file that looks complete, and keeps the previous
-//! one.
+//! one. A symlink is followed (its target is replaced, the link stays), and a path that
+//! is not a regular file (`-o /dev/null`, a FIFO, `/dev/stdout`) is written directly:
+//! renaming onto it would replace the device with a file.
 
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
@@ -40,8 +42,29 @@ fn temp_beside(path: &Path) -> io::Result<NamedTempFile> {
     b.tempfile_in(dir)
 }
 
+/// Where an output to `path` goes: the file itself (following symlinks) and whether it
+/// is something other than a regular file, which is written in place.
+fn resolve(path: &Path) -> (PathBuf, bool) {
+    match std::fs::canonicalize(path) {
+        Ok(real) => {
+            let special = std::fs::metadata(&real).is_ok_and(|m| !m.is_file());
+            (real, special)
+        }
+        // Not there yet: a new regular file.
+        Err(_) => (path.to_path_buf(), false),
+    }
+}
+
 /// Writes `contents` to `path` atomically (see the module docs).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
+    let (path, special) = resolve(path);
+    if special {
+        return std::fs::OpenOptions::new()
+            .write(true)
+            .open(&path)?
+            .write_all(contents);
+    }
+    let path = path.as_path();
     let mut tmp = temp_beside(path)?;
     tmp.write_all(contents)?;
     tmp.as_file().sync_all()?;
@@ -57,11 +80,27 @@ pub fn draw_atomic(
     draw: impl FnOnce(&Path) -> Result<(), String>,
 ) -> Result<(), String> {
     let shown = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
-    let tmp = temp_beside(path).map_err(|e| shown(&e))?;
+    let (real, special) = resolve(path);
+    if special {
+        // A device or FIFO: the drawing goes to a temporary file, then its bytes here.
+        let tmp = tempfile::Builder::new()
+            .suffix(
+                &path
+                    .extension()
+                    .map(|e| format!(".{}", e.to_string_lossy()))
+                    .unwrap_or_default(),
+            )
+            .tempfile()
+            .map_err(|e| shown(&e))?;
+        draw(tmp.path())?;
+        let bytes = std::fs::read(tmp.path()).map_err(|e| shown(&e))?;
+        return write_atomic(&real, &bytes).map_err(|e| shown(&e));
+    }
+    let tmp = temp_beside(&real).map_err(|e| shown(&e))?;
     let tmp_path = tmp.path().to_path_buf();
     draw(&tmp_path)
         .map_err(|e| e.replace(&tmp_path.display().to_string(), &path.display().to_string()))?;
-    tmp.persist(path).map_err(|e| shown(&e.error))?;
+    tmp.persist(&real).map_err(|e| shown(&e.error))?;
     Ok(())
 }
 
@@ -70,6 +109,8 @@ pub fn draw_atomic(
 pub struct SeriesWriter {
     w: csv::Writer<NamedTempFile>,
     path: PathBuf,
+    /// The target is a device or FIFO: copied there at the end, not renamed.
+    special: bool,
     width: usize,
 }
 
@@ -100,11 +141,18 @@ impl SeriesWriter {
     /// Starts `path` (creating its directory) and writes the header; the file appears
     /// at [`SeriesWriter::finish`].
     pub fn create(path: &Path, columns: &[String]) -> io::Result<Self> {
-        let mut w = csv::Writer::from_writer(temp_beside(path)?);
+        let (real, special) = resolve(path);
+        let tmp = if special {
+            NamedTempFile::new()?
+        } else {
+            temp_beside(&real)?
+        };
+        let mut w = csv::Writer::from_writer(tmp);
         w.write_record(columns).map_err(io::Error::other)?;
         Ok(SeriesWriter {
             w,
-            path: path.to_path_buf(),
+            path: real,
+            special,
             width: columns.len(),
         })
     }
@@ -131,6 +179,10 @@ impl SeriesWriter {
             .into_inner()
             .map_err(|e| io::Error::other(e.to_string()))?;
         tmp.as_file().sync_all()?;
+        if self.special {
+            let bytes = std::fs::read(tmp.path())?;
+            return write_atomic(&self.path, &bytes);
+        }
         tmp.persist(&self.path).map_err(|e| e.error)?;
         Ok(())
     }

@@ -56,3 +56,39 @@ fn a_failed_drawing_keeps_the_previous_picture() {
     write_atomic(&path, b"new picture").unwrap();
     assert_eq!(std::fs::read(&path).unwrap(), b"new picture");
 }
+
+/// `-o /dev/null` (or a FIFO, a device) is written to, not replaced: renaming a finished
+/// temporary file onto /dev/null would leave a regular file there, which every later
+/// `> /dev/null` appends to and every reader of /dev/null then reads.
+#[cfg(unix)]
+#[test]
+fn special_files_are_written_in_place_and_symlinks_followed() {
+    use std::os::unix::fs::FileTypeExt;
+    let null = std::path::Path::new("/dev/null");
+    let is_device =
+        |p: &std::path::Path| std::fs::metadata(p).is_ok_and(|m| m.file_type().is_char_device());
+    if is_device(null) {
+        symdyn::output::write_atomic(null, b"nothing").expect("writes");
+        symdyn::output::draw_atomic(null, |p| {
+            std::fs::write(p, b"a drawing").map_err(|e| e.to_string())
+        })
+        .expect("draws");
+        let mut w =
+            symdyn::output::SeriesWriter::create(null, &["t [s]".to_string()]).expect("creates");
+        w.row(&[1.0]).expect("row");
+        w.finish().expect("finishes");
+        assert!(is_device(null), "/dev/null is no longer a device");
+    }
+    // A symlink to an output: the target gets the new contents, the link stays a link.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let target = dir.path().join("real.csv");
+    std::fs::write(&target, "old").expect("old file");
+    let link = dir.path().join("link.csv");
+    std::os::unix::fs::symlink(&target, &link).expect("symlink");
+    symdyn::output::write_atomic(&link, b"new").expect("writes");
+    assert!(std::fs::symlink_metadata(&link)
+        .expect("link")
+        .file_type()
+        .is_symlink());
+    assert_eq!(std::fs::read_to_string(&target).expect("target"), "new");
+}
