@@ -404,12 +404,12 @@ pub fn model_description(model: &Model, kind: Kind, guid: &str) -> String {
             }
         }
     }
-    // A derivative's unit is its state's per second.
-    let der_unit = |u: &str| -> Option<String> {
+    // A derivative's unit is its state's per second: its name and exponents.
+    let der_unit = |u: &str| -> Option<(String, [i32; 5])> {
         if u.is_empty() {
             return None;
         }
-        let d = base_units(u)?;
+        let mut d = base_units(u)?;
         let text = if d == [0; 5] && u == "1" {
             "1/s".to_string()
         } else if let Some(stem) = u.strip_suffix("/s") {
@@ -417,17 +417,16 @@ pub fn model_description(model: &Model, kind: Kind, guid: &str) -> String {
         } else {
             format!("{u}/s")
         };
-        Some(text)
+        d[2] -= 1;
+        Some((text, d))
     };
     let mut der_units = Vec::new();
     for s in &model.states {
         let u = der_unit(&s.unit);
-        if let Some(u) = &u {
-            let mut d = base_units(&s.unit).unwrap_or([0; 5]);
-            d[2] -= 1;
-            units.insert(u.clone(), d);
+        if let Some((text, d)) = &u {
+            units.insert(text.clone(), *d);
         }
-        der_units.push(u);
+        der_units.push(u.map(|(text, _)| text));
     }
 
     let mut x = String::new();

@@ -257,11 +257,12 @@ fn draw_frame(area: &Area<'_>, scene: &Scene, k: usize) -> Result<(), String> {
         let (a, z) = (v.px(c.x0, c.y), v.px(c.x1, c.y));
         area.draw(&PathElement::new(vec![a, z], ORANGE.stroke_width(1)))
             .map_err(e)?;
-        let mut x = c.x0;
-        while x <= c.x1 + 1e-9 {
-            let q = v.px(x, c.y);
-            area.draw(&Circle::new(q, 3, ORANGE.filled())).map_err(e)?;
-            x += (c.x1 - c.x0).max(1.0) / ((c.x1 - c.x0) / 3.0).ceil().max(1.0);
+        // A cone about every 3 m, both ends included (as the report's canvas does).
+        let steps = ((c.x1 - c.x0) / 3.0).ceil().max(1.0) as usize;
+        for i in 0..=steps {
+            let x = c.x0 + (c.x1 - c.x0) * i as f64 / steps as f64;
+            area.draw(&Circle::new(v.px(x, c.y), 3, ORANGE.filled()))
+                .map_err(e)?;
         }
     }
     let i_now = scene
