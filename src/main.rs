@@ -85,6 +85,11 @@ enum Cmd {
         /// docs/generated-api.md).
         #[arg(long, default_value = "call", value_parser = ["call", "inline"])]
         math: String,
+        /// Lane groups: `on` emits the independent calls of one maths function (the four
+        /// tyres' copies) as one call over `[f64; N]`, vectorized with `--math inline`;
+        /// same results either way (see docs/generated-api.md).
+        #[arg(long, default_value = "on", value_parser = ["on", "off"])]
+        lanes: String,
     },
     /// Check a spec and print its diagnostics; exit status 1 on error.
     Check {
@@ -528,6 +533,7 @@ fn main() -> ExitCode {
             lang,
             chunk,
             math: maths,
+            lanes,
         }) => gen(
             &file,
             out,
@@ -540,6 +546,7 @@ fn main() -> ExitCode {
                 float,
                 chunk: chunk.map(|n| n as usize),
                 inline: maths == "inline",
+                lanes: lanes == "on",
             },
         ),
     }

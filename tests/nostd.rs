@@ -168,6 +168,7 @@ fn committed_outputs_are_fresh() {
             float: *float,
             chunk: *chunk,
             inline: *inline,
+            ..Default::default()
         };
         let code = emit::standalone(&model, &opts);
         let path = common::root().join(file);

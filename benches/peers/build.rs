@@ -9,7 +9,48 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use symdyn_codegen::emit::{standalone_in, Lang};
-use symdyn_codegen::{compile_file, CompileOptions, EmitOptions};
+use symdyn_codegen::{compile_file, CompileOptions, EmitOptions, Function, Math};
+
+/// The maths tiers the bench times beside the default (`symdyn-models`' own build: std
+/// calls with lane groups): file stem, maths library, inline kernels, lane groups.
+const VARIANTS: [(&str, Math, bool, bool); 7] = [
+    ("std", Math::Std, false, false),
+    ("std_inline", Math::Std, true, false),
+    ("std_inline_lanes", Math::Std, true, true),
+    ("libm", Math::Libm, false, false),
+    ("libm_lanes", Math::Libm, false, true),
+    ("libm_inline", Math::Libm, true, false),
+    ("libm_inline_lanes", Math::Libm, true, true),
+];
+
+/// The variants of the model as modules of `OUT_DIR/variants.rs` (`rhs` and
+/// `rhs_and_jacobian_sparse` only; a standalone file's inner attribute moves onto its
+/// module).
+fn variants(model: &symdyn_codegen::Model, out: &std::path::Path) {
+    let mut all = String::new();
+    for (stem, math, inline, lanes) in VARIANTS {
+        let opts = EmitOptions {
+            math,
+            inline,
+            lanes,
+            only: Some(vec![Function::Rhs, Function::RhsAndJacobianSparse]),
+            ..Default::default()
+        };
+        let code = standalone_in(Lang::Rust, model, &opts);
+        let code: String = code
+            .lines()
+            .filter(|l| !l.starts_with("#![") && !l.starts_with("//!"))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let file = out.join(format!("mf_{stem}.rs"));
+        std::fs::write(&file, code).expect("OUT_DIR is writable");
+        all.push_str(&format!(
+            "/// vehicle14_magic_formula with {stem}.\n#[allow(non_snake_case, unused_parens, clippy::all, dead_code)]\npub mod {stem} {{ include!({:?}); }}\n",
+            file.display().to_string()
+        ));
+    }
+    std::fs::write(out.join("variants.rs"), all).expect("OUT_DIR is writable");
+}
 
 fn main() {
     let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets it"));
@@ -28,6 +69,7 @@ fn main() {
         .unwrap_or_else(|e| panic!("{e}"))
         .model
         .expect("a model");
+    variants(&model, &out);
     let sx = out.join("model_sx.py");
     std::fs::write(
         &sx,

@@ -306,3 +306,75 @@ fn atan2_is_within_2_ulp_of_std() {
     eprintln!("atan2: worst {} ulp at ({:e}, {:e})", w.0, w.1, w.2);
     assert!(w.0 <= 2, "atan2: {} ulp at ({:e}, {:e})", w.0, w.1, w.2);
 }
+
+/// Every lane of a lane kernel gives the scalar kernel's bits (so the contract above
+/// holds lane by lane), for groups of 2 and 4 mixing the special values, small angles
+/// (the packed sin/cos path) and arguments from the whole range.
+#[test]
+fn lanes_give_the_bits_of_the_scalar_kernels() {
+    let mut rng = Rng(0x5851_f42d_4c95_7f2d);
+    let special: Vec<f64> = SPECIAL.iter().chain(&NEAR_PIO2).copied().collect();
+    let mut draw = |rng: &mut Rng, k: u32| match k % 4 {
+        0 => special[(rng.next() % special.len() as u64) as usize],
+        1 => rng.uniform(-0.8, 0.8),
+        2 => log_uniform(rng, -300.0, 300.0),
+        _ => any_finite(rng),
+    };
+    type Unary = (
+        &'static str,
+        fn(f64) -> f64,
+        fn([f64; 4]) -> [f64; 4],
+        fn([f64; 2]) -> [f64; 2],
+    );
+    let unary: [Unary; 6] = [
+        ("atan", symdyn_atan, symdyn_atan_lanes, symdyn_atan_lanes),
+        ("sin", symdyn_sin, symdyn_sin_lanes, symdyn_sin_lanes),
+        ("cos", symdyn_cos, symdyn_cos_lanes, symdyn_cos_lanes),
+        ("exp", symdyn_exp, symdyn_exp_lanes, symdyn_exp_lanes),
+        ("tanh", symdyn_tanh, symdyn_tanh_lanes, symdyn_tanh_lanes),
+        ("ln", symdyn_ln, symdyn_ln_lanes, symdyn_ln_lanes),
+    ];
+    let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+    for (name, scalar, four, two) in unary {
+        for k in 0..1_000_000u32 {
+            // Small groups stay small (the packed path), the rest mix everything.
+            let small = k % 3 == 0;
+            let mut x = [0.0; 4];
+            for (i, v) in x.iter_mut().enumerate() {
+                *v = if small {
+                    rng.uniform(-0.785, 0.785)
+                } else {
+                    draw(&mut rng, k.wrapping_mul(4).wrapping_add(i as u32))
+                };
+            }
+            let r4 = four(x);
+            let r2 = two([x[0], x[1]]);
+            for i in 0..4 {
+                let s = scalar(x[i]);
+                assert!(
+                    same(r4[i], s),
+                    "{name} lane {i} of {x:?}: {:e}, scalar {s:e}",
+                    r4[i]
+                );
+            }
+            for i in 0..2 {
+                assert!(same(r2[i], scalar(x[i])), "{name} pair lane {i} of {x:?}");
+            }
+        }
+    }
+    for k in 0..1_000_000u32 {
+        let mut y = [0.0; 4];
+        let mut x = [0.0; 4];
+        for i in 0..4 {
+            y[i] = draw(&mut rng, k.wrapping_add(i as u32));
+            x[i] = draw(&mut rng, k.wrapping_add(7 * i as u32 + 1));
+        }
+        let r = symdyn_atan2_lanes(y, x);
+        for i in 0..4 {
+            assert!(
+                same(r[i], symdyn_atan2(y[i], x[i])),
+                "atan2 lane {i} of {y:?}, {x:?}"
+            );
+        }
+    }
+}

@@ -55,7 +55,14 @@ fn symdyn_atan(x: f64) -> f64 {
     } else {
         (0.0, 0.0)
     };
-    let r = num / den;
+    symdyn_atan_tail(x, num / den, hi, lo)
+}
+#[allow(dead_code)]
+/// `hi + atan(r)` with the sign of `x` put back: the polynomial of [`symdyn_atan`], shared
+/// with its lane form.
+#[inline(always)]
+#[allow(clippy::excessive_precision)]
+fn symdyn_atan_tail(x: f64, r: f64, hi: f64, lo: f64) -> f64 {
     let s = r * r;
     let s2 = s * s;
     let s4 = s2 * s2;
@@ -93,6 +100,25 @@ fn symdyn_with_sign(x: f64, sign: f64) -> f64 {
 fn symdyn_round(v: f64) -> f64 {
     const MAGIC: f64 = 6755399441055744.0;
     (v + MAGIC) - MAGIC
+}
+#[allow(dead_code)]
+/// `if c { a } else { b }` on bits: a select that stays a select (and/andnot/or on
+/// SSE2) when LLVM packs the lanes of a kernel, where an `if` on floats may become a
+/// branch.
+#[inline(always)]
+fn symdyn_sel(c: bool, a: f64, b: f64) -> f64 {
+    let m = (c as u64).wrapping_neg();
+    f64::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
+}
+#[allow(dead_code)]
+/// 2ᵏ for an integer-valued `k` with −1022 ≤ k ≤ 1023, from bits: `k + 1.5·2⁵²` holds k
+/// in two's complement in its low mantissa bits, so no float-to-integer conversion
+/// (which SSE2 has no packed form of for 64 bits) is needed.
+#[inline(always)]
+fn symdyn_pow2(k: f64) -> f64 {
+    const MAGIC: f64 = 6755399441055744.0;
+    let b = (k + MAGIC).to_bits();
+    f64::from_bits((b << 52).wrapping_add(1023u64 << 52))
 }
 #[allow(dead_code)]
 /// Above this |x| the sine and cosine call the platform's functions (`symdyn_sin_far`,
@@ -221,12 +247,8 @@ fn symdyn_exp(x: f64) -> f64 {
     let e1011 = 2.091821231913398e-09 + r * 1.6086677666787362e-10;
     let e = (e01 + r2 * e23) + r4 * ((e45 + r2 * e67) + r4 * (e89 + r2 * e1011));
     let y = 1.0 + (r + r2 * e);
-    let k = kf as i64;
-    let k1 = k >> 1;
-    let k2 = k - k1;
-    let s1 = f64::from_bits(((k1 + 1023) as u64) << 52);
-    let s2 = f64::from_bits(((k2 + 1023) as u64) << 52);
-    y * s1 * s2
+    let k1 = symdyn_round(kf * 0.5);
+    y * symdyn_pow2(k1) * symdyn_pow2(kf - k1)
 }
 #[allow(dead_code)]
 /// `ln(x)` within 2 ulp of the correctly rounded value (tested against std over 10⁷
@@ -242,14 +264,15 @@ fn symdyn_ln(x: f64) -> f64 {
     const LN2_HI: f64 = 0.6931471803691238;
     const LN2_LO: f64 = 1.9082149292705877e-10;
     const TWO54: f64 = 18014398509481984.0;
+    const TWO52: f64 = 4503599627370496.0;
     let sub = x < f64::MIN_POSITIVE;
-    let xs = if sub { x * TWO54 } else { x };
+    let xs = symdyn_sel(sub, x * TWO54, x);
     let bits = xs.to_bits();
-    let e = ((bits >> 52) & 0x7ff) as i64 - 1023 - if sub { 54 } else { 0 };
+    let eb = f64::from_bits(((bits >> 52) & 0x7ff) | TWO52.to_bits()) - TWO52;
     let m = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
     let big = m > core::f64::consts::SQRT_2;
-    let m = if big { m * 0.5 } else { m };
-    let e = e + big as i64;
+    let m = symdyn_sel(big, m * 0.5, m);
+    let ef = eb - symdyn_sel(sub, 1077.0, 1023.0) + symdyn_sel(big, 1.0, 0.0);
     let f = m - 1.0;
     let s = f / (2.0 + f);
     let z = s * s;
@@ -261,15 +284,9 @@ fn symdyn_ln(x: f64) -> f64 {
     let r67 = 0.13268638369266825 + z * 0.13088034850927555;
     let rr = z * ((r01 + z2 * r23) + z4 * (r45 + z2 * r67));
     let hfsq = 0.5 * f * f;
-    let ef = e as f64;
     let y = ef * LN2_HI - ((hfsq - (s * (hfsq + rr) + ef * LN2_LO)) - f);
-    if x > 0.0 {
-        if x == f64::INFINITY { x } else { y }
-    } else if x == 0.0 {
-        f64::NEG_INFINITY
-    } else {
-        f64::NAN
-    }
+    let y = symdyn_sel(x == f64::INFINITY, x, y);
+    symdyn_sel(x > 0.0, y, symdyn_sel(x == 0.0, f64::NEG_INFINITY, f64::NAN))
 }
 #[allow(dead_code)]
 /// `tanh(x)` within 2 ulp of the correctly rounded value (tested against std over 10⁷
@@ -316,17 +333,107 @@ fn symdyn_atan2(y: f64, x: f64) -> f64 {
     let ay = f64::from_bits(y.to_bits() & !(1u64 << 63));
     let ax = f64::from_bits(x.to_bits() & !(1u64 << 63));
     let swap = ay > ax;
-    let (num, den) = if swap { (ax, ay) } else { (ay, ax) };
-    let q = if num == den { if den == 0.0 { 0.0 } else { 1.0 } } else { num / den };
-    let t = symdyn_atan(q);
+    let num = symdyn_sel(swap, ax, ay);
+    let den = symdyn_sel(swap, ay, ax);
+    let q = symdyn_sel(num == den, symdyn_sel(den == 0.0, 0.0, 1.0), num / den);
+    let t = symdyn_atan_lane(q);
     let west = x.to_bits() >> 63 == 1;
-    let (hi, lo, t) = match (swap, west) {
-        (false, false) => (0.0, 0.0, t),
-        (true, false) => (PIO2_HI, PIO2_LO, -t),
-        (false, true) => (PI_HI, PI_LO, -t),
-        (true, true) => (PIO2_HI, PIO2_LO, t),
-    };
+    let hi = symdyn_sel(swap, PIO2_HI, symdyn_sel(west, PI_HI, 0.0));
+    let lo = symdyn_sel(swap, PIO2_LO, symdyn_sel(west, PI_LO, 0.0));
+    let t = symdyn_sel(swap != west, -t, t);
     symdyn_with_sign(hi + (lo + t), y)
+}
+#[allow(dead_code)]
+/// [`symdyn_atan`] with selects instead of branches (what its lanes need; the scalar form
+/// keeps the branches, which are predicted where a model's arguments stay in a range).
+#[inline(always)]
+#[allow(clippy::approx_constant)]
+fn symdyn_atan_lane(x: f64) -> f64 {
+    const T1: f64 = 0.41421356237309503;
+    const T3: f64 = 2.414213562373095;
+    const PIO4_HI: f64 = 0.7853981633974483;
+    const PIO4_LO: f64 = 3.061616997868383e-17;
+    const PIO2_HI: f64 = 1.5707963267948966;
+    const PIO2_LO: f64 = 6.123233995736766e-17;
+    let a = f64::from_bits(x.to_bits() & !(1u64 << 63));
+    let big = a > T3;
+    let mid = a > T1;
+    let num = symdyn_sel(big, -1.0, symdyn_sel(mid, a - 1.0, a));
+    let den = symdyn_sel(big, a, symdyn_sel(mid, a + 1.0, 1.0));
+    let hi = symdyn_sel(big, PIO2_HI, symdyn_sel(mid, PIO4_HI, 0.0));
+    let lo = symdyn_sel(big, PIO2_LO, symdyn_sel(mid, PIO4_LO, 0.0));
+    symdyn_atan_tail(x, num / den, hi, lo)
+}
+#[allow(dead_code)]
+/// `atan` of each lane.
+#[inline(always)]
+fn symdyn_atan_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
+    x.map(symdyn_atan_lane)
+}
+#[allow(dead_code)]
+/// `atan2` of each pair of lanes.
+#[inline(always)]
+fn symdyn_atan2_lanes<const N: usize>(y: [f64; N], x: [f64; N]) -> [f64; N] {
+    let mut r = [0.0; N];
+    for i in 0..N {
+        r[i] = symdyn_atan2(y[i], x[i]);
+    }
+    r
+}
+#[allow(dead_code)]
+/// `exp` of each lane.
+#[inline(always)]
+fn symdyn_exp_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
+    x.map(symdyn_exp)
+}
+#[allow(dead_code)]
+/// `tanh` of each lane.
+#[inline(always)]
+fn symdyn_tanh_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
+    x.map(symdyn_tanh)
+}
+#[allow(dead_code)]
+/// `ln` of each lane.
+#[inline(always)]
+fn symdyn_ln_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
+    x.map(symdyn_ln)
+}
+#[allow(dead_code)]
+/// Whether every lane is within ±π/4, where sin and cos are one polynomial each.
+#[inline(always)]
+fn symdyn_all_small<const N: usize>(x: &[f64; N]) -> bool {
+    let mut small = true;
+    for v in x {
+        small
+            &= f64::from_bits(v.to_bits() & !(1u64 << 63))
+                <= core::f64::consts::FRAC_PI_4;
+    }
+    small
+}
+#[allow(dead_code)]
+/// `sin` of each lane: the packed polynomial when the whole group is within ±π/4 (a
+/// model's angles nearly always are, so the branch is predicted), else the scalar kernel
+/// per lane (a packed reduction would run both polynomials on every lane).
+#[inline(always)]
+fn symdyn_sin_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
+    if symdyn_all_small(&x) {
+        x.map(|v| {
+            let a = f64::from_bits(v.to_bits() & !(1u64 << 63));
+            symdyn_with_sign(symdyn_sin_kernel(a, 0.0), v)
+        })
+    } else {
+        x.map(symdyn_sin)
+    }
+}
+#[allow(dead_code)]
+/// `cos` of each lane, as [`symdyn_sin_lanes`].
+#[inline(always)]
+fn symdyn_cos_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
+    if symdyn_all_small(&x) {
+        x.map(|v| symdyn_cos_kernel(v, 0.0))
+    } else {
+        x.map(symdyn_cos)
+    }
 }
 #[allow(dead_code)]
 #[cold]
@@ -483,21 +590,24 @@ pub fn rhs(
     let w3 = 0.5 * x[state::x2];
     let w4 = libm::tan(w3);
     let w5 = w2 + w4;
-    let w6 = symdyn_tanh(x[state::x3]);
-    let w7 = libm::asin(w6);
-    let w8 = w5 + w7;
-    let w9 = symdyn_tanh(x[state::x0]);
-    let w10 = 0.9 * w9;
-    let w11 = libm::acos(w10);
-    let w12 = w8 + w11;
-    let w13 = symdyn_atan(x[state::x1]);
-    let trig = w12 + w13;
-    let w14 = libm::sinh(w3);
-    let w15 = x[state::x3] * 0.3;
-    let w16 = libm::cosh(w15);
-    let w17 = w14 + w16;
-    let w18 = symdyn_tanh(x[state::x1]);
-    let hyp = w17 + w18;
+    let [w6, w7, w8, _] = symdyn_tanh_lanes([
+        x[state::x3],
+        x[state::x0],
+        x[state::x1],
+        x[state::x3],
+    ]);
+    let w9 = libm::asin(w6);
+    let w10 = w5 + w9;
+    let w11 = 0.9 * w7;
+    let w12 = libm::acos(w11);
+    let w13 = w10 + w12;
+    let w14 = symdyn_atan(x[state::x1]);
+    let trig = w13 + w14;
+    let w15 = libm::sinh(w3);
+    let w16 = x[state::x3] * 0.3;
+    let w17 = libm::cosh(w16);
+    let w18 = w15 + w17;
+    let hyp = w18 + w8;
     let w19 = hyp * u[input::u0];
     let w20 = trig + w19;
     let w21 = x[state::x0] * 0.3141592653589793;
@@ -513,10 +623,9 @@ pub fn rhs(
     let w30 = symdyn_ln(w29);
     let w31 = w28 + w30;
     let logs = w31 - s;
-    let w32 = symdyn_atan2(x[state::x1], s);
-    let w33 = x[state::x3] + 4.0;
-    let w34 = symdyn_atan2(x[state::x0], w33);
-    let w35 = w32 + w34;
+    let w32 = x[state::x3] + 4.0;
+    let [w33, w34] = symdyn_atan2_lanes([x[state::x1], x[state::x0]], [s, w32]);
+    let w35 = w33 + w34;
     let w36 = libm::hypot(x[state::x0], 1.0);
     let w37 = w35 + w36;
     let w38 = 0.5 + x[state::x3];
@@ -626,169 +735,169 @@ fn rhs_and_jacobian_with(
     dx: &mut [f64; N_STATES],
     mut put: impl FnMut(usize, f64),
 ) {
-    let w0 = symdyn_sin(x[state::x0]);
-    let w1 = symdyn_cos(x[state::x1]);
-    let w2 = w0 * w1;
-    let w3 = 0.5 * x[state::x2];
-    let w4 = libm::tan(w3);
-    let w5 = w2 + w4;
-    let w6 = symdyn_tanh(x[state::x3]);
-    let w7 = libm::asin(w6);
-    let w8 = w5 + w7;
-    let w9 = symdyn_tanh(x[state::x0]);
-    let w10 = 0.9 * w9;
-    let w11 = libm::acos(w10);
-    let w12 = w8 + w11;
-    let w13 = symdyn_atan(x[state::x1]);
-    let trig = w12 + w13;
-    let w14 = libm::sinh(w3);
-    let w15 = x[state::x3] * 0.3;
-    let w16 = libm::cosh(w15);
-    let w17 = w14 + w16;
-    let w18 = symdyn_tanh(x[state::x1]);
-    let hyp = w17 + w18;
-    let w19 = hyp * u[input::u0];
-    let w20 = trig + w19;
-    let w21 = x[state::x0] * (-0.3141592653589793);
-    let w22 = w20 + w21;
-    let w23 = x[state::x0] * x[state::x0];
-    let w24 = x[state::x1] * x[state::x1];
-    let w25 = 1.0 + w24;
-    let s = w23 + w25;
-    let w26 = symdyn_ln(s);
-    let w27 = libm::log10(s);
-    let w28 = w26 + w27;
-    let w29 = symdyn_exp(s);
-    let w30 = symdyn_ln(w29);
-    let w31 = w28 + w30;
-    let logs = w31 - s;
-    let w32 = symdyn_atan2(x[state::x1], s);
-    let w33 = x[state::x3] + 4.0;
-    let w34 = symdyn_atan2(x[state::x0], w33);
-    let w35 = w32 + w34;
-    let w36 = libm::hypot(x[state::x0], 1.0);
-    let w37 = 0.5 + x[state::x3];
-    let w38 = libm::hypot(x[state::x2], w37);
-    let w39 = w36 + w38;
-    let angles = w35 + w39;
-    let w40 = logs + angles;
+    let [w0, w1] = symdyn_sin_lanes([x[state::x0], x[state::x1]]);
+    let [w2, w3] = symdyn_cos_lanes([x[state::x1], x[state::x0]]);
+    let w4 = w0 * w2;
+    let w5 = 0.5 * x[state::x2];
+    let w6 = libm::tan(w5);
+    let w7 = w4 + w6;
+    let [w8, w9, w10, _] = symdyn_tanh_lanes([
+        x[state::x3],
+        x[state::x0],
+        x[state::x1],
+        x[state::x3],
+    ]);
+    let w11 = libm::asin(w8);
+    let w12 = w7 + w11;
+    let w13 = 0.9 * w9;
+    let w14 = libm::acos(w13);
+    let w15 = w12 + w14;
+    let w16 = symdyn_atan(x[state::x1]);
+    let trig = w15 + w16;
+    let w17 = libm::sinh(w5);
+    let w18 = x[state::x3] * 0.3;
+    let w19 = libm::cosh(w18);
+    let w20 = w17 + w19;
+    let hyp = w20 + w10;
+    let w21 = hyp * u[input::u0];
+    let w22 = trig + w21;
+    let w23 = x[state::x0] * (-0.3141592653589793);
+    let w24 = w22 + w23;
+    let w25 = x[state::x0] * x[state::x0];
+    let w26 = x[state::x1] * x[state::x1];
+    let w27 = 1.0 + w26;
+    let s = w25 + w27;
+    let w28 = symdyn_ln(s);
+    let w29 = libm::log10(s);
+    let w30 = w28 + w29;
+    let w31 = symdyn_exp(s);
+    let w32 = symdyn_ln(w31);
+    let w33 = w30 + w32;
+    let logs = w33 - s;
+    let w34 = x[state::x3] + 4.0;
+    let [w35, w36] = symdyn_atan2_lanes([x[state::x1], x[state::x0]], [s, w34]);
+    let w37 = w35 + w36;
+    let w38 = libm::hypot(x[state::x0], 1.0);
+    let w39 = 0.5 + x[state::x3];
+    let w40 = libm::hypot(x[state::x2], w39);
+    let w41 = w38 + w40;
+    let angles = w37 + w41;
+    let w42 = logs + angles;
     let sum = x[state::x0] + x[state::x1];
-    let w41 = sum * (-0.5);
-    let w42 = w40 + w41;
-    let w43 = x[state::x2] > 0.0;
-    let guarded = if w43 { libm::sqrt(x[state::x2]) } else { 0.0 };
-    let w44 = w42 + guarded;
-    let w45 = libm::pow(s, p.a);
-    let w46 = libm::pow(s, p.b);
-    let w47 = w45 + w46;
-    let w48 = x[state::x0] * w23;
-    let w49 = 1.0 / (x[state::x1] * x[state::x1]);
-    let w50 = f64::min(w49, 10.0);
-    let w51 = w48 + w50;
-    let w52 = w47 + w51;
-    let w53 = 1.0;
-    let powers = w52 + w53;
-    let w54 = powers * 0.01;
-    let w55 = f64::abs(x[state::x0]);
-    let w56 = f64::abs(x[state::x1]);
-    let w57 = w55 + w56;
-    let w58 = f64::signum(x[state::x2]);
-    let w59 = 0.5 * w58;
-    let w60 = w57 + w59;
-    let w61 = f64::min(x[state::x0], x[state::x1]);
-    let w62 = w60 + w61;
-    let w63 = f64::max(x[state::x2], x[state::x3]);
+    let w43 = sum * (-0.5);
+    let w44 = w42 + w43;
+    let w45 = x[state::x2] > 0.0;
+    let guarded = if w45 { libm::sqrt(x[state::x2]) } else { 0.0 };
+    let w46 = w44 + guarded;
+    let w47 = libm::pow(s, p.a);
+    let w48 = libm::pow(s, p.b);
+    let w49 = w47 + w48;
+    let w50 = x[state::x0] * w25;
+    let w51 = 1.0 / (x[state::x1] * x[state::x1]);
+    let w52 = f64::min(w51, 10.0);
+    let w53 = w50 + w52;
+    let w54 = w49 + w53;
+    let w55 = 1.0;
+    let powers = w54 + w55;
+    let w56 = powers * 0.01;
+    let w57 = f64::abs(x[state::x0]);
+    let w58 = f64::abs(x[state::x1]);
+    let w59 = w57 + w58;
+    let w60 = f64::signum(x[state::x2]);
+    let w61 = 0.5 * w60;
+    let w62 = w59 + w61;
+    let w63 = f64::min(x[state::x0], x[state::x1]);
     let w64 = w62 + w63;
-    let w65 = f64::max(x[state::x3], (-0.5));
-    let w66 = f64::min(w65, 0.5);
-    let w67 = w64 + w66;
-    let w68 = f64::max(x[state::x0], p.b);
-    let w69 = f64::min(w68, p.a);
-    let kinks = w67 + w69;
-    let w70 = w54 + kinks;
-    let w71 = u[input::u0] * u[input::u1];
-    let w72 = x[state::x2] + 4.0;
-    let w73 = libm::cbrt(w72);
-    let w74 = x[state::x3] + (-4.0);
+    let w65 = f64::max(x[state::x2], x[state::x3]);
+    let w66 = w64 + w65;
+    let w67 = f64::max(x[state::x3], (-0.5));
+    let w68 = f64::min(w67, 0.5);
+    let w69 = w66 + w68;
+    let w70 = f64::max(x[state::x0], p.b);
+    let w71 = f64::min(w70, p.a);
+    let kinks = w69 + w71;
+    let w72 = w56 + kinks;
+    let w73 = u[input::u0] * u[input::u1];
+    let w74 = x[state::x2] + 4.0;
     let w75 = libm::cbrt(w74);
-    let roots = w73 + w75;
-    let w76 = w71 + roots;
-    let w77 = w70 + w76;
-    let w78 = x[state::x0] > 0.0;
-    let w79 = x[state::x1] < 0.0;
-    let w80 = w78 && w79;
-    let w81 = x[state::x2] >= x[state::x3];
-    let w82 = !w81;
-    let w83 = w80 || w82;
-    let logic = if w83 {
+    let w76 = x[state::x3] + (-4.0);
+    let w77 = libm::cbrt(w76);
+    let roots = w75 + w77;
+    let w78 = w73 + roots;
+    let w79 = w72 + w78;
+    let w80 = x[state::x0] > 0.0;
+    let w81 = x[state::x1] < 0.0;
+    let w82 = w80 && w81;
+    let w83 = x[state::x2] >= x[state::x3];
+    let w84 = !w83;
+    let w85 = w82 || w84;
+    let logic = if w85 {
         sum
     } else {
-        let w84 = x[state::x0] == x[state::x1];
-        if w84 { x[state::x0] - x[state::x1] } else { x[state::x2] - x[state::x3] }
+        let w86 = x[state::x0] == x[state::x1];
+        if w86 { x[state::x0] - x[state::x1] } else { x[state::x2] - x[state::x3] }
     };
-    let w85 = x[state::x3] * 4.0;
-    let w86 = f64::abs(w85);
-    let w87 = w86 < 1.0;
-    let sat = if w87 { w85 } else { f64::signum(w85) };
-    let w88 = logic + sat;
-    let blk = w23 * 9.0;
-    let w89 = w88 + blk;
-    let w90 = t * 0.1;
-    let w91 = w89 - w90;
-    let w92 = w91 + 0.25;
-    let w93 = x[state::x0] * x[state::x1];
-    let double = 2.0 + w93;
-    let w94 = x[state::x1] * x[state::x2];
-    let exp = 0.5 + w94;
-    let w95 = double * exp;
-    let w96 = x[state::x2] * x[state::x3];
-    let w97 = (-0.5) + w96;
-    let w98 = x[state::x0] * x[state::x3];
-    let w99 = w98 + 1.5;
-    let w100 = w97 * w99;
-    let w101 = w95 + w100;
-    let w102 = x[state::x1] * 3.0;
-    let q = x[state::x3] + w102;
-    let w103 = q * q;
-    let blk2 = q + w103;
-    let w104 = x[state::x0] * x[state::x2];
-    let q_2 = x[state::x1] + w104;
-    let w105 = q_2 * q_2;
-    let blk3 = w105 - q_2;
-    let w106 = blk2 * blk3;
-    let names = w101 + w106;
-    let w107 = 0.01 * names;
-    let w108 = w92 + w107;
-    let w109 = symdyn_cos(x[state::x0]);
-    let w110 = w1 * w109;
-    let w111 = w9 * w9;
-    let w112 = 1.0 - w111;
-    let w113 = 0.9 * w112;
-    let w114 = w10 * w10;
-    let w115 = 1.0 - w114;
-    let w116 = libm::sqrt(w115);
-    let w117 = w113 / w116;
-    let w118 = w110 - w117;
-    let w119 = (-0.3141592653589793) + w118;
-    let w120 = 1.0 / w25;
-    let w121 = symdyn_sin(x[state::x1]);
-    let w122 = w0 * w121;
-    let w123 = w120 - w122;
-    let w124 = w18 * w18;
+    let w87 = x[state::x3] * 4.0;
+    let w88 = f64::abs(w87);
+    let w89 = w88 < 1.0;
+    let sat = if w89 { w87 } else { f64::signum(w87) };
+    let w90 = logic + sat;
+    let blk = w25 * 9.0;
+    let w91 = w90 + blk;
+    let w92 = t * 0.1;
+    let w93 = w91 - w92;
+    let w94 = w93 + 0.25;
+    let w95 = x[state::x0] * x[state::x1];
+    let double = 2.0 + w95;
+    let w96 = x[state::x1] * x[state::x2];
+    let exp = 0.5 + w96;
+    let w97 = double * exp;
+    let w98 = x[state::x2] * x[state::x3];
+    let w99 = (-0.5) + w98;
+    let w100 = x[state::x0] * x[state::x3];
+    let w101 = w100 + 1.5;
+    let w102 = w99 * w101;
+    let w103 = w97 + w102;
+    let w104 = x[state::x1] * 3.0;
+    let q = x[state::x3] + w104;
+    let w105 = q * q;
+    let blk2 = q + w105;
+    let w106 = x[state::x0] * x[state::x2];
+    let q_2 = x[state::x1] + w106;
+    let w107 = q_2 * q_2;
+    let blk3 = w107 - q_2;
+    let w108 = blk2 * blk3;
+    let names = w103 + w108;
+    let w109 = 0.01 * names;
+    let w110 = w94 + w109;
+    let w111 = w2 * w3;
+    let w112 = w9 * w9;
+    let w113 = 1.0 - w112;
+    let w114 = 0.9 * w113;
+    let w115 = w13 * w13;
+    let w116 = 1.0 - w115;
+    let w117 = libm::sqrt(w116);
+    let w118 = w114 / w117;
+    let w119 = w111 - w118;
+    let w120 = (-0.3141592653589793) + w119;
+    let w121 = 1.0 / w27;
+    let w122 = w0 * w1;
+    let w123 = w121 - w122;
+    let w124 = w10 * w10;
     let w125 = 1.0 - w124;
     let w126 = u[input::u0] * w125;
     let w127 = w123 + w126;
-    let w128 = w4 * w4;
+    let w128 = w6 * w6;
     let w129 = 1.0 + w128;
-    let w130 = libm::cosh(w3);
+    let w130 = libm::cosh(w5);
     let w131 = u[input::u0] * w130;
     let w132 = w129 + w131;
     let w133 = 0.5 * w132;
-    let w134 = w6 * w6;
+    let w134 = w8 * w8;
     let w135 = 1.0 - w134;
     let w136 = libm::sqrt(w135);
     let w137 = w135 / w136;
-    let w138 = libm::sinh(w15);
+    let w138 = libm::sinh(w18);
     let w139 = 0.3 * w138;
     let w140 = u[input::u0] * w139;
     let w141 = w137 + w140;
@@ -797,18 +906,18 @@ fn rhs_and_jacobian_with(
     let w144 = s * 2.302585092994046;
     let w145 = 1.0 / w144;
     let w146 = w143 + w145;
-    let w147 = w29 / w29;
+    let w147 = w31 / w31;
     let w148 = w146 + w147;
     let w149 = w142 * w148;
     let w150 = w149 - w142;
-    let w151 = w33 * w33;
-    let w152 = w23 + w151;
+    let w151 = w34 * w34;
+    let w152 = w25 + w151;
     let w153 = 1.0 / w152;
-    let w154 = w33 * w153;
-    let w155 = x[state::x0] / w36;
+    let w154 = w34 * w153;
+    let w155 = x[state::x0] / w38;
     let w156 = x[state::x1] * w142;
     let w157 = s * s;
-    let w158 = w24 + w157;
+    let w158 = w26 + w157;
     let w159 = 1.0 / w158;
     let w160 = w156 * w159;
     let w161 = w155 - w160;
@@ -823,9 +932,9 @@ fn rhs_and_jacobian_with(
     let w170 = w159 * w169;
     let w171 = w167 + w170;
     let w172 = (-0.5) + w171;
-    let w173 = 1.0 / w38;
+    let w173 = 1.0 / w40;
     let w174 = x[state::x2] * w173;
-    let w177 = if w43 {
+    let w177 = if w45 {
         let w175 = libm::sqrt(x[state::x2]);
         let w176 = w175 * 2.0;
         1.0 / w176
@@ -833,7 +942,7 @@ fn rhs_and_jacobian_with(
         0.0
     };
     let w178 = w174 + w177;
-    let w179 = w37 * w173;
+    let w179 = w39 * w173;
     let w180 = x[state::x0] * w153;
     let w181 = w179 - w180;
     let w182 = p.a + (-1.0);
@@ -844,7 +953,7 @@ fn rhs_and_jacobian_with(
     let w187 = p.b * w186;
     let w188 = w184 + w187;
     let w189 = w142 * w188;
-    let w190 = w23 * 3.0;
+    let w190 = w25 * 3.0;
     let w191 = w189 + w190;
     let w192 = 0.01 * w191;
     let w193 = x[state::x0] >= 0.0;
@@ -852,7 +961,7 @@ fn rhs_and_jacobian_with(
     let w195 = x[state::x0] <= x[state::x1];
     let w196 = if w195 { 1.0 } else { 0.0 };
     let w197 = w194 + w196;
-    let w198 = w68 <= p.a;
+    let w198 = w70 <= p.a;
     let w200 = if w198 {
         let w199 = x[state::x0] >= p.b;
         if w199 { 1.0 } else { 0.0 }
@@ -862,7 +971,7 @@ fn rhs_and_jacobian_with(
     let w201 = w197 + w200;
     let w202 = w192 + w201;
     let w203 = w165 * w188;
-    let w204 = w49 <= 10.0;
+    let w204 = w51 <= 10.0;
     let w206 = if w204 {
         let w205 = libm::pow(x[state::x1], (-3.0));
         (-2.0) * w205
@@ -876,13 +985,13 @@ fn rhs_and_jacobian_with(
     let w211 = if w195 { 0.0 } else { 1.0 };
     let w212 = w210 + w211;
     let w213 = w208 + w212;
-    let w214 = if w81 { 1.0 } else { 0.0 };
-    let w215 = w73 * w73;
+    let w214 = if w83 { 1.0 } else { 0.0 };
+    let w215 = w75 * w75;
     let w216 = 3.0 * w215;
     let w217 = 1.0 / w216;
     let w218 = w214 + w217;
-    let w219 = if w81 { 0.0 } else { 1.0 };
-    let w220 = w65 <= 0.5;
+    let w219 = if w83 { 0.0 } else { 1.0 };
+    let w220 = w67 <= 0.5;
     let w222 = if w220 {
         let w221 = x[state::x3] >= (-0.5);
         if w221 { 1.0 } else { 0.0 }
@@ -890,11 +999,11 @@ fn rhs_and_jacobian_with(
         0.0
     };
     let w223 = w219 + w222;
-    let w224 = w75 * w75;
+    let w224 = w77 * w77;
     let w225 = 3.0 * w224;
     let w226 = 1.0 / w225;
     let w227 = w223 + w226;
-    let w229 = if w83 {
+    let w229 = if w85 {
         1.0
     } else {
         let w228 = x[state::x0] == x[state::x1];
@@ -903,7 +1012,7 @@ fn rhs_and_jacobian_with(
     let w230 = x[state::x0] * 18.0;
     let w231 = w229 + w230;
     let w232 = x[state::x1] * exp;
-    let w233 = x[state::x3] * w97;
+    let w233 = x[state::x3] * w99;
     let w234 = w232 + w233;
     let w235 = q_2 + q_2;
     let w236 = x[state::x2] * w235;
@@ -912,7 +1021,7 @@ fn rhs_and_jacobian_with(
     let w239 = w234 + w238;
     let w240 = 0.01 * w239;
     let w241 = w231 + w240;
-    let w243 = if w83 {
+    let w243 = if w85 {
         1.0
     } else {
         let w242 = x[state::x0] == x[state::x1];
@@ -930,14 +1039,14 @@ fn rhs_and_jacobian_with(
     let w253 = w246 + w252;
     let w254 = 0.01 * w253;
     let w255 = w243 + w254;
-    let w257 = if w83 {
+    let w257 = if w85 {
         0.0
     } else {
         let w256 = x[state::x0] == x[state::x1];
         if w256 { 0.0 } else { 1.0 }
     };
     let w258 = x[state::x1] * double;
-    let w259 = x[state::x3] * w99;
+    let w259 = x[state::x3] * w101;
     let w260 = w258 + w259;
     let w261 = x[state::x0] * w235;
     let w262 = w261 - x[state::x0];
@@ -945,16 +1054,16 @@ fn rhs_and_jacobian_with(
     let w264 = w260 + w263;
     let w265 = 0.01 * w264;
     let w266 = w257 + w265;
-    let w268 = if w83 {
+    let w268 = if w85 {
         0.0
     } else {
         let w267 = x[state::x0] == x[state::x1];
         if w267 { 0.0 } else { (-1.0) }
     };
-    let w269 = if w87 { 4.0 } else { 0.0 };
+    let w269 = if w89 { 4.0 } else { 0.0 };
     let w270 = w268 + w269;
-    let w271 = x[state::x2] * w99;
-    let w272 = x[state::x0] * w97;
+    let w271 = x[state::x2] * w101;
+    let w272 = x[state::x0] * w99;
     let w273 = w271 + w272;
     let w274 = q + q;
     let w275 = 1.0 + w274;
@@ -962,11 +1071,11 @@ fn rhs_and_jacobian_with(
     let w277 = w273 + w276;
     let w278 = 0.01 * w277;
     let w279 = w270 + w278;
-    dx[state::x0] = w22;
-    dx[state::x1] = w44;
-    dx[state::x2] = w77;
-    dx[state::x3] = w108;
-    put(0, w119);
+    dx[state::x0] = w24;
+    dx[state::x1] = w46;
+    dx[state::x2] = w79;
+    dx[state::x3] = w110;
+    put(0, w120);
     put(1, w127);
     put(2, w133);
     put(3, w141);

@@ -78,13 +78,61 @@ fn peers(c: &mut Criterion) {
         })
     });
     g.finish();
+    tiers(c, &pts);
+}
+
+/// rhs and rhs + Jacobian of each maths tier (call/inline kernels, with and without lane
+/// groups, std and libm), on the same states: what each tier and the lanes buy.
+fn tiers(c: &mut Criterion, pts: &[symdyn_peers::Point]) {
+    use symdyn_peers::{mf, variants};
+    let mut g = c.benchmark_group("peers/vehicle14_magic_formula/tiers");
+    g.throughput(Throughput::Elements(pts.len() as u64));
+    macro_rules! tier {
+        ($m:ident) => {{
+            use variants::$m as v;
+            let ps: Vec<v::Params> = pts.iter().map(|pt| v::Params::from_array(&pt.p)).collect();
+            let mut dx = [0.0; mf::N_STATES];
+            let mut vals = [0.0; mf::JAC_NNZ];
+            g.bench_function(concat!(stringify!($m), "/rhs"), |b| {
+                b.iter(|| {
+                    for (pt, p) in pts.iter().zip(&ps) {
+                        v::rhs(pt.t, black_box(&pt.x), &pt.u, p, &mut dx);
+                        black_box(&dx);
+                    }
+                })
+            });
+            g.bench_function(concat!(stringify!($m), "/rhs_and_jacobian"), |b| {
+                b.iter(|| {
+                    for (pt, p) in pts.iter().zip(&ps) {
+                        v::rhs_and_jacobian_sparse(
+                            pt.t,
+                            black_box(&pt.x),
+                            &pt.u,
+                            p,
+                            &mut dx,
+                            &mut vals,
+                        );
+                        black_box((&dx, &vals));
+                    }
+                })
+            });
+        }};
+    }
+    tier!(std);
+    tier!(std_inline);
+    tier!(std_inline_lanes);
+    tier!(libm);
+    tier!(libm_lanes);
+    tier!(libm_inline);
+    tier!(libm_inline_lanes);
+    g.finish();
 }
 
 #[cfg(not(casadi))]
-fn peers(_: &mut Criterion) {
+fn peers(c: &mut Criterion) {
     let why = symdyn_peers::missing().unwrap_or("not built");
-    eprintln!("peers: skipped, no CasADi peer: {why}");
-    let _ = black_box(Throughput::Elements(0));
+    eprintln!("peers: no CasADi peer ({why}); timing symdyn's maths tiers only");
+    tiers(c, &symdyn_peers::points(256, 1));
 }
 
 // No plots: they would need a font registered with plotters (the root crate's job).

@@ -7,6 +7,12 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 pub use symdyn_models::vehicle14_magic_formula as mf;
 
+/// The same model with other maths tiers (`build.rs`: `std` without lane groups, `std_inline`,
+/// `std_inline_lanes`, `libm`, `libm_lanes`, `libm_inline`, `libm_inline_lanes`), for the bench.
+pub mod variants {
+    include!(concat!(env!("OUT_DIR"), "/variants.rs"));
+}
+
 /// Why the CasADi peer is missing (Python or casadi not found when this was built), or
 /// `None` when it is here.
 pub fn missing() -> Option<&'static str> {

@@ -18,3 +18,66 @@ fn symdyn_and_casadi_agree_at_1000_physical_states() {
         symdyn_peers::missing().unwrap_or("not built")
     );
 }
+
+/// The maths tiers of `symdyn_peers::variants` against the default build (std calls in
+/// lane groups): lane groups change no bit (calls side by side, or lane kernels against the scalar kernels), and
+/// the inline kernels stay within their contract's reach of the platform's maths
+/// (2 ulp per call; 1e-12 of each row's scale through the whole model).
+#[test]
+fn maths_tiers_agree_and_lanes_change_no_bit() {
+    use symdyn_peers::{mf, variants as v};
+    let pts = symdyn_peers::points(1000, 11);
+    macro_rules! eval {
+        ($m:path, $pt:expr) => {{
+            use $m as m;
+            let p = m::Params::from_array(&$pt.p);
+            let mut dx = [0.0; mf::N_STATES];
+            let mut vals = [0.0; mf::JAC_NNZ];
+            m::rhs($pt.t, &$pt.x, &$pt.u, &p, &mut dx);
+            // The fused function's own rhs (egg extracts each artifact on its own, so
+            // its bits may differ from `rhs`'s): compared through the Jacobian values.
+            let mut dx2 = [0.0; mf::N_STATES];
+            m::rhs_and_jacobian_sparse($pt.t, &$pt.x, &$pt.u, &p, &mut dx2, &mut vals);
+            (dx, vals)
+        }};
+    }
+    let bits = |a: &(_, _)| -> (Vec<u64>, Vec<u64>) {
+        let (dx, vals): &([f64; mf::N_STATES], [f64; mf::JAC_NNZ]) = a;
+        (
+            dx.iter().map(|v| v.to_bits()).collect(),
+            vals.iter().map(|v| v.to_bits()).collect(),
+        )
+    };
+    let mut worst: f64 = 0.0;
+    for pt in &pts {
+        let base = eval!(mf, pt);
+        assert_eq!(bits(&eval!(v::std, pt)), bits(&base), "lanes off at {pt:?}");
+        let libm = eval!(v::libm, pt);
+        assert_eq!(bits(&eval!(v::libm_lanes, pt)), bits(&libm), "libm lanes");
+        let inline = eval!(v::std_inline, pt);
+        assert_eq!(
+            bits(&eval!(v::std_inline_lanes, pt)),
+            bits(&inline),
+            "inline lanes"
+        );
+        let li = eval!(v::libm_inline, pt);
+        assert_eq!(
+            bits(&li),
+            bits(&inline),
+            "the kernels are the kernels with either far path"
+        );
+        assert_eq!(
+            bits(&eval!(v::libm_inline_lanes, pt)),
+            bits(&li),
+            "libm inline lanes"
+        );
+        for other in [&libm, &inline] {
+            for (a, b) in base.0.iter().zip(&other.0) {
+                let scale = base.0.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+                worst = worst.max((a - b).abs() / scale);
+            }
+        }
+    }
+    eprintln!("worst rhs difference of libm or inline maths from std: {worst:e} of the scale");
+    assert!(worst <= 1e-12, "{worst:e}");
+}

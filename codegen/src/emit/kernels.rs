@@ -45,7 +45,14 @@ fn symdyn_atan(x: f64) -> f64 {
     } else {
         (0.0, 0.0)
     };
-    let r = num / den;
+    symdyn_atan_tail(x, num / den, hi, lo)
+}
+
+/// `hi + atan(r)` with the sign of `x` put back: the polynomial of [`symdyn_atan`], shared
+/// with its lane form.
+#[inline(always)]
+#[allow(clippy::excessive_precision)]
+fn symdyn_atan_tail(x: f64, r: f64, hi: f64, lo: f64) -> f64 {
     let s = r * r;
     // Estrin's scheme: four short chains instead of one of eleven (the latency of a
     // Horner chain is what the surrounding code would wait for).
@@ -86,6 +93,25 @@ fn symdyn_with_sign(x: f64, sign: f64) -> f64 {
 fn symdyn_round(v: f64) -> f64 {
     const MAGIC: f64 = 6755399441055744.0;
     (v + MAGIC) - MAGIC
+}
+
+/// `if c { a } else { b }` on bits: a select that stays a select (and/andnot/or on
+/// SSE2) when LLVM packs the lanes of a kernel, where an `if` on floats may become a
+/// branch.
+#[inline(always)]
+fn symdyn_sel(c: bool, a: f64, b: f64) -> f64 {
+    let m = (c as u64).wrapping_neg();
+    f64::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
+}
+
+/// 2ᵏ for an integer-valued `k` with −1022 ≤ k ≤ 1023, from bits: `k + 1.5·2⁵²` holds k
+/// in two's complement in its low mantissa bits, so no float-to-integer conversion
+/// (which SSE2 has no packed form of for 64 bits) is needed.
+#[inline(always)]
+fn symdyn_pow2(k: f64) -> f64 {
+    const MAGIC: f64 = 6755399441055744.0;
+    let b = (k + MAGIC).to_bits();
+    f64::from_bits((b << 52).wrapping_add(1023u64 << 52))
 }
 
 /// Above this |x| the sine and cosine call the platform's functions (`symdyn_sin_far`,
@@ -230,13 +256,10 @@ fn symdyn_exp(x: f64) -> f64 {
     let e1011 = 2.091821231913398e-09 + r * 1.6086677666787362e-10;
     let e = (e01 + r2 * e23) + r4 * ((e45 + r2 * e67) + r4 * (e89 + r2 * e1011));
     let y = 1.0 + (r + r2 * e);
-    // NaN converts to 0, and y is already NaN.
-    let k = kf as i64;
-    let k1 = k >> 1;
-    let k2 = k - k1;
-    let s1 = f64::from_bits(((k1 + 1023) as u64) << 52);
-    let s2 = f64::from_bits(((k2 + 1023) as u64) << 52);
-    y * s1 * s2
+    // Both halves of k are within −538..512 (ties of k/2 round either way), and y·2^k1 is
+    // exact, so only the last product rounds; a NaN y stays NaN whatever its k.
+    let k1 = symdyn_round(kf * 0.5);
+    y * symdyn_pow2(k1) * symdyn_pow2(kf - k1)
 }
 
 /// `ln(x)` within 2 ulp of the correctly rounded value (tested against std over 10⁷
@@ -252,14 +275,17 @@ fn symdyn_ln(x: f64) -> f64 {
     const LN2_HI: f64 = 0.6931471803691238;
     const LN2_LO: f64 = 1.9082149292705877e-10;
     const TWO54: f64 = 18014398509481984.0;
+    const TWO52: f64 = 4503599627370496.0;
     let sub = x < f64::MIN_POSITIVE;
-    let xs = if sub { x * TWO54 } else { x };
+    let xs = symdyn_sel(sub, x * TWO54, x);
     let bits = xs.to_bits();
-    let e = ((bits >> 52) & 0x7ff) as i64 - 1023 - if sub { 54 } else { 0 };
+    // The biased exponent as a float, OR-ed into the mantissa of 2⁵² (no integer
+    // conversion, so the lanes pack).
+    let eb = f64::from_bits(((bits >> 52) & 0x7ff) | TWO52.to_bits()) - TWO52;
     let m = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
     let big = m > core::f64::consts::SQRT_2;
-    let m = if big { m * 0.5 } else { m };
-    let e = e + big as i64;
+    let m = symdyn_sel(big, m * 0.5, m);
+    let ef = eb - symdyn_sel(sub, 1077.0, 1023.0) + symdyn_sel(big, 1.0, 0.0);
     let f = m - 1.0;
     let s = f / (2.0 + f);
     let z = s * s;
@@ -271,19 +297,13 @@ fn symdyn_ln(x: f64) -> f64 {
     let r67 = 0.13268638369266825 + z * 0.13088034850927555;
     let rr = z * ((r01 + z2 * r23) + z4 * (r45 + z2 * r67));
     let hfsq = 0.5 * f * f;
-    let ef = e as f64;
     let y = ef * LN2_HI - ((hfsq - (s * (hfsq + rr) + ef * LN2_LO)) - f);
-    if x > 0.0 {
-        if x == f64::INFINITY {
-            x
-        } else {
-            y
-        }
-    } else if x == 0.0 {
-        f64::NEG_INFINITY
-    } else {
-        f64::NAN
-    }
+    let y = symdyn_sel(x == f64::INFINITY, x, y);
+    symdyn_sel(
+        x > 0.0,
+        y,
+        symdyn_sel(x == 0.0, f64::NEG_INFINITY, f64::NAN),
+    )
 }
 
 /// `tanh(x)` within 2 ulp of the correctly rounded value (tested against std over 10⁷
@@ -331,24 +351,123 @@ fn symdyn_atan2(y: f64, x: f64) -> f64 {
     let ay = f64::from_bits(y.to_bits() & !(1u64 << 63));
     let ax = f64::from_bits(x.to_bits() & !(1u64 << 63));
     let swap = ay > ax;
-    let (num, den) = if swap { (ax, ay) } else { (ay, ax) };
+    let num = symdyn_sel(swap, ax, ay);
+    let den = symdyn_sel(swap, ay, ax);
     // Equal magnitudes: inf/inf and 0/0 are NaN, but their angles are π/4 and 0.
-    let q = if num == den {
-        if den == 0.0 {
-            0.0
-        } else {
-            1.0
-        }
-    } else {
-        num / den
-    };
-    let t = symdyn_atan(q);
+    let q = symdyn_sel(num == den, symdyn_sel(den == 0.0, 0.0, 1.0), num / den);
+    let t = symdyn_atan_lane(q);
     let west = x.to_bits() >> 63 == 1;
-    let (hi, lo, t) = match (swap, west) {
-        (false, false) => (0.0, 0.0, t),
-        (true, false) => (PIO2_HI, PIO2_LO, -t),
-        (false, true) => (PI_HI, PI_LO, -t),
-        (true, true) => (PIO2_HI, PIO2_LO, t),
-    };
+    let hi = symdyn_sel(swap, PIO2_HI, symdyn_sel(west, PI_HI, 0.0));
+    let lo = symdyn_sel(swap, PIO2_LO, symdyn_sel(west, PI_LO, 0.0));
+    let t = symdyn_sel(swap != west, -t, t);
     symdyn_with_sign(hi + (lo + t), y)
+}
+
+// Lane kernels: one function over `[f64; N]` for a group of independent calls that the
+// emitter packs together (`EmitOptions::lanes`; the four corners' tyres). Each lane gives
+// the bits of the scalar kernel (tested), so the accuracy contract is the same; the
+// scalar kernels above are written with `symdyn_sel` and float-coded integers where that
+// costs a scalar call nothing, so LLVM's SLP vectorizer packs the lanes into SSE2's
+// two-wide registers on a default x86-64 target.
+
+/// `f` of each lane, as a loop: `array::map` goes through `try_map`, which LLVM leaves
+/// out of line once `f` is a whole kernel, and then nothing is packed.
+#[inline(always)]
+fn symdyn_each<const N: usize>(x: [f64; N], f: impl Fn(f64) -> f64) -> [f64; N] {
+    let mut r = [0.0; N];
+    for i in 0..N {
+        r[i] = f(x[i]);
+    }
+    r
+}
+
+/// [`symdyn_atan`] with selects instead of branches (what its lanes need; the scalar form
+/// keeps the branches, which are predicted where a model's arguments stay in a range).
+#[inline(always)]
+#[allow(clippy::approx_constant)]
+fn symdyn_atan_lane(x: f64) -> f64 {
+    const T1: f64 = 0.41421356237309503;
+    const T3: f64 = 2.414213562373095;
+    const PIO4_HI: f64 = 0.7853981633974483;
+    const PIO4_LO: f64 = 3.061616997868383e-17;
+    const PIO2_HI: f64 = 1.5707963267948966;
+    const PIO2_LO: f64 = 6.123233995736766e-17;
+    let a = f64::from_bits(x.to_bits() & !(1u64 << 63));
+    let big = a > T3;
+    let mid = a > T1;
+    let num = symdyn_sel(big, -1.0, symdyn_sel(mid, a - 1.0, a));
+    let den = symdyn_sel(big, a, symdyn_sel(mid, a + 1.0, 1.0));
+    let hi = symdyn_sel(big, PIO2_HI, symdyn_sel(mid, PIO4_HI, 0.0));
+    let lo = symdyn_sel(big, PIO2_LO, symdyn_sel(mid, PIO4_LO, 0.0));
+    symdyn_atan_tail(x, num / den, hi, lo)
+}
+
+/// `atan` of each lane.
+#[inline(always)]
+fn symdyn_atan_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
+    symdyn_each(x, symdyn_atan_lane)
+}
+
+/// `atan2` of each pair of lanes.
+#[inline(always)]
+fn symdyn_atan2_lanes<const N: usize>(y: [f64; N], x: [f64; N]) -> [f64; N] {
+    let mut r = [0.0; N];
+    for i in 0..N {
+        r[i] = symdyn_atan2(y[i], x[i]);
+    }
+    r
+}
+
+/// `exp` of each lane.
+#[inline(always)]
+fn symdyn_exp_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
+    symdyn_each(x, symdyn_exp)
+}
+
+/// `tanh` of each lane.
+#[inline(always)]
+fn symdyn_tanh_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
+    symdyn_each(x, symdyn_tanh)
+}
+
+/// `ln` of each lane.
+#[inline(always)]
+fn symdyn_ln_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
+    symdyn_each(x, symdyn_ln)
+}
+
+/// Whether every lane is within ±π/4, where sin and cos are one polynomial each.
+#[inline(always)]
+fn symdyn_all_small<const N: usize>(x: &[f64; N]) -> bool {
+    let mut small = true;
+    for v in x {
+        // `&`, not `&&`: one packed compare instead of a branch per lane.
+        small &= f64::from_bits(v.to_bits() & !(1u64 << 63)) <= core::f64::consts::FRAC_PI_4;
+    }
+    small
+}
+
+/// `sin` of each lane: the packed polynomial when the whole group is within ±π/4 (a
+/// model's angles nearly always are, so the branch is predicted), else the scalar kernel
+/// per lane (a packed reduction would run both polynomials on every lane).
+#[inline(always)]
+fn symdyn_sin_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
+    if symdyn_all_small(&x) {
+        symdyn_each(x, |v| {
+            let a = f64::from_bits(v.to_bits() & !(1u64 << 63));
+            symdyn_with_sign(symdyn_sin_kernel(a, 0.0), v)
+        })
+    } else {
+        symdyn_each(x, symdyn_sin)
+    }
+}
+
+/// `cos` of each lane, as [`symdyn_sin_lanes`].
+#[inline(always)]
+fn symdyn_cos_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
+    if symdyn_all_small(&x) {
+        symdyn_each(x, |v| symdyn_cos_kernel(v, 0.0))
+    } else {
+        symdyn_each(x, symdyn_cos)
+    }
 }

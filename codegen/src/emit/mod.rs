@@ -14,6 +14,7 @@
 
 pub mod c;
 pub mod casadi;
+mod lanes;
 pub mod rust;
 
 use std::collections::HashSet;
@@ -54,7 +55,7 @@ impl Float {
 }
 
 /// Emission options.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct EmitOptions {
     /// Math library.
     pub math: Math,
@@ -73,6 +74,25 @@ pub struct EmitOptions {
     /// others as `math` says. The kernels and their accuracy are in `emit/kernels.rs`.
     /// Rust only.
     pub inline: bool,
+    /// Lane groups: the independent calls of one maths function at one call depth (the
+    /// four tyres' copies) as one call over `[f64; N]`, to the lane kernels of
+    /// `emit/kernels.rs` with `inline` (which LLVM vectorizes), else as the calls side by
+    /// side. Same bits as without; Rust only, bodies that are not chunked.
+    pub lanes: bool,
+}
+
+impl Default for EmitOptions {
+    /// std maths calls in f64, every function, default chunks, lane groups on.
+    fn default() -> Self {
+        EmitOptions {
+            math: Math::Std,
+            float: Float::F64,
+            only: None,
+            chunk: None,
+            inline: false,
+            lanes: true,
+        }
+    }
 }
 
 impl EmitOptions {

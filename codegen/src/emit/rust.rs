@@ -12,6 +12,7 @@ use std::collections::{HashMap, HashSet};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
+use super::lanes::{self, Shapes, Unit};
 use super::{unconditional, Chunks, EmitOptions, Float, Math, Namer};
 use crate::builtins::RustForm;
 use crate::ir::{Graph, Id, Node};
@@ -21,7 +22,7 @@ use crate::{Artifact, Function};
 
 /// The std names of the functions `--math inline` computes with the kernels of
 /// `emit/kernels.rs` (`symdyn_{name}`); the rest stay calls.
-const INLINE: [&str; 7] = ["atan", "atan2", "sin", "cos", "exp", "tanh", "ln"];
+const INLINE: [&str; 7] = super::lanes::KERNELS;
 
 /// How the numbers of one emission look: the maths library and the float type.
 #[derive(Clone, Copy, Debug)]
@@ -30,6 +31,8 @@ struct Style {
     float: Float,
     /// Own kernels (see `EmitOptions::inline`).
     inline: bool,
+    /// Lane groups (see `EmitOptions::lanes`).
+    lanes: bool,
 }
 
 impl Style {
@@ -88,6 +91,8 @@ struct Fun<'a> {
     math: Style,
     names: HashMap<Id, Ident>,
     namer: Namer,
+    /// Set when this body groups kernel calls into lanes.
+    lanes: Option<Shapes>,
 }
 
 /// Names a temporary may not take in a generated Rust function: the parameters, the
@@ -132,6 +137,7 @@ impl<'a> Fun<'a> {
             math,
             names: HashMap::new(),
             namer: Namer::new(rust_reserved),
+            lanes: None,
         }
     }
 
@@ -240,6 +246,48 @@ impl<'a> Fun<'a> {
         }
     }
 
+    /// `let [..] = ..;` binding the calls `ids` of kernel `k` at once: one lane kernel
+    /// call with inline maths (a group of 3 padded to 4 with a copy of its first lane,
+    /// which SSE2 packs as two pairs), else the calls side by side.
+    fn group(&mut self, k: &str, ids: &[Id]) -> TokenStream {
+        let width = if ids.len() == 3 { 4 } else { ids.len() };
+        let calls: Vec<TokenStream> = ids.iter().map(|&id| self.expr(id)).collect();
+        let lane = |pos: usize| -> Vec<TokenStream> {
+            let mut v: Vec<TokenStream> = ids
+                .iter()
+                .map(|&id| {
+                    let c = self
+                        .g
+                        .node(id)
+                        .children()
+                        .nth(pos)
+                        .expect("a kernel's operand");
+                    self.operand(c)
+                })
+                .collect();
+            let first = v[0].clone();
+            v.resize(width, first);
+            v
+        };
+        let (a, b) = (lane(0), (k == "atan2").then(|| lane(1)));
+        let mut names: Vec<TokenStream> = ids
+            .iter()
+            .map(|&id| {
+                let n = self.fresh(id);
+                quote!(#n)
+            })
+            .collect();
+        if !self.math.inline_f64() {
+            return quote!(let [#(#names),*] = [#(#calls),*];);
+        }
+        names.resize(width, quote!(_));
+        let f = format_ident!("symdyn_{}_lanes", k);
+        match b {
+            Some(b) => quote!(let [#(#names),*] = #f([#(#a),*], [#(#b),*]);),
+            None => quote!(let [#(#names),*] = #f([#(#a),*]);),
+        }
+    }
+
     fn fresh(&mut self, id: Id) -> Ident {
         let n = format_ident!("{}", self.namer.fresh(self.g, id));
         self.names.insert(id, n.clone());
@@ -259,7 +307,18 @@ impl<'a> Fun<'a> {
         inner.extend(nodes.iter().copied());
         let mut stmts = Vec::new();
         let mut tail_expr = None;
-        for id in nodes {
+        let units = match &self.lanes {
+            Some(shapes) => lanes::schedule(self.g, shapes, &nodes, avail, tail),
+            None => nodes.iter().map(|&id| Unit::One(id)).collect(),
+        };
+        for unit in units {
+            let id = match unit {
+                Unit::One(id) => id,
+                Unit::Group(k, ids) => {
+                    stmts.push(self.group(k, &ids));
+                    continue;
+                }
+            };
             let value = if let Node::Select(c, a, b) = self.g.node(id) {
                 let cond = self.operand(c);
                 let (sa, ta) = self.block(&[a], &inner, Some(a));
@@ -331,7 +390,15 @@ fn body(
     (out_params, outs): (TokenStream, TokenStream),
 ) -> Body {
     let roots: Vec<Id> = stores.iter().map(|s| s.value).collect();
+    // The top-level nodes, one per statement of an unpacked block, in its order.
+    let nodes = unconditional(g, &roots, &HashSet::new());
+    let split = Chunks::split(g, &nodes, &roots, chunk);
     let mut f = Fun::new(m, g, math);
+    // A chunk is cut by statements, one per node: lanes only in one-block bodies (every
+    // model but the big generated chains).
+    if math.lanes && split.is_none() {
+        f.lanes = Some(Shapes::new(g));
+    }
     let (stmts, _) = f.block(&roots, &HashSet::new(), None);
     // `put(k, v)` stores are numbered in order.
     let mut k = 0;
@@ -355,10 +422,7 @@ fn body(
             quote!(let _ = #n;)
         })
         .collect();
-    // The top-level nodes, one per statement, in the order `block` emitted them.
-    let nodes = unconditional(g, &roots, &HashSet::new());
-    debug_assert_eq!(nodes.len(), stmts.len());
-    let Some(split) = Chunks::split(g, &nodes, &roots, chunk) else {
+    let Some(split) = split else {
         let writes = stores.iter().zip(&targets).map(|(s, t)| {
             let v = f.operand(s.value);
             match t {
@@ -378,6 +442,7 @@ fn body(
             chunked: false,
         };
     };
+    debug_assert_eq!(nodes.len(), stmts.len());
     let slot = &split.slot;
     let ty = math.ty();
     let width = idx(slot.len().max(1));
@@ -557,6 +622,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         math: opts.math,
         float: opts.float,
         inline: opts.inline,
+        lanes: opts.lanes,
     };
     let fty = math.ty();
     let (ns, ni, np, no) = (

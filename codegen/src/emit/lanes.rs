@@ -1,0 +1,257 @@
+//! Lane packing: independent calls of the same maths function, above all the four
+//! corners' copies of a tyre formula, grouped so that a target emits each group as one
+//! call of a lane kernel over `[f64; N]` (`emit/kernels.rs`), which LLVM vectorizes.
+//!
+//! Which calls go together: the same function at the same *call depth* (the most
+//! transcendental calls on any path from the leaves to the node, its own included).
+//! Two calls of one depth cannot depend on each other, and no two groups can wait on
+//! each other (that would need a path from a deeper call to a shallower one), so the
+//! groups always schedule. Within a depth, calls are ordered by the shape of their
+//! subgraph (operations only, leaves alike), so that corresponding corners meet.
+//!
+//! [`schedule`] orders one block (the nodes a block computes unconditionally) as units,
+//! a node or a group, topologically, each as early as its operands allow in id order.
+
+use std::cmp::Reverse;
+use std::collections::{BTreeMap, BinaryHeap, HashMap, HashSet};
+
+use crate::builtins::RustForm;
+use crate::ir::{Graph, Id, Node};
+
+/// The std names of the functions symdyn has kernels (scalar and lane) for.
+pub(crate) const KERNELS: [&str; 7] = ["atan", "atan2", "sin", "cos", "exp", "tanh", "ln"];
+
+/// Lanes per group: four corners; SSE2 packs them two by two.
+const WIDTH: usize = 4;
+
+/// The kernel function a node calls, if it is one of [`KERNELS`].
+pub(crate) fn kernel_of(g: &Graph, id: Id) -> Option<&'static str> {
+    let std = match g.node(id) {
+        Node::Un(op, _) => match op.row().rust {
+            RustForm::Math { std, .. } => std,
+            _ => return None,
+        },
+        Node::Bin(op, _, _) => match op.row().rust {
+            RustForm::Math { std, .. } => std,
+            _ => return None,
+        },
+        _ => return None,
+    };
+    KERNELS.contains(&std).then_some(std)
+}
+
+/// Per-node facts of one graph that grouping reads: call depth and subgraph shape.
+pub(crate) struct Shapes {
+    depth: Vec<u32>,
+    shape: Vec<u64>,
+}
+
+impl Shapes {
+    /// Both facts for every node, in one pass in id (topological) order.
+    pub(crate) fn new(g: &Graph) -> Self {
+        let n = g.len();
+        let mut depth = vec![0u32; n];
+        let mut shape = vec![0u64; n];
+        for i in 0..n {
+            let id = Id(i as u32);
+            let node = g.node(id);
+            let mut d = 0;
+            // FNV-1a over the node's kind and its children's shapes: leaves all look alike,
+            // so the front-left tyre has the shape of the rear-right one.
+            let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+            let mut mix = |v: u64| {
+                h ^= v;
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            };
+            match node {
+                Node::Un(op, _) => mix(1 + op as u64),
+                Node::Bin(op, _, _) => mix(1_000 + op as u64),
+                Node::Powi(_, k) => mix(2_000u64.wrapping_add(k as u64)),
+                Node::Select(..) => mix(3_000),
+                _ => mix(0),
+            }
+            for c in node.children() {
+                d = d.max(depth[c.idx()]);
+                mix(shape[c.idx()]);
+            }
+            depth[i] = d + u32::from(kernel_of(g, id).is_some());
+            shape[i] = h;
+        }
+        Shapes { depth, shape }
+    }
+}
+
+/// One statement of a scheduled block.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) enum Unit {
+    /// A node on its own.
+    One(Id),
+    /// Calls of one kernel (`KERNELS`), 2 to 4 of them, computed as one lane call.
+    Group(&'static str, Vec<Id>),
+}
+
+/// The nodes of `set` that `id` needs first: its children in `set`, and for a select
+/// also the ones its branch blocks read (through the nodes only a branch computes).
+fn deps(g: &Graph, id: Id, set: &HashSet<Id>, avail: &HashSet<Id>) -> Vec<Id> {
+    let node = g.node(id);
+    if !matches!(node, Node::Select(..)) {
+        return node.children().filter(|c| set.contains(c)).collect();
+    }
+    let mut out = Vec::new();
+    let mut seen = HashSet::new();
+    let mut stack: Vec<Id> = node.children().collect();
+    while let Some(c) = stack.pop() {
+        if !seen.insert(c) {
+            continue;
+        }
+        if set.contains(&c) {
+            out.push(c);
+        } else if !avail.contains(&c) && !g.node(c).is_leaf() {
+            stack.extend(g.node(c).children());
+        }
+    }
+    out.sort();
+    out
+}
+
+/// `nodes` (one block, in id order) as units: the kernel calls grouped, `tail` (the
+/// value of a branch block) left alone, the order topological.
+pub(crate) fn schedule(
+    g: &Graph,
+    shapes: &Shapes,
+    nodes: &[Id],
+    avail: &HashSet<Id>,
+    tail: Option<Id>,
+) -> Vec<Unit> {
+    let mut buckets: BTreeMap<(&'static str, u32), Vec<Id>> = BTreeMap::new();
+    for &id in nodes {
+        if Some(id) == tail {
+            continue;
+        }
+        if let Some(k) = kernel_of(g, id) {
+            buckets
+                .entry((k, shapes.depth[id.idx()]))
+                .or_default()
+                .push(id);
+        }
+    }
+    let mut units: Vec<Unit> = Vec::new();
+    let mut unit_of: HashMap<Id, usize> = HashMap::new();
+    for ((k, _), mut ids) in buckets {
+        ids.sort_by_key(|id| (shapes.shape[id.idx()], *id));
+        for chunk in ids.chunks(WIDTH) {
+            if chunk.len() < 2 {
+                continue;
+            }
+            for &id in chunk {
+                unit_of.insert(id, units.len());
+            }
+            let mut members = chunk.to_vec();
+            members.sort();
+            units.push(Unit::Group(k, members));
+        }
+    }
+    if units.is_empty() {
+        return nodes.iter().map(|&id| Unit::One(id)).collect();
+    }
+    for &id in nodes {
+        if !unit_of.contains_key(&id) {
+            unit_of.insert(id, units.len());
+            units.push(Unit::One(id));
+        }
+    }
+    let set: HashSet<Id> = nodes.iter().copied().collect();
+    let members = |u: &Unit| -> Vec<Id> {
+        match u {
+            Unit::One(id) => vec![*id],
+            Unit::Group(_, ids) => ids.clone(),
+        }
+    };
+    let mut needs = vec![0usize; units.len()];
+    let mut users: Vec<Vec<usize>> = vec![Vec::new(); units.len()];
+    for (u, unit) in units.iter().enumerate() {
+        let mut from: Vec<usize> = members(unit)
+            .into_iter()
+            .flat_map(|id| deps(g, id, &set, avail))
+            .map(|d| unit_of[&d])
+            .filter(|&d| d != u)
+            .collect();
+        from.sort();
+        from.dedup();
+        needs[u] = from.len();
+        for d in from {
+            users[d].push(u);
+        }
+    }
+    // Kahn's algorithm, the ready unit with the smallest first id first: the order of
+    // the scalar code wherever no group intervenes.
+    let key = |u: usize| members(&units[u])[0];
+    let mut ready: BinaryHeap<Reverse<(Id, usize)>> = (0..units.len())
+        .filter(|&u| needs[u] == 0)
+        .map(|u| Reverse((key(u), u)))
+        .collect();
+    let mut order = Vec::with_capacity(units.len());
+    while let Some(Reverse((_, u))) = ready.pop() {
+        order.push(u);
+        for &v in &users[u] {
+            needs[v] -= 1;
+            if needs[v] == 0 {
+                ready.push(Reverse((key(v), v)));
+            }
+        }
+    }
+    assert_eq!(
+        order.len(),
+        units.len(),
+        "lane groups of one call depth cannot wait on each other"
+    );
+    order.into_iter().map(|u| units[u].clone()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::builtins::Op1;
+
+    /// Four atans of independent arguments form one group; an atan of an atan sits
+    /// deeper and stays alone; every unit comes after what it reads.
+    #[test]
+    fn corners_group_and_the_order_stays_topological() {
+        let mut g = Graph::new(true);
+        let xs: Vec<Id> = (0..4).map(|i| g.leaf(Node::State(i))).collect();
+        let two = g.constant(2.0);
+        let args: Vec<Id> = xs.iter().map(|&x| g.mul(x, two)).collect();
+        let atans: Vec<Id> = args.iter().map(|&a| g.un(Op1::Atan, a)).collect();
+        let outer = g.un(Op1::Atan, atans[0]);
+        let s1 = g.add(atans[1], atans[2]);
+        let sum = g.add(s1, atans[3]);
+        let roots = [outer, sum];
+        let nodes = super::super::unconditional(&g, &roots, &HashSet::new());
+        let shapes = Shapes::new(&g);
+        let units = schedule(&g, &shapes, &nodes, &HashSet::new(), None);
+        let groups: Vec<&Unit> = units
+            .iter()
+            .filter(|u| matches!(u, Unit::Group(..)))
+            .collect();
+        assert_eq!(groups, [&Unit::Group("atan", atans.clone())]);
+        let mut done: HashSet<Id> = HashSet::new();
+        let mut count = 0;
+        for u in &units {
+            let ids = match u {
+                Unit::One(id) => vec![*id],
+                Unit::Group(_, ids) => ids.clone(),
+            };
+            for &id in &ids {
+                for c in g.node(id).children() {
+                    assert!(
+                        g.node(c).is_leaf() || done.contains(&c),
+                        "{id:?} before {c:?}"
+                    );
+                }
+            }
+            count += ids.len();
+            done.extend(ids);
+        }
+        assert_eq!(count, nodes.len());
+    }
+}
