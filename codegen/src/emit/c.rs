@@ -7,6 +7,7 @@
 use std::collections::{HashMap, HashSet};
 use std::fmt::Write;
 
+use super::lanes::{self, Shapes, Unit};
 use super::{unconditional, Chunks, EmitOptions, Float, Namer};
 use crate::ir::{Graph, Id, Node};
 use crate::lower::Var;
@@ -16,6 +17,9 @@ use crate::{Artifact, Function, Model};
 #[derive(Clone, Copy)]
 struct Style {
     float: Float,
+    /// Lane groups scheduled together (`EmitOptions::lanes`; C has no lane kernels, so a
+    /// group is its calls side by side).
+    lanes: bool,
 }
 
 impl Style {
@@ -70,6 +74,8 @@ struct Fun<'a> {
     style: Style,
     names: HashMap<Id, String>,
     namer: Namer,
+    /// Set when this body schedules lane groups.
+    lanes: Option<Shapes>,
 }
 
 /// Names a temporary may not take in a generated C function: the parameters, C
@@ -219,7 +225,17 @@ impl Fun<'_> {
         let mut inner: HashSet<Id> = avail.clone();
         inner.extend(nodes.iter().copied());
         let mut tail_expr = None;
-        for id in nodes {
+        let order: Vec<Id> = match &self.lanes {
+            Some(shapes) => lanes::schedule(self.g, shapes, &nodes, avail, tail)
+                .into_iter()
+                .flat_map(|u| match u {
+                    Unit::One(id) => vec![id],
+                    Unit::Group(_, ids) => ids,
+                })
+                .collect(),
+            None => nodes,
+        };
+        for id in order {
             if let Some(v) = self.stmt(id, &inner, tail, ind, out) {
                 tail_expr = Some(v);
             }
@@ -305,6 +321,7 @@ fn body(
         style,
         names: HashMap::new(),
         namer: Namer::new(c_reserved),
+        lanes: None,
     };
     let mut out = String::new();
     let mut used = [false; 4];
@@ -319,6 +336,9 @@ fn body(
     }
     let nodes = unconditional(g, &roots, &HashSet::new());
     let Some(chunks) = Chunks::split(g, &nodes, &roots, split.size) else {
+        if style.lanes {
+            f.lanes = Some(Shapes::new(g));
+        }
         for (name, u) in ["t", "x", "u", "p"].iter().zip(used) {
             if !u {
                 let _ = writeln!(out, "    (void){name};");
@@ -459,7 +479,10 @@ fn list(vars: &[Var]) -> String {
 
 /// The header of `m`.
 pub fn header(m: &Model, opts: &EmitOptions) -> String {
-    let style = Style { float: opts.float };
+    let style = Style {
+        float: opts.float,
+        lanes: opts.lanes,
+    };
     let ty = style.ty();
     let name = &m.name;
     let up = name.to_uppercase();
