@@ -314,7 +314,7 @@ fn atan2_is_within_2_ulp_of_std() {
 fn lanes_give_the_bits_of_the_scalar_kernels() {
     let mut rng = Rng(0x5851_f42d_4c95_7f2d);
     let special: Vec<f64> = SPECIAL.iter().chain(&NEAR_PIO2).copied().collect();
-    let mut draw = |rng: &mut Rng, k: u32| match k % 4 {
+    let draw = |rng: &mut Rng, k: u32| match k % 4 {
         0 => special[(rng.next() % special.len() as u64) as usize],
         1 => rng.uniform(-0.8, 0.8),
         2 => log_uniform(rng, -300.0, 300.0),

@@ -155,8 +155,8 @@ pub(crate) fn schedule(
         return nodes.iter().map(|&id| Unit::One(id)).collect();
     }
     for &id in nodes {
-        if !unit_of.contains_key(&id) {
-            unit_of.insert(id, units.len());
+        if let std::collections::hash_map::Entry::Vacant(e) = unit_of.entry(id) {
+            e.insert(units.len());
             units.push(Unit::One(id));
         }
     }
