@@ -337,14 +337,20 @@ fn lanes_give_the_bits_of_the_scalar_kernels() {
     let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
     for (name, scalar, four, two) in unary {
         for k in 0..1_000_000u32 {
-            // Small groups stay small (the packed path), the rest mix everything.
-            let small = k % 3 == 0;
+            // Groups within ±π/4 (sin and cos: the packed polynomial), within the
+            // reduction's range (the packed reduction: near multiples of π/2 and π/4,
+            // signed zeros, the edges), and mixing everything (the scalar path).
             let mut x = [0.0; 4];
             for (i, v) in x.iter_mut().enumerate() {
-                *v = if small {
-                    rng.uniform(-0.785, 0.785)
-                } else {
-                    draw(&mut rng, k.wrapping_mul(4).wrapping_add(i as u32))
+                *v = match k % 3 {
+                    0 => rng.uniform(-0.785, 0.785),
+                    1 => match rng.next() % 8 {
+                        0 => [0.0, -0.0, core::f64::consts::FRAC_PI_4, SYMDYN_TRIG_LIMIT]
+                            [(rng.next() % 4) as usize],
+                        1 => -SYMDYN_TRIG_LIMIT,
+                        _ => trig_arguments(&mut rng, k % 5),
+                    },
+                    _ => draw(&mut rng, k.wrapping_mul(4).wrapping_add(i as u32)),
                 };
             }
             let r4 = four(x);
