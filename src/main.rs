@@ -869,6 +869,12 @@ fn gen(
                 )
             })
             .collect();
+        let lanes: Vec<String> = model
+            .lane_groups()
+            .into_iter()
+            .filter(|&(_, groups, _)| groups > 0)
+            .map(|(f, groups, calls)| format!("{} {groups} ({calls} calls)", f.name()))
+            .collect();
         let lines = function_lines(&code);
         let text = format!(
             "model {}: {} states, {} inputs, {} params, {} outputs, {} Jacobian non-zeros; codegen {:.1} ms\n{}",
@@ -884,6 +890,10 @@ fn gen(
             String::new()
         } else {
             format!("\nsaturation:\n  {}\n", saturation.join("\n  "))
+        } + &if lanes.is_empty() || !opts.lanes || lang == codegen::emit::Lang::Casadi {
+            String::new()
+        } else {
+            format!("\nlane groups (--lanes): {}\n", lanes.join(", "))
         } + &format!(
             "\ngenerated lines: {} in all; {}\n",
             code.lines().count(),

@@ -319,6 +319,19 @@ impl Model {
             .collect()
     }
 
+    /// Lane groups (`EmitOptions::lanes`) of every generated function, and the maths
+    /// calls they hold, as the emitters form them for an unchunked body.
+    pub fn lane_groups(&self) -> Vec<(Function, usize, usize)> {
+        Function::ALL
+            .iter()
+            .map(|&f| {
+                let (g, roots) = self.artifact(f.artifact());
+                let (groups, calls) = emit::lanes::count(g, self.function_roots(f, &roots));
+                (f, groups, calls)
+            })
+            .collect()
+    }
+
     /// Operation counts of every generated function before simplification.
     pub fn folded_counts(&self) -> Vec<(Function, Counts)> {
         Function::ALL

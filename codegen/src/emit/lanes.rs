@@ -208,6 +208,39 @@ pub(crate) fn schedule(
     order.into_iter().map(|u| units[u].clone()).collect()
 }
 
+/// The lane groups of the code computing `roots` and the calls in them, over every
+/// block (branch blocks too), as the emitters form them: what `--stats` reports.
+pub(crate) fn count(g: &Graph, roots: &[Id]) -> (usize, usize) {
+    fn walk(
+        g: &Graph,
+        shapes: &Shapes,
+        roots: &[Id],
+        avail: &HashSet<Id>,
+        tail: Option<Id>,
+        acc: &mut (usize, usize),
+    ) {
+        let nodes = super::unconditional(g, roots, avail);
+        for unit in schedule(g, shapes, &nodes, avail, tail) {
+            if let Unit::Group(_, ids) = unit {
+                acc.0 += 1;
+                acc.1 += ids.len();
+            }
+        }
+        let mut inner = avail.clone();
+        inner.extend(nodes.iter().copied());
+        for &id in &nodes {
+            if let Node::Select(_, a, b) = g.node(id) {
+                walk(g, shapes, &[a], &inner, Some(a), acc);
+                walk(g, shapes, &[b], &inner, Some(b), acc);
+            }
+        }
+    }
+    let shapes = Shapes::new(g);
+    let mut acc = (0, 0);
+    walk(g, &shapes, roots, &HashSet::new(), None, &mut acc);
+    acc
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

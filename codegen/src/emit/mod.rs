@@ -14,7 +14,7 @@
 
 pub mod c;
 pub mod casadi;
-mod lanes;
+pub(crate) mod lanes;
 pub mod rust;
 
 use std::collections::HashSet;
