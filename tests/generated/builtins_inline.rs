@@ -344,6 +344,17 @@ fn symdyn_atan2(y: f64, x: f64) -> f64 {
     symdyn_with_sign(hi + (lo + t), y)
 }
 #[allow(dead_code)]
+/// `f` of each lane, as a loop: `array::map` goes through `try_map`, which LLVM leaves
+/// out of line once `f` is a whole kernel, and then nothing is packed.
+#[inline(always)]
+fn symdyn_each<const N: usize>(x: [f64; N], f: impl Fn(f64) -> f64) -> [f64; N] {
+    let mut r = [0.0; N];
+    for i in 0..N {
+        r[i] = f(x[i]);
+    }
+    r
+}
+#[allow(dead_code)]
 /// [`symdyn_atan`] with selects instead of branches (what its lanes need; the scalar form
 /// keeps the branches, which are predicted where a model's arguments stay in a range).
 #[inline(always)]
@@ -368,7 +379,7 @@ fn symdyn_atan_lane(x: f64) -> f64 {
 /// `atan` of each lane.
 #[inline(always)]
 fn symdyn_atan_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
-    x.map(symdyn_atan_lane)
+    symdyn_each(x, symdyn_atan_lane)
 }
 #[allow(dead_code)]
 /// `atan2` of each pair of lanes.
@@ -384,55 +395,90 @@ fn symdyn_atan2_lanes<const N: usize>(y: [f64; N], x: [f64; N]) -> [f64; N] {
 /// `exp` of each lane.
 #[inline(always)]
 fn symdyn_exp_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
-    x.map(symdyn_exp)
+    symdyn_each(x, symdyn_exp)
 }
 #[allow(dead_code)]
 /// `tanh` of each lane.
 #[inline(always)]
 fn symdyn_tanh_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
-    x.map(symdyn_tanh)
+    symdyn_each(x, symdyn_tanh)
 }
 #[allow(dead_code)]
 /// `ln` of each lane.
 #[inline(always)]
 fn symdyn_ln_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
-    x.map(symdyn_ln)
+    symdyn_each(x, symdyn_ln)
 }
 #[allow(dead_code)]
-/// Whether every lane is within ±π/4, where sin and cos are one polynomial each.
+/// sin (`cos` false) or cos (`cos` true) of x for |x| ≤ SYMDYN_TRIG_LIMIT, branch-free:
+/// the reduction of [`symdyn_reduce_pio2`] with the quadrant read from the rounding's
+/// bits, both polynomials, and the quadrant's one selected; the scalar kernels' bits
+/// (their fast path is this with k = 0, since x·2/π rounds to 0 for every |x| ≤ π/4)
+/// except that sin(-0) gives +0, which the caller puts right.
 #[inline(always)]
-fn symdyn_all_small<const N: usize>(x: &[f64; N]) -> bool {
-    let mut small = true;
-    for v in x {
-        small
-            &= f64::from_bits(v.to_bits() & !(1u64 << 63))
-                <= core::f64::consts::FRAC_PI_4;
-    }
-    small
+fn symdyn_sincos_lane(x: f64, cos: bool) -> f64 {
+    const MAGIC: f64 = 6755399441055744.0;
+    const P1: f64 = 1.5707963267341256;
+    const P2: f64 = 6.077100506303966e-11;
+    const P3: f64 = 2.0222662487111665e-21;
+    const P4: f64 = 8.4784276603689e-32;
+    let m = x * core::f64::consts::FRAC_2_PI + MAGIC;
+    let k = m - MAGIC;
+    let t1 = x - k * P1;
+    let (r, e1) = symdyn_two_sum(t1, -(k * P2));
+    let (r, e2) = symdyn_two_sum(r, -(k * P3));
+    let e = (e1 + e2) - k * P4;
+    let s = r + e;
+    let tail = e - (s - r);
+    let q = m.to_bits().wrapping_add(cos as u64);
+    let v = symdyn_sel(
+        q & 1 == 0,
+        symdyn_sin_kernel(s, tail),
+        symdyn_cos_kernel(s, tail),
+    );
+    f64::from_bits(v.to_bits() ^ ((q & 2) << 62))
 }
 #[allow(dead_code)]
-/// `sin` of each lane: the packed polynomial when the whole group is within ±π/4 (a
-/// model's angles nearly always are, so the branch is predicted), else the scalar kernel
-/// per lane (a packed reduction would run both polynomials on every lane).
+/// Whether every lane is within ±`limit`.
+#[inline(always)]
+fn symdyn_all_within<const N: usize>(x: &[f64; N], limit: f64) -> bool {
+    let mut within = true;
+    for v in x {
+        within &= f64::from_bits(v.to_bits() & !(1u64 << 63)) <= limit;
+    }
+    within
+}
+#[allow(dead_code)]
+/// `sin` of each lane, on one of three paths chosen for the whole group (a model's angles
+/// keep to one for long, so the branch is predicted): within ±π/4 the packed polynomial,
+/// within the reduction's range the packed reduction and both polynomials, else (huge,
+/// inf, NaN) the scalar kernel per lane.
 #[inline(always)]
 fn symdyn_sin_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
-    if symdyn_all_small(&x) {
-        x.map(|v| {
-            let a = f64::from_bits(v.to_bits() & !(1u64 << 63));
-            symdyn_with_sign(symdyn_sin_kernel(a, 0.0), v)
-        })
+    if symdyn_all_within(&x, core::f64::consts::FRAC_PI_4) {
+        symdyn_each(
+            x,
+            |v| {
+                let a = f64::from_bits(v.to_bits() & !(1u64 << 63));
+                symdyn_with_sign(symdyn_sin_kernel(a, 0.0), v)
+            },
+        )
+    } else if symdyn_all_within(&x, SYMDYN_TRIG_LIMIT) {
+        symdyn_each(x, |v| symdyn_sel(v == 0.0, v, symdyn_sincos_lane(v, false)))
     } else {
-        x.map(symdyn_sin)
+        symdyn_each(x, symdyn_sin)
     }
 }
 #[allow(dead_code)]
 /// `cos` of each lane, as [`symdyn_sin_lanes`].
 #[inline(always)]
 fn symdyn_cos_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
-    if symdyn_all_small(&x) {
-        x.map(|v| symdyn_cos_kernel(v, 0.0))
+    if symdyn_all_within(&x, core::f64::consts::FRAC_PI_4) {
+        symdyn_each(x, |v| symdyn_cos_kernel(v, 0.0))
+    } else if symdyn_all_within(&x, SYMDYN_TRIG_LIMIT) {
+        symdyn_each(x, |v| symdyn_sincos_lane(v, true))
     } else {
-        x.map(symdyn_cos)
+        symdyn_each(x, symdyn_cos)
     }
 }
 #[allow(dead_code)]
