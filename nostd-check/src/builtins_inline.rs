@@ -44,6 +44,9 @@ fn symdyn_atan(x: f64) -> f64 {
     const PIO2_HI: f64 = 1.5707963267948966;
     const PIO2_LO: f64 = 6.123233995736766e-17;
     let a = f64::from_bits(x.to_bits() & !(1u64 << 63));
+    if a <= T1 {
+        return symdyn_atan_tail(x, a, 0.0, 0.0);
+    }
     let big = a > T3;
     let mid = a > T1;
     let num = if big { -1.0 } else if mid { a - 1.0 } else { a };
@@ -376,10 +379,21 @@ fn symdyn_atan_lane(x: f64) -> f64 {
     symdyn_atan_tail(x, num / den, hi, lo)
 }
 #[allow(dead_code)]
-/// `atan` of each lane.
+/// `atan` of each lane; a group within ±tan(π/8) skips the division (as the scalar
+/// kernel does).
 #[inline(always)]
 fn symdyn_atan_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
-    symdyn_each(x, symdyn_atan_lane)
+    if symdyn_all_within(&x, 0.41421356237309503) {
+        symdyn_each(
+            x,
+            |v| {
+                let a = f64::from_bits(v.to_bits() & !(1u64 << 63));
+                symdyn_atan_tail(v, a, 0.0, 0.0)
+            },
+        )
+    } else {
+        symdyn_each(x, symdyn_atan_lane)
+    }
 }
 #[allow(dead_code)]
 /// `atan2` of each pair of lanes.
@@ -398,10 +412,19 @@ fn symdyn_exp_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
     symdyn_each(x, symdyn_exp)
 }
 #[allow(dead_code)]
-/// `tanh` of each lane.
+/// `tanh` of each lane; a group beyond ±20 (saturated smoothing functions) is ±1
+/// without the exponential, the kernel's own value there.
 #[inline(always)]
 fn symdyn_tanh_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
-    symdyn_each(x, symdyn_tanh)
+    let mut saturated = true;
+    for v in &x {
+        saturated &= f64::from_bits(v.to_bits() & !(1u64 << 63)) > 20.0;
+    }
+    if saturated {
+        symdyn_each(x, |v| symdyn_with_sign(1.0, v))
+    } else {
+        symdyn_each(x, symdyn_tanh)
+    }
 }
 #[allow(dead_code)]
 /// `ln` of each lane.
