@@ -7,7 +7,7 @@
 use std::collections::{HashMap, HashSet};
 use std::fmt::Write;
 
-use super::lanes::{self, Shapes, Unit};
+use super::lanes::{self, Shapes};
 use super::{unconditional, Chunks, EmitOptions, Float, Namer};
 use crate::ir::{Graph, Id, Node};
 use crate::lower::Var;
@@ -228,10 +228,7 @@ impl Fun<'_> {
         let order: Vec<Id> = match &self.lanes {
             Some(shapes) => lanes::schedule(self.g, shapes, &nodes, avail, tail)
                 .into_iter()
-                .flat_map(|u| match u {
-                    Unit::One(id) => vec![id],
-                    Unit::Group(_, ids) => ids,
-                })
+                .flat_map(|u| u.ids().to_vec())
                 .collect(),
             None => nodes,
         };

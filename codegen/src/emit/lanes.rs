@@ -90,6 +90,16 @@ pub(crate) enum Unit {
     Group(&'static str, Vec<Id>),
 }
 
+impl Unit {
+    /// The nodes the unit binds, in id order.
+    pub(crate) fn ids(&self) -> &[Id] {
+        match self {
+            Unit::One(id) => std::slice::from_ref(id),
+            Unit::Group(_, ids) => ids,
+        }
+    }
+}
+
 /// The nodes of `set` that `id` needs first: its children in `set`, and for a select
 /// also the ones its branch blocks read (through the nodes only a branch computes).
 fn deps(g: &Graph, id: Id, set: &HashSet<Id>, avail: &HashSet<Id>) -> Vec<Id> {
@@ -161,18 +171,13 @@ pub(crate) fn schedule(
         }
     }
     let set: HashSet<Id> = nodes.iter().copied().collect();
-    let members = |u: &Unit| -> Vec<Id> {
-        match u {
-            Unit::One(id) => vec![*id],
-            Unit::Group(_, ids) => ids.clone(),
-        }
-    };
     let mut needs = vec![0usize; units.len()];
     let mut users: Vec<Vec<usize>> = vec![Vec::new(); units.len()];
     for (u, unit) in units.iter().enumerate() {
-        let mut from: Vec<usize> = members(unit)
-            .into_iter()
-            .flat_map(|id| deps(g, id, &set, avail))
+        let mut from: Vec<usize> = unit
+            .ids()
+            .iter()
+            .flat_map(|&id| deps(g, id, &set, avail))
             .map(|d| unit_of[&d])
             .filter(|&d| d != u)
             .collect();
@@ -185,7 +190,7 @@ pub(crate) fn schedule(
     }
     // Kahn's algorithm, the ready unit with the smallest first id first: the order of
     // the scalar code wherever no group intervenes.
-    let key = |u: usize| members(&units[u])[0];
+    let key = |u: usize| units[u].ids()[0];
     let mut ready: BinaryHeap<Reverse<(Id, usize)>> = (0..units.len())
         .filter(|&u| needs[u] == 0)
         .map(|u| Reverse((key(u), u)))
@@ -270,11 +275,8 @@ mod tests {
         let mut done: HashSet<Id> = HashSet::new();
         let mut count = 0;
         for u in &units {
-            let ids = match u {
-                Unit::One(id) => vec![*id],
-                Unit::Group(_, ids) => ids.clone(),
-            };
-            for &id in &ids {
+            let ids = u.ids();
+            for &id in ids {
                 for c in g.node(id).children() {
                     assert!(
                         g.node(c).is_leaf() || done.contains(&c),
@@ -283,7 +285,7 @@ mod tests {
                 }
             }
             count += ids.len();
-            done.extend(ids);
+            done.extend(ids.iter().copied());
         }
         assert_eq!(count, nodes.len());
     }

@@ -250,8 +250,12 @@ impl<'a> Fun<'a> {
     /// call with inline maths (a group of 3 padded to 4 with a copy of its first lane,
     /// which SSE2 packs as two pairs), else the calls side by side.
     fn group(&mut self, k: &str, ids: &[Id]) -> TokenStream {
+        if !self.math.inline_f64() {
+            let calls: Vec<TokenStream> = ids.iter().map(|&id| self.expr(id)).collect();
+            let names = self.bind(ids);
+            return quote!(let [#(#names),*] = [#(#calls),*];);
+        }
         let width = if ids.len() == 3 { 4 } else { ids.len() };
-        let calls: Vec<TokenStream> = ids.iter().map(|&id| self.expr(id)).collect();
         let lane = |pos: usize| -> Vec<TokenStream> {
             let mut v: Vec<TokenStream> = ids
                 .iter()
@@ -270,22 +274,23 @@ impl<'a> Fun<'a> {
             v
         };
         let (a, b) = (lane(0), (k == "atan2").then(|| lane(1)));
-        let mut names: Vec<TokenStream> = ids
-            .iter()
-            .map(|&id| {
-                let n = self.fresh(id);
-                quote!(#n)
-            })
-            .collect();
-        if !self.math.inline_f64() {
-            return quote!(let [#(#names),*] = [#(#calls),*];);
-        }
+        let mut names = self.bind(ids);
         names.resize(width, quote!(_));
         let f = format_ident!("symdyn_{}_lanes", k);
         match b {
             Some(b) => quote!(let [#(#names),*] = #f([#(#a),*], [#(#b),*]);),
             None => quote!(let [#(#names),*] = #f([#(#a),*]);),
         }
+    }
+
+    /// Fresh names for `ids`, as the pattern tokens of a `let [..]`.
+    fn bind(&mut self, ids: &[Id]) -> Vec<TokenStream> {
+        ids.iter()
+            .map(|&id| {
+                let n = self.fresh(id);
+                quote!(#n)
+            })
+            .collect()
     }
 
     fn fresh(&mut self, id: Id) -> Ident {
