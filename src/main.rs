@@ -80,10 +80,10 @@ enum Cmd {
         /// bounds the zero fills and scatters written out statement by statement).
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
         chunk: Option<u64>,
-        /// Maths: `call` (std, or libm with --no-std) or `inline` (symdyn's own f64
-        /// kernels for atan, atan2, sin, cos, exp, tanh, ln, within 2 ulp; see
-        /// docs/generated-api.md).
-        #[arg(long, default_value = "call", value_parser = ["call", "inline"])]
+        /// Maths: `inline` (symdyn's own f64 kernels for atan, atan2, sin, cos, exp, tanh,
+        /// ln, within 2 ulp, the same bits on every platform; the rest as `call`) or
+        /// `call` (std, or libm with --no-std); see docs/generated-api.md.
+        #[arg(long, default_value = "inline", value_parser = ["call", "inline"])]
         math: String,
         /// Lane groups: `on` emits the independent calls of one maths function (the four
         /// tyres' copies) as one call over `[f64; N]`, vectorized with `--math inline`;

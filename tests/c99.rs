@@ -1,8 +1,10 @@
 //! The C99 headers (`symdyn codegen --lang c`, compiled by gcc with `-std=c99 -Wall -Wextra
-//! -Wpedantic -Werror` in the `c-check` crate) compute what the Rust code computes: every
-//! function of every model at random points, to 1e-13 of each output's scale; the `float`
-//! headers agree with the f64 Rust code to 1e-4 of each row's scale on the vehicles; and
-//! `NAME_params_validate` names the first parameter out of its bounds.
+//! -Wpedantic -Werror` in the `c-check` crate) compute what their artifacts mean: every
+//! function of every model at random points equals the IR interpreter with the platform's
+//! maths (the header calls `<math.h>`) to 1e-13 of each output's scale, and the Rust code
+//! (symdyn's kernels, within 2 ulp per call) to 1e-10; the `float` headers agree with the
+//! f64 Rust code to 1e-4 of each row's scale on the vehicles; and `NAME_params_validate`
+//! names the first parameter out of its bounds.
 
 mod common;
 
@@ -21,14 +23,68 @@ fn close(a: f64, b: f64, rel: f64, scale: f64) -> bool {
     a == b || (a.is_nan() && b.is_nan()) || (a - b).abs() <= rel * a.abs().max(b.abs()).max(scale)
 }
 
-fn assert_all_close(what: &str, model: &str, c: &[f64], r: &[f64]) {
+fn assert_all_close(what: &str, model: &str, c: &[f64], r: &[f64], rel: f64, of: &str) {
+    assert_eq!(c.len(), r.len(), "{model}: {what}: lengths");
     let scale = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     for (k, (a, b)) in c.iter().zip(r).enumerate() {
         assert!(
-            close(*a, *b, 1e-13, 1e-13 * scale),
-            "{model}: {what}[{k}]: C {a} vs Rust {b}"
+            close(*a, *b, rel, rel * scale),
+            "{model}: {what}[{k}]: C {a} vs {of} {b}"
         );
     }
+}
+
+/// A row-major `rows × cols` matrix from structural non-zeros and their values.
+fn dense(
+    pattern: &[(usize, usize, symdyn::codegen::ir::Id)],
+    vals: &[f64],
+    cols: usize,
+    rows: usize,
+) -> Vec<f64> {
+    let mut out = vec![0.0; rows * cols];
+    for (&(i, j, _), v) in pattern.iter().zip(vals) {
+        out[i * cols + j] = *v;
+    }
+    out
+}
+
+/// Every C function's expected values at `pt` by the interpreter, with the platform's
+/// maths: the artifact each is emitted from, scattered as the function stores it.
+fn oracle(m: &symdyn::codegen::Model, pt: &common::Point) -> Vec<(&'static str, Vec<f64>)> {
+    use symdyn::codegen::{Artifact, EmitOptions};
+    let calls = EmitOptions {
+        inline: false,
+        ..Default::default()
+    };
+    let ev = |a| m.eval_artifact_as(a, &calls, pt.t, &pt.x, &pt.u, &pt.p);
+    let (n, nu, ny) = (m.states.len(), m.inputs.len(), m.outputs.len());
+    let fused = ev(Artifact::RhsAndJacobian);
+    let jac = dense(&m.jac, &fused[n..], n, n);
+    vec![
+        ("rhs", ev(Artifact::Rhs)),
+        ("jacobian", jac.clone()),
+        ("jacobian_sparse", fused[n..].to_vec()),
+        (
+            "input_jacobian",
+            dense(&m.input_jac, &ev(Artifact::InputJacobian), nu, n),
+        ),
+        ("outputs", ev(Artifact::Outputs)),
+        (
+            "output_jacobian",
+            dense(&m.output_jac, &ev(Artifact::OutputJacobian), n, ny),
+        ),
+        (
+            "output_input_jacobian",
+            dense(
+                &m.output_input_jac,
+                &ev(Artifact::OutputInputJacobian),
+                nu,
+                ny,
+            ),
+        ),
+        ("rhs_and_jacobian dx", fused[..n].to_vec()),
+        ("rhs_and_jacobian jac", jac),
+    ]
 }
 
 fn info(name: &str) -> &'static ModelInfo {
@@ -42,11 +98,14 @@ fn every_c_function_of_every_model_equals_the_rust_one() {
     // The spec with every builtin is not in the registry: its committed std output is.
     let builtins_info = symdyn::models::model_info!(builtins, "builtins.model");
     for cm in C_MODELS {
-        let info = match MODELS.iter().find(|m| m.name == cm.name) {
-            Some(i) => i,
-            None if cm.name == "builtins" || cm.name == "builtins_chunked" => &builtins_info,
+        let (info, spec) = match MODELS.iter().find(|m| m.name == cm.name) {
+            Some(i) => (i, format!("model-spec/{}", i.spec)),
+            None if cm.name == "builtins" || cm.name == "builtins_chunked" => {
+                (&builtins_info, "tests/specs/builtins.model".to_string())
+            }
             None => panic!("no Rust model `{}`", cm.name),
         };
+        let model = common::compile(&spec);
         let (n, m, ny) = (info.n_states(), info.n_inputs(), info.n_outputs());
         for _ in 0..50 {
             let pt = common::point(&mut rng, info, 1.0);
@@ -66,6 +125,7 @@ fn every_c_function_of_every_model_equals_the_rust_one() {
                 o.truncate(len);
                 o
             };
+            let mut c_values: Vec<(&str, Vec<f64>)> = Vec::new();
             let run_r = |f: symdyn::models::SliceFn, len: usize| {
                 let mut o = vec![0.0; len];
                 f(pt.t, &pt.x, &pt.u, &pt.p, &mut o).unwrap();
@@ -100,7 +160,9 @@ fn every_c_function_of_every_model_equals_the_rust_one() {
                     ny * m,
                 ),
             ] {
-                assert_all_close(what, cm.name, &run_c(cf, len), &run_r(rf, len));
+                let c = run_c(cf, len);
+                assert_all_close(what, cm.name, &c, &run_r(rf, len), 1e-10, "Rust");
+                c_values.push((what, c));
             }
             let (mut dx, mut jac) = (vec![0.0; n.max(1)], vec![0.0; (n * n).max(1)]);
             // SAFETY: as above, with dx of N_STATES and jac of N_STATES^2 values.
@@ -116,8 +178,28 @@ fn every_c_function_of_every_model_equals_the_rust_one() {
             };
             let (mut rdx, mut rjac) = (vec![0.0; n], vec![0.0; n * n]);
             (info.rhs_and_jacobian)(pt.t, &pt.x, &pt.u, &pt.p, &mut rdx, &mut rjac).unwrap();
-            assert_all_close("rhs_and_jacobian dx", cm.name, &dx[..n], &rdx);
-            assert_all_close("rhs_and_jacobian jac", cm.name, &jac[..n * n], &rjac);
+            assert_all_close(
+                "rhs_and_jacobian dx",
+                cm.name,
+                &dx[..n],
+                &rdx,
+                1e-10,
+                "Rust",
+            );
+            assert_all_close(
+                "rhs_and_jacobian jac",
+                cm.name,
+                &jac[..n * n],
+                &rjac,
+                1e-10,
+                "Rust",
+            );
+            c_values.push(("rhs_and_jacobian dx", dx[..n].to_vec()));
+            c_values.push(("rhs_and_jacobian jac", jac[..n * n].to_vec()));
+            for ((what, c), (w, o)) in c_values.iter().zip(oracle(&model, &pt)) {
+                assert_eq!(*what, w);
+                assert_all_close(what, cm.name, c, &o, 1e-13, "the interpreter");
+            }
             checked += 1;
         }
     }

@@ -11,12 +11,13 @@ use std::process::Command;
 use symdyn_codegen::emit::{standalone_in, Lang};
 use symdyn_codegen::{compile_file, CompileOptions, EmitOptions, Function, Math};
 
-/// The maths tiers the bench times beside the default (`symdyn-models`' own build: std
-/// calls with lane groups): file stem, maths library, inline kernels, lane groups.
+/// The maths tiers the bench times beside the default (`symdyn-models`' own build: the
+/// inline kernels with lane groups, std for the rest): file stem, maths library, inline
+/// kernels, lane groups.
 const VARIANTS: [(&str, Math, bool, bool); 7] = [
     ("std", Math::Std, false, false),
+    ("std_lanes", Math::Std, false, true),
     ("std_inline", Math::Std, true, false),
-    ("std_inline_lanes", Math::Std, true, true),
     ("libm", Math::Libm, false, false),
     ("libm_lanes", Math::Libm, false, true),
     ("libm_inline", Math::Libm, true, false),

@@ -9,6 +9,7 @@
 //! IEEE-754 (`x*1`, `x/1`, `--x`, `x-(+0)`, `x+(-0)`, `a+(-b) = a-b`, ...). `x*0` and `x-x`
 //! are *not* folded: they are wrong for infinities and NaN.
 
+use crate::builtins::RustForm;
 use std::collections::HashMap;
 
 /// Index of a node in a [`Graph`].
@@ -418,6 +419,16 @@ impl Graph {
     /// its taken branch (the other one is computed too, but never leaks: no operation
     /// traps). One pass in id order, no recursion: a 10⁵-term sum is 10⁵ nodes deep.
     pub fn eval(&self, roots: &[Id], env: &Env) -> Vec<f64> {
+        self.eval_in(roots, env, false)
+    }
+
+    /// [`Graph::eval`], with symdyn's own kernels (`emit/kernels.rs`) for the functions
+    /// that have one when `inline`: what code emitted with `EmitOptions::inline` computes.
+    pub fn eval_in(&self, roots: &[Id], env: &Env, inline: bool) -> Vec<f64> {
+        let kernel = |form: RustForm, x: f64, y: f64| match form {
+            RustForm::Math { std, .. } if inline => crate::maths::kernel(std, x, y),
+            _ => None,
+        };
         let mut val = vec![0.0; self.nodes.len()];
         // Children precede their parents in the arena (a node is pushed after its
         // operands exist), so every operand is ready when its user is reached.
@@ -431,8 +442,12 @@ impl Graph {
                 Node::Input(i) => env.u[i as usize],
                 Node::Param(i) => env.p[i as usize],
                 Node::Arg(_) => f64::NAN,
-                Node::Un(op, a) => eval1(op, v(a)),
-                Node::Bin(op, a, b) => eval2(op, v(a), v(b)),
+                Node::Un(op, a) => {
+                    kernel(op.row().rust, v(a), 0.0).unwrap_or_else(|| eval1(op, v(a)))
+                }
+                Node::Bin(op, a, b) => {
+                    kernel(op.row().rust, v(a), v(b)).unwrap_or_else(|| eval2(op, v(a), v(b)))
+                }
                 Node::Powi(a, n) => v(a).powi(n),
                 Node::Select(c, a, b) => {
                     if v(c) != 0.0 {

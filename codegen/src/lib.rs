@@ -28,6 +28,7 @@ pub mod emit;
 pub mod ir;
 pub mod load;
 pub mod lower;
+pub mod maths;
 mod scope;
 pub mod simplify;
 pub mod stats;
@@ -343,8 +344,9 @@ impl Model {
             .collect()
     }
 
-    /// Interprets the emitted form of `artifact` (simplified when on): the oracle that the
-    /// generated code of that artifact must equal.
+    /// Interprets the emitted form of `artifact` (simplified when on) with the maths of
+    /// the default emission (symdyn's kernels): the oracle that the generated code of
+    /// that artifact must equal.
     pub fn eval_artifact(
         &self,
         artifact: Artifact,
@@ -353,8 +355,23 @@ impl Model {
         u: &[f64],
         p: &[f64],
     ) -> Vec<f64> {
+        self.eval_artifact_as(artifact, &emit::EmitOptions::default(), t, x, u, p)
+    }
+
+    /// [`Model::eval_artifact`] with the maths of the emission `opts` (the kernels when
+    /// it inlines them in f64, else the platform's).
+    pub fn eval_artifact_as(
+        &self,
+        artifact: Artifact,
+        opts: &emit::EmitOptions,
+        t: f64,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+    ) -> Vec<f64> {
         let (g, roots) = self.artifact(artifact);
-        g.eval(&roots, &Env { t, x, u, p })
+        let inline = opts.inline && opts.float == emit::Float::F64;
+        g.eval_in(&roots, &Env { t, x, u, p }, inline)
     }
 
     /// Interprets `roots` (oracle for tests): `p` in declaration order.

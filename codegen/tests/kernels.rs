@@ -366,6 +366,25 @@ fn lanes_give_the_bits_of_the_scalar_kernels() {
             for i in 0..2 {
                 assert!(same(r2[i], scalar(x[i])), "{name} pair lane {i} of {x:?}");
             }
+            if name == "sin" {
+                // One reduction for both: the bits of sin and cos, in groups of 4, 2, 1.
+                let (s4, c4) = symdyn_sincos_lanes(x);
+                let (s2, c2) = symdyn_sincos_lanes([x[0], x[1]]);
+                let (s1, c1) = symdyn_sincos_lanes([x[3]]);
+                for i in 0..4 {
+                    let (s, c) = (symdyn_sin(x[i]), symdyn_cos(x[i]));
+                    assert!(same(s4[i], s) && same(c4[i], c), "sincos lane {i} of {x:?}");
+                    if i < 2 {
+                        assert!(same(s2[i], s) && same(c2[i], c), "sincos pair {i} of {x:?}");
+                    }
+                }
+                let (s, c) = (symdyn_sin(x[3]), symdyn_cos(x[3]));
+                assert!(
+                    same(s1[0], s) && same(c1[0], c),
+                    "sincos alone of {:e}",
+                    x[3]
+                );
+            }
         }
     }
     for k in 0..1_000_000u32 {

@@ -440,6 +440,18 @@ fn symdyn_ln_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
 /// except that sin(-0) gives +0, which the caller puts right.
 #[inline(always)]
 fn symdyn_sincos_lane(x: f64, cos: bool) -> f64 {
+    let (s, tail, q) = symdyn_reduce_lane(x);
+    symdyn_quadrant(
+        q.wrapping_add(cos as u64),
+        symdyn_sin_kernel(s, tail),
+        symdyn_cos_kernel(s, tail),
+    )
+}
+#[allow(dead_code)]
+/// The reduction of [`symdyn_reduce_pio2`] without a branch or a conversion: the pair
+/// (r, tail) and the bits of the rounding, whose low bits are k mod 4 (two's complement).
+#[inline(always)]
+fn symdyn_reduce_lane(x: f64) -> (f64, f64, u64) {
     const MAGIC: f64 = 6755399441055744.0;
     const P1: f64 = 1.5707963267341256;
     const P2: f64 = 6.077100506303966e-11;
@@ -453,13 +465,43 @@ fn symdyn_sincos_lane(x: f64, cos: bool) -> f64 {
     let e = (e1 + e2) - k * P4;
     let s = r + e;
     let tail = e - (s - r);
-    let q = m.to_bits().wrapping_add(cos as u64);
-    let v = symdyn_sel(
-        q & 1 == 0,
-        symdyn_sin_kernel(s, tail),
-        symdyn_cos_kernel(s, tail),
-    );
+    (s, tail, m.to_bits())
+}
+#[allow(dead_code)]
+/// sin of quadrant `q` (mod 4) from the two polynomials at the reduced argument; cos(x)
+/// is sin of the next quadrant.
+#[inline(always)]
+fn symdyn_quadrant(q: u64, sin: f64, cos: f64) -> f64 {
+    let v = symdyn_sel(q & 1 == 0, sin, cos);
     f64::from_bits(v.to_bits() ^ ((q & 2) << 62))
+}
+#[allow(dead_code)]
+/// `(sin x, cos x)` of each lane, with the bits of [`symdyn_sin_lanes`] and
+/// [`symdyn_cos_lanes`] but one reduction and one evaluation of each polynomial for
+/// both: what the derivative of a `sin` (a tyre's `sin(C atan(..))`) costs beside it.
+#[inline(always)]
+fn symdyn_sincos_lanes<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
+    let (mut s, mut c) = (x, x);
+    if symdyn_all_within(&x, core::f64::consts::FRAC_PI_4) {
+        for i in 0..N {
+            let a = f64::from_bits(x[i].to_bits() & !(1u64 << 63));
+            s[i] = symdyn_with_sign(symdyn_sin_kernel(a, 0.0), x[i]);
+            c[i] = symdyn_cos_kernel(x[i], 0.0);
+        }
+    } else if symdyn_all_within(&x, SYMDYN_TRIG_LIMIT) {
+        for i in 0..N {
+            let (r, tail, q) = symdyn_reduce_lane(x[i]);
+            let (ps, pc) = (symdyn_sin_kernel(r, tail), symdyn_cos_kernel(r, tail));
+            s[i] = symdyn_sel(x[i] == 0.0, x[i], symdyn_quadrant(q, ps, pc));
+            c[i] = symdyn_quadrant(q.wrapping_add(1), ps, pc);
+        }
+    } else {
+        for i in 0..N {
+            s[i] = symdyn_sin(x[i]);
+            c[i] = symdyn_cos(x[i]);
+        }
+    }
+    (s, c)
 }
 #[allow(dead_code)]
 /// Whether every lane is within ±`limit`.
@@ -804,9 +846,8 @@ fn rhs_and_jacobian_with(
     dx: &mut [f64; N_STATES],
     mut put: impl FnMut(usize, f64),
 ) {
-    let [w0, w1] = symdyn_sin_lanes([x[state::x0], x[state::x1]]);
-    let [w2, w3] = symdyn_cos_lanes([x[state::x1], x[state::x0]]);
-    let w4 = w0 * w2;
+    let ([w0, w1], [w2, w3]) = symdyn_sincos_lanes([x[state::x0], x[state::x1]]);
+    let w4 = w0 * w3;
     let w5 = 0.5 * x[state::x2];
     let w6 = f64::tan(w5);
     let w7 = w4 + w6;
@@ -939,7 +980,7 @@ fn rhs_and_jacobian_with(
     let names = w103 + w108;
     let w109 = 0.01 * names;
     let w110 = w94 + w109;
-    let w111 = w2 * w3;
+    let w111 = w3 * w2;
     let w112 = f64::powi(w9, 2);
     let w113 = 1.0 - w112;
     let w114 = 0.9 * w113;

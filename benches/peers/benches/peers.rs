@@ -119,8 +119,8 @@ fn tiers(c: &mut Criterion, pts: &[symdyn_peers::Point]) {
         }};
     }
     tier!(std);
+    tier!(std_lanes);
     tier!(std_inline);
-    tier!(std_inline_lanes);
     tier!(libm);
     tier!(libm_lanes);
     tier!(libm_inline);

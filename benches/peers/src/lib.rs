@@ -7,8 +7,9 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 pub use symdyn_models::vehicle14_magic_formula as mf;
 
-/// The same model with other maths tiers (`build.rs`: `std` without lane groups, `std_inline`,
-/// `std_inline_lanes`, `libm`, `libm_lanes`, `libm_inline`, `libm_inline_lanes`), for the bench.
+/// The same model with other maths tiers (`build.rs`: std calls without and with lane
+/// groups `std`, `std_lanes`; the kernels without lane groups `std_inline`; `libm`,
+/// `libm_lanes`, `libm_inline`, `libm_inline_lanes`), for the bench.
 pub mod variants {
     include!(concat!(env!("OUT_DIR"), "/variants.rs"));
 }

@@ -19,10 +19,11 @@ fn symdyn_and_casadi_agree_at_1000_physical_states() {
     );
 }
 
-/// The maths tiers of `symdyn_peers::variants` against the default build (std calls in
-/// lane groups): lane groups change no bit (calls side by side, or lane kernels against the scalar kernels), and
-/// the inline kernels stay within their contract's reach of the platform's maths
-/// (2 ulp per call; 1e-12 of each row's scale through the whole model).
+/// The maths tiers of `symdyn_peers::variants` against the default build (the inline
+/// kernels in lane groups): lane groups change no bit (lane kernels against the scalar
+/// kernels, or calls side by side), and the kernels stay within their contract's reach
+/// of the platform's maths (2 ulp per call; 1e-12 of each row's scale through the whole
+/// model).
 #[test]
 fn maths_tiers_agree_and_lanes_change_no_bit() {
     use symdyn_peers::{mf, variants as v};
@@ -50,16 +51,16 @@ fn maths_tiers_agree_and_lanes_change_no_bit() {
     };
     let mut worst: f64 = 0.0;
     for pt in &pts {
-        let base = eval!(mf, pt);
-        assert_eq!(bits(&eval!(v::std, pt)), bits(&base), "lanes off at {pt:?}");
+        let inline = eval!(mf, pt);
+        assert_eq!(
+            bits(&eval!(v::std_inline, pt)),
+            bits(&inline),
+            "inline lanes off at {pt:?}"
+        );
+        let base = eval!(v::std, pt);
+        assert_eq!(bits(&eval!(v::std_lanes, pt)), bits(&base), "std lanes");
         let libm = eval!(v::libm, pt);
         assert_eq!(bits(&eval!(v::libm_lanes, pt)), bits(&libm), "libm lanes");
-        let inline = eval!(v::std_inline, pt);
-        assert_eq!(
-            bits(&eval!(v::std_inline_lanes, pt)),
-            bits(&inline),
-            "inline lanes"
-        );
         let li = eval!(v::libm_inline, pt);
         assert_eq!(
             bits(&li),

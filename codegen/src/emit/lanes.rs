@@ -44,6 +44,10 @@ pub(crate) fn kernel_of(g: &Graph, id: Id) -> Option<&'static str> {
 pub(crate) struct Shapes {
     depth: Vec<u32>,
     shape: Vec<u64>,
+    /// Whether a sin and a cos of one argument become one `sincos` unit (the inline
+    /// kernels share the reduction and both polynomials; a call tier leaves the pair
+    /// to the compiler, which calls the platform's `sincos`).
+    pub(crate) sincos: bool,
 }
 
 impl Shapes {
@@ -77,7 +81,11 @@ impl Shapes {
             depth[i] = d + u32::from(kernel_of(g, id).is_some());
             shape[i] = h;
         }
-        Shapes { depth, shape }
+        Shapes {
+            depth,
+            shape,
+            sincos: false,
+        }
     }
 }
 
@@ -86,7 +94,8 @@ impl Shapes {
 pub(crate) enum Unit {
     /// A node on its own.
     One(Id),
-    /// Calls of one kernel (`KERNELS`), 2 to 4 of them, computed as one lane call.
+    /// Calls of one kernel (`KERNELS`), 2 to 4 of them, computed as one lane call; for
+    /// `"sincos"`, 1 to 4 sins, then the cos of each one's argument in the same order.
     Group(&'static str, Vec<Id>),
 }
 
@@ -134,11 +143,38 @@ pub(crate) fn schedule(
     tail: Option<Id>,
 ) -> Vec<Unit> {
     let mut buckets: BTreeMap<(&'static str, u32), Vec<Id>> = BTreeMap::new();
+    // The cos partner of each sin that has one in this block (same operand).
+    let mut partner: HashMap<Id, Id> = HashMap::new();
+    if shapes.sincos {
+        let mut cos_of: HashMap<Id, Id> = HashMap::new();
+        for &id in nodes {
+            if let (Some("cos"), Node::Un(_, a)) = (kernel_of(g, id), g.node(id)) {
+                if Some(id) != tail {
+                    cos_of.entry(a).or_insert(id);
+                }
+            }
+        }
+        for &id in nodes {
+            if let (Some("sin"), Node::Un(_, a)) = (kernel_of(g, id), g.node(id)) {
+                if Some(id) != tail {
+                    if let Some(c) = cos_of.remove(&a) {
+                        partner.insert(id, c);
+                    }
+                }
+            }
+        }
+    }
+    let paired: HashSet<Id> = partner.values().copied().collect();
     for &id in nodes {
-        if Some(id) == tail {
+        if Some(id) == tail || paired.contains(&id) {
             continue;
         }
-        if let Some(k) = kernel_of(g, id) {
+        if partner.contains_key(&id) {
+            buckets
+                .entry(("sincos", shapes.depth[id.idx()]))
+                .or_default()
+                .push(id);
+        } else if let Some(k) = kernel_of(g, id) {
             buckets
                 .entry((k, shapes.depth[id.idx()]))
                 .or_default()
@@ -150,14 +186,19 @@ pub(crate) fn schedule(
     for ((k, _), mut ids) in buckets {
         ids.sort_by_key(|id| (shapes.shape[id.idx()], *id));
         for chunk in ids.chunks(WIDTH) {
-            if chunk.len() < 2 {
+            // A lone pair still shares its reduction; a lone call gains nothing.
+            if chunk.len() < 2 && k != "sincos" {
                 continue;
-            }
-            for &id in chunk {
-                unit_of.insert(id, units.len());
             }
             let mut members = chunk.to_vec();
             members.sort();
+            if k == "sincos" {
+                let coses: Vec<Id> = members.iter().map(|s| partner[s]).collect();
+                members.extend(coses);
+            }
+            for &id in &members {
+                unit_of.insert(id, units.len());
+            }
             units.push(Unit::Group(k, members));
         }
     }

@@ -69,10 +69,11 @@ pub struct EmitOptions {
     /// linear in the model); `Some(n)` splits every body longer than `n` into chunks of
     /// `n` (in C also the size above which zero fills and scatters become loops).
     pub chunk: Option<usize>,
-    /// Inline maths: compute the functions symdyn has its own kernel for (atan, atan2,
-    /// sin, cos, exp, tanh, ln; f64) in plain arithmetic inside the generated file, the
-    /// others as `math` says. The kernels and their accuracy are in `emit/kernels.rs`.
-    /// Rust only.
+    /// Inline maths (on by default): compute the functions symdyn has its own kernel for
+    /// (atan, atan2, sin, cos, exp, tanh, ln; f64) in plain arithmetic inside the
+    /// generated file, the others as `math` says. The kernels and their accuracy are in
+    /// `emit/kernels.rs`; [`crate::Model::eval_artifact`] interprets with them. Rust
+    /// only: the C header calls `<math.h>`.
     pub inline: bool,
     /// Lane groups: the independent calls of one maths function at one call depth (the
     /// four tyres' copies) as one call over `[f64; N]`, to the lane kernels of
@@ -82,14 +83,15 @@ pub struct EmitOptions {
 }
 
 impl Default for EmitOptions {
-    /// std maths calls in f64, every function, default chunks, lane groups on.
+    /// std in f64 with symdyn's own kernels inline, every function, default chunks, lane
+    /// groups on.
     fn default() -> Self {
         EmitOptions {
             math: Math::Std,
             float: Float::F64,
             only: None,
             chunk: None,
-            inline: false,
+            inline: true,
             lanes: true,
         }
     }

@@ -255,6 +255,11 @@ impl<'a> Fun<'a> {
             let names = self.bind(ids);
             return quote!(let [#(#names),*] = [#(#calls),*];);
         }
+        let (ids, coses) = if k == "sincos" {
+            ids.split_at(ids.len() / 2)
+        } else {
+            (ids, &[][..])
+        };
         let width = if ids.len() == 3 { 4 } else { ids.len() };
         let lane = |pos: usize| -> Vec<TokenStream> {
             let mut v: Vec<TokenStream> = ids
@@ -277,6 +282,11 @@ impl<'a> Fun<'a> {
         let mut names = self.bind(ids);
         names.resize(width, quote!(_));
         let f = format_ident!("symdyn_{}_lanes", k);
+        if k == "sincos" {
+            let mut cnames = self.bind(coses);
+            cnames.resize(width, quote!(_));
+            return quote!(let ([#(#names),*], [#(#cnames),*]) = #f([#(#a),*]););
+        }
         match b {
             Some(b) => quote!(let [#(#names),*] = #f([#(#a),*], [#(#b),*]);),
             None => quote!(let [#(#names),*] = #f([#(#a),*]);),
@@ -402,7 +412,9 @@ fn body(
     // A chunk is cut by statements, one per node: lanes only in one-block bodies (every
     // model but the big generated chains).
     if math.lanes && split.is_none() {
-        f.lanes = Some(Shapes::new(g));
+        let mut shapes = Shapes::new(g);
+        shapes.sincos = math.inline_f64();
+        f.lanes = Some(shapes);
     }
     let (stmts, _) = f.block(&roots, &HashSet::new(), None);
     // `put(k, v)` stores are numbered in order.
