@@ -1089,6 +1089,7 @@ pub fn outputs(
     let w7 = p.k_t * w6;
     let w8 = F_z0_f + w7;
     let Fz_fl = f64::max(0.0, w8);
+    y[19] = Fz_fl;
     let w9 = f64::max(Fz_fl, 0.0);
     let z = w9 * 0.001;
     let w10 = z * z;
@@ -1123,6 +1124,7 @@ pub fn outputs(
     let w32 = f64::abs(vw_fl);
     let w33 = f64::max(w32, 0.5);
     let kappa_fl_ = w31 / w33;
+    y[7] = kappa_fl_;
     let k = 100.0 * kappa_fl_;
     let w34 = w24 * k;
     let w35 = w10 * (-22.1);
@@ -1138,6 +1140,7 @@ pub fn outputs(
     let w43 = w_f / w42;
     let w44 = libm::atan(w43);
     let alpha_fl_ = delta - w44;
+    y[3] = alpha_fl_;
     let a = alpha_fl_ * 57.29577951308232;
     let w45 = 0.0 * w10;
     let w46 = z * 0.354;
@@ -1149,6 +1152,7 @@ pub fn outputs(
     let w51 = p.k_t * w50;
     let w52 = F_z0_f + w51;
     let Fz_fr = f64::max(0.0, w52);
+    y[20] = Fz_fr;
     let w53 = f64::max(Fz_fr, 0.0);
     let z_2 = 0.001 * w53;
     let w54 = z_2 * z_2;
@@ -1177,6 +1181,7 @@ pub fn outputs(
     let w72 = f64::abs(vw_fr);
     let w73 = f64::max(w72, 0.5);
     let kappa_fr_ = w71 / w73;
+    y[8] = kappa_fr_;
     let k_2 = 100.0 * kappa_fr_;
     let w74 = w68 * k_2;
     let w75 = (-22.1) * w54;
@@ -1203,6 +1208,7 @@ pub fn outputs(
     let w92 = p.k_t * w91;
     let w93 = F_z0_r + w92;
     let Fz_rl = f64::max(0.0, w93);
+    y[21] = Fz_rl;
     let w94 = f64::max(Fz_rl, 0.0);
     let z_3 = 0.001 * w94;
     let w95 = z_3 * z_3;
@@ -1231,12 +1237,14 @@ pub fn outputs(
     let w114 = f64::abs(u_rl);
     let w115 = f64::max(w114, 0.5);
     let kappa_rl_ = w113 / w115;
+    y[9] = kappa_rl_;
     let k_3 = 100.0 * kappa_rl_;
     let w116 = w109 * k_3;
     let w117 = u[input::z_r_rr] - x[state::z_u_rr];
     let w118 = p.k_t * w117;
     let w119 = F_z0_r + w118;
     let Fz_rr = f64::max(0.0, w119);
+    y[22] = Fz_rr;
     let w120 = f64::max(Fz_rr, 0.0);
     let z_4 = 0.001 * w120;
     let w121 = z_4 * z_4;
@@ -1263,6 +1271,7 @@ pub fn outputs(
     let w138 = f64::abs(u_rr);
     let w139 = f64::max(w138, 0.5);
     let kappa_rr_ = w137 / w139;
+    y[10] = kappa_rr_;
     let k_4 = 100.0 * kappa_rr_;
     let w140 = w135 * k_4;
     let w141 = 0.5 * p.rho;
@@ -1317,6 +1326,7 @@ pub fn outputs(
     ];
     let w180 = 1.82 * w176;
     let alpha_fr_ = delta - w177;
+    y[4] = alpha_fr_;
     let a_2 = 57.29577951308232 * alpha_fr_;
     let w181 = a_2 * w87;
     let w182 = 57.29577951308232 * w178;
@@ -1338,6 +1348,7 @@ pub fn outputs(
         libm::atan(w170),
         libm::atan(w191),
     ];
+    y[2] = w195;
     let w196 = 1.82 * w192;
     let w197 = 1.82 * w193;
     let w198 = 1.82 * w194;
@@ -1372,7 +1383,9 @@ pub fn outputs(
     let w218 = w217 > 1e-9;
     let e_over_b_4 = if w218 { e_y_4 / w215 } else { 0.0 };
     let alpha_rl_ = -w178;
+    y[5] = alpha_rl_;
     let alpha_rr_ = -w179;
+    y[6] = alpha_rr_;
     let w219 = w10 * (-2.72);
     let w220 = z * 2.28;
     let w221 = w219 - w220;
@@ -1568,10 +1581,14 @@ pub fn outputs(
         libm::sin(w357),
     ];
     let Fx_fl = d_x * w358;
+    y[11] = Fx_fl;
     let w362 = cd * Fx_fl;
     let Fx_rr = d_x_4 * w359;
+    y[14] = Fx_rr;
     let Mz_fl = d_z * w360;
+    y[23] = Mz_fl;
     let Mz_fr = d_z_2 * w361;
+    y[24] = Mz_fr;
     let w363 = f64::abs(w322);
     let w364 = w363 > 1e-9;
     let e_over_b_12 = if w364 { e_z_4 / w322 } else { 0.0 };
@@ -1605,12 +1622,16 @@ pub fn outputs(
         libm::sin(w381),
     ];
     let Fy_fl = d_y * w382;
+    y[15] = Fy_fl;
     let w386 = sd * Fy_fl;
     let Fxb_fl = w362 - w386;
     let Fy_fr = d_y_2 * w383;
+    y[16] = Fy_fr;
     let w387 = sd * Fy_fr;
     let Fy_rl = d_y_3 * w384;
+    y[17] = Fy_rl;
     let Fy_rr = d_y_4 * w385;
+    y[18] = Fy_rr;
     let w388 = cd * Fy_fr;
     let w389 = Fy_rr + w388;
     let w390 = cd * Fy_fl;
@@ -1623,71 +1644,50 @@ pub fn outputs(
         libm::sin(w392),
     ];
     let Fx_fr = d_x_2 * w393;
+    y[12] = Fx_fr;
     let w397 = cd * Fx_fr;
     let Fxb_fr = w397 - w387;
     let w398 = Fxb_fl + Fxb_fr;
     let Fx_rl = d_x_3 * w394;
+    y[13] = Fx_rl;
     let w399 = w398 + Fx_rl;
     let w400 = w399 + Fx_rr;
     let w401 = w400 - F_aero;
     let Fx_sum = w401 - F_roll;
     let ax = Fx_sum * w152;
+    y[0] = ax;
     let w402 = Fx_fl + Fx_fr;
     let w403 = sd * w402;
     let w404 = w403 + w390;
     let w405 = w389 + w404;
     let Fy_sum = Fy_rl + w405;
     let ay = w152 * Fy_sum;
+    y[1] = ay;
     let Mz_rl = d_z_3 * w395;
+    y[25] = Mz_rl;
     let Mz_rr = d_z_4 * w396;
+    y[26] = Mz_rr;
     let w406 = p.a * x[state::theta];
     let w407 = x[state::z_s] - w406;
     let w408 = w26 * x[state::phi];
     let zc_fl = w407 + w408;
     let w409 = x[state::z_u_fl] - zc_fl;
+    y[27] = w409;
     let zc_fr = w407 - w408;
     let w410 = x[state::z_u_fr] - zc_fr;
+    y[28] = w410;
     let w411 = p.b * x[state::theta];
     let w412 = x[state::z_s] + w411;
     let w413 = w111 * x[state::phi];
     let zc_rl = w412 + w413;
     let w414 = x[state::z_u_rl] - zc_rl;
+    y[29] = w414;
     let zc_rr = w412 - w413;
     let w415 = x[state::z_u_rr] - zc_rr;
-    let w416 = 57.29577951308232 * x[state::phi];
-    let w417 = 57.29577951308232 * x[state::theta];
-    y[0] = ax;
-    y[1] = ay;
-    y[2] = w195;
-    y[3] = alpha_fl_;
-    y[4] = alpha_fr_;
-    y[5] = alpha_rl_;
-    y[6] = alpha_rr_;
-    y[7] = kappa_fl_;
-    y[8] = kappa_fr_;
-    y[9] = kappa_rl_;
-    y[10] = kappa_rr_;
-    y[11] = Fx_fl;
-    y[12] = Fx_fr;
-    y[13] = Fx_rl;
-    y[14] = Fx_rr;
-    y[15] = Fy_fl;
-    y[16] = Fy_fr;
-    y[17] = Fy_rl;
-    y[18] = Fy_rr;
-    y[19] = Fz_fl;
-    y[20] = Fz_fr;
-    y[21] = Fz_rl;
-    y[22] = Fz_rr;
-    y[23] = Mz_fl;
-    y[24] = Mz_fr;
-    y[25] = Mz_rl;
-    y[26] = Mz_rr;
-    y[27] = w409;
-    y[28] = w410;
-    y[29] = w414;
     y[30] = w415;
+    let w416 = 57.29577951308232 * x[state::phi];
     y[31] = w416;
+    let w417 = 57.29577951308232 * x[state::theta];
     y[32] = w417;
 }
 /// The index of each state in `x`, by the spec's name.

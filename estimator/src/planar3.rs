@@ -447,6 +447,7 @@ pub fn rhs(
     dx: &mut [f64; N_STATES],
 ) {
     let _ = t;
+    dx[state::c_scale] = 0.0;
     let w0 = x[state::v_y] * x[state::r];
     let w1 = u[input::a_x_m] + w0;
     let w2 = f64::max(x[state::c_scale], 0.2);
@@ -492,6 +493,7 @@ pub fn rhs(
     let w29 = 1.0 / p.m_t;
     let w30 = w28 * w29;
     let w31 = w1 - w30;
+    dx[state::v_x] = w31;
     let w32 = w3 * p.C_alpha_r;
     let w33 = x[state::r] * p.b;
     let w34 = w33 - x[state::v_y];
@@ -520,16 +522,14 @@ pub fn rhs(
     let ay = w29 * w46;
     let w47 = x[state::r] * x[state::v_x];
     let w48 = ay - w47;
+    dx[state::v_y] = w48;
     let w49 = p.a * w43;
     let w50 = fy * w49;
     let w51 = p.b * fy_2;
     let w52 = w50 - w51;
     let w53 = w52 / p.I_zz;
     let w54 = 2.0 * w53;
-    dx[state::v_x] = w31;
-    dx[state::v_y] = w48;
     dx[state::r] = w54;
-    dx[state::c_scale] = 0.0;
 }
 /// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
 /// `k`-th structural non-zero.
@@ -543,6 +543,7 @@ fn rhs_and_jacobian_with(
     mut put: impl FnMut(usize, f64),
 ) {
     let _ = t;
+    dx[state::c_scale] = 0.0;
     let w0 = x[state::v_y] * x[state::r];
     let w1 = u[input::a_x_m] + w0;
     let w2 = p.m_t * p.g;
@@ -588,6 +589,7 @@ fn rhs_and_jacobian_with(
     let w29 = w27 * w28;
     let w30 = F_yf * w29;
     let w31 = w1 - w30;
+    dx[state::v_x] = w31;
     let w32 = w9 * p.C_alpha_r;
     let w33 = x[state::r] * p.b;
     let w34 = w33 - x[state::v_y];
@@ -619,11 +621,13 @@ fn rhs_and_jacobian_with(
     let ay = w28 * w48;
     let w49 = x[state::r] * x[state::v_x];
     let w50 = ay - w49;
+    dx[state::v_y] = w50;
     let w51 = p.a * w47;
     let w52 = p.b * F_yr;
     let w53 = w51 - w52;
     let w54 = 1.0 / p.I_zz;
     let w55 = w53 * w54;
+    dx[state::r] = w55;
     let w56 = w17 * w17;
     let w57 = 1.0 + w56;
     let w58 = x[state::v_x] >= 1.0;
@@ -654,6 +658,7 @@ fn rhs_and_jacobian_with(
     let w79 = w68 + w78;
     let w80 = (-2.0) * w79;
     let w81 = w29 * w80;
+    put(0, w81);
     let w82 = w13 * w65;
     let w83 = w57 * w82;
     let w93 = if w24 {
@@ -676,6 +681,7 @@ fn rhs_and_jacobian_with(
     let w97 = 2.0 * w96;
     let w98 = w29 * w97;
     let w99 = x[state::r] - w98;
+    put(1, w99);
     let w100 = p.a * w82;
     let w101 = w57 * w100;
     let w111 = if w24 {
@@ -698,6 +704,7 @@ fn rhs_and_jacobian_with(
     let w115 = 2.0 * w114;
     let w116 = w29 * w115;
     let w117 = x[state::v_y] - w116;
+    put(2, w117);
     let w118 = w8 <= 5.0;
     let w120 = if w118 {
         let w119 = x[state::c_scale] >= 0.2;
@@ -724,6 +731,7 @@ fn rhs_and_jacobian_with(
     let w133 = w123 + w132;
     let w134 = (-2.0) * w133;
     let w135 = w29 * w134;
+    put(3, w135);
     let w136 = w46 * w79;
     let w137 = w35 * w35;
     let w138 = 1.0 + w137;
@@ -757,6 +765,7 @@ fn rhs_and_jacobian_with(
     let w162 = w136 + w161;
     let w163 = w28 * w162;
     let w164 = w163 - x[state::r];
+    put(4, w164);
     let w165 = w46 * w96;
     let w166 = w13 * w144;
     let w167 = -w166;
@@ -782,6 +791,7 @@ fn rhs_and_jacobian_with(
     let w183 = 2.0 * w182;
     let w184 = w165 + w183;
     let w185 = w28 * w184;
+    put(5, w185);
     let w186 = w46 * w114;
     let w187 = p.b * w13;
     let w188 = w139 * w187;
@@ -808,6 +818,7 @@ fn rhs_and_jacobian_with(
     let w205 = w186 + w204;
     let w206 = w28 * w205;
     let w207 = w206 - x[state::v_x];
+    put(6, w207);
     let w208 = w46 * w133;
     let w209 = p.C_alpha_r * w120;
     let w210 = w35 * w209;
@@ -832,37 +843,26 @@ fn rhs_and_jacobian_with(
     let w225 = 2.0 * w224;
     let w226 = w208 + w225;
     let w227 = w28 * w226;
+    put(7, w227);
     let w228 = p.a * w136;
     let w229 = p.b * w161;
     let w230 = w228 - w229;
     let w231 = w54 * w230;
+    put(8, w231);
     let w232 = p.a * w165;
     let w233 = p.b * w183;
     let w234 = w232 - w233;
     let w235 = w54 * w234;
+    put(9, w235);
     let w236 = p.a * w186;
     let w237 = p.b * w204;
     let w238 = w236 - w237;
     let w239 = w54 * w238;
+    put(10, w239);
     let w240 = p.a * w208;
     let w241 = p.b * w225;
     let w242 = w240 - w241;
     let w243 = w54 * w242;
-    dx[state::v_x] = w31;
-    dx[state::v_y] = w50;
-    dx[state::r] = w55;
-    dx[state::c_scale] = 0.0;
-    put(0, w81);
-    put(1, w99);
-    put(2, w117);
-    put(3, w135);
-    put(4, w164);
-    put(5, w185);
-    put(6, w207);
-    put(7, w227);
-    put(8, w231);
-    put(9, w235);
-    put(10, w239);
     put(11, w243);
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
@@ -908,6 +908,7 @@ pub fn input_jacobian(
 ) {
     let _ = t;
     *b = [[0.0; N_INPUTS]; N_STATES];
+    b[0][1] = 1.0;
     let w0 = 1.0 / p.i_s;
     let delta = u[input::delta_sw] * w0;
     let w1 = libm::sin(delta);
@@ -974,17 +975,16 @@ pub fn input_jacobian(
     let w46 = (-2.0) * w45;
     let w47 = 1.0 / p.m_t;
     let w48 = w46 * w47;
+    b[0][0] = w48;
     let w49 = w40 * w42;
     let w50 = w0 * w1;
     let w51 = fy * w50;
     let w52 = w49 - w51;
     let w53 = 2.0 * w52;
     let w54 = w47 * w53;
+    b[1][0] = w54;
     let w55 = p.a * w53;
     let w56 = w55 / p.I_zz;
-    b[0][0] = w48;
-    b[0][1] = 1.0;
-    b[1][0] = w54;
     b[2][0] = w56;
 }
 /// Outputs: `y[i]` = output `i`.
@@ -996,6 +996,7 @@ pub fn outputs(
     y: &mut [f64; N_OUTPUTS],
 ) {
     let _ = t;
+    y[1] = x[state::r];
     let w0 = f64::max(x[state::c_scale], 0.2);
     let w1 = f64::min(w0, 5.0);
     let w2 = f64::max(x[state::v_x], 1.0);
@@ -1047,15 +1048,20 @@ pub fn outputs(
     let w35 = w31 - w34;
     let w36 = 1.0 / p.R_e;
     let w37 = w35 * w36;
+    y[2] = w37;
     let w38 = w31 + w34;
     let w39 = w36 * w38;
+    y[3] = w39;
     let w40 = w32 * p.t_r;
     let w41 = x[state::v_x] - w40;
     let w42 = w36 * w41;
+    y[4] = w42;
     let w43 = x[state::v_x] + w40;
     let w44 = w36 * w43;
+    y[5] = w44;
     let w45 = w3 * x[state::v_y];
     let [w46, w47] = [libm::atan(w24), libm::atan(w45)];
+    y[6] = w47;
     let alpha_f = delta - w46;
     let w48 = libm::tan(alpha_f);
     let sy_2 = w21 * w48;
@@ -1081,12 +1087,6 @@ pub fn outputs(
     let w59 = p.g * w58;
     let w60 = ay + w59;
     y[0] = w60;
-    y[1] = x[state::r];
-    y[2] = w37;
-    y[3] = w39;
-    y[4] = w42;
-    y[5] = w44;
-    y[6] = w47;
 }
 /// The index of each state in `x`, by the spec's name.
 #[allow(non_upper_case_globals)]
@@ -1207,6 +1207,7 @@ pub fn output_jacobian(
 ) {
     let _ = t;
     *c = [[0.0; N_STATES]; N_OUTPUTS];
+    c[1][2] = 1.0;
     let delta = u[input::delta_sw] / p.i_s;
     let w0 = x[state::r] * p.a;
     let w1 = x[state::v_y] + w0;
@@ -1337,6 +1338,7 @@ pub fn output_jacobian(
     let w96 = w88 * w95;
     let w97 = p.g * w96;
     let w98 = w88 + w97;
+    c[0][0] = w98;
     let w99 = w2 * w16;
     let w100 = -w99;
     let w101 = w8 * w25;
@@ -1383,6 +1385,7 @@ pub fn output_jacobian(
     let w134 = p.g * w95;
     let w135 = w133 * w134;
     let w136 = w133 + w135;
+    c[0][1] = w136;
     let w137 = p.a * w100;
     let w138 = w101 * w137;
     let w139 = g * w138;
@@ -1427,6 +1430,7 @@ pub fn output_jacobian(
     let w170 = w87 * w169;
     let w171 = w134 * w170;
     let w172 = w170 + w171;
+    c[0][2] = w172;
     let w173 = w23 <= 5.0;
     let w175 = if w173 {
         let w174 = x[state::c_scale] >= 0.2;
@@ -1476,42 +1480,38 @@ pub fn output_jacobian(
     let w207 = w87 * w206;
     let w208 = w134 * w207;
     let w209 = w207 + w208;
+    c[0][3] = w209;
     let w210 = 1.0 / p.R_e;
+    c[4][0] = w210;
+    c[5][0] = w210;
     let w211 = w47 * w210;
+    c[2][0] = w211;
+    c[3][0] = w211;
     let w212 = libm::sin(delta);
     let w213 = w210 * w212;
+    c[2][1] = w213;
+    c[3][1] = w213;
     let w214 = p.a * w212;
     let w215 = 0.5 * p.t_f;
     let w216 = w47 * w215;
     let w217 = w214 - w216;
     let w218 = w210 * w217;
+    c[2][2] = w218;
     let w219 = w214 + w216;
     let w220 = w210 * w219;
+    c[3][2] = w220;
     let w221 = 0.5 * p.t_r;
     let w222 = w210 * w221;
+    c[5][2] = w222;
     let w223 = -w222;
+    c[4][2] = w223;
     let w224 = x[state::v_y] * w10;
     let w225 = -w224;
     let w226 = x[state::v_y] * x[state::v_y];
     let w227 = w13 + w226;
     let w228 = 1.0 / w227;
     let w229 = w225 * w228;
-    let w230 = w2 * w228;
-    c[0][0] = w98;
-    c[0][1] = w136;
-    c[0][2] = w172;
-    c[0][3] = w209;
-    c[1][2] = 1.0;
-    c[2][0] = w211;
-    c[2][1] = w213;
-    c[2][2] = w218;
-    c[3][0] = w211;
-    c[3][1] = w213;
-    c[3][2] = w220;
-    c[4][0] = w210;
-    c[4][2] = w223;
-    c[5][0] = w210;
-    c[5][2] = w222;
     c[6][0] = w229;
+    let w230 = w2 * w228;
     c[6][1] = w230;
 }

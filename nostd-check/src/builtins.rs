@@ -192,6 +192,7 @@ pub fn rhs(
     let w20 = trig + w19;
     let w21 = x[state::x0] * 0.3141592653589793;
     let w22 = w20 - w21;
+    dx[state::x0] = w22;
     let w23 = x[state::x0] * x[state::x0];
     let w24 = x[state::x1] * x[state::x1];
     let w25 = w24 + 1.0;
@@ -218,6 +219,7 @@ pub fn rhs(
     let w43 = x[state::x2] > 0.0;
     let guarded = if w43 { libm::sqrt(x[state::x2]) } else { 0.0 };
     let w44 = w42 + guarded;
+    dx[state::x1] = w44;
     let w45 = libm::pow(s, p.a);
     let w46 = libm::pow(s, p.b);
     let w47 = w45 + w46;
@@ -254,6 +256,7 @@ pub fn rhs(
     let w76 = libm::cbrt(w75);
     let roots = w74 + w76;
     let w77 = w72 + roots;
+    dx[state::x2] = w77;
     let w78 = x[state::x0] > 0.0;
     let w79 = x[state::x1] < 0.0;
     let w80 = w78 && w79;
@@ -299,9 +302,6 @@ pub fn rhs(
     let names = w101 + w106;
     let w107 = 0.01 * names;
     let w108 = w92 + w107;
-    dx[state::x0] = w22;
-    dx[state::x1] = w44;
-    dx[state::x2] = w77;
     dx[state::x3] = w108;
 }
 /// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
@@ -342,6 +342,7 @@ fn rhs_and_jacobian_with(
     let w22 = trig + w21;
     let w23 = x[state::x0] * (-0.3141592653589793);
     let w24 = w22 + w23;
+    dx[state::x0] = w24;
     let w25 = x[state::x0] * x[state::x0];
     let w26 = x[state::x1] * x[state::x1];
     let w27 = 1.0 + w26;
@@ -368,6 +369,7 @@ fn rhs_and_jacobian_with(
     let w45 = x[state::x2] > 0.0;
     let guarded = if w45 { libm::sqrt(x[state::x2]) } else { 0.0 };
     let w46 = w44 + guarded;
+    dx[state::x1] = w46;
     let w47 = libm::pow(s, p.a);
     let w48 = libm::pow(s, p.b);
     let w49 = w47 + w48;
@@ -404,6 +406,7 @@ fn rhs_and_jacobian_with(
     let roots = w75 + w77;
     let w78 = w73 + roots;
     let w79 = w72 + w78;
+    dx[state::x2] = w79;
     let w80 = x[state::x0] > 0.0;
     let w81 = x[state::x1] < 0.0;
     let w82 = w80 && w81;
@@ -449,6 +452,7 @@ fn rhs_and_jacobian_with(
     let names = w103 + w108;
     let w109 = 0.01 * names;
     let w110 = w94 + w109;
+    dx[state::x3] = w110;
     let w111 = w2 * w3;
     let w112 = w9 * w9;
     let w113 = 1.0 - w112;
@@ -459,6 +463,7 @@ fn rhs_and_jacobian_with(
     let w118 = w114 / w117;
     let w119 = w111 - w118;
     let w120 = (-0.3141592653589793) + w119;
+    put(0, w120);
     let w121 = 1.0 / w27;
     let w122 = w0 * w1;
     let w123 = w121 - w122;
@@ -466,12 +471,14 @@ fn rhs_and_jacobian_with(
     let w125 = 1.0 - w124;
     let w126 = u[input::u0] * w125;
     let w127 = w123 + w126;
+    put(1, w127);
     let w128 = w6 * w6;
     let w129 = 1.0 + w128;
     let w130 = libm::cosh(w5);
     let w131 = u[input::u0] * w130;
     let w132 = w129 + w131;
     let w133 = 0.5 * w132;
+    put(2, w133);
     let w134 = w8 * w8;
     let w135 = 1.0 - w134;
     let w136 = libm::sqrt(w135);
@@ -480,6 +487,7 @@ fn rhs_and_jacobian_with(
     let w139 = 0.3 * w138;
     let w140 = u[input::u0] * w139;
     let w141 = w137 + w140;
+    put(3, w141);
     let w142 = x[state::x0] + x[state::x0];
     let w143 = 1.0 / s;
     let w144 = s * 2.302585092994046;
@@ -503,6 +511,7 @@ fn rhs_and_jacobian_with(
     let w162 = w154 + w161;
     let w163 = w150 + w162;
     let w164 = (-0.5) + w163;
+    put(4, w164);
     let w165 = x[state::x1] + x[state::x1];
     let w166 = w148 * w165;
     let w167 = w166 - w165;
@@ -511,6 +520,7 @@ fn rhs_and_jacobian_with(
     let w170 = w159 * w169;
     let w171 = w167 + w170;
     let w172 = (-0.5) + w171;
+    put(5, w172);
     let w173 = 1.0 / w40;
     let w174 = x[state::x2] * w173;
     let w177 = if w45 {
@@ -521,9 +531,11 @@ fn rhs_and_jacobian_with(
         0.0
     };
     let w178 = w174 + w177;
+    put(6, w178);
     let w179 = w39 * w173;
     let w180 = x[state::x0] * w153;
     let w181 = w179 - w180;
+    put(7, w181);
     let w182 = p.a + (-1.0);
     let w183 = libm::pow(s, w182);
     let w184 = p.a * w183;
@@ -549,6 +561,7 @@ fn rhs_and_jacobian_with(
     };
     let w201 = w197 + w200;
     let w202 = w192 + w201;
+    put(8, w202);
     let w203 = w165 * w188;
     let w204 = w51 <= 10.0;
     let w206 = if w204 {
@@ -564,11 +577,13 @@ fn rhs_and_jacobian_with(
     let w211 = if w195 { 0.0 } else { 1.0 };
     let w212 = w210 + w211;
     let w213 = w208 + w212;
+    put(9, w213);
     let w214 = if w83 { 1.0 } else { 0.0 };
     let w215 = w75 * w75;
     let w216 = 3.0 * w215;
     let w217 = 1.0 / w216;
     let w218 = w214 + w217;
+    put(10, w218);
     let w219 = if w83 { 0.0 } else { 1.0 };
     let w220 = w67 <= 0.5;
     let w222 = if w220 {
@@ -582,6 +597,7 @@ fn rhs_and_jacobian_with(
     let w225 = 3.0 * w224;
     let w226 = 1.0 / w225;
     let w227 = w223 + w226;
+    put(11, w227);
     let w229 = if w85 {
         1.0
     } else {
@@ -600,6 +616,7 @@ fn rhs_and_jacobian_with(
     let w239 = w234 + w238;
     let w240 = 0.01 * w239;
     let w241 = w231 + w240;
+    put(12, w241);
     let w243 = if w85 {
         1.0
     } else {
@@ -618,6 +635,7 @@ fn rhs_and_jacobian_with(
     let w253 = w246 + w252;
     let w254 = 0.01 * w253;
     let w255 = w243 + w254;
+    put(13, w255);
     let w257 = if w85 {
         0.0
     } else {
@@ -633,6 +651,7 @@ fn rhs_and_jacobian_with(
     let w264 = w260 + w263;
     let w265 = 0.01 * w264;
     let w266 = w257 + w265;
+    put(14, w266);
     let w268 = if w85 {
         0.0
     } else {
@@ -650,25 +669,6 @@ fn rhs_and_jacobian_with(
     let w277 = w273 + w276;
     let w278 = 0.01 * w277;
     let w279 = w270 + w278;
-    dx[state::x0] = w24;
-    dx[state::x1] = w46;
-    dx[state::x2] = w79;
-    dx[state::x3] = w110;
-    put(0, w120);
-    put(1, w127);
-    put(2, w133);
-    put(3, w141);
-    put(4, w164);
-    put(5, w172);
-    put(6, w178);
-    put(7, w181);
-    put(8, w202);
-    put(9, w213);
-    put(10, w218);
-    put(11, w227);
-    put(12, w241);
-    put(13, w255);
-    put(14, w266);
     put(15, w279);
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
@@ -715,6 +715,8 @@ pub fn input_jacobian(
     let _ = t;
     let _ = p;
     *b = [[0.0; N_INPUTS]; N_STATES];
+    b[2][0] = u[input::u1];
+    b[2][1] = u[input::u0];
     let w0 = 0.5 * x[state::x2];
     let w1 = libm::sinh(w0);
     let w2 = x[state::x3] * 0.3;
@@ -723,8 +725,6 @@ pub fn input_jacobian(
     let w5 = libm::tanh(x[state::x1]);
     let hyp = w4 + w5;
     b[0][0] = hyp;
-    b[2][0] = u[input::u1];
-    b[2][1] = u[input::u0];
 }
 /// Outputs: `y[i]` = output `i`.
 pub fn outputs(
@@ -739,11 +739,11 @@ pub fn outputs(
     let _ = p;
     let w0 = x[state::x2] > 0.0;
     let guarded = if w0 { libm::sqrt(x[state::x2]) } else { 0.0 };
+    y[0] = guarded;
     let w1 = x[state::x3] * 4.0;
     let w2 = f64::abs(w1);
     let w3 = w2 < 1.0;
     let sat = if w3 { w1 } else { f64::signum(w1) };
-    y[0] = guarded;
     y[1] = sat;
 }
 /// `rhs` and `jacobian` in one pass, sharing their common work.
@@ -847,11 +847,11 @@ pub fn output_jacobian(
     } else {
         0.0
     };
+    c[0][2] = w3;
     let w4 = x[state::x3] * 4.0;
     let w5 = f64::abs(w4);
     let w6 = w5 < 1.0;
     let w7 = if w6 { 4.0 } else { 0.0 };
-    c[0][2] = w3;
     c[1][3] = w7;
 }
 /// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).

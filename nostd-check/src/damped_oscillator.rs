@@ -167,6 +167,7 @@ pub fn rhs(
     dx: &mut [f64; N_STATES],
 ) {
     let _ = t;
+    dx[state::x] = x[state::v];
     let w0 = u[input::f] / p.m;
     let w1 = 2.0 * p.zeta;
     let w2 = x[state::v] * w1;
@@ -174,7 +175,6 @@ pub fn rhs(
     let w4 = w2 + w3;
     let w5 = p.omega * w4;
     let w6 = w0 - w5;
-    dx[state::x] = x[state::v];
     dx[state::v] = w6;
 }
 /// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
@@ -189,20 +189,20 @@ fn rhs_and_jacobian_with(
     mut put: impl FnMut(usize, f64),
 ) {
     let _ = t;
+    dx[state::x] = x[state::v];
+    put(0, 1.0);
     let w0 = p.zeta * (-2.0);
     let w1 = p.omega * w0;
+    put(2, w1);
     let w2 = x[state::v] * w1;
     let w3 = u[input::f] / p.m;
     let w4 = p.omega * p.omega;
     let w5 = w4 * x[state::x];
     let w6 = w3 - w5;
     let w7 = w2 + w6;
-    let w8 = -w4;
-    dx[state::x] = x[state::v];
     dx[state::v] = w7;
-    put(0, 1.0);
+    let w8 = -w4;
     put(1, w8);
-    put(2, w1);
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
 pub fn jacobian(
@@ -355,10 +355,10 @@ pub fn output_jacobian(
     let _ = t;
     let _ = u;
     *c = [[0.0; N_STATES]; N_OUTPUTS];
+    c[0][1] = x[state::v];
     let w0 = p.omega * p.omega;
     let w1 = w0 * x[state::x];
     c[0][0] = w1;
-    c[0][1] = x[state::v];
 }
 /// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
 pub fn output_input_jacobian(

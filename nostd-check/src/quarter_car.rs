@@ -217,6 +217,8 @@ pub fn rhs(
     dx: &mut [f64; N_STATES],
 ) {
     let _ = t;
+    dx[state::z_s] = x[state::dz_s];
+    dx[state::z_u] = x[state::dz_u];
     let w0 = -p.k_s;
     let w1 = x[state::z_s] - x[state::z_u];
     let w2 = w0 * w1;
@@ -224,6 +226,7 @@ pub fn rhs(
     let w4 = p.c_s * w3;
     let f_s = w2 - w4;
     let w5 = f_s / p.m_s;
+    dx[state::dz_s] = w5;
     let w6 = p.m_s + p.m_u;
     let f_z0 = w6 * 9.81;
     let w7 = u[input::z_r] - x[state::z_u];
@@ -233,9 +236,6 @@ pub fn rhs(
     let w10 = f_z - f_z0;
     let w11 = w10 - f_s;
     let w12 = w11 / p.m_u;
-    dx[state::z_s] = x[state::dz_s];
-    dx[state::dz_s] = w5;
-    dx[state::z_u] = x[state::dz_u];
     dx[state::dz_u] = w12;
 }
 /// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
@@ -250,6 +250,10 @@ fn rhs_and_jacobian_with(
     mut put: impl FnMut(usize, f64),
 ) {
     let _ = t;
+    dx[state::z_s] = x[state::dz_s];
+    dx[state::z_u] = x[state::dz_u];
+    put(0, 1.0);
+    put(5, 1.0);
     let w0 = (-1.0) / p.m_s;
     let w1 = x[state::dz_s] - x[state::dz_u];
     let w2 = p.c_s * w1;
@@ -257,6 +261,7 @@ fn rhs_and_jacobian_with(
     let w4 = p.k_s * w3;
     let w5 = w2 + w4;
     let w6 = w0 * w5;
+    dx[state::dz_s] = w6;
     let w7 = p.m_s + p.m_u;
     let f_z0 = w7 * 9.81;
     let w8 = u[input::z_r] - x[state::z_u];
@@ -267,32 +272,27 @@ fn rhs_and_jacobian_with(
     let w12 = w5 + w11;
     let w13 = 1.0 / p.m_u;
     let w14 = w12 * w13;
+    dx[state::dz_u] = w14;
     let w15 = w0 * p.k_s;
+    put(1, w15);
     let w16 = w0 * p.c_s;
+    put(2, w16);
     let w17 = -p.k_s;
     let w18 = w0 * w17;
+    put(3, w18);
     let w19 = -p.c_s;
     let w20 = w0 * w19;
+    put(4, w20);
     let w21 = p.k_s * w13;
+    put(6, w21);
     let w22 = p.c_s * w13;
+    put(7, w22);
     let w23 = 0.0 >= w10;
     let w24 = if w23 { 0.0 } else { -p.k_t };
     let w25 = w24 - p.k_s;
     let w26 = w13 * w25;
-    let w27 = w13 * w19;
-    dx[state::z_s] = x[state::dz_s];
-    dx[state::dz_s] = w6;
-    dx[state::z_u] = x[state::dz_u];
-    dx[state::dz_u] = w14;
-    put(0, 1.0);
-    put(1, w15);
-    put(2, w16);
-    put(3, w18);
-    put(4, w20);
-    put(5, 1.0);
-    put(6, w21);
-    put(7, w22);
     put(8, w26);
+    let w27 = w13 * w19;
     put(9, w27);
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
@@ -358,21 +358,21 @@ pub fn outputs(
 ) {
     let _ = t;
     let w0 = x[state::z_u] - x[state::z_s];
+    y[2] = w0;
     let w1 = p.k_s * w0;
     let w2 = x[state::dz_s] - x[state::dz_u];
     let w3 = p.c_s * w2;
     let f_s = w1 - w3;
     let w4 = f_s / p.m_s;
+    y[0] = w4;
     let w5 = p.m_s + p.m_u;
     let f_z0 = w5 * 9.81;
     let w6 = u[input::z_r] - x[state::z_u];
+    y[3] = w6;
     let w7 = p.k_t * w6;
     let w8 = f_z0 + w7;
     let f_z = f64::max(0.0, w8);
-    y[0] = w4;
     y[1] = f_z;
-    y[2] = w0;
-    y[3] = w6;
 }
 /// `rhs` and `jacobian` in one pass, sharing their common work.
 pub fn rhs_and_jacobian(
@@ -485,13 +485,20 @@ pub fn output_jacobian(
 ) {
     let _ = t;
     *c = [[0.0; N_STATES]; N_OUTPUTS];
+    c[2][0] = (-1.0);
+    c[3][2] = (-1.0);
+    c[2][2] = 1.0;
     let w0 = 1.0 / p.m_s;
     let w1 = -p.k_s;
     let w2 = w0 * w1;
+    c[0][0] = w2;
     let w3 = -p.c_s;
     let w4 = w0 * w3;
+    c[0][1] = w4;
     let w5 = w0 * p.k_s;
+    c[0][2] = w5;
     let w6 = w0 * p.c_s;
+    c[0][3] = w6;
     let w7 = p.m_s + p.m_u;
     let f_z0 = w7 * 9.81;
     let w8 = u[input::z_r] - x[state::z_u];
@@ -499,14 +506,7 @@ pub fn output_jacobian(
     let w10 = f_z0 + w9;
     let w11 = 0.0 >= w10;
     let w12 = if w11 { 0.0 } else { -p.k_t };
-    c[0][0] = w2;
-    c[0][1] = w4;
-    c[0][2] = w5;
-    c[0][3] = w6;
     c[1][2] = w12;
-    c[2][0] = (-1.0);
-    c[2][2] = 1.0;
-    c[3][2] = (-1.0);
 }
 /// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
 pub fn output_input_jacobian(
@@ -518,6 +518,7 @@ pub fn output_input_jacobian(
 ) {
     let _ = t;
     *d = [[0.0; N_INPUTS]; N_OUTPUTS];
+    d[3][0] = 1.0;
     let w0 = p.m_s + p.m_u;
     let f_z0 = w0 * 9.81;
     let w1 = u[input::z_r] - x[state::z_u];
@@ -526,5 +527,4 @@ pub fn output_input_jacobian(
     let w4 = 0.0 >= w3;
     let w5 = if w4 { 0.0 } else { p.k_t };
     d[1][0] = w5;
-    d[3][0] = 1.0;
 }

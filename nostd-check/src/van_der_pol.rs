@@ -132,12 +132,12 @@ pub fn rhs(
 ) {
     let _ = t;
     let _ = u;
+    dx[state::y] = x[state::v];
     let w0 = x[state::y] * x[state::y];
     let w1 = 1.0 - w0;
     let w2 = p.mu * w1;
     let w3 = x[state::v] * w2;
     let w4 = w3 - x[state::y];
-    dx[state::y] = x[state::v];
     dx[state::v] = w4;
 }
 /// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
@@ -153,20 +153,20 @@ fn rhs_and_jacobian_with(
 ) {
     let _ = t;
     let _ = u;
+    dx[state::y] = x[state::v];
+    put(0, 1.0);
     let w0 = x[state::y] * x[state::y];
     let w1 = 1.0 - w0;
     let w2 = p.mu * w1;
+    put(2, w2);
     let w3 = x[state::v] * w2;
     let w4 = w3 - x[state::y];
+    dx[state::v] = w4;
     let w5 = x[state::y] * (-2.0);
     let w6 = p.mu * w5;
     let w7 = x[state::v] * w6;
     let w8 = w7 + (-1.0);
-    dx[state::y] = x[state::v];
-    dx[state::v] = w4;
-    put(0, 1.0);
     put(1, w8);
-    put(2, w2);
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
 pub fn jacobian(

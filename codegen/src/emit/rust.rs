@@ -93,6 +93,9 @@ struct Fun<'a> {
     namer: Namer,
     /// Set when this body groups kernel calls into lanes.
     lanes: Option<Shapes>,
+    /// The nodes each top-level statement binds, in statement order (for placing the
+    /// stores).
+    bound: Vec<Vec<Id>>,
 }
 
 /// Names a temporary may not take in a generated Rust function: the parameters, the
@@ -138,6 +141,7 @@ impl<'a> Fun<'a> {
             names: HashMap::new(),
             namer: Namer::new(rust_reserved),
             lanes: None,
+            bound: Vec::new(),
         }
     }
 
@@ -331,13 +335,16 @@ impl<'a> Fun<'a> {
                 Unit::One(id) => id,
                 Unit::Group(k, ids) => {
                     stmts.push(self.group(k, &ids));
+                    self.bound.push(ids);
                     continue;
                 }
             };
             let value = if let Node::Select(c, a, b) = self.g.node(id) {
                 let cond = self.operand(c);
+                let outer = std::mem::take(&mut self.bound);
                 let (sa, ta) = self.block(&[a], &inner, Some(a));
                 let (sb, tb) = self.block(&[b], &inner, Some(b));
+                self.bound = outer;
                 quote!(if #cond { #(#sa)* #ta } else { #(#sb)* #tb })
             } else {
                 self.expr(id)
@@ -347,6 +354,7 @@ impl<'a> Fun<'a> {
             } else {
                 let n = self.fresh(id);
                 stmts.push(quote!(let #n = #value;));
+                self.bound.push(vec![id]);
             }
         }
         let tail_expr = tail_expr.or_else(|| tail.map(|t| self.operand(t)));
@@ -440,18 +448,38 @@ fn body(
         })
         .collect();
     let Some(split) = split else {
-        let writes = stores.iter().zip(&targets).map(|(s, t)| {
+        // Each store right after the statement that binds its value (the outputs cannot
+        // alias the inputs in Rust): a value dies at its store instead of living, or
+        // being spilled, to the end of the body.
+        let mut writes: HashMap<Id, Vec<TokenStream>> = HashMap::new();
+        for (s, t) in stores.iter().zip(&targets) {
             let v = f.operand(s.value);
-            match t {
+            let w = match t {
                 Ok(t) => quote!(#t = #v;),
                 Err(i) => quote!(put(#i, #v);),
+            };
+            writes.entry(s.value).or_default().push(w);
+        }
+        let mut body_stmts = Vec::with_capacity(stmts.len() + stores.len());
+        let bound = std::mem::take(&mut f.bound);
+        debug_assert_eq!(bound.len(), stmts.len());
+        let bound_ids: HashSet<Id> = bound.iter().flatten().copied().collect();
+        let early: Vec<TokenStream> = stores
+            .iter()
+            .filter(|s| !bound_ids.contains(&s.value))
+            .flat_map(|s| writes.remove(&s.value).unwrap_or_default())
+            .collect();
+        for (stmt, ids) in stmts.into_iter().zip(bound) {
+            body_stmts.push(stmt);
+            for id in ids {
+                body_stmts.extend(writes.remove(&id).unwrap_or_default());
             }
-        });
+        }
         let body = quote! {
             #(#unused)*
             #prologue
-            #(#stmts)*
-            #(#writes)*
+            #(#early)*
+            #(#body_stmts)*
         };
         return Body {
             body,
