@@ -321,13 +321,15 @@ impl Model {
     }
 
     /// Lane groups (`EmitOptions::lanes`) of every generated function, and the maths
-    /// calls they hold, as the emitters form them for an unchunked body.
+    /// calls they hold, as the default emission forms them for an unchunked body (a
+    /// sincos group holds its sins and its cosines).
     pub fn lane_groups(&self) -> Vec<(Function, usize, usize)> {
         Function::ALL
             .iter()
             .map(|&f| {
                 let (g, roots) = self.artifact(f.artifact());
-                let (groups, calls) = emit::lanes::count(g, self.function_roots(f, &roots));
+                let sincos = emit::EmitOptions::default().inline;
+                let (groups, calls) = emit::lanes::count(g, self.function_roots(f, &roots), sincos);
                 (f, groups, calls)
             })
             .collect()

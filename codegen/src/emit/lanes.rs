@@ -255,8 +255,9 @@ pub(crate) fn schedule(
 }
 
 /// The lane groups of the code computing `roots` and the calls in them, over every
-/// block (branch blocks too), as the emitters form them: what `--stats` reports.
-pub(crate) fn count(g: &Graph, roots: &[Id]) -> (usize, usize) {
+/// block (branch blocks too), as the emitters form them (`sincos`: as the inline kernels
+/// pair sin and cos): what `--stats` reports.
+pub(crate) fn count(g: &Graph, roots: &[Id], sincos: bool) -> (usize, usize) {
     fn walk(
         g: &Graph,
         shapes: &Shapes,
@@ -281,7 +282,8 @@ pub(crate) fn count(g: &Graph, roots: &[Id]) -> (usize, usize) {
             }
         }
     }
-    let shapes = Shapes::new(g);
+    let mut shapes = Shapes::new(g);
+    shapes.sincos = sincos;
     let mut acc = (0, 0);
     walk(g, &shapes, roots, &HashSet::new(), None, &mut acc);
     acc
@@ -329,5 +331,42 @@ mod tests {
             done.extend(ids.iter().copied());
         }
         assert_eq!(count, nodes.len());
+    }
+
+    /// With `sincos`, a sin and a cos of one argument are one unit (the sins, then their
+    /// cosines in the same order), a lone pair included; without it, a group per function.
+    #[test]
+    fn sin_and_cos_of_one_argument_pair() {
+        let mut g = Graph::new(true);
+        let xs: Vec<Id> = (0..3).map(|i| g.leaf(Node::State(i))).collect();
+        let sins: Vec<Id> = xs.iter().map(|&x| g.un(Op1::Sin, x)).collect();
+        let coses: Vec<Id> = xs.iter().map(|&x| g.un(Op1::Cos, x)).collect();
+        // A cos without its sin stays a call of its own.
+        let y = g.leaf(Node::State(3));
+        let lone = g.un(Op1::Cos, y);
+        let roots: Vec<Id> = sins.iter().chain(&coses).copied().chain([lone]).collect();
+        let nodes = super::super::unconditional(&g, &roots, &HashSet::new());
+        let groups = |sincos: bool| -> Vec<Unit> {
+            let mut shapes = Shapes::new(&g);
+            shapes.sincos = sincos;
+            schedule(&g, &shapes, &nodes, &HashSet::new(), None)
+                .into_iter()
+                .filter(|u| matches!(u, Unit::Group(..)))
+                .collect()
+        };
+        let paired: Vec<Id> = sins.iter().chain(&coses).copied().collect();
+        assert_eq!(groups(true), [Unit::Group("sincos", paired)]);
+        let mut cos4 = coses.clone();
+        cos4.push(lone);
+        assert_eq!(
+            groups(false),
+            [Unit::Group("sin", sins.clone()), Unit::Group("cos", cos4)]
+        );
+        let one = [sins[0], coses[0]];
+        let nodes1 = super::super::unconditional(&g, &one, &HashSet::new());
+        let mut shapes = Shapes::new(&g);
+        shapes.sincos = true;
+        let units = schedule(&g, &shapes, &nodes1, &HashSet::new(), None);
+        assert!(units.contains(&Unit::Group("sincos", one.to_vec())));
     }
 }
