@@ -90,6 +90,11 @@ enum Cmd {
         /// same results either way (see docs/generated-api.md).
         #[arg(long, default_value = "on", value_parser = ["on", "off"])]
         lanes: String,
+        /// The wide copy: `on` compiles each Rust function (unless chunked) also with
+        /// AVX2, chosen at run time by CPUID on x86-64; same results either way (see
+        /// docs/generated-api.md).
+        #[arg(long, default_value = "on", value_parser = ["on", "off"])]
+        wide: String,
     },
     /// Check a spec and print its diagnostics; exit status 1 on error.
     Check {
@@ -534,6 +539,7 @@ fn main() -> ExitCode {
             chunk,
             math: maths,
             lanes,
+            wide,
         }) => gen(
             &file,
             out,
@@ -547,6 +553,7 @@ fn main() -> ExitCode {
                 chunk: chunk.map(|n| n as usize),
                 inline: maths == "inline",
                 lanes: lanes == "on",
+                wide: wide == "on",
             },
         ),
     }

@@ -130,6 +130,37 @@
 //! 31. `phi_deg` [1]: Roll angle in degrees.
 //! 32. `theta_deg` [1]: Pitch angle in degrees.
 #![allow(non_snake_case, unused_parens, clippy::all)]
+/// Whether this CPU has AVX and AVX2 and the OS saves their registers: CPUID
+/// once, then one relaxed load per call.
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+#[inline]
+fn symdyn_has_avx2() -> bool {
+    use core::sync::atomic::{AtomicU8, Ordering};
+    static HAS: AtomicU8 = AtomicU8::new(0);
+    match HAS.load(Ordering::Relaxed) {
+        0 => {
+            let has = symdyn_cpuid_avx2();
+            HAS.store(if has { 2 } else { 1 }, Ordering::Relaxed);
+            has
+        }
+        v => v == 2,
+    }
+}
+/// CPUID leaf 1 (AVX, OSXSAVE), XCR0 (XMM and YMM state saved), leaf 7 (AVX2).
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+#[cold]
+#[allow(unused_unsafe)]
+fn symdyn_cpuid_avx2() -> bool {
+    use core::arch::x86_64::{__cpuid, __cpuid_count, _xgetbv};
+    let leaf1 = unsafe { __cpuid(1) };
+    let (osxsave, avx) = (leaf1.ecx & (1 << 27) != 0, leaf1.ecx & (1 << 28) != 0);
+    if !(osxsave && avx) {
+        return false;
+    }
+    let xcr0 = unsafe { _xgetbv(0) };
+    let max = unsafe { __cpuid(0) }.eax;
+    xcr0 & 6 == 6 && max >= 7 && unsafe { __cpuid_count(7, 0) }.ebx & (1 << 5) != 0
+}
 /// Number of states.
 pub const N_STATES: usize = 24;
 /// Number of inputs.
@@ -1074,621 +1105,647 @@ pub fn outputs(
     p: &Params,
     y: &mut [f64; N_OUTPUTS],
 ) {
-    let _ = t;
-    let delta = u[input::delta_sw] / p.i_s;
-    let cd = libm::cos(delta);
-    let scale = p.mu * 1.1111111111111112;
-    let w0 = p.m_s * p.g;
-    let w1 = w0 * p.b;
-    let w2 = p.b + p.a;
-    let w3 = 2.0 * w2;
-    let w4 = w1 / w3;
-    let w5 = p.g * p.m_u;
-    let F_z0_f = w4 + w5;
-    let w6 = u[input::z_r_fl] - x[state::z_u_fl];
-    let w7 = p.k_t * w6;
-    let w8 = F_z0_f + w7;
-    let Fz_fl = f64::max(0.0, w8);
-    y[19] = Fz_fl;
-    let w9 = f64::max(Fz_fl, 0.0);
-    let z = w9 * 0.001;
-    let w10 = z * z;
-    let w11 = w10 * (-21.3);
-    let w12 = z * 1144.0;
-    let w13 = w11 + w12;
-    let d_x = scale * w13;
-    let w14 = w10 * 49.6;
-    let w15 = z * 226.0;
-    let w16 = w14 + w15;
-    let w17 = z * (-0.069);
-    let cd_2 = d_x * 1.65;
-    let w18 = f64::abs(cd_2);
-    let w19 = w18 > 1e-9;
-    let w20 = if w19 { cd_2 } else { 1e-9 };
-    let w21 = w10 * (-0.006);
-    let w22 = z * 0.056;
-    let w23 = w21 + w22;
-    let e_x = w23 + 0.486;
-    let w24 = 1.0 - e_x;
-    let w25 = p.R_e * x[state::omega_fl];
-    let w26 = 0.5 * p.t_f;
-    let w27 = x[state::r] * w26;
-    let u_fl = x[state::v_x] - w27;
-    let w28 = cd * u_fl;
-    let w29 = p.a * x[state::r];
-    let w_f = x[state::v_y] + w29;
-    let sd = libm::sin(delta);
-    let w30 = w_f * sd;
-    let vw_fl = w28 + w30;
-    let w31 = w25 - vw_fl;
-    let w32 = f64::abs(vw_fl);
-    let w33 = f64::max(w32, 0.5);
-    let kappa_fl_ = w31 / w33;
-    y[7] = kappa_fl_;
-    let k = 100.0 * kappa_fl_;
-    let w34 = w24 * k;
-    let w35 = w10 * (-22.1);
-    let w36 = z * 1011.0;
-    let w37 = w35 + w36;
-    let d_y = scale * w37;
-    let w38 = z * 0.208;
-    let cd_3 = d_y * 1.3;
-    let w39 = f64::abs(cd_3);
-    let w40 = w39 > 1e-9;
-    let w41 = if w40 { cd_3 } else { 1e-9 };
-    let w42 = f64::max(u_fl, 0.5);
-    let w43 = w_f / w42;
-    let w44 = libm::atan(w43);
-    let alpha_fl_ = delta - w44;
-    y[3] = alpha_fl_;
-    let a = alpha_fl_ * 57.29577951308232;
-    let w45 = 0.0 * w10;
-    let w46 = z * 0.354;
-    let w47 = w45 - w46;
-    let e_y = w47 + 0.707;
-    let w48 = 1.0 - e_y;
-    let w49 = a * w48;
-    let w50 = u[input::z_r_fr] - x[state::z_u_fr];
-    let w51 = p.k_t * w50;
-    let w52 = F_z0_f + w51;
-    let Fz_fr = f64::max(0.0, w52);
-    y[20] = Fz_fr;
-    let w53 = f64::max(Fz_fr, 0.0);
-    let z_2 = 0.001 * w53;
-    let w54 = z_2 * z_2;
-    let w55 = (-21.3) * w54;
-    let w56 = w53 * 1.144;
-    let w57 = w55 + w56;
-    let d_x_2 = scale * w57;
-    let w58 = 49.6 * w54;
-    let w59 = w53 * 0.226;
-    let w60 = w58 + w59;
-    let w61 = w53 * (-6.900000000000001e-5);
-    let cd_4 = 1.65 * d_x_2;
-    let w62 = f64::abs(cd_4);
-    let w63 = w62 > 1e-9;
-    let w64 = if w63 { cd_4 } else { 1e-9 };
-    let w65 = (-0.006) * w54;
-    let w66 = w53 * 5.6e-5;
-    let w67 = w65 + w66;
-    let e_x_2 = 0.486 + w67;
-    let w68 = 1.0 - e_x_2;
-    let w69 = p.R_e * x[state::omega_fr];
-    let u_fr = x[state::v_x] + w27;
-    let w70 = cd * u_fr;
-    let vw_fr = w30 + w70;
-    let w71 = w69 - vw_fr;
-    let w72 = f64::abs(vw_fr);
-    let w73 = f64::max(w72, 0.5);
-    let kappa_fr_ = w71 / w73;
-    y[8] = kappa_fr_;
-    let k_2 = 100.0 * kappa_fr_;
-    let w74 = w68 * k_2;
-    let w75 = (-22.1) * w54;
-    let w76 = w53 * 1.011;
-    let w77 = w75 + w76;
-    let d_y_2 = scale * w77;
-    let w78 = w53 * 0.000208;
-    let cd_5 = 1.3 * d_y_2;
-    let w79 = f64::abs(cd_5);
-    let w80 = w79 > 1e-9;
-    let w81 = if w80 { cd_5 } else { 1e-9 };
-    let w82 = f64::max(u_fr, 0.5);
-    let w83 = w_f / w82;
-    let w84 = 0.0 * w54;
-    let w85 = w53 * 0.000354;
-    let w86 = w84 - w85;
-    let e_y_2 = 0.707 + w86;
-    let w87 = 1.0 - e_y_2;
-    let w88 = p.m_s * p.a;
-    let w89 = w88 / w3;
-    let w90 = p.m_u + w89;
-    let F_z0_r = p.g * w90;
-    let w91 = u[input::z_r_rl] - x[state::z_u_rl];
-    let w92 = p.k_t * w91;
-    let w93 = F_z0_r + w92;
-    let Fz_rl = f64::max(0.0, w93);
-    y[21] = Fz_rl;
-    let w94 = f64::max(Fz_rl, 0.0);
-    let z_3 = 0.001 * w94;
-    let w95 = z_3 * z_3;
-    let w96 = (-21.3) * w95;
-    let w97 = 1.144 * w94;
-    let w98 = w96 + w97;
-    let d_x_3 = scale * w98;
-    let w99 = 49.6 * w95;
-    let w100 = 0.226 * w94;
-    let w101 = w99 + w100;
-    let w102 = (-6.900000000000001e-5) * w94;
-    let cd_6 = 1.65 * d_x_3;
-    let w103 = f64::abs(cd_6);
-    let w104 = w103 > 1e-9;
-    let w105 = if w104 { cd_6 } else { 1e-9 };
-    let w106 = (-0.006) * w95;
-    let w107 = 5.6e-5 * w94;
-    let w108 = w106 + w107;
-    let e_x_3 = 0.486 + w108;
-    let w109 = 1.0 - e_x_3;
-    let w110 = p.R_e * x[state::omega_rl];
-    let w111 = 0.5 * p.t_r;
-    let w112 = x[state::r] * w111;
-    let u_rl = x[state::v_x] - w112;
-    let w113 = w110 - u_rl;
-    let w114 = f64::abs(u_rl);
-    let w115 = f64::max(w114, 0.5);
-    let kappa_rl_ = w113 / w115;
-    y[9] = kappa_rl_;
-    let k_3 = 100.0 * kappa_rl_;
-    let w116 = w109 * k_3;
-    let w117 = u[input::z_r_rr] - x[state::z_u_rr];
-    let w118 = p.k_t * w117;
-    let w119 = F_z0_r + w118;
-    let Fz_rr = f64::max(0.0, w119);
-    y[22] = Fz_rr;
-    let w120 = f64::max(Fz_rr, 0.0);
-    let z_4 = 0.001 * w120;
-    let w121 = z_4 * z_4;
-    let w122 = (-21.3) * w121;
-    let w123 = 1.144 * w120;
-    let w124 = w122 + w123;
-    let d_x_4 = scale * w124;
-    let w125 = 49.6 * w121;
-    let w126 = 0.226 * w120;
-    let w127 = w125 + w126;
-    let w128 = (-6.900000000000001e-5) * w120;
-    let cd_7 = 1.65 * d_x_4;
-    let w129 = f64::abs(cd_7);
-    let w130 = w129 > 1e-9;
-    let w131 = if w130 { cd_7 } else { 1e-9 };
-    let w132 = (-0.006) * w121;
-    let w133 = 5.6e-5 * w120;
-    let w134 = w132 + w133;
-    let e_x_4 = 0.486 + w134;
-    let w135 = 1.0 - e_x_4;
-    let w136 = p.R_e * x[state::omega_rr];
-    let u_rr = x[state::v_x] + w112;
-    let w137 = w136 - u_rr;
-    let w138 = f64::abs(u_rr);
-    let w139 = f64::max(w138, 0.5);
-    let kappa_rr_ = w137 / w139;
-    y[10] = kappa_rr_;
-    let k_4 = 100.0 * kappa_rr_;
-    let w140 = w135 * k_4;
-    let w141 = 0.5 * p.rho;
-    let w142 = w141 * p.CdA;
-    let w143 = x[state::v_x] * w142;
-    let w144 = f64::abs(x[state::v_x]);
-    let F_aero = w143 * w144;
-    let w145 = Fz_fl + Fz_fr;
-    let w146 = Fz_rl + w145;
-    let w147 = Fz_rr + w146;
-    let w148 = p.f_r * w147;
-    let w149 = 2.0 * x[state::v_x];
-    let w150 = libm::tanh(w149);
-    let F_roll = w148 * w150;
-    let w151 = p.m_u * 4.0;
-    let m_t = p.m_s + w151;
-    let w152 = 1.0 / m_t;
-    let w153 = (-22.1) * w95;
-    let w154 = 1.011 * w94;
-    let w155 = w153 + w154;
-    let d_y_3 = scale * w155;
-    let w156 = 0.000208 * w94;
-    let cd_8 = 1.3 * d_y_3;
-    let w157 = f64::abs(cd_8);
-    let w158 = w157 > 1e-9;
-    let w159 = if w158 { cd_8 } else { 1e-9 };
-    let w160 = p.b * x[state::r];
-    let w_r = x[state::v_y] - w160;
-    let w161 = f64::max(u_rl, 0.5);
-    let w162 = w_r / w161;
-    let w163 = 0.0 * w95;
-    let w164 = 0.000354 * w94;
-    let w165 = w163 - w164;
-    let e_y_3 = 0.707 + w165;
-    let w166 = 1.0 - e_y_3;
-    let w167 = (-22.1) * w121;
-    let w168 = 1.011 * w120;
-    let w169 = w167 + w168;
-    let d_y_4 = scale * w169;
-    let w170 = 0.000208 * w120;
-    let cd_9 = 1.3 * d_y_4;
-    let w171 = f64::abs(cd_9);
-    let w172 = w171 > 1e-9;
-    let w173 = if w172 { cd_9 } else { 1e-9 };
-    let w174 = f64::max(u_rr, 0.5);
-    let w175 = w_r / w174;
-    let [w176, w177, w178, w179] = [
-        libm::atan(w78),
-        libm::atan(w83),
-        libm::atan(w162),
-        libm::atan(w175),
-    ];
-    let w180 = 1.82 * w176;
-    let alpha_fr_ = delta - w177;
-    y[4] = alpha_fr_;
-    let a_2 = 57.29577951308232 * alpha_fr_;
-    let w181 = a_2 * w87;
-    let w182 = 57.29577951308232 * w178;
-    let a_3 = -w182;
-    let w183 = a_3 * w166;
-    let w184 = 57.29577951308232 * w179;
-    let a_4 = -w184;
-    let w185 = 0.0 * w121;
-    let w186 = 0.000354 * w120;
-    let w187 = w185 - w186;
-    let e_y_4 = 0.707 + w187;
-    let w188 = 1.0 - e_y_4;
-    let w189 = a_4 * w188;
-    let w190 = f64::max(x[state::v_x], 0.5);
-    let w191 = x[state::v_y] / w190;
-    let [w192, w193, w194, w195] = [
-        libm::atan(w38),
-        libm::atan(w156),
-        libm::atan(w170),
-        libm::atan(w191),
-    ];
-    y[2] = w195;
-    let w196 = 1.82 * w192;
-    let w197 = 1.82 * w193;
-    let w198 = 1.82 * w194;
-    let [w199, w200, w201, w202] = [
-        libm::sin(w196),
-        libm::sin(w180),
-        libm::sin(w197),
-        libm::sin(w198),
-    ];
-    let bcd_y = 1078.0 * w199;
-    let w203 = bcd_y / w41;
-    let w204 = f64::abs(w203);
-    let w205 = w204 > 1e-9;
-    let e_over_b = if w205 { e_y / w203 } else { 0.0 };
-    let w206 = w203 * a;
-    let bcd_y_2 = 1078.0 * w200;
-    let w207 = bcd_y_2 / w81;
-    let w208 = f64::abs(w207);
-    let w209 = w208 > 1e-9;
-    let e_over_b_2 = if w209 { e_y_2 / w207 } else { 0.0 };
-    let w210 = w207 * a_2;
-    let bcd_y_3 = 1078.0 * w201;
-    let w211 = bcd_y_3 / w159;
-    let w212 = w211 * w182;
-    let w213 = f64::abs(w211);
-    let w214 = w213 > 1e-9;
-    let e_over_b_3 = if w214 { e_y_3 / w211 } else { 0.0 };
-    let bcd_y_4 = 1078.0 * w202;
-    let w215 = bcd_y_4 / w173;
-    let w216 = w215 * w184;
-    let w217 = f64::abs(w215);
-    let w218 = w217 > 1e-9;
-    let e_over_b_4 = if w218 { e_y_4 / w215 } else { 0.0 };
-    let alpha_rl_ = -w178;
-    y[5] = alpha_rl_;
-    let alpha_rr_ = -w179;
-    y[6] = alpha_rr_;
-    let w219 = w10 * (-2.72);
-    let w220 = z * 2.28;
-    let w221 = w219 - w220;
-    let d_z = scale * w221;
-    let w222 = w10 * (-1.86);
-    let w223 = z * 2.73;
-    let w224 = w222 - w223;
-    let w225 = z * (-0.11);
-    let [w226, w227, w228, w229] = [
-        libm::exp(w17),
-        libm::exp(w102),
-        libm::exp(w128),
-        libm::exp(w225),
-    ];
-    let bcd_x = w16 * w226;
-    let w230 = bcd_x / w20;
-    let w231 = f64::abs(w230);
-    let w232 = w231 > 1e-9;
-    let e_over_b_5 = if w232 { e_x / w230 } else { 0.0 };
-    let w233 = w230 * k;
-    let bcd_x_2 = w101 * w227;
-    let w234 = bcd_x_2 / w105;
-    let w235 = f64::abs(w234);
-    let w236 = w235 > 1e-9;
-    let e_over_b_6 = if w236 { e_x_3 / w234 } else { 0.0 };
-    let w237 = w234 * k_3;
-    let bcd_x_3 = w127 * w228;
-    let w238 = bcd_x_3 / w131;
-    let w239 = f64::abs(w238);
-    let w240 = w239 > 1e-9;
-    let e_over_b_7 = if w240 { e_x_4 / w238 } else { 0.0 };
-    let w241 = w238 * k_4;
-    let bcd_z = w224 * w229;
-    let cd_10 = d_z * 2.4;
-    let w242 = f64::abs(cd_10);
-    let w243 = w242 > 1e-9;
-    let w244 = if w243 { cd_10 } else { 1e-9 };
-    let w245 = bcd_z / w244;
-    let w246 = w10 * (-0.07);
-    let w247 = z * 0.643;
-    let w248 = w246 + w247;
-    let e_z = w248 + (-4.04);
-    let w249 = 1.0 - e_z;
-    let w250 = a * w249;
-    let w251 = f64::abs(w245);
-    let w252 = w251 > 1e-9;
-    let e_over_b_8 = if w252 { e_z / w245 } else { 0.0 };
-    let w253 = a * w245;
-    let w254 = w54 * (-2.72);
-    let w255 = w53 * 0.00228;
-    let w256 = w254 - w255;
-    let d_z_2 = scale * w256;
-    let w257 = w54 * (-1.86);
-    let w258 = w53 * 0.00273;
-    let w259 = w257 - w258;
-    let w260 = w53 * (-0.00011);
-    let cd_11 = 2.4 * d_z_2;
-    let w261 = f64::abs(cd_11);
-    let w262 = w261 > 1e-9;
-    let w263 = if w262 { cd_11 } else { 1e-9 };
-    let w264 = w54 * (-0.07);
-    let w265 = w53 * 0.000643;
-    let w266 = w264 + w265;
-    let e_z_2 = (-4.04) + w266;
-    let w267 = 1.0 - e_z_2;
-    let w268 = a_2 * w267;
-    let w269 = w95 * (-2.72);
-    let w270 = w94 * 0.00228;
-    let w271 = w269 - w270;
-    let d_z_3 = scale * w271;
-    let w272 = w95 * (-1.86);
-    let w273 = w94 * 0.00273;
-    let w274 = w272 - w273;
-    let w275 = w94 * (-0.00011);
-    let cd_12 = 2.4 * d_z_3;
-    let w276 = f64::abs(cd_12);
-    let w277 = w276 > 1e-9;
-    let w278 = if w277 { cd_12 } else { 1e-9 };
-    let w279 = w95 * (-0.07);
-    let w280 = w94 * 0.000643;
-    let w281 = w279 + w280;
-    let e_z_3 = (-4.04) + w281;
-    let w282 = 1.0 - e_z_3;
-    let w283 = a_3 * w282;
-    let w284 = w121 * (-2.72);
-    let w285 = w120 * 0.00228;
-    let w286 = w284 - w285;
-    let d_z_4 = scale * w286;
-    let w287 = w121 * (-1.86);
-    let w288 = w120 * 0.00273;
-    let w289 = w287 - w288;
-    let w290 = w120 * (-0.00011);
-    let [w291, w292, w293, w294] = [
-        libm::exp(w61),
-        libm::exp(w260),
-        libm::exp(w275),
-        libm::exp(w290),
-    ];
-    let bcd_x_4 = w60 * w291;
-    let w295 = bcd_x_4 / w64;
-    let w296 = f64::abs(w295);
-    let w297 = w296 > 1e-9;
-    let e_over_b_9 = if w297 { e_x_2 / w295 } else { 0.0 };
-    let w298 = w295 * k_2;
-    let bcd_z_2 = w259 * w292;
-    let w299 = bcd_z_2 / w263;
-    let w300 = f64::abs(w299);
-    let w301 = w300 > 1e-9;
-    let e_over_b_10 = if w301 { e_z_2 / w299 } else { 0.0 };
-    let w302 = a_2 * w299;
-    let bcd_z_3 = w274 * w293;
-    let w303 = bcd_z_3 / w278;
-    let w304 = w182 * w303;
-    let [w305, w306, w307, w308] = [
-        libm::atan(w298),
-        libm::atan(w237),
-        libm::atan(w253),
-        libm::atan(w304),
-    ];
-    let w309 = e_over_b_9 * w305;
-    let phi = w74 + w309;
-    let w310 = w295 * phi;
-    let w311 = e_over_b_6 * w306;
-    let phi_2 = w116 + w311;
-    let w312 = w234 * phi_2;
-    let w313 = e_over_b_8 * w307;
-    let phi_3 = w250 + w313;
-    let w314 = w245 * phi_3;
-    let w315 = f64::abs(w303);
-    let w316 = w315 > 1e-9;
-    let e_over_b_11 = if w316 { e_z_3 / w303 } else { 0.0 };
-    let w317 = w308 * e_over_b_11;
-    let phi_4 = w283 - w317;
-    let w318 = w303 * phi_4;
-    let bcd_z_4 = w289 * w294;
-    let cd_13 = 2.4 * d_z_4;
-    let w319 = f64::abs(cd_13);
-    let w320 = w319 > 1e-9;
-    let w321 = if w320 { cd_13 } else { 1e-9 };
-    let w322 = bcd_z_4 / w321;
-    let w323 = w121 * (-0.07);
-    let w324 = w120 * 0.000643;
-    let w325 = w323 + w324;
-    let e_z_4 = (-4.04) + w325;
-    let w326 = 1.0 - e_z_4;
-    let w327 = a_4 * w326;
-    let w328 = w184 * w322;
-    let [w329, w330, w331, w332] = [
-        libm::atan(w233),
-        libm::atan(w241),
-        libm::atan(w302),
-        libm::atan(w328),
-    ];
-    let w333 = e_over_b_5 * w329;
-    let phi_5 = w34 + w333;
-    let w334 = w230 * phi_5;
-    let w335 = e_over_b_7 * w330;
-    let phi_6 = w140 + w335;
-    let w336 = w238 * phi_6;
-    let [w337, w338, w339, w340] = [
-        libm::atan(w210),
-        libm::atan(w336),
-        libm::atan(w212),
-        libm::atan(w216),
-    ];
-    let w341 = e_over_b_2 * w337;
-    let phi_7 = w181 + w341;
-    let w342 = w207 * phi_7;
-    let w343 = 1.65 * w338;
-    let w344 = w339 * e_over_b_3;
-    let phi_8 = w183 - w344;
-    let w345 = w211 * phi_8;
-    let w346 = w340 * e_over_b_4;
-    let phi_9 = w189 - w346;
-    let w347 = w215 * phi_9;
-    let w348 = e_over_b_10 * w331;
-    let phi_10 = w268 + w348;
-    let w349 = w299 * phi_10;
-    let [w350, w351, w352, w353] = [
-        libm::atan(w334),
-        libm::atan(w312),
-        libm::atan(w314),
-        libm::atan(w349),
-    ];
-    let w354 = 1.65 * w350;
-    let w355 = 1.65 * w351;
-    let w356 = 2.4 * w352;
-    let w357 = 2.4 * w353;
-    let [w358, w359, w360, w361] = [
-        libm::sin(w354),
-        libm::sin(w343),
-        libm::sin(w356),
-        libm::sin(w357),
-    ];
-    let Fx_fl = d_x * w358;
-    y[11] = Fx_fl;
-    let w362 = cd * Fx_fl;
-    let Fx_rr = d_x_4 * w359;
-    y[14] = Fx_rr;
-    let Mz_fl = d_z * w360;
-    y[23] = Mz_fl;
-    let Mz_fr = d_z_2 * w361;
-    y[24] = Mz_fr;
-    let w363 = f64::abs(w322);
-    let w364 = w363 > 1e-9;
-    let e_over_b_12 = if w364 { e_z_4 / w322 } else { 0.0 };
-    let w365 = w332 * e_over_b_12;
-    let phi_11 = w327 - w365;
-    let w366 = w322 * phi_11;
-    let [w367, w368, w369, w370] = [
-        libm::atan(w206),
-        libm::atan(w310),
-        libm::atan(w318),
-        libm::atan(w366),
-    ];
-    let w371 = e_over_b * w367;
-    let phi_12 = w49 + w371;
-    let w372 = w203 * phi_12;
-    let [w373, w374, w375, w376] = [
-        libm::atan(w372),
-        libm::atan(w342),
-        libm::atan(w345),
-        libm::atan(w347),
-    ];
-    let w377 = 1.3 * w373;
-    let w378 = 1.65 * w368;
-    let w379 = 1.3 * w374;
-    let w380 = 1.3 * w375;
-    let w381 = 1.3 * w376;
-    let [w382, w383, w384, w385] = [
-        libm::sin(w377),
-        libm::sin(w379),
-        libm::sin(w380),
-        libm::sin(w381),
-    ];
-    let Fy_fl = d_y * w382;
-    y[15] = Fy_fl;
-    let w386 = sd * Fy_fl;
-    let Fxb_fl = w362 - w386;
-    let Fy_fr = d_y_2 * w383;
-    y[16] = Fy_fr;
-    let w387 = sd * Fy_fr;
-    let Fy_rl = d_y_3 * w384;
-    y[17] = Fy_rl;
-    let Fy_rr = d_y_4 * w385;
-    y[18] = Fy_rr;
-    let w388 = cd * Fy_fr;
-    let w389 = Fy_rr + w388;
-    let w390 = cd * Fy_fl;
-    let w391 = 2.4 * w369;
-    let w392 = 2.4 * w370;
-    let [w393, w394, w395, w396] = [
-        libm::sin(w378),
-        libm::sin(w355),
-        libm::sin(w391),
-        libm::sin(w392),
-    ];
-    let Fx_fr = d_x_2 * w393;
-    y[12] = Fx_fr;
-    let w397 = cd * Fx_fr;
-    let Fxb_fr = w397 - w387;
-    let w398 = Fxb_fl + Fxb_fr;
-    let Fx_rl = d_x_3 * w394;
-    y[13] = Fx_rl;
-    let w399 = w398 + Fx_rl;
-    let w400 = w399 + Fx_rr;
-    let w401 = w400 - F_aero;
-    let Fx_sum = w401 - F_roll;
-    let ax = Fx_sum * w152;
-    y[0] = ax;
-    let w402 = Fx_fl + Fx_fr;
-    let w403 = sd * w402;
-    let w404 = w403 + w390;
-    let w405 = w389 + w404;
-    let Fy_sum = Fy_rl + w405;
-    let ay = w152 * Fy_sum;
-    y[1] = ay;
-    let Mz_rl = d_z_3 * w395;
-    y[25] = Mz_rl;
-    let Mz_rr = d_z_4 * w396;
-    y[26] = Mz_rr;
-    let w406 = p.a * x[state::theta];
-    let w407 = x[state::z_s] - w406;
-    let w408 = w26 * x[state::phi];
-    let zc_fl = w407 + w408;
-    let w409 = x[state::z_u_fl] - zc_fl;
-    y[27] = w409;
-    let zc_fr = w407 - w408;
-    let w410 = x[state::z_u_fr] - zc_fr;
-    y[28] = w410;
-    let w411 = p.b * x[state::theta];
-    let w412 = x[state::z_s] + w411;
-    let w413 = w111 * x[state::phi];
-    let zc_rl = w412 + w413;
-    let w414 = x[state::z_u_rl] - zc_rl;
-    y[29] = w414;
-    let zc_rr = w412 - w413;
-    let w415 = x[state::z_u_rr] - zc_rr;
-    y[30] = w415;
-    let w416 = 57.29577951308232 * x[state::phi];
-    y[31] = w416;
-    let w417 = 57.29577951308232 * x[state::theta];
-    y[32] = w417;
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        y: &mut [f64; N_OUTPUTS],
+    ) {
+        let _ = t;
+        let delta = u[input::delta_sw] / p.i_s;
+        let cd = libm::cos(delta);
+        let scale = p.mu * 1.1111111111111112;
+        let w0 = p.m_s * p.g;
+        let w1 = w0 * p.b;
+        let w2 = p.b + p.a;
+        let w3 = 2.0 * w2;
+        let w4 = w1 / w3;
+        let w5 = p.g * p.m_u;
+        let F_z0_f = w4 + w5;
+        let w6 = u[input::z_r_fl] - x[state::z_u_fl];
+        let w7 = p.k_t * w6;
+        let w8 = F_z0_f + w7;
+        let Fz_fl = f64::max(0.0, w8);
+        y[19] = Fz_fl;
+        let w9 = f64::max(Fz_fl, 0.0);
+        let z = w9 * 0.001;
+        let w10 = z * z;
+        let w11 = w10 * (-21.3);
+        let w12 = z * 1144.0;
+        let w13 = w11 + w12;
+        let d_x = scale * w13;
+        let w14 = w10 * 49.6;
+        let w15 = z * 226.0;
+        let w16 = w14 + w15;
+        let w17 = z * (-0.069);
+        let cd_2 = d_x * 1.65;
+        let w18 = f64::abs(cd_2);
+        let w19 = w18 > 1e-9;
+        let w20 = if w19 { cd_2 } else { 1e-9 };
+        let w21 = w10 * (-0.006);
+        let w22 = z * 0.056;
+        let w23 = w21 + w22;
+        let e_x = w23 + 0.486;
+        let w24 = 1.0 - e_x;
+        let w25 = p.R_e * x[state::omega_fl];
+        let w26 = 0.5 * p.t_f;
+        let w27 = x[state::r] * w26;
+        let u_fl = x[state::v_x] - w27;
+        let w28 = cd * u_fl;
+        let w29 = p.a * x[state::r];
+        let w_f = x[state::v_y] + w29;
+        let sd = libm::sin(delta);
+        let w30 = w_f * sd;
+        let vw_fl = w28 + w30;
+        let w31 = w25 - vw_fl;
+        let w32 = f64::abs(vw_fl);
+        let w33 = f64::max(w32, 0.5);
+        let kappa_fl_ = w31 / w33;
+        y[7] = kappa_fl_;
+        let k = 100.0 * kappa_fl_;
+        let w34 = w24 * k;
+        let w35 = w10 * (-22.1);
+        let w36 = z * 1011.0;
+        let w37 = w35 + w36;
+        let d_y = scale * w37;
+        let w38 = z * 0.208;
+        let cd_3 = d_y * 1.3;
+        let w39 = f64::abs(cd_3);
+        let w40 = w39 > 1e-9;
+        let w41 = if w40 { cd_3 } else { 1e-9 };
+        let w42 = f64::max(u_fl, 0.5);
+        let w43 = w_f / w42;
+        let w44 = libm::atan(w43);
+        let alpha_fl_ = delta - w44;
+        y[3] = alpha_fl_;
+        let a = alpha_fl_ * 57.29577951308232;
+        let w45 = 0.0 * w10;
+        let w46 = z * 0.354;
+        let w47 = w45 - w46;
+        let e_y = w47 + 0.707;
+        let w48 = 1.0 - e_y;
+        let w49 = a * w48;
+        let w50 = u[input::z_r_fr] - x[state::z_u_fr];
+        let w51 = p.k_t * w50;
+        let w52 = F_z0_f + w51;
+        let Fz_fr = f64::max(0.0, w52);
+        y[20] = Fz_fr;
+        let w53 = f64::max(Fz_fr, 0.0);
+        let z_2 = 0.001 * w53;
+        let w54 = z_2 * z_2;
+        let w55 = (-21.3) * w54;
+        let w56 = w53 * 1.144;
+        let w57 = w55 + w56;
+        let d_x_2 = scale * w57;
+        let w58 = 49.6 * w54;
+        let w59 = w53 * 0.226;
+        let w60 = w58 + w59;
+        let w61 = w53 * (-6.900000000000001e-5);
+        let cd_4 = 1.65 * d_x_2;
+        let w62 = f64::abs(cd_4);
+        let w63 = w62 > 1e-9;
+        let w64 = if w63 { cd_4 } else { 1e-9 };
+        let w65 = (-0.006) * w54;
+        let w66 = w53 * 5.6e-5;
+        let w67 = w65 + w66;
+        let e_x_2 = 0.486 + w67;
+        let w68 = 1.0 - e_x_2;
+        let w69 = p.R_e * x[state::omega_fr];
+        let u_fr = x[state::v_x] + w27;
+        let w70 = cd * u_fr;
+        let vw_fr = w30 + w70;
+        let w71 = w69 - vw_fr;
+        let w72 = f64::abs(vw_fr);
+        let w73 = f64::max(w72, 0.5);
+        let kappa_fr_ = w71 / w73;
+        y[8] = kappa_fr_;
+        let k_2 = 100.0 * kappa_fr_;
+        let w74 = w68 * k_2;
+        let w75 = (-22.1) * w54;
+        let w76 = w53 * 1.011;
+        let w77 = w75 + w76;
+        let d_y_2 = scale * w77;
+        let w78 = w53 * 0.000208;
+        let cd_5 = 1.3 * d_y_2;
+        let w79 = f64::abs(cd_5);
+        let w80 = w79 > 1e-9;
+        let w81 = if w80 { cd_5 } else { 1e-9 };
+        let w82 = f64::max(u_fr, 0.5);
+        let w83 = w_f / w82;
+        let w84 = 0.0 * w54;
+        let w85 = w53 * 0.000354;
+        let w86 = w84 - w85;
+        let e_y_2 = 0.707 + w86;
+        let w87 = 1.0 - e_y_2;
+        let w88 = p.m_s * p.a;
+        let w89 = w88 / w3;
+        let w90 = p.m_u + w89;
+        let F_z0_r = p.g * w90;
+        let w91 = u[input::z_r_rl] - x[state::z_u_rl];
+        let w92 = p.k_t * w91;
+        let w93 = F_z0_r + w92;
+        let Fz_rl = f64::max(0.0, w93);
+        y[21] = Fz_rl;
+        let w94 = f64::max(Fz_rl, 0.0);
+        let z_3 = 0.001 * w94;
+        let w95 = z_3 * z_3;
+        let w96 = (-21.3) * w95;
+        let w97 = 1.144 * w94;
+        let w98 = w96 + w97;
+        let d_x_3 = scale * w98;
+        let w99 = 49.6 * w95;
+        let w100 = 0.226 * w94;
+        let w101 = w99 + w100;
+        let w102 = (-6.900000000000001e-5) * w94;
+        let cd_6 = 1.65 * d_x_3;
+        let w103 = f64::abs(cd_6);
+        let w104 = w103 > 1e-9;
+        let w105 = if w104 { cd_6 } else { 1e-9 };
+        let w106 = (-0.006) * w95;
+        let w107 = 5.6e-5 * w94;
+        let w108 = w106 + w107;
+        let e_x_3 = 0.486 + w108;
+        let w109 = 1.0 - e_x_3;
+        let w110 = p.R_e * x[state::omega_rl];
+        let w111 = 0.5 * p.t_r;
+        let w112 = x[state::r] * w111;
+        let u_rl = x[state::v_x] - w112;
+        let w113 = w110 - u_rl;
+        let w114 = f64::abs(u_rl);
+        let w115 = f64::max(w114, 0.5);
+        let kappa_rl_ = w113 / w115;
+        y[9] = kappa_rl_;
+        let k_3 = 100.0 * kappa_rl_;
+        let w116 = w109 * k_3;
+        let w117 = u[input::z_r_rr] - x[state::z_u_rr];
+        let w118 = p.k_t * w117;
+        let w119 = F_z0_r + w118;
+        let Fz_rr = f64::max(0.0, w119);
+        y[22] = Fz_rr;
+        let w120 = f64::max(Fz_rr, 0.0);
+        let z_4 = 0.001 * w120;
+        let w121 = z_4 * z_4;
+        let w122 = (-21.3) * w121;
+        let w123 = 1.144 * w120;
+        let w124 = w122 + w123;
+        let d_x_4 = scale * w124;
+        let w125 = 49.6 * w121;
+        let w126 = 0.226 * w120;
+        let w127 = w125 + w126;
+        let w128 = (-6.900000000000001e-5) * w120;
+        let cd_7 = 1.65 * d_x_4;
+        let w129 = f64::abs(cd_7);
+        let w130 = w129 > 1e-9;
+        let w131 = if w130 { cd_7 } else { 1e-9 };
+        let w132 = (-0.006) * w121;
+        let w133 = 5.6e-5 * w120;
+        let w134 = w132 + w133;
+        let e_x_4 = 0.486 + w134;
+        let w135 = 1.0 - e_x_4;
+        let w136 = p.R_e * x[state::omega_rr];
+        let u_rr = x[state::v_x] + w112;
+        let w137 = w136 - u_rr;
+        let w138 = f64::abs(u_rr);
+        let w139 = f64::max(w138, 0.5);
+        let kappa_rr_ = w137 / w139;
+        y[10] = kappa_rr_;
+        let k_4 = 100.0 * kappa_rr_;
+        let w140 = w135 * k_4;
+        let w141 = 0.5 * p.rho;
+        let w142 = w141 * p.CdA;
+        let w143 = x[state::v_x] * w142;
+        let w144 = f64::abs(x[state::v_x]);
+        let F_aero = w143 * w144;
+        let w145 = Fz_fl + Fz_fr;
+        let w146 = Fz_rl + w145;
+        let w147 = Fz_rr + w146;
+        let w148 = p.f_r * w147;
+        let w149 = 2.0 * x[state::v_x];
+        let w150 = libm::tanh(w149);
+        let F_roll = w148 * w150;
+        let w151 = p.m_u * 4.0;
+        let m_t = p.m_s + w151;
+        let w152 = 1.0 / m_t;
+        let w153 = (-22.1) * w95;
+        let w154 = 1.011 * w94;
+        let w155 = w153 + w154;
+        let d_y_3 = scale * w155;
+        let w156 = 0.000208 * w94;
+        let cd_8 = 1.3 * d_y_3;
+        let w157 = f64::abs(cd_8);
+        let w158 = w157 > 1e-9;
+        let w159 = if w158 { cd_8 } else { 1e-9 };
+        let w160 = p.b * x[state::r];
+        let w_r = x[state::v_y] - w160;
+        let w161 = f64::max(u_rl, 0.5);
+        let w162 = w_r / w161;
+        let w163 = 0.0 * w95;
+        let w164 = 0.000354 * w94;
+        let w165 = w163 - w164;
+        let e_y_3 = 0.707 + w165;
+        let w166 = 1.0 - e_y_3;
+        let w167 = (-22.1) * w121;
+        let w168 = 1.011 * w120;
+        let w169 = w167 + w168;
+        let d_y_4 = scale * w169;
+        let w170 = 0.000208 * w120;
+        let cd_9 = 1.3 * d_y_4;
+        let w171 = f64::abs(cd_9);
+        let w172 = w171 > 1e-9;
+        let w173 = if w172 { cd_9 } else { 1e-9 };
+        let w174 = f64::max(u_rr, 0.5);
+        let w175 = w_r / w174;
+        let [w176, w177, w178, w179] = [
+            libm::atan(w78),
+            libm::atan(w83),
+            libm::atan(w162),
+            libm::atan(w175),
+        ];
+        let w180 = 1.82 * w176;
+        let alpha_fr_ = delta - w177;
+        y[4] = alpha_fr_;
+        let a_2 = 57.29577951308232 * alpha_fr_;
+        let w181 = a_2 * w87;
+        let w182 = 57.29577951308232 * w178;
+        let a_3 = -w182;
+        let w183 = a_3 * w166;
+        let w184 = 57.29577951308232 * w179;
+        let a_4 = -w184;
+        let w185 = 0.0 * w121;
+        let w186 = 0.000354 * w120;
+        let w187 = w185 - w186;
+        let e_y_4 = 0.707 + w187;
+        let w188 = 1.0 - e_y_4;
+        let w189 = a_4 * w188;
+        let w190 = f64::max(x[state::v_x], 0.5);
+        let w191 = x[state::v_y] / w190;
+        let [w192, w193, w194, w195] = [
+            libm::atan(w38),
+            libm::atan(w156),
+            libm::atan(w170),
+            libm::atan(w191),
+        ];
+        y[2] = w195;
+        let w196 = 1.82 * w192;
+        let w197 = 1.82 * w193;
+        let w198 = 1.82 * w194;
+        let [w199, w200, w201, w202] = [
+            libm::sin(w196),
+            libm::sin(w180),
+            libm::sin(w197),
+            libm::sin(w198),
+        ];
+        let bcd_y = 1078.0 * w199;
+        let w203 = bcd_y / w41;
+        let w204 = f64::abs(w203);
+        let w205 = w204 > 1e-9;
+        let e_over_b = if w205 { e_y / w203 } else { 0.0 };
+        let w206 = w203 * a;
+        let bcd_y_2 = 1078.0 * w200;
+        let w207 = bcd_y_2 / w81;
+        let w208 = f64::abs(w207);
+        let w209 = w208 > 1e-9;
+        let e_over_b_2 = if w209 { e_y_2 / w207 } else { 0.0 };
+        let w210 = w207 * a_2;
+        let bcd_y_3 = 1078.0 * w201;
+        let w211 = bcd_y_3 / w159;
+        let w212 = w211 * w182;
+        let w213 = f64::abs(w211);
+        let w214 = w213 > 1e-9;
+        let e_over_b_3 = if w214 { e_y_3 / w211 } else { 0.0 };
+        let bcd_y_4 = 1078.0 * w202;
+        let w215 = bcd_y_4 / w173;
+        let w216 = w215 * w184;
+        let w217 = f64::abs(w215);
+        let w218 = w217 > 1e-9;
+        let e_over_b_4 = if w218 { e_y_4 / w215 } else { 0.0 };
+        let alpha_rl_ = -w178;
+        y[5] = alpha_rl_;
+        let alpha_rr_ = -w179;
+        y[6] = alpha_rr_;
+        let w219 = w10 * (-2.72);
+        let w220 = z * 2.28;
+        let w221 = w219 - w220;
+        let d_z = scale * w221;
+        let w222 = w10 * (-1.86);
+        let w223 = z * 2.73;
+        let w224 = w222 - w223;
+        let w225 = z * (-0.11);
+        let [w226, w227, w228, w229] = [
+            libm::exp(w17),
+            libm::exp(w102),
+            libm::exp(w128),
+            libm::exp(w225),
+        ];
+        let bcd_x = w16 * w226;
+        let w230 = bcd_x / w20;
+        let w231 = f64::abs(w230);
+        let w232 = w231 > 1e-9;
+        let e_over_b_5 = if w232 { e_x / w230 } else { 0.0 };
+        let w233 = w230 * k;
+        let bcd_x_2 = w101 * w227;
+        let w234 = bcd_x_2 / w105;
+        let w235 = f64::abs(w234);
+        let w236 = w235 > 1e-9;
+        let e_over_b_6 = if w236 { e_x_3 / w234 } else { 0.0 };
+        let w237 = w234 * k_3;
+        let bcd_x_3 = w127 * w228;
+        let w238 = bcd_x_3 / w131;
+        let w239 = f64::abs(w238);
+        let w240 = w239 > 1e-9;
+        let e_over_b_7 = if w240 { e_x_4 / w238 } else { 0.0 };
+        let w241 = w238 * k_4;
+        let bcd_z = w224 * w229;
+        let cd_10 = d_z * 2.4;
+        let w242 = f64::abs(cd_10);
+        let w243 = w242 > 1e-9;
+        let w244 = if w243 { cd_10 } else { 1e-9 };
+        let w245 = bcd_z / w244;
+        let w246 = w10 * (-0.07);
+        let w247 = z * 0.643;
+        let w248 = w246 + w247;
+        let e_z = w248 + (-4.04);
+        let w249 = 1.0 - e_z;
+        let w250 = a * w249;
+        let w251 = f64::abs(w245);
+        let w252 = w251 > 1e-9;
+        let e_over_b_8 = if w252 { e_z / w245 } else { 0.0 };
+        let w253 = a * w245;
+        let w254 = w54 * (-2.72);
+        let w255 = w53 * 0.00228;
+        let w256 = w254 - w255;
+        let d_z_2 = scale * w256;
+        let w257 = w54 * (-1.86);
+        let w258 = w53 * 0.00273;
+        let w259 = w257 - w258;
+        let w260 = w53 * (-0.00011);
+        let cd_11 = 2.4 * d_z_2;
+        let w261 = f64::abs(cd_11);
+        let w262 = w261 > 1e-9;
+        let w263 = if w262 { cd_11 } else { 1e-9 };
+        let w264 = w54 * (-0.07);
+        let w265 = w53 * 0.000643;
+        let w266 = w264 + w265;
+        let e_z_2 = (-4.04) + w266;
+        let w267 = 1.0 - e_z_2;
+        let w268 = a_2 * w267;
+        let w269 = w95 * (-2.72);
+        let w270 = w94 * 0.00228;
+        let w271 = w269 - w270;
+        let d_z_3 = scale * w271;
+        let w272 = w95 * (-1.86);
+        let w273 = w94 * 0.00273;
+        let w274 = w272 - w273;
+        let w275 = w94 * (-0.00011);
+        let cd_12 = 2.4 * d_z_3;
+        let w276 = f64::abs(cd_12);
+        let w277 = w276 > 1e-9;
+        let w278 = if w277 { cd_12 } else { 1e-9 };
+        let w279 = w95 * (-0.07);
+        let w280 = w94 * 0.000643;
+        let w281 = w279 + w280;
+        let e_z_3 = (-4.04) + w281;
+        let w282 = 1.0 - e_z_3;
+        let w283 = a_3 * w282;
+        let w284 = w121 * (-2.72);
+        let w285 = w120 * 0.00228;
+        let w286 = w284 - w285;
+        let d_z_4 = scale * w286;
+        let w287 = w121 * (-1.86);
+        let w288 = w120 * 0.00273;
+        let w289 = w287 - w288;
+        let w290 = w120 * (-0.00011);
+        let [w291, w292, w293, w294] = [
+            libm::exp(w61),
+            libm::exp(w260),
+            libm::exp(w275),
+            libm::exp(w290),
+        ];
+        let bcd_x_4 = w60 * w291;
+        let w295 = bcd_x_4 / w64;
+        let w296 = f64::abs(w295);
+        let w297 = w296 > 1e-9;
+        let e_over_b_9 = if w297 { e_x_2 / w295 } else { 0.0 };
+        let w298 = w295 * k_2;
+        let bcd_z_2 = w259 * w292;
+        let w299 = bcd_z_2 / w263;
+        let w300 = f64::abs(w299);
+        let w301 = w300 > 1e-9;
+        let e_over_b_10 = if w301 { e_z_2 / w299 } else { 0.0 };
+        let w302 = a_2 * w299;
+        let bcd_z_3 = w274 * w293;
+        let w303 = bcd_z_3 / w278;
+        let w304 = w182 * w303;
+        let [w305, w306, w307, w308] = [
+            libm::atan(w298),
+            libm::atan(w237),
+            libm::atan(w253),
+            libm::atan(w304),
+        ];
+        let w309 = e_over_b_9 * w305;
+        let phi = w74 + w309;
+        let w310 = w295 * phi;
+        let w311 = e_over_b_6 * w306;
+        let phi_2 = w116 + w311;
+        let w312 = w234 * phi_2;
+        let w313 = e_over_b_8 * w307;
+        let phi_3 = w250 + w313;
+        let w314 = w245 * phi_3;
+        let w315 = f64::abs(w303);
+        let w316 = w315 > 1e-9;
+        let e_over_b_11 = if w316 { e_z_3 / w303 } else { 0.0 };
+        let w317 = w308 * e_over_b_11;
+        let phi_4 = w283 - w317;
+        let w318 = w303 * phi_4;
+        let bcd_z_4 = w289 * w294;
+        let cd_13 = 2.4 * d_z_4;
+        let w319 = f64::abs(cd_13);
+        let w320 = w319 > 1e-9;
+        let w321 = if w320 { cd_13 } else { 1e-9 };
+        let w322 = bcd_z_4 / w321;
+        let w323 = w121 * (-0.07);
+        let w324 = w120 * 0.000643;
+        let w325 = w323 + w324;
+        let e_z_4 = (-4.04) + w325;
+        let w326 = 1.0 - e_z_4;
+        let w327 = a_4 * w326;
+        let w328 = w184 * w322;
+        let [w329, w330, w331, w332] = [
+            libm::atan(w233),
+            libm::atan(w241),
+            libm::atan(w302),
+            libm::atan(w328),
+        ];
+        let w333 = e_over_b_5 * w329;
+        let phi_5 = w34 + w333;
+        let w334 = w230 * phi_5;
+        let w335 = e_over_b_7 * w330;
+        let phi_6 = w140 + w335;
+        let w336 = w238 * phi_6;
+        let [w337, w338, w339, w340] = [
+            libm::atan(w210),
+            libm::atan(w336),
+            libm::atan(w212),
+            libm::atan(w216),
+        ];
+        let w341 = e_over_b_2 * w337;
+        let phi_7 = w181 + w341;
+        let w342 = w207 * phi_7;
+        let w343 = 1.65 * w338;
+        let w344 = w339 * e_over_b_3;
+        let phi_8 = w183 - w344;
+        let w345 = w211 * phi_8;
+        let w346 = w340 * e_over_b_4;
+        let phi_9 = w189 - w346;
+        let w347 = w215 * phi_9;
+        let w348 = e_over_b_10 * w331;
+        let phi_10 = w268 + w348;
+        let w349 = w299 * phi_10;
+        let [w350, w351, w352, w353] = [
+            libm::atan(w334),
+            libm::atan(w312),
+            libm::atan(w314),
+            libm::atan(w349),
+        ];
+        let w354 = 1.65 * w350;
+        let w355 = 1.65 * w351;
+        let w356 = 2.4 * w352;
+        let w357 = 2.4 * w353;
+        let [w358, w359, w360, w361] = [
+            libm::sin(w354),
+            libm::sin(w343),
+            libm::sin(w356),
+            libm::sin(w357),
+        ];
+        let Fx_fl = d_x * w358;
+        y[11] = Fx_fl;
+        let w362 = cd * Fx_fl;
+        let Fx_rr = d_x_4 * w359;
+        y[14] = Fx_rr;
+        let Mz_fl = d_z * w360;
+        y[23] = Mz_fl;
+        let Mz_fr = d_z_2 * w361;
+        y[24] = Mz_fr;
+        let w363 = f64::abs(w322);
+        let w364 = w363 > 1e-9;
+        let e_over_b_12 = if w364 { e_z_4 / w322 } else { 0.0 };
+        let w365 = w332 * e_over_b_12;
+        let phi_11 = w327 - w365;
+        let w366 = w322 * phi_11;
+        let [w367, w368, w369, w370] = [
+            libm::atan(w206),
+            libm::atan(w310),
+            libm::atan(w318),
+            libm::atan(w366),
+        ];
+        let w371 = e_over_b * w367;
+        let phi_12 = w49 + w371;
+        let w372 = w203 * phi_12;
+        let [w373, w374, w375, w376] = [
+            libm::atan(w372),
+            libm::atan(w342),
+            libm::atan(w345),
+            libm::atan(w347),
+        ];
+        let w377 = 1.3 * w373;
+        let w378 = 1.65 * w368;
+        let w379 = 1.3 * w374;
+        let w380 = 1.3 * w375;
+        let w381 = 1.3 * w376;
+        let [w382, w383, w384, w385] = [
+            libm::sin(w377),
+            libm::sin(w379),
+            libm::sin(w380),
+            libm::sin(w381),
+        ];
+        let Fy_fl = d_y * w382;
+        y[15] = Fy_fl;
+        let w386 = sd * Fy_fl;
+        let Fxb_fl = w362 - w386;
+        let Fy_fr = d_y_2 * w383;
+        y[16] = Fy_fr;
+        let w387 = sd * Fy_fr;
+        let Fy_rl = d_y_3 * w384;
+        y[17] = Fy_rl;
+        let Fy_rr = d_y_4 * w385;
+        y[18] = Fy_rr;
+        let w388 = cd * Fy_fr;
+        let w389 = Fy_rr + w388;
+        let w390 = cd * Fy_fl;
+        let w391 = 2.4 * w369;
+        let w392 = 2.4 * w370;
+        let [w393, w394, w395, w396] = [
+            libm::sin(w378),
+            libm::sin(w355),
+            libm::sin(w391),
+            libm::sin(w392),
+        ];
+        let Fx_fr = d_x_2 * w393;
+        y[12] = Fx_fr;
+        let w397 = cd * Fx_fr;
+        let Fxb_fr = w397 - w387;
+        let w398 = Fxb_fl + Fxb_fr;
+        let Fx_rl = d_x_3 * w394;
+        y[13] = Fx_rl;
+        let w399 = w398 + Fx_rl;
+        let w400 = w399 + Fx_rr;
+        let w401 = w400 - F_aero;
+        let Fx_sum = w401 - F_roll;
+        let ax = Fx_sum * w152;
+        y[0] = ax;
+        let w402 = Fx_fl + Fx_fr;
+        let w403 = sd * w402;
+        let w404 = w403 + w390;
+        let w405 = w389 + w404;
+        let Fy_sum = Fy_rl + w405;
+        let ay = w152 * Fy_sum;
+        y[1] = ay;
+        let Mz_rl = d_z_3 * w395;
+        y[25] = Mz_rl;
+        let Mz_rr = d_z_4 * w396;
+        y[26] = Mz_rr;
+        let w406 = p.a * x[state::theta];
+        let w407 = x[state::z_s] - w406;
+        let w408 = w26 * x[state::phi];
+        let zc_fl = w407 + w408;
+        let w409 = x[state::z_u_fl] - zc_fl;
+        y[27] = w409;
+        let zc_fr = w407 - w408;
+        let w410 = x[state::z_u_fr] - zc_fr;
+        y[28] = w410;
+        let w411 = p.b * x[state::theta];
+        let w412 = x[state::z_s] + w411;
+        let w413 = w111 * x[state::phi];
+        let zc_rl = w412 + w413;
+        let w414 = x[state::z_u_rl] - zc_rl;
+        y[29] = w414;
+        let zc_rr = w412 - w413;
+        let w415 = x[state::z_u_rr] - zc_rr;
+        y[30] = w415;
+        let w416 = 57.29577951308232 * x[state::phi];
+        y[31] = w416;
+        let w417 = 57.29577951308232 * x[state::theta];
+        y[32] = w417;
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            y: &mut [f64; N_OUTPUTS],
+        ) {
+            symdyn_body(t, x, u, p, y)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, y) };
+        }
+    }
+    symdyn_body(t, x, u, p, y)
 }
 /// The index of each state in `x`, by the spec's name.
 #[allow(non_upper_case_globals)]

@@ -12,16 +12,17 @@ use symdyn_codegen::emit::{standalone_in, Lang};
 use symdyn_codegen::{compile_file, CompileOptions, EmitOptions, Function, Math};
 
 /// The maths tiers the bench times beside the default (`symdyn-models`' own build: the
-/// inline kernels with lane groups, std for the rest): file stem, maths library, inline
-/// kernels, lane groups.
-const VARIANTS: [(&str, Math, bool, bool); 7] = [
-    ("std", Math::Std, false, false),
-    ("std_lanes", Math::Std, false, true),
-    ("std_inline", Math::Std, true, false),
-    ("libm", Math::Libm, false, false),
-    ("libm_lanes", Math::Libm, false, true),
-    ("libm_inline", Math::Libm, true, false),
-    ("libm_inline_lanes", Math::Libm, true, true),
+/// inline kernels with lane groups and the wide copy, std for the rest): file stem, maths
+/// library, inline kernels, lane groups, wide copy.
+const VARIANTS: [(&str, Math, bool, bool, bool); 8] = [
+    ("std", Math::Std, false, false, true),
+    ("std_lanes", Math::Std, false, true, true),
+    ("std_inline", Math::Std, true, false, true),
+    ("libm", Math::Libm, false, false, true),
+    ("libm_lanes", Math::Libm, false, true, true),
+    ("libm_inline", Math::Libm, true, false, true),
+    ("libm_inline_lanes", Math::Libm, true, true, true),
+    ("narrow", Math::Std, true, true, false),
 ];
 
 /// The variants of the model as modules of `OUT_DIR/variants.rs` (`rhs` and
@@ -29,11 +30,12 @@ const VARIANTS: [(&str, Math, bool, bool); 7] = [
 /// module).
 fn variants(model: &symdyn_codegen::Model, out: &std::path::Path) {
     let mut all = String::new();
-    for (stem, math, inline, lanes) in VARIANTS {
+    for (stem, math, inline, lanes, wide) in VARIANTS {
         let opts = EmitOptions {
             math,
             inline,
             lanes,
+            wide,
             only: Some(vec![Function::Rhs, Function::RhsAndJacobianSparse]),
             ..Default::default()
         };

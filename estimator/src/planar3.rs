@@ -49,6 +49,37 @@
 //! 5. `omega_rr` [rad/s]: Rear right.
 //! 6. `beta` [rad]: Sideslip at the CG.
 #![allow(non_snake_case, unused_parens, clippy::all)]
+/// Whether this CPU has AVX and AVX2 and the OS saves their registers: CPUID
+/// once, then one relaxed load per call.
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+#[inline]
+fn symdyn_has_avx2() -> bool {
+    use core::sync::atomic::{AtomicU8, Ordering};
+    static HAS: AtomicU8 = AtomicU8::new(0);
+    match HAS.load(Ordering::Relaxed) {
+        0 => {
+            let has = symdyn_cpuid_avx2();
+            HAS.store(if has { 2 } else { 1 }, Ordering::Relaxed);
+            has
+        }
+        v => v == 2,
+    }
+}
+/// CPUID leaf 1 (AVX, OSXSAVE), XCR0 (XMM and YMM state saved), leaf 7 (AVX2).
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+#[cold]
+#[allow(unused_unsafe)]
+fn symdyn_cpuid_avx2() -> bool {
+    use core::arch::x86_64::{__cpuid, __cpuid_count, _xgetbv};
+    let leaf1 = unsafe { __cpuid(1) };
+    let (osxsave, avx) = (leaf1.ecx & (1 << 27) != 0, leaf1.ecx & (1 << 28) != 0);
+    if !(osxsave && avx) {
+        return false;
+    }
+    let xcr0 = unsafe { _xgetbv(0) };
+    let max = unsafe { __cpuid(0) }.eax;
+    xcr0 & 6 == 6 && max >= 7 && unsafe { __cpuid_count(7, 0) }.ebx & (1 << 5) != 0
+}
 /// Number of states.
 pub const N_STATES: usize = 4;
 /// Number of inputs.
@@ -446,90 +477,116 @@ pub fn rhs(
     p: &Params,
     dx: &mut [f64; N_STATES],
 ) {
-    let _ = t;
-    dx[state::c_scale] = 0.0;
-    let w0 = x[state::v_y] * x[state::r];
-    let w1 = u[input::a_x_m] + w0;
-    let w2 = f64::max(x[state::c_scale], 0.2);
-    let w3 = f64::min(w2, 5.0);
-    let w4 = w3 * p.C_alpha_f;
-    let delta = u[input::delta_sw] / p.i_s;
-    let w5 = f64::max(x[state::v_x], 1.0);
-    let w6 = 1.0 / w5;
-    let w7 = x[state::v_y] * w6;
-    let w8 = x[state::r] * p.a;
-    let w9 = w6 * w8;
-    let w10 = w7 + w9;
-    let w11 = libm::atan(w10);
-    let alpha_f = delta - w11;
-    let w12 = libm::tan(alpha_f);
-    let sy = w4 * w12;
-    let w13 = p.a + p.b;
-    let w14 = 0.5 / w13;
-    let w15 = p.m_t * p.g;
-    let w16 = w14 * w15;
-    let w17 = p.b * w16;
-    let load = f64::max(w17, 0.0);
-    let w18 = p.mu * load;
-    let w19 = sy * sy;
-    let sx = 0.0 * p.C_kappa;
-    let w20 = sx * sx;
-    let w21 = w20 + 1e-18;
-    let w22 = w19 + w21;
-    let s = libm::sqrt(w22);
-    let w23 = 2.0 * s;
-    let lambda = w18 / w23;
-    let w24 = lambda < 1.0;
-    let g = if w24 {
-        let w25 = 2.0 - lambda;
-        lambda * w25
-    } else {
-        1.0
-    };
-    let fy = sy * g;
-    let w26 = libm::sin(delta);
-    let w27 = 2.0 * w26;
-    let w28 = fy * w27;
-    let w29 = 1.0 / p.m_t;
-    let w30 = w28 * w29;
-    let w31 = w1 - w30;
-    dx[state::v_x] = w31;
-    let w32 = w3 * p.C_alpha_r;
-    let w33 = x[state::r] * p.b;
-    let w34 = w33 - x[state::v_y];
-    let w35 = w32 * w34;
-    let sy_2 = w6 * w35;
-    let w36 = p.a * w16;
-    let load_2 = f64::max(w36, 0.0);
-    let w37 = p.mu * load_2;
-    let w38 = sy_2 * sy_2;
-    let w39 = w21 + w38;
-    let s_2 = libm::sqrt(w39);
-    let w40 = 2.0 * s_2;
-    let lambda_2 = w37 / w40;
-    let w41 = lambda_2 < 1.0;
-    let g_2 = if w41 {
-        let w42 = 2.0 - lambda_2;
-        lambda_2 * w42
-    } else {
-        1.0
-    };
-    let fy_2 = sy_2 * g_2;
-    let w43 = libm::cos(delta);
-    let w44 = fy * w43;
-    let w45 = fy_2 + w44;
-    let w46 = 2.0 * w45;
-    let ay = w29 * w46;
-    let w47 = x[state::r] * x[state::v_x];
-    let w48 = ay - w47;
-    dx[state::v_y] = w48;
-    let w49 = p.a * w43;
-    let w50 = fy * w49;
-    let w51 = p.b * fy_2;
-    let w52 = w50 - w51;
-    let w53 = w52 / p.I_zz;
-    let w54 = 2.0 * w53;
-    dx[state::r] = w54;
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        dx: &mut [f64; N_STATES],
+    ) {
+        let _ = t;
+        dx[state::c_scale] = 0.0;
+        let w0 = x[state::v_y] * x[state::r];
+        let w1 = u[input::a_x_m] + w0;
+        let w2 = f64::max(x[state::c_scale], 0.2);
+        let w3 = f64::min(w2, 5.0);
+        let w4 = w3 * p.C_alpha_f;
+        let delta = u[input::delta_sw] / p.i_s;
+        let w5 = f64::max(x[state::v_x], 1.0);
+        let w6 = 1.0 / w5;
+        let w7 = x[state::v_y] * w6;
+        let w8 = x[state::r] * p.a;
+        let w9 = w6 * w8;
+        let w10 = w7 + w9;
+        let w11 = libm::atan(w10);
+        let alpha_f = delta - w11;
+        let w12 = libm::tan(alpha_f);
+        let sy = w4 * w12;
+        let w13 = p.a + p.b;
+        let w14 = 0.5 / w13;
+        let w15 = p.m_t * p.g;
+        let w16 = w14 * w15;
+        let w17 = p.b * w16;
+        let load = f64::max(w17, 0.0);
+        let w18 = p.mu * load;
+        let w19 = sy * sy;
+        let sx = 0.0 * p.C_kappa;
+        let w20 = sx * sx;
+        let w21 = w20 + 1e-18;
+        let w22 = w19 + w21;
+        let s = libm::sqrt(w22);
+        let w23 = 2.0 * s;
+        let lambda = w18 / w23;
+        let w24 = lambda < 1.0;
+        let g = if w24 {
+            let w25 = 2.0 - lambda;
+            lambda * w25
+        } else {
+            1.0
+        };
+        let fy = sy * g;
+        let w26 = libm::sin(delta);
+        let w27 = 2.0 * w26;
+        let w28 = fy * w27;
+        let w29 = 1.0 / p.m_t;
+        let w30 = w28 * w29;
+        let w31 = w1 - w30;
+        dx[state::v_x] = w31;
+        let w32 = w3 * p.C_alpha_r;
+        let w33 = x[state::r] * p.b;
+        let w34 = w33 - x[state::v_y];
+        let w35 = w32 * w34;
+        let sy_2 = w6 * w35;
+        let w36 = p.a * w16;
+        let load_2 = f64::max(w36, 0.0);
+        let w37 = p.mu * load_2;
+        let w38 = sy_2 * sy_2;
+        let w39 = w21 + w38;
+        let s_2 = libm::sqrt(w39);
+        let w40 = 2.0 * s_2;
+        let lambda_2 = w37 / w40;
+        let w41 = lambda_2 < 1.0;
+        let g_2 = if w41 {
+            let w42 = 2.0 - lambda_2;
+            lambda_2 * w42
+        } else {
+            1.0
+        };
+        let fy_2 = sy_2 * g_2;
+        let w43 = libm::cos(delta);
+        let w44 = fy * w43;
+        let w45 = fy_2 + w44;
+        let w46 = 2.0 * w45;
+        let ay = w29 * w46;
+        let w47 = x[state::r] * x[state::v_x];
+        let w48 = ay - w47;
+        dx[state::v_y] = w48;
+        let w49 = p.a * w43;
+        let w50 = fy * w49;
+        let w51 = p.b * fy_2;
+        let w52 = w50 - w51;
+        let w53 = w52 / p.I_zz;
+        let w54 = 2.0 * w53;
+        dx[state::r] = w54;
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            dx: &mut [f64; N_STATES],
+        ) {
+            symdyn_body(t, x, u, p, dx)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, dx) };
+        }
+    }
+    symdyn_body(t, x, u, p, dx)
 }
 /// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
 /// `k`-th structural non-zero.
@@ -873,19 +930,45 @@ pub fn jacobian(
     p: &Params,
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    *jac = [[0.0; N_STATES]; N_STATES];
-    let mut dx = [0.0; N_STATES];
-    rhs_and_jacobian_with(
-        t,
-        x,
-        u,
-        p,
-        &mut dx,
-        |k, v| {
-            let (i, j) = JAC_PATTERN[k];
-            jac[i][j] = v;
-        },
-    );
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        jac: &mut [[f64; N_STATES]; N_STATES],
+    ) {
+        *jac = [[0.0; N_STATES]; N_STATES];
+        let mut dx = [0.0; N_STATES];
+        rhs_and_jacobian_with(
+            t,
+            x,
+            u,
+            p,
+            &mut dx,
+            |k, v| {
+                let (i, j) = JAC_PATTERN[k];
+                jac[i][j] = v;
+            },
+        );
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            jac: &mut [[f64; N_STATES]; N_STATES],
+        ) {
+            symdyn_body(t, x, u, p, jac)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, jac) };
+        }
+    }
+    symdyn_body(t, x, u, p, jac)
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -895,8 +978,34 @@ pub fn jacobian_sparse(
     p: &Params,
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let mut dx = [0.0; N_STATES];
-    rhs_and_jacobian_with(t, x, u, p, &mut dx, |k, v| vals[k] = v);
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        vals: &mut [f64; JAC_NNZ],
+    ) {
+        let mut dx = [0.0; N_STATES];
+        rhs_and_jacobian_with(t, x, u, p, &mut dx, |k, v| vals[k] = v);
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            vals: &mut [f64; JAC_NNZ],
+        ) {
+            symdyn_body(t, x, u, p, vals)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, vals) };
+        }
+    }
+    symdyn_body(t, x, u, p, vals)
 }
 /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
 pub fn input_jacobian(
@@ -906,86 +1015,112 @@ pub fn input_jacobian(
     p: &Params,
     b: &mut [[f64; N_INPUTS]; N_STATES],
 ) {
-    let _ = t;
-    *b = [[0.0; N_INPUTS]; N_STATES];
-    b[0][1] = 1.0;
-    let w0 = 1.0 / p.i_s;
-    let delta = u[input::delta_sw] * w0;
-    let w1 = libm::sin(delta);
-    let w2 = f64::max(x[state::c_scale], 0.2);
-    let w3 = f64::min(w2, 5.0);
-    let w4 = w3 * p.C_alpha_f;
-    let w5 = p.g * p.b;
-    let w6 = p.b + p.a;
-    let w7 = 0.5 / w6;
-    let w8 = w5 * w7;
-    let w9 = p.m_t * w8;
-    let load = f64::max(w9, 0.0);
-    let w10 = p.a * x[state::r];
-    let w11 = x[state::v_y] + w10;
-    let w12 = f64::max(x[state::v_x], 1.0);
-    let w13 = w11 / w12;
-    let w14 = libm::atan(w13);
-    let alpha_f = delta - w14;
-    let w15 = libm::tan(alpha_f);
-    let sy = w4 * w15;
-    let w16 = sy * sy;
-    let sx = 0.0 * p.C_kappa;
-    let w17 = sx * sx;
-    let w18 = w17 + 1e-18;
-    let w19 = w16 + w18;
-    let s = libm::sqrt(w19);
-    let w20 = 2.0 * s;
-    let w21 = p.mu / w20;
-    let lambda = load * w21;
-    let w22 = lambda < 1.0;
-    let g = if w22 {
-        let w23 = 2.0 - lambda;
-        lambda * w23
-    } else {
-        1.0
-    };
-    let w24 = w15 * w15;
-    let w25 = 1.0 + w24;
-    let w26 = g * w25;
-    let w27 = w0 * w26;
-    let w37 = if w22 {
-        let w28 = 2.0 - lambda;
-        let w29 = sy * 4.0;
-        let w30 = w4 * w25;
-        let w31 = w29 * w30;
-        let w32 = w20 * w20;
-        let w33 = p.i_s * w32;
-        let w34 = w31 / w33;
-        let w35 = lambda * w34;
-        let w36 = lambda - w28;
-        w35 * w36
-    } else {
-        0.0
-    };
-    let w38 = w15 * w37;
-    let w39 = w27 + w38;
-    let w40 = w4 * w39;
-    let w41 = w1 * w40;
-    let fy = sy * g;
-    let w42 = libm::cos(delta);
-    let w43 = w0 * w42;
-    let w44 = fy * w43;
-    let w45 = w41 + w44;
-    let w46 = (-2.0) * w45;
-    let w47 = 1.0 / p.m_t;
-    let w48 = w46 * w47;
-    b[0][0] = w48;
-    let w49 = w40 * w42;
-    let w50 = w0 * w1;
-    let w51 = fy * w50;
-    let w52 = w49 - w51;
-    let w53 = 2.0 * w52;
-    let w54 = w47 * w53;
-    b[1][0] = w54;
-    let w55 = p.a * w53;
-    let w56 = w55 / p.I_zz;
-    b[2][0] = w56;
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        b: &mut [[f64; N_INPUTS]; N_STATES],
+    ) {
+        let _ = t;
+        *b = [[0.0; N_INPUTS]; N_STATES];
+        b[0][1] = 1.0;
+        let w0 = 1.0 / p.i_s;
+        let delta = u[input::delta_sw] * w0;
+        let w1 = libm::sin(delta);
+        let w2 = f64::max(x[state::c_scale], 0.2);
+        let w3 = f64::min(w2, 5.0);
+        let w4 = w3 * p.C_alpha_f;
+        let w5 = p.g * p.b;
+        let w6 = p.b + p.a;
+        let w7 = 0.5 / w6;
+        let w8 = w5 * w7;
+        let w9 = p.m_t * w8;
+        let load = f64::max(w9, 0.0);
+        let w10 = p.a * x[state::r];
+        let w11 = x[state::v_y] + w10;
+        let w12 = f64::max(x[state::v_x], 1.0);
+        let w13 = w11 / w12;
+        let w14 = libm::atan(w13);
+        let alpha_f = delta - w14;
+        let w15 = libm::tan(alpha_f);
+        let sy = w4 * w15;
+        let w16 = sy * sy;
+        let sx = 0.0 * p.C_kappa;
+        let w17 = sx * sx;
+        let w18 = w17 + 1e-18;
+        let w19 = w16 + w18;
+        let s = libm::sqrt(w19);
+        let w20 = 2.0 * s;
+        let w21 = p.mu / w20;
+        let lambda = load * w21;
+        let w22 = lambda < 1.0;
+        let g = if w22 {
+            let w23 = 2.0 - lambda;
+            lambda * w23
+        } else {
+            1.0
+        };
+        let w24 = w15 * w15;
+        let w25 = 1.0 + w24;
+        let w26 = g * w25;
+        let w27 = w0 * w26;
+        let w37 = if w22 {
+            let w28 = 2.0 - lambda;
+            let w29 = sy * 4.0;
+            let w30 = w4 * w25;
+            let w31 = w29 * w30;
+            let w32 = w20 * w20;
+            let w33 = p.i_s * w32;
+            let w34 = w31 / w33;
+            let w35 = lambda * w34;
+            let w36 = lambda - w28;
+            w35 * w36
+        } else {
+            0.0
+        };
+        let w38 = w15 * w37;
+        let w39 = w27 + w38;
+        let w40 = w4 * w39;
+        let w41 = w1 * w40;
+        let fy = sy * g;
+        let w42 = libm::cos(delta);
+        let w43 = w0 * w42;
+        let w44 = fy * w43;
+        let w45 = w41 + w44;
+        let w46 = (-2.0) * w45;
+        let w47 = 1.0 / p.m_t;
+        let w48 = w46 * w47;
+        b[0][0] = w48;
+        let w49 = w40 * w42;
+        let w50 = w0 * w1;
+        let w51 = fy * w50;
+        let w52 = w49 - w51;
+        let w53 = 2.0 * w52;
+        let w54 = w47 * w53;
+        b[1][0] = w54;
+        let w55 = p.a * w53;
+        let w56 = w55 / p.I_zz;
+        b[2][0] = w56;
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            b: &mut [[f64; N_INPUTS]; N_STATES],
+        ) {
+            symdyn_body(t, x, u, p, b)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, b) };
+        }
+    }
+    symdyn_body(t, x, u, p, b)
 }
 /// Outputs: `y[i]` = output `i`.
 pub fn outputs(
@@ -995,98 +1130,124 @@ pub fn outputs(
     p: &Params,
     y: &mut [f64; N_OUTPUTS],
 ) {
-    let _ = t;
-    y[1] = x[state::r];
-    let w0 = f64::max(x[state::c_scale], 0.2);
-    let w1 = f64::min(w0, 5.0);
-    let w2 = f64::max(x[state::v_x], 1.0);
-    let w3 = 1.0 / w2;
-    let w4 = x[state::r] * p.b;
-    let w5 = w4 - x[state::v_y];
-    let w6 = w3 * w5;
-    let w7 = w1 * w6;
-    let sy = p.C_alpha_r * w7;
-    let w8 = p.b + p.a;
-    let w9 = 0.5 / w8;
-    let w10 = p.g * p.m_t;
-    let w11 = w9 * w10;
-    let w12 = p.a * w11;
-    let load = f64::max(w12, 0.0);
-    let w13 = p.mu * load;
-    let w14 = sy * sy;
-    let sx = 0.0 * p.C_kappa;
-    let w15 = sx * sx;
-    let w16 = w15 + 1e-18;
-    let w17 = w14 + w16;
-    let s = libm::sqrt(w17);
-    let w18 = 2.0 * s;
-    let lambda = w13 / w18;
-    let w19 = lambda < 1.0;
-    let g = if w19 {
-        let w20 = 2.0 - lambda;
-        lambda * w20
-    } else {
-        1.0
-    };
-    let fy = sy * g;
-    let w21 = w1 * p.C_alpha_f;
-    let delta = u[input::delta_sw] / p.i_s;
-    let w22 = x[state::r] * p.a;
-    let w23 = x[state::v_y] + w22;
-    let w24 = w3 * w23;
-    let w25 = p.b * w11;
-    let load_2 = f64::max(w25, 0.0);
-    let w26 = p.mu * load_2;
-    let w27 = libm::cos(delta);
-    let w28 = libm::sin(delta);
-    let w29 = w23 * w28;
-    let w30 = x[state::v_x] * w27;
-    let w31 = w29 + w30;
-    let w32 = x[state::r] * 0.5;
-    let w33 = w27 * p.t_f;
-    let w34 = w32 * w33;
-    let w35 = w31 - w34;
-    let w36 = 1.0 / p.R_e;
-    let w37 = w35 * w36;
-    y[2] = w37;
-    let w38 = w31 + w34;
-    let w39 = w36 * w38;
-    y[3] = w39;
-    let w40 = w32 * p.t_r;
-    let w41 = x[state::v_x] - w40;
-    let w42 = w36 * w41;
-    y[4] = w42;
-    let w43 = x[state::v_x] + w40;
-    let w44 = w36 * w43;
-    y[5] = w44;
-    let w45 = w3 * x[state::v_y];
-    let [w46, w47] = [libm::atan(w24), libm::atan(w45)];
-    y[6] = w47;
-    let alpha_f = delta - w46;
-    let w48 = libm::tan(alpha_f);
-    let sy_2 = w21 * w48;
-    let w49 = sy_2 * sy_2;
-    let w50 = w16 + w49;
-    let s_2 = libm::sqrt(w50);
-    let w51 = 2.0 * s_2;
-    let lambda_2 = w26 / w51;
-    let w52 = lambda_2 < 1.0;
-    let g_2 = if w52 {
-        let w53 = 2.0 - lambda_2;
-        lambda_2 * w53
-    } else {
-        1.0
-    };
-    let fy_2 = sy_2 * g_2;
-    let w54 = fy_2 * w27;
-    let w55 = fy + w54;
-    let w56 = 2.0 * w55;
-    let ay = w56 / p.m_t;
-    let w57 = ay * p.k_phi;
-    let w58 = libm::sin(w57);
-    let w59 = p.g * w58;
-    let w60 = ay + w59;
-    y[0] = w60;
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        y: &mut [f64; N_OUTPUTS],
+    ) {
+        let _ = t;
+        y[1] = x[state::r];
+        let w0 = f64::max(x[state::c_scale], 0.2);
+        let w1 = f64::min(w0, 5.0);
+        let w2 = f64::max(x[state::v_x], 1.0);
+        let w3 = 1.0 / w2;
+        let w4 = x[state::r] * p.b;
+        let w5 = w4 - x[state::v_y];
+        let w6 = w3 * w5;
+        let w7 = w1 * w6;
+        let sy = p.C_alpha_r * w7;
+        let w8 = p.b + p.a;
+        let w9 = 0.5 / w8;
+        let w10 = p.g * p.m_t;
+        let w11 = w9 * w10;
+        let w12 = p.a * w11;
+        let load = f64::max(w12, 0.0);
+        let w13 = p.mu * load;
+        let w14 = sy * sy;
+        let sx = 0.0 * p.C_kappa;
+        let w15 = sx * sx;
+        let w16 = w15 + 1e-18;
+        let w17 = w14 + w16;
+        let s = libm::sqrt(w17);
+        let w18 = 2.0 * s;
+        let lambda = w13 / w18;
+        let w19 = lambda < 1.0;
+        let g = if w19 {
+            let w20 = 2.0 - lambda;
+            lambda * w20
+        } else {
+            1.0
+        };
+        let fy = sy * g;
+        let w21 = w1 * p.C_alpha_f;
+        let delta = u[input::delta_sw] / p.i_s;
+        let w22 = x[state::r] * p.a;
+        let w23 = x[state::v_y] + w22;
+        let w24 = w3 * w23;
+        let w25 = p.b * w11;
+        let load_2 = f64::max(w25, 0.0);
+        let w26 = p.mu * load_2;
+        let w27 = libm::cos(delta);
+        let w28 = libm::sin(delta);
+        let w29 = w23 * w28;
+        let w30 = x[state::v_x] * w27;
+        let w31 = w29 + w30;
+        let w32 = x[state::r] * 0.5;
+        let w33 = w27 * p.t_f;
+        let w34 = w32 * w33;
+        let w35 = w31 - w34;
+        let w36 = 1.0 / p.R_e;
+        let w37 = w35 * w36;
+        y[2] = w37;
+        let w38 = w31 + w34;
+        let w39 = w36 * w38;
+        y[3] = w39;
+        let w40 = w32 * p.t_r;
+        let w41 = x[state::v_x] - w40;
+        let w42 = w36 * w41;
+        y[4] = w42;
+        let w43 = x[state::v_x] + w40;
+        let w44 = w36 * w43;
+        y[5] = w44;
+        let w45 = w3 * x[state::v_y];
+        let [w46, w47] = [libm::atan(w24), libm::atan(w45)];
+        y[6] = w47;
+        let alpha_f = delta - w46;
+        let w48 = libm::tan(alpha_f);
+        let sy_2 = w21 * w48;
+        let w49 = sy_2 * sy_2;
+        let w50 = w16 + w49;
+        let s_2 = libm::sqrt(w50);
+        let w51 = 2.0 * s_2;
+        let lambda_2 = w26 / w51;
+        let w52 = lambda_2 < 1.0;
+        let g_2 = if w52 {
+            let w53 = 2.0 - lambda_2;
+            lambda_2 * w53
+        } else {
+            1.0
+        };
+        let fy_2 = sy_2 * g_2;
+        let w54 = fy_2 * w27;
+        let w55 = fy + w54;
+        let w56 = 2.0 * w55;
+        let ay = w56 / p.m_t;
+        let w57 = ay * p.k_phi;
+        let w58 = libm::sin(w57);
+        let w59 = p.g * w58;
+        let w60 = ay + w59;
+        y[0] = w60;
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            y: &mut [f64; N_OUTPUTS],
+        ) {
+            symdyn_body(t, x, u, p, y)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, y) };
+        }
+    }
+    symdyn_body(t, x, u, p, y)
 }
 /// The index of each state in `x`, by the spec's name.
 #[allow(non_upper_case_globals)]
@@ -1205,313 +1366,339 @@ pub fn output_jacobian(
     p: &Params,
     c: &mut [[f64; N_STATES]; N_OUTPUTS],
 ) {
-    let _ = t;
-    *c = [[0.0; N_STATES]; N_OUTPUTS];
-    c[1][2] = 1.0;
-    let delta = u[input::delta_sw] / p.i_s;
-    let w0 = x[state::r] * p.a;
-    let w1 = x[state::v_y] + w0;
-    let w2 = f64::max(x[state::v_x], 1.0);
-    let w3 = 1.0 / w2;
-    let w4 = w1 * w3;
-    let w5 = libm::atan(w4);
-    let alpha_f = delta - w5;
-    let w6 = libm::tan(alpha_f);
-    let w7 = w6 * w6;
-    let w8 = 1.0 + w7;
-    let w9 = x[state::v_x] >= 1.0;
-    let w10 = if w9 { 1.0 } else { 0.0 };
-    let w11 = w1 * w10;
-    let w12 = w8 * w11;
-    let w13 = w2 * w2;
-    let w14 = w1 * w1;
-    let w15 = w13 + w14;
-    let w16 = 1.0 / w15;
-    let w17 = w12 * w16;
-    let w18 = p.m_t * p.g;
-    let w19 = p.a + p.b;
-    let w20 = w18 / w19;
-    let w21 = w20 * 0.5;
-    let w22 = p.b * w21;
-    let load = f64::max(w22, 0.0);
-    let w23 = f64::max(x[state::c_scale], 0.2);
-    let w24 = f64::min(w23, 5.0);
-    let w25 = w24 * p.C_alpha_f;
-    let sy = w6 * w25;
-    let w26 = sy * sy;
-    let sx = 0.0 * p.C_kappa;
-    let w27 = sx * sx;
-    let w28 = w27 + 1e-18;
-    let w29 = w26 + w28;
-    let s = libm::sqrt(w29);
-    let w30 = 2.0 * s;
-    let w31 = p.mu / w30;
-    let lambda = load * w31;
-    let w32 = lambda < 1.0;
-    let g = if w32 {
-        let w33 = 2.0 - lambda;
-        lambda * w33
-    } else {
-        1.0
-    };
-    let w34 = w25 * g;
-    let w35 = w17 * w34;
-    let w44 = if w32 {
-        let w36 = 2.0 - lambda;
-        let w37 = w17 * w25;
-        let w38 = sy * w37;
-        let w39 = 2.0 / w30;
-        let w40 = w38 * w39;
-        let w41 = lambda * w40;
-        let w42 = w39 * w41;
-        let w43 = lambda - w36;
-        w42 * w43
-    } else {
-        0.0
-    };
-    let w45 = sy * w44;
-    let w46 = w35 + w45;
-    let w47 = libm::cos(delta);
-    let w48 = 2.0 * w47;
-    let w49 = w46 * w48;
-    let w50 = p.a * w21;
-    let load_2 = f64::max(w50, 0.0);
-    let w51 = p.mu * load_2;
-    let w52 = w24 * p.C_alpha_r;
-    let w53 = x[state::r] * p.b;
-    let w54 = w53 - x[state::v_y];
-    let w55 = w3 * w54;
-    let sy_2 = w52 * w55;
-    let w56 = sy_2 * sy_2;
-    let w57 = w28 + w56;
-    let s_2 = libm::sqrt(w57);
-    let w58 = 2.0 * s_2;
-    let w59 = 1.0 / w58;
-    let lambda_2 = w51 * w59;
-    let w60 = lambda_2 < 1.0;
-    let g_2 = if w60 {
-        let w61 = 2.0 - lambda_2;
-        lambda_2 * w61
-    } else {
-        1.0
-    };
-    let w62 = w55 * w55;
-    let w63 = 1.0 + w62;
-    let w64 = w52 * w63;
-    let w65 = x[state::v_y] - w53;
-    let w66 = w10 * w65;
-    let w67 = w65 * w65;
-    let w68 = w13 + w67;
-    let w69 = 1.0 / w68;
-    let w70 = w66 * w69;
-    let w71 = w64 * w70;
-    let w72 = g_2 * w71;
-    let w82 = if w60 {
-        let w73 = 2.0 - lambda_2;
-        let w74 = 2.0 * w52;
-        let w75 = w55 * w59;
-        let w76 = w74 * w75;
-        let w77 = w71 * w76;
-        let w78 = 2.0 * lambda_2;
-        let w79 = w78 / w58;
-        let w80 = w77 * w79;
-        let w81 = lambda_2 - w73;
-        w80 * w81
-    } else {
-        0.0
-    };
-    let w83 = sy_2 * w82;
-    let w84 = w72 + w83;
-    let w85 = 2.0 * w84;
-    let w86 = w49 + w85;
-    let w87 = 1.0 / p.m_t;
-    let w88 = w86 * w87;
-    let fy = sy * g;
-    let w89 = w48 * fy;
-    let w90 = 2.0 * sy_2;
-    let F_yr = g_2 * w90;
-    let w91 = w89 + F_yr;
-    let w92 = p.k_phi * w91;
-    let w93 = w87 * w92;
-    let w94 = libm::cos(w93);
-    let w95 = p.k_phi * w94;
-    let w96 = w88 * w95;
-    let w97 = p.g * w96;
-    let w98 = w88 + w97;
-    c[0][0] = w98;
-    let w99 = w2 * w16;
-    let w100 = -w99;
-    let w101 = w8 * w25;
-    let w102 = w100 * w101;
-    let w103 = g * w102;
-    let w111 = if w32 {
-        let w104 = 2.0 - lambda;
-        let w105 = 2.0 / w30;
-        let w106 = lambda - w104;
-        let w107 = sy * w102;
-        let w108 = w105 * w107;
-        let w109 = lambda * w108;
-        let w110 = w105 * w109;
-        w106 * w110
-    } else {
-        0.0
-    };
-    let w112 = sy * w111;
-    let w113 = w103 + w112;
-    let w114 = w48 * w113;
-    let w115 = w2 * w69;
-    let w116 = -w115;
-    let w117 = w64 * w116;
-    let w118 = g_2 * w117;
-    let w128 = if w60 {
-        let w119 = 2.0 - lambda_2;
-        let w120 = 2.0 * w52;
-        let w121 = w55 * w59;
-        let w122 = w120 * w121;
-        let w123 = 2.0 * lambda_2;
-        let w124 = w123 / w58;
-        let w125 = lambda_2 - w119;
-        let w126 = w122 * w117;
-        let w127 = w124 * w126;
-        w125 * w127
-    } else {
-        0.0
-    };
-    let w129 = sy_2 * w128;
-    let w130 = w118 + w129;
-    let w131 = 2.0 * w130;
-    let w132 = w114 + w131;
-    let w133 = w87 * w132;
-    let w134 = p.g * w95;
-    let w135 = w133 * w134;
-    let w136 = w133 + w135;
-    c[0][1] = w136;
-    let w137 = p.a * w100;
-    let w138 = w101 * w137;
-    let w139 = g * w138;
-    let w140 = w48 * w139;
-    let w141 = w2 * p.b;
-    let w142 = w64 * w141;
-    let w143 = w69 * w142;
-    let w144 = g_2 * w143;
-    let w154 = if w60 {
-        let w145 = 2.0 - lambda_2;
-        let w146 = 2.0 * w52;
-        let w147 = w55 * w59;
-        let w148 = w146 * w147;
-        let w149 = 2.0 * lambda_2;
-        let w150 = w149 / w58;
-        let w151 = lambda_2 - w145;
-        let w152 = w148 * w143;
-        let w153 = w150 * w152;
-        w151 * w153
-    } else {
-        0.0
-    };
-    let w155 = sy_2 * w154;
-    let w156 = w144 + w155;
-    let w157 = 2.0 * w156;
-    let w165 = if w32 {
-        let w158 = 2.0 - lambda;
-        let w159 = 2.0 / w30;
-        let w160 = lambda - w158;
-        let w161 = sy * w138;
-        let w162 = w159 * w161;
-        let w163 = lambda * w162;
-        let w164 = w159 * w163;
-        w160 * w164
-    } else {
-        0.0
-    };
-    let w166 = sy * w165;
-    let w167 = w48 * w166;
-    let w168 = w157 + w167;
-    let w169 = w140 + w168;
-    let w170 = w87 * w169;
-    let w171 = w134 * w170;
-    let w172 = w170 + w171;
-    c[0][2] = w172;
-    let w173 = w23 <= 5.0;
-    let w175 = if w173 {
-        let w174 = x[state::c_scale] >= 0.2;
-        if w174 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let w176 = p.C_alpha_f * w175;
-    let w177 = w6 * w176;
-    let w178 = g * w177;
-    let w186 = if w32 {
-        let w179 = 2.0 - lambda;
-        let w180 = 2.0 / w30;
-        let w181 = lambda - w179;
-        let w182 = sy * w177;
-        let w183 = w180 * w182;
-        let w184 = lambda * w183;
-        let w185 = w180 * w184;
-        w181 * w185
-    } else {
-        0.0
-    };
-    let w187 = sy * w186;
-    let w188 = w178 + w187;
-    let w189 = w48 * w188;
-    let w190 = p.C_alpha_r * w175;
-    let w191 = w55 * w190;
-    let w192 = g_2 * w191;
-    let w202 = if w60 {
-        let w193 = 2.0 - lambda_2;
-        let w194 = 2.0 * w52;
-        let w195 = w55 * w59;
-        let w196 = w194 * w195;
-        let w197 = 2.0 * lambda_2;
-        let w198 = w197 / w58;
-        let w199 = lambda_2 - w193;
-        let w200 = w196 * w191;
-        let w201 = w198 * w200;
-        w199 * w201
-    } else {
-        0.0
-    };
-    let w203 = sy_2 * w202;
-    let w204 = w192 + w203;
-    let w205 = 2.0 * w204;
-    let w206 = w189 + w205;
-    let w207 = w87 * w206;
-    let w208 = w134 * w207;
-    let w209 = w207 + w208;
-    c[0][3] = w209;
-    let w210 = 1.0 / p.R_e;
-    c[4][0] = w210;
-    c[5][0] = w210;
-    let w211 = w47 * w210;
-    c[2][0] = w211;
-    c[3][0] = w211;
-    let w212 = libm::sin(delta);
-    let w213 = w210 * w212;
-    c[2][1] = w213;
-    c[3][1] = w213;
-    let w214 = p.a * w212;
-    let w215 = 0.5 * p.t_f;
-    let w216 = w47 * w215;
-    let w217 = w214 - w216;
-    let w218 = w210 * w217;
-    c[2][2] = w218;
-    let w219 = w214 + w216;
-    let w220 = w210 * w219;
-    c[3][2] = w220;
-    let w221 = 0.5 * p.t_r;
-    let w222 = w210 * w221;
-    c[5][2] = w222;
-    let w223 = -w222;
-    c[4][2] = w223;
-    let w224 = x[state::v_y] * w10;
-    let w225 = -w224;
-    let w226 = x[state::v_y] * x[state::v_y];
-    let w227 = w13 + w226;
-    let w228 = 1.0 / w227;
-    let w229 = w225 * w228;
-    c[6][0] = w229;
-    let w230 = w2 * w228;
-    c[6][1] = w230;
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        c: &mut [[f64; N_STATES]; N_OUTPUTS],
+    ) {
+        let _ = t;
+        *c = [[0.0; N_STATES]; N_OUTPUTS];
+        c[1][2] = 1.0;
+        let delta = u[input::delta_sw] / p.i_s;
+        let w0 = x[state::r] * p.a;
+        let w1 = x[state::v_y] + w0;
+        let w2 = f64::max(x[state::v_x], 1.0);
+        let w3 = 1.0 / w2;
+        let w4 = w1 * w3;
+        let w5 = libm::atan(w4);
+        let alpha_f = delta - w5;
+        let w6 = libm::tan(alpha_f);
+        let w7 = w6 * w6;
+        let w8 = 1.0 + w7;
+        let w9 = x[state::v_x] >= 1.0;
+        let w10 = if w9 { 1.0 } else { 0.0 };
+        let w11 = w1 * w10;
+        let w12 = w8 * w11;
+        let w13 = w2 * w2;
+        let w14 = w1 * w1;
+        let w15 = w13 + w14;
+        let w16 = 1.0 / w15;
+        let w17 = w12 * w16;
+        let w18 = p.m_t * p.g;
+        let w19 = p.a + p.b;
+        let w20 = w18 / w19;
+        let w21 = w20 * 0.5;
+        let w22 = p.b * w21;
+        let load = f64::max(w22, 0.0);
+        let w23 = f64::max(x[state::c_scale], 0.2);
+        let w24 = f64::min(w23, 5.0);
+        let w25 = w24 * p.C_alpha_f;
+        let sy = w6 * w25;
+        let w26 = sy * sy;
+        let sx = 0.0 * p.C_kappa;
+        let w27 = sx * sx;
+        let w28 = w27 + 1e-18;
+        let w29 = w26 + w28;
+        let s = libm::sqrt(w29);
+        let w30 = 2.0 * s;
+        let w31 = p.mu / w30;
+        let lambda = load * w31;
+        let w32 = lambda < 1.0;
+        let g = if w32 {
+            let w33 = 2.0 - lambda;
+            lambda * w33
+        } else {
+            1.0
+        };
+        let w34 = w25 * g;
+        let w35 = w17 * w34;
+        let w44 = if w32 {
+            let w36 = 2.0 - lambda;
+            let w37 = w17 * w25;
+            let w38 = sy * w37;
+            let w39 = 2.0 / w30;
+            let w40 = w38 * w39;
+            let w41 = lambda * w40;
+            let w42 = w39 * w41;
+            let w43 = lambda - w36;
+            w42 * w43
+        } else {
+            0.0
+        };
+        let w45 = sy * w44;
+        let w46 = w35 + w45;
+        let w47 = libm::cos(delta);
+        let w48 = 2.0 * w47;
+        let w49 = w46 * w48;
+        let w50 = p.a * w21;
+        let load_2 = f64::max(w50, 0.0);
+        let w51 = p.mu * load_2;
+        let w52 = w24 * p.C_alpha_r;
+        let w53 = x[state::r] * p.b;
+        let w54 = w53 - x[state::v_y];
+        let w55 = w3 * w54;
+        let sy_2 = w52 * w55;
+        let w56 = sy_2 * sy_2;
+        let w57 = w28 + w56;
+        let s_2 = libm::sqrt(w57);
+        let w58 = 2.0 * s_2;
+        let w59 = 1.0 / w58;
+        let lambda_2 = w51 * w59;
+        let w60 = lambda_2 < 1.0;
+        let g_2 = if w60 {
+            let w61 = 2.0 - lambda_2;
+            lambda_2 * w61
+        } else {
+            1.0
+        };
+        let w62 = w55 * w55;
+        let w63 = 1.0 + w62;
+        let w64 = w52 * w63;
+        let w65 = x[state::v_y] - w53;
+        let w66 = w10 * w65;
+        let w67 = w65 * w65;
+        let w68 = w13 + w67;
+        let w69 = 1.0 / w68;
+        let w70 = w66 * w69;
+        let w71 = w64 * w70;
+        let w72 = g_2 * w71;
+        let w82 = if w60 {
+            let w73 = 2.0 - lambda_2;
+            let w74 = 2.0 * w52;
+            let w75 = w55 * w59;
+            let w76 = w74 * w75;
+            let w77 = w71 * w76;
+            let w78 = 2.0 * lambda_2;
+            let w79 = w78 / w58;
+            let w80 = w77 * w79;
+            let w81 = lambda_2 - w73;
+            w80 * w81
+        } else {
+            0.0
+        };
+        let w83 = sy_2 * w82;
+        let w84 = w72 + w83;
+        let w85 = 2.0 * w84;
+        let w86 = w49 + w85;
+        let w87 = 1.0 / p.m_t;
+        let w88 = w86 * w87;
+        let fy = sy * g;
+        let w89 = w48 * fy;
+        let w90 = 2.0 * sy_2;
+        let F_yr = g_2 * w90;
+        let w91 = w89 + F_yr;
+        let w92 = p.k_phi * w91;
+        let w93 = w87 * w92;
+        let w94 = libm::cos(w93);
+        let w95 = p.k_phi * w94;
+        let w96 = w88 * w95;
+        let w97 = p.g * w96;
+        let w98 = w88 + w97;
+        c[0][0] = w98;
+        let w99 = w2 * w16;
+        let w100 = -w99;
+        let w101 = w8 * w25;
+        let w102 = w100 * w101;
+        let w103 = g * w102;
+        let w111 = if w32 {
+            let w104 = 2.0 - lambda;
+            let w105 = 2.0 / w30;
+            let w106 = lambda - w104;
+            let w107 = sy * w102;
+            let w108 = w105 * w107;
+            let w109 = lambda * w108;
+            let w110 = w105 * w109;
+            w106 * w110
+        } else {
+            0.0
+        };
+        let w112 = sy * w111;
+        let w113 = w103 + w112;
+        let w114 = w48 * w113;
+        let w115 = w2 * w69;
+        let w116 = -w115;
+        let w117 = w64 * w116;
+        let w118 = g_2 * w117;
+        let w128 = if w60 {
+            let w119 = 2.0 - lambda_2;
+            let w120 = 2.0 * w52;
+            let w121 = w55 * w59;
+            let w122 = w120 * w121;
+            let w123 = 2.0 * lambda_2;
+            let w124 = w123 / w58;
+            let w125 = lambda_2 - w119;
+            let w126 = w122 * w117;
+            let w127 = w124 * w126;
+            w125 * w127
+        } else {
+            0.0
+        };
+        let w129 = sy_2 * w128;
+        let w130 = w118 + w129;
+        let w131 = 2.0 * w130;
+        let w132 = w114 + w131;
+        let w133 = w87 * w132;
+        let w134 = p.g * w95;
+        let w135 = w133 * w134;
+        let w136 = w133 + w135;
+        c[0][1] = w136;
+        let w137 = p.a * w100;
+        let w138 = w101 * w137;
+        let w139 = g * w138;
+        let w140 = w48 * w139;
+        let w141 = w2 * p.b;
+        let w142 = w64 * w141;
+        let w143 = w69 * w142;
+        let w144 = g_2 * w143;
+        let w154 = if w60 {
+            let w145 = 2.0 - lambda_2;
+            let w146 = 2.0 * w52;
+            let w147 = w55 * w59;
+            let w148 = w146 * w147;
+            let w149 = 2.0 * lambda_2;
+            let w150 = w149 / w58;
+            let w151 = lambda_2 - w145;
+            let w152 = w148 * w143;
+            let w153 = w150 * w152;
+            w151 * w153
+        } else {
+            0.0
+        };
+        let w155 = sy_2 * w154;
+        let w156 = w144 + w155;
+        let w157 = 2.0 * w156;
+        let w165 = if w32 {
+            let w158 = 2.0 - lambda;
+            let w159 = 2.0 / w30;
+            let w160 = lambda - w158;
+            let w161 = sy * w138;
+            let w162 = w159 * w161;
+            let w163 = lambda * w162;
+            let w164 = w159 * w163;
+            w160 * w164
+        } else {
+            0.0
+        };
+        let w166 = sy * w165;
+        let w167 = w48 * w166;
+        let w168 = w157 + w167;
+        let w169 = w140 + w168;
+        let w170 = w87 * w169;
+        let w171 = w134 * w170;
+        let w172 = w170 + w171;
+        c[0][2] = w172;
+        let w173 = w23 <= 5.0;
+        let w175 = if w173 {
+            let w174 = x[state::c_scale] >= 0.2;
+            if w174 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let w176 = p.C_alpha_f * w175;
+        let w177 = w6 * w176;
+        let w178 = g * w177;
+        let w186 = if w32 {
+            let w179 = 2.0 - lambda;
+            let w180 = 2.0 / w30;
+            let w181 = lambda - w179;
+            let w182 = sy * w177;
+            let w183 = w180 * w182;
+            let w184 = lambda * w183;
+            let w185 = w180 * w184;
+            w181 * w185
+        } else {
+            0.0
+        };
+        let w187 = sy * w186;
+        let w188 = w178 + w187;
+        let w189 = w48 * w188;
+        let w190 = p.C_alpha_r * w175;
+        let w191 = w55 * w190;
+        let w192 = g_2 * w191;
+        let w202 = if w60 {
+            let w193 = 2.0 - lambda_2;
+            let w194 = 2.0 * w52;
+            let w195 = w55 * w59;
+            let w196 = w194 * w195;
+            let w197 = 2.0 * lambda_2;
+            let w198 = w197 / w58;
+            let w199 = lambda_2 - w193;
+            let w200 = w196 * w191;
+            let w201 = w198 * w200;
+            w199 * w201
+        } else {
+            0.0
+        };
+        let w203 = sy_2 * w202;
+        let w204 = w192 + w203;
+        let w205 = 2.0 * w204;
+        let w206 = w189 + w205;
+        let w207 = w87 * w206;
+        let w208 = w134 * w207;
+        let w209 = w207 + w208;
+        c[0][3] = w209;
+        let w210 = 1.0 / p.R_e;
+        c[4][0] = w210;
+        c[5][0] = w210;
+        let w211 = w47 * w210;
+        c[2][0] = w211;
+        c[3][0] = w211;
+        let w212 = libm::sin(delta);
+        let w213 = w210 * w212;
+        c[2][1] = w213;
+        c[3][1] = w213;
+        let w214 = p.a * w212;
+        let w215 = 0.5 * p.t_f;
+        let w216 = w47 * w215;
+        let w217 = w214 - w216;
+        let w218 = w210 * w217;
+        c[2][2] = w218;
+        let w219 = w214 + w216;
+        let w220 = w210 * w219;
+        c[3][2] = w220;
+        let w221 = 0.5 * p.t_r;
+        let w222 = w210 * w221;
+        c[5][2] = w222;
+        let w223 = -w222;
+        c[4][2] = w223;
+        let w224 = x[state::v_y] * w10;
+        let w225 = -w224;
+        let w226 = x[state::v_y] * x[state::v_y];
+        let w227 = w13 + w226;
+        let w228 = 1.0 / w227;
+        let w229 = w225 * w228;
+        c[6][0] = w229;
+        let w230 = w2 * w228;
+        c[6][1] = w230;
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            c: &mut [[f64; N_STATES]; N_OUTPUTS],
+        ) {
+            symdyn_body(t, x, u, p, c)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, c) };
+        }
+    }
+    symdyn_body(t, x, u, p, c)
 }

@@ -26,6 +26,37 @@
 //! 0. `o_guarded`
 //! 1. `o_sat`
 #![allow(non_snake_case, unused_parens, clippy::all)]
+/// Whether this CPU has AVX and AVX2 and the OS saves their registers: CPUID
+/// once, then one relaxed load per call.
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+#[inline]
+fn symdyn_has_avx2() -> bool {
+    use core::sync::atomic::{AtomicU8, Ordering};
+    static HAS: AtomicU8 = AtomicU8::new(0);
+    match HAS.load(Ordering::Relaxed) {
+        0 => {
+            let has = symdyn_cpuid_avx2();
+            HAS.store(if has { 2 } else { 1 }, Ordering::Relaxed);
+            has
+        }
+        v => v == 2,
+    }
+}
+/// CPUID leaf 1 (AVX, OSXSAVE), XCR0 (XMM and YMM state saved), leaf 7 (AVX2).
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+#[cold]
+#[allow(unused_unsafe)]
+fn symdyn_cpuid_avx2() -> bool {
+    use core::arch::x86_64::{__cpuid, __cpuid_count, _xgetbv};
+    let leaf1 = unsafe { __cpuid(1) };
+    let (osxsave, avx) = (leaf1.ecx & (1 << 27) != 0, leaf1.ecx & (1 << 28) != 0);
+    if !(osxsave && avx) {
+        return false;
+    }
+    let xcr0 = unsafe { _xgetbv(0) };
+    let max = unsafe { __cpuid(0) }.eax;
+    xcr0 & 6 == 6 && max >= 7 && unsafe { __cpuid_count(7, 0) }.ebx & (1 << 5) != 0
+}
 /// Number of states.
 pub const N_STATES: usize = 4;
 /// Number of inputs.
@@ -165,144 +196,170 @@ pub fn rhs(
     p: &Params,
     dx: &mut [f64; N_STATES],
 ) {
-    let w0 = libm::sin(x[state::x0]);
-    let w1 = libm::cos(x[state::x1]);
-    let w2 = w0 * w1;
-    let w3 = 0.5 * x[state::x2];
-    let w4 = libm::tan(w3);
-    let w5 = w2 + w4;
-    let [w6, w7, w8] = [
-        libm::tanh(x[state::x3]),
-        libm::tanh(x[state::x0]),
-        libm::tanh(x[state::x1]),
-    ];
-    let w9 = libm::asin(w6);
-    let w10 = w5 + w9;
-    let w11 = 0.9 * w7;
-    let w12 = libm::acos(w11);
-    let w13 = w10 + w12;
-    let w14 = libm::atan(x[state::x1]);
-    let trig = w13 + w14;
-    let w15 = libm::sinh(w3);
-    let w16 = x[state::x3] * 0.3;
-    let w17 = libm::cosh(w16);
-    let w18 = w15 + w17;
-    let hyp = w18 + w8;
-    let w19 = hyp * u[input::u0];
-    let w20 = trig + w19;
-    let w21 = x[state::x0] * 0.3141592653589793;
-    let w22 = w20 - w21;
-    dx[state::x0] = w22;
-    let w23 = x[state::x0] * x[state::x0];
-    let w24 = x[state::x1] * x[state::x1];
-    let w25 = w24 + 1.0;
-    let s = w23 + w25;
-    let w26 = libm::log(s);
-    let w27 = libm::log10(s);
-    let w28 = w26 + w27;
-    let w29 = libm::exp(s);
-    let w30 = libm::log(w29);
-    let w31 = w28 + w30;
-    let logs = w31 - s;
-    let w32 = x[state::x3] + 4.0;
-    let [w33, w34] = [libm::atan2(x[state::x1], s), libm::atan2(x[state::x0], w32)];
-    let w35 = w33 + w34;
-    let w36 = libm::hypot(x[state::x0], 1.0);
-    let w37 = w35 + w36;
-    let w38 = 0.5 + x[state::x3];
-    let w39 = libm::hypot(x[state::x2], w38);
-    let angles = w37 + w39;
-    let w40 = logs + angles;
-    let sum = x[state::x0] + x[state::x1];
-    let w41 = 0.5 * sum;
-    let w42 = w40 - w41;
-    let w43 = x[state::x2] > 0.0;
-    let guarded = if w43 { libm::sqrt(x[state::x2]) } else { 0.0 };
-    let w44 = w42 + guarded;
-    dx[state::x1] = w44;
-    let w45 = libm::pow(s, p.a);
-    let w46 = libm::pow(s, p.b);
-    let w47 = w45 + w46;
-    let w48 = x[state::x0] * w23;
-    let w49 = w47 + w48;
-    let w50 = 1.0 / (x[state::x1] * x[state::x1]);
-    let w51 = f64::min(w50, 10.0);
-    let w52 = w49 + w51;
-    let w53 = 1.0;
-    let powers = w52 + w53;
-    let w54 = powers * 0.01;
-    let w55 = f64::abs(x[state::x0]);
-    let w56 = f64::abs(x[state::x1]);
-    let w57 = w55 + w56;
-    let w58 = f64::signum(x[state::x2]);
-    let w59 = 0.5 * w58;
-    let w60 = w57 + w59;
-    let w61 = f64::min(x[state::x0], x[state::x1]);
-    let w62 = w60 + w61;
-    let w63 = f64::max(x[state::x2], x[state::x3]);
-    let w64 = w62 + w63;
-    let w65 = f64::max(x[state::x3], (-0.5));
-    let w66 = f64::min(w65, 0.5);
-    let w67 = w64 + w66;
-    let w68 = f64::max(x[state::x0], p.b);
-    let w69 = f64::min(w68, p.a);
-    let kinks = w67 + w69;
-    let w70 = w54 + kinks;
-    let w71 = u[input::u0] * u[input::u1];
-    let w72 = w70 + w71;
-    let w73 = x[state::x2] + 4.0;
-    let w74 = libm::cbrt(w73);
-    let w75 = x[state::x3] + (-4.0);
-    let w76 = libm::cbrt(w75);
-    let roots = w74 + w76;
-    let w77 = w72 + roots;
-    dx[state::x2] = w77;
-    let w78 = x[state::x0] > 0.0;
-    let w79 = x[state::x1] < 0.0;
-    let w80 = w78 && w79;
-    let w81 = x[state::x2] >= x[state::x3];
-    let w82 = !w81;
-    let w83 = w80 || w82;
-    let logic = if w83 {
-        sum
-    } else {
-        let w84 = x[state::x0] == x[state::x1];
-        if w84 { x[state::x0] - x[state::x1] } else { x[state::x2] - x[state::x3] }
-    };
-    let w85 = x[state::x3] * 4.0;
-    let w86 = f64::abs(w85);
-    let w87 = w86 < 1.0;
-    let sat = if w87 { w85 } else { f64::signum(w85) };
-    let w88 = logic + sat;
-    let blk = w23 * 9.0;
-    let w89 = w88 + blk;
-    let w90 = t * 0.1;
-    let w91 = w89 - w90;
-    let w92 = w91 + 0.25;
-    let w93 = x[state::x0] * x[state::x1];
-    let double = 2.0 + w93;
-    let w94 = x[state::x1] * x[state::x2];
-    let exp = 0.5 + w94;
-    let w95 = double * exp;
-    let w96 = x[state::x2] * x[state::x3];
-    let w97 = (-0.5) + w96;
-    let w98 = x[state::x0] * x[state::x3];
-    let w99 = w98 + 1.5;
-    let w100 = w97 * w99;
-    let w101 = w95 + w100;
-    let w102 = x[state::x1] * 3.0;
-    let q = x[state::x3] + w102;
-    let w103 = q * q;
-    let blk2 = q + w103;
-    let w104 = x[state::x0] * x[state::x2];
-    let q_2 = x[state::x1] + w104;
-    let w105 = q_2 * q_2;
-    let blk3 = w105 - q_2;
-    let w106 = blk2 * blk3;
-    let names = w101 + w106;
-    let w107 = 0.01 * names;
-    let w108 = w92 + w107;
-    dx[state::x3] = w108;
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        dx: &mut [f64; N_STATES],
+    ) {
+        let w0 = libm::sin(x[state::x0]);
+        let w1 = libm::cos(x[state::x1]);
+        let w2 = w0 * w1;
+        let w3 = 0.5 * x[state::x2];
+        let w4 = libm::tan(w3);
+        let w5 = w2 + w4;
+        let [w6, w7, w8] = [
+            libm::tanh(x[state::x3]),
+            libm::tanh(x[state::x0]),
+            libm::tanh(x[state::x1]),
+        ];
+        let w9 = libm::asin(w6);
+        let w10 = w5 + w9;
+        let w11 = 0.9 * w7;
+        let w12 = libm::acos(w11);
+        let w13 = w10 + w12;
+        let w14 = libm::atan(x[state::x1]);
+        let trig = w13 + w14;
+        let w15 = libm::sinh(w3);
+        let w16 = x[state::x3] * 0.3;
+        let w17 = libm::cosh(w16);
+        let w18 = w15 + w17;
+        let hyp = w18 + w8;
+        let w19 = hyp * u[input::u0];
+        let w20 = trig + w19;
+        let w21 = x[state::x0] * 0.3141592653589793;
+        let w22 = w20 - w21;
+        dx[state::x0] = w22;
+        let w23 = x[state::x0] * x[state::x0];
+        let w24 = x[state::x1] * x[state::x1];
+        let w25 = w24 + 1.0;
+        let s = w23 + w25;
+        let w26 = libm::log(s);
+        let w27 = libm::log10(s);
+        let w28 = w26 + w27;
+        let w29 = libm::exp(s);
+        let w30 = libm::log(w29);
+        let w31 = w28 + w30;
+        let logs = w31 - s;
+        let w32 = x[state::x3] + 4.0;
+        let [w33, w34] = [libm::atan2(x[state::x1], s), libm::atan2(x[state::x0], w32)];
+        let w35 = w33 + w34;
+        let w36 = libm::hypot(x[state::x0], 1.0);
+        let w37 = w35 + w36;
+        let w38 = 0.5 + x[state::x3];
+        let w39 = libm::hypot(x[state::x2], w38);
+        let angles = w37 + w39;
+        let w40 = logs + angles;
+        let sum = x[state::x0] + x[state::x1];
+        let w41 = 0.5 * sum;
+        let w42 = w40 - w41;
+        let w43 = x[state::x2] > 0.0;
+        let guarded = if w43 { libm::sqrt(x[state::x2]) } else { 0.0 };
+        let w44 = w42 + guarded;
+        dx[state::x1] = w44;
+        let w45 = libm::pow(s, p.a);
+        let w46 = libm::pow(s, p.b);
+        let w47 = w45 + w46;
+        let w48 = x[state::x0] * w23;
+        let w49 = w47 + w48;
+        let w50 = 1.0 / (x[state::x1] * x[state::x1]);
+        let w51 = f64::min(w50, 10.0);
+        let w52 = w49 + w51;
+        let w53 = 1.0;
+        let powers = w52 + w53;
+        let w54 = powers * 0.01;
+        let w55 = f64::abs(x[state::x0]);
+        let w56 = f64::abs(x[state::x1]);
+        let w57 = w55 + w56;
+        let w58 = f64::signum(x[state::x2]);
+        let w59 = 0.5 * w58;
+        let w60 = w57 + w59;
+        let w61 = f64::min(x[state::x0], x[state::x1]);
+        let w62 = w60 + w61;
+        let w63 = f64::max(x[state::x2], x[state::x3]);
+        let w64 = w62 + w63;
+        let w65 = f64::max(x[state::x3], (-0.5));
+        let w66 = f64::min(w65, 0.5);
+        let w67 = w64 + w66;
+        let w68 = f64::max(x[state::x0], p.b);
+        let w69 = f64::min(w68, p.a);
+        let kinks = w67 + w69;
+        let w70 = w54 + kinks;
+        let w71 = u[input::u0] * u[input::u1];
+        let w72 = w70 + w71;
+        let w73 = x[state::x2] + 4.0;
+        let w74 = libm::cbrt(w73);
+        let w75 = x[state::x3] + (-4.0);
+        let w76 = libm::cbrt(w75);
+        let roots = w74 + w76;
+        let w77 = w72 + roots;
+        dx[state::x2] = w77;
+        let w78 = x[state::x0] > 0.0;
+        let w79 = x[state::x1] < 0.0;
+        let w80 = w78 && w79;
+        let w81 = x[state::x2] >= x[state::x3];
+        let w82 = !w81;
+        let w83 = w80 || w82;
+        let logic = if w83 {
+            sum
+        } else {
+            let w84 = x[state::x0] == x[state::x1];
+            if w84 { x[state::x0] - x[state::x1] } else { x[state::x2] - x[state::x3] }
+        };
+        let w85 = x[state::x3] * 4.0;
+        let w86 = f64::abs(w85);
+        let w87 = w86 < 1.0;
+        let sat = if w87 { w85 } else { f64::signum(w85) };
+        let w88 = logic + sat;
+        let blk = w23 * 9.0;
+        let w89 = w88 + blk;
+        let w90 = t * 0.1;
+        let w91 = w89 - w90;
+        let w92 = w91 + 0.25;
+        let w93 = x[state::x0] * x[state::x1];
+        let double = 2.0 + w93;
+        let w94 = x[state::x1] * x[state::x2];
+        let exp = 0.5 + w94;
+        let w95 = double * exp;
+        let w96 = x[state::x2] * x[state::x3];
+        let w97 = (-0.5) + w96;
+        let w98 = x[state::x0] * x[state::x3];
+        let w99 = w98 + 1.5;
+        let w100 = w97 * w99;
+        let w101 = w95 + w100;
+        let w102 = x[state::x1] * 3.0;
+        let q = x[state::x3] + w102;
+        let w103 = q * q;
+        let blk2 = q + w103;
+        let w104 = x[state::x0] * x[state::x2];
+        let q_2 = x[state::x1] + w104;
+        let w105 = q_2 * q_2;
+        let blk3 = w105 - q_2;
+        let w106 = blk2 * blk3;
+        let names = w101 + w106;
+        let w107 = 0.01 * names;
+        let w108 = w92 + w107;
+        dx[state::x3] = w108;
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            dx: &mut [f64; N_STATES],
+        ) {
+            symdyn_body(t, x, u, p, dx)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, dx) };
+        }
+    }
+    symdyn_body(t, x, u, p, dx)
 }
 /// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
 /// `k`-th structural non-zero.
@@ -679,19 +736,45 @@ pub fn jacobian(
     p: &Params,
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    *jac = [[0.0; N_STATES]; N_STATES];
-    let mut dx = [0.0; N_STATES];
-    rhs_and_jacobian_with(
-        t,
-        x,
-        u,
-        p,
-        &mut dx,
-        |k, v| {
-            let (i, j) = JAC_PATTERN[k];
-            jac[i][j] = v;
-        },
-    );
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        jac: &mut [[f64; N_STATES]; N_STATES],
+    ) {
+        *jac = [[0.0; N_STATES]; N_STATES];
+        let mut dx = [0.0; N_STATES];
+        rhs_and_jacobian_with(
+            t,
+            x,
+            u,
+            p,
+            &mut dx,
+            |k, v| {
+                let (i, j) = JAC_PATTERN[k];
+                jac[i][j] = v;
+            },
+        );
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            jac: &mut [[f64; N_STATES]; N_STATES],
+        ) {
+            symdyn_body(t, x, u, p, jac)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, jac) };
+        }
+    }
+    symdyn_body(t, x, u, p, jac)
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -701,8 +784,34 @@ pub fn jacobian_sparse(
     p: &Params,
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let mut dx = [0.0; N_STATES];
-    rhs_and_jacobian_with(t, x, u, p, &mut dx, |k, v| vals[k] = v);
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        vals: &mut [f64; JAC_NNZ],
+    ) {
+        let mut dx = [0.0; N_STATES];
+        rhs_and_jacobian_with(t, x, u, p, &mut dx, |k, v| vals[k] = v);
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            vals: &mut [f64; JAC_NNZ],
+        ) {
+            symdyn_body(t, x, u, p, vals)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, vals) };
+        }
+    }
+    symdyn_body(t, x, u, p, vals)
 }
 /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
 pub fn input_jacobian(
@@ -712,19 +821,45 @@ pub fn input_jacobian(
     p: &Params,
     b: &mut [[f64; N_INPUTS]; N_STATES],
 ) {
-    let _ = t;
-    let _ = p;
-    *b = [[0.0; N_INPUTS]; N_STATES];
-    b[2][0] = u[input::u1];
-    b[2][1] = u[input::u0];
-    let w0 = 0.5 * x[state::x2];
-    let w1 = libm::sinh(w0);
-    let w2 = x[state::x3] * 0.3;
-    let w3 = libm::cosh(w2);
-    let w4 = w1 + w3;
-    let w5 = libm::tanh(x[state::x1]);
-    let hyp = w4 + w5;
-    b[0][0] = hyp;
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        b: &mut [[f64; N_INPUTS]; N_STATES],
+    ) {
+        let _ = t;
+        let _ = p;
+        *b = [[0.0; N_INPUTS]; N_STATES];
+        b[2][0] = u[input::u1];
+        b[2][1] = u[input::u0];
+        let w0 = 0.5 * x[state::x2];
+        let w1 = libm::sinh(w0);
+        let w2 = x[state::x3] * 0.3;
+        let w3 = libm::cosh(w2);
+        let w4 = w1 + w3;
+        let w5 = libm::tanh(x[state::x1]);
+        let hyp = w4 + w5;
+        b[0][0] = hyp;
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            b: &mut [[f64; N_INPUTS]; N_STATES],
+        ) {
+            symdyn_body(t, x, u, p, b)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, b) };
+        }
+    }
+    symdyn_body(t, x, u, p, b)
 }
 /// Outputs: `y[i]` = output `i`.
 pub fn outputs(
@@ -734,17 +869,43 @@ pub fn outputs(
     p: &Params,
     y: &mut [f64; N_OUTPUTS],
 ) {
-    let _ = t;
-    let _ = u;
-    let _ = p;
-    let w0 = x[state::x2] > 0.0;
-    let guarded = if w0 { libm::sqrt(x[state::x2]) } else { 0.0 };
-    y[0] = guarded;
-    let w1 = x[state::x3] * 4.0;
-    let w2 = f64::abs(w1);
-    let w3 = w2 < 1.0;
-    let sat = if w3 { w1 } else { f64::signum(w1) };
-    y[1] = sat;
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        y: &mut [f64; N_OUTPUTS],
+    ) {
+        let _ = t;
+        let _ = u;
+        let _ = p;
+        let w0 = x[state::x2] > 0.0;
+        let guarded = if w0 { libm::sqrt(x[state::x2]) } else { 0.0 };
+        y[0] = guarded;
+        let w1 = x[state::x3] * 4.0;
+        let w2 = f64::abs(w1);
+        let w3 = w2 < 1.0;
+        let sat = if w3 { w1 } else { f64::signum(w1) };
+        y[1] = sat;
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            y: &mut [f64; N_OUTPUTS],
+        ) {
+            symdyn_body(t, x, u, p, y)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, y) };
+        }
+    }
+    symdyn_body(t, x, u, p, y)
 }
 /// `rhs` and `jacobian` in one pass, sharing their common work.
 pub fn rhs_and_jacobian(
@@ -755,18 +916,46 @@ pub fn rhs_and_jacobian(
     dx: &mut [f64; N_STATES],
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    *jac = [[0.0; N_STATES]; N_STATES];
-    rhs_and_jacobian_with(
-        t,
-        x,
-        u,
-        p,
-        dx,
-        |k, v| {
-            let (i, j) = JAC_PATTERN[k];
-            jac[i][j] = v;
-        },
-    );
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        dx: &mut [f64; N_STATES],
+        jac: &mut [[f64; N_STATES]; N_STATES],
+    ) {
+        *jac = [[0.0; N_STATES]; N_STATES];
+        rhs_and_jacobian_with(
+            t,
+            x,
+            u,
+            p,
+            dx,
+            |k, v| {
+                let (i, j) = JAC_PATTERN[k];
+                jac[i][j] = v;
+            },
+        );
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            dx: &mut [f64; N_STATES],
+            jac: &mut [[f64; N_STATES]; N_STATES],
+        ) {
+            symdyn_body(t, x, u, p, dx, jac)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, dx, jac) };
+        }
+    }
+    symdyn_body(t, x, u, p, dx, jac)
 }
 /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
 pub fn rhs_and_jacobian_sparse(
@@ -777,7 +966,35 @@ pub fn rhs_and_jacobian_sparse(
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    rhs_and_jacobian_with(t, x, u, p, dx, |k, v| vals[k] = v);
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        dx: &mut [f64; N_STATES],
+        vals: &mut [f64; JAC_NNZ],
+    ) {
+        rhs_and_jacobian_with(t, x, u, p, dx, |k, v| vals[k] = v);
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            dx: &mut [f64; N_STATES],
+            vals: &mut [f64; JAC_NNZ],
+        ) {
+            symdyn_body(t, x, u, p, dx, vals)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, dx, vals) };
+        }
+    }
+    symdyn_body(t, x, u, p, dx, vals)
 }
 /// The index of each state in `x`, by the spec's name.
 #[allow(non_upper_case_globals)]
@@ -835,24 +1052,50 @@ pub fn output_jacobian(
     p: &Params,
     c: &mut [[f64; N_STATES]; N_OUTPUTS],
 ) {
-    let _ = t;
-    let _ = u;
-    let _ = p;
-    *c = [[0.0; N_STATES]; N_OUTPUTS];
-    let w0 = x[state::x2] > 0.0;
-    let w3 = if w0 {
-        let w1 = libm::sqrt(x[state::x2]);
-        let w2 = w1 * 2.0;
-        1.0 / w2
-    } else {
-        0.0
-    };
-    c[0][2] = w3;
-    let w4 = x[state::x3] * 4.0;
-    let w5 = f64::abs(w4);
-    let w6 = w5 < 1.0;
-    let w7 = if w6 { 4.0 } else { 0.0 };
-    c[1][3] = w7;
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        c: &mut [[f64; N_STATES]; N_OUTPUTS],
+    ) {
+        let _ = t;
+        let _ = u;
+        let _ = p;
+        *c = [[0.0; N_STATES]; N_OUTPUTS];
+        let w0 = x[state::x2] > 0.0;
+        let w3 = if w0 {
+            let w1 = libm::sqrt(x[state::x2]);
+            let w2 = w1 * 2.0;
+            1.0 / w2
+        } else {
+            0.0
+        };
+        c[0][2] = w3;
+        let w4 = x[state::x3] * 4.0;
+        let w5 = f64::abs(w4);
+        let w6 = w5 < 1.0;
+        let w7 = if w6 { 4.0 } else { 0.0 };
+        c[1][3] = w7;
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            c: &mut [[f64; N_STATES]; N_OUTPUTS],
+        ) {
+            symdyn_body(t, x, u, p, c)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, c) };
+        }
+    }
+    symdyn_body(t, x, u, p, c)
 }
 /// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
 pub fn output_input_jacobian(
@@ -862,9 +1105,35 @@ pub fn output_input_jacobian(
     p: &Params,
     d: &mut [[f64; N_INPUTS]; N_OUTPUTS],
 ) {
-    let _ = t;
-    let _ = x;
-    let _ = u;
-    let _ = p;
-    *d = [[0.0; N_INPUTS]; N_OUTPUTS];
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        d: &mut [[f64; N_INPUTS]; N_OUTPUTS],
+    ) {
+        let _ = t;
+        let _ = x;
+        let _ = u;
+        let _ = p;
+        *d = [[0.0; N_INPUTS]; N_OUTPUTS];
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            d: &mut [[f64; N_INPUTS]; N_OUTPUTS],
+        ) {
+            symdyn_body(t, x, u, p, d)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, d) };
+        }
+    }
+    symdyn_body(t, x, u, p, d)
 }

@@ -32,6 +32,37 @@
 //! 2. `susp_defl` [m]: Suspension deflection (compression positive).
 //! 3. `tyre_defl` [m]: Tyre deflection (compression positive).
 #![allow(non_snake_case, unused_parens, clippy::all)]
+/// Whether this CPU has AVX and AVX2 and the OS saves their registers: CPUID
+/// once, then one relaxed load per call.
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+#[inline]
+fn symdyn_has_avx2() -> bool {
+    use core::sync::atomic::{AtomicU8, Ordering};
+    static HAS: AtomicU8 = AtomicU8::new(0);
+    match HAS.load(Ordering::Relaxed) {
+        0 => {
+            let has = symdyn_cpuid_avx2();
+            HAS.store(if has { 2 } else { 1 }, Ordering::Relaxed);
+            has
+        }
+        v => v == 2,
+    }
+}
+/// CPUID leaf 1 (AVX, OSXSAVE), XCR0 (XMM and YMM state saved), leaf 7 (AVX2).
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+#[cold]
+#[allow(unused_unsafe)]
+fn symdyn_cpuid_avx2() -> bool {
+    use core::arch::x86_64::{__cpuid, __cpuid_count, _xgetbv};
+    let leaf1 = unsafe { __cpuid(1) };
+    let (osxsave, avx) = (leaf1.ecx & (1 << 27) != 0, leaf1.ecx & (1 << 28) != 0);
+    if !(osxsave && avx) {
+        return false;
+    }
+    let xcr0 = unsafe { _xgetbv(0) };
+    let max = unsafe { __cpuid(0) }.eax;
+    xcr0 & 6 == 6 && max >= 7 && unsafe { __cpuid_count(7, 0) }.ebx & (1 << 5) != 0
+}
 /// Number of states.
 pub const N_STATES: usize = 4;
 /// Number of inputs.
@@ -216,27 +247,53 @@ pub fn rhs(
     p: &Params,
     dx: &mut [f32; N_STATES],
 ) {
-    let _ = t;
-    dx[state::z_s] = x[state::dz_s];
-    dx[state::z_u] = x[state::dz_u];
-    let w0 = -p.k_s;
-    let w1 = x[state::z_s] - x[state::z_u];
-    let w2 = w0 * w1;
-    let w3 = x[state::dz_s] - x[state::dz_u];
-    let w4 = p.c_s * w3;
-    let f_s = w2 - w4;
-    let w5 = f_s / p.m_s;
-    dx[state::dz_s] = w5;
-    let w6 = p.m_s + p.m_u;
-    let f_z0 = w6 * 9.81;
-    let w7 = u[input::z_r] - x[state::z_u];
-    let w8 = p.k_t * w7;
-    let w9 = f_z0 + w8;
-    let f_z = f32::max(0.0, w9);
-    let w10 = f_z - f_z0;
-    let w11 = w10 - f_s;
-    let w12 = w11 / p.m_u;
-    dx[state::dz_u] = w12;
+    #[inline(always)]
+    fn symdyn_body(
+        t: f32,
+        x: &[f32; N_STATES],
+        u: &[f32; N_INPUTS],
+        p: &Params,
+        dx: &mut [f32; N_STATES],
+    ) {
+        let _ = t;
+        dx[state::z_s] = x[state::dz_s];
+        dx[state::z_u] = x[state::dz_u];
+        let w0 = -p.k_s;
+        let w1 = x[state::z_s] - x[state::z_u];
+        let w2 = w0 * w1;
+        let w3 = x[state::dz_s] - x[state::dz_u];
+        let w4 = p.c_s * w3;
+        let f_s = w2 - w4;
+        let w5 = f_s / p.m_s;
+        dx[state::dz_s] = w5;
+        let w6 = p.m_s + p.m_u;
+        let f_z0 = w6 * 9.81;
+        let w7 = u[input::z_r] - x[state::z_u];
+        let w8 = p.k_t * w7;
+        let w9 = f_z0 + w8;
+        let f_z = f32::max(0.0, w9);
+        let w10 = f_z - f_z0;
+        let w11 = w10 - f_s;
+        let w12 = w11 / p.m_u;
+        dx[state::dz_u] = w12;
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f32,
+            x: &[f32; N_STATES],
+            u: &[f32; N_INPUTS],
+            p: &Params,
+            dx: &mut [f32; N_STATES],
+        ) {
+            symdyn_body(t, x, u, p, dx)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, dx) };
+        }
+    }
+    symdyn_body(t, x, u, p, dx)
 }
 /// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
 /// `k`-th structural non-zero.
@@ -303,19 +360,45 @@ pub fn jacobian(
     p: &Params,
     jac: &mut [[f32; N_STATES]; N_STATES],
 ) {
-    *jac = [[0.0; N_STATES]; N_STATES];
-    let mut dx = [0.0; N_STATES];
-    rhs_and_jacobian_with(
-        t,
-        x,
-        u,
-        p,
-        &mut dx,
-        |k, v| {
-            let (i, j) = JAC_PATTERN[k];
-            jac[i][j] = v;
-        },
-    );
+    #[inline(always)]
+    fn symdyn_body(
+        t: f32,
+        x: &[f32; N_STATES],
+        u: &[f32; N_INPUTS],
+        p: &Params,
+        jac: &mut [[f32; N_STATES]; N_STATES],
+    ) {
+        *jac = [[0.0; N_STATES]; N_STATES];
+        let mut dx = [0.0; N_STATES];
+        rhs_and_jacobian_with(
+            t,
+            x,
+            u,
+            p,
+            &mut dx,
+            |k, v| {
+                let (i, j) = JAC_PATTERN[k];
+                jac[i][j] = v;
+            },
+        );
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f32,
+            x: &[f32; N_STATES],
+            u: &[f32; N_INPUTS],
+            p: &Params,
+            jac: &mut [[f32; N_STATES]; N_STATES],
+        ) {
+            symdyn_body(t, x, u, p, jac)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, jac) };
+        }
+    }
+    symdyn_body(t, x, u, p, jac)
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -325,8 +408,34 @@ pub fn jacobian_sparse(
     p: &Params,
     vals: &mut [f32; JAC_NNZ],
 ) {
-    let mut dx = [0.0; N_STATES];
-    rhs_and_jacobian_with(t, x, u, p, &mut dx, |k, v| vals[k] = v);
+    #[inline(always)]
+    fn symdyn_body(
+        t: f32,
+        x: &[f32; N_STATES],
+        u: &[f32; N_INPUTS],
+        p: &Params,
+        vals: &mut [f32; JAC_NNZ],
+    ) {
+        let mut dx = [0.0; N_STATES];
+        rhs_and_jacobian_with(t, x, u, p, &mut dx, |k, v| vals[k] = v);
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f32,
+            x: &[f32; N_STATES],
+            u: &[f32; N_INPUTS],
+            p: &Params,
+            vals: &mut [f32; JAC_NNZ],
+        ) {
+            symdyn_body(t, x, u, p, vals)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, vals) };
+        }
+    }
+    symdyn_body(t, x, u, p, vals)
 }
 /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
 pub fn input_jacobian(
@@ -336,17 +445,43 @@ pub fn input_jacobian(
     p: &Params,
     b: &mut [[f32; N_INPUTS]; N_STATES],
 ) {
-    let _ = t;
-    *b = [[0.0; N_INPUTS]; N_STATES];
-    let w0 = p.m_s + p.m_u;
-    let f_z0 = w0 * 9.81;
-    let w1 = u[input::z_r] - x[state::z_u];
-    let w2 = p.k_t * w1;
-    let w3 = f_z0 + w2;
-    let w4 = 0.0 >= w3;
-    let w5 = if w4 { 0.0 } else { p.k_t };
-    let w6 = w5 / p.m_u;
-    b[3][0] = w6;
+    #[inline(always)]
+    fn symdyn_body(
+        t: f32,
+        x: &[f32; N_STATES],
+        u: &[f32; N_INPUTS],
+        p: &Params,
+        b: &mut [[f32; N_INPUTS]; N_STATES],
+    ) {
+        let _ = t;
+        *b = [[0.0; N_INPUTS]; N_STATES];
+        let w0 = p.m_s + p.m_u;
+        let f_z0 = w0 * 9.81;
+        let w1 = u[input::z_r] - x[state::z_u];
+        let w2 = p.k_t * w1;
+        let w3 = f_z0 + w2;
+        let w4 = 0.0 >= w3;
+        let w5 = if w4 { 0.0 } else { p.k_t };
+        let w6 = w5 / p.m_u;
+        b[3][0] = w6;
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f32,
+            x: &[f32; N_STATES],
+            u: &[f32; N_INPUTS],
+            p: &Params,
+            b: &mut [[f32; N_INPUTS]; N_STATES],
+        ) {
+            symdyn_body(t, x, u, p, b)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, b) };
+        }
+    }
+    symdyn_body(t, x, u, p, b)
 }
 /// Outputs: `y[i]` = output `i`.
 pub fn outputs(
@@ -356,23 +491,49 @@ pub fn outputs(
     p: &Params,
     y: &mut [f32; N_OUTPUTS],
 ) {
-    let _ = t;
-    let w0 = x[state::z_u] - x[state::z_s];
-    y[2] = w0;
-    let w1 = p.k_s * w0;
-    let w2 = x[state::dz_s] - x[state::dz_u];
-    let w3 = p.c_s * w2;
-    let f_s = w1 - w3;
-    let w4 = f_s / p.m_s;
-    y[0] = w4;
-    let w5 = p.m_s + p.m_u;
-    let f_z0 = w5 * 9.81;
-    let w6 = u[input::z_r] - x[state::z_u];
-    y[3] = w6;
-    let w7 = p.k_t * w6;
-    let w8 = f_z0 + w7;
-    let f_z = f32::max(0.0, w8);
-    y[1] = f_z;
+    #[inline(always)]
+    fn symdyn_body(
+        t: f32,
+        x: &[f32; N_STATES],
+        u: &[f32; N_INPUTS],
+        p: &Params,
+        y: &mut [f32; N_OUTPUTS],
+    ) {
+        let _ = t;
+        let w0 = x[state::z_u] - x[state::z_s];
+        y[2] = w0;
+        let w1 = p.k_s * w0;
+        let w2 = x[state::dz_s] - x[state::dz_u];
+        let w3 = p.c_s * w2;
+        let f_s = w1 - w3;
+        let w4 = f_s / p.m_s;
+        y[0] = w4;
+        let w5 = p.m_s + p.m_u;
+        let f_z0 = w5 * 9.81;
+        let w6 = u[input::z_r] - x[state::z_u];
+        y[3] = w6;
+        let w7 = p.k_t * w6;
+        let w8 = f_z0 + w7;
+        let f_z = f32::max(0.0, w8);
+        y[1] = f_z;
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f32,
+            x: &[f32; N_STATES],
+            u: &[f32; N_INPUTS],
+            p: &Params,
+            y: &mut [f32; N_OUTPUTS],
+        ) {
+            symdyn_body(t, x, u, p, y)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, y) };
+        }
+    }
+    symdyn_body(t, x, u, p, y)
 }
 /// `rhs` and `jacobian` in one pass, sharing their common work.
 pub fn rhs_and_jacobian(
@@ -383,18 +544,46 @@ pub fn rhs_and_jacobian(
     dx: &mut [f32; N_STATES],
     jac: &mut [[f32; N_STATES]; N_STATES],
 ) {
-    *jac = [[0.0; N_STATES]; N_STATES];
-    rhs_and_jacobian_with(
-        t,
-        x,
-        u,
-        p,
-        dx,
-        |k, v| {
-            let (i, j) = JAC_PATTERN[k];
-            jac[i][j] = v;
-        },
-    );
+    #[inline(always)]
+    fn symdyn_body(
+        t: f32,
+        x: &[f32; N_STATES],
+        u: &[f32; N_INPUTS],
+        p: &Params,
+        dx: &mut [f32; N_STATES],
+        jac: &mut [[f32; N_STATES]; N_STATES],
+    ) {
+        *jac = [[0.0; N_STATES]; N_STATES];
+        rhs_and_jacobian_with(
+            t,
+            x,
+            u,
+            p,
+            dx,
+            |k, v| {
+                let (i, j) = JAC_PATTERN[k];
+                jac[i][j] = v;
+            },
+        );
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f32,
+            x: &[f32; N_STATES],
+            u: &[f32; N_INPUTS],
+            p: &Params,
+            dx: &mut [f32; N_STATES],
+            jac: &mut [[f32; N_STATES]; N_STATES],
+        ) {
+            symdyn_body(t, x, u, p, dx, jac)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, dx, jac) };
+        }
+    }
+    symdyn_body(t, x, u, p, dx, jac)
 }
 /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
 pub fn rhs_and_jacobian_sparse(
@@ -405,7 +594,35 @@ pub fn rhs_and_jacobian_sparse(
     dx: &mut [f32; N_STATES],
     vals: &mut [f32; JAC_NNZ],
 ) {
-    rhs_and_jacobian_with(t, x, u, p, dx, |k, v| vals[k] = v);
+    #[inline(always)]
+    fn symdyn_body(
+        t: f32,
+        x: &[f32; N_STATES],
+        u: &[f32; N_INPUTS],
+        p: &Params,
+        dx: &mut [f32; N_STATES],
+        vals: &mut [f32; JAC_NNZ],
+    ) {
+        rhs_and_jacobian_with(t, x, u, p, dx, |k, v| vals[k] = v);
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f32,
+            x: &[f32; N_STATES],
+            u: &[f32; N_INPUTS],
+            p: &Params,
+            dx: &mut [f32; N_STATES],
+            vals: &mut [f32; JAC_NNZ],
+        ) {
+            symdyn_body(t, x, u, p, dx, vals)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, dx, vals) };
+        }
+    }
+    symdyn_body(t, x, u, p, dx, vals)
 }
 /// The index of each state in `x`, by the spec's name.
 #[allow(non_upper_case_globals)]
@@ -483,30 +700,56 @@ pub fn output_jacobian(
     p: &Params,
     c: &mut [[f32; N_STATES]; N_OUTPUTS],
 ) {
-    let _ = t;
-    *c = [[0.0; N_STATES]; N_OUTPUTS];
-    c[2][0] = (-1.0);
-    c[3][2] = (-1.0);
-    c[2][2] = 1.0;
-    let w0 = 1.0 / p.m_s;
-    let w1 = -p.k_s;
-    let w2 = w0 * w1;
-    c[0][0] = w2;
-    let w3 = -p.c_s;
-    let w4 = w0 * w3;
-    c[0][1] = w4;
-    let w5 = w0 * p.k_s;
-    c[0][2] = w5;
-    let w6 = w0 * p.c_s;
-    c[0][3] = w6;
-    let w7 = p.m_s + p.m_u;
-    let f_z0 = w7 * 9.81;
-    let w8 = u[input::z_r] - x[state::z_u];
-    let w9 = p.k_t * w8;
-    let w10 = f_z0 + w9;
-    let w11 = 0.0 >= w10;
-    let w12 = if w11 { 0.0 } else { -p.k_t };
-    c[1][2] = w12;
+    #[inline(always)]
+    fn symdyn_body(
+        t: f32,
+        x: &[f32; N_STATES],
+        u: &[f32; N_INPUTS],
+        p: &Params,
+        c: &mut [[f32; N_STATES]; N_OUTPUTS],
+    ) {
+        let _ = t;
+        *c = [[0.0; N_STATES]; N_OUTPUTS];
+        c[2][0] = (-1.0);
+        c[3][2] = (-1.0);
+        c[2][2] = 1.0;
+        let w0 = 1.0 / p.m_s;
+        let w1 = -p.k_s;
+        let w2 = w0 * w1;
+        c[0][0] = w2;
+        let w3 = -p.c_s;
+        let w4 = w0 * w3;
+        c[0][1] = w4;
+        let w5 = w0 * p.k_s;
+        c[0][2] = w5;
+        let w6 = w0 * p.c_s;
+        c[0][3] = w6;
+        let w7 = p.m_s + p.m_u;
+        let f_z0 = w7 * 9.81;
+        let w8 = u[input::z_r] - x[state::z_u];
+        let w9 = p.k_t * w8;
+        let w10 = f_z0 + w9;
+        let w11 = 0.0 >= w10;
+        let w12 = if w11 { 0.0 } else { -p.k_t };
+        c[1][2] = w12;
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f32,
+            x: &[f32; N_STATES],
+            u: &[f32; N_INPUTS],
+            p: &Params,
+            c: &mut [[f32; N_STATES]; N_OUTPUTS],
+        ) {
+            symdyn_body(t, x, u, p, c)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, c) };
+        }
+    }
+    symdyn_body(t, x, u, p, c)
 }
 /// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
 pub fn output_input_jacobian(
@@ -516,15 +759,41 @@ pub fn output_input_jacobian(
     p: &Params,
     d: &mut [[f32; N_INPUTS]; N_OUTPUTS],
 ) {
-    let _ = t;
-    *d = [[0.0; N_INPUTS]; N_OUTPUTS];
-    d[3][0] = 1.0;
-    let w0 = p.m_s + p.m_u;
-    let f_z0 = w0 * 9.81;
-    let w1 = u[input::z_r] - x[state::z_u];
-    let w2 = p.k_t * w1;
-    let w3 = f_z0 + w2;
-    let w4 = 0.0 >= w3;
-    let w5 = if w4 { 0.0 } else { p.k_t };
-    d[1][0] = w5;
+    #[inline(always)]
+    fn symdyn_body(
+        t: f32,
+        x: &[f32; N_STATES],
+        u: &[f32; N_INPUTS],
+        p: &Params,
+        d: &mut [[f32; N_INPUTS]; N_OUTPUTS],
+    ) {
+        let _ = t;
+        *d = [[0.0; N_INPUTS]; N_OUTPUTS];
+        d[3][0] = 1.0;
+        let w0 = p.m_s + p.m_u;
+        let f_z0 = w0 * 9.81;
+        let w1 = u[input::z_r] - x[state::z_u];
+        let w2 = p.k_t * w1;
+        let w3 = f_z0 + w2;
+        let w4 = 0.0 >= w3;
+        let w5 = if w4 { 0.0 } else { p.k_t };
+        d[1][0] = w5;
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f32,
+            x: &[f32; N_STATES],
+            u: &[f32; N_INPUTS],
+            p: &Params,
+            d: &mut [[f32; N_INPUTS]; N_OUTPUTS],
+        ) {
+            symdyn_body(t, x, u, p, d)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, d) };
+        }
+    }
+    symdyn_body(t, x, u, p, d)
 }

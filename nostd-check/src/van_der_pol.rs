@@ -21,6 +21,37 @@
 //!
 //! 0. `energy`: Energy-like quantity (y^2 + v^2) / 2.
 #![allow(non_snake_case, unused_parens, clippy::all)]
+/// Whether this CPU has AVX and AVX2 and the OS saves their registers: CPUID
+/// once, then one relaxed load per call.
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+#[inline]
+fn symdyn_has_avx2() -> bool {
+    use core::sync::atomic::{AtomicU8, Ordering};
+    static HAS: AtomicU8 = AtomicU8::new(0);
+    match HAS.load(Ordering::Relaxed) {
+        0 => {
+            let has = symdyn_cpuid_avx2();
+            HAS.store(if has { 2 } else { 1 }, Ordering::Relaxed);
+            has
+        }
+        v => v == 2,
+    }
+}
+/// CPUID leaf 1 (AVX, OSXSAVE), XCR0 (XMM and YMM state saved), leaf 7 (AVX2).
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+#[cold]
+#[allow(unused_unsafe)]
+fn symdyn_cpuid_avx2() -> bool {
+    use core::arch::x86_64::{__cpuid, __cpuid_count, _xgetbv};
+    let leaf1 = unsafe { __cpuid(1) };
+    let (osxsave, avx) = (leaf1.ecx & (1 << 27) != 0, leaf1.ecx & (1 << 28) != 0);
+    if !(osxsave && avx) {
+        return false;
+    }
+    let xcr0 = unsafe { _xgetbv(0) };
+    let max = unsafe { __cpuid(0) }.eax;
+    xcr0 & 6 == 6 && max >= 7 && unsafe { __cpuid_count(7, 0) }.ebx & (1 << 5) != 0
+}
 /// Number of states.
 pub const N_STATES: usize = 2;
 /// Number of inputs.
@@ -130,15 +161,41 @@ pub fn rhs(
     p: &Params,
     dx: &mut [f64; N_STATES],
 ) {
-    let _ = t;
-    let _ = u;
-    dx[state::y] = x[state::v];
-    let w0 = x[state::y] * x[state::y];
-    let w1 = 1.0 - w0;
-    let w2 = p.mu * w1;
-    let w3 = x[state::v] * w2;
-    let w4 = w3 - x[state::y];
-    dx[state::v] = w4;
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        dx: &mut [f64; N_STATES],
+    ) {
+        let _ = t;
+        let _ = u;
+        dx[state::y] = x[state::v];
+        let w0 = x[state::y] * x[state::y];
+        let w1 = 1.0 - w0;
+        let w2 = p.mu * w1;
+        let w3 = x[state::v] * w2;
+        let w4 = w3 - x[state::y];
+        dx[state::v] = w4;
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            dx: &mut [f64; N_STATES],
+        ) {
+            symdyn_body(t, x, u, p, dx)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, dx) };
+        }
+    }
+    symdyn_body(t, x, u, p, dx)
 }
 /// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
 /// `k`-th structural non-zero.
@@ -176,19 +233,45 @@ pub fn jacobian(
     p: &Params,
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    *jac = [[0.0; N_STATES]; N_STATES];
-    let mut dx = [0.0; N_STATES];
-    rhs_and_jacobian_with(
-        t,
-        x,
-        u,
-        p,
-        &mut dx,
-        |k, v| {
-            let (i, j) = JAC_PATTERN[k];
-            jac[i][j] = v;
-        },
-    );
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        jac: &mut [[f64; N_STATES]; N_STATES],
+    ) {
+        *jac = [[0.0; N_STATES]; N_STATES];
+        let mut dx = [0.0; N_STATES];
+        rhs_and_jacobian_with(
+            t,
+            x,
+            u,
+            p,
+            &mut dx,
+            |k, v| {
+                let (i, j) = JAC_PATTERN[k];
+                jac[i][j] = v;
+            },
+        );
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            jac: &mut [[f64; N_STATES]; N_STATES],
+        ) {
+            symdyn_body(t, x, u, p, jac)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, jac) };
+        }
+    }
+    symdyn_body(t, x, u, p, jac)
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -198,8 +281,34 @@ pub fn jacobian_sparse(
     p: &Params,
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let mut dx = [0.0; N_STATES];
-    rhs_and_jacobian_with(t, x, u, p, &mut dx, |k, v| vals[k] = v);
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        vals: &mut [f64; JAC_NNZ],
+    ) {
+        let mut dx = [0.0; N_STATES];
+        rhs_and_jacobian_with(t, x, u, p, &mut dx, |k, v| vals[k] = v);
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            vals: &mut [f64; JAC_NNZ],
+        ) {
+            symdyn_body(t, x, u, p, vals)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, vals) };
+        }
+    }
+    symdyn_body(t, x, u, p, vals)
 }
 /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
 pub fn input_jacobian(
@@ -209,11 +318,37 @@ pub fn input_jacobian(
     p: &Params,
     b: &mut [[f64; N_INPUTS]; N_STATES],
 ) {
-    let _ = t;
-    let _ = x;
-    let _ = u;
-    let _ = p;
-    *b = [[0.0; N_INPUTS]; N_STATES];
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        b: &mut [[f64; N_INPUTS]; N_STATES],
+    ) {
+        let _ = t;
+        let _ = x;
+        let _ = u;
+        let _ = p;
+        *b = [[0.0; N_INPUTS]; N_STATES];
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            b: &mut [[f64; N_INPUTS]; N_STATES],
+        ) {
+            symdyn_body(t, x, u, p, b)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, b) };
+        }
+    }
+    symdyn_body(t, x, u, p, b)
 }
 /// Outputs: `y[i]` = output `i`.
 pub fn outputs(
@@ -223,14 +358,40 @@ pub fn outputs(
     p: &Params,
     y: &mut [f64; N_OUTPUTS],
 ) {
-    let _ = t;
-    let _ = u;
-    let _ = p;
-    let w0 = x[state::y] * x[state::y];
-    let w1 = x[state::v] * x[state::v];
-    let w2 = w0 + w1;
-    let w3 = 0.5 * w2;
-    y[0] = w3;
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        y: &mut [f64; N_OUTPUTS],
+    ) {
+        let _ = t;
+        let _ = u;
+        let _ = p;
+        let w0 = x[state::y] * x[state::y];
+        let w1 = x[state::v] * x[state::v];
+        let w2 = w0 + w1;
+        let w3 = 0.5 * w2;
+        y[0] = w3;
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            y: &mut [f64; N_OUTPUTS],
+        ) {
+            symdyn_body(t, x, u, p, y)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, y) };
+        }
+    }
+    symdyn_body(t, x, u, p, y)
 }
 /// `rhs` and `jacobian` in one pass, sharing their common work.
 pub fn rhs_and_jacobian(
@@ -241,18 +402,46 @@ pub fn rhs_and_jacobian(
     dx: &mut [f64; N_STATES],
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
-    *jac = [[0.0; N_STATES]; N_STATES];
-    rhs_and_jacobian_with(
-        t,
-        x,
-        u,
-        p,
-        dx,
-        |k, v| {
-            let (i, j) = JAC_PATTERN[k];
-            jac[i][j] = v;
-        },
-    );
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        dx: &mut [f64; N_STATES],
+        jac: &mut [[f64; N_STATES]; N_STATES],
+    ) {
+        *jac = [[0.0; N_STATES]; N_STATES];
+        rhs_and_jacobian_with(
+            t,
+            x,
+            u,
+            p,
+            dx,
+            |k, v| {
+                let (i, j) = JAC_PATTERN[k];
+                jac[i][j] = v;
+            },
+        );
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            dx: &mut [f64; N_STATES],
+            jac: &mut [[f64; N_STATES]; N_STATES],
+        ) {
+            symdyn_body(t, x, u, p, dx, jac)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, dx, jac) };
+        }
+    }
+    symdyn_body(t, x, u, p, dx, jac)
 }
 /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
 pub fn rhs_and_jacobian_sparse(
@@ -263,7 +452,35 @@ pub fn rhs_and_jacobian_sparse(
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    rhs_and_jacobian_with(t, x, u, p, dx, |k, v| vals[k] = v);
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        dx: &mut [f64; N_STATES],
+        vals: &mut [f64; JAC_NNZ],
+    ) {
+        rhs_and_jacobian_with(t, x, u, p, dx, |k, v| vals[k] = v);
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            dx: &mut [f64; N_STATES],
+            vals: &mut [f64; JAC_NNZ],
+        ) {
+            symdyn_body(t, x, u, p, dx, vals)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, dx, vals) };
+        }
+    }
+    symdyn_body(t, x, u, p, dx, vals)
 }
 /// The index of each state in `x`, by the spec's name.
 #[allow(non_upper_case_globals)]
@@ -308,12 +525,38 @@ pub fn output_jacobian(
     p: &Params,
     c: &mut [[f64; N_STATES]; N_OUTPUTS],
 ) {
-    let _ = t;
-    let _ = u;
-    let _ = p;
-    *c = [[0.0; N_STATES]; N_OUTPUTS];
-    c[0][0] = x[state::y];
-    c[0][1] = x[state::v];
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        c: &mut [[f64; N_STATES]; N_OUTPUTS],
+    ) {
+        let _ = t;
+        let _ = u;
+        let _ = p;
+        *c = [[0.0; N_STATES]; N_OUTPUTS];
+        c[0][0] = x[state::y];
+        c[0][1] = x[state::v];
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            c: &mut [[f64; N_STATES]; N_OUTPUTS],
+        ) {
+            symdyn_body(t, x, u, p, c)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, c) };
+        }
+    }
+    symdyn_body(t, x, u, p, c)
 }
 /// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
 pub fn output_input_jacobian(
@@ -323,9 +566,35 @@ pub fn output_input_jacobian(
     p: &Params,
     d: &mut [[f64; N_INPUTS]; N_OUTPUTS],
 ) {
-    let _ = t;
-    let _ = x;
-    let _ = u;
-    let _ = p;
-    *d = [[0.0; N_INPUTS]; N_OUTPUTS];
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        d: &mut [[f64; N_INPUTS]; N_OUTPUTS],
+    ) {
+        let _ = t;
+        let _ = x;
+        let _ = u;
+        let _ = p;
+        *d = [[0.0; N_INPUTS]; N_OUTPUTS];
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            d: &mut [[f64; N_INPUTS]; N_OUTPUTS],
+        ) {
+            symdyn_body(t, x, u, p, d)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, d) };
+        }
+    }
+    symdyn_body(t, x, u, p, d)
 }

@@ -26,6 +26,37 @@
 //! 0. `o_guarded`
 //! 1. `o_sat`
 #![allow(non_snake_case, unused_parens, clippy::all)]
+/// Whether this CPU has AVX and AVX2 and the OS saves their registers: CPUID
+/// once, then one relaxed load per call.
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+#[inline]
+fn symdyn_has_avx2() -> bool {
+    use core::sync::atomic::{AtomicU8, Ordering};
+    static HAS: AtomicU8 = AtomicU8::new(0);
+    match HAS.load(Ordering::Relaxed) {
+        0 => {
+            let has = symdyn_cpuid_avx2();
+            HAS.store(if has { 2 } else { 1 }, Ordering::Relaxed);
+            has
+        }
+        v => v == 2,
+    }
+}
+/// CPUID leaf 1 (AVX, OSXSAVE), XCR0 (XMM and YMM state saved), leaf 7 (AVX2).
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+#[cold]
+#[allow(unused_unsafe)]
+fn symdyn_cpuid_avx2() -> bool {
+    use core::arch::x86_64::{__cpuid, __cpuid_count, _xgetbv};
+    let leaf1 = unsafe { __cpuid(1) };
+    let (osxsave, avx) = (leaf1.ecx & (1 << 27) != 0, leaf1.ecx & (1 << 28) != 0);
+    if !(osxsave && avx) {
+        return false;
+    }
+    let xcr0 = unsafe { _xgetbv(0) };
+    let max = unsafe { __cpuid(0) }.eax;
+    xcr0 & 6 == 6 && max >= 7 && unsafe { __cpuid_count(7, 0) }.ebx & (1 << 5) != 0
+}
 /// Number of states.
 pub const N_STATES: usize = 4;
 /// Number of inputs.
@@ -2796,9 +2827,35 @@ pub fn output_input_jacobian(
     p: &Params,
     d: &mut [[f64; N_INPUTS]; N_OUTPUTS],
 ) {
-    let _ = t;
-    let _ = x;
-    let _ = u;
-    let _ = p;
-    *d = [[0.0; N_INPUTS]; N_OUTPUTS];
+    #[inline(always)]
+    fn symdyn_body(
+        t: f64,
+        x: &[f64; N_STATES],
+        u: &[f64; N_INPUTS],
+        p: &Params,
+        d: &mut [[f64; N_INPUTS]; N_OUTPUTS],
+    ) {
+        let _ = t;
+        let _ = x;
+        let _ = u;
+        let _ = p;
+        *d = [[0.0; N_INPUTS]; N_OUTPUTS];
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn symdyn_avx2(
+            t: f64,
+            x: &[f64; N_STATES],
+            u: &[f64; N_INPUTS],
+            p: &Params,
+            d: &mut [[f64; N_INPUTS]; N_OUTPUTS],
+        ) {
+            symdyn_body(t, x, u, p, d)
+        }
+        if symdyn_has_avx2() {
+            return unsafe { symdyn_avx2(t, x, u, p, d) };
+        }
+    }
+    symdyn_body(t, x, u, p, d)
 }

@@ -82,7 +82,8 @@ fn peers(c: &mut Criterion) {
 }
 
 /// rhs and rhs + Jacobian of each maths tier (call/inline kernels, with and without lane
-/// groups, std and libm), on the same states: what each tier and the lanes buy.
+/// groups, std and libm; the default without its wide copy), on the same states: what
+/// each tier, the lanes and the wide copy buy.
 fn tiers(c: &mut Criterion, pts: &[symdyn_peers::Point]) {
     use symdyn_peers::{mf, variants};
     let mut g = c.benchmark_group("peers/vehicle14_magic_formula/tiers");
@@ -125,6 +126,7 @@ fn tiers(c: &mut Criterion, pts: &[symdyn_peers::Point]) {
     tier!(libm_lanes);
     tier!(libm_inline);
     tier!(libm_inline_lanes);
+    tier!(narrow);
     g.finish();
 }
 

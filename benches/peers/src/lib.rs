@@ -9,7 +9,8 @@ pub use symdyn_models::vehicle14_magic_formula as mf;
 
 /// The same model with other maths tiers (`build.rs`: std calls without and with lane
 /// groups `std`, `std_lanes`; the kernels without lane groups `std_inline`; `libm`,
-/// `libm_lanes`, `libm_inline`, `libm_inline_lanes`), for the bench.
+/// `libm_lanes`, `libm_inline`, `libm_inline_lanes`; the default without the wide copy
+/// `narrow`), for the bench.
 pub mod variants {
     include!(concat!(env!("OUT_DIR"), "/variants.rs"));
 }

@@ -49,9 +49,23 @@ fn maths_tiers_agree_and_lanes_change_no_bit() {
             vals.iter().map(|v| v.to_bits()).collect(),
         )
     };
+    #[cfg(target_arch = "x86_64")]
+    eprintln!(
+        "the wide (AVX2) copy is {} on this CPU",
+        if std::is_x86_feature_detected!("avx2") {
+            "taken"
+        } else {
+            "not taken"
+        }
+    );
     let mut worst: f64 = 0.0;
     for pt in &pts {
         let inline = eval!(mf, pt);
+        assert_eq!(
+            bits(&eval!(v::narrow, pt)),
+            bits(&inline),
+            "the wide copy changed a bit at {pt:?}"
+        );
         assert_eq!(
             bits(&eval!(v::std_inline, pt)),
             bits(&inline),

@@ -80,11 +80,17 @@ pub struct EmitOptions {
     /// `emit/kernels.rs` with `inline` (which LLVM vectorizes), else as the calls side by
     /// side. Same bits as without; Rust only, bodies that are not chunked.
     pub lanes: bool,
+    /// A wide copy (on by default): on x86-64 built without AVX2 (the default target),
+    /// each function whose body is not chunked is compiled twice, as is and with AVX and
+    /// AVX2 enabled (three-operand forms, 256-bit lanes; no FMA, so the same bits), and
+    /// the first call picks one by CPUID for the process. Rust only; elsewhere, and with
+    /// AVX2 on at build time, the functions are as without.
+    pub wide: bool,
 }
 
 impl Default for EmitOptions {
     /// std in f64 with symdyn's own kernels inline, every function, default chunks, lane
-    /// groups on.
+    /// groups and the wide copy on.
     fn default() -> Self {
         EmitOptions {
             math: Math::Std,
@@ -93,6 +99,7 @@ impl Default for EmitOptions {
             chunk: None,
             inline: true,
             lanes: true,
+            wide: true,
         }
     }
 }

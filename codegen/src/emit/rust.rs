@@ -933,6 +933,123 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let (c_helpers, c_code) = (&c.helpers, &c.body);
     let (d_helpers, d_code) = (&d.helpers, &d.body);
     let args = quote!(t: #fty, x: &[#fty; N_STATES], u: &[#fty; N_INPUTS], p: &Params);
+    // The body of a function with the wide copy (`EmitOptions::wide`): the body as an
+    // inlined inner function, called from an AVX2 copy when the CPU has it.
+    let wide = |chunked: bool, outs: TokenStream, pass: TokenStream, code: &TokenStream| {
+        if !opts.wide || chunked {
+            return code.clone();
+        }
+        quote! {
+            #[inline(always)]
+            fn symdyn_body(#args, #outs) {
+                #code
+            }
+            #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+            {
+                #[target_feature(enable = "avx,avx2")]
+                unsafe fn symdyn_avx2(#args, #outs) {
+                    symdyn_body(t, x, u, p, #pass)
+                }
+                if symdyn_has_avx2() {
+                    // SAFETY: the CPU has AVX and AVX2 and the OS saves their registers
+                    // (`symdyn_has_avx2`).
+                    return unsafe { symdyn_avx2(t, x, u, p, #pass) };
+                }
+            }
+            symdyn_body(t, x, u, p, #pass)
+        }
+    };
+    let rhs_code = &wide(
+        rhs.chunked,
+        quote!(dx: &mut [#fty; N_STATES]),
+        quote!(dx),
+        rhs_code,
+    );
+    let ib_code = &wide(
+        ib.chunked,
+        quote!(b: &mut [[#fty; N_INPUTS]; N_STATES]),
+        quote!(b),
+        ib_code,
+    );
+    let out_code = &wide(
+        out.chunked,
+        quote!(y: &mut [#fty; N_OUTPUTS]),
+        quote!(y),
+        out_code,
+    );
+    let c_code = &wide(
+        c.chunked,
+        quote!(c: &mut [[#fty; N_STATES]; N_OUTPUTS]),
+        quote!(c),
+        c_code,
+    );
+    let d_code = &wide(
+        d.chunked,
+        quote!(d: &mut [[#fty; N_INPUTS]; N_OUTPUTS]),
+        quote!(d),
+        d_code,
+    );
+    let jac_dense = quote!(jac: &mut [[#fty; N_STATES]; N_STATES]);
+    let jac_body = &wide(with.chunked, jac_dense.clone(), quote!(jac), &jac_body);
+    let jac_sparse_body = &wide(
+        with.chunked,
+        quote!(vals: &mut [#fty; JAC_NNZ]),
+        quote!(vals),
+        &jac_sparse_body,
+    );
+    let both_body = &wide(
+        with.chunked,
+        quote!(dx: &mut [#fty; N_STATES], #jac_dense),
+        quote!(dx, jac),
+        &both_body,
+    );
+    let both_sparse_body = &wide(
+        with.chunked,
+        quote!(dx: &mut [#fty; N_STATES], vals: &mut [#fty; JAC_NNZ]),
+        quote!(dx, vals),
+        &both_sparse_body,
+    );
+    let any_wide = opts.wide && [&rhs, &ib, &out, &c, &d, &with].iter().any(|b| !b.chunked);
+    let detect = any_wide.then(|| {
+        quote! {
+            /// Whether this CPU has AVX and AVX2 and the OS saves their registers: CPUID
+            /// once, then one relaxed load per call.
+            #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+            #[inline]
+            fn symdyn_has_avx2() -> bool {
+                use core::sync::atomic::{AtomicU8, Ordering};
+                // 0: not asked yet, 1: no, 2: yes.
+                static HAS: AtomicU8 = AtomicU8::new(0);
+                match HAS.load(Ordering::Relaxed) {
+                    0 => {
+                        let has = symdyn_cpuid_avx2();
+                        HAS.store(if has { 2 } else { 1 }, Ordering::Relaxed);
+                        has
+                    }
+                    v => v == 2,
+                }
+            }
+            /// CPUID leaf 1 (AVX, OSXSAVE), XCR0 (XMM and YMM state saved), leaf 7 (AVX2).
+            #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+            #[cold]
+            #[allow(unused_unsafe)]
+            fn symdyn_cpuid_avx2() -> bool {
+                use core::arch::x86_64::{__cpuid, __cpuid_count, _xgetbv};
+                // SAFETY: CPUID exists on every x86-64 CPU.
+                let leaf1 = unsafe { __cpuid(1) };
+                let (osxsave, avx) = (leaf1.ecx & (1 << 27) != 0, leaf1.ecx & (1 << 28) != 0);
+                if !(osxsave && avx) {
+                    return false;
+                }
+                // SAFETY: OSXSAVE set means XGETBV exists and is enabled.
+                let xcr0 = unsafe { _xgetbv(0) };
+                // SAFETY: as above.
+                let max = unsafe { __cpuid(0) }.eax;
+                // SAFETY: leaf 7 exists when the largest leaf is at least 7.
+                xcr0 & 6 == 6 && max >= 7 && unsafe { __cpuid_count(7, 0) }.ebx & (1 << 5) != 0
+            }
+        }
+    });
     let f_rhs = opts.emits(Function::Rhs).then(|| {
         quote! {
         #rhs_helpers
@@ -1059,6 +1176,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     });
     quote! {
         #kernels
+        #detect
 
         /// Number of states.
         pub const N_STATES: usize = #ns;
