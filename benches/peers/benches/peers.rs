@@ -1,7 +1,8 @@
 //! symdyn beside CasADi on vehicle14_magic_formula: rhs, Jacobian and rhs + Jacobian of
 //! both, over the same 256 random physical states, after both are checked to agree at
-//! 1,000 others (1e-10 relative). `cargo bench -p symdyn-peers`; without Python or casadi
-//! (see build.rs) it says so and times nothing.
+//! 1,000 others (1e-10 relative), and the three ratios once more from interleaved passes
+//! (the fastest of 200 each). `cargo bench -p symdyn-peers`; without Python or casadi
+//! (see build.rs) it says so and times only symdyn's maths tiers.
 
 use std::hint::black_box;
 
@@ -78,7 +79,77 @@ fn peers(c: &mut Criterion) {
         })
     });
     g.finish();
+    interleaved(&mut cas, &pts, &ps);
     tiers(c, &pts);
+}
+
+/// The three ratios again, robust to this VM's bursts: each pass times every function of
+/// both once over the 256 states, symdyn's and CasADi's in turn, and the fastest of 200
+/// passes counts (criterion's estimate of one function can land in a burst that the
+/// other's missed). Printed, never asserted.
+#[cfg(casadi)]
+fn interleaved(
+    cas: &mut symdyn_peers::Casadi,
+    pts: &[symdyn_peers::Point],
+    ps: &[symdyn_peers::mf::Params],
+) {
+    use std::time::Instant;
+    use symdyn_peers::mf;
+    let mut dx = [0.0; mf::N_STATES];
+    let mut vals = [0.0; mf::JAC_NNZ];
+    let mut cvals = vec![0.0; cas.pattern.len()];
+    let mut best = [f64::INFINITY; 6];
+    let mut time = |slot: usize, f: &mut dyn FnMut()| {
+        let t0 = Instant::now();
+        f();
+        best[slot] = best[slot].min(t0.elapsed().as_secs_f64() * 1e6);
+    };
+    for _ in 0..200 {
+        time(0, &mut || {
+            for (pt, p) in pts.iter().zip(ps) {
+                mf::rhs(pt.t, black_box(&pt.x), &pt.u, p, &mut dx);
+                black_box(&dx);
+            }
+        });
+        time(1, &mut || {
+            for pt in pts {
+                cas.rhs(black_box(pt), &mut dx);
+                black_box(&dx);
+            }
+        });
+        time(2, &mut || {
+            for (pt, p) in pts.iter().zip(ps) {
+                mf::jacobian_sparse(pt.t, black_box(&pt.x), &pt.u, p, &mut vals);
+                black_box(&vals);
+            }
+        });
+        time(3, &mut || {
+            for pt in pts {
+                cas.jacobian(black_box(pt), &mut cvals);
+                black_box(&cvals);
+            }
+        });
+        time(4, &mut || {
+            for (pt, p) in pts.iter().zip(ps) {
+                mf::rhs_and_jacobian_sparse(pt.t, black_box(&pt.x), &pt.u, p, &mut dx, &mut vals);
+                black_box((&dx, &vals));
+            }
+        });
+        time(5, &mut || {
+            for pt in pts {
+                cas.rhs_and_jacobian(black_box(pt), &mut dx, &mut cvals);
+                black_box((&dx, &cvals));
+            }
+        });
+    }
+    println!("peers/vehicle14_magic_formula interleaved: fastest of 200 passes, µs per 256 states");
+    for (k, name) in ["rhs", "jacobian", "rhs_and_jacobian"].iter().enumerate() {
+        let (a, b) = (best[2 * k], best[2 * k + 1]);
+        println!(
+            "  {name:<17} symdyn {a:8.1}  casadi {b:8.1}  ratio {:.2}",
+            a / b
+        );
+    }
 }
 
 /// rhs and rhs + Jacobian of each maths tier (call/inline kernels, with and without lane
