@@ -367,16 +367,14 @@ fn symdyn_atan_lane(x: f64) -> f64 {
     const T3: f64 = 2.414213562373095;
     const PIO4_HI: f64 = 0.7853981633974483;
     const PIO4_LO: f64 = 3.061616997868383e-17;
-    const PIO2_HI: f64 = 1.5707963267948966;
-    const PIO2_LO: f64 = 6.123233995736766e-17;
     let a = f64::from_bits(x.to_bits() & !(1u64 << 63));
     let big = a > T3;
-    let mid = a > T1;
-    let num = symdyn_sel(big, -1.0, symdyn_sel(mid, a - 1.0, a));
-    let den = symdyn_sel(big, a, symdyn_sel(mid, a + 1.0, 1.0));
-    let hi = symdyn_sel(big, PIO2_HI, symdyn_sel(mid, PIO4_HI, 0.0));
-    let lo = symdyn_sel(big, PIO2_LO, symdyn_sel(mid, PIO4_LO, 0.0));
-    symdyn_atan_tail(x, num / den, hi, lo)
+    let m = symdyn_sel(a > T1, 1.0, 0.0);
+    let b = symdyn_sel(big, 1.0, 0.0);
+    let num = symdyn_sel(big, -1.0, a - m);
+    let den = symdyn_sel(big, a, m * a + 1.0);
+    let k = m + b;
+    symdyn_atan_tail(x, num / den, k * PIO4_HI, k * PIO4_LO)
 }
 #[allow(dead_code)]
 /// `atan` of each lane; a group within ±tan(π/8) skips the division (as the scalar
@@ -507,11 +505,11 @@ fn symdyn_sincos_lanes<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
 /// Whether every lane is within ±`limit`.
 #[inline(always)]
 fn symdyn_all_within<const N: usize>(x: &[f64; N], limit: f64) -> bool {
-    let mut within = true;
+    let mut largest = 0u64;
     for v in x {
-        within &= f64::from_bits(v.to_bits() & !(1u64 << 63)) <= limit;
+        largest = largest.max(v.to_bits() & !(1u64 << 63));
     }
-    within
+    largest <= limit.to_bits()
 }
 #[allow(dead_code)]
 /// `sin` of each lane, on one of three paths chosen for the whole group (a model's angles

@@ -535,12 +535,13 @@ fn symdyn_sincos_lanes<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
 /// Whether every lane is within ±`limit`.
 #[inline(always)]
 fn symdyn_all_within<const N: usize>(x: &[f64; N], limit: f64) -> bool {
-    let mut within = true;
+    // On bits: for a float without its sign the bits order as the values do, and NaN's
+    // are above inf's, so the largest |x| decides, NaN included, with one compare.
+    let mut largest = 0u64;
     for v in x {
-        // `&`, not `&&`: one packed compare instead of a branch per lane.
-        within &= f64::from_bits(v.to_bits() & !(1u64 << 63)) <= limit;
+        largest = largest.max(v.to_bits() & !(1u64 << 63));
     }
-    within
+    largest <= limit.to_bits()
 }
 
 /// `sin` of each lane, on one of three paths chosen for the whole group (a model's angles
