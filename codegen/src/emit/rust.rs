@@ -1043,7 +1043,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
                 }
                 // SAFETY: OSXSAVE set means XGETBV exists and is enabled.
                 let xcr0 = unsafe { _xgetbv(0) };
-                // SAFETY: as above.
+                // SAFETY: CPUID exists on every x86-64 CPU.
                 let max = unsafe { __cpuid(0) }.eax;
                 // SAFETY: leaf 7 exists when the largest leaf is at least 7.
                 xcr0 & 6 == 6 && max >= 7 && unsafe { __cpuid_count(7, 0) }.ebx & (1 << 5) != 0
