@@ -453,7 +453,7 @@ pub const PARAM_DEFAULTS: [f64; N_PARAMS] = [
     9.81,
 ];
 /// Number of structural non-zeros of the state Jacobian.
-pub const JAC_NNZ: usize = 149;
+pub const JAC_NNZ: usize = 141;
 /// `(row, column)` of each structural non-zero, row-major; the order of `vals`.
 pub const JAC_PATTERN: [(usize, usize); JAC_NNZ] = [
     (0, 0),
@@ -499,8 +499,6 @@ pub const JAC_PATTERN: [(usize, usize); JAC_NNZ] = [
     (7, 7),
     (7, 8),
     (7, 9),
-    (7, 10),
-    (7, 11),
     (7, 12),
     (7, 13),
     (7, 14),
@@ -517,8 +515,6 @@ pub const JAC_PATTERN: [(usize, usize); JAC_NNZ] = [
     (9, 7),
     (9, 8),
     (9, 9),
-    (9, 10),
-    (9, 11),
     (9, 12),
     (9, 13),
     (9, 14),
@@ -535,10 +531,6 @@ pub const JAC_PATTERN: [(usize, usize); JAC_NNZ] = [
     (11, 0),
     (11, 1),
     (11, 2),
-    (11, 6),
-    (11, 7),
-    (11, 8),
-    (11, 9),
     (11, 10),
     (11, 11),
     (11, 12),

@@ -238,10 +238,10 @@ pub struct Simplified {
 impl Model {
     fn new(l: lower::Lowered, spec_name: String) -> Model {
         let mut g = l.graph;
-        let jac = jacobian(&mut g, &l.rhs, l.states.len(), Node::State);
-        let input_jac = jacobian(&mut g, &l.rhs, l.inputs.len(), Node::Input);
-        let output_jac = jacobian(&mut g, &l.output_ids, l.states.len(), Node::State);
-        let output_input_jac = jacobian(&mut g, &l.output_ids, l.inputs.len(), Node::Input);
+        let jac = diff::jacobian(&mut g, &l.rhs, l.states.len(), Node::State);
+        let input_jac = diff::jacobian(&mut g, &l.rhs, l.inputs.len(), Node::Input);
+        let output_jac = diff::jacobian(&mut g, &l.output_ids, l.states.len(), Node::State);
+        let output_input_jac = diff::jacobian(&mut g, &l.output_ids, l.inputs.len(), Node::Input);
         Model {
             name: l.name,
             doc: l.doc,
@@ -380,20 +380,6 @@ impl Model {
     pub fn eval(&self, roots: &[Id], t: f64, x: &[f64], u: &[f64], p: &[f64]) -> Vec<f64> {
         self.graph.eval(roots, &Env { t, x, u, p })
     }
-}
-
-fn jacobian(g: &mut Graph, rhs: &[Id], n: usize, leaf: fn(u32) -> Node) -> Vec<(usize, usize, Id)> {
-    let mut out = Vec::new();
-    for j in 0..n {
-        let d = diff::derivative(g, rhs, leaf(j as u32));
-        for (i, di) in d.into_iter().enumerate() {
-            if let Some(id) = di {
-                out.push((i, j, id));
-            }
-        }
-    }
-    out.sort_by_key(|&(i, j, _)| (i, j));
-    out
 }
 
 /// The result of compiling one spec file.

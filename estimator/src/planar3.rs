@@ -603,26 +603,26 @@ fn rhs_and_jacobian_with(
     dx[state::c_scale] = 0.0;
     let w0 = x[state::v_y] * x[state::r];
     let w1 = u[input::a_x_m] + w0;
-    let w2 = p.m_t * p.g;
-    let w3 = p.b + p.a;
-    let w4 = w2 / w3;
-    let w5 = w4 * 0.5;
-    let w6 = p.b * w5;
-    let load = f64::max(w6, 0.0);
-    let w7 = p.mu * load;
-    let w8 = f64::max(x[state::c_scale], 0.2);
-    let w9 = f64::min(w8, 5.0);
-    let w10 = w9 * p.C_alpha_f;
+    let w2 = f64::max(x[state::c_scale], 0.2);
+    let w3 = f64::min(w2, 5.0);
+    let w4 = w3 * p.C_alpha_f;
     let delta = u[input::delta_sw] / p.i_s;
-    let w11 = x[state::r] * p.a;
-    let w12 = x[state::v_y] + w11;
-    let w13 = f64::max(x[state::v_x], 1.0);
-    let w14 = 1.0 / w13;
-    let w15 = w12 * w14;
-    let w16 = libm::atan(w15);
-    let alpha_f = delta - w16;
-    let w17 = libm::tan(alpha_f);
-    let sy = w10 * w17;
+    let w5 = x[state::r] * p.a;
+    let w6 = x[state::v_y] + w5;
+    let w7 = f64::max(x[state::v_x], 1.0);
+    let w8 = 1.0 / w7;
+    let w9 = w6 * w8;
+    let w10 = libm::atan(w9);
+    let alpha_f = delta - w10;
+    let w11 = libm::tan(alpha_f);
+    let sy = w4 * w11;
+    let w12 = p.m_t * p.g;
+    let w13 = p.a + p.b;
+    let w14 = w12 / w13;
+    let w15 = w14 * 0.5;
+    let w16 = p.b * w15;
+    let load = f64::max(w16, 0.0);
+    let w17 = p.mu * load;
     let w18 = sy * sy;
     let sx = 0.0 * p.C_kappa;
     let w19 = sx * sx;
@@ -630,297 +630,285 @@ fn rhs_and_jacobian_with(
     let w21 = w18 + w20;
     let s = libm::sqrt(w21);
     let w22 = 2.0 * s;
-    let w23 = 1.0 / w22;
-    let lambda = w7 * w23;
-    let w24 = lambda < 1.0;
-    let g = if w24 {
-        let w25 = 2.0 - lambda;
-        lambda * w25
+    let lambda = w17 / w22;
+    let w23 = lambda < 1.0;
+    let g = if w23 {
+        let w24 = 2.0 - lambda;
+        lambda * w24
     } else {
         1.0
     };
-    let w26 = 2.0 * sy;
-    let F_yf = g * w26;
-    let w27 = libm::sin(delta);
-    let w28 = 1.0 / p.m_t;
-    let w29 = w27 * w28;
-    let w30 = F_yf * w29;
-    let w31 = w1 - w30;
-    dx[state::v_x] = w31;
-    let w32 = w9 * p.C_alpha_r;
-    let w33 = x[state::r] * p.b;
-    let w34 = w33 - x[state::v_y];
-    let w35 = w14 * w34;
-    let sy_2 = w32 * w35;
-    let w36 = 2.0 * sy_2;
-    let w37 = p.a * w5;
-    let load_2 = f64::max(w37, 0.0);
-    let w38 = p.mu * load_2;
-    let w39 = sy_2 * sy_2;
-    let w40 = w20 + w39;
-    let s_2 = libm::sqrt(w40);
-    let w41 = 2.0 * s_2;
-    let w42 = 1.0 / w41;
-    let lambda_2 = w38 * w42;
-    let w43 = lambda_2 < 1.0;
-    let g_2 = if w43 {
-        let w44 = 2.0 - lambda_2;
-        lambda_2 * w44
-    } else {
-        1.0
-    };
-    let F_yr = w36 * g_2;
-    let w45 = libm::cos(delta);
-    let w46 = 2.0 * w45;
     let fy = sy * g;
-    let w47 = w46 * fy;
-    let w48 = F_yr + w47;
-    let ay = w28 * w48;
-    let w49 = x[state::r] * x[state::v_x];
-    let w50 = ay - w49;
-    dx[state::v_y] = w50;
-    let w51 = p.a * w47;
-    let w52 = p.b * F_yr;
-    let w53 = w51 - w52;
-    let w54 = 1.0 / p.I_zz;
-    let w55 = w53 * w54;
-    dx[state::r] = w55;
-    let w56 = w17 * w17;
-    let w57 = 1.0 + w56;
-    let w58 = x[state::v_x] >= 1.0;
-    let w59 = if w58 { 1.0 } else { 0.0 };
-    let w60 = w12 * w59;
-    let w61 = w57 * w60;
-    let w62 = w13 * w13;
-    let w63 = w12 * w12;
-    let w64 = w62 + w63;
-    let w65 = 1.0 / w64;
-    let w66 = w61 * w65;
-    let w67 = w10 * g;
-    let w68 = w66 * w67;
-    let w77 = if w24 {
-        let w69 = 2.0 - lambda;
-        let w70 = w10 * w26;
-        let w71 = w66 * w70;
-        let w72 = w23 * w71;
-        let w73 = 2.0 * w72;
-        let w74 = lambda * w73;
-        let w75 = w23 * w74;
-        let w76 = lambda - w69;
-        w75 * w76
+    let F_yf = 2.0 * fy;
+    let w25 = libm::sin(delta);
+    let w26 = w25 / p.m_t;
+    let w27 = F_yf * w26;
+    let w28 = w1 - w27;
+    dx[state::v_x] = w28;
+    let w29 = libm::cos(delta);
+    let w30 = F_yf * w29;
+    let w31 = p.a * w15;
+    let load_2 = f64::max(w31, 0.0);
+    let w32 = p.mu * load_2;
+    let w33 = x[state::r] * p.b;
+    let w34 = x[state::v_y] - w33;
+    let w35 = -w34;
+    let w36 = w8 * w35;
+    let w37 = w3 * p.C_alpha_r;
+    let sy_2 = w36 * w37;
+    let w38 = sy_2 * sy_2;
+    let w39 = w20 + w38;
+    let s_2 = libm::sqrt(w39);
+    let w40 = 2.0 * s_2;
+    let lambda_2 = w32 / w40;
+    let w41 = lambda_2 < 1.0;
+    let g_2 = if w41 {
+        let w42 = 2.0 - lambda_2;
+        lambda_2 * w42
+    } else {
+        1.0
+    };
+    let w43 = 2.0 * sy_2;
+    let F_yr = g_2 * w43;
+    let w44 = w30 + F_yr;
+    let ay = w44 / p.m_t;
+    let w45 = x[state::r] * x[state::v_x];
+    let w46 = ay - w45;
+    dx[state::v_y] = w46;
+    let w47 = p.a * w30;
+    let w48 = p.b * w43;
+    let w49 = g_2 * w48;
+    let w50 = w47 - w49;
+    let w51 = w50 / p.I_zz;
+    dx[state::r] = w51;
+    let w52 = w7 * w7;
+    let w53 = w6 * w6;
+    let w54 = w52 + w53;
+    let w55 = w6 / w54;
+    let w56 = x[state::v_x] >= 1.0;
+    let w57 = if w56 { 1.0 } else { 0.0 };
+    let w58 = w55 * w57;
+    let w59 = w11 * w11;
+    let w60 = 1.0 + w59;
+    let w61 = w4 * w60;
+    let w62 = w58 * w61;
+    let w72 = if w23 {
+        let w63 = 2.0 - lambda;
+        let w64 = 2.0 * sy;
+        let w65 = w63 - lambda;
+        let w66 = -lambda;
+        let w67 = w65 * w66;
+        let w68 = 2.0 * w67;
+        let w69 = w22 * w22;
+        let w70 = w68 / w69;
+        let w71 = w64 * w70;
+        w62 * w71
     } else {
         0.0
     };
-    let w78 = sy * w77;
-    let w79 = w68 + w78;
-    let w80 = (-2.0) * w79;
-    let w81 = w29 * w80;
-    put(0, w81);
-    let w82 = w13 * w65;
-    let w83 = w57 * w82;
-    let w93 = if w24 {
-        let w84 = 2.0 - lambda;
-        let w85 = w10 * w26;
-        let w86 = lambda - w84;
-        let w87 = 2.0 * w85;
-        let w88 = -w83;
-        let w89 = w23 * w88;
-        let w90 = w87 * w89;
-        let w91 = lambda * w90;
-        let w92 = w23 * w91;
-        w86 * w92
+    let w73 = sy * w72;
+    let w74 = g * w62;
+    let w75 = w73 + w74;
+    let w76 = w26 * (-2.0);
+    let w77 = w75 * w76;
+    put(0, w77);
+    let w78 = 2.0 * w26;
+    let w79 = w7 / w54;
+    let w80 = w61 * w79;
+    let w91 = if w23 {
+        let w81 = 2.0 - lambda;
+        let w82 = 2.0 * sy;
+        let w83 = w81 - lambda;
+        let w84 = -lambda;
+        let w85 = w83 * w84;
+        let w86 = 2.0 * w85;
+        let w87 = w22 * w22;
+        let w88 = w86 / w87;
+        let w89 = w82 * w88;
+        let w90 = w89 * w80;
+        -w90
     } else {
         0.0
     };
-    let w94 = sy * w93;
-    let w95 = w67 * w83;
-    let w96 = w94 - w95;
-    let w97 = 2.0 * w96;
-    let w98 = w29 * w97;
-    let w99 = x[state::r] - w98;
-    put(1, w99);
-    let w100 = p.a * w82;
-    let w101 = w57 * w100;
-    let w111 = if w24 {
-        let w102 = 2.0 - lambda;
-        let w103 = w10 * w26;
-        let w104 = lambda - w102;
-        let w105 = 2.0 * w103;
-        let w106 = -w101;
-        let w107 = w23 * w106;
-        let w108 = w105 * w107;
-        let w109 = lambda * w108;
-        let w110 = w23 * w109;
-        w104 * w110
+    let w92 = sy * w91;
+    let w93 = g * w80;
+    let w94 = w92 - w93;
+    let w95 = w78 * w94;
+    let w96 = x[state::r] - w95;
+    put(1, w96);
+    let w108 = if w23 {
+        let w97 = 2.0 - lambda;
+        let w98 = 2.0 * sy;
+        let w99 = w97 - lambda;
+        let w100 = -lambda;
+        let w101 = w99 * w100;
+        let w102 = 2.0 * w101;
+        let w103 = w22 * w22;
+        let w104 = w102 / w103;
+        let w105 = w98 * w104;
+        let w106 = w105 * w80;
+        let w107 = -w106;
+        p.a * w107
     } else {
         0.0
     };
-    let w112 = sy * w111;
-    let w113 = w67 * w101;
-    let w114 = w112 - w113;
-    let w115 = 2.0 * w114;
-    let w116 = w29 * w115;
-    let w117 = x[state::v_y] - w116;
-    put(2, w117);
-    let w118 = w8 <= 5.0;
-    let w120 = if w118 {
-        let w119 = x[state::c_scale] >= 0.2;
-        if w119 { 1.0 } else { 0.0 }
+    let w109 = sy * w108;
+    let w110 = p.a * w93;
+    let w111 = w109 - w110;
+    let w112 = w78 * w111;
+    let w113 = x[state::v_y] - w112;
+    put(2, w113);
+    let w114 = w2 <= 5.0;
+    let w116 = if w114 {
+        let w115 = x[state::c_scale] >= 0.2;
+        if w115 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let w121 = p.C_alpha_f * w120;
-    let w122 = w17 * w121;
-    let w123 = g * w122;
-    let w131 = if w24 {
-        let w124 = 2.0 - lambda;
-        let w125 = lambda * (-2.0);
-        let w126 = w26 * w122;
-        let w127 = w23 * w126;
-        let w128 = w125 * w127;
-        let w129 = w23 * w128;
-        let w130 = w124 - lambda;
-        w129 * w130
+    let w117 = p.C_alpha_f * w116;
+    let w118 = w11 * w117;
+    let w119 = g * w118;
+    let w129 = if w23 {
+        let w120 = 2.0 - lambda;
+        let w121 = 2.0 * sy;
+        let w122 = w120 - lambda;
+        let w123 = -lambda;
+        let w124 = w122 * w123;
+        let w125 = 2.0 * w124;
+        let w126 = w22 * w22;
+        let w127 = w125 / w126;
+        let w128 = w121 * w127;
+        w128 * w118
     } else {
         0.0
     };
-    let w132 = sy * w131;
-    let w133 = w123 + w132;
-    let w134 = (-2.0) * w133;
-    let w135 = w29 * w134;
-    put(3, w135);
-    let w136 = w46 * w79;
-    let w137 = w35 * w35;
-    let w138 = 1.0 + w137;
-    let w139 = w32 * w138;
-    let w140 = x[state::v_y] - w33;
-    let w141 = w59 * w140;
-    let w142 = w140 * w140;
-    let w143 = w62 + w142;
-    let w144 = 1.0 / w143;
-    let w145 = w141 * w144;
-    let w146 = w139 * w145;
-    let w147 = g_2 * w146;
-    let w158 = if w43 {
-        let w148 = 2.0 - lambda_2;
-        let w149 = 2.0 * w32;
-        let w150 = w35 * w42;
-        let w151 = w149 * w150;
-        let w152 = w146 * w151;
-        let w153 = lambda_2 * (-2.0);
-        let w154 = w153 / w41;
-        let w155 = -w154;
-        let w156 = w152 * w155;
-        let w157 = lambda_2 - w148;
-        w156 * w157
+    let w130 = sy * w129;
+    let w131 = w119 + w130;
+    let w132 = w76 * w131;
+    put(3, w132);
+    let w133 = 2.0 / p.m_t;
+    let w134 = w34 * w34;
+    let w135 = w52 + w134;
+    let w136 = w35 / w135;
+    let w137 = w57 * w136;
+    let w138 = w36 * w36;
+    let w139 = 1.0 + w138;
+    let w140 = w37 * w139;
+    let w141 = w137 * w140;
+    let w151 = if w41 {
+        let w142 = 2.0 - lambda_2;
+        let w143 = w142 - lambda_2;
+        let w144 = -lambda_2;
+        let w145 = w143 * w144;
+        let w146 = 2.0 * w145;
+        let w147 = w40 * w40;
+        let w148 = w146 / w147;
+        let w149 = w43 * w148;
+        let w150 = -w149;
+        w150 * w141
     } else {
         0.0
     };
-    let w159 = sy_2 * w158;
-    let w160 = w147 + w159;
-    let w161 = 2.0 * w160;
-    let w162 = w136 + w161;
-    let w163 = w28 * w162;
-    let w164 = w163 - x[state::r];
-    put(4, w164);
-    let w165 = w46 * w96;
-    let w166 = w13 * w144;
-    let w167 = -w166;
-    let w168 = w139 * w167;
-    let w169 = g_2 * w168;
-    let w180 = if w43 {
-        let w170 = 2.0 - lambda_2;
-        let w171 = 2.0 * w32;
-        let w172 = w35 * w42;
-        let w173 = w171 * w172;
-        let w174 = lambda_2 * (-2.0);
-        let w175 = w174 / w41;
-        let w176 = -w175;
-        let w177 = lambda_2 - w170;
-        let w178 = w173 * w168;
-        let w179 = w176 * w178;
-        w177 * w179
+    let w152 = sy_2 * w151;
+    let w153 = -g_2;
+    let w154 = w141 * w153;
+    let w155 = w152 + w154;
+    let w156 = w133 * w155;
+    let w157 = w156 - x[state::r];
+    let w158 = w29 / p.m_t;
+    let w159 = 2.0 * w158;
+    let w160 = w75 * w159;
+    let w161 = w157 + w160;
+    put(4, w161);
+    let w162 = w7 / w135;
+    let w163 = w140 * w162;
+    let w173 = if w41 {
+        let w164 = 2.0 - lambda_2;
+        let w165 = w164 - lambda_2;
+        let w166 = -lambda_2;
+        let w167 = w165 * w166;
+        let w168 = 2.0 * w167;
+        let w169 = w40 * w40;
+        let w170 = w168 / w169;
+        let w171 = w43 * w170;
+        let w172 = -w171;
+        w172 * w163
     } else {
         0.0
     };
-    let w181 = sy_2 * w180;
-    let w182 = w169 + w181;
-    let w183 = 2.0 * w182;
-    let w184 = w165 + w183;
-    let w185 = w28 * w184;
-    put(5, w185);
-    let w186 = w46 * w114;
-    let w187 = p.b * w13;
-    let w188 = w139 * w187;
-    let w189 = w144 * w188;
-    let w190 = g_2 * w189;
-    let w201 = if w43 {
-        let w191 = 2.0 - lambda_2;
-        let w192 = 2.0 * w32;
-        let w193 = w35 * w42;
-        let w194 = w192 * w193;
-        let w195 = lambda_2 * (-2.0);
-        let w196 = w195 / w41;
-        let w197 = -w196;
-        let w198 = lambda_2 - w191;
-        let w199 = w194 * w189;
-        let w200 = w197 * w199;
-        w198 * w200
+    let w174 = sy_2 * w173;
+    let w175 = w153 * w163;
+    let w176 = w174 + w175;
+    let w177 = w133 * w176;
+    let w178 = w94 * w159;
+    let w179 = w177 + w178;
+    put(5, w179);
+    let w180 = p.b * w163;
+    let w181 = g_2 * w180;
+    let w190 = if w41 {
+        let w182 = 2.0 - lambda_2;
+        let w183 = w182 - lambda_2;
+        let w184 = -lambda_2;
+        let w185 = w183 * w184;
+        let w186 = 2.0 * w185;
+        let w187 = w40 * w40;
+        let w188 = w186 / w187;
+        let w189 = w43 * w188;
+        w189 * w180
     } else {
         0.0
     };
-    let w202 = sy_2 * w201;
-    let w203 = w190 + w202;
-    let w204 = 2.0 * w203;
-    let w205 = w186 + w204;
-    let w206 = w28 * w205;
-    let w207 = w206 - x[state::v_x];
-    put(6, w207);
-    let w208 = w46 * w133;
-    let w209 = p.C_alpha_r * w120;
-    let w210 = w35 * w209;
-    let w211 = g_2 * w210;
-    let w222 = if w43 {
-        let w212 = 2.0 - lambda_2;
-        let w213 = 2.0 * w32;
-        let w214 = w35 * w42;
-        let w215 = w213 * w214;
-        let w216 = lambda_2 * (-2.0);
-        let w217 = w216 / w41;
-        let w218 = -w217;
-        let w219 = lambda_2 - w212;
-        let w220 = w215 * w210;
-        let w221 = w218 * w220;
-        w219 * w221
+    let w191 = sy_2 * w190;
+    let w192 = w181 + w191;
+    let w193 = w133 * w192;
+    let w194 = w193 - x[state::v_x];
+    let w195 = w111 * w159;
+    let w196 = w194 + w195;
+    put(6, w196);
+    let w197 = p.C_alpha_r * w116;
+    let w198 = w36 * w197;
+    let w199 = g_2 * w198;
+    let w208 = if w41 {
+        let w200 = 2.0 - lambda_2;
+        let w201 = w200 - lambda_2;
+        let w202 = -lambda_2;
+        let w203 = w201 * w202;
+        let w204 = 2.0 * w203;
+        let w205 = w40 * w40;
+        let w206 = w204 / w205;
+        let w207 = w43 * w206;
+        w207 * w198
     } else {
         0.0
     };
-    let w223 = sy_2 * w222;
-    let w224 = w211 + w223;
-    let w225 = 2.0 * w224;
-    let w226 = w208 + w225;
-    let w227 = w28 * w226;
-    put(7, w227);
-    let w228 = p.a * w136;
-    let w229 = p.b * w161;
-    let w230 = w228 - w229;
-    let w231 = w54 * w230;
-    put(8, w231);
-    let w232 = p.a * w165;
-    let w233 = p.b * w183;
-    let w234 = w232 - w233;
-    let w235 = w54 * w234;
-    put(9, w235);
-    let w236 = p.a * w186;
-    let w237 = p.b * w204;
-    let w238 = w236 - w237;
-    let w239 = w54 * w238;
-    put(10, w239);
-    let w240 = p.a * w208;
-    let w241 = p.b * w225;
-    let w242 = w240 - w241;
-    let w243 = w54 * w242;
-    put(11, w243);
+    let w209 = sy_2 * w208;
+    let w210 = w199 + w209;
+    let w211 = w133 * w210;
+    let w212 = w131 * w159;
+    let w213 = w211 + w212;
+    put(7, w213);
+    let w214 = p.a * w29;
+    let w215 = 2.0 / p.I_zz;
+    let w216 = w214 * w215;
+    let w217 = w75 * w216;
+    let w218 = p.b * w215;
+    let w219 = w155 * w218;
+    let w220 = w217 - w219;
+    put(8, w220);
+    let w221 = w94 * w216;
+    let w222 = w176 * w218;
+    let w223 = w221 - w222;
+    put(9, w223);
+    let w224 = w111 * w216;
+    let w225 = -p.b;
+    let w226 = w215 * w225;
+    let w227 = w192 * w226;
+    let w228 = w224 + w227;
+    put(10, w228);
+    let w229 = w131 * w216;
+    let w230 = w210 * w226;
+    let w231 = w229 + w230;
+    put(11, w231);
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
 pub fn jacobian(
@@ -1026,83 +1014,90 @@ pub fn input_jacobian(
         let _ = t;
         *b = [[0.0; N_INPUTS]; N_STATES];
         b[0][1] = 1.0;
-        let w0 = 1.0 / p.i_s;
-        let delta = u[input::delta_sw] * w0;
-        let w1 = libm::sin(delta);
-        let w2 = f64::max(x[state::c_scale], 0.2);
-        let w3 = f64::min(w2, 5.0);
-        let w4 = w3 * p.C_alpha_f;
-        let w5 = p.g * p.b;
-        let w6 = p.b + p.a;
-        let w7 = 0.5 / w6;
-        let w8 = w5 * w7;
-        let w9 = p.m_t * w8;
-        let load = f64::max(w9, 0.0);
-        let w10 = p.a * x[state::r];
-        let w11 = x[state::v_y] + w10;
-        let w12 = f64::max(x[state::v_x], 1.0);
-        let w13 = w11 / w12;
-        let w14 = libm::atan(w13);
-        let alpha_f = delta - w14;
-        let w15 = libm::tan(alpha_f);
-        let sy = w4 * w15;
-        let w16 = sy * sy;
+        let w0 = f64::max(x[state::c_scale], 0.2);
+        let w1 = f64::min(w0, 5.0);
+        let w2 = w1 * p.C_alpha_f;
+        let w3 = 1.0 / p.i_s;
+        let delta = u[input::delta_sw] * w3;
+        let w4 = x[state::r] * p.a;
+        let w5 = x[state::v_y] + w4;
+        let w6 = f64::max(x[state::v_x], 1.0);
+        let w7 = w5 / w6;
+        let w8 = libm::atan(w7);
+        let alpha_f = delta - w8;
+        let w9 = libm::tan(alpha_f);
+        let w10 = w9 * w9;
+        let w11 = 1.0 + w10;
+        let w12 = p.g * p.b;
+        let w13 = p.a + p.b;
+        let w14 = 2.0 * w13;
+        let w15 = w12 / w14;
+        let w16 = p.m_t * w15;
+        let load = f64::max(w16, 0.0);
+        let w17 = p.mu * load;
+        let sy = w2 * w9;
+        let w18 = sy * sy;
         let sx = 0.0 * p.C_kappa;
-        let w17 = sx * sx;
-        let w18 = w17 + 1e-18;
-        let w19 = w16 + w18;
-        let s = libm::sqrt(w19);
-        let w20 = 2.0 * s;
-        let w21 = p.mu / w20;
-        let lambda = load * w21;
-        let w22 = lambda < 1.0;
-        let g = if w22 {
-            let w23 = 2.0 - lambda;
-            lambda * w23
+        let w19 = sx * sx;
+        let w20 = w19 + 1e-18;
+        let w21 = w18 + w20;
+        let s = libm::sqrt(w21);
+        let w22 = 2.0 * s;
+        let lambda = w17 / w22;
+        let w23 = lambda < 1.0;
+        let g = if w23 {
+            let w24 = 2.0 - lambda;
+            lambda * w24
         } else {
             1.0
         };
-        let w24 = w15 * w15;
-        let w25 = 1.0 + w24;
-        let w26 = g * w25;
-        let w27 = w0 * w26;
-        let w37 = if w22 {
-            let w28 = 2.0 - lambda;
-            let w29 = sy * 4.0;
-            let w30 = w4 * w25;
-            let w31 = w29 * w30;
-            let w32 = w20 * w20;
-            let w33 = p.i_s * w32;
-            let w34 = w31 / w33;
-            let w35 = lambda * w34;
-            let w36 = lambda - w28;
-            w35 * w36
+        let w25 = w3 * g;
+        let w26 = w11 * w25;
+        let w36 = if w23 {
+            let w27 = lambda * (-2.0);
+            let w28 = 2.0 + w27;
+            let w29 = w27 * w28;
+            let w30 = w22 * w22;
+            let w31 = w29 / w30;
+            let w32 = 2.0 * sy;
+            let w33 = w2 * w11;
+            let w34 = w32 * w33;
+            let w35 = w31 * w34;
+            w3 * w35
         } else {
             0.0
         };
-        let w38 = w15 * w37;
-        let w39 = w27 + w38;
-        let w40 = w4 * w39;
-        let w41 = w1 * w40;
+        let w37 = w9 * w36;
+        let w38 = w26 + w37;
+        let w39 = w2 * w38;
+        let w40 = 2.0 * w39;
+        let w41 = 1.0 / p.m_t;
+        let w42 = libm::sin(delta);
+        let w43 = w41 * w42;
+        let w44 = -w43;
+        let w45 = w40 * w44;
         let fy = sy * g;
-        let w42 = libm::cos(delta);
-        let w43 = w0 * w42;
-        let w44 = fy * w43;
-        let w45 = w41 + w44;
-        let w46 = (-2.0) * w45;
-        let w47 = 1.0 / p.m_t;
-        let w48 = w46 * w47;
-        b[0][0] = w48;
-        let w49 = w40 * w42;
-        let w50 = w0 * w1;
-        let w51 = fy * w50;
-        let w52 = w49 - w51;
-        let w53 = 2.0 * w52;
-        let w54 = w47 * w53;
-        b[1][0] = w54;
-        let w55 = p.a * w53;
-        let w56 = w55 / p.I_zz;
-        b[2][0] = w56;
+        let F_yf = 2.0 * fy;
+        let w46 = libm::cos(delta);
+        let w47 = w41 * w46;
+        let w48 = w3 * w47;
+        let w49 = F_yf * w48;
+        let w50 = w45 - w49;
+        b[0][0] = w50;
+        let w51 = w40 * w46;
+        let w52 = w3 * w42;
+        let w53 = fy * w52;
+        let w54 = (-2.0) * w53;
+        let w55 = w51 + w54;
+        let w56 = w41 * w55;
+        b[1][0] = w56;
+        let w57 = 1.0 / p.I_zz;
+        let w58 = p.a * w46;
+        let w59 = w40 * w58;
+        let w60 = p.a * w54;
+        let w61 = w59 + w60;
+        let w62 = w57 * w61;
+        b[2][0] = w62;
     }
     #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
     {
@@ -1377,86 +1372,86 @@ pub fn output_jacobian(
         let _ = t;
         *c = [[0.0; N_STATES]; N_OUTPUTS];
         c[1][2] = 1.0;
-        let delta = u[input::delta_sw] / p.i_s;
-        let w0 = x[state::r] * p.a;
-        let w1 = x[state::v_y] + w0;
-        let w2 = f64::max(x[state::v_x], 1.0);
-        let w3 = 1.0 / w2;
-        let w4 = w1 * w3;
-        let w5 = libm::atan(w4);
-        let alpha_f = delta - w5;
-        let w6 = libm::tan(alpha_f);
-        let w7 = w6 * w6;
-        let w8 = 1.0 + w7;
-        let w9 = x[state::v_x] >= 1.0;
-        let w10 = if w9 { 1.0 } else { 0.0 };
-        let w11 = w1 * w10;
-        let w12 = w8 * w11;
-        let w13 = w2 * w2;
-        let w14 = w1 * w1;
-        let w15 = w13 + w14;
-        let w16 = 1.0 / w15;
-        let w17 = w12 * w16;
-        let w18 = p.m_t * p.g;
-        let w19 = p.a + p.b;
-        let w20 = w18 / w19;
-        let w21 = w20 * 0.5;
-        let w22 = p.b * w21;
-        let load = f64::max(w22, 0.0);
-        let w23 = f64::max(x[state::c_scale], 0.2);
-        let w24 = f64::min(w23, 5.0);
-        let w25 = w24 * p.C_alpha_f;
-        let sy = w6 * w25;
-        let w26 = sy * sy;
+        let w0 = f64::max(x[state::c_scale], 0.2);
+        let w1 = f64::min(w0, 5.0);
+        let w2 = w1 * p.C_alpha_r;
+        let w3 = p.b * x[state::r];
+        let w4 = x[state::v_y] - w3;
+        let w5 = -w4;
+        let w6 = f64::max(x[state::v_x], 1.0);
+        let w7 = 1.0 / w6;
+        let w8 = w5 * w7;
+        let sy = w2 * w8;
+        let w9 = p.m_t * p.g;
+        let w10 = p.b + p.a;
+        let w11 = w9 / w10;
+        let w12 = w11 * 0.5;
+        let w13 = p.a * w12;
+        let load = f64::max(w13, 0.0);
+        let w14 = sy * sy;
         let sx = 0.0 * p.C_kappa;
-        let w27 = sx * sx;
-        let w28 = w27 + 1e-18;
-        let w29 = w26 + w28;
-        let s = libm::sqrt(w29);
-        let w30 = 2.0 * s;
-        let w31 = p.mu / w30;
-        let lambda = load * w31;
-        let w32 = lambda < 1.0;
-        let g = if w32 {
+        let w15 = sx * sx;
+        let w16 = w15 + 1e-18;
+        let w17 = w14 + w16;
+        let s = libm::sqrt(w17);
+        let w18 = 2.0 * s;
+        let w19 = p.mu / w18;
+        let lambda = load * w19;
+        let w20 = lambda < 1.0;
+        let w21 = sy * 2.0;
+        let w22 = x[state::v_x] >= 1.0;
+        let w23 = if w22 { 1.0 } else { 0.0 };
+        let w24 = w6 * w6;
+        let w25 = w4 * w4;
+        let w26 = w24 + w25;
+        let w27 = w5 / w26;
+        let w28 = w23 * w27;
+        let w29 = w8 * w8;
+        let w30 = 1.0 + w29;
+        let w31 = w2 * w30;
+        let w32 = w28 * w31;
+        let w42 = if w20 {
             let w33 = 2.0 - lambda;
-            lambda * w33
-        } else {
-            1.0
-        };
-        let w34 = w25 * g;
-        let w35 = w17 * w34;
-        let w44 = if w32 {
-            let w36 = 2.0 - lambda;
-            let w37 = w17 * w25;
-            let w38 = sy * w37;
-            let w39 = 2.0 / w30;
-            let w40 = w38 * w39;
-            let w41 = lambda * w40;
-            let w42 = w39 * w41;
-            let w43 = lambda - w36;
-            w42 * w43
+            let w34 = -lambda;
+            let w35 = w33 - lambda;
+            let w36 = w34 * w35;
+            let w37 = 2.0 * w36;
+            let w38 = w18 * w18;
+            let w39 = w37 / w38;
+            let w40 = w39 * w21;
+            let w41 = -w40;
+            w41 * w32
         } else {
             0.0
         };
-        let w45 = sy * w44;
-        let w46 = w35 + w45;
-        let w47 = libm::cos(delta);
-        let w48 = 2.0 * w47;
-        let w49 = w46 * w48;
-        let w50 = p.a * w21;
-        let load_2 = f64::max(w50, 0.0);
-        let w51 = p.mu * load_2;
-        let w52 = w24 * p.C_alpha_r;
-        let w53 = x[state::r] * p.b;
-        let w54 = w53 - x[state::v_y];
-        let w55 = w3 * w54;
-        let sy_2 = w52 * w55;
+        let w43 = sy * w42;
+        let g = if w20 {
+            let w44 = 2.0 - lambda;
+            lambda * w44
+        } else {
+            1.0
+        };
+        let w45 = -g;
+        let w46 = w32 * w45;
+        let w47 = w43 + w46;
+        let delta = u[input::delta_sw] / p.i_s;
+        let w48 = libm::cos(delta);
+        let w49 = p.b * w12;
+        let load_2 = f64::max(w49, 0.0);
+        let w50 = w1 * p.C_alpha_f;
+        let w51 = x[state::r] * p.a;
+        let w52 = x[state::v_y] + w51;
+        let w53 = w7 * w52;
+        let w54 = libm::atan(w53);
+        let alpha_f = delta - w54;
+        let w55 = libm::tan(alpha_f);
+        let sy_2 = w50 * w55;
         let w56 = sy_2 * sy_2;
-        let w57 = w28 + w56;
+        let w57 = w16 + w56;
         let s_2 = libm::sqrt(w57);
         let w58 = 2.0 * s_2;
-        let w59 = 1.0 / w58;
-        let lambda_2 = w51 * w59;
+        let w59 = p.mu / w58;
+        let lambda_2 = load_2 * w59;
         let w60 = lambda_2 < 1.0;
         let g_2 = if w60 {
             let w61 = 2.0 - lambda_2;
@@ -1464,225 +1459,207 @@ pub fn output_jacobian(
         } else {
             1.0
         };
-        let w62 = w55 * w55;
-        let w63 = 1.0 + w62;
-        let w64 = w52 * w63;
-        let w65 = x[state::v_y] - w53;
-        let w66 = w10 * w65;
-        let w67 = w65 * w65;
-        let w68 = w13 + w67;
-        let w69 = 1.0 / w68;
-        let w70 = w66 * w69;
-        let w71 = w64 * w70;
-        let w72 = g_2 * w71;
-        let w82 = if w60 {
-            let w73 = 2.0 - lambda_2;
-            let w74 = 2.0 * w52;
-            let w75 = w55 * w59;
-            let w76 = w74 * w75;
-            let w77 = w71 * w76;
-            let w78 = 2.0 * lambda_2;
-            let w79 = w78 / w58;
-            let w80 = w77 * w79;
-            let w81 = lambda_2 - w73;
-            w80 * w81
+        let w62 = 2.0 * sy_2;
+        let F_yf = g_2 * w62;
+        let w63 = w48 * F_yf;
+        let F_yr = w21 * g;
+        let w64 = w63 + F_yr;
+        let ay = w64 / p.m_t;
+        let w65 = p.k_phi * ay;
+        let w66 = libm::cos(w65);
+        let w67 = p.g * w66;
+        let w68 = p.k_phi * w67;
+        let w69 = 1.0 + w68;
+        let w70 = w69 / p.m_t;
+        let w71 = 2.0 * w70;
+        let w72 = w47 * w71;
+        let w73 = w48 * w71;
+        let w74 = w55 * w55;
+        let w75 = (-1.0) - w74;
+        let w76 = w50 * w75;
+        let w77 = -w52;
+        let w78 = w52 * w52;
+        let w79 = w24 + w78;
+        let w80 = w77 / w79;
+        let w81 = w23 * w80;
+        let w82 = w76 * w81;
+        let w91 = if w60 {
+            let w83 = 2.0 - lambda_2;
+            let w84 = -lambda_2;
+            let w85 = w83 - lambda_2;
+            let w86 = w84 * w85;
+            let w87 = 2.0 * w86;
+            let w88 = w58 * w58;
+            let w89 = w87 / w88;
+            let w90 = w62 * w89;
+            w82 * w90
         } else {
             0.0
         };
-        let w83 = sy_2 * w82;
-        let w84 = w72 + w83;
-        let w85 = 2.0 * w84;
-        let w86 = w49 + w85;
-        let w87 = 1.0 / p.m_t;
-        let w88 = w86 * w87;
-        let fy = sy * g;
-        let w89 = w48 * fy;
-        let w90 = 2.0 * sy_2;
-        let F_yr = g_2 * w90;
-        let w91 = w89 + F_yr;
-        let w92 = p.k_phi * w91;
-        let w93 = w87 * w92;
-        let w94 = libm::cos(w93);
-        let w95 = p.k_phi * w94;
-        let w96 = w88 * w95;
-        let w97 = p.g * w96;
-        let w98 = w88 + w97;
-        c[0][0] = w98;
-        let w99 = w2 * w16;
-        let w100 = -w99;
-        let w101 = w8 * w25;
-        let w102 = w100 * w101;
-        let w103 = g * w102;
-        let w111 = if w32 {
-            let w104 = 2.0 - lambda;
-            let w105 = 2.0 / w30;
-            let w106 = lambda - w104;
-            let w107 = sy * w102;
-            let w108 = w105 * w107;
-            let w109 = lambda * w108;
-            let w110 = w105 * w109;
-            w106 * w110
+        let w92 = sy_2 * w91;
+        let w93 = g_2 * w82;
+        let w94 = w92 + w93;
+        let w95 = w73 * w94;
+        let w96 = w72 + w95;
+        c[0][0] = w96;
+        let w97 = w6 / w26;
+        let w98 = w31 * w97;
+        let w108 = if w20 {
+            let w99 = 2.0 - lambda;
+            let w100 = -lambda;
+            let w101 = w99 - lambda;
+            let w102 = w100 * w101;
+            let w103 = 2.0 * w102;
+            let w104 = w18 * w18;
+            let w105 = w103 / w104;
+            let w106 = w105 * w21;
+            let w107 = -w106;
+            w107 * w98
         } else {
             0.0
         };
-        let w112 = sy * w111;
-        let w113 = w103 + w112;
-        let w114 = w48 * w113;
-        let w115 = w2 * w69;
-        let w116 = -w115;
-        let w117 = w64 * w116;
-        let w118 = g_2 * w117;
-        let w128 = if w60 {
-            let w119 = 2.0 - lambda_2;
-            let w120 = 2.0 * w52;
-            let w121 = w55 * w59;
-            let w122 = w120 * w121;
-            let w123 = 2.0 * lambda_2;
-            let w124 = w123 / w58;
-            let w125 = lambda_2 - w119;
-            let w126 = w122 * w117;
-            let w127 = w124 * w126;
-            w125 * w127
+        let w109 = sy * w108;
+        let w110 = w45 * w98;
+        let w111 = w109 + w110;
+        let w112 = w71 * w111;
+        let w113 = w6 / w79;
+        let w114 = w50 * w113;
+        let w115 = w75 * w114;
+        let w124 = if w60 {
+            let w116 = 2.0 - lambda_2;
+            let w117 = -lambda_2;
+            let w118 = w116 - lambda_2;
+            let w119 = w117 * w118;
+            let w120 = 2.0 * w119;
+            let w121 = w58 * w58;
+            let w122 = w120 / w121;
+            let w123 = w62 * w122;
+            w123 * w115
         } else {
             0.0
         };
-        let w129 = sy_2 * w128;
-        let w130 = w118 + w129;
-        let w131 = 2.0 * w130;
-        let w132 = w114 + w131;
-        let w133 = w87 * w132;
-        let w134 = p.g * w95;
-        let w135 = w133 * w134;
-        let w136 = w133 + w135;
-        c[0][1] = w136;
-        let w137 = p.a * w100;
-        let w138 = w101 * w137;
-        let w139 = g * w138;
-        let w140 = w48 * w139;
-        let w141 = w2 * p.b;
-        let w142 = w64 * w141;
-        let w143 = w69 * w142;
-        let w144 = g_2 * w143;
-        let w154 = if w60 {
-            let w145 = 2.0 - lambda_2;
-            let w146 = 2.0 * w52;
-            let w147 = w55 * w59;
-            let w148 = w146 * w147;
-            let w149 = 2.0 * lambda_2;
-            let w150 = w149 / w58;
-            let w151 = lambda_2 - w145;
-            let w152 = w148 * w143;
-            let w153 = w150 * w152;
-            w151 * w153
+        let w125 = sy_2 * w124;
+        let w126 = g_2 * w115;
+        let w127 = w125 + w126;
+        let w128 = w73 * w127;
+        let w129 = w112 + w128;
+        c[0][1] = w129;
+        let w130 = p.b * w98;
+        let w131 = g * w130;
+        let w140 = if w20 {
+            let w132 = 2.0 - lambda;
+            let w133 = -lambda;
+            let w134 = w132 - lambda;
+            let w135 = w133 * w134;
+            let w136 = 2.0 * w135;
+            let w137 = w18 * w18;
+            let w138 = w136 / w137;
+            let w139 = w138 * w21;
+            w139 * w130
         } else {
             0.0
         };
-        let w155 = sy_2 * w154;
-        let w156 = w144 + w155;
-        let w157 = 2.0 * w156;
-        let w165 = if w32 {
-            let w158 = 2.0 - lambda;
-            let w159 = 2.0 / w30;
-            let w160 = lambda - w158;
-            let w161 = sy * w138;
-            let w162 = w159 * w161;
-            let w163 = lambda * w162;
-            let w164 = w159 * w163;
-            w160 * w164
+        let w141 = sy * w140;
+        let w142 = w131 + w141;
+        let w143 = w71 * w142;
+        let w153 = if w60 {
+            let w144 = 2.0 - lambda_2;
+            let w145 = -lambda_2;
+            let w146 = w144 - lambda_2;
+            let w147 = w145 * w146;
+            let w148 = 2.0 * w147;
+            let w149 = w58 * w58;
+            let w150 = w148 / w149;
+            let w151 = w62 * w150;
+            let w152 = w151 * w115;
+            p.a * w152
         } else {
             0.0
         };
-        let w166 = sy * w165;
-        let w167 = w48 * w166;
-        let w168 = w157 + w167;
-        let w169 = w140 + w168;
-        let w170 = w87 * w169;
-        let w171 = w134 * w170;
-        let w172 = w170 + w171;
-        c[0][2] = w172;
-        let w173 = w23 <= 5.0;
-        let w175 = if w173 {
-            let w174 = x[state::c_scale] >= 0.2;
-            if w174 { 1.0 } else { 0.0 }
+        let w154 = sy_2 * w153;
+        let w155 = p.a * w126;
+        let w156 = w154 + w155;
+        let w157 = w73 * w156;
+        let w158 = w143 + w157;
+        c[0][2] = w158;
+        let w159 = w0 <= 5.0;
+        let w161 = if w159 {
+            let w160 = x[state::c_scale] >= 0.2;
+            if w160 { 1.0 } else { 0.0 }
         } else {
             0.0
         };
-        let w176 = p.C_alpha_f * w175;
-        let w177 = w6 * w176;
-        let w178 = g * w177;
-        let w186 = if w32 {
-            let w179 = 2.0 - lambda;
-            let w180 = 2.0 / w30;
-            let w181 = lambda - w179;
-            let w182 = sy * w177;
-            let w183 = w180 * w182;
-            let w184 = lambda * w183;
-            let w185 = w180 * w184;
-            w181 * w185
+        let w162 = p.C_alpha_r * w161;
+        let w163 = w8 * w162;
+        let w164 = g * w163;
+        let w173 = if w20 {
+            let w165 = 2.0 - lambda;
+            let w166 = -lambda;
+            let w167 = w165 - lambda;
+            let w168 = w166 * w167;
+            let w169 = 2.0 * w168;
+            let w170 = w18 * w18;
+            let w171 = w169 / w170;
+            let w172 = w171 * w21;
+            w172 * w163
         } else {
             0.0
         };
-        let w187 = sy * w186;
-        let w188 = w178 + w187;
-        let w189 = w48 * w188;
-        let w190 = p.C_alpha_r * w175;
-        let w191 = w55 * w190;
-        let w192 = g_2 * w191;
-        let w202 = if w60 {
-            let w193 = 2.0 - lambda_2;
-            let w194 = 2.0 * w52;
-            let w195 = w55 * w59;
-            let w196 = w194 * w195;
-            let w197 = 2.0 * lambda_2;
-            let w198 = w197 / w58;
-            let w199 = lambda_2 - w193;
-            let w200 = w196 * w191;
-            let w201 = w198 * w200;
-            w199 * w201
+        let w174 = sy * w173;
+        let w175 = w164 + w174;
+        let w176 = w71 * w175;
+        let w177 = p.C_alpha_f * w161;
+        let w178 = w55 * w177;
+        let w179 = g_2 * w178;
+        let w188 = if w60 {
+            let w180 = 2.0 - lambda_2;
+            let w181 = -lambda_2;
+            let w182 = w180 - lambda_2;
+            let w183 = w181 * w182;
+            let w184 = 2.0 * w183;
+            let w185 = w58 * w58;
+            let w186 = w184 / w185;
+            let w187 = w62 * w186;
+            w187 * w178
         } else {
             0.0
         };
-        let w203 = sy_2 * w202;
-        let w204 = w192 + w203;
-        let w205 = 2.0 * w204;
-        let w206 = w189 + w205;
-        let w207 = w87 * w206;
-        let w208 = w134 * w207;
-        let w209 = w207 + w208;
-        c[0][3] = w209;
-        let w210 = 1.0 / p.R_e;
-        c[4][0] = w210;
-        c[5][0] = w210;
-        let w211 = w47 * w210;
-        c[2][0] = w211;
-        c[3][0] = w211;
-        let w212 = libm::sin(delta);
-        let w213 = w210 * w212;
-        c[2][1] = w213;
-        c[3][1] = w213;
-        let w214 = p.a * w212;
-        let w215 = 0.5 * p.t_f;
-        let w216 = w47 * w215;
-        let w217 = w214 - w216;
-        let w218 = w210 * w217;
-        c[2][2] = w218;
-        let w219 = w214 + w216;
-        let w220 = w210 * w219;
-        c[3][2] = w220;
-        let w221 = 0.5 * p.t_r;
-        let w222 = w210 * w221;
-        c[5][2] = w222;
-        let w223 = -w222;
-        c[4][2] = w223;
-        let w224 = x[state::v_y] * w10;
-        let w225 = -w224;
-        let w226 = x[state::v_y] * x[state::v_y];
-        let w227 = w13 + w226;
-        let w228 = 1.0 / w227;
-        let w229 = w225 * w228;
-        c[6][0] = w229;
-        let w230 = w2 * w228;
-        c[6][1] = w230;
+        let w189 = sy_2 * w188;
+        let w190 = w179 + w189;
+        let w191 = w73 * w190;
+        let w192 = w176 + w191;
+        c[0][3] = w192;
+        let w193 = 1.0 / p.R_e;
+        c[4][0] = w193;
+        c[5][0] = w193;
+        let w194 = w48 * w193;
+        c[2][0] = w194;
+        c[3][0] = w194;
+        let w195 = libm::sin(delta);
+        let w196 = w193 * w195;
+        c[2][1] = w196;
+        c[3][1] = w196;
+        let w197 = p.a * w196;
+        let w198 = 0.5 * p.t_f;
+        let w199 = w194 * w198;
+        let w200 = w197 - w199;
+        c[2][2] = w200;
+        let w201 = w197 + w199;
+        c[3][2] = w201;
+        let w202 = 0.5 * p.t_r;
+        let w203 = w193 * w202;
+        c[5][2] = w203;
+        let w204 = -w203;
+        c[4][2] = w204;
+        let w205 = -x[state::v_y];
+        let w206 = w23 * w205;
+        let w207 = x[state::v_y] * x[state::v_y];
+        let w208 = w24 + w207;
+        let w209 = 1.0 / w208;
+        let w210 = w206 * w209;
+        c[6][0] = w210;
+        let w211 = w6 * w209;
+        c[6][1] = w211;
     }
     #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
     {

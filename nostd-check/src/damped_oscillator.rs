@@ -581,8 +581,8 @@ pub fn output_jacobian(
         let _ = u;
         *c = [[0.0; N_STATES]; N_OUTPUTS];
         c[0][1] = x[state::v];
-        let w0 = p.omega * p.omega;
-        let w1 = w0 * x[state::x];
+        let w0 = p.omega * x[state::x];
+        let w1 = p.omega * w0;
         c[0][0] = w1;
     }
     #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]

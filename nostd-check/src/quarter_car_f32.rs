@@ -713,25 +713,23 @@ pub fn output_jacobian(
         c[2][0] = (-1.0);
         c[3][2] = (-1.0);
         c[2][2] = 1.0;
-        let w0 = 1.0 / p.m_s;
-        let w1 = -p.k_s;
-        let w2 = w0 * w1;
-        c[0][0] = w2;
-        let w3 = -p.c_s;
-        let w4 = w0 * w3;
-        c[0][1] = w4;
-        let w5 = w0 * p.k_s;
-        c[0][2] = w5;
-        let w6 = w0 * p.c_s;
-        c[0][3] = w6;
-        let w7 = p.m_s + p.m_u;
-        let f_z0 = w7 * 9.81;
-        let w8 = u[input::z_r] - x[state::z_u];
-        let w9 = p.k_t * w8;
-        let w10 = f_z0 + w9;
-        let w11 = 0.0 >= w10;
-        let w12 = if w11 { 0.0 } else { -p.k_t };
-        c[1][2] = w12;
+        let w0 = p.m_s + p.m_u;
+        let f_z0 = w0 * 9.81;
+        let w1 = u[input::z_r] - x[state::z_u];
+        let w2 = p.k_t * w1;
+        let w3 = f_z0 + w2;
+        let w4 = 1.0 / p.m_s;
+        let w5 = 0.0 >= w3;
+        let w6 = if w5 { 0.0 } else { -p.k_t };
+        c[1][2] = w6;
+        let w7 = p.c_s * w4;
+        c[0][3] = w7;
+        let w8 = -w7;
+        c[0][1] = w8;
+        let w9 = p.k_s * w4;
+        c[0][2] = w9;
+        let w10 = -w9;
+        c[0][0] = w10;
     }
     #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
     {

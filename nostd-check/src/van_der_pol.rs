@@ -219,10 +219,10 @@ fn rhs_and_jacobian_with(
     let w3 = x[state::v] * w2;
     let w4 = w3 - x[state::y];
     dx[state::v] = w4;
-    let w5 = x[state::y] * (-2.0);
-    let w6 = p.mu * w5;
-    let w7 = x[state::v] * w6;
-    let w8 = w7 + (-1.0);
+    let w5 = x[state::y] * 2.0;
+    let w6 = x[state::v] * p.mu;
+    let w7 = w5 * w6;
+    let w8 = (-1.0) - w7;
     put(1, w8);
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).

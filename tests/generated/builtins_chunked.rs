@@ -869,7 +869,7 @@ fn rhs_and_jacobian_chunk_0(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
@@ -877,8 +877,8 @@ fn rhs_and_jacobian_chunk_0(
     let w1 = f64::cos(x[state::x1]);
     let w2 = w0 * w1;
     let w3 = 0.5 * x[state::x2];
-    w[72] = w0;
-    w[65] = w1;
+    w[71] = w0;
+    w[64] = w1;
     w[0] = w2;
     w[1] = w3;
 }
@@ -889,7 +889,7 @@ fn rhs_and_jacobian_chunk_1(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
@@ -899,9 +899,9 @@ fn rhs_and_jacobian_chunk_1(
     let w5 = w2 + w4;
     let w6 = f64::tanh(x[state::x3]);
     let w7 = f64::asin(w6);
-    w[75] = w4;
+    w[74] = w4;
     w[2] = w5;
-    w[76] = w6;
+    w[75] = w6;
     w[3] = w7;
 }
 #[inline(never)]
@@ -911,7 +911,7 @@ fn rhs_and_jacobian_chunk_2(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
@@ -922,8 +922,8 @@ fn rhs_and_jacobian_chunk_2(
     let w10 = 0.9 * w9;
     let w11 = f64::acos(w10);
     w[4] = w8;
-    w[66] = w9;
-    w[67] = w10;
+    w[65] = w9;
+    w[66] = w10;
     w[5] = w11;
 }
 #[inline(never)]
@@ -933,7 +933,7 @@ fn rhs_and_jacobian_chunk_3(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
@@ -954,7 +954,7 @@ fn rhs_and_jacobian_chunk_4(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
@@ -963,7 +963,7 @@ fn rhs_and_jacobian_chunk_4(
     let w16 = f64::cosh(w15);
     let w17 = w14 + w16;
     let w18 = f64::tanh(x[state::x1]);
-    w[79] = w15;
+    w[78] = w15;
     w[8] = w17;
     w[9] = w18;
 }
@@ -974,7 +974,7 @@ fn rhs_and_jacobian_chunk_5(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
@@ -995,17 +995,17 @@ fn rhs_and_jacobian_chunk_6(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
     let w20 = w[10];
     let w21 = w[11];
     let w22 = w20 + w21;
-    let w23 = x[state::x0] * x[state::x0];
-    let w24 = x[state::x1] * x[state::x1];
-    w[12] = w23;
-    w[13] = w24;
+    let sum = x[state::x0] + x[state::x1];
+    let w23 = sum * (-0.5);
+    w[45] = sum;
+    w[21] = w23;
     dx[state::x0] = w22;
 }
 #[inline(never)]
@@ -1015,20 +1015,18 @@ fn rhs_and_jacobian_chunk_7(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w23 = w[12];
-    let w24 = w[13];
+    let w24 = x[state::x1] * x[state::x1];
     let w25 = 1.0 + w24;
-    let s = w23 + w25;
-    let w26 = f64::ln(s);
-    let w27 = f64::log10(s);
-    w[73] = w25;
-    w[14] = s;
-    w[15] = w26;
-    w[16] = w27;
+    let w26 = x[state::x0] * x[state::x0];
+    let s = w25 + w26;
+    w[83] = w24;
+    w[70] = w25;
+    w[25] = w26;
+    w[12] = s;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1037,19 +1035,17 @@ fn rhs_and_jacobian_chunk_8(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let s = w[14];
-    let w26 = w[15];
-    let w27 = w[16];
-    let w28 = w26 + w27;
-    let w29 = f64::exp(s);
-    let w30 = f64::ln(w29);
-    let w31 = w28 + w30;
-    w[83] = w29;
-    w[17] = w31;
+    let s = w[12];
+    let w27 = f64::ln(s);
+    let w28 = f64::log10(s);
+    let w29 = w27 + w28;
+    let w30 = f64::exp(s);
+    w[13] = w29;
+    w[14] = w30;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1058,20 +1054,20 @@ fn rhs_and_jacobian_chunk_9(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let s = w[14];
-    let w31 = w[17];
-    let logs = w31 - s;
-    let w32 = f64::atan2(x[state::x1], s);
-    let w33 = x[state::x3] + 4.0;
-    let w34 = f64::atan2(x[state::x0], w33);
-    w[20] = logs;
-    w[18] = w32;
-    w[87] = w33;
-    w[19] = w34;
+    let s = w[12];
+    let w29 = w[13];
+    let w30 = w[14];
+    let w31 = f64::ln(w30);
+    let w32 = w29 + w31;
+    let w33 = f64::atan2(x[state::x1], s);
+    let w34 = x[state::x3] + 4.0;
+    w[17] = w32;
+    w[15] = w33;
+    w[16] = w34;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1080,20 +1076,19 @@ fn rhs_and_jacobian_chunk_10(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w32 = w[18];
-    let w34 = w[19];
-    let w35 = w32 + w34;
-    let w36 = f64::hypot(x[state::x0], 1.0);
-    let w37 = 0.5 + x[state::x3];
-    let w38 = f64::hypot(x[state::x2], w37);
-    w[21] = w35;
-    w[22] = w36;
-    w[101] = w37;
-    w[23] = w38;
+    let w33 = w[15];
+    let w34 = w[16];
+    let w35 = f64::atan2(x[state::x0], w34);
+    let w36 = w33 + w35;
+    let w37 = f64::hypot(x[state::x0], 1.0);
+    let w38 = 0.5 + x[state::x3];
+    w[18] = w36;
+    w[19] = w37;
+    w[20] = w38;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1102,20 +1097,20 @@ fn rhs_and_jacobian_chunk_11(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let logs = w[20];
-    let w35 = w[21];
-    let w36 = w[22];
-    let w38 = w[23];
-    let w39 = w36 + w38;
-    let angles = w35 + w39;
-    let w40 = logs + angles;
-    let sum = x[state::x0] + x[state::x1];
-    w[24] = w40;
-    w[25] = sum;
+    let w32 = w[17];
+    let w36 = w[18];
+    let w37 = w[19];
+    let w38 = w[20];
+    let w39 = f64::hypot(x[state::x2], w38);
+    let w40 = w37 + w39;
+    let angles = w36 + w40;
+    let w41 = w32 + angles;
+    w[91] = w39;
+    w[22] = w41;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1124,19 +1119,20 @@ fn rhs_and_jacobian_chunk_12(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w40 = w[24];
-    let sum = w[25];
-    let w41 = sum * (-0.5);
-    let w42 = w40 + w41;
-    let w43 = x[state::x2] > 0.0;
-    let guarded = if w43 { f64::sqrt(x[state::x2]) } else { 0.0 };
-    w[26] = w42;
-    w[100] = if w43 { 1.0 } else { 0.0 };
-    w[27] = guarded;
+    let w23 = w[21];
+    let s = w[12];
+    let w41 = w[22];
+    let w42 = w23 + w41;
+    let w43 = w42 - s;
+    let w44 = x[state::x2] > 0.0;
+    let guarded = if w44 { f64::sqrt(x[state::x2]) } else { 0.0 };
+    w[23] = w43;
+    w[92] = if w44 { 1.0 } else { 0.0 };
+    w[24] = guarded;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1145,19 +1141,19 @@ fn rhs_and_jacobian_chunk_13(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let s = w[14];
-    let w42 = w[26];
-    let guarded = w[27];
-    let w44 = w42 + guarded;
-    let w45 = f64::powf(s, p.a);
-    let w46 = f64::powf(s, p.b);
-    w[28] = w45;
-    w[29] = w46;
-    dx[state::x1] = w44;
+    let s = w[12];
+    let w43 = w[23];
+    let guarded = w[24];
+    let w45 = w43 + guarded;
+    let w46 = f64::powf(s, p.a);
+    let w47 = f64::powf(s, p.b);
+    w[26] = w46;
+    w[27] = w47;
+    dx[state::x1] = w45;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1166,21 +1162,21 @@ fn rhs_and_jacobian_chunk_14(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w23 = w[12];
-    let w45 = w[28];
-    let w46 = w[29];
-    let w47 = w45 + w46;
-    let w48 = x[state::x0] * w23;
-    let w49 = f64::powi(x[state::x1], -2);
-    let w50 = f64::min(w49, 10.0);
-    w[30] = w47;
-    w[31] = w48;
-    w[110] = w49;
-    w[32] = w50;
+    let w26 = w[25];
+    let w46 = w[26];
+    let w47 = w[27];
+    let w48 = w46 + w47;
+    let w49 = x[state::x0] * w26;
+    let w50 = f64::powi(x[state::x1], -2);
+    let w51 = f64::min(w50, 10.0);
+    w[28] = w48;
+    w[29] = w49;
+    w[103] = w50;
+    w[30] = w51;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1189,19 +1185,19 @@ fn rhs_and_jacobian_chunk_15(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let s = w[14];
-    let w47 = w[30];
-    let w48 = w[31];
-    let w50 = w[32];
-    let w51 = w48 + w50;
-    let w52 = w47 + w51;
-    let w53 = f64::powi(s, 0);
-    let powers = w52 + w53;
-    w[33] = powers;
+    let s = w[12];
+    let w48 = w[28];
+    let w49 = w[29];
+    let w51 = w[30];
+    let w52 = w49 + w51;
+    let w53 = w48 + w52;
+    let w54 = f64::powi(s, 0);
+    let powers = w53 + w54;
+    w[31] = powers;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1210,17 +1206,17 @@ fn rhs_and_jacobian_chunk_16(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let powers = w[33];
-    let w54 = powers * 0.01;
-    let w55 = f64::abs(x[state::x0]);
-    let w56 = f64::abs(x[state::x1]);
-    let w57 = w55 + w56;
-    w[39] = w54;
-    w[34] = w57;
+    let powers = w[31];
+    let w55 = powers * 0.01;
+    let w56 = f64::abs(x[state::x0]);
+    let w57 = f64::abs(x[state::x1]);
+    let w58 = w56 + w57;
+    w[37] = w55;
+    w[32] = w58;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1229,17 +1225,17 @@ fn rhs_and_jacobian_chunk_17(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w57 = w[34];
-    let w58 = f64::signum(x[state::x2]);
-    let w59 = 0.5 * w58;
-    let w60 = w57 + w59;
-    let w61 = f64::min(x[state::x0], x[state::x1]);
-    w[35] = w60;
-    w[36] = w61;
+    let w58 = w[32];
+    let w59 = f64::signum(x[state::x2]);
+    let w60 = 0.5 * w59;
+    let w61 = w58 + w60;
+    let w62 = f64::min(x[state::x0], x[state::x1]);
+    w[33] = w61;
+    w[34] = w62;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1248,18 +1244,18 @@ fn rhs_and_jacobian_chunk_18(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w60 = w[35];
-    let w61 = w[36];
-    let w62 = w60 + w61;
-    let w63 = f64::max(x[state::x2], x[state::x3]);
-    let w64 = w62 + w63;
-    let w65 = f64::max(x[state::x3], (-0.5));
-    w[37] = w64;
-    w[38] = w65;
+    let w61 = w[33];
+    let w62 = w[34];
+    let w63 = w61 + w62;
+    let w64 = f64::max(x[state::x2], x[state::x3]);
+    let w65 = w63 + w64;
+    let w66 = f64::max(x[state::x3], (-0.5));
+    w[35] = w65;
+    w[36] = w66;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1268,19 +1264,19 @@ fn rhs_and_jacobian_chunk_19(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w64 = w[37];
-    let w65 = w[38];
-    let w66 = f64::min(w65, 0.5);
-    let w67 = w64 + w66;
-    let w68 = f64::max(x[state::x0], p.b);
-    let w69 = f64::min(w68, p.a);
-    w[40] = w67;
-    w[107] = w68;
-    w[41] = w69;
+    let w65 = w[35];
+    let w66 = w[36];
+    let w67 = f64::min(w66, 0.5);
+    let w68 = w65 + w67;
+    let w69 = f64::max(x[state::x0], p.b);
+    let w70 = f64::min(w69, p.a);
+    w[38] = w68;
+    w[95] = w69;
+    w[39] = w70;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1289,20 +1285,20 @@ fn rhs_and_jacobian_chunk_20(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w54 = w[39];
-    let w67 = w[40];
-    let w69 = w[41];
-    let kinks = w67 + w69;
-    let w70 = w54 + kinks;
-    let w71 = u[input::u0] * u[input::u1];
-    let w72 = x[state::x2] + 4.0;
-    w[43] = w70;
-    w[44] = w71;
+    let w55 = w[37];
+    let w68 = w[38];
+    let w70 = w[39];
+    let kinks = w68 + w70;
+    let w71 = w55 + kinks;
+    let w72 = u[input::u0] * u[input::u1];
+    let w73 = x[state::x2] + 4.0;
+    w[41] = w71;
     w[42] = w72;
+    w[40] = w73;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1311,18 +1307,18 @@ fn rhs_and_jacobian_chunk_21(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w72 = w[42];
-    let w73 = f64::cbrt(w72);
-    let w74 = x[state::x3] + (-4.0);
-    let w75 = f64::cbrt(w74);
-    let roots = w73 + w75;
-    w[119] = w73;
-    w[121] = w75;
-    w[45] = roots;
+    let w73 = w[40];
+    let w74 = f64::cbrt(w73);
+    let w75 = x[state::x3] + (-4.0);
+    let w76 = f64::cbrt(w75);
+    let roots = w74 + w76;
+    w[105] = w74;
+    w[110] = w76;
+    w[43] = roots;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1331,18 +1327,18 @@ fn rhs_and_jacobian_chunk_22(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w70 = w[43];
-    let w71 = w[44];
-    let roots = w[45];
-    let w76 = w71 + roots;
-    let w77 = w70 + w76;
-    let w78 = x[state::x0] > 0.0;
-    w[46] = if w78 { 1.0 } else { 0.0 };
-    dx[state::x2] = w77;
+    let w71 = w[41];
+    let w72 = w[42];
+    let roots = w[43];
+    let w77 = w72 + roots;
+    let w78 = w71 + w77;
+    let w79 = x[state::x0] > 0.0;
+    w[44] = if w79 { 1.0 } else { 0.0 };
+    dx[state::x2] = w78;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1351,18 +1347,18 @@ fn rhs_and_jacobian_chunk_23(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w78 = w[46] != 0.0;
-    let w79 = x[state::x1] < 0.0;
-    let w80 = w78 && w79;
-    let w81 = x[state::x2] >= x[state::x3];
-    let w82 = !w81;
-    w[47] = if w80 { 1.0 } else { 0.0 };
-    w[115] = if w81 { 1.0 } else { 0.0 };
-    w[48] = if w82 { 1.0 } else { 0.0 };
+    let w79 = w[44] != 0.0;
+    let w80 = x[state::x1] < 0.0;
+    let w81 = w79 && w80;
+    let w82 = x[state::x2] >= x[state::x3];
+    let w83 = !w82;
+    w[46] = if w81 { 1.0 } else { 0.0 };
+    w[108] = if w82 { 1.0 } else { 0.0 };
+    w[47] = if w83 { 1.0 } else { 0.0 };
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1371,26 +1367,26 @@ fn rhs_and_jacobian_chunk_24(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let sum = w[25];
-    let w80 = w[47] != 0.0;
-    let w82 = w[48] != 0.0;
-    let w83 = w80 || w82;
-    let logic = if w83 {
+    let sum = w[45];
+    let w81 = w[46] != 0.0;
+    let w83 = w[47] != 0.0;
+    let w84 = w81 || w83;
+    let logic = if w84 {
         sum
     } else {
-        let w84 = x[state::x0] == x[state::x1];
-        if w84 { x[state::x0] - x[state::x1] } else { x[state::x2] - x[state::x3] }
+        let w85 = x[state::x0] == x[state::x1];
+        if w85 { x[state::x0] - x[state::x1] } else { x[state::x2] - x[state::x3] }
     };
-    let w85 = x[state::x3] * 4.0;
-    let w86 = f64::abs(w85);
-    w[123] = if w83 { 1.0 } else { 0.0 };
-    w[49] = logic;
-    w[50] = w85;
-    w[51] = w86;
+    let w86 = x[state::x3] * 4.0;
+    let w87 = f64::abs(w86);
+    w[113] = if w84 { 1.0 } else { 0.0 };
+    w[48] = logic;
+    w[49] = w86;
+    w[50] = w87;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1399,21 +1395,21 @@ fn rhs_and_jacobian_chunk_25(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w23 = w[12];
-    let logic = w[49];
-    let w85 = w[50];
-    let w86 = w[51];
-    let w87 = w86 < 1.0;
-    let sat = if w87 { w85 } else { f64::signum(w85) };
-    let w88 = logic + sat;
-    let blk = w23 * 9.0;
-    w[142] = if w87 { 1.0 } else { 0.0 };
-    w[52] = w88;
-    w[53] = blk;
+    let w26 = w[25];
+    let logic = w[48];
+    let w86 = w[49];
+    let w87 = w[50];
+    let w88 = w87 < 1.0;
+    let sat = if w88 { w86 } else { f64::signum(w86) };
+    let w89 = logic + sat;
+    let blk = w26 * 9.0;
+    w[133] = if w88 { 1.0 } else { 0.0 };
+    w[51] = w89;
+    w[52] = blk;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1422,17 +1418,17 @@ fn rhs_and_jacobian_chunk_26(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w88 = w[52];
-    let blk = w[53];
-    let w89 = w88 + blk;
-    let w90 = t * 0.1;
-    let w91 = w89 - w90;
-    let w92 = w91 + 0.25;
-    w[62] = w92;
+    let w89 = w[51];
+    let blk = w[52];
+    let w90 = w89 + blk;
+    let w91 = t * 0.1;
+    let w92 = w90 - w91;
+    let w93 = w92 + 0.25;
+    w[61] = w93;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1441,16 +1437,16 @@ fn rhs_and_jacobian_chunk_27(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w93 = x[state::x0] * x[state::x1];
-    let double = 2.0 + w93;
-    let w94 = x[state::x1] * x[state::x2];
-    let exp = 0.5 + w94;
-    w[54] = double;
-    w[55] = exp;
+    let w94 = x[state::x0] * x[state::x1];
+    let double = 2.0 + w94;
+    let w95 = x[state::x1] * x[state::x2];
+    let exp = 0.5 + w95;
+    w[53] = double;
+    w[54] = exp;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1459,19 +1455,19 @@ fn rhs_and_jacobian_chunk_28(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let double = w[54];
-    let exp = w[55];
-    let w95 = double * exp;
-    let w96 = x[state::x2] * x[state::x3];
-    let w97 = (-0.5) + w96;
-    let w98 = x[state::x0] * x[state::x3];
-    w[56] = w95;
-    w[57] = w97;
-    w[58] = w98;
+    let double = w[53];
+    let exp = w[54];
+    let w96 = double * exp;
+    let w97 = x[state::x2] * x[state::x3];
+    let w98 = (-0.5) + w97;
+    let w99 = x[state::x0] * x[state::x3];
+    w[55] = w96;
+    w[56] = w98;
+    w[57] = w99;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1480,20 +1476,20 @@ fn rhs_and_jacobian_chunk_29(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w95 = w[56];
-    let w97 = w[57];
-    let w98 = w[58];
-    let w99 = w98 + 1.5;
-    let w100 = w97 * w99;
-    let w101 = w95 + w100;
-    let w102 = x[state::x1] * 3.0;
-    w[138] = w99;
-    w[63] = w101;
-    w[59] = w102;
+    let w96 = w[55];
+    let w98 = w[56];
+    let w99 = w[57];
+    let w100 = w99 + 1.5;
+    let w101 = w98 * w100;
+    let w102 = w96 + w101;
+    let w103 = x[state::x1] * 3.0;
+    w[129] = w100;
+    w[62] = w102;
+    w[58] = w103;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1502,18 +1498,18 @@ fn rhs_and_jacobian_chunk_30(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w102 = w[59];
-    let q = x[state::x3] + w102;
-    let w103 = f64::powi(q, 2);
-    let blk2 = q + w103;
-    let w104 = x[state::x0] * x[state::x2];
-    w[130] = q;
-    w[60] = blk2;
-    w[61] = w104;
+    let w103 = w[58];
+    let q = x[state::x3] + w103;
+    let w104 = f64::powi(q, 2);
+    let blk2 = q + w104;
+    let w105 = x[state::x0] * x[state::x2];
+    w[120] = q;
+    w[59] = blk2;
+    w[60] = w105;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1522,19 +1518,19 @@ fn rhs_and_jacobian_chunk_31(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let blk2 = w[60];
-    let w104 = w[61];
-    let q_2 = x[state::x1] + w104;
-    let w105 = f64::powi(q_2, 2);
-    let blk3 = w105 - q_2;
-    let w106 = blk2 * blk3;
-    w[124] = q_2;
-    w[132] = blk3;
-    w[64] = w106;
+    let blk2 = w[59];
+    let w105 = w[60];
+    let q_2 = x[state::x1] + w105;
+    let w106 = f64::powi(q_2, 2);
+    let blk3 = w106 - q_2;
+    let w107 = blk2 * blk3;
+    w[114] = q_2;
+    w[123] = blk3;
+    w[63] = w107;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1543,17 +1539,17 @@ fn rhs_and_jacobian_chunk_32(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w92 = w[62];
-    let w101 = w[63];
-    let w106 = w[64];
-    let names = w101 + w106;
-    let w107 = 0.01 * names;
-    let w108 = w92 + w107;
-    dx[state::x3] = w108;
+    let w93 = w[61];
+    let w102 = w[62];
+    let w107 = w[63];
+    let names = w102 + w107;
+    let w108 = 0.01 * names;
+    let w109 = w93 + w108;
+    dx[state::x3] = w109;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1562,18 +1558,18 @@ fn rhs_and_jacobian_chunk_33(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w1 = w[65];
-    let w9 = w[66];
-    let w109 = f64::cos(x[state::x0]);
-    let w110 = w1 * w109;
-    let w111 = f64::powi(w9, 2);
-    let w112 = 1.0 - w111;
-    w[69] = w110;
-    w[68] = w112;
+    let w1 = w[64];
+    let w9 = w[65];
+    let w110 = f64::cos(x[state::x0]);
+    let w111 = w1 * w110;
+    let w112 = f64::powi(w9, 2);
+    let w113 = 1.0 - w112;
+    w[67] = w111;
+    w[68] = w113;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1582,18 +1578,16 @@ fn rhs_and_jacobian_chunk_34(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w10 = w[67];
-    let w112 = w[68];
-    let w113 = 0.9 * w112;
+    let w10 = w[66];
     let w114 = f64::powi(w10, 2);
     let w115 = 1.0 - w114;
     let w116 = f64::sqrt(w115);
-    w[70] = w113;
-    w[71] = w116;
+    let w117 = 0.9 / w116;
+    w[69] = w117;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1602,17 +1596,17 @@ fn rhs_and_jacobian_chunk_35(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w110 = w[69];
-    let w113 = w[70];
-    let w116 = w[71];
-    let w117 = w113 / w116;
-    let w118 = w110 - w117;
-    let w119 = (-0.3141592653589793) + w118;
-    vals[0] = w119;
+    let w111 = w[67];
+    let w113 = w[68];
+    let w117 = w[69];
+    let w118 = w113 * w117;
+    let w119 = (-0.3141592653589793) - w118;
+    let w120 = w111 + w119;
+    vals[0] = w120;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1621,17 +1615,18 @@ fn rhs_and_jacobian_chunk_36(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w0 = w[72];
-    let w25 = w[73];
-    let w120 = 1.0 / w25;
-    let w121 = f64::sin(x[state::x1]);
-    let w122 = w0 * w121;
-    let w123 = w120 - w122;
-    w[74] = w123;
+    let w18 = w[9];
+    let w25 = w[70];
+    let w121 = 1.0 / w25;
+    let w122 = f64::powi(w18, 2);
+    let w123 = 1.0 - w122;
+    let w124 = u[input::u0] * w123;
+    w[72] = w121;
+    w[73] = w124;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1640,17 +1635,18 @@ fn rhs_and_jacobian_chunk_37(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w18 = w[9];
-    let w123 = w[74];
-    let w124 = f64::powi(w18, 2);
-    let w125 = 1.0 - w124;
-    let w126 = u[input::u0] * w125;
-    let w127 = w123 + w126;
-    vals[1] = w127;
+    let w0 = w[71];
+    let w121 = w[72];
+    let w124 = w[73];
+    let w125 = w121 + w124;
+    let w126 = f64::sin(x[state::x1]);
+    let w127 = w0 * w126;
+    let w128 = w125 - w127;
+    vals[1] = w128;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1659,18 +1655,18 @@ fn rhs_and_jacobian_chunk_38(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
     let w3 = w[1];
-    let w4 = w[75];
-    let w128 = f64::powi(w4, 2);
-    let w129 = 1.0 + w128;
-    let w130 = f64::cosh(w3);
-    let w131 = u[input::u0] * w130;
-    w[77] = w129;
-    w[78] = w131;
+    let w4 = w[74];
+    let w129 = f64::powi(w4, 2);
+    let w130 = 1.0 + w129;
+    let w131 = f64::cosh(w3);
+    let w132 = u[input::u0] * w131;
+    w[76] = w130;
+    w[77] = w132;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1679,18 +1675,18 @@ fn rhs_and_jacobian_chunk_39(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w6 = w[76];
-    let w129 = w[77];
-    let w131 = w[78];
-    let w132 = w129 + w131;
-    let w133 = 0.5 * w132;
-    let w134 = f64::powi(w6, 2);
-    w[80] = w134;
-    vals[2] = w133;
+    let w6 = w[75];
+    let w130 = w[76];
+    let w132 = w[77];
+    let w133 = w130 + w132;
+    let w134 = 0.5 * w133;
+    let w135 = f64::powi(w6, 2);
+    w[79] = w135;
+    vals[2] = w134;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1699,18 +1695,18 @@ fn rhs_and_jacobian_chunk_40(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w15 = w[79];
-    let w134 = w[80];
-    let w135 = 1.0 - w134;
-    let w136 = f64::sqrt(w135);
-    let w137 = w135 / w136;
-    let w138 = f64::sinh(w15);
-    w[81] = w137;
-    w[82] = w138;
+    let w15 = w[78];
+    let w135 = w[79];
+    let w136 = 1.0 - w135;
+    let w137 = f64::sqrt(w136);
+    let w138 = w136 / w137;
+    let w139 = f64::sinh(w15);
+    w[80] = w138;
+    w[81] = w139;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1719,16 +1715,16 @@ fn rhs_and_jacobian_chunk_41(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w137 = w[81];
-    let w138 = w[82];
-    let w139 = 0.3 * w138;
-    let w140 = u[input::u0] * w139;
-    let w141 = w137 + w140;
-    vals[3] = w141;
+    let w138 = w[80];
+    let w139 = w[81];
+    let w140 = 0.3 * w139;
+    let w141 = u[input::u0] * w140;
+    let w142 = w138 + w141;
+    vals[3] = w142;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1737,18 +1733,18 @@ fn rhs_and_jacobian_chunk_42(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let s = w[14];
-    let w142 = x[state::x0] + x[state::x0];
-    let w143 = 1.0 / s;
-    let w144 = s * 2.302585092994046;
+    let w26 = w[25];
+    let w34 = w[16];
+    let w143 = f64::powi(w34, 2);
+    let w144 = w26 + w143;
     let w145 = 1.0 / w144;
-    w[84] = w142;
-    w[85] = w143;
-    w[86] = w145;
+    let w146 = w34 * w145;
+    w[93] = w145;
+    w[82] = w146;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1757,20 +1753,19 @@ fn rhs_and_jacobian_chunk_43(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w29 = w[83];
-    let w142 = w[84];
-    let w143 = w[85];
-    let w145 = w[86];
-    let w146 = w143 + w145;
-    let w147 = w29 / w29;
-    let w148 = w146 + w147;
-    let w149 = w142 * w148;
-    w[96] = w148;
+    let w30 = w[14];
+    let w37 = w[19];
+    let w146 = w[82];
+    let w147 = x[state::x0] / w37;
+    let w148 = (-0.5) + w147;
+    let w149 = w146 + w148;
+    let w150 = w30 / w30;
     w[88] = w149;
+    w[84] = w150;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1779,20 +1774,16 @@ fn rhs_and_jacobian_chunk_44(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w23 = w[12];
-    let w33 = w[87];
-    let w142 = w[84];
-    let w149 = w[88];
-    let w150 = w149 - w142;
-    let w151 = f64::powi(w33, 2);
-    let w152 = w23 + w151;
+    let s = w[12];
+    let w151 = 1.0 / s;
+    let w152 = s * 2.302585092994046;
     let w153 = 1.0 / w152;
-    w[93] = w150;
-    w[89] = w153;
+    let w154 = w151 + w153;
+    w[85] = w154;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1801,23 +1792,20 @@ fn rhs_and_jacobian_chunk_45(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let s = w[14];
-    let w33 = w[87];
-    let w36 = w[22];
-    let w142 = w[84];
-    let w153 = w[89];
-    let w154 = w33 * w153;
-    let w155 = x[state::x0] / w36;
-    let w156 = x[state::x1] * w142;
-    let w157 = f64::powi(s, 2);
-    w[94] = w154;
-    w[90] = w155;
-    w[91] = w156;
-    w[92] = w157;
+    let w24 = w[83];
+    let s = w[12];
+    let w150 = w[84];
+    let w154 = w[85];
+    let w155 = w150 + w154;
+    let w156 = s * s;
+    let w157 = w24 + w156;
+    let w158 = 1.0 / w157;
+    w[86] = w155;
+    w[87] = w158;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1826,20 +1814,17 @@ fn rhs_and_jacobian_chunk_46(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w24 = w[13];
-    let w155 = w[90];
-    let w156 = w[91];
-    let w157 = w[92];
-    let w158 = w24 + w157;
-    let w159 = 1.0 / w158;
-    let w160 = w156 * w159;
-    let w161 = w155 - w160;
-    w[97] = w159;
-    w[95] = w161;
+    let w155 = w[86];
+    let w158 = w[87];
+    let w159 = x[state::x1] * w158;
+    let w160 = w155 - w159;
+    let w161 = (-1.0) + w160;
+    let w162 = w161 + w161;
+    w[89] = w162;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1848,16 +1833,18 @@ fn rhs_and_jacobian_chunk_47(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w150 = w[93];
-    let w154 = w[94];
-    let w161 = w[95];
-    let w162 = w154 + w161;
-    let w163 = w150 + w162;
-    let w164 = (-0.5) + w163;
+    let s = w[12];
+    let w149 = w[88];
+    let w158 = w[87];
+    let w162 = w[89];
+    let w163 = x[state::x0] * w162;
+    let w164 = w149 + w163;
+    let w165 = s * w158;
+    w[90] = w165;
     vals[4] = w164;
 }
 #[inline(never)]
@@ -1867,18 +1854,16 @@ fn rhs_and_jacobian_chunk_48(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w148 = w[96];
-    let w165 = x[state::x1] + x[state::x1];
-    let w166 = w148 * w165;
-    let w167 = w166 - w165;
-    let w168 = x[state::x1] * w165;
-    w[111] = w165;
-    w[98] = w167;
-    w[99] = w168;
+    let w162 = w[89];
+    let w165 = w[90];
+    let w166 = (-0.5) + w165;
+    let w167 = x[state::x1] * w162;
+    let w168 = w166 + w167;
+    vals[5] = w168;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1887,19 +1872,24 @@ fn rhs_and_jacobian_chunk_49(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let s = w[14];
-    let w159 = w[97];
-    let w167 = w[98];
-    let w168 = w[99];
-    let w169 = s - w168;
-    let w170 = w159 * w169;
-    let w171 = w167 + w170;
-    let w172 = (-0.5) + w171;
-    vals[5] = w172;
+    let w39 = w[91];
+    let w44 = w[92] != 0.0;
+    let w169 = 1.0 / w39;
+    let w170 = x[state::x2] * w169;
+    let w173 = if w44 {
+        let w171 = f64::sqrt(x[state::x2]);
+        let w172 = w171 * 2.0;
+        1.0 / w172
+    } else {
+        0.0
+    };
+    let w174 = w170 + w173;
+    w[94] = w169;
+    vals[6] = w174;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1908,24 +1898,17 @@ fn rhs_and_jacobian_chunk_50(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w38 = w[23];
-    let w43 = w[100] != 0.0;
-    let w173 = 1.0 / w38;
-    let w174 = x[state::x2] * w173;
-    let w177 = if w43 {
-        let w175 = f64::sqrt(x[state::x2]);
-        let w176 = w175 * 2.0;
-        1.0 / w176
-    } else {
-        0.0
-    };
-    let w178 = w174 + w177;
-    w[102] = w173;
-    vals[6] = w178;
+    let w38 = w[20];
+    let w145 = w[93];
+    let w169 = w[94];
+    let w175 = w38 * w169;
+    let w176 = x[state::x0] * w145;
+    let w177 = w175 - w176;
+    vals[7] = w177;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1934,17 +1917,17 @@ fn rhs_and_jacobian_chunk_51(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w37 = w[101];
-    let w153 = w[89];
-    let w173 = w[102];
-    let w179 = w37 * w173;
-    let w180 = x[state::x0] * w153;
-    let w181 = w179 - w180;
-    vals[7] = w181;
+    let w178 = x[state::x0] >= 0.0;
+    let w179 = if w178 { 1.0 } else { (-1.0) };
+    let w180 = x[state::x0] <= x[state::x1];
+    let w181 = if w180 { 1.0 } else { 0.0 };
+    w[96] = w179;
+    w[102] = if w180 { 1.0 } else { 0.0 };
+    w[97] = w181;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1953,17 +1936,23 @@ fn rhs_and_jacobian_chunk_52(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let s = w[14];
-    let w182 = p.a + (-1.0);
-    let w183 = f64::powf(s, w182);
-    let w184 = p.a * w183;
-    let w185 = p.b + (-1.0);
-    w[103] = w184;
-    w[104] = w185;
+    let w69 = w[95];
+    let w179 = w[96];
+    let w181 = w[97];
+    let w182 = w69 <= p.a;
+    let w184 = if w182 {
+        let w183 = x[state::x0] >= p.b;
+        if w183 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let w185 = w181 + w184;
+    let w186 = w179 + w185;
+    w[99] = w186;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1972,20 +1961,17 @@ fn rhs_and_jacobian_chunk_53(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let s = w[14];
-    let w142 = w[84];
-    let w184 = w[103];
-    let w185 = w[104];
-    let w186 = f64::powf(s, w185);
-    let w187 = p.b * w186;
-    let w188 = w184 + w187;
-    let w189 = w142 * w188;
-    w[112] = w188;
-    w[105] = w189;
+    let s = w[12];
+    let w187 = x[state::x0] * 0.03;
+    let w188 = p.a + (-1.0);
+    let w189 = f64::powf(s, w188);
+    let w190 = p.a * w189;
+    w[100] = w187;
+    w[98] = w190;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -1994,18 +1980,17 @@ fn rhs_and_jacobian_chunk_54(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w23 = w[12];
-    let w189 = w[105];
-    let w190 = w23 * 3.0;
-    let w191 = w189 + w190;
-    let w192 = 0.01 * w191;
-    let w193 = x[state::x0] >= 0.0;
-    w[108] = w192;
-    w[106] = if w193 { 1.0 } else { 0.0 };
+    let s = w[12];
+    let w190 = w[98];
+    let w191 = p.b + (-1.0);
+    let w192 = f64::powf(s, w191);
+    let w193 = p.b * w192;
+    let w194 = w190 + w193;
+    w[101] = w194;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2014,17 +1999,19 @@ fn rhs_and_jacobian_chunk_55(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w193 = w[106] != 0.0;
-    let w194 = if w193 { 1.0 } else { (-1.0) };
-    let w195 = x[state::x0] <= x[state::x1];
-    let w196 = if w195 { 1.0 } else { 0.0 };
-    let w197 = w194 + w196;
-    w[113] = if w195 { 1.0 } else { 0.0 };
-    w[109] = w197;
+    let w186 = w[99];
+    let w187 = w[100];
+    let w194 = w[101];
+    let w195 = w194 * 0.02;
+    let w196 = w187 + w195;
+    let w197 = x[state::x0] * w196;
+    let w198 = w186 + w197;
+    w[106] = w195;
+    vals[8] = w198;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2033,23 +2020,16 @@ fn rhs_and_jacobian_chunk_56(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w68 = w[107];
-    let w192 = w[108];
-    let w197 = w[109];
-    let w198 = w68 <= p.a;
-    let w200 = if w198 {
-        let w199 = x[state::x0] >= p.b;
-        if w199 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let w201 = w197 + w200;
-    let w202 = w192 + w201;
-    vals[8] = w202;
+    let w180 = w[102] != 0.0;
+    let w199 = x[state::x1] >= 0.0;
+    let w200 = if w199 { 1.0 } else { (-1.0) };
+    let w201 = if w180 { 0.0 } else { 1.0 };
+    let w202 = w200 + w201;
+    w[104] = w202;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2058,23 +2038,22 @@ fn rhs_and_jacobian_chunk_57(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w49 = w[110];
-    let w165 = w[111];
-    let w188 = w[112];
-    let w203 = w165 * w188;
-    let w204 = w49 <= 10.0;
-    let w206 = if w204 {
-        let w205 = f64::powi(x[state::x1], -3);
-        (-2.0) * w205
+    let w50 = w[103];
+    let w202 = w[104];
+    let w203 = w50 <= 10.0;
+    let w205 = if w203 {
+        let w204 = f64::powi(x[state::x1], -3);
+        (-2.0) * w204
     } else {
         0.0
     };
-    let w207 = w203 + w206;
-    w[114] = w207;
+    let w206 = 0.01 * w205;
+    let w207 = w202 + w206;
+    w[107] = w207;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2083,19 +2062,18 @@ fn rhs_and_jacobian_chunk_58(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w195 = w[113] != 0.0;
-    let w207 = w[114];
-    let w208 = 0.01 * w207;
-    let w209 = x[state::x1] >= 0.0;
-    let w210 = if w209 { 1.0 } else { (-1.0) };
-    let w211 = if w195 { 0.0 } else { 1.0 };
-    w[116] = w208;
-    w[117] = w210;
-    w[118] = w211;
+    let w74 = w[105];
+    let w195 = w[106];
+    let w207 = w[107];
+    let w208 = x[state::x1] * w195;
+    let w209 = w207 + w208;
+    let w210 = f64::powi(w74, 2);
+    w[109] = w210;
+    vals[9] = w209;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2104,19 +2082,17 @@ fn rhs_and_jacobian_chunk_59(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w81 = w[115] != 0.0;
-    let w208 = w[116];
-    let w210 = w[117];
-    let w211 = w[118];
-    let w212 = w210 + w211;
-    let w213 = w208 + w212;
-    let w214 = if w81 { 1.0 } else { 0.0 };
-    w[120] = w214;
-    vals[9] = w213;
+    let w82 = w[108] != 0.0;
+    let w210 = w[109];
+    let w211 = 3.0 * w210;
+    let w212 = 1.0 / w211;
+    let w213 = if w82 { 1.0 } else { 0.0 };
+    let w214 = w212 + w213;
+    vals[10] = w214;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2125,17 +2101,18 @@ fn rhs_and_jacobian_chunk_60(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w73 = w[119];
-    let w214 = w[120];
-    let w215 = f64::powi(w73, 2);
-    let w216 = 3.0 * w215;
-    let w217 = 1.0 / w216;
-    let w218 = w214 + w217;
-    vals[10] = w218;
+    let w76 = w[110];
+    let w82 = w[108] != 0.0;
+    let w215 = if w82 { 0.0 } else { 1.0 };
+    let w216 = f64::powi(w76, 2);
+    let w217 = 3.0 * w216;
+    let w218 = 1.0 / w217;
+    w[111] = w215;
+    w[112] = w218;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2144,22 +2121,23 @@ fn rhs_and_jacobian_chunk_61(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w65 = w[38];
-    let w81 = w[115] != 0.0;
-    let w219 = if w81 { 0.0 } else { 1.0 };
-    let w220 = w65 <= 0.5;
-    let w222 = if w220 {
-        let w221 = x[state::x3] >= (-0.5);
-        if w221 { 1.0 } else { 0.0 }
+    let w66 = w[36];
+    let w215 = w[111];
+    let w218 = w[112];
+    let w219 = w66 <= 0.5;
+    let w221 = if w219 {
+        let w220 = x[state::x3] >= (-0.5);
+        if w220 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let w223 = w219 + w222;
-    w[122] = w223;
+    let w222 = w218 + w221;
+    let w223 = w215 + w222;
+    vals[11] = w223;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2168,17 +2146,24 @@ fn rhs_and_jacobian_chunk_62(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w75 = w[121];
-    let w223 = w[122];
-    let w224 = f64::powi(w75, 2);
-    let w225 = 3.0 * w224;
-    let w226 = 1.0 / w225;
-    let w227 = w223 + w226;
-    vals[11] = w227;
+    let w84 = w[113] != 0.0;
+    let q_2 = w[114];
+    let w225 = if w84 {
+        1.0
+    } else {
+        let w224 = x[state::x0] == x[state::x1];
+        if w224 { 1.0 } else { 0.0 }
+    };
+    let w226 = x[state::x0] * 18.0;
+    let w227 = q_2 + q_2;
+    let w228 = (-1.0) + w227;
+    w[121] = w225;
+    w[116] = w226;
+    w[115] = w228;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2187,23 +2172,22 @@ fn rhs_and_jacobian_chunk_63(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w83 = w[123] != 0.0;
-    let exp = w[55];
-    let w229 = if w83 {
-        1.0
-    } else {
-        let w228 = x[state::x0] == x[state::x1];
-        if w228 { 1.0 } else { 0.0 }
-    };
-    let w230 = x[state::x0] * 18.0;
-    let w231 = w229 + w230;
+    let exp = w[54];
+    let w98 = w[56];
+    let blk2 = w[59];
+    let w228 = w[115];
+    let w229 = blk2 * w228;
+    let w230 = x[state::x2] * w229;
+    let w231 = x[state::x3] * w98;
     let w232 = x[state::x1] * exp;
-    w[128] = w231;
-    w[125] = w232;
+    w[124] = w229;
+    w[117] = w230;
+    w[118] = w231;
+    w[119] = w232;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2212,20 +2196,19 @@ fn rhs_and_jacobian_chunk_64(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w97 = w[57];
-    let q_2 = w[124];
-    let w232 = w[125];
-    let w233 = x[state::x3] * w97;
-    let w234 = w232 + w233;
-    let w235 = q_2 + q_2;
-    let w236 = x[state::x2] * w235;
-    w[126] = w234;
-    w[133] = w235;
-    w[127] = w236;
+    let w226 = w[116];
+    let w230 = w[117];
+    let w231 = w[118];
+    let w232 = w[119];
+    let w233 = w231 + w232;
+    let w234 = w230 + w233;
+    let w235 = 0.01 * w234;
+    let w236 = w226 + w235;
+    w[122] = w236;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2234,18 +2217,25 @@ fn rhs_and_jacobian_chunk_65(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let blk2 = w[60];
-    let w234 = w[126];
-    let w236 = w[127];
-    let w237 = w236 - x[state::x2];
-    let w238 = blk2 * w237;
-    let w239 = w234 + w238;
-    let w240 = 0.01 * w239;
-    w[129] = w240;
+    let w84 = w[113] != 0.0;
+    let q = w[120];
+    let w225 = w[121];
+    let w236 = w[122];
+    let w237 = w225 + w236;
+    let w239 = if w84 {
+        1.0
+    } else {
+        let w238 = x[state::x0] == x[state::x1];
+        if w238 { (-1.0) } else { 0.0 }
+    };
+    let w240 = q + q;
+    w[127] = w239;
+    w[125] = w240;
+    vals[12] = w237;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2254,25 +2244,19 @@ fn rhs_and_jacobian_chunk_66(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w83 = w[123] != 0.0;
-    let exp = w[55];
-    let w231 = w[128];
-    let w240 = w[129];
-    let w241 = w231 + w240;
-    let w243 = if w83 {
-        1.0
-    } else {
-        let w242 = x[state::x0] == x[state::x1];
-        if w242 { (-1.0) } else { 0.0 }
-    };
-    let w244 = x[state::x0] * exp;
-    w[135] = w243;
-    w[131] = w244;
-    vals[12] = w241;
+    let blk3 = w[123];
+    let w229 = w[124];
+    let w240 = w[125];
+    let w241 = 1.0 + w240;
+    let w242 = blk3 * w241;
+    let w243 = 3.0 * w242;
+    let w244 = w229 + w243;
+    w[134] = w242;
+    w[126] = w244;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2281,19 +2265,18 @@ fn rhs_and_jacobian_chunk_67(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let double = w[54];
-    let q = w[130];
-    let w244 = w[131];
+    let double = w[53];
+    let exp = w[54];
+    let w244 = w[126];
     let w245 = x[state::x2] * double;
-    let w246 = w244 + w245;
-    let w247 = q * 6.0;
-    let w248 = 3.0 + w247;
-    w[136] = w246;
-    w[134] = w248;
+    let w246 = x[state::x0] * exp;
+    let w247 = w245 + w246;
+    let w248 = w244 + w247;
+    w[128] = w248;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2302,19 +2285,23 @@ fn rhs_and_jacobian_chunk_68(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let blk2 = w[60];
-    let blk3 = w[132];
-    let w235 = w[133];
-    let w248 = w[134];
-    let w249 = blk3 * w248;
-    let w250 = (-1.0) + w235;
-    let w251 = blk2 * w250;
-    let w252 = w249 + w251;
-    w[137] = w252;
+    let w84 = w[113] != 0.0;
+    let w239 = w[127];
+    let w248 = w[128];
+    let w249 = 0.01 * w248;
+    let w250 = w239 + w249;
+    let w252 = if w84 {
+        0.0
+    } else {
+        let w251 = x[state::x0] == x[state::x1];
+        if w251 { 0.0 } else { 1.0 }
+    };
+    w[130] = w252;
+    vals[13] = w250;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2323,17 +2310,19 @@ fn rhs_and_jacobian_chunk_69(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w243 = w[135];
-    let w246 = w[136];
-    let w252 = w[137];
-    let w253 = w246 + w252;
-    let w254 = 0.01 * w253;
-    let w255 = w243 + w254;
-    vals[13] = w255;
+    let double = w[53];
+    let w100 = w[129];
+    let w229 = w[124];
+    let w253 = x[state::x0] * w229;
+    let w254 = x[state::x3] * w100;
+    let w255 = x[state::x1] * double;
+    let w256 = w254 + w255;
+    w[131] = w253;
+    w[132] = w256;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2342,24 +2331,17 @@ fn rhs_and_jacobian_chunk_70(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w83 = w[123] != 0.0;
-    let double = w[54];
-    let w99 = w[138];
-    let w257 = if w83 {
-        0.0
-    } else {
-        let w256 = x[state::x0] == x[state::x1];
-        if w256 { 0.0 } else { 1.0 }
-    };
-    let w258 = x[state::x1] * double;
-    let w259 = x[state::x3] * w99;
-    let w260 = w258 + w259;
-    w[140] = w257;
-    w[139] = w260;
+    let w252 = w[130];
+    let w253 = w[131];
+    let w256 = w[132];
+    let w257 = w253 + w256;
+    let w258 = 0.01 * w257;
+    let w259 = w252 + w258;
+    vals[14] = w259;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2368,18 +2350,27 @@ fn rhs_and_jacobian_chunk_71(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let blk2 = w[60];
-    let w235 = w[133];
-    let w260 = w[139];
-    let w261 = x[state::x0] * w235;
-    let w262 = w261 - x[state::x0];
-    let w263 = blk2 * w262;
-    let w264 = w260 + w263;
-    w[141] = w264;
+    let w84 = w[113] != 0.0;
+    let w88 = w[133] != 0.0;
+    let w98 = w[56];
+    let w100 = w[129];
+    let w261 = if w84 {
+        0.0
+    } else {
+        let w260 = x[state::x0] == x[state::x1];
+        if w260 { 0.0 } else { (-1.0) }
+    };
+    let w262 = if w88 { 4.0 } else { 0.0 };
+    let w263 = x[state::x0] * w98;
+    let w264 = x[state::x2] * w100;
+    w[138] = w261;
+    w[135] = w262;
+    w[136] = w263;
+    w[137] = w264;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2388,23 +2379,19 @@ fn rhs_and_jacobian_chunk_72(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w83 = w[123] != 0.0;
-    let w257 = w[140];
-    let w264 = w[141];
-    let w265 = 0.01 * w264;
-    let w266 = w257 + w265;
-    let w268 = if w83 {
-        0.0
-    } else {
-        let w267 = x[state::x0] == x[state::x1];
-        if w267 { 0.0 } else { (-1.0) }
-    };
-    w[143] = w268;
-    vals[14] = w266;
+    let w242 = w[134];
+    let w262 = w[135];
+    let w263 = w[136];
+    let w264 = w[137];
+    let w265 = w263 + w264;
+    let w266 = w242 + w265;
+    let w267 = 0.01 * w266;
+    let w268 = w262 + w267;
+    w[139] = w268;
 }
 #[inline(never)]
 #[allow(unused_variables)]
@@ -2413,62 +2400,14 @@ fn rhs_and_jacobian_chunk_73(
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
     p: &Params,
-    w: &mut [f64; 149],
+    w: &mut [f64; 140],
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let w87 = w[142] != 0.0;
-    let w97 = w[57];
-    let w99 = w[138];
-    let w268 = w[143];
-    let w269 = if w87 { 4.0 } else { 0.0 };
-    let w270 = w268 + w269;
-    let w271 = x[state::x2] * w99;
-    let w272 = x[state::x0] * w97;
-    w[146] = w270;
-    w[144] = w271;
-    w[145] = w272;
-}
-#[inline(never)]
-#[allow(unused_variables)]
-fn rhs_and_jacobian_chunk_74(
-    t: f64,
-    x: &[f64; N_STATES],
-    u: &[f64; N_INPUTS],
-    p: &Params,
-    w: &mut [f64; 149],
-    dx: &mut [f64; N_STATES],
-    vals: &mut [f64; JAC_NNZ],
-) {
-    let q = w[130];
-    let blk3 = w[132];
-    let w271 = w[144];
-    let w272 = w[145];
-    let w273 = w271 + w272;
-    let w274 = q + q;
-    let w275 = 1.0 + w274;
-    let w276 = blk3 * w275;
-    w[147] = w273;
-    w[148] = w276;
-}
-#[inline(never)]
-#[allow(unused_variables)]
-fn rhs_and_jacobian_chunk_75(
-    t: f64,
-    x: &[f64; N_STATES],
-    u: &[f64; N_INPUTS],
-    p: &Params,
-    w: &mut [f64; 149],
-    dx: &mut [f64; N_STATES],
-    vals: &mut [f64; JAC_NNZ],
-) {
-    let w270 = w[146];
-    let w273 = w[147];
-    let w276 = w[148];
-    let w277 = w273 + w276;
-    let w278 = 0.01 * w277;
-    let w279 = w270 + w278;
-    vals[15] = w279;
+    let w261 = w[138];
+    let w268 = w[139];
+    let w269 = w261 + w268;
+    vals[15] = w269;
 }
 /// The body of the four state-Jacobian functions: `dx` and `vals`.
 fn rhs_and_jacobian_chunks(
@@ -2479,7 +2418,7 @@ fn rhs_and_jacobian_chunks(
     dx: &mut [f64; N_STATES],
     vals: &mut [f64; JAC_NNZ],
 ) {
-    let mut w: [f64; 149] = [0.0; 149];
+    let mut w: [f64; 140] = [0.0; 140];
     rhs_and_jacobian_chunk_0(t, x, u, p, &mut w, dx, vals);
     rhs_and_jacobian_chunk_1(t, x, u, p, &mut w, dx, vals);
     rhs_and_jacobian_chunk_2(t, x, u, p, &mut w, dx, vals);
@@ -2554,8 +2493,6 @@ fn rhs_and_jacobian_chunks(
     rhs_and_jacobian_chunk_71(t, x, u, p, &mut w, dx, vals);
     rhs_and_jacobian_chunk_72(t, x, u, p, &mut w, dx, vals);
     rhs_and_jacobian_chunk_73(t, x, u, p, &mut w, dx, vals);
-    rhs_and_jacobian_chunk_74(t, x, u, p, &mut w, dx, vals);
-    rhs_and_jacobian_chunk_75(t, x, u, p, &mut w, dx, vals);
 }
 /// State Jacobian, dense: `jac[i][j]` = ∂dx_i/∂x_j (structural zeros written as 0).
 pub fn jacobian(
