@@ -1,13 +1,15 @@
 //! The inline maths kernels (`src/emit/kernels.rs`, copied into generated files that use
 //! inline maths) against std: the largest error in ulp over 10⁷ arguments per function
 //! (uniform near the reduction thresholds, log-uniform over the whole exponent range,
-//! random bit patterns) and the special values.
+//! random bit patterns) and the special values; the lane forms, and the AVX2 forms of
+//! `src/emit/kernels_avx2.rs`, give the scalar kernels' bits.
 
 #![allow(dead_code)]
 // The edge values are written out as digits on purpose: the neighbours of the consts too.
 #![allow(clippy::approx_constant)]
 
 include!("../src/emit/kernels.rs");
+include!("../src/emit/kernels_avx2.rs");
 
 // What a generated file with std maths defines beside the kernels.
 fn symdyn_sin_far(x: f64) -> f64 {
@@ -400,6 +402,62 @@ fn lanes_give_the_bits_of_the_scalar_kernels() {
                 same(r[i], symdyn_atan2(y[i], x[i])),
                 "atan2 lane {i} of {y:?}, {x:?}"
             );
+        }
+    }
+}
+
+/// The AVX2 four-lane kernels give the bits of the scalar lane kernels (hence of the
+/// scalar kernels), on the groups of the test above; where the CPU has no AVX2 they
+/// cannot run, and the test says so.
+#[test]
+fn avx2_lanes_give_the_bits_of_the_scalar_lanes() {
+    #[cfg(target_arch = "x86_64")]
+    let avx2 = std::is_x86_feature_detected!("avx") && std::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    let avx2 = false;
+    if !avx2 {
+        eprintln!("no AVX2 on this CPU: the AVX2 kernels are not checked here");
+        return;
+    }
+    let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+    let special: Vec<f64> = SPECIAL.iter().chain(&NEAR_PIO2).copied().collect();
+    type Pair = (
+        &'static str,
+        fn([f64; 4]) -> [f64; 4],
+        fn([f64; 4]) -> [f64; 4],
+    );
+    let kernels: [Pair; 2] = [
+        ("atan", symdyn_atan_wide::<true>, symdyn_atan_lanes),
+        ("exp", symdyn_exp_wide::<true>, symdyn_exp_lanes),
+    ];
+    let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+    for (name, wide, lanes) in kernels {
+        for k in 0..2_000_000u32 {
+            // Groups on the fast paths (all small), the reductions, and anything.
+            let mut x = [0.0; 4];
+            for (i, v) in x.iter_mut().enumerate() {
+                *v = match k % 6 {
+                    0 => rng.uniform(-0.42, 0.42),
+                    1 => rng.uniform(-3.0, 3.0),
+                    2 => special[(rng.next() % special.len() as u64) as usize],
+                    3 => trig_arguments(&mut rng, k % 5),
+                    4 => rng.uniform(-40.0, 40.0),
+                    _ => match (k / 6 + i as u32) % 3 {
+                        0 => log_uniform(&mut rng, -300.0, 300.0),
+                        1 => any_finite(&mut rng),
+                        _ => -log_uniform(&mut rng, -30.0, 30.0),
+                    },
+                };
+            }
+            let (a, b) = (wide(x), lanes(x));
+            for i in 0..4 {
+                assert!(
+                    same(a[i], b[i]),
+                    "{name} AVX2 lane {i} of {x:?}: {:e}, lanes {:e}",
+                    a[i],
+                    b[i]
+                );
+            }
         }
     }
 }

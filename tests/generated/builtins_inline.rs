@@ -545,6 +545,216 @@ fn symdyn_cos_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
     }
 }
 #[allow(dead_code)]
+/// `atan` of four lanes: [`symdyn_atan_lanes`], with AVX2 when `W`.
+#[inline(always)]
+fn symdyn_atan_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if W {
+        return unsafe { symdyn_v4::atan(x) };
+    }
+    symdyn_atan_lanes(x)
+}
+#[allow(dead_code)]
+/// `exp` of four lanes: [`symdyn_exp_lanes`], with AVX2 when `W`.
+#[inline(always)]
+fn symdyn_exp_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if W {
+        return unsafe { symdyn_v4::exp(x) };
+    }
+    symdyn_exp_lanes(x)
+}
+#[allow(dead_code)]
+/// The four-lane kernels, on `__m256d`.
+#[cfg(target_arch = "x86_64")]
+#[allow(unused_unsafe, clippy::excessive_precision, clippy::approx_constant)]
+mod symdyn_v4 {
+    use core::arch::x86_64::*;
+    /// Four copies of `k`.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn splat(k: f64) -> __m256d {
+        unsafe { _mm256_set1_pd(k) }
+    }
+    /// `|x|` of each lane (the sign bit cleared).
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn abs(x: __m256d) -> __m256d {
+        unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), x) }
+    }
+    /// Whether every lane's |x| (`a`) is at most `limit`, on bits, as
+    /// `symdyn_all_within`: NaN is above every limit.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn all_within(a: __m256d, limit: f64) -> bool {
+        unsafe {
+            let over = _mm256_cmpgt_epi64(
+                _mm256_castpd_si256(a),
+                _mm256_set1_epi64x(limit.to_bits() as i64),
+            );
+            _mm256_testz_si256(over, over) != 0
+        }
+    }
+    /// `a + b`, `a - b`, `a * b`.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn add(a: __m256d, b: __m256d) -> __m256d {
+        unsafe { _mm256_add_pd(a, b) }
+    }
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn sub(a: __m256d, b: __m256d) -> __m256d {
+        unsafe { _mm256_sub_pd(a, b) }
+    }
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn mul(a: __m256d, b: __m256d) -> __m256d {
+        unsafe { _mm256_mul_pd(a, b) }
+    }
+    /// `c0 + s * c1` of each lane: a pair of a polynomial's terms.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn lin(c0: f64, s: __m256d, c1: f64) -> __m256d {
+        unsafe { add(splat(c0), mul(s, splat(c1))) }
+    }
+    /// `symdyn_atan_tail` of each lane.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn atan_tail(x: __m256d, r: __m256d, hi: __m256d, lo: __m256d) -> __m256d {
+        unsafe {
+            let s = mul(r, r);
+            let s2 = mul(s, s);
+            let s4 = mul(s2, s2);
+            let p01 = lin(-0.3333333333333333, s, 0.1999999999999552);
+            let p23 = lin(-0.14285714284666542, s, 0.11111111015256361);
+            let p45 = lin(-0.09090904578123903, s, 0.07692183190826087);
+            let p67 = lin(-0.06664511447381948, s, 0.0585814891280221);
+            let p89 = lin(-0.0508544973794026, s, 0.03923165829558719);
+            let p = add(
+                add(p01, mul(s2, p23)),
+                mul(
+                    s4,
+                    add(
+                        add(p45, mul(s2, p67)),
+                        mul(s4, add(p89, mul(s2, splat(-0.01917688711906226)))),
+                    ),
+                ),
+            );
+            let y = add(hi, add(r, add(mul(mul(r, s), p), lo)));
+            _mm256_or_pd(y, _mm256_and_pd(x, splat(-0.0)))
+        }
+    }
+    /// `symdyn_atan_lanes` of four lanes.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    pub(super) unsafe fn atan(x: [f64; 4]) -> [f64; 4] {
+        unsafe {
+            let v = load(x);
+            let a = abs(v);
+            let zero = _mm256_setzero_pd();
+            let y = if all_within(a, 0.41421356237309503) {
+                atan_tail(v, a, zero, zero)
+            } else {
+                let one = splat(1.0);
+                let big = _mm256_cmp_pd::<_CMP_GT_OQ>(a, splat(2.414213562373095));
+                let m = _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_GT_OQ>(a, splat(0.41421356237309503)),
+                    one,
+                );
+                let b = _mm256_and_pd(big, one);
+                let num = sel(big, splat(-1.0), sub(a, m));
+                let den = sel(big, a, add(mul(m, a), one));
+                let k = add(m, b);
+                atan_tail(
+                    v,
+                    _mm256_div_pd(num, den),
+                    mul(k, splat(0.7853981633974483)),
+                    mul(k, splat(3.061616997868383e-17)),
+                )
+            };
+            store(y)
+        }
+    }
+    /// `symdyn_sel(c, a, b)` of each lane, `c` a compare mask.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn sel(c: __m256d, a: __m256d, b: __m256d) -> __m256d {
+        unsafe { _mm256_blendv_pd(b, a, c) }
+    }
+    /// Loads and stores of four lanes.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn load(x: [f64; 4]) -> __m256d {
+        unsafe { _mm256_loadu_pd(x.as_ptr()) }
+    }
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn store(v: __m256d) -> [f64; 4] {
+        let mut out = [0.0; 4];
+        unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
+        out
+    }
+    /// `symdyn_round` of each lane.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn round(v: __m256d) -> __m256d {
+        unsafe {
+            let magic = splat(6755399441055744.0);
+            sub(add(v, magic), magic)
+        }
+    }
+    /// `symdyn_pow2` of each lane.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn pow2(k: __m256d) -> __m256d {
+        unsafe {
+            let b = _mm256_castpd_si256(add(k, splat(6755399441055744.0)));
+            let e = _mm256_add_epi64(
+                _mm256_slli_epi64::<52>(b),
+                _mm256_set1_epi64x(1023 << 52),
+            );
+            _mm256_castsi256_pd(e)
+        }
+    }
+    /// `symdyn_exp` of each lane.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn exp_v(x: __m256d) -> __m256d {
+        unsafe {
+            let lo = splat(-746.0);
+            let hi = splat(710.0);
+            let xc = sel(_mm256_cmp_pd::<_CMP_LT_OQ>(x, lo), lo, x);
+            let xc = sel(_mm256_cmp_pd::<_CMP_GT_OQ>(xc, hi), hi, xc);
+            let kf = round(mul(xc, splat(core::f64::consts::LOG2_E)));
+            let r = sub(
+                sub(xc, mul(kf, splat(0.6931471803691238))),
+                mul(kf, splat(1.9082149292705877e-10)),
+            );
+            let r2 = mul(r, r);
+            let r4 = mul(r2, r2);
+            let e01 = lin(0.5, r, 0.16666666666666666);
+            let e23 = lin(0.04166666666666668, r, 0.008333333333333333);
+            let e45 = lin(0.0013888888888879004, r, 0.00019841269841263252);
+            let e67 = lin(2.480158733663095e-05, r, 2.7557319247344507e-06);
+            let e89 = lin(2.755726307730941e-07, r, 2.5052070959803662e-08);
+            let e1011 = lin(2.091821231913398e-09, r, 1.6086677666787362e-10);
+            let e = add(
+                add(e01, mul(r2, e23)),
+                mul(r4, add(add(e45, mul(r2, e67)), mul(r4, add(e89, mul(r2, e1011))))),
+            );
+            let y = add(splat(1.0), add(r, mul(r2, e)));
+            let k1 = round(mul(kf, splat(0.5)));
+            mul(mul(y, pow2(k1)), pow2(sub(kf, k1)))
+        }
+    }
+    /// `symdyn_exp_lanes` of four lanes.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    pub(super) unsafe fn exp(x: [f64; 4]) -> [f64; 4] {
+        unsafe { store(exp_v(load(x))) }
+    }
+}
+#[allow(dead_code)]
 #[cold]
 fn symdyn_sin_far(x: f64) -> f64 {
     f64::sin(x)
@@ -725,7 +935,7 @@ pub fn rhs(
     dx: &mut [f64; N_STATES],
 ) {
     #[inline(always)]
-    fn symdyn_body(
+    fn symdyn_body<const W: bool>(
         t: f64,
         x: &[f64; N_STATES],
         u: &[f64; N_INPUTS],
@@ -882,18 +1092,20 @@ pub fn rhs(
             p: &Params,
             dx: &mut [f64; N_STATES],
         ) {
-            symdyn_body(t, x, u, p, dx)
+            symdyn_body::<true>(t, x, u, p, dx)
         }
         if symdyn_has_avx2() {
             return unsafe { symdyn_avx2(t, x, u, p, dx) };
         }
     }
-    symdyn_body(t, x, u, p, dx)
+    symdyn_body::<
+        { cfg!(all(target_arch = "x86_64", target_feature = "avx2")) },
+    >(t, x, u, p, dx)
 }
 /// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
 /// `k`-th structural non-zero.
 #[inline(always)]
-fn rhs_and_jacobian_with(
+fn rhs_and_jacobian_with<const W: bool>(
     t: f64,
     x: &[f64; N_STATES],
     u: &[f64; N_INPUTS],
@@ -1255,7 +1467,7 @@ pub fn jacobian(
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
     #[inline(always)]
-    fn symdyn_body(
+    fn symdyn_body<const W: bool>(
         t: f64,
         x: &[f64; N_STATES],
         u: &[f64; N_INPUTS],
@@ -1264,7 +1476,9 @@ pub fn jacobian(
     ) {
         *jac = [[0.0; N_STATES]; N_STATES];
         let mut dx = [0.0; N_STATES];
-        rhs_and_jacobian_with(
+        rhs_and_jacobian_with::<
+            W,
+        >(
             t,
             x,
             u,
@@ -1286,13 +1500,15 @@ pub fn jacobian(
             p: &Params,
             jac: &mut [[f64; N_STATES]; N_STATES],
         ) {
-            symdyn_body(t, x, u, p, jac)
+            symdyn_body::<true>(t, x, u, p, jac)
         }
         if symdyn_has_avx2() {
             return unsafe { symdyn_avx2(t, x, u, p, jac) };
         }
     }
-    symdyn_body(t, x, u, p, jac)
+    symdyn_body::<
+        { cfg!(all(target_arch = "x86_64", target_feature = "avx2")) },
+    >(t, x, u, p, jac)
 }
 /// State Jacobian, sparse: `vals[k]` = ∂dx_i/∂x_j at `(i, j) = JAC_PATTERN[k]`.
 pub fn jacobian_sparse(
@@ -1303,7 +1519,7 @@ pub fn jacobian_sparse(
     vals: &mut [f64; JAC_NNZ],
 ) {
     #[inline(always)]
-    fn symdyn_body(
+    fn symdyn_body<const W: bool>(
         t: f64,
         x: &[f64; N_STATES],
         u: &[f64; N_INPUTS],
@@ -1311,7 +1527,7 @@ pub fn jacobian_sparse(
         vals: &mut [f64; JAC_NNZ],
     ) {
         let mut dx = [0.0; N_STATES];
-        rhs_and_jacobian_with(t, x, u, p, &mut dx, |k, v| vals[k] = v);
+        rhs_and_jacobian_with::<W>(t, x, u, p, &mut dx, |k, v| vals[k] = v);
     }
     #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
     {
@@ -1323,13 +1539,15 @@ pub fn jacobian_sparse(
             p: &Params,
             vals: &mut [f64; JAC_NNZ],
         ) {
-            symdyn_body(t, x, u, p, vals)
+            symdyn_body::<true>(t, x, u, p, vals)
         }
         if symdyn_has_avx2() {
             return unsafe { symdyn_avx2(t, x, u, p, vals) };
         }
     }
-    symdyn_body(t, x, u, p, vals)
+    symdyn_body::<
+        { cfg!(all(target_arch = "x86_64", target_feature = "avx2")) },
+    >(t, x, u, p, vals)
 }
 /// Input Jacobian: `b[i][j]` = ∂dx_i/∂u_j.
 pub fn input_jacobian(
@@ -1340,7 +1558,7 @@ pub fn input_jacobian(
     b: &mut [[f64; N_INPUTS]; N_STATES],
 ) {
     #[inline(always)]
-    fn symdyn_body(
+    fn symdyn_body<const W: bool>(
         t: f64,
         x: &[f64; N_STATES],
         u: &[f64; N_INPUTS],
@@ -1371,13 +1589,15 @@ pub fn input_jacobian(
             p: &Params,
             b: &mut [[f64; N_INPUTS]; N_STATES],
         ) {
-            symdyn_body(t, x, u, p, b)
+            symdyn_body::<true>(t, x, u, p, b)
         }
         if symdyn_has_avx2() {
             return unsafe { symdyn_avx2(t, x, u, p, b) };
         }
     }
-    symdyn_body(t, x, u, p, b)
+    symdyn_body::<
+        { cfg!(all(target_arch = "x86_64", target_feature = "avx2")) },
+    >(t, x, u, p, b)
 }
 /// Outputs: `y[i]` = output `i`.
 pub fn outputs(
@@ -1388,7 +1608,7 @@ pub fn outputs(
     y: &mut [f64; N_OUTPUTS],
 ) {
     #[inline(always)]
-    fn symdyn_body(
+    fn symdyn_body<const W: bool>(
         t: f64,
         x: &[f64; N_STATES],
         u: &[f64; N_INPUTS],
@@ -1417,13 +1637,15 @@ pub fn outputs(
             p: &Params,
             y: &mut [f64; N_OUTPUTS],
         ) {
-            symdyn_body(t, x, u, p, y)
+            symdyn_body::<true>(t, x, u, p, y)
         }
         if symdyn_has_avx2() {
             return unsafe { symdyn_avx2(t, x, u, p, y) };
         }
     }
-    symdyn_body(t, x, u, p, y)
+    symdyn_body::<
+        { cfg!(all(target_arch = "x86_64", target_feature = "avx2")) },
+    >(t, x, u, p, y)
 }
 /// `rhs` and `jacobian` in one pass, sharing their common work.
 pub fn rhs_and_jacobian(
@@ -1435,7 +1657,7 @@ pub fn rhs_and_jacobian(
     jac: &mut [[f64; N_STATES]; N_STATES],
 ) {
     #[inline(always)]
-    fn symdyn_body(
+    fn symdyn_body<const W: bool>(
         t: f64,
         x: &[f64; N_STATES],
         u: &[f64; N_INPUTS],
@@ -1444,7 +1666,9 @@ pub fn rhs_and_jacobian(
         jac: &mut [[f64; N_STATES]; N_STATES],
     ) {
         *jac = [[0.0; N_STATES]; N_STATES];
-        rhs_and_jacobian_with(
+        rhs_and_jacobian_with::<
+            W,
+        >(
             t,
             x,
             u,
@@ -1467,13 +1691,15 @@ pub fn rhs_and_jacobian(
             dx: &mut [f64; N_STATES],
             jac: &mut [[f64; N_STATES]; N_STATES],
         ) {
-            symdyn_body(t, x, u, p, dx, jac)
+            symdyn_body::<true>(t, x, u, p, dx, jac)
         }
         if symdyn_has_avx2() {
             return unsafe { symdyn_avx2(t, x, u, p, dx, jac) };
         }
     }
-    symdyn_body(t, x, u, p, dx, jac)
+    symdyn_body::<
+        { cfg!(all(target_arch = "x86_64", target_feature = "avx2")) },
+    >(t, x, u, p, dx, jac)
 }
 /// `rhs` and `jacobian_sparse` in one pass, sharing their common work.
 pub fn rhs_and_jacobian_sparse(
@@ -1485,7 +1711,7 @@ pub fn rhs_and_jacobian_sparse(
     vals: &mut [f64; JAC_NNZ],
 ) {
     #[inline(always)]
-    fn symdyn_body(
+    fn symdyn_body<const W: bool>(
         t: f64,
         x: &[f64; N_STATES],
         u: &[f64; N_INPUTS],
@@ -1493,7 +1719,7 @@ pub fn rhs_and_jacobian_sparse(
         dx: &mut [f64; N_STATES],
         vals: &mut [f64; JAC_NNZ],
     ) {
-        rhs_and_jacobian_with(t, x, u, p, dx, |k, v| vals[k] = v);
+        rhs_and_jacobian_with::<W>(t, x, u, p, dx, |k, v| vals[k] = v);
     }
     #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
     {
@@ -1506,13 +1732,15 @@ pub fn rhs_and_jacobian_sparse(
             dx: &mut [f64; N_STATES],
             vals: &mut [f64; JAC_NNZ],
         ) {
-            symdyn_body(t, x, u, p, dx, vals)
+            symdyn_body::<true>(t, x, u, p, dx, vals)
         }
         if symdyn_has_avx2() {
             return unsafe { symdyn_avx2(t, x, u, p, dx, vals) };
         }
     }
-    symdyn_body(t, x, u, p, dx, vals)
+    symdyn_body::<
+        { cfg!(all(target_arch = "x86_64", target_feature = "avx2")) },
+    >(t, x, u, p, dx, vals)
 }
 /// The index of each state in `x`, by the spec's name.
 #[allow(non_upper_case_globals)]
@@ -1571,7 +1799,7 @@ pub fn output_jacobian(
     c: &mut [[f64; N_STATES]; N_OUTPUTS],
 ) {
     #[inline(always)]
-    fn symdyn_body(
+    fn symdyn_body<const W: bool>(
         t: f64,
         x: &[f64; N_STATES],
         u: &[f64; N_INPUTS],
@@ -1607,13 +1835,15 @@ pub fn output_jacobian(
             p: &Params,
             c: &mut [[f64; N_STATES]; N_OUTPUTS],
         ) {
-            symdyn_body(t, x, u, p, c)
+            symdyn_body::<true>(t, x, u, p, c)
         }
         if symdyn_has_avx2() {
             return unsafe { symdyn_avx2(t, x, u, p, c) };
         }
     }
-    symdyn_body(t, x, u, p, c)
+    symdyn_body::<
+        { cfg!(all(target_arch = "x86_64", target_feature = "avx2")) },
+    >(t, x, u, p, c)
 }
 /// Output input Jacobian: `d[i][j]` = ∂y_i/∂u_j (the `D` of a linearisation).
 pub fn output_input_jacobian(
@@ -1624,7 +1854,7 @@ pub fn output_input_jacobian(
     d: &mut [[f64; N_INPUTS]; N_OUTPUTS],
 ) {
     #[inline(always)]
-    fn symdyn_body(
+    fn symdyn_body<const W: bool>(
         t: f64,
         x: &[f64; N_STATES],
         u: &[f64; N_INPUTS],
@@ -1647,11 +1877,13 @@ pub fn output_input_jacobian(
             p: &Params,
             d: &mut [[f64; N_INPUTS]; N_OUTPUTS],
         ) {
-            symdyn_body(t, x, u, p, d)
+            symdyn_body::<true>(t, x, u, p, d)
         }
         if symdyn_has_avx2() {
             return unsafe { symdyn_avx2(t, x, u, p, d) };
         }
     }
-    symdyn_body(t, x, u, p, d)
+    symdyn_body::<
+        { cfg!(all(target_arch = "x86_64", target_feature = "avx2")) },
+    >(t, x, u, p, d)
 }

@@ -21,6 +21,9 @@ use crate::ir::{Graph, Id, Node};
 /// The std names of the functions symdyn has kernels (scalar and lane) for.
 pub(crate) const KERNELS: [&str; 7] = ["atan", "atan2", "sin", "cos", "exp", "tanh", "ln"];
 
+/// The kernels with a four-lane AVX2 form (`emit/kernels_avx2.rs`: `symdyn_{k}_wide`).
+pub(crate) const WIDE: [&str; 2] = ["atan", "exp"];
+
 /// Lanes per group: four corners; SSE2 packs them two by two.
 const WIDTH: usize = 4;
 

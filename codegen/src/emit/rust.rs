@@ -33,12 +33,20 @@ struct Style {
     inline: bool,
     /// Lane groups (see `EmitOptions::lanes`).
     lanes: bool,
+    /// The wide copy (see `EmitOptions::wide`).
+    wide: bool,
 }
 
 impl Style {
     /// Whether the f64 kernels of `emit/kernels.rs` are used.
     fn inline_f64(self) -> bool {
         self.inline && self.float == Float::F64
+    }
+
+    /// Whether groups of four lanes call the AVX2 kernels of `emit/kernels_avx2.rs` in
+    /// the wide copy: the bodies of unchunked functions then take `const W: bool`.
+    fn wide_lanes(self) -> bool {
+        self.wide && self.lanes && self.inline_f64()
     }
 
     /// `f64` or `f32`.
@@ -286,14 +294,20 @@ impl<'a> Fun<'a> {
         let mut names = self.bind(ids);
         names.resize(width, quote!(_));
         let f = format_ident!("symdyn_{}_lanes", k);
+        // Four lanes in the wide copy: the AVX2 kernels when `W` (see `Style::wide_lanes`).
+        let (f, w) = if self.math.wide_lanes() && width == 4 && super::lanes::WIDE.contains(&k) {
+            (format_ident!("symdyn_{}_wide", k), quote!(::<W>))
+        } else {
+            (f, quote!())
+        };
         if k == "sincos" {
             let mut cnames = self.bind(coses);
             cnames.resize(width, quote!(_));
-            return quote!(let ([#(#names),*], [#(#cnames),*]) = #f([#(#a),*]););
+            return quote!(let ([#(#names),*], [#(#cnames),*]) = #f #w ([#(#a),*]););
         }
         match b {
-            Some(b) => quote!(let [#(#names),*] = #f([#(#a),*], [#(#b),*]);),
-            None => quote!(let [#(#names),*] = #f([#(#a),*]);),
+            Some(b) => quote!(let [#(#names),*] = #f #w ([#(#a),*], [#(#b),*]);),
+            None => quote!(let [#(#names),*] = #f #w ([#(#a),*]);),
         }
     }
 
@@ -668,6 +682,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         float: opts.float,
         inline: opts.inline,
         lanes: opts.lanes,
+        wide: opts.wide,
     };
     let fty = math.ty();
     let (ns, ni, np, no) = (
@@ -801,6 +816,12 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
             quote!(dx, vals),
         ),
     );
+    // The fused body passes the wide copy's `W` on (see `wide` below).
+    let (with_generic, with_w) = if math.wide_lanes() {
+        (quote!(<const W: bool>), quote!(::<W>))
+    } else {
+        (quote!(), quote!())
+    };
     let to_vals = quote!(|k, v| vals[k] = v);
     let to_jac = quote! {
         |k, v| {
@@ -847,17 +868,17 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         (
             quote! {
                 #scratch
-                rhs_and_jacobian_with(t, x, u, p, &mut dx, #to_vals);
+                rhs_and_jacobian_with #with_w (t, x, u, p, &mut dx, #to_vals);
             },
             quote! {
                 #zero_jac
                 #scratch
-                rhs_and_jacobian_with(t, x, u, p, &mut dx, #to_jac);
+                rhs_and_jacobian_with #with_w (t, x, u, p, &mut dx, #to_jac);
             },
-            quote!(rhs_and_jacobian_with(t, x, u, p, dx, #to_vals);),
+            quote!(rhs_and_jacobian_with #with_w (t, x, u, p, dx, #to_vals);),
             quote! {
                 #zero_jac
-                rhs_and_jacobian_with(t, x, u, p, dx, #to_jac);
+                rhs_and_jacobian_with #with_w (t, x, u, p, dx, #to_jac);
             },
         )
     };
@@ -935,20 +956,32 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let args = quote!(t: #fty, x: &[#fty; N_STATES], u: &[#fty; N_INPUTS], p: &Params);
     // The body of a function with the wide copy (`EmitOptions::wide`): the body as an
     // inlined inner function, called from an AVX2 copy when the CPU has it.
+    // With lane groups the body takes `const W: bool`, whether AVX2 is on where it runs
+    // (its four-lane groups then use the AVX2 kernels): true in the AVX2 copy and in a
+    // build with AVX2 on, false elsewhere.
     let wide = |chunked: bool, outs: TokenStream, pass: TokenStream, code: &TokenStream| {
         if !opts.wide || chunked {
             return code.clone();
         }
+        let (generic, on, off) = if math.wide_lanes() {
+            (
+                quote!(<const W: bool>),
+                quote!(::<true>),
+                quote!(::<{ cfg!(all(target_arch = "x86_64", target_feature = "avx2")) }>),
+            )
+        } else {
+            (quote!(), quote!(), quote!())
+        };
         quote! {
             #[inline(always)]
-            fn symdyn_body(#args, #outs) {
+            fn symdyn_body #generic (#args, #outs) {
                 #code
             }
             #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
             {
                 #[target_feature(enable = "avx,avx2")]
                 unsafe fn symdyn_avx2(#args, #outs) {
-                    symdyn_body(t, x, u, p, #pass)
+                    symdyn_body #on (t, x, u, p, #pass)
                 }
                 if symdyn_has_avx2() {
                     // SAFETY: the CPU has AVX and AVX2 and the OS saves their registers
@@ -956,7 +989,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
                     return unsafe { symdyn_avx2(t, x, u, p, #pass) };
                 }
             }
-            symdyn_body(t, x, u, p, #pass)
+            symdyn_body #off (t, x, u, p, #pass)
         }
     };
     let rhs_code = &wide(
@@ -1114,7 +1147,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
             /// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
             /// `k`-th structural non-zero.
             #[inline(always)]
-            fn rhs_and_jacobian_with(#args, dx: &mut [#fty; N_STATES], mut put: impl FnMut(usize, #fty)) {
+            fn rhs_and_jacobian_with #with_generic (#args, dx: &mut [#fty; N_STATES], mut put: impl FnMut(usize, #fty)) {
                 #put_prologue
                 #code
             }
@@ -1158,7 +1191,12 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let kernels = math.inline_f64().then(|| {
         let file: syn::File =
             syn::parse_str(include_str!("kernels.rs")).expect("the kernels are valid Rust");
-        let items = file.items;
+        let mut items = file.items;
+        if math.wide_lanes() {
+            let wide: syn::File = syn::parse_str(include_str!("kernels_avx2.rs"))
+                .expect("the AVX2 kernels are valid Rust");
+            items.extend(wide.items);
+        }
         // The far range of sin and cos: the platform's functions, as in call maths.
         let (sin, cos) = match math.math {
             Math::Std => (quote!(f64::sin(x)), quote!(f64::cos(x))),

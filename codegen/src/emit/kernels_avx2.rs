@@ -1,0 +1,238 @@
+// symdyn's AVX2 lane kernels: four f64 lanes in one ymm register, the operations of the
+// scalar lane kernels (emit/kernels.rs) in the same order, so the same bits (AVX2 without
+// FMA rounds every operation as SSE2 does). LLVM packs the scalar lanes only in part
+// inside a long model body; written with the intrinsics, a group is packed whole. Only
+// the kernels whose AVX2 form measured faster in vehicle14's rhs are here (atan: rhs
+// -19 %, exp: -4 %); sin, cos, sincos and tanh in this form were slower or even.
+//
+// Copied verbatim into generated files that have lane groups and the wide copy, beside
+// emit/kernels.rs (included by codegen/tests/kernels.rs, which checks the bits). Only code
+// that knows AVX2 is on calls a `symdyn_*_wide::<true>` (the wide copy of a function, or a
+// build with AVX2 on); everywhere else the const `W` is false and the scalar lanes run.
+
+/// `atan` of four lanes: [`symdyn_atan_lanes`], with AVX2 when `W`.
+#[inline(always)]
+fn symdyn_atan_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if W {
+        // SAFETY: `W` is true only where AVX and AVX2 are on (see above).
+        return unsafe { symdyn_v4::atan(x) };
+    }
+    symdyn_atan_lanes(x)
+}
+
+/// `exp` of four lanes: [`symdyn_exp_lanes`], with AVX2 when `W`.
+#[inline(always)]
+fn symdyn_exp_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if W {
+        // SAFETY: `W` is true only where AVX and AVX2 are on (see above).
+        return unsafe { symdyn_v4::exp(x) };
+    }
+    symdyn_exp_lanes(x)
+}
+
+/// The four-lane kernels, on `__m256d`.
+#[cfg(target_arch = "x86_64")]
+#[allow(unused_unsafe, clippy::excessive_precision, clippy::approx_constant)]
+mod symdyn_v4 {
+    use core::arch::x86_64::*;
+
+    /// Four copies of `k`.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn splat(k: f64) -> __m256d {
+        unsafe { _mm256_set1_pd(k) }
+    }
+
+    /// `|x|` of each lane (the sign bit cleared).
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn abs(x: __m256d) -> __m256d {
+        unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), x) }
+    }
+
+    /// Whether every lane's |x| (`a`) is at most `limit`, on bits, as
+    /// `symdyn_all_within`: NaN is above every limit.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn all_within(a: __m256d, limit: f64) -> bool {
+        unsafe {
+            let over = _mm256_cmpgt_epi64(
+                _mm256_castpd_si256(a),
+                _mm256_set1_epi64x(limit.to_bits() as i64),
+            );
+            _mm256_testz_si256(over, over) != 0
+        }
+    }
+
+    /// `a + b`, `a - b`, `a * b`.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn add(a: __m256d, b: __m256d) -> __m256d {
+        unsafe { _mm256_add_pd(a, b) }
+    }
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn sub(a: __m256d, b: __m256d) -> __m256d {
+        unsafe { _mm256_sub_pd(a, b) }
+    }
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn mul(a: __m256d, b: __m256d) -> __m256d {
+        unsafe { _mm256_mul_pd(a, b) }
+    }
+
+    /// `c0 + s * c1` of each lane: a pair of a polynomial's terms.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn lin(c0: f64, s: __m256d, c1: f64) -> __m256d {
+        unsafe { add(splat(c0), mul(s, splat(c1))) }
+    }
+
+    /// `symdyn_atan_tail` of each lane.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn atan_tail(x: __m256d, r: __m256d, hi: __m256d, lo: __m256d) -> __m256d {
+        unsafe {
+            let s = mul(r, r);
+            let s2 = mul(s, s);
+            let s4 = mul(s2, s2);
+            let p01 = lin(-0.3333333333333333, s, 0.1999999999999552);
+            let p23 = lin(-0.14285714284666542, s, 0.11111111015256361);
+            let p45 = lin(-0.09090904578123903, s, 0.07692183190826087);
+            let p67 = lin(-0.06664511447381948, s, 0.0585814891280221);
+            let p89 = lin(-0.0508544973794026, s, 0.03923165829558719);
+            let p = add(
+                add(p01, mul(s2, p23)),
+                mul(
+                    s4,
+                    add(
+                        add(p45, mul(s2, p67)),
+                        mul(s4, add(p89, mul(s2, splat(-0.01917688711906226)))),
+                    ),
+                ),
+            );
+            let y = add(hi, add(r, add(mul(mul(r, s), p), lo)));
+            _mm256_or_pd(y, _mm256_and_pd(x, splat(-0.0)))
+        }
+    }
+
+    /// `symdyn_atan_lanes` of four lanes.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    pub(super) unsafe fn atan(x: [f64; 4]) -> [f64; 4] {
+        unsafe {
+            let v = load(x);
+            let a = abs(v);
+            let zero = _mm256_setzero_pd();
+            let y = if all_within(a, 0.41421356237309503) {
+                atan_tail(v, a, zero, zero)
+            } else {
+                // `symdyn_atan_lane`: m and b are 1 or 0, the selects are blends.
+                let one = splat(1.0);
+                let big = _mm256_cmp_pd::<_CMP_GT_OQ>(a, splat(2.414213562373095));
+                let m = _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_GT_OQ>(a, splat(0.41421356237309503)),
+                    one,
+                );
+                let b = _mm256_and_pd(big, one);
+                let num = sel(big, splat(-1.0), sub(a, m));
+                let den = sel(big, a, add(mul(m, a), one));
+                let k = add(m, b);
+                atan_tail(
+                    v,
+                    _mm256_div_pd(num, den),
+                    mul(k, splat(0.7853981633974483)),
+                    mul(k, splat(3.061616997868383e-17)),
+                )
+            };
+            store(y)
+        }
+    }
+
+    /// `symdyn_sel(c, a, b)` of each lane, `c` a compare mask.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn sel(c: __m256d, a: __m256d, b: __m256d) -> __m256d {
+        unsafe { _mm256_blendv_pd(b, a, c) }
+    }
+
+    /// Loads and stores of four lanes.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn load(x: [f64; 4]) -> __m256d {
+        unsafe { _mm256_loadu_pd(x.as_ptr()) }
+    }
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn store(v: __m256d) -> [f64; 4] {
+        let mut out = [0.0; 4];
+        unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
+        out
+    }
+
+    /// `symdyn_round` of each lane.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn round(v: __m256d) -> __m256d {
+        unsafe {
+            let magic = splat(6755399441055744.0);
+            sub(add(v, magic), magic)
+        }
+    }
+
+    /// `symdyn_pow2` of each lane.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn pow2(k: __m256d) -> __m256d {
+        unsafe {
+            let b = _mm256_castpd_si256(add(k, splat(6755399441055744.0)));
+            let e = _mm256_add_epi64(_mm256_slli_epi64::<52>(b), _mm256_set1_epi64x(1023 << 52));
+            _mm256_castsi256_pd(e)
+        }
+    }
+
+    /// `symdyn_exp` of each lane.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn exp_v(x: __m256d) -> __m256d {
+        unsafe {
+            // `f64::clamp`: below, then above, so NaN passes through.
+            let lo = splat(-746.0);
+            let hi = splat(710.0);
+            let xc = sel(_mm256_cmp_pd::<_CMP_LT_OQ>(x, lo), lo, x);
+            let xc = sel(_mm256_cmp_pd::<_CMP_GT_OQ>(xc, hi), hi, xc);
+            let kf = round(mul(xc, splat(core::f64::consts::LOG2_E)));
+            let r = sub(
+                sub(xc, mul(kf, splat(0.6931471803691238))),
+                mul(kf, splat(1.9082149292705877e-10)),
+            );
+            let r2 = mul(r, r);
+            let r4 = mul(r2, r2);
+            let e01 = lin(0.5, r, 0.16666666666666666);
+            let e23 = lin(0.04166666666666668, r, 0.008333333333333333);
+            let e45 = lin(0.0013888888888879004, r, 0.00019841269841263252);
+            let e67 = lin(2.480158733663095e-05, r, 2.7557319247344507e-06);
+            let e89 = lin(2.755726307730941e-07, r, 2.5052070959803662e-08);
+            let e1011 = lin(2.091821231913398e-09, r, 1.6086677666787362e-10);
+            let e = add(
+                add(e01, mul(r2, e23)),
+                mul(
+                    r4,
+                    add(add(e45, mul(r2, e67)), mul(r4, add(e89, mul(r2, e1011)))),
+                ),
+            );
+            let y = add(splat(1.0), add(r, mul(r2, e)));
+            let k1 = round(mul(kf, splat(0.5)));
+            mul(mul(y, pow2(k1)), pow2(sub(kf, k1)))
+        }
+    }
+
+    /// `symdyn_exp_lanes` of four lanes.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    pub(super) unsafe fn exp(x: [f64; 4]) -> [f64; 4] {
+        unsafe { store(exp_v(load(x))) }
+    }
+}
