@@ -426,9 +426,21 @@ fn avx2_lanes_give_the_bits_of_the_scalar_lanes() {
         fn([f64; 4]) -> [f64; 4],
         fn([f64; 4]) -> [f64; 4],
     );
-    let kernels: [Pair; 2] = [
+    let kernels: [Pair; 6] = [
         ("atan", symdyn_atan_wide::<true>, symdyn_atan_lanes),
         ("exp", symdyn_exp_wide::<true>, symdyn_exp_lanes),
+        ("sin", symdyn_sin_wide::<true>, symdyn_sin_lanes),
+        ("cos", symdyn_cos_wide::<true>, symdyn_cos_lanes),
+        (
+            "sincos.0",
+            |x| symdyn_sincos_wide::<true>(x).0,
+            |x| symdyn_sincos_lanes(x).0,
+        ),
+        (
+            "sincos.1",
+            |x| symdyn_sincos_wide::<true>(x).1,
+            |x| symdyn_sincos_lanes(x).1,
+        ),
     ];
     let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
     for (name, wide, lanes) in kernels {

@@ -565,6 +565,42 @@ fn symdyn_exp_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
     symdyn_exp_lanes(x)
 }
 #[allow(dead_code)]
+/// `sin` of four lanes: [`symdyn_sin_lanes`], with AVX2 when `W`.
+#[inline(always)]
+fn symdyn_sin_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if W {
+        if let Some(r) = unsafe { symdyn_v4::sin(x) } {
+            return r;
+        }
+    }
+    symdyn_sin_lanes(x)
+}
+#[allow(dead_code)]
+/// `(sin, cos)` of four lanes: [`symdyn_sincos_lanes`], with AVX2 when `W`.
+#[inline(always)]
+fn symdyn_sincos_wide<const W: bool>(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
+    #[cfg(target_arch = "x86_64")]
+    if W {
+        if let Some(r) = unsafe { symdyn_v4::sincos(x) } {
+            return r;
+        }
+    }
+    symdyn_sincos_lanes(x)
+}
+#[allow(dead_code)]
+/// `cos` of four lanes: [`symdyn_cos_lanes`], with AVX2 when `W`.
+#[inline(always)]
+fn symdyn_cos_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if W {
+        if let Some(r) = unsafe { symdyn_v4::cos(x) } {
+            return r;
+        }
+    }
+    symdyn_cos_lanes(x)
+}
+#[allow(dead_code)]
 /// The four-lane kernels, on `__m256d`.
 #[cfg(target_arch = "x86_64")]
 #[allow(unused_unsafe, clippy::excessive_precision, clippy::approx_constant)]
@@ -752,6 +788,188 @@ mod symdyn_v4 {
     #[inline]
     pub(super) unsafe fn exp(x: [f64; 4]) -> [f64; 4] {
         unsafe { store(exp_v(load(x))) }
+    }
+    /// `-x` (the sign bit flipped).
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn neg(x: __m256d) -> __m256d {
+        unsafe { _mm256_xor_pd(x, splat(-0.0)) }
+    }
+    /// `symdyn_with_sign(x, sign)` of each lane.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn with_sign(x: __m256d, sign: __m256d) -> __m256d {
+        unsafe { _mm256_or_pd(abs(x), _mm256_and_pd(sign, splat(-0.0))) }
+    }
+    /// `symdyn_sin_kernel` of each lane.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn sin_kernel(r: __m256d, tail: __m256d) -> __m256d {
+        unsafe {
+            let z = mul(r, r);
+            let z2 = mul(z, z);
+            let s01 = add(
+                splat(-0.16666666666666666),
+                mul(z, splat(0.008333333333333331)),
+            );
+            let s23 = add(
+                splat(-0.00019841269841265065),
+                mul(z, splat(2.7557319219339167e-06)),
+            );
+            let s45 = add(
+                splat(-2.5052106232447578e-08),
+                mul(z, splat(1.6058531618986147e-10)),
+            );
+            let s = add(
+                add(s01, mul(z2, s23)),
+                mul(mul(z2, z2), add(s45, mul(z2, splat(-7.586697117706918e-13)))),
+            );
+            let one_minus = sub(splat(1.0), mul(splat(0.5), z));
+            add(r, add(mul(mul(r, z), s), mul(tail, one_minus)))
+        }
+    }
+    /// `symdyn_cos_kernel` of each lane.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn cos_kernel(r: __m256d, tail: __m256d) -> __m256d {
+        unsafe {
+            let z = mul(r, r);
+            let z2 = mul(z, z);
+            let c01 = add(
+                splat(0.041666666666666664),
+                mul(z, splat(-0.0013888888888888887)),
+            );
+            let c23 = add(
+                splat(2.4801587301584645e-05),
+                mul(z, splat(-2.7557319221402824e-07)),
+            );
+            let c45 = add(
+                splat(2.087675579108042e-09),
+                mul(z, splat(-1.1470460887609959e-11)),
+            );
+            let c = add(
+                add(c01, mul(z2, c23)),
+                mul(mul(z2, z2), add(c45, mul(z2, splat(4.7458719020432915e-14)))),
+            );
+            let hz = mul(splat(0.5), z);
+            let w = sub(splat(1.0), hz);
+            add(w, add(sub(sub(splat(1.0), w), hz), sub(mul(z2, c), mul(r, tail))))
+        }
+    }
+    /// `symdyn_two_sum` of each lane.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn two_sum(x: __m256d, y: __m256d) -> (__m256d, __m256d) {
+        unsafe {
+            let s = add(x, y);
+            let yy = sub(s, x);
+            let e = add(sub(x, sub(s, yy)), sub(y, yy));
+            (s, e)
+        }
+    }
+    /// `symdyn_reduce_lane` of each lane: (r, tail) and the rounding's bits.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn reduce(x: __m256d) -> (__m256d, __m256d, __m256i) {
+        unsafe {
+            let magic = splat(6755399441055744.0);
+            let m = add(mul(x, splat(core::f64::consts::FRAC_2_PI)), magic);
+            let k = sub(m, magic);
+            let t1 = sub(x, mul(k, splat(1.5707963267341256)));
+            let (r, e1) = two_sum(t1, neg(mul(k, splat(6.077100506303966e-11))));
+            let (r, e2) = two_sum(r, neg(mul(k, splat(2.0222662487111665e-21))));
+            let e = sub(add(e1, e2), mul(k, splat(8.4784276603689e-32)));
+            let s = add(r, e);
+            let tail = sub(e, sub(s, r));
+            (s, tail, _mm256_castpd_si256(m))
+        }
+    }
+    /// `symdyn_quadrant(q, sin, cos)` of each lane.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn quadrant(q: __m256i, sin: __m256d, cos: __m256d) -> __m256d {
+        unsafe {
+            let odd = _mm256_castsi256_pd(_mm256_slli_epi64::<63>(q));
+            let v = _mm256_blendv_pd(sin, cos, odd);
+            let flip = _mm256_and_pd(
+                _mm256_castsi256_pd(_mm256_slli_epi64::<62>(q)),
+                splat(-0.0),
+            );
+            _mm256_xor_pd(v, flip)
+        }
+    }
+    /// `q + 1` of each lane (wrapping).
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn next(q: __m256i) -> __m256i {
+        unsafe { _mm256_add_epi64(q, _mm256_set1_epi64x(1)) }
+    }
+    /// `x == 0.0` of each lane, as a mask.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    unsafe fn is_zero(x: __m256d) -> __m256d {
+        unsafe { _mm256_cmp_pd::<_CMP_EQ_OQ>(x, _mm256_setzero_pd()) }
+    }
+    /// `symdyn_sin_lanes` of four lanes; the huge, inf and NaN groups take the scalar
+    /// lanes, as there.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    pub(super) unsafe fn sin(x: [f64; 4]) -> Option<[f64; 4]> {
+        unsafe {
+            let v = load(x);
+            let a = abs(v);
+            if all_within(a, core::f64::consts::FRAC_PI_4) {
+                Some(store(with_sign(sin_kernel(a, _mm256_setzero_pd()), v)))
+            } else if all_within(a, super::SYMDYN_TRIG_LIMIT) {
+                let (r, tail, q) = reduce(v);
+                let y = quadrant(q, sin_kernel(r, tail), cos_kernel(r, tail));
+                Some(store(sel(is_zero(v), v, y)))
+            } else {
+                None
+            }
+        }
+    }
+    /// `symdyn_cos_lanes` of four lanes.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    pub(super) unsafe fn cos(x: [f64; 4]) -> Option<[f64; 4]> {
+        unsafe {
+            let v = load(x);
+            let a = abs(v);
+            if all_within(a, core::f64::consts::FRAC_PI_4) {
+                Some(store(cos_kernel(v, _mm256_setzero_pd())))
+            } else if all_within(a, super::SYMDYN_TRIG_LIMIT) {
+                let (r, tail, q) = reduce(v);
+                Some(store(quadrant(next(q), sin_kernel(r, tail), cos_kernel(r, tail))))
+            } else {
+                None
+            }
+        }
+    }
+    /// `symdyn_sincos_lanes` of four lanes.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    pub(super) unsafe fn sincos(x: [f64; 4]) -> Option<([f64; 4], [f64; 4])> {
+        unsafe {
+            let v = load(x);
+            let a = abs(v);
+            if all_within(a, core::f64::consts::FRAC_PI_4) {
+                let zero = _mm256_setzero_pd();
+                Some((
+                    store(with_sign(sin_kernel(a, zero), v)),
+                    store(cos_kernel(v, zero)),
+                ))
+            } else if all_within(a, super::SYMDYN_TRIG_LIMIT) {
+                let (r, tail, q) = reduce(v);
+                let (ps, pc) = (sin_kernel(r, tail), cos_kernel(r, tail));
+                Some((
+                    store(sel(is_zero(v), v, quadrant(q, ps, pc))),
+                    store(quadrant(next(q), ps, pc)),
+                ))
+            } else {
+                None
+            }
+        }
     }
 }
 #[allow(dead_code)]

@@ -22,7 +22,7 @@ use crate::ir::{Graph, Id, Node};
 pub(crate) const KERNELS: [&str; 7] = ["atan", "atan2", "sin", "cos", "exp", "tanh", "ln"];
 
 /// The kernels with a four-lane AVX2 form (`emit/kernels_avx2.rs`: `symdyn_{k}_wide`).
-pub(crate) const WIDE: [&str; 2] = ["atan", "exp"];
+pub(crate) const WIDE: [&str; 5] = ["atan", "exp", "sin", "cos", "sincos"];
 
 /// Lanes per group: four corners; SSE2 packs them two by two.
 const WIDTH: usize = 4;
