@@ -189,17 +189,18 @@ pub fn jacobian(
         e.eliminate(g, &cone);
         let da = sa.map(|s| e.take_sink(s)).unwrap_or_default();
         let db = sb.map(|s| e.take_sink(s)).unwrap_or_default();
-        let mut cols: Vec<usize> = da.keys().chain(db.keys()).copied().collect();
-        cols.sort_unstable();
-        cols.dedup();
-        for j in cols {
-            let (dj, ej) = (da.get(&j).copied(), db.get(&j).copied());
+        // Keyed by the leaf's vertex (its node index), not by its column.
+        let mut leaves: Vec<usize> = da.keys().chain(db.keys()).copied().collect();
+        leaves.sort_unstable();
+        leaves.dedup();
+        for l in leaves {
+            let (dj, ej) = (da.get(&l).copied(), db.get(&l).copied());
             let d = match g.node(v) {
                 Node::Select(c, _, _) => g.select(c, dj.unwrap_or(zero), ej.unwrap_or(zero)),
                 Node::Bin(op, a, b) => bin_rule(g, v, op, a, b, dj, ej),
                 _ => unreachable!("barriers are selects, min and max"),
             };
-            e.edge(g, j, v.idx(), d);
+            e.edge(g, l, v.idx(), d);
         }
         e.frozen[v.idx()] = false;
     }
