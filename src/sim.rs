@@ -29,6 +29,20 @@ pub struct Trace {
     pub beta_est: Vec<f64>,
 }
 
+impl Trace {
+    /// An empty trace with room for `rows` rows, so that recording never moves it
+    /// (growing by doubling copied ~1 MB per lane change and faulted its pages twice).
+    pub fn with_capacity(rows: usize, estimator: bool) -> Trace {
+        Trace {
+            t: Vec::with_capacity(rows),
+            x: Vec::with_capacity(rows),
+            u: Vec::with_capacity(rows),
+            y: Vec::with_capacity(rows),
+            beta_est: Vec::with_capacity(if estimator { rows } else { 0 }),
+        }
+    }
+}
+
 /// A finished run.
 #[derive(Clone, Debug)]
 pub struct Outcome {
@@ -158,6 +172,12 @@ impl<'a> Controllers<'a> {
             i_s: p[ix.p_i_s],
             r_e: p[ix.p_r_e],
         }
+    }
+
+    /// Whether [`Self::sample`] reads its outputs `y` (only the ARC's lateral
+    /// acceleration does).
+    fn reads_outputs(&self) -> bool {
+        self.arc.is_some()
     }
 
     /// The inputs to hold from `t` on, from the state `x` and the sensed outputs `y`.
@@ -356,7 +376,8 @@ pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
     let course = sc.lane_change.as_ref().map(Course::new);
     let mut gates = course.as_ref().map(GateCheck::new);
     let mut controllers = Controllers::new(sc, ix, &p, ctrl_dt, course.as_ref());
-    let mut trace = Trace::default();
+    // `validate` bounds the rows (`MAX_ROWS`), so this reservation is bounded too.
+    let mut trace = Trace::with_capacity(n_periods + 1, sc.estimator.enabled);
     let mut y = [0.0; N_OUTPUTS];
     let est_cfg = &sc.estimator;
     let mut estimator = match est_cfg.enabled {
@@ -381,8 +402,11 @@ pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
     let mut t = 0.0;
     for k in 0..=n_periods {
         let tk = (k as f64 * ctrl_dt).min(sc.duration);
-        // Sensors see the state with the inputs held so far.
-        (veh.outputs)(tk, &x, &car.inputs(&x), &p, &mut y);
+        // Sensors see the state with the inputs held so far. Only the ARC reads them:
+        // without it the call is skipped (3 % of a lane change), and `y` is unread.
+        if controllers.reads_outputs() {
+            (veh.outputs)(tk, &x, &car.inputs(&x), &p, &mut y);
+        }
         let mut held = car.held;
         controllers.sample(tk, &x, &y, &mut held);
         car.held = held;
