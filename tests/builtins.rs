@@ -3,20 +3,7 @@
 
 mod common;
 
-#[rustfmt::skip]
-#[path = "generated/builtins.rs"]
-#[allow(dead_code)]
-mod builtins;
-
-#[rustfmt::skip]
-#[path = "generated/builtins_chunked.rs"]
-#[allow(dead_code)]
-mod builtins_chunked;
-
-#[rustfmt::skip]
-#[path = "generated/builtins_inline.rs"]
-#[allow(dead_code)]
-mod builtins_inline;
+use std_check::{builtins, builtins_chunked, builtins_inline};
 
 use symdyn::models::model_info;
 

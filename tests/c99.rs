@@ -8,10 +8,7 @@
 
 mod common;
 
-#[rustfmt::skip]
-#[path = "generated/builtins.rs"]
-#[allow(dead_code)]
-mod builtins;
+use std_check::builtins;
 
 use c_check::{C_MODELS, C_MODELS_F32};
 use rand::rngs::StdRng;
@@ -95,7 +92,7 @@ fn info(name: &str) -> &'static ModelInfo {
 fn every_c_function_of_every_model_equals_the_rust_one() {
     let mut rng = StdRng::seed_from_u64(99);
     let mut checked = 0;
-    // The spec with every builtin is not in the registry: its committed std output is.
+    // The spec with every builtin is not in the registry: its std build (std-check) is.
     let builtins_info = symdyn::models::model_info!(builtins, "builtins.model");
     for cm in C_MODELS {
         let (info, spec) = match MODELS.iter().find(|m| m.name == cm.name) {

@@ -1,222 +1,103 @@
-//! The committed generated files (the `#![no_std]` crate `nostd-check`, and the std
-//! output used by `tests/builtins.rs`) equal fresh `symdyn codegen` output, contain
-//! nothing outside `core`/`libm`, and compute what the `std` build computes.
-//! `SYMDYN_BLESS=1 cargo test --test nostd` rewrites them.
+//! The generated code the `#![no_std]` crates (`nostd-check`, `symdyn-arc`,
+//! `symdyn-estimator`) make at build time contains nothing outside `core`/`libm`, and
+//! computes what the `std` build computes.
 
 mod common;
 
-/// The std build of the builtins spec (also used by tests/builtins.rs).
-#[rustfmt::skip]
-#[allow(dead_code, clippy::all)]
-#[path = "generated/builtins.rs"]
-mod builtins_std;
+use std_check::builtins as builtins_std;
 
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use symdyn::codegen::{emit, EmitOptions, Float, Function, Math};
+use symdyn::codegen::{emit, Builder, Float, Function};
 
-/// The ARC controller calls only `outputs` (and `Params`, the index modules), so its crate
-/// commits only that.
-const ARC_ONLY: &[Function] = &[Function::Outputs];
-
-/// The sideslip EKF steps its model with the runtime's discrete map (rhs and both
-/// Jacobians) and corrects with `outputs` and `output_jacobian`.
-const ESTIMATOR_ONLY: &[Function] = &[
-    Function::Rhs,
-    Function::Jacobian,
-    Function::InputJacobian,
-    Function::Outputs,
-    Function::OutputJacobian,
-];
-
-/// (spec, committed file, maths, `--only`, float type, chunk size, inline maths)
-type Committed = (
-    &'static str,
-    &'static str,
-    Math,
-    Option<&'static [Function]>,
-    Float,
-    Option<usize>,
-    bool,
-);
-
-const FILES: &[Committed] = &[
-    (
-        "model-spec/damped_oscillator.model",
-        "nostd-check/src/damped_oscillator.rs",
-        Math::Libm,
-        None,
-        Float::F64,
-        None,
-        false,
-    ),
-    (
-        "model-spec/quarter_car.model",
-        "nostd-check/src/quarter_car.rs",
-        Math::Libm,
-        None,
-        Float::F64,
-        None,
-        false,
-    ),
-    (
-        "model-spec/van_der_pol.model",
-        "nostd-check/src/van_der_pol.rs",
-        Math::Libm,
-        None,
-        Float::F64,
-        None,
-        false,
-    ),
-    (
-        "model-spec/vehicle/vehicle14_magic_formula.model",
-        "arc/src/vehicle14_magic_formula.rs",
-        Math::Libm,
-        Some(ARC_ONLY),
-        Float::F64,
-        None,
-        false,
-    ),
-    (
-        "model-spec/estimator/planar3.model",
-        "estimator/src/planar3.rs",
-        Math::Libm,
-        Some(ESTIMATOR_ONLY),
-        Float::F64,
-        None,
-        false,
-    ),
-    (
-        "tests/specs/builtins.model",
-        "nostd-check/src/builtins.rs",
-        Math::Libm,
-        None,
-        Float::F64,
-        None,
-        false,
-    ),
-    (
-        "model-spec/quarter_car.model",
-        "nostd-check/src/quarter_car_f32.rs",
-        Math::Libm,
-        None,
-        Float::F32,
-        None,
-        false,
-    ),
-    (
-        "tests/specs/builtins.model",
-        "nostd-check/src/builtins_f32.rs",
-        Math::Libm,
-        None,
-        Float::F32,
-        None,
-        false,
-    ),
-    (
-        "tests/specs/builtins.model",
-        "tests/generated/builtins.rs",
-        Math::Std,
-        None,
-        Float::F64,
-        None,
-        false,
-    ),
-    // Chunked into functions of 4 statements: the chunking machinery on every builtin
-    // and expression form (selects, booleans across chunks).
-    (
-        "tests/specs/builtins.model",
-        "tests/generated/builtins_chunked.rs",
-        Math::Std,
-        None,
-        Float::F64,
-        Some(4),
-        false,
-    ),
-    // With symdyn's own maths kernels (`EmitOptions::inline`): every builtin under the
-    // IR and finite-difference checks, atan, atan2, sin, cos, exp, tanh and ln from
-    // `emit/kernels.rs`; in std and, with libm for the rest, in no_std.
-    (
-        "tests/specs/builtins.model",
-        "nostd-check/src/builtins_inline.rs",
-        Math::Libm,
-        None,
-        Float::F64,
-        None,
-        true,
-    ),
-    (
-        "tests/specs/builtins.model",
-        "tests/generated/builtins_inline.rs",
-        Math::Std,
-        None,
-        Float::F64,
-        None,
-        true,
-    ),
-];
-
-#[test]
-fn committed_outputs_are_fresh() {
-    let bless = std::env::var_os("SYMDYN_BLESS").is_some();
-    let mut stale = Vec::new();
-    for (spec, file, math, only, float, chunk, inline) in FILES {
-        let model = common::compile(spec);
-        let opts = EmitOptions {
-            math: *math,
-            only: only.map(<[Function]>::to_vec),
-            float: *float,
-            chunk: *chunk,
-            inline: *inline,
-            ..Default::default()
-        };
-        let code = emit::standalone(&model, &opts);
-        let path = common::root().join(file);
-        let old = std::fs::read_to_string(&path).unwrap_or_default();
-        if old != code {
-            if bless {
-                std::fs::write(&path, &code).unwrap();
-            } else {
-                stale.push(*file);
-            }
-        }
-    }
-    assert!(
-        stale.is_empty(),
-        "stale generated files {stale:?}: run `SYMDYN_BLESS=1 cargo test --test nostd`"
-    );
+/// The specs the `no_std` crates generate from (their build scripts), and the options.
+fn nostd_builds() -> Vec<(&'static str, Builder)> {
+    let plain = |spec: &'static str| (spec, Builder::new(spec).no_std().inline_maths(false));
+    vec![
+        plain("model-spec/damped_oscillator.model"),
+        plain("model-spec/quarter_car.model"),
+        plain("model-spec/van_der_pol.model"),
+        plain("tests/specs/builtins.model"),
+        (
+            "model-spec/quarter_car.model",
+            Builder::new("model-spec/quarter_car.model")
+                .no_std()
+                .float(Float::F32),
+        ),
+        (
+            "tests/specs/builtins.model",
+            Builder::new("tests/specs/builtins.model").no_std(),
+        ),
+        (
+            "model-spec/vehicle/vehicle14_magic_formula.model",
+            Builder::new("model-spec/vehicle/vehicle14_magic_formula.model")
+                .no_std()
+                .only(&[Function::Outputs]),
+        ),
+        (
+            "model-spec/estimator/planar3.model",
+            Builder::new("model-spec/estimator/planar3.model")
+                .no_std()
+                .only(&[Function::Rhs, Function::Jacobian, Function::OutputJacobian]),
+        ),
+    ]
 }
 
+/// What a `no_std` crate includes uses nothing outside `core` and `libm`, and is one
+/// module of the model's name with nothing but the index modules inside; the standalone
+/// file (`symdyn codegen --no-std`) is the same items at the top level.
 #[test]
-fn standalone_files_use_nothing_outside_core_and_libm() {
-    for (_, file, math, _, _, _, _) in FILES {
-        let code = std::fs::read_to_string(common::root().join(file)).unwrap();
-        assert!(!code.contains("std::"), "{file} mentions std::");
-        assert!(
-            !code.contains("\nuse ") && !code.starts_with("use "),
-            "{file} has a `use`"
-        );
-        // The only modules are the index modules (`state::v_x`, ...), not a wrapper.
-        for line in code
-            .lines()
-            .filter(|l| l.trim_start().starts_with("pub mod "))
-        {
-            let rest = &line.trim_start()["pub mod ".len()..];
-            let name: String = rest
-                .chars()
-                .take_while(|c| c.is_alphanumeric() || *c == '_')
-                .collect();
+fn nostd_output_uses_nothing_outside_core_and_libm() {
+    let root = common::root();
+    for (spec, b) in nostd_builds() {
+        let g = Builder::new(root.join(spec))
+            .options(b.emit_options().clone())
+            .generate()
+            .unwrap();
+        let model = common::compile(spec);
+        let standalone = emit::standalone(&model, b.emit_options());
+        for code in [&g.code, &standalone] {
+            assert!(!code.contains("std::"), "{spec} mentions std::");
             assert!(
-                ["state", "input", "param", "output"].contains(&name.as_str()),
-                "{file} has a module `{name}`: it must not be wrapped in one"
+                !code.contains("\nuse ") && !code.starts_with("use "),
+                "{spec} has a `use`"
+            );
+            let mods: Vec<String> = code
+                .lines()
+                .filter_map(|l| l.trim_start().strip_prefix("pub mod "))
+                .map(|rest| {
+                    rest.chars()
+                        .take_while(|c| c.is_alphanumeric() || *c == '_')
+                        .collect()
+                })
+                .collect();
+            let wrapper = usize::from(std::ptr::eq(code, &g.code));
+            assert_eq!(
+                mods.iter()
+                    .filter(|n| !["state", "input", "param", "output"].contains(&n.as_str()))
+                    .count(),
+                wrapper,
+                "{spec}: modules {mods:?}"
             );
         }
-        if *math == Math::Std {
-            assert!(!code.contains("libm::"), "{file}");
-        }
+        assert!(
+            g.code.starts_with(&format!("pub mod {} {{", model.name)),
+            "{spec}"
+        );
+        // The standalone file is the module's body.
+        let body = g.code.trim_end().strip_suffix('}').unwrap();
+        assert_eq!(
+            normalise(body.split_once('{').unwrap().1),
+            normalise(&standalone),
+            "{spec}"
+        );
     }
-    for lib in ["nostd-check/src/lib.rs", "arc/src/lib.rs"] {
-        let text = std::fs::read_to_string(common::root().join(lib)).unwrap();
+    for lib in [
+        "nostd-check/src/lib.rs",
+        "arc/src/lib.rs",
+        "estimator/src/lib.rs",
+    ] {
+        let text = std::fs::read_to_string(root.join(lib)).unwrap();
         assert!(text.contains("\n#![no_std]\n"), "{lib} is no_std");
         // Outside its tests, the controller uses nothing of std.
         let body = text.split("#[cfg(test)]").next().unwrap();
@@ -225,6 +106,11 @@ fn standalone_files_use_nothing_outside_core_and_libm() {
             "{lib}"
         );
     }
+}
+
+/// Code up to indentation and line breaks (prettyplease indents a module's body).
+fn normalise(code: &str) -> String {
+    code.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
 /// The builtins spec calls every maths function: its `libm` build (nostd-check) agrees with

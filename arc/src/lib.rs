@@ -1,7 +1,7 @@
 //! Active roll control (ARC) for the 14-DOF car, written the way a controller on an ECU
-//! embeds symdyn's output: `#![no_std]`, no allocation, and the generated model placed
-//! with `#[path]` (`symdyn codegen model-spec/vehicle/vehicle14_magic_formula.model
-//! --no-std`, committed, checked fresh by the root crate's `tests/nostd.rs`).
+//! embeds symdyn's output: `#![no_std]`, no allocation, and the generated model
+//! ([`vehicle`], from `model-spec/vehicle/vehicle14_magic_formula.model`) made at build
+//! time by `symdyn_codegen::Builder` in `build.rs` and placed with `include!`.
 //!
 //! The control law (../shared/reference/vehicle14.md): a roll moment
 //! `M = -m_s a_y h_phi - (k_p phi + k_i ∫phi + k_d dphi)`, saturated at `m_max`, split
@@ -19,11 +19,9 @@
 
 #![no_std]
 
-/// The generated 14-DOF model (Magic Formula tyres), `no_std` flavour.
-#[rustfmt::skip]
-#[allow(clippy::all)]
-#[path = "vehicle14_magic_formula.rs"]
-pub mod vehicle;
+// The generated 14-DOF model (Magic Formula tyres), `no_std` flavour: `pub mod vehicle`,
+// written by build.rs through symdyn's build API.
+include!(concat!(env!("OUT_DIR"), "/vehicle.rs"));
 
 /// Controller gains and limits.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -19,6 +19,7 @@
 
 pub mod ast;
 pub mod build;
+pub mod builder;
 pub mod builtins;
 mod check;
 mod consts;
@@ -44,7 +45,8 @@ use load::ParsedFile;
 use lower::{Lowerer, Var};
 use stats::Counts;
 
-pub use emit::{EmitOptions, Float, Math};
+pub use builder::{BuildError, Builder};
+pub use emit::{EmitOptions, Float, Lang, Math};
 
 /// A compiled model: variables, the DAG, and the roots of every artifact.
 #[derive(Clone, Debug)]

@@ -3,9 +3,9 @@
 //!
 //! Its model is its own: the planar single-track model `model-spec/estimator/planar3.model`
 //! (states v_x, v_y, r; inputs the measured steering-wheel angle and longitudinal
-//! acceleration; Dugoff lateral forces at static axle loads), committed here as
-//! `symdyn codegen ... --no-std --only rhs,jacobian,input_jacobian,outputs,output_jacobian`
-//! and checked fresh by the root crate's `tests/nostd.rs`.
+//! acceleration; Dugoff lateral forces at static axle loads), generated at build time
+//! (`build.rs`, `symdyn_codegen::Builder`: `no_std`, only rhs, jacobian, input_jacobian,
+//! outputs and output_jacobian) as [`planar3`].
 //!
 //! Per control period `h` (../shared/reference/estimation.md):
 //! predict `x⁻ = Φ(x, u)` with the runtime's RK4 map and its exact `A_d`, `B_d`,
@@ -23,11 +23,9 @@ use nalgebra::{SMatrix, SVector};
 use symdyn_runtime::discrete::{Discrete, DiscreteError, DiscreteMethod, GeneratedModel};
 use symdyn_runtime::generated_model;
 
-/// The generated planar model (`no_std` flavour).
-#[rustfmt::skip]
-#[allow(clippy::all)]
-#[path = "planar3.rs"]
-pub mod planar3;
+// The generated planar model (`no_std` flavour): `pub mod planar3`, written by build.rs
+// through symdyn's build API.
+include!(concat!(env!("OUT_DIR"), "/planar3.rs"));
 
 use planar3 as m;
 

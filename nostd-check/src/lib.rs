@@ -1,38 +1,23 @@
 //! Proof that `symdyn codegen --no-std` output builds in a `#![no_std]` crate.
 //!
-//! The modules are committed outputs of `symdyn codegen SPEC --no-std` (the models of
-//! `model-spec/`, and `tests/specs/builtins.model`, which uses every builtin);
-//! the test `tests/nostd.rs` of the root crate checks that they equal fresh output
-//! (`SYMDYN_BLESS=1 cargo test --test nostd` rewrites them) and that they compute what
-//! the `std` build computes. `*_f32.rs` are `--float f32 --no-std` outputs,
-//! `builtins_inline.rs` is `--math inline --no-std`.
+//! The modules are generated at build time (`build.rs`, through `symdyn_codegen::Builder`
+//! with `no_std()`): the small models of `model-spec/`, and `tests/specs/builtins.model`,
+//! which uses every builtin; `*_f32` in `f32`, `builtins_inline` with symdyn's inline
+//! maths kernels. The root crate's `tests/nostd.rs` checks that they compute what the
+//! `std` build computes.
 //!
 //! [`rk4_step_with_sensitivities`] and [`rk4_simulate`] step a model with
 //! `symdyn-runtime` built without its `std` feature, which is what a controller does.
 
 #![no_std]
 
-#[rustfmt::skip]
-#[path = "builtins.rs"]
-pub mod builtins;
-#[rustfmt::skip]
-#[path = "builtins_inline.rs"]
-pub mod builtins_inline;
-#[rustfmt::skip]
-#[path = "builtins_f32.rs"]
-pub mod builtins_f32;
-#[rustfmt::skip]
-#[path = "damped_oscillator.rs"]
-pub mod damped_oscillator;
-#[rustfmt::skip]
-#[path = "quarter_car.rs"]
-pub mod quarter_car;
-#[rustfmt::skip]
-#[path = "quarter_car_f32.rs"]
-pub mod quarter_car_f32;
-#[rustfmt::skip]
-#[path = "van_der_pol.rs"]
-pub mod van_der_pol;
+include!(concat!(env!("OUT_DIR"), "/builtins.rs"));
+include!(concat!(env!("OUT_DIR"), "/builtins_inline.rs"));
+include!(concat!(env!("OUT_DIR"), "/builtins_f32.rs"));
+include!(concat!(env!("OUT_DIR"), "/damped_oscillator.rs"));
+include!(concat!(env!("OUT_DIR"), "/quarter_car.rs"));
+include!(concat!(env!("OUT_DIR"), "/quarter_car_f32.rs"));
+include!(concat!(env!("OUT_DIR"), "/van_der_pol.rs"));
 
 use symdyn_runtime::discrete::{Discrete, DiscreteError, DiscreteMethod};
 use symdyn_runtime::{generated_model, generated_system, Integrator, Rk4, SimError};

@@ -214,6 +214,11 @@ pub fn module(m: &Model, opts: &EmitOptions) -> String {
     crate::on_big_stack(|| rust::module(m, opts))
 }
 
+/// The items wrapped in `pub mod <name> { ... }` (`name` a Rust identifier).
+pub fn module_named(m: &Model, opts: &EmitOptions, name: &str) -> String {
+    crate::on_big_stack(|| rust::module_named(m, opts, name))
+}
+
 /// Above this many statements (top-level bindings and stores) a body is split into
 /// chunks: neither rustc nor gcc is linear in the size of one function.
 pub(crate) const CHUNK_ABOVE: usize = 4000;

@@ -1405,8 +1405,15 @@ pub fn standalone(m: &Model, opts: &EmitOptions) -> String {
 
 /// The items wrapped in `pub mod NAME { ... }`, for the `symdyn-models` crate.
 pub fn module(m: &Model, opts: &EmitOptions) -> String {
+    module_named(m, opts, &m.name)
+}
+
+/// The items wrapped in `pub mod <name> { ... }` (`name` a Rust identifier), for a
+/// build script's `include!`: an included file may not carry inner attributes of its
+/// own, a module may.
+pub fn module_named(m: &Model, opts: &EmitOptions, name: &str) -> String {
     let attrs = inner_attrs(m);
     let items = items(m, opts);
-    let name = Ident::new(&m.name, Span::call_site());
+    let name = Ident::new(name, Span::call_site());
     format(quote! { pub mod #name { #attrs #items } })
 }

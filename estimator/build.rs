@@ -1,0 +1,20 @@
+//! The estimator's planar model, generated at build time from its spec (nothing
+//! generated is committed): `no_std` maths, and only the functions the EKF calls (the
+//! discrete map's rhs and Jacobians, the measurement model and its Jacobian).
+
+use symdyn_codegen::{Builder, Function};
+
+fn main() -> Result<(), symdyn_codegen::BuildError> {
+    Builder::new("../model-spec/estimator/planar3.model")
+        .no_std()
+        .inline_maths(false)
+        .only(&[
+            Function::Rhs,
+            Function::Jacobian,
+            Function::InputJacobian,
+            Function::Outputs,
+            Function::OutputJacobian,
+        ])
+        .write_to_out_dir("planar3.rs")?;
+    Ok(())
+}
