@@ -23,7 +23,6 @@ pub mod bump;
 pub mod cli;
 pub mod control;
 pub mod error;
-pub mod fmu;
 pub mod linearize;
 pub mod output;
 pub mod run;
@@ -34,3 +33,6 @@ pub mod vehicle;
 
 #[cfg(feature = "cli")]
 pub use cli::{jobs, plot};
+/// The FMI 2.0 layer and its exporter (`symdyn fmu`).
+#[cfg(feature = "cli")]
+pub use symdyn_fmi as fmi;

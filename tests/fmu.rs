@@ -12,7 +12,7 @@ use std::io::Read as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use symdyn::fmu::{export, Kind, Options};
+use symdyn::fmi::export::{export, Kind, Options};
 use symdyn::models::MODELS;
 
 fn root() -> PathBuf {
@@ -98,7 +98,7 @@ fn the_archive_has_the_description_at_its_root_and_the_library_under_binaries() 
     let fmu = dir.path().join("quarter_car.fmu");
     let mut names = entries(&fmu);
     names.sort();
-    let (platform, suffix) = symdyn::fmu::platform().expect("a platform FMI names");
+    let (platform, suffix) = symdyn::fmi::export::platform().expect("a platform FMI names");
     assert_eq!(
         names,
         [

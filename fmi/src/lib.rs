@@ -22,3 +22,6 @@ pub mod config {
 }
 
 pub mod fmi2;
+
+#[cfg(feature = "export")]
+pub mod export;

@@ -69,7 +69,11 @@ impl Options {
     pub fn new(out_dir: PathBuf) -> Self {
         let source_dir = std::env::var_os("SYMDYN_SOURCE_DIR")
             .map(PathBuf::from)
-            .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")));
+            .unwrap_or_else(|| {
+                // This crate is `fmi/` of the source tree.
+                let fmi = Path::new(env!("CARGO_MANIFEST_DIR"));
+                fmi.parent().unwrap_or(fmi).to_path_buf()
+            });
         let build_dir = std::env::var_os("SYMDYN_FMU_BUILD_DIR")
             .map(PathBuf::from)
             .unwrap_or_else(|| source_dir.join("target").join("fmu"));
@@ -82,6 +86,17 @@ impl Options {
             source_dir,
         }
     }
+}
+
+/// Writes `contents` to `path` through a temporary file beside it, renamed into
+/// place: a reader (or a second export of the same model) never sees half a file.
+fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+    let mut tmp = tempfile::NamedTempFile::new_in(dir.unwrap_or(Path::new(".")))?;
+    tmp.write_all(contents)?;
+    tmp.as_file().sync_all()?;
+    tmp.persist(path).map_err(|e| e.error)?;
+    Ok(())
 }
 
 /// What an export produced.
@@ -167,8 +182,7 @@ pub fn export(spec: &Path, opts: &Options) -> Result<Exported, String> {
             return Ok(());
         }
         // Renamed into place: two exports of one model may build at the same time.
-        crate::output::write_atomic(&p, text.as_bytes())
-            .map_err(|e| format!("cannot write {}: {e}", p.display()))
+        write_atomic(&p, text.as_bytes()).map_err(|e| format!("cannot write {}: {e}", p.display()))
     };
     write("model.rs", &code)?;
     write("lib.rs", &lib_rs(&guid, opts, &fmi2))?;
@@ -228,8 +242,7 @@ pub fn export(spec: &Path, opts: &Options) -> Result<Exported, String> {
         ("modelDescription.xml".to_string(), xml.into_bytes()),
         (format!("binaries/{platform}/{name}.{suffix}"), binary),
     ])?;
-    crate::output::write_atomic(&path, &zip)
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    write_atomic(&path, &zip).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     Ok(Exported {
         bytes: zip.len() as u64,
         path,

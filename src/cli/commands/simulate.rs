@@ -1,0 +1,97 @@
+//! `symdyn simulate [SCENARIO]` (and `symdyn` alone): a scenario on the 14-DOF car.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use super::{parse_method, parse_set, parse_variant, OnOff};
+use crate::jobs::Overrides;
+use crate::runtime::Method;
+use crate::vehicle::Variant;
+
+/// Arguments of `symdyn simulate`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Embedded scenario name (see `symdyn scenarios`) or a TOML file.
+    #[arg(default_value = crate::scenario::DEFAULT)]
+    pub scenario: String,
+    /// Tyre model of the car.
+    #[arg(long, value_parser = parse_variant)]
+    pub variant: Option<Variant>,
+    /// euler, rk4, dopri5, backward-euler, sdirk2, rosenbrock, radau5.
+    #[arg(long, value_parser = parse_method)]
+    pub integrator: Option<Method>,
+    /// Fixed step [s].
+    #[arg(long)]
+    pub dt: Option<f64>,
+    /// Scenario override KEY=VALUE (dotted for tables: steer.angle_deg=90; a bare
+    /// vehicle parameter name means params.NAME). Repeatable.
+    #[arg(long = "set", value_parser = parse_set)]
+    pub set: Vec<(String, String)>,
+    /// Active roll control.
+    #[arg(long, value_enum)]
+    pub arc: Option<OnOff>,
+    /// The sideslip EKF on simulated sensors: beta_est/beta_true columns, a plot
+    /// panel, beta_rms_error and beta_peak_error in the summary.
+    #[arg(long, value_enum)]
+    pub estimator: Option<OnOff>,
+    /// Output directory.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+    /// CSV only.
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Also write DIR/<name>.gif: top view following the car, rear view, course map.
+    #[arg(long)]
+    pub animate: bool,
+    /// Frames per simulated second of --animate.
+    #[arg(long, default_value_t = crate::cli::animate::DEFAULT_FPS)]
+    pub fps: f64,
+}
+
+impl Args {
+    /// Runs the scenario, writes the CSV (and plots, animation), prints the summary.
+    pub fn run(self) -> ExitCode {
+        // Checked before the run, so a bad flag writes nothing.
+        let fps = self.fps;
+        if self.animate && !(fps.is_finite() && fps > 0.0 && fps <= 100.0) {
+            return super::fail(&format!(
+                "--fps {fps}: frames per second must be in (0, 100]"
+            ));
+        }
+        let o = Overrides {
+            variant: self.variant,
+            integrator: self.integrator,
+            dt: self.dt,
+            set: self.set,
+            arc: OnOff::flag(self.arc),
+            estimator: OnOff::flag(self.estimator),
+        };
+        let sc = match crate::jobs::scenario(&self.scenario, &o) {
+            Ok(sc) => sc,
+            Err(e) => return super::fail(&e),
+        };
+        let out = &self.out;
+        let done =
+            crate::jobs::simulate(&sc, out, !self.no_plots).and_then(|(outcome, mut written)| {
+                if self.animate {
+                    written
+                        .files
+                        .push(crate::cli::animate::animate(&outcome, out, fps)?);
+                }
+                Ok((outcome, written))
+            });
+        match done {
+            Ok((outcome, written)) => {
+                print!("{}", outcome.summary());
+                if let Some(w) = outcome.accuracy_warning() {
+                    eprintln!("warning: {w}");
+                }
+                for f in &written.files {
+                    println!("  wrote {}", f.display());
+                }
+                ExitCode::SUCCESS
+            }
+            Err(e) => super::fail(&e),
+        }
+    }
+}

@@ -1,0 +1,48 @@
+//! `symdyn sweep SCENARIO --param NAME=A:B:N ...`: a grid of runs in parallel.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use super::{parse_set, parse_variant};
+use crate::jobs::Overrides;
+use crate::sweep::{Axis, Grid, Shard};
+use crate::vehicle::Variant;
+
+/// Arguments of `symdyn sweep`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Embedded scenario name or TOML file.
+    pub scenario: String,
+    /// NAME=A:B:N: N values from A to B of a scenario key or vehicle parameter;
+    /// repeat for a grid (the cartesian product, the first key slowest).
+    #[arg(long, required = true)]
+    pub param: Vec<Axis>,
+    /// Run shard K of N (0 <= K < N) into DIR/shard-K-of-N.csv (+ .json manifest);
+    /// `symdyn sweep-merge DIR` joins them.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<Shard>,
+    /// Tyre model of the car.
+    #[arg(long, value_parser = parse_variant)]
+    pub variant: Option<Variant>,
+    /// Other overrides KEY=VALUE.
+    #[arg(long = "set", value_parser = parse_set)]
+    pub set: Vec<(String, String)>,
+    /// Output directory.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+}
+
+impl Args {
+    /// Runs the grid (or its shard) and prints the report.
+    pub fn run(self) -> ExitCode {
+        let o = Overrides {
+            variant: self.variant,
+            set: self.set,
+            ..Default::default()
+        };
+        super::finish(Grid::new(self.param).and_then(|grid| {
+            crate::jobs::sweep(&self.scenario, &grid, self.shard, &o, &self.out, true)
+                .map(|(path, rows)| crate::sweep::report(&path, &rows))
+        }))
+    }
+}
