@@ -13,11 +13,14 @@ use symdyn_codegen::emit::{self, Lang};
 use symdyn_codegen::{compile_file, CompileOptions, EmitOptions, Float, Model};
 
 fn walk(dir: &Path, files: &mut Vec<PathBuf>) {
-    let Ok(rd) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for e in rd.flatten() {
-        let p = e.path();
+    // An unreadable folder is this build's error: skipping it would drop its models from
+    // the C check without a word.
+    let rd = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("c-check: cannot read {}: {e}", dir.display()));
+    for e in rd {
+        let p = e
+            .unwrap_or_else(|e| panic!("c-check: cannot read an entry of {}: {e}", dir.display()))
+            .path();
         if p.is_dir() {
             walk(&p, files);
         } else if p.extension().is_some_and(|x| x == "model") {

@@ -5,7 +5,9 @@
 use symdyn_codegen::{Builder, Function};
 
 fn main() -> Result<(), symdyn_codegen::BuildError> {
-    Builder::new("../model-spec/estimator/planar3.model")
+    // The spec sits in the package (`spec/`, links to `model-spec/` in the repository) so
+    // that the published crate builds on its own.
+    Builder::new("spec/estimator/planar3.model")
         .no_std()
         .inline_maths(false)
         .only(&[

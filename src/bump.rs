@@ -12,13 +12,13 @@ use crate::output::{header, SeriesWriter};
 /// A half-cosine bump: `h/2 (1 - cos(2 pi s / L))` for `0 <= s <= L`, else 0.
 #[derive(Clone, Copy, Debug)]
 pub struct Bump {
-    /// Height [m].
+    /// Height \[m\].
     pub height: f64,
-    /// Length along the road [m].
+    /// Length along the road \[m\].
     pub length: f64,
     /// Vehicle speed [m/s].
     pub speed: f64,
-    /// Time the tyre reaches the bump [s].
+    /// Time the tyre reaches the bump \[s\].
     pub t_start: f64,
 }
 
@@ -52,9 +52,9 @@ pub struct BumpJob {
     pub bump: Bump,
     /// Parameters of the quarter car.
     pub params: qc::Params,
-    /// Step size [s].
+    /// Step size \[s\].
     pub dt: f64,
-    /// End time [s].
+    /// End time \[s\].
     pub t_end: f64,
     /// CSV file to write.
     pub out: PathBuf,
@@ -75,13 +75,13 @@ impl Default for BumpJob {
 /// What the job found.
 #[derive(Clone, Debug)]
 pub struct BumpSummary {
-    /// Peak body displacement [m] and its time [s].
+    /// Peak body displacement \[m\] and its time \[s\].
     pub peak_z_s: (f64, f64),
     /// Peak absolute body acceleration [m/s^2].
     pub peak_a_s: f64,
-    /// Smallest tyre normal force [N] (0 means the tyre left the road).
+    /// Smallest tyre normal force \[N\] (0 means the tyre left the road).
     pub min_f_z: f64,
-    /// Largest suspension compression and extension [m].
+    /// Largest suspension compression and extension \[m\].
     pub susp_travel: (f64, f64),
     /// Final state.
     pub x_end: [f64; qc::N_STATES],
@@ -89,7 +89,7 @@ pub struct BumpSummary {
     pub steps: u64,
     /// Rows written.
     pub rows: usize,
-    /// Wall time of the integration and output [s].
+    /// Wall time of the integration and output \[s\].
     pub wall: f64,
     /// The CSV written.
     pub out: PathBuf,

@@ -47,13 +47,13 @@ impl CruiseControl {
 pub struct Gate {
     /// Name in reports.
     pub name: &'static str,
-    /// Start along x [m].
+    /// Start along x \[m\].
     pub x0: f64,
-    /// End along x [m].
+    /// End along x \[m\].
     pub x1: f64,
-    /// Right cone line (smaller y) [m].
+    /// Right cone line (smaller y) \[m\].
     pub y_right: f64,
-    /// Left cone line [m].
+    /// Left cone line \[m\].
     pub y_left: f64,
 }
 
@@ -70,7 +70,7 @@ impl Gate {
 pub struct Course {
     /// The three lanes, in order.
     pub gates: [Gate; 3],
-    /// End of the run-out [m].
+    /// End of the run-out \[m\].
     pub end: f64,
 }
 
@@ -146,9 +146,9 @@ pub struct GateResult {
     pub gate: Gate,
     /// Whether no wheel centre left the lane.
     pub passed: bool,
-    /// Largest distance a wheel centre was outside a cone line [m] (0 when passed).
+    /// Largest distance a wheel centre was outside a cone line \[m\] (0 when passed).
     pub worst_violation: f64,
-    /// Smallest distance of a wheel centre inside the cone lines [m] (negative when
+    /// Smallest distance of a wheel centre inside the cone lines \[m\] (negative when
     /// outside).
     pub min_margin: f64,
     /// Whether any wheel reached the lane at all (a run that ended early may not).
@@ -210,18 +210,18 @@ impl GateCheck {
 #[derive(Clone, Debug)]
 pub struct PathFollower {
     cfg: Driver,
-    /// The current steering-wheel angle [rad].
+    /// The current steering-wheel angle \[rad\].
     pub delta_sw: f64,
 }
 
 /// The pose and speed the driver sees.
 #[derive(Clone, Copy, Debug)]
 pub struct Pose {
-    /// Position x [m].
+    /// Position x \[m\].
     pub x: f64,
-    /// Position y [m].
+    /// Position y \[m\].
     pub y: f64,
-    /// Heading [rad].
+    /// Heading \[rad\].
     pub psi: f64,
     /// Forward speed [m/s].
     pub v_x: f64,

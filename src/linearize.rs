@@ -37,7 +37,7 @@ pub struct Mode {
     pub re: f64,
     /// Imaginary part [rad/s].
     pub im: f64,
-    /// Natural frequency |λ|/2π [Hz].
+    /// Natural frequency |λ|/2π \[Hz\].
     pub freq_hz: f64,
     /// Damping ratio −re/|λ| (`null` in JSON for λ = 0).
     pub zeta: Option<f64>,

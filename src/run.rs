@@ -21,7 +21,7 @@ pub struct RunArgs {
     pub model: String,
     /// Integrator.
     pub integrator: Method,
-    /// End time [s].
+    /// End time \[s\].
     pub t_end: f64,
     /// Relative tolerance (adaptive methods; the error monitor of euler and rk4);
     /// `None`: the method's default.
@@ -72,7 +72,7 @@ pub struct RunReport {
     pub stats: Stats,
     /// The largest estimated local error (euler, rk4).
     pub local_error: Option<LocalError>,
-    /// Wall time [s].
+    /// Wall time \[s\].
     pub wall: f64,
 }
 

@@ -38,7 +38,7 @@ pub const EMBEDDED: &[(&str, &str)] = &[
     ),
 ];
 
-/// The longest scenario [s].
+/// The longest scenario \[s\].
 pub const MAX_DURATION: f64 = 3600.0;
 /// The most trace rows (control periods) of one run.
 pub const MAX_ROWS: f64 = 2.0e6;
@@ -61,11 +61,11 @@ pub struct Scenario {
     /// The tyre model.
     #[serde(default = "default_variant")]
     pub variant: Variant,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub duration: f64,
     /// Initial (and cruise) speed [km/h].
     pub speed_kmh: f64,
-    /// Controller sample period [s]: the driver, cruise control and ARC run at this
+    /// Controller sample period \[s\]: the driver, cruise control and ARC run at this
     /// rate and hold their outputs in between (as on an ECU). Raised to the integrator's
     /// fixed step when that is longer.
     #[serde(default = "default_control_dt")]
@@ -131,7 +131,7 @@ pub struct IntegratorCfg {
     /// The method (its name in the file: `rk4`, `radau5`, ...).
     #[serde(default = "default_method", deserialize_with = "method_by_name")]
     pub method: Method,
-    /// Fixed step [s] (euler, rk4, backward-euler; optional for sdirk2, rosenbrock,
+    /// Fixed step \[s\] (euler, rk4, backward-euler; optional for sdirk2, rosenbrock,
     /// radau5).
     pub dt: Option<f64>,
     /// Relative tolerance: the error an adaptive method keeps to, or the threshold of a
@@ -183,22 +183,22 @@ pub enum Steer {
     /// Ramp to `angle_deg` over `ramp` seconds from `t_start`, then hold (step steer,
     /// J-turn).
     Step {
-        /// Steering-wheel angle [deg], positive left.
+        /// Steering-wheel angle \[deg\], positive left.
         angle_deg: f64,
-        /// Start [s].
+        /// Start \[s\].
         #[serde(default = "one")]
         t_start: f64,
-        /// Ramp duration [s].
+        /// Ramp duration \[s\].
         #[serde(default = "ramp_default")]
         ramp: f64,
     },
     /// `amplitude_deg sin(2 pi f (t - t_start))` for `cycles` periods.
     Sine {
-        /// Amplitude [deg].
+        /// Amplitude \[deg\].
         amplitude_deg: f64,
-        /// Frequency [Hz].
+        /// Frequency \[Hz\].
         frequency_hz: f64,
-        /// Start [s].
+        /// Start \[s\].
         #[serde(default = "one")]
         t_start: f64,
         /// Number of periods.
@@ -210,7 +210,7 @@ pub enum Steer {
 }
 
 impl Steer {
-    /// The open-loop steering-wheel angle at `t` [rad]; `None` for the driver, whose
+    /// The open-loop steering-wheel angle at `t` \[rad\]; `None` for the driver, whose
     /// angle depends on the state (closed loop).
     pub fn open_loop(&self, t: f64) -> Option<f64> {
         Some(match *self {
@@ -249,13 +249,13 @@ fn ramp_default() -> f64 {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Driver {
-    /// Look-ahead time [s]: the look-ahead distance is this times the speed...
+    /// Look-ahead time \[s\]: the look-ahead distance is this times the speed...
     #[serde(default = "preview_default")]
     pub preview_time: f64,
-    /// ...clamped to at least this [m]...
+    /// ...clamped to at least this \[m\]...
     #[serde(default = "min_la_default")]
     pub min_look_ahead: f64,
-    /// ...and at most this [m].
+    /// ...and at most this \[m\].
     #[serde(default = "max_la_default")]
     pub max_look_ahead: f64,
     /// Steering-wheel rate limit [deg/s].
@@ -265,7 +265,7 @@ pub struct Driver {
     #[serde(default = "us_default")]
     pub understeer_gradient: f64,
     /// How far ahead of the lanes the driver's reference path makes its transitions
-    /// [m]: a pure-pursuit driver cuts corners and arrives late, so it aims early.
+    /// \[m\]: a pure-pursuit driver cuts corners and arrives late, so it aims early.
     #[serde(default = "lead_default")]
     pub path_lead: f64,
 }
@@ -307,14 +307,14 @@ impl Default for Driver {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LaneChange {
-    /// Where the entry lane starts (the car starts at x = 0) [m].
+    /// Where the entry lane starts (the car starts at x = 0) \[m\].
     #[serde(default = "lc_start")]
     pub start: f64,
-    /// Vehicle width w that sizes the lanes [m].
+    /// Vehicle width w that sizes the lanes \[m\].
     #[serde(default = "lc_width")]
     pub vehicle_width: f64,
     /// Lateral position of the side lane's right cone line, left of the entry lane's
-    /// centreline [m].
+    /// centreline \[m\].
     #[serde(default = "lc_offset")]
     pub offset: f64,
 }
@@ -369,9 +369,9 @@ impl Default for Cruise {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Brake {
-    /// Start [s].
+    /// Start \[s\].
     pub t_start: f64,
-    /// Ramp duration [s].
+    /// Ramp duration \[s\].
     #[serde(default = "ramp_default")]
     pub ramp: f64,
     /// Torque on each front wheel [N m].
@@ -399,20 +399,20 @@ impl Brake {
 pub enum Road {
     /// Half-cosine bump across the road: each axle meets it at its own time.
     Bump {
-        /// Height [m].
+        /// Height \[m\].
         #[serde(default = "bump_h")]
         height: f64,
-        /// Length [m].
+        /// Length \[m\].
         #[serde(default = "bump_l")]
         length: f64,
-        /// Distance from the front axle's start position to the bump [m].
+        /// Distance from the front axle's start position to the bump \[m\].
         #[serde(default = "bump_s")]
         start: f64,
     },
 }
 
 impl Road {
-    /// The road height [m] at ground position `x` [m], for a car whose front axle starts
+    /// The road height \[m\] at ground position `x` \[m\], for a car whose front axle starts
     /// at `front_axle_x0`.
     pub fn height(&self, x: f64, front_axle_x0: f64) -> f64 {
         match *self {
@@ -1007,7 +1007,7 @@ pub struct Overrides {
     pub variant: Option<Variant>,
     /// Integrator name.
     pub integrator: Option<Method>,
-    /// Fixed step [s].
+    /// Fixed step \[s\].
     pub dt: Option<f64>,
     /// `key=value` scenario overrides.
     pub set: Vec<(String, String)>,

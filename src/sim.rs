@@ -17,7 +17,7 @@ use crate::vehicle::{Ix, Vehicle, IX, N_INPUTS, N_OUTPUTS, N_PARAMS, N_STATES};
 /// The recorded history, one row per control period.
 #[derive(Clone, Debug, Default)]
 pub struct Trace {
-    /// Time [s].
+    /// Time \[s\].
     pub t: Vec<f64>,
     /// States.
     pub x: Vec<[f64; N_STATES]>,
@@ -25,7 +25,7 @@ pub struct Trace {
     pub u: Vec<[f64; N_INPUTS]>,
     /// Outputs.
     pub y: Vec<[f64; N_OUTPUTS]>,
-    /// The estimator's sideslip [rad], when it runs.
+    /// The estimator's sideslip \[rad\], when it runs.
     pub beta_est: Vec<f64>,
 }
 
@@ -61,7 +61,7 @@ pub struct Outcome {
     pub local_error: Option<LocalError>,
     /// Integrator name.
     pub method: &'static str,
-    /// Wall time of the integration loop (controllers included) [s].
+    /// Wall time of the integration loop (controllers included) \[s\].
     pub wall: f64,
     /// The course and its gates, for a lane change.
     pub course: Option<Course>,

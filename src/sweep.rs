@@ -349,7 +349,7 @@ pub fn merge(dir: &Path) -> Result<(PathBuf, usize), String> {
     Ok((out, first.cases))
 }
 
-/// The CSV of a block of consecutive cases, as [`csv`] writes it.
+/// The CSV of a block of consecutive cases, as [`csv()`] writes it.
 #[derive(Clone, Debug)]
 pub struct Part {
     /// Where it comes from, for messages (a file, a task).
@@ -363,7 +363,7 @@ pub struct Part {
 }
 
 /// Joins blocks of consecutive cases (in order, from case 0, without gaps) into one
-/// CSV: the rows a single [`csv`] of all the cases has. A block whose cases all failed
+/// CSV: the rows a single [`csv()`] of all the cases has. A block whose cases all failed
 /// has no metric columns; its rows are padded to the header of the others. `keys` is
 /// the number of grid axes.
 pub fn join(keys: usize, parts: &[Part]) -> Result<Vec<u8>, String> {

@@ -73,6 +73,15 @@ fn the_gif_has_duration_times_fps_frames_and_the_car_moves_on_the_map() {
     assert!(h > 0);
 }
 
+/// No runs is an error, not a panic (the page reads its metadata off the first run).
+#[test]
+fn a_report_of_no_runs_is_an_error() {
+    assert!(report::page("empty", &[]).is_err());
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    assert!(report::write(dir.path(), "empty", "empty", &[]).is_err());
+    assert!(!dir.path().join("empty.html").exists());
+}
+
 #[test]
 fn the_report_holds_the_summary_and_gates_and_needs_no_network() {
     let o = dlc80();

@@ -200,7 +200,25 @@ fn every_c_function_of_every_model_equals_the_rust_one() {
             checked += 1;
         }
     }
-    assert_eq!(checked, 50 * C_MODELS.len(), "every model checked");
+    assert_eq!(
+        checked,
+        50 * C_MODELS.len(),
+        "every C model checked at 50 points"
+    );
+    // And the C models are all the models: a model the C build left out (an unreadable
+    // folder, a filter) would otherwise pass by not being there.
+    for info in MODELS {
+        assert!(
+            C_MODELS.iter().any(|c| c.name == info.name),
+            "model `{}` has no double C header in c-check",
+            info.name
+        );
+        assert!(
+            C_MODELS_F32.iter().any(|c| c.name == info.name),
+            "model `{}` has no float C header in c-check",
+            info.name
+        );
+    }
 }
 
 #[test]

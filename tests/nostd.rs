@@ -110,7 +110,15 @@ fn nostd_output_uses_nothing_outside_core_and_libm() {
 
 /// Code up to indentation and line breaks (prettyplease indents a module's body).
 fn normalise(code: &str) -> String {
-    code.split_whitespace().collect::<Vec<_>>().join(" ")
+    // prettyplease breaks lines by width, and the module form is indented deeper: where a
+    // line breaks it may add a trailing comma (`[a, b,]`, `::<W,>`) or, inside a macro's tokens,
+    // split `self\n.value`. Layout is not what the comparison is about: drop whitespace
+    // and the commas that only a break adds.
+    let text: String = code.chars().filter(|c| !c.is_whitespace()).collect();
+    text.replace(",]", "]")
+        .replace(",)", ")")
+        .replace(",}", "}")
+        .replace(",>", ">")
 }
 
 /// The builtins spec calls every maths function: its `libm` build (nostd-check) agrees with

@@ -78,7 +78,7 @@ impl Default for Gains {
 pub struct Sensors {
     /// Lateral acceleration [m/s^2].
     pub a_y: f64,
-    /// Roll angle [rad].
+    /// Roll angle \[rad\].
     pub phi: f64,
     /// Roll rate [rad/s].
     pub dphi: f64,
@@ -136,7 +136,7 @@ impl ArcController {
         }
     }
 
-    /// One control period of length `dt`: the actuator forces `[fl, fr, rl, rr]` [N]
+    /// One control period of length `dt`: the actuator forces `[fl, fr, rl, rr]` \[N\]
     /// (upward on the body), to hold until the next call.
     pub fn update(&mut self, dt: f64, s: Sensors) -> [f64; 4] {
         let g = &self.gains;

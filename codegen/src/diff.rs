@@ -489,6 +489,8 @@ mod tests {
         let mut compared = 0;
         let mut first = None;
         let mut extreme = 0;
+        let mut nonfinite = 0;
+        let mut tight = 0;
         for seed in 0..1000 {
             let mut g = Graph::new(true);
             let roots = random_dag(&mut g, seed, n, 40);
@@ -536,11 +538,21 @@ mod tests {
                         }
                         let scale = terms.iter().copied().fold(1.0, f64::max);
                         // Where forward mode meets NaN or inf, elimination may not: it
-                        // drops paths that cancel (`(y - x) + x` in x).
+                        // drops paths that cancel (`(y - x) + x` in x). Such entries
+                        // are counted apart, not as compared.
+                        if !a.is_finite() {
+                            nonfinite += 1;
+                            continue;
+                        }
                         let close = a == b
-                            || !a.is_finite()
                             || (elim[i].is_none() && a == 0.0)
                             || (a - b).abs() <= 1e-12 * scale;
+                        // Agreement relative to the entry itself, not to the largest
+                        // intermediate: what most entries must meet, so the loose scale
+                        // above is the exception (cancellation), not the rule.
+                        if a == b || (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1.0) {
+                            tight += 1;
+                        }
                         if !close && first.is_none() {
                             first = Some(format!(
                                 "seed {seed} entry ({i}, {j}) at {x:?}: forward {a}, elimination {b}"
@@ -552,11 +564,23 @@ mod tests {
             }
         }
         assert_eq!(first, None);
-        assert!(compared > 200_000, "only {compared} entries compared");
+        assert!(compared > 150_000, "only {compared} entries compared");
         assert!(
             extreme * 20 < compared,
             "{extreme} of {compared} points near overflow"
         );
+        // The random DAGs divide and take logs freely: about 18 % of their entries are
+        // not finite in forward mode (measured: 43,171 beside 190,002 compared).
+        assert!(
+            nonfinite * 4 < compared,
+            "{nonfinite} non-finite forward values beside {compared} compared"
+        );
+        // Measured: 189,997 of 190,002.
+        assert!(
+            tight * 1000 >= compared * 999,
+            "only {tight} of {compared} entries agree to 1e-12 of their own size"
+        );
+        eprintln!("{compared} compared ({tight} tight), {nonfinite} non-finite, {extreme} extreme");
     }
 
     #[test]

@@ -10,7 +10,7 @@
 //! are *not* folded: they are wrong for infinities and NaN.
 
 use crate::builtins::RustForm;
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 /// Index of a node in a [`Graph`].
 #[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
@@ -179,6 +179,9 @@ impl Graph {
     /// The value of `id` when it depends on constants only (also in a graph that does
     /// not fold).
     pub fn const_value(&self, id: Id) -> Option<f64> {
+        if let Some(c) = self.as_const(id) {
+            return Some(c);
+        }
         let nodes = self.reachable(&[id]);
         let leafy = nodes.iter().any(|&n| {
             matches!(
@@ -189,17 +192,25 @@ impl Graph {
         if leafy {
             return None;
         }
-        Some(
-            self.eval(
-                &[id],
+        // Only the nodes under `id`, not an arena-sized value array: lowering asks this
+        // of every `powi` exponent, and a 10⁵-term spec asked it 10⁵ times.
+        let mut val: HashMap<Id, f64> = HashMap::with_capacity(nodes.len());
+        for n in nodes {
+            let v = |k: Id| val[&k];
+            let value = self.value(
+                n,
+                v,
                 &Env {
                     t: 0.0,
                     x: &[],
                     u: &[],
                     p: &[],
                 },
-            )[0],
-        )
+                false,
+            );
+            val.insert(n, value);
+        }
+        Some(val[&id])
     }
 
     /// Whether `id` is the constant zero (either sign): an identically zero expression.
@@ -425,46 +436,75 @@ impl Graph {
     /// [`Graph::eval`], with symdyn's own kernels (`emit/kernels.rs`) for the functions
     /// that have one when `inline`: what code emitted with `EmitOptions::inline` computes.
     pub fn eval_in(&self, roots: &[Id], env: &Env, inline: bool) -> Vec<f64> {
-        let kernel = |form: RustForm, x: f64, y: f64| match form {
-            RustForm::Math { std, .. } if inline => crate::maths::kernel(std, x, y),
-            _ => None,
-        };
         let mut val = vec![0.0; self.nodes.len()];
         // Children precede their parents in the arena (a node is pushed after its
         // operands exist), so every operand is ready when its user is reached.
         for id in self.reachable(roots) {
-            let v = |k: Id| val[k.idx()];
-            val[id.idx()] = match self.nodes[id.idx()] {
-                Node::Const(b) => f64::from_bits(b),
-                Node::Bool(b) => f64::from(u8::from(b)),
-                Node::Time => env.t,
-                Node::State(i) => env.x[i as usize],
-                Node::Input(i) => env.u[i as usize],
-                Node::Param(i) => env.p[i as usize],
-                Node::Arg(_) => f64::NAN,
-                Node::Un(op, a) => {
-                    kernel(op.row().rust, v(a), 0.0).unwrap_or_else(|| eval1(op, v(a)))
-                }
-                Node::Bin(op, a, b) => {
-                    kernel(op.row().rust, v(a), v(b)).unwrap_or_else(|| eval2(op, v(a), v(b)))
-                }
-                Node::Powi(a, n) => v(a).powi(n),
-                Node::Select(c, a, b) => {
-                    if v(c) != 0.0 {
-                        v(a)
-                    } else {
-                        v(b)
-                    }
-                }
-            };
+            val[id.idx()] = self.value(id, |k: Id| val[k.idx()], env, inline);
         }
         roots.iter().map(|r| val[r.idx()]).collect()
     }
 
+    /// The value of node `id` from its operands' values `v`: the one place that says
+    /// what each node computes, for [`Graph::eval_in`] and [`Graph::const_value`].
+    fn value(&self, id: Id, v: impl Fn(Id) -> f64, env: &Env, inline: bool) -> f64 {
+        let kernel = |form: RustForm, x: f64, y: f64| match form {
+            RustForm::Math { std, .. } if inline => crate::maths::kernel(std, x, y),
+            _ => None,
+        };
+        match self.nodes[id.idx()] {
+            Node::Const(b) => f64::from_bits(b),
+            Node::Bool(b) => f64::from(u8::from(b)),
+            Node::Time => env.t,
+            Node::State(i) => env.x[i as usize],
+            Node::Input(i) => env.u[i as usize],
+            Node::Param(i) => env.p[i as usize],
+            Node::Arg(_) => f64::NAN,
+            Node::Un(op, a) => kernel(op.row().rust, v(a), 0.0).unwrap_or_else(|| eval1(op, v(a))),
+            Node::Bin(op, a, b) => {
+                kernel(op.row().rust, v(a), v(b)).unwrap_or_else(|| eval2(op, v(a), v(b)))
+            }
+            Node::Powi(a, n) => v(a).powi(n),
+            Node::Select(c, a, b) => {
+                if v(c) != 0.0 {
+                    v(a)
+                } else {
+                    v(b)
+                }
+            }
+        }
+    }
+
     /// All nodes reachable from `roots` (through both branches of selects), in id order.
     pub fn reachable(&self, roots: &[Id]) -> Vec<Id> {
-        let mut seen = vec![false; self.nodes.len()];
+        // A small cone (a constant exponent, one let) is found without touching an
+        // arena-sized array: asked once per call of a 10⁵-term spec, that was quadratic.
+        const SMALL: usize = 1024;
+        let mut few: HashSet<Id> = HashSet::new();
         let mut stack: Vec<Id> = roots.to_vec();
+        while let Some(id) = stack.pop() {
+            if few.len() >= SMALL {
+                stack.push(id);
+                break;
+            }
+            if few.insert(id) {
+                stack.extend(self.nodes[id.idx()].children());
+            }
+        }
+        if stack.is_empty() {
+            let mut out: Vec<Id> = few.into_iter().collect();
+            out.sort_unstable();
+            return out;
+        }
+        let mut seen = vec![false; self.nodes.len()];
+        for id in few {
+            seen[id.idx()] = true;
+        }
+        // The small set's children that were not yet pushed are on the stack or are
+        // children of nodes in the set: push those again so nothing is missed.
+        for (i, _) in seen.iter().enumerate().filter(|(_, s)| **s) {
+            stack.extend(self.nodes[i].children());
+        }
         while let Some(id) = stack.pop() {
             if std::mem::replace(&mut seen[id.idx()], true) {
                 continue;

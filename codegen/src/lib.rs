@@ -16,6 +16,32 @@
 //! - Folding and simplification never change a finite value beyond rounding and never
 //!   turn a NaN or infinity into a number (the contract in `codegen/README.md`).
 //! - Generated code depends on `core` only (and `libm` for `no_std`).
+//!
+//! In a build script, [`Builder`] is the whole API (see its module for an example). As a
+//! library: compile a spec, read its structure, emit code.
+//!
+//! ```
+//! use std::path::Path;
+//! use symdyn_codegen::{compile_source, emit, CompileError, CompileOptions, EmitOptions};
+//!
+//! let spec = "model spring { param k = 4.0; state x = 1.0; state v = 0.0;
+//!                            der x = v; der v = -k * x; }";
+//! let compiled = compile_source(Path::new("spring.model"), spec, &CompileOptions::default())
+//!     .expect("a valid spec");
+//! let model = compiled.model.expect("the file defines a model");
+//! // The Jacobian's structural non-zeros: ∂ẋ/∂v and ∂v̇/∂x.
+//! let pattern: Vec<(usize, usize)> = model.jac.iter().map(|&(r, c, _)| (r, c)).collect();
+//! assert_eq!(pattern, [(0, 1), (1, 0)]);
+//! let code = emit::standalone(&model, &EmitOptions::default());
+//! assert!(code.contains("pub fn jacobian("));
+//!
+//! // A mistake is a located diagnostic, never a panic.
+//! let bad = "model spring { state x = 1.0; der x = -kk * x; }";
+//! match compile_source(Path::new("spring.model"), bad, &CompileOptions::default()) {
+//!     Err(CompileError::Spec(d)) => assert!(d.render().contains("spring.model:1:")),
+//!     _ => panic!("`kk` is undefined"),
+//! }
+//! ```
 
 pub mod ast;
 pub mod build;

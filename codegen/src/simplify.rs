@@ -182,8 +182,10 @@ impl egg::FromOp for Math {
 }
 
 /// Constant folding as an egg analysis: the data of an e-class is its value when every
-/// term in it is a numeric constant expression. Folding uses the same `f64` operations
-/// as the generated code, so a folded constant equals what run time would compute.
+/// term in it is a numeric constant expression. Folding computes in `f64` with std's
+/// functions, as `Graph::eval` does; the generated code may differ by rounding (the
+/// inline kernels are within 2 ulp of std; in f32 it rounds every operation), which the
+/// contract allows.
 #[derive(Default)]
 pub struct ConstFold;
 
@@ -242,10 +244,12 @@ fn is_finite_nonzero_const(var: &str) -> impl Fn(&mut EG, EId, &egg::Subst) -> b
     }
 }
 
-/// Whether the class of `var` is proven positive (> 0, not NaN): a positive constant, a
-/// `max` with a positive operand (Rust's `max` also returns it when the other is NaN),
-/// or a sum or product of positive classes. A few levels deep, which is where the
-/// specs' guards (`u.max(v_eps)`) are.
+/// Whether the class of `var` is proven positive (> 0, not NaN) in floating point: a
+/// positive constant, a `max` with a positive operand (Rust's `max` also returns it when
+/// the other is NaN), or a sum of positive classes (never below its larger term). Not a
+/// product: positive factors can underflow to 0, and then `atan2(0, 0) = 0` would become
+/// `atan(0/0) = NaN`. A few levels deep, which is where the specs' guards
+/// (`u.max(v_eps)`) are.
 fn is_positive(var: &str) -> impl Fn(&mut EG, EId, &egg::Subst) -> bool {
     fn positive(eg: &EG, id: EId, depth: u32) -> bool {
         let class = &eg[id];
@@ -257,7 +261,7 @@ fn is_positive(var: &str) -> impl Fn(&mut EG, EId, &egg::Subst) -> bool {
                 Math::Bin(Op2::Max, [a, b]) => {
                     positive(eg, *a, depth - 1) || positive(eg, *b, depth - 1)
                 }
-                Math::Bin(Op2::Add | Op2::Mul, [a, b]) => {
+                Math::Bin(Op2::Add, [a, b]) => {
                     positive(eg, *a, depth - 1) && positive(eg, *b, depth - 1)
                 }
                 _ => false,
@@ -333,7 +337,6 @@ pub fn rules() -> Vec<Rewrite<Math, ConstFold>> {
         rw!("sub-self"; "(- ?a ?a)" => "0.0" if is_finite_const("?a")),
         // Calls removed where the operands allow (atan2 costs ~3 atans here).
         rw!("atan2-positive-x"; "(atan2 ?y ?x)" => "(atan (/ ?y ?x))" if is_positive("?x")),
-        rw!("tan-atan"; "(tan (atan ?a))" => "?a"),
     ]
 }
 
@@ -344,9 +347,11 @@ pub struct Limits {
     pub nodes: usize,
     /// Maximum iterations.
     pub iters: usize,
-    /// Wall-time limit; hitting it falls back to the input, so output stays
-    /// deterministic (same spec, same bytes) on any machine that stays within it.
-    pub time: Duration,
+    /// Optional wall-time stop, off by default: the node and iteration limits alone
+    /// bound the work, so the same spec gives the same bytes on any machine under any
+    /// load. When a time is set and hit, the input is kept and the report says
+    /// `timed_out`: a result that depends on the machine, which no cache may keep.
+    pub time: Option<Duration>,
 }
 
 impl Default for Limits {
@@ -354,7 +359,7 @@ impl Default for Limits {
         Limits {
             nodes: 10_000,
             iters: 8,
-            time: Duration::from_secs(10),
+            time: None,
         }
     }
 }
@@ -374,6 +379,8 @@ pub struct Report {
     pub stop: String,
     /// Whether the input was kept (time limit hit, or no improvement).
     pub fell_back: bool,
+    /// Whether the optional time stop was hit (then `fell_back` too).
+    pub timed_out: bool,
 }
 
 /// Integer cost of an e-node (weights in hundredths), so sums are exact and ties are
@@ -568,7 +575,8 @@ pub fn simplify(g: &Graph, roots: &[Id], limits: &Limits) -> (Graph, Vec<Id>, Re
         .with_egraph(eg)
         .with_node_limit(limits.nodes)
         .with_iter_limit(limits.iters)
-        .with_time_limit(limits.time)
+        // egg always has a clock; without a stop of ours it is set beyond any run.
+        .with_time_limit(limits.time.unwrap_or(Duration::MAX))
         .run(&rules());
     let mut report = Report {
         cost_in,
@@ -577,8 +585,10 @@ pub fn simplify(g: &Graph, roots: &[Id], limits: &Limits) -> (Graph, Vec<Id>, Re
         iters: runner.iterations.len(),
         stop: format!("{:?}", runner.stop_reason),
         fell_back: true,
+        timed_out: false,
     };
     if matches!(runner.stop_reason, Some(egg::StopReason::TimeLimit(_))) {
+        report.timed_out = true;
         return (g.clone(), roots.to_vec(), report);
     }
     let eg = &runner.egraph;

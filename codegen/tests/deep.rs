@@ -120,3 +120,62 @@ fn a_chain_of_3000_ifs_emits() {
         );
     }
 }
+
+/// A flat sum of 10⁵ distinct terms (sines, powers, products of the states) through the
+/// whole pipeline, egg included: lowering asked for the value of every `powi` exponent
+/// by a pass over the whole graph, which made it quadratic (33 s for `symdyn check`; 4 s
+/// now). The rhs and its Jacobian equal the sums computed term by term here.
+#[test]
+fn a_sum_of_100000_distinct_terms_compiles_with_egg() {
+    let n = 100_000u32;
+    let terms: Vec<String> = (1..=n)
+        .map(|k| match k % 3 {
+            0 => format!("(x * {k}.0e-5).sin()"),
+            1 => format!("(y + {k}.0e-5).powi(2)"),
+            _ => format!("x * y * (z + {k}.0e-5)"),
+        })
+        .collect();
+    let text = format!(
+        "model flat {{\n    state x = 1.0;\n    state y = 0.5;\n    state z = 0.25;\n    \
+         der x = {};\n    der y = -y;\n    der z = -z;\n}}\n",
+        terms.join(" + ")
+    );
+    let c = compile(&text).expect("a flat sum compiles");
+    let m = c.model.expect("a model");
+    let (x, y, z) = (0.3, 0.7, -0.2);
+    let (mut f, mut fx, mut fy, mut fz) = (0.0, 0.0, 0.0, 0.0);
+    for k in 1..=n {
+        let c = f64::from(k) * 1e-5;
+        match k % 3 {
+            0 => {
+                f += (x * c).sin();
+                fx += c * (x * c).cos();
+            }
+            1 => {
+                f += (y + c).powi(2);
+                fy += 2.0 * (y + c);
+            }
+            _ => {
+                f += x * y * (z + c);
+                fx += y * (z + c);
+                fy += x * (z + c);
+                fz += x * y;
+            }
+        }
+    }
+    let rj = m.eval_artifact(Artifact::RhsAndJacobian, 0.0, &[x, y, z], &[], &[]);
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1.0);
+    assert!(close(rj[0], f), "rhs {} vs {f}", rj[0]);
+    let row0: Vec<(usize, f64)> = m
+        .jac
+        .iter()
+        .zip(&rj[3..])
+        .filter(|((i, _, _), _)| *i == 0)
+        .map(|((_, j, _), v)| (*j, *v))
+        .collect();
+    let want = [fx, fy, fz];
+    assert_eq!(row0.len(), 3, "d/dx, d/dy, d/dz of the sum: {row0:?}");
+    for (j, v) in row0 {
+        assert!(close(v, want[j]), "d rhs0 / d x{j}: {v} vs {}", want[j]);
+    }
+}

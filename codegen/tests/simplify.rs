@@ -123,11 +123,12 @@ fn build(g: &mut Graph, e: &E) -> Id {
     }
 }
 
-/// Largest magnitude of the original's intermediate values at `x` (evaluated each on its
-/// own, so both branches of selects count), and whether all of them are within the
-/// contract's range. An infinite intermediate at a point with a huge coordinate is an
-/// overflow (out of range); at moderate points it is a genuine error (a division by
-/// zero), which the contract covers.
+/// Largest magnitude of the original's intermediate values at `x`, over the nodes the
+/// evaluation actually meets (a select's untaken branch does not count: a 1e90 in it
+/// would loosen the tolerance of a point that never computes it), and whether all of
+/// them are within the contract's range. An infinite intermediate at a point with a huge
+/// coordinate is an overflow (out of range); at moderate points it is a genuine error (a
+/// division by zero), which the contract covers.
 fn magnitude(g: &Graph, root: Id, x: &[f64]) -> (f64, bool) {
     let nodes = g.reachable(&[root]);
     let env = Env {
@@ -137,10 +138,24 @@ fn magnitude(g: &Graph, root: Id, x: &[f64]) -> (f64, bool) {
         p: &[],
     };
     let vals = g.eval(&nodes, &env);
+    let value: std::collections::HashMap<Id, f64> = nodes.iter().copied().zip(vals).collect();
     let huge_input = x.iter().any(|v| v.abs() >= 1e50);
     let mut m: f64 = 0.0;
     let mut in_range = true;
-    for v in vals {
+    let mut seen = std::collections::HashSet::new();
+    let mut stack = vec![root];
+    while let Some(id) = stack.pop() {
+        if !seen.insert(id) {
+            continue;
+        }
+        match g.node(id) {
+            Node::Select(c, a, b) => {
+                stack.push(c);
+                stack.push(if value[&c] != 0.0 { a } else { b });
+            }
+            n => stack.extend(n.children()),
+        }
+        let v = value[&id];
         if v.is_finite() {
             m = m.max(v.abs());
             if v != 0.0 && !(1e-100..=1e100).contains(&v.abs()) {
@@ -153,13 +168,21 @@ fn magnitude(g: &Graph, root: Id, x: &[f64]) -> (f64, bool) {
     (m, in_range)
 }
 
+/// Points compared and points skipped (outside the contract's range), over a run: a
+/// harness that skips most of its points would pass while checking little.
+static COMPARED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+static SKIPPED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+/// Compared points whose tolerance, 1e-9 of the largest intermediate, exceeds 1e-6: the
+/// loose comparisons, which must stay the exception.
+static LOOSE: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
 fn check(e: &E, points: &[[f64; 3]]) -> Result<(), TestCaseError> {
     let mut g = Graph::new(true);
     let root = build(&mut g, e);
     let limits = Limits {
         nodes: 3000,
         iters: 6,
-        time: std::time::Duration::from_secs(5),
+        time: None,
     };
     let (s, roots, report) = simplify(&g, &[root], &limits);
     prop_assert!(report.cost_out <= report.cost_in);
@@ -174,7 +197,12 @@ fn check(e: &E, points: &[[f64; 3]]) -> Result<(), TestCaseError> {
         let b = s.eval(&roots, &env)[0];
         let (mag, in_range) = magnitude(&g, root, x);
         if !in_range {
+            SKIPPED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             continue;
+        }
+        COMPARED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        if 1e-9 * mag > 1e-6 {
+            LOOSE.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         }
         if a.is_finite() {
             prop_assert!(
@@ -201,22 +229,46 @@ fn points() -> impl Strategy<Value = Vec<[f64; 3]>> {
     prop::collection::vec([any.clone(), any.clone(), any], 12)
 }
 
-proptest! {
+/// The property, run by hand (not `proptest!`) so that the counts can be checked after
+/// the 2048 cases.
+#[test]
+fn simplification_keeps_values_and_errors() {
+    use proptest::test_runner::{Config, FileFailurePersistence, RngSeed, TestRunner};
+    use std::sync::atomic::Ordering::Relaxed;
     // A fixed seed keeps CI reproducible; failures shrink into
     // `tests/simplify.proptest-regressions` and are replayed first on every run.
-    #![proptest_config(ProptestConfig {
+    let config = Config {
         cases: 2048,
-        rng_seed: proptest::test_runner::RngSeed::Fixed(0x05ee_d5d1),
-        failure_persistence: Some(Box::new(
-            proptest::test_runner::FileFailurePersistence::WithSource("proptest-regressions"),
-        )),
-        ..ProptestConfig::default()
-    })]
-
-    #[test]
-    fn simplification_keeps_values_and_errors(e in expr(), pts in points()) {
-        check(&e, &pts)?;
+        rng_seed: RngSeed::Fixed(0x05ee_d5d1),
+        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource(
+            "proptest-regressions",
+        ))),
+        source_file: Some(file!()),
+        ..Config::default()
+    };
+    let mut runner = TestRunner::new(config);
+    let before = (
+        COMPARED.load(Relaxed),
+        SKIPPED.load(Relaxed),
+        LOOSE.load(Relaxed),
+    );
+    if let Err(e) = runner.run(&(expr(), points()), |(e, pts)| check(&e, &pts)) {
+        panic!("{e}");
     }
+    let compared = COMPARED.load(Relaxed) - before.0;
+    let skipped = SKIPPED.load(Relaxed) - before.1;
+    let loose = LOOSE.load(Relaxed) - before.2;
+    eprintln!("{compared} points compared, {skipped} skipped, {loose} with a tolerance above 1e-6");
+    assert!(
+        compared >= 2048 * 12 / 2,
+        "only {compared} points compared ({skipped} skipped)"
+    );
+    // Measured: 2,419 of 23,630 (10 %), the points where a ±1e90 coordinate is a term
+    // the expression really computes; with untaken branches counted it was about 30 %.
+    assert!(
+        loose * 100 <= compared * 12,
+        "{loose} of {compared} points compared loosely"
+    );
 }
 
 /// Shrunk failure kept as a regression case: `x2⁴ / (if x0 > -1 { x0 } else { x2 })` at
@@ -324,6 +376,93 @@ fn atan2_becomes_atan_only_where_x_is_proven_positive() {
                     "atan2({yv}, {uv}): {a} vs {b}"
                 );
             }
+        }
+    }
+}
+
+/// Same input, same output, whatever the machine's load: the default limits have no
+/// clock (a wall-clock stop once kept the unsimplified graph on a busy machine, and the
+/// build cache kept that). An explicit time stop that is hit says so in the report.
+#[test]
+fn saturation_is_deterministic_and_a_time_stop_is_reported() {
+    assert_eq!(Limits::default().time, None);
+    let mut g = Graph::new(true);
+    let m = g.leaf(Node::Param(0));
+    let xs: Vec<Id> = (0..3).map(|i| g.leaf(Node::State(i))).collect();
+    let q: Vec<Id> = xs.iter().map(|&x| g.div(x, m)).collect();
+    let (a, ra, rep_a) = simplify(&g, &q, &Limits::default());
+    // The same again while two other threads saturate: the same nodes, in the same order.
+    let busy: Vec<_> = (0..2)
+        .map(|_| {
+            let g = g.clone();
+            let q = q.clone();
+            std::thread::spawn(move || simplify(&g, &q, &Limits::default()).2.cost_out)
+        })
+        .collect();
+    let (b, rb, rep_b) = simplify(&g, &q, &Limits::default());
+    for h in busy {
+        assert_eq!(h.join().expect("no panic"), rep_a.cost_out);
+    }
+    assert_eq!(ra, rb);
+    let nodes = |s: &Graph, r: &[Id]| -> Vec<String> {
+        s.reachable(r)
+            .into_iter()
+            .map(|id| format!("{:?}", s.node(id)))
+            .collect()
+    };
+    assert_eq!(nodes(&a, &ra), nodes(&b, &rb));
+    assert!(!rep_a.timed_out && !rep_a.fell_back && !rep_b.timed_out);
+
+    let stopped = Limits {
+        time: Some(std::time::Duration::ZERO),
+        ..Limits::default()
+    };
+    let (c, rc, rep_c) = simplify(&g, &q, &stopped);
+    assert!(rep_c.timed_out && rep_c.fell_back, "{rep_c:?}");
+    assert_eq!((nodes(&c, &rc), rc.clone()), (nodes(&g, &q), q.clone()));
+}
+
+/// Guarded rules at the edges of floating point, where a proof over the reals is not a
+/// proof over doubles: `atan2(y, a·b)` with `a, b > 0` proved (both `max(x, 1e-300)`)
+/// must not become `atan(y / (a·b))`, since the product underflows to 0 at tiny `x` and
+/// atan2(0, 0) = 0 where atan(0/0) is NaN; and `tan(atan a)` must keep the spec's value
+/// at huge `a` (1.63e16 at 1e17, not the real-number 1e17).
+#[test]
+fn guarded_rules_hold_at_underflow_and_huge_arguments() {
+    let mut g = Graph::new(true);
+    let (x0, x1, x2) = (
+        g.leaf(Node::State(0)),
+        g.leaf(Node::State(1)),
+        g.leaf(Node::State(2)),
+    );
+    let tiny = g.constant(1e-300);
+    let a = g.bin(Op2::Max, x1, tiny);
+    let b = g.bin(Op2::Max, x2, tiny);
+    let ab = g.mul(a, b);
+    let slip = g.bin(Op2::Atan2, x0, ab);
+    let at = g.un(Op1::Atan, x0);
+    let tan_atan = g.un(Op1::Tan, at);
+    let roots = [slip, tan_atan];
+    let (s, new_roots, _) = simplify(&g, &roots, &Limits::default());
+    for x in [
+        [0.0, 1e-200, 1e-200],
+        [1e17, 1.0, 1.0],
+        [-3e20, 2.0, 0.5],
+        [0.3, 0.2, 0.1],
+    ] {
+        let env = Env {
+            t: 0.0,
+            x: &x,
+            u: &[],
+            p: &[],
+        };
+        let want = g.eval(&roots, &env);
+        let got = s.eval(&new_roots, &env);
+        for (w, v) in want.iter().zip(&got) {
+            assert!(
+                (w - v).abs() <= 1e-12 * w.abs().max(1e-300),
+                "at {x:?}: the spec gives {want:?}, the simplified graph {got:?}"
+            );
         }
     }
 }

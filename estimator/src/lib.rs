@@ -16,6 +16,29 @@
 //! `Q` (model mismatch: load transfer, combined slip, roll and pitch the planar model
 //! lacks) was tuned once on the `step_steer_30` and `j_turn` scenarios, not on the ones
 //! the estimator is reported on.
+//!
+//! Driving straight at 20 m/s with the filter started at 18 m/s: the wheel speeds pull
+//! `v_x` to the truth, sideslip stays zero, and a broken sensor is refused, not absorbed:
+//!
+//! ```
+//! use symdyn_estimator::{planar3, EkfError, Measurement, Noise, SideslipEkf, Tuning};
+//!
+//! let p = planar3::Params::default();
+//! let (h, v) = (0.01, 20.0);
+//! let mut ekf = SideslipEkf::new(p, h, 18.0, Noise::default(), Tuning::default(), true)
+//!     .expect("a valid period");
+//! let z = Measurement { a_y: 0.0, a_x: 0.0, r: 0.0, omega: [v / p.R_e; 4], delta_sw: 0.0 };
+//! for _ in 0..200 {
+//!     ekf.step(&z).expect("finite measurements");
+//! }
+//! assert!((ekf.state()[0] - v).abs() < 0.05, "{:?}", ekf.state());
+//! assert!(ekf.beta().abs() < 1e-9);
+//!
+//! let before = ekf.state();
+//! let broken = Measurement { r: f64::NAN, ..z };
+//! assert_eq!(ekf.step(&broken), Err(EkfError::NonFinite));
+//! assert_eq!(ekf.state(), before);
+//! ```
 
 #![no_std]
 
@@ -55,7 +78,7 @@ pub struct Measurement {
     pub r: f64,
     /// Wheel speeds fl, fr, rl, rr [rad/s].
     pub omega: [f64; 4],
-    /// Steering-wheel angle [rad].
+    /// Steering-wheel angle \[rad\].
     pub delta_sw: f64,
 }
 
@@ -70,7 +93,7 @@ pub struct Noise {
     pub r: f64,
     /// Wheel speeds [rad/s].
     pub omega: f64,
-    /// Steering-wheel angle [rad].
+    /// Steering-wheel angle \[rad\].
     pub delta_sw: f64,
 }
 
@@ -194,7 +217,7 @@ impl SideslipEkf {
         self.x
     }
 
-    /// The estimated sideslip at the CG [rad].
+    /// The estimated sideslip at the CG \[rad\].
     pub fn beta(&self) -> f64 {
         libm::atan2(self.x[1], self.x[0].max(1.0))
     }

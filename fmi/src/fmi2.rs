@@ -270,6 +270,14 @@ impl Instance {
         self.inputs_changed = true;
     }
 
+    /// `Some(fmi2Error)` when the instance failed earlier: after a panic only
+    /// `fmi2FreeInstance` and `fmi2Reset` work (no state may be saved from it, and no
+    /// saved state may undo the failure).
+    fn failed(&self, what: &str) -> Option<Status> {
+        (self.mode == Mode::Failed)
+            .then(|| self.error(&format!("{what}: the instance failed earlier")))
+    }
+
     /// Checks that the call is legal in the current mode.
     fn allowed(&self, what: &str, modes: &[Mode]) -> Result<(), Status> {
         if self.mode == Mode::Failed {
@@ -431,6 +439,19 @@ fn boxed<const R: usize, const C: usize>() -> Box<[[f64; C]; R]> {
         .into_boxed_slice()
         .try_into()
         .unwrap_or_else(|_| unreachable!("the length is R"))
+}
+
+/// Puts the instance behind `c` in the Failed mode a panic leaves it in: the one state
+/// no call from outside can reach on purpose, which tests need to check that every
+/// entry point refuses it. Not part of the FMI interface.
+///
+/// # Safety
+/// `c` is null or an instance from `fmi2Instantiate` not yet freed.
+#[doc(hidden)]
+pub unsafe fn fail_for_tests(c: *mut c_void) {
+    if !c.is_null() {
+        unsafe { (*(c as *mut Instance)).mode = Mode::Failed };
+    }
 }
 
 /// Runs `f` on the instance behind `c`, turning a null pointer into `fmi2Error` and a
@@ -843,6 +864,9 @@ pub unsafe extern "C" fn fmi2SetString(
 pub unsafe extern "C" fn fmi2GetFMUstate(c: *mut c_void, state: *mut *mut c_void) -> Status {
     unsafe {
         with(c, |i| {
+            if let Some(s) = i.failed("fmi2GetFMUstate") {
+                return s;
+            }
             if state.is_null() {
                 return i.error("fmi2GetFMUstate: null pointer");
             }
@@ -862,6 +886,9 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: *mut c_void, state: *mut *mut c_void
 pub unsafe extern "C" fn fmi2SetFMUstate(c: *mut c_void, state: *mut c_void) -> Status {
     unsafe {
         with(c, |i| {
+            if let Some(s) = i.failed("fmi2SetFMUstate") {
+                return s;
+            }
             if state.is_null() {
                 return i.error("fmi2SetFMUstate: null state");
             }
@@ -957,6 +984,9 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
 ) -> Status {
     unsafe {
         with(c, |i| {
+            if let Some(s) = i.failed("fmi2SerializedFMUstateSize") {
+                return s;
+            }
             if size.is_null() {
                 return i.error("fmi2SerializedFMUstateSize: null pointer");
             }
@@ -976,6 +1006,9 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
 ) -> Status {
     unsafe {
         with(c, |i| {
+            if let Some(s) = i.failed("fmi2SerializeFMUstate") {
+                return s;
+            }
             if state.is_null() {
                 return i.error("fmi2SerializeFMUstate: null state");
             }
@@ -1005,6 +1038,9 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
 ) -> Status {
     unsafe {
         with(c, |i| {
+            if let Some(s) = i.failed("fmi2DeSerializeFMUstate") {
+                return s;
+            }
             let (Some(b), false) = (slice(bytes, size), state.is_null()) else {
                 return i.error("fmi2DeSerializeFMUstate: null pointer");
             };
@@ -1037,6 +1073,9 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
 ) -> Status {
     unsafe {
         with(c, |i| {
+            if let Some(s) = i.failed("fmi2GetDirectionalDerivative") {
+                return s;
+            }
             let (Some(un), Some(kn), Some(dk), Some(out)) = (
                 slice(unknown, n_unknown),
                 slice(known, n_known),
@@ -1355,11 +1394,13 @@ pub unsafe extern "C" fn fmi2DoStep(
             {
                 return s;
             }
-            let before = i.snapshot();
+            // `do_step` commits t and x only on success; what a failed step can leave
+            // behind is the integrator's own state (step size, Jacobian), so that is
+            // dropped and rebuilt on the next step: no clone of its N×N buffers per call.
             match i.do_step(t, h) {
                 Ok(()) => OK,
                 Err(e) => {
-                    i.restore(&before);
+                    i.integrator = None;
                     i.error(&format!("fmi2DoStep: {e}"))
                 }
             }

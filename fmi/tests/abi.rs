@@ -14,44 +14,50 @@ use symdyn_fmi::model as m;
 use symdyn_runtime::any::{AnyIntegrator, Method, MethodSpec};
 use symdyn_runtime::{Integrator, JacobianSource, ModelSystem};
 
-/// The messages one instance logged.
+/// The messages one instance logged: status, the format string it was called with, and
+/// the formatted text.
 type Log = Mutex<Vec<(Status, String)>>;
 
-/// The logger, with the fixed arguments of fmi2CallbackLogger and the one vararg
-/// fmi2.rs passes (`"%s"`, message). Rust cannot define a C-variadic function; on the
-/// C ABIs symdyn targets a callee that names the arguments reads them where a variadic
-/// call puts them, so the cast below is what a C logger reading one `%s` does.
-unsafe extern "C" fn record(
+extern "C" {
+    /// The C-variadic importer logger of `tests/logger.c` (linked by build.rs): it formats
+    /// the message with `vsnprintf` and passes the text to [`symdyn_test_record`].
+    fn symdyn_test_logger(
+        env: *mut c_void,
+        instance: *const c_char,
+        status: Status,
+        category: *const c_char,
+        format: *const c_char,
+        ...
+    );
+}
+
+/// Called from C with fixed arguments. It records and never panics (a panic cannot
+/// cross `extern "C"`: it would abort the whole test binary instead of failing one
+/// test); `fmi2.rs` must pass its message through a plain `%s`, which `messages` checks.
+#[no_mangle]
+extern "C" fn symdyn_test_record(
     env: *mut c_void,
-    _name: *const c_char,
     status: Status,
     _category: *const c_char,
     format: *const c_char,
-    message: *const c_char,
+    text: *const c_char,
 ) {
     let log = unsafe { &*(env as *const Log) };
-    assert_eq!(unsafe { CStr::from_ptr(format) }.to_str(), Ok("%s"));
-    let text = unsafe { CStr::from_ptr(message) }
-        .to_string_lossy()
-        .into_owned();
-    log.lock().expect("log").push((status, text));
+    let format = unsafe { CStr::from_ptr(format) }.to_string_lossy();
+    let text = unsafe { CStr::from_ptr(text) }.to_string_lossy();
+    let entry = if format == "%s" {
+        text.into_owned()
+    } else {
+        format!("<logged with format {format:?}, not \"%s\">: {text}")
+    };
+    if let Ok(mut log) = log.lock() {
+        log.push((status, entry));
+    }
 }
 
 fn callbacks(log: &Log) -> CallbackFunctions {
     CallbackFunctions {
-        logger: Some(unsafe {
-            std::mem::transmute::<
-                unsafe extern "C" fn(
-                    *mut c_void,
-                    *const c_char,
-                    Status,
-                    *const c_char,
-                    *const c_char,
-                    *const c_char,
-                ),
-                Logger,
-            >(record)
-        }),
+        logger: Some(symdyn_test_logger),
         allocate_memory: None,
         free_memory: None,
         step_finished: None,
@@ -113,18 +119,29 @@ impl Fmu {
     }
 
     fn messages(&self) -> Vec<String> {
-        self.log
+        let messages: Vec<String> = self
+            .log
             .lock()
             .expect("log")
             .iter()
             .map(|m| m.1.clone())
-            .collect()
+            .collect();
+        for m in &messages {
+            assert!(!m.starts_with("<logged with format"), "{m}");
+        }
+        messages
     }
 
     fn last_error(&self) -> String {
-        let log = self.log.lock().expect("log");
-        let (s, m) = log.last().cloned().expect("a message");
+        let (s, m) = self
+            .log
+            .lock()
+            .expect("log")
+            .last()
+            .cloned()
+            .expect("a message");
         assert_eq!(s, ERROR, "{m}");
+        assert!(!m.starts_with("<logged with format"), "{m}");
         m
     }
 }
@@ -390,6 +407,76 @@ fn saved_states_restore_and_survive_serialization() {
         assert_eq!(fmi2FreeFMUstate(f.c, &mut saved), OK);
     }
     assert!(saved.is_null() && other.is_null());
+}
+
+/// A failed instance (what a panic leaves) refuses everything but freeing and reset: no
+/// state saved from it, no saved state restored over the failure, no serialization,
+/// no directional derivative; a state saved before the failure cannot undo it.
+#[test]
+fn a_failed_instance_refuses_state_calls_and_cannot_be_restored() {
+    let f = Fmu::ready(CO_SIMULATION, &[]);
+    unsafe { assert_eq!(fmi2DoStep(f.c, 0.0, 0.1, 1), OK) };
+    let mut before: *mut c_void = null_mut();
+    unsafe { assert_eq!(fmi2GetFMUstate(f.c, &mut before), OK) };
+    let mut size = 0;
+    unsafe { assert_eq!(fmi2SerializedFMUstateSize(f.c, before, &mut size), OK) };
+    let mut bytes = vec![0u8; size];
+    unsafe {
+        assert_eq!(
+            fmi2SerializeFMUstate(f.c, before, bytes.as_mut_ptr(), size),
+            OK
+        );
+        fail_for_tests(f.c);
+    }
+    let status = |s: Status, what: &str| {
+        assert_eq!(s, ERROR, "{what} on a failed instance");
+        assert!(
+            f.last_error().contains("failed earlier"),
+            "{what}: {:?}",
+            f.messages()
+        );
+    };
+    let mut saved: *mut c_void = null_mut();
+    let mut other: *mut c_void = null_mut();
+    let (mut n, mut dv) = (0usize, [0.0]);
+    unsafe {
+        status(fmi2GetFMUstate(f.c, &mut saved), "fmi2GetFMUstate");
+        status(fmi2SetFMUstate(f.c, before), "fmi2SetFMUstate");
+        status(
+            fmi2SerializedFMUstateSize(f.c, before, &mut n),
+            "fmi2SerializedFMUstateSize",
+        );
+        status(
+            fmi2SerializeFMUstate(f.c, before, bytes.as_mut_ptr(), size),
+            "fmi2SerializeFMUstate",
+        );
+        status(
+            fmi2DeSerializeFMUstate(f.c, bytes.as_ptr(), size, &mut other),
+            "fmi2DeSerializeFMUstate",
+        );
+        let (dx, x) = ([DX as u32], [X as u32]);
+        status(
+            fmi2GetDirectionalDerivative(
+                f.c,
+                dx.as_ptr(),
+                1,
+                x.as_ptr(),
+                1,
+                [1.0].as_ptr(),
+                dv.as_mut_ptr(),
+            ),
+            "fmi2GetDirectionalDerivative",
+        );
+        status(fmi2DoStep(f.c, 0.1, 0.1, 1), "fmi2DoStep");
+        // Still failed: the restore above did not take.
+        let mut s = OK;
+        assert_eq!(fmi2GetStatus(f.c, 0, &mut s), OK);
+        assert_eq!(s, FATAL);
+        assert!(saved.is_null() && other.is_null() && n == 0);
+        // Reset is the way back.
+        assert_eq!(fmi2Reset(f.c), OK);
+        assert_eq!(fmi2FreeFMUstate(f.c, &mut before), OK);
+    }
 }
 
 #[test]

@@ -147,7 +147,7 @@ impl FromStr for Method {
 pub struct MethodSpec {
     /// The method.
     pub method: Method,
-    /// Fixed step [s]: required by euler, rk4, backward-euler; makes sdirk2, rosenbrock
+    /// Fixed step \[s\]: required by euler, rk4, backward-euler; makes sdirk2, rosenbrock
     /// and radau5 fixed-step; not accepted by dopri5.
     pub dt: Option<f64>,
     /// Relative tolerance of the adaptive methods, and of the local-error monitor of

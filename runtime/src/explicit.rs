@@ -291,6 +291,12 @@ macro_rules! fixed_integrator {
                 x: &mut [f64; N],
                 t_stop: f64,
             ) -> Result<(), SimError> {
+                // No time to cover (a repeated stop time, or one behind): a step of length
+                // zero would divide by it.
+                if t_stop.is_nan() || t_stop <= *t {
+                    return Ok(());
+                }
+                self.monitor.tol.validate()?;
                 let h0 = self.h;
                 if !(h0.is_finite() && h0 > 0.0) {
                     return Err(SimError::BadStep { h: h0 });
@@ -370,7 +376,8 @@ pub struct Dopri5<const N: usize> {
     h: f64,
     /// Largest step allowed.
     pub h_max: f64,
-    /// Smallest step allowed before giving up.
+    /// Smallest step allowed before giving up, relative to `max(1, |t|)` (so that a long
+    /// run that cannot move `t` ends in `StepTooSmall`, not `MaxSteps`).
     pub h_min: f64,
     facold: f64,
     k: [[f64; N]; 7],
@@ -466,6 +473,12 @@ impl<const N: usize> Integrator<N> for Dopri5<N> {
         x: &mut [f64; N],
         t_stop: f64,
     ) -> Result<(), SimError> {
+        // No time to cover (a repeated stop time, or one behind): a step of length
+        // zero would divide by it.
+        if t_stop.is_nan() || t_stop <= *t {
+            return Ok(());
+        }
+        self.tol.validate()?;
         if !self.have_k1 {
             sys.rhs(*t, x, &mut self.k[0]);
             self.stats.rhs_evals += 1;
@@ -478,7 +491,9 @@ impl<const N: usize> Integrator<N> for Dopri5<N> {
         loop {
             let natural = self.h.min(self.h_max);
             let h = clip(*t, natural, t_stop);
-            if h < self.h_min && h < t_stop - *t {
+            // Relative to the time: near t = 1e6 a step of 1e-14 would not move t at all.
+            let h_min = self.h_min * t.abs().max(1.0);
+            if h < h_min && h < t_stop - *t {
                 return Err(SimError::StepTooSmall { t: *t, h });
             }
             let [k1, k2, k3, k4, k5, k6, k7] = &mut self.k;
@@ -525,7 +540,7 @@ impl<const N: usize> Integrator<N> for Dopri5<N> {
                 self.stats.rejected += 1;
                 self.h = h * 0.1;
                 reject = true;
-                if self.h < self.h_min {
+                if self.h < h_min {
                     check_finite(sys, *t + h, y1)?;
                     return Err(SimError::StepTooSmall { t: *t, h: self.h });
                 }

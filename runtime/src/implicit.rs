@@ -209,6 +209,12 @@ impl<const N: usize> Integrator<N> for BackwardEuler<N> {
         x: &mut [f64; N],
         t_stop: f64,
     ) -> Result<(), SimError> {
+        // No time to cover (a repeated stop time, or one behind): a step of length
+        // zero would divide by it.
+        if t_stop.is_nan() || t_stop <= *t {
+            return Ok(());
+        }
+        self.tol.validate()?;
         if !(self.h.is_finite() && self.h > 0.0) {
             return Err(SimError::BadStep { h: self.h });
         }
@@ -241,6 +247,7 @@ struct Adapt {
     h: f64,
     /// The step chosen before the last one was cut to land on `t_stop`.
     natural: f64,
+    /// Smallest step, relative to `max(1, |t|)`: an absolute one cannot move a large `t`.
     h_min: f64,
     h_max: f64,
     fixed: bool,
@@ -390,13 +397,19 @@ impl<const N: usize> Integrator<N> for Sdirk2<N> {
         x: &mut [f64; N],
         t_stop: f64,
     ) -> Result<(), SimError> {
+        // No time to cover (a repeated stop time, or one behind): a step of length
+        // zero would divide by it.
+        if t_stop.is_nan() || t_stop <= *t {
+            return Ok(());
+        }
+        self.tol.validate()?;
         self.adapt
             .ensure_h(sys, &self.tol, *t, x, &mut self.stats)?;
         let g = SDIRK_G;
         let mut retried = false;
         loop {
             let (h, land) = self.adapt.next(*t, t_stop);
-            if h < self.adapt.h_min && !land {
+            if h < self.adapt.h_min * t.abs().max(1.0) && !land {
                 return Err(SimError::StepTooSmall { t: *t, h });
             }
             let gh = g * h;
@@ -616,6 +629,12 @@ impl<const N: usize> Integrator<N> for Rosenbrock<N> {
         x: &mut [f64; N],
         t_stop: f64,
     ) -> Result<(), SimError> {
+        // No time to cover (a repeated stop time, or one behind): a step of length
+        // zero would divide by it.
+        if t_stop.is_nan() || t_stop <= *t {
+            return Ok(());
+        }
+        self.tol.validate()?;
         self.adapt
             .ensure_h(sys, &self.tol, *t, x, &mut self.stats)?;
         let mut f0 = [0.0; N];
@@ -632,13 +651,18 @@ impl<const N: usize> Integrator<N> for Rosenbrock<N> {
         }
         loop {
             let (h, land) = self.adapt.next(*t, t_stop);
-            if h < self.adapt.h_min && !land {
+            if h < self.adapt.h_min * t.abs().max(1.0) && !land {
                 return Err(SimError::StepTooSmall { t: *t, h });
             }
             let Some(lu) = lu_real(&self.jac, 1.0 / (h * R_G), &mut self.stats, &mut self.lu)
                 .then_some(&self.lu)
             else {
                 self.stats.rejected += 1;
+                if self.adapt.fixed {
+                    // The Jacobian is this step's own: a smaller step is the only cure,
+                    // and a fixed step is the caller's to choose, not ours to halve for good.
+                    return Err(SimError::NewtonFailed { t: *t, h });
+                }
                 self.adapt.h = h * 0.5;
                 continue;
             };

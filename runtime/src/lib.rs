@@ -14,6 +14,35 @@
 //! on the heap with `std`, so a 400-state system fits the stack; by value without), so
 //! a step allocates nothing; a failure is a value ([`SimError`]), never a panic; messages say
 //! what went wrong in the runtime's terms (no CLI flags: callers add those).
+//!
+//! A stiff linear system (eigenvalues -1 and -1000) by Radau5 with its analytic Jacobian,
+//! against the closed form:
+//!
+//! ```
+//! use symdyn_runtime::{simulate, JacobianSource, Output, Radau5, System, Tolerances};
+//!
+//! /// `x0' = -x0`, `x1' = -1000 (x1 - x0)`.
+//! struct Stiff;
+//! impl System<2> for Stiff {
+//!     fn rhs(&mut self, _t: f64, x: &[f64; 2], dx: &mut [f64; 2]) {
+//!         dx[0] = -x[0];
+//!         dx[1] = -1000.0 * (x[1] - x[0]);
+//!     }
+//!     fn jacobian(&mut self, _t: f64, _x: &[f64; 2], jac: &mut [[f64; 2]; 2]) -> bool {
+//!         *jac = [[-1.0, 0.0], [1000.0, -1000.0]];
+//!         true
+//!     }
+//! }
+//!
+//! let mut integ = Radau5::new(Tolerances::uniform(1e-8, 1e-10), JacobianSource::Analytic);
+//! let mut x = [1.0, 0.0];
+//! let stats = simulate(&mut integ, &mut Stiff, 0.0, &mut x, 2.0, Output::EveryStep, &[],
+//!                      10_000, |_, _| {}).expect("no failure");
+//! // x1 = (1000 e^{-t} - 1000 e^{-1000 t}) / 999.
+//! let exact = [(-2.0f64).exp(), 1000.0 / 999.0 * ((-2.0f64).exp() - (-2000.0f64).exp())];
+//! assert!((x[0] - exact[0]).abs() < 1e-7 && (x[1] - exact[1]).abs() < 1e-7, "{x:?}");
+//! assert!(stats.steps < 200, "a stiff solver takes large steps: {stats:?}");
+//! ```
 
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
@@ -216,6 +245,25 @@ pub enum SimError {
         /// The limit on its magnitude.
         limit: f64,
     },
+    /// A tolerance is not a positive finite number ([`Tolerances::validate`]).
+    BadTolerance {
+        /// Index of the state.
+        state: usize,
+        /// Its relative tolerance.
+        rtol: f64,
+        /// Its absolute tolerance.
+        atol: f64,
+    },
+    /// Output times or event times are not finite and strictly increasing (a repeated
+    /// or earlier time would ask for a step of length zero or a step backwards).
+    Unordered {
+        /// Which list: `"output time"` or `"event"`.
+        what: &'static str,
+        /// The index of the first offending entry.
+        index: usize,
+        /// Its value.
+        t: f64,
+    },
     /// The step-count limit was reached.
     MaxSteps {
         /// Time reached.
@@ -265,6 +313,16 @@ impl fmt::Display for SimError {
                 f,
                 "Newton's method failed at t = {t} s even with step {h:e} s: reduce the step \
                  (or the tolerances), or check the Jacobian of the model"
+            ),
+            SimError::BadTolerance { state, rtol, atol } => write!(
+                f,
+                "tolerances of state #{state} must be positive and finite, got rtol {rtol} \
+                 and atol {atol}"
+            ),
+            SimError::Unordered { what, index, t } => write!(
+                f,
+                "{what} #{index} (t = {t} s) is not after the one before it: output times \
+                 and events must be finite and strictly increasing"
             ),
             SimError::MaxSteps { t, steps } => write!(
                 f,
@@ -334,6 +392,20 @@ impl<const N: usize> Tolerances<N> {
         }
     }
 
+    /// Every tolerance positive and finite, or the first state that is not: with
+    /// `atol = 0` a zero state has an error norm of 0/0, and a negative one inverts the
+    /// step control. Checked by every integrator that uses them, before its first step.
+    pub fn validate(&self) -> Result<(), SimError> {
+        for state in 0..N {
+            let (rtol, atol) = (self.rtol[state], self.atol[state]);
+            let ok = |v: f64| v.is_finite() && v > 0.0;
+            if !(ok(rtol) && ok(atol)) {
+                return Err(SimError::BadTolerance { state, rtol, atol });
+            }
+        }
+        Ok(())
+    }
+
     /// `atol_i + rtol_i * max(|a_i|, |b_i|)`.
     pub(crate) fn scale(&self, a: &[f64; N], b: &[f64; N], out: &mut [f64; N]) {
         for i in 0..N {
@@ -380,7 +452,8 @@ pub trait Integrator<const N: usize> {
     fn name(&self) -> &'static str;
 
     /// Advances `(t, x)` by one accepted step, never past `t_stop` (it lands on it
-    /// exactly when it gets there).
+    /// exactly when it gets there). With no time to cover (`t_stop <= t`, or a NaN) it
+    /// returns at once and changes nothing: never a step of length zero or backwards.
     fn step<S: System<N>>(
         &mut self,
         sys: &mut S,
@@ -389,7 +462,12 @@ pub trait Integrator<const N: usize> {
         t_stop: f64,
     ) -> Result<(), SimError>;
 
-    /// Forgets history (last derivative, step-size memory): after a discontinuity.
+    /// After a discontinuity: forgets what was computed from `f` before it (the
+    /// first-same-as-last derivative, the dense output, the error-control history of
+    /// Dopri5 and Radau5, the Newton methods' Jacobian; Rosenbrock makes a fresh Jacobian
+    /// every step, so it has nothing to forget). The step size is kept as the next
+    /// proposal: an adaptive method rejects and shrinks it when the discontinuity asks
+    /// for that, which is cheaper than the initial-step heuristic.
     fn reset(&mut self);
 
     /// The inputs, held constant over steps, change at the current time (a sample of a
@@ -510,9 +588,9 @@ mod tests {
     #[test]
     fn rk4_error_estimate_is_the_embedded_third_order_difference() {
         // For x' = -x one step gives y - ŷ = h/6 (k4 - k5) = x (h⁴/72 + h⁵/144) exactly;
-        // over x (rtol 1, atol 0) it is the same at every step, so the first one is kept.
+        // over x (rtol 1, atol 1e-300: zero is refused) it is the same at every step, so the first one is kept.
         for h in [0.1, 0.05, 0.01] {
-            let mut rk = Rk4::with_step(h).monitored(Tolerances::uniform(1.0, 0.0));
+            let mut rk = Rk4::with_step(h).monitored(Tolerances::uniform(1.0, 1e-300));
             run(&mut rk, 1.0, 0.5);
             let w = rk.worst_local_error().expect("monitored");
             let expect = h.powi(4) / 72.0 + h.powi(5) / 144.0;
@@ -533,7 +611,7 @@ mod tests {
     fn euler_error_estimate_is_the_heun_difference() {
         // h/2 (f(t+h, y) - f(t, x)) = h² x / 2 for x' = -x.
         let h = 0.01;
-        let mut eu = Euler::new(h).monitored(Tolerances::uniform(1.0, 0.0));
+        let mut eu = Euler::new(h).monitored(Tolerances::uniform(1.0, 1e-300));
         run(&mut eu, 1.0, 0.5);
         let w = eu.worst_local_error().expect("monitored");
         assert!((w.ratio - 0.5 * h * h).abs() <= 1e-9 * h * h, "{}", w.ratio);

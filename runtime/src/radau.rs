@@ -88,6 +88,9 @@ pub struct Radau5<const N: usize> {
     err_acc: f64,
     naccpt: u64,
     fixed: bool,
+    /// The user's tolerances rejected ([`Tolerances::validate`]), kept because only
+    /// their transformed values are stored.
+    bad_tol: Option<SimError>,
     stats: Stats,
 }
 
@@ -129,6 +132,7 @@ impl<const N: usize> Radau5<N> {
             err_acc: 0.0,
             naccpt: 0,
             fixed: false,
+            bad_tol: tol.validate().err(),
             stats: Stats::default(),
         }
     }
@@ -182,6 +186,14 @@ impl<const N: usize> Integrator<N> for Radau5<N> {
         x: &mut [f64; N],
         t_stop: f64,
     ) -> Result<(), SimError> {
+        // No time to cover (a repeated stop time, or one behind): a step of length
+        // zero would divide by it.
+        if t_stop.is_nan() || t_stop <= *t {
+            return Ok(());
+        }
+        if let Some(e) = &self.bad_tol {
+            return Err(e.clone());
+        }
         const NIT: u32 = 7;
         const SAFE: f64 = 0.9;
         const FACL: f64 = 5.0;
@@ -234,8 +246,18 @@ impl<const N: usize> Integrator<N> for Radau5<N> {
             }
             let (Some(e1), Some(e2)) = (self.e1.get(), self.e2.get()) else {
                 self.stats.rejected += 1;
-                self.h = h * 0.5;
                 self.e1.invalidate();
+                if self.fixed {
+                    // A fixed step is the caller's: a stale Jacobian is refreshed once, a
+                    // fresh one that is singular at this step is an error (never a step
+                    // halved for the rest of the run).
+                    if self.jac_fresh {
+                        return Err(SimError::NewtonFailed { t: *t, h });
+                    }
+                    self.jac_valid = false;
+                    continue;
+                }
+                self.h = h * 0.5;
                 continue;
             };
             let scal = self.scal(x);
@@ -437,6 +459,9 @@ impl<const N: usize> Integrator<N> for Radau5<N> {
                 let qt = hnew / h;
                 if self.fixed {
                     self.jac_valid = self.theta <= THET;
+                    // The next step's Jacobian is a reused one: a Newton failure then
+                    // refreshes it before giving up.
+                    self.jac_fresh = false;
                     return Ok(());
                 }
                 if self.theta <= THET && (1.0..=1.2).contains(&qt) {

@@ -13,12 +13,12 @@ pub enum Output<'a> {
     EveryStep,
     /// At `t0 + k dt` (steps land on these times exactly).
     Grid(f64),
-    /// At these (increasing) times.
+    /// At these times (finite and strictly increasing, else [`SimError::Unordered`]).
     Times(&'a [f64]),
 }
 
 /// Integrates `sys` from `(t0, x)` to `t_end`, calling `observe(t, x)` at `t0` and at the
-/// output times. At every time in `events` (increasing) the integrator lands exactly and
+/// output times. At every time in `events` (strictly increasing) the integrator lands exactly and
 /// restarts without history. Stops with [`SimError::MaxSteps`] after `max_steps` steps.
 /// Allocates nothing.
 #[allow(clippy::too_many_arguments)]
@@ -46,6 +46,8 @@ where
             return Err(SimError::BadStep { h: dt });
         }
     }
+    check_increasing("output time", output_times(output))?;
+    check_increasing("event", events)?;
     let start = integ.stats();
     let mut t = t0;
     observe(t, x);
@@ -101,6 +103,18 @@ where
         lu_decomps: s.lu_decomps - start.lu_decomps,
         newton_iters: s.newton_iters - start.newton_iters,
     })
+}
+
+/// Rejects a list that is not finite and strictly increasing: a repeated time would ask
+/// the integrator for a step of length zero, an earlier one for a step backwards.
+fn check_increasing(what: &'static str, ts: &[f64]) -> Result<(), SimError> {
+    for (index, &t) in ts.iter().enumerate() {
+        let after_previous = index == 0 || t > ts[index - 1];
+        if !(t.is_finite() && after_previous) {
+            return Err(SimError::Unordered { what, index, t });
+        }
+    }
+    Ok(())
 }
 
 fn output_times<'a>(o: Output<'a>) -> &'a [f64] {

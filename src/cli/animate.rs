@@ -23,52 +23,52 @@ pub const DEFAULT_FPS: f64 = 25.0;
 /// values, not model parameters).
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct Body {
-    /// CG to front axle [m].
+    /// CG to front axle \[m\].
     pub a: f64,
-    /// CG to rear axle [m].
+    /// CG to rear axle \[m\].
     pub b: f64,
-    /// Front track [m].
+    /// Front track \[m\].
     pub t_f: f64,
-    /// Rear track [m].
+    /// Rear track \[m\].
     pub t_r: f64,
-    /// CG height [m].
+    /// CG height \[m\].
     pub h: f64,
-    /// Roll-centre height [m].
+    /// Roll-centre height \[m\].
     pub h_rc: f64,
-    /// Wheel radius [m].
+    /// Wheel radius \[m\].
     pub r_e: f64,
-    /// Static normal force of a wheel [N] (the scale of the bars).
+    /// Static normal force of a wheel \[N\] (the scale of the bars).
     pub f_z0: f64,
 }
 
 /// One frame's state.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct Pose {
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
-    /// Position [m].
+    /// Position \[m\].
     pub x: f64,
-    /// Position [m].
+    /// Position \[m\].
     pub y: f64,
-    /// Yaw [rad].
+    /// Yaw \[rad\].
     pub psi: f64,
-    /// Road-wheel steer angle of the front wheels [rad].
+    /// Road-wheel steer angle of the front wheels \[rad\].
     pub delta: f64,
-    /// Roll [rad].
+    /// Roll \[rad\].
     pub phi: f64,
     /// Speed [km/h].
     pub speed: f64,
-    /// Steering-wheel angle [deg].
+    /// Steering-wheel angle \[deg\].
     pub steer_deg: f64,
     /// Yaw rate [deg/s].
     pub yaw_rate_deg: f64,
-    /// Lateral tyre forces fl, fr, rl, rr [N].
+    /// Lateral tyre forces fl, fr, rl, rr \[N\].
     pub f_y: [f64; 4],
-    /// Normal forces fl, fr, rl, rr [N].
+    /// Normal forces fl, fr, rl, rr \[N\].
     pub f_z: [f64; 4],
 }
 
-/// A cone line of the course: from `x0` to `x1` at `y` [m].
+/// A cone line of the course: from `x0` to `x1` at `y` \[m\].
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct ConeLine {
     /// Start.
@@ -88,7 +88,7 @@ pub struct Scene {
     pub body: Body,
     /// One per frame, at `fps`.
     pub frames: Vec<Pose>,
-    /// The whole path (every trace row) [m].
+    /// The whole path (every trace row) \[m\].
     pub path: Vec<(f64, f64)>,
     /// Cone lines of a lane change (empty otherwise).
     pub cones: Vec<ConeLine>,
@@ -173,7 +173,7 @@ impl Scene {
         })
     }
 
-    /// The extent of the path and the cones: (x_min, x_max, y_min, y_max) [m].
+    /// The extent of the path and the cones: (x_min, x_max, y_min, y_max) \[m\].
     pub fn bounds(&self) -> (f64, f64, f64, f64) {
         let mut b = (
             f64::INFINITY,

@@ -287,7 +287,7 @@ pub fn compare_roll_centre(dir: &Path) -> Result<String, String> {
 pub struct ArcComparison {
     /// Scenario name.
     pub scenario: String,
-    /// Peak |phi| off, on [deg].
+    /// Peak |phi| off, on \[deg\].
     pub roll: (f64, f64),
     /// Peak |dphi| off, on [deg/s].
     pub roll_rate: (f64, f64),

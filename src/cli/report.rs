@@ -76,6 +76,9 @@ pub fn write(
 
 /// The HTML text.
 pub fn page(title: &str, runs: &[(String, &Outcome)]) -> Result<String, String> {
+    let Some((_, first)) = runs.first() else {
+        return Err("a report needs at least one run".into());
+    };
     let scenes: Vec<Scene> = runs
         .iter()
         .map(|(label, o)| {
@@ -85,7 +88,7 @@ pub fn page(title: &str, runs: &[(String, &Outcome)]) -> Result<String, String> 
         })
         .collect::<Result<_, String>>()?;
     let panels = if runs.len() == 1 {
-        plot::panels(runs[0].1, "")
+        plot::panels(first, "")
     } else {
         plot::overlay_panels(runs)
     };
@@ -101,7 +104,6 @@ pub fn page(title: &str, runs: &[(String, &Outcome)]) -> Result<String, String> 
         t = esc(title),
         css = CSS
     );
-    let first = runs[0].1;
     let _ = writeln!(
         h,
         "<p class=\"meta\">{} · {} · {} · {:.0} km/h, {} s · symdyn {}</p>",

@@ -623,15 +623,11 @@ fn index_module(module: &str, what: &str, array: &str, vars: &[Var]) -> TokenStr
     let consts = vars.iter().enumerate().map(|(i, v)| {
         let name = Ident::new(&v.name, Span::call_site());
         let i = idx(i);
-        let unit = if v.unit.is_empty() {
-            String::new()
-        } else {
-            format!(" [{}]", v.unit)
-        };
+        let unit = unit_doc(&v.unit);
         let d = if v.doc.is_empty() {
             format!(" `{}`{unit}", v.name)
         } else {
-            format!(" {}{unit}", v.doc.replace('\n', " "))
+            format!(" {}{unit}", doc_text(&v.doc))
         };
         quote!(#[doc = #d] pub const #name: usize = #i;)
     });
@@ -644,17 +640,31 @@ fn index_module(module: &str, what: &str, array: &str, vars: &[Var]) -> TokenStr
     }
 }
 
+/// A unit as the docs show it: ` \[N/m\]`, bracketed as the spec writes it but escaped,
+/// since rustdoc would read `[m]` as a link to an item `m` (a broken link under
+/// `-D warnings` in every crate that documents a generated module).
+fn unit_doc(unit: &str) -> String {
+    if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" \\[{unit}\\]")
+    }
+}
+
+/// A spec doc comment on one line, its brackets escaped for the same reason.
+fn doc_text(doc: &str) -> String {
+    doc.replace('\n', " ")
+        .replace('[', "\\[")
+        .replace(']', "\\]")
+}
+
 fn doc_list(title: &str, vars: &[Var], with_value: bool) -> String {
     if vars.is_empty() {
         return format!("{title}: none.\n");
     }
     let mut s = format!("{title}:\n\n");
     for (i, v) in vars.iter().enumerate() {
-        let unit = if v.unit.is_empty() {
-            String::new()
-        } else {
-            format!(" [{}]", v.unit)
-        };
+        let unit = unit_doc(&v.unit);
         let value = if with_value {
             format!(" = {:?}", v.value)
         } else {
@@ -663,7 +673,7 @@ fn doc_list(title: &str, vars: &[Var], with_value: bool) -> String {
         let doc = if v.doc.is_empty() {
             String::new()
         } else {
-            format!(": {}", v.doc.replace('\n', " "))
+            format!(": {}", doc_text(&v.doc))
         };
         s.push_str(&format!("{i}. `{}`{unit}{value}{doc}\n", v.name));
     }
@@ -707,15 +717,11 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         .map(|v| Ident::new(&v.name, Span::call_site()))
         .collect();
     let field_docs = m.params.iter().map(|v| {
-        let unit = if v.unit.is_empty() {
-            String::new()
-        } else {
-            format!(" [{}]", v.unit)
-        };
+        let unit = unit_doc(&v.unit);
         let doc = if v.doc.is_empty() {
             v.name.clone()
         } else {
-            v.doc.replace('\n', " ")
+            doc_text(&v.doc)
         };
         format!(" {doc}{unit}; default {:?}.", v.value)
     });
@@ -1363,7 +1369,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
 fn module_doc(m: &Model) -> String {
     let mut s = String::new();
     if !m.doc.is_empty() {
-        s.push_str(&m.doc);
+        s.push_str(&m.doc.replace('[', "\\[").replace(']', "\\]"));
         s.push_str("\n\n");
     }
     s.push_str(&format!(

@@ -11,10 +11,10 @@ pub struct Args {
     /// Output directory.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
-    /// Step size [s].
+    /// Step size (s).
     #[arg(long, default_value_t = 1e-3)]
     pub dt: f64,
-    /// Bump height [m].
+    /// Bump height (m).
     #[arg(long, default_value_t = 0.05)]
     pub height: f64,
     /// Speed [km/h].

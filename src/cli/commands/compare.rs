@@ -10,7 +10,7 @@ use crate::vehicle::Variant;
 /// Arguments of `symdyn compare-tires`.
 #[derive(clap::Args, Debug)]
 pub struct Tires {
-    /// Normal load of the tyre curves [N] (default: the static front load).
+    /// Normal load of the tyre curves (N) (default: the static front load).
     #[arg(long, default_value_t = 4569.8)]
     pub load: f64,
     /// Output directory.

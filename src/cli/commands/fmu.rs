@@ -16,7 +16,7 @@ pub struct Args {
     /// The integrator of fmi2DoStep (inputs held over the communication step).
     #[arg(long, default_value = "rosenbrock", value_parser = ["rk4", "rosenbrock", "radau5"])]
     pub cs_method: String,
-    /// Fixed integration step of fmi2DoStep [s] (required by rk4; makes rosenbrock
+    /// Fixed integration step of fmi2DoStep (s) (required by rk4; makes rosenbrock
     /// and radau5 fixed-step).
     #[arg(long, value_name = "H")]
     pub cs_step: Option<f64>,

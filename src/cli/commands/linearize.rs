@@ -20,7 +20,7 @@ pub struct Args {
     /// Parameter override, PARAM=VALUE (repeatable).
     #[arg(long = "set", value_parser = parse_kv)]
     pub set: Vec<(String, f64)>,
-    /// Step of the discrete map [s]: adds A_d and B_d.
+    /// Step of the discrete map (s): adds A_d and B_d.
     #[arg(long)]
     pub dt: Option<f64>,
     /// Method of the discrete map: euler, rk4, backward-euler.

@@ -15,7 +15,7 @@ pub struct Args {
     /// euler, rk4, dopri5, backward-euler, sdirk2, rosenbrock, radau5.
     #[arg(long, default_value = "radau5", value_parser = parse_method)]
     pub integrator: Method,
-    /// End time [s].
+    /// End time (s).
     #[arg(long)]
     pub t_end: f64,
     /// Relative tolerance of the adaptive methods [default: 1e-6]; for euler and rk4,
@@ -25,7 +25,7 @@ pub struct Args {
     /// Absolute tolerance, likewise [default: 1e-9; euler and rk4: 1e-3].
     #[arg(long)]
     pub atol: Option<f64>,
-    /// Fixed step [s] (required by euler, rk4, backward-euler; makes sdirk2,
+    /// Fixed step (s) (required by euler, rk4, backward-euler; makes sdirk2,
     /// rosenbrock and radau5 fixed-step).
     #[arg(long)]
     pub dt: Option<f64>,

@@ -20,7 +20,7 @@ pub struct Args {
     /// euler, rk4, dopri5, backward-euler, sdirk2, rosenbrock, radau5.
     #[arg(long, value_parser = parse_method)]
     pub integrator: Option<Method>,
-    /// Fixed step [s].
+    /// Fixed step (s).
     #[arg(long)]
     pub dt: Option<f64>,
     /// Scenario override KEY=VALUE (dotted for tables: steer.angle_deg=90; a bare
@@ -40,7 +40,7 @@ pub struct Args {
     /// CSV only.
     #[arg(long)]
     pub no_plots: bool,
-    /// Also write DIR/<name>.gif: top view following the car, rear view, course map.
+    /// Also write DIR/NAME.gif: top view following the car, rear view, course map.
     #[arg(long)]
     pub animate: bool,
     /// Frames per simulated second of --animate.
