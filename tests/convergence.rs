@@ -105,9 +105,14 @@ fn adaptive_methods() {
         adaptive_order(|t| error(Rosenbrock::new(tol(t), js)), 1e-5, 1e3),
         3.0,
     );
-    // Radau5's controller (tolerance transformation, predictive control) makes the
-    // steps-vs-error slope of this linear problem steeper than 5: the adaptive run is
-    // checked for reaching the tolerance, the order on the fixed-step run above.
+    // Radau5's controller (tolerance transformation, predictive control) steepens the
+    // steps-vs-error slope at loose tolerances (measured 6.0 at 1e-4, 5.6 at 1e-6, 5.2 at
+    // 1e-8 → 1e-10): the order is measured where the asymptotic regime is reached.
+    check(
+        "radau5",
+        adaptive_order(|t| error(Radau5::new(tol(t), js)), 1e-8, 1e2),
+        5.0,
+    );
     let (e, _) = error(Radau5::new(tol(1e-8), js));
-    assert!(e < 1e-6, "radau5 at tol 1e-8: error {e:e}");
+    assert!(e < 1e-7, "radau5 at tol 1e-8: error {e:e}");
 }

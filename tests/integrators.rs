@@ -74,9 +74,17 @@ macro_rules! stiff_case {
                 };
                 let e = rel_err(&x, &reference, $floor);
                 report.push(format!("{method}: error {e:.2e}, {st}"));
+                // The global error at rtol 1e-6, per method (measured worst over the four
+                // problems: radau5 1.5e-6, rosenbrock 2.1e-5, sdirk2 7.2e-5: an order-2
+                // method's error builds up over a long stiff run).
+                let bound = match method {
+                    "radau5" => 1e-5,
+                    "rosenbrock" => 5e-5,
+                    _ => 1e-4,
+                };
                 assert!(
-                    e <= 1e-4,
-                    "{}: {method} error {e:e} (x = {x:?})\n{}",
+                    e <= bound,
+                    "{}: {method} error {e:e} above {bound:e} (x = {x:?})\n{}",
                     stringify!($m),
                     report.join("\n")
                 );
@@ -150,7 +158,9 @@ fn dopri5_closes_the_arenstorf_orbit() {
     // Positions and velocities are of order 1: errors relative to that scale.
     let e = rel_err(&x, &m::X0, 1.0);
     println!("arenstorf dopri5: error {e:.2e}, {st}");
-    assert!(e <= 1e-4, "{e:e} {x:?}");
+    // Measured 2.4e-6 at tolerance 1e-10: the orbit is sensitive (its Lyapunov growth
+    // multiplies local errors along the period).
+    assert!(e <= 1e-5, "{e:e} {x:?}");
 }
 
 /// f is NaN beyond x = 0.5: no step can cross it.

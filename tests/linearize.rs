@@ -73,8 +73,10 @@ fn quarter_car_damped_modes_are_roots_of_the_characteristic_polynomial() {
     assert!(body.zeta.unwrap() > 0.2 && body.zeta.unwrap() < 0.34);
 }
 
-/// ride7: undamped 1.233 (roll), 1.411, 1.512 (bounce/pitch), 8.54, 8.55, 8.64, 8.65 Hz;
-/// damped (imaginary part / 2π) 1.215, 1.398, 1.492 Hz and wheel hop within 7.97–8.24 Hz.
+/// ride7 against the reference's linearisation (vehicle14.md, from M and K of its
+/// equations, not from this code): undamped 1.233 (roll), 1.411, 1.512 (bounce/pitch),
+/// 8.54, 8.55, 8.64, 8.65 Hz; damped (imaginary part / 2π) 1.215, 1.398, 1.492 Hz and
+/// wheel hop within 7.97–8.24 Hz.
 #[test]
 fn ride7_modes_are_the_reference_ones() {
     let undamped = linearize(&args("ride7", &[("c_s_f", 0.0), ("c_s_r", 0.0)])).unwrap();

@@ -5,8 +5,8 @@
 //! that QEMU's `mps2-an386` board runs. Every value of rhs, jacobian, input_jacobian,
 //! outputs and output_jacobian at a cornering point equals the host's float build of the
 //! same driver within 1e-5 of max(1, |value|) (the two differ only in the C library's
-//! single-precision maths, newlib against glibc: measured, 7 of 1,834 values differ, by at
-//! most 4e-6), and the host's rhs equals the f64 Rust model to 1e-4 of its scale.
+//! single-precision maths, newlib against glibc: measured, 6 of 1,833 values differ, by at
+//! most 2.1e-6 of max(1, |v|)), and the host's rhs equals the f64 Rust model to 1e-4 of its scale.
 //!
 //! The cross tools come from Debian's `gcc-arm-none-eabi`, `libnewlib-arm-none-eabi` and
 //! `qemu-system-arm`, which `.ci/run` installs. Without them the test says so and passes,

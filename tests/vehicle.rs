@@ -176,6 +176,8 @@ macro_rules! roll_check {
 #[test]
 fn steady_roll_angle_matches_the_roll_gradient() {
     let deg_per_g = roll_check!(lin);
+    // The reference's value (vehicle14.md: 9.06 deg/g with the tyres in series), so the
+    // formula above is checked against it, not against this code's own output.
     assert!(
         (deg_per_g - 9.06).abs() < 0.05,
         "roll gradient {deg_per_g} deg/g"

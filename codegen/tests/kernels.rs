@@ -408,7 +408,8 @@ fn lanes_give_the_bits_of_the_scalar_kernels() {
 
 /// The AVX2 four-lane kernels give the bits of the scalar lane kernels (hence of the
 /// scalar kernels), on the groups of the test above; where the CPU has no AVX2 they
-/// cannot run, and the test says so.
+/// cannot run, and the test says so (an error with `SYMDYN_REQUIRE_AVX2`, set by CI on
+/// CPUs that have it).
 #[test]
 fn avx2_lanes_give_the_bits_of_the_scalar_lanes() {
     #[cfg(target_arch = "x86_64")]
@@ -416,9 +417,15 @@ fn avx2_lanes_give_the_bits_of_the_scalar_lanes() {
     #[cfg(not(target_arch = "x86_64"))]
     let avx2 = false;
     if !avx2 {
+        // CI sets this where /proc/cpuinfo lists avx2, so a skip there is a failure.
+        assert!(
+            std::env::var_os("SYMDYN_REQUIRE_AVX2").is_none(),
+            "SYMDYN_REQUIRE_AVX2 is set but this CPU has no AVX2"
+        );
         eprintln!("no AVX2 on this CPU: the AVX2 kernels are not checked here");
         return;
     }
+    eprintln!("AVX2 present: the AVX2 kernels are checked bit for bit");
     let mut rng = Rng(0x2545_f491_4f6c_dd1d);
     let special: Vec<f64> = SPECIAL.iter().chain(&NEAR_PIO2).copied().collect();
     type Pair = (

@@ -110,6 +110,9 @@ def test_simulate_scenario_is_the_cli_csv(tmp_path):
         assert np.array_equal(run.trace[name], body[:, j]), name
     trace, summary = run
     assert summary["gates_passed"] == 1.0
+    # A regression pin (the value this code gave when the test was written), not an
+    # independent reference: the trace above is checked against the CLI's CSV, and the
+    # physics of the run in tests/scenarios.rs and tests/vehicle.rs.
     assert abs(summary["peak_yaw_rate"] - 16.7351) < 1e-3
     assert "dlc80" in run.text
 
@@ -183,7 +186,11 @@ def table(path):
 
 
 def test_a_24_case_sweep_is_the_same_on_one_machine_in_shards_and_on_dask(tmp_path):
-    distributed = pytest.importorskip("distributed")
+    # CI installs Dask and sets SYMDYN_REQUIRE_DASK: there a missing package fails.
+    if os.environ.get("SYMDYN_REQUIRE_DASK"):
+        import distributed
+    else:
+        distributed = pytest.importorskip("distributed")
     params = []
     for k, vs in GRID.items():
         params += ["--param", f"{k}={vs[0]}:{vs[-1]}:{len(vs)}"]
