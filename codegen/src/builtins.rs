@@ -379,16 +379,20 @@ binary_table! {
     /// derivative of the first operand.
     Min { name: "min", callable: true, boolean: false, commutative: false,
           unit: UnitRule::Agree, eval: f64::min,
-          deriv: Some(|g, _f, a, b, da, db, zero| {
-              let c = g.bin(Op2::Le, a, b);
+          // The derivative of the operand the value is: `f == a` picks `a` at a tie and
+          // when `b` is NaN (minNum returns `a`), `b` when `a` is NaN (a comparison
+          // `a <= b` would take the NaN side).
+          deriv: Some(|g, f, a, _b, da, db, zero| {
+              let c = g.bin(Op2::Eq, f, a);
               g.select(c, da.unwrap_or(zero), db.unwrap_or(zero))
           }),
           rust: RustForm::Core("min"), c: "fmin", kind: "min/max", weight: 0.5 }
     /// `a.max(b)` (IEEE maxNum); at a tie the derivative of the first operand.
     Max { name: "max", callable: true, boolean: false, commutative: false,
           unit: UnitRule::Agree, eval: f64::max,
-          deriv: Some(|g, _f, a, b, da, db, zero| {
-              let c = g.bin(Op2::Ge, a, b);
+          // As `min`: the derivative of the operand the value is.
+          deriv: Some(|g, f, a, _b, da, db, zero| {
+              let c = g.bin(Op2::Eq, f, a);
               g.select(c, da.unwrap_or(zero), db.unwrap_or(zero))
           }),
           rust: RustForm::Core("max"), c: "fmax", kind: "min/max", weight: 0.5 }

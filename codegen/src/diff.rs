@@ -10,9 +10,10 @@
 //! - `if c { a } else { b }`: `if c { a' } else { b' }`; only the taken branch is evaluated,
 //!   so a NaN in the other branch never leaks.
 //! - `abs(x)` is `if x >= 0 { x } else { -x }`: `abs'(0) = +1`.
-//! - `max(a, b)` is `if a >= b { a } else { b }`, `min(a, b)` is `if a <= b { a } else { b }`:
-//!   at a tie the derivative of the first operand; `clamp(x, lo, hi) = min(max(x, lo), hi)`
-//!   therefore has derivative 1 at both bounds.
+//! - `max(a, b)` and `min(a, b)` take the derivative of the operand their value is
+//!   (`if f == a { a' } else { b' }`): at a tie the first operand's, and with one NaN
+//!   operand the other one's, as IEEE maxNum/minNum return it; `clamp(x, lo, hi) =
+//!   min(max(x, lo), hi)` therefore has derivative 1 at both bounds.
 //! - `signum(x)` has derivative 0 everywhere (the Dirac at 0 is dropped).
 //!
 //! The rule of each operation is its row in [`crate::builtins`]; this file walks the DAG.
@@ -581,6 +582,37 @@ mod tests {
             "only {tight} of {compared} entries agree to 1e-12 of their own size"
         );
         eprintln!("{compared} compared ({tight} tight), {nonfinite} non-finite, {extreme} extreme");
+    }
+
+    /// `max(x, NaN) = x` (maxNum), so its derivative is x's, in forward mode and in
+    /// elimination alike; `max(NaN, x)` too, and `min` the same way.
+    #[test]
+    fn min_and_max_with_a_nan_operand_take_the_side_they_return() {
+        for op in [Op2::Max, Op2::Min] {
+            for nan_first in [false, true] {
+                let mut g = Graph::new(true);
+                let x = g.leaf(Node::State(0));
+                let nan = g.leaf(Node::Param(0));
+                let three = g.constant(3.0);
+                let x3 = g.mul(three, x);
+                let f = if nan_first {
+                    g.bin(op, nan, x3)
+                } else {
+                    g.bin(op, x3, nan)
+                };
+                let fwd = derivative(&mut g, &[f], Node::State(0))[0].expect("depends on x");
+                let jac = jacobian(&mut g, &[f], 1, Node::State);
+                let elim = jac[0].2;
+                let env = Env {
+                    t: 0.0,
+                    x: &[0.5],
+                    u: &[],
+                    p: &[f64::NAN],
+                };
+                let v = g.eval(&[f, fwd, elim], &env);
+                assert_eq!(v, vec![1.5, 3.0, 3.0], "{op:?}, NaN first: {nan_first}");
+            }
+        }
     }
 
     #[test]

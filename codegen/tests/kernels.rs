@@ -430,7 +430,7 @@ fn avx2_lanes_give_the_bits_of_the_scalar_lanes() {
     let special: Vec<f64> = SPECIAL.iter().chain(&NEAR_PIO2).copied().collect();
     type Pair = (
         &'static str,
-        fn([f64; 4]) -> [f64; 4],
+        unsafe fn([f64; 4]) -> [f64; 4],
         fn([f64; 4]) -> [f64; 4],
     );
     let kernels: [Pair; 6] = [
@@ -440,12 +440,13 @@ fn avx2_lanes_give_the_bits_of_the_scalar_lanes() {
         ("cos", symdyn_cos_wide::<true>, symdyn_cos_lanes),
         (
             "sincos.0",
-            |x| symdyn_sincos_wide::<true>(x).0,
+            // SAFETY (of every call below): this CPU has AVX and AVX2 (checked above).
+            |x| unsafe { symdyn_sincos_wide::<true>(x).0 },
             |x| symdyn_sincos_lanes(x).0,
         ),
         (
             "sincos.1",
-            |x| symdyn_sincos_wide::<true>(x).1,
+            |x| unsafe { symdyn_sincos_wide::<true>(x).1 },
             |x| symdyn_sincos_lanes(x).1,
         ),
     ];
@@ -468,7 +469,8 @@ fn avx2_lanes_give_the_bits_of_the_scalar_lanes() {
                     },
                 };
             }
-            let (a, b) = (wide(x), lanes(x));
+            // SAFETY: this CPU has AVX and AVX2 (checked above).
+            let (a, b) = (unsafe { wide(x) }, lanes(x));
             for i in 0..4 {
                 assert!(
                     same(a[i], b[i]),

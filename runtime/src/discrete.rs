@@ -16,7 +16,7 @@ use core::fmt;
 #[cfg(not(feature = "std"))]
 #[allow(unused_imports)]
 use crate::float::Float as _;
-use crate::linalg::DenseLu as Lu;
+use crate::linalg::InlineLu as Lu;
 use crate::Method;
 
 /// A continuous model with inputs: `dx/dt = f(t, x, u)` and its Jacobians.

@@ -203,21 +203,22 @@ impl<T: Scalar, const N: usize> Lu<T, N> {
     }
 }
 
-/// An LU factorisation held by value, for small systems stepped without a workspace
+/// An LU factorisation held inline (by value, no heap), for small systems stepped without a
+/// workspace; like [`Lu`] it works within the matrix's band
 /// (`discrete`).
 #[derive(Clone, Debug)]
-pub(crate) struct DenseLu<T, const N: usize> {
+pub(crate) struct InlineLu<T, const N: usize> {
     a: [[T; N]; N],
     piv: [usize; N],
     band: Band,
 }
 
-impl<T: Scalar, const N: usize> DenseLu<T, N> {
+impl<T: Scalar, const N: usize> InlineLu<T, N> {
     /// Factorises `a`; `None` when it is singular (or not finite).
     pub(crate) fn new(mut a: [[T; N]; N]) -> Option<Self> {
         let mut piv = [0; N];
         let band = Band::of(&a);
-        factor_in_place(&mut a, &mut piv, band).then_some(DenseLu { a, piv, band })
+        factor_in_place(&mut a, &mut piv, band).then_some(InlineLu { a, piv, band })
     }
 
     /// Solves `A x = b` in place.
@@ -439,7 +440,7 @@ mod tests {
                     "{lo} {up} z[{i}]"
                 );
             }
-            let d = DenseLu::new(a).unwrap();
+            let d = InlineLu::new(a).unwrap();
             let mut y = b;
             d.solve(&mut y);
             assert_eq!(x, y);

@@ -265,3 +265,44 @@ fn dopri5_gives_up_with_step_too_small_when_t_cannot_move() {
         "{got:?}"
     );
 }
+
+/// `x' = a x` with `a` chosen so that a fixed step's iteration matrix `I/(hγ) - J` is
+/// exactly singular at the first step: the step is an error, and the fixed step is not
+/// quietly halved for the rest of the run (it was: every later step then took h/2).
+#[test]
+fn a_singular_fixed_step_is_an_error_not_a_halved_step() {
+    const ROS_GAMMA: f64 = 4.358_665_215_084_59e-1;
+    const RADAU_U1: f64 = 3.637_834_252_744_496;
+    let h = 0.1;
+    let cases: [(&str, f64); 2] = [
+        ("rosenbrock fixed", 1.0 / (h * ROS_GAMMA)),
+        ("radau5 fixed", RADAU_U1 / h),
+    ];
+    for (name, a) in cases {
+        let got = within_deadline(name, move || {
+            struct Linear(f64);
+            impl symdyn_runtime::System<1> for Linear {
+                fn rhs(&mut self, _t: f64, x: &[f64; 1], dx: &mut [f64; 1]) {
+                    dx[0] = self.0 * x[0];
+                }
+                fn jacobian(&mut self, _t: f64, _x: &[f64; 1], jac: &mut [[f64; 1]; 1]) -> bool {
+                    jac[0][0] = self.0;
+                    true
+                }
+            }
+            let (mut t, mut x) = (0.0, [1.0]);
+            let js = JacobianSource::Analytic;
+            let r = if name.starts_with("rosenbrock") {
+                Rosenbrock::fixed(h, js).step(&mut Linear(a), &mut t, &mut x, 1.0)
+            } else {
+                Radau5::fixed(h, js).step(&mut Linear(a), &mut t, &mut x, 1.0)
+            };
+            (r, t, x)
+        });
+        assert_eq!(
+            got,
+            (Err(SimError::NewtonFailed { t: 0.0, h }), 0.0, [1.0]),
+            "{name}"
+        );
+    }
+}

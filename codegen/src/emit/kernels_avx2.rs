@@ -12,35 +12,49 @@
 // emit/kernels.rs (included by codegen/tests/kernels.rs, which checks the bits). Only code
 // that knows AVX2 is on calls a `symdyn_*_wide::<true>` (the wide copy of a function, or a
 // build with AVX2 on); everywhere else the const `W` is false and the scalar lanes run.
+// That contract is the type's, not a comment's: the kernels are `unsafe fn`s, and so are
+// the generated bodies that take `W` and call them.
 
 /// `atan` of four lanes: [`symdyn_atan_lanes`], with AVX2 when `W`.
+///
+/// # Safety
+///
+/// `W` only where AVX and AVX2 are available.
 #[inline(always)]
-fn symdyn_atan_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
+unsafe fn symdyn_atan_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
     #[cfg(target_arch = "x86_64")]
     if W {
-        // SAFETY: `W` is true only where AVX and AVX2 are on (see above).
+        // SAFETY: `W` is true only where AVX and AVX2 are on (this fn's contract).
         return unsafe { symdyn_v4::atan(x) };
     }
     symdyn_atan_lanes(x)
 }
 
 /// `exp` of four lanes: [`symdyn_exp_lanes`], with AVX2 when `W`.
+///
+/// # Safety
+///
+/// `W` only where AVX and AVX2 are available.
 #[inline(always)]
-fn symdyn_exp_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
+unsafe fn symdyn_exp_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
     #[cfg(target_arch = "x86_64")]
     if W {
-        // SAFETY: `W` is true only where AVX and AVX2 are on (see above).
+        // SAFETY: `W` is true only where AVX and AVX2 are on (this fn's contract).
         return unsafe { symdyn_v4::exp(x) };
     }
     symdyn_exp_lanes(x)
 }
 
 /// `sin` of four lanes: [`symdyn_sin_lanes`], with AVX2 when `W`.
+///
+/// # Safety
+///
+/// `W` only where AVX and AVX2 are available.
 #[inline(always)]
-fn symdyn_sin_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
+unsafe fn symdyn_sin_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
     #[cfg(target_arch = "x86_64")]
     if W {
-        // SAFETY: `W` is true only where AVX and AVX2 are on (see above).
+        // SAFETY: `W` is true only where AVX and AVX2 are on (this fn's contract).
         if let Some(r) = unsafe { symdyn_v4::sin(x) } {
             return r;
         }
@@ -49,11 +63,15 @@ fn symdyn_sin_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
 }
 
 /// `(sin, cos)` of four lanes: [`symdyn_sincos_lanes`], with AVX2 when `W`.
+///
+/// # Safety
+///
+/// `W` only where AVX and AVX2 are available.
 #[inline(always)]
-fn symdyn_sincos_wide<const W: bool>(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
+unsafe fn symdyn_sincos_wide<const W: bool>(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
     #[cfg(target_arch = "x86_64")]
     if W {
-        // SAFETY: `W` is true only where AVX and AVX2 are on (see above).
+        // SAFETY: `W` is true only where AVX and AVX2 are on (this fn's contract).
         if let Some(r) = unsafe { symdyn_v4::sincos(x) } {
             return r;
         }
@@ -62,11 +80,15 @@ fn symdyn_sincos_wide<const W: bool>(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
 }
 
 /// `cos` of four lanes: [`symdyn_cos_lanes`], with AVX2 when `W`.
+///
+/// # Safety
+///
+/// `W` only where AVX and AVX2 are available.
 #[inline(always)]
-fn symdyn_cos_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
+unsafe fn symdyn_cos_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
     #[cfg(target_arch = "x86_64")]
     if W {
-        // SAFETY: `W` is true only where AVX and AVX2 are on (see above).
+        // SAFETY: `W` is true only where AVX and AVX2 are on (this fn's contract).
         if let Some(r) = unsafe { symdyn_v4::cos(x) } {
             return r;
         }

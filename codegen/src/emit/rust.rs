@@ -295,20 +295,32 @@ impl<'a> Fun<'a> {
         names.resize(width, quote!(_));
         let f = format_ident!("symdyn_{}_lanes", k);
         // Four lanes in the wide copy: the AVX2 kernels when `W` (see `Style::wide_lanes`).
-        let (f, w) = if self.math.wide_lanes() && width == 4 && super::lanes::WIDE.contains(&k) {
+        // The wide kernels are `unsafe fn`s (AVX2 when `W`): the enclosing body is an
+        // `unsafe fn` with the same contract, so each call is an `unsafe` block.
+        let wide = self.math.wide_lanes() && width == 4 && super::lanes::WIDE.contains(&k);
+        let (f, w) = if wide {
             (format_ident!("symdyn_{}_wide", k), quote!(::<W>))
         } else {
             (f, quote!())
         };
+        let call = |args: TokenStream| {
+            if wide {
+                quote!(unsafe { #f #w (#args) })
+            } else {
+                quote!(#f #w (#args))
+            }
+        };
         if k == "sincos" {
             let mut cnames = self.bind(coses);
             cnames.resize(width, quote!(_));
-            return quote!(let ([#(#names),*], [#(#cnames),*]) = #f #w ([#(#a),*]););
+            let c = call(quote!([#(#a),*]));
+            return quote!(let ([#(#names),*], [#(#cnames),*]) = #c;);
         }
-        match b {
-            Some(b) => quote!(let [#(#names),*] = #f #w ([#(#a),*], [#(#b),*]);),
-            None => quote!(let [#(#names),*] = #f #w ([#(#a),*]);),
-        }
+        let c = match b {
+            Some(b) => call(quote!([#(#a),*], [#(#b),*])),
+            None => call(quote!([#(#a),*])),
+        };
+        quote!(let [#(#names),*] = #c;)
     }
 
     /// Fresh names for `ids`, as the pattern tokens of a `let [..]`.
@@ -823,10 +835,12 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         ),
     );
     // The fused body passes the wide copy's `W` on (see `wide` below).
-    let (with_generic, with_w) = if math.wide_lanes() {
-        (quote!(<const W: bool>), quote!(::<W>))
+    // With `W` the fused body is an `unsafe fn` (its contract: `W` only where AVX2 is
+    // on), called from the bodies below, which carry the same contract.
+    let (with_generic, with_w, with_unsafe) = if math.wide_lanes() {
+        (quote!(<const W: bool>), quote!(::<W>), quote!(unsafe))
     } else {
-        (quote!(), quote!())
+        (quote!(), quote!(), quote!())
     };
     let to_vals = quote!(|k, v| vals[k] = v);
     let to_jac = quote! {
@@ -874,17 +888,17 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         (
             quote! {
                 #scratch
-                rhs_and_jacobian_with #with_w (t, x, u, p, &mut dx, #to_vals);
+                #with_unsafe { rhs_and_jacobian_with #with_w (t, x, u, p, &mut dx, #to_vals) };
             },
             quote! {
                 #zero_jac
                 #scratch
-                rhs_and_jacobian_with #with_w (t, x, u, p, &mut dx, #to_jac);
+                #with_unsafe { rhs_and_jacobian_with #with_w (t, x, u, p, &mut dx, #to_jac) };
             },
-            quote!(rhs_and_jacobian_with #with_w (t, x, u, p, dx, #to_vals);),
+            quote!(#with_unsafe { rhs_and_jacobian_with #with_w (t, x, u, p, dx, #to_vals) };),
             quote! {
                 #zero_jac
-                rhs_and_jacobian_with #with_w (t, x, u, p, dx, #to_jac);
+                #with_unsafe { rhs_and_jacobian_with #with_w (t, x, u, p, dx, #to_jac) };
             },
         )
     };
@@ -969,25 +983,41 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         if !opts.wide || chunked {
             return code.clone();
         }
-        let (generic, on, off) = if math.wide_lanes() {
+        let (generic, on, off, unsafe_fn) = if math.wide_lanes() {
             (
                 quote!(<const W: bool>),
                 quote!(::<true>),
                 quote!(::<{ cfg!(all(target_arch = "x86_64", target_feature = "avx2")) }>),
+                quote!(unsafe),
             )
         } else {
-            (quote!(), quote!(), quote!())
+            (quote!(), quote!(), quote!(), quote!())
+        };
+        // With `W` the body is an `unsafe fn` whose contract is "`W` only where AVX2 is
+        // on": the AVX2 copy calls it with true, and the plain path with whether this
+        // build enables AVX2 (`cfg!`), so neither call can break it. (Comments do not
+        // survive `quote`; this is the SAFETY argument of both `unsafe` blocks.)
+        let (body_on, body_off) = if math.wide_lanes() {
+            (
+                quote!(unsafe { symdyn_body #on (t, x, u, p, #pass) }),
+                quote!(unsafe { symdyn_body #off (t, x, u, p, #pass) }),
+            )
+        } else {
+            (
+                quote!(symdyn_body #on (t, x, u, p, #pass)),
+                quote!(symdyn_body #off (t, x, u, p, #pass)),
+            )
         };
         quote! {
             #[inline(always)]
-            fn symdyn_body #generic (#args, #outs) {
+            #unsafe_fn fn symdyn_body #generic (#args, #outs) {
                 #code
             }
             #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
             {
                 #[target_feature(enable = "avx,avx2")]
                 unsafe fn symdyn_avx2(#args, #outs) {
-                    symdyn_body #on (t, x, u, p, #pass)
+                    #body_on
                 }
                 if symdyn_has_avx2() {
                     // SAFETY: the CPU has AVX and AVX2 and the OS saves their registers
@@ -995,7 +1025,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
                     return unsafe { symdyn_avx2(t, x, u, p, #pass) };
                 }
             }
-            symdyn_body #off (t, x, u, p, #pass)
+            #body_off
         }
     };
     let rhs_code = &wide(
@@ -1140,6 +1170,15 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     ];
     let f_with = jac_fns.iter().any(|&f| opts.emits(f)).then(|| {
         let (helpers, code) = (&with.helpers, &with.body);
+        let with_doc = math.wide_lanes().then(|| {
+            quote! {
+                ///
+                /// # Safety
+                ///
+                /// `W` only where AVX and AVX2 are available (its lane groups then run
+                /// the AVX2 kernels).
+            }
+        });
         if with.chunked {
             quote! {
             #helpers
@@ -1152,8 +1191,9 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
             quote! {
             /// The body of the four state-Jacobian functions: `dx` and `put(k, v)` of the
             /// `k`-th structural non-zero.
+            #with_doc
             #[inline(always)]
-            fn rhs_and_jacobian_with #with_generic (#args, dx: &mut [#fty; N_STATES], mut put: impl FnMut(usize, #fty)) {
+            #with_unsafe fn rhs_and_jacobian_with #with_generic (#args, dx: &mut [#fty; N_STATES], mut put: impl FnMut(usize, #fty)) {
                 #put_prologue
                 #code
             }
