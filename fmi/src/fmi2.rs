@@ -280,8 +280,8 @@ impl Instance {
 
     /// Checks that the call is legal in the current mode.
     fn allowed(&self, what: &str, modes: &[Mode]) -> Result<(), Status> {
-        if self.mode == Mode::Failed {
-            return Err(self.error(&format!("{what}: the instance failed earlier")));
+        if let Some(s) = self.failed(what) {
+            return Err(s);
         }
         if modes.contains(&self.mode) {
             Ok(())
@@ -702,8 +702,8 @@ pub unsafe extern "C" fn fmi2GetReal(
 ) -> Status {
     unsafe {
         with(c, |i| {
-            if i.mode == Mode::Failed {
-                return i.error("fmi2GetReal: the instance failed earlier");
+            if let Some(s) = i.failed("fmi2GetReal") {
+                return s;
             }
             let (Some(vr), Some(value)) = (slice(vr, nvr), slice_mut(value, nvr)) else {
                 return i.error("fmi2GetReal: null array");
