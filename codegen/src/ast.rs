@@ -20,6 +20,7 @@ mod kw {
     syn::custom_keyword!(state);
     syn::custom_keyword!(der);
     syn::custom_keyword!(output);
+    syn::custom_keyword!(params);
 }
 
 /// A top-level item.
@@ -33,6 +34,21 @@ pub enum Item {
     Model(Box<ModelItem>),
     /// `const name = expr [unit];` at file level (exported to importers).
     Const(Box<Decl>),
+    /// `params name { param K = number [unit] in (lo, hi); ... }`: a parameter set that
+    /// a model instantiates as a record (`param tyre_f: name;`).
+    ParamSet(Box<ParamSetItem>),
+}
+
+/// A parameter set: named fields, each a `param` with a literal default, that a model
+/// declares together under one record name.
+#[derive(Debug)]
+pub struct ParamSetItem {
+    /// Doc comment.
+    pub doc: String,
+    /// Name.
+    pub name: Ident,
+    /// The fields, in order: `param` declarations whose defaults are numbers.
+    pub fields: Vec<Decl>,
 }
 
 /// A `fn` item: inlined at every call.
@@ -62,6 +78,9 @@ pub struct ModelItem {
     /// `model NAME = "body";`: a variant whose declarations are those of the model in
     /// the body file, with the `fn`s of this file (e.g. its tyre) in scope.
     pub template: Option<LitStr>,
+    /// The records it declares (`param NAME: SET;`): name and field names, filled in
+    /// when the records are expanded into params.
+    pub records: Vec<(String, Vec<String>)>,
 }
 
 /// The kind of a declaration.
@@ -99,7 +118,7 @@ impl DeclKind {
 }
 
 /// A declaration inside a model (or a file-level `const`).
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct Decl {
     /// Doc comment.
     pub doc: String,
@@ -117,6 +136,11 @@ pub struct Decl {
     pub bound: Option<Bound>,
     /// Span of the keyword.
     pub kw_span: Span,
+    /// `param NAME: SET;`: a record of the parameter set `SET` (expanded into one
+    /// `param NAME_FIELD` per field before lowering).
+    pub set: Option<Ident>,
+    /// For a param expanded from a record: the record's name and the field's name.
+    pub from_set: Option<(String, String)>,
 }
 
 /// The bounds of a parameter, `in (lo, hi]`: `(`/`)` open, `[`/`]` closed, `inf`/`-inf`
@@ -296,7 +320,7 @@ fn chunks(ts: TokenStream, top_level: bool) -> Vec<Vec<TokenTree>> {
                         TokenTree::Ident(i) => Some(i.to_string()),
                         _ => None,
                     });
-                    matches!(kw.as_deref(), Some("fn" | "model"))
+                    matches!(kw.as_deref(), Some("fn" | "model" | "params"))
                 }
             }
             _ => false,
@@ -414,6 +438,7 @@ fn parse_item(
                 name,
                 decls: Vec::new(),
                 template: Some(path),
+                records: Vec::new(),
             })));
         }
         let body;
@@ -432,12 +457,57 @@ fn parse_item(
             name,
             decls,
             template: None,
+            records: Vec::new(),
         })))
     } else if input.peek(Token![const]) {
         Ok(Item::Const(Box::new(parse_decl(input, attrs)?)))
+    } else if input.peek(kw::params) {
+        input.parse::<kw::params>()?;
+        let name: Ident = input.parse()?;
+        let body;
+        syn::braced!(body in input);
+        let inner: TokenStream = body.parse()?;
+        let mut fields = Vec::new();
+        for chunk in chunks(inner, false) {
+            let stream: TokenStream = chunk.iter().cloned().collect();
+            match (|i: ParseStream| parse_field(i)).parse2(stream) {
+                Ok(d) => fields.push(d),
+                Err(e) => errors.push(locate(e.into(), &chunk)),
+            }
+        }
+        Ok(Item::ParamSet(Box::new(ParamSetItem { doc, name, fields })))
     } else {
-        Err(input.error("expected `use`, `fn`, `model` or `const`"))
+        Err(input.error("expected `use`, `fn`, `model`, `params` or `const`"))
     }
+}
+
+/// A field of a parameter set: a `param` whose default is a number (the set's values
+/// are data, read before any model is lowered).
+fn parse_field(input: ParseStream) -> syn::Result<Decl> {
+    let d = parse_decl(input, Vec::new())?;
+    if d.kind != DeclKind::Param || d.set.is_some() {
+        return Err(syn::Error::new(
+            d.kw_span,
+            "a `params` set holds only `param NAME = number [unit];` fields",
+        ));
+    }
+    if let Some(e) = &d.expr {
+        if bound_value(e).is_err() {
+            return Err(syn::Error::new_spanned(
+                e,
+                "a field's default is a number (a parameter set is data)",
+            ));
+        }
+    }
+    Ok(d)
+}
+
+/// The default of a parameter-set field (checked to be a number when parsed).
+pub fn field_default(d: &Decl) -> f64 {
+    d.expr
+        .as_ref()
+        .and_then(|e| bound_value(e).ok())
+        .unwrap_or(0.0)
 }
 
 fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
@@ -479,6 +549,26 @@ fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
     } else {
         (vec![input.parse::<Ident>()?], false)
     };
+    if kind == DeclKind::Param && input.peek(Token![:]) {
+        input.parse::<Token![:]>()?;
+        let set: Ident = input.parse()?;
+        if !input.peek(Token![;]) {
+            return Err(input.error("expected `;`: a record is declared as `param NAME: SET;`"));
+        }
+        input.parse::<Token![;]>()?;
+        return Ok(Decl {
+            doc,
+            kind,
+            names,
+            tuple,
+            expr: None,
+            unit: None,
+            bound: None,
+            kw_span,
+            set: Some(set),
+            from_set: None,
+        });
+    }
     let eq_span = input.span();
     let has_eq = input.peek(Token![=]);
     if has_eq {
@@ -583,5 +673,7 @@ fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
         unit,
         bound,
         kw_span,
+        set: None,
+        from_set: None,
     })
 }

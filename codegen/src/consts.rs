@@ -102,6 +102,15 @@ impl<'a> Lowerer<'a> {
                 );
                 None
             }
+            Value::Record(r) => {
+                self.err(
+                    file,
+                    expr.span(),
+                    format!("expected a constant, found the parameter record `{r}`"),
+                    "known only at run time",
+                );
+                None
+            }
             Value::Error => None,
         }
     }

@@ -56,6 +56,7 @@ pub mod ir;
 pub mod load;
 pub mod lower;
 pub mod maths;
+mod records;
 mod scope;
 pub mod simplify;
 pub mod stats;
@@ -501,10 +502,11 @@ pub fn compile_source(
 
 fn finish(
     map: SourceMap,
-    files: Vec<ParsedFile>,
-    errors: Vec<Diagnostic>,
+    mut files: Vec<ParsedFile>,
+    mut errors: Vec<Diagnostic>,
     opts: &CompileOptions,
 ) -> Result<Compiled, CompileError> {
+    records::expand(&map, &mut files, &mut errors);
     let (model, parsed, errors) = {
         let mut lw = Lowerer::new(&map, &files, errors);
         lw.check_consts();

@@ -266,6 +266,7 @@ fn restore_bounds(text: &str, items: &mut [Item]) {
         match item {
             Item::Model(m) => m.decls.iter_mut().for_each(fix),
             Item::Const(d) => fix(d),
+            Item::ParamSet(p) => p.fields.iter_mut().for_each(fix),
             _ => {}
         }
     }

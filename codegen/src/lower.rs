@@ -17,7 +17,8 @@ use crate::builtins::{self, Call};
 use crate::check::Declared;
 use crate::diag::{At, Diagnostic, FileId, Loc, SourceMap};
 use crate::ir::{Graph, Id, Op1, Op2};
-use crate::scope::{Frame, Global, ModelScope, Slot, Value};
+use crate::ir::Node;
+use crate::scope::{Frame, Global, ModelScope, Slot, Sym, Value};
 use crate::units::{parse_unit, Agree, Ty};
 
 /// A declared variable of a model (state, input, parameter or output).
@@ -117,6 +118,7 @@ impl<'a> Lowerer<'a> {
             slots: vec![Slot::Todo; m.decls.len()],
             let_stack: Vec::new(),
             units: self.annotates(m),
+            records: m.records.iter().cloned().collect(),
         });
         // Constant values: param defaults, state initial values.
         let params: Vec<Var> = params
@@ -125,7 +127,8 @@ impl<'a> Lowerer<'a> {
                 let d = &m.decls[i];
                 let value = self.eval_const(file, d, true);
                 v.value = value.map_or(0.0, |c| c.0);
-                if let (Some(b), Some(_)) = (&d.bound, value) {
+                // A record's defaults were checked where its set is defined.
+                if let (Some(b), Some(_), None) = (&d.bound, value, &d.from_set) {
                     self.check_default(file, d, b, v.value);
                 }
                 v.bound = d.bound.as_ref().map(|b| b.interval);
@@ -249,6 +252,15 @@ impl<'a> Lowerer<'a> {
                 );
                 None
             }
+            Value::Record(r) => {
+                self.err(
+                    file,
+                    span,
+                    format!("expected a number, found the parameter record `{r}`"),
+                    "read one of its fields: `record.FIELD`",
+                );
+                None
+            }
             Value::Error => None,
         }
     }
@@ -274,6 +286,15 @@ impl<'a> Lowerer<'a> {
             }
             Value::Tuple(_) => {
                 self.err(file, span, "expected a condition, found a tuple", "tuple");
+                None
+            }
+            Value::Record(r) => {
+                self.err(
+                    file,
+                    span,
+                    format!("expected a condition, found the parameter record `{r}`"),
+                    "a record",
+                );
                 None
             }
             Value::Error => None,
@@ -350,7 +371,7 @@ impl<'a> Lowerer<'a> {
                     g.label(*id, &n.to_string());
                 }
             }
-            Value::Error => {}
+            Value::Record(_) | Value::Error => {}
         }
         if let Some(ms) = self.model.as_mut() {
             ms.let_stack.pop();
@@ -472,6 +493,7 @@ impl<'a> Lowerer<'a> {
                 args.extend(mc.args.iter().map(|a| (a, self.expr(g, a, frame))));
                 self.call(g, &mc.method, args, frame)
             }
+            Expr::Field(f) => self.field(g, f, frame),
             Expr::Index(ix) if literal_number(&ix.expr) => {
                 let v = self.expr(g, &ix.expr, frame);
                 let span = ix.index.span();
@@ -771,7 +793,7 @@ impl<'a> Lowerer<'a> {
                         );
                         vec![Value::Error; names.len()]
                     }
-                    Value::Num(..) => {
+                    Value::Num(..) | Value::Record(_) => {
                         self.err(file, span, "expected a tuple to destructure", "one value");
                         vec![Value::Error; names.len()]
                     }
@@ -877,6 +899,11 @@ impl<'a> Lowerer<'a> {
                 }
                 let mut vals = Vec::new();
                 for (e, v) in args {
+                    // A record passes through whole: the fn reads its fields.
+                    if let Value::Record(r) = v {
+                        vals.push(Value::Record(r));
+                        continue;
+                    }
                     match self.expect_num(g, file, e, v) {
                         Some((id, u)) => vals.push(Value::Num(id, u)),
                         None => return Value::Error,
@@ -926,6 +953,72 @@ impl<'a> Lowerer<'a> {
                         "not a builtin or fn",
                     )
                     .suggest(&s, cands.iter().map(String::as_str)),
+                );
+                Value::Error
+            }
+        }
+    }
+
+    /// `record.FIELD`: the param `record_FIELD` of a parameter record.
+    pub(crate) fn field(&mut self, g: &mut Graph, f: &'a syn::ExprField, frame: &mut Frame) -> Value {
+        let file = frame.file;
+        let base = self.expr(g, &f.base, frame);
+        let syn::Member::Named(member) = &f.member else {
+            self.err(
+                file,
+                f.member.span(),
+                "a record's fields have names",
+                "not a field name",
+            );
+            return Value::Error;
+        };
+        let k = member.to_string();
+        match base {
+            Value::Record(r) => {
+                let found = self.model.as_ref().and_then(|ms| {
+                    let fields = ms.records.get(&r)?;
+                    if !fields.contains(&k) {
+                        return None;
+                    }
+                    let name = format!("{r}_{k}");
+                    let sym = ms.syms.get(&name).copied()?;
+                    let u = ms.leaf_units.get(&name).copied().unwrap_or(Ty::Unknown);
+                    Some((sym, u))
+                });
+                match found {
+                    Some((Sym::Param(i), u)) => Value::Num(g.leaf(Node::Param(i)), u),
+                    _ => {
+                        let fields: Vec<String> = self
+                            .model
+                            .as_ref()
+                            .and_then(|ms| ms.records.get(&r).cloned())
+                            .unwrap_or_default();
+                        let loc = self.loc(file, member.span());
+                        let mut d = Diagnostic::new(
+                            loc,
+                            format!("the parameter record `{r}` has no field `{k}`"),
+                            "no such field",
+                        )
+                        .suggest(&k, fields.iter().map(String::as_str));
+                        if frame.call.is_some() {
+                            d = d.with_help(self.unit_help(frame, "the record is an argument of this fn"));
+                        }
+                        self.errors.push(d);
+                        Value::Error
+                    }
+                }
+            }
+            // A fn checked on its own has placeholder arguments: any field reads.
+            Value::Num(..) if frame.fn_check => {
+                Value::Num(g.leaf(Node::Arg(u32::MAX)), Ty::Unknown)
+            }
+            Value::Error => Value::Error,
+            _ => {
+                self.err(
+                    file,
+                    f.span(),
+                    format!("`.{k}` reads a field of a parameter record, and this is not one"),
+                    "not a record",
                 );
                 Value::Error
             }

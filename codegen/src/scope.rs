@@ -24,6 +24,9 @@ pub(crate) enum Value {
     /// A number (or condition) and its unit.
     Num(Id, Ty),
     Tuple(Vec<(Id, Ty)>),
+    /// A parameter record of the model (`param NAME: SET;`), by name: its fields are the
+    /// params `NAME_FIELD`, read as `NAME.FIELD`.
+    Record(String),
     /// An error was already reported for this expression.
     Error,
 }
@@ -104,6 +107,8 @@ pub(crate) struct ModelScope<'a> {
     /// Whether the model (its items and the consts and fns it reaches) annotates any
     /// unit: units are opt-in, and without one `t` is unitless too.
     pub(crate) units: bool,
+    /// The model's parameter records and their field names.
+    pub(crate) records: HashMap<String, Vec<String>>,
 }
 
 /// What a name means where it is used.
@@ -199,6 +204,7 @@ impl<'a> Lowerer<'a> {
         if frame.in_model {
             if let Some(ms) = &self.model {
                 v.extend(ms.syms.keys().cloned());
+                v.extend(ms.records.keys().cloned());
             }
         }
         v.extend(self.globals.keys().cloned());
@@ -239,6 +245,15 @@ impl<'a> Lowerer<'a> {
     /// place.
     pub(crate) fn name(&mut self, g: &mut Graph, ident: &Ident, frame: &mut Frame) -> Value {
         let s = ident.to_string();
+        if frame.in_model
+            && frame.local(&s).is_none()
+            && self
+                .model
+                .as_ref()
+                .is_some_and(|ms| ms.records.contains_key(&s))
+        {
+            return Value::Record(s);
+        }
         match self.resolve(&s, frame) {
             Resolution::Local(v) => v,
             Resolution::Model(sym) => {
