@@ -29,6 +29,7 @@ pub mod run;
 pub mod scenario;
 pub mod sim;
 pub mod sweep;
+pub mod tyre;
 pub mod vehicle;
 
 #[cfg(feature = "cli")]

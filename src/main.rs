@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use symdyn::cli::commands::{
     bump, check, codegen, compare, fmu, linearize, models, report, run, scenarios, simulate, sweep,
-    sweep_merge,
+    sweep_merge, tyre,
 };
 
 /// symdyn: equations of motion in, fast allocation-free Rust out.
@@ -61,6 +61,9 @@ enum Cmd {
     SweepMerge(sweep_merge::Args),
     /// Simulate the quarter car over a half-cosine bump with RK4.
     Bump(bump::Args),
+    /// A tyre property file (.tir): its model, dimensions, ranges and warnings; with
+    /// --grid its steady-state forces at each row of a CSV, with --plot its curves.
+    Tyre(tyre::Args),
 }
 
 fn main() -> ExitCode {
@@ -88,5 +91,6 @@ fn main() -> ExitCode {
         Cmd::Sweep(a) => a.run(),
         Cmd::SweepMerge(a) => a.run(),
         Cmd::Bump(a) => a.run(),
+        Cmd::Tyre(a) => a.run(),
     }
 }

@@ -187,3 +187,13 @@ impl SeriesWriter {
         Ok(())
     }
 }
+
+/// Writes a table of numbers with a header (atomically, shortest round-trip numbers).
+pub fn write_table(path: &Path, columns: &[&str], rows: &[Vec<f64>]) -> io::Result<()> {
+    let cols: Vec<String> = columns.iter().map(|c| c.to_string()).collect();
+    let mut w = SeriesWriter::create(path, &cols)?;
+    for r in rows {
+        w.row(r)?;
+    }
+    w.finish()
+}

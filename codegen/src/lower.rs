@@ -16,8 +16,8 @@ use crate::ast::{DeclKind, FnItem, ModelItem};
 use crate::builtins::{self, Call};
 use crate::check::Declared;
 use crate::diag::{At, Diagnostic, FileId, Loc, SourceMap};
-use crate::ir::{Graph, Id, Op1, Op2};
 use crate::ir::Node;
+use crate::ir::{Graph, Id, Op1, Op2};
 use crate::scope::{Frame, Global, ModelScope, Slot, Sym, Value};
 use crate::units::{parse_unit, Agree, Ty};
 
@@ -960,7 +960,12 @@ impl<'a> Lowerer<'a> {
     }
 
     /// `record.FIELD`: the param `record_FIELD` of a parameter record.
-    pub(crate) fn field(&mut self, g: &mut Graph, f: &'a syn::ExprField, frame: &mut Frame) -> Value {
+    pub(crate) fn field(
+        &mut self,
+        g: &mut Graph,
+        f: &'a syn::ExprField,
+        frame: &mut Frame,
+    ) -> Value {
         let file = frame.file;
         let base = self.expr(g, &f.base, frame);
         let syn::Member::Named(member) = &f.member else {
@@ -1001,7 +1006,9 @@ impl<'a> Lowerer<'a> {
                         )
                         .suggest(&k, fields.iter().map(String::as_str));
                         if frame.call.is_some() {
-                            d = d.with_help(self.unit_help(frame, "the record is an argument of this fn"));
+                            d = d.with_help(
+                                self.unit_help(frame, "the record is an argument of this fn"),
+                            );
                         }
                         self.errors.push(d);
                         Value::Error

@@ -27,8 +27,12 @@ pub(crate) fn expand(map: &SourceMap, files: &mut [ParsedFile], errors: &mut Vec
             if let Some((pf, prev)) = sets.get(&name) {
                 let ploc = Loc::of(map, *pf, prev.name.span());
                 errors.push(
-                    Diagnostic::new(loc, format!("duplicate parameter set `{name}`"), "defined again here")
-                        .with_label(ploc, "first defined here"),
+                    Diagnostic::new(
+                        loc,
+                        format!("duplicate parameter set `{name}`"),
+                        "defined again here",
+                    )
+                    .with_label(ploc, "first defined here"),
                 );
                 continue;
             }
@@ -52,7 +56,10 @@ pub(crate) fn expand(map: &SourceMap, files: &mut [ParsedFile], errors: &mut Vec
                     if !b.interval.contains(v) {
                         errors.push(Diagnostic::new(
                             Loc::of(map, f.id, b.span),
-                            format!("the default {v} of `{name}.{}` is outside its bounds {}", d.names[0], b.interval),
+                            format!(
+                                "the default {v} of `{name}.{}` is outside its bounds {}",
+                                d.names[0], b.interval
+                            ),
                             "is outside its bounds",
                         ));
                     }
@@ -98,8 +105,12 @@ pub(crate) fn expand(map: &SourceMap, files: &mut [ParsedFile], errors: &mut Vec
                 let loc = Loc::of(map, f.id, set.span());
                 let Some((sf, p)) = sets.get(&s) else {
                     errors.push(
-                        Diagnostic::new(loc, format!("unknown parameter set `{s}`"), "no `params` of this name")
-                            .suggest(&s, sets.keys().map(String::as_str)),
+                        Diagnostic::new(
+                            loc,
+                            format!("unknown parameter set `{s}`"),
+                            "no `params` of this name",
+                        )
+                        .suggest(&s, sets.keys().map(String::as_str)),
                     );
                     continue;
                 };

@@ -458,3 +458,109 @@ pub fn overlay_panels(runs: &[(String, &Outcome)]) -> Vec<Panel> {
 pub fn overlay(runs: &[(String, &Outcome)], path: &Path, title: &str) -> Result<(), String> {
     grid(path, title, 2, &overlay_panels(runs))
 }
+
+/// The curves people look at for a tyre: Fy-alpha and Mz-alpha at three loads, Fx-kappa
+/// at three loads, Fy against Fx at several slip angles (ISO-W). One PNG each in `dir`.
+pub fn tyre_curves(t: &crate::tyre::Tyre, dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let p = t.eval_params(1.0);
+    let n = t.nominal();
+    let ys = |pt: crate::tyre::OperatingPoint| t.eval(&p, &pt);
+    let loads = [0.5, 1.0, 1.5];
+    let alphas: Vec<f64> = (0..=120)
+        .map(|i| (i as f64 - 60.0) * 0.25_f64.to_radians())
+        .collect();
+    let kappas: Vec<f64> = (0..=120).map(|i| (i as f64 - 60.0) / 100.0).collect();
+    let series_over = |xs: &[f64],
+                       out: usize,
+                       scale: f64,
+                       f: &dyn Fn(f64, f64) -> crate::tyre::OperatingPoint| {
+        loads
+            .iter()
+            .map(|&l| Series {
+                name: format!("Fz = {:.0} N", l * n.fz),
+                points: xs.iter().map(|&x| (x * scale, ys(f(l, x))[out])).collect(),
+            })
+            .collect::<Vec<_>>()
+    };
+    let lateral = |l: f64, a: f64| crate::tyre::OperatingPoint {
+        fz: l * n.fz,
+        alpha: a,
+        ..n
+    };
+    let longitudinal = |l: f64, k: f64| crate::tyre::OperatingPoint {
+        fz: l * n.fz,
+        kappa: k,
+        ..n
+    };
+    let deg = 180.0 / std::f64::consts::PI;
+    let panel = |title: &str, x: &str, y: &str, series: Vec<Series>| Panel {
+        title: title.into(),
+        x_label: x.into(),
+        y_label: y.into(),
+        series,
+    };
+    let combined: Vec<Series> = [1.0_f64, 2.0, 4.0, 8.0]
+        .iter()
+        .map(|&a| Series {
+            name: format!("alpha = {a} deg"),
+            points: kappas
+                .iter()
+                .map(|&k| {
+                    let y = ys(crate::tyre::OperatingPoint {
+                        kappa: k,
+                        alpha: a.to_radians(),
+                        ..n
+                    });
+                    (y[0], y[1])
+                })
+                .collect(),
+        })
+        .collect();
+    let plots = [
+        (
+            "fy_alpha.png",
+            panel(
+                "Fy - alpha",
+                "alpha [deg]",
+                "Fy [N]",
+                series_over(&alphas, 1, deg, &lateral),
+            ),
+        ),
+        (
+            "mz_alpha.png",
+            panel(
+                "Mz - alpha",
+                "alpha [deg]",
+                "Mz [N m]",
+                series_over(&alphas, 2, deg, &lateral),
+            ),
+        ),
+        (
+            "fx_kappa.png",
+            panel(
+                "Fx - kappa",
+                "kappa [-]",
+                "Fx [N]",
+                series_over(&kappas, 0, 1.0, &longitudinal),
+            ),
+        ),
+        (
+            "fy_fx.png",
+            panel(
+                "Fy against Fx (kappa swept, FNOMIN)",
+                "Fx [N]",
+                "Fy [N]",
+                combined,
+            ),
+        ),
+    ];
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let title = format!("{} ({})", t.path, t.model.name());
+    let mut files = Vec::new();
+    for (name, pnl) in plots {
+        let path = dir.join(name);
+        grid(&path, &title, 1, std::slice::from_ref(&pnl))?;
+        files.push(path);
+    }
+    Ok(files)
+}

@@ -20,6 +20,7 @@ pub mod scenarios;
 pub mod simulate;
 pub mod sweep;
 pub mod sweep_merge;
+pub mod tyre;
 
 /// `on` or `off`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
