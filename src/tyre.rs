@@ -420,6 +420,19 @@ impl TirFile {
         let mut warnings = Vec::new();
         let mut used_lines = std::collections::HashSet::new();
         for &k in fields {
+            let mut all = self
+                .entries
+                .iter()
+                .filter(|e| e.key == k && e.section != "UNITS");
+            if let (Some(a), Some(b)) = (all.next(), all.next()) {
+                return Err(self.at(
+                    b,
+                    format!(
+                        "{k} is given in [{}] (line {}) and again in [{}]: which one the equations should use is ambiguous",
+                        a.section, a.line, b.section
+                    ),
+                ));
+            }
             let entry = self.get(k).or_else(|| match k {
                 // PAC2002's names of the pressures.
                 "INFLPRES" => self.get_in("TIRE_CONDITIONS", "IP"),
