@@ -103,6 +103,96 @@ pub struct Scenario {
     /// Step limit of the whole run.
     #[serde(default = "default_max_steps")]
     pub max_steps: u64,
+    /// Tyre property files per axle (the .tir variants: `tir` for MF 6.1/6.2, `tir52` for
+    /// MF 5.2 and PAC2002, chosen from the files when `variant` is not given).
+    pub tyres: Option<TyresCfg>,
+}
+
+/// `[tyres]`: a .tir file per axle, mirrored left to right by its `TYRESIDE`; an axle
+/// without a file keeps the variant's default coefficients.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TyresCfg {
+    /// The front tyre's property file (relative paths from the working directory).
+    pub front: Option<String>,
+    /// The rear tyre's property file.
+    pub rear: Option<String>,
+}
+
+impl TyresCfg {
+    /// The files given, with their keys and the parameter records they fill.
+    fn axles(&self) -> impl Iterator<Item = (&'static str, &'static str, &str)> {
+        [
+            ("tyres.front", "tyre_f_", &self.front),
+            ("tyres.rear", "tyre_r_", &self.rear),
+        ]
+        .into_iter()
+        .filter_map(|(k, r, f)| f.as_deref().map(|f| (k, r, f)))
+    }
+
+    /// Reads the files (checked: syntax, model, units, physics).
+    pub fn load(&self) -> Result<Vec<(&'static str, &'static str, crate::tyre::Tyre)>, KeyError> {
+        self.axles()
+            .map(|(k, r, f)| {
+                crate::tyre::load(std::path::Path::new(f))
+                    .map(|t| (k, r, t))
+                    .map_err(|e| KeyError::new(k, e.to_string()))
+            })
+            .collect()
+    }
+}
+
+impl Scenario {
+    /// Writes the coefficients of the `[tyres]` files into `p` (the variant's parameter
+    /// vector, named by `names`).
+    pub fn apply_tyres(&self, names: &[&str], p: &mut [f64]) -> Result<(), KeyError> {
+        let Some(cfg) = &self.tyres else {
+            return Ok(());
+        };
+        for (key, prefix, t) in cfg.load()? {
+            for (name, v) in names.iter().zip(p.iter_mut()) {
+                if let Some(field) = name.strip_prefix(prefix) {
+                    *v = t.get(field);
+                }
+            }
+            if !names.iter().any(|n| n.starts_with(prefix)) {
+                return Err(KeyError::new(
+                    key,
+                    format!(
+                        "the variant `{}` has no tyre coefficients to fill",
+                        self.variant
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The .tir variant that fits the `[tyres]` files (MF 5.2 and PAC2002 files need
+    /// `tir52`, MF 6.x files `tir`); an error when they mix.
+    fn tir_variant(&self) -> Result<Option<Variant>, KeyError> {
+        let Some(cfg) = &self.tyres else {
+            return Ok(None);
+        };
+        let mut found: Option<(Variant, &str)> = None;
+        for (key, _, t) in cfg.load()? {
+            let v = if t.model.star() {
+                Variant::Tir52
+            } else {
+                Variant::Tir
+            };
+            if let Some((prev, pk)) = found {
+                if prev != v {
+                    return Err(KeyError::new(
+                        key,
+                        format!("this is {} and {pk} is not: both axles need the same Magic Formula family (6.x, or 5.2/PAC2002)", t.model.name()),
+                    ));
+                }
+            }
+            found = Some((v, key));
+        }
+        Ok(found.map(|(v, _)| v))
+    }
 }
 
 /// The model a scenario drives.
@@ -597,10 +687,23 @@ pub fn parse(
             message: e.message().to_string(),
         })?
     };
-    sc.validate().map_err(|error| ScenarioError::Key {
+    let mut sc = sc;
+    // `[tyres]` implies the .tir variant of the files, unless a variant is given with
+    // them: in the same file, or by `--set variant=...` (a scenario file's variant
+    // gives way to `--set tyres.front=...`).
+    let written = toml::from_str::<toml::Table>(text).unwrap_or_default();
+    let explicit = (written.contains_key("variant") && written.contains_key("tyres"))
+        || set.iter().any(|(k, _)| k == "variant");
+    let key_err = |error| ScenarioError::Key {
         origin: origin.to_string(),
         error,
-    })?;
+    };
+    if let Some(v) = sc.tir_variant().map_err(key_err)? {
+        if !explicit {
+            sc.variant = v;
+        }
+    }
+    sc.validate().map_err(key_err)?;
     Ok(sc)
 }
 
@@ -673,8 +776,29 @@ impl Scenario {
             ),
             self.control_dt,
         )?;
+        if let Some(want) = self.tir_variant()? {
+            if !self.variant.is_tir() {
+                return Err(KeyError::new(
+                    "tyres",
+                    format!(
+                        "the variant `{}` takes no tyre files: use variant = \"{want}\" (or leave `variant` out)",
+                        self.variant
+                    ),
+                ));
+            }
+            if want != self.variant {
+                return Err(KeyError::new(
+                    "tyres",
+                    format!(
+                        "the files are for variant `{want}`, not `{}` (`tir`: MF 6.1/6.2, `tir52`: MF 5.2 and PAC2002)",
+                        self.variant
+                    ),
+                ));
+            }
+        }
         let v = Vehicle::new(self.variant);
-        let mut p = v.p0;
+        let mut p = v.p0.to_vec();
+        self.apply_tyres(v.info.param_names, &mut p)?;
         for (k, val) in &self.params {
             let Some(i) = v.info.param_names.iter().position(|n| n == k) else {
                 return Err(unknown("params", k, v.info.param_names));

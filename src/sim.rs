@@ -12,7 +12,7 @@ use symdyn_runtime::{
 use crate::control::{Course, CruiseControl, GateCheck, PathFollower, Pose};
 use crate::error::{KeyError, RunError, ScenarioError};
 use crate::scenario::{EstimatorCfg, Road, Scenario};
-use crate::vehicle::{Ix, Vehicle, IX, N_INPUTS, N_OUTPUTS, N_PARAMS, N_STATES};
+use crate::vehicle::{Bound, Ix, Vehicle, IX, N_INPUTS, N_OUTPUTS, N_STATES};
 
 /// The recorded history, one row per control period.
 #[derive(Clone, Debug, Default)]
@@ -50,8 +50,8 @@ pub struct Outcome {
     pub scenario: Scenario,
     /// The vehicle's name.
     pub model: &'static str,
-    /// Parameters as run.
-    pub params: [f64; N_PARAMS],
+    /// Parameters as run (the variant's: `Vehicle::p0`'s length).
+    pub params: Vec<f64>,
     /// History.
     pub trace: Trace,
     /// Integrator counts.
@@ -74,8 +74,9 @@ pub struct Outcome {
 /// The car as a [`System`]: held controller inputs plus the road under each wheel.
 struct Car<'a> {
     veh: &'a Vehicle,
+    fns: Bound,
     ix: Ix,
-    p: [f64; N_PARAMS],
+    p: Vec<f64>,
     held: [f64; N_INPUTS],
     /// The road profile and the front axle's start position.
     road: Option<(&'a Road, f64)>,
@@ -109,7 +110,7 @@ impl Car<'_> {
 impl System<N_STATES> for Car<'_> {
     fn rhs(&mut self, t: f64, x: &[f64; N_STATES], dx: &mut [f64; N_STATES]) {
         let u = self.inputs(x);
-        (self.veh.rhs)(t, x, &u, &self.p, dx);
+        (self.fns.rhs)(t, x, &u, dx);
     }
 
     fn jacobian(
@@ -119,7 +120,7 @@ impl System<N_STATES> for Car<'_> {
         jac: &mut [[f64; N_STATES]; N_STATES],
     ) -> bool {
         let u = self.inputs(x);
-        (self.veh.jacobian)(t, x, &u, &self.p, jac);
+        (self.fns.jacobian)(t, x, &u, jac);
         true
     }
 
@@ -149,13 +150,7 @@ struct Controllers<'a> {
 }
 
 impl<'a> Controllers<'a> {
-    fn new(
-        sc: &'a Scenario,
-        ix: Ix,
-        p: &[f64; N_PARAMS],
-        dt: f64,
-        course: Option<&'a Course>,
-    ) -> Self {
+    fn new(sc: &'a Scenario, ix: Ix, p: &[f64], dt: f64, course: Option<&'a Course>) -> Self {
         Controllers {
             sc,
             ix,
@@ -164,7 +159,13 @@ impl<'a> Controllers<'a> {
             driver: PathFollower::new(&sc.driver),
             course,
             arc: sc.arc.enabled.then(|| {
-                let ap = symdyn_arc::vehicle::Params::from_array(p);
+                // The controller's model has the body's parameters (the first ones of
+                // every variant), not a .tir variant's tyre records.
+                let n = symdyn_arc::vehicle::N_PARAMS;
+                let body: &[f64; symdyn_arc::vehicle::N_PARAMS] = p[..n]
+                    .try_into()
+                    .expect("every variant starts with the body's parameters");
+                let ap = symdyn_arc::vehicle::Params::from_array(body);
                 symdyn_arc::ArcController::new(sc.arc.gains(), &ap)
             }),
             m_t: p[ix.p_m_s] + 4.0 * p[ix.p_m_u],
@@ -252,7 +253,7 @@ impl Sensors {
     fn read(
         &mut self,
         ix: &Ix,
-        p: &[f64; N_PARAMS],
+        p: &[f64],
         x: &[f64; N_STATES],
         u: &[f64; N_INPUTS],
         y: &[f64; N_OUTPUTS],
@@ -274,11 +275,7 @@ impl Sensors {
 
 /// The estimator's model parameters from the car's (its cornering stiffnesses off by
 /// `stiffness_error`).
-fn estimator_params(
-    ix: &Ix,
-    p: &[f64; N_PARAMS],
-    cfg: &EstimatorCfg,
-) -> symdyn_estimator::planar3::Params {
+fn estimator_params(ix: &Ix, p: &[f64], cfg: &EstimatorCfg) -> symdyn_estimator::planar3::Params {
     let k = 1.0 + cfg.stiffness_error;
     symdyn_estimator::planar3::Params {
         m_t: p[ix.p_m_s] + 4.0 * p[ix.p_m_u],
@@ -299,8 +296,13 @@ fn estimator_params(
 }
 
 /// The parameters of `sc`: the variant's defaults with the scenario's overrides.
-fn params(sc: &Scenario, veh: &Vehicle) -> Result<[f64; N_PARAMS], RunError> {
-    let mut p = veh.p0;
+fn params(sc: &Scenario, veh: &Vehicle) -> Result<Vec<f64>, RunError> {
+    let mut p = veh.p0.to_vec();
+    sc.apply_tyres(veh.info.param_names, &mut p)
+        .map_err(|error| ScenarioError::Key {
+            origin: format!("scenario `{}`", sc.name),
+            error,
+        })?;
     for (k, v) in &sc.params {
         let i = veh
             .info
@@ -318,7 +320,7 @@ fn initial_state(
     sc: &Scenario,
     veh: &Vehicle,
     ix: &Ix,
-    p: &[f64; N_PARAMS],
+    p: &[f64],
 ) -> Result<[f64; N_STATES], RunError> {
     let v0 = sc.speed_kmh / 3.6;
     let mut x = veh.x0;
@@ -364,8 +366,9 @@ pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
     })?;
     let mut car = Car {
         veh: &veh,
+        fns: veh.bound(&p),
         ix,
-        p,
+        p: p.clone(),
         held: [0.0; N_INPUTS],
         road: sc.road.as_ref().map(|r| (r, p[ix.p_a])),
         limits: crate::vehicle::state_limits(veh.info),
@@ -405,13 +408,13 @@ pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
         // Sensors see the state with the inputs held so far. Only the ARC reads them:
         // without it the call is skipped (3 % of a lane change), and `y` is unread.
         if controllers.reads_outputs() {
-            (veh.outputs)(tk, &x, &car.inputs(&x), &p, &mut y);
+            (car.fns.outputs)(tk, &x, &car.inputs(&x), &mut y);
         }
         let mut held = car.held;
         controllers.sample(tk, &x, &y, &mut held);
         car.held = held;
         let u = car.inputs(&x);
-        (veh.outputs)(tk, &x, &u, &p, &mut y);
+        (car.fns.outputs)(tk, &x, &u, &mut y);
         if let Some((ekf, sensors)) = estimator.as_mut() {
             let z = sensors.read(&ix, &p, &x, &u, &y);
             // A failed step keeps the previous estimate; the error shows as its β error.

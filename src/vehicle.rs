@@ -1,19 +1,23 @@
-//! The four `vehicle14` variants behind one type: they share one body spec, so their
-//! states, inputs, parameters and outputs are the same, and a scenario picks the tyre at
-//! run time. Indices of the names the controllers use are resolved once, by name, so a
+//! The `vehicle14` variants behind one type: they share one body spec, so their states,
+//! inputs and outputs are the same, and a scenario picks the tyre at run time. Their
+//! parameters are the body's (the same indices in every variant) followed by the tyre
+//! records of the variant (none, or a .tir file's coefficients per axle), so a parameter
+//! vector is a slice of the variant's length. Indices of the names the controllers use are resolved once, by name, so a
 //! renamed state in the spec is an error here, not a silent wrong column.
 
 use serde::Deserialize;
 use symdyn_models::{
-    vehicle14_calspan, vehicle14_dugoff, vehicle14_linear, vehicle14_magic_formula, ModelInfo,
+    vehicle14_calspan, vehicle14_dugoff, vehicle14_linear, vehicle14_magic_formula, vehicle14_tir,
+    vehicle14_tir52, ModelInfo,
 };
 
 /// States of `vehicle14`.
 pub const N_STATES: usize = vehicle14_linear::N_STATES;
 /// Inputs.
 pub const N_INPUTS: usize = vehicle14_linear::N_INPUTS;
-/// Parameters.
-pub const N_PARAMS: usize = vehicle14_linear::N_PARAMS;
+/// Parameters of the body (every variant's first parameters; a .tir variant has its
+/// tyre records after them).
+pub const N_BODY_PARAMS: usize = vehicle14_linear::N_PARAMS;
 /// Outputs.
 pub const N_OUTPUTS: usize = vehicle14_linear::N_OUTPUTS;
 
@@ -29,15 +33,21 @@ pub enum Variant {
     MagicFormula,
     /// Calspan.
     Calspan,
+    /// Magic Formula 6.1/6.2 from .tir files (`[tyres]`), coefficients at run time.
+    Tir,
+    /// Magic Formula 5.2 or PAC2002 from .tir files.
+    Tir52,
 }
 
 impl Variant {
     /// All variants.
-    pub const ALL: [Variant; 4] = [
+    pub const ALL: [Variant; 6] = [
         Variant::Linear,
         Variant::Dugoff,
         Variant::MagicFormula,
         Variant::Calspan,
+        Variant::Tir,
+        Variant::Tir52,
     ];
 
     /// As scenario files and the CLI spell it.
@@ -47,7 +57,14 @@ impl Variant {
             Variant::Dugoff => "dugoff",
             Variant::MagicFormula => "magic_formula",
             Variant::Calspan => "calspan",
+            Variant::Tir => "tir",
+            Variant::Tir52 => "tir52",
         }
+    }
+
+    /// Whether its tyre coefficients come from .tir files.
+    pub fn is_tir(self) -> bool {
+        matches!(self, Variant::Tir | Variant::Tir52)
     }
 }
 
@@ -72,14 +89,27 @@ impl std::str::FromStr for Variant {
     }
 }
 
-/// `rhs` with the parameters as an array.
-pub type Rhs = fn(f64, &[f64; N_STATES], &[f64; N_INPUTS], &[f64; N_PARAMS], &mut [f64; N_STATES]);
-/// `jacobian` with the parameters as an array.
-pub type Jac =
-    fn(f64, &[f64; N_STATES], &[f64; N_INPUTS], &[f64; N_PARAMS], &mut [[f64; N_STATES]; N_STATES]);
-/// `outputs` with the parameters as an array.
+/// `rhs` of a variant with its parameters bound.
+pub type Rhs =
+    Box<dyn Fn(f64, &[f64; N_STATES], &[f64; N_INPUTS], &mut [f64; N_STATES]) + Send + Sync>;
+/// `jacobian` with the parameters bound.
+pub type Jac = Box<
+    dyn Fn(f64, &[f64; N_STATES], &[f64; N_INPUTS], &mut [[f64; N_STATES]; N_STATES]) + Send + Sync,
+>;
+/// `outputs` with the parameters bound.
 pub type Outs =
-    fn(f64, &[f64; N_STATES], &[f64; N_INPUTS], &[f64; N_PARAMS], &mut [f64; N_OUTPUTS]);
+    Box<dyn Fn(f64, &[f64; N_STATES], &[f64; N_INPUTS], &mut [f64; N_OUTPUTS]) + Send + Sync>;
+
+/// A variant's functions with one parameter vector bound (converted to the generated
+/// `Params` once, not at every call).
+pub struct Bound {
+    /// Right-hand side.
+    pub rhs: Rhs,
+    /// State Jacobian.
+    pub jacobian: Jac,
+    /// Outputs.
+    pub outputs: Outs,
+}
 
 /// One variant's generated functions.
 #[derive(Clone, Copy)]
@@ -90,14 +120,11 @@ pub struct Vehicle {
     pub info: &'static ModelInfo,
     /// Initial state (static equilibrium at rest).
     pub x0: [f64; N_STATES],
-    /// Default parameters.
-    pub p0: [f64; N_PARAMS],
-    /// Right-hand side.
-    pub rhs: Rhs,
-    /// State Jacobian.
-    pub jacobian: Jac,
-    /// Outputs.
-    pub outputs: Outs,
+    /// Default parameters (the variant's length: `info.n_params()`).
+    pub p0: &'static [f64],
+    /// The functions with the parameters `p` (of length `p0.len()`) bound; `None` for a
+    /// vector of another length.
+    pub bind: fn(&[f64]) -> Option<Bound>,
 }
 
 macro_rules! vehicle {
@@ -106,10 +133,16 @@ macro_rules! vehicle {
             variant: $v,
             info: symdyn_models::find(stringify!($m)).expect("variant is registered"),
             x0: $m::X0,
-            p0: $m::PARAM_DEFAULTS,
-            rhs: |t, x, u, p, dx| $m::rhs(t, x, u, &$m::Params::from_array(p), dx),
-            jacobian: |t, x, u, p, j| $m::jacobian(t, x, u, &$m::Params::from_array(p), j),
-            outputs: |t, x, u, p, y| $m::outputs(t, x, u, &$m::Params::from_array(p), y),
+            p0: &$m::PARAM_DEFAULTS,
+            bind: |p| {
+                let p = $m::Params::from_array(p.try_into().ok()?);
+                let (p1, p2) = (p.clone(), p.clone());
+                Some(Bound {
+                    rhs: Box::new(move |t, x, u, dx| $m::rhs(t, x, u, &p, dx)),
+                    jacobian: Box::new(move |t, x, u, j| $m::jacobian(t, x, u, &p1, j)),
+                    outputs: Box::new(move |t, x, u, y| $m::outputs(t, x, u, &p2, y)),
+                })
+            },
         }
     };
 }
@@ -122,7 +155,14 @@ impl Vehicle {
             Variant::Dugoff => vehicle!(variant, vehicle14_dugoff),
             Variant::MagicFormula => vehicle!(variant, vehicle14_magic_formula),
             Variant::Calspan => vehicle!(variant, vehicle14_calspan),
+            Variant::Tir => vehicle!(variant, vehicle14_tir),
+            Variant::Tir52 => vehicle!(variant, vehicle14_tir52),
         }
+    }
+
+    /// `bind` for a vector known to be the variant's (a scenario's parameters).
+    pub fn bound(&self, p: &[f64]) -> Bound {
+        (self.bind)(p).expect("a parameter vector of the variant's length")
     }
 
     /// Names of the states as a fixed-size array (for the runtime's error messages).

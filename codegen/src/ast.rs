@@ -35,7 +35,8 @@ pub enum Item {
     /// `const name = expr [unit];` at file level (exported to importers).
     Const(Box<Decl>),
     /// `params name { param K = number [unit] in (lo, hi); ... }`: a parameter set that
-    /// a model instantiates as a record (`param tyre_f: name;`).
+    /// a model instantiates as a record (`param tyre_f: name;`); `params name = other;`
+    /// names another set.
     ParamSet(Box<ParamSetItem>),
 }
 
@@ -49,6 +50,8 @@ pub struct ParamSetItem {
     pub name: Ident,
     /// The fields, in order: `param` declarations whose defaults are numbers.
     pub fields: Vec<Decl>,
+    /// `params NAME = OTHER;`: another name for the set `OTHER` (its fields).
+    pub alias: Option<Ident>,
 }
 
 /// A `fn` item: inlined at every call.
@@ -464,6 +467,17 @@ fn parse_item(
     } else if input.peek(kw::params) {
         input.parse::<kw::params>()?;
         let name: Ident = input.parse()?;
+        if input.peek(Token![=]) {
+            input.parse::<Token![=]>()?;
+            let other: Ident = input.parse()?;
+            input.parse::<Token![;]>()?;
+            return Ok(Item::ParamSet(Box::new(ParamSetItem {
+                doc,
+                name,
+                fields: Vec::new(),
+                alias: Some(other),
+            })));
+        }
         let body;
         syn::braced!(body in input);
         let inner: TokenStream = body.parse()?;
@@ -475,7 +489,12 @@ fn parse_item(
                 Err(e) => errors.push(locate(e.into(), &chunk)),
             }
         }
-        Ok(Item::ParamSet(Box::new(ParamSetItem { doc, name, fields })))
+        Ok(Item::ParamSet(Box::new(ParamSetItem {
+            doc,
+            name,
+            fields,
+            alias: None,
+        })))
     } else {
         Err(input.error("expected `use`, `fn`, `model`, `params` or `const`"))
     }

@@ -69,8 +69,54 @@ pub(crate) fn expand(map: &SourceMap, files: &mut [ParsedFile], errors: &mut Vec
                 doc: p.doc.clone(),
                 name: p.name.clone(),
                 fields: p.fields.clone(),
+                alias: p.alias.clone(),
             };
             sets.insert(name, (f.id, copy));
+        }
+    }
+    // Aliases take the fields of the set they name (after following its own alias).
+    let names: Vec<String> = sets.keys().cloned().collect();
+    for name in names {
+        let mut seen = vec![name.clone()];
+        let mut cur = name.clone();
+        let target = loop {
+            let Some(other) = sets.get(&cur).and_then(|(_, p)| p.alias.clone()) else {
+                break Some(cur);
+            };
+            let o = other.to_string();
+            let (af, _) = sets[&cur];
+            let loc = Loc::of(map, af, other.span());
+            if seen.contains(&o) {
+                errors.push(Diagnostic::new(
+                    loc,
+                    format!(
+                        "parameter set `{name}` names itself through {}",
+                        seen.join(" -> ")
+                    ),
+                    "cyclic alias",
+                ));
+                break None;
+            }
+            if !sets.contains_key(&o) {
+                errors.push(
+                    Diagnostic::new(
+                        loc,
+                        format!("unknown parameter set `{o}`"),
+                        "no `params` of this name",
+                    )
+                    .suggest(&o, sets.keys().map(String::as_str)),
+                );
+                break None;
+            }
+            seen.push(o.clone());
+            cur = o;
+        };
+        if let Some(t) = target.filter(|t| *t != name) {
+            let fields = sets[&t].1.fields.clone();
+            if let Some((_, p)) = sets.get_mut(&name) {
+                p.fields = fields;
+                p.alias = None;
+            }
         }
     }
     let direct: HashMap<FileId, Vec<FileId>> =
@@ -112,6 +158,8 @@ pub(crate) fn expand(map: &SourceMap, files: &mut [ParsedFile], errors: &mut Vec
                         )
                         .suggest(&s, sets.keys().map(String::as_str)),
                     );
+                    // An empty record, so that its uses are not reported again.
+                    m.records.push((rec.to_string(), Vec::new()));
                     continue;
                 };
                 if !sees.contains(sf) && !root_sees.contains(sf) {
@@ -124,6 +172,7 @@ pub(crate) fn expand(map: &SourceMap, files: &mut [ParsedFile], errors: &mut Vec
                         )
                         .with_help(format!("add `use \"{path}\";` (relative to this file)")),
                     );
+                    m.records.push((rec.to_string(), Vec::new()));
                     continue;
                 }
                 let mut fields = Vec::new();

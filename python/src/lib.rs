@@ -656,6 +656,22 @@ fn simulate_scenario<'py>(
     Ok((columns, data, metrics, out.summary()))
 }
 
+/// The coefficients of a tyre property file (.tir) as parameters of a record: `{prefix +
+/// KEY: value}` for every key of the spec's Magic Formula set (`tyre_f_` fills the front
+/// axle of `vehicle14_tir`, `tyre_r_` the rear, `tyre_` the evaluator `mf_tyre_eval`),
+/// and the reader's warnings. A bad file raises ValueError naming the line and key.
+#[pyfunction]
+#[pyo3(signature = (path, prefix="tyre_f_"))]
+fn read_tir(path: &str, prefix: &str) -> PyResult<(Vec<(String, f64)>, Vec<String>)> {
+    let t = symdyn::tyre::load(std::path::Path::new(path)).map_err(value_error)?;
+    let params = t
+        .coefficients
+        .iter()
+        .map(|(k, v)| (format!("{prefix}{k}"), *v))
+        .collect();
+    Ok((params, t.warnings))
+}
+
 /// The grid of `axes` (`[(key, [values])]`), checked.
 fn grid(axes: Vec<(String, Vec<f64>)>) -> PyResult<Grid> {
     Grid::new(
@@ -751,6 +767,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(models, m)?)?;
     m.add_function(wrap_pyfunction!(scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(read_tir, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_cases, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_check, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_run, m)?)?;

@@ -31,7 +31,35 @@ __all__ = [
     "ScenarioRun",
     "sweep",
     "sweep_cases",
+    "read_tir",
+    "tyre_params",
 ]
+
+def read_tir(path: str, prefix: str = "tyre_f_") -> Tuple[Dict[str, float], List[str]]:
+    """The coefficients of a tyre property file (.tir: MF 5.2, 6.1, 6.2, PAC2002) as
+    parameters ``{prefix + KEY: value}`` of the spec's Magic Formula set, and the reader's
+    warnings. ``tyre_f_``/``tyre_r_`` fill the axles of ``vehicle14_tir``, ``tyre_`` the
+    evaluator ``mf_tyre_eval``. A malformed or physically invalid file raises ValueError
+    naming the line and the key."""
+    params, warnings = _native.read_tir(str(path), prefix)
+    return dict(params), list(warnings)
+
+
+def tyre_params(model: "Model", files: Mapping[str, str], params: Optional[Sequence[float]] = None) -> np.ndarray:
+    """``model``'s parameter vector (its defaults, or ``params``) with the records named
+    by ``files`` (``{"tyre_f": "front.tir", "tyre_r": "rear.tir"}``) filled from .tir
+    files."""
+    p = np.array(model.default_params() if params is None else params, dtype=float)
+    names = list(model.param_names)
+    for record, path in files.items():
+        coeffs, _ = read_tir(path, record + "_")
+        missing = [k for k in coeffs if k not in names]
+        if len(missing) == len(coeffs):
+            raise ValueError(f"model `{model.name}` has no parameter record `{record}`")
+        for k, v in coeffs.items():
+            p[names.index(k)] = v
+    return p
+
 
 try:  # pandas is optional: DataFrames when it is there, dicts of arrays otherwise.
     import pandas as _pd

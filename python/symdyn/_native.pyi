@@ -105,3 +105,7 @@ def sweep_run(
     """The CSV text of cases first..end of a sweep, computed in parallel."""
 def sweep_join(n_axes: int, parts: List[Tuple[int, int, str]]) -> str:
     """The CSV of a whole sweep from the CSVs of its consecutive blocks."""
+
+def read_tir(path: str, prefix: str = "tyre_f_") -> Tuple[List[Tuple[str, float]], List[str]]:
+    """The .tir file's coefficients as ``(prefix + KEY, value)`` pairs, and its warnings."""
+    ...

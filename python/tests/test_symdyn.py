@@ -233,3 +233,34 @@ def test_names_units_and_defaults():
     assert m.default_params().shape == (len(m.param_names),)
     assert "vehicle14_magic_formula" in symdyn.models()
     assert "dlc80" in symdyn.scenarios()
+
+
+TYRES = ROOT / "assets" / "tyres"
+
+
+def test_a_tir_file_fills_the_tyre_records_and_runs_the_car_like_the_cli(tmp_path):
+    tir = TYRES / "mfeval-examples" / "MagicFormula61_Parameters.tir"
+    coeffs, warnings = symdyn.read_tir(str(tir), "tyre_")
+    assert coeffs["tyre_FNOMIN"] == 6752.0 and coeffs["tyre_TYRESIDE"] == -1.0
+    assert warnings == []
+    # The evaluator with the file's coefficients gives the CLI's grid values to the bit.
+    grid = tmp_path / "grid.csv"
+    grid.write_text("fz_rel,kappa,alpha,gamma\n1.1,0.05,-0.07,0.02\n")
+    out = tmp_path / "out.csv"
+    cli("tyre", tir, "--grid", grid, "-o", out)
+    row = next(csv.DictReader(out.open()))
+    m = symdyn.Model("mf_tyre_eval")
+    p = symdyn.tyre_params(m, {"tyre": str(tir)})
+    u = [1.1 * 6752.0, 0.05, -0.07, 0.02, coeffs["tyre_LONGVL"], coeffs["tyre_INFLPRES"]]
+    y = m.outputs(m.x0, u, p)
+    for k, name in enumerate(m.output_names[:5]):
+        assert y[k] == float(row[name]), name
+    # The car with the file on both axles: the scenario override is the CLI's run.
+    over = {"tyres.front": str(tir), "tyres.rear": str(tir), "duration": 1.0}
+    run = symdyn.simulate_scenario("dlc80", overrides=over, frame=False)
+    car = symdyn.Model("vehicle14_tir")
+    pc = symdyn.tyre_params(car, {"tyre_f": str(tir), "tyre_r": str(tir)})
+    assert pc[list(car.param_names).index("tyre_r_PKY1")] == coeffs["tyre_PKY1"]
+    assert run.summary["final_speed"] > 0
+    with pytest.raises(ValueError, match="PKY1"):
+        symdyn.read_tir(str(TYRES / "mfeval-examples" / "Model_Unstable.tir"))
