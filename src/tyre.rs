@@ -350,9 +350,9 @@ impl TirFile {
         if let Some(e) = self.get("FITTYP") {
             return match e.value {
                 TirValue::Num(v) if v == 6.0 || v == 21.0 => Ok(TyreModel::Mf52),
-                TirValue::Num(v) if v == 61.0 => Ok(TyreModel::Mf61),
-                TirValue::Num(v) if v == 62.0 => Ok(TyreModel::Mf62),
-                TirValue::Num(v) if v == 5.0 => Err(self.at(
+                TirValue::Num(61.0) => Ok(TyreModel::Mf61),
+                TirValue::Num(62.0) => Ok(TyreModel::Mf62),
+                TirValue::Num(5.0) => Err(self.at(
                     e,
                     "FITTYP = 5 is MF-Tyre 5.0, which symdyn does not implement (5.2 = 6 or 21, 6.1 = 61, 6.2 = 62)".into(),
                 )),
@@ -574,7 +574,8 @@ impl Tyre {
             "NOMPRES",
             "LFZO",
         ] {
-            if !(self.get(k) > 0.0) {
+            // NaN is refused too.
+            if self.get(k).is_nan() || self.get(k) <= 0.0 {
                 return bad(k, "must be positive");
             }
         }

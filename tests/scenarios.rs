@@ -280,7 +280,7 @@ fn the_controller_senses_what_the_simulated_model_outputs() {
     let sc = jobs::scenario("step_steer_30", &set(&[("duration", "2.5")])).unwrap();
     let o = sim::run(&sc).unwrap();
     let i = o.trace.t.len() - 1;
-    let p = symdyn_arc::vehicle::Params::from_array(&o.params);
+    let p = symdyn_arc::vehicle::Params::from_array(o.params[..].try_into().unwrap());
     let s = symdyn_arc::ArcController::sense(o.trace.t[i], &o.trace.x[i], &o.trace.u[i], &p);
     assert_eq!(s.a_y, o.trace.y[i][o.ix.a_y]);
     assert_eq!(s.phi, o.trace.x[i][o.ix.phi]);

@@ -42,6 +42,7 @@ pub struct Builder {
     opts: EmitOptions,
     lang: Lang,
     module: Option<String>,
+    bake: Vec<(String, f64)>,
 }
 
 /// Why a build-script generation failed: the spec's rendered diagnostics, or the file
@@ -94,7 +95,17 @@ impl Builder {
             opts: EmitOptions::default(),
             lang: Lang::Rust,
             module: None,
+            bake: Vec::new(),
         }
+    }
+
+    /// Bakes the parameter `name` in as the constant `value` (a record's field by its
+    /// plain name, `tyre_f_PCX1`): folded into the code, gone from `Params`. For a
+    /// controller that wants fixed coefficients (a tyre property file's, say).
+    pub fn bake(mut self, name: &str, value: f64) -> Builder {
+        self.bake.retain(|(n, _)| n != name);
+        self.bake.push((name.to_string(), value));
+        self
     }
 
     /// For a `#![no_std]` crate: maths from `libm` (the crate then depends on `libm`),
@@ -175,8 +186,12 @@ impl Builder {
     pub fn generate(&self) -> Result<Generated, BuildError> {
         self.check_module()?;
         let inputs = used_files(&self.spec);
-        let compiled = compile_file(&self.spec, &CompileOptions::default())
-            .map_err(|e| BuildError::new(e.to_string()))?;
+        let copts = CompileOptions {
+            bake: self.bake.clone(),
+            ..CompileOptions::default()
+        };
+        let compiled =
+            compile_file(&self.spec, &copts).map_err(|e| BuildError::new(e.to_string()))?;
         let Some(m) = compiled.model else {
             return Err(BuildError::new(format!(
                 "error: `{}` defines no model (a file of `fn`s and `const`s is a library: \
@@ -227,7 +242,10 @@ impl Builder {
         }
         self.check_module()?;
         let cache = Cache::new(&out.join("symdyn-cache")).ok();
-        let extra = format!("{:?} {:?} {:?}", self.opts, self.lang, self.module);
+        let extra = format!(
+            "{:?} {:?} {:?} {:?}",
+            self.opts, self.lang, self.module, self.bake
+        );
         let key = cache.as_ref().and_then(|c| c.key(&self.spec, &extra));
         if let (Some(c), Some(k)) = (&cache, &key) {
             if let Some(code) = c.get(k, "gen") {

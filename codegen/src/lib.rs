@@ -442,7 +442,7 @@ impl fmt::Display for CompileError {
 impl std::error::Error for CompileError {}
 
 /// Options of a compilation.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct CompileOptions {
     /// Also lower without folding/CSE, for the "parsed" column of `--stats`.
     pub parsed_counts: bool,
@@ -450,6 +450,10 @@ pub struct CompileOptions {
     pub no_egg: bool,
     /// Limits of equality saturation.
     pub limits: simplify::Limits,
+    /// Parameters baked in: each named parameter (a record's field by its plain name,
+    /// `tyre_f_PCX1`) becomes a constant of this value, folded into the code and gone
+    /// from `Params`. A name that is not a parameter of the model is an error.
+    pub bake: Vec<(String, f64)>,
 }
 
 /// The stack the compilation runs on. Parsing, lowering and the syn tree's drop recurse
@@ -507,6 +511,7 @@ fn finish(
     opts: &CompileOptions,
 ) -> Result<Compiled, CompileError> {
     records::expand(&map, &mut files, &mut errors);
+    records::bake(&map, &mut files, &opts.bake, &mut errors);
     let (model, parsed, errors) = {
         let mut lw = Lowerer::new(&map, &files, errors);
         lw.check_consts();

@@ -992,6 +992,11 @@ impl<'a> Lowerer<'a> {
                 });
                 match found {
                     Some((Sym::Param(i), u)) => Value::Num(g.leaf(Node::Param(i)), u),
+                    // A baked field: a constant now.
+                    Some((Sym::Const(i), _)) => {
+                        let v = self.model_const(i);
+                        self.constant_into(g, v)
+                    }
                     _ => {
                         let fields: Vec<String> = self
                             .model

@@ -197,3 +197,67 @@ pub(crate) fn expand(map: &SourceMap, files: &mut [ParsedFile], errors: &mut Vec
         }
     }
 }
+
+/// Turns the parameters named in `bake` into constants of the given values in the model
+/// bodies of `files` (only the target's is lowered); a name that is no parameter there,
+/// or a value that is not finite, is reported at the root file's model.
+pub(crate) fn bake(
+    map: &SourceMap,
+    files: &mut [ParsedFile],
+    bake: &[(String, f64)],
+    errors: &mut Vec<Diagnostic>,
+) {
+    if bake.is_empty() {
+        return;
+    }
+    let mut found = vec![false; bake.len()];
+    let mut root: Option<Ident> = None;
+    for f in files.iter_mut() {
+        for item in &mut f.items {
+            let Item::Model(m) = item else { continue };
+            if f.id == 0 {
+                root = Some(m.name.clone());
+            }
+            for d in &mut m.decls {
+                if d.kind != crate::ast::DeclKind::Param || d.set.is_some() {
+                    continue;
+                }
+                let name = d.names[0].to_string();
+                let Some(k) = bake.iter().position(|(n, _)| *n == name) else {
+                    continue;
+                };
+                let v = bake[k].1;
+                if !v.is_finite() {
+                    continue;
+                }
+                let lit = format!("{v:?}");
+                let Ok(num) = syn::parse_str::<syn::Expr>(&lit) else {
+                    continue;
+                };
+                // Unit and doc stay: the model's unit checks see the same constant.
+                d.kind = crate::ast::DeclKind::Const;
+                d.expr = Some(num);
+                d.bound = None;
+                d.from_set = None;
+                found[k] = true;
+            }
+        }
+    }
+    let Some(root) = root else { return };
+    let loc = Loc::of(map, 0, root.span());
+    for (k, (name, v)) in bake.iter().enumerate() {
+        if !v.is_finite() {
+            errors.push(Diagnostic::new(
+                loc,
+                format!("the baked value of `{name}` is {v}, not a finite number"),
+                "in this model",
+            ));
+        } else if !found[k] {
+            errors.push(Diagnostic::new(
+                loc,
+                format!("`{name}` is not a parameter of this model, so it cannot be baked"),
+                "in this model",
+            ));
+        }
+    }
+}

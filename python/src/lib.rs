@@ -656,14 +656,18 @@ fn simulate_scenario<'py>(
     Ok((columns, data, metrics, out.summary()))
 }
 
+/// A tyre's coefficients as `(parameter name, value)` pairs.
+type Coefficients = Vec<(String, f64)>;
+
 /// The coefficients of a tyre property file (.tir) as parameters of a record: `{prefix +
 /// KEY: value}` for every key of the spec's Magic Formula set (`tyre_f_` fills the front
 /// axle of `vehicle14_tir`, `tyre_r_` the rear, `tyre_` the evaluator `mf_tyre_eval`),
 /// and the reader's warnings. A bad file raises ValueError naming the line and key.
 #[pyfunction]
 #[pyo3(signature = (path, prefix="tyre_f_"))]
-fn read_tir(path: &str, prefix: &str) -> PyResult<(Vec<(String, f64)>, Vec<String>)> {
-    let t = symdyn::tyre::load(std::path::Path::new(path)).map_err(value_error)?;
+fn read_tir(path: &str, prefix: &str) -> PyResult<(Coefficients, Vec<String>)> {
+    let t =
+        symdyn::tyre::load(std::path::Path::new(path)).map_err(|e| value_error(e.to_string()))?;
     let params = t
         .coefficients
         .iter()

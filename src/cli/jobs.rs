@@ -36,8 +36,71 @@ pub fn simulate(sc: &Scenario, dir: &Path, plots: bool) -> Result<(Outcome, Writ
     Ok((out, w))
 }
 
+/// The label of the .tir row of `compare-tires`.
+const TIR_LABEL: &str = "tir:PacejkaBook";
+/// The .tir file of that row (MF 6.1 example of MFeval, BSD-3; its licence below).
+const PACEJKA_BOOK_TIR: &str =
+    include_str!("../../assets/tyres/mfeval-examples/PacejkaBook_Defaults.tir");
+/// The licence that travels with the file.
+const PACEJKA_BOOK_LICENSE: &str = include_str!("../../assets/tyres/mfeval-examples/LICENSE");
+
+/// The curves of one tyre: F_y and M_z over alpha, F_x over kappa (CSV rows, report
+/// line, plot series). `eval(alpha, kappa)` gives the outputs indexed by `outs`
+/// (F_x, F_y, M_z).
+#[allow(clippy::type_complexity)]
+fn curves(
+    label: &str,
+    load: f64,
+    eval: &dyn Fn(f64, f64) -> Result<Vec<f64>, String>,
+    (ox, oy, om): (usize, usize, usize),
+    csv: &mut String,
+    report: &mut String,
+    (fy, mz, fx): (&mut Vec<Series>, &mut Vec<Series>, &mut Vec<Series>),
+) -> Result<(), String> {
+    let (mut sy, mut sm, mut sx) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..=120 {
+        let a_deg = -15.0 + 30.0 * k as f64 / 120.0;
+        let y = eval(a_deg.to_radians(), 0.0)?;
+        sy.push((a_deg, y[oy]));
+        sm.push((a_deg, y[om]));
+        csv.push_str(&format!(
+            "{label},{a_deg},0,{load},{},{},{}\n",
+            y[ox], y[oy], y[om]
+        ));
+    }
+    for k in 0..=120 {
+        let kap = -1.0 + 2.0 * k as f64 / 120.0;
+        let y = eval(0.0, kap)?;
+        sx.push((kap, y[ox]));
+        csv.push_str(&format!(
+            "{label},0,{kap},{load},{},{},{}\n",
+            y[ox], y[oy], y[om]
+        ));
+    }
+    let peak = |v: &[(f64, f64)]| v.iter().fold(0.0_f64, |m, p| m.max(p.1.abs()));
+    report.push_str(&format!(
+        "{label:<16} at F_z = {load:.0} N: peak F_y {:.0} N, peak F_x {:.0} N, peak |M_z| {:.1} N m\n",
+        peak(&sy),
+        peak(&sx),
+        peak(&sm)
+    ));
+    fy.push(Series {
+        name: label.into(),
+        points: sy,
+    });
+    mz.push(Series {
+        name: label.into(),
+        points: sm,
+    });
+    fx.push(Series {
+        name: label.into(),
+        points: sx,
+    });
+    Ok(())
+}
+
 /// `symdyn compare-tires`: the tyre curves at a load, and the 30 deg step steer and the
-/// 50 km/h lane change with each tyre.
+/// 50 km/h lane change with each tyre (Dugoff, Magic Formula, Calspan, and a .tir file).
 pub fn compare_tires(dir: &Path, load: f64) -> Result<String, String> {
     if !(load.is_finite() && load >= 0.0) {
         return Err(format!(
@@ -49,15 +112,55 @@ pub fn compare_tires(dir: &Path, load: f64) -> Result<String, String> {
         ("dugoff", "tyre_dugoff", Variant::Dugoff),
         ("magic_formula", "tyre_magic_formula", Variant::MagicFormula),
         ("calspan", "tyre_calspan", Variant::Calspan),
+        (TIR_LABEL, "mf_tyre_eval", Variant::Tir),
     ];
+    // The .tir row: a passenger-car tyre (MF 6.1, FNOMIN 4000 N, R0 0.3135 m) written
+    // beside the results with its licence, so the runs read a real file.
+    let tir_path = dir.join("PacejkaBook_Defaults.tir");
+    crate::output::write_atomic(&tir_path, PACEJKA_BOOK_TIR.as_bytes())
+        .and_then(|()| {
+            crate::output::write_atomic(
+                &dir.join("PacejkaBook_Defaults.LICENSE"),
+                PACEJKA_BOOK_LICENSE.as_bytes(),
+            )
+        })
+        .map_err(|e| format!("cannot write {}: {e}", tir_path.display()))?;
+    let tir = crate::tyre::load(&tir_path).map_err(|e| e.to_string())?;
+    let tir_p = tir.eval_params(1.0);
     let mut report = String::new();
     // Curves from the standalone tyre models.
     let mut csv = String::from("tyre,alpha [deg],kappa [1],F_z [N],F_x [N],F_y [N],M_z [N*m]\n");
     let mut fy = Vec::new();
     let mut mz = Vec::new();
     let mut fx = Vec::new();
-    for (label, model, _) in tyres {
+    for (label, model, variant) in tyres {
         let info = symdyn_models::find(model).ok_or_else(|| format!("no model `{model}`"))?;
+        if variant == Variant::Tir {
+            // The file's tyre in the car's convention (alpha > 0 pushes left: ISO-W's -alpha).
+            let eval = |alpha: f64, kappa: f64| {
+                let n = tir.nominal();
+                let y = tir.eval(
+                    &tir_p,
+                    &crate::tyre::OperatingPoint {
+                        fz: load,
+                        kappa,
+                        alpha: -alpha,
+                        ..n
+                    },
+                );
+                Ok::<Vec<f64>, String>(vec![y[0], y[1], y[2]])
+            };
+            curves(
+                label,
+                load,
+                &eval,
+                (0, 1, 2),
+                &mut csv,
+                &mut report,
+                (&mut fy, &mut mz, &mut fx),
+            )?;
+            continue;
+        }
         let idx = |names: &[&str], n: &str| {
             names
                 .iter()
@@ -69,7 +172,7 @@ pub fn compare_tires(dir: &Path, load: f64) -> Result<String, String> {
             idx(info.input_names, "kappa")?,
             idx(info.input_names, "F_z")?,
         );
-        let (ox, oy, om) = (
+        let outs = (
             idx(info.output_names, "F_x")?,
             idx(info.output_names, "F_y")?,
             idx(info.output_names, "M_z")?,
@@ -80,47 +183,19 @@ pub fn compare_tires(dir: &Path, load: f64) -> Result<String, String> {
             u[ik] = kappa;
             u[iz] = load;
             let mut y = vec![0.0; info.n_outputs()];
-            (info.outputs)(0.0, info.x0, &u, info.param_defaults, &mut y).map(|_| y)
+            (info.outputs)(0.0, info.x0, &u, info.param_defaults, &mut y)
+                .map(|_| y)
+                .map_err(|e| format!("{e:?}"))
         };
-        let (mut sy, mut sm, mut sx) = (Vec::new(), Vec::new(), Vec::new());
-        for k in 0..=120 {
-            let a_deg = -15.0 + 30.0 * k as f64 / 120.0;
-            let y = eval(a_deg.to_radians(), 0.0).map_err(|e| format!("{e:?}"))?;
-            sy.push((a_deg, y[oy]));
-            sm.push((a_deg, y[om]));
-            csv.push_str(&format!(
-                "{label},{a_deg},0,{load},{},{},{}\n",
-                y[ox], y[oy], y[om]
-            ));
-        }
-        for k in 0..=120 {
-            let kap = -1.0 + 2.0 * k as f64 / 120.0;
-            let y = eval(0.0, kap).map_err(|e| format!("{e:?}"))?;
-            sx.push((kap, y[ox]));
-            csv.push_str(&format!(
-                "{label},0,{kap},{load},{},{},{}\n",
-                y[ox], y[oy], y[om]
-            ));
-        }
-        let peak = |v: &[(f64, f64)]| v.iter().fold(0.0_f64, |m, p| m.max(p.1.abs()));
-        report.push_str(&format!(
-            "{label:<14} at F_z = {load:.0} N: peak F_y {:.0} N, peak F_x {:.0} N, peak |M_z| {:.1} N m\n",
-            peak(&sy),
-            peak(&sx),
-            peak(&sm)
-        ));
-        fy.push(Series {
-            name: label.into(),
-            points: sy,
-        });
-        mz.push(Series {
-            name: label.into(),
-            points: sm,
-        });
-        fx.push(Series {
-            name: label.into(),
-            points: sx,
-        });
+        curves(
+            label,
+            load,
+            &eval,
+            outs,
+            &mut csv,
+            &mut report,
+            (&mut fy, &mut mz, &mut fx),
+        )?;
     }
     let curves_csv = dir.join("compare_tires_curves.csv");
     crate::output::write_atomic(&curves_csv, csv.as_bytes())
@@ -154,10 +229,17 @@ pub fn compare_tires(dir: &Path, load: f64) -> Result<String, String> {
         let runs: Vec<(String, Outcome)> = tyres
             .par_iter()
             .map(|(label, _, v)| {
+                let set = if *v == Variant::Tir {
+                    let f = tir_path.display().to_string();
+                    vec![("tyres.front".into(), f.clone()), ("tyres.rear".into(), f)]
+                } else {
+                    Vec::new()
+                };
                 let sc = scenario(
                     which,
                     &Overrides {
                         variant: Some(*v),
+                        set,
                         ..Default::default()
                     },
                 )?;
@@ -179,17 +261,18 @@ pub fn compare_tires(dir: &Path, load: f64) -> Result<String, String> {
             }
             rows.push('\n');
             report.push_str(&format!(
-                "{which:<14} {label:<14} peak r {:.2} deg/s, peak a_y {:.3} m/s^2, peak roll {:.3} deg{}\n",
+                "{which:<14} {label:<16} peak r {:.2} deg/s, peak a_y {:.3} m/s^2, peak roll {:.3} deg, peak slip angle {:.2} deg{}\n",
                 o.metric("peak_yaw_rate").unwrap_or(f64::NAN),
                 o.metric("peak_a_y").unwrap_or(f64::NAN),
                 o.metric("peak_roll").unwrap_or(f64::NAN),
+                o.metric("peak_slip_angle").unwrap_or(f64::NAN),
                 o.metric("gates_passed")
                     .map(|g| if g == 1.0 { ", gates passed" } else { ", gate FAILED" })
                     .unwrap_or("")
             ));
         }
         let refs: Vec<(String, &Outcome)> = runs.iter().map(|(l, o)| (l.clone(), o)).collect();
-        let title = format!("{which}: Dugoff vs Magic Formula vs Calspan");
+        let title = format!("{which}: Dugoff vs Magic Formula vs Calspan vs a .tir tyre");
         overlay(
             &refs,
             &dir.join(format!("compare_tires_{which}.png")),

@@ -56,6 +56,33 @@ pub struct Args {
     /// docs/generated-api.md).
     #[arg(long, default_value = "on", value_parser = ["on", "off"])]
     pub wide: String,
+    /// Bake parameters in as constants (folded, gone from `Params`): `NAME=VALUE`, or
+    /// `RECORD=FILE.tir` for every field of a tyre record (`tyre_f=front.tir`).
+    /// Repeatable.
+    #[arg(long, value_name = "NAME=VALUE")]
+    pub bake: Vec<String>,
+}
+
+/// The parameters `--bake` names, with their values (a .tir file gives a record's).
+fn baked(items: &[String]) -> Result<Vec<(String, f64)>, String> {
+    let mut out = Vec::new();
+    for item in items {
+        let Some((name, value)) = item.split_once('=') else {
+            return Err(format!(
+                "--bake `{item}`: expected NAME=VALUE or RECORD=FILE.tir"
+            ));
+        };
+        if let Ok(v) = value.parse::<f64>() {
+            out.push((name.to_string(), v));
+            continue;
+        }
+        let t = crate::tyre::load(std::path::Path::new(value))
+            .map_err(|e| format!("--bake {name}: {e}"))?;
+        for (k, v) in &t.coefficients {
+            out.push((format!("{name}_{k}"), *v));
+        }
+    }
+    Ok(out)
 }
 
 /// The clap adapter of [`Lang`].
@@ -100,12 +127,17 @@ impl Args {
     pub fn run(self) -> ExitCode {
         let opts = self.emit_options();
         let file = &self.file;
+        let bake = match baked(&self.bake) {
+            Ok(b) => b,
+            Err(e) => return super::fail(&e),
+        };
         let start = Instant::now();
         let compiled = match codegen::compile_file(
             file,
             &CompileOptions {
                 parsed_counts: self.stats,
                 no_egg: self.no_egg,
+                bake,
                 ..Default::default()
             },
         ) {
