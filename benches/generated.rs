@@ -107,6 +107,69 @@ fn rk4(c: &mut Criterion) {
     });
 }
 
+/// The rhs of the car on MF 6.1 tyres from a .tir file (`vehicle14_tir`) against the
+/// built-in Magic Formula car, over the same 256 rolling states in one run.
+fn vehicle_tir(c: &mut Criterion) {
+    use symdyn::models::vehicle14_magic_formula as m;
+    use symdyn::models::vehicle14_tir as t;
+    let xs: Vec<[f64; m::N_STATES]> = (0..256)
+        .map(|k| {
+            let mut x = m::X0;
+            let v = 15.0 + 0.05 * f64::from(k);
+            x[m::state::v_x] = v;
+            x[m::state::v_y] = 0.002 * f64::from(k % 7);
+            x[m::state::r] = 0.001 * f64::from(k % 11);
+            for w in [
+                m::state::omega_fl,
+                m::state::omega_fr,
+                m::state::omega_rl,
+                m::state::omega_rr,
+            ] {
+                x[w] = v / 0.285;
+            }
+            x
+        })
+        .collect();
+    let mut u = [0.0; m::N_INPUTS];
+    u[m::input::delta_sw] = 0.5;
+    let file = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/tyres/mfeval-examples/MagicFormula61_Parameters.tir"
+    );
+    let tyre = symdyn::tyre::load(std::path::Path::new(file)).expect("the example file reads");
+    let mut pa = t::PARAM_DEFAULTS;
+    for (k, name) in t::PARAM_NAMES.iter().enumerate() {
+        if let Some(f) = name
+            .strip_prefix("tyre_f_")
+            .or_else(|| name.strip_prefix("tyre_r_"))
+        {
+            pa[k] = tyre.get(f);
+        }
+    }
+    let (pm, pt) = (m::Params::default(), t::Params::from_array(&pa));
+    let mut g = c.benchmark_group("typed/vehicle14_tir");
+    g.throughput(criterion::Throughput::Elements(xs.len() as u64));
+    g.bench_function("rhs_magic_formula", |b| {
+        let mut dx = [0.0; m::N_STATES];
+        b.iter(|| {
+            for x in &xs {
+                m::rhs(0.0, black_box(x), &u, &pm, &mut dx);
+                black_box(&dx);
+            }
+        })
+    });
+    g.bench_function("rhs_tir_mf61", |b| {
+        let mut dx = [0.0; t::N_STATES];
+        b.iter(|| {
+            for x in &xs {
+                t::rhs(0.0, black_box(x), &u, &pt, &mut dx);
+                black_box(&dx);
+            }
+        })
+    });
+    g.finish();
+}
+
 /// The 14-DOF Magic Formula car in f64 and f32, and its dense fused function beside the
 /// sparse one and the Jacobian-only one (all three inline one shared body), over 256
 /// rolling states.
@@ -217,6 +280,6 @@ criterion_group! {
         symdyn::plot::register_fonts();
         Criterion::default()
     };
-    targets = generated, typed_fns, rk4, vehicle_precision
+    targets = generated, typed_fns, rk4, vehicle_precision, vehicle_tir
 }
 criterion_main!(benches);

@@ -36,6 +36,29 @@ fn scenarios(c: &mut Criterion) {
         );
         g.bench_function(id, |b| b.iter(|| sim::run(&sc).expect("runs")));
     }
+    // The car on MF 6.1 tyres from a .tir file (issue 31's target: >= 500x real time),
+    // beside the rows above in the same run.
+    let tir = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/tyres/mfeval-examples/MagicFormula61_Parameters.tir"
+    );
+    let sc = jobs::scenario(
+        "dlc80",
+        &Overrides {
+            integrator: Some("rk4".parse().expect("a method name")),
+            dt: Some(1e-3),
+            arc: Some(false),
+            set: vec![
+                ("tyres.front".into(), tir.into()),
+                ("tyres.rear".into(), tir.into()),
+            ],
+            ..Default::default()
+        },
+    )
+    .expect("embedded scenario with .tir tyres");
+    g.bench_function("dlc80/rk4@0.001/tir_mf61", |b| {
+        b.iter(|| sim::run(&sc).expect("runs"))
+    });
     g.finish();
 }
 

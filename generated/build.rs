@@ -69,6 +69,8 @@ fn main() {
     let mut out = String::new();
     let mut plain = String::new();
     let mut names: BTreeMap<String, String> = BTreeMap::new();
+    // The models with a no-egg twin (not the `NO_TWINS`).
+    let mut plain_names: BTreeMap<String, String> = BTreeMap::new();
     let mut failed = false;
     for (f, r) in files.iter().zip(results) {
         let rel = f
@@ -91,6 +93,9 @@ fn main() {
                 out.push('\n');
                 twins.push_str(&g.twin);
                 plain.push_str(&g.plain);
+                if !g.plain.is_empty() {
+                    plain_names.insert(g.name.clone(), rel.clone());
+                }
                 names.insert(g.name, rel);
             }
             Err(e) => {
@@ -129,7 +134,7 @@ fn main() {
         );
         out.push_str(&plain);
         out.push_str("    /// Every unoptimised model, in name order.\n    pub static MODELS: &[ModelInfo] = &[\n");
-        for (name, rel) in &names {
+        for (name, rel) in &plain_names {
             out.push_str(&format!("        model_info!({name}, {rel:?}),\n"));
         }
         out.push_str("    ];\n}\n");
@@ -146,6 +151,9 @@ struct Generated {
     twin: String,
     plain: String,
 }
+
+/// Models generated without f32 and no-egg twins (see `generate`).
+const NO_TWINS: &[&str] = &["vehicle14_tir", "vehicle14_tir52", "mf_tyre_eval"];
 
 /// Compiles one spec, or takes its output from the cache; `Ok(None)` for a library.
 fn generate(
@@ -176,6 +184,12 @@ fn generate(
         let mut module = emit::module(&m, opts);
         module.push('\n');
         let mut twin = String::new();
+        // The twins serve the tests and benches of the f32 and no-egg builds, which read
+        // the small models and the four classic cars; the .tir models are each as big as
+        // all of those together, and a copy of them would double the test build for
+        // rows nobody reads.
+        let twins = !NO_TWINS.contains(&m.name.as_str());
+        let (single, unoptimised) = (single && twins, unoptimised && twins);
         if single {
             twin = emit::module(&m, opts32);
             twin.push('\n');

@@ -585,6 +585,12 @@ impl Tyre {
                 "the cornering stiffness must be negative in ISO-W (alpha > 0 gives Fy < 0); this set would push the car out of every turn",
             );
         }
+        if self.get("PKY2") <= 0.0 {
+            return bad(
+                "PKY2",
+                "the load at which the cornering stiffness peaks must be positive (it divides Fz / Fz0)",
+            );
+        }
         if self.get("PDX1") * self.get("LMUX") == 0.0 {
             return bad(
                 "PDX1",

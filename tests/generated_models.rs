@@ -27,9 +27,14 @@ fn every_spec_with_a_model_is_generated() {
 
 #[test]
 fn generated_code_matches_ir_and_finite_differences() {
-    for (k, info) in MODELS.iter().enumerate() {
+    for info in MODELS {
         let model = common::compile(&format!("model-spec/{}", info.spec));
-        common::check_model(info, &model, 120, 2.0, 1000 + k as u64);
+        // Seeded by the name (FNV-1a), so that adding a model does not move the points
+        // of the others.
+        let seed = info.name.bytes().fold(0xcbf29ce484222325_u64, |h, b| {
+            (h ^ u64::from(b)).wrapping_mul(0x100000001b3)
+        });
+        common::check_model(info, &model, 120, 2.0, seed);
     }
 }
 

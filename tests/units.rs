@@ -23,8 +23,9 @@ fn every_vehicle_and_tyre_declaration_has_a_unit() {
         }
         checked += 1;
     }
-    // 4 vehicle14 variants, ride7, handling7, 4 tyre curves.
-    assert_eq!(checked, 10);
+    // 6 vehicle14 variants (two on .tir tyres), ride7, handling7, 4 tyre curves, the .tir
+    // tyre's evaluator.
+    assert_eq!(checked, 13);
 }
 
 #[test]

@@ -462,6 +462,19 @@ pub fn overlay(runs: &[(String, &Outcome)], path: &Path, title: &str) -> Result<
 /// The curves people look at for a tyre: Fy-alpha and Mz-alpha at three loads, Fx-kappa
 /// at three loads, Fy against Fx at several slip angles (ISO-W). One PNG each in `dir`.
 pub fn tyre_curves(t: &crate::tyre::Tyre, dir: &Path) -> Result<Vec<PathBuf>, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let title = format!("{} ({})", t.path, t.model.name());
+    let mut files = Vec::new();
+    for (name, pnl) in tyre_panels(t) {
+        let path = dir.join(name);
+        grid(&path, &title, 1, std::slice::from_ref(&pnl))?;
+        files.push(path);
+    }
+    Ok(files)
+}
+
+/// The panels of [`tyre_curves`], each with the file name it is drawn to.
+pub fn tyre_panels(t: &crate::tyre::Tyre) -> Vec<(&'static str, Panel)> {
     let p = t.eval_params(1.0);
     let n = t.nominal();
     let ys = |pt: crate::tyre::OperatingPoint| t.eval(&p, &pt);
@@ -554,13 +567,5 @@ pub fn tyre_curves(t: &crate::tyre::Tyre, dir: &Path) -> Result<Vec<PathBuf>, St
             ),
         ),
     ];
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let title = format!("{} ({})", t.path, t.model.name());
-    let mut files = Vec::new();
-    for (name, pnl) in plots {
-        let path = dir.join(name);
-        grid(&path, &title, 1, std::slice::from_ref(&pnl))?;
-        files.push(path);
-    }
-    Ok(files)
+    plots.into()
 }

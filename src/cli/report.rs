@@ -164,6 +164,30 @@ pub fn page(title: &str, runs: &[(String, &Outcome)]) -> Result<String, String> 
     // plotters writes an XML prolog-free <svg> element.
     h.push_str(&svg);
     h.push_str("\n</div>\n");
+    // The curves of every .tir tyre the runs drove on, once per file.
+    let mut seen = std::collections::BTreeSet::new();
+    for (_, o) in runs {
+        let Some(cfg) = &o.scenario.tyres else {
+            continue;
+        };
+        for (axle, f) in [("front", &cfg.front), ("rear", &cfg.rear)] {
+            let Some(f) = f else { continue };
+            if !seen.insert(f.clone()) {
+                continue;
+            }
+            let t = crate::tyre::load(std::path::Path::new(f)).map_err(|e| e.to_string())?;
+            let panels: Vec<plot::Panel> =
+                plot::tyre_panels(&t).into_iter().map(|(_, p)| p).collect();
+            let svg = plot::grid_svg(&format!("{} ({})", t.path, t.model.name()), 2, &panels)?;
+            let _ = write!(
+                h,
+                "<h2>Tyre ({axle}): {}</h2>\n<div class=\"svg\">\n",
+                esc(f)
+            );
+            h.push_str(&svg);
+            h.push_str("\n</div>\n");
+        }
+    }
     let _ = write!(
         h,
         "<script id=\"scenes\" type=\"application/json\">{data}</script>\n<script>\n{JS}\n</script>\n</body>\n</html>\n"

@@ -152,11 +152,14 @@ pub fn fd(info: &ModelInfo, pt: &Point, j: usize, wrt_input: bool, outputs: bool
         .zip(&d2)
         .map(|(a, b)| (4.0 * b - a) / 3.0)
         .collect();
+    // Truncation (from the two step sizes) plus rounding: the Richardson combination
+    // carries about 1.5 times the rounding of one difference, and a long sum's values
+    // more than the 8 ulp assumed above, hence 4 of them.
     let err = d1
         .iter()
         .zip(&d2)
         .zip(&ulps)
-        .map(|((a, b), u)| 2.0 * (a - b).abs() + 3.0 * u)
+        .map(|((a, b), u)| 2.0 * (a - b).abs() + 4.0 * u)
         .collect();
     FdColumn { d, err, h }
 }
@@ -445,7 +448,15 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
                 columns_checked += 1;
                 for i in 0..rows {
                     let a = mat[i * cols + j];
-                    let bound = 1e-6 * a.abs().max(col.d[i].abs()) + col.err[i] + 1e-12;
+                    // Terms that cancel analytically (t_f/2 (F_fl - F_fr) in a roll
+                    // equation) leave rounding of the size of the terms, not of the
+                    // result: entries below 1e-9 of the row's largest are zero at the
+                    // differences' resolution.
+                    let row = (0..cols)
+                        .map(|c| mat[i * cols + c].abs())
+                        .fold(0.0, f64::max);
+                    let bound =
+                        1e-6 * a.abs().max(col.d[i].abs()) + col.err[i] + 1e-9 * row + 1e-12;
                     assert!(
                         (a - col.d[i]).abs() <= bound,
                         "{}: d {}[{i}] / d {}[{j}] = {a:e} but finite differences give {:e} (within {:e}) at t = {}, x = {:?}, u = {:?}",
