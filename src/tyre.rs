@@ -732,17 +732,17 @@ impl Tyre {
 /// One steady-state operating point of a tyre (SI, ISO-W).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OperatingPoint {
-    /// Vertical load [N].
+    /// Vertical load \[N\].
     pub fz: f64,
     /// Longitudinal slip (> 0 driving).
     pub kappa: f64,
-    /// Slip angle [rad].
+    /// Slip angle \[rad\].
     pub alpha: f64,
-    /// Inclination angle [rad].
+    /// Inclination angle \[rad\].
     pub gamma: f64,
-    /// Wheel-centre speed [m/s].
+    /// Wheel-centre speed \[m/s\].
     pub vx: f64,
-    /// Inflation pressure [Pa].
+    /// Inflation pressure \[Pa\].
     pub p: f64,
 }
 
@@ -798,7 +798,7 @@ pub enum GridError {
 }
 
 /// The operating points of a grid CSV (`fz_rel, kappa, alpha, gamma`, optional `vx`
-/// [m/s] and `p` [Pa], defaults LONGVL and INFLPRES): Fz = fz_rel FNOMIN.
+/// \[m/s\] and `p` \[Pa\], defaults LONGVL and INFLPRES): Fz = fz_rel FNOMIN.
 pub fn read_grid(path: &Path, tyre: &Tyre) -> Result<Vec<OperatingPoint>, GridError> {
     let p = path.display().to_string();
     let mut rd = csv::ReaderBuilder::new()

@@ -12,7 +12,7 @@ pub struct Args {
     /// The tyre property file (.tir: MF 5.2, 6.1, 6.2 or PAC2002).
     pub file: PathBuf,
     /// Evaluate the tyre at each row of this CSV (columns fz_rel, kappa, alpha, gamma;
-    /// optional vx [m/s] and p [Pa]).
+    /// optional vx in m/s and p in Pa).
     #[arg(long, requires = "out")]
     pub grid: Option<PathBuf>,
     /// Where the grid's values go (Fx, Fy, Mz, Mx, My first, ISO-W).
