@@ -107,12 +107,10 @@ fn rk4(c: &mut Criterion) {
     });
 }
 
-/// The rhs of the car on MF 6.1 tyres from a .tir file (`vehicle14_tir`) against the
-/// built-in Magic Formula car, over the same 256 rolling states in one run.
-fn vehicle_tir(c: &mut Criterion) {
+/// 256 rolling states of the 14-DOF car (15-28 m/s, a little sideslip and yaw).
+fn rolling_states() -> Vec<[f64; symdyn::models::vehicle14_magic_formula::N_STATES]> {
     use symdyn::models::vehicle14_magic_formula as m;
-    use symdyn::models::vehicle14_tir as t;
-    let xs: Vec<[f64; m::N_STATES]> = (0..256)
+    (0..256)
         .map(|k| {
             let mut x = m::X0;
             let v = 15.0 + 0.05 * f64::from(k);
@@ -129,7 +127,15 @@ fn vehicle_tir(c: &mut Criterion) {
             }
             x
         })
-        .collect();
+        .collect()
+}
+
+/// The rhs of the car on MF 6.1 tyres from a .tir file (`vehicle14_tir`) against the
+/// built-in Magic Formula car, over the same 256 rolling states in one run.
+fn vehicle_tir(c: &mut Criterion) {
+    use symdyn::models::vehicle14_magic_formula as m;
+    use symdyn::models::vehicle14_tir as t;
+    let xs = rolling_states();
     let mut u = [0.0; m::N_INPUTS];
     u[m::input::delta_sw] = 0.5;
     let file = concat!(
@@ -176,24 +182,7 @@ fn vehicle_tir(c: &mut Criterion) {
 fn vehicle_precision(c: &mut Criterion) {
     use symdyn::models::f32::vehicle14_magic_formula as s;
     use symdyn::models::vehicle14_magic_formula as m;
-    let xs: Vec<[f64; m::N_STATES]> = (0..256)
-        .map(|k| {
-            let mut x = m::X0;
-            let v = 15.0 + 0.05 * f64::from(k);
-            x[m::state::v_x] = v;
-            x[m::state::v_y] = 0.002 * f64::from(k % 7);
-            x[m::state::r] = 0.001 * f64::from(k % 11);
-            for w in [
-                m::state::omega_fl,
-                m::state::omega_fr,
-                m::state::omega_rl,
-                m::state::omega_rr,
-            ] {
-                x[w] = v / 0.285;
-            }
-            x
-        })
-        .collect();
+    let xs = rolling_states();
     let xs32: Vec<[f32; m::N_STATES]> = xs.iter().map(|x| x.map(|v| v as f32)).collect();
     let mut u = [0.0; m::N_INPUTS];
     u[m::input::delta_sw] = 0.5;

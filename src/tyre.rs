@@ -651,14 +651,7 @@ impl Tyre {
     pub fn eval(&self, p: &[f64], point: &OperatingPoint) -> Vec<f64> {
         let m = eval_model();
         let x = vec![0.0; m.n_states()];
-        let u = [
-            point.fz,
-            point.kappa,
-            point.alpha,
-            point.gamma,
-            point.vx,
-            point.p,
-        ];
+        let u = point.inputs();
         let mut y = vec![0.0; m.n_outputs()];
         (m.outputs)(0.0, &x, &u, p, &mut y).expect("shapes are the model's own");
         y
@@ -669,14 +662,7 @@ impl Tyre {
     pub fn eval_jacobian(&self, p: &[f64], point: &OperatingPoint) -> Vec<f64> {
         let m = eval_model();
         let x = vec![0.0; m.n_states()];
-        let u = [
-            point.fz,
-            point.kappa,
-            point.alpha,
-            point.gamma,
-            point.vx,
-            point.p,
-        ];
+        let u = point.inputs();
         let mut d = vec![0.0; m.n_outputs() * m.n_inputs()];
         (m.output_input_jacobian)(0.0, &x, &u, p, &mut d).expect("shapes are the model's own");
         d
@@ -726,6 +712,13 @@ impl Tyre {
             }
         }
         Ok(())
+    }
+}
+
+impl OperatingPoint {
+    /// The evaluator's input vector (Fz, kappa, alpha, gamma, Vx, P).
+    pub fn inputs(&self) -> [f64; 6] {
+        [self.fz, self.kappa, self.alpha, self.gamma, self.vx, self.p]
     }
 }
 
