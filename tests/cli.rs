@@ -428,3 +428,62 @@ fn the_readme_c_example_compiles_strictly_and_matches_rust() {
     assert!((c - r).abs() <= 1e-13 * r.abs(), "C {c} vs Rust {r}");
     assert!(r > 0.0, "a road step pushes the wheel up: {r}");
 }
+
+#[test]
+fn tyre_prints_a_file_evaluates_a_grid_and_draws_its_curves() {
+    let dir = std::env::temp_dir().join(format!("symdyn-cli-tyre-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let tir = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/tyres/mfeval-examples/MagicFormula61_Parameters.tir"
+    );
+    let grid = dir.join("grid.csv");
+    std::fs::write(
+        &grid,
+        "fz_rel,kappa,alpha,gamma,vx\n1.0,0.0,-0.05,0.0,20.0\n0.5,0.1,0.0,0.01,20.0\n",
+    )
+    .unwrap();
+    let out = dir.join("out.csv");
+    let o = symdyn()
+        .args(["tyre", tir, "--grid"])
+        .arg(&grid)
+        .arg("-o")
+        .arg(&out)
+        .arg("--plot")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("MF 6.1 (FITTYP 61)") && text.contains("FNOMIN 6752 N"),
+        "{text}"
+    );
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let mut lines = csv.lines();
+    assert!(lines.next().unwrap().starts_with("Fx,Fy,Mz,Mx,My,"));
+    assert_eq!(lines.count(), 2, "one row per grid row");
+    for f in ["fy_alpha.png", "mz_alpha.png", "fx_kappa.png", "fy_fx.png"] {
+        assert!(dir.join(f).metadata().unwrap().len() > 1000, "{f}");
+    }
+    // A grid without a required column, and a bad cell, are errors naming them.
+    std::fs::write(&grid, "fz_rel,kappa,alpha\n1,0,0\n").unwrap();
+    let o = symdyn()
+        .args(["tyre", tir, "--grid"])
+        .arg(&grid)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no column `gamma`"));
+    std::fs::write(&grid, "fz_rel,kappa,alpha,gamma\n1,0,x,0\n").unwrap();
+    let o = symdyn()
+        .args(["tyre", tir, "--grid"])
+        .arg(&grid)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&o.stderr).contains("row 1, column `alpha`"));
+}
