@@ -251,7 +251,7 @@ def test_a_tir_file_fills_the_tyre_records_and_runs_the_car_like_the_cli(tmp_pat
     row = next(csv.DictReader(out.open()))
     m = symdyn.Model("mf_tyre_eval")
     p = symdyn.tyre_params(m, {"tyre": str(tir)})
-    u = [1.1 * 6752.0, 0.05, -0.07, 0.02, coeffs["tyre_LONGVL"], coeffs["tyre_INFLPRES"]]
+    u = np.array([1.1 * 6752.0, 0.05, -0.07, 0.02, coeffs["tyre_LONGVL"], coeffs["tyre_INFLPRES"]])
     y = m.outputs(m.x0, u, p)
     for k, name in enumerate(m.output_names[:5]):
         assert y[k] == float(row[name]), name
