@@ -111,7 +111,12 @@ fn main() {
         "/// Every generated model, in name order.\npub static MODELS: &[ModelInfo] = &[\n",
     );
     for (name, rel) in &names {
-        out.push_str(&format!("    model_info!({name}, {rel:?}),\n"));
+        let pj = if NO_TWINS.contains(&name.as_str()) {
+            ", no_param_jacobians"
+        } else {
+            ""
+        };
+        out.push_str(&format!("    model_info!({name}, {rel:?}{pj}),\n"));
     }
     out.push_str("];\n");
     out.push_str("/// Runs `v` on the model named `name`; `None` when there is none.\npub fn visit<V: ModelVisitor>(name: &str, v: V) -> Option<V::Output> {\n    match name {\n");
@@ -152,7 +157,9 @@ struct Generated {
     plain: String,
 }
 
-/// Models generated without f32 and no-egg twins (see `generate`).
+/// Models generated without f32 and no-egg twins and without parameter Jacobians (see
+/// `generate`): each has hundreds of parameters (two tyre records), and their parameter
+/// Jacobians alone would be a third of the crate's code.
 const NO_TWINS: &[&str] = &["vehicle14_tir", "vehicle14_tir52", "mf_tyre_eval"];
 
 /// Compiles one spec, or takes its output from the cache; `Ok(None)` for a library.
@@ -179,7 +186,12 @@ fn generate(
             }));
         }
     }
-    let c = compile_file(f, &CompileOptions::default()).map_err(|e| e.to_string())?;
+    let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
+    let copts = CompileOptions {
+        no_param_jacobians: NO_TWINS.contains(&stem),
+        ..Default::default()
+    };
+    let c = compile_file(f, &copts).map_err(|e| e.to_string())?;
     let g = c.model.map(|m| {
         let mut module = emit::module(&m, opts);
         module.push('\n');

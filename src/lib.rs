@@ -24,6 +24,8 @@ pub mod cli;
 pub mod control;
 pub mod error;
 pub mod linearize;
+pub mod measured;
+pub mod fit;
 pub mod output;
 pub mod run;
 pub mod scenario;

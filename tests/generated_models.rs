@@ -117,7 +117,7 @@ fn kinks_are_found_where_the_stencil_crosses_them() {
             p: vec![],
         };
         let base = pt.x[j];
-        kinks.crossed(&model, &pt, j, false, base - h, base + h)
+        kinks.crossed(&model, &pt, j, common::Wrt::State, base - h, base + h)
     };
     // Smooth here in both directions.
     assert!(!crossed(0.3, 1.0, 0, 1e-4));

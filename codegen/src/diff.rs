@@ -22,7 +22,7 @@ use crate::ir::{Graph, Id, Node, Op2};
 use std::cmp::Reverse;
 use std::collections::{BTreeMap, BTreeSet, BinaryHeap};
 
-/// Derivatives of `roots` with respect to the leaf `var` (a `Node::State` or `Node::Input`).
+/// Derivatives of `roots` with respect to the leaf `var` (a `Node::State`, `Node::Input` or `Node::Param`).
 pub fn derivative(g: &mut Graph, roots: &[Id], var: Node) -> Vec<Option<Id>> {
     let order = g.reachable(roots);
     let mut d: Vec<Option<Id>> = vec![None; g.len()];
@@ -38,8 +38,8 @@ pub fn derivative(g: &mut Graph, roots: &[Id], var: Node) -> Vec<Option<Id>> {
 fn rule(g: &mut Graph, f: Id, n: Node, var: Node, d: &[Option<Id>]) -> Option<Id> {
     let dd = |id: Id| d[id.idx()];
     match n {
-        Node::State(_) | Node::Input(_) => (n == var).then(|| g.constant(1.0)),
-        Node::Const(_) | Node::Bool(_) | Node::Time | Node::Param(_) | Node::Arg(_) => None,
+        Node::State(_) | Node::Input(_) | Node::Param(_) => (n == var).then(|| g.constant(1.0)),
+        Node::Const(_) | Node::Bool(_) | Node::Time | Node::Arg(_) => None,
         Node::Un(op, a) => {
             let da = dd(a)?;
             let rule = op.row().deriv?;
@@ -124,7 +124,9 @@ pub fn jacobian(
     for &v in &order {
         let node = g.node(v);
         match node {
-            Node::State(k) | Node::Input(k) if leaf(k) == node && (k as usize) < n => {
+            Node::State(k) | Node::Input(k) | Node::Param(k)
+                if leaf(k) == node && (k as usize) < n =>
+            {
                 col[v.idx()] = Some(k as usize);
                 active[v.idx()] = true;
             }

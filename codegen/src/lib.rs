@@ -106,6 +106,14 @@ pub struct Model {
     pub output_jac: Vec<(usize, usize, Id)>,
     /// Structural non-zeros of ∂y/∂u: `(output, input, node)`, row-major.
     pub output_input_jac: Vec<(usize, usize, Id)>,
+    /// Whether the parameter Jacobians are part of the model (see
+    /// [`CompileOptions::no_param_jacobians`]); when not, `param_jac` and
+    /// `output_param_jac` are empty and nothing of them is emitted.
+    pub param_jacobians: bool,
+    /// Structural non-zeros of ∂rhs/∂p: `(row, parameter, node)`, row-major.
+    pub param_jac: Vec<(usize, usize, Id)>,
+    /// Structural non-zeros of ∂y/∂p: `(output, parameter, node)`, row-major.
+    pub output_param_jac: Vec<(usize, usize, Id)>,
     /// The artifacts after equality saturation, each in a graph of its own; empty when
     /// simplification is off.
     pub simplified: Vec<Simplified>,
@@ -129,17 +137,23 @@ pub enum Artifact {
     OutputJacobian,
     /// The structural non-zeros of ∂y/∂u.
     OutputInputJacobian,
+    /// The structural non-zeros of ∂rhs/∂p.
+    ParamJacobian,
+    /// The structural non-zeros of ∂y/∂p.
+    OutputParamJacobian,
 }
 
 impl Artifact {
     /// Every artifact, in emission order.
-    pub const ALL: [Artifact; 6] = [
+    pub const ALL: [Artifact; 8] = [
         Artifact::Rhs,
         Artifact::InputJacobian,
         Artifact::Outputs,
         Artifact::RhsAndJacobian,
         Artifact::OutputJacobian,
         Artifact::OutputInputJacobian,
+        Artifact::ParamJacobian,
+        Artifact::OutputParamJacobian,
     ];
 
     /// Its name (`rhs_and_jacobian`), as `--stats` prints it.
@@ -151,6 +165,8 @@ impl Artifact {
             Artifact::RhsAndJacobian => "rhs_and_jacobian",
             Artifact::OutputJacobian => "output_jacobian",
             Artifact::OutputInputJacobian => "output_input_jacobian",
+            Artifact::ParamJacobian => "param_jacobian",
+            Artifact::OutputParamJacobian => "output_param_jacobian",
         }
     }
 }
@@ -176,11 +192,15 @@ pub enum Function {
     OutputJacobian,
     /// `output_input_jacobian`
     OutputInputJacobian,
+    /// `param_jacobian`
+    ParamJacobian,
+    /// `output_param_jacobian`
+    OutputParamJacobian,
 }
 
 impl Function {
     /// Every reported function.
-    pub const ALL: [Function; 9] = [
+    pub const ALL: [Function; 11] = [
         Function::Rhs,
         Function::Jacobian,
         Function::JacobianSparse,
@@ -190,6 +210,8 @@ impl Function {
         Function::RhsAndJacobianSparse,
         Function::OutputJacobian,
         Function::OutputInputJacobian,
+        Function::ParamJacobian,
+        Function::OutputParamJacobian,
     ];
 
     /// Its name in the generated code.
@@ -204,6 +226,8 @@ impl Function {
             Function::RhsAndJacobianSparse => "rhs_and_jacobian_sparse",
             Function::OutputJacobian => "output_jacobian",
             Function::OutputInputJacobian => "output_input_jacobian",
+            Function::ParamJacobian => "param_jacobian",
+            Function::OutputParamJacobian => "output_param_jacobian",
         }
     }
 
@@ -219,6 +243,8 @@ impl Function {
             | Function::RhsAndJacobianSparse => Artifact::RhsAndJacobian,
             Function::OutputJacobian => Artifact::OutputJacobian,
             Function::OutputInputJacobian => Artifact::OutputInputJacobian,
+            Function::ParamJacobian => Artifact::ParamJacobian,
+            Function::OutputParamJacobian => Artifact::OutputParamJacobian,
         }
     }
 }
@@ -265,12 +291,20 @@ pub struct Simplified {
 }
 
 impl Model {
-    fn new(l: lower::Lowered, spec_name: String) -> Model {
+    fn new(l: lower::Lowered, spec_name: String, param_jacobians: bool) -> Model {
         let mut g = l.graph;
         let jac = diff::jacobian(&mut g, &l.rhs, l.states.len(), Node::State);
         let input_jac = diff::jacobian(&mut g, &l.rhs, l.inputs.len(), Node::Input);
         let output_jac = diff::jacobian(&mut g, &l.output_ids, l.states.len(), Node::State);
         let output_input_jac = diff::jacobian(&mut g, &l.output_ids, l.inputs.len(), Node::Input);
+        let (param_jac, output_param_jac) = if param_jacobians {
+            (
+                diff::jacobian(&mut g, &l.rhs, l.params.len(), Node::Param),
+                diff::jacobian(&mut g, &l.output_ids, l.params.len(), Node::Param),
+            )
+        } else {
+            (Vec::new(), Vec::new())
+        };
         Model {
             name: l.name,
             doc: l.doc,
@@ -286,6 +320,9 @@ impl Model {
             input_jac,
             output_jac,
             output_input_jac,
+            param_jacobians,
+            param_jac,
+            output_param_jac,
             simplified: Vec::new(),
         }
     }
@@ -300,6 +337,8 @@ impl Model {
             Artifact::RhsAndJacobian => self.rhs.iter().copied().chain(jac()).collect(),
             Artifact::OutputJacobian => self.output_jac.iter().map(|e| e.2).collect(),
             Artifact::OutputInputJacobian => self.output_input_jac.iter().map(|e| e.2).collect(),
+            Artifact::ParamJacobian => self.param_jac.iter().map(|e| e.2).collect(),
+            Artifact::OutputParamJacobian => self.output_param_jac.iter().map(|e| e.2).collect(),
         }
     }
 
@@ -454,6 +493,10 @@ pub struct CompileOptions {
     /// `tyre_f_PCX1`) becomes a constant of this value, folded into the code and gone
     /// from `Params`. A name that is not a parameter of the model is an error.
     pub bake: Vec<(String, f64)>,
+    /// Leave out `param_jacobian` and `output_param_jacobian` (and their patterns): a
+    /// model with hundreds of parameters (a tyre record per axle) doubles in code size
+    /// with them, for users who do not fit it.
+    pub no_param_jacobians: bool,
 }
 
 /// The stack the compilation runs on. Parsing, lowering and the syn tree's drop recurse
@@ -541,7 +584,7 @@ fn finish(
                         format!("{}\n\n{}", item.doc, l.doc)
                     };
                 }
-                let mut m = Model::new(l, spec_name.clone());
+                let mut m = Model::new(l, spec_name.clone(), !opts.no_param_jacobians);
                 if !opts.no_egg {
                     m.simplify(&opts.limits);
                 }
@@ -550,7 +593,7 @@ fn finish(
                     let mut raw = Graph::new(false);
                     if let Some(mut l) = lw.model(tfile, tm, &mut raw) {
                         l.name = item.name.to_string();
-                        parsed = Some(Model::new(l, spec_name));
+                        parsed = Some(Model::new(l, spec_name, !opts.no_param_jacobians));
                     }
                 }
             }

@@ -138,6 +138,22 @@ pub struct ModelInfo {
     pub output_input_jacobian: SliceFn,
     /// `Params::validate`: `Ok(None)` when every parameter is inside its bounds.
     pub validate_params: ValidateFn,
+    /// The parameter Jacobians; `None` for a model generated without them
+    /// (`CompileOptions::no_param_jacobians`).
+    pub param_jacobians: Option<ParamJacobians>,
+}
+
+/// A model's parameter Jacobians, for forward sensitivities.
+#[derive(Clone, Copy, Debug)]
+pub struct ParamJacobians {
+    /// Structural non-zeros of ∂dx/∂p.
+    pub pattern: &'static [(usize, usize)],
+    /// Structural non-zeros of ∂y/∂p.
+    pub output_pattern: &'static [(usize, usize)],
+    /// `param_jacobian`: out = row-major N_STATES x N_PARAMS.
+    pub param_jacobian: SliceFn,
+    /// `output_param_jacobian`: out = row-major N_OUTPUTS x N_PARAMS.
+    pub output_param_jacobian: SliceFn,
 }
 
 impl ModelInfo {
@@ -222,6 +238,26 @@ pub fn find(name: &str) -> Option<&'static ModelInfo> {
 }
 
 #[doc(hidden)]
+/// `s` (row-major, `R * C` values) as the `[[f64; C]; R]` the generated functions
+/// write, without a copy: a tyre-record car has hundreds of parameters, too many for a
+/// dense matrix on the stack.
+pub fn matrix_mut<'s, const C: usize, const R: usize>(
+    what: &'static str,
+    s: &'s mut [f64],
+) -> Result<&'s mut [[f64; C]; R], ShapeError> {
+    if s.len() != R * C {
+        return Err(ShapeError {
+            what,
+            expected: R * C,
+            found: s.len(),
+        });
+    }
+    // SAFETY: `[[f64; C]; R]` is `R * C` contiguous `f64`s with the alignment of `f64`,
+    // and `s` holds exactly that many; the borrow is moved into the result.
+    Ok(unsafe { &mut *s.as_mut_ptr().cast::<[[f64; C]; R]>() })
+}
+
+#[doc(hidden)]
 pub fn shape<'s, const N: usize>(
     what: &'static str,
     s: &'s [f64],
@@ -251,6 +287,12 @@ pub fn shape_mut<'s, const N: usize>(
 #[macro_export]
 macro_rules! model_info {
     ($m:ident, $spec:expr) => {
+        $crate::model_info!(@with $m, $spec, Some($crate::param_jacobians!($m)))
+    };
+    ($m:ident, $spec:expr, no_param_jacobians) => {
+        $crate::model_info!(@with $m, $spec, None)
+    };
+    (@with $m:ident, $spec:expr, $pj:expr) => {
         $crate::ModelInfo {
             name: stringify!($m),
             spec: $spec,
@@ -402,6 +444,7 @@ macro_rules! model_info {
                 }
                 Ok(())
             },
+            param_jacobians: $pj,
             rhs_and_jacobian_sparse: |t, x, u, p, dx, out| {
                 let p = $m::Params::from_array($crate::shape("p", p)?);
                 $m::rhs_and_jacobian_sparse(
@@ -414,6 +457,34 @@ macro_rules! model_info {
                 );
                 Ok(())
             },
+        }
+    };
+}
+
+/// The [`ParamJacobians`] of a generated module: `param_jacobians!(NAME)`.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! param_jacobians {
+    ($m:ident) => {
+        $crate::ParamJacobians {
+        pattern: &$m::PARAM_JAC_PATTERN,
+        output_pattern: &$m::OUTPUT_PARAM_JAC_PATTERN,
+        param_jacobian: |t, x, u, p, out| {
+            const N: usize = $m::N_STATES;
+            const P: usize = $m::N_PARAMS;
+            let p = $m::Params::from_array($crate::shape("p", p)?);
+            let s = $crate::matrix_mut::<P, N>("s", out)?;
+            $m::param_jacobian(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, s);
+            Ok(())
+        },
+        output_param_jacobian: |t, x, u, p, out| {
+            const NY: usize = $m::N_OUTPUTS;
+            const P: usize = $m::N_PARAMS;
+            let p = $m::Params::from_array($crate::shape("p", p)?);
+            let e = $crate::matrix_mut::<P, NY>("e", out)?;
+            $m::output_param_jacobian(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, e);
+            Ok(())
+        },
         }
     };
 }

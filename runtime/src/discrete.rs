@@ -29,6 +29,13 @@ pub trait InputModel<const N: usize, const M: usize> {
     fn input_jacobian(&self, t: f64, x: &[f64; N], u: &[f64; M], b: &mut [[f64; M]; N]);
 }
 
+/// A model whose right-hand side also depends on `K` parameters held over a step, for
+/// the parameter sensitivities `∂Φ/∂p` that calibration needs.
+pub trait ParamModel<const N: usize, const M: usize, const K: usize>: InputModel<N, M> {
+    /// `s[i][j] = ∂f_i/∂p_j`.
+    fn param_jacobian(&self, t: f64, x: &[f64; N], u: &[f64; M], s: &mut [[f64; K]; N]);
+}
+
 /// The generated `rhs` signature `(t, x, u, p, dx)`.
 pub type RhsFn<P, const N: usize, const M: usize> =
     fn(f64, &[f64; N], &[f64; M], &P, &mut [f64; N]);
@@ -242,7 +249,7 @@ impl<Mo: InputModel<N, M>, const N: usize, const M: usize> Discrete<Mo, N, M> {
         u: &[f64; M],
         out: &mut [f64; N],
     ) -> Result<(), DiscreteError> {
-        self.run(t, x, u, out, None)
+        self.run::<0>(t, x, u, out, None, |_, _, _| {})
     }
 
     /// `x⁺ = Φ(t, x, u)` into `out`, `A_d = ∂Φ/∂x` into `ad`, `B_d = ∂Φ/∂u` into `bd`.
@@ -255,16 +262,42 @@ impl<Mo: InputModel<N, M>, const N: usize, const M: usize> Discrete<Mo, N, M> {
         ad: &mut Mat<N, N>,
         bd: &mut Mat<N, M>,
     ) -> Result<(), DiscreteError> {
-        self.run(t, x, u, out, Some((ad, bd)))
+        let held =
+            |ts: f64, xs: &[f64; N], b: &mut Mat<N, M>| self.model.input_jacobian(ts, xs, u, b);
+        self.run(t, x, u, out, Some((ad, bd)), held)
     }
 
-    fn run(
+    /// `x⁺ = Φ(t, x, u; p)` into `out`, `A_d = ∂Φ/∂x` into `ad` and `P_d = ∂Φ/∂p` into
+    /// `pd`, the parameters held over the step as the inputs are (so `P_d` is exact in
+    /// the way `B_d` is). A trajectory's sensitivity `S = ∂x_k/∂p` then follows
+    /// `S⁺ = A_d S + P_d`.
+    pub fn step_with_param_sensitivities<const K: usize>(
         &self,
         t: f64,
         x: &[f64; N],
         u: &[f64; M],
         out: &mut [f64; N],
-        sens: Option<(&mut Mat<N, N>, &mut Mat<N, M>)>,
+        ad: &mut Mat<N, N>,
+        pd: &mut Mat<N, K>,
+    ) -> Result<(), DiscreteError>
+    where
+        Mo: ParamModel<N, M, K>,
+    {
+        let held =
+            |ts: f64, xs: &[f64; N], s: &mut Mat<N, K>| self.model.param_jacobian(ts, xs, u, s);
+        self.run(t, x, u, out, Some((ad, pd)), held)
+    }
+
+    /// One step; with `sens`, `A_d` and the sensitivity to `C` quantities held over the
+    /// step (inputs or parameters) whose ∂f/∂· `held` evaluates.
+    fn run<const C: usize>(
+        &self,
+        t: f64,
+        x: &[f64; N],
+        u: &[f64; M],
+        out: &mut [f64; N],
+        sens: Option<(&mut Mat<N, N>, &mut Mat<N, C>)>,
+        held: impl Fn(f64, &[f64; N], &mut Mat<N, C>),
     ) -> Result<(), DiscreteError> {
         let h = self.h;
         match self.method {
@@ -276,34 +309,36 @@ impl<Mo: InputModel<N, M>, const N: usize, const M: usize> Discrete<Mo, N, M> {
                 }
                 if let Some((ad, bd)) = sens {
                     self.model.jacobian(t, x, u, ad);
-                    self.model.input_jacobian(t, x, u, bd);
+                    held(t, x, bd);
                     for i in 0..N {
                         for j in 0..N {
                             ad[i][j] = f64::from(u8::from(i == j)) + h * ad[i][j];
                         }
-                        for j in 0..M {
+                        for j in 0..C {
                             bd[i][j] *= h;
                         }
                     }
                 }
             }
-            DiscreteMethod::Rk4 => self.rk4(t, x, u, out, sens),
+            DiscreteMethod::Rk4 => self.rk4(t, x, u, out, sens, held),
             DiscreteMethod::BackwardEuler { newton_iters } => {
-                self.backward_euler(t, x, u, newton_iters, out, sens)?
+                self.backward_euler(t, x, u, newton_iters, out, sens, held)?
             }
         }
         check(out, t)
     }
 
     /// RK4 with its stages differentiated: `K_s = ∂k_s/∂(x, u)` by the chain rule
-    /// through `k_s = f(t_s, x + c_s h k_{s-1}, u)`.
-    fn rk4(
+    /// through `k_s = f(t_s, x + c_s h k_{s-1}, u)` (`u` standing for whatever `held`
+    /// differentiates by).
+    fn rk4<const C: usize>(
         &self,
         t: f64,
         x: &[f64; N],
         u: &[f64; M],
         out: &mut [f64; N],
-        sens: Option<(&mut Mat<N, N>, &mut Mat<N, M>)>,
+        sens: Option<(&mut Mat<N, N>, &mut Mat<N, C>)>,
+        held: impl Fn(f64, &[f64; N], &mut Mat<N, C>),
     ) {
         let h = self.h;
         let c = [0.0, 0.5, 0.5, 1.0];
@@ -314,13 +349,13 @@ impl<Mo: InputModel<N, M>, const N: usize, const M: usize> Discrete<Mo, N, M> {
         let want = sens.is_some();
         // ∂k_{s-1}/∂x, ∂k_{s-1}/∂u; the accumulated weighted sums.
         let mut kx = [[0.0; N]; N];
-        let mut ku = [[0.0; M]; N];
+        let mut ku = [[0.0; C]; N];
         let mut sx = [[0.0; N]; N];
-        let mut su = [[0.0; M]; N];
+        let mut su = [[0.0; C]; N];
         let mut a = [[0.0; N]; N];
-        let mut b = [[0.0; M]; N];
+        let mut b = [[0.0; C]; N];
         let mut zx = [[0.0; N]; N];
-        let mut zu = [[0.0; M]; N];
+        let mut zu = [[0.0; C]; N];
         for s in 0..4 {
             if s > 0 {
                 for i in 0..N {
@@ -332,13 +367,13 @@ impl<Mo: InputModel<N, M>, const N: usize, const M: usize> Discrete<Mo, N, M> {
             self.model.rhs(ts, &xs, u, &mut kn);
             if want {
                 self.model.jacobian(ts, &xs, u, &mut a);
-                self.model.input_jacobian(ts, &xs, u, &mut b);
+                held(ts, &xs, &mut b);
                 // ∂x_s/∂x = I + c h K_{s-1}x, ∂x_s/∂u = c h K_{s-1}u.
                 for i in 0..N {
                     for j in 0..N {
                         zx[i][j] = f64::from(u8::from(i == j)) + c[s] * h * kx[i][j];
                     }
-                    for j in 0..M {
+                    for j in 0..C {
                         zu[i][j] = c[s] * h * ku[i][j];
                     }
                 }
@@ -348,7 +383,7 @@ impl<Mo: InputModel<N, M>, const N: usize, const M: usize> Discrete<Mo, N, M> {
                     for j in 0..N {
                         sx[i][j] += w[s] * kx[i][j];
                     }
-                    for j in 0..M {
+                    for j in 0..C {
                         ku[i][j] += b[i][j];
                         su[i][j] += w[s] * ku[i][j];
                     }
@@ -367,7 +402,7 @@ impl<Mo: InputModel<N, M>, const N: usize, const M: usize> Discrete<Mo, N, M> {
                 for j in 0..N {
                     ad[i][j] = f64::from(u8::from(i == j)) + h / 6.0 * sx[i][j];
                 }
-                for j in 0..M {
+                for j in 0..C {
                     bd[i][j] = h / 6.0 * su[i][j];
                 }
             }
@@ -376,14 +411,16 @@ impl<Mo: InputModel<N, M>, const N: usize, const M: usize> Discrete<Mo, N, M> {
 
     /// Backward Euler: `z = x + h f(t + h, z, u)` by `iters` full Newton iterations from
     /// `z = x`; the sensitivities by the implicit-function theorem at the last iterate.
-    fn backward_euler(
+    #[allow(clippy::too_many_arguments)]
+    fn backward_euler<const C: usize>(
         &self,
         t: f64,
         x: &[f64; N],
         u: &[f64; M],
         iters: u32,
         out: &mut [f64; N],
-        sens: Option<(&mut Mat<N, N>, &mut Mat<N, M>)>,
+        sens: Option<(&mut Mat<N, N>, &mut Mat<N, C>)>,
+        held: impl Fn(f64, &[f64; N], &mut Mat<N, C>),
     ) -> Result<(), DiscreteError> {
         let h = self.h;
         let t1 = t + h;
@@ -417,8 +454,8 @@ impl<Mo: InputModel<N, M>, const N: usize, const M: usize> Discrete<Mo, N, M> {
         if let Some((ad, bd)) = sens {
             self.model.jacobian(t1, &z, u, &mut a);
             let lu = newton(&a)?;
-            let mut b = [[0.0; M]; N];
-            self.model.input_jacobian(t1, &z, u, &mut b);
+            let mut b = [[0.0; C]; N];
+            held(t1, &z, &mut b);
             // Column by column: (I − hA) A_d = I, (I − hA) B_d = hB.
             for j in 0..N {
                 let mut col = [0.0; N];
@@ -428,7 +465,7 @@ impl<Mo: InputModel<N, M>, const N: usize, const M: usize> Discrete<Mo, N, M> {
                     ad[i][j] = col[i];
                 }
             }
-            for j in 0..M {
+            for j in 0..C {
                 let mut col = [0.0; N];
                 for i in 0..N {
                     col[i] = h * b[i][j];

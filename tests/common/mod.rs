@@ -56,16 +56,43 @@ pub struct Point {
     pub p: Vec<f64>,
 }
 
-impl Point {
-    /// `(x, u)` with component `j` of x (of u, when `wrt_input`) set to `v`.
-    pub fn moved(&self, j: usize, wrt_input: bool, v: f64) -> (Vec<f64>, Vec<f64>) {
-        let (mut x, mut u) = (self.x.clone(), self.u.clone());
-        if wrt_input {
-            u[j] = v;
-        } else {
-            x[j] = v;
+/// What a derivative is taken with respect to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Wrt {
+    State,
+    Input,
+    Param,
+}
+
+impl Wrt {
+    fn letter(self) -> &'static str {
+        match self {
+            Wrt::State => "x",
+            Wrt::Input => "u",
+            Wrt::Param => "p",
         }
-        (x, u)
+    }
+}
+
+impl Point {
+    /// `(x, u, p)` with component `j` of x (u, p) set to `v`.
+    pub fn moved(&self, j: usize, wrt: Wrt, v: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let (mut x, mut u, mut p) = (self.x.clone(), self.u.clone(), self.p.clone());
+        match wrt {
+            Wrt::State => x[j] = v,
+            Wrt::Input => u[j] = v,
+            Wrt::Param => p[j] = v,
+        }
+        (x, u, p)
+    }
+
+    /// Component `j` of x (u, p).
+    pub fn at(&self, j: usize, wrt: Wrt) -> f64 {
+        match wrt {
+            Wrt::State => self.x[j],
+            Wrt::Input => self.u[j],
+            Wrt::Param => self.p[j],
+        }
     }
 }
 
@@ -91,11 +118,11 @@ fn eval_at(
     info: &ModelInfo,
     pt: &Point,
     j: usize,
-    wrt_input: bool,
+    wrt: Wrt,
     outputs: bool,
     v: f64,
 ) -> Vec<f64> {
-    let (x, u) = pt.moved(j, wrt_input, v);
+    let (x, u, p) = pt.moved(j, wrt, v);
     let mut f = vec![
         0.0;
         if outputs {
@@ -105,9 +132,9 @@ fn eval_at(
         }
     ];
     if outputs {
-        (info.outputs)(pt.t, &x, &u, &pt.p, &mut f).unwrap();
+        (info.outputs)(pt.t, &x, &u, &p, &mut f).unwrap();
     } else {
-        (info.rhs)(pt.t, &x, &u, &pt.p, &mut f).unwrap();
+        (info.rhs)(pt.t, &x, &u, &p, &mut f).unwrap();
     }
     f
 }
@@ -127,13 +154,13 @@ pub struct FdColumn {
     pub h: f64,
 }
 
-pub fn fd(info: &ModelInfo, pt: &Point, j: usize, wrt_input: bool, outputs: bool) -> FdColumn {
-    let base = if wrt_input { pt.u[j] } else { pt.x[j] };
+pub fn fd(info: &ModelInfo, pt: &Point, j: usize, wrt: Wrt, outputs: bool) -> FdColumn {
+    let base = pt.at(j, wrt);
     let h = 1e-4 * base.abs().max(1.0);
     let central = |h: f64| {
         let (fp, fm) = (
-            eval_at(info, pt, j, wrt_input, outputs, base + h),
-            eval_at(info, pt, j, wrt_input, outputs, base - h),
+            eval_at(info, pt, j, wrt, outputs, base + h),
+            eval_at(info, pt, j, wrt, outputs, base - h),
         );
         // The step actually taken, after rounding of base ± h.
         let h2 = (base + h) - (base - h);
@@ -214,22 +241,22 @@ impl Kinks {
         Kinks { ids, tests }
     }
 
-    /// Whether moving component `j` of x (u, when `wrt_input`) from `lo` through the
-    /// point to `hi` crosses a kink.
+    /// Whether moving component `j` of x (u, p) from `lo` through the point to `hi`
+    /// crosses a kink.
     pub fn crossed(
         &self,
         model: &Model,
         pt: &Point,
         j: usize,
-        wrt_input: bool,
+        wrt: Wrt,
         lo: f64,
         hi: f64,
     ) -> bool {
         let at = |v: f64| {
-            let (x, u) = pt.moved(j, wrt_input, v);
-            model.eval(&self.ids, pt.t, &x, &u, &pt.p)
+            let (x, u, p) = pt.moved(j, wrt, v);
+            model.eval(&self.ids, pt.t, &x, &u, &p)
         };
-        let base = if wrt_input { pt.u[j] } else { pt.x[j] };
+        let base = pt.at(j, wrt);
         let ends = [at(lo), at(base), at(hi)];
         let sign = |v: f64| {
             if v > 0.0 {
@@ -275,7 +302,7 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
         Kinks::of(model, &model.output_ids),
     ];
     let (mut columns_checked, mut columns_skipped) = (0usize, 0usize);
-    for _ in 0..points {
+    for at in 0..points {
         let pt = point(&mut rng, info, range);
         let mut dx = vec![0.0; n];
         (info.rhs)(pt.t, &pt.x, &pt.u, &pt.p, &mut dx).unwrap();
@@ -431,17 +458,45 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
         }
         let kinks_rhs = &kinks[0];
         let kinks_out = &kinks[1];
-        for (wrt_input, outputs, cols, rows, mat) in [
-            (false, false, n, n, &jac),
-            (true, false, m, n, &b),
-            (false, true, n, ny, &c),
-            (true, true, m, ny, &d),
-        ] {
+        let np = info.n_params();
+        let (mut sp, mut ep) = (vec![0.0; n * np], vec![0.0; ny * np]);
+        let mut matrices = vec![
+            (Wrt::State, false, n, n, &jac),
+            (Wrt::Input, false, m, n, &b),
+            (Wrt::State, true, n, ny, &c),
+            (Wrt::Input, true, m, ny, &d),
+        ];
+        // The parameter columns at the first point only: a car has 80 parameters, and
+        // their differences at every point would triple the test's time.
+        if let Some(pj) = info.param_jacobians.as_ref().filter(|_| at == 0) {
+            (pj.param_jacobian)(pt.t, &pt.x, &pt.u, &pt.p, &mut sp).unwrap();
+            (pj.output_param_jacobian)(pt.t, &pt.x, &pt.u, &pt.p, &mut ep).unwrap();
+            for (pattern, mat, rows, what) in [
+                (pj.pattern, &sp, n, "param_jacobian"),
+                (pj.output_pattern, &ep, ny, "output_param_jacobian"),
+            ] {
+                assert_eq!(mat.len(), rows * np);
+                for (k, v) in mat.iter().enumerate() {
+                    if *v != 0.0 {
+                        assert!(
+                            pattern.contains(&(k / np, k % np)),
+                            "{}: {what} ({}, {}) = {v} is outside its pattern",
+                            info.name,
+                            k / np,
+                            k % np
+                        );
+                    }
+                }
+            }
+            matrices.push((Wrt::Param, false, np, n, &sp));
+            matrices.push((Wrt::Param, true, np, ny, &ep));
+        }
+        for (wrt, outputs, cols, rows, mat) in matrices {
             for j in 0..cols {
-                let col = fd(info, &pt, j, wrt_input, outputs);
-                let base = if wrt_input { pt.u[j] } else { pt.x[j] };
+                let col = fd(info, &pt, j, wrt, outputs);
+                let base = pt.at(j, wrt);
                 let k = if outputs { kinks_out } else { kinks_rhs };
-                if k.crossed(model, &pt, j, wrt_input, base - col.h, base + col.h) {
+                if k.crossed(model, &pt, j, wrt, base - col.h, base + col.h) {
                     columns_skipped += 1;
                     continue;
                 }
@@ -452,9 +507,16 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
                     // equation) leave rounding of the size of the terms, not of the
                     // result: entries below 1e-9 of the row's largest are zero at the
                     // differences' resolution.
+                    // Parameters span orders of magnitude (a mass of 1400 kg, a
+                    // height of 0.5 m), so their columns are compared as ∂/∂ln p.
+                    let unit = |c: usize| match wrt {
+                        Wrt::Param => pt.p[c].abs().max(1e-300),
+                        _ => 1.0,
+                    };
                     let row = (0..cols)
-                        .map(|c| mat[i * cols + c].abs())
-                        .fold(0.0, f64::max);
+                        .map(|c| mat[i * cols + c].abs() * unit(c))
+                        .fold(0.0, f64::max)
+                        / unit(j);
                     let bound =
                         1e-6 * a.abs().max(col.d[i].abs()) + col.err[i] + 1e-9 * row + 1e-12;
                     assert!(
@@ -462,7 +524,7 @@ pub fn check_model(info: &ModelInfo, model: &Model, points: usize, range: f64, s
                         "{}: d {}[{i}] / d {}[{j}] = {a:e} but finite differences give {:e} (within {:e}) at t = {}, x = {:?}, u = {:?}",
                         info.name,
                         if outputs { "y" } else { "rhs" },
-                        if wrt_input { "u" } else { "x" },
+                        wrt.letter(),
                         col.d[i],
                         bound,
                         pt.t,

@@ -511,6 +511,14 @@ pub fn header(m: &Model, opts: &EmitOptions) -> String {
     ] {
         let _ = writeln!(h, "#define {up}_{k} {v}");
     }
+    if m.param_jacobians {
+        let _ = writeln!(h, "#define {up}_PARAM_JAC_NNZ {}", m.param_jac.len());
+        let _ = writeln!(
+            h,
+            "#define {up}_OUTPUT_PARAM_JAC_NNZ {}",
+            m.output_param_jac.len()
+        );
+    }
     for (i, v) in m.states.iter().enumerate() {
         let _ = writeln!(h, "#define {up}_STATE_{} {i}", v.name.to_uppercase());
     }
@@ -723,6 +731,36 @@ pub fn header(m: &Model, opts: &EmitOptions) -> String {
             &split("output_input_jacobian"),
         ),
     );
+    let (g, roots) = m.artifact(Artifact::ParamJacobian);
+    if m.param_jacobians {
+        func(
+        Function::ParamJacobian,
+        "dfdp[i*N_PARAMS + j] = d dx_i / d p_j (row-major; j in the order of the params struct).",
+        &format!("{ty} *dfdp"),
+        body(
+            m,
+            g,
+            style,
+            &zeros(loop_above, "dfdp", ns, np, &m.param_jac, style),
+            &matrix_stores("dfdp", np, &m.param_jac, &roots),
+            &split("param_jacobian"),
+        ),
+    );
+        let (g, roots) = m.artifact(Artifact::OutputParamJacobian);
+        func(
+            Function::OutputParamJacobian,
+            "dydp[i*N_PARAMS + j] = d y_i / d p_j (row-major).",
+            &format!("{ty} *dydp"),
+            body(
+                m,
+                g,
+                style,
+                &zeros(loop_above, "dydp", no, np, &m.output_param_jac, style),
+                &matrix_stores("dydp", np, &m.output_param_jac, &roots),
+                &split("output_param_jacobian"),
+            ),
+        );
+    }
     let _ = writeln!(h, "#endif /* {up}_H */");
     h
 }

@@ -968,6 +968,55 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         (quote!(d: &mut [[#fty; N_INPUTS]; N_OUTPUTS]), quote!(d)),
     );
 
+    let param_nnz = idx(m.param_jac.len());
+    let param_pattern = pattern_of(&m.param_jac);
+    let output_param_nnz = idx(m.output_param_jac.len());
+    let output_param_pattern = pattern_of(&m.output_param_jac);
+    let (g, roots) = m.artifact(Artifact::ParamJacobian);
+    let zero_s = quote!(*dfdp = [[0.0; N_PARAMS]; N_STATES];);
+    let s = body(
+        m,
+        g,
+        math,
+        opts.chunk,
+        "param_jacobian",
+        zero_s,
+        &matrix_stores("dfdp", &m.param_jac, &roots),
+        (
+            quote!(dfdp: &mut [[#fty; N_PARAMS]; N_STATES]),
+            quote!(dfdp),
+        ),
+    );
+    let (g, roots) = m.artifact(Artifact::OutputParamJacobian);
+    let zero_e = quote!(*dydp = [[0.0; N_PARAMS]; N_OUTPUTS];);
+    let e = body(
+        m,
+        g,
+        math,
+        opts.chunk,
+        "output_param_jacobian",
+        zero_e,
+        &matrix_stores("dydp", &m.output_param_jac, &roots),
+        (
+            quote!(dydp: &mut [[#fty; N_PARAMS]; N_OUTPUTS]),
+            quote!(dydp),
+        ),
+    );
+    let param_consts = m.param_jacobians.then(|| {
+        quote! {
+        /// Number of structural non-zeros of the parameter Jacobian ∂dx/∂p.
+        pub const PARAM_JAC_NNZ: usize = #param_nnz;
+        /// `(state, parameter)` of each structural non-zero of ∂dx/∂p, row-major.
+        pub const PARAM_JAC_PATTERN: [(usize, usize); PARAM_JAC_NNZ] = [#(#param_pattern),*];
+        /// Number of structural non-zeros of ∂y/∂p.
+        pub const OUTPUT_PARAM_JAC_NNZ: usize = #output_param_nnz;
+        /// `(output, parameter)` of each structural non-zero of ∂y/∂p, row-major.
+        pub const OUTPUT_PARAM_JAC_PATTERN: [(usize, usize); OUTPUT_PARAM_JAC_NNZ] =
+            [#(#output_param_pattern),*];
+            }
+    });
+    let (s_helpers, s_code) = (&s.helpers, &s.body);
+    let (e_helpers, e_code) = (&e.helpers, &e.body);
     let (rhs_helpers, rhs_code) = (&rhs.helpers, &rhs.body);
     let (ib_helpers, ib_code) = (&ib.helpers, &ib.body);
     let (out_helpers, out_code) = (&out.helpers, &out.body);
@@ -1028,6 +1077,18 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
             #body_off
         }
     };
+    let s_code = &wide(
+        s.chunked,
+        quote!(dfdp: &mut [[#fty; N_PARAMS]; N_STATES]),
+        quote!(dfdp),
+        s_code,
+    );
+    let e_code = &wide(
+        e.chunked,
+        quote!(dydp: &mut [[#fty; N_PARAMS]; N_OUTPUTS]),
+        quote!(dydp),
+        e_code,
+    );
     let rhs_code = &wide(
         rhs.chunked,
         quote!(dx: &mut [#fty; N_STATES]),
@@ -1234,6 +1295,26 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         }
             }
     });
+    let f_param_jacobian = (m.param_jacobians && opts.emits(Function::ParamJacobian)).then(|| {
+        quote! {
+        #s_helpers
+        /// Parameter Jacobian: `dfdp[i][j]` = ∂dx_i/∂p_j, `j` indexing `Params::to_array`
+        /// (the forcing of the forward sensitivities).
+        pub fn param_jacobian(#args, dfdp: &mut [[#fty; N_PARAMS]; N_STATES]) {
+            #s_code
+        }
+            }
+    });
+    let f_output_param_jacobian = (m.param_jacobians && opts.emits(Function::OutputParamJacobian))
+        .then(|| {
+            quote! {
+            #e_helpers
+            /// Output parameter Jacobian: `dydp[i][j]` = ∂y_i/∂p_j, `j` indexing `Params::to_array`.
+            pub fn output_param_jacobian(#args, dydp: &mut [[#fty; N_PARAMS]; N_OUTPUTS]) {
+                #e_code
+            }
+                }
+        });
     let kernels = math.inline_f64().then(|| {
         let file: syn::File =
             syn::parse_str(include_str!("kernels.rs")).expect("the kernels are valid Rust");
@@ -1403,6 +1484,12 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         #f_output_jacobian
 
         #f_output_input_jacobian
+
+        #param_consts
+
+        #f_param_jacobian
+
+        #f_output_param_jacobian
     }
 }
 

@@ -1,0 +1,1015 @@
+//! Replay and calibration against measurements: a model of `symdyn-models` driven by
+//! measured inputs ([`crate::measured`]), its outputs compared with measured channels,
+//! and a weighted least-squares fit of named parameters by Levenberg–Marquardt whose
+//! residual Jacobian comes from the forward sensitivities of the discrete map
+//! (`S⁺ = A_d S + P_d`, `∂y/∂p = C S + ∂y/∂p|ₓ`), all from the generated code.
+//!
+//! A long record is cut into segments of `restart` seconds, each started from the
+//! measured state at its first sample (windowed restarts), so an open-loop model error
+//! cannot accumulate over minutes.
+//!
+//! Invariants: a config is checked whole before anything runs (unknown model, input,
+//! output, state, column or parameter, windows outside the data, a fitted parameter
+//! nothing depends on); the fit never leaves the spec's parameter bounds.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use nalgebra::{DMatrix, DVector};
+use serde::Deserialize;
+use symdyn_models::{ModelInfo, ModelVisitor, TypedModel};
+use symdyn_runtime::discrete::{Discrete, DiscreteMethod, InputModel, ParamModel};
+
+use crate::measured::{Channel, Data, Window};
+
+fn one() -> f64 {
+    1.0
+}
+
+/// A column with a scale and an offset: the model quantity is `scale · column + offset`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChannelCfg {
+    /// The data column.
+    pub column: String,
+    /// Factor into the model's unit.
+    #[serde(default = "one")]
+    pub scale: f64,
+    /// Added after scaling.
+    #[serde(default)]
+    pub offset: f64,
+}
+
+/// A measured output: a channel and its noise.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputCfg {
+    /// The data column.
+    pub column: String,
+    /// Factor into the model's unit.
+    #[serde(default = "one")]
+    pub scale: f64,
+    /// Added after scaling.
+    #[serde(default)]
+    pub offset: f64,
+    /// The measurement's standard deviation in the model's unit: residuals are divided
+    /// by it (weighted least squares).
+    pub sigma: f64,
+}
+
+/// `[inputs]`: the data file, its time column, and per model input its channel.
+#[derive(Clone, Debug, Deserialize)]
+pub struct InputsCfg {
+    /// The CSV file (`.csv` or `.csv.gz`), relative to the config file.
+    pub file: String,
+    /// The time column.
+    pub time: String,
+    /// Model input name → channel; inputs not named are 0.
+    #[serde(flatten)]
+    pub map: BTreeMap<String, ChannelCfg>,
+}
+
+/// A Gaussian prior on a fitted parameter.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Prior {
+    /// Mean.
+    pub mean: f64,
+    /// Standard deviation.
+    pub sigma: f64,
+}
+
+fn restart() -> f64 {
+    10.0
+}
+fn max_iterations() -> usize {
+    50
+}
+
+/// `[fit]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FitCfg {
+    /// The parameters to fit, by name.
+    #[serde(default)]
+    pub params: Vec<String>,
+    /// Optional priors by parameter name.
+    #[serde(default)]
+    pub priors: BTreeMap<String, Prior>,
+    /// Windows fitted on (`"A:B"`, seconds).
+    #[serde(default)]
+    pub windows: Vec<String>,
+    /// Windows validated on.
+    #[serde(default)]
+    pub validate: Vec<String>,
+    /// Segment length (s): each segment restarts from the measured state.
+    #[serde(default = "restart")]
+    pub restart: f64,
+    /// Iteration limit of Levenberg–Marquardt.
+    #[serde(default = "max_iterations")]
+    pub max_iterations: usize,
+}
+
+impl Default for FitCfg {
+    fn default() -> Self {
+        FitCfg {
+            params: Vec::new(),
+            priors: BTreeMap::new(),
+            windows: Vec::new(),
+            validate: Vec::new(),
+            restart: restart(),
+            max_iterations: max_iterations(),
+        }
+    }
+}
+
+fn rk4() -> String {
+    "rk4".into()
+}
+fn dt() -> f64 {
+    0.01
+}
+
+/// A replay and fit configuration (`fits/*.toml`).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// A model of `symdyn-models`, by name.
+    pub model: String,
+    /// Discrete method: `rk4`, `euler` or `backward-euler`.
+    #[serde(default = "rk4")]
+    pub method: String,
+    /// Largest integration step (s); each data interval takes whole steps of at most this.
+    #[serde(default = "dt")]
+    pub dt: f64,
+    /// The measured inputs.
+    pub inputs: InputsCfg,
+    /// Model state name → channel, for the state at each segment's start (others: X0).
+    #[serde(default)]
+    pub initial: BTreeMap<String, ChannelCfg>,
+    /// Model output name → measured channel.
+    pub outputs: BTreeMap<String, OutputCfg>,
+    /// Parameter values other than the spec's defaults.
+    #[serde(default)]
+    pub params: BTreeMap<String, f64>,
+    /// The fit.
+    #[serde(default)]
+    pub fit: FitCfg,
+    /// Named windows that the report breaks errors down by (`s_bend_2 = "336:346"`).
+    #[serde(default)]
+    pub events: BTreeMap<String, String>,
+}
+
+/// One compared output.
+#[derive(Clone, Debug)]
+pub struct Output {
+    /// The model output's index.
+    pub index: usize,
+    /// The model output's name.
+    pub name: String,
+    /// The data column's name (the channel's name everywhere in results).
+    pub column: String,
+    /// Scale into the model's unit.
+    pub scale: f64,
+    /// Offset into the model's unit.
+    pub offset: f64,
+    /// Noise (model unit).
+    pub sigma: f64,
+}
+
+/// A config checked against its model and data, ready to run.
+#[derive(Clone, Debug)]
+pub struct Problem {
+    /// The model.
+    pub info: &'static ModelInfo,
+    /// The measurement.
+    pub data: Data,
+    /// Discrete method.
+    pub method: DiscreteMethod,
+    /// Largest step.
+    pub dt: f64,
+    /// (input index, column, scale, offset).
+    inputs: Vec<(usize, String, f64, f64)>,
+    /// (state index, column, scale, offset).
+    initial: Vec<(usize, String, f64, f64)>,
+    /// The compared outputs.
+    pub outputs: Vec<Output>,
+    /// Every parameter's value.
+    pub params: Vec<f64>,
+    /// Indices of the fitted parameters.
+    pub fitted: Vec<usize>,
+    /// Priors of the fitted parameters.
+    pub priors: Vec<Option<Prior>>,
+    /// Fit windows.
+    pub fit_windows: Vec<Window>,
+    /// Validation windows.
+    pub validate_windows: Vec<Window>,
+    /// Segment length (s).
+    pub restart: f64,
+    /// LM iteration limit.
+    pub max_iterations: usize,
+    /// Named windows of the report.
+    pub events: Vec<(String, Window)>,
+}
+
+fn named<'a>(what: &str, key: &str, name: &str, all: &'a [&'a str]) -> Result<usize, String> {
+    all.iter().position(|n| *n == name).ok_or_else(|| {
+        let mut s = format!("{key}: the model has no {what} `{name}`");
+        if let Some(c) = crate::scenario::did_you_mean(name, all.iter().copied()) {
+            let _ = write!(s, " (did you mean `{c}`?)");
+        }
+        let _ = write!(s, "; valid: {}", all.join(", "));
+        s
+    })
+}
+
+fn windows(key: &str, list: &[String]) -> Result<Vec<Window>, String> {
+    list.iter()
+        .map(|w| w.parse().map_err(|e| format!("{key}: {e}")))
+        .collect()
+}
+
+impl Problem {
+    /// Reads and checks the config at `path`; `data` replaces `[inputs] file`, `set`
+    /// parameter values.
+    pub fn load(path: &Path, data: Option<&Path>, set: &[(String, f64)]) -> Result<Problem, String> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        let cfg: Config =
+            toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        let file: PathBuf = match data {
+            Some(d) => d.to_path_buf(),
+            None => base.join(&cfg.inputs.file),
+        };
+        Problem::new(&cfg, &file, set).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// Checks `cfg` against its model and the data file `file`.
+    pub fn new(cfg: &Config, file: &Path, set: &[(String, f64)]) -> Result<Problem, String> {
+        let info = symdyn_models::find(&cfg.model).ok_or_else(|| {
+            let names: Vec<&str> = symdyn_models::MODELS.iter().map(|m| m.name).collect();
+            let mut s = format!("model: unknown model `{}`", cfg.model);
+            if let Some(c) = crate::scenario::did_you_mean(&cfg.model, names.iter().copied()) {
+                let _ = write!(s, " (did you mean `{c}`?)");
+            }
+            s
+        })?;
+        let method = match cfg.method.as_str() {
+            "rk4" => DiscreteMethod::Rk4,
+            "euler" => DiscreteMethod::Euler,
+            "backward-euler" => DiscreteMethod::BackwardEuler {
+                newton_iters: DiscreteMethod::NEWTON_ITERS,
+            },
+            m => {
+                return Err(format!(
+                    "method: `{m}` has no discrete map with sensitivities; valid: rk4, euler, backward-euler"
+                ))
+            }
+        };
+        if !(cfg.dt.is_finite() && cfg.dt > 0.0) {
+            return Err(format!("dt: must be a positive number of seconds, got {}", cfg.dt));
+        }
+        let data = Data::read(file, &cfg.inputs.time).map_err(|e| format!("inputs: {e}"))?;
+        let col = |key: &str, c: &str| -> Result<String, String> {
+            data.index(c).map_err(|e| format!("{key}: {e}"))?;
+            Ok(c.to_string())
+        };
+        let mut inputs = Vec::new();
+        for (name, ch) in &cfg.inputs.map {
+            let key = format!("inputs.{name}");
+            let i = named("input", &key, name, info.input_names)?;
+            inputs.push((i, col(&key, &ch.column)?, ch.scale, ch.offset));
+        }
+        let mut initial = Vec::new();
+        for (name, ch) in &cfg.initial {
+            let key = format!("initial.{name}");
+            let i = named("state", &key, name, info.state_names)?;
+            initial.push((i, col(&key, &ch.column)?, ch.scale, ch.offset));
+        }
+        let mut outputs = Vec::new();
+        for (name, o) in &cfg.outputs {
+            let key = format!("outputs.{name}");
+            let i = named("output", &key, name, info.output_names)?;
+            if !(o.sigma.is_finite() && o.sigma > 0.0) {
+                return Err(format!("{key}.sigma: must be positive, got {}", o.sigma));
+            }
+            outputs.push(Output {
+                index: i,
+                name: name.clone(),
+                column: col(&key, &o.column)?,
+                scale: o.scale,
+                offset: o.offset,
+                sigma: o.sigma,
+            });
+        }
+        if outputs.is_empty() {
+            return Err("outputs: name at least one model output and its column".into());
+        }
+        let mut params = info.param_defaults.to_vec();
+        for (name, v) in cfg.params.iter().map(|(k, v)| (k.as_str(), *v)).chain(set.iter().map(|(k, v)| (k.as_str(), *v))) {
+            let i = named("parameter", &format!("params.{name}"), name, info.param_names)?;
+            params[i] = v;
+        }
+        if let Ok(Some(e)) = (info.validate_params)(&params) {
+            return Err(format!("params.{}: {} is outside its bounds ({}, {})", e.name, e.value, e.lo, e.hi));
+        }
+        let mut fitted = Vec::new();
+        for name in &cfg.fit.params {
+            let i = named("parameter", "fit.params", name, info.param_names)?;
+            if fitted.contains(&i) {
+                return Err(format!("fit.params: `{name}` is named twice"));
+            }
+            fitted.push(i);
+        }
+        let mut priors = vec![None; fitted.len()];
+        for (name, pr) in &cfg.fit.priors {
+            let i = named("parameter", &format!("fit.priors.{name}"), name, info.param_names)?;
+            let k = fitted.iter().position(|&f| f == i).ok_or_else(|| {
+                format!("fit.priors.{name}: `{name}` is not in fit.params")
+            })?;
+            if !(pr.sigma.is_finite() && pr.sigma > 0.0 && pr.mean.is_finite()) {
+                return Err(format!("fit.priors.{name}: needs a finite mean and a positive sigma"));
+            }
+            priors[k] = Some(*pr);
+        }
+        if !(cfg.fit.restart.is_finite() && cfg.fit.restart > 0.0) {
+            return Err(format!("fit.restart: must be a positive number of seconds, got {}", cfg.fit.restart));
+        }
+        let mut events = Vec::new();
+        for (name, w) in &cfg.events {
+            let w: Window = w.parse().map_err(|e| format!("events.{name}: {e}"))?;
+            events.push((name.clone(), w));
+        }
+        let p = Problem {
+            info,
+            data,
+            method,
+            dt: cfg.dt,
+            inputs,
+            initial,
+            outputs,
+            params,
+            fitted,
+            priors,
+            fit_windows: windows("fit.windows", &cfg.fit.windows)?,
+            validate_windows: windows("fit.validate", &cfg.fit.validate)?,
+            restart: cfg.fit.restart,
+            max_iterations: cfg.fit.max_iterations,
+            events,
+        };
+        for (key, ws) in [("fit.windows", &p.fit_windows), ("fit.validate", &p.validate_windows)] {
+            for w in ws.iter() {
+                p.check_window(*w).map_err(|e| format!("{key}: {e}"))?;
+            }
+        }
+        for (name, w) in &p.events {
+            p.check_window(*w).map_err(|e| format!("events.{name}: {e}"))?;
+        }
+        p.check_dependence()?;
+        Ok(p)
+    }
+
+    /// The window's rows, with every channel a run reads checked finite over them.
+    pub fn check_window(&self, w: Window) -> Result<(usize, usize), String> {
+        let rows = self.data.rows(w).map_err(|e| e.to_string())?;
+        self.channels(rows)?;
+        Ok(rows)
+    }
+
+    /// The inputs', initial states' and outputs' channels over `rows`.
+    #[allow(clippy::type_complexity)]
+    fn channels(
+        &self,
+        rows: (usize, usize),
+    ) -> Result<(Vec<(usize, Channel)>, Vec<(usize, Channel)>, Vec<Channel>), String> {
+        let ch = |c: &str, s: f64, o: f64| self.data.channel(c, s, o, rows).map_err(|e| e.to_string());
+        let inputs = self
+            .inputs
+            .iter()
+            .map(|(i, c, s, o)| Ok((*i, ch(c, *s, *o)?)))
+            .collect::<Result<_, String>>()?;
+        let initial = self
+            .initial
+            .iter()
+            .map(|(i, c, s, o)| Ok((*i, ch(c, *s, *o)?)))
+            .collect::<Result<_, String>>()?;
+        let outputs = self
+            .outputs
+            .iter()
+            .map(|o| ch(&o.column, o.scale, o.offset))
+            .collect::<Result<_, String>>()?;
+        Ok((inputs, initial, outputs))
+    }
+
+    /// A fitted parameter that neither the rhs nor a compared output reads is an error
+    /// (its column of the residual Jacobian would be zero).
+    fn check_dependence(&self) -> Result<(), String> {
+        if self.fitted.is_empty() {
+            return Ok(());
+        }
+        let pj = self.info.param_jacobians.as_ref().ok_or_else(|| {
+            format!(
+                "fit.params: model `{}` was generated without parameter Jacobians, so it cannot be fitted",
+                self.info.name
+            )
+        })?;
+        for &j in &self.fitted {
+            let in_rhs = pj.pattern.iter().any(|&(_, c)| c == j);
+            let in_out = pj
+                .output_pattern
+                .iter()
+                .any(|&(i, c)| c == j && self.outputs.iter().any(|o| o.index == i));
+            if !in_rhs && !in_out {
+                return Err(format!(
+                    "fit.params: nothing depends on `{}`: neither the model's equations nor the compared outputs read it",
+                    self.info.param_names[j]
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The bounds `[lo, hi]` of parameter `j` as the spec's `validate` reports them
+    /// (open ends moved inside by a relative 1e-9), ±inf when unbounded.
+    pub fn bounds(&self, j: usize) -> (f64, f64) {
+        let mut p = self.params.clone();
+        p[j] = f64::NAN;
+        match (self.info.validate_params)(&p) {
+            Ok(Some(e)) if e.index == j => {
+                let nudge = |v: f64, closed: bool, up: bool| {
+                    if closed || !v.is_finite() {
+                        v
+                    } else {
+                        let d = 1e-9 * v.abs().max(1e-9);
+                        if up {
+                            v + d
+                        } else {
+                            v - d
+                        }
+                    }
+                };
+                (nudge(e.lo, e.lo_closed, true), nudge(e.hi, e.hi_closed, false))
+            }
+            _ => (f64::NEG_INFINITY, f64::INFINITY),
+        }
+    }
+}
+
+/// What a run along the data produced for one window.
+#[derive(Clone, Debug)]
+pub struct WindowRun {
+    /// The window.
+    pub window: Window,
+    /// Sample times.
+    pub t: Vec<f64>,
+    /// Per compared output, the prediction in the column's unit.
+    pub predicted: Vec<Vec<f64>>,
+    /// Per compared output, the measurement.
+    pub measured: Vec<Vec<f64>>,
+}
+
+/// A run along the data of several windows; with sensitivities, the weighted residual
+/// Jacobian with respect to the fitted parameters.
+#[derive(Clone, Debug)]
+pub struct Run {
+    /// Per window.
+    pub windows: Vec<WindowRun>,
+    /// Weighted residuals `(y − y_meas)/σ`, sample-major then output.
+    pub residuals: Vec<f64>,
+    /// Row-major `residuals.len() × fitted.len()`, when asked for.
+    pub jacobian: Option<Vec<f64>>,
+}
+
+impl Problem {
+    /// Runs the model with parameters `params` along the measured inputs over `windows`,
+    /// restarting from the measured state every `restart` seconds; with `sens` the
+    /// residual Jacobian by forward sensitivities.
+    pub fn run(&self, params: &[f64], windows: &[Window], sens: bool) -> Result<Run, String> {
+        symdyn_models::visit(
+            self.info.name,
+            Visit {
+                prob: self,
+                params,
+                windows,
+                sens,
+            },
+        )
+        .unwrap_or_else(|| Err(format!("model `{}` is not generated", self.info.name)))
+    }
+}
+
+struct Visit<'a> {
+    prob: &'a Problem,
+    params: &'a [f64],
+    windows: &'a [Window],
+    sens: bool,
+}
+
+/// A typed model with its parameters: the runtime's [`ParamModel`] over every parameter.
+#[derive(Clone, Copy)]
+struct Bound<const N: usize, const M: usize, const P: usize> {
+    m: TypedModel<N, M, P>,
+    p: [f64; P],
+}
+
+impl<const N: usize, const M: usize, const P: usize> InputModel<N, M> for Bound<N, M, P> {
+    fn rhs(&self, t: f64, x: &[f64; N], u: &[f64; M], dx: &mut [f64; N]) {
+        (self.m.rhs)(t, x, u, &self.p, dx)
+    }
+    fn jacobian(&self, t: f64, x: &[f64; N], u: &[f64; M], jac: &mut [[f64; N]; N]) {
+        (self.m.jacobian)(t, x, u, &self.p, jac)
+    }
+    fn input_jacobian(&self, t: f64, x: &[f64; N], u: &[f64; M], b: &mut [[f64; M]; N]) {
+        (self.m.input_jacobian)(t, x, u, &self.p, b)
+    }
+}
+
+impl<const N: usize, const M: usize, const P: usize> ParamModel<N, M, P> for Bound<N, M, P> {
+    fn param_jacobian(&self, t: f64, x: &[f64; N], u: &[f64; M], s: &mut [[f64; P]; N]) {
+        if let Some(pj) = &self.m.info.param_jacobians {
+            // The shapes are the model's own: the call cannot fail.
+            let _ = (pj.param_jacobian)(t, x, u, &self.p, s.as_flattened_mut());
+        }
+    }
+}
+
+impl ModelVisitor for Visit<'_> {
+    type Output = Result<Run, String>;
+
+    fn visit<const N: usize, const M: usize, const P: usize>(
+        self,
+        m: TypedModel<N, M, P>,
+    ) -> Self::Output {
+        let prob = self.prob;
+        let info = m.info;
+        let p: [f64; P] = self
+            .params
+            .try_into()
+            .map_err(|_| "wrong number of parameters".to_string())?;
+        let model = Bound { m, p };
+        let data = &prob.data;
+        let time = data.time();
+        let ny = info.n_outputs();
+        let no = prob.outputs.len();
+        let mut run = Run {
+            windows: Vec::new(),
+            residuals: Vec::new(),
+            jacobian: self.sens.then(Vec::new),
+        };
+        let mut y = vec![0.0; ny];
+        let mut c = vec![0.0; ny * N];
+        let mut e = vec![0.0; ny * P];
+        // ∂x/∂p over every parameter, N × P.
+        let mut s = vec![[0.0; P]; N];
+        let mut ad = [[0.0; N]; N];
+        let mut pd = vec![[0.0; P]; N];
+        for &w in self.windows {
+            let rows = data.rows(w).map_err(|e| e.to_string())?;
+            let (inputs, initial, outs) = prob.channels(rows)?;
+            let mut wr = WindowRun {
+                window: w,
+                t: Vec::new(),
+                predicted: vec![Vec::new(); no],
+                measured: vec![Vec::new(); no],
+            };
+            let mut hint = rows.0;
+            let u_at = |t: f64, hint: &mut usize| {
+                let mut u = [0.0; M];
+                for (i, ch) in &inputs {
+                    u[*i] = data.at(ch, t, hint);
+                }
+                u
+            };
+            let mut seg_start = f64::NEG_INFINITY;
+            let mut x = m.x0;
+            for row in rows.0..rows.1 {
+                let t = time[row];
+                if t >= seg_start + prob.restart {
+                    // A new segment: the measured state, no sensitivity to the parameters.
+                    seg_start = t;
+                    x = m.x0;
+                    for (i, ch) in &initial {
+                        x[*i] = data.value(ch, row);
+                    }
+                    for r in s.iter_mut() {
+                        *r = [0.0; P];
+                    }
+                }
+                let u = u_at(t, &mut hint);
+                (info.outputs)(t, &x, &u, &p, &mut y).map_err(|e| e.to_string())?;
+                if self.sens {
+                    (info.output_jacobian)(t, &x, &u, &p, &mut c).map_err(|e| e.to_string())?;
+                    if let Some(pj) = &info.param_jacobians {
+                        (pj.output_param_jacobian)(t, &x, &u, &p, &mut e)
+                            .map_err(|e| e.to_string())?;
+                    }
+                }
+                wr.t.push(t);
+                for (o, (out, ch)) in prob.outputs.iter().zip(&outs).enumerate() {
+                    let meas = data.value(ch, row);
+                    let pred = y[out.index];
+                    wr.predicted[o].push((pred - out.offset) / out.scale);
+                    wr.measured[o].push((meas - out.offset) / out.scale);
+                    run.residuals.push((pred - meas) / out.sigma);
+                    if let Some(jac) = &mut run.jacobian {
+                        for &j in &prob.fitted {
+                            let mut d = e[out.index * P + j];
+                            for (q, srow) in s.iter().enumerate() {
+                                d += c[out.index * N + q] * srow[j];
+                            }
+                            jac.push(d / out.sigma);
+                        }
+                    }
+                }
+                if row + 1 == rows.1 || time[row + 1] >= seg_start + prob.restart {
+                    continue;
+                }
+                // To the next sample in whole steps of at most dt, the inputs held at
+                // each step's midpoint.
+                let span = time[row + 1] - t;
+                let n = (span / prob.dt - 1e-9).ceil().max(1.0) as usize;
+                let h = span / n as f64;
+                let d = Discrete::new(model, prob.method, h).map_err(|e| e.to_string())?;
+                for i in 0..n {
+                    let ts = t + i as f64 * h;
+                    let u = u_at(ts + 0.5 * h, &mut hint);
+                    let mut x1 = [0.0; N];
+                    let step = if self.sens {
+                        let pd: &mut [[f64; P]; N] = pd
+                            .as_mut_slice()
+                            .try_into()
+                            .map_err(|_| "the sensitivity has N rows".to_string())?;
+                        d.step_with_param_sensitivities(ts, &x, &u, &mut x1, &mut ad, pd)
+                    } else {
+                        d.step(ts, &x, &u, &mut x1)
+                    };
+                    step.map_err(|e| format!("window {w}: at t = {ts:.3} s: {e}"))?;
+                    x = x1;
+                    if self.sens {
+                        // S⁺ = A_d S + P_d.
+                        let mut next = pd.clone();
+                        for (r, nrow) in next.iter_mut().enumerate() {
+                            for q in 0..N {
+                                let a = ad[r][q];
+                                if a != 0.0 {
+                                    for (v, sv) in nrow.iter_mut().zip(&s[q]) {
+                                        *v += a * sv;
+                                    }
+                                }
+                            }
+                        }
+                        s = next;
+                    }
+                }
+            }
+            run.windows.push(wr);
+        }
+        Ok(run)
+    }
+}
+
+/// RMS and peak error of one channel over one window.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ErrorStat {
+    /// Root mean square of prediction − measurement.
+    pub rms: f64,
+    /// Largest |prediction − measurement|.
+    pub peak: f64,
+}
+
+impl Run {
+    /// Per compared output, the error over all windows together.
+    pub fn errors(&self, n_outputs: usize) -> Vec<ErrorStat> {
+        (0..n_outputs)
+            .map(|o| stat(self.windows.iter().flat_map(|w| w.predicted[o].iter().zip(&w.measured[o]))))
+            .collect()
+    }
+
+    /// Per compared output, the error over the samples of `self` inside `w`.
+    pub fn errors_in(&self, n_outputs: usize, w: Window) -> Vec<ErrorStat> {
+        (0..n_outputs)
+            .map(|o| {
+                stat(self.windows.iter().flat_map(|wr| {
+                    wr.t.iter()
+                        .zip(wr.predicted[o].iter().zip(&wr.measured[o]))
+                        .filter(move |(t, _)| **t >= w.start && **t <= w.end)
+                        .map(|(_, pm)| pm)
+                }))
+            })
+            .collect()
+    }
+}
+
+fn stat<'a>(pairs: impl Iterator<Item = (&'a f64, &'a f64)>) -> ErrorStat {
+    let (mut ss, mut n, mut peak) = (0.0, 0usize, 0.0f64);
+    for (p, m) in pairs {
+        let d = p - m;
+        ss += d * d;
+        n += 1;
+        peak = peak.max(d.abs());
+    }
+    ErrorStat {
+        rms: if n == 0 { f64::NAN } else { (ss / n as f64).sqrt() },
+        peak,
+    }
+}
+
+/// How the fit's residual Jacobian is computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JacobianKind {
+    /// Forward sensitivities of the discrete map (exact for the discretisation).
+    Sensitivities,
+    /// Central finite differences (two runs per fitted parameter), for comparison.
+    FiniteDifferences,
+}
+
+/// The result of a fit.
+#[derive(Clone, Debug)]
+pub struct FitResult {
+    /// Fitted parameter names.
+    pub names: Vec<String>,
+    /// Their values before.
+    pub initial: Vec<f64>,
+    /// Their fitted values.
+    pub values: Vec<f64>,
+    /// Their 1-σ, from the residual variance and (JᵀJ)⁻¹ (NaN when not identifiable).
+    pub sigma: Vec<f64>,
+    /// Their correlation matrix, row-major.
+    pub correlation: Vec<f64>,
+    /// Every parameter after the fit.
+    pub params: Vec<f64>,
+    /// LM iterations taken.
+    pub iterations: usize,
+    /// Residual evaluations (runs) taken.
+    pub evaluations: usize,
+    /// Wall time of the fit (s).
+    pub seconds: f64,
+    /// Half the weighted sum of squares, before and after.
+    pub cost: (f64, f64),
+    /// Why it stopped.
+    pub stop: String,
+    /// Parameters the data cannot tell apart (a near-singular JᵀJ), as warnings.
+    pub warnings: Vec<String>,
+    /// How the Jacobian was computed.
+    pub jacobian: JacobianKind,
+}
+
+impl Problem {
+    fn residuals_jacobian(
+        &self,
+        params: &[f64],
+        kind: JacobianKind,
+    ) -> Result<(Vec<f64>, Vec<f64>, usize), String> {
+        match kind {
+            JacobianKind::Sensitivities => {
+                let r = self.run(params, &self.fit_windows, true)?;
+                Ok((r.residuals, r.jacobian.unwrap_or_default(), 1))
+            }
+            JacobianKind::FiniteDifferences => {
+                let base = self.run(params, &self.fit_windows, false)?.residuals;
+                let k = self.fitted.len();
+                let mut jac = vec![0.0; base.len() * k];
+                for (c, &j) in self.fitted.iter().enumerate() {
+                    let h = 1e-6 * params[j].abs().max(1e-3);
+                    let (mut pp, mut pm) = (params.to_vec(), params.to_vec());
+                    pp[j] += h;
+                    pm[j] -= h;
+                    let rp = self.run(&pp, &self.fit_windows, false)?.residuals;
+                    let rm = self.run(&pm, &self.fit_windows, false)?.residuals;
+                    for i in 0..base.len() {
+                        jac[i * k + c] = (rp[i] - rm[i]) / (2.0 * h);
+                    }
+                }
+                Ok((base, jac, 1 + 2 * k))
+            }
+        }
+    }
+
+    fn prior_terms(&self, theta: &[f64]) -> Vec<(usize, f64, f64)> {
+        self.priors
+            .iter()
+            .enumerate()
+            .filter_map(|(c, p)| p.map(|p| (c, (theta[c] - p.mean) / p.sigma, 1.0 / p.sigma)))
+            .collect()
+    }
+
+    /// Fits the parameters of `[fit] params` on the fit windows by Levenberg–Marquardt
+    /// within their bounds.
+    pub fn fit(&self, kind: JacobianKind) -> Result<FitResult, String> {
+        if self.fitted.is_empty() {
+            return Err("fit.params: name the parameters to fit".into());
+        }
+        if self.fit_windows.is_empty() {
+            return Err("fit.windows: give at least one window to fit on (--fit-window A:B)".into());
+        }
+        let start = Instant::now();
+        let k = self.fitted.len();
+        let bounds: Vec<(f64, f64)> = self.fitted.iter().map(|&j| self.bounds(j)).collect();
+        let mut params = self.params.clone();
+        let theta0: Vec<f64> = self.fitted.iter().map(|&j| params[j]).collect();
+        let mut theta = theta0.clone();
+        let set = |params: &mut Vec<f64>, th: &[f64]| {
+            for (c, &j) in self.fitted.iter().enumerate() {
+                params[j] = th[c];
+            }
+        };
+        let cost_of = |r: &[f64], th: &[f64]| -> f64 {
+            let data: f64 = r.iter().map(|v| v * v).sum();
+            let prior: f64 = self.prior_terms(th).iter().map(|(_, v, _)| v * v).sum();
+            0.5 * (data + prior)
+        };
+        let (mut r, mut jac, mut evals) = self.residuals_jacobian(&params, kind)?;
+        let cost0 = cost_of(&r, &theta);
+        if !cost0.is_finite() {
+            return Err("the model's prediction is not finite at the starting parameters".into());
+        }
+        let mut cost = cost0;
+        let mut lambda = 1e-3;
+        let mut diag = vec![0.0f64; k];
+        let mut iterations = 0;
+        let mut stop = format!("the iteration limit ({})", self.max_iterations);
+        let normal = |r: &[f64], jac: &[f64], th: &[f64]| {
+            let n = r.len();
+            let jm = DMatrix::from_row_slice(n, k, jac);
+            let mut h = jm.transpose() * &jm;
+            let mut g = jm.transpose() * DVector::from_column_slice(r);
+            for (c, v, w) in self.prior_terms(th) {
+                h[(c, c)] += w * w;
+                g[c] += w * v;
+            }
+            (h, g)
+        };
+        'outer: while iterations < self.max_iterations {
+            iterations += 1;
+            let (h, g) = normal(&r, &jac, &theta);
+            for c in 0..k {
+                diag[c] = diag[c].max(h[(c, c)]);
+                if diag[c] == 0.0 {
+                    return Err(format!(
+                        "fit.params: the data do not depend on `{}` over the fit windows",
+                        self.info.param_names[self.fitted[c]]
+                    ));
+                }
+            }
+            loop {
+                let mut a = h.clone();
+                for c in 0..k {
+                    a[(c, c)] += lambda * diag[c];
+                }
+                let step = a.cholesky().map(|ch| ch.solve(&(-&g)));
+                let Some(step) = step else {
+                    lambda *= 10.0;
+                    continue;
+                };
+                let trial: Vec<f64> = (0..k)
+                    .map(|c| (theta[c] + step[c]).clamp(bounds[c].0, bounds[c].1))
+                    .collect();
+                let moved = (0..k)
+                    .map(|c| ((trial[c] - theta[c]) / theta[c].abs().max(1e-6)).abs())
+                    .fold(0.0, f64::max);
+                let mut tp = params.clone();
+                set(&mut tp, &trial);
+                evals += 1;
+                let tc = match self.run(&tp, &self.fit_windows, false) {
+                    Ok(run) => cost_of(&run.residuals, &trial),
+                    Err(_) => f64::INFINITY,
+                };
+                if tc.is_finite() && tc < cost {
+                    let rel = (cost - tc) / cost;
+                    theta = trial;
+                    params = tp;
+                    cost = tc;
+                    lambda = (lambda / 3.0).max(1e-12);
+                    let (r2, j2, e2) = self.residuals_jacobian(&params, kind)?;
+                    (r, jac) = (r2, j2);
+                    evals += e2;
+                    if rel < 1e-9 || moved < 1e-9 {
+                        stop = "the cost stopped falling (relative change below 1e-9)".into();
+                        break 'outer;
+                    }
+                    break;
+                }
+                lambda *= 4.0;
+                if lambda > 1e12 || moved < 1e-12 {
+                    stop = "no step lowers the cost (a minimum, to the resolution of the step)".into();
+                    break 'outer;
+                }
+            }
+        }
+        // The covariance: s² (JᵀJ)⁻¹ with s² the data residuals' variance.
+        let n = r.len();
+        let (h, _) = normal(&r, &jac, &theta);
+        let ssr: f64 = r.iter().map(|v| v * v).sum();
+        let s2 = ssr / (n.saturating_sub(k)).max(1) as f64;
+        let mut warnings = Vec::new();
+        let scale: Vec<f64> = (0..k).map(|c| h[(c, c)].sqrt().max(1e-300)).collect();
+        // Equilibrated, so the condition speaks of the parameters, not their units.
+        let hs = DMatrix::from_fn(k, k, |i, j| h[(i, j)] / (scale[i] * scale[j]));
+        let eig = hs.clone().symmetric_eigen();
+        let (emin, emax) = eig
+            .eigenvalues
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &v| (a.min(v), b.max(v)));
+        let (mut sigma, mut corr) = (vec![f64::NAN; k], vec![f64::NAN; k * k]);
+        if emin > 1e-12 * emax {
+            if let Some(inv) = hs.try_inverse() {
+                for i in 0..k {
+                    sigma[i] = (s2 * inv[(i, i)]).sqrt() / scale[i];
+                    for j in 0..k {
+                        corr[i * k + j] = inv[(i, j)] / (inv[(i, i)] * inv[(j, j)]).sqrt();
+                    }
+                }
+            }
+        }
+        if sigma.iter().any(|v| !v.is_finite()) || emin <= 1e-12 * emax {
+            let imin = eig
+                .eigenvalues
+                .iter()
+                .enumerate()
+                .fold(0, |b, (i, &v)| if v < eig.eigenvalues[b] { i } else { b });
+            let v = eig.eigenvectors.column(imin);
+            let names: Vec<String> = (0..k)
+                .filter(|&c| v[c].abs() > 0.2)
+                .map(|c| format!("`{}`", self.info.param_names[self.fitted[c]]))
+                .collect();
+            warnings.push(format!(
+                "JᵀJ is singular (condition {:.1e}): the data cannot tell apart {}; fix some of them or give priors",
+                emax / emin.max(1e-300),
+                names.join(", ")
+            ));
+        }
+        Ok(FitResult {
+            names: self.fitted.iter().map(|&j| self.info.param_names[j].to_string()).collect(),
+            initial: theta0,
+            values: theta,
+            sigma,
+            correlation: corr,
+            params,
+            iterations,
+            evaluations: evals,
+            seconds: start.elapsed().as_secs_f64(),
+            cost: (cost0, cost),
+            stop,
+            warnings,
+            jacobian: kind,
+        })
+    }
+}
+
+/// `fit.json`: the fitted values, their σ and correlation, the RMS per channel on the
+/// fit and validation windows, and how the fit went.
+pub fn fit_json(prob: &Problem, f: &FitResult, fit_run: &Run, val_run: Option<&Run>) -> serde_json::Value {
+    use serde_json::{json, Map, Value};
+    let num = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
+    let mut params = Map::new();
+    let mut sigma = Map::new();
+    let mut corr = Map::new();
+    let k = f.names.len();
+    for (c, name) in f.names.iter().enumerate() {
+        params.insert(name.clone(), num(f.values[c]));
+        sigma.insert(name.clone(), num(f.sigma[c]));
+        let mut row = Map::new();
+        for (d, other) in f.names.iter().enumerate() {
+            row.insert(other.clone(), num(f.correlation[c * k + d]));
+        }
+        corr.insert(name.clone(), Value::Object(row));
+    }
+    let rms = |run: &Run| {
+        let mut m = Map::new();
+        for (o, e) in prob.outputs.iter().zip(run.errors(prob.outputs.len())) {
+            m.insert(o.column.clone(), num(e.rms));
+        }
+        Value::Object(m)
+    };
+    let initial: Map<String, Value> = f
+        .names
+        .iter()
+        .zip(&f.initial)
+        .map(|(n, v)| (n.clone(), num(*v)))
+        .collect();
+    json!({
+        "model": prob.info.name,
+        "params": params,
+        "sigma": sigma,
+        "correlation": corr,
+        "fit": rms(fit_run),
+        "validation": val_run.map(rms).unwrap_or(Value::Null),
+        "iterations": f.iterations,
+        "evaluations": f.evaluations,
+        "seconds": f.seconds,
+        "seconds_per_iteration": f.seconds / f.iterations.max(1) as f64,
+        "jacobian": match f.jacobian {
+            JacobianKind::Sensitivities => "sensitivities",
+            JacobianKind::FiniteDifferences => "finite-differences",
+        },
+        "initial": initial,
+        "cost": { "initial": num(f.cost.0), "final": num(f.cost.1) },
+        "stop": f.stop,
+        "warnings": f.warnings,
+        "fit_windows": prob.fit_windows.iter().map(|w| w.to_string()).collect::<Vec<_>>(),
+        "validate_windows": prob.validate_windows.iter().map(|w| w.to_string()).collect::<Vec<_>>(),
+    })
+}
