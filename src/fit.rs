@@ -234,11 +234,14 @@ fn windows(key: &str, list: &[String]) -> Result<Vec<Window>, String> {
 impl Problem {
     /// Reads and checks the config at `path`; `data` replaces `[inputs] file`, `set`
     /// parameter values.
-    pub fn load(path: &Path, data: Option<&Path>, set: &[(String, f64)]) -> Result<Problem, String> {
+    pub fn load(
+        path: &Path,
+        data: Option<&Path>,
+        set: &[(String, f64)],
+    ) -> Result<Problem, String> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        let cfg: Config =
-            toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        let cfg: Config = toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
         let base = path.parent().unwrap_or(Path::new("."));
         let file: PathBuf = match data {
             Some(d) => d.to_path_buf(),
@@ -270,7 +273,10 @@ impl Problem {
             }
         };
         if !(cfg.dt.is_finite() && cfg.dt > 0.0) {
-            return Err(format!("dt: must be a positive number of seconds, got {}", cfg.dt));
+            return Err(format!(
+                "dt: must be a positive number of seconds, got {}",
+                cfg.dt
+            ));
         }
         let data = Data::read(file, &cfg.inputs.time).map_err(|e| format!("inputs: {e}"))?;
         let col = |key: &str, c: &str| -> Result<String, String> {
@@ -309,12 +315,25 @@ impl Problem {
             return Err("outputs: name at least one model output and its column".into());
         }
         let mut params = info.param_defaults.to_vec();
-        for (name, v) in cfg.params.iter().map(|(k, v)| (k.as_str(), *v)).chain(set.iter().map(|(k, v)| (k.as_str(), *v))) {
-            let i = named("parameter", &format!("params.{name}"), name, info.param_names)?;
+        for (name, v) in cfg
+            .params
+            .iter()
+            .map(|(k, v)| (k.as_str(), *v))
+            .chain(set.iter().map(|(k, v)| (k.as_str(), *v)))
+        {
+            let i = named(
+                "parameter",
+                &format!("params.{name}"),
+                name,
+                info.param_names,
+            )?;
             params[i] = v;
         }
         if let Ok(Some(e)) = (info.validate_params)(&params) {
-            return Err(format!("params.{}: {} is outside its bounds ({}, {})", e.name, e.value, e.lo, e.hi));
+            return Err(format!(
+                "params.{}: {} is outside its bounds ({}, {})",
+                e.name, e.value, e.lo, e.hi
+            ));
         }
         let mut fitted = Vec::new();
         for name in &cfg.fit.params {
@@ -326,17 +345,28 @@ impl Problem {
         }
         let mut priors = vec![None; fitted.len()];
         for (name, pr) in &cfg.fit.priors {
-            let i = named("parameter", &format!("fit.priors.{name}"), name, info.param_names)?;
-            let k = fitted.iter().position(|&f| f == i).ok_or_else(|| {
-                format!("fit.priors.{name}: `{name}` is not in fit.params")
-            })?;
+            let i = named(
+                "parameter",
+                &format!("fit.priors.{name}"),
+                name,
+                info.param_names,
+            )?;
+            let k = fitted
+                .iter()
+                .position(|&f| f == i)
+                .ok_or_else(|| format!("fit.priors.{name}: `{name}` is not in fit.params"))?;
             if !(pr.sigma.is_finite() && pr.sigma > 0.0 && pr.mean.is_finite()) {
-                return Err(format!("fit.priors.{name}: needs a finite mean and a positive sigma"));
+                return Err(format!(
+                    "fit.priors.{name}: needs a finite mean and a positive sigma"
+                ));
             }
             priors[k] = Some(*pr);
         }
         if !(cfg.fit.restart.is_finite() && cfg.fit.restart > 0.0) {
-            return Err(format!("fit.restart: must be a positive number of seconds, got {}", cfg.fit.restart));
+            return Err(format!(
+                "fit.restart: must be a positive number of seconds, got {}",
+                cfg.fit.restart
+            ));
         }
         let mut events = Vec::new();
         for (name, w) in &cfg.events {
@@ -360,13 +390,17 @@ impl Problem {
             max_iterations: cfg.fit.max_iterations,
             events,
         };
-        for (key, ws) in [("fit.windows", &p.fit_windows), ("fit.validate", &p.validate_windows)] {
+        for (key, ws) in [
+            ("fit.windows", &p.fit_windows),
+            ("fit.validate", &p.validate_windows),
+        ] {
             for w in ws.iter() {
                 p.check_window(*w).map_err(|e| format!("{key}: {e}"))?;
             }
         }
         for (name, w) in &p.events {
-            p.check_window(*w).map_err(|e| format!("events.{name}: {e}"))?;
+            p.check_window(*w)
+                .map_err(|e| format!("events.{name}: {e}"))?;
         }
         p.check_dependence()?;
         Ok(p)
@@ -385,7 +419,8 @@ impl Problem {
         &self,
         rows: (usize, usize),
     ) -> Result<(Vec<(usize, Channel)>, Vec<(usize, Channel)>, Vec<Channel>), String> {
-        let ch = |c: &str, s: f64, o: f64| self.data.channel(c, s, o, rows).map_err(|e| e.to_string());
+        let ch =
+            |c: &str, s: f64, o: f64| self.data.channel(c, s, o, rows).map_err(|e| e.to_string());
         let inputs = self
             .inputs
             .iter()
@@ -451,7 +486,10 @@ impl Problem {
                         }
                     }
                 };
-                (nudge(e.lo, e.lo_closed, true), nudge(e.hi, e.hi_closed, false))
+                (
+                    nudge(e.lo, e.lo_closed, true),
+                    nudge(e.hi, e.hi_closed, false),
+                )
             }
             _ => (f64::NEG_INFINITY, f64::INFINITY),
         }
@@ -684,7 +722,13 @@ impl Run {
     /// Per compared output, the error over all windows together.
     pub fn errors(&self, n_outputs: usize) -> Vec<ErrorStat> {
         (0..n_outputs)
-            .map(|o| stat(self.windows.iter().flat_map(|w| w.predicted[o].iter().zip(&w.measured[o]))))
+            .map(|o| {
+                stat(
+                    self.windows
+                        .iter()
+                        .flat_map(|w| w.predicted[o].iter().zip(&w.measured[o])),
+                )
+            })
             .collect()
     }
 
@@ -712,7 +756,11 @@ fn stat<'a>(pairs: impl Iterator<Item = (&'a f64, &'a f64)>) -> ErrorStat {
         peak = peak.max(d.abs());
     }
     ErrorStat {
-        rms: if n == 0 { f64::NAN } else { (ss / n as f64).sqrt() },
+        rms: if n == 0 {
+            f64::NAN
+        } else {
+            (ss / n as f64).sqrt()
+        },
         peak,
     }
 }
@@ -803,7 +851,9 @@ impl Problem {
             return Err("fit.params: name the parameters to fit".into());
         }
         if self.fit_windows.is_empty() {
-            return Err("fit.windows: give at least one window to fit on (--fit-window A:B)".into());
+            return Err(
+                "fit.windows: give at least one window to fit on (--fit-window A:B)".into(),
+            );
         }
         let start = Instant::now();
         let k = self.fitted.len();
@@ -894,7 +944,8 @@ impl Problem {
                 }
                 lambda *= 4.0;
                 if lambda > 1e12 || moved < 1e-12 {
-                    stop = "no step lowers the cost (a minimum, to the resolution of the step)".into();
+                    stop =
+                        "no step lowers the cost (a minimum, to the resolution of the step)".into();
                     break 'outer;
                 }
             }
@@ -925,11 +976,13 @@ impl Problem {
             }
         }
         if sigma.iter().any(|v| !v.is_finite()) || emin <= 1e-12 * emax {
-            let imin = eig
-                .eigenvalues
-                .iter()
-                .enumerate()
-                .fold(0, |b, (i, &v)| if v < eig.eigenvalues[b] { i } else { b });
+            let imin = eig.eigenvalues.iter().enumerate().fold(0, |b, (i, &v)| {
+                if v < eig.eigenvalues[b] {
+                    i
+                } else {
+                    b
+                }
+            });
             let v = eig.eigenvectors.column(imin);
             let names: Vec<String> = (0..k)
                 .filter(|&c| v[c].abs() > 0.2)
@@ -942,7 +995,11 @@ impl Problem {
             ));
         }
         Ok(FitResult {
-            names: self.fitted.iter().map(|&j| self.info.param_names[j].to_string()).collect(),
+            names: self
+                .fitted
+                .iter()
+                .map(|&j| self.info.param_names[j].to_string())
+                .collect(),
             initial: theta0,
             values: theta,
             sigma,
@@ -961,7 +1018,12 @@ impl Problem {
 
 /// `fit.json`: the fitted values, their σ and correlation, the RMS per channel on the
 /// fit and validation windows, and how the fit went.
-pub fn fit_json(prob: &Problem, f: &FitResult, fit_run: &Run, val_run: Option<&Run>) -> serde_json::Value {
+pub fn fit_json(
+    prob: &Problem,
+    f: &FitResult,
+    fit_run: &Run,
+    val_run: Option<&Run>,
+) -> serde_json::Value {
     use serde_json::{json, Map, Value};
     let num = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
     let mut params = Map::new();

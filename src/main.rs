@@ -5,8 +5,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use symdyn::cli::commands::{
-    bump, check, codegen, compare, fmu, linearize, models, report, run, scenarios, simulate, sweep,
-    sweep_merge, tyre,
+    bump, check, codegen, compare, fit, fmu, linearize, models, replay, report, run, scenarios,
+    simulate, sweep, sweep_merge, tyre,
 };
 
 /// symdyn: equations of motion in, fast allocation-free Rust out.
@@ -64,6 +64,14 @@ enum Cmd {
     /// A tyre property file (.tir): its model, dimensions, ranges and warnings; with
     /// --grid its steady-state forces at each row of a CSV, with --plot its curves.
     Tyre(tyre::Args),
+    /// Simulate a model along measured inputs (a fits/*.toml config): the predicted
+    /// channels under the data's column names, RMS and peak error per channel and window,
+    /// overlays (PNG) and an HTML page.
+    Replay(replay::Args),
+    /// Fit a config's parameters to measured data by weighted least squares
+    /// (Levenberg–Marquardt on the exact forward sensitivities): DIR/fit.json, overlays,
+    /// DIR/fit.html.
+    Fit(fit::Args),
 }
 
 fn main() -> ExitCode {
@@ -92,5 +100,7 @@ fn main() -> ExitCode {
         Cmd::SweepMerge(a) => a.run(),
         Cmd::Bump(a) => a.run(),
         Cmd::Tyre(a) => a.run(),
+        Cmd::Replay(a) => a.run(),
+        Cmd::Fit(a) => a.run(),
     }
 }

@@ -205,8 +205,11 @@ impl Data {
             .ok_or_else(|| DataError::NoColumn {
                 file: self.path.display().to_string(),
                 name: name.to_string(),
-                suggestion: crate::scenario::did_you_mean(name, self.names.iter().map(String::as_str))
-                    .map(str::to_string),
+                suggestion: crate::scenario::did_you_mean(
+                    name,
+                    self.names.iter().map(String::as_str),
+                )
+                .map(str::to_string),
             })
     }
 
@@ -243,10 +246,7 @@ impl Data {
         if w.start < a || w.end > b {
             return Err(DataError::Window {
                 window: w.to_string(),
-                what: format!(
-                    "outside the data of {} ({a} to {b} s)",
-                    self.path.display()
-                ),
+                what: format!("outside the data of {} ({a} to {b} s)", self.path.display()),
             });
         }
         let t = self.time();
@@ -350,10 +350,16 @@ mod tests {
     #[test]
     fn errors_name_the_column_and_the_line() {
         let e = data("t,a\n0,0\n0,1\n").unwrap_err().to_string();
-        assert!(e.ends_with("d.csv:3: column `t`: time 0 does not increase (the row before has 0)"), "{e}");
+        assert!(
+            e.ends_with("d.csv:3: column `t`: time 0 does not increase (the row before has 0)"),
+            "{e}"
+        );
         let d = data("t,a\n0,0\n1,x\n2,1\n").unwrap();
         let e = d.channel("a", 1.0, 0.0, (0, 3)).unwrap_err().to_string();
-        assert!(e.ends_with("d.csv:3: column `a`: missing or not a finite number"), "{e}");
+        assert!(
+            e.ends_with("d.csv:3: column `a`: missing or not a finite number"),
+            "{e}"
+        );
         // A bad cell outside the rows read is no error.
         assert!(d.channel("a", 1.0, 0.0, (2, 3)).is_ok());
         let e = d.channel("b", 1.0, 0.0, (0, 3)).unwrap_err().to_string();

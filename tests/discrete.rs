@@ -246,7 +246,10 @@ fn check_param_map<const N: usize, const M: usize, const P: usize>(
         });
         eprintln!("{name} {method:?}: largest share of the tolerance used: P_d {e:.2}");
         // Some parameter moves the step.
-        assert!(pd.iter().flatten().any(|v| *v != 0.0), "{name}: P_d is zero");
+        assert!(
+            pd.iter().flatten().any(|v| *v != 0.0),
+            "{name}: P_d is zero"
+        );
     }
 }
 

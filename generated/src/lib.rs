@@ -467,24 +467,24 @@ macro_rules! model_info {
 macro_rules! param_jacobians {
     ($m:ident) => {
         $crate::ParamJacobians {
-        pattern: &$m::PARAM_JAC_PATTERN,
-        output_pattern: &$m::OUTPUT_PARAM_JAC_PATTERN,
-        param_jacobian: |t, x, u, p, out| {
-            const N: usize = $m::N_STATES;
-            const P: usize = $m::N_PARAMS;
-            let p = $m::Params::from_array($crate::shape("p", p)?);
-            let s = $crate::matrix_mut::<P, N>("s", out)?;
-            $m::param_jacobian(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, s);
-            Ok(())
-        },
-        output_param_jacobian: |t, x, u, p, out| {
-            const NY: usize = $m::N_OUTPUTS;
-            const P: usize = $m::N_PARAMS;
-            let p = $m::Params::from_array($crate::shape("p", p)?);
-            let e = $crate::matrix_mut::<P, NY>("e", out)?;
-            $m::output_param_jacobian(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, e);
-            Ok(())
-        },
+            pattern: &$m::PARAM_JAC_PATTERN,
+            output_pattern: &$m::OUTPUT_PARAM_JAC_PATTERN,
+            param_jacobian: |t, x, u, p, out| {
+                const N: usize = $m::N_STATES;
+                const P: usize = $m::N_PARAMS;
+                let p = $m::Params::from_array($crate::shape("p", p)?);
+                let s = $crate::matrix_mut::<P, N>("s", out)?;
+                $m::param_jacobian(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, s);
+                Ok(())
+            },
+            output_param_jacobian: |t, x, u, p, out| {
+                const NY: usize = $m::N_OUTPUTS;
+                const P: usize = $m::N_PARAMS;
+                let p = $m::Params::from_array($crate::shape("p", p)?);
+                let e = $crate::matrix_mut::<P, NY>("e", out)?;
+                $m::output_param_jacobian(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, e);
+                Ok(())
+            },
         }
     };
 }

@@ -4,6 +4,7 @@
 //! calls these; the simulation library above knows none of them.
 
 pub mod animate;
+pub mod calib;
 pub mod commands;
 pub mod jobs;
 pub mod plot;

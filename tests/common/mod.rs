@@ -114,14 +114,7 @@ pub fn point(rng: &mut StdRng, info: &ModelInfo, range: f64) -> Point {
 }
 
 /// Evaluates `rhs` (or the outputs) with component `j` of x (or u) set to `v`.
-fn eval_at(
-    info: &ModelInfo,
-    pt: &Point,
-    j: usize,
-    wrt: Wrt,
-    outputs: bool,
-    v: f64,
-) -> Vec<f64> {
+fn eval_at(info: &ModelInfo, pt: &Point, j: usize, wrt: Wrt, outputs: bool, v: f64) -> Vec<f64> {
     let (x, u, p) = pt.moved(j, wrt, v);
     let mut f = vec![
         0.0;
@@ -243,15 +236,7 @@ impl Kinks {
 
     /// Whether moving component `j` of x (u, p) from `lo` through the point to `hi`
     /// crosses a kink.
-    pub fn crossed(
-        &self,
-        model: &Model,
-        pt: &Point,
-        j: usize,
-        wrt: Wrt,
-        lo: f64,
-        hi: f64,
-    ) -> bool {
+    pub fn crossed(&self, model: &Model, pt: &Point, j: usize, wrt: Wrt, lo: f64, hi: f64) -> bool {
         let at = |v: f64| {
             let (x, u, p) = pt.moved(j, wrt, v);
             model.eval(&self.ids, pt.t, &x, &u, &p)
