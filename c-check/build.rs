@@ -40,6 +40,10 @@ const FUNS: [&str; 8] = [
     "rhs_and_jacobian",
 ];
 
+/// The parameter Jacobians, which the tyre-record models leave out (as in
+/// symdyn-models: hundreds of parameters each).
+const PARAM_FUNS: [&str; 2] = ["param_jacobian", "output_param_jacobian"];
+
 fn wrappers(m: &Model, ty: &str, suffix: &str, c: &mut String) {
     let name = &m.name;
     let fill: String = m
@@ -53,9 +57,16 @@ fn wrappers(m: &Model, ty: &str, suffix: &str, c: &mut String) {
     } else {
         fill
     };
-    let funs: &[&str] = if suffix.is_empty() { &FUNS } else { &FUNS[..1] };
+    let mut funs: Vec<&str> = if suffix.is_empty() {
+        FUNS.to_vec()
+    } else {
+        FUNS[..1].to_vec()
+    };
+    if suffix.is_empty() && m.param_jacobians {
+        funs.extend(PARAM_FUNS);
+    }
     for f in funs {
-        let (extra_params, extra_args) = if *f == "rhs_and_jacobian" {
+        let (extra_params, extra_args) = if f == "rhs_and_jacobian" {
             (format!("{ty} *o, {ty} *o2"), "o, o2")
         } else {
             (format!("{ty} *o"), "o")
@@ -118,6 +129,18 @@ fn main() {
                 "    fn {name}_w_{f}(t: f64, x: *const f64, u: *const f64, p: *const f64, o: *mut f64{extra});"
             );
         }
+        let mut pj = String::new();
+        for f in PARAM_FUNS {
+            if m.pj {
+                let _ = writeln!(
+                    externs,
+                    "    fn {name}_w_{f}(t: f64, x: *const f64, u: *const f64, p: *const f64, o: *mut f64);"
+                );
+                let _ = write!(pj, "{f}: Some({name}_w_{f}), ");
+            } else {
+                let _ = write!(pj, "{f}: None, ");
+            }
+        }
         let _ = writeln!(externs, "    fn {name}_w_validate(p: *const f64) -> i32;");
         let _ = writeln!(
             externs,
@@ -129,7 +152,7 @@ fn main() {
             .collect();
         let _ = writeln!(
             table,
-            "    CModel {{ name: {name:?}, {fields}validate: {name}_w_validate }},"
+            "    CModel {{ name: {name:?}, {fields}{pj}validate: {name}_w_validate }},"
         );
         let _ = writeln!(
             table32,
@@ -161,6 +184,8 @@ fn main() {
 #[derive(Default)]
 struct Headers {
     name: String,
+    /// Whether the model has parameter Jacobians.
+    pj: bool,
     h64: String,
     h32: String,
     w64: String,
@@ -172,12 +197,13 @@ struct Headers {
 fn headers(f: &Path, chunk: Option<usize>, cache: &Cache) -> Option<Headers> {
     let key = cache.key(f, &format!("c{chunk:?}"));
     if let Some(k) = &key {
-        if let Some([h64, h32, w64, w32, name]) = cache
-            .get_all(k, &["f64.h", "f32.h", "f64.c", "f32.c", "name"])
-            .and_then(|v| <[String; 5]>::try_from(v).ok())
+        if let Some([h64, h32, w64, w32, pj, name]) = cache
+            .get_all(k, &["f64.h", "f32.h", "f64.c", "f32.c", "pj", "name"])
+            .and_then(|v| <[String; 6]>::try_from(v).ok())
         {
             return (!name.is_empty()).then_some(Headers {
                 name,
+                pj: pj == "1",
                 h64,
                 h32,
                 w64,
@@ -185,7 +211,12 @@ fn headers(f: &Path, chunk: Option<usize>, cache: &Cache) -> Option<Headers> {
             });
         }
     }
-    let m = match compile_file(f, &CompileOptions::default()) {
+    let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
+    let copts = CompileOptions {
+        no_param_jacobians: stem.starts_with("vehicle14_tir") || stem == "mf_tyre_eval",
+        ..Default::default()
+    };
+    let m = match compile_file(f, &copts) {
         Ok(c) => c.model,
         Err(e) => panic!("{e}"),
     };
@@ -206,6 +237,7 @@ fn headers(f: &Path, chunk: Option<usize>, cache: &Cache) -> Option<Headers> {
         wrappers(&m, "float", "_f32", &mut w32);
         Headers {
             name: m.name.clone(),
+            pj: m.param_jacobians,
             h64: emit(Float::F64),
             h32: emit(Float::F32),
             w64,
@@ -223,6 +255,7 @@ fn headers(f: &Path, chunk: Option<usize>, cache: &Cache) -> Option<Headers> {
                 ("f32.h", &e.h32),
                 ("f64.c", &e.w64),
                 ("f32.c", &e.w32),
+                ("pj", if e.pj { "1" } else { "0" }),
                 ("name", &e.name),
             ],
         );

@@ -994,6 +994,18 @@ impl Problem {
                 names.join(", ")
             ));
         }
+        for i in 0..k {
+            for j in i + 1..k {
+                let r = corr[i * k + j];
+                if r.abs() > 0.999 {
+                    warnings.push(format!(
+                        "`{}` and `{}` are correlated by {r:.5}: the data hardly tell them apart; fix one or give a prior",
+                        self.info.param_names[self.fitted[i]],
+                        self.info.param_names[self.fitted[j]]
+                    ));
+                }
+            }
+        }
         Ok(FitResult {
             names: self
                 .fitted

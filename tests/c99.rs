@@ -161,6 +161,38 @@ fn every_c_function_of_every_model_equals_the_rust_one() {
                 assert_all_close(what, cm.name, &c, &run_r(rf, len), 1e-10, "Rust");
                 c_values.push((what, c));
             }
+            let np = info.n_params();
+            let pj = info.param_jacobians.as_ref();
+            assert_eq!(cm.param_jacobian.is_some(), pj.is_some(), "{}", cm.name);
+            if let (Some(pj), Some(cs), Some(ce)) =
+                (pj, cm.param_jacobian, cm.output_param_jacobian)
+            {
+                let o = &model;
+                let ev = |a| o.eval_artifact(a, pt.t, &pt.x, &pt.u, &pt.p);
+                for (what, cf, rf, pattern, art, rows) in [
+                    (
+                        "param_jacobian",
+                        cs,
+                        pj.param_jacobian,
+                        &model.param_jac,
+                        symdyn::codegen::Artifact::ParamJacobian,
+                        n,
+                    ),
+                    (
+                        "output_param_jacobian",
+                        ce,
+                        pj.output_param_jacobian,
+                        &model.output_param_jac,
+                        symdyn::codegen::Artifact::OutputParamJacobian,
+                        ny,
+                    ),
+                ] {
+                    let c = run_c(cf, rows * np);
+                    assert_all_close(what, cm.name, &c, &run_r(rf, rows * np), 1e-10, "Rust");
+                    let oracle = dense(pattern, &ev(art), np, rows);
+                    assert_all_close(what, cm.name, &c, &oracle, 1e-10, "the interpreter");
+                }
+            }
             let (mut dx, mut jac) = (vec![0.0; n.max(1)], vec![0.0; (n * n).max(1)]);
             // SAFETY: as above, with dx of N_STATES and jac of N_STATES^2 values.
             unsafe {

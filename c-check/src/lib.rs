@@ -28,6 +28,10 @@ pub struct CModel {
     pub output_jacobian: CFn,
     /// `(t, x, u, p, d)` row-major
     pub output_input_jacobian: CFn,
+    /// `(t, x, u, p, dfdp)` row-major; `None` for a model without parameter Jacobians.
+    pub param_jacobian: Option<CFn>,
+    /// `(t, x, u, p, dydp)` row-major; `None` likewise.
+    pub output_param_jacobian: Option<CFn>,
     /// `(t, x, u, p, dx, jac)`
     pub rhs_and_jacobian:
         unsafe extern "C" fn(f64, *const f64, *const f64, *const f64, *mut f64, *mut f64),

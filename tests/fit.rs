@@ -1,0 +1,268 @@
+//! Replay and fit against measurements: the residual Jacobian from the forward
+//! sensitivities against finite differences of the replay, the synthetic recovery of a
+//! known car along the measured inputs of the 250 LM (every parameter within 3σ, the σ
+//! honest over 20 seeds), and the located errors of bad configs.
+
+use std::path::{Path, PathBuf};
+
+use rand::{rngs::StdRng, Rng, SeedableRng};
+use rand_distr::{Distribution, Normal};
+use symdyn::fit::{JacobianKind, Problem};
+use symdyn::measured::Window;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn data_file() -> PathBuf {
+    root().join("assets/data/stanford-250lm/250lm_100hz.csv.gz")
+}
+
+/// The shipped config with `[inputs] file` at `data`, `extra` appended and lines
+/// containing any of `drop` removed, written into `dir`.
+fn config(dir: &Path, data: &Path, drop: &[&str], replace: &[(&str, &str)]) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("fits/stanford-250lm.toml")).unwrap();
+    let mut out = String::new();
+    for line in text.lines() {
+        if drop.iter().any(|d| line.contains(d)) {
+            continue;
+        }
+        let mut l = line.to_string();
+        if l.starts_with("file = ") {
+            l = format!("file = {:?}", data.display().to_string());
+        }
+        for (a, b) in replace {
+            l = l.replace(a, b);
+        }
+        out.push_str(&l);
+        out.push('\n');
+    }
+    let p = dir.join("c.toml");
+    std::fs::write(&p, out).unwrap();
+    p
+}
+
+fn load(text_replace: &[(&str, &str)], drop: &[&str]) -> Result<Problem, String> {
+    let dir = tempfile::tempdir().unwrap();
+    let p = config(dir.path(), &data_file(), drop, text_replace);
+    Problem::load(&p, None, &[])
+}
+
+#[test]
+fn the_sensitivity_jacobian_matches_differences_of_the_replay() {
+    let mut prob = load(&[], &[]).unwrap();
+    let w: Window = "336:346".parse().unwrap();
+    prob.fit_windows = vec![w];
+    // A restart inside the window, so both segments' sensitivities are checked.
+    prob.restart = 6.0;
+    let run = prob.run(&prob.params, &[w], true).unwrap();
+    let jac = run.jacobian.unwrap();
+    let k = prob.fitted.len();
+    let rows = run.residuals.len();
+    assert_eq!(jac.len(), rows * k);
+    for (c, &j) in prob.fitted.iter().enumerate() {
+        // Richardson-extrapolated central differences of the whole replay.
+        let h = 1e-4 * prob.params[j].abs().max(1e-2);
+        let at = |d: f64| {
+            let mut p = prob.params.clone();
+            p[j] += d;
+            prob.run(&p, &[w], false).unwrap().residuals
+        };
+        let (p1, m1, p2, m2) = (at(h), at(-h), at(h / 2.0), at(-h / 2.0));
+        let scale = (0..rows).map(|i| jac[i * k + c].abs()).fold(0.0, f64::max);
+        assert!(scale > 0.0, "{}: no sensitivity", prob.info.param_names[j]);
+        let mut worst = 0.0f64;
+        for i in 0..rows {
+            let d1 = (p1[i] - m1[i]) / (2.0 * h);
+            let d2 = (p2[i] - m2[i]) / h;
+            let fd = (4.0 * d2 - d1) / 3.0;
+            worst = worst.max((jac[i * k + c] - fd).abs() / scale);
+        }
+        assert!(
+            worst < 1e-5,
+            "{}: sensitivities and differences differ by {worst:e} of the column's scale",
+            prob.info.param_names[j]
+        );
+    }
+}
+
+/// Synthetic measurements: the known car along the measured inputs of `w`, with white
+/// noise of the config's sigmas on the compared channels, written as a CSV beside the
+/// inputs it was driven by. The initial yaw rate comes from a column that is not
+/// compared (`yaw_rate_filt_radps`), so the restarts start where the truth did.
+fn synthetic(dir: &Path, truth: &[f64], w: Window, seed: u64) -> (PathBuf, PathBuf) {
+    let win = w.to_string();
+    let cfg = config(
+        dir,
+        &data_file(),
+        &["validate =", "long_corner", "s_bend"],
+        &[
+            (
+                "r = { column = \"yaw_rate_radps\" }",
+                "r = { column = \"yaw_rate_filt_radps\" }",
+            ),
+            ("149.99:379.4", &win),
+        ],
+    );
+    let prob = Problem::load(&cfg, None, &[]).unwrap();
+    let run = prob.run(truth, &[w], false).unwrap();
+    let wr = &run.windows[0];
+    let mut rng = StdRng::seed_from_u64(seed);
+    let d = &prob.data;
+    let keep = [
+        "delta_rw_rad",
+        "vx_mps",
+        "ax_mps2",
+        "vy_mps",
+        "yaw_rate_filt_radps",
+    ];
+    let mut cols: Vec<String> = vec![d.time_name().to_string()];
+    cols.extend(keep.iter().map(|s| s.to_string()));
+    cols.extend(prob.outputs.iter().map(|o| o.column.clone()));
+    let (lo, _) = d.rows(w).unwrap();
+    let chans: Vec<_> = keep
+        .iter()
+        .map(|c| d.channel(c, 1.0, 0.0, d.rows(w).unwrap()).unwrap())
+        .collect();
+    let mut text = cols.join(",") + "\n";
+    for (i, &t) in wr.t.iter().enumerate() {
+        let mut row = vec![format!("{t}")];
+        row.extend(chans.iter().map(|ch| format!("{:e}", d.value(ch, lo + i))));
+        for (o, out) in prob.outputs.iter().enumerate() {
+            let noise = Normal::new(0.0, out.sigma / out.scale).unwrap();
+            row.push(format!("{:e}", wr.predicted[o][i] + noise.sample(&mut rng)));
+        }
+        text.push_str(&row.join(","));
+        text.push('\n');
+    }
+    let csv = dir.join("synthetic.csv");
+    std::fs::write(&csv, text).unwrap();
+    (cfg, csv)
+}
+
+#[test]
+fn a_known_car_is_recovered_within_its_sigma() {
+    let names = ["I_z", "ky_f", "ky_r", "mu_f", "mu_r", "c_y"];
+    let w: Window = "336:356".parse().unwrap();
+    let seeds = 20;
+    let (mut inside1, mut total) = (0, 0);
+    for seed in 0..seeds {
+        let dir = tempfile::tempdir().unwrap();
+        let base = load(&[], &[]).unwrap();
+        let mut rng = StdRng::seed_from_u64(1000 + seed);
+        let mut truth = base.params.clone();
+        for n in names {
+            let j = base.info.param_names.iter().position(|p| *p == n).unwrap();
+            truth[j] *= 1.0 + rng.gen_range(-0.2..0.2);
+        }
+        let (cfg, csv) = synthetic(dir.path(), &truth, w, seed);
+        let mut prob = Problem::load(&cfg, Some(&csv), &[]).unwrap();
+        prob.fit_windows = vec![w];
+        prob.validate_windows.clear();
+        prob.events.clear();
+        prob.fitted = names
+            .iter()
+            .map(|n| prob.info.param_names.iter().position(|p| p == n).unwrap())
+            .collect();
+        prob.priors = vec![None; names.len()];
+        let f = prob.fit(JacobianKind::Sensitivities).unwrap();
+        assert!(f.warnings.is_empty(), "{:?}", f.warnings);
+        for (c, &j) in prob.fitted.iter().enumerate() {
+            let z = (f.values[c] - truth[j]) / f.sigma[c];
+            assert!(
+                z.abs() < 3.0,
+                "seed {seed}: {} = {} but the truth is {} (σ {}, {z:.1}σ off)",
+                f.names[c],
+                f.values[c],
+                truth[j],
+                f.sigma[c]
+            );
+            total += 1;
+            if z.abs() < 1.0 {
+                inside1 += 1;
+            }
+        }
+    }
+    let share = inside1 as f64 / total as f64;
+    eprintln!(
+        "{inside1} of {total} truths inside 1σ ({:.0} %)",
+        100.0 * share
+    );
+    // 68 % expected; over 120 draws the binomial spread is ±4 %, the bound ±13 %.
+    assert!(
+        (0.55..=0.81).contains(&share),
+        "{share}: the σ is not honest"
+    );
+}
+
+#[test]
+fn bad_configs_are_named_errors() {
+    let e = load(
+        &[("column = \"delta_rw_rad\"", "column = \"delta_rw\"")],
+        &[],
+    )
+    .unwrap_err();
+    assert!(
+        e.contains("inputs.delta")
+            && e.contains("no column `delta_rw`")
+            && e.contains("did you mean `delta_rw_rad`"),
+        "{e}"
+    );
+    let e = load(&[("\"I_z\", ", "\"I_zz\", ")], &[]).unwrap_err();
+    assert!(
+        e.contains("fit.params: the model has no parameter `I_zz`")
+            && e.contains("did you mean `I_z`"),
+        "{e}"
+    );
+    let e = load(&[("\"379.4:667.9\"", "\"379.4:767.9\"")], &[]).unwrap_err();
+    assert!(
+        e.contains("fit.validate") && e.contains("window `379.4:767.9`: outside the data"),
+        "{e}"
+    );
+    let e = load(&[("delta = {", "steer = {")], &[]).unwrap_err();
+    assert!(
+        e.contains("inputs.steer: the model has no input `steer`"),
+        "{e}"
+    );
+    let e = load(&[("beta_s = {", "beta_x = {")], &[]).unwrap_err();
+    assert!(
+        e.contains("outputs.beta_x: the model has no output `beta_x`")
+            && e.contains("did you mean"),
+        "{e}"
+    );
+    let e = load(&[("sigma = 0.5", "sigma = 0")], &[]).unwrap_err();
+    assert!(e.contains("outputs.a_y.sigma: must be positive"), "{e}");
+    let e = load(&[("restart = 10.0", "restrat = 10.0")], &[]).unwrap_err();
+    assert!(e.contains("restrat"), "{e}");
+    // x_s only moves beta_s: without it compared, nothing depends on x_s.
+    let e = load(&[], &["beta_s = {"]).unwrap_err();
+    assert!(e.contains("fit.params: nothing depends on `x_s`"), "{e}");
+    let e = load(&[("m = 982.0", "m = -1.0")], &[]).unwrap_err();
+    assert!(e.contains("params.m: -1 is outside its bounds"), "{e}");
+}
+
+#[test]
+fn parameters_the_window_cannot_tell_apart_are_named() {
+    // On the straight between two corners the friction coefficients do nothing.
+    let mut prob = load(&[], &[]).unwrap();
+    prob.fit_windows = vec!["477:479".parse().unwrap()];
+    prob.fitted = ["mu_f", "c_y", "e_y"]
+        .iter()
+        .map(|n| prob.info.param_names.iter().position(|p| p == n).unwrap())
+        .collect();
+    prob.priors = vec![None; 3];
+    match prob.fit(JacobianKind::Sensitivities) {
+        Ok(f) => {
+            assert!(
+                f.warnings
+                    .iter()
+                    .any(|w| w.contains("`mu_f`") || w.contains("`c_y`")),
+                "{:?} {:?} {:?}",
+                f.warnings,
+                f.sigma,
+                f.correlation
+            );
+        }
+        Err(e) => assert!(e.contains("do not depend on `mu_"), "{e}"),
+    }
+}
