@@ -1028,6 +1028,49 @@ impl Problem {
     }
 }
 
+impl Problem {
+    /// Replaces the fit windows (when `fit` is not empty) and the validation windows
+    /// (when `validate` is not empty), `A:B` each, checked against the data; `keys` name
+    /// them in errors (`--fit-window`, `fit_windows`).
+    pub fn override_windows(
+        &mut self,
+        fit: &[String],
+        validate: &[String],
+        keys: (&str, &str),
+    ) -> Result<(), String> {
+        if !fit.is_empty() {
+            self.fit_windows = windows(keys.0, fit)?;
+        }
+        if !validate.is_empty() {
+            self.validate_windows = windows(keys.1, validate)?;
+        }
+        for (key, ws) in [
+            (keys.0, &self.fit_windows),
+            (keys.1, &self.validate_windows),
+        ] {
+            for w in ws.iter() {
+                self.check_window(*w).map_err(|e| format!("{key}: {e}"))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Fits, then runs the fitted model on the fit and validation windows: the result,
+    /// both runs and `fit.json`'s value.
+    pub fn fit_and_validate(
+        &self,
+        kind: JacobianKind,
+    ) -> Result<(FitResult, Run, Option<Run>, serde_json::Value), String> {
+        let f = self.fit(kind)?;
+        let fit_run = self.run(&f.params, &self.fit_windows, false)?;
+        let val_run = (!self.validate_windows.is_empty())
+            .then(|| self.run(&f.params, &self.validate_windows, false))
+            .transpose()?;
+        let json = fit_json(self, &f, &fit_run, val_run.as_ref());
+        Ok((f, fit_run, val_run, json))
+    }
+}
+
 /// `fit.json`: the fitted values, their σ and correlation, the RMS per channel on the
 /// fit and validation windows, and how the fit went.
 pub fn fit_json(

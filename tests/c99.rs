@@ -187,10 +187,33 @@ fn every_c_function_of_every_model_equals_the_rust_one() {
                         ny,
                     ),
                 ] {
-                    let c = run_c(cf, rows * np);
-                    assert_all_close(what, cm.name, &c, &run_r(rf, rows * np), 1e-10, "Rust");
-                    let oracle = dense(pattern, &ev(art), np, rows);
-                    assert_all_close(what, cm.name, &c, &oracle, 1e-10, "the interpreter");
+                    // Compared as ∂/∂ln p (the parameters span orders of magnitude),
+                    // each entry to 1e-9 of its row's largest: terms that cancel leave
+                    // rounding of their own size, which call and inline maths round
+                    // differently.
+                    let per_ln_p = |v: Vec<f64>| -> Vec<f64> {
+                        v.iter()
+                            .enumerate()
+                            .map(|(k, x)| x * pt.p[k % np].abs())
+                            .collect()
+                    };
+                    let c = per_ln_p(run_c(cf, rows * np));
+                    let r = per_ln_p(run_r(rf, rows * np));
+                    let oracle = per_ln_p(dense(pattern, &ev(art), np, rows));
+                    for (of, other) in [("Rust", &r), ("the interpreter", &oracle)] {
+                        for i in 0..rows {
+                            let row = &other[i * np..(i + 1) * np];
+                            let scale = row.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                            for j in 0..np {
+                                let (a, b) = (c[i * np + j], row[j]);
+                                assert!(
+                                    (a - b).abs() <= 1e-9 * scale || a == b,
+                                    "{}: {what}[{i}][{j}]: C {a} vs {of} {b}",
+                                    cm.name
+                                );
+                            }
+                        }
+                    }
                 }
             }
             let (mut dx, mut jac) = (vec![0.0; n.max(1)], vec![0.0; (n * n).max(1)]);

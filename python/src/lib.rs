@@ -80,6 +80,16 @@ fn batch_or(
 }
 
 impl Model {
+    /// The parameter Jacobians, or a ValueError naming the model.
+    fn param_jacobians(&self) -> PyResult<&'static symdyn::models::ParamJacobians> {
+        self.info.param_jacobians.as_ref().ok_or_else(|| {
+            value_error(format!(
+                "model `{}` was generated without parameter Jacobians",
+                self.info.name
+            ))
+        })
+    }
+
     /// Evaluates `f` on every row of the batch in parallel (GIL released). `out` is the
     /// shape of one result; the result has a leading `k` axis when any argument had one.
     #[allow(clippy::too_many_arguments)]
@@ -326,6 +336,37 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let (n, ny) = (self.info.n_states(), self.info.n_outputs());
         self.eval(py, self.info.output_jacobian, &[ny, n], x, u, p, t)
+    }
+
+    /// ∂dx/∂p: shape (n, n_params), or (k, n, n_params). ValueError for a model
+    /// generated without parameter Jacobians.
+    #[pyo3(signature = (x, u=None, p=None, t=0.0))]
+    fn param_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArrayDyn<'py, f64>,
+        u: Option<PyReadonlyArrayDyn<'py, f64>>,
+        p: Option<PyReadonlyArrayDyn<'py, f64>>,
+        t: f64,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let pj = self.param_jacobians()?;
+        let (n, np) = (self.info.n_states(), self.info.n_params());
+        self.eval(py, pj.param_jacobian, &[n, np], x, u, p, t)
+    }
+
+    /// ∂y/∂p: shape (n_outputs, n_params), or (k, n_outputs, n_params).
+    #[pyo3(signature = (x, u=None, p=None, t=0.0))]
+    fn output_param_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArrayDyn<'py, f64>,
+        u: Option<PyReadonlyArrayDyn<'py, f64>>,
+        p: Option<PyReadonlyArrayDyn<'py, f64>>,
+        t: f64,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let pj = self.param_jacobians()?;
+        let (ny, np) = (self.info.n_outputs(), self.info.n_params());
+        self.eval(py, pj.output_param_jacobian, &[ny, np], x, u, p, t)
     }
 
     /// Integrates from `x0` to `t_end`. `inputs`: None (zeros), a sequence of
@@ -759,6 +800,53 @@ fn sweep_join(n_axes: usize, parts: &Bound<'_, PyList>) -> PyResult<String> {
     String::from_utf8(bytes).map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
+/// `symdyn fit` without the pictures: loads the config, fits, validates, and returns
+/// fit.json's text (also written to `out/fit.json` when `out` is given).
+#[pyfunction]
+#[pyo3(signature = (config, data=None, fit_windows=None, validate_windows=None, set=None, jacobian="sensitivities", out=None))]
+#[allow(clippy::too_many_arguments)]
+fn fit(
+    py: Python<'_>,
+    config: std::path::PathBuf,
+    data: Option<std::path::PathBuf>,
+    fit_windows: Option<Vec<String>>,
+    validate_windows: Option<Vec<String>>,
+    set: Option<Vec<(String, f64)>>,
+    jacobian: &str,
+    out: Option<std::path::PathBuf>,
+) -> PyResult<String> {
+    use symdyn::fit::{JacobianKind, Problem};
+    let kind = match jacobian {
+        "sensitivities" => JacobianKind::Sensitivities,
+        "fd" | "finite-differences" => JacobianKind::FiniteDifferences,
+        j => {
+            return Err(value_error(format!(
+                "jacobian: `{j}` is not one of sensitivities, fd"
+            )))
+        }
+    };
+    let set = set.unwrap_or_default();
+    let text = py.detach(|| -> Result<String, String> {
+        let mut prob = Problem::load(&config, data.as_deref(), &set)?;
+        prob.override_windows(
+            &fit_windows.unwrap_or_default(),
+            &validate_windows.unwrap_or_default(),
+            ("fit_windows", "validate_windows"),
+        )?;
+        let (_, _, _, json) = prob.fit_and_validate(kind)?;
+        let text = serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?;
+        if let Some(dir) = &out {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+            let p = dir.join("fit.json");
+            symdyn::output::write_atomic(&p, text.as_bytes())
+                .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+        }
+        Ok(text)
+    });
+    text.map_err(value_error)
+}
+
 /// The names of the embedded scenarios.
 #[pyfunction]
 fn scenarios() -> Vec<&'static str> {
@@ -772,6 +860,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(read_tir, m)?)?;
+    m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_cases, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_check, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_run, m)?)?;

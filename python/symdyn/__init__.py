@@ -33,7 +33,38 @@ __all__ = [
     "sweep_cases",
     "read_tir",
     "tyre_params",
+    "fit",
 ]
+
+
+def fit(
+    config: str,
+    data: Optional[str] = None,
+    fit_windows: Optional[Sequence[str]] = None,
+    validate_windows: Optional[Sequence[str]] = None,
+    set: Optional[Mapping[str, float]] = None,
+    jacobian: str = "sensitivities",
+    out: Optional[str] = None,
+) -> Dict[str, Any]:
+    """``symdyn fit CONFIG.toml`` from Python: a weighted least-squares fit of the
+    config's ``[fit] params`` on its fit windows (or ``fit_windows``, ``"A:B"`` in
+    seconds) by Levenberg–Marquardt on the model's exact forward sensitivities, checked
+    on the validation windows. Returns what ``fit.json`` holds (``params``, ``sigma``,
+    ``correlation``, ``fit``, ``validation``, ``iterations``, ...), and writes it to
+    ``out/fit.json`` when ``out`` is given. A bad config raises ValueError naming the
+    key."""
+    import json
+
+    text = _native.fit(
+        str(config),
+        None if data is None else str(data),
+        None if fit_windows is None else list(fit_windows),
+        None if validate_windows is None else list(validate_windows),
+        None if set is None else [(k, float(v)) for k, v in set.items()],
+        jacobian,
+        None if out is None else str(out),
+    )
+    return json.loads(text)
 
 def read_tir(path: str, prefix: str = "tyre_f_") -> Tuple[Dict[str, float], List[str]]:
     """The coefficients of a tyre property file (.tir: MF 5.2, 6.1, 6.2, PAC2002) as

@@ -62,6 +62,10 @@ class Model:
         """y: (n_outputs,) or (k, n_outputs)."""
     def output_jacobian(self, x: ArrayLike, u: Optional[ArrayLike] = None, p: Optional[ArrayLike] = None, t: float = 0.0) -> np.ndarray:
         """∂y/∂x: (n_outputs, n) or (k, n_outputs, n)."""
+    def param_jacobian(self, x: ArrayLike, u: Optional[ArrayLike] = None, p: Optional[ArrayLike] = None, t: float = 0.0) -> np.ndarray:
+        """∂dx/∂p: (n, n_params) or (k, n, n_params)."""
+    def output_param_jacobian(self, x: ArrayLike, u: Optional[ArrayLike] = None, p: Optional[ArrayLike] = None, t: float = 0.0) -> np.ndarray:
+        """∂y/∂p: (n_outputs, n_params) or (k, n_outputs, n_params)."""
     def simulate(
         self,
         t_end: float,
@@ -106,6 +110,17 @@ def sweep_run(
 def sweep_join(n_axes: int, parts: List[Tuple[int, int, str]]) -> str:
     """The CSV of a whole sweep from the CSVs of its consecutive blocks."""
 
+def fit(
+    config: str,
+    data: Optional[str],
+    fit_windows: Optional[List[str]],
+    validate_windows: Optional[List[str]],
+    set: Optional[List[Tuple[str, float]]],
+    jacobian: str,
+    out: Optional[str],
+) -> str:
+    """fit.json's text of ``symdyn fit``."""
+    ...
 def read_tir(path: str, prefix: str = "tyre_f_") -> Tuple[List[Tuple[str, float]], List[str]]:
     """The .tir file's coefficients as ``(prefix + KEY, value)`` pairs, and its warnings."""
     ...

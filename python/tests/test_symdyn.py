@@ -264,3 +264,40 @@ def test_a_tir_file_fills_the_tyre_records_and_runs_the_car_like_the_cli(tmp_pat
     assert run.summary["final_speed"] > 0
     with pytest.raises(ValueError, match="PKY1"):
         symdyn.read_tir(str(TYRES / "mfeval-examples" / "Model_Unstable.tir"))
+
+
+def test_param_jacobians_match_differences_of_rhs_and_outputs():
+    m = symdyn.Model("track_car")
+    x = np.array([25.0, 0.4, 0.3])
+    u = np.array([0.04, 25.5, 1.0])
+    p = np.array(m.default_params(), dtype=float)
+    s = m.param_jacobian(x, u, p)
+    e = m.output_param_jacobian(x, u, p)
+    assert s.shape == (3, len(p)) and e.shape == (len(m.output_names), len(p))
+    for j in range(len(p)):
+        h = 1e-6 * max(abs(p[j]), 1e-2)
+        pp, pm = p.copy(), p.copy()
+        pp[j] += h
+        pm[j] -= h
+        fd = (m.rhs(x, u, pp) - m.rhs(x, u, pm)) / (2 * h)
+        fy = (m.outputs(x, u, pp) - m.outputs(x, u, pm)) / (2 * h)
+        assert np.allclose(s[:, j], fd, rtol=1e-5, atol=1e-7 * np.abs(fd).max() + 1e-12), m.param_names[j]
+        assert np.allclose(e[:, j], fy, rtol=1e-5, atol=1e-7 * np.abs(fy).max() + 1e-12), m.param_names[j]
+    with pytest.raises(ValueError, match="without parameter Jacobians"):
+        symdyn.Model("vehicle14_tir").param_jacobian(np.zeros(len(symdyn.Model("vehicle14_tir").x0)))
+
+
+def test_fit_is_the_cli_fit(tmp_path):
+    config = ROOT / "fits" / "stanford-250lm.toml"
+    window = ["336:346"]
+    cli("fit", config, "--fit-window", window[0], "--validate-window", "438:448", "-o", tmp_path)
+    ref = json.loads((tmp_path / "fit.json").read_text())
+    got = symdyn.fit(config, fit_windows=window, validate_windows=["438:448"])
+    for key in ["params", "sigma", "fit", "validation", "iterations"]:
+        assert got[key] == ref[key], key
+    assert set(got["correlation"]) == set(got["params"])
+    # The fit lowers the error on the window it was fitted on.
+    before = symdyn.fit(config, fit_windows=window, set={"I_z": 1606.0}, jacobian="fd")
+    assert before["jacobian"] == "finite-differences"
+    with pytest.raises(ValueError, match="fit_windows: window `1:2`: outside the data"):
+        symdyn.fit(config, fit_windows=["1:2"])

@@ -6,8 +6,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use crate::cli::calib;
-use crate::fit::{fit_json, JacobianKind, Problem};
-use crate::measured::Window;
+use crate::fit::{JacobianKind, Problem};
 
 /// How the residual Jacobian is computed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -43,12 +42,6 @@ pub struct Args {
     pub out: PathBuf,
 }
 
-fn parse(key: &str, list: &[String]) -> Result<Vec<Window>, String> {
-    list.iter()
-        .map(|w| w.parse().map_err(|e| format!("{key}: {e}")))
-        .collect()
-}
-
 impl Args {
     /// Fits and writes.
     pub fn run(self) -> ExitCode {
@@ -57,20 +50,11 @@ impl Args {
 
     fn go(&self) -> Result<String, String> {
         let mut prob = Problem::load(&self.config, self.data.as_deref(), &self.set)?;
-        if !self.fit_window.is_empty() {
-            prob.fit_windows = parse("--fit-window", &self.fit_window)?;
-        }
-        if !self.validate_window.is_empty() {
-            prob.validate_windows = parse("--validate-window", &self.validate_window)?;
-        }
-        for (key, ws) in [
-            ("--fit-window", &prob.fit_windows),
-            ("--validate-window", &prob.validate_windows),
-        ] {
-            for w in ws.iter() {
-                prob.check_window(*w).map_err(|e| format!("{key}: {e}"))?;
-            }
-        }
+        prob.override_windows(
+            &self.fit_window,
+            &self.validate_window,
+            ("--fit-window", "--validate-window"),
+        )?;
         let kind = match self.jacobian {
             Jacobian::Sensitivities => JacobianKind::Sensitivities,
             Jacobian::Fd => JacobianKind::FiniteDifferences,
@@ -79,12 +63,7 @@ impl Args {
         let before_val = (!prob.validate_windows.is_empty())
             .then(|| prob.run(&prob.params, &prob.validate_windows, false))
             .transpose()?;
-        let f = prob.fit(kind)?;
-        let fit_run = prob.run(&f.params, &prob.fit_windows, false)?;
-        let val_run = (!prob.validate_windows.is_empty())
-            .then(|| prob.run(&f.params, &prob.validate_windows, false))
-            .transpose()?;
-        let json = fit_json(&prob, &f, &fit_run, val_run.as_ref());
+        let (f, fit_run, val_run, json) = prob.fit_and_validate(kind)?;
         std::fs::create_dir_all(&self.out)
             .map_err(|e| format!("cannot create {}: {e}", self.out.display()))?;
         let jpath = self.out.join("fit.json");
