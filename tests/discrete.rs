@@ -236,8 +236,8 @@ fn check_param_map<const N: usize, const M: usize, const P: usize>(
                 },
                 step(model.p[j]),
             );
-            for i in 0..N {
-                fdp[i][j] = col[i];
+            for (row, v) in fdp.iter_mut().zip(col) {
+                row[j] = v;
             }
         }
         let eps = f64::EPSILON;

@@ -43,6 +43,7 @@ pub struct Builder {
     lang: Lang,
     module: Option<String>,
     bake: Vec<(String, f64)>,
+    no_param_jacobians: bool,
 }
 
 /// Why a build-script generation failed: the spec's rendered diagnostics, or the file
@@ -96,6 +97,7 @@ impl Builder {
             lang: Lang::Rust,
             module: None,
             bake: Vec::new(),
+            no_param_jacobians: false,
         }
     }
 
@@ -105,6 +107,13 @@ impl Builder {
     pub fn bake(mut self, name: &str, value: f64) -> Builder {
         self.bake.retain(|(n, _)| n != name);
         self.bake.push((name.to_string(), value));
+        self
+    }
+
+    /// Leaves out `param_jacobian` and `output_param_jacobian` (and their patterns), for
+    /// a model with hundreds of parameters that nobody fits.
+    pub fn no_param_jacobians(mut self) -> Builder {
+        self.no_param_jacobians = true;
         self
     }
 
@@ -188,6 +197,7 @@ impl Builder {
         let inputs = used_files(&self.spec);
         let copts = CompileOptions {
             bake: self.bake.clone(),
+            no_param_jacobians: self.no_param_jacobians,
             ..CompileOptions::default()
         };
         let compiled =
@@ -243,8 +253,8 @@ impl Builder {
         self.check_module()?;
         let cache = Cache::new(&out.join("symdyn-cache")).ok();
         let extra = format!(
-            "{:?} {:?} {:?} {:?}",
-            self.opts, self.lang, self.module, self.bake
+            "{:?} {:?} {:?} {:?} {}",
+            self.opts, self.lang, self.module, self.bake, self.no_param_jacobians
         );
         let key = cache.as_ref().and_then(|c| c.key(&self.spec, &extra));
         if let (Some(c), Some(k)) = (&cache, &key) {
