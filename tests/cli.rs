@@ -487,3 +487,70 @@ fn tyre_prints_a_file_evaluates_a_grid_and_draws_its_curves() {
         .unwrap();
     assert!(String::from_utf8_lossy(&o.stderr).contains("row 1, column `alpha`"));
 }
+
+#[test]
+fn replay_and_fit_write_their_files_and_name_bad_windows() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/fits/stanford-250lm.toml");
+    let out = dir.path().join("r.csv");
+    let o = symdyn()
+        .args([
+            "replay", config, "--window", "336:346", "--set", "I_z=1200", "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("| window1 | 336:346 |") && text.contains("| s_bend_2 |"),
+        "{text}"
+    );
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert_eq!(header, "t_s,window,ay_filt_mps2,beta_rad,yaw_rate_radps");
+    assert_eq!(csv.lines().count(), 1 + 1001);
+    assert!(dir.path().join("r_window1.png").exists() && dir.path().join("r.html").exists());
+
+    let fit_dir = dir.path().join("fit");
+    let o = symdyn()
+        .args([
+            "fit",
+            config,
+            "--fit-window",
+            "336:346",
+            "--validate-window",
+            "438:448",
+            "-o",
+        ])
+        .arg(&fit_dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fit_dir.join("fit.json")).unwrap()).unwrap();
+    for key in [
+        "params",
+        "sigma",
+        "correlation",
+        "fit",
+        "validation",
+        "iterations",
+    ] {
+        assert!(json.get(key).is_some(), "fit.json lacks `{key}`");
+    }
+    assert_eq!(json["params"].as_object().unwrap().len(), 14);
+    assert!(json["fit"]["yaw_rate_radps"].as_f64().unwrap() > 0.0);
+    assert!(fit_dir.join("fit.html").exists());
+
+    let o = symdyn()
+        .args(["fit", config, "--fit-window", "100:120"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--fit-window: window `100:120`: outside the data"),
+        "{err}"
+    );
+}
