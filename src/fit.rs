@@ -29,7 +29,7 @@ fn one() -> f64 {
 }
 
 /// A column with a scale and an offset: the model quantity is `scale · column + offset`.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ChannelCfg {
     /// The data column.

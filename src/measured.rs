@@ -291,15 +291,15 @@ impl Data {
 
     /// The value of `ch` at time `t`, linear between the rows around it (the first or
     /// last row outside the data). `hint` is a row at or before `t`, updated, so a run
-    /// forward in time finds each row in constant time.
+    /// forward in time finds each row in constant time (and any other `t` by bisection).
     pub fn at(&self, ch: &Channel, t: f64, hint: &mut usize) -> f64 {
         let time = self.time();
         let n = time.len();
         let mut i = (*hint).min(n - 1);
-        if time[i] > t {
+        if time[i] > t || (i + 2 < n && time[i + 2] <= t) {
+            // Not at or one row before `t`: search.
             i = time.partition_point(|&v| v <= t).saturating_sub(1);
-        }
-        while i + 1 < n && time[i + 1] <= t {
+        } else if i + 1 < n && time[i + 1] <= t {
             i += 1;
         }
         *hint = i;

@@ -106,6 +106,33 @@ pub struct Scenario {
     /// Tyre property files per axle (the .tir variants: `tir` for MF 6.1/6.2, `tir52` for
     /// MF 5.2 and PAC2002, chosen from the files when `variant` is not given).
     pub tyres: Option<TyresCfg>,
+    /// Measured inputs: steer and speed profile from a CSV, the initial state from it.
+    pub inputs: Option<MeasuredInputs>,
+}
+
+/// `[inputs]`: the car driven along a measurement. Run time 0 is data time `start`; the
+/// steering-wheel angle (or the road-wheel angle, turned into one by the steering ratio
+/// `i_s`) and the speed profile are interpolated linearly in the data; the speed profile
+/// replaces the cruise control's constant target, its slope the feed-forward, and
+/// braking below the profile goes through the brakes (60 % front).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MeasuredInputs {
+    /// The CSV (`.csv` or `.csv.gz`), relative to the working directory.
+    pub file: String,
+    /// Its time column.
+    pub time: String,
+    /// Data time at run time 0 \[s\] (default: the first row).
+    pub start: Option<f64>,
+    /// Steering-wheel angle \[rad\] = scale · column + offset.
+    pub steer: Option<crate::fit::ChannelCfg>,
+    /// Mean road-wheel angle \[rad\] = scale · column + offset (× `i_s` on the wheel).
+    pub road_wheel_steer: Option<crate::fit::ChannelCfg>,
+    /// Speed profile \[m/s\] = scale · column + offset.
+    pub speed: Option<crate::fit::ChannelCfg>,
+    /// State name → channel: the state at `start` (after `[initial]`).
+    #[serde(default)]
+    pub initial: BTreeMap<String, crate::fit::ChannelCfg>,
 }
 
 /// `[tyres]`: a .tir file per axle, mirrored left to right by its `TYRESIDE`; an axle
@@ -825,6 +852,36 @@ impl Scenario {
                 "must be finite",
                 *val,
             )?;
+        }
+        if let Some(m) = &self.inputs {
+            if m.steer.is_some() && m.road_wheel_steer.is_some() {
+                return Err(KeyError::new(
+                    "inputs.road_wheel_steer",
+                    "give either inputs.steer (steering wheel) or inputs.road_wheel_steer, not both",
+                ));
+            }
+            if (m.steer.is_some() || m.road_wheel_steer.is_some())
+                && !matches!(self.steer, Steer::None)
+            {
+                return Err(KeyError::new(
+                    "inputs.steer",
+                    "the measured steer replaces [steer]: leave steer.kind out",
+                ));
+            }
+            if m.speed.is_some() && (!self.cruise.enabled || self.brake.is_some()) {
+                return Err(KeyError::new(
+                    "inputs.speed",
+                    "the speed profile is followed by the cruise control: keep cruise.enabled and give no [brake]",
+                ));
+            }
+            for k in m.initial.keys() {
+                if !v.info.state_names.contains(&k.as_str()) {
+                    return Err(unknown("inputs.initial", k, v.info.state_names));
+                }
+            }
+            if let Some(t) = m.start {
+                check(t.is_finite(), "inputs.start", "must be finite", t)?;
+            }
         }
         self.integrator.validate()?;
         self.steer.validate(self.lane_change.is_some())?;

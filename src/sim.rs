@@ -11,7 +11,8 @@ use symdyn_runtime::{
 
 use crate::control::{Course, CruiseControl, GateCheck, PathFollower, Pose};
 use crate::error::{KeyError, RunError, ScenarioError};
-use crate::scenario::{EstimatorCfg, Road, Scenario};
+use crate::measured::{Channel, Data, Window};
+use crate::scenario::{EstimatorCfg, MeasuredInputs, Road, Scenario};
 use crate::vehicle::{Bound, Ix, Vehicle, IX, N_INPUTS, N_OUTPUTS, N_STATES};
 
 /// The recorded history, one row per control period.
@@ -137,6 +138,9 @@ impl System<N_STATES> for Car<'_> {
 /// the path follower), cruise control or brake, and active roll control.
 struct Controllers<'a> {
     sc: &'a Scenario,
+    measured: Option<&'a Measured>,
+    /// The speed profile's integral of error.
+    profile_integral: f64,
     ix: Ix,
     dt: f64,
     cruise: CruiseControl,
@@ -150,9 +154,18 @@ struct Controllers<'a> {
 }
 
 impl<'a> Controllers<'a> {
-    fn new(sc: &'a Scenario, ix: Ix, p: &[f64], dt: f64, course: Option<&'a Course>) -> Self {
+    fn new(
+        sc: &'a Scenario,
+        measured: Option<&'a Measured>,
+        ix: Ix,
+        p: &[f64],
+        dt: f64,
+        course: Option<&'a Course>,
+    ) -> Self {
         Controllers {
             sc,
+            measured,
+            profile_integral: 0.0,
             ix,
             dt,
             cruise: CruiseControl::new(&sc.cruise, sc.speed_kmh / 3.6),
@@ -190,7 +203,8 @@ impl<'a> Controllers<'a> {
         held: &mut [f64; N_INPUTS],
     ) {
         let ix = &self.ix;
-        held[ix.delta_sw] = match (self.sc.steer.open_loop(t), self.course) {
+        let steer = self.measured.and_then(|m| m.steer(t, self.i_s));
+        held[ix.delta_sw] = match (steer.or_else(|| self.sc.steer.open_loop(t)), self.course) {
             (Some(angle), _) => angle,
             (None, Some(c)) => {
                 let pose = Pose {
@@ -205,10 +219,27 @@ impl<'a> Controllers<'a> {
             // Validation requires a course for the driver.
             (None, None) => 0.0,
         };
-        let brake = self.sc.brake.as_ref().and_then(|b| b.torques(t));
-        let drive = match brake {
-            Some(_) => 0.0,
-            None => self.cruise.update(self.dt, x[ix.v_x], self.m_t, self.r_e),
+        let mut brake = self.sc.brake.as_ref().and_then(|b| b.torques(t));
+        let drive = match (brake, self.measured.and_then(|m| m.speed(t, self.dt))) {
+            (Some(_), _) => 0.0,
+            (None, Some((target, slope))) => {
+                // The profile's slope forward, PI on its error; the brakes below it.
+                let c = &self.sc.cruise;
+                let e = target - x[ix.v_x];
+                let lim = 0.3 * 9.81 / c.ki.max(1e-9);
+                self.profile_integral = (self.profile_integral + e * self.dt).clamp(-lim, lim);
+                let accel = (slope + c.kp * e + c.ki * self.profile_integral)
+                    .clamp(-1.5 * 9.81, 1.5 * 9.81);
+                let torque = self.m_t * accel * self.r_e;
+                if torque < 0.0 {
+                    let b = -torque;
+                    brake = Some([0.3 * b, 0.3 * b, 0.2 * b, 0.2 * b]);
+                    0.0
+                } else {
+                    torque / 4.0
+                }
+            }
+            (None, None) => self.cruise.update(self.dt, x[ix.v_x], self.m_t, self.r_e),
         };
         for k in 0..4 {
             held[ix.t_d[k]] = drive;
@@ -315,12 +346,91 @@ fn params(sc: &Scenario, veh: &Vehicle) -> Result<Vec<f64>, RunError> {
     Ok(p)
 }
 
-/// The initial state: X0 rolling at the scenario's speed, then its `initial` overrides.
+/// A scenario's `[inputs]`: its data, read once, and the channels checked over the run.
+pub struct Measured {
+    data: Data,
+    start: f64,
+    steer: Option<(Channel, bool)>,
+    speed: Option<Channel>,
+    initial: Vec<(usize, Channel)>,
+}
+
+impl Measured {
+    /// Reads `m`'s file and checks that the run of `duration` seconds from its start lies
+    /// inside the data and that every channel it reads is finite there; errors name the
+    /// key.
+    pub fn load(m: &MeasuredInputs, duration: f64, veh: &Vehicle) -> Result<Measured, KeyError> {
+        let data = Data::read(std::path::Path::new(&m.file), &m.time)
+            .map_err(|e| KeyError::new("inputs.file", e.to_string()))?;
+        let start = m.start.unwrap_or(data.span().0);
+        let w = Window {
+            start,
+            end: start + duration,
+        };
+        let rows = data.rows(w).map_err(|e| {
+            KeyError::new(
+                "inputs.start",
+                format!("the run of {duration} s from {start} s: {e}"),
+            )
+        })?;
+        let ch = |key: &str, c: &crate::fit::ChannelCfg| {
+            data.channel(&c.column, c.scale, c.offset, rows)
+                .map_err(|e| KeyError::new(key, e.to_string()))
+        };
+        let steer = match (&m.steer, &m.road_wheel_steer) {
+            (Some(c), _) => Some((ch("inputs.steer", c)?, false)),
+            (None, Some(c)) => Some((ch("inputs.road_wheel_steer", c)?, true)),
+            (None, None) => None,
+        };
+        let speed = m
+            .speed
+            .as_ref()
+            .map(|c| ch("inputs.speed", c))
+            .transpose()?;
+        let mut initial = Vec::new();
+        for (k, c) in &m.initial {
+            let i = veh
+                .info
+                .state_names
+                .iter()
+                .position(|n| n == k)
+                .ok_or_else(|| KeyError::new(format!("inputs.initial.{k}"), "not a state"))?;
+            initial.push((i, ch(&format!("inputs.initial.{k}"), c)?));
+        }
+        Ok(Measured {
+            data,
+            start,
+            steer,
+            speed,
+            initial,
+        })
+    }
+
+    /// The steering-wheel angle at run time `t`.
+    fn steer(&self, t: f64, i_s: f64) -> Option<f64> {
+        let (c, road_wheel) = self.steer.as_ref()?;
+        let v = self.data.at(c, self.start + t, &mut 0);
+        Some(if *road_wheel { v * i_s } else { v })
+    }
+
+    /// The speed profile at `t` and its slope over the next period `dt`.
+    fn speed(&self, t: f64, dt: f64) -> Option<(f64, f64)> {
+        let c = self.speed.as_ref()?;
+        let v0 = self.data.at(c, self.start + t, &mut 0);
+        let v1 = self.data.at(c, self.start + t + dt, &mut 0);
+        Some((v0, (v1 - v0) / dt))
+    }
+}
+
+/// The initial state: X0 rolling at the scenario's speed, then its `initial` overrides,
+/// then the measured states at the data's start (a measured `v_x` also sets the wheel
+/// spins rolling at it).
 fn initial_state(
     sc: &Scenario,
     veh: &Vehicle,
     ix: &Ix,
     p: &[f64],
+    measured: Option<&Measured>,
 ) -> Result<[f64; N_STATES], RunError> {
     let v0 = sc.speed_kmh / 3.6;
     let mut x = veh.x0;
@@ -337,6 +447,16 @@ fn initial_state(
             .ok_or_else(|| RunError::Model(format!("unknown state `{k}`")))?;
         x[i] = *v;
     }
+    if let Some(m) = measured {
+        for (i, c) in &m.initial {
+            x[*i] = m.data.at(c, m.start, &mut 0);
+            if *i == ix.v_x {
+                for &w in &ix.omega {
+                    x[w] = x[*i] / p[ix.p_r_e];
+                }
+            }
+        }
+    }
     Ok(x)
 }
 
@@ -350,7 +470,16 @@ pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
     let veh = Vehicle::new(sc.variant);
     let ix = IX;
     let p = params(sc, &veh)?;
-    let mut x = initial_state(sc, &veh, &ix, &p)?;
+    let measured = sc
+        .inputs
+        .as_ref()
+        .map(|m| Measured::load(m, sc.duration, &veh))
+        .transpose()
+        .map_err(|error| ScenarioError::Key {
+            origin: format!("scenario `{}`", sc.name),
+            error,
+        })?;
+    let mut x = initial_state(sc, &veh, &ix, &p, measured.as_ref())?;
     let ic = &sc.integrator;
     let (rtol, atol) = ic.tolerances();
     let mut integ = AnyIntegrator::<N_STATES>::new(&MethodSpec {
@@ -378,7 +507,7 @@ pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
     let n_periods = (sc.duration / ctrl_dt).ceil() as usize;
     let course = sc.lane_change.as_ref().map(Course::new);
     let mut gates = course.as_ref().map(GateCheck::new);
-    let mut controllers = Controllers::new(sc, ix, &p, ctrl_dt, course.as_ref());
+    let mut controllers = Controllers::new(sc, measured.as_ref(), ix, &p, ctrl_dt, course.as_ref());
     // `validate` bounds the rows (`MAX_ROWS`), so this reservation is bounded too.
     let mut trace = Trace::with_capacity(n_periods + 1, sc.estimator.enabled);
     let mut y = [0.0; N_OUTPUTS];

@@ -266,3 +266,61 @@ fn parameters_the_window_cannot_tell_apart_are_named() {
         Err(e) => assert!(e.contains("do not depend on `mu_"), "{e}"),
     }
 }
+
+#[test]
+fn the_14dof_car_takes_measured_steer_speed_and_initial_state() {
+    // Paths in a scenario's [inputs] are relative to the working directory.
+    std::env::set_current_dir(root()).unwrap();
+    let path = root().join("fits/stanford-250lm-14dof.toml");
+    let sc = symdyn::scenario::load(path.to_str().unwrap(), &[]).unwrap();
+    let o = symdyn::sim::run(&sc).unwrap();
+    let data = symdyn::measured::Data::read(&data_file(), "t_s").unwrap();
+    let rows = (0, data.len());
+    let delta = data.channel("delta_rw_rad", 1.0, 0.0, rows).unwrap();
+    let vx = data.channel("vx_mps", 1.0, 0.0, rows).unwrap();
+    let r = data.channel("yaw_rate_radps", 1.0, 0.0, rows).unwrap();
+    use symdyn::models::vehicle14_magic_formula as m;
+    let i_s = m::Params::default().i_s;
+    let tr = &o.trace;
+    let mut h = 0;
+    assert_eq!(tr.x[0][m::state::v_x], data.at(&vx, 336.0, &mut h));
+    assert_eq!(tr.x[0][m::state::r], data.at(&r, 336.0, &mut h));
+    for k in (0..tr.t.len()).step_by(37) {
+        let want = i_s * data.at(&delta, 336.0 + tr.t[k], &mut h);
+        assert!(
+            (tr.u[k][m::input::delta_sw] - want).abs() < 1e-12,
+            "t = {}",
+            tr.t[k]
+        );
+    }
+    // The speed controller follows the profile (drive and brakes) within 1.5 m/s.
+    for k in 0..tr.t.len() {
+        let want = data.at(&vx, 336.0 + tr.t[k], &mut h);
+        let got = tr.x[k][m::state::v_x];
+        assert!(
+            (got - want).abs() < 1.5,
+            "t = {}: v_x {got} vs {want}",
+            tr.t[k]
+        );
+    }
+    assert!(tr.u.iter().any(|u| u[m::input::T_b_fl] > 0.0), "it brakes");
+    // Errors name the key.
+    let bad = |set: &[(&str, &str)]| {
+        let set: Vec<(String, String)> = set
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect();
+        let sc = symdyn::scenario::load(path.to_str().unwrap(), &set).unwrap();
+        symdyn::sim::run(&sc).unwrap_err().to_string()
+    };
+    let e = bad(&[("inputs.start", "698.0")]);
+    assert!(
+        e.contains("key `inputs.start`") && e.contains("outside the data"),
+        "{e}"
+    );
+    let e = bad(&[("inputs.speed.column", "vx")]);
+    assert!(
+        e.contains("key `inputs.speed`") && e.contains("no column `vx`"),
+        "{e}"
+    );
+}
