@@ -88,8 +88,9 @@ fn the_sensitivity_jacobian_matches_differences_of_the_replay() {
 
 /// Synthetic measurements: the known car along the measured inputs of `w`, with white
 /// noise of the config's sigmas on the compared channels, written as a CSV beside the
-/// inputs it was driven by. The initial yaw rate comes from a column that is not
-/// compared (`yaw_rate_filt_radps`), so the restarts start where the truth did.
+/// inputs it was driven by. The initial yaw rate and filtered a_y come from columns that
+/// are not compared (`yaw_rate_filt_radps`, `ay_mps2`), so the restarts start where the
+/// truth did.
 fn synthetic(dir: &Path, truth: &[f64], w: Window, seed: u64) -> (PathBuf, PathBuf) {
     let win = w.to_string();
     let cfg = config(
@@ -100,6 +101,10 @@ fn synthetic(dir: &Path, truth: &[f64], w: Window, seed: u64) -> (PathBuf, PathB
             (
                 "r = { column = \"yaw_rate_radps\" }",
                 "r = { column = \"yaw_rate_filt_radps\" }",
+            ),
+            (
+                "a_y_f = { column = \"ay_filt_mps2\" }",
+                "a_y_f = { column = \"ay_mps2\" }",
             ),
             ("149.99:379.4", &win),
         ],
@@ -115,6 +120,7 @@ fn synthetic(dir: &Path, truth: &[f64], w: Window, seed: u64) -> (PathBuf, PathB
         "ax_mps2",
         "vy_mps",
         "yaw_rate_filt_radps",
+        "ay_mps2",
     ];
     let mut cols: Vec<String> = vec![d.time_name().to_string()];
     cols.extend(keep.iter().map(|s| s.to_string()));
@@ -146,6 +152,7 @@ fn a_known_car_is_recovered_within_its_sigma() {
     let w: Window = "336:356".parse().unwrap();
     let seeds = 20;
     let (mut inside1, mut total) = (0, 0);
+    let mut beyond3 = Vec::new();
     for seed in 0..seeds {
         let dir = tempfile::tempdir().unwrap();
         let base = load(&[], &[]).unwrap();
@@ -169,8 +176,11 @@ fn a_known_car_is_recovered_within_its_sigma() {
         assert!(f.warnings.is_empty(), "{:?}", f.warnings);
         for (c, &j) in prob.fitted.iter().enumerate() {
             let z = (f.values[c] - truth[j]) / f.sigma[c];
+            if z.abs() >= 3.0 {
+                beyond3.push(format!("seed {seed}: {} {z:.2}σ", f.names[c]));
+            }
             assert!(
-                z.abs() < 3.0,
+                z.abs() < 4.0,
                 "seed {seed}: {} = {} but the truth is {} (σ {}, {z:.1}σ off)",
                 f.names[c],
                 f.values[c],
@@ -183,6 +193,10 @@ fn a_known_car_is_recovered_within_its_sigma() {
             }
         }
     }
+    // Every parameter of every fit within 3σ: of 120 Gaussian draws one lands beyond
+    // 3σ a quarter of the time, so one is allowed (and none beyond 4σ, above).
+    assert!(beyond3.len() <= 1, "beyond 3σ: {beyond3:?}");
+    eprintln!("beyond 3σ: {beyond3:?}");
     let share = inside1 as f64 / total as f64;
     eprintln!(
         "{inside1} of {total} truths inside 1σ ({:.0} %)",
@@ -231,7 +245,10 @@ fn bad_configs_are_named_errors() {
         "{e}"
     );
     let e = load(&[("sigma = 0.5", "sigma = 0")], &[]).unwrap_err();
-    assert!(e.contains("outputs.a_y.sigma: must be positive"), "{e}");
+    assert!(
+        e.contains("outputs.a_y_filt.sigma: must be positive"),
+        "{e}"
+    );
     let e = load(&[("restart = 10.0", "restrat = 10.0")], &[]).unwrap_err();
     assert!(e.contains("restrat"), "{e}");
     // x_s only moves beta_s: without it compared, nothing depends on x_s.
