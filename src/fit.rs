@@ -546,11 +546,13 @@ struct Visit<'a> {
     sens: bool,
 }
 
-/// A typed model with its parameters: the runtime's [`ParamModel`] over every parameter.
+/// A typed model with its parameters: the runtime's [`InputModel`], and its
+/// [`ParamModel`] over every parameter (zero for a model without parameter Jacobians).
+/// `symdyn linearize` uses it too.
 #[derive(Clone, Copy)]
-struct Bound<const N: usize, const M: usize, const P: usize> {
-    m: TypedModel<N, M, P>,
-    p: [f64; P],
+pub(crate) struct Bound<const N: usize, const M: usize, const P: usize> {
+    pub(crate) m: TypedModel<N, M, P>,
+    pub(crate) p: [f64; P],
 }
 
 impl<const N: usize, const M: usize, const P: usize> InputModel<N, M> for Bound<N, M, P> {

@@ -11,6 +11,7 @@ use symdyn_runtime::discrete::{Discrete, DiscreteMethod, InputModel};
 use symdyn_runtime::Method;
 
 use crate::error::RunError;
+use crate::fit::Bound;
 use crate::run::point;
 
 /// Where and how to linearise.
@@ -123,25 +124,6 @@ fn lin(args: &LinearizeArgs) -> Result<Linearization, String> {
 
 struct Visit<'a> {
     args: &'a LinearizeArgs,
-}
-
-/// A typed model with its parameters: the runtime's [`InputModel`].
-#[derive(Clone, Copy)]
-struct Bound<const N: usize, const M: usize, const P: usize> {
-    m: TypedModel<N, M, P>,
-    p: [f64; P],
-}
-
-impl<const N: usize, const M: usize, const P: usize> InputModel<N, M> for Bound<N, M, P> {
-    fn rhs(&self, t: f64, x: &[f64; N], u: &[f64; M], dx: &mut [f64; N]) {
-        (self.m.rhs)(t, x, u, &self.p, dx)
-    }
-    fn jacobian(&self, t: f64, x: &[f64; N], u: &[f64; M], jac: &mut [[f64; N]; N]) {
-        (self.m.jacobian)(t, x, u, &self.p, jac)
-    }
-    fn input_jacobian(&self, t: f64, x: &[f64; N], u: &[f64; M], b: &mut [[f64; M]; N]) {
-        (self.m.input_jacobian)(t, x, u, &self.p, b)
-    }
 }
 
 fn rows<const C: usize>(m: &[[f64; C]]) -> Vec<Vec<f64>> {

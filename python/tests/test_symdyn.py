@@ -268,12 +268,12 @@ def test_a_tir_file_fills_the_tyre_records_and_runs_the_car_like_the_cli(tmp_pat
 
 def test_param_jacobians_match_differences_of_rhs_and_outputs():
     m = symdyn.Model("track_car")
-    x = np.array([25.0, 0.4, 0.3])
+    x = np.array([25.0, 0.4, 0.3, 6.0])
     u = np.array([0.04, 25.5, 1.0])
     p = np.array(m.default_params(), dtype=float)
     s = m.param_jacobian(x, u, p)
     e = m.output_param_jacobian(x, u, p)
-    assert s.shape == (3, len(p)) and e.shape == (len(m.output_names), len(p))
+    assert s.shape == (4, len(p)) and e.shape == (len(m.output_names), len(p))
     for j in range(len(p)):
         h = 1e-6 * max(abs(p[j]), 1e-2)
         pp, pm = p.copy(), p.copy()
