@@ -274,13 +274,17 @@ def test_param_jacobians_match_differences_of_rhs_and_outputs():
     s = m.param_jacobian(x, u, p)
     e = m.output_param_jacobian(x, u, p)
     assert s.shape == (4, len(p)) and e.shape == (len(m.output_names), len(p))
-    for j in range(len(p)):
-        h = 1e-6 * max(abs(p[j]), 1e-2)
+    def central(f, j, h):
         pp, pm = p.copy(), p.copy()
         pp[j] += h
         pm[j] -= h
-        fd = (m.rhs(x, u, pp) - m.rhs(x, u, pm)) / (2 * h)
-        fy = (m.outputs(x, u, pp) - m.outputs(x, u, pm)) / (2 * h)
+        return (f(x, u, pp) - f(x, u, pm)) / (2 * h)
+
+    for j in range(len(p)):
+        # Richardson-extrapolated central differences (error O(h^4)).
+        h = 1e-3 * max(abs(p[j]), 1e-1)
+        fd = (4 * central(m.rhs, j, h / 2) - central(m.rhs, j, h)) / 3
+        fy = (4 * central(m.outputs, j, h / 2) - central(m.outputs, j, h)) / 3
         assert np.allclose(s[:, j], fd, rtol=1e-5, atol=1e-7 * np.abs(fd).max() + 1e-12), m.param_names[j]
         assert np.allclose(e[:, j], fy, rtol=1e-5, atol=1e-7 * np.abs(fy).max() + 1e-12), m.param_names[j]
     with pytest.raises(ValueError, match="without parameter Jacobians"):
