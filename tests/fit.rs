@@ -341,3 +341,49 @@ fn the_14dof_car_takes_measured_steer_speed_and_initial_state() {
         "{e}"
     );
 }
+
+#[test]
+fn the_f32_parameter_jacobians_agree_with_f64() {
+    use symdyn::models::f32::track_car as single;
+    use symdyn::models::track_car as double;
+    let x = [24.0, 0.5, 0.35, 8.0];
+    let u = [0.05, 24.5, 1.5];
+    let (p64, p32) = (double::Params::default(), single::Params::default());
+    let mut s64 = [[0.0; double::N_PARAMS]; double::N_STATES];
+    let mut s32 = [[0.0f32; double::N_PARAMS]; double::N_STATES];
+    double::param_jacobian(0.0, &x, &u, &p64, &mut s64);
+    single::param_jacobian(
+        0.0,
+        &x.map(|v| v as f32),
+        &u.map(|v| v as f32),
+        &p32,
+        &mut s32,
+    );
+    let mut e64 = [[0.0; double::N_PARAMS]; double::N_OUTPUTS];
+    let mut e32 = [[0.0f32; double::N_PARAMS]; double::N_OUTPUTS];
+    double::output_param_jacobian(0.0, &x, &u, &p64, &mut e64);
+    single::output_param_jacobian(
+        0.0,
+        &x.map(|v| v as f32),
+        &u.map(|v| v as f32),
+        &p32,
+        &mut e32,
+    );
+    let pa = p64.to_array();
+    let rows64: Vec<&[f64]> = s64.iter().chain(&e64).map(|r| r.as_slice()).collect();
+    let rows32: Vec<&[f32]> = s32.iter().chain(&e32).map(|r| r.as_slice()).collect();
+    for (i, (r64, r32)) in rows64.iter().zip(&rows32).enumerate() {
+        // As ∂/∂ln p, to 1e-4 of the row's largest.
+        let scale = (0..pa.len())
+            .map(|j| (r64[j] * pa[j]).abs())
+            .fold(0.0, f64::max);
+        for j in 0..pa.len() {
+            let (a, b) = (r64[j] * pa[j], f64::from(r32[j]) * pa[j]);
+            assert!(
+                (a - b).abs() <= 1e-4 * scale,
+                "row {i}, {}: {a} vs {b}",
+                double::PARAM_NAMES[j]
+            );
+        }
+    }
+}
