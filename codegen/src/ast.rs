@@ -21,6 +21,7 @@ mod kw {
     syn::custom_keyword!(der);
     syn::custom_keyword!(output);
     syn::custom_keyword!(params);
+    syn::custom_keyword!(table);
 }
 
 /// A top-level item.
@@ -38,6 +39,38 @@ pub enum Item {
     /// a model instantiates as a record (`param tyre_f: name;`); `params name = other;`
     /// names another set.
     ParamSet(Box<ParamSetItem>),
+    /// `table name { x = [..] [unit]; y = [..] [unit]; }`: a piecewise-linear lookup
+    /// table, called as `name(x)`.
+    Table(Box<TableItem>),
+}
+
+/// A lookup table: breakpoints `x` (strictly increasing) and values `y`, interpolated
+/// linearly and held constant beyond the ends.
+#[derive(Debug)]
+pub struct TableItem {
+    /// Doc comment.
+    pub doc: String,
+    /// Name.
+    pub name: Ident,
+    /// The breakpoints.
+    pub x: TableAxis,
+    /// The values.
+    pub y: TableAxis,
+}
+
+/// One axis of a table: `x = [e0, e1, ..] [* scale] [unit];`.
+#[derive(Debug)]
+pub struct TableAxis {
+    /// The axis name as written (`x` or `y`), for error locations.
+    pub name: Ident,
+    /// The entries: codegen-time constant expressions.
+    pub entries: Vec<Expr>,
+    /// `* scale`: a constant expression every entry is multiplied by (e.g. `RPM`).
+    pub scale: Option<Expr>,
+    /// The unit annotation of the axis.
+    pub unit: Option<Unit>,
+    /// The whole `[..]` array, for errors about the axis as a whole.
+    pub span: Span,
 }
 
 /// A parameter set: named fields, each a `param` with a literal default, that a model
@@ -323,7 +356,7 @@ fn chunks(ts: TokenStream, top_level: bool) -> Vec<Vec<TokenTree>> {
                         TokenTree::Ident(i) => Some(i.to_string()),
                         _ => None,
                     });
-                    matches!(kw.as_deref(), Some("fn" | "model" | "params"))
+                    matches!(kw.as_deref(), Some("fn" | "model" | "params" | "table"))
                 }
             }
             _ => false,
@@ -495,9 +528,107 @@ fn parse_item(
             fields,
             alias: None,
         })))
+    } else if input.peek(kw::table) {
+        input.parse::<kw::table>()?;
+        let name: Ident = input.parse()?;
+        let body;
+        syn::braced!(body in input);
+        let inner: TokenStream = body.parse()?;
+        let mut axes: Vec<TableAxis> = Vec::new();
+        for chunk in chunks(inner, false) {
+            let stream: TokenStream = chunk.iter().cloned().collect();
+            let axis = (|i: ParseStream| parse_axis(i))
+                .parse2(stream)
+                .map_err(|e| {
+                    let e = locate(e.into(), &chunk);
+                    syn::Error::new(e.span, e.message)
+                })?;
+            if axes.iter().any(|a| a.name == axis.name) {
+                return Err(syn::Error::new(
+                    axis.name.span(),
+                    format!("axis `{}` is given twice", axis.name),
+                ));
+            }
+            axes.push(axis);
+        }
+        let mut take = |n: &str| -> syn::Result<TableAxis> {
+            match axes.iter().position(|a| a.name == n) {
+                Some(k) => Ok(axes.remove(k)),
+                None => Err(syn::Error::new(
+                    name.span(),
+                    format!("table `{name}` has no `{n} = [..];`: a table is `x = [..]; y = [..];`"),
+                )),
+            }
+        };
+        let (x, y) = (take("x")?, take("y")?);
+        Ok(Item::Table(Box::new(TableItem { doc, name, x, y })))
     } else {
-        Err(input.error("expected `use`, `fn`, `model`, `params` or `const`"))
+        Err(input.error("expected `use`, `fn`, `model`, `params`, `table` or `const`"))
     }
+}
+
+/// One axis of a table: `x = [..] [* scale] [unit];` (the axis is `x` or `y`).
+fn parse_axis(input: ParseStream) -> syn::Result<TableAxis> {
+    let name: Ident = input.parse()?;
+    if name != "x" && name != "y" {
+        return Err(syn::Error::new(
+            name.span(),
+            format!("a table has the axes `x` and `y`, not `{name}`"),
+        ));
+    }
+    let eq_span = input.span();
+    input.parse::<Token![=]>()?;
+    let mut toks: Vec<TokenTree> = Vec::new();
+    while !input.is_empty() && !input.peek(Token![;]) {
+        toks.push(input.parse()?);
+    }
+    if input.is_empty() {
+        let span = toks.last().map_or(eq_span, |t| t.span());
+        return Err(syn::Error::new(span, "expected `;` after this axis"));
+    }
+    input.parse::<Token![;]>()?;
+    // The array is a bracket group too: a trailing `[..]` is the unit only after it.
+    let mut unit = None;
+    if toks.len() >= 2 {
+        if let Some(TokenTree::Group(g)) = toks.last() {
+            if g.delimiter() == Delimiter::Bracket {
+                let g = g.clone();
+                toks.pop();
+                unit = Some(
+                    parse_unit(g.stream(), g.span())
+                        .map_err(|e| syn::Error::new(e.span, e.message))?,
+                );
+            }
+        }
+    }
+    if toks.is_empty() {
+        return Err(syn::Error::new(eq_span, "expected `[..]` after `=`"));
+    }
+    let ts: TokenStream = toks.into_iter().collect();
+    let expr: Expr = syn::parse2(ts)?;
+    let (array, scale) = match expr {
+        Expr::Binary(syn::ExprBinary {
+            left,
+            op: syn::BinOp::Mul(_),
+            right,
+            ..
+        }) => (*left, Some(*right)),
+        e => (e, None),
+    };
+    let Expr::Array(a) = array else {
+        return Err(syn::Error::new_spanned(
+            array,
+            "a table axis is an array of numbers: `x = [0.0, 1.0, 2.0];` (optionally `* SCALE`)",
+        ));
+    };
+    let span = a.bracket_token.span.join();
+    Ok(TableAxis {
+        name,
+        entries: a.elems.into_iter().collect(),
+        scale,
+        unit,
+        span,
+    })
 }
 
 /// A field of a parameter set: a `param` whose default is a number (the set's values

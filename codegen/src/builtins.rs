@@ -537,6 +537,9 @@ pub fn weight(kind: &str) -> f64 {
     match kind {
         "select" => SELECT_WEIGHT,
         "powi" => 1.0,
+        // A binary search of a few steps, a multiply-add; not measured (estimate).
+        "table" => 12.0,
+        "table_slope" => 10.0,
         _ => UNARY
             .iter()
             .map(|r| (r.kind, r.weight))

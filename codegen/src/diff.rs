@@ -15,6 +15,8 @@
 //!   operand the other one's, as IEEE maxNum/minNum return it; `clamp(x, lo, hi) =
 //!   min(max(x, lo), hi)` therefore has derivative 1 at both bounds.
 //! - `signum(x)` has derivative 0 everywhere (the Dirac at 0 is dropped).
+//! - a table's derivative is its interpolant's: the slope of the segment the value lies
+//!   in (`x[i] <= x < x[i+1]`), 0 beyond the ends; the slope itself has derivative 0.
 //!
 //! The rule of each operation is its row in [`crate::builtins`]; this file walks the DAG.
 
@@ -45,6 +47,13 @@ fn rule(g: &mut Graph, f: Id, n: Node, var: Node, d: &[Option<Id>]) -> Option<Id
             let rule = op.row().deriv?;
             Some(rule(g, f, a, da))
         }
+        Node::Table(k, a) => {
+            let da = dd(a)?;
+            let s = g.table_slope(k, a);
+            Some(g.mul(s, da))
+        }
+        // Piecewise constant: the jumps at breakpoints are dropped, as signum's is.
+        Node::TableSlope(..) => None,
         Node::Powi(a, k) => {
             let da = dd(a)?;
             if k == 0 {
@@ -144,6 +153,11 @@ pub fn jacobian(
                     let w = rule(g, v, a, one);
                     e.edge(g, a.idx(), v.idx(), w);
                 }
+            }
+            Node::Table(k, a) if act(&active, a) => {
+                active[v.idx()] = true;
+                let w = g.table_slope(k, a);
+                e.edge(g, a.idx(), v.idx(), w);
             }
             Node::Powi(a, k) if k != 0 && act(&active, a) => {
                 active[v.idx()] = true;

@@ -50,13 +50,74 @@ pub enum Node {
     Powi(Id, i32),
     /// `if c { a } else { b }`: only the taken branch is evaluated.
     Select(Id, Id, Id),
+    /// Table `k` of the graph ([`Graph::tables`]) at `x`: linear between breakpoints,
+    /// held constant beyond the ends.
+    Table(u32, Id),
+    /// The slope of table `k` at `x`: the derivative of [`Node::Table`], piecewise
+    /// constant (the segment's slope; 0 beyond the ends and at the last breakpoint).
+    TableSlope(u32, Id),
+}
+
+/// A piecewise-linear lookup table with strictly increasing breakpoints.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Table {
+    /// The spec name (the emitted arrays are named after it).
+    pub name: String,
+    /// Breakpoints, strictly increasing, at least one.
+    pub x: Vec<f64>,
+    /// Values at the breakpoints.
+    pub y: Vec<f64>,
+}
+
+impl Table {
+    /// The slope of each segment (one fewer than the breakpoints): what the emitted code
+    /// multiplies by, so it divides nowhere.
+    pub fn slopes(&self) -> Vec<f64> {
+        self.x
+            .windows(2)
+            .zip(self.y.windows(2))
+            .map(|(x, y)| (y[1] - y[0]) / (x[1] - x[0]))
+            .collect()
+    }
+
+    /// The segment `i` with `x[i] <= v < x[i + 1]`, or `None` beyond the ends (and for
+    /// NaN): the emitted search finds the same one.
+    fn segment(&self, v: f64) -> Option<usize> {
+        let n = self.x.len();
+        if !(v >= self.x[0] && v < self.x[n - 1]) {
+            return None;
+        }
+        Some(self.x.partition_point(|&b| b <= v) - 1)
+    }
+
+    /// The interpolated value at `v`, as the generated code computes it.
+    pub fn value(&self, v: f64) -> f64 {
+        if v.is_nan() {
+            return v;
+        }
+        match self.segment(v) {
+            Some(i) => self.y[i] + (v - self.x[i]) * self.slopes()[i],
+            None if v < self.x[0] => self.y[0],
+            None => self.y[self.y.len() - 1],
+        }
+    }
+
+    /// The slope at `v`, as the generated code computes it.
+    pub fn slope(&self, v: f64) -> f64 {
+        if v.is_nan() {
+            return v;
+        }
+        self.segment(v).map_or(0.0, |i| self.slopes()[i])
+    }
 }
 
 impl Node {
     /// The children of the node, in order.
     pub fn children(&self) -> impl Iterator<Item = Id> {
         let (a, b, c) = match *self {
-            Node::Un(_, a) | Node::Powi(a, _) => (Some(a), None, None),
+            Node::Un(_, a) | Node::Powi(a, _) | Node::Table(_, a) | Node::TableSlope(_, a) => {
+                (Some(a), None, None)
+            }
             Node::Bin(_, a, b) => (Some(a), Some(b), None),
             Node::Select(c, a, b) => (Some(c), Some(a), Some(b)),
             _ => (None, None, None),
@@ -91,6 +152,8 @@ pub struct Graph {
     /// When false, no folding and no hash-consing: the graph keeps the expressions as
     /// written (used to count operations "as parsed").
     optimise: bool,
+    /// The lookup tables that [`Node::Table`] nodes index.
+    tables: Vec<Table>,
 }
 
 impl Default for Graph {
@@ -121,7 +184,53 @@ impl Graph {
             memo: HashMap::new(),
             labels: HashMap::new(),
             optimise,
+            tables: Vec::new(),
         }
+    }
+
+    /// The lookup tables of the graph, indexed by [`Node::Table`].
+    pub fn tables(&self) -> &[Table] {
+        &self.tables
+    }
+
+    /// A new graph that shares nothing but the tables of `self` (so table indices stay
+    /// valid in a graph rebuilt from this one).
+    pub fn with_tables_of(&self, optimise: bool) -> Graph {
+        let mut g = Graph::new(optimise);
+        g.tables = self.tables.clone();
+        g
+    }
+
+    /// The index of `table` in this graph, added when not yet present (equal tables
+    /// share one index).
+    pub fn add_table(&mut self, table: Table) -> u32 {
+        if let Some(k) = self.tables.iter().position(|t| *t == table) {
+            return k as u32;
+        }
+        self.tables.push(table);
+        (self.tables.len() - 1) as u32
+    }
+
+    /// Table `k` at `x` (folded for a constant `x`).
+    pub fn table(&mut self, k: u32, x: Id) -> Id {
+        if self.optimise {
+            if let Some(v) = self.as_const(x) {
+                let r = self.tables[k as usize].value(v);
+                return self.constant(r);
+            }
+        }
+        self.intern(Node::Table(k, x))
+    }
+
+    /// The slope of table `k` at `x` (folded for a constant `x`).
+    pub fn table_slope(&mut self, k: u32, x: Id) -> Id {
+        if self.optimise {
+            if let Some(v) = self.as_const(x) {
+                let r = self.tables[k as usize].slope(v);
+                return self.constant(r);
+            }
+        }
+        self.intern(Node::TableSlope(k, x))
     }
 
     /// Names `id` after a spec `let` unless it is a leaf or already named.
@@ -465,6 +574,8 @@ impl Graph {
                 kernel(op.row().rust, v(a), v(b)).unwrap_or_else(|| eval2(op, v(a), v(b)))
             }
             Node::Powi(a, n) => v(a).powi(n),
+            Node::Table(k, a) => self.tables[k as usize].value(v(a)),
+            Node::TableSlope(k, a) => self.tables[k as usize].slope(v(a)),
             Node::Select(c, a, b) => {
                 if v(c) != 0.0 {
                     v(a)

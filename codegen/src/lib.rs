@@ -60,6 +60,7 @@ mod records;
 mod scope;
 pub mod simplify;
 pub mod stats;
+mod tables;
 pub mod units;
 
 use std::fmt;
@@ -558,6 +559,7 @@ fn finish(
     let (model, parsed, errors) = {
         let mut lw = Lowerer::new(&map, &files, errors);
         lw.check_consts();
+        lw.check_tables();
         lw.check_fns(&files);
         let spec_name = map.file(0).display.clone();
         let mut model = None;

@@ -69,6 +69,8 @@ pub struct Lowerer<'a> {
     /// Files visible from each file: itself and what it uses, transitively.
     pub(crate) visible: HashMap<FileId, HashSet<FileId>>,
     pub(crate) global_consts: HashMap<String, Slot>,
+    /// File-level tables, evaluated once: `None` after an error (reported once).
+    pub(crate) tables: HashMap<String, Option<crate::tables::Evaluated>>,
     pub(crate) fn_stack: Vec<String>,
     /// Fns whose body had errors when checked on its own: their calls are not lowered
     /// again (the errors are reported once, at the body).
@@ -925,6 +927,13 @@ impl<'a> Lowerer<'a> {
                 }
                 self.inline_fn(g, f, fi, vals, frame.fn_check, call)
             }
+            Some(Global::Table(f, ti)) => {
+                if !self.is_visible(file, f) {
+                    self.not_visible(file, name, f);
+                    return Value::Error;
+                }
+                self.call_table(g, name, ti, args, frame)
+            }
             Some(Global::Const(..)) => {
                 self.err(
                     file,
@@ -941,7 +950,7 @@ impl<'a> Lowerer<'a> {
                     .chain(
                         self.globals
                             .iter()
-                            .filter(|(_, g)| matches!(g, Global::Fn(..)))
+                            .filter(|(_, g)| matches!(g, Global::Fn(..) | Global::Table(..)))
                             .map(|(n, _)| n.clone()),
                     )
                     .collect();
@@ -1117,6 +1126,11 @@ impl<'a> Lowerer<'a> {
                     }
                 }
                 Some(Global::Fn(_, f)) => reach.visit_block(&f.body),
+                Some(Global::Table(_, t)) => {
+                    if t.x.unit.is_some() || t.y.unit.is_some() {
+                        return true;
+                    }
+                }
                 None => {}
             }
         }

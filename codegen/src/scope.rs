@@ -36,6 +36,7 @@ pub(crate) enum Value {
 pub(crate) enum Global<'a> {
     Const(FileId, &'a Decl),
     Fn(FileId, &'a FnItem),
+    Table(FileId, &'a crate::ast::TableItem),
 }
 
 /// The state of a lazily evaluated declaration (cycle detection).
@@ -139,6 +140,7 @@ impl<'a> Lowerer<'a> {
             globals: HashMap::new(),
             visible: HashMap::new(),
             global_consts: HashMap::new(),
+            tables: HashMap::new(),
             fn_stack: Vec::new(),
             cg: Graph::new(true),
             bad_fns: HashSet::new(),
@@ -151,6 +153,7 @@ impl<'a> Lowerer<'a> {
                 let (name, g) = match item {
                     Item::Fn(fi) => (&fi.name, Global::Fn(f.id, fi)),
                     Item::Const(d) => (&d.names[0], Global::Const(f.id, d)),
+                    Item::Table(t) => (&t.name, Global::Table(f.id, t)),
                     _ => continue,
                 };
                 let loc = lw.loc(f.id, name.span());
@@ -229,7 +232,7 @@ impl<'a> Lowerer<'a> {
         }
         match self.globals.get(name).copied() {
             Some(Global::Const(f, _)) => return Resolution::Const(f),
-            Some(Global::Fn(..)) => return Resolution::Fn,
+            Some(Global::Fn(..) | Global::Table(..)) => return Resolution::Fn,
             None => {}
         }
         if let Some((_, c)) = builtins::CONSTS.iter().find(|(n, _)| *n == name) {

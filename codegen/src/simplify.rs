@@ -70,6 +70,10 @@ pub enum Math {
     Num(Num),
     /// `x3`, `u0`, `p2`, `t`, `true`, `false`.
     Leaf(Symbol),
+    /// Table `k` at its child: opaque to the rules (no rewrite looks inside).
+    Table(u32, [EId; 1]),
+    /// The slope of table `k` at its child.
+    TableSlope(u32, [EId; 1]),
 }
 
 /// The four arithmetic operators lead [`Op2`] and rank before the unary operations.
@@ -91,6 +95,9 @@ impl Math {
             Math::Select(_) => tail + 1,
             Math::Num(_) => tail + 2,
             Math::Leaf(_) => tail + 3,
+            // One rank per table and kind, so `matches` tells tables apart by rank.
+            Math::Table(k, _) => tail + 4 + 2 * *k as usize,
+            Math::TableSlope(k, _) => tail + 5 + 2 * *k as usize,
         }
     }
 }
@@ -134,6 +141,7 @@ impl egg::Language for Math {
             Math::Un(_, c) => c,
             Math::Bin(_, c) | Math::Powi(c) => c,
             Math::Select(c) => c,
+            Math::Table(_, c) | Math::TableSlope(_, c) => c,
             Math::Num(_) | Math::Leaf(_) => &[],
         }
     }
@@ -143,6 +151,7 @@ impl egg::Language for Math {
             Math::Un(_, c) => c,
             Math::Bin(_, c) | Math::Powi(c) => c,
             Math::Select(c) => c,
+            Math::Table(_, c) | Math::TableSlope(_, c) => c,
             Math::Num(_) | Math::Leaf(_) => &mut [],
         }
     }
@@ -155,6 +164,8 @@ impl fmt::Display for Math {
             Math::Bin(op, _) => f.write_str(op.row().name),
             Math::Powi(_) => f.write_str("powi"),
             Math::Select(_) => f.write_str("select"),
+            Math::Table(k, _) => write!(f, "table{k}"),
+            Math::TableSlope(k, _) => write!(f, "table_slope{k}"),
             Math::Num(n) => fmt::Display::fmt(n, f),
             Math::Leaf(s) => fmt::Display::fmt(s, f),
         }
@@ -172,6 +183,14 @@ impl egg::FromOp for Math {
             (&[a, b], _, Some(&o)) => Ok(Math::Bin(o, [a, b])),
             (&[a, b], _, _) if op == "powi" => Ok(Math::Powi([a, b])),
             (&[c, a, b], _, _) if op == "select" => Ok(Math::Select([c, a, b])),
+            (&[a], _, _) if op.starts_with("table_slope") => op["table_slope".len()..]
+                .parse()
+                .map(|k| Math::TableSlope(k, [a]))
+                .map_err(|_| egg::FromOpError::new(op, children.clone())),
+            (&[a], _, _) if op.starts_with("table") => op["table".len()..]
+                .parse()
+                .map(|k| Math::Table(k, [a]))
+                .map_err(|_| egg::FromOpError::new(op, children.clone())),
             ([], _, _) => match op.parse::<Num>() {
                 Ok(n) => Ok(Math::Num(n)),
                 Err(_) => Ok(Math::Leaf(Symbol::from(op))),
@@ -201,7 +220,10 @@ impl Analysis<Math> for ConstFold {
             Math::Un(op, [a]) => eval1(*op, c(a)?),
             Math::Bin(op, _) if op.is_bool() => return None,
             Math::Bin(op, [a, b]) => eval2(*op, c(a)?, c(b)?),
-            Math::Select(_) | Math::Leaf(_) => return None,
+            // The tables are not at hand here; the graph folds a constant lookup.
+            Math::Select(_) | Math::Leaf(_) | Math::Table(..) | Math::TableSlope(..) => {
+                return None
+            }
         };
         Some(Num(v.to_bits()))
     }
@@ -392,6 +414,8 @@ fn node_cost(m: &Math, eg: &EG) -> u64 {
         Math::Select(_) => crate::builtins::SELECT_WEIGHT,
         Math::Un(op, _) => op.row().weight,
         Math::Bin(op, _) => op.row().weight,
+        Math::Table(..) => crate::builtins::weight("table"),
+        Math::TableSlope(..) => crate::builtins::weight("table_slope"),
     };
     (w * 100.0).round() as u64
 }
@@ -563,6 +587,8 @@ pub fn simplify(g: &Graph, roots: &[Id], limits: &Limits) -> (Graph, Vec<Id>, Re
                 Math::Powi([map[&a], n])
             }
             Node::Select(c, a, b) => Math::Select([map[&c], map[&a], map[&b]]),
+            Node::Table(k, a) => Math::Table(k, [map[&a]]),
+            Node::TableSlope(k, a) => Math::TableSlope(k, [map[&a]]),
         };
         let e = eg.add(m);
         map.insert(id, e);
@@ -605,7 +631,7 @@ pub fn simplify(g: &Graph, roots: &[Id], limits: &Limits) -> (Graph, Vec<Id>, Re
             eg.total_number_of_nodes()
         );
     }
-    let mut out = Graph::new(true);
+    let mut out = g.with_tables_of(true);
     let mut memo: HashMap<EId, Id> = HashMap::new();
     let mut new_roots = Vec::new();
     for r in &eroots {
@@ -700,6 +726,14 @@ fn rebuild(
             Math::Bin(op, [a, b]) => {
                 let (a, b) = (kid(a)?, kid(b)?);
                 out.bin(*op, a, b)
+            }
+            Math::Table(k, [a]) => {
+                let a = kid(a)?;
+                out.table(*k, a)
+            }
+            Math::TableSlope(k, [a]) => {
+                let a = kid(a)?;
+                out.table_slope(*k, a)
             }
         };
         memo.insert(c, id);

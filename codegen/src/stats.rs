@@ -15,6 +15,8 @@ pub fn kind(n: &Node) -> Option<&'static str> {
         Node::Bin(op, _, _) => op.row().kind,
         Node::Powi(..) => "powi",
         Node::Select(..) => "select",
+        Node::Table(..) => "table",
+        Node::TableSlope(..) => "table_slope",
         _ => return None,
     })
 }

@@ -201,8 +201,22 @@ impl Fun<'_> {
                 }
             }
             Node::Select(..) => unreachable!("selects are emitted as blocks"),
+            Node::Table(k, a) => {
+                let (t, n) = self.table(k);
+                format!("{0}_table({t}_x, {t}_y, {t}_s, {n}, {1})", self.m.name, o(a))
+            }
+            Node::TableSlope(k, a) => {
+                let (t, n) = self.table(k);
+                format!("{0}_table_slope({t}_x, {t}_s, {n}, {1})", self.m.name, o(a))
+            }
             _ => self.operand(id),
         }
+    }
+
+    /// The array prefix and length of table `k`.
+    fn table(&self, k: u32) -> (String, usize) {
+        let t = &self.g.tables()[k as usize];
+        (format!("{}_table_{}", self.m.name, t.name), t.x.len())
     }
 
     fn fresh(&mut self, id: Id) -> String {
@@ -474,6 +488,65 @@ fn list(vars: &[Var]) -> String {
         .collect()
 }
 
+/// The static arrays of the model's tables and its two search functions (a binary
+/// search, no allocation, no division), prefixed by the model's name.
+fn tables(h: &mut String, m: &Model, style: Style) {
+    let g = &m.graph;
+    if g.tables().is_empty() {
+        return;
+    }
+    let (ty, name) = (style.ty(), &m.name);
+    let join = |v: &[f64]| {
+        if v.is_empty() {
+            // C has no empty initialiser: a one-point table has no segments.
+            return style.lit(0.0);
+        }
+        v.iter().map(|&x| style.lit(x)).collect::<Vec<_>>().join(", ")
+    };
+    for t in g.tables() {
+        let p = format!("{name}_table_{}", t.name);
+        let _ = writeln!(
+            h,
+            "\n/* Table `{}`: breakpoints, values, slopes per segment. */\nstatic const {ty} {p}_x[] = {{{}}};\nstatic const {ty} {p}_y[] = {{{}}};\nstatic const {ty} {p}_s[] = {{{}}};",
+            t.name,
+            join(&t.x),
+            join(&t.y),
+            join(&t.slopes())
+        );
+    }
+    let _ = writeln!(
+        h,
+        "
+/* The segment i of xs[0..n) with xs[i] <= v < xs[i + 1], for xs[0] <= v < xs[n - 1]. */
+static inline int {name}_table_segment(const {ty} *xs, int n, {ty} v) {{
+    int lo = 0, len = n - 1;
+    while (len > 1) {{
+        int half = len / 2;
+        lo = (xs[lo + half] <= v) ? lo + half : lo;
+        len -= half;
+    }}
+    return lo;
+}}
+
+/* Linear interpolation in a table, held constant beyond its ends; NaN stays NaN. */
+static inline {ty} {name}_table(const {ty} *xs, const {ty} *ys, const {ty} *ss, int n, {ty} v) {{
+    int i;
+    if (!(v >= xs[0])) return isnan(v) ? v : ys[0];
+    if (v >= xs[n - 1]) return ys[n - 1];
+    i = {name}_table_segment(xs, n, v);
+    return ys[i] + (v - xs[i]) * ss[i];
+}}
+
+/* The slope of a table at v: its segment's, 0 beyond the ends; NaN stays NaN. */
+static inline {ty} {name}_table_slope(const {ty} *xs, const {ty} *ss, int n, {ty} v) {{
+    if (isnan(v)) return v;
+    if (!(v >= xs[0] && v < xs[n - 1])) return {zero};
+    return ss[{name}_table_segment(xs, n, v)];
+}}",
+        zero = style.lit(0.0)
+    );
+}
+
 /// The header of `m`.
 pub fn header(m: &Model, opts: &EmitOptions) -> String {
     let style = Style {
@@ -528,6 +601,7 @@ pub fn header(m: &Model, opts: &EmitOptions) -> String {
     for (i, v) in m.outputs.iter().enumerate() {
         let _ = writeln!(h, "#define {up}_OUTPUT_{} {i}", v.name.to_uppercase());
     }
+    tables(&mut h, m, style);
     // The parameters.
     let _ = writeln!(
         h,

@@ -125,6 +125,26 @@ pub fn module(m: &Model) -> String {
             Node::Select(c, a, b) => {
                 format!("ca.if_else({}, {}, {})", operand(c), operand(a), operand(b))
             }
+            // pw_lin extrapolates; clamping the argument holds the ends as symdyn does.
+            Node::Table(k, a) => {
+                let t = &g.tables()[k as usize];
+                let (lo, hi) = (t.x[0], t.x[t.x.len() - 1]);
+                let xs: Vec<String> = t.x.iter().map(|&v| lit(v)).collect();
+                let ys: Vec<String> = t.y.iter().map(|&v| lit(v)).collect();
+                if t.x.len() == 1 {
+                    lit(t.y[0])
+                } else {
+                    format!(
+                        "ca.pw_lin(ca.fmin(ca.fmax({}, {}), {}), ca.DM([{}]), ca.DM([{}]))",
+                        operand(a),
+                        lit(lo),
+                        lit(hi),
+                        xs.join(", "),
+                        ys.join(", ")
+                    )
+                }
+            }
+            Node::TableSlope(..) => unreachable!("the CasADi target emits no derivatives"),
             _ => continue,
         };
         let _ = writeln!(s, "    v{} = {e}", id.0);

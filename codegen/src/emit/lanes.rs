@@ -75,6 +75,8 @@ impl Shapes {
                 Node::Bin(op, _, _) => mix(1_000 + op as u64),
                 Node::Powi(_, k) => mix(2_000u64.wrapping_add(k as u64)),
                 Node::Select(..) => mix(3_000),
+                Node::Table(k, _) => mix(4_000 + u64::from(k)),
+                Node::TableSlope(k, _) => mix(5_000 + u64::from(k)),
                 _ => mix(0),
             }
             for c in node.children() {

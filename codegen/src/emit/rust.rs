@@ -65,6 +65,75 @@ impl Style {
 
 /// A float literal token (shortest round-trip form in the target type, so an `f32`
 /// constant is the `f64` value rounded once); non-finite values as `f64::NAN` etc.
+/// The names of the static arrays of table `k`: breakpoints, values, slopes.
+fn table_idents(g: &Graph, k: u32) -> (Ident, Ident, Ident) {
+    let base = g.tables()[k as usize].name.to_uppercase();
+    (
+        format_ident!("TABLE_{}_X", base),
+        format_ident!("TABLE_{}_Y", base),
+        format_ident!("TABLE_{}_S", base),
+    )
+}
+
+/// The static arrays of every table of the model and the two search functions: a
+/// binary search (`partition_point`), no allocation, no division.
+fn table_items(m: &Model, math: Style) -> TokenStream {
+    let g = &m.graph;
+    if g.tables().is_empty() {
+        return quote!();
+    }
+    let fty = math.ty();
+    let arrays = g.tables().iter().enumerate().map(|(k, t)| {
+        let (xi, yi, si) = table_idents(g, k as u32);
+        let (n, ns) = (idx(t.x.len()), idx(t.x.len() - 1));
+        let xs = t.x.iter().map(|&v| lit(v, math));
+        let ys = t.y.iter().map(|&v| lit(v, math));
+        let ss = t.slopes().into_iter().map(|v| lit(v, math));
+        let doc = format!(" Table `{}`: breakpoints.", t.name);
+        quote! {
+            #[doc = #doc]
+            static #xi: [#fty; #n] = [#(#xs),*];
+            /// Its values.
+            static #yi: [#fty; #n] = [#(#ys),*];
+            /// Its slopes, one per segment.
+            static #si: [#fty; #ns] = [#(#ss),*];
+        }
+    });
+    quote! {
+        #(#arrays)*
+
+        /// Linear interpolation in a table, held constant beyond its ends; NaN stays NaN.
+        #[allow(dead_code)]
+        #[inline]
+        fn symdyn_table(xs: &[#fty], ys: &[#fty], ss: &[#fty], v: #fty) -> #fty {
+            let n = xs.len();
+            if !(v >= xs[0]) {
+                return if v.is_nan() { v } else { ys[0] };
+            }
+            if v >= xs[n - 1] {
+                return ys[n - 1];
+            }
+            // xs[0] <= v < xs[n - 1]: the segment i has xs[i] <= v < xs[i + 1].
+            let i = xs.partition_point(|&b| b <= v) - 1;
+            ys[i] + (v - xs[i]) * ss[i]
+        }
+
+        /// The slope of a table at `v`: its segment's, 0 beyond the ends; NaN stays NaN.
+        #[allow(dead_code)]
+        #[inline]
+        fn symdyn_table_slope(xs: &[#fty], ss: &[#fty], v: #fty) -> #fty {
+            let n = xs.len();
+            if v.is_nan() {
+                return v;
+            }
+            if !(v >= xs[0] && v < xs[n - 1]) {
+                return 0.0;
+            }
+            ss[xs.partition_point(|&b| b <= v) - 1]
+        }
+    }
+}
+
 fn lit(v: f64, style: Style) -> TokenStream {
     let ty = style.ty();
     let v = match style.float {
@@ -254,6 +323,16 @@ impl<'a> Fun<'a> {
                 }
             }
             Node::Select(..) => unreachable!("selects are emitted as blocks"),
+            Node::Table(k, a) => {
+                let (x, y, s) = table_idents(self.g, k);
+                let a = o(a);
+                quote!(symdyn_table(&#x, &#y, &#s, #a))
+            }
+            Node::TableSlope(k, a) => {
+                let (x, _, s) = table_idents(self.g, k);
+                let a = o(a);
+                quote!(symdyn_table_slope(&#x, &#s, #a))
+            }
             _ => self.operand(id),
         }
     }
@@ -1339,9 +1418,11 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
             fn symdyn_cos_far(x: f64) -> f64 { #cos }
         }
     });
+    let tables = table_items(m, math);
     quote! {
         #kernels
         #detect
+        #tables
 
         /// Number of states.
         pub const N_STATES: usize = #ns;
