@@ -62,9 +62,10 @@ model engine {
 ";
 
 /// The interpolant, written independently of the generator: `y0 + (v - x0)/(x1 - x0) *
-/// (y1 - y0)` in the bracketing segment, held beyond the ends.
+/// (y1 - y0)` in the bracketing segment `x0 <= v < x1`, held beyond the ends (slope 0
+/// there and at the last breakpoint).
 fn interp(xs: &[f64], ys: &[f64], v: f64) -> (f64, f64) {
-    if v <= xs[0] {
+    if v < xs[0] {
         return (ys[0], 0.0);
     }
     if v >= xs[xs.len() - 1] {
