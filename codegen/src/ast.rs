@@ -177,6 +177,9 @@ pub struct Decl {
     pub set: Option<Ident>,
     /// For a param expanded from a record: the record's name and the field's name.
     pub from_set: Option<(String, String)>,
+    /// `#[position]` on a `state`: a position-level state of the semi-implicit Euler
+    /// method (advanced with the velocities of the new step).
+    pub position: bool,
 }
 
 /// The bounds of a parameter, `in (lo, hi]`: `(`/`)` open, `[`/`]` closed, `inf`/`-inf`
@@ -663,6 +666,11 @@ pub fn field_default(d: &Decl) -> f64 {
 fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
     let mut attrs = outer;
     attrs.extend(input.call(Attribute::parse_outer)?);
+    // `#[position]` is the one attribute of the language (on a `state`, checked below).
+    let position_attr = attrs.iter().position(|a| {
+        a.path().is_ident("position") && matches!(a.meta, syn::Meta::Path(_))
+    });
+    let position_span = position_attr.map(|k| attrs.remove(k).pound_token.span);
     let doc = doc_of(&attrs)?;
     let kw_span = input.span();
     let kind = if input.peek(Token![const]) {
@@ -691,6 +699,13 @@ fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
             "expected a declaration: `const`, `param`, `input`, `state`, `let`, `der` or `output`",
         ));
     };
+    if let (Some(span), false) = (position_span, kind == DeclKind::State) {
+        return Err(syn::Error::new(
+            span,
+            "`#[position]` marks a `state` (a position of the semi-implicit Euler method)",
+        ));
+    }
+    let position = position_span.is_some();
     let (names, tuple) = if kind == DeclKind::Let && input.peek(syn::token::Paren) {
         let r;
         syn::parenthesized!(r in input);
@@ -717,6 +732,7 @@ fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
             kw_span,
             set: Some(set),
             from_set: None,
+            position,
         });
     }
     let eq_span = input.span();
@@ -825,5 +841,6 @@ fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
         kw_span,
         set: None,
         from_set: None,
+        position,
     })
 }

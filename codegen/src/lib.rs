@@ -87,6 +87,9 @@ pub struct Model {
     pub spec_name: String,
     /// States, in declaration order.
     pub states: Vec<Var>,
+    /// The states marked `#[position]` (the position level of the semi-implicit Euler
+    /// method), in order.
+    pub positions: Vec<usize>,
     /// Inputs.
     pub inputs: Vec<Var>,
     /// Parameters.
@@ -310,6 +313,7 @@ impl Model {
             name: l.name,
             doc: l.doc,
             spec_name,
+            positions: l.positions,
             states: l.states,
             inputs: l.inputs,
             params: l.params,

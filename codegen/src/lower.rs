@@ -45,6 +45,8 @@ pub struct Lowered {
     pub doc: String,
     /// States, in declaration order.
     pub states: Vec<Var>,
+    /// The states marked `#[position]`, in order.
+    pub positions: Vec<usize>,
     /// Inputs.
     pub inputs: Vec<Var>,
     /// Parameters.
@@ -199,9 +201,13 @@ impl<'a> Lowerer<'a> {
         if self.errors.len() > n_err {
             return None;
         }
+        let positions = (0..states.len())
+            .filter(|&k| m.decls[state_decl[k]].position)
+            .collect();
         Some(Lowered {
             name: m.name.to_string(),
             doc: m.doc.clone(),
+            positions,
             states,
             inputs,
             params,

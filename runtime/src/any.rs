@@ -5,6 +5,7 @@
 #[cfg(not(feature = "std"))]
 #[allow(unused_imports)]
 use crate::float::Float as _;
+use crate::SemiImplicitEuler;
 use core::fmt;
 #[cfg(feature = "std")]
 use core::str::FromStr;
@@ -31,11 +32,14 @@ pub enum Method {
     Rosenbrock,
     /// Radau IIA order 5 (adaptive or fixed).
     Radau5,
+    /// Semi-implicit Euler (fixed step): velocities, then the positions
+    /// ([`crate::System::positions`]) from the new velocities.
+    SemiImplicitEuler,
 }
 
 impl Method {
     /// Every method, in the order the CLI lists them.
-    pub const ALL: [Method; 7] = [
+    pub const ALL: [Method; 8] = [
         Method::Euler,
         Method::Rk4,
         Method::Dopri5,
@@ -43,6 +47,7 @@ impl Method {
         Method::Sdirk2,
         Method::Rosenbrock,
         Method::Radau5,
+        Method::SemiImplicitEuler,
     ];
 
     /// The method's name as users spell it (`backward-euler`).
@@ -55,12 +60,16 @@ impl Method {
             Method::Sdirk2 => "sdirk2",
             Method::Rosenbrock => "rosenbrock",
             Method::Radau5 => "radau5",
+            Method::SemiImplicitEuler => "semi-implicit-euler",
         }
     }
 
     /// Whether the method only takes a fixed step (no error control).
     pub const fn needs_step(self) -> bool {
-        matches!(self, Method::Euler | Method::Rk4 | Method::BackwardEuler)
+        matches!(
+            self,
+            Method::Euler | Method::Rk4 | Method::BackwardEuler | Method::SemiImplicitEuler
+        )
     }
 
     /// Whether the method estimates its local error without controlling it (the
@@ -216,6 +225,8 @@ pub enum AnyIntegrator<const N: usize> {
     Rosenbrock(Rosenbrock<N>),
     /// Radau IIA order 5.
     Radau5(Radau5<N>),
+    /// Semi-implicit Euler.
+    SemiImplicitEuler(SemiImplicitEuler<N>),
 }
 
 impl MethodSpec {
@@ -260,7 +271,16 @@ impl<const N: usize> AnyIntegrator<N> {
             (Method::Rosenbrock, None) => AnyIntegrator::Rosenbrock(Rosenbrock::new(tol, js)),
             (Method::Radau5, Some(dt)) => AnyIntegrator::Radau5(Radau5::fixed(dt, js)),
             (Method::Radau5, None) => AnyIntegrator::Radau5(Radau5::new(tol, js)),
-            (m @ (Method::Euler | Method::Rk4 | Method::BackwardEuler), None) => {
+            (Method::SemiImplicitEuler, Some(dt)) => {
+                AnyIntegrator::SemiImplicitEuler(SemiImplicitEuler::new(dt))
+            }
+            (
+                m @ (Method::Euler
+                | Method::Rk4
+                | Method::BackwardEuler
+                | Method::SemiImplicitEuler),
+                None,
+            ) => {
                 return Err(SpecError::NeedsStep(m))
             }
         })
@@ -277,6 +297,7 @@ macro_rules! each {
             AnyIntegrator::Sdirk2($i) => $e,
             AnyIntegrator::Rosenbrock($i) => $e,
             AnyIntegrator::Radau5($i) => $e,
+            AnyIntegrator::SemiImplicitEuler($i) => $e,
         }
     };
 }

@@ -14,7 +14,7 @@ fn axpy<const N: usize>(out: &mut [f64; N], x: &[f64; N], a: f64, k: &[f64; N]) 
 }
 
 /// Step towards `t_stop` with at most `h`, landing exactly on `t_stop`.
-fn clip(t: f64, h: f64, t_stop: f64) -> f64 {
+pub(crate) fn clip(t: f64, h: f64, t_stop: f64) -> f64 {
     if t + h * (1.0 + 1e-6) >= t_stop {
         t_stop - t
     } else {

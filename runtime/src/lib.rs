@@ -56,6 +56,7 @@ mod float;
 mod implicit;
 mod linalg;
 mod radau;
+mod semi_implicit;
 mod simulate;
 
 #[cfg(not(feature = "std"))]
@@ -70,6 +71,7 @@ pub use explicit::{Dopri5, Euler, Rk4};
 pub use implicit::{BackwardEuler, Rosenbrock, Sdirk2};
 pub use linalg::JacobianSource;
 pub use radau::Radau5;
+pub use semi_implicit::SemiImplicitEuler;
 pub use simulate::{simulate, Output};
 
 /// An ODE system `dx/dt = f(t, x)` with `N` states.
@@ -97,6 +99,20 @@ pub trait System<const N: usize> {
         let _ = i;
         f64::INFINITY
     }
+
+    /// The position states (indices) of the semi-implicit Euler method
+    /// ([`SemiImplicitEuler`]): none unless the system says so.
+    fn positions(&self) -> &[usize] {
+        &[]
+    }
+
+    /// Writes the rows of `f(t, x)` of the [`System::positions`] into `dx` (the other
+    /// rows are left as they are); `false` when the system has no such cheaper function
+    /// (the method then evaluates all of `f`).
+    fn position_rhs(&mut self, t: f64, x: &[f64; N], dx: &mut [f64; N]) -> bool {
+        let _ = (t, x, dx);
+        false
+    }
 }
 
 /// The generated `rhs` signature: `(t, x, u, p, dx)`.
@@ -117,6 +133,8 @@ pub struct ModelSystem<P, I, const N: usize, const M: usize> {
     jac: Option<JacFn<P, N, M>>,
     input: I,
     names: Option<&'static [&'static str; N]>,
+    positions: &'static [usize],
+    position_rhs: Option<RhsFn<P, N, M>>,
 }
 
 impl<P, I, const N: usize, const M: usize> ModelSystem<P, I, N, M>
@@ -131,7 +149,21 @@ where
             jac: None,
             input,
             names: None,
+            positions: &[],
+            position_rhs: None,
         }
+    }
+
+    /// The generated `POSITIONS` and `position_rhs` of a model whose spec marks
+    /// `#[position]` states, for [`SemiImplicitEuler`].
+    pub fn with_positions(
+        mut self,
+        positions: &'static [usize],
+        position_rhs: RhsFn<P, N, M>,
+    ) -> Self {
+        self.positions = positions;
+        self.position_rhs = Some(position_rhs);
+        self
     }
 
     /// Adds the generated analytic Jacobian.
@@ -174,6 +206,21 @@ where
 
     fn state_name(&self, i: usize) -> Option<&'static str> {
         self.names.and_then(|n| n.get(i).copied())
+    }
+
+    fn positions(&self) -> &[usize] {
+        self.positions
+    }
+
+    fn position_rhs(&mut self, t: f64, x: &[f64; N], dx: &mut [f64; N]) -> bool {
+        match self.position_rhs {
+            Some(f) => {
+                let u = (self.input)(t, x);
+                f(t, x, &u, &self.params, dx);
+                true
+            }
+            None => false,
+        }
     }
 }
 

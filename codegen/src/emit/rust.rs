@@ -63,8 +63,6 @@ impl Style {
     }
 }
 
-/// A float literal token (shortest round-trip form in the target type, so an `f32`
-/// constant is the `f64` value rounded once); non-finite values as `f64::NAN` etc.
 /// The names of the static arrays of table `k`: breakpoints, values, slopes.
 fn table_idents(g: &Graph, k: u32) -> (Ident, Ident, Ident) {
     let base = g.tables()[k as usize].name.to_uppercase();
@@ -134,6 +132,8 @@ fn table_items(m: &Model, math: Style) -> TokenStream {
     }
 }
 
+/// A float literal token (shortest round-trip form in the target type, so an `f32`
+/// constant is the `f64` value rounded once); non-finite values as `f64::NAN` etc.
 fn lit(v: f64, style: Style) -> TokenStream {
     let ty = style.ty();
     let v = match style.float {
@@ -837,6 +837,48 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         &rhs_stores(m, &roots),
         (quote!(dx: &mut [#fty; N_STATES]), quote!(dx)),
     );
+    // The position rows of the rhs alone (the second stage of semi-implicit Euler): dead
+    // code elimination leaves the kinematics. Without the wide copy, whose lane kernels
+    // need its `W`.
+    let args = quote!(t: #fty, x: &[#fty; N_STATES], u: &[#fty; N_INPUTS], p: &Params);
+    let positions = (!m.positions.is_empty()).then(|| {
+        let pos_stores: Vec<Store> = rhs_stores(m, &roots)
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| m.positions.contains(i))
+            .map(|(_, s)| s)
+            .collect();
+        let narrow = Style {
+            wide: false,
+            ..math
+        };
+        let b = body(
+            m,
+            g,
+            narrow,
+            opts.chunk,
+            "position_rhs",
+            quote!(),
+            &pos_stores,
+            (quote!(dx: &mut [#fty; N_STATES]), quote!(dx)),
+        );
+        let (helpers, code) = (b.helpers, b.body);
+        let n = idx(m.positions.len());
+        let list = m.positions.iter().map(|&i| idx(i));
+        quote! {
+            /// Number of states marked `#[position]`.
+            pub const N_POSITIONS: usize = #n;
+            /// The states marked `#[position]`: semi-implicit Euler advances them with the
+            /// step's new velocities (`position_rhs`), every other state first.
+            pub const POSITIONS: [usize; N_POSITIONS] = [#(#list),*];
+            #helpers
+            /// The rows of `rhs` of the states in `POSITIONS` (the others untouched): the
+            /// second stage of semi-implicit Euler, without the forces.
+            pub fn position_rhs(#args, dx: &mut [#fty; N_STATES]) {
+                #code
+            }
+        }
+    });
     let (g, roots) = m.artifact(Artifact::InputJacobian);
     let ib_stores: Vec<Store> = m
         .input_jac
@@ -1423,6 +1465,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         #kernels
         #detect
         #tables
+        #positions
 
         /// Number of states.
         pub const N_STATES: usize = #ns;
