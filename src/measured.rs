@@ -188,6 +188,63 @@ impl Data {
         Ok(d)
     }
 
+    /// Reads a whitespace-separated file without a header (the UW-SBEL models' driver
+    /// inputs): the columns are `names`, the first of them time. Blank lines are
+    /// skipped; a line with fewer numbers, or one that is not a number, is an error at
+    /// its line (CSV lines of such a file count from 1).
+    pub fn read_whitespace(path: &Path, names: &[&str]) -> Result<Data, DataError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| DataError::Read(format!("{file}: {e}")))?;
+        let mut cols = vec![Vec::new(); names.len()];
+        let mut lines = Vec::new();
+        for (n, line) in text.lines().enumerate() {
+            let vals: Vec<&str> = line.split_whitespace().collect();
+            if vals.is_empty() {
+                continue;
+            }
+            lines.push(n + 1);
+            if vals.len() < names.len() {
+                return Err(DataError::Bad {
+                    file,
+                    column: names[vals.len()].to_string(),
+                    line: n + 1,
+                    what: format!("{} values, expected {}", vals.len(), names.len()),
+                });
+            }
+            for (k, c) in cols.iter_mut().enumerate() {
+                let v: f64 = vals[k].parse().map_err(|_| DataError::Bad {
+                    file: file.clone(),
+                    column: names[k].to_string(),
+                    line: n + 1,
+                    what: format!("`{}` is not a number", vals[k]),
+                })?;
+                c.push(v);
+            }
+        }
+        let d = Data {
+            path: path.to_path_buf(),
+            names: names.iter().map(|s| s.to_string()).collect(),
+            cols,
+            time: 0,
+        };
+        let t = &d.cols[0];
+        if t.is_empty() {
+            return Err(DataError::Read(format!("{file}: no rows")));
+        }
+        for (i, &v) in t.iter().enumerate() {
+            if !v.is_finite() || (i > 0 && v <= t[i - 1]) {
+                return Err(DataError::Bad {
+                    file,
+                    column: names[0].to_string(),
+                    line: lines[i],
+                    what: format!("time {v} is not finite or does not increase"),
+                });
+            }
+        }
+        Ok(d)
+    }
+
     fn bad(&self, col: usize, row: usize, what: String) -> DataError {
         DataError::Bad {
             file: self.path.display().to_string(),

@@ -177,9 +177,10 @@ pub struct Decl {
     pub set: Option<Ident>,
     /// For a param expanded from a record: the record's name and the field's name.
     pub from_set: Option<(String, String)>,
-    /// `#[position]` on a `state`: a position-level state of the semi-implicit Euler
-    /// method (advanced with the velocities of the new step).
-    pub position: bool,
+    /// `#[position]` (level 1) or `#[position(K)]` on a `state`: a position of the
+    /// semi-implicit Euler method, advanced after the other states (and after the
+    /// positions of lower levels) from their new values.
+    pub position: Option<u8>,
 }
 
 /// The bounds of a parameter, `in (lo, hi]`: `(`/`)` open, `[`/`]` closed, `inf`/`-inf`
@@ -667,10 +668,35 @@ fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
     let mut attrs = outer;
     attrs.extend(input.call(Attribute::parse_outer)?);
     // `#[position]` is the one attribute of the language (on a `state`, checked below).
-    let position_attr = attrs.iter().position(|a| {
-        a.path().is_ident("position") && matches!(a.meta, syn::Meta::Path(_))
-    });
-    let position_span = position_attr.map(|k| attrs.remove(k).pound_token.span);
+    let mut position_level = None;
+    let mut position_span = None;
+    if let Some(k) = attrs.iter().position(|a| a.path().is_ident("position")) {
+        let a = attrs.remove(k);
+        position_span = Some(a.pound_token.span);
+        position_level = Some(match &a.meta {
+            syn::Meta::Path(_) => 1,
+            syn::Meta::List(l) => {
+                let lit: syn::LitInt = syn::parse2(l.tokens.clone()).map_err(|_| {
+                    syn::Error::new_spanned(&l.tokens, "expected a level 1 to 9: `#[position(2)]`")
+                })?;
+                match lit.base10_parse::<u8>() {
+                    Ok(v @ 1..=9) => v,
+                    _ => {
+                        return Err(syn::Error::new_spanned(
+                            lit,
+                            "a position level is 1 to 9",
+                        ))
+                    }
+                }
+            }
+            syn::Meta::NameValue(nv) => {
+                return Err(syn::Error::new_spanned(
+                    nv,
+                    "write `#[position]` or `#[position(2)]`",
+                ))
+            }
+        });
+    }
     let doc = doc_of(&attrs)?;
     let kw_span = input.span();
     let kind = if input.peek(Token![const]) {
@@ -705,7 +731,7 @@ fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
             "`#[position]` marks a `state` (a position of the semi-implicit Euler method)",
         ));
     }
-    let position = position_span.is_some();
+    let position = position_level;
     let (names, tuple) = if kind == DeclKind::Let && input.peek(syn::token::Paren) {
         let r;
         syn::parenthesized!(r in input);

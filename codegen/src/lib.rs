@@ -90,6 +90,8 @@ pub struct Model {
     /// The states marked `#[position]` (the position level of the semi-implicit Euler
     /// method), in order.
     pub positions: Vec<usize>,
+    /// The stage of each of `positions` (1 for `#[position]`, K for `#[position(K)]`).
+    pub position_levels: Vec<u8>,
     /// Inputs.
     pub inputs: Vec<Var>,
     /// Parameters.
@@ -314,6 +316,7 @@ impl Model {
             doc: l.doc,
             spec_name,
             positions: l.positions,
+            position_levels: l.position_levels,
             states: l.states,
             inputs: l.inputs,
             params: l.params,

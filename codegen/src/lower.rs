@@ -47,6 +47,8 @@ pub struct Lowered {
     pub states: Vec<Var>,
     /// The states marked `#[position]`, in order.
     pub positions: Vec<usize>,
+    /// The level of each of `positions` (1 for `#[position]`).
+    pub position_levels: Vec<u8>,
     /// Inputs.
     pub inputs: Vec<Var>,
     /// Parameters.
@@ -201,13 +203,14 @@ impl<'a> Lowerer<'a> {
         if self.errors.len() > n_err {
             return None;
         }
-        let positions = (0..states.len())
-            .filter(|&k| m.decls[state_decl[k]].position)
-            .collect();
+        let (positions, position_levels) = (0..states.len())
+            .filter_map(|k| m.decls[state_decl[k]].position.map(|l| (k, l)))
+            .unzip();
         Some(Lowered {
             name: m.name.to_string(),
             doc: m.doc.clone(),
             positions,
+            position_levels,
             states,
             inputs,
             params,

@@ -106,6 +106,12 @@ pub trait System<const N: usize> {
         &[]
     }
 
+    /// The stage of each of [`System::positions`] (empty: all in stage 1). Stage `k` is
+    /// advanced after the other states and the stages below it, from their new values.
+    fn position_levels(&self) -> &[u8] {
+        &[]
+    }
+
     /// Writes the rows of `f(t, x)` of the [`System::positions`] into `dx` (the other
     /// rows are left as they are); `false` when the system has no such cheaper function
     /// (the method then evaluates all of `f`).
@@ -134,6 +140,7 @@ pub struct ModelSystem<P, I, const N: usize, const M: usize> {
     input: I,
     names: Option<&'static [&'static str; N]>,
     positions: &'static [usize],
+    position_levels: &'static [u8],
     position_rhs: Option<RhsFn<P, N, M>>,
 }
 
@@ -150,18 +157,21 @@ where
             input,
             names: None,
             positions: &[],
+            position_levels: &[],
             position_rhs: None,
         }
     }
 
-    /// The generated `POSITIONS` and `position_rhs` of a model whose spec marks
-    /// `#[position]` states, for [`SemiImplicitEuler`].
+    /// The generated `POSITIONS`, `POSITION_LEVELS` and `position_rhs` of a model whose
+    /// spec marks `#[position]` states, for [`SemiImplicitEuler`].
     pub fn with_positions(
         mut self,
         positions: &'static [usize],
+        levels: &'static [u8],
         position_rhs: RhsFn<P, N, M>,
     ) -> Self {
         self.positions = positions;
+        self.position_levels = levels;
         self.position_rhs = Some(position_rhs);
         self
     }
@@ -210,6 +220,10 @@ where
 
     fn positions(&self) -> &[usize] {
         self.positions
+    }
+
+    fn position_levels(&self) -> &[u8] {
+        self.position_levels
     }
 
     fn position_rhs(&mut self, t: f64, x: &[f64; N], dx: &mut [f64; N]) -> bool {

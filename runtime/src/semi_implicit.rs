@@ -50,26 +50,31 @@ impl<const N: usize> SemiImplicitEuler<N> {
     /// Advances `x` from `t` by `h` (no checks: the raw map, for real-time loops).
     pub fn advance<S: System<N>>(&mut self, sys: &mut S, t: f64, x: &mut [f64; N], h: f64) {
         sys.rhs(t, x, &mut self.k);
-        let pos = sys.positions();
-        for (i, (xi, ki)) in x.iter_mut().zip(&self.k).enumerate() {
-            if !pos.contains(&i) {
-                *xi += h * ki;
-            }
-        }
         self.stats.rhs_evals += 1;
-        if pos.is_empty() {
-            return;
-        }
-        // The positions are still the old ones here, the velocities the new ones.
-        if !sys.position_rhs(t, x, &mut self.kq) {
-            sys.rhs(t, x, &mut self.kq);
-            self.stats.rhs_evals += 1;
-        }
-        let pos = sys.positions();
-        for &i in pos {
-            if let (Some(xi), Some(ki)) = (x.get_mut(i), self.kq.get(i)) {
+        let npos = sys.positions().len();
+        for (i, (xi, ki)) in x.iter_mut().zip(&self.k).enumerate() {
+            if !sys.positions().contains(&i) {
                 *xi += h * ki;
             }
+        }
+        // Stage by stage, lowest level first; each from the new values of the ones
+        // before (its own positions still the old ones).
+        let level = |sys: &S, k: usize| sys.position_levels().get(k).copied().unwrap_or(1);
+        let mut done = 0u8;
+        while let Some(l) = (0..npos).map(|k| level(sys, k)).filter(|&l| l > done).min() {
+            if !sys.position_rhs(t, x, &mut self.kq) {
+                sys.rhs(t, x, &mut self.kq);
+                self.stats.rhs_evals += 1;
+            }
+            for k in 0..npos {
+                if level(sys, k) == l {
+                    let i = sys.positions()[k];
+                    if let (Some(xi), Some(ki)) = (x.get_mut(i), self.kq.get(i)) {
+                        *xi += h * ki;
+                    }
+                }
+            }
+            done = l;
         }
     }
 }
@@ -171,6 +176,37 @@ mod tests {
                 x[0] - h * x[1]
             });
         }
+    }
+
+    /// `a' = 1` (a velocity), `b' = a` (stage 1), `c' = b` (stage 2): stage 2 sees the
+    /// new `b`, stage 1 the new `a`.
+    struct Chain;
+
+    impl System<3> for Chain {
+        fn rhs(&mut self, _t: f64, x: &[f64; 3], dx: &mut [f64; 3]) {
+            *dx = [1.0, x[0], x[1]];
+        }
+
+        fn positions(&self) -> &[usize] {
+            &[2, 1]
+        }
+
+        fn position_levels(&self) -> &[u8] {
+            &[2, 1]
+        }
+    }
+
+    #[test]
+    fn stages_are_advanced_in_order_of_level() {
+        let h = 0.5;
+        let mut m = SemiImplicitEuler::new(h);
+        let mut x = [1.0, 2.0, 3.0];
+        m.advance(&mut Chain, 0.0, &mut x, h);
+        let a = 1.0 + h;
+        let b = 2.0 + h * a;
+        let c = 3.0 + h * b;
+        assert_eq!(x, [a, b, c]);
+        assert_eq!(m.stats.rhs_evals, 3, "one full rhs and one per stage");
     }
 
     #[test]

@@ -865,12 +865,16 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         let (helpers, code) = (b.helpers, b.body);
         let n = idx(m.positions.len());
         let list = m.positions.iter().map(|&i| idx(i));
+        let levels = m.position_levels.iter().map(|&l| Literal::u8_unsuffixed(l));
         quote! {
             /// Number of states marked `#[position]`.
             pub const N_POSITIONS: usize = #n;
             /// The states marked `#[position]`: semi-implicit Euler advances them with the
             /// step's new velocities (`position_rhs`), every other state first.
             pub const POSITIONS: [usize; N_POSITIONS] = [#(#list),*];
+            /// The stage of each of `POSITIONS` (1 for `#[position]`, K for
+            /// `#[position(K)]`): a stage is advanced from the new values of the ones below.
+            pub const POSITION_LEVELS: [u8; N_POSITIONS] = [#(#levels),*];
             #helpers
             /// The rows of `rhs` of the states in `POSITIONS` (the others untouched): the
             /// second stage of semi-implicit Euler, without the forces.

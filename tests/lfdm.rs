@@ -1,0 +1,89 @@
+//! The UW-SBEL cars written as specs against their authors' numbers: every column of
+//! their output file (made by building their C++, `assets/lfdm/README.md`) within 1e-4
+//! of that signal's range over the run, on four of their manoeuvres, with their
+//! half-implicit Euler at 1 ms.
+
+use std::path::Path;
+
+use symdyn::lfdm::{self, Scenario, COLUMNS};
+
+const MANOEUVRES: [&str; 4] = ["iso_dl_10", "acc3", "st3_right", "long_sine5"];
+
+fn scenario(file: &str, manoeuvre: &str) -> Scenario {
+    let mut sc = Scenario::load(Path::new(file)).unwrap();
+    sc.inputs = format!("assets/lfdm/inputs/{manoeuvre}.txt");
+    sc.name = format!("{}_{manoeuvre}", sc.name);
+    sc
+}
+
+/// The worst column: `(name, max |ours - theirs| / range, range)`.
+fn worst(trace: &lfdm::Trace, reference: &str) -> (String, f64, f64) {
+    let theirs = lfdm::read_lfdm(Path::new(reference)).unwrap();
+    let mut worst = (String::new(), 0.0, 0.0);
+    for c in COLUMNS {
+        let want = &theirs[c];
+        let got = trace.column(c).unwrap();
+        assert_eq!(got.len(), want.len(), "{reference}: rows of `{c}`");
+        let (lo, hi) = want
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        let range = hi - lo;
+        // Their first row is zeros whatever the state; ours is the initial state.
+        let err = got
+            .iter()
+            .zip(want)
+            .skip(1)
+            .map(|(g, w)| (g - w).abs())
+            .fold(0.0, f64::max);
+        let rel = if range > 0.0 {
+            err / range
+        } else if err > 0.0 {
+            f64::INFINITY
+        } else {
+            0.0
+        };
+        if rel >= worst.1 {
+            worst = (c.to_string(), rel, range);
+        }
+    }
+    worst
+}
+
+fn agree(file: &str, suffix: &str) {
+    let mut report = String::new();
+    let mut bad = false;
+    for m in MANOEUVRES {
+        let sc = scenario(file, m);
+        let trace = lfdm::run(&sc).unwrap();
+        let (c, rel, range) = worst(&trace, &format!("assets/lfdm/reference/{m}_{suffix}.csv"));
+        report.push_str(&format!("{m}: worst column `{c}` at {rel:.2e} of its range {range:.4}\n"));
+        bad |= rel > 1e-4;
+    }
+    assert!(!bad, "{file}:\n{report}");
+    println!("{file}:\n{report}");
+}
+
+#[test]
+fn sedan18_tmeasy_nr_gives_their_numbers() {
+    agree("scenarios/lfdm/sedan18.toml", "sedanNr18Hi");
+}
+
+#[test]
+fn hmmwv18_tmeasy_gives_their_numbers() {
+    agree("scenarios/lfdm/hmmwv18.toml", "hmmwv18Hi");
+}
+
+#[test]
+fn our_trace_in_their_format_reads_back() {
+    let sc = scenario("scenarios/lfdm/sedan18.toml", "acc3");
+    let trace = lfdm::run(&sc).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let files = trace.write(dir.path()).unwrap();
+    let theirs = lfdm::read_lfdm(&files[1]).unwrap();
+    let head = std::fs::read_to_string(&files[1]).unwrap();
+    assert!(head.starts_with("time x y vx vy ax ay roll yaw roll_rate yaw_rate wlf wrf wlr wrr sp_tor current_gear engine_omega \n0 0 0"));
+    let vx = trace.column("vx").unwrap();
+    for (a, b) in theirs["vx"].iter().zip(&vx).skip(1) {
+        assert!((a - b).abs() <= 5e-6 * b.abs().max(1e-3), "{a} vs {b}");
+    }
+}
