@@ -15,7 +15,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
-use symdyn_models as models;
+/// The generated cars.
+pub use symdyn_lfdm_models as models;
 use symdyn_runtime::{
     AnyIntegrator, Integrator, JacobianSource, Method, MethodSpec, SemiImplicitEuler, Stats,
     System,
@@ -23,8 +24,8 @@ use symdyn_runtime::{
 
 use crate::measured::Data;
 
-/// The columns of their output file, in their order.
-pub const COLUMNS: [&str; 18] = [
+/// The columns of their 18-DOF output file, in their order.
+pub const COLUMNS_18: [&str; 18] = [
     "time",
     "x",
     "y",
@@ -45,19 +46,54 @@ pub const COLUMNS: [&str; 18] = [
     "engine_omega",
 ];
 
-/// The inputs every car has, in this order.
-pub const INPUTS: [&str; 6] = [
-    "steering", "throttle", "braking", "gear", "udot_lag", "vdot_lag",
+/// The columns of their 24-DOF output file, in their order.
+pub const COLUMNS_24: [&str; 20] = [
+    "time",
+    "x",
+    "y",
+    "vx",
+    "vy",
+    "ax",
+    "ay",
+    "roll",
+    "yaw",
+    "pitch",
+    "roll_rate",
+    "yaw_rate",
+    "pitch_rate",
+    "wlf",
+    "wrf",
+    "wlr",
+    "wrr",
+    "sp_tor",
+    "current_gear",
+    "engine_omega",
 ];
 
-/// One generated car: its functions with the parameters as an array.
-pub struct Car<const N: usize, const P: usize> {
+/// What a column of their output holds, for a car with states `names`.
+enum Source {
+    Time,
+    State(usize),
+    /// The derivative of a state at the start of the step (their stored accelerations).
+    Der(usize),
+    /// Their `sp_tor`: `_tor / 4`, a field their code never assigns.
+    Zero,
+    Gear,
+    Engine,
+}
+
+/// One generated car: its functions and constants (`Pa` its `Params`).
+pub struct Car<Pa: 'static, const N: usize, const M: usize, const P: usize, const O: usize> {
     /// Model name.
     pub name: &'static str,
     /// State names, in the order of `x`.
     pub state_names: &'static [&'static str; N],
+    /// Input names, in the order of `u`.
+    pub input_names: &'static [&'static str; M],
     /// Parameter names.
     pub param_names: &'static [&'static str; P],
+    /// Output names.
+    pub output_names: &'static [&'static str; O],
     /// The spec's defaults.
     pub defaults: [f64; P],
     /// The `#[position]` states.
@@ -65,38 +101,36 @@ pub struct Car<const N: usize, const P: usize> {
     /// Their stages.
     pub position_levels: &'static [u8],
     /// `rhs(t, x, u, p, dx)`.
-    pub rhs: fn(f64, &[f64; N], &[f64; 6], &[f64; P], &mut [f64; N]),
+    pub rhs: fn(f64, &[f64; N], &[f64; M], &Pa, &mut [f64; N]),
     /// The position rows of `rhs` only.
-    pub position_rhs: fn(f64, &[f64; N], &[f64; 6], &[f64; P], &mut [f64; N]),
-    /// The state Jacobian, dense.
-    pub jacobian: fn(f64, &[f64; N], &[f64; 6], &[f64; P], &mut [[f64; N]; N]),
-    /// `outputs`: `engine_omega`, `shift_speed`.
-    pub outputs: fn(f64, &[f64; N], &[f64; 6], &[f64; P], &mut [f64; 2]),
+    pub position_rhs: fn(f64, &[f64; N], &[f64; M], &Pa, &mut [f64; N]),
+    /// `outputs`.
+    pub outputs: fn(f64, &[f64; N], &[f64; M], &Pa, &mut [f64; O]),
+    /// `Params::from_array`.
+    pub params: fn(&[f64; P]) -> Pa,
     /// The spec's parameter bounds: `Err((index, message))` for the first one outside.
-    pub validate: fn(&[f64; P]) -> Result<(), (usize, String)>,
+    pub validate: fn(&Pa) -> Result<(), (usize, String)>,
 }
 
-macro_rules! car {
+/// The [`Car`] of a generated module of `symdyn-lfdm-models`.
+#[macro_export]
+macro_rules! lfdm_car {
     ($m:ident) => {{
-        use models::$m as m;
-        Car::<{ m::N_STATES }, { m::N_PARAMS }> {
+        use $crate::lfdm::models::$m as m;
+        $crate::lfdm::Car::<m::Params, { m::N_STATES }, { m::N_INPUTS }, { m::N_PARAMS }, { m::N_OUTPUTS }> {
             name: stringify!($m),
             state_names: &m::STATE_NAMES,
+            input_names: &m::INPUT_NAMES,
             param_names: &m::PARAM_NAMES,
+            output_names: &m::OUTPUT_NAMES,
             defaults: m::PARAM_DEFAULTS,
             positions: &m::POSITIONS,
             position_levels: &m::POSITION_LEVELS,
-            rhs: |t, x, u, p, dx| m::rhs(t, x, u, &m::Params::from_array(p), dx),
-            position_rhs: |t, x, u, p, dx| {
-                m::position_rhs(t, x, u, &m::Params::from_array(p), dx)
-            },
-            jacobian: |t, x, u, p, j| m::jacobian(t, x, u, &m::Params::from_array(p), j),
-            outputs: |t, x, u, p, y| m::outputs(t, x, u, &m::Params::from_array(p), y),
-            validate: |p| {
-                m::Params::from_array(p)
-                    .validate()
-                    .map_err(|e| (e.index, e.to_string()))
-            },
+            rhs: m::rhs,
+            position_rhs: m::position_rhs,
+            outputs: m::outputs,
+            params: |a| m::Params::from_array(a),
+            validate: |p| p.validate().map_err(|e| (e.index, e.to_string())),
         }
     }};
 }
@@ -109,17 +143,36 @@ pub enum Model {
     Lfdm18Sedan,
     /// 18-DOF HMMWV, TMeasy, torque converter.
     Lfdm18Hmmwv,
+    /// 24-DOF Sedan, TMeasyNr, no torque converter.
+    Lfdm24Sedan,
+    /// 24-DOF HMMWV, TMeasy, torque converter.
+    Lfdm24Hmmwv,
 }
 
 impl Model {
     /// Every car.
-    pub const ALL: [Model; 2] = [Model::Lfdm18Sedan, Model::Lfdm18Hmmwv];
+    pub const ALL: [Model; 4] = [
+        Model::Lfdm18Sedan,
+        Model::Lfdm18Hmmwv,
+        Model::Lfdm24Sedan,
+        Model::Lfdm24Hmmwv,
+    ];
 
     /// The generated model's name.
     pub fn name(self) -> &'static str {
         match self {
             Model::Lfdm18Sedan => "lfdm18_sedan",
             Model::Lfdm18Hmmwv => "lfdm18_hmmwv",
+            Model::Lfdm24Sedan => "lfdm24_sedan",
+            Model::Lfdm24Hmmwv => "lfdm24_hmmwv",
+        }
+    }
+
+    /// The columns of their output file for this car.
+    pub fn columns(self) -> &'static [&'static str] {
+        match self {
+            Model::Lfdm18Sedan | Model::Lfdm18Hmmwv => &COLUMNS_18,
+            Model::Lfdm24Sedan | Model::Lfdm24Hmmwv => &COLUMNS_24,
         }
     }
 
@@ -266,8 +319,10 @@ pub struct Trace {
     pub name: String,
     /// The car.
     pub model: Model,
-    /// One row per output time, in [`COLUMNS`] order.
-    pub rows: Vec<[f64; 18]>,
+    /// Their column names ([`Model::columns`]).
+    pub columns: &'static [&'static str],
+    /// One row per output time, in the order of `columns`.
+    pub rows: Vec<Vec<f64>>,
     /// Counts of the integrator.
     pub stats: Stats,
     /// Steps taken (samples of the inputs).
@@ -299,9 +354,40 @@ impl Scenario {
 
     /// Reads and checks a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, Error> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error(format!("{}: {e}", path.display())))?;
-        Scenario::parse(&path.display().to_string(), &text)
+        Scenario::load_with(path, &[])
+    }
+
+    /// Reads a scenario file with `--set KEY=VALUE` overrides (dotted keys for tables:
+    /// `integrator.dt=0.0005`, `params.veh_m=1700`) and checks it.
+    pub fn load_with(path: &Path, set: &[(String, String)]) -> Result<Scenario, Error> {
+        let origin = path.display().to_string();
+        let text =
+            std::fs::read_to_string(path).map_err(|e| Error(format!("{origin}: {e}")))?;
+        if set.is_empty() {
+            return Scenario::parse(&origin, &text);
+        }
+        let mut table: toml::Table =
+            toml::from_str(&text).map_err(|e| Error(format!("{origin}: {e}")))?;
+        for (k, v) in set {
+            let path: Vec<&str> = k.split('.').collect();
+            // A `--set` integer for a float key is a float (no integer keys here).
+            let value = match crate::scenario::parse_value(v) {
+                toml::Value::Integer(i) => toml::Value::Float(i as f64),
+                other => other,
+            };
+            crate::scenario::set_path(&mut table, &path, value)
+                .map_err(|m| Error(format!("--set {k}={v}: {m}")))?;
+        }
+        let sc = Scenario::deserialize(toml::Value::Table(table))
+            .map_err(|e| Error(format!("{origin} with --set: {}", e.message())))?;
+        sc.check().map_err(|e| Error(format!("{origin}: {e}")))?;
+        Ok(sc)
+    }
+
+    /// Whether `which` is a TOML file of an LFDM scenario.
+    pub fn is_lfdm_file(which: &str) -> bool {
+        which.ends_with(".toml")
+            && std::fs::read_to_string(which).is_ok_and(|t| Scenario::is_lfdm(&t))
     }
 
     /// Whether a TOML text is an LFDM scenario (its `model` names an LFDM car).
@@ -371,17 +457,19 @@ impl Scenario {
 /// Runs a scenario.
 pub fn run(sc: &Scenario) -> Result<Trace, Error> {
     match sc.model {
-        Model::Lfdm18Sedan => run_car(&car!(lfdm18_sedan), sc),
-        Model::Lfdm18Hmmwv => run_car(&car!(lfdm18_hmmwv), sc),
+        Model::Lfdm18Sedan => run_car(&crate::lfdm_car!(lfdm18_sedan), sc),
+        Model::Lfdm18Hmmwv => run_car(&crate::lfdm_car!(lfdm18_hmmwv), sc),
+        Model::Lfdm24Sedan => run_car(&crate::lfdm_car!(lfdm24_sedan), sc),
+        Model::Lfdm24Hmmwv => run_car(&crate::lfdm_car!(lfdm24_hmmwv), sc),
     }
 }
 
 /// The parameter vector of `car` for `sc`: the defaults, the file, the overrides, then
 /// the spec's bounds.
-pub fn params_of<const N: usize, const P: usize>(
-    car: &Car<N, P>,
+pub fn params_of<Pa, const N: usize, const M: usize, const P: usize, const O: usize>(
+    car: &Car<Pa, N, M, P, O>,
     sc: &Scenario,
-) -> Result<[f64; P], Error> {
+) -> Result<Pa, Error> {
     let mut p = car.defaults;
     if let Some(f) = &sc.params_file {
         for (k, v) in crate::params::load(Path::new(f), car.param_names)? {
@@ -398,25 +486,33 @@ pub fn params_of<const N: usize, const P: usize>(
             })?;
         p[k] = v;
     }
+    let p = (car.params)(&p);
     (car.validate)(&p).map_err(|(k, m)| Error(format!("{}: {m}", car.param_names[k])))?;
     Ok(p)
 }
 
 /// The car as a [`System`] at held inputs.
-struct CarSystem<'c, const N: usize, const P: usize> {
-    car: &'c Car<N, P>,
-    p: [f64; P],
-    u: [f64; 6],
+pub struct CarSystem<
+    'c,
+    Pa: 'static,
+    const N: usize,
+    const M: usize,
+    const P: usize,
+    const O: usize,
+> {
+    /// The car.
+    pub car: &'c Car<Pa, N, M, P, O>,
+    /// Its parameters.
+    pub p: Pa,
+    /// The inputs, held over a step.
+    pub u: [f64; M],
 }
 
-impl<const N: usize, const P: usize> System<N> for CarSystem<'_, N, P> {
+impl<Pa, const N: usize, const M: usize, const P: usize, const O: usize> System<N>
+    for CarSystem<'_, Pa, N, M, P, O>
+{
     fn rhs(&mut self, t: f64, x: &[f64; N], dx: &mut [f64; N]) {
         (self.car.rhs)(t, x, &self.u, &self.p, dx)
-    }
-
-    fn jacobian(&mut self, t: f64, x: &[f64; N], jac: &mut [[f64; N]; N]) -> bool {
-        (self.car.jacobian)(t, x, &self.u, &self.p, jac);
-        true
     }
 
     fn state_name(&self, i: usize) -> Option<&'static str> {
@@ -437,9 +533,122 @@ impl<const N: usize, const P: usize> System<N> for CarSystem<'_, N, P> {
     }
 }
 
+/// Where each `lag_*` input comes from: the derivative of a state, or an output.
+#[derive(Clone, Copy)]
+enum Lag {
+    Der(usize),
+    Output(usize),
+}
+
+/// The wiring of a car's inputs and outputs to the loop: checked names, so that a spec
+/// that breaks the convention is an error, not a wrong run.
+struct Wiring {
+    /// steering, throttle, braking, gear.
+    driver: [usize; 4],
+    lags: Vec<(usize, Lag)>,
+    shift_speed: usize,
+    engine_omega: usize,
+    /// `(state, output)` of the `init_S` outputs.
+    init: Vec<(usize, usize)>,
+    /// `(state, output)` of the `reset_S` outputs: the state is set to 0 before a step
+    /// where its output is positive (their tyre function zeroes a lifted wheel's states).
+    resets: Vec<(usize, usize)>,
+    columns: Vec<Source>,
+}
+
+fn wiring<Pa, const N: usize, const M: usize, const P: usize, const O: usize>(
+    car: &Car<Pa, N, M, P, O>,
+    columns: &[&str],
+) -> Result<Wiring, Error> {
+    let state = |n: &str| {
+        car.state_names
+            .iter()
+            .position(|s| *s == n)
+            .ok_or_else(|| Error(format!("{}: no state `{n}`", car.name)))
+    };
+    let output = |n: &str| {
+        car.output_names
+            .iter()
+            .position(|s| *s == n)
+            .ok_or_else(|| Error(format!("{}: no output `{n}`", car.name)))
+    };
+    let input = |n: &str| {
+        car.input_names
+            .iter()
+            .position(|s| *s == n)
+            .ok_or_else(|| Error(format!("{}: no input `{n}`", car.name)))
+    };
+    let driver = [input("steering")?, input("throttle")?, input("braking")?, input("gear")?];
+    let mut lags = Vec::new();
+    for (i, n) in car.input_names.iter().enumerate() {
+        if let Some(q) = n.strip_prefix("lag_") {
+            let src = match q.strip_prefix("der_") {
+                Some(s) => Lag::Der(state(s)?),
+                None => Lag::Output(output(q)?),
+            };
+            lags.push((i, src));
+        } else if !driver.contains(&i) {
+            return Err(Error(format!(
+                "{}: input `{n}` is neither a driver input nor a `lag_` input",
+                car.name
+            )));
+        }
+    }
+    let mut init = Vec::new();
+    let mut resets = Vec::new();
+    for (k, n) in car.output_names.iter().enumerate() {
+        if let Some(s) = n.strip_prefix("init_") {
+            init.push((state(s)?, k));
+        }
+        if let Some(s) = n.strip_prefix("reset_") {
+            resets.push((state(s)?, k));
+        }
+    }
+    let crank = car.state_names.iter().position(|s| *s == "w_crank");
+    let mut cols = Vec::new();
+    for c in columns {
+        cols.push(match *c {
+            "time" => Source::Time,
+            "x" | "y" => Source::State(state(c)?),
+            "vx" => Source::State(state("u")?),
+            "vy" => Source::State(state("v")?),
+            "ax" => Source::Der(state("u")?),
+            "ay" => Source::Der(state("v")?),
+            "roll" => Source::State(state("phi")?),
+            "yaw" => Source::State(state("psi")?),
+            "pitch" => Source::State(state("theta")?),
+            "roll_rate" => Source::State(state("wx")?),
+            "yaw_rate" => Source::State(state("wz")?),
+            "pitch_rate" => Source::State(state("wy")?),
+            "wlf" => Source::State(state("w_lf")?),
+            "wrf" => Source::State(state("w_rf")?),
+            "wlr" => Source::State(state("w_lr")?),
+            "wrr" => Source::State(state("w_rr")?),
+            "sp_tor" => Source::Zero,
+            "current_gear" => Source::Gear,
+            // With a torque converter the crank is a state (theirs after the step);
+            // without one their crank speed is the one before the step.
+            "engine_omega" => match crank {
+                Some(i) => Source::State(i),
+                None => Source::Engine,
+            },
+            other => return Err(Error(format!("no source for column `{other}`"))),
+        });
+    }
+    Ok(Wiring {
+        driver,
+        lags,
+        shift_speed: output("shift_speed")?,
+        engine_omega: output("engine_omega")?,
+        init,
+        resets,
+        columns: cols,
+    })
+}
+
 /// Runs `sc` on `car`.
-pub fn run_car<const N: usize, const P: usize>(
-    car: &Car<N, P>,
+pub fn run_car<Pa, const N: usize, const M: usize, const P: usize, const O: usize>(
+    car: &Car<Pa, N, M, P, O>,
     sc: &Scenario,
 ) -> Result<Trace, Error> {
     let p = params_of(car, sc)?;
@@ -447,24 +656,14 @@ pub fn run_car<const N: usize, const P: usize>(
     let t_end = sc.duration.unwrap_or_else(|| driver.end());
     let h = sc.integrator.dt;
     let method: Method = sc.integrator.method.parse().map_err(|e| Error(format!("{e}")))?;
-    let idx = |n: &str| {
-        car.state_names
-            .iter()
-            .position(|s| *s == n)
-            .ok_or_else(|| Error(format!("{}: no state `{n}`", car.name)))
-    };
-    let cols = [
-        "x", "y", "u", "v", "phi", "psi", "wx", "wz", "w_lf", "w_rf", "w_lr", "w_rr",
-    ]
-    .map(idx);
-    let mut ix = [0usize; 12];
-    for (k, c) in cols.into_iter().enumerate() {
-        ix[k] = c?;
-    }
-    let (iu, iv) = (ix[2], ix[3]);
-    let crank = car.state_names.iter().position(|s| *s == "w_crank");
+    let columns = sc.model.columns();
+    let wire = wiring(car, columns)?;
     let every = (1.0 / (sc.output_hz * h)).round() as u64;
-    let mut sys = CarSystem { car, p, u: [0.0; 6] };
+    let mut sys = CarSystem {
+        car,
+        p,
+        u: [0.0; M],
+    };
     let mut sie = SemiImplicitEuler::<N>::new(h);
     let mut other = if method == Method::SemiImplicitEuler {
         None
@@ -475,29 +674,49 @@ pub fn run_car<const N: usize, const P: usize>(
             dt: method.needs_step().then_some(h),
             rtol: sc.integrator.rtol.unwrap_or(r),
             atol: sc.integrator.atol.unwrap_or(a),
-            jacobian: JacobianSource::Analytic,
+            // The crate generates no Jacobians of these cars (see model-spec/lfdm/SEPARATE).
+            jacobian: JacobianSource::FiniteDifference,
         };
         Some(AnyIntegrator::<N>::new(&spec).map_err(|e| Error(format!("integrator: {e}")))?)
     };
     let mut x = [0.0; N];
+    let mut y = [0.0; O];
+    // The static states (their initialisation) from the `init_S` outputs.
+    (car.outputs)(0.0, &x, &sys.u, &sys.p, &mut y);
+    for &(s, k) in &wire.init {
+        x[s] = y[k];
+    }
     let mut t = 0.0;
     let mut gear = 0usize;
-    let mut lag = [0.0; 2];
     let mut hint = 0;
-    let mut y = [0.0; 2];
     let mut k = [0.0; N];
-    let mut rows = vec![[0.0; 18]];
+    let mut rows = vec![vec![0.0; columns.len()]];
     let mut steps = 0u64;
     let gears = sc.gears();
     let t0 = std::time::Instant::now();
     // Their loop: `while t < t_end - step / 10`, time accumulated step by step.
     while t < t_end - h / 10.0 {
         let [st, th, br] = driver.at(t, &mut hint);
-        sys.u = [st, th, br, gear as f64, lag[0], lag[1]];
-        // The shift for the next step, from the state before this one (as their rhs).
+        let d = &wire.driver;
+        sys.u[d[0]] = st;
+        sys.u[d[1]] = th;
+        sys.u[d[2]] = br;
+        sys.u[d[3]] = gear as f64;
+        // The shift for the next step and the lagged outputs, from the state before this
+        // step (as their rhs computes them), after the resets their tyre function makes.
         (car.outputs)(t, &x, &sys.u, &sys.p, &mut y);
-        let next = sc.gearbox.shift(gear.min(gears - 1), y[1]);
-        let engine = y[0];
+        let mut reset = false;
+        for &(s, o) in &wire.resets {
+            if y[o] > 0.0 && x[s] != 0.0 {
+                x[s] = 0.0;
+                reset = true;
+            }
+        }
+        if reset {
+            (car.outputs)(t, &x, &sys.u, &sys.p, &mut y);
+        }
+        let next = sc.gearbox.shift(gear.min(gears - 1), y[wire.shift_speed]);
+        let engine = y[wire.engine_omega];
         match other.as_mut() {
             None => {
                 sie.advance(&mut sys, t, &mut x, h);
@@ -522,32 +741,29 @@ pub fn run_car<const N: usize, const P: usize>(
                 t + h
             )));
         }
-        lag = [k[iu], k[iv]];
+        for &(i, src) in &wire.lags {
+            sys.u[i] = match src {
+                Lag::Der(s) => k[s],
+                Lag::Output(o) => y[o],
+            };
+        }
         gear = next;
         t += h;
         steps += 1;
         if steps % every == 0 {
-            let s = |i: usize| x[ix[i]];
-            rows.push([
-                t,
-                s(0),
-                s(1),
-                s(2),
-                s(3),
-                lag[0],
-                lag[1],
-                s(4),
-                s(5),
-                s(6),
-                s(7),
-                s(8),
-                s(9),
-                s(10),
-                s(11),
-                0.0,
-                (gear + 1) as f64,
-                crank.map_or(engine, |i| x[i]),
-            ]);
+            rows.push(
+                wire.columns
+                    .iter()
+                    .map(|c| match *c {
+                        Source::Time => t,
+                        Source::State(i) => x[i],
+                        Source::Der(i) => k[i],
+                        Source::Zero => 0.0,
+                        Source::Gear => (gear + 1) as f64,
+                        Source::Engine => engine,
+                    })
+                    .collect(),
+            );
         }
     }
     let stats = match &other {
@@ -557,6 +773,7 @@ pub fn run_car<const N: usize, const P: usize>(
     Ok(Trace {
         name: sc.name.clone(),
         model: sc.model,
+        columns,
         rows,
         stats,
         steps,
@@ -608,7 +825,7 @@ impl Trace {
     /// value followed by a space.
     pub fn to_lfdm(&self) -> String {
         let mut s = String::new();
-        for c in COLUMNS {
+        for c in self.columns {
             let _ = write!(s, "{c} ");
         }
         s.push('\n');
@@ -623,9 +840,9 @@ impl Trace {
         s
     }
 
-    /// The column `name` of [`COLUMNS`].
+    /// The column `name`.
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
-        let k = COLUMNS.iter().position(|c| *c == name)?;
+        let k = self.columns.iter().position(|c| *c == name)?;
         Some(self.rows.iter().map(|r| r[k]).collect())
     }
 
@@ -636,7 +853,7 @@ impl Trace {
         let theirs = dir.join(format!("{}_lfdm.csv", self.name));
         crate::output::write_atomic(&theirs, self.to_lfdm().as_bytes())
             .map_err(|e| Error(e.to_string()))?;
-        let mut csv = COLUMNS.join(",");
+        let mut csv = self.columns.join(",");
         csv.push('\n');
         for r in &self.rows {
             let line: Vec<String> = r.iter().map(|v| format!("{v:?}")).collect();
@@ -650,9 +867,14 @@ impl Trace {
 
     /// A short summary: the end state, the largest lateral acceleration, the speed.
     pub fn summary(&self) -> String {
-        let last = self.rows.last().copied().unwrap_or([0.0; 18]);
-        let ay_max = self.rows.iter().map(|r| r[6].abs()).fold(0.0, f64::max);
-        let sim = last[0];
+        let col = |n: &str| self.columns.iter().position(|c| *c == n).unwrap_or(0);
+        let last = |n: &str| self.rows.last().map_or(0.0, |r| r[col(n)]);
+        let ay_max = self
+            .rows
+            .iter()
+            .map(|r| r[col("ay")].abs())
+            .fold(0.0, f64::max);
+        let sim = last("time");
         format!(
             "{} ({}): {sim:.2} s simulated in {:.1} ms ({:.0}x real time), {} steps\n  end: x {:.2} m, y {:.2} m, vx {:.2} m/s, yaw {:.3} rad, gear {}\n  max |ay| {:.2} m/s^2\n",
             self.name,
@@ -660,11 +882,11 @@ impl Trace {
             self.wall * 1e3,
             sim / self.wall.max(1e-12),
             self.steps,
-            last[1],
-            last[2],
-            last[3],
-            last[8],
-            last[16],
+            last("x"),
+            last("y"),
+            last("vx"),
+            last("yaw"),
+            last("current_gear"),
             ay_max
         )
     }

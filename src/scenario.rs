@@ -735,14 +735,14 @@ pub fn parse(
 }
 
 /// A `--set` value: a TOML value (`40000`, `true`, `"rk4"`) or else a bare string.
-fn parse_value(v: &str) -> toml::Value {
+pub(crate) fn parse_value(v: &str) -> toml::Value {
     toml::from_str::<toml::Table>(&format!("v = {v}"))
         .ok()
         .and_then(|mut t| t.remove("v"))
         .unwrap_or_else(|| toml::Value::String(v.to_string()))
 }
 
-fn set_path(table: &mut toml::Table, path: &[&str], v: toml::Value) -> Result<(), String> {
+pub(crate) fn set_path(table: &mut toml::Table, path: &[&str], v: toml::Value) -> Result<(), String> {
     let (last, head) = path.split_last().ok_or("empty key")?;
     let mut t = table;
     for k in head {

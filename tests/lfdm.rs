@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use symdyn::lfdm::{self, Scenario, COLUMNS};
+use symdyn::lfdm::{self, Scenario};
 
 const MANOEUVRES: [&str; 4] = ["iso_dl_10", "acc3", "st3_right", "long_sine5"];
 
@@ -20,7 +20,7 @@ fn scenario(file: &str, manoeuvre: &str) -> Scenario {
 fn worst(trace: &lfdm::Trace, reference: &str) -> (String, f64, f64) {
     let theirs = lfdm::read_lfdm(Path::new(reference)).unwrap();
     let mut worst = (String::new(), 0.0, 0.0);
-    for c in COLUMNS {
+    for &c in trace.columns {
         let want = &theirs[c];
         let got = trace.column(c).unwrap();
         assert_eq!(got.len(), want.len(), "{reference}: rows of `{c}`");
@@ -35,9 +35,11 @@ fn worst(trace: &lfdm::Trace, reference: &str) -> (String, f64, f64) {
             .skip(1)
             .map(|(g, w)| (g - w).abs())
             .fold(0.0, f64::max);
+        // A signal that their six digits print as constant (yaw rate on a straight
+        // acceleration): ours may be off by rounding of the order of 1e-15.
         let rel = if range > 0.0 {
             err / range
-        } else if err > 0.0 {
+        } else if err > 1e-12 {
             f64::INFINITY
         } else {
             0.0
@@ -71,6 +73,16 @@ fn sedan18_tmeasy_nr_gives_their_numbers() {
 #[test]
 fn hmmwv18_tmeasy_gives_their_numbers() {
     agree("scenarios/lfdm/hmmwv18.toml", "hmmwv18Hi");
+}
+
+#[test]
+fn sedan24_tmeasy_nr_gives_their_numbers() {
+    agree("scenarios/lfdm/sedan24.toml", "sedanNr24Hi");
+}
+
+#[test]
+fn hmmwv24_tmeasy_gives_their_numbers() {
+    agree("scenarios/lfdm/hmmwv24.toml", "hmmwv24Hi");
 }
 
 #[test]

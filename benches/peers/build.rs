@@ -55,8 +55,48 @@ fn variants(model: &symdyn_codegen::Model, out: &std::path::Path) {
     std::fs::write(out.join("variants.rs"), all).expect("OUT_DIR is writable");
 }
 
+/// Their C++ (`SYMDYN_LFDM_SRC`: the `wheeled_vehicle_models` folder of a copy of
+/// uwsbel/low-fidelity-dynamic-models) with our C shim (`lfdm/shim.cpp`), compiled -O3
+/// as their CMake Release build does; without a copy, `cfg(lfdm)` is off and the bench
+/// says how to get one.
+fn lfdm(manifest: &std::path::Path, out: &std::path::Path) {
+    println!("cargo:rerun-if-env-changed=SYMDYN_LFDM_SRC");
+    println!("cargo:rerun-if-changed={}", manifest.join("lfdm/shim.cpp").display());
+    let src = std::env::var_os("SYMDYN_LFDM_SRC").map(PathBuf::from);
+    let Some(src) = src.filter(|s| s.join("18dof/dof18.cpp").exists()) else {
+        std::fs::write(out.join("lfdm_skip.txt"), "set SYMDYN_LFDM_SRC").expect("OUT_DIR is writable");
+        return;
+    };
+    let files = [
+        "18dof/dof18.cpp",
+        "18dof/dof18_halfImplicit.cpp",
+        "24dof/dof24.cpp",
+        "24dof/dof24_halfImplicit.cpp",
+        "utils/utils.cpp",
+    ];
+    for f in files {
+        println!("cargo:rerun-if-changed={}", src.join(f).display());
+    }
+    cc::Build::new()
+        .cpp(true)
+        .std("c++17")
+        .opt_level(3)
+        .warnings(false)
+        .include(src.join("18dof"))
+        .include(src.join("24dof"))
+        .include(src.join("utils"))
+        .include(src.join("third_party"))
+        .files(files.iter().map(|f| src.join(f)))
+        .file(manifest.join("lfdm/shim.cpp"))
+        .compile("lfdm_peer");
+    std::fs::write(out.join("lfdm_skip.txt"), "").expect("OUT_DIR is writable");
+    std::fs::write(out.join("lfdm_src.txt"), src.display().to_string()).expect("OUT_DIR is writable");
+    println!("cargo:rustc-cfg=lfdm");
+}
+
 fn main() {
     let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets it"));
+    lfdm(&manifest, &PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it")));
     let root = manifest.join("../..");
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it"));
     let spec = root.join("model-spec/vehicle/vehicle14_magic_formula.model");

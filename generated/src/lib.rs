@@ -10,7 +10,8 @@
 //!
 //! Invariants: nothing here is written by hand but the registry glue; a spec error fails
 //! the build with its `file:line:col`; the generated functions allocate nothing, never
-//! panic and have no loops.
+//! panic and have no loops but the bounded binary search of a lookup table.
+//! `model-spec/lfdm/` is not here: the `lfdm-models` crate generates it.
 
 #![no_std]
 

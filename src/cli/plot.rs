@@ -569,3 +569,83 @@ pub fn tyre_panels(t: &crate::tyre::Tyre) -> Vec<(&'static str, Panel)> {
     ];
     plots.into()
 }
+
+/// The panels of a UW-SBEL car's run: path, speeds, accelerations, yaw and roll rates,
+/// wheel speeds, gear and engine speed; with `theirs` (their output file's columns) as
+/// a second line in each.
+pub fn lfdm_panels(
+    trace: &crate::lfdm::Trace,
+    theirs: Option<&std::collections::BTreeMap<String, Vec<f64>>>,
+) -> Vec<Panel> {
+    let t = trace.column("time").unwrap_or_default();
+    let line = |name: &str, col: &str, scale: f64| -> Vec<Series> {
+        let mut v = Vec::new();
+        if let Some(c) = trace.column(col) {
+            v.push(Series {
+                name: format!("{name} (symdyn)"),
+                points: t.iter().zip(&c).map(|(&a, &b)| (a, b * scale)).collect(),
+            });
+        }
+        if let Some(th) = theirs {
+            if let (Some(tt), Some(c)) = (th.get("time"), th.get(col)) {
+                v.push(Series {
+                    name: format!("{name} (UW-SBEL)"),
+                    points: tt.iter().zip(c).map(|(&a, &b)| (a, b * scale)).collect(),
+                });
+            }
+        }
+        v
+    };
+    let panel = |title: &str, y: &str, series: Vec<Series>| Panel {
+        title: title.into(),
+        x_label: "t [s]".into(),
+        y_label: y.into(),
+        series,
+    };
+    let x = trace.column("x").unwrap_or_default();
+    let y = trace.column("y").unwrap_or_default();
+    let mut path = vec![Series {
+        name: "symdyn".into(),
+        points: x.iter().zip(&y).map(|(&a, &b)| (a, b)).collect(),
+    }];
+    if let Some(th) = theirs {
+        if let (Some(a), Some(b)) = (th.get("x"), th.get("y")) {
+            path.push(Series {
+                name: "UW-SBEL".into(),
+                points: a.iter().zip(b).map(|(&a, &b)| (a, b)).collect(),
+            });
+        }
+    }
+    let deg = 180.0 / std::f64::consts::PI;
+    vec![
+        Panel {
+            title: "Path".into(),
+            x_label: "x [m]".into(),
+            y_label: "y [m]".into(),
+            series: path,
+        },
+        panel("Longitudinal speed", "vx [m/s]", line("vx", "vx", 1.0)),
+        panel("Lateral speed", "vy [m/s]", line("vy", "vy", 1.0)),
+        panel("Lateral acceleration (their vdot)", "ay [m/s^2]", line("ay", "ay", 1.0)),
+        panel("Yaw rate", "r [deg/s]", line("yaw rate", "yaw_rate", deg)),
+        panel("Roll angle", "roll [deg]", line("roll", "roll", deg)),
+        panel(
+            "Wheel speeds",
+            "omega [rad/s]",
+            [("lf", "wlf"), ("rf", "wrf"), ("lr", "wlr"), ("rr", "wrr")]
+                .iter()
+                .flat_map(|(n, c)| line(n, c, 1.0))
+                .collect(),
+        ),
+        panel("Engine speed", "omega [rad/s]", line("engine", "engine_omega", 1.0)),
+        panel("Gear", "gear", line("gear", "current_gear", 1.0)),
+    ]
+}
+
+/// Draws `DIR/NAME.png`: the panels of [`lfdm_panels`].
+pub fn lfdm(trace: &crate::lfdm::Trace, dir: &Path) -> Result<PathBuf, String> {
+    let path = dir.join(format!("{}.png", trace.name));
+    let title = format!("{} ({})", trace.name, trace.model.name());
+    grid(&path, &title, 3, &lfdm_panels(trace, None))?;
+    Ok(path)
+}

@@ -841,7 +841,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     // code elimination leaves the kinematics. Without the wide copy, whose lane kernels
     // need its `W`.
     let args = quote!(t: #fty, x: &[#fty; N_STATES], u: &[#fty; N_INPUTS], p: &Params);
-    let positions = (!m.positions.is_empty()).then(|| {
+    let positions = (!m.positions.is_empty() && opts.emits(Function::Rhs)).then(|| {
         let pos_stores: Vec<Store> = rhs_stores(m, &roots)
             .into_iter()
             .enumerate()

@@ -58,6 +58,9 @@ impl Args {
                 "--fps {fps}: frames per second must be in (0, 100]"
             ));
         }
+        if crate::lfdm::Scenario::is_lfdm_file(&self.scenario) {
+            return self.run_lfdm();
+        }
         let o = Overrides {
             variant: self.variant,
             integrator: self.integrator,
@@ -93,5 +96,42 @@ impl Args {
             }
             Err(e) => super::fail(&e),
         }
+    }
+}
+
+impl Args {
+    /// A scenario of the UW-SBEL cars (`scenarios/lfdm/*.toml`): their trace in their
+    /// format beside ours, a plot, the summary.
+    fn run_lfdm(self) -> ExitCode {
+        let mut set = self.set.clone();
+        if let Some(m) = self.integrator {
+            set.push(("integrator.method".into(), format!("\"{m}\"")));
+        }
+        if let Some(dt) = self.dt {
+            set.push(("integrator.dt".into(), dt.to_string()));
+        }
+        let sc = match crate::lfdm::Scenario::load_with(std::path::Path::new(&self.scenario), &set) {
+            Ok(sc) => sc,
+            Err(e) => return super::fail(&e.to_string()),
+        };
+        let trace = match crate::lfdm::run(&sc) {
+            Ok(t) => t,
+            Err(e) => return super::fail(&e.to_string()),
+        };
+        let mut files = match trace.write(&self.out) {
+            Ok(f) => f,
+            Err(e) => return super::fail(&e.to_string()),
+        };
+        if !self.no_plots {
+            match crate::cli::plot::lfdm(&trace, &self.out) {
+                Ok(f) => files.push(f),
+                Err(e) => return super::fail(&e.to_string()),
+            }
+        }
+        print!("{}", trace.summary());
+        for f in &files {
+            println!("  wrote {}", f.display());
+        }
+        ExitCode::SUCCESS
     }
 }
