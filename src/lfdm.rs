@@ -18,8 +18,7 @@ use serde::Deserialize;
 /// The generated cars.
 pub use symdyn_lfdm_models as models;
 use symdyn_runtime::{
-    AnyIntegrator, Integrator, JacobianSource, Method, MethodSpec, SemiImplicitEuler, Stats,
-    System,
+    AnyIntegrator, Integrator, JacobianSource, Method, MethodSpec, SemiImplicitEuler, Stats, System,
 };
 
 use crate::measured::Data;
@@ -106,6 +105,8 @@ pub struct Car<Pa: 'static, const N: usize, const M: usize, const P: usize, cons
     pub position_rhs: fn(f64, &[f64; N], &[f64; M], &Pa, &mut [f64; N]),
     /// `outputs`.
     pub outputs: fn(f64, &[f64; N], &[f64; M], &Pa, &mut [f64; O]),
+    /// `rhs_and_outputs`: both of one evaluation.
+    pub rhs_and_outputs: fn(f64, &[f64; N], &[f64; M], &Pa, &mut [f64; N], &mut [f64; O]),
     /// `Params::from_array`.
     pub params: fn(&[f64; P]) -> Pa,
     /// The spec's parameter bounds: `Err((index, message))` for the first one outside.
@@ -117,7 +118,13 @@ pub struct Car<Pa: 'static, const N: usize, const M: usize, const P: usize, cons
 macro_rules! lfdm_car {
     ($m:ident) => {{
         use $crate::lfdm::models::$m as m;
-        $crate::lfdm::Car::<m::Params, { m::N_STATES }, { m::N_INPUTS }, { m::N_PARAMS }, { m::N_OUTPUTS }> {
+        $crate::lfdm::Car::<
+            m::Params,
+            { m::N_STATES },
+            { m::N_INPUTS },
+            { m::N_PARAMS },
+            { m::N_OUTPUTS },
+        > {
             name: stringify!($m),
             state_names: &m::STATE_NAMES,
             input_names: &m::INPUT_NAMES,
@@ -129,6 +136,7 @@ macro_rules! lfdm_car {
             rhs: m::rhs,
             position_rhs: m::position_rhs,
             outputs: m::outputs,
+            rhs_and_outputs: m::rhs_and_outputs,
             params: |a| m::Params::from_array(a),
             validate: |p| p.validate().map_err(|e| (e.index, e.to_string())),
         }
@@ -346,8 +354,7 @@ impl std::error::Error for Error {}
 impl Scenario {
     /// Parses a scenario (`origin` names it in errors) and checks it.
     pub fn parse(origin: &str, text: &str) -> Result<Scenario, Error> {
-        let sc: Scenario =
-            toml::from_str(text).map_err(|e| Error(format!("{origin}: {e}")))?;
+        let sc: Scenario = toml::from_str(text).map_err(|e| Error(format!("{origin}: {e}")))?;
         sc.check().map_err(|e| Error(format!("{origin}: {e}")))?;
         Ok(sc)
     }
@@ -361,8 +368,7 @@ impl Scenario {
     /// `integrator.dt=0.0005`, `params.veh_m=1700`) and checks it.
     pub fn load_with(path: &Path, set: &[(String, String)]) -> Result<Scenario, Error> {
         let origin = path.display().to_string();
-        let text =
-            std::fs::read_to_string(path).map_err(|e| Error(format!("{origin}: {e}")))?;
+        let text = std::fs::read_to_string(path).map_err(|e| Error(format!("{origin}: {e}")))?;
         if set.is_empty() {
             return Scenario::parse(&origin, &text);
         }
@@ -428,7 +434,10 @@ impl Scenario {
             .map_err(|e| format!("integrator.method: {e}"))?;
         let _ = m;
         if !(self.output_hz.is_finite() && self.output_hz > 0.0) {
-            return Err(format!("output_hz: must be positive, got {}", self.output_hz));
+            return Err(format!(
+                "output_hz: must be positive, got {}",
+                self.output_hz
+            ));
         }
         let per = 1.0 / (self.output_hz * i.dt);
         if (per - per.round()).abs() > 1e-9 || per.round() < 1.0 {
@@ -482,7 +491,11 @@ pub fn params_of<Pa, const N: usize, const M: usize, const P: usize, const O: us
             .iter()
             .position(|n| n == name)
             .ok_or_else(|| {
-                Error(crate::params::unknown(&format!("params.{name}"), name, car.param_names))
+                Error(crate::params::unknown(
+                    &format!("params.{name}"),
+                    name,
+                    car.param_names,
+                ))
             })?;
         p[k] = v;
     }
@@ -506,13 +519,26 @@ pub struct CarSystem<
     pub p: Pa,
     /// The inputs, held over a step.
     pub u: [f64; M],
+    /// The outputs of the last `rhs` evaluation (their loop reads them at the state
+    /// the step starts from).
+    pub y: [f64; O],
+    /// Whether `rhs` and the outputs come from one evaluation (`rhs_and_outputs`): where
+    /// the outputs need the tyre forces (the 24-DOF cars' jacking forces). Else `rhs`
+    /// (simplified, the wide copy) and `outputs` apart, which is faster when the
+    /// outputs are cheap.
+    pub fused: bool,
 }
 
 impl<Pa, const N: usize, const M: usize, const P: usize, const O: usize> System<N>
     for CarSystem<'_, Pa, N, M, P, O>
 {
     fn rhs(&mut self, t: f64, x: &[f64; N], dx: &mut [f64; N]) {
-        (self.car.rhs)(t, x, &self.u, &self.p, dx)
+        if self.fused {
+            (self.car.rhs_and_outputs)(t, x, &self.u, &self.p, dx, &mut self.y)
+        } else {
+            (self.car.rhs)(t, x, &self.u, &self.p, dx);
+            (self.car.outputs)(t, x, &self.u, &self.p, &mut self.y)
+        }
     }
 
     fn state_name(&self, i: usize) -> Option<&'static str> {
@@ -578,7 +604,12 @@ fn wiring<Pa, const N: usize, const M: usize, const P: usize, const O: usize>(
             .position(|s| *s == n)
             .ok_or_else(|| Error(format!("{}: no input `{n}`", car.name)))
     };
-    let driver = [input("steering")?, input("throttle")?, input("braking")?, input("gear")?];
+    let driver = [
+        input("steering")?,
+        input("throttle")?,
+        input("braking")?,
+        input("gear")?,
+    ];
     let mut lags = Vec::new();
     for (i, n) in car.input_names.iter().enumerate() {
         if let Some(q) = n.strip_prefix("lag_") {
@@ -655,7 +686,11 @@ pub fn run_car<Pa, const N: usize, const M: usize, const P: usize, const O: usiz
     let driver = Driver::read(Path::new(&sc.inputs)).map_err(|e| Error(format!("inputs: {e}")))?;
     let t_end = sc.duration.unwrap_or_else(|| driver.end());
     let h = sc.integrator.dt;
-    let method: Method = sc.integrator.method.parse().map_err(|e| Error(format!("{e}")))?;
+    let method: Method = sc
+        .integrator
+        .method
+        .parse()
+        .map_err(|e| Error(format!("{e}")))?;
     let columns = sc.model.columns();
     let wire = wiring(car, columns)?;
     let every = (1.0 / (sc.output_hz * h)).round() as u64;
@@ -663,6 +698,8 @@ pub fn run_car<Pa, const N: usize, const M: usize, const P: usize, const O: usiz
         car,
         p,
         u: [0.0; M],
+        y: [0.0; O],
+        fused: matches!(sc.model, Model::Lfdm24Sedan | Model::Lfdm24Hmmwv),
     };
     let mut sie = SemiImplicitEuler::<N>::new(h);
     let mut other = if method == Method::SemiImplicitEuler {
@@ -683,6 +720,7 @@ pub fn run_car<Pa, const N: usize, const M: usize, const P: usize, const O: usiz
     let mut y = [0.0; O];
     // The static states (their initialisation) from the `init_S` outputs.
     (car.outputs)(0.0, &x, &sys.u, &sys.p, &mut y);
+    let _ = &mut y;
     for &(s, k) in &wire.init {
         x[s] = y[k];
     }
@@ -702,37 +740,28 @@ pub fn run_car<Pa, const N: usize, const M: usize, const P: usize, const O: usiz
         sys.u[d[1]] = th;
         sys.u[d[2]] = br;
         sys.u[d[3]] = gear as f64;
-        // The shift for the next step and the lagged outputs, from the state before this
-        // step (as their rhs computes them), after the resets their tyre function makes.
-        (car.outputs)(t, &x, &sys.u, &sys.p, &mut y);
-        let mut reset = false;
+        // The step, the outputs of its first evaluation (at the state it starts from:
+        // what their rhs leaves for the shift logic and the next step), and the resets
+        // their tyre function makes: a state to zero is zeroed and the step made again.
+        let x0 = x;
+        step_once(&mut sys, &mut sie, other.as_mut(), t, h, &mut x, &mut k)
+            .map_err(|e| Error(format!("{} at t = {t:.4} s: {e}", sc.name)))?;
+        let mut again = false;
+        let mut xr = x0;
         for &(s, o) in &wire.resets {
-            if y[o] > 0.0 && x[s] != 0.0 {
-                x[s] = 0.0;
-                reset = true;
+            if sys.y[o] > 0.0 && xr[s] != 0.0 {
+                xr[s] = 0.0;
+                again = true;
             }
         }
-        if reset {
-            (car.outputs)(t, &x, &sys.u, &sys.p, &mut y);
+        if again {
+            x = xr;
+            step_once(&mut sys, &mut sie, other.as_mut(), t, h, &mut x, &mut k)
+                .map_err(|e| Error(format!("{} at t = {t:.4} s: {e}", sc.name)))?;
         }
+        let y = sys.y;
         let next = sc.gearbox.shift(gear.min(gears - 1), y[wire.shift_speed]);
         let engine = y[wire.engine_omega];
-        match other.as_mut() {
-            None => {
-                sie.advance(&mut sys, t, &mut x, h);
-                k = *sie.derivative();
-            }
-            Some(int) => {
-                sys.rhs(t, &x, &mut k);
-                int.input_changed();
-                let (mut tt, stop) = (t, t + h);
-                while tt < stop {
-                    int.step(&mut sys, &mut tt, &mut x, stop).map_err(|e| {
-                        Error(format!("{} at t = {tt:.4} s: {e}", sc.name))
-                    })?;
-                }
-            }
-        }
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             return Err(Error(format!(
                 "{}: state `{}` is not finite at t = {:.4} s",
@@ -779,6 +808,36 @@ pub fn run_car<Pa, const N: usize, const M: usize, const P: usize, const O: usiz
         steps,
         wall: t0.elapsed().as_secs_f64(),
     })
+}
+
+/// One step of `h` from `(t, x)`: semi-implicit Euler, or `other` over the step with the
+/// inputs held; `k` gets `f` at the start (and `sys.y` the outputs there).
+fn step_once<Pa, const N: usize, const M: usize, const P: usize, const O: usize>(
+    sys: &mut CarSystem<'_, Pa, N, M, P, O>,
+    sie: &mut SemiImplicitEuler<N>,
+    other: Option<&mut AnyIntegrator<N>>,
+    t: f64,
+    h: f64,
+    x: &mut [f64; N],
+    k: &mut [f64; N],
+) -> Result<(), symdyn_runtime::SimError> {
+    match other {
+        None => {
+            sie.advance(sys, t, x, h);
+            *k = *sie.derivative();
+        }
+        Some(int) => {
+            sys.rhs(t, x, k);
+            let y = sys.y;
+            int.input_changed();
+            let (mut tt, stop) = (t, t + h);
+            while tt < stop {
+                int.step(sys, &mut tt, x, stop)?;
+            }
+            sys.y = y;
+        }
+    }
+    Ok(())
 }
 
 fn sie_stats<const N: usize>(s: &SemiImplicitEuler<N>) -> Stats {
@@ -894,7 +953,8 @@ impl Trace {
 
 /// Their output file (`*_hi.csv`, or ours in their format) as columns by name.
 pub fn read_lfdm(path: &Path) -> Result<BTreeMap<String, Vec<f64>>, Error> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error(format!("{}: {e}", path.display())))?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| Error(format!("{}: {e}", path.display())))?;
     let mut lines = text.lines();
     let head: Vec<String> = lines
         .next()
@@ -919,7 +979,11 @@ pub fn read_lfdm(path: &Path) -> Result<BTreeMap<String, Vec<f64>>, Error> {
         }
         for (c, v) in cols.iter_mut().zip(vals) {
             c.push(v.parse().map_err(|_| {
-                Error(format!("{}:{}: `{v}` is not a number", path.display(), n + 2))
+                Error(format!(
+                    "{}:{}: `{v}` is not a number",
+                    path.display(),
+                    n + 2
+                ))
             })?);
         }
     }

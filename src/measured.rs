@@ -194,8 +194,8 @@ impl Data {
     /// its line (CSV lines of such a file count from 1).
     pub fn read_whitespace(path: &Path, names: &[&str]) -> Result<Data, DataError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| DataError::Read(format!("{file}: {e}")))?;
+        let text =
+            std::fs::read_to_string(path).map_err(|e| DataError::Read(format!("{file}: {e}")))?;
         let mut cols = vec![Vec::new(); names.len()];
         let mut lines = Vec::new();
         for (n, line) in text.lines().enumerate() {

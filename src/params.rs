@@ -15,8 +15,7 @@ use crate::lfdm::Error;
 /// parameters `names`.
 pub fn load(path: &Path, names: &[&str]) -> Result<Vec<(usize, f64)>, Error> {
     let file = path.display().to_string();
-    let text =
-        std::fs::read_to_string(path).map_err(|e| Error(format!("{file}: {e}")))?;
+    let text = std::fs::read_to_string(path).map_err(|e| Error(format!("{file}: {e}")))?;
     let json = path.extension().is_some_and(|e| e == "json");
     let mut flat: Vec<(String, Value)> = Vec::new();
     if json {
@@ -125,7 +124,10 @@ mod tests {
     fn unknown_names_and_non_numbers_are_named() {
         let (_d, p) = file("p.toml", "veh_mm = 1.0\n");
         let e = load(&p, &NAMES).unwrap_err().0;
-        assert!(e.contains("no parameter `veh_mm`") && e.contains("did you mean `veh_m`?"), "{e}");
+        assert!(
+            e.contains("no parameter `veh_mm`") && e.contains("did you mean `veh_m`?"),
+            "{e}"
+        );
         let (_d, p) = file("p.json", r#"{"veh_a": "one"}"#);
         let e = load(&p, &NAMES).unwrap_err().0;
         assert!(e.contains("`veh_a` is a string, not a number"), "{e}");

@@ -742,7 +742,11 @@ pub(crate) fn parse_value(v: &str) -> toml::Value {
         .unwrap_or_else(|| toml::Value::String(v.to_string()))
 }
 
-pub(crate) fn set_path(table: &mut toml::Table, path: &[&str], v: toml::Value) -> Result<(), String> {
+pub(crate) fn set_path(
+    table: &mut toml::Table,
+    path: &[&str],
+    v: toml::Value,
+) -> Result<(), String> {
     let (last, head) = path.split_last().ok_or("empty key")?;
     let mut t = table;
     for k in head {

@@ -26,7 +26,9 @@ fn worst(trace: &lfdm::Trace, reference: &str) -> (String, f64, f64) {
         assert_eq!(got.len(), want.len(), "{reference}: rows of `{c}`");
         let (lo, hi) = want
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
         let range = hi - lo;
         // Their first row is zeros whatever the state; ours is the initial state.
         let err = got
@@ -58,7 +60,9 @@ fn agree(file: &str, suffix: &str) {
         let sc = scenario(file, m);
         let trace = lfdm::run(&sc).unwrap();
         let (c, rel, range) = worst(&trace, &format!("assets/lfdm/reference/{m}_{suffix}.csv"));
-        report.push_str(&format!("{m}: worst column `{c}` at {rel:.2e} of its range {range:.4}\n"));
+        report.push_str(&format!(
+            "{m}: worst column `{c}` at {rel:.2e} of its range {range:.4}\n"
+        ));
         bad |= rel > 1e-4;
     }
     assert!(!bad, "{file}:\n{report}");
@@ -98,4 +102,101 @@ fn our_trace_in_their_format_reads_back() {
     for (a, b) in theirs["vx"].iter().zip(&vx).skip(1) {
         assert!((a - b).abs() <= 5e-6 * b.abs().max(1e-3), "{a} vs {b}");
     }
+}
+
+#[test]
+fn their_parameter_sets_load_by_name() {
+    for car in ["sedan18", "hmmwv18", "sedan24", "hmmwv24"] {
+        let base = scenario(&format!("scenarios/lfdm/{car}.toml"), "acc3");
+        let mut with = base.clone();
+        with.params_file = Some(format!("assets/lfdm/params/{car}.json"));
+        // The spec's defaults are their files: the runs agree to the bit.
+        let (a, b) = (lfdm::run(&base).unwrap(), lfdm::run(&with).unwrap());
+        assert_eq!(a.rows, b.rows, "{car}");
+    }
+}
+
+#[test]
+fn parameter_files_are_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut sc = scenario("scenarios/lfdm/sedan18.toml", "acc3");
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    // A heavier car accelerates less.
+    sc.params_file = Some(write("heavy.toml", "[veh]\nm = 2500.0\n"));
+    let heavy = lfdm::run(&sc).unwrap();
+    let base = lfdm::run(&scenario("scenarios/lfdm/sedan18.toml", "acc3")).unwrap();
+    let vx = |t: &lfdm::Trace| *t.column("vx").unwrap().last().unwrap();
+    assert!(
+        vx(&heavy) < vx(&base) - 0.1,
+        "{} vs {}",
+        vx(&heavy),
+        vx(&base)
+    );
+    sc.params_file = Some(write("typo.toml", "[veh]\nmm = 2500.0\n"));
+    let e = lfdm::run(&sc).unwrap_err().0;
+    assert!(
+        e.contains("no parameter `veh_mm`") && e.contains("did you mean `veh_m`?"),
+        "{e}"
+    );
+    sc.params_file = Some(write("neg.json", r#"{"veh": {"m": -1.0}}"#));
+    let e = lfdm::run(&sc).unwrap_err().0;
+    assert!(e.contains("veh_m"), "{e}");
+    sc.params_file = None;
+    sc.params.insert("tyre_rdyn_pn".into(), 2.0);
+    let e = lfdm::run(&sc).unwrap_err().0;
+    assert!(e.contains("tyre_rdyn_pn"), "{e}");
+}
+
+#[test]
+fn bad_scenarios_name_the_key_or_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut sc = scenario("scenarios/lfdm/sedan18.toml", "acc3");
+    let inputs = dir.path().join("bad.txt");
+    std::fs::write(&inputs, "0 0 0 0\n0.5 0 x 0\n").unwrap();
+    sc.inputs = inputs.display().to_string();
+    let e = lfdm::run(&sc).unwrap_err().0;
+    assert!(e.contains("bad.txt:2") && e.contains("throttle"), "{e}");
+    std::fs::write(&inputs, "0 0 0 0\n0 0 1 0\n").unwrap();
+    let e = lfdm::run(&sc).unwrap_err().0;
+    assert!(
+        e.contains("bad.txt:2") && e.contains("does not increase"),
+        "{e}"
+    );
+    let toml = dir.path().join("s.toml");
+    let text = std::fs::read_to_string("scenarios/lfdm/sedan18.toml").unwrap();
+    std::fs::write(&toml, text.replace("dt = 0.001", "dt = -1.0")).unwrap();
+    let e = Scenario::load(&toml).unwrap_err().0;
+    assert!(e.contains("integrator.dt"), "{e}");
+    std::fs::write(&toml, text.replace("[gearbox]", "[gearbox]\nspeed = 1")).unwrap();
+    let e = Scenario::load(&toml).unwrap_err().0;
+    assert!(e.contains("speed"), "{e}");
+    std::fs::write(&toml, text.replace("semi-implicit-euler", "semi-euler")).unwrap();
+    let e = Scenario::load(&toml).unwrap_err().0;
+    assert!(e.contains("unknown integrator `semi-euler`"), "{e}");
+}
+
+/// What the 1 ms scheme costs in accuracy: the same sampled system (inputs, gear and the
+/// lagged quantities held over each 1 ms sample) integrated by Radau IIA at rtol 1e-10.
+#[test]
+fn half_implicit_euler_against_radau5() {
+    let mut sc = scenario("scenarios/lfdm/sedan18.toml", "iso_dl_10");
+    sc.duration = Some(5.0);
+    let sie = lfdm::run(&sc).unwrap();
+    sc.integrator.method = "radau5".into();
+    sc.integrator.rtol = Some(1e-10);
+    sc.integrator.atol = Some(1e-10);
+    let radau = lfdm::run(&sc).unwrap();
+    let (a, b) = (sie.column("vy").unwrap(), radau.column("vy").unwrap());
+    let range = b.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let err = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    // First order at 1 ms: visible, and small against the signal.
+    assert!(err > 1e-6 * range && err < 0.05 * range, "{err} of {range}");
 }

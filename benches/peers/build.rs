@@ -61,10 +61,14 @@ fn variants(model: &symdyn_codegen::Model, out: &std::path::Path) {
 /// says how to get one.
 fn lfdm(manifest: &std::path::Path, out: &std::path::Path) {
     println!("cargo:rerun-if-env-changed=SYMDYN_LFDM_SRC");
-    println!("cargo:rerun-if-changed={}", manifest.join("lfdm/shim.cpp").display());
+    println!(
+        "cargo:rerun-if-changed={}",
+        manifest.join("lfdm/shim.cpp").display()
+    );
     let src = std::env::var_os("SYMDYN_LFDM_SRC").map(PathBuf::from);
     let Some(src) = src.filter(|s| s.join("18dof/dof18.cpp").exists()) else {
-        std::fs::write(out.join("lfdm_skip.txt"), "set SYMDYN_LFDM_SRC").expect("OUT_DIR is writable");
+        std::fs::write(out.join("lfdm_skip.txt"), "set SYMDYN_LFDM_SRC")
+            .expect("OUT_DIR is writable");
         return;
     };
     let files = [
@@ -90,13 +94,17 @@ fn lfdm(manifest: &std::path::Path, out: &std::path::Path) {
         .file(manifest.join("lfdm/shim.cpp"))
         .compile("lfdm_peer");
     std::fs::write(out.join("lfdm_skip.txt"), "").expect("OUT_DIR is writable");
-    std::fs::write(out.join("lfdm_src.txt"), src.display().to_string()).expect("OUT_DIR is writable");
+    std::fs::write(out.join("lfdm_src.txt"), src.display().to_string())
+        .expect("OUT_DIR is writable");
     println!("cargo:rustc-cfg=lfdm");
 }
 
 fn main() {
     let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets it"));
-    lfdm(&manifest, &PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it")));
+    lfdm(
+        &manifest,
+        &PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it")),
+    );
     let root = manifest.join("../..");
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it"));
     let spec = root.join("model-spec/vehicle/vehicle14_magic_formula.model");

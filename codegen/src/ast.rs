@@ -560,7 +560,9 @@ fn parse_item(
                 Some(k) => Ok(axes.remove(k)),
                 None => Err(syn::Error::new(
                     name.span(),
-                    format!("table `{name}` has no `{n} = [..];`: a table is `x = [..]; y = [..];`"),
+                    format!(
+                        "table `{name}` has no `{n} = [..];`: a table is `x = [..]; y = [..];`"
+                    ),
                 )),
             }
         };
@@ -681,12 +683,7 @@ fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
                 })?;
                 match lit.base10_parse::<u8>() {
                     Ok(v @ 1..=9) => v,
-                    _ => {
-                        return Err(syn::Error::new_spanned(
-                            lit,
-                            "a position level is 1 to 9",
-                        ))
-                    }
+                    _ => return Err(syn::Error::new_spanned(lit, "a position level is 1 to 9")),
                 }
             }
             syn::Meta::NameValue(nv) => {

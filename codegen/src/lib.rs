@@ -202,6 +202,9 @@ pub enum Function {
     ParamJacobian,
     /// `output_param_jacobian`
     OutputParamJacobian,
+    /// `rhs_and_outputs`: the rhs and the outputs of one evaluation (Rust only; emitted
+    /// only when asked for by name, so it is not in [`Function::ALL`]).
+    RhsAndOutputs,
 }
 
 impl Function {
@@ -234,6 +237,7 @@ impl Function {
             Function::OutputInputJacobian => "output_input_jacobian",
             Function::ParamJacobian => "param_jacobian",
             Function::OutputParamJacobian => "output_param_jacobian",
+            Function::RhsAndOutputs => "rhs_and_outputs",
         }
     }
 
@@ -251,6 +255,9 @@ impl Function {
             Function::OutputInputJacobian => Artifact::OutputInputJacobian,
             Function::ParamJacobian => Artifact::ParamJacobian,
             Function::OutputParamJacobian => Artifact::OutputParamJacobian,
+            // Emitted from the unsimplified graph (see `emit::rust`), so it has no
+            // artifact of its own; its rhs part is the rhs's.
+            Function::RhsAndOutputs => Artifact::Rhs,
         }
     }
 }
@@ -274,9 +281,14 @@ impl std::str::FromStr for Function {
     fn from_str(s: &str) -> Result<Self, String> {
         Function::ALL
             .into_iter()
+            .chain([Function::RhsAndOutputs])
             .find(|f| f.name() == s)
             .ok_or_else(|| {
-                let names: Vec<&str> = Function::ALL.iter().map(|f| f.name()).collect();
+                let names: Vec<&str> = Function::ALL
+                    .iter()
+                    .chain(&[Function::RhsAndOutputs])
+                    .map(|f| f.name())
+                    .collect();
                 format!("unknown function `{s}`; valid: {}", names.join(", "))
             })
     }

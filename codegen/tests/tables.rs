@@ -75,7 +75,10 @@ fn interp(xs: &[f64], ys: &[f64], v: f64) -> (f64, f64) {
         .find(|&i| xs[i] <= v && v < xs[i + 1])
         .expect("inside");
     let s = (ys[i + 1] - ys[i]) / (xs[i + 1] - xs[i]);
-    (ys[i] + (v - xs[i]) / (xs[i + 1] - xs[i]) * (ys[i + 1] - ys[i]), s)
+    (
+        ys[i] + (v - xs[i]) / (xs[i + 1] - xs[i]) * (ys[i + 1] - ys[i]),
+        s,
+    )
 }
 
 fn torque_axes() -> (Vec<f64>, Vec<f64>) {
@@ -178,7 +181,10 @@ fn every_target_emits_static_arrays_and_a_search() {
     assert!(rust.contains("symdyn_table_slope"));
     assert!(!rust.contains("Vec"), "no allocation");
     let c = emit::standalone_in(Lang::C, &m, &EmitOptions::default());
-    assert!(c.contains("static const double engine_table_torque_x[]"), "{c}");
+    assert!(
+        c.contains("static const double engine_table_torque_x[]"),
+        "{c}"
+    );
     assert!(c.contains("engine_table_segment"));
     let f32 = EmitOptions {
         float: emit::Float::F32,
@@ -197,27 +203,41 @@ fn a_constant_argument_folds() {
          model k { state q = 0.0; der q = g(0.5) * q; }",
     );
     let rust = emit::standalone_in(Lang::Rust, &m, &EmitOptions::default());
-    assert!(!rust.contains("symdyn_table(&"), "g(0.5) = 2 is folded:\n{rust}");
+    assert!(
+        !rust.contains("symdyn_table(&"),
+        "g(0.5) = 2 is folded:\n{rust}"
+    );
     let dx = m.eval(&m.rhs, 0.0, &[3.0], &[], &[]);
     assert_eq!(dx[0], 6.0);
 }
 
 #[test]
 fn bad_tables_are_located_errors() {
-    let model_using = |table: &str| format!("{table}\nmodel k {{ state q = 0.0; der q = g(q); }}\n");
-    let d = errors(&model_using("table g {\n    x = [0.0, 2.0, 1.0];\n    y = [1.0, 2.0, 3.0];\n}"));
+    let model_using =
+        |table: &str| format!("{table}\nmodel k {{ state q = 0.0; der q = g(q); }}\n");
+    let d = errors(&model_using(
+        "table g {\n    x = [0.0, 2.0, 1.0];\n    y = [1.0, 2.0, 3.0];\n}",
+    ));
     assert_eq!(at(&d, "must increase strictly: 1 follows 2"), (2, 20));
-    let d = errors(&model_using("table g {\n    x = [0.0, 0.0];\n    y = [1.0, 2.0];\n}"));
+    let d = errors(&model_using(
+        "table g {\n    x = [0.0, 0.0];\n    y = [1.0, 2.0];\n}",
+    ));
     assert_eq!(at(&d, "must increase strictly"), (2, 15));
-    let d = errors(&model_using("table g {\n    x = [0.0, 1.0];\n    y = [1.0, 2.0, 3.0];\n}"));
+    let d = errors(&model_using(
+        "table g {\n    x = [0.0, 1.0];\n    y = [1.0, 2.0, 3.0];\n}",
+    ));
     assert_eq!(at(&d, "has 2 breakpoints but 3 values"), (3, 9));
     let d = errors(&model_using("table g {\n    x = [];\n    y = [];\n}"));
     assert_eq!(at(&d, "table `g` is empty"), (2, 9));
     let d = errors(&model_using("table g {\n    x = [0.0, 1.0];\n}"));
     assert_eq!(at(&d, "has no `y = [..];`"), (1, 7));
-    let d = errors(&model_using("table g {\n    x = [0.0, t];\n    y = [1.0, 2.0];\n}"));
+    let d = errors(&model_using(
+        "table g {\n    x = [0.0, t];\n    y = [1.0, 2.0];\n}",
+    ));
     assert!(d.render().contains("inline.model:2:15"), "{}", d.render());
-    let d = errors(&model_using("table g {\n    x = [0.0, 1.0 / 0.0];\n    y = [1.0, 2.0];\n}"));
+    let d = errors(&model_using(
+        "table g {\n    x = [0.0, 1.0 / 0.0];\n    y = [1.0, 2.0];\n}",
+    ));
     assert_eq!(at(&d, "must be finite"), (2, 15));
     let d = errors(&model_using("table g {\n    z = [0.0];\n    y = [1.0];\n}"));
     assert_eq!(at(&d, "has the axes `x` and `y`"), (2, 5));

@@ -1,7 +1,7 @@
 //! The UW-SBEL Lower Fidelity Dynamic Models' 18- and 24-DOF cars (Sedan on TMeasyNr
 //! tyres, HMMWV on TMeasy tyres with a torque converter), written as symdyn specs in
 //! `model-spec/lfdm/` and generated here at build time. Each module has the generated
-//! API's `rhs`, `position_rhs`, `outputs`, `Params` and the name and size constants; the
+//! API's `rhs`, `position_rhs`, `outputs`, `rhs_and_outputs`, `Params` and the name and size constants; the
 //! root crate's `lfdm` module drives them as their solver does.
 //!
 //! ```
@@ -13,8 +13,6 @@
 //! // At rest with no throttle the car stays at rest.
 //! assert!(dx.iter().all(|d| d.abs() < 1e-9));
 //! ```
-
-
 
 include!(concat!(env!("OUT_DIR"), "/sedan18.rs"));
 include!(concat!(env!("OUT_DIR"), "/hmmwv18.rs"));

@@ -280,9 +280,7 @@ impl<const N: usize> AnyIntegrator<N> {
                 | Method::BackwardEuler
                 | Method::SemiImplicitEuler),
                 None,
-            ) => {
-                return Err(SpecError::NeedsStep(m))
-            }
+            ) => return Err(SpecError::NeedsStep(m)),
         })
     }
 }

@@ -171,10 +171,13 @@ mod tests {
             assert!((inv(x[0], x[1]) - i0).abs() < 1e-12, "bounded, not growing");
             assert!((t - 100.0).abs() < 1e-9);
             assert_eq!(sys.full_calls, if cheap { 1000 } else { 2000 });
-            assert_eq!(m.derivative()[1], -w2 * {
-                // f at the start of the last step: the position before it.
-                x[0] - h * x[1]
-            });
+            assert_eq!(
+                m.derivative()[1],
+                -w2 * {
+                    // f at the start of the last step: the position before it.
+                    x[0] - h * x[1]
+                }
+            );
         }
     }
 

@@ -626,7 +626,11 @@ pub fn lfdm_panels(
         },
         panel("Longitudinal speed", "vx [m/s]", line("vx", "vx", 1.0)),
         panel("Lateral speed", "vy [m/s]", line("vy", "vy", 1.0)),
-        panel("Lateral acceleration (their vdot)", "ay [m/s^2]", line("ay", "ay", 1.0)),
+        panel(
+            "Lateral acceleration (their vdot)",
+            "ay [m/s^2]",
+            line("ay", "ay", 1.0),
+        ),
         panel("Yaw rate", "r [deg/s]", line("yaw rate", "yaw_rate", deg)),
         panel("Roll angle", "roll [deg]", line("roll", "roll", deg)),
         panel(
@@ -637,7 +641,11 @@ pub fn lfdm_panels(
                 .flat_map(|(n, c)| line(n, c, 1.0))
                 .collect(),
         ),
-        panel("Engine speed", "omega [rad/s]", line("engine", "engine_omega", 1.0)),
+        panel(
+            "Engine speed",
+            "omega [rad/s]",
+            line("engine", "engine_omega", 1.0),
+        ),
         panel("Gear", "gear", line("gear", "current_gear", 1.0)),
     ]
 }

@@ -27,85 +27,6 @@ fn scenario(file: &str) -> Scenario {
     sc
 }
 
-#[cfg(lfdm)]
-mod theirs {
-    use std::ffi::{c_char, c_void, CString};
-
-    extern "C" {
-        fn lfdm18_new(veh: *const c_char, tire: *const c_char, driver: *const c_char, nr: i32) -> *mut c_void;
-        fn lfdm18_solve(p: *mut c_void) -> f64;
-        fn lfdm18_free(p: *mut c_void);
-        fn lfdm24_new(
-            veh: *const c_char,
-            tire: *const c_char,
-            sus: *const c_char,
-            driver: *const c_char,
-            nr: i32,
-        ) -> *mut c_void;
-        fn lfdm24_solve(p: *mut c_void) -> f64;
-        fn lfdm24_free(p: *mut c_void);
-    }
-
-    /// One of their solvers, constructed (JSON read) once.
-    pub struct Peer {
-        p: *mut c_void,
-        dof24: bool,
-    }
-
-    fn c(s: &str) -> CString {
-        CString::new(s).expect("no NUL in a path")
-    }
-
-    impl Peer {
-        pub fn new(dof: u32, car: &str, driver: &str) -> Peer {
-            let src = include_str!(concat!(env!("OUT_DIR"), "/lfdm_src.txt"));
-            let j = format!("{src}/{dof}dof/data/json/{car}/");
-            let nr = car == "Sedan";
-            let tire = if nr { "tmeasyNr.json" } else { "tmeasy.json" };
-            let (veh, tire, sus, drv) = (
-                c(&format!("{j}vehicle.json")),
-                c(&format!("{j}{tire}")),
-                c(&format!("{j}suspension.json")),
-                c(driver),
-            );
-            // SAFETY: NUL-terminated paths that outlive the call; the C++ copies them.
-            let p = unsafe {
-                if dof == 24 {
-                    lfdm24_new(veh.as_ptr(), tire.as_ptr(), sus.as_ptr(), drv.as_ptr(), i32::from(nr))
-                } else {
-                    lfdm18_new(veh.as_ptr(), tire.as_ptr(), drv.as_ptr(), i32::from(nr))
-                }
-            };
-            Peer { p, dof24: dof == 24 }
-        }
-
-        /// Their whole run from rest; the final speed.
-        pub fn solve(&mut self) -> f64 {
-            // SAFETY: `p` is a live solver of the right kind.
-            unsafe {
-                if self.dof24 {
-                    lfdm24_solve(self.p)
-                } else {
-                    lfdm18_solve(self.p)
-                }
-            }
-        }
-    }
-
-    impl Drop for Peer {
-        fn drop(&mut self) {
-            // SAFETY: made by the matching `_new`, freed once.
-            unsafe {
-                if self.dof24 {
-                    lfdm24_free(self.p)
-                } else {
-                    lfdm18_free(self.p)
-                }
-            }
-        }
-    }
-}
-
 fn bench(c: &mut Criterion) {
     for (file, dof, car) in [
         ("scenarios/lfdm/sedan18.toml", 18, "Sedan"),
@@ -124,9 +45,14 @@ fn bench(c: &mut Criterion) {
         });
         #[cfg(lfdm)]
         {
-            let mut peer = theirs::Peer::new(dof, car, &sc.inputs);
+            let mut peer = symdyn_peers::lfdm_peer::Peer::new(dof, car, &sc.inputs);
             let ours = lfdm::run(&sc).expect("runs");
-            let u = ours.column("vx").expect("vx").last().copied().unwrap_or(0.0);
+            let u = ours
+                .column("vx")
+                .expect("vx")
+                .last()
+                .copied()
+                .unwrap_or(0.0);
             let theirs_u = peer.solve();
             assert!(
                 (u - theirs_u).abs() <= 1e-3 * theirs_u.abs().max(1.0),

@@ -203,7 +203,11 @@ impl Fun<'_> {
             Node::Select(..) => unreachable!("selects are emitted as blocks"),
             Node::Table(k, a) => {
                 let (t, n) = self.table(k);
-                format!("{0}_table({t}_x, {t}_y, {t}_s, {n}, {1})", self.m.name, o(a))
+                format!(
+                    "{0}_table({t}_x, {t}_y, {t}_s, {n}, {1})",
+                    self.m.name,
+                    o(a)
+                )
             }
             Node::TableSlope(k, a) => {
                 let (t, n) = self.table(k);
@@ -501,13 +505,16 @@ fn tables(h: &mut String, m: &Model, style: Style) {
             // C has no empty initialiser: a one-point table has no segments.
             return style.lit(0.0);
         }
-        v.iter().map(|&x| style.lit(x)).collect::<Vec<_>>().join(", ")
+        v.iter()
+            .map(|&x| style.lit(x))
+            .collect::<Vec<_>>()
+            .join(", ")
     };
     for t in g.tables() {
         let p = format!("{name}_table_{}", t.name);
         let _ = writeln!(
             h,
-            "\n/* Table `{}`: breakpoints, values, slopes per segment. */\nstatic const {ty} {p}_x[] = {{{}}};\nstatic const {ty} {p}_y[] = {{{}}};\nstatic const {ty} {p}_s[] = {{{}}};",
+            "\n/* Table `{}`: breakpoints, values, slopes per segment (unused when every lookup\n * folded). */\n#if defined(__GNUC__)\n__attribute__((unused))\n#endif\nstatic const {ty} {p}_x[] = {{{}}};\n#if defined(__GNUC__)\n__attribute__((unused))\n#endif\nstatic const {ty} {p}_y[] = {{{}}};\n#if defined(__GNUC__)\n__attribute__((unused))\n#endif\nstatic const {ty} {p}_s[] = {{{}}};",
             t.name,
             join(&t.x),
             join(&t.y),

@@ -108,7 +108,8 @@ impl EmitOptions {
     /// Whether `f` is emitted.
     pub fn emits(&self, f: Function) -> bool {
         match &self.only {
-            None => true,
+            // The opt-in function only by name: every model would grow by a second rhs.
+            None => f != Function::RhsAndOutputs,
             Some(list) => list.iter().any(|&g| g == f || g.needs() == Some(f)),
         }
     }

@@ -88,12 +88,16 @@ fn table_items(m: &Model, math: Style) -> TokenStream {
         let ys = t.y.iter().map(|&v| lit(v, math));
         let ss = t.slopes().into_iter().map(|v| lit(v, math));
         let doc = format!(" Table `{}`: breakpoints.", t.name);
+        // A table whose every lookup folded (a constant argument) is not read.
         quote! {
             #[doc = #doc]
+            #[allow(dead_code)]
             static #xi: [#fty; #n] = [#(#xs),*];
             /// Its values.
+            #[allow(dead_code)]
             static #yi: [#fty; #n] = [#(#ys),*];
             /// Its slopes, one per segment.
+            #[allow(dead_code)]
             static #si: [#fty; #ns] = [#(#ss),*];
         }
     });
@@ -1339,6 +1343,46 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         }
             }
     });
+    // One evaluation for both, from the unsimplified graph (so the outputs share the
+    // rhs's work): for loops that read outputs at every step.
+    let f_rhs_and_outputs = opts.emits(Function::RhsAndOutputs).then(|| {
+        let mut stores = rhs_stores(m, &m.rhs);
+        stores.extend(m.output_ids.iter().enumerate().map(|(i, &v)| {
+            let i = idx(i);
+            Store {
+                target: Some(quote!(y[#i])),
+                value: v,
+            }
+        }));
+        let narrow = Style {
+            wide: false,
+            ..math
+        };
+        let b = body(
+            m,
+            &m.graph,
+            narrow,
+            opts.chunk,
+            "rhs_and_outputs",
+            quote!(),
+            &stores,
+            (
+                quote!(dx: &mut [#fty; N_STATES], y: &mut [#fty; N_OUTPUTS]),
+                quote!(dx, y),
+            ),
+        );
+        let (helpers, code) = (b.helpers, b.body);
+        let unused = m.output_ids.is_empty().then(|| quote!(let _ = y;));
+        quote! {
+            #helpers
+            /// `rhs` and `outputs` of one evaluation: `dx` and `y` as those two write them
+            /// (from the unsimplified expressions, so they may differ in the last bits).
+            pub fn rhs_and_outputs(#args, dx: &mut [#fty; N_STATES], y: &mut [#fty; N_OUTPUTS]) {
+                #unused
+                #code
+            }
+        }
+    });
     let f_outputs = opts.emits(Function::Outputs).then(|| {
         quote! {
         #out_helpers
@@ -1585,6 +1629,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         #f_input_jacobian
 
         #f_outputs
+        #f_rhs_and_outputs
 
         #f_rhs_and_jacobian
 

@@ -29,6 +29,10 @@ pub struct Args {
     /// rosenbrock and radau5 fixed-step).
     #[arg(long)]
     pub dt: Option<f64>,
+    /// Parameter file (TOML or JSON, by parameter name; a table prefixes its keys:
+    /// `[tyre] jw = 4.5` is `tyre_jw`), applied before --set.
+    #[arg(long)]
+    pub params: Option<PathBuf>,
     /// Parameter override, PARAM=VALUE (repeatable).
     #[arg(long = "set", value_parser = parse_kv)]
     pub set: Vec<(String, f64)>,
@@ -52,6 +56,20 @@ pub struct Args {
 impl Args {
     /// Integrates and prints the final state and the statistics.
     pub fn run(self) -> ExitCode {
+        let mut set = Vec::new();
+        if let Some(f) = &self.params {
+            let Some(info) = crate::models::find(&self.model) else {
+                return super::fail(&format!("no model `{}` (see `symdyn models`)", self.model));
+            };
+            match crate::params::load(f, info.param_names) {
+                Ok(v) => set.extend(
+                    v.into_iter()
+                        .map(|(k, x)| (info.param_names[k].to_string(), x)),
+                ),
+                Err(e) => return super::fail(&format!("--params {e}")),
+            }
+        }
+        set.extend(self.set);
         let args = RunArgs {
             model: self.model,
             integrator: self.integrator,
@@ -59,7 +77,7 @@ impl Args {
             rtol: self.rtol,
             atol: self.atol,
             dt: self.dt,
-            set: self.set,
+            set,
             x0: self.x0,
             input: self.input,
             fd_jacobian: self.fd_jacobian,

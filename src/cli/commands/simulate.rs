@@ -27,6 +27,10 @@ pub struct Args {
     /// vehicle parameter name means params.NAME). Repeatable.
     #[arg(long = "set", value_parser = parse_set)]
     pub set: Vec<(String, String)>,
+    /// Parameter file of the car (TOML or JSON, by parameter name; a table prefixes its
+    /// keys: `[veh] m = 1700` is `veh_m`), applied before --set.
+    #[arg(long)]
+    pub params: Option<PathBuf>,
     /// Active roll control.
     #[arg(long, value_enum)]
     pub arc: Option<OnOff>,
@@ -61,11 +65,38 @@ impl Args {
         if crate::lfdm::Scenario::is_lfdm_file(&self.scenario) {
             return self.run_lfdm();
         }
+        let mut set = Vec::new();
+        if let Some(f) = &self.params {
+            // The 14-DOF car's names: those of the variant the scenario (or --variant) runs.
+            let variant = match crate::jobs::scenario(
+                &self.scenario,
+                &Overrides {
+                    variant: self.variant,
+                    integrator: None,
+                    dt: None,
+                    set: self.set.clone(),
+                    arc: None,
+                    estimator: None,
+                },
+            ) {
+                Ok(sc) => sc.variant,
+                Err(e) => return super::fail(&e),
+            };
+            let names = crate::vehicle::Vehicle::new(variant).info.param_names;
+            match crate::params::load(f, names) {
+                Ok(v) => set.extend(
+                    v.into_iter()
+                        .map(|(k, x)| (format!("params.{}", names[k]), format!("{x:?}"))),
+                ),
+                Err(e) => return super::fail(&format!("--params {e}")),
+            }
+        }
+        set.extend(self.set);
         let o = Overrides {
             variant: self.variant,
             integrator: self.integrator,
             dt: self.dt,
-            set: self.set,
+            set,
             arc: OnOff::flag(self.arc),
             estimator: OnOff::flag(self.estimator),
         };
@@ -103,14 +134,22 @@ impl Args {
     /// A scenario of the UW-SBEL cars (`scenarios/lfdm/*.toml`): their trace in their
     /// format beside ours, a plot, the summary.
     fn run_lfdm(self) -> ExitCode {
-        let mut set = self.set.clone();
+        let mut set = Vec::new();
+        if let Some(f) = &self.params {
+            set.push((
+                "params_file".into(),
+                format!("{:?}", f.display().to_string()),
+            ));
+        }
+        set.extend(self.set.clone());
         if let Some(m) = self.integrator {
             set.push(("integrator.method".into(), format!("\"{m}\"")));
         }
         if let Some(dt) = self.dt {
             set.push(("integrator.dt".into(), dt.to_string()));
         }
-        let sc = match crate::lfdm::Scenario::load_with(std::path::Path::new(&self.scenario), &set) {
+        let sc = match crate::lfdm::Scenario::load_with(std::path::Path::new(&self.scenario), &set)
+        {
             Ok(sc) => sc,
             Err(e) => return super::fail(&e.to_string()),
         };
