@@ -113,7 +113,9 @@ mod tests {
     #[test]
     fn toml_and_json_by_name_and_by_table() {
         let (_d, p) = file("p.toml", "veh_a = 1.5\n[tyre]\njw = 4\n");
-        assert_eq!(load(&p, &NAMES).unwrap(), vec![(0, 1.5), (2, 4.0)]);
+        let mut v = load(&p, &NAMES).unwrap();
+        v.sort_by_key(|e| e.0);
+        assert_eq!(v, vec![(0, 1.5), (2, 4.0)]);
         let (_d, p) = file("p.json", r#"{"veh": {"m": 1600.5}, "tyre_jw": 3.5}"#);
         let mut v = load(&p, &NAMES).unwrap();
         v.sort_by_key(|e| e.0);

@@ -568,15 +568,27 @@ fn simulate_runs_an_lfdm_scenario_and_params_files_are_checked() {
     let o = symdyn()
         .args(["simulate", "scenarios/lfdm/sedan18.toml", "--set"])
         .arg("inputs=assets/lfdm/inputs/acc3.txt")
-        .args(["--set", "name=acc3", "--params", "assets/lfdm/params/sedan18.json", "--out"])
+        .args([
+            "--set",
+            "name=acc3",
+            "--params",
+            "assets/lfdm/params/sedan18.json",
+            "--out",
+        ])
         .arg(dir.path())
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains("acc3 (lfdm18_sedan): 10.00 s simulated"), "{out}");
+    assert!(
+        out.contains("acc3 (lfdm18_sedan): 10.00 s simulated"),
+        "{out}"
+    );
     let theirs = std::fs::read_to_string(dir.path().join("acc3_lfdm.csv")).unwrap();
-    assert!(theirs.starts_with("time x y vx vy ax ay roll yaw "), "{theirs}");
+    assert!(
+        theirs.starts_with("time x y vx vy ax ay roll yaw "),
+        "{theirs}"
+    );
     assert!(dir.path().join("acc3.csv").exists() && dir.path().join("acc3.png").exists());
     // `symdyn run --params`: by name, a table prefixes its keys, unknown names suggested.
     let p = dir.path().join("p.toml");
@@ -588,7 +600,10 @@ fn simulate_runs_an_lfdm_scenario_and_params_files_are_checked() {
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
     let e = String::from_utf8_lossy(&o.stderr);
-    assert!(e.contains("no parameter `k_z`") && e.contains("did you mean"), "{e}");
+    assert!(
+        e.contains("no parameter `k_z`") && e.contains("did you mean"),
+        "{e}"
+    );
     std::fs::write(&p, "k_s = 30000.0\n").unwrap();
     let o = symdyn()
         .args(["run", "quarter_car", "--t-end", "0.1", "--params"])

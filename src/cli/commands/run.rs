@@ -12,7 +12,8 @@ use crate::runtime::Method;
 pub struct Args {
     /// Model name (see `symdyn models`).
     pub model: String,
-    /// euler, rk4, dopri5, backward-euler, sdirk2, rosenbrock, radau5.
+    /// euler, rk4, dopri5, backward-euler, sdirk2, rosenbrock, radau5,
+    /// semi-implicit-euler.
     #[arg(long, default_value = "radau5", value_parser = parse_method)]
     pub integrator: Method,
     /// End time (s).

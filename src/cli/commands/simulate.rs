@@ -17,7 +17,8 @@ pub struct Args {
     /// Tyre model of the car.
     #[arg(long, value_parser = parse_variant)]
     pub variant: Option<Variant>,
-    /// euler, rk4, dopri5, backward-euler, sdirk2, rosenbrock, radau5.
+    /// euler, rk4, dopri5, backward-euler, sdirk2, rosenbrock, radau5,
+    /// semi-implicit-euler.
     #[arg(long, value_parser = parse_method)]
     pub integrator: Option<Method>,
     /// Fixed step (s).
