@@ -81,6 +81,10 @@ enum Source {
     Engine,
 }
 
+/// The generated `rhs_and_outputs(t, x, u, p, dx, y)`.
+pub type RhsAndOutputsFn<Pa, const N: usize, const M: usize, const O: usize> =
+    fn(f64, &[f64; N], &[f64; M], &Pa, &mut [f64; N], &mut [f64; O]);
+
 /// One generated car: its functions and constants (`Pa` its `Params`).
 pub struct Car<Pa: 'static, const N: usize, const M: usize, const P: usize, const O: usize> {
     /// Model name.
@@ -106,7 +110,7 @@ pub struct Car<Pa: 'static, const N: usize, const M: usize, const P: usize, cons
     /// `outputs`.
     pub outputs: fn(f64, &[f64; N], &[f64; M], &Pa, &mut [f64; O]),
     /// `rhs_and_outputs`: both of one evaluation.
-    pub rhs_and_outputs: fn(f64, &[f64; N], &[f64; M], &Pa, &mut [f64; N], &mut [f64; O]),
+    pub rhs_and_outputs: RhsAndOutputsFn<Pa, N, M, O>,
     /// `Params::from_array`.
     pub params: fn(&[f64; P]) -> Pa,
     /// The spec's parameter bounds: `Err((index, message))` for the first one outside.
@@ -194,9 +198,9 @@ impl Model {
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Gearbox {
-    /// Upshift speed per gear [rpm] (their `shiftMap` second column, or `upshiftRPM`).
+    /// Upshift speed per gear \[rpm\] (their `shiftMap` second column, or `upshiftRPM`).
     pub upshift_rpm: Vec<f64>,
-    /// Downshift speed per gear [rpm].
+    /// Downshift speed per gear \[rpm\].
     pub downshift_rpm: Vec<f64>,
 }
 
@@ -779,7 +783,7 @@ pub fn run_car<Pa, const N: usize, const M: usize, const P: usize, const O: usiz
         gear = next;
         t += h;
         steps += 1;
-        if steps % every == 0 {
+        if steps.is_multiple_of(every) {
             rows.push(
                 wire.columns
                     .iter()
@@ -870,7 +874,7 @@ pub fn format_g(v: f64) -> String {
             s.to_string()
         }
     };
-    if exp < -4 || exp >= 6 {
+    if !(-4..6).contains(&exp) {
         let sign = if exp < 0 { '-' } else { '+' };
         format!("{}e{sign}{:02}", strip(mant), exp.abs())
     } else {
@@ -1004,7 +1008,7 @@ mod tests {
             (1234567.0, "1.23457e+06"),
             (0.0001, "0.0001"),
             (0.00001234, "1.234e-05"),
-            (3.14159265, "3.14159"),
+            (1.23456789, "1.23457"),
             (-2.5e-7, "-2.5e-07"),
             (999999.5, "1e+06"),
             (9.999995, "10"),

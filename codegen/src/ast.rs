@@ -573,6 +573,24 @@ fn parse_item(
     }
 }
 
+/// The tokens up to the next `;` (consumed); an error at the last token (or at `start`)
+/// when there is none, naming `what` it ends.
+fn tokens_to_semicolon(input: ParseStream, start: Span, what: &str) -> syn::Result<Vec<TokenTree>> {
+    let mut toks: Vec<TokenTree> = Vec::new();
+    while !input.is_empty() && !input.peek(Token![;]) {
+        toks.push(input.parse()?);
+    }
+    if input.is_empty() {
+        let span = toks.last().map_or(start, |t| t.span());
+        return Err(syn::Error::new(
+            span,
+            format!("expected `;` after this {what}"),
+        ));
+    }
+    input.parse::<Token![;]>()?;
+    Ok(toks)
+}
+
 /// One axis of a table: `x = [..] [* scale] [unit];` (the axis is `x` or `y`).
 fn parse_axis(input: ParseStream) -> syn::Result<TableAxis> {
     let name: Ident = input.parse()?;
@@ -584,15 +602,7 @@ fn parse_axis(input: ParseStream) -> syn::Result<TableAxis> {
     }
     let eq_span = input.span();
     input.parse::<Token![=]>()?;
-    let mut toks: Vec<TokenTree> = Vec::new();
-    while !input.is_empty() && !input.peek(Token![;]) {
-        toks.push(input.parse()?);
-    }
-    if input.is_empty() {
-        let span = toks.last().map_or(eq_span, |t| t.span());
-        return Err(syn::Error::new(span, "expected `;` after this axis"));
-    }
-    input.parse::<Token![;]>()?;
+    let mut toks = tokens_to_semicolon(input, eq_span, "axis")?;
     // The array is a bracket group too: a trailing `[..]` is the unit only after it.
     let mut unit = None;
     if toks.len() >= 2 {
@@ -764,15 +774,7 @@ fn parse_decl(input: ParseStream, outer: Vec<Attribute>) -> syn::Result<Decl> {
         input.parse::<Token![=]>()?;
     }
     // Everything up to `;`: the expression and an optional trailing `[unit]`.
-    let mut toks: Vec<TokenTree> = Vec::new();
-    while !input.is_empty() && !input.peek(Token![;]) {
-        toks.push(input.parse()?);
-    }
-    if input.is_empty() {
-        let span = toks.last().map_or(eq_span, |t| t.span());
-        return Err(syn::Error::new(span, "expected `;` after this declaration"));
-    }
-    input.parse::<Token![;]>()?;
+    let mut toks = tokens_to_semicolon(input, eq_span, "declaration")?;
     // `... in (lo, hi)`: `in` never occurs in an expression of the language.
     let mut bound = None;
     if let Some(k) = toks

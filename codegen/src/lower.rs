@@ -1135,11 +1135,10 @@ impl<'a> Lowerer<'a> {
                     }
                 }
                 Some(Global::Fn(_, f)) => reach.visit_block(&f.body),
-                Some(Global::Table(_, t)) => {
-                    if t.x.unit.is_some() || t.y.unit.is_some() {
-                        return true;
-                    }
+                Some(Global::Table(_, t)) if t.x.unit.is_some() || t.y.unit.is_some() => {
+                    return true;
                 }
+                Some(Global::Table(..)) => {}
                 None => {}
             }
         }
