@@ -477,6 +477,17 @@ pub fn run(sc: &Scenario) -> Result<Trace, Error> {
     }
 }
 
+/// Checks `sc`'s parameter file and overrides against its car (names, bounds) without
+/// running it.
+pub fn check_params(sc: &Scenario) -> Result<(), Error> {
+    match sc.model {
+        Model::Lfdm18Sedan => params_of(&crate::lfdm_car!(lfdm18_sedan), sc).map(drop),
+        Model::Lfdm18Hmmwv => params_of(&crate::lfdm_car!(lfdm18_hmmwv), sc).map(drop),
+        Model::Lfdm24Sedan => params_of(&crate::lfdm_car!(lfdm24_sedan), sc).map(drop),
+        Model::Lfdm24Hmmwv => params_of(&crate::lfdm_car!(lfdm24_hmmwv), sc).map(drop),
+    }
+}
+
 /// The parameter vector of `car` for `sc`: the defaults, the file, the overrides, then
 /// the spec's bounds.
 pub fn params_of<Pa, const N: usize, const M: usize, const P: usize, const O: usize>(
@@ -926,6 +937,30 @@ impl Trace {
         let ours = dir.join(format!("{}.csv", self.name));
         crate::output::write_atomic(&ours, csv.as_bytes()).map_err(|e| Error(e.to_string()))?;
         Ok(vec![ours, theirs])
+    }
+
+    /// The summary as sweep metrics: end position, speed and yaw, peaks of the lateral
+    /// acceleration, yaw rate and roll, the last gear, steps and timing.
+    pub fn metrics(&self) -> Vec<crate::sim::Metric> {
+        let col = |n: &str| self.column(n).unwrap_or_default();
+        let last = |n: &str| col(n).last().copied().unwrap_or(f64::NAN);
+        let peak = |n: &str| col(n).iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let deg = 180.0 / std::f64::consts::PI;
+        let m = |name, value, unit| crate::sim::Metric { name, value, unit };
+        let sim = last("time");
+        vec![
+            m("x_end", last("x"), "m"),
+            m("y_end", last("y"), "m"),
+            m("vx_end", last("vx"), "m/s"),
+            m("yaw_end", last("yaw") * deg, "deg"),
+            m("ay_max", peak("ay"), "m/s^2"),
+            m("yaw_rate_max", peak("yaw_rate") * deg, "deg/s"),
+            m("roll_max", peak("roll") * deg, "deg"),
+            m("gear_end", last("current_gear"), ""),
+            m("steps", self.steps as f64, ""),
+            m("wall", self.wall, "s"),
+            m("real_time_factor", sim / self.wall.max(1e-12), ""),
+        ]
     }
 
     /// A short summary: the end state, the largest lateral acceleration, the speed.

@@ -161,6 +161,11 @@ pub type CaseResult = Result<Vec<sim::Metric>, String>;
 
 /// Runs case `i` of `grid` on `which` with `base` overrides (the case's keys after them).
 pub fn run_case(which: &str, base: &Overrides, grid: &Grid, i: usize) -> CaseResult {
+    if crate::lfdm::Scenario::is_lfdm_file(which) {
+        return lfdm_scenario(which, base, grid, i)
+            .and_then(|sc| crate::lfdm::run(&sc).map_err(|e| e.to_string()))
+            .map(|t| t.metrics());
+    }
     let mut o = base.clone();
     for (k, v) in grid.case(i) {
         o.set.push((k, format!("{v:?}")));
@@ -174,11 +179,43 @@ pub fn run_case(which: &str, base: &Overrides, grid: &Grid, i: usize) -> CaseRes
 /// Checks `which`, `base` and every key of `grid` by loading case 0 (so a typo fails
 /// before any time is spent), and returns the scenario's name.
 pub fn check(which: &str, base: &Overrides, grid: &Grid) -> Result<String, String> {
+    if crate::lfdm::Scenario::is_lfdm_file(which) {
+        return lfdm_scenario(which, base, grid, 0).map(|sc| sc.name);
+    }
     let mut o = base.clone();
     for (k, v) in grid.case(0) {
         o.set.push((k, format!("{v:?}")));
     }
     Ok(scenario::load_with(which, &o)?.name)
+}
+
+/// Case `i` of a UW-SBEL car's scenario (`scenarios/lfdm/*.toml`): `base`'s `--set` and
+/// integrator, then the grid's keys (a bare name is a parameter, `params.NAME`).
+fn lfdm_scenario(
+    which: &str,
+    base: &Overrides,
+    grid: &Grid,
+    i: usize,
+) -> Result<crate::lfdm::Scenario, String> {
+    let mut set = base.set.clone();
+    if let Some(m) = base.integrator {
+        set.push(("integrator.method".into(), format!("\"{m}\"")));
+    }
+    if let Some(dt) = base.dt {
+        set.push(("integrator.dt".into(), format!("{dt:?}")));
+    }
+    for (k, v) in grid.case(i) {
+        let key = if k.contains('.') {
+            k
+        } else {
+            format!("params.{k}")
+        };
+        set.push((key, format!("{v:?}")));
+    }
+    let sc = crate::lfdm::Scenario::load_with(Path::new(which), &set).map_err(|e| e.to_string())?;
+    // Unknown parameter names fail here, before any case runs.
+    crate::lfdm::check_params(&sc).map_err(|e| e.to_string())?;
+    Ok(sc)
 }
 
 /// The CSV of cases `first..first + results.len()`: `case`, the grid's keys, the metrics

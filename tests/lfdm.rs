@@ -200,3 +200,34 @@ fn half_implicit_euler_against_radau5() {
     // First order at 1 ms: visible, and small against the signal.
     assert!(err > 1e-6 * range && err < 0.05 * range, "{err} of {range}");
 }
+
+#[test]
+fn the_cars_sweep_like_the_14_dof_scenarios() {
+    use symdyn::scenario::Overrides;
+    use symdyn::sweep::{run_case, Grid};
+    let grid = Grid::new(vec!["veh_m=1400:2000:3".parse().unwrap()]).unwrap();
+    let base = Overrides {
+        variant: None,
+        integrator: None,
+        dt: None,
+        set: vec![("inputs".into(), "\"assets/lfdm/inputs/acc3.txt\"".into())],
+        arc: None,
+        estimator: None,
+    };
+    let vx: Vec<f64> = (0..grid.len())
+        .map(|i| {
+            let ms = run_case("scenarios/lfdm/sedan18.toml", &base, &grid, i).unwrap();
+            ms.iter().find(|m| m.name == "vx_end").unwrap().value
+        })
+        .collect();
+    // The same throttle moves a heavier car less.
+    assert!(vx[0] > vx[1] && vx[1] > vx[2], "{vx:?}");
+    // The one-case run of the sweep is the scenario's run.
+    let mut sc = scenario("scenarios/lfdm/sedan18.toml", "acc3");
+    sc.params.insert("veh_m".into(), 1700.0);
+    let t = lfdm::run(&sc).unwrap();
+    assert_eq!(*t.column("vx").unwrap().last().unwrap(), vx[1]);
+    let bad = Grid::new(vec!["veh_mm=1:2:2".parse().unwrap()]).unwrap();
+    let e = symdyn::sweep::check("scenarios/lfdm/sedan18.toml", &base, &bad).unwrap_err();
+    assert!(e.contains("did you mean `veh_m`?"), "{e}");
+}
