@@ -13,6 +13,20 @@ fn axpy<const N: usize>(out: &mut [f64; N], x: &[f64; N], a: f64, k: &[f64; N]) 
     }
 }
 
+/// The step `(h, t1)` of a fixed-step method from `t` towards `t_stop` with step `h0`:
+/// `None` when there is no time to cover (a repeated stop time, one behind, NaN: a step
+/// of length zero would divide by it), an error for a step that is not positive.
+pub(crate) fn fixed_step(t: f64, h0: f64, t_stop: f64) -> Result<Option<(f64, f64)>, SimError> {
+    if t_stop.is_nan() || t_stop <= t {
+        return Ok(None);
+    }
+    if !(h0.is_finite() && h0 > 0.0) {
+        return Err(SimError::BadStep { h: h0 });
+    }
+    let h = clip(t, h0, t_stop);
+    Ok(Some((h, if h == t_stop - t { t_stop } else { t + h })))
+}
+
 /// Step towards `t_stop` with at most `h`, landing exactly on `t_stop`.
 pub(crate) fn clip(t: f64, h: f64, t_stop: f64) -> f64 {
     if t + h * (1.0 + 1e-6) >= t_stop {
@@ -291,18 +305,13 @@ macro_rules! fixed_integrator {
                 x: &mut [f64; N],
                 t_stop: f64,
             ) -> Result<(), SimError> {
-                // No time to cover (a repeated stop time, or one behind): a step of length
-                // zero would divide by it.
                 if t_stop.is_nan() || t_stop <= *t {
                     return Ok(());
                 }
                 self.monitor.tol.validate()?;
-                let h0 = self.h;
-                if !(h0.is_finite() && h0 > 0.0) {
-                    return Err(SimError::BadStep { h: h0 });
-                }
-                let h = clip(*t, h0, t_stop);
-                let t1 = if h == t_stop - *t { t_stop } else { *t + h };
+                let Some((h, t1)) = fixed_step(*t, self.h, t_stop)? else {
+                    return Ok(());
+                };
                 let mut y = [0.0; N];
                 self.monitored_step(sys, *t, x, &mut y, h, t1)?;
                 self.stats.steps += 1;

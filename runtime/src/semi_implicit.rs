@@ -18,7 +18,7 @@
 //! solver), so a spec of their cars gives their numbers with it. With no positions it is
 //! explicit Euler.
 
-use crate::explicit::clip;
+use crate::explicit::fixed_step;
 use crate::{check_finite, Integrator, SimError, Stats, System};
 
 /// Semi-implicit Euler with a fixed step.
@@ -91,15 +91,9 @@ impl<const N: usize> Integrator<N> for SemiImplicitEuler<N> {
         x: &mut [f64; N],
         t_stop: f64,
     ) -> Result<(), SimError> {
-        if t_stop.is_nan() || t_stop <= *t {
+        let Some((h, t1)) = fixed_step(*t, self.h, t_stop)? else {
             return Ok(());
-        }
-        let h0 = self.h;
-        if !(h0.is_finite() && h0 > 0.0) {
-            return Err(SimError::BadStep { h: h0 });
-        }
-        let h = clip(*t, h0, t_stop);
-        let t1 = if h == t_stop - *t { t_stop } else { *t + h };
+        };
         let mut y = *x;
         self.advance(sys, *t, &mut y, h);
         check_finite(sys, t1, &y)?;
