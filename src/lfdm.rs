@@ -264,9 +264,12 @@ fn default_output_hz() -> f64 {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Stepping {
-    /// The method's name.
-    #[serde(default = "default_method")]
-    pub method: String,
+    /// The method (its name in the file).
+    #[serde(
+        default = "default_method",
+        deserialize_with = "crate::scenario::method_by_name"
+    )]
+    pub method: Method,
     /// The sample period of the inputs, the shift logic and the lagged accelerations;
     /// the fixed step of a fixed-step method \[s\].
     #[serde(default = "default_dt")]
@@ -277,8 +280,8 @@ pub struct Stepping {
     pub atol: Option<f64>,
 }
 
-fn default_method() -> String {
-    "semi-implicit-euler".into()
+fn default_method() -> Method {
+    Method::SemiImplicitEuler
 }
 fn default_dt() -> f64 {
     1e-3
@@ -368,6 +371,18 @@ impl Scenario {
         Scenario::load_with(path, &[])
     }
 
+    /// The `--set` pairs of an integrator and step given on the command line.
+    pub fn integrator_sets(method: Option<Method>, dt: Option<f64>) -> Vec<(String, String)> {
+        let mut set = Vec::new();
+        if let Some(m) = method {
+            set.push(("integrator.method".into(), format!("\"{m}\"")));
+        }
+        if let Some(dt) = dt {
+            set.push(("integrator.dt".into(), format!("{dt:?}")));
+        }
+        set
+    }
+
     /// Reads a scenario file with `--set KEY=VALUE` overrides (dotted keys for tables:
     /// `integrator.dt=0.0005`, `params.veh_m=1700`) and checks it.
     pub fn load_with(path: &Path, set: &[(String, String)]) -> Result<Scenario, Error> {
@@ -432,11 +447,6 @@ impl Scenario {
                 i.dt
             ));
         }
-        let m: Method = i
-            .method
-            .parse()
-            .map_err(|e| format!("integrator.method: {e}"))?;
-        let _ = m;
         if !(self.output_hz.is_finite() && self.output_hz > 0.0) {
             return Err(format!(
                 "output_hz: must be positive, got {}",
@@ -461,7 +471,7 @@ impl Scenario {
         Ok(())
     }
 
-    /// The gear count of the car, from the model's gear table as the gearbox sees it.
+    /// The number of gears: the shift map's rows.
     fn gears(&self) -> usize {
         self.gearbox.upshift_rpm.len()
     }
@@ -701,11 +711,7 @@ pub fn run_car<Pa, const N: usize, const M: usize, const P: usize, const O: usiz
     let driver = Driver::read(Path::new(&sc.inputs)).map_err(|e| Error(format!("inputs: {e}")))?;
     let t_end = sc.duration.unwrap_or_else(|| driver.end());
     let h = sc.integrator.dt;
-    let method: Method = sc
-        .integrator
-        .method
-        .parse()
-        .map_err(|e| Error(format!("{e}")))?;
+    let method = sc.integrator.method;
     let columns = sc.model.columns();
     let wire = wiring(car, columns)?;
     let every = (1.0 / (sc.output_hz * h)).round() as u64;
@@ -735,7 +741,6 @@ pub fn run_car<Pa, const N: usize, const M: usize, const P: usize, const O: usiz
     let mut y = [0.0; O];
     // The static states (their initialisation) from the `init_S` outputs.
     (car.outputs)(0.0, &x, &sys.u, &sys.p, &mut y);
-    let _ = &mut y;
     for &(s, k) in &wire.init {
         x[s] = y[k];
     }
@@ -761,16 +766,14 @@ pub fn run_car<Pa, const N: usize, const M: usize, const P: usize, const O: usiz
         let x0 = x;
         step_once(&mut sys, &mut sie, other.as_mut(), t, h, &mut x, &mut k)
             .map_err(|e| Error(format!("{} at t = {t:.4} s: {e}", sc.name)))?;
-        let mut again = false;
-        let mut xr = x0;
-        for &(s, o) in &wire.resets {
-            if sys.y[o] > 0.0 && xr[s] != 0.0 {
-                xr[s] = 0.0;
-                again = true;
+        let reset = |s: usize, o: usize| sys.y[o] > 0.0 && x0[s] != 0.0;
+        if wire.resets.iter().any(|&(s, o)| reset(s, o)) {
+            x = x0;
+            for &(s, o) in &wire.resets {
+                if sys.y[o] > 0.0 {
+                    x[s] = 0.0;
+                }
             }
-        }
-        if again {
-            x = xr;
             step_once(&mut sys, &mut sie, other.as_mut(), t, h, &mut x, &mut k)
                 .map_err(|e| Error(format!("{} at t = {t:.4} s: {e}", sc.name)))?;
         }
@@ -811,7 +814,7 @@ pub fn run_car<Pa, const N: usize, const M: usize, const P: usize, const O: usiz
         }
     }
     let stats = match &other {
-        None => sie_stats(&sie),
+        None => sie.stats(),
         Some(i) => i.stats(),
     };
     Ok(Trace {
@@ -853,10 +856,6 @@ fn step_once<Pa, const N: usize, const M: usize, const P: usize, const O: usize>
         }
     }
     Ok(())
-}
-
-fn sie_stats<const N: usize>(s: &SemiImplicitEuler<N>) -> Stats {
-    Integrator::stats(s)
 }
 
 /// `v` as C++'s `std::ostream << double` prints it by default (`%g`, six significant

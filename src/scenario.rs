@@ -274,7 +274,7 @@ fn default_method() -> Method {
 }
 
 /// The serde adapter of [`Method`]: its name, with the valid names on a mistake.
-fn method_by_name<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Method, D::Error> {
+pub(crate) fn method_by_name<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Method, D::Error> {
     let s = String::deserialize(d)?;
     s.parse().map_err(serde::de::Error::custom)
 }

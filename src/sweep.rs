@@ -198,12 +198,10 @@ fn lfdm_scenario(
     i: usize,
 ) -> Result<crate::lfdm::Scenario, String> {
     let mut set = base.set.clone();
-    if let Some(m) = base.integrator {
-        set.push(("integrator.method".into(), format!("\"{m}\"")));
-    }
-    if let Some(dt) = base.dt {
-        set.push(("integrator.dt".into(), format!("{dt:?}")));
-    }
+    set.extend(crate::lfdm::Scenario::integrator_sets(
+        base.integrator,
+        base.dt,
+    ));
     for (k, v) in grid.case(i) {
         let key = if k.contains('.') {
             k

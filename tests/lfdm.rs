@@ -186,7 +186,7 @@ fn half_implicit_euler_against_radau5() {
     let mut sc = scenario("scenarios/lfdm/sedan18.toml", "iso_dl_10");
     sc.duration = Some(5.0);
     let sie = lfdm::run(&sc).unwrap();
-    sc.integrator.method = "radau5".into();
+    sc.integrator.method = symdyn::runtime::Method::Radau5;
     sc.integrator.rtol = Some(1e-10);
     sc.integrator.atol = Some(1e-10);
     let radau = lfdm::run(&sc).unwrap();

@@ -143,12 +143,10 @@ impl Args {
             ));
         }
         set.extend(self.set.clone());
-        if let Some(m) = self.integrator {
-            set.push(("integrator.method".into(), format!("\"{m}\"")));
-        }
-        if let Some(dt) = self.dt {
-            set.push(("integrator.dt".into(), dt.to_string()));
-        }
+        set.extend(crate::lfdm::Scenario::integrator_sets(
+            self.integrator,
+            self.dt,
+        ));
         let sc = match crate::lfdm::Scenario::load_with(std::path::Path::new(&self.scenario), &set)
         {
             Ok(sc) => sc,
