@@ -281,8 +281,10 @@ fn strict() -> cc::Build {
         .flag("-Wall")
         .flag("-Wextra")
         .flag("-Wpedantic")
-        .warnings_into_errors(true)
-        .opt_level(3);
+        .warnings_into_errors(true);
+    // The cargo profile's level (cc reads OPT_LEVEL): the tests' dev build compiles the
+    // 3-MB .tir car headers at -O0, five times faster than at -O3, while the benches
+    // time the C at -O3. IEEE results do not depend on the level (no contraction in c99).
     b
 }
 

@@ -202,8 +202,17 @@ fn every_model_passes_fmpy_and_agrees_with_symdyn_run() {
         kind: Kind::Both,
         ..Options::new(dir.path().to_path_buf())
     };
-    let mut fmus = BTreeMap::new();
-    for m in MODELS {
+    // The MF 5.2 car's FMU has the interface code of the MF 6.1 car (the same record
+    // parameters, the same functions) and a minute of release build of its own: fmpy
+    // validates its model description (it reads no binary), and generated_models checks
+    // its code. Every other model is built and validated as users get it.
+    const DESCRIPTION_ONLY: &[&str] = &["vehicle14_tir52"];
+    let (built, described): (Vec<_>, Vec<_>) = MODELS
+        .iter()
+        .partition(|m| !DESCRIPTION_ONLY.contains(&m.name));
+    // Two exports at a time: one compiles its spec while the other's cargo runs (cargo's
+    // lock on the shared target folder keeps the builds themselves one at a time).
+    let exported = symdyn::codegen::build::par_map(&built, |m: &&symdyn::models::ModelInfo| {
         let e = export(&root().join("model-spec").join(m.spec), &opts)
             .unwrap_or_else(|e| panic!("{}: {e}", m.name));
         eprintln!(
@@ -213,7 +222,28 @@ fn every_model_passes_fmpy_and_agrees_with_symdyn_run() {
             e.total_seconds,
             e.build_seconds
         );
-        fmus.insert(m.name, e.path);
+        (m.name, e.path)
+    });
+    let mut fmus: BTreeMap<&str, PathBuf> = exported.into_iter().collect();
+    for m in described {
+        let model = symdyn::codegen::compile_file(
+            &root().join("model-spec").join(m.spec),
+            &symdyn::codegen::CompileOptions::default(),
+        )
+        .unwrap_or_else(|e| panic!("{}: {e}", m.name))
+        .model
+        .expect("a model");
+        let xml = symdyn::fmi::export::model_description(&model, Kind::Both, "{described-only}");
+        let path = dir.path().join(format!("{}.fmu", m.name));
+        let mut z = zip::ZipWriter::new(std::fs::File::create(&path).expect("fmu file"));
+        z.start_file(
+            "modelDescription.xml",
+            zip::write::SimpleFileOptions::default(),
+        )
+        .expect("zip entry");
+        std::io::Write::write_all(&mut z, xml.as_bytes()).expect("zip written");
+        z.finish().expect("zip finished");
+        fmus.insert(m.name, path);
     }
     let path = |name: &str| fmus[name].display().to_string();
 

@@ -27,7 +27,10 @@ fn every_spec_with_a_model_is_generated() {
 
 #[test]
 fn generated_code_matches_ir_and_finite_differences() {
-    for info in MODELS {
+    // The models on every core, the largest first (the .tir cars take most of the time).
+    let mut models: Vec<_> = MODELS.iter().collect();
+    models.sort_by_key(|m| std::cmp::Reverse(m.jac_pattern.len()));
+    symdyn::codegen::build::par_map(&models, |info| {
         let model = common::compile(&format!("model-spec/{}", info.spec));
         // Seeded by the name (FNV-1a), so that adding a model does not move the points
         // of the others.
@@ -35,7 +38,7 @@ fn generated_code_matches_ir_and_finite_differences() {
             (h ^ u64::from(b)).wrapping_mul(0x100000001b3)
         });
         common::check_model(info, &model, 120, 2.0, seed);
-    }
+    });
 }
 
 #[test]
