@@ -150,10 +150,9 @@ fn synthetic(dir: &Path, truth: &[f64], w: Window, seed: u64) -> (PathBuf, PathB
 fn a_known_car_is_recovered_within_its_sigma() {
     let names = ["I_z", "ky_f", "ky_r", "mu_f", "mu_r", "c_y"];
     let w: Window = "336:356".parse().unwrap();
-    let seeds = 20;
-    let (mut inside1, mut total) = (0, 0);
-    let mut beyond3 = Vec::new();
-    for seed in 0..seeds {
+    let seeds: Vec<u64> = (0..20).collect();
+    // The seeds on every core (each fit is independent); z-scores in seed order.
+    let results = symdyn::codegen::build::par_map(&seeds, |&seed| {
         let dir = tempfile::tempdir().unwrap();
         let base = load(&[], &[]).unwrap();
         let mut rng = StdRng::seed_from_u64(1000 + seed);
@@ -174,18 +173,23 @@ fn a_known_car_is_recovered_within_its_sigma() {
         prob.priors = vec![None; names.len()];
         let f = prob.fit(JacobianKind::Sensitivities).unwrap();
         assert!(f.warnings.is_empty(), "{:?}", f.warnings);
-        for (c, &j) in prob.fitted.iter().enumerate() {
-            let z = (f.values[c] - truth[j]) / f.sigma[c];
+        prob.fitted
+            .iter()
+            .enumerate()
+            .map(|(c, &j)| (f.names[c].clone(), f.values[c], truth[j], f.sigma[c]))
+            .collect::<Vec<_>>()
+    });
+    let (mut inside1, mut total) = (0, 0);
+    let mut beyond3 = Vec::new();
+    for (seed, fitted) in seeds.iter().zip(results) {
+        for (name, value, truth, sigma) in fitted {
+            let z = (value - truth) / sigma;
             if z.abs() >= 3.0 {
-                beyond3.push(format!("seed {seed}: {} {z:.2}σ", f.names[c]));
+                beyond3.push(format!("seed {seed}: {name} {z:.2}σ"));
             }
             assert!(
                 z.abs() < 4.0,
-                "seed {seed}: {} = {} but the truth is {} (σ {}, {z:.1}σ off)",
-                f.names[c],
-                f.values[c],
-                truth[j],
-                f.sigma[c]
+                "seed {seed}: {name} = {value} but the truth is {truth} (σ {sigma}, {z:.1}σ off)"
             );
             total += 1;
             if z.abs() < 1.0 {

@@ -1,0 +1,2 @@
+//! Empty: a build script makes the build-dependencies (host features) count.
+fn main() {}

@@ -1,0 +1,2 @@
+//! No code: this crate only turns features on (see its Cargo.toml).
+#![no_std]
