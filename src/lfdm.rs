@@ -346,6 +346,19 @@ pub struct Trace {
     pub wall: f64,
 }
 
+/// One column of a trace against their output ([`Trace::agreement`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Agreement {
+    /// Their column name.
+    pub column: &'static str,
+    /// The largest |ours − theirs| over the rows (the first excepted).
+    pub max_error: f64,
+    /// Their signal's range, max − min.
+    pub range: f64,
+    /// `max_error / range` (0 or ∞ for a constant signal: equal or not).
+    pub relative: f64,
+}
+
 /// Why a run could not be made.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Error(pub String);
@@ -911,6 +924,55 @@ impl Trace {
             s.push('\n');
         }
         s
+    }
+
+    /// Every column against their output file's (`theirs`, by [`read_lfdm`]), row by
+    /// row: the largest difference and its share of their signal's range. Their first
+    /// row is zeros whatever the state, so it is not compared. A column they lack, or
+    /// a different row count, is an error naming it.
+    pub fn agreement(&self, theirs: &BTreeMap<String, Vec<f64>>) -> Result<Vec<Agreement>, Error> {
+        let mut out = Vec::with_capacity(self.columns.len());
+        for &c in self.columns {
+            let want = theirs
+                .get(c)
+                .ok_or_else(|| Error(format!("their file has no column `{c}`")))?;
+            let got = self.column(c).unwrap_or_default();
+            if got.len() != want.len() {
+                return Err(Error(format!(
+                    "column `{c}`: {} rows here, {} in their file (same output rate and duration?)",
+                    got.len(),
+                    want.len()
+                )));
+            }
+            let (lo, hi) = want
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                    (a.min(v), b.max(v))
+                });
+            let range = hi - lo;
+            let max_error = got
+                .iter()
+                .zip(want)
+                .skip(1)
+                .map(|(g, w)| (g - w).abs())
+                .fold(0.0, f64::max);
+            // A signal their six digits print as constant (yaw rate on a straight
+            // acceleration) has no range: rounding of the order of 1e-15 is agreement.
+            let relative = if range > 0.0 {
+                max_error / range
+            } else if max_error > 1e-12 {
+                f64::INFINITY
+            } else {
+                0.0
+            };
+            out.push(Agreement {
+                column: c,
+                max_error,
+                range,
+                relative,
+            });
+        }
+        Ok(out)
     }
 
     /// The column `name`.

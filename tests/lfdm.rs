@@ -19,38 +19,12 @@ fn scenario(file: &str, manoeuvre: &str) -> Scenario {
 /// The worst column: `(name, max |ours - theirs| / range, range)`.
 fn worst(trace: &lfdm::Trace, reference: &str) -> (String, f64, f64) {
     let theirs = lfdm::read_lfdm(Path::new(reference)).unwrap();
-    let mut worst = (String::new(), 0.0, 0.0);
-    for &c in trace.columns {
-        let want = &theirs[c];
-        let got = trace.column(c).unwrap();
-        assert_eq!(got.len(), want.len(), "{reference}: rows of `{c}`");
-        let (lo, hi) = want
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-                (a.min(v), b.max(v))
-            });
-        let range = hi - lo;
-        // Their first row is zeros whatever the state; ours is the initial state.
-        let err = got
-            .iter()
-            .zip(want)
-            .skip(1)
-            .map(|(g, w)| (g - w).abs())
-            .fold(0.0, f64::max);
-        // A signal that their six digits print as constant (yaw rate on a straight
-        // acceleration): ours may be off by rounding of the order of 1e-15.
-        let rel = if range > 0.0 {
-            err / range
-        } else if err > 1e-12 {
-            f64::INFINITY
-        } else {
-            0.0
-        };
-        if rel >= worst.1 {
-            worst = (c.to_string(), rel, range);
-        }
-    }
-    worst
+    let a = trace.agreement(&theirs).unwrap();
+    let w = a
+        .iter()
+        .max_by(|x, y| x.relative.total_cmp(&y.relative))
+        .expect("columns");
+    (w.column.to_string(), w.relative, w.range)
 }
 
 fn agree(file: &str, suffix: &str) {
@@ -230,4 +204,59 @@ fn the_cars_sweep_like_the_14_dof_scenarios() {
     let bad = Grid::new(vec!["veh_mm=1:2:2".parse().unwrap()]).unwrap();
     let e = symdyn::sweep::check("scenarios/lfdm/sedan18.toml", &base, &bad).unwrap_err();
     assert!(e.contains("did you mean `veh_m`?"), "{e}");
+}
+
+#[test]
+fn the_report_puts_their_numbers_beside_ours() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_symdyn"))
+            .arg("report")
+            .args(args)
+            .arg("-o")
+            .arg(dir.path())
+            .output()
+            .unwrap()
+    };
+    let out = run(&[
+        "scenarios/lfdm/sedan18.toml",
+        "--reference",
+        "assets/lfdm/reference/iso_dl_10_sedanNr18Hi.csv",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let html = std::fs::read_to_string(dir.path().join("sedan18.html")).unwrap();
+    // A row per column of theirs, each within the bound; theirs overlaid on the plots.
+    let rows = html.matches("<td class=\"num pass\">").count();
+    assert_eq!(rows, lfdm::COLUMNS_18.len(), "every column passes");
+    assert!(!html.contains("num fail"));
+    assert!(html.contains("(UW-SBEL)") && html.contains("<svg"));
+    assert!(!html.contains("<script"), "the page has no script");
+
+    // Another manoeuvre's file: a different length, named; nothing written.
+    let out = run(&[
+        "scenarios/lfdm/sedan18.toml",
+        "--set",
+        "name=other",
+        "--reference",
+        "assets/lfdm/reference/acc3_sedanNr18Hi.csv",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("acc3_sedanNr18Hi.csv") && err.contains("rows"),
+        "{err}"
+    );
+    assert!(!dir.path().join("other.html").exists());
+    // Their files are for their cars only.
+    let out = run(&[
+        "dlc80",
+        "--reference",
+        "assets/lfdm/reference/acc3_sedanNr18Hi.csv",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("UW-SBEL"), "{err}");
 }

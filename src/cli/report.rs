@@ -66,12 +66,7 @@ pub fn write(
     if runs.is_empty() {
         return Err("a report needs at least one run".into());
     }
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let html = page(title, runs)?;
-    let path = dir.join(format!("{name}.html"));
-    crate::output::write_atomic(&path, html.as_bytes())
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-    Ok(path)
+    write_page(dir, name, &page(title, runs)?)
 }
 
 /// The HTML text.
@@ -193,6 +188,88 @@ pub fn page(title: &str, runs: &[(String, &Outcome)]) -> Result<String, String> 
         "<script id=\"scenes\" type=\"application/json\">{data}</script>\n<script>\n{JS}\n</script>\n</body>\n</html>\n"
     );
     Ok(h)
+}
+
+/// The page of a run of the UW-SBEL cars (`scenarios/lfdm/*.toml`): the summary, the
+/// agreement with their output file when one is given (`theirs`: its path and
+/// columns, by [`crate::lfdm::read_lfdm`]), the time histories with theirs overlaid.
+/// No animation: their traces carry no tyre forces or steer angle to draw (the path
+/// panel shows the motion), so the page has no script at all.
+pub fn lfdm_page(
+    sc: &crate::lfdm::Scenario,
+    trace: &crate::lfdm::Trace,
+    theirs: Option<(&Path, &std::collections::BTreeMap<String, Vec<f64>>)>,
+) -> Result<String, String> {
+    let title = format!("{}: {}", sc.name, sc.description);
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{t}</title>\n<style>{css}</style>\n</head>\n<body>\n<h1>{t}</h1>\n",
+        t = esc(&title),
+        css = CSS
+    );
+    let sim = trace
+        .column("time")
+        .and_then(|t| t.last().copied())
+        .unwrap_or(0.0);
+    let _ = writeln!(
+        h,
+        "<p class=\"meta\">{} · {} at {} s · driver inputs {} · {sim:.2} s · symdyn {}</p>",
+        trace.model.name(),
+        sc.integrator.method,
+        sc.integrator.dt,
+        esc(&sc.inputs),
+        env!("CARGO_PKG_VERSION")
+    );
+    h.push_str("<h2>Summary</h2>\n<table id=\"summary\"><tr><th>metric</th><th>unit</th><th>value</th></tr>\n");
+    for m in trace.metrics() {
+        let _ = writeln!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td class=\"num\">{}</td></tr>",
+            m.name,
+            esc(m.unit),
+            cell(m.value)
+        );
+    }
+    h.push_str("</table>\n");
+    if let Some((path, cols)) = theirs {
+        let rows = trace
+            .agreement(cols)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let _ = writeln!(
+            h,
+            "<h2>Against UW-SBEL</h2>\n<p class=\"meta\">{}: the largest difference per column over the run (their first row, zeros, excepted), as a share of their signal's range; pass at most 1e-4.</p>",
+            esc(&path.display().to_string())
+        );
+        h.push_str("<table id=\"agreement\"><tr><th>column</th><th>max |symdyn − UW-SBEL|</th><th>their range</th><th>share of range</th></tr>\n");
+        for a in &rows {
+            let _ = writeln!(
+                h,
+                "<tr><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num {}\">{}</td></tr>",
+                a.column,
+                cell(a.max_error),
+                cell(a.range),
+                if a.relative <= 1e-4 { "pass" } else { "fail" },
+                cell(a.relative)
+            );
+        }
+        h.push_str("</table>\n");
+    }
+    let panels = plot::lfdm_panels(trace, theirs.map(|(_, c)| c));
+    let svg = plot::grid_svg("time histories", 2, &thin(panels))?;
+    h.push_str("<h2>Time histories</h2>\n<div class=\"svg\">\n");
+    h.push_str(&svg);
+    h.push_str("\n</div>\n</body>\n</html>\n");
+    Ok(h)
+}
+
+/// Writes `dir/<name>.html`, the text `html`; returns its path.
+pub fn write_page(dir: &Path, name: &str, html: &str) -> Result<PathBuf, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let path = dir.join(format!("{name}.html"));
+    crate::output::write_atomic(&path, html.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    Ok(path)
 }
 
 const CSS: &str = "body{font-family:sans-serif;margin:16px;color:#222;max-width:1300px}\
