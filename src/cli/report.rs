@@ -92,13 +92,7 @@ pub fn page(title: &str, runs: &[(String, &Outcome)]) -> Result<String, String> 
     // A `</script>` inside the JSON would end the element early.
     let data = data.replace("</", "<\\/");
 
-    let mut h = String::new();
-    let _ = write!(
-        h,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{t}</title>\n<style>{css}</style>\n</head>\n<body>\n<h1>{t}</h1>\n",
-        t = esc(title),
-        css = CSS
-    );
+    let mut h = head(title);
     let _ = writeln!(
         h,
         "<p class=\"meta\">{} · {} · {} · {:.0} km/h, {} s · symdyn {}</p>",
@@ -201,13 +195,7 @@ pub fn lfdm_page(
     theirs: Option<(&Path, &std::collections::BTreeMap<String, Vec<f64>>)>,
 ) -> Result<String, String> {
     let title = format!("{}: {}", sc.name, sc.description);
-    let mut h = String::new();
-    let _ = write!(
-        h,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{t}</title>\n<style>{css}</style>\n</head>\n<body>\n<h1>{t}</h1>\n",
-        t = esc(&title),
-        css = CSS
-    );
+    let mut h = head(&title);
     let sim = trace
         .column("time")
         .and_then(|t| t.last().copied())
@@ -261,6 +249,14 @@ pub fn lfdm_page(
     h.push_str(&svg);
     h.push_str("\n</div>\n</body>\n</html>\n");
     Ok(h)
+}
+
+/// The page's start: the document head (title, style) and the heading.
+fn head(title: &str) -> String {
+    format!(
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{t}</title>\n<style>{CSS}</style>\n</head>\n<body>\n<h1>{t}</h1>\n",
+        t = esc(title)
+    )
 }
 
 /// Writes `dir/<name>.html`, the text `html`; returns its path.
