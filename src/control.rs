@@ -3,7 +3,7 @@
 //! steering-rate limit, and the ISO 3888-1 double-lane-change geometry with its gate
 //! check.
 
-use crate::scenario::{Cruise, Driver, LaneChange};
+use crate::scenario::{Cruise, Driver, LaneChange, Standard};
 
 /// PI speed control: requested acceleration `kp e + ki ∫e`, as drive torque split
 /// equally over the four wheels.
@@ -75,39 +75,62 @@ pub struct Course {
 }
 
 impl Course {
-    /// The course of `lc` (lanes sized by the vehicle width w: 1.1w + 0.25,
-    /// 1.2w + 0.25, 1.3w + 0.25; sections 15, 30, 25, 25, 15, 15 m).
+    /// The course of `lc`. ISO 3888-1: lanes 1.1w + 0.25, 1.2w + 0.25 and 1.3w + 0.25 wide
+    /// (w the vehicle width), sections 15, 30, 25, 25, 15 m, then 15 m of run-out.
+    /// ISO 3888-2: lanes 1.1w + 0.25, w + 1 and 1.3w + 0.25 (at least 3 m), sections 12,
+    /// 13.5, 11, 12.5, 12 m (61 m), then 15 m of run-out. In both the exit lane's right
+    /// cone line continues the entry lane's.
     pub fn new(lc: &LaneChange) -> Course {
         let w = lc.vehicle_width;
         let x0 = lc.start;
         let w1 = 1.1 * w + 0.25;
-        let w2 = 1.2 * w + 0.25;
-        let w3 = 1.3 * w + 0.25;
+        let (w2, w3, [l1, l2, l3, l4, l5]) = match lc.standard {
+            Standard::Iso3888_1 => (1.2 * w + 0.25, 1.3 * w + 0.25, [15.0, 30.0, 25.0, 25.0, 15.0]),
+            Standard::Iso3888_2 => (
+                w + 1.0,
+                (1.3 * w + 0.25).max(3.0),
+                [12.0, 13.5, 11.0, 12.5, 12.0],
+            ),
+        };
         let entry = Gate {
             name: "entry lane",
             x0,
-            x1: x0 + 15.0,
+            x1: x0 + l1,
             y_right: -0.5 * w1,
             y_left: 0.5 * w1,
         };
         let side = Gate {
             name: "side lane",
-            x0: x0 + 45.0,
-            x1: x0 + 70.0,
-            y_right: lc.offset,
-            y_left: lc.offset + w2,
+            x0: x0 + l1 + l2,
+            x1: x0 + l1 + l2 + l3,
+            y_right: lc.offset(),
+            y_left: lc.offset() + w2,
         };
+        let x_exit = x0 + l1 + l2 + l3 + l4;
         let exit = Gate {
             name: "exit lane",
-            x0: x0 + 95.0,
-            x1: x0 + 110.0,
+            x0: x_exit,
+            x1: x_exit + l5,
             y_right: -0.5 * w1,
             y_left: -0.5 * w1 + w3,
         };
         Course {
             gates: [entry, side, exit],
-            end: x0 + 125.0,
+            end: x_exit + l5 + 15.0,
         }
+    }
+
+    /// The cone lines `(right, left)` at `x`, inside a lane; `None` between lanes.
+    pub fn corridor(&self, x: f64) -> Option<(f64, f64)> {
+        self.gates
+            .iter()
+            .find(|g| (g.x0..=g.x1).contains(&x))
+            .map(|g| (g.y_right, g.y_left))
+    }
+
+    /// The slope `dy/dx` of [`Self::path_y`] (central difference over 1 cm).
+    pub fn path_slope(&self, x: f64) -> f64 {
+        (self.path_y(x + 0.005) - self.path_y(x - 0.005)) / 0.01
     }
 
     /// The reference path y(x): lane centres joined by half-cosine transitions.
@@ -271,7 +294,8 @@ mod tests {
         LaneChange {
             start: 20.0,
             vehicle_width: 1.75,
-            offset: 3.5,
+            offset: Some(3.5),
+            standard: Standard::Iso3888_1,
         }
     }
 

@@ -27,6 +27,7 @@ pub mod fit;
 pub mod lfdm;
 pub mod linearize;
 pub mod measured;
+pub mod nmpc;
 pub mod output;
 pub mod params;
 pub mod run;

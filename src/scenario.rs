@@ -324,6 +324,149 @@ pub enum Steer {
     },
     /// The path-following driver on the lane-change path.
     Driver,
+    /// The NMPC driver (symdyn-nmpc on `model-spec/controllers/path_single_track.model`)
+    /// through the lane-change course, the cones as soft bounds; it also sets the drive
+    /// force (the cruise control's limits), tracking the entry speed.
+    Nmpc(NmpcCfg),
+}
+
+/// `[steer] kind = "nmpc"`: the horizon, its stages, the sample rate, the weights and
+/// the limits (road-wheel angles; the steering wheel turns `i_s` times as far).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct NmpcCfg {
+    /// Prediction horizon \[s\].
+    pub horizon: f64,
+    /// Shooting stages over the horizon.
+    pub stages: usize,
+    /// Sample rate \[Hz\]: one real-time iteration per sample (a multiple of
+    /// `control_dt`'s period).
+    pub sample_hz: f64,
+    /// Weight on the lateral offset from the lane-change path [1/m²].
+    pub w_path: f64,
+    /// Weight on the heading error from the path's direction [1/rad²].
+    pub w_heading: f64,
+    /// Weight on the speed error from the entry speed [s²/m²].
+    pub w_speed: f64,
+    /// Weight on the yaw rate [s²/rad²].
+    pub w_yaw_rate: f64,
+    /// Weight on the road-wheel steer rate [s²/rad²].
+    pub w_steer_rate: f64,
+    /// Weight on the drive-force rate [s²/(kN)²].
+    pub w_force_rate: f64,
+    /// L1 price of a cone-line violation per metre.
+    pub cone_l1: f64,
+    /// L2 price of a cone-line violation [1/m²].
+    pub cone_l2: f64,
+    /// Distance the axle centres keep from the cone lines beyond half the track \[m\].
+    pub cone_margin: f64,
+    /// Largest used share of the friction ellipse per axle (1: the limit).
+    pub grip_max: f64,
+    /// L1 price of exceeding `grip_max`.
+    pub grip_l1: f64,
+    /// L2 price of exceeding `grip_max`.
+    pub grip_l2: f64,
+    /// Largest road-wheel steer angle \[deg\].
+    pub max_steer_deg: f64,
+    /// Largest road-wheel steer rate [deg/s].
+    pub max_steer_rate_deg_s: f64,
+    /// Largest drive-force rate, as acceleration per second [m/s³].
+    pub max_jerk: f64,
+    /// Interior-point iterations per QP at most.
+    pub max_qp_iter: usize,
+}
+
+impl Default for NmpcCfg {
+    fn default() -> Self {
+        NmpcCfg {
+            horizon: 1.6,
+            stages: 40,
+            sample_hz: 50.0,
+            w_path: 0.5,
+            w_heading: 1.0,
+            w_speed: 0.5,
+            w_yaw_rate: 0.1,
+            w_steer_rate: 1.0,
+            w_force_rate: 1e-2,
+            cone_l1: 1e3,
+            cone_l2: 1e4,
+            cone_margin: 0.05,
+            grip_max: 0.95,
+            grip_l1: 1e2,
+            grip_l2: 1e3,
+            max_steer_deg: 30.0,
+            max_steer_rate_deg_s: 60.0,
+            max_jerk: 50.0,
+            max_qp_iter: 40,
+        }
+    }
+}
+
+impl NmpcCfg {
+    /// Its keys (`steer.*`), `control_dt` the controllers' period.
+    pub fn validate(&self, control_dt: f64) -> Result<(), KeyError> {
+        check(
+            pos(self.horizon) && self.horizon <= 10.0,
+            "steer.horizon",
+            "must be a time in (0, 10] s",
+            self.horizon,
+        )?;
+        check(
+            (2..=400).contains(&self.stages),
+            "steer.stages",
+            "must be 2..=400",
+            self.stages as f64,
+        )?;
+        check(
+            pos(self.sample_hz) && self.sample_hz <= 1000.0,
+            "steer.sample_hz",
+            "must be in (0, 1000] Hz",
+            self.sample_hz,
+        )?;
+        let ratio = 1.0 / (self.sample_hz * control_dt);
+        check(
+            ratio >= 1.0 - 1e-9 && (ratio - ratio.round()).abs() < 1e-6,
+            "steer.sample_hz",
+            &format!("must make a period that is a whole number of control_dt = {control_dt} s"),
+            self.sample_hz,
+        )?;
+        for (key, v) in [
+            ("steer.w_path", self.w_path),
+            ("steer.w_heading", self.w_heading),
+            ("steer.w_speed", self.w_speed),
+            ("steer.w_yaw_rate", self.w_yaw_rate),
+            ("steer.cone_l1", self.cone_l1),
+            ("steer.cone_l2", self.cone_l2),
+            ("steer.cone_margin", self.cone_margin),
+            ("steer.grip_l1", self.grip_l1),
+            ("steer.grip_l2", self.grip_l2),
+        ] {
+            check(nonneg(v), key, "must be >= 0", v)?;
+        }
+        for (key, v) in [
+            ("steer.w_steer_rate", self.w_steer_rate),
+            ("steer.w_force_rate", self.w_force_rate),
+            ("steer.grip_max", self.grip_max),
+            ("steer.max_steer_deg", self.max_steer_deg),
+            ("steer.max_steer_rate_deg_s", self.max_steer_rate_deg_s),
+            ("steer.max_jerk", self.max_jerk),
+        ] {
+            check(pos(v), key, "must be > 0", v)?;
+        }
+        check(
+            self.max_steer_deg < 90.0,
+            "steer.max_steer_deg",
+            "must be below 90 deg",
+            self.max_steer_deg,
+        )?;
+        check(
+            (5..=500).contains(&self.max_qp_iter),
+            "steer.max_qp_iter",
+            "must be 5..=500",
+            self.max_qp_iter as f64,
+        )?;
+        Ok(())
+    }
 }
 
 impl Steer {
@@ -350,7 +493,7 @@ impl Steer {
                     0.0
                 }
             }
-            Steer::Driver => return None,
+            Steer::Driver | Steer::Nmpc(_) => return None,
         })
     }
 }
@@ -431,9 +574,35 @@ pub struct LaneChange {
     #[serde(default = "lc_width")]
     pub vehicle_width: f64,
     /// Lateral position of the side lane's right cone line, left of the entry lane's
-    /// centreline \[m\].
-    #[serde(default = "lc_offset")]
-    pub offset: f64,
+    /// centreline \[m\] (default: 3.5 for ISO 3888-1; for ISO 3888-2 the standard's 1 m
+    /// beyond the entry lane's left cone line).
+    pub offset: Option<f64>,
+    /// The course: `"iso3888-1"` (double lane change, the default) or `"iso3888-2"`
+    /// (obstacle avoidance).
+    #[serde(default)]
+    pub standard: Standard,
+}
+
+/// Which ISO 3888 course.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+pub enum Standard {
+    /// ISO 3888-1, double lane change: 15 + 30 + 25 + 25 + 15 m (+ 15 m run-out).
+    #[default]
+    #[serde(rename = "iso3888-1")]
+    Iso3888_1,
+    /// ISO 3888-2, obstacle avoidance: 12 + 13.5 + 11 + 12.5 + 12 m (+ 15 m run-out).
+    #[serde(rename = "iso3888-2")]
+    Iso3888_2,
+}
+
+impl LaneChange {
+    /// The side lane's right cone line \[m\]: `offset`, or the standard's.
+    pub fn offset(&self) -> f64 {
+        self.offset.unwrap_or(match self.standard {
+            Standard::Iso3888_1 => 3.5,
+            Standard::Iso3888_2 => 0.5 * (1.1 * self.vehicle_width + 0.25) + 1.0,
+        })
+    }
 }
 
 fn lc_start() -> f64 {
@@ -441,9 +610,6 @@ fn lc_start() -> f64 {
 }
 fn lc_width() -> f64 {
     1.75
-}
-fn lc_offset() -> f64 {
-    3.5
 }
 
 /// PI speed control on drive torque (split equally over the four wheels, so that it
@@ -889,10 +1055,13 @@ impl Scenario {
         }
         self.integrator.validate()?;
         self.steer.validate(self.lane_change.is_some())?;
-        if self.lane_change.is_some() && !matches!(self.steer, Steer::Driver) {
+        if let Steer::Nmpc(cfg) = &self.steer {
+            cfg.validate(self.control_dt)?;
+        }
+        if self.lane_change.is_some() && !matches!(self.steer, Steer::Driver | Steer::Nmpc(_)) {
             return Err(KeyError::new(
                 "lane_change",
-                "the lane change is driven by the path follower: set steer.kind = \"driver\"",
+                "the lane change is driven by a driver: set steer.kind = \"driver\" (pure pursuit) or \"nmpc\"",
             ));
         }
         self.driver.validate()?;
@@ -992,11 +1161,11 @@ impl Steer {
                 )?;
                 check(pos(*cycles), "steer.cycles", "must be > 0", *cycles)?;
             }
-            Steer::Driver => {
+            Steer::Driver | Steer::Nmpc(_) => {
                 if !has_course {
                     return Err(KeyError::new(
                         "steer.kind",
-                        "\"driver\" follows the lane-change path: add a [lane_change] table",
+                        "the drivers (\"driver\", \"nmpc\") drive through the lane-change course: add a [lane_change] table",
                     ));
                 }
             }
@@ -1052,10 +1221,10 @@ impl LaneChange {
             self.vehicle_width,
         )?;
         check(
-            self.offset.is_finite(),
+            self.offset().is_finite(),
             "lane_change.offset",
             "must be finite",
-            self.offset,
+            self.offset(),
         )?;
         Ok(())
     }

@@ -12,7 +12,7 @@ use symdyn_runtime::{
 use crate::control::{Course, CruiseControl, GateCheck, PathFollower, Pose};
 use crate::error::{KeyError, RunError, ScenarioError};
 use crate::measured::{Channel, Data, Window};
-use crate::scenario::{EstimatorCfg, MeasuredInputs, Road, Scenario};
+use crate::scenario::{EstimatorCfg, MeasuredInputs, Road, Scenario, Steer};
 use crate::vehicle::{Bound, Ix, Vehicle, IX, N_INPUTS, N_OUTPUTS, N_STATES};
 
 /// The recorded history, one row per control period.
@@ -145,6 +145,10 @@ struct Controllers<'a> {
     dt: f64,
     cruise: CruiseControl,
     driver: PathFollower,
+    /// The NMPC driver of `steer.kind = "nmpc"`, and the control periods per sample.
+    nmpc: Option<(crate::nmpc::NmpcDriver, usize)>,
+    /// Control periods so far.
+    periods: usize,
     course: Option<&'a Course>,
     arc: Option<symdyn_arc::ArcController>,
     m_t: f64,
@@ -170,6 +174,24 @@ impl<'a> Controllers<'a> {
             dt,
             cruise: CruiseControl::new(&sc.cruise, sc.speed_kmh / 3.6),
             driver: PathFollower::new(&sc.driver),
+            nmpc: match (&sc.steer, course) {
+                (Steer::Nmpc(cfg), Some(c)) => {
+                    let car = crate::nmpc::CarFigures {
+                        m: p[ix.p_m_s] + 4.0 * p[ix.p_m_u],
+                        i_z: p[ix.p_i_zz],
+                        l_f: p[ix.p_a],
+                        l_r: p[ix.p_b],
+                        track: p[ix.p_t_f].max(p[ix.p_t_r]),
+                        mu: p[ix.p_mu],
+                        g: p[ix.p_g],
+                    };
+                    let d = crate::nmpc::NmpcDriver::new(cfg, c, car, sc.speed_kmh / 3.6);
+                    let every = (d.period() / dt).round().max(1.0) as usize;
+                    Some((d, every))
+                }
+                _ => None,
+            },
+            periods: 0,
             course,
             arc: sc.arc.enabled.then(|| {
                 // The controller's model has the body's parameters (the first ones of
@@ -203,6 +225,30 @@ impl<'a> Controllers<'a> {
         held: &mut [f64; N_INPUTS],
     ) {
         let ix = &self.ix;
+        let period = self.periods;
+        self.periods += 1;
+        if let Some((d, every)) = self.nmpc.as_mut() {
+            if period % *every == 0 {
+                d.sample(&crate::nmpc::Measured {
+                    x: x[ix.x],
+                    y: x[ix.y],
+                    psi: x[ix.psi],
+                    v_x: x[ix.v_x],
+                    v_y: x[ix.v_y],
+                    r: x[ix.r],
+                });
+            }
+            // Apply the commands reached, then move them on by the planned rates.
+            let (delta, f_x) = d.command();
+            d.hold(self.dt);
+            held[ix.delta_sw] = self.i_s * delta;
+            for k in 0..4 {
+                held[ix.t_d[k]] = f_x * self.r_e / 4.0;
+                held[ix.t_b[k]] = 0.0;
+            }
+            self.roll_control(x, y, held);
+            return;
+        }
         let steer = self.measured.and_then(|m| m.steer(t, self.i_s));
         held[ix.delta_sw] = match (steer.or_else(|| self.sc.steer.open_loop(t)), self.course) {
             (Some(angle), _) => angle,
@@ -245,6 +291,14 @@ impl<'a> Controllers<'a> {
             held[ix.t_d[k]] = drive;
             held[ix.t_b[k]] = brake.map_or(0.0, |b| b[k]);
         }
+        self.roll_control(x, y, held);
+    }
+}
+
+impl Controllers<'_> {
+    /// The active roll control's forces from the sensed roll and lateral acceleration.
+    fn roll_control(&mut self, x: &[f64; N_STATES], y: &[f64; N_OUTPUTS], held: &mut [f64; N_INPUTS]) {
+        let ix = &self.ix;
         if let Some(c) = self.arc.as_mut() {
             let sensors = symdyn_arc::Sensors {
                 a_y: y[ix.a_y],
