@@ -11,7 +11,7 @@
 //! follow the planned rates, as the controller's model assumes.
 
 use symdyn_models::path_single_track as ctl;
-use symdyn_nmpc::{IpmSettings, Nmpc, Soft, StageModel};
+use symdyn_nmpc::{IpmSettings, Nmpc, OcpQp, Soft, StageModel};
 use symdyn_runtime::discrete::{Discrete, DiscreteError, DiscreteMethod, GeneratedModel};
 
 use crate::control::Course;
@@ -134,6 +134,8 @@ pub struct NmpcDriver {
     pub slack_max: f64,
     /// Samples whose QP failed (the shifted plan was kept).
     pub failures: usize,
+    /// The first `record_qps` samples' QPs.
+    pub qps: Vec<OcpQp<NX, NU, NG>>,
 }
 
 const S: usize = ctl::state::s;
@@ -143,7 +145,7 @@ const VX: usize = ctl::state::v_x;
 const VY: usize = ctl::state::v_y;
 const R: usize = ctl::state::r;
 const DELTA: usize = ctl::state::delta;
-const FX: usize = ctl::state::f_x;
+const AD: usize = ctl::state::a_d;
 
 impl NmpcDriver {
     /// A driver for `course` with settings `cfg`, tracking `v_ref` [m/s], for the car of
@@ -172,19 +174,18 @@ impl NmpcDriver {
         let mut mpc = Nmpc::new(PathStages { map }, cfg.stages, settings);
         let steer = cfg.max_steer_deg.to_radians();
         let steer_rate = cfg.max_steer_rate_deg_s.to_radians();
-        let weight = car.m * car.g;
         for (k, (c, b)) in mpc.cost.iter_mut().zip(mpc.bounds.iter_mut()).enumerate() {
             c.wx[VX] = cfg.w_speed;
             c.x_ref[VX] = v_ref;
             c.wx[R] = cfg.w_yaw_rate;
-            c.wu = [cfg.w_steer_rate, cfg.w_force_rate * 1e-6];
-            b.lbu = [-steer_rate, -cfg.max_jerk * car.m];
-            b.ubu = [steer_rate, cfg.max_jerk * car.m];
+            c.wu = [cfg.w_steer_rate, cfg.w_jerk];
+            b.lbu = [-steer_rate, -cfg.max_jerk];
+            b.ubu = [steer_rate, cfg.max_jerk];
             b.lbx[DELTA] = -steer;
             b.ubx[DELTA] = steer;
             // The cruise control's limits: +0.5 g drive, -0.2 g engine braking.
-            b.lbx[FX] = -0.2 * weight;
-            b.ubx[FX] = 0.5 * weight;
+            b.lbx[AD] = -0.2 * car.g;
+            b.ubx[AD] = 0.5 * car.g;
             let grip = Soft {
                 l2: cfg.grip_l2,
                 l1: cfg.grip_l1,
@@ -218,6 +219,7 @@ impl NmpcDriver {
             qp_iterations: Vec::new(),
             slack_max: 0.0,
             failures: 0,
+            qps: Vec::new(),
         }
     }
 
@@ -236,7 +238,7 @@ impl NmpcDriver {
         x[VY] = m.v_y;
         x[R] = m.r;
         x[DELTA] = self.delta;
-        x[FX] = self.f_x;
+        x[AD] = self.f_x / self.car.m;
         x
     }
 
@@ -286,7 +288,16 @@ impl NmpcDriver {
             self.shift_by_period();
         }
         self.set_stages();
-        let result = self.mpc.prepare().and_then(|()| self.mpc.feedback(&x0));
+        let result = self.mpc.prepare().and_then(|()| {
+            if self.qps.len() < self.cfg.record_qps {
+                let mut qp = self.mpc.qp().clone();
+                for i in 0..NX {
+                    qp.x0[i] = x0[i] - self.mpc.states()[0][i];
+                }
+                self.qps.push(qp);
+            }
+            self.mpc.feedback(&x0)
+        });
         match result {
             Ok(u) => {
                 self.rate = u;
@@ -294,7 +305,10 @@ impl NmpcDriver {
                 self.qp_iterations.push(qp.iterations);
                 self.slack_max = self.slack_max.max(self.mpc.qp_solver().slack_max());
             }
-            Err(_) => {
+            Err(e) => {
+                if std::env::var_os("SYMDYN_NMPC_DEBUG").is_some() {
+                    eprintln!("nmpc sample {}: {e} {:?}", self.solve_ms.len(), self.mpc.qp_solver().stats());
+                }
                 // Keep the last plan's rate; zero it when there is none.
                 self.failures += 1;
                 self.qp_iterations.push(self.cfg.max_qp_iter);
@@ -339,7 +353,8 @@ impl NmpcDriver {
         let steer = self.cfg.max_steer_deg.to_radians();
         let weight = self.car.m * self.car.g;
         self.delta = (self.delta + self.rate[0] * dt).clamp(-steer, steer);
-        self.f_x = (self.f_x + self.rate[1] * dt).clamp(-0.2 * weight, 0.5 * weight);
+        self.f_x =
+            (self.f_x + self.car.m * self.rate[1] * dt).clamp(-0.2 * weight, 0.5 * weight);
         (self.delta, self.f_x)
     }
 

@@ -352,8 +352,8 @@ pub struct NmpcCfg {
     pub w_yaw_rate: f64,
     /// Weight on the road-wheel steer rate [s²/rad²].
     pub w_steer_rate: f64,
-    /// Weight on the drive-force rate [s²/(kN)²].
-    pub w_force_rate: f64,
+    /// Weight on the jerk of the drive force per unit mass [s⁶/m²].
+    pub w_jerk: f64,
     /// L1 price of a cone-line violation per metre.
     pub cone_l1: f64,
     /// L2 price of a cone-line violation [1/m²].
@@ -370,10 +370,13 @@ pub struct NmpcCfg {
     pub max_steer_deg: f64,
     /// Largest road-wheel steer rate [deg/s].
     pub max_steer_rate_deg_s: f64,
-    /// Largest drive-force rate, as acceleration per second [m/s³].
+    /// Largest rate of the drive force per unit mass [m/s³].
     pub max_jerk: f64,
     /// Interior-point iterations per QP at most.
     pub max_qp_iter: usize,
+    /// Keep the QPs of the first this many samples in the run's record (for offline
+    /// checks of the QP solver; 0: none).
+    pub record_qps: usize,
 }
 
 impl Default for NmpcCfg {
@@ -387,7 +390,7 @@ impl Default for NmpcCfg {
             w_speed: 0.5,
             w_yaw_rate: 0.1,
             w_steer_rate: 1.0,
-            w_force_rate: 1e-2,
+            w_jerk: 0.1,
             cone_l1: 1e3,
             cone_l2: 1e4,
             cone_margin: 0.05,
@@ -398,6 +401,7 @@ impl Default for NmpcCfg {
             max_steer_rate_deg_s: 60.0,
             max_jerk: 50.0,
             max_qp_iter: 40,
+            record_qps: 0,
         }
     }
 }
@@ -445,7 +449,7 @@ impl NmpcCfg {
         }
         for (key, v) in [
             ("steer.w_steer_rate", self.w_steer_rate),
-            ("steer.w_force_rate", self.w_force_rate),
+            ("steer.w_jerk", self.w_jerk),
             ("steer.grip_max", self.grip_max),
             ("steer.max_steer_deg", self.max_steer_deg),
             ("steer.max_steer_rate_deg_s", self.max_steer_rate_deg_s),
@@ -923,9 +927,15 @@ pub(crate) fn set_path(
             .as_table_mut()
             .ok_or_else(|| format!("`{k}` is a value, not a table"))?;
     }
-    // Integers given for float keys are floats (the integer keys: max_steps, estimator.seed).
+    // Integers given for float keys are floats (the integer keys: max_steps, estimator.seed,
+    // the NMPC's stages, max_qp_iter and record_qps).
     let v = match v {
-        toml::Value::Integer(i) if !matches!(*last, "max_steps" | "seed") => {
+        toml::Value::Integer(i)
+            if !matches!(
+                *last,
+                "max_steps" | "seed" | "stages" | "max_qp_iter" | "record_qps"
+            ) =>
+        {
             toml::Value::Float(i as f64)
         }
         other => other,

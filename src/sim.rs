@@ -70,6 +70,23 @@ pub struct Outcome {
     pub gates: Option<GateCheck>,
     /// Indices of the names used.
     pub ix: Ix,
+    /// What the NMPC driver recorded, when it drove.
+    pub nmpc: Option<NmpcRecord>,
+}
+
+/// The NMPC driver's record of a run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NmpcRecord {
+    /// Wall time of each sample's real-time iteration (preparation + feedback) [ms].
+    pub solve_ms: Vec<f64>,
+    /// Interior-point iterations of each sample's QP.
+    pub qp_iterations: Vec<usize>,
+    /// The largest soft slack of any sample.
+    pub slack_max: f64,
+    /// Samples whose QP failed.
+    pub failures: usize,
+    /// The QPs `steer.record_qps` asked to keep.
+    pub qps: Vec<symdyn_nmpc::OcpQp<{ crate::nmpc::NX }, { crate::nmpc::NU }, { crate::nmpc::NG }>>,
 }
 
 /// The car as a [`System`]: held controller inputs plus the road under each wheel.
@@ -637,6 +654,14 @@ pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
         }
     }
     let wall = start.elapsed().as_secs_f64();
+    let nmpc = controllers.nmpc.take().map(|(d, _)| NmpcRecord {
+        solve_ms: d.solve_ms,
+        qp_iterations: d.qp_iterations,
+        slack_max: d.slack_max,
+        failures: d.failures,
+        qps: d.qps,
+    });
+    drop(controllers);
     Ok(Outcome {
         scenario: sc.clone(),
         model: veh.info.name,
@@ -649,6 +674,7 @@ pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
         course,
         gates,
         ix,
+        nmpc,
     })
 }
 
@@ -759,6 +785,34 @@ impl Outcome {
                     .map(|r| r.min_margin)
                     .fold(f64::INFINITY, f64::min),
                 unit: "m",
+            });
+        }
+        if let Some(n) = &self.nmpc {
+            let count = n.solve_ms.len().max(1) as f64;
+            v.push(Metric {
+                name: "nmpc_solve_ms_mean",
+                value: n.solve_ms.iter().sum::<f64>() / count,
+                unit: "ms",
+            });
+            v.push(Metric {
+                name: "nmpc_solve_ms_max",
+                value: n.solve_ms.iter().fold(0.0, |m: f64, &v| m.max(v)),
+                unit: "ms",
+            });
+            v.push(Metric {
+                name: "nmpc_qp_iterations_mean",
+                value: n.qp_iterations.iter().sum::<usize>() as f64 / count,
+                unit: "1",
+            });
+            v.push(Metric {
+                name: "nmpc_failures",
+                value: n.failures as f64,
+                unit: "1",
+            });
+            v.push(Metric {
+                name: "slack_max",
+                value: n.slack_max,
+                unit: "1",
             });
         }
         if !tr.beta_est.is_empty() {

@@ -261,19 +261,25 @@ pub struct IpmSettings {
     pub max_iter: usize,
     /// Stationarity and feasibility tolerance (infinity norm).
     pub tol_res: f64,
-    /// Complementarity tolerance (mean `λ t`).
+    /// Complementarity tolerance (the largest product `λ t`).
     pub tol_comp: f64,
     /// Fraction of the distance to the boundary a step may go.
     pub tau: f64,
+    /// At the iteration limit, or when rounding stops the iteration near a degenerate
+    /// solution, an iterate whose residual and complementarity are both below this is
+    /// returned as the solution (not converged, see [`QpStats::converged`]) instead of an
+    /// error: what a real-time loop wants from a QP that stalls at its optimum.
+    pub accept: f64,
 }
 
 impl Default for IpmSettings {
     fn default() -> Self {
         IpmSettings {
             max_iter: 50,
-            tol_res: 1e-10,
-            tol_comp: 1e-10,
+            tol_res: 1e-9,
+            tol_comp: 1e-9,
             tau: 0.995,
+            accept: 1e-6,
         }
     }
 }
@@ -342,6 +348,10 @@ pub struct QpStats {
     pub residual: f64,
     /// Mean complementarity at the end.
     pub mu: f64,
+    /// Largest complementarity product at the end.
+    pub comp_max: f64,
+    /// Whether the tolerances were met (false: accepted at the iteration limit).
+    pub converged: bool,
 }
 
 /// The interior-point variables of one side of one row.
@@ -406,15 +416,214 @@ pub struct QpSolver<const NX: usize, const NU: usize, const NG: usize> {
     rx: Vec<[f64; NX]>,
     ru: Vec<[f64; NU]>,
     req: Vec<[f64; NX]>,
-    // Riccati factors: P_k, the Cholesky factor of R̄_k, S̄_k, and the gradients.
+    // The condensed gradients (right-hand side of the Newton system).
+    qt: Vec<[f64; NX]>,
+    rt: Vec<[f64; NU]>,
+    fac: Factor<NX, NU>,
+    // Iterative refinement: the residual of the condensed Newton system and the correction.
+    ex: Vec<[f64; NX]>,
+    eu: Vec<[f64; NU]>,
+    eeq: Vec<[f64; NX]>,
+    cx: Vec<[f64; NX]>,
+    cu: Vec<[f64; NU]>,
+    cpi: Vec<[f64; NX]>,
+    stats: QpStats,
+    // The best acceptable iterate so far.
+    best_sol: QpSolution<NX, NU>,
+    best_sides: Vec<[Side; 2]>,
+    best_stats: QpStats,
+}
+
+/// The Riccati factorisation of one Newton system: the condensed Hessian blocks, `P_k`,
+/// the Cholesky factor of `R̄_k`, `S̄_k`, and the vector pass's `p_k` and feed-forward.
+#[derive(Clone, Debug)]
+struct Factor<const NX: usize, const NU: usize> {
+    qc: Vec<Mat<NX, NX>>,
+    sc: Vec<Mat<NU, NX>>,
+    rc: Vec<Mat<NU, NU>>,
     p: Vec<Mat<NX, NX>>,
     lr: Vec<Mat<NU, NU>>,
     sbar: Vec<Mat<NU, NX>>,
-    qt: Vec<[f64; NX]>,
-    rt: Vec<[f64; NU]>,
     pv: Vec<[f64; NX]>,
     kf: Vec<[f64; NU]>,
-    stats: QpStats,
+}
+
+impl<const NX: usize, const NU: usize> Factor<NX, NU> {
+    fn new(m: usize) -> Self {
+        Factor {
+            qc: vec![[[0.0; NX]; NX]; m],
+            sc: vec![[[0.0; NX]; NU]; m],
+            rc: vec![[[0.0; NU]; NU]; m],
+            p: vec![[[0.0; NX]; NX]; m],
+            lr: vec![[[0.0; NU]; NU]; m],
+            sbar: vec![[[0.0; NX]; NU]; m],
+            pv: vec![[0.0; NX]; m],
+            kf: vec![[0.0; NU]; m],
+        }
+    }
+
+    /// Solves the condensed Newton system `min ½ Δzᵀ H̃ Δz + (qt, rt)ᵀ Δz` subject to
+    /// `Δx_{k+1} = A Δx_k + B Δu_k + req_k`, `Δx_0 = 0`, into `(dx, du, dpi)`.
+    #[allow(clippy::too_many_arguments)]
+    fn solve<const NG: usize>(
+        &mut self,
+        qp: &OcpQp<NX, NU, NG>,
+        qt: &[[f64; NX]],
+        rt: &[[f64; NU]],
+        req: &[[f64; NX]],
+        dx: &mut [[f64; NX]],
+        du: &mut [[f64; NU]],
+        dpi: &mut [[f64; NX]],
+    ) {
+        let n = qp.horizon();
+        // Backward vector pass.
+        self.pv[n] = qt[n];
+        for k in (0..n).rev() {
+            let st = &qp.stages[k];
+            let pn = &self.p[k + 1];
+            let mut h = self.pv[k + 1];
+            for i in 0..NX {
+                for j in 0..NX {
+                    h[i] += pn[i][j] * req[k][j];
+                }
+            }
+            let mut sb = rt[k];
+            let mut qb = qt[k];
+            for l in 0..NX {
+                for i in 0..NU {
+                    sb[i] += st.b[l][i] * h[l];
+                }
+                for i in 0..NX {
+                    qb[i] += st.a[l][i] * h[l];
+                }
+            }
+            // kf = -R̄⁻¹ s̄.
+            let lr = &self.lr[k];
+            let mut kf = sb;
+            forward(lr, &mut kf);
+            backward(lr, &mut kf);
+            for v in kf.iter_mut() {
+                *v = -*v;
+            }
+            self.kf[k] = kf;
+            // p_k = q̄ + S̄ᵀ kf.
+            let sbar = &self.sbar[k];
+            for i in 0..NX {
+                for m in 0..NU {
+                    qb[i] += sbar[m][i] * kf[m];
+                }
+            }
+            self.pv[k] = qb;
+        }
+        // Forward pass: Δu = -R̄⁻¹(S̄ Δx + s̄) = K Δx + kf.
+        dx[0] = [0.0; NX];
+        for k in 0..n {
+            let st = &qp.stages[k];
+            let x = dx[k];
+            let mut t = [0.0; NU];
+            let sbar = &self.sbar[k];
+            for m in 0..NU {
+                for j in 0..NX {
+                    t[m] += sbar[m][j] * x[j];
+                }
+            }
+            let lr = &self.lr[k];
+            forward(lr, &mut t);
+            backward(lr, &mut t);
+            let mut u = self.kf[k];
+            for m in 0..NU {
+                u[m] -= t[m];
+            }
+            du[k] = u;
+            let mut xn = req[k];
+            for i in 0..NX {
+                for j in 0..NX {
+                    xn[i] += st.a[i][j] * x[j];
+                }
+                for j in 0..NU {
+                    xn[i] += st.b[i][j] * u[j];
+                }
+            }
+            dx[k + 1] = xn;
+            let pn = &self.p[k + 1];
+            let mut dp = self.pv[k + 1];
+            for i in 0..NX {
+                for j in 0..NX {
+                    dp[i] += pn[i][j] * xn[j];
+                }
+            }
+            dpi[k + 1] = dp;
+        }
+        du[n] = [0.0; NU];
+    }
+
+    /// The residual of `(dx, du, dpi)` in the condensed Newton system (stationarity and
+    /// dynamics), into `(ex, eu, eeq)`; returns its infinity norm.
+    #[allow(clippy::too_many_arguments)]
+    fn residual<const NG: usize>(
+        &self,
+        qp: &OcpQp<NX, NU, NG>,
+        (qt, rt, req): (&[[f64; NX]], &[[f64; NU]], &[[f64; NX]]),
+        (dx, du, dpi): (&[[f64; NX]], &[[f64; NU]], &[[f64; NX]]),
+        ex: &mut [[f64; NX]],
+        eu: &mut [[f64; NU]],
+        eeq: &mut [[f64; NX]],
+    ) -> f64 {
+        let n = qp.horizon();
+        let mut worst: f64 = 0.0;
+        for k in 0..=n {
+            let st = &qp.stages[k];
+            let (q, s, r) = (&self.qc[k], &self.sc[k], &self.rc[k]);
+            let mut gx = qt[k];
+            let mut gu = rt[k];
+            for i in 0..NX {
+                for j in 0..NX {
+                    gx[i] += q[i][j] * dx[k][j];
+                }
+            }
+            if k < n {
+                for i in 0..NU {
+                    for j in 0..NX {
+                        gu[i] += s[i][j] * dx[k][j];
+                        gx[j] += s[i][j] * du[k][i];
+                    }
+                    for j in 0..NU {
+                        gu[i] += r[i][j] * du[k][j];
+                    }
+                }
+                let mut e = req[k];
+                for i in 0..NX {
+                    for j in 0..NX {
+                        gx[j] += st.a[i][j] * dpi[k + 1][i];
+                        e[i] += st.a[i][j] * dx[k][j];
+                    }
+                    for j in 0..NU {
+                        gu[j] += st.b[i][j] * dpi[k + 1][i];
+                        e[i] += st.b[i][j] * du[k][j];
+                    }
+                    e[i] -= dx[k + 1][i];
+                    worst = worst.max(e[i].abs());
+                }
+                eeq[k] = e;
+                for v in gu {
+                    worst = worst.max(v.abs());
+                }
+            } else {
+                gu = [0.0; NU];
+            }
+            if k > 0 {
+                for i in 0..NX {
+                    gx[i] -= dpi[k][i];
+                    worst = worst.max(gx[i].abs());
+                }
+            } else {
+                gx = [0.0; NX];
+            }
+            ex[k] = gx;
+            eu[k] = gu;
+        }
+        worst
+    }
 }
 
 impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
@@ -438,14 +647,23 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
             rx: vec![[0.0; NX]; m],
             ru: vec![[0.0; NU]; m],
             req: vec![[0.0; NX]; m],
-            p: vec![[[0.0; NX]; NX]; m],
-            lr: vec![[[0.0; NU]; NU]; m],
-            sbar: vec![[[0.0; NX]; NU]; m],
             qt: vec![[0.0; NX]; m],
             rt: vec![[0.0; NU]; m],
-            pv: vec![[0.0; NX]; m],
-            kf: vec![[0.0; NU]; m],
+            fac: Factor::new(m),
+            ex: vec![[0.0; NX]; m],
+            eu: vec![[0.0; NU]; m],
+            eeq: vec![[0.0; NX]; m],
+            cx: vec![[0.0; NX]; m],
+            cu: vec![[0.0; NU]; m],
+            cpi: vec![[0.0; NX]; m],
             stats: QpStats::default(),
+            best_sol: QpSolution {
+                x: vec![[0.0; NX]; m],
+                u: vec![[0.0; NU]; m],
+                pi: vec![[0.0; NX]; m],
+            },
+            best_sides: vec![[Side::default(); 2]; m * Self::NR],
+            best_stats: QpStats::default(),
         }
     }
 
@@ -507,25 +725,43 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
         self.init(qp)?;
         let st = self.settings;
         let mut stats = QpStats::default();
+        let mut failure = None;
+        let mut best = f64::INFINITY;
         for it in 0..=st.max_iter {
-            let (res, mu) = self.residuals(qp);
+            let (res, mu, comp_max) = self.residuals(qp);
             stats = QpStats {
                 iterations: it,
                 residual: res,
                 mu,
+                comp_max,
+                converged: res <= st.tol_res && comp_max <= st.tol_comp,
             };
             if !(res.is_finite() && mu.is_finite()) {
-                return Err(QpError::NonFinite);
+                break;
             }
-            if res <= st.tol_res && mu <= st.tol_comp {
+            if stats.converged {
                 self.stats = stats;
                 return Ok(stats);
+            }
+            // Near a degenerate solution rounding can make later iterates worse: the best
+            // one good enough to accept is kept.
+            let merit = res.max(comp_max);
+            if merit <= st.accept && merit < best {
+                best = merit;
+                self.best_sol.clone_from(&self.sol);
+                self.best_sides.clone_from(&self.sides);
+                self.best_stats = stats;
             }
             if it == st.max_iter {
                 break;
             }
             // Predictor: the affine direction (target complementarity 0).
-            self.factorize(qp)?;
+            if let Err(e) = self.factorize(qp) {
+                // Rounding near a degenerate solution (a side active with a zero
+                // multiplier): the iterate so far may be good enough.
+                failure = Some(e);
+                break;
+            }
             self.direction(qp, 0.0, false);
             let alpha_aff = self.max_step(1.0);
             let m = self.n_comp();
@@ -535,20 +771,44 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
                 self.comp_after(alpha_aff) / m as f64
             };
             let sigma = if mu > 0.0 {
-                let r = mu_aff / mu;
+                let r = (mu_aff / mu).min(1.0);
                 r * r * r
             } else {
                 0.0
             };
-            // Corrector with centring, on the same factorisation.
-            self.direction(qp, sigma * mu, true);
+            // Corrector with centring, on the same factorisation. The target stays near
+            // the tolerance: complementarity far below it only makes the barrier weights,
+            // and the rounding in the Riccati recursion, larger.
+            self.direction(qp, (sigma * mu).max(0.1 * st.tol_comp), true);
             let alpha = self.max_step(st.tau);
+            if !alpha.is_finite() {
+                failure = Some(QpError::NonFinite);
+                break;
+            }
             self.update(alpha);
         }
+        let (res, mu, comp_max) = self.residuals(qp);
+        stats.residual = res;
+        stats.mu = mu;
+        stats.comp_max = comp_max;
+        if res.max(comp_max) > best {
+            self.sol.clone_from(&self.best_sol);
+            self.sides.clone_from(&self.best_sides);
+            stats = QpStats {
+                iterations: stats.iterations,
+                ..self.best_stats
+            };
+        }
         self.stats = stats;
-        Err(QpError::MaxIterations {
+        if stats.residual <= st.accept && stats.comp_max <= st.accept {
+            return Ok(stats);
+        }
+        if !stats.residual.is_finite() {
+            return Err(QpError::NonFinite);
+        }
+        Err(failure.unwrap_or(QpError::MaxIterations {
             residual: stats.residual,
-        })
+        }))
     }
 
     fn n_comp(&self) -> usize {
@@ -608,11 +868,13 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
         Ok(())
     }
 
-    /// All residuals at the current iterate; returns (infinity norm, mean complementarity).
-    fn residuals(&mut self, qp: &OcpQp<NX, NU, NG>) -> (f64, f64) {
+    /// All residuals at the current iterate; returns (infinity norm, mean and largest
+    /// complementarity product).
+    fn residuals(&mut self, qp: &OcpQp<NX, NU, NG>) -> (f64, f64, f64) {
         let n = self.n;
         let mut res: f64 = 0.0;
         let mut comp = 0.0;
+        let mut comp_max: f64 = 0.0;
         let mut m = 0usize;
         for k in 0..=n {
             let st = &qp.stages[k];
@@ -677,11 +939,13 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
                     s.rp = s.sgn * (v - s.bound) + s.sig - s.t;
                     res = res.max(s.rp.abs());
                     comp += s.lam * s.t;
+                    comp_max = comp_max.max(s.lam * s.t);
                     m += 1;
                     if s.soft {
                         s.rs = s.l2 * s.sig + s.l1 - s.lam - s.lsig;
                         res = res.max(s.rs.abs());
                         comp += s.lsig * s.sig;
+                        comp_max = comp_max.max(s.lsig * s.sig);
                         m += 1;
                     }
                 }
@@ -699,7 +963,7 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
             self.rx[k] = rx;
             self.ru[k] = ru;
         }
-        (res, if m == 0 { 0.0 } else { comp / m as f64 })
+        (res, if m == 0 { 0.0 } else { comp / m as f64 }, comp_max)
     }
 
     /// The Riccati factorisation of the condensed Newton system at the current iterate.
@@ -720,18 +984,22 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
                     let w = if sd.soft {
                         sd.ds = sd.lsig / sd.sig;
                         sd.zeta = sd.l2 + sd.d + sd.ds;
-                        sd.d - sd.d * sd.d / sd.zeta
+                        // D - D²/ζ without the cancellation when D is large.
+                        sd.d * (sd.l2 + sd.ds) / sd.zeta
                     } else {
                         sd.d
                     };
                     row.add_outer(w, &mut q, &mut s, &mut r);
                 }
             }
+            self.fac.qc[k] = q;
+            self.fac.sc[k] = s;
+            self.fac.rc[k] = r;
             if k == n {
-                self.p[k] = q;
+                self.fac.p[k] = q;
                 continue;
             }
-            let pn = &self.p[k + 1];
+            let pn = &self.fac.p[k + 1];
             let a = &st.a;
             let b = &st.b;
             // PA = P A, PB = P B.
@@ -801,10 +1069,10 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
                         p[j][i] = p[i][j];
                     }
                 }
-                self.p[k] = p;
+                self.fac.p[k] = p;
             }
-            self.lr[k] = l;
-            self.sbar[k] = s;
+            self.fac.lr[k] = l;
+            self.fac.sbar[k] = s;
         }
         Ok(())
     }
@@ -846,85 +1114,50 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
             self.qt[k] = qt;
             self.rt[k] = rt;
         }
-        // Backward vector pass.
-        self.pv[n] = self.qt[n];
-        for k in (0..n).rev() {
-            let st = &qp.stages[k];
-            let pn = &self.p[k + 1];
-            let mut h = self.pv[k + 1];
-            for i in 0..NX {
-                for j in 0..NX {
-                    h[i] += pn[i][j] * self.req[k][j];
-                }
+        self.fac.solve(
+            qp,
+            &self.qt,
+            &self.rt,
+            &self.req,
+            &mut self.dx,
+            &mut self.du,
+            &mut self.dpi,
+        );
+        // Iterative refinement: the barrier weights grow without bound near the solution
+        // and the Riccati recursion subtracts terms of their size, so one solve can lose
+        // many digits; the residual, solved for with the same factors, wins them back.
+        let scale = self.rhs_norm();
+        for _ in 0..REFINEMENTS {
+            let e = self.fac.residual(
+                qp,
+                (&self.qt, &self.rt, &self.req),
+                (&self.dx, &self.du, &self.dpi),
+                &mut self.ex,
+                &mut self.eu,
+                &mut self.eeq,
+            );
+            if !(e > 1e-14 * scale) {
+                break;
             }
-            let mut sb = self.rt[k];
-            let mut qb = self.qt[k];
-            for l in 0..NX {
-                for i in 0..NU {
-                    sb[i] += st.b[l][i] * h[l];
-                }
+            self.fac.solve(
+                qp,
+                &self.ex,
+                &self.eu,
+                &self.eeq,
+                &mut self.cx,
+                &mut self.cu,
+                &mut self.cpi,
+            );
+            for k in 0..=n {
                 for i in 0..NX {
-                    qb[i] += st.a[l][i] * h[l];
+                    self.dx[k][i] += self.cx[k][i];
+                    self.dpi[k][i] += self.cpi[k][i];
+                }
+                for i in 0..NU {
+                    self.du[k][i] += self.cu[k][i];
                 }
             }
-            // kf = -R̄⁻¹ s̄.
-            let lr = &self.lr[k];
-            let mut kf = sb;
-            forward(lr, &mut kf);
-            backward(lr, &mut kf);
-            for v in kf.iter_mut() {
-                *v = -*v;
-            }
-            self.kf[k] = kf;
-            // p_k = q̄ + S̄ᵀ kf.
-            let sbar = &self.sbar[k];
-            for i in 0..NX {
-                for m in 0..NU {
-                    qb[i] += sbar[m][i] * kf[m];
-                }
-            }
-            self.pv[k] = qb;
         }
-        // Forward pass: Δu = -R̄⁻¹(S̄ Δx + s̄) = K Δx + kf.
-        self.dx[0] = [0.0; NX];
-        for k in 0..n {
-            let st = &qp.stages[k];
-            let dx = self.dx[k];
-            let mut t = [0.0; NU];
-            let sbar = &self.sbar[k];
-            for m in 0..NU {
-                for j in 0..NX {
-                    t[m] += sbar[m][j] * dx[j];
-                }
-            }
-            let lr = &self.lr[k];
-            forward(lr, &mut t);
-            backward(lr, &mut t);
-            let mut du = self.kf[k];
-            for m in 0..NU {
-                du[m] -= t[m];
-            }
-            self.du[k] = du;
-            let mut xn = self.req[k];
-            for i in 0..NX {
-                for j in 0..NX {
-                    xn[i] += st.a[i][j] * dx[j];
-                }
-                for j in 0..NU {
-                    xn[i] += st.b[i][j] * du[j];
-                }
-            }
-            self.dx[k + 1] = xn;
-            let pn = &self.p[k + 1];
-            let mut dp = self.pv[k + 1];
-            for i in 0..NX {
-                for j in 0..NX {
-                    dp[i] += pn[i][j] * xn[j];
-                }
-            }
-            self.dpi[k + 1] = dp;
-        }
-        self.du[n] = [0.0; NU];
         // The inequality parts of the direction.
         for k in 0..=n {
             let dx = self.dx[k];
@@ -950,6 +1183,20 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
                 }
             }
         }
+    }
+
+    /// The infinity norm of the Newton system's right-hand side.
+    fn rhs_norm(&self) -> f64 {
+        let mut m: f64 = 0.0;
+        for k in 0..=self.n {
+            for v in self.qt[k].iter().chain(&self.req[k]) {
+                m = m.max(v.abs());
+            }
+            for v in &self.rt[k] {
+                m = m.max(v.abs());
+            }
+        }
+        m
     }
 
     /// The largest step in (0, 1] that keeps every positive variable at least
@@ -1017,7 +1264,13 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
     }
 }
 
-/// Lower Cholesky factor of a symmetric positive definite matrix.
+/// Iterative-refinement steps per Newton solve at most.
+const REFINEMENTS: usize = 4;
+
+/// Lower Cholesky factor of a symmetric positive definite matrix. A pivot that rounding
+/// has left below `1e-13` of its diagonal entry is raised to that (the Riccati recursion
+/// subtracts terms of the size of the barrier weights, which grow without bound near the
+/// solution); a pivot that was never positive is `None`.
 fn cholesky<const N: usize>(a: &Mat<N, N>) -> Option<Mat<N, N>> {
     let mut l = [[0.0; N]; N];
     for j in 0..N {
@@ -1025,8 +1278,12 @@ fn cholesky<const N: usize>(a: &Mat<N, N>) -> Option<Mat<N, N>> {
         for k in 0..j {
             d -= l[j][k] * l[j][k];
         }
-        if !(d > 0.0 && d.is_finite()) {
+        let floor = 1e-13 * a[j][j];
+        if !(a[j][j] > 0.0 && d.is_finite()) {
             return None;
+        }
+        if d < floor {
+            d = floor;
         }
         let d = libm::sqrt(d);
         l[j][j] = d;
