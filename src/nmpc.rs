@@ -113,6 +113,95 @@ pub struct CarFigures {
     pub g: f64,
 }
 
+/// The NMPC of `cfg` for the car of `car` tracking `v_ref` [m/s]: the controller's model
+/// with the car's figures, RK4 over the stages, the weights and limits of `cfg`. The
+/// course's bounds and references come per sample from [`set_stages`].
+pub fn controller(cfg: &NmpcCfg, car: CarFigures, v_ref: f64) -> Nmpc<PathStages, NX, NU, NG> {
+        let params = ctl::Params {
+        m: car.m,
+        I_z: car.i_z,
+        l_f: car.l_f,
+        l_r: car.l_r,
+        mu: car.mu,
+        g: car.g,
+        ..ctl::Params::default()
+    };
+    let h = cfg.horizon / cfg.stages as f64;
+    let map = Discrete::new(
+        symdyn_runtime::generated_model!(ctl, params),
+        DiscreteMethod::Rk4,
+        h,
+    )
+    .expect("a validated horizon gives a positive step");
+    let settings = IpmSettings {
+        max_iter: cfg.max_qp_iter,
+        ..IpmSettings::default()
+    };
+    let mut mpc = Nmpc::new(PathStages { map }, cfg.stages, settings);
+    let steer = cfg.max_steer_deg.to_radians();
+    let steer_rate = cfg.max_steer_rate_deg_s.to_radians();
+    for (k, (c, b)) in mpc.cost.iter_mut().zip(mpc.bounds.iter_mut()).enumerate() {
+        c.wx[VX] = cfg.w_speed;
+        c.x_ref[VX] = v_ref;
+        c.wx[R] = cfg.w_yaw_rate;
+        c.wu = [cfg.w_steer_rate, cfg.w_jerk];
+        b.lbu = [-steer_rate, -cfg.max_jerk];
+        b.ubu = [steer_rate, cfg.max_jerk];
+        b.lbx[DELTA] = -steer;
+        b.ubx[DELTA] = steer;
+        // The cruise control's limits: +0.5 g drive, -0.2 g engine braking.
+        b.lbx[AD] = -0.2 * car.g;
+        b.ubx[AD] = 0.5 * car.g;
+        let grip = Soft {
+            l2: cfg.grip_l2,
+            l1: cfg.grip_l1,
+        };
+        b.ug[2] = cfg.grip_max;
+        b.ug[3] = cfg.grip_max;
+        b.soft_g[2] = Some(grip);
+        b.soft_g[3] = Some(grip);
+        let cones = Soft {
+            l2: cfg.cone_l2,
+            l1: cfg.cone_l1,
+        };
+        b.soft_g[0] = Some(cones);
+        b.soft_g[1] = Some(cones);
+        // The terminal stage weighs what the horizon leaves for later more.
+        if k == cfg.stages {
+            c.wx[VX] *= 2.0;
+        }
+    }
+    mpc
+}
+
+/// The stage bounds (the cone lines at each axle's predicted position, less half the
+/// track and the margin) and references (the lane-change path and its direction) along
+/// `mpc`'s predicted states.
+pub fn set_stages(
+    mpc: &mut Nmpc<PathStages, NX, NU, NG>,
+    cfg: &NmpcCfg,
+    course: &Course,
+    car: &CarFigures,
+) {
+    let half = 0.5 * car.track + cfg.cone_margin;
+    for k in 0..=mpc.horizon() {
+        let s = mpc.states()[k][S];
+        let (c, b) = (&mut mpc.cost[k], &mut mpc.bounds[k]);
+        c.wx[EY] = cfg.w_path;
+        c.x_ref[EY] = course.path_y(s);
+        c.wx[EPSI] = cfg.w_heading;
+        c.x_ref[EPSI] = course.path_slope(s).atan();
+        for (row, x) in [(0, s + car.l_f), (1, s - car.l_r)] {
+            let (lo, hi) = match course.corridor(x) {
+                Some((right, left)) => (right + half, left - half),
+                None => (f64::NEG_INFINITY, f64::INFINITY),
+            };
+            b.lg[row] = lo;
+            b.ug[row] = hi;
+        }
+    }
+}
+
 /// The NMPC driver and what it recorded.
 pub struct NmpcDriver {
     mpc: Nmpc<PathStages, NX, NU, NG>,
@@ -151,60 +240,7 @@ impl NmpcDriver {
     /// A driver for `course` with settings `cfg`, tracking `v_ref` [m/s], for the car of
     /// `car`. `cfg` has been validated.
     pub fn new(cfg: &NmpcCfg, course: &Course, car: CarFigures, v_ref: f64) -> Self {
-        let params = ctl::Params {
-            m: car.m,
-            I_z: car.i_z,
-            l_f: car.l_f,
-            l_r: car.l_r,
-            mu: car.mu,
-            g: car.g,
-            ..ctl::Params::default()
-        };
-        let h = cfg.horizon / cfg.stages as f64;
-        let map = Discrete::new(
-            symdyn_runtime::generated_model!(ctl, params),
-            DiscreteMethod::Rk4,
-            h,
-        )
-        .expect("a validated horizon gives a positive step");
-        let settings = IpmSettings {
-            max_iter: cfg.max_qp_iter,
-            ..IpmSettings::default()
-        };
-        let mut mpc = Nmpc::new(PathStages { map }, cfg.stages, settings);
-        let steer = cfg.max_steer_deg.to_radians();
-        let steer_rate = cfg.max_steer_rate_deg_s.to_radians();
-        for (k, (c, b)) in mpc.cost.iter_mut().zip(mpc.bounds.iter_mut()).enumerate() {
-            c.wx[VX] = cfg.w_speed;
-            c.x_ref[VX] = v_ref;
-            c.wx[R] = cfg.w_yaw_rate;
-            c.wu = [cfg.w_steer_rate, cfg.w_jerk];
-            b.lbu = [-steer_rate, -cfg.max_jerk];
-            b.ubu = [steer_rate, cfg.max_jerk];
-            b.lbx[DELTA] = -steer;
-            b.ubx[DELTA] = steer;
-            // The cruise control's limits: +0.5 g drive, -0.2 g engine braking.
-            b.lbx[AD] = -0.2 * car.g;
-            b.ubx[AD] = 0.5 * car.g;
-            let grip = Soft {
-                l2: cfg.grip_l2,
-                l1: cfg.grip_l1,
-            };
-            b.ug[2] = cfg.grip_max;
-            b.ug[3] = cfg.grip_max;
-            b.soft_g[2] = Some(grip);
-            b.soft_g[3] = Some(grip);
-            let cones = Soft {
-                l2: cfg.cone_l2,
-                l1: cfg.cone_l1,
-            };
-            b.soft_g[0] = Some(cones);
-            b.soft_g[1] = Some(cones);
-            // The terminal stage weighs what the horizon leaves for later more.
-            if k == cfg.stages {
-                c.wx[VX] *= 2.0;
-            }
-        }
+        let mpc = controller(cfg, car, v_ref);
         NmpcDriver {
             mpc,
             cfg: cfg.clone(),
@@ -242,27 +278,8 @@ impl NmpcDriver {
         x
     }
 
-    /// The stage bounds and references along the predicted positions.
     fn set_stages(&mut self) {
-        let half = 0.5 * self.car.track + self.cfg.cone_margin;
-        let (l_f, l_r) = (self.car.l_f, self.car.l_r);
-        for k in 0..=self.mpc.horizon() {
-            let xk = self.mpc.states()[k];
-            let s = xk[S];
-            let (c, b) = (&mut self.mpc.cost[k], &mut self.mpc.bounds[k]);
-            c.wx[EY] = self.cfg.w_path;
-            c.x_ref[EY] = self.course.path_y(s);
-            c.wx[EPSI] = self.cfg.w_heading;
-            c.x_ref[EPSI] = self.course.path_slope(s).atan();
-            for (row, x) in [(0, s + l_f), (1, s - l_r)] {
-                let (lo, hi) = match self.course.corridor(x) {
-                    Some((right, left)) => (right + half, left - half),
-                    None => (f64::NEG_INFINITY, f64::INFINITY),
-                };
-                b.lg[row] = lo;
-                b.ug[row] = hi;
-            }
-        }
+        set_stages(&mut self.mpc, &self.cfg, &self.course, &self.car);
     }
 
     /// One sample at the plant state `m`: the real-time iteration; the road-wheel angle

@@ -17,6 +17,8 @@ use crate::vehicle::{Variant, Vehicle};
 pub const EMBEDDED: &[(&str, &str)] = &[
     ("dlc80", include_str!("../scenarios/dlc80.toml")),
     ("dlc50", include_str!("../scenarios/dlc50.toml")),
+    ("dlc80_nmpc", include_str!("../scenarios/dlc80_nmpc.toml")),
+    ("iso3888_2", include_str!("../scenarios/iso3888_2.toml")),
     (
         "step_steer_30",
         include_str!("../scenarios/step_steer_30.toml"),
@@ -1379,12 +1381,49 @@ pub struct Overrides {
     pub arc: Option<bool>,
     /// The sideslip estimator on or off.
     pub estimator: Option<bool>,
+    /// The driver through a lane-change course (`--driver`).
+    pub driver: Option<DriverKind>,
+}
+
+/// The drivers through a lane-change course.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DriverKind {
+    /// Pure pursuit with preview (`steer.kind = "driver"`).
+    PurePursuit,
+    /// The NMPC driver (`steer.kind = "nmpc"`).
+    Nmpc,
+}
+
+impl DriverKind {
+    /// Its name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            DriverKind::PurePursuit => "pure-pursuit",
+            DriverKind::Nmpc => "nmpc",
+        }
+    }
+
+    /// By name: `pure-pursuit` (or `driver`) or `nmpc`.
+    pub fn parse(s: &str) -> Result<DriverKind, String> {
+        match s {
+            "pure-pursuit" | "driver" => Ok(DriverKind::PurePursuit),
+            "nmpc" => Ok(DriverKind::Nmpc),
+            _ => Err(format!("unknown driver `{s}`: pure-pursuit or nmpc")),
+        }
+    }
 }
 
 /// Loads `which` (embedded name or file) with `o` applied and validates it; the error is
 /// the message the CLI prints.
 pub fn load_with(which: &str, o: &Overrides) -> Result<Scenario, String> {
     let mut set = o.set.clone();
+    match o.driver {
+        // The pure-pursuit driver has its own table, `[driver]`: `[steer]` is only its kind.
+        Some(DriverKind::PurePursuit) => set.insert(0, ("steer".into(), "{ kind = \"driver\" }".into())),
+        // The NMPC's keys (`steer.horizon`, ...) of the scenario, if any, stay.
+        Some(DriverKind::Nmpc) => set.insert(0, ("steer.kind".into(), "\"nmpc\"".into())),
+        None => {}
+    }
     if let Some(v) = o.variant {
         set.insert(0, ("variant".into(), format!("\"{}\"", v.name())));
     }

@@ -187,6 +187,7 @@ fn the_cars_sweep_like_the_14_dof_scenarios() {
         set: vec![("inputs".into(), "\"assets/lfdm/inputs/acc3.txt\"".into())],
         arc: None,
         estimator: None,
+        driver: None,
     };
     let vx: Vec<f64> = (0..grid.len())
         .map(|i| {

@@ -339,3 +339,148 @@ fn closed_loop_qps_agree_with_clarabel_and_satisfy_kkt() {
     eprintln!("200 QPs: worst primal difference {worst_x:.2e}, worst KKT residual {worst_kkt:.2e}, {active} with active constraints, {accepted} stopped by rounding before the tolerances");
     assert!(active >= 60, "only {active} QPs had an active constraint");
 }
+
+/// JSON of a bound (no infinity in JSON: ±1e300).
+fn jb(v: f64) -> serde_json::Value {
+    serde_json::json!(v.clamp(-1e300, 1e300))
+}
+
+fn jsoft(s: Option<symdyn_nmpc::Soft>) -> serde_json::Value {
+    match s {
+        Some(s) => serde_json::json!({"l2": s.l2, "l1": s.l1}),
+        None => serde_json::Value::Null,
+    }
+}
+
+#[test]
+fn converged_sqp_of_one_horizon_matches_casadi_and_ipopt() {
+    let python = std::env::var("SYMDYN_PYTHON").unwrap_or_else(|_| "python3".into());
+    let has_casadi = std::process::Command::new(&python)
+        .args(["-c", "import casadi"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !has_casadi {
+        assert!(
+            std::env::var_os("SYMDYN_REQUIRE_CASADI").is_none(),
+            "SYMDYN_REQUIRE_CASADI is set but `{python} -c 'import casadi'` fails"
+        );
+        eprintln!("skipped: no casadi for {python} (pip install casadi; SYMDYN_PYTHON names the interpreter)");
+        return;
+    }
+    // A horizon from the end of the entry lane towards the side lane at 72 km/h, with the
+    // cones of both lanes in it and the default weights and limits.
+    let sc = scenario::load("dlc80_nmpc", &[]).unwrap();
+    let symdyn::scenario::Steer::Nmpc(cfg) = &sc.steer else {
+        panic!("dlc80_nmpc drives with the NMPC")
+    };
+    let cfg = symdyn::scenario::NmpcCfg {
+        stages: 30,
+        horizon: 1.5,
+        ..cfg.clone()
+    };
+    let course = symdyn::control::Course::new(sc.lane_change.as_ref().unwrap());
+    let car = symdyn::nmpc::CarFigures {
+        m: 1720.0,
+        i_z: 2420.0,
+        l_f: 1.14,
+        l_r: 1.40,
+        track: 1.5,
+        mu: 1.0,
+        g: 9.81,
+    };
+    let mut mpc = symdyn::nmpc::controller(&cfg, car, 20.0);
+    let mut x0 = [0.0; NX];
+    use symdyn_models::path_single_track as ctl;
+    x0[ctl::state::s] = 28.0;
+    x0[ctl::state::e_y] = 0.1;
+    x0[ctl::state::v_x] = 20.0;
+    mpc.initialize(&x0, &[0.0; NU]).unwrap();
+    // The bounds and references of the initial guess, then fixed: one NLP.
+    symdyn::nmpc::set_stages(&mut mpc, &cfg, &course, &car);
+    let x_init = mpc.states().to_vec();
+    let u_init = mpc.inputs()[..cfg.stages].to_vec();
+    let stats = mpc.solve(&x0, 200, 1e-11).unwrap();
+    assert!(stats.step <= 1e-11, "the SQP did not converge: {stats:?}");
+    eprintln!("SQP: {stats:?}");
+
+    let dir = tempfile::tempdir().unwrap();
+    let spec = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("model-spec/controllers/path_single_track.model");
+    let model = symdyn::codegen::compile_file(&spec, &Default::default())
+        .unwrap()
+        .model
+        .unwrap();
+    let sx = dir.path().join("model_sx.py");
+    std::fs::write(
+        &sx,
+        symdyn::codegen::emit::standalone_in(
+            symdyn::codegen::Lang::Casadi,
+            &model,
+            &Default::default(),
+        ),
+    )
+    .unwrap();
+    let params = mpc.model.map.model.params.to_array();
+    let stages: Vec<_> = (0..=cfg.stages)
+        .map(|k| {
+            let c = &mpc.cost[k];
+            let b = &mpc.bounds[k];
+            serde_json::json!({
+                "wx": c.wx, "x_ref": c.x_ref, "wu": c.wu, "u_ref": c.u_ref,
+                "wg": c.wg, "g_ref": c.g_ref,
+                "lbx": b.lbx.map(jb), "ubx": b.ubx.map(jb),
+                "soft_x": b.soft_x.map(jsoft),
+                "lbu": b.lbu.map(jb), "ubu": b.ubu.map(jb),
+                "lg": b.lg.map(jb), "ug": b.ug.map(jb),
+                "soft_g": b.soft_g.map(jsoft),
+            })
+        })
+        .collect();
+    let problem = serde_json::json!({
+        "nx": NX, "nu": NU, "n": cfg.stages, "h": cfg.horizon / cfg.stages as f64,
+        "params": params.to_vec(),
+        "rows": [ctl::output::y_front, ctl::output::y_rear, ctl::output::grip_f, ctl::output::grip_r],
+        "x0": x0, "x_init": x_init, "u_init": u_init, "stages": stages,
+    });
+    let pj = dir.path().join("problem.json");
+    let sj = dir.path().join("solution.json");
+    std::fs::write(&pj, problem.to_string()).unwrap();
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/nmpc_ipopt.py");
+    let out = std::process::Command::new(&python)
+        .arg(&script)
+        .arg(&sx)
+        .arg(&pj)
+        .arg(&sj)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprint!("{}", String::from_utf8_lossy(&out.stdout));
+    let sol: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&sj).unwrap()).unwrap();
+    assert_eq!(sol["status"], "Solve_Succeeded");
+    let mut worst: f64 = 0.0;
+    for k in 0..=cfg.stages {
+        for i in 0..NX {
+            let theirs = sol["x"][k][i].as_f64().unwrap();
+            let e = (mpc.states()[k][i] - theirs).abs();
+            worst = worst.max(e);
+            assert!(e <= 1e-5, "x[{k}][{i}]: ours {} IPOPT {theirs}", mpc.states()[k][i]);
+        }
+        if k < cfg.stages {
+            for i in 0..NU {
+                let theirs = sol["u"][k][i].as_f64().unwrap();
+                let e = (mpc.inputs()[k][i] - theirs).abs();
+                worst = worst.max(e);
+                assert!(e <= 1e-5, "u[{k}][{i}]: ours {} IPOPT {theirs}", mpc.inputs()[k][i]);
+            }
+        }
+    }
+    // The plan swerves towards the side lane.
+    let ey_end = mpc.states()[cfg.stages][ctl::state::e_y];
+    eprintln!("worst difference from IPOPT {worst:.2e}; e_y at the horizon's end {ey_end:.3} m");
+    assert!(ey_end > 1.0, "the plan does not head for the side lane: {ey_end}");
+}

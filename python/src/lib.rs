@@ -655,6 +655,7 @@ fn scenario_overrides(
         set: overrides(overrides_)?,
         arc,
         estimator: None,
+        driver: None,
     })
 }
 

@@ -40,6 +40,11 @@ impl OnOff {
     }
 }
 
+/// `--driver pure-pursuit|nmpc`.
+pub fn parse_driver(s: &str) -> Result<crate::scenario::DriverKind, String> {
+    crate::scenario::DriverKind::parse(s)
+}
+
 /// Prints a job's report, or its error on standard error.
 pub fn finish(r: Result<String, String>) -> ExitCode {
     match r {

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use super::{parse_method, parse_set, parse_variant, OnOff};
+use super::{parse_driver, parse_method, parse_set, parse_variant, OnOff};
 use crate::jobs::Overrides;
 use crate::runtime::Method;
 use crate::vehicle::Variant;
@@ -17,6 +17,10 @@ pub struct Args {
     /// Tyre model of the car.
     #[arg(long, value_parser = parse_variant)]
     pub variant: Option<Variant>,
+    /// The driver through a lane-change course: pure-pursuit (`steer.kind = "driver"`)
+    /// or nmpc (`steer.kind = "nmpc"`).
+    #[arg(long, value_parser = parse_driver)]
+    pub driver: Option<crate::scenario::DriverKind>,
     /// euler, rk4, dopri5, backward-euler, sdirk2, rosenbrock, radau5,
     /// semi-implicit-euler.
     #[arg(long, value_parser = parse_method)]
@@ -78,6 +82,7 @@ impl Args {
                     set: self.set.clone(),
                     arc: None,
                     estimator: None,
+                    driver: self.driver,
                 },
             ) {
                 Ok(sc) => sc.variant,
@@ -100,6 +105,7 @@ impl Args {
             set,
             arc: OnOff::flag(self.arc),
             estimator: OnOff::flag(self.estimator),
+            driver: self.driver,
         };
         let sc = match crate::jobs::scenario(&self.scenario, &o) {
             Ok(sc) => sc,

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use super::{parse_set, parse_variant};
+use super::{parse_driver, parse_set, parse_variant};
 use crate::jobs::Overrides;
 use crate::sweep::{Axis, Grid, Shard};
 use crate::vehicle::Variant;
@@ -24,6 +24,10 @@ pub struct Args {
     /// Tyre model of the car.
     #[arg(long, value_parser = parse_variant)]
     pub variant: Option<Variant>,
+    /// The driver through a lane-change course: pure-pursuit (`steer.kind = "driver"`)
+    /// or nmpc (`steer.kind = "nmpc"`).
+    #[arg(long, value_parser = parse_driver)]
+    pub driver: Option<crate::scenario::DriverKind>,
     /// Other overrides KEY=VALUE.
     #[arg(long = "set", value_parser = parse_set)]
     pub set: Vec<(String, String)>,
@@ -38,6 +42,7 @@ impl Args {
         let o = Overrides {
             variant: self.variant,
             set: self.set,
+            driver: self.driver,
             ..Default::default()
         };
         super::finish(Grid::new(self.param).and_then(|grid| {
