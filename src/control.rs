@@ -85,7 +85,11 @@ impl Course {
         let x0 = lc.start;
         let w1 = 1.1 * w + 0.25;
         let (w2, w3, [l1, l2, l3, l4, l5]) = match lc.standard {
-            Standard::Iso3888_1 => (1.2 * w + 0.25, 1.3 * w + 0.25, [15.0, 30.0, 25.0, 25.0, 15.0]),
+            Standard::Iso3888_1 => (
+                1.2 * w + 0.25,
+                1.3 * w + 0.25,
+                [15.0, 30.0, 25.0, 25.0, 15.0],
+            ),
             Standard::Iso3888_2 => (
                 w + 1.0,
                 (1.3 * w + 0.25).max(3.0),

@@ -117,7 +117,7 @@ pub struct CarFigures {
 /// with the car's figures, RK4 over the stages, the weights and limits of `cfg`. The
 /// course's bounds and references come per sample from [`set_stages`].
 pub fn controller(cfg: &NmpcCfg, car: CarFigures, v_ref: f64) -> Nmpc<PathStages, NX, NU, NG> {
-        let params = ctl::Params {
+    let params = ctl::Params {
         m: car.m,
         I_z: car.i_z,
         l_f: car.l_f,
@@ -324,7 +324,11 @@ impl NmpcDriver {
             }
             Err(e) => {
                 if std::env::var_os("SYMDYN_NMPC_DEBUG").is_some() {
-                    eprintln!("nmpc sample {}: {e} {:?}", self.solve_ms.len(), self.mpc.qp_solver().stats());
+                    eprintln!(
+                        "nmpc sample {}: {e} {:?}",
+                        self.solve_ms.len(),
+                        self.mpc.qp_solver().stats()
+                    );
                 }
                 // Keep the last plan's rate; zero it when there is none.
                 self.failures += 1;
@@ -370,8 +374,7 @@ impl NmpcDriver {
         let steer = self.cfg.max_steer_deg.to_radians();
         let weight = self.car.m * self.car.g;
         self.delta = (self.delta + self.rate[0] * dt).clamp(-steer, steer);
-        self.f_x =
-            (self.f_x + self.car.m * self.rate[1] * dt).clamp(-0.2 * weight, 0.5 * weight);
+        self.f_x = (self.f_x + self.car.m * self.rate[1] * dt).clamp(-0.2 * weight, 0.5 * weight);
         (self.delta, self.f_x)
     }
 

@@ -1419,7 +1419,9 @@ pub fn load_with(which: &str, o: &Overrides) -> Result<Scenario, String> {
     let mut set = o.set.clone();
     match o.driver {
         // The pure-pursuit driver has its own table, `[driver]`: `[steer]` is only its kind.
-        Some(DriverKind::PurePursuit) => set.insert(0, ("steer".into(), "{ kind = \"driver\" }".into())),
+        Some(DriverKind::PurePursuit) => {
+            set.insert(0, ("steer".into(), "{ kind = \"driver\" }".into()))
+        }
         // The NMPC's keys (`steer.horizon`, ...) of the scenario, if any, stay.
         Some(DriverKind::Nmpc) => set.insert(0, ("steer.kind".into(), "\"nmpc\"".into())),
         None => {}

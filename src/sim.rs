@@ -314,7 +314,12 @@ impl<'a> Controllers<'a> {
 
 impl Controllers<'_> {
     /// The active roll control's forces from the sensed roll and lateral acceleration.
-    fn roll_control(&mut self, x: &[f64; N_STATES], y: &[f64; N_OUTPUTS], held: &mut [f64; N_INPUTS]) {
+    fn roll_control(
+        &mut self,
+        x: &[f64; N_STATES],
+        y: &[f64; N_OUTPUTS],
+        held: &mut [f64; N_INPUTS],
+    ) {
         let ix = &self.ix;
         if let Some(c) = self.arc.as_mut() {
             let sensors = symdyn_arc::Sensors {

@@ -838,9 +838,8 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
                     return Err(QpError::Bounds { stage: k, row: j });
                 }
                 let v = row.value(&self.sol.x[k], &self.sol.u[k]);
-                for (side, (sgn, bound)) in sides
-                    .iter_mut()
-                    .zip([(1.0, row.lower), (-1.0, row.upper)])
+                for (side, (sgn, bound)) in
+                    sides.iter_mut().zip([(1.0, row.lower), (-1.0, row.upper)])
                 {
                     if !bound.is_finite() {
                         continue;
@@ -1265,7 +1264,7 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
 }
 
 /// Iterative-refinement steps per Newton solve at most.
-const REFINEMENTS: usize = 4;
+const REFINEMENTS: usize = 2;
 
 /// Lower Cholesky factor of a symmetric positive definite matrix. A pivot that rounding
 /// has left below `1e-13` of its diagonal entry is raised to that (the Riccati recursion

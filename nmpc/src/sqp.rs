@@ -172,7 +172,10 @@ impl core::fmt::Display for NmpcError {
         match self {
             NmpcError::Model { stage, error } => write!(f, "stage {stage}: {error}"),
             NmpcError::NonFinite { stage } => {
-                write!(f, "stage {stage}: the model or a constraint row is not finite")
+                write!(
+                    f,
+                    "stage {stage}: the model or a constraint row is not finite"
+                )
             }
             NmpcError::Qp(e) => write!(f, "QP: {e}"),
             NmpcError::NotPrepared => f.write_str("feedback without a preparation phase"),
