@@ -510,3 +510,125 @@ fn converged_sqp_of_one_horizon_matches_casadi_and_ipopt() {
         "the plan does not head for the side lane: {ey_end}"
     );
 }
+
+#[test]
+fn the_drivers_through_both_courses_and_the_summary_keys() {
+    // ISO 3888-1 at 95 km/h, mu = 1: beyond pure pursuit, within the NMPC.
+    let pp = scenario::load(
+        "dlc80",
+        &[
+            ("speed_kmh".into(), "95".into()),
+            ("params.mu".into(), "1.0".into()),
+        ],
+    )
+    .unwrap();
+    let pp = sim::run(&pp).unwrap();
+    assert!(
+        !pp.gates.as_ref().unwrap().passed(),
+        "pure pursuit clears 95 km/h"
+    );
+    let o = dlc(&[("speed_kmh", "95"), ("params.mu", "1.0")]);
+    let g = o.gates.as_ref().unwrap();
+    assert!(g.passed(), "{:?}", g.results);
+    let m = o.metrics();
+    let get = |name: &str| m.iter().find(|x| x.name == name).map(|x| x.value);
+    let mean = get("nmpc_solve_ms_mean").unwrap();
+    let max = get("nmpc_solve_ms_max").unwrap();
+    assert!(mean > 0.0 && max >= mean, "{mean} {max}");
+    assert_eq!(get("nmpc_failures"), Some(0.0));
+    assert!(get("slack_max").unwrap() >= 0.0);
+    let rec = o.nmpc.as_ref().unwrap();
+    // 8 s at 50 Hz, the last sample included.
+    assert_eq!(rec.solve_ms.len(), 401);
+    // The pure-pursuit run has no NMPC keys.
+    assert!(pp.metrics().iter().all(|x| !x.name.starts_with("nmpc")));
+
+    // ISO 3888-2: its geometry, and the NMPC through it at 55 km/h.
+    let sc = scenario::load("iso3888_2", &[("steer.kind".into(), "\"nmpc\"".into())]).unwrap();
+    let c = symdyn::control::Course::new(sc.lane_change.as_ref().unwrap());
+    let [a, b, e] = &c.gates;
+    let w = 1.75;
+    assert!((a.x1 - a.x0 - 12.0).abs() < 1e-12 && (b.x0 - a.x1 - 13.5).abs() < 1e-12);
+    assert!((b.x1 - b.x0 - 11.0).abs() < 1e-12 && (e.x0 - b.x1 - 12.5).abs() < 1e-12);
+    assert!((e.x1 - a.x0 - 61.0).abs() < 1e-12);
+    assert!((b.y_left - b.y_right - (w + 1.0)).abs() < 1e-12);
+    assert!((b.y_right - a.y_left - 1.0).abs() < 1e-12);
+    assert!(
+        (e.y_left - e.y_right - 3.0).abs() < 1e-12,
+        "1.3 w + 0.25 < 3 m: 3 m"
+    );
+    let o = sim::run(
+        &scenario::load(
+            "iso3888_2",
+            &[
+                ("steer".into(), "{ kind = \"nmpc\" }".into()),
+                ("speed_kmh".into(), "55".into()),
+                ("params.mu".into(), "1.0".into()),
+            ],
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    assert!(o.gates.as_ref().unwrap().passed(), "{:?}", o.gates);
+}
+
+#[test]
+fn nmpc_keys_are_checked_by_name() {
+    let err = |set: &[(&str, &str)]| {
+        let mut v: Vec<(String, String)> = vec![("steer.kind".into(), "\"nmpc\"".into())];
+        v.extend(set.iter().map(|(k, x)| (k.to_string(), x.to_string())));
+        scenario::load("dlc80", &v).unwrap_err().to_string()
+    };
+    let e = err(&[("steer.stages", "1")]);
+    assert!(e.contains("steer.stages") && e.contains("2..=400"), "{e}");
+    let e = err(&[("steer.sample_hz", "30")]);
+    assert!(
+        e.contains("steer.sample_hz") && e.contains("control_dt"),
+        "{e}"
+    );
+    let e = err(&[("steer.w_steer_rate", "0")]);
+    assert!(e.contains("steer.w_steer_rate"), "{e}");
+    let e = err(&[("steer.horizon", "-1")]);
+    assert!(e.contains("steer.horizon"), "{e}");
+    let e = err(&[("steer.horizn", "1.0")]);
+    assert!(e.contains("horizn"), "{e}");
+    // The NMPC needs a course.
+    let e = scenario::load(
+        "step_steer_30",
+        &[("steer".into(), "{ kind = \"nmpc\" }".into())],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("steer.kind") && e.contains("lane_change"), "{e}");
+    // The command line: --driver, and a bad name.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_symdyn"))
+        .args([
+            "simulate",
+            "dlc50",
+            "--driver",
+            "nmpc",
+            "--no-plots",
+            "--set",
+            "duration=1",
+        ])
+        .arg("--out")
+        .arg(tempfile::tempdir().unwrap().path())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("nmpc_solve_ms_mean") && text.contains("slack_max"),
+        "{text}"
+    );
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_symdyn"))
+        .args(["simulate", "dlc50", "--driver", "mpc"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("pure-pursuit or nmpc"));
+}
