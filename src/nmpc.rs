@@ -307,10 +307,10 @@ impl NmpcDriver {
         self.set_stages();
         let result = self.mpc.prepare().and_then(|()| {
             if self.qps.len() < self.cfg.record_qps {
+                // The QP as feedback completes it: x̄_0 relative to the plan's first state.
                 let mut qp = self.mpc.qp().clone();
-                for i in 0..NX {
-                    qp.x0[i] = x0[i] - self.mpc.states()[0][i];
-                }
+                let first = self.mpc.states()[0];
+                qp.x0 = core::array::from_fn(|i| x0[i] - first[i]);
                 self.qps.push(qp);
             }
             self.mpc.feedback(&x0)

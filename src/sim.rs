@@ -245,7 +245,7 @@ impl<'a> Controllers<'a> {
         let period = self.periods;
         self.periods += 1;
         if let Some((d, every)) = self.nmpc.as_mut() {
-            if period % *every == 0 {
+            if period.is_multiple_of(*every) {
                 d.sample(&crate::nmpc::Measured {
                     x: x[ix.x],
                     y: x[ix.y],

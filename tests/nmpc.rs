@@ -3,6 +3,9 @@
 //! solver) with the KKT conditions checked from the QP's data; and the driver through
 //! both ISO 3888 courses.
 
+// The QPs' algebra written out with indices, as in the formulas.
+#![allow(clippy::needless_range_loop)]
+
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT,

@@ -50,7 +50,10 @@
 //! assert!((mpc.states()[30][0] - 1.0).abs() < 0.05);
 //! ```
 #![no_std]
+#![forbid(unsafe_code)]
 #![warn(missing_docs)]
+// Small dense linear algebra over fixed-size arrays reads as its formulas with indices.
+#![allow(clippy::needless_range_loop)]
 
 extern crate alloc;
 

@@ -434,6 +434,10 @@ pub struct QpSolver<const NX: usize, const NU: usize, const NG: usize> {
     best_stats: QpStats,
 }
 
+/// Per stage: a state vector, an input vector and a second state vector.
+type Stagewise<'a, const NX: usize, const NU: usize> =
+    (&'a [[f64; NX]], &'a [[f64; NU]], &'a [[f64; NX]]);
+
 /// The Riccati factorisation of one Newton system: the condensed Hessian blocks, `P_k`,
 /// the Cholesky factor of `R̄_k`, `S̄_k`, and the vector pass's `p_k` and feed-forward.
 #[derive(Clone, Debug)]
@@ -563,8 +567,8 @@ impl<const NX: usize, const NU: usize> Factor<NX, NU> {
     fn residual<const NG: usize>(
         &self,
         qp: &OcpQp<NX, NU, NG>,
-        (qt, rt, req): (&[[f64; NX]], &[[f64; NU]], &[[f64; NX]]),
-        (dx, du, dpi): (&[[f64; NX]], &[[f64; NU]], &[[f64; NX]]),
+        (qt, rt, req): Stagewise<'_, NX, NU>,
+        (dx, du, dpi): Stagewise<'_, NX, NU>,
         ex: &mut [[f64; NX]],
         eu: &mut [[f64; NU]],
         eeq: &mut [[f64; NX]],
@@ -1135,7 +1139,7 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
                 &mut self.eu,
                 &mut self.eeq,
             );
-            if !(e > 1e-14 * scale) {
+            if e.is_nan() || e <= 1e-14 * scale {
                 break;
             }
             self.fac.solve(

@@ -4,6 +4,9 @@
 //! closed-loop QPs of the lane change are checked against Clarabel in the root crate
 //! (`tests/nmpc.rs`).
 
+// The QPs' algebra written out with indices, as in the formulas.
+#![allow(clippy::needless_range_loop)]
+
 use symdyn_nmpc::qp::{OcpQp, QpError};
 use symdyn_nmpc::{IpmSettings, QpSolver, Soft};
 
