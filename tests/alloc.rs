@@ -107,3 +107,41 @@ fn no_method_allocates_while_stepping() {
     let mut v = generated_system!(vdp, vdp::Params::default(), |_, _| []);
     check_all!(v, vdp::X0, 1e-3);
 }
+
+/// The NMPC's real-time iteration (stage bounds, preparation, feedback, shift) allocates
+/// nothing after the controller is made.
+#[test]
+fn the_nmpc_iteration_allocates_nothing() {
+    use symdyn::nmpc::{controller, set_stages, CarFigures, NU, NX};
+    let cfg = symdyn::scenario::NmpcCfg::default();
+    let course = symdyn::control::Course::new(&symdyn::scenario::LaneChange {
+        start: 20.0,
+        vehicle_width: 1.75,
+        offset: None,
+        standard: symdyn::scenario::Standard::Iso3888_1,
+    });
+    let car = CarFigures {
+        m: 1720.0,
+        i_z: 2420.0,
+        l_f: 1.14,
+        l_r: 1.40,
+        track: 1.5,
+        mu: 1.0,
+        g: 9.81,
+    };
+    let mut mpc = controller(&cfg, car, 25.0);
+    let mut x0 = [0.0; NX];
+    x0[symdyn::models::path_single_track::state::v_x] = 25.0;
+    mpc.initialize(&x0, &[0.0; NU]).unwrap();
+    let before = ALLOCS.with(Cell::get);
+    for k in 0..50 {
+        set_stages(&mut mpc, &cfg, &course, &car);
+        mpc.prepare().unwrap();
+        mpc.feedback(&x0).unwrap();
+        // The plant a little off the plan, as a real one is.
+        x0 = mpc.states()[1];
+        x0[symdyn::models::path_single_track::state::e_y] += 0.01 * (k % 3) as f64;
+        mpc.shift();
+    }
+    assert_eq!(ALLOCS.with(Cell::get) - before, 0);
+}

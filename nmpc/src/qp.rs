@@ -399,6 +399,16 @@ pub struct QpSolution<const NX: usize, const NU: usize> {
     pub pi: Vec<[f64; NX]>,
 }
 
+impl<const NX: usize, const NU: usize> QpSolution<NX, NU> {
+    /// `self = other` for a solution of the same horizon, in place (a derived
+    /// `clone_from` would allocate).
+    fn copy_from(&mut self, other: &Self) {
+        self.x.copy_from_slice(&other.x);
+        self.u.copy_from_slice(&other.u);
+        self.pi.copy_from_slice(&other.pi);
+    }
+}
+
 /// The Riccati interior-point solver of [`OcpQp`]s of one horizon and size; every
 /// workspace is allocated here.
 #[derive(Clone, Debug)]
@@ -408,6 +418,11 @@ pub struct QpSolver<const NX: usize, const NU: usize, const NG: usize> {
     pub settings: IpmSettings,
     sol: QpSolution<NX, NU>,
     sides: Vec<[Side; 2]>,
+    // The rows with a bound (indices into `sides`), stage by stage: `stage_rows[k]..
+    // stage_rows[k + 1]` are stage k's. Capacity for every row, so filling never
+    // allocates.
+    active: Vec<usize>,
+    stage_rows: Vec<usize>,
     // Newton direction.
     dx: Vec<[f64; NX]>,
     du: Vec<[f64; NU]>,
@@ -645,6 +660,8 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
                 pi: vec![[0.0; NX]; m],
             },
             sides: vec![[Side::default(); 2]; m * Self::NR],
+            active: Vec::with_capacity(m * Self::NR),
+            stage_rows: vec![0; m + 1],
             dx: vec![[0.0; NX]; m],
             du: vec![[0.0; NU]; m],
             dpi: vec![[0.0; NX]; m],
@@ -708,8 +725,8 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
     /// The largest soft slack of the last solve.
     pub fn slack_max(&self) -> f64 {
         let mut m: f64 = 0.0;
-        for row in &self.sides {
-            for s in row {
+        for &g in &self.active {
+            for s in &self.sides[g] {
                 if s.on && s.soft {
                     m = m.max(s.sig);
                 }
@@ -731,6 +748,7 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
         let mut stats = QpStats::default();
         let mut failure = None;
         let mut best = f64::INFINITY;
+        let mut since_best = 0;
         for it in 0..=st.max_iter {
             let (res, mu, comp_max) = self.residuals(qp);
             stats = QpStats {
@@ -748,13 +766,20 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
                 return Ok(stats);
             }
             // Near a degenerate solution rounding can make later iterates worse: the best
-            // one good enough to accept is kept.
+            // one good enough to accept is kept. When rounding holds the residual within
+            // ten times the tolerance for a few iterations, more iterations do not help.
             let merit = res.max(comp_max);
             if merit <= st.accept && merit < best {
                 best = merit;
-                self.best_sol.clone_from(&self.sol);
-                self.best_sides.clone_from(&self.sides);
+                since_best = 0;
+                self.best_sol.copy_from(&self.sol);
+                self.best_sides.copy_from_slice(&self.sides);
                 self.best_stats = stats;
+            } else {
+                since_best += 1;
+            }
+            if best <= 10.0 * st.tol_res && since_best >= STALL {
+                break;
             }
             if it == st.max_iter {
                 break;
@@ -796,8 +821,8 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
         stats.mu = mu;
         stats.comp_max = comp_max;
         if res.max(comp_max) > best {
-            self.sol.clone_from(&self.best_sol);
-            self.sides.clone_from(&self.best_sides);
+            self.sol.copy_from(&self.best_sol);
+            self.sides.copy_from_slice(&self.best_sides);
             stats = QpStats {
                 iterations: stats.iterations,
                 ..self.best_stats
@@ -817,8 +842,8 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
 
     fn n_comp(&self) -> usize {
         let mut m = 0;
-        for row in &self.sides {
-            for s in row {
+        for &g in &self.active {
+            for s in &self.sides[g] {
                 if s.on {
                     m += 1 + usize::from(s.soft);
                 }
@@ -830,7 +855,9 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
     /// Sets up the sides and a strictly interior starting point.
     fn init(&mut self, qp: &OcpQp<NX, NU, NG>) -> Result<(), QpError> {
         let n = self.n;
+        self.active.clear();
         for k in 0..=n {
+            self.stage_rows[k] = self.active.len();
             self.sol.x[k] = if k == 0 { qp.x0 } else { [0.0; NX] };
             self.sol.u[k] = [0.0; NU];
             self.sol.pi[k] = [0.0; NX];
@@ -866,8 +893,12 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
                         ..Side::default()
                     };
                 }
+                if sides[0].on || sides[1].on {
+                    self.active.push(k * Self::NR + j);
+                }
             }
         }
+        self.stage_rows[n + 1] = self.active.len();
         Ok(())
     }
 
@@ -931,10 +962,11 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
                     rx[i] -= self.sol.pi[k][i];
                 }
             }
-            for j in 0..Self::NR {
+            for &g in &self.active[self.stage_rows[k]..self.stage_rows[k + 1]] {
+                let j = g - k * Self::NR;
                 let Some(row) = qp.row(k, j) else { continue };
                 let v = row.value(&x, &u);
-                for s in self.sides[k * Self::NR + j].iter_mut() {
+                for s in self.sides[g].iter_mut() {
                     if !s.on {
                         continue;
                     }
@@ -977,9 +1009,10 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
             let mut q = st.q;
             let mut s = st.s;
             let mut r = st.r;
-            for j in 0..Self::NR {
+            for &g in &self.active[self.stage_rows[k]..self.stage_rows[k + 1]] {
+                let j = g - k * Self::NR;
                 let Some(row) = qp.row(k, j) else { continue };
-                for sd in self.sides[k * Self::NR + j].iter_mut() {
+                for sd in self.sides[g].iter_mut() {
                     if !sd.on {
                         continue;
                     }
@@ -1088,9 +1121,10 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
         for k in 0..=n {
             let mut qt = self.rx[k];
             let mut rt = self.ru[k];
-            for j in 0..Self::NR {
+            for &g in &self.active[self.stage_rows[k]..self.stage_rows[k + 1]] {
+                let j = g - k * Self::NR;
                 let Some(row) = qp.row(k, j) else { continue };
-                for sd in self.sides[k * Self::NR + j].iter_mut() {
+                for sd in self.sides[g].iter_mut() {
                     if !sd.on {
                         continue;
                     }
@@ -1165,10 +1199,11 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
         for k in 0..=n {
             let dx = self.dx[k];
             let du = self.du[k];
-            for j in 0..Self::NR {
+            for &g in &self.active[self.stage_rows[k]..self.stage_rows[k + 1]] {
+                let j = g - k * Self::NR;
                 let Some(row) = qp.row(k, j) else { continue };
                 let dv = row.value(&dx, &du);
-                for sd in self.sides[k * Self::NR + j].iter_mut() {
+                for sd in self.sides[g].iter_mut() {
                     if !sd.on {
                         continue;
                     }
@@ -1211,8 +1246,8 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
                 a = a.min(-tau * v / dv);
             }
         };
-        for row in &self.sides {
-            for s in row {
+        for &g in &self.active {
+            for s in &self.sides[g] {
                 if s.on {
                     limit(s.t, s.dt);
                     limit(s.lam, s.dlam);
@@ -1229,8 +1264,8 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
     /// Σ complementarity after a step `alpha` along the current direction.
     fn comp_after(&self, alpha: f64) -> f64 {
         let mut c = 0.0;
-        for row in &self.sides {
-            for s in row {
+        for &g in &self.active {
+            for s in &self.sides[g] {
                 if s.on {
                     c += (s.t + alpha * s.dt) * (s.lam + alpha * s.dlam);
                     if s.soft {
@@ -1252,8 +1287,8 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
                 self.sol.u[k][i] += alpha * self.du[k][i];
             }
         }
-        for row in self.sides.iter_mut() {
-            for s in row {
+        for &g in &self.active {
+            for s in self.sides[g].iter_mut() {
                 if s.on {
                     s.t += alpha * s.dt;
                     s.lam += alpha * s.dlam;
@@ -1266,6 +1301,9 @@ impl<const NX: usize, const NU: usize, const NG: usize> QpSolver<NX, NU, NG> {
         }
     }
 }
+
+/// Iterations without a better iterate after which a near-converged solve stops.
+const STALL: usize = 3;
 
 /// Iterative-refinement steps per Newton solve at most.
 const REFINEMENTS: usize = 2;
