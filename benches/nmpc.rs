@@ -15,15 +15,13 @@ use symdyn::scenario::{LaneChange, NmpcCfg, Standard};
 use symdyn_models::path_single_track as ctl;
 use symdyn_runtime::discrete::{Discrete, DiscreteMethod};
 
-const CAR: CarFigures = CarFigures {
-    m: 1720.0,
-    i_z: 2420.0,
-    l_f: 1.14,
-    l_r: 1.40,
-    track: 1.5,
-    mu: 1.0,
-    g: 9.81,
-};
+/// The body's car at mu = 1.
+fn car() -> CarFigures {
+    CarFigures {
+        mu: 1.0,
+        ..CarFigures::default()
+    }
+}
 
 /// The closed loop: the driver and its plant (the controller's model, 20 ms steps).
 struct Loop {
@@ -49,7 +47,7 @@ impl Loop {
             standard: Standard::Iso3888_1,
         });
         let params = ctl::Params {
-            mu: CAR.mu,
+            mu: car().mu,
             ..ctl::Params::default()
         };
         let plant = Discrete::new(
@@ -59,7 +57,7 @@ impl Loop {
         )
         .expect("a positive step");
         let mut l = Loop {
-            driver: NmpcDriver::new(&cfg, &course, CAR, V),
+            driver: NmpcDriver::new(&cfg, &course, car(), V),
             plant,
             x: [0.0; NX],
             course,
@@ -70,7 +68,7 @@ impl Loop {
     }
 
     fn restart(&mut self) {
-        self.driver = NmpcDriver::new(&self.cfg, &self.course, CAR, V);
+        self.driver = NmpcDriver::new(&self.cfg, &self.course, car(), V);
         self.x = [0.0; NX];
         self.x[ctl::state::v_x] = V;
     }
@@ -88,7 +86,7 @@ impl Loop {
         });
         let mut xp = self.x;
         xp[ctl::state::delta] = delta;
-        xp[ctl::state::a_d] = f_x / CAR.m;
+        xp[ctl::state::a_d] = f_x / car().m;
         self.driver.hold(self.driver.period());
         let mut next = [0.0; NX];
         if self.plant.step(0.0, &xp, &[0.0, 0.0], &mut next).is_err()

@@ -202,6 +202,21 @@ pub fn set_stages(
     }
 }
 
+impl Default for CarFigures {
+    /// The body's defaults (`vehicle14.body`) at μ = 0.9.
+    fn default() -> Self {
+        CarFigures {
+            m: 1720.0,
+            i_z: 2420.0,
+            l_f: 1.14,
+            l_r: 1.40,
+            track: 1.5,
+            mu: 0.9,
+            g: 9.81,
+        }
+    }
+}
+
 /// The NMPC driver and what it recorded.
 pub struct NmpcDriver {
     mpc: Nmpc<PathStages, NX, NU, NG>,
@@ -215,7 +230,7 @@ pub struct NmpcDriver {
     delta: f64,
     f_x: f64,
     rate: [f64; NU],
-    /// Wall time of each sample's preparation + feedback [ms].
+    /// Wall time of each sample's preparation + feedback \[ms\].
     pub solve_ms: Vec<f64>,
     /// Interior-point iterations of each sample's QP.
     pub qp_iterations: Vec<usize>,

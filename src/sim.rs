@@ -77,7 +77,7 @@ pub struct Outcome {
 /// The NMPC driver's record of a run.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct NmpcRecord {
-    /// Wall time of each sample's real-time iteration (preparation + feedback) [ms].
+    /// Wall time of each sample's real-time iteration (preparation + feedback) \[ms\].
     pub solve_ms: Vec<f64>,
     /// Interior-point iterations of each sample's QP.
     pub qp_iterations: Vec<usize>,

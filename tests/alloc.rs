@@ -121,13 +121,8 @@ fn the_nmpc_iteration_allocates_nothing() {
         standard: symdyn::scenario::Standard::Iso3888_1,
     });
     let car = CarFigures {
-        m: 1720.0,
-        i_z: 2420.0,
-        l_f: 1.14,
-        l_r: 1.40,
-        track: 1.5,
         mu: 1.0,
-        g: 9.81,
+        ..CarFigures::default()
     };
     let mut mpc = controller(&cfg, car, 25.0);
     let mut x0 = [0.0; NX];

@@ -397,13 +397,8 @@ fn converged_sqp_of_one_horizon_matches_casadi_and_ipopt() {
     };
     let course = symdyn::control::Course::new(sc.lane_change.as_ref().unwrap());
     let car = symdyn::nmpc::CarFigures {
-        m: 1720.0,
-        i_z: 2420.0,
-        l_f: 1.14,
-        l_r: 1.40,
-        track: 1.5,
         mu: 1.0,
-        g: 9.81,
+        ..Default::default()
     };
     let mut mpc = symdyn::nmpc::controller(&cfg, car, 20.0);
     let mut x0 = [0.0; NX];
