@@ -223,7 +223,6 @@ pub struct NmpcDriver {
     cfg: NmpcCfg,
     course: Course,
     car: CarFigures,
-    v_ref: f64,
     started: bool,
     /// The commanded road-wheel angle \[rad\] and drive force \[N\] (the controller's own
     /// states), and the planned rates.
@@ -261,7 +260,6 @@ impl NmpcDriver {
             cfg: cfg.clone(),
             course: course.clone(),
             car,
-            v_ref,
             started: false,
             delta: 0.0,
             f_x: 0.0,
@@ -306,7 +304,6 @@ impl NmpcDriver {
             // The first plan: the state held straight at its speed, then a few full SQP
             // iterations so that the run starts from a converged plan.
             let _ = self.mpc.initialize(&x0, &[0.0; NU]);
-            self.set_stages();
             self.started = true;
             for _ in 0..5 {
                 self.set_stages();
@@ -315,9 +312,10 @@ impl NmpcDriver {
                 }
             }
         } else {
-            // The plan from the last sample, one sample on: shift once the sample period
-            // has covered a stage (the stages may be longer than the period).
-            self.shift_by_period();
+            // The plan from the last sample, one sample period on (the stages may be
+            // longer than the period).
+            let h = self.cfg.horizon / self.cfg.stages as f64;
+            self.mpc.advance(self.period() / h);
         }
         self.set_stages();
         let result = self.mpc.prepare().and_then(|()| {
@@ -337,15 +335,8 @@ impl NmpcDriver {
                 self.qp_iterations.push(qp.iterations);
                 self.slack_max = self.slack_max.max(self.mpc.qp_solver().slack_max());
             }
-            Err(e) => {
-                if std::env::var_os("SYMDYN_NMPC_DEBUG").is_some() {
-                    eprintln!(
-                        "nmpc sample {}: {e} {:?}",
-                        self.solve_ms.len(),
-                        self.mpc.qp_solver().stats()
-                    );
-                }
-                // Keep the last plan's rate; zero it when there is none.
+            Err(_) => {
+                // The last plan's rates stay (zero before the first plan).
                 self.failures += 1;
                 self.qp_iterations.push(self.cfg.max_qp_iter);
             }
@@ -354,47 +345,17 @@ impl NmpcDriver {
         (self.delta, self.f_x)
     }
 
-    /// Shifts the plan by the sample period: whole stages by [`Nmpc::shift`], the rest by
-    /// interpolation in the first stage.
-    fn shift_by_period(&mut self) {
-        let h = self.cfg.horizon / self.cfg.stages as f64;
-        let ratio = self.period() / h;
-        let whole = ratio.floor() as usize;
-        for _ in 0..whole {
-            self.mpc.shift();
-        }
-        let frac = ratio - whole as f64;
-        if frac > 1e-9 {
-            let xs: Vec<[f64; NX]> = self.mpc.states().to_vec();
-            let us: Vec<[f64; NU]> = self.mpc.inputs().to_vec();
-            let n = xs.len() - 1;
-            let mut nx = xs.clone();
-            for k in 0..n {
-                for i in 0..NX {
-                    nx[k][i] = xs[k][i] + frac * (xs[k + 1][i] - xs[k][i]);
-                }
-            }
-            self.mpc.set_trajectory(&nx, &us[..n]);
-        }
-    }
-
     /// The commanded road-wheel angle \[rad\] and drive force \[N\] now.
     pub fn command(&self) -> (f64, f64) {
         (self.delta, self.f_x)
     }
 
     /// Advances the commanded angle and force by the planned rates over `dt` \[s\]
-    /// (between samples), within their limits; returns them.
-    pub fn hold(&mut self, dt: f64) -> (f64, f64) {
+    /// (between samples), within their limits.
+    pub fn hold(&mut self, dt: f64) {
         let steer = self.cfg.max_steer_deg.to_radians();
         let weight = self.car.m * self.car.g;
         self.delta = (self.delta + self.rate[0] * dt).clamp(-steer, steer);
         self.f_x = (self.f_x + self.car.m * self.rate[1] * dt).clamp(-0.2 * weight, 0.5 * weight);
-        (self.delta, self.f_x)
-    }
-
-    /// The speed it tracks [m/s].
-    pub fn speed_reference(&self) -> f64 {
-        self.v_ref
     }
 }

@@ -457,6 +457,30 @@ impl<M: StageModel<NX, NU, NG>, const NX: usize, const NU: usize, const NG: usiz
         self.prepared = false;
     }
 
+    /// Moves the trajectory `stages` stages on (a sample period over a stage length, so
+    /// not always whole): whole stages by [`Nmpc::shift`], the rest by linear
+    /// interpolation between neighbouring states, in place.
+    pub fn advance(&mut self, stages: f64) {
+        if !(stages.is_finite() && stages > 0.0) {
+            return;
+        }
+        let n = self.horizon();
+        let whole = stages.floor();
+        for _ in 0..(whole as usize).min(n) {
+            self.shift();
+        }
+        let frac = stages - whole;
+        if frac > 1e-9 {
+            // Forward order: x[k + 1] is still the old one when x[k] reads it.
+            for k in 0..n {
+                for i in 0..NX {
+                    self.x[k][i] += frac * (self.x[k + 1][i] - self.x[k][i]);
+                }
+            }
+            self.prepared = false;
+        }
+    }
+
     /// Full SQP from `x0`: preparation and feedback repeated until a step's infinity norm
     /// is at most `tol` (at most `max_iter` iterations).
     pub fn solve(
