@@ -465,7 +465,7 @@ impl<M: StageModel<NX, NU, NG>, const NX: usize, const NU: usize, const NG: usiz
             return;
         }
         let n = self.horizon();
-        let whole = stages.floor();
+        let whole = libm::floor(stages);
         for _ in 0..(whole as usize).min(n) {
             self.shift();
         }
