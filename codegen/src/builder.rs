@@ -148,6 +148,13 @@ impl Builder {
         self
     }
 
+    /// Also the ensemble functions, module `lanes` (see [`EmitOptions::ensemble`]): many
+    /// cars per call for sweeps and Monte Carlo.
+    pub fn ensemble(mut self) -> Builder {
+        self.opts.ensemble = true;
+        self
+    }
+
     /// Long bodies split into chunks of `statements` (see [`EmitOptions::chunk`]).
     pub fn chunk(mut self, statements: usize) -> Builder {
         self.opts.chunk = Some(statements);

@@ -178,6 +178,9 @@ pub enum SpecError {
     AdaptiveOnly(Method),
     /// A fixed-step method was given no step.
     NeedsStep(Method),
+    /// The method has no ensemble form (an ensemble runs euler, rk4, dopri5 and
+    /// rosenbrock).
+    NoEnsemble(Method),
     /// A tolerance is not positive.
     BadTolerance {
         /// Relative tolerance given.
@@ -197,6 +200,10 @@ impl fmt::Display for SpecError {
                 write!(f, "`{m}` is adaptive: give tolerances, not a step")
             }
             SpecError::NeedsStep(m) => write!(f, "`{m}` takes a fixed step: give one"),
+            SpecError::NoEnsemble(m) => write!(
+                f,
+                "`{m}` has no ensemble form: lanes run euler, rk4, dopri5 or rosenbrock"
+            ),
             SpecError::BadTolerance { rtol, atol } => write!(
                 f,
                 "tolerances must be positive, got rtol {rtol} and atol {atol}"

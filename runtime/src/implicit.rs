@@ -541,8 +541,8 @@ impl<const N: usize> Integrator<N> for Sdirk2<N> {
 // ROS34PW2 (Rang & Angermann 2005): 4 stages, order 3, embedded order 2, L-stable
 // (and a W-method: order 3 survives an inexact Jacobian). Classical form:
 // (I - γhJ) k_i = h f(t + c_i h, y + Σ a_ij k_j) + hJ Σ g_ij k_j + h² γ_i f_t.
-const R_G: f64 = 4.358_665_215_084_59e-1;
-const R_A: [[f64; 4]; 4] = [
+pub(crate) const R_G: f64 = 4.358_665_215_084_59e-1;
+pub(crate) const R_A: [[f64; 4]; 4] = [
     [0.0; 4],
     [8.717_330_430_169_18e-1, 0.0, 0.0, 0.0],
     [
@@ -553,7 +553,7 @@ const R_A: [[f64; 4]; 4] = [
     ],
     [0.0, 0.0, 1.0, 0.0],
 ];
-const R_GM: [[f64; 4]; 4] = [
+pub(crate) const R_GM: [[f64; 4]; 4] = [
     [0.0; 4],
     [-8.717_330_430_169_18e-1, 0.0, 0.0, 0.0],
     [
@@ -569,14 +569,14 @@ const R_GM: [[f64; 4]; 4] = [
         0.0,
     ],
 ];
-const R_C: [f64; 4] = [0.0, 8.717_330_430_169_18e-1, 7.315_799_577_888_524e-1, 1.0];
-const R_B: [f64; 4] = [
+pub(crate) const R_C: [f64; 4] = [0.0, 8.717_330_430_169_18e-1, 7.315_799_577_888_524e-1, 1.0];
+pub(crate) const R_B: [f64; 4] = [
     2.421_238_070_609_534_6e-1,
     -1.223_250_583_904_514_7,
     1.545_260_255_335_102,
     4.358_665_215_084_59e-1,
 ];
-const R_BH: [f64; 4] = [
+pub(crate) const R_BH: [f64; 4] = [
     3.781_090_314_581_937e-1,
     -9.604_229_221_242_318e-2,
     0.5,

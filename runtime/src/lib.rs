@@ -51,6 +51,7 @@
 
 pub mod any;
 pub mod discrete;
+pub mod ensemble;
 mod explicit;
 mod float;
 mod implicit;

@@ -86,6 +86,12 @@ pub struct EmitOptions {
     /// the first call picks one by CPUID for the process. Rust only; elsewhere, and with
     /// AVX2 on at build time, the functions are as without.
     pub wide: bool,
+    /// Ensemble functions (off by default): also a module `lanes` with `rhs`, `outputs`,
+    /// `rhs_and_jacobian` and `rhs_and_jacobian_sparse` over `LANES` independent points
+    /// at once (4 in `f64`, 8 in `f32`; structure of arrays, every operation elementwise,
+    /// a select a blend of both arms), each lane with the scalar function's bits. Rust
+    /// only; a chunked body calls the scalar function lane by lane.
+    pub ensemble: bool,
 }
 
 impl Default for EmitOptions {
@@ -100,6 +106,7 @@ impl Default for EmitOptions {
             inline: true,
             lanes: true,
             wide: true,
+            ensemble: false,
         }
     }
 }

@@ -12,6 +12,8 @@ use std::collections::{HashMap, HashSet};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
+mod ensemble;
+
 use super::lanes::{self, Shapes, Unit};
 use super::{unconditional, Chunks, EmitOptions, Float, Math, Namer};
 use crate::builtins::RustForm;
@@ -177,6 +179,9 @@ struct Fun<'a> {
     /// The nodes each top-level statement binds, in statement order (for placing the
     /// stores).
     bound: Vec<Vec<Id>>,
+    /// In an ensemble body (`ensemble.rs`), the lane an operand reads: every value is then
+    /// an array over the lanes.
+    lane: Option<usize>,
 }
 
 /// Names a temporary may not take in a generated Rust function: the parameters, the
@@ -223,11 +228,15 @@ impl<'a> Fun<'a> {
             namer: Namer::new(rust_reserved),
             lanes: None,
             bound: Vec::new(),
+            lane: None,
         }
     }
 
     /// The tokens of an operand: a leaf inline, else the temporary's name.
     fn operand(&self, id: Id) -> TokenStream {
+        if let Some(l) = self.lane {
+            return self.lane_operand(id, idx(l));
+        }
         match self.g.node(id) {
             Node::Const(b) => lit(f64::from_bits(b), self.math),
             Node::Bool(b) => quote!(#b),
@@ -1161,50 +1170,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         if !opts.wide || chunked {
             return code.clone();
         }
-        let (generic, on, off, unsafe_fn) = if math.wide_lanes() {
-            (
-                quote!(<const W: bool>),
-                quote!(::<true>),
-                quote!(::<{ cfg!(all(target_arch = "x86_64", target_feature = "avx2")) }>),
-                quote!(unsafe),
-            )
-        } else {
-            (quote!(), quote!(), quote!(), quote!())
-        };
-        // With `W` the body is an `unsafe fn` whose contract is "`W` only where AVX2 is
-        // on": the AVX2 copy calls it with true, and the plain path with whether this
-        // build enables AVX2 (`cfg!`), so neither call can break it. (Comments do not
-        // survive `quote`; this is the SAFETY argument of both `unsafe` blocks.)
-        let (body_on, body_off) = if math.wide_lanes() {
-            (
-                quote!(unsafe { symdyn_body #on (t, x, u, p, #pass) }),
-                quote!(unsafe { symdyn_body #off (t, x, u, p, #pass) }),
-            )
-        } else {
-            (
-                quote!(symdyn_body #on (t, x, u, p, #pass)),
-                quote!(symdyn_body #off (t, x, u, p, #pass)),
-            )
-        };
-        quote! {
-            #[inline(always)]
-            #unsafe_fn fn symdyn_body #generic (#args, #outs) {
-                #code
-            }
-            #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
-            {
-                #[target_feature(enable = "avx,avx2")]
-                unsafe fn symdyn_avx2(#args, #outs) {
-                    #body_on
-                }
-                if symdyn_has_avx2() {
-                    // SAFETY: the CPU has AVX and AVX2 and the OS saves their registers
-                    // (`symdyn_has_avx2`).
-                    return unsafe { symdyn_avx2(t, x, u, p, #pass) };
-                }
-            }
-            #body_off
-        }
+        dispatch(math, &args, outs, pass, code)
     };
     let s_code = &wide(
         s.chunked,
@@ -1268,7 +1234,9 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         quote!(dx, vals),
         &both_sparse_body,
     );
-    let any_wide = opts.wide && [&rhs, &ib, &out, &c, &d, &with].iter().any(|b| !b.chunked);
+    let (ensemble, ensemble_wide) = ensemble::items(m, opts, math);
+    let any_wide =
+        opts.wide && [&rhs, &ib, &out, &c, &d, &with].iter().any(|b| !b.chunked) || ensemble_wide;
     let detect = any_wide.then(|| {
         quote! {
             /// Whether this CPU has AVX and AVX2 and the OS saves their registers: CPUID
@@ -1663,6 +1631,67 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         #f_param_jacobian
 
         #f_output_param_jacobian
+
+        #ensemble
+    }
+}
+
+/// The body of a function with the wide copy (`EmitOptions::wide`): the body as an
+/// inlined inner function, called from an AVX2 copy when the CPU has it. `args` declares
+/// `t, x, u, p`; `outs` the outputs, passed on as `pass`.
+/// With lane groups the body takes `const W: bool`, whether AVX2 is on where it runs
+/// (its four-lane groups then use the AVX2 kernels): true in the AVX2 copy and in a
+/// build with AVX2 on, false elsewhere.
+fn dispatch(
+    math: Style,
+    args: &TokenStream,
+    outs: TokenStream,
+    pass: TokenStream,
+    code: &TokenStream,
+) -> TokenStream {
+    let (generic, on, off, unsafe_fn) = if math.wide_lanes() {
+        (
+            quote!(<const W: bool>),
+            quote!(::<true>),
+            quote!(::<{ cfg!(all(target_arch = "x86_64", target_feature = "avx2")) }>),
+            quote!(unsafe),
+        )
+    } else {
+        (quote!(), quote!(), quote!(), quote!())
+    };
+    // With `W` the body is an `unsafe fn` whose contract is "`W` only where AVX2 is
+    // on": the AVX2 copy calls it with true, and the plain path with whether this
+    // build enables AVX2 (`cfg!`), so neither call can break it. (Comments do not
+    // survive `quote`; this is the SAFETY argument of both `unsafe` blocks.)
+    let (body_on, body_off) = if math.wide_lanes() {
+        (
+            quote!(unsafe { symdyn_body #on (t, x, u, p, #pass) }),
+            quote!(unsafe { symdyn_body #off (t, x, u, p, #pass) }),
+        )
+    } else {
+        (
+            quote!(symdyn_body #on (t, x, u, p, #pass)),
+            quote!(symdyn_body #off (t, x, u, p, #pass)),
+        )
+    };
+    quote! {
+        #[inline(always)]
+        #unsafe_fn fn symdyn_body #generic (#args, #outs) {
+            #code
+        }
+        #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+        {
+            #[target_feature(enable = "avx,avx2")]
+            unsafe fn symdyn_avx2(#args, #outs) {
+                #body_on
+            }
+            if symdyn_has_avx2() {
+                // SAFETY: the CPU has AVX and AVX2 and the OS saves their registers
+                // (`symdyn_has_avx2`).
+                return unsafe { symdyn_avx2(t, x, u, p, #pass) };
+            }
+        }
+        #body_off
     }
 }
 

@@ -56,6 +56,11 @@ pub struct Args {
     /// docs/generated-api.md).
     #[arg(long, default_value = "on", value_parser = ["on", "off"])]
     pub wide: String,
+    /// Also emit the ensemble functions, module `lanes`: `rhs`, `outputs`,
+    /// `rhs_and_jacobian(_sparse)` over 4 points at once in f64, 8 in f32 (structure of
+    /// arrays), each lane with the scalar function's bits (see docs/generated-api.md).
+    #[arg(long)]
+    pub ensemble: bool,
     /// Bake parameters in as constants (folded, gone from `Params`): `NAME=VALUE`, or
     /// `RECORD=FILE.tir` for every field of a tyre record (`tyre_f=front.tir`).
     /// Repeatable.
@@ -120,6 +125,7 @@ impl Args {
             inline: self.math == "inline",
             lanes: self.lanes == "on",
             wide: self.wide == "on",
+            ensemble: self.ensemble,
         }
     }
 
