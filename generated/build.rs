@@ -62,7 +62,7 @@ fn main() {
     // from the cache in OUT_DIR instead of being compiled again.
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it"));
     let cache = Cache::new(&out_dir.join("cache")).expect("OUT_DIR is writable");
-    let extra = format!("{math:?} f32={single} unoptimised={unoptimised}");
+    let extra = format!("{math:?} f32={single} unoptimised={unoptimised} lanes");
     for f in &files {
         println!("cargo:rerun-if-changed={}", f.display());
     }
@@ -197,7 +197,12 @@ fn generate(
     };
     let c = compile_file(f, &copts).map_err(|e| e.to_string())?;
     let g = c.model.map(|m| {
-        let mut module = emit::module(&m, opts);
+        // Lane functions for every model but the .tir cars (see `NO_TWINS`).
+        let lanes = EmitOptions {
+            ensemble: !NO_TWINS.contains(&m.name.as_str()),
+            ..opts.clone()
+        };
+        let mut module = emit::module(&m, &lanes);
         module.push('\n');
         let mut twin = String::new();
         // The twins serve the tests and benches of the f32 and no-egg builds, which read
@@ -207,7 +212,11 @@ fn generate(
         let twins = !NO_TWINS.contains(&m.name.as_str());
         let (single, unoptimised) = (single && twins, unoptimised && twins);
         if single {
-            twin = emit::module(&m, opts32);
+            let lanes32 = EmitOptions {
+                ensemble: true,
+                ..opts32.clone()
+            };
+            twin = emit::module(&m, &lanes32);
             twin.push('\n');
         }
         let mut plain = String::new();

@@ -5,15 +5,18 @@
 
 use std::time::Instant;
 
+use symdyn_runtime::ensemble::{self, Ensemble, LaneSystem};
 use symdyn_runtime::{
-    AnyIntegrator, Integrator, JacobianSource, LocalError, MethodSpec, Stats, System,
+    AnyIntegrator, Integrator, JacobianSource, LocalError, MethodSpec, SimError, Stats, System,
 };
 
 use crate::control::{Course, CruiseControl, GateCheck, PathFollower, Pose};
 use crate::error::{KeyError, RunError, ScenarioError};
 use crate::measured::{Channel, Data, Window};
 use crate::scenario::{EstimatorCfg, MeasuredInputs, Road, Scenario, Steer};
-use crate::vehicle::{Bound, Ix, Vehicle, IX, N_INPUTS, N_OUTPUTS, N_STATES};
+use crate::vehicle::{
+    Bound, BoundLanes, Ix, Lanes, Vehicle, IX, LANES, N_INPUTS, N_OUTPUTS, N_STATES,
+};
 
 /// The recorded history, one row per control period.
 #[derive(Clone, Debug, Default)]
@@ -536,122 +539,242 @@ fn initial_state(
     Ok(x)
 }
 
-/// Runs `sc`. An integration failure is an error naming the scenario, the method and
-/// (from the runtime) the state and time.
-pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
-    sc.validate().map_err(|error| ScenarioError::Key {
-        origin: format!("scenario `{}`", sc.name),
-        error,
-    })?;
-    let veh = Vehicle::new(sc.variant);
-    let ix = IX;
-    let p = params(sc, &veh)?;
-    let measured = sc
-        .inputs
-        .as_ref()
-        .map(|m| Measured::load(m, sc.duration, &veh))
-        .transpose()
-        .map_err(|error| ScenarioError::Key {
+/// What a run needs before its loop, owned: the car, its parameters, the measured
+/// data, the initial state, the course, and the integrator's settings checked.
+struct Setup<'a> {
+    sc: &'a Scenario,
+    veh: Vehicle,
+    p: Vec<f64>,
+    measured: Option<Measured>,
+    x0: [f64; N_STATES],
+    course: Option<Course>,
+    spec: MethodSpec,
+    /// The controller period: at least one fixed step.
+    ctrl_dt: f64,
+    n_periods: usize,
+}
+
+impl<'a> Setup<'a> {
+    /// Validates `sc` and prepares its run; errors name the scenario and the key.
+    fn new(sc: &'a Scenario) -> Result<Setup<'a>, RunError> {
+        sc.validate().map_err(|error| ScenarioError::Key {
             origin: format!("scenario `{}`", sc.name),
             error,
         })?;
-    let mut x = initial_state(sc, &veh, &ix, &p, measured.as_ref())?;
-    let ic = &sc.integrator;
-    let (rtol, atol) = ic.tolerances();
-    let mut integ = AnyIntegrator::<N_STATES>::new(&MethodSpec {
-        method: ic.method,
-        dt: ic.dt,
-        rtol,
-        atol,
-        jacobian: JacobianSource::Analytic,
-    })
-    .map_err(|e| ScenarioError::Key {
-        origin: format!("scenario `{}`", sc.name),
-        error: KeyError::new("integrator", e.to_string()),
-    })?;
-    let mut car = Car {
-        veh: &veh,
-        fns: veh.bound(&p),
-        ix,
-        p: p.clone(),
-        held: [0.0; N_INPUTS],
-        road: sc.road.as_ref().map(|r| (r, p[ix.p_a])),
-        limits: crate::vehicle::state_limits(veh.info),
-    };
-    // The controller period: at least one fixed step.
-    let ctrl_dt = sc.control_dt.max(ic.dt.unwrap_or(0.0));
-    let n_periods = (sc.duration / ctrl_dt).ceil() as usize;
-    let course = sc.lane_change.as_ref().map(Course::new);
-    let mut gates = course.as_ref().map(GateCheck::new);
-    let mut controllers = Controllers::new(sc, measured.as_ref(), ix, &p, ctrl_dt, course.as_ref());
-    // `validate` bounds the rows (`MAX_ROWS`), so this reservation is bounded too.
-    let mut trace = Trace::with_capacity(n_periods + 1, sc.estimator.enabled);
-    let mut y = [0.0; N_OUTPUTS];
-    let est_cfg = &sc.estimator;
-    let mut estimator = match est_cfg.enabled {
-        true => Some((
-            symdyn_estimator::SideslipEkf::new(
-                estimator_params(&ix, &p, est_cfg),
-                ctrl_dt,
-                x[ix.v_x],
-                symdyn_estimator::Noise::default().scaled(est_cfg.noise_scale),
-                symdyn_estimator::Tuning::default(),
-                est_cfg.updates,
-            )
-            .map_err(|e| ScenarioError::Key {
+        let veh = Vehicle::new(sc.variant);
+        let p = params(sc, &veh)?;
+        let measured = sc
+            .inputs
+            .as_ref()
+            .map(|m| Measured::load(m, sc.duration, &veh))
+            .transpose()
+            .map_err(|error| ScenarioError::Key {
                 origin: format!("scenario `{}`", sc.name),
-                error: KeyError::new("estimator", e.to_string()),
-            })?,
-            Sensors::new(est_cfg),
-        )),
-        false => None,
-    };
-    let start = Instant::now();
-    let mut t = 0.0;
-    for k in 0..=n_periods {
-        let tk = (k as f64 * ctrl_dt).min(sc.duration);
+                error,
+            })?;
+        let x0 = initial_state(sc, &veh, &IX, &p, measured.as_ref())?;
+        let ic = &sc.integrator;
+        let (rtol, atol) = ic.tolerances();
+        let spec = MethodSpec {
+            method: ic.method,
+            dt: ic.dt,
+            rtol,
+            atol,
+            jacobian: JacobianSource::Analytic,
+        };
+        let ctrl_dt = sc.control_dt.max(ic.dt.unwrap_or(0.0));
+        Ok(Setup {
+            sc,
+            veh,
+            p,
+            measured,
+            x0,
+            course: sc.lane_change.as_ref().map(Course::new),
+            spec,
+            ctrl_dt,
+            n_periods: (sc.duration / ctrl_dt).ceil() as usize,
+        })
+    }
+
+    /// The error of an integrator `spec` this scenario cannot build.
+    fn spec_error(&self, e: impl std::fmt::Display) -> RunError {
+        ScenarioError::Key {
+            origin: format!("scenario `{}`", self.sc.name),
+            error: KeyError::new("integrator", e.to_string()),
+        }
+        .into()
+    }
+}
+
+/// One car's loop state: the car as a system, its controllers, estimator and record.
+struct Lane<'a> {
+    sc: &'a Scenario,
+    car: Car<'a>,
+    controllers: Controllers<'a>,
+    estimator: Option<(symdyn_estimator::SideslipEkf, Sensors)>,
+    trace: Trace,
+    gates: Option<GateCheck>,
+    x: [f64; N_STATES],
+    y: [f64; N_OUTPUTS],
+    ctrl_dt: f64,
+}
+
+impl<'a> Lane<'a> {
+    fn new(s: &'a Setup<'a>) -> Result<Lane<'a>, RunError> {
+        let (sc, ix, p) = (s.sc, IX, &s.p);
+        let x = s.x0;
+        let est_cfg = &sc.estimator;
+        let estimator = match est_cfg.enabled {
+            true => Some((
+                symdyn_estimator::SideslipEkf::new(
+                    estimator_params(&ix, p, est_cfg),
+                    s.ctrl_dt,
+                    x[ix.v_x],
+                    symdyn_estimator::Noise::default().scaled(est_cfg.noise_scale),
+                    symdyn_estimator::Tuning::default(),
+                    est_cfg.updates,
+                )
+                .map_err(|e| ScenarioError::Key {
+                    origin: format!("scenario `{}`", sc.name),
+                    error: KeyError::new("estimator", e.to_string()),
+                })?,
+                Sensors::new(est_cfg),
+            )),
+            false => None,
+        };
+        Ok(Lane {
+            sc,
+            car: Car {
+                veh: &s.veh,
+                fns: s.veh.bound(p),
+                ix,
+                p: p.clone(),
+                held: [0.0; N_INPUTS],
+                road: sc.road.as_ref().map(|r| (r, p[ix.p_a])),
+                limits: crate::vehicle::state_limits(s.veh.info),
+            },
+            controllers: Controllers::new(
+                sc,
+                s.measured.as_ref(),
+                ix,
+                p,
+                s.ctrl_dt,
+                s.course.as_ref(),
+            ),
+            estimator,
+            // `validate` bounds the rows (`MAX_ROWS`), so this reservation is bounded too.
+            trace: Trace::with_capacity(s.n_periods + 1, sc.estimator.enabled),
+            gates: s.course.as_ref().map(GateCheck::new),
+            x,
+            y: [0.0; N_OUTPUTS],
+            ctrl_dt: s.ctrl_dt,
+        })
+    }
+
+    /// The time of control period `k`.
+    fn time(&self, k: usize) -> f64 {
+        (k as f64 * self.ctrl_dt).min(self.sc.duration)
+    }
+
+    /// Control period `k`: the controllers sample, the new inputs are held, the row is
+    /// recorded.
+    fn period(&mut self, k: usize) {
+        let (ix, tk, x) = (IX, self.time(k), self.x);
         // Sensors see the state with the inputs held so far. Only the ARC reads them:
         // without it the call is skipped (3 % of a lane change), and `y` is unread.
-        if controllers.reads_outputs() {
-            (car.fns.outputs)(tk, &x, &car.inputs(&x), &mut y);
+        if self.controllers.reads_outputs() {
+            (self.car.fns.outputs)(tk, &x, &self.car.inputs(&x), &mut self.y);
         }
-        let mut held = car.held;
-        controllers.sample(tk, &x, &y, &mut held);
-        car.held = held;
-        let u = car.inputs(&x);
-        (car.fns.outputs)(tk, &x, &u, &mut y);
-        if let Some((ekf, sensors)) = estimator.as_mut() {
-            let z = sensors.read(&ix, &p, &x, &u, &y);
+        let mut held = self.car.held;
+        self.controllers.sample(tk, &x, &self.y, &mut held);
+        self.car.held = held;
+        let u = self.car.inputs(&x);
+        (self.car.fns.outputs)(tk, &x, &u, &mut self.y);
+        if let Some((ekf, sensors)) = self.estimator.as_mut() {
+            let z = sensors.read(&ix, &self.car.p, &x, &u, &self.y);
             // A failed step keeps the previous estimate; the error shows as its β error.
             let _ = ekf.step(&z);
-            trace.beta_est.push(ekf.beta());
+            self.trace.beta_est.push(ekf.beta());
         }
+        let trace = &mut self.trace;
         trace.t.push(tk);
         trace.x.push(x);
         trace.u.push(u);
-        trace.y.push(y);
-        if let Some(g) = gates.as_mut() {
-            g.add(&car.wheels(&x));
+        trace.y.push(self.y);
+        if let Some(g) = self.gates.as_mut() {
+            g.add(&self.car.wheels(&x));
         }
-        if k == n_periods {
+    }
+
+    /// The finished run.
+    fn finish(
+        self,
+        s: &Setup<'_>,
+        stats: Stats,
+        local_error: Option<LocalError>,
+        method: &'static str,
+        wall: f64,
+    ) -> Outcome {
+        let Lane {
+            mut controllers,
+            trace,
+            gates,
+            car,
+            ..
+        } = self;
+        let nmpc = controllers.nmpc.take().map(|(d, _)| NmpcRecord {
+            solve_ms: d.solve_ms,
+            qp_iterations: d.qp_iterations,
+            slack_max: d.slack_max,
+            failures: d.failures,
+            qps: d.qps,
+        });
+        Outcome {
+            scenario: s.sc.clone(),
+            model: s.veh.info.name,
+            params: car.p,
+            trace,
+            stats,
+            local_error,
+            method,
+            wall,
+            course: s.course.clone(),
+            gates,
+            ix: IX,
+            nmpc,
+        }
+    }
+}
+
+/// Runs `sc`. An integration failure is an error naming the scenario, the method and
+/// (from the runtime) the state and time.
+pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
+    let s = Setup::new(sc)?;
+    let mut integ = AnyIntegrator::<N_STATES>::new(&s.spec).map_err(|e| s.spec_error(e))?;
+    let mut lane = Lane::new(&s)?;
+    let start = Instant::now();
+    let mut t = 0.0;
+    for k in 0..=s.n_periods {
+        lane.period(k);
+        if k == s.n_periods {
             break;
         }
-        let t_next = ((k + 1) as f64 * ctrl_dt).min(sc.duration);
+        let t_next = lane.time(k + 1);
         // The held inputs jump here: stages computed from f at this time are stale, but
         // the step size, error history and Jacobian carry over.
         integ.input_changed();
         while t < t_next {
             integ
-                .step(&mut car, &mut t, &mut x, t_next)
+                .step(&mut lane.car, &mut t, &mut lane.x, t_next)
                 .map_err(|source| RunError::Integration {
                     scenario: sc.name.clone(),
-                    method: ic.method,
+                    method: s.spec.method,
                     source,
                 })?;
             if integ.stats().steps > sc.max_steps {
                 return Err(RunError::StepLimit {
                     scenario: sc.name.clone(),
-                    method: ic.method,
+                    method: s.spec.method,
                     max_steps: sc.max_steps,
                     t,
                 });
@@ -659,28 +782,204 @@ pub fn run(sc: &Scenario) -> Result<Outcome, RunError> {
         }
     }
     let wall = start.elapsed().as_secs_f64();
-    let nmpc = controllers.nmpc.take().map(|(d, _)| NmpcRecord {
-        solve_ms: d.solve_ms,
-        qp_iterations: d.qp_iterations,
-        slack_max: d.slack_max,
-        failures: d.failures,
-        qps: d.qps,
-    });
-    drop(controllers);
-    Ok(Outcome {
-        scenario: sc.clone(),
-        model: veh.info.name,
-        params: p,
-        trace,
-        stats: integ.stats(),
-        local_error: integ.worst_local_error(),
-        method: integ.name(),
+    Ok(lane.finish(
+        &s,
+        integ.stats(),
+        integ.worst_local_error(),
+        integ.name(),
         wall,
-        course,
-        gates,
-        ix,
-        nmpc,
-    })
+    ))
+}
+
+/// Whether two scenarios can run as lanes of one ensemble: the same car and time grid
+/// (variant, integrator, control period, duration). Everything else may differ.
+fn same_grid(a: &Setup<'_>, b: &Setup<'_>) -> bool {
+    a.veh.variant == b.veh.variant
+        && a.spec == b.spec
+        && a.ctrl_dt == b.ctrl_dt
+        && a.n_periods == b.n_periods
+        && a.sc.duration == b.sc.duration
+}
+
+/// Every lane's car as one [`LaneSystem`]: each lane's held inputs and road under its
+/// wheels, the variant's lane functions with each lane's parameters.
+struct CarLanes<'l, 'a> {
+    cars: [&'l Car<'a>; LANES],
+    fns: &'l BoundLanes,
+}
+
+impl CarLanes<'_, '_> {
+    fn inputs(&self, x: &Lanes<N_STATES>) -> Lanes<N_INPUTS> {
+        let mut u = [[0.0; LANES]; N_INPUTS];
+        for (l, car) in self.cars.iter().enumerate() {
+            let ul = car.inputs(&ensemble::lane(x, l));
+            ensemble::set_lane(&mut u, l, &ul);
+        }
+        u
+    }
+}
+
+impl LaneSystem<N_STATES, LANES> for CarLanes<'_, '_> {
+    fn rhs(&mut self, t: f64, x: &Lanes<N_STATES>, dx: &mut Lanes<N_STATES>) {
+        let u = self.inputs(x);
+        (self.fns.rhs)(t, x, &u, dx);
+    }
+
+    fn jacobian(
+        &mut self,
+        t: f64,
+        x: &Lanes<N_STATES>,
+        jac: &mut [Lanes<N_STATES>; N_STATES],
+    ) -> bool {
+        let u = self.inputs(x);
+        let mut dx = [[0.0; LANES]; N_STATES];
+        (self.fns.jacobian)(t, x, &u, &mut dx, jac);
+        true
+    }
+
+    fn state_name(&self, i: usize) -> Option<&'static str> {
+        self.cars[0].state_name(i)
+    }
+
+    fn state_limit(&self, i: usize) -> f64 {
+        self.cars[0].limits[i]
+    }
+}
+
+/// Whether `sc` can run in an ensemble at all: a variant with lane functions and a
+/// method with an ensemble form.
+pub fn has_lanes(sc: &Scenario) -> bool {
+    use symdyn_runtime::Method;
+    let veh = Vehicle::new(sc.variant);
+    let one = vec![&veh.p0[..]; LANES];
+    matches!(
+        sc.integrator.method,
+        Method::Euler | Method::Rk4 | Method::Dopri5 | Method::Rosenbrock
+    ) && (veh.bind_lanes)(&one).is_some()
+}
+
+/// Runs `scs` as lanes of ensembles, [`LANES`] cars per call of the generated lane
+/// functions; each result is what [`run`] gives for that scenario (fixed-step methods
+/// bit for bit, `wall` apart: a lane's share of its ensemble's). Scenarios that cannot
+/// share an ensemble with their neighbours (another car or time grid, a method without
+/// an ensemble form, a .tir car) run alone; a lane that fails stops alone.
+pub fn run_lanes(scs: &[Scenario]) -> Vec<Result<Outcome, RunError>> {
+    let mut out = Vec::with_capacity(scs.len());
+    for chunk in scs.chunks(LANES) {
+        match run_chunk(chunk) {
+            Some(rs) => out.extend(rs),
+            None => out.extend(chunk.iter().map(run)),
+        }
+    }
+    out
+}
+
+/// One ensemble of up to [`LANES`] scenarios (padded with copies of the first, whose
+/// results are dropped); `None` when they cannot share one.
+fn run_chunk(scs: &[Scenario]) -> Option<Vec<Result<Outcome, RunError>>> {
+    if scs.len() < 2 || !has_lanes(&scs[0]) {
+        return None;
+    }
+    let setups: Vec<Setup<'_>> = scs.iter().map(Setup::new).collect::<Result<_, _>>().ok()?;
+    if !setups.iter().all(|s| same_grid(s, &setups[0])) {
+        return None;
+    }
+    let mut ens = Ensemble::<N_STATES, LANES>::new(&setups[0].spec).ok()?;
+    let s0 = &setups[0];
+    let mut lanes: Vec<Lane<'_>> = Vec::with_capacity(LANES);
+    for l in 0..LANES {
+        lanes.push(Lane::new(setups.get(l).unwrap_or(s0)).ok()?);
+    }
+    let ps: Vec<&[f64]> = lanes.iter().map(|l| &l.car.p[..]).collect();
+    let fns = (s0.veh.bind_lanes)(&ps)?;
+    let mut result: Vec<Option<RunError>> = (0..LANES).map(|_| None).collect();
+    let method = s0.spec.method;
+    let start = Instant::now();
+    let mut xs: Lanes<N_STATES> = [[0.0; LANES]; N_STATES];
+    for (l, lane) in lanes.iter().enumerate() {
+        ensemble::set_lane(&mut xs, l, &lane.x);
+    }
+    let mut t = 0.0;
+    for k in 0..=s0.n_periods {
+        for (l, lane) in lanes.iter_mut().enumerate() {
+            if ens.is_active(l) {
+                lane.x = ensemble::lane(&xs, l);
+                lane.period(k);
+                ensemble::set_lane(&mut xs, l, &lane.x);
+            }
+        }
+        if k == s0.n_periods {
+            break;
+        }
+        let t_next = lanes[0].time(k + 1);
+        ens.input_changed();
+        while t < t_next && (0..LANES).any(|l| ens.is_active(l)) {
+            let mut sys = CarLanes {
+                cars: std::array::from_fn(|l| &lanes[l].car),
+                fns: &fns,
+            };
+            if let Err(e) = ens.step(&mut sys, &mut t, &mut xs, t_next) {
+                // Not a lane's own failure (the tolerances): every lane has it.
+                for (l, r) in result.iter_mut().enumerate() {
+                    if ens.is_active(l) {
+                        *r = Some(RunError::Integration {
+                            scenario: lanes[l].sc.name.clone(),
+                            method,
+                            source: e.clone(),
+                        });
+                    }
+                }
+                return Some(collect(lanes, &setups, result, &ens, start, scs.len()));
+            }
+            for (l, r) in result.iter_mut().enumerate() {
+                let sc = lanes[l].sc;
+                if let (None, Some(e)) = (&r, ens.failure(l)) {
+                    *r = Some(RunError::Integration {
+                        scenario: sc.name.clone(),
+                        method,
+                        source: e.clone(),
+                    });
+                } else if r.is_none() && ens.stats().steps > sc.max_steps {
+                    *r = Some(RunError::StepLimit {
+                        scenario: sc.name.clone(),
+                        method,
+                        max_steps: sc.max_steps,
+                        t,
+                    });
+                    ens.fail(l, SimError::MaxSteps { t, steps: ens.stats().steps });
+                }
+            }
+        }
+    }
+    Some(collect(lanes, &setups, result, &ens, start, scs.len()))
+}
+
+/// The results of the first `n` lanes.
+fn collect(
+    lanes: Vec<Lane<'_>>,
+    setups: &[Setup<'_>],
+    result: Vec<Option<RunError>>,
+    ens: &Ensemble<N_STATES, LANES>,
+    start: Instant,
+    n: usize,
+) -> Vec<Result<Outcome, RunError>> {
+    let wall = start.elapsed().as_secs_f64() / n as f64;
+    lanes
+        .into_iter()
+        .zip(result)
+        .enumerate()
+        .take(n)
+        .map(|(l, (lane, r))| match r {
+            Some(e) => Err(e),
+            None => Ok(lane.finish(
+                &setups[l],
+                ens.stats(),
+                ens.worst_local_error(l),
+                ens.name(),
+                wall,
+            )),
+        })
+        .collect()
 }
 
 /// One named figure of a run's summary.

@@ -111,6 +111,30 @@ pub struct Bound {
     pub outputs: Outs,
 }
 
+/// Cars per call of the lane functions (`NAME::lanes`: four f64 lanes, one AVX2 register).
+pub const LANES: usize = 4;
+
+/// A state (or input) vector of every lane: `x[i][l]` is entry `i` of lane `l`.
+pub type Lanes<const N: usize> = symdyn_runtime::ensemble::Lanes<N, LANES>;
+
+/// `lanes::rhs` of a variant with one parameter vector bound per lane.
+pub type LaneRhs =
+    Box<dyn Fn(f64, &Lanes<N_STATES>, &Lanes<N_INPUTS>, &mut Lanes<N_STATES>) + Send + Sync>;
+/// `lanes::rhs_and_jacobian` with the parameters bound: `dx` and `jac[i][j][l]`.
+pub type LaneJac = Box<
+    dyn Fn(f64, &Lanes<N_STATES>, &Lanes<N_INPUTS>, &mut Lanes<N_STATES>, &mut [Lanes<N_STATES>; N_STATES])
+        + Send
+        + Sync,
+>;
+
+/// A variant's lane functions with each lane's parameter vector bound.
+pub struct BoundLanes {
+    /// Right-hand side of every lane.
+    pub rhs: LaneRhs,
+    /// Right-hand side and state Jacobian of every lane.
+    pub jacobian: LaneJac,
+}
+
 /// One variant's generated functions.
 #[derive(Clone, Copy)]
 pub struct Vehicle {
@@ -125,10 +149,30 @@ pub struct Vehicle {
     /// The functions with the parameters `p` (of length `p0.len()`) bound; `None` for a
     /// vector of another length.
     pub bind: fn(&[f64]) -> Option<Bound>,
+    /// The lane functions with one parameter vector per lane bound (`LANES` of them,
+    /// each of the variant's length); `None` for a variant generated without them (the
+    /// .tir cars, whose tyre records would double the crate) or a wrong length.
+    pub bind_lanes: fn(&[&[f64]]) -> Option<BoundLanes>,
 }
 
 macro_rules! vehicle {
     ($v:expr, $m:ident) => {
+        vehicle!($v, $m, |ps| {
+            let ps: Vec<$m::Params> = ps
+                .iter()
+                .map(|p| Some($m::Params::from_array((*p).try_into().ok()?)))
+                .collect::<Option<_>>()?;
+            let ps: [$m::Params; LANES] = ps.try_into().ok()?;
+            let pj = ps;
+            Some(BoundLanes {
+                rhs: Box::new(move |t, x, u, dx| $m::lanes::rhs(&[t; LANES], x, u, &ps, dx)),
+                jacobian: Box::new(move |t, x, u, dx, j| {
+                    $m::lanes::rhs_and_jacobian(&[t; LANES], x, u, &pj, dx, j)
+                }),
+            })
+        })
+    };
+    ($v:expr, $m:ident, $lanes:expr) => {
         Vehicle {
             variant: $v,
             info: symdyn_models::find(stringify!($m)).expect("variant is registered"),
@@ -143,6 +187,7 @@ macro_rules! vehicle {
                     outputs: Box::new(move |t, x, u, y| $m::outputs(t, x, u, &p2, y)),
                 })
             },
+            bind_lanes: $lanes,
         }
     };
 }
@@ -155,8 +200,8 @@ impl Vehicle {
             Variant::Dugoff => vehicle!(variant, vehicle14_dugoff),
             Variant::MagicFormula => vehicle!(variant, vehicle14_magic_formula),
             Variant::Calspan => vehicle!(variant, vehicle14_calspan),
-            Variant::Tir => vehicle!(variant, vehicle14_tir),
-            Variant::Tir52 => vehicle!(variant, vehicle14_tir52),
+            Variant::Tir => vehicle!(variant, vehicle14_tir, |_| None),
+            Variant::Tir52 => vehicle!(variant, vehicle14_tir52, |_| None),
         }
     }
 

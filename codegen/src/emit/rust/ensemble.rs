@@ -106,10 +106,14 @@ impl Fun<'_> {
                 });
                 quote!([#(#each),*])
             }
-            (node, Some(k)) if self.math.inline_f64() && INLINE.contains(&k) => {
+            // The kernels with an AVX2 form run on the whole array; the others
+            // (atan2, tanh, ln) lane by lane through their scalar kernels, which inline,
+            // where their lane forms' closures stay out of line (an SSE call per lane
+            // from AVX2 code).
+            (node, Some(k)) if self.math.inline_f64() && INLINE.contains(&k) && WIDE.contains(&k) => {
                 let args: Vec<TokenStream> =
                     node.children().map(|c| self.lane_array(c, width)).collect();
-                if self.math.wide_lanes() && width == 4 && WIDE.contains(&k) {
+                if self.math.wide_lanes() && width == 4 {
                     let f = format_ident!("symdyn_{}_wide", k);
                     quote!(unsafe { #f::<W>(#(#args),*) })
                 } else {
