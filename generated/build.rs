@@ -118,7 +118,7 @@ fn main() {
         let pj = if NO_TWINS.contains(&name.as_str()) {
             ", no_param_jacobians"
         } else {
-            ""
+            ", lanes"
         };
         out.push_str(&format!("    model_info!({name}, {rel:?}{pj}),\n"));
     }

@@ -946,7 +946,13 @@ fn run_chunk(scs: &[Scenario]) -> Option<Vec<Result<Outcome, RunError>>> {
                         max_steps: sc.max_steps,
                         t,
                     });
-                    ens.fail(l, SimError::MaxSteps { t, steps: ens.stats().steps });
+                    ens.fail(
+                        l,
+                        SimError::MaxSteps {
+                            t,
+                            steps: ens.stats().steps,
+                        },
+                    );
                 }
             }
         }

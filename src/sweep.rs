@@ -176,6 +176,62 @@ pub fn run_case(which: &str, base: &Overrides, grid: &Grid, i: usize) -> CaseRes
         .map_err(|e| e.to_string())
 }
 
+/// Runs the cases `range` of `grid`, `lanes` at a time as the lanes of one ensemble
+/// (`sim::run_lanes`; 1: each alone). The rows are the one-lane rows (fixed-step
+/// methods bit for bit); the UW-SBEL cars and cases that cannot share an ensemble run
+/// alone.
+pub fn run_cases(
+    which: &str,
+    base: &Overrides,
+    grid: &Grid,
+    range: Range<usize>,
+    lanes: usize,
+) -> Vec<CaseResult> {
+    if lanes <= 1 || crate::lfdm::Scenario::is_lfdm_file(which) {
+        return range.map(|i| run_case(which, base, grid, i)).collect();
+    }
+    // A case that does not load is its own error row; the others share ensembles.
+    let loaded: Vec<Result<scenario::Scenario, String>> = range
+        .map(|i| {
+            let mut o = base.clone();
+            for (k, v) in grid.case(i) {
+                o.set.push((k, format!("{v:?}")));
+            }
+            scenario::load_with(which, &o)
+        })
+        .collect();
+    let ok: Vec<scenario::Scenario> = loaded.iter().filter_map(|r| r.clone().ok()).collect();
+    let mut runs = sim::run_lanes(&ok).into_iter();
+    loaded
+        .into_iter()
+        .map(|r| match r {
+            Err(e) => Err(e),
+            Ok(_) => match runs.next() {
+                Some(Ok(out)) => Ok(out.metrics()),
+                Some(Err(e)) => Err(e.to_string()),
+                None => Err("internal: a lane result is missing".into()),
+            },
+        })
+        .collect()
+}
+
+/// The lanes a sweep of `which` uses by default: [`crate::vehicle::LANES`] when its
+/// cars can run as an ensemble (a variant with lane functions, a method with an
+/// ensemble form), else 1.
+pub fn default_lanes(which: &str, base: &Overrides, grid: &Grid) -> usize {
+    if crate::lfdm::Scenario::is_lfdm_file(which) {
+        return 1;
+    }
+    let mut o = base.clone();
+    for (k, v) in grid.case(0) {
+        o.set.push((k, format!("{v:?}")));
+    }
+    match scenario::load_with(which, &o) {
+        Ok(sc) if sim::has_lanes(&sc) => crate::vehicle::LANES,
+        _ => 1,
+    }
+}
+
 /// Checks `which`, `base` and every key of `grid` by loading case 0 (so a typo fails
 /// before any time is spent), and returns the scenario's name.
 pub fn check(which: &str, base: &Overrides, grid: &Grid) -> Result<String, String> {

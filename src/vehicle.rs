@@ -122,8 +122,13 @@ pub type LaneRhs =
     Box<dyn Fn(f64, &Lanes<N_STATES>, &Lanes<N_INPUTS>, &mut Lanes<N_STATES>) + Send + Sync>;
 /// `lanes::rhs_and_jacobian` with the parameters bound: `dx` and `jac[i][j][l]`.
 pub type LaneJac = Box<
-    dyn Fn(f64, &Lanes<N_STATES>, &Lanes<N_INPUTS>, &mut Lanes<N_STATES>, &mut [Lanes<N_STATES>; N_STATES])
-        + Send
+    dyn Fn(
+            f64,
+            &Lanes<N_STATES>,
+            &Lanes<N_INPUTS>,
+            &mut Lanes<N_STATES>,
+            &mut [Lanes<N_STATES>; N_STATES],
+        ) + Send
         + Sync,
 >;
 

@@ -142,6 +142,8 @@ pub struct ModelInfo {
     /// The parameter Jacobians; `None` for a model generated without them
     /// (`CompileOptions::no_param_jacobians`).
     pub param_jacobians: Option<ParamJacobians>,
+    /// The ensemble functions (`NAME::lanes`); `None` for a model generated without them.
+    pub lanes: Option<LaneFns>,
 }
 
 /// A model's parameter Jacobians, for forward sensitivities.
@@ -288,12 +290,20 @@ pub fn shape_mut<'s, const N: usize>(
 #[macro_export]
 macro_rules! model_info {
     ($m:ident, $spec:expr) => {
-        $crate::model_info!(@with $m, $spec, Some($crate::param_jacobians!($m)))
+        $crate::model_info!(@with $m, $spec, Some($crate::param_jacobians!($m)), None)
+    };
+    ($m:ident, $spec:expr, lanes) => {
+        $crate::model_info!(
+            @with $m,
+            $spec,
+            Some($crate::param_jacobians!($m)),
+            Some($crate::lane_fns!($m))
+        )
     };
     ($m:ident, $spec:expr, no_param_jacobians) => {
-        $crate::model_info!(@with $m, $spec, None)
+        $crate::model_info!(@with $m, $spec, None, None)
     };
-    (@with $m:ident, $spec:expr, $pj:expr) => {
+    (@with $m:ident, $spec:expr, $pj:expr, $lanes:expr) => {
         $crate::ModelInfo {
             name: stringify!($m),
             spec: $spec,
@@ -446,6 +456,7 @@ macro_rules! model_info {
                 Ok(())
             },
             param_jacobians: $pj,
+            lanes: $lanes,
             rhs_and_jacobian_sparse: |t, x, u, p, dx, out| {
                 let p = $m::Params::from_array($crate::shape("p", p)?);
                 $m::rhs_and_jacobian_sparse(
@@ -460,6 +471,137 @@ macro_rules! model_info {
             },
         }
     };
+}
+
+/// The [`LaneFns`] of a module generated with its ensemble functions: `lane_fns!(NAME)`.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! lane_fns {
+    ($m:ident) => {
+        $crate::LaneFns {
+            lanes: $m::lanes::LANES,
+            rhs: |t, x, u, p, dx| {
+                const W: usize = $m::lanes::LANES;
+                let (t, x, u, p) = (
+                    $crate::shape::<W>("t", t)?,
+                    $crate::soa::<W, { $m::N_STATES }>("x", x)?,
+                    $crate::soa::<W, { $m::N_INPUTS }>("u", u)?,
+                    $crate::lane_params("p", p, $m::Params::from_array)?,
+                );
+                let mut out = [[0.0; W]; $m::N_STATES];
+                $m::lanes::rhs(t, &x, &u, &p, &mut out);
+                $crate::soa_out("dx", &out, dx)
+            },
+            outputs: |t, x, u, p, y| {
+                const W: usize = $m::lanes::LANES;
+                let (t, x, u, p) = (
+                    $crate::shape::<W>("t", t)?,
+                    $crate::soa::<W, { $m::N_STATES }>("x", x)?,
+                    $crate::soa::<W, { $m::N_INPUTS }>("u", u)?,
+                    $crate::lane_params("p", p, $m::Params::from_array)?,
+                );
+                let mut out = [[0.0; W]; $m::N_OUTPUTS];
+                $m::lanes::outputs(t, &x, &u, &p, &mut out);
+                $crate::soa_out("y", &out, y)
+            },
+            rhs_and_jacobian_sparse: |t, x, u, p, dx, vals| {
+                const W: usize = $m::lanes::LANES;
+                let (t, x, u, p) = (
+                    $crate::shape::<W>("t", t)?,
+                    $crate::soa::<W, { $m::N_STATES }>("x", x)?,
+                    $crate::soa::<W, { $m::N_INPUTS }>("u", u)?,
+                    $crate::lane_params("p", p, $m::Params::from_array)?,
+                );
+                let mut d = [[0.0; W]; $m::N_STATES];
+                let mut v = [[0.0; W]; $m::JAC_NNZ];
+                $m::lanes::rhs_and_jacobian_sparse(t, &x, &u, &p, &mut d, &mut v);
+                $crate::soa_out("dx", &d, dx)?;
+                $crate::soa_out("vals", &v, vals)
+            },
+        }
+    };
+}
+
+/// A model's ensemble functions on slices (structure of arrays: entry `i` of lane `l`
+/// at `i * lanes + l`; the parameters lane by lane, lane `l`'s at `l * n_params..`).
+#[derive(Clone, Copy, Debug)]
+pub struct LaneFns {
+    /// Points per call.
+    pub lanes: usize,
+    /// `lanes::rhs`: `(t, x, u, p, dx)`, `t` one time per lane.
+    pub rhs: LaneSliceFn,
+    /// `lanes::outputs`: `(t, x, u, p, y)`.
+    pub outputs: LaneSliceFn,
+    /// `lanes::rhs_and_jacobian_sparse`: `(t, x, u, p, dx, vals)`, `vals` in
+    /// `jac_pattern` order, lanes innermost.
+    pub rhs_and_jacobian_sparse: LaneSliceFn2,
+}
+
+/// An ensemble function on slices: `(t, x, u, p, out)`, `t` one time per lane.
+pub type LaneSliceFn = fn(&[f64], &[f64], &[f64], &[f64], &mut [f64]) -> Result<(), ShapeError>;
+
+/// An ensemble function with two outputs on slices.
+pub type LaneSliceFn2 =
+    fn(&[f64], &[f64], &[f64], &[f64], &mut [f64], &mut [f64]) -> Result<(), ShapeError>;
+
+#[doc(hidden)]
+/// `s` (`N * W` values, lanes innermost) as `[[f64; W]; N]`.
+pub fn soa<const W: usize, const N: usize>(
+    what: &'static str,
+    s: &[f64],
+) -> Result<[[f64; W]; N], ShapeError> {
+    if s.len() != N * W {
+        return Err(ShapeError {
+            what,
+            expected: N * W,
+            found: s.len(),
+        });
+    }
+    Ok(core::array::from_fn(|i| {
+        core::array::from_fn(|l| s[i * W + l])
+    }))
+}
+
+#[doc(hidden)]
+/// Writes `a` into `out` (lanes innermost).
+pub fn soa_out<const W: usize, const N: usize>(
+    what: &'static str,
+    a: &[[f64; W]; N],
+    out: &mut [f64],
+) -> Result<(), ShapeError> {
+    if out.len() != N * W {
+        return Err(ShapeError {
+            what,
+            expected: N * W,
+            found: out.len(),
+        });
+    }
+    for (o, v) in out.iter_mut().zip(a.iter().flatten()) {
+        *o = *v;
+    }
+    Ok(())
+}
+
+#[doc(hidden)]
+/// `W` parameter sets from `s` (lane by lane, `P` each).
+pub fn lane_params<T, const W: usize, const P: usize>(
+    what: &'static str,
+    s: &[f64],
+    from: fn(&[f64; P]) -> T,
+) -> Result<[T; W], ShapeError> {
+    if s.len() != W * P {
+        return Err(ShapeError {
+            what,
+            expected: W * P,
+            found: s.len(),
+        });
+    }
+    Ok(core::array::from_fn(|l| {
+        let a: &[f64; P] = s[l * P..(l + 1) * P]
+            .try_into()
+            .unwrap_or_else(|_| unreachable!("P values"));
+        from(a)
+    }))
 }
 
 /// The [`ParamJacobians`] of a generated module: `param_jacobians!(NAME)`.

@@ -292,11 +292,15 @@ impl<const N: usize, const W: usize> Ensemble<N, W> {
             Kind::Dopri5 => self.dopri5(sys, t, x, t_stop)?,
             Kind::Rosenbrock => self.rosenbrock(sys, t, x, t_stop)?,
         }
-        // A stopped lane keeps its last good state.
-        for l in 0..W {
-            if !self.active[l] {
-                set_lane(x, l, &lane(&x0, l));
+        // A stopped lane keeps its last good state (and the end of the step is then that
+        // state, so the next step still starts where this one ended).
+        if self.active.iter().any(|a| !a) {
+            for l in 0..W {
+                if !self.active[l] {
+                    set_lane(x, l, &lane(&x0, l));
+                }
             }
+            self.y_end = *x;
         }
         Ok(())
     }
@@ -866,16 +870,17 @@ mod tests {
             let x = run_lanes(&mut e, &mut sys, 3.0, 0.01);
             for l in 0..4 {
                 let tol = Tolerances::uniform(1e-6, 1e-6);
-                let (one, worst) = match method {
+                let (one, worst, stats) = match method {
                     Method::Euler => {
                         let (x, i) = run_one(Euler::new(1e-3).monitored(tol), l, 3.0, 0.01);
-                        (x, i.worst_local_error())
+                        (x, i.worst_local_error(), i.stats())
                     }
                     _ => {
                         let (x, i) = run_one(Rk4::with_step(1e-3).monitored(tol), l, 3.0, 0.01);
-                        (x, i.worst_local_error())
+                        (x, i.worst_local_error(), i.stats())
                     }
                 };
+                assert_eq!(e.stats(), stats, "{method}: the same evaluations");
                 let got = lane(&x, l);
                 assert_eq!(
                     got.map(f64::to_bits),

@@ -447,6 +447,7 @@ pub use crate::sweep::{Axis as Sweep, CaseResult, MAX_CASES};
 /// row per case into `DIR/<scenario>_sweep_<keys>.csv` (a shard: `DIR/shard-K-of-N.csv`
 /// and its manifest). Returns the path and the cases' outcomes (errors become rows with
 /// the message).
+#[allow(clippy::too_many_arguments)]
 pub fn sweep(
     which: &str,
     grid: &crate::sweep::Grid,
@@ -454,10 +455,21 @@ pub fn sweep(
     o: &Overrides,
     dir: &Path,
     progress: bool,
+    lanes: Option<usize>,
 ) -> Result<(PathBuf, Vec<CaseResult>), String> {
     use crate::sweep;
     // Check the keys once, before spending time on the cases.
     let name = sweep::check(which, o, grid)?;
+    let lanes = match lanes {
+        None => sweep::default_lanes(which, o, grid),
+        Some(w) if w == 1 || w == crate::vehicle::LANES => w,
+        Some(w) => {
+            return Err(format!(
+                "--lanes {w}: 1 (each case alone) or {} (cases as the lanes of one ensemble)",
+                crate::vehicle::LANES
+            ))
+        }
+    };
     let range = shard.map_or(0..grid.len(), |s| s.range(grid.len()));
     let bar = if progress {
         indicatif::ProgressBar::new(range.len() as u64)
@@ -471,14 +483,23 @@ pub fn sweep(
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let first = range.start;
-    let results: Vec<CaseResult> = range
+    // Blocks of `lanes` cases, one ensemble each, in parallel; the order is the grid's.
+    let blocks: Vec<std::ops::Range<usize>> = range
         .clone()
+        .step_by(lanes)
+        .map(|i| i..(i + lanes).min(range.end))
+        .collect();
+    let results: Vec<CaseResult> = blocks
         .into_par_iter()
-        .map(|i| {
-            let r = sweep::run_case(which, o, grid, i);
-            bar.inc(1);
+        .map(|b| {
+            let n = b.len() as u64;
+            let r = sweep::run_cases(which, o, grid, b, lanes);
+            bar.inc(n);
             r
         })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .flatten()
         .collect();
     bar.finish_and_clear();
     let path = match shard {

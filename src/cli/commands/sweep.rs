@@ -31,6 +31,12 @@ pub struct Args {
     /// Other overrides KEY=VALUE.
     #[arg(long = "set", value_parser = parse_set)]
     pub set: Vec<(String, String)>,
+    /// Cases per ensemble: 4 runs four cars in the lanes of one call of the generated
+    /// lane functions (SIMD; same rows, fixed-step methods bit for bit), 1 each alone.
+    /// Default: 4 where the car and method allow it (not the .tir cars, not radau5,
+    /// sdirk2, backward-euler or semi-implicit-euler), else 1.
+    #[arg(long, value_name = "W")]
+    pub lanes: Option<usize>,
     /// Output directory.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
@@ -46,8 +52,16 @@ impl Args {
             ..Default::default()
         };
         super::finish(Grid::new(self.param).and_then(|grid| {
-            crate::jobs::sweep(&self.scenario, &grid, self.shard, &o, &self.out, true)
-                .map(|(path, rows)| crate::sweep::report(&path, &rows))
+            crate::jobs::sweep(
+                &self.scenario,
+                &grid,
+                self.shard,
+                &o,
+                &self.out,
+                true,
+                self.lanes,
+            )
+            .map(|(path, rows)| crate::sweep::report(&path, &rows))
         }))
     }
 }

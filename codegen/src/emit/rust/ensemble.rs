@@ -110,7 +110,9 @@ impl Fun<'_> {
             // (atan2, tanh, ln) lane by lane through their scalar kernels, which inline,
             // where their lane forms' closures stay out of line (an SSE call per lane
             // from AVX2 code).
-            (node, Some(k)) if self.math.inline_f64() && INLINE.contains(&k) && WIDE.contains(&k) => {
+            (node, Some(k))
+                if self.math.inline_f64() && INLINE.contains(&k) && WIDE.contains(&k) =>
+            {
                 let args: Vec<TokenStream> =
                     node.children().map(|c| self.lane_array(c, width)).collect();
                 if self.math.wide_lanes() && width == 4 {
