@@ -812,7 +812,11 @@ impl CarLanes<'_, '_> {
     fn inputs(&self, x: &Lanes<N_STATES>) -> Lanes<N_INPUTS> {
         let mut u = [[0.0; LANES]; N_INPUTS];
         for (l, car) in self.cars.iter().enumerate() {
-            let ul = car.inputs(&ensemble::lane(x, l));
+            // Only a road reads the state (the heights under the wheels).
+            let ul = match car.road {
+                Some(_) => car.inputs(&ensemble::lane(x, l)),
+                None => car.held,
+            };
             ensemble::set_lane(&mut u, l, &ul);
         }
         u

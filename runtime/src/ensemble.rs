@@ -318,6 +318,14 @@ impl<const N: usize, const W: usize> Ensemble<N, W> {
 
     /// Checks each active lane at `t1`; a failing lane stops.
     fn check_lanes<S: LaneSystem<N, W>>(&mut self, sys: &S, t1: f64, y: &Lanes<N, W>) {
+        // Nearly always every value is finite and within its limit: one pass says so.
+        let fine = y.iter().enumerate().all(|(i, row)| {
+            let limit = sys.state_limit(i);
+            row.iter().all(|v| v.is_finite() && v.abs() <= limit)
+        });
+        if fine {
+            return;
+        }
         for l in 0..W {
             if self.active[l] {
                 if let Err(e) = check_lane(sys, t1, y, l) {
@@ -376,13 +384,16 @@ impl<const N: usize, const W: usize> Ensemble<N, W> {
                 };
             }
         }
-        for l in (0..W).filter(|&l| self.active[l]) {
-            let (xl, yl) = (lane(x, l), lane(&y, l));
-            let mut scale = [0.0; N];
-            self.tol.scale(&xl, &yl, &mut scale);
-            for i in 0..N {
+        // Per lane in place (the one-lane monitor's arithmetic: the same ratios and
+        // the same first state at a tie).
+        for i in 0..N {
+            let (rtol, atol) = (self.tol.rtol[i], self.tol.atol[i]);
+            for l in 0..W {
+                if !self.active[l] {
+                    continue;
+                }
                 let err = e[i][l].abs();
-                let ratio = err / scale[i];
+                let ratio = err / (atol + rtol * x[i][l].abs().max(y[i][l].abs()));
                 if self.worst[l].is_none_or(|w| ratio > w.ratio) {
                     self.worst[l] = Some(LocalError {
                         ratio,
