@@ -478,6 +478,120 @@ impl Model {
         Ok(d)
     }
 
+    /// Integrates `k` cases at once, four per call of the model's generated lane
+    /// functions (SIMD across cases): `x0` of shape `(k, n_states)` (or one row for
+    /// all), `params` `(k, n_params)` (or one row, or None for the defaults), `inputs`
+    /// None (zeros), `n_inputs` values for all, or `(k, n_inputs)` held constant.
+    /// Methods: euler and rk4 (fixed `dt`; each case bit for bit its `simulate`),
+    /// dopri5 and rosenbrock (one step for every case of a block, from the worst).
+    /// Returns `t` of shape `(T,)` (the `output_dt` grid, default t_end/100), `x` of
+    /// `(k, T, n_states)` (NaN after a case failed), `error` (one `None` or message per
+    /// case: a failing case stops alone) and `stats` (per block of four).
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (t_end, x0=None, params=None, inputs=None, integrator="rk4", dt=None, rtol=None, atol=None, output_dt=None, max_steps=10_000_000))]
+    fn simulate_batch<'py>(
+        &self,
+        py: Python<'py>,
+        t_end: f64,
+        x0: Option<PyReadonlyArrayDyn<'py, f64>>,
+        params: Option<PyReadonlyArrayDyn<'py, f64>>,
+        inputs: Option<PyReadonlyArrayDyn<'py, f64>>,
+        integrator: &str,
+        dt: Option<f64>,
+        rtol: Option<f64>,
+        atol: Option<f64>,
+        output_dt: Option<f64>,
+        max_steps: u64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let info = self.info;
+        let lanes = info.lanes.ok_or_else(|| {
+            value_error(format!(
+                "model `{}` is generated without ensemble functions (the .tir cars are): use simulate per case",
+                info.name
+            ))
+        })?;
+        let (n, m, np) = (info.n_states(), info.n_inputs(), info.n_params());
+        if !(t_end.is_finite() && t_end > 0.0) {
+            return Err(value_error(format!(
+                "t_end must be a positive number of seconds, got {t_end}"
+            )));
+        }
+        let x0 = batch_or(x0, n, info.x0, "x0")?;
+        let p = batch_or(params, np, info.param_defaults, "params")?;
+        let u = batch_or(inputs, m, &vec![0.0; m], "inputs")?;
+        let k = [x0.rows, p.rows, u.rows].into_iter().max().unwrap_or(1);
+        for (b, what) in [(&x0, "x0"), (&p, "params"), (&u, "inputs")] {
+            if b.rows != 1 && b.rows != k {
+                return Err(value_error(format!(
+                    "{what} has {} rows, the batch {k} (one row is used for every case)",
+                    b.rows
+                )));
+            }
+        }
+        let row = |b: &Batch, width: usize, c: usize| -> Vec<f64> {
+            let r = if b.rows == 1 { 0 } else { c };
+            b.data[r * width..(r + 1) * width].to_vec()
+        };
+        for c in 0..k {
+            if let Some(e) =
+                (info.validate_params)(&row(&p, np, c)).map_err(|e| value_error(e.to_string()))?
+            {
+                return Err(value_error(format!("case {c}: {e}")));
+            }
+        }
+        let method: Method = integrator
+            .parse()
+            .map_err(|e: symdyn::runtime::UnknownMethod| value_error(e.to_string()))?;
+        let (rt, at) = method.default_tolerances();
+        let spec = MethodSpec {
+            method,
+            dt,
+            rtol: rtol.unwrap_or(rt),
+            atol: atol.unwrap_or(if method.is_monitored() { at } else { 1e-9 }),
+            jacobian: JacobianSource::Analytic,
+        };
+        spec.validate().map_err(|e| value_error(e.to_string()))?;
+        let h = output_dt.unwrap_or(t_end / 100.0);
+        if !(h.is_finite() && h > 0.0) {
+            return Err(value_error(format!("output_dt must be positive, got {h}")));
+        }
+        let cases: Vec<Case> = (0..k)
+            .map(|c| Case {
+                x0: row(&x0, n, c),
+                p: row(&p, np, c),
+                u: row(&u, m, c),
+            })
+            .collect();
+        let job = Batched {
+            lanes,
+            cases,
+            spec,
+            t_end,
+            h,
+            max_steps,
+        };
+        let out = py
+            .detach(|| symdyn::models::visit(info.name, &job))
+            .ok_or_else(|| PyRuntimeError::new_err("the model registry lost a model"))??;
+        let d = PyDict::new(py);
+        let arr = |v: Vec<f64>, shape: &[usize]| {
+            ArrayD::from_shape_vec(IxDyn(shape), v)
+                .map(|a| a.into_pyarray(py))
+                .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+        };
+        let nt = out.t.len();
+        d.set_item("t", arr(out.t, &[nt])?)?;
+        d.set_item("x", arr(out.x, &[k, nt, n])?)?;
+        d.set_item("error", out.errors)?;
+        let stats = PyDict::new(py);
+        stats.set_item("steps", out.stats.steps)?;
+        stats.set_item("rejected", out.stats.rejected)?;
+        stats.set_item("rhs_evaluations", out.stats.rhs_evals)?;
+        stats.set_item("lanes", lanes.lanes)?;
+        d.set_item("stats", stats)?;
+        Ok(d)
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Model('{}': {} states, {} inputs, {} params, {} outputs)",
@@ -607,6 +721,167 @@ impl ModelVisitor for &Run {
             tr.y.extend_from_slice(&y);
         }
         Ok(tr)
+    }
+}
+
+/// One case of a batch.
+struct Case {
+    x0: Vec<f64>,
+    p: Vec<f64>,
+    u: Vec<f64>,
+}
+
+/// A batch request, run on the model with its sizes as constants.
+struct Batched {
+    lanes: symdyn::models::LaneFns,
+    cases: Vec<Case>,
+    spec: MethodSpec,
+    t_end: f64,
+    h: f64,
+    max_steps: u64,
+}
+
+/// What a batch gives: the grid, `x` as `(k, T, n)` flat, one error per case, and the
+/// counts summed over the blocks.
+struct BatchOut {
+    t: Vec<f64>,
+    x: Vec<f64>,
+    errors: Vec<Option<String>>,
+    stats: symdyn::runtime::Stats,
+}
+
+/// Four cases of a batch as a runtime lane system, through the slice-based lane
+/// functions of the registry.
+struct LaneCases<'a, const N: usize> {
+    f: &'a symdyn::models::LaneFns,
+    names: &'static [&'static str],
+    /// Inputs and parameters, lanes innermost / lane by lane.
+    u: Vec<f64>,
+    p: Vec<f64>,
+    nnz: &'static [(usize, usize)],
+    dx: Vec<f64>,
+    vals: Vec<f64>,
+}
+
+const W: usize = 4;
+
+impl<const N: usize> symdyn::runtime::ensemble::LaneSystem<N, W> for LaneCases<'_, N> {
+    fn rhs(&mut self, t: f64, x: &[[f64; W]; N], dx: &mut [[f64; W]; N]) {
+        if (self.f.rhs)(
+            &[t; W],
+            x.as_flattened(),
+            &self.u,
+            &self.p,
+            dx.as_flattened_mut(),
+        )
+        .is_err()
+        {
+            *dx = [[f64::NAN; W]; N];
+        }
+    }
+
+    fn jacobian(&mut self, t: f64, x: &[[f64; W]; N], jac: &mut [[[f64; W]; N]; N]) -> bool {
+        let ok = (self.f.rhs_and_jacobian_sparse)(
+            &[t; W],
+            x.as_flattened(),
+            &self.u,
+            &self.p,
+            &mut self.dx,
+            &mut self.vals,
+        );
+        if ok.is_err() {
+            return false;
+        }
+        *jac = [[[0.0; W]; N]; N];
+        for (k, &(i, j)) in self.nnz.iter().enumerate() {
+            jac[i][j].copy_from_slice(&self.vals[k * W..(k + 1) * W]);
+        }
+        true
+    }
+
+    fn state_name(&self, i: usize) -> Option<&'static str> {
+        self.names.get(i).copied()
+    }
+}
+
+impl ModelVisitor for &Batched {
+    type Output = PyResult<BatchOut>;
+
+    fn visit<const N: usize, const M: usize, const P: usize>(
+        self,
+        model: TypedModel<N, M, P>,
+    ) -> PyResult<BatchOut> {
+        use symdyn::runtime::ensemble::{lane, set_lane, Ensemble};
+        if self.lanes.lanes != W {
+            return Err(PyRuntimeError::new_err("the lane width is not four"));
+        }
+        let info = model.info;
+        let nt = (self.t_end / self.h).ceil() as usize + 1;
+        let grid: Vec<f64> = (0..nt)
+            .map(|i| (i as f64 * self.h).min(self.t_end))
+            .collect();
+        let k = self.cases.len();
+        let mut out = BatchOut {
+            t: grid.clone(),
+            x: vec![f64::NAN; k * nt * N],
+            errors: vec![None; k],
+            stats: Default::default(),
+        };
+        for block in (0..k).step_by(W) {
+            let lane_case = |l: usize| &self.cases[(block + l).min(k - 1)];
+            let mut sys = LaneCases::<N> {
+                f: &self.lanes,
+                names: info.state_names,
+                u: (0..M * W).map(|i| lane_case(i % W).u[i / W]).collect(),
+                p: (0..W).flat_map(|l| lane_case(l).p.clone()).collect(),
+                nnz: info.jac_pattern,
+                dx: vec![0.0; N * W],
+                vals: vec![0.0; info.jac_pattern.len() * W],
+            };
+            let mut x = [[0.0; W]; N];
+            for l in 0..W {
+                let v: [f64; N] = lane_case(l)
+                    .x0
+                    .as_slice()
+                    .try_into()
+                    .map_err(|_| value_error("x0 length"))?;
+                set_lane(&mut x, l, &v);
+            }
+            let mut ens =
+                Ensemble::<N, W>::new(&self.spec).map_err(|e| value_error(e.to_string()))?;
+            let mut t = 0.0;
+            for (i, &ti) in grid.iter().enumerate() {
+                while t < ti {
+                    ens.step(&mut sys, &mut t, &mut x, ti)
+                        .map_err(|e| value_error(e.to_string()))?;
+                    if ens.stats().steps > self.max_steps {
+                        for l in 0..W {
+                            ens.fail(
+                                l,
+                                symdyn::runtime::SimError::MaxSteps {
+                                    t,
+                                    steps: ens.stats().steps,
+                                },
+                            );
+                        }
+                    }
+                }
+                for l in 0..W.min(k - block) {
+                    if ens.is_active(l) {
+                        let c = block + l;
+                        out.x[(c * nt + i) * N..(c * nt + i + 1) * N].copy_from_slice(&lane(&x, l));
+                    }
+                }
+            }
+            for l in 0..W.min(k - block) {
+                out.errors[block + l] = ens.failure(l).map(|e| e.to_string());
+            }
+            let s = ens.stats();
+            out.stats.steps += s.steps;
+            out.stats.rejected += s.rejected;
+            out.stats.rhs_evals += s.rhs_evals;
+        }
+        Ok(out)
     }
 }
 

@@ -85,6 +85,25 @@ class Model:
         callable f(t, x) -> n_inputs values. Returns {"t": (k,), "x": (k, n), "u": (k, m),
         "y": (k, n_outputs), "stats": {...}} at every accepted step, or on the
         output_dt grid."""
+    def simulate_batch(
+        self,
+        t_end: float,
+        x0: Optional[ArrayLike] = None,
+        params: Optional[ArrayLike] = None,
+        inputs: Optional[ArrayLike] = None,
+        integrator: str = "rk4",
+        dt: Optional[float] = None,
+        rtol: Optional[float] = None,
+        atol: Optional[float] = None,
+        output_dt: Optional[float] = None,
+        max_steps: int = 10_000_000,
+    ) -> Dict[str, Any]:
+        """Integrates k cases at once, four per call of the generated lane functions:
+        x0 (k, n) or (n,), params (k, n_params) or (n_params,), inputs None, (m,) or
+        (k, m) held constant; euler and rk4 (dt; each case bit for bit its simulate),
+        dopri5 and rosenbrock (one step per block of four, from the worst case).
+        Returns {"t": (T,), "x": (k, T, n) (NaN after a case failed), "error": [None or
+        message per case], "stats": {...}} on the output_dt grid (default t_end/100)."""
 
 def simulate_scenario(
     scenario: str,

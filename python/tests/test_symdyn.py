@@ -305,3 +305,37 @@ def test_fit_is_the_cli_fit(tmp_path):
     assert before["jacobian"] == "finite-differences"
     with pytest.raises(ValueError, match="fit_windows: window `1:2`: outside the data"):
         symdyn.fit(config, fit_windows=["1:2"])
+
+
+def test_simulate_batch_is_simulate_per_case_and_a_failing_case_stops_alone():
+    m = symdyn.Model("van_der_pol")
+    n = len(m.state_names)
+    k = 6
+    x0 = np.array([[2.0 - 0.3 * c, 0.1 * c] for c in range(k)])
+    p = np.tile(m.default_params(), (k, 1))
+    p[:, 0] = [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
+    out = m.simulate_batch(2.0, x0=x0, params=p, integrator="rk4", dt=1e-3, output_dt=0.1)
+    assert out["x"].shape == (k, len(out["t"]), n)
+    assert out["error"] == [None] * k
+    for c in range(k):
+        one = m.simulate(2.0, x0=x0[c], params=p[c], integrator="rk4", dt=1e-3, output_dt=0.1)
+        assert np.array_equal(one["t"], out["t"])
+        # Each case's lane has the one-case run's bits.
+        assert np.array_equal(one["x"], out["x"][c]), c
+    # An adaptive batch: one step for every case of a block, each within tolerance.
+    ad = m.simulate_batch(2.0, x0=x0, params=p, integrator="dopri5", rtol=1e-9, atol=1e-9, output_dt=0.1)
+    for c in range(k):
+        one = m.simulate(2.0, x0=x0[c], params=p[c], integrator="dopri5", rtol=1e-11, atol=1e-11, output_dt=0.1)
+        assert np.max(np.abs(one["x"] - ad["x"][c])) < 1e-6, c
+    # A case that blows up (a huge start) stops alone, with its message.
+    bad = x0.copy()
+    bad[1] = [1e200, 1e200]
+    out = m.simulate_batch(2.0, x0=bad, params=p, integrator="rk4", dt=1e-3, output_dt=0.1)
+    assert out["error"][1] is not None and "state `y` became non-finite" in out["error"][1]
+    assert np.isnan(out["x"][1][-1]).all()
+    for c in [0, 2, 3, 4, 5]:
+        assert out["error"][c] is None
+        one = m.simulate(2.0, x0=x0[c], params=p[c], integrator="rk4", dt=1e-3, output_dt=0.1)
+        assert np.array_equal(one["x"], out["x"][c]), c
+    with pytest.raises(ValueError, match="rows"):
+        m.simulate_batch(1.0, x0=x0, params=p[:2])
