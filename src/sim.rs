@@ -855,7 +855,7 @@ impl LaneSystem<N_STATES, LANES> for CarLanes<'_, '_> {
 pub fn has_lanes(sc: &Scenario) -> bool {
     use symdyn_runtime::Method;
     let veh = Vehicle::new(sc.variant);
-    let one = vec![&veh.p0[..]; LANES];
+    let one = vec![veh.p0; LANES];
     matches!(
         sc.integrator.method,
         Method::Euler | Method::Rk4 | Method::Dopri5 | Method::Rosenbrock

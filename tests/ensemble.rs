@@ -1,6 +1,9 @@
 //! Ensembles: the generated lane functions against the scalar ones, lane by lane and bit
 //! for bit, for every model; and `sim::run_lanes` against `sim::run`.
 
+// Lanes and states are indices into structure-of-arrays data: loops over indices read best.
+#![allow(clippy::needless_range_loop)]
+
 use symdyn::models::{ModelInfo, MODELS};
 use symdyn::scenario::{load_with, Overrides};
 use symdyn::sim;

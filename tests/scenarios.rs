@@ -300,9 +300,40 @@ fn a_sweep_writes_one_row_per_case() {
         &set(&[("duration", "2")]),
         dir.path(),
         false,
+        None,
     )
     .unwrap();
     assert_eq!(rows.len(), 3);
+    // One case alone or four in one ensemble: the same rows but for the measured time.
+    let alone = jobs::sweep(
+        "step_steer_30",
+        &grid,
+        None,
+        &set(&[("duration", "2")]),
+        dir.path(),
+        false,
+        Some(1),
+    )
+    .unwrap()
+    .1;
+    let timed = |n: &str| matches!(n, "wall" | "real_time_factor");
+    for (a, b) in alone.iter().zip(&rows) {
+        let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
+        for (x, y) in a.iter().zip(b).filter(|(x, _)| !timed(x.name)) {
+            assert_eq!(x.value.to_bits(), y.value.to_bits(), "{}", x.name);
+        }
+    }
+    let e = jobs::sweep(
+        "step_steer_30",
+        &grid,
+        None,
+        &set(&[("duration", "2")]),
+        dir.path(),
+        false,
+        Some(3),
+    )
+    .unwrap_err();
+    assert!(e.contains("--lanes 3"), "{e}");
     let mut r = csv::Reader::from_path(&path).unwrap();
     let recs: Vec<_> = r.records().map(|x| x.unwrap()).collect();
     assert_eq!(recs.len(), 3);
