@@ -438,7 +438,9 @@ fn the_readme_c_example_compiles_strictly_and_matches_rust() {
 
 #[test]
 fn tyre_prints_a_file_evaluates_a_grid_and_draws_its_curves() {
-    let dir = std::env::temp_dir().join(format!("symdyn-cli-tyre-{}", std::process::id()));
+    // Removed when the test ends, passed or not.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     let tir = concat!(
         env!("CARGO_MANIFEST_DIR"),

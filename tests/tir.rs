@@ -506,7 +506,9 @@ fn mutated_files_give_errors_or_warnings_never_a_panic() {
         } else {
             text.into_bytes()
         };
-        let dir = std::env::temp_dir().join(format!("symdyn-tir-fuzz-{}", std::process::id()));
+        // Removed when the test ends, passed or not.
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().to_path_buf();
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join(format!("m{k}.tir"));
         std::fs::write(&path, &bytes).unwrap();

@@ -116,7 +116,9 @@ fn a_tyre_mirrored_by_its_side_makes_a_symmetric_car() {
     let file = tir("mfeval-examples/MagicFormula61_Parameters.tir");
     let text = std::fs::read_to_string(&file).unwrap();
     assert!(text.contains("TYRESIDE                 =    'RIGHT'"));
-    let dir = std::env::temp_dir().join(format!("symdyn-mirror-{}", std::process::id()));
+    // Removed when the test ends, passed or not.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     let left: PathBuf = dir.join("left.tir");
     std::fs::write(

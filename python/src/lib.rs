@@ -25,6 +25,39 @@ fn value_error(msg: impl Into<String>) -> PyErr {
     PyValueError::new_err(msg.into())
 }
 
+/// The integrator of `simulate` and `simulate_batch`: the method by name, its default
+/// tolerances unless given (atol 1e-9 for the adaptive ones), checked.
+fn method_spec(
+    integrator: &str,
+    dt: Option<f64>,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+) -> PyResult<MethodSpec> {
+    let method: Method = integrator
+        .parse()
+        .map_err(|e: symdyn::runtime::UnknownMethod| value_error(e.to_string()))?;
+    let (rt, at) = method.default_tolerances();
+    let spec = MethodSpec {
+        method,
+        dt,
+        rtol: rtol.unwrap_or(rt),
+        atol: atol.unwrap_or(if method.is_monitored() { at } else { 1e-9 }),
+        jacobian: JacobianSource::Analytic,
+    };
+    spec.validate().map_err(|e| value_error(e.to_string()))?;
+    Ok(spec)
+}
+
+/// A run's end time: a positive number of seconds.
+fn check_t_end(t_end: f64) -> PyResult<()> {
+    if !(t_end.is_finite() && t_end > 0.0) {
+        return Err(value_error(format!(
+            "t_end must be a positive number of seconds, got {t_end}"
+        )));
+    }
+    Ok(())
+}
+
 /// The names of the generated models.
 #[pyfunction]
 fn models() -> Vec<&'static str> {
@@ -390,11 +423,7 @@ impl Model {
     ) -> PyResult<Bound<'py, PyDict>> {
         let info = self.info;
         let (n, m, np) = (info.n_states(), info.n_inputs(), info.n_params());
-        if !(t_end.is_finite() && t_end > 0.0) {
-            return Err(value_error(format!(
-                "t_end must be a positive number of seconds, got {t_end}"
-            )));
-        }
+        check_t_end(t_end)?;
         let x0 = batch_or(x0, n, info.x0, "x0")?;
         let p = batch_or(params, np, info.param_defaults, "params")?;
         if x0.rows != 1 || p.rows != 1 {
@@ -405,18 +434,7 @@ impl Model {
         if let Some(e) = (info.validate_params)(&p.data).map_err(|e| value_error(e.to_string()))? {
             return Err(value_error(e.to_string()));
         }
-        let method: Method = integrator
-            .parse()
-            .map_err(|e: symdyn::runtime::UnknownMethod| value_error(e.to_string()))?;
-        let (rt, at) = method.default_tolerances();
-        let spec = MethodSpec {
-            method,
-            dt,
-            rtol: rtol.unwrap_or(rt),
-            atol: atol.unwrap_or(if method.is_monitored() { at } else { 1e-9 }),
-            jacobian: JacobianSource::Analytic,
-        };
-        spec.validate().map_err(|e| value_error(e.to_string()))?;
+        let spec = method_spec(integrator, dt, rtol, atol)?;
         if let Some(h) = output_dt {
             if !(h.is_finite() && h > 0.0) {
                 return Err(value_error(format!("output_dt must be positive, got {h}")));
@@ -511,11 +529,7 @@ impl Model {
             ))
         })?;
         let (n, m, np) = (info.n_states(), info.n_inputs(), info.n_params());
-        if !(t_end.is_finite() && t_end > 0.0) {
-            return Err(value_error(format!(
-                "t_end must be a positive number of seconds, got {t_end}"
-            )));
-        }
+        check_t_end(t_end)?;
         let x0 = batch_or(x0, n, info.x0, "x0")?;
         let p = batch_or(params, np, info.param_defaults, "params")?;
         let u = batch_or(inputs, m, &vec![0.0; m], "inputs")?;
@@ -539,18 +553,7 @@ impl Model {
                 return Err(value_error(format!("case {c}: {e}")));
             }
         }
-        let method: Method = integrator
-            .parse()
-            .map_err(|e: symdyn::runtime::UnknownMethod| value_error(e.to_string()))?;
-        let (rt, at) = method.default_tolerances();
-        let spec = MethodSpec {
-            method,
-            dt,
-            rtol: rtol.unwrap_or(rt),
-            atol: atol.unwrap_or(if method.is_monitored() { at } else { 1e-9 }),
-            jacobian: JacobianSource::Analytic,
-        };
-        spec.validate().map_err(|e| value_error(e.to_string()))?;
+        let spec = method_spec(integrator, dt, rtol, atol)?;
         let h = output_dt.unwrap_or(t_end / 100.0);
         if !(h.is_finite() && h > 0.0) {
             return Err(value_error(format!("output_dt must be positive, got {h}")));
