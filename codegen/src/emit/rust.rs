@@ -682,6 +682,21 @@ fn rhs_stores(m: &Model, roots: &[Id]) -> Vec<Store> {
         .collect()
 }
 
+/// `y[i] = ..` of each output.
+fn output_stores(roots: &[Id]) -> Vec<Store> {
+    roots
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            let i = idx(i);
+            Store {
+                target: Some(quote!(y[#i])),
+                value: v,
+            }
+        })
+        .collect()
+}
+
 /// `put(k, v)` of the `k`-th structural non-zero (see `rhs_and_jacobian_with`).
 fn jac_stores(roots: &[Id]) -> Vec<Store> {
     roots
@@ -920,17 +935,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         (quote!(b: &mut [[#fty; N_INPUTS]; N_STATES]), quote!(b)),
     );
     let (g, roots) = m.artifact(Artifact::Outputs);
-    let out_stores: Vec<Store> = roots
-        .iter()
-        .enumerate()
-        .map(|(i, &v)| {
-            let i = idx(i);
-            Store {
-                target: Some(quote!(y[#i])),
-                value: v,
-            }
-        })
-        .collect();
+    let out_stores = output_stores(&roots);
     let out_prologue = if out_stores.is_empty() {
         quote!(let _ = y;)
     } else {
@@ -1315,13 +1320,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     // rhs's work): for loops that read outputs at every step.
     let f_rhs_and_outputs = opts.emits(Function::RhsAndOutputs).then(|| {
         let mut stores = rhs_stores(m, &m.rhs);
-        stores.extend(m.output_ids.iter().enumerate().map(|(i, &v)| {
-            let i = idx(i);
-            Store {
-                target: Some(quote!(y[#i])),
-                value: v,
-            }
-        }));
+        stores.extend(output_stores(&m.output_ids));
         let narrow = Style {
             wide: false,
             ..math

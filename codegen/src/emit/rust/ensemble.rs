@@ -25,8 +25,8 @@ use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
 use super::{
-    dispatch, idx, jac_stores, lit, reads, rhs_stores, unconditional, Chunks, Fun, Store, Style,
-    INLINE,
+    dispatch, idx, jac_stores, lit, output_stores, reads, rhs_stores, unconditional, Chunks, Fun,
+    Store, Style, INLINE,
 };
 use crate::emit::lanes::{kernel_of, WIDE};
 use crate::emit::{EmitOptions, Float};
@@ -286,17 +286,7 @@ pub(super) fn items(m: &Model, opts: &EmitOptions, math: Style) -> (TokenStream,
 
     let f_outputs = opts.emits(Function::Outputs).then(|| {
         let (g, roots) = m.artifact(Artifact::Outputs);
-        let stores: Vec<Store> = roots
-            .iter()
-            .enumerate()
-            .map(|(i, &v)| {
-                let i = idx(i);
-                Store {
-                    target: Some(quote!(y[#i])),
-                    value: v,
-                }
-            })
-            .collect();
+        let stores = output_stores(&roots);
         let outs = quote!(y: &mut [[#fty; LANES]; N_OUTPUTS]);
         let code = if stores.is_empty() {
             quote!(let _ = (t, x, u, p, y);)
