@@ -97,8 +97,16 @@ fn main() {
     walk(&root.join("model-spec"), &mut files);
     files.push(root.join("tests/specs/builtins.model"));
     files.sort();
-    println!("cargo:rerun-if-changed=model-spec");
-    println!("cargo:rerun-if-changed=tests/specs");
+    // Absolute: cargo reads a relative path from the package's folder (c-check/), where
+    // neither folder is, and a missing path makes the script run on every build.
+    println!(
+        "cargo:rerun-if-changed={}",
+        root.join("model-spec").display()
+    );
+    println!(
+        "cargo:rerun-if-changed={}",
+        root.join("tests/specs").display()
+    );
     for f in &files {
         println!("cargo:rerun-if-changed={}", f.display());
     }

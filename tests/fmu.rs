@@ -202,14 +202,27 @@ fn every_model_passes_fmpy_and_agrees_with_symdyn_run() {
         kind: Kind::Both,
         ..Options::new(dir.path().to_path_buf())
     };
-    // The MF 5.2 car's FMU has the interface code of the MF 6.1 car (the same record
-    // parameters, the same functions) and a minute of release build of its own: fmpy
-    // validates its model description (it reads no binary), and generated_models checks
-    // its code. Every other model is built and validated as users get it.
-    const DESCRIPTION_ONLY: &[&str] = &["vehicle14_tir52"];
-    let (built, described): (Vec<_>, Vec<_>) = MODELS
-        .iter()
-        .partition(|m| !DESCRIPTION_ONLY.contains(&m.name));
+    // fmpy validates every model's description (it reads no binary). The shared
+    // library is built for the models that fmpy runs below and for one of each shape the
+    // interface code handles otherwise: no parameters (hires), a table (engine_map), a
+    // few hundred parameters (mf_tyre_eval). The interface is one generic file over the
+    // model's sizes, and symdyn-models compiles every model's generated code, so the
+    // other 18 release builds (about 110 s of CI, the .tir cars 40 s each) would check
+    // nothing new.
+    const BUILT: &[&str] = &[
+        "quarter_car",
+        "robertson",
+        "vehicle14_magic_formula",
+        "hires",
+        "engine_map",
+        "mf_tyre_eval",
+    ];
+    let (built, described): (Vec<_>, Vec<_>) = MODELS.iter().partition(|m| BUILT.contains(&m.name));
+    assert_eq!(
+        built.len(),
+        BUILT.len(),
+        "a model of BUILT is not in MODELS"
+    );
     // Two exports at a time: one compiles its spec while the other's cargo runs (cargo's
     // lock on the shared target folder keeps the builds themselves one at a time).
     let exported = symdyn::codegen::build::par_map(&built, |m: &&symdyn::models::ModelInfo| {

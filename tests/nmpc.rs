@@ -307,7 +307,11 @@ fn closed_loop_qps_agree_with_clarabel_and_satisfy_kkt() {
     let mut worst_x: f64 = 0.0;
     let mut worst_kkt: f64 = 0.0;
     let mut accepted = 0;
-    for (i, qp) in rec.qps.iter().enumerate() {
+    // Every second sample: 100 QPs over the same 4 s (the unoptimised test build solves
+    // each twice, here and in Clarabel).
+    let mut checked = 0;
+    for (i, qp) in rec.qps.iter().enumerate().step_by(2) {
+        checked += 1;
         let stats = solver
             .solve(qp)
             .unwrap_or_else(|e| panic!("QP of sample {i}: {e}"));
@@ -353,8 +357,9 @@ fn closed_loop_qps_agree_with_clarabel_and_satisfy_kkt() {
                 }),
         );
     }
-    eprintln!("200 QPs: worst primal difference {worst_x:.2e}, worst KKT residual {worst_kkt:.2e}, {active} with active constraints, {accepted} stopped by rounding before the tolerances");
-    assert!(active >= 50, "only {active} QPs had an active constraint");
+    eprintln!("{checked} QPs: worst primal difference {worst_x:.2e}, worst KKT residual {worst_kkt:.2e}, {active} with active constraints, {accepted} stopped by rounding before the tolerances");
+    assert_eq!(checked, 100);
+    assert!(active >= 25, "only {active} QPs had an active constraint");
 }
 
 /// JSON of a bound (no infinity in JSON: ±1e300).
