@@ -62,7 +62,9 @@ fn main() {
     // from the cache in OUT_DIR instead of being compiled again.
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it"));
     let cache = Cache::new(&out_dir.join("cache")).expect("OUT_DIR is writable");
-    let extra = format!("{math:?} f32={single} unoptimised={unoptimised} lanes");
+    let extra = format!(
+        "{math:?} f32={single} unoptimised={unoptimised} lanes f32-lanes={F32_LANES:?} no-unoptimised={NO_UNOPTIMISED:?}"
+    );
     for f in &files {
         println!("cargo:rerun-if-changed={}", f.display());
     }
@@ -166,6 +168,17 @@ struct Generated {
 /// Jacobians alone would be a third of the crate's code.
 const NO_TWINS: &[&str] = &["vehicle14_tir", "vehicle14_tir52", "mf_tyre_eval"];
 
+/// The f32 twins with eight-lane functions: what tests/ensemble.rs checks. Every model
+/// has them through `symdyn codegen --float f32 --ensemble`; here, lanes for all the
+/// f32 twins would add a tenth to the test build's largest crate for code nothing calls.
+const F32_LANES: &[&str] = &["vehicle14_magic_formula"];
+
+/// Models without a no-egg twin although they have the others: the 14-DOF car's tyre
+/// variants, whose egg gain in `--bench generated` is the Magic Formula car's picture
+/// (the same body, another tyre `fn`), and whose twins were 1.4 MB of generated Rust in
+/// every test build (the `unoptimised` feature is on for tests and benches alike).
+const NO_UNOPTIMISED: &[&str] = &["vehicle14_calspan", "vehicle14_dugoff", "vehicle14_linear"];
+
 /// Compiles one spec, or takes its output from the cache; `Ok(None)` for a library.
 fn generate(
     f: &Path,
@@ -210,10 +223,13 @@ fn generate(
         // all of those together, and a copy of them would double the test build for
         // rows nobody reads.
         let twins = !NO_TWINS.contains(&m.name.as_str());
-        let (single, unoptimised) = (single && twins, unoptimised && twins);
+        let (single, unoptimised) = (
+            single && twins,
+            unoptimised && twins && !NO_UNOPTIMISED.contains(&m.name.as_str()),
+        );
         if single {
             let lanes32 = EmitOptions {
-                ensemble: true,
+                ensemble: F32_LANES.contains(&m.name.as_str()),
                 ..opts32.clone()
             };
             twin = emit::module(&m, &lanes32);

@@ -90,11 +90,16 @@ fn info(name: &str) -> &'static ModelInfo {
 
 #[test]
 fn every_c_function_of_every_model_equals_the_rust_one() {
-    let mut rng = StdRng::seed_from_u64(99);
-    let mut checked = 0;
     // The spec with every builtin is not in the registry: its std build (std-check) is.
     let builtins_info = symdyn::models::model_info!(builtins, "builtins.model");
-    for cm in C_MODELS {
+    // The models on every core, each with points of its own (seeded by its name, so that
+    // adding a model does not move the others').
+    let checked: usize = symdyn::codegen::build::par_map(C_MODELS, |cm| {
+        let seed = cm.name.bytes().fold(0xcbf29ce484222325_u64, |h, b| {
+            (h ^ u64::from(b)).wrapping_mul(0x100000001b3)
+        });
+        let mut rng = StdRng::seed_from_u64(seed);
+        let mut checked = 0;
         let (info, spec) = match MODELS.iter().find(|m| m.name == cm.name) {
             Some(i) => (i, format!("model-spec/{}", i.spec)),
             None if cm.name == "builtins" || cm.name == "builtins_chunked" => {
@@ -254,7 +259,10 @@ fn every_c_function_of_every_model_equals_the_rust_one() {
             }
             checked += 1;
         }
-    }
+        checked
+    })
+    .into_iter()
+    .sum();
     assert_eq!(
         checked,
         50 * C_MODELS.len(),

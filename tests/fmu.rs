@@ -200,6 +200,9 @@ fn every_model_passes_fmpy_and_agrees_with_symdyn_run() {
     let dir = tempfile::tempdir().expect("temp dir");
     let opts = Options {
         kind: Kind::Both,
+        // Unoptimised: the release builds of the runtime and the six libraries took
+        // 100 s of CI; the runs below take a few seconds either way.
+        optimised: false,
         ..Options::new(dir.path().to_path_buf())
     };
     // fmpy validates every model's description (it reads no binary). The shared

@@ -61,6 +61,10 @@ pub struct Options {
     pub build_dir: PathBuf,
     /// The symdyn source tree (its `runtime/` and `fmi/` crates and `Cargo.lock`).
     pub source_dir: PathBuf,
+    /// An optimised library (cargo's release profile, the default). `false` builds it
+    /// unoptimised (the dev profile): the same code, in a third of the build time, for
+    /// checks that run the FMU briefly.
+    pub optimised: bool,
 }
 
 impl Options {
@@ -84,6 +88,7 @@ impl Options {
             out_dir,
             build_dir,
             source_dir,
+            optimised: true,
         }
     }
 }
@@ -196,9 +201,11 @@ pub fn export(spec: &Path, opts: &Options) -> Result<Exported, String> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let run = |offline: bool| {
         let mut c = Command::new(&cargo);
-        c.arg("build")
-            .arg("--release")
-            .arg("--lib")
+        c.arg("build");
+        if opts.optimised {
+            c.arg("--release");
+        }
+        c.arg("--lib")
             .arg("--quiet")
             .arg("--manifest-path")
             .arg(dir.join("Cargo.toml"))
@@ -229,7 +236,8 @@ pub fn export(spec: &Path, opts: &Options) -> Result<Exported, String> {
         ));
     }
     let build_seconds = built.elapsed().as_secs_f64();
-    let lib = target.join("release").join(match suffix {
+    let profile_dir = if opts.optimised { "release" } else { "debug" };
+    let lib = target.join(profile_dir).join(match suffix {
         "dll" => format!("{name}.dll"),
         _ => format!("lib{name}.{suffix}"),
     });
@@ -291,6 +299,11 @@ symdyn-runtime = {{ path = {runtime:?} }}
 [profile.release]
 opt-level = 3
 # Entry points catch panics, which needs unwinding.
+panic = "unwind"
+
+# An unoptimised build (`Options::optimised = false`) is for checks: no debugger.
+[profile.dev]
+debug = false
 panic = "unwind"
 "#,
         runtime = runtime.display().to_string()
