@@ -1,7 +1,8 @@
 //! Writes the C99 header of every model (double and float), a wrapper file per model and
 //! precision, and the Rust bindings; compiles the wrappers with the strictest warnings
 //! as errors. Specs are compiled in parallel and both headers and objects are cached by
-//! content in OUT_DIR, so an edit of one spec recompiles only its own files.
+//! content in the target folder (`Cache::shared`: clippy's, the tests' and the docs'
+//! builds of this script share it), so an edit of one spec recompiles only its own files.
 
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -110,8 +111,9 @@ fn main() {
     for f in &files {
         println!("cargo:rerun-if-changed={}", f.display());
     }
-    // Every spec on every core, unchanged ones from the cache in OUT_DIR.
-    let cache = Cache::new(&out.join("cache")).expect("OUT_DIR is writable");
+    // Every spec on every core, unchanged ones from the shared cache.
+    let cache =
+        Cache::shared(&out, include_str!("build.rs")).expect("the target folder is writable");
     // The builtins spec once more, emitted in chunks of four statements (the layout of
     // big models), as `builtins_chunked`.
     let mut jobs: Vec<(PathBuf, Option<usize>)> = files.iter().map(|f| (f.clone(), None)).collect();

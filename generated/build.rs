@@ -1,6 +1,7 @@
 //! Runs symdyn codegen over every `*.model` in `model-spec/` (recursively) into
 //! `OUT_DIR/models.rs`, in parallel, taking unchanged specs from a content-hash cache
-//! (`OUT_DIR/cache`). A spec error fails the build with the rendered diagnostics.
+//! shared by the target folder's builds (`target/symdyn-codegen-cache`, see
+//! `Cache::shared`). A spec error fails the build with the rendered diagnostics.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -59,9 +60,10 @@ fn main() {
         ..Default::default()
     };
     // One job per spec, on every core; an unchanged spec (and the files it uses) comes
-    // from the cache in OUT_DIR instead of being compiled again.
+    // from the shared cache instead of being compiled again.
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it"));
-    let cache = Cache::new(&out_dir.join("cache")).expect("OUT_DIR is writable");
+    let cache =
+        Cache::shared(&out_dir, include_str!("build.rs")).expect("the target folder is writable");
     let extra = format!(
         "{math:?} f32={single} unoptimised={unoptimised} lanes f32-lanes={F32_LANES:?} no-unoptimised={NO_UNOPTIMISED:?}"
     );

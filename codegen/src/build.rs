@@ -3,8 +3,9 @@
 //! compiled on every core).
 //!
 //! A cache key covers the spec, every file it `use`s, what the caller says shapes its
-//! output (options, features) and the running executable itself, so a changed code
-//! generator never reuses what an older one wrote.
+//! output (options, features) and the generator: the running executable
+//! ([`Cache::new`]), or the codegen's source and the caller's ([`Cache::shared`]), so a
+//! changed code generator never reuses what an older one wrote.
 
 use std::collections::hash_map::DefaultHasher;
 use std::hash::{Hash, Hasher};
@@ -30,6 +31,35 @@ impl Cache {
         exe.hash(&mut h);
         Ok(Cache {
             dir: dir.to_path_buf(),
+            salt: h.finish(),
+        })
+    }
+
+    /// A cache shared by every build in the target directory of `out_dir` (a build
+    /// script's `OUT_DIR`): the dev and release profiles, `cargo clippy`, `cargo doc` and
+    /// `cargo test` each build and run their own copy of a build script, and each then
+    /// finds what the first one generated. Salted with this crate's source and
+    /// `caller_source` (the build script's own text, `include_str!("build.rs")`, when it
+    /// shapes the output beyond the options in the key) instead of the executable, which
+    /// differs between those builds. Outside a target directory's `build/*/out`, the
+    /// cache is `out_dir/symdyn-cache`.
+    pub fn shared(out_dir: &Path, caller_source: &str) -> io::Result<Cache> {
+        let in_target = out_dir.file_name().is_some_and(|n| n == "out")
+            && out_dir
+                .ancestors()
+                .nth(2)
+                .and_then(Path::file_name)
+                .is_some_and(|n| n == "build");
+        let dir = match out_dir.ancestors().nth(4) {
+            Some(target) if in_target => target.join("symdyn-codegen-cache"),
+            _ => out_dir.join("symdyn-cache"),
+        };
+        std::fs::create_dir_all(&dir)?;
+        let mut h = DefaultHasher::new();
+        env!("SYMDYN_CODEGEN_FINGERPRINT").hash(&mut h);
+        caller_source.hash(&mut h);
+        Ok(Cache {
+            dir,
             salt: h.finish(),
         })
     }
@@ -147,6 +177,41 @@ mod tests {
         assert_eq!(cache.get(&k2, "rs").as_deref(), Some("pub fn f() {}"));
         assert!(cache.get_file(&k2, "rs").is_some());
         assert_eq!(cache.key(&dir.join("missing.model"), "std"), None);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn shared_caches_sit_in_the_target_folder_and_follow_the_callers_source() {
+        // Not `tempdir()`: the test beside this one removes that folder when it ends.
+        let dir = std::env::temp_dir().join(format!("symdyn-cache-shared-{}", std::process::id()));
+        let spec = dir.join("a.model");
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(&spec, "model a { state x = 1.0; der x = -x; }\n").unwrap();
+        let out = |profile: &str, unit: &str| {
+            dir.join("target")
+                .join(profile)
+                .join("build")
+                .join(unit)
+                .join("out")
+        };
+        let dev = Cache::shared(&out("debug", "m-1"), "fn main() {}").unwrap();
+        let release = Cache::shared(&out("release", "m-2"), "fn main() {}").unwrap();
+        let edited = Cache::shared(&out("debug", "m-3"), "fn main() { 1; }").unwrap();
+        assert_eq!(dev.dir, dir.join("target").join("symdyn-codegen-cache"));
+        assert_eq!(release.dir, dev.dir);
+        let k = dev.key(&spec, "std").unwrap();
+        assert_eq!(release.key(&spec, "std").unwrap(), k, "one entry for both");
+        assert_ne!(
+            edited.key(&spec, "std").unwrap(),
+            k,
+            "the caller's source counts"
+        );
+        dev.put(&k, "rs", b"x").unwrap();
+        assert_eq!(release.get(&k, "rs").as_deref(), Some("x"));
+        // Not a cargo OUT_DIR: the cache stays inside it.
+        let elsewhere = dir.join("plain");
+        let c = Cache::shared(&elsewhere, "").unwrap();
+        assert_eq!(c.dir, elsewhere.join("symdyn-cache"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

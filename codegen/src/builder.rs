@@ -241,8 +241,8 @@ impl Builder {
     /// For a build script: writes `OUT_DIR/<file>` and prints `cargo:rerun-if-changed`
     /// for the spec and every file it uses (also when the spec has errors, so that the
     /// fix triggers the rebuild). An unchanged spec with the same options and the same
-    /// build script comes from the cache in `OUT_DIR/symdyn-cache`. Returns the path
-    /// written.
+    /// symdyn-codegen comes from the cache that the target folder's builds share
+    /// ([`Cache::shared`](crate::build::Cache::shared)). Returns the path written.
     pub fn write_to_out_dir(&self, file: &str) -> Result<PathBuf, BuildError> {
         let out = std::env::var_os("OUT_DIR").ok_or_else(|| {
             BuildError::new("error: OUT_DIR is not set: `write_to_out_dir` is for build scripts (use `write_to` elsewhere)")
@@ -258,7 +258,7 @@ impl Builder {
             println!("cargo:rerun-if-changed={}", f.display());
         }
         self.check_module()?;
-        let cache = Cache::new(&out.join("symdyn-cache")).ok();
+        let cache = Cache::shared(&out, "").ok();
         let extra = format!(
             "{:?} {:?} {:?} {:?} {}",
             self.opts, self.lang, self.module, self.bake, self.no_param_jacobians
