@@ -64,9 +64,8 @@ fn main() {
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it"));
     let cache =
         Cache::shared(&out_dir, include_str!("build.rs")).expect("the target folder is writable");
-    let extra = format!(
-        "{math:?} f32={single} unoptimised={unoptimised} lanes f32-lanes={F32_LANES:?} no-unoptimised={NO_UNOPTIMISED:?}"
-    );
+    // The features choose which parts are generated, not what a part holds.
+    let extra = format!("{math:?}");
     for f in &files {
         println!("cargo:rerun-if-changed={}", f.display());
     }
@@ -182,6 +181,9 @@ const F32_LANES: &[&str] = &["vehicle14_magic_formula"];
 const NO_UNOPTIMISED: &[&str] = &["vehicle14_calspan", "vehicle14_dugoff", "vehicle14_linear"];
 
 /// Compiles one spec, or takes its output from the cache; `Ok(None)` for a library.
+/// Each part (the model, its f32 twin, its no-egg twin) is an entry of its own, so that
+/// builds with other features (the release run without twins, the tests with them)
+/// share what they have in common.
 fn generate(
     f: &Path,
     cache: &Cache,
@@ -191,19 +193,34 @@ fn generate(
     single: bool,
     unoptimised: bool,
 ) -> Result<Option<Generated>, String> {
-    let key = cache.key(f, extra);
-    if let Some(k) = &key {
-        if let Some([module, twin, plain, name]) = cache
-            .get_all(k, &["rs", "f32.rs", "plain.rs", "name"])
-            .and_then(|v| <[String; 4]>::try_from(v).ok())
-        {
-            return Ok((!name.is_empty()).then_some(Generated {
-                name,
-                module,
-                twin,
-                plain,
-            }));
+    let keys = ["model", "f32", "plain"].map(|part| cache.key(f, &format!("{extra} {part}")));
+    let cached = |i: usize, whats: &[&str]| keys[i].as_ref().and_then(|k| cache.get_all(k, whats));
+    let model = cached(0, &["rs", "name"]);
+    // A library (no model) is stored as an empty name: nothing else to look for.
+    if let Some([_, name]) = model.as_deref() {
+        if name.is_empty() {
+            return Ok(None);
         }
+    }
+    let twin = if single {
+        cached(1, &["rs"])
+    } else {
+        Some(vec![String::new()])
+    };
+    let plain = if unoptimised {
+        cached(2, &["rs"])
+    } else {
+        Some(vec![String::new()])
+    };
+    if let (Some([module, name]), Some([twin]), Some([plain])) =
+        (model.as_deref(), twin.as_deref(), plain.as_deref())
+    {
+        return Ok(Some(Generated {
+            name: name.clone(),
+            module: module.clone(),
+            twin: twin.clone(),
+            plain: plain.clone(),
+        }));
     }
     let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
     let copts = CompileOptions {
@@ -211,25 +228,33 @@ fn generate(
         ..Default::default()
     };
     let c = compile_file(f, &copts).map_err(|e| e.to_string())?;
-    let g = c.model.map(|m| {
-        // Lane functions for every model but the .tir cars (see `NO_TWINS`).
-        let lanes = EmitOptions {
-            ensemble: !NO_TWINS.contains(&m.name.as_str()),
-            ..opts.clone()
-        };
-        let mut module = emit::module(&m, &lanes);
-        module.push('\n');
-        let mut twin = String::new();
-        // The twins serve the tests and benches of the f32 and no-egg builds, which read
-        // the small models and the four classic cars; the .tir models are each as big as
-        // all of those together, and a copy of them would double the test build for
-        // rows nobody reads.
-        let twins = !NO_TWINS.contains(&m.name.as_str());
-        let (single, unoptimised) = (
-            single && twins,
-            unoptimised && twins && !NO_UNOPTIMISED.contains(&m.name.as_str()),
-        );
-        if single {
+    // Best effort: a cache that cannot be written only costs the next build time. The
+    // name goes last: an entry is complete once it exists.
+    let put = |i: usize, parts: &[(&str, &str)]| {
+        if let Some(k) = &keys[i] {
+            let _ = cache.put_all(k, parts);
+        }
+    };
+    let Some(m) = c.model else {
+        put(0, &[("rs", ""), ("name", "")]);
+        return Ok(None);
+    };
+    // Lane functions for every model but the .tir cars (see `NO_TWINS`).
+    let lanes = EmitOptions {
+        ensemble: !NO_TWINS.contains(&m.name.as_str()),
+        ..opts.clone()
+    };
+    let mut module = emit::module(&m, &lanes);
+    module.push('\n');
+    put(0, &[("rs", &module), ("name", &m.name)]);
+    // The twins serve the tests and benches of the f32 and no-egg builds, which read
+    // the small models and the four classic cars; the .tir models are each as big as
+    // all of those together, and a copy of them would double the test build for
+    // rows nobody reads.
+    let twins = !NO_TWINS.contains(&m.name.as_str());
+    let mut twin = String::new();
+    if single {
+        if twins {
             let lanes32 = EmitOptions {
                 ensemble: F32_LANES.contains(&m.name.as_str()),
                 ..opts32.clone()
@@ -237,8 +262,11 @@ fn generate(
             twin = emit::module(&m, &lanes32);
             twin.push('\n');
         }
-        let mut plain = String::new();
-        if unoptimised {
+        put(1, &[("rs", &twin)]);
+    }
+    let mut plain = String::new();
+    if unoptimised {
+        if twins && !NO_UNOPTIMISED.contains(&m.name.as_str()) {
             let no_egg = CompileOptions {
                 no_egg: true,
                 ..Default::default()
@@ -248,27 +276,12 @@ fn generate(
                 plain.push('\n');
             }
         }
-        Generated {
-            name: m.name.clone(),
-            module,
-            twin,
-            plain,
-        }
-    });
-    if let Some(k) = &key {
-        let empty = Generated::default();
-        let e = g.as_ref().unwrap_or(&empty);
-        // Best effort: a cache that cannot be written only costs the next build time.
-        // The name goes last: an entry is complete once it exists.
-        let _ = cache.put_all(
-            k,
-            &[
-                ("rs", &e.module),
-                ("f32.rs", &e.twin),
-                ("plain.rs", &e.plain),
-                ("name", &e.name),
-            ],
-        );
+        put(2, &[("rs", &plain)]);
     }
-    Ok(g)
+    Ok(Some(Generated {
+        name: m.name.clone(),
+        module,
+        twin,
+        plain,
+    }))
 }
