@@ -156,7 +156,6 @@ fn main() {
 }
 
 /// What one spec contributes: its model's name and modules (empty when not asked for).
-#[derive(Default)]
 struct Generated {
     name: String,
     module: String,
@@ -202,24 +201,22 @@ fn generate(
             return Ok(None);
         }
     }
-    let twin = if single {
-        cached(1, &["rs"])
-    } else {
-        Some(vec![String::new()])
+    // A part not asked for is empty; one asked for and missing is `None`.
+    let part = |i: usize, wanted: bool| {
+        if wanted {
+            cached(i, &["rs"]).and_then(|v| v.into_iter().next())
+        } else {
+            Some(String::new())
+        }
     };
-    let plain = if unoptimised {
-        cached(2, &["rs"])
-    } else {
-        Some(vec![String::new()])
-    };
-    if let (Some([module, name]), Some([twin]), Some([plain])) =
-        (model.as_deref(), twin.as_deref(), plain.as_deref())
+    if let (Some([module, name]), Some(twin), Some(plain)) =
+        (model.as_deref(), part(1, single), part(2, unoptimised))
     {
         return Ok(Some(Generated {
             name: name.clone(),
             module: module.clone(),
-            twin: twin.clone(),
-            plain: plain.clone(),
+            twin,
+            plain,
         }));
     }
     let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or_default();

@@ -92,13 +92,9 @@ fn info(name: &str) -> &'static ModelInfo {
 fn every_c_function_of_every_model_equals_the_rust_one() {
     // The spec with every builtin is not in the registry: its std build (std-check) is.
     let builtins_info = symdyn::models::model_info!(builtins, "builtins.model");
-    // The models on every core, each with points of its own (seeded by its name, so that
-    // adding a model does not move the others').
+    // The models on every core, each with points of its own.
     let checked: usize = symdyn::codegen::build::par_map(C_MODELS, |cm| {
-        let seed = cm.name.bytes().fold(0xcbf29ce484222325_u64, |h, b| {
-            (h ^ u64::from(b)).wrapping_mul(0x100000001b3)
-        });
-        let mut rng = StdRng::seed_from_u64(seed);
+        let mut rng = StdRng::seed_from_u64(common::seed_of(cm.name));
         let mut checked = 0;
         let (info, spec) = match MODELS.iter().find(|m| m.name == cm.name) {
             Some(i) => (i, format!("model-spec/{}", i.spec)),

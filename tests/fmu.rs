@@ -210,8 +210,8 @@ fn every_model_passes_fmpy_and_agrees_with_symdyn_run() {
     // interface code handles otherwise: no parameters (hires), a table (engine_map), a
     // few hundred parameters (mf_tyre_eval). The interface is one generic file over the
     // model's sizes, and symdyn-models compiles every model's generated code, so the
-    // other 18 release builds (about 110 s of CI, the .tir cars 40 s each) would check
-    // nothing new.
+    // other 19 builds (about 110 s of CI in release, the .tir cars 40 s each) would
+    // check nothing new.
     const BUILT: &[&str] = &[
         "quarter_car",
         "robertson",

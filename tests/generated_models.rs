@@ -32,12 +32,7 @@ fn generated_code_matches_ir_and_finite_differences() {
     models.sort_by_key(|m| std::cmp::Reverse(m.jac_pattern.len()));
     symdyn::codegen::build::par_map(&models, |info| {
         let model = common::compile(&format!("model-spec/{}", info.spec));
-        // Seeded by the name (FNV-1a), so that adding a model does not move the points
-        // of the others.
-        let seed = info.name.bytes().fold(0xcbf29ce484222325_u64, |h, b| {
-            (h ^ u64::from(b)).wrapping_mul(0x100000001b3)
-        });
-        common::check_model(info, &model, 120, 2.0, seed);
+        common::check_model(info, &model, 120, 2.0, common::seed_of(info.name));
     });
 }
 

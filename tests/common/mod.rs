@@ -36,6 +36,14 @@ pub fn specs(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
     out
 }
 
+/// A seed from a model's name (FNV-1a), so that adding a model does not move the random
+/// points of the others.
+pub fn seed_of(name: &str) -> u64 {
+    name.bytes().fold(0xcbf29ce484222325_u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x100000001b3)
+    })
+}
+
 /// Compiles a spec relative to the workspace root; panics with the diagnostics.
 pub fn compile(rel: &str) -> Model {
     match compile_file(&root().join(rel), &CompileOptions::default()) {
