@@ -1,7 +1,7 @@
 //! A spec that uses every builtin and expression form (`tests/specs/builtins.model`),
 //! generated for `std` and for `no_std` + libm, against the IR and finite differences.
 
-mod common;
+use crate::common;
 
 use std_check::{builtins, builtins_chunked, builtins_inline};
 

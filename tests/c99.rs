@@ -6,7 +6,7 @@
 //! f64 Rust code to 1e-4 of each row's scale on the vehicles; and `NAME_params_validate`
 //! names the first parameter out of its bounds.
 
-mod common;
+use crate::common;
 
 use std_check::builtins;
 

@@ -1,6 +1,6 @@
 //! The command line: exit codes, messages, the `--stats` format, the default job.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 

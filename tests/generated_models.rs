@@ -1,7 +1,7 @@
 //! Every model in `model-spec/`: generated code against the IR interpreter and finite
 //! differences, at 100+ random points each.
 
-mod common;
+use crate::common;
 
 use symdyn::models::MODELS;
 

@@ -2,7 +2,7 @@
 //! `symdyn-estimator`) make at build time contains nothing outside `core`/`libm`, and
 //! computes what the `std` build computes.
 
-mod common;
+use crate::common;
 
 use std_check::builtins as builtins_std;
 
