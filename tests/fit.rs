@@ -290,8 +290,8 @@ fn parameters_the_window_cannot_tell_apart_are_named() {
 
 #[test]
 fn the_14dof_car_takes_measured_steer_speed_and_initial_state() {
-    // Paths in a scenario's [inputs] are relative to the working directory.
-    std::env::set_current_dir(root()).unwrap();
+    // Paths in a scenario's [inputs] are relative to the working directory, which cargo
+    // sets to the package root (no test changes it: they share one process).
     let path = root().join("fits/stanford-250lm-14dof.toml");
     let sc = symdyn::scenario::load(path.to_str().unwrap(), &[]).unwrap();
     let o = symdyn::sim::run(&sc).unwrap();
