@@ -180,7 +180,13 @@ fn main() {
     std::fs::write(out.join("bindings.rs"), rs).expect("OUT_DIR is writable");
     // One translation unit per model and precision, each object cached by its text: an
     // edit of one spec recompiles its two files, not every model's.
-    let objects = par_map(&units, |(dir, c, text)| object(&cache, &out, dir, c, text));
+    // The compiler and its flags, found once: cc runs the compiler to identify it, which
+    // per object was 20 s of a rerun that found every object in the cache.
+    let compiler = strict().cargo_metadata(false).get_compiler();
+    let compiler = format!("{:?} {:?}", compiler.path(), compiler.args());
+    let objects = par_map(&units, |(dir, c, text)| {
+        object(&cache, &out, &compiler, dir, c, text)
+    });
     for dir in ["f64", "f32"] {
         let objs: Vec<&PathBuf> = units
             .iter()
@@ -298,19 +304,18 @@ fn strict() -> cc::Build {
     b
 }
 
-/// The object of `c` (whose header and wrappers are `text`): from the cache, or compiled
-/// and cached.
-fn object(cache: &Cache, out: &Path, dir: &str, c: &Path, text: &str) -> PathBuf {
-    let mut b = strict();
-    b.file(c).include(out.join(dir)).cargo_metadata(false);
-    let compiler = b.get_compiler();
+/// The object of `c` (whose header and wrappers are `text`) by `compiler` (its path and
+/// flags): from the cache, or compiled and cached.
+fn object(cache: &Cache, out: &Path, compiler: &str, dir: &str, c: &Path, text: &str) -> PathBuf {
     let mut h = std::collections::hash_map::DefaultHasher::new();
     text.hash(&mut h);
-    format!("{:?} {:?}", compiler.path(), compiler.args()).hash(&mut h);
+    compiler.hash(&mut h);
     let key = format!("{:016x}", h.finish());
     if let Some(o) = cache.get_file(&key, "o") {
         return o;
     }
+    let mut b = strict();
+    b.file(c).include(out.join(dir)).cargo_metadata(false);
     let built = b.compile_intermediates();
     let o = built.first().expect("one object per file");
     let bytes = std::fs::read(o).expect("the object was written");

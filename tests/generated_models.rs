@@ -128,3 +128,41 @@ fn kinks_are_found_where_the_stencil_crosses_them() {
     assert!(crossed(-0.3, 5e-5, 1, 1e-4));
     assert!(!crossed(-0.3, 1.0, 1, 1e-4));
 }
+
+#[test]
+fn incremental_pricing_of_the_local_search_chooses_as_full_walks() {
+    // The search after extraction prices a trial move by what it changes; the reference
+    // walks the whole solution for every trial. Same choices, so the same artifacts.
+    use symdyn::codegen::{compile_file, CompileOptions};
+    let nodes = |g: &symdyn::codegen::ir::Graph, r: &[symdyn::codegen::ir::Id]| {
+        g.reachable(r)
+            .into_iter()
+            .map(|id| format!("{:?}", g.node(id)))
+            .collect::<Vec<_>>()
+    };
+    for spec in [
+        "model-spec/vehicle/ride7.model",
+        "model-spec/vehicle/vehicle14_linear.model",
+    ] {
+        let path = common::root().join(spec);
+        let fast = compile_file(&path, &CompileOptions::default()).unwrap();
+        let mut opts = CompileOptions::default();
+        opts.limits.full_walks = true;
+        let walked = compile_file(&path, &opts).unwrap();
+        let (fast, walked) = (fast.model.unwrap(), walked.model.unwrap());
+        assert_eq!(fast.simplified.len(), walked.simplified.len());
+        for (a, b) in fast.simplified.iter().zip(&walked.simplified) {
+            assert_eq!(
+                a.report.cost_out, b.report.cost_out,
+                "{spec}: {:?}",
+                a.artifact
+            );
+            assert_eq!(
+                nodes(&a.graph, &a.roots),
+                nodes(&b.graph, &b.roots),
+                "{spec}: {:?}",
+                a.artifact
+            );
+        }
+    }
+}

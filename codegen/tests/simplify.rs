@@ -176,16 +176,33 @@ static SKIPPED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize:
 /// loose comparisons, which must stay the exception.
 static LOOSE: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
+/// The nodes reachable from `r`, in order, as text: two graphs with the same list hold
+/// the same expressions built the same way.
+fn nodes(s: &Graph, r: &[Id]) -> Vec<String> {
+    s.reachable(r)
+        .into_iter()
+        .map(|id| format!("{:?}", s.node(id)))
+        .collect()
+}
+
 fn check(e: &E, points: &[[f64; 3]]) -> Result<(), TestCaseError> {
     let mut g = Graph::new(true);
     let root = build(&mut g, e);
     let limits = Limits {
         nodes: 3000,
         iters: 6,
-        time: None,
+        ..Limits::default()
     };
     let (s, roots, report) = simplify(&g, &[root], &limits);
     prop_assert!(report.cost_out <= report.cost_in);
+    // The local search priced by what each move changes decides as full walks do.
+    let walked = Limits {
+        full_walks: true,
+        ..limits
+    };
+    let (w, w_roots, w_report) = simplify(&g, &[root], &walked);
+    prop_assert_eq!(nodes(&s, &roots), nodes(&w, &w_roots));
+    prop_assert_eq!(report.cost_out, w_report.cost_out);
     for x in points {
         let env = Env {
             t: 0.0,
@@ -404,12 +421,6 @@ fn saturation_is_deterministic_and_a_time_stop_is_reported() {
         assert_eq!(h.join().expect("no panic"), rep_a.cost_out);
     }
     assert_eq!(ra, rb);
-    let nodes = |s: &Graph, r: &[Id]| -> Vec<String> {
-        s.reachable(r)
-            .into_iter()
-            .map(|id| format!("{:?}", s.node(id)))
-            .collect()
-    };
     assert_eq!(nodes(&a, &ra), nodes(&b, &rb));
     assert!(!rep_a.timed_out && !rep_a.fell_back && !rep_b.timed_out);
 
