@@ -530,39 +530,31 @@ impl Live {
         }
     }
 
-    /// Adds an edge to each child of `node`; a class that comes alive brings its own
-    /// choice's edges (and cost) with it.
-    fn add_edges(&mut self, eg: &EG, choice: &[Option<Math>], node: &Math) {
+    /// Adds (`add`) or removes an edge to each child of `node`: a class that comes
+    /// alive brings its own choice's edges and cost with it, one that dies takes them.
+    fn shift_edges(&mut self, eg: &EG, choice: &[Option<Math>], node: &Math, add: bool) {
         self.stack
             .extend(egg::Language::children(node).iter().map(|k| eg.find(*k)));
         while let Some(c) = self.stack.pop() {
             let ci = usize::from(c);
-            self.undo.push((ci, self.rc[ci]));
-            self.rc[ci] += 1;
-            if self.rc[ci] == 1 {
-                if let Some(n) = &choice[ci] {
-                    self.cost += node_cost(n, eg);
-                    self.stack
-                        .extend(egg::Language::children(n).iter().map(|k| eg.find(*k)));
-                }
+            let before = self.rc[ci];
+            // Every removed edge was counted (the counts follow each live class's
+            // current choice), so a count is never below one here; the guard only keeps
+            // a broken count from walking a cycle forever.
+            if !add && before == 0 {
+                continue;
             }
-        }
-    }
-
-    /// Removes an edge to each child of `node`; a class that dies takes its own
-    /// choice's edges (and cost) with it.
-    fn remove_edges(&mut self, eg: &EG, choice: &[Option<Math>], node: &Math) {
-        self.stack
-            .extend(egg::Language::children(node).iter().map(|k| eg.find(*k)));
-        while let Some(c) = self.stack.pop() {
-            let ci = usize::from(c);
-            self.undo.push((ci, self.rc[ci]));
-            // Counts are exact for an acyclic solution; a trial that made a cycle is
-            // undone or recounted, so this never goes below zero there.
-            self.rc[ci] = self.rc[ci].saturating_sub(1);
-            if self.rc[ci] == 0 {
+            self.undo.push((ci, before));
+            self.rc[ci] = if add { before + 1 } else { before - 1 };
+            let flipped = if add { before == 0 } else { before == 1 };
+            if flipped {
                 if let Some(n) = &choice[ci] {
-                    self.cost = self.cost.saturating_sub(node_cost(n, eg));
+                    let w = node_cost(n, eg);
+                    self.cost = if add {
+                        self.cost + w
+                    } else {
+                        self.cost.saturating_sub(w)
+                    };
                     self.stack
                         .extend(egg::Language::children(n).iter().map(|k| eg.find(*k)));
                 }
@@ -650,12 +642,12 @@ fn improve(eg: &EG, roots: &[EId], choice: &mut HashMap<EId, Math>, full_walks: 
             for (ui, _) in &was_live {
                 let n = dense[*ui].clone().expect("switched to a node");
                 live.cost += node_cost(&n, eg);
-                live.add_edges(eg, &dense, &n);
+                live.shift_edges(eg, &dense, &n, true);
             }
             for (_, old) in &was_live {
                 if let Some(old) = old {
                     live.cost = live.cost.saturating_sub(node_cost(old, eg));
-                    live.remove_edges(eg, &dense, old);
+                    live.shift_edges(eg, &dense, old, false);
                 }
             }
             let verdict = if full_walks || live.cost < best {
