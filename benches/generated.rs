@@ -4,7 +4,8 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use symdyn::models::{unoptimised, ModelInfo, MODELS};
+use symdyn::models::{ModelInfo, MODELS};
+use symdyn_models_twins::unoptimised;
 
 fn bench_info(c: &mut Criterion, info: &ModelInfo, label: &str) {
     let n = info.n_states();
@@ -82,7 +83,7 @@ macro_rules! typed_one {
 macro_rules! typed {
     ($c:expr, $($name:ident),*) => {$(
         typed_one!($c, "egg", $name, symdyn::models::$name);
-        typed_one!($c, "no_egg", $name, symdyn::models::unoptimised::$name);
+        typed_one!($c, "no_egg", $name, symdyn_models_twins::unoptimised::$name);
     )*};
 }
 
@@ -180,8 +181,8 @@ fn vehicle_tir(c: &mut Criterion) {
 /// sparse one and the Jacobian-only one (all three inline one shared body), over 256
 /// rolling states.
 fn vehicle_precision(c: &mut Criterion) {
-    use symdyn::models::f32::vehicle14_magic_formula as s;
     use symdyn::models::vehicle14_magic_formula as m;
+    use symdyn_models_twins::f32::vehicle14_magic_formula as s;
     let xs = rolling_states();
     let xs32: Vec<[f32; m::N_STATES]> = xs.iter().map(|x| x.map(|v| v as f32)).collect();
     let mut u = [0.0; m::N_INPUTS];

@@ -2,6 +2,12 @@
 //! `OUT_DIR/models.rs`, in parallel, taking unchanged specs from a content-hash cache
 //! shared by the target folder's builds (`target/symdyn-codegen-cache`, see
 //! `Cache::shared`). A spec error fails the build with the rendered diagnostics.
+//!
+//! Two crates run this script: symdyn-models (the models) and symdyn-models-twins
+//! (`models-twins/`: every model again in f32 and without egg, for the tests and
+//! benches). The twins are a crate of their own so that symdyn-models has the same
+//! features in the test build as in `cargo run`, the Python package and the peers,
+//! which then share its build.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -52,8 +58,12 @@ fn main() {
         math,
         ..Default::default()
     };
-    let unoptimised = std::env::var_os("CARGO_FEATURE_UNOPTIMISED").is_some();
-    let single = std::env::var_os("CARGO_FEATURE_F32").is_some();
+    let twins_crate = std::env::var("CARGO_PKG_NAME").as_deref() == Ok("symdyn-models-twins");
+    let want = Want {
+        model: !twins_crate,
+        single: twins_crate,
+        unoptimised: twins_crate,
+    };
     let opts32 = EmitOptions {
         math,
         float: Float::F32,
@@ -64,13 +74,13 @@ fn main() {
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it"));
     let cache =
         Cache::shared(&out_dir, include_str!("build.rs")).expect("the target folder is writable");
-    // The features choose which parts are generated, not what a part holds.
+    // The crate chooses which parts are generated, not what a part holds.
     let extra = format!("{math:?}");
     for f in &files {
         println!("cargo:rerun-if-changed={}", f.display());
     }
     let results = par_map(&files, |f| {
-        generate(f, &cache, &extra, &opts, &opts32, single, unoptimised)
+        generate(f, &cache, &extra, &opts, &opts32, want)
     });
     let mut twins = String::new();
     let mut out = String::new();
@@ -114,10 +124,37 @@ fn main() {
     if failed {
         std::process::exit(1);
     }
+    if want.model {
+        registry(&mut out, &names);
+    }
+    if want.single {
+        out.push_str(
+            "/// Every model again in single precision (`--float f32`): the same API in `f32`.\npub mod f32 {\n",
+        );
+        out.push_str(&twins);
+        out.push_str("}\n");
+    }
+    if want.unoptimised {
+        out.push_str(
+            "/// The models generated without equality saturation (folding and CSE only).\npub mod unoptimised {\n    use super::*;\n",
+        );
+        out.push_str(&plain);
+        out.push_str("    /// Every unoptimised model, in name order.\n    pub static MODELS: &[ModelInfo] = &[\n");
+        for (name, rel) in &plain_names {
+            out.push_str(&format!("        model_info!({name}, {rel:?}),\n"));
+        }
+        out.push_str("    ];\n}\n");
+    }
+    let dest = out_dir.join("models.rs");
+    std::fs::write(&dest, out).expect("OUT_DIR is writable");
+}
+
+/// The registry of the models in `names` (name -> spec): `MODELS` and `visit`.
+fn registry(out: &mut String, names: &BTreeMap<String, String>) {
     out.push_str(
         "/// Every generated model, in name order.\npub static MODELS: &[ModelInfo] = &[\n",
     );
-    for (name, rel) in &names {
+    for (name, rel) in names {
         let pj = if NO_TWINS.contains(&name.as_str()) {
             ", no_param_jacobians"
         } else {
@@ -133,26 +170,15 @@ fn main() {
         ));
     }
     out.push_str("        _ => None,\n    }\n}\n");
-    if single {
-        out.push_str(
-            "/// Every model again in single precision (`--float f32`): the same API in `f32`.\npub mod f32 {\n",
-        );
-        out.push_str(&twins);
-        out.push_str("}\n");
-    }
-    if unoptimised {
-        out.push_str(
-            "/// The models generated without equality saturation (folding and CSE only).\npub mod unoptimised {\n    use super::*;\n",
-        );
-        out.push_str(&plain);
-        out.push_str("    /// Every unoptimised model, in name order.\n    pub static MODELS: &[ModelInfo] = &[\n");
-        for (name, rel) in &plain_names {
-            out.push_str(&format!("        model_info!({name}, {rel:?}),\n"));
-        }
-        out.push_str("    ];\n}\n");
-    }
-    let dest = out_dir.join("models.rs");
-    std::fs::write(&dest, out).expect("OUT_DIR is writable");
+}
+
+/// The parts a build generates: the models (symdyn-models) or their f32 and no-egg twins
+/// (symdyn-models-twins).
+#[derive(Clone, Copy)]
+struct Want {
+    model: bool,
+    single: bool,
+    unoptimised: bool,
 }
 
 /// What one spec contributes: its model's name and modules (empty when not asked for).
@@ -176,45 +202,46 @@ const F32_LANES: &[&str] = &["vehicle14_magic_formula"];
 /// Models without a no-egg twin although they have the others: the 14-DOF car's tyre
 /// variants, whose egg gain in `--bench generated` is the Magic Formula car's picture
 /// (the same body, another tyre `fn`), and whose twins were 1.4 MB of generated Rust in
-/// every test build (the `unoptimised` feature is on for tests and benches alike).
+/// every test build (the twins crate is built for tests and benches alike).
 const NO_UNOPTIMISED: &[&str] = &["vehicle14_calspan", "vehicle14_dugoff", "vehicle14_linear"];
 
 /// Compiles one spec, or takes its output from the cache; `Ok(None)` for a library.
-/// Each part (the model, its f32 twin, its no-egg twin) is an entry of its own, so that
-/// builds with other features (the release run without twins, the tests with them)
-/// share what they have in common.
+/// Each part (the model, its f32 twin, its no-egg twin) is an entry of its own, with the
+/// model's name (empty for a library), so that the two crates' builds (and the release
+/// build, which has no twins) share what they have in common.
 fn generate(
     f: &Path,
     cache: &Cache,
     extra: &str,
     opts: &EmitOptions,
     opts32: &EmitOptions,
-    single: bool,
-    unoptimised: bool,
+    want: Want,
 ) -> Result<Option<Generated>, String> {
     let keys = ["model", "f32", "plain"].map(|part| cache.key(f, &format!("{extra} {part}")));
-    let cached = |i: usize, whats: &[&str]| keys[i].as_ref().and_then(|k| cache.get_all(k, whats));
-    let model = cached(0, &["rs", "name"]);
-    // A library (no model) is stored as an empty name: nothing else to look for.
-    if let Some([_, name]) = model.as_deref() {
+    let wanted = [want.model, want.single, want.unoptimised];
+    // A part not asked for is `("", "")`; one asked for and missing is `None`.
+    let part = |i: usize| -> Option<[String; 2]> {
+        if !wanted[i] {
+            return Some([String::new(), String::new()]);
+        }
+        let v = keys[i]
+            .as_ref()
+            .and_then(|k| cache.get_all(k, &["rs", "name"]))?;
+        <[String; 2]>::try_from(v).ok()
+    };
+    if let (Some([module, n0]), Some([twin, n1]), Some([plain, n2])) = (part(0), part(1), part(2)) {
+        // Every wanted part names the model; a library is stored as an empty name.
+        let name = [n0, n1, n2]
+            .into_iter()
+            .zip(wanted)
+            .find_map(|(n, w)| w.then_some(n))
+            .unwrap_or_default();
         if name.is_empty() {
             return Ok(None);
         }
-    }
-    // A part not asked for is empty; one asked for and missing is `None`.
-    let part = |i: usize, wanted: bool| {
-        if wanted {
-            cached(i, &["rs"]).and_then(|v| v.into_iter().next())
-        } else {
-            Some(String::new())
-        }
-    };
-    if let (Some([module, name]), Some(twin), Some(plain)) =
-        (model.as_deref(), part(1, single), part(2, unoptimised))
-    {
         return Ok(Some(Generated {
-            name: name.clone(),
-            module: module.clone(),
+            name,
+            module,
             twin,
             plain,
         }));
@@ -227,30 +254,37 @@ fn generate(
     let c = compile_file(f, &copts).map_err(|e| e.to_string())?;
     // Best effort: a cache that cannot be written only costs the next build time. The
     // name goes last: an entry is complete once it exists.
-    let put = |i: usize, parts: &[(&str, &str)]| {
+    let put = |i: usize, rs: &str, name: &str| {
         if let Some(k) = &keys[i] {
-            let _ = cache.put_all(k, parts);
+            let _ = cache.put_all(k, &[("rs", rs), ("name", name)]);
         }
     };
     let Some(m) = c.model else {
-        put(0, &[("rs", ""), ("name", "")]);
+        for (i, w) in wanted.into_iter().enumerate() {
+            if w {
+                put(i, "", "");
+            }
+        }
         return Ok(None);
     };
-    // Lane functions for every model but the .tir cars (see `NO_TWINS`).
-    let lanes = EmitOptions {
-        ensemble: !NO_TWINS.contains(&m.name.as_str()),
-        ..opts.clone()
-    };
-    let mut module = emit::module(&m, &lanes);
-    module.push('\n');
-    put(0, &[("rs", &module), ("name", &m.name)]);
+    let mut module = String::new();
+    if want.model {
+        // Lane functions for every model but the .tir cars (see `NO_TWINS`).
+        let lanes = EmitOptions {
+            ensemble: !NO_TWINS.contains(&m.name.as_str()),
+            ..opts.clone()
+        };
+        module = emit::module(&m, &lanes);
+        module.push('\n');
+        put(0, &module, &m.name);
+    }
     // The twins serve the tests and benches of the f32 and no-egg builds, which read
     // the small models and the four classic cars; the .tir models are each as big as
     // all of those together, and a copy of them would double the test build for
     // rows nobody reads.
     let twins = !NO_TWINS.contains(&m.name.as_str());
     let mut twin = String::new();
-    if single {
+    if want.single {
         if twins {
             let lanes32 = EmitOptions {
                 ensemble: F32_LANES.contains(&m.name.as_str()),
@@ -259,10 +293,10 @@ fn generate(
             twin = emit::module(&m, &lanes32);
             twin.push('\n');
         }
-        put(1, &[("rs", &twin)]);
+        put(1, &twin, &m.name);
     }
     let mut plain = String::new();
-    if unoptimised {
+    if want.unoptimised {
         if twins && !NO_UNOPTIMISED.contains(&m.name.as_str()) {
             let no_egg = CompileOptions {
                 no_egg: true,
@@ -273,7 +307,7 @@ fn generate(
                 plain.push('\n');
             }
         }
-        put(2, &[("rs", &plain)]);
+        put(2, &plain, &m.name);
     }
     Ok(Some(Generated {
         name: m.name.clone(),

@@ -143,7 +143,7 @@ fn lane_functions_have_the_scalar_bits_in_every_lane_of_every_model() {
 /// The f32 twins have eight lanes, each with the scalar f32 function's bits.
 #[test]
 fn f32_lanes_have_the_scalar_bits() {
-    use symdyn::models::f32::vehicle14_magic_formula as m;
+    use symdyn_models_twins::f32::vehicle14_magic_formula as m;
     assert_eq!(m::lanes::LANES, 8);
     let mut rng = Rng(7);
     let p0 = m::Params::default();

@@ -348,8 +348,8 @@ fn the_14dof_car_takes_measured_steer_speed_and_initial_state() {
 
 #[test]
 fn the_f32_parameter_jacobians_agree_with_f64() {
-    use symdyn::models::f32::track_car as single;
     use symdyn::models::track_car as double;
+    use symdyn_models_twins::f32::track_car as single;
     let x = [24.0, 0.5, 0.35, 8.0];
     let u = [0.05, 24.5, 1.5];
     let (p64, p32) = (double::Params::default(), single::Params::default());

@@ -232,7 +232,7 @@ fn the_f32_twins_agree_with_f64_to_1e_4_of_each_rows_scale() {
     use rand::SeedableRng;
     macro_rules! check {
         ($($m:ident),*) => {$({
-            use symdyn::models::f32::$m as single;
+            use symdyn_models_twins::f32::$m as single;
             use symdyn::models::$m as double;
             let info = symdyn::models::find(stringify!($m)).unwrap();
             let mut rng = rand::rngs::StdRng::seed_from_u64(32);
