@@ -272,6 +272,27 @@ pub fn shape_mut<'s, const N: usize>(
     })
 }
 
+/// One slice wrapper of a generated function: `call!(NAME::f, t, x, u, p, outs...)`
+/// checks the lengths of `x`, `u` and `p` (the outputs are checked by the caller's
+/// `shape_mut`/`matrix_mut`), builds `Params` and calls `f` with the outputs in place, so
+/// a dense matrix is written straight into the caller's slice (the generated dense
+/// functions zero-fill it first).
+#[doc(hidden)]
+#[macro_export]
+macro_rules! call {
+    ($m:ident :: $f:ident, $t:ident, $x:ident, $u:ident, $p:ident $(, $out:expr)+) => {{
+        let params = $m::Params::from_array($crate::shape("p", $p)?);
+        $m::$f(
+            $t,
+            $crate::shape("x", $x)?,
+            $crate::shape("u", $u)?,
+            &params
+            $(, $out)+
+        );
+        Ok(())
+    }};
+}
+
 /// Builds the [`ModelInfo`] of a generated module (also of a standalone file placed with
 /// `#[path = "OUT.rs"] mod NAME;`): `model_info!(NAME, "spec.model")`.
 #[macro_export]
@@ -305,91 +326,33 @@ macro_rules! model_info {
             x0: &$m::X0,
             param_defaults: &$m::PARAM_DEFAULTS,
             jac_pattern: &$m::JAC_PATTERN,
-            rhs: |t, x, u, p, out| {
-                let p = $m::Params::from_array($crate::shape("p", p)?);
-                $m::rhs(
-                    t,
-                    $crate::shape("x", x)?,
-                    $crate::shape("u", u)?,
-                    &p,
-                    $crate::shape_mut("dx", out)?,
-                );
-                Ok(())
-            },
+            rhs: |t, x, u, p, out| $crate::call!($m::rhs, t, x, u, p, $crate::shape_mut("dx", out)?),
             jacobian: |t, x, u, p, out| {
                 const N: usize = $m::N_STATES;
-                let p = $m::Params::from_array($crate::shape("p", p)?);
-                let out = $crate::shape_mut::<{ N * N }>("jac", out)?;
-                let mut jac = [[0.0; N]; N];
-                $m::jacobian(
-                    t,
-                    $crate::shape("x", x)?,
-                    $crate::shape("u", u)?,
-                    &p,
-                    &mut jac,
-                );
-                for (o, v) in out.iter_mut().zip(jac.iter().flatten()) {
-                    *o = *v;
-                }
-                Ok(())
+                $crate::call!($m::jacobian, t, x, u, p, $crate::matrix_mut::<N, N>("jac", out)?)
             },
             jacobian_sparse: |t, x, u, p, out| {
-                let p = $m::Params::from_array($crate::shape("p", p)?);
-                $m::jacobian_sparse(
-                    t,
-                    $crate::shape("x", x)?,
-                    $crate::shape("u", u)?,
-                    &p,
-                    $crate::shape_mut("vals", out)?,
-                );
-                Ok(())
+                $crate::call!($m::jacobian_sparse, t, x, u, p, $crate::shape_mut("vals", out)?)
             },
             input_jacobian: |t, x, u, p, out| {
                 const N: usize = $m::N_STATES;
                 const M: usize = $m::N_INPUTS;
-                let p = $m::Params::from_array($crate::shape("p", p)?);
-                let out = $crate::shape_mut::<{ N * M }>("b", out)?;
-                let mut b = [[0.0; M]; N];
-                $m::input_jacobian(
-                    t,
-                    $crate::shape("x", x)?,
-                    $crate::shape("u", u)?,
-                    &p,
-                    &mut b,
-                );
-                for (o, v) in out.iter_mut().zip(b.iter().flatten()) {
-                    *o = *v;
-                }
-                Ok(())
+                $crate::call!($m::input_jacobian, t, x, u, p, $crate::matrix_mut::<M, N>("b", out)?)
             },
             outputs: |t, x, u, p, out| {
-                let p = $m::Params::from_array($crate::shape("p", p)?);
-                $m::outputs(
-                    t,
-                    $crate::shape("x", x)?,
-                    $crate::shape("u", u)?,
-                    &p,
-                    $crate::shape_mut("y", out)?,
-                );
-                Ok(())
+                $crate::call!($m::outputs, t, x, u, p, $crate::shape_mut("y", out)?)
             },
             rhs_and_jacobian: |t, x, u, p, dx, out| {
                 const N: usize = $m::N_STATES;
-                let p = $m::Params::from_array($crate::shape("p", p)?);
-                let out = $crate::shape_mut::<{ N * N }>("jac", out)?;
-                let mut jac = [[0.0; N]; N];
-                $m::rhs_and_jacobian(
+                $crate::call!(
+                    $m::rhs_and_jacobian,
                     t,
-                    $crate::shape("x", x)?,
-                    $crate::shape("u", u)?,
-                    &p,
+                    x,
+                    u,
+                    p,
                     $crate::shape_mut("dx", dx)?,
-                    &mut jac,
-                );
-                for (o, v) in out.iter_mut().zip(jac.iter().flatten()) {
-                    *o = *v;
-                }
-                Ok(())
+                    $crate::matrix_mut::<N, N>("jac", out)?
+                )
             },
             validate_params: |p| {
                 let p = $m::Params::from_array($crate::shape("p", p)?);
@@ -409,52 +372,32 @@ macro_rules! model_info {
             output_jacobian: |t, x, u, p, out| {
                 const N: usize = $m::N_STATES;
                 const NY: usize = $m::N_OUTPUTS;
-                let p = $m::Params::from_array($crate::shape("p", p)?);
-                let out = $crate::shape_mut::<{ NY * N }>("c", out)?;
-                let mut c = [[0.0; N]; NY];
-                $m::output_jacobian(
-                    t,
-                    $crate::shape("x", x)?,
-                    $crate::shape("u", u)?,
-                    &p,
-                    &mut c,
-                );
-                for (o, v) in out.iter_mut().zip(c.iter().flatten()) {
-                    *o = *v;
-                }
-                Ok(())
+                $crate::call!($m::output_jacobian, t, x, u, p, $crate::matrix_mut::<N, NY>("c", out)?)
             },
             output_input_jacobian: |t, x, u, p, out| {
                 const M: usize = $m::N_INPUTS;
                 const NY: usize = $m::N_OUTPUTS;
-                let p = $m::Params::from_array($crate::shape("p", p)?);
-                let out = $crate::shape_mut::<{ NY * M }>("d", out)?;
-                let mut d = [[0.0; M]; NY];
-                $m::output_input_jacobian(
+                $crate::call!(
+                    $m::output_input_jacobian,
                     t,
-                    $crate::shape("x", x)?,
-                    $crate::shape("u", u)?,
-                    &p,
-                    &mut d,
-                );
-                for (o, v) in out.iter_mut().zip(d.iter().flatten()) {
-                    *o = *v;
-                }
-                Ok(())
+                    x,
+                    u,
+                    p,
+                    $crate::matrix_mut::<M, NY>("d", out)?
+                )
             },
             param_jacobians: $pj,
             lanes: $lanes,
             rhs_and_jacobian_sparse: |t, x, u, p, dx, out| {
-                let p = $m::Params::from_array($crate::shape("p", p)?);
-                $m::rhs_and_jacobian_sparse(
+                $crate::call!(
+                    $m::rhs_and_jacobian_sparse,
                     t,
-                    $crate::shape("x", x)?,
-                    $crate::shape("u", u)?,
-                    &p,
+                    x,
+                    u,
+                    p,
                     $crate::shape_mut("dx", dx)?,
-                    $crate::shape_mut("vals", out)?,
-                );
-                Ok(())
+                    $crate::shape_mut("vals", out)?
+                )
             },
         }
     };
@@ -602,18 +545,26 @@ macro_rules! param_jacobians {
             param_jacobian: |t, x, u, p, out| {
                 const N: usize = $m::N_STATES;
                 const P: usize = $m::N_PARAMS;
-                let p = $m::Params::from_array($crate::shape("p", p)?);
-                let s = $crate::matrix_mut::<P, N>("s", out)?;
-                $m::param_jacobian(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, s);
-                Ok(())
+                $crate::call!(
+                    $m::param_jacobian,
+                    t,
+                    x,
+                    u,
+                    p,
+                    $crate::matrix_mut::<P, N>("s", out)?
+                )
             },
             output_param_jacobian: |t, x, u, p, out| {
                 const NY: usize = $m::N_OUTPUTS;
                 const P: usize = $m::N_PARAMS;
-                let p = $m::Params::from_array($crate::shape("p", p)?);
-                let e = $crate::matrix_mut::<P, NY>("e", out)?;
-                $m::output_param_jacobian(t, $crate::shape("x", x)?, $crate::shape("u", u)?, &p, e);
-                Ok(())
+                $crate::call!(
+                    $m::output_param_jacobian,
+                    t,
+                    x,
+                    u,
+                    p,
+                    $crate::matrix_mut::<P, NY>("e", out)?
+                )
             },
         }
     };
