@@ -403,6 +403,21 @@ macro_rules! model_info {
     };
 }
 
+/// The inputs of one lane wrapper of module `NAME`, checked and laid out for its lane
+/// functions: `let (t, x, u, p) = lane_inputs!(NAME, t, x, u, p);`.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! lane_inputs {
+    ($m:ident, $t:ident, $x:ident, $u:ident, $p:ident) => {
+        (
+            $crate::shape::<{ $m::lanes::LANES }>("t", $t)?,
+            $crate::soa::<{ $m::lanes::LANES }, { $m::N_STATES }>("x", $x)?,
+            $crate::soa::<{ $m::lanes::LANES }, { $m::N_INPUTS }>("u", $u)?,
+            $crate::lane_params("p", $p, $m::Params::from_array)?,
+        )
+    };
+}
+
 /// The [`LaneFns`] of a module generated with its ensemble functions: `lane_fns!(NAME)`.
 #[doc(hidden)]
 #[macro_export]
@@ -412,36 +427,21 @@ macro_rules! lane_fns {
             lanes: $m::lanes::LANES,
             rhs: |t, x, u, p, dx| {
                 const W: usize = $m::lanes::LANES;
-                let (t, x, u, p) = (
-                    $crate::shape::<W>("t", t)?,
-                    $crate::soa::<W, { $m::N_STATES }>("x", x)?,
-                    $crate::soa::<W, { $m::N_INPUTS }>("u", u)?,
-                    $crate::lane_params("p", p, $m::Params::from_array)?,
-                );
+                let (t, x, u, p) = $crate::lane_inputs!($m, t, x, u, p);
                 let mut out = [[0.0; W]; $m::N_STATES];
                 $m::lanes::rhs(t, &x, &u, &p, &mut out);
                 $crate::soa_out("dx", &out, dx)
             },
             outputs: |t, x, u, p, y| {
                 const W: usize = $m::lanes::LANES;
-                let (t, x, u, p) = (
-                    $crate::shape::<W>("t", t)?,
-                    $crate::soa::<W, { $m::N_STATES }>("x", x)?,
-                    $crate::soa::<W, { $m::N_INPUTS }>("u", u)?,
-                    $crate::lane_params("p", p, $m::Params::from_array)?,
-                );
+                let (t, x, u, p) = $crate::lane_inputs!($m, t, x, u, p);
                 let mut out = [[0.0; W]; $m::N_OUTPUTS];
                 $m::lanes::outputs(t, &x, &u, &p, &mut out);
                 $crate::soa_out("y", &out, y)
             },
             rhs_and_jacobian_sparse: |t, x, u, p, dx, vals| {
                 const W: usize = $m::lanes::LANES;
-                let (t, x, u, p) = (
-                    $crate::shape::<W>("t", t)?,
-                    $crate::soa::<W, { $m::N_STATES }>("x", x)?,
-                    $crate::soa::<W, { $m::N_INPUTS }>("u", u)?,
-                    $crate::lane_params("p", p, $m::Params::from_array)?,
-                );
+                let (t, x, u, p) = $crate::lane_inputs!($m, t, x, u, p);
                 let mut d = [[0.0; W]; $m::N_STATES];
                 let mut v = [[0.0; W]; $m::JAC_NNZ];
                 $m::lanes::rhs_and_jacobian_sparse(t, &x, &u, &p, &mut d, &mut v);
