@@ -583,9 +583,10 @@ impl Live {
 /// looks cheaper is walked in full ([`global_cost`], which also refuses a cyclic choice),
 /// so the search decides as a full walk of every trial would, at a twelfth of the cost
 /// (vehicle14_tir compiles in 0.46 s instead of 5.6 s, every model of `model-spec/` in
-/// 5.2 s instead of 33 s, release build; the same artifacts for each). A trial that closes a cycle which a later switch of the same move
-/// cuts off could be overpriced and refused where a full walk would keep it; that move
-/// is then missed, the result is still a valid, acyclic choice.
+/// 5.2 s instead of 33 s, release build; the same artifacts for each). A trial that
+/// closes a cycle which a later switch of the same move cuts off could be overpriced and
+/// refused where a full walk would keep it; that move is then missed, the result is
+/// still a valid, acyclic choice.
 fn improve(eg: &EG, roots: &[EId], choice: &mut HashMap<EId, Math>, full_walks: bool) {
     let len = eg
         .classes()
@@ -640,9 +641,9 @@ fn improve(eg: &EG, roots: &[EId], choice: &mut HashMap<EId, Math>, full_walks: 
             was_live.clear();
             was_live.extend(saved.iter().filter(|(ui, _)| live.is_live(*ui)).cloned());
             for (ui, _) in &was_live {
-                let n = dense[*ui].clone().expect("switched to a node");
-                live.cost += node_cost(&n, eg);
-                live.shift_edges(eg, &dense, &n, true);
+                let n = dense[*ui].as_ref().expect("switched to a node");
+                live.cost += node_cost(n, eg);
+                live.shift_edges(eg, &dense, n, true);
             }
             for (_, old) in &was_live {
                 if let Some(old) = old {
