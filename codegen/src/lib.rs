@@ -412,13 +412,33 @@ impl Model {
     /// calls they hold, as the default emission forms them for an unchunked body (a
     /// sincos group holds its sins and its cosines).
     pub fn lane_groups(&self) -> Vec<(Function, usize, usize)> {
+        self.tallies()
+            .into_iter()
+            .map(|(f, t)| (f, t.groups, t.calls))
+            .collect()
+    }
+
+    /// Packs (`EmitOptions::packs`) of every generated function and the nodes they
+    /// compute four lanes at once, as the default emission forms them for an unchunked
+    /// body.
+    pub fn packs(&self) -> Vec<(Function, usize, usize)> {
+        self.tallies()
+            .into_iter()
+            .map(|(f, t)| (f, t.packs, t.packed))
+            .collect()
+    }
+
+    fn tallies(&self) -> Vec<(Function, emit::lanes::Tally)> {
+        let d = emit::EmitOptions::default();
         Function::ALL
             .iter()
             .map(|&f| {
                 let (g, roots) = self.artifact(f.artifact());
-                let sincos = emit::EmitOptions::default().inline;
-                let (groups, calls) = emit::lanes::count(g, self.function_roots(f, &roots), sincos);
-                (f, groups, calls)
+                let roots = self.function_roots(f, &roots);
+                (
+                    f,
+                    emit::lanes::count(g, roots, d.inline, d.packs && d.lanes && d.wide),
+                )
             })
             .collect()
     }

@@ -482,3 +482,207 @@ fn avx2_lanes_give_the_bits_of_the_scalar_lanes() {
         }
     }
 }
+
+/// The pack helpers (`symdyn_v*_wide` of `src/emit/kernels_avx2.rs`) give every lane the
+/// bits of the scalar operation, in both forms (`W` false, and with AVX2 where the CPU has
+/// it): `+ - * /` and `sqrt` exactly, `-x` and `abs` to the sign bit of a NaN, the
+/// comparisons as masks (ordered, `!=` unordered), the blend one arm's bits.
+#[test]
+fn pack_helpers_give_the_bits_of_the_scalar_operations() {
+    #[cfg(target_arch = "x86_64")]
+    let avx2 = std::is_x86_feature_detected!("avx") && std::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    let avx2 = false;
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let special = [
+        0.0,
+        -0.0,
+        1.0,
+        -1.0,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NAN,
+        -f64::NAN,
+        f64::MIN_POSITIVE,
+        5e-324,
+        f64::MAX,
+        -2.5,
+    ];
+    let draw = |rng: &mut Rng| match rng.next() % 4 {
+        0 => special[(rng.next() % special.len() as u64) as usize],
+        1 => rng.uniform(-3.0, 3.0),
+        2 => log_uniform(rng, -300.0, 300.0),
+        _ => f64::from_bits(rng.next()),
+    };
+    type Bin = unsafe fn([f64; 4], [f64; 4]) -> [f64; 4];
+    type Un = unsafe fn([f64; 4]) -> [f64; 4];
+    // A helper's two forms and the scalar operation.
+    type BinCase = (&'static str, Bin, Bin, fn(f64, f64) -> f64);
+    type UnCase = (&'static str, Un, Un, fn(f64) -> f64);
+    type Pred = (i32, fn(f64, f64) -> bool);
+    let bins: [BinCase; 6] = [
+        (
+            "add",
+            symdyn_vadd_wide::<false>,
+            symdyn_vadd_wide::<true>,
+            |a, b| a + b,
+        ),
+        (
+            "sub",
+            symdyn_vsub_wide::<false>,
+            symdyn_vsub_wide::<true>,
+            |a, b| a - b,
+        ),
+        (
+            "mul",
+            symdyn_vmul_wide::<false>,
+            symdyn_vmul_wide::<true>,
+            |a, b| a * b,
+        ),
+        (
+            "div",
+            symdyn_vdiv_wide::<false>,
+            symdyn_vdiv_wide::<true>,
+            |a, b| a / b,
+        ),
+        (
+            "min",
+            symdyn_vmin_wide::<false>,
+            symdyn_vmin_wide::<true>,
+            f64::min,
+        ),
+        (
+            "max",
+            symdyn_vmax_wide::<false>,
+            symdyn_vmax_wide::<true>,
+            f64::max,
+        ),
+    ];
+    let uns: [UnCase; 3] = [
+        (
+            "neg",
+            symdyn_vneg_wide::<false>,
+            symdyn_vneg_wide::<true>,
+            |a| -a,
+        ),
+        (
+            "abs",
+            symdyn_vabs_wide::<false>,
+            symdyn_vabs_wide::<true>,
+            f64::abs,
+        ),
+        (
+            "sqrt",
+            |a| unsafe { symdyn_vsqrt_wide::<false>(a, f64::sqrt) },
+            |a| unsafe { symdyn_vsqrt_wide::<true>(a, f64::sqrt) },
+            f64::sqrt,
+        ),
+    ];
+    // Bits exactly, but a NaN's payload (x86 and the scalar code may pick either
+    // operand's); the sign of a NaN from `-x` and `abs` is checked exactly.
+    let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+    let forms = if avx2 { 2 } else { 1 };
+    for _ in 0..200_000 {
+        let mut x = [0.0; 4];
+        let mut y = [0.0; 4];
+        for i in 0..4 {
+            x[i] = draw(&mut rng);
+            y[i] = draw(&mut rng);
+        }
+        for (name, narrow, wide, f) in bins {
+            for form in 0..forms {
+                // SAFETY: the AVX2 form runs only where this CPU has AVX and AVX2.
+                let r = unsafe {
+                    if form == 0 {
+                        narrow(x, y)
+                    } else {
+                        wide(x, y)
+                    }
+                };
+                for i in 0..4 {
+                    // min/max of ±0 may give either zero (IEEE minNum, LLVM minnum).
+                    let zeros = matches!(name, "min" | "max") && x[i] == 0.0 && y[i] == 0.0;
+                    assert!(
+                        same(r[i], f(x[i], y[i])) || zeros,
+                        "{name} form {form} lane {i}: {:e} {:e} gives {:e}",
+                        x[i],
+                        y[i],
+                        r[i]
+                    );
+                }
+            }
+        }
+        for (name, narrow, wide, f) in uns {
+            for form in 0..forms {
+                // SAFETY: as above.
+                let r = unsafe {
+                    if form == 0 {
+                        narrow(x)
+                    } else {
+                        wide(x)
+                    }
+                };
+                for i in 0..4 {
+                    let exact = name != "sqrt" && r[i].to_bits() == f(x[i]).to_bits();
+                    assert!(
+                        exact || (name == "sqrt" && same(r[i], f(x[i]))),
+                        "{name} form {form} lane {i}: {:e} gives {:e}",
+                        x[i],
+                        r[i]
+                    );
+                }
+            }
+        }
+        let preds: [Pred; 6] = [
+            (0x11, |a, b| a < b),
+            (0x12, |a, b| a <= b),
+            (0x1e, |a, b| a > b),
+            (0x1d, |a, b| a >= b),
+            (0x00, |a, b| a == b),
+            (0x04, |a, b| a != b),
+        ];
+        for (p, f) in preds {
+            for form in 0..forms {
+                // SAFETY: as above.
+                let m = unsafe {
+                    match (p, form) {
+                        (0x11, 0) => symdyn_vcmp_wide::<false, 0x11>(x, y),
+                        (0x11, _) => symdyn_vcmp_wide::<true, 0x11>(x, y),
+                        (0x12, 0) => symdyn_vcmp_wide::<false, 0x12>(x, y),
+                        (0x12, _) => symdyn_vcmp_wide::<true, 0x12>(x, y),
+                        (0x1e, 0) => symdyn_vcmp_wide::<false, 0x1e>(x, y),
+                        (0x1e, _) => symdyn_vcmp_wide::<true, 0x1e>(x, y),
+                        (0x1d, 0) => symdyn_vcmp_wide::<false, 0x1d>(x, y),
+                        (0x1d, _) => symdyn_vcmp_wide::<true, 0x1d>(x, y),
+                        (0x00, 0) => symdyn_vcmp_wide::<false, 0x00>(x, y),
+                        (0x00, _) => symdyn_vcmp_wide::<true, 0x00>(x, y),
+                        (_, 0) => symdyn_vcmp_wide::<false, 0x04>(x, y),
+                        _ => symdyn_vcmp_wide::<true, 0x04>(x, y),
+                    }
+                };
+                let want: [bool; 4] = std::array::from_fn(|i| f(x[i], y[i]));
+                assert_eq!(
+                    symdyn_vbools(m),
+                    want,
+                    "predicate {p:#x} form {form} {x:?} {y:?}"
+                );
+                for (i, &w) in want.iter().enumerate() {
+                    let bits = if w { u64::MAX } else { 0 };
+                    assert_eq!(m[i].to_bits(), bits, "mask lane {i}");
+                }
+                // SAFETY: as above.
+                let s = unsafe {
+                    if form == 0 {
+                        symdyn_vsel_wide::<false>(m, x, y)
+                    } else {
+                        symdyn_vsel_wide::<true>(m, x, y)
+                    }
+                };
+                for i in 0..4 {
+                    let arm = if want[i] { x[i] } else { y[i] };
+                    assert_eq!(s[i].to_bits(), arm.to_bits(), "blend lane {i}");
+                }
+            }
+        }
+    }
+}

@@ -96,6 +96,202 @@ unsafe fn symdyn_cos_wide<const W: bool>(x: [f64; 4]) -> [f64; 4] {
     symdyn_cos_lanes(x)
 }
 
+// The lane helpers of packs (emit/lanes.rs): the arithmetic of isomorphic subgraphs,
+// four lanes at once. Each lane has the bits of the scalar operation: IEEE `+ - * /` and
+// `sqrt` are correctly rounded however they are packed, `-x` and `abs` are sign bits, and
+// `min`/`max` are written lane by lane for LLVM to pack (its vector `maxnum` is the
+// scalar one's lowering).
+
+/// `a + b` of four lanes, with AVX2 when `W`.
+///
+/// # Safety
+///
+/// `W` only where AVX and AVX2 are available.
+#[inline(always)]
+unsafe fn symdyn_vadd_wide<const W: bool>(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if W {
+        // SAFETY: `W` is true only where AVX and AVX2 are on (this fn's contract).
+        return unsafe { symdyn_v4::lanes_add(a, b) };
+    }
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]]
+}
+
+/// `a - b` of four lanes, with AVX2 when `W`.
+///
+/// # Safety
+///
+/// `W` only where AVX and AVX2 are available.
+#[inline(always)]
+unsafe fn symdyn_vsub_wide<const W: bool>(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if W {
+        // SAFETY: `W` is true only where AVX and AVX2 are on (this fn's contract).
+        return unsafe { symdyn_v4::lanes_sub(a, b) };
+    }
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3]]
+}
+
+/// `a * b` of four lanes, with AVX2 when `W`.
+///
+/// # Safety
+///
+/// `W` only where AVX and AVX2 are available.
+#[inline(always)]
+unsafe fn symdyn_vmul_wide<const W: bool>(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if W {
+        // SAFETY: `W` is true only where AVX and AVX2 are on (this fn's contract).
+        return unsafe { symdyn_v4::lanes_mul(a, b) };
+    }
+    [a[0] * b[0], a[1] * b[1], a[2] * b[2], a[3] * b[3]]
+}
+
+/// `a / b` of four lanes, with AVX2 when `W`.
+///
+/// # Safety
+///
+/// `W` only where AVX and AVX2 are available.
+#[inline(always)]
+unsafe fn symdyn_vdiv_wide<const W: bool>(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if W {
+        // SAFETY: `W` is true only where AVX and AVX2 are on (this fn's contract).
+        return unsafe { symdyn_v4::lanes_div(a, b) };
+    }
+    [a[0] / b[0], a[1] / b[1], a[2] / b[2], a[3] / b[3]]
+}
+
+/// `-a` of four lanes (the sign bits flipped), with AVX2 when `W`.
+///
+/// # Safety
+///
+/// `W` only where AVX and AVX2 are available.
+#[inline(always)]
+unsafe fn symdyn_vneg_wide<const W: bool>(a: [f64; 4]) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if W {
+        // SAFETY: `W` is true only where AVX and AVX2 are on (this fn's contract).
+        return unsafe { symdyn_v4::lanes_neg(a) };
+    }
+    [-a[0], -a[1], -a[2], -a[3]]
+}
+
+/// `|a|` of four lanes (the sign bits cleared), with AVX2 when `W`.
+///
+/// # Safety
+///
+/// `W` only where AVX and AVX2 are available.
+#[inline(always)]
+unsafe fn symdyn_vabs_wide<const W: bool>(a: [f64; 4]) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if W {
+        // SAFETY: `W` is true only where AVX and AVX2 are on (this fn's contract).
+        return unsafe { symdyn_v4::lanes_abs(a) };
+    }
+    [f64::abs(a[0]), f64::abs(a[1]), f64::abs(a[2]), f64::abs(a[3])]
+}
+
+/// `sqrt` of four lanes, with AVX2 when `W`, else `f` (the target's scalar `sqrt`, which
+/// is correctly rounded as the AVX2 one is) lane by lane.
+///
+/// # Safety
+///
+/// `W` only where AVX and AVX2 are available.
+#[inline(always)]
+unsafe fn symdyn_vsqrt_wide<const W: bool>(a: [f64; 4], f: fn(f64) -> f64) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if W {
+        // SAFETY: `W` is true only where AVX and AVX2 are on (this fn's contract).
+        return unsafe { symdyn_v4::lanes_sqrt(a) };
+    }
+    [f(a[0]), f(a[1]), f(a[2]), f(a[3])]
+}
+
+/// `min(a, b)` of four lanes, lane by lane (`W` only for a uniform call).
+///
+/// # Safety
+///
+/// None needed; `unsafe` as the other lane helpers.
+#[inline(always)]
+unsafe fn symdyn_vmin_wide<const W: bool>(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    [
+        f64::min(a[0], b[0]),
+        f64::min(a[1], b[1]),
+        f64::min(a[2], b[2]),
+        f64::min(a[3], b[3]),
+    ]
+}
+
+/// `max(a, b)` of four lanes, lane by lane (`W` only for a uniform call).
+///
+/// # Safety
+///
+/// None needed; `unsafe` as the other lane helpers.
+#[inline(always)]
+unsafe fn symdyn_vmax_wide<const W: bool>(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    [
+        f64::max(a[0], b[0]),
+        f64::max(a[1], b[1]),
+        f64::max(a[2], b[2]),
+        f64::max(a[3], b[3]),
+    ]
+}
+
+/// The comparison `P` (an AVX predicate: `_CMP_LT_OQ`, `_LE_OQ`, `_GT_OQ`, `_GE_OQ`,
+/// `_EQ_OQ`, `_NEQ_UQ`) of four lanes as a mask (all bits set where true), with AVX2 when
+/// `W`; ordered as Rust's `<` (false on NaN), unordered for `!=` (true on NaN).
+///
+/// # Safety
+///
+/// `W` only where AVX and AVX2 are available.
+#[inline(always)]
+unsafe fn symdyn_vcmp_wide<const W: bool, const P: i32>(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if W {
+        // SAFETY: `W` is true only where AVX and AVX2 are on (this fn's contract).
+        return unsafe { symdyn_v4::lanes_cmp::<P>(a, b) };
+    }
+    let f = |x: f64, y: f64| match P {
+        0x11 => x < y,
+        0x12 => x <= y,
+        0x1e => x > y,
+        0x1d => x >= y,
+        0x00 => x == y,
+        _ => x != y,
+    };
+    symdyn_vmask([f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2]), f(a[3], b[3])])
+}
+
+/// Four lanes' truth as a mask: all bits set where true.
+#[inline(always)]
+fn symdyn_vmask(c: [bool; 4]) -> [f64; 4] {
+    c.map(|c| f64::from_bits(if c { u64::MAX } else { 0 }))
+}
+
+/// A mask's four lanes as truth.
+#[inline(always)]
+fn symdyn_vbools(m: [f64; 4]) -> [bool; 4] {
+    m.map(|m| m.to_bits() != 0)
+}
+
+/// `if c { a } else { b }` of four lanes, `c` a mask: a blend of both arms (each lane
+/// one arm's bits), with AVX2 when `W`.
+///
+/// # Safety
+///
+/// `W` only where AVX and AVX2 are available.
+#[inline(always)]
+unsafe fn symdyn_vsel_wide<const W: bool>(c: [f64; 4], a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if W {
+        // SAFETY: `W` is true only where AVX and AVX2 are on (this fn's contract).
+        return unsafe { symdyn_v4::lanes_sel(c, a, b) };
+    }
+    let s = |l: usize| if c[l].to_bits() != 0 { a[l] } else { b[l] };
+    [s(0), s(1), s(2), s(3)]
+}
+
 /// The four-lane kernels, on `__m256d`.
 #[cfg(target_arch = "x86_64")]
 #[allow(unused_unsafe, clippy::excessive_precision, clippy::approx_constant)]
@@ -234,6 +430,54 @@ mod symdyn_v4 {
         let mut out = [0.0; 4];
         unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
         out
+    }
+
+    /// The pack helpers' operations on four lanes.
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    pub(super) unsafe fn lanes_add(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        unsafe { store(add(load(a), load(b))) }
+    }
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    pub(super) unsafe fn lanes_sub(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        unsafe { store(sub(load(a), load(b))) }
+    }
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    pub(super) unsafe fn lanes_mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        unsafe { store(mul(load(a), load(b))) }
+    }
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    pub(super) unsafe fn lanes_div(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        unsafe { store(_mm256_div_pd(load(a), load(b))) }
+    }
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    pub(super) unsafe fn lanes_neg(a: [f64; 4]) -> [f64; 4] {
+        unsafe { store(_mm256_xor_pd(load(a), splat(-0.0))) }
+    }
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    pub(super) unsafe fn lanes_abs(a: [f64; 4]) -> [f64; 4] {
+        unsafe { store(abs(load(a))) }
+    }
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    pub(super) unsafe fn lanes_sqrt(a: [f64; 4]) -> [f64; 4] {
+        unsafe { store(_mm256_sqrt_pd(load(a))) }
+    }
+
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    pub(super) unsafe fn lanes_cmp<const P: i32>(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        unsafe { store(_mm256_cmp_pd::<P>(load(a), load(b))) }
+    }
+    #[target_feature(enable = "avx,avx2")]
+    #[inline]
+    pub(super) unsafe fn lanes_sel(c: [f64; 4], a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        unsafe { store(sel(load(c), load(a), load(b))) }
     }
 
     /// `symdyn_round` of each lane.

@@ -80,6 +80,12 @@ pub struct EmitOptions {
     /// `emit/kernels.rs` with `inline` (which LLVM vectorizes), else as the calls side by
     /// side. Same bits as without; Rust only, bodies that are not chunked.
     pub lanes: bool,
+    /// Packs (on by default, with `lanes`, `wide` and inline f64 maths): the arithmetic
+    /// of isomorphic subgraphs (the corners' copies of a tyre formula: the nodes of one
+    /// spec `let`, their operands position by position) as four-lane operations, beside
+    /// the lane groups; comparisons as masks, a select whose arms are computed anyway as
+    /// a blend. Each lane has the scalar operation's bits. Rust only.
+    pub packs: bool,
     /// A wide copy (on by default): on x86-64 built without AVX2 (the default target),
     /// each function whose body is not chunked is compiled twice, as is and with AVX and
     /// AVX2 enabled (three-operand forms, 256-bit lanes; no FMA, so the same bits), and
@@ -105,6 +111,7 @@ impl Default for EmitOptions {
             chunk: None,
             inline: true,
             lanes: true,
+            packs: true,
             wide: true,
             ensemble: false,
         }
@@ -181,6 +188,18 @@ impl Namer {
             next: 0,
             reserved,
         }
+    }
+
+    /// A fresh name for a value no node holds (a pack's lanes): `base`, then `base_2`, ...
+    pub(crate) fn fresh_named(&mut self, base: &str) -> String {
+        let mut name = base.to_string();
+        let mut k = 2;
+        while self.used.contains(&name) {
+            name = format!("{base}_{k}");
+            k += 1;
+        }
+        self.used.insert(name.clone());
+        name
     }
 
     /// A fresh name for the temporary of `id`.

@@ -35,6 +35,8 @@ struct Style {
     inline: bool,
     /// Lane groups (see `EmitOptions::lanes`).
     lanes: bool,
+    /// Packs (see `EmitOptions::packs`).
+    packs: bool,
     /// The wide copy (see `EmitOptions::wide`).
     wide: bool,
 }
@@ -182,6 +184,9 @@ struct Fun<'a> {
     /// In an ensemble body (`ensemble.rs`), the lane an operand reads: every value is then
     /// an array over the lanes.
     lane: Option<usize>,
+    /// Each packed node's pack value (`[f64; 4]`) and lane, so that a pack whose operands
+    /// are another pack's lanes in order reads that value whole.
+    packed: HashMap<Id, (Ident, usize)>,
 }
 
 /// Names a temporary may not take in a generated Rust function: the parameters, the
@@ -229,6 +234,7 @@ impl<'a> Fun<'a> {
             lanes: None,
             bound: Vec::new(),
             lane: None,
+            packed: HashMap::new(),
         }
     }
 
@@ -365,22 +371,26 @@ impl<'a> Fun<'a> {
             (ids, &[][..])
         };
         let width = if ids.len() == 3 { 4 } else { ids.len() };
-        let lane = |pos: usize| -> Vec<TokenStream> {
-            let mut v: Vec<TokenStream> = ids
+        let lane = |pos: usize| -> TokenStream {
+            let cs: Vec<Id> = ids
                 .iter()
                 .map(|&id| {
-                    let c = self
-                        .g
+                    self.g
                         .node(id)
                         .children()
                         .nth(pos)
-                        .expect("a kernel's operand");
-                    self.operand(c)
+                        .expect("a kernel's operand")
                 })
                 .collect();
+            if width == 4 {
+                if let Some(v) = self.whole(&cs) {
+                    return quote!(#v);
+                }
+            }
+            let mut v: Vec<TokenStream> = cs.iter().map(|&c| self.operand(c)).collect();
             let first = v[0].clone();
             v.resize(width, first);
-            v
+            quote!([#(#v),*])
         };
         let (a, b) = (lane(0), (k == "atan2").then(|| lane(1)));
         let mut names = self.bind(ids);
@@ -402,17 +412,164 @@ impl<'a> Fun<'a> {
                 quote!(#f #w (#args))
             }
         };
+        // Four lanes are also a value a pack can read whole (`self.packed`).
+        let keep = |s: &mut Self, ids: &[Id], names: &[TokenStream]| -> Option<Ident> {
+            (width == 4 && s.math.wide_lanes()).then(|| {
+                let v = format_ident!("{}", s.namer.fresh_named(&format!("{}_v", names[0])));
+                for (l, &id) in ids.iter().enumerate() {
+                    s.packed.insert(id, (v.clone(), l));
+                }
+                v
+            })
+        };
         if k == "sincos" {
             let mut cnames = self.bind(coses);
             cnames.resize(width, quote!(_));
-            let c = call(quote!([#(#a),*]));
+            let c = call(quote!(#a));
+            let (sv, cv) = (keep(self, ids, &names), keep(self, coses, &cnames));
+            if let (Some(sv), Some(cv)) = (sv, cv) {
+                return quote! {
+                    let (#sv, #cv) = #c;
+                    #[allow(unused_variables)]
+                    let [#(#names),*] = #sv;
+                    #[allow(unused_variables)]
+                    let [#(#cnames),*] = #cv;
+                };
+            }
             return quote!(let ([#(#names),*], [#(#cnames),*]) = #c;);
         }
         let c = match b {
-            Some(b) => call(quote!([#(#a),*], [#(#b),*])),
-            None => call(quote!([#(#a),*])),
+            Some(b) => call(quote!(#a, #b)),
+            None => call(quote!(#a)),
         };
+        if let Some(v) = keep(self, ids, &names) {
+            return quote! {
+                let #v = #c;
+                #[allow(unused_variables)]
+                let [#(#names),*] = #v;
+            };
+        }
         quote!(let [#(#names),*] = #c;)
+    }
+
+    /// The four-lane value whose first lanes are `cs`, in order, if one is bound (the
+    /// lanes past `cs` are padding, where any value does).
+    fn whole(&self, cs: &[Id]) -> Option<Ident> {
+        let (v, l) = self.packed.get(&cs[0])?;
+        let all = cs
+            .iter()
+            .enumerate()
+            .all(|(i, c)| self.packed.get(c).is_some_and(|(w, k)| w == v && *k == i));
+        (*l == 0 && all).then(|| v.clone())
+    }
+
+    /// `let [..] = ..;` binding the pack `ids` (lane order) at once: one call of a lane
+    /// helper of `emit/kernels_avx2.rs` (AVX2 when `W`) on the members' operands, lane by
+    /// lane, padded to four lanes with copies of the first.
+    fn pack(&mut self, pack: &lanes::Pack) -> TokenStream {
+        let ids = &pack.ids[..];
+        let op = lanes::pack_op(self.g, ids[0]).expect("a pack's operation");
+        let lane = |pos: usize| -> TokenStream {
+            let cs: Vec<Id> = ids
+                .iter()
+                .zip(&pack.swap)
+                .map(|(&id, &sw)| {
+                    let p = if sw { 1 - pos } else { pos };
+                    self.g.node(id).children().nth(p).expect("an operand")
+                })
+                .collect();
+            if let Some(v) = self.whole(&cs) {
+                return quote!(#v);
+            }
+            let mut v: Vec<TokenStream> = cs.iter().map(|&c| self.operand(c)).collect();
+            let first = v[0].clone();
+            v.resize(4, first);
+            quote!([#(#v),*])
+        };
+        let call = |f: &str, args: TokenStream| {
+            let f = format_ident!("symdyn_v{}_wide", f);
+            quote!(unsafe { #f::<W>(#args) })
+        };
+        let a = lane(0);
+        let value = match op {
+            lanes::PackOp::Cmp(o) => {
+                use crate::ir::Op2;
+                // The AVX compare predicates, ordered (false on NaN) but for `!=`.
+                let pred: i32 = match o {
+                    Op2::Lt => 0x11,
+                    Op2::Le => 0x12,
+                    Op2::Gt => 0x1e,
+                    Op2::Ge => 0x1d,
+                    Op2::Eq => 0x00,
+                    Op2::Ne => 0x04,
+                    _ => unreachable!("pack_op admits comparisons only"),
+                };
+                let pred = Literal::i32_unsuffixed(pred);
+                let b = lane(1);
+                quote!(unsafe { symdyn_vcmp_wide::<W, #pred>(#a, #b) })
+            }
+            lanes::PackOp::Select => {
+                let c = if a.to_string().starts_with('[') {
+                    quote!(symdyn_vmask(#a))
+                } else {
+                    a
+                };
+                let (x, y) = (lane(1), lane(2));
+                call("sel", quote!(#c, #x, #y))
+            }
+            lanes::PackOp::Bin(_) => {
+                let b = lane(1);
+                call(op.helper(), quote!(#a, #b))
+            }
+            lanes::PackOp::Un(crate::ir::Op1::Sqrt) => {
+                let f = match self.math.math {
+                    Math::Std => quote!(f64::sqrt),
+                    Math::Libm => quote!(libm::sqrt),
+                };
+                call("sqrt", quote!(#a, #f))
+            }
+            lanes::PackOp::Un(_) => call(op.helper(), a),
+            lanes::PackOp::Powi(k) => {
+                // As std's `powi` multiplies (a negative power is 1 over the positive one).
+                let one = quote!([1.0; 4]);
+                match k {
+                    2 => call("mul", quote!(#a, #a)),
+                    3 => {
+                        let sq = call("mul", quote!(a, a));
+                        let cube = call("mul", quote!(a, s));
+                        quote!({ let a = #a; let s = #sq; #cube })
+                    }
+                    4 => {
+                        let sq = call("mul", quote!(a, a));
+                        let four = call("mul", quote!(s, s));
+                        quote!({ let a = #a; let s = #sq; #four })
+                    }
+                    -1 => call("div", quote!(#one, #a)),
+                    -2 => {
+                        let sq = call("mul", quote!(#a, #a));
+                        call("div", quote!(#one, #sq))
+                    }
+                    _ => unreachable!("pack_op admits these powers only"),
+                }
+            }
+        };
+        let mut names = self.bind(ids);
+        names.resize(4, quote!(_));
+        let v = format_ident!("{}", self.namer.fresh_named(&format!("{}_v", names[0])));
+        for (l, &id) in ids.iter().enumerate() {
+            self.packed.insert(id, (v.clone(), l));
+        }
+        // A lane only a later pack reads is never named again.
+        let lanes_of = if matches!(op, lanes::PackOp::Cmp(_)) {
+            quote!(symdyn_vbools(#v))
+        } else {
+            quote!(#v)
+        };
+        quote! {
+            let #v = #value;
+            #[allow(unused_variables)]
+            let [#(#names),*] = #lanes_of;
+        }
     }
 
     /// Fresh names for `ids`, as the pattern tokens of a `let [..]`.
@@ -454,6 +611,11 @@ impl<'a> Fun<'a> {
                 Unit::Group(k, ids) => {
                     stmts.push(self.group(k, &ids));
                     self.bound.push(ids);
+                    continue;
+                }
+                Unit::Pack(p) => {
+                    stmts.push(self.pack(&p));
+                    self.bound.push(p.ids);
                     continue;
                 }
             };
@@ -540,6 +702,7 @@ fn body(
     if math.lanes && split.is_none() {
         let mut shapes = Shapes::new(g);
         shapes.sincos = math.inline_f64();
+        shapes.packs = math.packs && math.wide_lanes();
         f.lanes = Some(shapes);
     }
     let (stmts, _) = f.block(&roots, &HashSet::new(), None);
@@ -811,6 +974,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         float: opts.float,
         inline: opts.inline,
         lanes: opts.lanes,
+        packs: opts.packs,
         wide: opts.wide,
     };
     let fty = math.ty();

@@ -51,6 +51,11 @@ pub struct Args {
     /// same results either way (see docs/generated-api.md).
     #[arg(long, default_value = "on", value_parser = ["on", "off"])]
     pub lanes: String,
+    /// Packs: `on` also computes the arithmetic of isomorphic subgraphs (the corners'
+    /// copies of a tyre formula) four lanes at once, with lane groups, the wide copy and
+    /// `--math inline`; same results either way (see docs/generated-api.md).
+    #[arg(long, default_value = "on", value_parser = ["on", "off"])]
+    pub packs: String,
     /// The wide copy: `on` compiles each Rust function (unless chunked) also with
     /// AVX2, chosen at run time by CPUID on x86-64; same results either way (see
     /// docs/generated-api.md).
@@ -124,6 +129,7 @@ impl Args {
             chunk: self.chunk.map(|n| n as usize),
             inline: self.math == "inline",
             lanes: self.lanes == "on",
+            packs: self.packs == "on",
             wide: self.wide == "on",
             ensemble: self.ensemble,
         }
@@ -230,6 +236,12 @@ fn stats(
         .filter(|&(_, groups, _)| groups > 0)
         .map(|(f, groups, calls)| format!("{} {groups} ({calls} calls)", f.name()))
         .collect();
+    let packs: Vec<String> = model
+        .packs()
+        .into_iter()
+        .filter(|&(_, packs, _)| packs > 0)
+        .map(|(f, packs, nodes)| format!("{} {packs} ({nodes} nodes)", f.name()))
+        .collect();
     let lines = function_lines(code);
     let mut text = format!(
         "model {}: {} states, {} inputs, {} params, {} outputs, {} Jacobian non-zeros; codegen {:.1} ms\n{}",
@@ -247,6 +259,9 @@ fn stats(
     }
     if !(lanes.is_empty() || !opts.lanes || args.lang == Lang::Casadi) {
         text += &format!("\nlane groups (--lanes): {}\n", lanes.join(", "));
+        if !packs.is_empty() && opts.packs && opts.inline && opts.wide {
+            text += &format!("packs (--packs): {}\n", packs.join(", "));
+        }
     }
     text += &format!(
         "\ngenerated lines: {} in all; {}\n",
