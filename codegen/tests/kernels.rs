@@ -406,16 +406,25 @@ fn lanes_give_the_bits_of_the_scalar_kernels() {
     }
 }
 
+/// Whether this CPU runs the AVX2 forms.
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx") && std::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// The AVX2 four-lane kernels give the bits of the scalar lane kernels (hence of the
 /// scalar kernels), on the groups of the test above; where the CPU has no AVX2 they
 /// cannot run, and the test says so (an error with `SYMDYN_REQUIRE_AVX2`, set by CI on
 /// CPUs that have it).
 #[test]
 fn avx2_lanes_give_the_bits_of_the_scalar_lanes() {
-    #[cfg(target_arch = "x86_64")]
-    let avx2 = std::is_x86_feature_detected!("avx") && std::is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    let avx2 = false;
+    let avx2 = has_avx2();
     if !avx2 {
         // CI sets this where /proc/cpuinfo lists avx2, so a skip there is a failure.
         assert!(
@@ -489,10 +498,7 @@ fn avx2_lanes_give_the_bits_of_the_scalar_lanes() {
 /// comparisons as masks (ordered, `!=` unordered), the blend one arm's bits.
 #[test]
 fn pack_helpers_give_the_bits_of_the_scalar_operations() {
-    #[cfg(target_arch = "x86_64")]
-    let avx2 = std::is_x86_feature_detected!("avx") && std::is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    let avx2 = false;
+    let avx2 = has_avx2();
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
     let special = [
         0.0,

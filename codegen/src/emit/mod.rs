@@ -210,14 +210,7 @@ impl Namer {
                 && label.starts_with('w')
                 && label[1..].bytes().all(|b| b.is_ascii_digit());
             if !generic && !(self.reserved)(label) {
-                let mut name = label.to_string();
-                let mut k = 2;
-                while self.used.contains(&name) {
-                    name = format!("{label}_{k}");
-                    k += 1;
-                }
-                self.used.insert(name.clone());
-                return name;
+                return self.fresh_named(label);
             }
         }
         loop {
