@@ -412,23 +412,15 @@ impl Model {
     /// calls they hold, as the default emission forms them for an unchunked body (a
     /// sincos group holds its sins and its cosines).
     pub fn lane_groups(&self) -> Vec<(Function, usize, usize)> {
-        self.tallies()
+        self.lane_tallies()
             .into_iter()
             .map(|(f, t)| (f, t.groups, t.calls))
             .collect()
     }
 
-    /// Packs (`EmitOptions::packs`) of every generated function and the nodes they
-    /// compute four lanes at once, as the default emission forms them for an unchunked
-    /// body.
-    pub fn packs(&self) -> Vec<(Function, usize, usize)> {
-        self.tallies()
-            .into_iter()
-            .map(|(f, t)| (f, t.packs, t.packed))
-            .collect()
-    }
-
-    fn tallies(&self) -> Vec<(Function, emit::lanes::Tally)> {
+    /// Lane groups and packs (`EmitOptions::packs`) of every generated function, as the
+    /// default emission forms them for an unchunked body.
+    pub fn lane_tallies(&self) -> Vec<(Function, emit::LaneTally)> {
         let d = emit::EmitOptions::default();
         Function::ALL
             .iter()

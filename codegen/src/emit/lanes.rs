@@ -413,11 +413,11 @@ pub(crate) fn schedule(
     avail: &HashSet<Id>,
     tail: Option<Id>,
 ) -> Vec<Unit> {
+    let set: HashSet<Id> = nodes.iter().copied().collect();
     let mut units: Vec<Unit> = Vec::new();
     let mut unit_of: HashMap<Id, usize> = HashMap::new();
     // Packs first; then the kernel calls group by call depth.
     if shapes.packs {
-        let in_block: HashSet<Id> = nodes.iter().copied().collect();
         let cand: HashSet<Id> = nodes
             .iter()
             .copied()
@@ -427,7 +427,7 @@ pub(crate) fn schedule(
                         // A blend computes both arms: only arms that are there anyway.
                         Node::Select(_, a, b) => {
                             let here = |x: Id| {
-                                g.node(x).is_leaf() || avail.contains(&x) || in_block.contains(&x)
+                                g.node(x).is_leaf() || avail.contains(&x) || set.contains(&x)
                             };
                             here(a) && here(b) && pack_op(g, id).is_some()
                         }
@@ -509,7 +509,6 @@ pub(crate) fn schedule(
             units.push(Unit::One(id));
         }
     }
-    let set: HashSet<Id> = nodes.iter().copied().collect();
     loop {
         match order(g, &units, &unit_of, &set, avail) {
             Ok(order) => return order.into_iter().map(|u| units[u].clone()).collect(),
@@ -604,13 +603,18 @@ fn order(
     }
 }
 
-/// What [`count`] finds: lane groups and the calls in them, packs and their nodes.
+/// What [`count`] finds in one function: lane groups and the calls in them, packs and
+/// their nodes.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub(crate) struct Tally {
-    pub(crate) groups: usize,
-    pub(crate) calls: usize,
-    pub(crate) packs: usize,
-    pub(crate) packed: usize,
+pub struct Tally {
+    /// Lane groups (`EmitOptions::lanes`).
+    pub groups: usize,
+    /// Maths calls in them (a sincos group holds its sins and its cosines).
+    pub calls: usize,
+    /// Packs (`EmitOptions::packs`).
+    pub packs: usize,
+    /// Nodes the packs compute four lanes at once.
+    pub packed: usize,
 }
 
 /// The lane groups and packs of the code computing `roots`, over every block (branch

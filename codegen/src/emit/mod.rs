@@ -15,6 +15,7 @@
 pub mod c;
 pub mod casadi;
 pub(crate) mod lanes;
+pub use lanes::Tally as LaneTally;
 pub mod rust;
 
 use std::collections::HashSet;

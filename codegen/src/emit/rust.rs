@@ -382,15 +382,7 @@ impl<'a> Fun<'a> {
                         .expect("a kernel's operand")
                 })
                 .collect();
-            if width == 4 {
-                if let Some(v) = self.whole(&cs) {
-                    return quote!(#v);
-                }
-            }
-            let mut v: Vec<TokenStream> = cs.iter().map(|&c| self.operand(c)).collect();
-            let first = v[0].clone();
-            v.resize(width, first);
-            quote!([#(#v),*])
+            self.gather(&cs, width).0
         };
         let (a, b) = (lane(0), (k == "atan2").then(|| lane(1)));
         let mut names = self.bind(ids);
@@ -414,7 +406,7 @@ impl<'a> Fun<'a> {
         };
         // Four lanes are also a value a pack can read whole (`self.packed`).
         let keep = |s: &mut Self, ids: &[Id], names: &[TokenStream]| -> Option<Ident> {
-            (width == 4 && s.math.wide_lanes()).then(|| {
+            (width == 4 && s.lanes.as_ref().is_some_and(|sh| sh.packs)).then(|| {
                 let v = format_ident!("{}", s.namer.fresh_named(&format!("{}_v", names[0])));
                 for (l, &id) in ids.iter().enumerate() {
                     s.packed.insert(id, (v.clone(), l));
@@ -452,6 +444,21 @@ impl<'a> Fun<'a> {
         quote!(let [#(#names),*] = #c;)
     }
 
+    /// The operands `cs`, lane by lane, as one `[f64; width]` value: a bound four-lane
+    /// value read whole where its first lanes are `cs`, else the operands gathered
+    /// (padded with copies of the first); and whether it was read whole.
+    fn gather(&self, cs: &[Id], width: usize) -> (TokenStream, bool) {
+        if width == 4 {
+            if let Some(v) = self.whole(cs) {
+                return (quote!(#v), true);
+            }
+        }
+        let mut v: Vec<TokenStream> = cs.iter().map(|&c| self.operand(c)).collect();
+        let first = v[0].clone();
+        v.resize(width, first);
+        (quote!([#(#v),*]), false)
+    }
+
     /// The four-lane value whose first lanes are `cs`, in order, if one is bound (the
     /// lanes past `cs` are padding, where any value does).
     fn whole(&self, cs: &[Id]) -> Option<Ident> {
@@ -469,7 +476,7 @@ impl<'a> Fun<'a> {
     fn pack(&mut self, pack: &lanes::Pack) -> TokenStream {
         let ids = &pack.ids[..];
         let op = lanes::pack_op(self.g, ids[0]).expect("a pack's operation");
-        let lane = |pos: usize| -> TokenStream {
+        let gathered = |pos: usize| -> (TokenStream, bool) {
             let cs: Vec<Id> = ids
                 .iter()
                 .zip(&pack.swap)
@@ -478,19 +485,14 @@ impl<'a> Fun<'a> {
                     self.g.node(id).children().nth(p).expect("an operand")
                 })
                 .collect();
-            if let Some(v) = self.whole(&cs) {
-                return quote!(#v);
-            }
-            let mut v: Vec<TokenStream> = cs.iter().map(|&c| self.operand(c)).collect();
-            let first = v[0].clone();
-            v.resize(4, first);
-            quote!([#(#v),*])
+            self.gather(&cs, 4)
         };
+        let lane = |pos: usize| gathered(pos).0;
         let call = |f: &str, args: TokenStream| {
             let f = format_ident!("symdyn_v{}_wide", f);
             quote!(unsafe { #f::<W>(#args) })
         };
-        let a = lane(0);
+        let (a, a_whole) = gathered(0);
         let value = match op {
             lanes::PackOp::Cmp(o) => {
                 use crate::ir::Op2;
@@ -509,11 +511,8 @@ impl<'a> Fun<'a> {
                 quote!(unsafe { symdyn_vcmp_wide::<W, #pred>(#a, #b) })
             }
             lanes::PackOp::Select => {
-                let c = if a.to_string().starts_with('[') {
-                    quote!(symdyn_vmask(#a))
-                } else {
-                    a
-                };
+                // Conditions that are not a comparison pack's mask: their truth as one.
+                let c = if a_whole { a } else { quote!(symdyn_vmask(#a)) };
                 let (x, y) = (lane(1), lane(2));
                 call("sel", quote!(#c, #x, #y))
             }

@@ -230,18 +230,18 @@ fn stats(
             )
         })
         .collect();
-    let lanes: Vec<String> = model
-        .lane_groups()
-        .into_iter()
-        .filter(|&(_, groups, _)| groups > 0)
-        .map(|(f, groups, calls)| format!("{} {groups} ({calls} calls)", f.name()))
-        .collect();
-    let packs: Vec<String> = model
-        .packs()
-        .into_iter()
-        .filter(|&(_, packs, _)| packs > 0)
-        .map(|(f, packs, nodes)| format!("{} {packs} ({nodes} nodes)", f.name()))
-        .collect();
+    let tallies = model.lane_tallies();
+    // `f count (n what)` of each function with some.
+    let per_function = |of: fn(&codegen::emit::LaneTally) -> (usize, usize), what: &str| {
+        tallies
+            .iter()
+            .map(|(f, t)| (f, of(t)))
+            .filter(|(_, (k, _))| *k > 0)
+            .map(|(f, (k, n))| format!("{} {k} ({n} {what})", f.name()))
+            .collect::<Vec<String>>()
+    };
+    let lanes = per_function(|t| (t.groups, t.calls), "calls");
+    let packs = per_function(|t| (t.packs, t.packed), "nodes");
     let lines = function_lines(code);
     let mut text = format!(
         "model {}: {} states, {} inputs, {} params, {} outputs, {} Jacobian non-zeros; codegen {:.1} ms\n{}",
