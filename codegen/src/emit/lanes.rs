@@ -603,7 +603,7 @@ fn order(
     }
 }
 
-/// What [`count`] finds in one function: lane groups and the calls in them, packs and
+/// What `Model::lane_tallies` finds in one function: lane groups and the calls in them, packs and
 /// their nodes.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Tally {
