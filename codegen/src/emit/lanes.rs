@@ -603,8 +603,8 @@ fn order(
     }
 }
 
-/// What `Model::lane_tallies` finds in one function: lane groups and the calls in them, packs and
-/// their nodes.
+/// What `Model::lane_tallies` finds in one function: lane groups and the calls in
+/// them, packs and their nodes.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Tally {
     /// Lane groups (`EmitOptions::lanes`).
