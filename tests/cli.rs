@@ -548,7 +548,7 @@ fn replay_and_fit_write_their_files_and_name_bad_windows() {
     ] {
         assert!(json.get(key).is_some(), "fit.json lacks `{key}`");
     }
-    assert_eq!(json["params"].as_object().unwrap().len(), 18);
+    assert_eq!(json["params"].as_object().unwrap().len(), 20);
     assert!(json["fit"]["yaw_rate_radps"].as_f64().unwrap() > 0.0);
     assert!(fit_dir.join("fit.html").exists());
 

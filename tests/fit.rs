@@ -86,12 +86,71 @@ fn the_sensitivity_jacobian_matches_differences_of_the_replay() {
     }
 }
 
+/// What `symdyn fit fits/stanford-250lm.toml` wrote, as shipped.
+fn shipped_fit() -> serde_json::Value {
+    let text = std::fs::read_to_string(root().join("fits/stanford-250lm.fit.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+/// `prob`'s parameters with the fitted ones of `fit` in place.
+fn fitted_params(prob: &Problem, fit: &serde_json::Value) -> Vec<f64> {
+    let mut params = prob.params.clone();
+    for (name, v) in fit["params"].as_object().unwrap() {
+        let j = prob
+            .info
+            .param_names
+            .iter()
+            .position(|p| p == name)
+            .unwrap();
+        params[j] = v.as_f64().unwrap();
+    }
+    params
+}
+
+/// The shipped fit (`fits/stanford-250lm.fit.json`, what `symdyn fit
+/// fits/stanford-250lm.toml` wrote) still gives its validation errors with today's model
+/// and data, and they meet the measured-case targets on laps 3–5: yaw rate ≤ 1.2 deg/s,
+/// a_y ≤ 0.6 m/s², β ≤ 0.4°. A change to the track car or the replay that moves them
+/// fails here; refit and commit the new fit.json.
+#[test]
+fn the_shipped_fit_meets_the_validation_targets() {
+    let fit = shipped_fit();
+    let mut prob = load(&[], &[]).unwrap();
+    prob.params = fitted_params(&prob, &fit);
+    let windows = prob.validate_windows.clone();
+    let run = prob.run(&prob.params, &windows, false).unwrap();
+    let errors = run.errors(prob.outputs.len());
+    let target = |column: &str| match column {
+        "yaw_rate_radps" => 1.2f64.to_radians(),
+        "ay_filt_mps2" => 0.6,
+        "beta_rad" => 0.4f64.to_radians(),
+        other => panic!("no target for `{other}`"),
+    };
+    for (o, e) in prob.outputs.iter().zip(&errors) {
+        let shipped = fit["validation"][&o.column].as_f64().unwrap();
+        assert!(
+            (e.rms - shipped).abs() <= 1e-9 * shipped,
+            "{}: RMS {} but fit.json says {shipped}",
+            o.column,
+            e.rms
+        );
+        assert!(
+            e.rms <= target(&o.column),
+            "{}: RMS {} over the target",
+            o.column,
+            e.rms
+        );
+    }
+}
+
 /// Synthetic measurements: the known car along the measured inputs of `w`, with white
 /// noise of the config's sigmas on the compared channels, written as a CSV beside the
 /// inputs it was driven by. The initial yaw rate and filtered a_y come from columns that
 /// are not compared (`yaw_rate_filt_radps`, `ay_mps2`), so the restarts start where the
-/// truth did.
-fn synthetic(dir: &Path, truth: &[f64], w: Window, seed: u64) -> (PathBuf, PathBuf) {
+/// truth did. `None` when the known car leaves the road along these inputs: a sideslip
+/// beyond 0.15 rad (8.6°, half as much again as the largest the real car's sensor read
+/// anywhere in the record, 5.5°) is a spin, and no measurement looks like that.
+fn synthetic(dir: &Path, truth: &[f64], w: Window, seed: u64) -> Option<(PathBuf, PathBuf)> {
     let win = w.to_string();
     let cfg = config(
         dir,
@@ -112,6 +171,18 @@ fn synthetic(dir: &Path, truth: &[f64], w: Window, seed: u64) -> (PathBuf, PathB
     let prob = Problem::load(&cfg, None, &[]).unwrap();
     let run = prob.run(truth, &[w], false).unwrap();
     let wr = &run.windows[0];
+    let beta = prob
+        .outputs
+        .iter()
+        .position(|o| o.name == "beta_s")
+        .unwrap();
+    // A NaN is a spin too.
+    if wr.predicted[beta]
+        .iter()
+        .any(|b| b.is_nan() || b.abs() > 0.15)
+    {
+        return None;
+    }
     let mut rng = StdRng::seed_from_u64(seed);
     let d = &prob.data;
     let keep = [
@@ -143,7 +214,7 @@ fn synthetic(dir: &Path, truth: &[f64], w: Window, seed: u64) -> (PathBuf, PathB
     }
     let csv = dir.join("synthetic.csv");
     std::fs::write(&csv, text).unwrap();
-    (cfg, csv)
+    Some((cfg, csv))
 }
 
 #[test]
@@ -156,13 +227,20 @@ fn a_known_car_is_recovered_within_its_sigma() {
         let dir = tempfile::tempdir().unwrap();
         let base = load(&[], &[]).unwrap();
         let mut rng = StdRng::seed_from_u64(1000 + seed);
-        let mut truth = base.params.clone();
-        for n in names {
-            let j = base.info.param_names.iter().position(|p| *p == n).unwrap();
-            truth[j] *= 1.0 + rng.gen_range(-0.2..0.2);
-        }
-        let (cfg, csv) = synthetic(dir.path(), &truth, w, seed);
+        // The spec's car moved by up to ±20 %; a car that spins on this S-bend (a rear
+        // μ well below the front one does) is drawn again.
+        let (truth, (cfg, csv), draws) = (1..=20)
+            .find_map(|draw| {
+                let mut truth = base.params.clone();
+                for n in names {
+                    let j = base.info.param_names.iter().position(|p| *p == n).unwrap();
+                    truth[j] *= 1.0 + rng.gen_range(-0.2..0.2);
+                }
+                synthetic(dir.path(), &truth, w, seed).map(|files| (truth, files, draw))
+            })
+            .expect("20 draws of the known car, each spinning");
         let mut prob = Problem::load(&cfg, Some(&csv), &[]).unwrap();
+        // The fit starts from the unmoved car; what it does not fit is the truth's.
         prob.fit_windows = vec![w];
         prob.validate_windows.clear();
         prob.events.clear();
@@ -173,15 +251,19 @@ fn a_known_car_is_recovered_within_its_sigma() {
         prob.priors = vec![None; names.len()];
         let f = prob.fit(JacobianKind::Sensitivities).unwrap();
         assert!(f.warnings.is_empty(), "{:?}", f.warnings);
-        prob.fitted
+        let fitted = prob
+            .fitted
             .iter()
             .enumerate()
             .map(|(c, &j)| (f.names[c].clone(), f.values[c], truth[j], f.sigma[c]))
-            .collect::<Vec<_>>()
+            .collect::<Vec<_>>();
+        (draws, fitted)
     });
     let (mut inside1, mut total) = (0, 0);
     let mut beyond3 = Vec::new();
-    for (seed, fitted) in seeds.iter().zip(results) {
+    let spun: usize = results.iter().map(|(draws, _)| draws - 1).sum();
+    eprintln!("{spun} known cars spun and were drawn again");
+    for (seed, (_, fitted)) in seeds.iter().zip(results) {
         for (name, value, truth, sigma) in fitted {
             let z = (value - truth) / sigma;
             if z.abs() >= 3.0 {
