@@ -19,8 +19,11 @@ use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector};
 use serde::Deserialize;
+use symdyn_models::LaneSliceFn;
 use symdyn_models::{ModelInfo, ModelVisitor, TypedModel};
-use symdyn_runtime::discrete::{Discrete, DiscreteMethod, InputModel, ParamModel};
+use symdyn_runtime::discrete::{
+    Discrete, DiscreteMethod, InputModel, LaneDiscrete, LaneInputModel, ParamModel,
+};
 
 use crate::measured::{Channel, Data, Window};
 
@@ -84,6 +87,9 @@ pub struct Prior {
 fn restart() -> f64 {
     10.0
 }
+fn one_lane() -> usize {
+    1
+}
 fn max_iterations() -> usize {
     50
 }
@@ -110,6 +116,12 @@ pub struct FitCfg {
     /// Iteration limit of Levenberg–Marquardt.
     #[serde(default = "max_iterations")]
     pub max_iterations: usize,
+    /// Restart segments per call in the runs without sensitivities: 4 in the lanes of
+    /// the model's ensemble functions, 1 (the default) one at a time. On the shipped
+    /// track car, whose scalar rhs already packs its four tyres' maths, four lanes are
+    /// no faster (docs/fitting.md).
+    #[serde(default = "one_lane")]
+    pub lanes: usize,
 }
 
 impl Default for FitCfg {
@@ -121,6 +133,7 @@ impl Default for FitCfg {
             validate: Vec::new(),
             restart: restart(),
             max_iterations: max_iterations(),
+            lanes: 1,
         }
     }
 }
@@ -212,6 +225,11 @@ pub struct Problem {
     pub max_iterations: usize,
     /// Named windows of the report.
     pub events: Vec<(String, Window)>,
+    /// Runs without sensitivities (the LM's trial points, finite-difference Jacobians)
+    /// take four restart segments at once in the lanes of the model's ensemble
+    /// functions, where it has them and the method is explicit (`[fit] lanes = 4`); the
+    /// residuals have the one-lane run's bits. `false`: one segment at a time.
+    pub lanes: bool,
 }
 
 fn named<'a>(what: &str, key: &str, name: &str, all: &'a [&'a str]) -> Result<usize, String> {
@@ -368,6 +386,9 @@ impl Problem {
                 cfg.fit.restart
             ));
         }
+        if cfg.fit.lanes != 1 && cfg.fit.lanes != LANES {
+            return Err(format!("fit.lanes: 1 or {LANES}, got {}", cfg.fit.lanes));
+        }
         let mut events = Vec::new();
         for (name, w) in &cfg.events {
             let w: Window = w.parse().map_err(|e| format!("events.{name}: {e}"))?;
@@ -389,6 +410,7 @@ impl Problem {
             restart: cfg.fit.restart,
             max_iterations: cfg.fit.max_iterations,
             events,
+            lanes: cfg.fit.lanes == LANES,
         };
         for (key, ws) in [
             ("fit.windows", &p.fit_windows),
@@ -589,6 +611,13 @@ impl ModelVisitor for Visit<'_> {
             .params
             .try_into()
             .map_err(|_| "wrong number of parameters".to_string())?;
+        if !self.sens && prob.lanes {
+            if let (Some(lf), Some(stepper)) = (info.lanes, LaneDiscrete::new(prob.method)) {
+                if lf.lanes == LANES {
+                    return self.in_lanes(m, &p, lf.rhs, lf.outputs, stepper);
+                }
+            }
+        }
         let model = Bound { m, p };
         let data = &prob.data;
         let time = data.time();
@@ -706,6 +735,223 @@ impl ModelVisitor for Visit<'_> {
                 }
             }
             run.windows.push(wr);
+        }
+        Ok(run)
+    }
+}
+
+/// The lanes of the generated f64 ensemble functions (AVX2's four).
+const LANES: usize = 4;
+
+/// A model's ensemble `rhs` bound to one parameter set in every lane.
+struct LaneBound {
+    rhs: LaneSliceFn,
+    /// The parameters lane by lane (`LANES` copies).
+    p: Vec<f64>,
+}
+
+impl<const N: usize, const M: usize> LaneInputModel<N, M, LANES> for LaneBound {
+    fn rhs(
+        &self,
+        t: &[f64; LANES],
+        x: &[[f64; LANES]; N],
+        u: &[[f64; LANES]; M],
+        dx: &mut [[f64; LANES]; N],
+    ) {
+        // The shapes are the model's own: the call cannot fail.
+        let _ = (self.rhs)(
+            t,
+            x.as_flattened(),
+            u.as_flattened(),
+            &self.p,
+            dx.as_flattened_mut(),
+        );
+    }
+}
+
+/// One restart segment of a window: its rows, and what the run gave on them.
+struct Segment {
+    window: usize,
+    rows: (usize, usize),
+    t: Vec<f64>,
+    predicted: Vec<Vec<f64>>,
+    measured: Vec<Vec<f64>>,
+    residuals: Vec<f64>,
+    error: Option<String>,
+}
+
+impl Visit<'_> {
+    /// [`ModelVisitor::visit`] without sensitivities, four segments at a time in lanes:
+    /// each lane does what the one-lane loop does to its segment, in the same order.
+    fn in_lanes<const N: usize, const M: usize, const P: usize>(
+        self,
+        m: TypedModel<N, M, P>,
+        p: &[f64; P],
+        rhs: LaneSliceFn,
+        outputs: LaneSliceFn,
+        stepper: LaneDiscrete,
+    ) -> Result<Run, String> {
+        let prob = self.prob;
+        let data = &prob.data;
+        let time = data.time();
+        let ny = m.info.n_outputs();
+        let no = prob.outputs.len();
+        let model = LaneBound {
+            rhs,
+            p: p.repeat(LANES),
+        };
+        let mut channels = Vec::new();
+        let mut segments = Vec::new();
+        for (wi, &w) in self.windows.iter().enumerate() {
+            let rows = data.rows(w).map_err(|e| e.to_string())?;
+            channels.push(prob.channels(rows)?);
+            let mut start = rows.0;
+            for row in rows.0..=rows.1 {
+                if row > start && (row == rows.1 || time[row] >= time[start] + prob.restart) {
+                    segments.push(Segment {
+                        window: wi,
+                        rows: (start, row),
+                        t: Vec::new(),
+                        predicted: vec![Vec::new(); no],
+                        measured: vec![Vec::new(); no],
+                        residuals: Vec::new(),
+                        error: None,
+                    });
+                    start = row;
+                }
+            }
+        }
+        let mut y = vec![0.0; ny * LANES];
+        for group in segments.chunks_mut(LANES) {
+            // Lanes past the group's end repeat its first segment and record nothing.
+            let last = group.len() - 1;
+            let seg = move |l: usize| l.min(last);
+            let mut x = [[0.0; LANES]; N];
+            let mut hint = [0; LANES];
+            for l in 0..LANES {
+                let s = &group[seg(l)];
+                let mut x0 = m.x0;
+                for (i, ch) in &channels[s.window].1 {
+                    x0[*i] = data.value(ch, s.rows.0);
+                }
+                for (i, v) in x0.iter().enumerate() {
+                    x[i][l] = *v;
+                }
+                hint[l] = s.rows.0;
+            }
+            let mut alive: [bool; LANES] = core::array::from_fn(|l| l < group.len());
+            let (mut t, mut u) = ([0.0; LANES], [[0.0; LANES]; M]);
+            let mut h = [prob.dt; LANES];
+            let mut n = [0usize; LANES];
+            let len = group.iter().map(|s| s.rows.1 - s.rows.0).max().unwrap_or(0);
+            for k in 0..len {
+                for l in 0..LANES {
+                    let s = &group[seg(l)];
+                    if alive[l] && s.rows.0 + k >= s.rows.1 {
+                        alive[l] = false;
+                    }
+                    if !alive[l] {
+                        continue;
+                    }
+                    t[l] = time[s.rows.0 + k];
+                    for (i, ch) in &channels[s.window].0 {
+                        u[*i][l] = data.at(ch, t[l], &mut hint[l]);
+                    }
+                }
+                if !alive.iter().any(|&a| a) {
+                    break;
+                }
+                outputs(&t, x.as_flattened(), u.as_flattened(), &model.p, &mut y)
+                    .map_err(|e| e.to_string())?;
+                for (l, s) in group.iter_mut().enumerate() {
+                    if !alive[l] {
+                        continue;
+                    }
+                    let row = s.rows.0 + k;
+                    s.t.push(t[l]);
+                    let outs = &channels[s.window].2;
+                    for (o, (out, ch)) in prob.outputs.iter().zip(outs).enumerate() {
+                        let meas = data.value(ch, row);
+                        let pred = y[out.index * LANES + l];
+                        s.predicted[o].push((pred - out.offset) / out.scale);
+                        s.measured[o].push((meas - out.offset) / out.scale);
+                        s.residuals.push((pred - meas) / out.sigma);
+                    }
+                    if row + 1 == s.rows.1 {
+                        // The segment's last sample: no step after it.
+                        n[l] = 0;
+                    } else {
+                        let span = time[row + 1] - t[l];
+                        n[l] = (span / prob.dt - 1e-9).ceil().max(1.0) as usize;
+                        h[l] = span / n[l] as f64;
+                    }
+                }
+                let t0 = t;
+                let steps = (0..LANES)
+                    .filter(|&l| alive[l])
+                    .map(|l| n[l])
+                    .max()
+                    .unwrap_or(0);
+                for i in 0..steps {
+                    for l in 0..LANES {
+                        if alive[l] && i < n[l] {
+                            t[l] = t0[l] + i as f64 * h[l];
+                            let s = &group[seg(l)];
+                            for (j, ch) in &channels[s.window].0 {
+                                u[*j][l] = data.at(ch, t[l] + 0.5 * h[l], &mut hint[l]);
+                            }
+                        }
+                    }
+                    let mut x1 = [[0.0; LANES]; N];
+                    let res = stepper.step(&model, &t, &h, &x, &u, &mut x1);
+                    for (l, r) in res.iter().enumerate() {
+                        if !(alive[l] && i < n[l]) {
+                            continue;
+                        }
+                        match r {
+                            Ok(()) => (0..N).for_each(|q| x[q][l] = x1[q][l]),
+                            Err(e) => {
+                                let s = &mut group[l];
+                                let w = self.windows[s.window];
+                                s.error = Some(format!("window {w}: at t = {:.3} s: {e}", t[l]));
+                                alive[l] = false;
+                            }
+                        }
+                    }
+                }
+                for l in 0..LANES {
+                    if alive[l] && n[l] == 0 {
+                        alive[l] = false;
+                    }
+                }
+            }
+        }
+        // In window and segment order: the first failure is the one-lane run's error.
+        let mut run = Run {
+            windows: self
+                .windows
+                .iter()
+                .map(|&window| WindowRun {
+                    window,
+                    t: Vec::new(),
+                    predicted: vec![Vec::new(); no],
+                    measured: vec![Vec::new(); no],
+                })
+                .collect(),
+            residuals: Vec::new(),
+            jacobian: None,
+        };
+        for s in segments {
+            if let Some(e) = s.error {
+                return Err(e);
+            }
+            let wr = &mut run.windows[s.window];
+            wr.t.extend(s.t);
+            for o in 0..no {
+                wr.predicted[o].extend(&s.predicted[o]);
+                wr.measured[o].extend(&s.measured[o]);
+            }
+            run.residuals.extend(s.residuals);
         }
         Ok(run)
     }

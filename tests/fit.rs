@@ -143,6 +143,65 @@ fn the_shipped_fit_meets_the_validation_targets() {
     }
 }
 
+#[test]
+fn runs_in_lanes_have_the_bits_of_one_segment_at_a_time() {
+    let fit = shipped_fit();
+    let mut prob = load(&[], &[]).unwrap();
+    assert!(
+        prob.info.lanes.is_some(),
+        "track_car has no ensemble functions"
+    );
+    let fitted = fitted_params(&prob, &fit);
+    // Windows that are not whole segments, a restart that does not divide them, a
+    // window of one segment, and two that overlap.
+    prob.restart = 3.7;
+    let windows: Vec<Window> = ["336:351.26", "160:162", "438:448", "440:441.5"]
+        .iter()
+        .map(|w| w.parse().unwrap())
+        .collect();
+    let mut bad = fitted.clone();
+    let j = prob
+        .info
+        .param_names
+        .iter()
+        .position(|p| *p == "tau_ay")
+        .unwrap();
+    // A filter far faster than the step: RK4 blows up in the first segment.
+    bad[j] = 1e-5;
+    for (params, fails) in [
+        (&prob.params.clone(), false),
+        (&fitted, false),
+        (&bad, true),
+    ] {
+        prob.lanes = true;
+        let lanes = prob.run(params, &windows, false);
+        prob.lanes = false;
+        let one = prob.run(params, &windows, false);
+        assert_eq!(one.is_err(), fails, "{:?}", one.as_ref().err());
+        match (lanes, one) {
+            (Ok(a), Ok(b)) => {
+                assert_eq!(a.residuals.len(), b.residuals.len());
+                for (i, (x, y)) in a.residuals.iter().zip(&b.residuals).enumerate() {
+                    assert_eq!(x.to_bits(), y.to_bits(), "residual {i}: {x} against {y}");
+                }
+                for (wa, wb) in a.windows.iter().zip(&b.windows) {
+                    assert_eq!(wa.t, wb.t);
+                    assert_eq!(wa.predicted, wb.predicted);
+                    assert_eq!(wa.measured, wb.measured);
+                }
+            }
+            (Err(a), Err(b)) => {
+                assert_eq!(a, b);
+                assert!(
+                    a.contains("window 336:351.26") && a.contains("non-finite"),
+                    "{a}"
+                );
+            }
+            (a, b) => panic!("lanes {:?}, one at a time {:?}", a.err(), b.err()),
+        }
+    }
+}
+
 /// Synthetic measurements: the known car along the measured inputs of `w`, with white
 /// noise of the config's sigmas on the compared channels, written as a CSV beside the
 /// inputs it was driven by. The initial yaw rate and filtered a_y come from columns that
@@ -335,6 +394,8 @@ fn bad_configs_are_named_errors() {
         e.contains("outputs.a_y_filt.sigma: must be positive"),
         "{e}"
     );
+    let e = load(&[("restart = 10.0", "restart = 10.0\nlanes = 3")], &[]).unwrap_err();
+    assert!(e.contains("fit.lanes: 1 or 4, got 3"), "{e}");
     let e = load(&[("restart = 10.0", "restrat = 10.0")], &[]).unwrap_err();
     assert!(e.contains("restrat"), "{e}");
     // x_s only moves beta_s: without it compared, nothing depends on x_s.

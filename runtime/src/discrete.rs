@@ -480,6 +480,95 @@ impl<Mo: InputModel<N, M>, const N: usize, const M: usize> Discrete<Mo, N, M> {
     }
 }
 
+/// `W` copies of a continuous model with inputs evaluated at once, each lane at its own
+/// time, state and inputs (`x[i][l]` is state `i` of lane `l`): the generated ensemble
+/// functions (`NAME::lanes`) bound to their parameters.
+pub trait LaneInputModel<const N: usize, const M: usize, const W: usize> {
+    /// `dx[i][l] = f_i(t[l], x[·][l], u[·][l])`.
+    fn rhs(&self, t: &[f64; W], x: &[[f64; W]; N], u: &[[f64; W]; M], dx: &mut [[f64; W]; N]);
+}
+
+/// The discrete map of [`Discrete`] in `W` lanes at once, each lane with its own time
+/// and step: explicit Euler and RK4, the arithmetic of [`Discrete::step`] lane by lane
+/// (the same operations in the same order), so each lane's `x⁺` has the bits of the
+/// one-lane step whenever the lane functions give the bits of the scalar ones. Backward
+/// Euler has no lane form: its Newton iterations and their failures are per lane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LaneDiscrete {
+    method: DiscreteMethod,
+}
+
+impl LaneDiscrete {
+    /// The lane map of `method`; `None` for backward Euler.
+    pub fn new(method: DiscreteMethod) -> Option<Self> {
+        matches!(method, DiscreteMethod::Euler | DiscreteMethod::Rk4)
+            .then_some(LaneDiscrete { method })
+    }
+
+    /// `out = Φ(t, x, u)` with step `h[l]` in lane `l`; per lane, the error
+    /// [`Discrete::new`] or [`Discrete::step`] would have given it.
+    pub fn step<Mo: LaneInputModel<N, M, W>, const N: usize, const M: usize, const W: usize>(
+        &self,
+        model: &Mo,
+        t: &[f64; W],
+        h: &[f64; W],
+        x: &[[f64; W]; N],
+        u: &[[f64; W]; M],
+        out: &mut [[f64; W]; N],
+    ) -> [Result<(), DiscreteError>; W] {
+        match self.method {
+            DiscreteMethod::Euler => {
+                let mut f = [[0.0; W]; N];
+                model.rhs(t, x, u, &mut f);
+                for i in 0..N {
+                    for l in 0..W {
+                        out[i][l] = x[i][l] + h[l] * f[i][l];
+                    }
+                }
+            }
+            _ => {
+                let c = [0.0, 0.5, 0.5, 1.0];
+                let w = [1.0, 2.0, 2.0, 1.0];
+                let mut k = [[0.0; W]; N];
+                let mut xs = *x;
+                let mut acc = [[0.0; W]; N];
+                for s in 0..4 {
+                    if s > 0 {
+                        for i in 0..N {
+                            for l in 0..W {
+                                xs[i][l] = x[i][l] + c[s] * h[l] * k[i][l];
+                            }
+                        }
+                    }
+                    let ts: [f64; W] = core::array::from_fn(|l| t[l] + c[s] * h[l]);
+                    let mut kn = [[0.0; W]; N];
+                    model.rhs(&ts, &xs, u, &mut kn);
+                    for i in 0..N {
+                        for l in 0..W {
+                            acc[i][l] += w[s] * kn[i][l];
+                        }
+                    }
+                    k = kn;
+                }
+                for i in 0..N {
+                    for l in 0..W {
+                        out[i][l] = x[i][l] + h[l] / 6.0 * acc[i][l];
+                    }
+                }
+            }
+        }
+        core::array::from_fn(|l| {
+            if !(h[l].is_finite() && h[l] > 0.0) {
+                return Err(DiscreteError::BadStep(h[l]));
+            }
+            match (0..N).find(|&i| !out[i][l].is_finite()) {
+                Some(state) => Err(DiscreteError::NonFinite { state, t: t[l] }),
+                None => Ok(()),
+            }
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -501,6 +590,67 @@ mod tests {
         }
         fn input_jacobian(&self, _t: f64, _x: &[f64; 3], _u: &[f64; 1], b: &mut [[f64; 1]; 3]) {
             *b = B;
+        }
+    }
+
+    /// A nonlinear, time-varying system, one lane and four at once with the same
+    /// operations per lane.
+    struct Pendulum;
+
+    fn pendulum(t: f64, x: [f64; 2], u: f64) -> [f64; 2] {
+        [x[1], -9.81 * x[0].sin() - 0.3 * x[1] + u * (2.0 * t).cos()]
+    }
+
+    impl InputModel<2, 1> for Pendulum {
+        fn rhs(&self, t: f64, x: &[f64; 2], u: &[f64; 1], dx: &mut [f64; 2]) {
+            *dx = pendulum(t, *x, u[0]);
+        }
+        fn jacobian(&self, _t: f64, _x: &[f64; 2], _u: &[f64; 1], _jac: &mut [[f64; 2]; 2]) {}
+        fn input_jacobian(&self, _t: f64, _x: &[f64; 2], _u: &[f64; 1], _b: &mut [[f64; 1]; 2]) {}
+    }
+
+    impl LaneInputModel<2, 1, 4> for Pendulum {
+        fn rhs(&self, t: &[f64; 4], x: &[[f64; 4]; 2], u: &[[f64; 4]; 1], dx: &mut [[f64; 4]; 2]) {
+            for l in 0..4 {
+                let d = pendulum(t[l], [x[0][l], x[1][l]], u[0][l]);
+                dx[0][l] = d[0];
+                dx[1][l] = d[1];
+            }
+        }
+    }
+
+    #[test]
+    fn lane_steps_have_the_bits_of_one_lane_steps_and_fail_alone() {
+        assert_eq!(
+            LaneDiscrete::new(DiscreteMethod::BackwardEuler { newton_iters: 2 }),
+            None
+        );
+        let t = [0.0, 1.3, 7.25, 0.01];
+        let h = [0.01, 0.003, 0.1, 0.02];
+        let x = [[0.3, -1.2, 2.9, 0.0], [0.0, 4.0, -0.7, 1e-3]];
+        let u = [[1.0, -0.5, 0.25, 3.0]];
+        for method in [DiscreteMethod::Euler, DiscreteMethod::Rk4] {
+            let lanes = LaneDiscrete::new(method).unwrap();
+            let mut out = [[0.0; 4]; 2];
+            let res = lanes.step(&Pendulum, &t, &h, &x, &u, &mut out);
+            for l in 0..4 {
+                assert_eq!(res[l], Ok(()));
+                let d = Discrete::new(Pendulum, method, h[l]).unwrap();
+                let mut one = [0.0; 2];
+                d.step(t[l], &[x[0][l], x[1][l]], &[u[0][l]], &mut one)
+                    .unwrap();
+                assert_eq!(one[0].to_bits(), out[0][l].to_bits(), "{method:?} lane {l}");
+                assert_eq!(one[1].to_bits(), out[1][l].to_bits(), "{method:?} lane {l}");
+            }
+            // A lane with a NaN state and a lane with a bad step fail; the others not.
+            let (mut bad_x, mut bad_h) = (x, h);
+            bad_x[1][2] = f64::NAN;
+            bad_h[0] = 0.0;
+            let res = lanes.step(&Pendulum, &t, &bad_h, &bad_x, &u, &mut out);
+            assert_eq!(res[0], Err(DiscreteError::BadStep(0.0)));
+            assert_eq!(res[1], Ok(()));
+            assert!(matches!(res[2], Err(DiscreteError::NonFinite { t, .. }) if t == 7.25));
+            assert_eq!(res[3], Ok(()));
         }
     }
 
