@@ -192,6 +192,18 @@ pub struct Output {
     pub sigma: f64,
 }
 
+impl Output {
+    /// The prediction and the measurement (model unit) of one sample in the column's
+    /// unit, and its weighted residual.
+    fn record(&self, pred: f64, meas: f64) -> (f64, f64, f64) {
+        (
+            (pred - self.offset) / self.scale,
+            (meas - self.offset) / self.scale,
+            (pred - meas) / self.sigma,
+        )
+    }
+}
+
 /// A config checked against its model and data, ready to run.
 #[derive(Clone, Debug)]
 pub struct Problem {
@@ -544,6 +556,13 @@ pub struct Run {
 }
 
 impl Problem {
+    /// The whole steps of at most `dt` from one sample to the next, `span` apart, and
+    /// their length: one place, so the one-lane and the lane runs step alike.
+    fn substeps(&self, span: f64) -> (usize, f64) {
+        let n = (span / self.dt - 1e-9).ceil().max(1.0) as usize;
+        (n, span / n as f64)
+    }
+
     /// Runs the model with parameters `params` along the measured inputs over `windows`,
     /// restarting from the measured state every `restart` seconds; with `sens` the
     /// residual Jacobian by forward sensitivities.
@@ -678,11 +697,10 @@ impl ModelVisitor for Visit<'_> {
                 }
                 wr.t.push(t);
                 for (o, (out, ch)) in prob.outputs.iter().zip(&outs).enumerate() {
-                    let meas = data.value(ch, row);
-                    let pred = y[out.index];
-                    wr.predicted[o].push((pred - out.offset) / out.scale);
-                    wr.measured[o].push((meas - out.offset) / out.scale);
-                    run.residuals.push((pred - meas) / out.sigma);
+                    let r = out.record(y[out.index], data.value(ch, row));
+                    wr.predicted[o].push(r.0);
+                    wr.measured[o].push(r.1);
+                    run.residuals.push(r.2);
                     if let Some(jac) = &mut run.jacobian {
                         for &j in &prob.fitted {
                             let mut d = e[out.index * P + j];
@@ -698,9 +716,7 @@ impl ModelVisitor for Visit<'_> {
                 }
                 // To the next sample in whole steps of at most dt, the inputs held at
                 // each step's midpoint.
-                let span = time[row + 1] - t;
-                let n = (span / prob.dt - 1e-9).ceil().max(1.0) as usize;
-                let h = span / n as f64;
+                let (n, h) = prob.substeps(time[row + 1] - t);
                 let d = Discrete::new(model, prob.method, h).map_err(|e| e.to_string())?;
                 for i in 0..n {
                     let ts = t + i as f64 * h;
@@ -846,13 +862,10 @@ impl Visit<'_> {
             let len = group.iter().map(|s| s.rows.1 - s.rows.0).max().unwrap_or(0);
             for k in 0..len {
                 for l in 0..LANES {
-                    let s = &group[seg(l)];
-                    if alive[l] && s.rows.0 + k >= s.rows.1 {
-                        alive[l] = false;
-                    }
                     if !alive[l] {
                         continue;
                     }
+                    let s = &group[seg(l)];
                     t[l] = time[s.rows.0 + k];
                     for (i, ch) in &channels[s.window].0 {
                         u[*i][l] = data.at(ch, t[l], &mut hint[l]);
@@ -871,19 +884,16 @@ impl Visit<'_> {
                     s.t.push(t[l]);
                     let outs = &channels[s.window].2;
                     for (o, (out, ch)) in prob.outputs.iter().zip(outs).enumerate() {
-                        let meas = data.value(ch, row);
-                        let pred = y[out.index * LANES + l];
-                        s.predicted[o].push((pred - out.offset) / out.scale);
-                        s.measured[o].push((meas - out.offset) / out.scale);
-                        s.residuals.push((pred - meas) / out.sigma);
+                        let r = out.record(y[out.index * LANES + l], data.value(ch, row));
+                        s.predicted[o].push(r.0);
+                        s.measured[o].push(r.1);
+                        s.residuals.push(r.2);
                     }
                     if row + 1 == s.rows.1 {
                         // The segment's last sample: no step after it.
                         n[l] = 0;
                     } else {
-                        let span = time[row + 1] - t[l];
-                        n[l] = (span / prob.dt - 1e-9).ceil().max(1.0) as usize;
-                        h[l] = span / n[l] as f64;
+                        (n[l], h[l]) = prob.substeps(time[row + 1] - t[l]);
                     }
                 }
                 let t0 = t;
