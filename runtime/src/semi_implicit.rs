@@ -52,9 +52,16 @@ impl<const N: usize> SemiImplicitEuler<N> {
         sys.rhs(t, x, &mut self.k);
         self.stats.rhs_evals += 1;
         let npos = sys.positions().len();
-        for (i, (xi, ki)) in x.iter_mut().zip(&self.k).enumerate() {
-            if !sys.positions().contains(&i) {
-                *xi += h * ki;
+        // Every state a step, then the positions back to their old values: one loop the
+        // compiler vectorizes, where a search of the positions per state ran each step
+        // (the same bits: a position keeps its value exactly).
+        let old = *x;
+        for (xi, ki) in x.iter_mut().zip(&self.k) {
+            *xi += h * ki;
+        }
+        for &i in sys.positions() {
+            if let (Some(xi), Some(oi)) = (x.get_mut(i), old.get(i)) {
+                *xi = *oi;
             }
         }
         // Stage by stage, lowest level first; each from the new values of the ones
