@@ -1069,13 +1069,15 @@ impl Problem {
         params: &[f64],
         kind: JacobianKind,
     ) -> Result<(Vec<f64>, Vec<f64>, usize), String> {
-        match kind {
+        let (base, jac, evals) = match kind {
             JacobianKind::Sensitivities => {
                 let r = self.run(params, &self.fit_windows, true)?;
-                Ok((r.residuals, r.jacobian.unwrap_or_default(), 1))
+                let jac = r.jacobian.clone().unwrap_or_default();
+                (r, jac, 1)
             }
             JacobianKind::FiniteDifferences => {
-                let base = self.run(params, &self.fit_windows, false)?.residuals;
+                let run = self.run(params, &self.fit_windows, false)?;
+                let base = &run.residuals;
                 let k = self.fitted.len();
                 let mut jac = vec![0.0; base.len() * k];
                 for (c, &j) in self.fitted.iter().enumerate() {
@@ -1089,9 +1091,59 @@ impl Problem {
                         jac[i * k + c] = (rp[i] - rm[i]) / (2.0 * h);
                     }
                 }
-                Ok((base, jac, 1 + 2 * k))
+                (run, jac, 1 + 2 * k)
             }
+        };
+        self.check_finite(&base, &jac, kind)?;
+        Ok((base.residuals, jac, evals))
+    }
+
+    /// Refuses a run whose residuals or residual Jacobian `jac` (row-major, a column per
+    /// fitted parameter) hold a non-finite value, naming the window, time, channel and
+    /// parameter. A NaN there would reach JᵀJ: on the first iteration it read as a
+    /// parameter the data do not depend on, later as a step that never lowers the cost.
+    pub fn check_finite(&self, run: &Run, jac: &[f64], kind: JacobianKind) -> Result<(), String> {
+        let k = self.fitted.len().max(1);
+        if let Some(i) = run.residuals.iter().position(|v| !v.is_finite()) {
+            return Err(format!(
+                "the residual is {} at {}",
+                run.residuals[i],
+                self.locate(&run.windows, i)
+            ));
         }
+        if let Some(i) = jac.iter().position(|v| !v.is_finite()) {
+            return Err(format!(
+                "the residual's derivative with respect to `{}` is {} at {} ({} Jacobian)",
+                self.info.param_names[self.fitted[i % k]],
+                jac[i],
+                self.locate(&run.windows, i / k),
+                match kind {
+                    JacobianKind::Sensitivities => "sensitivity",
+                    JacobianKind::FiniteDifferences => "finite-difference",
+                }
+            ));
+        }
+        Ok(())
+    }
+
+    /// Where residual row `i` of a run over `windows` is: the window, the time, the channel.
+    fn locate(&self, windows: &[WindowRun], mut i: usize) -> String {
+        let no = self.outputs.len().max(1);
+        for w in windows {
+            let n = w.t.len() * no;
+            if i < n {
+                let out = &self.outputs[i % no];
+                return format!(
+                    "fit window {}, t = {} s, channel `{}` (output `{}`)",
+                    w.window,
+                    w.t[i / no],
+                    out.column,
+                    out.name
+                );
+            }
+            i -= n;
+        }
+        format!("residual row {i}")
     }
 
     fn prior_terms(&self, theta: &[f64]) -> Vec<(usize, f64, f64)> {
@@ -1139,6 +1191,8 @@ impl Problem {
         let mut diag = vec![0.0f64; k];
         let mut iterations = 0;
         let mut stop = format!("the iteration limit ({})", self.max_iterations);
+        // The damping beyond which no step is worth trying (trials and factorisations).
+        const LAMBDA_MAX: f64 = 1e12;
         let normal = |r: &[f64], jac: &[f64], th: &[f64]| {
             let n = r.len();
             let jm = DMatrix::from_row_slice(n, k, jac);
@@ -1153,6 +1207,11 @@ impl Problem {
         'outer: while iterations < self.max_iterations {
             iterations += 1;
             let (h, g) = normal(&r, &jac, &theta);
+            if h.iter().chain(g.iter()).any(|v| !v.is_finite()) {
+                return Err(format!(
+                    "JᵀJ or Jᵀr is not finite at iteration {iterations} (the residuals and their Jacobian are finite: an overflow of their products)"
+                ));
+            }
             for c in 0..k {
                 diag[c] = diag[c].max(h[(c, c)]);
                 if diag[c] == 0.0 {
@@ -1170,14 +1229,31 @@ impl Problem {
                 let step = a.cholesky().map(|ch| ch.solve(&(-&g)));
                 let Some(step) = step else {
                     lambda *= 10.0;
+                    if lambda > LAMBDA_MAX {
+                        stop = format!(
+                            "JᵀJ + λ diag(JᵀJ) does not factorise up to λ = {LAMBDA_MAX:e}"
+                        );
+                        break 'outer;
+                    }
                     continue;
                 };
+                if step.iter().any(|v| !v.is_finite()) {
+                    return Err(format!(
+                        "the Levenberg-Marquardt step is not finite at iteration {iterations} (λ = {lambda:e})"
+                    ));
+                }
                 let trial: Vec<f64> = (0..k)
                     .map(|c| (theta[c] + step[c]).clamp(bounds[c].0, bounds[c].1))
                     .collect();
+                // NaN-safe: `f64::max` would drop a NaN and call a NaN step no move.
                 let moved = (0..k)
                     .map(|c| ((trial[c] - theta[c]) / theta[c].abs().max(1e-6)).abs())
-                    .fold(0.0, f64::max);
+                    .fold(0.0, |a: f64, b| if b.is_nan() || b > a { b } else { a });
+                if moved.is_nan() {
+                    return Err(format!(
+                        "the trial parameters are not finite at iteration {iterations}"
+                    ));
+                }
                 let mut tp = params.clone();
                 set(&mut tp, &trial);
                 evals += 1;
@@ -1201,7 +1277,7 @@ impl Problem {
                     break;
                 }
                 lambda *= 4.0;
-                if lambda > 1e12 || moved < 1e-12 {
+                if lambda > LAMBDA_MAX || moved < 1e-12 {
                     stop =
                         "no step lowers the cost (a minimum, to the resolution of the step)".into();
                     break 'outer;

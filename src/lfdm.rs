@@ -355,8 +355,12 @@ pub struct Agreement {
     pub max_error: f64,
     /// Their signal's range, max − min.
     pub range: f64,
-    /// `max_error / range` (0 or ∞ for a constant signal: equal or not).
+    /// `max_error / range` (0 or ∞ for a constant signal: equal or not); ∞ when a
+    /// compared cell of either trace is not finite.
     pub relative: f64,
+    /// The first compared row (0-based, the first data row is 0) where either trace is
+    /// not finite, and whose: `"symdyn"` or `"theirs"`. Such a row is a disagreement.
+    pub non_finite: Option<(usize, &'static str)>,
 }
 
 /// Why a run could not be made.
@@ -944,21 +948,41 @@ impl Trace {
                     want.len()
                 )));
             }
+            // `f64::min`/`max` drop NaN: the non-finite cells are found first, so that an
+            // all-NaN column cannot read as a constant one that agrees.
+            let non_finite = got
+                .iter()
+                .zip(want)
+                .enumerate()
+                .skip(1)
+                .find_map(|(i, (g, w))| {
+                    if !g.is_finite() {
+                        Some((i, "symdyn"))
+                    } else if !w.is_finite() {
+                        Some((i, "theirs"))
+                    } else {
+                        None
+                    }
+                });
             let (lo, hi) = want
                 .iter()
+                .filter(|v| v.is_finite())
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
                     (a.min(v), b.max(v))
                 });
-            let range = hi - lo;
+            let range = (hi - lo).max(0.0);
             let max_error = got
                 .iter()
                 .zip(want)
                 .skip(1)
+                .filter(|(g, w)| g.is_finite() && w.is_finite())
                 .map(|(g, w)| (g - w).abs())
                 .fold(0.0, f64::max);
             // A signal their six digits print as constant (yaw rate on a straight
             // acceleration) has no range: rounding of the order of 1e-15 is agreement.
-            let relative = if range > 0.0 {
+            let relative = if non_finite.is_some() {
+                f64::INFINITY
+            } else if range > 0.0 {
                 max_error / range
             } else if max_error > 1e-12 {
                 f64::INFINITY
@@ -970,6 +994,7 @@ impl Trace {
                 max_error,
                 range,
                 relative,
+                non_finite,
             });
         }
         Ok(out)

@@ -318,6 +318,16 @@ impl Data {
         Ok((lo, hi))
     }
 
+    /// The rows [`Data::at`] reads for times in `w`: the rows inside it and the samples
+    /// just before its start and just after its end, which the interpolation takes when
+    /// `w` does not begin or end on a sample.
+    pub fn support(&self, w: Window) -> (usize, usize) {
+        let t = self.time();
+        let lo = t.partition_point(|&v| v <= w.start).saturating_sub(1);
+        let hi = (t.partition_point(|&v| v < w.end) + 1).min(t.len());
+        (lo, hi.max(lo + 1))
+    }
+
     /// Column `name` as a channel `scale · value + offset`, checked finite over rows
     /// `[lo, hi)`.
     pub fn channel(
@@ -431,6 +441,13 @@ mod tests {
         assert_eq!(d.rows("0.5:2".parse().unwrap()).unwrap(), (1, 3));
         let e = d.rows("1:4".parse().unwrap()).unwrap_err().to_string();
         assert!(e.starts_with("window `1:4`: outside the data"), "{e}");
+        // What an interpolation over a window reads: one sample beyond each side that does
+        // not fall on a sample.
+        assert_eq!(d.support("0.5:2".parse().unwrap()), (0, 3));
+        assert_eq!(d.support("1:2".parse().unwrap()), (1, 3));
+        assert_eq!(d.support("1:2.5".parse().unwrap()), (1, 4));
+        assert_eq!(d.support("0:3".parse().unwrap()), (0, 4));
+        assert_eq!(d.support("2.5:9".parse().unwrap()), (2, 4));
         assert!("2:1".parse::<Window>().is_err());
         assert!("x:1".parse::<Window>().is_err());
         assert!("12".parse::<Window>().is_err());

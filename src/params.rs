@@ -4,7 +4,8 @@
 //! `"tyre": {"jw": 4.5}` as well as `tyre_jw = 4.5`.
 //!
 //! Invariants: every key is a parameter of the model (an unknown one is an error with
-//! the closest name), every value a finite number; bounds are the model's to check
+//! the closest name), given once (`veh_m` beside `[veh] m`, or a JSON key twice, is an
+//! error naming both places), every value a finite number; bounds are the model's to check
 //! (`Params::validate`), after the file is applied.
 
 use std::path::Path;
@@ -17,20 +18,27 @@ pub fn load(path: &Path, names: &[&str]) -> Result<Vec<(usize, f64)>, Error> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| Error(format!("{file}: {e}")))?;
     let json = path.extension().is_some_and(|e| e == "json");
-    let mut flat: Vec<(String, Value)> = Vec::new();
+    let mut flat: Vec<(String, String, Value)> = Vec::new();
     if json {
-        let v: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| Error(format!("{file}: {e}")))?;
-        let serde_json::Value::Object(map) = v else {
+        let v: Json = serde_json::from_str(&text).map_err(|e| Error(format!("{file}: {e}")))?;
+        let Json::Object(map) = v else {
             return Err(Error(format!("{file}: expected an object of parameters")));
         };
-        flatten_json("", &map, &mut flat);
+        flatten_json("", "", &map, &mut flat);
     } else {
         let t: toml::Table = toml::from_str(&text).map_err(|e| Error(format!("{file}: {e}")))?;
-        flatten_toml("", &t, &mut flat);
+        flatten_toml("", "", &t, &mut flat);
+    }
+    let mut seen: std::collections::HashMap<&str, &str> = std::collections::HashMap::new();
+    for (key, place, _) in &flat {
+        if let Some(first) = seen.insert(key, place) {
+            return Err(Error(format!(
+                "{file}: `{key}` is given twice, as {first} and as {place}: which one is meant?"
+            )));
+        }
     }
     let mut out = Vec::new();
-    for (key, v) in flat {
+    for (key, _, v) in flat {
         let k = names
             .iter()
             .position(|n| *n == key)
@@ -62,38 +70,115 @@ enum Value {
     Other(&'static str),
 }
 
-fn flatten_toml(prefix: &str, t: &toml::Table, out: &mut Vec<(String, Value)>) {
-    for (k, v) in t {
-        let key = format!("{prefix}{k}");
-        match v {
-            toml::Value::Table(inner) => flatten_toml(&format!("{key}_"), inner, out),
-            toml::Value::Float(x) => out.push((key, Value::Num(*x))),
-            toml::Value::Integer(i) => out.push((key, Value::Num(*i as f64))),
-            toml::Value::String(_) => out.push((key, Value::Other("a string"))),
-            toml::Value::Boolean(_) => out.push((key, Value::Other("a boolean"))),
-            toml::Value::Array(_) => out.push((key, Value::Other("an array"))),
-            toml::Value::Datetime(_) => out.push((key, Value::Other("a date"))),
-        }
-    }
-}
-
-fn flatten_json(
+/// Flattens `t` into `(key, place, value)`: `place` says where the file gave it
+/// (`veh_m`, `[veh] m`), for the error of a key given twice.
+fn flatten_toml(
     prefix: &str,
-    t: &serde_json::Map<String, serde_json::Value>,
-    out: &mut Vec<(String, Value)>,
+    table: &str,
+    t: &toml::Table,
+    out: &mut Vec<(String, String, Value)>,
 ) {
     for (k, v) in t {
         let key = format!("{prefix}{k}");
-        match v {
-            serde_json::Value::Object(inner) => flatten_json(&format!("{key}_"), inner, out),
-            serde_json::Value::Number(n) => {
-                out.push((key, Value::Num(n.as_f64().unwrap_or(f64::NAN))))
+        let place = if table.is_empty() {
+            format!("`{k}`")
+        } else {
+            format!("`[{table}] {k}`")
+        };
+        let v = match v {
+            toml::Value::Table(inner) => {
+                let name = if table.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{table}.{k}")
+                };
+                flatten_toml(&format!("{key}_"), &name, inner, out);
+                continue;
             }
-            serde_json::Value::String(_) => out.push((key, Value::Other("a string"))),
-            serde_json::Value::Bool(_) => out.push((key, Value::Other("a boolean"))),
-            serde_json::Value::Array(_) => out.push((key, Value::Other("an array"))),
-            serde_json::Value::Null => out.push((key, Value::Other("null"))),
+            toml::Value::Float(x) => Value::Num(*x),
+            toml::Value::Integer(i) => Value::Num(*i as f64),
+            toml::Value::String(_) => Value::Other("a string"),
+            toml::Value::Boolean(_) => Value::Other("a boolean"),
+            toml::Value::Array(_) => Value::Other("an array"),
+            toml::Value::Datetime(_) => Value::Other("a date"),
+        };
+        out.push((key, place, v));
+    }
+}
+
+/// A JSON value whose objects keep every entry in file order: serde_json's own map keeps
+/// the last of two equal keys without a word.
+enum Json {
+    Object(Vec<(String, Json)>),
+    Num(f64),
+    Other(&'static str),
+}
+
+impl<'de> serde::Deserialize<'de> for Json {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Json, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Json;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a JSON value")
+            }
+            fn visit_bool<E>(self, _: bool) -> Result<Json, E> {
+                Ok(Json::Other("a boolean"))
+            }
+            fn visit_i64<E>(self, x: i64) -> Result<Json, E> {
+                Ok(Json::Num(x as f64))
+            }
+            fn visit_u64<E>(self, x: u64) -> Result<Json, E> {
+                Ok(Json::Num(x as f64))
+            }
+            fn visit_f64<E>(self, x: f64) -> Result<Json, E> {
+                Ok(Json::Num(x))
+            }
+            fn visit_str<E>(self, _: &str) -> Result<Json, E> {
+                Ok(Json::Other("a string"))
+            }
+            fn visit_unit<E>(self) -> Result<Json, E> {
+                Ok(Json::Other("null"))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut a: A) -> Result<Json, A::Error> {
+                while a.next_element::<serde::de::IgnoredAny>()?.is_some() {}
+                Ok(Json::Other("an array"))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut a: A) -> Result<Json, A::Error> {
+                let mut entries = Vec::new();
+                while let Some((k, v)) = a.next_entry::<String, Json>()? {
+                    entries.push((k, v));
+                }
+                Ok(Json::Object(entries))
+            }
         }
+        d.deserialize_any(V)
+    }
+}
+
+/// As [`flatten_toml`], for JSON (`place` is `"veh_m"` or `"veh": {"m"}`).
+fn flatten_json(
+    prefix: &str,
+    outer: &str,
+    t: &[(String, Json)],
+    out: &mut Vec<(String, String, Value)>,
+) {
+    for (k, v) in t {
+        let key = format!("{prefix}{k}");
+        let place = if outer.is_empty() {
+            format!("`\"{k}\"`")
+        } else {
+            format!("`{outer}{{\"{k}\"}}`")
+        };
+        let v = match v {
+            Json::Object(inner) => {
+                flatten_json(&format!("{key}_"), &format!("{outer}\"{k}\": "), inner, out);
+                continue;
+            }
+            Json::Num(x) => Value::Num(*x),
+            Json::Other(what) => Value::Other(what),
+        };
+        out.push((key, place, v));
     }
 }
 
@@ -135,5 +220,28 @@ mod tests {
         assert!(e.contains("`veh_a` is a string, not a number"), "{e}");
         let (_d, p) = file("p.json", "{\"veh_a\": 1,}");
         assert!(load(&p, &NAMES).unwrap_err().0.contains("p.json"));
+    }
+
+    #[test]
+    fn a_parameter_given_twice_names_both_places() {
+        let (_d, p) = file("p.toml", "veh_m = 1700\n[veh]\nm = 1600\n");
+        let e = load(&p, &NAMES).unwrap_err().0;
+        // toml orders a table's keys: `[veh]` comes first.
+        assert!(
+            e.contains("`veh_m` is given twice, as `[veh] m` and as `veh_m`"),
+            "{e}"
+        );
+        let (_d, p) = file("p.json", r#"{"veh_m": 1700, "veh_m": 1600}"#);
+        let e = load(&p, &NAMES).unwrap_err().0;
+        assert!(
+            e.contains("`veh_m` is given twice, as `\"veh_m\"` and as `\"veh_m\"`"),
+            "{e}"
+        );
+        let (_d, p) = file("p.json", r#"{"veh": {"m": 1}, "veh_m": 2}"#);
+        let e = load(&p, &NAMES).unwrap_err().0;
+        assert!(e.contains(r#"as `"veh": {"m"}` and as `"veh_m"`"#), "{e}");
+        // Nested tables: `[veh.front]` reads as `veh_front_...`.
+        let (_d, p) = file("p.toml", "[veh]\nm = 1\n");
+        assert_eq!(load(&p, &NAMES).unwrap(), vec![(1, 1.0)]);
     }
 }

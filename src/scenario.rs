@@ -159,6 +159,26 @@ impl TyresCfg {
         .filter_map(|(k, r, f)| f.as_deref().map(|f| (k, r, f)))
     }
 
+    /// The reader's warnings of `t`, the file of `key`, each led by the key and file.
+    fn labelled(key: &str, t: &crate::tyre::Tyre) -> Vec<String> {
+        t.warnings
+            .iter()
+            .map(|w| format!("{key} ({}): {w}", t.path))
+            .collect()
+    }
+
+    /// The readers' warnings of the files, each led by its key and file; a file that
+    /// does not read gives none (the run's error says why).
+    pub fn warnings(&self) -> Vec<String> {
+        self.load()
+            .map(|v| {
+                v.iter()
+                    .flat_map(|(k, _, t)| TyresCfg::labelled(k, t))
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+
     /// Reads the files (checked: syntax, model, units, physics).
     pub fn load(&self) -> Result<Vec<(&'static str, &'static str, crate::tyre::Tyre)>, KeyError> {
         self.axles()
@@ -173,12 +193,15 @@ impl TyresCfg {
 
 impl Scenario {
     /// Writes the coefficients of the `[tyres]` files into `p` (the variant's parameter
-    /// vector, named by `names`).
-    pub fn apply_tyres(&self, names: &[&str], p: &mut [f64]) -> Result<(), KeyError> {
+    /// vector, named by `names`); returns the readers' warnings, each led by its key and
+    /// file, for the run's summary.
+    pub fn apply_tyres(&self, names: &[&str], p: &mut [f64]) -> Result<Vec<String>, KeyError> {
         let Some(cfg) = &self.tyres else {
-            return Ok(());
+            return Ok(Vec::new());
         };
+        let mut warnings = Vec::new();
         for (key, prefix, t) in cfg.load()? {
+            warnings.extend(TyresCfg::labelled(key, &t));
             for (name, v) in names.iter().zip(p.iter_mut()) {
                 if let Some(field) = name.strip_prefix(prefix) {
                     *v = t.get(field);
@@ -194,7 +217,7 @@ impl Scenario {
                 ));
             }
         }
-        Ok(())
+        Ok(warnings)
     }
 
     /// The .tir variant that fits the `[tyres]` files (MF 5.2 and PAC2002 files need
@@ -219,6 +242,21 @@ impl Scenario {
                 }
             }
             found = Some((v, key));
+        }
+        // The variant's defaults are MF 6.1 coefficients: run through the 5.2 equations on
+        // the axle without a file they would be a different, unchecked tyre.
+        if let Some((Variant::Tir52, key)) = found {
+            let (missing, given) = if cfg.front.is_none() {
+                ("tyres.front", key)
+            } else {
+                ("tyres.rear", key)
+            };
+            if cfg.front.is_none() || cfg.rear.is_none() {
+                return Err(KeyError::new(
+                    missing,
+                    format!("absent, while {given} is an MF 5.2/PAC2002 file: the `tir52` variant's default coefficients are MF 6.1's and would run through the 5.2 equations; give a file for both axles"),
+                ));
+            }
         }
         Ok(found.map(|(v, _)| v))
     }
@@ -1019,6 +1057,32 @@ impl Scenario {
                 *val,
             )?;
             p[i] = *val;
+        }
+        // Overrides of tyre coefficients pass the checks a .tir file passes.
+        for (record, axle) in [("tyre_f_", "front"), ("tyre_r_", "rear")] {
+            if !v.info.param_names.iter().any(|n| n.starts_with(record)) {
+                continue;
+            }
+            let get = |k: &str| {
+                v.info
+                    .param_names
+                    .iter()
+                    .position(|n| n.strip_prefix(record) == Some(k))
+                    .map_or(f64::NAN, |i| p[i])
+            };
+            if let Err((k, why)) = crate::tyre::check_coefficients(get) {
+                let name = format!("{record}{k}");
+                // The override that broke the set (a range is named by its minimum, the
+                // override may be its maximum), else the file.
+                let key = if self.params.contains_key(&name) {
+                    format!("params.{name}")
+                } else if let Some(o) = self.params.keys().find(|o| o.starts_with(record)) {
+                    format!("params.{o}")
+                } else {
+                    format!("tyres.{axle}")
+                };
+                return Err(KeyError::new(key, format!("{name}: {why}")));
+            }
         }
         // The bounds the spec declares (`param m_s = ... in (0, inf)`).
         if let Ok(Some(e)) = (v.info.validate_params)(&p) {

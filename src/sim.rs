@@ -75,6 +75,9 @@ pub struct Outcome {
     pub ix: Ix,
     /// What the NMPC driver recorded, when it drove.
     pub nmpc: Option<NmpcRecord>,
+    /// What the readers of the scenario's files (its `[tyres]` .tir files) warned
+    /// about, each led by its key and file: printed in the summary and the report.
+    pub warnings: Vec<String>,
 }
 
 /// The NMPC driver's record of a run.
@@ -405,10 +408,12 @@ fn estimator_params(ix: &Ix, p: &[f64], cfg: &EstimatorCfg) -> symdyn_estimator:
     }
 }
 
-/// The parameters of `sc`: the variant's defaults with the scenario's overrides.
-fn params(sc: &Scenario, veh: &Vehicle) -> Result<Vec<f64>, RunError> {
+/// The parameters of `sc`: the variant's defaults with the scenario's overrides; and
+/// the warnings of its .tir files.
+fn params(sc: &Scenario, veh: &Vehicle) -> Result<(Vec<f64>, Vec<String>), RunError> {
     let mut p = veh.p0.to_vec();
-    sc.apply_tyres(veh.info.param_names, &mut p)
+    let warnings = sc
+        .apply_tyres(veh.info.param_names, &mut p)
         .map_err(|error| ScenarioError::Key {
             origin: format!("scenario `{}`", sc.name),
             error,
@@ -422,7 +427,7 @@ fn params(sc: &Scenario, veh: &Vehicle) -> Result<Vec<f64>, RunError> {
             .ok_or_else(|| RunError::Model(format!("unknown parameter `{k}`")))?;
         p[i] = *v;
     }
-    Ok(p)
+    Ok((p, warnings))
 }
 
 /// A scenario's `[inputs]`: its data, read once, and the channels checked over the run.
@@ -436,9 +441,16 @@ pub struct Measured {
 
 impl Measured {
     /// Reads `m`'s file and checks that the run of `duration` seconds from its start lies
-    /// inside the data and that every channel it reads is finite there; errors name the
-    /// key.
-    pub fn load(m: &MeasuredInputs, duration: f64, veh: &Vehicle) -> Result<Measured, KeyError> {
+    /// inside the data and that every sample a channel reads is finite: those of the run,
+    /// the ones the interpolation takes just before its start and after its end, and the
+    /// speed's look-ahead of `lookahead` seconds past the end. Errors name the key and
+    /// the `file:line: column`.
+    pub fn load(
+        m: &MeasuredInputs,
+        duration: f64,
+        lookahead: f64,
+        veh: &Vehicle,
+    ) -> Result<Measured, KeyError> {
         let data = Data::read(std::path::Path::new(&m.file), &m.time)
             .map_err(|e| KeyError::new("inputs.file", e.to_string()))?;
         let start = m.start.unwrap_or(data.span().0);
@@ -446,12 +458,16 @@ impl Measured {
             start,
             end: start + duration,
         };
-        let rows = data.rows(w).map_err(|e| {
+        data.rows(w).map_err(|e| {
             KeyError::new(
                 "inputs.start",
                 format!("the run of {duration} s from {start} s: {e}"),
             )
         })?;
+        let rows = data.support(Window {
+            start,
+            end: w.end + lookahead,
+        });
         let ch = |key: &str, c: &crate::fit::ChannelCfg| {
             data.channel(&c.column, c.scale, c.offset, rows)
                 .map_err(|e| KeyError::new(key, e.to_string()))
@@ -552,6 +568,8 @@ struct Setup<'a> {
     /// The controller period: at least one fixed step.
     ctrl_dt: f64,
     n_periods: usize,
+    /// What the readers of the scenario's files warned about.
+    warnings: Vec<String>,
 }
 
 impl<'a> Setup<'a> {
@@ -562,11 +580,14 @@ impl<'a> Setup<'a> {
             error,
         })?;
         let veh = Vehicle::new(sc.variant);
-        let p = params(sc, &veh)?;
+        let (p, warnings) = params(sc, &veh)?;
         let measured = sc
             .inputs
             .as_ref()
-            .map(|m| Measured::load(m, sc.duration, &veh))
+            .map(|m| {
+                let ctrl_dt = sc.control_dt.max(sc.integrator.dt.unwrap_or(0.0));
+                Measured::load(m, sc.duration, ctrl_dt, &veh)
+            })
             .transpose()
             .map_err(|error| ScenarioError::Key {
                 origin: format!("scenario `{}`", sc.name),
@@ -593,6 +614,7 @@ impl<'a> Setup<'a> {
             spec,
             ctrl_dt,
             n_periods: (sc.duration / ctrl_dt).ceil() as usize,
+            warnings,
         })
     }
 
@@ -742,6 +764,7 @@ impl<'a> Lane<'a> {
             gates,
             ix: IX,
             nmpc,
+            warnings: s.warnings.clone(),
         }
     }
 }
@@ -1247,6 +1270,9 @@ impl Outcome {
         }
         if let Some(w) = self.accuracy_warning() {
             s.push_str(&format!("  WARNING: {w}\n"));
+        }
+        for w in &self.warnings {
+            s.push_str(&format!("  warning: {w}\n"));
         }
         s.push_str(&format!(
             "  {} steps ({} rejected), {} rhs, {} Jacobians, {} LU\n",

@@ -159,7 +159,12 @@ pub fn read(path: &Path) -> Result<TirFile, TirError> {
         path: path.display().to_string(),
         message: e.to_string(),
     })?;
-    // Property files come from Windows tools too: Latin-1 comments are not an error.
+    // Property files come from Windows tools too: Latin-1 comments are not an error, and
+    // a UTF-8 byte-order mark is dropped before the bytes are decoded either way.
+    let bytes = bytes
+        .strip_prefix(&[0xef, 0xbb, 0xbf][..])
+        .map(<[u8]>::to_vec)
+        .unwrap_or(bytes);
     let text = String::from_utf8(bytes)
         .unwrap_or_else(|e| e.into_bytes().iter().map(|&b| b as char).collect());
     parse(&text, &path.display().to_string())
@@ -175,6 +180,8 @@ pub fn parse(text: &str, path: &str) -> Result<TirFile, TirError> {
     let mut entries: Vec<TirEntry> = Vec::new();
     let mut section = String::new();
     let mut in_table = false;
+    // Windows editors save UTF-8 with a byte-order mark.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     for (i, raw) in text.split('\n').enumerate() {
         let line_no = i + 1;
         let line = raw.strip_suffix('\r').unwrap_or(raw);
@@ -418,6 +425,7 @@ impl TirFile {
         self.check_units()?;
         let mut coefficients = BTreeMap::new();
         let mut warnings = Vec::new();
+        let mut from_mfeval: Vec<String> = Vec::new();
         let mut used_lines = std::collections::HashSet::new();
         for &k in fields {
             let mut all = self
@@ -458,20 +466,26 @@ impl TirFile {
                     }
                     v => return Err(self.at(e, format!("{k} = {}: expected a number", show(v)))),
                 },
-                (_, None) => {
-                    let (v, why) = absent(k, model);
-                    if let Some(why) = why {
-                        warnings.push(format!("{k} is absent: {why}"));
+                (_, None) => match mfeval_default(k) {
+                    Some(v) => {
+                        from_mfeval.push(format!("{k} = {v}"));
+                        v
                     }
-                    match v {
-                        Some(v) => v,
-                        None => {
-                            return Err(self.invalid(format!(
-                                "{k} is absent, and the equations cannot do without it"
-                            )))
+                    None => {
+                        let (v, why) = absent(k, model);
+                        if let Some(why) = why {
+                            warnings.push(format!("{k} is absent: {why}"));
+                        }
+                        match v {
+                            Some(v) => v,
+                            None => {
+                                return Err(self.invalid(format!(
+                                    "{k} is absent, and the equations cannot do without it"
+                                )))
+                            }
                         }
                     }
-                }
+                },
             };
             coefficients.insert(k.to_string(), value);
         }
@@ -480,15 +494,29 @@ impl TirFile {
         let has = |k: &str, alt: &str| {
             self.get(k).is_some() || self.get_in("TIRE_CONDITIONS", alt).is_some()
         };
+        let mut pressure = |given: &str, other: &str| {
+            let v = coefficients[given];
+            coefficients.insert(other.to_string(), v);
+            // The policy's 220000 Pa is not what the equations get here: say what they do.
+            for w in warnings.iter_mut().filter(|w| w.starts_with(other)) {
+                *w = format!("{other} is absent: taken as {given} = {v} Pa (dpi = 0)");
+            }
+        };
         match (has("INFLPRES", "IP"), has("NOMPRES", "IP_NOM")) {
-            (true, false) => {
-                coefficients.insert("NOMPRES".into(), coefficients["INFLPRES"]);
-            }
-            (false, true) => {
-                coefficients.insert("INFLPRES".into(), coefficients["NOMPRES"]);
-            }
+            (true, false) => pressure("INFLPRES", "NOMPRES"),
+            (false, true) => pressure("NOMPRES", "INFLPRES"),
             _ => {}
         }
+        if !from_mfeval.is_empty() {
+            // One line, not one per key: a file without a combined-slip block lacks most
+            // of them at once.
+            warnings.push(format!(
+                "combined slip and rolling resistance: {} of the file's keys are absent and take MFeval 4.3.1's defaults (TNO's example tyre), as MFeval does: {}",
+                from_mfeval.len(),
+                from_mfeval.join(", ")
+            ));
+        }
+        self.check_extra_keys(model, fields, &mut warnings)?;
         let info = self
             .entries
             .iter()
@@ -549,86 +577,377 @@ fn absent(k: &str, model: TyreModel) -> (Option<f64>, Option<String>) {
     }
 }
 
+/// Refuses coefficient sets no car should run on: a cornering stiffness of the wrong sign
+/// (PKY1 > 0 in ISO-W pushes the car out of the turn), no friction or slip stiffness,
+/// non-positive shape factors, no load or no slip range to give a force in. `get` reads
+/// a coefficient by its .tir key; the error is the key and why. The reader runs it on a
+/// file, the scenario again on the parameters after every override.
+pub fn check_coefficients(get: impl Fn(&str) -> f64) -> Result<(), (&'static str, String)> {
+    let bad = |key: &'static str, why: &str| Err((key, why.to_string()));
+    for k in [
+        "FNOMIN",
+        "UNLOADED_RADIUS",
+        "LONGVL",
+        "VXLOW",
+        "NOMPRES",
+        "LFZO",
+    ] {
+        // NaN is refused too.
+        if get(k).is_nan() || get(k) <= 0.0 {
+            return bad(k, "must be positive");
+        }
+    }
+    // `!(x < 0)` and the like: NaN fails every check.
+    if !(get("PKY1") < 0.0) {
+        return bad(
+            "PKY1",
+            "the cornering stiffness must be negative in ISO-W (alpha > 0 gives Fy < 0); this set would push the car out of every turn",
+        );
+    }
+    if !(get("PKY2") > 0.0) {
+        return bad(
+            "PKY2",
+            "the load at which the cornering stiffness peaks must be positive (it divides Fz / Fz0)",
+        );
+    }
+    if !(get("PDX1") * get("LMUX") != 0.0) {
+        return bad(
+            "PDX1",
+            "no longitudinal friction at the nominal load (mux = PDX1 LMUX = 0)",
+        );
+    }
+    if !(get("PDY1") * get("LMUY") != 0.0) {
+        return bad(
+            "PDY1",
+            "no lateral friction at the nominal load (muy = PDY1 LMUY = 0)",
+        );
+    }
+    if !(get("PKX1") * get("LKX") > 0.0) {
+        return bad(
+            "PKX1",
+            "the longitudinal slip stiffness must be positive (kappa > 0 drives)",
+        );
+    }
+    for k in ["PCX1", "PCY1"] {
+        if !(get(k) > 0.0) {
+            return bad(k, "a shape factor C must be positive");
+        }
+    }
+    if !(get("FZMAX") > 0.0) {
+        return bad(
+            "FZMAX",
+            "the load is clamped to FZMAX, so a tyre with FZMAX <= 0 gives no force",
+        );
+    }
+    for (lo, hi) in [
+        ("FZMIN", "FZMAX"),
+        ("KPUMIN", "KPUMAX"),
+        ("ALPMIN", "ALPMAX"),
+        ("CAMMIN", "CAMMAX"),
+        ("PRESMIN", "PRESMAX"),
+    ] {
+        if !(get(lo) <= get(hi)) {
+            return bad(
+                lo,
+                &format!("the range's minimum exceeds {hi} = {}", get(hi)),
+            );
+        }
+    }
+    // The slips are clamped to these ranges: a range that is one point, or that misses
+    // zero slip, leaves a tyre that gives no (or a constant) force.
+    for (lo, hi, what) in [
+        ("ALPMIN", "ALPMAX", "slip-angle"),
+        ("KPUMIN", "KPUMAX", "longitudinal-slip"),
+    ] {
+        if !(get(lo) < get(hi)) {
+            return bad(
+                lo,
+                &format!("the {what} range [{lo}, {hi}] is empty (= {hi}): the tyre would give one force at every slip"),
+            );
+        }
+        if !(get(lo) <= 0.0 && get(hi) >= 0.0) {
+            return bad(
+                lo,
+                &format!(
+                    "the {what} range [{}, {}] must contain zero slip",
+                    get(lo),
+                    get(hi)
+                ),
+            );
+        }
+    }
+    Ok(())
+}
+
+/// MFeval 4.3.1's value of an absent combined-slip or rolling-resistance key (its
+/// `readTIR` defaults: TNO's example tyre). Without them a file with no combined-slip
+/// block would run with Gxa = Gyk = 1, both forces reaching their pure-slip peaks at once,
+/// and without rolling resistance; with them symdyn evaluates such a file as MFeval does.
+fn mfeval_default(k: &str) -> Option<f64> {
+    Some(match k {
+        "RBX1" => 20.0,
+        "RBX2" => 15.0,
+        "RCX1" => 1.0,
+        "RBY1" => 10.0,
+        "RBY2" => 10.0,
+        "RCY1" => 1.0,
+        "RVY4" => 20.0,
+        "RVY5" => 2.0,
+        "RVY6" => 10.0,
+        "QSY1" => 0.01,
+        "QSY3" => 4.0e-4,
+        "QSY4" => 4.0e-5,
+        "QSY7" => 0.85,
+        "QSY8" => -0.4,
+        "RBX3" | "REX1" | "REX2" | "RHX1" | "RBY3" | "RBY4" | "REY1" | "REY2" | "RHY1" | "RHY2"
+        | "RVY1" | "RVY2" | "RVY3" | "QSY2" | "QSY5" | "QSY6" => 0.0,
+        _ => return None,
+    })
+}
+
+/// Keys of real property files that the steady-state equations do not read: headers,
+/// units, dimensions, inertia, the vertical and structural models, the contact patch,
+/// turn slip, relaxation, MF-Swift and the ADAMS extras (MFeval 4.3.1's `readTIR` list,
+/// PAC2002's and Chrono's). Any other key is reported with the closest known one.
+const INFO_KEYS: &[&str] = &[
+    "FILE_TYPE",
+    "FILE_VERSION",
+    "FILE_FORMAT",
+    "LENGTH",
+    "FORCE",
+    "ANGLE",
+    "MASS",
+    "TIME",
+    "PRESSURE",
+    "PROPERTY_FILE_FORMAT",
+    "FUNCTION_NAME",
+    "USER_SUB_ID",
+    "N_TIRE_STATES",
+    "USE_MODE",
+    "HMAX_LOCAL",
+    "TIME_SWITCH_INTEG",
+    "SWITCH_INTEG",
+    "ROAD_INCREMENT",
+    "ROAD_DIRECTION",
+    "CONTACT_MODEL",
+    "TYRE_VERSION",
+    "MF_VERSION",
+    "WIDTH",
+    "ASPECT_RATIO",
+    "RIM_RADIUS",
+    "RIM_WIDTH",
+    "MASS1",
+    "IXX",
+    "IYY",
+    "BELT_MASS",
+    "BELT_IXX",
+    "BELT_IYY",
+    "MBELT",
+    "GRAVITY",
+    "VERTICAL_STIFFNESS",
+    "VERTICAL_DAMPING",
+    "MC_CONTOUR_A",
+    "MC_CONTOUR_B",
+    "BREFF",
+    "DREFF",
+    "FREFF",
+    "Q_RE0",
+    "Q_V1",
+    "Q_V2",
+    "Q_FZ2",
+    "Q_FCX",
+    "Q_FCY",
+    "Q_FCY2",
+    "Q_CAM",
+    "Q_CAM1",
+    "Q_CAM2",
+    "Q_CAM3",
+    "Q_FYS1",
+    "Q_FYS2",
+    "Q_FYS3",
+    "PFZ1",
+    "BOTTOM_OFFST",
+    "BOTTOM_STIFF",
+    "BOTTOM_TRNSF",
+    "LONGITUDINAL_STIFFNESS",
+    "LATERAL_STIFFNESS",
+    "YAW_STIFFNESS",
+    "FREQ_LONG",
+    "FREQ_LAT",
+    "FREQ_YAW",
+    "FREQ_WINDUP",
+    "DAMP_LONG",
+    "DAMP_LAT",
+    "DAMP_YAW",
+    "DAMP_WINDUP",
+    "DAMP_RESIDUAL",
+    "DAMP_VLOW",
+    "Q_BVX",
+    "Q_BVT",
+    "PCFX1",
+    "PCFX2",
+    "PCFX3",
+    "PCFY1",
+    "PCFY2",
+    "PCFY3",
+    "PCMZ1",
+    "Q_RA1",
+    "Q_RA2",
+    "Q_RB1",
+    "Q_RB2",
+    "ELLIPS_SHIFT",
+    "ELLIPS_LENGTH",
+    "ELLIPS_HEIGHT",
+    "ELLIPS_ORDER",
+    "ELLIPS_MAX_STEP",
+    "ELLIPS_NWIDTH",
+    "ELLIPS_NLENGTH",
+    "ENV_C1",
+    "ENV_C2",
+    "Q_A1",
+    "Q_A2",
+    "PDXP1",
+    "PDXP2",
+    "PDXP3",
+    "PKYP1",
+    "PDYP1",
+    "PDYP2",
+    "PDYP3",
+    "PDYP4",
+    "PHYP1",
+    "PHYP2",
+    "PHYP3",
+    "PHYP4",
+    "PECP1",
+    "PECP2",
+    "QDTP1",
+    "QCRP1",
+    "QCRP2",
+    "QBRP1",
+    "QDRP1",
+    "QDRP2",
+    "PTX1",
+    "PTX2",
+    "PTX3",
+    "PTY1",
+    "PTY2",
+    "QTZ1",
+    "LMP",
+    "LGYR",
+    "LSGKP",
+    "LSGAL",
+    "LKG",
+    "LCZ",
+    "LIP",
+    "LMUV",
+    "LGAX",
+    "LGAY",
+    "LGAZ",
+    "QPX1",
+    "IP",
+    "IP_NOM",
+    "QFZ1",
+    "QFZ2",
+    "QFZ3",
+    "QPZ1",
+    "QV1",
+    "QV2",
+    "QRE0",
+    "QA1",
+    "QA2",
+    "QBVX",
+    "QBVT",
+    "FE_METHOD",
+];
+
+/// The camber scale factors of MF 5.2 / PAC2002, which symdyn's equations do not apply
+/// (MFeval's MF 5.2 path, the reference, does not either).
+const CAMBER_SCALES: &[&str] = &["LGAX", "LGAY", "LGAZ"];
+
+impl TirFile {
+    /// The keys outside the equations' fields: a camber scale other than 1 is refused
+    /// (it would be dropped), a key of MF 6.x in an MF 5.2/PAC2002 file with a value other
+    /// than its neutral one is reported with what the 5.2 equations do with it, and an
+    /// unknown key is reported with the closest known one (a misspelt coefficient would
+    /// otherwise be filled by the absent-key policy without a word).
+    fn check_extra_keys(
+        &self,
+        model: TyreModel,
+        fields: &[&str],
+        warnings: &mut Vec<String>,
+    ) -> Result<(), TirError> {
+        for e in self.entries.iter().filter(|e| e.section != "UNITS") {
+            let k = e.key.as_str();
+            if CAMBER_SCALES.contains(&k) {
+                if !matches!(e.value, TirValue::Num(v) if v == 1.0) {
+                    return Err(self.at(
+                        e,
+                        format!(
+                            "{k} = {}: symdyn's MF 5.2/PAC2002 equations do not apply the camber scale factors LGAX, LGAY, LGAZ (nor does MFeval, the reference); set {k} = 1 and scale the camber coefficients themselves (PKY3, PVY3, PHY3, PEY3, QBZ4, QDZ3, QDZ8, ...)",
+                            show(&e.value)
+                        ),
+                    ));
+                }
+                continue;
+            }
+            if model.star() && NOT_IN_MF52.contains(&k) {
+                let neutral = absent(k, TyreModel::Mf61).0;
+                let given = match e.value {
+                    TirValue::Num(v) => v,
+                    _ => continue,
+                };
+                if neutral != Some(given)
+                    && !matches!(k, "INFLPRES" | "NOMPRES" | "PRESMIN" | "PRESMAX")
+                {
+                    let what = if k.starts_with("QSY") {
+                        "the MF 5.2 rolling resistance does not use it".to_string()
+                    } else {
+                        "the MF 5.2 equations apply it as MF 6.1 does".to_string()
+                    };
+                    warnings.push(format!(
+                        "{k} = {given} (line {}): not a key of {}; {what}",
+                        e.line,
+                        model.name()
+                    ));
+                }
+                continue;
+            }
+            if fields.contains(&k) || INFO_KEYS.contains(&k) || k == "FITTYP" {
+                continue;
+            }
+            let closest = fields
+                .iter()
+                .chain(INFO_KEYS)
+                .map(|c| (strsim::levenshtein(k, c), *c))
+                .min()
+                .filter(|(d, c)| *d <= 2 && *d < c.len().max(k.len()));
+            warnings.push(match closest {
+                Some((_, c)) => format!(
+                    "{k}: unknown key, did you mean {c}? (line {}, not used)",
+                    e.line
+                ),
+                None => format!("{k}: unknown key (line {}, not used)", e.line),
+            });
+        }
+        Ok(())
+    }
+}
+
 impl Tyre {
     /// The coefficient `k` (a field of the spec's set).
     pub fn get(&self, k: &str) -> f64 {
         self.coefficients.get(k).copied().unwrap_or(f64::NAN)
     }
 
-    /// Refuses sets no car should run on, naming the key: a cornering stiffness of the
-    /// wrong sign (PKY1 > 0 in ISO-W pushes the car out of the turn), no friction or slip
-    /// stiffness, non-positive shape factors; warns about what is unusual but usable.
+    /// Refuses sets no car should run on, naming the key and its line in `file`.
     fn check_physics(&self, file: &TirFile) -> Result<(), TirError> {
-        let bad = |key: &str, why: &str| {
+        check_coefficients(|k| self.get(k)).map_err(|(key, why)| {
             let place = file
                 .get(key)
                 .map(|e| format!("line {}: ", e.line))
                 .unwrap_or_default();
-            Err(file.invalid(format!("{place}{key} = {}: {why}", self.get(key))))
-        };
-        for k in [
-            "FNOMIN",
-            "UNLOADED_RADIUS",
-            "LONGVL",
-            "VXLOW",
-            "NOMPRES",
-            "LFZO",
-        ] {
-            // NaN is refused too.
-            if self.get(k).is_nan() || self.get(k) <= 0.0 {
-                return bad(k, "must be positive");
-            }
-        }
-        if self.get("PKY1") >= 0.0 {
-            return bad(
-                "PKY1",
-                "the cornering stiffness must be negative in ISO-W (alpha > 0 gives Fy < 0); this set would push the car out of every turn",
-            );
-        }
-        if self.get("PKY2") <= 0.0 {
-            return bad(
-                "PKY2",
-                "the load at which the cornering stiffness peaks must be positive (it divides Fz / Fz0)",
-            );
-        }
-        if self.get("PDX1") * self.get("LMUX") == 0.0 {
-            return bad(
-                "PDX1",
-                "no longitudinal friction at the nominal load (mux = PDX1 LMUX = 0)",
-            );
-        }
-        if self.get("PDY1") * self.get("LMUY") == 0.0 {
-            return bad(
-                "PDY1",
-                "no lateral friction at the nominal load (muy = PDY1 LMUY = 0)",
-            );
-        }
-        if self.get("PKX1") * self.get("LKX") <= 0.0 {
-            return bad(
-                "PKX1",
-                "the longitudinal slip stiffness must be positive (kappa > 0 drives)",
-            );
-        }
-        for k in ["PCX1", "PCY1"] {
-            if self.get(k) <= 0.0 {
-                return bad(k, "a shape factor C must be positive");
-            }
-        }
-        for (lo, hi) in [
-            ("FZMIN", "FZMAX"),
-            ("KPUMIN", "KPUMAX"),
-            ("ALPMIN", "ALPMAX"),
-            ("CAMMIN", "CAMMAX"),
-            ("PRESMIN", "PRESMAX"),
-        ] {
-            if self.get(lo) > self.get(hi) {
-                return bad(
-                    lo,
-                    &format!("the range's minimum exceeds {hi} = {}", self.get(hi)),
-                );
-            }
-        }
-        Ok(())
+            file.invalid(format!("{place}{key} = {}: {why}", self.get(key)))
+        })
     }
 
     /// The evaluator's parameter vector: its defaults with this tyre's coefficients and

@@ -534,3 +534,95 @@ fn the_f32_parameter_jacobians_agree_with_f64() {
         }
     }
 }
+
+#[test]
+fn a_non_finite_residual_jacobian_is_named_by_window_time_channel_and_parameter() {
+    let mut prob = load(&[], &[]).unwrap();
+    let w: Window = "336:338".parse().unwrap();
+    prob.fit_windows = vec![w];
+    let run = prob.run(&prob.params, &[w], true).unwrap();
+    let mut jac = run.jacobian.clone().unwrap();
+    prob.check_finite(&run, &jac, JacobianKind::Sensitivities)
+        .unwrap();
+    let k = prob.fitted.len();
+    let no = prob.outputs.len();
+    // Sample 7 (t = 336.07 s at 100 Hz), the second output, the last fitted parameter.
+    let row = 7 * no + 1;
+    jac[row * k + k - 1] = f64::NAN;
+    let e = prob
+        .check_finite(&run, &jac, JacobianKind::Sensitivities)
+        .unwrap_err();
+    let name = prob.info.param_names[prob.fitted[k - 1]];
+    let t = run.windows[0].t[7];
+    assert!(
+        e.contains(&format!("with respect to `{name}` is NaN"))
+            && e.contains(&format!("fit window 336:338, t = {t} s"))
+            && e.contains(&format!("channel `{}`", prob.outputs[1].column)),
+        "{e}"
+    );
+    let mut bad = run.clone();
+    bad.residuals[no] = f64::INFINITY;
+    let e = prob
+        .check_finite(&bad, &jac, JacobianKind::Sensitivities)
+        .unwrap_err();
+    assert!(
+        e.contains("the residual is inf at fit window 336:338"),
+        "{e}"
+    );
+}
+
+#[test]
+fn an_empty_cell_just_outside_a_measured_run_is_a_located_csv_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("m.csv");
+    // 100 Hz from 0 to 8 s; the run starts at 1.005 s, between the rows of 1.00 and 1.01 s,
+    // and ends at 6.005 s, so the interpolation reads the rows of 1.00 and 6.01 s too.
+    let write = |blank_row: usize, col: usize| {
+        let mut s = String::from("t_s,delta_rw_rad,vx_mps,vy_mps,yaw_rate_radps\n");
+        for i in 0..=800 {
+            let mut cells = vec![
+                format!("{}", i as f64 / 100.0),
+                "0.01".into(),
+                "20".into(),
+                "0".into(),
+                "0".into(),
+            ];
+            if i == blank_row {
+                cells[col] = String::new();
+            }
+            s.push_str(&cells.join(","));
+            s.push('\n');
+        }
+        std::fs::write(&csv, s).unwrap();
+    };
+    let path = root().join("fits/stanford-250lm-14dof.toml");
+    let run = || {
+        let set: Vec<(String, String)> = [
+            ("inputs.file", csv.to_str().unwrap()),
+            ("inputs.start", "1.005"),
+        ]
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+        let sc = symdyn::scenario::load(path.to_str().unwrap(), &set).unwrap();
+        symdyn::sim::run(&sc).map(|_| ())
+    };
+    // The row of 1.00 s is file line 102 (a header, then t = 0 on line 2).
+    write(100, 1);
+    let e = run().unwrap_err().to_string();
+    assert!(
+        e.contains("key `inputs.road_wheel_steer`")
+            && e.contains("m.csv:102: column `delta_rw_rad`: missing"),
+        "{e}"
+    );
+    write(100, 2);
+    let e = run().unwrap_err().to_string();
+    assert!(e.contains("m.csv:102: column `vx_mps`: missing"), "{e}");
+    // The row after the end (6.01 s), which the last interpolation reads.
+    write(601, 1);
+    let e = run().unwrap_err().to_string();
+    assert!(e.contains("m.csv:603: column `delta_rw_rad`"), "{e}");
+    // Far outside the run, a blank cell is no error.
+    write(700, 1);
+    run().unwrap();
+}

@@ -261,3 +261,36 @@ fn the_report_puts_their_numbers_beside_ours() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("UW-SBEL"), "{err}");
 }
+
+/// A non-finite cell in either trace is a disagreement naming the row: a NaN row is not
+/// dropped from the largest difference, and an all-NaN column does not "agree".
+#[test]
+fn non_finite_cells_are_disagreements_naming_the_row() {
+    let sc = scenario("scenarios/lfdm/sedan18.toml", "acc3");
+    let trace = lfdm::run(&sc).unwrap();
+    let reference = "assets/lfdm/reference/acc3_sedanNr18Hi.csv";
+    let clean = lfdm::read_lfdm(Path::new(reference)).unwrap();
+    let base = trace.agreement(&clean).unwrap();
+    assert!(base
+        .iter()
+        .all(|a| a.non_finite.is_none() && a.relative <= 1e-4));
+    let find = |a: &[lfdm::Agreement], c: &str| a.iter().find(|x| x.column == c).cloned().unwrap();
+    // One NaN row of theirs.
+    let mut theirs = clean.clone();
+    theirs.get_mut("vx").unwrap()[40] = f64::NAN;
+    let a = find(&trace.agreement(&theirs).unwrap(), "vx");
+    assert_eq!(a.non_finite, Some((40, "theirs")));
+    assert_eq!(a.relative, f64::INFINITY);
+    // A whole column of NaN.
+    let mut theirs = clean.clone();
+    theirs.get_mut("yaw_rate").unwrap().fill(f64::NAN);
+    let a = find(&trace.agreement(&theirs).unwrap(), "yaw_rate");
+    assert_eq!(a.non_finite, Some((1, "theirs")));
+    assert!(a.relative > 1e-4);
+    // Ours.
+    let mut ours = trace.clone();
+    let k = ours.columns.iter().position(|c| *c == "vy").unwrap();
+    ours.rows[7][k] = f64::INFINITY;
+    let a = find(&ours.agreement(&clean).unwrap(), "vy");
+    assert_eq!(a.non_finite, Some((7, "symdyn")));
+}

@@ -6,6 +6,7 @@
 mod common;
 
 mod animate;
+mod at_rest;
 mod big_models;
 mod builtins;
 mod c99;

@@ -533,3 +533,234 @@ fn mutated_files_give_errors_or_warnings_never_a_panic() {
         "both outcomes occur: {ok} usable, {errors} refused"
     );
 }
+
+fn file_text(name: &str) -> String {
+    std::fs::read_to_string(assets().join(name)).unwrap()
+}
+
+fn lines_without(text: &str, drop: impl Fn(&str) -> bool) -> String {
+    text.lines()
+        .filter(|l| !drop(l))
+        .map(|l| format!("{l}\n"))
+        .collect()
+}
+
+/// LGAX, LGAY, LGAZ ≠ 1 would be read and dropped: refused by key and line (LGAY = 0 gave
+/// a grid byte-identical to LGAY = 1).
+#[test]
+fn camber_scales_other_than_one_are_refused_by_key() {
+    let base = file_text("mfeval-examples/MagicFormula52_Parameters.tir");
+    let line_of = |k: &str| base.lines().position(|l| l.starts_with(k)).unwrap() + 1;
+    for k in ["LGAX", "LGAY", "LGAZ"] {
+        let text = base.replace(
+            &format!("{k}                     = 1 "),
+            &format!("{k}                     = 0 "),
+        );
+        assert_ne!(text, base);
+        let e = tyre::parse(&text, "s.tir")
+            .unwrap()
+            .tyre(&tyre::fields())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(&format!("s.tir:{}: {k} = 0", line_of(k))) && e.contains("camber scale"),
+            "{e}"
+        );
+    }
+    // = 1, as in the file, is the neutral value.
+    tyre::parse(&base, "s.tir")
+        .unwrap()
+        .tyre(&tyre::fields())
+        .unwrap();
+}
+
+/// A key that is neither a coefficient nor an informative key is warned about with the
+/// closest known one; the shipped files have none.
+#[test]
+fn unknown_keys_are_warned_about_with_the_closest_known_key() {
+    let base = file_text("mfeval-examples/MagicFormula61_Parameters.tir");
+    let line = base.lines().position(|l| l.starts_with("QSY1 ")).unwrap() + 1;
+    let t = tyre::parse(&base.replace("\nQSY1 ", "\nQSY01 "), "m.tir")
+        .unwrap()
+        .tyre(&tyre::fields())
+        .unwrap();
+    assert!(
+        t.warnings.iter().any(
+            |w| w == &format!("QSY01: unknown key, did you mean QSY1? (line {line}, not used)")
+        ),
+        "{:?}",
+        t.warnings
+    );
+    let t = tyre::parse(&(base.clone() + "[EXTRA]\nBANANA = 3\n"), "m.tir")
+        .unwrap()
+        .tyre(&tyre::fields())
+        .unwrap();
+    assert!(
+        t.warnings
+            .iter()
+            .any(|w| w.starts_with("BANANA: unknown key (line")),
+        "{:?}",
+        t.warnings
+    );
+    for f in [
+        "mfeval-examples/MagicFormula61_Parameters.tir",
+        "mfeval-examples/MagicFormula52_Parameters.tir",
+        "mfeval-examples/PacejkaBook_Defaults.tir",
+        "chrono/pactest.tir",
+    ] {
+        let t = tyre::load(&assets().join(f)).unwrap();
+        assert!(
+            !t.warnings.iter().any(|w| w.contains("unknown key")),
+            "{f}: {:?}",
+            t.warnings
+        );
+    }
+}
+
+/// An MF 6.x key in an MF 5.2 file is not silently taken or dropped: a value other than
+/// its neutral one is reported with what the 5.2 equations do with it.
+#[test]
+fn mf6_keys_in_an_mf52_file_are_reported() {
+    let base = file_text("mfeval-examples/MagicFormula52_Parameters.tir");
+    let text = base.replace(
+        "[ALIGNING_COEFFICIENTS]\n",
+        "[ALIGNING_COEFFICIENTS]\nQDZ10 = 0.2\n",
+    ) + "[ROLLING_COEFFICIENTS]\nQSY7 = 0.85\n";
+    assert_ne!(text.len(), base.len() + 30);
+    let t = tyre::parse(&text, "m.tir")
+        .unwrap()
+        .tyre(&tyre::fields())
+        .unwrap();
+    let has = |s: &str| t.warnings.iter().any(|w| w.contains(s));
+    assert!(has("QDZ10 = 0.2 (line"), "{:?}", t.warnings);
+    assert!(
+        has("QSY7 = 0.85 (line") && has("does not use it"),
+        "{:?}",
+        t.warnings
+    );
+}
+
+/// A UTF-8 byte-order mark (Windows editors write one) is accepted, in text and in a file.
+#[test]
+fn a_leading_byte_order_mark_is_accepted() {
+    let base = file_text("mfeval-examples/PacejkaBook_Defaults.tir");
+    let plain = tyre::parse(&base, "b.tir")
+        .unwrap()
+        .tyre(&tyre::fields())
+        .unwrap();
+    let t = tyre::parse(&format!("\u{feff}{base}"), "b.tir")
+        .unwrap()
+        .tyre(&tyre::fields())
+        .unwrap();
+    assert_eq!(t.coefficients, plain.coefficients);
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("bom.tir");
+    let mut bytes = vec![0xEF, 0xBB, 0xBF];
+    bytes.extend_from_slice(base.as_bytes());
+    std::fs::write(&p, bytes).unwrap();
+    assert_eq!(tyre::load(&p).unwrap().coefficients, plain.coefficients);
+}
+
+/// A tyre that can give no force is refused: FZMAX = 0, an empty slip range, or a range
+/// that misses zero slip.
+#[test]
+fn a_tyre_that_can_give_no_force_is_refused() {
+    let base = file_text("mfeval-examples/PacejkaBook_Defaults.tir");
+    let set = |k: &str, v: &str| {
+        lines_without(&base, |l| l.starts_with(&format!("{k} "))) + &format!("[X]\n{k} = {v}\n")
+    };
+    for (k, v, want) in [
+        ("FZMAX", "0", "FZMAX"),
+        ("ALPMAX", "-1.5", "slip-angle range"),
+        ("KPUMIN", "0.1", "contain zero slip"),
+    ] {
+        let e = tyre::parse(&set(k, v), "z.tir")
+            .and_then(|f| f.tyre(&tyre::fields()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(want), "{k} = {v}: {e}");
+    }
+}
+
+/// One pressure given: the warning states the value the equations use.
+#[test]
+fn the_pressure_warning_states_the_value_used() {
+    let base = file_text("mfeval-examples/MagicFormula61_Parameters.tir");
+    let t = tyre::parse(
+        &lines_without(&base, |l| l.starts_with("NOMPRES ")),
+        "p.tir",
+    )
+    .unwrap()
+    .tyre(&tyre::fields())
+    .unwrap();
+    assert_eq!(t.get("NOMPRES"), 260_000.0);
+    assert!(
+        t.warnings
+            .iter()
+            .any(|w| w == "NOMPRES is absent: taken as INFLPRES = 260000 Pa (dpi = 0)"),
+        "{:?}",
+        t.warnings
+    );
+    assert!(
+        !t.warnings.iter().any(|w| w.contains("220000")),
+        "{:?}",
+        t.warnings
+    );
+}
+
+/// A file without a combined-slip block (Chrono's Sedan_Pac02Tire.tir is one) takes
+/// MFeval 4.3.1's defaults, as MFeval does, said in one line: without them Gxa = Gyk = 1
+/// and both forces would peak together.
+#[test]
+fn absent_combined_slip_keys_take_mfevals_defaults_in_one_warning() {
+    let base = file_text("mfeval-examples/PacejkaBook_Defaults.tir");
+    let combined = |l: &str| {
+        [
+            "RBX", "RCX", "REX", "RHX", "RBY", "RCY", "REY", "RHY", "RVY", "QSY",
+        ]
+        .iter()
+        .any(|p| l.starts_with(p))
+    };
+    let text = lines_without(&base, combined);
+    let t = tyre::parse(&text, "c.tir")
+        .unwrap()
+        .tyre(&tyre::fields())
+        .unwrap();
+    for (k, v) in [
+        ("RBX1", 20.0),
+        ("RBX2", 15.0),
+        ("RCX1", 1.0),
+        ("RBY1", 10.0),
+        ("RBY2", 10.0),
+        ("RCY1", 1.0),
+        ("RVY4", 20.0),
+        ("RVY5", 2.0),
+        ("RVY6", 10.0),
+        ("QSY1", 0.01),
+        ("QSY3", 4e-4),
+        ("QSY4", 4e-5),
+        ("RHX1", 0.0),
+    ] {
+        assert_eq!(t.get(k), v, "{k}");
+    }
+    let lines: Vec<&String> = t
+        .warnings
+        .iter()
+        .filter(|w| w.contains("MFeval 4.3.1's defaults"))
+        .collect();
+    assert_eq!(lines.len(), 1, "{:?}", t.warnings);
+    assert!(
+        !t.warnings.iter().any(|w| w.starts_with("RBX1")),
+        "{:?}",
+        t.warnings
+    );
+    // The combined force is reduced: at kappa = 0.028, alpha = -0.243 (the case of the
+    // review) Fx is well below its pure-slip value.
+    let at = |alpha: f64| {
+        let mut p = t.nominal();
+        p.kappa = 0.028;
+        p.alpha = alpha;
+        t.eval(&t.eval_params(1.0), &p)[0]
+    };
+    assert!(at(-0.243) < 0.5 * at(0.0), "{} vs {}", at(-0.243), at(0.0));
+}

@@ -220,3 +220,85 @@ fn without_files_the_tir_car_runs_on_its_default_tyre() {
     let b = run(&[("tyres.front", f.clone()), ("tyres.rear", f)]);
     assert_eq!(a.trace.x, b.trace.x);
 }
+
+/// One MF 5.2/PAC2002 file on one axle would run the other axle's MF 6.1 defaults
+/// through the 5.2 equations: refused, naming the axle without a file.
+#[test]
+fn one_mf52_file_on_one_axle_is_refused_naming_the_other() {
+    let f = tir("chrono/pactest.tir");
+    for (given, missing) in [("tyres.front", "tyres.rear"), ("tyres.rear", "tyres.front")] {
+        let set = vec![
+            (given.to_string(), f.clone()),
+            ("variant".to_string(), "\"tir52\"".to_string()),
+        ];
+        let e = scenario::load("step_steer_30", &set)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(&format!("key `{missing}`")) && e.contains("MF 5.2/PAC2002"),
+            "{e}"
+        );
+    }
+    // One MF 6.1 file on one axle is fine: the other keeps the variant's MF 6.1 tyre.
+    let set = vec![(
+        "tyres.front".to_string(),
+        tir("mfeval-examples/MagicFormula61_Parameters.tir"),
+    )];
+    scenario::load("step_steer_30", &set).unwrap();
+}
+
+/// An override of a tyre coefficient passes the checks a file's value passes: PKY1 > 0
+/// (the car left the course by 62 m) or FZMAX = 0 is refused at the key.
+#[test]
+fn tyre_coefficient_overrides_pass_the_files_checks() {
+    let f = tir("mfeval-examples/PacejkaBook_Defaults.tir");
+    for (key, value, want) in [
+        ("params.tyre_f_PKY1", "15", "must be negative"),
+        ("params.tyre_r_FZMAX", "0", "FZMAX"),
+        ("params.tyre_f_LMUY", "0", "no lateral friction"),
+        ("params.tyre_r_ALPMAX", "-0.1", "contain zero slip"),
+    ] {
+        let set = vec![
+            ("tyres.front".to_string(), f.clone()),
+            ("tyres.rear".to_string(), f.clone()),
+            (key.to_string(), value.to_string()),
+        ];
+        let e = scenario::load("dlc80", &set).unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("key `{key}`")) && e.contains(want),
+            "{key}: {e}"
+        );
+        // Without files, on the variant's default tyre, too.
+        let set = vec![
+            ("variant".to_string(), "\"tir\"".to_string()),
+            (key.to_string(), value.to_string()),
+        ];
+        let e = scenario::load("dlc80", &set).unwrap_err().to_string();
+        assert!(e.contains(&format!("key `{key}`")), "{key}: {e}");
+    }
+}
+
+/// The reader's warnings reach the run: in the outcome, its summary, and (the CLI) stderr.
+#[test]
+fn tir_warnings_reach_the_runs_summary() {
+    let text = std::fs::read_to_string(tir("mfeval-examples/MagicFormula61_Parameters.tir"))
+        .unwrap()
+        .replace("\nQSY1 ", "\nQSY01 ");
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("misspelt.tir");
+    std::fs::write(&p, text).unwrap();
+    let p = p.display().to_string();
+    let o = run(&[("tyres.front", p.clone()), ("tyres.rear", p.clone())]);
+    let want = format!("tyres.front ({p}): QSY01: unknown key, did you mean QSY1?");
+    assert!(
+        o.warnings.iter().any(|w| w.starts_with(&want)),
+        "{:?}",
+        o.warnings
+    );
+    assert!(o.summary().contains(&format!("warning: {want}")));
+    let clean = run(&[(
+        "tyres.front",
+        tir("mfeval-examples/MagicFormula61_Parameters.tir"),
+    )]);
+    assert!(clean.warnings.is_empty(), "{:?}", clean.warnings);
+}

@@ -1076,26 +1076,39 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
             if let Some(s) = i.failed("fmi2GetDirectionalDerivative") {
                 return s;
             }
-            let (Some(un), Some(kn), Some(dk), Some(out)) = (
+            // An importer may pass one array as dvKnown and dvUnknown: the known vector is
+            // copied out, and its borrow ended, before the output slice is formed, so no
+            // `&[f64]` and `&mut [f64]` over the same memory live at once.
+            let (Some(un), Some(kn), Some(dk)) = (
                 slice(unknown, n_unknown),
                 slice(known, n_known),
-                slice(dv_known, n_known),
-                slice_mut(dv_unknown, n_unknown),
+                slice(dv_known, n_known).map(<[f64]>::to_vec),
             ) else {
                 return i.error("fmi2GetDirectionalDerivative: null array");
             };
-            match i.directional(un, kn, dk) {
-                Ok(v) => {
-                    out.copy_from_slice(&v);
-                    OK
-                }
-                Err(e) => i.error(&e),
-            }
+            let v = match i.directional(un, kn, &dk) {
+                Ok(v) => v,
+                Err(e) => return i.error(&e),
+            };
+            let Some(out) = slice_mut(dv_unknown, n_unknown) else {
+                return i.error("fmi2GetDirectionalDerivative: null array");
+            };
+            out.copy_from_slice(&v);
+            OK
         })
     }
 }
 
 // ---- Model Exchange ----
+
+/// Where FMI 2.0 (section 3.2.3, the Model Exchange state machine) lets an importer read
+/// the states, derivatives and event indicators.
+const ME_GET: &[Mode] = &[
+    Mode::Initialization,
+    Mode::Event,
+    Mode::Continuous,
+    Mode::Terminated,
+];
 
 fn me_only(i: &Instance, what: &str) -> Result<(), Status> {
     if i.kind == MODEL_EXCHANGE {
@@ -1195,7 +1208,9 @@ pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
 pub unsafe extern "C" fn fmi2SetTime(c: *mut c_void, t: f64) -> Status {
     unsafe {
         with(c, |i| {
-            if let Err(s) = me_only(i, "fmi2SetTime") {
+            if let Err(s) = me_only(i, "fmi2SetTime")
+                .and_then(|_| i.allowed("fmi2SetTime", &[Mode::Event, Mode::Continuous]))
+            {
                 return s;
             }
             if !t.is_finite() {
@@ -1216,7 +1231,9 @@ pub unsafe extern "C" fn fmi2SetContinuousStates(
 ) -> Status {
     unsafe {
         with(c, |i| {
-            if let Err(s) = me_only(i, "fmi2SetContinuousStates") {
+            if let Err(s) = me_only(i, "fmi2SetContinuousStates")
+                .and_then(|_| i.allowed("fmi2SetContinuousStates", &[Mode::Continuous]))
+            {
                 return s;
             }
             if nx != NX {
@@ -1245,7 +1262,9 @@ pub unsafe extern "C" fn fmi2SetContinuousStates(
 pub unsafe extern "C" fn fmi2GetDerivatives(c: *mut c_void, dx: *mut f64, nx: usize) -> Status {
     unsafe {
         with(c, |i| {
-            if let Err(s) = me_only(i, "fmi2GetDerivatives") {
+            if let Err(s) = me_only(i, "fmi2GetDerivatives")
+                .and_then(|_| i.allowed("fmi2GetDerivatives", ME_GET))
+            {
                 return s;
             }
             if nx != NX {
@@ -1270,6 +1289,11 @@ pub unsafe extern "C" fn fmi2GetDerivatives(c: *mut c_void, dx: *mut f64, nx: us
 pub unsafe extern "C" fn fmi2GetEventIndicators(c: *mut c_void, _z: *mut f64, ni: usize) -> Status {
     unsafe {
         with(c, |i| {
+            if let Err(s) = me_only(i, "fmi2GetEventIndicators")
+                .and_then(|_| i.allowed("fmi2GetEventIndicators", ME_GET))
+            {
+                return s;
+            }
             if ni == 0 {
                 OK
             } else {
@@ -1286,7 +1310,9 @@ pub unsafe extern "C" fn fmi2GetEventIndicators(c: *mut c_void, _z: *mut f64, ni
 pub unsafe extern "C" fn fmi2GetContinuousStates(c: *mut c_void, x: *mut f64, nx: usize) -> Status {
     unsafe {
         with(c, |i| {
-            if let Err(s) = me_only(i, "fmi2GetContinuousStates") {
+            if let Err(s) = me_only(i, "fmi2GetContinuousStates")
+                .and_then(|_| i.allowed("fmi2GetContinuousStates", ME_GET))
+            {
                 return s;
             }
             if nx != NX {
@@ -1312,6 +1338,19 @@ pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
 ) -> Status {
     unsafe {
         with(c, |i| {
+            if let Err(s) = me_only(i, "fmi2GetNominalsOfContinuousStates").and_then(|_| {
+                i.allowed(
+                    "fmi2GetNominalsOfContinuousStates",
+                    &[
+                        Mode::Instantiated,
+                        Mode::Event,
+                        Mode::Continuous,
+                        Mode::Terminated,
+                    ],
+                )
+            }) {
+                return s;
+            }
             if nx != NX {
                 return i.error(&format!(
                     "fmi2GetNominalsOfContinuousStates: room for {nx}, the model has {NX}"

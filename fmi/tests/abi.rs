@@ -499,3 +499,111 @@ fn instances_are_independent_across_threads() {
     assert_eq!(alone, together);
     assert_ne!(alone.0, alone.1);
 }
+
+/// The Model Exchange calls refuse a failed instance as the Co-Simulation ones do, and a
+/// call in a mode FMI 2.0's state machine forbids; each refusal leaves the state as it was.
+#[test]
+fn model_exchange_calls_refuse_a_failed_instance_and_a_forbidden_mode() {
+    let mut x = [0.0; m::N_STATES];
+    let mut dx = [0.0; m::N_STATES];
+    let mut z = [0.0; 0];
+    // Before initialization: no time, no states to set, no derivatives yet.
+    let f = Fmu::new(MODEL_EXCHANGE);
+    unsafe {
+        assert_eq!(fmi2SetTime(f.c, 1.0), ERROR);
+        assert!(f
+            .last_error()
+            .contains("fmi2SetTime is not allowed in Instantiated"));
+        assert_eq!(fmi2GetDerivatives(f.c, dx.as_mut_ptr(), dx.len()), ERROR);
+        assert_eq!(fmi2GetContinuousStates(f.c, x.as_mut_ptr(), x.len()), ERROR);
+        assert_eq!(fmi2GetEventIndicators(f.c, z.as_mut_ptr(), 0), ERROR);
+        // The nominals may be read at once.
+        assert_eq!(
+            fmi2GetNominalsOfContinuousStates(f.c, x.as_mut_ptr(), x.len()),
+            OK
+        );
+    }
+    drop(f);
+    // In event mode the states are read, not set.
+    let f = Fmu::ready(MODEL_EXCHANGE, &[(X, 0.01)]);
+    unsafe {
+        assert_eq!(fmi2GetContinuousStates(f.c, x.as_mut_ptr(), x.len()), OK);
+        assert_eq!(x[0], 0.01);
+        let moved = [0.5; m::N_STATES];
+        assert_eq!(
+            fmi2SetContinuousStates(f.c, moved.as_ptr(), moved.len()),
+            ERROR
+        );
+        assert!(f.last_error().contains("not allowed in Event mode"));
+        assert_eq!(fmi2GetContinuousStates(f.c, x.as_mut_ptr(), x.len()), OK);
+        assert_eq!(x[0], 0.01, "a refused call changes nothing");
+        assert_eq!(fmi2SetTime(f.c, 0.0), OK);
+        assert_eq!(fmi2EnterContinuousTimeMode(f.c), OK);
+        assert_eq!(
+            fmi2SetContinuousStates(f.c, moved.as_ptr(), moved.len()),
+            OK
+        );
+        assert_eq!(fmi2GetDerivatives(f.c, dx.as_mut_ptr(), dx.len()), OK);
+        fail_for_tests(f.c);
+    }
+    let refused = |s: Status, what: &str| {
+        assert_eq!(s, ERROR, "{what} on a failed instance");
+        assert!(
+            f.last_error().contains("failed earlier"),
+            "{what}: {:?}",
+            f.messages()
+        );
+    };
+    unsafe {
+        refused(fmi2SetTime(f.c, 0.1), "fmi2SetTime");
+        let xs = [0.25; m::N_STATES];
+        refused(
+            fmi2SetContinuousStates(f.c, xs.as_ptr(), xs.len()),
+            "fmi2SetContinuousStates",
+        );
+        refused(
+            fmi2GetDerivatives(f.c, dx.as_mut_ptr(), dx.len()),
+            "fmi2GetDerivatives",
+        );
+        refused(
+            fmi2GetContinuousStates(f.c, x.as_mut_ptr(), x.len()),
+            "fmi2GetContinuousStates",
+        );
+        refused(
+            fmi2GetNominalsOfContinuousStates(f.c, x.as_mut_ptr(), x.len()),
+            "fmi2GetNominalsOfContinuousStates",
+        );
+        refused(
+            fmi2GetEventIndicators(f.c, z.as_mut_ptr(), 0),
+            "fmi2GetEventIndicators",
+        );
+        assert_eq!(fmi2Reset(f.c), OK);
+    }
+}
+
+/// One array passed as both dvKnown and dvUnknown (importers do this to save a buffer)
+/// gives the product J·dv, read before it is overwritten.
+#[test]
+fn a_directional_derivative_in_place_is_the_product() {
+    let f = Fmu::ready(MODEL_EXCHANGE, &[(X, 0.01), (X + 1, 0.3), (U, 0.05)]);
+    let (x, u, p) = ([0.01, 0.3, 0.0, 0.0], [0.05], m::Params::DEFAULT);
+    let mut a = [[0.0; m::N_STATES]; m::N_STATES];
+    m::jacobian(0.0, &x, &u, &p, &mut a);
+    let unknown: Vec<u32> = all(DX, 2).into_iter().map(|k| k as u32).collect();
+    let known: Vec<u32> = all(X, 2).into_iter().map(|k| k as u32).collect();
+    let mut v = [1.0, 2.0];
+    let s = unsafe {
+        fmi2GetDirectionalDerivative(
+            f.c,
+            unknown.as_ptr(),
+            2,
+            known.as_ptr(),
+            2,
+            v.as_ptr(),
+            v.as_mut_ptr(),
+        )
+    };
+    assert_eq!(s, OK);
+    assert_eq!(v[0], a[0][0] + 2.0 * a[0][1]);
+    assert_eq!(v[1], a[1][0] + 2.0 * a[1][1]);
+}

@@ -1311,16 +1311,20 @@ const REFINEMENTS: usize = 2;
 /// Lower Cholesky factor of a symmetric positive definite matrix. A pivot that rounding
 /// has left below `1e-13` of its diagonal entry is raised to that (the Riccati recursion
 /// subtracts terms of the size of the barrier weights, which grow without bound near the
-/// solution); a pivot that was never positive is `None`.
+/// solution); a pivot that was never positive, or that is negative by more than the
+/// rounding of the terms it was formed from, is `None`: the matrix is indefinite.
 fn cholesky<const N: usize>(a: &Mat<N, N>) -> Option<Mat<N, N>> {
     let mut l = [[0.0; N]; N];
     for j in 0..N {
         let mut d = a[j][j];
+        // The size of the terms: what rounding can have cancelled is a few ulps of it.
+        let mut size = a[j][j].abs();
         for k in 0..j {
             d -= l[j][k] * l[j][k];
+            size += l[j][k] * l[j][k];
         }
         let floor = 1e-13 * a[j][j];
-        if !(a[j][j] > 0.0 && d.is_finite()) {
+        if !(a[j][j] > 0.0 && d.is_finite()) || d < -1e-10 * size {
             return None;
         }
         if d < floor {

@@ -165,6 +165,14 @@ pub enum NmpcError {
     Qp(QpError),
     /// [`Nmpc::feedback`] was called without a [`Nmpc::prepare`] since the last one.
     NotPrepared,
+    /// [`Nmpc::solve`] took its `max_iter` iterations (none, for `max_iter = 0`) without a
+    /// step at most `tol`. Unlike the other errors the trajectory holds the last iterate.
+    MaxIterations {
+        /// Iterations taken.
+        iterations: usize,
+        /// The last step's infinity norm (infinite when none was taken).
+        step: f64,
+    },
 }
 
 impl core::fmt::Display for NmpcError {
@@ -179,6 +187,10 @@ impl core::fmt::Display for NmpcError {
             }
             NmpcError::Qp(e) => write!(f, "QP: {e}"),
             NmpcError::NotPrepared => f.write_str("feedback without a preparation phase"),
+            NmpcError::MaxIterations { iterations, step } => write!(
+                f,
+                "the SQP did not converge in {iterations} iterations (last step {step:e})"
+            ),
         }
     }
 }
@@ -482,7 +494,8 @@ impl<M: StageModel<NX, NU, NG>, const NX: usize, const NU: usize, const NG: usiz
     }
 
     /// Full SQP from `x0`: preparation and feedback repeated until a step's infinity norm
-    /// is at most `tol` (at most `max_iter` iterations).
+    /// is at most `tol`; [`NmpcError::MaxIterations`] when `max_iter` iterations (or
+    /// `max_iter = 0`) do not get there.
     pub fn solve(
         &mut self,
         x0: &[f64; NX],
@@ -496,11 +509,19 @@ impl<M: StageModel<NX, NU, NG>, const NX: usize, const NU: usize, const NG: usiz
             stats.iterations = it;
             stats.qp_iterations += self.last_qp.iterations;
             stats.step = self.last_step();
+            // `<=` is false for NaN: a NaN step never converges.
             if stats.step <= tol {
-                break;
+                return Ok(stats);
             }
         }
-        Ok(stats)
+        Err(NmpcError::MaxIterations {
+            iterations: stats.iterations,
+            step: if stats.iterations == 0 {
+                f64::INFINITY
+            } else {
+                stats.step
+            },
+        })
     }
 }
 

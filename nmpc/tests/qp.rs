@@ -189,3 +189,26 @@ fn bad_problems_are_errors_not_panics() {
         Err(QpError::NotPositiveDefinite { stage: 0 })
     ));
 }
+
+/// An indefinite input weight (eigenvalues 3 and −1) is refused, not floored into a
+/// positive definite one: the Cholesky floor is for rounding-size pivots only.
+#[test]
+fn an_indefinite_hessian_is_not_positive_definite() {
+    let mut qp: OcpQp<1, 2, 0> = OcpQp::new(1);
+    qp.stages[0].a = [[1.0]];
+    qp.stages[0].b = [[1.0, 1.0]];
+    qp.stages[0].r = [[1.0, 2.0], [2.0, 1.0]];
+    qp.stages[0].gu = [1.0, -1.0];
+    qp.stages[1].q = [[0.0]];
+    let mut s = QpSolver::new(1, IpmSettings::default());
+    assert_eq!(s.solve(&qp), Err(QpError::NotPositiveDefinite { stage: 0 }));
+    // Positive definite with the same off-diagonal: solved.
+    qp.stages[0].r = [[3.0, 2.0], [2.0, 3.0]];
+    s.solve(&qp).unwrap();
+    // r u + g = 0: u = (-1, 1).
+    let u = s.solution().u[0];
+    assert!(
+        (u[0] + 1.0).abs() < 1e-9 && (u[1] - 1.0).abs() < 1e-9,
+        "{u:?}"
+    );
+}

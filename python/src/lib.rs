@@ -938,8 +938,9 @@ fn scenario_overrides(
 }
 
 /// Runs a scenario (embedded name or TOML file) as `symdyn simulate` does. Returns
-/// `(columns, rows, metrics, summary)`: the CSV's header and rows, the summary metrics
-/// as `{name: (value, unit)}`, and the printed summary.
+/// `(columns, rows, metrics, summary, warnings)`: the CSV's header and rows, the summary
+/// metrics as `{name: (value, unit)}`, the printed summary, and the file readers'
+/// warnings (the CLI prints them on stderr).
 #[pyfunction]
 #[pyo3(signature = (scenario, variant=None, overrides=None, arc=None, integrator=None, dt=None))]
 #[allow(clippy::type_complexity)]
@@ -956,6 +957,7 @@ fn simulate_scenario<'py>(
     Bound<'py, PyArrayDyn<f64>>,
     Bound<'py, PyDict>,
     String,
+    Vec<String>,
 )> {
     let o = scenario_overrides(overrides, variant, arc, integrator, dt)?;
     let sc = symdyn::scenario::load_with(scenario, &o).map_err(value_error)?;
@@ -973,7 +975,7 @@ fn simulate_scenario<'py>(
     for m in out.metrics() {
         metrics.set_item(m.name, (m.value, m.unit))?;
     }
-    Ok((columns, data, metrics, out.summary()))
+    Ok((columns, data, metrics, out.summary(), out.warnings.clone()))
 }
 
 /// A tyre's coefficients as `(parameter name, value)` pairs.

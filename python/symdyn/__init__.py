@@ -16,6 +16,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import warnings as _warnings
 from typing import Any, Callable, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -111,13 +112,23 @@ def _frame(columns: Dict[str, Any], frame: Optional[bool]):
 class ScenarioRun:
     """One run of a scenario: ``trace`` (the CSV of ``symdyn simulate`` as columns),
     ``summary`` (metric name -> value), ``units`` (metric name -> unit) and ``text`` (the
-    summary ``symdyn simulate`` prints). Unpacks as ``trace, summary``."""
+    summary ``symdyn simulate`` prints) and ``warnings`` (what the readers of the
+    scenario's files, its .tir tyres, warned about; also issued as ``UserWarning``).
+    Unpacks as ``trace, summary``."""
 
-    def __init__(self, trace, summary: Dict[str, float], units: Dict[str, str], text: str):
+    def __init__(
+        self,
+        trace,
+        summary: Dict[str, float],
+        units: Dict[str, str],
+        text: str,
+        warnings: Optional[List[str]] = None,
+    ):
         self.trace = trace
         self.summary = summary
         self.units = units
         self.text = text
+        self.warnings = list(warnings or [])
 
     def __iter__(self) -> Iterator[Any]:
         return iter((self.trace, self.summary))
@@ -144,7 +155,7 @@ def simulate_scenario(
     every state, input and output with its unit): a pandas DataFrame when pandas is
     installed (``frame=False``: a dict of numpy arrays, views of one array).
     """
-    columns, data, metrics, text = _native.simulate_scenario(
+    columns, data, metrics, text, notes = _native.simulate_scenario(
         scenario,
         variant=variant,
         overrides=dict(overrides) if overrides else None,
@@ -155,7 +166,9 @@ def simulate_scenario(
     trace = _frame({c: data[:, i] for i, c in enumerate(columns)}, frame)
     summary = {k: v for k, (v, _u) in metrics.items()}
     units = {k: u for k, (_v, u) in metrics.items()}
-    return ScenarioRun(trace, summary, units, text)
+    for w in notes:
+        _warnings.warn(w, UserWarning, stacklevel=2)
+    return ScenarioRun(trace, summary, units, text, notes)
 
 
 GridSpec = Union[Mapping[str, Iterable[float]], Sequence[Tuple[str, Iterable[float]]]]

@@ -112,8 +112,9 @@ def simulate_scenario(
     arc: Optional[bool] = None,
     integrator: Optional[str] = None,
     dt: Optional[float] = None,
-) -> Tuple[List[str], np.ndarray, Dict[str, Tuple[float, str]], str]:
-    """(columns, rows, {metric: (value, unit)}, printed summary) of a scenario run."""
+) -> Tuple[List[str], np.ndarray, Dict[str, Tuple[float, str]], str, List[str]]:
+    """(columns, rows, {metric: (value, unit)}, printed summary, the file readers'
+    warnings) of a scenario run."""
 
 def sweep_cases(axes: List[Tuple[str, List[float]]]) -> List[List[Tuple[str, float]]]: ...
 def sweep_check(scenario: str, axes: List[Tuple[str, List[float]]], variant: Optional[str] = None, overrides: Optional[Dict[str, Any]] = None) -> str: ...

@@ -266,6 +266,18 @@ def test_a_tir_file_fills_the_tyre_records_and_runs_the_car_like_the_cli(tmp_pat
         symdyn.read_tir(str(TYRES / "mfeval-examples" / "Model_Unstable.tir"))
 
 
+def test_a_misspelt_tir_key_is_warned_about_in_the_run(tmp_path):
+    text = (TYRES / "mfeval-examples" / "MagicFormula61_Parameters.tir").read_text()
+    assert "\nQSY1 " in text
+    tir = tmp_path / "misspelt.tir"
+    tir.write_text(text.replace("\nQSY1 ", "\nQSY01 "))
+    over = {"tyres.front": str(tir), "tyres.rear": str(tir), "duration": 0.2}
+    with pytest.warns(UserWarning, match="QSY01: unknown key, did you mean QSY1"):
+        run = symdyn.simulate_scenario("dlc80", overrides=over, frame=False)
+    assert any(w.startswith("tyres.front") and "QSY01" in w for w in run.warnings), run.warnings
+    assert "QSY01: unknown key" in run.text
+
+
 def test_param_jacobians_match_differences_of_rhs_and_outputs():
     m = symdyn.Model("track_car")
     x = np.array([25.0, 0.4, 0.3, 6.0])

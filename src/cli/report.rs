@@ -129,6 +129,16 @@ pub fn page(title: &str, runs: &[(String, &Outcome)]) -> Result<String, String> 
         h.push_str("</tr>\n");
     }
     h.push_str("</table>\n");
+    // The readers' warnings (a .tir key absent or unknown) where the reader sees them.
+    if runs.iter().any(|(_, o)| !o.warnings.is_empty()) {
+        h.push_str("<h2>Warnings</h2>\n<ul id=\"warnings\">\n");
+        for (label, o) in runs {
+            for w in &o.warnings {
+                let _ = writeln!(h, "<li>{}: {}</li>", esc(label), esc(w));
+            }
+        }
+        h.push_str("</ul>\n");
+    }
     if runs.iter().any(|(_, o)| o.gates.is_some()) {
         h.push_str("<h2>Gates</h2>\n<table id=\"gates\"><tr><th>run</th><th>lane</th><th>result</th><th>closest wheel margin [m]</th><th>worst violation [m]</th></tr>\n");
         for (label, o) in runs {
@@ -238,7 +248,11 @@ pub fn lfdm_page(
                 cell(a.max_error),
                 cell(a.range),
                 if a.relative <= 1e-4 { "pass" } else { "fail" },
-                cell(a.relative)
+                match a.non_finite {
+                    // The row as the reader counts lines of their file: a header, then 1.
+                    Some((row, whose)) => format!("{whose} not finite at row {}", row + 1),
+                    None => cell(a.relative),
+                }
             );
         }
         h.push_str("</table>\n");

@@ -88,6 +88,10 @@ fn baked(items: &[String]) -> Result<Vec<(String, f64)>, String> {
         }
         let t = crate::tyre::load(std::path::Path::new(value))
             .map_err(|e| format!("--bake {name}: {e}"))?;
+        // On stderr: stdout may be the generated code.
+        for w in &t.warnings {
+            eprintln!("warning: --bake {name} ({value}): {w}");
+        }
         for (k, v) in &t.coefficients {
             out.push((format!("{name}_{k}"), *v));
         }

@@ -127,6 +127,9 @@ impl Args {
                 if let Some(w) = outcome.accuracy_warning() {
                     eprintln!("warning: {w}");
                 }
+                for w in &outcome.warnings {
+                    eprintln!("warning: {w}");
+                }
                 for f in &written.files {
                     println!("  wrote {}", f.display());
                 }

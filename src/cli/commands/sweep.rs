@@ -51,6 +51,13 @@ impl Args {
             driver: self.driver,
             ..Default::default()
         };
+        // The .tir readers' warnings once for the sweep (a grid varies numbers, never
+        // the files); a scenario that does not load fails below with its error.
+        if let Ok(sc) = crate::scenario::load_with(&self.scenario, &o) {
+            for w in sc.tyres.as_ref().map(|t| t.warnings()).unwrap_or_default() {
+                eprintln!("warning: {w}");
+            }
+        }
         super::finish(Grid::new(self.param).and_then(|grid| {
             crate::jobs::sweep(
                 &self.scenario,
