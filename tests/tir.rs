@@ -48,41 +48,93 @@ const FILES: [(&str, &str, TyreModel); 3] = [
 #[test]
 fn forces_and_moments_match_the_reference_values_of_each_file() {
     for (tir, reference, model) in FILES {
-        let t = tyre::load(&assets().join(tir)).unwrap();
-        assert_eq!(t.model, model, "{tir}");
-        let points = tyre::read_grid(&assets().join("reference/grid.csv"), &t).unwrap();
-        let got = tyre::eval_grid(&t, &points);
-        let cols = tyre::grid_columns();
-        let (h, want) = read_csv(&assets().join("reference").join(reference));
-        assert_eq!(got.len(), want.len(), "{tir}: one row per grid row");
-        for name in [
-            "Fx", "Fy", "Mz", "Mx", "My", "mux", "muy", "Kya", "Kxk", "t", "Mzr",
-        ] {
-            let g = cols.iter().position(|c| *c == name).unwrap();
-            let w = h.iter().position(|c| c == name).unwrap();
-            let scale = want
-                .iter()
-                .map(|r| r[w].abs())
-                .fold(0.0, f64::max)
-                .max(1e-300);
-            for (k, (gr, wr)) in got.iter().zip(&want).enumerate() {
-                let err = (gr[g] - wr[w]).abs() / scale;
-                assert!(
-                    err <= 1e-9,
-                    "{tir} row {k}: {name} = {} against {} (error {err:.2e} of the column's largest |value|)",
-                    gr[g],
-                    wr[w]
-                );
+        agrees_with_mfeval(tir, model, "grid.csv", reference);
+    }
+}
+
+/// The four files at γ ∈ {−0.05, −0.03, 0, 0.03}, two speeds (10, 30 m/s) and two
+/// pressures (2.0, 2.8 bar) against MFeval 4.3.1 (`tools/mfeval_reference.m`): the car
+/// runs negative camber on every left wheel, so a γ-for-|γ| slip in PKY3, QBZ5, QDZ10/11,
+/// QSX12 or QSX14 fails here, and the speed and pressure terms are exercised away from
+/// LONGVL and NOMPRES.
+#[test]
+fn forces_and_moments_match_mfeval_at_negative_camber_two_speeds_and_two_pressures() {
+    for (tir, reference, model) in [
+        (
+            "mfeval-examples/MagicFormula61_Parameters.tir",
+            "MagicFormula61_Parameters.mode111.camber.csv",
+            TyreModel::Mf61,
+        ),
+        (
+            "mfeval-examples/PacejkaBook_Defaults.tir",
+            "PacejkaBook_Defaults.mode111.camber.csv",
+            TyreModel::Mf61,
+        ),
+        (
+            "mfeval-examples/MagicFormula52_Parameters.tir",
+            "MagicFormula52_Parameters.mode121.camber.csv",
+            TyreModel::Mf52,
+        ),
+        (
+            "chrono/pactest.tir",
+            "pactest.pac2002.mode121.camber.csv",
+            TyreModel::Pac2002,
+        ),
+    ] {
+        agrees_with_mfeval(tir, model, "camber_grid.csv", reference);
+    }
+}
+
+/// symdyn's tyre of `tir` on the points of `grid` against MFeval's `reference` values:
+/// forces, moments, friction, stiffnesses, trail and residual torque within 1e-9 of each
+/// column's largest |value|, the inputs as given.
+fn agrees_with_mfeval(tir: &str, model: TyreModel, grid: &str, reference: &str) {
+    let t = tyre::load(&assets().join(tir)).unwrap();
+    assert_eq!(t.model, model, "{tir}");
+    let points = tyre::read_grid(&assets().join("reference").join(grid), &t).unwrap();
+    let got = tyre::eval_grid(&t, &points);
+    let cols = tyre::grid_columns();
+    let (h, want) = read_csv(&assets().join("reference").join(reference));
+    assert_eq!(got.len(), want.len(), "{tir}: one row per grid row");
+    let mut worst = (0.0f64, "");
+    for name in [
+        "Fx", "Fy", "Mz", "Mx", "My", "mux", "muy", "Kya", "Kxk", "t", "Mzr",
+    ] {
+        let g = cols.iter().position(|c| *c == name).unwrap();
+        let w = h.iter().position(|c| c == name).unwrap();
+        let scale = want
+            .iter()
+            .map(|r| r[w].abs())
+            .fold(0.0, f64::max)
+            .max(1e-300);
+        for (k, (gr, wr)) in got.iter().zip(&want).enumerate() {
+            let err = (gr[g] - wr[w]).abs() / scale;
+            if err > worst.0 {
+                worst = (err, name);
             }
+            assert!(
+                err <= 1e-9,
+                "{tir} ({grid}) row {k}: {name} = {} against {} (error {err:.2e} of the column's largest |value|)",
+                gr[g],
+                wr[w]
+            );
         }
-        // The grid's inputs went in as given (Fz = fz_rel FNOMIN, Vx = LONGVL).
-        let fz = h.iter().position(|c| c == "Fz").unwrap();
-        let vx = h.iter().position(|c| c == "Vx").unwrap();
+    }
+    println!(
+        "{tir} ({grid}): worst {} at {:.1e} of its largest |value|",
+        worst.1, worst.0
+    );
+    // The grid's inputs went in as given (Fz = fz_rel FNOMIN, Vx and P).
+    for (col, tol) in [("Fz", 1e-9), ("Vx", 0.0), ("P", 0.0), ("gamma", 0.0)] {
+        let w = h.iter().position(|c| c == col).unwrap();
+        let g = cols.iter().position(|c| *c == col).unwrap();
         for (gr, wr) in got.iter().zip(&want) {
-            let gfz = cols.iter().position(|c| *c == "Fz").unwrap();
-            let gvx = cols.iter().position(|c| *c == "Vx").unwrap();
-            assert!((gr[gfz] - wr[fz]).abs() <= 1e-9 * wr[fz].abs());
-            assert_eq!(gr[gvx], wr[vx]);
+            assert!(
+                (gr[g] - wr[w]).abs() <= tol * wr[w].abs(),
+                "{tir}: {col} {} vs {}",
+                gr[g],
+                wr[w]
+            );
         }
     }
 }
