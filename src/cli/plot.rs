@@ -20,7 +20,8 @@ const PALETTE: [RGBColor; 6] = [
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
-    RGBColor(255, 127, 14),
+    // Brown, not orange: orange is the cones' colour in the track plot.
+    RGBColor(140, 86, 75),
     RGBColor(60, 60, 60),
 ];
 
@@ -74,21 +75,200 @@ fn range(points: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// A tick label as a reader writes it: `-500`, `0.25`, `1e-5`, never `-500.0` or
+/// `0.30000000000000004` (plotters prints every tick of a float axis with a `.0` or its
+/// full representation).
+pub fn tick(v: f64) -> String {
+    tick_on(v, 0.0)
+}
+
+/// [`tick`] on an axis `span` long: a tick that rounding moved off zero (6.9e-18 on an
+/// axis from -0.04 to 0.06) reads as 0.
+fn tick_on(v: f64, span: f64) -> String {
+    if v.abs() <= 1e-9 * span.abs() {
+        return "0".into();
+    }
+    if v == 0.0 || !v.is_finite() {
+        return if v.is_finite() {
+            "0".into()
+        } else {
+            format!("{v}")
+        };
+    }
+    let a = v.abs();
+    if !(1e-4..1e6).contains(&a) {
+        let s = format!("{v:.3e}");
+        // 1.500e-5 -> 1.5e-5
+        return match s.split_once('e') {
+            Some((m, e)) => {
+                let m = m.trim_end_matches('0').trim_end_matches('.');
+                format!("{m}e{e}")
+            }
+            None => s,
+        };
+    }
+    // Six significant digits, then trailing zeros dropped.
+    let decimals = (5 - a.log10().floor() as i32).clamp(0, 10) as usize;
+    let s = format!("{v:.decimals$}");
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    };
+    if s == "-0" {
+        "0".into()
+    } else {
+        s
+    }
+}
+
+/// `title` at the largest size from `size` down to 12 px that fits `width` pixels; a
+/// title that does not fit even then loses its start (a long path keeps its file name)
+/// behind an ellipsis.
+fn fitted_title<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    size: u32,
+    width: u32,
+) -> (String, u32) {
+    let fits = |t: &str, sz: u32| {
+        area.estimate_text_size(t, &("sans-serif", sz).into_text_style(area))
+            .map(|(w, _)| w + 16 <= width)
+            .unwrap_or(true)
+    };
+    for sz in (12..=size).rev() {
+        if fits(title, sz) {
+            return (title.to_string(), sz);
+        }
+    }
+    let chars: Vec<char> = title.chars().collect();
+    for skip in 1..chars.len() {
+        let t: String = std::iter::once('…')
+            .chain(chars[skip..].iter().copied())
+            .collect();
+        if fits(&t, 12) {
+            return (t, 12);
+        }
+    }
+    (title.to_string(), 12)
+}
+
+/// The place for a legend of `n` entries that covers the fewest points of `series` (a
+/// corner where one is free)
+/// (in the chart's data range `x`, `y`): the legend is about a third of the width and
+/// 7 % of the height per entry.
+fn legend_corner(series: &[Series], x: (f64, f64), y: (f64, f64)) -> SeriesLabelPosition {
+    let n = series.len().max(1) as f64;
+    let (w, h) = (
+        0.36 * (x.1 - x.0),
+        ((0.085 * n) + 0.06).min(0.9) * (y.1 - y.0),
+    );
+    let corners = [
+        (
+            SeriesLabelPosition::UpperRight,
+            (x.1 - w, x.1),
+            (y.1 - h, y.1),
+        ),
+        (
+            SeriesLabelPosition::UpperLeft,
+            (x.0, x.0 + w),
+            (y.1 - h, y.1),
+        ),
+        (
+            SeriesLabelPosition::LowerRight,
+            (x.1 - w, x.1),
+            (y.0, y.0 + h),
+        ),
+        (
+            SeriesLabelPosition::LowerLeft,
+            (x.0, x.0 + w),
+            (y.0, y.0 + h),
+        ),
+        (
+            SeriesLabelPosition::MiddleRight,
+            (x.1 - w, x.1),
+            (0.5 * (y.0 + y.1) - 0.5 * h, 0.5 * (y.0 + y.1) + 0.5 * h),
+        ),
+        (
+            SeriesLabelPosition::MiddleLeft,
+            (x.0, x.0 + w),
+            (0.5 * (y.0 + y.1) - 0.5 * h, 0.5 * (y.0 + y.1) + 0.5 * h),
+        ),
+        (
+            SeriesLabelPosition::UpperMiddle,
+            (0.5 * (x.0 + x.1 - w), 0.5 * (x.0 + x.1 + w)),
+            (y.1 - h, y.1),
+        ),
+        (
+            SeriesLabelPosition::LowerMiddle,
+            (0.5 * (x.0 + x.1 - w), 0.5 * (x.0 + x.1 + w)),
+            (y.0, y.0 + h),
+        ),
+        (
+            SeriesLabelPosition::MiddleMiddle,
+            (0.5 * (x.0 + x.1 - w), 0.5 * (x.0 + x.1 + w)),
+            (0.5 * (y.0 + y.1) - 0.5 * h, 0.5 * (y.0 + y.1) + 0.5 * h),
+        ),
+    ];
+    let covered = |(xa, xb): (f64, f64), (ya, yb): (f64, f64)| {
+        series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(|p| p.0 >= xa && p.0 <= xb && p.1 >= ya && p.1 <= yb)
+            .count()
+    };
+    let mut best = (usize::MAX, SeriesLabelPosition::UpperRight);
+    for (pos, xs, ys) in corners {
+        let c = covered(xs, ys);
+        if c < best.0 {
+            best = (c, pos);
+        }
+    }
+    best.1
+}
+
 fn err<E: std::fmt::Debug>(path: &Path) -> impl Fn(E) -> String + '_ {
     move |e| format!("cannot draw {}: {e:?}", path.display())
 }
 
 type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
+/// The pieces of a line at the vertices where, in pixels, it turns back by more than
+/// 135°: plotters joins thick segments with unlimited miters, so a one-sample spike (an
+/// engine speed at a gear change) would draw a long needle out of its panel.
+fn pieces(px: &[(i32, i32)]) -> Vec<std::ops::Range<usize>> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    for i in 1..px.len().saturating_sub(1) {
+        let a = (
+            (px[i].0 - px[i - 1].0) as f64,
+            (px[i].1 - px[i - 1].1) as f64,
+        );
+        let b = (
+            (px[i + 1].0 - px[i].0) as f64,
+            (px[i + 1].1 - px[i].1) as f64,
+        );
+        let (na, nb) = (a.0.hypot(a.1), b.0.hypot(b.1));
+        if na > 0.0 && nb > 0.0 && a.0 * b.0 + a.1 * b.1 < -0.7 * na * nb {
+            out.push(start..i + 1);
+            start = i;
+        }
+    }
+    out.push(start..px.len());
+    out
+}
+
 /// Draws each series as a labelled line in the palette's colours.
 fn lines<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, series: &[Series]) -> Result<(), String> {
     for (k, s) in series.iter().enumerate() {
         let color = PALETTE[k % PALETTE.len()];
+        let px: Vec<(i32, i32)> = s.points.iter().map(|p| chart.backend_coord(p)).collect();
         chart
-            .draw_series(LineSeries::new(
-                s.points.iter().copied(),
-                color.stroke_width(2),
-            ))
+            .draw_series(
+                pieces(&px)
+                    .into_iter()
+                    .map(|r| PathElement::new(s.points[r].to_vec(), color.stroke_width(2))),
+            )
             .map_err(|e| format!("{e:?}"))?
             .label(&s.name)
             .legend(move |(x, y)| {
@@ -134,7 +314,9 @@ fn draw_grid<DB: DrawingBackend>(
     let e = |err: DrawingAreaErrorKind<DB::ErrorType>| format!("{err:?}");
     let rows = panels.len().div_ceil(cols.max(1));
     root.fill(&WHITE).map_err(e)?;
-    let root = root.titled(title, ("sans-serif", 26)).map_err(e)?;
+    let width = root.dim_in_pixel().0;
+    let (title, size) = fitted_title(&root, title, 26, width);
+    let root = root.titled(&title, ("sans-serif", size)).map_err(e)?;
     let areas = root.split_evenly((rows, cols));
     for (area, panel) in areas.iter().zip(panels) {
         let (x0, x1) = range(
@@ -160,6 +342,8 @@ fn draw_grid<DB: DrawingBackend>(
             .configure_mesh()
             .x_desc(&panel.x_label)
             .y_desc(&panel.y_label)
+            .x_label_formatter(&|v| tick_on(*v, x1 - x0))
+            .y_label_formatter(&|v| tick_on(*v, y1 - y0))
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(e)?;
@@ -167,6 +351,7 @@ fn draw_grid<DB: DrawingBackend>(
         if panel.series.len() > 1 {
             chart
                 .configure_series_labels()
+                .position(legend_corner(&panel.series, (x0, x1), (y0, y1)))
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
                 .label_font(("sans-serif", 13))
@@ -213,8 +398,9 @@ fn track_at(
             .map(|c| c.1)
             .chain(tracks.iter().flat_map(|s| s.points.iter().map(|p| p.1))),
     );
+    let (title, size) = fitted_title(&root, title, 22, 1400);
     let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
+        .caption(&title, ("sans-serif", size))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
@@ -224,6 +410,8 @@ fn track_at(
         .configure_mesh()
         .x_desc("x [m]")
         .y_desc("y [m]")
+        .x_label_formatter(&|v| tick_on(*v, x1 - x0))
+        .y_label_formatter(&|v| tick_on(*v, y1 - y0))
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(&e)?;
@@ -249,9 +437,14 @@ fn track_at(
             .label("wheel outside the lane")
             .legend(|(x, y)| Cross::new((x + 9, y), 6, RED.stroke_width(2)));
     }
+    let mut all = tracks.to_vec();
+    all.push(Series {
+        name: String::new(),
+        points: cones.to_vec(),
+    });
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
+        .position(legend_corner(&all, (x0, x1), (y0 - 0.5, y1 + 0.5)))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 13))
@@ -463,7 +656,11 @@ pub fn overlay(runs: &[(String, &Outcome)], path: &Path, title: &str) -> Result<
 /// at three loads, Fy against Fx at several slip angles (ISO-W). One PNG each in `dir`.
 pub fn tyre_curves(t: &crate::tyre::Tyre, dir: &Path) -> Result<Vec<PathBuf>, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let title = format!("{} ({})", t.path, t.model.name());
+    // The file's name, not its path: a path runs off the image (the report keeps it).
+    let name = Path::new(&t.path)
+        .file_name()
+        .map_or(t.path.clone(), |n| n.to_string_lossy().into_owned());
+    let title = format!("{name} ({})", t.model.name());
     let mut files = Vec::new();
     for (name, pnl) in tyre_panels(t) {
         let path = dir.join(name);
@@ -656,4 +853,57 @@ pub fn lfdm(trace: &crate::lfdm::Trace, dir: &Path) -> Result<PathBuf, String> {
     let title = format!("{} ({})", trace.name, trace.model.name());
     grid(&path, &title, 3, &lfdm_panels(trace, None))?;
     Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lines_are_cut_where_they_turn_back() {
+        // Up, a spike, down, on: cut at the spike's top only.
+        let px = [(0, 100), (10, 90), (11, 0), (12, 90), (20, 80)];
+        assert_eq!(pieces(&px), vec![0..3, 2..5]);
+        assert_eq!(pieces(&[(0, 0), (5, 5), (10, 10)]), vec![0..3]);
+        assert_eq!(pieces(&[]), vec![0..0]);
+    }
+
+    #[test]
+    fn ticks_read_as_written() {
+        for (v, s) in [
+            (-500.0, "-500"),
+            (0.0, "0"),
+            (-0.0, "0"),
+            (0.30000000000000004, "0.3"),
+            (2.5, "2.5"),
+            (-0.05, "-0.05"),
+            (15.0, "15"),
+            (123456.0, "123456"),
+            (1.5e-5, "1.5e-5"),
+            (2.0e7, "2e7"),
+            (0.0001, "0.0001"),
+            (-1e-12, "-1e-12"),
+        ] {
+            assert_eq!(tick(v), s, "{v}");
+        }
+        assert_eq!(tick_on(6.938893903907228e-18, 0.1), "0");
+        assert_eq!(tick_on(0.02, 0.1), "0.02");
+    }
+
+    #[test]
+    fn a_long_title_fits_the_image() {
+        font();
+        let mut svg = String::new();
+        let root = SVGBackend::with_string(&mut svg, (620, 410)).into_drawing_area();
+        let long =
+            "assets/tyres/mfeval-examples/some/deep/folder/PacejkaBook_Defaults.tir (MF 6.1)";
+        let (t, size) = fitted_title(&root, long, 26, 620);
+        let (w, _) = root
+            .estimate_text_size(&t, &("sans-serif", size).into_text_style(&root))
+            .unwrap();
+        assert!(w <= 620, "{t} at {size} px is {w} px wide");
+        assert!(t.ends_with("PacejkaBook_Defaults.tir (MF 6.1)"), "{t}");
+        let (short, size) = fitted_title(&root, "dlc80", 26, 620);
+        assert_eq!((short.as_str(), size), ("dlc80", 26));
+    }
 }
