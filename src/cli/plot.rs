@@ -861,9 +861,9 @@ mod tests {
 
     #[test]
     fn lines_are_cut_where_they_turn_back() {
-        // Up, a spike, down, on: cut at the spike's top only.
+        // A one-sample spike: cut at its top and at its foot, where the line turns back.
         let px = [(0, 100), (10, 90), (11, 0), (12, 90), (20, 80)];
-        assert_eq!(pieces(&px), vec![0..3, 2..5]);
+        assert_eq!(pieces(&px), vec![0..3, 2..4, 3..5]);
         assert_eq!(pieces(&[(0, 0), (5, 5), (10, 10)]), vec![0..3]);
         assert_eq!(pieces(&[]), vec![0..0]);
     }
