@@ -206,3 +206,23 @@ fn bad_input_names_the_place() {
         .to_string();
     assert!(e.contains("unknown model `quarter_cat`"), "{e}");
 }
+
+/// Standstill: the .tir cars linearise at v_x = 0 as the other vehicle14 variants do (the
+/// review found "∂f/∂x is not finite" on vehicle14_tir), and an implicit map is formed.
+#[test]
+fn every_vehicle14_variant_linearises_at_standstill() {
+    for model in [
+        "vehicle14_tir",
+        "vehicle14_tir52",
+        "vehicle14_magic_formula",
+        "vehicle14_dugoff",
+        "vehicle14_calspan",
+    ] {
+        let mut a = args(model, &[]);
+        a.x0 = vec![("v_x".into(), 0.0)];
+        a.dt = Some(0.01);
+        a.method = Method::BackwardEuler;
+        let l = linearize(&a).unwrap_or_else(|e| panic!("{model}: {e}"));
+        assert!(!l.modes.is_empty(), "{model}");
+    }
+}
