@@ -582,6 +582,8 @@ fn absent(k: &str, model: TyreModel) -> (Option<f64>, Option<String>) {
 /// non-positive shape factors, no load or no slip range to give a force in. `get` reads
 /// a coefficient by its .tir key; the error is the key and why. The reader runs it on a
 /// file, the scenario again on the parameters after every override.
+// `!(x < 0.0)` on purpose: NaN must fail every check, which `x >= 0.0` would not.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 pub fn check_coefficients(get: impl Fn(&str) -> f64) -> Result<(), (&'static str, String)> {
     let bad = |key: &'static str, why: &str| Err((key, why.to_string()));
     for k in [

@@ -580,7 +580,7 @@ fn an_empty_cell_just_outside_a_measured_run_is_a_located_csv_error() {
     let write = |blank_row: usize, col: usize| {
         let mut s = String::from("t_s,delta_rw_rad,vx_mps,vy_mps,yaw_rate_radps\n");
         for i in 0..=800 {
-            let mut cells = vec![
+            let mut cells: [String; 5] = [
                 format!("{}", i as f64 / 100.0),
                 "0.01".into(),
                 "20".into(),
