@@ -83,7 +83,8 @@ fn main() {
         generate(f, &cache, &extra, &opts, &opts32, want)
     });
     let mut twins = String::new();
-    let mut out = String::new();
+    // The maths kernels and the CPU test once for the crate; every module `use`s them.
+    let mut out = emit::shared_kernels(&opts);
     let mut plain = String::new();
     let mut names: BTreeMap<String, String> = BTreeMap::new();
     // The models with a no-egg twin (not the `NO_TWINS`).
@@ -274,7 +275,7 @@ fn generate(
             ensemble: !NO_TWINS.contains(&m.name.as_str()),
             ..opts.clone()
         };
-        module = emit::module(&m, &lanes);
+        module = emit::module_sharing_kernels(&m, &lanes);
         module.push('\n');
         put(0, &module, &m.name);
     }
@@ -290,7 +291,7 @@ fn generate(
                 ensemble: F32_LANES.contains(&m.name.as_str()),
                 ..opts32.clone()
             };
-            twin = emit::module(&m, &lanes32);
+            twin = emit::module_sharing_kernels(&m, &lanes32);
             twin.push('\n');
         }
         put(1, &twin, &m.name);
@@ -303,7 +304,7 @@ fn generate(
                 ..Default::default()
             };
             if let Ok(Compiled { model: Some(p), .. }) = compile_file(f, &no_egg) {
-                plain = emit::module(&p, opts);
+                plain = emit::module_sharing_kernels(&p, opts);
                 plain.push('\n');
             }
         }

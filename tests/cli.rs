@@ -391,12 +391,12 @@ fn the_readme_c_example_compiles_strictly_and_matches_rust() {
         .filter(|l| l.starts_with("#include"))
         .collect();
     assert_eq!(includes, ["#include <math.h>"]);
-    let readme = std::fs::read_to_string(common::root().join("README.md")).unwrap();
+    let readme = std::fs::read_to_string(common::root().join("docs/tour/04-use.md")).unwrap();
     let example = readme
         .split("```c\n")
         .nth(1)
         .and_then(|s| s.split("```").next())
-        .expect("a C example in the README");
+        .expect("a C example in the tour's step 4");
     std::fs::write(dir.path().join("main.c"), example).unwrap();
     let exe = dir.path().join("main");
     let cc = Command::new("gcc")

@@ -84,3 +84,24 @@ fn the_readme_and_api_examples_check() {
     check_doc(&root().join("docs/generated-api.md"));
     check_doc(&root().join("README.md"));
 }
+
+/// The tour's pages (the README links one per step) keep their examples checked as the
+/// README did, and every step is there.
+#[test]
+fn the_tour_pages_examples_check() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let mut pages = 0;
+    for e in std::fs::read_dir(root().join("docs/tour")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "md") {
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            assert!(
+                readme.contains(&format!("](docs/tour/{name})")),
+                "the README does not link docs/tour/{name}"
+            );
+            check_doc(&p);
+            pages += 1;
+        }
+    }
+    assert_eq!(pages, 11, "one page per tour step");
+}

@@ -240,6 +240,19 @@ pub fn module_named(m: &Model, opts: &EmitOptions, name: &str) -> String {
     crate::on_big_stack(|| rust::module_named(m, opts, name))
 }
 
+/// As [`module`], for a crate of many models: the maths kernels and the CPU test are not
+/// in the module but taken from the crate's one [`shared_kernels`] module
+/// (`crate::symdyn_kernels`), so that 25 models carry one copy, not 25.
+pub fn module_sharing_kernels(m: &Model, opts: &EmitOptions) -> String {
+    crate::on_big_stack(|| rust::module_sharing_kernels(m, opts))
+}
+
+/// The `pub mod symdyn_kernels { ... }` that [`module_sharing_kernels`] modules use, for
+/// the crate root: every kernel of the f64 maths and the AVX2 lanes, and the CPU test.
+pub fn shared_kernels(opts: &EmitOptions) -> String {
+    rust::shared_kernels(opts)
+}
+
 /// Above this many statements (top-level bindings and stores) a body is split into
 /// chunks: neither rustc nor gcc is linear in the size of one function.
 pub(crate) const CHUNK_ABOVE: usize = 4000;

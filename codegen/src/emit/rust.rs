@@ -968,6 +968,12 @@ fn str_array(items: impl Iterator<Item = String>) -> TokenStream {
 
 /// The items of the generated API for `m`, as tokens.
 pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
+    items_with(m, opts, false)
+}
+
+/// The items of `m`; with `shared` the kernels and the CPU test are `use`d from
+/// `crate::symdyn_kernels` instead of emitted.
+fn items_with(m: &Model, opts: &EmitOptions, shared: bool) -> TokenStream {
     let math = Style {
         math: opts.math,
         float: opts.float,
@@ -1335,11 +1341,35 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     // (its four-lane groups then use the AVX2 kernels): true in the AVX2 copy and in a
     // build with AVX2 on, false elsewhere.
     let wide = |chunked: bool, outs: TokenStream, pass: TokenStream, code: &TokenStream| {
-        if !opts.wide || chunked {
+        if !opts.wide || chunked || !dispatches(code) {
             return code.clone();
         }
         dispatch(math, &args, outs, pass, code)
     };
+    // The Jacobian-only functions call their fused twins (`jacobian_sparse` ->
+    // `rhs_and_jacobian_sparse`, `jacobian` -> `rhs_and_jacobian`) with a scratch `dx`:
+    // the shared body is then instantiated twice (sparse and dense `put`), each plain and
+    // AVX2, not four times; what it costs them is the rhs-only work (small beside the
+    // Jacobian). A dense function that scattered the sparse one's values instead was
+    // measured 20-35 % slower (the MF car's `rhs_and_jacobian`), so the dense body stays.
+    let one_body = !with.chunked
+        && opts.emits(Function::RhsAndJacobianSparse)
+        && opts.emits(Function::RhsAndJacobian);
+    let (jac_sparse_body, jac_body) = if one_body {
+        (
+            quote! {
+                let mut dx = [0.0; N_STATES];
+                rhs_and_jacobian_sparse(t, x, u, p, &mut dx, vals);
+            },
+            quote! {
+                let mut dx = [0.0; N_STATES];
+                rhs_and_jacobian(t, x, u, p, &mut dx, jac);
+            },
+        )
+    } else {
+        (jac_sparse_body, jac_body)
+    };
+    let with_chunked = with.chunked || one_body;
     let s_code = &wide(
         s.chunked,
         quote!(dfdp: &mut [[#fty; N_PARAMS]; N_STATES]),
@@ -1383,9 +1413,9 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
         d_code,
     );
     let jac_dense = quote!(jac: &mut [[#fty; N_STATES]; N_STATES]);
-    let jac_body = &wide(with.chunked, jac_dense.clone(), quote!(jac), &jac_body);
+    let jac_body = &wide(with_chunked, jac_dense.clone(), quote!(jac), &jac_body);
     let jac_sparse_body = &wide(
-        with.chunked,
+        with_chunked,
         quote!(vals: &mut [#fty; JAC_NNZ]),
         quote!(vals),
         &jac_sparse_body,
@@ -1405,46 +1435,7 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     let (ensemble, ensemble_wide) = ensemble::items(m, opts, math);
     let any_wide =
         opts.wide && [&rhs, &ib, &out, &c, &d, &with].iter().any(|b| !b.chunked) || ensemble_wide;
-    let detect = any_wide.then(|| {
-        quote! {
-            /// Whether this CPU has AVX and AVX2 and the OS saves their registers: CPUID
-            /// once, then one relaxed load per call.
-            #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
-            #[inline]
-            fn symdyn_has_avx2() -> bool {
-                use core::sync::atomic::{AtomicU8, Ordering};
-                // 0: not asked yet, 1: no, 2: yes.
-                static HAS: AtomicU8 = AtomicU8::new(0);
-                match HAS.load(Ordering::Relaxed) {
-                    0 => {
-                        let has = symdyn_cpuid_avx2();
-                        HAS.store(if has { 2 } else { 1 }, Ordering::Relaxed);
-                        has
-                    }
-                    v => v == 2,
-                }
-            }
-            /// CPUID leaf 1 (AVX, OSXSAVE), XCR0 (XMM and YMM state saved), leaf 7 (AVX2).
-            #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
-            #[cold]
-            #[allow(unused_unsafe)]
-            fn symdyn_cpuid_avx2() -> bool {
-                use core::arch::x86_64::{__cpuid, __cpuid_count, _xgetbv};
-                // SAFETY: CPUID exists on every x86-64 CPU.
-                let leaf1 = unsafe { __cpuid(1) };
-                let (osxsave, avx) = (leaf1.ecx & (1 << 27) != 0, leaf1.ecx & (1 << 28) != 0);
-                if !(osxsave && avx) {
-                    return false;
-                }
-                // SAFETY: OSXSAVE set means XGETBV exists and is enabled.
-                let xcr0 = unsafe { _xgetbv(0) };
-                // SAFETY: CPUID exists on every x86-64 CPU.
-                let max = unsafe { __cpuid(0) }.eax;
-                // SAFETY: leaf 7 exists when the largest leaf is at least 7.
-                xcr0 & 6 == 6 && max >= 7 && unsafe { __cpuid_count(7, 0) }.ebx & (1 << 5) != 0
-            }
-        }
-    });
+    let detect = (any_wide && !shared).then(detect_items);
     let f_rhs = opts.emits(Function::Rhs).then(|| {
         quote! {
         #rhs_helpers
@@ -1614,30 +1605,17 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
             }
                 }
         });
-    let kernels = math.inline_f64().then(|| {
-        let file: syn::File =
-            syn::parse_str(include_str!("kernels.rs")).expect("the kernels are valid Rust");
-        let mut items = file.items;
-        if math.wide_lanes() {
-            let wide: syn::File = syn::parse_str(include_str!("kernels_avx2.rs"))
-                .expect("the AVX2 kernels are valid Rust");
-            items.extend(wide.items);
-        }
-        // The far range of sin and cos: the platform's functions, as in call maths.
-        let (sin, cos) = match math.math {
-            Math::Std => (quote!(f64::sin(x)), quote!(f64::cos(x))),
-            Math::Libm => (quote!(libm::sin(x)), quote!(libm::cos(x))),
-        };
-        quote! {
-            #(#[allow(dead_code)] #items)*
-            #[allow(dead_code)]
-            #[cold]
-            fn symdyn_sin_far(x: f64) -> f64 { #sin }
-            #[allow(dead_code)]
-            #[cold]
-            fn symdyn_cos_far(x: f64) -> f64 { #cos }
-        }
-    });
+    let kernels = if shared {
+        (math.inline_f64() || any_wide).then(|| {
+            quote! {
+                #[allow(unused_imports)]
+                use crate::symdyn_kernels::*;
+            }
+        })
+    } else {
+        math.inline_f64()
+            .then(|| kernel_items(math.math, math.wide_lanes(), false))
+    };
     let tables = table_items(m, math);
     quote! {
         #kernels
@@ -1798,6 +1776,21 @@ pub fn items(m: &Model, opts: &EmitOptions) -> TokenStream {
     }
 }
 
+/// Whether a body gains from the AVX2 copy: it has lane groups or packs (calls of the
+/// lane kernels, or the wide copy's `W`). A body of plain scalar arithmetic would only
+/// change its instruction encoding, so it gets no copy and no dispatch.
+fn dispatches(code: &TokenStream) -> bool {
+    code.clone().into_iter().any(|t| match t {
+        proc_macro2::TokenTree::Ident(i) => {
+            let s = i.to_string();
+            s == "W"
+                || (s.starts_with("symdyn_") && (s.ends_with("_wide") || s.ends_with("_lanes")))
+        }
+        proc_macro2::TokenTree::Group(g) => dispatches(&g.stream()),
+        _ => false,
+    })
+}
+
 /// The body of a function with the wide copy (`EmitOptions::wide`): the body as an
 /// inlined inner function, called from an AVX2 copy when the CPU has it. `args` declares
 /// `t, x, u, p`; `outs` the outputs, passed on as `pass`.
@@ -1913,4 +1906,164 @@ pub fn module_named(m: &Model, opts: &EmitOptions, name: &str) -> String {
     let items = items(m, opts);
     let name = Ident::new(name, Span::call_site());
     format(quote! { pub mod #name { #attrs #items } })
+}
+
+/// The f64 kernels (`emit/kernels.rs`, with `wide` also `emit/kernels_avx2.rs`) and the
+/// far range of sin and cos; `public` makes them `pub(crate)`, for a shared module.
+fn kernel_items(math: Math, wide: bool, public: bool) -> TokenStream {
+    let file: syn::File =
+        syn::parse_str(include_str!("kernels.rs")).expect("the kernels are valid Rust");
+    let mut items = file.items;
+    if wide {
+        let w: syn::File = syn::parse_str(include_str!("kernels_avx2.rs"))
+            .expect("the AVX2 kernels are valid Rust");
+        items.extend(w.items);
+    }
+    if public {
+        let vis: syn::Visibility = syn::parse_quote!(pub(crate));
+        for it in &mut items {
+            match it {
+                syn::Item::Fn(f) => f.vis = vis.clone(),
+                syn::Item::Const(c) => c.vis = vis.clone(),
+                syn::Item::Static(c) => c.vis = vis.clone(),
+                _ => {}
+            }
+        }
+    }
+    // The far range of sin and cos: the platform's functions, as in call maths.
+    let (sin, cos) = match math {
+        Math::Std => (quote!(f64::sin(x)), quote!(f64::cos(x))),
+        Math::Libm => (quote!(libm::sin(x)), quote!(libm::cos(x))),
+    };
+    let vis = if public { quote!(pub(crate)) } else { quote!() };
+    quote! {
+        #(#[allow(dead_code)] #items)*
+        #[allow(dead_code)]
+        #[cold]
+        #vis fn symdyn_sin_far(x: f64) -> f64 { #sin }
+        #[allow(dead_code)]
+        #[cold]
+        #vis fn symdyn_cos_far(x: f64) -> f64 { #cos }
+    }
+}
+
+/// The CPU test of the wide copies: `symdyn_has_avx2`.
+fn detect_items() -> TokenStream {
+    quote! {
+        #[allow(dead_code)]
+        /// Whether this CPU has AVX and AVX2 and the OS saves their registers: CPUID
+        /// once, then one relaxed load per call.
+        #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+        #[inline]
+        fn symdyn_has_avx2() -> bool {
+            use core::sync::atomic::{AtomicU8, Ordering};
+            // 0: not asked yet, 1: no, 2: yes.
+            static HAS: AtomicU8 = AtomicU8::new(0);
+            match HAS.load(Ordering::Relaxed) {
+                0 => {
+                    let has = symdyn_cpuid_avx2();
+                    HAS.store(if has { 2 } else { 1 }, Ordering::Relaxed);
+                    has
+                }
+                v => v == 2,
+            }
+        }
+        /// CPUID leaf 1 (AVX, OSXSAVE), XCR0 (XMM and YMM state saved), leaf 7 (AVX2).
+        #[allow(dead_code)]
+        #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+        #[cold]
+        #[allow(unused_unsafe)]
+        fn symdyn_cpuid_avx2() -> bool {
+            use core::arch::x86_64::{__cpuid, __cpuid_count, _xgetbv};
+            // SAFETY: CPUID exists on every x86-64 CPU.
+            let leaf1 = unsafe { __cpuid(1) };
+            let (osxsave, avx) = (leaf1.ecx & (1 << 27) != 0, leaf1.ecx & (1 << 28) != 0);
+            if !(osxsave && avx) {
+                return false;
+            }
+            // SAFETY: OSXSAVE set means XGETBV exists and is enabled.
+            let xcr0 = unsafe { _xgetbv(0) };
+            // SAFETY: CPUID exists on every x86-64 CPU.
+            let max = unsafe { __cpuid(0) }.eax;
+            // SAFETY: leaf 7 exists when the largest leaf is at least 7.
+            xcr0 & 6 == 6 && max >= 7 && unsafe { __cpuid_count(7, 0) }.ebx & (1 << 5) != 0
+        }
+    }
+}
+
+/// The kernels and the CPU test as one `pub mod symdyn_kernels`, for a crate whose model
+/// modules come from [`module_sharing_kernels`].
+pub fn shared_kernels(opts: &EmitOptions) -> String {
+    let kernels = kernel_items(opts.math, opts.wide && opts.lanes, true);
+    let detect = detect_items();
+    // `pub(crate)` for the CPU test too.
+    let detect = syn::parse2::<syn::File>(detect).expect("the CPU test is valid Rust");
+    let vis: syn::Visibility = syn::parse_quote!(pub(crate));
+    let items = detect.items.into_iter().map(|mut it| {
+        if let syn::Item::Fn(f) = &mut it {
+            f.vis = vis.clone();
+        }
+        it
+    });
+    format(quote! {
+        /// symdyn's maths kernels and CPU test, once for every model module of the crate.
+        #[allow(clippy::all, unused_unsafe)]
+        pub mod symdyn_kernels {
+            #kernels
+            #(#[allow(dead_code)] #items)*
+        }
+    })
+}
+
+/// [`module`] with the kernels and the CPU test taken from `crate::symdyn_kernels`, and
+/// every large function in a private submodule of its own (re-exported under its name):
+/// rustc's incremental build keeps a module's items in one codegen unit, so a changed
+/// default (`impl Default for Params`) then re-optimises the few small items beside it,
+/// not the bodies.
+pub fn module_sharing_kernels(m: &Model, opts: &EmitOptions) -> String {
+    let attrs = inner_attrs(m);
+    let items = items_with(m, opts, true);
+    let file: syn::File = syn::parse2(items).expect("emitted items form a valid Rust file");
+    let mut kept = Vec::new();
+    for it in file.items {
+        match it {
+            syn::Item::Fn(mut f) if f.block.stmts.len() > 1 && token_len(&f) > 4000 => {
+                let fname = f.sig.ident.clone();
+                let sub = format_ident!("symdyn_f_{}", fname);
+                let public = matches!(f.vis, syn::Visibility::Public(_));
+                if !public {
+                    f.vis = syn::parse_quote!(pub(super));
+                }
+                let reexport = if public {
+                    quote!(pub use #sub::#fname;)
+                } else {
+                    quote!(use #sub::#fname;)
+                };
+                kept.push(quote! {
+                    mod #sub {
+                        #[allow(unused_imports)]
+                        use super::*;
+                        #f
+                    }
+                    #reexport
+                });
+            }
+            other => kept.push(quote!(#other)),
+        }
+    }
+    let name = Ident::new(&m.name, Span::call_site());
+    format(quote! { pub mod #name { #attrs #(#kept)* } })
+}
+
+/// The number of tokens of a function: its size in the emitted code.
+fn token_len(f: &syn::ItemFn) -> usize {
+    fn count(ts: TokenStream) -> usize {
+        ts.into_iter()
+            .map(|t| match t {
+                proc_macro2::TokenTree::Group(g) => 1 + count(g.stream()),
+                _ => 1,
+            })
+            .sum()
+    }
+    count(quote!(#f))
 }
