@@ -4,7 +4,7 @@
 //! `Cache::shared`). A spec error fails the build with the rendered diagnostics.
 //!
 //! Two crates run this script: symdyn-models (the models) and symdyn-models-twins
-//! (`models-twins/`: every model again in f32 and without egg, for the tests and
+//! (`crates/models-twins/`: every model again in f32 and without egg, for the tests and
 //! benches). The twins are a crate of their own so that symdyn-models has the same
 //! features in the test build as in `cargo run`, the Python package and the peers,
 //! which then share its build.
@@ -36,8 +36,13 @@ fn walk(dir: &Path, files: &mut Vec<PathBuf>, dirs: &mut Vec<PathBuf>) {
 
 fn main() {
     let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets it"));
+    // `generated/` or `crates/models-twins/` (which runs this script too): the workspace
+    // root is the nearest folder above with `model-spec/`.
     let root = manifest
-        .join("..")
+        .ancestors()
+        .skip(1)
+        .find(|d| d.join("model-spec").is_dir())
+        .expect("the workspace root holds model-spec/")
         .canonicalize()
         .expect("workspace root exists");
     // Diagnostics show paths relative to the workspace root.

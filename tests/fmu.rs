@@ -1,7 +1,7 @@
 //! FMI 2.0 export (`symdyn fmu`): every model of model-spec/ exported and validated by
 //! fmpy, ME (fmpy's CVODE) and CS (symdyn's integrator in fmi2DoStep) runs against
 //! `symdyn run`, directional derivatives against finite differences
-//! (`fmi/tests/check_fmus.py`).
+//! (`crates/fmi/tests/check_fmus.py`).
 //!
 //! fmpy comes from `$SYMDYN_PYTHON` (default `python3`). Without it the fmpy test skips
 //! with a message, unless `SYMDYN_REQUIRE_FMPY=1` (set by `.ci/run`), which makes a
@@ -322,7 +322,7 @@ fn every_model_passes_fmpy_and_agrees_with_symdyn_run() {
     let plan_file = dir.path().join("plan.json");
     std::fs::write(&plan_file, plan.to_string()).expect("plan written");
     let out = Command::new(&py)
-        .arg(root().join("fmi").join("tests").join("check_fmus.py"))
+        .arg(root().join("crates/fmi/tests/check_fmus.py"))
         .arg(&plan_file)
         .output()
         .expect("python runs");

@@ -93,9 +93,9 @@ fn nostd_output_uses_nothing_outside_core_and_libm() {
         );
     }
     for lib in [
-        "nostd-check/src/lib.rs",
-        "arc/src/lib.rs",
-        "estimator/src/lib.rs",
+        "checks/nostd-check/src/lib.rs",
+        "crates/arc/src/lib.rs",
+        "crates/estimator/src/lib.rs",
     ] {
         let text = std::fs::read_to_string(root.join(lib)).unwrap();
         assert!(text.contains("\n#![no_std]\n"), "{lib} is no_std");
