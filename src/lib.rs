@@ -6,6 +6,10 @@
 //! [`codegen`] (spec -> Rust), the generated models in [`models`], the integrators in
 //! [`runtime`].
 //!
+//! Layout: [`engine`] (the scenario engine), [`data`] (measured data and the fit),
+//! [`tyres`] (tyre property files), [`published`] (published models reproduced),
+//! [`any_model`] (any generated model by name), [`cli`] (the command line).
+//!
 //! Invariants:
 //! - The library has no command-line, plotting or thread-pool dependency: those are the
 //!   [`cli`] half (feature `cli`), which the binary and the jobs use.
@@ -18,24 +22,22 @@ pub use symdyn_codegen as codegen;
 pub use symdyn_models as models;
 pub use symdyn_runtime as runtime;
 
-pub mod bump;
+pub mod any_model;
 #[cfg(feature = "cli")]
 pub mod cli;
-pub mod control;
+pub mod data;
+pub mod engine;
 pub mod error;
-pub mod fit;
-pub mod lfdm;
-pub mod linearize;
-pub mod measured;
-pub mod nmpc;
-pub mod output;
-pub mod params;
-pub mod run;
-pub mod scenario;
-pub mod sim;
-pub mod sweep;
-pub mod tyre;
-pub mod vehicle;
+pub mod published;
+pub mod tyres;
+
+// The modules by their own names too (`symdyn::scenario`, `symdyn::fit`, ...): the paths
+// tests, the Python package and users call.
+pub use any_model::{linearize, run};
+pub use data::{fit, measured, params};
+pub use engine::{bump, control, nmpc, output, scenario, sim, sweep, vehicle};
+pub use published::lfdm;
+pub use tyres::tyre;
 
 #[cfg(feature = "cli")]
 pub use cli::{jobs, plot};

@@ -15,28 +15,37 @@ use crate::vehicle::{Variant, Vehicle};
 
 /// The reference scenarios: (name, TOML text).
 pub const EMBEDDED: &[(&str, &str)] = &[
-    ("dlc80", include_str!("../scenarios/dlc80.toml")),
-    ("dlc50", include_str!("../scenarios/dlc50.toml")),
-    ("dlc80_nmpc", include_str!("../scenarios/dlc80_nmpc.toml")),
-    ("iso3888_2", include_str!("../scenarios/iso3888_2.toml")),
+    ("dlc80", include_str!("../../scenarios/dlc80.toml")),
+    ("dlc50", include_str!("../../scenarios/dlc50.toml")),
+    (
+        "dlc80_nmpc",
+        include_str!("../../scenarios/dlc80_nmpc.toml"),
+    ),
+    ("iso3888_2", include_str!("../../scenarios/iso3888_2.toml")),
     (
         "step_steer_30",
-        include_str!("../scenarios/step_steer_30.toml"),
+        include_str!("../../scenarios/step_steer_30.toml"),
     ),
     (
         "step_steer_180",
-        include_str!("../scenarios/step_steer_180.toml"),
+        include_str!("../../scenarios/step_steer_180.toml"),
     ),
-    ("pitch_bump", include_str!("../scenarios/pitch_bump.toml")),
-    ("sine_steer", include_str!("../scenarios/sine_steer.toml")),
-    ("j_turn", include_str!("../scenarios/j_turn.toml")),
+    (
+        "pitch_bump",
+        include_str!("../../scenarios/pitch_bump.toml"),
+    ),
+    (
+        "sine_steer",
+        include_str!("../../scenarios/sine_steer.toml"),
+    ),
+    ("j_turn", include_str!("../../scenarios/j_turn.toml")),
     (
         "braking_in_turn",
-        include_str!("../scenarios/braking_in_turn.toml"),
+        include_str!("../../scenarios/braking_in_turn.toml"),
     ),
     (
         "braking_to_standstill",
-        include_str!("../scenarios/braking_to_standstill.toml"),
+        include_str!("../../scenarios/braking_to_standstill.toml"),
     ),
 ];
 
