@@ -47,6 +47,7 @@ pub mod ast;
 pub mod build;
 pub mod builder;
 pub mod builtins;
+mod calls;
 mod check;
 mod consts;
 pub mod diag;
