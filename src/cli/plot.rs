@@ -77,13 +77,8 @@ fn range(points: impl Iterator<Item = f64>) -> (f64, f64) {
 
 /// A tick label as a reader writes it: `-500`, `0.25`, `1e-5`, never `-500.0` or
 /// `0.30000000000000004` (plotters prints every tick of a float axis with a `.0` or its
-/// full representation).
-pub fn tick(v: f64) -> String {
-    tick_on(v, 0.0)
-}
-
-/// [`tick`] on an axis `span` long: a tick that rounding moved off zero (6.9e-18 on an
-/// axis from -0.04 to 0.06) reads as 0.
+/// full representation). On an axis `span` long, a tick that rounding moved off zero
+/// (6.9e-18 on an axis from -0.04 to 0.06) reads as 0.
 fn tick_on(v: f64, span: f64) -> String {
     if v.abs() <= 1e-9 * span.abs() {
         return "0".into();
@@ -884,7 +879,7 @@ mod tests {
             (0.0001, "0.0001"),
             (-1e-12, "-1e-12"),
         ] {
-            assert_eq!(tick(v), s, "{v}");
+            assert_eq!(tick_on(v, 0.0), s, "{v}");
         }
         assert_eq!(tick_on(6.938893903907228e-18, 0.1), "0");
         assert_eq!(tick_on(0.02, 0.1), "0.02");
