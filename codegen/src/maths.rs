@@ -15,6 +15,46 @@ fn symdyn_cos_far(x: f64) -> f64 {
     x.cos()
 }
 
+/// The kernels by name, for callers outside this crate (the run-time compiler calls
+/// them): the same functions the interpreter and the inline emission use.
+pub mod scalar {
+    /// `x.atan()`
+    #[inline]
+    pub fn atan(x: f64) -> f64 {
+        super::symdyn_atan(x)
+    }
+    /// `y.atan2(x)`
+    #[inline]
+    pub fn atan2(y: f64, x: f64) -> f64 {
+        super::symdyn_atan2(y, x)
+    }
+    /// `x.sin()`
+    #[inline]
+    pub fn sin(x: f64) -> f64 {
+        super::symdyn_sin(x)
+    }
+    /// `x.cos()`
+    #[inline]
+    pub fn cos(x: f64) -> f64 {
+        super::symdyn_cos(x)
+    }
+    /// `x.exp()`
+    #[inline]
+    pub fn exp(x: f64) -> f64 {
+        super::symdyn_exp(x)
+    }
+    /// `x.tanh()`
+    #[inline]
+    pub fn tanh(x: f64) -> f64 {
+        super::symdyn_tanh(x)
+    }
+    /// `x.ln()`
+    #[inline]
+    pub fn ln(x: f64) -> f64 {
+        super::symdyn_ln(x)
+    }
+}
+
 /// The kernel of the std function `std` (one of `emit::lanes::KERNELS`) at `x` (and
 /// `y`, the second operand of `atan2`); `None` for a function without a kernel.
 pub fn kernel(std: &str, x: f64, y: f64) -> Option<f64> {

@@ -155,7 +155,7 @@ pub fn standalone_in(lang: Lang, m: &Model, opts: &EmitOptions) -> String {
 /// The nodes computed unconditionally for `roots`, given those already `avail`:
 /// reachable without entering a select's branch, in id (topological) order. Every target
 /// schedules its blocks with it, so the untaken branch of an `if` is never evaluated.
-pub(crate) fn unconditional(g: &Graph, roots: &[Id], avail: &HashSet<Id>) -> Vec<Id> {
+pub fn unconditional(g: &Graph, roots: &[Id], avail: &HashSet<Id>) -> Vec<Id> {
     let mut seen = HashSet::new();
     let mut stack: Vec<Id> = roots.to_vec();
     while let Some(id) = stack.pop() {
