@@ -188,6 +188,7 @@ fn the_cars_sweep_like_the_14_dof_scenarios() {
         arc: None,
         estimator: None,
         driver: None,
+        model: None,
     };
     let vx: Vec<f64> = (0..grid.len())
         .map(|i| {

@@ -28,6 +28,7 @@ mod nostd;
 mod output;
 mod ride;
 mod rk4;
+mod run_time;
 mod scenarios;
 mod submodels;
 mod sweep;

@@ -934,6 +934,7 @@ fn scenario_overrides(
         arc,
         estimator: None,
         driver: None,
+        model: None,
     })
 }
 

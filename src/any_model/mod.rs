@@ -2,3 +2,4 @@
 
 pub mod linearize;
 pub mod run;
+pub mod spec;

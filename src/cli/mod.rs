@@ -9,3 +9,4 @@ pub mod commands;
 pub mod jobs;
 pub mod plot;
 pub mod report;
+pub mod watch;

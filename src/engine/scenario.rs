@@ -72,6 +72,10 @@ pub struct Scenario {
     /// The tyre model.
     #[serde(default = "default_variant")]
     pub variant: Variant,
+    /// A model compiled at run time in the place of the variant's car (not a key of the
+    /// file: `--model FILE.model`).
+    #[serde(skip)]
+    pub car: Option<CarModel>,
     /// Simulated time \[s\].
     pub duration: f64,
     /// Initial (and cruise) speed [km/h].
@@ -1052,7 +1056,7 @@ impl Scenario {
                 ));
             }
         }
-        let v = Vehicle::new(self.variant);
+        let v = Vehicle::of(self);
         let mut p = v.p0.to_vec();
         self.apply_tyres(v.info.param_names, &mut p)?;
         for (k, val) in &self.params {
@@ -1456,6 +1460,23 @@ pub struct Overrides {
     pub estimator: Option<bool>,
     /// The driver through a lane-change course (`--driver`).
     pub driver: Option<DriverKind>,
+    /// A model in the place of the car (`--model FILE.model`, compiled at run time).
+    pub model: Option<&'static symdyn_models::ModelInfo>,
+}
+
+/// A model in the place of a scenario's car (`simulate --model FILE.model`), checked
+/// against the car's names.
+#[derive(Clone, Copy)]
+pub struct CarModel(pub Vehicle);
+
+impl std::fmt::Debug for CarModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "CarModel({} from {})",
+            self.0.info.name, self.0.info.spec
+        )
+    }
 }
 
 /// The drivers through a lane-change course.
@@ -1509,6 +1530,9 @@ pub fn load_with(which: &str, o: &Overrides) -> Result<Scenario, String> {
         set.push(("estimator.enabled".into(), e.to_string()));
     }
     let mut sc = load(which, &set).map_err(|e| e.to_string())?;
+    if let Some(info) = o.model {
+        sc.car = Some(CarModel(Vehicle::from_info(sc.variant, info)?));
+    }
     if let Some(m) = &o.integrator {
         sc.integrator.method = *m;
         // A method named without a step runs adaptively when it can.

@@ -14,9 +14,7 @@ use crate::control::{Course, CruiseControl, GateCheck, PathFollower, Pose};
 use crate::error::{KeyError, RunError, ScenarioError};
 use crate::measured::{Channel, Data, Window};
 use crate::scenario::{EstimatorCfg, MeasuredInputs, Road, Scenario, Steer};
-use crate::vehicle::{
-    Bound, BoundLanes, Ix, Lanes, Vehicle, IX, LANES, N_INPUTS, N_OUTPUTS, N_STATES,
-};
+use crate::vehicle::{Bound, BoundLanes, Ix, Lanes, Vehicle, LANES, N_INPUTS, N_OUTPUTS, N_STATES};
 
 /// The recorded history, one row per control period.
 #[derive(Clone, Debug, Default)]
@@ -579,7 +577,7 @@ impl<'a> Setup<'a> {
             origin: format!("scenario `{}`", sc.name),
             error,
         })?;
-        let veh = Vehicle::new(sc.variant);
+        let veh = Vehicle::of(sc);
         let (p, warnings) = params(sc, &veh)?;
         let measured = sc
             .inputs
@@ -593,7 +591,7 @@ impl<'a> Setup<'a> {
                 origin: format!("scenario `{}`", sc.name),
                 error,
             })?;
-        let x0 = initial_state(sc, &veh, &IX, &p, measured.as_ref())?;
+        let x0 = initial_state(sc, &veh, &veh.ix, &p, measured.as_ref())?;
         let ic = &sc.integrator;
         let (rtol, atol) = ic.tolerances();
         let spec = MethodSpec {
@@ -643,7 +641,7 @@ struct Lane<'a> {
 
 impl<'a> Lane<'a> {
     fn new(s: &'a Setup<'a>) -> Result<Lane<'a>, RunError> {
-        let (sc, ix, p) = (s.sc, IX, &s.p);
+        let (sc, ix, p) = (s.sc, s.veh.ix, &s.p);
         let x = s.x0;
         let est_cfg = &sc.estimator;
         let estimator = match est_cfg.enabled {
@@ -701,7 +699,7 @@ impl<'a> Lane<'a> {
     /// Control period `k`: the controllers sample, the new inputs are held, the row is
     /// recorded.
     fn period(&mut self, k: usize) {
-        let (ix, tk, x) = (IX, self.time(k), self.x);
+        let (ix, tk, x) = (self.car.ix, self.time(k), self.x);
         // Sensors see the state with the inputs held so far. Only the ARC reads them:
         // without it the call is skipped (3 % of a lane change), and `y` is unread.
         if self.controllers.reads_outputs() {
@@ -762,7 +760,7 @@ impl<'a> Lane<'a> {
             wall,
             course: s.course.clone(),
             gates,
-            ix: IX,
+            ix: s.veh.ix,
             nmpc,
             warnings: s.warnings.clone(),
         }
@@ -877,7 +875,7 @@ impl LaneSystem<N_STATES, LANES> for CarLanes<'_, '_> {
 /// method with an ensemble form.
 pub fn has_lanes(sc: &Scenario) -> bool {
     use symdyn_runtime::Method;
-    let veh = Vehicle::new(sc.variant);
+    let veh = Vehicle::of(sc);
     let one = vec![veh.p0; LANES];
     matches!(
         sc.integrator.method,
@@ -1300,7 +1298,7 @@ impl Outcome {
 
     /// CSV column headers: time, every state, input and output, with units.
     pub fn columns(&self) -> Vec<String> {
-        let mut cols = crate::output::columns(Vehicle::new(self.scenario.variant).info);
+        let mut cols = crate::output::columns(Vehicle::of(&self.scenario).info);
         if !self.trace.beta_est.is_empty() {
             cols.push(crate::output::header("beta_est", "rad"));
             cols.push(crate::output::header("beta_true", "rad"));

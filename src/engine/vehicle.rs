@@ -153,11 +153,43 @@ pub struct Vehicle {
     pub p0: &'static [f64],
     /// The functions with the parameters `p` (of length `p0.len()`) bound; `None` for a
     /// vector of another length.
-    pub bind: fn(&[f64]) -> Option<Bound>,
+    pub bind: Binder,
     /// The lane functions with one parameter vector per lane bound (`LANES` of them,
     /// each of the variant's length); `None` for a variant generated without them (the
     /// .tir cars, whose tyre records would double the crate) or a wrong length.
     pub bind_lanes: fn(&[&[f64]]) -> Option<BoundLanes>,
+    /// The indices of the names the scenarios use: [`IX`], with the parameters' found by
+    /// name in a model from a file.
+    pub ix: Ix,
+}
+
+/// How a [`Vehicle`] binds its parameters.
+#[derive(Clone, Copy)]
+pub enum Binder {
+    /// The registry's typed functions of a variant.
+    Typed(fn(&[f64]) -> Option<Bound>),
+    /// Any model through its `ModelInfo`'s slice functions (a spec compiled at run time).
+    Info(&'static ModelInfo),
+}
+
+fn bind_info(info: &'static ModelInfo, p: &[f64]) -> Option<Bound> {
+    if p.len() != info.n_params() {
+        return None;
+    }
+    let p: std::sync::Arc<[f64]> = p.into();
+    let (p1, p2) = (p.clone(), p.clone());
+    // The shapes are the car's, checked when the model was taken: the calls cannot fail.
+    Some(Bound {
+        rhs: Box::new(move |t, x, u, dx| {
+            let _ = (info.rhs)(t, x, u, &p, dx);
+        }),
+        jacobian: Box::new(move |t, x, u, j| {
+            let _ = (info.jacobian)(t, x, u, &p1, j.as_flattened_mut());
+        }),
+        outputs: Box::new(move |t, x, u, y| {
+            let _ = (info.outputs)(t, x, u, &p2, y);
+        }),
+    })
 }
 
 macro_rules! vehicle {
@@ -183,7 +215,8 @@ macro_rules! vehicle {
             info: symdyn_models::find(stringify!($m)).expect("variant is registered"),
             x0: $m::X0,
             p0: &$m::PARAM_DEFAULTS,
-            bind: |p| {
+            ix: IX,
+            bind: Binder::Typed(|p| {
                 let p = $m::Params::from_array(p.try_into().ok()?);
                 let (p1, p2) = (p.clone(), p.clone());
                 Some(Bound {
@@ -191,7 +224,7 @@ macro_rules! vehicle {
                     jacobian: Box::new(move |t, x, u, j| $m::jacobian(t, x, u, &p1, j)),
                     outputs: Box::new(move |t, x, u, y| $m::outputs(t, x, u, &p2, y)),
                 })
-            },
+            }),
             bind_lanes: $lanes,
         }
     };
@@ -210,9 +243,118 @@ impl Vehicle {
         }
     }
 
+    /// A model from a file in the place of `variant`'s car: its states, inputs and
+    /// outputs must be the car's, in the car's order (what the scenario engine indexes),
+    /// its parameters are found by name (a copy of the body may add, drop or reorder
+    /// them). The error names the model's and the car's name where they differ.
+    pub fn from_info(variant: Variant, info: &'static ModelInfo) -> Result<Vehicle, String> {
+        let car = Vehicle::new(variant);
+        let kinds = [
+            ("state", info.state_names, car.info.state_names),
+            ("input", info.input_names, car.info.input_names),
+            ("output", info.output_names, car.info.output_names),
+        ];
+        for (kind, have, want) in kinds {
+            for (k, w) in want.iter().enumerate() {
+                match have.get(k) {
+                    Some(h) if h == w => {}
+                    Some(h) => {
+                        return Err(format!(
+                            "model `{}` ({}): {kind} {k} is `{h}`, where the scenario's car \
+                             (`{}`) has `{w}`: a model in the car's place declares the car's \
+                             {kind}s in the car's order",
+                            info.name, info.spec, car.info.name
+                        ))
+                    }
+                    None => {
+                        return Err(format!(
+                            "model `{}` ({}) has no {kind} `{w}`, which the scenario's car \
+                             (`{}`) has as {kind} {k}",
+                            info.name, info.spec, car.info.name
+                        ))
+                    }
+                }
+            }
+            if have.len() > want.len() {
+                return Err(format!(
+                    "model `{}` ({}) has {kind} `{}`, which the scenario's car (`{}`) has not",
+                    info.name,
+                    info.spec,
+                    have[want.len()],
+                    car.info.name
+                ));
+            }
+        }
+        let param = |i: usize| -> Result<usize, String> {
+            let w = car.info.param_names[i];
+            info.param_names
+                .iter()
+                .position(|n| *n == w)
+                .ok_or_else(|| {
+                    format!(
+                        "model `{}` ({}) has no parameter `{w}`, which the scenario's car (`{}`) \
+                     needs",
+                        info.name, info.spec, car.info.name
+                    )
+                })
+        };
+        let mut ix = IX;
+        for f in [
+            &mut ix.p_m_s,
+            &mut ix.p_m_u,
+            &mut ix.p_a,
+            &mut ix.p_b,
+            &mut ix.p_t_f,
+            &mut ix.p_t_r,
+            &mut ix.p_h,
+            &mut ix.p_h_rc,
+            &mut ix.p_r_e,
+            &mut ix.p_i_s,
+            &mut ix.p_mu,
+            &mut ix.p_i_zz,
+            &mut ix.p_c_alpha_f,
+            &mut ix.p_c_alpha_r,
+            &mut ix.p_c_kappa,
+            &mut ix.p_g,
+        ] {
+            *f = param(*f)?;
+        }
+        let x0: [f64; N_STATES] = info
+            .x0
+            .try_into()
+            .map_err(|_| format!("model `{}`: X0 has {} values", info.name, info.x0.len()))?;
+        Ok(Vehicle {
+            variant,
+            info,
+            x0,
+            p0: info.param_defaults,
+            bind: Binder::Info(info),
+            bind_lanes: |_| None,
+            ix,
+        })
+    }
+
+    /// The car of `sc`: its model from a file, or its variant's.
+    pub fn of(sc: &crate::scenario::Scenario) -> Vehicle {
+        match &sc.car {
+            Some(c) => c.0,
+            None => Vehicle::new(sc.variant),
+        }
+    }
+
     /// `bind` for a vector known to be the variant's (a scenario's parameters).
     pub fn bound(&self, p: &[f64]) -> Bound {
-        (self.bind)(p).expect("a parameter vector of the variant's length")
+        self.bind(p)
+            .expect("a parameter vector of the variant's length")
+    }
+
+    /// The functions with the parameters `p` bound; `None` for a vector of another
+    /// length.
+    pub fn bind(&self, p: &[f64]) -> Option<Bound> {
+        match self.bind {
+            Binder::Typed(f) => f(p),
+            Binder::Info(info) => bind_info(info, p),
+        }
     }
 
     /// Names of the states as a fixed-size array (for the runtime's error messages).

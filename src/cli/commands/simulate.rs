@@ -55,6 +55,23 @@ pub struct Args {
     /// Frames per simulated second of --animate.
     #[arg(long, default_value_t = crate::cli::animate::DEFAULT_FPS)]
     pub fps: f64,
+    /// A spec file (FILE.model) in the place of the scenario's car, compiled now: its
+    /// states, inputs and outputs are the car's, its parameters found by name (an edited
+    /// copy of a vehicle14 variant).
+    #[arg(long, value_name = "FILE.model")]
+    pub model: Option<PathBuf>,
+    /// Run again on every save of the spec (and the files it `use`s), the scenario file
+    /// and --params: the summary with each changed figure beside its last value. A spec
+    /// error prints its diagnostics and waits for the next save.
+    #[arg(long)]
+    pub watch: bool,
+}
+
+/// What one run printed: the summary, its warnings, the files written.
+struct Report {
+    summary: String,
+    warnings: Vec<String>,
+    files: Vec<PathBuf>,
 }
 
 impl Args {
@@ -68,8 +85,85 @@ impl Args {
             ));
         }
         if crate::lfdm::Scenario::is_lfdm_file(&self.scenario) {
+            if self.model.is_some() || self.watch {
+                return super::fail("--model and --watch take a scenario of the 14-DOF car");
+            }
             return self.run_lfdm();
         }
+        if self.watch {
+            return self.watch();
+        }
+        match self.job() {
+            Ok(r) => {
+                print!("{}", r.summary);
+                for w in &r.warnings {
+                    eprintln!("warning: {w}");
+                }
+                for f in &r.files {
+                    println!("  wrote {}", f.display());
+                }
+                ExitCode::SUCCESS
+            }
+            Err(e) => super::fail(&e),
+        }
+    }
+
+    /// The files whose saves `--watch` runs again on.
+    fn watched(&self) -> Vec<PathBuf> {
+        let mut v = Vec::new();
+        if let Some(m) = &self.model {
+            v.extend(crate::any_model::spec::files(m));
+        }
+        let sc = std::path::Path::new(&self.scenario);
+        if sc.is_file() {
+            v.push(sc.to_path_buf());
+        }
+        v.extend(self.params.clone());
+        v
+    }
+
+    /// `--watch`: one run per save, until interrupted.
+    fn watch(&self) -> ExitCode {
+        let stamp = |files: &[PathBuf]| -> Vec<Option<std::time::SystemTime>> {
+            files
+                .iter()
+                .map(|f| std::fs::metadata(f).and_then(|m| m.modified()).ok())
+                .collect()
+        };
+        let mut last: Option<String> = None;
+        loop {
+            let files = self.watched();
+            let seen = stamp(&files);
+            match self.job() {
+                Ok(r) => {
+                    print!(
+                        "{}",
+                        crate::cli::watch::changes(last.as_deref(), &r.summary)
+                    );
+                    for w in &r.warnings {
+                        eprintln!("warning: {w}");
+                    }
+                    for f in &r.files {
+                        println!("  wrote {}", f.display());
+                    }
+                    last = Some(r.summary);
+                }
+                Err(e) => eprintln!("{e}"),
+            }
+            let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+            println!("watching {} (Ctrl-C to stop)", names.join(", "));
+            while stamp(&files) == seen {
+                std::thread::sleep(std::time::Duration::from_millis(100));
+            }
+        }
+    }
+
+    /// One run: the scenario (with the model of --model) simulated and written.
+    fn job(&self) -> Result<Report, String> {
+        let model = match &self.model {
+            Some(m) => Some(crate::any_model::spec::load(m, false)?),
+            None => None,
+        };
         let mut set = Vec::new();
         if let Some(f) = &self.params {
             // The 14-DOF car's names: those of the variant the scenario (or --variant) runs.
@@ -83,21 +177,25 @@ impl Args {
                     arc: None,
                     estimator: None,
                     driver: self.driver,
+                    model: None,
                 },
             ) {
                 Ok(sc) => sc.variant,
-                Err(e) => return super::fail(&e),
+                Err(e) => return Err(e),
             };
-            let names = crate::vehicle::Vehicle::new(variant).info.param_names;
+            let names = match model {
+                Some(info) => info.param_names,
+                None => crate::vehicle::Vehicle::new(variant).info.param_names,
+            };
             match crate::params::load(f, names) {
                 Ok(v) => set.extend(
                     v.into_iter()
                         .map(|(k, x)| (format!("params.{}", names[k]), format!("{x:?}"))),
                 ),
-                Err(e) => return super::fail(&format!("--params {e}")),
+                Err(e) => return Err(format!("--params {e}")),
             }
         }
-        set.extend(self.set);
+        set.extend(self.set.clone());
         let o = Overrides {
             variant: self.variant,
             integrator: self.integrator,
@@ -106,37 +204,23 @@ impl Args {
             arc: OnOff::flag(self.arc),
             estimator: OnOff::flag(self.estimator),
             driver: self.driver,
+            model,
         };
-        let sc = match crate::jobs::scenario(&self.scenario, &o) {
-            Ok(sc) => sc,
-            Err(e) => return super::fail(&e),
-        };
+        let sc = crate::jobs::scenario(&self.scenario, &o)?;
         let out = &self.out;
-        let done =
-            crate::jobs::simulate(&sc, out, !self.no_plots).and_then(|(outcome, mut written)| {
-                if self.animate {
-                    written
-                        .files
-                        .push(crate::cli::animate::animate(&outcome, out, fps)?);
-                }
-                Ok((outcome, written))
-            });
-        match done {
-            Ok((outcome, written)) => {
-                print!("{}", outcome.summary());
-                if let Some(w) = outcome.accuracy_warning() {
-                    eprintln!("warning: {w}");
-                }
-                for w in &outcome.warnings {
-                    eprintln!("warning: {w}");
-                }
-                for f in &written.files {
-                    println!("  wrote {}", f.display());
-                }
-                ExitCode::SUCCESS
-            }
-            Err(e) => super::fail(&e),
+        let (outcome, mut written) = crate::jobs::simulate(&sc, out, !self.no_plots)?;
+        if self.animate {
+            written
+                .files
+                .push(crate::cli::animate::animate(&outcome, out, self.fps)?);
         }
+        let mut warnings: Vec<String> = outcome.accuracy_warning().into_iter().collect();
+        warnings.extend(outcome.warnings.iter().cloned());
+        Ok(Report {
+            summary: outcome.summary(),
+            warnings,
+            files: written.files,
+        })
     }
 }
 
