@@ -101,7 +101,10 @@ pub(crate) unsafe extern "C" fn symdyn_jit_table(
             core::slice::from_raw_parts(ss, n.saturating_sub(1)),
         )
     };
-    if !(v >= xs[0]) {
+    // The generated code's test, word for word: NaN fails it too.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    let below = !(v >= xs[0]);
+    if below {
         return if v.is_nan() { v } else { ys[0] };
     }
     if v >= xs[n - 1] {

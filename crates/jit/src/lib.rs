@@ -3,7 +3,7 @@
 //!
 //! The front end is the build-time one ([`symdyn_codegen::compile_file`]: parse, check,
 //! lower, differentiate, simplify with egg); this crate translates the same simplified
-//! graphs, artifact by artifact, to Cranelift IR ([`lower`]) and compiles them with
+//! graphs, artifact by artifact, to Cranelift IR (`lower.rs`) and compiles them with
 //! `cranelift-jit`. The maths calls go to symdyn's own kernels, the functions the
 //! build-time code inlines, so a [`JitModel`] gives the registry's values bit for bit
 //! (`tests/bits.rs` checks every registry model).
@@ -335,6 +335,7 @@ impl JitModel {
         len("p", p.len(), self.n_params())
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn call1(
         &self,
         f: F1,
@@ -584,7 +585,7 @@ impl JitModel {
     /// The model as a registry entry: a [`ModelInfo`] whose functions call this model,
     /// so every tool that takes a generated model takes this one. The model then lives
     /// as long as the process (a `ModelInfo` is `'static`); an error when the
-    /// [`slots::SLOTS`] of a process are all taken.
+    /// 256 slots of a process are all taken.
     pub fn info(&self) -> Result<&'static ModelInfo, String> {
         slots::register(self)
     }

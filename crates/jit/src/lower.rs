@@ -324,7 +324,13 @@ impl<'a, 'b, M: Module> Lower<'a, 'b, M> {
                     Op1::Cosh => self.helper(Unary("symdyn_jit_std_cosh"), &[a])?,
                     Op1::Log10 => self.helper(Unary("symdyn_jit_std_log10"), &[a])?,
                     Op1::Cbrt => self.helper(Unary("symdyn_jit_std_cbrt"), &[a])?,
-                    Op1::Signum => self.helper(Unary("symdyn_jit_signum"), &[a])?,
+                    // `f64::signum`: ±1 with the sign of `a` (so of a zero too), NaN for NaN.
+                    Op1::Signum => {
+                        let one = ins.f64const(1.0);
+                        let s = self.b.ins().fcopysign(one, a);
+                        let nan = self.b.ins().fcmp(FloatCC::Unordered, a, a);
+                        self.b.ins().select(nan, a, s)
+                    }
                 }
             }
             Node::Bin(op, a, c) => {
@@ -346,8 +352,20 @@ impl<'a, 'b, M: Module> Lower<'a, 'b, M> {
                     Op2::Pow => self.helper(Binary("symdyn_jit_std_powf"), &[a, c])?,
                     Op2::Atan2 => self.helper(Binary("symdyn_jit_atan2"), &[a, c])?,
                     Op2::Hypot => self.helper(Binary("symdyn_jit_std_hypot"), &[a, c])?,
-                    Op2::Min => self.helper(Binary("symdyn_jit_min"), &[a, c])?,
-                    Op2::Max => self.helper(Binary("symdyn_jit_max"), &[a, c])?,
+                    // `f64::min`/`max` as LLVM lowers minnum/maxnum on x86-64: the second
+                    // operand where it is smaller (larger), else the first; the second
+                    // where the first is NaN (so a NaN operand yields the other one).
+                    Op2::Min | Op2::Max => {
+                        let cc = if op == Op2::Min {
+                            FloatCC::LessThan
+                        } else {
+                            FloatCC::GreaterThan
+                        };
+                        let second = ins.fcmp(cc, c, a);
+                        let m = self.b.ins().select(second, c, a);
+                        let nan = self.b.ins().fcmp(FloatCC::Unordered, a, a);
+                        self.b.ins().select(nan, c, m)
+                    }
                 }
             }
             Node::Powi(a, n) => {

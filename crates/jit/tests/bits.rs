@@ -244,3 +244,31 @@ fn a_spec_with_errors_is_its_diagnostics() {
         "{wrong}"
     );
 }
+
+/// `min`, `max` and `signum` are compiled inline: the values of `f64::min`, `f64::max`
+/// and `f64::signum` (what the build-time code calls) at the special values too, where
+/// random points never fall (signed zeros, infinities, NaN).
+#[test]
+fn min_max_and_signum_are_rusts_at_the_special_values() {
+    let spec = "model mm {\n    input a;\n    input b;\n    state x = 0.0;\n    der x = 0.0;\n    output lo = a.min(b);\n    output hi = a.max(b);\n    output s = a.signum();\n}\n";
+    let m = JitModel::compile_source("mm.model".as_ref(), spec, &JitOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let special = [
+        0.0,
+        -0.0,
+        1.0,
+        -1.0,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NAN,
+        1e-310,
+    ];
+    for a in special {
+        for b in special {
+            let mut y = [0.0; 3];
+            m.outputs(0.0, &[0.0], &[a, b], &[], &mut y).unwrap();
+            let want = [a.min(b), a.max(b), a.signum()];
+            assert_eq!(same(&want, &y), None, "a = {a}, b = {b}: {want:?} vs {y:?}");
+        }
+    }
+}
