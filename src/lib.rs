@@ -19,6 +19,7 @@
 //!   never in the runtime, which sees only a `System`.
 
 pub use symdyn_codegen as codegen;
+pub use symdyn_jit as jit;
 pub use symdyn_models as models;
 pub use symdyn_runtime as runtime;
 

@@ -28,8 +28,9 @@ enum Cmd {
     Codegen(codegen::Args),
     /// Check a spec and print its diagnostics; exit status 1 on error.
     Check(check::Args),
-    /// Integrate any model of model-spec/ from its X0 with constant inputs; prints the
-    /// final state (one `name = value` line per state) and the statistics.
+    /// Integrate any model (of model-spec/ by name, or a spec file FILE.model) from its X0
+    /// with constant inputs; prints the final state (one `name = value` line per state)
+    /// and the statistics.
     Run(run::Args),
     /// List the generated models with their sizes.
     Models(models::Args),

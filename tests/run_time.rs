@@ -121,3 +121,129 @@ fn a_model_that_is_not_the_car_names_what_it_lacks() {
         "{err}"
     );
 }
+
+/// A spec of the user's own, of a size no registry model has: three decoupled decays.
+const DECAY: &str = "model decay3 {\n    param k1 = 0.5 in (0, inf);\n    param k2 = 1.5 in (0, inf);\n    input g;\n    state a = 1.0;\n    state b = 2.0;\n    state c = 0.0;\n    der a = -k1 * a;\n    der b = -k2 * b;\n    der c = g;\n    output s = a + b + c;\n}\n";
+
+#[test]
+fn run_and_linearize_take_a_spec_file_of_the_users_own() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spec = tmp.path().join("decay3.model");
+    std::fs::write(&spec, DECAY).unwrap();
+    let o = symdyn()
+        .arg("run")
+        .arg(&spec)
+        .args([
+            "--integrator",
+            "dopri5",
+            "--rtol",
+            "1e-10",
+            "--atol",
+            "1e-12",
+        ])
+        .args(["--t-end", "2", "--input", "g=0.25", "--set", "k2=1.0"])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let value = |name: &str| -> f64 {
+        out.lines()
+            .find_map(|l| l.strip_prefix(&format!("{name} = ")))
+            .unwrap_or_else(|| panic!("{out}"))
+            .parse()
+            .unwrap()
+    };
+    // Closed form: a e^{-k1 t}, b e^{-k2 t}, g t.
+    assert!((value("a") - (-1.0f64).exp()).abs() < 1e-9, "{out}");
+    assert!((value("b") - 2.0 * (-2.0f64).exp()).abs() < 1e-9, "{out}");
+    assert!((value("c") - 0.5).abs() < 1e-12, "{out}");
+    let o = symdyn()
+        .arg("linearize")
+        .arg(&spec)
+        .args(["--format", "json"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(
+        j["A"],
+        serde_json::json!([[-0.5, 0.0, 0.0], [0.0, -1.5, 0.0], [0.0, 0.0, 0.0]])
+    );
+    assert_eq!(j["B"], serde_json::json!([[0.0], [0.0], [1.0]]));
+    assert_eq!(j["C"], serde_json::json!([[1.0, 1.0, 1.0]]));
+}
+
+#[test]
+fn run_of_a_registry_spec_file_prints_what_run_of_its_name_does() {
+    let spec = common::root().join("model-spec/testset/robertson.model");
+    let run = |m: &std::ffi::OsStr| {
+        let o = symdyn()
+            .arg("run")
+            .arg(m)
+            .args(["--integrator", "radau5", "--t-end", "40"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        // Everything but the wall time.
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .filter(|l| !l.starts_with("wall time"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    assert_eq!(run(spec.as_os_str()), run("robertson".as_ref()));
+}
+
+#[path = "../codegen/tests/mutator/mod.rs"]
+mod mutator;
+
+/// The reliability fuzzer's mutated specs through `symdyn run FILE.model`: a run or a
+/// located error (exit status 0 or 1), never a panic (101) or a signal.
+#[test]
+fn run_of_mutated_specs_is_a_result_or_an_error_never_a_crash() {
+    use proptest::strategy::{Strategy, ValueTree};
+    use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+    let texts: Vec<(String, String)> = [
+        "damped_oscillator.model",
+        "quarter_car.model",
+        "vehicle/ride7.model",
+        "testset/robertson.model",
+    ]
+    .iter()
+    .map(|f| {
+        let p = common::root().join("model-spec").join(f);
+        (f.replace('/', "_"), std::fs::read_to_string(p).unwrap())
+    })
+    .collect();
+    let mut bytes = [0u8; 32];
+    bytes[..8].copy_from_slice(&0x0000_f00d_5eed_u64.to_le_bytes());
+    let mut runner = TestRunner::new_with_rng(
+        Config::default(),
+        TestRng::from_seed(RngAlgorithm::ChaCha, &bytes),
+    );
+    let strategy = (0..texts.len(), mutator::mutations());
+    let tmp = tempfile::tempdir().unwrap();
+    let mut errors = 0;
+    for k in 0..12 {
+        let (i, edits) = strategy.new_tree(&mut runner).expect("a case").current();
+        let spec = tmp.path().join(format!("m{k}_{}", texts[i].0));
+        std::fs::write(&spec, mutator::mutate(&texts[i].1, &edits)).unwrap();
+        let o = symdyn()
+            .arg("run")
+            .arg(&spec)
+            .args(["--integrator", "rk4", "--dt", "1e-3", "--t-end", "0.01"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        match o.status.code() {
+            Some(0) => {}
+            Some(1) => {
+                errors += 1;
+                assert!(!err.trim().is_empty() && !err.contains("panicked"), "{err}");
+            }
+            c => panic!("case {k}: exit {c:?}: {err}"),
+        }
+    }
+    assert!(errors > 0, "the mutations broke no spec");
+}

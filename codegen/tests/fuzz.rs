@@ -11,7 +11,6 @@
 //! seconds instead and prints cases per minute; `SYMDYN_FUZZ_SEED` picks another seed.
 
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use proptest::prelude::*;
@@ -20,8 +19,9 @@ use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use symdyn_codegen::emit::{standalone_in, Lang};
 use symdyn_codegen::{compile_source, Artifact, CompileOptions, EmitOptions, Model};
 
-/// How long one case may take before it counts as a hang (debug builds, a full vehicle).
-const DEADLINE: Duration = Duration::from_secs(120);
+/// The mutator and the deadline, shared with the run-time backend's fuzz test.
+mod mutator;
+use mutator::{guarded, mutate, mutations};
 
 /// Cases per part in the test suite, when no time budget is given.
 const CASES: usize = 48;
@@ -158,110 +158,6 @@ fn spec() -> impl Strategy<Value = String> {
             s.push_str("}\n");
             s
         })
-}
-
-/// Edits of a spec's text: `(kind, where as a fraction of the length, what)`.
-fn mutations() -> impl Strategy<Value = Vec<(u8, f64, usize)>> {
-    prop::collection::vec((0u8..5, 0.0..1.0f64, 0usize..64), 1..5)
-}
-
-const TOKENS: &[&str] = &[
-    "(",
-    ")",
-    "{",
-    "}",
-    "[",
-    "]",
-    ";",
-    ",",
-    "let ",
-    "der ",
-    "state ",
-    "if ",
-    "else ",
-    "^",
-    "x",
-    "1e309",
-    "-",
-    "*",
-    "/",
-    "[m]",
-    "[kg*m^-2]",
-    "\"",
-    "//",
-    "/*",
-    "é",
-    "\u{0}",
-    "0x1F",
-    "..",
-    "use \"x.model\";",
-    "fn f(a) -> b { a }",
-    "model ",
-    "param ",
-    "in (0, inf)",
-    "powi(x, 1.5)",
-    "=",
-    "==",
-    "&&",
-    ".sin()",
-    "output ",
-    "const ",
-    "PI",
-    "t",
-    "::",
-    "'",
-    "#",
-    "@",
-    "\n",
-];
-
-fn mutate(text: &str, edits: &[(u8, f64, usize)]) -> String {
-    let mut s: Vec<char> = text.chars().collect();
-    for &(kind, at, what) in edits {
-        let n = s.len();
-        let i = ((at * n as f64) as usize).min(n);
-        match kind {
-            // Delete up to 16 characters.
-            0 => {
-                let j = (i + 1 + what % 16).min(n);
-                s.drain(i..j);
-            }
-            // Insert a token.
-            1 | 2 => {
-                let tok: Vec<char> = TOKENS[what % TOKENS.len()].chars().collect();
-                s.splice(i..i, tok);
-            }
-            // Duplicate a slice.
-            3 => {
-                let j = (i + 1 + what).min(n);
-                let dup: Vec<char> = s[i..j].to_vec();
-                s.splice(j..j, dup);
-            }
-            // Truncate.
-            _ => s.truncate(i),
-        }
-    }
-    s.into_iter().collect()
-}
-
-/// Runs `f` on a thread with [`DEADLINE`]: `Err` with what happened on a panic or a hang.
-fn guarded<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> Result<T, String> {
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
-        let _ = tx.send(r);
-    });
-    match rx.recv_timeout(DEADLINE) {
-        Ok(Ok(v)) => Ok(v),
-        Ok(Err(p)) => Err(format!(
-            "panicked: {}",
-            p.downcast_ref::<String>()
-                .cloned()
-                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
-                .unwrap_or_default()
-        )),
-        Err(_) => Err(format!("no answer within {DEADLINE:?}")),
-    }
 }
 
 /// Compiles and emits `text` (as the file `path`); for an accepted model, checks the

@@ -14,9 +14,10 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
+use symdyn::any_model::sized::{InfoSystem, StatesVisitor};
 use symdyn::models::{ModelInfo, ModelVisitor, SliceFn, TypedModel, MODELS};
 use symdyn::runtime::{
-    simulate as integrate, AnyIntegrator, JacobianSource, Method, MethodSpec, ModelSystem, Output,
+    simulate as integrate, AnyIntegrator, JacobianSource, Method, MethodSpec, Output,
 };
 use symdyn::scenario::Overrides;
 use symdyn::sweep::{Axis, Grid};
@@ -212,6 +213,16 @@ impl Model {
                     names.join(", ")
                 ))
             })
+    }
+
+    /// A model compiled from a spec file now (in-process, with Cranelift), with every
+    /// method of `Model(name)`; `name` checks which model the file holds. A spec with
+    /// errors raises ValueError with its `file:line:col` diagnostics.
+    #[staticmethod]
+    #[pyo3(signature = (path, name=None))]
+    fn from_spec(py: Python<'_>, path: std::path::PathBuf, name: Option<String>) -> PyResult<Self> {
+        let compiled = py.detach(|| symdyn_jit_model(&path, name));
+        compiled.map(|info| Model { info }).map_err(value_error)
     }
 
     /// The model's name.
@@ -470,10 +481,10 @@ impl Model {
         };
         let trace = match &run.law {
             // Python is called from the integration: keep the GIL.
-            Law::Callable(_) => symdyn::models::visit(info.name, &run),
-            Law::Constant(_) => py.detach(|| symdyn::models::visit(info.name, &run)),
+            Law::Callable(_) => symdyn::any_model::sized::visit(info, &run),
+            Law::Constant(_) => py.detach(|| symdyn::any_model::sized::visit(info, &run)),
         }
-        .ok_or_else(|| PyRuntimeError::new_err("the model registry lost a model"))??;
+        .map_err(value_error)??;
         let d = PyDict::new(py);
         let arr = |v: Vec<f64>, shape: &[usize]| {
             ArrayD::from_shape_vec(IxDyn(shape), v)
@@ -607,6 +618,22 @@ impl Model {
     }
 }
 
+/// A spec file compiled at run time, as a registry entry.
+fn symdyn_jit_model(
+    path: &std::path::Path,
+    name: Option<String>,
+) -> Result<&'static ModelInfo, String> {
+    let m = symdyn::jit::JitModel::compile(
+        path,
+        &symdyn::jit::JitOptions {
+            name,
+            ..Default::default()
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    m.info()
+}
+
 /// The input law of a simulation.
 enum Law {
     Constant(Vec<f64>),
@@ -633,53 +660,41 @@ struct Trace {
     stats: symdyn::runtime::Stats,
 }
 
-impl ModelVisitor for &Run {
+impl StatesVisitor for &Run {
     type Output = PyResult<Trace>;
 
-    fn visit<const N: usize, const M: usize, const P: usize>(
-        self,
-        model: TypedModel<N, M, P>,
-    ) -> PyResult<Trace> {
-        let info = model.info;
+    fn visit<const N: usize>(self, info: &'static ModelInfo) -> PyResult<Trace> {
+        let m = info.n_inputs();
         let mut x: [f64; N] = self
             .x0
             .as_slice()
             .try_into()
             .map_err(|_| value_error("x0 length"))?;
-        let p: [f64; P] = self
-            .p
-            .as_slice()
-            .try_into()
-            .map_err(|_| value_error("params length"))?;
         let failure: RefCell<Option<PyErr>> = RefCell::new(None);
-        let law = |t: f64, x: &[f64; N]| -> [f64; M] {
-            match &self.law {
-                Law::Constant(u) => u.as_slice().try_into().unwrap_or([0.0; M]),
-                Law::Callable(f) => Python::attach(|py| {
-                    let call = || -> PyResult<[f64; M]> {
-                        let v: Vec<f64> = f.call1(py, (t, x.to_vec()))?.extract(py)?;
-                        v.as_slice().try_into().map_err(|_| {
-                            value_error(format!(
-                                "the inputs callable returned {} values at t = {t}, the model has {M} inputs",
-                                v.len()
-                            ))
-                        })
-                    };
-                    call().unwrap_or_else(|e| {
+        let law = |t: f64, x: &[f64; N], u: &mut [f64]| match &self.law {
+            Law::Constant(c) => u.copy_from_slice(c),
+            Law::Callable(f) => Python::attach(|py| {
+                let call = || -> PyResult<Vec<f64>> {
+                    let v: Vec<f64> = f.call1(py, (t, x.to_vec()))?.extract(py)?;
+                    if v.len() != m {
+                        return Err(value_error(format!(
+                            "the inputs callable returned {} values at t = {t}, the model has {m} inputs",
+                            v.len()
+                        )));
+                    }
+                    Ok(v)
+                };
+                match call() {
+                    Ok(v) => u.copy_from_slice(&v),
+                    Err(e) => {
                         failure.borrow_mut().get_or_insert(e);
                         // NaN inputs stop the integration at this step.
-                        [f64::NAN; M]
-                    })
-                }),
-            }
+                        u.fill(f64::NAN);
+                    }
+                }
+            }),
         };
-        let names: &'static [&'static str; N] = info
-            .state_names
-            .try_into()
-            .map_err(|_| PyRuntimeError::new_err("registry sizes disagree"))?;
-        let mut sys = ModelSystem::new(model.rhs, p, law)
-            .with_jacobian(model.jacobian)
-            .with_names(names);
+        let mut sys = InfoSystem::new(info, self.p.clone(), law).map_err(value_error)?;
         let mut integ =
             AnyIntegrator::<N>::new(&self.spec).map_err(|e| value_error(e.to_string()))?;
         let mut tr = Trace {
@@ -712,11 +727,11 @@ impl ModelVisitor for &Run {
         // Inputs and outputs at the recorded points, as the CSV of `symdyn run` has them.
         let mut y = vec![0.0; info.n_outputs()];
         for (t, x) in rows {
-            let u = sys.input(t, &x);
+            let u = sys.input(t, &x).to_vec();
             if let Some(e) = failure.borrow_mut().take() {
                 return Err(e);
             }
-            (info.outputs)(t, &x, &u, &p, &mut y)
+            (info.outputs)(t, &x, &u, &self.p, &mut y)
                 .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
             tr.t.push(t);
             tr.x.extend_from_slice(&x);

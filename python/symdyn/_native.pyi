@@ -19,6 +19,11 @@ class Model:
 
     def __init__(self, name: str) -> None:
         """Raises ValueError for an unknown name, listing the valid ones."""
+    @staticmethod
+    def from_spec(path: str, name: Optional[str] = None) -> "Model":
+        """A spec file compiled now (in-process, Cranelift): every method of
+        ``Model(name)`` but ``simulate_batch``. ``name`` checks which model the file
+        holds. A spec with errors raises ValueError with its file:line:col diagnostics."""
     @property
     def name(self) -> str: ...
     @property

@@ -351,3 +351,44 @@ def test_simulate_batch_is_simulate_per_case_and_a_failing_case_stops_alone():
         assert np.array_equal(one["x"], out["x"][c]), c
     with pytest.raises(ValueError, match="rows"):
         m.simulate_batch(1.0, x0=x0, params=p[:2])
+
+
+SPEC = """/// A damped mass on a spring, as a user writes it.
+model msd {
+    param k = 4.0 in (0, inf);
+    param c = 0.4 in [0, inf);
+    input f;
+    state q = 1.0;
+    state v = 0.0;
+    der q = v;
+    der v = f - k * q - c * v;
+    output energy = 0.5 * (v * v + k * q * q);
+}
+"""
+
+
+def test_from_spec_compiles_a_users_spec_and_runs_it_like_symdyn_run(tmp_path):
+    spec = tmp_path / "msd.model"
+    spec.write_text(SPEC)
+    m = symdyn.Model.from_spec(str(spec))
+    assert m.name == "msd" and m.state_names == ["q", "v"]
+    x, u = np.array([0.3, -0.2]), np.array([0.5])
+    # The equations by hand.
+    assert np.array_equal(m.rhs(x, u), [-0.2, 0.5 - 4.0 * 0.3 - 0.4 * -0.2])
+    assert np.array_equal(m.jacobian(x, u), [[0.0, 1.0], [-4.0, -0.4]])
+    assert np.array_equal(m.input_jacobian(x, u), [[0.0], [1.0]])
+    assert np.array_equal(m.param_jacobian(x, u), [[0.0, 0.0], [-0.3, 0.2]])
+    # A run of the file through the CLI ends where the Python run does, to the bit.
+    r = m.simulate(2.0, inputs=[0.5], integrator="rk4", dt=1e-3)
+    out = cli("run", spec, "--integrator", "rk4", "--dt", "1e-3", "--t-end", "2", "--input", "f=0.5").stdout
+    final = {l.split(" = ")[0]: float(l.split(" = ")[1]) for l in out.splitlines() if " = " in l}
+    assert final["q"] == r["x"][-1][0] and final["v"] == r["x"][-1][1]
+    with pytest.raises(ValueError, match="holds model `msd`, not `other`"):
+        symdyn.Model.from_spec(str(spec), name="other")
+
+
+def test_from_spec_raises_the_located_diagnostics(tmp_path):
+    spec = tmp_path / "bad.model"
+    spec.write_text(SPEC.replace("- c * v", "- cc * v"))
+    with pytest.raises(ValueError, match=r"bad\.model:9:"):
+        symdyn.Model.from_spec(str(spec))

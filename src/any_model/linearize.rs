@@ -1,5 +1,5 @@
-//! `symdyn linearize MODEL`: the continuous linearisation `A, B, C, D` of any generated
-//! model at a point, from its generated Jacobians; with a step, the discrete `A_d, B_d`
+//! `symdyn linearize MODEL`: the continuous linearisation `A, B, C, D` of any model (a
+//! registry name or a spec file, `FILE.model`) at a point, from its generated Jacobians; with a step, the discrete `A_d, B_d`
 //! of a runtime method (exact sensitivities, see `symdyn_runtime::discrete`); and the
 //! modes of `A` (eigenvalue, natural frequency, damping ratio, the states that carry
 //! each).
@@ -7,7 +7,7 @@
 use nalgebra::{Complex, DMatrix, DVector};
 use serde::Serialize;
 use symdyn_models::{ModelVisitor, TypedModel};
-use symdyn_runtime::discrete::{Discrete, DiscreteMethod, InputModel};
+use symdyn_runtime::discrete::{Discrete, DiscreteMethod};
 use symdyn_runtime::Method;
 
 use crate::error::RunError;
@@ -17,7 +17,7 @@ use crate::run::point;
 /// Where and how to linearise.
 #[derive(Clone, Debug)]
 pub struct LinearizeArgs {
-    /// Model name.
+    /// Model name, or a spec file (`FILE.model`).
     pub model: String,
     /// State overrides of X0.
     pub x0: Vec<(String, f64)>,
@@ -112,18 +112,81 @@ fn lin(args: &LinearizeArgs) -> Result<Linearization, String> {
             ));
         }
     }
-    symdyn_models::visit(&args.model, Visit { args }).unwrap_or_else(|| {
-        let names: Vec<&str> = symdyn_models::MODELS.iter().map(|m| m.name).collect();
-        Err(format!(
-            "unknown model `{}`; valid: {}",
-            args.model,
-            names.join(", ")
-        ))
+    let info = crate::any_model::spec::find(&args.model, false)?;
+    let (p, x, u) = point(info, &args.set, &args.x0, &args.input)?;
+    let (n, m, no) = (info.n_states(), info.n_inputs(), info.n_outputs());
+    let e = |e: symdyn_models::ShapeError| e.to_string();
+    let (mut am, mut bm) = (vec![0.0; n * n], vec![0.0; n * m]);
+    let (mut c, mut d) = (vec![0.0; no * n], vec![0.0; no * m]);
+    let (mut f, mut y) = (vec![0.0; n], vec![0.0; no]);
+    (info.jacobian)(0.0, &x, &u, &p, &mut am).map_err(e)?;
+    (info.input_jacobian)(0.0, &x, &u, &p, &mut bm).map_err(e)?;
+    (info.output_jacobian)(0.0, &x, &u, &p, &mut c).map_err(e)?;
+    (info.output_input_jacobian)(0.0, &x, &u, &p, &mut d).map_err(e)?;
+    (info.rhs)(0.0, &x, &u, &p, &mut f).map_err(e)?;
+    (info.outputs)(0.0, &x, &u, &p, &mut y).map_err(e)?;
+    if let Some(i) = am.iter().position(|v| !v.is_finite()) {
+        return Err(format!(
+            "∂f/∂x is not finite at this point (d {}/dt by {}): check the state and inputs",
+            info.state_names[i / n],
+            info.state_names[i % n]
+        ));
+    }
+    let (mut ad, mut bd, mut method) = (None, None, None);
+    if let Some(h) = args.dt {
+        // The discrete map's sensitivities are the runtime's, generic over the inputs'
+        // count too: only the registry's models have it as a constant.
+        if !crate::any_model::spec::is_registry(info) {
+            return Err(format!(
+                "--dt: the discrete map of a spec file is not available yet (model `{}`); \
+                 the continuous A, B, C, D are, without --dt",
+                info.name
+            ));
+        }
+        let dm = DiscreteMethod::of(args.method).ok_or("no discrete map")?;
+        let step = Step {
+            dm,
+            h,
+            p: &p,
+            x: &x,
+            u: &u,
+        };
+        let (a_d, b_d) = symdyn_models::visit(info.name, step)
+            .ok_or_else(|| format!("model `{}` is not generated", info.name))??;
+        ad = Some(a_d);
+        bd = Some(b_d);
+        method = Some(args.method.name());
+    }
+    let names: Vec<String> = info.state_names.iter().map(|s| s.to_string()).collect();
+    let a_mat = DMatrix::from_row_slice(n, n, &am);
+    Ok(Linearization {
+        model: info.name.to_string(),
+        modes: modes(&a_mat, &names)?,
+        states: names,
+        inputs: info.input_names.iter().map(|s| s.to_string()).collect(),
+        outputs: info.output_names.iter().map(|s| s.to_string()).collect(),
+        x,
+        u,
+        f,
+        y,
+        A: split(&am, n),
+        B: split(&bm, m),
+        C: split(&c, n),
+        D: split(&d, m),
+        dt: args.dt,
+        method,
+        Ad: ad,
+        Bd: bd,
     })
 }
 
-struct Visit<'a> {
-    args: &'a LinearizeArgs,
+/// One step of a discrete map at a point, with its sensitivities.
+struct Step<'a> {
+    dm: DiscreteMethod,
+    h: f64,
+    p: &'a [f64],
+    x: &'a [f64],
+    u: &'a [f64],
 }
 
 fn rows<const C: usize>(m: &[[f64; C]]) -> Vec<Vec<f64>> {
@@ -138,77 +201,32 @@ fn split(v: &[f64], c: usize) -> Vec<Vec<f64>> {
     v.chunks(c).map(<[f64]>::to_vec).collect()
 }
 
-impl ModelVisitor for Visit<'_> {
-    type Output = Result<Linearization, String>;
+impl ModelVisitor for Step<'_> {
+    type Output = Result<(Vec<Vec<f64>>, Vec<Vec<f64>>), String>;
 
     fn visit<const N: usize, const M: usize, const P: usize>(
         self,
         m: TypedModel<N, M, P>,
     ) -> Self::Output {
-        let a = self.args;
-        let info = m.info;
-        let (p, x, u) = point(&m, &a.set, &a.x0, &a.input)?;
-        let model = Bound { m, p };
-        let mut am = [[0.0; N]; N];
-        let mut bm = [[0.0; M]; N];
-        model.jacobian(0.0, &x, &u, &mut am);
-        model.input_jacobian(0.0, &x, &u, &mut bm);
-        let no = info.n_outputs();
-        let mut c = vec![0.0; no * N];
-        let mut d = vec![0.0; no * M];
-        (info.output_jacobian)(0.0, &x, &u, &p, &mut c).map_err(|e| e.to_string())?;
-        (info.output_input_jacobian)(0.0, &x, &u, &p, &mut d).map_err(|e| e.to_string())?;
-        let mut f = [0.0; N];
-        (m.rhs)(0.0, &x, &u, &p, &mut f);
-        let mut y = vec![0.0; no];
-        (info.outputs)(0.0, &x, &u, &p, &mut y).map_err(|e| e.to_string())?;
-        if let Some(i) = am.iter().flatten().position(|v| !v.is_finite()) {
-            return Err(format!(
-                "∂f/∂x is not finite at this point (d {}/dt by {}): check the state and inputs",
-                info.state_names[i / N],
-                info.state_names[i % N]
-            ));
-        }
-        let (mut ad, mut bd, mut method) = (None, None, None);
-        if let Some(h) = a.dt {
-            let dm = DiscreteMethod::of(a.method).expect("checked above");
-            let disc = Discrete::new(model, dm, h).map_err(|e| e.to_string())?;
-            let (mut x1, mut adm, mut bdm) = ([0.0; N], [[0.0; N]; N], [[0.0; M]; N]);
-            disc.step_with_sensitivities(0.0, &x, &u, &mut x1, &mut adm, &mut bdm)
-                .map_err(|e| e.to_string())?;
-            ad = Some(rows(&adm));
-            bd = Some(rows(&bdm));
-            method = Some(a.method.name());
-        }
-        let names: Vec<String> = info.state_names.iter().map(|s| s.to_string()).collect();
-        Ok(Linearization {
-            model: info.name.to_string(),
-            modes: modes(&am, &names)?,
-            states: names,
-            inputs: info.input_names.iter().map(|s| s.to_string()).collect(),
-            outputs: info.output_names.iter().map(|s| s.to_string()).collect(),
-            x: x.to_vec(),
-            u: u.to_vec(),
-            f: f.to_vec(),
-            y,
-            A: rows(&am),
-            B: rows(&bm),
-            C: split(&c, N),
-            D: split(&d, M),
-            dt: a.dt,
-            method,
-            Ad: ad,
-            Bd: bd,
-        })
+        let shape = |_| "the point has the model's sizes".to_string();
+        let p: [f64; P] = self.p.try_into().map_err(shape)?;
+        let x: [f64; N] = self.x.try_into().map_err(shape)?;
+        let u: [f64; M] = self.u.try_into().map_err(shape)?;
+        let disc = Discrete::new(Bound { m, p }, self.dm, self.h).map_err(|e| e.to_string())?;
+        let (mut x1, mut adm, mut bdm) = ([0.0; N], [[0.0; N]; N], [[0.0; M]; N]);
+        disc.step_with_sensitivities(0.0, &x, &u, &mut x1, &mut adm, &mut bdm)
+            .map_err(|e| e.to_string())?;
+        Ok((rows(&adm), rows(&bdm)))
     }
 }
 
 /// The eigenvalues of `a` with their eigenvectors' largest shares.
-fn modes<const N: usize>(a: &[[f64; N]; N], names: &[String]) -> Result<Vec<Mode>, String> {
-    if N == 0 {
+fn modes(a: &DMatrix<f64>, names: &[String]) -> Result<Vec<Mode>, String> {
+    let n = a.nrows();
+    if n == 0 {
         return Ok(Vec::new());
     }
-    let m = DMatrix::from_fn(N, N, |i, j| a[i][j]);
+    let m = a.clone();
     let schur = nalgebra::linalg::Schur::try_new(m.clone(), 1e-14, 100_000)
         .ok_or("the eigenvalue iteration of A did not converge")?;
     let eig = schur.complex_eigenvalues();
@@ -219,8 +237,9 @@ fn modes<const N: usize>(a: &[[f64; N]; N], names: &[String]) -> Result<Vec<Mode
     // those; inverse iteration would give the same vector for all of them.
     let mut integrators: Vec<usize> = Vec::new();
     loop {
-        let next = (0..N).find(|&j| {
-            !integrators.contains(&j) && (0..N).all(|i| a[i][j] == 0.0 || integrators.contains(&i))
+        let next = (0..n).find(|&j| {
+            !integrators.contains(&j)
+                && (0..n).all(|i| a[(i, j)] == 0.0 || integrators.contains(&i))
         });
         match next {
             Some(j) => integrators.push(j),

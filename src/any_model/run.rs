@@ -1,15 +1,18 @@
-//! `symdyn run MODEL`: any generated model, by name, from X0 with constant inputs, with
-//! any integrator of the runtime. No glue per model: the registry of `symdyn-models`
-//! hands over each model with its sizes as constants.
+//! `symdyn run MODEL`: any model, by registry name or as a spec file (`FILE.model`,
+//! compiled at run time), from X0 with constant inputs, with any integrator of the
+//! runtime. No glue per model: [`crate::any_model::sized`] hands over each model with its
+//! number of states as a constant, the one path for both kinds.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
-use symdyn_models::{ModelVisitor, TypedModel};
+use symdyn_models::ModelInfo;
 use symdyn_runtime::{
-    simulate, AnyIntegrator, Integrator, JacobianSource, LocalError, Method, MethodSpec,
-    ModelSystem, Output, Stats, System,
+    simulate, AnyIntegrator, Integrator, JacobianSource, LocalError, Method, MethodSpec, Output,
+    Stats, System,
 };
+
+use crate::any_model::sized::{self, constant, InfoSystem, StatesVisitor};
 
 use crate::error::RunError;
 use crate::output::{columns, SeriesWriter};
@@ -17,7 +20,7 @@ use crate::output::{columns, SeriesWriter};
 /// What to run.
 #[derive(Clone, Debug)]
 pub struct RunArgs {
-    /// Model name.
+    /// Model name, or a spec file (`FILE.model`).
     pub model: String,
     /// Integrator.
     pub integrator: Method,
@@ -119,14 +122,8 @@ fn run_model(args: &RunArgs) -> Result<RunReport, String> {
     args.method(JacobianSource::Analytic)
         .validate()
         .map_err(|e| e.to_string())?;
-    symdyn_models::visit(&args.model, Visit { args }).unwrap_or_else(|| {
-        let names: Vec<&str> = symdyn_models::MODELS.iter().map(|m| m.name).collect();
-        Err(format!(
-            "unknown model `{}`; valid: {}",
-            args.model,
-            names.join(", ")
-        ))
-    })
+    let info = crate::any_model::spec::find(&args.model, false)?;
+    sized::visit(info, Visit { args })?
 }
 
 /// Finds `name` among `names` (`what` for the message).
@@ -146,14 +143,13 @@ fn index(names: &[&str], name: &str, what: &str) -> Result<usize, String> {
 /// The parameters (checked against the spec's bounds), state and inputs of `m` with the
 /// `name=value` overrides applied; an unknown name lists the valid ones.
 #[allow(clippy::type_complexity)]
-pub(crate) fn point<const N: usize, const M: usize, const P: usize>(
-    m: &TypedModel<N, M, P>,
+pub(crate) fn point(
+    info: &ModelInfo,
     set: &[(String, f64)],
     x0: &[(String, f64)],
     input: &[(String, f64)],
-) -> Result<([f64; P], [f64; N], [f64; M]), String> {
-    let info = m.info;
-    let mut p = m.p0;
+) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), String> {
+    let mut p = info.param_defaults.to_vec();
     for (k, v) in set {
         p[index(info.param_names, k, "parameter")?] = *v;
     }
@@ -161,11 +157,11 @@ pub(crate) fn point<const N: usize, const M: usize, const P: usize>(
     if let Some(e) = (info.validate_params)(&p).map_err(|e| e.to_string())? {
         return Err(e.to_string());
     }
-    let mut x = m.x0;
+    let mut x = info.x0.to_vec();
     for (k, v) in x0 {
         x[index(info.state_names, k, "state")?] = *v;
     }
-    let mut u = [0.0; M];
+    let mut u = vec![0.0; info.n_inputs()];
     for (k, v) in input {
         u[index(info.input_names, k, "input")?] = *v;
     }
@@ -176,23 +172,16 @@ struct Visit<'a> {
     args: &'a RunArgs,
 }
 
-impl ModelVisitor for Visit<'_> {
+impl StatesVisitor for Visit<'_> {
     type Output = Result<RunReport, String>;
 
-    fn visit<const N: usize, const M: usize, const P: usize>(
-        self,
-        m: TypedModel<N, M, P>,
-    ) -> Self::Output {
+    fn visit<const N: usize>(self, info: &'static ModelInfo) -> Self::Output {
         let a = self.args;
-        let info = m.info;
-        let (p, mut x, u) = point(&m, &a.set, &a.x0, &a.input)?;
-        let names: &'static [&'static str; N] = info
-            .state_names
+        let (p, x, u) = point(info, &a.set, &a.x0, &a.input)?;
+        let mut x: [f64; N] = x
             .try_into()
-            .map_err(|_| "registry sizes disagree".to_string())?;
-        let mut sys = ModelSystem::new(m.rhs, p, move |_, _: &[f64; N]| u)
-            .with_jacobian(m.jacobian)
-            .with_names(names);
+            .map_err(|_| format!("model `{}` has no {N} states", info.name))?;
+        let mut sys = InfoSystem::new(info, p.clone(), constant::<N>(u.clone()))?;
         let js = if a.fd_jacobian {
             JacobianSource::FiniteDifference
         } else {

@@ -41,6 +41,12 @@ pub fn find(arg: &str, param_jacobians: bool) -> Result<&'static ModelInfo, Stri
     })
 }
 
+/// Whether `info` is the registry's own entry (not a run-time model that shares a
+/// registry model's name: what is visited by name must be the registry's).
+pub fn is_registry(info: &'static ModelInfo) -> bool {
+    symdyn_models::find(info.name).is_some_and(|r| std::ptr::eq(r, info))
+}
+
 /// The files a spec reads: itself and every file it `use`s (what `--watch` watches);
 /// just `path` when it cannot be read.
 pub fn files(path: &Path) -> Vec<PathBuf> {

@@ -282,6 +282,14 @@ impl Problem {
 
     /// Checks `cfg` against its model and the data file `file`.
     pub fn new(cfg: &Config, file: &Path, set: &[(String, f64)]) -> Result<Problem, String> {
+        if crate::any_model::spec::is_spec_file(&cfg.model) {
+            // The fit's forward sensitivities are the runtime's discrete maps, generic over
+            // the inputs' and parameters' counts: only the registry has them as constants.
+            return Err(format!(
+                "model: `{}`: a fit takes a model of the registry for now, not a spec file",
+                cfg.model
+            ));
+        }
         let info = symdyn_models::find(&cfg.model).ok_or_else(|| {
             let names: Vec<&str> = symdyn_models::MODELS.iter().map(|m| m.name).collect();
             let mut s = format!("model: unknown model `{}`", cfg.model);

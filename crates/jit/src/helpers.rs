@@ -4,7 +4,7 @@
 //! `max`, `signum`: IEEE minNum with a NaN operand yields the other one). Each is the
 //! very function the build-time code runs, so the values agree bit for bit.
 
-use symdyn_codegen::maths::scalar;
+use symdyn_codegen::maths::{lanes4, scalar};
 
 /// A helper: its symbol and its address, with one or two `f64` arguments.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -141,6 +141,94 @@ pub(crate) unsafe extern "C" fn symdyn_jit_table_slope(
     ss[xs.partition_point(|&b| b <= v) - 1]
 }
 
+macro_rules! lanes {
+    ($($name:ident => $f:path, $args:tt),* $(,)?) => {
+        $(
+            /// Four lanes of a kernel: the arguments at `inp` (four per operand), the
+            /// results to `out`.
+            ///
+            /// # Safety
+            /// `inp` points to `4 * args` values, `out` to four writable ones.
+            unsafe extern "C" fn $name(inp: *const f64, out: *mut f64) {
+                // SAFETY: the compiled code passes its stack slot of 12 values.
+                let (inp, out) = unsafe {
+                    (
+                        core::slice::from_raw_parts(inp, 4 * $args),
+                        &mut *out.cast::<[f64; 4]>(),
+                    )
+                };
+                let a = |k: usize| -> [f64; 4] { core::array::from_fn(|i| inp[4 * k + i]) };
+                *out = lanes!(@call $f, a, $args);
+            }
+        )*
+        const LANES: &[(&str, *const u8)] = &[$((stringify!($name), $name as *const u8)),*];
+    };
+    (@call $f:path, $a:ident, 1) => { $f($a(0)) };
+    (@call $f:path, $a:ident, 2) => { $f($a(0), $a(1)) };
+}
+
+lanes! {
+    symdyn_jit_atan_x4 => lanes4::atan, 1,
+    symdyn_jit_sin_x4 => lanes4::sin, 1,
+    symdyn_jit_cos_x4 => lanes4::cos, 1,
+    symdyn_jit_exp_x4 => lanes4::exp, 1,
+    symdyn_jit_tanh_x4 => lanes4::tanh, 1,
+    symdyn_jit_ln_x4 => lanes4::ln, 1,
+    symdyn_jit_atan2_x4 => lanes4::atan2, 2,
+}
+
+/// The AVX2 forms of the four-lane helpers, compiled with AVX2 so that the kernel
+/// inlines into them: what the symbol table holds where the CPU has AVX2.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use symdyn_codegen::maths::lanes4::avx2;
+
+    macro_rules! avx2_lanes {
+        ($($name:ident => $f:ident),* $(,)?) => {
+            $(
+                /// The AVX2 form of the helper of the same name.
+                ///
+                /// # Safety
+                /// As that helper's; only where AVX and AVX2 are available.
+                #[target_feature(enable = "avx,avx2")]
+                pub(super) unsafe extern "C" fn $name(inp: *const f64, out: *mut f64) {
+                    // SAFETY: the compiled code passes its stack slot of 12 values.
+                    unsafe {
+                        let x = *inp.cast::<[f64; 4]>();
+                        *out.cast::<[f64; 4]>() = avx2::$f(x);
+                    }
+                }
+            )*
+            pub(super) const WIDE: &[(&str, *const u8)] =
+                &[$((stringify!($name), $name as *const u8)),*];
+        };
+    }
+
+    avx2_lanes! {
+        symdyn_jit_atan_x4 => atan,
+        symdyn_jit_sin_x4 => sin,
+        symdyn_jit_cos_x4 => cos,
+        symdyn_jit_exp_x4 => exp,
+    }
+}
+
+/// The address the symbol table gives a four-lane helper: its AVX2 form where the CPU
+/// has AVX2 and the helper has one.
+fn lane_address(name: &'static str, portable: *const u8) -> *const u8 {
+    #[cfg(target_arch = "x86_64")]
+    if lanes4::wide() {
+        if let Some(w) = avx2::WIDE.iter().find(|w| w.0 == name) {
+            return w.1;
+        }
+    }
+    portable
+}
+
+/// Whether `name` is a four-lane kernel (`(inp, out)` pointers).
+pub(crate) fn is_lanes(name: &str) -> bool {
+    LANES.iter().any(|l| l.0 == name)
+}
+
 /// Whether the helper `name` takes two `f64`s.
 pub(crate) fn is_binary(name: &str) -> bool {
     BINARY.iter().any(|b| b.0 == name)
@@ -157,7 +245,8 @@ pub(crate) unsafe extern "C" fn symdyn_jit_zero(out: *mut f64, n: usize) {
 
 /// Every symbol with its address, for the JIT's symbol table.
 pub(crate) fn symbols() -> impl Iterator<Item = (&'static str, *const u8)> {
-    UNARY.iter().chain(BINARY).copied().chain([
+    let lanes = LANES.iter().map(|&(n, a)| (n, lane_address(n, a)));
+    UNARY.iter().chain(BINARY).copied().chain(lanes).chain([
         ("symdyn_jit_table", symdyn_jit_table as *const u8),
         (
             "symdyn_jit_table_slope",

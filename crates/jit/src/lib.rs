@@ -13,7 +13,7 @@
 //! let m = JitModel::compile("model-spec/van_der_pol.model".as_ref(), &JitOptions::default())?;
 //! let (x, u, p) = (m.x0().to_vec(), vec![0.0; m.n_inputs()], m.param_defaults().to_vec());
 //! let mut dx = vec![0.0; m.n_states()];
-//! m.rhs(0.0, &x, &u, &p, &mut dx)?;
+//! m.rhs(0.0, &x, &u, &p, &mut dx).map_err(|e| e.to_string())?;
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!

@@ -12,7 +12,8 @@ use std::collections::{HashMap, HashSet};
 
 use cranelift_codegen::ir::condcodes::FloatCC;
 use cranelift_codegen::ir::{
-    types, AbiParam, FuncRef, Inst, InstBuilder, MemFlagsData, Signature, Value,
+    types, AbiParam, FuncRef, Inst, InstBuilder, MemFlagsData, Signature, StackSlot, StackSlotData,
+    StackSlotKind, Value,
 };
 use cranelift_frontend::FunctionBuilder;
 use cranelift_module::{FuncId, Module};
@@ -72,6 +73,15 @@ impl Imports {
         for (name, _) in crate::helpers::symbols() {
             let mut sig = module.make_signature();
             let n_args = match name {
+                _ if crate::helpers::is_lanes(name) => {
+                    sig.params.push(AbiParam::new(types::I64));
+                    sig.params.push(AbiParam::new(types::I64));
+                    let id = module
+                        .declare_function(name, cranelift_module::Linkage::Import, &sig)
+                        .map_err(|e| e.to_string())?;
+                    ids.insert(name, id);
+                    continue;
+                }
                 "symdyn_jit_zero" => {
                     sig.params.push(AbiParam::new(types::I64));
                     sig.params.push(AbiParam::new(types::I64));
@@ -128,6 +138,8 @@ pub(crate) struct Lower<'a, 'b, M: Module> {
     avail: HashSet<Id>,
     /// The nodes computed inside the current branch blocks, to forget on leaving them.
     log: Vec<Id>,
+    /// The stack slot of the four-lane calls: 8 operands, 4 results.
+    slot: Option<StackSlot>,
 }
 
 const TRUSTED: MemFlagsData = MemFlagsData::trusted();
@@ -156,6 +168,7 @@ impl<'a, 'b, M: Module> Lower<'a, 'b, M> {
             vals: vec![None; g.len()],
             avail: HashSet::new(),
             log: Vec::new(),
+            slot: None,
         };
         let entry = l.b.create_block();
         l.b.append_block_params_for_function_params(entry);
@@ -245,13 +258,67 @@ impl<'a, 'b, M: Module> Lower<'a, 'b, M> {
         self.vals[id.idx()].unwrap_or_else(|| unreachable!("node {id:?} is scheduled"))
     }
 
-    /// Computes what `roots` need unconditionally, given what is available.
+    /// Computes what `roots` need unconditionally, given what is available: level by
+    /// level of kernel calls (a node's level is the most kernel calls on a path to it
+    /// within the block), first the other nodes of the level in id order, then its
+    /// kernel calls, four of one function at a time through the four-lane kernels.
     fn block(&mut self, roots: &[Id]) -> Result<(), String> {
-        for id in unconditional(self.g, roots, &self.avail) {
-            let v = self.node(id)?;
-            self.vals[id.idx()] = Some(v);
-            self.avail.insert(id);
-            self.log.push(id);
+        let nodes = unconditional(self.g, roots, &self.avail);
+        for unit in schedule(self.g, &nodes, &self.avail) {
+            match unit {
+                Unit::One(id) => {
+                    let v = self.node(id)?;
+                    self.set(id, v);
+                }
+                Unit::Lanes(name, ids) => self.lanes(name, &ids)?,
+            }
+        }
+        Ok(())
+    }
+
+    fn set(&mut self, id: Id, v: Value) {
+        self.vals[id.idx()] = Some(v);
+        self.avail.insert(id);
+        self.log.push(id);
+    }
+
+    /// Two to four calls of one kernel as one call of its four-lane form (the unused
+    /// lanes repeat the first call's operands).
+    fn lanes(&mut self, name: &'static str, ids: &[Id]) -> Result<(), String> {
+        let slot = match self.slot {
+            Some(s) => s,
+            None => {
+                let s = self.b.create_sized_stack_slot(StackSlotData::new(
+                    StackSlotKind::ExplicitSlot,
+                    12 * 8,
+                    3,
+                ));
+                self.slot = Some(s);
+                s
+            }
+        };
+        let operands = |g: &Graph, id: Id| -> Vec<Id> { g.node(id).children().collect() };
+        let arity = operands(self.g, ids[0]).len();
+        for lane in 0..4 {
+            let id = ids.get(lane).copied().unwrap_or(ids[0]);
+            for (k, a) in operands(self.g, id).into_iter().enumerate() {
+                let v = self.get(a);
+                let off = i32::try_from(8 * (4 * k + lane)).unwrap_or(0);
+                self.b.ins().stack_store(types::I64, v, slot, off);
+            }
+        }
+        let inp = self.b.ins().stack_addr(types::I64, slot, 0);
+        let out = self.b.ins().stack_addr(types::I64, slot, 64);
+        let _ = arity;
+        self.call_void(name, &[inp, out])?;
+        for (lane, &id) in ids.iter().enumerate() {
+            let v = self.b.ins().stack_load(
+                types::I64,
+                types::F64,
+                slot,
+                i32::try_from(64 + 8 * lane).unwrap_or(0),
+            );
+            self.set(id, v);
         }
         Ok(())
     }
@@ -452,4 +519,88 @@ impl<'a, 'b, M: Module> Lower<'a, 'b, M> {
             r
         }
     }
+}
+
+/// One step of a block's schedule.
+enum Unit {
+    /// One node.
+    One(Id),
+    /// Two to four calls of one kernel, by the four-lane helper's symbol.
+    Lanes(&'static str, Vec<Id>),
+}
+
+/// The four-lane helper of a kernel call node.
+fn lane_kernel(g: &Graph, id: Id) -> Option<&'static str> {
+    Some(match g.node(id) {
+        Node::Un(Op1::Atan, _) => "symdyn_jit_atan_x4",
+        Node::Un(Op1::Sin, _) => "symdyn_jit_sin_x4",
+        Node::Un(Op1::Cos, _) => "symdyn_jit_cos_x4",
+        Node::Un(Op1::Exp, _) => "symdyn_jit_exp_x4",
+        Node::Un(Op1::Tanh, _) => "symdyn_jit_tanh_x4",
+        Node::Un(Op1::Ln, _) => "symdyn_jit_ln_x4",
+        Node::Bin(Op2::Atan2, _, _) => "symdyn_jit_atan2_x4",
+        _ => return None,
+    })
+}
+
+/// `nodes` (one block, in id order) by level of kernel calls; see [`Lower::block`].
+fn schedule(g: &Graph, nodes: &[Id], avail: &HashSet<Id>) -> Vec<Unit> {
+    let set: HashSet<Id> = nodes.iter().copied().collect();
+    let mut level: HashMap<Id, u32> = HashMap::with_capacity(nodes.len());
+    let after = |level: &HashMap<Id, u32>, d: Id| -> u32 {
+        level
+            .get(&d)
+            .map_or(0, |l| l + u32::from(lane_kernel(g, d).is_some()))
+    };
+    for &id in nodes {
+        let mut l = 0;
+        let mut deps: Vec<Id> = Vec::new();
+        match g.node(id) {
+            // A branch block reads what the block computes: the select waits for all of
+            // it (below the select, through the arms, up to the block's own nodes).
+            Node::Select(c, a, b) => {
+                deps.push(c);
+                let mut seen = HashSet::new();
+                let mut stack = vec![a, b];
+                while let Some(n) = stack.pop() {
+                    if !seen.insert(n) || g.node(n).is_leaf() || avail.contains(&n) {
+                        continue;
+                    }
+                    if set.contains(&n) {
+                        deps.push(n);
+                    } else {
+                        stack.extend(g.node(n).children());
+                    }
+                }
+            }
+            n => deps.extend(n.children().filter(|c| set.contains(c))),
+        }
+        for d in deps {
+            l = l.max(after(&level, d));
+        }
+        level.insert(id, l);
+    }
+    let top = nodes.iter().map(|id| level[id]).max().unwrap_or(0);
+    let mut units = Vec::with_capacity(nodes.len());
+    for l in 0..=top {
+        let here: Vec<Id> = nodes.iter().copied().filter(|id| level[id] == l).collect();
+        let mut groups: Vec<(&'static str, Vec<Id>)> = Vec::new();
+        for &id in &here {
+            match lane_kernel(g, id) {
+                None => units.push(Unit::One(id)),
+                Some(k) => match groups.iter_mut().find(|(n, v)| *n == k && v.len() < 4) {
+                    Some((_, v)) => v.push(id),
+                    None => groups.push((k, vec![id])),
+                },
+            }
+        }
+        for (k, ids) in groups {
+            if ids.len() == 1 {
+                units.push(Unit::One(ids[0]));
+            } else {
+                units.push(Unit::Lanes(k, ids));
+            }
+        }
+    }
+    units
 }

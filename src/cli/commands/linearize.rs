@@ -9,7 +9,7 @@ use crate::runtime::Method;
 /// Arguments of `symdyn linearize`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Model name (see `symdyn models`).
+    /// Model name (see `symdyn models`), or a spec file (`FILE.model`, compiled now).
     pub model: String,
     /// State of the point, STATE=VALUE (repeatable; others from X0).
     #[arg(long = "x0", value_parser = parse_kv)]

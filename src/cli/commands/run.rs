@@ -10,7 +10,7 @@ use crate::runtime::Method;
 /// Arguments of `symdyn run`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Model name (see `symdyn models`).
+    /// Model name (see `symdyn models`), or a spec file (`FILE.model`, compiled now).
     pub model: String,
     /// euler, rk4, dopri5, backward-euler, sdirk2, rosenbrock, radau5,
     /// semi-implicit-euler.
@@ -59,8 +59,9 @@ impl Args {
     pub fn run(self) -> ExitCode {
         let mut set = Vec::new();
         if let Some(f) = &self.params {
-            let Some(info) = crate::models::find(&self.model) else {
-                return super::fail(&format!("no model `{}` (see `symdyn models`)", self.model));
+            let info = match crate::any_model::spec::find(&self.model, false) {
+                Ok(info) => info,
+                Err(e) => return super::fail(&e),
             };
             match crate::params::load(f, info.param_names) {
                 Ok(v) => set.extend(
