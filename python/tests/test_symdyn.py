@@ -381,7 +381,11 @@ def test_from_spec_compiles_a_users_spec_and_runs_it_like_symdyn_run(tmp_path):
     # A run of the file through the CLI ends where the Python run does, to the bit.
     r = m.simulate(2.0, inputs=[0.5], integrator="rk4", dt=1e-3)
     out = cli("run", spec, "--integrator", "rk4", "--dt", "1e-3", "--t-end", "2", "--input", "f=0.5").stdout
-    final = {l.split(" = ")[0]: float(l.split(" = ")[1]) for l in out.splitlines() if " = " in l}
+    final = {
+        l.split(" = ")[0]: float(l.split(" = ")[1])
+        for l in out.splitlines()
+        if l.split(" = ")[0] in ("q", "v")
+    }
     assert final["q"] == r["x"][-1][0] and final["v"] == r["x"][-1][1]
     with pytest.raises(ValueError, match="holds model `msd`, not `other`"):
         symdyn.Model.from_spec(str(spec), name="other")
