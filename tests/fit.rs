@@ -626,3 +626,53 @@ fn an_empty_cell_just_outside_a_measured_run_is_a_located_csv_error() {
     write(700, 1);
     run().unwrap();
 }
+
+/// `model = "FILE.model"` (relative to the config): the spec compiled at run time fits as
+/// the registry's model does, residuals and sensitivity Jacobian to the bit, and an edited
+/// copy of it changes the residuals.
+#[test]
+fn a_spec_file_in_the_config_runs_as_its_registry_model_does() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        root().join("model-spec/fits/track_car.model"),
+        dir.path().join("my_car.model"),
+    )
+    .unwrap();
+    let w: Window = "336:346".parse().unwrap();
+    let run = |p: &Path| {
+        let mut prob = Problem::load(p, None, &[]).unwrap();
+        prob.restart = 6.0;
+        prob.run(&prob.params, &[w], true).unwrap()
+    };
+    let built = config(dir.path(), &data_file(), &[], &[]);
+    let want = run(&built);
+    let spec = config(
+        dir.path(),
+        &data_file(),
+        &[],
+        &[("model = \"track_car\"", "model = \"my_car.model\"")],
+    );
+    assert!(std::fs::read_to_string(&spec)
+        .unwrap()
+        .contains("my_car.model"));
+    let got = run(&spec);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&got.residuals), bits(&want.residuals));
+    assert_eq!(
+        bits(got.jacobian.as_deref().unwrap()),
+        bits(want.jacobian.as_deref().unwrap())
+    );
+    // An edited copy: a heavier car (m = 982 is the config's [params] value, which the
+    // spec's default is not: the edit is to the rhs).
+    let text = std::fs::read_to_string(dir.path().join("my_car.model")).unwrap();
+    let (line, edited) = ("m * ", "1.05 * m * ");
+    assert!(text.contains(line));
+    std::fs::write(
+        dir.path().join("my_car.model"),
+        text.replacen(line, edited, 1),
+    )
+    .unwrap();
+    let prob = Problem::load(&spec, None, &[]).unwrap();
+    let changed = prob.run(&prob.params, &[w], false).unwrap();
+    assert_ne!(bits(&changed.residuals), bits(&want.residuals), "{edited}");
+}

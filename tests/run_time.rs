@@ -172,6 +172,20 @@ fn run_and_linearize_take_a_spec_file_of_the_users_own() {
     );
     assert_eq!(j["B"], serde_json::json!([[0.0], [0.0], [1.0]]));
     assert_eq!(j["C"], serde_json::json!([[1.0, 1.0, 1.0]]));
+    // The discrete map of one Euler step: A_d = I + hA, B_d = hB.
+    let o = symdyn()
+        .arg("linearize")
+        .arg(&spec)
+        .args(["--format", "json", "--dt", "0.5", "--method", "euler"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        j["Ad"],
+        serde_json::json!([[0.75, 0.0, 0.0], [0.0, 0.25, 0.0], [0.0, 0.0, 1.0]])
+    );
+    assert_eq!(j["Bd"], serde_json::json!([[0.0], [0.0], [0.5]]));
 }
 
 #[test]

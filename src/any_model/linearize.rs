@@ -6,12 +6,12 @@
 
 use nalgebra::{Complex, DMatrix, DVector};
 use serde::Serialize;
-use symdyn_models::{ModelVisitor, TypedModel};
-use symdyn_runtime::discrete::{Discrete, DiscreteMethod};
+use symdyn_models::ModelInfo;
+use symdyn_runtime::discrete::{Discrete, DiscreteMethod, InputModel, ParamModel};
 use symdyn_runtime::Method;
 
+use crate::any_model::sized::StatesVisitor;
 use crate::error::RunError;
-use crate::fit::Bound;
 use crate::run::point;
 
 /// Where and how to linearise.
@@ -134,12 +134,9 @@ fn lin(args: &LinearizeArgs) -> Result<Linearization, String> {
     }
     let (mut ad, mut bd, mut method) = (None, None, None);
     if let Some(h) = args.dt {
-        // The discrete map's sensitivities are the runtime's, generic over the inputs'
-        // count too: only the registry's models have it as a constant.
-        if !crate::any_model::spec::is_registry(info) {
+        if m > INPUT_COLUMNS {
             return Err(format!(
-                "--dt: the discrete map of a spec file is not available yet (model `{}`); \
-                 the continuous A, B, C, D are, without --dt",
+                "--dt: model `{}` has {m} inputs; the discrete map takes at most {INPUT_COLUMNS}",
                 info.name
             ));
         }
@@ -151,8 +148,7 @@ fn lin(args: &LinearizeArgs) -> Result<Linearization, String> {
             x: &x,
             u: &u,
         };
-        let (a_d, b_d) = symdyn_models::visit(info.name, step)
-            .ok_or_else(|| format!("model `{}` is not generated", info.name))??;
+        let (a_d, b_d) = crate::any_model::sized::visit(info, step)??;
         ad = Some(a_d);
         bd = Some(b_d);
         method = Some(args.method.name());
@@ -180,6 +176,10 @@ fn lin(args: &LinearizeArgs) -> Result<Linearization, String> {
     })
 }
 
+/// The most inputs of a model whose discrete map `--dt` gives: `B_d` is computed as the
+/// sensitivity to this many quantities held over the step (the inputs', the rest zero).
+const INPUT_COLUMNS: usize = 32;
+
 /// One step of a discrete map at a point, with its sensitivities.
 struct Step<'a> {
     dm: DiscreteMethod,
@@ -189,8 +189,73 @@ struct Step<'a> {
     u: &'a [f64],
 }
 
-fn rows<const C: usize>(m: &[[f64; C]]) -> Vec<Vec<f64>> {
-    m.iter().map(|r| r.to_vec()).collect()
+/// A model with its parameters and inputs bound, for the runtime's discrete map: the
+/// inputs are held inside it, and its "parameter" Jacobian is ∂f/∂u ([`INPUT_COLUMNS`]
+/// columns), so the map's sensitivity to what is held is `B_d`.
+struct Held<'a> {
+    info: &'static ModelInfo,
+    p: &'a [f64],
+    u: &'a [f64],
+}
+
+// The slices have the model's lengths (checked by `point`): the calls cannot fail.
+impl<const N: usize> InputModel<N, 0> for Held<'_> {
+    fn rhs(&self, t: f64, x: &[f64; N], _: &[f64; 0], dx: &mut [f64; N]) {
+        let _ = (self.info.rhs)(t, x, self.u, self.p, dx);
+    }
+    fn jacobian(&self, t: f64, x: &[f64; N], _: &[f64; 0], jac: &mut [[f64; N]; N]) {
+        let _ = (self.info.jacobian)(t, x, self.u, self.p, jac.as_flattened_mut());
+    }
+    fn input_jacobian(&self, _: f64, _: &[f64; N], _: &[f64; 0], _: &mut [[f64; 0]; N]) {}
+}
+
+impl<const N: usize> ParamModel<N, 0, INPUT_COLUMNS> for Held<'_> {
+    fn param_jacobian(
+        &self,
+        t: f64,
+        x: &[f64; N],
+        _: &[f64; 0],
+        s: &mut [[f64; INPUT_COLUMNS]; N],
+    ) {
+        let m = self.u.len();
+        let mut b = vec![0.0; N * m];
+        let _ = (self.info.input_jacobian)(t, x, self.u, self.p, &mut b);
+        for (i, row) in s.iter_mut().enumerate() {
+            *row = [0.0; INPUT_COLUMNS];
+            row[..m].copy_from_slice(&b[i * m..(i + 1) * m]);
+        }
+    }
+}
+
+impl StatesVisitor for Step<'_> {
+    type Output = Result<(Vec<Vec<f64>>, Vec<Vec<f64>>), String>;
+
+    fn visit<const N: usize>(self, info: &'static ModelInfo) -> Self::Output {
+        let x: [f64; N] = self
+            .x
+            .try_into()
+            .map_err(|_| "the point has the model's sizes".to_string())?;
+        let model = Held {
+            info,
+            p: self.p,
+            u: self.u,
+        };
+        let disc = Discrete::new(model, self.dm, self.h).map_err(|e| e.to_string())?;
+        let mut x1 = [0.0; N];
+        let mut adm = [[0.0; N]; N];
+        let mut bdm = vec![[0.0; INPUT_COLUMNS]; N];
+        let bdm_arr: &mut [[f64; INPUT_COLUMNS]; N] = bdm
+            .as_mut_slice()
+            .try_into()
+            .map_err(|_| "B_d has N rows".to_string())?;
+        disc.step_with_param_sensitivities(0.0, &x, &[], &mut x1, &mut adm, bdm_arr)
+            .map_err(|e| e.to_string())?;
+        let m = self.u.len();
+        Ok((
+            adm.iter().map(|r| r.to_vec()).collect(),
+            bdm.iter().map(|r| r[..m].to_vec()).collect(),
+        ))
+    }
 }
 
 /// A row-major `r × c` slice as rows.
@@ -199,25 +264,6 @@ fn split(v: &[f64], c: usize) -> Vec<Vec<f64>> {
         return v.iter().map(|_| Vec::new()).collect();
     }
     v.chunks(c).map(<[f64]>::to_vec).collect()
-}
-
-impl ModelVisitor for Step<'_> {
-    type Output = Result<(Vec<Vec<f64>>, Vec<Vec<f64>>), String>;
-
-    fn visit<const N: usize, const M: usize, const P: usize>(
-        self,
-        m: TypedModel<N, M, P>,
-    ) -> Self::Output {
-        let shape = |_| "the point has the model's sizes".to_string();
-        let p: [f64; P] = self.p.try_into().map_err(shape)?;
-        let x: [f64; N] = self.x.try_into().map_err(shape)?;
-        let u: [f64; M] = self.u.try_into().map_err(shape)?;
-        let disc = Discrete::new(Bound { m, p }, self.dm, self.h).map_err(|e| e.to_string())?;
-        let (mut x1, mut adm, mut bdm) = ([0.0; N], [[0.0; N]; N], [[0.0; M]; N]);
-        disc.step_with_sensitivities(0.0, &x, &u, &mut x1, &mut adm, &mut bdm)
-            .map_err(|e| e.to_string())?;
-        Ok((rows(&adm), rows(&bdm)))
-    }
 }
 
 /// The eigenvalues of `a` with their eigenvectors' largest shares.

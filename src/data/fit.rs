@@ -1,5 +1,5 @@
-//! Replay and calibration against measurements: a model of `symdyn-models` driven by
-//! measured inputs ([`crate::measured`]), its outputs compared with measured channels,
+//! Replay and calibration against measurements: a model (of `symdyn-models`, or a spec
+//! file compiled at run time) driven by measured inputs ([`crate::measured`]), its outputs compared with measured channels,
 //! and a weighted least-squares fit of named parameters by Levenberg–Marquardt whose
 //! residual Jacobian comes from the forward sensitivities of the discrete map
 //! (`S⁺ = A_d S + P_d`, `∂y/∂p = C S + ∂y/∂p|ₓ`), all from the generated code.
@@ -21,6 +21,8 @@ use nalgebra::{DMatrix, DVector};
 use serde::Deserialize;
 use symdyn_models::LaneSliceFn;
 use symdyn_models::{ModelInfo, ModelVisitor, TypedModel};
+
+use crate::any_model::sized::StatesVisitor;
 use symdyn_runtime::discrete::{
     Discrete, DiscreteMethod, InputModel, LaneDiscrete, LaneInputModel, ParamModel,
 };
@@ -149,7 +151,8 @@ fn dt() -> f64 {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
-    /// A model of `symdyn-models`, by name.
+    /// A model of `symdyn-models` by name, or a spec file (`FILE.model`, relative to the
+    /// config), compiled at run time with its parameter Jacobians.
     pub model: String,
     /// Discrete method: `rk4`, `euler` or `backward-euler`.
     #[serde(default = "rk4")]
@@ -272,7 +275,12 @@ impl Problem {
         let text = std::fs::read_to_string(path)
             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
         let cfg: Config = toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut cfg: Config = cfg;
         let base = path.parent().unwrap_or(Path::new("."));
+        // A spec file is relative to the config, as the data file is.
+        if crate::any_model::spec::is_spec_file(&cfg.model) {
+            cfg.model = base.join(&cfg.model).to_string_lossy().into_owned();
+        }
         let file: PathBuf = match data {
             Some(d) => d.to_path_buf(),
             None => base.join(&cfg.inputs.file),
@@ -282,22 +290,34 @@ impl Problem {
 
     /// Checks `cfg` against its model and the data file `file`.
     pub fn new(cfg: &Config, file: &Path, set: &[(String, f64)]) -> Result<Problem, String> {
-        if crate::any_model::spec::is_spec_file(&cfg.model) {
-            // The fit's forward sensitivities are the runtime's discrete maps, generic over
-            // the inputs' and parameters' counts: only the registry has them as constants.
-            return Err(format!(
-                "model: `{}`: a fit takes a model of the registry for now, not a spec file",
-                cfg.model
-            ));
-        }
-        let info = symdyn_models::find(&cfg.model).ok_or_else(|| {
+        let info = if crate::any_model::spec::is_spec_file(&cfg.model) {
+            crate::any_model::spec::load(Path::new(&cfg.model), true)
+                .map_err(|e| format!("model: {e}"))?
+        } else {
+            Problem::registry_model(&cfg.model)?
+        };
+        Problem::with_model(cfg, info, file, set)
+    }
+
+    /// A registry model by name, or the error naming the closest one.
+    fn registry_model(name: &str) -> Result<&'static ModelInfo, String> {
+        symdyn_models::find(name).ok_or_else(|| {
             let names: Vec<&str> = symdyn_models::MODELS.iter().map(|m| m.name).collect();
-            let mut s = format!("model: unknown model `{}`", cfg.model);
-            if let Some(c) = crate::scenario::did_you_mean(&cfg.model, names.iter().copied()) {
+            let mut s = format!("model: unknown model `{name}`");
+            if let Some(c) = crate::scenario::did_you_mean(name, names.iter().copied()) {
                 let _ = write!(s, " (did you mean `{c}`?)");
             }
             s
-        })?;
+        })
+    }
+
+    /// [`Problem::new`] with its model found.
+    fn with_model(
+        cfg: &Config,
+        info: &'static ModelInfo,
+        file: &Path,
+        set: &[(String, f64)],
+    ) -> Result<Problem, String> {
         let method = match cfg.method.as_str() {
             "rk4" => DiscreteMethod::Rk4,
             "euler" => DiscreteMethod::Euler,
@@ -380,6 +400,12 @@ impl Problem {
                 return Err(format!("fit.params: `{name}` is named twice"));
             }
             fitted.push(i);
+        }
+        if fitted.len() > FIT_COLUMNS {
+            return Err(format!(
+                "fit.params: {} parameters; a fit takes at most {FIT_COLUMNS}",
+                fitted.len()
+            ));
         }
         let mut priors = vec![None; fitted.len()];
         for (name, pr) in &cfg.fit.priors {
@@ -575,19 +601,102 @@ impl Problem {
     /// restarting from the measured state every `restart` seconds; with `sens` the
     /// residual Jacobian by forward sensitivities.
     pub fn run(&self, params: &[f64], windows: &[Window], sens: bool) -> Result<Run, String> {
-        symdyn_models::visit(
-            self.info.name,
-            Visit {
-                prob: self,
-                params,
-                windows,
-                sens,
-            },
-        )
-        .unwrap_or_else(|| Err(format!("model `{}` is not generated", self.info.name)))
+        let visit = Visit {
+            prob: self,
+            params,
+            windows,
+            sens,
+        };
+        // Four segments at a time through the ensemble functions, which only the
+        // registry's models have (with their sizes as constants).
+        let lanes = !sens && self.lanes && self.info.lanes.is_some();
+        if lanes && crate::any_model::spec::is_registry(self.info) {
+            if let Some(Some(run)) = symdyn_models::visit(self.info.name, InLanes(visit)) {
+                return run;
+            }
+        }
+        crate::any_model::sized::visit(self.info, visit)?
     }
 }
 
+/// The most fitted parameters: the sensitivities carry this many columns (the fitted
+/// parameters', the rest zero), whatever the model's parameter count.
+pub const FIT_COLUMNS: usize = 32;
+
+/// A model with its parameters bound and its inputs held over a step (set before each):
+/// the runtime's [`InputModel`] without inputs of its own, and its [`ParamModel`] over
+/// the fitted parameters ([`FIT_COLUMNS`] columns, the unused ones zero).
+struct Held<'a, const N: usize> {
+    info: &'static ModelInfo,
+    p: &'a [f64],
+    fitted: &'a [usize],
+    u: std::cell::RefCell<Vec<f64>>,
+    /// ∂f/∂p over every parameter, row-major.
+    full: std::cell::RefCell<Vec<f64>>,
+}
+
+impl<'a, const N: usize> Held<'a, N> {
+    fn new(info: &'static ModelInfo, p: &'a [f64], fitted: &'a [usize]) -> Self {
+        Held {
+            info,
+            p,
+            fitted,
+            u: std::cell::RefCell::new(vec![0.0; info.n_inputs()]),
+            full: std::cell::RefCell::new(vec![0.0; N * info.n_params()]),
+        }
+    }
+}
+
+// The slices have the model's lengths (the problem was checked against it): the calls
+// cannot fail.
+impl<const N: usize> InputModel<N, 0> for &Held<'_, N> {
+    fn rhs(&self, t: f64, x: &[f64; N], _: &[f64; 0], dx: &mut [f64; N]) {
+        let _ = (self.info.rhs)(t, x, &self.u.borrow(), self.p, dx);
+    }
+    fn jacobian(&self, t: f64, x: &[f64; N], _: &[f64; 0], jac: &mut [[f64; N]; N]) {
+        let _ = (self.info.jacobian)(t, x, &self.u.borrow(), self.p, jac.as_flattened_mut());
+    }
+    fn input_jacobian(&self, _: f64, _: &[f64; N], _: &[f64; 0], _: &mut [[f64; 0]; N]) {}
+}
+
+impl<const N: usize> ParamModel<N, 0, FIT_COLUMNS> for &Held<'_, N> {
+    fn param_jacobian(&self, t: f64, x: &[f64; N], _: &[f64; 0], s: &mut [[f64; FIT_COLUMNS]; N]) {
+        *s = [[0.0; FIT_COLUMNS]; N];
+        let Some(pj) = &self.info.param_jacobians else {
+            return;
+        };
+        let mut full = self.full.borrow_mut();
+        let _ = (pj.param_jacobian)(t, x, &self.u.borrow(), self.p, &mut full);
+        let np = self.p.len();
+        for (i, row) in s.iter_mut().enumerate() {
+            for (c, &j) in self.fitted.iter().enumerate() {
+                row[c] = full[i * np + j];
+            }
+        }
+    }
+}
+
+/// [`Visit`] through the registry's ensemble functions: `None` where they do not apply.
+struct InLanes<'a>(Visit<'a>);
+
+impl ModelVisitor for InLanes<'_> {
+    type Output = Option<Result<Run, String>>;
+
+    fn visit<const N: usize, const M: usize, const P: usize>(
+        self,
+        m: TypedModel<N, M, P>,
+    ) -> Self::Output {
+        let p: [f64; P] = match self.0.params.try_into() {
+            Ok(p) => p,
+            Err(_) => return Some(Err("wrong number of parameters".to_string())),
+        };
+        let lf = m.info.lanes?;
+        let stepper = LaneDiscrete::new(self.0.prob.method)?;
+        (lf.lanes == LANES).then(|| self.0.in_lanes(m, &p, lf.rhs, lf.outputs, stepper))
+    }
+}
+
+#[derive(Clone, Copy)]
 struct Visit<'a> {
     prob: &'a Problem,
     params: &'a [f64],
@@ -595,57 +704,22 @@ struct Visit<'a> {
     sens: bool,
 }
 
-/// A typed model with its parameters: the runtime's [`InputModel`], and its
-/// [`ParamModel`] over every parameter (zero for a model without parameter Jacobians).
-/// `symdyn linearize` uses it too.
-#[derive(Clone, Copy)]
-pub(crate) struct Bound<const N: usize, const M: usize, const P: usize> {
-    pub(crate) m: TypedModel<N, M, P>,
-    pub(crate) p: [f64; P],
-}
-
-impl<const N: usize, const M: usize, const P: usize> InputModel<N, M> for Bound<N, M, P> {
-    fn rhs(&self, t: f64, x: &[f64; N], u: &[f64; M], dx: &mut [f64; N]) {
-        (self.m.rhs)(t, x, u, &self.p, dx)
-    }
-    fn jacobian(&self, t: f64, x: &[f64; N], u: &[f64; M], jac: &mut [[f64; N]; N]) {
-        (self.m.jacobian)(t, x, u, &self.p, jac)
-    }
-    fn input_jacobian(&self, t: f64, x: &[f64; N], u: &[f64; M], b: &mut [[f64; M]; N]) {
-        (self.m.input_jacobian)(t, x, u, &self.p, b)
-    }
-}
-
-impl<const N: usize, const M: usize, const P: usize> ParamModel<N, M, P> for Bound<N, M, P> {
-    fn param_jacobian(&self, t: f64, x: &[f64; N], u: &[f64; M], s: &mut [[f64; P]; N]) {
-        if let Some(pj) = &self.m.info.param_jacobians {
-            // The shapes are the model's own: the call cannot fail.
-            let _ = (pj.param_jacobian)(t, x, u, &self.p, s.as_flattened_mut());
-        }
-    }
-}
-
-impl ModelVisitor for Visit<'_> {
+impl StatesVisitor for Visit<'_> {
     type Output = Result<Run, String>;
 
-    fn visit<const N: usize, const M: usize, const P: usize>(
-        self,
-        m: TypedModel<N, M, P>,
-    ) -> Self::Output {
+    fn visit<const N: usize>(self, info: &'static ModelInfo) -> Self::Output {
         let prob = self.prob;
-        let info = m.info;
-        let p: [f64; P] = self
-            .params
-            .try_into()
-            .map_err(|_| "wrong number of parameters".to_string())?;
-        if !self.sens && prob.lanes {
-            if let (Some(lf), Some(stepper)) = (info.lanes, LaneDiscrete::new(prob.method)) {
-                if lf.lanes == LANES {
-                    return self.in_lanes(m, &p, lf.rhs, lf.outputs, stepper);
-                }
-            }
+        let p = self.params;
+        if p.len() != info.n_params() {
+            return Err("wrong number of parameters".to_string());
         }
-        let model = Bound { m, p };
+        let x0: [f64; N] = info
+            .x0
+            .try_into()
+            .map_err(|_| "the model's X0 has N values".to_string())?;
+        let held = Held::<N>::new(info, p, &prob.fitted);
+        let model = &held;
+        let np = p.len();
         let data = &prob.data;
         let time = data.time();
         let ny = info.n_outputs();
@@ -657,11 +731,11 @@ impl ModelVisitor for Visit<'_> {
         };
         let mut y = vec![0.0; ny];
         let mut c = vec![0.0; ny * N];
-        let mut e = vec![0.0; ny * P];
-        // ∂x/∂p over every parameter, N × P.
-        let mut s = vec![[0.0; P]; N];
+        let mut e = vec![0.0; ny * np];
+        // ∂x/∂p of the fitted parameters, N × FIT_COLUMNS.
+        let mut s = [[0.0; FIT_COLUMNS]; N];
         let mut ad = [[0.0; N]; N];
-        let mut pd = vec![[0.0; P]; N];
+        let mut pd = [[0.0; FIT_COLUMNS]; N];
         for &w in self.windows {
             let rows = data.rows(w).map_err(|e| e.to_string())?;
             let (inputs, initial, outs) = prob.channels(rows)?;
@@ -672,34 +746,32 @@ impl ModelVisitor for Visit<'_> {
                 measured: vec![Vec::new(); no],
             };
             let mut hint = rows.0;
-            let u_at = |t: f64, hint: &mut usize| {
-                let mut u = [0.0; M];
+            let mut u = vec![0.0; info.n_inputs()];
+            let u_at = |t: f64, hint: &mut usize, u: &mut [f64]| {
                 for (i, ch) in &inputs {
                     u[*i] = data.at(ch, t, hint);
                 }
-                u
             };
             let mut seg_start = f64::NEG_INFINITY;
-            let mut x = m.x0;
+            let mut x = x0;
             for row in rows.0..rows.1 {
                 let t = time[row];
                 if t >= seg_start + prob.restart {
                     // A new segment: the measured state, no sensitivity to the parameters.
                     seg_start = t;
-                    x = m.x0;
+                    x = x0;
                     for (i, ch) in &initial {
                         x[*i] = data.value(ch, row);
                     }
-                    for r in s.iter_mut() {
-                        *r = [0.0; P];
-                    }
+                    s = [[0.0; FIT_COLUMNS]; N];
                 }
-                let u = u_at(t, &mut hint);
-                (info.outputs)(t, &x, &u, &p, &mut y).map_err(|e| e.to_string())?;
+                u.fill(0.0);
+                u_at(t, &mut hint, &mut u);
+                (info.outputs)(t, &x, &u, p, &mut y).map_err(|e| e.to_string())?;
                 if self.sens {
-                    (info.output_jacobian)(t, &x, &u, &p, &mut c).map_err(|e| e.to_string())?;
+                    (info.output_jacobian)(t, &x, &u, p, &mut c).map_err(|e| e.to_string())?;
                     if let Some(pj) = &info.param_jacobians {
-                        (pj.output_param_jacobian)(t, &x, &u, &p, &mut e)
+                        (pj.output_param_jacobian)(t, &x, &u, p, &mut e)
                             .map_err(|e| e.to_string())?;
                     }
                 }
@@ -710,10 +782,10 @@ impl ModelVisitor for Visit<'_> {
                     wr.measured[o].push(r.1);
                     run.residuals.push(r.2);
                     if let Some(jac) = &mut run.jacobian {
-                        for &j in &prob.fitted {
-                            let mut d = e[out.index * P + j];
+                        for (col, &j) in prob.fitted.iter().enumerate() {
+                            let mut d = e[out.index * np + j];
                             for (q, srow) in s.iter().enumerate() {
-                                d += c[out.index * N + q] * srow[j];
+                                d += c[out.index * N + q] * srow[col];
                             }
                             jac.push(d / out.sigma);
                         }
@@ -728,22 +800,22 @@ impl ModelVisitor for Visit<'_> {
                 let d = Discrete::new(model, prob.method, h).map_err(|e| e.to_string())?;
                 for i in 0..n {
                     let ts = t + i as f64 * h;
-                    let u = u_at(ts + 0.5 * h, &mut hint);
+                    {
+                        let mut held_u = held.u.borrow_mut();
+                        held_u.fill(0.0);
+                        u_at(ts + 0.5 * h, &mut hint, &mut held_u);
+                    }
                     let mut x1 = [0.0; N];
                     let step = if self.sens {
-                        let pd: &mut [[f64; P]; N] = pd
-                            .as_mut_slice()
-                            .try_into()
-                            .map_err(|_| "the sensitivity has N rows".to_string())?;
-                        d.step_with_param_sensitivities(ts, &x, &u, &mut x1, &mut ad, pd)
+                        d.step_with_param_sensitivities(ts, &x, &[], &mut x1, &mut ad, &mut pd)
                     } else {
-                        d.step(ts, &x, &u, &mut x1)
+                        d.step(ts, &x, &[], &mut x1)
                     };
                     step.map_err(|e| format!("window {w}: at t = {ts:.3} s: {e}"))?;
                     x = x1;
                     if self.sens {
                         // S⁺ = A_d S + P_d.
-                        let mut next = pd.clone();
+                        let mut next = pd;
                         for (r, nrow) in next.iter_mut().enumerate() {
                             for q in 0..N {
                                 let a = ad[r][q];
