@@ -261,3 +261,53 @@ fn run_of_mutated_specs_is_a_result_or_an_error_never_a_crash() {
     }
     assert!(errors > 0, "the mutations broke no spec");
 }
+
+#[test]
+fn sweep_with_the_spec_of_the_default_car_writes_the_same_rows() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spec = common::root().join("model-spec/vehicle/vehicle14_magic_formula.model");
+    let sweep = |out: &Path, extra: &[&std::ffi::OsStr]| {
+        let o = symdyn()
+            .args([
+                "sweep",
+                "dlc80",
+                "--param",
+                "speed_kmh=60:70:2",
+                "--set",
+                "duration=2",
+                "--out",
+            ])
+            .arg(out)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let csv = std::fs::read_dir(out)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| p.extension().is_some_and(|x| x == "csv"))
+            .unwrap();
+        // Every column but the wall time.
+        let text = std::fs::read_to_string(csv).unwrap();
+        let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        let keep: Vec<usize> = (0..header.len())
+            .filter(|&i| !header[i].contains("wall") && !header[i].contains("real_time"))
+            .collect();
+        text.lines()
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                keep.iter().map(|&i| f[i]).collect::<Vec<_>>().join(",")
+            })
+            .collect::<Vec<_>>()
+    };
+    let built = sweep(
+        &tmp.path().join("built"),
+        &["--lanes".as_ref(), "1".as_ref()],
+    );
+    let run = sweep(
+        &tmp.path().join("run"),
+        &["--model".as_ref(), spec.as_os_str()],
+    );
+    assert_eq!(built.len(), 3);
+    assert_eq!(built, run);
+}

@@ -21,7 +21,7 @@ use symdyn_codegen::{compile_source, Artifact, CompileOptions, EmitOptions, Mode
 
 /// The mutator and the deadline, shared with the run-time backend's fuzz test.
 mod mutator;
-use mutator::{guarded, mutate, mutations};
+use mutator::{guarded, mutate, mutations, shipped_specs};
 
 /// Cases per part in the test suite, when no time budget is given.
 const CASES: usize = 48;
@@ -270,29 +270,7 @@ fn generated_specs_never_crash_and_accepted_ones_agree() {
 
 #[test]
 fn mutated_shipped_specs_never_crash() {
-    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
-        for e in std::fs::read_dir(dir).unwrap().flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                walk(&p, out);
-            } else if p.extension().is_some_and(|x| x == "model") {
-                out.push(p);
-            }
-        }
-    }
-    let mut files = Vec::new();
-    walk(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../model-spec"),
-        &mut files,
-    );
-    files.sort();
-    let texts: Vec<(PathBuf, String)> = files
-        .into_iter()
-        .map(|p| {
-            let t = std::fs::read_to_string(&p).unwrap();
-            (p, t)
-        })
-        .collect();
+    let texts = shipped_specs(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../model-spec"));
     assert!(texts.len() >= 20);
     let n = texts.len();
     fuzz("mutator", (0..n, mutations()), |(k, edits)| {

@@ -71,40 +71,22 @@ impl Imports {
     pub(crate) fn declare<M: Module>(module: &mut M) -> Result<Imports, String> {
         let mut ids = HashMap::new();
         for (name, _) in crate::helpers::symbols() {
-            let mut sig = module.make_signature();
-            let n_args = match name {
-                _ if crate::helpers::is_lanes(name) => {
-                    sig.params.push(AbiParam::new(types::I64));
-                    sig.params.push(AbiParam::new(types::I64));
-                    let id = module
-                        .declare_function(name, cranelift_module::Linkage::Import, &sig)
-                        .map_err(|e| e.to_string())?;
-                    ids.insert(name, id);
-                    continue;
-                }
-                "symdyn_jit_zero" => {
-                    sig.params.push(AbiParam::new(types::I64));
-                    sig.params.push(AbiParam::new(types::I64));
-                    let id = module
-                        .declare_function(name, cranelift_module::Linkage::Import, &sig)
-                        .map_err(|e| e.to_string())?;
-                    ids.insert(name, id);
-                    continue;
-                }
-                "symdyn_jit_table" | "symdyn_jit_table_slope" => {
-                    for _ in 0..3 {
-                        sig.params.push(AbiParam::new(types::I64));
-                    }
-                    sig.params.push(AbiParam::new(types::I64));
-                    1
-                }
-                _ if crate::helpers::is_binary(name) => 2,
-                _ => 1,
+            // (pointer arguments, f64 arguments, whether it returns an f64)
+            let (ptrs, floats, ret) = match name {
+                _ if crate::helpers::is_lanes(name) => (2, 0, false),
+                "symdyn_jit_zero" => (2, 0, false),
+                "symdyn_jit_table" | "symdyn_jit_table_slope" => (4, 1, true),
+                _ if crate::helpers::is_binary(name) => (0, 2, true),
+                _ => (0, 1, true),
             };
-            for _ in 0..n_args {
-                sig.params.push(AbiParam::new(types::F64));
+            let mut sig = module.make_signature();
+            sig.params
+                .extend((0..ptrs).map(|_| AbiParam::new(types::I64)));
+            sig.params
+                .extend((0..floats).map(|_| AbiParam::new(types::F64)));
+            if ret {
+                sig.returns.push(AbiParam::new(types::F64));
             }
-            sig.returns.push(AbiParam::new(types::F64));
             let id = module
                 .declare_function(name, cranelift_module::Linkage::Import, &sig)
                 .map_err(|e| e.to_string())?;

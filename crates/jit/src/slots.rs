@@ -54,111 +54,53 @@ fn model<const K: usize>() -> Result<&'static JitModel, ShapeError> {
     MODELS[K].get().ok_or(EMPTY)
 }
 
-fn rhs<const K: usize>(
-    t: f64,
-    x: &[f64],
-    u: &[f64],
-    p: &[f64],
-    o: &mut [f64],
-) -> Result<(), ShapeError> {
-    model::<K>()?.rhs(t, x, u, p, o)
+/// The trampolines of slot `K`: each calls the same function of the model in the slot.
+macro_rules! trampolines {
+    ($($f:ident),*; $($f2:ident),*; $($opt:ident),*) => {
+        $(
+            fn $f<const K: usize>(
+                t: f64,
+                x: &[f64],
+                u: &[f64],
+                p: &[f64],
+                o: &mut [f64],
+            ) -> Result<(), ShapeError> {
+                model::<K>()?.$f(t, x, u, p, o)
+            }
+        )*
+        $(
+            fn $f2<const K: usize>(
+                t: f64,
+                x: &[f64],
+                u: &[f64],
+                p: &[f64],
+                d: &mut [f64],
+                o: &mut [f64],
+            ) -> Result<(), ShapeError> {
+                model::<K>()?.$f2(t, x, u, p, d, o)
+            }
+        )*
+        $(
+            fn $opt<const K: usize>(
+                t: f64,
+                x: &[f64],
+                u: &[f64],
+                p: &[f64],
+                o: &mut [f64],
+            ) -> Result<(), ShapeError> {
+                model::<K>()?.$opt(t, x, u, p, o).unwrap_or(Err(EMPTY))
+            }
+        )*
+    };
 }
-fn jacobian<const K: usize>(
-    t: f64,
-    x: &[f64],
-    u: &[f64],
-    p: &[f64],
-    o: &mut [f64],
-) -> Result<(), ShapeError> {
-    model::<K>()?.jacobian(t, x, u, p, o)
-}
-fn jacobian_sparse<const K: usize>(
-    t: f64,
-    x: &[f64],
-    u: &[f64],
-    p: &[f64],
-    o: &mut [f64],
-) -> Result<(), ShapeError> {
-    model::<K>()?.jacobian_sparse(t, x, u, p, o)
-}
-fn input_jacobian<const K: usize>(
-    t: f64,
-    x: &[f64],
-    u: &[f64],
-    p: &[f64],
-    o: &mut [f64],
-) -> Result<(), ShapeError> {
-    model::<K>()?.input_jacobian(t, x, u, p, o)
-}
-fn outputs<const K: usize>(
-    t: f64,
-    x: &[f64],
-    u: &[f64],
-    p: &[f64],
-    o: &mut [f64],
-) -> Result<(), ShapeError> {
-    model::<K>()?.outputs(t, x, u, p, o)
-}
-fn output_jacobian<const K: usize>(
-    t: f64,
-    x: &[f64],
-    u: &[f64],
-    p: &[f64],
-    o: &mut [f64],
-) -> Result<(), ShapeError> {
-    model::<K>()?.output_jacobian(t, x, u, p, o)
-}
-fn output_input_jacobian<const K: usize>(
-    t: f64,
-    x: &[f64],
-    u: &[f64],
-    p: &[f64],
-    o: &mut [f64],
-) -> Result<(), ShapeError> {
-    model::<K>()?.output_input_jacobian(t, x, u, p, o)
-}
-fn param_jacobian<const K: usize>(
-    t: f64,
-    x: &[f64],
-    u: &[f64],
-    p: &[f64],
-    o: &mut [f64],
-) -> Result<(), ShapeError> {
-    model::<K>()?
-        .param_jacobian(t, x, u, p, o)
-        .unwrap_or(Err(EMPTY))
-}
-fn output_param_jacobian<const K: usize>(
-    t: f64,
-    x: &[f64],
-    u: &[f64],
-    p: &[f64],
-    o: &mut [f64],
-) -> Result<(), ShapeError> {
-    model::<K>()?
-        .output_param_jacobian(t, x, u, p, o)
-        .unwrap_or(Err(EMPTY))
-}
-fn rhs_and_jacobian<const K: usize>(
-    t: f64,
-    x: &[f64],
-    u: &[f64],
-    p: &[f64],
-    d: &mut [f64],
-    o: &mut [f64],
-) -> Result<(), ShapeError> {
-    model::<K>()?.rhs_and_jacobian(t, x, u, p, d, o)
-}
-fn rhs_and_jacobian_sparse<const K: usize>(
-    t: f64,
-    x: &[f64],
-    u: &[f64],
-    p: &[f64],
-    d: &mut [f64],
-    o: &mut [f64],
-) -> Result<(), ShapeError> {
-    model::<K>()?.rhs_and_jacobian_sparse(t, x, u, p, d, o)
-}
+
+trampolines!(
+    rhs, jacobian, jacobian_sparse, input_jacobian, outputs, output_jacobian,
+    output_input_jacobian;
+    rhs_and_jacobian, rhs_and_jacobian_sparse;
+    param_jacobian, output_param_jacobian
+);
+
 fn validate<const K: usize>(p: &[f64]) -> Result<Option<ParamBoundError>, ShapeError> {
     model::<K>()?.validate_params(p)
 }

@@ -10,36 +10,10 @@ use symdyn_jit::{JitModel, JitOptions};
 
 #[path = "../../../codegen/tests/mutator/mod.rs"]
 mod mutator;
-use mutator::{guarded, mutate, mutations};
+use mutator::{guarded, mutate, mutations, shipped_specs};
 
 /// Cases in the test suite.
 const CASES: usize = 48;
-
-fn specs() -> Vec<(PathBuf, String)> {
-    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
-        for e in std::fs::read_dir(dir).unwrap().flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                walk(&p, out);
-            } else if p.extension().is_some_and(|x| x == "model") {
-                out.push(p);
-            }
-        }
-    }
-    let mut files = Vec::new();
-    walk(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../model-spec"),
-        &mut files,
-    );
-    files.sort();
-    files
-        .into_iter()
-        .map(|p| {
-            let t = std::fs::read_to_string(&p).unwrap();
-            (p, t)
-        })
-        .collect()
-}
 
 /// Compiles `text`; an accepted model's every function is called at X0.
 fn case(path: PathBuf, text: String) -> Result<bool, String> {
@@ -76,7 +50,7 @@ fn case(path: PathBuf, text: String) -> Result<bool, String> {
 
 #[test]
 fn mutated_shipped_specs_compile_or_fail_cleanly() {
-    let texts = specs();
+    let texts = shipped_specs(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../model-spec"));
     assert!(texts.len() >= 20);
     let seed = 0x5eed_f00d_u64;
     let mut bytes = [0u8; 32];

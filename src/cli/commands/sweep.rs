@@ -40,15 +40,27 @@ pub struct Args {
     /// Output directory.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
+    /// A spec file (FILE.model) in the place of the scenario's car, compiled now, as
+    /// `simulate --model` takes it.
+    #[arg(long, value_name = "FILE.model")]
+    pub model: Option<PathBuf>,
 }
 
 impl Args {
     /// Runs the grid (or its shard) and prints the report.
     pub fn run(self) -> ExitCode {
+        let model = match &self.model {
+            Some(m) => match crate::any_model::spec::load(m, false) {
+                Ok(info) => Some(info),
+                Err(e) => return super::fail(&e),
+            },
+            None => None,
+        };
         let o = Overrides {
             variant: self.variant,
             set: self.set,
             driver: self.driver,
+            model,
             ..Default::default()
         };
         // The .tir readers' warnings once for the sweep (a grid varies numbers, never
