@@ -311,3 +311,56 @@ fn sweep_with_the_spec_of_the_default_car_writes_the_same_rows() {
     assert_eq!(built.len(), 3);
     assert_eq!(built, run);
 }
+
+/// `run FILE.model --watch`: a save runs it again and prints the changed final values
+/// beside their last ones; a spec error prints its diagnostics and keeps watching.
+#[test]
+fn run_watch_reruns_on_every_save() {
+    use std::io::{BufRead, BufReader};
+    let tmp = tempfile::tempdir().unwrap();
+    let spec = tmp.path().join("w.model");
+    std::fs::write(&spec, DECAY).unwrap();
+    let mut child = symdyn()
+        .arg("run")
+        .arg(&spec)
+        .args(["--integrator", "dopri5", "--t-end", "1", "--watch"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let out = BufReader::new(child.stdout.take().unwrap());
+    std::thread::spawn(move || {
+        for l in out.lines().map_while(Result::ok) {
+            if tx.send(l).is_err() {
+                break;
+            }
+        }
+    });
+    let until = |pred: &dyn Fn(&str) -> bool| -> Vec<String> {
+        let mut seen = Vec::new();
+        loop {
+            let l = rx
+                .recv_timeout(std::time::Duration::from_secs(60))
+                .unwrap_or_else(|_| panic!("no line after {seen:?}"));
+            let done = pred(&l);
+            seen.push(l);
+            if done {
+                return seen;
+            }
+        }
+    };
+    until(&|l| l.starts_with("watching "));
+    // The file's time stamp must move on: wait past a coarse clock.
+    std::thread::sleep(std::time::Duration::from_millis(1100));
+    std::fs::write(&spec, DECAY.replace("k1 = 0.5", "k1 = 0.25")).unwrap();
+    let second = until(&|l| l.starts_with("watching "));
+    let _ = child.kill();
+    let _ = child.wait();
+    let a = second.iter().find(|l| l.starts_with("a = ")).unwrap();
+    assert!(a.contains(" -> "), "{second:?}");
+    assert!(
+        second.iter().any(|l| l == "c = 0.0"),
+        "an unchanged value as it is: {second:?}"
+    );
+}

@@ -52,38 +52,74 @@ pub struct Args {
     /// Step limit.
     #[arg(long, default_value_t = 10_000_000)]
     pub max_steps: u64,
+    /// Run again on every save of the spec file (and the files it `use`s) or --params:
+    /// each changed final value beside its last one. A spec error prints its
+    /// diagnostics and waits for the next save.
+    #[arg(long)]
+    pub watch: bool,
 }
 
 impl Args {
     /// Integrates and prints the final state and the statistics.
     pub fn run(self) -> ExitCode {
+        if self.watch {
+            let files = || {
+                let mut v = Vec::new();
+                if crate::any_model::spec::is_spec_file(&self.model) {
+                    v.extend(crate::any_model::spec::files(std::path::Path::new(
+                        &self.model,
+                    )));
+                }
+                v.extend(self.params.clone());
+                v
+            };
+            return crate::cli::watch::watch(files, || {
+                self.job()
+                    .map(|(text, warnings)| crate::cli::watch::Printed {
+                        text,
+                        warnings,
+                        files: self.out.clone().into_iter().collect(),
+                    })
+            });
+        }
+        match self.job() {
+            Ok((text, warnings)) => {
+                print!("{text}");
+                for w in warnings {
+                    eprintln!("warning: {w}");
+                }
+                ExitCode::SUCCESS
+            }
+            Err(e) => super::fail(&e),
+        }
+    }
+
+    /// One run: the rendered result and its warnings, or the error.
+    fn job(&self) -> Result<(String, Vec<String>), String> {
         let mut set = Vec::new();
         if let Some(f) = &self.params {
-            let info = match crate::any_model::spec::find(&self.model, false) {
-                Ok(info) => info,
-                Err(e) => return super::fail(&e),
-            };
+            let info = crate::any_model::spec::find(&self.model, false)?;
             match crate::params::load(f, info.param_names) {
                 Ok(v) => set.extend(
                     v.into_iter()
                         .map(|(k, x)| (info.param_names[k].to_string(), x)),
                 ),
-                Err(e) => return super::fail(&format!("--params {e}")),
+                Err(e) => return Err(format!("--params {e}")),
             }
         }
-        set.extend(self.set);
+        set.extend(self.set.clone());
         let args = RunArgs {
-            model: self.model,
+            model: self.model.clone(),
             integrator: self.integrator,
             t_end: self.t_end,
             rtol: self.rtol,
             atol: self.atol,
             dt: self.dt,
             set,
-            x0: self.x0,
-            input: self.input,
+            x0: self.x0.clone(),
+            input: self.input.clone(),
             fd_jacobian: self.fd_jacobian,
-            out: self.out,
+            out: self.out.clone(),
             max_steps: self.max_steps,
         };
         // The library says what is wrong; the command line adds which flag fixes it.
@@ -94,15 +130,7 @@ impl Args {
         } else {
             ""
         };
-        match run(&args) {
-            Ok(r) => {
-                print!("{}", r.render());
-                if let Some(w) = r.accuracy_warning() {
-                    eprintln!("warning: {w}");
-                }
-                ExitCode::SUCCESS
-            }
-            Err(e) => super::fail(&format!("{e}{hint}")),
-        }
+        let r = run(&args).map_err(|e| format!("{e}{hint}"))?;
+        Ok((r.render(), r.accuracy_warning().into_iter().collect()))
     }
 }

@@ -124,38 +124,16 @@ impl Args {
 
     /// `--watch`: one run per save, until interrupted.
     fn watch(&self) -> ExitCode {
-        let stamp = |files: &[PathBuf]| -> Vec<Option<std::time::SystemTime>> {
-            files
-                .iter()
-                .map(|f| std::fs::metadata(f).and_then(|m| m.modified()).ok())
-                .collect()
-        };
-        let mut last: Option<String> = None;
-        loop {
-            let files = self.watched();
-            let seen = stamp(&files);
-            match self.job() {
-                Ok(r) => {
-                    print!(
-                        "{}",
-                        crate::cli::watch::changes(last.as_deref(), &r.summary)
-                    );
-                    for w in &r.warnings {
-                        eprintln!("warning: {w}");
-                    }
-                    for f in &r.files {
-                        println!("  wrote {}", f.display());
-                    }
-                    last = Some(r.summary);
-                }
-                Err(e) => eprintln!("{e}"),
-            }
-            let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
-            println!("watching {} (Ctrl-C to stop)", names.join(", "));
-            while stamp(&files) == seen {
-                std::thread::sleep(std::time::Duration::from_millis(100));
-            }
-        }
+        crate::cli::watch::watch(
+            || self.watched(),
+            || {
+                self.job().map(|r| crate::cli::watch::Printed {
+                    text: r.summary,
+                    warnings: r.warnings,
+                    files: r.files,
+                })
+            },
+        )
     }
 
     /// One run: the scenario (with the model of --model) simulated and written.
