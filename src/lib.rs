@@ -36,7 +36,7 @@ pub mod tyres;
 // tests, the Python package and users call.
 pub use any_model::{linearize, run};
 pub use data::{fit, measured, params};
-pub use engine::{bump, control, nmpc, output, scenario, sim, sweep, vehicle};
+pub use engine::{bump, control, nmpc, output, road, scenario, sim, steer, sweep, vehicle};
 pub use published::lfdm;
 pub use tyres::tyre;
 

@@ -112,6 +112,9 @@ pub struct Scenario {
     /// Active roll control.
     #[serde(default)]
     pub arc: ArcCfg,
+    /// Electronic stability control.
+    #[serde(default)]
+    pub esc: EscCfg,
     /// The sideslip estimator (EKF) riding along on simulated sensors.
     #[serde(default)]
     pub estimator: EstimatorCfg,
@@ -375,6 +378,14 @@ pub enum Steer {
         #[serde(default = "one")]
         cycles: f64,
     },
+    /// FMVSS 126 sine with dwell ([`crate::steer::SineWithDwell`]).
+    SineWithDwell(crate::steer::SineWithDwell),
+    /// NHTSA fishhook, countersteer timed by the roll rate ([`crate::steer::Fishhook`]).
+    Fishhook(crate::steer::Fishhook),
+    /// Constant radius (ISO 4138), a PI on the yaw rate ([`crate::steer::Circle`]).
+    Circle(crate::steer::Circle),
+    /// Seeded random steer (ISO 7401 frequency response, [`crate::steer::RandomSteer`]).
+    Random(crate::steer::RandomSteer),
     /// The path-following driver on the lane-change path.
     Driver,
     /// The NMPC driver (symdyn-nmpc on `model-spec/controllers/path_single_track.model`)
@@ -550,6 +561,10 @@ impl Steer {
                     0.0
                 }
             }
+            Steer::SineWithDwell(ref s) => s.angle(t),
+            // The random steer's sines are summed by its precomputed law
+            // (`steer::RandomLaw`), the closed-loop steers read the car.
+            Steer::Random(_) | Steer::Fishhook(_) | Steer::Circle(_) => return None,
             Steer::Driver | Steer::Nmpc(_) => return None,
         })
     }
@@ -683,6 +698,10 @@ pub struct Cruise {
     /// Integral gain [1/s^2].
     #[serde(default = "ki_default")]
     pub ki: f64,
+    /// From this time on \[s\] the throttle is released and the car coasts (the sine
+    /// with dwell and the fishhook).
+    #[serde(default)]
+    pub coast_from: Option<f64>,
 }
 
 fn yes() -> bool {
@@ -701,6 +720,7 @@ impl Default for Cruise {
             enabled: true,
             kp: kp_default(),
             ki: ki_default(),
+            coast_from: None,
         }
     }
 }
@@ -749,24 +769,84 @@ pub enum Road {
         #[serde(default = "bump_s")]
         start: f64,
     },
+    /// An ISO 8608 random road from the front axle's start position on: two independent
+    /// tracks (left, right) of the class's PSD; the rear wheels run on the front
+    /// wheels' tracks.
+    Iso8608 {
+        /// Class A..H (its geometric-mean Gd(n₀)).
+        class: String,
+        /// Seed of the phases (left track `2 seed`, right `2 seed + 1`).
+        #[serde(default)]
+        seed: u64,
+        /// Length of the profile \[m\] (it repeats after that).
+        #[serde(default = "road_len")]
+        length: f64,
+        /// Lowest spatial frequency [cycles/m].
+        #[serde(default = "road_n_min")]
+        n_min: f64,
+        /// Highest spatial frequency [cycles/m].
+        #[serde(default = "road_n_max")]
+        n_max: f64,
+        /// Grid step \[m\].
+        #[serde(default = "road_dx")]
+        dx: f64,
+        /// Lead-in over which the height fades in \[m\].
+        #[serde(default = "road_fade")]
+        fade: f64,
+    },
+}
+
+fn road_len() -> f64 {
+    1000.0
+}
+fn road_n_min() -> f64 {
+    0.011
+}
+fn road_n_max() -> f64 {
+    2.83
+}
+fn road_dx() -> f64 {
+    0.02
+}
+fn road_fade() -> f64 {
+    5.0
 }
 
 impl Road {
-    /// The road height \[m\] at ground position `x` \[m\], for a car whose front axle starts
-    /// at `front_axle_x0`.
-    pub fn height(&self, x: f64, front_axle_x0: f64) -> f64 {
-        match *self {
+    /// The surface the wheels meet, for a car whose front axle starts at
+    /// `front_axle_x0` (an ISO 8608 road is synthesized here, from its seed).
+    pub fn surface(&self, front_axle_x0: f64) -> crate::road::Surface {
+        use crate::road::{Profile, Surface, Track};
+        match self {
             Road::Bump {
                 height,
                 length,
                 start,
+            } => Surface::Bump {
+                height: *height,
+                length: *length,
+                x0: front_axle_x0 + start,
+            },
+            Road::Iso8608 {
+                class,
+                seed,
+                length,
+                n_min,
+                n_max,
+                dx,
+                fade,
             } => {
-                let s = (x - (front_axle_x0 + start)) / length;
-                if (0.0..=1.0).contains(&s) {
-                    0.5 * height * (1.0 - (2.0 * std::f64::consts::PI * s).cos())
-                } else {
-                    0.0
-                }
+                // `validate` checked the class.
+                let gd0 = crate::road::class_value(class).unwrap_or(0.0);
+                let track = |s: u64| Track::synthesize(gd0, *n_min, *n_max, *length, *dx, s);
+                Surface::Profile(
+                    std::sync::Arc::new(Profile {
+                        left: track(2 * seed),
+                        right: track(2 * seed + 1),
+                        fade: *fade,
+                    }),
+                    front_axle_x0,
+                )
             }
         }
     }
@@ -831,6 +911,83 @@ impl ArcCfg {
             feed_forward: self.feed_forward,
             ..symdyn_arc::Gains::default()
         }
+    }
+}
+
+/// Electronic stability control (see the `symdyn-esc` crate): a yaw-rate reference from
+/// the linear single track, one wheel braked against the error.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EscCfg {
+    /// On or off.
+    pub enabled: bool,
+    /// Yaw moment per yaw-rate error [N m s/rad].
+    pub k_yaw: f64,
+    /// Deadband of the yaw-rate error [deg/s].
+    pub deadband_deg_s: f64,
+    /// Yaw moment per radian of sideslip beyond `beta_max_deg` [N m/rad].
+    pub k_beta: f64,
+    /// Sideslip bound \[deg\].
+    pub beta_max_deg: f64,
+    /// Largest brake torque on a wheel [N m].
+    pub torque_max: f64,
+    /// Off below this speed [km/h].
+    pub v_min_kmh: f64,
+    /// The reference's front-axle cornering stiffness [N/rad]; unset: the car's own at
+    /// its static load, read off the model at a 0.5° slip angle.
+    pub c_f: Option<f64>,
+    /// The rear axle's [N/rad], likewise.
+    pub c_r: Option<f64>,
+}
+
+impl Default for EscCfg {
+    fn default() -> Self {
+        let t = symdyn_esc::Tuning::default();
+        EscCfg {
+            enabled: false,
+            k_yaw: t.k_yaw,
+            deadband_deg_s: t.deadband.to_degrees(),
+            k_beta: t.k_beta,
+            beta_max_deg: t.beta_max.to_degrees(),
+            torque_max: t.torque_max,
+            v_min_kmh: t.v_min * 3.6,
+            c_f: None,
+            c_r: None,
+        }
+    }
+}
+
+impl EscCfg {
+    /// The controller's tuning.
+    pub fn tuning(&self) -> symdyn_esc::Tuning {
+        symdyn_esc::Tuning {
+            k_yaw: self.k_yaw,
+            deadband: self.deadband_deg_s.to_radians(),
+            k_beta: self.k_beta,
+            beta_max: self.beta_max_deg.to_radians(),
+            torque_max: self.torque_max,
+            v_min: self.v_min_kmh / 3.6,
+        }
+    }
+
+    /// Its keys (`esc.*`).
+    pub fn validate(&self) -> Result<(), KeyError> {
+        for (k, v) in [
+            ("esc.k_yaw", self.k_yaw),
+            ("esc.deadband_deg_s", self.deadband_deg_s),
+            ("esc.k_beta", self.k_beta),
+            ("esc.beta_max_deg", self.beta_max_deg),
+            ("esc.torque_max", self.torque_max),
+            ("esc.v_min_kmh", self.v_min_kmh),
+        ] {
+            check(nonneg(v), k, "must be >= 0", v)?;
+        }
+        for (k, v) in [("esc.c_f", self.c_f), ("esc.c_r", self.c_r)] {
+            if let Some(v) = v {
+                check(pos(v), k, "must be > 0 N/rad", v)?;
+            }
+        }
+        Ok(())
     }
 }
 
@@ -1165,6 +1322,7 @@ impl Scenario {
             r.validate()?;
         }
         self.arc.validate()?;
+        self.esc.validate()?;
         self.estimator.validate()
     }
 }
@@ -1250,6 +1408,10 @@ impl Steer {
                 )?;
                 check(pos(*cycles), "steer.cycles", "must be > 0", *cycles)?;
             }
+            Steer::SineWithDwell(s) => s.validate()?,
+            Steer::Fishhook(s) => s.validate()?,
+            Steer::Circle(s) => s.validate()?,
+            Steer::Random(s) => s.validate()?,
             Steer::Driver | Steer::Nmpc(_) => {
                 if !has_course {
                     return Err(KeyError::new(
@@ -1324,6 +1486,9 @@ impl Cruise {
     pub fn validate(&self) -> Result<(), KeyError> {
         check(nonneg(self.kp), "cruise.kp", "must be >= 0", self.kp)?;
         check(nonneg(self.ki), "cruise.ki", "must be >= 0", self.ki)?;
+        if let Some(t) = self.coast_from {
+            check(nonneg(t), "cruise.coast_from", "must be >= 0 s", t)?;
+        }
         Ok(())
     }
 }
@@ -1362,14 +1527,49 @@ impl Brake {
 impl Road {
     /// Its keys (`road.*`).
     pub fn validate(&self) -> Result<(), KeyError> {
-        let Road::Bump {
-            height,
-            length,
-            start,
-        } = self;
-        check(height.is_finite(), "road.height", "must be finite", *height)?;
-        check(pos(*length), "road.length", "must be > 0 m", *length)?;
-        check(start.is_finite(), "road.start", "must be finite", *start)?;
+        match self {
+            Road::Bump {
+                height,
+                length,
+                start,
+            } => {
+                check(height.is_finite(), "road.height", "must be finite", *height)?;
+                check(pos(*length), "road.length", "must be > 0 m", *length)?;
+                check(start.is_finite(), "road.start", "must be finite", *start)?;
+            }
+            Road::Iso8608 {
+                class,
+                length,
+                n_min,
+                n_max,
+                dx,
+                fade,
+                ..
+            } => {
+                crate::road::class_value(class).map_err(|e| KeyError::new("road.class", e))?;
+                check(pos(*dx), "road.dx", "must be > 0 m", *dx)?;
+                check(
+                    pos(*length) && *length / dx <= 1.0e7,
+                    "road.length",
+                    "must be > 0 m and at most 1e7 grid steps",
+                    *length,
+                )?;
+                check(pos(*n_min), "road.n_min", "must be > 0 cycles/m", *n_min)?;
+                check(
+                    *n_max > *n_min && *n_max <= 0.5 / dx,
+                    "road.n_max",
+                    "must be above road.n_min and at most the grid's Nyquist 1/(2 dx)",
+                    *n_max,
+                )?;
+                check(
+                    *n_min * length >= 1.0,
+                    "road.n_min",
+                    "must be at least 1/length (one period on the profile)",
+                    *n_min,
+                )?;
+                check(nonneg(*fade), "road.fade", "must be >= 0 m", *fade)?;
+            }
+        }
         Ok(())
     }
 }

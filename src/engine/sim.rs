@@ -13,7 +13,7 @@ use symdyn_runtime::{
 use crate::control::{Course, CruiseControl, GateCheck, PathFollower, Pose};
 use crate::error::{KeyError, RunError, ScenarioError};
 use crate::measured::{Channel, Data, Window};
-use crate::scenario::{EstimatorCfg, MeasuredInputs, Road, Scenario, Steer};
+use crate::scenario::{EstimatorCfg, MeasuredInputs, Scenario, Steer};
 use crate::vehicle::{Bound, BoundLanes, Ix, Lanes, Vehicle, LANES, N_INPUTS, N_OUTPUTS, N_STATES};
 
 /// The recorded history, one row per control period.
@@ -100,8 +100,8 @@ struct Car<'a> {
     ix: Ix,
     p: Vec<f64>,
     held: [f64; N_INPUTS],
-    /// The road profile and the front axle's start position.
-    road: Option<(&'a Road, f64)>,
+    /// The road under the wheels.
+    road: Option<crate::road::Surface>,
     /// Plausible magnitudes of the states.
     limits: [f64; N_STATES],
 }
@@ -120,9 +120,10 @@ impl Car<'_> {
     /// The held inputs with the road heights under the wheels at `x`.
     fn inputs(&self, x: &[f64; N_STATES]) -> [f64; N_INPUTS] {
         let mut u = self.held;
-        if let Some((road, x0)) = self.road {
-            for (k, (xw, _)) in self.wheels(x).iter().enumerate() {
-                u[self.ix.z_r[k]] = road.height(*xw, x0);
+        if let Some(road) = &self.road {
+            let h = road.heights(self.wheels(x).map(|w| w.0));
+            for k in 0..4 {
+                u[self.ix.z_r[k]] = h[k];
             }
         }
         u
@@ -172,6 +173,12 @@ struct Controllers<'a> {
     periods: usize,
     course: Option<&'a Course>,
     arc: Option<symdyn_arc::ArcController>,
+    /// The ESC, when on.
+    esc: Option<symdyn_esc::Esc>,
+    /// A closed-loop steer (fishhook, circle), when the scenario has one.
+    law: Option<crate::steer::SteerLaw>,
+    /// The random steer's sines, when it has one.
+    random: Option<crate::steer::RandomLaw>,
     m_t: f64,
     wheelbase: f64,
     i_s: f64,
@@ -182,11 +189,12 @@ impl<'a> Controllers<'a> {
     fn new(
         sc: &'a Scenario,
         measured: Option<&'a Measured>,
-        ix: Ix,
+        veh: &Vehicle,
         p: &[f64],
         dt: f64,
         course: Option<&'a Course>,
     ) -> Self {
+        let ix = veh.ix;
         Controllers {
             sc,
             measured,
@@ -224,6 +232,16 @@ impl<'a> Controllers<'a> {
                 let ap = symdyn_arc::vehicle::Params::from_array(body);
                 symdyn_arc::ArcController::new(sc.arc.gains(), &ap)
             }),
+            esc: sc.esc.enabled.then(|| esc(sc, veh, p)),
+            law: match &sc.steer {
+                Steer::Fishhook(c) => Some(crate::steer::SteerLaw::fishhook(c)),
+                Steer::Circle(c) => Some(crate::steer::SteerLaw::circle(c)),
+                _ => None,
+            },
+            random: match &sc.steer {
+                Steer::Random(c) => Some(crate::steer::RandomLaw::new(c)),
+                _ => None,
+            },
             m_t: p[ix.p_m_s] + 4.0 * p[ix.p_m_u],
             wheelbase: p[ix.p_a] + p[ix.p_b],
             i_s: p[ix.p_i_s],
@@ -270,7 +288,18 @@ impl<'a> Controllers<'a> {
             self.roll_control(x, y, held);
             return;
         }
-        let steer = self.measured.and_then(|m| m.steer(t, self.i_s));
+        let mut steer = self.measured.and_then(|m| m.steer(t, self.i_s));
+        if let Some(law) = self.law.as_mut() {
+            let sensed = crate::steer::Sensed {
+                roll_rate: x[ix.dphi],
+                yaw_rate: x[ix.r],
+                speed: x[ix.v_x].hypot(x[ix.v_y]),
+            };
+            steer = Some(law.sample(t, self.dt, sensed, self.wheelbase, self.i_s));
+        }
+        if let Some(r) = &self.random {
+            steer = Some(r.angle(t));
+        }
         held[ix.delta_sw] = match (steer.or_else(|| self.sc.steer.open_loop(t)), self.course) {
             (Some(angle), _) => angle,
             (None, Some(c)) => {
@@ -306,11 +335,26 @@ impl<'a> Controllers<'a> {
                     torque / 4.0
                 }
             }
-            (None, None) => self.cruise.update(self.dt, x[ix.v_x], self.m_t, self.r_e),
+            (None, None) => match self.sc.cruise.coast_from {
+                Some(t0) if t >= t0 => 0.0,
+                _ => self.cruise.update(self.dt, x[ix.v_x], self.m_t, self.r_e),
+            },
+        };
+        let extra = match self.esc.as_mut() {
+            Some(e) => e.update(
+                self.dt,
+                symdyn_esc::Sensors {
+                    delta: held[ix.delta_sw] / self.i_s,
+                    v_x: x[ix.v_x],
+                    v_y: x[ix.v_y],
+                    r: x[ix.r],
+                },
+            ),
+            None => [0.0; 4],
         };
         for k in 0..4 {
             held[ix.t_d[k]] = drive;
-            held[ix.t_b[k]] = brake.map_or(0.0, |b| b[k]);
+            held[ix.t_b[k]] = brake.map_or(0.0, |b| b[k]) + extra[k];
         }
         self.roll_control(x, y, held);
     }
@@ -337,6 +381,65 @@ impl Controllers<'_> {
             }
         }
     }
+}
+
+/// The ESC of `sc` for the car `veh` with parameters `p`: the reference's axle cornering
+/// stiffnesses are `esc.c_f`/`esc.c_r`, else the car's own at its static load (the
+/// lateral force of the model's outputs at a 0.5° slip angle of that axle, 20 m/s).
+fn esc(sc: &Scenario, veh: &Vehicle, p: &[f64]) -> symdyn_esc::Esc {
+    let ix = veh.ix;
+    let (c_f, c_r) = match (sc.esc.c_f, sc.esc.c_r) {
+        (Some(f), Some(r)) => (f, r),
+        (f, r) => {
+            let (mf, mr) = axle_stiffness(veh, p);
+            (f.unwrap_or(mf), r.unwrap_or(mr))
+        }
+    };
+    let reference = symdyn_esc::reference::Params {
+        m: p[ix.p_m_s] + 4.0 * p[ix.p_m_u],
+        I_z: p[ix.p_i_zz],
+        l_f: p[ix.p_a],
+        l_r: p[ix.p_b],
+        C_f: c_f,
+        C_r: c_r,
+    };
+    symdyn_esc::Esc::new(
+        sc.esc.tuning(),
+        symdyn_esc::Car {
+            reference,
+            track: [p[ix.p_t_f], p[ix.p_t_r]],
+            r_e: p[ix.p_r_e],
+            mu: p[ix.p_mu],
+            g: p[ix.p_g],
+        },
+    )
+}
+
+/// The front and rear axles' cornering stiffness [N/rad] of the car `veh` with
+/// parameters `p` at its static load: the lateral forces of its outputs at a 0.5° slip
+/// angle (the front by steer, the rear by a lateral velocity), rolling at 20 m/s.
+pub fn axle_stiffness(veh: &Vehicle, p: &[f64]) -> (f64, f64) {
+    let ix = veh.ix;
+    let fns = veh.bound(p);
+    let v = 20.0;
+    let alpha = 0.5_f64.to_radians();
+    let mut x = veh.x0;
+    x[ix.v_x] = v;
+    for k in 0..4 {
+        x[ix.omega[k]] = v / p[ix.p_r_e];
+    }
+    let axle = |x: &[f64; N_STATES], u: &[f64; N_INPUTS], w: [usize; 2]| {
+        let mut y = [0.0; N_OUTPUTS];
+        (fns.outputs)(0.0, x, u, &mut y);
+        (y[ix.f_y[w[0]]] + y[ix.f_y[w[1]]]) / y[ix.alpha[w[0]]]
+    };
+    let mut u = [0.0; N_INPUTS];
+    u[ix.delta_sw] = alpha * p[ix.p_i_s];
+    let c_f = axle(&x, &u, [0, 1]);
+    let mut xr = x;
+    xr[ix.v_y] = -v * alpha.tan();
+    let c_r = axle(&xr, &[0.0; N_INPUTS], [2, 3]);
+    (c_f, c_r)
 }
 
 /// The sensors of estimation.md read off the car, with seeded Gaussian noise.
@@ -670,13 +773,13 @@ impl<'a> Lane<'a> {
                 ix,
                 p: p.clone(),
                 held: [0.0; N_INPUTS],
-                road: sc.road.as_ref().map(|r| (r, p[ix.p_a])),
+                road: sc.road.as_ref().map(|r| r.surface(p[ix.p_a])),
                 limits: crate::vehicle::state_limits(s.veh.info),
             },
             controllers: Controllers::new(
                 sc,
                 s.measured.as_ref(),
-                ix,
+                &s.veh,
                 p,
                 s.ctrl_dt,
                 s.course.as_ref(),

@@ -39,6 +39,10 @@ pub struct Args {
     /// Active roll control.
     #[arg(long, value_enum)]
     pub arc: Option<OnOff>,
+    /// Electronic stability control (`[esc]`): a yaw-rate reference from the linear
+    /// single track, one wheel braked against the error.
+    #[arg(long, value_enum)]
+    pub esc: Option<OnOff>,
     /// The sideslip EKF on simulated sensors: beta_est/beta_true columns, a plot
     /// panel, beta_rms_error and beta_peak_error in the summary.
     #[arg(long, value_enum)]
@@ -172,6 +176,9 @@ impl Args {
                 ),
                 Err(e) => return Err(format!("--params {e}")),
             }
+        }
+        if let Some(e) = self.esc {
+            set.push(("esc.enabled".into(), (e == OnOff::On).to_string()));
         }
         set.extend(self.set.clone());
         let o = Overrides {
