@@ -5,8 +5,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use symdyn::cli::commands::{
-    bump, check, codegen, compare, fit, fmu, linearize, models, replay, report, run, scenarios,
-    simulate, sweep, sweep_merge, tyre,
+    bump, check, codegen, compare, fit, fmu, linearize, models, procedure, replay, report, run,
+    scenarios, simulate, sweep, sweep_merge, tyre,
 };
 
 /// symdyn: equations of motion in, fast allocation-free Rust out.
@@ -40,6 +40,10 @@ enum Cmd {
     /// Run a scenario on the 14-DOF car: CSV, plots and a summary (no arguments: the
     /// 80 km/h double lane change with Magic Formula tyres, into out/).
     Simulate(simulate::Args),
+    /// A standard vehicle test (FMVSS 126 sine with dwell, NHTSA fishhook, SIS, ISO 4138,
+    /// ISO 7401, ISO 8608/2631 ride) on the 14-DOF car: DIR/result.json with its metrics
+    /// and verdict, a CSV per run, plots and DIR/report.html. `--list` names them.
+    Procedure(procedure::Args),
     /// One self-contained HTML page of a run (summary, gates, time histories as SVG, the
     /// animation on a canvas with play/pause and a time slider): DIR/<name>.html.
     Report(report::Args),
@@ -92,6 +96,7 @@ fn main() -> ExitCode {
         Cmd::Models(a) => a.run(),
         Cmd::Linearize(a) => a.run(),
         Cmd::Simulate(a) => a.run(),
+        Cmd::Procedure(a) => a.run(),
         Cmd::Report(a) => a.run(),
         Cmd::Scenarios(a) => a.run(),
         Cmd::CompareTires(a) => a.run(),

@@ -967,6 +967,7 @@ impl EscCfg {
             beta_max: self.beta_max_deg.to_radians(),
             torque_max: self.torque_max,
             v_min: self.v_min_kmh / 3.6,
+            ..symdyn_esc::Tuning::default()
         }
     }
 
@@ -1710,6 +1711,18 @@ impl DriverKind {
 /// Loads `which` (embedded name or file) with `o` applied and validates it; the error is
 /// the message the CLI prints.
 pub fn load_with(which: &str, o: &Overrides) -> Result<Scenario, String> {
+    with_overrides(o, |set| load(which, set))
+}
+
+/// Parses scenario text (`origin` names it in errors) with `o` applied and validates it.
+pub fn parse_with(origin: &str, text: &str, o: &Overrides) -> Result<Scenario, String> {
+    with_overrides(o, |set| parse(origin, text, set))
+}
+
+fn with_overrides(
+    o: &Overrides,
+    read: impl FnOnce(&[(String, String)]) -> Result<Scenario, ScenarioError>,
+) -> Result<Scenario, String> {
     let mut set = o.set.clone();
     match o.driver {
         // The pure-pursuit driver has its own table, `[driver]`: `[steer]` is only its kind.
@@ -1729,7 +1742,7 @@ pub fn load_with(which: &str, o: &Overrides) -> Result<Scenario, String> {
     if let Some(e) = o.estimator {
         set.push(("estimator.enabled".into(), e.to_string()));
     }
-    let mut sc = load(which, &set).map_err(|e| e.to_string())?;
+    let mut sc = read(&set).map_err(|e| e.to_string())?;
     if let Some(info) = o.model {
         sc.car = Some(CarModel(Vehicle::from_info(sc.variant, info)?));
     }

@@ -348,6 +348,7 @@ impl<'a> Controllers<'a> {
                     v_x: x[ix.v_x],
                     v_y: x[ix.v_y],
                     r: x[ix.r],
+                    omega: ix.omega.map(|k| x[k]),
                 },
             ),
             None => [0.0; 4],

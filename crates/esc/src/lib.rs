@@ -7,12 +7,15 @@
 //! - the reference: the linear single track integrated one period (RK4 on the generated
 //!   rhs) at the measured speed and road-wheel angle; its yaw rate limited by what the
 //!   road can give, `|r_ref| ≤ mu g / v`;
-//! - the yaw-moment request `M = -k_yaw dz(r - r_ref) - k_beta sign(beta)
-//!   max(|beta| - beta_max, 0)`, `dz` a deadband;
+//! - the yaw-moment request `M = -k_yaw dz(r - r_ref) + k_beta sign(beta)
+//!   max(|beta| - beta_max, 0)`, `dz` a deadband (a positive sideslip, the velocity left
+//!   of the heading, needs the nose turned left: a positive moment);
 //! - one wheel braked: the side whose braking force turns the car the way `M` asks
 //!   (right wheels turn it clockwise), the front wheel when `M` opposes the yaw rate
 //!   (oversteer), the rear when it adds to it (understeer); the torque
-//!   `|M| R_e / (t/2)`, limited to `torque_max`.
+//!   `|M| R_e / (t/2)`, limited to `torque_max` and released as the wheel's slip passes
+//!   `slip_max / 2` (none at `slip_max`: the wheel-speed sensors do what ABS does, so a
+//!   braked wheel keeps its lateral force).
 //!
 //! Below `v_min` the ESC is off and its reference follows the car.
 
@@ -36,6 +39,8 @@ pub struct Tuning {
     pub torque_max: f64,
     /// Below this speed the ESC is off [m/s].
     pub v_min: f64,
+    /// The braked wheel's longitudinal slip at which its torque is fully released.
+    pub slip_max: f64,
 }
 
 impl Default for Tuning {
@@ -47,6 +52,7 @@ impl Default for Tuning {
             beta_max: 0.07,
             torque_max: 2_500.0,
             v_min: 15.0 / 3.6,
+            slip_max: 0.2,
         }
     }
 }
@@ -78,6 +84,8 @@ pub struct Sensors {
     pub v_y: f64,
     /// Yaw rate [rad/s].
     pub r: f64,
+    /// Wheel spin rates fl, fr, rl, rr [rad/s].
+    pub omega: [f64; 4],
 }
 
 /// The ESC: the reference's state and the last command.
@@ -145,7 +153,7 @@ impl Esc {
         let beta = libm::atan2(s.v_y, s.v_x);
         let over = libm::fabs(beta) - t.beta_max;
         let m_beta = if over > 0.0 {
-            -t.k_beta * over * beta.signum()
+            t.k_beta * over * beta.signum()
         } else {
             0.0
         };
@@ -157,7 +165,7 @@ impl Esc {
         // Front when the moment opposes the yaw (oversteer), rear when it adds to it.
         let front = m * s.r < 0.0;
         let half_track = 0.5 * self.car.track[if front { 0 } else { 1 }];
-        let torque = (libm::fabs(m) * self.car.r_e / half_track).min(t.torque_max);
+        let mut torque = (libm::fabs(m) * self.car.r_e / half_track).min(t.torque_max);
         // A braking force on the right (y < 0) turns the car clockwise (M < 0).
         let wheel = match (front, m < 0.0) {
             (true, false) => 0,
@@ -165,6 +173,9 @@ impl Esc {
             (false, false) => 2,
             (false, true) => 3,
         };
+        let slip = libm::fabs(s.omega[wheel] * self.car.r_e - s.v_x) / s.v_x;
+        let margin = ((t.slip_max - slip) / (0.5 * t.slip_max)).clamp(0.0, 1.0);
+        torque *= margin;
         let mut out = [0.0; 4];
         out[wheel] = torque;
         out
@@ -200,6 +211,7 @@ mod tests {
             v_x: 20.0,
             v_y: 0.0,
             r: 0.0,
+            omega: [20.0 / 0.3; 4],
         };
         for _ in 0..2000 {
             esc.update(0.005, s);
@@ -232,6 +244,7 @@ mod tests {
                 v_x: 20.0,
                 v_y: 0.0,
                 r: 0.4,
+                omega: [20.0 / 0.3; 4],
             },
         );
         assert!(b[1] > 0.0 && b[0] == 0.0 && b[2] == 0.0 && b[3] == 0.0, "{b:?}");
@@ -247,12 +260,44 @@ mod tests {
                     v_x: 20.0,
                     v_y: 0.0,
                     r: 0.01,
+                    omega: [20.0 / 0.3; 4],
                 },
             );
         }
         assert!(b[2] > 0.0 && b[0] == 0.0 && b[1] == 0.0 && b[3] == 0.0, "{b:?}");
         // The reference is limited by the road: mu g / v.
         assert!((esc.r_ref - 0.9 * 9.81 / 20.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_locking_wheel_is_released_and_sideslip_turns_the_nose_back() {
+        let mut esc = Esc::new(Tuning::default(), car());
+        let s = Sensors {
+            delta: 0.0,
+            v_x: 20.0,
+            v_y: 0.0,
+            r: 0.4,
+            omega: [20.0 / 0.3; 4],
+        };
+        let full = esc.update(0.005, s)[1];
+        let mut esc = Esc::new(Tuning::default(), car());
+        let mut locking = s;
+        locking.omega[1] = 0.85 * 20.0 / 0.3;
+        let half = esc.update(0.005, locking)[1];
+        assert!((half / full - 0.5).abs() < 1e-9, "{half} of {full}");
+        // Velocity 20 deg left of the heading, no yaw error: a positive moment.
+        let mut esc = Esc::new(Tuning::default(), car());
+        esc.update(
+            0.005,
+            Sensors {
+                delta: 0.0,
+                v_x: 20.0,
+                v_y: 20.0 * 0.364,
+                r: 0.0,
+                omega: [20.0 / 0.3; 4],
+            },
+        );
+        assert!(esc.moment > 0.0, "{}", esc.moment);
     }
 
     #[test]
@@ -265,6 +310,7 @@ mod tests {
                 v_x: 2.0,
                 v_y: 0.5,
                 r: 1.0,
+                omega: [2.0 / 0.3; 4],
             },
         );
         assert_eq!(b, [0.0; 4]);

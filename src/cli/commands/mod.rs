@@ -15,6 +15,7 @@ pub mod fit;
 pub mod fmu;
 pub mod linearize;
 pub mod models;
+pub mod procedure;
 pub mod replay;
 pub mod report;
 pub mod run;
