@@ -64,13 +64,17 @@ pub fn step_response(t: &[f64], v: &[f64], t50: f64, end: f64) -> StepResponse {
 
 /// The car's linearisation at row `row` of `o` (the generated Jacobians, as `symdyn
 /// linearize` computes them): the response of yaw rate and a_y to the steering-wheel
-/// angle at `f` \[Hz\], `C (jωI − A)⁻¹ B + D`.
+/// angle at `f` \[Hz\], `C (jωI − A)⁻¹ B + D`, and the same with the simulation's
+/// sample-and-hold of the steer over each control period `T` (`A_d = e^{AT}`,
+/// `B_d = ∫₀ᵀ e^{Aτ} dτ B`: `C (e^{jωT} − A_d)⁻¹ B_d + D`, what the trace's samples obey).
 pub struct Linear {
     a: DMatrix<f64>,
     b: DVector<f64>,
     c_ay: DVector<f64>,
     d_ay: f64,
     r: usize,
+    /// `(A_d, B_d, T)` of the hold.
+    held: (DMatrix<f64>, DVector<f64>, f64),
 }
 
 impl Linear {
@@ -89,28 +93,60 @@ impl Linear {
         (info.output_jacobian)(t, x, u, &o.params, &mut c).map_err(e)?;
         (info.output_input_jacobian)(t, x, u, &o.params, &mut d).map_err(e)?;
         let ix = o.ix;
+        let a = DMatrix::from_row_slice(n, n, &am);
+        let b = DVector::from_fn(n, |i, _| bm[i * m + ix.delta_sw]);
+        let period = o.trace.t.get(row + 1).map_or(0.005, |t1| t1 - t);
+        // exp([[A, b], [0, 0]] T) = [[A_d, B_d], [0, 1]].
+        let mut aug = DMatrix::zeros(n + 1, n + 1);
+        aug.view_mut((0, 0), (n, n)).copy_from(&(&a * period));
+        aug.view_mut((0, n), (n, 1)).copy_from(&(&b * period));
+        let e = aug.exp();
+        let held = (
+            e.view((0, 0), (n, n)).into_owned(),
+            DVector::from_fn(n, |i, _| e[(i, n)]),
+            period,
+        );
         Ok(Linear {
-            a: DMatrix::from_row_slice(n, n, &am),
-            b: DVector::from_fn(n, |i, _| bm[i * m + ix.delta_sw]),
+            a,
+            b,
             c_ay: DVector::from_fn(n, |j, _| c[ix.a_y * n + j]),
             d_ay: d[ix.a_y * m + ix.delta_sw],
             r: ix.r,
+            held,
         })
     }
 
-    /// `(yaw rate, a_y)` per radian of steering-wheel angle at `f` \[Hz\].
+    /// `(yaw rate, a_y)` per radian of steering-wheel angle at `f` \[Hz\], of the
+    /// continuous linearisation.
     pub fn response(&self, f: f64) -> Option<(Complex<f64>, Complex<f64>)> {
-        let n = self.a.nrows();
         let jw = Complex::new(0.0, 2.0 * std::f64::consts::PI * f);
+        self.solve(&self.a, &self.b, jw)
+    }
+
+    /// The same with the sample-and-hold of the steer.
+    pub fn response_held(&self, f: f64) -> Option<(Complex<f64>, Complex<f64>)> {
+        let (ad, bd, t) = &self.held;
+        let z = Complex::from_polar(1.0, 2.0 * std::f64::consts::PI * f * t);
+        self.solve(ad, bd, z)
+    }
+
+    /// `C (s − A)⁻¹ B + D` (with `A_d`, `B_d` and `z` for the held response).
+    fn solve(
+        &self,
+        a: &DMatrix<f64>,
+        b: &DVector<f64>,
+        s: Complex<f64>,
+    ) -> Option<(Complex<f64>, Complex<f64>)> {
+        let n = a.nrows();
         let m = DMatrix::from_fn(n, n, |i, j| {
-            let a = Complex::new(-self.a[(i, j)], 0.0);
+            let v = Complex::new(-a[(i, j)], 0.0);
             if i == j {
-                a + jw
+                v + s
             } else {
-                a
+                v
             }
         });
-        let b = DVector::from_fn(n, |i, _| Complex::new(self.b[i], 0.0));
+        let b = DVector::from_fn(n, |i, _| Complex::new(b[i], 0.0));
         let xs = m.lu().solve(&b)?;
         let ay = (0..n).fold(Complex::new(self.d_ay, 0.0), |s, j| {
             s + xs[j] * self.c_ay[j]
@@ -236,6 +272,7 @@ pub fn run(o: &Options) -> Result<Report, String> {
     let mut fr = Vec::new();
     let (mut g_y, mut p_y, mut g_a, mut p_a) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut lg_y, mut lp_y, mut lg_a, mut lp_a) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut ct = Vec::new();
     for &k in &bins {
         let (hy, ha) = (sy.response(k), sa.response(k));
         g_y.push(hy.norm());
@@ -243,8 +280,12 @@ pub fn run(o: &Options) -> Result<Report, String> {
         g_a.push(ha.norm());
         p_a.push(ha.arg() * deg);
         let (ly, la) = lin
+            .response_held(sy.f[k])
+            .ok_or("iso7401: the linearisation is singular")?;
+        let (cy, ca) = lin
             .response(sy.f[k])
             .ok_or("iso7401: the linearisation is singular")?;
+        ct.push((cy.norm(), cy.arg() * deg, ca.norm() / deg, ca.arg() * deg));
         // Per radian of steering wheel: the yaw rate's (rad/s)/rad is (deg/s)/deg, a_y per
         // degree is per radian times π/180.
         lg_y.push(ly.norm());
@@ -270,6 +311,8 @@ pub fn run(o: &Options) -> Result<Report, String> {
             "a_y_gain": num(g_a[j]), "a_y_phase_deg": num(p_a[j]), "a_y_coherence": num(sa.coherence(k)),
             "linear_yaw_rate_gain": num(lg_y[j]), "linear_yaw_rate_phase_deg": num(lp_y[j]),
             "linear_a_y_gain": num(lg_a[j]), "linear_a_y_phase_deg": num(lp_a[j]),
+            "continuous_yaw_rate_gain": num(ct[j].0), "continuous_yaw_rate_phase_deg": num(ct[j].1),
+            "continuous_a_y_gain": num(ct[j].2), "continuous_a_y_phase_deg": num(ct[j].3),
         }));
     }
     let f: Vec<f64> = bins.iter().map(|&k| sy.f[k]).collect();
@@ -305,6 +348,7 @@ pub fn run(o: &Options) -> Result<Report, String> {
     result["procedure"] = json!("iso7401");
     result["car"] = car(&step.scenario, &step);
     result["units"] = Value::Object(u);
+    result["linearisation"] = json!("A, B, C, D of the generated Jacobians at the straight run just before the random steer, with the steer's sample-and-hold over the control period (A_d = exp(A T), B_d); linear_* is that response, continuous_* the one without the hold");
     result["welch"] = json!({"segment_s": seg as f64 / fs, "window": "hann", "overlap": 0.5, "band_hz": [BAND.0, BAND.1]});
     result["frequency_response"] = Value::Array(fr);
     let series = |name: &str, v: &[f64]| Line {
