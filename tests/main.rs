@@ -26,6 +26,7 @@ mod mcu;
 mod nmpc;
 mod nostd;
 mod output;
+mod procedures;
 mod ride;
 mod rk4;
 mod run_time;

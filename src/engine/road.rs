@@ -46,6 +46,15 @@ pub fn rms(gd0: f64, n1: f64, n2: f64) -> f64 {
     (gd0 * N0 * N0 * (1.0 / n1 - 1.0 / n2)).sqrt()
 }
 
+/// The band `[n1, n2]` as a profile of length `length` covers it: its first and last
+/// spectral lines (multiples of `Δn = 1/length`), each standing for `Δn` around it.
+pub fn covered(n1: f64, n2: f64, length: f64) -> (f64, f64) {
+    let dn = 1.0 / length;
+    let k0 = (n1 / dn).ceil().max(1.0);
+    let k1 = (n2 / dn).floor();
+    ((k0 - 0.5) * dn, (k1 + 0.5) * dn)
+}
+
 /// One synthesized track: heights on a grid of `dx` from 0, periodic over its length.
 #[derive(Clone, Debug)]
 pub struct Track {
@@ -178,7 +187,12 @@ mod tests {
         let (n1, n2) = (0.011, 2.83);
         let t = Track::synthesize(256e-6, n1, n2, 2000.0, 0.02, 3);
         let ms = t.z.iter().map(|z| z * z).sum::<f64>() / t.z.len() as f64;
-        let want = rms(256e-6, 1.0 / t.length() * (n1 * t.length()).ceil(), n2);
-        assert!((ms.sqrt() / want - 1.0).abs() < 0.01, "{} vs {want}", ms.sqrt());
+        let (lo, hi) = covered(n1, n2, t.length());
+        let want = rms(256e-6, lo, hi);
+        assert!(
+            (ms.sqrt() / want - 1.0).abs() < 0.01,
+            "{} vs {want}",
+            ms.sqrt()
+        );
     }
 }

@@ -206,8 +206,7 @@ impl RandomSteer {
     pub fn validate(&self) -> Result<(), KeyError> {
         positive(self.rms_deg, "steer.rms_deg")?;
         positive(self.f_min_hz, "steer.f_min_hz")?;
-        if !(self.f_max_hz.is_finite() && self.f_max_hz > self.f_min_hz && self.f_max_hz <= 50.0)
-        {
+        if !(self.f_max_hz.is_finite() && self.f_max_hz > self.f_min_hz && self.f_max_hz <= 50.0) {
             return Err(KeyError::new(
                 "steer.f_max_hz",
                 format!(

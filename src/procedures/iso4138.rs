@@ -41,12 +41,18 @@ pub struct Point {
 pub fn run(o: &Options) -> Result<Report, String> {
     let r = o.radius;
     if !(r.is_finite() && r > 0.0) {
-        return Err(format!("--radius {r}: the radius must be a positive number of metres"));
+        return Err(format!(
+            "--radius {r}: the radius must be a positive number of metres"
+        ));
     }
     if r > 10_000.0 {
         return Err(format!("--radius {r}: at most 10000 m"));
     }
-    let levels: Vec<f64> = (1..=24).map(|k| k as f64 * STEP).collect();
+    if !(o.max_a_y.is_finite() && o.max_a_y >= 2.0 * STEP && o.max_a_y <= 30.0) {
+        return Err(format!("--max-a-y {}: must be 1..=30 m/s²", o.max_a_y));
+    }
+    let n = (o.max_a_y / STEP + 1e-9).floor() as usize;
+    let levels: Vec<f64> = (1..=n).map(|k| k as f64 * STEP).collect();
     let mut scs = Vec::new();
     let mut meta = Vec::new();
     for (left, dname) in [(true, "left"), (false, "right")] {
@@ -77,7 +83,9 @@ pub fn run(o: &Options) -> Result<Report, String> {
         let ix = out.ix;
         i_s = out.params[ix.p_i_s];
         let tr = &out.trace;
-        let rows: Vec<usize> = (0..tr.t.len()).filter(|&i| tr.t[i] >= DURATION - 2.0).collect();
+        let rows: Vec<usize> = (0..tr.t.len())
+            .filter(|&i| tr.t[i] >= DURATION - 2.0)
+            .collect();
         let n = rows.len().max(1) as f64;
         let mean = |f: &dyn Fn(usize) -> f64| rows.iter().map(|&i| f(i)).sum::<f64>() / n;
         let speed = mean(&|i| tr.x[i][ix.v_x].hypot(tr.x[i][ix.v_y]));
@@ -158,10 +166,34 @@ pub fn run(o: &Options) -> Result<Report, String> {
     let (mut m, mut u) = (Map::new(), Map::new());
     let ug = sums[0] / count;
     put(&mut m, &mut u, "understeer_gradient_deg_per_g", ug, "deg/g");
-    put(&mut m, &mut u, "sideslip_gradient_deg_per_g", sums[1] / count, "deg/g");
-    put(&mut m, &mut u, "roll_gradient_deg_per_g", sums[2] / count, "deg/g");
-    put(&mut m, &mut u, "steering_wheel_gradient_deg_per_g", sums[3] / count, "deg/g");
-    put(&mut m, &mut u, "max_lateral_acceleration_mps2", sums[4] / count, "m/s^2");
+    put(
+        &mut m,
+        &mut u,
+        "sideslip_gradient_deg_per_g",
+        sums[1] / count,
+        "deg/g",
+    );
+    put(
+        &mut m,
+        &mut u,
+        "roll_gradient_deg_per_g",
+        sums[2] / count,
+        "deg/g",
+    );
+    put(
+        &mut m,
+        &mut u,
+        "steering_wheel_gradient_deg_per_g",
+        sums[3] / count,
+        "deg/g",
+    );
+    put(
+        &mut m,
+        &mut u,
+        "max_lateral_acceleration_mps2",
+        sums[4] / count,
+        "m/s^2",
+    );
     put(&mut m, &mut u, "radius_m", r, "m");
     let l = runs[0].1.params[runs[0].1.ix.p_a] + runs[0].1.params[runs[0].1.ix.p_b];
     // K in rad/(m/s²): the characteristic speed sqrt(l/K) of an understeering car.
@@ -170,7 +202,11 @@ pub fn run(o: &Options) -> Result<Report, String> {
         &mut m,
         &mut u,
         "characteristic_speed_kmh",
-        if k > 0.0 { (l / k).sqrt() * 3.6 } else { f64::NAN },
+        if k > 0.0 {
+            (l / k).sqrt() * 3.6
+        } else {
+            f64::NAN
+        },
         "km/h",
     );
     let mut result = Value::Object(m);

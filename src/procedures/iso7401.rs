@@ -37,11 +37,14 @@ pub struct StepResponse {
 
 /// The step figures of `v` sampled at `t`, the steer's 50 % point at `t50`.
 pub fn step_response(t: &[f64], v: &[f64], t50: f64, end: f64) -> StepResponse {
-    let rows: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= end - 1.0 && t[i] <= end).collect();
+    let rows: Vec<usize> = (0..t.len())
+        .filter(|&i| t[i] >= end - 1.0 && t[i] <= end)
+        .collect();
     let steady = rows.iter().map(|&i| v[i]).sum::<f64>() / rows.len().max(1) as f64;
     let s = steady.signum();
     let w: Vec<f64> = v.iter().map(|x| s * x).collect();
-    let response_time = crossing(t, &w, 0.9 * steady.abs(), true, t50).map_or(f64::NAN, |x| x - t50);
+    let response_time =
+        crossing(t, &w, 0.9 * steady.abs(), true, t50).map_or(f64::NAN, |x| x - t50);
     // The first local maximum above the steady value after the 50 % point.
     let mut peak = None;
     for i in 1..t.len().saturating_sub(1) {
@@ -181,7 +184,7 @@ pub fn run(o: &Options) -> Result<Report, String> {
         return Err(format!("--rms-deg {}: must be > 0", o.rms_deg));
     }
     // The first guess of the step angle: the linear single track with the car's axles.
-    let probe = scenario(o, "iso7401_probe", &step_text(kmh, 1.0), None)?;
+    let probe = scenario(o, "iso7401_probe", &step_text(80.0, 1.0), None)?;
     super::check_speed(&probe, kmh, "--speed-kmh")?;
     let veh = crate::vehicle::Vehicle::of(&probe);
     let p0 = {
@@ -234,11 +237,15 @@ pub fn run(o: &Options) -> Result<Report, String> {
     let ry = step_response(&tr.t, &yaw, t50, STEP_DURATION);
     let ra = step_response(&tr.t, &ay, t50, STEP_DURATION);
     let beta_ss = {
-        let rows: Vec<usize> = (0..tr.t.len()).filter(|&i| tr.t[i] >= STEP_DURATION - 1.0).collect();
+        let rows: Vec<usize> = (0..tr.t.len())
+            .filter(|&i| tr.t[i] >= STEP_DURATION - 1.0)
+            .collect();
         rows.iter().map(|&i| tr.y[i][ix.beta]).sum::<f64>() / rows.len().max(1) as f64 * deg
     };
     let roll_ss = {
-        let rows: Vec<usize> = (0..tr.t.len()).filter(|&i| tr.t[i] >= STEP_DURATION - 1.0).collect();
+        let rows: Vec<usize> = (0..tr.t.len())
+            .filter(|&i| tr.t[i] >= STEP_DURATION - 1.0)
+            .collect();
         rows.iter().map(|&i| tr.x[i][ix.phi]).sum::<f64>() / rows.len().max(1) as f64 * deg
     };
 
@@ -261,8 +268,10 @@ pub fn run(o: &Options) -> Result<Report, String> {
     let yaw_r = col(&|i| rt.x[i][ix.r] * deg);
     let ay_r = col(&|i| rt.y[i][ix.a_y]);
     let seg = SEGMENT.min(steer.len() / 2).max(64);
-    let sy = Spectra::welch(&steer, &yaw_r, fs, seg).ok_or("iso7401: the random run is too short")?;
-    let sa = Spectra::welch(&steer, &ay_r, fs, seg).ok_or("iso7401: the random run is too short")?;
+    let sy =
+        Spectra::welch(&steer, &yaw_r, fs, seg).ok_or("iso7401: the random run is too short")?;
+    let sa =
+        Spectra::welch(&steer, &ay_r, fs, seg).ok_or("iso7401: the random run is too short")?;
     // The linearisation at the straight run just before the steer.
     let row0 = rt.t.iter().position(|&t| t >= T0).unwrap_or(0);
     let lin = Linear::at(&random, row0)?;
@@ -324,25 +333,97 @@ pub fn run(o: &Options) -> Result<Report, String> {
     let static_gain = ry.steady / angle;
     let (mut mm, mut u) = (Map::new(), Map::new());
     put(&mut mm, &mut u, "speed_kmh", kmh, "km/h");
-    put(&mut mm, &mut u, "step_steering_wheel_angle_deg", angle, "deg");
-    put(&mut mm, &mut u, "yaw_rate_response_time_s", ry.response_time, "s");
-    put(&mut mm, &mut u, "yaw_rate_peak_response_time_s", ry.peak_time, "s");
+    put(
+        &mut mm,
+        &mut u,
+        "step_steering_wheel_angle_deg",
+        angle,
+        "deg",
+    );
+    put(
+        &mut mm,
+        &mut u,
+        "yaw_rate_response_time_s",
+        ry.response_time,
+        "s",
+    );
+    put(
+        &mut mm,
+        &mut u,
+        "yaw_rate_peak_response_time_s",
+        ry.peak_time,
+        "s",
+    );
     put(&mut mm, &mut u, "yaw_rate_overshoot", ry.overshoot, "1");
-    put(&mut mm, &mut u, "a_y_response_time_s", ra.response_time, "s");
-    put(&mut mm, &mut u, "a_y_peak_response_time_s", ra.peak_time, "s");
+    put(
+        &mut mm,
+        &mut u,
+        "a_y_response_time_s",
+        ra.response_time,
+        "s",
+    );
+    put(
+        &mut mm,
+        &mut u,
+        "a_y_peak_response_time_s",
+        ra.peak_time,
+        "s",
+    );
     put(&mut mm, &mut u, "a_y_overshoot", ra.overshoot, "1");
     put(&mut mm, &mut u, "steady_yaw_rate_deg_s", ry.steady, "deg/s");
     put(&mut mm, &mut u, "steady_a_y_mps2", ra.steady, "m/s^2");
     put(&mut mm, &mut u, "steady_sideslip_deg", beta_ss, "deg");
     put(&mut mm, &mut u, "steady_roll_deg", roll_ss, "deg");
-    put(&mut mm, &mut u, "yaw_rate_gain_static", static_gain, "(deg/s)/deg");
-    put(&mut mm, &mut u, "a_y_gain_static", ra.steady / angle, "(m/s^2)/deg");
-    put(&mut mm, &mut u, "yaw_rate_resonance_hz", f.get(ipk).copied().unwrap_or(f64::NAN), "Hz");
-    put(&mut mm, &mut u, "yaw_rate_peak_to_static", gpk / static_gain, "1");
-    put(&mut mm, &mut u, "yaw_rate_phase_1hz_deg", at(&p_y, 1.0), "deg");
+    put(
+        &mut mm,
+        &mut u,
+        "yaw_rate_gain_static",
+        static_gain,
+        "(deg/s)/deg",
+    );
+    put(
+        &mut mm,
+        &mut u,
+        "a_y_gain_static",
+        ra.steady / angle,
+        "(m/s^2)/deg",
+    );
+    put(
+        &mut mm,
+        &mut u,
+        "yaw_rate_resonance_hz",
+        f.get(ipk).copied().unwrap_or(f64::NAN),
+        "Hz",
+    );
+    put(
+        &mut mm,
+        &mut u,
+        "yaw_rate_peak_to_static",
+        gpk / static_gain,
+        "1",
+    );
+    put(
+        &mut mm,
+        &mut u,
+        "yaw_rate_phase_1hz_deg",
+        at(&p_y, 1.0),
+        "deg",
+    );
     put(&mut mm, &mut u, "a_y_phase_1hz_deg", at(&p_a, 1.0), "deg");
-    put(&mut mm, &mut u, "linearisation_max_gain_error", max_gain_err, "1");
-    put(&mut mm, &mut u, "linearisation_max_phase_error_deg", max_phase_err, "deg");
+    put(
+        &mut mm,
+        &mut u,
+        "linearisation_max_gain_error",
+        max_gain_err,
+        "1",
+    );
+    put(
+        &mut mm,
+        &mut u,
+        "linearisation_max_phase_error_deg",
+        max_phase_err,
+        "deg",
+    );
     put(&mut mm, &mut u, "random_rms_deg", o.rms_deg, "deg");
     let mut result = Value::Object(mm);
     result["procedure"] = json!("iso7401");

@@ -56,6 +56,8 @@ pub struct Options {
     pub esc: Option<bool>,
     /// ISO 4138's radius \[m\].
     pub radius: f64,
+    /// ISO 4138's highest a_y level [m/s²].
+    pub max_a_y: f64,
     /// The test speed [km/h] (ISO 7401, ride), when not the procedure's default.
     pub speed_kmh: Option<f64>,
     /// ISO 8608 class.
@@ -78,6 +80,7 @@ impl Default for Options {
             set: Vec::new(),
             esc: None,
             radius: 100.0,
+            max_a_y: 12.0,
             speed_kmh: None,
             class: "C".into(),
             length_m: 250.0,
@@ -143,19 +146,28 @@ pub fn run(name: &str, o: &Options) -> Result<Report, String> {
         "iso4138" => iso4138::run(o),
         "iso7401" => iso7401::run(o),
         "ride" => ride::run(o),
-        _ => Err(match crate::scenario::did_you_mean(name, LIST.iter().map(|(n, _)| *n)) {
-            Some(s) => format!("unknown procedure `{name}`; did you mean `{s}`? (`symdyn procedure --list`)"),
-            None => format!(
-                "unknown procedure `{name}`; the procedures: {}",
-                LIST.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
-            ),
-        }),
+        _ => Err(
+            match crate::scenario::did_you_mean(name, LIST.iter().map(|(n, _)| *n)) {
+                Some(s) => format!(
+                    "unknown procedure `{name}`; did you mean `{s}`? (`symdyn procedure --list`)"
+                ),
+                None => format!(
+                    "unknown procedure `{name}`; the procedures: {}",
+                    LIST.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+                ),
+            },
+        ),
     }
 }
 
 /// A scenario of the procedure from its TOML `text`, with the options' car, variant and
 /// overrides (and `esc`, when given) applied; `label` names it.
-pub fn scenario(o: &Options, label: &str, text: &str, esc: Option<bool>) -> Result<Scenario, String> {
+pub fn scenario(
+    o: &Options,
+    label: &str,
+    text: &str,
+    esc: Option<bool>,
+) -> Result<Scenario, String> {
     let mut set = o.set.clone();
     if let Some(e) = esc.or(o.esc) {
         set.push(("esc.enabled".into(), e.to_string()));
@@ -197,7 +209,13 @@ pub fn run_all(scs: &[Scenario]) -> Result<Vec<Outcome>, String> {
 }
 
 /// A metric with its unit, into `metrics` and `units`.
-pub fn put(metrics: &mut Map<String, Value>, units: &mut Map<String, Value>, k: &str, v: f64, unit: &str) {
+pub fn put(
+    metrics: &mut Map<String, Value>,
+    units: &mut Map<String, Value>,
+    k: &str,
+    v: f64,
+    unit: &str,
+) {
     metrics.insert(k.into(), num(v));
     units.insert(k.into(), json!(unit));
 }
@@ -248,7 +266,9 @@ pub fn check_speed(sc: &Scenario, kmh: f64, key: &str) -> Result<(), String> {
     let v_max = ((drive - roll).max(0.0) / drag.max(1e-9)).sqrt() * 3.6;
     let v_max = v_max.min(300.0);
     if !(kmh.is_finite() && kmh > 0.0) {
-        return Err(format!("{key} {kmh}: the speed must be a positive number of km/h"));
+        return Err(format!(
+            "{key} {kmh}: the speed must be a positive number of km/h"
+        ));
     }
     if kmh > v_max {
         return Err(format!(

@@ -189,7 +189,9 @@ pub fn run(o: &Options) -> Result<Report, String> {
     let kmh = o.speed_kmh.unwrap_or(80.0);
     let len = o.length_m;
     if !(len.is_finite() && (50.0..=20_000.0).contains(&len)) {
-        return Err(format!("--length-m {len}: the road must be 50..=20000 m long"));
+        return Err(format!(
+            "--length-m {len}: the road must be 50..=20000 m long"
+        ));
     }
     let v = kmh / 3.6;
     let fade = 5.0;
@@ -201,7 +203,12 @@ pub fn run(o: &Options) -> Result<Report, String> {
             n2 = BAND.1,
         )
     };
-    let probe = scenario(o, "ride_probe", &text(1.0), None)?;
+    let probe = scenario(
+        o,
+        "ride_probe",
+        &text(1.0).replace(&format!("speed_kmh = {kmh}"), "speed_kmh = 80"),
+        None,
+    )?;
     super::check_speed(&probe, kmh, "--speed-kmh")?;
     let veh = crate::vehicle::Vehicle::of(&probe);
     let ix = veh.ix;
@@ -244,7 +251,7 @@ pub fn run(o: &Options) -> Result<Report, String> {
     };
     let (left, right): (Track, Track) = tracks.ok_or("the road is not an ISO 8608 profile")?;
     let ms = |t: &Track| (t.z.iter().map(|z| z * z).sum::<f64>() / t.z.len() as f64).sqrt();
-    let nseg = (left.z.len() / 8).next_power_of_two().min(1 << 16).max(256);
+    let nseg = (left.z.len() / 8).next_power_of_two().clamp(256, 1 << 16);
     let (nf, gl) = psd(&left.z, left.dx, nseg).ok_or("the road is too short for its PSD")?;
     let mut metrics = Map::new();
     let mut units = Map::new();
@@ -267,9 +274,14 @@ pub fn run(o: &Options) -> Result<Report, String> {
     result["comfort"] = json!(comfort(c14.a_v));
     result["comfort_z"] = json!(comfort(c14.a_w_z));
     result["units"] = Value::Object(units);
-    result["seat_m"] = json!({"forward": o.seat[0], "left": o.seat[1], "up": o.seat[2], "from": "the CG"});
+    result["seat_m"] =
+        json!({"forward": o.seat[0], "left": o.seat[1], "up": o.seat[2], "from": "the CG"});
     result["evaluated_from_s"] = json!(t0);
     result["weightings"] = json!({"z": "Wk", "x": "Wd", "y": "Wd", "applied": "in the frequency domain (ISO 2631-1 Annex A magnitude and phase)"});
+    let rms_band = {
+        let (lo, hi) = crate::road::covered(n1, BAND.1, left.length());
+        rms(gd0, lo, hi)
+    };
     result["road"] = json!({
         "class": class,
         "gd_n0_m3": gd0,
@@ -278,7 +290,7 @@ pub fn run(o: &Options) -> Result<Report, String> {
         "band_cycles_per_m": [n1, BAND.1],
         "seed": o.seed,
         "tracks": "left and right independent (seeds 2 seed and 2 seed + 1); the rear wheels run on the front wheels' tracks, wheelbase / speed later",
-        "rms_m_analytic": rms(gd0, n1, BAND.1),
+        "rms_m_analytic": rms_band,
         "rms_m_left": ms(&left),
         "rms_m_right": ms(&right),
     });
@@ -295,20 +307,27 @@ pub fn run(o: &Options) -> Result<Report, String> {
         .filter(|(n, g)| **n >= n1 && **n <= BAND.1 && **g > 0.0)
         .map(|(n, g)| (n.log10(), g.log10()))
         .collect();
-    let deg = 180.0 / std::f64::consts::PI;
-    let _ = deg;
     let figures = vec![
         Figure {
             name: "ride-road".into(),
-            title: format!("ISO 8608 class {class} road (Gd(n0) = {:.0}e-6 m^3, geometric mean)", gd0 * 1e6),
+            title: format!(
+                "ISO 8608 class {class} road (Gd(n0) = {:.0}e-6 m^3, geometric mean)",
+                gd0 * 1e6
+            ),
             charts: vec![
                 Chart {
                     title: "left track PSD (Welch) against the class line".into(),
                     x_label: "log10 n [cycles/m]".into(),
                     y_label: "log10 Gd [m^3]".into(),
                     lines: vec![
-                        Line { name: "synthesized".into(), points: measured },
-                        Line { name: format!("class {class}"), points: class_line },
+                        Line {
+                            name: "synthesized".into(),
+                            points: measured,
+                        },
+                        Line {
+                            name: format!("class {class}"),
+                            points: class_line,
+                        },
                     ],
                 },
                 Chart {
@@ -318,11 +337,23 @@ pub fn run(o: &Options) -> Result<Report, String> {
                     lines: vec![
                         Line {
                             name: "left".into(),
-                            points: left.z.iter().enumerate().step_by(5).map(|(i, z)| (i as f64 * left.dx, z * 1000.0)).collect(),
+                            points: left
+                                .z
+                                .iter()
+                                .enumerate()
+                                .step_by(5)
+                                .map(|(i, z)| (i as f64 * left.dx, z * 1000.0))
+                                .collect(),
                         },
                         Line {
                             name: "right".into(),
-                            points: right.z.iter().enumerate().step_by(5).map(|(i, z)| (i as f64 * right.dx, z * 1000.0)).collect(),
+                            points: right
+                                .z
+                                .iter()
+                                .enumerate()
+                                .step_by(5)
+                                .map(|(i, z)| (i as f64 * right.dx, z * 1000.0))
+                                .collect(),
                         },
                     ],
                 },
@@ -330,15 +361,24 @@ pub fn run(o: &Options) -> Result<Report, String> {
         },
         Figure {
             name: "ride-seat".into(),
-            title: format!("seat accelerations at {kmh} km/h: a_w,z {:.3} m/s^2 (14-DOF), {:.3} (ride7)", c14.a_w_z, c7.a_w_z),
+            title: format!(
+                "seat accelerations at {kmh} km/h: a_w,z {:.3} m/s^2 (14-DOF), {:.3} (ride7)",
+                c14.a_w_z, c7.a_w_z
+            ),
             charts: vec![
                 Chart {
                     title: "Wk-weighted vertical acceleration".into(),
                     x_label: "t [s]".into(),
                     y_label: "m/s^2".into(),
                     lines: vec![
-                        Line { name: "vehicle14".into(), points: c14.weighted_z.clone() },
-                        Line { name: "ride7".into(), points: c7.weighted_z.clone() },
+                        Line {
+                            name: "vehicle14".into(),
+                            points: c14.weighted_z.clone(),
+                        },
+                        Line {
+                            name: "ride7".into(),
+                            points: c7.weighted_z.clone(),
+                        },
                     ],
                 },
                 Chart {
@@ -347,7 +387,13 @@ pub fn run(o: &Options) -> Result<Report, String> {
                     y_label: "m/s^2".into(),
                     lines: vec![Line {
                         name: "vehicle14".into(),
-                        points: out.trace.t.iter().zip(&seat).map(|(t, a)| (*t, a[2])).collect(),
+                        points: out
+                            .trace
+                            .t
+                            .iter()
+                            .zip(&seat)
+                            .map(|(t, a)| (*t, a[2]))
+                            .collect(),
                     }],
                 },
                 Chart {
@@ -355,7 +401,15 @@ pub fn run(o: &Options) -> Result<Report, String> {
                     x_label: "t [s]".into(),
                     y_label: "mm, mrad".into(),
                     lines: vec![
-                        super::line(&out, "heave [mm]", |i| out.trace.x[i][veh.info.state_names.iter().position(|n| *n == "z_s").unwrap_or(0)] * 1000.0),
+                        super::line(&out, "heave [mm]", |i| {
+                            out.trace.x[i][veh
+                                .info
+                                .state_names
+                                .iter()
+                                .position(|n| *n == "z_s")
+                                .unwrap_or(0)]
+                                * 1000.0
+                        }),
                         super::line(&out, "roll [mrad]", |i| out.trace.x[i][ix.phi] * 1000.0),
                     ],
                 },

@@ -280,7 +280,8 @@ impl Weighting {
         }
         let hh = one / (one + sq2 * w(self.f1) / s + (w(self.f1) / s).powi(2));
         let hl = one / (one + sq2 * s / w(self.f2) + (s / w(self.f2)).powi(2));
-        let ht = (one + s / w(self.f3)) / (one + s / (self.q4 * w(self.f4)) + (s / w(self.f4)).powi(2));
+        let ht =
+            (one + s / w(self.f3)) / (one + s / (self.q4 * w(self.f4)) + (s / w(self.f4)).powi(2));
         let hs = match self.step {
             None => one,
             Some((f5, q5, f6, q6)) => {

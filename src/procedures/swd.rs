@@ -41,7 +41,12 @@ pub fn process(o: &Outcome, t_start: f64) -> Result<Processed, String> {
     let deg = 180.0 / std::f64::consts::PI;
     let f10 = Butterworth::low_pass(6, 10.0, fs)?;
     let f6 = Butterworth::low_pass(6, 6.0, fs)?;
-    let steer = f10.filtfilt(&tr.u.iter().map(|u| u[ix.delta_sw] * deg).collect::<Vec<_>>());
+    let steer = f10.filtfilt(
+        &tr.u
+            .iter()
+            .map(|u| u[ix.delta_sw] * deg)
+            .collect::<Vec<_>>(),
+    );
     let yaw = f6.filtfilt(&tr.x.iter().map(|x| x[ix.r] * deg).collect::<Vec<_>>());
     let ay = f6.filtfilt(&tr.y.iter().map(|y| y[ix.a_y]).collect::<Vec<_>>());
     // The zeroing window ends where the steering rate first exceeds 75 deg/s.
@@ -103,8 +108,20 @@ pub fn sis_run(p: &Processed, dir: f64, label: &str) -> Result<SisRun, String> {
     })
 }
 
-/// The SIS scenarios and their analysis: `(A, runs, report pieces)`.
-fn sis_runs(o: &Options) -> Result<(f64, Vec<(String, Outcome)>, Vec<Value>), String> {
+/// The SIS's A, its runs and their rows of result.json.
+type Sis = (f64, Vec<(String, Outcome)>, Vec<Value>);
+
+/// One car's and direction's curves against amplitude: yaw ratios at 1.00 s and 1.75 s
+/// and the displacement.
+struct Curves {
+    name: String,
+    r100: Vec<(f64, f64)>,
+    r175: Vec<(f64, f64)>,
+    y: Vec<(f64, f64)>,
+}
+
+/// The SIS scenarios and their analysis.
+fn sis_runs(o: &Options) -> Result<Sis, String> {
     let mut scs = Vec::new();
     let mut labels = Vec::new();
     for (dir, name) in [(1.0, "ccw"), (-1.0, "cw")] {
@@ -243,7 +260,8 @@ pub fn swd_metrics(p: &Processed, dir: f64, dwell_end: f64) -> Result<SwdRun, St
     let s: Vec<f64> = p.steer.iter().map(|v| dir * v).collect();
     let bos = crossing(&p.t, &s, 5.0, true, 0.0).ok_or("the steer never reached 5 deg")?;
     // The angle rises back through zero after the dwell: the completion of steer.
-    let cos = crossing(&p.t, &s, 0.0, true, dwell_end).ok_or("the steer never came back to zero")?;
+    let cos =
+        crossing(&p.t, &s, 0.0, true, dwell_end).ok_or("the steer never came back to zero")?;
     // The reversal: the angle crossing zero after its first peak.
     let rev = crossing(&p.t, &s, 0.0, false, bos).ok_or("the steer never reversed")?;
     let r: Vec<f64> = p.yaw_rate.iter().map(|v| -dir * v).collect();
@@ -315,23 +333,31 @@ pub fn sine_with_dwell(o: &Options) -> Result<Report, String> {
     let dwell_end = swd.t_start + 0.75 / swd.frequency_hz + swd.dwell;
     let mut per_car: Vec<(bool, Vec<Value>, Vec<Value>)> =
         cars.iter().map(|&e| (e, Vec::new(), Vec::new())).collect();
-    let mut curves: Vec<(String, Vec<(f64, f64)>, Vec<(f64, f64)>, Vec<(f64, f64)>)> = Vec::new();
+    let mut curves: Vec<Curves> = Vec::new();
     for ((label, esc, dir, dname, amp), out) in meta.into_iter().zip(outs) {
         let p = process(&out, swd.t_start)?;
         let m = swd_metrics(&p, dir, dwell_end).map_err(|e| format!("run `{label}`: {e}"))?;
         let c = per_car.iter_mut().find(|c| c.0 == esc).ok_or("no car")?;
         let needs_y = amp >= 5.0 * a - 1e-9;
         let mut fail = |crit: &str, v: f64| {
-            c.2.push(json!({"run": label, "amplitude_deg": amp, "criterion": crit, "value": num(v)}));
+            c.2.push(
+                json!({"run": label, "amplitude_deg": amp, "criterion": crit, "value": num(v)}),
+            );
         };
-        if !(m.ratio_100 <= RATIO_100_MAX) {
+        // NaN (no peak) fails too.
+        let (ok100, ok175) = (m.ratio_100 <= RATIO_100_MAX, m.ratio_175 <= RATIO_175_MAX);
+        let ok_y = m.displacement >= DISPLACEMENT_MIN;
+        if !ok100 {
             fail("yaw_ratio_1_00s <= 0.35", m.ratio_100);
         }
-        if !(m.ratio_175 <= RATIO_175_MAX) {
+        if !ok175 {
             fail("yaw_ratio_1_75s <= 0.20", m.ratio_175);
         }
-        if needs_y && !(m.displacement >= DISPLACEMENT_MIN) {
-            fail("lateral_displacement_m >= 1.83 (amplitude >= 5A)", m.displacement);
+        if needs_y && !ok_y {
+            fail(
+                "lateral_displacement_m >= 1.83 (amplitude >= 5A)",
+                m.displacement,
+            );
         }
         c.1.push(json!({
             "name": label,
@@ -353,13 +379,18 @@ pub fn sine_with_dwell(o: &Options) -> Result<Report, String> {
             },
         }));
         let key = format!("ESC {} {dname}", if esc { "on" } else { "off" });
-        if !curves.iter().any(|c| c.0 == key) {
-            curves.push((key.clone(), Vec::new(), Vec::new(), Vec::new()));
+        if !curves.iter().any(|c| c.name == key) {
+            curves.push(Curves {
+                name: key.clone(),
+                r100: Vec::new(),
+                r175: Vec::new(),
+                y: Vec::new(),
+            });
         }
-        if let Some(cv) = curves.iter_mut().find(|c| c.0 == key) {
-            cv.1.push((amp, m.ratio_100));
-            cv.2.push((amp, m.ratio_175));
-            cv.3.push((amp, m.displacement));
+        if let Some(cv) = curves.iter_mut().find(|c| c.name == key) {
+            cv.r100.push((amp, m.ratio_100));
+            cv.r175.push((amp, m.ratio_175));
+            cv.y.push((amp, m.displacement));
         }
         runs.push((label, out));
     }
@@ -411,11 +442,11 @@ pub fn sine_with_dwell(o: &Options) -> Result<Report, String> {
         let mut lines: Vec<Line> = curves
             .iter()
             .map(|c| Line {
-                name: c.0.clone(),
+                name: c.name.clone(),
                 points: match which {
-                    1 => c.1.clone(),
-                    2 => c.2.clone(),
-                    _ => c.3.clone(),
+                    1 => c.r100.clone(),
+                    2 => c.r175.clone(),
+                    _ => c.y.clone(),
                 },
             })
             .collect();
@@ -436,9 +467,24 @@ pub fn sine_with_dwell(o: &Options) -> Result<Report, String> {
         name: "sine-with-dwell".into(),
         title: format!("sine with dwell, A = {a:.1} deg"),
         charts: vec![
-            mk("yaw rate 1.00 s after COS / peak", "ratio [1]", 1, Some(RATIO_100_MAX)),
-            mk("yaw rate 1.75 s after COS / peak", "ratio [1]", 2, Some(RATIO_175_MAX)),
-            mk("lateral displacement at BOS + 1.07 s", "Y [m]", 3, Some(DISPLACEMENT_MIN)),
+            mk(
+                "yaw rate 1.00 s after COS / peak",
+                "ratio [1]",
+                1,
+                Some(RATIO_100_MAX),
+            ),
+            mk(
+                "yaw rate 1.75 s after COS / peak",
+                "ratio [1]",
+                2,
+                Some(RATIO_175_MAX),
+            ),
+            mk(
+                "lateral displacement at BOS + 1.07 s",
+                "Y [m]",
+                3,
+                Some(DISPLACEMENT_MIN),
+            ),
         ],
     }];
     // The largest runs, ESC off against on.
@@ -452,19 +498,27 @@ pub fn sine_with_dwell(o: &Options) -> Result<Report, String> {
             title: title.into(),
             x_label: "t [s]".into(),
             y_label: y.into(),
-            lines: big
-                .iter()
-                .map(|(l, o)| line(o, l, |i| f(o, i)))
-                .collect(),
+            lines: big.iter().map(|(l, o)| line(o, l, |i| f(o, i))).collect(),
         };
         let deg = 180.0 / std::f64::consts::PI;
         figures.push(Figure {
             name: "sine-with-dwell-largest".into(),
-            title: format!("the largest runs ({:.0} deg, counter-clockwise)", amps[last - 1]),
+            title: format!(
+                "the largest runs ({:.0} deg, counter-clockwise)",
+                amps[last - 1]
+            ),
             charts: vec![
-                ts(&|o, i| o.trace.u[i][o.ix.delta_sw] * deg, "steering-wheel angle", "deg"),
+                ts(
+                    &|o, i| o.trace.u[i][o.ix.delta_sw] * deg,
+                    "steering-wheel angle",
+                    "deg",
+                ),
                 ts(&|o, i| o.trace.x[i][o.ix.r] * deg, "yaw rate", "deg/s"),
-                ts(&|o, i| o.trace.y[i][o.ix.a_y], "lateral acceleration", "m/s^2"),
+                ts(
+                    &|o, i| o.trace.y[i][o.ix.a_y],
+                    "lateral acceleration",
+                    "m/s^2",
+                ),
                 ts(&|o, i| o.trace.y[i][o.ix.beta] * deg, "sideslip", "deg"),
             ],
         });
@@ -576,7 +630,13 @@ pub fn fishhook(o: &Options) -> Result<Report, String> {
             for k in 0..4 {
                 lift_lines.push(Line {
                     name: format!("{} (50 mph)", names[k]),
-                    points: out.trace.t.iter().zip(&lift).map(|(t, l)| (*t, l[k])).collect(),
+                    points: out
+                        .trace
+                        .t
+                        .iter()
+                        .zip(&lift)
+                        .map(|(t, l)| (*t, l[k]))
+                        .collect(),
                 });
             }
         }
@@ -597,7 +657,10 @@ pub fn fishhook(o: &Options) -> Result<Report, String> {
     result["runs"] = Value::Array(rows);
     result["sis"] = Value::Array(sis_rows);
     let deg = 180.0 / std::f64::consts::PI;
-    let pick: Vec<&(String, Outcome)> = runs.iter().filter(|(l, _)| l.starts_with("fishhook_left-right")).collect();
+    let pick: Vec<&(String, Outcome)> = runs
+        .iter()
+        .filter(|(l, _)| l.starts_with("fishhook_left-right"))
+        .collect();
     let ts = |f: &dyn Fn(&Outcome, usize) -> f64, title: &str, y: &str| Chart {
         title: title.into(),
         x_label: "t [s]".into(),
@@ -605,7 +668,11 @@ pub fn fishhook(o: &Options) -> Result<Report, String> {
         lines: pick.iter().map(|(l, o)| line(o, l, |i| f(o, i))).collect(),
     };
     let charts = vec![
-        ts(&|o, i| o.trace.u[i][o.ix.delta_sw] * deg, "steering-wheel angle", "deg"),
+        ts(
+            &|o, i| o.trace.u[i][o.ix.delta_sw] * deg,
+            "steering-wheel angle",
+            "deg",
+        ),
         ts(&|o, i| o.trace.x[i][o.ix.phi] * deg, "roll angle", "deg"),
         ts(&|o, i| o.trace.x[i][o.ix.dphi] * deg, "roll rate", "deg/s"),
         Chart {

@@ -217,15 +217,13 @@ mod tests {
             esc.update(0.005, s);
         }
         let mut y = [0.0; reference::N_OUTPUTS];
-        reference::outputs(
-            0.0,
-            &esc.x,
-            &[0.01, 20.0],
-            &car().reference,
-            &mut y,
-        );
+        reference::outputs(0.0, &esc.x, &[0.01, 20.0], &car().reference, &mut y);
         let r_ss = y[reference::output::r_ss];
-        assert!((esc.r_ref - r_ss).abs() < 1e-9 * r_ss.abs(), "{} vs {r_ss}", esc.r_ref);
+        assert!(
+            (esc.r_ref - r_ss).abs() < 1e-9 * r_ss.abs(),
+            "{} vs {r_ss}",
+            esc.r_ref
+        );
         // The closed form v δ / (L + K v²).
         let p = car().reference;
         let l = p.l_f + p.l_r;
@@ -247,7 +245,10 @@ mod tests {
                 omega: [20.0 / 0.3; 4],
             },
         );
-        assert!(b[1] > 0.0 && b[0] == 0.0 && b[2] == 0.0 && b[3] == 0.0, "{b:?}");
+        assert!(
+            b[1] > 0.0 && b[0] == 0.0 && b[2] == 0.0 && b[3] == 0.0,
+            "{b:?}"
+        );
         assert!(esc.moment < 0.0);
         // Steering left hard with no yaw: understeer, the inner (left) rear wheel.
         let mut esc = Esc::new(Tuning::default(), car());
@@ -264,7 +265,10 @@ mod tests {
                 },
             );
         }
-        assert!(b[2] > 0.0 && b[0] == 0.0 && b[1] == 0.0 && b[3] == 0.0, "{b:?}");
+        assert!(
+            b[2] > 0.0 && b[0] == 0.0 && b[1] == 0.0 && b[3] == 0.0,
+            "{b:?}"
+        );
         // The reference is limited by the road: mu g / v.
         assert!((esc.r_ref - 0.9 * 9.81 / 20.0).abs() < 1e-12);
     }

@@ -40,6 +40,9 @@ pub struct Args {
     /// iso4138: the circle's radius [m].
     #[arg(long, default_value_t = 100.0)]
     pub radius: f64,
+    /// iso4138: the highest lateral-acceleration level [m/s²] (steps of 0.5).
+    #[arg(long, default_value_t = 12.0)]
+    pub max_a_y: f64,
     /// iso7401, ride: the speed [km/h] (80 unless given).
     #[arg(long)]
     pub speed_kmh: Option<f64>,
@@ -113,7 +116,11 @@ impl Args {
         if let Some(f) = &self.params {
             let names = match model {
                 Some(info) => info.param_names,
-                None => crate::vehicle::Vehicle::new(variant.unwrap_or(Variant::MagicFormula)).info.param_names,
+                None => {
+                    crate::vehicle::Vehicle::new(variant.unwrap_or(Variant::MagicFormula))
+                        .info
+                        .param_names
+                }
             };
             let v = crate::params::load(f, names).map_err(|e| format!("--params {e}"))?;
             set.extend(
@@ -128,6 +135,7 @@ impl Args {
             set,
             esc: OnOff::flag(self.esc),
             radius: self.radius,
+            max_a_y: self.max_a_y,
             speed_kmh: self.speed_kmh,
             class: self.class.clone(),
             length_m: self.length_m,
@@ -313,7 +321,11 @@ fn table(rows: &[Value]) -> String {
     for r in &flat {
         h.push_str("<tr>");
         for c in &cols {
-            let v = r.iter().find(|(k, _)| k == c).map(|(_, v)| v.clone()).unwrap_or(Value::Null);
+            let v = r
+                .iter()
+                .find(|(k, _)| k == c)
+                .map(|(_, v)| v.clone())
+                .unwrap_or(Value::Null);
             let class = match &v {
                 Value::Bool(false) if c.ends_with("pass") => " class=\"fail\"",
                 Value::Bool(true) if c == "two_wheel_lift" => " class=\"fail\"",
@@ -341,7 +353,9 @@ fn page(r: &Report, svgs: &[String]) -> String {
         cell(&res["car"]["spec"])
     ));
     if let Some(v) = res["verdict"].as_str() {
-        h.push_str(&format!("<h2>Verdict: <span class=\"{v}\">{v}</span></h2>\n"));
+        h.push_str(&format!(
+            "<h2>Verdict: <span class=\"{v}\">{v}</span></h2>\n"
+        ));
     }
     h.push_str("<h2>Metrics</h2>\n<table>\n");
     for (k, u) in res["units"].as_object().into_iter().flatten() {
@@ -362,7 +376,10 @@ fn page(r: &Report, svgs: &[String]) -> String {
     if let Some(cars) = res["cars"].as_object() {
         for (k, c) in cars {
             let v = c["verdict"].as_str().unwrap_or("?");
-            h.push_str(&format!("<h2>{} — <span class=\"{v}\">{v}</span></h2>\n", esc(k)));
+            h.push_str(&format!(
+                "<h2>{} — <span class=\"{v}\">{v}</span></h2>\n",
+                esc(k)
+            ));
             if let Some(rows) = c["runs"].as_array() {
                 h.push_str(&table(rows));
             }
