@@ -384,6 +384,8 @@ pub enum Steer {
     Fishhook(crate::steer::Fishhook),
     /// Constant radius (ISO 4138), a PI on the yaw rate ([`crate::steer::Circle`]).
     Circle(crate::steer::Circle),
+    /// Slowly increasing steer held at a lateral acceleration ([`crate::steer::Ramp`]).
+    Ramp(crate::steer::Ramp),
     /// Seeded random steer (ISO 7401 frequency response, [`crate::steer::RandomSteer`]).
     Random(crate::steer::RandomSteer),
     /// The path-following driver on the lane-change path.
@@ -564,7 +566,9 @@ impl Steer {
             Steer::SineWithDwell(ref s) => s.angle(t),
             // The random steer's sines are summed by its precomputed law
             // (`steer::RandomLaw`), the closed-loop steers read the car.
-            Steer::Random(_) | Steer::Fishhook(_) | Steer::Circle(_) => return None,
+            Steer::Random(_) | Steer::Fishhook(_) | Steer::Circle(_) | Steer::Ramp(_) => {
+                return None
+            }
             Steer::Driver | Steer::Nmpc(_) => return None,
         })
     }
@@ -1413,6 +1417,7 @@ impl Steer {
             Steer::Fishhook(s) => s.validate()?,
             Steer::Circle(s) => s.validate()?,
             Steer::Random(s) => s.validate()?,
+            Steer::Ramp(s) => s.validate()?,
             Steer::Driver | Steer::Nmpc(_) => {
                 if !has_course {
                     return Err(KeyError::new(

@@ -236,6 +236,7 @@ impl<'a> Controllers<'a> {
             law: match &sc.steer {
                 Steer::Fishhook(c) => Some(crate::steer::SteerLaw::fishhook(c)),
                 Steer::Circle(c) => Some(crate::steer::SteerLaw::circle(c)),
+                Steer::Ramp(c) => Some(crate::steer::SteerLaw::ramp(c)),
                 _ => None,
             },
             random: match &sc.steer {
@@ -249,10 +250,10 @@ impl<'a> Controllers<'a> {
         }
     }
 
-    /// Whether [`Self::sample`] reads its outputs `y` (only the ARC's lateral
-    /// acceleration does).
+    /// Whether [`Self::sample`] reads its outputs `y` (only the ARC's and the ramp
+    /// steer's lateral acceleration do).
     fn reads_outputs(&self) -> bool {
-        self.arc.is_some()
+        self.arc.is_some() || matches!(self.sc.steer, Steer::Ramp(_))
     }
 
     /// The inputs to hold from `t` on, from the state `x` and the sensed outputs `y`.
@@ -294,6 +295,7 @@ impl<'a> Controllers<'a> {
                 roll_rate: x[ix.dphi],
                 yaw_rate: x[ix.r],
                 speed: x[ix.v_x].hypot(x[ix.v_y]),
+                a_y: y[ix.a_y],
             };
             steer = Some(law.sample(t, self.dt, sensed, self.wheelbase, self.i_s));
         }

@@ -166,6 +166,35 @@ impl Circle {
     }
 }
 
+/// `kind = "ramp"`: the slowly increasing steer (NHTSA SIS): the wheel turns at
+/// `rate_deg_s` from `t_start` until the lateral acceleration reaches `stop_g`, then
+/// holds that angle.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Ramp {
+    /// Steering rate \[deg/s\] (positive: left).
+    pub rate_deg_s: f64,
+    /// Start \[s\].
+    #[serde(default = "one")]
+    pub t_start: f64,
+    /// The lateral acceleration \[g\] at which the angle is held.
+    #[serde(default = "stop_ramp")]
+    pub stop_g: f64,
+}
+
+fn stop_ramp() -> f64 {
+    0.55
+}
+
+impl Ramp {
+    /// Its keys.
+    pub fn validate(&self) -> Result<(), KeyError> {
+        finite(self.rate_deg_s, "steer.rate_deg_s")?;
+        nonneg(self.t_start, "steer.t_start")?;
+        positive(self.stop_g, "steer.stop_g")
+    }
+}
+
 /// `kind = "random"`: a seeded random steer for a frequency response (ISO 7401 §12):
 /// sines at every `1/duration_of_record` step of `[f_min_hz, f_max_hz]` with equal
 /// amplitudes and uniform random phases, scaled to `rms_deg`; faded in and out over one
@@ -310,6 +339,8 @@ pub enum SteerLaw {
     Fishhook(Fishhook, FishhookState),
     /// The circle's PI.
     Circle(Circle, f64),
+    /// The ramp, and the angle it holds once it stopped.
+    Ramp(Ramp, Option<f64>),
 }
 
 /// The fishhook's progress.
@@ -327,6 +358,8 @@ pub struct Sensed {
     pub yaw_rate: f64,
     /// Speed over ground \[m/s\].
     pub speed: f64,
+    /// Lateral acceleration \[m/s²\].
+    pub a_y: f64,
 }
 
 impl SteerLaw {
@@ -338,6 +371,11 @@ impl SteerLaw {
     /// The law of a circle.
     pub fn circle(cfg: &Circle) -> Self {
         SteerLaw::Circle(cfg.clone(), 0.0)
+    }
+
+    /// The law of a ramp.
+    pub fn ramp(cfg: &Ramp) -> Self {
+        SteerLaw::Ramp(cfg.clone(), None)
     }
 
     /// The steering-wheel angle to hold from `t` \[rad\] (the car's wheelbase `l` and
@@ -374,6 +412,16 @@ impl SteerLaw {
                         }
                     }
                 }
+            }
+            SteerLaw::Ramp(c, held) => {
+                if let Some(a) = held {
+                    return *a;
+                }
+                let angle = c.rate_deg_s.to_radians() * (t - c.t_start).max(0.0);
+                if s.a_y.abs() >= c.stop_g * 9.81 {
+                    *held = Some(angle);
+                }
+                angle
             }
             SteerLaw::Circle(c, integral) => {
                 if t < c.t_start {

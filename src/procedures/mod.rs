@@ -184,6 +184,12 @@ pub fn scenario(
 
 /// Runs `scs` (as lanes of ensembles, on every core); the first failure is the error.
 pub fn run_all(scs: &[Scenario]) -> Result<Vec<Outcome>, String> {
+    run_each(scs)?.into_iter().collect()
+}
+
+/// Runs `scs` as [`run_all`] does; each run's own failure (a car that rolled over and
+/// left the model's range) is its result.
+pub fn run_each(scs: &[Scenario]) -> Result<Vec<Result<Outcome, String>>, String> {
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let per = scs
         .len()
@@ -203,9 +209,10 @@ pub fn run_all(scs: &[Scenario]) -> Result<Vec<Outcome>, String> {
     if flat.len() != scs.len() {
         return Err("a run's thread stopped".into());
     }
-    flat.into_iter()
+    Ok(flat
+        .into_iter()
         .map(|r| r.map_err(|e| e.to_string()))
-        .collect()
+        .collect())
 }
 
 /// A metric with its unit, into `metrics` and `units`.

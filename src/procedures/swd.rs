@@ -11,7 +11,7 @@ use crate::sim::Outcome;
 const G: f64 = 9.81;
 /// The SIS's steering rate [deg/s].
 pub const SIS_RATE: f64 = 13.5;
-/// The SIS's ramp [s] (to 162°: past 0.5 g on any car that reaches it).
+/// The SIS's longest ramp \[s\] (to 162°; the wheel is held where a_y reaches 0.55 g).
 const SIS_RAMP: f64 = 12.0;
 /// The regression range of the SIS [g] (NHTSA's data processing).
 pub const SIS_FIT: (f64, f64) = (0.1, 0.375);
@@ -128,9 +128,9 @@ fn sis_runs(o: &Options) -> Result<Sis, String> {
         for k in 1..=3 {
             let label = format!("sis_{name}_{k}");
             let text = format!(
-                "duration = {d}\nspeed_kmh = 80.0\n[integrator]\nmethod = \"rk4\"\ndt = 0.001\n[steer]\nkind = \"step\"\nangle_deg = {a}\nt_start = 1.0\nramp = {SIS_RAMP}\n",
+                "duration = {d}\nspeed_kmh = 80.0\n[integrator]\nmethod = \"rk4\"\ndt = 0.001\n[steer]\nkind = \"ramp\"\nrate_deg_s = {r}\nt_start = 1.0\nstop_g = 0.55\n",
                 d = 1.0 + SIS_RAMP + 0.5,
-                a = dir * SIS_RATE * SIS_RAMP,
+                r = dir * SIS_RATE,
             );
             scs.push(scenario(o, &label, &text, None)?);
             labels.push((label, dir, name));
@@ -329,12 +329,22 @@ pub fn sine_with_dwell(o: &Options) -> Result<Report, String> {
             }
         }
     }
-    let outs = run_all(&scs)?;
+    let outs = super::run_each(&scs)?;
     let dwell_end = swd.t_start + 0.75 / swd.frequency_hz + swd.dwell;
     let mut per_car: Vec<(bool, Vec<Value>, Vec<Value>)> =
         cars.iter().map(|&e| (e, Vec::new(), Vec::new())).collect();
     let mut curves: Vec<Curves> = Vec::new();
     for ((label, esc, dir, dname, amp), out) in meta.into_iter().zip(outs) {
+        let out = match out {
+            Ok(o) => o,
+            Err(e) => {
+                // A car that left the model's range (a spin into a rollover) fails the run.
+                let c = per_car.iter_mut().find(|c| c.0 == esc).ok_or("no car")?;
+                c.2.push(json!({"run": label, "amplitude_deg": amp, "criterion": "the run failed (left the model's range)", "error": e}));
+                c.1.push(json!({"name": label, "esc": if esc { "on" } else { "off" }, "direction": dname, "amplitude_deg": amp, "error": e}));
+                continue;
+            }
+        };
         let p = process(&out, swd.t_start)?;
         let m = swd_metrics(&p, dir, dwell_end).map_err(|e| format!("run `{label}`: {e}"))?;
         let c = per_car.iter_mut().find(|c| c.0 == esc).ok_or("no car")?;
@@ -595,11 +605,24 @@ pub fn fishhook(o: &Options) -> Result<Report, String> {
             meta.push((label, dname, mph));
         }
     }
-    let outs = run_all(&scs)?;
+    let outs = super::run_each(&scs)?;
     let mut rows = Vec::new();
     let mut failed = Vec::new();
     let mut lift_lines = Vec::new();
     for ((label, dname, mph), out) in meta.into_iter().zip(outs) {
+        let out = match out {
+            Ok(o) => o,
+            Err(e) => {
+                // The car left the model's range: a wheel a metre off the road (it rolled
+                // over), or another state beyond its plausible magnitude.
+                let rolled = ["z_u_fl", "z_u_fr", "z_u_rl", "z_u_rr", "phi"]
+                    .iter()
+                    .any(|n| e.contains(&format!("state `{n}`")));
+                failed.push(json!({"run": label, "criterion": if rolled { "rolled over (the run left the model's range)" } else { "the run failed" }, "speed_mph": mph, "error": e}));
+                rows.push(json!({"name": label, "order": dname, "speed_mph": mph, "amplitude_deg": amp, "two_wheel_lift": rolled, "error": e}));
+                continue;
+            }
+        };
         let lift = wheel_lift(&out)?;
         let max: [f64; 4] = std::array::from_fn(|k| lift.iter().fold(0.0_f64, |m, l| m.max(l[k])));
         let two = lift.iter().any(|l| {
