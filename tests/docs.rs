@@ -103,5 +103,5 @@ fn the_tour_pages_examples_check() {
             pages += 1;
         }
     }
-    assert_eq!(pages, 11, "one page per tour step");
+    assert_eq!(pages, 12, "one page per tour step");
 }
