@@ -212,13 +212,7 @@ pub fn run(o: &Options) -> Result<Report, String> {
     super::check_speed(&probe, kmh, "--speed-kmh")?;
     let veh = crate::vehicle::Vehicle::of(&probe);
     let ix = veh.ix;
-    let pa = |n: &str| {
-        veh.info
-            .param_names
-            .iter()
-            .position(|k| *k == n)
-            .map(|i| probe.params.get(n).copied().unwrap_or(veh.p0[i]))
-    };
+    let pa = |n: &str| super::param(&probe, n);
     let (a, b) = (pa("a").unwrap_or(1.14), pa("b").unwrap_or(1.4));
     let wheelbase = a + b;
     // The rear wheels stay on the profile's first period.
