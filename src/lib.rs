@@ -38,7 +38,7 @@ pub mod tyres;
 pub use any_model::{linearize, run};
 pub use data::{fit, measured, params};
 pub use engine::{bump, control, nmpc, output, road, scenario, sim, steer, sweep, vehicle};
-pub use published::lfdm;
+pub use published::{commonroad, lfdm};
 pub use tyres::tyre;
 
 #[cfg(feature = "cli")]

@@ -5,8 +5,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use symdyn::cli::commands::{
-    bump, check, codegen, compare, fit, fmu, linearize, models, procedure, replay, report, run,
-    scenarios, simulate, sweep, sweep_merge, tyre,
+    bump, check, codegen, commonroad, compare, fit, fmu, linearize, models, procedure, replay,
+    report, run, scenarios, simulate, sweep, sweep_merge, tyre,
 };
 
 /// symdyn: equations of motion in, fast allocation-free Rust out.
@@ -26,6 +26,9 @@ enum Cmd {
     /// Generate the standalone file of a model spec (Rust, C or CasADi); Rust crates
     /// embed through `symdyn_codegen::Builder` in a build script instead.
     Codegen(codegen::Args),
+    /// CommonRoad's init functions: the full initial state of a CommonRoad model
+    /// (model-spec/commonroad/) from its short one [x, y, delta, v, psi(, psi_dot, beta)].
+    CommonroadInit(commonroad::Args),
     /// Check a spec and print its diagnostics; exit status 1 on error.
     Check(check::Args),
     /// Integrate any model (of model-spec/ by name, or a spec file FILE.model) from its X0
@@ -91,6 +94,7 @@ fn main() -> ExitCode {
     match cmd {
         Cmd::Fmu(a) => a.run(),
         Cmd::Codegen(a) => a.run(),
+        Cmd::CommonroadInit(a) => a.run(),
         Cmd::Check(a) => a.run(),
         Cmd::Run(a) => a.run(),
         Cmd::Models(a) => a.run(),

@@ -11,6 +11,7 @@ mod big_models;
 mod builtins;
 mod c99;
 mod cli;
+mod commonroad;
 mod convergence;
 mod discrete;
 mod docs;

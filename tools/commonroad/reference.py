@@ -174,10 +174,68 @@ def zero_velocity():
             f = FUNCS[model]
             x = odeint(lambda x, _t: f(list(x), u, p), x0[model], t, rtol=1e-12, atol=1e-12)
             res[model] = [float(v) for v in x[-1]]
+        # MB by classical RK4 at 1e-4 s (odeint stops on it): the final state, or the time
+        # a state became non-finite.
+        x = np.array(x0["mb"], float)
+        h = 1e-4
+        stop = None
+        f = FUNCS["mb"]
+        with np.errstate(all="ignore"):
+            for k in range(10000):
+                fx = lambda y: np.array(f(list(y), u, p))
+                k1 = fx(x)
+                k2 = fx(x + 0.5 * h * k1)
+                k3 = fx(x + 0.5 * h * k2)
+                k4 = fx(x + h * k3)
+                x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+                if not np.all(np.isfinite(x)):
+                    stop = (k + 1) * h
+                    break
+        rk4 = {"non_finite_at": stop} if stop is not None else {"final": [float(v) for v in x]}
         published = dict(GT_2020A.get(name, {}))
         published["mb"] = MB_GT_2020A[name]
-        out["cases"][name] = {"u": u, "odeint_3_0_2": res, "published_2020a": published}
+        out["cases"][name] = {"u": u, "odeint_3_0_2": res, "mb_rk4_3_0_2": rk4,
+                              "published_2020a": published}
     with open(DATA / "zero_velocity.json", "w") as f:
+        json.dump(out, f, indent=1)
+
+
+# Their unit tests' points and published derivatives (test_derivatives.py of 3.0.2;
+# vehicle 2, KST vehicle 4, u = [0.15, 0.63 g]).
+UNIT = {
+    "ks": ([3.9579422297936526, 0.0391650102771405, 0.0378491427211811, 16.3546957860883566, 0.0294717351052816],
+           [16.3475935934250209, 0.4819314886013121, 0.15, 5.1464424102339752, 0.2401426578627629]),
+    "kst": ([3.9579422297936526, 0.0391650102771405, 0.0378491427211811, 16.3546957860883566, 0.0294717351052816, 0.0294717351052816],
+            [16.3475935934250209, 0.4819314886013121, 0.15, 5.501539201758522, 0.1720297150523055, -0.23152742969444276]),
+    "st": ([2.0233348142065677, 0.0041907137716636, 0.0197545248559617, 15.7216236334290116, 0.0025857914776859, 0.0529001056654038, 0.0033012170610298],
+           [15.7213512030862397, 0.0925527979719355, 0.15, 5.3536773276413925, 0.0529001056654038, 0.6435589397748606, 0.0313297971641291]),
+    "std": ([2.0233348142065677, 0.0041907137716636, 0.0197545248559617, 15.7216236334290116, 0.0025857914776859, 0.0529001056654038, 0.0033012170610298, 53.6551710641082451, 56.7917911784219598],
+            [15.72135120308624, 0.09255279797193551, 0.15, 11.359186518121511, 0.0529001056654038, 0.5870894694428362, -0.007910389538735838, -1403.4833546513996, 72.25313872307531]),
+}
+
+
+def unit_points():
+    """Their unit tests' points: the published derivatives and what 3.0.2 computes there
+    (its STD differs from its own published numbers), and MB's point and numbers."""
+    import inspect
+    import vehiclemodels.unit_tests.test_derivatives as t
+    src = inspect.getsource(t)
+    out = {}
+    for model, (x, gt) in UNIT.items():
+        p = setup_vehicle_parameters(4 if model == "kst" else 2)
+        out[model] = {"x": x, "u": [0.15, 0.63 * G], "published": gt,
+                      "computed_3_0_2": list(FUNCS[model](list(x), [0.15, 0.63 * G], p))}
+    # MB: the point and the ground truth as the test file writes them.
+    def array_after(name):
+        i = src.index(name + " = [")
+        j = src.index("]", i)
+        return [float(v) for v in src[i + len(name) + 4:j].replace("\n", " ").split(",")]
+    x_mb = array_after("x_mb")
+    gt_mb = array_after("f_mb_gt")
+    p = setup_vehicle_parameters(2)
+    out["mb"] = {"x": x_mb, "u": [0.15, 0.63 * G], "published": gt_mb,
+                 "computed_3_0_2": list(vehicle_dynamics_mb(list(x_mb), [0.15, 0.63 * G], p))}
+    with open(DATA / "unit_tests.json", "w") as f:
         json.dump(out, f, indent=1)
 
 
@@ -207,6 +265,7 @@ if __name__ == "__main__":
     params_files()
     derivatives()
     zero_velocity()
+    unit_points()
     inits()
     licence()
     print("wrote", DATA, "and", PARAMS)

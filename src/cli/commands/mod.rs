@@ -10,6 +10,7 @@ use crate::vehicle::Variant;
 pub mod bump;
 pub mod check;
 pub mod codegen;
+pub mod commonroad;
 pub mod compare;
 pub mod fit;
 pub mod fmu;
