@@ -29,6 +29,9 @@ enum Cmd {
     /// CommonRoad's init functions: the full initial state of a CommonRoad model
     /// (model-spec/commonroad/) from its short one [x, y, delta, v, psi(, psi_dot, beta)].
     CommonroadInit(commonroad::Args),
+    /// The 14-DOF car and CommonRoad's multi-body model on the same steer and speed (a
+    /// step steer and the lane change): overlays, CSVs and DIR/commonroad.html.
+    CommonroadCompare(commonroad::Compare),
     /// Check a spec and print its diagnostics; exit status 1 on error.
     Check(check::Args),
     /// Integrate any model (of model-spec/ by name, or a spec file FILE.model) from its X0
@@ -95,6 +98,7 @@ fn main() -> ExitCode {
         Cmd::Fmu(a) => a.run(),
         Cmd::Codegen(a) => a.run(),
         Cmd::CommonroadInit(a) => a.run(),
+        Cmd::CommonroadCompare(a) => a.run(),
         Cmd::Check(a) => a.run(),
         Cmd::Run(a) => a.run(),
         Cmd::Models(a) => a.run(),

@@ -1014,6 +1014,34 @@ fn read_tir(path: &str, prefix: &str) -> PyResult<(Coefficients, Vec<String>)> {
     Ok((params, t.warnings))
 }
 
+/// CommonRoad's `init_<model>` (`symdyn::commonroad::init`): the full initial state of
+/// `model` (ks, kst, st, std, mb) from the short state, with CommonRoad vehicle
+/// `vehicle`'s parameters (the spec's defaults without it) and `params` by name over them.
+#[pyfunction]
+#[pyo3(signature = (model, state, alpha=None, vehicle=None, params=None))]
+fn commonroad_init(
+    model: &str,
+    state: Vec<f64>,
+    alpha: Option<f64>,
+    vehicle: Option<u32>,
+    params: Option<Vec<(String, f64)>>,
+) -> PyResult<Vec<f64>> {
+    let info = symdyn::commonroad::model(model).map_err(value_error)?;
+    let mut p = match vehicle {
+        Some(v) => symdyn::commonroad::vehicle_params(v, model).map_err(value_error)?,
+        None => info.param_defaults.to_vec(),
+    };
+    for (k, v) in params.unwrap_or_default() {
+        let i = info
+            .param_names
+            .iter()
+            .position(|n| *n == k)
+            .ok_or_else(|| value_error(format!("{}: no parameter `{k}`", info.name)))?;
+        p[i] = v;
+    }
+    symdyn::commonroad::init(model, &state, alpha, &p).map_err(value_error)
+}
+
 /// The grid of `axes` (`[(key, [values])]`), checked.
 fn grid(axes: Vec<(String, Vec<f64>)>) -> PyResult<Grid> {
     Grid::new(
@@ -1157,6 +1185,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(read_tir, m)?)?;
+    m.add_function(wrap_pyfunction!(commonroad_init, m)?)?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_cases, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_check, m)?)?;

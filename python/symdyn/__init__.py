@@ -33,6 +33,7 @@ __all__ = [
     "sweep",
     "sweep_cases",
     "read_tir",
+    "commonroad_init",
     "tyre_params",
     "fit",
 ]
@@ -75,6 +76,28 @@ def read_tir(path: str, prefix: str = "tyre_f_") -> Tuple[Dict[str, float], List
     naming the line and the key."""
     params, warnings = _native.read_tir(str(path), prefix)
     return dict(params), list(warnings)
+
+
+def commonroad_init(
+    model: str,
+    state: Sequence[float],
+    alpha: Optional[float] = None,
+    vehicle: Optional[int] = None,
+    params: Optional[Mapping[str, float]] = None,
+) -> np.ndarray:
+    """CommonRoad's ``init_<model>``: the full initial state of ``commonroad_<model>``
+    (``ks``, ``kst``, ``st``, ``std``, ``mb``) from its short state ``[x, y, delta, v, psi]``
+    (KS, KST) or ``[x, y, delta, v, psi, psi_dot, beta]`` (ST, STD, MB), ``alpha`` the
+    trailer's hitch angle (KST). ``vehicle`` (1-3, 4 for KST) takes CommonRoad's parameter
+    set, ``params`` overrides by name. A wrong length or name raises ValueError."""
+    x = _native.commonroad_init(
+        model,
+        [float(v) for v in state],
+        None if alpha is None else float(alpha),
+        vehicle,
+        None if params is None else [(k, float(v)) for k, v in params.items()],
+    )
+    return np.asarray(x)
 
 
 def tyre_params(model: "Model", files: Mapping[str, str], params: Optional[Sequence[float]] = None) -> np.ndarray:

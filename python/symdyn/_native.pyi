@@ -146,6 +146,13 @@ def fit(
 ) -> str:
     """fit.json's text of ``symdyn fit``."""
     ...
+def commonroad_init(
+    model: str,
+    state: List[float],
+    alpha: Optional[float] = None,
+    vehicle: Optional[int] = None,
+    params: Optional[List[Tuple[str, float]]] = None,
+) -> List[float]: ...
 def read_tir(path: str, prefix: str = "tyre_f_") -> Tuple[List[Tuple[str, float]], List[str]]:
     """The .tir file's coefficients as ``(prefix + KEY, value)`` pairs, and its warnings."""
     ...

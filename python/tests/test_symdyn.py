@@ -396,3 +396,20 @@ def test_from_spec_raises_the_located_diagnostics(tmp_path):
     spec.write_text(SPEC.replace("- c * v", "- cc * v"))
     with pytest.raises(ValueError, match=r"bad\.model:9:"):
         symdyn.Model.from_spec(str(spec))
+
+
+def test_commonroad_models_and_their_init_functions():
+    # Their unit test's KS point (vehicle 2, u = [0.15, 0.63 g]): the published derivative.
+    ks = symdyn.Model("commonroad_ks")
+    x = [3.9579422297936526, 0.0391650102771405, 0.0378491427211811, 16.3546957860883566, 0.0294717351052816]
+    f = ks.rhs(np.array(x), np.array([0.15, 0.63 * 9.81]))
+    want = [16.3475935934250209, 0.4819314886013121, 0.15, 5.1464424102339752, 0.2401426578627629]
+    assert np.allclose(f, want, rtol=0, atol=1e-14)
+    # init_mb: 29 states, the wheel speeds v cos(beta) / R_w, the tyres' static deflection.
+    x0 = symdyn.commonroad_init("mb", [0, 0, 0, 20.0, 0, 0, 0], vehicle=1)
+    mb = symdyn.Model("commonroad_mb")
+    assert len(x0) == len(mb.state_names) == 29
+    assert x0[23] == 20.0 / 0.344
+    assert symdyn.commonroad_init("kst", [0, 0, 0, 5.0, 0], alpha=0.1)[-1] == 0.1
+    with pytest.raises(ValueError, match="5 entries"):
+        symdyn.commonroad_init("ks", [0, 0, 0])

@@ -9,7 +9,7 @@ use rand::{Rng, SeedableRng};
 
 /// The reference spatial frequency n₀ [cycles/m].
 pub const N0: f64 = 0.1;
-/// The classes, A to H, with the geometric mean of each class's Gd(n₀) [m³]
+/// The classes, A to H, with the geometric mean of each class's Gd(n₀) \[m³\]
 /// (ISO 8608 Table; the value a class means here).
 pub const CLASSES: [(char, f64); 8] = [
     ('A', 16e-6),
@@ -22,7 +22,7 @@ pub const CLASSES: [(char, f64); 8] = [
     ('H', 262144e-6),
 ];
 
-/// The geometric-mean Gd(n₀) [m³] of class `c` (A..H, either case).
+/// The geometric-mean Gd(n₀) \[m³\] of class `c` (A..H, either case).
 pub fn class_value(c: &str) -> Result<f64, String> {
     let mut chars = c.trim().chars();
     match (chars.next().map(|c| c.to_ascii_uppercase()), chars.next()) {
@@ -35,12 +35,12 @@ pub fn class_value(c: &str) -> Result<f64, String> {
     }
 }
 
-/// The class's displacement PSD at `n` [m³] (one-sided, per cycles/m).
+/// The class's displacement PSD at `n` \[m³\] (one-sided, per cycles/m).
 pub fn psd(gd0: f64, n: f64) -> f64 {
     gd0 * (n / N0).powi(-2)
 }
 
-/// The analytic RMS height [m] of a class's profile over `[n1, n2]` (w = 2):
+/// The analytic RMS height \[m\] of a class's profile over `[n1, n2]` (w = 2):
 /// `σ² = Gd(n₀) n₀² (1/n₁ − 1/n₂)`.
 pub fn rms(gd0: f64, n1: f64, n2: f64) -> f64 {
     (gd0 * N0 * N0 * (1.0 / n1 - 1.0 / n2)).sqrt()

@@ -13,10 +13,10 @@ const G: f64 = 9.81;
 pub const SIS_RATE: f64 = 13.5;
 /// The SIS's longest ramp \[s\] (to 162°; the wheel is held where a_y reaches 0.55 g).
 const SIS_RAMP: f64 = 12.0;
-/// The regression range of the SIS [g] (NHTSA's data processing).
+/// The regression range of the SIS \[g\] (NHTSA's data processing).
 pub const SIS_FIT: (f64, f64) = (0.1, 0.375);
 
-/// The steering-wheel angle [deg], yaw rate [deg/s] and lateral acceleration [m/s²] of a
+/// The steering-wheel angle \[deg\], yaw rate [deg/s] and lateral acceleration [m/s²] of a
 /// run, filtered as NHTSA processes them (12-pole zero-phase Butterworth: 10 Hz on the
 /// angle, 6 Hz on yaw rate and a_y) and zeroed by their means over the 1.0 s before the
 /// steering rate first exceeds 75 deg/s (before the start of steer when it never does).
@@ -543,10 +543,10 @@ pub fn sine_with_dwell(o: &Options) -> Result<Report, String> {
 
 /// Two-wheel lift: both tyres of one side at least this far off the road at once \[mm\].
 pub const TWO_WHEEL_LIFT_MM: f64 = 50.8;
-/// The fishhook's entry speeds [mph].
+/// The fishhook's entry speeds \[mph\].
 pub const FISHHOOK_MPH: [f64; 5] = [35.0, 40.0, 45.0, 47.5, 50.0];
 
-/// Each wheel's height above the road [mm] at each row of `o`: the tyre's free
+/// Each wheel's height above the road \[mm\] at each row of `o`: the tyre's free
 /// clearance `z_u − z_r − F_z0/k_t` where positive (the point-contact tyre leaves the
 /// road at zero deflection), zero on the road.
 pub fn wheel_lift(o: &Outcome) -> Result<Vec<[f64; 4]>, String> {

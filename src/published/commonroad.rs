@@ -211,3 +211,95 @@ pub fn init(model: &str, s: &[f64], alpha: Option<f64>, p: &[f64]) -> Result<Vec
         }
     })
 }
+
+/// `commonroad_mb` driven as a run of the 14-DOF car was: the same road-wheel angle
+/// (the steering wheel over `i_s`), followed by a steering-velocity law (20/s, inside
+/// CommonRoad's own rate limit), and the same speed, followed by a PI on `a_long`; RK4 at
+/// 0.25 ms from `init_mb` at the run's initial speed. One row per row of the run.
+#[derive(Clone, Debug)]
+pub struct Drive {
+    /// Time \[s\].
+    pub t: Vec<f64>,
+    /// Position x, y \[m\], yaw rate [rad/s], lateral acceleration [m/s²] (`v_x ψ̇ + v̇_y`),
+    /// sideslip \[rad\], roll \[rad\] in symdyn's sense (right side down positive; MB's own
+    /// roll is positive left side down), speed [m/s], road-wheel angle \[rad\]: one row each.
+    pub rows: Vec<[f64; 8]>,
+}
+
+/// Column names of [`Drive::rows`].
+pub const DRIVE_COLUMNS: [&str; 8] = [
+    "x", "y", "yaw_rate", "a_y", "beta", "roll", "speed", "delta",
+];
+
+/// `commonroad_mb` with parameters `p` driven along the 14-DOF run `o` (see [`Drive`]).
+pub fn drive(o: &crate::sim::Outcome, p: &[f64]) -> Result<Drive, String> {
+    let info = model("mb")?;
+    let ix = o.ix;
+    let tr = &o.trace;
+    let i_s = o.params[ix.p_i_s];
+    let delta_ref: Vec<f64> = tr.u.iter().map(|u| u[ix.delta_sw] / i_s).collect();
+    let v_ref: Vec<f64> = tr.x.iter().map(|x| x[ix.v_x]).collect();
+    let at = |v: &[f64], t: f64| crate::procedures::signal::interp(&tr.t, v, t);
+    let s0 = [0.0, 0.0, delta_ref[0], v_ref[0], 0.0, 0.0, 0.0];
+    let mut x: [f64; 29] = init("mb", &s0, None, p)?
+        .try_into()
+        .map_err(|_| "init_mb gives 29 states")?;
+    let st = |n: &str| info.state_names.iter().position(|k| *k == n).unwrap_or(0);
+    let (id, ivx, ivy, ipsi_dot, iphi) =
+        (st("delta"), st("v_x"), st("v_y"), st("psi_dot"), st("phi"));
+    let h = 2.5e-4;
+    let mut integral = 0.0;
+    let mut t = 0.0;
+    let mut out = Drive {
+        t: Vec::with_capacity(tr.t.len()),
+        rows: Vec::with_capacity(tr.t.len()),
+    };
+    let f = |x: &[f64; 29], u: &[f64; 2], dx: &mut [f64; 29]| {
+        (info.rhs)(0.0, x, u, p, dx).map_err(|e| e.to_string())
+    };
+    for &t_row in &tr.t {
+        // The inputs of this step, held (a 0.25 ms controller).
+        while t < t_row - 1e-12 {
+            let e_v = at(&v_ref, t) - x[ivx];
+            integral = (integral + e_v * h).clamp(-5.0, 5.0);
+            let u = [
+                20.0 * (at(&delta_ref, t) - x[id]),
+                2.0 * e_v + 0.5 * integral,
+            ];
+            let mut k = [[0.0; 29]; 4];
+            f(&x, &u, &mut k[0])?;
+            let y: [f64; 29] = std::array::from_fn(|i| x[i] + 0.5 * h * k[0][i]);
+            f(&y, &u, &mut k[1])?;
+            let y: [f64; 29] = std::array::from_fn(|i| x[i] + 0.5 * h * k[1][i]);
+            f(&y, &u, &mut k[2])?;
+            let y: [f64; 29] = std::array::from_fn(|i| x[i] + h * k[2][i]);
+            f(&y, &u, &mut k[3])?;
+            for i in 0..29 {
+                x[i] += h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+            }
+            t += h;
+            if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+                return Err(format!(
+                    "commonroad_mb: state `{}` is not finite at t = {t:.4} s",
+                    info.state_names[i]
+                ));
+            }
+        }
+        let mut dx = [0.0; 29];
+        let u = [0.0, 0.0];
+        f(&x, &u, &mut dx)?;
+        let beta = x[ivy].atan2(x[ivx].max(0.1));
+        out.t.push(t_row);
+        out.rows.push([
+            x[0],
+            x[1],
+            x[ipsi_dot],
+            x[ivx] * x[ipsi_dot] + dx[ivy],
+            beta,
+            -x[iphi],
+            x[ivx].hypot(x[ivy]),
+            x[id],
+        ]);
+    }
+    Ok(out)
+}

@@ -1,6 +1,6 @@
 //! Electronic stability control (ESC) for the 14-DOF car, written the way an ECU embeds
 //! symdyn's output: `#![no_std]`, no allocation, and the generated reference model
-//! ([`reference`], from `model-spec/controllers/esc_reference.model`, the linear single
+//! ([`mod@reference`], from `model-spec/controllers/esc_reference.model`, the linear single
 //! track) made at build time by `symdyn_codegen::Builder` in `build.rs`.
 //!
 //! The law, sampled every control period `dt`:
