@@ -324,3 +324,29 @@ fn jacobians_match_central_differences_away_from_the_switches() {
         assert!(e < 1e-6, "{short}: Jacobian vs central differences {e:e}");
     }
 }
+
+#[test]
+fn mb_drives_along_a_14dof_run() {
+    let sc = symdyn::scenario::load("step_steer_30", &[]).unwrap();
+    let o = symdyn::sim::run(&sc).unwrap();
+    let mb = commonroad::model("mb").unwrap();
+    let d = commonroad::drive(&o, mb.param_defaults).unwrap();
+    assert_eq!(d.t.len(), o.trace.t.len());
+    let (ix, last) = (o.ix, o.trace.t.len() - 1);
+    let delta_ref = o.trace.u[last][ix.delta_sw] / o.params[ix.p_i_s];
+    let r = d.rows[last];
+    // It follows the steer and the speed.
+    assert!((r[7] - delta_ref).abs() < 1e-3, "{} vs {delta_ref}", r[7]);
+    assert!(
+        (r[6] - o.trace.x[last][ix.v_x]).abs() < 0.2,
+        "speed {}",
+        r[6]
+    );
+    // Turning the same way, at a yaw rate of the same size (a lighter car, its own tyres).
+    let r14 = o.trace.x[last][ix.r];
+    assert!(
+        r[2] > 0.0 && (r[2] / r14 - 1.0).abs() < 0.5,
+        "yaw rate {} vs {r14}",
+        r[2]
+    );
+}
