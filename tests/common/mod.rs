@@ -109,6 +109,9 @@ impl Point {
 }
 
 pub fn point(rng: &mut StdRng, info: &ModelInfo, range: f64) -> Point {
+    if info.spec.starts_with("commonroad/") {
+        return commonroad_point(rng, info);
+    }
     Point {
         t: rng.gen_range(0.0..10.0),
         x: (0..info.n_states())
@@ -121,6 +124,42 @@ pub fn point(rng: &mut StdRng, info: &ModelInfo, range: f64) -> Point {
             .param_defaults
             .iter()
             .map(|v| v * rng.gen_range(0.8..1.2))
+            .collect(),
+    }
+}
+
+/// A point where a CommonRoad model is defined: theirs (transcribed as they are) divide
+/// by wheel-plane speeds and tyre loads that a box of ±2 around zero makes zero or
+/// negative (NaN there in their package too), so the car drives forward at 5–30 m/s with
+/// wheel speeds near rolling, tyres loaded, angles small, inputs inside their limits.
+fn commonroad_point(rng: &mut StdRng, info: &ModelInfo) -> Point {
+    let v = rng.gen_range(5.0..30.0);
+    let x = info
+        .state_names
+        .iter()
+        .map(|n| match *n {
+            "x" | "y" => rng.gen_range(-50.0..50.0),
+            "psi" => rng.gen_range(-3.0..3.0),
+            "delta" => rng.gen_range(-0.5..0.5),
+            "v" | "v_x" => v,
+            "psi_dot" => rng.gen_range(-0.5..0.5),
+            "beta" => rng.gen_range(-0.1..0.1),
+            "alpha" => rng.gen_range(-1.0..1.0),
+            "v_y" | "v_y_uf" | "v_y_ur" => rng.gen_range(-1.0..1.0),
+            "z_uf" | "z_ur" => rng.gen_range(0.01..0.03),
+            s if s.starts_with("omega") => v / 0.344 * rng.gen_range(0.95..1.05),
+            s if s.ends_with("_dot") || s.starts_with("v_z") => rng.gen_range(-0.2..0.2),
+            _ => rng.gen_range(-0.03..0.03),
+        })
+        .collect();
+    Point {
+        t: rng.gen_range(0.0..10.0),
+        x,
+        u: vec![rng.gen_range(-0.3..0.3), rng.gen_range(-5.0..5.0)],
+        p: info
+            .param_defaults
+            .iter()
+            .map(|v| v * rng.gen_range(0.95..1.05))
             .collect(),
     }
 }
