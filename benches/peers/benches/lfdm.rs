@@ -74,5 +74,12 @@ fn bench(c: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, bench);
+// No plots: criterion's plotters would need a font registered (the root crate's job; a
+// fresh machine has none and the report panicked with FontUnavailable after the first
+// benchmark), as in peers.rs.
+criterion_group! {
+    name = benches;
+    config = Criterion::default().without_plots();
+    targets = bench
+}
 criterion_main!(benches);
