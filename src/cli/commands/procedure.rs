@@ -38,25 +38,25 @@ pub struct Args {
     #[arg(long, value_enum)]
     pub esc: Option<OnOff>,
     /// iso4138: the circle's radius (m).
-    #[arg(long, default_value_t = 100.0)]
+    #[arg(long, default_value_t = 100.0, allow_hyphen_values = true)]
     pub radius: f64,
     /// iso4138: the highest lateral-acceleration level, m/s² (steps of 0.5).
-    #[arg(long, default_value_t = 12.0)]
+    #[arg(long, default_value_t = 12.0, allow_hyphen_values = true)]
     pub max_a_y: f64,
     /// iso7401, ride: the speed, km/h (80 unless given).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub speed_kmh: Option<f64>,
     /// ride: the ISO 8608 road class, A..H.
     #[arg(long, default_value = "C")]
     pub class: String,
     /// ride: the road's length (m).
-    #[arg(long, default_value_t = 250.0)]
+    #[arg(long, default_value_t = 250.0, allow_hyphen_values = true)]
     pub length_m: f64,
     /// ride: the road's seed; iso7401: the random steer's.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// iso7401: the random steer's RMS (deg).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
     pub rms_deg: f64,
     /// ride: the seat point X,Y,Z (m) forward of, left of and above the CG.
     #[arg(long, value_parser = parse_seat, default_value = "0.3,0.35,0.2")]
