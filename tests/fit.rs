@@ -676,3 +676,36 @@ fn a_spec_file_in_the_config_runs_as_its_registry_model_does() {
     let changed = prob.run(&prob.params, &[w], false).unwrap();
     assert_ne!(bits(&changed.residuals), bits(&want.residuals), "{edited}");
 }
+
+#[test]
+fn a_diverging_segment_is_named_with_its_time() {
+    let mut prob = load(&[], &[]).unwrap();
+    prob.restart = 10.0;
+    let w: Window = "336:376".parse().unwrap();
+    let mut run = prob.run(&prob.params, &[w], false).unwrap();
+    let segs = run.segments(prob.outputs.len(), prob.restart);
+    assert_eq!(segs.len(), 4, "{segs:?}");
+    assert!(
+        (segs[2].start - 356.0).abs() < 0.02 && segs[2].end < 366.0,
+        "{:?}",
+        segs[2]
+    );
+    // The replay as shipped follows the data: nothing diverges.
+    assert!(prob.diverged(&run).is_empty(), "{:?}", prob.diverged(&run));
+    // A model that spins in the third segment: its first output 50 units off there.
+    let (a, b) = (segs[2].start, segs[2].end);
+    let wr = &mut run.windows[0];
+    for (i, t) in wr.t.clone().iter().enumerate() {
+        if *t >= a && *t <= b {
+            wr.predicted[0][i] += 50.0;
+        }
+    }
+    let d = prob.diverged(&run);
+    assert_eq!(d.len(), 1, "{d:?}");
+    assert_eq!((d[0].segment.start, d[0].segment.end), (a, b));
+    assert_eq!(d[0].channel, prob.outputs[0].column);
+    assert!(d[0].rms > 49.0 && d[0].rms > 10.0 * d[0].median);
+    let j = prob.segments_json(&run);
+    assert_eq!(j["segments"].as_array().unwrap().len(), 4);
+    assert_eq!(j["diverged"][0]["start_s"].as_f64(), Some(a));
+}

@@ -114,6 +114,26 @@ pub fn error_table(prob: &Problem, run: &Run, windows: &[(String, Window)]) -> S
     s
 }
 
+/// One line per segment of `run` whose prediction diverged (its window, time span,
+/// channel, RMS against the channel's median segment RMS); nothing when none did.
+pub fn diverged_lines(prob: &Problem, run: &Run) -> String {
+    let mut s = String::new();
+    for d in prob.diverged(run) {
+        let _ = writeln!(
+            s,
+            "diverged: window {} segment {:.1}-{:.1} s: {} RMS {:.4} ({:.0}x its median segment {:.4})",
+            d.segment.window + 1,
+            d.segment.start,
+            d.segment.end,
+            d.channel,
+            d.rms,
+            d.rms / d.median.max(1e-300),
+            d.median
+        );
+    }
+    s
+}
+
 fn html_escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")

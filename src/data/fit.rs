@@ -1085,6 +1085,138 @@ impl Run {
     }
 }
 
+/// One restart segment's error: where it is and, per compared output, its RMS and peak.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SegmentStat {
+    /// Index of its window.
+    pub window: usize,
+    /// First and last sample time \[s\].
+    pub start: f64,
+    /// Last sample time \[s\].
+    pub end: f64,
+    /// Per compared output.
+    pub errors: Vec<ErrorStat>,
+}
+
+/// A segment whose prediction left the data: a channel's RMS error more than
+/// [`DIVERGED_FACTOR`] times that channel's median segment RMS and more than five σ.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Diverged {
+    /// The segment.
+    pub segment: SegmentStat,
+    /// The channel (data column) and its RMS and the median of its segments.
+    pub channel: String,
+    /// Its RMS error there.
+    pub rms: f64,
+    /// The median segment RMS of the channel.
+    pub median: f64,
+}
+
+/// How many times its channel's median segment RMS a segment's error is to diverge.
+pub const DIVERGED_FACTOR: f64 = 10.0;
+
+impl Run {
+    /// The error of every restart segment (the run's own restarts: a new segment at the
+    /// first sample `restart` seconds or more after the segment's first).
+    pub fn segments(&self, n_outputs: usize, restart: f64) -> Vec<SegmentStat> {
+        let mut out = Vec::new();
+        for (wi, w) in self.windows.iter().enumerate() {
+            let mut first = 0;
+            // The window's last sample closes the last segment (as the run's restarts).
+            for i in 1..=w.t.len() {
+                if i == w.t.len() || (w.t[i] >= w.t[first] + restart && i + 1 < w.t.len()) {
+                    let errors = (0..n_outputs)
+                        .map(|o| {
+                            stat(
+                                w.predicted[o][first..i]
+                                    .iter()
+                                    .zip(&w.measured[o][first..i]),
+                            )
+                        })
+                        .collect();
+                    out.push(SegmentStat {
+                        window: wi,
+                        start: w.t[first],
+                        end: w.t[i - 1],
+                        errors,
+                    });
+                    first = i;
+                }
+            }
+        }
+        out
+    }
+}
+
+impl Problem {
+    /// The segments of `run` whose prediction diverged (see [`Diverged`]), in time order.
+    pub fn diverged(&self, run: &Run) -> Vec<Diverged> {
+        let segs = run.segments(self.outputs.len(), self.restart);
+        let mut out = Vec::new();
+        for (o, out_cfg) in self.outputs.iter().enumerate() {
+            let mut r: Vec<f64> = segs
+                .iter()
+                .map(|s| s.errors[o].rms)
+                .filter(|v| v.is_finite())
+                .collect();
+            if r.len() < 3 {
+                continue;
+            }
+            r.sort_by(f64::total_cmp);
+            let median = r[r.len() / 2];
+            let sigma = out_cfg.sigma / out_cfg.scale.abs().max(1e-300);
+            for sg in &segs {
+                let e = sg.errors[o].rms;
+                if !(e <= DIVERGED_FACTOR * median || e <= 5.0 * sigma) {
+                    out.push(Diverged {
+                        segment: sg.clone(),
+                        channel: out_cfg.column.clone(),
+                        rms: e,
+                        median,
+                    });
+                }
+            }
+        }
+        out.sort_by(|a, b| a.segment.start.total_cmp(&b.segment.start));
+        out
+    }
+
+    /// `segments` and `diverged` of `run` for fit.json and the replay: per segment its
+    /// window, time span and each channel's RMS and peak.
+    pub fn segments_json(&self, run: &Run) -> serde_json::Value {
+        use serde_json::json;
+        let num = |v: f64| {
+            if v.is_finite() {
+                json!(v)
+            } else {
+                serde_json::Value::Null
+            }
+        };
+        let segs: Vec<serde_json::Value> = run
+            .segments(self.outputs.len(), self.restart)
+            .iter()
+            .map(|s| {
+                let mut rms = serde_json::Map::new();
+                let mut peak = serde_json::Map::new();
+                for (o, e) in self.outputs.iter().zip(&s.errors) {
+                    rms.insert(o.column.clone(), num(e.rms));
+                    peak.insert(o.column.clone(), num(e.peak));
+                }
+                json!({"window": s.window + 1, "start_s": s.start, "end_s": s.end, "rms": rms, "peak": peak})
+            })
+            .collect();
+        let div: Vec<serde_json::Value> = self
+            .diverged(run)
+            .iter()
+            .map(|d| {
+                json!({"window": d.segment.window + 1, "start_s": d.segment.start, "end_s": d.segment.end,
+                       "channel": d.channel, "rms": num(d.rms), "median_rms": num(d.median)})
+            })
+            .collect();
+        json!({"segments": segs, "diverged": div})
+    }
+}
+
 fn stat<'a>(pairs: impl Iterator<Item = (&'a f64, &'a f64)>) -> ErrorStat {
     let (mut ss, mut n, mut peak) = (0.0, 0usize, 0.0f64);
     for (p, m) in pairs {
@@ -1528,6 +1660,8 @@ pub fn fit_json(
         "correlation": corr,
         "fit": rms(fit_run),
         "validation": val_run.map(rms).unwrap_or(Value::Null),
+        "fit_segments": prob.segments_json(fit_run),
+        "validation_segments": val_run.map(|r| prob.segments_json(r)).unwrap_or(Value::Null),
         "iterations": f.iterations,
         "evaluations": f.evaluations,
         "seconds": f.seconds,

@@ -144,6 +144,10 @@ impl Args {
         for (head, md) in &sections[1..] {
             s.push_str(&format!("{head}:\n{md}"));
         }
+        s.push_str(&calib::diverged_lines(&prob, &fit_run));
+        if let Some(v) = &val_run {
+            s.push_str(&calib::diverged_lines(&prob, v));
+        }
         s.push_str(&format!(
             "wrote {}\nwrote {}\n",
             jpath.display(),

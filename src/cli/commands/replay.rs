@@ -102,6 +102,12 @@ impl Args {
             windows.len(),
             prob.restart
         );
+        s.push_str(&crate::cli::calib::diverged_lines(&prob, &run));
+        let seg_json = self.out.with_extension("segments.json");
+        let text =
+            serde_json::to_string_pretty(&prob.segments_json(&run)).map_err(|e| e.to_string())?;
+        crate::output::write_atomic(&seg_json, text.as_bytes())
+            .map_err(|e| format!("cannot write {}: {e}", seg_json.display()))?;
         s.push_str(&format!(
             "wrote {} ({} rows)\n",
             self.out.display(),
@@ -111,6 +117,7 @@ impl Args {
             s.push_str(&format!("wrote {}\n", f.display()));
         }
         s.push_str(&format!("wrote {}\n", html.display()));
+        s.push_str(&format!("wrote {}\n", seg_json.display()));
         Ok(s)
     }
 }
