@@ -31,13 +31,7 @@ pub struct Args {
 impl Args {
     /// Prints the initial state.
     pub fn run(self) -> ExitCode {
-        match self.job() {
-            Ok(s) => {
-                print!("{s}");
-                ExitCode::SUCCESS
-            }
-            Err(e) => super::fail(&e),
-        }
+        super::finish(self.job())
     }
 
     fn job(&self) -> Result<String, String> {
@@ -101,13 +95,7 @@ impl Compare {
     /// Runs each scenario on the 14-DOF car, drives commonroad_mb along it, writes the
     /// overlays, a CSV of the MB run per scenario and DIR/commonroad.html.
     pub fn run(self) -> ExitCode {
-        match self.job() {
-            Ok(s) => {
-                print!("{s}");
-                ExitCode::SUCCESS
-            }
-            Err(e) => super::fail(&e),
-        }
+        super::finish(self.job())
     }
 
     fn job(&self) -> Result<String, String> {

@@ -90,13 +90,7 @@ impl Args {
             }
             return ExitCode::SUCCESS;
         }
-        match self.job() {
-            Ok(s) => {
-                print!("{s}");
-                ExitCode::SUCCESS
-            }
-            Err(e) => super::fail(&e),
-        }
+        super::finish(self.job())
     }
 
     /// The options of the procedure from the flags.
