@@ -17,14 +17,17 @@ use crate::sim::Outcome;
 /// stays small and the curves look the same.
 const SVG_POINTS: usize = 800;
 
-fn esc(s: &str) -> String {
+/// `s` escaped for HTML text and attributes.
+pub fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
 }
 
-fn thin(panels: Vec<Panel>) -> Vec<Panel> {
+/// `panels` with at most 800 points per series (the last one kept): what an
+/// inline SVG needs.
+pub fn thin(panels: Vec<Panel>) -> Vec<Panel> {
     panels
         .into_iter()
         .map(|p| Panel {

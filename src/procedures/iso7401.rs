@@ -187,15 +187,7 @@ pub fn run(o: &Options) -> Result<Report, String> {
     let probe = scenario(o, "iso7401_probe", &step_text(80.0, 1.0), None)?;
     super::check_speed(&probe, kmh, "--speed-kmh")?;
     let veh = crate::vehicle::Vehicle::of(&probe);
-    let p0 = {
-        let mut p = veh.p0.to_vec();
-        for (k, val) in &probe.params {
-            if let Some(i) = veh.info.param_names.iter().position(|n| n == k) {
-                p[i] = *val;
-            }
-        }
-        p
-    };
+    let p0 = super::params(&probe);
     let ix = veh.ix;
     let (cf, cr) = crate::sim::axle_stiffness(&veh, &p0);
     let (a, b) = (p0[ix.p_a], p0[ix.p_b]);

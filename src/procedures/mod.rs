@@ -253,23 +253,31 @@ pub fn line(o: &Outcome, name: &str, f: impl Fn(usize) -> f64) -> Line {
     }
 }
 
-/// The car's parameter `name` as `sc` runs it (its override, else the default); `None`
-/// for a name the car does not have.
+/// The car's parameters as `sc` runs them (its defaults with `params.*` applied), in the
+/// car's order.
+pub fn params(sc: &Scenario) -> Vec<f64> {
+    let veh = crate::vehicle::Vehicle::of(sc);
+    let mut p = veh.p0.to_vec();
+    for (k, v) in &sc.params {
+        if let Some(i) = veh.info.param_names.iter().position(|n| n == k) {
+            p[i] = *v;
+        }
+    }
+    p
+}
+
+/// The car's parameter `name` as `sc` runs it; `None` for a name the car does not have.
 pub fn param(sc: &Scenario, name: &str) -> Option<f64> {
     let veh = crate::vehicle::Vehicle::of(sc);
-    veh.info
-        .param_names
-        .iter()
-        .position(|k| *k == name)
-        .map(|i| sc.params.get(name).copied().unwrap_or(veh.p0[i]))
+    let i = veh.info.param_names.iter().position(|k| *k == name)?;
+    Some(params(sc)[i])
 }
 
 /// The speed limit of the car (the cruise control's 0.5 g of drive against drag and
 /// rolling resistance) [km/h], for the error of a speed it cannot reach.
 pub fn check_speed(sc: &Scenario, kmh: f64, key: &str) -> Result<(), String> {
-    let veh = crate::vehicle::Vehicle::of(sc);
-    let ix = veh.ix;
-    let p = veh.p0;
+    let ix = crate::vehicle::Vehicle::of(sc).ix;
+    let p = params(sc);
     let get = |n: &str| param(sc, n);
     let m = p[ix.p_m_s] + 4.0 * p[ix.p_m_u];
     let drag = 0.5 * get("rho").unwrap_or(1.2) * get("CdA").unwrap_or(0.7);

@@ -195,7 +195,7 @@ pub fn run(o: &Options) -> Result<Report, String> {
     }
     let v = kmh / 3.6;
     let fade = 5.0;
-    let text = |d: f64| {
+    let text = |d: f64, kmh: f64| {
         format!(
             "duration = {d}\nspeed_kmh = {kmh}\ncontrol_dt = {DT}\n[integrator]\nmethod = \"rk4\"\ndt = 0.0005\n[road]\nkind = \"iso8608\"\nclass = \"{class}\"\nseed = {seed}\nlength = {len}\nn_min = {n1}\nn_max = {n2}\nfade = {fade}\n",
             seed = o.seed,
@@ -203,12 +203,7 @@ pub fn run(o: &Options) -> Result<Report, String> {
             n2 = BAND.1,
         )
     };
-    let probe = scenario(
-        o,
-        "ride_probe",
-        &text(1.0).replace(&format!("speed_kmh = {kmh}"), "speed_kmh = 80"),
-        None,
-    )?;
+    let probe = scenario(o, "ride_probe", &text(1.0, 80.0), None)?;
     super::check_speed(&probe, kmh, "--speed-kmh")?;
     let veh = crate::vehicle::Vehicle::of(&probe);
     let ix = veh.ix;
@@ -222,7 +217,7 @@ pub fn run(o: &Options) -> Result<Report, String> {
             "--length-m {len}: at {kmh} km/h the road lasts {duration:.1} s; it needs at least 5 s (a longer road)"
         ));
     }
-    let sc = scenario(o, "ride_vehicle14", &text(duration), None)?;
+    let sc = scenario(o, "ride_vehicle14", &text(duration, kmh), None)?;
     let out = run_all(std::slice::from_ref(&sc))?.remove(0);
     let t0 = (fade + wheelbase) / v + 1.0;
     let seat = seat_of_car(&out, o.seat)?;

@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use serde_json::Value;
 
 use super::{parse_set, parse_variant, OnOff};
+use crate::cli::report::esc;
 use crate::plot::{Panel, Series};
 use crate::procedures::{self, Figure, Options, Report};
 use crate::vehicle::Variant;
@@ -225,37 +226,16 @@ pub fn write(r: &Report, dir: &Path, plots: bool) -> Result<Vec<PathBuf>, String
             let p = panels(f);
             crate::plot::grid(&path, &f.title, 2, &p)?;
             files.push(path);
-            svgs.push(crate::plot::grid_svg(&f.title, 2, &thin(p))?);
+            svgs.push(crate::plot::grid_svg(
+                &f.title,
+                2,
+                &crate::cli::report::thin(p),
+            )?);
         }
     }
     let html = page(r, &svgs);
     files.push(crate::cli::report::write_page(dir, "report", &html)?);
     Ok(files)
-}
-
-fn thin(p: Vec<Panel>) -> Vec<Panel> {
-    p.into_iter()
-        .map(|p| Panel {
-            series: p
-                .series
-                .into_iter()
-                .map(|s| {
-                    let step = s.points.len().div_ceil(800).max(1);
-                    Series {
-                        points: s.points.iter().copied().step_by(step).collect(),
-                        ..s
-                    }
-                })
-                .collect(),
-            ..p
-        })
-        .collect()
-}
-
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
 }
 
 fn cell(v: &Value) -> String {
